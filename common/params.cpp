@@ -1,0 +1,72 @@
+#include "common/params.hpp"
+
+#include <array>
+#include <cmath>
+
+namespace tether {
+
+Derived derive(const Params& p) {
+  Derived d{};
+  d.mass_kg = p.tether.density_kg_m3 * p.tether.area_m2 * p.tether.length_m;
+  d.lc_m = p.tether.lc_fraction * p.tether.length_m;
+  d.res_i_ohm = p.tether.resistivity_ohm_m * p.tether.length_m / p.tether.area_m2;
+  const double r = p.orbit.radius_m;
+  d.field_T = p.field.mu0_over_4pi_T_m_A * p.field.dipole_moment_A_m2 / (r * r * r);
+  d.omega_rad_s = std::sqrt(p.orbit.gm_m3_s2 / (r * r * r));
+  d.critical_res_ohm =
+      d.field_T * d.field_T * p.tether.length_m * r / (2.0 * d.mass_kg * d.omega_rad_s);
+  d.orbit_period_s = 2.0 * std::numbers::pi / d.omega_rad_s;
+  return d;
+}
+
+#define TETHER_PARAM(section, name, unit, lo, hi, desc)                          \
+  ParamSpec {                                                                   \
+    #section "." #name, unit, lo, hi, desc,                                     \
+        [](const Params& p) { return p.section.name; },                         \
+        [](Params& p, double v) { p.section.name = v; }                         \
+  }
+
+namespace {
+const std::array kTable{
+    TETHER_PARAM(orbit, radius_m, "m", 6.5e6, 5.0e7, "orbit radius (semi-major axis)"),
+    TETHER_PARAM(orbit, eccentricity, "-", 0.0, 0.5, "orbit eccentricity, 0 = circular"),
+    TETHER_PARAM(orbit, gm_m3_s2, "m^3/s^2", 1.0e13, 1.0e15, "gravitational parameter"),
+    TETHER_PARAM(tether, length_m, "m", 10.0, 1.0e5, "tether length L"),
+    TETHER_PARAM(tether, area_m2, "m^2", 1.0e-9, 1.0e-3, "conductor cross-section A"),
+    TETHER_PARAM(tether, resistivity_ohm_m, "ohm m", 1.0e-9, 1.0e-5, "conductor resistivity"),
+    TETHER_PARAM(tether, density_kg_m3, "kg/m^3", 100.0, 2.5e4, "tether density"),
+    TETHER_PARAM(tether, lc_fraction, "-", 0.05, 1.0, "centre of mass distance l_c / L"),
+    TETHER_PARAM(field, dipole_moment_A_m2, "A m^2", 1.0e20, 1.0e24, "Earth dipole moment"),
+    TETHER_PARAM(field, mu0_over_4pi_T_m_A, "T m/A", 1.0e-7, 1.0e-7, "mu0 / 4 pi (fixed)"),
+    TETHER_PARAM(actuator, res_u_max_ohm, "ohm", 1.0, 1.0e5, "variable resistor maximum"),
+    TETHER_PARAM(actuator, quantization_ohm, "ohm", 0.0, 1.0e3, "resistor step, 0 = none"),
+    TETHER_PARAM(actuator, slew_ohm_per_s, "ohm/s", 0.0, 1.0e6, "slew limit, 0 = none"),
+    TETHER_PARAM(actuator, setpoint_timeout_s, "s", 0.1, 1.0e5, "setpoint loss timeout"),
+    TETHER_PARAM(sensor, theta_noise_rad, "rad", 0.0, 0.1, "theta2 noise 1-sigma"),
+    TETHER_PARAM(sensor, rate_noise_rad_s, "rad/s", 0.0, 1.0e-3, "theta2-dot noise 1-sigma"),
+    TETHER_PARAM(sensor, theta_bias_rad, "rad", -0.5, 0.5, "theta2 bias"),
+    TETHER_PARAM(sensor, rate_bias_rad_s, "rad/s", -1.0e-3, 1.0e-3, "theta2-dot bias"),
+    TETHER_PARAM(sensor, theta_quantization_rad, "rad", 0.0, 0.1, "theta2 quantization"),
+    TETHER_PARAM(sensor, rate_quantization_rad_s, "rad/s", 0.0, 1.0e-3, "rate quantization"),
+    TETHER_PARAM(sensor, period_s, "s", 0.01, 3600.0, "sensor publication period"),
+    TETHER_PARAM(sensor, seed, "-", 0.0, 4.0e9, "sensor noise seed"),
+    TETHER_PARAM(controller, wn_rad_s, "rad/s", 1.0e-6, 1.0e-1, "closed-loop natural frequency"),
+    TETHER_PARAM(controller, zeta, "-", 0.05, 20.0, "closed-loop damping ratio"),
+    TETHER_PARAM(controller, target_deg, "deg", -180.0, 180.0, "target angle theta2f"),
+    TETHER_PARAM(controller, period_s, "s", 0.001, 3600.0, "control period"),
+    TETHER_PARAM(plant, step_s, "s", 1.0e-3, 600.0, "plant RK4 step"),
+};
+}  // namespace
+
+#undef TETHER_PARAM
+
+std::span<const ParamSpec> param_table() { return kTable; }
+
+const ParamSpec* find_param(std::string_view key) {
+  for (const auto& spec : kTable) {
+    if (spec.key == key) return &spec;
+  }
+  return nullptr;
+}
+
+}  // namespace tether

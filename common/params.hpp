@@ -1,0 +1,110 @@
+// Parameters of the tether-hil system: the one place where every tunable quantity lives,
+// with its unit in its name, its default (from the AIAA Engineering Note where the paper gives
+// one) and its admissible range.
+//
+// Contract:
+//  - Plain structs, one per concern. Defaults reproduce the paper: circular magnetic-equatorial
+//    orbit r = 7671 km, non-tilted centred dipole M = 7.788e22 A m^2, aluminium tether
+//    L = 5 km, A = pi mm^2, resistivity 27.4 nOhm m, density 2700 kg/m^3, l_c = L/2.
+//  - param_table() lists every parameter that a config file (`section.key = value`) or
+//    `--set section.key=value` may change, with unit, range and a description. Anything not in
+//    the table is not configurable. Ranges are closed intervals [min, max].
+//  - derive() computes the constants that follow from the parameters (m_c, Res_i, B, omega).
+#pragma once
+
+#include <numbers>
+#include <span>
+#include <string_view>
+
+namespace tether {
+
+struct OrbitParams {
+  double radius_m = 7671.0e3;        // semi-major axis; the radius of a circular orbit
+  double eccentricity = 0.0;         // 0: circular (Eq. 10); > 0: Keplerian ellipse (Eq. 9)
+  double gm_m3_s2 = 3.986004418e14;  // Earth's gravitational parameter
+};
+
+struct TetherParams {
+  double length_m = 5000.0;
+  double area_m2 = std::numbers::pi * 1.0e-6;  // pi mm^2
+  double resistivity_ohm_m = 27.4e-9;          // aluminium
+  double density_kg_m3 = 2700.0;               // aluminium
+  double lc_fraction = 0.5;                    // l_c / L; 0.5 for a uniform tether
+};
+
+struct FieldParams {
+  double dipole_moment_A_m2 = 7.788e22;  // IGRF-2000, non-tilted centred dipole
+  double mu0_over_4pi_T_m_A = 1.0e-7;
+};
+
+struct ActuatorParams {
+  double res_u_max_ohm = 100.0e3;     // variable resistor range is [0, res_u_max_ohm]
+  double quantization_ohm = 0.0;      // 0: continuous
+  double slew_ohm_per_s = 0.0;        // 0: no slew limit
+  double setpoint_timeout_s = 30.0;   // simulation seconds without a setpoint -> flagged
+};
+
+struct SensorParams {
+  double theta_noise_rad = 0.0;        // 1-sigma white noise on theta2
+  double rate_noise_rad_s = 0.0;       // 1-sigma white noise on theta2-dot
+  double theta_bias_rad = 0.0;
+  double rate_bias_rad_s = 0.0;
+  double theta_quantization_rad = 0.0;  // 0: none (the CAN frame still quantizes)
+  double rate_quantization_rad_s = 0.0;
+  double period_s = 1.0;               // publication period, simulation seconds
+  double seed = 1.0;                   // noise seed (an integer stored as double)
+};
+
+struct ControllerParams {
+  double wn_rad_s = 1.7e-4;    // natural frequency of the closed loop (Eq. 15)
+  double zeta = 1.0;           // damping ratio (Eq. 15)
+  double target_deg = -14.08;  // theta2f
+  double period_s = 1.0;       // control period, simulation seconds
+};
+
+struct PlantParams {
+  double step_s = 1.0;  // fixed RK4 step of the plant emulator, simulation seconds
+};
+
+struct Params {
+  OrbitParams orbit;
+  TetherParams tether;
+  FieldParams field;
+  ActuatorParams actuator;
+  SensorParams sensor;
+  ControllerParams controller;
+  PlantParams plant;
+};
+
+// Constants that follow from Params. On a circular orbit the paper's defaults give
+// m_c = 42.4115 kg, Res_i = 43.6085 Ohm, B = 1.725321e-5 T, omega = 9.397036e-4 rad/s,
+// critical resistance B^2 L r / (2 m_c omega) = 143.238 Ohm.
+struct Derived {
+  double mass_kg;              // m_c = density * area * L
+  double lc_m;                 // l_c
+  double res_i_ohm;            // inherent resistance, resistivity * L / area
+  double field_T;              // B at r = radius_m: mu0/4pi * M / r^3
+  double omega_rad_s;          // mean motion sqrt(GM / a^3)
+  double critical_res_ohm;     // B^2 L r / (2 m_c omega): Eq. 12's switch between branches
+  double orbit_period_s;       // 2 pi / omega
+};
+
+Derived derive(const Params& p);
+
+// One configurable parameter. `get`/`set` reach the field inside a Params.
+struct ParamSpec {
+  std::string_view key;   // "section.name", e.g. "orbit.radius_m"
+  std::string_view unit;  // "m", "ohm", "-", ...
+  double min;
+  double max;
+  std::string_view description;
+  double (*get)(const Params&);
+  void (*set)(Params&, double);
+};
+
+std::span<const ParamSpec> param_table();
+
+// The spec for `key`, or nullptr when no such parameter exists.
+const ParamSpec* find_param(std::string_view key);
+
+}  // namespace tether

@@ -1,0 +1,52 @@
+#!/usr/bin/env bash
+# The README's test command: installs what is missing, builds, and passes every test:
+#   1. release build, every ctest test except those that need a real CAN interface (label vcan);
+#   2. the vcan tests: natively where vcan0 exists or can be created, otherwise inside a small
+#      qemu VM with a real vcan0 (scripts/vcan-vm.sh); if neither works this FAILS;
+#   3. the whole suite again under AddressSanitizer + UndefinedBehaviorSanitizer (build-asan/);
+#   4. libFuzzer targets, built with clang, each run for a bounded time (scripts/fuzz.sh).
+# Ends with one line "test.sh: N passed, M failed".
+set -euo pipefail
+cd "$(dirname "$0")/.."
+ROOT=$PWD
+JOBS=${JOBS:-$(nproc)}
+FUZZ_SECONDS=${FUZZ_SECONDS:-15}
+RESULTS=$ROOT/build/test-results
+started=$(date +%s)
+
+section() { printf '\n=== %s (t=%ds)\n' "$*" $(( $(date +%s) - started )); }
+
+section "setup"
+scripts/setup.sh
+
+section "release build"
+cmake -S . -B build -G Ninja -DCMAKE_BUILD_TYPE=Release >/dev/null
+cmake --build build -j"$JOBS"
+rm -rf "$RESULTS"; mkdir -p "$RESULTS"
+
+section "unit and integration tests (release)"
+ctest --test-dir build -LE vcan -j"$JOBS" --output-on-failure --output-junit "$RESULTS/release.xml"
+
+section "vcan tests"
+scripts/vcan-tests.sh build "$RESULTS/vcan.xml"
+
+section "sanitizer build (ASan + UBSan)"
+cmake -S . -B build-asan -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo -DTETHER_SANITIZE=ON \
+  -DTETHER_BENCH=OFF >/dev/null
+cmake --build build-asan -j"$JOBS"
+ASAN_OPTIONS=detect_leaks=1:abort_on_error=1 UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 \
+  ctest --test-dir build-asan -LE vcan -j"$JOBS" --output-on-failure --output-junit "$RESULTS/asan.xml"
+
+section "fuzzing (${FUZZ_SECONDS}s per target)"
+scripts/fuzz.sh --seconds "$FUZZ_SECONDS"
+
+section "summary"
+passed=0; failed=0
+for x in "$RESULTS"/*.xml; do
+  t=$(grep -o 'tests="[0-9]*"' "$x" | head -1 | tr -dc 0-9)
+  f=$(grep -o 'failures="[0-9]*"' "$x" | head -1 | tr -dc 0-9)
+  passed=$((passed + ${t:-0} - ${f:-0})); failed=$((failed + ${f:-0}))
+done
+echo "total wall time: $(( $(date +%s) - started )) s"
+echo "test.sh: $passed passed, $failed failed"
+[[ $failed -eq 0 ]]
