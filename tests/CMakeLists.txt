@@ -1,6 +1,6 @@
 # Tests mirror the source tree: tests/common for common/, tests/can for can/, ...
 include(GoogleTest)
-foreach(area common can plant firmware sim integration)
+foreach(area common can plant firmware sim scripts integration)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${area}/CMakeLists.txt)
     add_subdirectory(${area})
   endif()
