@@ -1,4 +1,4 @@
-foreach(part codec bus)
+foreach(part codec bus gw)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${part}/CMakeLists.txt)
     add_subdirectory(${part})
   endif()
