@@ -1,0 +1,5 @@
+# tether_can_codec: frame catalogue, typed codec, E2E. No sockets.
+file(GLOB TETHER_CAN_CODEC_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
+list(FILTER TETHER_CAN_CODEC_SOURCES EXCLUDE REGEX ".*/dbc_gen_main\\.cpp$")
+add_library(tether_can_codec STATIC ${TETHER_CAN_CODEC_SOURCES})
+target_link_libraries(tether_can_codec PUBLIC tether_warnings)

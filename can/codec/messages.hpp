@@ -1,0 +1,189 @@
+// Typed messages of the tether-hil CAN protocol and their encode/decode functions.
+//
+// One struct per catalogue frame (catalogue.hpp), physical units in the field names. The codec
+// maps each field to the catalogue signal of the same name (compile-time lookup), scales it to
+// an integer, packs it little-endian and protects the frame with E2E (e2e.hpp). Samples that do
+// not fit one frame (sensor state, plant telemetry, controller status) are several frames that
+// share a counter; assembler.hpp splits and joins them.
+//
+// Contracts:
+//  - encode() never fails silently and never invokes UB: a value outside its signal's range
+//    (including +-inf) is clamped to the range and the result is EncodeStatus::Clamped (the frame
+//    is still produced and valid); a NaN anywhere refuses the whole frame
+//    (EncodeStatus::NotANumber, `out` untouched, sender alive counter not advanced).
+//    SensorAngle::theta_rad is wrapped to [-pi, pi] first (an angle is never clamped).
+//  - decode() never throws and never reads past can_frame::len. It returns a DecodeStatus;
+//    `msg` is written only when accepted(status). Checks, in order: classic data frame
+//    (no EFF/RTR/ERR flag) -> NotClassic; identifier -> UnknownId / WrongId; exact DLC ->
+//    WrongLength; E2E CRC -> WrongCrc; alive counter -> Repeated / WrongSequence (or OkSomeLost /
+//    OkInitial, which are accepted); every raw value within its signal range -> OutOfRange.
+//  - E2E state: the sender state (alive counter) lives with the sender, one per frame; the
+//    receiver state lives with the receiver, one per frame. Timeouts are the caller's: when its
+//    own deadline for a frame passes, it calls E2EReceiverState::timeout() (e2e.hpp).
+#pragma once
+
+#include <linux/can.h>
+
+#include <cstdint>
+#include <string_view>
+
+#include "can/codec/catalogue.hpp"
+#include "can/codec/e2e.hpp"
+
+namespace tether::can {
+
+// ---- enumerations carried on the wire ------------------------------------------------------
+enum class ControllerMode : uint8_t { Init = 0, Idle = 1, Hold = 2, Maneuver = 3, Safe = 4 };
+enum class SaturationCode : uint8_t { None = 0, Low = 1, High = 2, OpenCircuit = 3 };
+// ControllerStatus::fault_flags bits (suggested use; the firmware documents its own).
+enum ControllerFault : uint8_t {
+  kFaultSensorTimeout = 1u << 0,
+  kFaultSensorE2E = 1u << 1,
+  kFaultSensorInvalid = 1u << 2,
+  kFaultOverrun = 1u << 3,
+  kFaultCommandRejected = 1u << 4,
+};
+// CANopen NMT states used in Heartbeat::state.
+enum class NodeState : uint8_t { BootUp = 0, Stopped = 4, Operational = 5, PreOperational = 127 };
+
+// ---- one struct per frame ------------------------------------------------------------------
+struct ResistorSetpoint {          // 0x100 controller -> plant
+  bool open_circuit = false;
+  double res_u_ohm = 0;            // [0, 100000], 0.001 Ohm steps
+  uint16_t sample_counter = 0;     // SensorState::sample_counter it was computed from
+};
+struct SensorAngle {               // 0x110 plant -> controller
+  uint16_t sample_counter = 0;
+  double theta_rad = 0;            // wrapped to [-pi, pi], 1e-7 rad steps
+};
+struct SensorRate {                // 0x111
+  uint16_t sample_counter = 0;
+  double rate_rad_s = 0;           // [-0.13, 0.13], 1e-9 rad/s steps
+};
+struct SensorTime {                // 0x112
+  uint16_t sample_counter = 0;
+  double sim_time_s = 0;           // [0, 6.87e7], 1 ms steps
+};
+struct SimStep {                   // 0x120 operator/rig -> controller, plant
+  uint32_t step_index = 0;
+  double dt_s = 0;                 // [0, 1048.575], 1 ms steps
+};
+struct OperatorCommand {           // 0x200 operator -> controller
+  ControllerMode mode_request = ControllerMode::Idle;
+  double target_rad = 0;           // [-pi, pi], 1e-6 rad steps
+  double wn_rad_s = 0;             // [0, 6.5535e-3], 1e-7 rad/s steps
+  double zeta = 0;                 // [0, 10.23], 0.01 steps
+};
+struct FaultInject {               // 0x210 operator -> plant
+  bool enable = false;
+  uint8_t fault_kind = 0;          // 0 = all kinds
+  double value = 0;                // sent as float32 (about 7 significant digits)
+};
+struct ControllerStatus {          // 0x300 controller -> all
+  ControllerMode mode = ControllerMode::Init;  // decode accepts 0..15; unknown values pass through
+  double target_rad = 0;           // [-pi, pi], 1e-7 rad
+  SaturationCode saturation = SaturationCode::None;
+  uint8_t cycle_counter = 0;       // pairs ControllerStatus/Resistance/Loop
+  uint8_t fault_flags = 0;         // ControllerFault bits
+};
+struct ControllerResistance {      // 0x301
+  uint8_t cycle_counter = 0;
+  double res_u_cmd_ohm = 0;        // [0, 100000], 0.01 Ohm
+  double res_u_unclamped_ohm = 0;  // [-5e5, 5e5], 1 Ohm; inf/huge -> clamped (diagnostic only)
+};
+struct ControllerLoop {            // 0x302
+  uint8_t cycle_counter = 0;
+  uint32_t cycle_slips = 0;        // [0, 1048575]
+  uint32_t worst_exec_us = 0;      // [0, 16777215]
+};
+struct PlantElectrical {           // 0x400 plant -> all
+  uint8_t sample_counter = 0;      // pairs PlantElectrical/PlantActuator
+  double current_A = 0;            // [-52, 52], 1e-4 A
+  double emf_V = 0;                // [-5000, 5000], 0.01 V
+  bool setpoint_lost = false;
+  bool open_circuit = false;
+  bool fault_active = false;
+  bool res_clamped = false;
+};
+struct PlantActuator {             // 0x401
+  uint8_t sample_counter = 0;
+  double res_applied_ohm = 0;      // [0, 100000], 0.01 Ohm
+  double power_W = 0;              // [0, 50000], 0.05 W
+};
+struct Heartbeat {                 // 0x700 + node_id, every node
+  Node node = Node::Controller;    // selects the frame (0x710, 0x720, 0x730)
+  NodeState state = NodeState::BootUp;  // decode accepts 0..127; unknown values pass through
+  uint32_t uptime_s = 0;
+};
+
+// ---- statuses --------------------------------------------------------------------------------
+enum class EncodeStatus : uint8_t {
+  Ok,
+  Clamped,     // at least one value was outside its range and was clamped; frame valid
+  NotANumber,  // a NaN was given: no frame produced
+};
+
+enum class DecodeStatus : uint8_t {
+  Ok,             // accepted
+  OkSomeLost,     // accepted; E2E saw lost frames in between
+  OkInitial,      // accepted; first frame after start, timeout or resync (E2E INITIAL)
+  Repeated,       // rejected: same alive counter as the last accepted frame
+  WrongSequence,  // rejected: alive counter jumped more than max_delta_counter
+  WrongCrc,       // rejected: CRC mismatch
+  WrongLength,    // rejected: DLC differs from the catalogue
+  UnknownId,      // rejected: identifier not in the catalogue
+  WrongId,        // rejected: typed decoder given another frame's identifier
+  NotClassic,     // rejected: extended id, remote or error frame
+  OutOfRange,     // rejected: a raw value outside its signal range (or float NaN/inf)
+  Count
+};
+inline constexpr std::size_t kDecodeStatusCount = static_cast<std::size_t>(DecodeStatus::Count);
+
+constexpr bool accepted(DecodeStatus s) {
+  return s == DecodeStatus::Ok || s == DecodeStatus::OkSomeLost || s == DecodeStatus::OkInitial;
+}
+std::string_view to_string(DecodeStatus s);
+std::string_view to_string(EncodeStatus s);
+
+// ---- typed codec -----------------------------------------------------------------------------
+// For every message type M above:
+//   EncodeStatus encode(const M& msg, E2ESenderState& tx, ::can_frame& out);
+//   DecodeStatus decode(const ::can_frame& in, E2EReceiverState& rx, M& msg);
+// Heartbeat: the frame is chosen by msg.node on encode and written into msg.node on decode;
+// pass the E2E state of that node's heartbeat frame.
+#define TETHER_CAN_DECLARE_CODEC(M)                                          \
+  EncodeStatus encode(const M& msg, E2ESenderState& tx, ::can_frame& out); \
+  DecodeStatus decode(const ::can_frame& in, E2EReceiverState& rx, M& msg);
+TETHER_CAN_DECLARE_CODEC(ResistorSetpoint)
+TETHER_CAN_DECLARE_CODEC(SensorAngle)
+TETHER_CAN_DECLARE_CODEC(SensorRate)
+TETHER_CAN_DECLARE_CODEC(SensorTime)
+TETHER_CAN_DECLARE_CODEC(SimStep)
+TETHER_CAN_DECLARE_CODEC(OperatorCommand)
+TETHER_CAN_DECLARE_CODEC(FaultInject)
+TETHER_CAN_DECLARE_CODEC(ControllerStatus)
+TETHER_CAN_DECLARE_CODEC(ControllerResistance)
+TETHER_CAN_DECLARE_CODEC(ControllerLoop)
+TETHER_CAN_DECLARE_CODEC(PlantElectrical)
+TETHER_CAN_DECLARE_CODEC(PlantActuator)
+TETHER_CAN_DECLARE_CODEC(Heartbeat)
+#undef TETHER_CAN_DECLARE_CODEC
+
+// The catalogue frame a message type lives in (Heartbeat: depends on the node).
+template <class M> struct FrameOf;
+template <> struct FrameOf<ResistorSetpoint> { static constexpr FrameId id = FrameId::ResistorSetpoint; };
+template <> struct FrameOf<SensorAngle> { static constexpr FrameId id = FrameId::SensorAngle; };
+template <> struct FrameOf<SensorRate> { static constexpr FrameId id = FrameId::SensorRate; };
+template <> struct FrameOf<SensorTime> { static constexpr FrameId id = FrameId::SensorTime; };
+template <> struct FrameOf<SimStep> { static constexpr FrameId id = FrameId::SimStep; };
+template <> struct FrameOf<OperatorCommand> { static constexpr FrameId id = FrameId::OperatorCommand; };
+template <> struct FrameOf<FaultInject> { static constexpr FrameId id = FrameId::FaultInject; };
+template <> struct FrameOf<ControllerStatus> { static constexpr FrameId id = FrameId::ControllerStatus; };
+template <> struct FrameOf<ControllerResistance> { static constexpr FrameId id = FrameId::ControllerResistance; };
+template <> struct FrameOf<ControllerLoop> { static constexpr FrameId id = FrameId::ControllerLoop; };
+template <> struct FrameOf<PlantElectrical> { static constexpr FrameId id = FrameId::PlantElectrical; };
+template <> struct FrameOf<PlantActuator> { static constexpr FrameId id = FrameId::PlantActuator; };
+
+FrameId heartbeat_frame(Node n);
+
+}  // namespace tether::can
