@@ -35,7 +35,7 @@ const std::array kTable{
     TETHER_PARAM(tether, area_m2, "m^2", 1.0e-9, 1.0e-3, "conductor cross-section A"),
     TETHER_PARAM(tether, resistivity_ohm_m, "ohm m", 1.0e-9, 1.0e-5, "conductor resistivity"),
     TETHER_PARAM(tether, density_kg_m3, "kg/m^3", 100.0, 2.5e4, "tether density"),
-    TETHER_PARAM(tether, lc_fraction, "-", 0.05, 1.0, "centre of mass distance l_c / L"),
+    TETHER_PARAM(tether, lc_fraction, "-", 0.5, 0.5, "l_c / L, fixed: uniform tether (Eq. 9)"),
     TETHER_PARAM(field, dipole_moment_A_m2, "A m^2", 1.0e20, 1.0e24, "Earth dipole moment"),
     TETHER_PARAM(field, mu0_over_4pi_T_m_A, "T m/A", 1.0e-7, 1.0e-7, "mu0 / 4 pi (fixed)"),
     TETHER_PARAM(actuator, res_u_max_ohm, "ohm", 1.0, 1.0e5, "variable resistor maximum"),

@@ -29,7 +29,7 @@ struct TetherParams {
   double area_m2 = std::numbers::pi * 1.0e-6;  // pi mm^2
   double resistivity_ohm_m = 27.4e-9;          // aluminium
   double density_kg_m3 = 2700.0;               // aluminium
-  double lc_fraction = 0.5;                    // l_c / L; 0.5 for a uniform tether
+  double lc_fraction = 0.5;                    // l_c / L; fixed at 0.5 (uniform tether, Eq. 9)
 };
 
 struct FieldParams {

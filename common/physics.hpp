@@ -1,0 +1,122 @@
+// Physics of a rigid electrodynamic tether hanging from a satellite on a prescribed orbit in the
+// magnetic equatorial plane (AIAA Engineering Note "Equilibrium-to-Equilibrium Maneuvers of Rigid
+// Electrodynamic Tethers"). Notation: theta1 = satellite's angular position, theta2 = tether
+// angle in the orbital frame (e_r, e_theta), r = orbit radius, L = tether length,
+// m_c = tether mass, B = mu0/4pi M_dp / r^3 (non-tilted centred dipole, constant along L).
+//
+// Equations implemented (paper numbering):
+//   Eq. 2  emf  eps = B L [ -rdot sin(theta2) + r theta1dot cos(theta2) + L/2 (theta1dot + theta2dot) ]
+//   Linear I-V: I = eps / Res,  Res = Res_u + Res_i (control resistor in series with the
+//          tether's inherent resistance Res_i = resistivity L / A). Dissipated power P = I^2 Res.
+//          Open circuit: I = 0, P = 0, Res = +inf.
+//   Eq. 3  F = (B^2 L^2 / Res) [ ...same bracket... ]; the force vector is -F b2.
+//   Eq. 5  generalized force F_theta2 = -F L / 2.
+//   Eq. 9  (m_c L^2/3) theta2ddot = m_c L/2 sin(theta2) (rddot - r theta1dot^2)
+//                                 - m_c L/2 cos(theta2) (r theta1ddot + 2 rdot theta1dot)
+//                                 - (m_c L^2/3) theta1ddot
+//                                 + GM m_c sin(theta2)/r [ (1/2)(L/r) - (L/r)^2 cos(theta2) ]
+//                                 + F_theta2
+//          with r(t), theta1(t) prescribed by orbit(t): a circular orbit (eccentricity 0) or a
+//          Keplerian ellipse (eccentricity > 0, semi-major axis = orbit.radius_m, perigee at
+//          t = 0 with theta1 = 0); B follows 1/r^3 along it.
+//   Eq. 10 circular orbit (rdot = rddot = theta1ddot = 0, theta1dot = omega = sqrt(GM/r^3)):
+//          (m_c L^2/3) theta2ddot = -m_c L^2 omega^2 sin cos - (B^2 L^3 / 2 Res)
+//                                   [ r omega cos(theta2) + L/2 (omega + theta2dot) ]
+//
+// Model assumption: uniform tether (l_c = L/2, inertia about the pin m_c L^2/3), as in Eq. 9;
+// params tether.lc_fraction is fixed at 0.5 for that reason.
+//
+// Contracts:
+//  - Physics is immutable after construction and cheap to copy; every method is a pure function
+//    of its arguments (time is an argument; nothing reads a clock).
+//  - derivatives() returns {theta2dot, theta2ddot} in rad/s and rad/s^2 (per-unit-inertia form
+//    of Eq. 9: both sides divided by m_c L^2/3). On a circular orbit it equals
+//    derivatives_circular() (Eq. 10) to rounding.
+//  - A ResistorInput with open_circuit = true means no current; otherwise res_u_ohm must be
+//    finite and Res_u + Res_i > 0 (the caller clamps; Physics does not).
+//  - Angles are not wrapped by the dynamics (theta2 is continuous); wrap_angle_rad() maps any
+//    angle to (-pi, pi].
+#pragma once
+
+#include "common/params.hpp"
+
+namespace tether {
+
+struct TetherState {
+  double theta_rad = 0;   // theta2
+  double rate_rad_s = 0;  // theta2-dot
+};
+
+struct ResistorInput {
+  bool open_circuit = false;
+  double res_u_ohm = 0;  // control resistance, ignored when open_circuit
+};
+
+// Prescribed satellite motion at time t.
+struct OrbitState {
+  double r_m, r_dot_m_s, r_ddot_m_s2;
+  double theta1_rad, theta1_dot_rad_s, theta1_ddot_rad_s2;
+  double field_T;  // B = mu0/4pi M / r^3 at r(t)
+};
+
+struct Electrical {
+  double emf_V;          // Eq. 2
+  double current_A;      // emf / Res (0 in open circuit)
+  double power_W;        // I^2 Res (0 in open circuit)
+  double res_total_ohm;  // Res_u + Res_i (+inf in open circuit)
+};
+
+class Physics {
+ public:
+  explicit Physics(const Params& p);
+
+  const Params& params() const { return p_; }
+  const Derived& derived() const { return d_; }
+  bool circular() const { return circular_; }
+
+  // Circular orbit (eccentricity == 0) or Kepler ellipse: Kepler's equation M = E - e sin E is
+  // solved by Newton iteration to machine precision; r, rdot, rddot, theta1dot, theta1ddot are
+  // the analytic two-body expressions (rddot = h^2/r^3 - GM/r^2, theta1ddot = -2 rdot theta1dot / r).
+  OrbitState orbit(double t_s) const;
+
+  // Eq. 2 emf, current, I^2 Res power and total resistance.
+  Electrical electrical(double t_s, const TetherState& x, const ResistorInput& u) const;
+  // Eq. 3: magnitude F of the electrodynamic force (the vector is -F b2), N. 0 in open circuit.
+  double force_N(double t_s, const TetherState& x, const ResistorInput& u) const;
+  // Eq. 5: F_theta2 = -F L / 2, N m.
+  double generalized_force_N_m(double t_s, const TetherState& x, const ResistorInput& u) const;
+
+  // Eq. 9 with the prescribed orbit: {theta2dot, theta2ddot}.
+  TetherState derivatives(double t_s, const TetherState& x, const ResistorInput& u) const;
+  // Eq. 10 written out independently (circular orbit of radius orbit.radius_m, omega from
+  // derived()); valid for any params but only the circular case is physical.
+  TetherState derivatives_circular(const TetherState& x, const ResistorInput& u) const;
+
+  // 1/2 thetadot^2 + 3/2 omega^2 sin^2 theta (energy per unit inertia m_c L^2/3, J/(kg m^2)),
+  // conserved by Eq. 10 in open circuit; with current, d/dt = theta2dot F_theta2 / (m_c L^2/3).
+  double libration_energy(const TetherState& x) const;
+  // m_c L^2 / 3, kg m^2.
+  double inertia_kg_m2() const { return inertia_; }
+
+ private:
+  Params p_;
+  Derived d_;
+  bool circular_;
+  double inertia_;      // m_c L^2/3
+  double mean_motion_;  // sqrt(GM/a^3)
+  double h_;            // specific angular momentum sqrt(GM a (1-e^2))
+  double p_semi_;       // semi-latus rectum a (1-e^2)
+  double field_k_;      // mu0/4pi M
+};
+
+// One fixed RK4 step (Boost.Odeint runge_kutta4), input held constant over the step.
+TetherState rk4_step(const Physics& ph, double t_s, const TetherState& x, const ResistorInput& u,
+                     double dt_s);
+
+// Angle to (-pi, pi].
+double wrap_angle_rad(double a);
+
+constexpr double deg_to_rad(double d) { return d * 3.14159265358979323846 / 180.0; }
+constexpr double rad_to_deg(double r) { return r * 180.0 / 3.14159265358979323846; }
+
+}  // namespace tether

@@ -1,0 +1,218 @@
+#include "common/simulate.hpp"
+
+#include <array>
+#include <boost/numeric/odeint/integrate/integrate_adaptive.hpp>
+#include <boost/numeric/odeint/stepper/generation.hpp>
+#include <boost/numeric/odeint/stepper/runge_kutta_dopri5.hpp>
+#include <cmath>
+#include <limits>
+#include <stdexcept>
+#include <vector>
+
+#include "common/equilibria.hpp"
+
+namespace tether {
+
+namespace {
+
+constexpr double kCheckEverySeconds = 60.0;
+const std::array<double, 3> kThresholdsRad = {deg_to_rad(5.0), deg_to_rad(1.0), deg_to_rad(0.1)};
+
+void require(bool ok, const char* what) {
+  if (!ok) throw std::invalid_argument(what);
+}
+
+Sample make_sample(const Physics& ph, double t, const TetherState& x, const ControlOutput& u) {
+  return Sample{t, x, u, ph.electrical(t, x, u.command)};
+}
+
+}  // namespace
+
+NaturalResult simulate_natural(const Physics& ph, double from_rad, double res_u_ohm,
+                               double duration_s, double rtol,
+                               const std::function<void(const Sample&)>& on_sample,
+                               double sample_every_s) {
+  require(duration_s > 0.0 && std::isfinite(duration_s), "simulate_natural: duration must be > 0");
+  require(rtol >= 1e-14 && rtol <= 1e-2, "simulate_natural: rtol must be in [1e-14, 1e-2]");
+  require(sample_every_s > 0.0, "simulate_natural: sample_every_s must be > 0");
+  require(std::isfinite(from_rad), "simulate_natural: start angle must be finite");
+  require(!std::isnan(res_u_ohm) && res_u_ohm + ph.derived().res_i_ohm > 0.0,
+          "simulate_natural: Res_u + Res_i must be > 0");
+
+  const ResistorInput u{std::isinf(res_u_ohm), std::isinf(res_u_ohm) ? 0.0 : res_u_ohm};
+  ControlOutput held{};
+  held.command = u;
+  held.res_u_unclamped_ohm = res_u_ohm;
+  held.saturation = Saturation::None;
+
+  // Candidate end points: equilibria that are not unstable.
+  std::vector<double> cand;
+  for (const Equilibrium& e : equilibria(ph, res_u_ohm)) {
+    if (e.stability != Stability::Unstable) cand.push_back(e.theta_rad);
+  }
+  if (cand.empty()) {
+    for (const Equilibrium& e : equilibria(ph, res_u_ohm)) cand.push_back(e.theta_rad);
+  }
+  // last_above[c][k]: last time |err| > threshold k for candidate c; above[c][k]: state at the
+  // previous check point.
+  std::vector<std::array<double, 3>> last_above(cand.size(), {0.0, 0.0, 0.0});
+  std::vector<std::array<bool, 3>> above(cand.size(), {false, false, false});
+
+  using State = std::array<double, 2>;  // (theta, rate / omega)
+  const double w = ph.derived().omega_rad_s;
+  auto sys = [&ph, &u, w](const State& y, State& dydt, double t) {
+    const TetherState d = ph.derivatives(t, TetherState{y[0], y[1] * w}, u);
+    dydt[0] = d.theta_rad;
+    dydt[1] = d.rate_rad_s / w;
+  };
+  namespace odeint = boost::numeric::odeint;
+  auto stepper = odeint::make_dense_output(rtol, rtol, odeint::runge_kutta_dopri5<State>());
+  stepper.initialize(State{from_rad, 0.0}, 0.0, 1.0);
+
+  NaturalResult res{};
+  res.max_theta_rad = from_rad;
+  res.min_theta_rad = from_rad;
+  auto check = [&](double t, const State& y) {
+    for (std::size_t c = 0; c < cand.size(); ++c) {
+      const double err = std::abs(wrap_angle_rad(y[0] - cand[c]));
+      for (std::size_t k = 0; k < kThresholdsRad.size(); ++k) {
+        const bool now = err > kThresholdsRad[k];
+        if (now) last_above[c][k] = t;
+        above[c][k] = now;
+      }
+    }
+    res.max_theta_rad = std::max(res.max_theta_rad, y[0]);
+    res.min_theta_rad = std::min(res.min_theta_rad, y[0]);
+  };
+  // Refine a crossing above -> below inside the current step by bisection on the dense output.
+  auto refine = [&](double ta, double tb, double target, double thr) {
+    State y{};
+    for (int i = 0; i < 60 && tb - ta > 1e-3; ++i) {
+      const double tm = 0.5 * (ta + tb);
+      stepper.calc_state(tm, y);
+      if (std::abs(wrap_angle_rad(y[0] - target)) > thr) ta = tm; else tb = tm;
+    }
+    return ta;
+  };
+
+  State y0{from_rad, 0.0};
+  check(0.0, y0);
+  double next_sample = 0.0;
+  if (on_sample) {
+    on_sample(make_sample(ph, 0.0, TetherState{from_rad, 0.0}, held));
+    next_sample = sample_every_s;
+  }
+  double t_prev_check = 0.0;
+  double next_check = kCheckEverySeconds;
+  while (stepper.current_time() < duration_s) {
+    const auto span = stepper.do_step(sys);
+    ++res.steps;
+    const double t_end = std::min(span.second, duration_s);
+    State y{};
+    auto visit = [&](double t) {
+      stepper.calc_state(t, y);
+      // crossings: previously above, now below
+      for (std::size_t c = 0; c < cand.size(); ++c) {
+        const double err = std::abs(wrap_angle_rad(y[0] - cand[c]));
+        for (std::size_t k = 0; k < kThresholdsRad.size(); ++k) {
+          if (above[c][k] && !(err > kThresholdsRad[k])) {
+            last_above[c][k] = refine(t_prev_check, t, cand[c], kThresholdsRad[k]);
+          }
+        }
+      }
+      // refine() moved the dense output's evaluation point; recompute y at t
+      stepper.calc_state(t, y);
+      check(t, y);
+      t_prev_check = t;
+    };
+    while (next_check < t_end) {
+      visit(next_check);
+      next_check += kCheckEverySeconds;
+    }
+    visit(t_end);
+    if (on_sample) {
+      while (next_sample <= t_end) {
+        State ys{};
+        stepper.calc_state(next_sample, ys);
+        on_sample(make_sample(ph, next_sample, TetherState{ys[0], ys[1] * w}, held));
+        next_sample += sample_every_s;
+      }
+    }
+    if (span.second >= duration_s) {
+      res.final_theta_rad = y[0];
+      break;
+    }
+  }
+
+  std::size_t best = 0;
+  double best_d = std::numeric_limits<double>::infinity();
+  for (std::size_t c = 0; c < cand.size(); ++c) {
+    const double dd = std::abs(wrap_angle_rad(res.final_theta_rad - cand[c]));
+    if (dd < best_d) {
+      best_d = dd;
+      best = c;
+    }
+  }
+  res.target_theta_rad = cand.empty() ? std::numeric_limits<double>::quiet_NaN() : cand[best];
+  if (!cand.empty()) {
+    res.last_above_5deg_s = last_above[best][0];
+    res.last_above_1deg_s = last_above[best][1];
+    res.last_above_0p1deg_s = last_above[best][2];
+  }
+  return res;
+}
+
+ManeuverResult simulate_maneuver(const Physics& ph, double from_rad, double to_rad,
+                                 const ControlGains& g, double duration_s, double dt_s,
+                                 const std::function<void(const Sample&)>& on_sample,
+                                 double sample_every_s) {
+  require(duration_s > 0.0 && std::isfinite(duration_s), "simulate_maneuver: duration must be > 0");
+  require(dt_s > 0.0 && std::isfinite(dt_s), "simulate_maneuver: dt must be > 0");
+  require(sample_every_s >= 0.0, "simulate_maneuver: sample_every_s must be >= 0");
+  require(std::isfinite(from_rad) && std::isfinite(to_rad),
+          "simulate_maneuver: angles must be finite");
+
+  ManeuverResult res{};
+  res.min_res_u_ohm = std::numeric_limits<double>::infinity();
+  res.max_res_u_ohm = -std::numeric_limits<double>::infinity();
+  res.min_res_u_unclamped_ohm = std::numeric_limits<double>::infinity();
+  res.max_res_u_unclamped_ohm = -std::numeric_limits<double>::infinity();
+  const double max = ph.params().actuator.res_u_max_ohm;
+  const double settle_tol = deg_to_rad(0.1);
+
+  TetherState x{from_rad, 0.0};
+  double t = 0.0;
+  double next_sample = 0.0;
+  const long n = static_cast<long>(std::ceil(duration_s / dt_s - 1e-9));
+  for (long i = 0; i < n; ++i) {
+    const double h = std::min(dt_s, duration_s - t);
+    if (std::abs(wrap_angle_rad(x.theta_rad - to_rad)) > settle_tol) res.settle_time_s = t;
+    const ControlOutput u = control_law(ph, t, x, to_rad, g);
+    const double cmd = u.command.open_circuit ? max : u.command.res_u_ohm;
+    res.min_res_u_ohm = std::min(res.min_res_u_ohm, cmd);
+    res.max_res_u_ohm = std::max(res.max_res_u_ohm, cmd);
+    if (std::isfinite(u.res_u_unclamped_ohm)) {
+      res.min_res_u_unclamped_ohm = std::min(res.min_res_u_unclamped_ohm, u.res_u_unclamped_ohm);
+      res.max_res_u_unclamped_ohm = std::max(res.max_res_u_unclamped_ohm, u.res_u_unclamped_ohm);
+    }
+    if (u.saturation != Saturation::None) {
+      res.saturated_s += h;
+      res.res_u_in_range = false;
+    }
+    if (on_sample && (sample_every_s == 0.0 || t >= next_sample)) {
+      on_sample(make_sample(ph, t, x, u));
+      next_sample += sample_every_s;
+    }
+    x = rk4_step(ph, t, x, u.command, h);
+    t = (i + 1 == n) ? duration_s : t + h;
+    ++res.steps;
+  }
+  const double final_err = std::abs(wrap_angle_rad(x.theta_rad - to_rad));
+  if (final_err > settle_tol) res.settle_time_s = t;
+  res.settled = !(final_err > settle_tol);
+  res.final_theta_rad = x.theta_rad;
+  if (on_sample) on_sample(make_sample(ph, t, x, control_law(ph, t, x, to_rad, g)));
+  return res;
+}
+
+}  // namespace tether

@@ -1,0 +1,69 @@
+// Offline runs used by tether-sim and the tests.
+//
+// simulate_natural (Fig. 4): the tether starts at rest at from_rad and the control resistance is
+//   stepped to res_u_ohm (held constant). Integrated with Boost.Odeint's controlled, dense-output
+//   Dormand-Prince 5(4) stepper (runge_kutta_dopri5) at relative tolerance rtol, on the scaled
+//   state y = (theta, rate/omega) with absolute tolerance = rtol (both components O(1)).
+//   The error |theta - theta_eq| is checked on the dense output every check_every_s = 60 s (and
+//   at every step end); the last crossing of each threshold is refined by bisection on the
+//   dense output to ~1e-3 s. target_theta_rad = the stable equilibrium of Eq. 11 at res_u_ohm
+//   nearest (wrapped) to the final angle; last_above_* are relative to it and equal duration_s
+//   if the error is still above the threshold at the end, 0 if it never was.
+//   on_sample (may be empty) receives a row every sample_every_s (> 0), starting at t = 0;
+//   its ControlOutput holds the constant command (terms 0, saturation None).
+//
+// simulate_maneuver (Figs. 5-7): fixed-step RK4 at dt_s, the control law Eq. 13 sampled from the
+//   true state at the start of every step and held (zero-order hold) over it -- exactly what the
+//   rig does in lockstep. settle_time_s = the last step time at which |wrap(theta - to)| > 0.1 deg
+//   (0 if never). min/max_res_u_ohm as commanded (after clamping; open circuit counts as max),
+//   min/max_res_u_unclamped_ohm over finite unclamped values, saturated_s = total time with
+//   Saturation != None. on_sample gets every step (sample_every_s = 0) or one row per
+//   sample_every_s, plus the last row.
+//
+// Preconditions (programmer errors -> std::invalid_argument): duration_s > 0, dt_s > 0,
+//   rtol in [1e-14, 1e-2], sample_every_s >= 0 (> 0 for simulate_natural), finite angles.
+#pragma once
+
+#include <functional>
+
+#include "common/control.hpp"
+#include "common/physics.hpp"
+
+namespace tether {
+
+struct Sample {
+  double t_s;
+  TetherState x;
+  ControlOutput u;
+  Electrical e;
+};
+
+struct NaturalResult {
+  double target_theta_rad;
+  double last_above_5deg_s, last_above_1deg_s, last_above_0p1deg_s;
+  double max_theta_rad;
+  double min_theta_rad = 0;
+  double final_theta_rad = 0;
+  long steps = 0;  // accepted adaptive steps
+};
+
+NaturalResult simulate_natural(const Physics& ph, double from_rad, double res_u_ohm,
+                               double duration_s, double rtol,
+                               const std::function<void(const Sample&)>& on_sample,
+                               double sample_every_s);
+
+struct ManeuverResult {
+  double settle_time_s, final_theta_rad, min_res_u_ohm, max_res_u_ohm, min_res_u_unclamped_ohm,
+      saturated_s;
+  double max_res_u_unclamped_ohm = 0;
+  bool settled = false;        // |final error| <= 0.1 deg
+  bool res_u_in_range = true;  // unclamped Res_u stayed within [0, res_u_max] at every step
+  long steps = 0;
+};
+
+ManeuverResult simulate_maneuver(const Physics& ph, double from_rad, double to_rad,
+                                 const ControlGains& g, double duration_s, double dt_s,
+                                 const std::function<void(const Sample&)>& on_sample,
+                                 double sample_every_s = 0.0);
+
+}  // namespace tether
