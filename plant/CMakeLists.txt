@@ -1,0 +1,12 @@
+# Plant emulator: pure library (tether_plant) + thin executable (tether-plant).
+add_library(tether_plant STATIC plant.cpp)
+target_link_libraries(tether_plant PUBLIC tether_common tether_warnings)
+
+# The frame <-> plant mapping and the executable need the CAN layer.
+if(TARGET tether_can_codec AND TARGET tether_can_bus AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/plant_node.cpp)
+  target_sources(tether_plant PRIVATE plant_node.cpp)
+  target_link_libraries(tether_plant PUBLIC tether_can_codec tether_can_bus)
+  target_compile_definitions(tether_plant PUBLIC TETHER_PLANT_HAS_NODE=1)
+  add_executable(tether-plant main.cpp)
+  target_link_libraries(tether-plant PRIVATE tether_plant spdlog::spdlog CLI11::CLI11 Threads::Threads)
+endif()

@@ -1,0 +1,170 @@
+// Plant emulator core: the tether (Eq. 9 via common/physics.hpp), the variable resistor
+// (actuator model) and the angle sensor (sensor model), with fault hooks. Pure: no clock, no
+// sockets, no logging. Time is always an argument or the plant's own simulation time.
+//
+// Contracts
+//  - Plant::derivatives(t, x, u) is exactly Physics::derivatives (Eq. 9; circular orbit, or a
+//    Keplerian ellipse when orbit.eccentricity > 0, decided by Physics::orbit()).
+//  - Plant::step(dt_s) advances simulation time by dt_s in fixed RK4 substeps of plant.step_s
+//    (the last substep shortened when dt_s is not a multiple). The resistor input is held
+//    constant over each substep (zero-order hold); the slew limit is applied per substep.
+//  - Actuator: a setpoint is accepted when open_circuit is set, or when res_u_ohm is finite and
+//    in [0, actuator.res_u_max_ohm]; anything else is rejected, counted, and the last valid
+//    setpoint is held. The applied resistance is the setpoint rounded to
+//    actuator.quantization_ohm (0 = continuous), approached at most actuator.slew_ohm_per_s
+//    (0 = immediately; open circuit is a switch and is immediate). When no valid setpoint has
+//    arrived for more than actuator.setpoint_timeout_s simulation seconds the plant raises
+//    `setpoint_lost` and KEEPS HOLDING the last valid setpoint (a real resistor keeps its value;
+//    the controller is expected to notice the loss through telemetry); the flag falls again with
+//    the next valid setpoint. Before the first setpoint the initial input (construction
+//    argument) is held, and the timeout counts from t = 0.
+//  - Sensor: reading = quantize(theta + bias + n), n ~ N(0, sigma) from std::mt19937_64 seeded
+//    with sensor.seed; every reading draws exactly two normal numbers (theta, then rate), so a
+//    given seed gives the same sequence whatever the noise levels. theta is wrapped to (-pi, pi]
+//    after bias and noise.
+//  - Faults (set_sensor_fault / set_actuator_fault) stay active until cleared or until their
+//    duration (simulation seconds, 0 = until cleared) has elapsed:
+//      sensor StuckAt: readings frozen at `value_rad` (theta; rate 0);
+//      sensor StuckHold: readings frozen at the last healthy reading;
+//      sensor BiasStep: `value_rad` added to theta;
+//      sensor NoiseBurst: extra white noise of sigma `value_rad` on theta (and value/1000 on rate);
+//      sensor NotANumber: theta reads NaN;  sensor OutOfRange: theta reads `value_rad` unwrapped
+//      (callers pass e.g. 10 rad); sensor Dropout: no readings (SensorModel returns nullopt);
+//      actuator StuckAt: the resistor stays at `value_ohm` whatever is commanded;
+//      actuator StuckOpen: the circuit is open whatever is commanded.
+#pragma once
+
+#include <cstdint>
+#include <optional>
+#include <random>
+
+#include "common/params.hpp"
+#include "common/physics.hpp"
+
+namespace tether::plant {
+
+enum class SensorFault : uint8_t { None, StuckAt, StuckHold, BiasStep, NoiseBurst, NotANumber, OutOfRange, Dropout };
+enum class ActuatorFault : uint8_t { None, StuckAt, StuckOpen };
+
+const char* to_string(SensorFault f);
+const char* to_string(ActuatorFault f);
+
+struct SensorFaultState {
+  SensorFault kind = SensorFault::None;
+  double value = 0.0;          // meaning per kind (rad)
+  double until_s = 0.0;        // simulation time when it ends; <= start: until cleared
+  bool timed = false;
+};
+
+struct ActuatorFaultState {
+  ActuatorFault kind = ActuatorFault::None;
+  double value_ohm = 0.0;
+  double until_s = 0.0;
+  bool timed = false;
+};
+
+// One published sensor reading.
+struct SensorReading {
+  double t_s = 0.0;
+  double theta_rad = 0.0;
+  double rate_rad_s = 0.0;
+  bool faulted = false;  // a sensor fault shaped this reading (truth for the logs only)
+};
+
+class SensorModel {
+ public:
+  explicit SensorModel(const SensorParams& p);
+  // A reading of the true state x at t, or nullopt while a Dropout fault is active.
+  std::optional<SensorReading> read(double t_s, const TetherState& x);
+  void set_fault(const SensorFaultState& f) { fault_ = f; }
+  const SensorFaultState& fault() const { return fault_; }
+  void expire_faults(double t_s);
+
+ private:
+  SensorParams p_;
+  std::mt19937_64 rng_;
+  std::normal_distribution<double> normal_{0.0, 1.0};
+  SensorFaultState fault_{};
+  SensorReading last_healthy_{};
+};
+
+struct ActuatorStatus {
+  ResistorInput commanded{};       // last valid setpoint (held)
+  ResistorInput applied{};         // what the tether sees after quantization, slew and faults
+  double last_setpoint_s = 0.0;    // simulation time of the last valid setpoint
+  bool have_setpoint = false;      // a valid setpoint has arrived since construction
+  bool setpoint_lost = false;      // no valid setpoint for more than setpoint_timeout_s
+  uint64_t accepted = 0;
+  uint64_t rejected = 0;           // NaN, negative, above the maximum
+  uint64_t loss_events = 0;        // rising edges of setpoint_lost
+};
+
+class ActuatorModel {
+ public:
+  ActuatorModel(const ActuatorParams& p, const ResistorInput& initial);
+  // Returns false (and counts) when the setpoint is rejected.
+  bool command(const ResistorInput& sp, double t_s);
+  // Advances the applied value over [t_s, t_s + dt_s] (slew) and evaluates the timeout at
+  // t_s + dt_s. Returns the input to hold over that interval.
+  ResistorInput advance(double t_s, double dt_s);
+  // Timeout evaluation only (no slew).
+  void check_timeout(double t_s);
+  void set_fault(const ActuatorFaultState& f) { fault_ = f; }
+  const ActuatorFaultState& fault() const { return fault_; }
+  void expire_faults(double t_s);
+  const ActuatorStatus& status() const { return s_; }
+  double quantize(double res_ohm) const;
+
+ private:
+  ResistorInput effective_target() const;
+  ActuatorParams p_;
+  ActuatorStatus s_{};
+  double slewed_ohm_ = 0.0;  // resistor value ignoring open circuit and faults
+  ActuatorFaultState fault_{};
+};
+
+struct PlantState {
+  double t_s = 0.0;
+  TetherState x{};
+  uint64_t substeps = 0;
+};
+
+class Plant {
+ public:
+  // Starts at rest at theta0_rad at t = 0 with `initial` applied until a setpoint arrives.
+  Plant(const Params& p, double theta0_rad, const ResistorInput& initial);
+
+  TetherState derivatives(double t_s, const TetherState& x, const ResistorInput& u) const {
+    return physics_.derivatives(t_s, x, u);
+  }
+  void step(double dt_s);
+
+  bool command(const ResistorInput& sp) { return actuator_.command(sp, st_.t_s); }
+  std::optional<SensorReading> sense() { return sensor_.read(st_.t_s, st_.x); }
+  Electrical electrical() const {
+    return physics_.electrical(st_.t_s, st_.x, actuator_.status().applied);
+  }
+
+  void set_sensor_fault(SensorFault kind, double value, double duration_s);
+  void set_actuator_fault(ActuatorFault kind, double value_ohm, double duration_s);
+
+  const PlantState& state() const { return st_; }
+  const ActuatorStatus& actuator() const { return actuator_.status(); }
+  const SensorFaultState& sensor_fault() const { return sensor_.fault(); }
+  const ActuatorFaultState& actuator_fault() const { return actuator_.fault(); }
+  const Physics& physics() const { return physics_; }
+  const Params& params() const { return params_; }
+
+ private:
+  Params params_;
+  Physics physics_;
+  ActuatorModel actuator_;
+  SensorModel sensor_;
+  PlantState st_{};
+};
+
+// Resistance that makes theta_rad an equilibrium (Eq. 11 inverted); open circuit when none is
+// feasible within [0, actuator.res_u_max_ohm]. The plant's default initial input.
+ResistorInput equilibrium_input(const Physics& ph, double theta_rad);
+
+}  // namespace tether::plant
