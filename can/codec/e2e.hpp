@@ -59,6 +59,7 @@ void e2e_protect(const E2EConfig& cfg, E2ESenderState& tx, std::span<uint8_t> da
 
 // Receiver side: state of the check of one frame.
 struct E2EReceiverState {
+  uint8_t max_delta_counter = kDefaultMaxDeltaCounter;  // what the typed codec passes in E2EConfig
   bool wait_for_first = true;
   uint8_t last_counter = 0;
   uint8_t lost_frames = 0;  // frames lost before the last OkSomeLost
