@@ -1,3 +1,13 @@
-# Gateway and fault tools. tether_can_gw: the pure impairment logic (no sockets, no clock).
-add_library(tether_can_gw STATIC impair.cpp)
-target_link_libraries(tether_can_gw PUBLIC tether_warnings)
+# Gateway and fault tools.
+# tether_can_gw: the pure impairment logic (no sockets, no clock), the two-port Gateway that
+# moves frames between two Bus objects through it, and E2E frame forging for spurious frames.
+add_library(tether_can_gw STATIC impair.cpp gateway.cpp spoof.cpp)
+target_link_libraries(tether_can_gw PUBLIC tether_warnings tether_can_bus tether_can_codec)
+
+# tether-gw: the gateway process (bus A <-> bus B, impairments, control socket).
+add_executable(tether-gw gw_main.cpp control_socket.cpp)
+target_link_libraries(tether-gw PRIVATE tether_can_gw CLI11::CLI11)
+
+# tether-canutil: send / dump / replay / flood / spoof on any bus spec (the unix bus too).
+add_executable(tether-canutil canutil_main.cpp)
+target_link_libraries(tether-canutil PRIVATE tether_can_gw CLI11::CLI11)

@@ -1,0 +1,219 @@
+// tether-gw: joins two CAN buses and applies impairments (see docs/faults.md).
+//   tether-gw --a unix:ctl --b unix:plant [--rule "drop id=0x101 p=0.2"]... [--control PATH]
+//   tether-gw ctl PATH COMMAND...        (talks to a running gateway)
+// Signals: SIGINT/SIGTERM stop (counters summary), SIGUSR1 cuts both directions, SIGUSR2 restores.
+#include <poll.h>
+#include <signal.h>
+#include <time.h>
+#include <unistd.h>
+
+#include <CLI/CLI.hpp>
+#include <atomic>
+#include <cerrno>
+#include <cstdio>
+#include <cstring>
+#include <fstream>
+#include <string>
+#include <vector>
+
+#include "can/bus/bus.hpp"
+#include "can/gw/control_socket.hpp"
+#include "can/gw/gateway.hpp"
+#include "can/gw/impair.hpp"
+
+namespace {
+
+volatile sig_atomic_t g_stop = 0;
+volatile sig_atomic_t g_cut = 0;      // set by SIGUSR1
+volatile sig_atomic_t g_restore = 0;  // set by SIGUSR2
+
+void on_signal(int sig) {
+  if (sig == SIGUSR1) g_cut = 1;
+  else if (sig == SIGUSR2) g_restore = 1;
+  else g_stop = 1;
+}
+
+int64_t mono_ns() {
+  timespec ts{};
+  clock_gettime(CLOCK_MONOTONIC, &ts);
+  return static_cast<int64_t>(ts.tv_sec) * 1'000'000'000 + ts.tv_nsec;
+}
+
+std::string bus_line(const tether::can::Bus& b) {
+  const auto& c = b.counters();
+  char s[256];
+  std::snprintf(s, sizeof s, "%s: rx=%llu tx=%llu tx_queue_full=%llu tx_peer_dropped=%llu rx_dropped=%llu",
+                std::string(b.name()).c_str(), static_cast<unsigned long long>(c.rx_frames),
+                static_cast<unsigned long long>(c.tx_frames), static_cast<unsigned long long>(c.tx_queue_full),
+                static_cast<unsigned long long>(c.tx_peer_dropped), static_cast<unsigned long long>(c.rx_dropped));
+  return s;
+}
+
+int run_ctl(const std::string& path, const std::vector<std::string>& words, int timeout_ms) {
+  std::string cmd;
+  for (const auto& w : words) cmd += (cmd.empty() ? "" : " ") + w;
+  std::string reply, err;
+  if (!tether::can::gw::control_request(path, cmd, timeout_ms, reply, err)) {
+    std::fprintf(stderr, "tether-gw ctl: %s\n", err.c_str());
+    return 2;
+  }
+  std::printf("%s\n", reply.c_str());
+  return reply.rfind("ok", 0) == 0 ? 0 : 1;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  using namespace tether::can;
+  CLI::App app{"tether-gw: CAN gateway between two buses with per-identifier impairments"};
+  std::string spec_a, spec_b, control_path, json_path;
+  std::vector<std::string> rule_texts;
+  uint64_t seed = 1;
+  size_t max_queue = 4096;
+  double stats_every_s = 0;
+  bool start_cut = false;
+  app.add_option("--a", spec_a, "bus A (vcan0, unix:NAME)");
+  app.add_option("--b", spec_b, "bus B");
+  app.add_option("--rule", rule_texts, "impairment rule, repeatable (\"drop id=0x101 p=0.2\")");
+  app.add_option("--seed", seed, "RNG seed for probabilistic rules");
+  app.add_option("--max-queue", max_queue, "bounded delay queue, frames")->check(CLI::Range(1, 1 << 20));
+  app.add_option("--control", control_path, "AF_UNIX datagram control socket path");
+  app.add_option("--stats-every-s", stats_every_s, "print counters every S wall seconds (0: never)")
+      ->check(CLI::Range(0.0, 86400.0));
+  app.add_option("--json-summary", json_path, "write the final counters as one JSON object");
+  app.add_flag("--cut", start_cut, "start with the link cut (both directions)");
+  auto* ctl = app.add_subcommand("ctl", "send one command to a running gateway and print the reply");
+  std::string ctl_path;
+  std::vector<std::string> ctl_words;
+  int ctl_timeout_ms = 2000;
+  ctl->add_option("path", ctl_path, "control socket path")->required();
+  ctl->add_option("command", ctl_words, "add RULE | del N | clear | cut [ab|ba] | restore [ab|ba] | stats | rules")
+      ->required();
+  ctl->add_option("--timeout-ms", ctl_timeout_ms, "reply timeout")->check(CLI::Range(1, 60000));
+  ctl->prefix_command();  // "add drop id=..." words are passed through untouched
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    if (e.get_exit_code() == 0) return app.exit(e);
+    std::fprintf(stderr, "tether-gw: %s (see --help)\n", e.what());
+    return 2;
+  }
+  if (*ctl) {
+    auto rest = ctl->remaining();
+    ctl_words.insert(ctl_words.end(), rest.begin(), rest.end());
+    return run_ctl(ctl_path, ctl_words, ctl_timeout_ms);
+  }
+  if (spec_a.empty() || spec_b.empty()) {
+    std::fprintf(stderr, "tether-gw: --a SPEC and --b SPEC are required (e.g. --a unix:ctl --b unix:plant)\n");
+    return 2;
+  }
+  if (spec_a == spec_b) {
+    std::fprintf(stderr, "tether-gw: --a and --b are the same bus '%s': that would loop every frame\n",
+                 spec_a.c_str());
+    return 2;
+  }
+  gw::Impairer imp(seed, max_queue);
+  for (const auto& t : rule_texts) {
+    gw::Rule r;
+    std::string err;
+    if (!gw::parse_rule(t, r, err)) {
+      std::fprintf(stderr, "tether-gw: --rule '%s': %s\n", t.c_str(), err.c_str());
+      return 2;
+    }
+    imp.add_rule(r);
+  }
+  auto a = open_bus(spec_a);
+  if (!a.bus) {
+    std::fprintf(stderr, "tether-gw: bus A: %s\n", a.error.c_str());
+    return 1;
+  }
+  auto b = open_bus(spec_b);
+  if (!b.bus) {
+    std::fprintf(stderr, "tether-gw: bus B: %s\n", b.error.c_str());
+    return 1;
+  }
+  gw::ControlServer server;
+  if (!control_path.empty()) {
+    std::string err;
+    if (!server.open(control_path, err)) {
+      std::fprintf(stderr, "tether-gw: %s\n", err.c_str());
+      return 1;
+    }
+  }
+  struct sigaction sa{};
+  sa.sa_handler = on_signal;
+  sigemptyset(&sa.sa_mask);
+  for (int s : {SIGINT, SIGTERM, SIGUSR1, SIGUSR2}) sigaction(s, &sa, nullptr);
+  if (start_cut) imp.set_cut(gw::DirSel::Both, true, mono_ns());
+
+  gw::Gateway gateway(*a.bus, *b.bus, imp);
+  std::printf("tether-gw: %s <-> %s, %zu rules, seed %llu%s%s (pid %d; stop: kill -INT %d)\n",
+              spec_a.c_str(), spec_b.c_str(), imp.rules().size(), static_cast<unsigned long long>(seed),
+              control_path.empty() ? "" : ", control ", control_path.c_str(), getpid(), getpid());
+  for (const auto& e : imp.rules()) std::printf("tether-gw: rule #%d %s\n", e.handle, gw::format_rule(e.rule).c_str());
+  std::fflush(stdout);
+
+  const int64_t stats_ns = static_cast<int64_t>(stats_every_s * 1e9);
+  int64_t next_stats = mono_ns() + stats_ns;
+  std::string request;
+  while (!g_stop) {
+    int64_t now = mono_ns();
+    if (g_cut) {
+      g_cut = 0;
+      imp.set_cut(gw::DirSel::Both, true, now);
+      std::printf("tether-gw: link cut (SIGUSR1)\n");
+      std::fflush(stdout);
+    }
+    if (g_restore) {
+      g_restore = 0;
+      imp.set_cut(gw::DirSel::Both, false, now);
+      std::printf("tether-gw: link restored (SIGUSR2)\n");
+      std::fflush(stdout);
+    }
+    while (server.read_request(request)) {
+      const std::string rep = gw::handle_command(imp, request, now);
+      server.reply(rep);
+      if (request.rfind("stats", 0) != 0 && request.rfind("rules", 0) != 0) {
+        std::printf("tether-gw: control '%s' -> %s\n", request.c_str(), rep.c_str());
+        std::fflush(stdout);
+      }
+    }
+    gateway.pump(now);
+    if (stats_ns > 0 && now >= next_stats) {
+      next_stats += stats_ns;
+      std::printf("tether-gw: %s\n", imp.counters_line().c_str());
+      std::fflush(stdout);
+    }
+    int64_t wait_ns = 50'000'000;
+    if (auto due = imp.next_due_ns()) wait_ns = std::min(wait_ns, std::max<int64_t>(*due - mono_ns(), 0));
+    pollfd fds[3] = {{a.bus->poll_fd(), POLLIN, 0}, {b.bus->poll_fd(), POLLIN, 0}, {server.fd(), POLLIN, 0}};
+    timespec ts{static_cast<time_t>(wait_ns / 1'000'000'000), static_cast<long>(wait_ns % 1'000'000'000)};
+    if (ppoll(fds, server.fd() >= 0 ? 3 : 2, &ts, nullptr) < 0 && errno != EINTR) {
+      std::fprintf(stderr, "tether-gw: poll: %s\n", std::strerror(errno));
+      break;
+    }
+  }
+  const auto& gc = gateway.counters();
+  std::printf("tether-gw: stopped; %s send_failed_ab=%llu send_failed_ba=%llu queued_lost=%zu\n",
+              imp.counters_line().c_str(), static_cast<unsigned long long>(gc.send_failed[0]),
+              static_cast<unsigned long long>(gc.send_failed[1]), imp.queued());
+  std::printf("tether-gw: %s | %s\n", bus_line(*a.bus).c_str(), bus_line(*b.bus).c_str());
+  for (const auto& e : imp.rules())
+    std::printf("tether-gw: rule #%d %s matched=%llu applied=%llu\n", e.handle, gw::format_rule(e.rule).c_str(),
+                static_cast<unsigned long long>(e.matched), static_cast<unsigned long long>(e.applied));
+  std::fflush(stdout);
+  if (!json_path.empty()) {
+    const auto& c = imp.counters();
+    std::ofstream js(json_path);
+    js << "{\"rx_ab\":" << c.rx[0] << ",\"rx_ba\":" << c.rx[1] << ",\"fwd_ab\":" << c.fwd[0]
+       << ",\"fwd_ba\":" << c.fwd[1] << ",\"dropped_rule\":" << c.dropped_rule << ",\"dropped_cut\":" << c.dropped_cut
+       << ",\"duplicated\":" << c.duplicated << ",\"delayed\":" << c.delayed << ",\"reordered\":" << c.reordered
+       << ",\"flipped\":" << c.flipped << ",\"queue_overflow\":" << c.queue_overflow
+       << ",\"send_failed_ab\":" << gc.send_failed[0] << ",\"send_failed_ba\":" << gc.send_failed[1] << "}\n";
+    if (!js) {
+      std::fprintf(stderr, "tether-gw: cannot write %s\n", json_path.c_str());
+      return 1;
+    }
+  }
+  return 0;
+}

@@ -1,0 +1,26 @@
+#include "can/gw/spoof.hpp"
+
+#include <span>
+
+#include "can/codec/catalogue.hpp"
+#include "can/codec/e2e.hpp"
+
+namespace tether::can::gw {
+
+bool rewrite_e2e(::can_frame& f, int counter_delta, uint16_t data_id) {
+  if (f.len < 2 || f.len > CAN_MAX_DLEN) return false;
+  const int old = f.data[1] & 0x0F;
+  const int counter = ((old + counter_delta) % 16 + 16) % 16;
+  f.data[1] = static_cast<uint8_t>((f.data[1] & 0xF0) | counter);
+  f.data[0] = e2e_crc(data_id, std::span<const uint8_t>(f.data, f.len));
+  return true;
+}
+
+bool catalogue_data_id(uint32_t can_id, uint16_t& data_id) {
+  const FrameSpec* s = find_frame(can_id & CAN_SFF_MASK);
+  if (s == nullptr || !s->e2e || (can_id & (CAN_EFF_FLAG | CAN_RTR_FLAG | CAN_ERR_FLAG))) return false;
+  data_id = s->data_id;
+  return true;
+}
+
+}  // namespace tether::can::gw

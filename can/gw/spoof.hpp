@@ -1,0 +1,22 @@
+// Forged frames for fault injection: an E2E-protected frame (catalogue.hpp / e2e.hpp layout:
+// byte 0 CRC, bits 8..11 alive counter) rewritten with another alive counter and/or a CRC
+// computed over another data ID, as a misbehaving or masquerading node would send it.
+//   counter_delta  added to the alive counter (mod 16): 0 -> receiver sees REPEATED,
+//                  > max_delta_counter (3) -> WRONG_SEQUENCE
+//   data_id        the CRC is computed over this data ID; a data ID that is not the frame's own
+//                  -> receiver sees WRONG_CRC (a frame of another message in this slot)
+// Pure; frames shorter than 2 bytes are returned unchanged (false).
+#pragma once
+
+#include <linux/can.h>
+
+#include <cstdint>
+
+namespace tether::can::gw {
+
+bool rewrite_e2e(::can_frame& f, int counter_delta, uint16_t data_id);
+
+// The catalogue's data ID of an identifier; false when the id is not an E2E frame.
+bool catalogue_data_id(uint32_t can_id, uint16_t& data_id);
+
+}  // namespace tether::can::gw

@@ -1,0 +1,104 @@
+#include "can/gw/gateway.hpp"
+
+#include <gtest/gtest.h>
+
+#include <atomic>
+#include <string>
+
+#include "can/bus/bus.hpp"
+
+namespace tether::can::gw {
+namespace {
+
+constexpr int64_t kMs = 1'000'000;
+
+// Each test uses its own pair of mem: bus names so that tests never see each other's frames.
+struct Rig {
+  explicit Rig(const std::string& tag)
+      : ctl(must_open("mem:gwa-" + tag)), port_a(must_open("mem:gwa-" + tag)),
+        port_b(must_open("mem:gwb-" + tag)), plant(must_open("mem:gwb-" + tag)), imp(11),
+        gw(*port_a, *port_b, imp) {}
+  static std::unique_ptr<Bus> must_open(const std::string& spec) {
+    auto r = open_bus(spec);
+    EXPECT_TRUE(r.bus) << spec << ": " << r.error;
+    return std::move(r.bus);
+  }
+  std::unique_ptr<Bus> ctl, port_a, port_b, plant;
+  Impairer imp;
+  Gateway gw;
+};
+
+::can_frame frame(uint32_t id, uint8_t tag) {
+  ::can_frame f{};
+  f.can_id = id;
+  f.len = 2;
+  f.data[0] = tag;
+  f.data[1] = 0x5A;
+  return f;
+}
+
+std::vector<::can_frame> all(Bus& b) {
+  std::vector<::can_frame> out;
+  RxFrame rx{};
+  while (b.receive(rx, 0) == BusStatus::Ok) out.push_back(rx.frame);
+  return out;
+}
+
+TEST(Gateway, ForwardsBothWaysAndNeverBackToTheSender) {
+  Rig r("fwd");
+  ASSERT_EQ(r.ctl->send(frame(0x10, 1)), BusStatus::Ok);
+  ASSERT_EQ(r.plant->send(frame(0x20, 2)), BusStatus::Ok);
+  EXPECT_EQ(r.gw.pump(0), 2u);
+  auto at_plant = all(*r.plant);
+  auto at_ctl = all(*r.ctl);
+  ASSERT_EQ(at_plant.size(), 1u);
+  ASSERT_EQ(at_ctl.size(), 1u);
+  EXPECT_EQ(at_plant[0].can_id, 0x10u);
+  EXPECT_EQ(at_ctl[0].can_id, 0x20u);
+  EXPECT_EQ(at_plant[0].data[1], 0x5A);
+  EXPECT_EQ(r.imp.counters().fwd[0], 1u);
+  EXPECT_EQ(r.imp.counters().fwd[1], 1u);
+}
+
+TEST(Gateway, DelayedFrameArrivesOnlyWhenDue) {
+  Rig r("delay");
+  r.imp.add_rule([] { Rule x; std::string e; EXPECT_TRUE(parse_rule("delay id=0x10 ms=20", x, e)); return x; }());
+  ASSERT_EQ(r.ctl->send(frame(0x10, 1)), BusStatus::Ok);
+  EXPECT_EQ(r.gw.pump(100 * kMs), 0u);
+  EXPECT_TRUE(all(*r.plant).empty());
+  EXPECT_EQ(r.gw.pump(119 * kMs), 0u);
+  EXPECT_EQ(r.gw.pump(120 * kMs), 1u);
+  EXPECT_EQ(all(*r.plant).size(), 1u);
+}
+
+TEST(Gateway, PartitionStopsBothDirectionsAndRestoreResumes) {
+  Rig r("cut");
+  r.imp.set_cut(DirSel::Both, true, 0);
+  ASSERT_EQ(r.ctl->send(frame(0x10, 1)), BusStatus::Ok);
+  ASSERT_EQ(r.plant->send(frame(0x20, 2)), BusStatus::Ok);
+  EXPECT_EQ(r.gw.pump(0), 0u);
+  EXPECT_TRUE(all(*r.plant).empty());
+  EXPECT_TRUE(all(*r.ctl).empty());
+  EXPECT_EQ(r.imp.counters().dropped_cut, 2u);
+  r.imp.set_cut(DirSel::Both, false, 1);
+  ASSERT_EQ(r.ctl->send(frame(0x10, 3)), BusStatus::Ok);
+  EXPECT_EQ(r.gw.pump(2), 1u);
+  auto got = all(*r.plant);
+  ASSERT_EQ(got.size(), 1u);
+  EXPECT_EQ(got[0].data[0], 3);
+}
+
+TEST(Gateway, ErrorFramesStayOnTheirBus) {
+  Rig r("err");
+  ::can_frame e{};
+  e.can_id = CAN_ERR_FLAG | 0x40;  // CAN_ERR_BUSOFF
+  e.len = 8;
+  r.port_a->set_receive_error_frames(true);
+  ASSERT_EQ(r.ctl->send(e), BusStatus::Ok);
+  r.gw.pump(0);
+  EXPECT_TRUE(all(*r.plant).empty());
+  EXPECT_EQ(r.gw.counters().error_frames_not_forwarded, 1u);
+}
+
+}  // namespace
+}  // namespace tether::can::gw
