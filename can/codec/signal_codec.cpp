@@ -40,7 +40,10 @@ bool from_raw(const SignalSpec& s, uint64_t raw_bits, double& x) {
   if (s.kind == SignalKind::Float32) {
     const float f = std::bit_cast<float>(static_cast<uint32_t>(raw_bits));
     const double v = static_cast<double>(f);
-    if (!std::isfinite(v) || v < s.min || v > s.max) return false;
+    // the limits as binary32 (what encode clamps to)
+    if (!std::isfinite(v) || v < static_cast<double>(static_cast<float>(s.min)) ||
+        v > static_cast<double>(static_cast<float>(s.max)))
+      return false;
     x = v;
     return true;
   }

@@ -1,0 +1,89 @@
+// Multi-frame samples: split on the sender, joined by counter on the receiver.
+#include <gtest/gtest.h>
+
+#include "can/codec/assembler.hpp"
+#include "can/codec/endpoint.hpp"
+
+namespace tether::can {
+namespace {
+
+TEST(Assembler, SensorSampleSurvivesSplitEncodeDecodeJoin) {
+  const SensorState s{513, 3600.25, -0.2457, 1.2e-5};
+  const SensorFrames parts = split(s);
+  Sender tx;
+  Receiver rx;
+  SensorAssembler join;
+  std::array<::can_frame, 3> frames{};
+  tx.encode(parts.angle, frames[0]);
+  tx.encode(parts.rate, frames[1]);
+  tx.encode(parts.time, frames[2]);
+  int complete = 0;
+  for (const auto& f : frames) {
+    AnyMessage m;
+    ASSERT_TRUE(accepted(rx.receive(f, m)));
+    std::visit(
+        [&](const auto& msg) {
+          using T = std::decay_t<decltype(msg)>;
+          if constexpr (std::is_same_v<T, SensorAngle> || std::is_same_v<T, SensorRate> ||
+                        std::is_same_v<T, SensorTime>)
+            complete += join.add(msg) ? 1 : 0;
+        },
+        m);
+  }
+  ASSERT_EQ(complete, 1);
+  EXPECT_EQ(join.sample().sample_counter, 513);
+  EXPECT_NEAR(join.sample().sim_time_s, 3600.25, 5e-4);
+  EXPECT_NEAR(join.sample().theta_rad, -0.2457, 5e-8);
+  EXPECT_NEAR(join.sample().rate_rad_s, 1.2e-5, 5e-10);
+}
+
+TEST(Assembler, PartsOfDifferentSamplesDoNotMixAndTheLossIsCounted) {
+  SensorAssembler join;
+  EXPECT_FALSE(join.add(SensorAngle{1, 0.1}));
+  EXPECT_FALSE(join.add(SensorRate{1, 0.01}));
+  EXPECT_FALSE(join.add(SensorAngle{2, 0.2}));  // sample 1 never completes
+  EXPECT_EQ(join.tracker().incomplete(), 1u);
+  EXPECT_FALSE(join.add(SensorTime{2, 2.0}));
+  EXPECT_TRUE(join.add(SensorRate{2, 0.02}));
+  EXPECT_EQ(join.sample().sample_counter, 2);
+  EXPECT_EQ(join.sample().theta_rad, 0.2);
+  EXPECT_EQ(join.sample().rate_rad_s, 0.02);
+  EXPECT_EQ(join.sample().sim_time_s, 2.0);
+  EXPECT_EQ(join.tracker().complete(), 1u);
+}
+
+TEST(Assembler, RepeatedPartDoesNotCompleteASample) {
+  SensorAssembler join;
+  EXPECT_FALSE(join.add(SensorAngle{5, 0.1}));
+  EXPECT_FALSE(join.add(SensorAngle{5, 0.1}));
+  EXPECT_FALSE(join.add(SensorRate{5, 0.1}));
+  EXPECT_TRUE(join.add(SensorTime{5, 0.1}));
+}
+
+TEST(Assembler, TelemetryAndControllerReportRoundTripThroughSplitAndJoin) {
+  const PlantTelemetry t{9, -1.25, 570.5, 712.0, 545.38, true, false, true, false};
+  const auto tp = split(t);
+  TelemetryAssembler tj;
+  EXPECT_FALSE(tj.add(tp.actuator));
+  ASSERT_TRUE(tj.add(tp.electrical));
+  EXPECT_EQ(tj.sample().current_A, -1.25);
+  EXPECT_EQ(tj.sample().power_W, 712.0);
+  EXPECT_EQ(tj.sample().res_applied_ohm, 545.38);
+  EXPECT_TRUE(tj.sample().setpoint_lost);
+  EXPECT_TRUE(tj.sample().fault_active);
+
+  const ControllerReport r{4, ControllerMode::Maneuver, -0.25, SaturationCode::Low, 3, 0.0, -1169.0, 2, 850};
+  const auto rp = split(r);
+  ReportAssembler rj;
+  EXPECT_FALSE(rj.add(rp.loop));
+  EXPECT_FALSE(rj.add(rp.status));
+  ASSERT_TRUE(rj.add(rp.resistance));
+  EXPECT_EQ(rj.sample().mode, ControllerMode::Maneuver);
+  EXPECT_EQ(rj.sample().saturation, SaturationCode::Low);
+  EXPECT_EQ(rj.sample().res_u_unclamped_ohm, -1169.0);
+  EXPECT_EQ(rj.sample().worst_exec_us, 850u);
+  EXPECT_EQ(rj.sample().fault_flags, 3);
+}
+
+}  // namespace
+}  // namespace tether::can

@@ -1,0 +1,271 @@
+// Round trip of every frame over its full range and at its limits: min, max, one resolution step
+// in from each limit, zero, random values; clamping outside the range; NaN refused.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <limits>
+#include <numbers>
+#include <random>
+
+#include "can/codec/endpoint.hpp"
+#include "can/codec/signal_codec.hpp"
+
+namespace tether::can {
+namespace {
+
+// Quantisation error allowed: half a step (Float32: relative float precision).
+double tolerance(const SignalSpec& s, double x) {
+  if (s.kind == SignalKind::Float32) return std::abs(x) * 6e-8 + 1e-45;
+  return s.factor * 0.5 * (1 + 1e-9) + std::abs(x) * 1e-15;
+}
+
+// Values one may send on signal s: inside [min, max], on the grid or not.
+std::vector<double> probe_values(const SignalSpec& s, std::mt19937_64& rng) {
+  std::vector<double> v{s.min, s.max};
+  if (s.kind != SignalKind::Float32) {
+    v.push_back(s.min + s.factor);
+    v.push_back(s.max - s.factor);
+    v.push_back(s.min + s.factor * 0.49);
+  } else {
+    v.push_back(1.5f);
+    v.push_back(-1e-20f);
+  }
+  if (s.min <= 0 && s.max >= 0) v.push_back(0.0);
+  std::uniform_real_distribution<double> u(s.min, s.max);
+  for (int i = 0; i < 200; ++i) v.push_back(u(rng));
+  return v;
+}
+
+class EveryFrame : public ::testing::TestWithParam<std::size_t> {
+ protected:
+  const FrameSpec& f() const { return kCatalogue[GetParam()]; }
+};
+
+TEST_P(EveryFrame, EverySignalRoundTripsOverItsRangeWithinHalfAStep) {
+  std::mt19937_64 rng(1234 + GetParam());
+  E2ESenderState tx;
+  E2EReceiverState rx;
+  for (std::size_t k = 0; k < f().signals.size(); ++k) {
+    const SignalSpec& s = f().signals[k];
+    for (double x : probe_values(s, rng)) {
+      std::vector<double> in(f().signals.size());
+      for (std::size_t j = 0; j < in.size(); ++j)  // other signals: their midpoint
+        in[j] = j == k ? x : (f().signals[j].min + f().signals[j].max) / 2;
+      ::can_frame fr{};
+      ASSERT_EQ(pack_frame(f(), in, tx, fr), EncodeStatus::Ok) << s.name << " " << x;
+      EXPECT_EQ(fr.can_id, f().can_id);
+      EXPECT_EQ(fr.len, f().dlc);
+      std::vector<double> out(in.size(), -12345);
+      const DecodeStatus st = unpack_frame(f(), fr, rx, out);
+      ASSERT_TRUE(accepted(st)) << f().name << "." << s.name << " " << x << " " << to_string(st);
+      for (std::size_t j = 0; j < in.size(); ++j)
+        EXPECT_NEAR(out[j], in[j], tolerance(f().signals[j], in[j])) << f().name << "." << f().signals[j].name;
+    }
+  }
+}
+
+TEST_P(EveryFrame, ValuesOutsideTheRangeAreClampedAndReported) {
+  E2ESenderState tx;
+  for (std::size_t k = 0; k < f().signals.size(); ++k) {
+    const SignalSpec& s = f().signals[k];
+    const double span = s.max - s.min > 0 ? s.max - s.min : 1.0;
+    const double inf = std::numeric_limits<double>::infinity();
+    const double too_low[] = {s.min - span, s.min - std::max(s.factor, std::abs(s.min) * 1e-6), -inf};
+    const double too_high[] = {s.max + span, s.max + std::max(s.factor, std::abs(s.max) * 1e-6), inf};
+    for (int side = 0; side < 2; ++side) {
+      for (double x : side == 0 ? std::span<const double>(too_low) : std::span<const double>(too_high)) {
+        std::vector<double> in(f().signals.size());
+        for (std::size_t j = 0; j < in.size(); ++j) in[j] = j == k ? x : f().signals[j].min;
+        ::can_frame fr{};
+        ASSERT_EQ(pack_frame(f(), in, tx, fr), EncodeStatus::Clamped) << s.name << " " << x;
+        E2EReceiverState rx;
+        std::vector<double> out(in.size());
+        ASSERT_TRUE(accepted(unpack_frame(f(), fr, rx, out))) << s.name;
+        const double limit = side == 0 ? s.min : s.max;
+        EXPECT_NEAR(out[k], limit, tolerance(s, limit)) << f().name << "." << s.name << " " << x;
+      }
+    }
+  }
+}
+
+TEST_P(EveryFrame, NaNRefusesTheFrameAndDoesNotAdvanceTheCounter) {
+  for (std::size_t k = 0; k < f().signals.size(); ++k) {
+    E2ESenderState tx;
+    std::vector<double> in(f().signals.size(), 0.0);
+    for (std::size_t j = 0; j < in.size(); ++j) in[j] = f().signals[j].min;
+    in[k] = std::numeric_limits<double>::quiet_NaN();
+    ::can_frame fr{};
+    fr.can_id = 0x7AB;
+    EXPECT_EQ(pack_frame(f(), in, tx, fr), EncodeStatus::NotANumber) << f().signals[k].name;
+    EXPECT_EQ(fr.can_id, 0x7ABu);  // untouched
+    EXPECT_EQ(tx.counter, 0);
+  }
+}
+
+TEST_P(EveryFrame, ResolutionStepsAreDistinguishable) {
+  E2ESenderState tx;
+  E2EReceiverState rx;
+  for (std::size_t k = 0; k < f().signals.size(); ++k) {
+    const SignalSpec& s = f().signals[k];
+    if (s.kind == SignalKind::Float32 || s.min + 4 * s.factor > s.max) continue;
+    std::vector<double> in(f().signals.size());
+    for (std::size_t j = 0; j < in.size(); ++j) in[j] = f().signals[j].min;
+    std::vector<double> a(in.size()), b(in.size());
+    ::can_frame fr{};
+    in[k] = s.min + 3 * s.factor;
+    pack_frame(f(), in, tx, fr);
+    ASSERT_TRUE(accepted(unpack_frame(f(), fr, rx, a)));
+    in[k] = s.min + 4 * s.factor;
+    pack_frame(f(), in, tx, fr);
+    ASSERT_TRUE(accepted(unpack_frame(f(), fr, rx, b)));
+    EXPECT_NEAR(b[k] - a[k], s.factor, s.factor * 1e-6) << f().name << "." << s.name;
+  }
+}
+
+INSTANTIATE_TEST_SUITE_P(Catalogue, EveryFrame, ::testing::Range<std::size_t>(0, kFrameCount),
+                         [](const auto& p) { return std::string(kCatalogue[p.param].name); });
+
+// ---- typed messages: every field lands in its own signal ------------------------------------
+
+template <class M> M round_trip(const M& m, DecodeStatus* status = nullptr) {
+  E2ESenderState tx;
+  E2EReceiverState rx;
+  ::can_frame f{};
+  EXPECT_EQ(encode(m, tx, f), EncodeStatus::Ok);
+  M out{};
+  const DecodeStatus st = decode(f, rx, out);
+  if (status) *status = st;
+  EXPECT_TRUE(accepted(st)) << to_string(st);
+  return out;
+}
+
+TEST(TypedCodec, ResistorSetpointKeepsResistanceToAMilliohmAndTheOpenCircuitFlag) {
+  for (double r : {0.0, 0.001, 545.38, 99999.999, 100000.0}) {
+    const auto out = round_trip(ResistorSetpoint{false, r, 4321});
+    EXPECT_NEAR(out.res_u_ohm, r, 0.0005);
+    EXPECT_FALSE(out.open_circuit);
+    EXPECT_EQ(out.sample_counter, 4321);
+  }
+  const auto oc = round_trip(ResistorSetpoint{true, 0.0, 65535});
+  EXPECT_TRUE(oc.open_circuit);
+  EXPECT_EQ(oc.sample_counter, 65535);
+}
+
+TEST(TypedCodec, SensorAngleWrapsInsteadOfClamping) {
+  const double pi = std::numbers::pi;
+  EXPECT_NEAR(round_trip(SensorAngle{1, -14.08 * pi / 180}).theta_rad, -14.08 * pi / 180, 5e-8);
+  EXPECT_NEAR(round_trip(SensorAngle{1, 2 * pi + 0.25}).theta_rad, 0.25, 5e-8);
+  EXPECT_NEAR(round_trip(SensorAngle{1, -3 * pi / 2}).theta_rad, pi / 2, 5e-8);
+  E2ESenderState tx;
+  ::can_frame f{};
+  EXPECT_EQ(encode(SensorAngle{1, 1e9}, tx, f), EncodeStatus::Ok);  // wrapped, not clamped
+  EXPECT_EQ(encode(SensorAngle{1, std::numeric_limits<double>::infinity()}, tx, f), EncodeStatus::Clamped);
+  EXPECT_EQ(encode(SensorAngle{1, std::nan("")}, tx, f), EncodeStatus::NotANumber);
+}
+
+TEST(TypedCodec, SensorRateAndTimeKeepTheirResolution) {
+  EXPECT_NEAR(round_trip(SensorRate{7, -0.05}).rate_rad_s, -0.05, 5e-10);
+  EXPECT_NEAR(round_trip(SensorRate{7, 1.23456789e-5}).rate_rad_s, 1.23456789e-5, 5e-10);
+  EXPECT_EQ(round_trip(SensorRate{65535, 0}).sample_counter, 65535);
+  EXPECT_NEAR(round_trip(SensorTime{7, 400 * 86400.0 + 0.123}).sim_time_s, 400 * 86400.0 + 0.123, 5e-4);
+}
+
+TEST(TypedCodec, OperatorCommandCarriesModeTargetAndGains) {
+  const auto out = round_trip(OperatorCommand{ControllerMode::Maneuver, -0.2457, 1.7e-4, 1.0});
+  EXPECT_EQ(out.mode_request, ControllerMode::Maneuver);
+  EXPECT_NEAR(out.target_rad, -0.2457, 5e-7);
+  EXPECT_NEAR(out.wn_rad_s, 1.7e-4, 5e-8);
+  EXPECT_NEAR(out.zeta, 1.0, 5e-3);
+}
+
+TEST(TypedCodec, ControllerFramesCarryEveryField) {
+  const auto s = round_trip(ControllerStatus{ControllerMode::Safe, 1.5, SaturationCode::OpenCircuit, 200, 0x1F});
+  EXPECT_EQ(s.mode, ControllerMode::Safe);
+  EXPECT_NEAR(s.target_rad, 1.5, 5e-8);
+  EXPECT_EQ(s.saturation, SaturationCode::OpenCircuit);
+  EXPECT_EQ(s.cycle_counter, 200);
+  EXPECT_EQ(s.fault_flags, 0x1F);
+  const auto r = round_trip(ControllerResistance{9, 545.38, -1169.4});
+  EXPECT_NEAR(r.res_u_cmd_ohm, 545.38, 0.005);
+  EXPECT_NEAR(r.res_u_unclamped_ohm, -1169.4, 0.5);
+  EXPECT_EQ(r.cycle_counter, 9);
+  const auto l = round_trip(ControllerLoop{3, 1048575, 16777215});
+  EXPECT_EQ(l.cycle_slips, 1048575u);
+  EXPECT_EQ(l.worst_exec_us, 16777215u);
+  E2ESenderState tx;
+  ::can_frame f{};
+  EXPECT_EQ(encode(ControllerResistance{1, 0, std::numeric_limits<double>::infinity()}, tx, f), EncodeStatus::Clamped);
+}
+
+TEST(TypedCodec, PlantTelemetryCarriesEveryFieldAndFlag) {
+  const auto e = round_trip(PlantElectrical{17, -13.1234, 572.91, true, false, true, false});
+  EXPECT_NEAR(e.current_A, -13.1234, 5e-5);
+  EXPECT_NEAR(e.emf_V, 572.91, 5e-3);
+  EXPECT_TRUE(e.setpoint_lost);
+  EXPECT_FALSE(e.open_circuit);
+  EXPECT_TRUE(e.fault_active);
+  EXPECT_FALSE(e.res_clamped);
+  const auto e2 = round_trip(PlantElectrical{0, 0, 0, false, true, false, true});
+  EXPECT_TRUE(e2.open_circuit);
+  EXPECT_TRUE(e2.res_clamped);
+  const auto a = round_trip(PlantActuator{255, 101.57, 7530.25});
+  EXPECT_NEAR(a.res_applied_ohm, 101.57, 5e-3);
+  EXPECT_NEAR(a.power_W, 7530.25, 0.025);
+  EXPECT_EQ(a.sample_counter, 255);
+}
+
+TEST(TypedCodec, SimStepFaultInjectAndHeartbeat) {
+  const auto s = round_trip(SimStep{4294967295u, 1.0});
+  EXPECT_EQ(s.step_index, 4294967295u);
+  EXPECT_NEAR(s.dt_s, 1.0, 5e-4);
+  const auto fi = round_trip(FaultInject{true, 7, 0.0012345});
+  EXPECT_TRUE(fi.enable);
+  EXPECT_EQ(fi.fault_kind, 7);
+  EXPECT_NEAR(fi.value, 0.0012345, 1e-10);
+  for (Node n : kAllNodes) {
+    E2ESenderState tx;
+    E2EReceiverState rx;
+    ::can_frame f{};
+    ASSERT_EQ(encode(Heartbeat{n, NodeState::Operational, 86400}, tx, f), EncodeStatus::Ok);
+    EXPECT_EQ(f.can_id, 0x700u + static_cast<uint32_t>(n));
+    Heartbeat out{};
+    ASSERT_TRUE(accepted(decode(f, rx, out)));
+    EXPECT_EQ(out.node, n);
+    EXPECT_EQ(out.state, NodeState::Operational);
+    EXPECT_EQ(out.uptime_s, 86400u);
+  }
+}
+
+TEST(TypedCodec, ByteLayoutIsLittleEndianAsTheTableSays) {
+  // res_u = 0x0A1B2C3 mOhm at bit 16 (27 bits), open_circuit at bit 12, counter 0xBEEF at bit 48.
+  E2ESenderState tx;
+  ::can_frame f{};
+  ASSERT_EQ(encode(ResistorSetpoint{true, 0x0A1B2C3 * 0.001, 0xBEEF}, tx, f), EncodeStatus::Ok);
+  EXPECT_EQ(f.can_id, 0x100u);
+  EXPECT_EQ(f.len, 8);
+  EXPECT_EQ(f.data[1], 0x10);  // counter 0, open_circuit bit 12 = bit 4 of byte 1
+  EXPECT_EQ(f.data[2], 0xC3);
+  EXPECT_EQ(f.data[3], 0xB2);
+  EXPECT_EQ(f.data[4], 0xA1);
+  EXPECT_EQ(f.data[5], 0x00);
+  EXPECT_EQ(f.data[6], 0xEF);
+  EXPECT_EQ(f.data[7], 0xBE);
+  EXPECT_EQ(f.data[0], e2e_crc(0xE100, std::span<const uint8_t>(f.data, 8)));
+}
+
+TEST(TypedCodec, SenderAdvancesTheAliveCounterPerFrame) {
+  Sender tx;
+  ::can_frame f{};
+  for (int i = 0; i < 18; ++i) {
+    tx.encode(SensorRate{static_cast<uint16_t>(i), 0.0}, f);
+    EXPECT_EQ(f.data[1] & 0x0F, i % 16);
+  }
+  tx.encode(SensorAngle{0, 0.0}, f);  // independent counter per frame
+  EXPECT_EQ(f.data[1] & 0x0F, 0);
+  tx.encode(SensorAngle{0, std::nan("")}, f);
+  EXPECT_EQ(tx.counters().not_a_number, 1u);
+  EXPECT_EQ(tx.counters().ok, 19u);
+}
+
+}  // namespace
+}  // namespace tether::can
