@@ -4,5 +4,6 @@ add_library(tether_can_bus STATIC
   mem_bus.cpp
   unix_bus.cpp
   socketcan_bus.cpp
+  candump_log.cpp
 )
 target_link_libraries(tether_can_bus PUBLIC tether_warnings PRIVATE Threads::Threads)

@@ -1,8 +1,341 @@
 #include "can/bus/unix_bus.hpp"
+
+#include <dirent.h>
+#include <poll.h>
+#include <sys/inotify.h>
+#include <sys/random.h>
+#include <sys/socket.h>
+#include <sys/stat.h>
+#include <sys/un.h>
+#include <unistd.h>
+
+#include <atomic>
+#include <cerrno>
+#include <cstdlib>
+#include <cstring>
+#include <set>
+
+#include "can/bus/detail.hpp"
+
 namespace tether::can {
-OpenResult open_unix_bus(std::string_view name) {
+namespace {
+
+constexpr std::string_view kSuffix = ".sock";
+constexpr int64_t kSafetyRescanNs = 1'000'000'000;    // rescan at least this often
+constexpr int64_t kNoInotifyRescanNs = 50'000'000;    // when inotify is unavailable
+
+std::string errno_text(int e) { return std::strerror(e); }
+
+bool make_dir(const std::string& p, std::string& err) {
+  if (::mkdir(p.c_str(), 0777) == 0 || errno == EEXIST) {
+    struct stat st {};
+    if (::stat(p.c_str(), &st) == 0 && S_ISDIR(st.st_mode)) return true;
+    err = "'" + p + "' exists and is not a directory";
+    return false;
+  }
+  err = "cannot create '" + p + "': " + errno_text(errno);
+  return false;
+}
+
+bool fill_addr(sockaddr_un& a, const std::string& path) {
+  a = {};
+  a.sun_family = AF_UNIX;
+  if (path.size() >= sizeof a.sun_path) return false;
+  std::memcpy(a.sun_path, path.data(), path.size());
+  return true;
+}
+
+uint32_t random_u32() {
+  uint32_t v = 0;
+  if (::getrandom(&v, sizeof v, GRND_NONBLOCK) != static_cast<ssize_t>(sizeof v))
+    v = static_cast<uint32_t>(detail::monotonic_ns()) ^ static_cast<uint32_t>(::getpid());
+  return v;
+}
+
+bool ends_with(std::string_view s, std::string_view suf) {
+  return s.size() >= suf.size() && s.substr(s.size() - suf.size()) == suf;
+}
+
+}  // namespace
+
+std::string unix_bus_default_directory() {
+  const char* env = std::getenv("TETHER_BUS_DIR");
+  if (env && *env) return env;
+  return "/tmp/tether-bus";
+}
+
+OpenResult open_unix_bus(std::string_view name, const UnixBusOptions& opt) {
   OpenResult r;
-  r.error = "unix bus '" + std::string(name) + "' not built yet (work in progress)";
+  try {
+    if (!valid_bus_name(name)) {
+      r.error = "bad unix bus name '" + std::string(name) + "': use 1-64 characters of A-Z a-z 0-9 _ . -";
+      return r;
+    }
+    const std::string parent = opt.directory.empty() ? unix_bus_default_directory() : opt.directory;
+    std::unique_ptr<UnixBus> b(new UnixBus());
+    b->spec_ = "unix:" + std::string(name);
+    b->dir_ = parent + "/" + std::string(name);
+    std::string err;
+    if (!make_dir(parent, err) || !make_dir(b->dir_, err)) {
+      r.error = "unix bus " + b->spec_ + ": " + err;
+      return r;
+    }
+    static std::atomic<unsigned> counter{0};
+    char file[64];
+    std::snprintf(file, sizeof file, "%d-%u-%08x.sock", static_cast<int>(::getpid()), counter++, random_u32());
+    b->own_file_ = file;
+    b->own_path_ = b->dir_ + "/" + b->own_file_;
+    sockaddr_un addr;
+    if (!fill_addr(addr, b->own_path_)) {
+      r.error = "unix bus " + b->spec_ + ": socket path too long (" + std::to_string(b->own_path_.size()) +
+                " bytes, max " + std::to_string(sizeof addr.sun_path - 1) + "): set TETHER_BUS_DIR to a shorter folder";
+      return r;
+    }
+    b->rx_fd_ = ::socket(AF_UNIX, SOCK_DGRAM | SOCK_NONBLOCK | SOCK_CLOEXEC, 0);
+    if (b->rx_fd_ < 0) {
+      r.error = "unix bus " + b->spec_ + ": socket(AF_UNIX) failed: " + errno_text(errno);
+      return r;
+    }
+    const int one = 1;
+    if (::setsockopt(b->rx_fd_, SOL_SOCKET, SO_TIMESTAMPNS, &one, sizeof one) != 0) {
+      r.error = "unix bus " + b->spec_ + ": SO_TIMESTAMPNS failed: " + errno_text(errno);
+      return r;
+    }
+    b->inotify_fd_ = ::inotify_init1(IN_NONBLOCK | IN_CLOEXEC);
+    if (b->inotify_fd_ >= 0 &&
+        ::inotify_add_watch(b->inotify_fd_, b->dir_.c_str(),
+                            IN_CREATE | IN_DELETE | IN_MOVED_TO | IN_MOVED_FROM | IN_ONLYDIR) < 0) {
+      ::close(b->inotify_fd_);
+      b->inotify_fd_ = -1;  // fall back to periodic rescans
+    }
+    if (::bind(b->rx_fd_, reinterpret_cast<const sockaddr*>(&addr), sizeof addr) != 0) {
+      r.error = "unix bus " + b->spec_ + ": bind '" + b->own_path_ + "' failed: " + errno_text(errno);
+      b->own_path_.clear();  // not ours: do not unlink in the destructor
+      return r;
+    }
+    b->refresh_peers();
+    r.bus = std::move(b);
+  } catch (...) {
+    r.bus.reset();
+    r.error = "unix bus: out of memory";
+  }
   return r;
 }
+
+UnixBus::~UnixBus() {
+  for (auto& [file, fd] : peers_) ::close(fd);
+  if (rx_fd_ >= 0) ::close(rx_fd_);
+  if (inotify_fd_ >= 0) ::close(inotify_fd_);
+  if (!own_path_.empty()) ::unlink(own_path_.c_str());
+}
+
+void UnixBus::refresh_peers() {
+  try {
+    last_rescan_ns_ = detail::monotonic_ns();
+    DIR* d = ::opendir(dir_.c_str());
+    if (!d) {
+      last_error_ = "unix bus " + spec_ + ": cannot list '" + dir_ + "': " + errno_text(errno);
+      return;
+    }
+    std::set<std::string> present;
+    while (dirent* e = ::readdir(d)) {
+      std::string_view n = e->d_name;
+      if (!ends_with(n, kSuffix) || n == own_file_) continue;
+      present.emplace(n);
+    }
+    ::closedir(d);
+    for (auto it = peers_.begin(); it != peers_.end();) {
+      if (present.count(it->first)) {
+        ++it;
+      } else {
+        ::close(it->second);  // left cleanly (file removed)
+        it = peers_.erase(it);
+      }
+    }
+    for (const auto& n : present) {
+      if (peers_.count(n)) continue;
+      const std::string path = dir_ + "/" + n;
+      sockaddr_un a;
+      if (!fill_addr(a, path)) continue;
+      const int fd = ::socket(AF_UNIX, SOCK_DGRAM | SOCK_NONBLOCK | SOCK_CLOEXEC, 0);
+      if (fd < 0) {
+        last_error_ = "unix bus " + spec_ + ": socket failed: " + errno_text(errno);
+        continue;
+      }
+      if (::connect(fd, reinterpret_cast<const sockaddr*>(&a), sizeof a) != 0) {
+        const int e = errno;
+        ::close(fd);
+        if (e == ECONNREFUSED) {  // stale file of a node that died
+          ::unlink(path.c_str());
+          ++counters_.peers_pruned;
+        }
+        continue;
+      }
+      peers_.emplace(n, fd);
+    }
+  } catch (...) {
+    last_error_ = "unix bus: out of memory while refreshing peers";
+  }
+}
+
+void UnixBus::check_membership() {
+  const int64_t now = detail::monotonic_ns();
+  bool rescan = now - last_rescan_ns_ > (inotify_fd_ >= 0 ? kSafetyRescanNs : kNoInotifyRescanNs);
+  if (inotify_fd_ >= 0) {
+    alignas(inotify_event) char buf[4096];
+    while (::read(inotify_fd_, buf, sizeof buf) > 0) rescan = true;
+  }
+  if (rescan) refresh_peers();
+}
+
+void UnixBus::drop_peer(std::map<std::string, int>::iterator it, bool dead) {
+  ::close(it->second);
+  if (dead) {
+    ::unlink((dir_ + "/" + it->first).c_str());
+    ++counters_.peers_pruned;
+  }
+  peers_.erase(it);
+}
+
+std::size_t UnixBus::peer_count() {
+  check_membership();
+  return peers_.size();
+}
+
+BusStatus UnixBus::send(const ::can_frame& f) {
+  try {
+    return send_impl(f);
+  } catch (...) {
+    ++counters_.tx_errors;
+    return BusStatus::Error;
+  }
+}
+
+BusStatus UnixBus::send_impl(const ::can_frame& f) {
+  if (rx_fd_ < 0) return BusStatus::Closed;
+  if (f.can_dlc > CAN_MAX_DLEN) {
+    ++counters_.tx_invalid;
+    last_error_ = "send: can_dlc > 8 rejected";
+    return BusStatus::Error;
+  }
+  ::can_frame w = f;  // the 16 wire bytes: struct can_frame with its reserved bytes zeroed
+  w.__pad = 0;
+  w.__res0 = 0;
+  check_membership();
+  for (auto it = peers_.begin(); it != peers_.end();) {
+    ssize_t n;
+    do {
+      n = ::send(it->second, &w, sizeof w, MSG_DONTWAIT | MSG_NOSIGNAL);
+    } while (n < 0 && errno == EINTR);
+    if (n == static_cast<ssize_t>(sizeof w)) {
+      ++it;
+      continue;
+    }
+    const int e = n < 0 ? errno : EMSGSIZE;
+    if (e == EAGAIN || e == EWOULDBLOCK || e == ENOBUFS) {
+      ++counters_.tx_peer_dropped;  // that peer is slow or stopped: its loss, never waited on
+      ++it;
+    } else if (e == ECONNREFUSED || e == ENOTCONN || e == ECONNRESET || e == EPIPE || e == ENOENT) {
+      auto next = std::next(it);
+      drop_peer(it, true);
+      it = next;
+    } else {
+      ++counters_.tx_peer_dropped;
+      last_error_ = "unix bus " + std::string(spec_) + ": send to " + it->first + ": " + errno_text(e);
+      ++it;
+    }
+  }
+  ++counters_.tx_frames;
+  return BusStatus::Ok;
+}
+
+BusStatus UnixBus::receive(RxFrame& out, int64_t timeout_ns) {
+  try {
+    return receive_impl(out, timeout_ns);
+  } catch (...) {
+    return BusStatus::Error;
+  }
+}
+
+BusStatus UnixBus::receive_impl(RxFrame& out, int64_t timeout_ns) {
+  if (rx_fd_ < 0) return BusStatus::Closed;
+  const int64_t deadline = timeout_ns > 0 ? detail::monotonic_ns() + timeout_ns : 0;
+  bool read_first = (timeout_ns == 0);
+  for (;;) {
+    if (!read_first) {
+      timespec ts{}, *tsp = nullptr;
+      if (timeout_ns > 0) {
+        const int64_t left = deadline - detail::monotonic_ns();
+        if (left <= 0) return BusStatus::Timeout;
+        ts = detail::to_timespec(left);
+        tsp = &ts;
+      }
+      pollfd p{rx_fd_, POLLIN, 0};
+      const int rc = ::ppoll(&p, 1, tsp, nullptr);
+      if (rc == 0) return BusStatus::Timeout;
+      if (rc < 0) {
+        if (errno == EINTR) continue;
+        last_error_ = "unix bus " + std::string(spec_) + ": poll: " + errno_text(errno);
+        return BusStatus::Error;
+      }
+    }
+    read_first = true;
+    alignas(::can_frame) unsigned char buf[sizeof(::can_frame) + 16];
+    alignas(cmsghdr) char cbuf[CMSG_SPACE(sizeof(timespec)) + 64];
+    iovec io{buf, sizeof buf};
+    msghdr m{};
+    m.msg_iov = &io;
+    m.msg_iovlen = 1;
+    m.msg_control = cbuf;
+    m.msg_controllen = sizeof cbuf;
+    const ssize_t n = ::recvmsg(rx_fd_, &m, MSG_DONTWAIT | MSG_TRUNC);
+    if (n < 0) {
+      if (errno == EAGAIN || errno == EWOULDBLOCK) {
+        if (timeout_ns == 0) return BusStatus::Timeout;
+        read_first = false;
+        continue;
+      }
+      if (errno == EINTR) continue;
+      last_error_ = "unix bus " + std::string(spec_) + ": recvmsg: " + errno_text(errno);
+      return BusStatus::Error;
+    }
+    if (n != static_cast<ssize_t>(sizeof(::can_frame)) || (m.msg_flags & MSG_TRUNC)) {
+      ++counters_.rx_malformed;
+      continue;
+    }
+    std::memcpy(&out.frame, buf, sizeof out.frame);
+    if (out.frame.can_dlc > CAN_MAX_DLEN) {
+      ++counters_.rx_malformed;
+      continue;
+    }
+    out.timestamp_ns = 0;
+    for (cmsghdr* c = CMSG_FIRSTHDR(&m); c; c = CMSG_NXTHDR(&m, c)) {
+      if (c->cmsg_level == SOL_SOCKET && c->cmsg_type == SO_TIMESTAMPNS) {
+        timespec t;
+        std::memcpy(&t, CMSG_DATA(c), sizeof t);
+        out.timestamp_ns = detail::to_ns(t);
+      }
+    }
+    if (out.timestamp_ns == 0) out.timestamp_ns = detail::realtime_ns();
+    if (out.frame.can_id & CAN_ERR_FLAG) {
+      account_error_frame(out.frame, counters_);
+      if (!receive_error_frames_) continue;
+    } else if (!filters_match(filters_, out.frame.can_id)) {
+      ++counters_.rx_filtered;
+      continue;
+    }
+    ++counters_.rx_frames;
+    return BusStatus::Ok;
+  }
+}
+
+bool UnixBus::set_filters(std::span<const ::can_filter> filters) {
+  try {
+    filters_.assign(filters.begin(), filters.end());
+    return true;
+  } catch (...) {
+    return false;
+  }
+}
+
 }  // namespace tether::can
