@@ -146,7 +146,9 @@ TEST(MemBus, TimestampsAreRealtimeAndNonDecreasing) {
 TEST(MemBus, ConcurrentSendersLoseNothingAndKeepPerSenderOrder) {
   constexpr int kSenders = 4;
   constexpr uint32_t kFrames = 2000;
-  auto rx_bus = open_ok("mem:threads");
+  // Room for every frame: this test is about locking, not about the bound.
+  auto rx_bus = open_mem_bus("threads", MemBusOptions{kSenders * kFrames}).bus;
+  ASSERT_TRUE(rx_bus);
   std::vector<std::unique_ptr<Bus>> tx;
   for (int i = 0; i < kSenders; ++i) tx.push_back(open_ok("mem:threads"));
   std::vector<std::thread> th;
@@ -166,9 +168,7 @@ TEST(MemBus, ConcurrentSendersLoseNothingAndKeepPerSenderOrder) {
     ++got;
   }
   for (auto& t : th) t.join();
-  // Frames dropped by a full queue would be counted; with 4096 slots and a draining reader
-  // none are expected, and received + dropped must account for every frame either way.
-  EXPECT_EQ(got + rx_bus->counters().rx_dropped, kSenders * kFrames);
+  EXPECT_EQ(got, kSenders * kFrames);
   EXPECT_EQ(rx_bus->counters().rx_dropped, 0u);
 }
 
