@@ -1,5 +1,7 @@
 #include "can/gw/gateway.hpp"
 
+#include "can/codec/messages.hpp"
+
 namespace tether::can::gw {
 
 void Gateway::drain(Bus& from, Dir d, int64_t now_ns) {
@@ -17,6 +19,12 @@ void Gateway::drain(Bus& from, Dir d, int64_t now_ns) {
       continue;
     }
     imp_.submit(rx.frame, d, now_ns);
+    if ((rx.frame.can_id & CAN_EFF_MASK) == frame_spec(FrameId::SensorTime).can_id) {
+      // Fresh E2E state: any frame with a valid CRC and in-range fields moves the clock.
+      E2EReceiverState fresh;
+      SensorTime st;
+      if (accepted(decode(rx.frame, fresh, st))) imp_.observe_sim_time(st.sim_time_s, now_ns);
+    }
   }
 }
 

@@ -6,6 +6,9 @@
 //    It never blocks and never reads a clock: main() passes CLOCK_MONOTONIC, tests any time.
 //  - A send that fails (TxQueueFull, Error, Closed) is counted in send_failed[dir]; the frame
 //    is lost (a real gateway's full transmit queue loses it too).
+//  - Every SensorTime frame (0x112) with a valid CRC that passes, in either direction, is
+//    decoded after it is submitted and its sim_time_s given to Impairer::observe_sim_time(),
+//    so that rule windows (from_s/to_s) and scheduled frames follow simulation time.
 //  - Error frames are not forwarded (they belong to one physical bus).
 //  - A Gateway holds references: both buses and the impairer outlive it.
 #pragma once

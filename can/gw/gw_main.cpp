@@ -67,7 +67,7 @@ int main(int argc, char** argv) {
   using namespace tether::can;
   CLI::App app{"tether-gw: CAN gateway between two buses with per-identifier impairments"};
   std::string spec_a, spec_b, control_path, json_path;
-  std::vector<std::string> rule_texts;
+  std::vector<std::string> rule_texts, at_texts;
   uint64_t seed = 1;
   size_t max_queue = 4096;
   double stats_every_s = 0;
@@ -75,6 +75,8 @@ int main(int argc, char** argv) {
   app.add_option("--a", spec_a, "bus A (vcan0, unix:NAME)");
   app.add_option("--b", spec_b, "bus B");
   app.add_option("--rule", rule_texts, "impairment rule, repeatable (\"drop id=0x101 p=0.2\")");
+  app.add_option("--at", at_texts, "scheduled frame, repeatable: \"AT_SIM_S ab|ba FRAME\" (sent when the bus's "
+                 "SensorTime reaches AT_SIM_S)");
   app.add_option("--seed", seed, "RNG seed for probabilistic rules");
   app.add_option("--max-queue", max_queue, "bounded delay queue, frames")->check(CLI::Range(1, 1 << 20));
   app.add_option("--control", control_path, "AF_UNIX datagram control socket path");
@@ -122,6 +124,15 @@ int main(int argc, char** argv) {
     }
     imp.add_rule(r);
   }
+  for (const auto& t : at_texts) {
+    gw::Scheduled sch;
+    std::string err;
+    if (!gw::parse_scheduled(t, sch, err)) {
+      std::fprintf(stderr, "tether-gw: --at '%s': %s\n", t.c_str(), err.c_str());
+      return 2;
+    }
+    imp.schedule(sch);
+  }
   auto a = open_bus(spec_a);
   if (!a.bus) {
     std::fprintf(stderr, "tether-gw: bus A: %s\n", a.error.c_str());
@@ -147,8 +158,8 @@ int main(int argc, char** argv) {
   if (start_cut) imp.set_cut(gw::DirSel::Both, true, mono_ns());
 
   gw::Gateway gateway(*a.bus, *b.bus, imp);
-  std::printf("tether-gw: %s <-> %s, %zu rules, seed %llu%s%s (pid %d; stop: kill -INT %d)\n",
-              spec_a.c_str(), spec_b.c_str(), imp.rules().size(), static_cast<unsigned long long>(seed),
+  std::printf("tether-gw: %s <-> %s, %zu scheduled frames, %zu rules, seed %llu%s%s (pid %d; stop: kill -INT %d)\n",
+              spec_a.c_str(), spec_b.c_str(), imp.scheduled_pending(), imp.rules().size(), static_cast<unsigned long long>(seed),
               control_path.empty() ? "" : ", control ", control_path.c_str(), getpid(), getpid());
   for (const auto& e : imp.rules()) std::printf("tether-gw: rule #%d %s\n", e.handle, gw::format_rule(e.rule).c_str());
   std::fflush(stdout);

@@ -1,6 +1,7 @@
 #include "can/gw/impair.hpp"
 
 #include <algorithm>
+#include <cctype>
 #include <cerrno>
 #include <cmath>
 #include <cstdio>
@@ -151,6 +152,10 @@ bool parse_rule(std::string_view text, Rule& out, std::string& err) {
     } else if (key == "p") {
       if (!to_double(val, r.probability) || r.probability < 0 || r.probability > 1)
         return bad("probability in [0, 1]");
+    } else if (key == "from_s") {
+      if (!to_double(val, r.from_s) || r.from_s < 0) return bad("simulation seconds >= 0");
+    } else if (key == "to_s") {
+      if (!to_double(val, r.to_s) || r.to_s < 0) return bad("simulation seconds >= 0");
     } else if (key == "n") {
       if (!to_u64(val, r.limit)) return bad("count >= 0");
     } else if (key == "ms" && r.kind == Kind::Delay) {
@@ -177,6 +182,10 @@ bool parse_rule(std::string_view text, Rule& out, std::string& err) {
       err = "unknown key '" + std::string(key) + "' for rule " + std::string(kind_name(r.kind));
       return false;
     }
+  }
+  if (r.from_s >= 0 && r.to_s >= 0 && r.to_s <= r.from_s) {
+    err = "rule window to_s must be greater than from_s";
+    return false;
   }
   if (!have_id) {
     err = "rule " + std::string(kind_name(r.kind)) + " needs id=ID (or id=* for every frame)";
@@ -219,6 +228,14 @@ std::string format_rule(const Rule& r) {
     case Kind::Drop: break;
   }
   if (r.limit > 0) s += " n=" + std::to_string(r.limit);
+  if (r.from_s >= 0) {
+    std::snprintf(b, sizeof b, " from_s=%.17g", r.from_s);
+    s += b;
+  }
+  if (r.to_s >= 0) {
+    std::snprintf(b, sizeof b, " to_s=%.17g", r.to_s);
+    s += b;
+  }
   return s;
 }
 
@@ -296,6 +313,8 @@ void Impairer::set_cut(DirSel sel, bool cut, int64_t /*now_ns*/) {
 bool Impairer::fires(RuleEntry& e, const ::can_frame& f, Dir d) {
   if (!dir_selected(e.rule.dir, d) || !e.rule.match.matches(f)) return false;
   if (e.rule.limit > 0 && e.applied >= e.rule.limit) return false;
+  if (e.rule.from_s >= 0 && !(sim_t_ >= e.rule.from_s)) return false;
+  if (e.rule.to_s >= 0 && !(sim_t_ < e.rule.to_s)) return false;
   ++e.matched;
   // Draw only for p < 1 so that deterministic rules do not consume random numbers.
   if (e.rule.probability < 1.0 && !(rng_.uniform01() < e.rule.probability)) return false;
@@ -400,6 +419,72 @@ void Impairer::submit(const ::can_frame& f, Dir d, int64_t now_ns) {
   release_held(d, due);
 }
 
+void Impairer::observe_sim_time(double t_s, int64_t now_ns) {
+  if (!std::isfinite(t_s)) return;
+  if (t_s > sim_t_) sim_t_ = t_s;  // monotonic: a replayed old sample does not move it back
+  t_s = sim_t_;
+  for (size_t i = 0; i < scheduled_.size();) {
+    if (scheduled_[i].at_s <= t_s) {
+      const Dir d = scheduled_[i].dir;
+      if (cut_[static_cast<int>(d)]) {
+        ++c_.dropped_cut;
+      } else {
+        enqueue(OutFrame{d, scheduled_[i].frame}, now_ns);
+        ++c_.scheduled_sent;
+      }
+      scheduled_.erase(scheduled_.begin() + static_cast<std::ptrdiff_t>(i));
+    } else {
+      ++i;
+    }
+  }
+}
+
+bool parse_scheduled(std::string_view text, Scheduled& out, std::string& err) {
+  auto w = split_ws(text);
+  if (w.size() != 3) {
+    err = "expected AT_S ab|ba FRAME (e.g. 3600 ab 210#...)";
+    return false;
+  }
+  Scheduled s;
+  DirSel d = DirSel::Both;
+  if (!to_double(w[0], s.at_s) || s.at_s < 0) {
+    err = "bad simulation time '" + std::string(w[0]) + "' (seconds >= 0)";
+    return false;
+  }
+  if (!parse_dir(w[1], d) || d == DirSel::Both) {
+    err = "bad direction '" + std::string(w[1]) + "' (ab or ba)";
+    return false;
+  }
+  s.dir = d == DirSel::AtoB ? Dir::AtoB : Dir::BtoA;
+  const auto fr = w[2];
+  const auto hash = fr.find('#');
+  uint64_t id = 0;
+  if (hash == std::string_view::npos || hash == 0 || hash > 8 || !to_u64("0x" + std::string(fr.substr(0, hash)), id) ||
+      id > CAN_EFF_MASK) {
+    err = "bad frame '" + std::string(fr) + "' (cansend syntax, e.g. 210#0102)";
+    return false;
+  }
+  const auto data = fr.substr(hash + 1);
+  if (data.size() % 2 != 0 || data.size() > 16) {
+    err = "bad frame data in '" + std::string(fr) + "' (0..8 hex byte pairs)";
+    return false;
+  }
+  s.frame.can_id = static_cast<uint32_t>(id) | (hash > 3 ? CAN_EFF_FLAG : 0u);
+  s.frame.len = static_cast<uint8_t>(data.size() / 2);
+  for (size_t i = 0; i < data.size(); i += 2) {
+    uint64_t byte = 0;
+    const std::string hex = "0x" + std::string(data.substr(i, 2));
+    if (!std::isxdigit(static_cast<unsigned char>(data[i])) || !std::isxdigit(static_cast<unsigned char>(data[i + 1])) ||
+        !to_u64(hex, byte)) {
+      err = "bad frame data in '" + std::string(fr) + "' (hex digits)";
+      return false;
+    }
+    s.frame.data[i / 2] = static_cast<uint8_t>(byte);
+  }
+  out = s;
+  return true;
+}
+
 size_t Impairer::pop_due(int64_t now_ns, std::vector<OutFrame>& out) {
   for (int i = 0; i < 2; ++i) {
     if (held_[i] && held_[i]->deadline_ns <= now_ns) release_held(static_cast<Dir>(i), held_[i]->deadline_ns);
@@ -431,7 +516,8 @@ std::string Impairer::counters_line() const {
   char b[512];
   std::snprintf(b, sizeof b,
                 "rx_ab=%llu rx_ba=%llu fwd_ab=%llu fwd_ba=%llu dropped_rule=%llu dropped_cut=%llu "
-                "duplicated=%llu delayed=%llu reordered=%llu flipped=%llu queue_overflow=%llu",
+                "duplicated=%llu delayed=%llu reordered=%llu flipped=%llu queue_overflow=%llu "
+                "scheduled_sent=%llu sim_t=%.3f",
                 static_cast<unsigned long long>(c_.rx[0]), static_cast<unsigned long long>(c_.rx[1]),
                 static_cast<unsigned long long>(c_.fwd[0]), static_cast<unsigned long long>(c_.fwd[1]),
                 static_cast<unsigned long long>(c_.dropped_rule),
@@ -440,13 +526,14 @@ std::string Impairer::counters_line() const {
                 static_cast<unsigned long long>(c_.delayed),
                 static_cast<unsigned long long>(c_.reordered),
                 static_cast<unsigned long long>(c_.flipped),
-                static_cast<unsigned long long>(c_.queue_overflow));
+                static_cast<unsigned long long>(c_.queue_overflow),
+                static_cast<unsigned long long>(c_.scheduled_sent), sim_t_);
   return b;
 }
 
 std::string handle_command(Impairer& imp, std::string_view line, int64_t now_ns) {
   auto words = split_ws(line);
-  if (words.empty()) return "err empty command (add, del, clear, cut, restore, stats, rules)";
+  if (words.empty()) return "err empty command (add, del, clear, cut, restore, stats, rules, at)";
   const auto cmd = words[0];
   if (cmd == "add") {
     const auto pos = line.find("add");
@@ -479,6 +566,13 @@ std::string handle_command(Impairer& imp, std::string_view line, int64_t now_ns)
            " cut_ab=" + (imp.is_cut(Dir::AtoB) ? "1" : "0") +
            " cut_ba=" + (imp.is_cut(Dir::BtoA) ? "1" : "0");
   }
+  if (cmd == "at") {
+    Scheduled sch;
+    std::string err;
+    if (!parse_scheduled(line.substr(line.find("at") + 2), sch, err)) return "err " + err;
+    imp.schedule(sch);
+    return "ok";
+  }
   if (cmd == "rules") {
     if (words.size() != 1) return "err usage: rules";
     std::string s = "ok " + std::to_string(imp.rules().size()) + " rules";
@@ -489,7 +583,7 @@ std::string handle_command(Impairer& imp, std::string_view line, int64_t now_ns)
     return s;
   }
   std::string c(cmd.substr(0, 32));
-  return "err unknown command '" + c + "' (add, del, clear, cut, restore, stats, rules)";
+  return "err unknown command '" + c + "' (add, del, clear, cut, restore, stats, rules, at)";
 }
 
 }  // namespace tether::can::gw

@@ -57,7 +57,19 @@ struct Rule {
   uint32_t bits = 1;          // Flip: number of random bits when bit_mask == 0
   int64_t hold_ns = 100'000'000;  // Reorder: longest hold when no other frame comes
   uint64_t limit = 0;         // 0: unlimited; else applications before the rule goes inert
+  double from_s = -1;         // active only once the observed simulation time >= from_s (< 0: always)
+  double to_s = -1;           // ... and while it is < to_s (< 0: no end)
 };
+
+// A frame to send when the observed simulation time first reaches at_s (deterministic fault
+// injection in lockstep: the frame is queued right after the sensor sample at_s passes).
+struct Scheduled {
+  double at_s = 0;
+  Dir dir = Dir::AtoB;
+  ::can_frame frame{};
+};
+// Parses "AT_S ab|ba FRAME" with FRAME in cansend syntax (123#DEADBEEF).
+bool parse_scheduled(std::string_view text, Scheduled& out, std::string& err);
 
 // Parses "KIND key=value ..." (see docs/faults.md), e.g. "drop id=0x101 p=0.25 dir=ab",
 // "delay id=0x101 ms=20 jitter_ms=5", "dup id=0x101 copies=2", "reorder id=0x101 p=0.5",
@@ -88,6 +100,7 @@ struct GwCounters {
   uint64_t reordered = 0;
   uint64_t flipped = 0;
   uint64_t queue_overflow = 0;
+  uint64_t scheduled_sent = 0;
 };
 
 struct RuleEntry {
@@ -115,6 +128,12 @@ class Impairer {
   bool is_cut(Dir d) const { return cut_[static_cast<int>(d)]; }
 
   void submit(const ::can_frame& f, Dir d, int64_t now_ns);
+  // Simulation time seen on the bus (the gateway decodes SensorTime frames). Rules with a
+  // from_s/to_s window follow it; scheduled frames whose at_s <= t are queued at now_ns.
+  void observe_sim_time(double t_s, int64_t now_ns);
+  double sim_time_s() const { return sim_t_; }
+  void schedule(const Scheduled& s) { scheduled_.push_back(s); }
+  size_t scheduled_pending() const { return scheduled_.size(); }
   // Appends the frames due at now_ns to out, earliest first (submission order for ties).
   size_t pop_due(int64_t now_ns, std::vector<OutFrame>& out);
   std::optional<int64_t> next_due_ns() const;
@@ -142,6 +161,8 @@ class Impairer {
   int next_handle_ = 1;
   uint64_t seq_ = 0;
   bool cut_[2] = {false, false};
+  double sim_t_ = -1;
+  std::vector<Scheduled> scheduled_;
   std::vector<RuleEntry> rules_;
   std::vector<Queued> heap_;
   std::optional<Held> held_[2];
@@ -155,6 +176,7 @@ class Impairer {
 //   restore [ab|ba|both]
 //   stats              -> "ok rx_ab=... queued=N cut_ab=0 cut_ba=0"
 //   rules              -> "ok N rules; #1 drop id=0x101 ... matched=M applied=K; ..."
+//   at AT_S ab|ba FRAME -> "ok"   (scheduled send, see Scheduled)
 std::string handle_command(Impairer& imp, std::string_view line, int64_t now_ns);
 
 }  // namespace tether::can::gw

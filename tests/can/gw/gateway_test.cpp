@@ -102,3 +102,37 @@ TEST(Gateway, ErrorFramesStayOnTheirBus) {
 
 }  // namespace
 }  // namespace tether::can::gw
+
+#include "can/codec/messages.hpp"
+
+namespace tether::can::gw {
+namespace {
+
+TEST(Gateway, SensorTimeFramesDriveTheSimulationClock) {
+  Rig r("simclock");
+  Rule drop;
+  std::string err;
+  ASSERT_TRUE(parse_rule("drop id=0x110 from_s=10", drop, err));
+  r.imp.add_rule(drop);
+  E2ESenderState tx_time, tx_angle;
+  auto sample = [&](uint16_t k, double t) {
+    ::can_frame a{}, tf{};
+    ASSERT_EQ(encode(SensorAngle{k, 0.5}, tx_angle, a), EncodeStatus::Ok);
+    ASSERT_EQ(encode(SensorTime{k, t}, tx_time, tf), EncodeStatus::Ok);
+    ASSERT_EQ(r.plant->send(a), BusStatus::Ok);
+    ASSERT_EQ(r.plant->send(tf), BusStatus::Ok);
+    r.gw.pump(0);
+  };
+  sample(9, 9.0);
+  EXPECT_EQ(all(*r.ctl).size(), 2u);
+  sample(10, 10.0);  // the sample at t = 10 passes whole: the clock moves after it
+  EXPECT_EQ(all(*r.ctl).size(), 2u);
+  sample(11, 11.0);  // from now on SensorAngle is dropped
+  auto got = all(*r.ctl);
+  ASSERT_EQ(got.size(), 1u);
+  EXPECT_EQ(got[0].can_id, 0x112u);
+  EXPECT_DOUBLE_EQ(r.imp.sim_time_s(), 11.0);
+}
+
+}  // namespace
+}  // namespace tether::can::gw

@@ -287,3 +287,54 @@ TEST(ControlCommand, DrivesRulesCutAndStats) {
 
 }  // namespace
 }  // namespace tether::can::gw
+
+namespace tether::can::gw {
+namespace {
+
+TEST(SimTimeWindow, RuleIsActiveOnlyInsideItsWindow) {
+  Impairer imp(1);
+  Rule r;
+  std::string err;
+  ASSERT_TRUE(parse_rule("drop id=0x110 from_s=100 to_s=200", r, err)) << err;
+  imp.add_rule(r);
+  std::vector<OutFrame> out;
+  auto pass = [&](double t) {
+    imp.observe_sim_time(t, 0);
+    ::can_frame f{};
+    f.can_id = 0x110;
+    f.len = 8;
+    imp.submit(f, Dir::BtoA, 0);
+    out.clear();
+    return imp.pop_due(0, out) == 1;
+  };
+  EXPECT_TRUE(pass(99));
+  EXPECT_FALSE(pass(100));
+  EXPECT_FALSE(pass(199));
+  EXPECT_TRUE(pass(200));
+  EXPECT_TRUE(pass(150));  // time is monotonic: a replayed old sample does not reopen the window
+  EXPECT_EQ(imp.sim_time_s(), 200);
+}
+
+TEST(SimTimeWindow, ScheduledFrameIsQueuedWhenItsTimeIsReached) {
+  Impairer imp(1);
+  EXPECT_EQ(handle_command(imp, "at 50 ab 210#01020304", 0), "ok");
+  EXPECT_EQ(handle_command(imp, "at 50 both 210#01", 0).rfind("err", 0), 0u);
+  EXPECT_EQ(handle_command(imp, "at x ab 210#01", 0).rfind("err", 0), 0u);
+  EXPECT_EQ(handle_command(imp, "at 5 ab 210#0", 0).rfind("err", 0), 0u);
+  EXPECT_EQ(handle_command(imp, "at 5 ab 210#zz", 0).rfind("err", 0), 0u);
+  EXPECT_EQ(handle_command(imp, "at 5 ab 210#000102030405060708", 0).rfind("err", 0), 0u);
+  std::vector<OutFrame> out;
+  imp.observe_sim_time(49, 7);
+  EXPECT_EQ(imp.pop_due(7, out), 0u);
+  imp.observe_sim_time(50, 8);
+  ASSERT_EQ(imp.pop_due(8, out), 1u);
+  EXPECT_EQ(out[0].dir, Dir::AtoB);
+  EXPECT_EQ(out[0].frame.can_id, 0x210u);
+  EXPECT_EQ(out[0].frame.len, 4);
+  EXPECT_EQ(out[0].frame.data[3], 4);
+  EXPECT_EQ(imp.scheduled_pending(), 0u);
+  EXPECT_EQ(imp.counters().scheduled_sent, 1u);
+}
+
+}  // namespace
+}  // namespace tether::can::gw
