@@ -106,19 +106,23 @@ double ActuatorModel::quantize(double res_ohm) const {
 }
 
 bool ActuatorModel::command(const ResistorInput& sp, double t_s) {
-  const bool valid = sp.open_circuit || (std::isfinite(sp.res_u_ohm) && sp.res_u_ohm >= 0.0 &&
-                                         sp.res_u_ohm <= p_.res_u_max_ohm);
+  const bool valid = sp.open_circuit || (std::isfinite(sp.res_u_ohm) && sp.res_u_ohm >= 0.0);
   if (!valid) {
     ++s_.rejected;
     return false;
   }
   ++s_.accepted;
   s_.commanded = sp;
+  s_.res_clamped = !sp.open_circuit && sp.res_u_ohm > p_.res_u_max_ohm;
+  if (s_.res_clamped) {
+    ++s_.clamped;
+    s_.commanded.res_u_ohm = p_.res_u_max_ohm;
+  }
   if (sp.open_circuit && !std::isfinite(sp.res_u_ohm)) s_.commanded.res_u_ohm = slewed_ohm_;
   s_.last_setpoint_s = t_s;
   s_.have_setpoint = true;
   s_.setpoint_lost = false;
-  if (p_.slew_ohm_per_s <= 0.0 && !sp.open_circuit) slewed_ohm_ = quantize(sp.res_u_ohm);
+  if (p_.slew_ohm_per_s <= 0.0 && !sp.open_circuit) slewed_ohm_ = quantize(s_.commanded.res_u_ohm);
   s_.applied = effective_target();
   return true;
 }

@@ -9,8 +9,9 @@
 //    (the last substep shortened when dt_s is not a multiple). The resistor input is held
 //    constant over each substep (zero-order hold); the slew limit is applied per substep.
 //  - Actuator: a setpoint is accepted when open_circuit is set, or when res_u_ohm is finite and
-//    in [0, actuator.res_u_max_ohm]; anything else is rejected, counted, and the last valid
-//    setpoint is held. The applied resistance is the setpoint rounded to
+//    in [0, actuator.res_u_max_ohm]; a finite value above the maximum is clamped to it (a real
+//    resistor saturates; counted and flagged `res_clamped` until the next in-range setpoint);
+//    NaN, infinite and negative values are rejected, counted, and the last valid setpoint is held. The applied resistance is the setpoint rounded to
 //    actuator.quantization_ohm (0 = continuous), approached at most actuator.slew_ohm_per_s
 //    (0 = immediately; open circuit is a switch and is immediate). When no valid setpoint has
 //    arrived for more than actuator.setpoint_timeout_s simulation seconds the plant raises
@@ -94,8 +95,10 @@ struct ActuatorStatus {
   double last_setpoint_s = 0.0;    // simulation time of the last valid setpoint
   bool have_setpoint = false;      // a valid setpoint has arrived since construction
   bool setpoint_lost = false;      // no valid setpoint for more than setpoint_timeout_s
-  uint64_t accepted = 0;
-  uint64_t rejected = 0;           // NaN, negative, above the maximum
+  bool res_clamped = false;        // the last accepted setpoint was above the maximum
+  uint64_t accepted = 0;           // includes clamped
+  uint64_t clamped = 0;
+  uint64_t rejected = 0;           // NaN, infinite, negative
   uint64_t loss_events = 0;        // rising edges of setpoint_lost
 };
 

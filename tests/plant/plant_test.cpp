@@ -102,17 +102,16 @@ TEST(Plant, EllipticOrbitDiffersFromCircularAndFollowsPhysics) {
 }
 
 // ---------------------------------------------------------------- actuator
-TEST(Actuator, RejectsNanNegativeAndAboveMaximumAndHoldsTheLastValid) {
+TEST(Actuator, RejectsNanNegativeAndInfiniteAndHoldsTheLastValid) {
   ActuatorParams ap;
   ap.res_u_max_ohm = 1000.0;
   ActuatorModel a(ap, ResistorInput{false, 100.0});
   EXPECT_TRUE(a.command({false, 200.0}, 1.0));
   EXPECT_FALSE(a.command({false, std::nan("")}, 2.0));
   EXPECT_FALSE(a.command({false, -1.0}, 2.0));
-  EXPECT_FALSE(a.command({false, 1000.5}, 2.0));
   EXPECT_FALSE(a.command({false, INFINITY}, 2.0));
   EXPECT_EQ(a.status().accepted, 1u);
-  EXPECT_EQ(a.status().rejected, 4u);
+  EXPECT_EQ(a.status().rejected, 3u);
   EXPECT_DOUBLE_EQ(a.status().last_setpoint_s, 1.0);
   const ResistorInput u = a.advance(2.0, 1.0);
   EXPECT_FALSE(u.open_circuit);
@@ -121,6 +120,19 @@ TEST(Actuator, RejectsNanNegativeAndAboveMaximumAndHoldsTheLastValid) {
   EXPECT_TRUE(a.command({false, 1000.0}, 3.0));  // closed range
   EXPECT_TRUE(a.command({true, 0.0}, 3.0));
   EXPECT_TRUE(a.advance(3.0, 1.0).open_circuit);
+}
+
+TEST(Actuator, ClampsAboveTheMaximumAndFlagsIt) {
+  ActuatorParams ap;
+  ap.res_u_max_ohm = 1000.0;
+  ActuatorModel a(ap, ResistorInput{false, 100.0});
+  EXPECT_TRUE(a.command({false, 1500.0}, 1.0));
+  EXPECT_TRUE(a.status().res_clamped);
+  EXPECT_EQ(a.status().clamped, 1u);
+  EXPECT_DOUBLE_EQ(a.advance(1.0, 1.0).res_u_ohm, 1000.0);
+  EXPECT_TRUE(a.command({false, 900.0}, 2.0));
+  EXPECT_FALSE(a.status().res_clamped);
+  EXPECT_DOUBLE_EQ(a.advance(2.0, 1.0).res_u_ohm, 900.0);
 }
 
 TEST(Actuator, QuantizesToTheNearestStep) {

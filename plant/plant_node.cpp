@@ -1,0 +1,419 @@
+#include "plant/plant_node.hpp"
+
+#include <algorithm>
+#include <climits>
+#include <cmath>
+#include <span>
+
+#include "can/codec/signal_codec.hpp"
+
+namespace tether::plant {
+
+namespace cc = tether::can;
+
+namespace {
+constexpr double kEps = 1e-9;
+
+uint8_t fault_kind_group(uint8_t k) {  // 1 sensor, 2 actuator, 0 none/invalid
+  if (k >= 1 && k <= 7) return 1;
+  if (k == 8 || k == 9) return 2;
+  return 0;
+}
+
+// Writes `raw` into the signal `name` of an already encoded E2E frame and re-seals the CRC:
+// used only by the sensor NaN / out-of-range fault hooks, which must put values on the bus
+// that the encoder (rightly) refuses to produce.
+void overwrite_raw(::can_frame& f, cc::FrameId id, std::size_t signal, int64_t raw) {
+  const cc::FrameSpec& spec = cc::frame_spec(id);
+  const cc::SignalSpec& s = spec.signals[signal];
+  const uint64_t mask = s.bit_length >= 64 ? ~0ull : ((1ull << s.bit_length) - 1);
+  std::span<uint8_t, 8> data(f.data, 8);
+  cc::set_bits(data, s.start_bit, s.bit_length, static_cast<uint64_t>(raw) & mask);
+  f.data[0] = cc::e2e_crc(spec.data_id, std::span<const uint8_t>(f.data, f.len));
+}
+}  // namespace
+
+PlantNode::PlantNode(const Params& p, const NodeConfig& cfg)
+    : params_(p),
+      cfg_(cfg),
+      plant_(p, cfg.from_rad, equilibrium_input(Physics(p), cfg.from_rad)) {
+  outbox_.reserve(64);
+  rows_.reserve(64);
+}
+
+bool PlantNode::finished() const {
+  return cfg_.duration_s > 0.0 && plant_.state().t_s >= cfg_.duration_s - kEps;
+}
+
+template <class M>
+void PlantNode::emit(const M& msg, cc::E2ESenderState& tx) {
+  ::can_frame f{};
+  const cc::EncodeStatus st = cc::encode(msg, tx, f);
+  if (st == cc::EncodeStatus::NotANumber) {
+    ++c_.encode_refused;
+    return;
+  }
+  if (st == cc::EncodeStatus::Clamped) ++c_.encode_clamped;
+  outbox_.push_back(f);
+}
+
+void PlantNode::send_heartbeat(int64_t wall_ns, cc::NodeState state) {
+  cc::Heartbeat hb;
+  hb.node = cc::Node::Plant;
+  hb.state = state;
+  hb.uptime_s = static_cast<uint32_t>(std::max<int64_t>(0, wall_ns - wall0_ns_) / 1'000'000'000);
+  emit(hb, tx_.heartbeat);
+  ++c_.heartbeats;
+}
+
+void PlantNode::start(int64_t wall_ns) {
+  started_ = true;
+  wall0_ns_ = wall_ns;
+  send_heartbeat(wall_ns, cc::NodeState::BootUp);
+  next_heartbeat_ns_ = wall_ns + cfg_.heartbeat_period_ns;
+  next_republish_ns_ = wall_ns + cfg_.republish_period_ns;
+  next_sample_s_ = 0.0;
+  reach_sample(true);  // sample 0 at t = 0
+}
+
+void PlantNode::publish_sensor(const SensorReading& r, bool have) {
+  if (!have) return;  // dropout
+  const uint16_t k = static_cast<uint16_t>(sample_ & 0xFFFFu);
+  const SensorFault sf = plant_.sensor_fault().kind;
+  cc::SensorAngle a;
+  a.sample_counter = k;
+  if (sf == SensorFault::NotANumber || sf == SensorFault::OutOfRange) {
+    // Encode a placeholder, then put the faulty raw value in (see the header).
+    a.theta_rad = 0.0;
+    const std::size_t before = outbox_.size();
+    emit(a, tx_.angle);
+    if (outbox_.size() == before) return;
+    const cc::SignalSpec& s = cc::frame_spec(cc::FrameId::SensorAngle).signals[1];
+    int64_t raw = cc::raw_max(s) + 1;  // NaN: first raw value beyond +pi
+    if (sf == SensorFault::OutOfRange) {
+      const double lim = std::ldexp(1.0, s.bit_length - 1) - 1.0;
+      const double v = std::isfinite(r.theta_rad) ? r.theta_rad / s.factor : lim;
+      raw = static_cast<int64_t>(std::llround(std::clamp(v, -lim, lim)));
+    }
+    overwrite_raw(outbox_.back(), cc::FrameId::SensorAngle, 1, raw);
+  } else {
+    a.theta_rad = r.theta_rad;
+    emit(a, tx_.angle);
+  }
+  cc::SensorRate rt;
+  rt.sample_counter = k;
+  rt.rate_rad_s = r.rate_rad_s;
+  emit(rt, tx_.rate);
+  cc::SensorTime tm;
+  tm.sample_counter = k;
+  tm.sim_time_s = r.t_s;
+  emit(tm, tx_.time);
+}
+
+void PlantNode::publish_telemetry() {
+  const uint8_t k = static_cast<uint8_t>(sample_ & 0xFFu);
+  const ActuatorStatus& as = plant_.actuator();
+  cc::PlantElectrical e;
+  e.sample_counter = k;
+  e.current_A = last_row_.current_A;
+  e.emf_V = last_row_.emf_V;
+  e.setpoint_lost = as.setpoint_lost;
+  e.open_circuit = as.applied.open_circuit;
+  e.fault_active = plant_.sensor_fault().kind != SensorFault::None ||
+                   plant_.actuator_fault().kind != ActuatorFault::None;
+  e.res_clamped = as.res_clamped;
+  emit(e, tx_.electrical);
+  cc::PlantActuator pa;
+  pa.sample_counter = k;
+  pa.res_applied_ohm = as.applied.open_circuit ? 0.0 : as.applied.res_u_ohm;
+  pa.power_W = last_row_.power_W;
+  emit(pa, tx_.actuator);
+}
+
+void PlantNode::publish_current() {
+  publish_sensor(last_reading_.value_or(SensorReading{}), last_reading_.has_value());
+  publish_telemetry();
+  ++c_.samples_published;
+}
+
+void PlantNode::reach_sample(bool publish) {
+  const PlantState& st = plant_.state();
+  last_reading_ = plant_.sense();
+  const Electrical el = plant_.electrical();
+  const ActuatorStatus& as = plant_.actuator();
+  TelemetryRow r{};
+  r.t_s = st.t_s;
+  r.sample = sample_;
+  r.theta_rad = st.x.theta_rad;
+  r.rate_rad_s = st.x.rate_rad_s;
+  r.sensed_theta_rad = last_reading_ ? last_reading_->theta_rad : std::nan("");
+  r.sensed_rate_rad_s = last_reading_ ? last_reading_->rate_rad_s : std::nan("");
+  r.res_applied_ohm = as.applied.res_u_ohm;
+  r.open_circuit = as.applied.open_circuit;
+  r.res_commanded_ohm = as.commanded.open_circuit ? std::nan("") : as.commanded.res_u_ohm;
+  r.setpoint_lost = as.setpoint_lost;
+  r.current_A = el.current_A;
+  r.emf_V = el.emf_V;
+  r.power_W = el.power_W;
+  r.sensor_fault = plant_.sensor_fault().kind;
+  r.actuator_fault = plant_.actuator_fault().kind;
+  r.published = publish;
+  last_row_ = r;
+  rows_.push_back(r);
+  ++c_.samples;
+  if (publish) publish_current();
+}
+
+void PlantNode::advance_realtime(double target_s) {
+  if (cfg_.duration_s > 0.0) target_s = std::min(target_s, cfg_.duration_s);
+  const double h = params_.plant.step_s;
+  const double period = params_.sensor.period_s;
+  bool pending = false;  // a sample instant was reached but not yet published
+  for (;;) {
+    const double t = plant_.state().t_s;
+    const double next_sample = static_cast<double>(sample_ + 1) * period;
+    const double next_step = (std::floor(t / h + kEps) + 1.0) * h;
+    const double t_next = std::min(next_sample, next_step);
+    if (t_next > target_s + kEps) break;
+    plant_.step(t_next - t);
+    if (std::abs(t_next - next_sample) <= kEps * std::max(1.0, next_sample)) {
+      if (pending) ++c_.samples_skipped;
+      ++sample_;
+      reach_sample(false);
+      pending = true;
+    }
+  }
+  if (pending) {
+    rows_.back().published = true;
+    publish_current();
+  }
+}
+
+void PlantNode::tick(int64_t wall_ns) {
+  if (!started_) start(wall_ns);
+  if (!cfg_.lockstep) {
+    const double target_s =
+        cfg_.time_scale * static_cast<double>(wall_ns - wall0_ns_) * 1e-9;
+    advance_realtime(target_s);
+  } else if (wall_ns >= next_republish_ns_) {
+    publish_current();
+    ++c_.republished;
+    next_republish_ns_ = wall_ns + cfg_.republish_period_ns;
+  }
+  if (wall_ns >= next_heartbeat_ns_) {
+    send_heartbeat(wall_ns, cc::NodeState::Operational);
+    next_heartbeat_ns_ += cfg_.heartbeat_period_ns;
+    if (next_heartbeat_ns_ <= wall_ns) next_heartbeat_ns_ = wall_ns + cfg_.heartbeat_period_ns;
+  }
+}
+
+int64_t PlantNode::next_deadline_ns() const {
+  if (!started_) return INT64_MIN;
+  int64_t d = next_heartbeat_ns_;
+  if (cfg_.lockstep) {
+    d = std::min(d, next_republish_ns_);
+  } else if (!finished()) {
+    const double h = params_.plant.step_s;
+    const double t = plant_.state().t_s;
+    const double next_sim = std::min((std::floor(t / h + kEps) + 1.0) * h,
+                                      static_cast<double>(sample_ + 1) * params_.sensor.period_s);
+    const double wall_off_ns = next_sim / cfg_.time_scale * 1e9;
+    d = std::min(d, wall0_ns_ + static_cast<int64_t>(std::ceil(wall_off_ns)));
+  }
+  return d;
+}
+
+void PlantNode::on_step(const cc::SimStep& m, int64_t wall_ns) {
+  if (!cfg_.lockstep) {
+    ++c_.steps_in_realtime;
+    return;
+  }
+  const uint32_t cur = static_cast<uint32_t>(sample_ & 0xFFFFFFFFu);
+  if (m.step_index == static_cast<uint32_t>(cur - 1u) && sample_ > 0) {
+    publish_current();
+    ++c_.steps_republished;
+    ++c_.republished;
+    next_republish_ns_ = wall_ns + cfg_.republish_period_ns;
+    return;
+  }
+  if (m.step_index != cur) {
+    ++c_.steps_ignored;
+    return;
+  }
+  if (!(m.dt_s > 0.0)) {
+    ++c_.steps_bad_dt;
+    return;
+  }
+  if (finished()) {
+    ++c_.steps_after_end;
+    return;
+  }
+  if (std::abs(m.dt_s - params_.controller.period_s) > 1e-3) ++c_.dt_mismatch;
+  plant_.step(m.dt_s);
+  ++sample_;
+  ++c_.steps;
+  reach_sample(true);
+  next_republish_ns_ = wall_ns + cfg_.republish_period_ns;
+}
+
+bool PlantNode::apply_fault(const cc::FaultInject& m) {
+  const uint8_t k = m.fault_kind;
+  if (k > kFaultKindMax) {
+    ++c_.faults_rejected;
+    return false;
+  }
+  if (!m.enable) {
+    const uint8_t g = fault_kind_group(k);
+    const bool sensor_match =
+        k == 0 || (g == 1 && plant_.sensor_fault().kind != SensorFault::None);
+    const bool actuator_match =
+        k == 0 || (g == 2 && plant_.actuator_fault().kind != ActuatorFault::None);
+    if (sensor_match) plant_.set_sensor_fault(SensorFault::None, 0.0, 0.0);
+    if (actuator_match) plant_.set_actuator_fault(ActuatorFault::None, 0.0, 0.0);
+    ++c_.faults_cleared;
+    return true;
+  }
+  const double v = m.value;
+  const bool finite = std::isfinite(v);
+  switch (static_cast<FaultKind>(k)) {
+    case FaultKind::All: ++c_.faults_rejected; return false;  // "enable all" means nothing
+    case FaultKind::SensorStuckAt:
+      if (!finite || std::abs(v) > std::numbers::pi) break;
+      plant_.set_sensor_fault(SensorFault::StuckAt, v, 0.0);
+      ++c_.faults_applied;
+      return true;
+    case FaultKind::SensorStuckHold:
+      plant_.set_sensor_fault(SensorFault::StuckHold, 0.0, 0.0);
+      ++c_.faults_applied;
+      return true;
+    case FaultKind::SensorBiasStep:
+      if (!finite || std::abs(v) > std::numbers::pi) break;
+      plant_.set_sensor_fault(SensorFault::BiasStep, v, 0.0);
+      ++c_.faults_applied;
+      return true;
+    case FaultKind::SensorNoiseBurst:
+      if (!finite || v < 0.0 || v > 1.0) break;
+      plant_.set_sensor_fault(SensorFault::NoiseBurst, v, 0.0);
+      ++c_.faults_applied;
+      return true;
+    case FaultKind::SensorNaN:
+      plant_.set_sensor_fault(SensorFault::NotANumber, 0.0, 0.0);
+      ++c_.faults_applied;
+      return true;
+    case FaultKind::SensorOutOfRange:
+      if (!finite) break;
+      plant_.set_sensor_fault(SensorFault::OutOfRange, v, 0.0);
+      ++c_.faults_applied;
+      return true;
+    case FaultKind::SensorDropout:
+      plant_.set_sensor_fault(SensorFault::Dropout, 0.0, 0.0);
+      ++c_.faults_applied;
+      return true;
+    case FaultKind::ActuatorStuckAt:
+      if (!finite || v < 0.0 || v > params_.actuator.res_u_max_ohm) break;
+      plant_.set_actuator_fault(ActuatorFault::StuckAt, v, 0.0);
+      ++c_.faults_applied;
+      return true;
+    case FaultKind::ActuatorStuckOpen:
+      plant_.set_actuator_fault(ActuatorFault::StuckOpen, 0.0, 0.0);
+      ++c_.faults_applied;
+      return true;
+  }
+  ++c_.faults_rejected;
+  return false;
+}
+
+void PlantNode::on_frame(const ::can_frame& f, int64_t wall_ns) {
+  if (!started_) start(wall_ns);
+  const cc::FrameSpec* spec = cc::find_frame(f.can_id & CAN_SFF_MASK);
+  if (spec == nullptr || (f.can_id & (CAN_EFF_FLAG | CAN_RTR_FLAG | CAN_ERR_FLAG)) != 0) {
+    ++c_.unknown_id;
+    return;
+  }
+  auto reject = [&](cc::DecodeStatus st) {
+    ++c_.rejected[static_cast<std::size_t>(spec->key)][static_cast<std::size_t>(st)];
+    ++c_.rejected_total;
+  };
+  switch (spec->key) {
+    case cc::FrameId::ResistorSetpoint: {
+      cc::ResistorSetpoint m;
+      const cc::DecodeStatus st = cc::decode(f, rx_.setpoint, m);
+      if (!cc::accepted(st)) return reject(st);
+      ++c_.setpoints;
+      if (!plant_.command(ResistorInput{m.open_circuit, m.res_u_ohm})) ++c_.setpoints_rejected;
+      return;
+    }
+    case cc::FrameId::SimStep: {
+      cc::SimStep m;
+      const cc::DecodeStatus st = cc::decode(f, rx_.step, m);
+      if (!cc::accepted(st)) return reject(st);
+      return on_step(m, wall_ns);
+    }
+    case cc::FrameId::FaultInject: {
+      cc::FaultInject m;
+      const cc::DecodeStatus st = cc::decode(f, rx_.fault, m);
+      if (!cc::accepted(st)) return reject(st);
+      apply_fault(m);
+      return;
+    }
+    case cc::FrameId::ControllerStatus: {
+      cc::ControllerStatus m;
+      const cc::DecodeStatus st = cc::decode(f, rx_.status, m);
+      if (!cc::accepted(st)) return reject(st);
+      ctl_.have_status = true;
+      ctl_.mode = m.mode;
+      ctl_.target_rad = m.target_rad;
+      ctl_.fault_flags = m.fault_flags;
+      return;
+    }
+    case cc::FrameId::ControllerResistance: {
+      cc::ControllerResistance m;
+      const cc::DecodeStatus st = cc::decode(f, rx_.resistance, m);
+      if (!cc::accepted(st)) return reject(st);
+      ctl_.res_u_cmd_ohm = m.res_u_cmd_ohm;
+      return;
+    }
+    case cc::FrameId::ControllerLoop: {
+      cc::ControllerLoop m;
+      const cc::DecodeStatus st = cc::decode(f, rx_.loop, m);
+      if (!cc::accepted(st)) return reject(st);
+      ctl_.cycle_slips = m.cycle_slips;
+      ctl_.worst_exec_us = m.worst_exec_us;
+      return;
+    }
+    case cc::FrameId::HeartbeatController: {
+      cc::Heartbeat m;
+      const cc::DecodeStatus st = cc::decode(f, rx_.heartbeat, m);
+      if (!cc::accepted(st)) return reject(st);
+      if (ctl_.have_heartbeat && (m.uptime_s < ctl_.uptime_s || m.state == cc::NodeState::BootUp))
+        ++ctl_.restarts_seen;
+      ctl_.have_heartbeat = true;
+      ctl_.uptime_s = m.uptime_s;
+      return;
+    }
+    default: ++c_.not_for_us; return;
+  }
+}
+
+void RunStats::add(const TelemetryRow& r, bool have_setpoint, const ControllerView& ctl) {
+  if (have_setpoint && !r.open_circuit) {
+    if (!have_res) {
+      min_res_applied_ohm = max_res_applied_ohm = r.res_applied_ohm;
+      have_res = true;
+    }
+    min_res_applied_ohm = std::min(min_res_applied_ohm, r.res_applied_ohm);
+    max_res_applied_ohm = std::max(max_res_applied_ohm, r.res_applied_ohm);
+  }
+  if (ctl.have_status) {
+    have_target = true;
+    target_rad = ctl.target_rad;
+  }
+  if (have_target) {
+    const double err = std::abs(wrap_angle_rad(r.theta_rad - target_rad));
+    if (err > 0.1 * std::numbers::pi / 180.0) last_outside_0p1deg_s = r.t_s;
+  } else {
+    last_outside_0p1deg_s = r.t_s;
+  }
+}
+
+}  // namespace tether::plant

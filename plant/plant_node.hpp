@@ -1,0 +1,217 @@
+// PlantNode: the plant emulator's CAN behaviour (RIG.md) as a pure state machine.
+//
+// Inputs are received frames and the caller's monotonic wall time (ns); outputs are frames in
+// outbox() (the caller sends them, in order, and clears the box) and telemetry rows in rows().
+// Nothing here reads a clock, sleeps or touches a socket, so the real-time and lockstep rules
+// are unit-tested with plain function calls (and end to end over the mem: bus).
+//
+// Frames in (decoded with the codec; E2E checked; a rejected frame is counted by DecodeStatus
+// per frame and never acted upon):
+//   ResistorSetpoint 0x100 -> Plant::command at the plant's current simulation time;
+//   SimStep 0x120 (lockstep only; counted and ignored in real time);
+//   FaultInject 0x210 -> fault hooks (kinds below);
+//   ControllerStatus/Resistance/Loop 0x300-0x302 -> remembered for progress and summary;
+//   HeartbeatController 0x710 -> remembered (uptime, restarts counted);
+//   anything else -> counted as not_for_us.
+// Frames out: per sensor sample SensorAngle, SensorRate, SensorTime (16-bit sample counter) and
+// PlantElectrical, PlantActuator (8-bit counter); HeartbeatPlant every heartbeat_period_ns of
+// WALL time (BootUp once at the first tick, then Operational).
+//
+// Real time (lockstep = false): at tick(wall_ns) the simulation target is
+//   time_scale * (wall_ns - wall at the first tick) / 1e9,
+// the plant integrates in whole plant.step_s steps up to it (stopping exactly at sensor
+// instants k * sensor.period_s) and publishes sample k at each instant it passes. When one tick
+// passes several instants (the process was stopped, or the host is slow) the physics still runs
+// through all of them, each gets a telemetry row (published = false), but only the newest is put
+// on the bus (samples_skipped counts the others): a frozen plant process therefore behaves like
+// a plant whose sensor output froze, and its state stays physically continuous.
+// Lockstep: sample k is the state at t_k = sum of the dt_s of the executed steps (k * dt for a
+// constant step). SimStep(k) with k == current index (modulo 2^32) applies nothing new (setpoints
+// are applied on receipt), integrates dt_s (must be > 0, else counted in steps_bad_dt) and
+// publishes sample k+1; SimStep(current - 1) re-publishes the current sample
+// (steps_republished); any other index is counted (steps_ignored). While no step arrives the
+// current sample is re-published every republish_period_ns of wall time.
+// Both modes: once simulation time reaches duration_s (> 0), finished() is true and no more
+// steps are taken (real time) or accepted (lockstep: counted in steps_after_end).
+//
+// Fault-injection kinds (FaultInject::fault_kind; enable = 0 clears that kind, kind 0 clears
+// all; value in the unit given). One sensor fault and one actuator fault at a time: enabling a
+// new kind of the same group replaces the old one. Faults last until cleared.
+//   1 sensor stuck at value (rad)        2 sensor stuck at its last healthy reading
+//   3 sensor bias step (+value rad)      4 sensor noise burst (sigma value rad on theta)
+//   5 sensor NaN: SensorAngle carries a raw value outside the signal range (the codec cannot
+//     encode NaN), so a correct receiver rejects it as OUT_OF_RANGE (CRC and counter valid)
+//   6 sensor out of range: SensorAngle carries the raw value of `value` rad (|value| > pi gives
+//     OUT_OF_RANGE at the receiver; within [-pi, pi] it is just a wrong angle)
+//   7 sensor dropout: no sensor frames (telemetry continues)
+//   8 actuator stuck at value (Ohm, finite, >= 0)   9 actuator stuck open
+// A FaultInject with an unknown kind or an invalid value is counted in faults_rejected.
+#pragma once
+
+#include <linux/can.h>
+
+#include <array>
+#include <cstdint>
+#include <optional>
+#include <vector>
+
+#include "can/codec/messages.hpp"
+#include "common/params.hpp"
+#include "plant/plant.hpp"
+
+namespace tether::plant {
+
+enum class FaultKind : uint8_t {
+  All = 0,
+  SensorStuckAt = 1,
+  SensorStuckHold = 2,
+  SensorBiasStep = 3,
+  SensorNoiseBurst = 4,
+  SensorNaN = 5,
+  SensorOutOfRange = 6,
+  SensorDropout = 7,
+  ActuatorStuckAt = 8,
+  ActuatorStuckOpen = 9,
+};
+inline constexpr uint8_t kFaultKindMax = 9;
+
+struct NodeConfig {
+  bool lockstep = false;
+  double time_scale = 1.0;                   // simulation seconds per wall second (real time)
+  double from_rad = 0.0;                     // initial theta2, at rest
+  double duration_s = 0.0;                   // simulation seconds; 0 = unlimited
+  int64_t heartbeat_period_ns = 1'000'000'000;
+  int64_t republish_period_ns = 200'000'000;  // lockstep, while waiting for steps
+};
+
+// One row of the plant's telemetry CSV: the truth at a sample instant.
+struct TelemetryRow {
+  double t_s;
+  uint64_t sample;
+  double theta_rad, rate_rad_s;          // true state
+  double sensed_theta_rad, sensed_rate_rad_s;  // NaN when no reading (dropout)
+  double res_applied_ohm;
+  bool open_circuit;
+  double res_commanded_ohm;
+  bool setpoint_lost;
+  double current_A, emf_V, power_W;
+  SensorFault sensor_fault;
+  ActuatorFault actuator_fault;
+  bool published;                        // put on the bus (false: skipped in a catch-up)
+};
+
+// What the plant last heard from the controller (for progress lines and the summary).
+struct ControllerView {
+  bool have_status = false;
+  can::ControllerMode mode = can::ControllerMode::Init;
+  double target_rad = 0.0;
+  double res_u_cmd_ohm = 0.0;
+  uint32_t cycle_slips = 0;
+  uint32_t worst_exec_us = 0;
+  uint8_t fault_flags = 0;
+  bool have_heartbeat = false;
+  uint32_t uptime_s = 0;
+  uint64_t restarts_seen = 0;  // heartbeat uptime went backwards or state BootUp after start
+};
+
+struct NodeCounters {
+  // Received frames rejected by the codec, by frame (index: FrameId) and reason (DecodeStatus).
+  std::array<std::array<uint64_t, can::kDecodeStatusCount>, can::kFrameCount> rejected{};
+  uint64_t rejected_total = 0;
+  uint64_t unknown_id = 0;    // not in the catalogue
+  uint64_t not_for_us = 0;    // catalogue frames the plant does not consume
+  uint64_t setpoints = 0;     // accepted by the codec and handed to the actuator
+  uint64_t setpoints_rejected = 0;  // refused by the actuator model
+  uint64_t steps = 0;
+  uint64_t steps_republished = 0;
+  uint64_t steps_ignored = 0;
+  uint64_t steps_bad_dt = 0;
+  uint64_t steps_in_realtime = 0;  // SimStep received while not in lockstep
+  uint64_t steps_after_end = 0;
+  uint64_t dt_mismatch = 0;        // SimStep dt_s differs from controller.period_s (> 1 ms)
+  uint64_t faults_applied = 0;
+  uint64_t faults_cleared = 0;
+  uint64_t faults_rejected = 0;
+  uint64_t samples = 0;            // sample instants reached (rows)
+  uint64_t samples_published = 0;
+  uint64_t samples_skipped = 0;    // real-time catch-up: instants not put on the bus
+  uint64_t republished = 0;        // lockstep re-publications (timer or SimStep(k-1))
+  uint64_t encode_clamped = 0;     // a value outside its signal range was clamped on encode
+  uint64_t encode_refused = 0;     // encode refused (NaN)
+  uint64_t heartbeats = 0;
+};
+
+class PlantNode {
+ public:
+  PlantNode(const Params& p, const NodeConfig& cfg);
+
+  // One received frame. wall_ns: caller's monotonic clock.
+  void on_frame(const ::can_frame& f, int64_t wall_ns);
+  // Time-driven duties: real-time integration and publication, heartbeat, lockstep
+  // re-publication. Call at least every plant step (real time) or republish period.
+  void tick(int64_t wall_ns);
+  // Wall time (same clock) of the next thing tick() has to do; INT64_MAX if none.
+  int64_t next_deadline_ns() const;
+
+  std::vector<::can_frame>& outbox() { return outbox_; }
+  std::vector<TelemetryRow>& rows() { return rows_; }
+
+  bool finished() const;
+  double sim_time_s() const { return plant_.state().t_s; }
+  uint64_t sample_index() const { return sample_; }
+  const Plant& plant() const { return plant_; }
+  const NodeCounters& counters() const { return c_; }
+  const ControllerView& controller() const { return ctl_; }
+  const NodeConfig& config() const { return cfg_; }
+  bool started() const { return started_; }
+
+  // Applies a decoded fault-injection message (also used by the fuzz target). False when
+  // rejected (counted).
+  bool apply_fault(const can::FaultInject& m);
+
+ private:
+  void start(int64_t wall_ns);
+  void reach_sample(bool publish);  // the plant is at a sample instant: row (+ frames)
+  void publish_current();
+  void publish_sensor(const SensorReading& r, bool have);
+  void publish_telemetry();
+  void send_heartbeat(int64_t wall_ns, can::NodeState state);
+  template <class M> void emit(const M& msg, can::E2ESenderState& tx);
+  void advance_realtime(double target_s);
+  void on_step(const can::SimStep& m, int64_t wall_ns);
+
+  Params params_;
+  NodeConfig cfg_;
+  Plant plant_;
+  uint64_t sample_ = 0;
+  double next_sample_s_ = 0.0;
+  bool started_ = false;
+  int64_t wall0_ns_ = 0;
+  int64_t next_heartbeat_ns_ = 0;
+  int64_t next_republish_ns_ = 0;
+  std::optional<SensorReading> last_reading_;
+  TelemetryRow last_row_{};
+  ControllerView ctl_{};
+  NodeCounters c_{};
+  std::vector<::can_frame> outbox_;
+  std::vector<TelemetryRow> rows_;
+
+  struct Tx {
+    can::E2ESenderState angle, rate, time, electrical, actuator, heartbeat;
+  } tx_{};
+  struct Rx {
+    can::E2EReceiverState setpoint, step, fault, status, resistance, loop, heartbeat;
+  } rx_{};
+};
+
+// Summary quantities over a run (computed from the rows as they are produced).
+struct RunStats {
+  double min_res_applied_ohm = 0, max_res_applied_ohm = 0;  // after the first setpoint, closed circuit
+  bool have_res = false;
+  double last_outside_0p1deg_s = 0;  // last sample time with |theta - target| > 0.1 deg
+  double target_rad = 0;
+  bool have_target = false;
+  void add(const TelemetryRow& r, bool have_setpoint, const ControllerView& ctl);
+};
+
+}  // namespace tether::plant

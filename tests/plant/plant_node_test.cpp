@@ -1,0 +1,441 @@
+#include "plant/plant_node.hpp"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <optional>
+#include <vector>
+
+#include "can/bus/bus.hpp"
+#include "common/control.hpp"
+
+namespace tether::plant {
+namespace {
+
+namespace cc = tether::can;
+constexpr int64_t kMs = 1'000'000;
+constexpr int64_t kS = 1'000'000'000;
+
+// The controller's side of the wire: decodes what the plant sends with the codec.
+struct Listener {
+  cc::E2EReceiverState angle, rate, time, el, act, hb;
+  std::vector<cc::SensorAngle> angles;
+  std::vector<cc::SensorRate> rates;
+  std::vector<cc::SensorTime> times;
+  std::vector<cc::PlantElectrical> electrical;
+  std::vector<cc::PlantActuator> actuator;
+  std::vector<cc::Heartbeat> heartbeats;
+  std::vector<cc::DecodeStatus> angle_rejections;
+  void take(std::vector<::can_frame>& box) {
+    for (const auto& f : box) feed(f);
+    box.clear();
+  }
+  void feed(const ::can_frame& f) {
+    switch (f.can_id) {
+      case 0x110: {
+        cc::SensorAngle m;
+        const auto st = cc::decode(f, angle, m);
+        if (cc::accepted(st)) angles.push_back(m); else angle_rejections.push_back(st);
+        break;
+      }
+      case 0x111: { cc::SensorRate m; if (cc::accepted(cc::decode(f, rate, m))) rates.push_back(m); break; }
+      case 0x112: { cc::SensorTime m; if (cc::accepted(cc::decode(f, time, m))) times.push_back(m); break; }
+      case 0x400: { cc::PlantElectrical m; if (cc::accepted(cc::decode(f, el, m))) electrical.push_back(m); break; }
+      case 0x401: { cc::PlantActuator m; if (cc::accepted(cc::decode(f, act, m))) actuator.push_back(m); break; }
+      case 0x720: { cc::Heartbeat m; if (cc::accepted(cc::decode(f, hb, m))) heartbeats.push_back(m); break; }
+      default: ADD_FAILURE() << "unexpected frame id " << std::hex << f.can_id;
+    }
+  }
+};
+
+// The controller's sending side.
+struct Sender {
+  cc::E2ESenderState sp, step, fault;
+  ::can_frame setpoint(double ohm, bool open = false) {
+    ::can_frame f{};
+    cc::ResistorSetpoint m;
+    m.open_circuit = open;
+    m.res_u_ohm = ohm;
+    EXPECT_EQ(cc::encode(m, sp, f), cc::EncodeStatus::Ok);
+    return f;
+  }
+  ::can_frame sim_step(uint32_t k, double dt) {
+    ::can_frame f{};
+    cc::SimStep m;
+    m.step_index = k;
+    m.dt_s = dt;
+    EXPECT_EQ(cc::encode(m, step, f), cc::EncodeStatus::Ok);
+    return f;
+  }
+  ::can_frame fault_frame(bool enable, uint8_t kind, double value) {
+    ::can_frame f{};
+    cc::FaultInject m;
+    m.enable = enable;
+    m.fault_kind = kind;
+    m.value = value;
+    EXPECT_EQ(cc::encode(m, fault, f), cc::EncodeStatus::Ok);
+    return f;
+  }
+};
+
+NodeConfig lockstep_cfg(double from_deg = -82.82) {
+  NodeConfig c;
+  c.lockstep = true;
+  c.from_rad = deg_to_rad(from_deg);
+  return c;
+}
+
+TEST(PlantNode, StartPublishesBootHeartbeatAndSampleZero) {
+  PlantNode n(Params{}, lockstep_cfg());
+  Listener l;
+  n.tick(5 * kS);
+  l.take(n.outbox());
+  ASSERT_EQ(l.heartbeats.size(), 1u);
+  EXPECT_EQ(l.heartbeats[0].state, cc::NodeState::BootUp);
+  ASSERT_EQ(l.angles.size(), 1u);
+  EXPECT_EQ(l.angles[0].sample_counter, 0u);
+  EXPECT_NEAR(l.angles[0].theta_rad, deg_to_rad(-82.82), 1e-7);
+  ASSERT_EQ(l.times.size(), 1u);
+  EXPECT_EQ(l.times[0].sim_time_s, 0.0);
+  ASSERT_EQ(l.actuator.size(), 1u);
+  // initial resistor: the equilibrium resistance of --from (reference-values.md: ~101 Ohm)
+  EXPECT_NEAR(l.actuator[0].res_applied_ohm, 101.1, 1.0);
+  EXPECT_EQ(n.rows().size(), 1u);
+}
+
+TEST(PlantNode, LockstepStepMatchesThePlantSteppedDirectly) {
+  const Params p;
+  PlantNode n(p, lockstep_cfg());
+  Sender s;
+  Listener l;
+  n.tick(0);
+  l.take(n.outbox());
+  Plant ref(p, deg_to_rad(-82.82), ResistorInput{false, 101.0});
+  for (uint32_t k = 0; k < 50; ++k) {
+    const double r = 200.0 + 5.0 * k;
+    n.on_frame(s.setpoint(r), k * kMs);
+    n.on_frame(s.sim_step(k, 1.0), k * kMs);
+    ref.command(ResistorInput{false, r});
+    ref.step(1.0);
+  }
+  l.take(n.outbox());
+  EXPECT_EQ(n.counters().steps, 50u);
+  EXPECT_EQ(n.sample_index(), 50u);
+  EXPECT_DOUBLE_EQ(n.sim_time_s(), 50.0);
+  EXPECT_DOUBLE_EQ(n.plant().state().x.theta_rad, ref.state().x.theta_rad);
+  ASSERT_EQ(l.angles.size(), 51u);
+  EXPECT_EQ(l.angles.back().sample_counter, 50u);
+  EXPECT_NEAR(l.angles.back().theta_rad, ref.state().x.theta_rad, 0.6e-7);
+  EXPECT_NEAR(l.rates.back().rate_rad_s, ref.state().x.rate_rad_s, 0.6e-9);
+  EXPECT_DOUBLE_EQ(l.times.back().sim_time_s, 50.0);
+  EXPECT_NEAR(l.actuator.back().res_applied_ohm, 200.0 + 5.0 * 49, 0.01);
+}
+
+TEST(PlantNode, LockstepRepublishesOnPreviousIndexAndIgnoresOthers) {
+  PlantNode n(Params{}, lockstep_cfg());
+  Sender s;
+  Listener l;
+  n.tick(0);
+  n.on_frame(s.sim_step(0, 1.0), 0);
+  l.take(n.outbox());
+  const double theta1 = n.plant().state().x.theta_rad;
+  n.on_frame(s.sim_step(0, 1.0), 0);  // lost sample 1? re-publish it
+  n.on_frame(s.sim_step(7, 1.0), 0);  // nonsense: ignored
+  n.on_frame(s.sim_step(1, 0.0), 0);  // dt 0: refused
+  l.take(n.outbox());
+  EXPECT_EQ(n.counters().steps, 1u);
+  EXPECT_EQ(n.counters().steps_republished, 1u);
+  EXPECT_EQ(n.counters().steps_ignored, 1u);
+  EXPECT_EQ(n.counters().steps_bad_dt, 1u);
+  EXPECT_EQ(n.plant().state().x.theta_rad, theta1);
+  ASSERT_EQ(l.angles.size(), 3u);  // sample 0, sample 1, sample 1 again
+  EXPECT_EQ(l.angles[2].sample_counter, 1u);
+}
+
+TEST(PlantNode, LockstepRepublishesEvery200msOfWallTimeWhileWaiting) {
+  PlantNode n(Params{}, lockstep_cfg());
+  Listener l;
+  n.tick(0);
+  l.take(n.outbox());
+  n.tick(150 * kMs);
+  EXPECT_TRUE(n.outbox().empty());
+  n.tick(201 * kMs);
+  l.take(n.outbox());
+  EXPECT_EQ(l.angles.size(), 2u);
+  EXPECT_EQ(n.counters().republished, 1u);
+  EXPECT_EQ(n.next_deadline_ns(), 401 * kMs);
+  EXPECT_EQ(n.sim_time_s(), 0.0);  // waiting never advances simulation time
+}
+
+TEST(PlantNode, HeartbeatIsOncePerWallSecondWhateverTheSimulationDoes) {
+  PlantNode n(Params{}, lockstep_cfg());
+  Listener l;
+  for (int64_t t = 0; t <= 3500 * kMs; t += 50 * kMs) n.tick(t);
+  l.take(n.outbox());
+  ASSERT_EQ(l.heartbeats.size(), 4u);  // boot + 1 s, 2 s, 3 s
+  EXPECT_EQ(l.heartbeats[0].state, cc::NodeState::BootUp);
+  EXPECT_EQ(l.heartbeats[3].state, cc::NodeState::Operational);
+  EXPECT_EQ(l.heartbeats[3].uptime_s, 3u);
+}
+
+TEST(PlantNode, RealTimeFollowsTheScaledWallClock) {
+  Params p;
+  NodeConfig c;
+  c.time_scale = 100.0;
+  c.from_rad = -1.0;
+  PlantNode n(p, c);
+  Listener l;
+  n.tick(0);
+  for (int i = 1; i <= 200; ++i) n.tick(i * 10 * kMs);  // one sample period per tick
+  l.take(n.outbox());
+  EXPECT_DOUBLE_EQ(n.sim_time_s(), 200.0);
+  EXPECT_EQ(n.sample_index(), 200u);
+  EXPECT_EQ(n.counters().samples_skipped, 0u);
+  ASSERT_EQ(l.times.size(), 201u);
+  for (std::size_t k = 0; k < l.times.size(); ++k) {
+    EXPECT_EQ(l.times[k].sample_counter, k);
+    EXPECT_NEAR(l.times[k].sim_time_s, static_cast<double>(k), 1e-9);
+  }
+  // half a period later: no new sample yet
+  n.tick(2005 * kMs);
+  EXPECT_EQ(n.sample_index(), 200u);
+}
+
+TEST(PlantNode, RealTimeTrajectoryDoesNotDependOnTheTimeScale) {
+  auto run = [](double scale) {
+    NodeConfig c;
+    c.time_scale = scale;
+    c.from_rad = deg_to_rad(-82.82);
+    PlantNode n(Params{}, c);
+    Sender s;
+    n.tick(0);
+    const int64_t period_ns = static_cast<int64_t>(1e9 / scale);
+    for (int k = 1; k <= 300; ++k) {
+      if (k % 10 == 0) n.on_frame(s.setpoint(100.0 + k), k * period_ns);
+      n.tick(k * period_ns + 1);
+    }
+    return n.rows();
+  };
+  const auto a = run(10.0), b = run(1000.0);
+  ASSERT_EQ(a.size(), b.size());
+  for (std::size_t i = 0; i < a.size(); ++i) {
+    EXPECT_DOUBLE_EQ(a[i].t_s, b[i].t_s);
+    EXPECT_DOUBLE_EQ(a[i].theta_rad, b[i].theta_rad);
+  }
+}
+
+TEST(PlantNode, FrozenRealTimePlantCatchesUpAndPublishesOnlyTheNewestSample) {
+  NodeConfig c;
+  c.time_scale = 10.0;
+  c.from_rad = -1.0;
+  PlantNode n(Params{}, c);
+  Listener l;
+  n.tick(0);
+  l.take(n.outbox());
+  n.tick(5 * kS);  // as after SIGSTOP ... SIGCONT: 50 simulation seconds at once
+  l.take(n.outbox());
+  EXPECT_EQ(n.sample_index(), 50u);
+  EXPECT_EQ(n.counters().samples_skipped, 49u);
+  EXPECT_EQ(n.rows().size(), 51u);  // every instant still has its truth row
+  ASSERT_EQ(l.angles.size(), 2u);
+  EXPECT_EQ(l.angles[1].sample_counter, 50u);
+  // the physics went through every step: same state as 50 separate steps
+  Plant ref(Params{}, -1.0, equilibrium_input(Physics(Params{}), -1.0));
+  ref.step(50.0);
+  EXPECT_DOUBLE_EQ(n.plant().state().x.theta_rad, ref.state().x.theta_rad);
+}
+
+TEST(PlantNode, RejectedFramesAreCountedByReasonAndNeverActedOn) {
+  PlantNode n(Params{}, lockstep_cfg());
+  Sender s;
+  n.tick(0);
+  ::can_frame bad_crc = s.setpoint(999.0);
+  bad_crc.data[5] ^= 0x10;
+  n.on_frame(bad_crc, 0);
+  ::can_frame short_frame = s.setpoint(888.0);
+  short_frame.len = 6;
+  n.on_frame(short_frame, 0);
+  ::can_frame ext = s.setpoint(777.0);
+  ext.can_id |= CAN_EFF_FLAG;
+  n.on_frame(ext, 0);
+  ::can_frame unknown{};
+  unknown.can_id = 0x555;
+  unknown.len = 8;
+  n.on_frame(unknown, 0);
+  const auto& c = n.counters();
+  const auto sp = static_cast<std::size_t>(cc::FrameId::ResistorSetpoint);
+  EXPECT_EQ(c.rejected[sp][static_cast<std::size_t>(cc::DecodeStatus::WrongCrc)], 1u);
+  EXPECT_EQ(c.rejected[sp][static_cast<std::size_t>(cc::DecodeStatus::WrongLength)], 1u);
+  EXPECT_EQ(c.rejected_total, 2u);
+  EXPECT_EQ(c.unknown_id, 2u);
+  EXPECT_EQ(c.setpoints, 0u);
+  EXPECT_FALSE(n.plant().actuator().have_setpoint);
+  // a replayed (repeated) frame is rejected too
+  const ::can_frame good = s.setpoint(500.0);
+  n.on_frame(good, 0);
+  n.on_frame(good, 0);
+  EXPECT_EQ(c.setpoints, 1u);
+  EXPECT_EQ(c.rejected[sp][static_cast<std::size_t>(cc::DecodeStatus::Repeated)], 1u);
+  EXPECT_NEAR(n.plant().actuator().applied.res_u_ohm, 500.0, 1e-3);
+}
+
+TEST(PlantNode, SensorFaultFramesShapeWhatTheControllerReceives) {
+  PlantNode n(Params{}, lockstep_cfg(-30.0));
+  Sender s;
+  Listener l;
+  n.tick(0);
+  l.take(n.outbox());
+  uint32_t k = 0;
+  auto step = [&] {
+    n.on_frame(s.sim_step(k++, 1.0), 0);
+    l.take(n.outbox());
+  };
+  n.on_frame(s.fault_frame(true, 7, 0), 0);  // dropout
+  step();
+  EXPECT_EQ(l.angles.size(), 1u);
+  EXPECT_EQ(l.actuator.size(), 2u);  // telemetry continues
+  n.on_frame(s.fault_frame(true, 5, 0), 0);  // NaN -> out-of-range raw on a valid frame
+  step();
+  ASSERT_EQ(l.angle_rejections.size(), 1u);
+  EXPECT_EQ(l.angle_rejections[0], cc::DecodeStatus::OutOfRange);
+  EXPECT_EQ(l.rates.size(), 2u);  // rate and time still valid
+  n.on_frame(s.fault_frame(true, 6, 4.0), 0);  // 4 rad: out of range
+  step();
+  ASSERT_EQ(l.angle_rejections.size(), 2u);
+  EXPECT_EQ(l.angle_rejections[1], cc::DecodeStatus::OutOfRange);
+  n.on_frame(s.fault_frame(true, 1, -1.25), 0);  // stuck at -1.25 rad
+  step();
+  step();
+  ASSERT_EQ(l.angles.size(), 3u);
+  EXPECT_NEAR(l.angles[1].theta_rad, -1.25, 1e-7);
+  EXPECT_NEAR(l.angles[2].theta_rad, -1.25, 1e-7);
+  n.on_frame(s.fault_frame(true, 3, 0.1), 0);  // bias
+  step();
+  EXPECT_NEAR(l.angles.back().theta_rad, n.plant().state().x.theta_rad + 0.1, 1e-7);
+  EXPECT_TRUE(l.electrical.back().fault_active);
+  n.on_frame(s.fault_frame(false, 0, 0), 0);  // clear all
+  step();
+  EXPECT_NEAR(l.angles.back().theta_rad, n.plant().state().x.theta_rad, 1e-7);
+  EXPECT_FALSE(l.electrical.back().fault_active);
+  EXPECT_EQ(n.counters().faults_applied, 5u);
+  EXPECT_EQ(n.counters().faults_cleared, 1u);
+}
+
+TEST(PlantNode, ActuatorFaultFramesAndInvalidFaultsAreHandled) {
+  PlantNode n(Params{}, lockstep_cfg(-30.0));
+  Sender s;
+  Listener l;
+  n.tick(0);
+  n.on_frame(s.setpoint(300.0), 0);
+  n.on_frame(s.fault_frame(true, 8, 1234.5), 0);
+  n.on_frame(s.sim_step(0, 1.0), 0);
+  l.take(n.outbox());
+  EXPECT_NEAR(l.actuator.back().res_applied_ohm, 1234.5, 0.01);
+  n.on_frame(s.fault_frame(true, 9, 0), 0);
+  n.on_frame(s.sim_step(1, 1.0), 0);
+  l.take(n.outbox());
+  EXPECT_TRUE(l.electrical.back().open_circuit);
+  EXPECT_EQ(l.electrical.back().current_A, 0.0);
+  n.on_frame(s.fault_frame(false, 9, 0), 0);
+  n.on_frame(s.sim_step(2, 1.0), 0);
+  l.take(n.outbox());
+  EXPECT_FALSE(l.electrical.back().open_circuit);
+  EXPECT_NEAR(l.actuator.back().res_applied_ohm, 300.0, 0.01);
+  n.on_frame(s.fault_frame(true, 200, 0), 0);      // unknown kind
+  n.on_frame(s.fault_frame(true, 8, -5.0), 0);     // negative resistance
+  n.on_frame(s.fault_frame(true, 1, 99.0), 0);     // stuck at an impossible angle
+  n.on_frame(s.fault_frame(true, 0, 0), 0);        // "enable all" is meaningless
+  EXPECT_EQ(n.counters().faults_rejected, 4u);
+  EXPECT_EQ(n.plant().actuator_fault().kind, ActuatorFault::None);
+  EXPECT_EQ(n.plant().sensor_fault().kind, SensorFault::None);
+}
+
+TEST(PlantNode, SetpointLossIsFlaggedInTelemetryAfterTheSimulationTimeout) {
+  Params p;
+  p.actuator.setpoint_timeout_s = 5.0;
+  PlantNode n(p, lockstep_cfg(-30.0));
+  Sender s;
+  Listener l;
+  n.tick(0);
+  n.on_frame(s.setpoint(400.0), 0);
+  for (uint32_t k = 0; k < 8; ++k) n.on_frame(s.sim_step(k, 1.0), 0);
+  l.take(n.outbox());
+  ASSERT_EQ(l.electrical.size(), 9u);
+  EXPECT_FALSE(l.electrical[5].setpoint_lost);  // t = 5 s: exactly the timeout
+  EXPECT_TRUE(l.electrical[6].setpoint_lost);
+  EXPECT_NEAR(l.actuator[8].res_applied_ohm, 400.0, 0.01);  // still held
+}
+
+TEST(PlantNode, DurationEndsTheRunInBothModes) {
+  NodeConfig c = lockstep_cfg();
+  c.duration_s = 3.0;
+  PlantNode n(Params{}, c);
+  Sender s;
+  n.tick(0);
+  for (uint32_t k = 0; k < 5; ++k) n.on_frame(s.sim_step(k, 1.0), 0);
+  EXPECT_TRUE(n.finished());
+  EXPECT_EQ(n.counters().steps, 3u);
+  EXPECT_EQ(n.counters().steps_after_end, 1u);  // step 3; step 4 is not the current index
+  NodeConfig r;
+  r.time_scale = 100.0;
+  r.duration_s = 10.0;
+  PlantNode m(Params{}, r);
+  m.tick(0);
+  m.tick(10 * kS);
+  EXPECT_TRUE(m.finished());
+  EXPECT_DOUBLE_EQ(m.sim_time_s(), 10.0);
+}
+
+// End to end over the in-process bus: a minimal lockstep controller running Eq. 13 on what it
+// receives, against the same loop run on the plant directly (no CAN). The difference is the
+// frames' quantization only.
+TEST(PlantNode, LockstepOverMemBusMatchesTheDirectLoopWithinFrameQuantization) {
+  auto pa = cc::open_bus("mem:plant-node-test");
+  auto ca = cc::open_bus("mem:plant-node-test");
+  ASSERT_TRUE(pa.bus) << pa.error;
+  ASSERT_TRUE(ca.bus) << ca.error;
+  const Params p;
+  const Physics ph(p);
+  const auto gains = ControlGains::from(1.0, 1.7e-4);
+  const double target = deg_to_rad(-14.08);
+  PlantNode n(p, lockstep_cfg());
+  Sender s;
+  Listener l;
+  auto pump_plant = [&] {
+    cc::RxFrame rx;
+    while (pa.bus->receive(rx, 0) == cc::BusStatus::Ok) n.on_frame(rx.frame, 0);
+    for (const auto& f : n.outbox()) ASSERT_EQ(pa.bus->send(f), cc::BusStatus::Ok);
+    n.outbox().clear();
+  };
+  auto pump_ctl = [&] {
+    cc::RxFrame rx;
+    while (ca.bus->receive(rx, 0) == cc::BusStatus::Ok) l.feed(rx.frame);
+  };
+  n.tick(0);
+  pump_plant();
+  Plant direct(p, deg_to_rad(-82.82), equilibrium_input(ph, deg_to_rad(-82.82)));
+  const int steps = 3000;
+  for (int k = 0; k < steps; ++k) {
+    pump_ctl();
+    ASSERT_FALSE(l.angles.empty());
+    ASSERT_EQ(l.angles.back().sample_counter, static_cast<uint16_t>(k));
+    const TetherState sensed{l.angles.back().theta_rad, l.rates.back().rate_rad_s};
+    const ControlOutput u = control_law(ph, l.times.back().sim_time_s, sensed, target, gains);
+    ASSERT_EQ(ca.bus->send(s.setpoint(u.command.res_u_ohm, u.command.open_circuit)), cc::BusStatus::Ok);
+    ASSERT_EQ(ca.bus->send(s.sim_step(static_cast<uint32_t>(k), 1.0)), cc::BusStatus::Ok);
+    pump_plant();
+    const ControlOutput ud = control_law(ph, direct.state().t_s, direct.state().x, target, gains);
+    direct.command(ud.command);
+    direct.step(1.0);
+  }
+  pump_ctl();
+  EXPECT_EQ(n.counters().steps, static_cast<uint64_t>(steps));
+  EXPECT_EQ(n.counters().rejected_total, 0u);
+  // the maneuver has started to move the tether ...
+  EXPECT_GT(std::abs(direct.state().x.theta_rad - deg_to_rad(-82.82)), deg_to_rad(0.5));
+  // ... and the CAN loop follows the direct loop to within a few angle quanta (1e-7 rad)
+  EXPECT_NEAR(n.plant().state().x.theta_rad, direct.state().x.theta_rad, 1e-5);
+}
+
+}  // namespace
+}  // namespace tether::plant
