@@ -1,0 +1,56 @@
+# Tests of scripts/setup-vcan.sh, scripts/vcan-vm.sh and scripts/vcan-tests.sh.
+#   label vcan: need a real vcan0/vcan1 (scripts/vcan-tests.sh runs them natively or in the VM);
+#   label vm:   boot the qemu VM from the host (6-15 s each under TCG); keep them few;
+#   no label:   plain host tests, no VM.
+set(TETHER_SCRIPT_TESTS_DIR ${CMAKE_CURRENT_SOURCE_DIR})
+get_filename_component(TETHER_REPO_ROOT ${CMAKE_CURRENT_SOURCE_DIR}/../.. ABSOLUTE)
+set(TETHER_SCRIPT_WORK_DIR ${CMAKE_CURRENT_BINARY_DIR}/work)
+find_program(TETHER_BASH bash REQUIRED)
+set(TETHER_SYSTEM_PYTHON /usr/bin/python3)
+
+function(tether_script_test name label timeout_s)
+  add_test(NAME ${name} COMMAND ${ARGN})
+  set_tests_properties(${name} PROPERTIES TIMEOUT ${timeout_s})
+  if(label)
+    set_tests_properties(${name} PROPERTIES LABELS ${label})
+  endif()
+endfunction()
+
+# vcan: the VM path (or a host with CAN) really has working SocketCAN.
+tether_script_test(scripts.vcan.candump_sees_cansend vcan 60
+  ${TETHER_BASH} ${TETHER_SCRIPT_TESTS_DIR}/vcan_candump_sees_cansend.sh)
+tether_script_test(scripts.vcan.vcan0_vcan1_up vcan 30
+  ${TETHER_BASH} ${TETHER_SCRIPT_TESTS_DIR}/vcan_interfaces_up.sh)
+tether_script_test(scripts.vcan.af_can_socket_round_trip vcan 30
+  ${TETHER_SYSTEM_PYTHON} ${TETHER_SCRIPT_TESTS_DIR}/vcan_af_can_roundtrip.py)
+tether_script_test(scripts.setup_vcan.creates_raises_and_is_idempotent_with_vcan vcan 60
+  ${TETHER_BASH} ${TETHER_SCRIPT_TESTS_DIR}/setup_vcan_in_vcan_kernel.sh ${TETHER_REPO_ROOT})
+tether_script_test(scripts.setup_vcan.non_root_refused_with_vcan vcan 60
+  ${TETHER_BASH} ${TETHER_SCRIPT_TESTS_DIR}/setup_vcan_non_root.sh ${TETHER_REPO_ROOT})
+
+# Host tests, no VM.
+tether_script_test(scripts.setup_vcan.host_outcome_explained "" 60
+  ${TETHER_BASH} ${TETHER_SCRIPT_TESTS_DIR}/setup_vcan_host.sh ${TETHER_REPO_ROOT})
+tether_script_test(scripts.setup_vcan.non_root_refused "" 60
+  ${TETHER_BASH} ${TETHER_SCRIPT_TESTS_DIR}/setup_vcan_non_root.sh ${TETHER_REPO_ROOT})
+tether_script_test(scripts.vcan_vm.bad_usage_refused "" 60
+  ${TETHER_BASH} ${TETHER_SCRIPT_TESTS_DIR}/vcan_vm_usage.sh ${TETHER_REPO_ROOT}
+  ${TETHER_SCRIPT_WORK_DIR}/usage)
+
+# vm: boot the VM (the kernel and initramfs are cached in build/vcan-vm after the first run).
+tether_script_test(scripts.vcan_vm.status_streams_env_and_mounts vm 240
+  ${TETHER_BASH} ${TETHER_SCRIPT_TESTS_DIR}/vcan_vm_run.sh ${TETHER_REPO_ROOT}
+  ${TETHER_SCRIPT_WORK_DIR}/vm-streams streams)
+tether_script_test(scripts.vcan_vm.false_fails vm 240
+  ${TETHER_BASH} ${TETHER_SCRIPT_TESTS_DIR}/vcan_vm_run.sh ${TETHER_REPO_ROOT}
+  ${TETHER_SCRIPT_WORK_DIR}/vm-false false)
+tether_script_test(scripts.vcan_vm.timeout_kills_vm vm 120
+  ${TETHER_BASH} ${TETHER_SCRIPT_TESTS_DIR}/vcan_vm_run.sh ${TETHER_REPO_ROOT}
+  ${TETHER_SCRIPT_WORK_DIR}/vm-timeout timeout)
+tether_script_test(scripts.vcan_tests.runs_only_vcan_tests_and_fails_on_failure vm 300
+  ${TETHER_BASH} ${TETHER_SCRIPT_TESTS_DIR}/vcan_tests_script.sh ${TETHER_REPO_ROOT}
+  ${TETHER_SCRIPT_WORK_DIR}/vcan-tests)
+# VM tests share the cache lock and the 2 cores: run them one at a time.
+set_tests_properties(scripts.vcan_vm.status_streams_env_and_mounts scripts.vcan_vm.false_fails
+  scripts.vcan_vm.timeout_kills_vm scripts.vcan_tests.runs_only_vcan_tests_and_fails_on_failure
+  PROPERTIES RESOURCE_LOCK tether_vcan_vm)
