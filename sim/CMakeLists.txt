@@ -2,3 +2,9 @@
 
 # common/config.cpp (part of tether_common) parses TOML with toml++.
 target_link_libraries(tether_common PUBLIC tomlplusplus::tomlplusplus)
+
+add_library(tether_sim STATIC cli.cpp json.cpp)
+target_link_libraries(tether_sim PUBLIC tether_common tether_warnings PRIVATE CLI11::CLI11)
+
+add_executable(tether-sim main.cpp)
+target_link_libraries(tether-sim PRIVATE tether_sim)

@@ -1,0 +1,877 @@
+#include "sim/cli.hpp"
+
+#include <algorithm>
+#include <cerrno>
+#include <cmath>
+#include <cstdio>
+#include <cstring>
+#include <fstream>
+#include <functional>
+#include <limits>
+#include <memory>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include <CLI/CLI.hpp>
+
+#include "common/config.hpp"
+#include "common/control.hpp"
+#include "common/equilibria.hpp"
+#include "common/params.hpp"
+#include "common/physics.hpp"
+#include "common/simulate.hpp"
+#include "sim/json.hpp"
+
+namespace tether::sim {
+namespace {
+
+constexpr double kDay_s = 86400.0;
+constexpr double kHour_s = 3600.0;
+constexpr double kMaxDays = 3650.0;     // 10 years: longer natural runs are not a use case
+constexpr double kMaxHours = 24.0 * 366.0;
+constexpr double kMaxSteps = 2.0e8;     // fixed-step runs: bounds run time (~20 s)
+
+// Fig. 4 defaults: the tether rests at the Res_u = 101.2 Ohm equilibrium near -82.82 deg.
+constexpr double kNaturalFromResU_ohm = 101.2;
+constexpr double kNaturalFromNear_deg = -82.82;
+constexpr double kNaturalToResU_ohm = 545.8;
+constexpr double kNaturalDays = 400.0;
+
+const char* const kFooter =
+    "Exit status: 0 success; 1 I/O or internal error; 2 usage or configuration error (unknown "
+    "option, missing or non-numeric value, unknown section or key, value out of range, bad TOML, "
+    "unreadable file, NaN/inf, bad angle, non-positive duration or step); 3 infeasible request "
+    "(no positive resistance makes the angle an equilibrium, a resistance outside "
+    "[0, actuator.res_u_max_ohm], a maneuver to where it starts). Errors are one line on stderr "
+    "starting 'tether-sim: error: '.\n";
+
+struct Failure {
+  int code;
+  std::string message;
+};
+[[noreturn]] void usage_error(std::string m) { throw Failure{kExitUsage, std::move(m)}; }
+[[noreturn]] void infeasible(std::string m) { throw Failure{kExitInfeasible, std::move(m)}; }
+[[noreturn]] void io_error(std::string m) { throw Failure{kExitInternal, std::move(m)}; }
+
+std::string num(double v, int digits = 10) {
+  if (std::isnan(v)) return "nan";
+  if (std::isinf(v)) return v > 0 ? "inf" : "-inf";
+  char buf[48];
+  std::snprintf(buf, sizeof buf, "%.*g", digits, v == 0.0 ? 0.0 : v);
+  return buf;
+}
+
+std::string fixed(double v, int decimals) {
+  if (!std::isfinite(v)) return num(v);
+  char buf[64];
+  std::snprintf(buf, sizeof buf, "%.*f", decimals, v);
+  return buf;
+}
+
+const char* saturation_name(Saturation s) {
+  switch (s) {
+    case Saturation::None: return "none";
+    case Saturation::Low: return "low";
+    case Saturation::High: return "high";
+    case Saturation::OpenCircuit: return "open";
+  }
+  return "?";
+}
+
+const char* stability_name(Stability s) {
+  switch (s) {
+    case Stability::Stable: return "stable";
+    case Stability::Unstable: return "unstable";
+    case Stability::Marginal: return "marginal";
+  }
+  return "?";
+}
+
+// ----- options shared by every subcommand -------------------------------------------------
+
+struct Common {
+  std::string config;
+  CLI::Option* config_opt = nullptr;
+  std::vector<std::string> sets;
+  bool json = false;
+};
+
+void add_common(CLI::App* sub, Common& c) {
+  c.config_opt = sub->add_option("--config", c.config,
+                                 "TOML file: [section] tables of param_table keys "
+                                 "(see 'tether-sim params')")
+                     ->type_name("FILE.toml");
+  sub->add_option("--set", c.sets,
+                  "override one parameter, e.g. --set orbit.radius_m=7.0e6 (repeatable; "
+                  "applied after --config, in order)")
+      ->type_name("SECTION.KEY=VALUE")
+      ->allow_extra_args(false);
+  sub->add_flag("--json", c.json, "print one JSON object instead of text");
+}
+
+Params load_params(const Common& c) {
+  Params p;
+  ConfigError e;
+  if (c.config_opt->count() > 0 && !apply_config_file(p, c.config, e)) usage_error(e.message);
+  for (const auto& s : c.sets) {
+    if (!apply_set(p, s, e)) usage_error(e.message);
+  }
+  if (!validate(p, e)) usage_error(e.message);
+  return p;
+}
+
+// A numeric option kept as text so that parsing and messages are ours (strict, finite).
+struct NumOpt {
+  std::string name;
+  std::string text;
+  CLI::Option* opt = nullptr;
+  bool given() const { return opt->count() > 0; }
+  double value() const {
+    double v = 0.0;
+    if (!parse_finite_double(text, v)) {
+      usage_error(name + ": '" + text.substr(0, 60) + "' is not a finite number");
+    }
+    return v;
+  }
+  double value_or(double fallback) const { return given() ? value() : fallback; }
+};
+
+NumOpt& add_num(CLI::App* sub, std::vector<std::unique_ptr<NumOpt>>& store,
+                const std::string& name, const std::string& unit, const std::string& help) {
+  store.push_back(std::make_unique<NumOpt>());
+  NumOpt& n = *store.back();
+  n.name = name;
+  n.opt = sub->add_option(name, n.text, help)->type_name(unit);
+  return n;
+}
+
+double angle_deg(const NumOpt& o) {
+  const double d = o.value();
+  if (d < -180.0 || d > 180.0) {
+    usage_error(o.name + " " + num(d) + ": angle must be in [-180, 180] deg");
+  }
+  return d;
+}
+
+double in_range(const NumOpt& o, double v, double lo, double hi, bool lo_open,
+                const std::string& unit) {
+  const bool low_bad = lo_open ? !(v > lo) : !(v >= lo);
+  if (low_bad || v > hi) {
+    usage_error(o.name + " " + num(v) + ": must be in " + (lo_open ? "(" : "[") + num(lo) + ", " +
+                num(hi) + "] " + unit);
+  }
+  return v;
+}
+
+// A control resistance the actuator can set.
+double res_u_value(const NumOpt& o, double fallback, const Params& p) {
+  const double r = o.value_or(fallback);
+  if (r < 0.0) usage_error(o.name + " " + num(r) + ": a resistance cannot be negative");
+  if (r > p.actuator.res_u_max_ohm) {
+    infeasible(o.name + " " + num(r) + " Ohm is beyond the actuator range [0, " +
+               num(p.actuator.res_u_max_ohm) + "] Ohm (actuator.res_u_max_ohm)");
+  }
+  return r;
+}
+
+// Checks a value against a param_table entry (same range as the config key it stands for).
+double as_param(const NumOpt& o, double fallback, std::string_view key) {
+  const ParamSpec* spec = find_param(key);
+  const double v = o.value_or(fallback);
+  if (spec != nullptr && (v < spec->min || v > spec->max)) {
+    usage_error(o.name + " " + num(v) + " is out of range [" + num(spec->min) + ", " +
+                num(spec->max) + "] " + std::string(spec->unit) + " (the range of " +
+                std::string(key) + ")");
+  }
+  return v;
+}
+
+// ----- CSV -------------------------------------------------------------------------------
+
+class CsvFile {
+ public:
+  CsvFile(const std::string& opt_name, const std::string& path) : path_(path) {
+    if (path.empty()) usage_error(opt_name + ": empty file name");
+    f_.open(path, std::ios::out | std::ios::trunc);
+    if (!f_) {
+      usage_error(opt_name + " '" + path + "': cannot open for writing: " +
+                  std::strerror(errno));
+    }
+  }
+  void row(const std::vector<std::string>& cells) {
+    for (std::size_t i = 0; i < cells.size(); ++i) {
+      if (i > 0) f_ << ',';
+      f_ << cells[i];
+    }
+    f_ << '\n';
+    ++rows_;
+  }
+  long rows() const { return rows_ - 1; }  // without the header
+  void close() {
+    f_.flush();
+    f_.close();
+    if (f_.fail()) io_error("writing '" + path_ + "' failed (disk full?)");
+  }
+
+ private:
+  std::string path_;
+  std::ofstream f_;
+  long rows_ = 0;
+};
+
+std::optional<CsvFile> open_csv(const CLI::Option* opt, const std::string& path) {
+  std::optional<CsvFile> f;
+  if (opt->count() > 0) f.emplace("--csv", path);
+  return f;
+}
+
+// ----- equilibria ------------------------------------------------------------------------
+
+struct EquilibriaCmd {
+  Common c;
+  std::vector<std::unique_ptr<NumOpt>> nums;
+  NumOpt* res_u = nullptr;
+};
+
+void add_equilibria(CLI::App& app, EquilibriaCmd& cmd) {
+  auto* sub = app.add_subcommand("equilibria",
+                                 "all equilibria of Eq. 11 in (-180, 180] deg for a control "
+                                 "resistance, with stability (eigenvalues) and Eq. 12");
+  add_common(sub, cmd.c);
+  cmd.res_u = &add_num(sub, cmd.nums, "--res-u", "OHM", "control resistance Res_u");
+  cmd.res_u->opt->required();
+}
+
+int run_equilibria(const EquilibriaCmd& cmd, std::ostream& out) {
+  const Params p = load_params(cmd.c);
+  const Physics ph(p);
+  const double res_u = res_u_value(*cmd.res_u, 0.0, p);
+  const auto eqs = equilibria(ph, res_u);
+  const Eq12Approx ap = eq12_approx(ph, res_u);
+  const double res_total = res_u + ph.derived().res_i_ohm;
+  if (cmd.c.json) {
+    JsonWriter j;
+    j.begin_object().field("res_u_ohm", res_u).field("res_total_ohm", res_total);
+    j.field("res_i_ohm", ph.derived().res_i_ohm);
+    j.key("equilibria").begin_array();
+    for (const auto& e : eqs) {
+      j.begin_object().field("theta_deg", rad_to_deg(e.theta_rad)).field("stable", e.stable);
+      j.field("stability", stability_name(e.stability)).field("double_root", e.double_root);
+      j.key("eigenvalues").begin_array();
+      for (const auto& ev : e.eigenvalues) j.begin_array().value(ev.real()).value(ev.imag()).end_array();
+      j.end_array().end_object();
+    }
+    j.end_array();
+    j.key("eq12").begin_object().field("critical_res_ohm", ap.critical_res_ohm);
+    j.field("above_critical", ap.above_critical);
+    j.key("cos_branch_deg").begin_array();
+    for (double a : ap.cos_branch_rad) j.value(rad_to_deg(a));
+    j.end_array().key("sin_branch_deg").begin_array();
+    if (ap.above_critical) {
+      for (double a : ap.sin_branch_rad) j.value(rad_to_deg(a));
+    }
+    j.end_array().end_object().end_object();
+    out << j.str() << '\n';
+    return kExitOk;
+  }
+  out << "Res_u = " << num(res_u) << " Ohm, Res = Res_u + Res_i = " << fixed(res_total, 3)
+      << " Ohm (critical resistance " << fixed(ap.critical_res_ohm, 3) << " Ohm)\n";
+  out << "equilibria of Eq. 11 (circular orbit):\n";
+  for (const auto& e : eqs) {
+    char line[200];
+    std::snprintf(line, sizeof line,
+                  "  theta2 = %9.3f deg  %-8s  eigenvalues %+.3e %+.3ei, %+.3e %+.3ei%s\n",
+                  rad_to_deg(e.theta_rad), stability_name(e.stability),
+                  e.eigenvalues[0].real(), e.eigenvalues[0].imag(), e.eigenvalues[1].real(),
+                  e.eigenvalues[1].imag(), e.double_root ? "  (double root)" : "");
+    out << line;
+  }
+  out << "Eq. 12 approximations: cos branch " << fixed(rad_to_deg(ap.cos_branch_rad[0]), 3)
+      << ", " << fixed(rad_to_deg(ap.cos_branch_rad[1]), 3) << " deg";
+  if (ap.above_critical) {
+    out << "; sin branch " << fixed(rad_to_deg(ap.sin_branch_rad[0]), 3) << ", "
+        << fixed(rad_to_deg(ap.sin_branch_rad[1]), 3) << " deg\n";
+  } else {
+    out << "; no sin branch (Res <= critical resistance)\n";
+  }
+  return kExitOk;
+}
+
+// ----- resistance ------------------------------------------------------------------------
+
+struct ResistanceCmd {
+  Common c;
+  std::vector<std::unique_ptr<NumOpt>> nums;
+  NumOpt* theta = nullptr;
+};
+
+void add_resistance(CLI::App& app, ResistanceCmd& cmd) {
+  auto* sub = app.add_subcommand("resistance",
+                                 "control resistance Res_u that makes an angle an equilibrium "
+                                 "(inverse of Eq. 11); exit 3 if none exists");
+  add_common(sub, cmd.c);
+  cmd.theta = &add_num(sub, cmd.nums, "--theta", "DEG", "tether angle theta2");
+  cmd.theta->opt->required();
+}
+
+int run_resistance(const ResistanceCmd& cmd, std::ostream& out) {
+  const Params p = load_params(cmd.c);
+  const Physics ph(p);
+  const double theta_deg = angle_deg(*cmd.theta);
+  const ResistanceResult r = equilibrium_resistance(ph, deg_to_rad(theta_deg));
+  if (cmd.c.json) {
+    JsonWriter j;
+    j.begin_object().field("theta_deg", theta_deg).field("res_u_ohm", r.res_u_ohm);
+    j.field("feasible", r.feasible).field("stable", r.stable);
+    if (!r.feasible) j.field("reason", r.reason);
+    j.end_object();
+    out << j.str() << '\n';
+  } else if (r.feasible) {
+    out << "theta2 = " << num(theta_deg) << " deg is an equilibrium for Res_u = "
+        << fixed(r.res_u_ohm, 3) << " Ohm (" << (r.stable ? "stable" : "unstable") << ")\n";
+  }
+  if (!r.feasible) {
+    out.flush();
+    infeasible("no control resistance makes theta2 = " + num(theta_deg) +
+               " deg an equilibrium: " + r.reason);
+  }
+  return kExitOk;
+}
+
+// ----- natural ---------------------------------------------------------------------------
+
+struct NaturalCmd {
+  Common c;
+  std::vector<std::unique_ptr<NumOpt>> nums;
+  NumOpt *from = nullptr, *res_u = nullptr, *days = nullptr, *rtol = nullptr, *every = nullptr;
+  std::string csv;
+  CLI::Option* csv_opt = nullptr;
+};
+
+void add_natural(CLI::App& app, NaturalCmd& cmd) {
+  auto* sub = app.add_subcommand(
+      "natural",
+      "natural damping (Fig. 4): at rest at --from, Res_u stepped to --res-u and held; reports "
+      "the equilibrium it heads for and the last times the error exceeded 5, 1, 0.1 deg");
+  add_common(sub, cmd.c);
+  cmd.from = &add_num(sub, cmd.nums, "--from", "DEG",
+                      "start angle, at rest (default: the stable Eq. 11 equilibrium at "
+                      "Res_u = 101.2 Ohm nearest -82.82 deg)");
+  cmd.res_u = &add_num(sub, cmd.nums, "--res-u", "OHM", "control resistance after the step (default 545.8)");
+  cmd.days = &add_num(sub, cmd.nums, "--days", "N", "duration in days, (0, 3650] (default 400)");
+  cmd.rtol = &add_num(sub, cmd.nums, "--rtol", "TOL",
+                      "relative tolerance of the Dormand-Prince integrator, [1e-14, 1e-2] "
+                      "(default 1e-10)");
+  cmd.every = &add_num(sub, cmd.nums, "--sample-every", "S",
+                       "CSV row interval in seconds (default 300)");
+  cmd.csv_opt = sub->add_option("--csv", cmd.csv, "write the trajectory as CSV")->type_name("FILE");
+}
+
+double natural_default_from_deg(const Physics& ph) {
+  const auto eqs = equilibria(ph, kNaturalFromResU_ohm);
+  double best = std::numeric_limits<double>::quiet_NaN();
+  for (const auto& e : eqs) {
+    const double d = rad_to_deg(e.theta_rad);
+    if (e.stable && (std::isnan(best) ||
+                     std::abs(d - kNaturalFromNear_deg) < std::abs(best - kNaturalFromNear_deg))) {
+      best = d;
+    }
+  }
+  if (std::isnan(best)) {
+    infeasible("no stable equilibrium at Res_u = 101.2 Ohm with these parameters to start "
+               "from; give --from");
+  }
+  return best;
+}
+
+int run_natural(const NaturalCmd& cmd, std::ostream& out) {
+  const Params p = load_params(cmd.c);
+  const Physics ph(p);
+  const double from_deg = cmd.from->given() ? angle_deg(*cmd.from) : natural_default_from_deg(ph);
+  const double res_u = res_u_value(*cmd.res_u, kNaturalToResU_ohm, p);
+  const double days = in_range(*cmd.days, cmd.days->value_or(kNaturalDays), 0.0, kMaxDays, true, "days");
+  const double rtol = in_range(*cmd.rtol, cmd.rtol->value_or(1e-10), 1e-14, 1e-2, false, "");
+  const double duration_s = days * kDay_s;
+  const double every_s =
+      in_range(*cmd.every, cmd.every->value_or(300.0), 0.0, duration_s, true, "s");
+  auto csv = open_csv(cmd.csv_opt, cmd.csv);
+  std::function<void(const Sample&)> on_sample;
+  if (csv) {
+    csv->row({"t_s", "t_days", "theta_deg", "rate_rad_s", "res_u_ohm", "current_A", "emf_V",
+              "power_W", "energy_per_inertia_rad2_s2"});
+    on_sample = [&](const Sample& s) {
+      csv->row({num(s.t_s), num(s.t_s / kDay_s), num(rad_to_deg(wrap_angle_rad(s.x.theta_rad))),
+                num(s.x.rate_rad_s), num(res_u), num(s.e.current_A), num(s.e.emf_V),
+                num(s.e.power_W), num(ph.libration_energy(s.x))});
+    };
+  }
+  const NaturalResult r =
+      simulate_natural(ph, deg_to_rad(from_deg), res_u, duration_s, rtol, on_sample, every_s);
+  if (csv) csv->close();
+  // "Settled to 1 deg" = no excursion beyond 1 deg during the last day of the run.
+  const bool within_1deg_last_day = r.last_above_1deg_s <= duration_s - std::min(kDay_s, duration_s / 2);
+  if (cmd.c.json) {
+    JsonWriter j;
+    j.begin_object().field("from_deg", from_deg).field("res_u_ohm", res_u).field("days", days);
+    j.field("target_theta_deg", rad_to_deg(r.target_theta_rad));
+    j.field("last_above_5deg_days", r.last_above_5deg_s / kDay_s);
+    j.field("last_above_1deg_days", r.last_above_1deg_s / kDay_s);
+    j.field("last_above_0p1deg_days", r.last_above_0p1deg_s / kDay_s);
+    j.field("within_1deg_last_day", within_1deg_last_day);
+    j.field("max_theta_deg", rad_to_deg(r.max_theta_rad));
+    j.field("min_theta_deg", rad_to_deg(r.min_theta_rad));
+    j.field("final_theta_deg", rad_to_deg(r.final_theta_rad));
+    j.field("rtol", rtol).field("steps", static_cast<double>(r.steps));
+    if (csv) {
+      j.field("csv", cmd.csv).field("csv_rows", static_cast<double>(csv->rows()));
+    }
+    j.end_object();
+    out << j.str() << '\n';
+    return kExitOk;
+  }
+  const auto when = [&](double t) {
+    if (t >= duration_s) return std::string("still at the end (") + fixed(days, 1) + " d)";
+    if (t <= 0.0) return std::string("never");
+    return fixed(t / kDay_s, 3) + " d";
+  };
+  out << "natural damping: at rest at " << fixed(from_deg, 3) << " deg, Res_u stepped to "
+      << num(res_u) << " Ohm, " << num(days) << " days\n";
+  out << "  heads for the equilibrium at " << fixed(rad_to_deg(r.target_theta_rad), 3)
+      << " deg; swings between " << fixed(rad_to_deg(r.min_theta_rad), 2) << " and "
+      << fixed(rad_to_deg(r.max_theta_rad), 2) << " deg\n";
+  out << "  last error > 5 deg: " << when(r.last_above_5deg_s) << "; > 1 deg: "
+      << when(r.last_above_1deg_s) << "; > 0.1 deg: " << when(r.last_above_0p1deg_s) << '\n';
+  if (!within_1deg_last_day) {
+    out << "  NOT settled: still swinging more than 1 deg from the target in the last day\n";
+  }
+  out << "  final angle " << fixed(rad_to_deg(r.final_theta_rad), 3) << " deg ("
+      << r.steps << " adaptive steps, rtol " << num(rtol) << ")\n";
+  if (csv) out << "  wrote " << csv->rows() << " rows to " << cmd.csv << '\n';
+  return kExitOk;
+}
+
+// ----- maneuver --------------------------------------------------------------------------
+
+struct ManeuverCmd {
+  Common c;
+  std::vector<std::unique_ptr<NumOpt>> nums;
+  NumOpt *from = nullptr, *to = nullptr, *wn = nullptr, *zeta = nullptr, *hours = nullptr,
+         *dt = nullptr, *every = nullptr;
+  std::string csv;
+  CLI::Option* csv_opt = nullptr;
+};
+
+void add_maneuver(CLI::App& app, ManeuverCmd& cmd) {
+  auto* sub = app.add_subcommand(
+      "maneuver",
+      "equilibrium-to-equilibrium maneuver under the Eq. 13 law (Figs. 5-7): fixed-step RK4, "
+      "law sampled and held every step, command clamped to [0, actuator.res_u_max_ohm]");
+  add_common(sub, cmd.c);
+  cmd.from = &add_num(sub, cmd.nums, "--from", "DEG", "start angle theta20, at rest");
+  cmd.from->opt->required();
+  cmd.to = &add_num(sub, cmd.nums, "--to", "DEG", "target angle theta2f (default controller.target_deg)");
+  cmd.wn = &add_num(sub, cmd.nums, "--wn", "RAD_S", "natural frequency wn (default controller.wn_rad_s)");
+  cmd.zeta = &add_num(sub, cmd.nums, "--zeta", "Z", "damping ratio (default controller.zeta)");
+  cmd.hours = &add_num(sub, cmd.nums, "--hours", "H", "duration in hours (default 25)");
+  cmd.dt = &add_num(sub, cmd.nums, "--dt", "S", "RK4 step and control period in s (default plant.step_s = 1)");
+  cmd.every = &add_num(sub, cmd.nums, "--sample-every", "S",
+                       "CSV row interval in seconds, 0 = every step (default 10)");
+  cmd.csv_opt = sub->add_option("--csv", cmd.csv, "write the trajectory as CSV")->type_name("FILE");
+}
+
+struct ManeuverSetup {
+  double from_deg, to_deg, wn, zeta, hours, dt;
+  double target_res_u_ohm;
+};
+
+// Validates a maneuver request; the target must be an equilibrium a passive resistor can hold.
+ManeuverSetup check_maneuver(const Physics& ph, const Params& p, const NumOpt& from,
+                             const NumOpt& to, const NumOpt& wn, const NumOpt& zeta,
+                             const NumOpt& hours, const NumOpt& dt) {
+  ManeuverSetup s{};
+  s.from_deg = angle_deg(from);
+  s.to_deg = to.given() ? angle_deg(to) : p.controller.target_deg;
+  s.wn = as_param(wn, p.controller.wn_rad_s, "controller.wn_rad_s");
+  s.zeta = as_param(zeta, p.controller.zeta, "controller.zeta");
+  s.hours = in_range(hours, hours.value_or(25.0), 0.0, kMaxHours, true, "h");
+  s.dt = as_param(dt, p.plant.step_s, "plant.step_s");
+  if (s.hours * kHour_s / s.dt > kMaxSteps) {
+    usage_error("--hours " + num(s.hours) + " with --dt " + num(s.dt) + " is more than " +
+                num(kMaxSteps) + " steps");
+  }
+  const ResistanceResult rr = equilibrium_resistance(ph, deg_to_rad(s.to_deg));
+  if (!rr.feasible) {
+    infeasible("target " + num(s.to_deg) + " deg cannot be held: " + rr.reason);
+  }
+  s.target_res_u_ohm = rr.res_u_ohm;
+  return s;
+}
+
+int run_maneuver(const ManeuverCmd& cmd, std::ostream& out) {
+  const Params p = load_params(cmd.c);
+  const Physics ph(p);
+  const ManeuverSetup s =
+      check_maneuver(ph, p, *cmd.from, *cmd.to, *cmd.wn, *cmd.zeta, *cmd.hours, *cmd.dt);
+  const double duration_s = s.hours * kHour_s;
+  const double every_s = in_range(*cmd.every, cmd.every->value_or(10.0), 0.0, duration_s, false, "s");
+  auto csv = open_csv(cmd.csv_opt, cmd.csv);
+  std::function<void(const Sample&)> on_sample;
+  const double res_i = ph.derived().res_i_ohm;
+  if (csv) {
+    csv->row({"t_s", "t_h", "theta_deg", "rate_rad_s", "res_u_ohm", "res_u_unclamped_ohm",
+              "approx_res_u_ohm", "saturation", "open_circuit", "current_A", "emf_V", "power_W",
+              "term1", "term2", "term3", "term4"});
+    on_sample = [&](const Sample& x) {
+      const ControlOutput& u = x.u;
+      csv->row({num(x.t_s), num(x.t_s / kHour_s), num(rad_to_deg(wrap_angle_rad(x.x.theta_rad))),
+                num(x.x.rate_rad_s), num(u.command.res_u_ohm), num(u.res_u_unclamped_ohm),
+                num(u.term1 / u.term4 - res_i), saturation_name(u.saturation),
+                u.command.open_circuit ? "1" : "0", num(x.e.current_A), num(x.e.emf_V),
+                num(x.e.power_W), num(u.term1), num(u.term2), num(u.term3), num(u.term4)});
+    };
+  }
+  const ControlGains g = ControlGains::from(s.zeta, s.wn);
+  const ManeuverResult r = simulate_maneuver(ph, deg_to_rad(s.from_deg), deg_to_rad(s.to_deg), g,
+                                             duration_s, s.dt, on_sample, every_s);
+  if (csv) csv->close();
+  if (cmd.c.json) {
+    JsonWriter j;
+    j.begin_object().field("from_deg", s.from_deg).field("to_deg", s.to_deg);
+    j.field("wn_rad_s", s.wn).field("zeta", s.zeta).field("hours", s.hours).field("dt_s", s.dt);
+    j.field("target_res_u_ohm", s.target_res_u_ohm);
+    j.field("settle_time_h", r.settle_time_s / kHour_s).field("settled", r.settled);
+    j.field("final_theta_deg", rad_to_deg(r.final_theta_rad));
+    j.field("min_res_u_ohm", r.min_res_u_ohm).field("max_res_u_ohm", r.max_res_u_ohm);
+    j.field("min_res_u_unclamped_ohm", r.min_res_u_unclamped_ohm);
+    j.field("max_res_u_unclamped_ohm", r.max_res_u_unclamped_ohm);
+    j.field("res_u_in_range", r.res_u_in_range).field("saturated_s", r.saturated_s);
+    j.field("steps", static_cast<double>(r.steps));
+    if (csv) j.field("csv", cmd.csv).field("csv_rows", static_cast<double>(csv->rows()));
+    j.end_object();
+    out << j.str() << '\n';
+    return kExitOk;
+  }
+  out << "maneuver " << fixed(s.from_deg, 3) << " -> " << fixed(s.to_deg, 3)
+      << " deg, wn = " << num(s.wn) << " rad/s, zeta = " << num(s.zeta) << ", " << num(s.hours)
+      << " h at dt = " << num(s.dt) << " s (target holds at Res_u = "
+      << fixed(s.target_res_u_ohm, 3) << " Ohm)\n";
+  if (r.settled) {
+    out << "  within 0.1 deg of the target after " << fixed(r.settle_time_s / kHour_s, 2)
+        << " h; final angle " << fixed(rad_to_deg(r.final_theta_rad), 3) << " deg\n";
+  } else {
+    out << "  NOT settled: final angle " << fixed(rad_to_deg(r.final_theta_rad), 3)
+        << " deg (last error > 0.1 deg at " << fixed(r.settle_time_s / kHour_s, 2) << " h)\n";
+  }
+  out << "  Res_u commanded between " << fixed(r.min_res_u_ohm, 1) << " and "
+      << fixed(r.max_res_u_ohm, 1) << " Ohm; Eq. 13 unclamped between "
+      << fixed(r.min_res_u_unclamped_ohm, 1) << " and " << fixed(r.max_res_u_unclamped_ohm, 1)
+      << " Ohm\n";
+  if (!r.res_u_in_range) {
+    out << "  NOTE: Eq. 13 left the actuator range [0, " << num(p.actuator.res_u_max_ohm)
+        << "] Ohm; the command was clamped (saturated) for " << fixed(r.saturated_s, 0)
+        << " s\n";
+  }
+  if (csv) out << "  wrote " << csv->rows() << " rows to " << cmd.csv << '\n';
+  return kExitOk;
+}
+
+// ----- phase -----------------------------------------------------------------------------
+
+struct PhaseCmd {
+  Common c;
+  std::vector<std::unique_ptr<NumOpt>> nums;
+  NumOpt *res_u = nullptr, *hours = nullptr, *dt = nullptr, *every = nullptr,
+         *theta_step = nullptr, *rate_max = nullptr, *rate_step = nullptr;
+  std::string csv;
+  CLI::Option* csv_opt = nullptr;
+};
+
+void add_phase(CLI::App& app, PhaseCmd& cmd) {
+  auto* sub = app.add_subcommand(
+      "phase",
+      "phase-portrait data (Fig. 3): trajectories of Eq. 10 at a fixed Res_u from a grid of "
+      "initial (theta2, theta2-dot), fixed-step RK4");
+  add_common(sub, cmd.c);
+  cmd.res_u = &add_num(sub, cmd.nums, "--res-u", "OHM", "control resistance (default 545.8)");
+  cmd.hours = &add_num(sub, cmd.nums, "--hours", "H", "duration of each trajectory (default 3)");
+  cmd.dt = &add_num(sub, cmd.nums, "--dt", "S", "RK4 step (default 10)");
+  cmd.every = &add_num(sub, cmd.nums, "--sample-every", "S", "CSV row interval (default 30)");
+  cmd.theta_step = &add_num(sub, cmd.nums, "--theta-step", "DEG",
+                            "grid step of the initial angle over [-180, 180) (default 15)");
+  cmd.rate_max = &add_num(sub, cmd.nums, "--rate-max", "OMEGA",
+                          "largest initial |rate| in units of the orbit rate omega (default 2.5)");
+  cmd.rate_step = &add_num(sub, cmd.nums, "--rate-step", "OMEGA",
+                           "grid step of the initial rate, units of omega (default 1.25)");
+  cmd.csv_opt = sub->add_option("--csv", cmd.csv, "output CSV (required)")->type_name("FILE");
+  cmd.csv_opt->required();
+}
+
+int run_phase(const PhaseCmd& cmd, std::ostream& out) {
+  const Params p = load_params(cmd.c);
+  const Physics ph(p);
+  const double res_u = res_u_value(*cmd.res_u, kNaturalToResU_ohm, p);
+  const double hours = in_range(*cmd.hours, cmd.hours->value_or(3.0), 0.0, 240.0, true, "h");
+  const double duration_s = hours * kHour_s;
+  const double dt = in_range(*cmd.dt, cmd.dt->value_or(10.0), 0.0, 600.0, true, "s");
+  const double every_s = in_range(*cmd.every, cmd.every->value_or(30.0), 0.0, duration_s, true, "s");
+  const double theta_step = in_range(*cmd.theta_step, cmd.theta_step->value_or(15.0), 0.5, 180.0, false, "deg");
+  const double rate_max = in_range(*cmd.rate_max, cmd.rate_max->value_or(2.5), 0.0, 20.0, false, "omega");
+  const double rate_step = in_range(*cmd.rate_step, cmd.rate_step->value_or(1.25), 0.01, 20.0, false, "omega");
+  if (duration_s / dt * (360.0 / theta_step) * (2.0 * rate_max / rate_step + 1.0) > kMaxSteps) {
+    usage_error("phase grid and duration ask for more than " + num(kMaxSteps) + " RK4 steps");
+  }
+  const double omega = ph.derived().omega_rad_s;
+  CsvFile csv("--csv", cmd.csv);
+  csv.row({"traj", "t_s", "theta_deg", "rate_rad_s", "rate_over_omega"});
+  const ResistorInput u{false, res_u};
+  int traj = 0;
+  const int n_theta = static_cast<int>(std::floor(360.0 / theta_step + 1e-9));
+  const int n_rate = static_cast<int>(std::floor(rate_max / rate_step + 1e-9));
+  for (int k = -n_rate; k <= n_rate; ++k) {
+    for (int i = 0; i < n_theta; ++i) {
+      TetherState x{deg_to_rad(-180.0 + i * theta_step), k * rate_step * omega};
+      const std::string id = std::to_string(traj);
+      double next_row = 0.0;
+      const long steps = static_cast<long>(std::ceil(duration_s / dt - 1e-9));
+      for (long n = 0; n <= steps; ++n) {
+        const double t = std::min(static_cast<double>(n) * dt, duration_s);
+        if (t >= next_row - 1e-9 || n == steps) {
+          csv.row({id, num(t), num(rad_to_deg(wrap_angle_rad(x.theta_rad))), num(x.rate_rad_s),
+                   num(x.rate_rad_s / omega)});
+          next_row += every_s;
+        }
+        if (n < steps) x = rk4_step(ph, t, x, u, std::min(dt, duration_s - t));
+      }
+      ++traj;
+    }
+  }
+  csv.close();
+  const auto eqs = equilibria(ph, res_u);
+  if (cmd.c.json) {
+    JsonWriter j;
+    j.begin_object().field("res_u_ohm", res_u).field("hours", hours).field("dt_s", dt);
+    j.field("omega_rad_s", omega).field("trajectories", static_cast<double>(traj));
+    j.field("csv", cmd.csv).field("csv_rows", static_cast<double>(csv.rows()));
+    j.key("equilibria").begin_array();
+    for (const auto& e : eqs) {
+      j.begin_object().field("theta_deg", rad_to_deg(e.theta_rad)).field("stable", e.stable).end_object();
+    }
+    j.end_array().end_object();
+    out << j.str() << '\n';
+    return kExitOk;
+  }
+  out << "phase portrait at Res_u = " << num(res_u) << " Ohm: " << traj << " trajectories of "
+      << num(hours) << " h, " << csv.rows() << " rows written to " << cmd.csv << '\n';
+  for (const auto& e : eqs) {
+    out << "  equilibrium " << fixed(rad_to_deg(e.theta_rad), 3) << " deg "
+        << stability_name(e.stability) << '\n';
+  }
+  return kExitOk;
+}
+
+// ----- gains -----------------------------------------------------------------------------
+
+struct GainsCmd {
+  Common c;
+  std::vector<std::unique_ptr<NumOpt>> nums;
+  NumOpt *from = nullptr, *to = nullptr, *hours = nullptr, *dt = nullptr;
+};
+
+void add_gains(CLI::App& app, GainsCmd& cmd) {
+  auto* sub = app.add_subcommand(
+      "gains",
+      "largest wn for a critically damped maneuver per Eqs. 16-17 (term2 <= term1/10, "
+      "term3 <= term4/10), checked by simulating it at that wn");
+  add_common(sub, cmd.c);
+  cmd.from = &add_num(sub, cmd.nums, "--from", "DEG", "start angle theta20");
+  cmd.from->opt->required();
+  cmd.to = &add_num(sub, cmd.nums, "--to", "DEG", "target angle theta2f");
+  cmd.to->opt->required();
+  cmd.hours = &add_num(sub, cmd.nums, "--hours", "H", "duration of the check run (default 25)");
+  cmd.dt = &add_num(sub, cmd.nums, "--dt", "S", "RK4 step of the check run (default plant.step_s)");
+}
+
+int run_gains(const GainsCmd& cmd, std::ostream& out) {
+  const Params p = load_params(cmd.c);
+  const Physics ph(p);
+  // The criterion is for a critically damped loop; the check runs exactly that.
+  const double from_deg = angle_deg(*cmd.from);
+  const double to_deg = angle_deg(*cmd.to);
+  const double hours = in_range(*cmd.hours, cmd.hours->value_or(25.0), 0.0, kMaxHours, true, "h");
+  const double dt = as_param(*cmd.dt, p.plant.step_s, "plant.step_s");
+  if (hours * kHour_s / dt > kMaxSteps) usage_error("--hours with --dt is too many steps");
+  const ResistanceResult rr = equilibrium_resistance(ph, deg_to_rad(to_deg));
+  if (!rr.feasible) infeasible("target " + num(to_deg) + " deg cannot be held: " + rr.reason);
+  if (std::abs(wrap_angle_rad(deg_to_rad(to_deg - from_deg))) < 1e-12) {
+    infeasible("--from and --to are the same angle: there is no maneuver to size gains for");
+  }
+  const GainsReport g = gains_report(ph, deg_to_rad(from_deg), deg_to_rad(to_deg));
+  if (!(g.wn_max_rad_s > 0.0) || !std::isfinite(g.wn_max_rad_s)) {
+    infeasible("no positive wn satisfies Eqs. 16-17 for " + num(from_deg) + " -> " +
+               num(to_deg) + " deg");
+  }
+  const ManeuverResult m =
+      simulate_maneuver(ph, deg_to_rad(from_deg), deg_to_rad(to_deg),
+                        ControlGains::from(1.0, g.wn_max_rad_s), hours * kHour_s, dt, {}, 0.0);
+  if (cmd.c.json) {
+    JsonWriter j;
+    j.begin_object().field("from_deg", from_deg).field("to_deg", to_deg);
+    j.field("wn_max", g.wn_max_rad_s);
+    j.field("wn_max_term2_rad_s", g.wn_max_term2_rad_s).field("wn_max_term3_rad_s", g.wn_max_term3_rad_s);
+    j.field("term1_ref", g.term1_ref).field("term4_ref", g.term4_ref);
+    j.field("path_crosses_singular", g.path_crosses_singular);
+    j.key("check").begin_object().field("wn_rad_s", g.wn_max_rad_s).field("zeta", 1.0);
+    j.field("hours", hours).field("dt_s", dt);
+    j.field("settle_time_h", m.settle_time_s / kHour_s).field("settled", m.settled);
+    j.field("min_res_u_unclamped_ohm", m.min_res_u_unclamped_ohm);
+    j.field("max_res_u_unclamped_ohm", m.max_res_u_unclamped_ohm);
+    j.field("res_u_in_range", m.res_u_in_range).field("saturated_s", m.saturated_s);
+    j.end_object().end_object();
+    out << j.str() << '\n';
+    return kExitOk;
+  }
+  out << "gains for " << fixed(from_deg, 3) << " -> " << fixed(to_deg, 3)
+      << " deg (critically damped, Eqs. 16-17): wn_max = " << num(g.wn_max_rad_s, 4)
+      << " rad/s (term2 bound " << num(g.wn_max_term2_rad_s, 4) << ", term3 bound "
+      << num(g.wn_max_term3_rad_s, 4) << ")\n";
+  if (g.path_crosses_singular) {
+    out << "  the path crosses cos(theta2) = -L/2r (near -90 deg) where term1 = 0: Eqs. 16-17 "
+           "cannot guarantee Res_u >= 0 there\n";
+  }
+  out << "  check at wn_max: " << (m.settled ? "settles" : "does NOT settle") << " within 0.1 deg ";
+  if (m.settled) out << "after " << fixed(m.settle_time_s / kHour_s, 2) << " h";
+  out << "; Eq. 13 unclamped Res_u in [" << fixed(m.min_res_u_unclamped_ohm, 1) << ", "
+      << fixed(m.max_res_u_unclamped_ohm, 1) << "] Ohm: "
+      << (m.res_u_in_range ? "within the actuator range" : "OUT of the actuator range (clamped)")
+      << '\n';
+  return kExitOk;
+}
+
+// ----- params ----------------------------------------------------------------------------
+
+struct ParamsCmd {
+  Common c;
+};
+
+void add_params(CLI::App& app, ParamsCmd& cmd) {
+  auto* sub = app.add_subcommand("params",
+                                 "list every configurable parameter (key, unit, range, value "
+                                 "after --config/--set) and the derived constants");
+  add_common(sub, cmd.c);
+}
+
+int run_params(const ParamsCmd& cmd, std::ostream& out) {
+  const Params p = load_params(cmd.c);
+  const Derived d = derive(p);
+  if (cmd.c.json) {
+    JsonWriter j;
+    j.begin_object().key("params").begin_array();
+    for (const auto& s : param_table()) {
+      j.begin_object().field("key", s.key).field("unit", s.unit).field("min", s.min);
+      j.field("max", s.max).field("value", s.get(p)).field("description", s.description);
+      j.end_object();
+    }
+    j.end_array().key("derived").begin_object();
+    j.field("mass_kg", d.mass_kg).field("res_i_ohm", d.res_i_ohm).field("field_T", d.field_T);
+    j.field("omega_rad_s", d.omega_rad_s).field("critical_res_ohm", d.critical_res_ohm);
+    j.field("orbit_period_s", d.orbit_period_s);
+    j.end_object().end_object();
+    out << j.str() << '\n';
+    return kExitOk;
+  }
+  for (const auto& s : param_table()) {
+    char line[256];
+    std::snprintf(line, sizeof line, "%-34s = %-14s %-8s [%s, %s]  %s\n",
+                  std::string(s.key).c_str(), num(s.get(p)).c_str(), std::string(s.unit).c_str(),
+                  num(s.min).c_str(), num(s.max).c_str(), std::string(s.description).c_str());
+    out << line;
+  }
+  out << "derived: m_c = " << num(d.mass_kg, 6) << " kg, Res_i = " << num(d.res_i_ohm, 6)
+      << " Ohm, B = " << num(d.field_T, 7) << " T, omega = " << num(d.omega_rad_s, 7)
+      << " rad/s, critical resistance = " << num(d.critical_res_ohm, 6) << " Ohm\n";
+  return kExitOk;
+}
+
+std::string one_line(std::string s) {
+  for (char& ch : s) {
+    if (ch == '\n' || ch == '\r') ch = ' ';
+  }
+  while (!s.empty() && s.back() == ' ') s.pop_back();
+  return s;
+}
+
+}  // namespace
+
+int run_cli(int argc, const char* const* argv, std::ostream& out, std::ostream& err) {
+  const auto fail = [&](const std::string& m) {
+    out.flush();
+    err << "tether-sim: error: " << one_line(m) << '\n';
+    err.flush();
+  };
+  try {
+    CLI::App app{"tether-sim: offline simulator of a rigid electrodynamic tether on a circular "
+                 "equatorial orbit, controlled through a series resistor (no CAN)",
+                 "tether-sim"};
+    app.footer(kFooter);
+    app.require_subcommand(1);
+    app.set_help_all_flag("--help-all", "help for every subcommand");
+    EquilibriaCmd eq;
+    ResistanceCmd rs;
+    NaturalCmd na;
+    ManeuverCmd ma;
+    PhaseCmd ph;
+    GainsCmd ga;
+    ParamsCmd pa;
+    add_equilibria(app, eq);
+    add_resistance(app, rs);
+    add_natural(app, na);
+    add_maneuver(app, ma);
+    add_phase(app, ph);
+    add_gains(app, ga);
+    add_params(app, pa);
+    if (argc > 1 && argv[1][0] != '-') {
+      std::string names;
+      bool known = false;
+      for (const auto* sub : app.get_subcommands([](const CLI::App*) { return true; })) {
+        names += (names.empty() ? "" : ", ") + sub->get_name();
+        known = known || sub->get_name() == argv[1];
+      }
+      if (!known) {
+        fail("unknown subcommand '" + std::string(argv[1]).substr(0, 60) + "' (one of: " + names + ")");
+        return kExitUsage;
+      }
+    }
+    try {
+      app.parse(argc, argv);
+    } catch (const CLI::CallForHelp& e) {
+      return app.exit(e, out, err);
+    } catch (const CLI::CallForAllHelp& e) {
+      return app.exit(e, out, err);
+    } catch (const CLI::ParseError& e) {
+      fail(std::string(e.what()) + " (see tether-sim --help)");
+      return kExitUsage;
+    }
+    int rc = kExitInternal;
+    if (app.got_subcommand("equilibria")) rc = run_equilibria(eq, out);
+    else if (app.got_subcommand("resistance")) rc = run_resistance(rs, out);
+    else if (app.got_subcommand("natural")) rc = run_natural(na, out);
+    else if (app.got_subcommand("maneuver")) rc = run_maneuver(ma, out);
+    else if (app.got_subcommand("phase")) rc = run_phase(ph, out);
+    else if (app.got_subcommand("gains")) rc = run_gains(ga, out);
+    else if (app.got_subcommand("params")) rc = run_params(pa, out);
+    out.flush();
+    return rc;
+  } catch (const Failure& f) {
+    fail(f.message);
+    return f.code;
+  } catch (const std::exception& e) {
+    fail(std::string("internal error: ") + e.what());
+    return kExitInternal;
+  } catch (...) {
+    fail("internal error: unknown exception");
+    return kExitInternal;
+  }
+}
+
+}  // namespace tether::sim

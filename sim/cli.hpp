@@ -1,0 +1,31 @@
+// tether-sim command line: the offline simulator of the paper (no CAN).
+//
+// Subcommands (every one takes --config FILE.toml, repeated --set section.key=value, --json):
+//   equilibria --res-u OHM                       all roots of Eq. 11 with stability, Eq. 12
+//   resistance --theta DEG                       inverse of Eq. 11 (Res_u making DEG an equilibrium)
+//   natural [--from DEG] [--res-u OHM] [--days N] [--csv FILE]          Fig. 4
+//   maneuver --from DEG [--to DEG] [--wn W] [--zeta Z] [--hours H] [--dt S] [--csv FILE]  Figs 5-7
+//   phase [--res-u OHM] --csv FILE               Fig. 3 phase-portrait data
+//   gains --from DEG --to DEG                    Eqs. 16-17 wn_max and a simulated check
+//   params                                       the parameter table with effective values
+// The JSON keys are a contract for scripts (issue 2); see run_cli's help text for all options.
+//
+// Exit status: kExitOk; kExitUsage for bad options, bad config files, unknown/invalid parameters
+// and out-of-range values; kExitInfeasible for requests no system could satisfy (no equilibrium
+// resistance for the angle, a resistance beyond the actuator's range, a maneuver to where it
+// starts); kExitInternal for I/O failures while writing and unexpected errors. Every failure
+// writes exactly ONE line "tether-sim: error: ..." to `err`. Nothing escapes run_cli.
+#pragma once
+
+#include <ostream>
+
+namespace tether::sim {
+
+inline constexpr int kExitOk = 0;
+inline constexpr int kExitInternal = 1;
+inline constexpr int kExitUsage = 2;
+inline constexpr int kExitInfeasible = 3;
+
+int run_cli(int argc, const char* const* argv, std::ostream& out, std::ostream& err);
+
+}  // namespace tether::sim
