@@ -9,10 +9,10 @@
 //    `@1`). Multi-byte signals continue in the next byte.
 //  - Scaling: physical = raw * factor + offset; raw is an unsigned or two's-complement integer of
 //    bit_length bits, or (kind Float32) the IEEE-754 binary32 bit pattern of the value.
-//  - Range: every signal has a closed physical range [min, max]. The codec converts it to a raw
-//    range by rounding to the nearest step, so a decoded value lies in [min, max] up to half a
-//    resolution step. Encode clamps to that range and reports it; decode refuses a raw value
-//    outside it (OUT_OF_RANGE).
+//  - Range: every signal has a closed physical range [min, max]. The raw range is the steps inside
+//    it (a limit that is not a multiple of the step, like pi, loses less than one step), so a
+//    decoded value always lies in [min, max]. Encode clamps to the range and reports it; decode
+//    refuses a raw value outside the raw range (OUT_OF_RANGE).
 //  - E2E (AUTOSAR E2E Profile 1 style, see e2e.hpp) on every frame with e2e = true: byte 0 is the
 //    CRC-8 SAE J1850 over the 16-bit data_id (low byte, then high byte: DATAID_BOTH) followed by
 //    payload bytes 1..dlc-1; bits 8..11 carry the 4-bit alive counter. Payload signals never use

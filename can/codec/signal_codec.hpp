@@ -2,7 +2,7 @@
 // Driven entirely by a FrameSpec (catalogue.hpp); the typed codec (messages.hpp) maps struct
 // fields to signal values and calls these.
 //
-//   raw limits:  [round((min - offset) / factor), round((max - offset) / factor)] intersected with
+//   raw limits:  [ceil((min - offset) / factor), floor((max - offset) / factor)] intersected with
 //                what bit_length bits can hold (two's complement for Signed)
 //   encode:      NaN -> refused; x clamped to [min, max] (reported); raw = round((x - offset) / factor),
 //                kept within the raw limits; Float32: IEEE-754 binary32 bit pattern
@@ -25,7 +25,17 @@ namespace tether::can {
 using SignalValues = std::array<double, kMaxSignals>;
 
 namespace detail {
-constexpr int64_t round_to_int(double v) { return static_cast<int64_t>(v >= 0 ? v + 0.5 : v - 0.5); }
+// floor/ceil for |v| < 2^62, tolerant of a relative 1e-9 representation error in v.
+constexpr int64_t floor_tol(double v) {
+  v += 1e-9 * (v < 0 ? -v : v) + 1e-12;
+  const auto t = static_cast<int64_t>(v);
+  return static_cast<double>(t) > v ? t - 1 : t;
+}
+constexpr int64_t ceil_tol(double v) {
+  v -= 1e-9 * (v < 0 ? -v : v) + 1e-12;
+  const auto t = static_cast<int64_t>(v);
+  return static_cast<double>(t) < v ? t + 1 : t;
+}
 constexpr int64_t bits_min(const SignalSpec& s) {
   return s.kind == SignalKind::Signed ? -(int64_t{1} << (s.bit_length - 1)) : 0;
 }
@@ -35,13 +45,22 @@ constexpr int64_t bits_max(const SignalSpec& s) {
 }
 }  // namespace detail
 
+// Raw limits: the steps that lie inside [min, max] (so a decoded value never leaves the range),
+// intersected with what bit_length bits can hold.
 constexpr int64_t raw_min(const SignalSpec& s) {
-  const int64_t r = detail::round_to_int((s.min - s.offset) / s.factor);
+  const int64_t r = detail::ceil_tol((s.min - s.offset) / s.factor);
   return r < detail::bits_min(s) ? detail::bits_min(s) : r;
 }
 constexpr int64_t raw_max(const SignalSpec& s) {
-  const int64_t r = detail::round_to_int((s.max - s.offset) / s.factor);
+  const int64_t r = detail::floor_tol((s.max - s.offset) / s.factor);
   return r > detail::bits_max(s) ? detail::bits_max(s) : r;
+}
+
+// Bits of the payload that carry something (E2E fields and every signal).
+constexpr uint64_t used_bits(const FrameSpec& f) {
+  uint64_t m = f.e2e ? 0xFFFull : 0;
+  for (const auto& s : f.signals) m |= (s.bit_length >= 64 ? ~0ull : ((1ull << s.bit_length) - 1)) << s.start_bit;
+  return m;
 }
 
 // Little-endian bit field access within 8 bytes (start_bit + bit_length <= 64).

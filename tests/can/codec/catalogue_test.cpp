@@ -27,15 +27,16 @@ TEST(Catalogue, ResistorSetpointHasCentiOhmResolutionOverHundredKiloOhmAndOpenCi
   const auto& r = sig(FrameId::ResistorSetpoint, "res_u_ohm");
   EXPECT_LE(r.factor, 0.01);
   EXPECT_LE(span_min(r), 0.0);
-  EXPECT_GE(span_max(r), 100000.0 - r.factor / 2);
+  EXPECT_GE(span_max(r), 100000.0);
   EXPECT_EQ(sig(FrameId::ResistorSetpoint, "open_circuit").bit_length, 1);
 }
 
 TEST(Catalogue, SensorThetaHasMicroradianResolutionOverTheWholeCircle) {
   const auto& t = sig(FrameId::SensorAngle, "theta_rad");
   EXPECT_LE(t.factor, 1e-6);
-  EXPECT_LE(span_min(t), -std::numbers::pi + t.factor);
+  EXPECT_LE(span_min(t), -std::numbers::pi + t.factor);  // the whole circle, to one step
   EXPECT_GE(span_max(t), std::numbers::pi - t.factor);
+  EXPECT_GE(span_max(t) - span_min(t), 2 * std::numbers::pi - 2 * t.factor);
 }
 
 TEST(Catalogue, SensorRateHasTenNanoradianPerSecondResolutionOverFiveCentiradianPerSecond) {
@@ -97,9 +98,11 @@ TEST(Catalogue, SignalsFitTheirBitsAndDoNotOverlap) {
       used |= m;
       if (s.kind != SignalKind::Float32) {
         EXPECT_LE(raw_min(s), raw_max(s)) << s.name;
-        // the range is carried up to half a step: the table's limits are not silently cut off
-        EXPECT_LE(std::abs(span_min(s) - s.min), s.factor / 2 + 1e-12 * std::abs(s.min)) << f.name << "." << s.name;
-        EXPECT_LE(std::abs(span_max(s) - s.max), s.factor / 2 + 1e-12 * std::abs(s.max)) << f.name << "." << s.name;
+        // the carried range is inside [min, max] and loses less than one step at either end
+        EXPECT_GE(span_min(s), s.min - 1e-12 * std::abs(s.min)) << f.name << "." << s.name;
+        EXPECT_LE(span_max(s), s.max + 1e-12 * std::abs(s.max)) << f.name << "." << s.name;
+        EXPECT_LT(span_min(s) - s.min, s.factor) << f.name << "." << s.name;
+        EXPECT_LT(s.max - span_max(s), s.factor) << f.name << "." << s.name;
       }
     }
   }

@@ -19,6 +19,14 @@ double tolerance(const SignalSpec& s, double x) {
   return s.factor * 0.5 * (1 + 1e-9) + std::abs(x) * 1e-15;
 }
 
+// The value a signal can carry nearest to x: x clamped to the steps inside [min, max].
+double carried(const SignalSpec& s, double x) {
+  if (s.kind == SignalKind::Float32) return x < s.min ? s.min : x > s.max ? s.max : x;
+  const double lo = static_cast<double>(raw_min(s)) * s.factor + s.offset;
+  const double hi = static_cast<double>(raw_max(s)) * s.factor + s.offset;
+  return x < lo ? lo : x > hi ? hi : x;
+}
+
 // Values one may send on signal s: inside [min, max], on the grid or not.
 std::vector<double> probe_values(const SignalSpec& s, std::mt19937_64& rng) {
   std::vector<double> v{s.min, s.max};
@@ -59,7 +67,8 @@ TEST_P(EveryFrame, EverySignalRoundTripsOverItsRangeWithinHalfAStep) {
       const DecodeStatus st = unpack_frame(f(), fr, rx, out);
       ASSERT_TRUE(accepted(st)) << f().name << "." << s.name << " " << x << " " << to_string(st);
       for (std::size_t j = 0; j < in.size(); ++j)
-        EXPECT_NEAR(out[j], in[j], tolerance(f().signals[j], in[j])) << f().name << "." << f().signals[j].name;
+        EXPECT_NEAR(out[j], carried(f().signals[j], in[j]), tolerance(f().signals[j], in[j]))
+            << f().name << "." << f().signals[j].name;
     }
   }
 }
@@ -81,7 +90,7 @@ TEST_P(EveryFrame, ValuesOutsideTheRangeAreClampedAndReported) {
         E2EReceiverState rx;
         std::vector<double> out(in.size());
         ASSERT_TRUE(accepted(unpack_frame(f(), fr, rx, out))) << s.name;
-        const double limit = side == 0 ? s.min : s.max;
+        const double limit = carried(s, side == 0 ? s.min : s.max);
         EXPECT_NEAR(out[k], limit, tolerance(s, limit)) << f().name << "." << s.name << " " << x;
       }
     }
