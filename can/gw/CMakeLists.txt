@@ -11,3 +11,7 @@ target_link_libraries(tether-gw PRIVATE tether_can_gw CLI11::CLI11)
 # tether-canutil: send / dump / replay / flood / spoof on any bus spec (the unix bus too).
 add_executable(tether-canutil canutil_main.cpp)
 target_link_libraries(tether-canutil PRIVATE tether_can_gw CLI11::CLI11)
+
+# tether-fault: the plant's fault-injection frame (sensor/actuator faults) from the command line.
+add_executable(tether-fault fault_main.cpp)
+target_link_libraries(tether-fault PRIVATE tether_can_gw CLI11::CLI11)
