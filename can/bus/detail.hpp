@@ -1,7 +1,10 @@
 #pragma once
 // Internal helpers shared by the backends (not part of the interface).
+#include <poll.h>
+#include <sys/socket.h>
 #include <time.h>
 
+#include <cerrno>
 #include <cstdint>
 
 namespace tether::can::detail {
@@ -23,5 +26,67 @@ inline timespec to_timespec(int64_t ns) {
   t.tv_nsec = static_cast<long>(ns % 1'000'000'000);
   return t;
 }
+
+// recvmsg() on a BLOCKING socket with a timeout, in as few system calls as possible:
+//   timeout 0   -> recvmsg(MSG_DONTWAIT);
+//   timeout < 0 -> blocking recvmsg (SO_RCVTIMEO 0 = no limit);
+//   long waits  -> blocking recvmsg under SO_RCVTIMEO set a safety margin below the time left
+//                  (the kernel rounds it UP to whole jiffies, <= 10 ms), then ppoll() for the
+//                  exact remainder; the SO_RCVTIMEO value is quantised and cached so a loop
+//                  that keeps asking for similar timeouts pays no setsockopt();
+//   short waits -> ppoll() + recvmsg(MSG_DONTWAIT).
+// Returns recvmsg's result; -1 with errno EAGAIN on timeout, EINTR passed through.
+class TimedReceiver {
+ public:
+  explicit TimedReceiver(int fd = -1) : fd_(fd) {}
+  void reset(int fd) {
+    fd_ = fd;
+    timeo_ns_ = -1;
+  }
+  ssize_t recv(msghdr& m, int64_t timeout_ns, int64_t deadline_ns) {
+    if (timeout_ns == 0) return ::recvmsg(fd_, &m, MSG_DONTWAIT);
+    if (timeout_ns < 0) {
+      if (!set_timeo(0)) return -1;
+      return ::recvmsg(fd_, &m, 0);
+    }
+    int64_t left = deadline_ns - monotonic_ns();
+    if (left <= 0) return ::recvmsg(fd_, &m, MSG_DONTWAIT);
+    if (left >= kSlack + kQuantum) {
+      const int64_t q = ((left - kSlack) / kQuantum) * kQuantum;
+      if (!set_timeo(q)) return -1;
+      const ssize_t n = ::recvmsg(fd_, &m, 0);
+      if (n >= 0 || (errno != EAGAIN && errno != EWOULDBLOCK)) return n;
+      left = deadline_ns - monotonic_ns();
+      if (left <= 0) {
+        errno = EAGAIN;
+        return -1;
+      }
+    }
+    pollfd p{fd_, POLLIN, 0};
+    const timespec ts = to_timespec(left);
+    const int rc = ::ppoll(&p, 1, &ts, nullptr);
+    if (rc < 0) return -1;
+    if (rc == 0) {
+      errno = EAGAIN;
+      return -1;
+    }
+    return ::recvmsg(fd_, &m, MSG_DONTWAIT);
+  }
+
+ private:
+  static constexpr int64_t kSlack = 10'000'000;    // >= one jiffy at HZ 100
+  static constexpr int64_t kQuantum = 10'000'000;  // SO_RCVTIMEO granularity we use
+  bool set_timeo(int64_t ns) {
+    if (ns == timeo_ns_) return true;
+    timeval tv{};
+    tv.tv_sec = static_cast<time_t>(ns / 1'000'000'000);
+    tv.tv_usec = static_cast<suseconds_t>((ns % 1'000'000'000) / 1000);
+    if (::setsockopt(fd_, SOL_SOCKET, SO_RCVTIMEO, &tv, sizeof tv) != 0) return false;
+    timeo_ns_ = ns;
+    return true;
+  }
+  int fd_;
+  int64_t timeo_ns_ = -1;
+};
 
 }  // namespace tether::can::detail

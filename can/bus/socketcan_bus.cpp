@@ -2,7 +2,6 @@
 
 #include <linux/can/raw.h>
 #include <net/if.h>
-#include <poll.h>
 #include <sys/socket.h>
 #include <unistd.h>
 
@@ -21,7 +20,7 @@ constexpr const char* kHint =
 
 class SocketCanBus final : public Bus {
  public:
-  SocketCanBus(int fd, std::string ifname) : fd_(fd), ifname_(std::move(ifname)) {}
+  SocketCanBus(int fd, std::string ifname) : fd_(fd), ifname_(std::move(ifname)), rx_(fd) {}
   ~SocketCanBus() override {
     if (fd_ >= 0) ::close(fd_);
   }
@@ -90,32 +89,7 @@ class SocketCanBus final : public Bus {
 
   BusStatus receive_impl(RxFrame& out, int64_t timeout_ns) {
     const int64_t deadline = timeout_ns > 0 ? detail::monotonic_ns() + timeout_ns : 0;
-    bool read_first = (timeout_ns == 0);
     for (;;) {
-      if (!read_first) {
-        timespec ts{}, *tsp = nullptr;
-        if (timeout_ns > 0) {
-          const int64_t left = deadline - detail::monotonic_ns();
-          if (left <= 0) return BusStatus::Timeout;
-          ts = detail::to_timespec(left);
-          tsp = &ts;
-        }
-        pollfd p{fd_, POLLIN, 0};
-        const int rc = ::ppoll(&p, 1, tsp, nullptr);
-        if (rc == 0) return BusStatus::Timeout;
-        if (rc < 0) {
-          if (errno == EINTR) continue;
-          last_error_ = ifname_ + ": poll: " + std::strerror(errno);
-          return BusStatus::Error;
-        }
-        if (p.revents & (POLLERR | POLLHUP | POLLNVAL)) {
-          if (!(p.revents & POLLIN)) {
-            last_error_ = ifname_ + ": socket error (interface gone or down?)";
-            return (p.revents & POLLHUP) ? BusStatus::Closed : BusStatus::Error;
-          }
-        }
-      }
-      read_first = true;
       alignas(::can_frame) unsigned char buf[CANFD_MTU];
       alignas(cmsghdr) char cbuf[CMSG_SPACE(sizeof(timespec)) + CMSG_SPACE(sizeof(uint32_t)) + 64];
       iovec io{buf, sizeof buf};
@@ -124,13 +98,9 @@ class SocketCanBus final : public Bus {
       m.msg_iovlen = 1;
       m.msg_control = cbuf;
       m.msg_controllen = sizeof cbuf;
-      const ssize_t n = ::recvmsg(fd_, &m, MSG_DONTWAIT);
+      const ssize_t n = rx_.recv(m, timeout_ns, deadline);
       if (n < 0) {
-        if (errno == EAGAIN || errno == EWOULDBLOCK) {
-          if (timeout_ns == 0) return BusStatus::Timeout;
-          read_first = false;
-          continue;
-        }
+        if (errno == EAGAIN || errno == EWOULDBLOCK) return BusStatus::Timeout;
         if (errno == EINTR) continue;
         const int e = errno;
         last_error_ = ifname_ + ": recvmsg: " + std::strerror(e);
@@ -170,6 +140,7 @@ class SocketCanBus final : public Bus {
 
   int fd_;
   std::string ifname_;
+  detail::TimedReceiver rx_;
   BusCounters counters_;
 };
 
@@ -190,7 +161,7 @@ OpenResult open_socketcan_bus(std::string_view ifname_view) {
       r.error = "bad bus spec '" + ifname + "': not an interface name (1-15 printable characters), unix:NAME or mem:NAME";
       return r;
     }
-    const int fd = ::socket(PF_CAN, SOCK_RAW | SOCK_NONBLOCK | SOCK_CLOEXEC, CAN_RAW);
+    const int fd = ::socket(PF_CAN, SOCK_RAW | SOCK_CLOEXEC, CAN_RAW);  // blocking: see TimedReceiver
     if (fd < 0) {
       const int e = errno;
       if (e == EAFNOSUPPORT || e == EPROTONOSUPPORT || e == ESOCKTNOSUPPORT)

@@ -1,7 +1,8 @@
 #pragma once
 // SocketCAN CAN_RAW backend for any CAN interface (vcan0, can0, ...).
 //
-//  * Non-blocking CAN_RAW socket bound to the interface; receive() waits with ppoll().
+//  * CAN_RAW socket bound to the interface; send() uses MSG_DONTWAIT (never blocks),
+//    receive() waits with detail::TimedReceiver (blocking recvmsg under SO_RCVTIMEO / ppoll).
 //  * Receive timestamps: kernel SO_TIMESTAMPNS (CLOCK_REALTIME).
 //  * Error frames subscribed with CAN_RAW_ERR_FILTER = CAN_ERR_MASK: always counted and folded
 //    into controller_state() (bus-off, error-passive, warning, controller problems), returned

@@ -2,7 +2,8 @@
 
 #include <dirent.h>
 #include <poll.h>
-#include <sys/inotify.h>
+#include <fcntl.h>
+#include <sys/mman.h>
 #include <sys/random.h>
 #include <sys/socket.h>
 #include <sys/stat.h>
@@ -22,7 +23,7 @@ namespace {
 
 constexpr std::string_view kSuffix = ".sock";
 constexpr int64_t kSafetyRescanNs = 1'000'000'000;    // rescan at least this often
-constexpr int64_t kNoInotifyRescanNs = 50'000'000;    // when inotify is unavailable
+constexpr const char* kGenerationFile = ".members";  // shared membership generation counter
 
 std::string errno_text(int e) { return std::strerror(e); }
 
@@ -91,7 +92,8 @@ OpenResult open_unix_bus(std::string_view name, const UnixBusOptions& opt) {
                 " bytes, max " + std::to_string(sizeof addr.sun_path - 1) + "): set TETHER_BUS_DIR to a shorter folder";
       return r;
     }
-    b->rx_fd_ = ::socket(AF_UNIX, SOCK_DGRAM | SOCK_NONBLOCK | SOCK_CLOEXEC, 0);
+    b->rx_fd_ = ::socket(AF_UNIX, SOCK_DGRAM | SOCK_CLOEXEC, 0);  // blocking: see TimedReceiver
+    b->rx_.reset(b->rx_fd_);
     if (b->rx_fd_ < 0) {
       r.error = "unix bus " + b->spec_ + ": socket(AF_UNIX) failed: " + errno_text(errno);
       return r;
@@ -101,18 +103,28 @@ OpenResult open_unix_bus(std::string_view name, const UnixBusOptions& opt) {
       r.error = "unix bus " + b->spec_ + ": SO_TIMESTAMPNS failed: " + errno_text(errno);
       return r;
     }
-    b->inotify_fd_ = ::inotify_init1(IN_NONBLOCK | IN_CLOEXEC);
-    if (b->inotify_fd_ >= 0 &&
-        ::inotify_add_watch(b->inotify_fd_, b->dir_.c_str(),
-                            IN_CREATE | IN_DELETE | IN_MOVED_TO | IN_MOVED_FROM | IN_ONLYDIR) < 0) {
-      ::close(b->inotify_fd_);
-      b->inotify_fd_ = -1;  // fall back to periodic rescans
+    {
+      const std::string gpath = b->dir_ + "/" + kGenerationFile;
+      const int gfd = ::open(gpath.c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0666);
+      if (gfd < 0 || ::ftruncate(gfd, 64) != 0) {
+        r.error = "unix bus " + b->spec_ + ": cannot create '" + gpath + "': " + errno_text(errno);
+        if (gfd >= 0) ::close(gfd);
+        return r;
+      }
+      void* m = ::mmap(nullptr, 64, PROT_READ | PROT_WRITE, MAP_SHARED, gfd, 0);
+      ::close(gfd);
+      if (m == MAP_FAILED) {
+        r.error = "unix bus " + b->spec_ + ": cannot map '" + gpath + "': " + errno_text(errno);
+        return r;
+      }
+      b->generation_ = static_cast<uint64_t*>(m);
     }
     if (::bind(b->rx_fd_, reinterpret_cast<const sockaddr*>(&addr), sizeof addr) != 0) {
       r.error = "unix bus " + b->spec_ + ": bind '" + b->own_path_ + "' failed: " + errno_text(errno);
       b->own_path_.clear();  // not ours: do not unlink in the destructor
       return r;
     }
+    b->bump_generation();  // tell the members we joined
     b->refresh_peers();
     r.bus = std::move(b);
   } catch (...) {
@@ -125,8 +137,8 @@ OpenResult open_unix_bus(std::string_view name, const UnixBusOptions& opt) {
 UnixBus::~UnixBus() {
   for (auto& [file, fd] : peers_) ::close(fd);
   if (rx_fd_ >= 0) ::close(rx_fd_);
-  if (inotify_fd_ >= 0) ::close(inotify_fd_);
-  if (!own_path_.empty()) ::unlink(own_path_.c_str());
+  if (!own_path_.empty() && ::unlink(own_path_.c_str()) == 0) bump_generation();
+  if (generation_) ::munmap(generation_, 64);
 }
 
 void UnixBus::refresh_peers() {
@@ -166,7 +178,7 @@ void UnixBus::refresh_peers() {
         const int e = errno;
         ::close(fd);
         if (e == ECONNREFUSED) {  // stale file of a node that died
-          ::unlink(path.c_str());
+          if (::unlink(path.c_str()) == 0) bump_generation();
           ++counters_.peers_pruned;
         }
         continue;
@@ -178,20 +190,23 @@ void UnixBus::refresh_peers() {
   }
 }
 
+void UnixBus::bump_generation() {
+  if (generation_) __atomic_add_fetch(generation_, 1, __ATOMIC_ACQ_REL);
+}
+
 void UnixBus::check_membership() {
-  const int64_t now = detail::monotonic_ns();
-  bool rescan = now - last_rescan_ns_ > (inotify_fd_ >= 0 ? kSafetyRescanNs : kNoInotifyRescanNs);
-  if (inotify_fd_ >= 0) {
-    alignas(inotify_event) char buf[4096];
-    while (::read(inotify_fd_, buf, sizeof buf) > 0) rescan = true;
+  // One shared-memory load per send; a directory scan only when a member joined or left.
+  const uint64_t g = generation_ ? __atomic_load_n(generation_, __ATOMIC_ACQUIRE) : 0;
+  if (g != seen_generation_ || detail::monotonic_ns() - last_rescan_ns_ > kSafetyRescanNs) {
+    seen_generation_ = g;
+    refresh_peers();
   }
-  if (rescan) refresh_peers();
 }
 
 void UnixBus::drop_peer(std::map<std::string, int>::iterator it, bool dead) {
   ::close(it->second);
   if (dead) {
-    ::unlink((dir_ + "/" + it->first).c_str());
+    if (::unlink((dir_ + "/" + it->first).c_str()) == 0) bump_generation();
     ++counters_.peers_pruned;
   }
   peers_.erase(it);
@@ -260,26 +275,7 @@ BusStatus UnixBus::receive(RxFrame& out, int64_t timeout_ns) {
 BusStatus UnixBus::receive_impl(RxFrame& out, int64_t timeout_ns) {
   if (rx_fd_ < 0) return BusStatus::Closed;
   const int64_t deadline = timeout_ns > 0 ? detail::monotonic_ns() + timeout_ns : 0;
-  bool read_first = (timeout_ns == 0);
   for (;;) {
-    if (!read_first) {
-      timespec ts{}, *tsp = nullptr;
-      if (timeout_ns > 0) {
-        const int64_t left = deadline - detail::monotonic_ns();
-        if (left <= 0) return BusStatus::Timeout;
-        ts = detail::to_timespec(left);
-        tsp = &ts;
-      }
-      pollfd p{rx_fd_, POLLIN, 0};
-      const int rc = ::ppoll(&p, 1, tsp, nullptr);
-      if (rc == 0) return BusStatus::Timeout;
-      if (rc < 0) {
-        if (errno == EINTR) continue;
-        last_error_ = "unix bus " + std::string(spec_) + ": poll: " + errno_text(errno);
-        return BusStatus::Error;
-      }
-    }
-    read_first = true;
     alignas(::can_frame) unsigned char buf[sizeof(::can_frame) + 16];
     alignas(cmsghdr) char cbuf[CMSG_SPACE(sizeof(timespec)) + 64];
     iovec io{buf, sizeof buf};
@@ -288,13 +284,9 @@ BusStatus UnixBus::receive_impl(RxFrame& out, int64_t timeout_ns) {
     m.msg_iovlen = 1;
     m.msg_control = cbuf;
     m.msg_controllen = sizeof cbuf;
-    const ssize_t n = ::recvmsg(rx_fd_, &m, MSG_DONTWAIT | MSG_TRUNC);
+    const ssize_t n = rx_.recv(m, timeout_ns, deadline);
     if (n < 0) {
-      if (errno == EAGAIN || errno == EWOULDBLOCK) {
-        if (timeout_ns == 0) return BusStatus::Timeout;
-        read_first = false;
-        continue;
-      }
+      if (errno == EAGAIN || errno == EWOULDBLOCK) return BusStatus::Timeout;
       if (errno == EINTR) continue;
       last_error_ = "unix bus " + std::string(spec_) + ": recvmsg: " + errno_text(errno);
       return BusStatus::Error;

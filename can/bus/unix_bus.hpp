@@ -9,8 +9,10 @@
 //    queue is full (stopped, slow) gets EAGAIN: counted in tx_peer_dropped, never waited on.
 //    A peer that died (ECONNREFUSED / ENOENT) is pruned: its socket file is removed and
 //    peers_pruned counts it. A node never sends to itself, so it never sees its own frames.
-//  * Membership changes are picked up through inotify on the directory, checked before each
-//    send (one non-blocking read), so a node that has joined receives the next frame sent.
+//  * Membership: <dir>/<NAME>/.members is a shared 64-bit generation counter (mmap), bumped
+//    by every join, clean leave and prune. send() compares it with one memory load (no system
+//    call) and rescans the directory only when it changed (and at least once a second), so a
+//    node whose open_bus() has returned receives the next frame any member sends.
 //  * receive() reads one datagram; anything that is not exactly 16 bytes with can_dlc <= 8 is
 //    counted in rx_malformed and skipped. Filters are applied on receive (rx_filtered).
 //    Timestamps: the kernel's SO_TIMESTAMPNS of the datagram, i.e. CLOCK_REALTIME at the moment
@@ -27,6 +29,7 @@
 #include <vector>
 
 #include "can/bus/bus.hpp"
+#include "can/bus/detail.hpp"
 
 namespace tether::can {
 
@@ -67,7 +70,11 @@ class UnixBus final : public Bus {
   void drop_peer(std::map<std::string, int>::iterator it, bool dead);
 
   std::string spec_, dir_, own_file_, own_path_;
-  int rx_fd_ = -1, inotify_fd_ = -1;
+  void bump_generation();
+  int rx_fd_ = -1;
+  detail::TimedReceiver rx_;
+  uint64_t* generation_ = nullptr;  // shared, see .members
+  uint64_t seen_generation_ = ~uint64_t{0};
   std::map<std::string, int> peers_;  // file name -> connected socket
   std::vector<::can_filter> filters_;
   BusCounters counters_;

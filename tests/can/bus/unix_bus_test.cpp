@@ -9,6 +9,7 @@
 #include <unistd.h>
 
 #include <cstring>
+#include <thread>
 
 #include "tests/can/bus/test_util.hpp"
 
@@ -202,6 +203,47 @@ TEST(UnixBus, AFullPeerQueueIsADropForThatPeerNeverABlockedSend) {
   EXPECT_EQ(got, std::min(cap, kFrames));
   EXPECT_EQ(a->counters().tx_peer_dropped, kFrames - got);
   EXPECT_EQ(a->counters().tx_frames, kFrames);
+}
+
+TEST(UnixBus, ReceiveHonoursShortLongAndUnlimitedTimeouts) {
+  test::TempBusDir d;
+  auto a = open_unix(d, "tmo"), b = open_unix(d, "tmo");
+  RxFrame rx{};
+  EXPECT_EQ(b->receive(rx, 0), BusStatus::Timeout);
+  for (int64_t t : {int64_t{5'000'000}, int64_t{30'000'000}, int64_t{120'000'000}}) {
+    const int64_t t0 = test::monotonic_ns();
+    EXPECT_EQ(b->receive(rx, t), BusStatus::Timeout);
+    const int64_t waited = test::monotonic_ns() - t0;
+    EXPECT_GE(waited, t);
+    EXPECT_LT(waited, t + 1'000'000'000);  // not a speed check: it must not hang
+  }
+  // A frame arriving during a long wait, and during an unlimited one, ends the wait.
+  for (int64_t t : {int64_t{3'000'000'000}, int64_t{-1}}) {
+    std::thread th([&] {
+      std::this_thread::sleep_for(std::chrono::milliseconds(30));
+      a->send(make_frame(0x77, {7}));
+    });
+    ASSERT_EQ(b->receive(rx, t), BusStatus::Ok);
+    EXPECT_EQ(rx.frame.can_id, 0x77u);
+    th.join();
+  }
+}
+
+TEST(UnixBus, FilteredFramesDoNotEndAWaitEarly) {
+  test::TempBusDir d;
+  auto a = open_unix(d, "fwait"), b = open_unix(d, "fwait");
+  const can_filter only_200[] = {{0x200, CAN_SFF_MASK}};
+  b->set_filters(only_200);
+  std::thread th([&] {
+    for (int i = 0; i < 5; ++i) a->send(make_frame(0x100, {}));
+    std::this_thread::sleep_for(std::chrono::milliseconds(30));
+    a->send(make_frame(0x200, {}));
+  });
+  RxFrame rx{};
+  ASSERT_EQ(b->receive(rx, 3'000'000'000), BusStatus::Ok);
+  EXPECT_EQ(rx.frame.can_id, 0x200u);
+  th.join();
+  EXPECT_EQ(b->counters().rx_filtered, 5u);
 }
 
 TEST(UnixBus, InvalidDlcIsRejectedAndCounted) {
