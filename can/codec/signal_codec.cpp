@@ -21,14 +21,18 @@ void set_bits(std::span<uint8_t, 8> data, unsigned start_bit, unsigned bit_lengt
 }
 
 uint64_t to_raw(const SignalSpec& s, double x, bool& clamped) {
-  if (x < s.min) {
-    x = s.min;
+  // Float32: the limits as binary32, the same values decode accepts
+  const bool is_float = s.kind == SignalKind::Float32;
+  const double lo_x = is_float ? static_cast<double>(static_cast<float>(s.min)) : s.min;
+  const double hi_x = is_float ? static_cast<double>(static_cast<float>(s.max)) : s.max;
+  if (x < lo_x) {
+    x = lo_x;
     clamped = true;
-  } else if (x > s.max) {
-    x = s.max;
+  } else if (x > hi_x) {
+    x = hi_x;
     clamped = true;
   }
-  if (s.kind == SignalKind::Float32) return std::bit_cast<uint32_t>(static_cast<float>(x));
+  if (is_float) return std::bit_cast<uint32_t>(static_cast<float>(x));
   int64_t r = std::llround((x - s.offset) / s.factor);
   const int64_t lo = raw_min(s), hi = raw_max(s);
   r = r < lo ? lo : (r > hi ? hi : r);

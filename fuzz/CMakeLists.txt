@@ -1,0 +1,35 @@
+# libFuzzer targets, only with -DTETHER_FUZZ=ON (clang). Every fuzz/fuzz_*.cpp is one target named
+# after its file; it links the libraries named on its `// fuzz-link: lib1 lib2` line. Adding a
+# fuzzer = adding one file. scripts/fuzz.sh builds and runs them all.
+if(NOT TETHER_FUZZ)
+  return()
+endif()
+
+set(TETHER_FUZZ_FLAGS -fsanitize=fuzzer,address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
+file(GLOB TETHER_FUZZ_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/fuzz_*.cpp)
+set(TETHER_FUZZ_TARGETS "")
+set(TETHER_FUZZ_INSTRUMENTED "")
+foreach(src IN LISTS TETHER_FUZZ_SOURCES)
+  get_filename_component(name ${src} NAME_WE)
+  file(STRINGS ${src} link_line REGEX "^// fuzz-link:" LIMIT_COUNT 1)
+  string(REGEX REPLACE "^// fuzz-link:[ ]*" "" libs "${link_line}")
+  separate_arguments(libs)
+  add_executable(${name} ${src})
+  target_compile_options(${name} PRIVATE ${TETHER_FUZZ_FLAGS})
+  target_link_options(${name} PRIVATE ${TETHER_FUZZ_FLAGS})
+  target_link_libraries(${name} PRIVATE tether_warnings ${libs})
+  # Instrument the code under test too (coverage feedback + sanitizers), once per library.
+  foreach(lib IN LISTS libs)
+    if(TARGET ${lib} AND NOT lib IN_LIST TETHER_FUZZ_INSTRUMENTED)
+      target_compile_options(${lib} PRIVATE -fsanitize=fuzzer-no-link,address,undefined -fno-omit-frame-pointer)
+      target_link_options(${lib} INTERFACE -fsanitize=address,undefined)
+      list(APPEND TETHER_FUZZ_INSTRUMENTED ${lib})
+    endif()
+  endforeach()
+  list(APPEND TETHER_FUZZ_TARGETS ${name})
+endforeach()
+# scripts/fuzz.sh reads the list from here.
+file(WRITE ${CMAKE_BINARY_DIR}/fuzz_targets.txt "")
+foreach(t IN LISTS TETHER_FUZZ_TARGETS)
+  file(APPEND ${CMAKE_BINARY_DIR}/fuzz_targets.txt "${t}\n")
+endforeach()

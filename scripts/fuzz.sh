@@ -1,0 +1,62 @@
+#!/usr/bin/env bash
+# Builds every libFuzzer target (fuzz/fuzz_*.cpp) with clang and runs each for a bounded time.
+#   scripts/fuzz.sh [--seconds N] [--build-dir DIR] [--jobs J]
+# Defaults: 10 s per target, build-fuzz/ in the repository, -j2. Configures the whole project with
+# CC=clang CXX=clang++ -DTETHER_FUZZ=ON -DTETHER_BENCH=OFF but builds only the fuzz targets.
+# Corpora: fuzz/corpus/<target>/ (committed seeds, read only) + DIR/fuzz-corpus/<target>/ (grows).
+# Prints one line per target (execs, coverage); exits 1 on any crash, leak, timeout or build error,
+# naming the reproducer in DIR/fuzz-artifacts/.
+set -euo pipefail
+
+seconds=10
+jobs=2
+repo="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
+build="$repo/build-fuzz"
+while [[ $# -gt 0 ]]; do
+  case "$1" in
+    --seconds) seconds="${2:?--seconds needs a value}"; shift 2 ;;
+    --build-dir) build="$(realpath -m "${2:?--build-dir needs a value}")"; shift 2 ;;
+    --jobs) jobs="${2:?--jobs needs a value}"; shift 2 ;;
+    -h|--help) sed -n '2,9p' "$0"; exit 0 ;;
+    *) echo "fuzz.sh: unknown argument '$1' (see --help)" >&2; exit 2 ;;
+  esac
+done
+[[ "$seconds" =~ ^[0-9]+$ && "$seconds" -gt 0 ]] || { echo "fuzz.sh: --seconds must be a positive integer" >&2; exit 2; }
+command -v clang++ >/dev/null || { echo "fuzz.sh: clang++ not found (scripts/setup.sh installs clang)" >&2; exit 1; }
+
+CC=clang CXX=clang++ cmake -S "$repo" -B "$build" -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo \
+  -DTETHER_FUZZ=ON -DTETHER_BENCH=OFF -DTETHER_SANITIZE=OFF >"$build.configure.log" 2>&1 || {
+  echo "fuzz.sh: configure failed, see $build.configure.log" >&2; tail -20 "$build.configure.log" >&2; exit 1; }
+
+mapfile -t targets < <(grep -v '^$' "$build/fuzz_targets.txt" 2>/dev/null || true)
+if [[ ${#targets[@]} -eq 0 ]]; then
+  echo "fuzz.sh: no fuzz targets found (fuzz/fuzz_*.cpp)" >&2
+  exit 1
+fi
+cmake --build "$build" --target "${targets[@]}" -j "$jobs" >"$build/fuzz-build.log" 2>&1 || {
+  echo "fuzz.sh: build failed, see $build/fuzz-build.log" >&2; grep -m20 -E 'error|FAILED' "$build/fuzz-build.log" >&2; exit 1; }
+
+mkdir -p "$build/fuzz-artifacts" "$build/fuzz-logs"
+failed=0
+for t in "${targets[@]}"; do
+  corpus="$build/fuzz-corpus/$t"
+  mkdir -p "$corpus"
+  seeds=()
+  [[ -d "$repo/fuzz/corpus/$t" ]] && seeds+=("$repo/fuzz/corpus/$t")
+  log="$build/fuzz-logs/$t.log"
+  bin="$(find "$build" -type f -name "$t" -perm -u+x | head -1)"
+  rc=0
+  "$bin" -max_total_time="$seconds" -timeout=10 -rss_limit_mb=2048 -print_final_stats=1 \
+    -artifact_prefix="$build/fuzz-artifacts/$t-" "$corpus" "${seeds[@]}" >"$log" 2>&1 || rc=$?
+  execs="$(grep -oP 'stat::number_of_executed_units:\s*\K[0-9]+' "$log" | tail -1 || true)"
+  cov="$(grep -oP '\bcov: \K[0-9]+' "$log" | tail -1 || true)"
+  ft="$(grep -oP '\bft: \K[0-9]+' "$log" | tail -1 || true)"
+  if [[ $rc -ne 0 ]]; then
+    failed=1
+    artifact="$(grep -oP 'Test unit written to \K\S+' "$log" | tail -1 || true)"
+    printf 'FAIL %-40s rc=%d execs=%s cov=%s artifact=%s log=%s\n' "$t" "$rc" "${execs:-?}" "${cov:-?}" "${artifact:-none}" "$log"
+  else
+    printf 'ok   %-40s %ss execs=%s cov=%s ft=%s\n' "$t" "$seconds" "${execs:-?}" "${cov:-?}" "${ft:-?}"
+  fi
+done
+exit $failed
