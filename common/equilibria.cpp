@@ -111,6 +111,9 @@ std::vector<Equilibrium> equilibria(const Physics& ph, double res_u_ohm) {
     doubles.push_back(false);
   }
 
+  for (double& r : roots) {
+    if (r < -kPi + 1e-12) r = kPi;  // -pi is outside (-pi, pi]: the root is at +pi
+  }
   std::vector<Equilibrium> out;
   out.reserve(roots.size());
   for (std::size_t i = 0; i < roots.size(); ++i) {

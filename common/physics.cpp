@@ -20,14 +20,18 @@ double wrap_angle_rad(double a) {
 
 Physics::Physics(const Params& p) : p_(p), d_(derive(p)) {
   circular_ = !(p_.orbit.eccentricity > 0.0);
-  const double L = p_.tether.length_m;
-  inertia_ = d_.mass_kg * L * L / 3.0;
+  inertia_ = d_.mass_kg * p_.tether.length_m * p_.tether.length_m / 3.0;
   const double a = p_.orbit.radius_m;
   const double e = circular_ ? 0.0 : p_.orbit.eccentricity;
   mean_motion_ = std::sqrt(p_.orbit.gm_m3_s2 / (a * a * a));
   p_semi_ = a * (1.0 - e * e);
   h_ = std::sqrt(p_.orbit.gm_m3_s2 * p_semi_);
   field_k_ = p_.field.mu0_over_4pi_T_m_A * p_.field.dipole_moment_A_m2;
+  const double L = p_.tether.length_m;
+  k_arm_ = d_.mass_kg * 0.5 * L / inertia_;
+  k_grav_ = p_.orbit.gm_m3_s2 * d_.mass_kg / inertia_;
+  k_force_ = L * L * L / (2.0 * inertia_);
+  circ_ = OrbitState{a, 0.0, 0.0, 0.0, mean_motion_, 0.0, d_.field_T};
 }
 
 OrbitState Physics::orbit(double t_s) const {
@@ -94,23 +98,25 @@ double Physics::generalized_force_N_m(double t_s, const TetherState& x,
   return -force_N(t_s, x, u) * p_.tether.length_m / 2.0;
 }
 
-TetherState Physics::derivatives(double t_s, const TetherState& x, const ResistorInput& u) const {
-  const OrbitState o = orbit(t_s);
+TetherState Physics::eq9(const OrbitState& o, double theta, double rate, double inv_res) const {
+  const double s = std::sin(theta);
+  const double c = std::cos(theta);
   const double L = p_.tether.length_m;
-  const double m = d_.mass_kg;
-  const double s = std::sin(x.theta_rad);
-  const double c = std::cos(x.theta_rad);
-  const double lr = L / o.r_m;
-  double rhs = m * 0.5 * L * s * (o.r_ddot_m_s2 - o.r_m * o.theta1_dot_rad_s * o.theta1_dot_rad_s) -
-               m * 0.5 * L * c * (o.r_m * o.theta1_ddot_rad_s2 + 2.0 * o.r_dot_m_s * o.theta1_dot_rad_s) -
-               inertia_ * o.theta1_ddot_rad_s2 +
-               p_.orbit.gm_m3_s2 * m * s / o.r_m * (0.5 * lr - lr * lr * c);
-  if (!u.open_circuit) {
-    const double res = u.res_u_ohm + d_.res_i_ohm;
-    // F_theta2 = -F L/2 = -(B^2 L^3 / 2 Res) [bracket]  (Eqs. 3, 5)
-    rhs -= o.field_T * o.field_T * L * L * L / (2.0 * res) * emf_bracket(o, s, c, L, x.rate_rad_s);
-  }
-  return TetherState{x.rate_rad_s, rhs / inertia_};
+  const double inv_r = 1.0 / o.r_m;
+  const double lr = L * inv_r;
+  // Eq. 9 divided by the inertia m_c L^2/3: k_arm = m_c (L/2) / I, k_grav = GM m_c / I.
+  double acc = k_arm_ * (s * (o.r_ddot_m_s2 - o.r_m * o.theta1_dot_rad_s * o.theta1_dot_rad_s) -
+                         c * (o.r_m * o.theta1_ddot_rad_s2 + 2.0 * o.r_dot_m_s * o.theta1_dot_rad_s)) -
+               o.theta1_ddot_rad_s2 + k_grav_ * s * inv_r * (0.5 * lr - lr * lr * c);
+  // F_theta2 / I = -(B^2 L^3 / (2 Res I)) [bracket]  (Eqs. 3, 5)
+  acc -= o.field_T * o.field_T * k_force_ * inv_res * emf_bracket(o, s, c, L, rate);
+  return TetherState{rate, acc};
+}
+
+TetherState Physics::derivatives(double t_s, const TetherState& x, const ResistorInput& u) const {
+  const double inv_res = u.open_circuit ? 0.0 : 1.0 / (u.res_u_ohm + d_.res_i_ohm);
+  if (circular_) return eq9(circ_, x.theta_rad, x.rate_rad_s, inv_res);  // orbit(t) minus theta1
+  return eq9(orbit(t_s), x.theta_rad, x.rate_rad_s, inv_res);
 }
 
 TetherState Physics::derivatives_circular(const TetherState& x, const ResistorInput& u) const {
@@ -141,7 +147,7 @@ TetherState rk4_step(const Physics& ph, double t_s, const TetherState& x, const 
   boost::numeric::odeint::runge_kutta4<State> stepper;
   State y{x.theta_rad, x.rate_rad_s};
   auto rhs = [&ph, &u](const State& s, State& dsdt, double t) {
-    const TetherState d = ph.derivatives(t, TetherState{s[0], s[1]}, u);
+    const TetherState d = ph.derivatives(t, TetherState{s[0], s[1]}, u);  // Eq. 9
     dsdt[0] = d.theta_rad;
     dsdt[1] = d.rate_rad_s;
   };

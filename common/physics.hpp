@@ -107,6 +107,11 @@ class Physics {
   double h_;            // specific angular momentum sqrt(GM a (1-e^2))
   double p_semi_;       // semi-latus rectum a (1-e^2)
   double field_k_;      // mu0/4pi M
+  double k_arm_;        // m_c (L/2) / I
+  double k_grav_;       // GM m_c / I
+  double k_force_;      // L^3 / (2 I)
+  OrbitState circ_;     // the circular orbit (theta1 left at 0: Eq. 9 does not use it)
+  TetherState eq9(const OrbitState& o, double theta, double rate, double inv_res) const;
 };
 
 // One fixed RK4 step (Boost.Odeint runge_kutta4), input held constant over the step.

@@ -1,7 +1,13 @@
 #include "common/simulate.hpp"
 
+// g++ 12 reports -Wmaybe-uninitialized inside Boost.Odeint's Fehlberg 7(8) stepper copy (a false
+// positive in third-party code inlined here); silence exactly that one in this file.
+#pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
+
 #include <array>
 #include <boost/numeric/odeint/integrate/integrate_adaptive.hpp>
+#include <boost/numeric/odeint/integrate/integrate_const.hpp>
+#include <boost/numeric/odeint/stepper/runge_kutta_fehlberg78.hpp>
 #include <boost/numeric/odeint/stepper/generation.hpp>
 #include <boost/numeric/odeint/stepper/runge_kutta_dopri5.hpp>
 #include <cmath>
@@ -27,6 +33,65 @@ Sample make_sample(const Physics& ph, double t, const TetherState& x, const Cont
 }
 
 }  // namespace
+
+AdaptiveRun integrate_adaptive(const Physics& ph, const TetherState& x0, const ResistorInput& u,
+                               double t0_s, double t1_s, double rtol, AdaptiveMethod method,
+                               const std::function<void(double, const TetherState&)>& observer,
+                               double observe_every_s) {
+  require(t1_s > t0_s && std::isfinite(t1_s) && std::isfinite(t0_s),
+          "integrate_adaptive: need t1 > t0");
+  require(rtol >= 1e-14 && rtol <= 1e-2, "integrate_adaptive: rtol must be in [1e-14, 1e-2]");
+  require(observe_every_s > 0.0, "integrate_adaptive: observe_every_s must be > 0");
+  using State = std::array<double, 2>;
+  namespace odeint = boost::numeric::odeint;
+  const double w = ph.derived().omega_rad_s;
+  auto sys = [&ph, &u, w](const State& y, State& dydt, double t) {
+    const TetherState d = ph.derivatives(t, TetherState{y[0], y[1] * w}, u);
+    dydt[0] = d.theta_rad;
+    dydt[1] = d.rate_rad_s / w;
+  };
+  State y{x0.theta_rad, x0.rate_rad_s / w};
+  long steps = 0;
+  auto obs = [&](const State& s, double t) {
+    ++steps;
+    if (observer) observer(t, TetherState{s[0], s[1] * w});
+  };
+  // integrate_const with a controlled/dense stepper observes at the fixed grid and ends at t1
+  // if t1 - t0 is a multiple of the grid; the remainder is integrated separately.
+  const double n_full = std::floor((t1_s - t0_s) / observe_every_s * (1.0 + 1e-12));
+  const double t_grid_end = t0_s + n_full * observe_every_s;
+  long accepted = 0;
+  if (method == AdaptiveMethod::Dopri5) {
+    auto st = odeint::make_dense_output(rtol, rtol, odeint::runge_kutta_dopri5<State>());
+    if (n_full >= 1.0) {
+      accepted += static_cast<long>(
+          odeint::integrate_const(st, sys, y, t0_s, t_grid_end, observe_every_s, obs));
+    } else {
+      obs(y, t0_s);
+    }
+    if (t1_s - t_grid_end > 1e-9 * observe_every_s) {
+      auto st2 = odeint::make_controlled(rtol, rtol, odeint::runge_kutta_dopri5<State>());
+      accepted += static_cast<long>(odeint::integrate_adaptive(
+          st2, sys, y, t_grid_end, t1_s, std::min(observe_every_s, t1_s - t_grid_end)));
+      obs(y, t1_s);
+    }
+  } else {
+    auto st = odeint::make_controlled(rtol, rtol, odeint::runge_kutta_fehlberg78<State>());
+    if (n_full >= 1.0) {
+      accepted += static_cast<long>(
+          odeint::integrate_const(st, sys, y, t0_s, t_grid_end, observe_every_s, obs));
+    } else {
+      obs(y, t0_s);
+    }
+    if (t1_s - t_grid_end > 1e-9 * observe_every_s) {
+      accepted += static_cast<long>(odeint::integrate_adaptive(
+          st, sys, y, t_grid_end, t1_s, std::min(observe_every_s, t1_s - t_grid_end)));
+      obs(y, t1_s);
+    }
+  }
+  (void)steps;
+  return AdaptiveRun{TetherState{y[0], y[1] * w}, accepted};
+}
 
 NaturalResult simulate_natural(const Physics& ph, double from_rad, double res_u_ohm,
                                double duration_s, double rtol,

@@ -47,6 +47,21 @@ struct NaturalResult {
   long steps = 0;  // accepted adaptive steps
 };
 
+// Adaptive integration of Eq. 9 with a constant input from t0_s to t1_s (Boost.Odeint controlled
+// dense-output stepper: Dormand-Prince 5(4) or, for tight tolerances, Runge-Kutta-Fehlberg 7(8)
+// via its controlled stepper), scaled state (theta, rate/omega), rtol = atol. observer (may be
+// empty) gets the state at t0, every observe_every_s (> 0) and at t1. Returns the state at t1 and
+// the number of accepted steps.
+enum class AdaptiveMethod : unsigned char { Dopri5, Fehlberg78 };
+struct AdaptiveRun {
+  TetherState x;
+  long steps;
+};
+AdaptiveRun integrate_adaptive(const Physics& ph, const TetherState& x0, const ResistorInput& u,
+                               double t0_s, double t1_s, double rtol, AdaptiveMethod method,
+                               const std::function<void(double, const TetherState&)>& observer,
+                               double observe_every_s);
+
 NaturalResult simulate_natural(const Physics& ph, double from_rad, double res_u_ohm,
                                double duration_s, double rtol,
                                const std::function<void(const Sample&)>& on_sample,

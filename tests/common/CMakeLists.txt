@@ -1,0 +1,9 @@
+add_executable(tether_common_tests
+  params_test.cpp
+  physics_test.cpp
+  invariants_test.cpp
+  equilibria_test.cpp
+  control_test.cpp
+  simulate_test.cpp)
+target_link_libraries(tether_common_tests PRIVATE tether_common GTest::gtest_main)
+gtest_discover_tests(tether_common_tests DISCOVERY_TIMEOUT 60)

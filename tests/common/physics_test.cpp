@@ -1,0 +1,232 @@
+// Eq. 2, 3, 5, 9, 10 and the Kepler orbit.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <limits>
+#include <numbers>
+
+#include "common/physics.hpp"
+
+namespace tether {
+namespace {
+
+constexpr double kPi = std::numbers::pi;
+
+TEST(WrapAngle, MapsIntoHalfOpenIntervalMinusPiToPi) {
+  EXPECT_DOUBLE_EQ(wrap_angle_rad(kPi), kPi);
+  EXPECT_DOUBLE_EQ(wrap_angle_rad(-kPi), kPi);
+  EXPECT_NEAR(wrap_angle_rad(3.0 * kPi / 2.0), -kPi / 2.0, 1e-15);
+  EXPECT_NEAR(wrap_angle_rad(-7.0), -7.0 + 2.0 * kPi, 1e-15);
+  EXPECT_DOUBLE_EQ(wrap_angle_rad(0.25), 0.25);
+  for (double a = -20.0; a < 20.0; a += 0.37) {
+    const double w = wrap_angle_rad(a);
+    EXPECT_GT(w, -kPi);
+    EXPECT_LE(w, kPi);
+    EXPECT_NEAR(std::remainder(w - a, 2.0 * kPi), 0.0, 1e-12);
+  }
+}
+
+TEST(Electrical, EmfMatchesEq2OnCircularOrbit) {
+  const Physics ph(Params{});
+  const Derived& d = ph.derived();
+  const TetherState x{deg_to_rad(-14.08), 1e-4};
+  const Electrical e = ph.electrical(0.0, x, ResistorInput{false, 545.8});
+  const double L = 5000.0;
+  const double r = 7671e3;
+  const double expected =
+      d.field_T * L *
+      (r * d.omega_rad_s * std::cos(x.theta_rad) + L / 2.0 * (d.omega_rad_s + x.rate_rad_s));
+  EXPECT_NEAR(e.emf_V, expected, 1e-12 * std::abs(expected));
+  // about 600 V for a 5 km tether at 7.2 km/s in 17 uT
+  EXPECT_GT(e.emf_V, 500.0);
+  EXPECT_LT(e.emf_V, 700.0);
+}
+
+TEST(Electrical, CurrentIsEmfOverTotalResistanceAndPowerIsI2R) {
+  const Physics ph(Params{});
+  const TetherState x{deg_to_rad(-40.0), -2e-4};
+  const Electrical e = ph.electrical(100.0, x, ResistorInput{false, 200.0});
+  const double res = 200.0 + ph.derived().res_i_ohm;
+  EXPECT_DOUBLE_EQ(e.res_total_ohm, res);
+  EXPECT_NEAR(e.current_A, e.emf_V / res, 1e-15);
+  EXPECT_NEAR(e.power_W, e.current_A * e.current_A * res, 1e-12 * e.power_W);
+  EXPECT_NEAR(e.power_W, e.emf_V * e.current_A, 1e-12 * e.power_W);
+}
+
+TEST(Electrical, OpenCircuitCarriesNoCurrentNorForce) {
+  const Physics ph(Params{});
+  const TetherState x{deg_to_rad(-14.08), 3e-4};
+  const ResistorInput open{true, 123.0};
+  const Electrical e = ph.electrical(0.0, x, open);
+  EXPECT_GT(e.emf_V, 0.0);  // the emf is still induced
+  EXPECT_EQ(e.current_A, 0.0);
+  EXPECT_EQ(e.power_W, 0.0);
+  EXPECT_TRUE(std::isinf(e.res_total_ohm));
+  EXPECT_EQ(ph.force_N(0.0, x, open), 0.0);
+  EXPECT_EQ(ph.generalized_force_N_m(0.0, x, open), 0.0);
+}
+
+TEST(Force, Eq3IsBLITimesCurrentAndEq5IsMinusFLOver2) {
+  const Physics ph(Params{});
+  const TetherState x{deg_to_rad(-100.0), 5e-5};
+  const ResistorInput u{false, 101.2};
+  const Electrical e = ph.electrical(0.0, x, u);
+  const double F = ph.force_N(0.0, x, u);
+  EXPECT_NEAR(F, ph.derived().field_T * 5000.0 * e.current_A, 1e-12 * std::abs(F));
+  EXPECT_NEAR(ph.generalized_force_N_m(0.0, x, u), -F * 2500.0, 1e-9 * std::abs(F) * 2500.0);
+}
+
+TEST(Force, IncreasingResistanceWeakensTheForce) {
+  const Physics ph(Params{});
+  const TetherState x{deg_to_rad(-30.0), 0.0};
+  const double f1 = std::abs(ph.force_N(0.0, x, ResistorInput{false, 100.0}));
+  const double f2 = std::abs(ph.force_N(0.0, x, ResistorInput{false, 1000.0}));
+  EXPECT_NEAR(f1 / f2, (1000.0 + ph.derived().res_i_ohm) / (100.0 + ph.derived().res_i_ohm), 1e-12);
+}
+
+TEST(EquationOfMotion, Eq9ReducesToEq10OnCircularOrbit) {
+  const Physics ph(Params{});
+  ASSERT_TRUE(ph.circular());
+  const double scale = 3.0 * ph.derived().omega_rad_s * ph.derived().omega_rad_s;
+  int checked = 0;
+  for (double th = -kPi; th <= kPi; th += 0.05) {
+    for (double rate : {-1e-3, -1e-5, 0.0, 2e-4}) {
+      for (const ResistorInput& u :
+           {ResistorInput{true, 0.0}, ResistorInput{false, 0.0}, ResistorInput{false, 545.8}}) {
+        const TetherState x{th, rate};
+        const TetherState a = ph.derivatives(1234.5, x, u);
+        const TetherState b = ph.derivatives_circular(x, u);
+        EXPECT_EQ(a.theta_rad, b.theta_rad);
+        EXPECT_NEAR(a.rate_rad_s, b.rate_rad_s, 1e-11 * scale) << th << " " << rate;
+        ++checked;
+      }
+    }
+  }
+  EXPECT_GT(checked, 1000);
+}
+
+TEST(EquationOfMotion, GravityGradientRestoresTowardsLocalVerticalInOpenCircuit) {
+  const Physics ph(Params{});
+  const double w2 = ph.derived().omega_rad_s * ph.derived().omega_rad_s;
+  const ResistorInput open{true, 0.0};
+  const double th = 0.1;
+  EXPECT_NEAR(ph.derivatives(0.0, {th, 0.0}, open).rate_rad_s,
+              -3.0 * w2 * std::sin(th) * std::cos(th), 1e-9 * w2);
+  EXPECT_LT(ph.derivatives(0.0, {0.1, 0.0}, open).rate_rad_s, 0.0);
+  EXPECT_GT(ph.derivatives(0.0, {-0.1, 0.0}, open).rate_rad_s, 0.0);
+}
+
+TEST(EquationOfMotion, CurrentDampsTheRate) {
+  const Physics ph(Params{});
+  const ResistorInput u{false, 100.0};
+  const double a0 = ph.derivatives(0.0, {-0.3, 0.0}, u).rate_rad_s;
+  const double a1 = ph.derivatives(0.0, {-0.3, 1e-3}, u).rate_rad_s;
+  const double kd = 3.0 * std::pow(ph.derived().field_T, 2) * 5000.0 * 5000.0 /
+                    (4.0 * ph.derived().mass_kg * (100.0 + ph.derived().res_i_ohm));
+  EXPECT_NEAR((a1 - a0) / 1e-3, -kd, 1e-6 * kd);
+}
+
+Params elliptic(double e) {
+  Params p;
+  p.orbit.eccentricity = e;
+  return p;
+}
+
+TEST(KeplerOrbit, PerigeeAndApogeeRadiiAndAngles) {
+  const Physics ph(elliptic(0.1));
+  const double a = 7671e3;
+  const double T = 2.0 * kPi / ph.derived().omega_rad_s;
+  const OrbitState o0 = ph.orbit(0.0);
+  EXPECT_NEAR(o0.r_m, a * 0.9, 1e-6);
+  EXPECT_NEAR(o0.theta1_rad, 0.0, 1e-12);
+  EXPECT_NEAR(o0.r_dot_m_s, 0.0, 1e-9);
+  const OrbitState oh = ph.orbit(T / 2.0);
+  EXPECT_NEAR(oh.r_m, a * 1.1, 1e-5);
+  EXPECT_NEAR(oh.theta1_rad, kPi, 1e-9);
+  const OrbitState o2 = ph.orbit(2.0 * T + 10.0);
+  EXPECT_NEAR(o2.theta1_rad - ph.orbit(10.0).theta1_rad, 4.0 * kPi, 1e-8);  // continuous
+  EXPECT_NEAR(o2.r_m, ph.orbit(10.0).r_m, 1e-5);
+}
+
+TEST(KeplerOrbit, AnalyticRatesMatchFiniteDifferences) {
+  const Physics ph(elliptic(0.3));
+  const double h = 0.5;
+  for (double t : {100.0, 1500.0, 2900.0, 4400.0, 6100.0}) {
+    const OrbitState o = ph.orbit(t);
+    const OrbitState om = ph.orbit(t - h);
+    const OrbitState op = ph.orbit(t + h);
+    // central differences: error ~ h^2 x(3) / 6, relative ~1e-7 here
+    const double vscale = 2.5e3;   // |rdot| up to e v ~ 2.5 km/s
+    const double ascale = 3.0;     // |rddot| up to ~ GM e / r^2
+    const double wscale = 2e-3;    // theta1dot
+    const double wdscale = 2e-6;   // theta1ddot
+    EXPECT_NEAR(o.r_dot_m_s, (op.r_m - om.r_m) / (2 * h), 1e-6 * vscale);
+    EXPECT_NEAR(o.r_ddot_m_s2, (op.r_dot_m_s - om.r_dot_m_s) / (2 * h), 1e-6 * ascale);
+    EXPECT_NEAR(o.theta1_dot_rad_s, (op.theta1_rad - om.theta1_rad) / (2 * h), 1e-6 * wscale);
+    EXPECT_NEAR(o.theta1_ddot_rad_s2, (op.theta1_dot_rad_s - om.theta1_dot_rad_s) / (2 * h),
+                1e-6 * wdscale);
+  }
+}
+
+TEST(KeplerOrbit, ConservesAngularMomentumAndEnergyAndFieldFollowsInverseCube) {
+  const Params p = elliptic(0.2);
+  const Physics ph(p);
+  const double gm = p.orbit.gm_m3_s2;
+  const double a = p.orbit.radius_m;
+  const double h0 = std::sqrt(gm * a * (1 - 0.04));
+  const double k = p.field.mu0_over_4pi_T_m_A * p.field.dipole_moment_A_m2;
+  for (double t = 0.0; t < 20000.0; t += 777.0) {
+    const OrbitState o = ph.orbit(t);
+    EXPECT_NEAR(o.r_m * o.r_m * o.theta1_dot_rad_s, h0, 1e-9 * h0);
+    const double v2 = o.r_dot_m_s * o.r_dot_m_s + std::pow(o.r_m * o.theta1_dot_rad_s, 2);
+    EXPECT_NEAR(v2, gm * (2.0 / o.r_m - 1.0 / a), 1e-9 * v2);  // vis-viva
+    EXPECT_NEAR(o.r_ddot_m_s2 - o.r_m * o.theta1_dot_rad_s * o.theta1_dot_rad_s,
+                -gm / (o.r_m * o.r_m), 1e-9);
+    EXPECT_NEAR(o.field_T * std::pow(o.r_m, 3), k, 1e-9 * k);
+  }
+}
+
+TEST(KeplerOrbit, VanishingEccentricityMatchesCircularTrajectory) {
+  const Physics circ(Params{});
+  const Physics ell(elliptic(1e-10));
+  ASSERT_FALSE(ell.circular());
+  TetherState a{deg_to_rad(-60.0), 0.0};
+  TetherState b = a;
+  const ResistorInput u{false, 300.0};
+  for (int i = 0; i < 86400 / 5; ++i) {
+    const double t = 5.0 * i;
+    a = rk4_step(circ, t, a, u, 5.0);
+    b = rk4_step(ell, t, b, u, 5.0);
+  }
+  EXPECT_GT(std::abs(a.theta_rad - deg_to_rad(-60.0)), 1e-3);  // it moved
+  EXPECT_NEAR(a.theta_rad, b.theta_rad, 1e-6);
+  EXPECT_NEAR(a.rate_rad_s, b.rate_rad_s, 1e-9);
+}
+
+TEST(KeplerOrbit, EccentricityDrivesLibrationFromRest) {
+  // On an ellipse the radial vertical is not an equilibrium in open circuit: theta1ddot forces it.
+  const Physics ell(elliptic(0.05));
+  TetherState x{0.0, 0.0};
+  for (int i = 0; i < 3000; ++i) x = rk4_step(ell, 1.0 * i + 600.0, x, ResistorInput{true, 0}, 1.0);
+  EXPECT_GT(std::abs(x.theta_rad), 1e-3);
+}
+
+TEST(Rk4Step, IsFourthOrderAccurate) {
+  const Physics ph(Params{});
+  const ResistorInput u{false, 545.8};
+  auto run = [&](double dt) {
+    TetherState x{deg_to_rad(-30.0), 0.0};
+    const int n = static_cast<int>(std::lround(6000.0 / dt));
+    for (int i = 0; i < n; ++i) x = rk4_step(ph, i * dt, x, u, dt);
+    return x.theta_rad;
+  };
+  const double ref = run(0.25);
+  const double e10 = std::abs(run(10.0) - ref);
+  const double e5 = std::abs(run(5.0) - ref);
+  ASSERT_GT(e5, 0.0);
+  EXPECT_GT(e10 / e5, 14.0);  // 2^4 = 16 (16.7 measured)
+  EXPECT_LT(e10 / e5, 18.0);
+}
+
+}  // namespace
+}  // namespace tether

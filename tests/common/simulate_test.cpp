@@ -1,0 +1,167 @@
+// Offline runs: natural damping (Fig. 4) and the controlled maneuvers (Figs. 5-7) against
+// reference-values.md.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <stdexcept>
+
+#include "common/equilibria.hpp"
+#include "common/simulate.hpp"
+
+namespace tether {
+namespace {
+
+constexpr double kDay = 86400.0;
+constexpr double kHour = 3600.0;
+
+TEST(NaturalDamping, StillMoreThanOneDegreeOffAfter360Days) {
+  const Physics ph(Params{});
+  const auto start = equilibria(ph, 101.2);
+  ASSERT_EQ(start.size(), 4u);
+  const double from = start[2].theta_rad;  // the -82.6 deg equilibrium
+  long samples = 0;
+  const NaturalResult r = simulate_natural(
+      ph, from, 545.8, 400 * kDay, 1e-10, [&](const Sample&) { ++samples; }, 1 * kDay);
+  EXPECT_EQ(samples, 401);
+  EXPECT_NEAR(rad_to_deg(r.target_theta_rad), -14.070, 0.02);
+  // paper: "more than 360 days"; independent: > 1 deg off after 400 days
+  EXPECT_GT(r.last_above_1deg_s, 360 * kDay);
+  EXPECT_GT(r.last_above_1deg_s, 399 * kDay);
+  EXPECT_GT(r.last_above_0p1deg_s, 399 * kDay);
+  // independent: last excursion beyond 5 deg at about 235 days; swings up to +30 deg
+  EXPECT_NEAR(r.last_above_5deg_s / kDay, 235.0, 3.0);
+  EXPECT_NEAR(rad_to_deg(r.max_theta_rad), 30.0, 1.0);
+  EXPECT_NEAR(r.min_theta_rad, from, 1e-9);
+  EXPECT_GT(r.steps, 10000);
+}
+
+// Small oscillations decay like exp(Re(lambda) t), lambda from the linearization.
+TEST(NaturalDamping, SmallOscillationDecaysAtTheEigenvalueRate) {
+  const Physics ph(Params{});
+  const auto eq = equilibria(ph, 545.8);
+  ASSERT_EQ(eq.size(), 4u);
+  const double target = eq[2].theta_rad;
+  const double amp = deg_to_rad(0.4);
+  const NaturalResult r = simulate_natural(ph, target - amp, 545.8, 200 * kDay, 1e-9, {}, kDay);
+  EXPECT_DOUBLE_EQ(r.target_theta_rad, target);
+  EXPECT_EQ(r.last_above_1deg_s, 0.0);  // never 1 deg off
+  EXPECT_EQ(r.last_above_5deg_s, 0.0);
+  const double expected = std::log(amp / deg_to_rad(0.1)) / -eq[2].eigenvalues[0].real();
+  EXPECT_NEAR(r.last_above_0p1deg_s / kDay, expected / kDay, 1.0);  // ~124 days
+}
+
+TEST(NaturalDamping, RejectsBadArguments) {
+  const Physics ph(Params{});
+  EXPECT_THROW(simulate_natural(ph, 0.1, 545.8, -1.0, 1e-9, {}, 60.0), std::invalid_argument);
+  EXPECT_THROW(simulate_natural(ph, 0.1, 545.8, 100.0, 0.0, {}, 60.0), std::invalid_argument);
+  EXPECT_THROW(simulate_natural(ph, 0.1, 545.8, 100.0, 1e-9, {}, 0.0), std::invalid_argument);
+  EXPECT_THROW(simulate_natural(ph, 0.1, -100.0, 100.0, 1e-9, {}, 10.0), std::invalid_argument);
+}
+
+struct Case {
+  double from_deg, to_deg, wn;
+};
+
+ManeuverResult run(const Case& c, double dt, double hours = 25.0) {
+  const Physics ph(Params{});
+  return simulate_maneuver(ph, deg_to_rad(c.from_deg), deg_to_rad(c.to_deg),
+                           ControlGains::from(1.0, c.wn), hours * kHour, dt, {});
+}
+
+// Fig. 6: independent 14.4 h, Res_u 106.5 .. 545.4 Ohm; paper "within 25 h", Res_u > 0.
+TEST(Maneuver, Fig6FromMinus82p82SettlesIn14p4Hours) {
+  const Case c{-82.82, -14.08, 1.7e-4};
+  const ManeuverResult fine = run(c, 0.1);
+  EXPECT_NEAR(fine.settle_time_s / kHour, 14.4, 0.05);
+  // with the rig's 1 s zero-order hold the loop is slightly slower (14.54 h)
+  const ManeuverResult rig = run(c, 1.0);
+  EXPECT_NEAR(rig.settle_time_s / kHour, 14.4, 0.2);
+  EXPECT_LT(rig.settle_time_s, 25 * kHour);
+  for (const ManeuverResult& m : {fine, rig}) {
+    EXPECT_TRUE(m.settled);
+    EXPECT_NEAR(rad_to_deg(m.final_theta_rad), -14.08, 0.01);
+    EXPECT_NEAR(m.min_res_u_ohm, 106.5, 0.2);
+    EXPECT_NEAR(m.max_res_u_ohm, 545.4, 0.2);
+    EXPECT_EQ(m.saturated_s, 0.0);
+    EXPECT_TRUE(m.res_u_in_range);
+  }
+}
+
+// Fig. 5: independent 15.8 h but Eq. 13 commands Res_u < 0 near -90 deg; clamped it still
+// settles (paper: "always positive"; the reference shows it is not).
+TEST(Maneuver, Fig5FromMinus165p93ClampsNegativeResistanceAndStillSettles) {
+  const Case c{-165.93, -14.08, 1.7e-4};
+  const ManeuverResult m = run(c, 1.0);
+  EXPECT_LT(m.min_res_u_unclamped_ohm, -1000.0);  // a pole of Eq. 13 lies on the path
+  EXPECT_EQ(m.min_res_u_ohm, 0.0);                 // clamped
+  EXPECT_GT(m.saturated_s, 0.0);
+  EXPECT_LT(m.saturated_s, 600.0);  // only while crossing -90 deg
+  EXPECT_FALSE(m.res_u_in_range);
+  EXPECT_TRUE(m.settled);
+  EXPECT_LT(m.settle_time_s, 25 * kHour);
+  EXPECT_NEAR(m.settle_time_s / kHour, 15.8, 0.3);
+  EXPECT_LE(m.max_res_u_ohm, Params{}.actuator.res_u_max_ohm);
+  // reference: clamped it reaches -14.09 deg by 20 h
+  const ManeuverResult at20 = run(c, 1.0, 20.0);
+  EXPECT_NEAR(rad_to_deg(at20.final_theta_rad), -14.09, 0.01);
+}
+
+TEST(Maneuver, Fig5SaturationIsReportedSampleBySample) {
+  const Physics ph(Params{});
+  long low = 0;
+  long rows = 0;
+  const ManeuverResult m = simulate_maneuver(
+      ph, deg_to_rad(-165.93), deg_to_rad(-14.08), ControlGains::from(1.0, 1.7e-4), 6 * kHour,
+      1.0, [&](const Sample& s) {
+        ++rows;
+        if (s.u.saturation == Saturation::Low) {
+          ++low;
+          EXPECT_EQ(s.u.command.res_u_ohm, 0.0);
+          EXPECT_LT(s.u.res_u_unclamped_ohm, 0.0);
+          EXPECT_NEAR(s.x.theta_rad, deg_to_rad(-90.0), deg_to_rad(1.0));
+        }
+      });
+  EXPECT_EQ(rows, m.steps + 1);
+  EXPECT_GT(low, 0);
+  EXPECT_NEAR(static_cast<double>(low), m.saturated_s, 1.0);
+}
+
+// Fig. 7: independent 2.5 h, Res_u 101.6 .. 375.7 Ohm; paper "less time (3 h)".
+TEST(Maneuver, Fig7WithWn1e3SettlesIn2p5Hours) {
+  const ManeuverResult m = run({-176.0, -100.0, 1e-3}, 0.1, 6.0);
+  EXPECT_NEAR(m.settle_time_s / kHour, 2.5, 0.1);
+  EXPECT_LT(m.settle_time_s, 3 * kHour);
+  EXPECT_NEAR(m.min_res_u_ohm, 101.6, 0.2);
+  EXPECT_NEAR(m.max_res_u_ohm, 375.7, 0.3);
+  EXPECT_EQ(m.saturated_s, 0.0);
+  EXPECT_NEAR(rad_to_deg(m.final_theta_rad), -100.0, 0.01);
+}
+
+TEST(Maneuver, SamplesEverySampleIntervalPlusTheLastRow) {
+  const Physics ph(Params{});
+  long rows = 0;
+  double last_t = -1.0;
+  const ManeuverResult m = simulate_maneuver(
+      ph, deg_to_rad(-30.0), deg_to_rad(-20.0), ControlGains::from(1.0, 1e-3), 1000.0, 1.0,
+      [&](const Sample& s) {
+        EXPECT_GT(s.t_s, last_t);
+        last_t = s.t_s;
+        ++rows;
+        EXPECT_NEAR(s.e.current_A * s.e.res_total_ohm, s.e.emf_V, 1e-9 * std::abs(s.e.emf_V));
+      },
+      100.0);
+  EXPECT_EQ(rows, 11);
+  EXPECT_DOUBLE_EQ(last_t, 1000.0);
+  EXPECT_EQ(m.steps, 1000);
+}
+
+TEST(Maneuver, RejectsBadArguments) {
+  const Physics ph(Params{});
+  const ControlGains g = ControlGains::from(1.0, 1e-3);
+  EXPECT_THROW(simulate_maneuver(ph, 0.0, 0.1, g, 0.0, 1.0, {}), std::invalid_argument);
+  EXPECT_THROW(simulate_maneuver(ph, 0.0, 0.1, g, 10.0, 0.0, {}), std::invalid_argument);
+  EXPECT_THROW(simulate_maneuver(ph, NAN, 0.1, g, 10.0, 1.0, {}), std::invalid_argument);
+}
+
+}  // namespace
+}  // namespace tether
