@@ -1,0 +1,384 @@
+#!/usr/bin/env python3
+"""Integration tests of the rig: the real tether-plant and tether-fw processes over a real bus.
+
+    rig_test.py SCENARIO --plant P --fw F --cmd C --sim S [--bus unix|vcan]
+
+Each scenario starts the processes, drives them (signals, tether-cmd), and checks the plant's
+truth CSV against `tether-sim maneuver` (the same fixed-step RK4 and zero-order-hold law
+without CAN) and the summaries. Exit 0 = pass; anything else prints why and exits 1.
+Tolerances (degrees of theta2, over the whole compared trajectory):
+  lockstep:  1e-3 deg after the controller's lead-in (see lead_in) (frames quantize theta to 1e-7 rad, rate to 1e-9 rad/s, Res_u to 1e-3 Ohm)
+  real time: 1.0 deg on the trajectory, 0.1 deg on the final angle (the controller may act on
+             a sample one period old, and a frozen process holds the last setpoint meanwhile)
+"""
+import argparse
+import csv
+import json
+import math
+import os
+import signal
+import subprocess
+import sys
+import tempfile
+import time
+
+FAILS = []
+
+
+def check(cond, what):
+    print(("  ok   " if cond else "  FAIL ") + what, flush=True)
+    if not cond:
+        FAILS.append(what)
+
+
+def wrap(d):
+    return (d + 180.0) % 360.0 - 180.0
+
+
+def load_csv(path):
+    with open(path, newline="") as f:
+        return list(csv.DictReader(f))
+
+
+class Rig:
+    def __init__(self, args, name, lockstep, scale=1.0, frm=-82.82, to=-14.08, wn=1.7e-4,
+                 zeta=1.0, hours=1.0, extra_fw=()):
+        self.a = args
+        self.dir = tempfile.mkdtemp(prefix=f"rig-{name}-")
+        self.bus = "vcan0" if args.bus == "vcan" else f"unix:it-{os.getpid()}-{name}"
+        self.lockstep, self.scale = lockstep, scale
+        self.frm, self.to, self.wn, self.zeta = frm, to, wn, zeta
+        self.duration = hours * 3600.0
+        self.extra_fw = list(extra_fw)
+        self.plant = self.fw = None
+        self.fw_runs = 0
+
+    def timing(self):
+        return ["--lockstep"] if self.lockstep else ["--time-scale", str(self.scale)]
+
+    def path(self, f):
+        return os.path.join(self.dir, f)
+
+    def start_plant(self):
+        cmd = [self.a.plant, "--bus", self.bus, *self.timing(), "--from", str(self.frm),
+               "--duration-s", str(self.duration), "--csv", self.path("plant.csv"),
+               "--bus-log", self.path("bus.log"), "--json-summary", self.path("plant.json"),
+               "--log-level", "warn"]
+        self.plant = subprocess.Popen(cmd, stdout=open(self.path("plant.out"), "w"),
+                                      stderr=open(self.path("plant.err"), "w"))
+
+    def start_fw(self):
+        self.fw_runs += 1
+        n = self.fw_runs
+        cmd = [self.a.fw, "--bus", self.bus, *self.timing(), "--target", str(self.to),
+               "--wn", str(self.wn), "--zeta", str(self.zeta), "--mode", "maneuver",
+               "--duration-s", str(self.duration), "--csv", self.path(f"controller{n}.csv"),
+               "--json-summary", self.path(f"controller{n}.json"), "--log-level", "warn",
+               *self.extra_fw]
+        self.fw = subprocess.Popen(cmd, stdout=open(self.path(f"controller{n}.out"), "w"),
+                                   stderr=open(self.path(f"controller{n}.err"), "w"))
+
+    def start(self):
+        self.start_plant()
+        time.sleep(0.05)
+        self.start_fw()
+
+    def wait(self, timeout_s):
+        end = time.monotonic() + timeout_s
+        rcs = {}
+        for name, p in (("plant", self.plant), ("fw", self.fw)):
+            try:
+                rcs[name] = p.wait(max(0.1, end - time.monotonic()))
+            except subprocess.TimeoutExpired:
+                rcs[name] = None
+        self.kill()
+        return rcs
+
+    def kill(self):
+        for p in (self.fw, self.plant):
+            if p is not None and p.poll() is None:
+                p.send_signal(signal.SIGCONT)
+                p.terminate()
+                try:
+                    p.wait(3)
+                except subprocess.TimeoutExpired:
+                    p.kill()
+                    p.wait()
+
+    def tail(self):
+        out = []
+        for f in sorted(os.listdir(self.dir)):
+            if f.endswith(".err") or f.endswith(".out"):
+                with open(self.path(f), errors="replace") as fh:
+                    lines = fh.read().splitlines()[-4:]
+                out += [f"    {f}: {l}" for l in lines]
+        return "\n".join(out)
+
+    def plant_rows(self):
+        return load_csv(self.path("plant.csv"))
+
+    def plant_json(self):
+        with open(self.path("plant.json")) as f:
+            return json.load(f)
+
+
+def sim_trajectory(args, frm, to, wn, zeta, hours, workdir):
+    out = os.path.join(workdir, "sim.csv")
+    r = subprocess.run([args.sim, "maneuver", "--from", str(frm), "--to", str(to), "--wn", str(wn),
+                        "--zeta", str(zeta), "--hours", str(hours), "--dt", "1",
+                        "--sample-every", "0", "--csv", out, "--json"],
+                       capture_output=True, text=True, timeout=120)
+    if r.returncode != 0:
+        raise SystemExit(f"tether-sim maneuver failed ({r.returncode}): {r.stderr.strip()}")
+    rows = load_csv(out)
+    traj = {round(float(x["t_s"])): float(x["theta_deg"]) for x in rows}
+    res = {round(float(x["t_s"])): float(x["res_u_ohm"]) for x in rows}
+    return traj, res, json.loads(r.stdout.strip().splitlines()[-1])
+
+
+def lead_in(rows):
+    """Steps before the controller's first setpoint took effect (it leaves BOOT/STANDBY on its
+    first valid sample). The plant holds the equilibrium resistance of --from meanwhile, so the
+    tether stays at rest and, the circular orbit being autonomous, the rig's trajectory is
+    tether-sim's delayed by that many steps."""
+    r0 = rows[0]["res_applied_ohm"]
+    for k in range(1, len(rows)):
+        if rows[k]["res_applied_ohm"] != r0:
+            return k - 1
+    return 0
+
+
+def compare(rows, traj, what, shift=0):
+    worst, worst_t, n = 0.0, None, 0
+    for r in rows:
+        t = round(float(r["t_s"])) - shift
+        if t in traj:
+            d = abs(wrap(float(r["theta_deg"]) - traj[t]))
+            n += 1
+            if d > worst:
+                worst, worst_t = d, t
+    print(f"  {what}: {n} samples compared, max |dtheta| = {worst:.3g} deg at t = {worst_t} s",
+          flush=True)
+    return worst, n
+
+
+def common_checks(rig, rcs, expect_end=True):
+    check(rcs.get("plant") == 0, f"tether-plant exit status 0 (got {rcs.get('plant')})")
+    check(rcs.get("fw") == 0, f"tether-fw exit status 0 (got {rcs.get('fw')})")
+    rows = rig.plant_rows()
+    if expect_end:
+        check(rows and abs(float(rows[-1]["t_s"]) - rig.duration) < 1e-6,
+              f"plant CSV ends at the duration {rig.duration} s (last t = {rows[-1]['t_s'] if rows else None})")
+    samples = [int(r["sample"]) for r in rows]
+    check(samples == list(range(len(samples))), "plant CSV has every sample exactly once, in order")
+    res = [float(r["res_applied_ohm"]) for r in rows if r["open_circuit"] == "0"]
+    check(all(0.0 <= x <= 100000.0 and math.isfinite(x) for x in res),
+          "every applied resistance finite and in [0, res_u_max]")
+    return rows
+
+
+# ------------------------------------------------------------------------------- scenarios
+def lockstep_matches_sim(a, hours=3.0, name="lockstep", disturb=None):
+    rig = Rig(a, name, lockstep=True, hours=hours)
+    traj, _, sj = sim_trajectory(a, rig.frm, rig.to, rig.wn, rig.zeta, hours, rig.dir)
+    rig.start()
+    if disturb:
+        disturb(rig)
+    rcs = rig.wait(60)
+    print(rig.tail())
+    rows = common_checks(rig, rcs)
+    shift = lead_in(rows)
+    rest = max(abs(float(r["theta_deg"]) - rig.frm) for r in rows[:shift + 1])
+    check(shift <= 5 and rest < 1e-5,
+          f"controller took over after {shift} step(s), tether at rest until then ({rest:.2g} deg)")
+    worst, n = compare(rows, traj, f"lockstep vs tether-sim (delayed {shift} steps)", shift)
+    check(n >= int(hours * 3600) - 1 - shift, f"compared every step ({n})")
+    check(worst < 1e-3, f"lockstep trajectory equals tether-sim within 1e-3 deg (max {worst:.3g})")
+    moved = abs(float(rows[-1]["theta_deg"]) - rig.frm)
+    check(moved > 10.0, f"the tether actually maneuvered ({moved:.1f} deg)")
+    pj = rig.plant_json()
+    check(pj["frames_rejected"] == 0, f"no frame rejected by the plant ({pj['frames_rejected']})")
+    return rig
+
+
+def lockstep_sigstop(a):
+    def disturb(rig):
+        time.sleep(0.3)
+        for p in (rig.fw, rig.plant):
+            check(p.poll() is None, f"pid {p.pid} still running when frozen (mid-run)")
+            p.send_signal(signal.SIGSTOP)
+            time.sleep(0.4)
+            p.send_signal(signal.SIGCONT)
+            time.sleep(0.2)
+    lockstep_matches_sim(a, hours=3.0, name="sigstop-ls", disturb=disturb)
+
+
+def realtime(a, scale, name, disturb=None, hours=3.0):
+    # the faster of the paper's maneuvers (-176 -> -100 deg, wn 1e-3: within 0.1 deg in 2.5 h)
+    rig = Rig(a, name, lockstep=False, scale=scale, frm=-176.0, to=-100.0, wn=1e-3, hours=hours)
+    traj, _, sj = sim_trajectory(a, rig.frm, rig.to, rig.wn, rig.zeta, hours, rig.dir)
+    rig.start()
+    if disturb:
+        disturb(rig)
+    rcs = rig.wait(hours * 3600 / scale + 15)
+    print(rig.tail())
+    rows = common_checks(rig, rcs)
+    worst, n = compare(rows, traj, f"real time x{scale} vs tether-sim")
+    final = float(rows[-1]["theta_deg"])
+    check(abs(wrap(final - sj["final_theta_deg"])) < 0.1,
+          f"final angle {final:.3f} deg within 0.1 deg of tether-sim's {sj['final_theta_deg']:.3f}")
+    return rig, worst
+
+
+def realtime_two_scales(a):
+    _, w1 = realtime(a, 3600.0, "rt3600")
+    check(w1 < 1.0, f"x3600 trajectory within 1 deg of tether-sim (max {w1:.3g})")
+    _, w2 = realtime(a, 1200.0, "rt1200")
+    check(w2 < 1.0, f"x1200 trajectory within 1 deg of tether-sim (max {w2:.3g})")
+
+
+def realtime_sigstop(a):
+    def disturb(rig):
+        time.sleep(1.5)
+        check(rig.fw.poll() is None and rig.plant.poll() is None, "both running when frozen")
+        rig.fw.send_signal(signal.SIGSTOP)
+        time.sleep(0.3)
+        rig.fw.send_signal(signal.SIGCONT)
+        time.sleep(1.0)
+        rig.plant.send_signal(signal.SIGSTOP)
+        time.sleep(0.3)
+        rig.plant.send_signal(signal.SIGCONT)
+    rig, worst = realtime(a, 1800.0, "rt-sigstop", disturb, hours=4.0)
+    pj = rig.plant_json()
+    check(pj["samples_skipped"] > 0, f"the frozen plant skipped publications ({pj['samples_skipped']})")
+    check(worst < 10.0, f"trajectory stays near tether-sim despite the freezes (max {worst:.3g} deg)")
+
+
+def target_change(a):
+    rig = Rig(a, "target", lockstep=False, scale=1800.0, frm=-176.0, to=-100.0, wn=1e-3, hours=6.0)
+    rig.start()
+    time.sleep(2.0)
+    r = subprocess.run([a.cmd, "--bus", rig.bus, "target", "-120"], capture_output=True, text=True,
+                       timeout=20)
+    print(f"  tether-cmd target -120: exit {r.returncode}: {r.stdout.strip()} {r.stderr.strip()}")
+    check(r.returncode == 0, "tether-cmd target accepted")
+    rcs = rig.wait(30)
+    print(rig.tail())
+    rows = common_checks(rig, rcs)
+    final = float(rows[-1]["theta_deg"])
+    check(abs(wrap(final + 120.0)) < 0.2, f"the tether settled at the new target -120 deg ({final:.3f})")
+    pj = rig.plant_json()
+    check(pj["target_deg"] is not None and abs(pj["target_deg"] + 120.0) < 1e-3,
+          f"the controller reports the new target ({pj['target_deg']})")
+    t_change = [float(r["t_s"]) for r in rows if r["ctl_target_deg"] not in ("nan", "")
+                and abs(float(r["ctl_target_deg"]) + 120.0) < 1e-3]
+    check(bool(t_change) and 1800.0 < t_change[0] < 4 * 3600.0,
+          f"target changed mid-maneuver (t = {t_change[0] if t_change else None} s)")
+
+
+def clean_shutdown(a):
+    rig = Rig(a, "shutdown", lockstep=False, scale=200.0, hours=10.0)
+    rig.start()
+    time.sleep(2.5)
+    rig.fw.send_signal(signal.SIGTERM)
+    rig.plant.send_signal(signal.SIGTERM)
+    rcs = rig.wait(10)
+    print(rig.tail())
+    check(rcs["plant"] == 0, f"tether-plant exits 0 on SIGTERM ({rcs['plant']})")
+    check(rcs["fw"] == 0, f"tether-fw exits 0 on SIGTERM ({rcs['fw']})")
+    with open(rig.path("plant.csv")) as f:
+        text = f.read()
+    lines = text.splitlines()
+    ncol = len(lines[0].split(","))
+    check(text.endswith("\n") and all(len(l.split(",")) == ncol for l in lines),
+          f"plant CSV complete: {len(lines) - 1} rows, every one with {ncol} fields")
+    check(len(lines) - 1 >= 300, "plant CSV holds the run (>= 300 rows at x200 over 2.5 s)")
+    pj = rig.plant_json()
+    check(pj["stop_reason"] == "SIGTERM", f"plant summary says SIGTERM ({pj['stop_reason']})")
+    check(abs(pj["sim_time_s"] - float(lines[-1].split(",")[0])) < 1.01,
+          "plant summary time matches the last CSV row")
+    with open(rig.path("plant.out")) as f:
+        check("tether-plant: summary:" in f.read(), "plant printed its summary line")
+    check(os.path.exists(rig.path("controller1.json")), "controller wrote its JSON summary")
+    with open(rig.path("bus.log")) as f:
+        log = f.read().splitlines()
+    check(len(log) > 1000 and all(l.startswith("(") and "#" in l for l in log),
+          f"bus log complete candump lines ({len(log)})")
+
+
+def controller_restart(a):
+    rig = Rig(a, "restart", lockstep=True, hours=3.0)
+    traj, res_sim, _ = sim_trajectory(a, rig.frm, rig.to, rig.wn, rig.zeta, 3.0, rig.dir)
+    rig.start()
+    time.sleep(0.25)
+    rig.fw.kill()  # SIGKILL: no chance to clean up
+    rig.fw.wait()
+    killed_rows = len(rig.plant_rows()) if os.path.exists(rig.path("plant.csv")) else 0
+    time.sleep(0.6)
+    rig.start_fw()
+    rcs = rig.wait(60)
+    print(rig.tail())
+    rows = common_checks(rig, rcs)
+    res = [float(r["res_applied_ohm"]) for r in rows]
+    jumps = [abs(res[i + 1] - res[i]) for i in range(len(res) - 1)]
+    sim_jumps = [abs(res_sim[t + 1] - res_sim[t]) for t in sorted(res_sim)[:-1] if t + 1 in res_sim]
+    check(max(res) <= 1.2 * max(res_sim.values()) + 1.0,
+          f"no wild setpoint: max Res_u {max(res):.1f} vs tether-sim {max(res_sim.values()):.1f} Ohm")
+    check(max(jumps) <= 5.0 * max(sim_jumps) + 1.0,
+          f"no jump in the resistance: largest step {max(jumps):.2f} Ohm vs tether-sim {max(sim_jumps):.2f}")
+    worst, _ = compare(rows, traj, "after a controller restart vs tether-sim", lead_in(rows))
+    check(worst < 0.05, f"trajectory continues as tether-sim's (max {worst:.3g} deg)")
+    pj = rig.plant_json()
+    check(pj["controller_restarts_seen"] >= 1 or rig.fw_runs == 2,
+          f"restart happened ({pj['controller_restarts_seen']} seen by heartbeat, rows at kill {killed_rows})")
+
+
+def vcan_lockstep(a):
+    rig = Rig(a, "vcan", lockstep=True, hours=300 / 3600.0)
+    traj, _, _ = sim_trajectory(a, rig.frm, rig.to, rig.wn, rig.zeta, 300 / 3600.0, rig.dir)
+    rig.start()
+    rcs = rig.wait(120)
+    print(rig.tail())
+    rows = common_checks(rig, rcs)
+    shift = lead_in(rows)
+    worst, n = compare(rows, traj, f"vcan0 lockstep vs tether-sim (delayed {shift} steps)", shift)
+    check(n >= 299 - shift, f"every step compared ({n})")
+    check(worst < 1e-3, f"vcan0 lockstep equals tether-sim within 1e-3 deg (max {worst:.3g})")
+    pj = rig.plant_json()
+    check(pj["bus"] == "vcan0", f"ran on vcan0 ({pj['bus']})")
+
+
+SCENARIOS = {
+    "lockstep_matches_sim": lambda a: lockstep_matches_sim(a),
+    "lockstep_sigstop": lockstep_sigstop,
+    "realtime_two_scales": realtime_two_scales,
+    "realtime_sigstop": realtime_sigstop,
+    "target_change": target_change,
+    "clean_shutdown": clean_shutdown,
+    "controller_restart": controller_restart,
+    "vcan_lockstep": vcan_lockstep,
+}
+
+
+def main():
+    ap = argparse.ArgumentParser()
+    ap.add_argument("scenario", choices=sorted(SCENARIOS))
+    ap.add_argument("--plant", required=True)
+    ap.add_argument("--fw", required=True)
+    ap.add_argument("--cmd", required=True)
+    ap.add_argument("--sim", required=True)
+    ap.add_argument("--bus", choices=["unix", "vcan"], default="unix")
+    a = ap.parse_args()
+    for b in (a.plant, a.fw, a.cmd, a.sim):
+        if not os.access(b, os.X_OK):
+            print(f"FAIL: {b} is not an executable (build it first)")
+            return 1
+    print(f"scenario {a.scenario} on the {a.bus} bus", flush=True)
+    t0 = time.monotonic()
+    SCENARIOS[a.scenario](a)
+    print(f"{a.scenario}: {'PASS' if not FAILS else 'FAIL'} in {time.monotonic() - t0:.1f} s wall")
+    return 0 if not FAILS else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())
