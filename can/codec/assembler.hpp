@@ -1,5 +1,5 @@
-// Samples that span several frames: split into frames on the sender, joined on the receiver by
-// their shared counter. A join completes when every part with the same counter has arrived; a
+// Samples that span several frames (SensorState, PlantTelemetry, ControllerReport in
+// messages.hpp) are joined on the receiver by their shared counter. A join completes when every part with the same counter has arrived; a
 // part with another counter before completion discards the partial sample (counted).
 #pragma once
 
@@ -9,35 +9,6 @@
 #include "can/codec/messages.hpp"
 
 namespace tether::can {
-
-struct SensorState {  // one sensor sample: SensorAngle + SensorRate + SensorTime
-  uint16_t sample_counter = 0;
-  double sim_time_s = 0;
-  double theta_rad = 0;
-  double rate_rad_s = 0;
-};
-struct PlantTelemetry {  // PlantElectrical + PlantActuator
-  uint8_t sample_counter = 0;
-  double current_A = 0, emf_V = 0, power_W = 0, res_applied_ohm = 0;
-  bool setpoint_lost = false, open_circuit = false, fault_active = false, res_clamped = false;
-};
-struct ControllerReport {  // ControllerStatus + ControllerResistance + ControllerLoop
-  uint8_t cycle_counter = 0;
-  ControllerMode mode = ControllerMode::Init;
-  double target_rad = 0;
-  SaturationCode saturation = SaturationCode::None;
-  uint8_t fault_flags = 0;
-  double res_u_cmd_ohm = 0, res_u_unclamped_ohm = 0;
-  uint32_t cycle_slips = 0, worst_exec_us = 0;
-};
-
-struct SensorFrames { SensorAngle angle; SensorRate rate; SensorTime time; };
-struct TelemetryFrames { PlantElectrical electrical; PlantActuator actuator; };
-struct ReportFrames { ControllerStatus status; ControllerResistance resistance; ControllerLoop loop; };
-
-SensorFrames split(const SensorState& s);
-TelemetryFrames split(const PlantTelemetry& t);
-ReportFrames split(const ControllerReport& r);
 
 // Tracks which of N parts of the sample with counter `counter` have arrived.
 template <unsigned N, class Counter> class PartTracker {

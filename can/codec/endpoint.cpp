@@ -61,6 +61,41 @@ DecodeStatus Receiver::receive(const ::can_frame& f, AnyMessage& out, FrameId* w
   return st;
 }
 
+namespace {
+template <class... Parts, std::size_t N>
+EncodeStatus encode_all(Sender& tx, std::array<::can_frame, N>& out, const Parts&... parts) {
+  static_assert(sizeof...(Parts) == N);
+  const std::array<E2ESenderState, N> saved{tx.e2e_state(FrameOf<Parts>::id)...};
+  std::array<::can_frame, N> tmp{};
+  std::size_t i = 0;
+  bool clamped = false, nan = false;
+  for (EncodeStatus st : {tx.encode(parts, tmp[i++])...}) {
+    clamped |= st == EncodeStatus::Clamped;
+    nan |= st == EncodeStatus::NotANumber;
+  }
+  if (nan) {  // no frame sent: the alive counters go back
+    i = 0;
+    ((tx.e2e_state(FrameOf<Parts>::id) = saved[i++]), ...);
+    return EncodeStatus::NotANumber;
+  }
+  out = tmp;
+  return clamped ? EncodeStatus::Clamped : EncodeStatus::Ok;
+}
+}  // namespace
+
+EncodeStatus Sender::encode(const SensorState& s, std::array<::can_frame, 3>& out) {
+  const SensorFrames p = split(s);
+  return encode_all(*this, out, p.angle, p.rate, p.time);
+}
+EncodeStatus Sender::encode(const PlantTelemetry& t, std::array<::can_frame, 2>& out) {
+  const TelemetryFrames p = split(t);
+  return encode_all(*this, out, p.electrical, p.actuator);
+}
+EncodeStatus Sender::encode(const ControllerReport& r, std::array<::can_frame, 3>& out) {
+  const ReportFrames p = split(r);
+  return encode_all(*this, out, p.status, p.resistance, p.loop);
+}
+
 E2EStatus Receiver::timeout(FrameId id) {
   ++counters_.timeouts_by_frame[static_cast<std::size_t>(id)];
   return rx_[static_cast<std::size_t>(id)].timeout();

@@ -59,6 +59,12 @@ class Sender {
   E2ESenderState& e2e_state(FrameId id) { return tx_[static_cast<std::size_t>(id)]; }
   const TxCounters& counters() const { return counters_; }
 
+  // A multi-frame sample, all or nothing: on NotANumber no frame is produced and no alive counter
+  // moves; otherwise every part is written (Clamped if any part was clamped).
+  EncodeStatus encode(const SensorState& s, std::array<::can_frame, 3>& out);
+  EncodeStatus encode(const PlantTelemetry& t, std::array<::can_frame, 2>& out);
+  EncodeStatus encode(const ControllerReport& r, std::array<::can_frame, 3>& out);
+
  private:
   EncodeStatus count(EncodeStatus s) {
     (s == EncodeStatus::Ok ? counters_.ok : s == EncodeStatus::Clamped ? counters_.clamped : counters_.not_a_number)++;

@@ -2,6 +2,9 @@
 #include <gtest/gtest.h>
 
 #include "can/codec/assembler.hpp"
+
+#include <cmath>
+#include <limits>
 #include "can/codec/endpoint.hpp"
 
 namespace tether::can {
@@ -83,6 +86,52 @@ TEST(Assembler, TelemetryAndControllerReportRoundTripThroughSplitAndJoin) {
   EXPECT_EQ(rj.sample().res_u_unclamped_ohm, -1169.0);
   EXPECT_EQ(rj.sample().worst_exec_us, 850u);
   EXPECT_EQ(rj.sample().fault_flags, 3);
+}
+
+}  // namespace
+}  // namespace tether::can
+
+namespace tether::can {
+namespace {
+
+TEST(SenderMultiFrame, SensorSampleEncodesAllThreePartsOrNone) {
+  Sender tx;
+  std::array<::can_frame, 3> f{};
+  ASSERT_EQ(tx.encode(SensorState{3, 10.0, 0.5, 1e-4}, f), EncodeStatus::Ok);
+  EXPECT_EQ(f[0].can_id, 0x110u);
+  EXPECT_EQ(f[1].can_id, 0x111u);
+  EXPECT_EQ(f[2].can_id, 0x112u);
+  std::array<::can_frame, 3> g{};
+  EXPECT_EQ(tx.encode(SensorState{4, 11.0, 0.5, std::nan("")}, g), EncodeStatus::NotANumber);
+  EXPECT_EQ(g[0].can_id, 0u);  // nothing written
+  ASSERT_EQ(tx.encode(SensorState{5, 12.0, 0.5, 1.0}, g), EncodeStatus::Clamped);  // rate > 0.13
+  for (int k = 0; k < 3; ++k) EXPECT_EQ(g[k].data[1] & 0x0F, 1) << k;  // the NaN sample moved no counter
+  Receiver rx;
+  SensorAssembler join;
+  int complete = 0;
+  for (const auto& fr : f) {
+    AnyMessage m;
+    ASSERT_TRUE(accepted(rx.receive(fr, m)));
+    std::visit([&](const auto& msg) {
+      if constexpr (requires { join.add(msg); }) complete += join.add(msg);
+    }, m);
+  }
+  EXPECT_EQ(complete, 1);
+  EXPECT_EQ(join.sample().sample_counter, 3);
+}
+
+TEST(SenderMultiFrame, TelemetryAndReportEncodeToTheirFrames) {
+  Sender tx;
+  std::array<::can_frame, 2> t{};
+  ASSERT_EQ(tx.encode(PlantTelemetry{1, 1.0, 500.0, 600.0, 545.0, false, false, false, false}, t), EncodeStatus::Ok);
+  EXPECT_EQ(t[0].can_id, 0x400u);
+  EXPECT_EQ(t[1].can_id, 0x401u);
+  std::array<::can_frame, 3> r{};
+  ControllerReport rep{};
+  rep.res_u_unclamped_ohm = -std::numeric_limits<double>::infinity();
+  ASSERT_EQ(tx.encode(rep, r), EncodeStatus::Clamped);
+  EXPECT_EQ(r[0].can_id, 0x300u);
+  EXPECT_EQ(r[2].can_id, 0x302u);
 }
 
 }  // namespace
