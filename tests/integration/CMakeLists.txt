@@ -8,7 +8,7 @@ find_package(Python3 REQUIRED COMPONENTS Interpreter)
 set(RIG_TEST ${CMAKE_CURRENT_SOURCE_DIR}/rig_test.py)
 set(RIG_BINS --plant $<TARGET_FILE:tether-plant> --fw $<TARGET_FILE:tether-fw>
              --cmd $<TARGET_FILE:tether-cmd> --sim $<TARGET_FILE:tether-sim>)
-foreach(s lockstep_matches_sim lockstep_sigstop realtime_two_scales realtime_sigstop
+foreach(s lockstep_matches_sim lockstep_sigstop realtime_x1800 realtime_x720 realtime_sigstop
           target_change clean_shutdown controller_restart)
   add_test(NAME integration.${s} COMMAND ${Python3_EXECUTABLE} ${RIG_TEST} ${s} ${RIG_BINS} --bus unix)
   set_tests_properties(integration.${s} PROPERTIES LABELS integration TIMEOUT 90 RUN_SERIAL TRUE)
