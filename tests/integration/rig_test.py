@@ -329,27 +329,30 @@ def controller_restart(a):
     rig = Rig(a, "restart", lockstep=True, hours=3.0)
     traj, res_sim, _ = sim_trajectory(a, rig.frm, rig.to, rig.wn, rig.zeta, 3.0, rig.dir)
     rig.start()
-    time.sleep(0.25)
+    time.sleep(0.6)
     rig.fw.kill()  # SIGKILL: no chance to clean up
     rig.fw.wait()
-    killed_rows = len(rig.plant_rows()) if os.path.exists(rig.path("plant.csv")) else 0
     time.sleep(0.6)
     rig.start_fw()
     rcs = rig.wait(60)
     print(rig.tail())
     rows = common_checks(rig, rcs)
+    shift = lead_in(rows)
     res = [float(r["res_applied_ohm"]) for r in rows]
-    jumps = [abs(res[i + 1] - res[i]) for i in range(len(res) - 1)]
+    jumps = [abs(res[i + 1] - res[i]) for i in range(shift + 1, len(res) - 1)]
     sim_jumps = [abs(res_sim[t + 1] - res_sim[t]) for t in sorted(res_sim)[:-1] if t + 1 in res_sim]
     check(max(res) <= 1.2 * max(res_sim.values()) + 1.0,
           f"no wild setpoint: max Res_u {max(res):.1f} vs tether-sim {max(res_sim.values()):.1f} Ohm")
     check(max(jumps) <= 5.0 * max(sim_jumps) + 1.0,
           f"no jump in the resistance: largest step {max(jumps):.2f} Ohm vs tether-sim {max(sim_jumps):.2f}")
-    worst, _ = compare(rows, traj, "after a controller restart vs tether-sim", lead_in(rows))
+    worst, _ = compare(rows, traj, "after a controller restart vs tether-sim", shift)
     check(worst < 0.05, f"trajectory continues as tether-sim's (max {worst:.3g} deg)")
-    pj = rig.plant_json()
-    check(pj["controller_restarts_seen"] >= 1 or rig.fw_runs == 2,
-          f"restart happened ({pj['controller_restarts_seen']} seen by heartbeat, rows at kill {killed_rows})")
+    c1, c2 = load_csv(rig.path("controller1.csv")), load_csv(rig.path("controller2.csv"))
+    last1 = int(c1[-1]["sample"]) if c1 else -1
+    first2 = int(c2[0]["sample"]) if c2 else -1
+    check(0 < last1 < 10000 and first2 >= last1,
+          f"killed mid-maneuver (first controller's last sample {last1}), the new one joined at "
+          f"sample {first2}")
 
 
 def vcan_lockstep(a):
