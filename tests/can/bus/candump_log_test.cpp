@@ -1,5 +1,7 @@
 // candump -l log format: writer, reader, malformed input, interop with can-utils' log2asc
 // and with cantools' log pattern.
+// g++ 12 with -fsanitize=address reports a false -Wmaybe-uninitialized inside std::regex.
+#pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
 #include "can/bus/candump_log.hpp"
 
 #include <gtest/gtest.h>
