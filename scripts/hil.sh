@@ -4,8 +4,8 @@
 # (-82.82 -> -14.08 deg, zeta = 1, wn = 1.7e-4 rad/s, 25 h of simulation time).
 #
 #   scripts/hil.sh [--from DEG] [--to DEG] [--wn RAD_S] [--zeta Z] [--hours H]
-#                  [--lockstep | --time-scale S] [--bus SPEC] [--json] [--build-dir DIR]
-#                  [--no-setup] [--no-plot]
+#                  [--lockstep | --time-scale S] [--period-s P] [--bus SPEC] [--json]
+#                  [--build-dir DIR] [--no-setup] [--no-plot]
 #
 # Steps: scripts/setup.sh (apt packages, idempotent); builds tether-plant tether-fw tether-cmd
 # tether-sim in build/ when one is missing; picks the bus (vcan0 if present or creatable with
@@ -13,16 +13,18 @@
 # starts both processes, shows progress (simulation time, theta2, Res_u, controller mode) every
 # 2 s; ends with a summary (settle time, final error, Res_u range, cycle slips) and the paths of
 # the telemetry CSVs, the bus log and a PNG plot under out/hil-<timestamp>/.
-# Real time by default at --time-scale 1800 (25 h in 50 s of wall time; controller and sensor
-# period 1 s of simulation time, i.e. a 1.8 kHz loop); --lockstep runs as fast as the two
-# processes can exchange frames, deterministically. With --json the last line of output is one
-# JSON object. Both processes are stopped on every exit path (trap).
+# Real time by default at --time-scale 1800 (25 h in 50 s of wall time) with a control and
+# sensor period of --period-s 10 s of simulation time (a 180 Hz loop; the plant integrates at
+# plant.step_s = 1 s inside); hours-long dynamics need no more, and a 1.8 kHz loop (period 1 s)
+# on a loaded 2-core host misses samples. --lockstep runs as fast as the two processes can
+# exchange frames (period 1 s unless --period-s), deterministically. With --json the last line
+# of output is one JSON object. Both processes are stopped on every exit path (trap).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 ROOT=$PWD
 
 FROM=-82.82 TO=-14.08 WN=1.7e-4 ZETA=1 HOURS=25
-LOCKSTEP=0 TIME_SCALE=1800 TIME_SCALE_GIVEN=0 BUS="" JSON=0 SETUP=1 PLOT=1
+LOCKSTEP=0 TIME_SCALE=1800 TIME_SCALE_GIVEN=0 BUS="" JSON=0 SETUP=1 PLOT=1 PERIOD=""
 BUILD_DIR=${TETHER_BUILD_DIR:-build}
 
 usage() { sed -n '2,19p' "$0" | sed 's/^# \{0,1\}//'; }
@@ -39,6 +41,7 @@ while [[ $# -gt 0 ]]; do
     --hours) need_value "$@"; HOURS=$2; shift 2 ;;
     --time-scale) need_value "$@"; TIME_SCALE=$2; TIME_SCALE_GIVEN=1; shift 2 ;;
     --lockstep) LOCKSTEP=1; shift ;;
+    --period-s) need_value "$@"; PERIOD=$2; shift 2 ;;
     --bus) need_value "$@"; BUS=$2; shift 2 ;;
     --json) JSON=1; shift ;;
     --build-dir) need_value "$@"; BUILD_DIR=$2; shift 2 ;;
@@ -48,11 +51,15 @@ while [[ $# -gt 0 ]]; do
     *) die "unknown option '$1' (see --help)" ;;
   esac
 done
-for v in FROM TO WN ZETA HOURS TIME_SCALE; do
+if [[ -z $PERIOD ]]; then
+  if [[ $LOCKSTEP == 1 ]]; then PERIOD=1; else PERIOD=10; fi
+fi
+for v in FROM TO WN ZETA HOURS TIME_SCALE PERIOD; do
   is_number "${!v}" || die "--$(echo "$v" | tr 'A-Z_' 'a-z-') '${!v}' is not a number"
 done
 awk -v h="$HOURS" 'BEGIN{exit !(h > 0 && h <= 1000)}' || die "--hours must be in (0, 1000]"
 awk -v s="$TIME_SCALE" 'BEGIN{exit !(s > 0 && s <= 1e7)}' || die "--time-scale must be in (0, 1e7]"
+awk -v p="$PERIOD" 'BEGIN{exit !(p >= 0.01 && p <= 600)}' || die "--period-s must be in [0.01, 600]"
 [[ $LOCKSTEP == 1 && $TIME_SCALE_GIVEN == 1 ]] && die "--lockstep and --time-scale exclude each other"
 
 say() { if [[ $JSON == 1 ]]; then echo "$*" >&2; else echo "$*"; fi; }
@@ -97,6 +104,7 @@ fi
 # ---- run --------------------------------------------------------------------------------
 OUT=$ROOT/out/hil-$(date +%Y%m%d-%H%M%S)-$$
 mkdir -p "$OUT"
+PERIOD_SET=(--set "controller.period_s=$PERIOD" --set "sensor.period_s=$PERIOD")
 DURATION=$(awk -v h="$HOURS" 'BEGIN{printf "%.3f", h * 3600}')
 if [[ $LOCKSTEP == 1 ]]; then
   TIMING=(--lockstep)
@@ -123,17 +131,17 @@ stop_all() {
 trap 'stop_all' EXIT
 trap 'say "hil: interrupted"; stop_all; exit 130' INT TERM
 
-say "hil: maneuver $FROM -> $TO deg, zeta $ZETA, wn $WN rad/s, $HOURS h simulated, $TIMING_TEXT"
+say "hil: maneuver $FROM -> $TO deg, zeta $ZETA, wn $WN rad/s, $HOURS h simulated, $TIMING_TEXT, period $PERIOD s"
 say "hil: output in $OUT"
 started=$(date +%s.%N)
-PROGRESS_FD=1
-[[ $JSON == 1 ]] && PROGRESS_FD=2
+# fd 3: where progress lines go (stdout, or stderr with --json so that stdout stays JSON)
+if [[ $JSON == 1 ]]; then exec 3>&2; else exec 3>&1; fi
 "$PLANT" --bus "$BUS" "${TIMING[@]}" --from "$FROM" --duration-s "$DURATION" \
   --csv "$OUT/plant.csv" --bus-log "$OUT/bus.log" --json-summary "$OUT/plant.json" \
-  --progress-s 2 --log-level warn >"$OUT/plant.out" 2> >(tee "$OUT/plant.err" | grep --line-buffered '^\[plant\] t=' | sed -u 's/^\[plant\] /  /' >&$PROGRESS_FD) &
+  "${PERIOD_SET[@]}" --progress-s 2 --log-level warn >"$OUT/plant.out" 2> >(tee "$OUT/plant.err" | grep --line-buffered '^\[plant\] t=' | sed -u 's/^\[plant\] /  /' >&3) &
 PLANT_PID=$!
 "$FW" --bus "$BUS" "${TIMING[@]}" --target "$TO" --wn "$WN" --zeta "$ZETA" --mode maneuver \
-  --duration-s "$DURATION" --csv "$OUT/controller.csv" --json-summary "$OUT/controller.json" \
+  "${PERIOD_SET[@]}" --duration-s "$DURATION" --csv "$OUT/controller.csv" --json-summary "$OUT/controller.json" \
   --log-level warn >"$OUT/controller.out" 2>"$OUT/controller.err" &
 FW_PID=$!
 
@@ -171,6 +179,7 @@ fi
 export OUT BUS FROM TO WN ZETA wall_s PLOT JSON LOCKSTEP TIME_SCALE
 /usr/bin/python3 - <<'PY' || { echo "hil: error: summary failed" >&2; exit 1; }
 import csv, json, math, os, sys
+def wrap(d): return (d + 180.0) % 360.0 - 180.0
 out = os.environ["OUT"]; to = float(os.environ["TO"])
 def load(path):
     with open(path, newline="") as f:
@@ -186,7 +195,7 @@ plant = load(os.path.join(out, "plant.csv"))
 ctl_rows = load(os.path.join(out, "controller.csv")) if os.path.exists(os.path.join(out, "controller.csv")) else []
 pj, cj = jload(os.path.join(out, "plant.json")), jload(os.path.join(out, "controller.json"))
 t = [num(r["t_s"]) for r in plant]
-th = [num(r["theta_deg"]) for r in plant]
+th = [wrap(num(r["theta_deg"])) for r in plant]  # the plant's theta2 is continuous
 res = [num(r["res_applied_ohm"]) for r in plant]
 opn = [r["open_circuit"] == "1" for r in plant]
 def wrap(d): return (d + 180.0) % 360.0 - 180.0
