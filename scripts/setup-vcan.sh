@@ -41,7 +41,7 @@ if ! command -v ip >/dev/null 2>&1; then
   exit 1
 fi
 
-is_root() { [[ $(id -u) -eq 0 ]]; }
+is_root() { [[ $EUID -eq 0 ]]; }
 
 # AF_CAN probe, independent of ip: "ok", "EAFNOSUPPORT" or "unknown" (no python3).
 af_can_probe() {
@@ -61,13 +61,17 @@ EOF
   echo unknown
 }
 
-link_kind() {  # prints "vcan" or "other"; fails if $1 does not exist
+link_kind() {  # prints "vcan" or "other"; fails if $1 does not exist (one process, no pipes)
   local out
   out=$(ip -details link show dev "$1" 2>/dev/null) || return 1
-  if tail -n +2 <<<"$out" | grep -qE '^[[:space:]]+vcan([[:space:]]|$)'; then echo vcan; else echo other; fi
+  if [[ $out =~ $'\n'[[:space:]]+vcan([[:space:]]|$) ]]; then echo vcan; else echo other; fi
 }
 
-is_up() { ip link show dev "$1" 2>/dev/null | head -1 | grep -q '[<,]UP[,>]'; }
+is_up() {  # IFF_UP in the interface flags
+  local flags
+  read -r flags < "/sys/class/net/$1/flags" 2>/dev/null || return 1
+  (( flags & 1 ))
+}
 
 no_can() {  # $1 = what ip said
   local kernel af modinfo

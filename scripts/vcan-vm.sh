@@ -193,7 +193,9 @@ for d in "${results[@]}"; do
 done
 [[ ${#rw[@]} -le 20 ]] || die "too many writable folders (${#rw[@]}; at most 20)"
 # mount parents before children
-mapfile -t rw < <(printf '%s\n' "${rw[@]}" | awk '{ print length($0) "\t" $0 }' | sort -n | cut -f2-)
+if [[ ${#rw[@]} -gt 0 ]]; then
+  mapfile -t rw < <(printf '%s\n' "${rw[@]}" | awk '{ print length($0) "\t" $0 }' | sort -n | cut -f2-)
+fi
 
 qemu_args=()
 : > "$JOB/mounts"
@@ -226,7 +228,7 @@ cat_err=$!
 if [[ $verbose == 1 ]]; then cat "$JOB/con" >&2; else cat "$JOB/con" > "$JOB/console.log"; fi &
 cat_con=$!
 qemu_cmd=(
-  qemu-system-x86_64 -accel tcg,thread=multi -cpu max
+  qemu-system-x86_64 -accel tcg,thread=multi -cpu "${VCAN_VM_QEMU_CPU:-max}"
   -m "${VCAN_VM_MEM_MB:-1024}" -smp "${VCAN_VM_CPUS:-2}"
   -display none -monitor none -no-reboot -nic none -nodefaults
   -kernel "$CACHE/kernel/vmlinuz" -initrd "$CACHE/initramfs.cpio.gz"
