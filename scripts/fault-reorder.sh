@@ -1,0 +1,24 @@
+#!/usr/bin/env bash
+# Reorders one frame identifier: a matching frame is held and released after the next frame
+# of the same direction (or after --hold-ms), through tether-gw.
+#   scripts/fault-reorder.sh --gw /tmp/gw.sock --id 0x110 [--p 0.5] [--hold-ms 100] [--duration-s 10]
+# Undo: removes the gateway rule.
+set -euo pipefail
+source "$(dirname "$0")/lib/fault-common.sh"
+id="" p=1 hold=100 dur=0
+while (($#)); do
+  case $1 in
+    --gw) FAULT_GW_SOCK=$2; shift 2 ;;
+    --id) id=$2; shift 2 ;;
+    --p) p=$2; shift 2 ;;
+    --hold-ms) hold=$2; shift 2 ;;
+    --duration-s) dur=$2; shift 2 ;;
+    -h|--help) sed -n '2,5p' "$0"; exit 0 ;;
+    *) fault_usage_die "unknown argument '$1'" ;;
+  esac
+done
+fault_is_hexid "$id" || fault_usage_die "--id ID (hex) is required"
+fault_is_number "$dur" || fault_usage_die "--duration-s must be a number of seconds"
+fault_gw_rule reorder "id=$id" "p=$p" "hold_ms=$hold"
+fault_say "reordering id $id (p=$p)"
+fault_hold "$dur"
