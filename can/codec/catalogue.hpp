@@ -203,11 +203,16 @@ inline constexpr uint16_t kHeartbeatBaseId = 0x700;
 
 constexpr const FrameSpec& frame_spec(FrameId id) { return kCatalogue[static_cast<std::size_t>(id)]; }
 
+// Index in kCatalogue of an 11-bit identifier, or -1.
+constexpr int frame_index(uint32_t can_id) {
+  for (std::size_t i = 0; i < kFrameCount; ++i)
+    if (kCatalogue[i].can_id == can_id) return static_cast<int>(i);
+  return -1;
+}
 // The catalogue entry for an 11-bit identifier, or nullptr.
 constexpr const FrameSpec* find_frame(uint32_t can_id) {
-  for (const auto& f : kCatalogue)
-    if (f.can_id == can_id) return &f;
-  return nullptr;
+  const int i = frame_index(can_id);
+  return i < 0 ? nullptr : &kCatalogue[static_cast<std::size_t>(i)];
 }
 
 // Index of signal `name` in frame `id`. Used in constant expressions by the typed codec, so a
@@ -254,8 +259,8 @@ constexpr bool catalogue_ok() {
     if (!no_overlap(f)) return false;
   }
   for (Node n : kAllNodes) {  // heartbeat of node n at 0x700 + n, sent by n
-    const FrameSpec* hb = find_frame(kHeartbeatBaseId + static_cast<uint16_t>(n));
-    if (hb == nullptr || hb->sender != n) return false;
+    const int hb = frame_index(kHeartbeatBaseId + static_cast<uint16_t>(n));
+    if (hb < 0 || kCatalogue[static_cast<std::size_t>(hb)].sender != n) return false;
   }
   return true;
 }

@@ -116,4 +116,34 @@ std::string make_dbc() {
   return out;
 }
 
+std::string make_frame_table_markdown() {
+  std::string out;
+  put(out, "| id | frame | sender -> receivers | period | E2E data ID | signals (start\\|bits, type, step, range, unit) |\n");
+  put(out, "| --- | --- | --- | --- | --- | --- |\n");
+  for (const FrameSpec& f : kCatalogue) {
+    char id[16], did[16];
+    std::snprintf(id, sizeof id, "0x%03X", static_cast<unsigned>(f.can_id));
+    std::snprintf(did, sizeof did, "0x%04X", static_cast<unsigned>(f.data_id));
+    std::string rx = receivers(rx_of(f));
+    for (char& c : rx)
+      if (c == ',') c = ' ';
+    put(out, "| ", id, " | ", f.name, " | ", node_name(f.sender), " -> ", rx, " | ",
+        f.cycle_ms ? std::to_string(f.cycle_ms) + " ms" : std::string("event"), " | ", f.e2e ? did : "-", " | ");
+    bool first = true;
+    for (const SignalSpec& s : f.signals) {
+      if (!first) put(out, "<br>");
+      first = false;
+      const char* type = s.kind == SignalKind::Signed ? "s" : s.kind == SignalKind::Float32 ? "f" : "u";
+      put(out, "`", s.name, "` ", std::to_string(s.start_bit), "\\|", std::to_string(s.bit_length), " ", type,
+          std::to_string(s.bit_length));
+      if (s.kind != SignalKind::Float32) put(out, " x", num(s.factor));
+      if (s.offset != 0) put(out, " +", num(s.offset));
+      put(out, " [", num(s.min), ", ", num(s.max), "]");
+      if (!s.unit.empty()) put(out, " ", s.unit);
+    }
+    put(out, " |\n");
+  }
+  return out;
+}
+
 }  // namespace tether::can

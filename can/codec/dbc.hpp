@@ -10,4 +10,8 @@ namespace tether::can {
 // E2E fields appear as two extra signals per protected frame: E2E_CRC (0|8) and E2E_Counter (8|4).
 std::string make_dbc();
 
+// The frame table as Markdown (for README/docs): id, name, sender -> receivers, period, data ID,
+// and per signal: bits, type, resolution, range, unit. `tether_dbc_gen --markdown`.
+std::string make_frame_table_markdown();
+
 }  // namespace tether::can

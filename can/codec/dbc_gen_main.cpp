@@ -2,6 +2,7 @@
 //   tether_dbc_gen                    DBC on stdout
 //   tether_dbc_gen --output FILE      write FILE
 //   tether_dbc_gen --check FILE       exit 1 (with a one-line reason) when FILE differs
+//   tether_dbc_gen --markdown         the frame table as Markdown, for the README
 #include <cstdio>
 #include <fstream>
 #include <iostream>
@@ -14,6 +15,10 @@ int main(int argc, char** argv) {
   const std::string dbc = tether::can::make_dbc();
   if (argc == 1) {
     std::cout << dbc;
+    return std::cout.good() ? 0 : 1;
+  }
+  if (argc == 2 && std::string(argv[1]) == "--markdown") {
+    std::cout << tether::can::make_frame_table_markdown();
     return std::cout.good() ? 0 : 1;
   }
   if (argc == 3 && std::string(argv[1]) == "--output") {
@@ -44,6 +49,6 @@ int main(int argc, char** argv) {
     std::printf("%s matches the frame catalogue\n", argv[2]);
     return 0;
   }
-  std::fprintf(stderr, "usage: tether_dbc_gen [--output FILE | --check FILE]\n");
+  std::fprintf(stderr, "usage: tether_dbc_gen [--output FILE | --check FILE | --markdown]\n");
   return 2;
 }
