@@ -1,0 +1,88 @@
+// Raw ping-pong rate of a project bus between two processes: one classic CAN frame each way,
+// through open_bus() (the same transport and code path the rig uses), blocking receive.
+// The baseline for the rig's lockstep steps per second (a lockstep step needs at least one
+// such round trip, plus the frames and work of both processes).
+//
+// usage: rig_bus_pingpong SPEC ROUNDS      e.g. rig_bus_pingpong unix:pp-123 20000
+// prints: {"bus":"unix:pp-123","rounds":20000,"wall_s":...,"round_trips_per_s":...}
+#include <signal.h>
+#include <sys/wait.h>
+#include <time.h>
+#include <unistd.h>
+
+#include <cstdio>
+#include <cstdlib>
+#include <string>
+
+#include "can/bus/bus.hpp"
+
+namespace {
+int64_t now_ns() {
+  timespec t{};
+  clock_gettime(CLOCK_MONOTONIC, &t);
+  return int64_t{t.tv_sec} * 1'000'000'000 + t.tv_nsec;
+}
+}  // namespace
+
+int main(int argc, char** argv) {
+  if (argc != 3) {
+    std::fprintf(stderr, "usage: rig_bus_pingpong SPEC ROUNDS\n");
+    return 2;
+  }
+  const std::string spec = argv[1];
+  const long rounds = std::strtol(argv[2], nullptr, 10);
+  if (rounds <= 0 || rounds > 100000000) {
+    std::fprintf(stderr, "rig_bus_pingpong: ROUNDS must be in [1, 1e8]\n");
+    return 2;
+  }
+  int ready[2];
+  if (pipe(ready) != 0) return 1;
+  const pid_t child = fork();
+  if (child < 0) return 1;
+  if (child == 0) {  // echo
+    auto o = tether::can::open_bus(spec);
+    if (!o.bus) {
+      std::fprintf(stderr, "rig_bus_pingpong: %s\n", o.error.c_str());
+      _exit(1);
+    }
+    char c = 'r';
+    if (write(ready[1], &c, 1) != 1) _exit(1);
+    tether::can::RxFrame rx{};
+    for (long i = 0; i < rounds; ++i) {
+      if (o.bus->receive(rx, 5'000'000'000) != tether::can::BusStatus::Ok) _exit(3);
+      rx.frame.can_id = 0x201;
+      if (o.bus->send(rx.frame) != tether::can::BusStatus::Ok) _exit(4);
+    }
+    _exit(0);
+  }
+  auto o = tether::can::open_bus(spec);
+  if (!o.bus) {
+    std::fprintf(stderr, "rig_bus_pingpong: %s\n", o.error.c_str());
+    kill(child, SIGKILL);
+    return 1;
+  }
+  char c = 0;
+  if (read(ready[0], &c, 1) != 1) return 1;
+  usleep(20000);  // the child's socket is registered on the bus
+  ::can_frame f{};
+  f.can_id = 0x200;
+  f.len = 8;
+  tether::can::RxFrame rx{};
+  const int64_t t0 = now_ns();
+  for (long i = 0; i < rounds; ++i) {
+    f.data[0] = static_cast<uint8_t>(i);
+    if (o.bus->send(f) != tether::can::BusStatus::Ok ||
+        o.bus->receive(rx, 5'000'000'000) != tether::can::BusStatus::Ok) {
+      std::fprintf(stderr, "rig_bus_pingpong: round %ld failed\n", i);
+      kill(child, SIGKILL);
+      waitpid(child, nullptr, 0);
+      return 1;
+    }
+  }
+  const double wall_s = static_cast<double>(now_ns() - t0) * 1e-9;
+  int status = 0;
+  waitpid(child, &status, 0);
+  std::printf("{\"bus\":\"%s\",\"rounds\":%ld,\"wall_s\":%.4f,\"round_trips_per_s\":%.1f}\n",
+              spec.c_str(), rounds, wall_s, static_cast<double>(rounds) / wall_s);
+  return WIFEXITED(status) && WEXITSTATUS(status) == 0 ? 0 : 1;
+}

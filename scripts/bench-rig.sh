@@ -1,0 +1,139 @@
+#!/usr/bin/env bash
+# Rig speed, each number beside a baseline measured in the same run:
+#  1. lockstep steps per second over the unix bus for the paper's 25-hour maneuver at 1 s steps
+#     (90,000 steps; target >= 20,000 steps/s), without and with the CSV + bus-log recording,
+#     beside the raw ping-pong round-trip rate of the same transport (rig_bus_pingpong);
+#  2. tether-fw loop wake-up latency (jitter: p50, p99, max) in real time at 100 Hz and 1 kHz
+#     (controller.period_s 1 s at --time-scale 100 / 1000, the plant running beside it), beside
+#     cyclictest (Debian rt-tests) at the same period, SCHED_OTHER and with --rt / -p 80
+#     (target: p99 within 1.5x of cyclictest's).
+# Blocks are interleaved (baseline, rig, baseline, rig) so that both see the same machine load.
+#
+#   scripts/bench-rig.sh [--build-dir DIR] [--rounds N] [--jitter-s S] [--json]
+set -euo pipefail
+cd "$(dirname "$0")/.."
+BUILD_DIR=build ROUNDS=2 JITTER_S=5 JSON=0
+while [[ $# -gt 0 ]]; do
+  case $1 in
+    --build-dir) BUILD_DIR=$2; shift 2 ;;
+    --rounds) ROUNDS=$2; shift 2 ;;
+    --jitter-s) JITTER_S=$2; shift 2 ;;
+    --json) JSON=1; shift ;;
+    -h|--help) sed -n '2,13p' "$0" | sed 's/^# \{0,1\}//'; exit 0 ;;
+    *) echo "bench-rig: error: unknown option '$1'" >&2; exit 2 ;;
+  esac
+done
+[[ $ROUNDS =~ ^[1-9][0-9]*$ ]] || { echo "bench-rig: error: --rounds must be a positive integer" >&2; exit 2; }
+[[ $JITTER_S =~ ^[1-9][0-9]*$ ]] || { echo "bench-rig: error: --jitter-s must be a positive integer" >&2; exit 2; }
+find_bin() { find "$BUILD_DIR" -maxdepth 3 -type f -name "$1" -perm -u+x 2>/dev/null | head -1; }
+PLANT=$(find_bin tether-plant) FW=$(find_bin tether-fw) PP=$(find_bin rig_bus_pingpong)
+for b in PLANT FW PP; do
+  [[ -n ${!b} ]] || { echo "bench-rig: error: build tether-plant tether-fw rig_bus_pingpong in $BUILD_DIR first" >&2; exit 1; }
+done
+CYCLICTEST=$(command -v cyclictest || true)
+[[ -n $CYCLICTEST ]] || { echo "bench-rig: error: cyclictest not found (apt-get install rt-tests; scripts/setup.sh does)" >&2; exit 1; }
+TMP=$(mktemp -d /tmp/bench-rig.XXXXXX)
+PIDS=()
+cleanup() { for p in "${PIDS[@]}"; do kill -TERM "$p" 2>/dev/null || true; done; }
+trap cleanup EXIT
+jget() { python3 -c "import json,sys; d=json.load(open(sys.argv[1])); print(eval('d' + sys.argv[2]))" "$@"; }
+
+# ---- 1. lockstep throughput ------------------------------------------------------------
+lockstep_run() {  # $1 = tag, $2 = record (0/1); prints steps/s
+  local bus=unix:bench-$$-$1 rec=()
+  [[ $2 == 1 ]] && rec=(--csv "$TMP/$1-plant.csv" --bus-log "$TMP/$1-bus.log")
+  "$PLANT" --bus "$bus" --lockstep --from -82.82 --duration-s 90000 --json-summary "$TMP/$1-plant.json" \
+    --log-level warn "${rec[@]}" >/dev/null 2>"$TMP/$1-plant.err" &
+  local pp=$!; PIDS+=("$pp")
+  sleep 0.1
+  local frec=()
+  [[ $2 == 1 ]] && frec=(--csv "$TMP/$1-fw.csv")
+  "$FW" --bus "$bus" --lockstep --target -14.08 --wn 1.7e-4 --zeta 1 --mode maneuver --duration-s 90000 \
+    --json-summary "$TMP/$1-fw.json" --log-level warn "${frec[@]}" >/dev/null 2>"$TMP/$1-fw.err"
+  wait "$pp"
+  python3 - "$TMP/$1-plant.json" <<'PY'
+import json, sys
+d = json.load(open(sys.argv[1]))
+print(f"{d['steps'] / d['wall_s']:.0f} {d['steps']} {d['wall_s']:.3f} {d['final_theta_deg']:.4f}")
+PY
+}
+pp_rates=() ls_rates=() lsrec_rates=()
+for r in $(seq "$ROUNDS"); do
+  pp_rates+=("$("$PP" "unix:pp-$$-$r" 50000 | python3 -c 'import json,sys; print(round(json.load(sys.stdin)["round_trips_per_s"]))')")
+  read -r rate steps wall final < <(lockstep_run "ls$r" 0)
+  [[ $steps == 90000 ]] || { echo "bench-rig: error: lockstep run made $steps steps, not 90000" >&2; exit 1; }
+  ls_rates+=("$rate")
+  read -r rate steps wall final < <(lockstep_run "lsrec$r" 1)
+  lsrec_rates+=("$rate")
+done
+
+# ---- 2. wake-up jitter -----------------------------------------------------------------
+cyclic() {  # $1 = interval us, $2 = loops, $3.. extra; prints "p50 p99 max" in us
+  "$CYCLICTEST" -m -q -i "$1" -l "$2" -h 20000 "${@:3}" 2>/dev/null | python3 -c '
+import sys
+hist = []; mx = None
+for line in sys.stdin:
+    if line.startswith("#"):
+        if "Max Latencies" in line: mx = int(line.split(":")[1].split()[0])
+        continue
+    parts = line.split()
+    if len(parts) >= 2 and parts[0].isdigit(): hist.append((int(parts[0]), int(parts[1])))
+n = sum(c for _, c in hist)
+def q(p):
+    acc = 0
+    for us, c in hist:
+        acc += c
+        if acc >= p * n: return us
+    return None
+print(q(0.5), q(0.99), mx)'
+}
+fw_jitter() {  # $1 = time scale (period 1 s), $2 = tag, $3.. extra fw args; prints "p50 p99 max slips"
+  local bus=unix:jit-$$-$2
+  "$PLANT" --bus "$bus" --time-scale "$1" --from -82.82 --log-level warn >/dev/null 2>&1 &
+  local pp=$!; PIDS+=("$pp")
+  sleep 0.1
+  timeout -s TERM "$JITTER_S" "$FW" --bus "$bus" --time-scale "$1" --target -14.08 --mode maneuver \
+    --json-summary "$TMP/$2-fw.json" --log-level warn "${@:3}" >/dev/null 2>"$TMP/$2-fw.err" || true
+  kill -TERM "$pp" 2>/dev/null || true; wait "$pp" 2>/dev/null || true
+  python3 - "$TMP/$2-fw.json" <<'PY'
+import json, sys
+d = json.load(open(sys.argv[1]))
+w = d["wake_latency_us"]
+print(w["p50"], w["p99"], w["max"], d.get("cycle_slips"))
+PY
+}
+declare -A J
+for hz in 100 1000; do
+  iv=$((1000000 / hz)) loops=$((JITTER_S * hz))
+  for r in $(seq "$ROUNDS"); do
+    J[cyc-$hz-$r]=$(cyclic "$iv" "$loops")
+    J[fw-$hz-$r]=$(fw_jitter "$hz" "j$hz-$r")
+    J[cycrt-$hz-$r]=$(cyclic "$iv" "$loops" -p 80)
+    J[fwrt-$hz-$r]=$(fw_jitter "$hz" "jrt$hz-$r" --rt --rt-priority 80)
+  done
+done
+
+# ---- report ----------------------------------------------------------------------------
+median() { printf '%s\n' "$@" | sort -n | awk '{a[NR]=$1} END{print (NR%2 ? a[(NR+1)/2] : (a[NR/2]+a[NR/2+1])/2)}'; }
+PPM=$(median "${pp_rates[@]}") LSM=$(median "${ls_rates[@]}") LSRM=$(median "${lsrec_rates[@]}")
+echo "bench-rig: $(nproc) CPUs, load average $(cut -d' ' -f1-3 /proc/loadavg), $ROUNDS rounds (medians)"
+echo "lockstep, unix bus, 90000 steps (25 h at 1 s):"
+echo "  raw ping-pong (rig_bus_pingpong)   ${PPM} round trips/s   [${pp_rates[*]}]"
+echo "  lockstep, no recording             ${LSM} steps/s  = $(awk -v a="$LSM" -v b="$PPM" 'BEGIN{printf "%.2f", a/b}') x ping-pong   [${ls_rates[*]}]"
+echo "  lockstep, CSV + bus log            ${LSRM} steps/s  = $(awk -v a="$LSRM" -v b="$PPM" 'BEGIN{printf "%.2f", a/b}') x ping-pong   [${lsrec_rates[*]}]"
+echo "  target >= 20000 steps/s: $(awk -v a="$LSM" 'BEGIN{print (a >= 20000) ? "met" : "NOT met"}')"
+echo "wake-up latency, us (p50 / p99 / max), per round:"
+for hz in 100 1000; do
+  for r in $(seq "$ROUNDS"); do
+    read -r c50 c99 cmx <<<"${J[cyc-$hz-$r]}"; read -r f50 f99 fmx fsl <<<"${J[fw-$hz-$r]}"
+    read -r cr50 cr99 crmx <<<"${J[cycrt-$hz-$r]}"; read -r fr50 fr99 frmx frsl <<<"${J[fwrt-$hz-$r]}"
+    printf '  %4d Hz r%d  SCHED_OTHER: cyclictest %s / %s / %s   tether-fw %s / %s / %s (slips %s)   p99 ratio %s\n' \
+      "$hz" "$r" "$c50" "$c99" "$cmx" "$f50" "$f99" "$fmx" "$fsl" "$(awk -v a="$f99" -v b="$c99" 'BEGIN{printf "%.2f", (b>0)?a/b:0}')"
+    printf '  %4d Hz r%d  FIFO 80:     cyclictest %s / %s / %s   tether-fw %s / %s / %s (slips %s)   p99 ratio %s\n' \
+      "$hz" "$r" "$cr50" "$cr99" "$crmx" "$fr50" "$fr99" "$frmx" "$frsl" "$(awk -v a="$fr99" -v b="$cr99" 'BEGIN{printf "%.2f", (b>0)?a/b:0}')"
+  done
+done
+if [[ $JSON == 1 ]]; then
+  printf '{"pingpong_round_trips_per_s":%s,"lockstep_steps_per_s":%s,"lockstep_recording_steps_per_s":%s}\n' "$PPM" "$LSM" "$LSRM"
+fi
+rm -rf "$TMP"
