@@ -1,0 +1,333 @@
+#include "firmware/controller.hpp"
+
+#include <cmath>
+#include <cstring>
+#include <numbers>
+
+#include "common/equilibria.hpp"
+
+namespace tether::fw {
+
+const char* to_string(Mode m) {
+  switch (m) {
+    case Mode::Boot: return "boot";
+    case Mode::Standby: return "standby";
+    case Mode::Hold: return "hold";
+    case Mode::Maneuver: return "maneuver";
+    case Mode::Safe: return "safe";
+  }
+  return "unknown";
+}
+
+const char* to_string(ModeRequest m) {
+  switch (m) {
+    case ModeRequest::None: return "none";
+    case ModeRequest::Standby: return "standby";
+    case ModeRequest::Hold: return "hold";
+    case ModeRequest::Maneuver: return "maneuver";
+    case ModeRequest::Safe: return "safe";
+  }
+  return "unknown";
+}
+
+bool parse_mode_request(const char* s, ModeRequest& out) {
+  static constexpr struct {
+    const char* name;
+    ModeRequest m;
+  } kNames[] = {{"standby", ModeRequest::Standby},
+                {"hold", ModeRequest::Hold},
+                {"maneuver", ModeRequest::Maneuver},
+                {"safe", ModeRequest::Safe}};
+  if (s == nullptr) return false;
+  for (const auto& n : kNames) {
+    if (std::strcmp(n.name, s) == 0) {
+      out = n.m;
+      return true;
+    }
+  }
+  return false;
+}
+
+const char* fault_bit_name(int bit) {
+  static constexpr const char* kNames[kFaultBitCount] = {
+      "stale", "invalid", "time", "jump", "e2e", "heartbeat", "restart", "guard"};
+  return (bit >= 0 && bit < kFaultBitCount) ? kNames[bit] : "unknown";
+}
+
+const char* to_string(RequestResult r) {
+  switch (r) {
+    case RequestResult::Accepted: return "accepted";
+    case RequestResult::Empty: return "empty request";
+    case RequestResult::BadMode: return "bad mode";
+    case RequestResult::BadTarget: return "bad target";
+    case RequestResult::BadGains: return "bad gains";
+  }
+  return "unknown";
+}
+
+TargetCheck check_target(const Physics& ph, double target_rad) {
+  TargetCheck r;
+  if (!std::isfinite(target_rad) || target_rad <= -std::numbers::pi ||
+      target_rad > std::numbers::pi) {
+    r.reason = "target outside (-180, 180] deg";
+    return r;
+  }
+  const ResistanceResult eq = equilibrium_resistance(ph, target_rad);
+  const double max_ohm = ph.params().actuator.res_u_max_ohm;
+  if (!eq.feasible || !(eq.res_u_ohm >= 0.0) || !(eq.res_u_ohm <= max_ohm)) {
+    r.reason = "target is not an equilibrium for any resistance in the actuator range";
+    return r;
+  }
+  // Stability of the equilibrium at rest: the rate term of Eq. 10 always damps, so the sign of
+  // the stiffness d(theta2ddot)/d(theta2) decides.
+  const ResistorInput u{false, eq.res_u_ohm};
+  const double h = 1e-6;
+  const double fp = ph.derivatives(0.0, TetherState{target_rad + h, 0.0}, u).rate_rad_s;
+  const double fm = ph.derivatives(0.0, TetherState{target_rad - h, 0.0}, u).rate_rad_s;
+  if (!((fp - fm) / (2.0 * h) < 0.0)) {
+    r.reason = "target is an unstable equilibrium";
+    return r;
+  }
+  r.ok = true;
+  r.res_u_ohm = eq.res_u_ohm;
+  return r;
+}
+
+bool check_gains(double wn_rad_s, double zeta) {
+  const ParamSpec* wn = find_param("controller.wn_rad_s");
+  const ParamSpec* z = find_param("controller.zeta");
+  if (wn == nullptr || z == nullptr) return false;
+  return std::isfinite(wn_rad_s) && std::isfinite(zeta) && wn_rad_s >= wn->min &&
+         wn_rad_s <= wn->max && zeta >= z->min && zeta <= z->max;
+}
+
+Controller::Controller(const Physics& ph, const SafetyLimits& lim)
+    : Controller(ph, lim, ModeRequest::None) {}
+
+Controller::Controller(const Physics& ph, const SafetyLimits& lim, ModeRequest initial_mode)
+    : ph_(ph), lim_(lim) {
+  const Params& p = ph_.params();
+  period_s_ = p.controller.period_s;
+  res_max_ohm_ = p.actuator.res_u_max_ohm;
+  target_rad_ = deg_to_rad(p.controller.target_deg);
+  const TargetCheck tc = check_target(ph_, target_rad_);
+  target_res_u_ohm_ = tc.ok ? tc.res_u_ohm : res_max_ohm_;
+  wn_rad_s_ = p.controller.wn_rad_s;
+  zeta_ = p.controller.zeta;
+  gains_ = ControlGains::from(zeta_, wn_rad_s_);
+  if (initial_mode == ModeRequest::Safe) {
+    enter(Mode::Safe);
+    manual_safe_ = true;
+  } else {
+    pending_ = initial_mode;
+  }
+}
+
+void Controller::enter(Mode m) { mode_ = m; }
+
+ResistorInput Controller::hold_command() const { return ResistorInput{false, target_res_u_ohm_}; }
+
+uint8_t Controller::check_sample(const SensedInput& in) {
+  const TetherState& x = in.x;
+  if (!std::isfinite(x.theta_rad) || !std::isfinite(x.rate_rad_s) ||
+      !std::isfinite(in.sample_time_s) || in.sample_time_s < 0.0 ||
+      std::fabs(x.theta_rad) > std::numbers::pi + 1e-12 ||
+      std::fabs(x.rate_rad_s) > lim_.rate_limit_rad_s) {
+    return kFaultInvalid;
+  }
+  uint8_t f = 0;
+  if (have_ref_) {
+    const double dts = in.sample_time_s - ref_time_s_;
+    const double dtc = t_s_ - ref_ctrl_time_s_;
+    if (!(dts > 0.0)) {
+      f |= kFaultTime;
+    } else if (dts > dtc + lim_.time_jump_cycles * period_s_ + 1e-9 * period_s_) {
+      f |= kFaultTime;
+    } else if (dts <= lim_.jump_check_max_cycles * period_s_) {
+      const double predicted = ref_x_.theta_rad + 0.5 * (ref_x_.rate_rad_s + x.rate_rad_s) * dts;
+      if (std::fabs(wrap_angle_rad(x.theta_rad - predicted)) > lim_.jump_tol_rad) f |= kFaultJump;
+    }
+  }
+  have_ref_ = true;
+  ref_time_s_ = in.sample_time_s;
+  ref_ctrl_time_s_ = t_s_;
+  ref_x_ = x;
+  return f;
+}
+
+ControllerOutput Controller::step(const SensedInput& in, double dt_s) {
+  if (!(dt_s >= 0.0) || !std::isfinite(dt_s)) dt_s = 0.0;
+  const Mode mode_at_start = mode_;
+  t_s_ += dt_s;
+  ++c_.cycles;
+
+  uint8_t faults = 0;
+  bool used = false;
+  if (in.e2e_rejected > 0) {
+    faults |= kFaultE2e;
+    c_.e2e_rejected_frames += in.e2e_rejected;
+  }
+  if (in.invalid_frames > 0) faults |= kFaultInvalid;
+  if (!in.plant_alive) faults |= kFaultHeartbeat;
+  if (in.plant_restarted) faults |= kFaultRestart;
+  if (in.has_sample) {
+    const uint8_t sf = check_sample(in);
+    if (sf == 0) {
+      used = true;
+      have_good_ = true;
+      good_ctrl_time_s_ = t_s_;
+      good_sample_time_s_ = in.sample_time_s;
+      good_x_ = in.x;
+      ++c_.samples_used;
+    } else {
+      faults |= sf;
+      ++c_.samples_rejected;
+    }
+  }
+  if (have_good_ &&
+      t_s_ - good_ctrl_time_s_ >= (lim_.stale_cycles - 1e-9) * period_s_) {
+    faults |= kFaultStale;
+  }
+
+  if (faults != 0) {
+    healthy_streak_ = 0;
+  } else if (used) {
+    ++healthy_streak_;
+  }
+
+  switch (mode_) {
+    case Mode::Boot:
+      if (used && faults == 0) enter(Mode::Standby);
+      break;
+    case Mode::Standby:
+    case Mode::Hold:
+    case Mode::Maneuver:
+      if (faults != 0) {
+        resume_mode_ = mode_;
+        enter(Mode::Safe);
+        ++c_.safe_entries;
+      } else if (mode_ == Mode::Standby && pending_ != ModeRequest::None) {
+        const ModeRequest p = pending_;
+        pending_ = ModeRequest::None;
+        if (p == ModeRequest::Hold) enter(Mode::Hold);
+        if (p == ModeRequest::Maneuver) enter(Mode::Maneuver);
+      }
+      break;
+    case Mode::Safe:
+      if (!manual_safe_ && faults == 0 && healthy_streak_ >= lim_.recover_cycles) {
+        enter(resume_mode_);
+        ++c_.recoveries;
+      }
+      break;
+  }
+
+  ControllerOutput out;
+  out.res_u_unclamped_ohm = 0.0;
+  switch (mode_) {
+    case Mode::Boot:
+      break;
+    case Mode::Standby:
+      out.setpoint_valid = have_last_cmd_;
+      out.command = last_cmd_;
+      out.res_u_unclamped_ohm = last_cmd_.res_u_ohm;
+      break;
+    case Mode::Hold:
+    case Mode::Safe:
+      out.setpoint_valid = true;
+      out.command = hold_command();
+      out.res_u_unclamped_ohm = out.command.res_u_ohm;
+      break;
+    case Mode::Maneuver: {
+      const ControlOutput law = control_law(ph_, good_sample_time_s_, good_x_, target_rad_, gains_);
+      out.setpoint_valid = true;
+      out.command = law.command;
+      out.res_u_unclamped_ohm = law.res_u_unclamped_ohm;
+      out.saturation = law.saturation;
+      if (law.saturation != Saturation::None) {
+        ++c_.saturated_cycles;
+        c_.saturated_s += dt_s;
+      }
+      break;
+    }
+  }
+  if (out.setpoint_valid && !setpoint_in_range(out.command, res_max_ohm_)) {
+    ++c_.guard_trips;
+    faults |= kFaultGuard;
+    out.command = hold_command();
+    if (!setpoint_in_range(out.command, res_max_ohm_)) out.command = ResistorInput{true, 0.0};
+  }
+  if (out.setpoint_valid) {
+    have_last_cmd_ = true;
+    last_cmd_ = out.command;
+  }
+
+  if (mode_at_start == Mode::Safe) c_.safe_s += dt_s;
+  for (int b = 0; b < kFaultBitCount; ++b) {
+    const auto bit = static_cast<uint8_t>(1u << b);
+    if ((faults & bit) != 0) {
+      ++c_.fault_cycles[static_cast<size_t>(b)];
+      if ((prev_faults_ & bit) == 0) ++c_.fault_events[static_cast<size_t>(b)];
+    }
+  }
+  prev_faults_ = faults;
+
+  out.mode = mode_;
+  out.fault_flags = faults;
+  out.target_rad = target_rad_;
+  out.time_s = t_s_;
+  out.sample_used = used;
+  out.healthy_streak = healthy_streak_;
+  return out;
+}
+
+RequestResult Controller::request(const OperatorRequest& r) {
+  const auto reject = [this](RequestResult why) {
+    ++c_.requests_rejected;
+    return why;
+  };
+  if (r.mode == ModeRequest::None && !r.set_target && !r.set_gains) {
+    return reject(RequestResult::Empty);
+  }
+  const auto mode_value = static_cast<uint8_t>(r.mode);
+  if (mode_value > static_cast<uint8_t>(ModeRequest::Safe)) return reject(RequestResult::BadMode);
+  TargetCheck tc;
+  if (r.set_target) {
+    tc = check_target(ph_, r.target_rad);
+    if (!tc.ok) return reject(RequestResult::BadTarget);
+  }
+  if (r.set_gains && !check_gains(r.wn_rad_s, r.zeta)) return reject(RequestResult::BadGains);
+
+  // All parts valid: apply atomically.
+  if (r.set_target) {
+    target_rad_ = r.target_rad;
+    target_res_u_ohm_ = tc.res_u_ohm;
+  }
+  if (r.set_gains) {
+    wn_rad_s_ = r.wn_rad_s;
+    zeta_ = r.zeta;
+    gains_ = ControlGains::from(zeta_, wn_rad_s_);
+  }
+  if (r.mode != ModeRequest::None) {
+    Mode wanted = Mode::Standby;
+    if (r.mode == ModeRequest::Hold) wanted = Mode::Hold;
+    if (r.mode == ModeRequest::Maneuver) wanted = Mode::Maneuver;
+    if (r.mode == ModeRequest::Safe) {
+      if (mode_ != Mode::Safe) resume_mode_ = (mode_ == Mode::Boot) ? Mode::Standby : mode_;
+      enter(Mode::Safe);
+      manual_safe_ = true;
+    } else if (mode_ == Mode::Boot) {
+      pending_ = r.mode;
+    } else if (mode_ == Mode::Safe) {
+      manual_safe_ = false;
+      resume_mode_ = wanted;
+      if (prev_faults_ == 0 && healthy_streak_ >= lim_.recover_cycles) enter(wanted);
+    } else {
+      pending_ = ModeRequest::None;
+      enter(wanted);
+    }
+  }
+  ++c_.requests_accepted;
+  return RequestResult::Accepted;
+}
+
+}  // namespace tether::fw

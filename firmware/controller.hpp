@@ -1,0 +1,228 @@
+// Flight controller core of tether-fw: mode logic, sensor plausibility checks, fault detection
+// and the Eq. 13 control law with an output guard. Pure: no clock, no I/O, no heap in step().
+//
+// Modes (Mode):
+//   BOOT      no sensor sample accepted yet. No setpoint is sent (the plant holds its initial
+//             resistance). Leaves to STANDBY on the first healthy sample.
+//   STANDBY   outputs frozen: re-sends the last command if there was one, else sends nothing.
+//             Goes to the requested mode (operator, or the initial --mode) on the next cycle.
+//   HOLD      commands Res_u* = equilibrium resistance of the target (inverse of Eq. 11):
+//             the target is a stable equilibrium, reached by natural damping (months).
+//   MANEUVER  Eq. 13 (feedback linearisation, closed loop e'' + 2 zeta wn e' + wn^2 e = 0,
+//             K1 = 2 zeta wn, K2 = wn^2), clamped to [0, actuator.res_u_max_ohm]; the unclamped
+//             value and the saturation kind are reported; saturated time is counted.
+//   SAFE      commands Res_u* of the current target (no sensor data needed), so the target
+//             stays a stable equilibrium. Entered automatically on any fault (below) from
+//             STANDBY/HOLD/MANEUVER ("auto SAFE"): returns to the mode it came from after
+//             `recover_cycles` consecutive healthy samples. Entered by an operator request
+//             ("manual SAFE"): stays until the operator requests another mode.
+//
+// Faults (FaultBit), evaluated every cycle, with their detection latency in control cycles
+// (cycle = one call of step(); defaults: period 1 s, stale 3, recover 10):
+//   kFaultInvalid   NaN/inf theta, rate or time; |theta| > pi; |rate| > rate_limit_rad_s;
+//                   negative sample time; or a sensor frame the codec refused as OUT_OF_RANGE
+//                   (a NaN or out-of-range reading on the wire).  -> detected in the cycle that
+//                   receives the sample (latency 1 cycle); the sample is not used.
+//   kFaultTime      sample time not increasing (backwards or equal with a new counter), or
+//                   jumping ahead of the controller's own elapsed simulation time by more than
+//                   time_jump_cycles periods.                               -> latency 1 cycle.
+//   kFaultJump      theta inconsistent with the rates: |wrap(theta_k - theta_{k-1}
+//                   - (rate_k + rate_{k-1})/2 dt)| > jump_tol_rad (checked when
+//                   dt <= jump_check_max_cycles periods).                    -> latency 1 cycle.
+//   kFaultE2e       a sensor frame rejected by E2E (wrong CRC, wrong sequence, repeated) in
+//                   this cycle (OK_SOME_LOST frames are accepted, not a fault). -> 1 cycle.
+//   kFaultStale     no healthy sample for stale_cycles * period_s of simulation time
+//                   (lost sensor frames, dropout, frozen plant in real time). -> latency
+//                   stale_cycles cycles after the last healthy sample (3 by default).
+//   kFaultHeartbeat the node reports the plant's heartbeat lost. Heartbeats are the one WALL
+//                   time signal of the rig (RIG.md: 1 Hz wall so liveness is visible while sim
+//                   time stands still, e.g. in lockstep), so their timeout is wall time and is
+//                   evaluated by FwNode (3.5 s wall by default); the controller reacts in the
+//                   cycle it is told (latency 1 cycle after the node's timeout).
+//   kFaultRestart   the plant's heartbeat shows a restart (uptime went back / state BOOT).
+//                                                                            -> 1 cycle.
+//   kFaultGuard     the output guard replaced a non-finite or out-of-range command (should
+//                   never happen; counted in guard_trips).                   -> same cycle.
+// After a kFaultTime/kFaultJump the offending sample becomes the new reference (a plant
+// restart or a bias step is one event, not a permanent fault); invalid samples never do.
+// Undetectable by design: a sensor bias or a value stuck at a plausible equilibrium, whose
+// samples are self-consistent (documented in the fault campaign with its cost in angle error).
+//
+// Output contract (checked by the guard on every cycle, whatever the input): when
+// setpoint_valid, the command is open circuit or a finite res_u_ohm in [0, res_u_max_ohm].
+// All timeouts are simulation time: step(in, dt_s) advances the controller's clock by dt_s,
+// the simulation time that elapsed since the previous step (period_s times 1 + missed cycles).
+#pragma once
+
+#include <array>
+#include <cstdint>
+
+#include "common/control.hpp"
+#include "common/params.hpp"
+#include "common/physics.hpp"
+
+namespace tether::fw {
+
+enum class Mode : uint8_t { Boot = 0, Standby = 1, Hold = 2, Maneuver = 3, Safe = 4 };
+// Operator mode requests; values are the wire values of OperatorCommand's mode field.
+enum class ModeRequest : uint8_t { None = 0, Standby = 1, Hold = 2, Maneuver = 3, Safe = 4 };
+const char* to_string(Mode m);
+const char* to_string(ModeRequest m);
+bool parse_mode_request(const char* s, ModeRequest& out);  // "hold", "maneuver", "standby", "safe"
+
+enum FaultBit : uint8_t {
+  kFaultStale = 1u << 0,
+  kFaultInvalid = 1u << 1,
+  kFaultTime = 1u << 2,
+  kFaultJump = 1u << 3,
+  kFaultE2e = 1u << 4,
+  kFaultHeartbeat = 1u << 5,
+  kFaultRestart = 1u << 6,
+  kFaultGuard = 1u << 7,
+};
+constexpr int kFaultBitCount = 8;
+const char* fault_bit_name(int bit);  // "stale", "invalid", ...
+
+// Plausibility limits and timeouts (cycles are nominal control periods of simulation time).
+struct SafetyLimits {
+  double rate_limit_rad_s = 0.01;     // ~10 omega; libration rates are below 2 omega
+  double jump_tol_rad = 0.0873;       // 5 deg between consecutive samples, beyond the rates
+  uint32_t stale_cycles = 3;          // no healthy sample for this long -> kFaultStale
+  uint32_t time_jump_cycles = 3;      // sample time ahead of controller time by more -> kFaultTime
+  uint32_t jump_check_max_cycles = 30;
+  uint32_t recover_cycles = 10;       // consecutive healthy samples to leave auto SAFE
+};
+
+// What the node hands to the controller each cycle.
+struct SensedInput {
+  bool has_sample = false;        // a new, E2E-accepted, complete sensor sample since last cycle
+  uint32_t sample_counter = 0;    // the plant's sample counter (for the record)
+  double sample_time_s = 0.0;     // simulation time of the sample (plant clock)
+  TetherState x{};                // sensed theta2 and rate
+  uint32_t e2e_rejected = 0;      // sensor frames rejected by E2E since last cycle
+  uint32_t invalid_frames = 0;    // sensor frames with a raw value outside the signal range
+                                  // (the codec's OUT_OF_RANGE: how a NaN sensor reaches us)
+  bool plant_alive = true;        // plant heartbeat within its timeout (node's wall clock)
+  bool plant_restarted = false;   // restart seen in the plant heartbeat since last cycle
+};
+
+struct ControllerOutput {
+  Mode mode = Mode::Boot;
+  bool setpoint_valid = false;       // false: send no setpoint this cycle
+  ResistorInput command{};           // valid range guaranteed when setpoint_valid
+  double res_u_unclamped_ohm = 0.0;  // Eq. 13 as computed in MANEUVER, else = command
+  Saturation saturation = Saturation::None;
+  uint8_t fault_flags = 0;           // FaultBit set in this cycle
+  double target_rad = 0.0;
+  double time_s = 0.0;               // controller's simulation clock after this step
+  bool sample_used = false;          // this cycle's sample passed the checks
+  uint32_t healthy_streak = 0;       // consecutive healthy samples
+};
+
+struct ControllerCounters {
+  uint64_t cycles = 0;
+  uint64_t samples_used = 0;
+  uint64_t samples_rejected = 0;      // failed invalid/time/jump checks
+  uint64_t e2e_rejected_frames = 0;
+  uint64_t saturated_cycles = 0;
+  double saturated_s = 0.0;           // simulation time in MANEUVER with the law clamped
+  double safe_s = 0.0;
+  uint64_t safe_entries = 0;          // auto SAFE entries
+  uint64_t recoveries = 0;            // auto SAFE exits
+  uint64_t guard_trips = 0;
+  uint64_t requests_accepted = 0;
+  uint64_t requests_rejected = 0;
+  std::array<uint64_t, kFaultBitCount> fault_events{};  // rising edges per FaultBit
+  std::array<uint64_t, kFaultBitCount> fault_cycles{};  // cycles with the bit set
+};
+
+struct OperatorRequest {
+  ModeRequest mode = ModeRequest::None;  // None: mode unchanged
+  bool set_target = false;
+  double target_rad = 0.0;
+  bool set_gains = false;
+  double wn_rad_s = 0.0;
+  double zeta = 0.0;
+};
+
+enum class RequestResult : uint8_t { Accepted, Empty, BadMode, BadTarget, BadGains };
+const char* to_string(RequestResult r);
+
+// Target validation: theta must be finite, in (-pi, pi], with a feasible equilibrium
+// resistance in [0, res_u_max] (inverse of Eq. 11) at which it is a STABLE equilibrium
+// (d theta2ddot / d theta2 < 0 at rest). res_u_ohm is that resistance when ok.
+struct TargetCheck {
+  bool ok = false;
+  double res_u_ohm = 0.0;
+  const char* reason = "";
+};
+TargetCheck check_target(const Physics& ph, double target_rad);
+// Gains validation: finite and inside the param_table ranges of controller.wn_rad_s/zeta.
+bool check_gains(double wn_rad_s, double zeta);
+
+// The output guard: true when u can go on the bus.
+inline bool setpoint_in_range(const ResistorInput& u, double res_u_max_ohm) {
+  return u.open_circuit || (u.res_u_ohm >= 0.0 && u.res_u_ohm <= res_u_max_ohm);  // NaN fails
+}
+
+class Controller {
+ public:
+  // p.controller gives the initial target, gains and the nominal period. The initial target
+  // and gains must have passed check_target/check_gains (tether-fw validates its CLI); if not,
+  // the controller still never emits an invalid setpoint: SAFE/HOLD fall back to res_u_max.
+  Controller(const Physics& ph, const SafetyLimits& lim);
+  Controller(const Physics& ph, const SafetyLimits& lim, ModeRequest initial_mode);
+
+  ControllerOutput step(const SensedInput& in, double dt_s);
+  // Operator command (tether-cmd or the CLI's --mode). Validated; a rejected request changes
+  // nothing. A mode request in BOOT or auto SAFE is remembered and applied when possible.
+  RequestResult request(const OperatorRequest& r);
+
+  Mode mode() const { return mode_; }
+  double target_rad() const { return target_rad_; }
+  double target_res_u_ohm() const { return target_res_u_ohm_; }
+  const ControlGains& gains() const { return gains_; }
+  double wn_rad_s() const { return wn_rad_s_; }
+  double zeta() const { return zeta_; }
+  const ControllerCounters& counters() const { return c_; }
+  const Physics& physics() const { return ph_; }
+  const SafetyLimits& limits() const { return lim_; }
+  bool manual_safe() const { return manual_safe_; }
+
+ private:
+  uint8_t check_sample(const SensedInput& in);
+  void enter(Mode m);
+  ResistorInput hold_command() const;
+
+  Physics ph_;
+  SafetyLimits lim_;
+  double period_s_;
+  double res_max_ohm_;
+  double target_rad_;
+  double target_res_u_ohm_;
+  double wn_rad_s_;
+  double zeta_;
+  ControlGains gains_;
+
+  Mode mode_ = Mode::Boot;
+  Mode resume_mode_ = Mode::Standby;  // where auto SAFE returns to
+  ModeRequest pending_ = ModeRequest::None;
+  bool manual_safe_ = false;
+
+  double t_s_ = 0.0;
+  bool have_ref_ = false;
+  double ref_time_s_ = 0.0;       // last plausible sample
+  double ref_ctrl_time_s_ = 0.0;  // controller time when it arrived
+  TetherState ref_x_{};
+  bool have_good_ = false;
+  double good_ctrl_time_s_ = 0.0;  // controller time of the last healthy sample
+  double good_sample_time_s_ = 0.0;
+  TetherState good_x_{};
+  uint32_t healthy_streak_ = 0;
+  uint8_t prev_faults_ = 0;
+  bool have_last_cmd_ = false;
+  ResistorInput last_cmd_{};
+  ControllerCounters c_{};
+};
+
+}  // namespace tether::fw

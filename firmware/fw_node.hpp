@@ -1,0 +1,159 @@
+// FwNode: the controller's CAN side. Decodes sensor, heartbeat and operator frames (with their
+// E2E results) and encodes setpoint, status, heartbeat and lockstep step frames. Transport is a
+// tether::can::Bus (SocketCAN, unix or mem), so the node is unit-tested over mem:.
+// No clock: every call that needs wall time takes now_ns (CLOCK_MONOTONIC) from the caller.
+// No allocation after construction.
+//
+// Receive contract (per frame, by the codec's DecodeStatus):
+//   Ok, OkInitial        accepted.
+//   OkSomeLost           accepted, counted (lost frames in between).
+//   Repeated             counted, NOT used (a duplicate carries no new data; not a fault).
+//   WrongCrc, WrongSequence, WrongLength
+//                        counted, NOT used; on sensor frames they raise SensedInput::e2e_rejected
+//                        (-> kFaultE2e in the controller). WrongSequence resynchronises, so the
+//                        next consecutive frame is accepted again.
+//   OutOfRange           counted, NOT used; on sensor frames SensedInput::invalid_frames
+//                        (-> kFaultInvalid: the plant's NaN/out-of-range sensor faults).
+//   UnknownId, NotClassic, frames of other nodes   ignored (counted as foreign).
+// Sensor samples are three frames (SensorAngle, SensorRate, SensorTime) with one 16-bit
+// sample_counter; the node pairs them by counter in a small table (4 partial samples). A
+// sample is delivered once, when complete; a complete sample with the counter of the sample
+// delivered last is a re-publication (lockstep) and is not delivered again; a newer complete
+// sample supersedes one the controller has not taken yet (counted).
+// E2E timeouts: after `e2e_timeout_cycles` cycles without an accepted frame of a sensor part,
+// its receiver state is reset (E2EReceiverState::timeout()), so that the first frame after a
+// dropout is Initial rather than WrongSequence.
+// Heartbeat (plant, 0x720; wall time): plant_alive is false when no plant heartbeat was accepted
+// for heartbeat_timeout_ns (also when none has been seen that long after start); a restart is
+// a heartbeat with state BootUp after a non-BootUp one, or uptime going back.
+// Operator commands (0x200) go into a fixed queue of 8 (overflow counted). They are sporadic and
+// every tether-cmd run starts its alive counter afresh, so the operator E2E state times out at
+// every cycle: the first operator frame of a cycle is Initial (CRC still checked), further
+// frames within the same cycle are sequence-checked.
+#pragma once
+
+#include <array>
+#include <cstdint>
+
+#include "can/bus/bus.hpp"
+#include "can/codec/messages.hpp"
+#include "firmware/controller.hpp"
+#include "firmware/rate_loop.hpp"
+
+namespace tether::fw {
+
+struct NodeConfig {
+  int64_t heartbeat_timeout_ns = 3'500'000'000;  // 3.5 heartbeat periods of 1 s
+  uint32_t e2e_timeout_cycles = 3;
+};
+
+struct DecodeCounts {
+  std::array<uint64_t, can::kDecodeStatusCount> by_status{};
+  uint64_t total() const;
+  uint64_t rejected() const;  // not accepted()
+};
+
+struct NodeCounters {
+  DecodeCounts sensor, heartbeat, op, other;
+  uint64_t lost_frames = 0;             // from OkSomeLost
+  uint64_t samples_complete = 0;
+  uint64_t samples_republished = 0;     // same counter as the last delivered sample
+  uint64_t samples_superseded = 0;      // complete but overwritten before being taken
+  uint64_t samples_incomplete = 0;      // partial samples evicted from the pairing table
+  uint64_t op_queue_overflow = 0;
+  uint64_t plant_restarts = 0;
+  uint64_t heartbeat_losses = 0;
+  uint64_t tx_frames = 0;
+  uint64_t tx_failed = 0;               // send() not Ok
+  uint64_t encode_clamped = 0;
+  uint64_t encode_refused = 0;          // NaN given (never expected: the guard runs first)
+  uint64_t rx_errors = 0;               // receive() returned Error/Closed
+};
+
+// Operator command as understood by the firmware. OperatorCommand has no presence bits, so:
+// mode_request 0 (Init) = mode unchanged; target_rad == kTargetUnchanged (-pi, never a valid
+// target) = target unchanged; wn_rad_s == 0 and zeta == 0 = gains unchanged.
+inline constexpr double kTargetUnchanged = -3.14159265358979323846;
+OperatorRequest to_request(const can::OperatorCommand& c);
+can::OperatorCommand to_command(const OperatorRequest& r);
+
+struct SampleInfo {
+  bool valid = false;
+  uint16_t counter = 0;
+  double time_s = 0.0;
+};
+
+class FwNode {
+ public:
+  FwNode(can::Bus& bus, const NodeConfig& cfg, int64_t start_ns);
+
+  // Handles one received frame (also usable directly by tests).
+  void handle(const ::can_frame& f, int64_t now_ns);
+  // Receives and handles frames until none is pending (poll) or, with wait_ns > 0, until the
+  // first frame after waiting at most wait_ns. Returns the number handled.
+  int drain(int64_t now_ns, int64_t wait_ns = 0);
+
+  // Builds the controller input of this cycle and resets the per-cycle counts.
+  SensedInput take_input(int64_t now_ns);
+  bool sample_pending() const { return pending_.valid; }
+  const SampleInfo& newest_sample() const { return newest_; }  // newest complete (taken or not)
+  bool pop_operator(can::OperatorCommand& out);
+
+  // Transmit side. Return false when the frame was not sent (counted).
+  bool send_setpoint(const ControllerOutput& o, uint16_t sample_counter);
+  bool send_status(const ControllerOutput& o, uint64_t cycle_slips, int64_t worst_exec_ns);
+  bool send_heartbeat(can::NodeState state, uint32_t uptime_s);
+  bool send_sim_step(uint32_t step_index, double dt_s);
+  bool send_operator(const can::OperatorCommand& c);  // tether-cmd
+
+  bool plant_alive(int64_t now_ns) const;
+  const NodeCounters& counters() const { return c_; }
+
+ private:
+  struct Partial {
+    bool used = false;
+    uint16_t counter = 0;
+    uint8_t have = 0;  // bit 0 angle, 1 rate, 2 time
+    double theta_rad = 0, rate_rad_s = 0, time_s = 0;
+    uint64_t age = 0;
+  };
+  Partial& slot_for(uint16_t counter);
+  void part_arrived(uint16_t counter, int part, double value);
+  void count(DecodeCounts& d, can::DecodeStatus s, bool sensor_frame);
+  bool send(const ::can_frame& f);
+  template <class M> bool encode_send(const M& m, can::E2ESenderState& tx);
+
+  can::Bus& bus_;
+  NodeConfig cfg_;
+  int64_t start_ns_;
+
+  can::E2EReceiverState rx_angle_, rx_rate_, rx_time_, rx_hb_plant_, rx_op_;
+  can::E2ESenderState tx_setpoint_, tx_status_, tx_res_, tx_loop_, tx_hb_, tx_step_, tx_op_;
+  std::array<uint32_t, 3> cycles_since_part_{};
+
+  std::array<Partial, 4> partials_{};
+  uint64_t arrival_ = 0;
+  SensedInput pending_sample_{};
+  struct {
+    bool valid = false;
+  } pending_;
+  SampleInfo newest_{};
+  bool delivered_any_ = false;
+  uint16_t last_delivered_ = 0;
+  uint32_t e2e_rejected_cycle_ = 0;
+  uint32_t invalid_cycle_ = 0;
+
+  bool hb_seen_ = false;
+  int64_t hb_last_ns_ = 0;
+  uint32_t hb_uptime_ = 0;
+  can::NodeState hb_state_ = can::NodeState::BootUp;
+  bool restart_cycle_ = false;
+  bool was_alive_ = true;
+
+  std::array<can::OperatorCommand, 8> op_queue_{};
+  size_t op_head_ = 0, op_count_ = 0;
+  uint8_t status_cycle_ = 0;
+  NodeCounters c_{};
+};
+
+}  // namespace tether::fw

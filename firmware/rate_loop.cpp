@@ -1,0 +1,118 @@
+#include "firmware/rate_loop.hpp"
+
+#include <sched.h>
+#include <sys/mman.h>
+#include <time.h>
+
+#include <cerrno>
+#include <cmath>
+#include <cstring>
+
+namespace tether::fw {
+
+DeadlineAdvance advance_deadline(int64_t deadline_ns, int64_t period_ns, int64_t now_ns) {
+  DeadlineAdvance r{deadline_ns + period_ns, 0};
+  if (period_ns <= 0) return r;
+  const int64_t late = now_ns - deadline_ns;
+  if (late <= period_ns) return r;
+  const int64_t periods = (late + period_ns - 1) / period_ns;  // ceil(late / period)
+  r.missed = static_cast<uint64_t>(periods - 1);
+  r.next_deadline_ns = deadline_ns + periods * period_ns;
+  return r;
+}
+
+int64_t loop_period_ns(double control_period_s, double time_scale) {
+  if (!std::isfinite(control_period_s) || !std::isfinite(time_scale) || control_period_s <= 0 ||
+      time_scale <= 0) {
+    return 0;
+  }
+  const double ns = control_period_s / time_scale * 1e9;
+  if (!(ns >= 1e3) || ns > 1e15) return 0;
+  return static_cast<int64_t>(std::llround(ns));
+}
+
+void LatencyHistogram::add(int64_t ns) {
+  if (ns < 0) ns = 0;
+  size_t bin = static_cast<size_t>(ns / 1000);
+  if (bin >= kBins) bin = kBins - 1;
+  ++bins_[bin];
+  ++count_;
+  if (ns > max_ns_) max_ns_ = ns;
+}
+
+int64_t LatencyHistogram::quantile_ns(double q) const {
+  if (count_ == 0) return 0;
+  if (q < 0) q = 0;
+  if (q > 1) q = 1;
+  const auto rank = static_cast<uint64_t>(std::ceil(q * static_cast<double>(count_)));
+  uint64_t acc = 0;
+  for (size_t i = 0; i < kBins; ++i) {
+    acc += bins_[i];
+    if (acc >= rank && acc > 0) {
+      return i == kBins - 1 ? max_ns_ : static_cast<int64_t>((i + 1) * 1000);
+    }
+  }
+  return max_ns_;
+}
+
+int64_t monotonic_now_ns() {
+  timespec ts{};
+  clock_gettime(CLOCK_MONOTONIC, &ts);
+  return static_cast<int64_t>(ts.tv_sec) * kNsPerS + ts.tv_nsec;
+}
+
+void RateLoop::start() {
+  deadline_ns_ = monotonic_now_ns() + period_ns_;
+  in_cycle_ = false;
+}
+
+uint64_t RateLoop::wait_next(const std::atomic<bool>* stop) {
+  uint64_t periods = 1;
+  if (in_cycle_) {
+    const int64_t now = monotonic_now_ns();
+    const int64_t exec = now - wake_ns_;
+    stats_.last_exec_ns = exec;
+    if (exec > stats_.worst_exec_ns) stats_.worst_exec_ns = exec;
+    const DeadlineAdvance a = advance_deadline(deadline_ns_, period_ns_, now);
+    stats_.slips += a.missed;
+    periods = 1 + a.missed;
+    deadline_ns_ = a.next_deadline_ns;
+  }
+  timespec ts{};
+  ts.tv_sec = static_cast<time_t>(deadline_ns_ / kNsPerS);
+  ts.tv_nsec = static_cast<long>(deadline_ns_ % kNsPerS);
+  for (;;) {
+    const int rc = clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &ts, nullptr);
+    if (rc == 0) break;
+    if (rc != EINTR) break;
+    if (stop != nullptr && stop->load(std::memory_order_relaxed)) return 0;
+  }
+  wake_ns_ = monotonic_now_ns();
+  const int64_t latency = wake_ns_ - deadline_ns_;
+  stats_.wake_latency.add(latency);
+  if (latency > stats_.worst_wake_latency_ns) stats_.worst_wake_latency_ns = latency;
+  ++stats_.cycles;
+  in_cycle_ = true;
+  return periods;
+}
+
+bool apply_realtime(int priority, std::string& warning) {
+  warning.clear();
+  bool ok = true;
+  if (mlockall(MCL_CURRENT | MCL_FUTURE) != 0) {
+    warning += std::string("mlockall failed (") + std::strerror(errno) +
+               "): memory may be paged; ";
+    ok = false;
+  }
+  sched_param sp{};
+  sp.sched_priority = priority;
+  if (sched_setscheduler(0, SCHED_FIFO, &sp) != 0) {
+    warning += std::string("SCHED_FIFO priority ") + std::to_string(priority) + " not permitted (" +
+               std::strerror(errno) +
+               "): running with the default scheduler (needs root or CAP_SYS_NICE / rtprio limit)";
+    ok = false;
+  }
+  return ok;
+}
+
+}  // namespace tether::fw

@@ -1,0 +1,89 @@
+// Fixed-rate loop of tether-fw: sleeps to ABSOLUTE deadlines on CLOCK_MONOTONIC
+// (clock_nanosleep with TIMER_ABSTIME), counts cycle slips and execution times.
+//
+// Deadline arithmetic (advance_deadline, pure, testable without sleeping): a cycle scheduled at
+// deadline d that finished its work at `now` sleeps to the first deadline d + i*period (i >= 1)
+// that is not in the past, i.e. i = 1 + missed with
+//   missed = 0                                  if now <= d + period
+//   missed = ceil((now - d) / period) - 1       otherwise (deadlines strictly before now).
+// Missed deadlines are cycle slips; the loop does not try to catch up (no burst of cycles), and
+// the caller advances its simulation clock by (1 + missed) periods so that every timeout stays
+// a simulation-time timeout.
+//
+// Execution time of a cycle = time from the wake-up to the next wait call; wake-up latency =
+// wake-up time - deadline (jitter), both kept as worst values and in a fixed histogram of 1 us
+// bins (no allocation after construction) from which p50/p99 are read.
+#pragma once
+
+#include <array>
+#include <atomic>
+#include <cstdint>
+#include <string>
+
+namespace tether::fw {
+
+constexpr int64_t kNsPerS = 1'000'000'000;
+
+struct DeadlineAdvance {
+  int64_t next_deadline_ns;
+  uint64_t missed;  // deadlines skipped (cycle slips)
+};
+DeadlineAdvance advance_deadline(int64_t deadline_ns, int64_t period_ns, int64_t now_ns);
+
+// Wall period of one control cycle: controller.period_s / time_scale (sim s per wall s).
+// Returns 0 when the result is not a positive, finite number of nanoseconds >= 1 us.
+int64_t loop_period_ns(double control_period_s, double time_scale);
+
+// Fixed-bin latency histogram (1 us bins up to kBins-1 us; the last bin collects the rest).
+class LatencyHistogram {
+ public:
+  static constexpr size_t kBins = 20000;
+  void add(int64_t ns);
+  uint64_t count() const { return count_; }
+  // Upper edge (ns) of the bin holding quantile q in [0, 1]; 0 when empty.
+  int64_t quantile_ns(double q) const;
+  int64_t max_ns() const { return max_ns_; }
+
+ private:
+  std::array<uint32_t, kBins> bins_{};
+  uint64_t count_ = 0;
+  int64_t max_ns_ = 0;
+};
+
+struct LoopStats {
+  uint64_t cycles = 0;
+  uint64_t slips = 0;            // missed deadlines
+  int64_t worst_exec_ns = 0;
+  int64_t last_exec_ns = 0;
+  int64_t worst_wake_latency_ns = 0;
+  LatencyHistogram wake_latency;  // jitter
+};
+
+// The clock: CLOCK_MONOTONIC in ns.
+int64_t monotonic_now_ns();
+
+class RateLoop {
+ public:
+  explicit RateLoop(int64_t period_ns) : period_ns_(period_ns) {}
+  // Sets the first deadline one period from now.
+  void start();
+  // Ends the current cycle (records its execution time), then sleeps to the next absolute
+  // deadline. Returns the number of periods since the previous deadline (1 + slips), or 0 if
+  // *stop became true while sleeping (EINTR from a signal is retried otherwise).
+  uint64_t wait_next(const std::atomic<bool>* stop);
+  const LoopStats& stats() const { return stats_; }
+  int64_t period_ns() const { return period_ns_; }
+
+ private:
+  int64_t period_ns_;
+  int64_t deadline_ns_ = 0;
+  int64_t wake_ns_ = 0;
+  bool in_cycle_ = false;
+  LoopStats stats_;
+};
+
+// --rt: mlockall(MCL_CURRENT | MCL_FUTURE) and SCHED_FIFO at `priority`. Returns true when both
+// took effect; otherwise false and `warning` says what was not permitted (the loop still runs).
+bool apply_realtime(int priority, std::string& warning);
+
+}  // namespace tether::fw

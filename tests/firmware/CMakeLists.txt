@@ -1,0 +1,11 @@
+# Tests of firmware/ (tether_fw): controller modes and faults, closed loop with the physics,
+# rate-loop arithmetic, FwNode over the mem: bus, command-line and operator validation.
+add_executable(tether_fw_tests
+  controller_modes_test.cpp
+  controller_closed_loop_test.cpp
+  rate_loop_test.cpp
+  fw_node_test.cpp
+  cli_test.cpp
+)
+target_link_libraries(tether_fw_tests PRIVATE tether_fw GTest::gtest_main)
+gtest_discover_tests(tether_fw_tests DISCOVERY_TIMEOUT 60)

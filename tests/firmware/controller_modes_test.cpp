@@ -1,0 +1,425 @@
+// Mode logic of the pure controller: every transition, every fault trigger with its detection
+// latency in cycles, recovery, operator request validation, and the no-heap contract of step().
+#include <gtest/gtest.h>
+
+#include <atomic>
+#include <bit>
+#include <cmath>
+#include <cstdlib>
+#include <limits>
+#include <new>
+
+#include "common/physics.hpp"
+#include "firmware/controller.hpp"
+
+// Counts global allocations so that the test can prove step() does not allocate. (GCC 12 flags
+// free() inside a replaced operator delete as mismatched wherever it inlines both: false alarm.)
+#pragma GCC diagnostic ignored "-Wmismatched-new-delete"
+namespace {
+std::atomic<uint64_t> g_allocs{0};
+}
+void* operator new(std::size_t n) {
+  g_allocs.fetch_add(1, std::memory_order_relaxed);
+  if (void* p = std::malloc(n == 0 ? 1 : n)) return p;
+  throw std::bad_alloc();
+}
+void operator delete(void* p) noexcept { std::free(p); }
+void operator delete(void* p, std::size_t) noexcept { std::free(p); }
+
+namespace tether::fw {
+namespace {
+
+constexpr double kInf = std::numeric_limits<double>::infinity();
+
+constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+const double kFrom = deg_to_rad(-82.82);
+
+Params default_params() { return Params{}; }
+
+// Drives a controller with a steady, plausible sensor stream (rest at kFrom) and lets each
+// test corrupt single cycles.
+struct Rig {
+  Physics ph{default_params()};
+  SafetyLimits lim{};
+  Controller ctl;
+  uint32_t k = 0;  // next sample index
+  double dt = 1.0;
+  double theta = kFrom;  // what healthy samples read
+
+  explicit Rig(ModeRequest initial = ModeRequest::Maneuver) : ctl(ph, lim, initial) {}
+
+  SensedInput healthy() {
+    SensedInput in;
+    in.has_sample = true;
+    in.sample_counter = k;
+    in.sample_time_s = k * dt;
+    in.x = TetherState{theta, 0.0};
+    return in;
+  }
+  ControllerOutput step(SensedInput in) {
+    ++k;
+    return ctl.step(in, dt);
+  }
+  ControllerOutput step_healthy() { return step(healthy()); }
+  ControllerOutput step_empty() {
+    ++k;
+    SensedInput in;
+    return ctl.step(in, dt);
+  }
+  // BOOT -> STANDBY -> MANEUVER on two healthy samples.
+  void to_maneuver() {
+    ASSERT_EQ(step_healthy().mode, Mode::Standby);
+    ASSERT_EQ(step_healthy().mode, Mode::Maneuver);
+  }
+  // Returns the number of healthy cycles until the mode is `m` again (cap 100).
+  int cycles_until(Mode m) {
+    for (int i = 1; i <= 100; ++i) {
+      if (step_healthy().mode == m) return i;
+    }
+    return -1;
+  }
+};
+
+TEST(ControllerModes, BootSendsNothingUntilAHealthySampleArrives) {
+  Rig r;
+  for (int i = 0; i < 20; ++i) {
+    const ControllerOutput o = r.step_empty();
+    EXPECT_EQ(o.mode, Mode::Boot);
+    EXPECT_FALSE(o.setpoint_valid);
+    EXPECT_EQ(o.fault_flags, 0) << "no staleness before the first sample";
+  }
+  const ControllerOutput o = r.step_healthy();
+  EXPECT_EQ(o.mode, Mode::Standby);
+  EXPECT_FALSE(o.setpoint_valid) << "STANDBY with no previous command sends nothing";
+}
+
+TEST(ControllerModes, BootIgnoresInvalidFirstSamples) {
+  Rig r;
+  SensedInput bad = r.healthy();
+  bad.x.theta_rad = kNaN;
+  EXPECT_EQ(r.step(bad).mode, Mode::Boot);
+  EXPECT_EQ(r.ctl.counters().samples_rejected, 1u);
+  EXPECT_EQ(r.step_healthy().mode, Mode::Standby);
+}
+
+TEST(ControllerModes, InitialManeuverStartsOneCycleAfterStandby) {
+  Rig r(ModeRequest::Maneuver);
+  EXPECT_EQ(r.step_healthy().mode, Mode::Standby);
+  const ControllerOutput o = r.step_healthy();
+  EXPECT_EQ(o.mode, Mode::Maneuver);
+  EXPECT_TRUE(o.setpoint_valid);
+  // At rest at -82.82 deg toward -14.08 deg the law asks for a finite positive resistance.
+  EXPECT_GT(o.command.res_u_ohm, 0.0);
+  EXPECT_EQ(o.saturation, Saturation::None);
+}
+
+TEST(ControllerModes, InitialStandbyWaitsForTheOperator) {
+  Rig r(ModeRequest::Standby);
+  for (int i = 0; i < 5; ++i) EXPECT_EQ(r.step_healthy().mode, Mode::Standby);
+  OperatorRequest q;
+  q.mode = ModeRequest::Hold;
+  EXPECT_EQ(r.ctl.request(q), RequestResult::Accepted);
+  const ControllerOutput o = r.step_healthy();
+  EXPECT_EQ(o.mode, Mode::Hold);
+  EXPECT_NEAR(o.command.res_u_ohm, 545.38, 0.01) << "HOLD commands Res_u* of -14.08 deg";
+}
+
+TEST(ControllerModes, HoldManeuverStandbyTransitionsByRequest) {
+  Rig r(ModeRequest::Hold);
+  r.step_healthy();
+  EXPECT_EQ(r.step_healthy().mode, Mode::Hold);
+  OperatorRequest q;
+  q.mode = ModeRequest::Maneuver;
+  ASSERT_EQ(r.ctl.request(q), RequestResult::Accepted);
+  EXPECT_EQ(r.step_healthy().mode, Mode::Maneuver);
+  const double last = r.step_healthy().command.res_u_ohm;
+  q.mode = ModeRequest::Standby;
+  ASSERT_EQ(r.ctl.request(q), RequestResult::Accepted);
+  const ControllerOutput o = r.step_healthy();
+  EXPECT_EQ(o.mode, Mode::Standby);
+  EXPECT_TRUE(o.setpoint_valid);
+  EXPECT_DOUBLE_EQ(o.command.res_u_ohm, last) << "STANDBY freezes the last command";
+  q.mode = ModeRequest::Hold;
+  ASSERT_EQ(r.ctl.request(q), RequestResult::Accepted);
+  EXPECT_EQ(r.step_healthy().mode, Mode::Hold);
+}
+
+// One corrupted cycle -> SAFE in that same cycle (latency 1), back to MANEUVER after exactly
+// recover_cycles healthy samples.
+struct FaultCase {
+  const char* name;
+  uint8_t bit;
+  void (*corrupt)(SensedInput&, Rig&);
+};
+
+class SingleCycleFault : public ::testing::TestWithParam<FaultCase> {};
+
+TEST_P(SingleCycleFault, DetectedInOneCycleAndRecoveredAfterRecoverCycles) {
+  const FaultCase& fc = GetParam();
+  Rig r;
+  r.to_maneuver();
+  for (int i = 0; i < 5; ++i) ASSERT_EQ(r.step_healthy().mode, Mode::Maneuver);
+  SensedInput in = r.healthy();
+  fc.corrupt(in, r);
+  const ControllerOutput o = r.step(in);
+  EXPECT_EQ(o.mode, Mode::Safe) << fc.name;
+  EXPECT_NE(o.fault_flags & fc.bit, 0) << fc.name;
+  EXPECT_TRUE(o.setpoint_valid);
+  EXPECT_NEAR(o.command.res_u_ohm, 545.38, 0.01) << "SAFE holds the target's Res_u*";
+  EXPECT_EQ(r.ctl.counters().safe_entries, 1u);
+  EXPECT_EQ(r.ctl.counters().fault_events[static_cast<size_t>(std::countr_zero(fc.bit))], 1u);
+  // A time-shift fault leaves the new (shifted) time base: keep feeding from there.
+  EXPECT_EQ(r.cycles_until(Mode::Maneuver), static_cast<int>(r.lim.recover_cycles)) << fc.name;
+  EXPECT_EQ(r.ctl.counters().recoveries, 1u);
+}
+
+INSTANTIATE_TEST_SUITE_P(
+    Faults, SingleCycleFault,
+    ::testing::Values(
+        FaultCase{"nan_theta", kFaultInvalid, [](SensedInput& in, Rig&) { in.x.theta_rad = kNaN; }},
+        FaultCase{"nan_rate", kFaultInvalid, [](SensedInput& in, Rig&) { in.x.rate_rad_s = kNaN; }},
+        FaultCase{"inf_time", kFaultInvalid,
+                  [](SensedInput& in, Rig&) { in.sample_time_s = kInf; }},
+        FaultCase{"theta_out_of_range", kFaultInvalid,
+                  [](SensedInput& in, Rig&) { in.x.theta_rad = 4.0; }},
+        FaultCase{"rate_beyond_bound", kFaultInvalid,
+                  [](SensedInput& in, Rig&) { in.x.rate_rad_s = 0.02; }},
+        FaultCase{"time_backwards", kFaultTime,
+                  [](SensedInput& in, Rig& r) {
+                    in.sample_time_s -= 5.0;
+                    r.k -= 5;  // the plant restarted its clock 5 s back; continue from there
+                  }},
+        FaultCase{"time_not_advancing", kFaultTime,
+                  [](SensedInput& in, Rig& r) {
+                    in.sample_time_s -= 1.0;
+                    r.k -= 1;
+                  }},
+        FaultCase{"time_jump_ahead", kFaultTime,
+                  [](SensedInput& in, Rig& r) {
+                    in.sample_time_s += 100.0;
+                    r.k += 100;
+                  }},
+        FaultCase{"angle_step", kFaultJump,  // e.g. a bias step: one event, then accepted
+                  [](SensedInput& in, Rig& r) {
+                    r.theta += deg_to_rad(10.0);
+                    in.x.theta_rad = r.theta;
+                  }},
+        FaultCase{"e2e_rejected_frame", kFaultE2e, [](SensedInput& in, Rig&) { in.e2e_rejected = 1; }},
+        FaultCase{"plant_restart", kFaultRestart,
+                  [](SensedInput& in, Rig&) { in.plant_restarted = true; }}),
+    [](const ::testing::TestParamInfo<FaultCase>& i) { return std::string(i.param.name); });
+
+TEST(ControllerFaults, AngleJumpRecoveryNeedsTheJumpBackToo) {
+  // A one-sample spike is two inconsistent steps (out and back): SAFE on the first, the
+  // second resets the healthy streak, then recover_cycles healthy samples.
+  Rig r;
+  r.to_maneuver();
+  SensedInput spike = r.healthy();
+  spike.x.theta_rad += deg_to_rad(10.0);
+  EXPECT_EQ(r.step(spike).mode, Mode::Safe);
+  const ControllerOutput back = r.step_healthy();
+  EXPECT_EQ(back.mode, Mode::Safe);
+  EXPECT_NE(back.fault_flags & kFaultJump, 0);
+  EXPECT_EQ(r.cycles_until(Mode::Maneuver), static_cast<int>(r.lim.recover_cycles));
+}
+
+TEST(ControllerFaults, StaleDetectedAfterExactlyStaleCycles) {
+  Rig r;
+  r.to_maneuver();
+  for (uint32_t i = 1; i < r.lim.stale_cycles; ++i) {
+    const ControllerOutput o = r.step_empty();
+    EXPECT_EQ(o.mode, Mode::Maneuver) << "missing sample " << i << " is not yet stale";
+    EXPECT_EQ(o.fault_flags, 0);
+  }
+  const ControllerOutput o = r.step_empty();
+  EXPECT_EQ(o.mode, Mode::Safe) << "stale on missing sample " << r.lim.stale_cycles;
+  EXPECT_NE(o.fault_flags & kFaultStale, 0);
+  for (int i = 0; i < 20; ++i) EXPECT_EQ(r.step_empty().mode, Mode::Safe);
+  EXPECT_EQ(r.cycles_until(Mode::Maneuver), static_cast<int>(r.lim.recover_cycles));
+}
+
+TEST(ControllerFaults, StaleIsSimulationTimeNotCycles) {
+  // With slips the loop passes dt = (1 + missed) periods: one call of 3 periods is stale.
+  Rig r;
+  r.to_maneuver();
+  SensedInput none;
+  EXPECT_EQ(r.ctl.step(none, 2.0).mode, Mode::Maneuver);
+  EXPECT_EQ(r.ctl.step(none, 1.0).mode, Mode::Safe);
+}
+
+TEST(ControllerFaults, HeartbeatLossHoldsSafeUntilBackAndHealthy) {
+  Rig r;
+  r.to_maneuver();
+  SensedInput in = r.healthy();
+  in.plant_alive = false;
+  const ControllerOutput o = r.step(in);
+  EXPECT_EQ(o.mode, Mode::Safe);
+  EXPECT_NE(o.fault_flags & kFaultHeartbeat, 0);
+  for (int i = 0; i < 30; ++i) {
+    in = r.healthy();
+    in.plant_alive = false;
+    EXPECT_EQ(r.step(in).mode, Mode::Safe);
+  }
+  EXPECT_EQ(r.cycles_until(Mode::Maneuver), static_cast<int>(r.lim.recover_cycles));
+}
+
+TEST(ControllerFaults, FaultInHoldAndStandbyReturnsToThatMode) {
+  for (ModeRequest m : {ModeRequest::Hold, ModeRequest::Standby}) {
+    Rig r(m);
+    r.step_healthy();
+    const Mode before = r.step_healthy().mode;
+    SensedInput in = r.healthy();
+    in.e2e_rejected = 2;
+    EXPECT_EQ(r.step(in).mode, Mode::Safe);
+    EXPECT_EQ(r.cycles_until(before), static_cast<int>(r.lim.recover_cycles));
+    EXPECT_EQ(r.ctl.counters().e2e_rejected_frames, 2u);
+  }
+}
+
+TEST(ControllerFaults, HealthyStreakIsResetByEveryFault) {
+  Rig r;
+  r.to_maneuver();
+  SensedInput in = r.healthy();
+  in.e2e_rejected = 1;
+  r.step(in);
+  for (uint32_t i = 0; i + 1 < r.lim.recover_cycles; ++i) EXPECT_EQ(r.step_healthy().mode, Mode::Safe);
+  in = r.healthy();
+  in.e2e_rejected = 1;
+  EXPECT_EQ(r.step(in).mode, Mode::Safe);
+  EXPECT_EQ(r.cycles_until(Mode::Maneuver), static_cast<int>(r.lim.recover_cycles));
+}
+
+TEST(ControllerFaults, ManualSafeStaysUntilRequested) {
+  Rig r;
+  r.to_maneuver();
+  OperatorRequest q;
+  q.mode = ModeRequest::Safe;
+  ASSERT_EQ(r.ctl.request(q), RequestResult::Accepted);
+  for (int i = 0; i < 50; ++i) EXPECT_EQ(r.step_healthy().mode, Mode::Safe);
+  EXPECT_TRUE(r.ctl.manual_safe());
+  q.mode = ModeRequest::Maneuver;
+  ASSERT_EQ(r.ctl.request(q), RequestResult::Accepted);
+  EXPECT_EQ(r.step_healthy().mode, Mode::Maneuver) << "healthy: leaves manual SAFE at once";
+}
+
+TEST(ControllerFaults, RequestDuringAutoSafeBecomesTheResumeMode) {
+  Rig r;
+  r.to_maneuver();
+  SensedInput in = r.healthy();
+  in.plant_restarted = true;
+  ASSERT_EQ(r.step(in).mode, Mode::Safe);
+  OperatorRequest q;
+  q.mode = ModeRequest::Hold;
+  ASSERT_EQ(r.ctl.request(q), RequestResult::Accepted);
+  EXPECT_EQ(r.ctl.mode(), Mode::Safe) << "a fault is still being recovered from";
+  EXPECT_EQ(r.cycles_until(Mode::Hold), static_cast<int>(r.lim.recover_cycles));
+}
+
+TEST(ControllerRequests, InvalidRequestsAreRejectedCountedAndChangeNothing) {
+  Rig r;
+  r.to_maneuver();
+  const double target0 = r.ctl.target_rad();
+  const double wn0 = r.ctl.wn_rad_s();
+  struct Bad {
+    OperatorRequest q;
+    RequestResult why;
+  };
+  auto target = [](double rad) {
+    OperatorRequest q;
+    q.set_target = true;
+    q.target_rad = rad;
+    return q;
+  };
+  auto gains = [](double wn, double zeta) {
+    OperatorRequest q;
+    q.set_gains = true;
+    q.wn_rad_s = wn;
+    q.zeta = zeta;
+    return q;
+  };
+  OperatorRequest bad_mode;
+  bad_mode.mode = static_cast<ModeRequest>(7);
+  OperatorRequest mixed = target(deg_to_rad(-20.0));  // valid target + bad gains: all rejected
+  mixed.set_gains = true;
+  mixed.wn_rad_s = kNaN;
+  mixed.zeta = 1.0;
+  const Bad cases[] = {
+      {OperatorRequest{}, RequestResult::Empty},
+      {bad_mode, RequestResult::BadMode},
+      {target(kNaN), RequestResult::BadTarget},
+      {target(kInf), RequestResult::BadTarget},
+      {target(deg_to_rad(200.0)), RequestResult::BadTarget},
+      {target(deg_to_rad(-90.0)), RequestResult::BadTarget},   // no finite resistance
+      {target(deg_to_rad(45.0)), RequestResult::BadTarget},    // would need Res_u < 0
+      {target(deg_to_rad(-0.001)), RequestResult::BadTarget},  // beyond res_u_max
+      {target(deg_to_rad(-88.5)), RequestResult::BadTarget},   // unstable branch near -90
+      {gains(kNaN, 1.0), RequestResult::BadGains},
+      {gains(0.0, 1.0), RequestResult::BadGains},
+      {gains(-1e-4, 1.0), RequestResult::BadGains},
+      {gains(1.0, 1.0), RequestResult::BadGains},
+      {gains(1.7e-4, 0.0), RequestResult::BadGains},
+      {gains(1.7e-4, 100.0), RequestResult::BadGains},
+      {mixed, RequestResult::BadGains},
+  };
+  uint64_t n = 0;
+  for (const Bad& b : cases) {
+    EXPECT_EQ(r.ctl.request(b.q), b.why) << "case " << n;
+    ++n;
+    EXPECT_EQ(r.ctl.counters().requests_rejected, n);
+    EXPECT_EQ(r.ctl.target_rad(), target0);
+    EXPECT_EQ(r.ctl.wn_rad_s(), wn0);
+    EXPECT_EQ(r.step_healthy().mode, Mode::Maneuver);
+  }
+  EXPECT_EQ(r.ctl.counters().requests_accepted, 0u);
+}
+
+TEST(ControllerRequests, ValidTargetAndGainsApplyAtomically) {
+  Rig r;
+  r.to_maneuver();
+  OperatorRequest q;
+  q.set_target = true;
+  q.target_rad = deg_to_rad(-165.93);
+  q.set_gains = true;
+  q.wn_rad_s = 1e-4;
+  q.zeta = 2.0;
+  ASSERT_EQ(r.ctl.request(q), RequestResult::Accepted);
+  EXPECT_DOUBLE_EQ(r.ctl.target_rad(), q.target_rad);
+  EXPECT_NEAR(r.ctl.target_res_u_ohm(), 545.39, 0.02);
+  EXPECT_DOUBLE_EQ(r.ctl.gains().k1_per_s, 2.0 * 2.0 * 1e-4);
+  EXPECT_DOUBLE_EQ(r.ctl.gains().k2_per_s2, 1e-8);
+  EXPECT_EQ(r.step_healthy().target_rad, q.target_rad);
+}
+
+TEST(ControllerTargets, CheckTargetMatchesTheEquilibriumResistances) {
+  const Physics ph{Params{}};
+  const struct {
+    double deg, ohm, tol;
+  } refs[] = {{-14.08, 545.38, 0.01}, {-165.93, 545.39, 0.01}, {-82.82, 101.14, 0.05},
+              {-100.0, 101.57, 0.05}, {-176.0, 2009.1, 0.5}};
+  for (const auto& ref : refs) {
+    const TargetCheck tc = check_target(ph, deg_to_rad(ref.deg));
+    EXPECT_TRUE(tc.ok) << ref.deg << ": " << tc.reason;
+    EXPECT_NEAR(tc.res_u_ohm, ref.ohm, ref.tol) << ref.deg;
+  }
+}
+
+TEST(ControllerOutputGuard, NoStepAllocates) {
+  Rig r;
+  SensedInput in = r.healthy();
+  r.step(in);  // BOOT -> STANDBY (first calls may touch lazily initialised statics)
+  const uint64_t before = g_allocs.load();
+  for (int i = 0; i < 2000; ++i) {
+    in = r.healthy();
+    in.x.theta_rad = kFrom + 1e-4 * std::sin(i * 0.01);
+    if (i % 97 == 0) in.e2e_rejected = 1;
+    if (i % 131 == 0) in.x.rate_rad_s = kNaN;
+    if (i % 173 == 0) in.has_sample = false;
+    r.step(in);
+  }
+  EXPECT_EQ(g_allocs.load() - before, 0u) << "Controller::step allocated";
+  EXPECT_GT(r.ctl.counters().safe_entries, 5u);
+  EXPECT_GT(r.ctl.counters().recoveries, 5u);
+}
+
+}  // namespace
+}  // namespace tether::fw

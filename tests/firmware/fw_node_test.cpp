@@ -1,0 +1,341 @@
+// FwNode over the in-process mem: bus: sensor sample pairing, E2E results acted upon,
+// heartbeat liveness and restarts, operator commands, and the frames it sends.
+#include <gtest/gtest.h>
+
+#include <atomic>
+#include <cmath>
+#include <limits>
+#include <memory>
+#include <span>
+#include <string>
+
+#include "can/bus/bus.hpp"
+#include "can/codec/messages.hpp"
+#include "firmware/cmd_app.hpp"
+#include "firmware/fw_node.hpp"
+
+namespace tether::fw {
+namespace {
+
+std::string unique_bus() {
+  static std::atomic<int> n{0};
+  return "mem:fwnode" + std::to_string(n.fetch_add(1));
+}
+
+constexpr int64_t kS = 1'000'000'000;
+
+// The plant's side of the bus: encodes sensor frames with its own E2E sender states.
+struct FakePlant {
+  std::unique_ptr<can::Bus> bus;
+  can::E2ESenderState angle, rate, time, hb;
+  can::E2EReceiverState rx_sp;
+
+  ::can_frame angle_frame(uint16_t k, double theta) {
+    can::SensorAngle m;
+    m.sample_counter = k;
+    m.theta_rad = theta;
+    ::can_frame f{};
+    EXPECT_NE(can::encode(m, angle, f), can::EncodeStatus::NotANumber);
+    return f;
+  }
+  ::can_frame rate_frame(uint16_t k, double rate_rad_s) {
+    can::SensorRate m;
+    m.sample_counter = k;
+    m.rate_rad_s = rate_rad_s;
+    ::can_frame f{};
+    can::encode(m, rate, f);
+    return f;
+  }
+  ::can_frame time_frame(uint16_t k, double t) {
+    can::SensorTime m;
+    m.sample_counter = k;
+    m.sim_time_s = t;
+    ::can_frame f{};
+    can::encode(m, time, f);
+    return f;
+  }
+  void send(const ::can_frame& f) { ASSERT_EQ(bus->send(f), can::BusStatus::Ok); }
+  void sample(uint16_t k, double t, double theta, double rate_rad_s) {
+    send(angle_frame(k, theta));
+    send(rate_frame(k, rate_rad_s));
+    send(time_frame(k, t));
+  }
+  void heartbeat(can::NodeState st, uint32_t up) {
+    can::Heartbeat h;
+    h.node = can::Node::Plant;
+    h.state = st;
+    h.uptime_s = up;
+    ::can_frame f{};
+    can::encode(h, hb, f);
+    send(f);
+  }
+};
+
+struct NodeRig {
+  std::string name = unique_bus();
+  FakePlant plant;
+  std::unique_ptr<can::Bus> fw_bus;
+  std::unique_ptr<FwNode> node;
+  NodeRig() {
+    auto a = can::open_bus(name);
+    auto b = can::open_bus(name);
+    EXPECT_TRUE(a.bus && b.bus) << a.error << b.error;
+    plant.bus = std::move(a.bus);
+    fw_bus = std::move(b.bus);
+    node = std::make_unique<FwNode>(*fw_bus, NodeConfig{}, 0);
+  }
+  SensedInput cycle(int64_t now = 0) {
+    node->drain(now, 0);
+    return node->take_input(now);
+  }
+};
+
+TEST(FwNode, PairsTheThreeSensorFramesOfOneSampleInAnyOrder) {
+  NodeRig r;
+  r.plant.send(r.plant.time_frame(7, 7.0));
+  r.plant.send(r.plant.rate_frame(7, -2.5e-4));
+  SensedInput in = r.cycle();
+  EXPECT_FALSE(in.has_sample) << "two of three parts";
+  r.plant.send(r.plant.angle_frame(7, -1.2345678));
+  in = r.cycle();
+  ASSERT_TRUE(in.has_sample);
+  EXPECT_EQ(in.sample_counter, 7u);
+  EXPECT_NEAR(in.sample_time_s, 7.0, 5e-4);
+  EXPECT_NEAR(in.x.theta_rad, -1.2345678, 1e-7);
+  EXPECT_NEAR(in.x.rate_rad_s, -2.5e-4, 1e-9);
+  EXPECT_EQ(in.e2e_rejected, 0u);
+  EXPECT_FALSE(r.cycle().has_sample) << "a sample is delivered once";
+}
+
+TEST(FwNode, InterleavedSamplesArePairedByCounterNotByArrival) {
+  NodeRig r;
+  r.plant.send(r.plant.angle_frame(1, 0.1));
+  r.plant.send(r.plant.angle_frame(2, 0.2));
+  r.plant.send(r.plant.rate_frame(1, 1e-4));
+  r.plant.send(r.plant.rate_frame(2, 2e-4));
+  r.plant.send(r.plant.time_frame(1, 1.0));
+  r.plant.send(r.plant.time_frame(2, 2.0));
+  const SensedInput in = r.cycle();
+  ASSERT_TRUE(in.has_sample);
+  EXPECT_EQ(in.sample_counter, 2u) << "the newest complete sample";
+  EXPECT_NEAR(in.x.theta_rad, 0.2, 1e-7);
+  EXPECT_NEAR(in.x.rate_rad_s, 2e-4, 1e-9);
+  EXPECT_EQ(r.node->counters().samples_superseded, 1u);
+  EXPECT_EQ(r.node->counters().samples_complete, 2u);
+}
+
+TEST(FwNode, RepublishedSampleIsNotDeliveredTwice) {
+  NodeRig r;
+  r.plant.sample(5, 5.0, 0.5, 0.0);
+  ASSERT_TRUE(r.cycle().has_sample);
+  r.plant.sample(5, 5.0, 0.5, 0.0);  // lockstep re-publication (fresh E2E counters)
+  const SensedInput in = r.cycle();
+  EXPECT_FALSE(in.has_sample);
+  EXPECT_EQ(in.e2e_rejected, 0u);
+  EXPECT_EQ(r.node->counters().samples_republished, 1u);
+  r.plant.sample(6, 6.0, 0.5, 0.0);
+  EXPECT_TRUE(r.cycle().has_sample);
+}
+
+TEST(FwNode, CorruptFrameIsCountedNotUsedAndRaisesTheE2eInput) {
+  NodeRig r;
+  r.plant.sample(1, 1.0, 0.1, 0.0);
+  ASSERT_TRUE(r.cycle().has_sample);
+  ::can_frame bad = r.plant.angle_frame(2, 0.2);
+  bad.data[5] ^= 0x10;  // one flipped payload bit: the CRC must catch it
+  r.plant.send(bad);
+  r.plant.send(r.plant.rate_frame(2, 0.0));
+  r.plant.send(r.plant.time_frame(2, 2.0));
+  const SensedInput in = r.cycle();
+  EXPECT_FALSE(in.has_sample) << "the corrupt part never completes the sample";
+  EXPECT_EQ(in.e2e_rejected, 1u);
+  EXPECT_EQ(r.node->counters().sensor.by_status[static_cast<size_t>(can::DecodeStatus::WrongCrc)],
+            1u);
+  EXPECT_EQ(r.cycle().e2e_rejected, 0u) << "per-cycle count resets";
+}
+
+TEST(FwNode, RepeatedFrameIsIgnoredWithoutRaisingAFault) {
+  NodeRig r;
+  const ::can_frame a = r.plant.angle_frame(1, 0.1);
+  r.plant.send(a);
+  r.plant.send(a);  // bus duplicate: same alive counter
+  r.plant.send(r.plant.rate_frame(1, 0.0));
+  r.plant.send(r.plant.time_frame(1, 1.0));
+  const SensedInput in = r.cycle();
+  EXPECT_TRUE(in.has_sample);
+  EXPECT_EQ(in.e2e_rejected, 0u);
+  EXPECT_EQ(r.node->counters().sensor.by_status[static_cast<size_t>(can::DecodeStatus::Repeated)],
+            1u);
+}
+
+TEST(FwNode, LostFramesAreAcceptedAndCountedWrongSequenceIsRejected) {
+  NodeRig r;
+  r.plant.sample(1, 1.0, 0.1, 0.0);
+  ASSERT_TRUE(r.cycle().has_sample);
+  r.plant.angle_frame(2, 0.0);  // encoded, never sent: one lost angle frame
+  r.plant.sample(3, 3.0, 0.1, 0.0);
+  SensedInput in = r.cycle();
+  EXPECT_TRUE(in.has_sample);
+  EXPECT_EQ(in.e2e_rejected, 0u);
+  EXPECT_EQ(r.node->counters().lost_frames, 1u);
+  for (int i = 0; i < 5; ++i) r.plant.angle_frame(4, 0.0);  // 5 lost: beyond max delta 3
+  r.plant.sample(4, 4.0, 0.1, 0.0);
+  in = r.cycle();
+  EXPECT_FALSE(in.has_sample);
+  EXPECT_EQ(in.e2e_rejected, 1u);
+  EXPECT_EQ(
+      r.node->counters().sensor.by_status[static_cast<size_t>(can::DecodeStatus::WrongSequence)],
+      1u);
+  r.plant.sample(5, 5.0, 0.1, 0.0);
+  EXPECT_TRUE(r.cycle().has_sample) << "resynchronised";
+}
+
+TEST(FwNode, DropoutTimesOutE2eSoTheFirstFrameAfterItIsAccepted) {
+  NodeRig r;
+  r.plant.sample(1, 1.0, 0.1, 0.0);
+  ASSERT_TRUE(r.cycle().has_sample);
+  for (int i = 0; i < 10; ++i) {
+    r.plant.sample(static_cast<uint16_t>(2 + i), 2.0 + i, 0.1, 0.0);  // lost on the way
+  }
+  // Drop everything that is queued (simulating a dropout of the sensor frames).
+  can::RxFrame junk{};
+  while (r.fw_bus->receive(junk, 0) == can::BusStatus::Ok) {
+  }
+  for (int i = 0; i < 5; ++i) EXPECT_FALSE(r.cycle().has_sample);
+  r.plant.sample(20, 20.0, 0.1, 0.0);
+  const SensedInput in = r.cycle();
+  EXPECT_TRUE(in.has_sample);
+  EXPECT_EQ(in.e2e_rejected, 0u) << "Initial after timeout, not WrongSequence";
+}
+
+TEST(FwNode, OutOfRangeSensorFrameIsAnInvalidReadingNotAnE2eError) {
+  NodeRig r;
+  ::can_frame f = r.plant.angle_frame(1, 0.0);
+  // Raw theta at the top of its 26-bit field (beyond +pi), CRC recomputed: a NaN the plant
+  // put on the wire as an out-of-range value.
+  f.data[4] = 0xFF;
+  f.data[5] = 0xFF;
+  f.data[6] = 0xFF;
+  f.data[7] = 0x01;
+  f.data[0] = can::e2e_crc(can::frame_spec(can::FrameId::SensorAngle).data_id,
+                           std::span<const uint8_t>(f.data, f.can_dlc));
+  r.plant.send(f);
+  const SensedInput in = r.cycle();
+  EXPECT_EQ(in.invalid_frames, 1u);
+  EXPECT_EQ(in.e2e_rejected, 0u);
+  EXPECT_EQ(
+      r.node->counters().sensor.by_status[static_cast<size_t>(can::DecodeStatus::OutOfRange)], 1u);
+}
+
+TEST(FwNode, HeartbeatLivenessAndRestartDetection) {
+  NodeRig r;
+  EXPECT_TRUE(r.cycle(1 * kS).plant_alive) << "grace period after start";
+  EXPECT_FALSE(r.cycle(4 * kS).plant_alive) << "never seen for 3.5 s";
+  r.plant.heartbeat(can::NodeState::BootUp, 0);
+  EXPECT_TRUE(r.cycle(5 * kS).plant_alive);
+  r.plant.heartbeat(can::NodeState::Operational, 1);
+  SensedInput in = r.cycle(6 * kS);
+  EXPECT_TRUE(in.plant_alive);
+  EXPECT_FALSE(in.plant_restarted);
+  EXPECT_TRUE(r.cycle(9 * kS).plant_alive);
+  EXPECT_FALSE(r.cycle(static_cast<int64_t>(9.6 * kS)).plant_alive) << "3.6 s since the last";
+  EXPECT_EQ(r.node->counters().heartbeat_losses, 2u);
+  r.plant.heartbeat(can::NodeState::BootUp, 0);  // restarted plant
+  in = r.cycle(10 * kS);
+  EXPECT_TRUE(in.plant_alive);
+  EXPECT_TRUE(in.plant_restarted);
+  EXPECT_FALSE(r.cycle(10 * kS).plant_restarted) << "reported once";
+  EXPECT_EQ(r.node->counters().plant_restarts, 1u);
+}
+
+TEST(FwNode, OperatorCommandsAreQueuedAndTranslatedWithUnchangedMarkers) {
+  NodeRig r;
+  auto op_bus = can::open_bus(r.name);
+  ASSERT_TRUE(op_bus.bus);
+  FwNode op(*op_bus.bus, NodeConfig{}, 0);
+  OperatorRequest q;
+  q.set_target = true;
+  q.target_rad = deg_to_rad(-20.0);
+  ASSERT_TRUE(op.send_operator(to_command(q)));
+  r.cycle();
+  can::OperatorCommand got;
+  ASSERT_TRUE(r.node->pop_operator(got));
+  const OperatorRequest back = to_request(got);
+  EXPECT_EQ(back.mode, ModeRequest::None);
+  EXPECT_TRUE(back.set_target);
+  EXPECT_NEAR(back.target_rad, q.target_rad, 1e-6);
+  EXPECT_FALSE(back.set_gains);
+  EXPECT_FALSE(r.node->pop_operator(got));
+
+  // A second, separate tether-cmd run starts its alive counter at 0 again: accepted.
+  FwNode op2(*op_bus.bus, NodeConfig{}, 0);
+  OperatorRequest g;
+  g.mode = ModeRequest::Hold;
+  g.set_gains = true;
+  g.wn_rad_s = 2e-4;
+  g.zeta = 1.5;
+  ASSERT_TRUE(op2.send_operator(to_command(g)));
+  r.cycle();
+  ASSERT_TRUE(r.node->pop_operator(got));
+  const OperatorRequest back2 = to_request(got);
+  EXPECT_EQ(back2.mode, ModeRequest::Hold);
+  EXPECT_FALSE(back2.set_target);
+  EXPECT_TRUE(back2.set_gains);
+  EXPECT_NEAR(back2.wn_rad_s, 2e-4, 1e-7);
+  EXPECT_NEAR(back2.zeta, 1.5, 0.005);
+  EXPECT_EQ(r.node->counters().op.rejected(), 0u);
+
+  for (int i = 0; i < 10; ++i) op2.send_operator(to_command(g));  // burst: queue of 8
+  r.cycle();
+  int n = 0;
+  while (r.node->pop_operator(got)) ++n;
+  EXPECT_EQ(n, 8);
+  EXPECT_EQ(r.node->counters().op_queue_overflow, 2u);
+}
+
+TEST(FwNode, SetpointAndStatusFramesDecodeOnTheOtherSide) {
+  NodeRig r;
+  ControllerOutput o;
+  o.mode = Mode::Maneuver;
+  o.setpoint_valid = true;
+  o.command = ResistorInput{false, 321.125};
+  o.res_u_unclamped_ohm = -1234.4;
+  o.saturation = Saturation::Low;
+  o.fault_flags = kFaultStale | kFaultE2e;
+  o.target_rad = deg_to_rad(-14.08);
+  ASSERT_TRUE(r.node->send_setpoint(o, 42));
+  ASSERT_TRUE(r.node->send_status(o, 17, 123'456));
+  StatusListener listener;
+  StatusView v;
+  bool got_status = false, got_sp = false;
+  can::RxFrame rx{};
+  while (r.plant.bus->receive(rx, 0) == can::BusStatus::Ok) {
+    if (rx.frame.can_id == can::frame_spec(can::FrameId::ResistorSetpoint).can_id) {
+      can::ResistorSetpoint sp;
+      ASSERT_TRUE(can::accepted(can::decode(rx.frame, r.plant.rx_sp, sp)));
+      EXPECT_NEAR(sp.res_u_ohm, 321.125, 1e-3);
+      EXPECT_FALSE(sp.open_circuit);
+      EXPECT_EQ(sp.sample_counter, 42);
+      got_sp = true;
+    }
+    if (listener.handle(rx.frame, v)) got_status = true;
+  }
+  ASSERT_TRUE(got_sp);
+  ASSERT_TRUE(got_status);
+  EXPECT_EQ(v.mode, Mode::Maneuver);
+  EXPECT_NEAR(v.target_rad, o.target_rad, 1e-7);
+  EXPECT_EQ(v.saturation, Saturation::Low);
+  EXPECT_EQ(v.fault_flags, kFaultStale | kFaultE2e);
+  EXPECT_NEAR(v.res_u_cmd_ohm, 321.13, 0.01);
+  EXPECT_NEAR(v.res_u_unclamped_ohm, -1234.0, 1.0);
+  EXPECT_EQ(v.cycle_slips, 17u);
+  EXPECT_EQ(v.worst_exec_us, 123u);
+
+  o.setpoint_valid = false;
+  EXPECT_FALSE(r.node->send_setpoint(o, 43)) << "no setpoint in BOOT";
+  o.res_u_unclamped_ohm = std::numeric_limits<double>::quiet_NaN();
+  EXPECT_TRUE(r.node->send_status(o, 0, 0)) << "a NaN diagnostic never blocks the status";
+}
+
+}  // namespace
+}  // namespace tether::fw

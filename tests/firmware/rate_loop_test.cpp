@@ -1,0 +1,133 @@
+// Rate-loop deadline arithmetic (pure, no sleeping), period conversion, the latency histogram,
+// and one short real run of RateLoop checking causality (never wakes before its deadline),
+// cycle and slip accounting -- not speed.
+#include <gtest/gtest.h>
+
+#include <atomic>
+#include <chrono>
+#include <cmath>
+#include <limits>
+#include <thread>
+
+#include "firmware/rate_loop.hpp"
+
+namespace tether::fw {
+namespace {
+
+constexpr double kInf = std::numeric_limits<double>::infinity();
+
+constexpr int64_t kP = 1'000'000;  // 1 ms
+
+TEST(DeadlineArithmetic, OnTimeGoesToTheNextPeriod) {
+  const DeadlineAdvance a = advance_deadline(10 * kP, kP, 10 * kP + 200'000);
+  EXPECT_EQ(a.next_deadline_ns, 11 * kP);
+  EXPECT_EQ(a.missed, 0u);
+}
+
+TEST(DeadlineArithmetic, FinishingExactlyAtTheNextDeadlineIsNotASlip) {
+  const DeadlineAdvance a = advance_deadline(10 * kP, kP, 11 * kP);
+  EXPECT_EQ(a.next_deadline_ns, 11 * kP);
+  EXPECT_EQ(a.missed, 0u);
+}
+
+TEST(DeadlineArithmetic, OneNanosecondLateIsOneSlip) {
+  const DeadlineAdvance a = advance_deadline(10 * kP, kP, 11 * kP + 1);
+  EXPECT_EQ(a.next_deadline_ns, 12 * kP);
+  EXPECT_EQ(a.missed, 1u);
+}
+
+TEST(DeadlineArithmetic, LongStallSkipsAllPassedDeadlinesWithoutBursting) {
+  // A 57.5-period stall (e.g. SIGSTOP): deadlines 11..67 passed, next is 68.
+  const DeadlineAdvance a = advance_deadline(10 * kP, kP, 67 * kP + kP / 2);
+  EXPECT_EQ(a.missed, 57u);
+  EXPECT_EQ(a.next_deadline_ns, 68 * kP);
+  EXPECT_GT(a.next_deadline_ns, 67 * kP + kP / 2) << "next deadline is in the future";
+}
+
+TEST(DeadlineArithmetic, ClockBeforeTheDeadlineIsOnTime) {
+  const DeadlineAdvance a = advance_deadline(10 * kP, kP, 9 * kP);
+  EXPECT_EQ(a.next_deadline_ns, 11 * kP);
+  EXPECT_EQ(a.missed, 0u);
+}
+
+TEST(DeadlineArithmetic, SimulatedScheduleCountsEverySlipAndKeepsThePhase) {
+  // Work times in periods per cycle; the deadline grid never drifts (absolute deadlines).
+  const double work[] = {0.2, 0.9, 1.5, 0.1, 3.2, 0.5, 0.99, 2.0, 0.0};
+  int64_t deadline = 0;
+  uint64_t slips = 0, elapsed_periods = 0;
+  for (double w : work) {
+    const int64_t wake = deadline;  // woke on time
+    const auto now = wake + static_cast<int64_t>(w * static_cast<double>(kP));
+    const DeadlineAdvance a = advance_deadline(deadline, kP, now);
+    EXPECT_EQ(a.next_deadline_ns % kP, 0) << "phase kept";
+    EXPECT_GE(a.next_deadline_ns, now);
+    slips += a.missed;
+    elapsed_periods += 1 + a.missed;
+    deadline = a.next_deadline_ns;
+  }
+  // 1.5 -> 1 slip, 3.2 -> 3, 2.0 -> 1 (exactly at a deadline boundary counts the passed one).
+  EXPECT_EQ(slips, 5u);
+  EXPECT_EQ(static_cast<int64_t>(elapsed_periods) * kP, deadline);
+}
+
+TEST(LoopPeriod, SimulationPeriodOverTimeScale) {
+  EXPECT_EQ(loop_period_ns(1.0, 1.0), kNsPerS);
+  EXPECT_EQ(loop_period_ns(1.0, 1000.0), kP);
+  EXPECT_EQ(loop_period_ns(1.0, 3000.0), 333'333);
+  EXPECT_EQ(loop_period_ns(1.0, 2e6), 0) << "below 1 us";
+  EXPECT_EQ(loop_period_ns(0.0, 1.0), 0);
+  EXPECT_EQ(loop_period_ns(1.0, 0.0), 0);
+  EXPECT_EQ(loop_period_ns(1.0, -1.0), 0);
+  EXPECT_EQ(loop_period_ns(std::numeric_limits<double>::quiet_NaN(), 1.0), 0);
+  EXPECT_EQ(loop_period_ns(1.0, kInf), 0);
+}
+
+TEST(LatencyHistogram, QuantilesAreBinUpperEdges) {
+  LatencyHistogram h;
+  EXPECT_EQ(h.quantile_ns(0.5), 0);
+  for (int i = 0; i < 99; ++i) h.add(1'500);  // bin 1 (1-2 us)
+  h.add(50'000'000);                         // beyond the last bin
+  EXPECT_EQ(h.count(), 100u);
+  EXPECT_EQ(h.quantile_ns(0.5), 2'000);
+  EXPECT_EQ(h.quantile_ns(0.99), 2'000);
+  EXPECT_EQ(h.quantile_ns(1.0), 50'000'000);
+  EXPECT_EQ(h.max_ns(), 50'000'000);
+  h.add(-5);  // clock oddity counts as 0
+  EXPECT_EQ(h.count(), 101u);
+}
+
+TEST(RateLoop, WakesNeverBeforeItsDeadlineAndCountsCyclesAndSlips) {
+  RateLoop loop(2 * kP);
+  loop.start();
+  int64_t first_wake = 0;
+  uint64_t periods = 0;
+  for (int i = 0; i < 20; ++i) {
+    const uint64_t n = loop.wait_next(nullptr);
+    ASSERT_GE(n, 1u);
+    periods += n;
+    if (i == 0) first_wake = monotonic_now_ns();
+    if (i == 10) std::this_thread::sleep_for(std::chrono::milliseconds(9));  // force slips
+  }
+  const int64_t end = monotonic_now_ns();
+  EXPECT_EQ(loop.stats().cycles, 20u);
+  EXPECT_GE(loop.stats().slips, 3u) << "a 9 ms stall at 2 ms misses at least 3 deadlines";
+  EXPECT_EQ(periods, 20u + loop.stats().slips);
+  // Absolute deadlines: 19 + slips periods separate the first and the last wake-up.
+  // (Wake-ups lag their deadlines by the wake latency, which differs per wake-up.)
+  EXPECT_GE(end - first_wake + loop.stats().worst_wake_latency_ns,
+            static_cast<int64_t>(periods - 1) * 2 * kP);
+  EXPECT_GE(loop.stats().worst_exec_ns, 9 * kP);
+  EXPECT_EQ(loop.stats().wake_latency.count(), 20u);
+  EXPECT_GE(loop.stats().worst_wake_latency_ns, 0);
+}
+
+TEST(RateLoop, StopFlagIsHonouredOnlyAfterASignalInterruption) {
+  // Without a signal the sleep completes normally even with stop set (the caller checks it).
+  std::atomic<bool> stop{true};
+  RateLoop loop(kP);
+  loop.start();
+  EXPECT_EQ(loop.wait_next(&stop), 1u);
+}
+
+}  // namespace
+}  // namespace tether::fw
