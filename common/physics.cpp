@@ -32,6 +32,7 @@ Physics::Physics(const Params& p) : p_(p), d_(derive(p)) {
   k_grav_ = p_.orbit.gm_m3_s2 * d_.mass_kg / inertia_;
   k_force_ = L * L * L / (2.0 * inertia_);
   circ_ = OrbitState{a, 0.0, 0.0, 0.0, mean_motion_, 0.0, d_.field_T};
+  circ_inv_r_ = 1.0 / a;
 }
 
 OrbitState Physics::orbit(double t_s) const {
@@ -98,11 +99,10 @@ double Physics::generalized_force_N_m(double t_s, const TetherState& x,
   return -force_N(t_s, x, u) * p_.tether.length_m / 2.0;
 }
 
-TetherState Physics::eq9(const OrbitState& o, double theta, double rate, double inv_res) const {
-  const double s = std::sin(theta);
-  const double c = std::cos(theta);
+[[gnu::always_inline]] inline TetherState Physics::eq9(const OrbitState& o, double inv_r,
+                                                     double s, double c, double rate,
+                                                     double inv_res) const {
   const double L = p_.tether.length_m;
-  const double inv_r = 1.0 / o.r_m;
   const double lr = L * inv_r;
   // Eq. 9 divided by the inertia m_c L^2/3: k_arm = m_c (L/2) / I, k_grav = GM m_c / I.
   double acc = k_arm_ * (s * (o.r_ddot_m_s2 - o.r_m * o.theta1_dot_rad_s * o.theta1_dot_rad_s) -
@@ -113,10 +113,20 @@ TetherState Physics::eq9(const OrbitState& o, double theta, double rate, double 
   return TetherState{rate, acc};
 }
 
+TetherState Physics::derivatives_conductance(double t_s, const TetherState& x,
+                                             double conductance_S) const {
+  const double s = std::sin(x.theta_rad);
+  const double c = std::cos(x.theta_rad);
+  if (circular_) {  // orbit(t) without theta1, which Eq. 9 does not use
+    return eq9(circ_, circ_inv_r_, s, c, x.rate_rad_s, conductance_S);
+  }
+  const OrbitState o = orbit(t_s);
+  return eq9(o, 1.0 / o.r_m, s, c, x.rate_rad_s, conductance_S);
+}
+
 TetherState Physics::derivatives(double t_s, const TetherState& x, const ResistorInput& u) const {
-  const double inv_res = u.open_circuit ? 0.0 : 1.0 / (u.res_u_ohm + d_.res_i_ohm);
-  if (circular_) return eq9(circ_, x.theta_rad, x.rate_rad_s, inv_res);  // orbit(t) minus theta1
-  return eq9(orbit(t_s), x.theta_rad, x.rate_rad_s, inv_res);
+  return derivatives_conductance(t_s, x,
+                                 u.open_circuit ? 0.0 : 1.0 / (u.res_u_ohm + d_.res_i_ohm));
 }
 
 TetherState Physics::derivatives_circular(const TetherState& x, const ResistorInput& u) const {
@@ -146,10 +156,35 @@ TetherState rk4_step(const Physics& ph, double t_s, const TetherState& x, const 
   using State = std::array<double, 2>;
   boost::numeric::odeint::runge_kutta4<State> stepper;
   State y{x.theta_rad, x.rate_rad_s};
-  auto rhs = [&ph, &u](const State& s, State& dsdt, double t) {
-    const TetherState d = ph.derivatives(t, TetherState{s[0], s[1]}, u);  // Eq. 9
-    dsdt[0] = d.theta_rad;
-    dsdt[1] = d.rate_rad_s;
+  const double g = u.open_circuit ? 0.0 : 1.0 / (u.res_u_ohm + ph.derived().res_i_ohm);
+  // sin/cos at a reference angle; nearby stage angles by the addition theorem.
+  double th_ref = x.theta_rad;
+  double s_ref = std::sin(th_ref);
+  double c_ref = std::cos(th_ref);
+  auto rhs = [&](const State& st, State& dsdt, double t) {
+    const double d = st[0] - th_ref;
+    double s;
+    double c;
+    if (std::abs(d) < 1e-2) {
+      const double d2 = d * d;
+      const double sd = d * (1.0 - d2 / 6.0 * (1.0 - d2 / 20.0 * (1.0 - d2 / 42.0)));
+      const double cd = 1.0 - d2 / 2.0 * (1.0 - d2 / 12.0 * (1.0 - d2 / 30.0 * (1.0 - d2 / 56.0)));
+      s = s_ref * cd + c_ref * sd;
+      c = c_ref * cd - s_ref * sd;
+    } else {
+      th_ref = st[0];
+      s = s_ref = std::sin(th_ref);
+      c = c_ref = std::cos(th_ref);
+    }
+    TetherState k;
+    if (ph.circular_) {
+      k = ph.eq9(ph.circ_, ph.circ_inv_r_, s, c, st[1], g);  // Eq. 9
+    } else {
+      const OrbitState o = ph.orbit(t);
+      k = ph.eq9(o, 1.0 / o.r_m, s, c, st[1], g);
+    }
+    dsdt[0] = k.theta_rad;
+    dsdt[1] = k.rate_rad_s;
   };
   stepper.do_step(rhs, y, t_s, dt_s);
   return TetherState{y[0], y[1]};

@@ -88,6 +88,9 @@ class Physics {
 
   // Eq. 9 with the prescribed orbit: {theta2dot, theta2ddot}.
   TetherState derivatives(double t_s, const TetherState& x, const ResistorInput& u) const;
+  // Same as derivatives() with the resistor given as the total conductance 1/(Res_u + Res_i) in
+  // siemens (0 = open circuit): the form the fixed-step integrator uses (one division per step).
+  TetherState derivatives_conductance(double t_s, const TetherState& x, double conductance_S) const;
   // Eq. 10 written out independently (circular orbit of radius orbit.radius_m, omega from
   // derived()); valid for any params but only the circular case is physical.
   TetherState derivatives_circular(const TetherState& x, const ResistorInput& u) const;
@@ -111,10 +114,18 @@ class Physics {
   double k_grav_;       // GM m_c / I
   double k_force_;      // L^3 / (2 I)
   OrbitState circ_;     // the circular orbit (theta1 left at 0: Eq. 9 does not use it)
-  TetherState eq9(const OrbitState& o, double theta, double rate, double inv_res) const;
+  double circ_inv_r_;   // 1 / r of the circular orbit
+  TetherState eq9(const OrbitState& o, double inv_r, double s, double c, double rate,
+                  double inv_res) const;
+  friend TetherState rk4_step(const Physics&, double, const TetherState&, const ResistorInput&,
+                              double);
 };
 
 // One fixed RK4 step (Boost.Odeint runge_kutta4), input held constant over the step.
+// Implementation note: the four stage angles differ by h*rate; sin/cos of a stage angle within
+// 0.01 rad of the first stage's are formed by the addition theorem with Taylor series of the
+// small difference (truncation < 1e-20), saving three sincos calls per step; results equal
+// plain evaluation to rounding (tested).
 TetherState rk4_step(const Physics& ph, double t_s, const TetherState& x, const ResistorInput& u,
                      double dt_s);
 

@@ -230,3 +230,39 @@ TEST(Rk4Step, IsFourthOrderAccurate) {
 
 }  // namespace
 }  // namespace tether
+
+namespace tether {
+namespace {
+
+// rk4_step forms stage sin/cos by the addition theorem; it must equal a plain RK4 on Eq. 9.
+TEST(Rk4Step, EqualsPlainRk4OnDerivatives) {
+  for (double e : {0.0, 0.1}) {
+    Params p;
+    p.orbit.eccentricity = e;
+    const Physics ph(p);
+    const ResistorInput u{false, 300.0};
+    for (double dt : {1.0, 30.0, 400.0}) {  // 400 s: stage angles beyond the 0.01 rad window
+      TetherState a{deg_to_rad(-50.0), 8e-4};
+      for (int i = 0; i < 50; ++i) {  // step by step from the same state
+        const double t = 100.0 + dt * i;
+        TetherState b = a;
+        a = rk4_step(ph, t, a, u, dt);
+        auto f = [&](double tt, const TetherState& x) { return ph.derivatives(tt, x, u); };
+        const TetherState k1 = f(t, b);
+        const TetherState k2 = f(t + dt / 2, {b.theta_rad + dt / 2 * k1.theta_rad,
+                                              b.rate_rad_s + dt / 2 * k1.rate_rad_s});
+        const TetherState k3 = f(t + dt / 2, {b.theta_rad + dt / 2 * k2.theta_rad,
+                                              b.rate_rad_s + dt / 2 * k2.rate_rad_s});
+        const TetherState k4 =
+            f(t + dt, {b.theta_rad + dt * k3.theta_rad, b.rate_rad_s + dt * k3.rate_rad_s});
+        b = {b.theta_rad + dt / 6 * (k1.theta_rad + 2 * k2.theta_rad + 2 * k3.theta_rad + k4.theta_rad),
+             b.rate_rad_s + dt / 6 * (k1.rate_rad_s + 2 * k2.rate_rad_s + 2 * k3.rate_rad_s + k4.rate_rad_s)};
+        ASSERT_NEAR(a.theta_rad, b.theta_rad, 1e-14) << "e=" << e << " dt=" << dt << " i=" << i;
+        ASSERT_NEAR(a.rate_rad_s, b.rate_rad_s, 1e-16) << "e=" << e << " dt=" << dt << " i=" << i;
+      }
+    }
+  }
+}
+
+}  // namespace
+}  // namespace tether

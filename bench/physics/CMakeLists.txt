@@ -1,0 +1,4 @@
+# Physics benchmarks (Google Benchmark): RK4 plant step, 400-day natural damping, 25-h maneuver.
+# scripts/bench-physics.sh runs this and bench/physics/scipy_natural.py in the same run.
+add_executable(tether_bench_physics physics_bench.cpp)
+target_link_libraries(tether_bench_physics PRIVATE tether_common benchmark::benchmark)
