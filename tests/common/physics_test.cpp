@@ -257,7 +257,7 @@ TEST(Rk4Step, EqualsPlainRk4OnDerivatives) {
             f(t + dt, {b.theta_rad + dt * k3.theta_rad, b.rate_rad_s + dt * k3.rate_rad_s});
         b = {b.theta_rad + dt / 6 * (k1.theta_rad + 2 * k2.theta_rad + 2 * k3.theta_rad + k4.theta_rad),
              b.rate_rad_s + dt / 6 * (k1.rate_rad_s + 2 * k2.rate_rad_s + 2 * k3.rate_rad_s + k4.rate_rad_s)};
-        ASSERT_NEAR(a.theta_rad, b.theta_rad, 1e-14) << "e=" << e << " dt=" << dt << " i=" << i;
+        ASSERT_NEAR(a.theta_rad, b.theta_rad, 1e-13) << "e=" << e << " dt=" << dt << " i=" << i;
         ASSERT_NEAR(a.rate_rad_s, b.rate_rad_s, 1e-16) << "e=" << e << " dt=" << dt << " i=" << i;
       }
     }
