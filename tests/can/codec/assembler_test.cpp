@@ -105,7 +105,7 @@ TEST(SenderMultiFrame, SensorSampleEncodesAllThreePartsOrNone) {
   EXPECT_EQ(tx.encode(SensorState{4, 11.0, 0.5, std::nan("")}, g), EncodeStatus::NotANumber);
   EXPECT_EQ(g[0].can_id, 0u);  // nothing written
   ASSERT_EQ(tx.encode(SensorState{5, 12.0, 0.5, 1.0}, g), EncodeStatus::Clamped);  // rate > 0.13
-  for (int k = 0; k < 3; ++k) EXPECT_EQ(g[k].data[1] & 0x0F, 1) << k;  // the NaN sample moved no counter
+  for (std::size_t k = 0; k < 3; ++k) EXPECT_EQ(g[k].data[1] & 0x0F, 1) << k;  // the NaN sample moved no counter
   Receiver rx;
   SensorAssembler join;
   int complete = 0;
