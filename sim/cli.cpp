@@ -187,6 +187,14 @@ double as_param(const NumOpt& o, double fallback, std::string_view key) {
   return v;
 }
 
+// Eq. 11's equilibria, its inverse, Eqs. 16-17 and the phase portrait are circular-orbit results.
+void require_circular(const Params& p, const char* what) {
+  if (p.orbit.eccentricity != 0.0) {
+    infeasible(std::string(what) + " exist only on a circular orbit (Sec. III), but "
+               "orbit.eccentricity = " + num(p.orbit.eccentricity) + "; set it to 0");
+  }
+}
+
 // ----- CSV -------------------------------------------------------------------------------
 
 class CsvFile {
@@ -245,6 +253,7 @@ void add_equilibria(CLI::App& app, EquilibriaCmd& cmd) {
 
 int run_equilibria(const EquilibriaCmd& cmd, std::ostream& out) {
   const Params p = load_params(cmd.c);
+  require_circular(p, "equilibria of Eq. 11");
   const Physics ph(p);
   const double res_u = res_u_value(*cmd.res_u, 0.0, p);
   const auto eqs = equilibria(ph, res_u);
@@ -317,6 +326,7 @@ void add_resistance(CLI::App& app, ResistanceCmd& cmd) {
 
 int run_resistance(const ResistanceCmd& cmd, std::ostream& out) {
   const Params p = load_params(cmd.c);
+  require_circular(p, "equilibria of Eq. 11 (and so their resistance)");
   const Physics ph(p);
   const double theta_deg = angle_deg(*cmd.theta);
   const ResistanceResult r = equilibrium_resistance(ph, deg_to_rad(theta_deg));
@@ -414,6 +424,7 @@ int run_natural(const NaturalCmd& cmd, std::ostream& out) {
   if (cmd.c.json) {
     JsonWriter j;
     j.begin_object().field("from_deg", from_deg).field("res_u_ohm", res_u).field("days", days);
+    j.field("eccentricity", p.orbit.eccentricity);
     j.field("target_theta_deg", rad_to_deg(r.target_theta_rad));
     j.field("last_above_5deg_days", r.last_above_5deg_s / kDay_s);
     j.field("last_above_1deg_days", r.last_above_1deg_s / kDay_s);
@@ -539,7 +550,7 @@ int run_maneuver(const ManeuverCmd& cmd, std::ostream& out) {
     JsonWriter j;
     j.begin_object().field("from_deg", s.from_deg).field("to_deg", s.to_deg);
     j.field("wn_rad_s", s.wn).field("zeta", s.zeta).field("hours", s.hours).field("dt_s", s.dt);
-    j.field("target_res_u_ohm", s.target_res_u_ohm);
+    j.field("target_res_u_ohm", s.target_res_u_ohm).field("eccentricity", p.orbit.eccentricity);
     j.field("settle_time_h", r.settle_time_s / kHour_s).field("settled", r.settled);
     j.field("final_theta_deg", rad_to_deg(r.final_theta_rad));
     j.field("min_res_u_ohm", r.min_res_u_ohm).field("max_res_u_ohm", r.max_res_u_ohm);
@@ -556,6 +567,11 @@ int run_maneuver(const ManeuverCmd& cmd, std::ostream& out) {
       << " deg, wn = " << num(s.wn) << " rad/s, zeta = " << num(s.zeta) << ", " << num(s.hours)
       << " h at dt = " << num(s.dt) << " s (target holds at Res_u = "
       << fixed(s.target_res_u_ohm, 3) << " Ohm)\n";
+  if (p.orbit.eccentricity > 0.0) {
+    out << "  elliptic orbit (e = " << num(p.orbit.eccentricity)
+        << "): the target is the circular-orbit equilibrium at the semi-major axis, and Eq. 13 "
+           "uses r(t), theta1-dot(t), B(t) -- an approximation there\n";
+  }
   if (r.settled) {
     out << "  within 0.1 deg of the target after " << fixed(r.settle_time_s / kHour_s, 2)
         << " h; final angle " << fixed(rad_to_deg(r.final_theta_rad), 3) << " deg\n";
@@ -609,6 +625,7 @@ void add_phase(CLI::App& app, PhaseCmd& cmd) {
 
 int run_phase(const PhaseCmd& cmd, std::ostream& out) {
   const Params p = load_params(cmd.c);
+  require_circular(p, "the phase portrait's fixed equilibria");
   const Physics ph(p);
   const double res_u = res_u_value(*cmd.res_u, kNaturalToResU_ohm, p);
   const double hours = in_range(*cmd.hours, cmd.hours->value_or(3.0), 0.0, 240.0, true, "h");
@@ -682,7 +699,8 @@ void add_gains(CLI::App& app, GainsCmd& cmd) {
   auto* sub = app.add_subcommand(
       "gains",
       "largest wn for a critically damped maneuver per Eqs. 16-17 (term2 <= term1/10, "
-      "term3 <= term4/10), checked by simulating it at that wn");
+      "term3 <= term4/10), checked by simulating it at that wn (zeta = 1 by definition: "
+      "controller.zeta is not used)");
   add_common(sub, cmd.c);
   cmd.from = &add_num(sub, cmd.nums, "--from", "DEG", "start angle theta20");
   cmd.from->opt->required();
@@ -694,6 +712,7 @@ void add_gains(CLI::App& app, GainsCmd& cmd) {
 
 int run_gains(const GainsCmd& cmd, std::ostream& out) {
   const Params p = load_params(cmd.c);
+  require_circular(p, "the end equilibria of Eqs. 16-17");
   const Physics ph(p);
   // The criterion is for a critically damped loop; the check runs exactly that.
   const double from_deg = angle_deg(*cmd.from);

@@ -181,6 +181,12 @@ INSTANTIATE_TEST_SUITE_P(
         ErrorCase{"config_cross_field", {"natural", "--days", "1", "--config", kLowPerigee}, 2, "perigee"},
         ErrorCase{"config_error_on_every_subcommand",
                   {"maneuver", "--from", "-82.82", "--config", kUnknownKey}, 2, "unknown parameter"},
+        ErrorCase{"equilibria_need_circular_orbit",
+                  {"equilibria", "--res-u", "545.8", "--set", "orbit.eccentricity=0.01"}, 3, "circular orbit"},
+        ErrorCase{"resistance_needs_circular_orbit",
+                  {"resistance", "--theta", "-14.08", "--set", "orbit.eccentricity=0.01"}, 3, "circular orbit"},
+        ErrorCase{"gains_need_circular_orbit",
+                  {"gains", "--from", "-82.82", "--to", "-14.08", "--set", "orbit.eccentricity=0.01"}, 3, "circular orbit"},
         ErrorCase{"set_error_on_gains", {"gains", "--from", "-82.82", "--to", "-14.08", "--set", "x=1"}, 2,
                   "not of the form section.key"}),
     [](const ::testing::TestParamInfo<ErrorCase>& i) { return std::string(i.param.name); });
@@ -338,6 +344,18 @@ TEST(CliManeuver, DefaultsComeFromTheControllerSectionAndSetOverridesThem) {
   EXPECT_DOUBLE_EQ(s.at("zeta").num(), 1.5) << "--set wins over --config";
   EXPECT_DOUBLE_EQ(s.at("to_deg").num(), -30.0);
   EXPECT_DOUBLE_EQ(s.at("dt_s").num(), 2.0);
+}
+
+TEST(CliManeuver, RunsOnAnEllipticOrbitAndSaysSo) {
+  const Value j = run_json({"maneuver", "--from", "-82.82", "--hours", "2", "--set",
+                            "orbit.eccentricity=0.01", "--json"});
+  EXPECT_DOUBLE_EQ(j.at("eccentricity").num(), 0.01);
+  const Value c = run_json({"maneuver", "--from", "-82.82", "--hours", "2", "--json"});
+  EXPECT_NE(j.at("final_theta_deg").num(), c.at("final_theta_deg").num())
+      << "the eccentricity must reach the dynamics";
+  const SimRun t = run_sim({"maneuver", "--from", "-82.82", "--hours", "2", "--set",
+                            "orbit.eccentricity=0.01"});
+  EXPECT_NE(t.out.find("elliptic orbit"), std::string::npos) << t.out;
 }
 
 TEST(CliNatural, Fig4StillMoreThanOneDegreeOffAfter400Days) {
