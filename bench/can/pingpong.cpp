@@ -49,7 +49,10 @@ struct Endpoint {
 
 struct RawFd final : Endpoint {
   int fd;
-  explicit RawFd(int f) : fd(f) {}
+  explicit RawFd(int f) : fd(f) {
+    const timeval tv{5, 0};  // a lost peer fails the run instead of hanging it
+    ::setsockopt(fd, SOL_SOCKET, SO_RCVTIMEO, &tv, sizeof tv);
+  }
   ~RawFd() override { ::close(fd); }
   bool send(const can_frame& f) override { return ::send(fd, &f, sizeof f, 0) == static_cast<ssize_t>(sizeof f); }
   bool recv(can_frame& f) override { return ::recv(fd, &f, sizeof f, 0) == static_cast<ssize_t>(sizeof f); }
@@ -72,12 +75,12 @@ struct Link {
   bool floor;       // the reference for the next non-floor links
   bool emulated;
   // Each side opens its endpoint after fork (the parent side = 0, the child side = 1).
-  std::unique_ptr<Endpoint> (*open)(int side, const std::string& arg);
+  std::unique_ptr<Endpoint> (*open)(int side, const std::string& arg, canid_t want);
   std::string arg;
   std::vector<double> rtt_us;
 };
 
-std::unique_ptr<Endpoint> open_raw_unix(int side, const std::string& dir) {
+std::unique_ptr<Endpoint> open_raw_unix(int side, const std::string& dir, canid_t) {
   const int fd = ::socket(AF_UNIX, SOCK_DGRAM | SOCK_CLOEXEC, 0);
   auto addr = [&](int s) {
     sockaddr_un a{};
@@ -95,7 +98,7 @@ std::unique_ptr<Endpoint> open_raw_unix(int side, const std::string& dir) {
   return nullptr;
 }
 
-std::unique_ptr<Endpoint> open_unix_bus_ep(int, const std::string& dir) {
+std::unique_ptr<Endpoint> open_unix_bus_ep(int, const std::string& dir, canid_t) {
   auto r = open_unix_bus("pingpong", UnixBusOptions{dir});
   if (!r.bus) {
     std::fprintf(stderr, "%s\n", r.error.c_str());
@@ -107,9 +110,13 @@ std::unique_ptr<Endpoint> open_unix_bus_ep(int, const std::string& dir) {
   return std::make_unique<BusEp>(std::move(r.bus));
 }
 
-std::unique_ptr<Endpoint> open_raw_can(int, const std::string& ifname) {
+// The CAN links share vcan0: each socket takes only the identifier its partner sends, so
+// the traffic of the other link never queues up in it.
+std::unique_ptr<Endpoint> open_raw_can(int, const std::string& ifname, canid_t want) {
   const int fd = ::socket(PF_CAN, SOCK_RAW | SOCK_CLOEXEC, CAN_RAW);
   if (fd < 0) return nullptr;
+  const can_filter f{want, CAN_SFF_MASK | CAN_EFF_FLAG | CAN_RTR_FLAG};
+  ::setsockopt(fd, SOL_CAN_RAW, CAN_RAW_FILTER, &f, sizeof f);
   sockaddr_can a{};
   a.can_family = AF_CAN;
   a.can_ifindex = static_cast<int>(::if_nametoindex(ifname.c_str()));
@@ -120,23 +127,27 @@ std::unique_ptr<Endpoint> open_raw_can(int, const std::string& ifname) {
   return std::make_unique<RawFd>(fd);
 }
 
-std::unique_ptr<Endpoint> open_can_bus_ep(int, const std::string& ifname) {
+std::unique_ptr<Endpoint> open_can_bus_ep(int, const std::string& ifname, canid_t want) {
   auto r = open_bus(ifname);
   if (!r.bus) {
     std::fprintf(stderr, "%s\n", r.error.c_str());
     return nullptr;
   }
+  const can_filter f[] = {{want, CAN_SFF_MASK | CAN_EFF_FLAG | CAN_RTR_FLAG}};
+  r.bus->set_filters(f);
   return std::make_unique<BusEp>(std::move(r.bus));
 }
 
-// side 0 pings (id 0x101) and times, side 1 pongs (id 0x102). CAN links are shared media:
-// each side ignores frames with its own id (there are none: own messages are off) and
-// anything else not from the partner.
-bool run_block(Endpoint& ep, int side, int rounds, std::vector<double>* out) {
+// Link k: side 0 pings with id 0x100+16k and times, side 1 pongs with 0x101+16k.
+canid_t ping_id(std::size_t link) { return static_cast<canid_t>(0x100 + 16 * link); }
+canid_t my_id(std::size_t link, int side) { return ping_id(link) + static_cast<canid_t>(side); }
+canid_t partner_id(std::size_t link, int side) { return ping_id(link) + static_cast<canid_t>(1 - side); }
+
+bool run_block(Endpoint& ep, std::size_t link, int side, int rounds, std::vector<double>* out) {
   can_frame ping{}, in{};
-  ping.can_id = side == 0 ? 0x101 : 0x102;
+  ping.can_id = my_id(link, side);
   ping.can_dlc = 8;
-  const canid_t want = side == 0 ? 0x102 : 0x101;
+  const canid_t want = partner_id(link, side);
   for (int i = 0; i < rounds; ++i) {
     std::memcpy(ping.data, &i, sizeof i);
     if (side == 0) {
@@ -229,8 +240,9 @@ int main(int argc, char** argv) {
   }
   const int side = child == 0 ? 1 : 0;
   std::vector<std::unique_ptr<Endpoint>> eps;
-  for (auto& l : links) {
-    eps.push_back(l.open(side, l.arg));
+  for (std::size_t i = 0; i < links.size(); ++i) {
+    const auto& l = links[i];
+    eps.push_back(l.open(side, l.arg, partner_id(i, side)));
     if (!eps.back()) {
       std::fprintf(stderr, "pingpong: cannot open %s\n", l.label.c_str());
       if (child == 0) ::_exit(1);
@@ -241,10 +253,10 @@ int main(int argc, char** argv) {
   }
   const int per_block = rounds / blocks;
   bool ok = true;
-  for (std::size_t i = 0; i < links.size() && ok; ++i) ok = run_block(*eps[i], side, 1000, nullptr);  // warm-up
+  for (std::size_t i = 0; i < links.size() && ok; ++i) ok = run_block(*eps[i], i, side, 1000, nullptr);  // warm-up
   for (int b = 0; b < blocks && ok; ++b)
     for (std::size_t i = 0; i < links.size() && ok; ++i)
-      ok = run_block(*eps[i], side, per_block, side == 0 ? &links[i].rtt_us : nullptr);
+      ok = run_block(*eps[i], i, side, per_block, side == 0 ? &links[i].rtt_us : nullptr);
   eps.clear();
   if (child == 0) ::_exit(ok ? 0 : 1);
   int st = 0;
