@@ -219,8 +219,8 @@ int main(int argc, char** argv) {
   const std::string dir = tmpl;
   const bool emulated = under_qemu();
   std::vector<Link> links;
-  links.push_back({"raw AF_UNIX dgram (floor)", true, false, open_raw_unix, dir, {}});
-  links.push_back({"unix: bus (UnixBus)", false, false, open_unix_bus_ep, dir, {}});
+  links.push_back({"raw AF_UNIX dgram (floor)", true, emulated, open_raw_unix, dir, {}});
+  links.push_back({"unix: bus (UnixBus)", false, emulated, open_unix_bus_ep, dir, {}});
   std::string vcan_note;
   if (!vcan.empty()) {
     const int probe = ::socket(PF_CAN, SOCK_RAW, CAN_RAW);
@@ -286,6 +286,9 @@ int main(int argc, char** argv) {
                 l.emulated ? "  (emulated: qemu TCG)" : "");
   }
   if (!vcan_note.empty()) std::printf("vcan: not measured (%s)\n", vcan_note.c_str());
-  std::printf("target p99 <= 1.5x floor (non-emulated): %s\n", target_met ? "met" : "NOT met");
+  if (emulated)
+    std::printf("target p99 <= 1.5x floor: not evaluated (emulated machine)\n");
+  else
+    std::printf("target p99 <= 1.5x floor: %s\n", target_met ? "met" : "NOT met");
   return 0;
 }
