@@ -161,14 +161,19 @@ TetherState rk4_step(const Physics& ph, double t_s, const TetherState& x, const 
   double th_ref = x.theta_rad;
   double s_ref = std::sin(th_ref);
   double c_ref = std::cos(th_ref);
+  double t_orbit = std::numeric_limits<double>::quiet_NaN();
+  OrbitState orb{};
   auto rhs = [&](const State& st, State& dsdt, double t) {
     const double d = st[0] - th_ref;
     double s;
     double c;
     if (std::abs(d) < 1e-2) {
+      // Taylor series; truncation below 3e-18 (sin) and 3e-21 (cos) for |d| < 0.01.
+      // Multiplications by constant reciprocals: divisions would dominate the step time.
+      constexpr double k6 = 1.0 / 6.0, k20 = 1.0 / 20.0, k12 = 1.0 / 12.0, k30 = 1.0 / 30.0;
       const double d2 = d * d;
-      const double sd = d * (1.0 - d2 / 6.0 * (1.0 - d2 / 20.0 * (1.0 - d2 / 42.0)));
-      const double cd = 1.0 - d2 / 2.0 * (1.0 - d2 / 12.0 * (1.0 - d2 / 30.0 * (1.0 - d2 / 56.0)));
+      const double sd = d - d * d2 * k6 * (1.0 - d2 * k20);
+      const double cd = 1.0 - 0.5 * d2 * (1.0 - d2 * k12 * (1.0 - d2 * k30));
       s = s_ref * cd + c_ref * sd;
       c = c_ref * cd - s_ref * sd;
     } else {
@@ -180,8 +185,11 @@ TetherState rk4_step(const Physics& ph, double t_s, const TetherState& x, const 
     if (ph.circular_) {
       k = ph.eq9(ph.circ_, ph.circ_inv_r_, s, c, st[1], g);  // Eq. 9
     } else {
-      const OrbitState o = ph.orbit(t);
-      k = ph.eq9(o, 1.0 / o.r_m, s, c, st[1], g);
+      if (t != t_orbit) {  // stages 2 and 3 share t + h/2: one Kepler solve for both
+        t_orbit = t;
+        orb = ph.orbit(t);
+      }
+      k = ph.eq9(orb, 1.0 / orb.r_m, s, c, st[1], g);
     }
     dsdt[0] = k.theta_rad;
     dsdt[1] = k.rate_rad_s;

@@ -124,7 +124,7 @@ class Physics {
 // One fixed RK4 step (Boost.Odeint runge_kutta4), input held constant over the step.
 // Implementation note: the four stage angles differ by h*rate; sin/cos of a stage angle within
 // 0.01 rad of the first stage's are formed by the addition theorem with Taylor series of the
-// small difference (truncation < 1e-20), saving three sincos calls per step; results equal
+// small difference (truncation < 3e-18), saving three sincos calls per step; results equal
 // plain evaluation to rounding (tested).
 TetherState rk4_step(const Physics& ph, double t_s, const TetherState& x, const ResistorInput& u,
                      double dt_s);
