@@ -15,8 +15,11 @@ namespace tether::can {
 namespace {
 
 constexpr const char* kHint =
-    "create it with scripts/setup-vcan.sh (or run the vcan tests in a VM: scripts/vcan-vm.sh), "
+    "create it with scripts/setup-vcan.sh (or run in the vcan VM: scripts/vcan-vm.sh), "
     "or use the AF_UNIX bus instead: unix:NAME";
+constexpr const char* kHintNoCan =
+    "on a kernel with CAN, scripts/setup-vcan.sh creates vcan0; here run in the vcan VM "
+    "(scripts/vcan-vm.sh) or use the AF_UNIX bus instead: unix:NAME";
 
 class SocketCanBus final : public Bus {
  public:
@@ -166,7 +169,7 @@ OpenResult open_socketcan_bus(std::string_view ifname_view) {
       const int e = errno;
       if (e == EAFNOSUPPORT || e == EPROTONOSUPPORT || e == ESOCKTNOSUPPORT)
         r.error = "SocketCAN " + ifname + ": this kernel has no CAN support (socket(AF_CAN): " + std::strerror(e) +
-                  "); " + kHint;
+                  "); " + kHintNoCan;
       else
         r.error = "SocketCAN " + ifname + ": socket(AF_CAN) failed: " + std::strerror(e);
       return r;
