@@ -880,6 +880,11 @@ int run_cli(int argc, const char* const* argv, std::ostream& out, std::ostream& 
     else if (app.got_subcommand("gains")) rc = run_gains(ga, out);
     else if (app.got_subcommand("params")) rc = run_params(pa, out);
     out.flush();
+    if (!out) {
+      err << "tether-sim: error: writing standard output failed\n";
+      err.flush();
+      return kExitInternal;
+    }
     return rc;
   } catch (const Failure& f) {
     fail(f.message);

@@ -56,10 +56,10 @@ struct SimRun {
   std::string out, err;
 };
 
-SimRun run_sim(const std::vector<std::string>& args) {
+SimRun run_sim(const std::vector<std::string>& args, const std::string& stdout_path = "") {
   static int counter = 0;
   const int k = counter++;
-  const fs::path out_p = work_dir() / ("out" + std::to_string(k));
+  const fs::path out_p = stdout_path.empty() ? work_dir() / ("out" + std::to_string(k)) : fs::path(stdout_path);
   const fs::path err_p = work_dir() / ("err" + std::to_string(k));
   std::vector<std::string> argv_s{TETHER_SIM_PATH};
   argv_s.insert(argv_s.end(), args.begin(), args.end());
@@ -85,7 +85,7 @@ SimRun run_sim(const std::vector<std::string>& args) {
   } else {
     r.rc = 1000 + (WIFSIGNALED(status) ? WTERMSIG(status) : 0);  // crash: never expected
   }
-  r.out = slurp(out_p);
+  if (stdout_path.empty()) r.out = slurp(out_p);
   r.err = slurp(err_p);
   return r;
 }
@@ -198,6 +198,13 @@ TEST(CliErrors, InfeasibleResistanceStillPrintsItsJsonForScripts) {
   EXPECT_FALSE(j.at("feasible").boolean());
   EXPECT_DOUBLE_EQ(j.at("theta_deg").num(), 45.0);
   EXPECT_LT(j.at("res_u_ohm").num(), 0.0) << "it would need a negative resistance";
+}
+
+TEST(CliErrors, FailedStdoutWriteIsReportedNotSilent) {
+  ASSERT_TRUE(fs::exists("/dev/full")) << "this test needs /dev/full";
+  const SimRun r = run_sim({"params", "--json"}, "/dev/full");
+  EXPECT_EQ(r.rc, 1);
+  EXPECT_EQ(r.err, "tether-sim: error: writing standard output failed\n");
 }
 
 TEST(CliHelp, HelpExitsZeroAndDocumentsExitCodes) {
