@@ -67,8 +67,8 @@ class MemBus final : public Bus {
       return BusStatus::Error;
     }
     try {
-      const int64_t ts = detail::realtime_ns();
       std::lock_guard lk(hub_->m);
+      const int64_t ts = detail::realtime_ns();  // under the hub lock: queue order = time order
       for (MemBus* m : hub_->members)
         if (m != this) m->deliver(f, ts);
     } catch (...) {
