@@ -50,7 +50,7 @@ bool parse_mode_request(const char* s, ModeRequest& out) {
 
 const char* fault_bit_name(int bit) {
   static constexpr const char* kNames[kFaultBitCount] = {
-      "stale", "invalid", "time", "jump", "e2e", "heartbeat", "restart", "guard"};
+      "stale", "invalid", "time", "jump", "e2e", "heartbeat", "sequence", "guard"};
   return (bit >= 0 && bit < kFaultBitCount) ? kNames[bit] : "unknown";
 }
 
@@ -167,9 +167,12 @@ ControllerOutput Controller::step(const SensedInput& in, double dt_s) {
     faults |= kFaultE2e;
     c_.e2e_rejected_frames += in.e2e_rejected;
   }
+  if (in.e2e_sequence > 0) {
+    faults |= kFaultSequence;
+    c_.e2e_sequence_frames += in.e2e_sequence;
+  }
   if (in.invalid_frames > 0) faults |= kFaultInvalid;
-  if (!in.plant_alive) faults |= kFaultHeartbeat;
-  if (in.plant_restarted) faults |= kFaultRestart;
+  if (!in.plant_alive || in.plant_restarted) faults |= kFaultHeartbeat;
   if (in.has_sample) {
     const uint8_t sf = check_sample(in);
     if (sf == 0) {
@@ -189,7 +192,8 @@ ControllerOutput Controller::step(const SensedInput& in, double dt_s) {
     faults |= kFaultStale;
   }
 
-  if (faults != 0) {
+  const uint8_t serious = faults & kSafeFaults;
+  if (serious != 0) {
     healthy_streak_ = 0;
   } else if (used) {
     ++healthy_streak_;
@@ -197,12 +201,12 @@ ControllerOutput Controller::step(const SensedInput& in, double dt_s) {
 
   switch (mode_) {
     case Mode::Boot:
-      if (used && faults == 0) enter(Mode::Standby);
+      if (used && serious == 0) enter(Mode::Standby);
       break;
     case Mode::Standby:
     case Mode::Hold:
     case Mode::Maneuver:
-      if (faults != 0) {
+      if (serious != 0) {
         resume_mode_ = mode_;
         enter(Mode::Safe);
         ++c_.safe_entries;
@@ -214,7 +218,7 @@ ControllerOutput Controller::step(const SensedInput& in, double dt_s) {
       }
       break;
     case Mode::Safe:
-      if (!manual_safe_ && faults == 0 && healthy_streak_ >= lim_.recover_cycles) {
+      if (!manual_safe_ && serious == 0 && healthy_streak_ >= lim_.recover_cycles) {
         enter(resume_mode_);
         ++c_.recoveries;
       }
@@ -320,7 +324,9 @@ RequestResult Controller::request(const OperatorRequest& r) {
     } else if (mode_ == Mode::Safe) {
       manual_safe_ = false;
       resume_mode_ = wanted;
-      if (prev_faults_ == 0 && healthy_streak_ >= lim_.recover_cycles) enter(wanted);
+      if ((prev_faults_ & kSafeFaults) == 0 && healthy_streak_ >= lim_.recover_cycles) {
+        enter(wanted);
+      }
     } else {
       pending_ = ModeRequest::None;
       enter(wanted);

@@ -25,24 +25,29 @@
 //                   receives the sample (latency 1 cycle); the sample is not used.
 //   kFaultTime      sample time not increasing (backwards or equal with a new counter), or
 //                   jumping ahead of the controller's own elapsed simulation time by more than
-//                   time_jump_cycles periods.                               -> latency 1 cycle.
+//                   time_jump_cycles periods (30: scheduling delays of either process at high
+//                   time scales are not faults; a restarted or forged clock is). -> 1 cycle.
 //   kFaultJump      theta inconsistent with the rates: |wrap(theta_k - theta_{k-1}
 //                   - (rate_k + rate_{k-1})/2 dt)| > jump_tol_rad (checked when
 //                   dt <= jump_check_max_cycles periods).                    -> latency 1 cycle.
-//   kFaultE2e       a sensor frame rejected by E2E (wrong CRC, wrong sequence, repeated) in
-//                   this cycle (OK_SOME_LOST frames are accepted, not a fault). -> 1 cycle.
+//   kFaultE2e       a sensor frame rejected as corrupt by E2E (wrong CRC, wrong length) in this
+//                   cycle.                                                   -> latency 1 cycle.
 //   kFaultStale     no healthy sample for stale_cycles * period_s of simulation time
 //                   (lost sensor frames, dropout, frozen plant in real time). -> latency
 //                   stale_cycles cycles after the last healthy sample (3 by default).
-//   kFaultHeartbeat the node reports the plant's heartbeat lost. Heartbeats are the one WALL
-//                   time signal of the rig (RIG.md: 1 Hz wall so liveness is visible while sim
-//                   time stands still, e.g. in lockstep), so their timeout is wall time and is
-//                   evaluated by FwNode (3.5 s wall by default); the controller reacts in the
-//                   cycle it is told (latency 1 cycle after the node's timeout).
-//   kFaultRestart   the plant's heartbeat shows a restart (uptime went back / state BOOT).
-//                                                                            -> 1 cycle.
+//   kFaultHeartbeat the node reports the plant's heartbeat lost, or a plant restart (heartbeat
+//                   state BootUp / uptime going back). Heartbeats are the one WALL time signal
+//                   of the rig (RIG.md: 1 Hz wall so that liveness is visible while sim time
+//                   stands still, e.g. in lockstep), so their timeout is wall time, evaluated by
+//                   FwNode (3.5 s wall by default); the controller reacts in the cycle it is
+//                   told (latency 1 cycle after the node's timeout; a restart: 1 cycle).
+// Advisory bits (reported in the status frame and counted, but no SAFE on their own):
+//   kFaultSequence  sensor frames rejected as repeated or out of sequence (duplicates, replays,
+//                   several consecutive frames lost). Their data is never used; if no good data
+//                   follows, kFaultStale takes over.                         -> latency 1 cycle.
 //   kFaultGuard     the output guard replaced a non-finite or out-of-range command (should
-//                   never happen; counted in guard_trips).                   -> same cycle.
+//                   never happen; counted in guard_trips); the replacement is Res_u* of the
+//                   target.                                                  -> same cycle.
 // After a kFaultTime/kFaultJump the offending sample becomes the new reference (a plant
 // restart or a bias step is one event, not a permanent fault); invalid samples never do.
 // Undetectable by design: a sensor bias or a value stuck at a plausible equilibrium, whose
@@ -77,10 +82,13 @@ enum FaultBit : uint8_t {
   kFaultJump = 1u << 3,
   kFaultE2e = 1u << 4,
   kFaultHeartbeat = 1u << 5,
-  kFaultRestart = 1u << 6,
-  kFaultGuard = 1u << 7,
+  kFaultSequence = 1u << 6,  // advisory
+  kFaultGuard = 1u << 7,     // advisory
 };
 constexpr int kFaultBitCount = 8;
+// The faults that send the controller to SAFE and reset the healthy streak.
+constexpr uint8_t kSafeFaults =
+    kFaultStale | kFaultInvalid | kFaultTime | kFaultJump | kFaultE2e | kFaultHeartbeat;
 const char* fault_bit_name(int bit);  // "stale", "invalid", ...
 
 // Plausibility limits and timeouts (cycles are nominal control periods of simulation time).
@@ -88,8 +96,8 @@ struct SafetyLimits {
   double rate_limit_rad_s = 0.01;     // ~10 omega; libration rates are below 2 omega
   double jump_tol_rad = 0.0873;       // 5 deg between consecutive samples, beyond the rates
   uint32_t stale_cycles = 3;          // no healthy sample for this long -> kFaultStale
-  uint32_t time_jump_cycles = 3;      // sample time ahead of controller time by more -> kFaultTime
-  uint32_t jump_check_max_cycles = 30;
+  uint32_t time_jump_cycles = 30;     // sample time ahead of controller time by more -> kFaultTime
+  uint32_t jump_check_max_cycles = 60;
   uint32_t recover_cycles = 10;       // consecutive healthy samples to leave auto SAFE
 };
 
@@ -99,7 +107,8 @@ struct SensedInput {
   uint32_t sample_counter = 0;    // the plant's sample counter (for the record)
   double sample_time_s = 0.0;     // simulation time of the sample (plant clock)
   TetherState x{};                // sensed theta2 and rate
-  uint32_t e2e_rejected = 0;      // sensor frames rejected by E2E since last cycle
+  uint32_t e2e_rejected = 0;      // sensor frames rejected as corrupt (CRC, length) since last cycle
+  uint32_t e2e_sequence = 0;      // sensor frames rejected as repeated / wrong sequence
   uint32_t invalid_frames = 0;    // sensor frames with a raw value outside the signal range
                                   // (the codec's OUT_OF_RANGE: how a NaN sensor reaches us)
   bool plant_alive = true;        // plant heartbeat within its timeout (node's wall clock)
@@ -124,6 +133,7 @@ struct ControllerCounters {
   uint64_t samples_used = 0;
   uint64_t samples_rejected = 0;      // failed invalid/time/jump checks
   uint64_t e2e_rejected_frames = 0;
+  uint64_t e2e_sequence_frames = 0;
   uint64_t saturated_cycles = 0;
   double saturated_s = 0.0;           // simulation time in MANEUVER with the law clamped
   double safe_s = 0.0;

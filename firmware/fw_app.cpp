@@ -23,6 +23,7 @@ namespace {
 
 constexpr int64_t kHeartbeatPeriodNs = kNsPerS;
 constexpr int64_t kProgressPeriodNs = 10 * kNsPerS;
+constexpr int64_t kLockstepStatusPeriodNs = 10'000'000;
 
 bool number(const std::string& text, const char* opt, double& v, std::string& err) {
   if (!parse_finite_double(text, v)) {
@@ -93,6 +94,7 @@ struct Runner {
   int64_t next_hb_ns = 0;
   bool hb_boot_sent = false;
   int64_t next_progress_ns = 0;
+  int64_t last_status_ns = INT64_MIN / 2;
   uint64_t step_resends = 0;
   uint64_t wait_cycles = 0;
   int64_t worst_exec_ns = 0;  // lockstep (real time: the RateLoop's)
@@ -146,7 +148,13 @@ struct Runner {
     }
     const uint16_t counter = static_cast<uint16_t>(have_sample ? last_sample.sample_counter : 0);
     node.send_setpoint(out, counter);
-    node.send_status(out, slips(), worst_exec());
+    // Lockstep runs thousands of cycles per wall second: status at most every 10 ms wall there,
+    // and always when the mode or the fault flags change.
+    if (!o.lockstep || now - last_status_ns >= kLockstepStatusPeriodNs || out.mode != last_mode ||
+        out.fault_flags != last_out.fault_flags) {
+      node.send_status(out, slips(), worst_exec());
+      last_status_ns = now;
+    }
     if (out.setpoint_valid && !out.command.open_circuit) {
       min_cmd_ohm = std::fmin(min_cmd_ohm, out.command.res_u_ohm);
       max_cmd_ohm = std::fmax(max_cmd_ohm, out.command.res_u_ohm);
@@ -167,6 +175,7 @@ struct Runner {
       row.fault_flags = out.fault_flags;
       row.sample_used = out.sample_used;
       row.e2e_rejected = in.e2e_rejected;
+      row.e2e_sequence = in.e2e_sequence;
       row.e2e_rejected_total = ctl.counters().e2e_rejected_frames;
       row.cycle_slips = slips();
       row.exec_ns = exec_ns;
@@ -179,9 +188,11 @@ struct Runner {
                n > 1 ? fmt::format(" [{} mode changes in the last second]", n) : "");
     }
     last_mode = out.mode;
-    if (in.e2e_rejected > 0 && e2e_log.hit(now)) {
-      log.warn("sensor frames rejected by E2E: {} in the last interval, {} in total",
-               e2e_log.take_since(), ctl.counters().e2e_rejected_frames);
+    if ((in.e2e_rejected > 0 || in.e2e_sequence > 0) && e2e_log.hit(now)) {
+      log.warn("sensor frames rejected by E2E: {} cycles with rejections in the last interval; "
+               "{} corrupt and {} repeated/out of sequence in total",
+               e2e_log.take_since(), ctl.counters().e2e_rejected_frames,
+               ctl.counters().e2e_sequence_frames);
     }
     if (now >= next_progress_ns) {
       next_progress_ns = now + kProgressPeriodNs;
@@ -279,7 +290,9 @@ struct Runner {
 };
 
 void write_json(std::FILE* f, const Runner& r, const FwOptions& o, const FwNode& node,
-                const TelemetryWriter& tel, const LoopStats* ls, double wall_s) {
+                const can::Bus& bus, const TelemetryWriter& tel, const LoopStats* ls,
+                double wall_s) {
+  const can::BusCounters& bc = bus.counters();
   const ControllerCounters& c = r.ctl.counters();
   const auto& s = node.counters().sensor.by_status;
   auto st = [&s](can::DecodeStatus d) {
@@ -325,6 +338,7 @@ void write_json(std::FILE* f, const Runner& r, const FwOptions& o, const FwNode&
                "\"samples_used\": %llu, \"samples_rejected\": %llu, \"requests_accepted\": %llu, "
                "\"requests_rejected\": %llu, \"step_resends\": %llu, \"plant_restarts\": %llu, "
                "\"heartbeat_losses\": %llu, \"csv_rows\": %llu, \"csv_rows_dropped\": %llu, "
+               "\"bus_rx_dropped\": %llu, \"bus_tx_queue_full\": %llu, \"bus_tx_errors\": %llu, "
                "\"wall_s\": %.3f}\n",
                static_cast<unsigned long long>(c.samples_used),
                static_cast<unsigned long long>(c.samples_rejected),
@@ -334,7 +348,10 @@ void write_json(std::FILE* f, const Runner& r, const FwOptions& o, const FwNode&
                static_cast<unsigned long long>(node.counters().plant_restarts),
                static_cast<unsigned long long>(node.counters().heartbeat_losses),
                static_cast<unsigned long long>(tel.rows_written()),
-               static_cast<unsigned long long>(tel.rows_dropped()), wall_s);
+               static_cast<unsigned long long>(tel.rows_dropped()),
+               static_cast<unsigned long long>(bc.rx_dropped),
+               static_cast<unsigned long long>(bc.tx_queue_full),
+               static_cast<unsigned long long>(bc.tx_errors), wall_s);
 }
 
 extern "C" void on_stop_signal(int);
@@ -537,7 +554,7 @@ int run_fw(const FwOptions& o, const std::atomic<bool>& stop) {
       static_cast<unsigned long long>(tel->rows_dropped()), wall_s);
   std::fflush(stdout);
   if (json != nullptr) {
-    write_json(json, r, o, *node, *tel, r.loop ? &r.loop->stats() : nullptr, wall_s);
+    write_json(json, r, o, *node, *ob.bus, *tel, r.loop ? &r.loop->stats() : nullptr, wall_s);
     std::fclose(json);
   }
   log->info("stopped ({})", r.stop_reason);

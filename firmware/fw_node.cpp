@@ -11,8 +11,7 @@ constexpr uint8_t kAllParts = 0x7;
 
 bool corrupt(can::DecodeStatus s) {
   using can::DecodeStatus;
-  return s == DecodeStatus::WrongCrc || s == DecodeStatus::WrongSequence ||
-         s == DecodeStatus::WrongLength;
+  return s == DecodeStatus::WrongCrc || s == DecodeStatus::WrongLength;
 }
 }  // namespace
 
@@ -61,6 +60,9 @@ void FwNode::count(DecodeCounts& d, can::DecodeStatus s, bool sensor_frame) {
   ++d.by_status[static_cast<size_t>(s)];
   if (s == can::DecodeStatus::OkSomeLost) ++c_.lost_frames;
   if (sensor_frame && corrupt(s)) ++e2e_rejected_cycle_;
+  if (sensor_frame && (s == can::DecodeStatus::Repeated || s == can::DecodeStatus::WrongSequence)) {
+    ++e2e_sequence_cycle_;
+  }
   if (sensor_frame && s == can::DecodeStatus::OutOfRange) ++invalid_cycle_;
 }
 
@@ -202,6 +204,8 @@ SensedInput FwNode::take_input(int64_t now_ns) {
   pending_.valid = false;
   in.e2e_rejected = e2e_rejected_cycle_;
   e2e_rejected_cycle_ = 0;
+  in.e2e_sequence = e2e_sequence_cycle_;
+  e2e_sequence_cycle_ = 0;
   in.invalid_frames = invalid_cycle_;
   invalid_cycle_ = 0;
   in.plant_alive = plant_alive(now_ns);

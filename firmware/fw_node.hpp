@@ -7,11 +7,13 @@
 // Receive contract (per frame, by the codec's DecodeStatus):
 //   Ok, OkInitial        accepted.
 //   OkSomeLost           accepted, counted (lost frames in between).
-//   Repeated             counted, NOT used (a duplicate carries no new data; not a fault).
-//   WrongCrc, WrongSequence, WrongLength
-//                        counted, NOT used; on sensor frames they raise SensedInput::e2e_rejected
-//                        (-> kFaultE2e in the controller). WrongSequence resynchronises, so the
-//                        next consecutive frame is accepted again.
+//   Repeated, WrongSequence
+//                        counted, NOT used; on sensor frames SensedInput::e2e_sequence
+//                        (-> advisory kFaultSequence: duplicates, replays, bursts of lost frames).
+//                        WrongSequence resynchronises: the next consecutive frame is accepted.
+//   WrongCrc, WrongLength
+//                        counted, NOT used; on sensor frames SensedInput::e2e_rejected
+//                        (-> kFaultE2e in the controller: SAFE).
 //   OutOfRange           counted, NOT used; on sensor frames SensedInput::invalid_frames
 //                        (-> kFaultInvalid: the plant's NaN/out-of-range sensor faults).
 //   UnknownId, NotClassic, frames of other nodes   ignored (counted as foreign).
@@ -142,6 +144,7 @@ class FwNode {
   uint16_t last_delivered_ = 0;
   uint32_t e2e_rejected_cycle_ = 0;
   uint32_t invalid_cycle_ = 0;
+  uint32_t e2e_sequence_cycle_ = 0;
 
   bool hb_seen_ = false;
   int64_t hb_last_ns_ = 0;

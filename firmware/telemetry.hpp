@@ -67,7 +67,8 @@ struct TelemetryRow {
   Saturation saturation;
   uint8_t fault_flags;
   bool sample_used;
-  uint32_t e2e_rejected;      // sensor frames rejected by E2E this cycle
+  uint32_t e2e_rejected;      // sensor frames rejected as corrupt by E2E this cycle
+  uint32_t e2e_sequence;      // sensor frames rejected as repeated / out of sequence
   uint64_t e2e_rejected_total;
   uint64_t cycle_slips;
   int64_t exec_ns;            // execution time of the previous cycle

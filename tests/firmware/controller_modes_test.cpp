@@ -196,7 +196,7 @@ INSTANTIATE_TEST_SUITE_P(
                   }},
         FaultCase{"time_jump_ahead", kFaultTime,
                   [](SensedInput& in, Rig& r) {
-                    in.sample_time_s += 100.0;
+                    in.sample_time_s += 100.0;  // beyond time_jump_cycles (30)
                     r.k += 100;
                   }},
         FaultCase{"angle_step", kFaultJump,  // e.g. a bias step: one event, then accepted
@@ -205,9 +205,31 @@ INSTANTIATE_TEST_SUITE_P(
                     in.x.theta_rad = r.theta;
                   }},
         FaultCase{"e2e_rejected_frame", kFaultE2e, [](SensedInput& in, Rig&) { in.e2e_rejected = 1; }},
-        FaultCase{"plant_restart", kFaultRestart,
+        FaultCase{"plant_restart", kFaultHeartbeat,
                   [](SensedInput& in, Rig&) { in.plant_restarted = true; }}),
     [](const ::testing::TestParamInfo<FaultCase>& i) { return std::string(i.param.name); });
+
+TEST(ControllerFaults, SequenceErrorsAreAdvisoryAndDoNotLeaveManeuver) {
+  Rig r;
+  r.to_maneuver();
+  SensedInput in = r.healthy();
+  in.e2e_sequence = 3;
+  const ControllerOutput o = r.step(in);
+  EXPECT_EQ(o.mode, Mode::Maneuver);
+  EXPECT_NE(o.fault_flags & kFaultSequence, 0);
+  EXPECT_EQ(r.ctl.counters().e2e_sequence_frames, 3u);
+  EXPECT_EQ(r.ctl.counters().fault_events[6], 1u);
+  EXPECT_EQ(r.step_healthy().fault_flags, 0);
+}
+
+TEST(ControllerFaults, SmallSchedulingTimeShiftsAreNotTimeFaults) {
+  // Real time at a high scale: the plant's clock may run up to time_jump_cycles periods ahead of
+  // what the controller saw elapse (the plant caught up after being descheduled).
+  Rig r;
+  r.to_maneuver();
+  r.k += 20;
+  EXPECT_EQ(r.step_healthy().mode, Mode::Maneuver);
+}
 
 TEST(ControllerFaults, AngleJumpRecoveryNeedsTheJumpBackToo) {
   // A one-sample spike is two inconsistent steps (out and back): SAFE on the first, the

@@ -154,7 +154,7 @@ TEST(FwNode, CorruptFrameIsCountedNotUsedAndRaisesTheE2eInput) {
   EXPECT_EQ(r.cycle().e2e_rejected, 0u) << "per-cycle count resets";
 }
 
-TEST(FwNode, RepeatedFrameIsIgnoredWithoutRaisingAFault) {
+TEST(FwNode, RepeatedFrameIsIgnoredAndReportedAsSequenceNotCorruption) {
   NodeRig r;
   const ::can_frame a = r.plant.angle_frame(1, 0.1);
   r.plant.send(a);
@@ -164,6 +164,7 @@ TEST(FwNode, RepeatedFrameIsIgnoredWithoutRaisingAFault) {
   const SensedInput in = r.cycle();
   EXPECT_TRUE(in.has_sample);
   EXPECT_EQ(in.e2e_rejected, 0u);
+  EXPECT_EQ(in.e2e_sequence, 1u);
   EXPECT_EQ(r.node->counters().sensor.by_status[static_cast<size_t>(can::DecodeStatus::Repeated)],
             1u);
 }
@@ -182,7 +183,8 @@ TEST(FwNode, LostFramesAreAcceptedAndCountedWrongSequenceIsRejected) {
   r.plant.sample(4, 4.0, 0.1, 0.0);
   in = r.cycle();
   EXPECT_FALSE(in.has_sample);
-  EXPECT_EQ(in.e2e_rejected, 1u);
+  EXPECT_EQ(in.e2e_rejected, 0u) << "not corrupt";
+  EXPECT_EQ(in.e2e_sequence, 1u) << "out of sequence (advisory)";
   EXPECT_EQ(
       r.node->counters().sensor.by_status[static_cast<size_t>(can::DecodeStatus::WrongSequence)],
       1u);
