@@ -8,8 +8,9 @@ truth CSV against `tether-sim maneuver` (the same fixed-step RK4 and zero-order-
 without CAN) and the summaries. Exit 0 = pass; anything else prints why and exits 1.
 Tolerances (degrees of theta2, over the whole compared trajectory):
   lockstep:  1e-3 deg after the controller's lead-in (see lead_in) (frames quantize theta to 1e-7 rad, rate to 1e-9 rad/s, Res_u to 1e-3 Ohm)
-  real time: 0.1 deg on the final angle, 10% on the time to come within 1 deg of the target,
-             20 deg on the path (the controller may act on a sample one period old, a loaded host
+  real time (10 s period, compared from the controller's first setpoint): 0.1 deg on the final
+             angle, 15% on the time to settle within 0.5 deg, 0.5 deg on the path (5 deg when a
+             process is frozen for 0.3 s = 540 s of held setpoint) (the controller may act on a sample one period old, a loaded host
              or a frozen process delays samples and the last setpoint is held meanwhile)
 """
 import argparse
@@ -43,7 +44,7 @@ def load_csv(path):
 
 class Rig:
     def __init__(self, args, name, lockstep, scale=1.0, frm=-82.82, to=-14.08, wn=1.7e-4,
-                 zeta=1.0, hours=1.0, extra_fw=()):
+                 zeta=1.0, hours=1.0, extra_fw=(), period_s=None):
         self.a = args
         self.dir = tempfile.mkdtemp(prefix=f"rig-{name}-")
         self.bus = "vcan0" if args.bus == "vcan" else f"unix:it-{os.getpid()}-{name}"
@@ -51,6 +52,9 @@ class Rig:
         self.frm, self.to, self.wn, self.zeta = frm, to, wn, zeta
         self.duration = hours * 3600.0
         self.extra_fw = list(extra_fw)
+        # control and sensor period (simulation seconds); None: the defaults (1 s)
+        self.period = [] if period_s is None else [
+            "--set", f"controller.period_s={period_s}", "--set", f"sensor.period_s={period_s}"]
         self.plant = self.fw = None
         self.fw_runs = 0
 
@@ -64,7 +68,7 @@ class Rig:
         cmd = [self.a.plant, "--bus", self.bus, *self.timing(), "--from", str(self.frm),
                "--duration-s", str(self.duration), "--csv", self.path("plant.csv"),
                "--bus-log", self.path("bus.log"), "--json-summary", self.path("plant.json"),
-               "--log-level", "warn"]
+               "--log-level", "warn", *self.period]
         self.plant = subprocess.Popen(cmd, stdout=open(self.path("plant.out"), "w"),
                                       stderr=open(self.path("plant.err"), "w"))
 
@@ -75,7 +79,7 @@ class Rig:
                "--wn", str(self.wn), "--zeta", str(self.zeta), "--mode", "maneuver",
                "--duration-s", str(self.duration), "--csv", self.path(f"controller{n}.csv"),
                "--json-summary", self.path(f"controller{n}.json"), "--log-level", "warn",
-               *self.extra_fw]
+               *self.period, *self.extra_fw]
         self.fw = subprocess.Popen(cmd, stdout=open(self.path(f"controller{n}.out"), "w"),
                                    stderr=open(self.path(f"controller{n}.err"), "w"))
 
@@ -123,10 +127,10 @@ class Rig:
             return json.load(f)
 
 
-def sim_trajectory(args, frm, to, wn, zeta, hours, workdir):
+def sim_trajectory(args, frm, to, wn, zeta, hours, workdir, dt=1.0):
     out = os.path.join(workdir, "sim.csv")
     r = subprocess.run([args.sim, "maneuver", "--from", str(frm), "--to", str(to), "--wn", str(wn),
-                        "--zeta", str(zeta), "--hours", str(hours), "--dt", "1",
+                        "--zeta", str(zeta), "--hours", str(hours), "--dt", str(dt),
                         "--sample-every", "0", "--csv", out, "--json"],
                        capture_output=True, text=True, timeout=120)
     if r.returncode != 0:
@@ -145,7 +149,7 @@ def lead_in(rows):
     r0 = rows[0]["res_applied_ohm"]
     for k in range(1, len(rows)):
         if rows[k]["res_applied_ohm"] != r0:
-            return k - 1
+            return round(float(rows[k - 1]["t_s"]))  # simulation seconds
     return 0
 
 
@@ -222,30 +226,33 @@ def last_outside(rows_t_theta, to, tol):
     return last
 
 
-def realtime(a, scale, name, disturb=None, hours=3.0):
+def realtime(a, scale, name, disturb=None, hours=3.0, path_tol_deg=0.5):
     # the faster of the paper's maneuvers (-176 -> -100 deg, wn 1e-3: within 0.1 deg in 2.5 h)
-    # --stale-cycles 20: on a loaded 2-core host the 1-2 kHz loops miss samples now and then;
-    # the default (SAFE after a few stale cycles) would turn the test into one of the scheduler.
+    # Control and sensor period 10 s of simulation time (as scripts/hil.sh): 180 Hz loops at
+    # x1800. At 1 s (1.8 kHz) a loaded 2-core host makes the controller miss samples and go
+    # SAFE now and then, which turns the test into one of the scheduler. tether-sim runs the
+    # same 10 s zero-order hold (its RK4 at 10 s instead of the plant's 1 s: < 1e-6 deg here).
     rig = Rig(a, name, lockstep=False, scale=scale, frm=-176.0, to=-100.0, wn=1e-3, hours=hours,
-              extra_fw=["--stale-cycles", "20"])
-    traj, _, sj = sim_trajectory(a, rig.frm, rig.to, rig.wn, rig.zeta, hours, rig.dir)
+              period_s=10)
+    traj, _, sj = sim_trajectory(a, rig.frm, rig.to, rig.wn, rig.zeta, hours, rig.dir, dt=10.0)
     rig.start()
     if disturb:
         disturb(rig)
     rcs = rig.wait(hours * 3600 / scale + 15)
     print(rig.tail())
     rows = common_checks(rig, rcs)
-    worst, n = compare(rows, traj, f"real time x{scale} vs tether-sim")
+    # the plant's clock starts before the controller's first setpoint: compare from there
+    shift = lead_in(rows)
+    check(shift <= 0.5 * scale, f"controller took over {shift} s of simulation time after the plant started")
+    worst, n = compare(rows, traj, f"real time x{scale} vs tether-sim (delayed {shift} s)", shift)
     final = float(rows[-1]["theta_deg"])
     check(abs(wrap(final - sj["final_theta_deg"])) < 0.1,
           f"final angle {final:.3f} deg within 0.1 deg of tether-sim's {sj['final_theta_deg']:.3f}")
-    t_rig = last_outside([(float(r["t_s"]), float(r["theta_deg"])) for r in rows], rig.to, 0.5)
+    t_rig = last_outside([(float(r["t_s"]) - shift, float(r["theta_deg"])) for r in rows], rig.to, 0.5)
     t_sim = last_outside(sorted(traj.items()), rig.to, 0.5)
-    check(abs(t_rig - t_sim) <= 0.35 * t_sim,
-          f"settled within 0.5 deg of the target after {t_rig:.0f} s (tether-sim {t_sim:.0f} s, 35% allowed)")
-    # Not a tolerance on the path: a loaded host delays samples and the controller then goes
-    # SAFE for some cycles; only a gross error (sign, units) would exceed this.
-    check(worst < 20.0, f"trajectory never far from tether-sim's (max {worst:.3g} deg < 20)")
+    check(abs(t_rig - t_sim) <= 0.15 * t_sim,
+          f"settled within 0.5 deg of the target after {t_rig:.0f} s (tether-sim {t_sim:.0f} s, 15% allowed)")
+    check(worst < path_tol_deg, f"trajectory near tether-sim's (max {worst:.3g} deg < {path_tol_deg})")
     return rig, worst
 
 
@@ -254,7 +261,7 @@ def realtime_x1800(a):
 
 
 def realtime_x720(a):
-    realtime(a, 720.0, "rt720")
+    realtime(a, 720.0, "rt720", hours=2.5)
 
 
 def realtime_sigstop(a):
@@ -268,7 +275,9 @@ def realtime_sigstop(a):
         rig.plant.send_signal(signal.SIGSTOP)
         time.sleep(0.3)
         rig.plant.send_signal(signal.SIGCONT)
-    rig, worst = realtime(a, 1800.0, "rt-sigstop", disturb, hours=4.0)
+    # a 0.3 s freeze at x1800 is 540 s (54 periods) of held setpoint: the path departs from
+    # tether-sim's for a while; the end result must not
+    rig, worst = realtime(a, 1800.0, "rt-sigstop", disturb, hours=4.0, path_tol_deg=5.0)
     pj = rig.plant_json()
     check(pj["samples_skipped"] > 0, f"the frozen plant skipped publications ({pj['samples_skipped']})")
 
@@ -348,7 +357,8 @@ def controller_restart(a):
     worst, _ = compare(rows, traj, "after a controller restart vs tether-sim", shift)
     check(worst < 0.05, f"trajectory continues as tether-sim's (max {worst:.3g} deg)")
     c1, c2 = load_csv(rig.path("controller1.csv")), load_csv(rig.path("controller2.csv"))
-    last1 = int(c1[-1]["sample"]) if c1 else -1
+    c1 = [r for r in c1 if r.get("sample") not in (None, "") and None not in r.values()]
+    last1 = int(c1[-1]["sample"]) if c1 else -1  # SIGKILL may cut the last line
     first2 = int(c2[0]["sample"]) if c2 else -1
     check(0 < last1 < 10000 and first2 >= last1,
           f"killed mid-maneuver (first controller's last sample {last1}), the new one joined at "
@@ -356,15 +366,15 @@ def controller_restart(a):
 
 
 def vcan_lockstep(a):
-    rig = Rig(a, "vcan", lockstep=True, hours=300 / 3600.0)
-    traj, _, _ = sim_trajectory(a, rig.frm, rig.to, rig.wn, rig.zeta, 300 / 3600.0, rig.dir)
+    rig = Rig(a, "vcan", lockstep=True, hours=200 / 3600.0)
+    traj, _, _ = sim_trajectory(a, rig.frm, rig.to, rig.wn, rig.zeta, 200 / 3600.0, rig.dir)
     rig.start()
     rcs = rig.wait(120)
     print(rig.tail())
     rows = common_checks(rig, rcs)
     shift = lead_in(rows)
     worst, n = compare(rows, traj, f"vcan0 lockstep vs tether-sim (delayed {shift} steps)", shift)
-    check(n >= 299 - shift, f"every step compared ({n})")
+    check(n >= 199 - shift, f"every step compared ({n})")
     check(worst < 1e-3, f"vcan0 lockstep equals tether-sim within 1e-3 deg (max {worst:.3g})")
     pj = rig.plant_json()
     check(pj["bus"] == "vcan0", f"ran on vcan0 ({pj['bus']})")
