@@ -23,7 +23,8 @@
 # when this script's init, busybox or the cached kernel change, or with VCAN_VM_REFRESH=1 (which
 # also downloads the kernel package again). Packages: qemu-system-x86, busybox-static, cpio,
 # apt (apt-get download), dpkg (dpkg-deb), util-linux (flock).
-# Tuning: VCAN_VM_MEM_MB (1024), VCAN_VM_CPUS (2), VCAN_VM_KEEP=1 keeps the job folder.
+# Tuning: VCAN_VM_MEM_MB (1024), VCAN_VM_CPUS (2), VCAN_VM_QEMU_CPU (max), VCAN_VM_KEEP=1 keeps the
+# job folder, VCAN_VM_TIMING=1 prints where the time went.
 set -uo pipefail
 
 ROOT=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
@@ -177,7 +178,10 @@ JOB=$(mktemp -d "${TMPDIR:-/tmp}/vcan-vm-job.XXXXXX") || die "mktemp failed"
 cleanup() { [[ ${VCAN_VM_KEEP:-0} == 1 ]] || rm -rf "$JOB"; }
 trap cleanup EXIT
 
+rw_need=required
 if [[ ${#results[@]} -eq 0 ]]; then
+  # Default: the repo's build folders. Others may delete theirs while the VM boots: optional.
+  rw_need=optional
   for d in "$ROOT"/build*; do [[ -d $d ]] && results+=("$d"); done
 fi
 declare -A seen=()
@@ -201,7 +205,7 @@ qemu_args=()
 : > "$JOB/mounts"
 i=0
 for d in "${rw[@]}"; do
-  printf 'rw%d %s\n' "$i" "$d" >> "$JOB/mounts"
+  printf 'rw%d %s %s\n' "$i" "$rw_need" "$d" >> "$JOB/mounts"
   qemu_args+=(-virtfs "local,path=$d,mount_tag=rw$i,security_model=none,multidevs=remap")
   i=$((i + 1))
 done
@@ -281,6 +285,7 @@ fi
 rc=$(cat "$JOB/rc")
 [[ $rc =~ ^[0-9]+$ ]] || die "bad exit status '$rc' from the VM"
 if [[ ${VCAN_VM_TIMING:-0} == 1 ]]; then
-  log "$(awk -v a="$t_start" -v b="$t_boot" -v c="$t_end" 'BEGIN { printf "timing: prepare %.2f s, VM (boot + command + poweroff) %.2f s", b - a, c - b }')"
+  boot=$(sed -n 's/^vcan-vm-init: \[\([0-9.]*\) s\] vcan0 and vcan1 up.*/\1/p' "$JOB/console.log" 2>/dev/null)
+  log "$(awk -v a="$t_start" -v b="$t_boot" -v c="$t_end" -v g="${boot:-?}" 'BEGIN { printf "timing: prepare %.2f s, VM (boot + command + poweroff) %.2f s, guest uptime when the command started %s s", b - a, c - b, g }')"
 fi
 exit "$rc"

@@ -5,7 +5,8 @@
 #
 # Contract with the host (scripts/vcan-vm.sh):
 #   9p export "job"  (writable): run.sh (the command, its cwd and environment, bash syntax) and
-#                    mounts ("TAG PATH" lines: writable exports to mount at PATH);
+#                    mounts ("TAG required|optional PATH" lines: writable exports to mount at
+#                    PATH; an optional one that fails is skipped with a warning);
 #                    this init writes rc (the command's exit status) or vmerror (why it could not run).
 #   9p export "host" (read-only): the host's /, mounted at /newroot; the command runs chrooted there.
 #   ttyS0 = console (kernel + this script's messages), ttyS1 = command stdout, ttyS2 = stderr.
@@ -50,10 +51,13 @@ mount -t tmpfs -o mode=1777 tmpfs $R/tmp || fail "mount tmpfs on /tmp"
 
 # Writable exports, at the host path, over the read-only root (or inside the tmpfs /tmp).
 if [ -f /job/mounts ]; then
-  while read -r tag path; do
+  while read -r tag need path; do
     [ -n "$tag" ] || continue
     mkdir -p "$R$path" 2>/dev/null
-    mount -t 9p -o "$P9" "$tag" "$R$path" || fail "cannot mount writable export $tag at $path"
+    if ! mount -t 9p -o "$P9" "$tag" "$R$path"; then
+      [ "$need" = optional ] || fail "cannot mount writable export $tag at $path"
+      say "warning: $path vanished on the host; it stays read-only (absent) in the VM"
+    fi
   done < /job/mounts
 fi
 
