@@ -200,7 +200,10 @@ bool apply_config_text(Params& p, std::string_view toml_text, std::string_view s
     root = toml::parse(toml_text, source_name);
   } catch (const toml::parse_error& e) {
     std::string desc(e.description());
-    std::replace(desc.begin(), desc.end(), '\n', ' ');
+    for (char& c : desc) {
+      const auto u = static_cast<unsigned char>(c);
+      if (u < 0x20 || u == 0x7f) c = (c == '\n' || c == '\t') ? ' ' : '?';
+    }
     err.message = std::string(source_name) + ":" + std::to_string(e.source().begin.line) + ":" +
                   std::to_string(e.source().begin.column) + ": TOML syntax error: " + desc;
     return false;
@@ -219,7 +222,8 @@ bool apply_config_text(Params& p, std::string_view toml_text, std::string_view s
       return false;
     }
     if (!is_section(sec)) {
-      err.message = where(source_name, sec_node) + ": unknown section [" + sec + "] (sections: " +
+      err.message = where(source_name, sec_node) + ": unknown section [" +
+                    quote(sec).substr(1, quote(sec).size() - 2) + "] (sections: " +
                     join_sections() + ")";
       return false;
     }

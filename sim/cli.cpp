@@ -771,6 +771,7 @@ int run_gains(const GainsCmd& cmd, std::ostream& out) {
 
 struct ParamsCmd {
   Common c;
+  bool toml = false;
 };
 
 void add_params(CLI::App& app, ParamsCmd& cmd) {
@@ -778,11 +779,42 @@ void add_params(CLI::App& app, ParamsCmd& cmd) {
                                  "list every configurable parameter (key, unit, range, value "
                                  "after --config/--set) and the derived constants");
   add_common(sub, cmd.c);
+  sub->add_flag("--toml", cmd.toml,
+                "print a complete config file with the effective values (for --config)");
 }
 
 int run_params(const ParamsCmd& cmd, std::ostream& out) {
   const Params p = load_params(cmd.c);
   const Derived d = derive(p);
+  if (cmd.toml) {
+    if (cmd.c.json) usage_error("params: --toml and --json exclude each other");
+    out << "# tether-sim parameters (tether-sim params --toml); ranges are closed intervals\n";
+    std::string section;
+    for (const auto& s : param_table()) {
+      const std::string key(s.key);
+      const std::string sec = key.substr(0, key.find('.'));
+      if (sec != section) {
+        out << (section.empty() ? "" : "\n") << '[' << sec << "]\n";
+        section = sec;
+      }
+      char line[256];
+      std::snprintf(line, sizeof line, "%s = %.17g  # %s [%s, %s] %s\n",
+                    key.substr(key.find('.') + 1).c_str(), s.get(p), std::string(s.unit).c_str(),
+                    num(s.min).c_str(), num(s.max).c_str(), std::string(s.description).c_str());
+      std::string l = line;
+      // TOML needs a float or integer literal: "%.17g" may print "5000" (integer, fine) or
+      // "1e-07" (not a valid TOML float without a '.'): make exponents explicit floats.
+      const auto e = l.find('e');
+      const auto eq = l.find(" = ");
+      const auto hash = l.find("  #");
+      if (e != std::string::npos && e < hash && e > eq) {
+        const std::string mant = l.substr(eq + 3, e - eq - 3);
+        if (mant.find('.') == std::string::npos) l.insert(e, ".0");
+      }
+      out << l;
+    }
+    return kExitOk;
+  }
   if (cmd.c.json) {
     JsonWriter j;
     j.begin_object().key("params").begin_array();
@@ -812,11 +844,19 @@ int run_params(const ParamsCmd& cmd, std::ostream& out) {
   return kExitOk;
 }
 
+// One printable line of bounded length (CLI11 echoes user arguments verbatim).
 std::string one_line(std::string s) {
   for (char& ch : s) {
-    if (ch == '\n' || ch == '\r') ch = ' ';
+    const auto u = static_cast<unsigned char>(ch);
+    if (ch == '\n' || ch == '\r' || ch == '\t') {
+      ch = ' ';
+    } else if (u < 0x20 || u == 0x7f) {
+      ch = '?';
+    }
   }
   while (!s.empty() && s.back() == ' ') s.pop_back();
+  constexpr std::size_t kMax = 400;
+  if (s.size() > kMax) s = s.substr(0, kMax) + "...";
   return s;
 }
 

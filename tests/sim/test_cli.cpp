@@ -419,6 +419,34 @@ TEST(CliParams, EveryTableKeyIsSettableOnTheCommandLine) {
   }
 }
 
+TEST(CliParams, TomlDumpRoundTripsThroughConfig) {
+  const SimRun dump = run_sim({"params", "--toml", "--set", "tether.length_m=6000", "--set",
+                               "orbit.eccentricity=0.001", "--set", "sensor.theta_noise_rad=1e-5"});
+  ASSERT_EQ(dump.rc, 0) << dump.err;
+  const std::string cfg = write_file("dump.toml", dump.out);
+  const Value back = run_json({"params", "--config", cfg, "--json"});
+  const Value want = run_json({"params", "--json", "--set", "tether.length_m=6000", "--set",
+                               "orbit.eccentricity=0.001", "--set", "sensor.theta_noise_rad=1e-5"});
+  ASSERT_EQ(back.at("params").a.size(), want.at("params").a.size());
+  for (std::size_t i = 0; i < want.at("params").a.size(); ++i) {
+    EXPECT_EQ(back.at("params").a[i].at("value").num(), want.at("params").a[i].at("value").num())
+        << want.at("params").a[i].at("key").s;
+  }
+}
+
+TEST(CliErrors, HugeAndBinaryArgumentsGiveABoundedPrintableLine) {
+  const std::string huge(100000, 'x');
+  const SimRun r = run_sim({"equilibria", "--res-u", "5", huge});
+  EXPECT_EQ(r.rc, 2);
+  EXPECT_LT(r.err.size(), 600U);
+  EXPECT_EQ(r.err.find('\n'), r.err.size() - 1);
+  const SimRun b = run_sim({"params", "--set", std::string("tether.length_m=\x01\x1b[31m", 18)});
+  EXPECT_EQ(b.rc, 2);
+  for (std::size_t i = 0; i + 1 < b.err.size(); ++i) {
+    EXPECT_GE(static_cast<unsigned char>(b.err[i]), 0x20) << b.err;
+  }
+}
+
 TEST(CliConfig, ConfigChangesThePhysics) {
   // A longer tether of the same cross-section: Res_i and the equilibria move.
   const std::string cfg = write_file("long.toml", "[tether]\nlength_m = 10000.0\n");

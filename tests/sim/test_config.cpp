@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdint>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
@@ -27,6 +28,10 @@ bool same(const Params& a, const Params& b) {
 void expect_one_line(const ConfigError& err) {
   EXPECT_FALSE(err.message.empty());
   EXPECT_EQ(err.message.find('\n'), std::string::npos) << err.message;
+  for (char c : err.message) {
+    const auto u = static_cast<unsigned char>(c);
+    EXPECT_TRUE(u >= 0x20 && u != 0x7f) << "control character in: " << err.message;
+  }
 }
 
 class TempFile {
@@ -189,6 +194,8 @@ INSTANTIATE_TEST_SUITE_P(
         BadToml{"[orbit]\nradius_m = 7e6\n[orbit]\n", "TOML syntax error"},
         BadToml{"radius_m = 7e6\n", "outside any section"},
         BadToml{"[orbits]\nradius_m = 7e6\n", "unknown section [orbits]"},
+        BadToml{"[\"or\\u0001bit\"]\nradius_m = 7e6\n", "unknown section [or?bit]"},
+        BadToml{"[orbit]\n\"radius\\u001b_m\" = 7e6\n", "unknown parameter 'orbit.radius?_m'"},
         BadToml{"[orbit]\nradius = 7e6\n", "unknown parameter 'orbit.radius'"},
         BadToml{"[orbit]\nradius_m = \"7e6\"\n", "must be a number, got a string"},
         BadToml{"[orbit]\nradius_m = true\n", "must be a number, got a boolean"},
@@ -237,6 +244,45 @@ TEST(ApplyConfigFile, BinaryGarbageIsAnErrorNotACrash) {
   ConfigError err;
   EXPECT_FALSE(apply_config_file(p, f.path(), err));
   expect_one_line(err);
+}
+
+// Robustness: arbitrary text never throws, and a rejection is one line and changes nothing.
+TEST(ConfigRobustness, RandomTextNeverThrowsAndRejectsCleanly) {
+  std::uint32_t state = 12345;
+  const auto next = [&] {
+    state = state * 1664525U + 1013904223U;
+    return state >> 24;
+  };
+  const std::string alphabet = "[]=.\"'#\n \t0123456789eE+-_abcdefghijklmnopqrstuvwxyz{},\x01\xff";
+  int accepted = 0;
+  for (int round = 0; round < 3000; ++round) {
+    std::string text;
+    const std::uint32_t len = next() % 60;
+    if (round % 3 == 0) text = "[orbit]\nradius_m = ";  // bias some inputs towards valid ones
+    for (std::uint32_t i = 0; i < len; ++i) text += alphabet[next() % alphabet.size()];
+    Params p;
+    ConfigError err;
+    bool ok = false;
+    EXPECT_NO_THROW(ok = apply_config_text(p, text, "r.toml", err));
+    if (ok) {
+      ++accepted;
+      ConfigError verr;
+      for (const auto& spec : param_table()) {
+        EXPECT_TRUE(check_param_value(spec, spec.get(p), "x", verr)) << text;
+      }
+    } else {
+      expect_one_line(err);
+      EXPECT_TRUE(same(p, Params{})) << text;
+    }
+    Params q;
+    ConfigError serr;
+    EXPECT_NO_THROW(ok = apply_set(q, "orbit." + text, serr));
+    if (!ok) {
+      expect_one_line(serr);
+      EXPECT_TRUE(same(q, Params{}));
+    }
+  }
+  EXPECT_GT(accepted, 0) << "some random inputs are valid (e.g. comments, empty text)";
 }
 
 TEST(Validate, DefaultsAreValid) {
