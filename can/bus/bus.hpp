@@ -16,7 +16,10 @@
 //    (tx_peer_dropped), never waited on, and the send still returns Ok.
 //  * receive(out, timeout_ns): timeout_ns == 0 polls, > 0 waits at most that long, < 0 waits
 //    without limit. Returns Ok, Timeout, Closed or Error. Frames not passing the filters are
-//    discarded silently (not counted as received).
+//    discarded (rx_filtered, not rx_frames) and do not end the wait. A datagram that is not a
+//    valid classic can_frame (wrong length, can_dlc > 8) is counted in rx_malformed, skipped.
+//  * poll_fd() is readable when a frame MAY be ready: a frame that is then filtered out makes
+//    receive(out, 0) return Timeout. Use it with poll/epoll, then call receive(out, 0).
 //  * RxFrame::timestamp_ns is CLOCK_REALTIME in ns (the clock candump logs use):
 //      SocketCAN: kernel receive timestamp (SO_TIMESTAMPNS);
 //      unix:      kernel enqueue timestamp of the datagram at the receiver (SO_TIMESTAMPNS);
@@ -70,7 +73,8 @@ struct BusCounters {
   uint64_t tx_peer_dropped = 0;      // unix: a frame not delivered to one peer (its queue full)
   uint64_t peers_pruned = 0;         // unix: dead members removed
   uint64_t rx_malformed = 0;         // received datagrams that are not a valid 16-byte can_frame
-  uint64_t rx_filtered = 0;          // frames discarded by the identifier filters
+  uint64_t rx_filtered = 0;          // frames discarded by the identifier filters (unix, mem;
+                                     // SocketCAN filters in the kernel, uncounted)
 };
 
 class Bus {
