@@ -1,7 +1,9 @@
 // candump -l log format: writer, reader, malformed input, interop with can-utils' log2asc
 // and with cantools' log pattern.
 // g++ 12 with -fsanitize=address reports a false -Wmaybe-uninitialized inside std::regex.
+#if defined(__GNUC__) && !defined(__clang__)
 #pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
+#endif
 #include "can/bus/candump_log.hpp"
 
 #include <gtest/gtest.h>
