@@ -1,0 +1,17 @@
+# Fault scripts and the fault campaign against the real processes (unix bus; no vcan needed).
+set(_fault_env "TETHER_BIN_DIR=${CMAKE_BINARY_DIR}")
+add_test(NAME fault_scripts_undo_and_reject_bad_input
+         COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/fault_scripts_test.sh)
+set_tests_properties(fault_scripts_undo_and_reject_bad_input PROPERTIES
+  ENVIRONMENT "${_fault_env}" TIMEOUT 60 LABELS "faults")
+if(TARGET tether-plant AND TARGET tether-fw AND TARGET tether-gw)
+  add_test(NAME fault_campaign_quick_lockstep
+           COMMAND ${PROJECT_SOURCE_DIR}/scripts/fault-campaign.sh --quick --json
+                   --out ${CMAKE_CURRENT_BINARY_DIR}/campaign)
+  set_tests_properties(fault_campaign_quick_lockstep PROPERTIES
+    ENVIRONMENT "${_fault_env}" TIMEOUT 180 LABELS "faults")
+else()
+  # Never skipped silently: without the rig's programs this test fails and says why.
+  add_test(NAME fault_campaign_quick_lockstep
+           COMMAND sh -c "echo 'fault campaign needs the tether-plant, tether-fw and tether-gw targets'; exit 1")
+endif()
