@@ -15,6 +15,7 @@
 #include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <map>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -37,6 +38,17 @@ const fs::path& work_dir() {
   }();
   return dir;
 }
+
+// Removes the scratch directory when the test program ends.
+class ScratchCleanup : public ::testing::Environment {
+ public:
+  void TearDown() override {
+    std::error_code ec;
+    fs::remove_all(work_dir(), ec);
+  }
+};
+[[maybe_unused]] ::testing::Environment* const kCleanup =
+    ::testing::AddGlobalTestEnvironment(new ScratchCleanup);
 
 std::string slurp(const fs::path& p) {
   std::ifstream in(p, std::ios::binary);
@@ -107,20 +119,33 @@ struct ErrorCase {
 
 std::ostream& operator<<(std::ostream& os, const ErrorCase& c) { return os << c.name; }
 
-const std::string kBadSyntax = write_file("bad_syntax.toml", "[orbit\nradius_m = 7e6\n");
-const std::string kUnknownSection = write_file("unknown_section.toml", "[orbits]\nradius_m = 7e6\n");
-const std::string kUnknownKey = write_file("unknown_key.toml", "[tether]\nlenght_m = 5000\n");
-const std::string kStringValue = write_file("string_value.toml", "[tether]\nlength_m = \"5 km\"\n");
-const std::string kOutOfRange = write_file("out_of_range.toml", "[orbit]\neccentricity = 0.9\n");
-const std::string kNanValue = write_file("nan_value.toml", "[tether]\narea_m2 = nan\n");
-const std::string kTopLevel = write_file("top_level.toml", "length_m = 5000\n");
-const std::string kLowPerigee = write_file("low_perigee.toml", "[orbit]\neccentricity = 0.3\n");
+// Config files for the error table, written when a test uses them ("@name" in args).
+const std::map<std::string, std::string>& bad_configs() {
+  static const std::map<std::string, std::string> files{
+      {"bad_syntax", "[orbit\nradius_m = 7e6\n"},
+      {"unknown_section", "[orbits]\nradius_m = 7e6\n"},
+      {"unknown_key", "[tether]\nlenght_m = 5000\n"},
+      {"string_value", "[tether]\nlength_m = \"5 km\"\n"},
+      {"out_of_range", "[orbit]\neccentricity = 0.9\n"},
+      {"nan_value", "[tether]\narea_m2 = nan\n"},
+      {"top_level", "length_m = 5000\n"},
+      {"low_perigee", "[orbit]\neccentricity = 0.3\n"},
+  };
+  return files;
+}
+
+std::vector<std::string> resolve_files(std::vector<std::string> args) {
+  for (auto& a : args) {
+    if (!a.empty() && a[0] == '@') a = write_file(a.substr(1) + ".toml", bad_configs().at(a.substr(1)));
+  }
+  return args;
+}
 
 class CliErrors : public ::testing::TestWithParam<ErrorCase> {};
 
 TEST_P(CliErrors, EndWithOneErrorLineAndTheDocumentedExitCode) {
   const ErrorCase& c = GetParam();
-  const SimRun r = run_sim(c.args);
+  const SimRun r = run_sim(resolve_files(c.args));
   EXPECT_EQ(r.rc, c.rc) << join(c.args) << "\nstderr: " << r.err;
   ASSERT_FALSE(r.err.empty()) << join(c.args);
   EXPECT_EQ(r.err.rfind("tether-sim: error: ", 0), 0U) << r.err;
@@ -171,16 +196,16 @@ INSTANTIATE_TEST_SUITE_P(
         ErrorCase{"config_missing_file", {"params", "--config", "/nonexistent_dir/c.toml"}, 2, "No such file"},
         ErrorCase{"config_directory", {"params", "--config", "/"}, 2, "directory"},
         ErrorCase{"config_twice", {"params", "--config", "a.toml", "--config", "b.toml"}, 2, "--config"},
-        ErrorCase{"config_bad_syntax", {"params", "--config", kBadSyntax}, 2, "TOML syntax error"},
-        ErrorCase{"config_unknown_section", {"params", "--config", kUnknownSection}, 2, "unknown section [orbits]"},
-        ErrorCase{"config_unknown_key", {"params", "--config", kUnknownKey}, 2, "did you mean tether.length_m"},
-        ErrorCase{"config_string_value", {"params", "--config", kStringValue}, 2, "must be a number"},
-        ErrorCase{"config_out_of_range", {"params", "--config", kOutOfRange}, 2, "out of range"},
-        ErrorCase{"config_nan", {"params", "--config", kNanValue}, 2, "not finite"},
-        ErrorCase{"config_top_level_key", {"params", "--config", kTopLevel}, 2, "outside any section"},
-        ErrorCase{"config_cross_field", {"natural", "--days", "1", "--config", kLowPerigee}, 2, "perigee"},
+        ErrorCase{"config_bad_syntax", {"params", "--config", "@bad_syntax"}, 2, "TOML syntax error"},
+        ErrorCase{"config_unknown_section", {"params", "--config", "@unknown_section"}, 2, "unknown section [orbits]"},
+        ErrorCase{"config_unknown_key", {"params", "--config", "@unknown_key"}, 2, "did you mean tether.length_m"},
+        ErrorCase{"config_string_value", {"params", "--config", "@string_value"}, 2, "must be a number"},
+        ErrorCase{"config_out_of_range", {"params", "--config", "@out_of_range"}, 2, "out of range"},
+        ErrorCase{"config_nan", {"params", "--config", "@nan_value"}, 2, "not finite"},
+        ErrorCase{"config_top_level_key", {"params", "--config", "@top_level"}, 2, "outside any section"},
+        ErrorCase{"config_cross_field", {"natural", "--days", "1", "--config", "@low_perigee"}, 2, "perigee"},
         ErrorCase{"config_error_on_every_subcommand",
-                  {"maneuver", "--from", "-82.82", "--config", kUnknownKey}, 2, "unknown parameter"},
+                  {"maneuver", "--from", "-82.82", "--config", "@unknown_key"}, 2, "unknown parameter"},
         ErrorCase{"equilibria_need_circular_orbit",
                   {"equilibria", "--res-u", "545.8", "--set", "orbit.eccentricity=0.01"}, 3, "circular orbit"},
         ErrorCase{"resistance_needs_circular_orbit",
