@@ -41,7 +41,7 @@ tether_script_test(scripts.vcan_vm.bad_usage_refused "" 60
 tether_script_test(scripts.vcan_vm.status_streams_env_and_mounts vm 240
   ${TETHER_BASH} ${TETHER_SCRIPT_TESTS_DIR}/vcan_vm_run.sh ${TETHER_REPO_ROOT}
   ${TETHER_SCRIPT_WORK_DIR}/vm-streams streams)
-tether_script_test(scripts.vcan_vm.false_fails vm 240
+tether_script_test(scripts.vcan_vm.false_fails_and_output_streams_live vm 240
   ${TETHER_BASH} ${TETHER_SCRIPT_TESTS_DIR}/vcan_vm_run.sh ${TETHER_REPO_ROOT}
   ${TETHER_SCRIPT_WORK_DIR}/vm-false false)
 tether_script_test(scripts.vcan_vm.timeout_kills_vm vm 120
@@ -51,6 +51,6 @@ tether_script_test(scripts.vcan_tests.runs_only_vcan_tests_and_fails_on_failure 
   ${TETHER_BASH} ${TETHER_SCRIPT_TESTS_DIR}/vcan_tests_script.sh ${TETHER_REPO_ROOT}
   ${TETHER_SCRIPT_WORK_DIR}/vcan-tests)
 # VM tests share the cache lock and the 2 cores: run them one at a time.
-set_tests_properties(scripts.vcan_vm.status_streams_env_and_mounts scripts.vcan_vm.false_fails
+set_tests_properties(scripts.vcan_vm.status_streams_env_and_mounts scripts.vcan_vm.false_fails_and_output_streams_live
   scripts.vcan_vm.timeout_kills_vm scripts.vcan_tests.runs_only_vcan_tests_and_fails_on_failure
   PROPERTIES RESOURCE_LOCK tether_vcan_vm)

@@ -3,7 +3,7 @@
 # status, stdout and stderr (separately), runs it in the caller's cwd with the passed-through
 # environment, real vcan0/vcan1, a read-only host root, a writable --results folder at the same
 # path and a private tmpfs /tmp; --timeout kills the VM with status 124.
-#   vcan_vm_run.sh REPO_ROOT WORK_DIR CASE    CASE = streams | false | timeout
+#   vcan_vm_run.sh REPO_ROOT WORK_DIR CASE    CASE = streams | false (+ live output) | timeout
 set -u
 ROOT=${1:?}; WORK=${2:?}; CASE=${3:?}
 fail() { echo "FAIL: $*" >&2; exit 1; }
@@ -39,8 +39,16 @@ case $CASE in
     [[ ! -e /tmp/vcan-vm-tmp-check ]] || fail "the VM's /tmp is the host's /tmp"
     ;;
   false)
-    "$VM" --timeout 120 -- false; rc=$?
+    # 'false' fails with status 1, and output streams while the command runs: the line printed
+    # 2 s before the end arrives on the host at least 1 s before the last one (not all at exit).
+    "$VM" --timeout 120 -- sh -c 'echo first; sleep 2; echo second; false' |
+      while IFS= read -r line; do echo "$(date +%s.%N) $line"; done > stamped.txt
+    rc=${PIPESTATUS[0]}
+    cat stamped.txt
     [[ $rc -eq 1 ]] || fail "'false' in the VM came back as $rc, not 1"
+    [[ $(awk '{print $2}' stamped.txt | tr '\n' ' ') == "first second " ]] || fail "output lines not passed back in order"
+    awk 'NR == 1 { t1 = $1 } NR == 2 { t2 = $1 } END { exit !(t2 - t1 >= 1.0) }' stamped.txt ||
+      fail "output was not streamed live (both lines arrived together)"
     ;;
   timeout)
     start=$SECONDS
