@@ -231,6 +231,7 @@ cat "$JOB/err" >&2 &
 cat_err=$!
 if [[ $verbose == 1 ]]; then cat "$JOB/con" >&2; else cat "$JOB/con" > "$JOB/console.log"; fi &
 cat_con=$!
+# shellcheck disable=SC2054  # commas separate qemu sub-options, not array elements
 qemu_cmd=(
   qemu-system-x86_64 -accel tcg,thread=multi -cpu "${VCAN_VM_QEMU_CPU:-max}"
   -m "${VCAN_VM_MEM_MB:-1024}" -smp "${VCAN_VM_CPUS:-2}"
