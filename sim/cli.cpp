@@ -585,8 +585,12 @@ int run_maneuver(const ManeuverCmd& cmd, std::ostream& out) {
       << " Ohm\n";
   if (!r.res_u_in_range) {
     out << "  NOTE: Eq. 13 left the actuator range [0, " << num(p.actuator.res_u_max_ohm)
-        << "] Ohm; the command was clamped (saturated) for " << fixed(r.saturated_s, 0)
-        << " s\n";
+        << "] Ohm";
+    if (r.min_res_u_unclamped_ohm < 0.0) {
+      out << " (it asked for a negative resistance, down to "
+          << fixed(r.min_res_u_unclamped_ohm, 1) << " Ohm, which a passive resistor cannot be)";
+    }
+    out << "; the command was clamped (saturated) for " << fixed(r.saturated_s, 0) << " s\n";
   }
   if (csv) out << "  wrote " << csv->rows() << " rows to " << cmd.csv << '\n';
   return kExitOk;
