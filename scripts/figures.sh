@@ -10,7 +10,7 @@
 # and the paper's approximation term1/term4 - Res_i beside it.
 # Also writes each run's --json summary (figN.json) next to the PNGs.
 #
-# Usage: scripts/figures.sh            (BUILD_DIR=build by default; builds tether-sim if missing)
+# Usage: scripts/figures.sh            (BUILD_DIR=build by default; (re)builds tether-sim there)
 #        BUILD_DIR=build-sim FIG_DIR=/tmp/figs scripts/figures.sh
 # Needs Debian's python3-matplotlib (scripts/setup.sh installs it); uses /usr/bin/python3 so
 # that a pyenv python3 on PATH without matplotlib is not picked up.
@@ -23,11 +23,14 @@ SIM=$BUILD_DIR/sim/tether-sim
 
 die() { echo "figures.sh: error: $*" >&2; exit 1; }
 
-if [[ ! -x $SIM ]]; then
-  echo "figures.sh: building tether-sim in $BUILD_DIR" >&2
+if [[ ! -f $BUILD_DIR/CMakeCache.txt ]]; then
+  echo "figures.sh: configuring $BUILD_DIR" >&2
   cmake -S . -B "$BUILD_DIR" -G Ninja -DCMAKE_BUILD_TYPE=Release >/dev/null
-  cmake --build "$BUILD_DIR" --target tether-sim -j"${JOBS:-2}"
 fi
+# Incremental: a no-op when tether-sim is up to date, so figures never come from a stale binary.
+cmake --build "$BUILD_DIR" --target tether-sim -j"${JOBS:-2}" >/dev/null ||
+  die "building tether-sim in $BUILD_DIR failed"
+[[ -x $SIM ]] || die "$SIM missing after the build"
 [[ -x $PY ]] || die "$PY not found (install python3 and python3-matplotlib: scripts/setup.sh)"
 "$PY" -c 'import matplotlib' 2>/dev/null ||
   die "$PY has no matplotlib (install python3-matplotlib: scripts/setup.sh)"
