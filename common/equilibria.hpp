@@ -7,8 +7,10 @@
 //          Res = Res_u + Res_i.
 // g'(th) = cos(2 th) - c sin(th) vanishes where 2 s^2 + c s - 1 = 0 (s = sin th), so the extrema
 // of g are known in closed form; between consecutive extrema g is monotonic and holds at most one
-// root, found by Brent's method (boost::math::tools::toms748_solve). A root at an extremum (the
-// fold near Res_u ~ 100 Ohm, where two roots merge) is reported once, as a double root.
+// root, found by a bracketing solver of Brent's class (TOMS 748, boost::math::tools::toms748_solve)
+// to full double precision. A root at an extremum (|g| <= 1e-14 there: the fold near
+// Res_u ~ 100 Ohm, where two roots merge) is reported once, as a double root. Roots within 1e-12
+// of -pi are reported as +pi.
 //
 // Linearization (Eigen): x = (theta, rate), J = [[0, 1], [a, -k_d]] with
 //   a   = -3 w^2 cos(2 th) + (3 B^2 L / (2 m_c Res)) r w sin(th),  k_d = 3 B^2 L^2 / (4 m_c Res),

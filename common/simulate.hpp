@@ -19,6 +19,8 @@
 //   min/max_res_u_unclamped_ohm over finite unclamped values, saturated_s = total time with
 //   Saturation != None. on_sample gets every step (sample_every_s = 0) or one row per
 //   sample_every_s, plus the last row.
+//   Note: the hold acts like a dt/2 delay on a slow loop; the settle time grows about linearly
+//   with dt (Fig. 6 case: 14.42 h at dt = 0.1 s, 14.54 h at 1 s, 15.64 h at 10 s).
 //
 // Preconditions (programmer errors -> std::invalid_argument): duration_s > 0, dt_s > 0,
 //   rtol in [1e-14, 1e-2], sample_every_s >= 0 (> 0 for simulate_natural), finite angles.
