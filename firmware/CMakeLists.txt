@@ -5,6 +5,7 @@ add_library(tether_fw STATIC
   rate_loop.cpp
   fw_node.cpp
   telemetry.cpp
+  state_file.cpp
   fw_app.cpp
   cmd_app.cpp
 )

@@ -125,6 +125,22 @@ Controller::Controller(const Physics& ph, const SafetyLimits& lim, ModeRequest i
 
 void Controller::enter(Mode m) { mode_ = m; }
 
+ModeRequest Controller::operator_mode() const {
+  auto as_request = [](Mode m) {
+    switch (m) {
+      case Mode::Hold: return ModeRequest::Hold;
+      case Mode::Maneuver: return ModeRequest::Maneuver;
+      case Mode::Safe: return ModeRequest::Safe;
+      default: return ModeRequest::Standby;
+    }
+  };
+  if (manual_safe_) return ModeRequest::Safe;
+  if (mode_ == Mode::Boot) return pending_ == ModeRequest::None ? ModeRequest::Standby : pending_;
+  if (mode_ == Mode::Safe) return as_request(resume_mode_);
+  if (mode_ == Mode::Standby && pending_ != ModeRequest::None) return pending_;
+  return as_request(mode_);
+}
+
 ResistorInput Controller::hold_command() const { return ResistorInput{false, target_res_u_ohm_}; }
 
 uint8_t Controller::check_sample(const SensedInput& in) {

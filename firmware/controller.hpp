@@ -198,6 +198,9 @@ class Controller {
   const Physics& physics() const { return ph_; }
   const SafetyLimits& limits() const { return lim_; }
   bool manual_safe() const { return manual_safe_; }
+  // The mode the operator asked for: Safe when in manual SAFE; in auto SAFE the mode it will
+  // return to; in BOOT the pending request (Standby if none).
+  ModeRequest operator_mode() const;
 
  private:
   uint8_t check_sample(const SensedInput& in);

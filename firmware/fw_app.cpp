@@ -6,6 +6,7 @@
 #include <cmath>
 #include <cstdio>
 #include <memory>
+#include <numbers>
 #include <spdlog/async.h>
 #include <spdlog/sinks/stdout_color_sinks.h>
 #include <spdlog/spdlog.h>
@@ -15,6 +16,7 @@
 #include "common/physics.hpp"
 #include "firmware/fw_node.hpp"
 #include "firmware/rate_loop.hpp"
+#include "firmware/state_file.hpp"
 #include "firmware/telemetry.hpp"
 
 namespace tether::fw {
@@ -91,6 +93,7 @@ struct Runner {
 
   std::unique_ptr<RateLoop> loop_owner{};
   RateLoop* loop = nullptr;
+  StateSaver* saver = nullptr;
   int64_t next_hb_ns = 0;
   bool hb_boot_sent = false;
   int64_t next_progress_ns = 0;
@@ -125,6 +128,7 @@ struct Runner {
       const OperatorRequest r = to_request(cmd);
       const RequestResult res = ctl.request(r);
       ++op_by_result[static_cast<size_t>(res)];
+      if (res == RequestResult::Accepted && saver != nullptr) saver->post(snapshot(ctl));
       if (op_log.hit(now)) {
         const uint64_t n = op_log.take_since();
         if (res == RequestResult::Accepted) {
@@ -382,6 +386,8 @@ ParseResult parse_fw_args(int argc, const char* const* argv, FwOptions& out) {
   app.add_option("--duration-s", duration, "stop when the sample time reaches this (0: never)");
   app.add_option("--csv", o.csv, "controller telemetry CSV");
   app.add_option("--json-summary", o.json_summary, "write the final summary as JSON here");
+  app.add_option("--state-file", o.state_file,
+                 "operator state (target, gains, mode): restored at start, saved on change");
   app.add_flag("--rt", o.rt, "SCHED_FIFO + mlockall (warns when not permitted)");
   app.add_option("--rt-priority", o.rt_priority, "SCHED_FIFO priority with --rt")
       ->check(CLI::Range(1, 99));
@@ -448,6 +454,22 @@ ParseResult parse_fw_args(int argc, const char* const* argv, FwOptions& out) {
   if (opt_zeta->count() > 0) {
     if (!number(zeta, "--zeta", v, err) || !set_param(o.params, "controller.zeta", "--zeta", v, err)) {
       return fail(err);
+    }
+  }
+  if (!o.state_file.empty()) {
+    PersistentState ps;
+    bool exists = false;
+    if (!read_state_file(o.state_file, ps, exists, err)) return fail(err);
+    if (exists) {
+      if (!(ps.target_rad > -std::numbers::pi && ps.target_rad <= std::numbers::pi) ||
+          !check_gains(ps.wn_rad_s, ps.zeta)) {
+        return fail("state file '" + o.state_file + "': target or gains out of range");
+      }
+      o.params.controller.target_deg = rad_to_deg(ps.target_rad);
+      o.params.controller.wn_rad_s = ps.wn_rad_s;
+      o.params.controller.zeta = ps.zeta;
+      o.mode = ps.mode;
+      o.state_restored = true;
     }
   }
   if (!validate(o.params, ce)) return fail(ce.message);
@@ -518,10 +540,21 @@ int run_fw(const FwOptions& o, const std::atomic<bool>& stop) {
   nc.heartbeat_timeout_ns = static_cast<int64_t>(o.heartbeat_timeout_s * 1e9);
   nc.e2e_timeout_cycles = o.limits.stale_cycles;
   auto node = std::make_unique<FwNode>(*ob.bus, nc, start_ns);
+  if (!node->install_filters()) log->warn("bus {}: receive filters refused, reading all frames", o.bus);
   log->info("bus {} target {:.4f} deg (Res_u* {:.2f} Ohm) wn {} zeta {} initial mode {}", o.bus,
             o.params.controller.target_deg, ctl.target_res_u_ohm(), ctl.wn_rad_s(), ctl.zeta(),
             to_string(o.mode));
   Runner r{o, ctl, *node, *tel, *log, stop, start_ns};
+  StateSaver saver;
+  if (!o.state_file.empty()) {
+    saver.start(o.state_file);
+    saver.post(snapshot(ctl));
+    r.saver = &saver;
+    if (o.state_restored) {
+      log->info("state file {}: resumed target {:.4f} deg, wn {}, zeta {}, mode {}", o.state_file,
+                rad_to_deg(ctl.target_rad()), ctl.wn_rad_s(), ctl.zeta(), to_string(o.mode));
+    }
+  }
   r.next_progress_ns = start_ns + kProgressPeriodNs;
   r.heartbeat(start_ns);
   if (o.lockstep) {
@@ -531,6 +564,8 @@ int run_fw(const FwOptions& o, const std::atomic<bool>& stop) {
   }
   const double wall_s = static_cast<double>(monotonic_now_ns() - start_ns) / 1e9;
   tel->close();
+  saver.stop();
+  if (saver.failures() > 0) log->error("state file {}: {} writes failed", o.state_file, saver.failures());
   const ControllerCounters& c = ctl.counters();
   const auto& s = node->counters().sensor.by_status;
   auto st = [&s](can::DecodeStatus d) {

@@ -9,6 +9,9 @@
 //   wait for sample k+1 (bounded wall wait, SimStep(k) re-sent on timeout and counted). While
 //   waiting it keeps heartbeats going and, once per wall second without progress, runs a
 //   zero-length control cycle (dt = 0) so that heartbeat loss still drives it to SAFE.
+// --state-file FILE (firmware/state_file.hpp): when FILE exists its target, gains and mode
+// replace --target/--wn/--zeta/--mode (a restarted controller resumes the operator's maneuver);
+// it is rewritten (atomically, off the loop thread) after every accepted operator command.
 // Both stop on SIGINT/SIGTERM or when the sample time reaches --duration-s, then drain the
 // telemetry ring, print one summary line on stdout and write the --json-summary object.
 #pragma once
@@ -31,6 +34,8 @@ struct FwOptions {
   double duration_s = 0.0;  // 0: until a signal
   std::string csv;
   std::string json_summary;
+  std::string state_file;       // --state-file: restored at start when present, kept up to date
+  bool state_restored = false;
   bool rt = false;
   int rt_priority = 80;
   double step_timeout_s = 0.1;       // lockstep: wall wait before re-sending SimStep

@@ -174,6 +174,17 @@ void FwNode::handle(const ::can_frame& f, int64_t now_ns) {
   }
 }
 
+bool FwNode::install_filters() {
+  const ::can_filter filters[] = {
+      {id_of(can::FrameId::SensorAngle), CAN_SFF_MASK},
+      {id_of(can::FrameId::SensorRate), CAN_SFF_MASK},
+      {id_of(can::FrameId::SensorTime), CAN_SFF_MASK},
+      {id_of(can::FrameId::HeartbeatPlant), CAN_SFF_MASK},
+      {id_of(can::FrameId::OperatorCommand), CAN_SFF_MASK},
+  };
+  return bus_.set_filters(filters);
+}
+
 int FwNode::drain(int64_t now_ns, int64_t wait_ns) {
   int n = 0;
   can::RxFrame rx{};

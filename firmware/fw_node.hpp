@@ -89,6 +89,9 @@ class FwNode {
  public:
   FwNode(can::Bus& bus, const NodeConfig& cfg, int64_t start_ns);
 
+  // Receive filters for what the controller reads: sensor frames, plant heartbeat, operator
+  // commands (telemetry and other nodes' traffic never reach the loop). false if refused.
+  bool install_filters();
   // Handles one received frame (also usable directly by tests).
   void handle(const ::can_frame& f, int64_t now_ns);
   // Receives and handles frames until none is pending (poll) or, with wait_ns > 0, until the

@@ -6,6 +6,7 @@ add_executable(tether_fw_tests
   rate_loop_test.cpp
   fw_node_test.cpp
   cli_test.cpp
+  state_file_test.cpp
 )
 target_link_libraries(tether_fw_tests PRIVATE tether_fw GTest::gtest_main)
 gtest_discover_tests(tether_fw_tests DISCOVERY_TIMEOUT 60)

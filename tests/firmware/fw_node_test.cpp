@@ -295,6 +295,20 @@ TEST(FwNode, OperatorCommandsAreQueuedAndTranslatedWithUnchangedMarkers) {
   EXPECT_EQ(r.node->counters().op_queue_overflow, 2u);
 }
 
+TEST(FwNode, FiltersLetOnlyTheControllersInputsThrough) {
+  NodeRig r;
+  ASSERT_TRUE(r.node->install_filters());
+  can::PlantElectrical pe;
+  ::can_frame f{};
+  can::E2ESenderState tx;
+  can::encode(pe, tx, f);
+  r.plant.send(f);
+  r.plant.heartbeat(can::NodeState::BootUp, 0);
+  r.plant.sample(1, 1.0, 0.1, 0.0);
+  EXPECT_EQ(r.node->drain(0, 0), 4) << "3 sensor frames + heartbeat; telemetry filtered";
+  EXPECT_EQ(r.node->counters().other.total(), 0u);
+}
+
 TEST(FwNode, SetpointAndStatusFramesDecodeOnTheOtherSide) {
   NodeRig r;
   ControllerOutput o;

@@ -1,0 +1,198 @@
+// --state-file: atomic round trip, strict parsing, the background saver, restoring in the CLI,
+// and "no jump across a restart": a fresh controller restored from the state commands what the
+// old one did for the same state.
+#include <gtest/gtest.h>
+
+#include <unistd.h>
+
+#include <cstdio>
+#include <fstream>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "common/physics.hpp"
+#include "firmware/fw_app.hpp"
+#include "firmware/state_file.hpp"
+
+namespace tether::fw {
+namespace {
+
+std::string temp_path(const char* tag) {
+  return std::string("/tmp/tether_fw_state_") + tag + "_" + std::to_string(::getpid());
+}
+
+void write_text(const std::string& path, const std::string& text) {
+  std::ofstream(path) << text;
+}
+
+TEST(StateFile, RoundTripIsExactAndLeavesNoTemporary) {
+  const std::string p = temp_path("rt");
+  PersistentState s{deg_to_rad(-14.08), 1.7e-4, 1.0, ModeRequest::Maneuver};
+  std::string err;
+  ASSERT_TRUE(write_state_file(p, s, err)) << err;
+  PersistentState back;
+  bool exists = false;
+  ASSERT_TRUE(read_state_file(p, back, exists, err)) << err;
+  EXPECT_TRUE(exists);
+  EXPECT_EQ(back.target_rad, s.target_rad);
+  EXPECT_EQ(back.wn_rad_s, s.wn_rad_s);
+  EXPECT_EQ(back.zeta, s.zeta);
+  EXPECT_EQ(back.mode, s.mode);
+  EXPECT_NE(::access((p + ".tmp").c_str(), F_OK), 0);
+  ::unlink(p.c_str());
+}
+
+TEST(StateFile, MissingFileIsNotAnError) {
+  PersistentState s;
+  bool exists = true;
+  std::string err;
+  EXPECT_TRUE(read_state_file(temp_path("missing"), s, exists, err));
+  EXPECT_FALSE(exists);
+}
+
+TEST(StateFile, MalformedFilesAreOneLineErrors) {
+  const std::vector<std::string> bad = {
+      "target_rad=-0.2\nwn_rad_s=1.7e-4\nzeta=1\n",                    // no mode
+      "target_rad=-0.2\nwn_rad_s=1.7e-4\nzeta=1\nmode=fly\n",          // bad mode
+      "target_rad=nan\nwn_rad_s=1.7e-4\nzeta=1\nmode=hold\n",          // not finite
+      "target_rad=-0.2\nwn_rad_s=fast\nzeta=1\nmode=hold\n",           // not a number
+      "target_rad=-0.2\nwn_rad_s=1.7e-4\nzeta=1\nmode=hold\nx=1\n",    // unknown key
+      "garbage\n",
+      "",
+  };
+  const std::string p = temp_path("bad");
+  for (const auto& text : bad) {
+    write_text(p, text);
+    PersistentState s;
+    bool exists = false;
+    std::string err;
+    EXPECT_FALSE(read_state_file(p, s, exists, err)) << text;
+    EXPECT_FALSE(err.empty());
+    EXPECT_EQ(err.find('\n'), std::string::npos) << err;
+  }
+  ::unlink(p.c_str());
+}
+
+TEST(StateFile, SaverWritesTheLastPostedState) {
+  const std::string p = temp_path("saver");
+  {
+    StateSaver saver;
+    saver.start(p);
+    for (int i = 0; i < 100; ++i) {
+      saver.post(PersistentState{-0.01 * i, 1e-4, 1.0, ModeRequest::Hold});
+    }
+    saver.post(PersistentState{-0.25, 2e-4, 1.5, ModeRequest::Safe});
+    saver.stop();
+    EXPECT_GE(saver.writes(), 1u);
+    EXPECT_LE(saver.writes(), 101u);
+    EXPECT_EQ(saver.failures(), 0u);
+  }
+  PersistentState s;
+  bool exists = false;
+  std::string err;
+  ASSERT_TRUE(read_state_file(p, s, exists, err)) << err;
+  EXPECT_EQ(s.target_rad, -0.25);
+  EXPECT_EQ(s.wn_rad_s, 2e-4);
+  EXPECT_EQ(s.zeta, 1.5);
+  EXPECT_EQ(s.mode, ModeRequest::Safe);
+  ::unlink(p.c_str());
+}
+
+TEST(StateFile, SaverReportsAnUnwritablePath) {
+  StateSaver saver;
+  saver.start("/nonexistent-dir/state");
+  saver.post(PersistentState{-0.25, 2e-4, 1.5, ModeRequest::Hold});
+  saver.stop();
+  EXPECT_EQ(saver.writes(), 0u);
+  EXPECT_EQ(saver.failures(), 1u);
+}
+
+TEST(StateFile, CliRestoresTheStateOverTheCommandLine) {
+  const std::string p = temp_path("cli");
+  std::string err;
+  ASSERT_TRUE(write_state_file(p, PersistentState{deg_to_rad(-20.0), 2e-4, 1.5, ModeRequest::Hold},
+                               err));
+  const std::vector<std::string> args = {"tether-fw", "--state-file", p,    "--target",
+                                         "-14.08",    "--mode",       "maneuver"};
+  std::vector<const char*> argv;
+  for (const auto& a : args) argv.push_back(a.c_str());
+  FwOptions o;
+  const ParseResult r = parse_fw_args(static_cast<int>(argv.size()), argv.data(), o);
+  ASSERT_TRUE(r.run) << r.message;
+  EXPECT_TRUE(o.state_restored);
+  EXPECT_NEAR(o.params.controller.target_deg, -20.0, 1e-12);
+  EXPECT_EQ(o.params.controller.wn_rad_s, 2e-4);
+  EXPECT_EQ(o.params.controller.zeta, 1.5);
+  EXPECT_EQ(o.mode, ModeRequest::Hold);
+
+  write_text(p, "target_rad=-1.5707963\nwn_rad_s=1.7e-4\nzeta=1\nmode=hold\n");  // -90 deg
+  FwOptions o2;
+  const ParseResult r2 = parse_fw_args(static_cast<int>(argv.size()), argv.data(), o2);
+  EXPECT_FALSE(r2.run) << "an infeasible restored target is refused like --target";
+  EXPECT_EQ(r2.exit_code, 2);
+  ::unlink(p.c_str());
+}
+
+TEST(StateFile, RestartedControllerResumesWithoutAJumpInTheCommand) {
+  Params p;
+  p.controller.target_deg = -14.08;
+  const Physics ph(p);
+  Controller before(ph, SafetyLimits{}, ModeRequest::Maneuver);
+  OperatorRequest q;
+  q.set_target = true;
+  q.target_rad = deg_to_rad(-20.0);
+  ASSERT_EQ(before.request(q), RequestResult::Accepted);
+  TetherState x{deg_to_rad(-60.0), 1.1e-4};
+  ControllerOutput last{};
+  for (uint32_t k = 0; k < 20; ++k) {
+    SensedInput in;
+    in.has_sample = true;
+    in.sample_time_s = k;
+    in.x = x;
+    last = before.step(in, 1.0);
+  }
+  ASSERT_EQ(last.mode, Mode::Maneuver);
+  const PersistentState saved = snapshot(before);
+  EXPECT_EQ(saved.mode, ModeRequest::Maneuver);
+
+  Params p2 = p;
+  p2.controller.target_deg = rad_to_deg(saved.target_rad);
+  p2.controller.wn_rad_s = saved.wn_rad_s;
+  p2.controller.zeta = saved.zeta;
+  Controller after(Physics(p2), SafetyLimits{}, saved.mode);
+  ControllerOutput o{};
+  for (uint32_t k = 20; k < 22; ++k) {  // BOOT -> STANDBY -> MANEUVER
+    SensedInput in;
+    in.has_sample = true;
+    in.sample_time_s = k;
+    in.x = x;
+    o = after.step(in, 1.0);
+  }
+  ASSERT_EQ(o.mode, Mode::Maneuver);
+  EXPECT_NEAR(o.command.res_u_ohm, last.command.res_u_ohm, 1e-9 * last.command.res_u_ohm);
+}
+
+TEST(StateFile, OperatorModeIsWhatARestartShouldResume) {
+  const Physics ph{Params{}};
+  Controller c(ph, SafetyLimits{}, ModeRequest::Maneuver);
+  EXPECT_EQ(c.operator_mode(), ModeRequest::Maneuver) << "pending in BOOT";
+  SensedInput in;
+  in.has_sample = true;
+  in.x = TetherState{deg_to_rad(-82.82), 0.0};
+  for (uint32_t k = 0; k < 3; ++k) {
+    in.sample_time_s = k;
+    c.step(in, 1.0);
+  }
+  in.sample_time_s = 3;
+  in.e2e_rejected = 1;
+  ASSERT_EQ(c.step(in, 1.0).mode, Mode::Safe);
+  EXPECT_EQ(c.operator_mode(), ModeRequest::Maneuver) << "auto SAFE returns to MANEUVER";
+  OperatorRequest q;
+  q.mode = ModeRequest::Safe;
+  ASSERT_EQ(c.request(q), RequestResult::Accepted);
+  EXPECT_EQ(c.operator_mode(), ModeRequest::Safe);
+}
+
+}  // namespace
+}  // namespace tether::fw
