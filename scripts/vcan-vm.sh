@@ -133,6 +133,21 @@ fetch_kernel() {  # -> $CACHE/kernel/{vmlinuz,modules/*.ko,version}
     fi
     echo "${m##*/}" >> "$k/modules/order"
   done
+  # Under TCG the guest's own XZ decompression of the bzImage costs seconds on every boot. With
+  # CONFIG_PVH the uncompressed ELF vmlinux boots directly (qemu's PVH entry): unpack it once here.
+  echo vmlinuz > "$k/boot"
+  if grep -q '^CONFIG_PVH=y' "$dl/x/boot/config-$kver" 2>/dev/null && command -v xz >/dev/null; then
+    local off
+    off=$(LC_ALL=C grep -obUaP '\xfd7zXZ\x00' "$k/vmlinuz" | head -1 | cut -d: -f1)
+    if [[ -n $off ]]; then
+      tail -c +"$((off + 1))" "$k/vmlinuz" | xz -dc > "$k/vmlinux" 2>/dev/null
+      if [[ $(head -c 4 "$k/vmlinux" | od -An -tx1 | tr -d ' ') == 7f454c46 ]]; then
+        echo vmlinux > "$k/boot"
+      else
+        rm -f "$k/vmlinux"
+      fi
+    fi
+  fi
   echo "$pkg $(dpkg-deb -f "$deb" Version) $kver" > "$k/version"
   rm -rf "$CACHE/kernel" "$dl"
   mv "$k" "$CACHE/kernel"
@@ -156,10 +171,11 @@ prepare() {
   mkdir -p "$CACHE" || die "cannot create the cache folder $CACHE"
   exec 9> "$CACHE/.lock"
   flock 9 || die "cannot lock $CACHE/.lock"
-  if [[ ${VCAN_VM_REFRESH:-0} == 1 || ! -f $CACHE/kernel/version || ! -f $CACHE/kernel/vmlinuz ]]; then
+  if [[ ${VCAN_VM_REFRESH:-0} == 1 || ! -f $CACHE/kernel/version || ! -f $CACHE/kernel/boot ||
+        ! -f $CACHE/kernel/$(cat "$CACHE/kernel/boot" 2>/dev/null) ]]; then
     local t0=$SECONDS
     fetch_kernel
-    log "kernel cached in $CACHE/kernel ($(cat "$CACHE/kernel/version"); $((SECONDS - t0)) s)"
+    log "kernel cached in $CACHE/kernel ($(cat "$CACHE/kernel/version"), boots $(cat "$CACHE/kernel/boot"); $((SECONDS - t0)) s)"
   fi
   local key
   key=$( { cat "$CACHE/kernel/version"; sha256sum "$INIT_SRC" "$BUSYBOX" | cut -d' ' -f1; } | sha256sum | cut -d' ' -f1)
@@ -236,8 +252,8 @@ qemu_cmd=(
   qemu-system-x86_64 -accel tcg,thread=multi -cpu "${VCAN_VM_QEMU_CPU:-max}"
   -m "${VCAN_VM_MEM_MB:-1024}" -smp "${VCAN_VM_CPUS:-2}"
   -display none -monitor none -no-reboot -nic none -nodefaults
-  -kernel "$CACHE/kernel/vmlinuz" -initrd "$CACHE/initramfs.cpio.gz"
-  -append "console=ttyS0 quiet loglevel=3 panic=-1 random.trust_cpu=on"
+  -kernel "$CACHE/kernel/$(cat "$CACHE/kernel/boot")" -initrd "$CACHE/initramfs.cpio.gz"
+  -append "console=ttyS0 quiet loglevel=3 panic=-1 random.trust_cpu=on ${VCAN_VM_APPEND:-}"
   -chardev "file,id=con,path=$JOB/con" -serial chardev:con
   -chardev "file,id=out,path=$JOB/out" -serial chardev:out
   -chardev "file,id=err,path=$JOB/err" -serial chardev:err
