@@ -175,16 +175,13 @@ double pct(std::vector<double> v, double p) {
   return v[std::min(k, v.size() - 1)];
 }
 
+// The vcan VM (scripts/vcan-vm.sh) is qemu: its DMI vendor says so. (These hosts are VMs too,
+// but with hardware virtualisation, so only qemu's software emulation is flagged.)
 bool under_qemu() {
   std::ifstream f("/sys/class/dmi/id/sys_vendor");
   std::string s;
   std::getline(f, s);
-  if (s.find("QEMU") != std::string::npos) return true;
-  std::ifstream c("/proc/cpuinfo");
-  std::string line;
-  while (std::getline(c, line))
-    if (line.rfind("flags", 0) == 0) return line.find(" hypervisor") != std::string::npos && s.empty();
-  return false;
+  return s.find("QEMU") != std::string::npos;
 }
 
 }  // namespace
@@ -270,19 +267,23 @@ int main(int argc, char** argv) {
 
   std::printf("ping-pong round trip, 2 processes, 16-byte CAN frames, %d round trips per transport (%d interleaved blocks)\n",
               rounds, blocks);
-  std::printf("%-34s %8s %9s %9s %9s %11s\n", "transport", "rounds", "p50_us", "p99_us", "max_us", "p99/floor");
-  double floor_p99 = 0;
+  std::printf("%-34s %8s %9s %9s %9s %11s %11s\n", "transport", "rounds", "p50_us", "p99_us", "max_us", "p50/floor",
+              "p99/floor");
+  double floor_p50 = 0, floor_p99 = 0;
   bool target_met = true;
   for (const auto& l : links) {
     const double p50 = pct(l.rtt_us, 50), p99 = pct(l.rtt_us, 99), mx = pct(l.rtt_us, 100);
-    char ratio[32] = "-";
+    char ratio[32] = "-", ratio50[32] = "-";
     if (l.floor) {
+      floor_p50 = p50;
       floor_p99 = p99;
     } else if (floor_p99 > 0) {
+      std::snprintf(ratio50, sizeof ratio50, "%.2fx", p50 / floor_p50);
       std::snprintf(ratio, sizeof ratio, "%.2fx", p99 / floor_p99);
       if (!l.emulated && p99 / floor_p99 > 1.5) target_met = false;
     }
-    std::printf("%-34s %8zu %9.1f %9.1f %9.1f %11s%s\n", l.label.c_str(), l.rtt_us.size(), p50, p99, mx, ratio,
+    std::printf("%-34s %8zu %9.1f %9.1f %9.1f %11s %11s%s\n", l.label.c_str(), l.rtt_us.size(), p50, p99, mx, ratio50,
+                ratio,
                 l.emulated ? "  (emulated: qemu TCG)" : "");
   }
   if (!vcan_note.empty()) std::printf("vcan: not measured (%s)\n", vcan_note.c_str());
