@@ -7,6 +7,7 @@ add_executable(tether_fw_tests
   fw_node_test.cpp
   cli_test.cpp
   state_file_test.cpp
+  fw_app_test.cpp
 )
 target_link_libraries(tether_fw_tests PRIVATE tether_fw GTest::gtest_main)
 gtest_discover_tests(tether_fw_tests DISCOVERY_TIMEOUT 60)

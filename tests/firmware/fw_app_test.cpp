@@ -1,0 +1,230 @@
+// tether-fw's run loop in-process over the mem: bus, against a minimal lockstep plant thread
+// built from the codec and common rk4_step (RIG.md rules): the controller drives the steps,
+// the run is the same as simulate_maneuver within the frames' quantization, telemetry rows are
+// all there, and a stop request ends a real-time run cleanly with its summary.
+#include <gtest/gtest.h>
+
+#include <unistd.h>
+
+#include <atomic>
+#include <cmath>
+#include <fstream>
+#include <sstream>
+#include <string>
+#include <thread>
+
+#include "can/bus/bus.hpp"
+#include "can/codec/messages.hpp"
+#include "common/equilibria.hpp"
+#include "common/simulate.hpp"
+#include "firmware/fw_app.hpp"
+#include "firmware/rate_loop.hpp"
+
+namespace tether::fw {
+namespace {
+
+// Lockstep plant: sample k = state at k dt; applies setpoints on receipt; SimStep(k) with k ==
+// current integrates one step and publishes k+1; re-publishes the current sample every 50 ms.
+struct MiniPlant {
+  std::string bus_name;
+  double from_rad;
+  bool lockstep;
+  double time_scale;
+  std::atomic<bool> stop{false};
+  std::atomic<uint64_t> steps{0};
+  std::thread th;
+
+  MiniPlant(std::string b, double from, bool ls, double scale = 1.0)
+      : bus_name(std::move(b)), from_rad(from), lockstep(ls), time_scale(scale) {
+    th = std::thread([this] { run(); });
+  }
+  ~MiniPlant() {
+    stop = true;
+    th.join();
+  }
+
+  void run() {
+    auto ob = can::open_bus(bus_name);
+    ASSERT_TRUE(ob.bus) << ob.error;
+    can::Bus& bus = *ob.bus;
+    const Physics ph{Params{}};
+    TetherState x{from_rad, 0.0};
+    ResistorInput u{false, equilibrium_resistance(ph, from_rad).res_u_ohm};
+    uint32_t k = 0;
+    can::E2ESenderState ta, tr, tt, thb;
+    can::E2EReceiverState rsp, rst;
+    auto publish = [&] {
+      ::can_frame f{};
+      can::SensorAngle a{static_cast<uint16_t>(k), wrap_angle_rad(x.theta_rad)};
+      can::encode(a, ta, f);
+      bus.send(f);
+      can::SensorRate r{static_cast<uint16_t>(k), x.rate_rad_s};
+      can::encode(r, tr, f);
+      bus.send(f);
+      can::SensorTime t{static_cast<uint16_t>(k), k * 1.0};
+      can::encode(t, tt, f);
+      bus.send(f);
+    };
+    auto heartbeat = [&](can::NodeState st) {
+      can::Heartbeat h;
+      h.node = can::Node::Plant;
+      h.state = st;
+      ::can_frame f{};
+      can::encode(h, thb, f);
+      bus.send(f);
+    };
+    heartbeat(can::NodeState::BootUp);
+    publish();
+    const int64_t t0 = monotonic_now_ns();
+    int64_t next_pub = t0 + 50'000'000, next_hb = t0 + 1'000'000'000;
+    while (!stop) {
+      can::RxFrame rx{};
+      const can::BusStatus s = bus.receive(rx, 1'000'000);
+      const int64_t now = monotonic_now_ns();
+      if (now >= next_hb) {
+        heartbeat(can::NodeState::Operational);
+        next_hb += 1'000'000'000;
+      }
+      if (!lockstep) {
+        // Real time: publish every sample instant passed.
+        const auto target = static_cast<uint32_t>(time_scale * static_cast<double>(now - t0) / 1e9);
+        while (k < target) {
+          x = rk4_step(ph, k * 1.0, x, u, 1.0);
+          ++k;
+          publish();
+        }
+      }
+      if (s != can::BusStatus::Ok) {
+        if (lockstep && now >= next_pub) {
+          publish();
+          next_pub = now + 50'000'000;
+        }
+        continue;
+      }
+      const canid_t id = rx.frame.can_id;
+      if (id == can::frame_spec(can::FrameId::ResistorSetpoint).can_id) {
+        can::ResistorSetpoint sp;
+        if (can::accepted(can::decode(rx.frame, rsp, sp))) u = ResistorInput{sp.open_circuit, sp.res_u_ohm};
+      } else if (lockstep && id == can::frame_spec(can::FrameId::SimStep).can_id) {
+        can::SimStep st;
+        if (!can::accepted(can::decode(rx.frame, rst, st))) continue;
+        if (st.step_index == k) {
+          x = rk4_step(ph, k * 1.0, x, u, st.dt_s);
+          ++k;
+          ++steps;
+          publish();
+          next_pub = now + 50'000'000;
+        } else if (st.step_index + 1 == k) {
+          publish();
+        }
+      }
+    }
+  }
+};
+
+std::string slurp(const std::string& path) {
+  std::ifstream in(path);
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return ss.str();
+}
+
+double json_number(const std::string& json, const std::string& key) {
+  const auto p = json.find("\"" + key + "\": ");
+  if (p == std::string::npos) return std::nan("");
+  return std::strtod(json.c_str() + p + key.size() + 4, nullptr);
+}
+
+TEST(FwApp, LockstepRunMatchesSimulateManeuverAndRecordsEveryCycle) {
+  const std::string bus = "mem:fwapp-lockstep";
+  const std::string csv = "/tmp/tether_fw_app_" + std::to_string(::getpid()) + ".csv";
+  const std::string json = csv + ".json";
+  const double from = deg_to_rad(-82.82);
+  MiniPlant plant(bus, from, true);
+  FwOptions o;
+  o.bus = bus;
+  o.lockstep = true;
+  o.mode = ModeRequest::Maneuver;
+  o.duration_s = 7200.0;
+  o.csv = csv;
+  o.json_summary = json;
+  o.log_level = "warn";
+  std::atomic<bool> stop{false};
+  ASSERT_EQ(run_fw(o, stop), 0);
+
+  const std::string j = slurp(json);
+  EXPECT_NE(j.find("\"reason\": \"duration\""), std::string::npos) << j;
+  EXPECT_EQ(json_number(j, "final_time_s"), 7200.0);
+  EXPECT_EQ(json_number(j, "cycle_slips"), 0.0);
+  EXPECT_EQ(json_number(j, "safe_entries"), 0.0) << j;
+  EXPECT_EQ(json_number(j, "csv_rows_dropped"), 0.0);
+  EXPECT_EQ(plant.steps.load(), 7200u);
+
+  // One row per cycle: header + samples 0..7200.
+  std::ifstream in(csv);
+  std::string line;
+  std::getline(in, line);
+  EXPECT_EQ(line.rfind("t_s,ctrl_time_s,sample,theta_deg", 0), 0u);
+  long rows = 0;
+  std::string last;
+  while (std::getline(in, line)) {
+    ++rows;
+    last = line;
+  }
+  EXPECT_EQ(rows, 7201);
+  EXPECT_EQ(json_number(j, "csv_rows"), 7201.0);
+
+  // MANEUVER from the second sample: the run is simulate_maneuver shifted by 1 s, within the
+  // frames' quantization (theta 1e-7 rad, rate 1e-9 rad/s, Res_u 1e-3 Ohm).
+  double theta_sim = 0;
+  simulate_maneuver(
+      Physics{Params{}}, from, deg_to_rad(-14.08), ControlGains::from(1.0, 1.7e-4), 7199.0, 1.0,
+      [&theta_sim](const Sample& s) { theta_sim = s.x.theta_rad; }, 0.0);
+  const double theta_fw = deg_to_rad(json_number(j, "final_theta_deg"));
+  EXPECT_NEAR(theta_fw, theta_sim, 2e-6) << rad_to_deg(theta_fw) << " vs " << rad_to_deg(theta_sim);
+  ::unlink(csv.c_str());
+  ::unlink(json.c_str());
+}
+
+TEST(FwApp, StopRequestEndsARealTimeRunWithItsSummary) {
+  const std::string bus = "mem:fwapp-rt";
+  const std::string json = "/tmp/tether_fw_app_rt_" + std::to_string(::getpid()) + ".json";
+  MiniPlant plant(bus, deg_to_rad(-82.82), false, 100.0);
+  FwOptions o;
+  o.bus = bus;
+  o.time_scale = 100.0;  // 10 ms wall per 1 s cycle
+  o.mode = ModeRequest::Hold;
+  o.json_summary = json;
+  o.log_level = "warn";
+  std::atomic<bool> stop{false};
+  std::thread stopper([&stop] {
+    std::this_thread::sleep_for(std::chrono::milliseconds(600));
+    stop = true;
+  });
+  const int rc = run_fw(o, stop);
+  stopper.join();
+  EXPECT_EQ(rc, 0);
+  const std::string j = slurp(json);
+  EXPECT_NE(j.find("\"reason\": \"signal\""), std::string::npos) << j;
+  EXPECT_GT(json_number(j, "cycles"), 20.0);
+  EXPECT_NE(j.find("\"final_mode\": \"hold\""), std::string::npos) << j;
+  EXPECT_NE(j.find("\"wake_latency_us\""), std::string::npos);
+  ::unlink(json.c_str());
+}
+
+TEST(FwApp, UnopenableBusOrFilesAreOneLineErrorsWithExitOne) {
+  std::atomic<bool> stop{false};
+  FwOptions o;
+  o.bus = "unix:../nope";
+  o.log_level = "off";
+  EXPECT_EQ(run_fw(o, stop), 1);
+  o.bus = "mem:fwapp-files";
+  o.csv = "/nonexistent-dir/x.csv";
+  EXPECT_EQ(run_fw(o, stop), 1);
+  o.csv.clear();
+  o.json_summary = "/nonexistent-dir/x.json";
+  EXPECT_EQ(run_fw(o, stop), 1);
+}
+
+}  // namespace
+}  // namespace tether::fw
