@@ -5,7 +5,7 @@
 #   recovered, telemetry rows lost.
 #   scripts/fault-campaign.sh [--mode lockstep|realtime|both] [--json] [--only a,b,...] [--quick]
 #                             [--out DIR] [--vcan]
-#   --mode      lockstep (deterministic), realtime (time scale x8000), both (default)
+#   --mode      lockstep (deterministic), realtime (time scale x1800), both (default)
 #   --json      one JSON object per scenario (fault, detected, latency_cycles, recovered,
 #               final_error_deg, rows_lost, ...) instead of the table
 #   --quick     a small subset with a shorter run (the ctest test)
@@ -61,14 +61,14 @@ while i < len(argv):
         sys.exit(0)
     else:
         die(f"unknown or incomplete argument '{a}' (see --help)")
-if opt["mode"] not in ("lockstep", "realtime", "both"):
+if opt["mode"] not in ("lockstep", "realtime", "both", "vcan"):
     die("--mode must be lockstep, realtime or both")
 
 PERIOD = 10.0
 DURATION = 80000.0
 T_INJ, T_CLR = 10000.0, 13000.0
 TARGET, FROM, WN, ZETA = -14.08, -82.82, 1.7e-4, 1.0
-SCALE = 8000.0
+SCALE = 1800.0
 STALL_S = 3.0
 TOL_DEG = 0.1           # recovered: back in MANEUVER and within this of the fault-free run
 SETS = ["--set", f"controller.period_s={PERIOD}", "--set", f"sensor.period_s={PERIOD}",
@@ -127,7 +127,17 @@ sc("freeze-fw-5s", BOTH, action=("freeze", "fw", ["--duration-s", "5"]))
 sc("restart-plant", RT, action=("kill", "plant", ["--duration-s", "1"]))
 sc("restart-fw", BOTH, action=("kill", "fw", ["--duration-s", "1"]), detector="restart")
 
-QUICK = ["baseline", "sensor-bias-10deg", "flip-sensor", "partition-5s"]
+# Real time runs take DURATION / SCALE = 44 s of wall time each: the faults whose behaviour
+# depends on wall-clock timing run there, the rest only in lockstep.
+RT_SET = {"baseline", "drop-sensor-30pct", "delay-sensor-20ms", "sensor-dropout", "partition-5s",
+          "freeze-plant-5s", "restart-fw", "flood-id0"}
+for s_ in SC:
+    s_["modes"] = tuple(m for m in s_["modes"] if m != "realtime" or s_["name"] in RT_SET)
+VC = ("vcan",)
+sc("vcan-baseline", VC, expect="none")
+sc("vcan-busdown-2s", VC, action=("busdown", ["--duration-s", "2"]))
+sc("vcan-cangw-flip", VC, action=("cangw", ["--duration-s", "0.5"]))
+QUICK = ["baseline", "sensor-stuck", "flip-sensor"]
 if opt["quick"]:
     opt["mode"] = "lockstep"
     SC = [s for s in SC if s["name"] in QUICK]
@@ -157,14 +167,16 @@ def read_csv(path):
     if not os.path.exists(path):
         return []
     with open(path) as f:
-        return list(csv.DictReader(f))
+        # a process killed mid-write leaves a truncated last line: keep complete rows only
+        return [r for r in csv.DictReader(f) if None not in r.values() and None not in r]
 
 def run(s, mode):
+    ctl_bus, plant_bus = ("vcan0", "vcan1") if mode == "vcan" else ("unix:ctl", "unix:plant")
     d = os.path.join(OUT, mode, s["name"])
     shutil.rmtree(d, ignore_errors=True)
     os.makedirs(d)
     env = dict(os.environ, TETHER_BUS_DIR=os.path.join(d, "bus"), TETHER_BIN_DIR=os.path.dirname(os.path.dirname(os.path.dirname(BIN["tether-gw"]))))
-    timing = ["--lockstep"] if mode == "lockstep" else ["--time-scale", f"{SCALE:g}"]
+    timing = ["--lockstep"] if mode in ("lockstep", "vcan") else ["--time-scale", f"{SCALE:g}"]
     sock = os.path.join(d, "gw.sock")
     logs = []
     def start(name, cmd):
@@ -174,7 +186,7 @@ def run(s, mode):
         with open(os.path.join(d, name + ".pid"), "w") as pf:
             pf.write(str(p.pid))
         return p
-    gw_cmd = [BIN["tether-gw"], "--a", "unix:ctl", "--b", "unix:plant", "--control", sock, "--json-summary", os.path.join(d, "gw.json")]
+    gw_cmd = [BIN["tether-gw"], "--a", ctl_bus, "--b", plant_bus, "--control", sock, "--json-summary", os.path.join(d, "gw.json")]
     for r in s.get("rules", []):
         gw_cmd += ["--rule", r]
     for a in s.get("at", []):
@@ -182,14 +194,14 @@ def run(s, mode):
     procs = {}
     procs["gw"] = start("gw", gw_cmd)
     time.sleep(0.15)
-    plant_cmd = [BIN["tether-plant"], "--bus", "unix:plant", *timing, "--from", str(FROM), "--duration-s", f"{DURATION:g}", *SETS]
+    plant_cmd = [BIN["tether-plant"], "--bus", plant_bus, *timing, "--from", str(FROM), "--duration-s", f"{DURATION:g}", *SETS]
     procs["plant"] = start("plant", plant_cmd + ["--csv", os.path.join(d, "plant.csv"), "--json-summary", os.path.join(d, "plant.json")])
     time.sleep(0.15)
-    fw_cmd = [BIN["tether-fw"], "--bus", "unix:ctl", *timing, "--target", str(TARGET), "--wn", str(WN), "--zeta", str(ZETA),
+    fw_cmd = [BIN["tether-fw"], "--bus", ctl_bus, *timing, "--target", str(TARGET), "--wn", str(WN), "--zeta", str(ZETA),
               "--mode", "maneuver", "--duration-s", f"{DURATION:g}", *SETS]
     procs["fw"] = start("fw", fw_cmd + ["--csv", os.path.join(d, "fw.csv"), "--json-summary", os.path.join(d, "fw.json")])
     wall0 = time.monotonic()
-    limit = wall0 + (120 if mode == "lockstep" else DURATION / SCALE + 60)
+    limit = wall0 + (120 if mode == "lockstep" else 400 if mode == "vcan" else DURATION / SCALE + 60)
     t_inj = T_INJ
     notes = []
     notes_info = []
@@ -203,13 +215,16 @@ def run(s, mode):
             t_inj = got
             kind = act[0]
             if kind in ("spoof", "replay", "flood"):
-                cmd = [os.path.join(SCRIPTS, f"fault-{kind}.sh"), "--bus", "unix:ctl", *act[1]]
+                cmd = [os.path.join(SCRIPTS, f"fault-{kind}.sh"), "--bus", ctl_bus, *act[1]]
                 if kind == "replay":
                     cmd += ["--record-s", "0.3", "--wait-s", "0.2", "--id", "110"]
             elif kind == "partition":
                 cmd = [os.path.join(SCRIPTS, "fault-partition.sh"), "--gw", sock, *act[1]]
             elif kind == "busdown":
-                cmd = [os.path.join(SCRIPTS, "fault-busdown.sh"), "--bus", "unix:ctl", "--gw", sock, *act[1]]
+                cmd = [os.path.join(SCRIPTS, "fault-busdown.sh"), "--bus", ctl_bus, "--gw", sock, *act[1]]
+            elif kind == "cangw":   # kernel gateway: a second, bit-flipping route of 0x110 to the controller
+                cmd = [os.path.join(SCRIPTS, "fault-flip.sh"), "--cangw", plant_bus, ctl_bus, "--id", "110",
+                       "--byte", "3", "--mask", "01", *act[1]]
             elif kind == "freeze":
                 cmd = [os.path.join(SCRIPTS, "fault-node.sh"), "freeze", "--pid-file", os.path.join(d, act[1] + ".pid"), *act[2]]
             elif kind == "kill":
@@ -229,7 +244,7 @@ def run(s, mode):
             marked = False
             for line in fp.stdout:
                 flog.write(line); flog.flush()
-                if not marked and ("holding the fault" in line or "forged frame" in line or "replayed" in line
+                if not marked and ("holding the fault" in line or "is down" in line or "cangw routes" in line or "forged frame" in line or "replayed" in line
                                    or "killed" in line):
                     st = gw_stats(sock)
                     if st:
@@ -265,17 +280,19 @@ def run(s, mode):
         if t != last_t:
             last_t, since = t, time.monotonic()
         elif clear_frames and T_INJ <= t < T_CLR and time.monotonic() - since > STALL_S:
-            subprocess.run([BIN["tether-canutil"], "send", "unix:plant", *clear_frames], env=env,
+            subprocess.run([BIN["tether-canutil"], "send", plant_bus, *clear_frames], env=env,
                            capture_output=True, timeout=10)
             notes_info.append(f"lockstep stalled at t={t:g} s (no valid sample): fault cleared after {STALL_S:g} s wall")
             clear_frames = []
             cleared_at = time.monotonic()
-        if not clear_frames and cleared_at and t == last_t and time.monotonic() - cleared_at > 2 * STALL_S:
+        if (not clear_frames and cleared_at and time.monotonic() - since > 2 * STALL_S
+                and time.monotonic() - cleared_at > 2 * STALL_S):
             notes.append(f"lockstep deadlock at t={t:g} s: still no valid sample {2 * STALL_S:g} s after the fault was cleared")
             break
     if fw_alive():
         stalled = True
-        notes.append("run did not finish in time (stopped)")
+        if not any("deadlock" in n for n in notes):
+            notes.append("run did not finish in time (stopped)")
     fw_rc = procs["fw"].poll() if "fw" not in restarted else 0
     # stop everyone else (SIGINT: clean stop, files flushed)
     pids = []
@@ -425,18 +442,27 @@ def load_json(p):
         return None
 
 modes = ["lockstep", "realtime"] if opt["mode"] == "both" else [opt["mode"]]
+GLOBALS_FOR = {"vcan": (3000.0, 1000.0, 1300.0)}   # short runs: the VM emulates the CPU (~28x slower)
+vm_results = None
+if opt["vcan"] and opt["mode"] != "vcan":
+    native = subprocess.run(["ip", "link", "show", "vcan0"], capture_output=True).returncode == 0
+    inner = [os.path.join(SCRIPTS, "fault-campaign.sh"), "--mode", "vcan", "--json", "--out", os.path.join(OUT, "vcan-vm")]
+    cmd = inner if native else [os.path.join(SCRIPTS, "vcan-vm.sh"), "--timeout", "900", "--results", OUT, "--", *inner]
+    vm_results = cmd
 results = []
 hdr = f"{'fault':24} {'mode':8} {'det':4} {'lat_cyc':>7} {'lat_s':>7} {'mode_entered':12} {'max_err':>8} {'final_err':>9} {'rec':4} {'lost':>4}  result"
 if not opt["json"]:
     print(f"fault-campaign: Fig. 6 maneuver, {PERIOD:g} s steps, {DURATION:g} s, faults at {T_INJ:g} s cleared at {T_CLR:g} s; output in {OUT}")
     print(hdr)
 for mode in modes:
+    if mode in GLOBALS_FOR:
+        DURATION, T_INJ, T_CLR = GLOBALS_FOR[mode]
     for s in SC:
         if mode not in s["modes"]:
             continue
         r = run(s, mode)
-        if s["name"] == "baseline":
-            d = os.path.join(OUT, mode, "baseline")
+        if s["name"] in ("baseline", "vcan-baseline"):
+            d = os.path.join(OUT, mode, s["name"])
             BASE[mode] = {float(x["t_s"]): float(x["theta_deg"]) for x in read_csv(os.path.join(d, "plant.csv"))}
         results.append(r)
         if opt["json"]:
@@ -447,6 +473,27 @@ for mode in modes:
                   f"{f(r['latency_s'], '7.0f')} {r['mode_entered']:12} {f(r['max_error_deg'], '8.3f')} "
                   f"{f(r['final_error_deg'], '9.3f')} {'yes' if r['recovered'] else 'no':4} {r['rows_lost']:4d}  "
                   f"{'ok' if r['ok'] else 'SHORT: ' + '; '.join(r['problems'])}", flush=True)
+if vm_results:
+    os.makedirs(OUT, exist_ok=True)
+    vm = subprocess.run(vm_results, capture_output=True, text=True)
+    got = 0
+    for line in vm.stdout.splitlines():
+        if line.startswith("{"):
+            r = json.loads(line); got += 1
+            results.append(r)
+            if opt["json"]:
+                print(line, flush=True)
+            else:
+                print(f"{r['fault']:24} {r['mode']:8} {'yes' if r['detected'] else 'no':4} "
+                      f"{'-' if r['latency_cycles'] is None else r['latency_cycles']:>7} "
+                      f"{'-' if r['latency_s'] is None else r['latency_s']:>7} {r['mode_entered']:12} "
+                      f"{r['max_error_deg'] if r['max_error_deg'] is not None else '-':>8} {r['final_error_deg']:9.3f} "
+                      f"{'yes' if r['recovered'] else 'no':4} {r['rows_lost']:4d}  "
+                      f"{'ok' if r['ok'] else 'SHORT: ' + '; '.join(r['problems'])}", flush=True)
+    if got == 0:
+        results.append({"fault": "vcan-scenarios", "mode": "vcan", "ok": False,
+                        "problems": [f"VM run gave no results (exit {vm.returncode}): " + (vm.stderr.strip().splitlines() or [""])[-1]]})
+        print(f"fault-campaign: vcan scenarios did not run: exit {vm.returncode}: {vm.stderr.strip()[-300:]}", file=sys.stderr)
 n_short = sum(1 for r in results if not r["ok"])
 if not opt["json"]:
     print(f"fault-campaign: {len(results)} scenarios, {len(results) - n_short} ok, {n_short} fell short")
