@@ -253,7 +253,7 @@ qemu_cmd=(
   -m "${VCAN_VM_MEM_MB:-1024}" -smp "${VCAN_VM_CPUS:-2}"
   -display none -monitor none -no-reboot -nic none -nodefaults
   -kernel "$CACHE/kernel/$(cat "$CACHE/kernel/boot")" -initrd "$CACHE/initramfs.cpio.gz"
-  -append "console=ttyS0 quiet loglevel=3 panic=-1 random.trust_cpu=on ${VCAN_VM_APPEND:-}"
+  -append "console=ttyS0 quiet loglevel=3 panic=-1 random.trust_cpu=on tsc=reliable ${VCAN_VM_APPEND:-}"
   -chardev "file,id=con,path=$JOB/con" -serial chardev:con
   -chardev "file,id=out,path=$JOB/out" -serial chardev:out
   -chardev "file,id=err,path=$JOB/err" -serial chardev:err
