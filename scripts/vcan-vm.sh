@@ -211,7 +211,11 @@ for d in "${results[@]}"; do
   [[ -n ${seen[$d]:-} ]] && continue
   seen[$d]=1; rw+=("$d")
 done
-[[ ${#rw[@]} -le 20 ]] || die "too many writable folders (${#rw[@]}; at most 20)"
+if [[ ${#rw[@]} -gt 20 ]]; then
+  [[ $rw_need == optional ]] || die "too many --results folders (${#rw[@]}; at most 20)"
+  log "warning: ${#rw[@]} build folders; only the first 20 are writable in the VM (use --results)"
+  rw=("${rw[@]:0:20}")
+fi
 # mount parents before children
 if [[ ${#rw[@]} -gt 0 ]]; then
   mapfile -t rw < <(printf '%s\n' "${rw[@]}" | awk '{ print length($0) "\t" $0 }' | sort -n | cut -f2-)
