@@ -9,7 +9,7 @@ PACKAGES=(
   libboost-dev libcli11-dev libtomlplusplus-dev
   can-utils iproute2 rt-tests
   python3 python3-numpy python3-scipy python3-matplotlib
-  qemu-system-x86 busybox-static cpio
+  qemu-system-x86 busybox-static cpio xz-utils util-linux
 )
 
 missing=()

@@ -35,7 +35,7 @@ cmake -S . -B build-asan -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo -DTETHER_SAN
   -DTETHER_BENCH=OFF >/dev/null
 cmake --build build-asan -j"$JOBS"
 ASAN_OPTIONS=detect_leaks=1:abort_on_error=1 UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 \
-  ctest --test-dir build-asan -LE vcan -j"$JOBS" --output-on-failure --output-junit "$RESULTS/asan.xml"
+  ctest --test-dir build-asan -LE 'vcan|vm' -j"$JOBS" --output-on-failure --output-junit "$RESULTS/asan.xml"
 
 section "fuzzing (${FUZZ_SECONDS}s per target)"
 scripts/fuzz.sh --seconds "$FUZZ_SECONDS"
