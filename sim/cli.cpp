@@ -91,6 +91,7 @@ const char* stability_name(Stability s) {
 // ----- options shared by every subcommand -------------------------------------------------
 
 struct Common {
+  std::ostream* note = nullptr;  // where load_params reports ignored rig-only parameters
   std::string config;
   CLI::Option* config_opt = nullptr;
   std::vector<std::string> sets;
@@ -118,6 +119,26 @@ Params load_params(const Common& c) {
     if (!apply_set(p, s, e)) usage_error(e.message);
   }
   if (!validate(p, e)) usage_error(e.message);
+  // Parameters of the rig's sensor, actuator dynamics and control period: tether-sim has an
+  // ideal sensor and resistor and controls every step. Say so instead of ignoring them silently.
+  static constexpr std::string_view kRigOnly[] = {
+      "actuator.quantization_ohm", "actuator.slew_ohm_per_s", "actuator.setpoint_timeout_s",
+      "sensor.",                   "controller.period_s"};
+  std::string ignored;
+  const Params defaults;
+  for (const auto& spec : param_table()) {
+    const bool rig_only = std::any_of(std::begin(kRigOnly), std::end(kRigOnly), [&](auto k) {
+      return k.back() == '.' ? spec.key.substr(0, k.size()) == k : spec.key == k;
+    });
+    if (rig_only && spec.get(p) != spec.get(defaults)) {
+      ignored += (ignored.empty() ? "" : ", ") + std::string(spec.key) + "=" + num(spec.get(p));
+    }
+  }
+  if (!ignored.empty() && c.note != nullptr) {
+    *c.note << "tether-sim: note: rig-only parameters are not modelled offline (ideal sensor "
+               "and resistor, control every step) and are ignored: "
+            << ignored << '\n';
+  }
   return p;
 }
 
@@ -915,6 +936,7 @@ int run_cli(int argc, const char* const* argv, std::ostream& out, std::ostream& 
       fail(std::string(e.what()) + " (see tether-sim --help)");
       return kExitUsage;
     }
+    for (Common* c : {&eq.c, &rs.c, &na.c, &ma.c, &ph.c, &ga.c}) c->note = &err;
     int rc = kExitInternal;
     if (app.got_subcommand("equilibria")) rc = run_equilibria(eq, out);
     else if (app.got_subcommand("resistance")) rc = run_resistance(rs, out);

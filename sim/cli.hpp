@@ -15,6 +15,9 @@
 // resistance for the angle, a resistance beyond the actuator's range, a maneuver to where it
 // starts); kExitInternal for I/O failures while writing and unexpected errors. Every failure
 // writes exactly ONE line "tether-sim: error: ..." to `err`. Nothing escapes run_cli.
+// Rig-only parameters (sensor.*, actuator quantization/slew/timeout, controller.period_s) that
+// differ from their defaults are not modelled offline: a successful run then writes one line
+// "tether-sim: note: ..." to `err` naming them, so they are never ignored silently.
 #pragma once
 
 #include <ostream>

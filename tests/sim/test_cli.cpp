@@ -472,6 +472,19 @@ TEST(CliErrors, HugeAndBinaryArgumentsGiveABoundedPrintableLine) {
   }
 }
 
+TEST(CliConfig, RigOnlyParametersAreReportedAsIgnoredNotSilently) {
+  const SimRun r = run_sim({"equilibria", "--res-u", "545.8", "--set", "sensor.theta_noise_rad=0.01",
+                            "--set", "controller.period_s=5", "--json"});
+  EXPECT_EQ(r.rc, 0) << r.err;
+  EXPECT_EQ(r.err.rfind("tether-sim: note: ", 0), 0U) << r.err;
+  EXPECT_EQ(r.err.find('\n'), r.err.size() - 1) << "one line";
+  EXPECT_NE(r.err.find("sensor.theta_noise_rad=0.01"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("controller.period_s=5"), std::string::npos) << r.err;
+  EXPECT_NO_THROW(testjson::parse(r.out)) << "stdout keeps its JSON";
+  const SimRun m = run_sim({"maneuver", "--from", "-82.82", "--hours", "1", "--set", "controller.zeta=2"});
+  EXPECT_TRUE(m.err.empty()) << "modelled parameters give no note: " << m.err;
+}
+
 TEST(CliConfig, ConfigChangesThePhysics) {
   // A longer tether of the same cross-section: Res_i and the equilibria move.
   const std::string cfg = write_file("long.toml", "[tether]\nlength_m = 10000.0\n");
