@@ -135,8 +135,8 @@ for s_ in SC:
     s_["modes"] = tuple(m for m in s_["modes"] if m != "realtime" or s_["name"] in RT_SET)
 VC = ("vcan",)
 sc("vcan-baseline", VC, expect="none")
-sc("vcan-busdown-2s", VC, action=("busdown", ["--duration-s", "2"]))
-sc("vcan-cangw-flip", VC, action=("cangw", ["--duration-s", "0.5"]))
+sc("vcan-busdown-5s", VC, action=("busdown", ["--duration-s", "5"]))
+sc("vcan-cangw-flip", VC, action=("cangw", ["--duration-s", "3"]))
 QUICK = ["baseline", "sensor-stuck", "flip-sensor"]
 if opt["quick"]:
     opt["mode"] = "lockstep"
@@ -177,7 +177,8 @@ def run(s, mode):
     os.makedirs(d)
     env = dict(os.environ, TETHER_BUS_DIR=os.path.join(d, "bus"), TETHER_BIN_DIR=os.path.dirname(os.path.dirname(os.path.dirname(BIN["tether-gw"]))))
     timing = ["--lockstep"] if mode in ("lockstep", "vcan") else ["--time-scale", f"{SCALE:g}"]
-    sock = os.path.join(d, "gw.sock")
+    # the control socket lives in /tmp: AF_UNIX sockets cannot be bound on the VM's 9p mounts
+    sock = f"/tmp/fault-campaign-{os.getpid()}-{mode}-{s['name']}.sock"
     logs = []
     def start(name, cmd):
         f = open(os.path.join(d, name + ".log"), "w")
@@ -442,17 +443,18 @@ def load_json(p):
         return None
 
 modes = ["lockstep", "realtime"] if opt["mode"] == "both" else [opt["mode"]]
-GLOBALS_FOR = {"vcan": (3000.0, 1000.0, 1300.0)}   # short runs: the VM emulates the CPU (~28x slower)
 vm_results = None
 if opt["vcan"] and opt["mode"] != "vcan":
     native = subprocess.run(["ip", "link", "show", "vcan0"], capture_output=True).returncode == 0
     inner = [os.path.join(SCRIPTS, "fault-campaign.sh"), "--mode", "vcan", "--json", "--out", os.path.join(OUT, "vcan-vm")]
     cmd = inner if native else [os.path.join(SCRIPTS, "vcan-vm.sh"), "--timeout", "900", "--results", OUT, "--", *inner]
     vm_results = cmd
+GLOBALS_FOR = {"vcan": (30000.0, 10000.0, 13000.0)}   # shorter runs in the VM (emulated CPU)
 results = []
 hdr = f"{'fault':24} {'mode':8} {'det':4} {'lat_cyc':>7} {'lat_s':>7} {'mode_entered':12} {'max_err':>8} {'final_err':>9} {'rec':4} {'lost':>4}  result"
 if not opt["json"]:
-    print(f"fault-campaign: Fig. 6 maneuver, {PERIOD:g} s steps, {DURATION:g} s, faults at {T_INJ:g} s cleared at {T_CLR:g} s; output in {OUT}")
+    dur, tin, tcl = GLOBALS_FOR.get(modes[0], (DURATION, T_INJ, T_CLR))
+    print(f"fault-campaign: Fig. 6 maneuver, {PERIOD:g} s steps, {dur:g} s, faults at {tin:g} s cleared at {tcl:g} s; output in {OUT}")
     print(hdr)
 for mode in modes:
     if mode in GLOBALS_FOR:
