@@ -93,7 +93,8 @@ const char* fault_bit_name(int bit);  // "stale", "invalid", ...
 
 // Plausibility limits and timeouts (cycles are nominal control periods of simulation time).
 struct SafetyLimits {
-  double rate_limit_rad_s = 0.01;     // ~10 omega; libration rates are below 2 omega
+  double rate_limit_rad_s = 0.003;    // ~3 omega: a libration in its well stays below
+                                      // sqrt(3) omega; faster is a sensor fault or a runaway
   double jump_tol_rad = 0.0873;       // 5 deg between consecutive samples, beyond the rates
   uint32_t stale_cycles = 3;          // no healthy sample for this long -> kFaultStale
   uint32_t time_jump_cycles = 30;     // sample time ahead of controller time by more -> kFaultTime

@@ -26,6 +26,7 @@ namespace {
 constexpr int64_t kHeartbeatPeriodNs = kNsPerS;
 constexpr int64_t kProgressPeriodNs = 10 * kNsPerS;
 constexpr int64_t kLockstepStatusPeriodNs = 10'000'000;
+constexpr int64_t kNoSampleGraceNs = 20'000'000;
 
 bool number(const std::string& text, const char* opt, double& v, std::string& err) {
   if (!parse_finite_double(text, v)) {
@@ -100,6 +101,7 @@ struct Runner {
   int64_t last_status_ns = INT64_MIN / 2;
   uint64_t step_resends = 0;
   uint64_t wait_cycles = 0;
+  uint64_t steps_without_sample = 0;
   int64_t worst_exec_ns = 0;  // lockstep (real time: the RateLoop's)
   ControllerOutput last_out{};
   SensedInput last_sample{};
@@ -238,18 +240,28 @@ struct Runner {
     }
   }
 
-  // Waits (bounded) for a new complete sample; returns false on stop.
-  bool wait_sample(int64_t resend_after_ns, uint32_t step_index, bool resend) {
+  enum class Wait { Sample, Advanced, Stop };
+  // Waits (bounded) for a new complete sample. With resend (after SimStep(step_index)):
+  // re-sends SimStep on timeout, and returns Advanced when the plant shows it published sample
+  // step_index + 1 (a sensor part or its telemetry) but no complete valid sample followed within
+  // kNoSampleGraceNs (sensor dropout or invalid readings): the rig must keep stepping so that
+  // the controller sees the fault (stale/invalid) and simulation time goes on.
+  Wait wait_sample(int64_t resend_after_ns, uint32_t step_index, bool resend) {
     const double dt_s = o.params.controller.period_s;
     int64_t t0 = monotonic_now_ns();
     int64_t last_cycle = t0;
     while (!node.sample_pending()) {
-      if (stop.load()) return false;
+      if (stop.load()) return Wait::Stop;
       const int64_t now = monotonic_now_ns();
-      node.drain(now, 10'000'000);
+      node.drain(now, 2'000'000);
       const int64_t after = monotonic_now_ns();
       heartbeat(after);
       if (node.sample_pending()) break;
+      if (resend && node.plant_reached(step_index + 1) &&
+          after - node.reached_since_ns() >= kNoSampleGraceNs) {
+        ++steps_without_sample;
+        return Wait::Advanced;
+      }
       if (resend && after - t0 >= resend_after_ns) {
         node.send_sim_step(step_index, dt_s);
         ++step_resends;
@@ -262,7 +274,7 @@ struct Runner {
         cycle(node.take_input(after), 0.0, after, 0);
       }
     }
-    return true;
+    return Wait::Sample;
   }
 
   void run_lockstep() {
@@ -270,25 +282,28 @@ struct Runner {
     const auto resend_ns = static_cast<int64_t>(o.step_timeout_s * 1e9);
     log.info("lockstep: dt {} s, SimStep re-sent after {} ms without the next sample", dt_s,
              o.step_timeout_s * 1e3);
-    if (!wait_sample(resend_ns, 0, false)) return;
+    if (wait_sample(resend_ns, 0, false) == Wait::Stop) return;
+    uint32_t k = 0;
     while (!stop.load()) {
       const int64_t t_begin = monotonic_now_ns();
       node.drain(t_begin, 0);
       operator_commands(t_begin);
       const SensedInput in = node.take_input(t_begin);
+      if (in.has_sample) k = static_cast<uint32_t>(std::llround(in.sample_time_s / dt_s));
       const int64_t exec = monotonic_now_ns() - t_begin;
       cycle(in, dt_s, t_begin, exec);
       const int64_t t_end = monotonic_now_ns();
       if (t_end - t_begin > worst_exec_ns) worst_exec_ns = t_end - t_begin;
       heartbeat(t_end);
-      if (duration_reached()) {
+      if (duration_reached() ||
+          (o.duration_s > 0 && static_cast<double>(k) * dt_s >= o.duration_s - 1e-9)) {
         stop_reason = "duration";
         return;
       }
-      const double t_sample = have_sample ? last_sample.sample_time_s : 0.0;
-      const auto k = static_cast<uint32_t>(std::llround(t_sample / dt_s));
       node.send_sim_step(k, dt_s);
-      if (!wait_sample(resend_ns, k, true)) return;
+      const Wait w = wait_sample(resend_ns, k, true);
+      if (w == Wait::Stop) return;
+      if (w == Wait::Advanced) ++k;
     }
   }
 };
@@ -340,7 +355,8 @@ void write_json(std::FILE* f, const Runner& r, const FwOptions& o, const FwNode&
                static_cast<unsigned long long>(c.guard_trips));
   std::fprintf(f,
                "\"samples_used\": %llu, \"samples_rejected\": %llu, \"requests_accepted\": %llu, "
-               "\"requests_rejected\": %llu, \"step_resends\": %llu, \"plant_restarts\": %llu, "
+               "\"requests_rejected\": %llu, \"step_resends\": %llu, \"steps_without_sample\": %llu, "
+               "\"plant_restarts\": %llu, "
                "\"heartbeat_losses\": %llu, \"csv_rows\": %llu, \"csv_rows_dropped\": %llu, "
                "\"bus_rx_dropped\": %llu, \"bus_tx_queue_full\": %llu, \"bus_tx_errors\": %llu, "
                "\"wall_s\": %.3f}\n",
@@ -349,6 +365,7 @@ void write_json(std::FILE* f, const Runner& r, const FwOptions& o, const FwNode&
                static_cast<unsigned long long>(c.requests_accepted),
                static_cast<unsigned long long>(c.requests_rejected),
                static_cast<unsigned long long>(r.step_resends),
+               static_cast<unsigned long long>(r.steps_without_sample),
                static_cast<unsigned long long>(node.counters().plant_restarts),
                static_cast<unsigned long long>(node.counters().heartbeat_losses),
                static_cast<unsigned long long>(tel.rows_written()),

@@ -119,6 +119,23 @@ void FwNode::part_arrived(uint16_t counter, int part, double value) {
   newest_ = SampleInfo{true, counter, p.time_s};
 }
 
+void FwNode::saw_counter16(uint16_t c, int64_t now_ns) {
+  if (!seen16_ || c != seen_counter16_) reached_ns_ = now_ns;
+  seen16_ = true;
+  seen_counter16_ = c;
+}
+
+void FwNode::saw_counter8(uint8_t c, int64_t now_ns) {
+  if (!seen8_ || c != seen_counter8_) reached_ns_ = now_ns;
+  seen8_ = true;
+  seen_counter8_ = c;
+}
+
+bool FwNode::plant_reached(uint32_t k) const {
+  return (seen16_ && seen_counter16_ == static_cast<uint16_t>(k & 0xFFFFu)) ||
+         (seen8_ && seen_counter8_ == static_cast<uint8_t>(k & 0xFFu));
+}
+
 void FwNode::handle(const ::can_frame& f, int64_t now_ns) {
   using can::DecodeStatus;
   const uint32_t id = f.can_id;
@@ -130,17 +147,26 @@ void FwNode::handle(const ::can_frame& f, int64_t now_ns) {
     can::SensorAngle m;
     const DecodeStatus s = can::decode(f, rx_angle_, m);
     count(c_.sensor, s, true);
-    if (can::accepted(s)) part_arrived(m.sample_counter, kAngle, m.theta_rad);
+    if (can::accepted(s)) {
+      saw_counter16(m.sample_counter, now_ns);
+      part_arrived(m.sample_counter, kAngle, m.theta_rad);
+    }
   } else if (id == id_of(can::FrameId::SensorRate)) {
     can::SensorRate m;
     const DecodeStatus s = can::decode(f, rx_rate_, m);
     count(c_.sensor, s, true);
-    if (can::accepted(s)) part_arrived(m.sample_counter, kRate, m.rate_rad_s);
+    if (can::accepted(s)) {
+      saw_counter16(m.sample_counter, now_ns);
+      part_arrived(m.sample_counter, kRate, m.rate_rad_s);
+    }
   } else if (id == id_of(can::FrameId::SensorTime)) {
     can::SensorTime m;
     const DecodeStatus s = can::decode(f, rx_time_, m);
     count(c_.sensor, s, true);
-    if (can::accepted(s)) part_arrived(m.sample_counter, kTime, m.sim_time_s);
+    if (can::accepted(s)) {
+      saw_counter16(m.sample_counter, now_ns);
+      part_arrived(m.sample_counter, kTime, m.sim_time_s);
+    }
   } else if (id == id_of(can::FrameId::HeartbeatPlant)) {
     can::Heartbeat m;
     const DecodeStatus s = can::decode(f, rx_hb_plant_, m);
@@ -157,6 +183,11 @@ void FwNode::handle(const ::can_frame& f, int64_t now_ns) {
     hb_last_ns_ = now_ns;
     hb_uptime_ = m.uptime_s;
     hb_state_ = m.state;
+  } else if (id == id_of(can::FrameId::PlantElectrical)) {
+    can::PlantElectrical m;
+    const DecodeStatus s = can::decode(f, rx_pe_, m);
+    count(c_.other, s, false);
+    if (can::accepted(s)) saw_counter8(m.sample_counter, now_ns);
   } else if (id == id_of(can::FrameId::OperatorCommand)) {
     can::OperatorCommand m;
     const DecodeStatus s = can::decode(f, rx_op_, m);
@@ -181,6 +212,7 @@ bool FwNode::install_filters() {
       {id_of(can::FrameId::SensorTime), CAN_SFF_MASK},
       {id_of(can::FrameId::HeartbeatPlant), CAN_SFF_MASK},
       {id_of(can::FrameId::OperatorCommand), CAN_SFF_MASK},
+      {id_of(can::FrameId::PlantElectrical), CAN_SFF_MASK},
   };
   return bus_.set_filters(filters);
 }

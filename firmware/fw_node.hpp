@@ -90,7 +90,7 @@ class FwNode {
   FwNode(can::Bus& bus, const NodeConfig& cfg, int64_t start_ns);
 
   // Receive filters for what the controller reads: sensor frames, plant heartbeat, operator
-  // commands (telemetry and other nodes' traffic never reach the loop). false if refused.
+  // commands, and PlantElectrical (only its counter: lockstep progress). false if refused.
   bool install_filters();
   // Handles one received frame (also usable directly by tests).
   void handle(const ::can_frame& f, int64_t now_ns);
@@ -112,6 +112,11 @@ class FwNode {
   bool send_operator(const can::OperatorCommand& c);  // tether-cmd
 
   bool plant_alive(int64_t now_ns) const;
+  // Lockstep progress evidence: the plant published sample k (any accepted sensor part with
+  // counter k mod 2^16, or plant telemetry with counter k mod 2^8), even if no complete valid
+  // sample came (sensor dropout, NaN/out-of-range readings). Wall time of the first evidence.
+  bool plant_reached(uint32_t k) const;
+  int64_t reached_since_ns() const { return reached_ns_; }
   const NodeCounters& counters() const { return c_; }
 
  private:
@@ -132,7 +137,7 @@ class FwNode {
   NodeConfig cfg_;
   int64_t start_ns_;
 
-  can::E2EReceiverState rx_angle_, rx_rate_, rx_time_, rx_hb_plant_, rx_op_;
+  can::E2EReceiverState rx_angle_, rx_rate_, rx_time_, rx_hb_plant_, rx_op_, rx_pe_;
   can::E2ESenderState tx_setpoint_, tx_status_, tx_res_, tx_loop_, tx_hb_, tx_step_, tx_op_;
   std::array<uint32_t, 3> cycles_since_part_{};
 
@@ -148,6 +153,13 @@ class FwNode {
   uint32_t e2e_rejected_cycle_ = 0;
   uint32_t invalid_cycle_ = 0;
   uint32_t e2e_sequence_cycle_ = 0;
+
+  bool seen16_ = false, seen8_ = false;
+  uint16_t seen_counter16_ = 0;
+  uint8_t seen_counter8_ = 0;
+  int64_t reached_ns_ = 0;
+  void saw_counter16(uint16_t c, int64_t now_ns);
+  void saw_counter8(uint8_t c, int64_t now_ns);
 
   bool hb_seen_ = false;
   int64_t hb_last_ns_ = 0;

@@ -30,12 +30,15 @@ struct MiniPlant {
   double from_rad;
   bool lockstep;
   double time_scale;
+  uint32_t dropout_from, dropout_to;  // samples in [from, to) publish telemetry only
   std::atomic<bool> stop{false};
   std::atomic<uint64_t> steps{0};
   std::thread th;
 
-  MiniPlant(std::string b, double from, bool ls, double scale = 1.0)
-      : bus_name(std::move(b)), from_rad(from), lockstep(ls), time_scale(scale) {
+  MiniPlant(std::string b, double from, bool ls, double scale = 1.0, uint32_t drop_from = 0,
+            uint32_t drop_to = 0)
+      : bus_name(std::move(b)), from_rad(from), lockstep(ls), time_scale(scale),
+        dropout_from(drop_from), dropout_to(drop_to) {
     th = std::thread([this] { run(); });
   }
   ~MiniPlant() {
@@ -51,10 +54,15 @@ struct MiniPlant {
     TetherState x{from_rad, 0.0};
     ResistorInput u{false, equilibrium_resistance(ph, from_rad).res_u_ohm};
     uint32_t k = 0;
-    can::E2ESenderState ta, tr, tt, thb;
+    can::E2ESenderState ta, tr, tt, thb, tpe;
     can::E2EReceiverState rsp, rst;
     auto publish = [&] {
       ::can_frame f{};
+      can::PlantElectrical pe;
+      pe.sample_counter = static_cast<uint8_t>(k & 0xFFu);
+      can::encode(pe, tpe, f);
+      bus.send(f);
+      if (k >= dropout_from && k < dropout_to) return;  // sensor dropout
       can::SensorAngle a{static_cast<uint16_t>(k), wrap_angle_rad(x.theta_rad)};
       can::encode(a, ta, f);
       bus.send(f);
@@ -183,6 +191,29 @@ TEST(FwApp, LockstepRunMatchesSimulateManeuverAndRecordsEveryCycle) {
   const double theta_fw = deg_to_rad(json_number(j, "final_theta_deg"));
   EXPECT_NEAR(theta_fw, theta_sim, 2e-6) << rad_to_deg(theta_fw) << " vs " << rad_to_deg(theta_sim);
   ::unlink(csv.c_str());
+  ::unlink(json.c_str());
+}
+
+TEST(FwApp, LockstepKeepsSteppingThroughASensorDropoutAndRecovers) {
+  const std::string bus = "mem:fwapp-dropout";
+  const std::string json = "/tmp/tether_fw_app_drop_" + std::to_string(::getpid()) + ".json";
+  MiniPlant plant(bus, deg_to_rad(-82.82), true, 1.0, 100, 150);
+  FwOptions o;
+  o.bus = bus;
+  o.lockstep = true;
+  o.mode = ModeRequest::Maneuver;
+  o.duration_s = 400.0;
+  o.json_summary = json;
+  o.log_level = "warn";
+  std::atomic<bool> stop{false};
+  ASSERT_EQ(run_fw(o, stop), 0);
+  const std::string j = slurp(json);
+  EXPECT_NE(j.find("\"reason\": \"duration\""), std::string::npos) << j;
+  EXPECT_EQ(plant.steps.load(), 400u) << "no lockstep deadlock";
+  EXPECT_EQ(json_number(j, "steps_without_sample"), 50.0) << j;
+  EXPECT_EQ(json_number(j, "safe_entries"), 1.0) << j;
+  EXPECT_EQ(json_number(j, "recoveries"), 1.0) << j;
+  EXPECT_NE(j.find("\"final_mode\": \"maneuver\""), std::string::npos) << j;
   ::unlink(json.c_str());
 }
 

@@ -305,8 +305,29 @@ TEST(FwNode, FiltersLetOnlyTheControllersInputsThrough) {
   r.plant.send(f);
   r.plant.heartbeat(can::NodeState::BootUp, 0);
   r.plant.sample(1, 1.0, 0.1, 0.0);
-  EXPECT_EQ(r.node->drain(0, 0), 4) << "3 sensor frames + heartbeat; telemetry filtered";
-  EXPECT_EQ(r.node->counters().other.total(), 0u);
+  can::PlantActuator pa;
+  can::encode(pa, tx, f);
+  r.plant.send(f);
+  EXPECT_EQ(r.node->drain(0, 0), 5) << "3 sensor frames, heartbeat, PlantElectrical";
+  EXPECT_EQ(r.node->counters().other.total(), 1u) << "PlantElectrical only (its counter)";
+}
+
+TEST(FwNode, LockstepProgressIsSeenWithoutAValidSample) {
+  NodeRig r;
+  EXPECT_FALSE(r.node->plant_reached(1));
+  r.plant.send(r.plant.rate_frame(1, 0.0));  // angle part invalid/missing: no sample
+  r.cycle();
+  EXPECT_TRUE(r.node->plant_reached(1));
+  EXPECT_FALSE(r.node->plant_reached(2));
+  can::PlantElectrical pe;
+  pe.sample_counter = 2;  // sensor dropout: only telemetry shows the step
+  ::can_frame f{};
+  can::E2ESenderState tx;
+  can::encode(pe, tx, f);
+  r.plant.send(f);
+  r.cycle();
+  EXPECT_TRUE(r.node->plant_reached(2));
+  EXPECT_TRUE(r.node->plant_reached(258)) << "telemetry counter is 8 bits";
 }
 
 TEST(FwNode, SetpointAndStatusFramesDecodeOnTheOtherSide) {
