@@ -26,7 +26,8 @@ namespace {
 constexpr int64_t kHeartbeatPeriodNs = kNsPerS;
 constexpr int64_t kProgressPeriodNs = 10 * kNsPerS;
 constexpr int64_t kLockstepStatusPeriodNs = 10'000'000;
-constexpr int64_t kNoSampleGraceNs = 20'000'000;
+constexpr int64_t kNoSampleGraceNs = 10'000'000;
+constexpr int kRepublishTries = 2;
 
 bool number(const std::string& text, const char* opt, double& v, std::string& err) {
   if (!parse_finite_double(text, v)) {
@@ -120,8 +121,11 @@ struct Runner {
     const auto uptime = static_cast<uint32_t>((now - start_ns) / kNsPerS);
     node.send_heartbeat(hb_boot_sent ? can::NodeState::Operational : can::NodeState::BootUp,
                         uptime);
+    // CANopen style: one boot-up message, then Operational heartbeats; the first Operational
+    // one follows at once so that a restart shortly after start is still visible as a
+    // BootUp after a non-BootUp state.
+    next_hb_ns = hb_boot_sent ? now + kHeartbeatPeriodNs : now;
     hb_boot_sent = true;
-    next_hb_ns = now + kHeartbeatPeriodNs;
   }
 
   void operator_commands(int64_t now) {
@@ -250,6 +254,7 @@ struct Runner {
     const double dt_s = o.params.controller.period_s;
     int64_t t0 = monotonic_now_ns();
     int64_t last_cycle = t0;
+    int republish_requests = 0;
     while (!node.sample_pending()) {
       if (stop.load()) return Wait::Stop;
       const int64_t now = monotonic_now_ns();
@@ -258,7 +263,16 @@ struct Runner {
       heartbeat(after);
       if (node.sample_pending()) break;
       if (resend && node.plant_reached(step_index + 1) &&
-          after - node.reached_since_ns() >= kNoSampleGraceNs) {
+          after - node.reached_since_ns() >= kNoSampleGraceNs &&
+          after - t0 >= kNoSampleGraceNs) {
+        // The plant stepped but the sample is incomplete: ask for its re-publication (recovers
+        // lost frames) a few times before stepping on without it.
+        if (++republish_requests <= kRepublishTries) {
+          node.send_sim_step(step_index, dt_s);
+          ++step_resends;
+          t0 = after;
+          continue;
+        }
         ++steps_without_sample;
         return Wait::Advanced;
       }

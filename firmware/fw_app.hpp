@@ -8,8 +8,9 @@
 // Lockstep: the controller drives. With sample k in hand: step, send setpoint then SimStep(k),
 //   wait for sample k+1 (bounded wall wait, SimStep(k) re-sent on timeout and counted). If the
 //   plant shows it reached k+1 (a sensor part or its telemetry counter) but no complete valid
-//   sample arrives within 20 ms wall (sensor dropout, NaN readings), the cycle runs without a
-//   sample (the controller detects stale/invalid) and stepping goes on from k+1. While
+//   sample arrives within 10 ms wall, SimStep(k) is re-sent (the plant re-publishes k+1: lost
+//   frames recovered) twice; if still none (sensor dropout, NaN readings) the cycle runs without
+//   a sample (the controller detects stale/invalid) and stepping goes on from k+1. While
 //   waiting it keeps heartbeats going and, once per wall second without progress, runs a
 //   zero-length control cycle (dt = 0) so that heartbeat loss still drives it to SAFE.
 // --state-file FILE (firmware/state_file.hpp): when FILE exists its target, gains and mode
