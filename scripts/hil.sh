@@ -100,6 +100,11 @@ if [[ -z $BUS ]]; then
 else
   say "hil: bus $BUS (--bus)"
 fi
+if [[ $BUS == unix:* ]]; then
+  # shellcheck source=lib/unix-qlen.sh
+  source "$ROOT/scripts/lib/unix-qlen.sh"
+  raise_unix_qlen 512
+fi
 
 # ---- run --------------------------------------------------------------------------------
 OUT=$ROOT/out/hil-$(date +%Y%m%d-%H%M%S)-$$

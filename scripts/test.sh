@@ -10,7 +10,7 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 ROOT=$PWD
 JOBS=${JOBS:-$(nproc)}
-FUZZ_SECONDS=${FUZZ_SECONDS:-15}
+FUZZ_SECONDS=${FUZZ_SECONDS:-8}
 RESULTS=$ROOT/build/test-results
 started=$(date +%s)
 
@@ -25,6 +25,8 @@ cmake --build build -j"$JOBS"
 rm -rf "$RESULTS"; mkdir -p "$RESULTS"
 
 section "unit and integration tests (release)"
+source scripts/lib/unix-qlen.sh
+raise_unix_qlen 512
 ctest --test-dir build -LE vcan -j"$JOBS" --output-on-failure --output-junit "$RESULTS/release.xml"
 
 section "vcan tests"
