@@ -2,6 +2,7 @@
 // frames -> FwNode::handle -> pop_operator -> to_request -> Controller::request, interleaved
 // with sensor samples and Controller::step cycles.
 // Input: a stream of ops (first byte of each selects it):
+//   (op byte: low nibble mod 5 = op, high nibble = flags)
 //   0: raw frame (11-byte record of codec_fuzz.hpp, optionally resealed with a valid CRC)
 //   1: well-formed OperatorCommand (mode byte 0..15, raw target / wn / zeta from the input)
 //   2: well-formed sensor sample (angle, rate, time from the input; counter from the input)
@@ -80,7 +81,7 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, std::size_t size) {
 
   uint8_t op = 0;
   while (c.get(op)) {
-    switch (op % 5) {
+    switch ((op & 0x0Fu) % 5u) {  // low nibble: op; high nibble: flags
       case 0: {
         uint8_t rec[can::fuzz::kRecord];
         if (!c.take(rec, sizeof rec)) return 0;

@@ -1,6 +1,6 @@
 // libFuzzer target: PlantNode (plant/plant_node.hpp) driven by arbitrary frame sequences and
 // wall-clock ticks, in lockstep or real time (input byte 0, bit 0).
-// Ops (first byte of each): 0 raw frame (codec_fuzz.hpp record, optionally resealed);
+// Ops (first byte of each; low nibble mod 6 = op, high nibble = flags): 0 raw frame (codec_fuzz.hpp record, optionally resealed);
 //   1 well-formed ResistorSetpoint (open flag, resistance spanning beyond [0, max], or a NaN /
 //     inf / negative raw); 2 well-formed SimStep (index near the current one, dt); 3 well-formed
 //   FaultInject frame (enable, kind 0..15, float value incl. NaN/inf); 4 apply_fault directly;
@@ -95,7 +95,7 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, std::size_t size) {
 
   uint8_t op = 0;
   while (c.get(op)) {
-    switch (op % 6) {
+    switch ((op & 0x0Fu) % 6u) {  // low nibble: op; high nibble: flags
       case 0: {
         uint8_t rec[can::fuzz::kRecord];
         if (!c.take(rec, sizeof rec)) return 0;
@@ -134,7 +134,7 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, std::size_t size) {
         m.enable = (kind & 0x80u) != 0;
         m.fault_kind = static_cast<uint8_t>(kind & 0x0Fu);
         m.value = static_cast<double>(v);
-        if (op % 6 == 4) {
+        if ((op & 0x0Fu) % 6u == 4u) {
           node.apply_fault(m);
         } else {
           ::can_frame f{};
