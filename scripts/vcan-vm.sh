@@ -224,6 +224,24 @@ fi
 qemu_args=()
 : > "$JOB/mounts"
 i=0
+# The guest's /tmp and /dev/shm are its own tmpfs, which would hide a checkout (or a cwd) that
+# lives there on the host (CI clones into such places): export those read-only at the same path,
+# mounted before the writable build folders inside them.
+ro=()
+for d in "$ROOT" "$PWD"; do
+  d=$(cd -- "$d" && pwd -P)
+  case $d in
+    /tmp/*|/dev/shm/*)
+      dup=0
+      for e in "${ro[@]}" "${rw[@]}"; do [[ $d == "$e" || $d == "$e"/* ]] && dup=1; done
+      [[ $dup == 1 ]] || ro+=("$d") ;;
+  esac
+done
+for d in "${ro[@]}"; do
+  printf 'ro%d ro %s\n' "$i" "$d" >> "$JOB/mounts"
+  qemu_args+=(-virtfs "local,path=$d,mount_tag=ro$i,security_model=none,readonly=on,multidevs=remap")
+  i=$((i + 1))
+done
 for d in "${rw[@]}"; do
   printf 'rw%d %s %s\n' "$i" "$rw_need" "$d" >> "$JOB/mounts"
   qemu_args+=(-virtfs "local,path=$d,mount_tag=rw$i,security_model=none,multidevs=remap")

@@ -5,7 +5,7 @@
 #
 # Contract with the host (scripts/vcan-vm.sh):
 #   9p export "job"  (writable): run.sh (the command, its cwd and environment, bash syntax) and
-#                    mounts ("TAG required|optional PATH" lines: writable exports to mount at
+#                    mounts ("TAG required|optional|ro PATH" lines: exports to mount at (ro: read-only)
 #                    PATH; an optional one that fails is skipped with a warning);
 #                    this init writes rc (the command's exit status) or vmerror (why it could not run).
 #   9p export "host" (read-only): the host's /, mounted at /newroot; the command runs chrooted there.
@@ -54,8 +54,10 @@ if [ -f /job/mounts ]; then
   while read -r tag need path; do
     [ -n "$tag" ] || continue
     mkdir -p "$R$path" 2>/dev/null
-    if ! mount -t 9p -o "$P9" "$tag" "$R$path"; then
-      [ "$need" = optional ] || fail "cannot mount writable export $tag at $path"
+    opts=$P9
+    [ "$need" = ro ] && opts="$P9,ro"
+    if ! mount -t 9p -o "$opts" "$tag" "$R$path"; then
+      [ "$need" = optional ] || fail "cannot mount export $tag ($need) at $path"
       say "warning: $path vanished on the host; it stays read-only (absent) in the VM"
     fi
   done < /job/mounts
