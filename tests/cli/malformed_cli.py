@@ -94,20 +94,33 @@ def numeric_cases(prog, pre, opt, post, extra_bad=(), integer=False):
 def build_cases(d):
     c = []
     S = "tether-sim"
-    for sub in ("equilibria", "resistance", "natural", "maneuver", "phase", "gains", "params"):
-        c.append((f"{sub} unknown option", S, [sub, "--no-such-option"]))
+    needs = {"equilibria": ["--res-u", "545.8"], "resistance": ["--theta", "-30"], "natural": [],
+             "maneuver": ["--from", "-82.82"], "phase": ["--csv", os.path.join(d, "phase.csv")],
+             "gains": ["--from", "-82.82", "--to", "-30"], "params": []}
+    for sub, req in needs.items():
+        c.append((f"{sub} unknown option", S, [sub] + req + ["--no-such-option"]))
     c.append(("no subcommand", S, []))
     c.append(("unknown subcommand", S, ["nosuch"]))
     c.append(("unknown top option", S, ["--no-such-option"]))
-    c += config_cases(S, ["equilibria"], [], d)
-    c += config_cases(S, ["maneuver"], [], d)
+    # every case gives the subcommand's required options, so that it is the malformed part
+    # (not a missing option) that has to be reported
+    eq = ["equilibria", "--res-u", "545.8"]
+    man = ["maneuver", "--from", "-82.82"]
+    c += config_cases(S, eq, [], d)
+    c += config_cases(S, man, [], d)
+    c += numeric_cases(S, ["equilibria"], "--res-u", [], ["-1", "1e12"])
+    c += numeric_cases(S, ["resistance"], "--theta", [], ["500"])
     c += numeric_cases(S, ["maneuver"], "--from", [], ["500", "-181"])
-    c += numeric_cases(S, ["maneuver"], "--to", [], ["500"])
+    c += numeric_cases(S, man, "--to", [], ["500"])
     c += numeric_cases(S, ["natural"], "--from", [], ["181"])
+    c += numeric_cases(S, ["natural"], "--days", [], ["0", "-1", "4000"])
+    c += numeric_cases(S, ["natural"], "--rtol", [], ["0", "1"])
+    c += numeric_cases(S, ["natural"], "--sample-every", [], ["0", "-1"])
     c += numeric_cases(S, ["gains", "--to", "-10"], "--from", [], ["999"])
+    c += numeric_cases(S, ["phase", "--csv", os.path.join(d, "phase.csv")], "--res-u", [], ["-1"])
     c.append(("maneuver --from missing value", S, ["maneuver", "--from"]))
-    c.append(("maneuver --csv into a directory", S, ["maneuver", "--csv", os.path.join(d, "a_directory")]))
-    c.append(("maneuver --csv in a missing directory", S, ["maneuver", "--csv", os.path.join(d, "no/such/x.csv")]))
+    c.append(("maneuver --csv into a directory", S, man + ["--csv", os.path.join(d, "a_directory")]))
+    c.append(("maneuver --csv in a missing directory", S, man + ["--csv", os.path.join(d, "no/such/x.csv")]))
     c.append(("phase without --csv", S, ["phase"]))
 
     P = "tether-plant"
@@ -196,8 +209,10 @@ def build_cases(d):
     U = "tether-canutil"
     c.append(("no subcommand", U, []))
     c.append(("unknown subcommand", U, ["nosuch"]))
+    required = {"send": ["123#00"], "dump": [], "replay": [os.path.join(d, "junk.log")], "flood": ["--id", "0x123"],
+                "spoof": ["--id", "0x100"]}
     for sub in ("send", "dump", "replay", "flood", "spoof"):
-        c.append((f"{sub} unknown option", U, [sub, BUS, "--no-such-option"]))
+        c.append((f"{sub} unknown option", U, [sub, BUS] + required[sub] + ["--no-such-option"]))
         c.append((f"{sub} missing bus", U, [sub]))
     for fr in ("ZZZ#00", "123#GG", "123#001", "123#00112233445566778899", "20000000000#00",
                "123", "#00", "", HUGE, "\x01#\x02"):
@@ -212,9 +227,9 @@ def build_cases(d):
     c.append(("replay missing file", U, ["replay", BUS, os.path.join(d, "no_such.log")]))
     c.append(("replay a directory", U, ["replay", BUS, os.path.join(d, "a_directory")]))
     c.append(("replay binary junk", U, ["replay", BUS, os.path.join(d, "junk.log")]))
-    c += numeric_cases(U, ["flood", BUS, "--duration-s", "0.1"], "--rate-hz", [], ["0", "-1"])
-    c += numeric_cases(U, ["flood", BUS, "--rate-hz", "10"], "--duration-s", [], ["-1"])
-    c.append(("flood --len 9", U, ["flood", BUS, "--len", "9", "--duration-s", "0.1"]))
+    c += numeric_cases(U, ["flood", BUS, "--id", "0x123", "--duration-s", "0.1"], "--rate-hz", [], ["-1"])  # 0 = as fast as possible (documented)
+    c += numeric_cases(U, ["flood", BUS, "--id", "0x123", "--rate-hz", "10"], "--duration-s", [], ["-1"])
+    c.append(("flood --len 9", U, ["flood", BUS, "--id", "0x123", "--len", "9", "--duration-s", "0.1"]))
     c.append(("flood bad --id", U, ["flood", BUS, "--id", "zz", "--duration-s", "0.1"]))
     c.append(("spoof bad --id", U, ["spoof", BUS, "--id", "zz", "--count", "1"]))
     c.append(("spoof unknown frame id", U, ["spoof", BUS, "--id", "0x7ff", "--count", "1"]))
