@@ -101,6 +101,48 @@ bool check_gains(double wn_rad_s, double zeta) {
          wn_rad_s <= wn->max && zeta >= z->min && zeta <= z->max;
 }
 
+ReferencePoint resume_reference(const ResumePlan& plan, double target_rad, double tau_s) {
+  const double w = plan.wn_rad_s;
+  const double e0 = plan.e0_rad;
+  const double c = plan.v0_rad_s + w * e0;
+  const double ex = std::exp(-w * tau_s);
+  ReferencePoint p;
+  p.r_rad = target_rad + (e0 + c * tau_s) * ex;
+  p.r_dot_rad_s = (plan.v0_rad_s - w * c * tau_s) * ex;
+  p.r_ddot_rad_s2 = (-w * plan.v0_rad_s - w * c + w * w * c * tau_s) * ex;
+  return p;
+}
+
+ResumePlan plan_resume(const TetherState& x, double target_rad, double wn_min_rad_s,
+                       double wn_max_rad_s, double lo_rad, double hi_rad) {
+  ResumePlan best;
+  const auto inside = [lo_rad, hi_rad](double th) { return th >= lo_rad && th <= hi_rad; };
+  if (!std::isfinite(x.theta_rad) || !std::isfinite(x.rate_rad_s) || !std::isfinite(target_rad) ||
+      !(wn_min_rad_s > 0.0) || !(wn_max_rad_s >= wn_min_rad_s) || !inside(x.theta_rad) ||
+      !inside(target_rad)) {
+    return best;
+  }
+  const double e0 = x.theta_rad - target_rad;
+  const double v0 = x.rate_rad_s;
+  for (double w = wn_min_rad_s; w <= wn_max_rad_s * (1.0 + 1e-12); w *= 1.05) {
+    const double c = v0 + w * e0;
+    double extremum = x.theta_rad;
+    if (c != 0.0) {
+      const double tau = v0 / (w * c);
+      if (tau > 0.0) extremum = target_rad + (e0 + c * tau) * std::exp(-w * tau);
+    }
+    if (inside(extremum)) {
+      best.ok = true;
+      best.wn_rad_s = w;
+      best.e0_rad = e0;
+      best.v0_rad_s = v0;
+      best.extremum_rad = extremum;
+      return best;
+    }
+  }
+  return best;
+}
+
 Controller::Controller(const Physics& ph, const SafetyLimits& lim)
     : Controller(ph, lim, ModeRequest::None) {}
 
@@ -123,7 +165,26 @@ Controller::Controller(const Physics& ph, const SafetyLimits& lim, ModeRequest i
   }
 }
 
-void Controller::enter(Mode m) { mode_ = m; }
+void Controller::enter(Mode m) {
+  if (m == Mode::Maneuver && mode_ == Mode::Safe) plan_pending_ = true;
+  if (m != Mode::Maneuver) {
+    plan_pending_ = false;
+    have_plan_ = false;
+  }
+  mode_ = m;
+}
+
+bool Controller::resume_allowed() const {
+  if (!have_good_) return false;
+  // A target outside the resume set (an operator's choice near 0 or -180 deg): the set cannot
+  // be used, the resume is plain Eq. 13 as before.
+  if (!(target_rad_ >= lim_.resume_theta_min_rad && target_rad_ <= lim_.resume_theta_max_rad)) {
+    return true;
+  }
+  return plan_resume(good_x_, target_rad_, wn_rad_s_, lim_.resume_wn_max_factor * wn_rad_s_,
+                     lim_.resume_theta_min_rad, lim_.resume_theta_max_rad)
+      .ok;
+}
 
 ModeRequest Controller::operator_mode() const {
   auto as_request = [](Mode m) {
@@ -235,8 +296,12 @@ ControllerOutput Controller::step(const SensedInput& in, double dt_s) {
       break;
     case Mode::Safe:
       if (!manual_safe_ && serious == 0 && healthy_streak_ >= lim_.recover_cycles) {
-        enter(resume_mode_);
-        ++c_.recoveries;
+        if (resume_mode_ == Mode::Maneuver && !resume_allowed()) {
+          ++c_.resume_deferred_cycles;
+        } else {
+          enter(resume_mode_);
+          ++c_.recoveries;
+        }
       }
       break;
   }
@@ -258,7 +323,29 @@ ControllerOutput Controller::step(const SensedInput& in, double dt_s) {
       out.res_u_unclamped_ohm = out.command.res_u_ohm;
       break;
     case Mode::Maneuver: {
-      const ControlOutput law = control_law(ph_, good_sample_time_s_, good_x_, target_rad_, gains_);
+      if (plan_pending_) {
+        plan_pending_ = false;
+        plan_ = plan_resume(good_x_, target_rad_, wn_rad_s_, lim_.resume_wn_max_factor * wn_rad_s_,
+                            lim_.resume_theta_min_rad, lim_.resume_theta_max_rad);
+        have_plan_ = plan_.ok;
+        plan_t0_s_ = good_ctrl_time_s_;
+        if (have_plan_) ++c_.resume_plans;
+      }
+      ControlOutput law;
+      out.reference_rad = target_rad_;
+      if (have_plan_) {
+        // Eq. 13 asks for theta2ddot = -term3 (at e = 0 and K1 = 0, term3 = K2 e); with
+        // K1 = 0, K2 = 1 and target theta2 + a the law commands theta2ddot = a.
+        const ReferencePoint r = resume_reference(plan_, target_rad_, t_s_ - plan_t0_s_);
+        const double a = r.r_ddot_rad_s2 - gains_.k1_per_s * (good_x_.rate_rad_s - r.r_dot_rad_s) -
+                         gains_.k2_per_s2 * (good_x_.theta_rad - r.r_rad);
+        law = control_law(ph_, good_sample_time_s_, good_x_, good_x_.theta_rad + a,
+                          ControlGains{0.0, 1.0});
+        out.tracking_reference = true;
+        out.reference_rad = r.r_rad;
+      } else {
+        law = control_law(ph_, good_sample_time_s_, good_x_, target_rad_, gains_);
+      }
       out.setpoint_valid = true;
       out.command = law.command;
       out.res_u_unclamped_ohm = law.res_u_unclamped_ohm;
@@ -322,6 +409,10 @@ RequestResult Controller::request(const OperatorRequest& r) {
     target_rad_ = r.target_rad;
     target_res_u_ohm_ = tc.res_u_ohm;
   }
+  if (r.set_target || r.set_gains) {
+    have_plan_ = false;
+    plan_pending_ = false;
+  }
   if (r.set_gains) {
     wn_rad_s_ = r.wn_rad_s;
     zeta_ = r.zeta;
@@ -340,7 +431,8 @@ RequestResult Controller::request(const OperatorRequest& r) {
     } else if (mode_ == Mode::Safe) {
       manual_safe_ = false;
       resume_mode_ = wanted;
-      if ((prev_faults_ & kSafeFaults) == 0 && healthy_streak_ >= lim_.recover_cycles) {
+      if ((prev_faults_ & kSafeFaults) == 0 && healthy_streak_ >= lim_.recover_cycles &&
+          (wanted != Mode::Maneuver || resume_allowed())) {
         enter(wanted);
       }
     } else {

@@ -53,6 +53,15 @@
 // Undetectable by design: a sensor bias or a value stuck at a plausible equilibrium, whose
 // samples are self-consistent (documented in the fault campaign with its cost in angle error).
 //
+// Resume (SAFE -> MANEUVER, automatic or by the operator): after a long SAFE the tether
+// swings around the target; Eq. 13 towards the fixed target from that state can overshoot past
+// 0 deg, where the law is singular. The controller therefore resumes only when the last healthy
+// sample is inside the resume set and plan_resume (below) finds a reference that stays inside
+// it (otherwise SAFE is kept; counted in resume_deferred_cycles), then tracks that reference.
+// A target outside the resume set (allowed by check_target) resumes with plain Eq. 13.
+// Not covered: a tether that tumbles (e.g. after an undetected open-circuit actuator) is only
+// resumed while it passes through the set, and Eq. 13 cannot brake it from there.
+// A new target or new gains drop the reference (plain Eq. 13 towards the new target).
 // Output contract (checked by the guard on every cycle, whatever the input): when
 // setpoint_valid, the command is open circuit or a finite res_u_ohm in [0, res_u_max_ohm].
 // All timeouts are simulation time: step(in, dt_s) advances the controller's clock by dt_s,
@@ -100,7 +109,39 @@ struct SafetyLimits {
   uint32_t time_jump_cycles = 30;     // sample time ahead of controller time by more -> kFaultTime
   uint32_t jump_check_max_cycles = 60;
   uint32_t recover_cycles = 10;       // consecutive healthy samples to leave auto SAFE
+  // Resume set for SAFE -> MANEUVER (see "Resume" above): the tether must be inside
+  // [resume_theta_min_rad, resume_theta_max_rad] and a resume reference must exist that stays
+  // inside it with a natural frequency <= resume_wn_max_factor * wn.
+  double resume_theta_min_rad = -3.0543261909900767;  // -175 deg
+  double resume_theta_max_rad = -0.0872664625997165;  // -5 deg
+  double resume_wn_max_factor = 8.0;
 };
+
+// Resume reference (re-planned on every SAFE -> MANEUVER transition), critically damped:
+//   r(tau) = target + (e0 + c tau) exp(-w tau),  c = v0 + w e0,  tau = t - t_resume,
+//   e0 = theta - target, v0 = rate at the resume: it starts AT the measured state.
+// Its only extremum for tau > 0 is at tau* = v0 / (w c) (when > 0), value
+//   r* = target + (e0 + c tau*) exp(-w tau*).
+// plan_resume picks the smallest w in [wn, wn_max] (geometric steps of 5 %) for which the
+// start, the target and r* all lie in [lo, hi]; ok = false if none does (the controller then
+// stays in SAFE). MANEUVER then tracks r with the closed loop of Eq. 13 on the tracking error
+//   theta2ddot_des = r'' - K1 (theta2dot - r') - K2 (theta2 - r),
+// so the commanded error dynamics never ask for an excursion outside [lo, hi] (away from the
+// singular angles 0 and -180 deg). With v0 = 0 and w = wn, r is exactly the nominal error
+// trajectory.
+struct ResumePlan {
+  bool ok = false;
+  double wn_rad_s = 0.0;
+  double e0_rad = 0.0;
+  double v0_rad_s = 0.0;
+  double extremum_rad = 0.0;  // r* (or the start when no interior extremum)
+};
+ResumePlan plan_resume(const TetherState& x, double target_rad, double wn_min_rad_s,
+                       double wn_max_rad_s, double lo_rad, double hi_rad);
+struct ReferencePoint {
+  double r_rad, r_dot_rad_s, r_ddot_rad_s2;
+};
+ReferencePoint resume_reference(const ResumePlan& plan, double target_rad, double tau_s);
 
 // What the node hands to the controller each cycle.
 struct SensedInput {
@@ -127,6 +168,8 @@ struct ControllerOutput {
   double time_s = 0.0;               // controller's simulation clock after this step
   bool sample_used = false;          // this cycle's sample passed the checks
   uint32_t healthy_streak = 0;       // consecutive healthy samples
+  bool tracking_reference = false;   // MANEUVER tracks a resume reference
+  double reference_rad = 0.0;        // r(t) when tracking_reference, else the target
 };
 
 struct ControllerCounters {
@@ -143,6 +186,8 @@ struct ControllerCounters {
   uint64_t guard_trips = 0;
   uint64_t requests_accepted = 0;
   uint64_t requests_rejected = 0;
+  uint64_t resume_plans = 0;            // SAFE -> MANEUVER with a re-planned reference
+  uint64_t resume_deferred_cycles = 0;  // cycles SAFE was kept because no safe resume existed
   std::array<uint64_t, kFaultBitCount> fault_events{};  // rising edges per FaultBit
   std::array<uint64_t, kFaultBitCount> fault_cycles{};  // cycles with the bit set
 };
@@ -206,6 +251,7 @@ class Controller {
  private:
   uint8_t check_sample(const SensedInput& in);
   void enter(Mode m);
+  bool resume_allowed() const;  // a safe SAFE -> MANEUVER resume exists from good_x_
   ResistorInput hold_command() const;
 
   Physics ph_;
@@ -236,6 +282,10 @@ class Controller {
   uint8_t prev_faults_ = 0;
   bool have_last_cmd_ = false;
   ResistorInput last_cmd_{};
+  bool plan_pending_ = false;  // plan a resume reference in the next MANEUVER output
+  bool have_plan_ = false;
+  ResumePlan plan_{};
+  double plan_t0_s_ = 0.0;
   ControllerCounters c_{};
 };
 

@@ -116,6 +116,8 @@ void FwNode::part_arrived(uint16_t counter, int part, double value) {
   pending_sample_.x = TetherState{p.theta_rad, p.rate_rad_s};
   delivered_any_ = true;
   last_delivered_ = counter;
+  sample_seen_ = true;
+  sample_last_ns_ = rx_now_ns_;
   newest_ = SampleInfo{true, counter, p.time_s};
 }
 
@@ -139,6 +141,7 @@ bool FwNode::plant_reached(uint32_t k) const {
 void FwNode::handle(const ::can_frame& f, int64_t now_ns) {
   using can::DecodeStatus;
   const uint32_t id = f.can_id;
+  rx_now_ns_ = now_ns;
   if ((id & (CAN_EFF_FLAG | CAN_RTR_FLAG | CAN_ERR_FLAG)) != 0) {
     ++c_.other.by_status[static_cast<size_t>(DecodeStatus::NotClassic)];
     return;
@@ -236,7 +239,8 @@ int FwNode::drain(int64_t now_ns, int64_t wait_ns) {
 }
 
 bool FwNode::plant_alive(int64_t now_ns) const {
-  const int64_t since = hb_seen_ ? hb_last_ns_ : start_ns_;
+  int64_t since = hb_seen_ ? hb_last_ns_ : start_ns_;
+  if (sample_seen_ && sample_last_ns_ > since) since = sample_last_ns_;
   return now_ns - since < cfg_.heartbeat_timeout_ns;
 }
 

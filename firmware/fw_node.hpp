@@ -26,7 +26,11 @@
 // its receiver state is reset (E2EReceiverState::timeout()), so that the first frame after a
 // dropout is Initial rather than WrongSequence.
 // Heartbeat (plant, 0x720; wall time): plant_alive is false when no plant heartbeat was accepted
-// for heartbeat_timeout_ns (also when none has been seen that long after start); a restart is
+// for heartbeat_timeout_ns (also when none has been seen that long after start) AND no new
+// complete sensor sample (E2E-accepted parts, a counter other than the last delivered one) was
+// delivered for that long: fresh samples are liveness evidence too (in lockstep the 1 Hz wall
+// heartbeat is ~1000 cycles apart, so after a plant freeze the first new sample proves the
+// plant alive ~1 s of wall time before its next heartbeat does); a restart is
 // a heartbeat with state BootUp after a non-BootUp one, or uptime going back.
 // Operator commands (0x200) go into a fixed queue of 8 (overflow counted). They are sporadic and
 // every tether-cmd run starts its alive counter afresh, so the operator E2E state times out at
@@ -163,6 +167,9 @@ class FwNode {
 
   bool hb_seen_ = false;
   int64_t hb_last_ns_ = 0;
+  int64_t rx_now_ns_ = 0;       // wall time of the frame being handled
+  bool sample_seen_ = false;    // a new complete sample was delivered (liveness evidence)
+  int64_t sample_last_ns_ = 0;
   uint32_t hb_uptime_ = 0;
   can::NodeState hb_state_ = can::NodeState::BootUp;
   bool restart_cycle_ = false;

@@ -383,12 +383,24 @@ void PlantNode::on_frame(const ::can_frame& f, int64_t wall_ns) {
     }
     case cc::FrameId::HeartbeatController: {
       cc::Heartbeat m;
-      const cc::DecodeStatus st = cc::decode(f, rx_.heartbeat, m);
+      cc::DecodeStatus st = cc::decode(f, rx_.heartbeat, m);
+      if (st == cc::DecodeStatus::WrongSequence || st == cc::DecodeStatus::Repeated) {
+        // A restarted controller starts its alive counter afresh: its BootUp heartbeat can look
+        // repeated or out of sequence. Counted as rejected, then re-synchronised (CRC still
+        // checked) so that the restart is seen.
+        reject(st);
+        ++ctl_.heartbeat_resyncs;
+        rx_.heartbeat.timeout();
+        st = cc::decode(f, rx_.heartbeat, m);
+      }
       if (!cc::accepted(st)) return reject(st);
-      if (ctl_.have_heartbeat && (m.uptime_s < ctl_.uptime_s || m.state == cc::NodeState::BootUp))
+      if (ctl_.have_heartbeat &&
+          (m.uptime_s < ctl_.uptime_s ||
+           (m.state == cc::NodeState::BootUp && ctl_.heartbeat_state != cc::NodeState::BootUp)))
         ++ctl_.restarts_seen;
       ctl_.have_heartbeat = true;
       ctl_.uptime_s = m.uptime_s;
+      ctl_.heartbeat_state = m.state;
       return;
     }
     default: ++c_.not_for_us; return;

@@ -111,7 +111,10 @@ struct ControllerView {
   uint8_t fault_flags = 0;
   bool have_heartbeat = false;
   uint32_t uptime_s = 0;
-  uint64_t restarts_seen = 0;  // heartbeat uptime went backwards or state BootUp after start
+  can::NodeState heartbeat_state = can::NodeState::BootUp;
+  uint64_t heartbeat_resyncs = 0;  // repeated/out-of-sequence heartbeats re-synchronised
+  uint64_t restarts_seen = 0;  // heartbeat uptime went backwards, or state BootUp after another
+                               // state (also when its alive counter restarted: re-synchronised)
 };
 
 struct NodeCounters {

@@ -3,11 +3,13 @@
 add_executable(tether_fw_tests
   controller_modes_test.cpp
   controller_closed_loop_test.cpp
+  controller_resume_test.cpp
+  fw_restart_seen_by_plant_test.cpp
   rate_loop_test.cpp
   fw_node_test.cpp
   cli_test.cpp
   state_file_test.cpp
   fw_app_test.cpp
 )
-target_link_libraries(tether_fw_tests PRIVATE tether_fw GTest::gtest_main)
+target_link_libraries(tether_fw_tests PRIVATE tether_fw tether_plant GTest::gtest_main)
 gtest_discover_tests(tether_fw_tests DISCOVERY_TIMEOUT 60)

@@ -250,6 +250,30 @@ TEST(FwNode, HeartbeatLivenessAndRestartDetection) {
   EXPECT_EQ(r.node->counters().plant_restarts, 1u);
 }
 
+TEST(FwNode, FreshSamplesWithAdvancingCountersAreLivenessEvidence) {
+  NodeRig r;
+  r.plant.heartbeat(can::NodeState::BootUp, 0);
+  r.plant.heartbeat(can::NodeState::Operational, 0);
+  EXPECT_TRUE(r.cycle(0).plant_alive);
+  EXPECT_FALSE(r.cycle(4 * kS).plant_alive) << "no heartbeat, no sample for 4 s (frozen plant)";
+  // The plant resumes: its next heartbeat is up to 1 s of wall time away, its first new sample
+  // is here now.
+  r.plant.sample(1, 10.0, -0.5, 0.0);
+  SensedInput in = r.cycle(5 * kS);
+  EXPECT_TRUE(in.has_sample);
+  EXPECT_TRUE(in.plant_alive);
+  r.plant.sample(2, 20.0, -0.5, 0.0);
+  EXPECT_TRUE(r.cycle(8 * kS).plant_alive);
+  // A re-publication of the same sample (lockstep) is not new evidence.
+  r.plant.sample(2, 20.0, -0.5, 0.0);
+  EXPECT_FALSE(r.cycle(static_cast<int64_t>(11.6 * kS)).plant_alive) << "3.6 s since sample 2";
+  // An incomplete sample (two of three parts) is not evidence either.
+  r.plant.send(r.plant.angle_frame(3, -0.5));
+  r.plant.send(r.plant.rate_frame(3, 0.0));
+  EXPECT_FALSE(r.cycle(12 * kS).plant_alive);
+  EXPECT_EQ(r.node->counters().heartbeat_losses, 2u);
+}
+
 TEST(FwNode, OperatorCommandsAreQueuedAndTranslatedWithUnchangedMarkers) {
   NodeRig r;
   auto op_bus = can::open_bus(r.name);
