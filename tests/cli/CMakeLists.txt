@@ -13,4 +13,4 @@ foreach(p IN LISTS TETHER_CLI_PROGRAMS)
 endforeach()
 add_test(NAME cli.malformed_arguments_and_configs_fail_cleanly
          COMMAND Python3::Interpreter ${CMAKE_CURRENT_SOURCE_DIR}/malformed_cli.py ${TETHER_CLI_ARGS})
-set_tests_properties(cli.malformed_arguments_and_configs_fail_cleanly PROPERTIES TIMEOUT 120)
+set_tests_properties(cli.malformed_arguments_and_configs_fail_cleanly PROPERTIES TIMEOUT 120 LABELS cli)
