@@ -2,7 +2,9 @@
 
 // g++ 12 reports -Wmaybe-uninitialized inside Boost.Odeint's Fehlberg 7(8) stepper copy (a false
 // positive in third-party code inlined here); silence exactly that one in this file.
+#if defined(__GNUC__) && !defined(__clang__)
 #pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
+#endif
 
 #include <array>
 #include <boost/numeric/odeint/integrate/integrate_adaptive.hpp>
