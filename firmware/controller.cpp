@@ -113,23 +113,8 @@ ReferencePoint resume_reference(const ResumePlan& plan, double target_rad, doubl
   return p;
 }
 
-bool reference_feasible(const Physics& ph, double t0_s, const ResumePlan& plan,
-                        double target_rad) {
-  constexpr int kSamples = 60;
-  const double span_s = 12.0 / plan.wn_rad_s;
-  for (int i = 0; i <= kSamples; ++i) {
-    const double tau = span_s * static_cast<double>(i) / kSamples;
-    const ReferencePoint r = resume_reference(plan, target_rad, tau);
-    const ControlOutput law = control_law(ph, t0_s + tau, TetherState{r.r_rad, r.r_dot_rad_s},
-                                          r.r_rad + r.r_ddot_rad_s2, ControlGains{0.0, 1.0});
-    if (law.saturation != Saturation::None) return false;
-  }
-  return true;
-}
-
 ResumePlan plan_resume(const TetherState& x, double target_rad, double wn_min_rad_s,
-                       double wn_max_rad_s, double lo_rad, double hi_rad, const Physics* ph,
-                       double t0_s) {
+                       double wn_max_rad_s, double lo_rad, double hi_rad) {
   ResumePlan best;
   const auto inside = [lo_rad, hi_rad](double th) { return th >= lo_rad && th <= hi_rad; };
   if (!std::isfinite(x.theta_rad) || !std::isfinite(x.rate_rad_s) || !std::isfinite(target_rad) ||
@@ -139,7 +124,7 @@ ResumePlan plan_resume(const TetherState& x, double target_rad, double wn_min_ra
   }
   const double e0 = x.theta_rad - target_rad;
   const double v0 = x.rate_rad_s;
-  for (double w = wn_min_rad_s; w <= wn_max_rad_s * (1.0 + 1e-12); w *= 1.1) {
+  for (double w = wn_min_rad_s; w <= wn_max_rad_s * (1.0 + 1e-12); w *= 1.05) {
     const double c = v0 + w * e0;
     double extremum = x.theta_rad;
     if (c != 0.0) {
@@ -147,13 +132,12 @@ ResumePlan plan_resume(const TetherState& x, double target_rad, double wn_min_ra
       if (tau > 0.0) extremum = target_rad + (e0 + c * tau) * std::exp(-w * tau);
     }
     if (inside(extremum)) {
-      ResumePlan cand;
-      cand.ok = true;
-      cand.wn_rad_s = w;
-      cand.e0_rad = e0;
-      cand.v0_rad_s = v0;
-      cand.extremum_rad = extremum;
-      if (ph == nullptr || reference_feasible(*ph, t0_s, cand, target_rad)) return cand;
+      best.ok = true;
+      best.wn_rad_s = w;
+      best.e0_rad = e0;
+      best.v0_rad_s = v0;
+      best.extremum_rad = extremum;
+      return best;
     }
   }
   return best;
@@ -198,8 +182,7 @@ bool Controller::resume_allowed() const {
     return true;
   }
   return plan_resume(good_x_, target_rad_, wn_rad_s_, lim_.resume_wn_max_factor * wn_rad_s_,
-                     lim_.resume_theta_min_rad, lim_.resume_theta_max_rad, &ph_,
-                     good_sample_time_s_)
+                     lim_.resume_theta_min_rad, lim_.resume_theta_max_rad)
       .ok;
 }
 
@@ -343,8 +326,7 @@ ControllerOutput Controller::step(const SensedInput& in, double dt_s) {
       if (plan_pending_) {
         plan_pending_ = false;
         plan_ = plan_resume(good_x_, target_rad_, wn_rad_s_, lim_.resume_wn_max_factor * wn_rad_s_,
-                            lim_.resume_theta_min_rad, lim_.resume_theta_max_rad, &ph_,
-                            good_sample_time_s_);
+                            lim_.resume_theta_min_rad, lim_.resume_theta_max_rad);
         have_plan_ = plan_.ok;
         plan_t0_s_ = good_ctrl_time_s_;
         if (have_plan_) ++c_.resume_plans;

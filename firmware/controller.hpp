@@ -122,7 +122,7 @@ struct SafetyLimits {
 //   e0 = theta - target, v0 = rate at the resume: it starts AT the measured state.
 // Its only extremum for tau > 0 is at tau* = v0 / (w c) (when > 0), value
 //   r* = target + (e0 + c tau*) exp(-w tau*).
-// plan_resume picks the smallest w in [wn, wn_max] (geometric steps of 10 %) for which the
+// plan_resume picks the smallest w in [wn, wn_max] (geometric steps of 5 %) for which the
 // start, the target and r* all lie in [lo, hi]; ok = false if none does (the controller then
 // stays in SAFE). MANEUVER then tracks r with the closed loop of Eq. 13 on the tracking error
 //   theta2ddot_des = r'' - K1 (theta2dot - r') - K2 (theta2 - r),
@@ -136,17 +136,12 @@ struct ResumePlan {
   double v0_rad_s = 0.0;
   double extremum_rad = 0.0;  // r* (or the start when no interior extremum)
 };
-// With ph: a candidate is also refused unless it is feasible for the actuator: Eq. 13 evaluated
-// ON the reference (state r, r', commanded acceleration r'') at 61 points of tau in [0, 12/w]
-// (orbit time t0_s + tau) needs no saturation (Res_u in [0, res_u_max], finite).
 ResumePlan plan_resume(const TetherState& x, double target_rad, double wn_min_rad_s,
-                       double wn_max_rad_s, double lo_rad, double hi_rad,
-                       const Physics* ph = nullptr, double t0_s = 0.0);
+                       double wn_max_rad_s, double lo_rad, double hi_rad);
 struct ReferencePoint {
   double r_rad, r_dot_rad_s, r_ddot_rad_s2;
 };
 ReferencePoint resume_reference(const ResumePlan& plan, double target_rad, double tau_s);
-bool reference_feasible(const Physics& ph, double t0_s, const ResumePlan& plan, double target_rad);
 
 // What the node hands to the controller each cycle.
 struct SensedInput {

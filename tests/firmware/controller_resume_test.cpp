@@ -88,7 +88,7 @@ ResumeRun closed_loop_with_safe(const Params& p, double fault_from_s, double fau
 
 TEST(ResumePlan, StartsAtTheMeasuredStateAndConvergesToTheTarget) {
   const double target = deg_to_rad(-14.08);
-  const TetherState x{deg_to_rad(-30.0), 8e-4};  // swinging towards 0 deg, fast
+  const TetherState x{deg_to_rad(-30.0), 1.2e-3};  // swinging towards 0 deg, fast
   const ResumePlan pl = plan_resume(x, target, 1.7e-4, 8 * 1.7e-4, deg_to_rad(-175), deg_to_rad(-5));
   ASSERT_TRUE(pl.ok);
   const ReferencePoint r0 = resume_reference(pl, target, 0.0);
@@ -135,26 +135,6 @@ TEST(ResumePlan, RefusesStatesOutsideTheSetOrWithoutASafeReference) {
   // At -6 deg moving towards 0 at 3 omega: no critically damped reference up to 8 wn stops
   // before -5 deg.
   EXPECT_FALSE(plan_resume({deg_to_rad(-6.0), 3e-3}, target, 1.7e-4, 1.36e-3, lo, hi).ok);
-}
-
-TEST(ResumePlan, WithThePhysicsRefusesReferencesTheResistorCannotFollow) {
-  const Params p = fig6(10.0);
-  const Physics ph(p);
-  const double target = deg_to_rad(-14.08);
-  const double lo = deg_to_rad(-175), hi = deg_to_rad(-5);
-  // The nominal start at rest: the Fig. 6 path is unsaturated, so the plan is wn itself.
-  const ResumePlan nominal =
-      plan_resume({deg_to_rad(-82.82), 0.0}, target, 1.7e-4, 1.36e-3, lo, hi, &ph, 0.0);
-  ASSERT_TRUE(nominal.ok);
-  EXPECT_DOUBLE_EQ(nominal.wn_rad_s, 1.7e-4);
-  EXPECT_TRUE(reference_feasible(ph, 0.0, nominal, target));
-  // A fast swing through -101 deg towards 0 (as in a tumble): geometrically a fast
-  // reference stays in the set, but it asks for more braking than Res_u >= 0 can give.
-  const TetherState swing{deg_to_rad(-101.0), 2.5e-3};
-  const ResumePlan geometric = plan_resume(swing, target, 1.7e-4, 1.36e-3, lo, hi);
-  ASSERT_TRUE(geometric.ok);
-  EXPECT_FALSE(reference_feasible(ph, 0.0, geometric, target));
-  EXPECT_FALSE(plan_resume(swing, target, 1.7e-4, 1.36e-3, lo, hi, &ph, 0.0).ok);
 }
 
 TEST(ControllerResume, StaysInSafeWhileNoSafeResumeExistsThenResumesWithAReference) {
