@@ -14,10 +14,15 @@
 #include <cstring>
 #include <ctime>
 #include <string>
+#include <utility>
 #include <vector>
+
+#include <sys/stat.h>
+#include <unistd.h>
 
 #include "can/bus/bus.hpp"
 #include "can/bus/candump_log.hpp"
+#include "common/cli_number.hpp"
 #include "common/config.hpp"
 #include "plant/line_writer.hpp"
 #include "plant/plant_node.hpp"
@@ -75,6 +80,46 @@ std::string json_number(double v) {
   return b;
 }
 
+// True when `path` names a file this process can create or overwrite: not empty, not a
+// directory, and its parent directory exists and is writable. Nothing is created.
+bool output_path_usable(const std::string& path, std::string& why) {
+  if (path.empty()) {
+    why = "empty file name";
+    return false;
+  }
+  struct stat st{};
+  if (::stat(path.c_str(), &st) == 0) {
+    if (S_ISDIR(st.st_mode)) {
+      why = path + " is a directory";
+      return false;
+    }
+    if (::access(path.c_str(), W_OK) != 0) {
+      why = "cannot write " + path + ": " + std::strerror(errno);
+      return false;
+    }
+    return true;
+  }
+  if (errno != ENOENT) {
+    why = "cannot write " + path + ": " + std::strerror(errno);
+    return false;
+  }
+  if (path.back() == '/') {
+    why = path + " names a directory";
+    return false;
+  }
+  const std::size_t slash = path.find_last_of('/');
+  const std::string dir = slash == std::string::npos ? "." : slash == 0 ? "/" : path.substr(0, slash);
+  if (::stat(dir.c_str(), &st) != 0 || !S_ISDIR(st.st_mode)) {
+    why = "cannot create " + path + ": directory " + dir + " does not exist";
+    return false;
+  }
+  if (::access(dir.c_str(), W_OK | X_OK) != 0) {
+    why = "cannot create " + path + ": " + std::strerror(errno);
+    return false;
+  }
+  return true;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -89,17 +134,21 @@ int main(int argc, char** argv) {
   app.add_option("--bus", bus_spec, "bus: vcan0, can0, unix:NAME or mem:NAME (default vcan0)");
   app.add_flag("--lockstep", lockstep, "advance one step per SimStep frame (deterministic)");
   app.add_option("--time-scale", time_scale, "simulation seconds per wall second (real time)")
+      ->check(cli::FiniteDecimal())
       ->check(CLI::Range(1e-3, 1e7));
   app.add_option("--from", from_deg, "initial theta2, deg, at rest (default -82.82)")
+      ->check(cli::FiniteDecimal())
       ->check(CLI::Range(-180.0, 180.0));
   app.add_option("--duration-s", duration_s, "stop after this much simulation time (0: never)")
+      ->check(cli::FiniteDecimal())
       ->check(CLI::Range(0.0, 1e9));
   app.add_option("--csv", csv_path, "telemetry CSV (the plant's truth)");
   app.add_option("--bus-log", bus_log_path, "candump -l log of every frame sent and received");
   app.add_option("--json-summary", json_path, "write the final summary as a JSON object");
-  app.add_option("--config", config_path, "TOML parameter file");
+  CLI::Option* config_opt = app.add_option("--config", config_path, "TOML parameter file");
   app.add_option("--set", sets, "parameter override section.key=value (repeatable)");
   app.add_option("--progress-s", progress_s, "print a progress line every N wall seconds (0: off)")
+      ->check(cli::FiniteDecimal())
       ->check(CLI::Range(0.0, 3600.0));
   app.add_option("--log-level", log_level, "trace, debug, info, warn, error")
       ->check(CLI::IsMember({"trace", "debug", "info", "warn", "error"}));
@@ -117,7 +166,11 @@ int main(int argc, char** argv) {
 
   Params params;
   ConfigError cerr;
-  if (!config_path.empty() && !apply_config_file(params, config_path, cerr)) {
+  if (config_opt->count() > 0 && config_path.empty()) {
+    std::fprintf(stderr, "tether-plant: error: --config: empty file name\n");
+    return 2;
+  }
+  if (config_opt->count() > 0 && !apply_config_file(params, config_path, cerr)) {
     std::fprintf(stderr, "tether-plant: error: %s\n", cerr.message.c_str());
     return 2;
   }
@@ -130,6 +183,17 @@ int main(int argc, char** argv) {
   if (!validate(params, cerr)) {
     std::fprintf(stderr, "tether-plant: error: %s\n", cerr.message.c_str());
     return 2;
+  }
+
+  // Output files are checked before anything runs: a bad path fails at start, not at the end.
+  for (const auto& [opt_name, path] : {std::pair<const char*, const std::string*>{"--csv", &csv_path},
+                                       {"--bus-log", &bus_log_path},
+                                       {"--json-summary", &json_path}}) {
+    std::string why;
+    if (app.count(opt_name) > 0 && !output_path_usable(*path, why)) {
+      std::fprintf(stderr, "tether-plant: error: %s: %s\n", opt_name, why.c_str());
+      return 2;
+    }
   }
 
   spdlog::init_thread_pool(1024, 1);

@@ -11,7 +11,21 @@
 
 #include "can/codec/dbc.hpp"
 
+namespace {
+constexpr const char* kUsage =
+    "usage: tether_dbc_gen [--output FILE | --check FILE | --markdown | --help]\n"
+    "  (no option)     print the DBC generated from the frame catalogue on stdout\n"
+    "  --output FILE   write the DBC to FILE\n"
+    "  --check FILE    exit 1 with a one-line reason when FILE differs from the catalogue\n"
+    "  --markdown      print the frame table as Markdown\n"
+    "  -h, --help      print this help and exit\n";
+}  // namespace
+
 int main(int argc, char** argv) {
+  if (argc == 2 && (std::string(argv[1]) == "--help" || std::string(argv[1]) == "-h")) {
+    std::fputs(kUsage, stdout);
+    return 0;
+  }
   const std::string dbc = tether::can::make_dbc();
   if (argc == 1) {
     std::cout << dbc;
@@ -49,6 +63,6 @@ int main(int argc, char** argv) {
     std::printf("%s matches the frame catalogue\n", argv[2]);
     return 0;
   }
-  std::fprintf(stderr, "usage: tether_dbc_gen [--output FILE | --check FILE | --markdown]\n");
+  std::fprintf(stderr, "tether_dbc_gen: error: bad arguments; usage: tether_dbc_gen [--output FILE | --check FILE | --markdown | --help]\n");
   return 2;
 }

@@ -6,12 +6,12 @@ target_link_libraries(tether_can_gw PUBLIC tether_warnings tether_can_bus tether
 
 # tether-gw: the gateway process (bus A <-> bus B, impairments, control socket).
 add_executable(tether-gw gw_main.cpp control_socket.cpp)
-target_link_libraries(tether-gw PRIVATE tether_can_gw CLI11::CLI11)
+target_link_libraries(tether-gw PRIVATE tether_can_gw tether_common CLI11::CLI11)
 
 # tether-canutil: send / dump / replay / flood / spoof on any bus spec (the unix bus too).
 add_executable(tether-canutil canutil_main.cpp)
-target_link_libraries(tether-canutil PRIVATE tether_can_gw CLI11::CLI11)
+target_link_libraries(tether-canutil PRIVATE tether_can_gw tether_common CLI11::CLI11)
 
 # tether-fault: the plant's fault-injection frame (sensor/actuator faults) from the command line.
 add_executable(tether-fault fault_main.cpp)
-target_link_libraries(tether-fault PRIVATE tether_can_gw CLI11::CLI11)
+target_link_libraries(tether-fault PRIVATE tether_can_gw tether_common CLI11::CLI11)

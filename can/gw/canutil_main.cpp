@@ -20,6 +20,7 @@
 #include "can/bus/bus.hpp"
 #include "can/bus/candump_log.hpp"
 #include "can/gw/spoof.hpp"
+#include "common/cli_number.hpp"
 
 namespace {
 
@@ -87,7 +88,7 @@ int main(int argc, char** argv) {
   send->add_option("bus", spec, "bus spec")->required();
   send->add_option("frames", frames, "frames, e.g. 123#DEADBEEF")->required();
   send->add_option("--count", count, "repeat the list N times")->check(CLI::Range(1, 100000000));
-  send->add_option("--gap-ms", gap_ms, "pause between frames")->check(CLI::Range(0.0, 3.6e6));
+  send->add_option("--gap-ms", gap_ms, "pause between frames")->check(tether::cli::FiniteDecimal())->check(CLI::Range(0.0, 3.6e6));
 
   auto* dump = app.add_subcommand("dump", "print received frames");
   std::string log_path, id_text;
@@ -96,7 +97,7 @@ int main(int argc, char** argv) {
   dump->add_option("bus", spec, "bus spec")->required();
   dump->add_option("--log", log_path, "also write a candump -l log");
   dump->add_option("--count", max_frames, "stop after N frames (0: no limit)")->check(CLI::Range(0L, 1L << 40));
-  dump->add_option("--duration-s", duration_s, "stop after S wall seconds (0: no limit)")->check(CLI::Range(0.0, 1e7));
+  dump->add_option("--duration-s", duration_s, "stop after S wall seconds (0: no limit)")->check(tether::cli::FiniteDecimal())->check(CLI::Range(0.0, 1e7));
   dump->add_option("--id", id_text, "only this identifier (hex, ID or ID/MASK)");
   bool quiet = false;
   dump->add_flag("--quiet", quiet, "print only the summary");
@@ -109,7 +110,7 @@ int main(int argc, char** argv) {
   replay->add_option("file", replay_file, "candump -l log")->required();
   replay->add_option("--id", id_text, "only this identifier (hex, ID or ID/MASK)");
   replay->add_flag("--timed", timed, "keep the log's time gaps (default: --gap-ms)");
-  replay->add_option("--gap-ms", gap_ms, "pause between frames when not --timed")->check(CLI::Range(0.0, 3.6e6));
+  replay->add_option("--gap-ms", gap_ms, "pause between frames when not --timed")->check(tether::cli::FiniteDecimal())->check(CLI::Range(0.0, 3.6e6));
   replay->add_option("--loop", loops, "play the log N times")->check(CLI::Range(1, 1000000));
 
   auto* flood = app.add_subcommand("flood", "babbling node: one identifier at a high rate");
@@ -118,8 +119,8 @@ int main(int argc, char** argv) {
   int len = 8;
   flood->add_option("bus", spec, "bus spec")->required();
   flood->add_option("--id", flood_id, "identifier (hex); low ids win arbitration")->required();
-  flood->add_option("--rate-hz", rate_hz, "frames per second (0: as fast as possible)")->check(CLI::Range(0.0, 1e7));
-  flood->add_option("--duration-s", duration_s, "stop after S wall seconds (0: until SIGINT)")->check(CLI::Range(0.0, 1e7));
+  flood->add_option("--rate-hz", rate_hz, "frames per second (0: as fast as possible)")->check(tether::cli::FiniteDecimal())->check(CLI::Range(0.0, 1e7));
+  flood->add_option("--duration-s", duration_s, "stop after S wall seconds (0: until SIGINT)")->check(tether::cli::FiniteDecimal())->check(CLI::Range(0.0, 1e7));
   flood->add_option("--len", len, "payload length")->check(CLI::Range(0, 8));
 
   auto* spoof = app.add_subcommand("spoof", "forge the next frame of an id with a wrong counter or data ID");
@@ -131,7 +132,7 @@ int main(int argc, char** argv) {
   spoof->add_option("--counter-delta", counter_delta, "added to the alive counter (0: repeated)")->check(CLI::Range(0, 15));
   spoof->add_option("--data-id", data_id_text, "compute the CRC over this data ID (hex) instead of the frame's own");
   spoof->add_option("--count", count, "forged frames to send (one per captured frame)")->check(CLI::Range(1, 1000000));
-  spoof->add_option("--timeout-s", timeout_s, "give up when no frame of the id comes")->check(CLI::Range(0.01, 3600.0));
+  spoof->add_option("--timeout-s", timeout_s, "give up when no frame of the id comes")->check(tether::cli::FiniteDecimal())->check(CLI::Range(0.01, 3600.0));
 
   try {
     app.parse(argc, argv);
@@ -311,7 +312,12 @@ int main(int argc, char** argv) {
     }
     std::printf("tether-canutil spoof: %s: %d forged frame(s) of 0x%X (counter %+d, CRC over data ID 0x%04X%s)\n",
                 spec.c_str(), forged, id, counter_delta, data_id, data_id == own_id ? ", the frame's own" : ", wrong");
-    return forged == count ? 0 : 1;
+    if (forged != count) {
+      std::fprintf(stderr, "tether-canutil spoof: only %d of %d frame(s) forged (no frame of 0x%X within %g s)\n",
+                   forged, count, id, timeout_s);
+      return 1;
+    }
+    return 0;
   }
   return 2;
 }

@@ -11,11 +11,13 @@
 #include <time.h>
 
 #include <CLI/CLI.hpp>
+#include "common/cli_number.hpp"
 #include <cmath>
 #include <cstdio>
 #include <map>
 #include <numbers>
 #include <string>
+#include <tuple>
 
 #include "can/bus/bus.hpp"
 #include "can/codec/messages.hpp"
@@ -54,14 +56,15 @@ int main(int argc, char** argv) {
   CLI::App app{"tether-fault: plant fault injection (sensor and actuator faults) over CAN"};
   std::string bus_spec, kind;
   double value = NAN, value_deg = NAN;
+  std::string value_text, value_deg_text;
   bool clear = false, print = false;
   int counter = -1;
   std::string kind_help = "fault kind:";
   for (const auto& [name, info] : kinds()) kind_help += std::string(" ") + name;
   app.add_option("kind", kind, kind_help)->required();
   app.add_option("--bus", bus_spec, "bus spec (vcan0, unix:NAME)");
-  app.add_option("--value", value, "fault value (rad for sensor kinds, Ohm for res-stuck)");
-  app.add_option("--value-deg", value_deg, "fault value in degrees (sensor kinds)");
+  app.add_option("--value", value_text, "fault value (rad for sensor kinds, Ohm for res-stuck)");
+  app.add_option("--value-deg", value_deg_text, "fault value in degrees (sensor kinds)");
   app.add_flag("--clear", clear, "clear this fault kind (all: every fault)");
   app.add_flag("--print", print, "print the frames (cansend syntax) instead of sending them");
   app.add_option("--counter", counter, "alive counter of the primer (default: from the clock)")->check(CLI::Range(0, 15));
@@ -71,6 +74,15 @@ int main(int argc, char** argv) {
     if (e.get_exit_code() == 0) return app.exit(e);
     std::fprintf(stderr, "tether-fault: %s (see --help)\n", e.what());
     return 2;
+  }
+  // Values are parsed here, not by CLI11: decimal and finite only (no '', nan, inf, hex).
+  for (const auto& [opt_name, text, out] : {std::tuple<const char*, const std::string*, double*>{"--value", &value_text, &value},
+                                            {"--value-deg", &value_deg_text, &value_deg}}) {
+    if (app.count(opt_name) == 0) continue;
+    if (!tether::parse_finite_double(*text, *out)) {
+      std::fprintf(stderr, "tether-fault: %s: '%s' is not a finite decimal number\n", opt_name, text->substr(0, 60).c_str());
+      return 2;
+    }
   }
   auto it = kinds().find(kind);
   if (it == kinds().end()) {
@@ -102,6 +114,10 @@ int main(int argc, char** argv) {
       std::fprintf(stderr, "tether-fault: kind '%s' takes no value\n", kind.c_str());
       return 2;
     }
+  }
+  if (!clear && kind == "res-stuck" && value < 0.0) {
+    std::fprintf(stderr, "tether-fault: res-stuck --value %g: a resistance must be >= 0 ohm\n", value);
+    return 2;
   }
   if (std::isnan(value)) value = 0;
   if (!print && bus_spec.empty()) {

@@ -8,6 +8,7 @@
 #include <unistd.h>
 
 #include <CLI/CLI.hpp>
+#include "common/cli_number.hpp"
 #include <atomic>
 #include <cerrno>
 #include <cstdio>
@@ -77,10 +78,12 @@ int main(int argc, char** argv) {
   app.add_option("--rule", rule_texts, "impairment rule, repeatable (\"drop id=0x101 p=0.2\")");
   app.add_option("--at", at_texts, "scheduled frame, repeatable: \"AT_SIM_S ab|ba FRAME\" (sent when the bus's "
                  "SensorTime reaches AT_SIM_S)");
-  app.add_option("--seed", seed, "RNG seed for probabilistic rules");
+  app.add_option("--seed", seed, "RNG seed for probabilistic rules (decimal, 0..2^64-1)")
+      ->check(tether::cli::DecimalUnsigned());
   app.add_option("--max-queue", max_queue, "bounded delay queue, frames")->check(CLI::Range(1, 1 << 20));
   app.add_option("--control", control_path, "AF_UNIX datagram control socket path");
   app.add_option("--stats-every-s", stats_every_s, "print counters every S wall seconds (0: never)")
+      ->check(tether::cli::FiniteDecimal())
       ->check(CLI::Range(0.0, 86400.0));
   app.add_option("--json-summary", json_path, "write the final counters as one JSON object");
   app.add_flag("--cut", start_cut, "start with the link cut (both directions)");
