@@ -422,7 +422,7 @@ ParseResult parse_fw_args(int argc, const char* const* argv, FwOptions& out) {
   app.add_flag("--rt", o.rt, "SCHED_FIFO + mlockall (warns when not permitted)");
   app.add_option("--rt-priority", o.rt_priority, "SCHED_FIFO priority with --rt")
       ->check(CLI::Range(1, 99));
-  app.add_option("--config", config, "TOML parameter file");
+  auto* opt_config = app.add_option("--config", config, "TOML parameter file");
   app.add_option("--set", sets, "section.key=value override (repeatable)");
   app.add_option("--step-timeout-s", step_timeout, "lockstep: wall wait before re-sending SimStep");
   app.add_option("--heartbeat-timeout-s", hb_timeout, "plant heartbeat timeout, wall seconds");
@@ -465,7 +465,10 @@ ParseResult parse_fw_args(int argc, const char* const* argv, FwOptions& out) {
   if (!parse_mode_request(mode.c_str(), o.mode)) return fail("--mode: " + mode);
 
   ConfigError ce;
-  if (!config.empty() && !apply_config_file(o.params, config, ce)) return fail(ce.message);
+  if (opt_config->count() > 0) {
+    if (config.empty()) return fail("--config: empty file name");
+    if (!apply_config_file(o.params, config, ce)) return fail(ce.message);
+  }
   for (const auto& s : sets) {
     if (!apply_set(o.params, s, ce)) return fail(ce.message);
   }
