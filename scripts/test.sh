@@ -3,7 +3,9 @@
 #   1. release build, every ctest test except those that need a real CAN interface (label vcan);
 #   2. the vcan tests: natively where vcan0 exists or can be created, otherwise inside a small
 #      qemu VM with a real vcan0 (scripts/vcan-vm.sh); if neither works this FAILS;
-#   3. the whole suite again under AddressSanitizer + UndefinedBehaviorSanitizer (build-asan/);
+#   3. the whole suite again under AddressSanitizer + UndefinedBehaviorSanitizer (build-asan/),
+#      except the VM-booting script tests (label vm) and the wall-clock rig scenarios (label
+#      realtime), which check timing and run in stage 1; the lockstep scenarios cover the same code;
 #   4. libFuzzer targets, built with clang, each run for a bounded time (scripts/fuzz.sh).
 # Ends with one line "test.sh: N passed, M failed".
 set -euo pipefail
@@ -37,7 +39,7 @@ cmake -S . -B build-asan -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo -DTETHER_SAN
   -DTETHER_BENCH=OFF >/dev/null
 cmake --build build-asan -j"$JOBS"
 ASAN_OPTIONS=detect_leaks=1:abort_on_error=1 UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 \
-  ctest --test-dir build-asan -LE 'vcan|vm' -j"$JOBS" --output-on-failure --output-junit "$RESULTS/asan.xml"
+  ctest --test-dir build-asan -LE 'vcan|vm|realtime' -j"$JOBS" --output-on-failure --output-junit "$RESULTS/asan.xml"
 
 section "fuzzing (${FUZZ_SECONDS}s per target)"
 scripts/fuzz.sh --seconds "$FUZZ_SECONDS"

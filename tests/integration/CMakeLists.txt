@@ -11,7 +11,13 @@ set(RIG_BINS --plant $<TARGET_FILE:tether-plant> --fw $<TARGET_FILE:tether-fw>
 foreach(s lockstep_matches_sim lockstep_sigstop realtime_x1800 realtime_x720 realtime_sigstop
           target_change clean_shutdown controller_restart)
   add_test(NAME integration.${s} COMMAND ${Python3_EXECUTABLE} ${RIG_TEST} ${s} ${RIG_BINS} --bus unix)
-  set_tests_properties(integration.${s} PROPERTIES LABELS integration TIMEOUT 90 RUN_SERIAL TRUE)
+  set(labels integration)
+  if(s MATCHES "^realtime_")
+    # Wall-clock scenarios: they check timing behaviour, so scripts/test.sh runs them in the
+    # release stage only (under ASan's slowdown they would measure the sanitizer).
+    list(APPEND labels realtime)
+  endif()
+  set_tests_properties(integration.${s} PROPERTIES LABELS "${labels}" TIMEOUT 90 RUN_SERIAL TRUE)
 endforeach()
 add_test(NAME integration.vcan_lockstep COMMAND ${Python3_EXECUTABLE} ${RIG_TEST} vcan_lockstep ${RIG_BINS} --bus vcan)
 set_tests_properties(integration.vcan_lockstep PROPERTIES LABELS "vcan;integration" TIMEOUT 300 RUN_SERIAL TRUE)
