@@ -344,8 +344,11 @@ def clean_shutdown(a):
 
 
 def controller_restart(a):
-    rig = Rig(a, "restart", lockstep=True, hours=3.0)
-    traj, res_sim, _ = sim_trajectory(a, rig.frm, rig.to, rig.wn, rig.zeta, 3.0, rig.dir)
+    # Long enough (43200 one-second steps) that the kill 0.6 s of wall time after the start
+    # lands mid-run even on an idle machine stepping 20k+ steps/s.
+    hours = 12.0
+    rig = Rig(a, "restart", lockstep=True, hours=hours)
+    traj, res_sim, _ = sim_trajectory(a, rig.frm, rig.to, rig.wn, rig.zeta, hours, rig.dir)
     rig.start()
     time.sleep(0.6)
     rig.fw.kill()  # SIGKILL: no chance to clean up
@@ -369,7 +372,8 @@ def controller_restart(a):
     c1 = [r for r in c1 if r.get("sample") not in (None, "") and None not in r.values()]
     last1 = int(c1[-1]["sample"]) if c1 else -1  # SIGKILL may cut the last line
     first2 = int(c2[0]["sample"]) if c2 else -1
-    check(0 < last1 < 10000 and first2 >= last1,
+    total = int(round(hours * 3600.0))
+    check(0 < last1 < 0.9 * total and first2 >= last1,
           f"killed mid-maneuver (first controller's last sample {last1}), the new one joined at "
           f"sample {first2}")
 
