@@ -15,7 +15,6 @@
 // every received frame is counted once.
 // fuzz-link: tether_fw
 #include <cmath>
-#include <cstring>
 #include <string>
 
 #include "can/bus/bus.hpp"
@@ -24,29 +23,14 @@
 #include "firmware/controller.hpp"
 #include "firmware/fw_node.hpp"
 #include "fuzz/codec_fuzz.hpp"
+#include "fuzz/fuzz_input.hpp"
 
 using namespace tether;
 using namespace tether::fw;
+using tether::fuzz::Cursor;
+using tether::fuzz::scaled;  // spans a bit beyond [lo, hi]
 
 namespace {
-
-struct Cursor {
-  const uint8_t* p;
-  std::size_t n;
-  bool take(void* out, std::size_t k) {
-    if (n < k) return false;
-    std::memcpy(out, p, k);
-    p += k;
-    n -= k;
-    return true;
-  }
-  template <class T> bool get(T& v) { return take(&v, sizeof v); }
-};
-
-double scaled(uint32_t raw, double lo, double hi) {  // spans a bit beyond [lo, hi]
-  const double span = hi - lo;
-  return lo - 0.1 * span + 1.2 * span * (static_cast<double>(raw) / 4294967295.0);
-}
 
 void check_state(const Controller& ctl) {
   can::fuzz::require(static_cast<uint8_t>(ctl.mode()) <= static_cast<uint8_t>(Mode::Safe));

@@ -12,43 +12,18 @@
 // the node emits is a valid classic frame; counters add up (each frame is counted once).
 // fuzz-link: tether_plant
 #include <cmath>
-#include <cstring>
-#include <limits>
 
 #include "common/params.hpp"
 #include "fuzz/codec_fuzz.hpp"
+#include "fuzz/fuzz_input.hpp"
 #include "plant/plant_node.hpp"
 
 using namespace tether;
 using namespace tether::plant;
+using tether::fuzz::Cursor;
+using tether::fuzz::odd_value;
 
 namespace {
-
-struct Cursor {
-  const uint8_t* p;
-  std::size_t n;
-  bool take(void* out, std::size_t k) {
-    if (n < k) return false;
-    std::memcpy(out, p, k);
-    p += k;
-    n -= k;
-    return true;
-  }
-  template <class T> bool get(T& v) { return take(&v, sizeof v); }
-};
-
-double odd_value(uint8_t sel, uint32_t raw, double lo, double hi) {
-  switch (sel % 8) {
-    case 0: return std::numeric_limits<double>::quiet_NaN();
-    case 1: return std::numeric_limits<double>::infinity();
-    case 2: return -std::numeric_limits<double>::infinity();
-    case 3: return -static_cast<double>(raw);
-    default: {
-      const double span = hi - lo;
-      return lo - 0.1 * span + 1.2 * span * (static_cast<double>(raw) / 4294967295.0);
-    }
-  }
-}
 
 void check_input(const ResistorInput& u, double max_ohm) {
   can::fuzz::require(u.open_circuit || (std::isfinite(u.res_u_ohm) && u.res_u_ohm >= 0.0 && u.res_u_ohm <= max_ohm));
