@@ -1,10 +1,13 @@
 #pragma once
 // Internal helpers shared by the backends (not part of the interface).
+#include <linux/can.h>
 #include <poll.h>
 #include <sys/socket.h>
+#include <sys/uio.h>
 #include <time.h>
 
 #include <cerrno>
+#include <cstddef>
 #include <cstdint>
 
 namespace tether::can::detail {
@@ -88,5 +91,44 @@ class TimedReceiver {
   int fd_;
   int64_t timeo_ns_ = -1;
 };
+
+// The buffers of one recv_one() call: the datagram, its ancillary data (SO_TIMESTAMPNS, ...), and
+// the msghdr that describes them. After a Datagram result, msg.msg_flags and CMSG_FIRSTHDR(&msg)
+// are those of that datagram. Holds pointers into itself: a stack local, never copied.
+template <std::size_t DataBytes, std::size_t ControlBytes>
+struct RecvBuffer {
+  alignas(::can_frame) unsigned char data[DataBytes];
+  alignas(cmsghdr) char control[ControlBytes];
+  iovec io;
+  msghdr msg;
+};
+
+enum class RecvStatus { Datagram, Timeout, Failed };
+struct RecvResult {
+  RecvStatus status;
+  std::size_t bytes;  // Datagram: bytes received (msg.msg_flags & MSG_TRUNC: it was longer)
+  int error;          // Failed: recvmsg's errno (never EINTR, EAGAIN or EWOULDBLOCK); else 0
+};
+
+// One datagram through rx.recv() into b: the msghdr is built afresh for every attempt (recvmsg
+// shrinks msg_controllen), EINTR is retried under the same timeout/deadline, EAGAIN/EWOULDBLOCK
+// is Timeout, any other error is Failed with its errno.
+template <std::size_t DataBytes, std::size_t ControlBytes>
+RecvResult recv_one(TimedReceiver& rx, RecvBuffer<DataBytes, ControlBytes>& b, int64_t timeout_ns,
+                    int64_t deadline_ns) {
+  for (;;) {
+    b.io = iovec{b.data, sizeof b.data};
+    b.msg = msghdr{};
+    b.msg.msg_iov = &b.io;
+    b.msg.msg_iovlen = 1;
+    b.msg.msg_control = b.control;
+    b.msg.msg_controllen = sizeof b.control;
+    const ssize_t n = rx.recv(b.msg, timeout_ns, deadline_ns);
+    if (n >= 0) return {RecvStatus::Datagram, static_cast<std::size_t>(n), 0};
+    const int e = errno;
+    if (e == EAGAIN || e == EWOULDBLOCK) return {RecvStatus::Timeout, 0, 0};
+    if (e != EINTR) return {RecvStatus::Failed, 0, e};
+  }
+}
 
 }  // namespace tether::can::detail

@@ -93,22 +93,15 @@ class SocketCanBus final : public Bus {
   BusStatus receive_impl(RxFrame& out, int64_t timeout_ns) {
     const int64_t deadline = timeout_ns > 0 ? detail::monotonic_ns() + timeout_ns : 0;
     for (;;) {
-      alignas(::can_frame) unsigned char buf[CANFD_MTU];
-      alignas(cmsghdr) char cbuf[CMSG_SPACE(sizeof(timespec)) + CMSG_SPACE(sizeof(uint32_t)) + 64];
-      iovec io{buf, sizeof buf};
-      msghdr m{};
-      m.msg_iov = &io;
-      m.msg_iovlen = 1;
-      m.msg_control = cbuf;
-      m.msg_controllen = sizeof cbuf;
-      const ssize_t n = rx_.recv(m, timeout_ns, deadline);
-      if (n < 0) {
-        if (errno == EAGAIN || errno == EWOULDBLOCK) return BusStatus::Timeout;
-        if (errno == EINTR) continue;
-        const int e = errno;
+      detail::RecvBuffer<CANFD_MTU, CMSG_SPACE(sizeof(timespec)) + CMSG_SPACE(sizeof(uint32_t)) + 64> b;
+      const detail::RecvResult r = detail::recv_one(rx_, b, timeout_ns, deadline);
+      if (r.status == detail::RecvStatus::Timeout) return BusStatus::Timeout;
+      if (r.status == detail::RecvStatus::Failed) {
+        const int e = r.error;
         last_error_ = ifname_ + ": recvmsg: " + std::strerror(e);
         return (e == ENETDOWN || e == ENODEV) ? BusStatus::Closed : BusStatus::Error;
       }
+      msghdr& m = b.msg;
       out.timestamp_ns = 0;
       for (cmsghdr* c = CMSG_FIRSTHDR(&m); c; c = CMSG_NXTHDR(&m, c)) {
         if (c->cmsg_level != SOL_SOCKET) continue;
@@ -122,11 +115,11 @@ class SocketCanBus final : public Bus {
           counters_.rx_dropped = drops;  // cumulative for this socket
         }
       }
-      if (n != static_cast<ssize_t>(CAN_MTU)) {
+      if (r.bytes != CAN_MTU) {
         ++counters_.rx_malformed;
         continue;
       }
-      std::memcpy(&out.frame, buf, sizeof out.frame);
+      std::memcpy(&out.frame, b.data, sizeof out.frame);
       if (out.frame.can_dlc > CAN_MAX_DLEN) {
         ++counters_.rx_malformed;
         continue;

@@ -276,26 +276,19 @@ BusStatus UnixBus::receive_impl(RxFrame& out, int64_t timeout_ns) {
   if (rx_fd_ < 0) return BusStatus::Closed;
   const int64_t deadline = timeout_ns > 0 ? detail::monotonic_ns() + timeout_ns : 0;
   for (;;) {
-    alignas(::can_frame) unsigned char buf[sizeof(::can_frame) + 16];
-    alignas(cmsghdr) char cbuf[CMSG_SPACE(sizeof(timespec)) + 64];
-    iovec io{buf, sizeof buf};
-    msghdr m{};
-    m.msg_iov = &io;
-    m.msg_iovlen = 1;
-    m.msg_control = cbuf;
-    m.msg_controllen = sizeof cbuf;
-    const ssize_t n = rx_.recv(m, timeout_ns, deadline);
-    if (n < 0) {
-      if (errno == EAGAIN || errno == EWOULDBLOCK) return BusStatus::Timeout;
-      if (errno == EINTR) continue;
-      last_error_ = "unix bus " + std::string(spec_) + ": recvmsg: " + errno_text(errno);
+    detail::RecvBuffer<sizeof(::can_frame) + 16, CMSG_SPACE(sizeof(timespec)) + 64> b;
+    const detail::RecvResult r = detail::recv_one(rx_, b, timeout_ns, deadline);
+    if (r.status == detail::RecvStatus::Timeout) return BusStatus::Timeout;
+    if (r.status == detail::RecvStatus::Failed) {
+      last_error_ = "unix bus " + std::string(spec_) + ": recvmsg: " + errno_text(r.error);
       return BusStatus::Error;
     }
-    if (n != static_cast<ssize_t>(sizeof(::can_frame)) || (m.msg_flags & MSG_TRUNC)) {
+    msghdr& m = b.msg;
+    if (r.bytes != sizeof(::can_frame) || (m.msg_flags & MSG_TRUNC)) {
       ++counters_.rx_malformed;
       continue;
     }
-    std::memcpy(&out.frame, buf, sizeof out.frame);
+    std::memcpy(&out.frame, b.data, sizeof out.frame);
     if (out.frame.can_dlc > CAN_MAX_DLEN) {
       ++counters_.rx_malformed;
       continue;
