@@ -5,18 +5,7 @@
 set -euo pipefail
 source "$(dirname "$0")/lib/fault-common.sh"
 id="" p=1 dir=both dur=0
-while (($#)); do
-  case $1 in
-    --gw) FAULT_GW_SOCK=$2; shift 2 ;;
-    --id) id=$2; shift 2 ;;
-    --p) p=$2; shift 2 ;;
-    --dir) dir=$2; shift 2 ;;
-    --duration-s) dur=$2; shift 2 ;;
-    -h|--help) sed -n '2,4p' "$0"; exit 0 ;;
-    *) fault_usage_die "unknown argument '$1'" ;;
-  esac
-done
-fault_is_hexid "$id" || fault_usage_die "--id ID (hex) is required"
+fault_parse_rule_args "--id=id --p=p --dir=dir --duration-s=dur" "$@"
 fault_is_number "$dur" || fault_usage_die "--duration-s must be a number of seconds"
 fault_gw_rule drop "id=$id" "p=$p" "dir=$dir"
 fault_say "dropping fraction $p of id $id ($dir)"

@@ -67,6 +67,36 @@ fault_is_hexid() { [[ $1 =~ ^(0x)?[0-9A-Fa-f]{1,8}$ ]]; }
 # vcan0/can0/other interface names are SocketCAN; unix:/mem: are the project's buses.
 fault_is_socketcan() { [[ $1 != unix:* && $1 != mem:* ]]; }
 
+# fault_help: prints the script's leading comment block (line 2 up to the first non-comment line).
+fault_help() { awk 'NR == 1 { next } /^#/ { print; next } { exit }' "$0"; }
+
+# fault_parse_rule_args "OPT=VAR ..." "$@": the argument loop of the gateway-rule scripts
+# (fault-drop, -dup, -delay, -reorder). --gw SOCKET sets FAULT_GW_SOCK; each listed OPT takes
+# one value into the caller's variable VAR (the last one given wins); -h/--help prints
+# fault_help and exits 0; anything else exits 2 with one line. Then the variable of --id must
+# hold a hex identifier (exit 2 otherwise). Checks of the other values stay with the caller.
+fault_parse_rule_args() {
+  local _spec=$1 _pair _hit _idvar=""
+  shift
+  for _pair in $_spec; do
+    if [[ ${_pair%%=*} == --id ]]; then _idvar=${_pair#*=}; fi
+  done
+  while (($#)); do
+    case $1 in
+      --gw) FAULT_GW_SOCK=$2; shift 2; continue ;;
+      -h|--help) fault_help; exit 0 ;;
+    esac
+    _hit=""
+    for _pair in $_spec; do
+      if [[ $1 == "${_pair%%=*}" ]]; then _hit=${_pair#*=}; break; fi
+    done
+    [[ -n $_hit ]] || fault_usage_die "unknown argument '$1'"
+    printf -v "$_hit" '%s' "$2"
+    shift 2
+  done
+  fault_is_hexid "${!_idvar}" || fault_usage_die "--id ID (hex) is required"
+}
+
 # fault_gw CMD...: one command to a running tether-gw (see docs/faults.md), reply printed.
 fault_gw() {
   [[ -n ${FAULT_GW_SOCK:-} ]] || fault_usage_die "--gw SOCKET (tether-gw --control SOCKET) is required"
