@@ -98,7 +98,11 @@ struct Common {
   bool json = false;
 };
 
-void add_common(CLI::App* sub, Common& c) {
+// A subcommand of app with the options every subcommand takes (--config, --set, --json), in
+// that order ahead of its own; returns it for the subcommand's own options.
+CLI::App* add_command(CLI::App& app, Common& c, const std::string& name,
+                      const std::string& description) {
+  CLI::App* sub = app.add_subcommand(name, description);
   c.config_opt = sub->add_option("--config", c.config,
                                  "TOML file: [section] tables of param_table keys "
                                  "(see 'tether-sim params')")
@@ -109,6 +113,7 @@ void add_common(CLI::App* sub, Common& c) {
       ->type_name("SECTION.KEY=VALUE")
       ->allow_extra_args(false);
   sub->add_flag("--json", c.json, "print one JSON object instead of text");
+  return sub;
 }
 
 Params load_params(const Common& c) {
@@ -166,6 +171,13 @@ NumOpt& add_num(CLI::App* sub, std::vector<std::unique_ptr<NumOpt>>& store,
   n.opt = sub->add_option(name, n.text, help)->type_name(unit);
   return n;
 }
+
+// What a subcommand with numeric options holds: the common options and its NumOpts (owned here,
+// so the NumOpt* members of the derived command stay valid).
+struct NumCmd {
+  Common c;
+  std::vector<std::unique_ptr<NumOpt>> nums;
+};
 
 double angle_deg(const NumOpt& o) {
   const double d = o.value();
@@ -257,17 +269,14 @@ std::optional<CsvFile> open_csv(const CLI::Option* opt, const std::string& path)
 
 // ----- equilibria ------------------------------------------------------------------------
 
-struct EquilibriaCmd {
-  Common c;
-  std::vector<std::unique_ptr<NumOpt>> nums;
+struct EquilibriaCmd : NumCmd {
   NumOpt* res_u = nullptr;
 };
 
 void add_equilibria(CLI::App& app, EquilibriaCmd& cmd) {
-  auto* sub = app.add_subcommand("equilibria",
-                                 "all equilibria of Eq. 11 in (-180, 180] deg for a control "
-                                 "resistance, with stability (eigenvalues) and Eq. 12");
-  add_common(sub, cmd.c);
+  auto* sub = add_command(app, cmd.c, "equilibria",
+                          "all equilibria of Eq. 11 in (-180, 180] deg for a control "
+                          "resistance, with stability (eigenvalues) and Eq. 12");
   cmd.res_u = &add_num(sub, cmd.nums, "--res-u", "OHM", "control resistance Res_u");
   cmd.res_u->opt->required();
 }
@@ -330,17 +339,14 @@ int run_equilibria(const EquilibriaCmd& cmd, std::ostream& out) {
 
 // ----- resistance ------------------------------------------------------------------------
 
-struct ResistanceCmd {
-  Common c;
-  std::vector<std::unique_ptr<NumOpt>> nums;
+struct ResistanceCmd : NumCmd {
   NumOpt* theta = nullptr;
 };
 
 void add_resistance(CLI::App& app, ResistanceCmd& cmd) {
-  auto* sub = app.add_subcommand("resistance",
-                                 "control resistance Res_u that makes an angle an equilibrium "
-                                 "(inverse of Eq. 11); exit 3 if none exists");
-  add_common(sub, cmd.c);
+  auto* sub = add_command(app, cmd.c, "resistance",
+                          "control resistance Res_u that makes an angle an equilibrium "
+                          "(inverse of Eq. 11); exit 3 if none exists");
   cmd.theta = &add_num(sub, cmd.nums, "--theta", "DEG", "tether angle theta2");
   cmd.theta->opt->required();
 }
@@ -372,20 +378,17 @@ int run_resistance(const ResistanceCmd& cmd, std::ostream& out) {
 
 // ----- natural ---------------------------------------------------------------------------
 
-struct NaturalCmd {
-  Common c;
-  std::vector<std::unique_ptr<NumOpt>> nums;
+struct NaturalCmd : NumCmd {
   NumOpt *from = nullptr, *res_u = nullptr, *days = nullptr, *rtol = nullptr, *every = nullptr;
   std::string csv;
   CLI::Option* csv_opt = nullptr;
 };
 
 void add_natural(CLI::App& app, NaturalCmd& cmd) {
-  auto* sub = app.add_subcommand(
-      "natural",
+  auto* sub = add_command(
+      app, cmd.c, "natural",
       "natural damping (Fig. 4): at rest at --from, Res_u stepped to --res-u and held; reports "
       "the equilibrium it heads for and the last times the error exceeded 5, 1, 0.1 deg");
-  add_common(sub, cmd.c);
   cmd.from = &add_num(sub, cmd.nums, "--from", "DEG",
                       "start angle, at rest (default: the stable Eq. 11 equilibrium at "
                       "Res_u = 101.2 Ohm nearest -82.82 deg)");
@@ -485,9 +488,7 @@ int run_natural(const NaturalCmd& cmd, std::ostream& out) {
 
 // ----- maneuver --------------------------------------------------------------------------
 
-struct ManeuverCmd {
-  Common c;
-  std::vector<std::unique_ptr<NumOpt>> nums;
+struct ManeuverCmd : NumCmd {
   NumOpt *from = nullptr, *to = nullptr, *wn = nullptr, *zeta = nullptr, *hours = nullptr,
          *dt = nullptr, *every = nullptr;
   std::string csv;
@@ -495,11 +496,10 @@ struct ManeuverCmd {
 };
 
 void add_maneuver(CLI::App& app, ManeuverCmd& cmd) {
-  auto* sub = app.add_subcommand(
-      "maneuver",
+  auto* sub = add_command(
+      app, cmd.c, "maneuver",
       "equilibrium-to-equilibrium maneuver under the Eq. 13 law (Figs. 5-7): fixed-step RK4, "
       "law sampled and held every step, command clamped to [0, actuator.res_u_max_ohm]");
-  add_common(sub, cmd.c);
   cmd.from = &add_num(sub, cmd.nums, "--from", "DEG", "start angle theta20, at rest");
   cmd.from->opt->required();
   cmd.to = &add_num(sub, cmd.nums, "--to", "DEG", "target angle theta2f (default controller.target_deg)");
@@ -619,9 +619,7 @@ int run_maneuver(const ManeuverCmd& cmd, std::ostream& out) {
 
 // ----- phase -----------------------------------------------------------------------------
 
-struct PhaseCmd {
-  Common c;
-  std::vector<std::unique_ptr<NumOpt>> nums;
+struct PhaseCmd : NumCmd {
   NumOpt *res_u = nullptr, *hours = nullptr, *dt = nullptr, *every = nullptr,
          *theta_step = nullptr, *rate_max = nullptr, *rate_step = nullptr;
   std::string csv;
@@ -629,11 +627,10 @@ struct PhaseCmd {
 };
 
 void add_phase(CLI::App& app, PhaseCmd& cmd) {
-  auto* sub = app.add_subcommand(
-      "phase",
+  auto* sub = add_command(
+      app, cmd.c, "phase",
       "phase-portrait data (Fig. 3): trajectories of Eq. 10 at a fixed Res_u from a grid of "
       "initial (theta2, theta2-dot), fixed-step RK4");
-  add_common(sub, cmd.c);
   cmd.res_u = &add_num(sub, cmd.nums, "--res-u", "OHM", "control resistance (default 545.8)");
   cmd.hours = &add_num(sub, cmd.nums, "--hours", "H", "duration of each trajectory (default 3)");
   cmd.dt = &add_num(sub, cmd.nums, "--dt", "S", "RK4 step (default 10)");
@@ -714,19 +711,16 @@ int run_phase(const PhaseCmd& cmd, std::ostream& out) {
 
 // ----- gains -----------------------------------------------------------------------------
 
-struct GainsCmd {
-  Common c;
-  std::vector<std::unique_ptr<NumOpt>> nums;
+struct GainsCmd : NumCmd {
   NumOpt *from = nullptr, *to = nullptr, *hours = nullptr, *dt = nullptr;
 };
 
 void add_gains(CLI::App& app, GainsCmd& cmd) {
-  auto* sub = app.add_subcommand(
-      "gains",
+  auto* sub = add_command(
+      app, cmd.c, "gains",
       "largest wn for a critically damped maneuver per Eqs. 16-17 (term2 <= term1/10, "
       "term3 <= term4/10), checked by simulating it at that wn (zeta = 1 by definition: "
       "controller.zeta is not used)");
-  add_common(sub, cmd.c);
   cmd.from = &add_num(sub, cmd.nums, "--from", "DEG", "start angle theta20");
   cmd.from->opt->required();
   cmd.to = &add_num(sub, cmd.nums, "--to", "DEG", "target angle theta2f");
@@ -800,10 +794,9 @@ struct ParamsCmd {
 };
 
 void add_params(CLI::App& app, ParamsCmd& cmd) {
-  auto* sub = app.add_subcommand("params",
-                                 "list every configurable parameter (key, unit, range, value "
-                                 "after --config/--set) and the derived constants");
-  add_common(sub, cmd.c);
+  auto* sub = add_command(app, cmd.c, "params",
+                          "list every configurable parameter (key, unit, range, value "
+                          "after --config/--set) and the derived constants");
   sub->add_flag("--toml", cmd.toml,
                 "print a complete config file with the effective values (for --config)");
 }
