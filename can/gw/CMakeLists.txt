@@ -1,7 +1,8 @@
 # Gateway and fault tools.
 # tether_can_gw: the pure impairment logic (no sockets, no clock), the two-port Gateway that
-# moves frames between two Bus objects through it, and E2E frame forging for spurious frames.
-add_library(tether_can_gw STATIC impair.cpp gateway.cpp spoof.cpp)
+# moves frames between two Bus objects through it, E2E frame forging for spurious frames, and the
+# newest-simulation-time tracker of the injectors (sim_clock).
+add_library(tether_can_gw STATIC impair.cpp gateway.cpp spoof.cpp sim_clock.cpp)
 target_link_libraries(tether_can_gw PUBLIC tether_warnings tether_can_bus tether_can_codec)
 
 # tether-gw: the gateway process (bus A <-> bus B, impairments, control socket).
