@@ -1,4 +1,5 @@
-# Tests of scripts/setup-vcan.sh, scripts/vcan-vm.sh and scripts/vcan-tests.sh.
+# Tests of scripts/setup-vcan.sh, scripts/vcan-vm.sh, scripts/vcan-tests.sh and the frame injectors
+# (scripts/fault-spoof.sh, fault-flood.sh, fault-replay.sh).
 #   label vcan: need a real vcan0/vcan1 (scripts/vcan-tests.sh runs them natively or in the VM);
 #   label vm:   boot the qemu VM from the host (6-15 s each under TCG); keep them few;
 #   no label:   plain host tests, no VM.
@@ -36,6 +37,14 @@ tether_script_test(scripts.setup_vcan.non_root_refused "" 60
 tether_script_test(scripts.vcan_vm.bad_usage_refused "" 60
   ${TETHER_BASH} ${TETHER_SCRIPT_TESTS_DIR}/vcan_vm_usage.sh ${TETHER_REPO_ROOT}
   ${TETHER_SCRIPT_WORK_DIR}/usage)
+
+# The injectors (fault-spoof.sh, fault-flood.sh, fault-replay.sh -> tether-canutil) say at which
+# simulation time their first frame went out (unix bus, no VM).
+tether_script_test(scripts.fault_injectors.report_first_frame_sim_time "" 90
+  ${TETHER_BASH} ${TETHER_SCRIPT_TESTS_DIR}/fault_injectors_sim_time.sh ${TETHER_REPO_ROOT}
+  ${TETHER_SCRIPT_WORK_DIR}/injectors-sim-time)
+set_tests_properties(scripts.fault_injectors.report_first_frame_sim_time PROPERTIES
+  ENVIRONMENT "TETHER_BIN_DIR=${CMAKE_BINARY_DIR}")
 
 # vm: boot the VM (the kernel and initramfs are cached in build/vcan-vm after the first run).
 tether_script_test(scripts.vcan_vm.status_streams_env_and_mounts vm 240
