@@ -28,7 +28,7 @@ struct StatusView {
   Mode mode = Mode::Boot;
   double target_rad = 0;
   Saturation saturation = Saturation::None;
-  uint8_t fault_flags = 0;
+  uint16_t fault_flags = 0;
   uint8_t cycle = 0;
   double res_u_cmd_ohm = 0;
   double res_u_unclamped_ohm = 0;

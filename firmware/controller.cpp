@@ -1,5 +1,6 @@
 #include "firmware/controller.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <cstring>
 #include <numbers>
@@ -50,7 +51,8 @@ bool parse_mode_request(const char* s, ModeRequest& out) {
 
 const char* fault_bit_name(int bit) {
   static constexpr const char* kNames[kFaultBitCount] = {
-      "stale", "invalid", "time", "jump", "e2e", "heartbeat", "sequence", "guard"};
+      "stale", "invalid", "time", "jump", "e2e", "heartbeat", "sequence", "guard", "actuator",
+      "frozen", "foreign", "stall"};
   return (bit >= 0 && bit < kFaultBitCount) ? kNames[bit] : "unknown";
 }
 
@@ -176,6 +178,7 @@ void Controller::enter(Mode m) {
 
 bool Controller::resume_allowed() const {
   if (!have_good_) return false;
+  if (!(std::fabs(good_x_.rate_rad_s) <= lim_.resume_rate_max_rad_s)) return false;
   // A target outside the resume set (an operator's choice near 0 or -180 deg): the set cannot
   // be used, the resume is plain Eq. 13 as before.
   if (!(target_rad_ >= lim_.resume_theta_min_rad && target_rad_ <= lim_.resume_theta_max_rad)) {
@@ -204,7 +207,7 @@ ModeRequest Controller::operator_mode() const {
 
 ResistorInput Controller::hold_command() const { return ResistorInput{false, target_res_u_ohm_}; }
 
-uint8_t Controller::check_sample(const SensedInput& in) {
+uint16_t Controller::check_sample(const SensedInput& in) {
   const TetherState& x = in.x;
   if (!std::isfinite(x.theta_rad) || !std::isfinite(x.rate_rad_s) ||
       !std::isfinite(in.sample_time_s) || in.sample_time_s < 0.0 ||
@@ -212,7 +215,7 @@ uint8_t Controller::check_sample(const SensedInput& in) {
       std::fabs(x.rate_rad_s) > lim_.rate_limit_rad_s) {
     return kFaultInvalid;
   }
-  uint8_t f = 0;
+  uint16_t f = 0;
   if (have_ref_) {
     const double dts = in.sample_time_s - ref_time_s_;
     const double dtc = t_s_ - ref_ctrl_time_s_;
@@ -223,6 +226,11 @@ uint8_t Controller::check_sample(const SensedInput& in) {
     } else if (dts <= lim_.jump_check_max_cycles * period_s_) {
       const double predicted = ref_x_.theta_rad + 0.5 * (ref_x_.rate_rad_s + x.rate_rad_s) * dts;
       if (std::fabs(wrap_angle_rad(x.theta_rad - predicted)) > lim_.jump_tol_rad) f |= kFaultJump;
+      const double moved = std::fabs(wrap_angle_rad(x.theta_rad - ref_x_.theta_rad));
+      const double should_move = std::fabs(0.5 * (ref_x_.rate_rad_s + x.rate_rad_s) * dts);
+      if (moved < lim_.frozen_theta_eps_rad && should_move >= lim_.frozen_min_motion_rad) {
+        f |= kFaultFrozen;
+      }
     }
   }
   have_ref_ = true;
@@ -232,14 +240,69 @@ uint8_t Controller::check_sample(const SensedInput& in) {
   return f;
 }
 
+bool Controller::actuator_disagrees(const SensedInput& in) const {
+  if (in.setpoint_lost) return true;
+  const double slack = ph_.params().actuator.slew_ohm_per_s * period_s_ +
+                       0.5 * ph_.params().actuator.quantization_ohm;
+  bool any_open = false;
+  for (size_t i = 0; i < recent_count_; ++i) {
+    const ResistorInput& c = recent_cmd_[i];
+    if (c.open_circuit) {
+      any_open = true;
+      continue;
+    }
+    if (in.open_circuit) continue;
+    const double tol = std::max(lim_.actuator_tol_ohm, lim_.actuator_tol_frac * c.res_u_ohm) + slack;
+    if (std::fabs(in.res_applied_ohm - c.res_u_ohm) <= tol) return false;  // NaN disagrees
+  }
+  return !(in.open_circuit && any_open);
+}
+
+ResistorInput Controller::safe_damping_command(const ResistorInput& hold) const {
+  // theta2ddot is affine in the conductance G = 1/(Res_u + Res_i): theta2ddot = a0 + b G.
+  const double t = good_sample_time_s_;
+  const double res_i = ph_.derived().res_i_ohm;
+  const double g_hold = 1.0 / (hold.res_u_ohm + res_i);
+  const double a0 = ph_.derivatives_conductance(t, good_x_, 0.0).rate_rad_s;
+  const double b = (ph_.derivatives_conductance(t, good_x_, g_hold).rate_rad_s - a0) / g_hold;
+  const double wanted = a0 + b * g_hold - lim_.safe_damping_per_s * good_x_.rate_rad_s;
+  if (!(std::fabs(b) > 0.0) || !std::isfinite(wanted)) return hold;
+  const double g_max = 1.0 / res_i;                 // Res_u = 0
+  const double g_min = 1.0 / (res_max_ohm_ + res_i);  // Res_u = max; below it: open
+  const double g = std::clamp((wanted - a0) / b, 0.0, g_max);
+  if (g < 0.5 * g_min) return ResistorInput{true, res_max_ohm_};
+  const double r = std::clamp(1.0 / g - res_i, 0.0, res_max_ohm_);
+  return std::isfinite(r) ? ResistorInput{false, r} : hold;
+}
+
 ControllerOutput Controller::step(const SensedInput& in, double dt_s) {
   if (!(dt_s >= 0.0) || !std::isfinite(dt_s)) dt_s = 0.0;
   const Mode mode_at_start = mode_;
   t_s_ += dt_s;
   ++c_.cycles;
 
-  uint8_t faults = 0;
+  uint16_t faults = 0;
   bool used = false;
+  if (in.foreign_frames > 0) {
+    faults |= kFaultForeign;
+    c_.foreign_frames += in.foreign_frames;
+  }
+  if (in.stalled) {
+    faults |= kFaultStall;
+    ++c_.stalls;
+  }
+  if (in.has_actuator && recent_count_ > 0) {
+    ++c_.actuator_reports;
+    if (actuator_disagrees(in)) {
+      ++c_.actuator_mismatches;
+      ++actuator_bad_streak_;
+    } else {
+      actuator_bad_streak_ = 0;
+    }
+  }
+  if (actuator_bad_streak_ >= lim_.actuator_mismatch_cycles && lim_.actuator_mismatch_cycles > 0) {
+    faults |= kFaultActuator;
+  }
   if (in.e2e_rejected > 0) {
     faults |= kFaultE2e;
     c_.e2e_rejected_frames += in.e2e_rejected;
@@ -251,7 +314,7 @@ ControllerOutput Controller::step(const SensedInput& in, double dt_s) {
   if (in.invalid_frames > 0) faults |= kFaultInvalid;
   if (!in.plant_alive || in.plant_restarted) faults |= kFaultHeartbeat;
   if (in.has_sample) {
-    const uint8_t sf = check_sample(in);
+    const uint16_t sf = check_sample(in);
     if (sf == 0) {
       used = true;
       have_good_ = true;
@@ -269,7 +332,7 @@ ControllerOutput Controller::step(const SensedInput& in, double dt_s) {
     faults |= kFaultStale;
   }
 
-  const uint8_t serious = faults & kSafeFaults;
+  const uint16_t serious = faults & kSafeFaults;
   if (serious != 0) {
     healthy_streak_ = 0;
   } else if (used) {
@@ -317,11 +380,24 @@ ControllerOutput Controller::step(const SensedInput& in, double dt_s) {
       out.res_u_unclamped_ohm = last_cmd_.res_u_ohm;
       break;
     case Mode::Hold:
-    case Mode::Safe:
       out.setpoint_valid = true;
       out.command = hold_command();
       out.res_u_unclamped_ohm = out.command.res_u_ohm;
       break;
+    case Mode::Safe: {
+      out.setpoint_valid = true;
+      out.command = hold_command();
+      out.res_u_unclamped_ohm = out.command.res_u_ohm;
+      constexpr uint16_t kSensorFaults =
+          kFaultStale | kFaultInvalid | kFaultTime | kFaultJump | kFaultE2e | kFaultFrozen;
+      if (used && (faults & kSensorFaults) == 0 && lim_.safe_damping_per_s > 0.0 &&
+          good_x_.rate_rad_s != 0.0) {
+        out.command = safe_damping_command(out.command);
+        out.res_u_unclamped_ohm = out.command.res_u_ohm;
+        ++c_.safe_damping_cycles;
+      }
+      break;
+    }
     case Mode::Maneuver: {
       if (plan_pending_) {
         plan_pending_ = false;
@@ -366,11 +442,14 @@ ControllerOutput Controller::step(const SensedInput& in, double dt_s) {
   if (out.setpoint_valid) {
     have_last_cmd_ = true;
     last_cmd_ = out.command;
+    for (size_t i = kRecentCommands - 1; i > 0; --i) recent_cmd_[i] = recent_cmd_[i - 1];
+    recent_cmd_[0] = out.command;
+    if (recent_count_ < kRecentCommands) ++recent_count_;
   }
 
   if (mode_at_start == Mode::Safe) c_.safe_s += dt_s;
   for (int b = 0; b < kFaultBitCount; ++b) {
-    const auto bit = static_cast<uint8_t>(1u << b);
+    const auto bit = static_cast<uint16_t>(1u << b);
     if ((faults & bit) != 0) {
       ++c_.fault_cycles[static_cast<size_t>(b)];
       if ((prev_faults_ & bit) == 0) ++c_.fault_events[static_cast<size_t>(b)];

@@ -12,7 +12,16 @@
 //             K1 = 2 zeta wn, K2 = wn^2), clamped to [0, actuator.res_u_max_ohm]; the unclamped
 //             value and the saturation kind are reported; saturated time is counted.
 //   SAFE      commands Res_u* of the current target (no sensor data needed), so the target
-//             stays a stable equilibrium. Entered automatically on any fault (below) from
+//             stays a stable equilibrium. In a cycle whose sample passed every check (no
+//             sensor fault: e.g. an actuator fault, or the healthy cycles before a resume) it
+//             adds damping instead: theta2ddot_des = f(theta2, theta2dot, Res_u*) -
+//             safe_damping_per_s * theta2dot, solved for the conductance 1/(Res_u + Res_i)
+//             (theta2ddot is affine in it) and projected onto what a passive resistor can do
+//             ([0, 1/Res_i]; below 1/(Res_max + Res_i): open circuit; unlike Eq. 13's clamp,
+//             a request for negative current gives zero current, not the maximum); at rest
+//             this is exactly Res_u*, in motion it brakes the swing
+//             wherever the torque can (a tether left swinging fast by an open circuit is
+//             slowed within ~1000 s instead of tumbling). Entered automatically on any fault (below) from
 //             STANDBY/HOLD/MANEUVER ("auto SAFE"): returns to the mode it came from after
 //             `recover_cycles` consecutive healthy samples. Entered by an operator request
 //             ("manual SAFE"): stays until the operator requests another mode.
@@ -41,6 +50,22 @@
 //                   stands still, e.g. in lockstep), so their timeout is wall time, evaluated by
 //                   FwNode (3.5 s wall by default); the controller reacts in the cycle it is
 //                   told (latency 1 cycle after the node's timeout; a restart: 1 cycle).
+//   kFaultActuator  the plant's telemetry (PlantElectrical + PlantActuator, one report per
+//                   sample) disagrees with what was commanded: setpoint_lost raised by the plant
+//                   (no valid setpoint for actuator.setpoint_timeout_s: dropped setpoint frames),
+//                   the circuit open while no recent command was open, or res_applied_ohm
+//                   farther than max(actuator_tol_ohm, actuator_tol_frac * cmd) + slew * period
+//                   from every one of the last kRecentCommands commands (the plant applies a
+//                   setpoint on receipt, so its report lags by one or two cycles). Raised when
+//                   actuator_mismatch_cycles consecutive reports disagree (resistor stuck at a
+//                   value, stuck open, setpoints not arriving).  -> latency
+//                   actuator_mismatch_cycles cycles (2 by default); stays while reports
+//                   disagree (in SAFE too), so recovery waits for the actuator to follow again.
+//   kFaultFrozen    the reading did not move (|theta_k - theta_{k-1}| < frozen_theta_eps_rad,
+//                   half a wire LSB) although the rates say it should have moved by at least
+//                   frozen_min_motion_rad (10 LSB): a sensor stuck at its last reading. A tether
+//                   at rest cannot show it (documented: undetectable there, and harmless).
+//                                                                            -> latency 1 cycle.
 // Advisory bits (reported in the status frame and counted, but no SAFE on their own):
 //   kFaultSequence  sensor frames rejected as repeated or out of sequence (duplicates, replays,
 //                   several consecutive frames lost). Their data is never used; if no good data
@@ -48,6 +73,14 @@
 //   kFaultGuard     the output guard replaced a non-finite or out-of-range command (should
 //                   never happen; counted in guard_trips); the replacement is Res_u* of the
 //                   target.                                                  -> same cycle.
+//   kFaultForeign   frames on identifiers below 0x100 arrived (none is defined; on a real bus
+//                   they win arbitration over every rig frame: a babbling node). Counted per
+//                   cycle by the node. On CAN a flood that starves the rig frames also shows as
+//                   kFaultStale / kFaultHeartbeat.                           -> latency 1 cycle.
+//   kFaultStall     the controller's own process did not run for longer than its stall limit
+//                   (tether-fw: max(1 s, 3 periods) of wall time between two loop iterations:
+//                   SIGSTOP, a debugger, a host freeze). In lockstep simulation time stands
+//                   still meanwhile, so nothing else shows it.   -> the first cycle after it.
 // After a kFaultTime/kFaultJump the offending sample becomes the new reference (a plant
 // restart or a bias step is one event, not a permanent fault); invalid samples never do.
 // Undetectable by design: a sensor bias or a value stuck at a plausible equilibrium, whose
@@ -71,6 +104,7 @@
 #include <array>
 #include <cstdint>
 
+#include "can/codec/messages.hpp"
 #include "common/control.hpp"
 #include "common/params.hpp"
 #include "common/physics.hpp"
@@ -84,37 +118,53 @@ const char* to_string(Mode m);
 const char* to_string(ModeRequest m);
 bool parse_mode_request(const char* s, ModeRequest& out);  // "hold", "maneuver", "standby", "safe"
 
-enum FaultBit : uint8_t {
-  kFaultStale = 1u << 0,
-  kFaultInvalid = 1u << 1,
-  kFaultTime = 1u << 2,
-  kFaultJump = 1u << 3,
-  kFaultE2e = 1u << 4,
-  kFaultHeartbeat = 1u << 5,
-  kFaultSequence = 1u << 6,  // advisory
-  kFaultGuard = 1u << 7,     // advisory
+// The wire's ControllerFault bits (can/codec/messages.hpp: the one definition).
+enum FaultBit : uint16_t {
+  kFaultStale = can::kCtlFaultStale,
+  kFaultInvalid = can::kCtlFaultInvalid,
+  kFaultTime = can::kCtlFaultTime,
+  kFaultJump = can::kCtlFaultJump,
+  kFaultE2e = can::kCtlFaultE2e,
+  kFaultHeartbeat = can::kCtlFaultHeartbeat,
+  kFaultSequence = can::kCtlFaultSequence,  // advisory
+  kFaultGuard = can::kCtlFaultGuard,        // advisory
+  kFaultActuator = can::kCtlFaultActuator,
+  kFaultFrozen = can::kCtlFaultFrozen,
+  kFaultForeign = can::kCtlFaultForeign,    // advisory
+  kFaultStall = can::kCtlFaultStall,        // advisory
 };
-constexpr int kFaultBitCount = 8;
+constexpr int kFaultBitCount = can::kControllerFaultBits;
 // The faults that send the controller to SAFE and reset the healthy streak.
-constexpr uint8_t kSafeFaults =
-    kFaultStale | kFaultInvalid | kFaultTime | kFaultJump | kFaultE2e | kFaultHeartbeat;
+constexpr uint16_t kSafeFaults = kFaultStale | kFaultInvalid | kFaultTime | kFaultJump | kFaultE2e |
+                                 kFaultHeartbeat | kFaultActuator | kFaultFrozen;
 const char* fault_bit_name(int bit);  // "stale", "invalid", ...
 
 // Plausibility limits and timeouts (cycles are nominal control periods of simulation time).
 struct SafetyLimits {
-  double rate_limit_rad_s = 0.003;    // ~3 omega: a libration in its well stays below
-                                      // sqrt(3) omega; faster is a sensor fault or a runaway
+  double rate_limit_rad_s = 0.01;     // ~9 omega: a tether tumbling after a long open circuit
+                                      // reaches ~3 omega (0.0034 rad/s, measured); faster is a
+                                      // sensor fault
   double jump_tol_rad = 0.0873;       // 5 deg between consecutive samples, beyond the rates
   uint32_t stale_cycles = 3;          // no healthy sample for this long -> kFaultStale
   uint32_t time_jump_cycles = 30;     // sample time ahead of controller time by more -> kFaultTime
   uint32_t jump_check_max_cycles = 60;
   uint32_t recover_cycles = 10;       // consecutive healthy samples to leave auto SAFE
+  // Actuator check (kFaultActuator) and frozen-sensor check (kFaultFrozen), see above.
+  double actuator_tol_ohm = 1.0;
+  double actuator_tol_frac = 0.01;
+  uint32_t actuator_mismatch_cycles = 2;
+  double frozen_theta_eps_rad = 5e-8;     // half the SensorAngle LSB (1e-7 rad)
+  double frozen_min_motion_rad = 1e-6;    // 10 LSB
   // Resume set for SAFE -> MANEUVER (see "Resume" above): the tether must be inside
   // [resume_theta_min_rad, resume_theta_max_rad] and a resume reference must exist that stays
   // inside it with a natural frequency <= resume_wn_max_factor * wn.
   double resume_theta_min_rad = -3.0543261909900767;  // -175 deg
   double resume_theta_max_rad = -0.0872664625997165;  // -5 deg
   double resume_wn_max_factor = 8.0;
+  // ... and the rate must be below resume_rate_max_rad_s (4x the peak rate of the paper's
+  // maneuvers): faster, Eq. 13 saturates before it can brake and the tether tumbles.
+  double resume_rate_max_rad_s = 3e-4;
+  double safe_damping_per_s = 2e-3;     // SAFE damping (above); 0 = plain Res_u*
 };
 
 // Resume reference (re-planned on every SAFE -> MANEUVER transition), critically damped:
@@ -153,6 +203,12 @@ struct SensedInput {
   uint32_t e2e_sequence = 0;      // sensor frames rejected as repeated / wrong sequence
   uint32_t invalid_frames = 0;    // sensor frames with a raw value outside the signal range
                                   // (the codec's OUT_OF_RANGE: how a NaN sensor reaches us)
+  bool has_actuator = false;      // a new complete plant telemetry report since last cycle
+  double res_applied_ohm = 0.0;   //   PlantActuator: resistance the plant applies (0 when open)
+  bool open_circuit = false;      //   PlantElectrical flags
+  bool setpoint_lost = false;
+  uint32_t foreign_frames = 0;    // frames on undefined ids below 0x100 since last cycle
+  bool stalled = false;           // the caller saw its own process stalled since last cycle
   bool plant_alive = true;        // plant heartbeat within its timeout (node's wall clock)
   bool plant_restarted = false;   // restart seen in the plant heartbeat since last cycle
 };
@@ -163,7 +219,7 @@ struct ControllerOutput {
   ResistorInput command{};           // valid range guaranteed when setpoint_valid
   double res_u_unclamped_ohm = 0.0;  // Eq. 13 as computed in MANEUVER, else = command
   Saturation saturation = Saturation::None;
-  uint8_t fault_flags = 0;           // FaultBit set in this cycle
+  uint16_t fault_flags = 0;          // FaultBit set in this cycle
   double target_rad = 0.0;
   double time_s = 0.0;               // controller's simulation clock after this step
   bool sample_used = false;          // this cycle's sample passed the checks
@@ -184,10 +240,15 @@ struct ControllerCounters {
   uint64_t safe_entries = 0;          // auto SAFE entries
   uint64_t recoveries = 0;            // auto SAFE exits
   uint64_t guard_trips = 0;
+  uint64_t actuator_reports = 0;          // plant telemetry reports checked
+  uint64_t actuator_mismatches = 0;       // reports that disagreed with the commands
+  uint64_t foreign_frames = 0;
+  uint64_t stalls = 0;
   uint64_t requests_accepted = 0;
   uint64_t requests_rejected = 0;
   uint64_t resume_plans = 0;            // SAFE -> MANEUVER with a re-planned reference
   uint64_t resume_deferred_cycles = 0;  // cycles SAFE was kept because no safe resume existed
+  uint64_t safe_damping_cycles = 0;     // SAFE cycles that commanded the damping law
   std::array<uint64_t, kFaultBitCount> fault_events{};  // rising edges per FaultBit
   std::array<uint64_t, kFaultBitCount> fault_cycles{};  // cycles with the bit set
 };
@@ -249,7 +310,9 @@ class Controller {
   ModeRequest operator_mode() const;
 
  private:
-  uint8_t check_sample(const SensedInput& in);
+  uint16_t check_sample(const SensedInput& in);
+  bool actuator_disagrees(const SensedInput& in) const;
+  ResistorInput safe_damping_command(const ResistorInput& hold) const;
   void enter(Mode m);
   bool resume_allowed() const;  // a safe SAFE -> MANEUVER resume exists from good_x_
   ResistorInput hold_command() const;
@@ -279,9 +342,13 @@ class Controller {
   double good_sample_time_s_ = 0.0;
   TetherState good_x_{};
   uint32_t healthy_streak_ = 0;
-  uint8_t prev_faults_ = 0;
+  uint16_t prev_faults_ = 0;
   bool have_last_cmd_ = false;
   ResistorInput last_cmd_{};
+  static constexpr size_t kRecentCommands = 3;
+  std::array<ResistorInput, kRecentCommands> recent_cmd_{};  // newest first
+  size_t recent_count_ = 0;
+  uint32_t actuator_bad_streak_ = 0;
   bool plan_pending_ = false;  // plan a resume reference in the next MANEUVER output
   bool have_plan_ = false;
   ResumePlan plan_{};

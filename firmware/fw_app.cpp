@@ -109,7 +109,8 @@ struct Runner {
   bool have_sample = false;
   double min_cmd_ohm = INFINITY, max_cmd_ohm = -INFINITY;
   Mode last_mode = Mode::Boot;
-  Throttle mode_log{kNsPerS}, e2e_log{5 * kNsPerS}, op_log{kNsPerS};
+  Throttle mode_log{kNsPerS}, e2e_log{5 * kNsPerS}, op_log{kNsPerS}, act_log{5 * kNsPerS},
+      foreign_log{5 * kNsPerS};
   uint64_t op_by_result[5]{};
   const char* stop_reason = "signal";
 
@@ -150,7 +151,29 @@ struct Runner {
     }
   }
 
-  ControllerOutput cycle(const SensedInput& in, double dt_s, int64_t now, int64_t exec_ns) {
+  // Stall watch: the loops never block longer than one period (real time) or a few ms
+  // (lockstep), so a longer gap between two iterations means the process itself did not run.
+  int64_t last_tick_ns = 0;
+  int64_t stall_limit_ns = kNsPerS;
+  bool stall_pending = false;
+  uint64_t stalls = 0;
+  int64_t longest_stall_ns = 0;
+  void tick(int64_t now) {
+    const int64_t gap = now - last_tick_ns;
+    if (last_tick_ns != 0 && gap > stall_limit_ns) {
+      stall_pending = true;
+      ++stalls;
+      longest_stall_ns = std::max(longest_stall_ns, gap);
+      log.warn("controller process stalled for {:.3f} s of wall time (stall {})",
+               static_cast<double>(gap) / 1e9, stalls);
+    }
+    last_tick_ns = now;
+  }
+
+  ControllerOutput cycle(const SensedInput& in_node, double dt_s, int64_t now, int64_t exec_ns) {
+    SensedInput in = in_node;
+    in.stalled = stall_pending;
+    stall_pending = false;
     const ControllerOutput out = ctl.step(in, dt_s);
     if (in.has_sample) {
       last_sample = in;
@@ -193,7 +216,7 @@ struct Runner {
     }
     if (out.mode != last_mode && mode_log.hit(now)) {
       const uint64_t n = mode_log.take_since();
-      log.info("mode {} -> {} at t = {:.1f} s (faults 0x{:02x}){}", to_string(last_mode),
+      log.info("mode {} -> {} at t = {:.1f} s (faults 0x{:03x}){}", to_string(last_mode),
                to_string(out.mode), out.time_s, out.fault_flags,
                n > 1 ? fmt::format(" [{} mode changes in the last second]", n) : "");
     }
@@ -203,6 +226,18 @@ struct Runner {
                "{} corrupt and {} repeated/out of sequence in total",
                e2e_log.take_since(), ctl.counters().e2e_rejected_frames,
                ctl.counters().e2e_sequence_frames);
+    }
+    if ((out.fault_flags & kFaultActuator) != 0 && act_log.hit(now)) {
+      log.warn("actuator does not follow the setpoints: {} cycles flagged in the last interval "
+               "(applied {:.2f} Ohm{}{}, commanded {:.2f} Ohm; {} of {} reports disagreed)",
+               act_log.take_since(), in.res_applied_ohm, in.open_circuit ? ", open circuit" : "",
+               in.setpoint_lost ? ", plant reports setpoint lost" : "", out.command.res_u_ohm,
+               ctl.counters().actuator_mismatches, ctl.counters().actuator_reports);
+    }
+    if (in.foreign_frames > 0 && foreign_log.hit(now)) {
+      log.warn("frames on undefined high-priority ids (below 0x100): {} cycles in the last "
+               "interval, {} frames in total",
+               foreign_log.take_since(), ctl.counters().foreign_frames);
     }
     if (now >= next_progress_ns) {
       next_progress_ns = now + kProgressPeriodNs;
@@ -227,11 +262,13 @@ struct Runner {
     loop = &rl;
     log.info("real time: period {} ns wall ({} s simulation, time scale {})", rl.period_ns(),
              period_s, o.time_scale);
+    stall_limit_ns = std::max<int64_t>(kNsPerS, 3 * rl.period_ns());
     rl.start();
     while (!stop.load()) {
       const uint64_t periods = rl.wait_next(&stop);
       if (periods == 0 || stop.load()) break;
       const int64_t now = monotonic_now_ns();
+      tick(now);
       node.drain(now, 0);
       operator_commands(now);
       const SensedInput in = node.take_input(now);
@@ -258,6 +295,7 @@ struct Runner {
     while (!node.sample_pending()) {
       if (stop.load()) return Wait::Stop;
       const int64_t now = monotonic_now_ns();
+      tick(now);
       node.drain(now, 2'000'000);
       const int64_t after = monotonic_now_ns();
       heartbeat(after);
@@ -300,6 +338,7 @@ struct Runner {
     uint32_t k = 0;
     while (!stop.load()) {
       const int64_t t_begin = monotonic_now_ns();
+      tick(t_begin);
       node.drain(t_begin, 0);
       operator_commands(t_begin);
       const SensedInput in = node.take_input(t_begin);
@@ -367,6 +406,13 @@ void write_json(std::FILE* f, const Runner& r, const FwOptions& o, const FwNode&
                static_cast<unsigned long long>(c.safe_entries),
                static_cast<unsigned long long>(c.recoveries),
                static_cast<unsigned long long>(c.guard_trips));
+  std::fprintf(f, "\"actuator_reports\": %llu, \"actuator_mismatches\": %llu, \"foreign_frames\": %llu, "
+               "\"stalls\": %llu, \"longest_stall_s\": %.3f, \"safe_damping_cycles\": %llu, ",
+               static_cast<unsigned long long>(c.actuator_reports),
+               static_cast<unsigned long long>(c.actuator_mismatches),
+               static_cast<unsigned long long>(c.foreign_frames),
+               static_cast<unsigned long long>(r.stalls), static_cast<double>(r.longest_stall_ns) / 1e9,
+               static_cast<unsigned long long>(c.safe_damping_cycles));
   std::fprintf(f,
                "\"samples_used\": %llu, \"samples_rejected\": %llu, \"requests_accepted\": %llu, "
                "\"requests_rejected\": %llu, \"step_resends\": %llu, \"steps_without_sample\": %llu, "

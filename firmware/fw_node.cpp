@@ -8,6 +8,8 @@ namespace {
 constexpr uint32_t id_of(can::FrameId f) { return can::frame_spec(f).can_id; }
 constexpr int kAngle = 0, kRate = 1, kTime = 2;
 constexpr uint8_t kAllParts = 0x7;
+constexpr uint32_t kForeignBelowId = 0x100;  // no rig frame has a lower (higher-priority) id
+constexpr canid_t kForeignFilterMask = CAN_SFF_MASK & ~static_cast<canid_t>(kForeignBelowId - 1);
 
 bool corrupt(can::DecodeStatus s) {
   using can::DecodeStatus;
@@ -121,6 +123,12 @@ void FwNode::part_arrived(uint16_t counter, int part, double value) {
   newest_ = SampleInfo{true, counter, p.time_s};
 }
 
+void FwNode::telemetry_done() {
+  ++c_.actuator_reports;
+  c_.actuator_incomplete = telemetry_.tracker().incomplete();
+  actuator_pending_ = true;
+}
+
 void FwNode::saw_counter16(uint16_t c, int64_t now_ns) {
   if (!seen16_ || c != seen_counter16_) reached_ns_ = now_ns;
   seen16_ = true;
@@ -190,7 +198,18 @@ void FwNode::handle(const ::can_frame& f, int64_t now_ns) {
     can::PlantElectrical m;
     const DecodeStatus s = can::decode(f, rx_pe_, m);
     count(c_.other, s, false);
-    if (can::accepted(s)) saw_counter8(m.sample_counter, now_ns);
+    if (can::accepted(s)) {
+      saw_counter8(m.sample_counter, now_ns);
+      if (telemetry_.add(m)) telemetry_done();
+    }
+  } else if (id == id_of(can::FrameId::PlantActuator)) {
+    can::PlantActuator m;
+    const DecodeStatus s = can::decode(f, rx_pa_, m);
+    count(c_.other, s, false);
+    if (can::accepted(s)) {
+      saw_counter8(m.sample_counter, now_ns);
+      if (telemetry_.add(m)) telemetry_done();
+    }
   } else if (id == id_of(can::FrameId::OperatorCommand)) {
     can::OperatorCommand m;
     const DecodeStatus s = can::decode(f, rx_op_, m);
@@ -205,6 +224,10 @@ void FwNode::handle(const ::can_frame& f, int64_t now_ns) {
   } else {
     ++c_.other.by_status[static_cast<size_t>(can::find_frame(id) ? DecodeStatus::Ok
                                                                     : DecodeStatus::UnknownId)];
+    if (id < kForeignBelowId) {
+      ++c_.foreign_high_priority;
+      ++foreign_cycle_;
+    }
   }
 }
 
@@ -216,6 +239,8 @@ bool FwNode::install_filters() {
       {id_of(can::FrameId::HeartbeatPlant), CAN_SFF_MASK},
       {id_of(can::FrameId::OperatorCommand), CAN_SFF_MASK},
       {id_of(can::FrameId::PlantElectrical), CAN_SFF_MASK},
+      {id_of(can::FrameId::PlantActuator), CAN_SFF_MASK},
+      {0x000, kForeignFilterMask},  // 0x000-0x0FF (standard ids): foreign, counted
   };
   return bus_.set_filters(filters);
 }
@@ -260,6 +285,16 @@ SensedInput FwNode::take_input(int64_t now_ns) {
   was_alive_ = in.plant_alive;
   in.plant_restarted = restart_cycle_;
   restart_cycle_ = false;
+  if (actuator_pending_) {
+    const can::PlantTelemetry& t = telemetry_.sample();
+    in.has_actuator = true;
+    in.res_applied_ohm = t.res_applied_ohm;
+    in.open_circuit = t.open_circuit;
+    in.setpoint_lost = t.setpoint_lost;
+    actuator_pending_ = false;
+  }
+  in.foreign_frames = foreign_cycle_;
+  foreign_cycle_ = 0;
 
   rx_op_.timeout();
 

@@ -16,7 +16,13 @@
 //                        (-> kFaultE2e in the controller: SAFE).
 //   OutOfRange           counted, NOT used; on sensor frames SensedInput::invalid_frames
 //                        (-> kFaultInvalid: the plant's NaN/out-of-range sensor faults).
-//   UnknownId, NotClassic, frames of other nodes   ignored (counted as foreign).
+//   UnknownId, NotClassic, frames of other nodes   ignored (counted as foreign); frames on
+//                        identifiers below 0x100 (undefined, higher priority than every rig
+//                        frame: a babbling node) also go to SensedInput::foreign_frames.
+// Plant telemetry (PlantElectrical 0x400 + PlantActuator 0x401, paired by their 8-bit counter
+// with can::TelemetryAssembler): the newest complete report goes to SensedInput (has_actuator,
+// res_applied_ohm, open_circuit, setpoint_lost) once; the controller checks it against its
+// commands (kFaultActuator).
 // Sensor samples are three frames (SensorAngle, SensorRate, SensorTime) with one 16-bit
 // sample_counter; the node pairs them by counter in a small table (4 partial samples). A
 // sample is delivered once, when complete; a complete sample with the counter of the sample
@@ -42,6 +48,7 @@
 #include <cstdint>
 
 #include "can/bus/bus.hpp"
+#include "can/codec/assembler.hpp"
 #include "can/codec/messages.hpp"
 #include "firmware/controller.hpp"
 #include "firmware/rate_loop.hpp"
@@ -74,6 +81,9 @@ struct NodeCounters {
   uint64_t encode_clamped = 0;
   uint64_t encode_refused = 0;          // NaN given (never expected: the guard runs first)
   uint64_t rx_errors = 0;               // receive() returned Error/Closed
+  uint64_t foreign_high_priority = 0;   // frames on undefined ids below 0x100
+  uint64_t actuator_reports = 0;        // complete plant telemetry reports
+  uint64_t actuator_incomplete = 0;     // telemetry parts discarded unpaired
 };
 
 // Operator command as understood by the firmware. OperatorCommand has no presence bits, so:
@@ -94,7 +104,8 @@ class FwNode {
   FwNode(can::Bus& bus, const NodeConfig& cfg, int64_t start_ns);
 
   // Receive filters for what the controller reads: sensor frames, plant heartbeat, operator
-  // commands, and PlantElectrical (only its counter: lockstep progress). false if refused.
+  // commands, plant telemetry (actuator check; its counter is lockstep progress too) and
+  // identifiers 0x000-0x0FF (foreign high-priority frames, counted). false if refused.
   bool install_filters();
   // Handles one received frame (also usable directly by tests).
   void handle(const ::can_frame& f, int64_t now_ns);
@@ -141,7 +152,10 @@ class FwNode {
   NodeConfig cfg_;
   int64_t start_ns_;
 
-  can::E2EReceiverState rx_angle_, rx_rate_, rx_time_, rx_hb_plant_, rx_op_, rx_pe_;
+  can::E2EReceiverState rx_angle_, rx_rate_, rx_time_, rx_hb_plant_, rx_op_, rx_pe_, rx_pa_;
+  can::TelemetryAssembler telemetry_;
+  bool actuator_pending_ = false;
+  uint32_t foreign_cycle_ = 0;
   can::E2ESenderState tx_setpoint_, tx_status_, tx_res_, tx_loop_, tx_hb_, tx_step_, tx_op_;
   std::array<uint32_t, 3> cycles_since_part_{};
 
@@ -163,6 +177,7 @@ class FwNode {
   uint8_t seen_counter8_ = 0;
   int64_t reached_ns_ = 0;
   void saw_counter16(uint16_t c, int64_t now_ns);
+  void telemetry_done();
   void saw_counter8(uint8_t c, int64_t now_ns);
 
   bool hb_seen_ = false;

@@ -65,7 +65,7 @@ struct TelemetryRow {
   double res_u_cmd_ohm;
   double res_u_unclamped_ohm;
   Saturation saturation;
-  uint8_t fault_flags;
+  uint16_t fault_flags;
   bool sample_used;
   uint32_t e2e_rejected;      // sensor frames rejected as corrupt by E2E this cycle
   uint32_t e2e_sequence;      // sensor frames rejected as repeated / out of sequence

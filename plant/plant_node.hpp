@@ -108,7 +108,7 @@ struct ControllerView {
   double res_u_cmd_ohm = 0.0;
   uint32_t cycle_slips = 0;
   uint32_t worst_exec_us = 0;
-  uint8_t fault_flags = 0;
+  uint16_t fault_flags = 0;
   bool have_heartbeat = false;
   uint32_t uptime_s = 0;
   can::NodeState heartbeat_state = can::NodeState::BootUp;

@@ -144,7 +144,7 @@ inline constexpr SignalSpec kControllerStatus[] = {
     {"target_rad", 16, 26, Signed, 1e-7, 0, -kPi, kPi, "rad", "active target angle theta2f"},
     {"saturation", 42, 2, Unsigned, 1, 0, 0, 3, "", "0 none, 1 low, 2 high, 3 open circuit"},
     {"cycle_counter", 44, 8, Unsigned, 1, 0, 0, 255, "", "pairs the three controller status frames"},
-    {"fault_flags", 52, 8, Unsigned, 1, 0, 0, 255, "", "bit set, see ControllerFault"},
+    {"fault_flags", 52, 12, Unsigned, 1, 0, 0, 4095, "", "bit set, see ControllerFault"},
 };
 inline constexpr SignalSpec kControllerResistance[] = {
     {"cycle_counter", 12, 8, Unsigned, 1, 0, 0, 255, "", "pairs the three controller status frames"},

@@ -114,7 +114,7 @@ template <> struct Map<ControllerStatus> {
     m.target_rad = v[SIG("target_rad")];
     m.saturation = static_cast<SaturationCode>(static_cast<uint8_t>(v[SIG("saturation")]));
     m.cycle_counter = static_cast<uint8_t>(v[SIG("cycle_counter")]);
-    m.fault_flags = static_cast<uint8_t>(v[SIG("fault_flags")]);
+    m.fault_flags = static_cast<uint16_t>(v[SIG("fault_flags")]);
   }
 };
 template <> struct Map<ControllerResistance> {

@@ -35,14 +35,25 @@ namespace tether::can {
 // ---- enumerations carried on the wire ------------------------------------------------------
 enum class ControllerMode : uint8_t { Init = 0, Idle = 1, Hold = 2, Maneuver = 3, Safe = 4 };
 enum class SaturationCode : uint8_t { None = 0, Low = 1, High = 2, OpenCircuit = 3 };
-// ControllerStatus::fault_flags bits (suggested use; the firmware documents its own).
-enum ControllerFault : uint8_t {
-  kFaultSensorTimeout = 1u << 0,
-  kFaultSensorE2E = 1u << 1,
-  kFaultSensorInvalid = 1u << 2,
-  kFaultOverrun = 1u << 3,
-  kFaultCommandRejected = 1u << 4,
+// ControllerStatus::fault_flags bits (12-bit signal). The one definition: tether-fw's
+// controller raises them (firmware/controller.hpp documents detection and latency), tether-cmd,
+// the plant and the DBC read them. "SAFE" bits send the controller to SAFE; the others are
+// advisory (reported and counted only).
+enum ControllerFault : uint16_t {
+  kCtlFaultStale = 1u << 0,      // SAFE: no healthy sensor sample for stale_cycles
+  kCtlFaultInvalid = 1u << 1,    // SAFE: NaN / out-of-range reading
+  kCtlFaultTime = 1u << 2,       // SAFE: sample time not increasing or jumping ahead
+  kCtlFaultJump = 1u << 3,       // SAFE: angle inconsistent with the rates
+  kCtlFaultE2e = 1u << 4,        // SAFE: sensor frame with a wrong CRC / length
+  kCtlFaultHeartbeat = 1u << 5,  // SAFE: plant heartbeat lost or plant restarted
+  kCtlFaultSequence = 1u << 6,   // advisory: repeated / out-of-sequence sensor frames
+  kCtlFaultGuard = 1u << 7,      // advisory: output guard replaced a command
+  kCtlFaultActuator = 1u << 8,   // SAFE: plant reports a resistance other than commanded
+  kCtlFaultFrozen = 1u << 9,     // SAFE: sensor reading frozen while the rate says it moves
+  kCtlFaultForeign = 1u << 10,   // advisory: frames on undefined high-priority ids (babbling node)
+  kCtlFaultStall = 1u << 11,     // advisory: the controller process itself was stalled
 };
+inline constexpr int kControllerFaultBits = 12;
 // CANopen NMT states used in Heartbeat::state.
 enum class NodeState : uint8_t { BootUp = 0, Stopped = 4, Operational = 5, PreOperational = 127 };
 
@@ -84,7 +95,7 @@ struct ControllerStatus {          // 0x300 controller -> all
   double target_rad = 0;           // [-pi, pi], 1e-7 rad
   SaturationCode saturation = SaturationCode::None;
   uint8_t cycle_counter = 0;       // pairs ControllerStatus/Resistance/Loop
-  uint8_t fault_flags = 0;         // ControllerFault bits
+  uint16_t fault_flags = 0;        // ControllerFault bits
 };
 struct ControllerResistance {      // 0x301
   uint8_t cycle_counter = 0;
@@ -133,7 +144,7 @@ struct ControllerReport {  // ControllerStatus + ControllerResistance + Controll
   ControllerMode mode = ControllerMode::Init;
   double target_rad = 0;
   SaturationCode saturation = SaturationCode::None;
-  uint8_t fault_flags = 0;
+  uint16_t fault_flags = 0;
   double res_u_cmd_ohm = 0, res_u_unclamped_ohm = 0;
   uint32_t cycle_slips = 0, worst_exec_us = 0;
 };

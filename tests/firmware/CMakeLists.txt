@@ -2,6 +2,7 @@
 # rate-loop arithmetic, FwNode over the mem: bus, command-line and operator validation.
 add_executable(tether_fw_tests
   controller_modes_test.cpp
+  controller_checks_test.cpp
   controller_closed_loop_test.cpp
   controller_resume_test.cpp
   fw_restart_seen_by_plant_test.cpp

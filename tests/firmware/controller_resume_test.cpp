@@ -168,11 +168,12 @@ TEST(ControllerResume, StaysInSafeWhileNoSafeResumeExistsThenResumesWithAReferen
     EXPECT_TRUE(setpoint_in_range(o.command, p.actuator.res_u_max_ohm));
   }
   EXPECT_GT(ctl.counters().resume_deferred_cycles, 0u);
-  // Jumps are faults: move back into the set with consistent small steps (0.5 deg each, with a
-  // consistent rate), then the controller resumes with a reference starting at the state.
+  // Jumps are faults: move back into the set with consistent small steps (0.15 deg each, with a
+  // consistent rate below resume_rate_max_rad_s), then the controller resumes with a reference
+  // starting at the state.
   ControllerOutput o{};
   for (int i = 0; i < 200 && o.mode != Mode::Maneuver; ++i) {
-    const double rate = -deg_to_rad(0.2) / 10.0;
+    const double rate = -deg_to_rad(0.15) / 10.0;
     th += rate * 10.0;
     o = feed({th, rate}, true);
   }

@@ -332,8 +332,19 @@ TEST(FwNode, FiltersLetOnlyTheControllersInputsThrough) {
   can::PlantActuator pa;
   can::encode(pa, tx, f);
   r.plant.send(f);
-  EXPECT_EQ(r.node->drain(0, 0), 5) << "3 sensor frames, heartbeat, PlantElectrical";
-  EXPECT_EQ(r.node->counters().other.total(), 1u) << "PlantElectrical only (its counter)";
+  ::can_frame foreign{};
+  foreign.can_id = 0x000;  // a babbling node on the highest-priority id
+  r.plant.send(foreign);
+  foreign.can_id = 0x0FF;
+  r.plant.send(foreign);
+  foreign.can_id = 0x500;  // undefined, low priority: filtered out
+  r.plant.send(foreign);
+  EXPECT_EQ(r.node->drain(0, 0), 8)
+      << "3 sensor frames, heartbeat, PlantElectrical, PlantActuator, 2 foreign";
+  EXPECT_EQ(r.node->counters().other.total(), 4u) << "telemetry (actuator check) and foreign";
+  EXPECT_EQ(r.node->counters().foreign_high_priority, 2u);
+  EXPECT_EQ(r.node->take_input(0).foreign_frames, 2u);
+  EXPECT_EQ(r.node->take_input(0).foreign_frames, 0u) << "counted per cycle";
 }
 
 TEST(FwNode, LockstepProgressIsSeenWithoutAValidSample) {
@@ -396,6 +407,37 @@ TEST(FwNode, SetpointAndStatusFramesDecodeOnTheOtherSide) {
   EXPECT_FALSE(r.node->send_setpoint(o, 43)) << "no setpoint in BOOT";
   o.res_u_unclamped_ohm = std::numeric_limits<double>::quiet_NaN();
   EXPECT_TRUE(r.node->send_status(o, 0, 0)) << "a NaN diagnostic never blocks the status";
+}
+
+}  // namespace
+}  // namespace tether::fw
+
+namespace tether::fw {
+namespace {
+
+TEST(FwNode, PlantTelemetryPairIsHandedOverOnceAsAnActuatorReport) {
+  NodeRig r;
+  can::E2ESenderState tx_pe, tx_pa;
+  ::can_frame f{};
+  can::PlantElectrical pe;
+  pe.sample_counter = 9;
+  pe.setpoint_lost = true;
+  pe.open_circuit = false;
+  can::encode(pe, tx_pe, f);
+  r.plant.send(f);
+  EXPECT_FALSE(r.cycle().has_actuator) << "one of two parts";
+  can::PlantActuator pa;
+  pa.sample_counter = 9;
+  pa.res_applied_ohm = 321.25;
+  can::encode(pa, tx_pa, f);
+  r.plant.send(f);
+  const SensedInput in = r.cycle();
+  ASSERT_TRUE(in.has_actuator);
+  EXPECT_NEAR(in.res_applied_ohm, 321.25, 0.005);
+  EXPECT_TRUE(in.setpoint_lost);
+  EXPECT_FALSE(in.open_circuit);
+  EXPECT_FALSE(r.cycle().has_actuator) << "a report is delivered once";
+  EXPECT_EQ(r.node->counters().actuator_reports, 1u);
 }
 
 }  // namespace

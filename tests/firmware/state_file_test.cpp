@@ -143,7 +143,9 @@ TEST(StateFile, RestartedControllerResumesWithoutAJumpInTheCommand) {
   q.set_target = true;
   q.target_rad = deg_to_rad(-20.0);
   ASSERT_EQ(before.request(q), RequestResult::Accepted);
-  TetherState x{deg_to_rad(-60.0), 1.1e-4};
+  // The same state every second: a rate this small moves theta less than the frozen-sensor
+  // check's minimum (1e-6 rad per sample), so the repeated reading is plausible.
+  TetherState x{deg_to_rad(-60.0), 5e-7};
   ControllerOutput last{};
   for (uint32_t k = 0; k < 20; ++k) {
     SensedInput in;
