@@ -14,7 +14,7 @@ FAULT_UNDO=()
 FAULT_UNDONE=0
 
 fault_say() { printf '%s: %s\n' "$FAULT_NAME" "$*"; }
-fault_die() { printf '%s: %s\n' "$FAULT_NAME" "$*" >&2; exit "${2:-2}"; }
+fault_die() { printf '%s: %s\n' "$FAULT_NAME" "$1" >&2; exit "${2:-2}"; }
 fault_usage_die() { printf '%s: %s (see --help)\n' "$FAULT_NAME" "$1" >&2; exit 2; }
 
 # fault_bin NAME -> path of a project binary (tether-gw, tether-canutil, tether-fault, ...)
