@@ -27,7 +27,7 @@ for b in tether-gw tether-canutil tether-fault tether-plant tether-fw; do
   export "BIN_${b//-/_}=$p"
 done
 exec python3 - "${args[@]}" <<'PY'
-import csv, json, math, os, shutil, signal, subprocess, sys, time
+import csv, json, math, os, re, shutil, signal, subprocess, sys, time
 
 ROOT = os.environ["FAULT_ROOT"]
 BIN = {k[4:].replace("_", "-"): v for k, v in os.environ.items() if k.startswith("BIN_tether")}
@@ -245,6 +245,14 @@ def run(s, mode):
             marked = False
             for line in fp.stdout:
                 flog.write(line); flog.flush()
+                # spoof/replay/flood (tether-canutil) say at which simulation time their first
+                # frame went out: that is the injection time (the gateway's clock, read after
+                # the script's message, can be hundreds of lockstep cycles later)
+                m = re.search(r"first frame sent at sim_t=([0-9.]+) s", line)
+                if m and not marked:
+                    t_inj = float(m.group(1))
+                    marked = True
+                    continue
                 if not marked and ("holding the fault" in line or "is down" in line or "cangw routes" in line or "forged frame" in line or "replayed" in line
                                    or "killed" in line):
                     st = gw_stats(sock)
