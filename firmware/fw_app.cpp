@@ -24,6 +24,7 @@ namespace tether::fw {
 namespace {
 
 constexpr int64_t kHeartbeatPeriodNs = kNsPerS;
+constexpr int64_t kStaleWallFloorNs = 50'000'000;  // real time: stale needs >= 50 ms wall too
 constexpr int64_t kProgressPeriodNs = 10 * kNsPerS;
 constexpr int64_t kLockstepStatusPeriodNs = 10'000'000;
 constexpr int64_t kNoSampleGraceNs = 10'000'000;
@@ -472,8 +473,11 @@ ParseResult parse_fw_args(int argc, const char* const* argv, FwOptions& out) {
   app.add_option("--set", sets, "section.key=value override (repeatable)");
   app.add_option("--step-timeout-s", step_timeout, "lockstep: wall wait before re-sending SimStep");
   app.add_option("--heartbeat-timeout-s", hb_timeout, "plant heartbeat timeout, wall seconds");
-  app.add_option("--stale-cycles", o.limits.stale_cycles, "cycles without a sample -> stale")
-      ->check(CLI::Range(1, 100000));
+  auto* opt_stale =
+      app.add_option("--stale-cycles", o.limits.stale_cycles,
+                     "cycles without a sample -> stale (default: 3, and in real time at least "
+                     "50 ms of wall time)")
+          ->check(CLI::Range(1, 100000));
   app.add_option("--recover-cycles", o.limits.recover_cycles, "healthy samples to leave SAFE")
       ->check(CLI::Range(1, 100000));
   app.add_option("--log-level", o.log_level, "trace, debug, info, warn, error, off")
@@ -569,6 +573,15 @@ ParseResult parse_fw_args(int argc, const char* const* argv, FwOptions& out) {
   if (o.lockstep && o.params.controller.period_s > 1048.0) {
     return fail("--lockstep: controller.period_s above the SimStep frame's 1048 s");
   }
+  if (!o.lockstep && opt_stale->count() == 0) {
+    // Real time at a high time scale: a cycle is milliseconds of wall time, and a shared host
+    // delays a process by tens of ms now and then. Stale must mean lost samples, not that.
+    const int64_t period_ns = loop_period_ns(o.params.controller.period_s, o.time_scale);
+    const int64_t floor_cycles = (kStaleWallFloorNs + period_ns - 1) / period_ns;
+    if (floor_cycles > static_cast<int64_t>(o.limits.stale_cycles)) {
+      o.limits.stale_cycles = static_cast<uint32_t>(std::min<int64_t>(floor_cycles, 100000));
+    }
+  }
   out = o;
   res.run = true;
   return res;
@@ -624,6 +637,8 @@ int run_fw(const FwOptions& o, const std::atomic<bool>& stop) {
   log->info("bus {} target {:.4f} deg (Res_u* {:.2f} Ohm) wn {} zeta {} initial mode {}", o.bus,
             o.params.controller.target_deg, ctl.target_res_u_ohm(), ctl.wn_rad_s(), ctl.zeta(),
             to_string(o.mode));
+  log->info("faults: stale after {} cycles, recover after {}, actuator mismatch after {}",
+            o.limits.stale_cycles, o.limits.recover_cycles, o.limits.actuator_mismatch_cycles);
   Runner r{o, ctl, *node, *tel, *log, stop, start_ns};
   StateSaver saver;
   if (!o.state_file.empty()) {

@@ -354,14 +354,27 @@ def analyse(s, mode, d, t_inj, stalled, notes, wall):
                 bad_cmd += 1
         except (KeyError, ValueError):
             bad_cmd += 1
-    # detection: first controller row at or after the injection with a fault flag or a mode change
-    det = None
+    # detection: first controller row at or after the injection with a fault flag or a mode
+    # change. A row's simulation time is the controller's clock (ctrl_time_s) mapped onto the
+    # plant's by the offset of the last row that used a sample before the injection: t_s is the
+    # time of the last sample received, and stands still while no sample arrives (a partition),
+    # which would otherwise put the detection at the end of the fault.
+    offset = None
     for r in fw:
-        t = float(r["t_s"])
+        if float(r["t_s"]) + 1e-6 >= t_inj:
+            break
+        if r.get("sample_used") == "1":
+            offset = float(r["t_s"]) - float(r["ctrl_time_s"])
+    def row_time(r):
+        return float(r["ctrl_time_s"]) + offset if offset is not None else float(r["t_s"])
+    det = None
+    det_t = None
+    for r in fw:
+        t = row_time(r)
         if t + 1e-6 < t_inj:
             continue
         if int(r["fault_flags"]) != 0 or r["mode"] not in ("maneuver",):
-            det = r
+            det, det_t = r, t
             break
     detector = s.get("detector", "controller")
     if detector == "plant":   # a corrupted setpoint is the plant's to reject
@@ -385,7 +398,7 @@ def analyse(s, mode, d, t_inj, stalled, notes, wall):
         res["detected"] = det is not None
         # cycles from the injection to the first flagged row (its sample time), at least 1:
         # 1 = flagged in the first control cycle that received faulty data
-        res["latency_cycles"] = max(1, int(round((float(det["t_s"]) - t_inj) / PERIOD))) if det else None
+        res["latency_cycles"] = max(1, int(round((det_t - t_inj) / PERIOD))) if det else None
         res["latency_s"] = res["latency_cycles"] * PERIOD if det else None
         res["mode_entered"] = det["mode"] if det else "maneuver"
         res["fault_flags"] = int(det["fault_flags"]) if det else 0
