@@ -11,6 +11,7 @@
 #   --quick     a small subset with a shorter run (the ctest test)
 #   --vcan      also run the vcan-only scenarios (ip link down/up, cangw bit flips) inside
 #               scripts/vcan-vm.sh (or natively where vcan0 exists)
+#   --junit F   also write JUnit XML to F (one test case per scenario; scripts/test.sh counts it)
 # Exit status: 0 when every scenario meets its expectation, 1 otherwise, 2 on bad arguments.
 # The maneuver is the paper's Fig. 6 (-82.82 -> -14.08 deg, zeta 1, wn 1.7e-4) at 10 s control
 # steps; faults start at t = 10000 s and are cleared at 13000 s (see docs/faults.md).
@@ -38,7 +39,7 @@ def die(msg, code=2):
     sys.exit(code)
 
 argv = sys.argv[1:]
-opt = {"mode": "both", "json": False, "only": None, "quick": False, "out": None, "vcan": False}
+opt = {"mode": "both", "json": False, "only": None, "quick": False, "out": None, "vcan": False, "junit": None}
 i = 0
 while i < len(argv):
     a = argv[i]
@@ -54,6 +55,8 @@ while i < len(argv):
         opt["only"] = argv[i + 1].split(","); i += 2
     elif a == "--out" and i + 1 < len(argv):
         opt["out"] = argv[i + 1]; i += 2
+    elif a == "--junit" and i + 1 < len(argv):
+        opt["junit"] = argv[i + 1]; i += 2
     elif a in ("-h", "--help"):
         with open(os.path.join(SCRIPTS, "fault-campaign.sh")) as f:
             for line in f.readlines()[1:16]:
@@ -470,7 +473,7 @@ if opt["vcan"] and opt["mode"] != "vcan":
     inner = [os.path.join(SCRIPTS, "fault-campaign.sh"), "--mode", "vcan", "--json", "--out", os.path.join(OUT, "vcan-vm")]
     cmd = inner if native else [os.path.join(SCRIPTS, "vcan-vm.sh"), "--timeout", "900", "--results", OUT, "--", *inner]
     vm_results = cmd
-GLOBALS_FOR = {"vcan": (30000.0, 10000.0, 13000.0)}   # shorter runs in the VM (emulated CPU)
+GLOBALS_FOR = {}   # per-mode (duration, injection, clear) overrides; none: the VM runs the full maneuver
 results = []
 hdr = f"{'fault':24} {'mode':8} {'det':4} {'lat_cyc':>7} {'lat_s':>7} {'mode_entered':12} {'max_err':>8} {'final_err':>9} {'rec':4} {'lost':>4}  result"
 if not opt["json"]:
@@ -518,6 +521,20 @@ if vm_results:
                         "problems": [f"VM run gave no results (exit {vm.returncode}): " + (vm.stderr.strip().splitlines() or [""])[-1]]})
         print(f"fault-campaign: vcan scenarios did not run: exit {vm.returncode}: {vm.stderr.strip()[-300:]}", file=sys.stderr)
 n_short = sum(1 for r in results if not r["ok"])
+if opt["junit"]:
+    from xml.sax.saxutils import escape, quoteattr
+    cases = []
+    for r in results:
+        name = f"{r.get('mode', '?')}.{r['fault']}"
+        body = "" if r["ok"] else f"<failure message={quoteattr('; '.join(r.get('problems', [])))}/>"
+        info = escape(json.dumps(r))
+        cases.append(f'  <testcase classname="fault_campaign" name={quoteattr(name)} time="{r.get("wall_s", 0)}">'
+                     f"{body}<system-out>{info}</system-out></testcase>")
+    os.makedirs(os.path.dirname(os.path.abspath(opt["junit"])), exist_ok=True)
+    with open(opt["junit"], "w") as f:
+        f.write('<?xml version="1.0" encoding="UTF-8"?>\n')
+        f.write(f'<testsuite name="fault_campaign" tests="{len(results)}" failures="{n_short}">\n')
+        f.write("\n".join(cases) + "\n</testsuite>\n")
 if not opt["json"]:
     print(f"fault-campaign: {len(results)} scenarios, {len(results) - n_short} ok, {n_short} fell short")
 sys.exit(1 if n_short else 0)

@@ -3,6 +3,9 @@
 #   1. release build, every ctest test except those that need a real CAN interface (label vcan);
 #   2. the vcan tests: natively where vcan0 exists or can be created, otherwise inside a small
 #      qemu VM with a real vcan0 (scripts/vcan-vm.sh); if neither works this FAILS;
+#   2b. the full fault campaign on the unix bus (scripts/fault-campaign.sh --mode both: every
+#      fault in lockstep, the wall-clock ones once in real time at x1800), alone on the machine;
+#      its vcan-only scenarios are a vcan-labelled test (fault_campaign_vcan) of stage 2;
 #   3. the whole suite again under AddressSanitizer + UndefinedBehaviorSanitizer (build-asan/),
 #      except the VM-booting script tests (label vm) and the wall-clock rig scenarios (label
 #      realtime), which check timing and run in stage 1; the lockstep scenarios cover the same code;
@@ -34,6 +37,12 @@ ctest --test-dir build -LE vcan -j"$JOBS" --output-on-failure --output-junit "$R
 section "vcan tests"
 scripts/vcan-tests.sh build "$RESULTS/vcan.xml"
 
+section "fault campaign (unix bus: lockstep and real time)"
+campaign_rc=0
+scripts/fault-campaign.sh --mode both --junit "$RESULTS/fault-campaign.xml" \
+  --out "$ROOT/build/fault-campaign" || campaign_rc=$?
+[[ -s $RESULTS/fault-campaign.xml ]] || { echo "test.sh: the fault campaign wrote no results (exit $campaign_rc)"; exit 1; }
+
 section "sanitizer build (ASan + UBSan)"
 cmake -S . -B build-asan -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo -DTETHER_SANITIZE=ON \
   -DTETHER_BENCH=OFF >/dev/null
@@ -53,4 +62,4 @@ for x in "$RESULTS"/*.xml; do
 done
 echo "total wall time: $(( $(date +%s) - started )) s"
 echo "test.sh: $passed passed, $failed failed"
-[[ $failed -eq 0 ]]
+[[ $failed -eq 0 && $campaign_rc -eq 0 ]]

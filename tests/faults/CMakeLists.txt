@@ -15,3 +15,16 @@ else()
   add_test(NAME fault_campaign_quick_lockstep
            COMMAND sh -c "echo 'fault campaign needs the tether-plant, tether-fw and tether-gw targets'; exit 1")
 endif()
+# The campaign's vcan-only scenarios (ip link down/up, a kernel cangw rule) need a real vcan0 and
+# vcan1: label vcan, so scripts/vcan-tests.sh runs them natively or inside the qemu VM.
+if(TARGET tether-plant AND TARGET tether-fw AND TARGET tether-gw)
+  add_test(NAME fault_campaign_vcan
+           COMMAND ${PROJECT_SOURCE_DIR}/scripts/fault-campaign.sh --mode vcan
+                   --out ${CMAKE_CURRENT_BINARY_DIR}/campaign-vcan)
+  set_tests_properties(fault_campaign_vcan PROPERTIES
+    ENVIRONMENT "${_fault_env}" TIMEOUT 900 LABELS "vcan;faults" RUN_SERIAL TRUE)
+else()
+  add_test(NAME fault_campaign_vcan
+           COMMAND sh -c "echo 'fault campaign needs the tether-plant, tether-fw and tether-gw targets'; exit 1")
+  set_tests_properties(fault_campaign_vcan PROPERTIES LABELS "vcan;faults")
+endif()
