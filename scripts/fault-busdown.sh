@@ -10,6 +10,7 @@ set -euo pipefail
 source "$(dirname "$0")/lib/fault-common.sh"
 bus="" dur=0
 while (($#)); do
+  fault_need_value "$@"
   case $1 in
     --bus) bus=$2; shift 2 ;;
     --gw) FAULT_GW_SOCK=$2; shift 2 ;;

@@ -10,6 +10,7 @@ set -euo pipefail
 source "$(dirname "$0")/lib/fault-common.sh"
 id="" byte="" mask="" bits=1 p=1 dur=0 src="" dst=""
 while (($#)); do
+  fault_need_value "$@"
   case $1 in
     --gw) FAULT_GW_SOCK=$2; shift 2 ;;
     --cangw) src=$2; dst=$3; shift 3 ;;

@@ -9,6 +9,7 @@ source "$(dirname "$0")/lib/fault-common.sh"
 action=${1:-}; shift || true
 pid="" pidfile="" cmd="" dur=0
 while (($#)); do
+  fault_need_value "$@"
   case $1 in
     --pid) pid=$2; shift 2 ;;
     --pid-file) pidfile=$2; shift 2 ;;

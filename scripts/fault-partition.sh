@@ -6,6 +6,7 @@ set -euo pipefail
 source "$(dirname "$0")/lib/fault-common.sh"
 dir=both dur=0
 while (($#)); do
+  fault_need_value "$@"
   case $1 in
     --gw) FAULT_GW_SOCK=$2; shift 2 ;;
     --dir) dir=$2; shift 2 ;;

@@ -13,6 +13,7 @@ set -euo pipefail
 source "$(dirname "$0")/lib/fault-common.sh"
 bus="" id="" rec=2 log="" wait_s=1 gap=1 sync=1
 while (($#)); do
+  fault_need_value "$@"
   case $1 in
     --bus) bus=$2; shift 2 ;;
     --id) id=$2; shift 2 ;;

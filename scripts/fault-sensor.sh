@@ -7,6 +7,7 @@ set -euo pipefail
 source "$(dirname "$0")/lib/fault-common.sh"
 bus="" kind="" val=() dur=0
 while (($#)); do
+  fault_need_value "$@"
   case $1 in
     --bus) bus=$2; shift 2 ;;
     --value|--value-deg) val=("$1" "$2"); shift 2 ;;

@@ -12,6 +12,7 @@ set -euo pipefail
 source "$(dirname "$0")/lib/fault-common.sh"
 bus="" id="" delta=8 did="" count=5 sync=1
 while (($#)); do
+  fault_need_value "$@"
   case $1 in
     --bus) bus=$2; shift 2 ;;
     --id) id=$2; shift 2 ;;

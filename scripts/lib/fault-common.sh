@@ -16,6 +16,16 @@ FAULT_UNDONE=0
 fault_say() { printf '%s: %s\n' "$FAULT_NAME" "$*"; }
 fault_die() { printf '%s: %s\n' "$FAULT_NAME" "$1" >&2; exit "${2:-2}"; }
 fault_usage_die() { printf '%s: %s (see --help)\n' "$FAULT_NAME" "$1" >&2; exit 2; }
+# fault_need_value "$@" at the top of an argument loop: an option (--x) given as the last
+# argument, without its value, is a usage error (exit 2, one line) rather than bash's
+# "unbound variable". --cangw takes two values.
+fault_need_value() {
+  case $1 in
+    -h|--help) ;;
+    --cangw) (($# >= 3)) || fault_usage_die "$1 needs two values (SRC DST)" ;;
+    --*) (($# >= 2)) || fault_usage_die "$1 needs a value" ;;
+  esac
+}
 
 # fault_bin NAME -> path of a project binary (tether-gw, tether-canutil, tether-fault, ...)
 fault_bin() {
@@ -82,6 +92,7 @@ fault_parse_rule_args() {
     if [[ ${_pair%%=*} == --id ]]; then _idvar=${_pair#*=}; fi
   done
   while (($#)); do
+    fault_need_value "$@"
     case $1 in
       --gw) FAULT_GW_SOCK=$2; shift 2; continue ;;
       -h|--help) fault_help; exit 0 ;;

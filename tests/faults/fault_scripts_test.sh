@@ -38,7 +38,9 @@ for cmd in "fault-drop.sh --gw $work/gw.sock" "fault-drop.sh --id zz --gw $work/
            "fault-partition.sh --dir up" "fault-node.sh bogus" "fault-sensor.sh --bus unix:x wobble" \
            "fault-actuator.sh --bus unix:x sideways" "fault-flood.sh" "fault-spoof.sh --bus unix:x" \
            "fault-busdown.sh" "fault-replay.sh" "fault-dup.sh --frobnicate" "fault-reorder.sh --gw x" \
-           "fault-flip.sh --id 110 --duration-s abc"; do
+           "fault-flip.sh --id 110 --duration-s abc" \
+           "fault-drop.sh --gw $work/gw.sock --id" "fault-flip.sh --cangw vcan0" "fault-node.sh freeze --pid-file" \
+           "fault-sensor.sh --bus unix:x hold --value-deg" "fault-spoof.sh --bus" "fault-busdown.sh --duration-s"; do
   err=$("$S"/$cmd 2>&1 >/dev/null); rc=$?
   check "bad args exit 2: $cmd" '[[ $rc == 2 && $(printf "%s\n" "$err" | wc -l) == 1 ]]'
 done
