@@ -187,6 +187,7 @@ def run(s, mode):
         f = open(os.path.join(d, name + ".log"), "w")
         logs.append(f)
         p = subprocess.Popen(cmd, stdout=f, stderr=subprocess.STDOUT, env=env, start_new_session=True)
+        LIVE.add(p.pid)
         with open(os.path.join(d, name + ".pid"), "w") as pf:
             pf.write(str(p.pid))
         return p
@@ -342,6 +343,7 @@ def run(s, mode):
     return r
 
 BASE = {}
+LIVE = set()   # process-group leaders started by run() (stopped on errors and Ctrl-C)
 
 def analyse(s, mode, d, t_inj, stalled, notes, wall):
     fw = read_csv(os.path.join(d, "fw.csv")) + read_csv(os.path.join(d, "fw2.csv"))
@@ -480,13 +482,64 @@ if not opt["json"]:
     dur, tin, tcl = GLOBALS_FOR.get(modes[0], (DURATION, T_INJ, T_CLR))
     print(f"fault-campaign: Fig. 6 maneuver, {PERIOD:g} s steps, {dur:g} s, faults at {tin:g} s cleared at {tcl:g} s; output in {OUT}")
     print(hdr)
+def stop_everything(scenario_dir=None):
+    """Stops every rig process the campaign started (and those restarted from pid files)."""
+    pids = set(LIVE)
+    if scenario_dir:
+        for name in ("fw", "plant", "gw"):
+            try:
+                pids.add(int(open(os.path.join(scenario_dir, name + ".pid")).read()))
+            except (OSError, ValueError):
+                pass
+    for sig in (signal.SIGCONT, signal.SIGINT):
+        for pid in pids:
+            for kill in (os.killpg, os.kill):
+                try:
+                    kill(pid, sig)
+                except OSError:
+                    pass
+    deadline = time.monotonic() + 5
+    for pid in pids:
+        while time.monotonic() < deadline:
+            try:
+                os.kill(pid, 0)
+            except OSError:
+                break
+            try:
+                os.waitpid(pid, os.WNOHANG)
+            except OSError:
+                pass
+            time.sleep(0.05)
+        else:
+            try:
+                os.killpg(pid, signal.SIGKILL)
+            except OSError:
+                pass
+    LIVE.clear()
+
+def on_term(signum, frame):
+    raise KeyboardInterrupt
+signal.signal(signal.SIGTERM, on_term)
+
 for mode in modes:
     if mode in GLOBALS_FOR:
         DURATION, T_INJ, T_CLR = GLOBALS_FOR[mode]
     for s in SC:
         if mode not in s["modes"]:
             continue
-        r = run(s, mode)
+        sdir = os.path.join(OUT, mode, s["name"])
+        try:
+            r = run(s, mode)
+        except KeyboardInterrupt:
+            stop_everything(sdir)
+            print("fault-campaign: interrupted; every rig process stopped", file=sys.stderr)
+            sys.exit(130)
+        except Exception as e:   # a campaign bug or a missing binary: the scenario fails, the rest runs
+            stop_everything(sdir)
+            r = {"fault": s["name"], "mode": mode, "ok": False, "detected": False, "latency_cycles": None,
+                 "latency_s": None, "mode_entered": "-", "max_error_deg": None, "final_error_deg": float("nan"),
+                 "recovered": False, "rows_lost": 0, "problems": [f"campaign error: {type(e).__name__}: {e}"]}
+        LIVE.clear()
         if s["name"] in ("baseline", "vcan-baseline"):
             d = os.path.join(OUT, mode, s["name"])
             BASE[mode] = {float(x["t_s"]): float(x["theta_deg"]) for x in read_csv(os.path.join(d, "plant.csv"))}
