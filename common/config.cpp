@@ -4,6 +4,7 @@
 #include <cerrno>
 #include <charconv>
 #include <cmath>
+#include <utility>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
@@ -287,9 +288,24 @@ bool validate(const Params& p, ConfigError& err) {
                   " of the perigee radius; the model (Eq. 8) needs L/r << 1";
     return false;
   }
-  if (p.sensor.seed != std::floor(p.sensor.seed)) {
-    err.message = "parameters: sensor.seed = " + fmt_double(p.sensor.seed) +
-                  " must be an integer";
+  const std::pair<const char*, double> integers[] = {
+      {"sensor.seed", p.sensor.seed},
+      {"safety.stale_cycles", p.safety.stale_cycles},
+      {"safety.time_jump_cycles", p.safety.time_jump_cycles},
+      {"safety.jump_check_max_cycles", p.safety.jump_check_max_cycles},
+      {"safety.recover_cycles", p.safety.recover_cycles},
+      {"safety.actuator_mismatch_cycles", p.safety.actuator_mismatch_cycles},
+  };
+  for (const auto& [key, v] : integers) {
+    if (v != std::floor(v)) {
+      err.message = std::string("parameters: ") + key + " = " + fmt_double(v) + " must be an integer";
+      return false;
+    }
+  }
+  if (!(p.safety.resume_theta_min_deg < p.safety.resume_theta_max_deg)) {
+    err.message = "parameters: safety.resume_theta_min_deg = " +
+                  fmt_double(p.safety.resume_theta_min_deg) + " must be below safety.resume_theta_max_deg = " +
+                  fmt_double(p.safety.resume_theta_max_deg);
     return false;
   }
   return true;

@@ -62,6 +62,28 @@ struct ControllerParams {
   double period_s = 1.0;       // control period, simulation seconds
 };
 
+// The controller's fault detection and recovery limits (tether-fw; firmware/controller.hpp
+// documents each check). Cycle counts are integers stored as doubles (like sensor.seed).
+struct SafetyParams {
+  double rate_limit_rad_s = 0.01;       // |rate| above: invalid reading (~9 omega; a tumbling
+                                        // tether reaches ~3 omega)
+  double jump_tol_rad = 0.0873;         // 5 deg beyond what the rates explain: a jump
+  double stale_cycles = 3.0;            // no healthy sample for this many periods: stale
+  double time_jump_cycles = 30.0;       // sample time ahead of the controller's by more: time
+  double jump_check_max_cycles = 60.0;  // the jump check spans at most this many periods
+  double recover_cycles = 10.0;         // consecutive healthy samples to leave auto SAFE
+  double actuator_tol_ohm = 1.0;        // applied vs commanded: max(tol_ohm, tol_frac * cmd)
+  double actuator_tol_frac = 0.01;
+  double actuator_mismatch_cycles = 2.0;  // consecutive disagreeing reports: actuator fault
+  double frozen_theta_eps_rad = 5e-8;     // "did not move": half the SensorAngle LSB
+  double frozen_min_motion_rad = 1e-6;    // ... while the rates say it moved 10 LSB
+  double resume_theta_min_deg = -175.0;   // resume set for SAFE -> MANEUVER
+  double resume_theta_max_deg = -5.0;
+  double resume_wn_max_factor = 8.0;      // resume reference frequency up to this * wn
+  double resume_rate_max_rad_s = 3e-4;    // no resume while faster (4x the maneuver peak)
+  double safe_damping_per_s = 2e-3;       // SAFE damping gain; 0 = plain Res_u*
+};
+
 struct PlantParams {
   double step_s = 1.0;  // fixed RK4 step of the plant emulator, simulation seconds
 };
@@ -73,6 +95,7 @@ struct Params {
   ActuatorParams actuator;
   SensorParams sensor;
   ControllerParams controller;
+  SafetyParams safety;
   PlantParams plant;
 };
 

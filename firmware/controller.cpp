@@ -145,6 +145,30 @@ ResumePlan plan_resume(const TetherState& x, double target_rad, double wn_min_ra
   return best;
 }
 
+SafetyLimits SafetyLimits::from_params(const SafetyParams& p) {
+  const auto cycles = [](double v) {
+    return v >= 1.0 && v <= 4.0e9 ? static_cast<uint32_t>(std::llround(v)) : 1u;  // validate()d
+  };
+  SafetyLimits l{Raw{}};
+  l.rate_limit_rad_s = p.rate_limit_rad_s;
+  l.jump_tol_rad = p.jump_tol_rad;
+  l.stale_cycles = cycles(p.stale_cycles);
+  l.time_jump_cycles = cycles(p.time_jump_cycles);
+  l.jump_check_max_cycles = cycles(p.jump_check_max_cycles);
+  l.recover_cycles = cycles(p.recover_cycles);
+  l.actuator_tol_ohm = p.actuator_tol_ohm;
+  l.actuator_tol_frac = p.actuator_tol_frac;
+  l.actuator_mismatch_cycles = cycles(p.actuator_mismatch_cycles);
+  l.frozen_theta_eps_rad = p.frozen_theta_eps_rad;
+  l.frozen_min_motion_rad = p.frozen_min_motion_rad;
+  l.resume_theta_min_rad = deg_to_rad(p.resume_theta_min_deg);
+  l.resume_theta_max_rad = deg_to_rad(p.resume_theta_max_deg);
+  l.resume_wn_max_factor = p.resume_wn_max_factor;
+  l.resume_rate_max_rad_s = p.resume_rate_max_rad_s;
+  l.safe_damping_per_s = p.safe_damping_per_s;
+  return l;
+}
+
 Controller::Controller(const Physics& ph, const SafetyLimits& lim)
     : Controller(ph, lim, ModeRequest::None) {}
 

@@ -140,31 +140,38 @@ constexpr uint16_t kSafeFaults = kFaultStale | kFaultInvalid | kFaultTime | kFau
 const char* fault_bit_name(int bit);  // "stale", "invalid", ...
 
 // Plausibility limits and timeouts (cycles are nominal control periods of simulation time).
+// Defaults, units and ranges live in common/params.hpp (SafetyParams, `safety.*` in the
+// parameter table: config files and --set); from_params() converts them, and a
+// default-constructed SafetyLimits equals from_params(SafetyParams{}).
 struct SafetyLimits {
-  double rate_limit_rad_s = 0.01;     // ~9 omega: a tether tumbling after a long open circuit
-                                      // reaches ~3 omega (0.0034 rad/s, measured); faster is a
-                                      // sensor fault
-  double jump_tol_rad = 0.0873;       // 5 deg between consecutive samples, beyond the rates
-  uint32_t stale_cycles = 3;          // no healthy sample for this long -> kFaultStale
-  uint32_t time_jump_cycles = 30;     // sample time ahead of controller time by more -> kFaultTime
-  uint32_t jump_check_max_cycles = 60;
-  uint32_t recover_cycles = 10;       // consecutive healthy samples to leave auto SAFE
+  double rate_limit_rad_s;
+  double jump_tol_rad;
+  uint32_t stale_cycles;
+  uint32_t time_jump_cycles;
+  uint32_t jump_check_max_cycles;
+  uint32_t recover_cycles;
   // Actuator check (kFaultActuator) and frozen-sensor check (kFaultFrozen), see above.
-  double actuator_tol_ohm = 1.0;
-  double actuator_tol_frac = 0.01;
-  uint32_t actuator_mismatch_cycles = 2;
-  double frozen_theta_eps_rad = 5e-8;     // half the SensorAngle LSB (1e-7 rad)
-  double frozen_min_motion_rad = 1e-6;    // 10 LSB
+  double actuator_tol_ohm;
+  double actuator_tol_frac;
+  uint32_t actuator_mismatch_cycles;
+  double frozen_theta_eps_rad;
+  double frozen_min_motion_rad;
   // Resume set for SAFE -> MANEUVER (see "Resume" above): the tether must be inside
   // [resume_theta_min_rad, resume_theta_max_rad] and a resume reference must exist that stays
-  // inside it with a natural frequency <= resume_wn_max_factor * wn.
-  double resume_theta_min_rad = -3.0543261909900767;  // -175 deg
-  double resume_theta_max_rad = -0.0872664625997165;  // -5 deg
-  double resume_wn_max_factor = 8.0;
-  // ... and the rate must be below resume_rate_max_rad_s (4x the peak rate of the paper's
-  // maneuvers): faster, Eq. 13 saturates before it can brake and the tether tumbles.
-  double resume_rate_max_rad_s = 3e-4;
-  double safe_damping_per_s = 2e-3;     // SAFE damping (above); 0 = plain Res_u*
+  // inside it with a natural frequency <= resume_wn_max_factor * wn; and the rate must be below
+  // resume_rate_max_rad_s: faster, Eq. 13 saturates before it can brake and the tether tumbles.
+  double resume_theta_min_rad;
+  double resume_theta_max_rad;
+  double resume_wn_max_factor;
+  double resume_rate_max_rad_s;
+  double safe_damping_per_s;  // SAFE damping (above); 0 = plain Res_u*
+
+  SafetyLimits() : SafetyLimits(from_params(SafetyParams{})) {}
+  static SafetyLimits from_params(const SafetyParams& p);
+
+ private:
+  struct Raw {};
+  explicit SafetyLimits(Raw) {}
 };
 
 // Resume reference (re-planned on every SAFE -> MANEUVER transition), critically damped:

@@ -473,13 +473,16 @@ ParseResult parse_fw_args(int argc, const char* const* argv, FwOptions& out) {
   app.add_option("--set", sets, "section.key=value override (repeatable)");
   app.add_option("--step-timeout-s", step_timeout, "lockstep: wall wait before re-sending SimStep");
   app.add_option("--heartbeat-timeout-s", hb_timeout, "plant heartbeat timeout, wall seconds");
+  uint32_t stale_cycles = 0, recover_cycles = 0;
   auto* opt_stale =
-      app.add_option("--stale-cycles", o.limits.stale_cycles,
-                     "cycles without a sample -> stale (default: 3, and in real time at least "
-                     "50 ms of wall time)")
+      app.add_option("--stale-cycles", stale_cycles,
+                     "= --set safety.stale_cycles=N: cycles without a sample -> stale (default: "
+                     "3, and in real time at least 50 ms of wall time)")
           ->check(CLI::Range(1, 100000));
-  app.add_option("--recover-cycles", o.limits.recover_cycles, "healthy samples to leave SAFE")
-      ->check(CLI::Range(1, 100000));
+  auto* opt_recover =
+      app.add_option("--recover-cycles", recover_cycles,
+                     "= --set safety.recover_cycles=N: healthy samples to leave SAFE")
+          ->check(CLI::Range(1, 100000));
   app.add_option("--log-level", o.log_level, "trace, debug, info, warn, error, off")
       ->check(CLI::IsMember({"trace", "debug", "info", "warn", "error", "off"}));
   try {
@@ -540,6 +543,8 @@ ParseResult parse_fw_args(int argc, const char* const* argv, FwOptions& out) {
       return fail(err);
     }
   }
+  if (opt_stale->count() > 0) o.params.safety.stale_cycles = stale_cycles;
+  if (opt_recover->count() > 0) o.params.safety.recover_cycles = recover_cycles;
   if (!o.state_file.empty()) {
     PersistentState ps;
     bool exists = false;
@@ -573,9 +578,11 @@ ParseResult parse_fw_args(int argc, const char* const* argv, FwOptions& out) {
   if (o.lockstep && o.params.controller.period_s > 1048.0) {
     return fail("--lockstep: controller.period_s above the SimStep frame's 1048 s");
   }
-  if (!o.lockstep && opt_stale->count() == 0) {
+  o.limits = SafetyLimits::from_params(o.params.safety);
+  if (!o.lockstep && o.params.safety.stale_cycles == SafetyParams{}.stale_cycles) {
     // Real time at a high time scale: a cycle is milliseconds of wall time, and a shared host
-    // delays a process by tens of ms now and then. Stale must mean lost samples, not that.
+    // delays a process by tens of ms now and then. Stale must mean lost samples, not that
+    // (unless safety.stale_cycles was changed from its default: --stale-cycles, --set, config).
     const int64_t period_ns = loop_period_ns(o.params.controller.period_s, o.time_scale);
     const int64_t floor_cycles = (kStaleWallFloorNs + period_ns - 1) / period_ns;
     if (floor_cycles > static_cast<int64_t>(o.limits.stale_cycles)) {

@@ -4,6 +4,7 @@
 
 #include <cmath>
 
+#include "common/config.hpp"
 #include "common/equilibria.hpp"
 #include "common/physics.hpp"
 #include "firmware/controller.hpp"
@@ -270,6 +271,42 @@ TEST(ResumeGate, NoResumeWhileTheTetherMovesFasterThanTheLimit) {
   EXPECT_LT(r.x.theta_rad, deg_to_rad(-5.0));
   EXPECT_EQ(r.ctl.mode(), Mode::Safe);
   EXPECT_GT(r.ctl.counters().resume_deferred_cycles, 0u);
+}
+
+}  // namespace
+}  // namespace tether::fw
+
+namespace tether::fw {
+namespace {
+
+TEST(SafetyParams, DefaultLimitsAreTheParameterTableDefaults) {
+  const SafetyLimits d;
+  const SafetyParams p;
+  EXPECT_EQ(d.stale_cycles, static_cast<uint32_t>(p.stale_cycles));
+  EXPECT_EQ(d.recover_cycles, static_cast<uint32_t>(p.recover_cycles));
+  EXPECT_EQ(d.actuator_mismatch_cycles, static_cast<uint32_t>(p.actuator_mismatch_cycles));
+  EXPECT_DOUBLE_EQ(d.rate_limit_rad_s, p.rate_limit_rad_s);
+  EXPECT_DOUBLE_EQ(d.resume_theta_min_rad, deg_to_rad(p.resume_theta_min_deg));
+  EXPECT_DOUBLE_EQ(d.resume_theta_max_rad, deg_to_rad(p.resume_theta_max_deg));
+  EXPECT_DOUBLE_EQ(d.safe_damping_per_s, p.safe_damping_per_s);
+}
+
+TEST(SafetyParams, AreSetThroughTheParameterTable) {
+  Params p;
+  ConfigError err;
+  ASSERT_TRUE(apply_set(p, "safety.stale_cycles=7", err)) << err.message;
+  ASSERT_TRUE(apply_set(p, "safety.resume_rate_max_rad_s=1e-4", err)) << err.message;
+  EXPECT_TRUE(validate(p, err)) << err.message;
+  const SafetyLimits l = SafetyLimits::from_params(p.safety);
+  EXPECT_EQ(l.stale_cycles, 7u);
+  EXPECT_DOUBLE_EQ(l.resume_rate_max_rad_s, 1e-4);
+  p.safety.stale_cycles = 2.5;
+  EXPECT_FALSE(validate(p, err));
+  EXPECT_NE(err.message.find("safety.stale_cycles"), std::string::npos) << err.message;
+  p.safety.stale_cycles = 3;
+  p.safety.resume_theta_min_deg = -90.0;
+  p.safety.resume_theta_max_deg = -90.0;
+  EXPECT_FALSE(validate(p, err)) << "an empty resume set";
 }
 
 }  // namespace

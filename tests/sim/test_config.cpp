@@ -76,8 +76,8 @@ TEST(ParseFiniteDouble, RejectsJunkNanInfHexAndOverflow) {
 
 TEST(ParamSections, ListsEverySectionOnceInTableOrder) {
   const auto secs = param_sections();
-  const std::vector<std::string_view> want{"orbit",  "tether",     "field", "actuator",
-                                           "sensor", "controller", "plant"};
+  const std::vector<std::string_view> want{"orbit",  "tether",     "field",  "actuator",
+                                           "sensor", "controller", "safety", "plant"};
   EXPECT_EQ(secs, want);
 }
 
