@@ -123,6 +123,21 @@ void FwNode::part_arrived(uint16_t counter, int part, double value) {
   newest_ = SampleInfo{true, counter, p.time_s};
 }
 
+template <class M, class OnAccepted>
+void FwNode::decode_part(const ::can_frame& f, can::E2EReceiverState& rx, DecodeCounts& counts,
+                         bool sensor_frame, OnAccepted&& on_accepted) {
+  M m;
+  const can::DecodeStatus s = can::decode(f, rx, m);
+  count(counts, s, sensor_frame);
+  if (can::accepted(s)) on_accepted(m);
+}
+
+template <class M>
+void FwNode::telemetry_part(const M& m, int64_t now_ns) {
+  saw_counter8(m.sample_counter, now_ns);
+  if (telemetry_.add(m)) telemetry_done();
+}
+
 void FwNode::telemetry_done() {
   ++c_.actuator_reports;
   c_.actuator_incomplete = telemetry_.tracker().incomplete();
@@ -155,29 +170,20 @@ void FwNode::handle(const ::can_frame& f, int64_t now_ns) {
     return;
   }
   if (id == id_of(can::FrameId::SensorAngle)) {
-    can::SensorAngle m;
-    const DecodeStatus s = can::decode(f, rx_angle_, m);
-    count(c_.sensor, s, true);
-    if (can::accepted(s)) {
+    decode_part<can::SensorAngle>(f, rx_angle_, c_.sensor, true, [&](const can::SensorAngle& m) {
       saw_counter16(m.sample_counter, now_ns);
       part_arrived(m.sample_counter, kAngle, m.theta_rad);
-    }
+    });
   } else if (id == id_of(can::FrameId::SensorRate)) {
-    can::SensorRate m;
-    const DecodeStatus s = can::decode(f, rx_rate_, m);
-    count(c_.sensor, s, true);
-    if (can::accepted(s)) {
+    decode_part<can::SensorRate>(f, rx_rate_, c_.sensor, true, [&](const can::SensorRate& m) {
       saw_counter16(m.sample_counter, now_ns);
       part_arrived(m.sample_counter, kRate, m.rate_rad_s);
-    }
+    });
   } else if (id == id_of(can::FrameId::SensorTime)) {
-    can::SensorTime m;
-    const DecodeStatus s = can::decode(f, rx_time_, m);
-    count(c_.sensor, s, true);
-    if (can::accepted(s)) {
+    decode_part<can::SensorTime>(f, rx_time_, c_.sensor, true, [&](const can::SensorTime& m) {
       saw_counter16(m.sample_counter, now_ns);
       part_arrived(m.sample_counter, kTime, m.sim_time_s);
-    }
+    });
   } else if (id == id_of(can::FrameId::HeartbeatPlant)) {
     can::Heartbeat m;
     const DecodeStatus s = can::decode(f, rx_hb_plant_, m);
@@ -195,21 +201,13 @@ void FwNode::handle(const ::can_frame& f, int64_t now_ns) {
     hb_uptime_ = m.uptime_s;
     hb_state_ = m.state;
   } else if (id == id_of(can::FrameId::PlantElectrical)) {
-    can::PlantElectrical m;
-    const DecodeStatus s = can::decode(f, rx_pe_, m);
-    count(c_.other, s, false);
-    if (can::accepted(s)) {
-      saw_counter8(m.sample_counter, now_ns);
-      if (telemetry_.add(m)) telemetry_done();
-    }
+    decode_part<can::PlantElectrical>(f, rx_pe_, c_.other, false, [&](const auto& m) {
+      telemetry_part(m, now_ns);
+    });
   } else if (id == id_of(can::FrameId::PlantActuator)) {
-    can::PlantActuator m;
-    const DecodeStatus s = can::decode(f, rx_pa_, m);
-    count(c_.other, s, false);
-    if (can::accepted(s)) {
-      saw_counter8(m.sample_counter, now_ns);
-      if (telemetry_.add(m)) telemetry_done();
-    }
+    decode_part<can::PlantActuator>(f, rx_pa_, c_.other, false, [&](const auto& m) {
+      telemetry_part(m, now_ns);
+    });
   } else if (id == id_of(can::FrameId::OperatorCommand)) {
     can::OperatorCommand m;
     const DecodeStatus s = can::decode(f, rx_op_, m);

@@ -178,6 +178,12 @@ class FwNode {
   int64_t reached_ns_ = 0;
   void saw_counter16(uint16_t c, int64_t now_ns);
   void telemetry_done();
+  // Decodes one frame of type M with its E2E state, counts the status, and calls
+  // on_accepted(m) when the codec accepted it.
+  template <class M, class OnAccepted>
+  void decode_part(const ::can_frame& f, can::E2EReceiverState& rx, DecodeCounts& counts,
+                   bool sensor_frame, OnAccepted&& on_accepted);
+  template <class M> void telemetry_part(const M& m, int64_t now_ns);
   void saw_counter8(uint8_t c, int64_t now_ns);
 
   bool hb_seen_ = false;
