@@ -399,9 +399,9 @@ ControllerOutput Controller::step(const SensedInput& in, double dt_s) {
     case Mode::Boot:
       break;
     case Mode::Standby:
-      out.setpoint_valid = have_last_cmd_;
-      out.command = last_cmd_;
-      out.res_u_unclamped_ohm = last_cmd_.res_u_ohm;
+      out.setpoint_valid = recent_count_ > 0;
+      out.command = recent_cmd_[0];  // the last command sent (default-constructed if none)
+      out.res_u_unclamped_ohm = recent_cmd_[0].res_u_ohm;
       break;
     case Mode::Hold:
       out.setpoint_valid = true;
@@ -464,8 +464,6 @@ ControllerOutput Controller::step(const SensedInput& in, double dt_s) {
     if (!setpoint_in_range(out.command, res_max_ohm_)) out.command = ResistorInput{true, 0.0};
   }
   if (out.setpoint_valid) {
-    have_last_cmd_ = true;
-    last_cmd_ = out.command;
     for (size_t i = kRecentCommands - 1; i > 0; --i) recent_cmd_[i] = recent_cmd_[i - 1];
     recent_cmd_[0] = out.command;
     if (recent_count_ < kRecentCommands) ++recent_count_;

@@ -350,10 +350,8 @@ class Controller {
   TetherState good_x_{};
   uint32_t healthy_streak_ = 0;
   uint16_t prev_faults_ = 0;
-  bool have_last_cmd_ = false;
-  ResistorInput last_cmd_{};
   static constexpr size_t kRecentCommands = 3;
-  std::array<ResistorInput, kRecentCommands> recent_cmd_{};  // newest first
+  std::array<ResistorInput, kRecentCommands> recent_cmd_{};  // commands sent, newest first
   size_t recent_count_ = 0;
   uint32_t actuator_bad_streak_ = 0;
   bool plan_pending_ = false;  // plan a resume reference in the next MANEUVER output
