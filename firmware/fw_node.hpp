@@ -87,7 +87,7 @@ struct NodeCounters {
 };
 
 // Operator command as understood by the firmware. OperatorCommand has no presence bits, so:
-// mode_request 0 (Init) = mode unchanged; target_rad == kTargetUnchanged (-pi, never a valid
+// mode_request 0 (Boot) = mode unchanged; target_rad == kTargetUnchanged (-pi, never a valid
 // target) = target unchanged; wn_rad_s == 0 and zeta == 0 = gains unchanged.
 inline constexpr double kTargetUnchanged = -3.14159265358979323846;
 OperatorRequest to_request(const can::OperatorCommand& c);

@@ -43,8 +43,8 @@ int64_t real_ns() { return clock_ns(CLOCK_REALTIME); }
 const char* mode_name(tether::can::ControllerMode m) {
   using M = tether::can::ControllerMode;
   switch (m) {
-    case M::Init: return "INIT";
-    case M::Idle: return "STANDBY";
+    case M::Boot: return "INIT";
+    case M::Standby: return "STANDBY";
     case M::Hold: return "HOLD";
     case M::Maneuver: return "MANEUVER";
     case M::Safe: return "SAFE";

@@ -103,7 +103,7 @@ struct TelemetryRow {
 // What the plant last heard from the controller (for progress lines and the summary).
 struct ControllerView {
   bool have_status = false;
-  can::ControllerMode mode = can::ControllerMode::Init;
+  can::ControllerMode mode = can::ControllerMode::Boot;
   double target_rad = 0.0;
   double res_u_cmd_ohm = 0.0;
   uint32_t cycle_slips = 0;

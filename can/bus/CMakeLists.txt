@@ -5,5 +5,6 @@ add_library(tether_can_bus STATIC
   unix_bus.cpp
   socketcan_bus.cpp
   candump_log.cpp
+  pump.cpp
 )
 target_link_libraries(tether_can_bus PUBLIC tether_warnings PRIVATE Threads::Threads)

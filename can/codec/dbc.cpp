@@ -39,8 +39,8 @@ struct ValueName { uint64_t value; std::string_view name; };
 struct ValueTable { std::string_view signal; std::initializer_list<ValueName> values; };
 // Value descriptions of the enumerations in messages.hpp (wire values).
 const ValueTable kValueTables[] = {
-    {"mode", {{0, "Init"}, {1, "Idle"}, {2, "Hold"}, {3, "Maneuver"}, {4, "Safe"}}},
-    {"mode_request", {{0, "Init"}, {1, "Idle"}, {2, "Hold"}, {3, "Maneuver"}, {4, "Safe"}}},
+    {"mode", {{0, "Boot"}, {1, "Standby"}, {2, "Hold"}, {3, "Maneuver"}, {4, "Safe"}}},
+    {"mode_request", {{0, "Boot"}, {1, "Standby"}, {2, "Hold"}, {3, "Maneuver"}, {4, "Safe"}}},
     {"saturation", {{0, "None"}, {1, "Low"}, {2, "High"}, {3, "OpenCircuit"}}},
     {"state", {{0, "BootUp"}, {4, "Stopped"}, {5, "Operational"}, {127, "PreOperational"}}},
 };

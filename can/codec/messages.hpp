@@ -33,7 +33,7 @@
 namespace tether::can {
 
 // ---- enumerations carried on the wire ------------------------------------------------------
-enum class ControllerMode : uint8_t { Init = 0, Idle = 1, Hold = 2, Maneuver = 3, Safe = 4 };
+enum class ControllerMode : uint8_t { Boot = 0, Standby = 1, Hold = 2, Maneuver = 3, Safe = 4 };
 enum class SaturationCode : uint8_t { None = 0, Low = 1, High = 2, OpenCircuit = 3 };
 // ControllerStatus::fault_flags bits (12-bit signal). The one definition: tether-fw's
 // controller raises them (firmware/controller.hpp documents detection and latency), tether-cmd,
@@ -80,7 +80,7 @@ struct SimStep {                   // 0x120 operator/rig -> controller, plant
   double dt_s = 0;                 // [0, 1048.575], 1 ms steps
 };
 struct OperatorCommand {           // 0x200 operator -> controller
-  ControllerMode mode_request = ControllerMode::Idle;
+  ControllerMode mode_request = ControllerMode::Standby;
   double target_rad = 0;           // [-pi, pi], 1e-6 rad steps
   double wn_rad_s = 0;             // [0, 6.5535e-3], 1e-7 rad/s steps
   double zeta = 0;                 // [0, 10.23], 0.01 steps
@@ -91,7 +91,7 @@ struct FaultInject {               // 0x210 operator -> plant
   double value = 0;                // sent as float32 (about 7 significant digits)
 };
 struct ControllerStatus {          // 0x300 controller -> all
-  ControllerMode mode = ControllerMode::Init;  // decode accepts 0..15; unknown values pass through
+  ControllerMode mode = ControllerMode::Boot;  // decode accepts 0..15; unknown values pass through
   double target_rad = 0;           // [-pi, pi], 1e-7 rad
   SaturationCode saturation = SaturationCode::None;
   uint8_t cycle_counter = 0;       // pairs ControllerStatus/Resistance/Loop
@@ -141,7 +141,7 @@ struct PlantTelemetry {  // PlantElectrical + PlantActuator
 };
 struct ControllerReport {  // ControllerStatus + ControllerResistance + ControllerLoop
   uint8_t cycle_counter = 0;
-  ControllerMode mode = ControllerMode::Init;
+  ControllerMode mode = ControllerMode::Boot;
   double target_rad = 0;
   SaturationCode saturation = SaturationCode::None;
   uint16_t fault_flags = 0;
