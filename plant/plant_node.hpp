@@ -61,19 +61,8 @@
 
 namespace tether::plant {
 
-enum class FaultKind : uint8_t {
-  All = 0,
-  SensorStuckAt = 1,
-  SensorStuckHold = 2,
-  SensorBiasStep = 3,
-  SensorNoiseBurst = 4,
-  SensorNaN = 5,
-  SensorOutOfRange = 6,
-  SensorDropout = 7,
-  ActuatorStuckAt = 8,
-  ActuatorStuckOpen = 9,
-};
-inline constexpr uint8_t kFaultKindMax = 9;
+using can::FaultKind;  // defined once, with the wire
+using can::kFaultKindMax;
 
 struct NodeConfig {
   bool lockstep = false;

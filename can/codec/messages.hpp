@@ -35,6 +35,67 @@ namespace tether::can {
 // ---- enumerations carried on the wire ------------------------------------------------------
 enum class ControllerMode : uint8_t { Boot = 0, Standby = 1, Hold = 2, Maneuver = 3, Safe = 4 };
 enum class SaturationCode : uint8_t { None = 0, Low = 1, High = 2, OpenCircuit = 3 };
+// The one set of printed names (CSV columns, logs, JSON, tether-cmd): lowercase, as the
+// operator types them. nullptr for a value outside the enumeration (a wire value passed through).
+constexpr const char* to_string(ControllerMode m) {
+  switch (m) {
+    case ControllerMode::Boot: return "boot";
+    case ControllerMode::Standby: return "standby";
+    case ControllerMode::Hold: return "hold";
+    case ControllerMode::Maneuver: return "maneuver";
+    case ControllerMode::Safe: return "safe";
+  }
+  return nullptr;
+}
+constexpr const char* to_string(SaturationCode s) {
+  switch (s) {
+    case SaturationCode::None: return "none";
+    case SaturationCode::Low: return "low";
+    case SaturationCode::High: return "high";
+    case SaturationCode::OpenCircuit: return "open_circuit";
+  }
+  return nullptr;
+}
+// FaultInject::fault_kind: the plant's fault-injection kinds (plant/plant_node.hpp says what each
+// does). Kind All with enable = 0 clears every fault. Names as tether-fault takes them.
+enum class FaultKind : uint8_t {
+  All = 0,
+  SensorStuckAt = 1,
+  SensorStuckHold = 2,
+  SensorBiasStep = 3,
+  SensorNoiseBurst = 4,
+  SensorNaN = 5,
+  SensorOutOfRange = 6,
+  SensorDropout = 7,
+  ActuatorStuckAt = 8,
+  ActuatorStuckOpen = 9,
+};
+inline constexpr uint8_t kFaultKindMax = 9;
+struct FaultKindInfo {
+  FaultKind kind;
+  const char* name;  // tether-fault's argument
+  const char* unit;  // of FaultInject::value; "" when the kind takes no value
+  const char* what;
+};
+inline constexpr FaultKindInfo kFaultKinds[] = {
+    {FaultKind::All, "all", "", "clear every fault (with --clear)"},
+    {FaultKind::SensorStuckAt, "stuck", "rad", "sensor stuck at value"},
+    {FaultKind::SensorStuckHold, "hold", "", "sensor stuck at its last healthy reading"},
+    {FaultKind::SensorBiasStep, "bias", "rad", "sensor bias step of +value"},
+    {FaultKind::SensorNoiseBurst, "noise", "rad", "sensor noise burst, sigma value on theta"},
+    {FaultKind::SensorNaN, "nan", "", "sensor NaN (raw value outside the signal range)"},
+    {FaultKind::SensorOutOfRange, "range", "rad", "sensor out of range: theta reads value (|value| > pi: invalid)"},
+    {FaultKind::SensorDropout, "dropout", "", "sensor dropout: no sensor frames"},
+    {FaultKind::ActuatorStuckAt, "res-stuck", "ohm", "resistor stuck at value"},
+    {FaultKind::ActuatorStuckOpen, "res-open", "", "resistor stuck open circuit"},
+};
+static_assert(sizeof(kFaultKinds) / sizeof(kFaultKinds[0]) == kFaultKindMax + 1u);
+constexpr const char* to_string(FaultKind k) {
+  for (const FaultKindInfo& i : kFaultKinds) {
+    if (i.kind == k) return i.name;
+  }
+  return nullptr;
+}
 // ControllerStatus::fault_flags bits (12-bit signal). The one definition: tether-fw's
 // controller raises them (firmware/controller.hpp documents detection and latency), tether-cmd,
 // the plant and the DBC read them. "SAFE" bits send the controller to SAFE; the others are
