@@ -4,7 +4,6 @@
 #include <cerrno>
 #include <charconv>
 #include <cmath>
-#include <utility>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
@@ -27,6 +26,13 @@ std::string fmt_double(double v) {
   char buf[64];
   std::snprintf(buf, sizeof buf, "%.10g", v);
   return buf;
+}
+
+// The shortest text that reads back as v (2.5, 3.0000001): what a user typed, not rounded.
+std::string fmt_exact(double v) {
+  char buf[64];
+  const auto res = std::to_chars(buf, buf + sizeof buf, v);
+  return std::string(buf, res.ptr);
 }
 
 // Printable, single-line, bounded copy of user text for error messages.
@@ -159,6 +165,11 @@ bool check_param_value(const ParamSpec& spec, double value, std::string_view con
     err.message = std::string(context) + ": " + std::string(spec.key) + " is not finite";
     return false;
   }
+  if (spec.kind == ParamKind::Integer && value != std::floor(value)) {
+    err.message = std::string(context) + ": " + std::string(spec.key) + " = " +
+                  fmt_exact(value) + " must be an integer";
+    return false;
+  }
   if (value < spec.min || value > spec.max) {
     err.message = std::string(context) + ": " + std::string(spec.key) + " = " +
                   fmt_double(value) + " is out of range [" + fmt_double(spec.min) + ", " +
@@ -287,20 +298,6 @@ bool validate(const Params& p, ConfigError& err) {
                   " m exceeds " + fmt_double(kMaxLengthOverRadius) +
                   " of the perigee radius; the model (Eq. 8) needs L/r << 1";
     return false;
-  }
-  const std::pair<const char*, double> integers[] = {
-      {"sensor.seed", p.sensor.seed},
-      {"safety.stale_cycles", p.safety.stale_cycles},
-      {"safety.time_jump_cycles", p.safety.time_jump_cycles},
-      {"safety.jump_check_max_cycles", p.safety.jump_check_max_cycles},
-      {"safety.recover_cycles", p.safety.recover_cycles},
-      {"safety.actuator_mismatch_cycles", p.safety.actuator_mismatch_cycles},
-  };
-  for (const auto& [key, v] : integers) {
-    if (v != std::floor(v)) {
-      err.message = std::string("parameters: ") + key + " = " + fmt_double(v) + " must be an integer";
-      return false;
-    }
   }
   if (!(p.safety.resume_theta_min_deg < p.safety.resume_theta_max_deg)) {
     err.message = "parameters: safety.resume_theta_min_deg = " +

@@ -10,7 +10,8 @@
 //        [tether]
 //        length_m = 10000
 //  - Values must be TOML integers or floats (strings, booleans, arrays, dates are rejected),
-//    finite, and inside the parameter's closed range [min, max].
+//    finite, and inside the parameter's closed range [min, max]. A parameter of kind Integer
+//    takes whole numbers only ("3" or "3.0"; "2.5" is an error), from a file as from --set.
 //  - Unknown sections, unknown keys, keys outside a section, non-numeric or out-of-range
 //    values, an unreadable file and TOML syntax errors are errors. Nothing is ever silently
 //    ignored or defaulted.
@@ -44,11 +45,11 @@ bool apply_config_text(Params& p, std::string_view toml_text, std::string_view s
 bool apply_set(Params& p, std::string_view assignment, ConfigError& err);
 
 // Cross-field and whole-set checks, run after all files and overrides:
-//  - every table parameter finite and inside its range (Params may also be built in code);
+//  - every table parameter passes check_param_value (Params may also be built in code);
 //  - perigee radius a (1 - e) at least kMinPerigeeRadius_m (100 km above a 6371 km Earth);
 //  - tether length at most kMaxLengthOverRadius of the perigee radius, because Eq. 8 drops
 //    terms of order (L/r)^3 and the model assumes L/r << 1;
-//  - sensor.seed an integer.
+//  - the resume set non-empty: safety.resume_theta_min_deg < safety.resume_theta_max_deg.
 bool validate(const Params& p, ConfigError& err);
 
 inline constexpr double kMinPerigeeRadius_m = 6.471e6;
@@ -62,8 +63,9 @@ bool parse_finite_double(std::string_view text, double& out);
 // The section names that appear in param_table(), in table order ("orbit", "tether", ...).
 std::vector<std::string_view> param_sections();
 
-// Check `value` against `spec` (finite, within [min, max]); on failure fill err with
-// "<context>: <key> = <value> is out of range [min, max] <unit>" (or "... is not finite").
+// Check `value` against `spec`: finite, whole when spec.kind is Integer, within [min, max]. On
+// failure fill err with one line: "<context>: <key> is not finite", "<context>: <key> = <value>
+// must be an integer" or "<context>: <key> = <value> is out of range [min, max] <unit>".
 bool check_param_value(const ParamSpec& spec, double value, std::string_view context,
                        ConfigError& err);
 

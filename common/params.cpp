@@ -2,6 +2,7 @@
 
 #include <array>
 #include <cmath>
+#include <type_traits>
 
 namespace tether {
 
@@ -19,12 +20,39 @@ Derived derive(const Params& p) {
   return d;
 }
 
-#define TETHER_PARAM(section, name, unit, lo, hi, desc)                          \
-  ParamSpec {                                                                   \
-    #section "." #name, unit, lo, hi, desc,                                     \
-        [](const Params& p) { return p.section.name; },                         \
-        [](Params& p, double v) { p.section.name = v; }                         \
+const char* to_string(ParamKind k) {
+  switch (k) {
+    case ParamKind::Real: return "real";
+    case ParamKind::Integer: return "integer";
   }
+  return "?";
+}
+
+namespace {
+
+// The field's C++ type must fit its kind: Real in a floating-point field; Integer in an integer
+// field (or, for sensor.seed only, the double the plant seeds its generator from).
+template <class Field>
+constexpr bool fits_kind(ParamKind kind) {
+  return kind == ParamKind::Real ? std::is_floating_point_v<Field>
+                                 : std::is_integral_v<Field> || std::is_same_v<Field, double>;
+}
+
+}  // namespace
+
+#define TETHER_PARAM_OF_KIND(kind, section, name, unit, lo, hi, desc)                     \
+  ParamSpec {                                                                           \
+    #section "." #name, unit, kind, lo, hi, desc,                                       \
+        [](const Params& p) {                                                           \
+          static_assert(fits_kind<decltype(p.section.name)>(kind), #section "." #name); \
+          return static_cast<double>(p.section.name);                                   \
+        },                                                                              \
+        [](Params& p, double v) { p.section.name = static_cast<decltype(p.section.name)>(v); } \
+  }
+#define TETHER_PARAM(section, name, unit, lo, hi, desc) \
+  TETHER_PARAM_OF_KIND(ParamKind::Real, section, name, unit, lo, hi, desc)
+#define TETHER_INT_PARAM(section, name, unit, lo, hi, desc) \
+  TETHER_PARAM_OF_KIND(ParamKind::Integer, section, name, unit, lo, hi, desc)
 
 namespace {
 const std::array kTable{
@@ -49,20 +77,20 @@ const std::array kTable{
     TETHER_PARAM(sensor, theta_quantization_rad, "rad", 0.0, 0.1, "theta2 quantization"),
     TETHER_PARAM(sensor, rate_quantization_rad_s, "rad/s", 0.0, 1.0e-3, "rate quantization"),
     TETHER_PARAM(sensor, period_s, "s", 0.01, 3600.0, "sensor publication period"),
-    TETHER_PARAM(sensor, seed, "-", 0.0, 4.0e9, "sensor noise seed"),
+    TETHER_INT_PARAM(sensor, seed, "-", 0.0, 4.0e9, "sensor noise seed"),
     TETHER_PARAM(controller, wn_rad_s, "rad/s", 1.0e-6, 1.0e-1, "closed-loop natural frequency"),
     TETHER_PARAM(controller, zeta, "-", 0.05, 20.0, "closed-loop damping ratio"),
     TETHER_PARAM(controller, target_deg, "deg", -180.0, 180.0, "target angle theta2f"),
     TETHER_PARAM(controller, period_s, "s", 0.001, 3600.0, "control period"),
     TETHER_PARAM(safety, rate_limit_rad_s, "rad/s", 1.0e-4, 1.0, "rate above: invalid reading"),
     TETHER_PARAM(safety, jump_tol_rad, "rad", 1.0e-4, 3.2, "angle jump tolerance"),
-    TETHER_PARAM(safety, stale_cycles, "cycles", 1.0, 1.0e5, "no healthy sample: stale (integer)"),
-    TETHER_PARAM(safety, time_jump_cycles, "cycles", 1.0, 1.0e5, "sample time ahead: time fault (integer)"),
-    TETHER_PARAM(safety, jump_check_max_cycles, "cycles", 1.0, 1.0e5, "jump check span (integer)"),
-    TETHER_PARAM(safety, recover_cycles, "cycles", 1.0, 1.0e5, "healthy samples to leave SAFE (integer)"),
+    TETHER_INT_PARAM(safety, stale_cycles, "cycles", 1.0, 1.0e5, "no healthy sample: stale"),
+    TETHER_INT_PARAM(safety, time_jump_cycles, "cycles", 1.0, 1.0e5, "sample time ahead: time fault"),
+    TETHER_INT_PARAM(safety, jump_check_max_cycles, "cycles", 1.0, 1.0e5, "jump check span"),
+    TETHER_INT_PARAM(safety, recover_cycles, "cycles", 1.0, 1.0e5, "healthy samples to leave SAFE"),
     TETHER_PARAM(safety, actuator_tol_ohm, "ohm", 0.0, 1.0e5, "actuator check tolerance"),
     TETHER_PARAM(safety, actuator_tol_frac, "-", 0.0, 1.0, "actuator check relative tolerance"),
-    TETHER_PARAM(safety, actuator_mismatch_cycles, "cycles", 1.0, 1.0e5, "disagreeing reports: actuator fault (integer)"),
+    TETHER_INT_PARAM(safety, actuator_mismatch_cycles, "cycles", 1.0, 1.0e5, "disagreeing reports: actuator fault"),
     TETHER_PARAM(safety, frozen_theta_eps_rad, "rad", 0.0, 1.0e-3, "frozen: angle moved less"),
     TETHER_PARAM(safety, frozen_min_motion_rad, "rad", 1.0e-9, 1.0, "frozen: while the rates say this"),
     TETHER_PARAM(safety, resume_theta_min_deg, "deg", -180.0, -90.0, "resume set lower end"),
@@ -74,7 +102,9 @@ const std::array kTable{
 };
 }  // namespace
 
+#undef TETHER_INT_PARAM
 #undef TETHER_PARAM
+#undef TETHER_PARAM_OF_KIND
 
 std::span<const ParamSpec> param_table() { return kTable; }
 

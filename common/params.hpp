@@ -7,11 +7,15 @@
 //    orbit r = 7671 km, non-tilted centred dipole M = 7.788e22 A m^2, aluminium tether
 //    L = 5 km, A = pi mm^2, resistivity 27.4 nOhm m, density 2700 kg/m^3, l_c = L/2.
 //  - param_table() lists every parameter that a config file (`section.key = value`) or
-//    `--set section.key=value` may change, with unit, range and a description. Anything not in
-//    the table is not configurable. Ranges are closed intervals [min, max].
+//    `--set section.key=value` may change, with unit, kind, range and a description. Anything
+//    not in the table is not configurable. Ranges are closed intervals [min, max].
+//  - A parameter's kind is Real (a double) or Integer (a whole number: cycle counts, the seed).
+//    Integer parameters are held in integer fields (uint32_t); the table still reads and writes
+//    every value as a double, which holds each admissible integer exactly (all ranges < 2^32).
 //  - derive() computes the constants that follow from the parameters (m_c, Res_i, B, omega).
 #pragma once
 
+#include <cstdint>
 #include <numbers>
 #include <span>
 #include <string_view>
@@ -52,7 +56,9 @@ struct SensorParams {
   double theta_quantization_rad = 0.0;  // 0: none (the CAN frame still quantizes)
   double rate_quantization_rad_s = 0.0;
   double period_s = 1.0;               // publication period, simulation seconds
-  double seed = 1.0;                   // noise seed (an integer stored as double)
+  // Noise seed, kind Integer (a whole number in [0, 4e9]). Held as a double because the plant
+  // emulator seeds its generator from a double (plant/plant.cpp); the table checks the kind.
+  double seed = 1.0;
 };
 
 struct ControllerParams {
@@ -62,22 +68,28 @@ struct ControllerParams {
   double period_s = 1.0;       // control period, simulation seconds
 };
 
-// The controller's fault detection and recovery limits (tether-fw; firmware/controller.hpp
-// documents each check). Cycle counts are integers stored as doubles (like sensor.seed).
+// The controller's fault detection and recovery limits, used by the controller as they are
+// (firmware/controller.hpp documents each check). Cycle counts are nominal control periods of
+// simulation time, kind Integer. A Controller needs values that pass validate() (every cycle
+// count >= 1).
 struct SafetyParams {
   double rate_limit_rad_s = 0.01;       // |rate| above: invalid reading (~9 omega; a tumbling
                                         // tether reaches ~3 omega)
   double jump_tol_rad = 0.0873;         // 5 deg beyond what the rates explain: a jump
-  double stale_cycles = 3.0;            // no healthy sample for this many periods: stale
-  double time_jump_cycles = 30.0;       // sample time ahead of the controller's by more: time
-  double jump_check_max_cycles = 60.0;  // the jump check spans at most this many periods
-  double recover_cycles = 10.0;         // consecutive healthy samples to leave auto SAFE
+  uint32_t stale_cycles = 3;            // no healthy sample for this many periods: stale
+  uint32_t time_jump_cycles = 30;       // sample time ahead of the controller's by more: time
+  uint32_t jump_check_max_cycles = 60;  // the jump check spans at most this many periods
+  uint32_t recover_cycles = 10;         // consecutive healthy samples to leave auto SAFE
   double actuator_tol_ohm = 1.0;        // applied vs commanded: max(tol_ohm, tol_frac * cmd)
   double actuator_tol_frac = 0.01;
-  double actuator_mismatch_cycles = 2.0;  // consecutive disagreeing reports: actuator fault
+  uint32_t actuator_mismatch_cycles = 2;  // consecutive disagreeing reports: actuator fault
   double frozen_theta_eps_rad = 5e-8;     // "did not move": half the SensorAngle LSB
   double frozen_min_motion_rad = 1e-6;    // ... while the rates say it moved 10 LSB
-  double resume_theta_min_deg = -175.0;   // resume set for SAFE -> MANEUVER
+  // Resume set for SAFE -> MANEUVER: the tether must be inside [resume_theta_min_deg,
+  // resume_theta_max_deg] and a resume reference must exist that stays inside it with a natural
+  // frequency <= resume_wn_max_factor * wn; and the rate must be below resume_rate_max_rad_s:
+  // faster, Eq. 13 saturates before it can brake and the tether tumbles.
+  double resume_theta_min_deg = -175.0;
   double resume_theta_max_deg = -5.0;
   double resume_wn_max_factor = 8.0;      // resume reference frequency up to this * wn
   double resume_rate_max_rad_s = 3e-4;    // no resume while faster (4x the maneuver peak)
@@ -114,10 +126,17 @@ struct Derived {
 
 Derived derive(const Params& p);
 
-// One configurable parameter. `get`/`set` reach the field inside a Params.
+// What a parameter's values are: any finite double, or a whole number.
+enum class ParamKind : uint8_t { Real, Integer };
+const char* to_string(ParamKind k);  // "real", "integer"
+
+// One configurable parameter. `get`/`set` reach the field inside a Params, as a double for
+// either kind; `set` expects a value that passed check_param_value (common/config.hpp): finite,
+// in range, and whole for an Integer parameter (it is converted to the field's integer type).
 struct ParamSpec {
   std::string_view key;   // "section.name", e.g. "orbit.radius_m"
   std::string_view unit;  // "m", "ohm", "-", ...
+  ParamKind kind;
   double min;
   double max;
   std::string_view description;

@@ -145,35 +145,14 @@ ResumePlan plan_resume(const TetherState& x, double target_rad, double wn_min_ra
   return best;
 }
 
-SafetyLimits SafetyLimits::from_params(const SafetyParams& p) {
-  const auto cycles = [](double v) {
-    return v >= 1.0 && v <= 4.0e9 ? static_cast<uint32_t>(std::llround(v)) : 1u;  // validate()d
-  };
-  SafetyLimits l{Raw{}};
-  l.rate_limit_rad_s = p.rate_limit_rad_s;
-  l.jump_tol_rad = p.jump_tol_rad;
-  l.stale_cycles = cycles(p.stale_cycles);
-  l.time_jump_cycles = cycles(p.time_jump_cycles);
-  l.jump_check_max_cycles = cycles(p.jump_check_max_cycles);
-  l.recover_cycles = cycles(p.recover_cycles);
-  l.actuator_tol_ohm = p.actuator_tol_ohm;
-  l.actuator_tol_frac = p.actuator_tol_frac;
-  l.actuator_mismatch_cycles = cycles(p.actuator_mismatch_cycles);
-  l.frozen_theta_eps_rad = p.frozen_theta_eps_rad;
-  l.frozen_min_motion_rad = p.frozen_min_motion_rad;
-  l.resume_theta_min_rad = deg_to_rad(p.resume_theta_min_deg);
-  l.resume_theta_max_rad = deg_to_rad(p.resume_theta_max_deg);
-  l.resume_wn_max_factor = p.resume_wn_max_factor;
-  l.resume_rate_max_rad_s = p.resume_rate_max_rad_s;
-  l.safe_damping_per_s = p.safe_damping_per_s;
-  return l;
-}
+Controller::Controller(const Physics& ph, const SafetyParams& safety)
+    : Controller(ph, safety, ModeRequest::None) {}
 
-Controller::Controller(const Physics& ph, const SafetyLimits& lim)
-    : Controller(ph, lim, ModeRequest::None) {}
-
-Controller::Controller(const Physics& ph, const SafetyLimits& lim, ModeRequest initial_mode)
-    : ph_(ph), lim_(lim) {
+Controller::Controller(const Physics& ph, const SafetyParams& safety, ModeRequest initial_mode)
+    : ph_(ph),
+      lim_(safety),
+      resume_lo_rad_(deg_to_rad(safety.resume_theta_min_deg)),
+      resume_hi_rad_(deg_to_rad(safety.resume_theta_max_deg)) {
   const Params& p = ph_.params();
   period_s_ = p.controller.period_s;
   res_max_ohm_ = p.actuator.res_u_max_ohm;
@@ -205,11 +184,11 @@ bool Controller::resume_allowed() const {
   if (!(std::fabs(good_x_.rate_rad_s) <= lim_.resume_rate_max_rad_s)) return false;
   // A target outside the resume set (an operator's choice near 0 or -180 deg): the set cannot
   // be used, the resume is plain Eq. 13 as before.
-  if (!(target_rad_ >= lim_.resume_theta_min_rad && target_rad_ <= lim_.resume_theta_max_rad)) {
+  if (!(target_rad_ >= resume_lo_rad_ && target_rad_ <= resume_hi_rad_)) {
     return true;
   }
   return plan_resume(good_x_, target_rad_, wn_rad_s_, lim_.resume_wn_max_factor * wn_rad_s_,
-                     lim_.resume_theta_min_rad, lim_.resume_theta_max_rad)
+                     resume_lo_rad_, resume_hi_rad_)
       .ok;
 }
 
@@ -304,17 +283,53 @@ ControllerOutput Controller::step(const SensedInput& in, double dt_s) {
   const Mode mode_at_start = mode_;
   t_s_ += dt_s;
   ++c_.cycles;
+  CycleHealth h = evaluate_faults(in);
+  transition(h);
+  ControllerOutput out = command_for_mode(h, dt_s);
+  guard(out, h);
+  record(out, h, mode_at_start, dt_s);
+  return out;
+}
 
-  uint16_t faults = 0;
-  bool used = false;
+// ----- fault evaluation ----------------------------------------------------------------------
+
+Controller::CycleHealth Controller::evaluate_faults(const SensedInput& in) {
+  CycleHealth h;
+  h.faults = frame_faults(in);
+  h.faults |= actuator_faults(in);
+  h.faults |= sample_faults(in, h.used);
+  if ((h.faults & kSafeFaults) != 0) {
+    healthy_streak_ = 0;
+  } else if (h.used) {
+    ++healthy_streak_;
+  }
+  return h;
+}
+
+uint16_t Controller::frame_faults(const SensedInput& in) {
+  uint16_t f = 0;
   if (in.foreign_frames > 0) {
-    faults |= kFaultForeign;
+    f |= kFaultForeign;
     c_.foreign_frames += in.foreign_frames;
   }
   if (in.stalled) {
-    faults |= kFaultStall;
+    f |= kFaultStall;
     ++c_.stalls;
   }
+  if (in.e2e_rejected > 0) {
+    f |= kFaultE2e;
+    c_.e2e_rejected_frames += in.e2e_rejected;
+  }
+  if (in.e2e_sequence > 0) {
+    f |= kFaultSequence;
+    c_.e2e_sequence_frames += in.e2e_sequence;
+  }
+  if (in.invalid_frames > 0) f |= kFaultInvalid;
+  if (!in.plant_alive || in.plant_restarted) f |= kFaultHeartbeat;
+  return f;
+}
+
+uint16_t Controller::actuator_faults(const SensedInput& in) {
   if (in.has_actuator && recent_count_ > 0) {
     ++c_.actuator_reports;
     if (actuator_disagrees(in)) {
@@ -324,19 +339,14 @@ ControllerOutput Controller::step(const SensedInput& in, double dt_s) {
       actuator_bad_streak_ = 0;
     }
   }
-  if (actuator_bad_streak_ >= lim_.actuator_mismatch_cycles && lim_.actuator_mismatch_cycles > 0) {
-    faults |= kFaultActuator;
-  }
-  if (in.e2e_rejected > 0) {
-    faults |= kFaultE2e;
-    c_.e2e_rejected_frames += in.e2e_rejected;
-  }
-  if (in.e2e_sequence > 0) {
-    faults |= kFaultSequence;
-    c_.e2e_sequence_frames += in.e2e_sequence;
-  }
-  if (in.invalid_frames > 0) faults |= kFaultInvalid;
-  if (!in.plant_alive || in.plant_restarted) faults |= kFaultHeartbeat;
+  const bool bad = actuator_bad_streak_ >= lim_.actuator_mismatch_cycles &&
+                   lim_.actuator_mismatch_cycles > 0;
+  return bad ? kFaultActuator : 0;
+}
+
+uint16_t Controller::sample_faults(const SensedInput& in, bool& used) {
+  uint16_t f = 0;
+  used = false;
   if (in.has_sample) {
     const uint16_t sf = check_sample(in);
     if (sf == 0) {
@@ -347,30 +357,28 @@ ControllerOutput Controller::step(const SensedInput& in, double dt_s) {
       good_x_ = in.x;
       ++c_.samples_used;
     } else {
-      faults |= sf;
+      f |= sf;
       ++c_.samples_rejected;
     }
   }
-  if (have_good_ &&
-      t_s_ - good_ctrl_time_s_ >= (lim_.stale_cycles - 1e-9) * period_s_) {
-    faults |= kFaultStale;
+  if (have_good_ && t_s_ - good_ctrl_time_s_ >= (lim_.stale_cycles - 1e-9) * period_s_) {
+    f |= kFaultStale;
   }
+  return f;
+}
 
-  const uint16_t serious = faults & kSafeFaults;
-  if (serious != 0) {
-    healthy_streak_ = 0;
-  } else if (used) {
-    ++healthy_streak_;
-  }
+// ----- mode transition -----------------------------------------------------------------------
 
+void Controller::transition(const CycleHealth& h) {
+  const bool serious = (h.faults & kSafeFaults) != 0;
   switch (mode_) {
     case Mode::Boot:
-      if (used && serious == 0) enter(Mode::Standby);
+      if (h.used && !serious) enter(Mode::Standby);
       break;
     case Mode::Standby:
     case Mode::Hold:
     case Mode::Maneuver:
-      if (serious != 0) {
+      if (serious) {
         resume_mode_ = mode_;
         enter(Mode::Safe);
         ++c_.safe_entries;
@@ -382,17 +390,23 @@ ControllerOutput Controller::step(const SensedInput& in, double dt_s) {
       }
       break;
     case Mode::Safe:
-      if (!manual_safe_ && serious == 0 && healthy_streak_ >= lim_.recover_cycles) {
-        if (resume_mode_ == Mode::Maneuver && !resume_allowed()) {
-          ++c_.resume_deferred_cycles;
-        } else {
-          enter(resume_mode_);
-          ++c_.recoveries;
-        }
-      }
+      if (!manual_safe_ && !serious && healthy_streak_ >= lim_.recover_cycles) recover_from_safe();
       break;
   }
+}
 
+void Controller::recover_from_safe() {
+  if (resume_mode_ == Mode::Maneuver && !resume_allowed()) {
+    ++c_.resume_deferred_cycles;
+  } else {
+    enter(resume_mode_);
+    ++c_.recoveries;
+  }
+}
+
+// ----- command for the mode ------------------------------------------------------------------
+
+ControllerOutput Controller::command_for_mode(const CycleHealth& h, double dt_s) {
   ControllerOutput out;
   out.res_u_unclamped_ohm = 0.0;
   switch (mode_) {
@@ -408,84 +422,97 @@ ControllerOutput Controller::step(const SensedInput& in, double dt_s) {
       out.command = hold_command();
       out.res_u_unclamped_ohm = out.command.res_u_ohm;
       break;
-    case Mode::Safe: {
-      out.setpoint_valid = true;
-      out.command = hold_command();
-      out.res_u_unclamped_ohm = out.command.res_u_ohm;
-      constexpr uint16_t kSensorFaults =
-          kFaultStale | kFaultInvalid | kFaultTime | kFaultJump | kFaultE2e | kFaultFrozen;
-      if (used && (faults & kSensorFaults) == 0 && lim_.safe_damping_per_s > 0.0 &&
-          good_x_.rate_rad_s != 0.0) {
-        out.command = safe_damping_command(out.command);
-        out.res_u_unclamped_ohm = out.command.res_u_ohm;
-        ++c_.safe_damping_cycles;
-      }
+    case Mode::Safe:
+      safe_command(h, out);
       break;
-    }
-    case Mode::Maneuver: {
-      if (plan_pending_) {
-        plan_pending_ = false;
-        plan_ = plan_resume(good_x_, target_rad_, wn_rad_s_, lim_.resume_wn_max_factor * wn_rad_s_,
-                            lim_.resume_theta_min_rad, lim_.resume_theta_max_rad);
-        have_plan_ = plan_.ok;
-        plan_t0_s_ = good_ctrl_time_s_;
-        if (have_plan_) ++c_.resume_plans;
-      }
-      ControlOutput law;
-      out.reference_rad = target_rad_;
-      if (have_plan_) {
-        // Eq. 13 asks for theta2ddot = -term3 (at e = 0 and K1 = 0, term3 = K2 e); with
-        // K1 = 0, K2 = 1 and target theta2 + a the law commands theta2ddot = a.
-        const ReferencePoint r = resume_reference(plan_, target_rad_, t_s_ - plan_t0_s_);
-        const double a = r.r_ddot_rad_s2 - gains_.k1_per_s * (good_x_.rate_rad_s - r.r_dot_rad_s) -
-                         gains_.k2_per_s2 * (good_x_.theta_rad - r.r_rad);
-        law = control_law(ph_, good_sample_time_s_, good_x_, good_x_.theta_rad + a,
-                          ControlGains{0.0, 1.0});
-        out.tracking_reference = true;
-        out.reference_rad = r.r_rad;
-      } else {
-        law = control_law(ph_, good_sample_time_s_, good_x_, target_rad_, gains_);
-      }
-      out.setpoint_valid = true;
-      out.command = law.command;
-      out.res_u_unclamped_ohm = law.res_u_unclamped_ohm;
-      out.saturation = law.saturation;
-      if (law.saturation != Saturation::None) {
-        ++c_.saturated_cycles;
-        c_.saturated_s += dt_s;
-      }
+    case Mode::Maneuver:
+      maneuver_command(dt_s, out);
       break;
-    }
   }
-  if (out.setpoint_valid && !setpoint_in_range(out.command, res_max_ohm_)) {
-    ++c_.guard_trips;
-    faults |= kFaultGuard;
-    out.command = hold_command();
-    if (!setpoint_in_range(out.command, res_max_ohm_)) out.command = ResistorInput{true, 0.0};
+  return out;
+}
+
+void Controller::safe_command(const CycleHealth& h, ControllerOutput& out) {
+  out.setpoint_valid = true;
+  out.command = hold_command();
+  out.res_u_unclamped_ohm = out.command.res_u_ohm;
+  if (h.used && (h.faults & kSensorFaults) == 0 && lim_.safe_damping_per_s > 0.0 &&
+      good_x_.rate_rad_s != 0.0) {
+    out.command = safe_damping_command(out.command);
+    out.res_u_unclamped_ohm = out.command.res_u_ohm;
+    ++c_.safe_damping_cycles;
   }
+}
+
+void Controller::plan_if_pending() {
+  if (!plan_pending_) return;
+  plan_pending_ = false;
+  plan_ = plan_resume(good_x_, target_rad_, wn_rad_s_, lim_.resume_wn_max_factor * wn_rad_s_,
+                      resume_lo_rad_, resume_hi_rad_);
+  have_plan_ = plan_.ok;
+  plan_t0_s_ = good_ctrl_time_s_;
+  if (have_plan_) ++c_.resume_plans;
+}
+
+void Controller::maneuver_command(double dt_s, ControllerOutput& out) {
+  plan_if_pending();
+  ControlOutput law;
+  out.reference_rad = target_rad_;
+  if (have_plan_) {
+    // Eq. 13 asks for theta2ddot = -term3 (at e = 0 and K1 = 0, term3 = K2 e); with
+    // K1 = 0, K2 = 1 and target theta2 + a the law commands theta2ddot = a.
+    const ReferencePoint r = resume_reference(plan_, target_rad_, t_s_ - plan_t0_s_);
+    const double a = r.r_ddot_rad_s2 - gains_.k1_per_s * (good_x_.rate_rad_s - r.r_dot_rad_s) -
+                     gains_.k2_per_s2 * (good_x_.theta_rad - r.r_rad);
+    law = control_law(ph_, good_sample_time_s_, good_x_, good_x_.theta_rad + a,
+                      ControlGains{0.0, 1.0});
+    out.tracking_reference = true;
+    out.reference_rad = r.r_rad;
+  } else {
+    law = control_law(ph_, good_sample_time_s_, good_x_, target_rad_, gains_);
+  }
+  out.setpoint_valid = true;
+  out.command = law.command;
+  out.res_u_unclamped_ohm = law.res_u_unclamped_ohm;
+  out.saturation = law.saturation;
+  if (law.saturation != Saturation::None) {
+    ++c_.saturated_cycles;
+    c_.saturated_s += dt_s;
+  }
+}
+
+// ----- guard and record ----------------------------------------------------------------------
+
+void Controller::guard(ControllerOutput& out, CycleHealth& h) {
+  if (!out.setpoint_valid || setpoint_in_range(out.command, res_max_ohm_)) return;
+  ++c_.guard_trips;
+  h.faults |= kFaultGuard;
+  out.command = hold_command();
+  if (!setpoint_in_range(out.command, res_max_ohm_)) out.command = ResistorInput{true, 0.0};
+}
+
+void Controller::record(ControllerOutput& out, const CycleHealth& h, Mode mode_at_start,
+                        double dt_s) {
   if (out.setpoint_valid) {
     for (size_t i = kRecentCommands - 1; i > 0; --i) recent_cmd_[i] = recent_cmd_[i - 1];
     recent_cmd_[0] = out.command;
     if (recent_count_ < kRecentCommands) ++recent_count_;
   }
-
   if (mode_at_start == Mode::Safe) c_.safe_s += dt_s;
   for (int b = 0; b < kFaultBitCount; ++b) {
     const auto bit = static_cast<uint16_t>(1u << b);
-    if ((faults & bit) != 0) {
+    if ((h.faults & bit) != 0) {
       ++c_.fault_cycles[static_cast<size_t>(b)];
       if ((prev_faults_ & bit) == 0) ++c_.fault_events[static_cast<size_t>(b)];
     }
   }
-  prev_faults_ = faults;
-
+  prev_faults_ = h.faults;
   out.mode = mode_;
-  out.fault_flags = faults;
+  out.fault_flags = h.faults;
   out.target_rad = target_rad_;
   out.time_s = t_s_;
-  out.sample_used = used;
+  out.sample_used = h.used;
   out.healthy_streak = healthy_streak_;
-  return out;
 }
 
 RequestResult Controller::request(const OperatorRequest& r) {

@@ -46,8 +46,8 @@
 //                   stale_cycles cycles after the last healthy sample (3 by default).
 //   kFaultHeartbeat the node reports the plant's heartbeat lost, or a plant restart (heartbeat
 //                   state BootUp / uptime going back). Heartbeats are the one WALL time signal
-//                   of the rig (RIG.md: 1 Hz wall so that liveness is visible while sim time
-//                   stands still, e.g. in lockstep), so their timeout is wall time, evaluated by
+//                   of the rig (docs/rig.md: 1 Hz wall so that liveness is visible while sim
+//                   time stands still, e.g. in lockstep), so their timeout is wall time, evaluated by
 //                   FwNode (3.5 s wall by default); the controller reacts in the cycle it is
 //                   told (latency 1 cycle after the node's timeout; a restart: 1 cycle).
 //   kFaultActuator  the plant's telemetry (PlantElectrical + PlantActuator, one report per
@@ -137,42 +137,12 @@ constexpr int kFaultBitCount = can::kControllerFaultBits;
 // The faults that send the controller to SAFE and reset the healthy streak.
 constexpr uint16_t kSafeFaults = kFaultStale | kFaultInvalid | kFaultTime | kFaultJump | kFaultE2e |
                                  kFaultHeartbeat | kFaultActuator | kFaultFrozen;
+// The faults that say this cycle's sensor data is not to be trusted: in SAFE, a cycle with any
+// of them commands plain Res_u* instead of the damping law (which needs a good sample).
+constexpr uint16_t kSensorFaults =
+    kFaultStale | kFaultInvalid | kFaultTime | kFaultJump | kFaultE2e | kFaultFrozen;
+static_assert((kSensorFaults & ~kSafeFaults) == 0, "every sensor fault is a SAFE fault");
 const char* fault_bit_name(int bit);  // "stale", "invalid", ...
-
-// Plausibility limits and timeouts (cycles are nominal control periods of simulation time).
-// Defaults, units and ranges live in common/params.hpp (SafetyParams, `safety.*` in the
-// parameter table: config files and --set); from_params() converts them, and a
-// default-constructed SafetyLimits equals from_params(SafetyParams{}).
-struct SafetyLimits {
-  double rate_limit_rad_s;
-  double jump_tol_rad;
-  uint32_t stale_cycles;
-  uint32_t time_jump_cycles;
-  uint32_t jump_check_max_cycles;
-  uint32_t recover_cycles;
-  // Actuator check (kFaultActuator) and frozen-sensor check (kFaultFrozen), see above.
-  double actuator_tol_ohm;
-  double actuator_tol_frac;
-  uint32_t actuator_mismatch_cycles;
-  double frozen_theta_eps_rad;
-  double frozen_min_motion_rad;
-  // Resume set for SAFE -> MANEUVER (see "Resume" above): the tether must be inside
-  // [resume_theta_min_rad, resume_theta_max_rad] and a resume reference must exist that stays
-  // inside it with a natural frequency <= resume_wn_max_factor * wn; and the rate must be below
-  // resume_rate_max_rad_s: faster, Eq. 13 saturates before it can brake and the tether tumbles.
-  double resume_theta_min_rad;
-  double resume_theta_max_rad;
-  double resume_wn_max_factor;
-  double resume_rate_max_rad_s;
-  double safe_damping_per_s;  // SAFE damping (above); 0 = plain Res_u*
-
-  SafetyLimits() : SafetyLimits(from_params(SafetyParams{})) {}
-  static SafetyLimits from_params(const SafetyParams& p);
-
- private:
-  struct Raw {};
-  explicit SafetyLimits(Raw) {}
-};
 
 // Resume reference (re-planned on every SAFE -> MANEUVER transition), critically damped:
 //   r(tau) = target + (e0 + c tau) exp(-w tau),  c = v0 + w e0,  tau = t - t_resume,
@@ -294,9 +264,17 @@ class Controller {
   // p.controller gives the initial target, gains and the nominal period. The initial target
   // and gains must have passed check_target/check_gains (tether-fw validates its CLI); if not,
   // the controller still never emits an invalid setpoint: SAFE/HOLD fall back to res_u_max.
-  Controller(const Physics& ph, const SafetyLimits& lim);
-  Controller(const Physics& ph, const SafetyLimits& lim, ModeRequest initial_mode);
+  // `safety` (the limits and timeouts of the checks above, in the units of the parameter
+  // table) must pass validate() (common/config.hpp); the controller keeps a copy.
+  Controller(const Physics& ph, const SafetyParams& safety);
+  Controller(const Physics& ph, const SafetyParams& safety, ModeRequest initial_mode);
 
+  // One control cycle, in four sections (the private members below, in this order):
+  //   fault evaluation  the input's frames, the actuator report and the sample -> FaultBits,
+  //                     whether the sample is used, the healthy streak;
+  //   mode transition   BOOT/STANDBY/HOLD/MANEUVER/SAFE as described above;
+  //   command           the setpoint of the (new) mode;
+  //   guard and record  the output guard, the command history, counters, the output's fields.
   ControllerOutput step(const SensedInput& in, double dt_s);
   // Operator command (tether-cmd or the CLI's --mode). Validated; a rejected request changes
   // nothing. A mode request in BOOT or auto SAFE is remembered and applied when possible.
@@ -310,13 +288,31 @@ class Controller {
   double zeta() const { return zeta_; }
   const ControllerCounters& counters() const { return c_; }
   const Physics& physics() const { return ph_; }
-  const SafetyLimits& limits() const { return lim_; }
+  const SafetyParams& limits() const { return lim_; }
   bool manual_safe() const { return manual_safe_; }
   // The mode the operator asked for: Safe when in manual SAFE; in auto SAFE the mode it will
   // return to; in BOOT the pending request (Standby if none).
   ModeRequest operator_mode() const;
 
  private:
+  // What fault evaluation hands to the later sections of step().
+  struct CycleHealth {
+    uint16_t faults = 0;  // FaultBits of this cycle (the guard may add kFaultGuard)
+    bool used = false;    // this cycle's sample passed the checks
+  };
+  CycleHealth evaluate_faults(const SensedInput& in);
+  uint16_t frame_faults(const SensedInput& in);      // frames and node reports
+  uint16_t actuator_faults(const SensedInput& in);   // the actuator report vs the commands
+  uint16_t sample_faults(const SensedInput& in, bool& used);  // the sample, staleness
+  void transition(const CycleHealth& h);
+  void recover_from_safe();
+  ControllerOutput command_for_mode(const CycleHealth& h, double dt_s);
+  void safe_command(const CycleHealth& h, ControllerOutput& out);
+  void maneuver_command(double dt_s, ControllerOutput& out);
+  void plan_if_pending();
+  void guard(ControllerOutput& out, CycleHealth& h);
+  void record(ControllerOutput& out, const CycleHealth& h, Mode mode_at_start, double dt_s);
+
   uint16_t check_sample(const SensedInput& in);
   bool actuator_disagrees(const SensedInput& in) const;
   ResistorInput safe_damping_command(const ResistorInput& hold) const;
@@ -325,7 +321,9 @@ class Controller {
   ResistorInput hold_command() const;
 
   Physics ph_;
-  SafetyLimits lim_;
+  SafetyParams lim_;
+  double resume_lo_rad_;  // the resume set, lim_.resume_theta_{min,max}_deg in rad
+  double resume_hi_rad_;
   double period_s_;
   double res_max_ohm_;
   double target_rad_;

@@ -578,7 +578,7 @@ ParseResult parse_fw_args(int argc, const char* const* argv, FwOptions& out) {
   if (o.lockstep && o.params.controller.period_s > 1048.0) {
     return fail("--lockstep: controller.period_s above the SimStep frame's 1048 s");
   }
-  o.limits = SafetyLimits::from_params(o.params.safety);
+  o.limits = o.params.safety;
   if (!o.lockstep && o.params.safety.stale_cycles == SafetyParams{}.stale_cycles) {
     // Real time at a high time scale: a cycle is milliseconds of wall time, and a shared host
     // delays a process by tens of ms now and then. Stale must mean lost samples, not that

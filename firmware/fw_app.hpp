@@ -45,7 +45,7 @@ struct FwOptions {
   double step_timeout_s = 0.1;       // lockstep: wall wait before re-sending SimStep
   double heartbeat_timeout_s = 3.5;  // wall
   std::string log_level = "info";
-  SafetyLimits limits;
+  SafetyParams limits;
   Params params;  // defaults, then --config, --set, then --target/--wn/--zeta
 };
 

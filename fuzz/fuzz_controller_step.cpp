@@ -37,7 +37,7 @@ Params fuzz_params() {
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   static const Params params = fuzz_params();
   static const Physics ph(params);
-  Controller ctl(ph, SafetyLimits{}, ModeRequest::Maneuver);
+  Controller ctl(ph, SafetyParams{}, ModeRequest::Maneuver);
   const double res_max = params.actuator.res_u_max_ohm;
   constexpr uint16_t kDefined = static_cast<uint16_t>((1u << kFaultBitCount) - 1u);
   Cursor in{data, size};

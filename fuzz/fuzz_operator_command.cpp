@@ -51,7 +51,7 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, std::size_t size) {
   auto ob = can::open_bus("mem:fuzz_operator_command");
   can::fuzz::require(ob.bus != nullptr);
   FwNode node(*ob.bus, NodeConfig{}, 0);
-  Controller ctl(ph, SafetyLimits{}, ModeRequest::Standby);
+  Controller ctl(ph, SafetyParams{}, ModeRequest::Standby);
   can::E2ESenderState tx_op, tx_angle, tx_rate, tx_time, tx_hb;
   int64_t now_ns = 0;
   uint64_t handled = 0;

@@ -205,7 +205,7 @@ struct ControllerThread {
     ASSERT_TRUE(b.bus && plant_side.bus);
     FwNode node(*b.bus, NodeConfig{}, monotonic_now_ns());
     const Physics ph{Params{}};
-    Controller ctl(ph, SafetyLimits{}, ModeRequest::Hold);
+    Controller ctl(ph, SafetyParams{}, ModeRequest::Hold);
     can::E2ESenderState ta, tr, tt;
     uint16_t k = 0;
     while (!stop) {

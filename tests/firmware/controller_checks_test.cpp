@@ -23,7 +23,7 @@ Params ten_second_params() {
 struct Rig {
   Params p = ten_second_params();
   Physics ph{p};
-  SafetyLimits lim{};
+  SafetyParams lim{};
   Controller ctl{ph, lim, ModeRequest::Maneuver};
   double dt = 10.0;
   double t = 0.0;
@@ -219,7 +219,7 @@ TEST(SafeDamping, BrakesASwingMuchFasterThanTheConstantResistance) {
   auto swing_energy_after = [](double damping_per_s, int steps, bool* in_range) {
     Params p{};
     const Physics ph(p);
-    SafetyLimits lim{};
+    SafetyParams lim{};
     lim.safe_damping_per_s = damping_per_s;
     Controller ctl(ph, lim, ModeRequest::Safe);
     TetherState x{deg_to_rad(-9.0), -8e-4};  // the sensor-hold campaign state at the clear
@@ -279,28 +279,29 @@ TEST(ResumeGate, NoResumeWhileTheTetherMovesFasterThanTheLimit) {
 namespace tether::fw {
 namespace {
 
-TEST(SafetyParams, DefaultLimitsAreTheParameterTableDefaults) {
-  const SafetyLimits d;
-  const SafetyParams p;
-  EXPECT_EQ(d.stale_cycles, static_cast<uint32_t>(p.stale_cycles));
-  EXPECT_EQ(d.recover_cycles, static_cast<uint32_t>(p.recover_cycles));
-  EXPECT_EQ(d.actuator_mismatch_cycles, static_cast<uint32_t>(p.actuator_mismatch_cycles));
-  EXPECT_DOUBLE_EQ(d.rate_limit_rad_s, p.rate_limit_rad_s);
-  EXPECT_DOUBLE_EQ(d.resume_theta_min_rad, deg_to_rad(p.resume_theta_min_deg));
-  EXPECT_DOUBLE_EQ(d.resume_theta_max_rad, deg_to_rad(p.resume_theta_max_deg));
-  EXPECT_DOUBLE_EQ(d.safe_damping_per_s, p.safe_damping_per_s);
+TEST(SafetyParams, TheControllerChecksWithTheTableSectionAsGiven) {
+  Params p;
+  p.safety.stale_cycles = 7;
+  p.safety.resume_theta_min_deg = -170.0;
+  const Controller ctl(Physics(p), p.safety, ModeRequest::Maneuver);
+  EXPECT_EQ(ctl.limits().stale_cycles, 7u);
+  EXPECT_EQ(ctl.limits().recover_cycles, SafetyParams{}.recover_cycles);
+  EXPECT_EQ(ctl.limits().resume_theta_min_deg, -170.0);
 }
 
-TEST(SafetyParams, AreSetThroughTheParameterTable) {
+TEST(SafetyParams, AreSetThroughTheParameterTableAsIntegersWhereTheyCountCycles) {
   Params p;
   ConfigError err;
   ASSERT_TRUE(apply_set(p, "safety.stale_cycles=7", err)) << err.message;
   ASSERT_TRUE(apply_set(p, "safety.resume_rate_max_rad_s=1e-4", err)) << err.message;
   EXPECT_TRUE(validate(p, err)) << err.message;
-  const SafetyLimits l = SafetyLimits::from_params(p.safety);
-  EXPECT_EQ(l.stale_cycles, 7u);
-  EXPECT_DOUBLE_EQ(l.resume_rate_max_rad_s, 1e-4);
-  p.safety.stale_cycles = 2.5;
+  EXPECT_EQ(p.safety.stale_cycles, 7u);
+  EXPECT_DOUBLE_EQ(p.safety.resume_rate_max_rad_s, 1e-4);
+  EXPECT_FALSE(apply_set(p, "safety.stale_cycles=2.5", err));
+  EXPECT_NE(err.message.find("safety.stale_cycles"), std::string::npos) << err.message;
+  EXPECT_NE(err.message.find("integer"), std::string::npos) << err.message;
+  EXPECT_EQ(p.safety.stale_cycles, 7u) << "a rejected value changes nothing";
+  p.safety.stale_cycles = 0;  // built in code: out of the table's range [1, 1e5]
   EXPECT_FALSE(validate(p, err));
   EXPECT_NE(err.message.find("safety.stale_cycles"), std::string::npos) << err.message;
   p.safety.stale_cycles = 3;

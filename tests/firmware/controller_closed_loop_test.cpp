@@ -38,7 +38,7 @@ struct Trajectory {
 Trajectory close_loop(const Params& p, double from_rad, ModeRequest mode, double duration_s,
                       double hold_ohm) {
   const Physics ph(p);
-  Controller ctl(ph, SafetyLimits{}, mode);
+  Controller ctl(ph, SafetyParams{}, mode);
   const double dt = p.controller.period_s;
   TetherState x{from_rad, 0.0};
   ResistorInput u{false, hold_ohm};
@@ -152,7 +152,7 @@ TEST(ControllerClosedLoop, Fig5CaseIsClampedNeverNegativeAndStillArrives) {
   Params p = fig6();
   const Physics ph(p);
   const double from = deg_to_rad(-165.93);
-  Controller ctl(ph, SafetyLimits{}, ModeRequest::Maneuver);
+  Controller ctl(ph, SafetyParams{}, ModeRequest::Maneuver);
   TetherState x{from, 0.0};
   ResistorInput u{false, equilibrium_resistance_for_test(ph, from)};
   double min_unclamped = kInf, min_cmd = kInf;
@@ -208,7 +208,7 @@ TEST(ControllerOutputGuard, RandomisedInputsNeverGiveAnInvalidSetpoint) {
     p.actuator.res_u_max_ohm = res_max;
     p.controller.target_deg = -82.82;  // feasible for both ranges
     const Physics ph(p);
-    SafetyLimits lim;
+    SafetyParams lim;
     lim.recover_cycles = 2;
     lim.rate_limit_rad_s = 1e3;  // let wild rates reach the control law
     lim.jump_tol_rad = 1e3;

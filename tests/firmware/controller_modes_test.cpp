@@ -40,7 +40,7 @@ Params default_params() { return Params{}; }
 // test corrupt single cycles.
 struct Rig {
   Physics ph{default_params()};
-  SafetyLimits lim{};
+  SafetyParams lim{};
   Controller ctl;
   uint32_t k = 0;  // next sample index
   double dt = 1.0;

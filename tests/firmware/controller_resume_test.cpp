@@ -48,7 +48,7 @@ struct ResumeRun {
 ResumeRun closed_loop_with_safe(const Params& p, double fault_from_s, double fault_to_s,
                           double end_s) {
   const Physics ph(p);
-  Controller ctl(ph, SafetyLimits{}, ModeRequest::Maneuver);
+  Controller ctl(ph, SafetyParams{}, ModeRequest::Maneuver);
   const double dt = p.controller.period_s;
   TetherState x{deg_to_rad(-82.82), 0.0};
   ResistorInput u{false, eq_res(ph, x.theta_rad)};
@@ -140,7 +140,7 @@ TEST(ResumePlan, RefusesStatesOutsideTheSetOrWithoutASafeReference) {
 TEST(ControllerResume, StaysInSafeWhileNoSafeResumeExistsThenResumesWithAReference) {
   const Params p = fig6(10.0);
   const Physics ph(p);
-  Controller ctl(ph, SafetyLimits{}, ModeRequest::Maneuver);
+  Controller ctl(ph, SafetyParams{}, ModeRequest::Maneuver);
   SensedInput in;
   in.has_sample = true;
   double t = 0;
@@ -187,7 +187,7 @@ TEST(ControllerResume, StaysInSafeWhileNoSafeResumeExistsThenResumesWithAReferen
 TEST(ControllerResume, NewTargetDropsTheReference) {
   const Params p = fig6(10.0);
   const Physics ph(p);
-  Controller ctl(ph, SafetyLimits{}, ModeRequest::Maneuver);
+  Controller ctl(ph, SafetyParams{}, ModeRequest::Maneuver);
   SensedInput in;
   in.has_sample = true;
   for (uint32_t k = 0; k < 30; ++k) {
@@ -212,8 +212,8 @@ TEST(ControllerResume, NewTargetDropsTheReference) {
 TEST(ControllerResume, TargetOutsideTheResumeSetResumesWithPlainEq13) {
   const Params p = fig6(10.0);
   const Physics ph(p);
-  SafetyLimits lim;
-  lim.resume_theta_max_rad = deg_to_rad(-20.0);  // the target -14.08 deg is outside
+  SafetyParams lim;
+  lim.resume_theta_max_deg = -20.0;  // the target -14.08 deg is outside
   Controller ctl(ph, lim, ModeRequest::Maneuver);
   SensedInput in;
   in.has_sample = true;

@@ -138,7 +138,7 @@ TEST(StateFile, RestartedControllerResumesWithoutAJumpInTheCommand) {
   Params p;
   p.controller.target_deg = -14.08;
   const Physics ph(p);
-  Controller before(ph, SafetyLimits{}, ModeRequest::Maneuver);
+  Controller before(ph, SafetyParams{}, ModeRequest::Maneuver);
   OperatorRequest q;
   q.set_target = true;
   q.target_rad = deg_to_rad(-20.0);
@@ -162,7 +162,7 @@ TEST(StateFile, RestartedControllerResumesWithoutAJumpInTheCommand) {
   p2.controller.target_deg = rad_to_deg(saved.target_rad);
   p2.controller.wn_rad_s = saved.wn_rad_s;
   p2.controller.zeta = saved.zeta;
-  Controller after(Physics(p2), SafetyLimits{}, saved.mode);
+  Controller after(Physics(p2), SafetyParams{}, saved.mode);
   ControllerOutput o{};
   for (uint32_t k = 20; k < 22; ++k) {  // BOOT -> STANDBY -> MANEUVER
     SensedInput in;
@@ -177,7 +177,7 @@ TEST(StateFile, RestartedControllerResumesWithoutAJumpInTheCommand) {
 
 TEST(StateFile, OperatorModeIsWhatARestartShouldResume) {
   const Physics ph{Params{}};
-  Controller c(ph, SafetyLimits{}, ModeRequest::Maneuver);
+  Controller c(ph, SafetyParams{}, ModeRequest::Maneuver);
   EXPECT_EQ(c.operator_mode(), ModeRequest::Maneuver) << "pending in BOOT";
   SensedInput in;
   in.has_sample = true;
