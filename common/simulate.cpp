@@ -18,6 +18,7 @@
 #include <vector>
 
 #include "common/equilibria.hpp"
+#include "common/settle.hpp"
 
 namespace tether {
 
@@ -245,7 +246,7 @@ ManeuverResult simulate_maneuver(const Physics& ph, double from_rad, double to_r
   res.min_res_u_unclamped_ohm = std::numeric_limits<double>::infinity();
   res.max_res_u_unclamped_ohm = -std::numeric_limits<double>::infinity();
   const double max = ph.params().actuator.res_u_max_ohm;
-  const double settle_tol = deg_to_rad(0.1);
+  SettleTracker settle;  // 0.1 deg
 
   TetherState x{from_rad, 0.0};
   double t = 0.0;
@@ -253,7 +254,7 @@ ManeuverResult simulate_maneuver(const Physics& ph, double from_rad, double to_r
   const long n = static_cast<long>(std::ceil(duration_s / dt_s - 1e-9));
   for (long i = 0; i < n; ++i) {
     const double h = std::min(dt_s, duration_s - t);
-    if (std::abs(wrap_angle_rad(x.theta_rad - to_rad)) > settle_tol) res.settle_time_s = t;
+    settle.add(t, x.theta_rad, to_rad);
     const ControlOutput u = control_law(ph, t, x, to_rad, g);
     const double cmd = u.command.open_circuit ? max : u.command.res_u_ohm;
     res.min_res_u_ohm = std::min(res.min_res_u_ohm, cmd);
@@ -274,9 +275,9 @@ ManeuverResult simulate_maneuver(const Physics& ph, double from_rad, double to_r
     t = (i + 1 == n) ? duration_s : t + h;
     ++res.steps;
   }
-  const double final_err = std::abs(wrap_angle_rad(x.theta_rad - to_rad));
-  if (final_err > settle_tol) res.settle_time_s = t;
-  res.settled = !(final_err > settle_tol);
+  settle.add(t, x.theta_rad, to_rad);
+  res.settle_time_s = settle.settle_time_s();
+  res.settled = !settle.outside(x.theta_rad, to_rad);
   res.final_theta_rad = x.theta_rad;
   if (on_sample) on_sample(make_sample(ph, t, x, control_law(ph, t, x, to_rad, g)));
   return res;

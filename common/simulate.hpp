@@ -15,7 +15,7 @@
 // simulate_maneuver (Figs. 5-7): fixed-step RK4 at dt_s, the control law Eq. 13 sampled from the
 //   true state at the start of every step and held (zero-order hold) over it -- exactly what the
 //   rig does in lockstep. settle_time_s = the last step time at which |wrap(theta - to)| > 0.1 deg
-//   (0 if never). min/max_res_u_ohm as commanded (after clamping; open circuit counts as max),
+//   (0 if never; the end of the run counts as a step): SettleTracker (common/settle.hpp). min/max_res_u_ohm as commanded (after clamping; open circuit counts as max),
 //   min/max_res_u_unclamped_ohm over finite unclamped values, saturated_s = total time with
 //   Saturation != None. on_sample gets every step (sample_every_s = 0) or one row per
 //   sample_every_s, plus the last row.

@@ -3,9 +3,11 @@
 #include <algorithm>
 #include <cerrno>
 #include <cmath>
+#include <cstdarg>
 #include <cstdio>
 #include <cstring>
 #include <fstream>
+#include <iostream>
 #include <functional>
 #include <limits>
 #include <memory>
@@ -15,16 +17,24 @@
 
 #include <CLI/CLI.hpp>
 
+#include "common/cli_error.hpp"
 #include "common/config.hpp"
 #include "common/control.hpp"
 #include "common/equilibria.hpp"
+#include "common/json.hpp"
 #include "common/params.hpp"
 #include "common/physics.hpp"
 #include "common/simulate.hpp"
-#include "sim/json.hpp"
 
 namespace tether::sim {
 namespace {
+
+using cli::kExitInfeasible;
+using cli::kExitIo;
+using cli::kExitOk;
+using cli::kExitUsage;
+
+constexpr std::string_view kProgram = "tether-sim";
 
 constexpr double kDay_s = 86400.0;
 constexpr double kHour_s = 3600.0;
@@ -52,31 +62,39 @@ struct Failure {
 };
 [[noreturn]] void usage_error(std::string m) { throw Failure{kExitUsage, std::move(m)}; }
 [[noreturn]] void infeasible(std::string m) { throw Failure{kExitInfeasible, std::move(m)}; }
-[[noreturn]] void io_error(std::string m) { throw Failure{kExitInternal, std::move(m)}; }
+[[noreturn]] void io_error(std::string m) { throw Failure{kExitIo, std::move(m)}; }
+
+// printf into a string of whatever length the text needs.
+[[gnu::format(printf, 1, 2)]] std::string format(const char* fmt, ...) {
+  va_list args;
+  va_start(args, fmt);
+  va_list again;
+  va_copy(again, args);
+  const int n = std::vsnprintf(nullptr, 0, fmt, args);
+  va_end(args);
+  std::string s(n > 0 ? static_cast<std::size_t>(n) : 0U, '\0');
+  if (n > 0) std::vsnprintf(s.data(), s.size() + 1, fmt, again);
+  va_end(again);
+  return s;
+}
+
+// A JSON number: non-finite values (which JSON cannot carry) become null, -0 becomes 0.
+Json jnum(double v) {
+  if (!std::isfinite(v)) return nullptr;
+  return v == 0.0 ? 0.0 : v;
+}
+
+void print_json(std::ostream& out, const Json& j) { out << json_line(j) << '\n'; }
 
 std::string num(double v, int digits = 10) {
   if (std::isnan(v)) return "nan";
   if (std::isinf(v)) return v > 0 ? "inf" : "-inf";
-  char buf[48];
-  std::snprintf(buf, sizeof buf, "%.*g", digits, v == 0.0 ? 0.0 : v);
-  return buf;
+  return format("%.*g", digits, v == 0.0 ? 0.0 : v);
 }
 
 std::string fixed(double v, int decimals) {
   if (!std::isfinite(v)) return num(v);
-  char buf[64];
-  std::snprintf(buf, sizeof buf, "%.*f", decimals, v);
-  return buf;
-}
-
-const char* saturation_name(Saturation s) {
-  switch (s) {
-    case Saturation::None: return "none";
-    case Saturation::Low: return "low";
-    case Saturation::High: return "high";
-    case Saturation::OpenCircuit: return "open";
-  }
-  return "?";
+  return format("%.*f", decimals, v);
 }
 
 const char* stability_name(Stability s) {
@@ -290,41 +308,41 @@ int run_equilibria(const EquilibriaCmd& cmd, std::ostream& out) {
   const Eq12Approx ap = eq12_approx(ph, res_u);
   const double res_total = res_u + ph.derived().res_i_ohm;
   if (cmd.c.json) {
-    JsonWriter j;
-    j.begin_object().field("res_u_ohm", res_u).field("res_total_ohm", res_total);
-    j.field("res_i_ohm", ph.derived().res_i_ohm);
-    j.key("equilibria").begin_array();
+    Json list = Json::array();
     for (const auto& e : eqs) {
-      j.begin_object().field("theta_deg", rad_to_deg(e.theta_rad)).field("stable", e.stable);
-      j.field("stability", stability_name(e.stability)).field("double_root", e.double_root);
-      j.key("eigenvalues").begin_array();
-      for (const auto& ev : e.eigenvalues) j.begin_array().value(ev.real()).value(ev.imag()).end_array();
-      j.end_array().end_object();
+      Json ev = Json::array();
+      for (const auto& v : e.eigenvalues) ev.push_back(Json::array({jnum(v.real()), jnum(v.imag())}));
+      list.push_back(Json{{"theta_deg", jnum(rad_to_deg(e.theta_rad))},
+                          {"stable", e.stable},
+                          {"stability", stability_name(e.stability)},
+                          {"double_root", e.double_root},
+                          {"eigenvalues", ev}});
     }
-    j.end_array();
-    j.key("eq12").begin_object().field("critical_res_ohm", ap.critical_res_ohm);
-    j.field("above_critical", ap.above_critical);
-    j.key("cos_branch_deg").begin_array();
-    for (double a : ap.cos_branch_rad) j.value(rad_to_deg(a));
-    j.end_array().key("sin_branch_deg").begin_array();
+    Json cos_branch = Json::array(), sin_branch = Json::array();
+    for (double a : ap.cos_branch_rad) cos_branch.push_back(jnum(rad_to_deg(a)));
     if (ap.above_critical) {
-      for (double a : ap.sin_branch_rad) j.value(rad_to_deg(a));
+      for (double a : ap.sin_branch_rad) sin_branch.push_back(jnum(rad_to_deg(a)));
     }
-    j.end_array().end_object().end_object();
-    out << j.str() << '\n';
+    Json j;
+    j["res_u_ohm"] = jnum(res_u);
+    j["res_total_ohm"] = jnum(res_total);
+    j["res_i_ohm"] = jnum(ph.derived().res_i_ohm);
+    j["equilibria"] = list;
+    j["eq12"] = Json{{"critical_res_ohm", jnum(ap.critical_res_ohm)},
+                     {"above_critical", ap.above_critical},
+                     {"cos_branch_deg", cos_branch},
+                     {"sin_branch_deg", sin_branch}};
+    print_json(out, j);
     return kExitOk;
   }
   out << "Res_u = " << num(res_u) << " Ohm, Res = Res_u + Res_i = " << fixed(res_total, 3)
       << " Ohm (critical resistance " << fixed(ap.critical_res_ohm, 3) << " Ohm)\n";
   out << "equilibria of Eq. 11 (circular orbit):\n";
   for (const auto& e : eqs) {
-    char line[200];
-    std::snprintf(line, sizeof line,
-                  "  theta2 = %9.3f deg  %-8s  eigenvalues %+.3e %+.3ei, %+.3e %+.3ei%s\n",
+    out << format("  theta2 = %9.3f deg  %-8s  eigenvalues %+.3e %+.3ei, %+.3e %+.3ei%s\n",
                   rad_to_deg(e.theta_rad), stability_name(e.stability),
                   e.eigenvalues[0].real(), e.eigenvalues[0].imag(), e.eigenvalues[1].real(),
                   e.eigenvalues[1].imag(), e.double_root ? "  (double root)" : "");
-    out << line;
   }
   out << "Eq. 12 approximations: cos branch " << fixed(rad_to_deg(ap.cos_branch_rad[0]), 3)
       << ", " << fixed(rad_to_deg(ap.cos_branch_rad[1]), 3) << " deg";
@@ -358,12 +376,13 @@ int run_resistance(const ResistanceCmd& cmd, std::ostream& out) {
   const double theta_deg = angle_deg(*cmd.theta);
   const ResistanceResult r = equilibrium_resistance(ph, deg_to_rad(theta_deg));
   if (cmd.c.json) {
-    JsonWriter j;
-    j.begin_object().field("theta_deg", theta_deg).field("res_u_ohm", r.res_u_ohm);
-    j.field("feasible", r.feasible).field("stable", r.stable);
-    if (!r.feasible) j.field("reason", r.reason);
-    j.end_object();
-    out << j.str() << '\n';
+    Json j;
+    j["theta_deg"] = jnum(theta_deg);
+    j["res_u_ohm"] = jnum(r.res_u_ohm);
+    j["feasible"] = r.feasible;
+    j["stable"] = r.stable;
+    if (!r.feasible) j["reason"] = r.reason;
+    print_json(out, j);
   } else if (r.feasible) {
     out << "theta2 = " << num(theta_deg) << " deg is an equilibrium for Res_u = "
         << fixed(r.res_u_ohm, 3) << " Ohm (" << (r.stable ? "stable" : "unstable") << ")\n";
@@ -446,23 +465,26 @@ int run_natural(const NaturalCmd& cmd, std::ostream& out) {
   // "Settled to 1 deg" = no excursion beyond 1 deg during the last day of the run.
   const bool within_1deg_last_day = r.last_above_1deg_s <= duration_s - std::min(kDay_s, duration_s / 2);
   if (cmd.c.json) {
-    JsonWriter j;
-    j.begin_object().field("from_deg", from_deg).field("res_u_ohm", res_u).field("days", days);
-    j.field("eccentricity", p.orbit.eccentricity);
-    j.field("target_theta_deg", rad_to_deg(r.target_theta_rad));
-    j.field("last_above_5deg_days", r.last_above_5deg_s / kDay_s);
-    j.field("last_above_1deg_days", r.last_above_1deg_s / kDay_s);
-    j.field("last_above_0p1deg_days", r.last_above_0p1deg_s / kDay_s);
-    j.field("within_1deg_last_day", within_1deg_last_day);
-    j.field("max_theta_deg", rad_to_deg(r.max_theta_rad));
-    j.field("min_theta_deg", rad_to_deg(r.min_theta_rad));
-    j.field("final_theta_deg", rad_to_deg(r.final_theta_rad));
-    j.field("rtol", rtol).field("steps", static_cast<double>(r.steps));
+    Json j;
+    j["from_deg"] = jnum(from_deg);
+    j["res_u_ohm"] = jnum(res_u);
+    j["days"] = jnum(days);
+    j["eccentricity"] = jnum(p.orbit.eccentricity);
+    j["target_theta_deg"] = jnum(rad_to_deg(r.target_theta_rad));
+    j["last_above_5deg_days"] = jnum(r.last_above_5deg_s / kDay_s);
+    j["last_above_1deg_days"] = jnum(r.last_above_1deg_s / kDay_s);
+    j["last_above_0p1deg_days"] = jnum(r.last_above_0p1deg_s / kDay_s);
+    j["within_1deg_last_day"] = within_1deg_last_day;
+    j["max_theta_deg"] = jnum(rad_to_deg(r.max_theta_rad));
+    j["min_theta_deg"] = jnum(rad_to_deg(r.min_theta_rad));
+    j["final_theta_deg"] = jnum(rad_to_deg(r.final_theta_rad));
+    j["rtol"] = jnum(rtol);
+    j["steps"] = r.steps;
     if (csv) {
-      j.field("csv", cmd.csv).field("csv_rows", static_cast<double>(csv->rows()));
+      j["csv"] = cmd.csv;
+      j["csv_rows"] = csv->rows();
     }
-    j.end_object();
-    out << j.str() << '\n';
+    print_json(out, j);
     return kExitOk;
   }
   const auto when = [&](double t) {
@@ -558,7 +580,7 @@ int run_maneuver(const ManeuverCmd& cmd, std::ostream& out) {
       const ControlOutput& u = x.u;
       csv->row({num(x.t_s), num(x.t_s / kHour_s), num(rad_to_deg(wrap_angle_rad(x.x.theta_rad))),
                 num(x.x.rate_rad_s), num(u.command.res_u_ohm), num(u.res_u_unclamped_ohm),
-                num(u.term1 / u.term4 - res_i), saturation_name(u.saturation),
+                num(u.term1 / u.term4 - res_i), to_string(u.saturation),
                 u.command.open_circuit ? "1" : "0", num(x.e.current_A), num(x.e.emf_V),
                 num(x.e.power_W), num(u.term1), num(u.term2), num(u.term3), num(u.term4)});
     };
@@ -568,20 +590,30 @@ int run_maneuver(const ManeuverCmd& cmd, std::ostream& out) {
                                              duration_s, s.dt, on_sample, every_s);
   if (csv) csv->close();
   if (cmd.c.json) {
-    JsonWriter j;
-    j.begin_object().field("from_deg", s.from_deg).field("to_deg", s.to_deg);
-    j.field("wn_rad_s", s.wn).field("zeta", s.zeta).field("hours", s.hours).field("dt_s", s.dt);
-    j.field("target_res_u_ohm", s.target_res_u_ohm).field("eccentricity", p.orbit.eccentricity);
-    j.field("settle_time_h", r.settle_time_s / kHour_s).field("settled", r.settled);
-    j.field("final_theta_deg", rad_to_deg(r.final_theta_rad));
-    j.field("min_res_u_ohm", r.min_res_u_ohm).field("max_res_u_ohm", r.max_res_u_ohm);
-    j.field("min_res_u_unclamped_ohm", r.min_res_u_unclamped_ohm);
-    j.field("max_res_u_unclamped_ohm", r.max_res_u_unclamped_ohm);
-    j.field("res_u_in_range", r.res_u_in_range).field("saturated_s", r.saturated_s);
-    j.field("steps", static_cast<double>(r.steps));
-    if (csv) j.field("csv", cmd.csv).field("csv_rows", static_cast<double>(csv->rows()));
-    j.end_object();
-    out << j.str() << '\n';
+    Json j;
+    j["from_deg"] = jnum(s.from_deg);
+    j["to_deg"] = jnum(s.to_deg);
+    j["wn_rad_s"] = jnum(s.wn);
+    j["zeta"] = jnum(s.zeta);
+    j["hours"] = jnum(s.hours);
+    j["dt_s"] = jnum(s.dt);
+    j["target_res_u_ohm"] = jnum(s.target_res_u_ohm);
+    j["eccentricity"] = jnum(p.orbit.eccentricity);
+    j["settle_time_h"] = jnum(r.settle_time_s / kHour_s);
+    j["settled"] = r.settled;
+    j["final_theta_deg"] = jnum(rad_to_deg(r.final_theta_rad));
+    j["min_res_u_ohm"] = jnum(r.min_res_u_ohm);
+    j["max_res_u_ohm"] = jnum(r.max_res_u_ohm);
+    j["min_res_u_unclamped_ohm"] = jnum(r.min_res_u_unclamped_ohm);
+    j["max_res_u_unclamped_ohm"] = jnum(r.max_res_u_unclamped_ohm);
+    j["res_u_in_range"] = r.res_u_in_range;
+    j["saturated_s"] = jnum(r.saturated_s);
+    j["steps"] = r.steps;
+    if (csv) {
+      j["csv"] = cmd.csv;
+      j["csv_rows"] = csv->rows();
+    }
+    print_json(out, j);
     return kExitOk;
   }
   out << "maneuver " << fixed(s.from_deg, 3) << " -> " << fixed(s.to_deg, 3)
@@ -688,16 +720,20 @@ int run_phase(const PhaseCmd& cmd, std::ostream& out) {
   csv.close();
   const auto eqs = equilibria(ph, res_u);
   if (cmd.c.json) {
-    JsonWriter j;
-    j.begin_object().field("res_u_ohm", res_u).field("hours", hours).field("dt_s", dt);
-    j.field("omega_rad_s", omega).field("trajectories", static_cast<double>(traj));
-    j.field("csv", cmd.csv).field("csv_rows", static_cast<double>(csv.rows()));
-    j.key("equilibria").begin_array();
+    Json list = Json::array();
     for (const auto& e : eqs) {
-      j.begin_object().field("theta_deg", rad_to_deg(e.theta_rad)).field("stable", e.stable).end_object();
+      list.push_back(Json{{"theta_deg", jnum(rad_to_deg(e.theta_rad))}, {"stable", e.stable}});
     }
-    j.end_array().end_object();
-    out << j.str() << '\n';
+    Json j;
+    j["res_u_ohm"] = jnum(res_u);
+    j["hours"] = jnum(hours);
+    j["dt_s"] = jnum(dt);
+    j["omega_rad_s"] = jnum(omega);
+    j["trajectories"] = traj;
+    j["csv"] = cmd.csv;
+    j["csv_rows"] = csv.rows();
+    j["equilibria"] = list;
+    print_json(out, j);
     return kExitOk;
   }
   out << "phase portrait at Res_u = " << num(res_u) << " Ohm: " << traj << " trajectories of "
@@ -753,20 +789,28 @@ int run_gains(const GainsCmd& cmd, std::ostream& out) {
       simulate_maneuver(ph, deg_to_rad(from_deg), deg_to_rad(to_deg),
                         ControlGains::from(1.0, g.wn_max_rad_s), hours * kHour_s, dt, {}, 0.0);
   if (cmd.c.json) {
-    JsonWriter j;
-    j.begin_object().field("from_deg", from_deg).field("to_deg", to_deg);
-    j.field("wn_max", g.wn_max_rad_s);
-    j.field("wn_max_term2_rad_s", g.wn_max_term2_rad_s).field("wn_max_term3_rad_s", g.wn_max_term3_rad_s);
-    j.field("term1_ref", g.term1_ref).field("term4_ref", g.term4_ref);
-    j.field("path_crosses_singular", g.path_crosses_singular);
-    j.key("check").begin_object().field("wn_rad_s", g.wn_max_rad_s).field("zeta", 1.0);
-    j.field("hours", hours).field("dt_s", dt);
-    j.field("settle_time_h", m.settle_time_s / kHour_s).field("settled", m.settled);
-    j.field("min_res_u_unclamped_ohm", m.min_res_u_unclamped_ohm);
-    j.field("max_res_u_unclamped_ohm", m.max_res_u_unclamped_ohm);
-    j.field("res_u_in_range", m.res_u_in_range).field("saturated_s", m.saturated_s);
-    j.end_object().end_object();
-    out << j.str() << '\n';
+    Json check;
+    check["wn_rad_s"] = jnum(g.wn_max_rad_s);
+    check["zeta"] = 1.0;
+    check["hours"] = jnum(hours);
+    check["dt_s"] = jnum(dt);
+    check["settle_time_h"] = jnum(m.settle_time_s / kHour_s);
+    check["settled"] = m.settled;
+    check["min_res_u_unclamped_ohm"] = jnum(m.min_res_u_unclamped_ohm);
+    check["max_res_u_unclamped_ohm"] = jnum(m.max_res_u_unclamped_ohm);
+    check["res_u_in_range"] = m.res_u_in_range;
+    check["saturated_s"] = jnum(m.saturated_s);
+    Json j;
+    j["from_deg"] = jnum(from_deg);
+    j["to_deg"] = jnum(to_deg);
+    j["wn_max"] = jnum(g.wn_max_rad_s);
+    j["wn_max_term2_rad_s"] = jnum(g.wn_max_term2_rad_s);
+    j["wn_max_term3_rad_s"] = jnum(g.wn_max_term3_rad_s);
+    j["term1_ref"] = jnum(g.term1_ref);
+    j["term4_ref"] = jnum(g.term4_ref);
+    j["path_crosses_singular"] = g.path_crosses_singular;
+    j["check"] = check;
+    print_json(out, j);
     return kExitOk;
   }
   out << "gains for " << fixed(from_deg, 3) << " -> " << fixed(to_deg, 3)
@@ -801,6 +845,22 @@ void add_params(CLI::App& app, ParamsCmd& cmd) {
                 "print a complete config file with the effective values (for --config)");
 }
 
+// A parameter's value as a TOML literal: an integer for the Integer kind; for Real, "%.17g" made
+// a float literal where it would not be one ("1e-07" needs a '.' in TOML: "1.0e-07").
+std::string toml_value(const ParamSpec& s, double v) {
+  if (s.kind == ParamKind::Integer) return format("%.0f", v);
+  std::string t = format("%.17g", v);
+  const auto e = t.find('e');
+  if (e != std::string::npos && t.substr(0, e).find('.') == std::string::npos) t.insert(e, ".0");
+  return t;
+}
+
+// A parameter's value (or range end) in JSON: an integer for the Integer kind.
+Json param_json(const ParamSpec& s, double v) {
+  if (s.kind == ParamKind::Integer) return static_cast<int64_t>(v);
+  return jnum(v);
+}
+
 int run_params(const ParamsCmd& cmd, std::ostream& out) {
   const Params p = load_params(cmd.c);
   const Derived d = derive(p);
@@ -815,46 +875,39 @@ int run_params(const ParamsCmd& cmd, std::ostream& out) {
         out << (section.empty() ? "" : "\n") << '[' << sec << "]\n";
         section = sec;
       }
-      char line[256];
-      std::snprintf(line, sizeof line, "%s = %.17g  # %s [%s, %s] %s\n",
-                    key.substr(key.find('.') + 1).c_str(), s.get(p), std::string(s.unit).c_str(),
-                    num(s.min).c_str(), num(s.max).c_str(), std::string(s.description).c_str());
-      std::string l = line;
-      // TOML needs a float or integer literal: "%.17g" may print "5000" (integer, fine) or
-      // "1e-07" (not a valid TOML float without a '.'): make exponents explicit floats.
-      const auto e = l.find('e');
-      const auto eq = l.find(" = ");
-      const auto hash = l.find("  #");
-      if (e != std::string::npos && e < hash && e > eq) {
-        const std::string mant = l.substr(eq + 3, e - eq - 3);
-        if (mant.find('.') == std::string::npos) l.insert(e, ".0");
-      }
-      out << l;
+      out << key.substr(key.find('.') + 1) << " = " << toml_value(s, s.get(p)) << "  # "
+          << s.unit << " [" << num(s.min) << ", " << num(s.max) << "] " << s.description
+          << (s.kind == ParamKind::Integer ? " (integer)" : "") << '\n';
     }
     return kExitOk;
   }
   if (cmd.c.json) {
-    JsonWriter j;
-    j.begin_object().key("params").begin_array();
+    Json list = Json::array();
     for (const auto& s : param_table()) {
-      j.begin_object().field("key", s.key).field("unit", s.unit).field("min", s.min);
-      j.field("max", s.max).field("value", s.get(p)).field("description", s.description);
-      j.end_object();
+      Json e;
+      e["key"] = s.key;
+      e["unit"] = s.unit;
+      e["kind"] = to_string(s.kind);
+      e["min"] = param_json(s, s.min);
+      e["max"] = param_json(s, s.max);
+      e["value"] = param_json(s, s.get(p));
+      e["description"] = s.description;
+      list.push_back(e);
     }
-    j.end_array().key("derived").begin_object();
-    j.field("mass_kg", d.mass_kg).field("res_i_ohm", d.res_i_ohm).field("field_T", d.field_T);
-    j.field("omega_rad_s", d.omega_rad_s).field("critical_res_ohm", d.critical_res_ohm);
-    j.field("orbit_period_s", d.orbit_period_s);
-    j.end_object().end_object();
-    out << j.str() << '\n';
+    Json derived;
+    derived["mass_kg"] = jnum(d.mass_kg);
+    derived["res_i_ohm"] = jnum(d.res_i_ohm);
+    derived["field_T"] = jnum(d.field_T);
+    derived["omega_rad_s"] = jnum(d.omega_rad_s);
+    derived["critical_res_ohm"] = jnum(d.critical_res_ohm);
+    derived["orbit_period_s"] = jnum(d.orbit_period_s);
+    print_json(out, Json{{"params", list}, {"derived", derived}});
     return kExitOk;
   }
   for (const auto& s : param_table()) {
-    char line[256];
-    std::snprintf(line, sizeof line, "%-34s = %-14s %-8s [%s, %s]  %s\n",
-                  std::string(s.key).c_str(), num(s.get(p)).c_str(), std::string(s.unit).c_str(),
+    out << format("%-34s = %-14s %-8s %-7s [%s, %s]  %s\n", std::string(s.key).c_str(),
+                  num(s.get(p)).c_str(), std::string(s.unit).c_str(), to_string(s.kind),
                   num(s.min).c_str(), num(s.max).c_str(), std::string(s.description).c_str());
-    out << line;
   }
   out << "derived: m_c = " << num(d.mass_kg, 6) << " kg, Res_i = " << num(d.res_i_ohm, 6)
       << " Ohm, B = " << num(d.field_T, 7) << " T, omega = " << num(d.omega_rad_s, 7)
@@ -862,34 +915,18 @@ int run_params(const ParamsCmd& cmd, std::ostream& out) {
   return kExitOk;
 }
 
-// One printable line of bounded length (CLI11 echoes user arguments verbatim).
-std::string one_line(std::string s) {
-  for (char& ch : s) {
-    const auto u = static_cast<unsigned char>(ch);
-    if (ch == '\n' || ch == '\r' || ch == '\t') {
-      ch = ' ';
-    } else if (u < 0x20 || u == 0x7f) {
-      ch = '?';
-    }
-  }
-  while (!s.empty() && s.back() == ' ') s.pop_back();
-  constexpr std::size_t kMax = 400;
-  if (s.size() > kMax) s = s.substr(0, kMax) + "...";
-  return s;
-}
-
 }  // namespace
 
-int run_cli(int argc, const char* const* argv, std::ostream& out, std::ostream& err) {
+int run_cli(int argc, const char* const* argv) {
+  std::ostream& out = std::cout;
   const auto fail = [&](const std::string& m) {
     out.flush();
-    err << "tether-sim: error: " << one_line(m) << '\n';
-    err.flush();
+    cli::print_error(kProgram, m);
   };
   try {
     CLI::App app{"tether-sim: offline simulator of a rigid electrodynamic tether on a circular "
                  "equatorial orbit, controlled through a series resistor (no CAN)",
-                 "tether-sim"};
+                 std::string(kProgram)};
     app.footer(kFooter);
     app.require_subcommand(1);
     app.set_help_all_flag("--help-all", "help for every subcommand");
@@ -919,18 +956,9 @@ int run_cli(int argc, const char* const* argv, std::ostream& out, std::ostream& 
         return kExitUsage;
       }
     }
-    try {
-      app.parse(argc, argv);
-    } catch (const CLI::CallForHelp& e) {
-      return app.exit(e, out, err);
-    } catch (const CLI::CallForAllHelp& e) {
-      return app.exit(e, out, err);
-    } catch (const CLI::ParseError& e) {
-      fail(std::string(e.what()) + " (see tether-sim --help)");
-      return kExitUsage;
-    }
-    for (Common* c : {&eq.c, &rs.c, &na.c, &ma.c, &ph.c, &ga.c}) c->note = &err;
-    int rc = kExitInternal;
+    if (const int rc = cli::parse_or_exit_code(app, argc, argv, kProgram); rc >= 0) return rc;
+    for (Common* c : {&eq.c, &rs.c, &na.c, &ma.c, &ph.c, &ga.c}) c->note = &std::cerr;
+    int rc = kExitIo;
     if (app.got_subcommand("equilibria")) rc = run_equilibria(eq, out);
     else if (app.got_subcommand("resistance")) rc = run_resistance(rs, out);
     else if (app.got_subcommand("natural")) rc = run_natural(na, out);
@@ -940,9 +968,8 @@ int run_cli(int argc, const char* const* argv, std::ostream& out, std::ostream& 
     else if (app.got_subcommand("params")) rc = run_params(pa, out);
     out.flush();
     if (!out) {
-      err << "tether-sim: error: writing standard output failed\n";
-      err.flush();
-      return kExitInternal;
+      cli::print_error(kProgram, "writing standard output failed");
+      return kExitIo;
     }
     return rc;
   } catch (const Failure& f) {
@@ -950,10 +977,10 @@ int run_cli(int argc, const char* const* argv, std::ostream& out, std::ostream& 
     return f.code;
   } catch (const std::exception& e) {
     fail(std::string("internal error: ") + e.what());
-    return kExitInternal;
+    return kExitIo;
   } catch (...) {
     fail("internal error: unknown exception");
-    return kExitInternal;
+    return kExitIo;
   }
 }
 

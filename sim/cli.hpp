@@ -8,27 +8,23 @@
 //   phase [--res-u OHM] --csv FILE               Fig. 3 phase-portrait data
 //   gains --from DEG --to DEG                    Eqs. 16-17 wn_max and a simulated check
 //   params                                       the parameter table with effective values
-// The JSON keys are a contract for scripts (issue 2); see run_cli's help text for all options.
+// The JSON keys are a contract for scripts; see run_cli's help text for all options. --json
+// prints one object on one line (common/json.hpp); integer counts (steps, csv_rows,
+// trajectories) are JSON integers, non-finite numbers null.
 //
-// Exit status: kExitOk; kExitUsage for bad options, bad config files, unknown/invalid parameters
-// and out-of-range values; kExitInfeasible for requests no system could satisfy (no equilibrium
-// resistance for the angle, a resistance beyond the actuator's range, a maneuver to where it
-// starts); kExitInternal for I/O failures while writing and unexpected errors. Every failure
-// writes exactly ONE line "tether-sim: error: ..." to `err`. Nothing escapes run_cli.
+// Exit status (common/cli_error.hpp): kExitOk; kExitUsage for bad options, bad config files,
+// unknown/invalid parameters and out-of-range values; kExitInfeasible for requests no system
+// could satisfy (no equilibrium resistance for the angle, a resistance beyond the actuator's
+// range, a maneuver to where it starts); kExitIo for I/O failures while writing and unexpected
+// errors. Results go to standard output; every failure writes exactly ONE line
+// "tether-sim: error: ..." to standard error (cli::print_error). Nothing escapes run_cli.
 // Rig-only parameters (sensor.*, actuator quantization/slew/timeout, controller.period_s) that
 // differ from their defaults are not modelled offline: a successful run then writes one line
-// "tether-sim: note: ..." to `err` naming them, so they are never ignored silently.
+// "tether-sim: note: ..." to standard error naming them, so they are never ignored silently.
 #pragma once
-
-#include <ostream>
 
 namespace tether::sim {
 
-inline constexpr int kExitOk = 0;
-inline constexpr int kExitInternal = 1;
-inline constexpr int kExitUsage = 2;
-inline constexpr int kExitInfeasible = 3;
-
-int run_cli(int argc, const char* const* argv, std::ostream& out, std::ostream& err);
+int run_cli(int argc, const char* const* argv);
 
 }  // namespace tether::sim

@@ -1,6 +1,4 @@
 // tether-sim: thin main; everything is in sim/cli.cpp (library tether_sim).
-#include <iostream>
-
 #include "sim/cli.hpp"
 
-int main(int argc, char** argv) { return tether::sim::run_cli(argc, argv, std::cout, std::cerr); }
+int main(int argc, char** argv) { return tether::sim::run_cli(argc, argv); }

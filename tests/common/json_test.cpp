@@ -25,6 +25,19 @@ TEST(Json, NonFiniteNumbersBecomeNull) {
   EXPECT_EQ(json_line(j), R"({"nan":null,"inf":null,"x":14.54})");
 }
 
+TEST(Json, NumbersKeepEveryDigitAndIntegersStayIntegers) {
+  Json j;
+  j["x"] = -165.940001973;
+  j["y"] = 1.7e-4;
+  j["third"] = 1.0 / 3.0;
+  j["steps"] = 90000L;
+  const Json back = Json::parse(json_line(j));
+  EXPECT_EQ(back["x"].get<double>(), -165.940001973);
+  EXPECT_EQ(back["y"].get<double>(), 1.7e-4);
+  EXPECT_EQ(back["third"].get<double>(), 1.0 / 3.0);
+  EXPECT_NE(json_line(j).find("\"steps\":90000}"), std::string::npos) << json_line(j);
+}
+
 TEST(Json, ControlCharactersAreEscapedAndInvalidUtf8Replaced) {
   Json j;
   j["s"] = std::string("a\"b\n\x01") + "\xff";

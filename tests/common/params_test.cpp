@@ -2,6 +2,8 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <set>
+#include <string>
 
 #include "common/params.hpp"
 #include "common/physics.hpp"
@@ -45,6 +47,36 @@ TEST(ParamTable, EveryDefaultLiesInItsRange) {
     EXPECT_GE(v, s.min) << s.key;
     EXPECT_LE(v, s.max) << s.key;
   }
+}
+
+TEST(ParamTable, CycleCountsAndTheSeedAreIntegersAndEverythingElseIsReal) {
+  const std::set<std::string> integers{
+      "sensor.seed",           "safety.stale_cycles",          "safety.time_jump_cycles",
+      "safety.recover_cycles", "safety.jump_check_max_cycles", "safety.actuator_mismatch_cycles"};
+  for (const ParamSpec& s : param_table()) {
+    const bool want_integer = integers.count(std::string(s.key)) > 0;
+    EXPECT_EQ(s.kind, want_integer ? ParamKind::Integer : ParamKind::Real) << s.key;
+    if (s.kind == ParamKind::Integer) {
+      EXPECT_EQ(s.min, std::floor(s.min)) << s.key;
+      EXPECT_EQ(s.max, std::floor(s.max)) << s.key;
+      EXPECT_LE(s.max, 4294967295.0) << s.key << ": held in a uint32_t";
+    }
+  }
+  EXPECT_STREQ(to_string(ParamKind::Integer), "integer");
+  EXPECT_STREQ(to_string(ParamKind::Real), "real");
+}
+
+TEST(ParamTable, IntegerParametersAreHeldAsIntegersAndReadBackExactly) {
+  Params p;
+  const ParamSpec* stale = find_param("safety.stale_cycles");
+  ASSERT_NE(stale, nullptr);
+  stale->set(p, 100000.0);
+  EXPECT_EQ(p.safety.stale_cycles, 100000u);
+  EXPECT_EQ(stale->get(p), 100000.0);
+  const ParamSpec* seed = find_param("sensor.seed");
+  ASSERT_NE(seed, nullptr);
+  seed->set(p, 4.0e9);
+  EXPECT_EQ(seed->get(p), 4.0e9);
 }
 
 }  // namespace

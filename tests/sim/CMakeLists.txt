@@ -3,13 +3,9 @@ add_executable(test_sim_config test_config.cpp)
 target_link_libraries(test_sim_config PRIVATE tether_common GTest::gtest_main)
 gtest_discover_tests(test_sim_config TEST_PREFIX "sim.config." DISCOVERY_TIMEOUT 30)
 
-add_executable(test_sim_json test_json.cpp)
-target_link_libraries(test_sim_json PRIVATE tether_sim GTest::gtest_main)
-gtest_discover_tests(test_sim_json TEST_PREFIX "sim.json." DISCOVERY_TIMEOUT 30)
-
 # Runs the real tether-sim binary.
 add_executable(test_sim_cli test_cli.cpp)
-target_link_libraries(test_sim_cli PRIVATE tether_warnings GTest::gtest_main)
+target_link_libraries(test_sim_cli PRIVATE tether_warnings nlohmann_json::nlohmann_json GTest::gtest_main)
 target_compile_definitions(test_sim_cli PRIVATE TETHER_SIM_PATH="$<TARGET_FILE:tether-sim>")
 add_dependencies(test_sim_cli tether-sim)
 gtest_discover_tests(test_sim_cli TEST_PREFIX "sim.cli." DISCOVERY_TIMEOUT 30 PROPERTIES TIMEOUT 60)

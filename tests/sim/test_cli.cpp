@@ -1,7 +1,7 @@
 // Runs the real tether-sim binary (path from the TETHER_SIM_PATH compile definition):
 //  - table of malformed arguments and config files: exactly one stderr line starting
 //    "tether-sim: error: ", the documented exit code, nothing half-printed;
-//  - good runs: the JSON contract keys of issue 2 with the paper's / reference-values.md numbers;
+//  - good runs: the JSON contract keys scripts read, with the paper's reference numbers;
 //  - CSV files: the header names with units and rows that parse.
 #include <gtest/gtest.h>
 
@@ -20,7 +20,7 @@
 #include <string>
 #include <vector>
 
-#include "tests/sim/mini_json.hpp"
+#include <nlohmann/json.hpp>
 
 extern char** environ;
 
@@ -28,7 +28,7 @@ namespace tether {
 namespace {
 
 namespace fs = std::filesystem;
-using testjson::Value;
+using Value = nlohmann::json;
 
 const fs::path& work_dir() {
   static const fs::path dir = [] {
@@ -219,10 +219,10 @@ INSTANTIATE_TEST_SUITE_P(
 TEST(CliErrors, InfeasibleResistanceStillPrintsItsJsonForScripts) {
   const SimRun r = run_sim({"resistance", "--theta", "45", "--json"});
   EXPECT_EQ(r.rc, 3);
-  const Value j = testjson::parse(r.out);
-  EXPECT_FALSE(j.at("feasible").boolean());
-  EXPECT_DOUBLE_EQ(j.at("theta_deg").num(), 45.0);
-  EXPECT_LT(j.at("res_u_ohm").num(), 0.0) << "it would need a negative resistance";
+  const Value j = Value::parse(r.out);
+  EXPECT_FALSE(j.at("feasible").get<bool>());
+  EXPECT_DOUBLE_EQ(j.at("theta_deg").get<double>(), 45.0);
+  EXPECT_LT(j.at("res_u_ohm").get<double>(), 0.0) << "it would need a negative resistance";
 }
 
 TEST(CliErrors, FailedStdoutWriteIsReportedNotSilent) {
@@ -254,36 +254,36 @@ Value run_json(const std::vector<std::string>& args) {
   EXPECT_EQ(r.rc, 0) << join(args) << "\n" << r.err;
   EXPECT_TRUE(r.err.empty()) << r.err;
   EXPECT_EQ(r.out.find('\n'), r.out.size() - 1) << "one JSON object on one line";
-  return testjson::parse(r.out);
+  return Value::parse(r.out);
 }
 
 const Value* find_equilibrium(const Value& j, double theta_deg, double tol) {
-  for (const auto& e : j.at("equilibria").a) {
-    if (std::abs(e.at("theta_deg").num() - theta_deg) <= tol) return &e;
+  for (const auto& e : j.at("equilibria")) {
+    if (std::abs(e.at("theta_deg").get<double>() - theta_deg) <= tol) return &e;
   }
   return nullptr;
 }
 
 TEST(CliEquilibria, At545OhmHasThePapersTwoStableRoots) {
   const Value j = run_json({"equilibria", "--res-u", "545.8", "--json"});
-  EXPECT_DOUBLE_EQ(j.at("res_u_ohm").num(), 545.8);
-  EXPECT_NEAR(j.at("res_total_ohm").num(), 545.8 + 43.6085, 1e-3);
-  ASSERT_EQ(j.at("equilibria").a.size(), 4U);
+  EXPECT_DOUBLE_EQ(j.at("res_u_ohm").get<double>(), 545.8);
+  EXPECT_NEAR(j.at("res_total_ohm").get<double>(), 545.8 + 43.6085, 1e-3);
+  ASSERT_EQ(j.at("equilibria").size(), 4U);
   for (const auto& [theta, stable] : {std::pair{-165.940, true}, std::pair{-89.994, false},
                                       std::pair{-14.070, true}, std::pair{90.004, false}}) {
     const Value* e = find_equilibrium(j, theta, 0.02);
     ASSERT_NE(e, nullptr) << theta;
-    EXPECT_EQ(e->at("stable").boolean(), stable) << theta;
-    const auto& ev = e->at("eigenvalues").a;
+    EXPECT_EQ(e->at("stable").get<bool>(), stable) << theta;
+    const auto& ev = e->at("eigenvalues");
     ASSERT_EQ(ev.size(), 2U);
     for (const auto& pair : ev) {
-      ASSERT_EQ(pair.a.size(), 2U) << "[re, im]";
+      ASSERT_EQ(pair.size(), 2U) << "[re, im]";
       if (stable) {
-        EXPECT_LT(pair.a[0].num(), 0.0);
+        EXPECT_LT(pair[0].get<double>(), 0.0);
       }
     }
     if (!stable) {
-      EXPECT_GT(std::max(ev[0].a[0].num(), ev[1].a[0].num()), 0.0);
+      EXPECT_GT(std::max(ev[0][0].get<double>(), ev[1][0].get<double>()), 0.0);
     }
   }
 }
@@ -292,7 +292,7 @@ TEST(CliEquilibria, At101OhmNearTheFold) {
   const Value j = run_json({"equilibria", "--res-u", "101.2", "--json"});
   const Value* e = find_equilibrium(j, -82.82, 0.3);  // paper -82.82, independent -82.592
   ASSERT_NE(e, nullptr);
-  EXPECT_TRUE(e->at("stable").boolean());
+  EXPECT_TRUE(e->at("stable").get<bool>());
   EXPECT_NE(find_equilibrium(j, -99.200, 0.3), nullptr);
 }
 
@@ -301,15 +301,15 @@ TEST(CliResistance, InverseOfEq11MatchesReference) {
                                    std::pair{"-82.82", 101.14}, std::pair{"-100", 101.57},
                                    std::pair{"-176", 2009.1}}) {
     const Value j = run_json({"resistance", "--theta", theta, "--json"});
-    EXPECT_TRUE(j.at("feasible").boolean()) << theta;
-    EXPECT_NEAR(j.at("res_u_ohm").num(), res, 0.05 + 1e-4 * res) << theta;
-    EXPECT_NEAR(j.at("theta_deg").num(), std::stod(theta), 1e-12);
+    EXPECT_TRUE(j.at("feasible").get<bool>()) << theta;
+    EXPECT_NEAR(j.at("res_u_ohm").get<double>(), res, 0.05 + 1e-4 * res) << theta;
+    EXPECT_NEAR(j.at("theta_deg").get<double>(), std::stod(theta), 1e-12);
   }
 }
 
 TEST(CliResistance, RoundTripsThroughEquilibria) {
   const Value r = run_json({"resistance", "--theta", "-36.031", "--json"});
-  const double res_u = r.at("res_u_ohm").num();
+  const double res_u = r.at("res_u_ohm").get<double>();
   EXPECT_NEAR(res_u, 200.0, 0.05);
   char buf[64];
   std::snprintf(buf, sizeof buf, "%.12g", res_u);
@@ -318,72 +318,72 @@ TEST(CliResistance, RoundTripsThroughEquilibria) {
 }
 
 TEST(CliManeuver, Fig6SettlesLikeTheReference) {
-  // Continuous control (dt -> 0) settles within 0.1 deg after 14.4 h (reference-values.md).
+  // Continuous control (dt -> 0) settles within 0.1 deg after 14.4 h (the reference value).
   const Value fine = run_json({"maneuver", "--from", "-82.82", "--to", "-14.08", "--wn", "1.7e-4",
                                "--zeta", "1", "--dt", "0.1", "--json"});
-  EXPECT_NEAR(fine.at("settle_time_h").num(), 14.4, 0.06);
+  EXPECT_NEAR(fine.at("settle_time_h").get<double>(), 14.4, 0.06);
   // The rig's default 1 s zero-order hold lags slightly: 14.54 h (an independent Python
   // re-implementation of Eq. 10 + Eq. 13 with RK4 + ZOH at 1 s gives 14.538 h).
   const Value j = run_json({"maneuver", "--from", "-82.82", "--to", "-14.08", "--wn", "1.7e-4",
                             "--zeta", "1", "--json"});
   for (const char* k : {"settle_time_h", "final_theta_deg", "min_res_u_ohm", "max_res_u_ohm",
                         "min_res_u_unclamped_ohm", "saturated_s"}) {
-    EXPECT_TRUE(j.has(k)) << k;
+    EXPECT_TRUE(j.contains(k)) << k;
   }
-  EXPECT_NEAR(j.at("settle_time_h").num(), 14.54, 0.03);
-  EXPECT_LT(j.at("settle_time_h").num(), 25.0) << "paper: within 25 h";
-  EXPECT_NEAR(j.at("final_theta_deg").num(), -14.08, 0.01);
-  EXPECT_NEAR(j.at("min_res_u_ohm").num(), 106.5, 0.5);
-  EXPECT_NEAR(j.at("max_res_u_ohm").num(), 545.4, 0.5);
-  EXPECT_DOUBLE_EQ(j.at("saturated_s").num(), 0.0);
-  EXPECT_TRUE(j.at("res_u_in_range").boolean());
-  EXPECT_DOUBLE_EQ(j.at("dt_s").num(), 1.0) << "default dt";
-  EXPECT_DOUBLE_EQ(j.at("hours").num(), 25.0) << "default hours";
+  EXPECT_NEAR(j.at("settle_time_h").get<double>(), 14.54, 0.03);
+  EXPECT_LT(j.at("settle_time_h").get<double>(), 25.0) << "paper: within 25 h";
+  EXPECT_NEAR(j.at("final_theta_deg").get<double>(), -14.08, 0.01);
+  EXPECT_NEAR(j.at("min_res_u_ohm").get<double>(), 106.5, 0.5);
+  EXPECT_NEAR(j.at("max_res_u_ohm").get<double>(), 545.4, 0.5);
+  EXPECT_DOUBLE_EQ(j.at("saturated_s").get<double>(), 0.0);
+  EXPECT_TRUE(j.at("res_u_in_range").get<bool>());
+  EXPECT_DOUBLE_EQ(j.at("dt_s").get<double>(), 1.0) << "default dt";
+  EXPECT_DOUBLE_EQ(j.at("hours").get<double>(), 25.0) << "default hours";
 }
 
 TEST(CliManeuver, Fig5CommandsNegativeResistanceAndIsClamped) {
   const Value j = run_json({"maneuver", "--from", "-165.93", "--to", "-14.08", "--wn", "1.7e-4",
                             "--zeta", "1", "--json"});
-  EXPECT_LT(j.at("min_res_u_unclamped_ohm").num(), -500.0) << "Eq. 13 asks for Res_u < 0 near -90";
-  EXPECT_DOUBLE_EQ(j.at("min_res_u_ohm").num(), 0.0) << "clamped at the actuator's 0";
-  EXPECT_GT(j.at("saturated_s").num(), 0.0);
-  EXPECT_FALSE(j.at("res_u_in_range").boolean());
-  EXPECT_TRUE(j.at("settled").boolean());
-  EXPECT_LT(j.at("settle_time_h").num(), 25.0);
-  EXPECT_NEAR(j.at("settle_time_h").num(), 15.8, 0.4);
-  EXPECT_NEAR(j.at("final_theta_deg").num(), -14.08, 0.01);
+  EXPECT_LT(j.at("min_res_u_unclamped_ohm").get<double>(), -500.0) << "Eq. 13 asks for Res_u < 0 near -90";
+  EXPECT_DOUBLE_EQ(j.at("min_res_u_ohm").get<double>(), 0.0) << "clamped at the actuator's 0";
+  EXPECT_GT(j.at("saturated_s").get<double>(), 0.0);
+  EXPECT_FALSE(j.at("res_u_in_range").get<bool>());
+  EXPECT_TRUE(j.at("settled").get<bool>());
+  EXPECT_LT(j.at("settle_time_h").get<double>(), 25.0);
+  EXPECT_NEAR(j.at("settle_time_h").get<double>(), 15.8, 0.4);
+  EXPECT_NEAR(j.at("final_theta_deg").get<double>(), -14.08, 0.01);
 }
 
 TEST(CliManeuver, Fig7FastGainSettlesInAbout2AndAHalfHours) {
   const Value j = run_json({"maneuver", "--from", "-176", "--to", "-100", "--wn", "1e-3",
                             "--zeta", "1", "--hours", "6", "--json"});
-  EXPECT_NEAR(j.at("settle_time_h").num(), 2.5, 0.1);
-  EXPECT_NEAR(j.at("min_res_u_ohm").num(), 101.6, 0.5);
-  EXPECT_NEAR(j.at("max_res_u_ohm").num(), 375.7, 1.0);
-  EXPECT_GT(j.at("min_res_u_unclamped_ohm").num(), 0.0);
+  EXPECT_NEAR(j.at("settle_time_h").get<double>(), 2.5, 0.1);
+  EXPECT_NEAR(j.at("min_res_u_ohm").get<double>(), 101.6, 0.5);
+  EXPECT_NEAR(j.at("max_res_u_ohm").get<double>(), 375.7, 1.0);
+  EXPECT_GT(j.at("min_res_u_unclamped_ohm").get<double>(), 0.0);
 }
 
 TEST(CliManeuver, DefaultsComeFromTheControllerSectionAndSetOverridesThem) {
   const Value d = run_json({"maneuver", "--from", "-82.82", "--hours", "1", "--json"});
-  EXPECT_DOUBLE_EQ(d.at("wn_rad_s").num(), 1.7e-4);
-  EXPECT_DOUBLE_EQ(d.at("zeta").num(), 1.0);
-  EXPECT_DOUBLE_EQ(d.at("to_deg").num(), -14.08);
+  EXPECT_DOUBLE_EQ(d.at("wn_rad_s").get<double>(), 1.7e-4);
+  EXPECT_DOUBLE_EQ(d.at("zeta").get<double>(), 1.0);
+  EXPECT_DOUBLE_EQ(d.at("to_deg").get<double>(), -14.08);
   const std::string cfg = write_file("ctrl.toml", "[controller]\nwn_rad_s = 5e-4\nzeta = 2\n");
   const Value s = run_json({"maneuver", "--from", "-82.82", "--hours", "1", "--config", cfg,
                             "--set", "controller.zeta=1.5", "--set", "controller.target_deg=-30",
                             "--set", "plant.step_s=2", "--json"});
-  EXPECT_DOUBLE_EQ(s.at("wn_rad_s").num(), 5e-4);
-  EXPECT_DOUBLE_EQ(s.at("zeta").num(), 1.5) << "--set wins over --config";
-  EXPECT_DOUBLE_EQ(s.at("to_deg").num(), -30.0);
-  EXPECT_DOUBLE_EQ(s.at("dt_s").num(), 2.0);
+  EXPECT_DOUBLE_EQ(s.at("wn_rad_s").get<double>(), 5e-4);
+  EXPECT_DOUBLE_EQ(s.at("zeta").get<double>(), 1.5) << "--set wins over --config";
+  EXPECT_DOUBLE_EQ(s.at("to_deg").get<double>(), -30.0);
+  EXPECT_DOUBLE_EQ(s.at("dt_s").get<double>(), 2.0);
 }
 
 TEST(CliManeuver, RunsOnAnEllipticOrbitAndSaysSo) {
   const Value j = run_json({"maneuver", "--from", "-82.82", "--hours", "2", "--set",
                             "orbit.eccentricity=0.01", "--json"});
-  EXPECT_DOUBLE_EQ(j.at("eccentricity").num(), 0.01);
+  EXPECT_DOUBLE_EQ(j.at("eccentricity").get<double>(), 0.01);
   const Value c = run_json({"maneuver", "--from", "-82.82", "--hours", "2", "--json"});
-  EXPECT_NE(j.at("final_theta_deg").num(), c.at("final_theta_deg").num())
+  EXPECT_NE(j.at("final_theta_deg").get<double>(), c.at("final_theta_deg").get<double>())
       << "the eccentricity must reach the dynamics";
   const SimRun t = run_sim({"maneuver", "--from", "-82.82", "--hours", "2", "--set",
                             "orbit.eccentricity=0.01"});
@@ -392,56 +392,99 @@ TEST(CliManeuver, RunsOnAnEllipticOrbitAndSaysSo) {
 
 TEST(CliNatural, Fig4StillMoreThanOneDegreeOffAfter400Days) {
   const Value j = run_json({"natural", "--json"});  // defaults: 101.2-Ohm start, 545.8, 400 d
-  EXPECT_NEAR(j.at("from_deg").num(), -82.592, 0.01);
-  EXPECT_DOUBLE_EQ(j.at("res_u_ohm").num(), 545.8);
-  EXPECT_DOUBLE_EQ(j.at("days").num(), 400.0);
-  EXPECT_NEAR(j.at("target_theta_deg").num(), -14.070, 0.02);
-  EXPECT_NEAR(j.at("last_above_5deg_days").num(), 235.0, 5.0);
-  EXPECT_GT(j.at("last_above_1deg_days").num(), 399.0) << "paper: more than 360 days";
-  EXPECT_FALSE(j.at("within_1deg_last_day").boolean());
-  EXPECT_NEAR(j.at("max_theta_deg").num(), 30.0, 1.0) << "swings up to +30 deg";
-  EXPECT_TRUE(j.has("last_above_0p1deg_days"));
+  EXPECT_NEAR(j.at("from_deg").get<double>(), -82.592, 0.01);
+  EXPECT_DOUBLE_EQ(j.at("res_u_ohm").get<double>(), 545.8);
+  EXPECT_DOUBLE_EQ(j.at("days").get<double>(), 400.0);
+  EXPECT_NEAR(j.at("target_theta_deg").get<double>(), -14.070, 0.02);
+  EXPECT_NEAR(j.at("last_above_5deg_days").get<double>(), 235.0, 5.0);
+  EXPECT_GT(j.at("last_above_1deg_days").get<double>(), 399.0) << "paper: more than 360 days";
+  EXPECT_FALSE(j.at("within_1deg_last_day").get<bool>());
+  EXPECT_NEAR(j.at("max_theta_deg").get<double>(), 30.0, 1.0) << "swings up to +30 deg";
+  EXPECT_TRUE(j.contains("last_above_0p1deg_days"));
 }
 
 TEST(CliGains, Eq17BoundIsAboutThePapers1p7e4) {
   const Value j = run_json({"gains", "--from", "-82.82", "--to", "-14.08", "--json"});
-  EXPECT_NEAR(j.at("wn_max").num(), 1.7e-4, 0.1e-4);
-  EXPECT_FALSE(j.at("path_crosses_singular").boolean());
-  EXPECT_TRUE(j.at("check").at("res_u_in_range").boolean());
-  EXPECT_TRUE(j.at("check").at("settled").boolean());
+  EXPECT_NEAR(j.at("wn_max").get<double>(), 1.7e-4, 0.1e-4);
+  EXPECT_FALSE(j.at("path_crosses_singular").get<bool>());
+  EXPECT_TRUE(j.at("check").at("res_u_in_range").get<bool>());
+  EXPECT_TRUE(j.at("check").at("settled").get<bool>());
   const Value k = run_json({"gains", "--from", "-165.93", "--to", "-14.08", "--json"});
-  EXPECT_TRUE(k.at("path_crosses_singular").boolean());
-  EXPECT_FALSE(k.at("check").at("res_u_in_range").boolean()) << "the numerical check catches it";
+  EXPECT_TRUE(k.at("path_crosses_singular").get<bool>());
+  EXPECT_FALSE(k.at("check").at("res_u_in_range").get<bool>()) << "the numerical check catches it";
 }
 
 TEST(CliParams, ConfigAndSetChangeTheEffectiveParameters) {
   const std::string cfg = write_file("tether.toml", "[tether]\nlength_m = 10000\narea_m2 = 2e-6\n");
   const Value j = run_json({"params", "--config", cfg, "--set", "tether.length_m=8000", "--json"});
   double length = 0, area = 0;
-  for (const auto& p : j.at("params").a) {
-    if (p.at("key").s == "tether.length_m") length = p.at("value").num();
-    if (p.at("key").s == "tether.area_m2") area = p.at("value").num();
+  for (const auto& p : j.at("params")) {
+    if (p.at("key").get<std::string>() == "tether.length_m") length = p.at("value").get<double>();
+    if (p.at("key").get<std::string>() == "tether.area_m2") area = p.at("value").get<double>();
   }
   EXPECT_DOUBLE_EQ(length, 8000.0);
   EXPECT_DOUBLE_EQ(area, 2e-6);
-  EXPECT_NEAR(j.at("derived").at("res_i_ohm").num(), 27.4e-9 * 8000.0 / 2e-6, 1e-9);
+  EXPECT_NEAR(j.at("derived").at("res_i_ohm").get<double>(), 27.4e-9 * 8000.0 / 2e-6, 1e-9);
 }
 
 TEST(CliParams, EveryTableKeyIsSettableOnTheCommandLine) {
   const Value d = run_json({"params", "--json"});
-  ASSERT_FALSE(d.at("params").a.empty());
+  ASSERT_FALSE(d.at("params").empty());
   std::vector<std::string> args{"params", "--json"};
-  for (const auto& p : d.at("params").a) {
+  for (const auto& p : d.at("params")) {
     char buf[160];
-    std::snprintf(buf, sizeof buf, "%s=%.17g", p.at("key").s.c_str(), p.at("max").num());
+    std::snprintf(buf, sizeof buf, "%s=%.17g", p.at("key").get<std::string>().c_str(), p.at("max").get<double>());
     args.push_back("--set");
     args.push_back(buf);
   }
   const Value j = run_json(args);
-  ASSERT_EQ(j.at("params").a.size(), d.at("params").a.size());
-  for (const auto& p : j.at("params").a) {
-    EXPECT_DOUBLE_EQ(p.at("value").num(), p.at("max").num()) << p.at("key").s;
+  ASSERT_EQ(j.at("params").size(), d.at("params").size());
+  for (const auto& p : j.at("params")) {
+    EXPECT_DOUBLE_EQ(p.at("value").get<double>(), p.at("max").get<double>()) << p.at("key").get<std::string>();
   }
+}
+
+TEST(CliParams, ListsEachParametersKindAndCycleCountsAsIntegers) {
+  const Value d = run_json({"params", "--json", "--set", "safety.stale_cycles=7"});
+  int integers = 0;
+  for (const auto& p : d.at("params")) {
+    const std::string key = p.at("key").get<std::string>();
+    const std::string kind = p.at("kind").get<std::string>();
+    ASSERT_TRUE(kind == "real" || kind == "integer") << key << ": " << kind;
+    if (kind == "integer") {
+      ++integers;
+      EXPECT_TRUE(p.at("value").is_number_integer()) << key;
+      EXPECT_TRUE(p.at("min").is_number_integer()) << key;
+      EXPECT_TRUE(p.at("max").is_number_integer()) << key;
+    }
+    if (key == "safety.stale_cycles") {
+      EXPECT_EQ(kind, "integer");
+      EXPECT_EQ(p.at("value").get<int>(), 7);
+    }
+    if (key == "safety.jump_tol_rad") {
+      EXPECT_EQ(kind, "real");
+    }
+  }
+  EXPECT_EQ(integers, 6) << "sensor.seed and the five safety.*_cycles";
+  const SimRun text = run_sim({"params"});
+  ASSERT_EQ(text.rc, 0) << text.err;
+  EXPECT_NE(text.out.find("integer"), std::string::npos) << "the text listing names the kind";
+  const SimRun toml = run_sim({"params", "--toml"});
+  ASSERT_EQ(toml.rc, 0) << toml.err;
+  EXPECT_NE(toml.out.find("\nstale_cycles = 3  #"), std::string::npos) << "an integer literal";
+}
+
+TEST(CliParams, AFractionalCycleCountIsOneErrorLine) {
+  const SimRun r = run_sim({"params", "--set", "safety.stale_cycles=2.5"});
+  EXPECT_EQ(r.rc, 2);
+  EXPECT_EQ(r.err.rfind("tether-sim: error: ", 0), 0U) << r.err;
+  EXPECT_EQ(r.err.find('\n'), r.err.size() - 1) << "one line: " << r.err;
+  EXPECT_NE(r.err.find("safety.stale_cycles = 2.5 must be an integer"), std::string::npos) << r.err;
+  const std::string cfg = write_file("frac.toml", "[safety]\nrecover_cycles = 2.5\n");
+  const SimRun c = run_sim({"params", "--config", cfg});
+  EXPECT_EQ(c.rc, 2);
+  EXPECT_EQ(c.err.find('\n'), c.err.size() - 1) << "one line: " << c.err;
+  EXPECT_NE(c.err.find("must be an integer"), std::string::npos) << c.err;
 }
 
 TEST(CliParams, TomlDumpRoundTripsThroughConfig) {
@@ -452,10 +495,10 @@ TEST(CliParams, TomlDumpRoundTripsThroughConfig) {
   const Value back = run_json({"params", "--config", cfg, "--json"});
   const Value want = run_json({"params", "--json", "--set", "tether.length_m=6000", "--set",
                                "orbit.eccentricity=0.001", "--set", "sensor.theta_noise_rad=1e-5"});
-  ASSERT_EQ(back.at("params").a.size(), want.at("params").a.size());
-  for (std::size_t i = 0; i < want.at("params").a.size(); ++i) {
-    EXPECT_EQ(back.at("params").a[i].at("value").num(), want.at("params").a[i].at("value").num())
-        << want.at("params").a[i].at("key").s;
+  ASSERT_EQ(back.at("params").size(), want.at("params").size());
+  for (std::size_t i = 0; i < want.at("params").size(); ++i) {
+    EXPECT_EQ(back.at("params")[i].at("value").get<double>(), want.at("params")[i].at("value").get<double>())
+        << want.at("params")[i].at("key").get<std::string>();
   }
 }
 
@@ -480,7 +523,7 @@ TEST(CliConfig, RigOnlyParametersAreReportedAsIgnoredNotSilently) {
   EXPECT_EQ(r.err.find('\n'), r.err.size() - 1) << "one line";
   EXPECT_NE(r.err.find("sensor.theta_noise_rad=0.01"), std::string::npos) << r.err;
   EXPECT_NE(r.err.find("controller.period_s=5"), std::string::npos) << r.err;
-  EXPECT_NO_THROW(testjson::parse(r.out)) << "stdout keeps its JSON";
+  EXPECT_NO_THROW(Value::parse(r.out)) << "stdout keeps its JSON";
   const SimRun m = run_sim({"maneuver", "--from", "-82.82", "--hours", "1", "--set", "controller.zeta=2"});
   EXPECT_TRUE(m.err.empty()) << "modelled parameters give no note: " << m.err;
 }
@@ -489,7 +532,7 @@ TEST(CliConfig, ConfigChangesThePhysics) {
   // A longer tether of the same cross-section: Res_i and the equilibria move.
   const std::string cfg = write_file("long.toml", "[tether]\nlength_m = 10000.0\n");
   const Value j = run_json({"equilibria", "--res-u", "545.8", "--config", cfg, "--json"});
-  EXPECT_NEAR(j.at("res_total_ohm").num(), 545.8 + 2 * 43.6085, 1e-3);
+  EXPECT_NEAR(j.at("res_total_ohm").get<double>(), 545.8 + 2 * 43.6085, 1e-3);
   EXPECT_EQ(find_equilibrium(j, -14.070, 0.02), nullptr) << "not the default physics";
 }
 
@@ -528,7 +571,7 @@ TEST(CliCsv, ManeuverCsvHasUnitColumnsAndTheApproximationConverges) {
                            "approx_res_u_ohm", "current_A", "emf_V", "power_W"}) {
     column(h, name);
   }
-  EXPECT_EQ(static_cast<double>(rows.size() - 1), j.at("csv_rows").num());
+  EXPECT_EQ(static_cast<double>(rows.size() - 1), j.at("csv_rows").get<double>());
   EXPECT_EQ(rows.size() - 1, 20U * 60U + 1U) << "every 60 s over 20 h, plus t = 0";
   const int t = column(h, "t_s"), th = column(h, "theta_deg"), ru = column(h, "res_u_ohm"),
             ap = column(h, "approx_res_u_ohm"), cur = column(h, "current_A"),
@@ -550,6 +593,23 @@ TEST(CliCsv, ManeuverCsvHasUnitColumnsAndTheApproximationConverges) {
   }
 }
 
+TEST(CliCsv, SaturationColumnUsesTheOneSetOfNames) {
+  const std::string path = (work_dir() / "fig5.csv").string();
+  run_json({"maneuver", "--from", "-165.93", "--to", "-14.08", "--wn", "1.7e-4", "--zeta", "1",
+            "--sample-every", "0", "--csv", path, "--json"});
+  const auto rows = read_csv(path);
+  ASSERT_GT(rows.size(), 2U);
+  const auto sat = static_cast<std::size_t>(column(rows[0], "saturation"));
+  std::map<std::string, int> seen;
+  for (std::size_t r = 1; r < rows.size(); ++r) ++seen[rows[r][sat]];
+  for (const auto& [name, n] : seen) {
+    EXPECT_TRUE(name == "none" || name == "low" || name == "high" || name == "open_circuit")
+        << name << " (" << n << " rows)";
+  }
+  EXPECT_GT(seen["low"], 0) << "Fig. 5 clamps a negative resistance at 0";
+  EXPECT_GT(seen["none"], 0);
+}
+
 TEST(CliCsv, NaturalAndPhaseCsvs) {
   const std::string nat = (work_dir() / "n.csv").string();
   const Value n = run_json({"natural", "--days", "1", "--sample-every", "600", "--csv", nat, "--json"});
@@ -561,11 +621,11 @@ TEST(CliCsv, NaturalAndPhaseCsvs) {
   const std::string ph = (work_dir() / "p.csv").string();
   const Value p = run_json({"phase", "--res-u", "545.8", "--hours", "1", "--theta-step", "60",
                             "--rate-max", "1", "--rate-step", "1", "--csv", ph, "--json"});
-  EXPECT_DOUBLE_EQ(p.at("trajectories").num(), 18.0);  // 6 angles x 3 rates
+  EXPECT_DOUBLE_EQ(p.at("trajectories").get<double>(), 18.0);  // 6 angles x 3 rates
   const auto pr = read_csv(ph);
   ASSERT_GT(pr.size(), 18U);
   EXPECT_EQ(pr[0], (std::vector<std::string>{"traj", "t_s", "theta_deg", "rate_rad_s", "rate_over_omega"}));
-  EXPECT_EQ(p.at("equilibria").a.size(), 4U);
+  EXPECT_EQ(p.at("equilibria").size(), 4U);
 }
 
 TEST(CliText, HumanReadableOutputWithoutJson) {

@@ -134,7 +134,10 @@ INSTANTIATE_TEST_SUITE_P(
                       BadSet{"tether.length_m=-5", "out of range [10, 100000] m"},
                       BadSet{"orbit.eccentricity=0.9", "out of range"},
                       BadSet{"field.mu0_over_4pi_T_m_A=2e-7", "out of range"},
-                      BadSet{"orbit.radius_m=7e6\nx", "is not a finite number"}));
+                      BadSet{"orbit.radius_m=7e6\nx", "is not a finite number"},
+                      BadSet{"safety.stale_cycles=2.5", "safety.stale_cycles = 2.5 must be an integer"},
+                      BadSet{"sensor.seed=1.5", "sensor.seed = 1.5 must be an integer"},
+                      BadSet{"safety.recover_cycles=0", "out of range [1, 100000] cycles"}));
 
 TEST(ApplySet, ErrorMessageNeverContainsControlCharacters) {
   Params p;
@@ -158,6 +161,27 @@ TEST(ApplyConfigText, AppliesSectionsIntegersAndFloats) {
   EXPECT_EQ(p.controller.wn_rad_s, 1e-3);
   EXPECT_EQ(p.controller.zeta, 2.0);
   EXPECT_EQ(p.tether.area_m2, Params{}.tether.area_m2) << "untouched keys keep defaults";
+}
+
+TEST(ApplyConfigText, IntegerParametersTakeWholeIntegersAndFloats) {
+  Params p;
+  ConfigError err;
+  ASSERT_TRUE(apply_config_text(p, "[safety]\nstale_cycles = 7\nrecover_cycles = 12.0\n"
+                                   "[sensor]\nseed = 4000000000\n",
+                                "t.toml", err))
+      << err.message;
+  EXPECT_EQ(p.safety.stale_cycles, 7u);
+  EXPECT_EQ(p.safety.recover_cycles, 12u);
+  EXPECT_EQ(p.sensor.seed, 4.0e9);
+}
+
+TEST(ApplySet, IntegerParametersTakeWholeNumbersInAnyNotation) {
+  Params p;
+  ConfigError err;
+  ASSERT_TRUE(apply_set(p, "safety.time_jump_cycles=4.0", err)) << err.message;
+  ASSERT_TRUE(apply_set(p, "safety.jump_check_max_cycles=1e3", err)) << err.message;
+  EXPECT_EQ(p.safety.time_jump_cycles, 4u);
+  EXPECT_EQ(p.safety.jump_check_max_cycles, 1000u);
 }
 
 TEST(ApplyConfigText, EmptyFileChangesNothing) {
@@ -204,6 +228,8 @@ INSTANTIATE_TEST_SUITE_P(
         BadToml{"[orbit]\nradius_m = nan\n", "not finite"},
         BadToml{"[orbit]\nradius_m = inf\n", "not finite"},
         BadToml{"[orbit]\nradius_m = 1.0\n", "out of range"},
+        BadToml{"[safety]\nstale_cycles = 2.5\n", "safety.stale_cycles = 2.5 must be an integer"},
+        BadToml{"[safety]\nactuator_mismatch_cycles = 1e-3\n", "must be an integer"},
         // a good key before the bad one must not be applied either
         BadToml{"[tether]\nlength_m = 9000\n[orbit]\nradius_m = -1\n", "out of range"}));
 
@@ -328,6 +354,22 @@ TEST(Validate, RejectsFractionalSeed) {
   ConfigError err;
   EXPECT_FALSE(validate(p, err));
   EXPECT_NE(err.message.find("sensor.seed"), std::string::npos) << err.message;
+  EXPECT_NE(err.message.find("must be an integer"), std::string::npos) << err.message;
+}
+
+TEST(CheckParamValue, TheKindDecidesWhetherAFractionIsAllowed) {
+  const ParamSpec* cycles = find_param("safety.recover_cycles");
+  const ParamSpec* real = find_param("safety.jump_tol_rad");
+  ASSERT_NE(cycles, nullptr);
+  ASSERT_NE(real, nullptr);
+  ConfigError err;
+  EXPECT_TRUE(check_param_value(*cycles, 3.0, "x", err)) << err.message;
+  EXPECT_FALSE(check_param_value(*cycles, 3.5, "x", err));
+  expect_one_line(err);
+  EXPECT_EQ(err.message, "x: safety.recover_cycles = 3.5 must be an integer");
+  EXPECT_FALSE(check_param_value(*cycles, 3.0000001, "x", err));
+  EXPECT_NE(err.message.find("3.0000001"), std::string::npos) << "the value as given: " << err.message;
+  EXPECT_TRUE(check_param_value(*real, 0.5, "x", err)) << err.message;
 }
 
 TEST(ConfigOrder, LaterSetWinsOverEarlierSetAndFile) {
