@@ -7,16 +7,6 @@
 
 namespace tether {
 
-const char* to_string(Saturation s) {
-  switch (s) {
-    case Saturation::None: return "none";
-    case Saturation::Low: return "low";
-    case Saturation::High: return "high";
-    case Saturation::OpenCircuit: return "open_circuit";
-  }
-  return "?";
-}
-
 ControlOutput control_law(const Physics& ph, double t_s, const TetherState& sensed,
                           double target_rad, const ControlGains& g) {
   const OrbitState o = ph.orbit(t_s);

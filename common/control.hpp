@@ -46,7 +46,17 @@ struct ControlGains {
 };
 
 enum class Saturation : uint8_t { None, Low, High, OpenCircuit };
-const char* to_string(Saturation s);
+// The printed names, the same as the wire's (firmware/controller.hpp checks them against
+// can::to_string(SaturationCode)): "none", "low", "high", "open_circuit".
+constexpr const char* to_string(Saturation s) {
+  switch (s) {
+    case Saturation::None: return "none";
+    case Saturation::Low: return "low";
+    case Saturation::High: return "high";
+    case Saturation::OpenCircuit: return "open_circuit";
+  }
+  return "?";
+}
 
 struct ControlOutput {
   ResistorInput command;       // after clamping to [0, actuator.res_u_max_ohm] (or open)

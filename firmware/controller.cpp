@@ -10,14 +10,8 @@
 namespace tether::fw {
 
 const char* to_string(Mode m) {
-  switch (m) {
-    case Mode::Boot: return "boot";
-    case Mode::Standby: return "standby";
-    case Mode::Hold: return "hold";
-    case Mode::Maneuver: return "maneuver";
-    case Mode::Safe: return "safe";
-  }
-  return "unknown";
+  const char* name = can::to_string(static_cast<can::ControllerMode>(m));  // same values
+  return name != nullptr ? name : "unknown";
 }
 
 const char* to_string(ModeRequest m) {

@@ -103,6 +103,7 @@
 
 #include <array>
 #include <cstdint>
+#include <string_view>
 
 #include "can/codec/messages.hpp"
 #include "common/control.hpp"
@@ -114,9 +115,33 @@ namespace tether::fw {
 enum class Mode : uint8_t { Boot = 0, Standby = 1, Hold = 2, Maneuver = 3, Safe = 4 };
 // Operator mode requests; values are the wire values of OperatorCommand's mode field.
 enum class ModeRequest : uint8_t { None = 0, Standby = 1, Hold = 2, Maneuver = 3, Safe = 4 };
-const char* to_string(Mode m);
+const char* to_string(Mode m);  // the wire's names (can::to_string): "boot", "standby", ...
 const char* to_string(ModeRequest m);
 bool parse_mode_request(const char* s, ModeRequest& out);  // "hold", "maneuver", "standby", "safe"
+
+// The domain enums carry the wire's values and print the wire's names (can/codec/messages.hpp
+// defines them once), so a Mode or a Saturation goes on the wire by value.
+namespace detail {
+constexpr bool modes_match_the_wire() {
+  return static_cast<uint8_t>(Mode::Boot) == static_cast<uint8_t>(can::ControllerMode::Boot) &&
+         static_cast<uint8_t>(Mode::Standby) == static_cast<uint8_t>(can::ControllerMode::Standby) &&
+         static_cast<uint8_t>(Mode::Hold) == static_cast<uint8_t>(can::ControllerMode::Hold) &&
+         static_cast<uint8_t>(Mode::Maneuver) == static_cast<uint8_t>(can::ControllerMode::Maneuver) &&
+         static_cast<uint8_t>(Mode::Safe) == static_cast<uint8_t>(can::ControllerMode::Safe);
+}
+constexpr bool saturations_match_the_wire() {
+  for (uint8_t v = 0; v <= static_cast<uint8_t>(Saturation::OpenCircuit); ++v) {
+    const char* wire = can::to_string(static_cast<can::SaturationCode>(v));
+    if (wire == nullptr || std::string_view(to_string(static_cast<Saturation>(v))) != wire) {
+      return false;
+    }
+  }
+  return static_cast<uint8_t>(Saturation::OpenCircuit) ==
+         static_cast<uint8_t>(can::SaturationCode::OpenCircuit);
+}
+}  // namespace detail
+static_assert(detail::modes_match_the_wire(), "Mode values are ControllerMode's");
+static_assert(detail::saturations_match_the_wire(), "Saturation values and names are the wire's");
 
 // The wire's ControllerFault bits (can/codec/messages.hpp: the one definition).
 enum FaultBit : uint16_t {
