@@ -1,4 +1,4 @@
-// Speed of the physics core. Goals (issue 2): <= 100 ns per fixed-step RK4 plant step; the
+// Speed of the physics core. Goals: <= 100 ns per fixed-step RK4 plant step; the
 // 400-day natural-damping run >= 50x faster than SciPy's solve_ivp at the same tolerance
 // (scripts/bench-physics.sh computes that ratio in the same run).
 #include <benchmark/benchmark.h>

@@ -1,4 +1,5 @@
-// Eq. 11 roots, their stability, the inverse, Eq. 12, against reference-values.md.
+// Eq. 11 roots, their stability, the inverse, Eq. 12, against the reference values (the paper
+// and an independent re-implementation).
 #include <gtest/gtest.h>
 
 #include <cmath>

@@ -1,4 +1,4 @@
-// Derived constants against ../shared/notes/reference-values.md.
+// Derived constants against the paper's reference values; the parameter table's kinds.
 #include <gtest/gtest.h>
 
 #include <cmath>

@@ -1,5 +1,5 @@
 // Offline runs: natural damping (Fig. 4) and the controlled maneuvers (Figs. 5-7) against
-// reference-values.md.
+// the reference values (the paper and an independent re-implementation).
 #include <gtest/gtest.h>
 
 #include <cmath>
