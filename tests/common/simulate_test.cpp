@@ -6,6 +6,7 @@
 #include <stdexcept>
 
 #include "common/equilibria.hpp"
+#include "common/settle.hpp"
 #include "common/simulate.hpp"
 
 namespace tether {
@@ -85,6 +86,22 @@ TEST(Maneuver, Fig6FromMinus82p82SettlesIn14p4Hours) {
     EXPECT_EQ(m.saturated_s, 0.0);
     EXPECT_TRUE(m.res_u_in_range);
   }
+}
+
+// The settle time is the one definition (SettleTracker) over every step and the final state.
+TEST(Maneuver, SettleTimeIsTheSettleTrackersOverEverySample) {
+  const Physics ph(Params{});
+  const double to = deg_to_rad(-14.08);
+  SettleTracker tracker;
+  const ManeuverResult m = simulate_maneuver(
+      ph, deg_to_rad(-82.82), to, ControlGains::from(1.0, 1.7e-4), 20 * kHour, 1.0,
+      [&](const Sample& s) { tracker.add(s.t_s, s.x.theta_rad, to); }, 0.0);
+  EXPECT_EQ(m.settle_time_s, tracker.settle_time_s());
+  EXPECT_GT(m.settle_time_s, 14 * kHour);
+  const ManeuverResult short_run = simulate_maneuver(
+      ph, deg_to_rad(-82.82), to, ControlGains::from(1.0, 1.7e-4), 2 * kHour, 1.0, {}, 0.0);
+  EXPECT_FALSE(short_run.settled);
+  EXPECT_EQ(short_run.settle_time_s, 2 * kHour) << "still outside at the end: the end time";
 }
 
 // Fig. 5: independent 15.8 h but Eq. 13 commands Res_u < 0 near -90 deg; clamped it still
