@@ -2,8 +2,9 @@
 // (even: apply_config_text on the rest, odd: apply_set on each line of the rest).
 // Oracles (config.hpp contract): nothing throws (an exception aborts the fuzzer); on failure
 // the Params are left bit-for-bit as they were and err.message is ONE non-empty line; on
-// success every param_table() value is finite and inside its [min, max]; validate() and
-// parse_finite_double() never throw and parse_finite_double only yields finite values.
+// success every param_table() value is finite, inside its [min, max] and whole when its kind is
+// Integer; validate() and parse_finite_double() never throw and parse_finite_double only yields
+// finite values.
 // fuzz-link: tether_common
 #include <cmath>
 #include <cstring>
@@ -27,6 +28,7 @@ void require_in_range(const Params& p) {
   for (const ParamSpec& s : param_table()) {
     const double v = s.get(p);
     can::fuzz::require(std::isfinite(v) && v >= s.min && v <= s.max);
+    if (s.kind == ParamKind::Integer) can::fuzz::require(v == std::floor(v));
   }
 }
 
