@@ -4,6 +4,8 @@
 #include <chrono>
 #include <cstring>
 
+#include "can/bus/candump_log.hpp"
+
 namespace tether::plant {
 
 bool LineWriter::open(const std::string& path, std::string& error) {
@@ -57,6 +59,12 @@ void LineWriter::close() {
   if (thread_.joinable()) thread_.join();
   if (std::fclose(file_) != 0) ++write_errors_;
   file_ = nullptr;
+}
+
+void CandumpLineLog::log(int64_t realtime_ns, const ::can_frame& f) {
+  line_ = can::format_candump_line(realtime_ns, channel_, f);
+  line_.push_back('\n');
+  out_.append(line_);
 }
 
 }  // namespace tether::plant

@@ -1,18 +1,26 @@
-// tether-plant: the plant emulator process. Wires the bus, the clock, files and logging to
-// PlantNode (plant/plant_node.hpp); all behaviour lives there.
+// tether-plant: the plant emulator process. Wires the bus (one can::BusPump), the clock, files
+// and logging to PlantNode (plant/plant_node.hpp); all behaviour lives there. The process
+// protocol (real time and lockstep) is described in docs/rig.md.
+//
+// Outputs: --csv (one row per sample instant, the plant's truth; ctl_mode is the controller's
+// mode as can::to_string names it, "none" before its first complete status), --bus-log (candump
+// -l lines of every frame sent and received), --json-summary (one JSON object, keys below in
+// run()), and a one-line "tether-plant: summary: ..." on stdout. Errors are one line
+// "tether-plant: error: ..." on stderr; exit 0 ok, 1 I/O or bus failure, 2 usage or config.
 #include <CLI/CLI.hpp>
 #include <spdlog/async.h>
 #include <spdlog/sinks/stdout_color_sinks.h>
 #include <spdlog/spdlog.h>
 
 #include <algorithm>
-#include <atomic>
 #include <cerrno>
 #include <cmath>
 #include <csignal>
+#include <cstdarg>
 #include <cstdio>
 #include <cstring>
 #include <ctime>
+#include <memory>
 #include <string>
 #include <utility>
 #include <vector>
@@ -22,12 +30,19 @@
 
 #include "can/bus/bus.hpp"
 #include "can/bus/candump_log.hpp"
+#include "can/bus/pump.hpp"
+#include "common/cli_error.hpp"
 #include "common/cli_number.hpp"
 #include "common/config.hpp"
+#include "common/json.hpp"
 #include "plant/line_writer.hpp"
 #include "plant/plant_node.hpp"
 
 namespace {
+
+using namespace tether;
+
+constexpr const char* kProgram = "tether-plant";
 
 volatile std::sig_atomic_t g_stop_signal = 0;
 extern "C" void on_signal(int sig) { g_stop_signal = sig; }
@@ -40,32 +55,29 @@ int64_t clock_ns(clockid_t id) {
 int64_t mono_ns() { return clock_ns(CLOCK_MONOTONIC); }
 int64_t real_ns() { return clock_ns(CLOCK_REALTIME); }
 
-const char* mode_name(tether::can::ControllerMode m) {
-  using M = tether::can::ControllerMode;
-  switch (m) {
-    case M::Boot: return "INIT";
-    case M::Standby: return "STANDBY";
-    case M::Hold: return "HOLD";
-    case M::Maneuver: return "MANEUVER";
-    case M::Safe: return "SAFE";
-  }
-  return "?";
-}
-
 constexpr double kRadToDeg = 180.0 / 3.14159265358979323846;
 
-std::string csv_row(const tether::plant::TelemetryRow& r, const tether::plant::ControllerView& c) {
-  char buf[512];
-  const int n = std::snprintf(
-      buf, sizeof buf,
-      "%.3f,%llu,%.9f,%.9e,%.9f,%.9e,%.4f,%d,%.4f,%d,%.6e,%.6e,%.6e,%s,%s,%d,%s,%.6f\n", r.t_s,
-      static_cast<unsigned long long>(r.sample), r.theta_rad * kRadToDeg, r.rate_rad_s,
-      r.sensed_theta_rad * kRadToDeg, r.sensed_rate_rad_s, r.res_applied_ohm,
-      r.open_circuit ? 1 : 0, r.res_commanded_ohm, r.setpoint_lost ? 1 : 0, r.current_A, r.emf_V,
-      r.power_W, tether::plant::to_string(r.sensor_fault),
-      tether::plant::to_string(r.actuator_fault), r.published ? 1 : 0,
-      c.have_status ? mode_name(c.mode) : "NONE", c.have_status ? c.target_rad * kRadToDeg : std::nan(""));
-  return std::string(buf, static_cast<std::size_t>(std::max(0, std::min(n, 511))));
+// The printed name of a controller mode (a wire value outside the enumeration: "?").
+const char* mode_name(can::ControllerMode m) {
+  const char* n = can::to_string(m);
+  return n != nullptr ? n : "?";
+}
+
+// Appends printf-formatted text to out, whatever its length.
+[[gnu::format(printf, 2, 3)]] void append_format(std::string& out, const char* fmt, ...) {
+  va_list ap;
+  va_start(ap, fmt);
+  va_list ap2;
+  va_copy(ap2, ap);
+  const int n = std::vsnprintf(nullptr, 0, fmt, ap);
+  va_end(ap);
+  if (n > 0) {
+    const std::size_t at = out.size();
+    out.resize(at + static_cast<std::size_t>(n) + 1);
+    std::vsnprintf(out.data() + at, static_cast<std::size_t>(n) + 1, fmt, ap2);
+    out.resize(at + static_cast<std::size_t>(n));
+  }
+  va_end(ap2);
 }
 
 constexpr const char* kCsvHeader =
@@ -73,11 +85,13 @@ constexpr const char* kCsvHeader =
     "open_circuit,res_commanded_ohm,setpoint_lost,current_A,emf_V,power_W,sensor_fault,"
     "actuator_fault,published,ctl_mode,ctl_target_deg\n";
 
-std::string json_number(double v) {
-  if (!std::isfinite(v)) return "null";
-  char b[64];
-  std::snprintf(b, sizeof b, "%.10g", v);
-  return b;
+void append_csv_row(std::string& out, const plant::TelemetryRow& r, const plant::ControllerView& c) {
+  append_format(out, "%.3f,%llu,%.9f,%.9e,%.9f,%.9e,%.4f,%d,%.4f,%d,%.6e,%.6e,%.6e,%s,%s,%d,%s,%.6f\n", r.t_s,
+                static_cast<unsigned long long>(r.sample), r.theta_rad * kRadToDeg, r.rate_rad_s,
+                r.sensed_theta_rad * kRadToDeg, r.sensed_rate_rad_s, r.res_applied_ohm, r.open_circuit ? 1 : 0,
+                r.res_commanded_ohm, r.setpoint_lost ? 1 : 0, r.current_A, r.emf_V, r.power_W,
+                plant::to_string(r.sensor_fault), plant::to_string(r.actuator_fault), r.published ? 1 : 0,
+                c.have_status ? mode_name(c.mode) : "none", c.have_status ? c.target_rad * kRadToDeg : std::nan(""));
 }
 
 // True when `path` names a file this process can create or overwrite: not empty, not a
@@ -120,116 +134,152 @@ bool output_path_usable(const std::string& path, std::string& why) {
   return true;
 }
 
-}  // namespace
-
-int main(int argc, char** argv) {
-  using namespace tether;
-  CLI::App app{"tether-plant: plant emulator of the electrodynamic tether rig (RIG.md)"};
-  app.set_help_flag("-h,--help", "print this help and exit");
+struct Options {
   std::string bus_spec = "vcan0";
   bool lockstep = false;
   double time_scale = 1.0, from_deg = -82.82, duration_s = 0.0, progress_s = 0.0;
-  std::string csv_path, bus_log_path, json_path, config_path, log_level = "info";
+  std::string csv_path, bus_log_path, json_path, log_level = "info";
+  Params params;
+};
+
+// Parses the command line and the parameters into o. Returns -1 to go on, else the exit code
+// (0 after --help; 2 after a usage or configuration error, already printed).
+int parse(int argc, char** argv, Options& o) {
+  CLI::App app{"tether-plant: plant emulator of the electrodynamic tether rig (docs/rig.md)", kProgram};
+  app.set_help_flag("-h,--help", "print this help and exit");
+  std::string config_path;
   std::vector<std::string> sets;
-  app.add_option("--bus", bus_spec, "bus: vcan0, can0, unix:NAME or mem:NAME (default vcan0)");
-  app.add_flag("--lockstep", lockstep, "advance one step per SimStep frame (deterministic)");
-  app.add_option("--time-scale", time_scale, "simulation seconds per wall second (real time)")
+  app.add_option("--bus", o.bus_spec, "bus: vcan0, can0, unix:NAME or mem:NAME (default vcan0)");
+  app.add_flag("--lockstep", o.lockstep, "advance one step per SimStep frame (deterministic)");
+  app.add_option("--time-scale", o.time_scale, "simulation seconds per wall second (real time)")
       ->check(cli::FiniteDecimal())
       ->check(CLI::Range(1e-3, 1e7));
-  app.add_option("--from", from_deg, "initial theta2, deg, at rest (default -82.82)")
+  app.add_option("--from", o.from_deg, "initial theta2, deg, at rest (default -82.82)")
       ->check(cli::FiniteDecimal())
       ->check(CLI::Range(-180.0, 180.0));
-  app.add_option("--duration-s", duration_s, "stop after this much simulation time (0: never)")
+  app.add_option("--duration-s", o.duration_s, "stop after this much simulation time (0: never)")
       ->check(cli::FiniteDecimal())
       ->check(CLI::Range(0.0, 1e9));
-  app.add_option("--csv", csv_path, "telemetry CSV (the plant's truth)");
-  app.add_option("--bus-log", bus_log_path, "candump -l log of every frame sent and received");
-  app.add_option("--json-summary", json_path, "write the final summary as a JSON object");
+  app.add_option("--csv", o.csv_path, "telemetry CSV (the plant's truth)");
+  app.add_option("--bus-log", o.bus_log_path, "candump -l log of every frame sent and received");
+  app.add_option("--json-summary", o.json_path, "write the final summary as a JSON object");
   CLI::Option* config_opt = app.add_option("--config", config_path, "TOML parameter file");
   app.add_option("--set", sets, "parameter override section.key=value (repeatable)");
-  app.add_option("--progress-s", progress_s, "print a progress line every N wall seconds (0: off)")
+  app.add_option("--progress-s", o.progress_s, "print a progress line every N wall seconds (0: off)")
       ->check(cli::FiniteDecimal())
       ->check(CLI::Range(0.0, 3600.0));
-  app.add_option("--log-level", log_level, "trace, debug, info, warn, error")
+  app.add_option("--log-level", o.log_level, "trace, debug, info, warn, error")
       ->check(CLI::IsMember({"trace", "debug", "info", "warn", "error"}));
-  try {
-    app.parse(argc, argv);
-  } catch (const CLI::CallForHelp&) {
-    std::fputs(app.help().c_str(), stdout);
-    return 0;
-  } catch (const CLI::ParseError& e) {
-    std::string msg = e.what();
-    std::replace(msg.begin(), msg.end(), '\n', ' ');
-    std::fprintf(stderr, "tether-plant: error: %s\n", msg.c_str());
-    return 2;
-  }
+  if (const int rc = cli::parse_or_exit_code(app, argc, argv, kProgram); rc >= 0) return rc;
 
-  Params params;
   ConfigError cerr;
-  if (config_opt->count() > 0 && config_path.empty()) {
-    std::fprintf(stderr, "tether-plant: error: --config: empty file name\n");
-    return 2;
-  }
-  if (config_opt->count() > 0 && !apply_config_file(params, config_path, cerr)) {
-    std::fprintf(stderr, "tether-plant: error: %s\n", cerr.message.c_str());
-    return 2;
-  }
+  if (config_opt->count() > 0 && config_path.empty()) return cli::usage_error(kProgram, "--config: empty file name");
+  if (config_opt->count() > 0 && !apply_config_file(o.params, config_path, cerr))
+    return cli::usage_error(kProgram, cerr.message);
   for (const auto& s : sets) {
-    if (!apply_set(params, s, cerr)) {
-      std::fprintf(stderr, "tether-plant: error: %s\n", cerr.message.c_str());
-      return 2;
-    }
+    if (!apply_set(o.params, s, cerr)) return cli::usage_error(kProgram, cerr.message);
   }
-  if (!validate(params, cerr)) {
-    std::fprintf(stderr, "tether-plant: error: %s\n", cerr.message.c_str());
-    return 2;
-  }
+  if (!validate(o.params, cerr)) return cli::usage_error(kProgram, cerr.message);
 
   // Output files are checked before anything runs: a bad path fails at start, not at the end.
-  for (const auto& [opt_name, path] : {std::pair<const char*, const std::string*>{"--csv", &csv_path},
-                                       {"--bus-log", &bus_log_path},
-                                       {"--json-summary", &json_path}}) {
+  for (const auto& [opt_name, path] : {std::pair<const char*, const std::string*>{"--csv", &o.csv_path},
+                                       {"--bus-log", &o.bus_log_path},
+                                       {"--json-summary", &o.json_path}}) {
     std::string why;
-    if (app.count(opt_name) > 0 && !output_path_usable(*path, why)) {
-      std::fprintf(stderr, "tether-plant: error: %s: %s\n", opt_name, why.c_str());
-      return 2;
+    if (app.count(opt_name) > 0 && !output_path_usable(*path, why))
+      return cli::usage_error(kProgram, std::string(opt_name) + ": " + why);
+  }
+  return -1;
+}
+
+// A number for the summary; NaN (no value) is written as null.
+double or_nan(bool have, double v) { return have ? v : std::nan(""); }
+
+Json summary_json(const Options& o, const char* reason, const plant::PlantNode& node, const plant::RunStats& stats,
+                  const can::Bus& bus, double wall_s, uint64_t tx_errors, uint64_t rx_errors,
+                  unsigned long long csv_write_errors) {
+  const auto& c = node.counters();
+  const auto& x = node.plant().state().x;
+  const auto& ctl = node.controller();
+  const auto& act = node.plant().actuator();
+  Json rejected = Json::object();
+  for (std::size_t fi = 0; fi < can::kFrameCount; ++fi) {
+    for (std::size_t si = 0; si < can::kDecodeStatusCount; ++si) {
+      if (c.rejected[fi][si] == 0) continue;
+      const std::string key = std::string(can::kCatalogue[fi].name) + ":" +
+                              std::string(can::to_string(static_cast<can::DecodeStatus>(si)));
+      rejected[key] = c.rejected[fi][si];
     }
   }
+  const auto& bc = bus.counters();
+  Json j;
+  j["node"] = "plant";
+  j["stop_reason"] = reason;
+  j["bus"] = std::string(bus.name());
+  j["lockstep"] = o.lockstep;
+  j["time_scale"] = o.time_scale;
+  j["sim_time_s"] = node.sim_time_s();
+  j["wall_s"] = wall_s;
+  j["samples"] = c.samples;
+  j["samples_published"] = c.samples_published;
+  j["samples_skipped"] = c.samples_skipped;
+  j["steps"] = c.steps;
+  j["steps_republished"] = c.steps_republished;
+  j["steps_ignored"] = c.steps_ignored;
+  j["final_theta_deg"] = x.theta_rad * kRadToDeg;
+  j["final_rate_rad_s"] = x.rate_rad_s;
+  j["target_deg"] = or_nan(stats.have_target, stats.target_rad * kRadToDeg);
+  j["final_error_deg"] = or_nan(stats.have_target, wrap_angle_rad(x.theta_rad - stats.target_rad) * kRadToDeg);
+  j["settle_time_s"] = or_nan(stats.have_target, stats.settle.settle_time_s());
+  j["min_res_u_ohm"] = or_nan(stats.have_res, stats.min_res_applied_ohm);
+  j["max_res_u_ohm"] = or_nan(stats.have_res, stats.max_res_applied_ohm);
+  j["cycle_slips"] = ctl.cycle_slips;
+  j["controller_mode"] = ctl.have_status ? mode_name(ctl.mode) : "none";
+  j["controller_restarts_seen"] = ctl.restarts_seen;
+  j["setpoints"] = c.setpoints;
+  j["setpoints_rejected"] = c.setpoints_rejected;
+  j["setpoints_clamped"] = act.clamped;
+  j["setpoint_loss_events"] = act.loss_events;
+  j["faults_applied"] = c.faults_applied;
+  j["faults_cleared"] = c.faults_cleared;
+  j["faults_rejected"] = c.faults_rejected;
+  j["frames_rejected"] = c.rejected_total;
+  j["rejected"] = std::move(rejected);
+  j["tx_frames"] = bc.tx_frames;
+  j["rx_frames"] = bc.rx_frames;
+  j["tx_errors"] = tx_errors;
+  j["rx_errors"] = rx_errors;
+  j["csv_write_errors"] = csv_write_errors;
+  return j;
+}
 
+int run(const Options& o) {
   spdlog::init_thread_pool(1024, 1);
   auto logger = spdlog::create_async<spdlog::sinks::stderr_color_sink_mt>("plant");
   spdlog::set_default_logger(logger);
   spdlog::set_pattern("[%H:%M:%S.%e] [plant] [%l] %v");
-  spdlog::set_level(spdlog::level::from_str(log_level));
-
-  can::OpenResult opened = can::open_bus(bus_spec);
-  if (!opened.bus) {
-    std::fprintf(stderr, "tether-plant: error: %s\n", opened.error.c_str());
+  spdlog::set_level(spdlog::level::from_str(o.log_level));
+  auto fail = [](int rc, const std::string& msg) {
+    cli::print_error(kProgram, msg);
     spdlog::shutdown();
-    return 1;
-  }
+    return rc;
+  };
+
+  can::OpenResult opened = can::open_bus(o.bus_spec);
+  if (!opened.bus) return fail(cli::kExitIo, opened.error);
   can::Bus& bus = *opened.bus;
-  const std::vector<::can_filter> filters{
-      {0x100, CAN_SFF_MASK}, {0x120, CAN_SFF_MASK}, {0x210, CAN_SFF_MASK},
-      {0x300, 0x7FC},        {0x710, CAN_SFF_MASK}};
+  const std::vector<::can_filter> filters = plant::receive_filters();
   if (!bus.set_filters(filters)) spdlog::warn("could not set receive filters: {}", bus.last_error());
 
   plant::LineWriter csv, buslog;
   std::string ioerr;
-  if (!csv_path.empty()) {
-    if (!csv.open(csv_path, ioerr)) {
-      std::fprintf(stderr, "tether-plant: error: %s\n", ioerr.c_str());
-      spdlog::shutdown();
-      return 1;
-    }
+  if (!o.csv_path.empty()) {
+    if (!csv.open(o.csv_path, ioerr)) return fail(cli::kExitIo, ioerr);
     csv.append(kCsvHeader);
   }
-  if (!bus_log_path.empty() && !buslog.open(bus_log_path, ioerr)) {
-    std::fprintf(stderr, "tether-plant: error: %s\n", ioerr.c_str());
-    spdlog::shutdown();
-    return 1;
-  }
-  const std::string channel = can::candump_channel_name(bus.name());
+  if (!o.bus_log_path.empty() && !buslog.open(o.bus_log_path, ioerr)) return fail(cli::kExitIo, ioerr);
+  plant::CandumpLineLog frame_log(buslog, can::candump_channel_name(bus.name()));
+  can::BusPump pump(bus, buslog.is_open() ? &frame_log : nullptr);
 
   struct sigaction sa{};
   sa.sa_handler = on_signal;
@@ -238,68 +288,58 @@ int main(int argc, char** argv) {
   sigaction(SIGTERM, &sa, nullptr);
 
   plant::NodeConfig nc;
-  nc.lockstep = lockstep;
-  nc.time_scale = time_scale;
-  nc.from_rad = deg_to_rad(from_deg);
-  nc.duration_s = duration_s;
-  plant::PlantNode node(params, nc);
+  nc.lockstep = o.lockstep;
+  nc.time_scale = o.time_scale;
+  nc.from_rad = deg_to_rad(o.from_deg);
+  nc.duration_s = o.duration_s;
+  plant::PlantNode node(o.params, nc);
   plant::RunStats stats;
 
-  spdlog::info("bus {} mode {} time scale {} from {} deg step {} s sensor period {} s duration {} s",
-               bus.name(), lockstep ? "lockstep" : "real time", time_scale, from_deg,
-               params.plant.step_s, params.sensor.period_s, duration_s);
+  spdlog::info("bus {} mode {} time scale {} from {} deg step {} s sensor period {} s duration {} s", bus.name(),
+               o.lockstep ? "lockstep" : "real time", o.time_scale, o.from_deg, o.params.plant.step_s,
+               o.params.sensor.period_s, o.duration_s);
 
-  uint64_t tx_errors = 0, rx_errors = 0;
-  std::string line;
+  std::string rows_text;
+  // The node's frames go out (and into the bus log), its rows into the summary and the CSV.
   auto flush_out = [&] {
-    for (const ::can_frame& f : node.outbox()) {
-      const can::BusStatus st = bus.send(f);
-      if (st != can::BusStatus::Ok) ++tx_errors;
-      if (buslog.is_open()) {
-        line = can::format_candump_line(real_ns(), channel, f);
-        line.push_back('\n');
-        buslog.append(line);
-      }
-    }
+    pump.send(node.outbox(), real_ns());
     node.outbox().clear();
+    rows_text.clear();
     for (const plant::TelemetryRow& r : node.rows()) {
       stats.add(r, node.plant().actuator().have_setpoint, node.controller());
-      if (csv.is_open()) csv.append(csv_row(r, node.controller()));
+      if (csv.is_open()) append_csv_row(rows_text, r, node.controller());
     }
     node.rows().clear();
+    if (!rows_text.empty()) csv.append(rows_text);
   };
 
   const int64_t wall_start = mono_ns();
-  int64_t next_progress = wall_start + static_cast<int64_t>(progress_s * 1e9);
+  int64_t next_progress = wall_start + static_cast<int64_t>(o.progress_s * 1e9);
   auto progress = [&] {
     const auto& c = node.controller();
     const auto& x = node.plant().state().x;
     const auto& a = node.plant().actuator().applied;
     std::fprintf(stderr,
                  "[plant] t=%7.3f h  theta2=%9.3f deg  Res_u=%9.1f ohm%s  mode=%-8s target=%8.3f  slips=%u\n",
-                 node.sim_time_s() / 3600.0, x.theta_rad * kRadToDeg, a.res_u_ohm,
-                 a.open_circuit ? " (open)" : "", c.have_status ? mode_name(c.mode) : "-",
-                 c.have_status ? c.target_rad * kRadToDeg : std::nan(""), c.cycle_slips);
+                 node.sim_time_s() / 3600.0, x.theta_rad * kRadToDeg, a.res_u_ohm, a.open_circuit ? " (open)" : "",
+                 c.have_status ? mode_name(c.mode) : "-", c.have_status ? c.target_rad * kRadToDeg : std::nan(""),
+                 c.cycle_slips);
   };
 
   node.tick(mono_ns());
   flush_out();
   bool bus_closed = false;
+  uint64_t rx_errors = 0;
+  constexpr std::size_t kMaxBurst = 256;
   while (g_stop_signal == 0 && !node.finished()) {
-    const int64_t now = mono_ns();
-    const int64_t timeout = std::clamp<int64_t>(node.next_deadline_ns() - now, 0, 50'000'000);
-    can::RxFrame rx{};
-    can::BusStatus st = bus.receive(rx, timeout);
-    for (int burst = 0; st == can::BusStatus::Ok && burst < 256; ++burst) {
-      if (buslog.is_open()) {
-        line = can::format_candump_line(rx.timestamp_ns, channel, rx.frame);
-        line.push_back('\n');
-        buslog.append(line);
-      }
-      node.on_frame(rx.frame, mono_ns());
-      flush_out();
-      st = bus.receive(rx, 0);
-    }
+    const int64_t timeout = std::clamp<int64_t>(node.next_deadline_ns() - mono_ns(), 0, 50'000'000);
+    const can::BusStatus st = pump.receive(
+        timeout,
+        [&](const can::RxFrame& rx) {
+          node.on_frame(rx.frame, mono_ns());
+          flush_out();
+        },
+        kMaxBurst);
     if (st == can::BusStatus::Closed) {
       spdlog::error("bus closed: {}", bus.last_error());
       bus_closed = true;
@@ -309,93 +349,57 @@ int main(int argc, char** argv) {
     const int64_t t = mono_ns();
     node.tick(t);
     flush_out();
-    if (progress_s > 0 && t >= next_progress) {
+    if (o.progress_s > 0 && t >= next_progress) {
       progress();
-      next_progress = t + static_cast<int64_t>(progress_s * 1e9);
+      next_progress = t + static_cast<int64_t>(o.progress_s * 1e9);
     }
   }
   const double wall_s = static_cast<double>(mono_ns() - wall_start) * 1e-9;
-  if (progress_s > 0) progress();
+  if (o.progress_s > 0) progress();
+
+  // The writers' error counts are final once their threads have stopped.
+  csv.close();
+  buslog.close();
+  const uint64_t tx_errors = pump.counters().tx_failed;
+  const char* reason = g_stop_signal == SIGINT    ? "SIGINT"
+                       : g_stop_signal == SIGTERM ? "SIGTERM"
+                       : bus_closed               ? "bus closed"
+                                                  : "duration reached";
+  const Json js = summary_json(o, reason, node, stats, bus, wall_s, tx_errors, rx_errors, csv.write_errors());
 
   const auto& c = node.counters();
   const auto& x = node.plant().state().x;
-  const auto& ctl = node.controller();
-  const auto& act = node.plant().actuator();
-  const double final_err_deg =
-      stats.have_target ? wrap_angle_rad(x.theta_rad - stats.target_rad) * kRadToDeg : std::nan("");
-  const char* reason = g_stop_signal == SIGINT ? "SIGINT" : g_stop_signal == SIGTERM ? "SIGTERM"
-                       : bus_closed ? "bus closed" : "duration reached";
-  std::string rej;
-  for (std::size_t fi = 0; fi < can::kFrameCount; ++fi) {
-    for (std::size_t si = 0; si < can::kDecodeStatusCount; ++si) {
-      if (c.rejected[fi][si] == 0) continue;
-      if (!rej.empty()) rej += ",";
-      rej += "\"" + std::string(can::kCatalogue[fi].name) + ":" +
-             std::string(can::to_string(static_cast<can::DecodeStatus>(si))) +
-             "\":" + std::to_string(c.rejected[fi][si]);
-    }
-  }
-  const auto& bc = bus.counters();
-  char js[4096];
-  std::snprintf(
-      js, sizeof js,
-      "{\"node\":\"plant\",\"stop_reason\":\"%s\",\"bus\":\"%s\",\"lockstep\":%s,\"time_scale\":%s,"
-      "\"sim_time_s\":%s,\"wall_s\":%s,\"samples\":%llu,\"samples_published\":%llu,"
-      "\"samples_skipped\":%llu,\"steps\":%llu,\"steps_republished\":%llu,\"steps_ignored\":%llu,"
-      "\"final_theta_deg\":%s,\"final_rate_rad_s\":%s,\"target_deg\":%s,\"final_error_deg\":%s,"
-      "\"settle_time_s\":%s,\"min_res_u_ohm\":%s,\"max_res_u_ohm\":%s,\"cycle_slips\":%u,"
-      "\"controller_mode\":\"%s\",\"controller_restarts_seen\":%llu,\"setpoints\":%llu,"
-      "\"setpoints_rejected\":%llu,\"setpoints_clamped\":%llu,\"setpoint_loss_events\":%llu,"
-      "\"faults_applied\":%llu,\"faults_cleared\":%llu,\"faults_rejected\":%llu,"
-      "\"frames_rejected\":%llu,\"rejected\":{%s},\"tx_frames\":%llu,\"rx_frames\":%llu,"
-      "\"tx_errors\":%llu,\"rx_errors\":%llu,\"csv_write_errors\":%llu}",
-      reason, std::string(bus.name()).c_str(), lockstep ? "true" : "false",
-      json_number(time_scale).c_str(), json_number(node.sim_time_s()).c_str(),
-      json_number(wall_s).c_str(), (unsigned long long)c.samples,
-      (unsigned long long)c.samples_published, (unsigned long long)c.samples_skipped,
-      (unsigned long long)c.steps, (unsigned long long)c.steps_republished,
-      (unsigned long long)c.steps_ignored, json_number(x.theta_rad * kRadToDeg).c_str(),
-      json_number(x.rate_rad_s).c_str(),
-      json_number(stats.have_target ? stats.target_rad * kRadToDeg : std::nan("")).c_str(),
-      json_number(final_err_deg).c_str(),
-      json_number(stats.have_target ? stats.last_outside_0p1deg_s : std::nan("")).c_str(),
-      json_number(stats.have_res ? stats.min_res_applied_ohm : std::nan("")).c_str(),
-      json_number(stats.have_res ? stats.max_res_applied_ohm : std::nan("")).c_str(),
-      ctl.cycle_slips, ctl.have_status ? mode_name(ctl.mode) : "NONE",
-      (unsigned long long)ctl.restarts_seen, (unsigned long long)c.setpoints,
-      (unsigned long long)c.setpoints_rejected, (unsigned long long)act.clamped,
-      (unsigned long long)act.loss_events, (unsigned long long)c.faults_applied,
-      (unsigned long long)c.faults_cleared, (unsigned long long)c.faults_rejected,
-      (unsigned long long)c.rejected_total, rej.c_str(), (unsigned long long)bc.tx_frames,
-      (unsigned long long)bc.rx_frames, (unsigned long long)tx_errors,
-      (unsigned long long)rx_errors, (unsigned long long)csv.write_errors());
-
-  csv.close();
-  buslog.close();
   std::printf(
       "tether-plant: summary: stop=%s t=%.1f s samples=%llu theta2=%.4f deg target=%.4f deg "
       "error=%.4f deg Res_u=[%.1f, %.1f] ohm setpoints=%llu rejected_frames=%llu wall=%.2f s\n",
-      reason, node.sim_time_s(), (unsigned long long)c.samples, x.theta_rad * kRadToDeg,
-      stats.have_target ? stats.target_rad * kRadToDeg : std::nan(""), final_err_deg,
-      stats.have_res ? stats.min_res_applied_ohm : std::nan(""),
-      stats.have_res ? stats.max_res_applied_ohm : std::nan(""), (unsigned long long)c.setpoints,
-      (unsigned long long)c.rejected_total, wall_s);
+      reason, node.sim_time_s(), static_cast<unsigned long long>(c.samples), x.theta_rad * kRadToDeg,
+      or_nan(stats.have_target, stats.target_rad * kRadToDeg),
+      or_nan(stats.have_target, wrap_angle_rad(x.theta_rad - stats.target_rad) * kRadToDeg),
+      or_nan(stats.have_res, stats.min_res_applied_ohm), or_nan(stats.have_res, stats.max_res_applied_ohm),
+      static_cast<unsigned long long>(c.setpoints), static_cast<unsigned long long>(c.rejected_total), wall_s);
   std::fflush(stdout);
-  int rc = bus_closed ? 1 : 0;
-  if (!json_path.empty()) {
-    std::FILE* f = std::fopen(json_path.c_str(), "w");
-    if (f == nullptr || std::fprintf(f, "%s\n", js) < 0 || std::fclose(f) != 0) {
-      std::fprintf(stderr, "tether-plant: error: cannot write %s: %s\n", json_path.c_str(),
-                   std::strerror(errno));
-      rc = 1;
+  int rc = bus_closed ? cli::kExitIo : cli::kExitOk;
+  if (!o.json_path.empty()) {
+    std::string err;
+    if (!write_json_file(o.json_path, js, err)) {
+      cli::print_error(kProgram, err);
+      rc = cli::kExitIo;
     }
   }
   if (csv.write_errors() > 0 || buslog.write_errors() > 0) {
-    std::fprintf(stderr, "tether-plant: error: write errors in the CSV or bus log\n");
-    rc = 1;
+    cli::print_error(kProgram, "write errors in the CSV or bus log");
+    rc = cli::kExitIo;
   }
-  spdlog::info("stopped ({}): {} samples, {} frames rejected, tx errors {}", reason, c.samples,
-               c.rejected_total, tx_errors);
+  spdlog::info("stopped ({}): {} samples, {} frames rejected, tx errors {}", reason, c.samples, c.rejected_total,
+               tx_errors);
   spdlog::shutdown();
   return rc;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  Options o;
+  if (const int rc = parse(argc, argv, o); rc >= 0) return rc;
+  return run(o);
 }

@@ -4,6 +4,7 @@
 #include <climits>
 #include <cmath>
 #include <span>
+#include <variant>
 
 #include "can/codec/signal_codec.hpp"
 
@@ -13,12 +14,6 @@ namespace cc = tether::can;
 
 namespace {
 constexpr double kEps = 1e-9;
-
-uint8_t fault_kind_group(uint8_t k) {  // 1 sensor, 2 actuator, 0 none/invalid
-  if (k >= 1 && k <= 7) return 1;
-  if (k == 8 || k == 9) return 2;
-  return 0;
-}
 
 // Writes `raw` into the signal `name` of an already encoded E2E frame and re-seals the CRC:
 // used only by the sensor NaN / out-of-range fault hooks, which must put values on the bus
@@ -33,6 +28,13 @@ void overwrite_raw(::can_frame& f, cc::FrameId id, std::size_t signal, int64_t r
 }
 }  // namespace
 
+std::vector<::can_filter> receive_filters() {
+  std::vector<::can_filter> f;
+  f.reserve(kConsumedFrames.size());
+  for (cc::FrameId id : kConsumedFrames) f.push_back({cc::frame_spec(id).can_id, CAN_SFF_MASK});
+  return f;
+}
+
 PlantNode::PlantNode(const Params& p, const NodeConfig& cfg)
     : params_(p),
       cfg_(cfg),
@@ -46,9 +48,9 @@ bool PlantNode::finished() const {
 }
 
 template <class M>
-void PlantNode::emit(const M& msg, cc::E2ESenderState& tx) {
+void PlantNode::emit(const M& msg) {
   ::can_frame f{};
-  const cc::EncodeStatus st = cc::encode(msg, tx, f);
+  const cc::EncodeStatus st = tx_.encode(msg, f);
   if (st == cc::EncodeStatus::NotANumber) {
     ++c_.encode_refused;
     return;
@@ -62,7 +64,7 @@ void PlantNode::send_heartbeat(int64_t wall_ns, cc::NodeState state) {
   hb.node = cc::Node::Plant;
   hb.state = state;
   hb.uptime_s = static_cast<uint32_t>(std::max<int64_t>(0, wall_ns - wall0_ns_) / 1'000'000'000);
-  emit(hb, tx_.heartbeat);
+  emit(hb);
   ++c_.heartbeats;
 }
 
@@ -86,7 +88,7 @@ void PlantNode::publish_sensor(const SensorReading& r, bool have) {
     // Encode a placeholder, then put the faulty raw value in (see the header).
     a.theta_rad = 0.0;
     const std::size_t before = outbox_.size();
-    emit(a, tx_.angle);
+    emit(a);
     if (outbox_.size() == before) return;
     const cc::SignalSpec& s = cc::frame_spec(cc::FrameId::SensorAngle).signals[1];
     int64_t raw = cc::raw_max(s) + 1;  // NaN: first raw value beyond +pi
@@ -98,16 +100,16 @@ void PlantNode::publish_sensor(const SensorReading& r, bool have) {
     overwrite_raw(outbox_.back(), cc::FrameId::SensorAngle, 1, raw);
   } else {
     a.theta_rad = r.theta_rad;
-    emit(a, tx_.angle);
+    emit(a);
   }
   cc::SensorRate rt;
   rt.sample_counter = k;
   rt.rate_rad_s = r.rate_rad_s;
-  emit(rt, tx_.rate);
+  emit(rt);
   cc::SensorTime tm;
   tm.sample_counter = k;
   tm.sim_time_s = r.t_s;
-  emit(tm, tx_.time);
+  emit(tm);
 }
 
 void PlantNode::publish_telemetry() {
@@ -122,12 +124,12 @@ void PlantNode::publish_telemetry() {
   e.fault_active = plant_.sensor_fault().kind != SensorFault::None ||
                    plant_.actuator_fault().kind != ActuatorFault::None;
   e.res_clamped = as.res_clamped;
-  emit(e, tx_.electrical);
+  emit(e);
   cc::PlantActuator pa;
   pa.sample_counter = k;
   pa.res_applied_ohm = as.applied.open_circuit ? 0.0 : as.applied.res_u_ohm;
   pa.power_W = last_row_.power_W;
-  emit(pa, tx_.actuator);
+  emit(pa);
 }
 
 void PlantNode::publish_current() {
@@ -257,70 +259,71 @@ void PlantNode::on_step(const cc::SimStep& m, int64_t wall_ns) {
 }
 
 bool PlantNode::apply_fault(const cc::FaultInject& m) {
-  const uint8_t k = m.fault_kind;
-  if (k > kFaultKindMax) {
+  const std::optional<FaultKind> kind = fault_kind_from_wire(m.fault_kind);
+  if (!kind) {
     ++c_.faults_rejected;
     return false;
   }
+  const SensorFault sf = sensor_fault_of(*kind);
+  const ActuatorFault af = actuator_fault_of(*kind);
   if (!m.enable) {
-    const uint8_t g = fault_kind_group(k);
-    const bool sensor_match =
-        k == 0 || (g == 1 && plant_.sensor_fault().kind != SensorFault::None);
+    const bool all = *kind == FaultKind::All;
+    const bool sensor_match = all || (sf != SensorFault::None && plant_.sensor_fault().kind != SensorFault::None);
     const bool actuator_match =
-        k == 0 || (g == 2 && plant_.actuator_fault().kind != ActuatorFault::None);
+        all || (af != ActuatorFault::None && plant_.actuator_fault().kind != ActuatorFault::None);
     if (sensor_match) plant_.set_sensor_fault(SensorFault::None, 0.0, 0.0);
     if (actuator_match) plant_.set_actuator_fault(ActuatorFault::None, 0.0, 0.0);
     ++c_.faults_cleared;
     return true;
   }
+  // Value checks per kind (units as in the header); kinds without a value ignore it.
   const double v = m.value;
   const bool finite = std::isfinite(v);
-  switch (static_cast<FaultKind>(k)) {
-    case FaultKind::All: ++c_.faults_rejected; return false;  // "enable all" means nothing
+  bool valid = true;
+  switch (*kind) {
+    case FaultKind::All: valid = false; break;  // "enable all" means nothing
     case FaultKind::SensorStuckAt:
-      if (!finite || std::abs(v) > std::numbers::pi) break;
-      plant_.set_sensor_fault(SensorFault::StuckAt, v, 0.0);
-      ++c_.faults_applied;
-      return true;
+    case FaultKind::SensorBiasStep: valid = finite && std::abs(v) <= std::numbers::pi; break;
+    case FaultKind::SensorNoiseBurst: valid = finite && v >= 0.0 && v <= 1.0; break;
+    case FaultKind::SensorOutOfRange: valid = finite; break;
+    case FaultKind::ActuatorStuckAt: valid = finite && v >= 0.0 && v <= params_.actuator.res_u_max_ohm; break;
     case FaultKind::SensorStuckHold:
-      plant_.set_sensor_fault(SensorFault::StuckHold, 0.0, 0.0);
-      ++c_.faults_applied;
-      return true;
-    case FaultKind::SensorBiasStep:
-      if (!finite || std::abs(v) > std::numbers::pi) break;
-      plant_.set_sensor_fault(SensorFault::BiasStep, v, 0.0);
-      ++c_.faults_applied;
-      return true;
-    case FaultKind::SensorNoiseBurst:
-      if (!finite || v < 0.0 || v > 1.0) break;
-      plant_.set_sensor_fault(SensorFault::NoiseBurst, v, 0.0);
-      ++c_.faults_applied;
-      return true;
     case FaultKind::SensorNaN:
-      plant_.set_sensor_fault(SensorFault::NotANumber, 0.0, 0.0);
-      ++c_.faults_applied;
-      return true;
-    case FaultKind::SensorOutOfRange:
-      if (!finite) break;
-      plant_.set_sensor_fault(SensorFault::OutOfRange, v, 0.0);
-      ++c_.faults_applied;
-      return true;
     case FaultKind::SensorDropout:
-      plant_.set_sensor_fault(SensorFault::Dropout, 0.0, 0.0);
-      ++c_.faults_applied;
-      return true;
-    case FaultKind::ActuatorStuckAt:
-      if (!finite || v < 0.0 || v > params_.actuator.res_u_max_ohm) break;
-      plant_.set_actuator_fault(ActuatorFault::StuckAt, v, 0.0);
-      ++c_.faults_applied;
-      return true;
-    case FaultKind::ActuatorStuckOpen:
-      plant_.set_actuator_fault(ActuatorFault::StuckOpen, 0.0, 0.0);
-      ++c_.faults_applied;
-      return true;
+    case FaultKind::ActuatorStuckOpen: break;
   }
-  ++c_.faults_rejected;
-  return false;
+  if (!valid) {
+    ++c_.faults_rejected;
+    return false;
+  }
+  const bool takes_value = *kind == FaultKind::SensorStuckAt || *kind == FaultKind::SensorBiasStep ||
+                           *kind == FaultKind::SensorNoiseBurst || *kind == FaultKind::SensorOutOfRange ||
+                           *kind == FaultKind::ActuatorStuckAt;
+  const double value = takes_value ? v : 0.0;
+  if (sf != SensorFault::None) plant_.set_sensor_fault(sf, value, 0.0);
+  else plant_.set_actuator_fault(af, value, 0.0);
+  ++c_.faults_applied;
+  return true;
+}
+
+void PlantNode::on_report(const cc::ControllerReport& r) {
+  ctl_.have_status = true;
+  ctl_.mode = r.mode;
+  ctl_.target_rad = r.target_rad;
+  ctl_.fault_flags = r.fault_flags;
+  ctl_.res_u_cmd_ohm = r.res_u_cmd_ohm;
+  ctl_.cycle_slips = r.cycle_slips;
+  ctl_.worst_exec_us = r.worst_exec_us;
+}
+
+void PlantNode::on_heartbeat(const cc::Heartbeat& m) {
+  if (ctl_.have_heartbeat &&
+      (m.uptime_s < ctl_.uptime_s ||
+       (m.state == cc::NodeState::BootUp && ctl_.heartbeat_state != cc::NodeState::BootUp)))
+    ++ctl_.restarts_seen;
+  ctl_.have_heartbeat = true;
+  ctl_.uptime_s = m.uptime_s;
+  ctl_.heartbeat_state = m.state;
 }
 
 void PlantNode::on_frame(const ::can_frame& f, int64_t wall_ns) {
@@ -330,80 +333,42 @@ void PlantNode::on_frame(const ::can_frame& f, int64_t wall_ns) {
     ++c_.unknown_id;
     return;
   }
+  if (!consumes(spec->key)) {
+    ++c_.not_for_us;
+    return;
+  }
   auto reject = [&](cc::DecodeStatus st) {
     ++c_.rejected[static_cast<std::size_t>(spec->key)][static_cast<std::size_t>(st)];
     ++c_.rejected_total;
   };
-  switch (spec->key) {
-    case cc::FrameId::ResistorSetpoint: {
-      cc::ResistorSetpoint m;
-      const cc::DecodeStatus st = cc::decode(f, rx_.setpoint, m);
-      if (!cc::accepted(st)) return reject(st);
-      ++c_.setpoints;
-      if (!plant_.command(ResistorInput{m.open_circuit, m.res_u_ohm})) ++c_.setpoints_rejected;
-      return;
-    }
-    case cc::FrameId::SimStep: {
-      cc::SimStep m;
-      const cc::DecodeStatus st = cc::decode(f, rx_.step, m);
-      if (!cc::accepted(st)) return reject(st);
-      return on_step(m, wall_ns);
-    }
-    case cc::FrameId::FaultInject: {
-      cc::FaultInject m;
-      const cc::DecodeStatus st = cc::decode(f, rx_.fault, m);
-      if (!cc::accepted(st)) return reject(st);
-      apply_fault(m);
-      return;
-    }
-    case cc::FrameId::ControllerStatus: {
-      cc::ControllerStatus m;
-      const cc::DecodeStatus st = cc::decode(f, rx_.status, m);
-      if (!cc::accepted(st)) return reject(st);
-      ctl_.have_status = true;
-      ctl_.mode = m.mode;
-      ctl_.target_rad = m.target_rad;
-      ctl_.fault_flags = m.fault_flags;
-      return;
-    }
-    case cc::FrameId::ControllerResistance: {
-      cc::ControllerResistance m;
-      const cc::DecodeStatus st = cc::decode(f, rx_.resistance, m);
-      if (!cc::accepted(st)) return reject(st);
-      ctl_.res_u_cmd_ohm = m.res_u_cmd_ohm;
-      return;
-    }
-    case cc::FrameId::ControllerLoop: {
-      cc::ControllerLoop m;
-      const cc::DecodeStatus st = cc::decode(f, rx_.loop, m);
-      if (!cc::accepted(st)) return reject(st);
-      ctl_.cycle_slips = m.cycle_slips;
-      ctl_.worst_exec_us = m.worst_exec_us;
-      return;
-    }
-    case cc::FrameId::HeartbeatController: {
-      cc::Heartbeat m;
-      cc::DecodeStatus st = cc::decode(f, rx_.heartbeat, m);
-      if (st == cc::DecodeStatus::WrongSequence || st == cc::DecodeStatus::Repeated) {
-        // A restarted controller starts its alive counter afresh: its BootUp heartbeat can look
-        // repeated or out of sequence. Counted as rejected, then re-synchronised (CRC still
-        // checked) so that the restart is seen.
-        reject(st);
-        ++ctl_.heartbeat_resyncs;
-        rx_.heartbeat.timeout();
-        st = cc::decode(f, rx_.heartbeat, m);
-      }
-      if (!cc::accepted(st)) return reject(st);
-      if (ctl_.have_heartbeat &&
-          (m.uptime_s < ctl_.uptime_s ||
-           (m.state == cc::NodeState::BootUp && ctl_.heartbeat_state != cc::NodeState::BootUp)))
-        ++ctl_.restarts_seen;
-      ctl_.have_heartbeat = true;
-      ctl_.uptime_s = m.uptime_s;
-      ctl_.heartbeat_state = m.state;
-      return;
-    }
-    default: ++c_.not_for_us; return;
+  cc::AnyMessage msg;
+  cc::DecodeStatus st = rx_.receive(f, msg);
+  if (spec->key == cc::FrameId::HeartbeatController &&
+      (st == cc::DecodeStatus::WrongSequence || st == cc::DecodeStatus::Repeated)) {
+    // A restarted controller starts its alive counter afresh: its BootUp heartbeat can look
+    // repeated or out of sequence. Counted as rejected, then re-synchronised (CRC still
+    // checked) so that the restart is seen.
+    reject(st);
+    ++ctl_.heartbeat_resyncs;
+    rx_.e2e_state(spec->key).timeout();
+    st = rx_.receive(f, msg);
+  }
+  if (!cc::accepted(st)) return reject(st);
+  if (const auto* m = std::get_if<cc::ResistorSetpoint>(&msg)) {
+    ++c_.setpoints;
+    if (!plant_.command(ResistorInput{m->open_circuit, m->res_u_ohm})) ++c_.setpoints_rejected;
+  } else if (const auto* step = std::get_if<cc::SimStep>(&msg)) {
+    on_step(*step, wall_ns);
+  } else if (const auto* fault = std::get_if<cc::FaultInject>(&msg)) {
+    apply_fault(*fault);
+  } else if (const auto* status = std::get_if<cc::ControllerStatus>(&msg)) {
+    if (report_.add(*status)) on_report(report_.sample());
+  } else if (const auto* res = std::get_if<cc::ControllerResistance>(&msg)) {
+    if (report_.add(*res)) on_report(report_.sample());
+  } else if (const auto* loop = std::get_if<cc::ControllerLoop>(&msg)) {
+    if (report_.add(*loop)) on_report(report_.sample());
+  } else if (const auto* hb = std::get_if<cc::Heartbeat>(&msg)) {
+    on_heartbeat(*hb);
   }
 }
 
@@ -421,10 +386,9 @@ void RunStats::add(const TelemetryRow& r, bool have_setpoint, const ControllerVi
     target_rad = ctl.target_rad;
   }
   if (have_target) {
-    const double err = std::abs(wrap_angle_rad(r.theta_rad - target_rad));
-    if (err > 0.1 * std::numbers::pi / 180.0) last_outside_0p1deg_s = r.t_s;
+    settle.add(r.t_s, r.theta_rad, target_rad);
   } else {
-    last_outside_0p1deg_s = r.t_s;
+    settle.add_without_target(r.t_s);
   }
 }
 

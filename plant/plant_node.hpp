@@ -1,21 +1,24 @@
-// PlantNode: the plant emulator's CAN behaviour (RIG.md) as a pure state machine.
+// PlantNode: the plant emulator's CAN behaviour (docs/rig.md) as a pure state machine.
 //
 // Inputs are received frames and the caller's monotonic wall time (ns); outputs are frames in
 // outbox() (the caller sends them, in order, and clears the box) and telemetry rows in rows().
 // Nothing here reads a clock, sleeps or touches a socket, so the real-time and lockstep rules
 // are unit-tested with plain function calls (and end to end over the mem: bus).
 //
-// Frames in (decoded with the codec; E2E checked; a rejected frame is counted by DecodeStatus
-// per frame and never acted upon):
+// Frames in (kConsumedFrames, decoded by the codec's can::Receiver: E2E checked; a rejected
+// frame is counted by DecodeStatus per frame and never acted upon):
 //   ResistorSetpoint 0x100 -> Plant::command at the plant's current simulation time;
 //   SimStep 0x120 (lockstep only; counted and ignored in real time);
 //   FaultInject 0x210 -> fault hooks (kinds below);
-//   ControllerStatus/Resistance/Loop 0x300-0x302 -> remembered for progress and summary;
+//   ControllerStatus/Resistance/Loop 0x300-0x302 -> joined by their cycle counter
+//     (can::ReportAssembler); each complete report is remembered for progress and summary;
 //   HeartbeatController 0x710 -> remembered (uptime, restarts counted);
 //   anything else -> counted as not_for_us.
-// Frames out: per sensor sample SensorAngle, SensorRate, SensorTime (16-bit sample counter) and
-// PlantElectrical, PlantActuator (8-bit counter); HeartbeatPlant every heartbeat_period_ns of
-// WALL time (BootUp once at the first tick, then Operational).
+// Frames out (encoded by the codec's can::Sender, one alive counter per frame): per sensor
+// sample SensorAngle, SensorRate, SensorTime (16-bit sample counter) and PlantElectrical,
+// PlantActuator (8-bit counter); HeartbeatPlant every heartbeat_period_ns of WALL time (BootUp
+// once at the first tick, then Operational).
+// receive_filters() are the bus filters of kConsumedFrames (the program installs them).
 //
 // Real time (lockstep = false): at tick(wall_ns) the simulation target is
 //   time_scale * (wall_ns - wall at the first tick) / 1e9,
@@ -55,7 +58,10 @@
 #include <optional>
 #include <vector>
 
+#include "can/codec/assembler.hpp"
+#include "can/codec/endpoint.hpp"
 #include "can/codec/messages.hpp"
+#include "common/settle.hpp"
 #include "common/params.hpp"
 #include "plant/plant.hpp"
 
@@ -63,6 +69,113 @@ namespace tether::plant {
 
 using can::FaultKind;  // defined once, with the wire
 using can::kFaultKindMax;
+
+// ---- wire fault kinds <-> the plant's fault models ------------------------------------------
+// The wire kind of a FaultInject::fault_kind byte; nullopt for a byte outside the enumeration.
+constexpr std::optional<FaultKind> fault_kind_from_wire(uint8_t wire) {
+  for (const can::FaultKindInfo& i : can::kFaultKinds) {
+    if (static_cast<uint8_t>(i.kind) == wire) return i.kind;
+  }
+  return std::nullopt;
+}
+// The sensor fault a wire kind selects (None: the kind is not a sensor fault).
+constexpr SensorFault sensor_fault_of(FaultKind k) {
+  switch (k) {
+    case FaultKind::SensorStuckAt: return SensorFault::StuckAt;
+    case FaultKind::SensorStuckHold: return SensorFault::StuckHold;
+    case FaultKind::SensorBiasStep: return SensorFault::BiasStep;
+    case FaultKind::SensorNoiseBurst: return SensorFault::NoiseBurst;
+    case FaultKind::SensorNaN: return SensorFault::NotANumber;
+    case FaultKind::SensorOutOfRange: return SensorFault::OutOfRange;
+    case FaultKind::SensorDropout: return SensorFault::Dropout;
+    case FaultKind::All:
+    case FaultKind::ActuatorStuckAt:
+    case FaultKind::ActuatorStuckOpen: break;
+  }
+  return SensorFault::None;
+}
+// The actuator fault a wire kind selects (None: the kind is not an actuator fault).
+constexpr ActuatorFault actuator_fault_of(FaultKind k) {
+  switch (k) {
+    case FaultKind::ActuatorStuckAt: return ActuatorFault::StuckAt;
+    case FaultKind::ActuatorStuckOpen: return ActuatorFault::StuckOpen;
+    default: break;
+  }
+  return ActuatorFault::None;
+}
+// The inverse mappings (the wire kind that injects a plant fault; All for None).
+constexpr FaultKind fault_kind_of(SensorFault f) {
+  switch (f) {
+    case SensorFault::None: break;
+    case SensorFault::StuckAt: return FaultKind::SensorStuckAt;
+    case SensorFault::StuckHold: return FaultKind::SensorStuckHold;
+    case SensorFault::BiasStep: return FaultKind::SensorBiasStep;
+    case SensorFault::NoiseBurst: return FaultKind::SensorNoiseBurst;
+    case SensorFault::NotANumber: return FaultKind::SensorNaN;
+    case SensorFault::OutOfRange: return FaultKind::SensorOutOfRange;
+    case SensorFault::Dropout: return FaultKind::SensorDropout;
+  }
+  return FaultKind::All;
+}
+constexpr FaultKind fault_kind_of(ActuatorFault f) {
+  switch (f) {
+    case ActuatorFault::None: break;
+    case ActuatorFault::StuckAt: return FaultKind::ActuatorStuckAt;
+    case ActuatorFault::StuckOpen: return FaultKind::ActuatorStuckOpen;
+  }
+  return FaultKind::All;
+}
+namespace detail {
+// Every wire kind maps to at most one plant fault and back to itself; every plant fault has a kind.
+constexpr bool fault_mappings_consistent() {
+  for (const can::FaultKindInfo& i : can::kFaultKinds) {
+    const SensorFault s = sensor_fault_of(i.kind);
+    const ActuatorFault a = actuator_fault_of(i.kind);
+    if (s != SensorFault::None && a != ActuatorFault::None) return false;
+    if (s != SensorFault::None && fault_kind_of(s) != i.kind) return false;
+    if (a != ActuatorFault::None && fault_kind_of(a) != i.kind) return false;
+    if (s == SensorFault::None && a == ActuatorFault::None && i.kind != FaultKind::All) return false;
+    if (fault_kind_from_wire(static_cast<uint8_t>(i.kind)) != i.kind) return false;
+  }
+  for (SensorFault s : {SensorFault::StuckAt, SensorFault::StuckHold, SensorFault::BiasStep, SensorFault::NoiseBurst,
+                        SensorFault::NotANumber, SensorFault::OutOfRange, SensorFault::Dropout}) {
+    if (sensor_fault_of(fault_kind_of(s)) != s) return false;
+  }
+  for (ActuatorFault a : {ActuatorFault::StuckAt, ActuatorFault::StuckOpen}) {
+    if (actuator_fault_of(fault_kind_of(a)) != a) return false;
+  }
+  return !fault_kind_from_wire(static_cast<uint8_t>(kFaultKindMax + 1)).has_value();
+}
+}  // namespace detail
+static_assert(detail::fault_mappings_consistent(), "wire FaultKind and plant fault enums disagree");
+static_assert(sensor_fault_of(FaultKind::SensorNaN) == SensorFault::NotANumber);
+static_assert(actuator_fault_of(FaultKind::ActuatorStuckOpen) == ActuatorFault::StuckOpen);
+
+// ---- receive side -----------------------------------------------------------------------------
+// The catalogue frames the plant acts on; every other catalogue frame is counted as not_for_us.
+inline constexpr std::array<can::FrameId, 7> kConsumedFrames{
+    can::FrameId::ResistorSetpoint,     can::FrameId::SimStep,        can::FrameId::FaultInject,
+    can::FrameId::ControllerStatus,     can::FrameId::ControllerResistance,
+    can::FrameId::ControllerLoop,       can::FrameId::HeartbeatController};
+namespace detail {
+constexpr bool consumed_frames_addressed_to_plant() {
+  for (can::FrameId id : kConsumedFrames) {
+    const can::FrameSpec& s = can::frame_spec(id);
+    if ((s.receivers & can::node_bit(can::Node::Plant)) == 0 || s.sender == can::Node::Plant) return false;
+  }
+  return true;
+}
+}  // namespace detail
+static_assert(detail::consumed_frames_addressed_to_plant(), "the plant consumes a frame not addressed to it");
+constexpr bool consumes(can::FrameId id) {
+  for (can::FrameId c : kConsumedFrames) {
+    if (c == id) return true;
+  }
+  return false;
+}
+// Bus receive filters for kConsumedFrames: one per frame, its 11-bit identifier exactly
+// (mask CAN_SFF_MASK). A frame they let through that the plant does not act on is still counted.
+std::vector<::can_filter> receive_filters();
 
 struct NodeConfig {
   bool lockstep = false;
@@ -89,9 +202,10 @@ struct TelemetryRow {
   bool published;                        // put on the bus (false: skipped in a catch-up)
 };
 
-// What the plant last heard from the controller (for progress lines and the summary).
+// What the plant last heard from the controller (for progress lines and the summary). The
+// status fields are those of the last complete ControllerReport (all three frames of one cycle).
 struct ControllerView {
-  bool have_status = false;
+  bool have_status = false;  // a complete report has been received
   can::ControllerMode mode = can::ControllerMode::Boot;
   double target_rad = 0.0;
   double res_u_cmd_ohm = 0.0;
@@ -168,7 +282,9 @@ class PlantNode {
   void publish_sensor(const SensorReading& r, bool have);
   void publish_telemetry();
   void send_heartbeat(int64_t wall_ns, can::NodeState state);
-  template <class M> void emit(const M& msg, can::E2ESenderState& tx);
+  template <class M> void emit(const M& msg);
+  void on_report(const can::ControllerReport& r);
+  void on_heartbeat(const can::Heartbeat& m);
   void advance_realtime(double target_s);
   void on_step(const can::SimStep& m, int64_t wall_ns);
 
@@ -188,19 +304,16 @@ class PlantNode {
   std::vector<::can_frame> outbox_;
   std::vector<TelemetryRow> rows_;
 
-  struct Tx {
-    can::E2ESenderState angle, rate, time, electrical, actuator, heartbeat;
-  } tx_{};
-  struct Rx {
-    can::E2EReceiverState setpoint, step, fault, status, resistance, loop, heartbeat;
-  } rx_{};
+  can::Sender tx_;
+  can::Receiver rx_;
+  can::ReportAssembler report_;
 };
 
 // Summary quantities over a run (computed from the rows as they are produced).
 struct RunStats {
   double min_res_applied_ohm = 0, max_res_applied_ohm = 0;  // after the first setpoint, closed circuit
   bool have_res = false;
-  double last_outside_0p1deg_s = 0;  // last sample time with |theta - target| > 0.1 deg
+  SettleTracker settle;  // last sample time with |theta - target| > 0.1 deg (before a target: every sample)
   double target_rad = 0;
   bool have_target = false;
   void add(const TelemetryRow& r, bool have_setpoint, const ControllerView& ctl);

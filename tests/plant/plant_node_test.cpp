@@ -386,6 +386,122 @@ TEST(PlantNode, DurationEndsTheRunInBothModes) {
   EXPECT_DOUBLE_EQ(m.sim_time_s(), 10.0);
 }
 
+TEST(PlantNode, ReceiveFiltersPassExactlyTheConsumedCatalogueFrames) {
+  const std::vector<::can_filter> filters = receive_filters();
+  ASSERT_EQ(filters.size(), kConsumedFrames.size());
+  for (const cc::FrameSpec& spec : cc::kCatalogue) {
+    bool passes = false;
+    for (const ::can_filter& f : filters) passes = passes || cc::filter_matches(f, spec.can_id);
+    EXPECT_EQ(passes, consumes(spec.key)) << spec.name;
+  }
+  EXPECT_TRUE(consumes(cc::FrameId::ResistorSetpoint));
+  EXPECT_TRUE(consumes(cc::FrameId::HeartbeatController));
+  EXPECT_FALSE(consumes(cc::FrameId::HeartbeatPlant));  // its own
+  EXPECT_FALSE(consumes(cc::FrameId::SensorAngle));
+}
+
+TEST(PlantNode, EveryWireFaultKindMapsToOnePlantFaultAndBack) {
+  for (const cc::FaultKindInfo& i : cc::kFaultKinds) {
+    const SensorFault s = sensor_fault_of(i.kind);
+    const ActuatorFault a = actuator_fault_of(i.kind);
+    if (i.kind == FaultKind::All) {
+      EXPECT_EQ(s, SensorFault::None);
+      EXPECT_EQ(a, ActuatorFault::None);
+      continue;
+    }
+    EXPECT_NE(s == SensorFault::None, a == ActuatorFault::None) << i.name;
+    EXPECT_EQ(s != SensorFault::None ? fault_kind_of(s) : fault_kind_of(a), i.kind) << i.name;
+  }
+  EXPECT_FALSE(fault_kind_from_wire(10).has_value());
+  EXPECT_FALSE(fault_kind_from_wire(255).has_value());
+}
+
+TEST(PlantNode, NotConsumedCatalogueFramesAreCountedAsNotForUs) {
+  PlantNode n(Params{}, lockstep_cfg());
+  n.tick(0);
+  cc::E2ESenderState tx;
+  ::can_frame f{};
+  cc::Heartbeat hb;
+  hb.node = cc::Node::Operator;
+  ASSERT_EQ(cc::encode(hb, tx, f), cc::EncodeStatus::Ok);
+  n.on_frame(f, 0);
+  ::can_frame corrupt = f;
+  corrupt.data[0] ^= 0xFF;  // not even decoded: the plant does not consume it
+  n.on_frame(corrupt, 0);
+  EXPECT_EQ(n.counters().not_for_us, 2u);
+  EXPECT_EQ(n.counters().rejected_total, 0u);
+}
+
+// The controller's three status frames of one cycle.
+struct ReportSender {
+  cc::Sender tx;
+  std::array<::can_frame, 3> frames(uint8_t cycle, cc::ControllerMode mode, double target_rad, uint32_t slips) {
+    cc::ControllerReport r;
+    r.cycle_counter = cycle;
+    r.mode = mode;
+    r.target_rad = target_rad;
+    r.res_u_cmd_ohm = 321.0;
+    r.cycle_slips = slips;
+    r.worst_exec_us = 17;
+    r.fault_flags = cc::kCtlFaultGuard;
+    std::array<::can_frame, 3> out{};
+    EXPECT_EQ(tx.encode(r, out), cc::EncodeStatus::Ok);
+    return out;
+  }
+};
+
+TEST(PlantNode, ControllerViewIsTheLastCompleteReport) {
+  PlantNode n(Params{}, lockstep_cfg());
+  n.tick(0);
+  ReportSender rs;
+  const auto a = rs.frames(1, cc::ControllerMode::Maneuver, -0.25, 3);
+  n.on_frame(a[0], 0);
+  n.on_frame(a[1], 0);
+  EXPECT_FALSE(n.controller().have_status);  // two of three parts: not yet a report
+  n.on_frame(a[2], 0);
+  ASSERT_TRUE(n.controller().have_status);
+  EXPECT_EQ(n.controller().mode, cc::ControllerMode::Maneuver);
+  EXPECT_NEAR(n.controller().target_rad, -0.25, 1e-7);
+  EXPECT_NEAR(n.controller().res_u_cmd_ohm, 321.0, 0.01);
+  EXPECT_EQ(n.controller().cycle_slips, 3u);
+  EXPECT_EQ(n.controller().worst_exec_us, 17u);
+  EXPECT_EQ(n.controller().fault_flags, cc::kCtlFaultGuard);
+  // a cycle whose Loop frame is lost leaves the view at the last complete report
+  const auto b = rs.frames(2, cc::ControllerMode::Safe, -0.5, 4);
+  n.on_frame(b[0], 0);
+  n.on_frame(b[1], 0);
+  const auto c = rs.frames(3, cc::ControllerMode::Safe, -0.5, 5);
+  n.on_frame(c[0], 0);
+  EXPECT_EQ(n.controller().mode, cc::ControllerMode::Maneuver);
+  n.on_frame(c[1], 0);
+  n.on_frame(c[2], 0);
+  EXPECT_EQ(n.controller().mode, cc::ControllerMode::Safe);
+  EXPECT_EQ(n.controller().cycle_slips, 5u);
+}
+
+TEST(PlantNode, ControllerRestartIsSeenThroughItsHeartbeat) {
+  PlantNode n(Params{}, lockstep_cfg());
+  n.tick(0);
+  auto heartbeat = [](cc::E2ESenderState& tx, cc::NodeState st, uint32_t up) {
+    cc::Heartbeat hb;
+    hb.node = cc::Node::Controller;
+    hb.state = st;
+    hb.uptime_s = up;
+    ::can_frame f{};
+    EXPECT_EQ(cc::encode(hb, tx, f), cc::EncodeStatus::Ok);
+    return f;
+  };
+  cc::E2ESenderState first;
+  for (uint32_t up = 0; up < 5; ++up)
+    n.on_frame(heartbeat(first, up == 0 ? cc::NodeState::BootUp : cc::NodeState::Operational, up), 0);
+  EXPECT_EQ(n.controller().restarts_seen, 0u);
+  cc::E2ESenderState restarted;  // its alive counter starts afresh
+  n.on_frame(heartbeat(restarted, cc::NodeState::BootUp, 0), 0);
+  EXPECT_EQ(n.controller().restarts_seen, 1u);
+  EXPECT_EQ(n.controller().heartbeat_resyncs, 1u);
+  EXPECT_EQ(n.controller().heartbeat_state, cc::NodeState::BootUp);
+}
+
 // End to end over the in-process bus: a minimal lockstep controller running Eq. 13 on what it
 // receives, against the same loop run on the plant directly (no CAN). The difference is the
 // frames' quantization only.
