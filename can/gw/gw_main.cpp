@@ -2,18 +2,20 @@
 //   tether-gw --a unix:ctl --b unix:plant [--rule "drop id=0x101 p=0.2"]... [--control PATH]
 //   tether-gw ctl PATH COMMAND...        (talks to a running gateway)
 // Signals: SIGINT/SIGTERM stop (counters summary), SIGUSR1 cuts both directions, SIGUSR2 restores.
+// --json-summary FILE: the final counters as one JSON object (common/json.hpp): rx_ab, rx_ba,
+// fwd_ab, fwd_ba, dropped_rule, dropped_cut, duplicated, delayed, reordered, flipped,
+// queue_overflow, send_failed_ab, send_failed_ba.
+// Errors: one line "tether-gw: error: ..."; exit 0 ok, 1 I/O or bus failure, 2 usage (ctl: 2
+// when the gateway cannot be reached, 1 when it refused the command).
 #include <poll.h>
 #include <signal.h>
 #include <time.h>
 #include <unistd.h>
 
 #include <CLI/CLI.hpp>
-#include "common/cli_number.hpp"
-#include <atomic>
 #include <cerrno>
 #include <cstdio>
 #include <cstring>
-#include <fstream>
 #include <string>
 #include <vector>
 
@@ -21,8 +23,14 @@
 #include "can/gw/control_socket.hpp"
 #include "can/gw/gateway.hpp"
 #include "can/gw/impair.hpp"
+#include "common/cli_error.hpp"
+#include "common/cli_number.hpp"
+#include "common/json.hpp"
 
 namespace {
+
+namespace cli = tether::cli;
+constexpr const char* kProgram = "tether-gw";
 
 volatile sig_atomic_t g_stop = 0;
 volatile sig_atomic_t g_cut = 0;      // set by SIGUSR1
@@ -42,12 +50,27 @@ int64_t mono_ns() {
 
 std::string bus_line(const tether::can::Bus& b) {
   const auto& c = b.counters();
-  char s[256];
-  std::snprintf(s, sizeof s, "%s: rx=%llu tx=%llu tx_queue_full=%llu tx_peer_dropped=%llu rx_dropped=%llu",
-                std::string(b.name()).c_str(), static_cast<unsigned long long>(c.rx_frames),
-                static_cast<unsigned long long>(c.tx_frames), static_cast<unsigned long long>(c.tx_queue_full),
-                static_cast<unsigned long long>(c.tx_peer_dropped), static_cast<unsigned long long>(c.rx_dropped));
-  return s;
+  return std::string(b.name()) + ": rx=" + std::to_string(c.rx_frames) + " tx=" + std::to_string(c.tx_frames) +
+         " tx_queue_full=" + std::to_string(c.tx_queue_full) + " tx_peer_dropped=" + std::to_string(c.tx_peer_dropped) +
+         " rx_dropped=" + std::to_string(c.rx_dropped);
+}
+
+tether::Json summary_json(const tether::can::gw::GwCounters& c, const tether::can::gw::GatewayCounters& gc) {
+  tether::Json j;
+  j["rx_ab"] = c.rx[0];
+  j["rx_ba"] = c.rx[1];
+  j["fwd_ab"] = c.fwd[0];
+  j["fwd_ba"] = c.fwd[1];
+  j["dropped_rule"] = c.dropped_rule;
+  j["dropped_cut"] = c.dropped_cut;
+  j["duplicated"] = c.duplicated;
+  j["delayed"] = c.delayed;
+  j["reordered"] = c.reordered;
+  j["flipped"] = c.flipped;
+  j["queue_overflow"] = c.queue_overflow;
+  j["send_failed_ab"] = gc.send_failed[0];
+  j["send_failed_ba"] = gc.send_failed[1];
+  return j;
 }
 
 int run_ctl(const std::string& path, const std::vector<std::string>& words, int timeout_ms) {
@@ -55,8 +78,8 @@ int run_ctl(const std::string& path, const std::vector<std::string>& words, int 
   for (const auto& w : words) cmd += (cmd.empty() ? "" : " ") + w;
   std::string reply, err;
   if (!tether::can::gw::control_request(path, cmd, timeout_ms, reply, err)) {
-    std::fprintf(stderr, "tether-gw ctl: %s\n", err.c_str());
-    return 2;
+    cli::print_error(kProgram, "ctl: " + err);
+    return cli::kExitUsage;
   }
   std::printf("%s\n", reply.c_str());
   return reply.rfind("ok", 0) == 0 ? 0 : 1;
@@ -66,7 +89,7 @@ int run_ctl(const std::string& path, const std::vector<std::string>& words, int 
 
 int main(int argc, char** argv) {
   using namespace tether::can;
-  CLI::App app{"tether-gw: CAN gateway between two buses with per-identifier impairments"};
+  CLI::App app{"tether-gw: CAN gateway between two buses with per-identifier impairments", kProgram};
   std::string spec_a, spec_b, control_path, json_path;
   std::vector<std::string> rule_texts, at_texts;
   uint64_t seed = 1;
@@ -96,34 +119,24 @@ int main(int argc, char** argv) {
       ->required();
   ctl->add_option("--timeout-ms", ctl_timeout_ms, "reply timeout")->check(CLI::Range(1, 60000));
   ctl->prefix_command();  // "add drop id=..." words are passed through untouched
-  try {
-    app.parse(argc, argv);
-  } catch (const CLI::ParseError& e) {
-    if (e.get_exit_code() == 0) return app.exit(e);
-    std::fprintf(stderr, "tether-gw: %s (see --help)\n", e.what());
-    return 2;
-  }
+  if (const int rc = cli::parse_or_exit_code(app, argc, argv, kProgram); rc >= 0) return rc;
   if (*ctl) {
     auto rest = ctl->remaining();
     ctl_words.insert(ctl_words.end(), rest.begin(), rest.end());
     return run_ctl(ctl_path, ctl_words, ctl_timeout_ms);
   }
   if (spec_a.empty() || spec_b.empty()) {
-    std::fprintf(stderr, "tether-gw: --a SPEC and --b SPEC are required (e.g. --a unix:ctl --b unix:plant)\n");
-    return 2;
+    return cli::usage_error(kProgram, "--a SPEC and --b SPEC are required (e.g. --a unix:ctl --b unix:plant)");
   }
   if (spec_a == spec_b) {
-    std::fprintf(stderr, "tether-gw: --a and --b are the same bus '%s': that would loop every frame\n",
-                 spec_a.c_str());
-    return 2;
+    return cli::usage_error(kProgram, "--a and --b are the same bus '" + spec_a + "': that would loop every frame");
   }
   gw::Impairer imp(seed, max_queue);
   for (const auto& t : rule_texts) {
     gw::Rule r;
     std::string err;
     if (!gw::parse_rule(t, r, err)) {
-      std::fprintf(stderr, "tether-gw: --rule '%s': %s\n", t.c_str(), err.c_str());
-      return 2;
+      return cli::usage_error(kProgram, "--rule '" + t + "': " + err);
     }
     imp.add_rule(r);
   }
@@ -131,27 +144,26 @@ int main(int argc, char** argv) {
     gw::Scheduled sch;
     std::string err;
     if (!gw::parse_scheduled(t, sch, err)) {
-      std::fprintf(stderr, "tether-gw: --at '%s': %s\n", t.c_str(), err.c_str());
-      return 2;
+      return cli::usage_error(kProgram, "--at '" + t + "': " + err);
     }
     imp.schedule(sch);
   }
   auto a = open_bus(spec_a);
   if (!a.bus) {
-    std::fprintf(stderr, "tether-gw: bus A: %s\n", a.error.c_str());
-    return 1;
+    cli::print_error(kProgram, "bus A: " + a.error);
+    return cli::kExitIo;
   }
   auto b = open_bus(spec_b);
   if (!b.bus) {
-    std::fprintf(stderr, "tether-gw: bus B: %s\n", b.error.c_str());
-    return 1;
+    cli::print_error(kProgram, "bus B: " + b.error);
+    return cli::kExitIo;
   }
   gw::ControlServer server;
   if (!control_path.empty()) {
     std::string err;
     if (!server.open(control_path, err)) {
-      std::fprintf(stderr, "tether-gw: %s\n", err.c_str());
-      return 1;
+      cli::print_error(kProgram, err);
+      return cli::kExitIo;
     }
   }
   struct sigaction sa{};
@@ -203,7 +215,7 @@ int main(int argc, char** argv) {
     pollfd fds[3] = {{a.bus->poll_fd(), POLLIN, 0}, {b.bus->poll_fd(), POLLIN, 0}, {server.fd(), POLLIN, 0}};
     timespec ts{static_cast<time_t>(wait_ns / 1'000'000'000), static_cast<long>(wait_ns % 1'000'000'000)};
     if (ppoll(fds, server.fd() >= 0 ? 3 : 2, &ts, nullptr) < 0 && errno != EINTR) {
-      std::fprintf(stderr, "tether-gw: poll: %s\n", std::strerror(errno));
+      cli::print_error(kProgram, std::string("poll: ") + std::strerror(errno));
       break;
     }
   }
@@ -217,16 +229,10 @@ int main(int argc, char** argv) {
                 static_cast<unsigned long long>(e.matched), static_cast<unsigned long long>(e.applied));
   std::fflush(stdout);
   if (!json_path.empty()) {
-    const auto& c = imp.counters();
-    std::ofstream js(json_path);
-    js << "{\"rx_ab\":" << c.rx[0] << ",\"rx_ba\":" << c.rx[1] << ",\"fwd_ab\":" << c.fwd[0]
-       << ",\"fwd_ba\":" << c.fwd[1] << ",\"dropped_rule\":" << c.dropped_rule << ",\"dropped_cut\":" << c.dropped_cut
-       << ",\"duplicated\":" << c.duplicated << ",\"delayed\":" << c.delayed << ",\"reordered\":" << c.reordered
-       << ",\"flipped\":" << c.flipped << ",\"queue_overflow\":" << c.queue_overflow
-       << ",\"send_failed_ab\":" << gc.send_failed[0] << ",\"send_failed_ba\":" << gc.send_failed[1] << "}\n";
-    if (!js) {
-      std::fprintf(stderr, "tether-gw: cannot write %s\n", json_path.c_str());
-      return 1;
+    std::string err;
+    if (!tether::write_json_file(json_path, summary_json(imp.counters(), gc), err)) {
+      cli::print_error(kProgram, err);
+      return cli::kExitIo;
     }
   }
   return 0;
