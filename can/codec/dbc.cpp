@@ -3,9 +3,12 @@
 #include <charconv>
 #include <cstdio>
 #include <string_view>
+#include <utility>
+#include <vector>
 
 #include "can/codec/catalogue.hpp"
 #include "can/codec/e2e.hpp"
+#include "can/codec/messages.hpp"
 #include "can/codec/signal_codec.hpp"
 
 namespace tether::can {
@@ -36,14 +39,31 @@ std::string receivers(uint8_t mask) {
 uint8_t rx_of(const FrameSpec& f) { return static_cast<uint8_t>(f.receivers & ~node_bit(f.sender)); }
 
 struct ValueName { uint64_t value; std::string_view name; };
-struct ValueTable { std::string_view signal; std::initializer_list<ValueName> values; };
-// Value descriptions of the enumerations in messages.hpp (wire values).
-const ValueTable kValueTables[] = {
-    {"mode", {{0, "Boot"}, {1, "Standby"}, {2, "Hold"}, {3, "Maneuver"}, {4, "Safe"}}},
-    {"mode_request", {{0, "Boot"}, {1, "Standby"}, {2, "Hold"}, {3, "Maneuver"}, {4, "Safe"}}},
-    {"saturation", {{0, "None"}, {1, "Low"}, {2, "High"}, {3, "OpenCircuit"}}},
-    {"state", {{0, "BootUp"}, {4, "Stopped"}, {5, "Operational"}, {127, "PreOperational"}}},
-};
+struct ValueTable { std::string_view signal; std::vector<ValueName> values; };
+
+// Value descriptions of the wire enumerations, named as messages.hpp prints them (to_string,
+// kFaultKinds); the NMT states keep their CANopen names.
+std::vector<ValueName> mode_names() {
+  std::vector<ValueName> v;
+  for (ControllerMode m : {ControllerMode::Boot, ControllerMode::Standby, ControllerMode::Hold, ControllerMode::Maneuver,
+                           ControllerMode::Safe})
+    v.push_back({static_cast<uint64_t>(m), to_string(m)});
+  return v;
+}
+std::vector<ValueTable> value_tables() {
+  std::vector<ValueName> saturation;
+  for (SaturationCode c : {SaturationCode::None, SaturationCode::Low, SaturationCode::High, SaturationCode::OpenCircuit})
+    saturation.push_back({static_cast<uint64_t>(c), to_string(c)});
+  std::vector<ValueName> fault_kind;
+  for (const FaultKindInfo& i : kFaultKinds) fault_kind.push_back({static_cast<uint64_t>(i.kind), i.name});
+  return {
+      {"mode", mode_names()},
+      {"mode_request", mode_names()},
+      {"saturation", std::move(saturation)},
+      {"fault_kind", std::move(fault_kind)},
+      {"state", {{0, "BootUp"}, {4, "Stopped"}, {5, "Operational"}, {127, "PreOperational"}}},
+  };
+}
 
 // Appends every piece (GCC 12 warns falsely on chains of "literal" + std::string).
 template <class... P> void put(std::string& out, const P&... pieces) { (out.append(std::string_view(pieces)), ...); }
@@ -102,9 +122,10 @@ std::string make_dbc() {
     put(out, "BA_ \"GenMsgCycleTime\" BO_ ", id, " ", std::to_string(f.cycle_ms), ";\n");
     put(out, "BA_ \"GenMsgSendType\" BO_ ", id, " \"", f.cycle_ms ? "Cyclic" : "Event", "\";\n");
   }
+  const std::vector<ValueTable> tables = value_tables();
   for (const FrameSpec& f : kCatalogue)
     for (const SignalSpec& s : f.signals)
-      for (const ValueTable& vt : kValueTables) {
+      for (const ValueTable& vt : tables) {
         if (vt.signal != s.name) continue;
         put(out, "VAL_ ", num(uint64_t{f.can_id}), " ", s.name);
         for (const ValueName& v : vt.values) put(out, " ", num(v.value), " \"", v.name, "\"");
