@@ -7,3 +7,11 @@ if(TARGET tether-plant AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/plant_node_test.cp
   target_link_libraries(plant_node_test PRIVATE tether_plant GTest::gtest_main)
   gtest_discover_tests(plant_node_test DISCOVERY_TIMEOUT 30)
 endif()
+
+# tether-plant as a program: JSON summary keys, CSV ctl_mode names, write errors after close.
+if(TARGET tether-plant)
+  find_program(TETHER_PYTHON3 NAMES python3 REQUIRED)
+  add_test(NAME plant.program_summary_csv_and_write_errors
+           COMMAND ${TETHER_PYTHON3} ${CMAKE_CURRENT_SOURCE_DIR}/plant_program_test.py $<TARGET_FILE:tether-plant>)
+  set_tests_properties(plant.program_summary_csv_and_write_errors PROPERTIES TIMEOUT 120)
+endif()

@@ -502,6 +502,44 @@ TEST(PlantNode, ControllerRestartIsSeenThroughItsHeartbeat) {
   EXPECT_EQ(n.controller().heartbeat_state, cc::NodeState::BootUp);
 }
 
+TEST(RunStats, SettleTimeIsTheLastSampleOutsideATenthOfADegreeOfTheControllersTarget) {
+  RunStats st;
+  ControllerView none;
+  ControllerView ctl;
+  ctl.have_status = true;
+  ctl.target_rad = deg_to_rad(-14.08);
+  auto row = [](double t, double theta_deg, bool open, double res) {
+    TelemetryRow r{};
+    r.t_s = t;
+    r.theta_rad = deg_to_rad(theta_deg);
+    r.open_circuit = open;
+    r.res_applied_ohm = res;
+    return r;
+  };
+  st.add(row(0, -14.08, false, 101.0), false, none);  // no target yet: counts as outside
+  EXPECT_EQ(st.settle.settle_time_s(), 0.0);
+  st.add(row(1, -14.08, false, 101.0), false, none);
+  EXPECT_EQ(st.settle.settle_time_s(), 1.0);
+  EXPECT_FALSE(st.have_target);
+  EXPECT_FALSE(st.have_res);  // no setpoint yet
+  st.add(row(2, -20.0, false, 300.0), true, ctl);
+  st.add(row(3, -14.15, false, 500.0), true, ctl);  // 0.07 deg off: inside
+  st.add(row(4, -14.0, true, 0.0), true, ctl);      // 0.08 deg off; open circuit: not in the range
+  EXPECT_TRUE(st.have_target);
+  EXPECT_DOUBLE_EQ(st.target_rad, deg_to_rad(-14.08));
+  EXPECT_EQ(st.settle.settle_time_s(), 2.0);
+  EXPECT_TRUE(st.have_res);
+  EXPECT_EQ(st.min_res_applied_ohm, 300.0);
+  EXPECT_EQ(st.max_res_applied_ohm, 500.0);
+  // the same as the one settle-time definition
+  SettleTracker ref;
+  ref.add_without_target(1);
+  ref.add(2, deg_to_rad(-20.0), deg_to_rad(-14.08));
+  ref.add(3, deg_to_rad(-14.15), deg_to_rad(-14.08));
+  ref.add(4, deg_to_rad(-14.0), deg_to_rad(-14.08));
+  EXPECT_EQ(st.settle.settle_time_s(), ref.settle_time_s());
+}
+
 // End to end over the in-process bus: a minimal lockstep controller running Eq. 13 on what it
 // receives, against the same loop run on the plant directly (no CAN). The difference is the
 // frames' quantization only.
