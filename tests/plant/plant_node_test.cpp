@@ -98,7 +98,7 @@ TEST(PlantNode, StartPublishesBootHeartbeatAndSampleZero) {
   ASSERT_EQ(l.times.size(), 1u);
   EXPECT_EQ(l.times[0].sim_time_s, 0.0);
   ASSERT_EQ(l.actuator.size(), 1u);
-  // initial resistor: the equilibrium resistance of --from (reference-values.md: ~101 Ohm)
+  // initial resistor: the equilibrium resistance of --from (~101 Ohm at -82.82 deg)
   EXPECT_NEAR(l.actuator[0].res_applied_ohm, 101.1, 1.0);
   EXPECT_EQ(n.rows().size(), 1u);
 }

@@ -78,7 +78,7 @@ TEST(Plant, EquilibriumWithItsResistanceStaysPut) {
   const double th = deg_to_rad(-14.08);
   const ResistorInput u = equilibrium_input(ph, th);
   ASSERT_FALSE(u.open_circuit);
-  EXPECT_NEAR(u.res_u_ohm, 545.38, 0.5);  // reference-values.md
+  EXPECT_NEAR(u.res_u_ohm, 545.38, 0.5);  // the equilibrium resistance of -14.08 deg (README)
   Plant plant(p, th, u);
   for (int i = 0; i < 7200; ++i) plant.step(1.0);
   EXPECT_NEAR(plant.state().x.theta_rad, th, 1e-8);

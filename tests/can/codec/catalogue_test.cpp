@@ -1,4 +1,4 @@
-// The catalogue meets the protocol requirements of issue 3 (resolution, ranges, ids, E2E).
+// The catalogue meets the protocol requirements (resolution, ranges, ids, E2E).
 #include <gtest/gtest.h>
 
 #include <cmath>
