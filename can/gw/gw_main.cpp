@@ -73,95 +73,101 @@ tether::Json summary_json(const tether::can::gw::GwCounters& c, const tether::ca
   return j;
 }
 
-int run_ctl(const std::string& path, const std::vector<std::string>& words, int timeout_ms) {
+struct CtlCmd {
+  std::string path;
+  std::vector<std::string> words;
+  int timeout_ms = 2000;
+};
+
+CLI::App* add_ctl(CLI::App& app, CtlCmd& c) {
+  auto* ctl = app.add_subcommand("ctl", "send one command to a running gateway and print the reply");
+  ctl->add_option("path", c.path, "control socket path")->required();
+  ctl->add_option("command", c.words, "add RULE | del N | clear | cut [ab|ba] | restore [ab|ba] | stats | rules")
+      ->required();
+  ctl->add_option("--timeout-ms", c.timeout_ms, "reply timeout")->check(CLI::Range(1, 60000));
+  ctl->prefix_command();  // "add drop id=..." words are passed through untouched
+  return ctl;
+}
+
+int run_ctl(const CtlCmd& c) {
   std::string cmd;
-  for (const auto& w : words) cmd += (cmd.empty() ? "" : " ") + w;
+  for (const auto& w : c.words) cmd += (cmd.empty() ? "" : " ") + w;
   std::string reply, err;
-  if (!tether::can::gw::control_request(path, cmd, timeout_ms, reply, err)) {
+  if (!tether::can::gw::control_request(c.path, cmd, c.timeout_ms, reply, err)) {
     cli::print_error(kProgram, "ctl: " + err);
     return cli::kExitUsage;
   }
   std::printf("%s\n", reply.c_str());
-  return reply.rfind("ok", 0) == 0 ? 0 : 1;
+  return reply.rfind("ok", 0) == 0 ? cli::kExitOk : cli::kExitIo;
 }
 
-}  // namespace
-
-int main(int argc, char** argv) {
-  using namespace tether::can;
-  CLI::App app{"tether-gw: CAN gateway between two buses with per-identifier impairments", kProgram};
+struct GatewayOptions {
   std::string spec_a, spec_b, control_path, json_path;
   std::vector<std::string> rule_texts, at_texts;
   uint64_t seed = 1;
   size_t max_queue = 4096;
   double stats_every_s = 0;
   bool start_cut = false;
-  app.add_option("--a", spec_a, "bus A (vcan0, unix:NAME)");
-  app.add_option("--b", spec_b, "bus B");
-  app.add_option("--rule", rule_texts, "impairment rule, repeatable (\"drop id=0x101 p=0.2\")");
-  app.add_option("--at", at_texts, "scheduled frame, repeatable: \"AT_SIM_S ab|ba FRAME\" (sent when the bus's "
+};
+
+void add_gateway_options(CLI::App& app, GatewayOptions& o) {
+  app.add_option("--a", o.spec_a, "bus A (vcan0, unix:NAME)");
+  app.add_option("--b", o.spec_b, "bus B");
+  app.add_option("--rule", o.rule_texts, "impairment rule, repeatable (\"drop id=0x101 p=0.2\")");
+  app.add_option("--at", o.at_texts, "scheduled frame, repeatable: \"AT_SIM_S ab|ba FRAME\" (sent when the bus's "
                  "SensorTime reaches AT_SIM_S)");
-  app.add_option("--seed", seed, "RNG seed for probabilistic rules (decimal, 0..2^64-1)")
-      ->check(tether::cli::DecimalUnsigned());
-  app.add_option("--max-queue", max_queue, "bounded delay queue, frames")->check(CLI::Range(1, 1 << 20));
-  app.add_option("--control", control_path, "AF_UNIX datagram control socket path");
-  app.add_option("--stats-every-s", stats_every_s, "print counters every S wall seconds (0: never)")
-      ->check(tether::cli::FiniteDecimal())
+  app.add_option("--seed", o.seed, "RNG seed for probabilistic rules (decimal, 0..2^64-1)")
+      ->check(cli::DecimalUnsigned());
+  app.add_option("--max-queue", o.max_queue, "bounded delay queue, frames")->check(CLI::Range(1, 1 << 20));
+  app.add_option("--control", o.control_path, "AF_UNIX datagram control socket path");
+  app.add_option("--stats-every-s", o.stats_every_s, "print counters every S wall seconds (0: never)")
+      ->check(cli::FiniteDecimal())
       ->check(CLI::Range(0.0, 86400.0));
-  app.add_option("--json-summary", json_path, "write the final counters as one JSON object");
-  app.add_flag("--cut", start_cut, "start with the link cut (both directions)");
-  auto* ctl = app.add_subcommand("ctl", "send one command to a running gateway and print the reply");
-  std::string ctl_path;
-  std::vector<std::string> ctl_words;
-  int ctl_timeout_ms = 2000;
-  ctl->add_option("path", ctl_path, "control socket path")->required();
-  ctl->add_option("command", ctl_words, "add RULE | del N | clear | cut [ab|ba] | restore [ab|ba] | stats | rules")
-      ->required();
-  ctl->add_option("--timeout-ms", ctl_timeout_ms, "reply timeout")->check(CLI::Range(1, 60000));
-  ctl->prefix_command();  // "add drop id=..." words are passed through untouched
-  if (const int rc = cli::parse_or_exit_code(app, argc, argv, kProgram); rc >= 0) return rc;
-  if (*ctl) {
-    auto rest = ctl->remaining();
-    ctl_words.insert(ctl_words.end(), rest.begin(), rest.end());
-    return run_ctl(ctl_path, ctl_words, ctl_timeout_ms);
-  }
-  if (spec_a.empty() || spec_b.empty()) {
+  app.add_option("--json-summary", o.json_path, "write the final counters as one JSON object");
+  app.add_flag("--cut", o.start_cut, "start with the link cut (both directions)");
+}
+
+// Checks the options and loads the rules and scheduled frames into imp; -1 to go on, else the
+// exit code (printed).
+int configure(const GatewayOptions& o, tether::can::gw::Impairer& imp) {
+  namespace gw = tether::can::gw;
+  if (o.spec_a.empty() || o.spec_b.empty())
     return cli::usage_error(kProgram, "--a SPEC and --b SPEC are required (e.g. --a unix:ctl --b unix:plant)");
-  }
-  if (spec_a == spec_b) {
-    return cli::usage_error(kProgram, "--a and --b are the same bus '" + spec_a + "': that would loop every frame");
-  }
-  gw::Impairer imp(seed, max_queue);
-  for (const auto& t : rule_texts) {
+  if (o.spec_a == o.spec_b)
+    return cli::usage_error(kProgram, "--a and --b are the same bus '" + o.spec_a + "': that would loop every frame");
+  for (const auto& t : o.rule_texts) {
     gw::Rule r;
     std::string err;
-    if (!gw::parse_rule(t, r, err)) {
-      return cli::usage_error(kProgram, "--rule '" + t + "': " + err);
-    }
+    if (!gw::parse_rule(t, r, err)) return cli::usage_error(kProgram, "--rule '" + t + "': " + err);
     imp.add_rule(r);
   }
-  for (const auto& t : at_texts) {
+  for (const auto& t : o.at_texts) {
     gw::Scheduled sch;
     std::string err;
-    if (!gw::parse_scheduled(t, sch, err)) {
-      return cli::usage_error(kProgram, "--at '" + t + "': " + err);
-    }
+    if (!gw::parse_scheduled(t, sch, err)) return cli::usage_error(kProgram, "--at '" + t + "': " + err);
     imp.schedule(sch);
   }
-  auto a = open_bus(spec_a);
+  return -1;
+}
+
+int run_gateway(const GatewayOptions& o) {
+  using namespace tether::can;
+  gw::Impairer imp(o.seed, o.max_queue);
+  if (const int rc = configure(o, imp); rc >= 0) return rc;
+  auto a = open_bus(o.spec_a);
   if (!a.bus) {
     cli::print_error(kProgram, "bus A: " + a.error);
     return cli::kExitIo;
   }
-  auto b = open_bus(spec_b);
+  auto b = open_bus(o.spec_b);
   if (!b.bus) {
     cli::print_error(kProgram, "bus B: " + b.error);
     return cli::kExitIo;
   }
   gw::ControlServer server;
-  if (!control_path.empty()) {
+  if (!o.control_path.empty()) {
     std::string err;
-    if (!server.open(control_path, err)) {
+    if (!server.open(o.control_path, err)) {
       cli::print_error(kProgram, err);
       return cli::kExitIo;
     }
@@ -170,16 +176,17 @@ int main(int argc, char** argv) {
   sa.sa_handler = on_signal;
   sigemptyset(&sa.sa_mask);
   for (int s : {SIGINT, SIGTERM, SIGUSR1, SIGUSR2}) sigaction(s, &sa, nullptr);
-  if (start_cut) imp.set_cut(gw::DirSel::Both, true, mono_ns());
+  if (o.start_cut) imp.set_cut(gw::DirSel::Both, true, mono_ns());
 
   gw::Gateway gateway(*a.bus, *b.bus, imp);
   std::printf("tether-gw: %s <-> %s, %zu scheduled frames, %zu rules, seed %llu%s%s (pid %d; stop: kill -INT %d)\n",
-              spec_a.c_str(), spec_b.c_str(), imp.scheduled_pending(), imp.rules().size(), static_cast<unsigned long long>(seed),
-              control_path.empty() ? "" : ", control ", control_path.c_str(), getpid(), getpid());
+              o.spec_a.c_str(), o.spec_b.c_str(), imp.scheduled_pending(), imp.rules().size(),
+              static_cast<unsigned long long>(o.seed), o.control_path.empty() ? "" : ", control ",
+              o.control_path.c_str(), getpid(), getpid());
   for (const auto& e : imp.rules()) std::printf("tether-gw: rule #%d %s\n", e.handle, gw::format_rule(e.rule).c_str());
   std::fflush(stdout);
 
-  const int64_t stats_ns = static_cast<int64_t>(stats_every_s * 1e9);
+  const int64_t stats_ns = static_cast<int64_t>(o.stats_every_s * 1e9);
   int64_t next_stats = mono_ns() + stats_ns;
   std::string request;
   while (!g_stop) {
@@ -228,12 +235,29 @@ int main(int argc, char** argv) {
     std::printf("tether-gw: rule #%d %s matched=%llu applied=%llu\n", e.handle, gw::format_rule(e.rule).c_str(),
                 static_cast<unsigned long long>(e.matched), static_cast<unsigned long long>(e.applied));
   std::fflush(stdout);
-  if (!json_path.empty()) {
+  if (!o.json_path.empty()) {
     std::string err;
-    if (!tether::write_json_file(json_path, summary_json(imp.counters(), gc), err)) {
+    if (!tether::write_json_file(o.json_path, summary_json(imp.counters(), gc), err)) {
       cli::print_error(kProgram, err);
       return cli::kExitIo;
     }
   }
-  return 0;
+  return cli::kExitOk;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{"tether-gw: CAN gateway between two buses with per-identifier impairments", kProgram};
+  GatewayOptions gw;
+  CtlCmd ctl;
+  add_gateway_options(app, gw);
+  CLI::App* ctl_app = add_ctl(app, ctl);
+  if (const int rc = cli::parse_or_exit_code(app, argc, argv, kProgram); rc >= 0) return rc;
+  if (*ctl_app) {
+    const auto rest = ctl_app->remaining();
+    ctl.words.insert(ctl.words.end(), rest.begin(), rest.end());
+    return run_ctl(ctl);
+  }
+  return run_gateway(gw);
 }
