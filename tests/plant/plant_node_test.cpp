@@ -98,7 +98,7 @@ TEST(PlantNode, StartPublishesBootHeartbeatAndSampleZero) {
   ASSERT_EQ(l.times.size(), 1u);
   EXPECT_EQ(l.times[0].sim_time_s, 0.0);
   ASSERT_EQ(l.actuator.size(), 1u);
-  // initial resistor: the equilibrium resistance of --from (reference-values.md: ~101 Ohm)
+  // initial resistor: the equilibrium resistance of --from (~101 Ohm at -82.82 deg)
   EXPECT_NEAR(l.actuator[0].res_applied_ohm, 101.1, 1.0);
   EXPECT_EQ(n.rows().size(), 1u);
 }
@@ -384,6 +384,160 @@ TEST(PlantNode, DurationEndsTheRunInBothModes) {
   m.tick(10 * kS);
   EXPECT_TRUE(m.finished());
   EXPECT_DOUBLE_EQ(m.sim_time_s(), 10.0);
+}
+
+TEST(PlantNode, ReceiveFiltersPassExactlyTheConsumedCatalogueFrames) {
+  const std::vector<::can_filter> filters = receive_filters();
+  ASSERT_EQ(filters.size(), kConsumedFrames.size());
+  for (const cc::FrameSpec& spec : cc::kCatalogue) {
+    bool passes = false;
+    for (const ::can_filter& f : filters) passes = passes || cc::filter_matches(f, spec.can_id);
+    EXPECT_EQ(passes, consumes(spec.key)) << spec.name;
+  }
+  EXPECT_TRUE(consumes(cc::FrameId::ResistorSetpoint));
+  EXPECT_TRUE(consumes(cc::FrameId::HeartbeatController));
+  EXPECT_FALSE(consumes(cc::FrameId::HeartbeatPlant));  // its own
+  EXPECT_FALSE(consumes(cc::FrameId::SensorAngle));
+}
+
+TEST(PlantNode, EveryWireFaultKindMapsToOnePlantFaultAndBack) {
+  for (const cc::FaultKindInfo& i : cc::kFaultKinds) {
+    const SensorFault s = sensor_fault_of(i.kind);
+    const ActuatorFault a = actuator_fault_of(i.kind);
+    if (i.kind == FaultKind::All) {
+      EXPECT_EQ(s, SensorFault::None);
+      EXPECT_EQ(a, ActuatorFault::None);
+      continue;
+    }
+    EXPECT_NE(s == SensorFault::None, a == ActuatorFault::None) << i.name;
+    EXPECT_EQ(s != SensorFault::None ? fault_kind_of(s) : fault_kind_of(a), i.kind) << i.name;
+  }
+  EXPECT_FALSE(fault_kind_from_wire(10).has_value());
+  EXPECT_FALSE(fault_kind_from_wire(255).has_value());
+}
+
+TEST(PlantNode, NotConsumedCatalogueFramesAreCountedAsNotForUs) {
+  PlantNode n(Params{}, lockstep_cfg());
+  n.tick(0);
+  cc::E2ESenderState tx;
+  ::can_frame f{};
+  cc::Heartbeat hb;
+  hb.node = cc::Node::Operator;
+  ASSERT_EQ(cc::encode(hb, tx, f), cc::EncodeStatus::Ok);
+  n.on_frame(f, 0);
+  ::can_frame corrupt = f;
+  corrupt.data[0] ^= 0xFF;  // not even decoded: the plant does not consume it
+  n.on_frame(corrupt, 0);
+  EXPECT_EQ(n.counters().not_for_us, 2u);
+  EXPECT_EQ(n.counters().rejected_total, 0u);
+}
+
+// The controller's three status frames of one cycle.
+struct ReportSender {
+  cc::Sender tx;
+  std::array<::can_frame, 3> frames(uint8_t cycle, cc::ControllerMode mode, double target_rad, uint32_t slips) {
+    cc::ControllerReport r;
+    r.cycle_counter = cycle;
+    r.mode = mode;
+    r.target_rad = target_rad;
+    r.res_u_cmd_ohm = 321.0;
+    r.cycle_slips = slips;
+    r.worst_exec_us = 17;
+    r.fault_flags = cc::kCtlFaultGuard;
+    std::array<::can_frame, 3> out{};
+    EXPECT_EQ(tx.encode(r, out), cc::EncodeStatus::Ok);
+    return out;
+  }
+};
+
+TEST(PlantNode, ControllerViewIsTheLastCompleteReport) {
+  PlantNode n(Params{}, lockstep_cfg());
+  n.tick(0);
+  ReportSender rs;
+  const auto a = rs.frames(1, cc::ControllerMode::Maneuver, -0.25, 3);
+  n.on_frame(a[0], 0);
+  n.on_frame(a[1], 0);
+  EXPECT_FALSE(n.controller().have_status);  // two of three parts: not yet a report
+  n.on_frame(a[2], 0);
+  ASSERT_TRUE(n.controller().have_status);
+  EXPECT_EQ(n.controller().mode, cc::ControllerMode::Maneuver);
+  EXPECT_NEAR(n.controller().target_rad, -0.25, 1e-7);
+  EXPECT_NEAR(n.controller().res_u_cmd_ohm, 321.0, 0.01);
+  EXPECT_EQ(n.controller().cycle_slips, 3u);
+  EXPECT_EQ(n.controller().worst_exec_us, 17u);
+  EXPECT_EQ(n.controller().fault_flags, cc::kCtlFaultGuard);
+  // a cycle whose Loop frame is lost leaves the view at the last complete report
+  const auto b = rs.frames(2, cc::ControllerMode::Safe, -0.5, 4);
+  n.on_frame(b[0], 0);
+  n.on_frame(b[1], 0);
+  const auto c = rs.frames(3, cc::ControllerMode::Safe, -0.5, 5);
+  n.on_frame(c[0], 0);
+  EXPECT_EQ(n.controller().mode, cc::ControllerMode::Maneuver);
+  n.on_frame(c[1], 0);
+  n.on_frame(c[2], 0);
+  EXPECT_EQ(n.controller().mode, cc::ControllerMode::Safe);
+  EXPECT_EQ(n.controller().cycle_slips, 5u);
+}
+
+TEST(PlantNode, ControllerRestartIsSeenThroughItsHeartbeat) {
+  PlantNode n(Params{}, lockstep_cfg());
+  n.tick(0);
+  auto heartbeat = [](cc::E2ESenderState& tx, cc::NodeState st, uint32_t up) {
+    cc::Heartbeat hb;
+    hb.node = cc::Node::Controller;
+    hb.state = st;
+    hb.uptime_s = up;
+    ::can_frame f{};
+    EXPECT_EQ(cc::encode(hb, tx, f), cc::EncodeStatus::Ok);
+    return f;
+  };
+  cc::E2ESenderState first;
+  for (uint32_t up = 0; up < 5; ++up)
+    n.on_frame(heartbeat(first, up == 0 ? cc::NodeState::BootUp : cc::NodeState::Operational, up), 0);
+  EXPECT_EQ(n.controller().restarts_seen, 0u);
+  cc::E2ESenderState restarted;  // its alive counter starts afresh
+  n.on_frame(heartbeat(restarted, cc::NodeState::BootUp, 0), 0);
+  EXPECT_EQ(n.controller().restarts_seen, 1u);
+  EXPECT_EQ(n.controller().heartbeat_resyncs, 1u);
+  EXPECT_EQ(n.controller().heartbeat_state, cc::NodeState::BootUp);
+}
+
+TEST(RunStats, SettleTimeIsTheLastSampleOutsideATenthOfADegreeOfTheControllersTarget) {
+  RunStats st;
+  ControllerView none;
+  ControllerView ctl;
+  ctl.have_status = true;
+  ctl.target_rad = deg_to_rad(-14.08);
+  auto row = [](double t, double theta_deg, bool open, double res) {
+    TelemetryRow r{};
+    r.t_s = t;
+    r.theta_rad = deg_to_rad(theta_deg);
+    r.open_circuit = open;
+    r.res_applied_ohm = res;
+    return r;
+  };
+  st.add(row(0, -14.08, false, 101.0), false, none);  // no target yet: counts as outside
+  EXPECT_EQ(st.settle.settle_time_s(), 0.0);
+  st.add(row(1, -14.08, false, 101.0), false, none);
+  EXPECT_EQ(st.settle.settle_time_s(), 1.0);
+  EXPECT_FALSE(st.have_target);
+  EXPECT_FALSE(st.have_res);  // no setpoint yet
+  st.add(row(2, -20.0, false, 300.0), true, ctl);
+  st.add(row(3, -14.15, false, 500.0), true, ctl);  // 0.07 deg off: inside
+  st.add(row(4, -14.0, true, 0.0), true, ctl);      // 0.08 deg off; open circuit: not in the range
+  EXPECT_TRUE(st.have_target);
+  EXPECT_DOUBLE_EQ(st.target_rad, deg_to_rad(-14.08));
+  EXPECT_EQ(st.settle.settle_time_s(), 2.0);
+  EXPECT_TRUE(st.have_res);
+  EXPECT_EQ(st.min_res_applied_ohm, 300.0);
+  EXPECT_EQ(st.max_res_applied_ohm, 500.0);
+  // the same as the one settle-time definition
+  SettleTracker ref;
+  ref.add_without_target(1);
+  ref.add(2, deg_to_rad(-20.0), deg_to_rad(-14.08));
+  ref.add(3, deg_to_rad(-14.15), deg_to_rad(-14.08));
+  ref.add(4, deg_to_rad(-14.0), deg_to_rad(-14.08));
+  EXPECT_EQ(st.settle.settle_time_s(), ref.settle_time_s());
 }
 
 // End to end over the in-process bus: a minimal lockstep controller running Eq. 13 on what it
