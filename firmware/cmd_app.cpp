@@ -1,175 +1,193 @@
 #include "firmware/cmd_app.hpp"
 
 #include <CLI/CLI.hpp>
+#include <algorithm>
 #include <cmath>
+#include <spdlog/fmt/fmt.h>
 #include <string>
+#include <variant>
 
 #include "can/bus/bus.hpp"
-#include "common/config.hpp"
+#include "can/bus/pump.hpp"
+#include "common/cli_error.hpp"
+#include "common/cli_number.hpp"
 #include "common/physics.hpp"
 #include "firmware/fw_node.hpp"
 #include "firmware/rate_loop.hpp"
+#include "firmware/wire_map.hpp"
 
 namespace tether::fw {
 
 namespace {
+constexpr const char* kProgram = "tether-cmd";
 constexpr uint32_t id_of(can::FrameId f) { return can::frame_spec(f).can_id; }
-constexpr uint8_t kHaveAll = 0x7;
+
+bool is_status_frame(uint32_t id) {
+  return id == id_of(can::FrameId::HeartbeatController) ||
+         id == id_of(can::FrameId::ControllerStatus) ||
+         id == id_of(can::FrameId::ControllerResistance) || id == id_of(can::FrameId::ControllerLoop);
+}
+
+std::string fault_names(uint16_t flags) {
+  std::string s;
+  for (int b = 0; b < kFaultBitCount; ++b) {
+    if ((flags & (1u << b)) == 0) continue;
+    if (!s.empty()) s += ',';
+    s += fault_bit_name(b);
+  }
+  return s;
+}
+
+const char* printed(const char* name) { return name != nullptr ? name : "unknown"; }
 }  // namespace
 
 bool StatusListener::handle(const ::can_frame& f, StatusView& out) {
-  const uint32_t id = f.can_id;
-  if (id == id_of(can::FrameId::HeartbeatController)) {
-    can::Heartbeat h;
-    if (!can::accepted(can::decode(f, rx_hb_, h))) {
-      ++rejected_;
-      return false;
-    }
-    hb_.heartbeat_seen = true;
-    hb_.uptime_s = h.uptime_s;
-    hb_.state = h.state;
+  if ((f.can_id & (CAN_EFF_FLAG | CAN_RTR_FLAG | CAN_ERR_FLAG)) != 0 || !is_status_frame(f.can_id)) {
     return false;
   }
-  uint8_t cycle = 0;
-  uint8_t part = 0;
-  if (id == id_of(can::FrameId::ControllerStatus)) {
-    can::ControllerStatus m;
-    if (!can::accepted(can::decode(f, rx_st_, m))) {
-      ++rejected_;
-      return false;
-    }
-    st_ = m;
-    cycle = m.cycle_counter;
-    part = 1;
-  } else if (id == id_of(can::FrameId::ControllerResistance)) {
-    can::ControllerResistance m;
-    if (!can::accepted(can::decode(f, rx_res_, m))) {
-      ++rejected_;
-      return false;
-    }
-    res_ = m;
-    cycle = m.cycle_counter;
-    part = 2;
-  } else if (id == id_of(can::FrameId::ControllerLoop)) {
-    can::ControllerLoop m;
-    if (!can::accepted(can::decode(f, rx_loop_, m))) {
-      ++rejected_;
-      return false;
-    }
-    loop_ = m;
-    cycle = m.cycle_counter;
-    part = 4;
-  } else {
+  can::AnyMessage msg;
+  if (!can::accepted(rx_.receive(f, msg))) {
+    ++rejected_;
     return false;
   }
-  // Keep only parts of the cycle of the frame just received.
-  uint8_t have = part;
-  if ((have_ & 1) && part != 1 && st_.cycle_counter == cycle) have |= 1;
-  if ((have_ & 2) && part != 2 && res_.cycle_counter == cycle) have |= 2;
-  if ((have_ & 4) && part != 4 && loop_.cycle_counter == cycle) have |= 4;
-  have_ = have;
-  if (have_ != kHaveAll) return false;
-  have_ = 0;
+  bool complete = false;
+  std::visit(
+      [&](const auto& m) {
+        using M = std::decay_t<decltype(m)>;
+        if constexpr (std::is_same_v<M, can::Heartbeat>) {
+          hb_.heartbeat_seen = true;
+          hb_.uptime_s = m.uptime_s;
+          hb_.state = m.state;
+        } else if constexpr (std::is_same_v<M, can::ControllerStatus> ||
+                             std::is_same_v<M, can::ControllerResistance> ||
+                             std::is_same_v<M, can::ControllerLoop>) {
+          complete = join_.add(m);
+        }
+      },
+      msg);
+  if (!complete) return false;
+  const can::ControllerReport& r = join_.sample();
   out = hb_;
-  const auto mode_value = static_cast<uint8_t>(st_.mode);
-  out.mode = mode_value <= static_cast<uint8_t>(Mode::Safe) ? static_cast<Mode>(mode_value)
-                                                           : Mode::Boot;
-  out.target_rad = st_.target_rad;
-  out.saturation = static_cast<Saturation>(static_cast<uint8_t>(st_.saturation));
-  out.fault_flags = st_.fault_flags;
-  out.cycle = cycle;
-  out.res_u_cmd_ohm = res_.res_u_cmd_ohm;
-  out.res_u_unclamped_ohm = res_.res_u_unclamped_ohm;
-  out.cycle_slips = loop_.cycle_slips;
-  out.worst_exec_us = loop_.worst_exec_us;
+  out.mode = mode_from_wire(r.mode).value_or(Mode::Boot);
+  out.target_rad = r.target_rad;
+  out.saturation = saturation_from_wire(r.saturation);
+  out.fault_flags = r.fault_flags;
+  out.cycle = r.cycle_counter;
+  out.res_u_cmd_ohm = r.res_u_cmd_ohm;
+  out.res_u_unclamped_ohm = r.res_u_unclamped_ohm;
+  out.cycle_slips = r.cycle_slips;
+  out.worst_exec_us = r.worst_exec_us;
   return true;
 }
 
-void format_status(const StatusView& s, bool json, char* buf, size_t size) {
-  char faults[96] = "";
-  size_t n = 0;
-  for (int b = 0; b < kFaultBitCount; ++b) {
-    if ((s.fault_flags & (1u << b)) == 0) continue;
-    const int w = std::snprintf(faults + n, sizeof faults - n, "%s%s", n ? "," : "",
-                                fault_bit_name(b));
-    if (w > 0) n += static_cast<size_t>(w);
-    if (n >= sizeof faults) break;
-  }
-  if (json) {
-    std::snprintf(buf, size,
-                  "{\"mode\": \"%s\", \"target_deg\": %.6f, \"res_u_cmd_ohm\": %.2f, "
-                  "\"res_u_unclamped_ohm\": %.0f, \"saturation\": \"%s\", \"fault_flags\": %u, "
-                  "\"faults\": \"%s\", \"cycle_slips\": %u, \"worst_exec_us\": %u, "
-                  "\"uptime_s\": %u, \"heartbeat_seen\": %s}",
-                  to_string(s.mode), rad_to_deg(s.target_rad), s.res_u_cmd_ohm,
-                  s.res_u_unclamped_ohm, to_string(s.saturation),
-                  static_cast<unsigned>(s.fault_flags), faults, s.cycle_slips, s.worst_exec_us,
-                  s.uptime_s, s.heartbeat_seen ? "true" : "false");
-  } else {
-    std::snprintf(buf, size,
-                  "mode=%s target_deg=%.4f res_u_cmd_ohm=%.2f res_u_unclamped_ohm=%.0f "
-                  "saturation=%s faults=%s slips=%u worst_exec_us=%u uptime_s=%u",
-                  to_string(s.mode), rad_to_deg(s.target_rad), s.res_u_cmd_ohm,
-                  s.res_u_unclamped_ohm, to_string(s.saturation), n ? faults : "none",
-                  s.cycle_slips, s.worst_exec_us, s.uptime_s);
-  }
+std::string format_status_text(const StatusView& s) {
+  const std::string faults = fault_names(s.fault_flags);
+  return fmt::format(
+      "mode={} target_deg={:.4f} res_u_cmd_ohm={:.2f} res_u_unclamped_ohm={:.0f} saturation={} "
+      "faults={} slips={} worst_exec_us={} uptime_s={}",
+      printed(can::to_string(to_wire(s.mode))), rad_to_deg(s.target_rad), s.res_u_cmd_ohm,
+      s.res_u_unclamped_ohm, printed(can::to_string(to_wire(s.saturation))),
+      faults.empty() ? "none" : faults, s.cycle_slips, s.worst_exec_us, s.uptime_s);
+}
+
+Json status_json(const StatusView& s) {
+  Json j;
+  j["mode"] = printed(can::to_string(to_wire(s.mode)));
+  j["target_deg"] = rad_to_deg(s.target_rad);
+  j["res_u_cmd_ohm"] = s.res_u_cmd_ohm;
+  j["res_u_unclamped_ohm"] = s.res_u_unclamped_ohm;
+  j["saturation"] = printed(can::to_string(to_wire(s.saturation)));
+  j["fault_flags"] = s.fault_flags;
+  j["faults"] = fault_names(s.fault_flags);
+  j["cycle_slips"] = s.cycle_slips;
+  j["worst_exec_us"] = s.worst_exec_us;
+  j["uptime_s"] = s.uptime_s;
+  j["heartbeat_seen"] = s.heartbeat_seen;
+  return j;
 }
 
 namespace {
 
 struct Cmd {
-  can::Bus& bus;
-  StatusListener listener;
+  can::BusPump pump;
+  StatusListener listener{};
+  can::Sender tx{};
   StatusView last{};
   bool have = false;
   bool ever = false;
 
-  // Receives for up to wait_ns; true when a new complete status arrived.
+  // Receives for up to wait_ns; true when a new complete status arrived (then the frames
+  // already pending are taken too, so the newest status wins).
   bool poll_status(int64_t wait_ns) {
     const int64_t end = monotonic_now_ns() + wait_ns;
-    can::RxFrame rx{};
     bool got = false;
     for (;;) {
       const int64_t now = monotonic_now_ns();
       if (!got && now >= end && wait_ns > 0) return false;
-      int64_t left = got ? 0 : end - now;
-      if (left < 0) left = 0;
-      const can::BusStatus s = bus.receive(rx, left);
-      if (s != can::BusStatus::Ok) return got;
-      StatusView v;
-      if (listener.handle(rx.frame, v)) {
-        last = v;
-        have = true;
-        ever = true;
-        got = true;
-      }
+      const int64_t left = got ? 0 : std::max<int64_t>(0, end - now);
+      int frames = 0;
+      const can::BusStatus s = pump.receive(left, [&](const can::RxFrame& rx) {
+        ++frames;
+        StatusView v;
+        if (listener.handle(rx.frame, v)) {
+          last = v;
+          have = true;
+          ever = true;
+          got = true;
+        }
+      });
+      if (s == can::BusStatus::Ok) continue;  // burst limit: more pending
+      if (s != can::BusStatus::Timeout || frames == 0 || got) return got;
     }
   }
+
+  bool send(const can::OperatorCommand& c) {
+    ::can_frame f{};
+    if (tx.encode(c, f) == can::EncodeStatus::NotANumber) return false;
+    return pump.send(std::span<const ::can_frame>(&f, 1), 0) == 0;
+  }
 };
+
+int fail(std::FILE* err, int code, const std::string& msg) {
+  std::fprintf(err, "%s: error: %s\n", kProgram, cli::one_line(msg).c_str());
+  std::fflush(err);
+  return code;
+}
+
+void print_line(std::FILE* out, const std::string& s) {
+  std::fprintf(out, "%s\n", s.c_str());
+  std::fflush(out);
+}
 
 }  // namespace
 
 int run_cmd(int argc, const char* const* argv, const std::atomic<bool>& stop, std::FILE* out,
             std::FILE* err) {
-  CLI::App app{"tether-cmd: operator tool for tether-fw", "tether-cmd"};
-  std::string bus_spec = "vcan0", timeout = "3", interval = "1", target, wn, zeta, mode;
+  CLI::App app{"tether-cmd: operator tool for tether-fw", kProgram};
+  std::string bus_spec = "vcan0", mode;
+  double timeout_s = 3.0, interval_s = 1.0, target_deg = 0.0;
+  OperatorRequest req;
   bool follow = false, json = false;
   app.add_option("--bus", bus_spec, "bus: vcan0/can0, unix:NAME or mem:NAME")->capture_default_str();
-  app.add_option("--timeout-s", timeout, "wall seconds to wait for the controller");
+  app.add_option("--timeout-s", timeout_s, "wall seconds to wait for the controller, (0, 3600]")
+      ->check(cli::FiniteDecimal());
   app.require_subcommand(1);
   auto* status = app.add_subcommand("status", "print the controller status");
   status->add_flag("--follow", follow, "keep printing (Ctrl-C ends)");
   status->add_flag("--json", json, "one JSON object per line");
-  status->add_option("--interval-s", interval, "with --follow: seconds between lines");
+  status->add_option("--interval-s", interval_s, "with --follow: seconds between lines, [0, 3600]")
+      ->check(cli::FiniteDecimal());
   auto* tgt = app.add_subcommand("target", "set the target angle");
-  tgt->add_option("DEG", target, "target theta2f in degrees")->required();
+  tgt->add_option("DEG", target_deg, "target theta2f in degrees, (-180, 180]")
+      ->required()
+      ->check(cli::FiniteDecimal());
   auto* md = app.add_subcommand("mode", "request a mode");
   md->add_option("MODE", mode, "hold, maneuver, standby or safe")
       ->required()
       ->check(CLI::IsMember({"hold", "maneuver", "standby", "safe"}));
   auto* gn = app.add_subcommand("gains", "set the Eq. 15 gains");
-  gn->add_option("--wn", wn, "natural frequency, rad/s")->required();
-  gn->add_option("--zeta", zeta, "damping ratio")->required();
+  gn->add_option("--wn", req.wn_rad_s, "natural frequency, rad/s")->required()->check(cli::FiniteDecimal());
+  gn->add_option("--zeta", req.zeta, "damping ratio")->required()->check(cli::FiniteDecimal());
   // Subcommand options after the subcommand, global ones anywhere.
   for (auto* s : {status, tgt, md, gn}) s->fallthrough();
   try {
@@ -177,72 +195,54 @@ int run_cmd(int argc, const char* const* argv, const std::atomic<bool>& stop, st
   } catch (const CLI::ParseError& e) {
     if (e.get_exit_code() == 0) {
       std::fprintf(out, "%s", app.help().c_str());
-      return 0;
+      return cli::kExitOk;
     }
-    std::fprintf(err, "tether-cmd: %s\n", e.what());
-    return 2;
+    return fail(err, cli::kExitUsage, std::string(e.what()) + " (see tether-cmd --help)");
   } catch (const std::exception& e) {
-    std::fprintf(err, "tether-cmd: %s\n", e.what());
-    return 2;
+    return fail(err, cli::kExitUsage, e.what());
   }
-  double timeout_s = 0, interval_s = 0;
-  if (!parse_finite_double(timeout, timeout_s) || timeout_s <= 0 || timeout_s > 3600) {
-    std::fprintf(err, "tether-cmd: --timeout-s '%s': must be a number in (0, 3600]\n",
-                 timeout.c_str());
-    return 2;
+  if (!(timeout_s > 0 && timeout_s <= 3600)) {
+    return fail(err, cli::kExitUsage, fmt::format("--timeout-s {}: must be in (0, 3600]", timeout_s));
   }
-  if (!parse_finite_double(interval, interval_s) || interval_s < 0 || interval_s > 3600) {
-    std::fprintf(err, "tether-cmd: --interval-s '%s': must be a number in [0, 3600]\n",
-                 interval.c_str());
-    return 2;
+  if (!(interval_s >= 0 && interval_s <= 3600)) {
+    return fail(err, cli::kExitUsage, fmt::format("--interval-s {}: must be in [0, 3600]", interval_s));
   }
-  OperatorRequest req;
   if (tgt->parsed()) {
-    double deg = 0;
-    if (!parse_finite_double(target, deg) || deg <= -180.0 || deg > 180.0) {
-      std::fprintf(err, "tether-cmd: target '%s': must be a number of degrees in (-180, 180]\n",
-                   target.c_str());
-      return 2;
+    if (!(target_deg > -180.0 && target_deg <= 180.0)) {
+      return fail(err, cli::kExitUsage,
+                  fmt::format("target {}: must be a number of degrees in (-180, 180]", target_deg));
     }
     req.set_target = true;
-    req.target_rad = deg_to_rad(deg);
+    req.target_rad = deg_to_rad(target_deg);
   }
   if (md->parsed() && !parse_mode_request(mode.c_str(), req.mode)) {
-    std::fprintf(err, "tether-cmd: mode '%s': expected hold, maneuver, standby or safe\n",
-                 mode.c_str());
-    return 2;
+    return fail(err, cli::kExitUsage, "mode '" + mode + "': expected hold, maneuver, standby or safe");
   }
   if (gn->parsed()) {
-    if (!parse_finite_double(wn, req.wn_rad_s) || !parse_finite_double(zeta, req.zeta) ||
-        !check_gains(req.wn_rad_s, req.zeta) || req.wn_rad_s > 0.0065535 || req.zeta > 10.23) {
-      std::fprintf(err,
-                   "tether-cmd: gains --wn '%s' --zeta '%s': need finite wn in [1e-6, 6.55e-3] "
-                   "rad/s and zeta in [0.05, 10.23]\n",
-                   wn.c_str(), zeta.c_str());
-      return 2;
+    if (!check_gains(req.wn_rad_s, req.zeta) || req.wn_rad_s > 0.0065535 || req.zeta > 10.23) {
+      return fail(err, cli::kExitUsage,
+                  fmt::format("gains --wn {} --zeta {}: need wn in [1e-6, 6.55e-3] rad/s and zeta in "
+                              "[0.05, 10.23]",
+                              req.wn_rad_s, req.zeta));
     }
     req.set_gains = true;
   }
 
   can::OpenResult ob = can::open_bus(bus_spec);
-  if (!ob.bus) {
-    std::fprintf(err, "tether-cmd: %s\n", ob.error.c_str());
-    return 1;
-  }
-  Cmd c{*ob.bus, {}};
+  if (!ob.bus) return fail(err, cli::kExitIo, ob.error);
+  Cmd c{can::BusPump(*ob.bus)};
   const auto timeout_ns = static_cast<int64_t>(timeout_s * 1e9);
-  char line[512];
 
   if (status->parsed()) {
+    auto print_status = [&] {
+      print_line(out, json ? json_line(status_json(c.last)) : format_status_text(c.last));
+    };
     if (!c.poll_status(timeout_ns)) {
-      std::fprintf(err, "tether-cmd: no controller status on %s within %g s\n", bus_spec.c_str(),
-                   timeout_s);
-      return 1;
+      return fail(err, cli::kExitIo,
+                  fmt::format("no controller status on {} within {} s", bus_spec, timeout_s));
     }
-    format_status(c.last, json, line, sizeof line);
-    std::fprintf(out, "%s\n", line);
-    std::fflush(out);
-    if (!follow) return 0;
+    print_status();
+    if (!follow) return cli::kExitOk;
     const auto interval_ns = static_cast<int64_t>(interval_s * 1e9);
     while (!stop.load()) {
       const int64_t t0 = monotonic_now_ns();
@@ -254,70 +254,59 @@ int run_cmd(int argc, const char* const* argv, const std::atomic<bool>& stop, st
       if (interval_ns == 0) got = c.poll_status(timeout_ns);
       if (stop.load()) break;
       if (!got && !c.poll_status(timeout_ns)) {
-        std::fprintf(err, "tether-cmd: controller status lost on %s (nothing for %g s)\n",
-                     bus_spec.c_str(), timeout_s);
-        return 1;
+        return fail(err, cli::kExitIo,
+                    fmt::format("controller status lost on {} (nothing for {} s)", bus_spec, timeout_s));
       }
-      format_status(c.last, json, line, sizeof line);
-      std::fprintf(out, "%s\n", line);
-      std::fflush(out);
+      print_status();
     }
-    return 0;
+    return cli::kExitOk;
   }
 
-  // Commands: the controller's node never sees our frames twice (a fresh E2E sender counter
-  // per invocation is fine: the controller resets its operator E2E state between commands).
-  FwNode node(*ob.bus, NodeConfig{}, monotonic_now_ns());
+  // Commands: a fresh E2E sender counter per invocation is fine: the controller resets its
+  // operator E2E state between commands (firmware/fw_node.hpp).
   const can::OperatorCommand cmd = to_command(req);
   const int64_t start = monotonic_now_ns();
   if (gn->parsed()) {
     for (int i = 0; i < 3; ++i) {
-      node.send_operator(cmd);
+      c.send(cmd);
       c.poll_status(200'000'000);
     }
     if (!c.have && !c.poll_status(timeout_ns)) {
-      std::fprintf(err, "tether-cmd: gains sent, but no controller status on %s within %g s\n",
-                   bus_spec.c_str(), timeout_s);
-      return 1;
+      return fail(err, cli::kExitIo,
+                  fmt::format("gains sent, but no controller status on {} within {} s", bus_spec,
+                              timeout_s));
     }
-    std::fprintf(out, "gains sent: wn=%g rad/s zeta=%g (not echoed in the status frames)\n",
-                 req.wn_rad_s, req.zeta);
-    return 0;
+    print_line(out, fmt::format("gains sent: wn={} rad/s zeta={} (not echoed in the status frames)",
+                                req.wn_rad_s, req.zeta));
+    return cli::kExitOk;
   }
   auto confirmed = [&]() {
     if (!c.have) return false;
     if (req.set_target && std::fabs(c.last.target_rad - req.target_rad) > 2e-6) return false;
-    if (req.mode != ModeRequest::None &&
-        static_cast<uint8_t>(c.last.mode) != static_cast<uint8_t>(req.mode)) {
-      return false;
-    }
+    if (req.mode != ModeRequest::None && to_wire(c.last.mode) != to_wire(req.mode)) return false;
     return true;
   };
   int64_t next_send = start;
   while (monotonic_now_ns() - start < timeout_ns && !stop.load()) {
     if (monotonic_now_ns() >= next_send) {
-      node.send_operator(cmd);
+      c.send(cmd);
       next_send = monotonic_now_ns() + 500'000'000;
     }
     c.have = false;
     c.poll_status(100'000'000);
     if (confirmed()) {
-      format_status(c.last, false, line, sizeof line);
-      std::fprintf(out, "confirmed: %s\n", line);
-      return 0;
+      print_line(out, "confirmed: " + format_status_text(c.last));
+      return cli::kExitOk;
     }
   }
   if (!c.ever) {
-    std::fprintf(err, "tether-cmd: no controller status on %s within %g s\n", bus_spec.c_str(),
-                 timeout_s);
-    return 1;
+    return fail(err, cli::kExitIo,
+                fmt::format("no controller status on {} within {} s", bus_spec, timeout_s));
   }
-  format_status(c.last, false, line, sizeof line);
-  std::fprintf(err,
-               "tether-cmd: not confirmed within %g s (rejected by the controller, or pending in "
-               "boot/safe): %s\n",
-               timeout_s, line);
-  return 1;
+  return fail(err, cli::kExitIo,
+              fmt::format("not confirmed within {} s (rejected by the controller, or pending in "
+                          "boot/safe): {}",
+                          timeout_s, format_status_text(c.last)));
 }
 
 }  // namespace tether::fw

@@ -13,13 +13,24 @@
 // the controller is in BOOT or in SAFE with a fault, or no controller on the bus). Gains are not
 // echoed by the status frames: `gains` sends the command three times (0.2 s apart) and exits 0
 // once a status frame shows the controller is alive. Bad input: one line on stderr, exit 2.
+// Every error is one line "tether-cmd: error: ...". The frames go through the codec's
+// can::Sender / can::Receiver and can::ReportAssembler; the bus through a can::BusPump.
+// status --json prints one JSON object per line (common/json.hpp), keys: mode, target_deg,
+// res_u_cmd_ohm, res_u_unclamped_ohm, saturation, fault_flags, faults, cycle_slips,
+// worst_exec_us, uptime_s, heartbeat_seen. Mode and saturation names are can::to_string's.
 #pragma once
+
+#include <linux/can.h>
 
 #include <atomic>
 #include <cstdint>
 #include <cstdio>
+#include <string>
 
+#include "can/codec/assembler.hpp"
+#include "can/codec/endpoint.hpp"
 #include "can/codec/messages.hpp"
+#include "common/json.hpp"
 #include "firmware/controller.hpp"
 
 namespace tether::fw {
@@ -39,25 +50,24 @@ struct StatusView {
   can::NodeState state = can::NodeState::BootUp;
 };
 
-// Pairs the three controller status frames by cycle counter. handle() returns true when the
-// frame completed a status (then `out` holds it).
+// Joins the three controller status frames by cycle counter (can::ReportAssembler) and keeps
+// the controller heartbeat (0x710). handle() returns true when the frame completed a status
+// (then `out` holds it, with the newest heartbeat's fields). Other frames are ignored.
 class StatusListener {
  public:
   bool handle(const ::can_frame& f, StatusView& out);
-  uint64_t rejected() const { return rejected_; }
+  uint64_t rejected() const { return rejected_; }  // status/heartbeat frames the codec rejected
 
  private:
-  can::E2EReceiverState rx_st_, rx_res_, rx_loop_, rx_hb_;
-  can::ControllerStatus st_{};
-  can::ControllerResistance res_{};
-  can::ControllerLoop loop_{};
-  uint8_t have_ = 0;
+  can::Receiver rx_;
+  can::ReportAssembler join_;
   StatusView hb_{};
   uint64_t rejected_ = 0;
 };
 
-// One line (text) or one JSON object describing a status.
-void format_status(const StatusView& s, bool json, char* buf, size_t size);
+// One text line (without newline) or one JSON object describing a status.
+std::string format_status_text(const StatusView& s);
+Json status_json(const StatusView& s);
 
 // Whole tool; returns the exit code. `stop` ends --follow (SIGINT).
 int run_cmd(int argc, const char* const* argv, const std::atomic<bool>& stop, std::FILE* out,

@@ -1,8 +1,11 @@
-// FwNode: the controller's CAN side. Decodes sensor, heartbeat and operator frames (with their
-// E2E results) and encodes setpoint, status, heartbeat and lockstep step frames. Transport is a
-// tether::can::Bus (SocketCAN, unix or mem), so the node is unit-tested over mem:.
-// No clock: every call that needs wall time takes now_ns (CLOCK_MONOTONIC) from the caller.
-// No allocation after construction.
+// FwNode: the controller's CAN side, a reactive node of the same shape as plant::PlantNode:
+// on_frame(frame, now_ns) takes every received frame, the send_*() methods append encoded frames
+// to a fixed outbox that the caller sends (can::BusPump) and then clears. No bus, no I/O, no
+// clock: every call that needs wall time takes now_ns (CLOCK_MONOTONIC) from the caller. No
+// allocation after construction. E2E state lives in the codec's can::Receiver (per frame,
+// per-reason counters) and can::Sender (per-frame alive counters); multi-frame samples are
+// joined by can::SensorJoiner and can::TelemetryAssembler (can/codec/assembler.hpp).
+// rx_filters() is the receive filter list (from the frame catalogue) main() installs on its bus.
 //
 // Receive contract (per frame, by the codec's DecodeStatus):
 //   Ok, OkInitial        accepted.
@@ -24,7 +27,7 @@
 // res_applied_ohm, open_circuit, setpoint_lost) once; the controller checks it against its
 // commands (kFaultActuator).
 // Sensor samples are three frames (SensorAngle, SensorRate, SensorTime) with one 16-bit
-// sample_counter; the node pairs them by counter in a small table (4 partial samples). A
+// sample_counter; the node pairs them by counter with can::SensorJoiner (4 partial samples). A
 // sample is delivered once, when complete; a complete sample with the counter of the sample
 // delivered last is a re-publication (lockstep) and is not delivered again; a newer complete
 // sample supersedes one the controller has not taken yet (counted).
@@ -44,11 +47,15 @@
 // frames within the same cycle are sequence-checked.
 #pragma once
 
-#include <array>
-#include <cstdint>
+#include <linux/can.h>
 
-#include "can/bus/bus.hpp"
+#include <array>
+#include <cstddef>
+#include <cstdint>
+#include <span>
+
 #include "can/codec/assembler.hpp"
+#include "can/codec/endpoint.hpp"
 #include "can/codec/messages.hpp"
 #include "firmware/controller.hpp"
 #include "firmware/rate_loop.hpp"
@@ -76,11 +83,11 @@ struct NodeCounters {
   uint64_t op_queue_overflow = 0;
   uint64_t plant_restarts = 0;
   uint64_t heartbeat_losses = 0;
-  uint64_t tx_frames = 0;
-  uint64_t tx_failed = 0;               // send() not Ok
+  uint64_t tx_frames = 0;               // frames put into the outbox
+  uint64_t tx_failed = 0;               // outbox full, or the caller's send failed (count_send_failures)
   uint64_t encode_clamped = 0;
   uint64_t encode_refused = 0;          // NaN given (never expected: the guard runs first)
-  uint64_t rx_errors = 0;               // receive() returned Error/Closed
+  uint64_t rx_errors = 0;               // the caller's receive failed (count_receive_error)
   uint64_t foreign_high_priority = 0;   // frames on undefined ids below 0x100
   uint64_t actuator_reports = 0;        // complete plant telemetry reports
   uint64_t actuator_incomplete = 0;     // telemetry parts discarded unpaired
@@ -101,30 +108,42 @@ struct SampleInfo {
 
 class FwNode {
  public:
-  FwNode(can::Bus& bus, const NodeConfig& cfg, int64_t start_ns);
+  // Frames one control cycle can produce before the caller flushes: setpoint, three status
+  // frames, heartbeat, SimStep and its re-sends, with room to spare. A full outbox refuses a
+  // frame (counted in tx_failed).
+  static constexpr std::size_t kOutboxCapacity = 32;
 
-  // Receive filters for what the controller reads: sensor frames, plant heartbeat, operator
-  // commands, plant telemetry (actuator check; its counter is lockstep progress too) and
-  // identifiers 0x000-0x0FF (foreign high-priority frames, counted). false if refused.
-  bool install_filters();
-  // Handles one received frame (also usable directly by tests).
-  void handle(const ::can_frame& f, int64_t now_ns);
-  // Receives and handles frames until none is pending (poll) or, with wait_ns > 0, until the
-  // first frame after waiting at most wait_ns. Returns the number handled.
-  int drain(int64_t now_ns, int64_t wait_ns = 0);
+  FwNode(const NodeConfig& cfg, int64_t start_ns);
+
+  // Receive filters for what the controller reads: the catalogue frames it consumes (sensor
+  // frames, plant heartbeat, operator commands, plant telemetry: actuator check and lockstep
+  // progress) and identifiers 0x000-0x0FF (foreign high-priority frames, counted).
+  static std::span<const ::can_filter> rx_filters();
+
+  // Handles one received frame (receive time now_ns).
+  void on_frame(const ::can_frame& f, int64_t now_ns);
 
   // Builds the controller input of this cycle and resets the per-cycle counts.
   SensedInput take_input(int64_t now_ns);
-  bool sample_pending() const { return pending_.valid; }
+  bool sample_pending() const { return join_.pending(); }
   const SampleInfo& newest_sample() const { return newest_; }  // newest complete (taken or not)
   bool pop_operator(can::OperatorCommand& out);
 
-  // Transmit side. Return false when the frame was not sent (counted).
+  // Transmit side: encode into the outbox. Return false when no frame was produced (NaN,
+  // no valid setpoint, outbox full; counted).
   bool send_setpoint(const ControllerOutput& o, uint16_t sample_counter);
   bool send_status(const ControllerOutput& o, uint64_t cycle_slips, int64_t worst_exec_ns);
   bool send_heartbeat(can::NodeState state, uint32_t uptime_s);
   bool send_sim_step(uint32_t step_index, double dt_s);
   bool send_operator(const can::OperatorCommand& c);  // tether-cmd
+
+  // Frames to send, in order; the caller sends them and calls clear_outbox().
+  std::span<const ::can_frame> outbox() const { return {outbox_.data(), outbox_size_}; }
+  void clear_outbox() { outbox_size_ = 0; }
+  // I/O outcomes the caller saw (the node does none itself): frames of the outbox the bus
+  // refused, and a receive that ended with an error.
+  void count_send_failures(std::size_t n) { c_.tx_failed += n; }
+  void count_receive_error() { ++c_.rx_errors; }
 
   bool plant_alive(int64_t now_ns) const;
   // Lockstep progress evidence: the plant published sample k (any accepted sensor part with
@@ -133,41 +152,34 @@ class FwNode {
   bool plant_reached(uint32_t k) const;
   int64_t reached_since_ns() const { return reached_ns_; }
   const NodeCounters& counters() const { return c_; }
+  const can::RxCounters& rx_counters() const { return rx_.counters(); }
 
  private:
-  struct Partial {
-    bool used = false;
-    uint16_t counter = 0;
-    uint8_t have = 0;  // bit 0 angle, 1 rate, 2 time
-    double theta_rad = 0, rate_rad_s = 0, time_s = 0;
-    uint64_t age = 0;
-  };
-  Partial& slot_for(uint16_t counter);
-  void part_arrived(uint16_t counter, int part, double value);
   void count(DecodeCounts& d, can::DecodeStatus s, bool sensor_frame);
-  bool send(const ::can_frame& f);
-  template <class M> bool encode_send(const M& m, can::E2ESenderState& tx);
+  bool push(const ::can_frame& f);
+  template <class M> bool encode_push(const M& m, bool count_clamped = false);
+  template <class M> void sensor_part(const M& m, int64_t now_ns);
+  template <class M> void telemetry_part(const M& m, int64_t now_ns);
+  void heartbeat(const can::Heartbeat& m, int64_t now_ns);
+  void operator_command(const can::OperatorCommand& m);
+  void saw_counter16(uint16_t c, int64_t now_ns);
+  void saw_counter8(uint8_t c, int64_t now_ns);
 
-  can::Bus& bus_;
   NodeConfig cfg_;
   int64_t start_ns_;
 
-  can::E2EReceiverState rx_angle_, rx_rate_, rx_time_, rx_hb_plant_, rx_op_, rx_pe_, rx_pa_;
+  can::Receiver rx_;
+  can::Sender tx_;
+  std::array<::can_frame, kOutboxCapacity> outbox_{};
+  std::size_t outbox_size_ = 0;
+
+  can::SensorJoiner join_;
   can::TelemetryAssembler telemetry_;
   bool actuator_pending_ = false;
   uint32_t foreign_cycle_ = 0;
-  can::E2ESenderState tx_setpoint_, tx_status_, tx_res_, tx_loop_, tx_hb_, tx_step_, tx_op_;
-  std::array<uint32_t, 3> cycles_since_part_{};
+  std::array<uint32_t, 3> cycles_since_part_{};  // SensorAngle, SensorRate, SensorTime
 
-  std::array<Partial, 4> partials_{};
-  uint64_t arrival_ = 0;
-  SensedInput pending_sample_{};
-  struct {
-    bool valid = false;
-  } pending_;
   SampleInfo newest_{};
-  bool delivered_any_ = false;
-  uint16_t last_delivered_ = 0;
   uint32_t e2e_rejected_cycle_ = 0;
   uint32_t invalid_cycle_ = 0;
   uint32_t e2e_sequence_cycle_ = 0;
@@ -176,19 +188,9 @@ class FwNode {
   uint16_t seen_counter16_ = 0;
   uint8_t seen_counter8_ = 0;
   int64_t reached_ns_ = 0;
-  void saw_counter16(uint16_t c, int64_t now_ns);
-  void telemetry_done();
-  // Decodes one frame of type M with its E2E state, counts the status, and calls
-  // on_accepted(m) when the codec accepted it.
-  template <class M, class OnAccepted>
-  void decode_part(const ::can_frame& f, can::E2EReceiverState& rx, DecodeCounts& counts,
-                   bool sensor_frame, OnAccepted&& on_accepted);
-  template <class M> void telemetry_part(const M& m, int64_t now_ns);
-  void saw_counter8(uint8_t c, int64_t now_ns);
 
   bool hb_seen_ = false;
   int64_t hb_last_ns_ = 0;
-  int64_t rx_now_ns_ = 0;       // wall time of the frame being handled
   bool sample_seen_ = false;    // a new complete sample was delivered (liveness evidence)
   int64_t sample_last_ns_ = 0;
   uint32_t hb_uptime_ = 0;

@@ -81,4 +81,60 @@ bool ReportAssembler::add(const ControllerLoop& m) {
   return finish(t_, 2, m.cycle_counter, part_, done_);
 }
 
+SensorJoiner::Slot& SensorJoiner::slot_for(uint16_t counter) {
+  for (Slot& p : slots_) {
+    if (p.used && p.s.sample_counter == counter) return p;
+  }
+  Slot* victim = &slots_[0];
+  for (Slot& p : slots_) {
+    if (!p.used) {
+      victim = &p;
+      break;
+    }
+    if (p.age < victim->age) victim = &p;
+  }
+  if (victim->used) ++c_.incomplete;
+  *victim = Slot{};
+  victim->used = true;
+  victim->s.sample_counter = counter;
+  return *victim;
+}
+
+SensorJoiner::Result SensorJoiner::part(uint16_t counter, unsigned which, double value) {
+  constexpr uint8_t kAllParts = 0x7;
+  Slot& p = slot_for(counter);
+  p.age = ++arrival_;
+  if (which == 0) p.s.theta_rad = value;
+  if (which == 1) p.s.rate_rad_s = value;
+  if (which == 2) p.s.sim_time_s = value;
+  p.have = static_cast<uint8_t>(p.have | (1u << which));
+  if (p.have != kAllParts) return Result::Partial;
+
+  p.used = false;
+  ++c_.complete;
+  if (delivered_any_ && counter == newest_.sample_counter) {
+    ++c_.republished;
+    return Result::Republished;
+  }
+  // Partial samples with an older counter can no longer become the newest: drop them.
+  for (Slot& q : slots_) {
+    if (q.used && static_cast<int16_t>(static_cast<uint16_t>(q.s.sample_counter - counter)) < 0) {
+      q.used = false;
+      ++c_.incomplete;
+    }
+  }
+  if (pending_) ++c_.superseded;
+  pending_ = true;
+  delivered_any_ = true;
+  newest_ = p.s;
+  return Result::New;
+}
+
+bool SensorJoiner::take(SensorState& out) {
+  if (!pending_) return false;
+  out = newest_;
+  pending_ = false;
+  return true;
+}
+
 }  // namespace tether::can

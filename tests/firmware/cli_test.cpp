@@ -14,6 +14,8 @@
 #include <vector>
 
 #include "can/bus/bus.hpp"
+#include "can/bus/pump.hpp"
+#include "common/json.hpp"
 #include "firmware/cmd_app.hpp"
 #include "firmware/fw_app.hpp"
 #include "firmware/fw_node.hpp"
@@ -175,7 +177,7 @@ TEST(CmdCli, MalformedInputGivesOneLineAndExitTwo) {
     std::string joined;
     for (const auto& a : args) joined += a + " ";
     EXPECT_EQ(r.code, 2) << joined << "-> " << r.err;
-    EXPECT_EQ(r.err.rfind("tether-cmd: ", 0), 0u) << joined << "-> " << r.err;
+    EXPECT_EQ(r.err.rfind("tether-cmd: error: ", 0), 0u) << joined << "-> " << r.err;
     EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << joined << "-> " << r.err;
   }
 }
@@ -203,7 +205,8 @@ struct ControllerThread {
     auto b = can::open_bus(bus);
     auto plant_side = can::open_bus(bus);
     ASSERT_TRUE(b.bus && plant_side.bus);
-    FwNode node(*b.bus, NodeConfig{}, monotonic_now_ns());
+    FwNode node(NodeConfig{}, monotonic_now_ns());
+    can::BusPump pump(*b.bus);
     const Physics ph{Params{}};
     Controller ctl(ph, SafetyLimits{}, ModeRequest::Hold);
     can::E2ESenderState ta, tr, tt;
@@ -227,13 +230,15 @@ struct ControllerThread {
       plant_side.bus->send(f);
       ++k;
       const int64_t now = monotonic_now_ns();
-      node.drain(now, 0);
+      pump.receive(0, [&](const can::RxFrame& rx) { node.on_frame(rx.frame, now); });
       can::OperatorCommand c;
       while (node.pop_operator(c)) ctl.request(to_request(c));
       SensedInput in = node.take_input(now);
       in.plant_alive = true;
       const ControllerOutput o = ctl.step(in, 1.0);
       node.send_status(o, 0, 0);
+      pump.send(node.outbox(), 0);
+      node.clear_outbox();
       can::RxFrame junk{};
       while (plant_side.bus->receive(junk, 0) == can::BusStatus::Ok) {
       }
@@ -255,7 +260,14 @@ TEST(CmdCli, StatusTargetModeAgainstARunningController) {
   r = cmd({"--bus", bus, "status", "--json"});
   ASSERT_EQ(r.code, 0) << r.err;
   EXPECT_EQ(r.out.front(), '{');
-  EXPECT_NE(r.out.find("\"mode\": \"hold\""), std::string::npos) << r.out;
+  EXPECT_EQ(std::count(r.out.begin(), r.out.end(), '\n'), 1) << "one JSON line: " << r.out;
+  const Json st = Json::parse(r.out);
+  EXPECT_EQ(st["mode"], "hold") << r.out;
+  for (const char* key : {"mode", "target_deg", "res_u_cmd_ohm", "res_u_unclamped_ohm", "saturation",
+                          "fault_flags", "faults", "cycle_slips", "worst_exec_us", "uptime_s",
+                          "heartbeat_seen"}) {
+    EXPECT_TRUE(st.contains(key)) << key << " in " << r.out;
+  }
 
   r = cmd({"--bus", bus, "target", "-20"});
   EXPECT_EQ(r.code, 0) << r.err;

@@ -1,5 +1,7 @@
-// FwNode over the in-process mem: bus: sensor sample pairing, E2E results acted upon,
-// heartbeat liveness and restarts, operator commands, and the frames it sends.
+// FwNode, the reactive controller node, with its frames carried over the in-process mem: bus
+// (a BusPump hands them to on_frame(), the outbox is sent by the test): sensor sample pairing,
+// E2E results acted upon, heartbeat liveness and restarts, operator commands, receive filters
+// and the frames it sends.
 #include <gtest/gtest.h>
 
 #include <atomic>
@@ -10,6 +12,7 @@
 #include <string>
 
 #include "can/bus/bus.hpp"
+#include "can/bus/pump.hpp"
 #include "can/codec/messages.hpp"
 #include "firmware/cmd_app.hpp"
 #include "firmware/fw_node.hpp"
@@ -23,6 +26,24 @@ std::string unique_bus() {
 }
 
 constexpr int64_t kS = 1'000'000'000;
+
+// Hands every frame pending on `bus` to the node; returns how many.
+int deliver(can::Bus& bus, FwNode& node, int64_t now_ns) {
+  can::BusPump pump(bus);
+  int n = 0;
+  pump.receive(0, [&](const can::RxFrame& rx) {
+    node.on_frame(rx.frame, now_ns);
+    ++n;
+  });
+  return n;
+}
+
+// Sends the node's outbox on `bus` and clears it.
+void flush(FwNode& node, can::Bus& bus) {
+  can::BusPump pump(bus);
+  EXPECT_EQ(pump.send(node.outbox(), 0), 0u);
+  node.clear_outbox();
+}
 
 // The plant's side of the bus: encodes sensor frames with its own E2E sender states.
 struct FakePlant {
@@ -82,12 +103,13 @@ struct NodeRig {
     EXPECT_TRUE(a.bus && b.bus) << a.error << b.error;
     plant.bus = std::move(a.bus);
     fw_bus = std::move(b.bus);
-    node = std::make_unique<FwNode>(*fw_bus, NodeConfig{}, 0);
+    node = std::make_unique<FwNode>(NodeConfig{}, 0);
   }
   SensedInput cycle(int64_t now = 0) {
-    node->drain(now, 0);
+    deliver(*fw_bus, *node, now);
     return node->take_input(now);
   }
+  void flush_node() { flush(*node, *fw_bus); }
 };
 
 TEST(FwNode, PairsTheThreeSensorFramesOfOneSampleInAnyOrder) {
@@ -278,11 +300,12 @@ TEST(FwNode, OperatorCommandsAreQueuedAndTranslatedWithUnchangedMarkers) {
   NodeRig r;
   auto op_bus = can::open_bus(r.name);
   ASSERT_TRUE(op_bus.bus);
-  FwNode op(*op_bus.bus, NodeConfig{}, 0);
+  FwNode op(NodeConfig{}, 0);
   OperatorRequest q;
   q.set_target = true;
   q.target_rad = deg_to_rad(-20.0);
   ASSERT_TRUE(op.send_operator(to_command(q)));
+  flush(op, *op_bus.bus);
   r.cycle();
   can::OperatorCommand got;
   ASSERT_TRUE(r.node->pop_operator(got));
@@ -294,13 +317,14 @@ TEST(FwNode, OperatorCommandsAreQueuedAndTranslatedWithUnchangedMarkers) {
   EXPECT_FALSE(r.node->pop_operator(got));
 
   // A second, separate tether-cmd run starts its alive counter at 0 again: accepted.
-  FwNode op2(*op_bus.bus, NodeConfig{}, 0);
+  FwNode op2(NodeConfig{}, 0);
   OperatorRequest g;
   g.mode = ModeRequest::Hold;
   g.set_gains = true;
   g.wn_rad_s = 2e-4;
   g.zeta = 1.5;
   ASSERT_TRUE(op2.send_operator(to_command(g)));
+  flush(op2, *op_bus.bus);
   r.cycle();
   ASSERT_TRUE(r.node->pop_operator(got));
   const OperatorRequest back2 = to_request(got);
@@ -312,6 +336,7 @@ TEST(FwNode, OperatorCommandsAreQueuedAndTranslatedWithUnchangedMarkers) {
   EXPECT_EQ(r.node->counters().op.rejected(), 0u);
 
   for (int i = 0; i < 10; ++i) op2.send_operator(to_command(g));  // burst: queue of 8
+  flush(op2, *op_bus.bus);
   r.cycle();
   int n = 0;
   while (r.node->pop_operator(got)) ++n;
@@ -321,7 +346,7 @@ TEST(FwNode, OperatorCommandsAreQueuedAndTranslatedWithUnchangedMarkers) {
 
 TEST(FwNode, FiltersLetOnlyTheControllersInputsThrough) {
   NodeRig r;
-  ASSERT_TRUE(r.node->install_filters());
+  ASSERT_TRUE(r.fw_bus->set_filters(FwNode::rx_filters()));
   can::PlantElectrical pe;
   ::can_frame f{};
   can::E2ESenderState tx;
@@ -339,7 +364,7 @@ TEST(FwNode, FiltersLetOnlyTheControllersInputsThrough) {
   r.plant.send(foreign);
   foreign.can_id = 0x500;  // undefined, low priority: filtered out
   r.plant.send(foreign);
-  EXPECT_EQ(r.node->drain(0, 0), 8)
+  EXPECT_EQ(deliver(*r.fw_bus, *r.node, 0), 8)
       << "3 sensor frames, heartbeat, PlantElectrical, PlantActuator, 2 foreign";
   EXPECT_EQ(r.node->counters().other.total(), 4u) << "telemetry (actuator check) and foreign";
   EXPECT_EQ(r.node->counters().foreign_high_priority, 2u);
@@ -377,6 +402,8 @@ TEST(FwNode, SetpointAndStatusFramesDecodeOnTheOtherSide) {
   o.target_rad = deg_to_rad(-14.08);
   ASSERT_TRUE(r.node->send_setpoint(o, 42));
   ASSERT_TRUE(r.node->send_status(o, 17, 123'456));
+  EXPECT_EQ(r.node->outbox().size(), 4u) << "setpoint and three status frames";
+  r.flush_node();
   StatusListener listener;
   StatusView v;
   bool got_status = false, got_sp = false;

@@ -46,11 +46,19 @@ struct Pair {
   }
 };
 
+// Sends the node's outbox on the controller's side of the bus, as tether-fw's pump does.
+void flush(FwNode& fw, can::Bus& bus) {
+  for (const ::can_frame& f : fw.outbox()) ASSERT_EQ(bus.send(f), can::BusStatus::Ok);
+  fw.clear_outbox();
+}
+
 // tether-fw's heartbeat sequence: BootUp, Operational at once, then one per second.
-void boot_and_beat(FwNode& fw, int beats_after_boot, uint32_t uptime_s) {
+void boot_and_beat(FwNode& fw, can::Bus& bus, int beats_after_boot, uint32_t uptime_s) {
   ASSERT_TRUE(fw.send_heartbeat(can::NodeState::BootUp, 0));
+  flush(fw, bus);
   for (int i = 0; i < beats_after_boot; ++i) {
     ASSERT_TRUE(fw.send_heartbeat(can::NodeState::Operational, uptime_s));
+    flush(fw, bus);
   }
 }
 
@@ -58,13 +66,13 @@ TEST(FwRestartSeenByPlant, EveryAliveCounterPhaseOfTheKilledControllerIsSeen) {
   for (int beats = 1; beats <= 20; ++beats) {
     Pair p;
     {
-      FwNode first(*p.fw_bus, NodeConfig{}, 0);
-      boot_and_beat(first, beats, 0);  // killed within its first wall second
+      FwNode first(NodeConfig{}, 0);
+      boot_and_beat(first, *p.fw_bus, beats, 0);  // killed within its first wall second
       p.pump(1);
     }
     ASSERT_EQ(p.plant.controller().restarts_seen, 0u) << beats;
-    FwNode second(*p.fw_bus, NodeConfig{}, 0);  // fresh E2E sender state
-    boot_and_beat(second, 2, 0);
+    FwNode second(NodeConfig{}, 0);  // fresh E2E sender state
+    boot_and_beat(second, *p.fw_bus, 2, 0);
     p.pump(2);
     EXPECT_EQ(p.plant.controller().restarts_seen, 1u) << "first controller sent " << beats + 1
                                                        << " heartbeats";
@@ -73,9 +81,13 @@ TEST(FwRestartSeenByPlant, EveryAliveCounterPhaseOfTheKilledControllerIsSeen) {
 
 TEST(FwRestartSeenByPlant, OperationalHeartbeatsOfOneControllerAreNoRestart) {
   Pair p;
-  FwNode fw(*p.fw_bus, NodeConfig{}, 0);
+  FwNode fw(NodeConfig{}, 0);
   ASSERT_TRUE(fw.send_heartbeat(can::NodeState::BootUp, 0));
-  for (uint32_t up = 0; up < 40; ++up) ASSERT_TRUE(fw.send_heartbeat(can::NodeState::Operational, up));
+  flush(fw, *p.fw_bus);
+  for (uint32_t up = 0; up < 40; ++up) {
+    ASSERT_TRUE(fw.send_heartbeat(can::NodeState::Operational, up));
+    flush(fw, *p.fw_bus);
+  }
   p.pump(1);
   EXPECT_EQ(p.plant.controller().restarts_seen, 0u);
   EXPECT_EQ(p.plant.controller().heartbeat_resyncs, 0u);
@@ -85,12 +97,13 @@ TEST(FwRestartSeenByPlant, OperationalHeartbeatsOfOneControllerAreNoRestart) {
 TEST(FwRestartSeenByPlant, UptimeGoingBackIsARestart) {
   Pair p;
   {
-    FwNode first(*p.fw_bus, NodeConfig{}, 0);
-    boot_and_beat(first, 3, 7);
+    FwNode first(NodeConfig{}, 0);
+    boot_and_beat(first, *p.fw_bus, 3, 7);
     p.pump(1);
   }
-  FwNode second(*p.fw_bus, NodeConfig{}, 0);
+  FwNode second(NodeConfig{}, 0);
   ASSERT_TRUE(second.send_heartbeat(can::NodeState::Operational, 0));  // BootUp frame lost
+  flush(second, *p.fw_bus);
   p.pump(2);
   EXPECT_EQ(p.plant.controller().restarts_seen, 1u);
 }

@@ -5,6 +5,7 @@
 
 #include <cmath>
 #include <limits>
+#include <vector>
 #include "can/codec/endpoint.hpp"
 
 namespace tether::can {
@@ -132,6 +133,86 @@ TEST(SenderMultiFrame, TelemetryAndReportEncodeToTheirFrames) {
   ASSERT_EQ(tx.encode(rep, r), EncodeStatus::Clamped);
   EXPECT_EQ(r[0].can_id, 0x300u);
   EXPECT_EQ(r[2].can_id, 0x302u);
+}
+
+// ---- SensorJoiner: the reorder-tolerant join -------------------------------------------------
+using Join = SensorJoiner::Result;
+
+void add_sample(SensorJoiner& j, uint16_t k, double t, std::vector<Join>* results = nullptr) {
+  const Join a = j.add(SensorAngle{k, 0.01 * k});
+  const Join b = j.add(SensorRate{k, 1e-4 * k});
+  const Join c = j.add(SensorTime{k, t});
+  if (results != nullptr) *results = {a, b, c};
+}
+
+TEST(SensorJoiner, PartsInAnyOrderCompleteOnceAndAreTakenOnce) {
+  SensorJoiner j;
+  EXPECT_EQ(j.add(SensorTime{7, 7.0}), Join::Partial);
+  EXPECT_EQ(j.add(SensorRate{7, -2.5e-4}), Join::Partial);
+  EXPECT_FALSE(j.pending());
+  EXPECT_EQ(j.add(SensorAngle{7, -1.25}), Join::New);
+  SensorState s;
+  ASSERT_TRUE(j.take(s));
+  EXPECT_EQ(s.sample_counter, 7);
+  EXPECT_EQ(s.theta_rad, -1.25);
+  EXPECT_EQ(s.rate_rad_s, -2.5e-4);
+  EXPECT_EQ(s.sim_time_s, 7.0);
+  EXPECT_FALSE(j.take(s)) << "handed over once";
+  EXPECT_EQ(j.counters().complete, 1u);
+}
+
+TEST(SensorJoiner, InterleavedSamplesJoinByCounterAndTheNewestSupersedes) {
+  SensorJoiner j;
+  j.add(SensorAngle{1, 0.1});
+  j.add(SensorAngle{2, 0.2});
+  j.add(SensorRate{1, 1e-4});
+  j.add(SensorRate{2, 2e-4});
+  EXPECT_EQ(j.add(SensorTime{1, 1.0}), Join::New);
+  EXPECT_EQ(j.add(SensorTime{2, 2.0}), Join::New);
+  SensorState s;
+  ASSERT_TRUE(j.take(s));
+  EXPECT_EQ(s.sample_counter, 2);
+  EXPECT_EQ(s.theta_rad, 0.2);
+  EXPECT_EQ(j.counters().superseded, 1u);
+  EXPECT_EQ(j.counters().complete, 2u);
+  EXPECT_EQ(j.counters().incomplete, 0u);
+}
+
+TEST(SensorJoiner, RepublicationOfTheLastDeliveredSampleIsNotDeliveredAgain) {
+  SensorJoiner j;
+  add_sample(j, 5, 5.0);
+  SensorState s;
+  ASSERT_TRUE(j.take(s));
+  std::vector<Join> r;
+  add_sample(j, 5, 5.0, &r);
+  EXPECT_EQ(r.back(), Join::Republished);
+  EXPECT_FALSE(j.pending());
+  EXPECT_EQ(j.counters().republished, 1u);
+  add_sample(j, 6, 6.0, &r);
+  EXPECT_EQ(r.back(), Join::New);
+}
+
+TEST(SensorJoiner, OlderPartialSamplesAreDroppedWhenANewerOneCompletes) {
+  SensorJoiner j;
+  j.add(SensorAngle{3, 0.3});  // sample 3 never completes
+  j.add(SensorAngle{65535, 0.3});  // 16-bit serial arithmetic: 65535 is 5 before 4
+  add_sample(j, 4, 4.0);
+  EXPECT_EQ(j.counters().incomplete, 2u) << "3 and 65535 are older than 4";
+  add_sample(j, 0, 65536.0);  // after the wrap: 0 is newer than 65535, older than 4
+  EXPECT_EQ(j.counters().complete, 2u);
+}
+
+TEST(SensorJoiner, AFifthPartialSampleEvictsTheOldestSlot) {
+  SensorJoiner j;
+  for (uint16_t k = 10; k < 14; ++k) j.add(SensorAngle{k, 0.0});
+  EXPECT_EQ(j.counters().incomplete, 0u);
+  j.add(SensorRate{11, 0.0});  // 11 is now younger than 10
+  j.add(SensorAngle{14, 0.0});  // evicts 10, the oldest
+  EXPECT_EQ(j.counters().incomplete, 1u);
+  j.add(SensorRate{10, 0.0});  // 10 starts afresh: evicts 12
+  EXPECT_EQ(j.counters().incomplete, 2u);
+  EXPECT_EQ(j.add(SensorTime{11, 11.0}), Join::New) << "11 kept its two parts";
+  EXPECT_EQ(j.counters().incomplete, 3u) << "partial 10 is older than 11: dropped";
 }
 
 }  // namespace
