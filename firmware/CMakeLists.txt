@@ -1,9 +1,11 @@
-# tether_fw: controller library (pure controller, rate loop, CAN node, telemetry writer, the
-# tether-fw / tether-cmd applications); tether-fw and tether-cmd are thin mains over it.
+# tether_fw: controller library (pure controller, rate loop, reactive CAN node, lockstep driver,
+# reporter, telemetry writer, the tether-fw / tether-cmd applications); tether-fw and tether-cmd are thin mains over it.
 add_library(tether_fw STATIC
   controller.cpp
   rate_loop.cpp
   fw_node.cpp
+  lockstep.cpp
+  reporter.cpp
   telemetry.cpp
   state_file.cpp
   fw_app.cpp

@@ -1,23 +1,25 @@
-// tether-fw application: command line, wiring of bus, clock, logging and telemetry around the
-// pure Controller, and the two timing modes of RIG.md. main() is only parse + signals + run.
+// tether-fw application: command line, and the wiring of bus (can::BusPump), clock, logging,
+// files and telemetry around the pure parts: Controller (firmware/controller.hpp), FwNode
+// (frames in, outbox out), LockstepDriver (firmware/lockstep.hpp), Reporter
+// (firmware/reporter.hpp). run_fw() is a read/update/write loop in one of two timing modes
+// (docs/rig.md, README "Protocol between the processes"):
 //
 // Real time: a RateLoop of period controller.period_s / time_scale wall seconds (absolute
-//   deadlines on CLOCK_MONOTONIC). Each cycle: drain the bus, apply operator commands, take
-//   the newest complete sensor sample, Controller::step(in, (1 + slips) * period_s), send the
-//   setpoint (if any), the three status frames, and the heartbeat once per wall second.
-// Lockstep: the controller drives. With sample k in hand: step, send setpoint then SimStep(k),
-//   wait for sample k+1 (bounded wall wait, SimStep(k) re-sent on timeout and counted). If the
-//   plant shows it reached k+1 (a sensor part or its telemetry counter) but no complete valid
-//   sample arrives within 10 ms wall, SimStep(k) is re-sent (the plant re-publishes k+1: lost
-//   frames recovered) twice; if still none (sensor dropout, NaN readings) the cycle runs without
-//   a sample (the controller detects stale/invalid) and stepping goes on from k+1. While
-//   waiting it keeps heartbeats going and, once per wall second without progress, runs a
-//   zero-length control cycle (dt = 0) so that heartbeat loss still drives it to SAFE.
+//   deadlines on CLOCK_MONOTONIC). Each cycle: receive every pending frame, apply operator
+//   commands, take the newest complete sensor sample, Controller::step(in, (1 + slips) *
+//   period_s), send the setpoint (if any), the three status frames, and the heartbeat once per
+//   wall second.
+// Lockstep: the controller drives, as LockstepDriver says (SimStep(k) after the cycle on sample
+//   k, re-sent on timeout, re-publication requests for lost frames, stepping on without a
+//   sample, zero-length cycles while waiting so that heartbeat loss still drives it to SAFE);
+//   status frames at most every 10 ms wall or on a change (StatusPacer).
 // --state-file FILE (firmware/state_file.hpp): when FILE exists its target, gains and mode
 // replace --target/--wn/--zeta/--mode (a restarted controller resumes the operator's maneuver);
 // it is rewritten (atomically, off the loop thread) after every accepted operator command.
 // Both stop on SIGINT/SIGTERM or when the sample time reaches --duration-s, then drain the
-// telemetry ring, print one summary line on stdout and write the --json-summary object.
+// telemetry ring, print one summary line on stdout and write the --json-summary object (one
+// JSON line, common/json.hpp). Errors are one line "tether-fw: error: ..." (exit 2 for the
+// command line, 1 at run time).
 #pragma once
 
 #include <atomic>
@@ -52,7 +54,7 @@ struct FwOptions {
 struct ParseResult {
   bool run = false;      // true: go on and run
   int exit_code = 0;     // when !run
-  std::string message;   // one line error, or the help text
+  std::string message;   // one line error ("tether-fw: error: ..."), or the help text
 };
 
 // Parses and validates everything (ranges, target feasibility and stability, gains, files

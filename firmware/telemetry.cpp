@@ -4,6 +4,8 @@
 #include <chrono>
 #include <cstring>
 
+#include "firmware/wire_map.hpp"
+
 namespace tether::fw {
 
 const char* telemetry_csv_header() {
@@ -14,9 +16,9 @@ const char* telemetry_csv_header() {
 
 int format_telemetry_row(const TelemetryRow& r, char* buf, size_t size) {
   return std::snprintf(buf, size, "%.3f,%.3f,%u,%.9f,%.12g,%s,%d,%d,%.6f,%.6g,%s,%u,%d,%u,%u,%llu,%llu,%.3f",
-                       r.t_s, r.ctrl_time_s, r.sample, r.theta_deg, r.rate_rad_s, to_string(r.mode),
+                       r.t_s, r.ctrl_time_s, r.sample, r.theta_deg, r.rate_rad_s, mode_name(r.mode),
                        r.setpoint_valid ? 1 : 0, r.open_circuit ? 1 : 0, r.res_u_cmd_ohm,
-                       r.res_u_unclamped_ohm, to_string(r.saturation),
+                       r.res_u_unclamped_ohm, saturation_name(r.saturation),
                        static_cast<unsigned>(r.fault_flags), r.sample_used ? 1 : 0, r.e2e_rejected, r.e2e_sequence,
                        static_cast<unsigned long long>(r.e2e_rejected_total),
                        static_cast<unsigned long long>(r.cycle_slips),

@@ -1,5 +1,5 @@
 # Tests of firmware/ (tether_fw): controller modes and faults, closed loop with the physics,
-# rate-loop arithmetic, FwNode over the mem: bus, command-line and operator validation.
+# rate-loop arithmetic, FwNode (frames over the mem: bus), lockstep driver, reporter, command-line and operator validation.
 add_executable(tether_fw_tests
   controller_modes_test.cpp
   controller_checks_test.cpp
@@ -8,6 +8,8 @@ add_executable(tether_fw_tests
   fw_restart_seen_by_plant_test.cpp
   rate_loop_test.cpp
   fw_node_test.cpp
+  lockstep_test.cpp
+  reporter_test.cpp
   cli_test.cpp
   state_file_test.cpp
   fw_app_test.cpp

@@ -1,0 +1,84 @@
+#include "firmware/lockstep.hpp"
+
+#include <cassert>
+#include <cmath>
+
+namespace tether::fw {
+
+LockstepDriver::LockstepDriver(const LockstepConfig& cfg, int64_t now_ns)
+    : cfg_(cfg), t0_ns_(now_ns), last_idle_ns_(now_ns) {}
+
+LockstepActions LockstepDriver::poll(int64_t now_ns, const LockstepEvidence& ev) {
+  LockstepActions a;
+  if (phase_ == Phase::Stopped || phase_ == Phase::Cycle) return a;
+  if (ev.sample_pending) {
+    phase_ = Phase::Cycle;
+    a.run_cycle = true;
+    return a;
+  }
+  if (phase_ == Phase::AwaitNext) {
+    if (ev.reached_next && now_ns - ev.reached_since_ns >= kNoSampleGraceNs &&
+        now_ns - t0_ns_ >= kNoSampleGraceNs) {
+      // The plant stepped but the sample is incomplete: ask for its re-publication (recovers
+      // lost frames) a few times before stepping on without it.
+      if (++republish_requests_ <= kRepublishTries) {
+        ++step_resends_;
+        t0_ns_ = now_ns;
+        a.send_step = true;
+        return a;
+      }
+      ++steps_without_sample_;
+      ++k_;
+      phase_ = Phase::Cycle;
+      a.run_cycle = true;
+      return a;
+    }
+    if (now_ns - t0_ns_ >= cfg_.resend_after_ns) {
+      ++step_resends_;
+      t0_ns_ = now_ns;
+      a.send_step = true;
+    }
+  }
+  if (now_ns - last_idle_ns_ >= kIdleCyclePeriodNs) {  // keep the mode logic alive
+    last_idle_ns_ = now_ns;
+    ++idle_cycles_;
+    a.idle_cycle = true;
+  }
+  return a;
+}
+
+LockstepDriver::AfterCycle LockstepDriver::cycle_done(int64_t now_ns, bool has_sample,
+                                                      double sample_time_s) {
+  assert(phase_ == Phase::Cycle && "cycle_done() without a run_cycle from poll()");
+  if (has_sample) {
+    k_ = static_cast<uint32_t>(std::llround(sample_time_s / cfg_.dt_s));
+    have_sample_ = true;
+    last_sample_time_s_ = sample_time_s;
+  }
+  const bool duration = cfg_.duration_s > 0 &&
+                        ((have_sample_ && last_sample_time_s_ >= cfg_.duration_s - 1e-9) ||
+                         static_cast<double>(k_) * cfg_.dt_s >= cfg_.duration_s - 1e-9);
+  if (duration) {
+    phase_ = Phase::Stopped;
+    return AfterCycle::Stop;
+  }
+  phase_ = Phase::AwaitNext;
+  t0_ns_ = now_ns;
+  last_idle_ns_ = now_ns;
+  republish_requests_ = 0;
+  return AfterCycle::SendStep;
+}
+
+bool StatusPacer::due(int64_t now_ns, Mode mode, uint16_t fault_flags) {
+  const bool d = !lockstep_ || !sent_any_ || now_ns - last_sent_ns_ >= kLockstepPeriodNs ||
+                 mode != prev_mode_ || fault_flags != prev_flags_;
+  if (d) {
+    sent_any_ = true;
+    last_sent_ns_ = now_ns;
+  }
+  prev_mode_ = mode;
+  prev_flags_ = fault_flags;
+  return d;
+}
+
+}  // namespace tether::fw

@@ -1,0 +1,115 @@
+// LockstepDriver: the controller's side of the lockstep protocol as a pure state machine (no
+// clock, no bus, no I/O). The caller polls it with wall time now_ns and what its node has seen;
+// it answers what to do. docs/rig.md and README ("Protocol between the processes") describe the
+// rig; this is the protocol as tether-fw drives it:
+//
+//   1. Start: wait for the plant's first complete sample (no SimStep sent yet; the plant
+//      re-publishes its current sample while idle).
+//   2. With sample k in hand: run the control cycle (the caller sends the setpoint computed from
+//      it), then SimStep(k); the step index k is the sample's simulation time / dt, so a
+//      restarted plant or controller resynchronises from the sample itself.
+//   3. Wait for sample k+1:
+//      - a new complete sample is pending                -> run the cycle (back to 2);
+//      - the plant shows it reached k+1 (a sensor part or its telemetry counter, reached_next)
+//        but no complete valid sample followed for kNoSampleGraceNs, and SimStep(k) was sent at
+//        least kNoSampleGraceNs ago: re-send SimStep(k) (the plant re-publishes k+1: lost
+//        frames recovered), at most kRepublishTries times; then step on without a sample
+//        (steps_without_sample: sensor dropout or invalid readings; the controller detects
+//        stale/invalid) and the next SimStep is k+1;
+//      - otherwise, resend_after_ns without the sample: re-send SimStep(k) (step_resends; the
+//        SimStep or the sample was lost);
+//      - while waiting, once per kIdleCyclePeriodNs of wall time, a zero-length control cycle
+//        (dt = 0), so that heartbeat loss or a plant restart still drives the mode logic.
+//   4. Stop when the last sample's time, or the step index times dt, reaches duration_s
+//      (duration_s 0: never; a stop signal is the caller's).
+//
+// Calling contract, one iteration of the caller's loop:
+//   receive frames for at most kPollWaitNs; now = clock; a = driver.poll(now, evidence);
+//   if (a.send_step) send SimStep(driver.step_index(), dt) (step_index() is the step to send);
+//   if (a.idle_cycle) run a dt = 0 control cycle;
+//   if (a.run_cycle) { take the input, run the cycle with dt,
+//                      if (driver.cycle_done(now2, in.has_sample, in.sample_time_s) == Stop) stop;
+//                      else send SimStep(driver.step_index(), dt); }
+// evidence.reached_next is node.plant_reached(driver.awaited_sample()).
+#pragma once
+
+#include <cstdint>
+
+#include "firmware/controller.hpp"
+
+namespace tether::fw {
+
+struct LockstepConfig {
+  double dt_s = 1.0;                        // controller.period_s: simulation time per step
+  int64_t resend_after_ns = 100'000'000;    // --step-timeout-s: wall wait before re-sending
+  double duration_s = 0.0;                  // 0: no duration stop
+};
+
+// What the node shows at the time of the poll.
+struct LockstepEvidence {
+  bool sample_pending = false;   // a new complete sample waits to be taken
+  bool reached_next = false;     // plant_reached(awaited_sample())
+  int64_t reached_since_ns = 0;  // wall time of that first evidence
+};
+
+struct LockstepActions {
+  bool send_step = false;   // send SimStep(step_index()) now
+  bool idle_cycle = false;  // run a zero-length (dt = 0) control cycle now
+  bool run_cycle = false;   // run the control cycle with dt (a sample is pending, or stepping on)
+};
+
+class LockstepDriver {
+ public:
+  static constexpr int64_t kPollWaitNs = 2'000'000;          // receive wait per iteration
+  static constexpr int64_t kNoSampleGraceNs = 10'000'000;    // reached k+1, no sample: wait
+  static constexpr int kRepublishTries = 2;                  // re-publication requests per step
+  static constexpr int64_t kIdleCyclePeriodNs = 1'000'000'000;
+
+  enum class AfterCycle : uint8_t { SendStep, Stop };
+  enum class Phase : uint8_t { AwaitFirst, AwaitNext, Cycle, Stopped };
+
+  LockstepDriver(const LockstepConfig& cfg, int64_t now_ns);
+
+  LockstepActions poll(int64_t now_ns, const LockstepEvidence& ev);
+  // The caller ran the control cycle poll() asked for; has_sample / sample_time_s describe its
+  // input. Stop when the duration is reached, else send SimStep(step_index()).
+  AfterCycle cycle_done(int64_t now_ns, bool has_sample, double sample_time_s);
+
+  Phase phase() const { return phase_; }
+  uint32_t step_index() const { return k_; }            // the SimStep to send / last sent
+  uint32_t awaited_sample() const { return k_ + 1u; }  // what SimStep(k) makes the plant publish
+  uint64_t step_resends() const { return step_resends_; }
+  uint64_t steps_without_sample() const { return steps_without_sample_; }
+  uint64_t idle_cycles() const { return idle_cycles_; }
+
+ private:
+  LockstepConfig cfg_;
+  Phase phase_ = Phase::AwaitFirst;
+  uint32_t k_ = 0;
+  int64_t t0_ns_;          // SimStep(k) last sent (or the wait began)
+  int64_t last_idle_ns_;   // last idle cycle (or the wait began)
+  int republish_requests_ = 0;
+  bool have_sample_ = false;
+  double last_sample_time_s_ = 0.0;
+  uint64_t step_resends_ = 0, steps_without_sample_ = 0, idle_cycles_ = 0;
+};
+
+// When to send the controller status frames. Real time: every cycle. Lockstep runs thousands
+// of cycles per wall second: at most every kLockstepPeriodNs of wall time there, and always when
+// the mode or the fault flags changed since the previous cycle.
+class StatusPacer {
+ public:
+  static constexpr int64_t kLockstepPeriodNs = 10'000'000;
+  explicit StatusPacer(bool lockstep) : lockstep_(lockstep) {}
+  // One control cycle's output; true when its status is to be sent.
+  bool due(int64_t now_ns, Mode mode, uint16_t fault_flags);
+
+ private:
+  bool lockstep_;
+  bool sent_any_ = false;
+  int64_t last_sent_ns_ = 0;
+  Mode prev_mode_ = Mode::Boot;
+  uint16_t prev_flags_ = 0;
+};
+
+}  // namespace tether::fw

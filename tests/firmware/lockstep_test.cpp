@@ -1,0 +1,211 @@
+// LockstepDriver, the controller's side of the lockstep protocol, driven with synthetic wall
+// times and node evidence: normal advance, SimStep re-sent after the step timeout, lost-frame
+// recovery (re-publication requests, then stepping on without a sample), idle cycles while the
+// plant is silent, a restarted plant resynchronising the step index, and the stop conditions.
+#include <gtest/gtest.h>
+
+#include "firmware/lockstep.hpp"
+
+namespace tether::fw {
+namespace {
+
+constexpr int64_t kMs = 1'000'000;
+using D = LockstepDriver;
+
+LockstepConfig config(double duration_s = 0.0) {
+  LockstepConfig c;
+  c.dt_s = 1.0;
+  c.resend_after_ns = 100 * kMs;
+  c.duration_s = duration_s;
+  return c;
+}
+
+LockstepEvidence pending() {
+  LockstepEvidence e;
+  e.sample_pending = true;
+  return e;
+}
+
+LockstepEvidence nothing() { return {}; }
+
+LockstepEvidence reached(int64_t since_ns) {
+  LockstepEvidence e;
+  e.reached_next = true;
+  e.reached_since_ns = since_ns;
+  return e;
+}
+
+bool none(const LockstepActions& a) { return !a.send_step && !a.idle_cycle && !a.run_cycle; }
+
+TEST(LockstepDriver, WaitsForTheFirstSampleWithoutSendingASimStep) {
+  D d(config(), 0);
+  EXPECT_EQ(d.phase(), D::Phase::AwaitFirst);
+  for (int64_t t = 0; t < 900 * kMs; t += 2 * kMs) EXPECT_TRUE(none(d.poll(t, nothing()))) << t;
+  // Even with progress evidence and long waits, nothing is re-sent before the first sample.
+  EXPECT_TRUE(none(d.poll(500 * kMs, reached(0))));
+  const LockstepActions a = d.poll(2 * kMs + 900 * kMs, pending());
+  EXPECT_TRUE(a.run_cycle);
+  EXPECT_FALSE(a.send_step);
+  EXPECT_EQ(d.step_resends(), 0u);
+}
+
+TEST(LockstepDriver, NormalAdvanceStepsFromTheSampleTime) {
+  D d(config(), 0);
+  int64_t t = 0;
+  for (uint32_t k = 0; k < 5; ++k) {
+    ASSERT_TRUE(d.poll(t, pending()).run_cycle);
+    EXPECT_EQ(d.phase(), D::Phase::Cycle);
+    EXPECT_TRUE(none(d.poll(t, pending()))) << "one cycle at a time";
+    ASSERT_EQ(d.cycle_done(t, true, static_cast<double>(k)), D::AfterCycle::SendStep);
+    EXPECT_EQ(d.step_index(), k) << "SimStep(k) after sample k";
+    EXPECT_EQ(d.awaited_sample(), k + 1);
+    t += kMs;
+    EXPECT_TRUE(none(d.poll(t, nothing())));
+    t += kMs;
+  }
+  EXPECT_EQ(d.step_resends(), 0u);
+  EXPECT_EQ(d.steps_without_sample(), 0u);
+}
+
+TEST(LockstepDriver, SimStepIsResentAfterTheStepTimeout) {
+  D d(config(), 0);
+  ASSERT_TRUE(d.poll(0, pending()).run_cycle);
+  ASSERT_EQ(d.cycle_done(0, true, 7.0), D::AfterCycle::SendStep);
+  EXPECT_TRUE(none(d.poll(99 * kMs, nothing())));
+  LockstepActions a = d.poll(100 * kMs, nothing());
+  EXPECT_TRUE(a.send_step);
+  EXPECT_EQ(d.step_index(), 7u) << "the same step again";
+  EXPECT_TRUE(none(d.poll(150 * kMs, nothing()))) << "the timeout restarts at the re-send";
+  a = d.poll(200 * kMs, nothing());
+  EXPECT_TRUE(a.send_step);
+  EXPECT_EQ(d.step_resends(), 2u);
+  ASSERT_TRUE(d.poll(201 * kMs, pending()).run_cycle);
+  ASSERT_EQ(d.cycle_done(201 * kMs, true, 8.0), D::AfterCycle::SendStep);
+  EXPECT_EQ(d.step_index(), 8u);
+}
+
+TEST(LockstepDriver, LostFramesAreRecoveredByRepublicationRequests) {
+  D d(config(), 0);
+  ASSERT_TRUE(d.poll(0, pending()).run_cycle);
+  ASSERT_EQ(d.cycle_done(0, true, 3.0), D::AfterCycle::SendStep);
+  // The plant published part of sample 4 at 1 ms; the rest was lost.
+  EXPECT_TRUE(none(d.poll(5 * kMs, reached(1 * kMs)))) << "within the grace time";
+  EXPECT_TRUE(none(d.poll(10 * kMs, reached(1 * kMs)))) << "evidence 9 ms old";
+  EXPECT_TRUE(d.poll(11 * kMs, reached(1 * kMs)).send_step) << "first re-publication request";
+  EXPECT_EQ(d.step_index(), 3u);
+  EXPECT_TRUE(none(d.poll(15 * kMs, reached(1 * kMs)))) << "request sent 4 ms ago";
+  // The re-published sample arrives complete.
+  ASSERT_TRUE(d.poll(16 * kMs, pending()).run_cycle);
+  EXPECT_EQ(d.steps_without_sample(), 0u);
+  ASSERT_EQ(d.cycle_done(16 * kMs, true, 4.0), D::AfterCycle::SendStep);
+  EXPECT_EQ(d.step_index(), 4u);
+  EXPECT_EQ(d.step_resends(), 1u);
+}
+
+TEST(LockstepDriver, WithoutAValidSampleTheRigStepsOnAfterTheRepublishTries) {
+  D d(config(), 0);
+  ASSERT_TRUE(d.poll(0, pending()).run_cycle);
+  ASSERT_EQ(d.cycle_done(0, true, 100.0), D::AfterCycle::SendStep);
+  int64_t t = 0;
+  int requests = 0;
+  LockstepActions a;
+  do {  // sensor dropout: only the telemetry shows the plant at 101
+    t += 2 * kMs;
+    a = d.poll(t, reached(1 * kMs));
+    if (a.send_step) ++requests;
+  } while (!a.run_cycle && t < 1000 * kMs);
+  ASSERT_TRUE(a.run_cycle);
+  EXPECT_EQ(requests, D::kRepublishTries);
+  EXPECT_EQ(d.steps_without_sample(), 1u);
+  EXPECT_LT(t, 100 * kMs) << "well before the step timeout";
+  ASSERT_EQ(d.cycle_done(t, false, 0.0), D::AfterCycle::SendStep);
+  EXPECT_EQ(d.step_index(), 101u) << "the next step follows the one the plant made";
+  EXPECT_EQ(d.awaited_sample(), 102u);
+  // The next wait starts afresh: the tries are per step.
+  int64_t since = t + kMs;
+  requests = 0;
+  do {
+    t += 2 * kMs;
+    a = d.poll(t, reached(since));
+    if (a.send_step) ++requests;
+  } while (!a.run_cycle);
+  EXPECT_EQ(requests, D::kRepublishTries);
+  EXPECT_EQ(d.steps_without_sample(), 2u);
+}
+
+TEST(LockstepDriver, IdleCyclesOncePerSecondWhileThePlantIsSilent) {
+  D d(config(), 0);
+  EXPECT_TRUE(d.poll(1000 * kMs, nothing()).idle_cycle) << "before the first sample too";
+  EXPECT_FALSE(d.poll(1500 * kMs, nothing()).idle_cycle);
+  ASSERT_TRUE(d.poll(1600 * kMs, pending()).run_cycle);
+  ASSERT_EQ(d.cycle_done(1600 * kMs, true, 0.0), D::AfterCycle::SendStep);
+  int idle = 0, resends = 0;
+  for (int64_t t = 1600 * kMs; t <= 4600 * kMs; t += 2 * kMs) {
+    const LockstepActions a = d.poll(t, nothing());
+    idle += a.idle_cycle;
+    resends += a.send_step;
+    EXPECT_FALSE(a.run_cycle);
+  }
+  EXPECT_EQ(idle, 3) << "one per wall second of waiting";
+  EXPECT_EQ(resends, 30) << "and SimStep re-sent every 100 ms";
+  EXPECT_EQ(d.idle_cycles(), 4u);
+}
+
+TEST(LockstepDriver, ARestartedPlantResynchronisesTheStepFromItsSample) {
+  D d(config(), 0);
+  ASSERT_TRUE(d.poll(0, pending()).run_cycle);
+  ASSERT_EQ(d.cycle_done(0, true, 500.0), D::AfterCycle::SendStep);
+  EXPECT_EQ(d.step_index(), 500u);
+  // The plant restarted from its initial state: it publishes sample 0 again.
+  ASSERT_TRUE(d.poll(300 * kMs, pending()).run_cycle);
+  ASSERT_EQ(d.cycle_done(300 * kMs, true, 0.0), D::AfterCycle::SendStep);
+  EXPECT_EQ(d.step_index(), 0u) << "SimStep(0): the plant's step, not ours";
+  ASSERT_TRUE(d.poll(301 * kMs, pending()).run_cycle);
+  ASSERT_EQ(d.cycle_done(301 * kMs, true, 1.0), D::AfterCycle::SendStep);
+  EXPECT_EQ(d.step_index(), 1u);
+}
+
+TEST(LockstepDriver, StopsWhenTheSampleTimeOrTheStepReachesTheDuration) {
+  D d(config(3.0), 0);
+  for (double t : {0.0, 1.0, 2.0}) {
+    ASSERT_TRUE(d.poll(0, pending()).run_cycle);
+    ASSERT_EQ(d.cycle_done(0, true, t), D::AfterCycle::SendStep) << t;
+  }
+  ASSERT_TRUE(d.poll(0, pending()).run_cycle);
+  EXPECT_EQ(d.cycle_done(0, true, 3.0), D::AfterCycle::Stop);
+  EXPECT_EQ(d.phase(), D::Phase::Stopped);
+  EXPECT_TRUE(none(d.poll(0, pending()))) << "stopped for good";
+
+  // Stepping on without samples also reaches the duration (by step index).
+  D e(config(2.0), 0);
+  ASSERT_TRUE(e.poll(0, pending()).run_cycle);
+  ASSERT_EQ(e.cycle_done(0, true, 1.0), D::AfterCycle::SendStep);
+  int64_t t = 0;
+  LockstepActions a;
+  do {
+    t += 2 * kMs;
+    a = e.poll(t, reached(0));
+  } while (!a.run_cycle);
+  EXPECT_EQ(e.cycle_done(t, false, 0.0), D::AfterCycle::Stop) << "step 2 * dt = 2 s";
+
+  D forever(config(0.0), 0);
+  ASSERT_TRUE(forever.poll(0, pending()).run_cycle);
+  EXPECT_EQ(forever.cycle_done(0, true, 1e9), D::AfterCycle::SendStep) << "duration 0: no stop";
+}
+
+TEST(StatusPacer, RealTimeSendsEveryCycleLockstepEvery10msOrOnAChange) {
+  StatusPacer rt(false);
+  for (int i = 0; i < 5; ++i) EXPECT_TRUE(rt.due(0, Mode::Hold, 0));
+  StatusPacer ls(true);
+  EXPECT_TRUE(ls.due(0, Mode::Boot, 0)) << "the first status";
+  EXPECT_FALSE(ls.due(1 * kMs, Mode::Boot, 0));
+  EXPECT_TRUE(ls.due(2 * kMs, Mode::Standby, 0)) << "mode changed";
+  EXPECT_FALSE(ls.due(3 * kMs, Mode::Standby, 0));
+  EXPECT_TRUE(ls.due(4 * kMs, Mode::Standby, kFaultStale)) << "fault flags changed";
+  EXPECT_TRUE(ls.due(5 * kMs, Mode::Standby, 0)) << "and changed back";
+  EXPECT_FALSE(ls.due(14 * kMs, Mode::Standby, 0));
+  EXPECT_TRUE(ls.due(15 * kMs, Mode::Standby, 0)) << "10 ms since the last one sent";
+}
+
+}  // namespace
+}  // namespace tether::fw

@@ -1,0 +1,179 @@
+// Reporter and StallWatch with synthetic wall times and a logger writing into a string: the
+// telemetry row keeps the newest sample, the commanded range, throttled warnings counted and
+// summarised, progress lines, operator outcomes and stalls.
+#include <gtest/gtest.h>
+
+#include <spdlog/sinks/ostream_sink.h>
+#include <spdlog/spdlog.h>
+
+#include <algorithm>
+#include <memory>
+#include <sstream>
+#include <string>
+
+#include "common/physics.hpp"
+#include "firmware/reporter.hpp"
+
+namespace tether::fw {
+namespace {
+
+constexpr int64_t kS = 1'000'000'000;
+
+struct Captured {
+  std::ostringstream text;
+  std::shared_ptr<spdlog::logger> log;
+  Captured() {
+    auto sink = std::make_shared<spdlog::sinks::ostream_sink_st>(text);
+    log = std::make_shared<spdlog::logger>("test", sink);
+    log->set_pattern("%l %v");
+    log->set_level(spdlog::level::trace);
+  }
+  std::string take() {
+    log->flush();
+    std::string s = text.str();
+    text.str("");
+    return s;
+  }
+};
+
+int lines(const std::string& s) { return static_cast<int>(std::count(s.begin(), s.end(), '\n')); }
+
+SensedInput sample(uint16_t k, double t_s, double theta_rad) {
+  SensedInput in;
+  in.has_sample = true;
+  in.sample_counter = k;
+  in.sample_time_s = t_s;
+  in.x = TetherState{theta_rad, 0.0};
+  return in;
+}
+
+ControllerOutput output(Mode m, double res_u_ohm, bool valid = true) {
+  ControllerOutput o;
+  o.mode = m;
+  o.setpoint_valid = valid;
+  o.command = ResistorInput{false, res_u_ohm};
+  return o;
+}
+
+TEST(Reporter, RowsKeepTheNewestSampleWhenACycleHasNone) {
+  Captured c;
+  Reporter r(*c.log, 0);
+  const ControllerCounters cc;
+  EXPECT_EQ(r.setpoint_counter(), 0u);
+  TelemetryRow row = r.cycle(sample(4, 4.0, deg_to_rad(-80.0)), output(Mode::Hold, 500.0), cc, 2, 1500, 0);
+  EXPECT_EQ(row.sample, 4u);
+  EXPECT_DOUBLE_EQ(row.t_s, 4.0);
+  EXPECT_NEAR(row.theta_deg, -80.0, 1e-12);
+  EXPECT_EQ(row.cycle_slips, 2u);
+  EXPECT_EQ(row.exec_ns, 1500);
+  row = r.cycle(SensedInput{}, output(Mode::Hold, 510.0), cc, 2, 0, 1);
+  EXPECT_EQ(row.sample, 4u) << "the last sample";
+  EXPECT_EQ(r.setpoint_counter(), 4u);
+  EXPECT_DOUBLE_EQ(r.last_sample_time_s(), 4.0);
+}
+
+TEST(Reporter, CommandedRangeCountsOnlyValidClosedCircuitSetpoints) {
+  Captured c;
+  Reporter r(*c.log, 0);
+  const ControllerCounters cc;
+  EXPECT_EQ(r.min_cmd_ohm(), 0.0) << "none commanded";
+  EXPECT_EQ(r.max_cmd_ohm(), 0.0);
+  r.cycle(SensedInput{}, output(Mode::Boot, 9999.0, false), cc, 0, 0, 0);
+  ControllerOutput open = output(Mode::Safe, 8888.0);
+  open.command.open_circuit = true;
+  r.cycle(SensedInput{}, open, cc, 0, 0, 0);
+  EXPECT_EQ(r.max_cmd_ohm(), 0.0);
+  r.cycle(SensedInput{}, output(Mode::Maneuver, 700.0), cc, 0, 0, 0);
+  r.cycle(SensedInput{}, output(Mode::Maneuver, 300.0), cc, 0, 0, 0);
+  r.cycle(SensedInput{}, output(Mode::Maneuver, 450.0), cc, 0, 0, 0);
+  EXPECT_EQ(r.min_cmd_ohm(), 300.0);
+  EXPECT_EQ(r.max_cmd_ohm(), 700.0);
+}
+
+TEST(Reporter, ModeChangesAreThrottledAndTheNextLineSaysHowManyThereWere) {
+  Captured c;
+  Reporter r(*c.log, 0);
+  const ControllerCounters cc;
+  r.cycle(SensedInput{}, output(Mode::Standby, 1.0), cc, 0, 0, 0);
+  std::string s = c.take();
+  EXPECT_EQ(lines(s), 1) << s;
+  EXPECT_NE(s.find("mode boot -> standby"), std::string::npos) << s;
+  // Three more changes within the second: not logged.
+  r.cycle(SensedInput{}, output(Mode::Hold, 1.0), cc, 0, 0, kS / 4);
+  r.cycle(SensedInput{}, output(Mode::Safe, 1.0), cc, 0, 0, kS / 2);
+  r.cycle(SensedInput{}, output(Mode::Hold, 1.0), cc, 0, 0, 3 * kS / 4);
+  EXPECT_EQ(c.take(), "");
+  r.cycle(SensedInput{}, output(Mode::Maneuver, 1.0), cc, 0, 0, kS);
+  s = c.take();
+  EXPECT_NE(s.find("mode hold -> maneuver"), std::string::npos) << s;
+  EXPECT_NE(s.find("[4 mode changes in the last second]"), std::string::npos) << s;
+}
+
+TEST(Reporter, SensorRejectionWarningsAreThrottledTo5s) {
+  Captured c;
+  Reporter r(*c.log, 0);
+  ControllerCounters cc;
+  cc.e2e_rejected_frames = 3;
+  SensedInput bad;
+  bad.e2e_rejected = 1;
+  int warned = 0;
+  for (int64_t t = 0; t < 10 * kS; t += kS / 10) {
+    r.cycle(bad, output(Mode::Hold, 1.0), cc, 0, 0, t);
+    const std::string s = c.take();
+    if (s.find("warning sensor frames rejected by E2E") != std::string::npos) ++warned;
+  }
+  EXPECT_EQ(warned, 2) << "at 0 s and 5 s";
+}
+
+TEST(Reporter, ProgressLineEveryTenSecondsOfWallTime) {
+  Captured c;
+  Reporter r(*c.log, 0);
+  const ControllerCounters cc;
+  int progress = 0;
+  for (int64_t t = 0; t <= 35 * kS; t += kS) {
+    r.cycle(sample(1, 3600.0, deg_to_rad(-14.08)), output(Mode::Hold, 545.38), cc, 0, 0, t);
+    const std::string s = c.take();
+    if (s.find("t = 3600 s (1.00 h) theta = -14.080 deg res_u = 545.38 Ohm mode hold") !=
+        std::string::npos) {
+      ++progress;
+    }
+  }
+  EXPECT_EQ(progress, 3) << "at 10, 20 and 30 s";
+}
+
+TEST(Reporter, OperatorOutcomesAreLoggedAndCounted) {
+  Captured c;
+  Reporter r(*c.log, 0);
+  OperatorRequest q;
+  q.mode = ModeRequest::Maneuver;
+  r.operator_request(q, RequestResult::Accepted, Mode::Maneuver, deg_to_rad(-20.0), 0, 0);
+  std::string s = c.take();
+  EXPECT_NE(s.find("info operator: mode maneuver target kept gains kept -> accepted (mode maneuver, "
+                   "target -20.000 deg)"),
+            std::string::npos)
+      << s;
+  r.operator_request(q, RequestResult::BadTarget, Mode::Maneuver, 0.0, 1, 2 * kS);
+  s = c.take();
+  EXPECT_NE(s.find("warning operator command rejected: bad target (rejected so far: 1)"),
+            std::string::npos)
+      << s;
+  EXPECT_EQ(r.requests(RequestResult::Accepted), 1u);
+  EXPECT_EQ(r.requests(RequestResult::BadTarget), 1u);
+}
+
+TEST(StallWatch, AGapLongerThanTheLimitIsAStallReportedOnce) {
+  Captured c;
+  StallWatch w(*c.log, kS);
+  w.tick(1);
+  w.tick(kS);
+  EXPECT_FALSE(w.take_pending());
+  w.tick(kS + 3 * kS / 2);
+  EXPECT_TRUE(w.take_pending());
+  EXPECT_FALSE(w.take_pending()) << "handed to one cycle";
+  EXPECT_EQ(w.stalls(), 1u);
+  EXPECT_EQ(w.longest_ns(), 3 * kS / 2);
+  EXPECT_NE(c.take().find("stalled for 1.500 s"), std::string::npos);
+}
+
+}  // namespace
+}  // namespace tether::fw
