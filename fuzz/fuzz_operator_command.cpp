@@ -1,5 +1,5 @@
 // libFuzzer target: the controller's operator-command path as tether-fw runs it (fw_app.cpp):
-// frames -> FwNode::handle -> pop_operator -> to_request -> Controller::request, interleaved
+// frames -> FwNode::on_frame -> pop_operator -> to_request -> Controller::request, interleaved
 // with sensor samples and Controller::step cycles.
 // Input: a stream of ops (first byte of each selects it):
 //   (op byte: low nibble mod 5 = op, high nibble = flags)
@@ -12,12 +12,11 @@
 // open circuit or finite in [0, res_u_max]; the target always passes check_target and the
 // gains check_gains (a rejected request changes nothing); an Accepted request with a target
 // sets exactly that target; the node never refuses to encode a setpoint (guard runs first);
-// every received frame is counted once.
+// every received frame is counted once; the outbox never overflows between two flushes.
 // fuzz-link: tether_fw
 #include <cmath>
 #include <string>
 
-#include "can/bus/bus.hpp"
 #include "common/params.hpp"
 #include "common/physics.hpp"
 #include "firmware/controller.hpp"
@@ -48,9 +47,7 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, std::size_t size) {
   static const Physics ph(params);
   const double res_max = params.actuator.res_u_max_ohm;
 
-  auto ob = can::open_bus("mem:fuzz_operator_command");
-  can::fuzz::require(ob.bus != nullptr);
-  FwNode node(*ob.bus, NodeConfig{}, 0);
+  FwNode node(NodeConfig{}, 0);
   Controller ctl(ph, SafetyLimits{}, ModeRequest::Standby);
   can::E2ESenderState tx_op, tx_angle, tx_rate, tx_time, tx_hb;
   int64_t now_ns = 0;
@@ -59,7 +56,7 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, std::size_t size) {
   check_state(ctl);
 
   auto deliver = [&](const ::can_frame& f) {
-    node.handle(f, now_ns);
+    node.on_frame(f, now_ns);
     ++handled;
   };
 
@@ -77,7 +74,7 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, std::size_t size) {
         uint32_t t = 0, w = 0, z = 0;
         if (!c.get(mode) || !c.get(t) || !c.get(w) || !c.get(z)) return 0;
         can::OperatorCommand m;
-        m.mode_request = static_cast<can::ControllerMode>(mode & 0x0Fu);
+        m.mode_request = static_cast<can::ControllerMode>(mode & 0x0Fu);  // raw wire value, on purpose
         m.target_rad = (op & 0x40u) ? kTargetUnchanged : scaled(t, -M_PI, M_PI);
         m.wn_rad_s = (op & 0x20u) ? 0.0 : scaled(w, 0.0, 6.5535e-3);
         m.zeta = (op & 0x20u) ? 0.0 : scaled(z, 0.0, 10.23);
@@ -132,6 +129,8 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, std::size_t size) {
         node.send_setpoint(out, static_cast<uint16_t>(in.sample_counter));
         node.send_status(out, 0, 0);
         can::fuzz::require(node.counters().encode_refused == 0);
+        can::fuzz::require(node.counters().tx_failed == 0);
+        node.clear_outbox();  // what tether-fw's pump does after each cycle
         break;
       }
       case 4: {

@@ -1,21 +1,25 @@
 // tether-fw's run loop in-process over the mem: bus, against a minimal lockstep plant thread
-// built from the codec and common rk4_step (RIG.md rules): the controller drives the steps,
+// built from the codec and common rk4_step (the lockstep rules of firmware/lockstep.hpp): the
+// controller drives the steps,
 // the run is the same as simulate_maneuver within the frames' quantization, telemetry rows are
 // all there, and a stop request ends a real-time run cleanly with its summary.
 #include <gtest/gtest.h>
 
 #include <unistd.h>
 
+#include <algorithm>
 #include <atomic>
 #include <cmath>
 #include <fstream>
 #include <sstream>
 #include <string>
 #include <thread>
+#include <vector>
 
 #include "can/bus/bus.hpp"
 #include "can/codec/messages.hpp"
 #include "common/equilibria.hpp"
+#include "common/json.hpp"
 #include "common/simulate.hpp"
 #include "firmware/fw_app.hpp"
 #include "firmware/rate_loop.hpp"
@@ -137,10 +141,15 @@ std::string slurp(const std::string& path) {
   return ss.str();
 }
 
-double json_number(const std::string& json, const std::string& key) {
-  const auto p = json.find("\"" + key + "\": ");
-  if (p == std::string::npos) return std::nan("");
-  return std::strtod(json.c_str() + p + key.size() + 4, nullptr);
+// The --json-summary file: one JSON object on one line.
+Json summary(const std::string& path) {
+  const std::string text = slurp(path);
+  EXPECT_EQ(std::count(text.begin(), text.end(), '\n'), 1) << text;
+  return Json::parse(text);
+}
+
+double json_number(const Json& j, const std::string& key) {
+  return j.contains(key) && j[key].is_number() ? j[key].get<double>() : std::nan("");
 }
 
 TEST(FwApp, LockstepRunMatchesSimulateManeuverAndRecordsEveryCycle) {
@@ -160,9 +169,24 @@ TEST(FwApp, LockstepRunMatchesSimulateManeuverAndRecordsEveryCycle) {
   std::atomic<bool> stop{false};
   ASSERT_EQ(run_fw(o, stop), 0);
 
-  const std::string j = slurp(json);
-  EXPECT_NE(j.find("\"reason\": \"duration\""), std::string::npos) << j;
+  const Json j = summary(json);
+  EXPECT_EQ(j["reason"], "duration") << j;
   EXPECT_EQ(json_number(j, "final_time_s"), 7200.0);
+  // The summary's keys, in their order (scripts and the campaign read them).
+  std::vector<std::string> keys;
+  for (const auto& [k, v] : j.items()) keys.push_back(k);
+  const std::vector<std::string> expected = {
+      "reason", "bus", "lockstep", "time_scale", "cycles", "cycle_slips", "worst_exec_us",
+      "saturated_s", "safe_s", "final_mode", "final_time_s", "final_theta_deg", "target_deg",
+      "min_res_u_ohm", "max_res_u_ohm", "e2e_rejected", "e2e_some_lost", "faults", "safe_entries",
+      "recoveries", "guard_trips", "actuator_reports", "actuator_mismatches", "foreign_frames",
+      "stalls", "longest_stall_s", "safe_damping_cycles", "samples_used", "samples_rejected",
+      "requests_accepted", "requests_rejected", "step_resends", "steps_without_sample",
+      "plant_restarts", "heartbeat_losses", "csv_rows", "csv_rows_dropped", "bus_rx_dropped",
+      "bus_tx_queue_full", "bus_tx_errors", "wall_s"};
+  EXPECT_EQ(keys, expected);
+  EXPECT_EQ(j["e2e_rejected"].size(), 5u);
+  EXPECT_EQ(j["faults"].size(), static_cast<size_t>(kFaultBitCount));
   EXPECT_EQ(json_number(j, "cycle_slips"), 0.0);
   EXPECT_EQ(json_number(j, "safe_entries"), 0.0) << j;
   EXPECT_EQ(json_number(j, "csv_rows_dropped"), 0.0);
@@ -207,13 +231,13 @@ TEST(FwApp, LockstepKeepsSteppingThroughASensorDropoutAndRecovers) {
   o.log_level = "warn";
   std::atomic<bool> stop{false};
   ASSERT_EQ(run_fw(o, stop), 0);
-  const std::string j = slurp(json);
-  EXPECT_NE(j.find("\"reason\": \"duration\""), std::string::npos) << j;
+  const Json j = summary(json);
+  EXPECT_EQ(j["reason"], "duration") << j;
   EXPECT_EQ(plant.steps.load(), 400u) << "no lockstep deadlock";
   EXPECT_EQ(json_number(j, "steps_without_sample"), 50.0) << j;
   EXPECT_EQ(json_number(j, "safe_entries"), 1.0) << j;
   EXPECT_EQ(json_number(j, "recoveries"), 1.0) << j;
-  EXPECT_NE(j.find("\"final_mode\": \"maneuver\""), std::string::npos) << j;
+  EXPECT_EQ(j["final_mode"], "maneuver") << j;
   ::unlink(json.c_str());
 }
 
@@ -235,11 +259,11 @@ TEST(FwApp, StopRequestEndsARealTimeRunWithItsSummary) {
   const int rc = run_fw(o, stop);
   stopper.join();
   EXPECT_EQ(rc, 0);
-  const std::string j = slurp(json);
-  EXPECT_NE(j.find("\"reason\": \"signal\""), std::string::npos) << j;
+  const Json j = summary(json);
+  EXPECT_EQ(j["reason"], "signal") << j;
   EXPECT_GT(json_number(j, "cycles"), 20.0);
-  EXPECT_NE(j.find("\"final_mode\": \"hold\""), std::string::npos) << j;
-  EXPECT_NE(j.find("\"wake_latency_us\""), std::string::npos);
+  EXPECT_EQ(j["final_mode"], "hold") << j;
+  EXPECT_TRUE(j.contains("wake_latency_us")) << j;
   ::unlink(json.c_str());
 }
 
