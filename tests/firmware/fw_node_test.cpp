@@ -372,6 +372,46 @@ TEST(FwNode, FiltersLetOnlyTheControllersInputsThrough) {
   EXPECT_EQ(r.node->take_input(0).foreign_frames, 0u) << "counted per cycle";
 }
 
+TEST(FwNode, ReceiveFiltersAreTheCatalogueFramesAddressedToTheControllerPlusTheForeignRange) {
+  const auto filters = FwNode::rx_filters();
+  ASSERT_EQ(filters.size(), 8u);
+  for (size_t i = 0; i + 1 < filters.size(); ++i) {
+    const can::FrameSpec* spec = can::find_frame(filters[i].can_id);
+    ASSERT_NE(spec, nullptr) << std::hex << filters[i].can_id;
+    EXPECT_NE(spec->receivers & can::node_bit(can::Node::Controller), 0) << spec->name;
+    EXPECT_NE(spec->sender, can::Node::Controller) << spec->name;
+    EXPECT_EQ(filters[i].can_mask, CAN_SFF_MASK) << spec->name;
+  }
+  const ::can_filter foreign = filters.back();
+  for (uint32_t id : {0x000u, 0x07Fu, 0x0FFu}) EXPECT_EQ(id & foreign.can_mask, foreign.can_id) << id;
+  for (uint32_t id : {0x100u, 0x110u, 0x500u}) EXPECT_NE(id & foreign.can_mask, foreign.can_id) << id;
+}
+
+TEST(FwNode, OutboxKeepsFramesInOrderUntilClearedAndRefusesWhenFull) {
+  NodeRig r;
+  for (size_t i = 0; i < FwNode::kOutboxCapacity; ++i) {
+    ASSERT_TRUE(r.node->send_heartbeat(can::NodeState::Operational, static_cast<uint32_t>(i)));
+  }
+  EXPECT_FALSE(r.node->send_sim_step(1, 1.0)) << "full";
+  EXPECT_EQ(r.node->counters().tx_failed, 1u);
+  EXPECT_EQ(r.node->counters().tx_frames, FwNode::kOutboxCapacity);
+  ASSERT_EQ(r.node->outbox().size(), FwNode::kOutboxCapacity);
+  EXPECT_EQ(r.node->outbox().front().can_id, can::frame_spec(can::FrameId::HeartbeatController).can_id);
+  r.node->clear_outbox();
+  EXPECT_TRUE(r.node->outbox().empty());
+  // The refused SimStep did not move its alive counter: the first one sent is the first one.
+  ASSERT_TRUE(r.node->send_sim_step(1, 1.0));
+  can::SimStep st;
+  can::E2EReceiverState rx;
+  ASSERT_EQ(can::decode(r.node->outbox().front(), rx, st), can::DecodeStatus::OkInitial);
+  EXPECT_EQ(r.node->outbox().front().data[1] & 0x0F, 0) << "alive counter 0";
+  EXPECT_EQ(st.step_index, 1u);
+  r.node->count_send_failures(2);
+  r.node->count_receive_error();
+  EXPECT_EQ(r.node->counters().tx_failed, 3u);
+  EXPECT_EQ(r.node->counters().rx_errors, 1u);
+}
+
 TEST(FwNode, LockstepProgressIsSeenWithoutAValidSample) {
   NodeRig r;
   EXPECT_FALSE(r.node->plant_reached(1));
