@@ -108,7 +108,7 @@ TEST(FwCli, MalformedInputGivesOneLineAndExitTwo) {
     for (const auto& a : args) joined += a + " ";
     EXPECT_FALSE(r.run) << joined;
     EXPECT_EQ(r.exit_code, 2) << joined;
-    EXPECT_EQ(r.message.rfind("tether-fw: ", 0), 0u) << joined << "-> " << r.message;
+    EXPECT_EQ(r.message.rfind("tether-fw: error: ", 0), 0u) << joined << "-> " << r.message;
     EXPECT_EQ(r.message.find('\n'), std::string::npos) << joined << "-> " << r.message;
   }
 }
