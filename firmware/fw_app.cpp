@@ -511,7 +511,7 @@ int run_fw(const FwOptions& o, const std::atomic<bool>& stop) {
   can::BusPump pump(*ob.bus);
   log->info("bus {} target {:.4f} deg (Res_u* {:.2f} Ohm) wn {} zeta {} initial mode {}", o.bus,
             o.params.controller.target_deg, ctl.target_res_u_ohm(), ctl.wn_rad_s(), ctl.zeta(),
-            to_string(o.mode));
+            can::to_string(to_wire(o.mode)));
   log->info("faults: stale after {} cycles, recover after {}, actuator mismatch after {}",
             o.limits.stale_cycles, o.limits.recover_cycles, o.limits.actuator_mismatch_cycles);
   Runner run{o, ctl, *node, pump, *tel, *log, stop, start_ns};
@@ -523,7 +523,7 @@ int run_fw(const FwOptions& o, const std::atomic<bool>& stop) {
     r->saver = &saver;
     if (o.state_restored) {
       log->info("state file {}: resumed target {:.4f} deg, wn {}, zeta {}, mode {}", o.state_file,
-                rad_to_deg(ctl.target_rad()), ctl.wn_rad_s(), ctl.zeta(), to_string(o.mode));
+                rad_to_deg(ctl.target_rad()), ctl.wn_rad_s(), ctl.zeta(), can::to_string(to_wire(o.mode)));
     }
   }
   r->heartbeat(start_ns);
