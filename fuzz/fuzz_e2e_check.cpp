@@ -3,7 +3,9 @@
 // timeout, otherwise the next (n % 9) bytes are one received frame.
 // Oracles: WrongCrc exactly when the CRC byte mismatches (or fewer than 2 bytes); WrongCrc and
 // Repeated leave the state unchanged; accepted results take the frame's counter; Repeated means
-// delta 0, Ok delta 1, OkSomeLost 2..max, WrongSequence > max; Initial only when waiting.
+// delta 0, Ok delta 1, OkSomeLost 2..max, WrongSequence > max (reference unchanged); Initial
+// when waiting, or when the frame completes a run of resync_frames consecutive out-of-sequence
+// frames.
 // fuzz-link: tether_can_codec
 #include <cstddef>
 #include <cstdint>
@@ -43,7 +45,11 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, std::size_t size) {
     const uint8_t counter = frame[1] & 0x0Fu;
     const uint8_t delta = static_cast<uint8_t>((counter - before.last_counter) & 0x0Fu);
     switch (st) {
-      case E2EStatus::Initial: require(before.wait_for_first); break;
+      case E2EStatus::Initial:
+        require(before.wait_for_first ||
+                (delta > cfg.max_delta_counter && before.candidate_run + 1 >= rx.resync_frames &&
+                 counter == ((before.candidate_counter + 1u) & 0x0Fu)));
+        break;
       case E2EStatus::Repeated: require(!before.wait_for_first && delta == 0); break;
       case E2EStatus::Ok: require(!before.wait_for_first && delta == 1); break;
       case E2EStatus::OkSomeLost:
@@ -53,7 +59,7 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, std::size_t size) {
       case E2EStatus::WrongCrc:
       case E2EStatus::Timeout: require(false); break;
     }
-    if (st == E2EStatus::Repeated) require(rx.last_counter == before.last_counter);
+    if (st == E2EStatus::Repeated || st == E2EStatus::WrongSequence) require(rx.last_counter == before.last_counter);
     else require(rx.last_counter == counter && !rx.wait_for_first);
   }
   return 0;

@@ -15,13 +15,25 @@
 //     0                                  -> Repeated        (state unchanged)
 //     1                                  -> Ok
 //     2..max_delta_counter               -> OkSomeLost      (lost_frames = delta - 1)
-//     > max_delta_counter                -> WrongSequence   (counter taken as the new reference,
-//                                           so the next consecutive frame is Ok again)
+//     > max_delta_counter                -> WrongSequence   (state unchanged: the reference
+//                                           stays on the last accepted counter, so the sender's
+//                                           next in-sequence frame is still Ok; see resync)
+//   resync: an out-of-sequence frame does NOT resynchronise at once. It starts a candidate run;
+//   each further frame whose counter is the candidate's + 1 extends the run (still
+//   WrongSequence); the frame that makes the run resync_frames long (default 2: the
+//   out-of-sequence frame and one consecutive frame) is taken as the new reference and reported
+//   Initial. Any frame accepted against the old reference ends the run. So one injected or
+//   replayed frame never disturbs a live sender, a replayed sequence interleaved with a live
+//   sender is never accepted (unless its counters happen to fit within max_delta_counter, which
+//   no 4-bit counter can tell), and a restarted sender is followed after resync_frames frames
+//   (the last of them accepted), as a timeout would have.
 //   timeout(): called by the caller when ITS deadline for this frame passed without an accepted
 //   frame (its own time base; nothing here reads a clock) -> Timeout, and the next valid frame is
 //   Initial.
-// Differences from Profile 1: the counter wraps at 16 (Profile 1: at 15) and WrongSequence
-// resynchronises at once instead of waiting for MaxDeltaCounter to grow.
+// Differences from Profile 1: the counter wraps at 16 (Profile 1: at 15) and resynchronisation
+// after WrongSequence takes resync_frames consecutive frames (Profile 1: MaxDeltaCounter grows).
+// This is a check against accidents; against an attacker (the data IDs are public) see
+// secoc.hpp.
 #pragma once
 
 #include <cstddef>
@@ -47,6 +59,7 @@ struct E2EConfig {
   uint8_t max_delta_counter = 3;  // largest accepted counter jump (1..15): up to 2 lost frames
 };
 inline constexpr uint8_t kDefaultMaxDeltaCounter = 3;
+inline constexpr uint8_t kDefaultResyncFrames = 2;  // consecutive frames to follow a counter jump
 
 // Sender side: the alive counter of one frame.
 struct E2ESenderState {
@@ -63,10 +76,15 @@ struct E2EReceiverState {
   bool wait_for_first = true;
   uint8_t last_counter = 0;
   uint8_t lost_frames = 0;  // frames lost before the last OkSomeLost
+  // Consecutive out-of-sequence frames needed to take a new reference (values < 2 act as 2).
+  uint8_t resync_frames = kDefaultResyncFrames;
+  uint8_t candidate_counter = 0;  // counter of the newest frame of the candidate run
+  uint8_t candidate_run = 0;      // length of the candidate run, 0 = none
 
   // The caller's deadline for this frame passed: reports Timeout, next valid frame is Initial.
   E2EStatus timeout() {
     wait_for_first = true;
+    candidate_run = 0;
     return E2EStatus::Timeout;
   }
 };

@@ -85,11 +85,59 @@ TEST(E2E, GapsUpToMaxDeltaAreOkSomeLostWithTheLostCount) {
   EXPECT_EQ(l.check(l.frame()), E2EStatus::Ok);
 }
 
-TEST(E2E, GapBeyondMaxDeltaIsWrongSequenceThenResynchronises) {
+TEST(E2E, GapBeyondMaxDeltaIsWrongSequenceAndTheSecondConsecutiveFrameResynchronises) {
   Link l;
   l.check(l.frame());
   for (int i = 0; i < 3; ++i) l.frame();  // delta 4 > 3
   EXPECT_EQ(l.check(l.frame()), E2EStatus::WrongSequence);
+  EXPECT_EQ(l.check(l.frame()), E2EStatus::Initial);  // two consecutive frames: new reference
+  EXPECT_EQ(l.check(l.frame()), E2EStatus::Ok);
+}
+
+TEST(E2E, OutOfSequenceFrameDoesNotMoveTheReference) {
+  Link l;
+  l.check(l.frame());
+  const uint8_t last = l.rx.last_counter;
+  std::array<uint8_t, 8> forged{0, 0, 0xA1, 0, 0, 0, 0, 0};
+  E2ESenderState attacker{static_cast<uint8_t>((last + 8) & 0x0F)};
+  e2e_protect(l.cfg, attacker, forged);
+  EXPECT_EQ(l.check(forged), E2EStatus::WrongSequence);
+  EXPECT_EQ(l.rx.last_counter, last);
+  EXPECT_EQ(l.check(l.frame()), E2EStatus::Ok);  // the live sender is not disturbed
+  EXPECT_EQ(l.check(l.frame()), E2EStatus::Ok);
+}
+
+TEST(E2E, ResyncFramesIsAParameterAndOnlyConsecutiveFramesCount) {
+  Link l;
+  l.rx.resync_frames = 3;
+  l.check(l.frame());
+  for (int i = 0; i < 5; ++i) l.frame();  // sender jumps by 6 (a restart, say)
+  EXPECT_EQ(l.check(l.frame()), E2EStatus::WrongSequence);
+  EXPECT_EQ(l.check(l.frame()), E2EStatus::WrongSequence);
+  EXPECT_EQ(l.check(l.frame()), E2EStatus::Initial);
+  EXPECT_EQ(l.check(l.frame()), E2EStatus::Ok);
+  // a gap inside the run starts it again
+  for (int i = 0; i < 5; ++i) l.frame();
+  EXPECT_EQ(l.check(l.frame()), E2EStatus::WrongSequence);
+  l.frame();
+  l.frame();
+  l.frame();
+  l.frame();  // counter now 5 past the run's last frame: out of sequence again, run restarts
+  EXPECT_EQ(l.check(l.frame()), E2EStatus::WrongSequence);
+  EXPECT_EQ(l.check(l.frame()), E2EStatus::WrongSequence);
+  EXPECT_EQ(l.check(l.frame()), E2EStatus::Initial);
+}
+
+TEST(E2E, AFrameInSequenceWithTheReferenceEndsTheCandidateRun) {
+  Link l;
+  l.check(l.frame());
+  std::array<uint8_t, 8> a{0, 0, 0xA1, 0, 0, 0, 0, 0}, b = a;
+  E2ESenderState attacker{static_cast<uint8_t>((l.rx.last_counter + 8) & 0x0F)};
+  e2e_protect(l.cfg, attacker, a);
+  e2e_protect(l.cfg, attacker, b);  // a, b consecutive
+  EXPECT_EQ(l.check(a), E2EStatus::WrongSequence);
+  EXPECT_EQ(l.check(l.frame()), E2EStatus::Ok);
+  EXPECT_EQ(l.check(b), E2EStatus::WrongSequence);  // not the second of a run any more
   EXPECT_EQ(l.check(l.frame()), E2EStatus::Ok);
 }
 
@@ -99,10 +147,64 @@ TEST(E2E, MaxDeltaCounterIsAParameter) {
   l.check(l.frame());
   l.frame();
   EXPECT_EQ(l.check(l.frame()), E2EStatus::WrongSequence);
-  l.cfg.max_delta_counter = 15;
-  for (int i = 0; i < 14; ++i) l.frame();
-  EXPECT_EQ(l.check(l.frame()), E2EStatus::OkSomeLost);
-  EXPECT_EQ(l.rx.lost_frames, 14);
+  Link w;
+  w.cfg.max_delta_counter = 15;
+  w.check(w.frame());
+  for (int i = 0; i < 14; ++i) w.frame();
+  EXPECT_EQ(w.check(w.frame()), E2EStatus::OkSomeLost);
+  EXPECT_EQ(w.rx.lost_frames, 14);
+}
+
+// Replay acceptance: a captured sequence of 8 consecutive frames (counters c..c+7) replayed to a
+// receiver synchronised on a sender at counter r, for every offset c - r (16 cases).
+struct ReplayCounts {
+  int lone_accepted = 0;               // the sender silent: replayed frames accepted (of 128)
+  int interleaved_replay_accepted = 0; // one replayed frame after each live frame (of 128)
+  int interleaved_live_accepted = 0;   // live frames accepted meanwhile (of 128)
+  int single_live_accepted = 0;        // one replayed frame, then 8 live frames (of 128)
+};
+ReplayCounts measure_replay(uint8_t resync_frames) {
+  const E2EConfig cfg{0xE100, 3};
+  auto mk = [&](unsigned counter, uint8_t tag) {
+    E2ESenderState tx{static_cast<uint8_t>(counter & 0x0F)};
+    std::array<uint8_t, 8> d{0, 0, tag, 0, 0, 0, 0, 0};
+    e2e_protect(cfg, tx, d);
+    return d;
+  };
+  auto ok = [](E2EStatus s) { return s == E2EStatus::Ok || s == E2EStatus::OkSomeLost || s == E2EStatus::Initial; };
+  ReplayCounts n;
+  for (unsigned d = 0; d < 16; ++d) {
+    const unsigned r = 5, c = r + d;
+    auto synced = [&] {
+      E2EReceiverState rx;
+      rx.resync_frames = resync_frames;
+      e2e_check(cfg, rx, mk(r, 1));
+      return rx;
+    };
+    E2EReceiverState a = synced(), b = synced(), s = synced();
+    e2e_check(cfg, s, mk(c, 2));
+    for (unsigned i = 0; i < 8; ++i) {
+      n.lone_accepted += ok(e2e_check(cfg, a, mk(c + i, 2)));
+      n.interleaved_live_accepted += ok(e2e_check(cfg, b, mk(r + 1 + i, 1)));
+      n.interleaved_replay_accepted += ok(e2e_check(cfg, b, mk(c + i, 2)));
+      n.single_live_accepted += ok(e2e_check(cfg, s, mk(r + 1 + i, 1)));
+    }
+  }
+  return n;
+}
+
+// The resync rule before hardening (counter taken at once on WrongSequence) measured 115, 24,
+// 37 and 115 of 128 here. The counts below are what the 4-bit counter can still not tell: a
+// replay whose counters fall within max_delta_counter of the live sender's.
+TEST(E2E, ReplayedSequenceNoLongerDisturbsALiveSender) {
+  const ReplayCounts n = measure_replay(kDefaultResyncFrames);
+  EXPECT_EQ(n.interleaved_replay_accepted, 24);  // offsets 1..3 only: 3 x 8
+  EXPECT_EQ(n.interleaved_live_accepted, 107);   // was 37
+  EXPECT_EQ(n.single_live_accepted, 124);        // was 115
+  EXPECT_EQ(n.lone_accepted, 114);               // a silent sender: a replay is followed
+  const ReplayCounts strict = measure_replay(3);
+  EXPECT_EQ(strict.lone_accepted, 102);          // one more frame per resync
+  EXPECT_EQ(strict.interleaved_live_accepted, 107);
 }
 
 TEST(E2E, AnySingleBitFlipIsWrongCrcAndLeavesTheStateAlone) {
