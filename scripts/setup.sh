@@ -6,7 +6,7 @@ set -euo pipefail
 PACKAGES=(
   build-essential cmake ninja-build pkg-config clang libclang-rt-14-dev
   libeigen3-dev libspdlog-dev libfmt-dev libgtest-dev libgmock-dev googletest libbenchmark-dev
-  libboost-dev libcli11-dev libtomlplusplus-dev nlohmann-json3-dev python3-pytest
+  libboost-dev libcli11-dev libtomlplusplus-dev nlohmann-json3-dev libssl-dev python3-pytest
   can-utils iproute2 rt-tests
   python3 python3-numpy python3-scipy python3-matplotlib
   qemu-system-x86 busybox-static cpio xz-utils util-linux

@@ -1,7 +1,8 @@
-# Tests of can/codec: catalogue, E2E, typed codec, rejections, random frames, DBC.
+# Tests of can/codec: catalogue, E2E, SecOC, typed codec, rejections, random frames, DBC.
 add_executable(test_can_codec
   catalogue_test.cpp
   e2e_test.cpp
+  secoc_test.cpp
   codec_roundtrip_test.cpp
   decode_rejection_test.cpp
   random_frames_test.cpp
