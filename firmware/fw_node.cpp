@@ -42,6 +42,14 @@ constexpr std::array<::can_filter, kConsumed.size() + 1> make_filters() {
   return f;
 }
 constexpr std::array<::can_filter, kConsumed.size() + 1> kFilters = make_filters();
+constexpr std::array<FrameId, 1> kVerified{FrameId::OperatorCommand};
+constexpr std::array<::can_filter, kConsumed.size() + 2> make_auth_filters() {
+  std::array<::can_filter, kConsumed.size() + 2> f{};
+  for (std::size_t i = 0; i < kFilters.size(); ++i) f[i] = kFilters[i];
+  f[kFilters.size()] = ::can_filter{can::secoc::auth_can_id(FrameId::OperatorCommand), CAN_SFF_MASK};
+  return f;
+}
+constexpr std::array<::can_filter, kConsumed.size() + 2> kAuthFilters = make_auth_filters();
 
 constexpr bool is_consumed(uint32_t can_id) {
   for (FrameId id : kConsumed) {
@@ -99,9 +107,11 @@ can::OperatorCommand to_command(const OperatorRequest& r) {
   return c;
 }
 
-FwNode::FwNode(const NodeConfig& cfg, int64_t start_ns) : cfg_(cfg), start_ns_(start_ns) {}
+FwNode::FwNode(const NodeConfig& cfg, int64_t start_ns)
+    : cfg_(cfg), start_ns_(start_ns), signer_(cfg.keys), verifier_(cfg.keys, kVerified), now_ns_(start_ns) {}
 
 std::span<const ::can_filter> FwNode::rx_filters() { return kFilters; }
+std::span<const ::can_filter> FwNode::rx_filters_with_auth() { return kAuthFilters; }
 
 void FwNode::count(DecodeCounts& d, DecodeStatus s, bool sensor_frame) {
   ++d.by_status[static_cast<size_t>(s)];
@@ -179,7 +189,11 @@ void FwNode::operator_command(const can::OperatorCommand& m) {
   ++op_count_;
 }
 
-void FwNode::on_frame(const ::can_frame& f, int64_t now_ns) {
+void FwNode::on_frame(const ::can_frame& in, int64_t now_ns) {
+  now_ns_ = now_ns;
+  const ::can_frame* authentic = verifier_.on_frame(in, fv_clock_us());
+  if (authentic == nullptr) return;  // held for its authenticator, or rejected (counted)
+  const ::can_frame& f = *authentic;
   const uint32_t id = f.can_id;
   if ((id & (CAN_EFF_FLAG | CAN_RTR_FLAG | CAN_ERR_FLAG)) != 0) {
     ++c_.other.by_status[static_cast<size_t>(DecodeStatus::NotClassic)];
@@ -231,6 +245,8 @@ bool FwNode::plant_alive(int64_t now_ns) const {
 }
 
 SensedInput FwNode::take_input(int64_t now_ns) {
+  now_ns_ = now_ns;
+  verifier_.expire(fv_clock_us());
   SensedInput in;
   can::SensorState s;
   if (join_.take(s)) {
@@ -277,6 +293,13 @@ bool FwNode::pop_operator(can::OperatorCommand& out) {
 }
 
 bool FwNode::push(const ::can_frame& f) {
+  if (!push_one(f)) return false;
+  ::can_frame auth{};
+  if (signer_.enabled() && signer_.sign(f, fv_clock_us(), auth)) push_one(auth);
+  return true;
+}
+
+bool FwNode::push_one(const ::can_frame& f) {
   if (outbox_size_ == outbox_.size()) {
     ++c_.tx_failed;
     return false;

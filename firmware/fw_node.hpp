@@ -41,6 +41,12 @@
 // heartbeat is ~1000 cycles apart, so after a plant freeze the first new sample proves the
 // plant alive ~1 s of wall time before its next heartbeat does); a restart is
 // a heartbeat with state BootUp after a non-BootUp one, or uptime going back.
+// Authentication (can/codec/secoc.hpp), when NodeConfig::keys holds keys: OperatorCommand is
+// verified before the codec sees it (held until its authenticator 0x201; rejections counted in
+// auth_counters(), the frame then has no effect); every ResistorSetpoint and SimStep (and
+// OperatorCommand, for tether-cmd) put into the outbox is followed by its authenticator. The
+// freshness clock is now_ns + NodeConfig::freshness_offset_ns (the newest now_ns the node was
+// given). Without keys: no authenticator is sent and frames are used as before.
 // Operator commands (0x200) go into a fixed queue of 8 (overflow counted). They are sporadic and
 // every tether-cmd run starts its alive counter afresh, so the operator E2E state times out at
 // every cycle: the first operator frame of a cycle is Initial (CRC still checked), further
@@ -57,6 +63,7 @@
 #include "can/codec/assembler.hpp"
 #include "can/codec/endpoint.hpp"
 #include "can/codec/messages.hpp"
+#include "can/codec/secoc.hpp"
 #include "firmware/controller.hpp"
 #include "firmware/rate_loop.hpp"
 
@@ -65,6 +72,8 @@ namespace tether::fw {
 struct NodeConfig {
   int64_t heartbeat_timeout_ns = 3'500'000'000;  // 3.5 heartbeat periods of 1 s
   uint32_t e2e_timeout_cycles = 3;
+  can::secoc::KeySet keys{};         // no key: frames neither signed nor verified
+  int64_t freshness_offset_ns = 0;   // freshness clock = now_ns + this (wall_minus_monotonic_ns())
 };
 
 struct DecodeCounts {
@@ -119,6 +128,8 @@ class FwNode {
   // frames, plant heartbeat, operator commands, plant telemetry: actuator check and lockstep
   // progress) and identifiers 0x000-0x0FF (foreign high-priority frames, counted).
   static std::span<const ::can_filter> rx_filters();
+  // rx_filters() plus the authenticator of OperatorCommand (for a node with keys).
+  static std::span<const ::can_filter> rx_filters_with_auth();
 
   // Handles one received frame (receive time now_ns).
   void on_frame(const ::can_frame& f, int64_t now_ns);
@@ -153,10 +164,15 @@ class FwNode {
   int64_t reached_since_ns() const { return reached_ns_; }
   const NodeCounters& counters() const { return c_; }
   const can::RxCounters& rx_counters() const { return rx_.counters(); }
+  bool authenticating() const { return signer_.enabled(); }
+  const can::secoc::VerifierCounters& auth_counters() const { return verifier_.counters(); }
+  uint64_t auth_signed() const { return signer_.signed_frames(); }
 
  private:
   void count(DecodeCounts& d, can::DecodeStatus s, bool sensor_frame);
   bool push(const ::can_frame& f);
+  bool push_one(const ::can_frame& f);
+  uint64_t fv_clock_us() const { return can::secoc::freshness_clock_us(now_ns_, cfg_.freshness_offset_ns); }
   template <class M> bool encode_push(const M& m, bool count_clamped = false);
   template <class M> void sensor_part(const M& m, int64_t now_ns);
   template <class M> void telemetry_part(const M& m, int64_t now_ns);
@@ -170,6 +186,9 @@ class FwNode {
 
   can::Receiver rx_;
   can::Sender tx_;
+  can::secoc::Signer signer_;
+  can::secoc::Verifier verifier_;
+  int64_t now_ns_ = 0;  // newest now_ns given (freshness clock of the frames signed)
   std::array<::can_frame, kOutboxCapacity> outbox_{};
   std::size_t outbox_size_ = 0;
 

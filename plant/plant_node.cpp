@@ -35,10 +35,17 @@ std::vector<::can_filter> receive_filters() {
   return f;
 }
 
+std::vector<::can_filter> auth_receive_filters() {
+  std::vector<::can_filter> f;
+  for (cc::FrameId id : kVerifiedFrames) f.push_back({cc::secoc::auth_can_id(id), CAN_SFF_MASK});
+  return f;
+}
+
 PlantNode::PlantNode(const Params& p, const NodeConfig& cfg)
     : params_(p),
       cfg_(cfg),
-      plant_(p, cfg.from_rad, equilibrium_input(Physics(p), cfg.from_rad)) {
+      plant_(p, cfg.from_rad, equilibrium_input(Physics(p), cfg.from_rad)),
+      verifier_(cfg.keys, kVerifiedFrames) {
   outbox_.reserve(64);
   rows_.reserve(64);
 }
@@ -193,6 +200,7 @@ void PlantNode::advance_realtime(double target_s) {
 
 void PlantNode::tick(int64_t wall_ns) {
   if (!started_) start(wall_ns);
+  verifier_.expire(cc::secoc::freshness_clock_us(wall_ns, cfg_.freshness_offset_ns));
   if (!cfg_.lockstep) {
     const double target_s =
         cfg_.time_scale * static_cast<double>(wall_ns - wall0_ns_) * 1e-9;
@@ -326,8 +334,12 @@ void PlantNode::on_heartbeat(const cc::Heartbeat& m) {
   ctl_.heartbeat_state = m.state;
 }
 
-void PlantNode::on_frame(const ::can_frame& f, int64_t wall_ns) {
+void PlantNode::on_frame(const ::can_frame& in, int64_t wall_ns) {
   if (!started_) start(wall_ns);
+  const ::can_frame* authentic =
+      verifier_.on_frame(in, cc::secoc::freshness_clock_us(wall_ns, cfg_.freshness_offset_ns));
+  if (authentic == nullptr) return;  // held for its authenticator, or rejected (counted)
+  const ::can_frame& f = *authentic;
   const cc::FrameSpec* spec = cc::find_frame(f.can_id & CAN_SFF_MASK);
   if (spec == nullptr || (f.can_id & (CAN_EFF_FLAG | CAN_RTR_FLAG | CAN_ERR_FLAG)) != 0) {
     ++c_.unknown_id;

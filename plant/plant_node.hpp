@@ -19,6 +19,11 @@
 // PlantActuator (8-bit counter); HeartbeatPlant every heartbeat_period_ns of WALL time (BootUp
 // once at the first tick, then Operational).
 // receive_filters() are the bus filters of kConsumedFrames (the program installs them).
+// Authentication (can/codec/secoc.hpp), when NodeConfig::keys holds keys: ResistorSetpoint,
+// SimStep and FaultInject are verified before the codec sees them (each held until its
+// authenticator; rejections counted in auth_counters(), the frame then has no effect);
+// auth_receive_filters() are the authenticators' filters. The freshness clock is wall_ns +
+// NodeConfig::freshness_offset_ns. Without keys every frame is used as before.
 //
 // Real time (lockstep = false): at tick(wall_ns) the simulation target is
 //   time_scale * (wall_ns - wall at the first tick) / 1e9,
@@ -61,6 +66,7 @@
 #include "can/codec/assembler.hpp"
 #include "can/codec/endpoint.hpp"
 #include "can/codec/messages.hpp"
+#include "can/codec/secoc.hpp"
 #include "common/settle.hpp"
 #include "common/params.hpp"
 #include "plant/plant.hpp"
@@ -176,6 +182,10 @@ constexpr bool consumes(can::FrameId id) {
 // Bus receive filters for kConsumedFrames: one per frame, its 11-bit identifier exactly
 // (mask CAN_SFF_MASK). A frame they let through that the plant does not act on is still counted.
 std::vector<::can_filter> receive_filters();
+// Filters of the authenticators of the frames the plant verifies (a node with keys adds them).
+std::vector<::can_filter> auth_receive_filters();
+inline constexpr std::array<can::FrameId, 3> kVerifiedFrames{can::FrameId::ResistorSetpoint, can::FrameId::SimStep,
+                                                              can::FrameId::FaultInject};
 
 struct NodeConfig {
   bool lockstep = false;
@@ -184,6 +194,8 @@ struct NodeConfig {
   double duration_s = 0.0;                   // simulation seconds; 0 = unlimited
   int64_t heartbeat_period_ns = 1'000'000'000;
   int64_t republish_period_ns = 200'000'000;  // lockstep, while waiting for steps
+  can::secoc::KeySet keys{};                  // no key: frames used without authentication
+  int64_t freshness_offset_ns = 0;            // freshness clock = wall_ns + this
 };
 
 // One row of the plant's telemetry CSV: the truth at a sample instant.
@@ -269,6 +281,8 @@ class PlantNode {
   const NodeCounters& counters() const { return c_; }
   const ControllerView& controller() const { return ctl_; }
   const NodeConfig& config() const { return cfg_; }
+  bool authenticating() const { return verifier_.enabled(); }
+  const can::secoc::VerifierCounters& auth_counters() const { return verifier_.counters(); }
   bool started() const { return started_; }
 
   // Applies a decoded fault-injection message (also used by the fuzz target). False when
@@ -307,6 +321,7 @@ class PlantNode {
   can::Sender tx_;
   can::Receiver rx_;
   can::ReportAssembler report_;
+  can::secoc::Verifier verifier_;
 };
 
 // Summary quantities over a run (computed from the rows as they are produced).

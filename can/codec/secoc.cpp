@@ -6,6 +6,7 @@
 #include <openssl/evp.h>
 #include <openssl/params.h>
 #include <sys/stat.h>
+#include <time.h>
 #include <unistd.h>
 
 #include <cerrno>
@@ -232,6 +233,14 @@ uint64_t reconstruct_freshness(uint32_t low, uint64_t reference) {
   if (c > reference && c - reference > kHalf && c >= kSpan) c -= kSpan;
   else if (c < reference && reference - c > kHalf) c += kSpan;
   return c;
+}
+
+int64_t wall_minus_monotonic_ns() {
+  timespec w{}, m{};
+  clock_gettime(CLOCK_REALTIME, &w);
+  clock_gettime(CLOCK_MONOTONIC, &m);
+  return (static_cast<int64_t>(w.tv_sec) - static_cast<int64_t>(m.tv_sec)) * 1'000'000'000 +
+         (static_cast<int64_t>(w.tv_nsec) - static_cast<int64_t>(m.tv_nsec));
 }
 
 namespace {

@@ -54,7 +54,8 @@
 // frame: whoever has a frame's key can send it. The trust model: give a frame's key only to its
 // sender and receivers.
 //
-// Pure: no clock, no I/O, except load_key_file(), which reads the key file.
+// Pure: no clock, no I/O, except load_key_file(), which reads the key file, and
+// wall_minus_monotonic_ns(), which reads the clocks (both for main()).
 #pragma once
 
 #include <linux/can.h>
@@ -245,5 +246,14 @@ class Verifier {
 
 // The FV with low 32 bits `low` nearest to `reference` (both in the same unit).
 uint64_t reconstruct_freshness(uint32_t low, uint64_t reference);
+
+// The freshness clock of a node whose now_ns is CLOCK_MONOTONIC: now_ns + offset_ns in us, with
+// offset_ns = wall_minus_monotonic_ns() read once by main() at start (0 or less: clamped to 0).
+constexpr uint64_t freshness_clock_us(int64_t now_ns, int64_t offset_ns) {
+  const int64_t t = now_ns + offset_ns;
+  return t <= 0 ? 0 : static_cast<uint64_t>(t) / 1000u;
+}
+// CLOCK_REALTIME - CLOCK_MONOTONIC, ns (reads both clocks: for main(), not for node code).
+int64_t wall_minus_monotonic_ns();
 
 }  // namespace tether::can::secoc
