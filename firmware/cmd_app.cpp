@@ -2,6 +2,7 @@
 
 #include <CLI/CLI.hpp>
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <spdlog/fmt/fmt.h>
 #include <string>
@@ -112,6 +113,8 @@ struct Cmd {
   can::BusPump pump;
   StatusListener listener{};
   can::Sender tx{};
+  can::secoc::Signer signer{can::secoc::KeySet{}};  // --key-file: each command is followed by its authenticator
+  int64_t freshness_offset_ns = 0;
   StatusView last{};
   bool have = false;
   bool ever = false;
@@ -144,7 +147,13 @@ struct Cmd {
   bool send(const can::OperatorCommand& c) {
     ::can_frame f{};
     if (tx.encode(c, f) == can::EncodeStatus::NotANumber) return false;
-    return pump.send(std::span<const ::can_frame>(&f, 1), 0) == 0;
+    std::array<::can_frame, 2> frames{f, {}};
+    std::size_t n = 1;
+    if (signer.enabled() &&
+        signer.sign(f, can::secoc::freshness_clock_us(monotonic_now_ns(), freshness_offset_ns), frames[1])) {
+      n = 2;
+    }
+    return pump.send(std::span<const ::can_frame>(frames.data(), n), 0) == 0;
   }
 };
 
@@ -164,13 +173,14 @@ void print_line(std::FILE* out, const std::string& s) {
 int run_cmd(int argc, const char* const* argv, const std::atomic<bool>& stop, std::FILE* out,
             std::FILE* err) {
   CLI::App app{"tether-cmd: operator tool for tether-fw", kProgram};
-  std::string bus_spec = "vcan0", mode;
+  std::string bus_spec = "vcan0", mode, key_file;
   double timeout_s = 3.0, interval_s = 1.0, target_deg = 0.0;
   OperatorRequest req;
   bool follow = false, json = false;
   app.add_option("--bus", bus_spec, "bus: vcan0/can0, unix:NAME or mem:NAME")->capture_default_str();
   app.add_option("--timeout-s", timeout_s, "wall seconds to wait for the controller, (0, 3600]")
       ->check(cli::FiniteDecimal());
+  app.add_option("--key-file", key_file, "SecOC keys (mode 0600): sign the operator commands");
   app.require_subcommand(1);
   auto* status = app.add_subcommand("status", "print the controller status");
   status->add_flag("--follow", follow, "keep printing (Ctrl-C ends)");
@@ -228,9 +238,20 @@ int run_cmd(int argc, const char* const* argv, const std::atomic<bool>& stop, st
     req.set_gains = true;
   }
 
+  can::secoc::KeySet keys;
+  if (std::string kerr; !key_file.empty() && !can::secoc::load_key_file(key_file, keys, kerr)) {
+    return fail(err, cli::kExitUsage, "--key-file: " + kerr);
+  }
+
   can::OpenResult ob = can::open_bus(bus_spec);
   if (!ob.bus) return fail(err, cli::kExitIo, ob.error);
   Cmd c{can::BusPump(*ob.bus)};
+  c.signer = can::secoc::Signer(keys);
+  c.freshness_offset_ns = can::secoc::wall_minus_monotonic_ns();
+  if (!status->parsed() && !keys.any()) {
+    std::fprintf(err, "%s: warning: no --key-file: the command is sent unauthenticated\n", kProgram);
+    std::fflush(err);
+  }
   const auto timeout_ns = static_cast<int64_t>(timeout_s * 1e9);
 
   if (status->parsed()) {

@@ -283,6 +283,14 @@ Json summary_json(const Runner& r, const FwOptions& o, const can::Bus& bus,
   j["bus_tx_queue_full"] = bc.tx_queue_full;
   j["bus_tx_errors"] = bc.tx_errors;
   j["wall_s"] = fixed(wall_s, 3);
+  if (o.keys.any()) {  // only with --key-file: the summary without keys is as before
+    const can::secoc::VerifierCounters& ac = r.node.auth_counters();
+    Json rej = Json::object();
+    for (std::size_t i = 0; i < can::secoc::kRejectCount; ++i) {
+      rej[std::string(can::secoc::to_string(static_cast<can::secoc::Reject>(i)))] = ac.rejected[i];
+    }
+    j["auth"] = {{"signed", r.node.auth_signed()}, {"verified", ac.verified_total()}, {"rejected", std::move(rej)}};
+  }
   return j;
 }
 
@@ -361,6 +369,8 @@ ParseResult parse_fw_args(int argc, const char* const* argv, FwOptions& out) {
                      "= --set safety.recover_cycles=N: healthy samples to leave SAFE")
           ->check(cli::DecimalUnsigned())
           ->check(CLI::Range(1, 100000));
+  app.add_option("--key-file", o.key_file,
+                 "SecOC keys (mode 0600): verify operator commands, sign setpoints and SimStep");
   app.add_option("--log-level", o.log_level, "trace, debug, info, warn, error, off")
       ->check(CLI::IsMember({"trace", "debug", "info", "warn", "error", "off"}));
   auto fail = [&res](const std::string& m) {
@@ -391,6 +401,7 @@ ParseResult parse_fw_args(int argc, const char* const* argv, FwOptions& out) {
     return fail("--heartbeat-timeout-s must be in [1, 3600]");
   }
   if (!parse_mode_request(mode.c_str(), o.mode)) return fail("--mode: " + mode);
+  if (!o.key_file.empty() && !can::secoc::load_key_file(o.key_file, o.keys, err)) return fail("--key-file: " + err);
 
   ConfigError ce;
   if (opt_config->count() > 0) {
@@ -504,8 +515,15 @@ int run_fw(const FwOptions& o, const std::atomic<bool>& stop) {
   NodeConfig nc;
   nc.heartbeat_timeout_ns = static_cast<int64_t>(o.heartbeat_timeout_s * 1e9);
   nc.e2e_timeout_cycles = o.limits.stale_cycles;
+  nc.keys = o.keys;
+  nc.freshness_offset_ns = can::secoc::wall_minus_monotonic_ns();
   auto node = std::make_unique<FwNode>(nc, start_ns);
-  if (!ob.bus->set_filters(FwNode::rx_filters())) {
+  if (o.keys.any()) {
+    log->info("--key-file {}: operator commands verified, setpoints and SimStep signed", o.key_file);
+  } else {
+    log->warn("no --key-file: frames are not authenticated (anyone on the bus can command the tether)");
+  }
+  if (!ob.bus->set_filters(o.keys.any() ? FwNode::rx_filters_with_auth() : FwNode::rx_filters())) {
     log->warn("bus {}: receive filters refused, reading all frames", o.bus);
   }
   can::BusPump pump(*ob.bus);
@@ -537,6 +555,14 @@ int run_fw(const FwOptions& o, const std::atomic<bool>& stop) {
   saver.stop();
   if (saver.failures() > 0) log->error("state file {}: {} writes failed", o.state_file, saver.failures());
   print_summary_line(*r, *tel, wall_s);
+  if (o.keys.any()) {
+    const can::secoc::VerifierCounters& ac = node->auth_counters();
+    log->info("auth: signed {} verified {} rejected bad_mac={} stale_freshness={} missing_auth={} no_key={} "
+              "unpaired_auth={}",
+              node->auth_signed(), ac.verified_total(), ac.count(can::secoc::Reject::BadMac),
+              ac.count(can::secoc::Reject::StaleFreshness), ac.count(can::secoc::Reject::MissingAuth),
+              ac.count(can::secoc::Reject::NoKey), ac.count(can::secoc::Reject::UnpairedAuth));
+  }
   int rc = cli::kExitOk;
   if (!o.json_summary.empty() &&
       !write_json_file(o.json_summary, summary_json(*r, o, *ob.bus, *tel, wall_s), err)) {

@@ -27,6 +27,7 @@
 #include <string>
 #include <vector>
 
+#include "can/codec/secoc.hpp"
 #include "common/params.hpp"
 #include "firmware/controller.hpp"
 
@@ -47,6 +48,8 @@ struct FwOptions {
   double step_timeout_s = 0.1;       // lockstep: wall wait before re-sending SimStep
   double heartbeat_timeout_s = 3.5;  // wall
   std::string log_level = "info";
+  std::string key_file;          // --key-file: SecOC keys (can/codec/secoc.hpp); empty: none
+  can::secoc::KeySet keys;       // loaded from key_file
   SafetyParams limits;
   Params params;  // defaults, then --config, --set, then --target/--wn/--zeta
 };

@@ -139,6 +139,8 @@ struct Options {
   bool lockstep = false;
   double time_scale = 1.0, from_deg = -82.82, duration_s = 0.0, progress_s = 0.0;
   std::string csv_path, bus_log_path, json_path, log_level = "info";
+  std::string key_file;      // --key-file: SecOC keys (can/codec/secoc.hpp)
+  can::secoc::KeySet keys;
   Params params;
 };
 
@@ -170,6 +172,7 @@ int parse(int argc, char** argv, Options& o) {
       ->check(CLI::Range(0.0, 3600.0));
   app.add_option("--log-level", o.log_level, "trace, debug, info, warn, error")
       ->check(CLI::IsMember({"trace", "debug", "info", "warn", "error"}));
+  app.add_option("--key-file", o.key_file, "SecOC keys (mode 0600): verify setpoints, SimStep and FaultInject");
   if (const int rc = cli::parse_or_exit_code(app, argc, argv, kProgram); rc >= 0) return rc;
 
   ConfigError cerr;
@@ -180,6 +183,8 @@ int parse(int argc, char** argv, Options& o) {
     if (!apply_set(o.params, s, cerr)) return cli::usage_error(kProgram, cerr.message);
   }
   if (!validate(o.params, cerr)) return cli::usage_error(kProgram, cerr.message);
+  if (std::string kerr; !o.key_file.empty() && !can::secoc::load_key_file(o.key_file, o.keys, kerr))
+    return cli::usage_error(kProgram, "--key-file: " + kerr);
 
   // Output files are checked before anything runs: a bad path fails at start, not at the end.
   for (const auto& [opt_name, path] : {std::pair<const char*, const std::string*>{"--csv", &o.csv_path},
@@ -250,6 +255,13 @@ Json summary_json(const Options& o, const char* reason, const plant::PlantNode& 
   j["tx_errors"] = tx_errors;
   j["rx_errors"] = rx_errors;
   j["csv_write_errors"] = csv_write_errors;
+  if (node.authenticating()) {  // only with --key-file: the summary without keys is as before
+    const can::secoc::VerifierCounters& ac = node.auth_counters();
+    Json rej = Json::object();
+    for (std::size_t i = 0; i < can::secoc::kRejectCount; ++i)
+      rej[std::string(can::secoc::to_string(static_cast<can::secoc::Reject>(i)))] = ac.rejected[i];
+    j["auth"] = {{"verified", ac.verified_total()}, {"rejected", std::move(rej)}};
+  }
   return j;
 }
 
@@ -268,7 +280,10 @@ int run(const Options& o) {
   can::OpenResult opened = can::open_bus(o.bus_spec);
   if (!opened.bus) return fail(cli::kExitIo, opened.error);
   can::Bus& bus = *opened.bus;
-  const std::vector<::can_filter> filters = plant::receive_filters();
+  std::vector<::can_filter> filters = plant::receive_filters();
+  if (o.keys.any()) {
+    for (const ::can_filter& f : plant::auth_receive_filters()) filters.push_back(f);
+  }
   if (!bus.set_filters(filters)) spdlog::warn("could not set receive filters: {}", bus.last_error());
 
   plant::LineWriter csv, buslog;
@@ -292,7 +307,14 @@ int run(const Options& o) {
   nc.time_scale = o.time_scale;
   nc.from_rad = deg_to_rad(o.from_deg);
   nc.duration_s = o.duration_s;
+  nc.keys = o.keys;
+  nc.freshness_offset_ns = can::secoc::wall_minus_monotonic_ns();
   plant::PlantNode node(o.params, nc);
+  if (o.keys.any()) {
+    spdlog::info("--key-file {}: setpoints, SimStep and FaultInject verified", o.key_file);
+  } else {
+    spdlog::warn("no --key-file: frames are not authenticated (anyone on the bus can command the tether)");
+  }
   plant::RunStats stats;
 
   spdlog::info("bus {} mode {} time scale {} from {} deg step {} s sensor period {} s duration {} s", bus.name(),

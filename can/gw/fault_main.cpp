@@ -23,10 +23,13 @@
 //   sim_time_s the newest simulation time (SensorTime 0x112) seen on the bus before the frames
 //              went out (can/gw/sim_clock.hpp); null when none was seen. --sim-sync-s S waits up
 //              to S wall seconds for one first (0, the default: no wait, so usually null).
+// --key-file PATH (mode 0600, can/codec/secoc.hpp): each frame is followed by its authenticator
+// (0x211), which a plant with keys requires; without it a warning, and the frames go out as before.
 // Errors: one line "tether-fault: error: ..."; exit 0 ok, 1 bus failure, 2 usage.
 #include <time.h>
 
 #include <CLI/CLI.hpp>
+#include <array>
 #include <cmath>
 #include <cstdio>
 #include <numbers>
@@ -36,6 +39,7 @@
 
 #include "can/bus/bus.hpp"
 #include "can/codec/messages.hpp"
+#include "can/codec/secoc.hpp"
 #include "can/gw/sim_clock.hpp"
 #include "common/cli_error.hpp"
 #include "common/cli_number.hpp"
@@ -75,6 +79,8 @@ struct Options {
   bool clear = false, print = false;
   int counter = -1;
   double sim_sync_s = 0;
+  std::string key_file;  // --key-file: sign both frames (can/codec/secoc.hpp)
+  secoc::KeySet keys;
 };
 
 // Parses and checks the command line; -1 to go on, else the exit code (printed).
@@ -97,7 +103,12 @@ int parse(int argc, char** argv, Options& o, const FaultKindInfo*& info) {
                  "says at which simulation time the fault went out (0: no wait)")
       ->check(cli::FiniteDecimal())
       ->check(CLI::Range(0.0, 3600.0));
+  app.add_option("--key-file", o.key_file, "SecOC keys (mode 0600): each frame is followed by its authenticator");
   if (const int rc = cli::parse_or_exit_code(app, argc, argv, kProgram); rc >= 0) return rc;
+  if (std::string kerr; !o.key_file.empty() && !secoc::load_key_file(o.key_file, o.keys, kerr))
+    return cli::usage_error(kProgram, "--key-file: " + kerr);
+  if (o.print && o.keys.any())
+    return cli::usage_error(kProgram, "--print with --key-file: an authenticator is only fresh when sent");
 
   info = find_kind(o.kind);
   if (info == nullptr) return cli::usage_error(kProgram, "unknown kind '" + o.kind.substr(0, 60) + "' (" + kind_help + ")");
@@ -169,9 +180,26 @@ int main(int argc, char** argv) {
   gw::SimClock clock;
   sync_sim_time(*r.bus, clock, o.sim_sync_s);
   drain_sim_time(*r.bus, clock);
-  if (r.bus->send(primer) != BusStatus::Ok || r.bus->send(cmd) != BusStatus::Ok) {
-    cli::print_error(kProgram, "send failed: " + std::string(r.bus->last_error()));
-    return cli::kExitIo;
+  std::array<::can_frame, 4> out{primer, {}, cmd, {}};
+  std::size_t n_out = 0;
+  secoc::Signer signer(o.keys);
+  if (!signer.enabled()) {
+    std::fprintf(stderr, "%s: warning: no --key-file: the fault is sent unauthenticated\n", kProgram);
+    out = {primer, cmd, {}, {}};
+    n_out = 2;
+  } else {
+    const uint64_t fv = static_cast<uint64_t>(clock_ns(CLOCK_REALTIME) / 1000);
+    if (!signer.sign(primer, fv, out[1]) || !signer.sign(cmd, fv, out[3])) {
+      cli::print_error(kProgram, "--key-file: no FaultInject key in " + o.key_file);
+      return cli::kExitUsage;
+    }
+    n_out = 4;
+  }
+  for (std::size_t i = 0; i < n_out; ++i) {
+    if (r.bus->send(out[i]) != BusStatus::Ok) {
+      cli::print_error(kProgram, "send failed: " + std::string(r.bus->last_error()));
+      return cli::kExitIo;
+    }
   }
   if (o.clear) {
     std::printf("tether-fault: cleared '%s' on %s\n", o.kind.c_str(), o.bus_spec.c_str());

@@ -8,6 +8,7 @@ add_executable(tether_fw_tests
   fw_restart_seen_by_plant_test.cpp
   rate_loop_test.cpp
   fw_node_test.cpp
+  fw_node_secoc_test.cpp
   lockstep_test.cpp
   reporter_test.cpp
   cli_test.cpp

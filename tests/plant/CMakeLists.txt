@@ -6,6 +6,10 @@ if(TARGET tether-plant AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/plant_node_test.cp
   add_executable(plant_node_test plant_node_test.cpp)
   target_link_libraries(plant_node_test PRIVATE tether_plant GTest::gtest_main)
   gtest_discover_tests(plant_node_test DISCOVERY_TIMEOUT 30)
+  # PlantNode with SecOC authentication over the mem: bus (attacks with and without keys).
+  add_executable(plant_node_secoc_test plant_node_secoc_test.cpp)
+  target_link_libraries(plant_node_secoc_test PRIVATE tether_plant GTest::gtest_main)
+  gtest_discover_tests(plant_node_secoc_test DISCOVERY_TIMEOUT 30)
 endif()
 
 # tether-plant as a program: JSON summary keys, CSV ctl_mode names, write errors after close.
