@@ -13,7 +13,8 @@
 //   Repeated, WrongSequence
 //                        counted, NOT used; on sensor frames SensedInput::e2e_sequence
 //                        (-> advisory kFaultSequence: duplicates, replays, bursts of lost frames).
-//                        WrongSequence resynchronises: the next consecutive frame is accepted.
+//                        WrongSequence keeps the reference; a second consecutive frame
+//                        resynchronises and is accepted (can/codec/e2e.hpp).
 //   WrongCrc, WrongLength
 //                        counted, NOT used; on sensor frames SensedInput::e2e_rejected
 //                        (-> kFaultE2e in the controller: SAFE).

@@ -3,7 +3,8 @@
 // timeout, otherwise the next (n % 9) bytes are one received frame.
 // Oracles: WrongCrc exactly when the CRC byte mismatches (or fewer than 2 bytes); WrongCrc and
 // Repeated leave the state unchanged; accepted results take the frame's counter; Repeated means
-// delta 0, Ok delta 1, OkSomeLost 2..max, WrongSequence > max (reference unchanged); Initial
+// delta 0, Ok delta 1, OkSomeLost 2..max, WrongSequence > max or a run continued at delta 0
+// (reference unchanged); Initial
 // when waiting, or when the frame completes a run of resync_frames consecutive out-of-sequence
 // frames.
 // fuzz-link: tether_can_codec
@@ -47,7 +48,7 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, std::size_t size) {
     switch (st) {
       case E2EStatus::Initial:
         require(before.wait_for_first ||
-                (delta > cfg.max_delta_counter && before.candidate_run + 1 >= rx.resync_frames &&
+                ((delta == 0 || delta > cfg.max_delta_counter) && before.candidate_run + 1 >= rx.resync_frames &&
                  counter == ((before.candidate_counter + 1u) & 0x0Fu)));
         break;
       case E2EStatus::Repeated: require(!before.wait_for_first && delta == 0); break;
@@ -55,7 +56,9 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, std::size_t size) {
       case E2EStatus::OkSomeLost:
         require(!before.wait_for_first && delta >= 2 && delta <= cfg.max_delta_counter && rx.lost_frames == delta - 1);
         break;
-      case E2EStatus::WrongSequence: require(!before.wait_for_first && delta > cfg.max_delta_counter); break;
+      case E2EStatus::WrongSequence:
+        require(!before.wait_for_first && (delta > cfg.max_delta_counter || delta == 0));
+        break;
       case E2EStatus::WrongCrc:
       case E2EStatus::Timeout: require(false); break;
     }

@@ -64,15 +64,17 @@ E2EStatus e2e_check(const E2EConfig& cfg, E2EReceiverState& rx, std::span<const 
     return E2EStatus::Initial;
   }
   const uint8_t delta = static_cast<uint8_t>((counter - rx.last_counter) & 0x0Fu);
-  if (delta == 0) return E2EStatus::Repeated;
-  if (delta <= cfg.max_delta_counter) {
+  if (delta != 0 && delta <= cfg.max_delta_counter) {
     rx.last_counter = counter;
     rx.candidate_run = 0;
     rx.lost_frames = static_cast<uint8_t>(delta - 1u);
     return delta == 1 ? E2EStatus::Ok : E2EStatus::OkSomeLost;
   }
-  // Out of sequence: extend the candidate run if this frame follows it, else start a new one.
+  // A frame that follows the candidate run extends it, even when its counter equals the old
+  // reference (a sender restarted one below it); any other repeat is Repeated.
   const bool follows = rx.candidate_run > 0 && counter == ((rx.candidate_counter + 1u) & 0x0Fu);
+  if (delta == 0 && !follows) return E2EStatus::Repeated;
+  // Out of sequence: extend the candidate run if this frame follows it, else start a new one.
   rx.candidate_run = follows ? static_cast<uint8_t>(rx.candidate_run + 1u) : uint8_t{1};
   rx.candidate_counter = counter;
   const uint8_t needed = rx.resync_frames < 2 ? uint8_t{2} : rx.resync_frames;

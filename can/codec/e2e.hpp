@@ -12,7 +12,8 @@
 //   CRC mismatch                         -> WrongCrc        (state unchanged)
 //   first frame / after timeout() or resync -> Initial      (counter taken)
 //   delta = (counter - last) mod 16:
-//     0                                  -> Repeated        (state unchanged)
+//     0                                  -> Repeated        (state unchanged), unless the
+//                                           frame continues a candidate run (resync below)
 //     1                                  -> Ok
 //     2..max_delta_counter               -> OkSomeLost      (lost_frames = delta - 1)
 //     > max_delta_counter                -> WrongSequence   (state unchanged: the reference
