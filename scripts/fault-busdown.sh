@@ -5,6 +5,7 @@
 # The unix bus has no link state; its equivalent is the gateway cut in both directions (every
 # frame between the two halves is lost, exactly what a downed vcan does to its nodes' traffic;
 # the nodes' sends still succeed locally, whereas on a downed vcan they fail with ENETDOWN).
+# With --gw on vcan too, the JSON line carries the gateway's simulation time.
 # Undo: ip link set IF up / restore the gateway link.
 set -euo pipefail
 source "$(dirname "$0")/lib/fault-common.sh"
@@ -31,4 +32,5 @@ else
   fault_on_undo "'$(fault_bin tether-gw)' ctl '$FAULT_GW_SOCK' restore both >/dev/null"
   fault_say "unix bus $bus: gateway link cut (bus-down equivalent)"
 fi
+fault_report busdown "" "$bus"
 fault_hold "$dur"

@@ -4,7 +4,8 @@
 #     scripts/fault-flip.sh --gw /tmp/gw.sock --id 0x110 [--byte 3 --mask 0x01 | --bits 1] [--p 1] [--duration-s 10]
 #   with the kernel's cangw between two vcan interfaces (vcan only, needs can-gw loaded):
 #     scripts/fault-flip.sh --cangw vcan0 vcan1 --id 110 [--byte 3 --mask 01] [--duration-s 10]
-#     (routes ID from SRC to DST with byte BYTE XORed by MASK; frames of other ids are not routed)
+#     (routes ID from SRC to DST with byte BYTE XORed by MASK; frames of other ids are not routed;
+#     --gw SOCKET here only gives the JSON line the gateway's simulation time)
 # Undo: removes the gateway rule / deletes the cangw rule.
 set -euo pipefail
 source "$(dirname "$0")/lib/fault-common.sh"
@@ -38,6 +39,7 @@ if [[ -n $src ]]; then
   cangw -A "${args[@]}" || fault_die "cangw -A ${args[*]} failed" 1
   fault_on_undo "cangw -D ${args[*]}"
   fault_say "cangw routes id $hid $src -> $dst with byte $b XOR 0x$m"
+  fault_report flip cangw "$id"
 else
   if [[ -n $byte ]]; then
     fault_gw_rule flip "id=$id" "byte=$byte" "mask=${mask:-0x01}" "p=$p"
@@ -45,5 +47,6 @@ else
     fault_gw_rule flip "id=$id" "bits=$bits" "p=$p"
   fi
   fault_say "flipping bits of id $id (p=$p)"
+  fault_report flip gateway "$id"
 fi
 fault_hold "$dur"

@@ -4,6 +4,7 @@
 #   scripts/fault-node.sh kill    --pid-file run/fw.pid  [--restart-cmd 'CMD'] [--duration-s 2]
 #        SIGKILL; undo: runs --restart-cmd in the background (writes the new pid to the pid file)
 #   scripts/fault-node.sh restart --pid-file run/fw.pid --restart-cmd 'CMD'   SIGTERM, then CMD at once
+# --gw SOCKET (a running tether-gw --control SOCKET): its simulation time goes into the JSON line.
 set -euo pipefail
 source "$(dirname "$0")/lib/fault-common.sh"
 action=${1:-}; shift || true
@@ -14,8 +15,9 @@ while (($#)); do
     --pid) pid=$2; shift 2 ;;
     --pid-file) pidfile=$2; shift 2 ;;
     --restart-cmd) cmd=$2; shift 2 ;;
+    --gw) FAULT_GW_SOCK=$2; shift 2 ;;
     --duration-s) dur=$2; shift 2 ;;
-    -h|--help) sed -n '2,7p' "$0"; exit 0 ;;
+    -h|--help) sed -n '2,8p' "$0"; exit 0 ;;
     *) fault_usage_die "unknown argument '$1'" ;;
   esac
 done
@@ -33,6 +35,7 @@ case $action in
     kill -STOP "$p"
     fault_on_undo "kill -CONT $p"
     fault_say "process $p frozen (SIGSTOP)"
+    fault_report freeze "" "$p"
     fault_hold "$dur" ;;
   kill)
     p=$(fault_pid "$pid" "$pidfile")
@@ -40,9 +43,11 @@ case $action in
     fault_say "process $p killed (SIGKILL)"
     if [[ -n $cmd ]]; then
       fault_on_undo "restart"
+      fault_report kill "" "$p"
       fault_hold "$dur"
     else
       fault_say "undo: restart it by hand (no --restart-cmd given)"
+      fault_report kill "" "$p"
     fi ;;
   restart)
     [[ -n $cmd ]] || fault_usage_die "restart needs --restart-cmd"
@@ -50,6 +55,7 @@ case $action in
     kill -TERM "$p"
     for _ in $(seq 50); do kill -0 "$p" 2>/dev/null || break; sleep 0.1; done
     fault_say "process $p stopped (SIGTERM)"
-    restart ;;
+    restart
+    fault_report restart "" "$p" ;;
   *) fault_usage_die "action must be freeze, kill or restart" ;;
 esac

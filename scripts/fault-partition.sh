@@ -20,4 +20,5 @@ fault_is_number "$dur" || fault_usage_die "--duration-s must be a number of seco
 fault_gw cut "$dir" >/dev/null
 fault_on_undo "'$(fault_bin tether-gw)' ctl '$FAULT_GW_SOCK' restore $dir >/dev/null"
 fault_say "link cut ($dir)"
+fault_report partition "" "$dir"
 fault_hold "$dur"

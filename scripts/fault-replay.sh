@@ -8,6 +8,7 @@
 # "first frame sent at sim_t=T s" (the newest valid SensorTime it has received; sim_t=unknown if
 # none), and its summary ends in "first frame at sim_t=T s"; both pass through unchanged. It
 # waits up to --sim-sync-s S (wall seconds, default 1) for a first SensorTime before acting.
+# Its JSON line (scripts/lib/fault-common.sh) carries that time as sim_time_s (null with canplayer).
 # Nothing to undo: the replayed frames are gone once sent (Ctrl-C stops the replay).
 set -euo pipefail
 source "$(dirname "$0")/lib/fault-common.sh"
@@ -46,8 +47,9 @@ if fault_is_socketcan "$bus" && command -v canplayer >/dev/null; then
   if [[ -n $id ]]; then filt=$(mktemp); fault_on_undo "rm -f '$filt'"; grep -i " $(printf '%03X' $((16#${id#0x})))#" "$log" >"$filt" || true; fi
   canplayer -I "$filt" -g "${gap%.*}" "$bus=$chan"
   fault_say "replayed $(wc -l <"$filt") old frames on $bus with canplayer"
+  fault_report replay "" "$bus" null
 else
   idopt=(); [[ -n $id ]] && idopt=(--id "${id#0x}")
-  "$cu" replay "$bus" "$log" --gap-ms "$gap" --sim-sync-s "$sync" "${idopt[@]}"
+  "$cu" replay "$bus" "$log" --gap-ms "$gap" --sim-sync-s "$sync" "${idopt[@]}" | fault_relay_injector replay "$bus"
   fault_say "replayed old frames on $bus"
 fi

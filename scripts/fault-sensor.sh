@@ -23,4 +23,5 @@ fault_is_number "$dur" || fault_usage_die "--duration-s must be a number of seco
 tf=$(fault_bin tether-fault)
 "$tf" --bus "$bus" "$kind" "${val[@]}" || exit 1
 fault_on_undo "'$tf' --bus '$bus' '$kind' --clear"
+fault_report sensor "$kind" "$bus"
 fault_hold "$dur"

@@ -7,6 +7,7 @@
 # "first frame sent at sim_t=T s" (the newest valid SensorTime it has received; sim_t=unknown if
 # none), and its summary ends in "first frame at sim_t=T s"; both pass through unchanged. It
 # waits up to --sim-sync-s S (wall seconds, default 1) for a first SensorTime before acting.
+# Its JSON line (scripts/lib/fault-common.sh) carries that time as sim_time_s.
 # Nothing to undo once sent.
 set -euo pipefail
 source "$(dirname "$0")/lib/fault-common.sh"
@@ -29,4 +30,5 @@ fault_is_hexid "$id" || fault_usage_die "--id ID (hex) is required"
 fault_is_number "$sync" || fault_usage_die "--sim-sync-s must be a number"
 args=(spoof "$bus" --id "${id#0x}" --counter-delta "$delta" --count "$count" --sim-sync-s "$sync")
 [[ -n $did ]] && args+=(--data-id "${did#0x}")
-"$(fault_bin tether-canutil)" "${args[@]}" || fault_die "spoofing failed (is traffic of id $id on $bus?)" 1
+"$(fault_bin tether-canutil)" "${args[@]}" | fault_relay_injector spoof "$id" ||
+  fault_die "spoofing failed (is traffic of id $id on $bus?)" 1

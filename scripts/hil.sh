@@ -180,94 +180,10 @@ if [[ $rc_plant != 0 || $rc_fw != 0 ]]; then
   tail -n 5 "$OUT/plant.err" "$OUT/controller.err" >&2 || true
 fi
 
-# ---- summary and plot -------------------------------------------------------------------
-export OUT BUS FROM TO WN ZETA wall_s PLOT JSON LOCKSTEP TIME_SCALE
-/usr/bin/python3 - <<'PY' || { echo "hil: error: summary failed" >&2; exit 1; }
-import csv, json, math, os, sys
-def wrap(d): return (d + 180.0) % 360.0 - 180.0
-out = os.environ["OUT"]; to = float(os.environ["TO"])
-def load(path):
-    with open(path, newline="") as f:
-        return list(csv.DictReader(f))
-def num(x):
-    try: return float(x)
-    except (TypeError, ValueError): return math.nan
-def jload(path):
-    try:
-        with open(path) as f: return json.load(f)
-    except Exception: return {}
-plant = load(os.path.join(out, "plant.csv"))
-ctl_rows = load(os.path.join(out, "controller.csv")) if os.path.exists(os.path.join(out, "controller.csv")) else []
-pj, cj = jload(os.path.join(out, "plant.json")), jload(os.path.join(out, "controller.json"))
-t = [num(r["t_s"]) for r in plant]
-th = [wrap(num(r["theta_deg"])) for r in plant]  # the plant's theta2 is continuous
-res = [num(r["res_applied_ohm"]) for r in plant]
-opn = [r["open_circuit"] == "1" for r in plant]
-def wrap(d): return (d + 180.0) % 360.0 - 180.0
-settle = None
-last_out = None
-for ti, x in zip(t, th):
-    if abs(wrap(x - to)) > 0.1: last_out = ti
-if t and (last_out is None or last_out < t[-1]):
-    settle = (last_out or 0.0) / 3600.0
-# Res_u range while the controller commands (after its first setpoint: plant rows once the
-# controller reported a mode other than NONE/INIT)
-act = [r for r, o, row in zip(res, opn, plant) if not o and row.get("ctl_mode") not in ("NONE", "INIT", "STANDBY")]
-if not act: act = [r for r, o in zip(res, opn) if not o]
-slips = cj.get("cycle_slips", pj.get("cycle_slips"))
-summary = {
-    "settle_time_h": settle, "settled": settle is not None,
-    "final_theta_deg": th[-1] if th else None,
-    "final_error_deg": wrap(th[-1] - to) if th else None,
-    "min_res_u_ohm": min(act) if act else None, "max_res_u_ohm": max(act) if act else None,
-    "cycle_slips": slips, "bus": os.environ["BUS"], "wall_s": float(os.environ["wall_s"]),
-    "mode": "lockstep" if os.environ["LOCKSTEP"] == "1" else "realtime",
-    "time_scale": None if os.environ["LOCKSTEP"] == "1" else float(os.environ["TIME_SCALE"]),
-    "from_deg": float(os.environ["FROM"]), "to_deg": to,
-    "wn_rad_s": float(os.environ["WN"]), "zeta": float(os.environ["ZETA"]),
-    "sim_time_h": t[-1] / 3600.0 if t else 0.0, "plant_rows": len(plant), "controller_rows": len(ctl_rows),
-    "frames_rejected_by_plant": pj.get("frames_rejected"),
-    "samples_skipped": pj.get("samples_skipped"),
-    "controller_final_mode": pj.get("controller_mode"),
-    "out_dir": out, "plant_csv": os.path.join(out, "plant.csv"),
-    "controller_csv": os.path.join(out, "controller.csv"),
-    "bus_log": os.path.join(out, "bus.log"), "plot": None,
-}
-if os.environ["PLOT"] == "1" and t:
-    try:
-        import matplotlib
-        matplotlib.use("Agg")
-        import matplotlib.pyplot as plt
-        fig, (a1, a2) = plt.subplots(2, 1, figsize=(8, 6), sharex=True)
-        th_h = [x / 3600.0 for x in t]
-        a1.plot(th_h, th, label="theta2 (plant truth)")
-        a1.axhline(to, color="gray", ls="--", lw=0.8, label="target")
-        a1.set_ylabel("theta2 [deg]"); a1.legend(loc="best"); a1.grid(True, lw=0.3)
-        a2.plot(th_h, [r if not o else math.nan for r, o in zip(res, opn)], color="C1", label="Res_u applied")
-        a2.set_ylabel("Res_u [Ohm]"); a2.set_xlabel("simulation time [h]"); a2.grid(True, lw=0.3)
-        a1.set_title(f"{summary['from_deg']} -> {to} deg, zeta {summary['zeta']}, wn {summary['wn_rad_s']} rad/s, {summary['mode']}, bus {summary['bus']}")
-        fig.tight_layout()
-        png = os.path.join(out, "maneuver.png")
-        fig.savefig(png, dpi=110)
-        summary["plot"] = png
-    except Exception as e:  # no matplotlib: say so, keep the rest
-        print(f"hil: no plot ({e})", file=sys.stderr)
-def f(x, spec):
-    return "n/a" if x is None else format(x, spec)
-lines = [
-    "hil: summary",
-    f"  settle time (within 0.1 deg of {to} deg): " + (f"{settle:.2f} h" if settle is not None else "not settled"),
-    f"  final theta2 {f(summary['final_theta_deg'], '.4f')} deg, error {f(summary['final_error_deg'], '+.4f')} deg after {summary['sim_time_h']:.2f} h",
-    f"  Res_u range {f(summary['min_res_u_ohm'], '.1f')} .. {f(summary['max_res_u_ohm'], '.1f')} Ohm",
-    f"  cycle slips {slips}, frames rejected by the plant {summary['frames_rejected_by_plant']}, wall time {summary['wall_s']:.1f} s",
-    f"  plant CSV      {summary['plant_csv']}",
-    f"  controller CSV {summary['controller_csv']}",
-    f"  bus log        {summary['bus_log']}",
-    f"  plot           {summary['plot'] or 'none'}",
-]
-stream = sys.stderr if os.environ["JSON"] == "1" else sys.stdout
-print("\n".join(lines), file=stream)
-if os.environ["JSON"] == "1":
-    print(json.dumps(summary))
-PY
+# ---- summary and plot (scripts/rig/hil.py: settle time and Res_u range from the plant's JSON) --
+summary_args=(--out "$OUT" --bus "$BUS" --from "$FROM" --to "$TO" --wn "$WN" --zeta "$ZETA" --wall-s "$wall_s")
+if [[ $LOCKSTEP == 1 ]]; then summary_args+=(--lockstep); else summary_args+=(--time-scale "$TIME_SCALE"); fi
+[[ $PLOT == 1 ]] && summary_args+=(--plot)
+[[ $JSON == 1 ]] && summary_args+=(--json)
+PYTHONPATH="$ROOT/scripts" /usr/bin/python3 -m rig.hil "${summary_args[@]}" || { echo "hil: error: summary failed" >&2; exit 1; }
 [[ $rc_plant == 0 && $rc_fw == 0 ]] || exit 1

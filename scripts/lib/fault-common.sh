@@ -2,6 +2,24 @@
 #
 # Every fault script:
 #  - prints what it did ("fault-X: <what>") and how to undo it ("fault-X: undo: <command>");
+#  - prints, once its fault is in effect, ONE machine-readable line on stdout: a JSON object
+#    (fault_report) with the keys
+#      "fault"        the script's fault: drop, dup, delay, reorder, flip, partition, busdown,
+#                     flood, spoof, replay, freeze, kill, restart, sensor, actuator
+#      "kind"         the fault's variant where the script has several (sensor: stuck, hold, ...;
+#                     actuator: res-stuck, res-open; flip: gateway, cangw), else null
+#      "target"       what it acts on (frame id, bus, gateway link, pid), as text
+#      "sim_time_s"   the simulation time at which the fault took effect (number), or null when
+#                     the script cannot know it
+#      "time_source"  where sim_time_s comes from: "first_frame" (tether-canutil spoof, replay,
+#                     flood: the newest valid SensorTime before the first injected frame),
+#                     "gateway" (the simulation clock of the tether-gw given with --gw, read
+#                     right after the fault was applied), or null
+#      "undo"         the command that undoes the fault ("; " between several), or null when
+#                     nothing is left to undo (spoof, replay) or the script undoes it itself
+#                     (flood: the flooder is stopped at the end of --duration-s or on Ctrl-C)
+#    scripts/fault-campaign.sh (scripts/rig/faultline.py) takes the injection time from it;
+#    every other output line is text for people;
 #  - undoes its fault on exit: at the end of --duration-s S (wall seconds), on Ctrl-C/SIGTERM,
 #    or on any error after the fault was applied (traps on EXIT, INT, TERM);
 #  - with --duration-s 0 (the default for lasting faults) holds the fault until Ctrl-C;
@@ -12,6 +30,7 @@ FAULT_ROOT=$(cd "$(dirname "${BASH_SOURCE[0]}")/../.." && pwd)
 FAULT_NAME=${FAULT_NAME:-$(basename "$0" .sh)}
 FAULT_UNDO=()
 FAULT_UNDONE=0
+FAULT_REPORTED=0
 
 fault_say() { printf '%s: %s\n' "$FAULT_NAME" "$*"; }
 fault_die() { printf '%s: %s\n' "$FAULT_NAME" "$1" >&2; exit "${2:-2}"; }
@@ -137,4 +156,82 @@ fault_pid() {
   [[ -n $pid ]] || fault_usage_die "give --pid PID or --pid-file FILE"
   kill -0 "$pid" 2>/dev/null || fault_die "process $pid is not running" 1
   printf '%s\n' "$pid"
+}
+
+# fault_json KEY=TEXT... KEY:=JSON...: one JSON object on stdout (TEXT as a JSON string; JSON,
+# e.g. a number or null, as it is).
+fault_json() {
+  python3 -c '
+import json, sys
+rec = {}
+for a in sys.argv[1:]:
+    k, _, v = a.partition("=")
+    if k.endswith(":"):
+        rec[k[:-1]] = json.loads(v)
+    else:
+        rec[k] = v
+print(json.dumps(rec), flush=True)' "$@"
+}
+
+# fault_gw_sim_time: the simulation time of the gateway given with --gw (its "stats" reply), or
+# "null" without a gateway or when it does not answer.
+fault_gw_sim_time() {
+  local out
+  if [[ -n ${FAULT_GW_SOCK:-} ]] && out=$("$(fault_bin tether-gw)" ctl "$FAULT_GW_SOCK" stats 2>/dev/null) &&
+     [[ " $out " =~ \ sim_t=([0-9]+([.][0-9]+)?)\  ]]; then
+    printf '%s\n' "${BASH_REMATCH[1]}"
+  else
+    printf 'null\n'
+  fi
+}
+
+# fault_report FAULT KIND TARGET [SIM_TIME_S SOURCE]: prints the script's JSON line (see the
+# header), once. KIND "" is null. Without SIM_TIME_S the gateway's clock is read (null without
+# --gw); SIM_TIME_S "null" says the time is unknown.
+fault_report() {
+  ((FAULT_REPORTED)) && return 0
+  FAULT_REPORTED=1
+  local fault=$1 kind=$2 target=$3 t=${4:-} src=${5:-}
+  if [[ -z $t ]]; then
+    t=$(fault_gw_sim_time)
+    src=gateway
+  fi
+  [[ $t =~ ^[0-9]+([.][0-9]+)?([eE][+-]?[0-9]+)?$ ]] || { t=null; src=""; }
+  local args=(fault="$fault")
+  if [[ -n $kind ]]; then args+=(kind="$kind"); else args+=("kind:=null"); fi
+  args+=(target="$target" "sim_time_s:=$t")
+  if [[ -n $src ]]; then args+=(time_source="$src"); else args+=("time_source:=null"); fi
+  if ((${#FAULT_UNDO[@]})); then
+    local undo="" u
+    for u in "${FAULT_UNDO[@]}"; do undo+=${undo:+; }$u; done
+    args+=(undo="$undo")
+  else
+    args+=("undo:=null")
+  fi
+  fault_json "${args[@]}"
+}
+
+# fault_relay_injector FAULT TARGET: passes tether-canutil's output (stdin) through to stdout
+# and prints the JSON line (fault_report) when the injector says at which simulation time its
+# first frame went out: its text line "first frame sent at sim_t=T s" (T "unknown": null), or
+# a JSON line of its own with "first_frame_sim_time_s" (sent to stderr, so that stdout holds one
+# JSON line). Without either, the JSON line (sim_time_s null) comes at the end of its output.
+fault_relay_injector() {
+  local fault=$1 target=$2 line
+  while IFS= read -r line; do
+    if [[ $line == "{"* ]]; then
+      printf '%s\n' "$line" >&2
+      if [[ $line =~ \"first_frame_sim_time_s\":[[:space:]]*([0-9.eE+-]+|null) ]]; then
+        fault_report "$fault" "" "$target" "${BASH_REMATCH[1]}" first_frame
+      fi
+      continue
+    fi
+    printf '%s\n' "$line"
+    if [[ $line =~ first\ frame\ sent\ at\ sim_t=([0-9]+([.][0-9]+)?)\ s ]]; then
+      fault_report "$fault" "" "$target" "${BASH_REMATCH[1]}" first_frame
+    elif [[ $line == *"first frame sent at sim_t=unknown"* ]]; then
+      fault_report "$fault" "" "$target" null
+    fi
+  done
+  fault_report "$fault" "" "$target" null
 }

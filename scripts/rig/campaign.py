@@ -1,0 +1,641 @@
+"""Fault campaign: every fault against the real rig (tether-plant + tether-fw, joined by
+tether-gw: controller on unix:ctl, plant on unix:plant), one table row per scenario: fault,
+detected, detection latency (cycles, sim s), mode entered, max and final angle error, recovered,
+telemetry rows lost.
+
+    scripts/fault-campaign.sh [--mode lockstep|realtime|both] [--json] [--only a,b,...] [--quick]
+                              [--out DIR] [--vcan] [--junit FILE]
+
+Exit status: 0 when every scenario meets its expectation, 1 otherwise, 2 on bad arguments.
+The maneuver is the paper's Fig. 6 (-82.82 -> -14.08 deg, zeta 1, wn 1.7e-4) at 10 s control
+steps; faults start at t = 10000 s and are cleared at 13000 s (see docs/faults.md). Missing
+binaries are built in build/ first (rig.bins).
+
+The scenarios are the table SCENARIOS below (data: validate() checks it). A scenario injects
+its fault one of three ways: `inject` (a FaultInject frame pair scheduled through the gateway
+at T_INJ and cleared at T_CLR), `rules` (gateway impairment rules), or `action` (a fault
+script run once simulation time reaches T_INJ; the injection time is the sim_time_s of the
+JSON line the script prints, see rig.faultline).
+"""
+import argparse
+import json
+import math
+import os
+import shlex
+import shutil
+import signal
+import subprocess
+import sys
+import time
+from dataclasses import dataclass
+
+from . import bins, faultline, junit
+from .procs import STDOUT, Launcher, terminate_on_sigterm
+from .results import load_json, read_csv
+
+PROGRAM = "fault-campaign"
+SCRIPTS = os.path.join(bins.ROOT, "scripts")
+BINARIES = ("tether-gw", "tether-canutil", "tether-fault", "tether-plant", "tether-fw")
+
+PERIOD = 10.0
+DURATION = 80000.0
+T_INJ, T_CLR = 10000.0, 13000.0
+TARGET, FROM, WN, ZETA = -14.08, -82.82, 1.7e-4, 1.0
+SCALE = 1800.0
+STALL_S = 3.0
+TOL_DEG = 0.1           # recovered: back in MANEUVER and within this of the fault-free run
+SETS = ["--set", f"controller.period_s={PERIOD}", "--set", f"sensor.period_s={PERIOD}",
+        "--set", f"plant.step_s={PERIOD}"]
+
+MODES = ("lockstep", "realtime", "vcan")
+EXPECTS = ("none", "detect", "undetectable")
+DETECTORS = ("controller", "plant", "restart")
+ACTIONS = ("spoof", "replay", "flood", "partition", "busdown", "cangw", "freeze", "kill")
+WHO = ("plant", "fw")
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """One row of the campaign.
+
+    modes: where it runs (lockstep, realtime, vcan; empty: listed but run nowhere).
+    expect: "none" (baseline: nothing detected, clean), "detect" (must be detected and
+      recover), "undetectable" (documented: must recover, detection not required).
+    inject: tether-fault arguments (kind, values...) of a FaultInject pair at T_INJ / T_CLR.
+    rules: tether-gw --rule texts.
+    action: the fault script run at T_INJ (one of ACTIONS), with args; who: the node that
+      freeze and kill act on (plant or fw).
+    detector: who must notice: the controller (a fault flag or a mode change in its CSV), the
+      plant (frames it rejected), or restart (the plant saw the controller restart)."""
+    name: str
+    modes: tuple
+    expect: str = "detect"
+    inject: tuple = ()
+    rules: tuple = ()
+    action: str = ""
+    detector: str = "controller"
+    who: str = ""
+    args: tuple = ()
+
+
+LS, RT, BOTH, VC, NOWHERE = ("lockstep",), ("realtime",), ("lockstep", "realtime"), ("vcan",), ()
+_ti, _tc = f"{T_INJ:g}", f"{T_CLR:g}"
+
+# Real time runs take DURATION / SCALE = 44 s of wall time each: the faults whose behaviour
+# depends on wall-clock timing run there (BOTH / RT), the rest only in lockstep.
+SCENARIOS = (
+    Scenario("baseline", BOTH, expect="none"),
+    # sensor and actuator faults: FaultInject through the gateway at T_INJ, cleared at T_CLR
+    Scenario("sensor-stuck", LS, inject=("stuck", "--value-deg", "-60")),
+    Scenario("sensor-hold", LS, inject=("hold",)),
+    Scenario("sensor-bias-10deg", LS, inject=("bias", "--value-deg", "10")),
+    Scenario("sensor-bias-2deg", LS, expect="undetectable", inject=("bias", "--value-deg", "2")),
+    Scenario("sensor-bias-0.01deg", LS, expect="undetectable", inject=("bias", "--value-deg", "0.01")),
+    Scenario("sensor-noise-0.01rad", LS, expect="undetectable", inject=("noise", "--value", "0.01")),
+    Scenario("sensor-noise-0.2rad", LS, inject=("noise", "--value", "0.2")),
+    Scenario("sensor-nan", LS, inject=("nan",)),
+    Scenario("sensor-range", LS, inject=("range", "--value", "10")),
+    Scenario("sensor-dropout", BOTH, inject=("dropout",)),
+    Scenario("actuator-stuck-150ohm", LS, inject=("res-stuck", "--value", "150")),
+    Scenario("actuator-open", LS, inject=("res-open",)),
+    # bus faults: gateway rules
+    Scenario("drop-sensor-50pct", LS, rules=(f"drop id=0x110 p=0.5 n=20 from_s={_ti}",)),
+    Scenario("drop-sensor-30pct", RT, rules=(f"drop id=0x110 p=0.3 from_s={_ti} to_s={_tc}",)),
+    Scenario("drop-setpoint", LS, rules=(f"drop id=0x100 from_s={_ti} to_s={_tc}",)),
+    Scenario("delay-sensor-20ms", BOTH, expect="undetectable",
+             rules=(f"delay id=0x110/0x7FC ms=20 jitter_ms=5 from_s={_ti} to_s={T_INJ + 600:g}",)),
+    Scenario("dup-sensor", LS, rules=(f"dup id=0x110 n=5 from_s={_ti}",)),
+    Scenario("reorder-sensor", LS, expect="undetectable", rules=(f"reorder id=0x110 n=5 from_s={_ti}",)),
+    Scenario("flip-sensor", LS, rules=(f"flip id=0x110 bits=1 n=5 from_s={_ti}",)),
+    Scenario("flip-setpoint", LS, rules=(f"flip id=0x100 bits=1 n=5 from_s={_ti}",), detector="plant"),
+    # fault scripts, run when simulation time reaches T_INJ
+    Scenario("spoof-counter", LS, action="spoof", args=("--id", "110", "--counter-delta", "8", "--count", "3")),
+    Scenario("spoof-data-id", LS, action="spoof",
+             args=("--id", "110", "--counter-delta", "1", "--data-id", "E111", "--count", "3")),
+    Scenario("replay-old-sensor", LS, action="replay"),
+    Scenario("flood-id0", BOTH, action="flood", args=("--duration-s", "2")),
+    Scenario("partition-5s", BOTH, action="partition", args=("--duration-s", "5")),
+    Scenario("busdown-2s", LS, action="busdown", args=("--duration-s", "2")),
+    Scenario("freeze-plant-5s", BOTH, action="freeze", who="plant", args=("--duration-s", "5")),
+    Scenario("freeze-fw-5s", LS, action="freeze", who="fw", args=("--duration-s", "5")),
+    # listed for --only's sake; runs in no mode (a plant restart is a real time scenario, and
+    # real time runs only the wall-clock-dependent faults)
+    Scenario("restart-plant", NOWHERE, action="kill", who="plant", args=("--duration-s", "1")),
+    Scenario("restart-fw", BOTH, action="kill", who="fw", args=("--duration-s", "1"), detector="restart"),
+    # vcan only (inside scripts/vcan-vm.sh, or natively where vcan0 exists)
+    Scenario("vcan-baseline", VC, expect="none"),
+    Scenario("vcan-busdown-5s", VC, action="busdown", args=("--duration-s", "5")),
+    Scenario("vcan-cangw-flip", VC, action="cangw", args=("--duration-s", "3")),
+)
+QUICK = ("baseline", "sensor-stuck", "flip-sensor")
+BASELINES = ("baseline", "vcan-baseline")
+
+
+def validate(scenarios):
+    """The table's problems (texts); empty when it is well formed."""
+    problems = []
+    seen = set()
+    for s in scenarios:
+        if s.name in seen:
+            problems.append(f"{s.name}: listed twice")
+        seen.add(s.name)
+        if not isinstance(s.modes, tuple) or any(m not in MODES for m in s.modes) or len(set(s.modes)) != len(s.modes):
+            problems.append(f"{s.name}: modes {s.modes!r} not a tuple of distinct {MODES}")
+        if s.expect not in EXPECTS:
+            problems.append(f"{s.name}: expect {s.expect!r} not one of {EXPECTS}")
+        if s.detector not in DETECTORS:
+            problems.append(f"{s.name}: detector {s.detector!r} not one of {DETECTORS}")
+        ways = [w for w in ("inject", "rules", "action") if getattr(s, w)]
+        if len(ways) > 1:
+            problems.append(f"{s.name}: more than one way of injecting ({', '.join(ways)})")
+        if s.expect == "none" and ways:
+            problems.append(f"{s.name}: a baseline injects nothing")
+        if s.expect != "none" and not ways:
+            problems.append(f"{s.name}: injects nothing")
+        if s.action and s.action not in ACTIONS:
+            problems.append(f"{s.name}: action {s.action!r} not one of {ACTIONS}")
+        if s.action in ("freeze", "kill") and s.who not in WHO:
+            problems.append(f"{s.name}: {s.action} needs who in {WHO}")
+        if s.action not in ("freeze", "kill") and s.who:
+            problems.append(f"{s.name}: who is only for freeze and kill")
+        if s.args and not s.action:
+            problems.append(f"{s.name}: args are only for actions")
+        if not all(isinstance(a, str) for a in s.inject + s.rules + s.args):
+            problems.append(f"{s.name}: inject, rules and args must be texts")
+        if "vcan" in s.modes and len(s.modes) > 1:
+            problems.append(f"{s.name}: vcan scenarios run only in vcan mode")
+        if s.action == "cangw" and s.modes != VC:
+            problems.append(f"{s.name}: cangw needs the vcan mode")
+    for q in QUICK:
+        if q not in seen:
+            problems.append(f"quick scenario {q} is not in the table")
+    return problems
+
+
+def select(scenarios, quick=False, only=None):
+    """The scenarios to run: the quick subset, or those named in only (plus the baseline).
+    Raises ValueError for unknown names in only."""
+    sc = list(scenarios)
+    if quick:
+        sc = [s for s in sc if s.name in QUICK]
+    if only:
+        unknown = set(only) - {s.name for s in sc}
+        if unknown:
+            raise ValueError(f"unknown scenario(s): {', '.join(sorted(unknown))}")
+        sc = [s for s in sc if s.name in only or s.name == "baseline"]
+    return sc
+
+
+# ---- talking to the gateway ---------------------------------------------------------------
+class Rig:
+    """The binaries and where a campaign writes."""
+
+    def __init__(self, binaries, out):
+        self.bin = binaries
+        self.out = out
+
+    def fault_frames(self, *fault):
+        out = subprocess.run([self.bin["tether-fault"], "--print", *fault], check=True,
+                             capture_output=True, text=True).stdout
+        return out.split()
+
+    def at(self, t, *fault):   # scheduled FaultInject frames (primer + command) towards the plant
+        return [f"{t:g} ab {fr}" for fr in self.fault_frames(*fault)]
+
+    def gw_stats(self, sock):
+        r = subprocess.run([self.bin["tether-gw"], "ctl", sock, "stats"], capture_output=True, text=True)
+        d = {}
+        for tok in r.stdout.split()[1:]:
+            k, _, v = tok.partition("=")
+            d[k] = v
+        return d
+
+    def wait_sim(self, sock, t, deadline):
+        while time.monotonic() < deadline:
+            s = self.gw_stats(sock)
+            if s and float(s.get("sim_t", "-1")) >= t:
+                return float(s["sim_t"])
+            time.sleep(0.005)
+        return None
+
+
+def fault_command(s, ctl_bus, plant_bus, sock, d, plant_cmd, fw_cmd):
+    """The fault script's command line for an action scenario."""
+    kind = s.action
+    if kind in ("spoof", "replay", "flood"):
+        cmd = [os.path.join(SCRIPTS, f"fault-{kind}.sh"), "--bus", ctl_bus, *s.args]
+        if kind == "replay":
+            cmd += ["--record-s", "0.3", "--wait-s", "0.2", "--id", "110"]
+    elif kind == "partition":
+        cmd = [os.path.join(SCRIPTS, "fault-partition.sh"), "--gw", sock, *s.args]
+    elif kind == "busdown":
+        cmd = [os.path.join(SCRIPTS, "fault-busdown.sh"), "--bus", ctl_bus, "--gw", sock, *s.args]
+    elif kind == "cangw":   # kernel gateway: a second, bit-flipping route of 0x110 to the controller
+        cmd = [os.path.join(SCRIPTS, "fault-flip.sh"), "--cangw", plant_bus, ctl_bus, "--id", "110",
+               "--byte", "3", "--mask", "01", "--gw", sock, *s.args]
+    elif kind == "freeze":
+        cmd = [os.path.join(SCRIPTS, "fault-node.sh"), "freeze", "--pid-file", os.path.join(d, s.who + ".pid"),
+               "--gw", sock, *s.args]
+    elif kind == "kill":
+        base = plant_cmd if s.who == "plant" else fw_cmd
+        extra = ["--csv", os.path.join(d, s.who + "2.csv"), "--json-summary", os.path.join(d, s.who + "2.json")]
+        rc = shlex.join(base + extra) + f" >{shlex.quote(os.path.join(d, s.who + '2.log'))} 2>&1"
+        cmd = [os.path.join(SCRIPTS, "fault-node.sh"), "kill", "--pid-file", os.path.join(d, s.who + ".pid"),
+               "--gw", sock, "--restart-cmd", "exec " + rc, *s.args]
+    else:
+        raise ValueError(f"unknown action {kind}")
+    return cmd
+
+
+def run_fault_script(rig, cmd, sock, env, log_path, t_inj):
+    """Runs a fault script to its end, its output into log_path. Returns (injection time,
+    exit status): the sim_time_s of the script's JSON line, or the gateway's clock read when
+    that line arrived if the script could not know the time; t_inj when it printed none."""
+    with open(log_path, "w") as flog:
+        flog.write(" ".join(cmd) + "\n")
+        flog.flush()
+        fp = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, env=env)
+        try:
+            marked = False
+            for line in fp.stdout:
+                flog.write(line)
+                flog.flush()
+                rec = faultline.parse(line)
+                if rec is None or marked:
+                    continue
+                marked = True
+                t = faultline.injection_time(rec)
+                if t is None:
+                    st = rig.gw_stats(sock)
+                    if st:
+                        t = float(st.get("sim_t", t_inj))
+                if t is not None:
+                    t_inj = t
+            fp.wait(timeout=60)
+        finally:
+            if fp.poll() is None:   # interrupted: the script's trap undoes its fault
+                fp.terminate()
+                try:
+                    fp.wait(10)
+                except subprocess.TimeoutExpired:
+                    fp.kill()
+                    fp.wait()
+    return t_inj, fp.returncode
+
+
+def run(rig, s, mode, base):
+    ctl_bus, plant_bus = ("vcan0", "vcan1") if mode == "vcan" else ("unix:ctl", "unix:plant")
+    d = os.path.join(rig.out, mode, s.name)
+    shutil.rmtree(d, ignore_errors=True)
+    os.makedirs(d)
+    env = dict(os.environ, TETHER_BUS_DIR=os.path.join(d, "bus"),
+               TETHER_BIN_DIR=os.path.dirname(os.path.dirname(os.path.dirname(rig.bin["tether-gw"]))))
+    timing = ["--lockstep"] if mode in ("lockstep", "vcan") else ["--time-scale", f"{SCALE:g}"]
+    # the control socket lives in /tmp: AF_UNIX sockets cannot be bound on the VM's 9p mounts
+    sock = f"/tmp/fault-campaign-{os.getpid()}-{mode}-{s.name}.sock"
+    at = []
+    if s.inject:
+        at = rig.at(T_INJ, *s.inject) + rig.at(T_CLR, s.inject[0], "--clear")
+    with Launcher(env) as L:
+        def start(name, cmd):
+            return L.start(name, cmd, stdout=os.path.join(d, name + ".log"), stderr=STDOUT,
+                           pid_file=os.path.join(d, name + ".pid"))
+        gw_cmd = [rig.bin["tether-gw"], "--a", ctl_bus, "--b", plant_bus, "--control", sock,
+                  "--json-summary", os.path.join(d, "gw.json")]
+        for r in s.rules:
+            gw_cmd += ["--rule", r]
+        for a in at:
+            gw_cmd += ["--at", a]
+        start("gw", gw_cmd)
+        time.sleep(0.15)
+        plant_cmd = [rig.bin["tether-plant"], "--bus", plant_bus, *timing, "--from", str(FROM),
+                     "--duration-s", f"{DURATION:g}", *SETS]
+        start("plant", plant_cmd + ["--csv", os.path.join(d, "plant.csv"), "--json-summary", os.path.join(d, "plant.json")])
+        time.sleep(0.15)
+        fw_cmd = [rig.bin["tether-fw"], "--bus", ctl_bus, *timing, "--target", str(TARGET), "--wn", str(WN),
+                  "--zeta", str(ZETA), "--mode", "maneuver", "--duration-s", f"{DURATION:g}", *SETS]
+        start("fw", fw_cmd + ["--csv", os.path.join(d, "fw.csv"), "--json-summary", os.path.join(d, "fw.json")])
+        wall0 = time.monotonic()
+        limit = wall0 + (120 if mode == "lockstep" else 400 if mode == "vcan" else DURATION / SCALE + 60)
+        t_inj = T_INJ
+        notes, notes_info = [], []
+        restarted = {s.who} if s.action == "kill" else set()
+        if s.action:
+            got = rig.wait_sim(sock, T_INJ, limit)
+            if got is None:
+                notes.append("never reached the injection time")
+            else:
+                cmd = fault_command(s, ctl_bus, plant_bus, sock, d, plant_cmd, fw_cmd)
+                t_inj, rc = run_fault_script(rig, cmd, sock, env, os.path.join(d, "fault.log"), got)
+                if rc != 0:
+                    notes.append(f"fault script exit {rc}")
+        # Lockstep stall guard: while the sensor is invalid the controller does not step the
+        # plant, so simulation time never reaches T_CLR and the scheduled clear never fires. If
+        # time stands still inside the fault window for STALL_S wall seconds, the campaign sends
+        # the clearing frames itself (straight onto the plant's bus) and says so.
+        clear_frames = [a.split()[2] for a in at if float(a.split()[0]) >= T_CLR]
+        last_t, since, cleared_at = None, time.monotonic(), None
+        while L.alive("fw") and time.monotonic() < limit:
+            time.sleep(0.05)
+            if not clear_frames and not cleared_at:
+                continue
+            st = rig.gw_stats(sock)
+            t = float(st.get("sim_t", "-1")) if st else -1
+            if t != last_t:
+                last_t, since = t, time.monotonic()
+            elif clear_frames and T_INJ <= t < T_CLR and time.monotonic() - since > STALL_S:
+                subprocess.run([rig.bin["tether-canutil"], "send", plant_bus, *clear_frames], env=env,
+                               capture_output=True, timeout=10)
+                notes_info.append(f"lockstep stalled at t={t:g} s (no valid sample): fault cleared after {STALL_S:g} s wall")
+                clear_frames = []
+                cleared_at = time.monotonic()
+            if (not clear_frames and cleared_at and time.monotonic() - since > 2 * STALL_S
+                    and time.monotonic() - cleared_at > 2 * STALL_S):
+                notes.append(f"lockstep deadlock at t={t:g} s: still no valid sample {2 * STALL_S:g} s after the fault was cleared")
+                break
+        stalled = False
+        if L.alive("fw"):
+            stalled = True
+            if not any("deadlock" in n for n in notes):
+                notes.append("run did not finish in time (stopped)")
+        fw_rc = L.returncode("fw") if "fw" not in restarted else 0
+        # stop everyone else (SIGINT: clean stop, files flushed)
+        for name in L.stop(["fw", "plant", "gw"], sig=signal.SIGINT, timeout_s=10):
+            notes.append(f"{name} needed SIGKILL")
+        if "fw" not in restarted and fw_rc not in (0, None):
+            notes.append(f"tether-fw exit {fw_rc}")
+        if "plant" not in restarted and L.returncode("plant") not in (0, -2, 130):
+            notes.append(f"tether-plant exit {L.returncode('plant')}")
+    wall = time.monotonic() - wall0
+    r = analyse(s, mode, d, t_inj, stalled, notes, wall, base)
+    r["notes"] = notes_info
+    return r
+
+
+def analyse(s, mode, d, t_inj, stalled, notes, wall, base):
+    """The scenario's result row from the files in d. base: {t_s: theta_deg} of the fault-free
+    run of the same mode (None for the baseline itself)."""
+    fw = read_csv(os.path.join(d, "fw.csv")) + read_csv(os.path.join(d, "fw2.csv"))
+    plant = read_csv(os.path.join(d, "plant.csv"))
+    plant2 = read_csv(os.path.join(d, "plant2.csv"))
+    res = {"fault": s.name, "mode": mode, "expect": s.expect, "t_inject_s": round(t_inj, 3)}
+    # invalid setpoints: every command the controller logged must be finite and in range
+    bad_cmd = 0
+    for r in fw:
+        try:
+            v = float(r["res_u_cmd_ohm"])
+            if not (math.isfinite(v) and 0 <= v <= 100000):
+                bad_cmd += 1
+        except (KeyError, ValueError):
+            bad_cmd += 1
+    # detection: first controller row at or after the injection with a fault flag or a mode
+    # change. A row's simulation time is the controller's clock (ctrl_time_s) mapped onto the
+    # plant's by the offset of the last row that used a sample before the injection: t_s is the
+    # time of the last sample received, and stands still while no sample arrives (a partition),
+    # which would otherwise put the detection at the end of the fault.
+    offset = None
+    for r in fw:
+        if float(r["t_s"]) + 1e-6 >= t_inj:
+            break
+        if r.get("sample_used") == "1":
+            offset = float(r["t_s"]) - float(r["ctrl_time_s"])
+
+    def row_time(r):
+        return float(r["ctrl_time_s"]) + offset if offset is not None else float(r["t_s"])
+    det = None
+    det_t = None
+    for r in fw:
+        t = row_time(r)
+        if t + 1e-6 < t_inj:
+            continue
+        if int(r["fault_flags"]) != 0 or r["mode"] not in ("maneuver",):
+            det, det_t = r, t
+            break
+    if s.detector == "plant":   # a corrupted setpoint is the plant's to reject
+        pj = load_json(os.path.join(d, "plant.json"))
+        rej = pj.get("rejected", {}) if pj else {}
+        n = sum(int(v) for v in rej.values()) if isinstance(rej, dict) else 0
+        res["detected"] = n > 0
+        res["detector"] = f"plant rejected {n} frames"
+        res["latency_cycles"] = 0 if n > 0 else None
+        res["latency_s"] = 0.0 if n > 0 else None
+        res["mode_entered"] = "maneuver"
+    elif s.detector == "restart":
+        pj = load_json(os.path.join(d, "plant.json"))
+        seen = pj.get("controller_restarts_seen", 0) if pj else 0
+        res["detected"] = seen > 0
+        res["detector"] = f"plant saw {seen} controller restart(s)"
+        res["latency_cycles"] = None
+        res["latency_s"] = None
+        res["mode_entered"] = "restart"
+    else:
+        res["detected"] = det is not None
+        # cycles from the injection to the first flagged row (its sample time), at least 1:
+        # 1 = flagged in the first control cycle that received faulty data
+        res["latency_cycles"] = max(1, int(round((det_t - t_inj) / PERIOD))) if det else None
+        res["latency_s"] = res["latency_cycles"] * PERIOD if det else None
+        res["mode_entered"] = det["mode"] if det else "maneuver"
+        res["fault_flags"] = int(det["fault_flags"]) if det else 0
+    # angle errors from the plant's truth against the fault-free run of the same mode
+    truth = [(float(r["t_s"]), float(r["theta_deg"])) for r in plant + plant2]
+    final = truth[-1] if truth else (0.0, float("nan"))
+    res["final_t_s"] = final[0]
+    res["final_error_deg"] = round(abs(final[1] - TARGET), 4)
+    if base is not None and truth:
+        dev = [abs(th - base[t]) for t, th in truth if t in base and t >= t_inj - 1e-6]
+        res["max_error_deg"] = round(max(dev), 4) if dev else None
+        res["final_dev_deg"] = round(abs(final[1] - base[max(base)]), 4) if base else None
+    else:
+        res["max_error_deg"] = 0.0
+        res["final_dev_deg"] = 0.0
+    # telemetry rows lost: gaps in the plant's truth rows + rows the controller's CSV dropped
+    lost = 0
+    for rows in (plant, plant2):
+        idx = [int(r["sample"]) for r in rows]
+        for a, b in zip(idx, idx[1:]):
+            if b > a + 1:
+                lost += b - a - 1
+    for name in ("fw.json", "fw2.json"):
+        j = load_json(os.path.join(d, name))
+        if j:
+            lost += int(j.get("csv_rows_dropped", 0))
+    for name in ("plant.json", "plant2.json"):
+        j = load_json(os.path.join(d, name))
+        if j:
+            lost += int(j.get("csv_write_errors", 0))
+    res["rows_lost"] = lost
+    last = fw[-1] if fw else None
+    res["final_mode"] = last["mode"] if last else "none"
+    finished = final[0] >= DURATION - PERIOD - 1e-6
+    res["recovered"] = bool(finished and last and last["mode"] == "maneuver" and int(last["fault_flags"]) == 0
+                            and (res.get("final_dev_deg") or 0) <= TOL_DEG)
+    res["bad_setpoints"] = bad_cmd
+    res["wall_s"] = round(wall, 1)
+    res["ok"], res["problems"] = judge(s.expect, res, notes, bool(truth and fw), bad_cmd, lost)
+    return res
+
+
+def judge(expect, res, notes, have_telemetry, bad_cmd, lost):
+    """(ok, problems): the pass / fall-short rules of a result row."""
+    short = list(notes)
+    if not have_telemetry:
+        short.append("no telemetry")
+    if bad_cmd:
+        short.append(f"{bad_cmd} invalid setpoints")
+    if expect == "detect" and not res["detected"]:
+        short.append("not detected")
+    if expect != "none" and not res["recovered"]:
+        short.append("not recovered")
+    if expect == "none" and (res["detected"] or not res["recovered"]):
+        short.append("baseline not clean")
+    if lost:
+        short.append(f"{lost} rows lost")
+    return not short, short
+
+
+# ---- output -------------------------------------------------------------------------------
+HEADER = (f"{'fault':24} {'mode':8} {'det':4} {'lat_cyc':>7} {'lat_s':>7} {'mode_entered':12} {'max_err':>8} "
+          f"{'final_err':>9} {'rec':4} {'lost':>4}  result")
+
+
+def _cell(v, fmt):
+    return format("-", ">" + fmt.rstrip("dfe").split(".")[0]) if v is None else format(v, fmt)
+
+
+def verdict(r):
+    return "ok" if r["ok"] else "SHORT: " + "; ".join(r["problems"])
+
+
+def table_row(r):
+    """One table line of a result row run here."""
+    return (f"{r['fault']:24} {r['mode']:8} {'yes' if r['detected'] else 'no':4} {_cell(r['latency_cycles'], '7d')} "
+            f"{_cell(r['latency_s'], '7.0f')} {r['mode_entered']:12} {_cell(r['max_error_deg'], '8.3f')} "
+            f"{_cell(r['final_error_deg'], '9.3f')} {'yes' if r['recovered'] else 'no':4} {r['rows_lost']:4d}  "
+            f"{verdict(r)}")
+
+
+def vm_table_row(r):
+    """One table line of a result row read back from the VM's JSON."""
+    return (f"{r['fault']:24} {r['mode']:8} {'yes' if r['detected'] else 'no':4} "
+            f"{'-' if r['latency_cycles'] is None else r['latency_cycles']:>7} "
+            f"{'-' if r['latency_s'] is None else r['latency_s']:>7} {r['mode_entered']:12} "
+            f"{r['max_error_deg'] if r['max_error_deg'] is not None else '-':>8} {r['final_error_deg']:9.3f} "
+            f"{'yes' if r['recovered'] else 'no':4} {r['rows_lost']:4d}  {verdict(r)}")
+
+
+def error_row(name, mode, e):
+    """The row of a scenario that the campaign itself could not run."""
+    return {"fault": name, "mode": mode, "ok": False, "detected": False, "latency_cycles": None,
+            "latency_s": None, "mode_entered": "-", "max_error_deg": None, "final_error_deg": float("nan"),
+            "recovered": False, "rows_lost": 0, "problems": [f"campaign error: {type(e).__name__}: {e}"]}
+
+
+def junit_cases(results):
+    return [{"classname": "fault_campaign", "name": f"{r.get('mode', '?')}.{r['fault']}",
+             "time_s": r.get("wall_s", 0), "failure": None if r["ok"] else "; ".join(r.get("problems", [])),
+             "system_out": json.dumps(r)} for r in results]
+
+
+# ---- command line -------------------------------------------------------------------------
+class _Parser(argparse.ArgumentParser):
+    def error(self, message):   # one line, exit 2
+        print(f"{PROGRAM}: {message} (see --help)", file=sys.stderr)
+        sys.exit(2)
+
+
+def parse_args(argv):
+    ap = _Parser(prog="scripts/fault-campaign.sh", description=__doc__.split("\n\n")[0],
+                 formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--mode", default="both", choices=("lockstep", "realtime", "both", "vcan"),
+                    help="lockstep (deterministic), realtime (time scale x1800), both (default); vcan: the "
+                         "vcan-only scenarios on vcan0/vcan1")
+    ap.add_argument("--json", action="store_true",
+                    help="one JSON object per scenario (fault, detected, latency_cycles, recovered, "
+                         "final_error_deg, rows_lost, ...) instead of the table")
+    ap.add_argument("--only", type=lambda v: v.split(","), help="only these scenarios (comma separated; "
+                    "the baseline always runs)")
+    ap.add_argument("--quick", action="store_true", help="a small subset in lockstep (the ctest test)")
+    ap.add_argument("--out", help="output folder (default build/fault-campaign, or build-faults/... when it exists)")
+    ap.add_argument("--vcan", action="store_true",
+                    help="also run the vcan-only scenarios (ip link down/up, cangw bit flips) inside "
+                         "scripts/vcan-vm.sh (or natively where vcan0 exists)")
+    ap.add_argument("--junit", metavar="FILE", help="also write JUnit XML to FILE (one test case per scenario)")
+    return ap.parse_args(argv)
+
+
+def main(argv=None):
+    opt = parse_args(sys.argv[1:] if argv is None else argv)
+    problems = validate(SCENARIOS)
+    if problems:
+        print(f"{PROGRAM}: scenario table: " + "; ".join(problems), file=sys.stderr)
+        return 2
+    root = bins.ROOT
+    try:
+        binaries = bins.find_or_build(BINARIES, PROGRAM)
+    except bins.MissingBinary as e:
+        print(f"{PROGRAM}: {e}", file=sys.stderr)
+        return 1
+    out = opt.out or os.path.join(root, "build-faults" if os.path.isdir(os.path.join(root, "build-faults")) else "build",
+                                  "fault-campaign")
+    rig = Rig(binaries, out)
+    mode_opt = "lockstep" if opt.quick else opt.mode
+    try:
+        sc = select(SCENARIOS, quick=opt.quick, only=opt.only)
+    except ValueError as e:
+        print(f"{PROGRAM}: {e}", file=sys.stderr)
+        return 2
+    modes = ["lockstep", "realtime"] if mode_opt == "both" else [mode_opt]
+    vm_cmd = None
+    if opt.vcan and mode_opt != "vcan":
+        native = subprocess.run(["ip", "link", "show", "vcan0"], capture_output=True).returncode == 0
+        inner = [os.path.join(SCRIPTS, "fault-campaign.sh"), "--mode", "vcan", "--json", "--out", os.path.join(out, "vcan-vm")]
+        vm_cmd = inner if native else [os.path.join(SCRIPTS, "vcan-vm.sh"), "--timeout", "900", "--results", out, "--", *inner]
+    if not opt.json:
+        print(f"{PROGRAM}: Fig. 6 maneuver, {PERIOD:g} s steps, {DURATION:g} s, faults at {T_INJ:g} s cleared at "
+              f"{T_CLR:g} s; output in {out}")
+        print(HEADER)
+    terminate_on_sigterm()
+    results = []
+    base = {}
+    for mode in modes:
+        for s in sc:
+            if mode not in s.modes:
+                continue
+            try:
+                r = run(rig, s, mode, base.get(mode))
+            except KeyboardInterrupt:
+                print(f"{PROGRAM}: interrupted; every rig process stopped", file=sys.stderr)
+                return 130
+            except Exception as e:   # a campaign bug or a missing binary: the scenario fails, the rest runs
+                r = error_row(s.name, mode, e)
+            if s.name in BASELINES:
+                d = os.path.join(out, mode, s.name)
+                base[mode] = {float(x["t_s"]): float(x["theta_deg"]) for x in read_csv(os.path.join(d, "plant.csv"))}
+            results.append(r)
+            print(json.dumps(r) if opt.json else table_row(r), flush=True)
+    if vm_cmd:
+        os.makedirs(out, exist_ok=True)
+        vm = subprocess.run(vm_cmd, capture_output=True, text=True)
+        got = 0
+        for line in vm.stdout.splitlines():
+            if line.startswith("{"):
+                r = json.loads(line)
+                got += 1
+                results.append(r)
+                print(line if opt.json else vm_table_row(r), flush=True)
+        if got == 0:
+            results.append({"fault": "vcan-scenarios", "mode": "vcan", "ok": False,
+                            "problems": [f"VM run gave no results (exit {vm.returncode}): "
+                                         + (vm.stderr.strip().splitlines() or [""])[-1]]})
+            print(f"{PROGRAM}: vcan scenarios did not run: exit {vm.returncode}: {vm.stderr.strip()[-300:]}",
+                  file=sys.stderr)
+    n_short = sum(1 for r in results if not r["ok"])
+    if opt.junit:
+        junit.write(opt.junit, "fault_campaign", junit_cases(results))
+    if not opt.json:
+        print(f"{PROGRAM}: {len(results)} scenarios, {len(results) - n_short} ok, {n_short} fell short")
+    return 1 if n_short else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
