@@ -11,9 +11,22 @@
 #      realtime), which check timing and run in stage 1; the lockstep scenarios cover the same code;
 #   4. libFuzzer targets, built with clang, each run for a bounded time (scripts/fuzz.sh).
 # Ends with one line "test.sh: N passed, M failed".
+#
+#   scripts/test.sh            the whole run above (under 40 minutes on a 2-core host)
+#   scripts/test.sh --quick    for iteration: setup, the release build and stage 1 without the
+#                              VM-booting tests (ctest -LE 'vcan|vm'); no vcan stage, no fault
+#                              campaign, no sanitizers, no fuzzing; the same summary line
 set -euo pipefail
 cd "$(dirname "$0")/.."
 ROOT=$PWD
+QUICK=0
+case ${1:-} in
+  "") ;;
+  --quick) QUICK=1 ;;
+  -h|--help) awk 'NR == 1 { next } /^#/ { sub(/^# ?/, ""); print; next } { exit }' "$0"; exit 0 ;;
+  *) echo "test.sh: unknown argument '$1' (see --help)" >&2; exit 2 ;;
+esac
+(($# <= 1)) || { echo "test.sh: one argument at most (see --help)" >&2; exit 2; }
 JOBS=${JOBS:-$(nproc)}
 FUZZ_SECONDS=${FUZZ_SECONDS:-5}
 RESULTS=$ROOT/build/test-results
@@ -32,26 +45,33 @@ rm -rf "$RESULTS"; mkdir -p "$RESULTS"
 section "unit and integration tests (release)"
 source scripts/lib/unix-qlen.sh
 raise_unix_qlen 512
-ctest --test-dir build -LE vcan -j"$JOBS" --output-on-failure --output-junit "$RESULTS/release.xml"
-
-section "vcan tests"
-scripts/vcan-tests.sh build "$RESULTS/vcan.xml"
-
-section "fault campaign (unix bus: lockstep and real time)"
 campaign_rc=0
-scripts/fault-campaign.sh --mode both --junit "$RESULTS/fault-campaign.xml" \
-  --out "$ROOT/build/fault-campaign" || campaign_rc=$?
-[[ -s $RESULTS/fault-campaign.xml ]] || { echo "test.sh: the fault campaign wrote no results (exit $campaign_rc)"; exit 1; }
+if ((QUICK)); then
+  release_rc=0
+  ctest --test-dir build -LE 'vcan|vm' -j"$JOBS" --output-on-failure --output-junit "$RESULTS/release.xml" ||
+    release_rc=$?
+  [[ -s $RESULTS/release.xml ]] || { echo "test.sh: ctest wrote no results (exit $release_rc)"; exit 1; }
+else
+  ctest --test-dir build -LE vcan -j"$JOBS" --output-on-failure --output-junit "$RESULTS/release.xml"
 
-section "sanitizer build (ASan + UBSan)"
-cmake -S . -B build-asan -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo -DTETHER_SANITIZE=ON \
-  -DTETHER_BENCH=OFF >/dev/null
-cmake --build build-asan -j"$JOBS"
-ASAN_OPTIONS=detect_leaks=1:abort_on_error=1 UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 \
-  ctest --test-dir build-asan -LE 'vcan|vm|realtime' -j"$JOBS" --output-on-failure --output-junit "$RESULTS/asan.xml"
+  section "vcan tests"
+  scripts/vcan-tests.sh build "$RESULTS/vcan.xml"
 
-section "fuzzing (${FUZZ_SECONDS}s per target)"
-scripts/fuzz.sh --seconds "$FUZZ_SECONDS"
+  section "fault campaign (unix bus: lockstep and real time)"
+  scripts/fault-campaign.sh --mode both --junit "$RESULTS/fault-campaign.xml" \
+    --out "$ROOT/build/fault-campaign" || campaign_rc=$?
+  [[ -s $RESULTS/fault-campaign.xml ]] || { echo "test.sh: the fault campaign wrote no results (exit $campaign_rc)"; exit 1; }
+
+  section "sanitizer build (ASan + UBSan)"
+  cmake -S . -B build-asan -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo -DTETHER_SANITIZE=ON \
+    -DTETHER_BENCH=OFF >/dev/null
+  cmake --build build-asan -j"$JOBS"
+  ASAN_OPTIONS=detect_leaks=1:abort_on_error=1 UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 \
+    ctest --test-dir build-asan -LE 'vcan|vm|realtime' -j"$JOBS" --output-on-failure --output-junit "$RESULTS/asan.xml"
+
+  section "fuzzing (${FUZZ_SECONDS}s per target)"
+  scripts/fuzz.sh --seconds "$FUZZ_SECONDS"
+fi
 
 section "summary"
 passed=0; failed=0

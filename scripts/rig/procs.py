@@ -20,13 +20,17 @@ STDOUT = subprocess.STDOUT
 
 
 def pid_alive(pid):
-    """True while a process with this pid exists (a zombie child counts until reaped)."""
+    """True while a process with this pid runs (a zombie, exited but not yet reaped, does not)."""
     try:
         os.kill(pid, 0)
-        return True
     except ProcessLookupError:
         return False
     except PermissionError:
+        return True
+    try:
+        with open(f"/proc/{pid}/stat") as f:
+            return f.read().rpartition(")")[2].split()[0] != "Z"
+    except (OSError, IndexError):
         return True
 
 

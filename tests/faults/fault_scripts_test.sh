@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # The fault scripts: a fault is undone when the script is stopped (SIGTERM) or its duration
-# ends, bad arguments give one line and exit 2, and a missing gateway gives exit 1.
+# ends, bad arguments give one line and exit 2, and a missing gateway gives exit 1; a fault
+# given --gw prints one JSON line with the gateway's simulation time.
 set -uo pipefail
 ROOT=$(cd "$(dirname "$0")/../.." && pwd)
 S=$ROOT/scripts
@@ -16,6 +17,11 @@ for _ in $(seq 50); do [[ -S $work/gw.sock ]] && break; sleep 0.05; done
 stat() { "$GW" ctl "$work/gw.sock" stats; }
 rules() { "$GW" ctl "$work/gw.sock" rules; }
 
+# the gateway's simulation clock: one SensorTime (0x112, sim_time_s 1234.567, encoded with the
+# codec as in tests/scripts/fault_injectors_sim_time.sh) from the plant's side
+"$(fault_bin tether-canutil)" send unix:fb 112#00330070682D0100 >/dev/null
+for _ in $(seq 50); do [[ $(stat) == *"sim_t=1234.567"* ]] && break; sleep 0.05; done
+
 # partition held until SIGTERM, then restored
 setsid "$S/fault-partition.sh" --gw "$work/gw.sock" >"$work/p.log" 2>&1 &
 p=$!
@@ -24,6 +30,15 @@ check "partition cuts both directions" '[[ $(stat) == *"cut_ab=1 cut_ba=1"* ]]'
 kill -TERM $p; wait $p
 check "partition restored after SIGTERM" '[[ $(stat) == *"cut_ab=0 cut_ba=0"* ]]'
 check "partition says how to undo" 'grep -q "undo: " "$work/p.log"'
+# json_line LOG KEY: the value of KEY in the log's one JSON line (exit 1 unless exactly one)
+json_line() {
+  [[ $(grep -c '^{' "$1") == 1 ]] || return 1
+  grep '^{' "$1" | /usr/bin/python3 -c 'import json, sys; print(json.dumps(json.loads(sys.stdin.read())[sys.argv[1]]))' "$2"
+}
+check "partition prints one JSON line: fault, target, the gateway's sim time, undo" \
+  '[[ $(json_line "$work/p.log" fault) == "\"partition\"" && $(json_line "$work/p.log" target) == "\"both\"" &&
+     $(json_line "$work/p.log" sim_time_s) == 1234.567 && $(json_line "$work/p.log" time_source) == "\"gateway\"" &&
+     $(json_line "$work/p.log" undo) == *"restore both"* ]]'
 
 # timed drop rule: present while held, removed at the end
 "$S/fault-drop.sh" --gw "$work/gw.sock" --id 0x110 --p 0.5 --duration-s 0.5 >"$work/d.log" 2>&1 &
@@ -32,6 +47,17 @@ for _ in $(seq 50); do grep -q "holding" "$work/d.log" && break; sleep 0.05; don
 check "drop rule installed" '[[ $(rules) == *"drop id=0x110"* ]]'
 wait $d
 check "drop rule removed after its duration" '[[ $(rules) == "ok 0 rules" ]]'
+check "drop prints one JSON line naming the id and its undo" \
+  '[[ $(json_line "$work/d.log" fault) == "\"drop\"" && $(json_line "$work/d.log" target) == "\"0x110\"" &&
+     $(json_line "$work/d.log" undo) == *" del "* ]]'
+
+# a node fault without a gateway: the time is unknown (null)
+sleep 30 & victim=$!
+"$S/fault-node.sh" freeze --pid $victim --duration-s 0.1 >"$work/n.log" 2>&1
+check "freeze without --gw: JSON line with sim_time_s null, process continued" \
+  '[[ $(json_line "$work/n.log" fault) == "\"freeze\"" && $(json_line "$work/n.log" sim_time_s) == null &&
+     $(ps -o stat= -p $victim) != T* ]]'
+kill $victim; wait $victim 2>/dev/null
 
 # bad input: exit 2, one line on stderr
 for cmd in "fault-drop.sh --gw $work/gw.sock" "fault-drop.sh --id zz --gw $work/gw.sock" "fault-delay.sh --id 110" \

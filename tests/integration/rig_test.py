@@ -14,7 +14,6 @@ Tolerances (degrees of theta2, over the whole compared trajectory):
              or a frozen process delays samples and the last setpoint is held meanwhile)
 """
 import argparse
-import csv
 import json
 import math
 import os
@@ -24,7 +23,13 @@ import sys
 import tempfile
 import time
 
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "..", "scripts"))
+from rig.angles import wrap_deg as wrap  # noqa: E402
+from rig.procs import Launcher, terminate_on_sigterm  # noqa: E402
+from rig.results import read_csv  # noqa: E402
+
 FAILS = []
+RIGS = []   # every Rig started: main() stops their processes on every exit path
 
 
 def check(cond, what):
@@ -33,13 +38,8 @@ def check(cond, what):
         FAILS.append(what)
 
 
-def wrap(d):
-    return (d + 180.0) % 360.0 - 180.0
-
-
 def load_csv(path):
-    with open(path, newline="") as f:
-        return list(csv.DictReader(f))
+    return read_csv(path, complete_only=False)
 
 
 class Rig:
@@ -57,6 +57,8 @@ class Rig:
             "--set", f"controller.period_s={period_s}", "--set", f"sensor.period_s={period_s}"]
         self.plant = self.fw = None
         self.fw_runs = 0
+        self.procs = Launcher()
+        RIGS.append(self)
 
     def timing(self):
         return ["--lockstep"] if self.lockstep else ["--time-scale", str(self.scale)]
@@ -69,8 +71,8 @@ class Rig:
                "--duration-s", str(self.duration), "--csv", self.path("plant.csv"),
                "--bus-log", self.path("bus.log"), "--json-summary", self.path("plant.json"),
                "--log-level", "warn", *self.period]
-        self.plant = subprocess.Popen(cmd, stdout=open(self.path("plant.out"), "w"),
-                                      stderr=open(self.path("plant.err"), "w"))
+        self.plant = self.procs.start("plant", cmd, stdout=self.path("plant.out"),
+                                      stderr=self.path("plant.err"))
 
     def start_fw(self):
         self.fw_runs += 1
@@ -80,8 +82,8 @@ class Rig:
                "--duration-s", str(self.duration), "--csv", self.path(f"controller{n}.csv"),
                "--json-summary", self.path(f"controller{n}.json"), "--log-level", "warn",
                *self.period, *self.extra_fw]
-        self.fw = subprocess.Popen(cmd, stdout=open(self.path(f"controller{n}.out"), "w"),
-                                   stderr=open(self.path(f"controller{n}.err"), "w"))
+        self.fw = self.procs.start("fw", cmd, stdout=self.path(f"controller{n}.out"),
+                                   stderr=self.path(f"controller{n}.err"))
 
     def start(self):
         self.start_plant()
@@ -91,24 +93,14 @@ class Rig:
     def wait(self, timeout_s):
         end = time.monotonic() + timeout_s
         rcs = {}
-        for name, p in (("plant", self.plant), ("fw", self.fw)):
-            try:
-                rcs[name] = p.wait(max(0.1, end - time.monotonic()))
-            except subprocess.TimeoutExpired:
-                rcs[name] = None
+        for name in ("plant", "fw"):
+            rcs[name] = self.procs.wait(name, max(0.1, end - time.monotonic()))
         self.kill()
         return rcs
 
     def kill(self):
-        for p in (self.fw, self.plant):
-            if p is not None and p.poll() is None:
-                p.send_signal(signal.SIGCONT)
-                p.terminate()
-                try:
-                    p.wait(3)
-                except subprocess.TimeoutExpired:
-                    p.kill()
-                    p.wait()
+        """Stops what still runs: SIGCONT, SIGTERM, SIGKILL after 3 s."""
+        self.procs.stop(["fw", "plant"], sig=signal.SIGTERM, timeout_s=3)
 
     def tail(self):
         out = []
@@ -421,7 +413,12 @@ def main():
             return 1
     print(f"scenario {a.scenario} on the {a.bus} bus", flush=True)
     t0 = time.monotonic()
-    SCENARIOS[a.scenario](a)
+    terminate_on_sigterm()
+    try:
+        SCENARIOS[a.scenario](a)
+    finally:
+        for rig in RIGS:
+            rig.procs.close(timeout_s=3)
     print(f"{a.scenario}: {'PASS' if not FAILS else 'FAIL'} in {time.monotonic() - t0:.1f} s wall")
     return 0 if not FAILS else 1
 

@@ -63,3 +63,15 @@ tether_script_test(scripts.vcan_tests.runs_only_vcan_tests_and_fails_on_failure 
 set_tests_properties(scripts.vcan_vm.status_streams_env_and_mounts scripts.vcan_vm.false_fails_and_output_streams_live
   scripts.vcan_vm.timeout_kills_vm scripts.vcan_tests.runs_only_vcan_tests_and_fails_on_failure
   PROPERTIES RESOURCE_LOCK tether_vcan_vm)
+
+# The rig package's own unit tests (scripts/rig/, pytest from Debian's python3-pytest; no
+# binaries needed): one ctest test per test module, scripts.rig.<module>.
+file(GLOB TETHER_RIG_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/rig/test_*.py)
+foreach(t ${TETHER_RIG_TESTS})
+  get_filename_component(m ${t} NAME_WE)
+  string(REGEX REPLACE "^test_" "" m ${m})
+  tether_script_test(scripts.rig.${m} "" 120
+    ${TETHER_SYSTEM_PYTHON} -m pytest -q -p no:cacheprovider ${t})
+  set_tests_properties(scripts.rig.${m} PROPERTIES WORKING_DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR}/rig
+    ENVIRONMENT "PYTHONDONTWRITEBYTECODE=1")
+endforeach()

@@ -11,6 +11,7 @@
 #   CRC, SensorAngle (0x110, what spoof captures)
 # so the injector has seen the whole stream from its first frame: the only right answer is
 # 1234.567 (an older sample must not move the time back, a bad CRC must not count).
+# Each script's one JSON line (scripts/lib/fault-common.sh) carries the same time as sim_time_s.
 # Usage: fault_injectors_sim_time.sh REPO_ROOT WORK_DIR   (TETHER_BIN_DIR: the build folder)
 set -uo pipefail
 ROOT=$1
@@ -51,6 +52,17 @@ start_sender() {
 }
 # line_of FILE TEXT: the number of the first line holding TEXT (empty if none).
 line_of() { grep -nF -- "$2" "$1" | head -1 | cut -d: -f1; }
+# json_line_says LOG FAULT TIME: the log has exactly one JSON line, for FAULT at sim_time_s TIME
+# (a number, or null).
+json_line_says() {
+  [[ $(grep -c '^{' "$1") == 1 ]] || return 1
+  grep '^{' "$1" | /usr/bin/python3 -c '
+import json, sys
+rec = json.loads(sys.stdin.read())
+want = None if sys.argv[2] == "null" else float(sys.argv[2])
+sys.exit(0 if rec["fault"] == sys.argv[1] and rec["sim_time_s"] == want
+         and rec["time_source"] == (None if want is None else "first_frame") else 1)' "$2" "$3"
+}
 
 # --- spoof: first forged frame at the newest valid SensorTime --------------------------------
 "$S/fault-spoof.sh" --bus unix:sp --id 110 --count 2 >"$work/spoof.log" 2>&1 &
@@ -66,6 +78,7 @@ check "spoof summary keeps its message and ends in the first frame's sim time" \
   'grep -qE "^tether-canutil spoof: unix:sp: 2 forged frame\(s\) of 0x110 \(counter \+8, CRC over data ID 0xE110, the frame.s own\); first frame at sim_t=1234\.567 s$" "$work/spoof.log"'
 a=$(line_of "$work/spoof.log" "first frame sent at"); b=$(line_of "$work/spoof.log" "forged frame(s)")
 check "spoof: the first-frame line comes before the summary" '[[ -n $a && -n $b && $a -lt $b ]]'
+check "spoof prints one JSON line with the first frame's sim time" 'json_line_says "$work/spoof.log" spoof 1234.567'
 
 # --- flood: synchronised on the first SensorTime, then floods -------------------------------
 "$S/fault-flood.sh" --bus unix:fl --id 000 --duration-s 0.5 --sim-sync-s 5 >"$work/flood.log" 2>&1 &
@@ -80,6 +93,7 @@ check "flood prints the first frame's sim time" \
 check "flood summary keeps its message and ends in the first frame's sim time" \
   'grep -qE "^tether-canutil flood: unix:fl: id 0x0, [0-9]+ frames in [0-9.]+ s \([0-9]+/s\), [0-9]+ not sent \(queue full\), [0-9]+ peer drops; first frame at sim_t=1234\.567 s$" "$work/flood.log"'
 check "flood script's own messages still there" 'grep -q "^fault-flood: flooding id 000 on unix:fl" "$work/flood.log"'
+check "flood prints one JSON line with the first frame's sim time" 'json_line_says "$work/flood.log" flood 1234.567'
 
 # --- replay of a candump -l log ------------------------------------------------------------
 for k in 0 1 2; do printf '(1700000000.%06d) fl 110#6E050500404B4C00\n' "$k"; done >"$work/old.log"
@@ -95,6 +109,7 @@ check "replay prints the first frame's sim time" \
 check "replay summary keeps its message and ends in the first frame's sim time" \
   'grep -qxF "tether-canutil replay: unix:rp: 3 frames of $work/old.log sent, 0 failed; first frame at sim_t=1234.567 s" "$work/replay.log"'
 check "replay script's own message still there" 'grep -qxF "fault-replay: replayed old frames on unix:rp" "$work/replay.log"'
+check "replay prints one JSON line with the first frame's sim time" 'json_line_says "$work/replay.log" replay 1234.567'
 
 # --- no valid SensorTime on the bus: unknown, and the fault still goes out -------------------
 start_sender un "$BAD9999" "$ANGLE"
@@ -106,6 +121,7 @@ check "flood without a valid SensorTime exits 0" '[[ $rc == 0 ]]'
 check "flood without a valid SensorTime says sim_t=unknown" \
   'grep -qxF "tether-canutil flood: first frame sent at sim_t=unknown" "$work/unknown.log" &&
    grep -qE "peer drops; first frame at sim_t=unknown$" "$work/unknown.log"'
+check "flood without a valid SensorTime: its JSON line says sim_time_s null" 'json_line_says "$work/unknown.log" flood null'
 
 # --- bad input still one line and exit 2 ----------------------------------------------------
 for cmd in "fault-flood.sh --bus unix:x --sim-sync-s abc" "fault-spoof.sh --bus unix:x --id 110 --sim-sync-s -1" \

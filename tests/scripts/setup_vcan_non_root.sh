@@ -2,6 +2,7 @@
 # Host test (no label). Run as an unprivileged user, scripts/setup-vcan.sh for an interface that
 # does not exist fails and says that root is needed (status 4), or status 3 with both reasons on
 # a kernel without CAN; it never claims success. Bad names are refused with status 2.
+# It does not depend on the checkout's parent folders being open to other users.
 set -u
 ROOT=${1:?usage: setup_vcan_non_root.sh REPO_ROOT}
 fail() { echo "FAIL: $*" >&2; exit 1; }
@@ -14,7 +15,14 @@ if [[ $(id -u) -eq 0 ]]; then
 else
   run=()
 fi
-out=$("${run[@]}" "$ROOT/scripts/setup-vcan.sh" "$ifc" 2>&1); rc=$?
+# The unprivileged user runs a copy in a world-readable folder of /tmp: the checkout may sit
+# inside a folder other users cannot enter (mode 0700, as mktemp -d and many homes make).
+# setup-vcan.sh sources nothing, so the script alone is enough.
+copy=$(mktemp -d /tmp/setup-vcan-test.XXXXXX) || fail "cannot create a folder in /tmp"
+trap 'rm -rf "$copy"' EXIT
+cp "$ROOT/scripts/setup-vcan.sh" "$copy/" && chmod 755 "$copy" "$copy/setup-vcan.sh" || fail "cannot copy setup-vcan.sh to $copy"
+"${run[@]}" test -x "$copy/setup-vcan.sh" || fail "$copy/setup-vcan.sh is not executable for the unprivileged user"
+out=$("${run[@]}" "$copy/setup-vcan.sh" "$ifc" 2>&1); rc=$?
 echo "$out" | sed 's/^/  | /'
 [[ ! -e /sys/class/net/$ifc ]] || fail "an unprivileged run created $ifc"
 grep -q "creating $ifc needs root" <<<"$out" || fail "message does not say that creating $ifc needs root"

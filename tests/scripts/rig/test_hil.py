@@ -1,0 +1,47 @@
+"""scripts/hil.sh's summary: settle time and Res_u range come from the plant's JSON summary."""
+import json
+
+from rig import hil
+
+
+def write_run(tmp_path, plant_json, thetas=(-82.82, -14.2, -14.08)):
+    rows = ["t_s,sample,theta_deg,res_applied_ohm,open_circuit,ctl_mode"]
+    rows += [f"{i * 10},{i},{th},500,0,maneuver" for i, th in enumerate(thetas)]
+    (tmp_path / "plant.csv").write_text("\n".join(rows) + "\n")
+    (tmp_path / "controller.csv").write_text("t_s\n0\n10\n")
+    (tmp_path / "plant.json").write_text(json.dumps(plant_json))
+    (tmp_path / "controller.json").write_text(json.dumps({"cycle_slips": 2}))
+
+
+def summary(tmp_path):
+    return hil.summarize(str(tmp_path), "unix:x", -82.82, -14.08, 1.7e-4, 1.0, 3.5, True, None)
+
+
+def test_settle_time_and_res_u_range_are_the_plants(tmp_path):
+    write_run(tmp_path, {"settle_time_s": 10, "min_res_u_ohm": 106.49, "max_res_u_ohm": 545.364,
+                         "frames_rejected": 0, "samples_skipped": 0, "controller_mode": "maneuver"})
+    s = summary(tmp_path)
+    assert s["settled"] and s["settle_time_h"] == 10 / 3600.0
+    assert (s["min_res_u_ohm"], s["max_res_u_ohm"]) == (106.49, 545.364)
+    assert s["cycle_slips"] == 2 and s["plant_rows"] == 3 and s["controller_rows"] == 2
+    assert abs(s["final_error_deg"]) < 1e-9 and s["mode"] == "lockstep" and s["time_scale"] is None
+    lines = hil.summary_lines(s)
+    assert lines[1] == "  settle time (within 0.1 deg of -14.08 deg): 0.00 h"
+    assert lines[3] == "  Res_u range 106.5 .. 545.4 Ohm"
+
+
+def test_outside_the_band_at_the_end_is_not_settled(tmp_path):
+    write_run(tmp_path, {"settle_time_s": 20, "min_res_u_ohm": None, "max_res_u_ohm": None})
+    s = summary(tmp_path)
+    assert not s["settled"] and s["settle_time_h"] is None
+    lines = hil.summary_lines(s)
+    assert lines[1].endswith("not settled") and lines[3] == "  Res_u range n/a .. n/a Ohm"
+
+
+def test_the_summary_keys_stay_those_of_hil_json(tmp_path):
+    write_run(tmp_path, {"settle_time_s": 10})
+    assert list(summary(tmp_path)) == [
+        "settle_time_h", "settled", "final_theta_deg", "final_error_deg", "min_res_u_ohm", "max_res_u_ohm",
+        "cycle_slips", "bus", "wall_s", "mode", "time_scale", "from_deg", "to_deg", "wn_rad_s", "zeta",
+        "sim_time_h", "plant_rows", "controller_rows", "frames_rejected_by_plant", "samples_skipped",
+        "controller_final_mode", "out_dir", "plant_csv", "controller_csv", "bus_log", "plot"]
