@@ -51,11 +51,10 @@ lockstep_run() {  # $1 = tag, $2 = record (0/1); prints steps/s
   "$FW" --bus "$bus" --lockstep --target -14.08 --wn 1.7e-4 --zeta 1 --mode maneuver --duration-s 90000 \
     --json-summary "$TMP/$1-fw.json" --log-level warn "${frec[@]}" >/dev/null 2>"$TMP/$1-fw.err"
   wait "$pp"
-  python3 - "$TMP/$1-plant.json" <<'PY'
+  python3 -c '
 import json, sys
 d = json.load(open(sys.argv[1]))
-print(f"{d['steps'] / d['wall_s']:.0f} {d['steps']} {d['wall_s']:.3f} {d['final_theta_deg']:.4f}")
-PY
+print("%.0f %d %.3f %.4f" % (d["steps"] / d["wall_s"], d["steps"], d["wall_s"], d["final_theta_deg"]))' "$TMP/$1-plant.json"
 }
 pp_rates=() ls_rates=() lsrec_rates=()
 for r in $(seq "$ROUNDS"); do
@@ -95,12 +94,11 @@ fw_jitter() {  # $1 = time scale (period 1 s), $2 = tag, $3.. extra fw args; pri
   timeout -s TERM "$JITTER_S" "$FW" --bus "$bus" --time-scale "$1" --target -14.08 --mode maneuver \
     --json-summary "$TMP/$2-fw.json" --log-level warn "${@:3}" >/dev/null 2>"$TMP/$2-fw.err" || true
   kill -TERM "$pp" 2>/dev/null || true; wait "$pp" 2>/dev/null || true
-  python3 - "$TMP/$2-fw.json" <<'PY'
+  python3 -c '
 import json, sys
 d = json.load(open(sys.argv[1]))
 w = d["wake_latency_us"]
-print(w["p50"], w["p99"], w["max"], d.get("cycle_slips"))
-PY
+print(w["p50"], w["p99"], w["max"], d.get("cycle_slips"))' "$TMP/$2-fw.json"
 }
 declare -A J
 for hz in 100 1000; do

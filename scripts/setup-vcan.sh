@@ -48,14 +48,13 @@ af_can_probe() {
   local py
   for py in /usr/bin/python3 python3; do
     if command -v "$py" >/dev/null 2>&1; then
-      "$py" - <<'EOF' 2>/dev/null && return 0
-import errno, socket, sys
+      "$py" -c '
+import errno, socket
 try:
     socket.socket(socket.AF_CAN, socket.SOCK_RAW, socket.CAN_RAW).close()
     print("ok")
 except OSError as e:
-    print(errno.errorcode.get(e.errno, str(e.errno)))
-EOF
+    print(errno.errorcode.get(e.errno, str(e.errno)))' 2>/dev/null && return 0
     fi
   done
   echo unknown
