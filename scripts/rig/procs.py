@@ -127,9 +127,11 @@ class Launcher:
 
     # ---- stopping -------------------------------------------------------------------------
     def _signal(self, pid, sig, group):
+        """sig to the process group led by pid (group) or, failing that, to pid alone: once."""
         if group:
             try:
                 os.killpg(pid, sig)
+                return
             except OSError:
                 pass
         try:
