@@ -21,7 +21,7 @@ done
 case $kind in stuck) k=res-stuck ;; open) k=res-open ;; *) fault_usage_die "KIND must be stuck or open" ;; esac
 fault_is_number "$dur" || fault_usage_die "--duration-s must be a number of seconds"
 tf=$(fault_bin tether-fault)
-"$tf" --bus "$bus" "$k" "${val[@]}" || exit 1
+"$tf" --bus "$bus" "$k" "${val[@]}" | fault_tool_json_to_stderr || exit 1
 fault_on_undo "'$tf' --bus '$bus' $k --clear"
 fault_report actuator "$k" "$bus"
 fault_hold "$dur"

@@ -21,7 +21,7 @@ done
 [[ $kind =~ ^(stuck|hold|bias|noise|nan|range|dropout)$ ]] || fault_usage_die "KIND must be stuck, hold, bias, noise, nan, range or dropout"
 fault_is_number "$dur" || fault_usage_die "--duration-s must be a number of seconds"
 tf=$(fault_bin tether-fault)
-"$tf" --bus "$bus" "$kind" "${val[@]}" || exit 1
+"$tf" --bus "$bus" "$kind" "${val[@]}" | fault_tool_json_to_stderr || exit 1
 fault_on_undo "'$tf' --bus '$bus' '$kind' --clear"
 fault_report sensor "$kind" "$bus"
 fault_hold "$dur"

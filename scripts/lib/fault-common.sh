@@ -211,6 +211,15 @@ fault_report() {
   fault_json "${args[@]}"
 }
 
+# fault_tool_json_to_stderr: passes a tool's output (stdin) to stdout, except its own JSON lines,
+# which go to stderr (the script's stdout holds one JSON line, its own).
+fault_tool_json_to_stderr() {
+  local line
+  while IFS= read -r line; do
+    if [[ $line == "{"* ]]; then printf '%s\n' "$line" >&2; else printf '%s\n' "$line"; fi
+  done
+}
+
 # fault_relay_injector FAULT TARGET: passes tether-canutil's output (stdin) through to stdout
 # and prints the JSON line (fault_report) when the injector says at which simulation time its
 # first frame went out: its text line "first frame sent at sim_t=T s" (T "unknown": null), or

@@ -197,7 +197,9 @@ class Rig:
     def fault_frames(self, *fault):
         out = subprocess.run([self.bin["tether-fault"], "--print", *fault], check=True,
                              capture_output=True, text=True).stdout
-        return out.split()
+        # the frames (ID#DATA); a JSON line of the tool, if any, is not one
+        return [w for line in out.splitlines() if not line.lstrip().startswith("{")
+                for w in line.split() if "#" in w]
 
     def at(self, t, *fault):   # scheduled FaultInject frames (primer + command) towards the plant
         return [f"{t:g} ab {fr}" for fr in self.fault_frames(*fault)]

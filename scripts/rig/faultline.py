@@ -1,6 +1,6 @@
 """The one machine-readable line each fault script (scripts/fault-*.sh) prints on stdout.
 
-It is a JSON object with at least the key "fault" (the script's fault, e.g. "partition") and
+It is a JSON object with at least the keys "fault" (the script's fault, e.g. "partition") and
 "sim_time_s" (the simulation time at which the fault took effect, or null when the script
 could not know it); the keys are listed in scripts/lib/fault-common.sh's header. Other lines of
 the scripts' output are text for people.
@@ -17,7 +17,7 @@ def parse(line):
         rec = json.loads(text)
     except ValueError:
         return None
-    if not isinstance(rec, dict) or not isinstance(rec.get("fault"), str):
+    if not isinstance(rec, dict) or not isinstance(rec.get("fault"), str) or "sim_time_s" not in rec:
         return None
     return rec
 

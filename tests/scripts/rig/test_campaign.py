@@ -135,3 +135,10 @@ def test_command_line_errors_are_one_line_and_exit_2(capsys):
     assert e.value.code == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and err[0].startswith("fault-campaign: ")
+
+
+def test_fault_frames_are_the_tools_frames_without_its_json_line(tmp_path):
+    tool = fault_script(tmp_path, 'echo \'{"fault_kind": "stuck", "frames": 2}\'\necho "210#440FFF0000000000 210#2210"\n')
+    rig = c.Rig({"tether-fault": tool[0]}, str(tmp_path))
+    assert rig.fault_frames("stuck") == ["210#440FFF0000000000", "210#2210"]
+    assert rig.at(10000.0, "stuck") == ["10000 ab 210#440FFF0000000000", "10000 ab 210#2210"]

@@ -25,6 +25,7 @@ def test_parse_takes_a_fault_record():
     "{not json",
     "[1, 2]",
     '{"fault": 3}',
+    '{"fault": "stuck", "value": 1}',   # no sim_time_s: a tool's line, not a script's
     "",
 ])
 def test_parse_ignores_lines_that_are_not_fault_records(line):
@@ -96,3 +97,8 @@ def test_relay_without_any_time_line_still_reports_once_at_the_end():
     assert out.splitlines()[0] == "something else"
     (rec,) = records(out)
     assert rec["sim_time_s"] is None
+
+
+def test_a_tools_own_json_lines_go_to_stderr():
+    out, err = bash("fault_tool_json_to_stderr", stdin='tether-fault: sent\n{"tool": "tether-fault"}\n')
+    assert out == "tether-fault: sent\n" and err == '{"tool": "tether-fault"}\n'
