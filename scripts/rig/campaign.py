@@ -17,7 +17,6 @@ at T_INJ and cleared at T_CLR), `rules` (gateway impairment rules), or `action` 
 script run once simulation time reaches T_INJ; the injection time is the sim_time_s of the
 JSON line the script prints, see rig.faultline).
 """
-import argparse
 import json
 import math
 import os
@@ -30,6 +29,7 @@ import time
 from dataclasses import dataclass
 
 from . import bins, faultline, junit
+from .cli import Parser
 from .procs import STDOUT, Launcher, terminate_on_sigterm
 from .results import load_json, read_csv
 
@@ -539,15 +539,8 @@ def junit_cases(results):
 
 
 # ---- command line -------------------------------------------------------------------------
-class _Parser(argparse.ArgumentParser):
-    def error(self, message):   # one line, exit 2
-        print(f"{PROGRAM}: {message} (see --help)", file=sys.stderr)
-        sys.exit(2)
-
-
 def parse_args(argv):
-    ap = _Parser(prog="scripts/fault-campaign.sh", description=__doc__.split("\n\n")[0],
-                 formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap = Parser(PROGRAM, prog="scripts/fault-campaign.sh", description=__doc__.split("\n\n")[0])
     ap.add_argument("--mode", default="both", choices=("lockstep", "realtime", "both", "vcan"),
                     help="lockstep (deterministic), realtime (time scale x1800), both (default); vcan: the "
                          "vcan-only scenarios on vcan0/vcan1")

@@ -10,13 +10,13 @@ plant's (its JSON summary: settle_time_s, min_res_u_ohm, max_res_u_ohm), not rec
 Prints the summary lines (stdout, or stderr with --json, whose last stdout line is one JSON
 object) and, with --plot, writes DIR/maneuver.png when matplotlib is there.
 """
-import argparse
 import math
 import json
 import os
 import sys
 
 from .angles import wrap_deg
+from .cli import Parser
 from .results import load_json, num, read_csv
 
 
@@ -104,7 +104,7 @@ def summary_lines(s):
 
 
 def main(argv=None):
-    ap = argparse.ArgumentParser(prog="python3 -m rig.hil", description=__doc__.split("\n\n")[0])
+    ap = Parser("hil", prog="python3 -m rig.hil", description=__doc__.split("\n\n")[0])
     ap.add_argument("--out", required=True)
     ap.add_argument("--bus", required=True)
     ap.add_argument("--from", dest="frm", type=float, required=True)

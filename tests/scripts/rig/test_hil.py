@@ -45,3 +45,12 @@ def test_the_summary_keys_stay_those_of_hil_json(tmp_path):
         "cycle_slips", "bus", "wall_s", "mode", "time_scale", "from_deg", "to_deg", "wn_rad_s", "zeta",
         "sim_time_h", "plant_rows", "controller_rows", "frames_rejected_by_plant", "samples_skipped",
         "controller_final_mode", "out_dir", "plant_csv", "controller_csv", "bus_log", "plot"]
+
+
+def test_hil_command_line_errors_are_one_line_and_exit_2(capsys):
+    import pytest
+    with pytest.raises(SystemExit) as e:
+        hil.main(["--out", "x"])
+    assert e.value.code == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("hil: ")
