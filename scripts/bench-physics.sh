@@ -5,7 +5,7 @@
 #   - the same 400-day natural-damping run with SciPy's solve_ivp (RK45 = Dormand-Prince 5(4),
 #     rtol = atol = 1e-10, scaled state, 60 s check grid) via Debian's /usr/bin/python3;
 #   - the ratio SciPy / C++ (CPU time; wall time beside it).
-# Targets (issue 2): <= 100 ns per RK4 step, ratio >= 50. Prints "MET"/"MISSED" per target;
+# Targets: <= 100 ns per RK4 step, ratio >= 50. Prints "MET"/"MISSED" per target;
 # exits non-zero only if something failed to run, or with --strict when a target is missed.
 # Usage: scripts/bench-physics.sh [--build DIR] [--reps N] [--scipy-reps N] [--strict]
 set -euo pipefail

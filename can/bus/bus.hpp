@@ -56,7 +56,7 @@ enum class ControllerState : uint8_t { Active, Warning, Passive, BusOff };
 const char* to_string(ControllerState s);
 
 struct BusCounters {
-  // Agreed fields (API.md).
+  // The fields every backend fills.
   uint64_t tx_frames = 0;      // frames accepted by send() (Ok)
   uint64_t rx_frames = 0;      // frames returned by receive() (Ok), error frames included if delivered
   uint64_t tx_queue_full = 0;  // send() returned TxQueueFull

@@ -207,7 +207,9 @@ def lockstep_sigstop(a):
             time.sleep(0.4)
             p.send_signal(signal.SIGCONT)
             time.sleep(0.2)
-    lockstep_matches_sim(a, hours=3.0, name="sigstop-ls", disturb=disturb)
+    # 12 h (43,200 lockstep steps, ~2 s on an idle machine): both freezes land mid-run. A 3 h
+    # run ended in ~0.5 s, before the second process was checked.
+    lockstep_matches_sim(a, hours=12.0, name="sigstop-ls", disturb=disturb)
 
 
 def last_outside(rows_t_theta, to, tol):
