@@ -10,6 +10,7 @@ if(NOT CMAKE_BUILD_TYPE)
 endif()
 
 option(TETHER_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
+option(TETHER_TSAN "Build with ThreadSanitizer (scripts/test.sh: the threaded parts)" OFF)
 option(TETHER_FUZZ "Build libFuzzer targets (needs clang)" OFF)
 option(TETHER_BENCH "Build Google Benchmark targets" ON)
 
@@ -33,6 +34,15 @@ target_compile_options(tether_warnings INTERFACE
 # Sources include headers by their path from the repository root: "common/params.hpp".
 target_include_directories(tether_warnings INTERFACE ${PROJECT_SOURCE_DIR})
 
+if(TETHER_SANITIZE AND TETHER_TSAN)
+  message(FATAL_ERROR "TETHER_SANITIZE and TETHER_TSAN cannot be combined")
+endif()
+if(TETHER_TSAN)
+  # -Wno-tsan: gcc cannot instrument std::atomic_thread_fence (the state-file seqlock); every
+  # field that seqlock shares is itself a std::atomic, so TSan still sees no plain shared access.
+  add_compile_options(-fsanitize=thread -fno-omit-frame-pointer -Wno-tsan)
+  add_link_options(-fsanitize=thread)
+endif()
 if(TETHER_SANITIZE)
   add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
   add_link_options(-fsanitize=address,undefined)

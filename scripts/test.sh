@@ -9,6 +9,8 @@
 #   3. the whole suite again under AddressSanitizer + UndefinedBehaviorSanitizer (build-asan/),
 #      except the VM-booting script tests (label vm) and the wall-clock rig scenarios (label
 #      realtime), which check timing and run in stage 1; the lockstep scenarios cover the same code;
+#   3b. the threaded parts (telemetry ring and writer thread, the plant's line writer, the state-file
+#      writer, asynchronous logging inside tether-fw's run) under ThreadSanitizer (build-tsan/);
 #   4. libFuzzer targets, built with clang, each run for a bounded time (scripts/fuzz.sh).
 # Ends with one line "test.sh: N passed, M failed".
 #
@@ -68,6 +70,14 @@ else
   cmake --build build-asan -j"$JOBS"
   ASAN_OPTIONS=detect_leaks=1:abort_on_error=1 UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 \
     ctest --test-dir build-asan -LE 'vcan|vm|realtime' -j"$JOBS" --output-on-failure --output-junit "$RESULTS/asan.xml"
+
+  section "thread sanitizer (telemetry ring and writer, plant line writer, state-file writer, async logging)"
+  cmake -S . -B build-tsan -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo -DTETHER_TSAN=ON \
+    -DTETHER_BENCH=OFF >/dev/null
+  cmake --build build-tsan -j"$JOBS" --target tether_fw_thread_tests plant_line_writer_test tether_fw_tests
+  TSAN_OPTIONS=halt_on_error=1:second_deadlock_stack=1 \
+    ctest --test-dir build-tsan -R '^(TelemetryThreads|LineWriter|StateFile|FwApp)\.' -j"$JOBS" \
+    --output-on-failure --output-junit "$RESULTS/tsan.xml"
 
   section "fuzzing (${FUZZ_SECONDS}s per target)"
   scripts/fuzz.sh --seconds "$FUZZ_SECONDS"

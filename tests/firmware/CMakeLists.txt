@@ -16,3 +16,8 @@ add_executable(tether_fw_tests
 )
 target_link_libraries(tether_fw_tests PRIVATE tether_fw tether_plant GTest::gtest_main)
 gtest_discover_tests(tether_fw_tests DISCOVERY_TIMEOUT 60)
+
+# The threaded parts (telemetry ring and writer); scripts/test.sh also runs them under TSan.
+add_executable(tether_fw_thread_tests telemetry_threads_test.cpp)
+target_link_libraries(tether_fw_thread_tests PRIVATE tether_fw GTest::gtest_main Threads::Threads)
+gtest_discover_tests(tether_fw_thread_tests DISCOVERY_TIMEOUT 60)

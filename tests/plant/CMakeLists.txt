@@ -15,3 +15,10 @@ if(TARGET tether-plant)
            COMMAND ${TETHER_PYTHON3} ${CMAKE_CURRENT_SOURCE_DIR}/plant_program_test.py $<TARGET_FILE:tether-plant>)
   set_tests_properties(plant.program_summary_csv_and_write_errors PROPERTIES TIMEOUT 120)
 endif()
+
+# LineWriter (background writer thread); scripts/test.sh also runs it under TSan.
+if(TARGET tether_plant_io)
+  add_executable(plant_line_writer_test line_writer_test.cpp)
+  target_link_libraries(plant_line_writer_test PRIVATE tether_plant_io GTest::gtest_main Threads::Threads)
+  gtest_discover_tests(plant_line_writer_test DISCOVERY_TIMEOUT 30)
+endif()
