@@ -95,7 +95,16 @@ OpenResult open_bus(std::string_view spec) {
     const auto colon = spec.find(':');
     if (colon != std::string_view::npos) {
       const std::string_view kind = spec.substr(0, colon);
-      const std::string_view name = spec.substr(colon + 1);
+      std::string_view name = spec.substr(colon + 1);
+      bool shared = false;
+      if (const auto q = name.find('?'); q != std::string_view::npos && kind == "unix") {
+        if (name.substr(q + 1) != "shared") {
+          r.error = "bad bus spec '" + std::string(spec) + "': the only unix bus option is '?shared'";
+          return r;
+        }
+        shared = true;
+        name = name.substr(0, q);
+      }
       if (kind != "unix" && kind != "mem") {
         r.error = "bad bus spec '" + std::string(spec) +
                   "': unknown kind '" + std::string(kind) + "' (use an interface name, unix:NAME or mem:NAME)";
@@ -107,7 +116,9 @@ OpenResult open_bus(std::string_view spec) {
         return r;
       }
       if (kind == "mem") return open_mem_bus(name);
-      return open_unix_bus(name);
+      UnixBusOptions opt;
+      opt.shared = shared;
+      return open_unix_bus(name, opt);
     }
     return open_socketcan_bus(spec);
   } catch (const std::exception& e) {

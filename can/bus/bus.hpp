@@ -3,7 +3,10 @@
 //
 // One string picks the bus everywhere (open_bus):
 //   "vcan0", "can0", any other interface name  -> SocketCAN CAN_RAW on that interface
-//   "unix:NAME"                                 -> multi-process AF_UNIX datagram bus (no IP)
+//   "unix:NAME"                                 -> multi-process AF_UNIX datagram bus (no IP),
+//                                                  private to this user (see unix_bus.hpp)
+//   "unix:NAME?shared"                          -> the same, shared by several local users: read
+//                                                  the RISK in unix_bus.hpp first
 //   "mem:NAME"                                  -> in-process bus (unit tests, offline simulator)
 //
 // Contracts common to every backend:
@@ -75,6 +78,8 @@ struct BusCounters {
   uint64_t rx_malformed = 0;         // received datagrams that are not a valid 16-byte can_frame
   uint64_t rx_filtered = 0;          // frames discarded by the identifier filters (unix, mem;
                                      // SocketCAN filters in the kernel, uncounted)
+  uint64_t rx_foreign_uid = 0;       // unix: datagrams dropped, sender uid not allowed (or unknown)
+  uint64_t peers_over_limit = 0;     // unix: member sockets ignored, bus full (each file once)
 };
 
 class Bus {
@@ -108,7 +113,7 @@ struct OpenResult {
   std::unique_ptr<Bus> bus;
   std::string error;  // one line, empty on success
 };
-// "vcan0"/"can0"/<ifname> -> SocketCAN, "unix:NAME", "mem:NAME". Never throws.
+// "vcan0"/"can0"/<ifname> -> SocketCAN, "unix:NAME", "unix:NAME?shared", "mem:NAME". Never throws.
 OpenResult open_bus(std::string_view spec);
 
 // struct can_filter matching exactly as CAN_RAW_FILTER does for data frames (see above).

@@ -3,7 +3,6 @@
 #include <dirent.h>
 #include <poll.h>
 #include <fcntl.h>
-#include <sys/mman.h>
 #include <sys/random.h>
 #include <sys/socket.h>
 #include <sys/stat.h>
@@ -12,6 +11,7 @@
 
 #include <atomic>
 #include <cerrno>
+#include <cstdio>
 #include <cstdlib>
 #include <cstring>
 #include <set>
@@ -23,19 +23,106 @@ namespace {
 
 constexpr std::string_view kSuffix = ".sock";
 constexpr int64_t kSafetyRescanNs = 1'000'000'000;    // rescan at least this often
-constexpr const char* kGenerationFile = ".members";  // shared membership generation counter
+constexpr const char* kGenerationFile = ".members";  // shared membership generation token
+constexpr const char* kSharedDefault = "/tmp/tether-bus-shared";
 
 std::string errno_text(int e) { return std::strerror(e); }
 
-bool make_dir(const std::string& p, std::string& err) {
-  if (::mkdir(p.c_str(), 0777) == 0 || errno == EEXIST) {
-    struct stat st {};
-    if (::stat(p.c_str(), &st) == 0 && S_ISDIR(st.st_mode)) return true;
-    err = "'" + p + "' exists and is not a directory";
-    return false;
+std::string octal_mode(mode_t m) {
+  char b[16];
+  std::snprintf(b, sizeof b, "%04o", static_cast<unsigned>(m & 07777));
+  return b;
+}
+
+// Why a folder (already opened without following links) may not hold this bus, or "".
+std::string folder_problem(const struct stat& st, bool shared) {
+  if (!S_ISDIR(st.st_mode)) return "is not a directory";
+  const bool others_write = (st.st_mode & (S_IWGRP | S_IWOTH)) != 0;
+  if (shared) {
+    if (others_write && !(st.st_mode & S_ISVTX))
+      return "is writable by group or others without the sticky bit (mode " + octal_mode(st.st_mode) +
+             "): chmod +t it";
+    return "";
   }
-  err = "cannot create '" + p + "': " + errno_text(errno);
-  return false;
+  if (st.st_uid != ::geteuid())
+    return "is owned by uid " + std::to_string(st.st_uid) + ", not by this user (uid " +
+           std::to_string(::geteuid()) + ")";
+  if (others_write)
+    return "is writable by group or others (mode " + octal_mode(st.st_mode) + "): chmod go-w it";
+  return "";
+}
+
+// mkdir (0700, or 01777 on a shared bus) unless it exists, then open it without following a
+// symbolic link and check it. `at`/`name` as for openat(); `shown` is the path for messages.
+int open_folder(int at, const std::string& name, const std::string& shown, bool shared, std::string& err) {
+  bool created = false;
+  if (::mkdirat(at, name.c_str(), shared ? 01777 : 0700) == 0) {
+    created = true;
+  } else if (errno != EEXIST) {
+    err = "cannot create '" + shown + "': " + errno_text(errno);
+    return -1;
+  }
+  const int fd = ::openat(at, name.c_str(), O_RDONLY | O_DIRECTORY | O_NOFOLLOW | O_CLOEXEC);
+  if (fd < 0) {
+    const int e = errno;
+    struct stat lst {};
+    if (::fstatat(at, name.c_str(), &lst, AT_SYMLINK_NOFOLLOW) == 0 && S_ISLNK(lst.st_mode))
+      err = "'" + shown + "' is a symbolic link: refused (a bus folder must be a real directory)";
+    else if (e == ENOTDIR)
+      err = "'" + shown + "' exists and is not a directory";
+    else
+      err = "cannot open '" + shown + "': " + errno_text(e);
+    return -1;
+  }
+  if (created && shared) ::fchmod(fd, 01777);  // mkdir's mode went through the umask
+  struct stat st {};
+  if (::fstat(fd, &st) != 0) {
+    err = "cannot stat '" + shown + "': " + errno_text(errno);
+    ::close(fd);
+    return -1;
+  }
+  const std::string why = folder_problem(st, shared);
+  if (!why.empty()) {
+    err = "'" + shown + "' " + why + ": refused (" +
+          (shared ? std::string("a shared bus folder") : std::string("a private bus folder must be this user's")) +
+          "; see can/bus/unix_bus.hpp)";
+    ::close(fd);
+    return -1;
+  }
+  return fd;
+}
+
+// .members in the bus folder: created (0600, or 0666 shared) or opened, never through a link;
+// a regular file with one link, on a private bus this user's and not writable by others.
+int open_members(int dir_fd, const std::string& shown, bool shared, std::string& err) {
+  const int flags = O_RDWR | O_NOFOLLOW | O_CLOEXEC | O_NONBLOCK;
+  int fd = ::openat(dir_fd, kGenerationFile, flags | O_CREAT | O_EXCL, shared ? 0666 : 0600);
+  const bool created = fd >= 0;
+  if (fd < 0 && errno == EEXIST) fd = ::openat(dir_fd, kGenerationFile, flags);
+  if (fd < 0) {
+    err = errno == ELOOP ? "'" + shown + "' is a symbolic link: refused"
+                         : "cannot open '" + shown + "': " + errno_text(errno);
+    return -1;
+  }
+  if (created && shared) ::fchmod(fd, 0666);
+  struct stat st {};
+  std::string why;
+  if (::fstat(fd, &st) != 0)
+    why = "cannot be examined: " + errno_text(errno);
+  else if (!S_ISREG(st.st_mode))
+    why = "is not a regular file";
+  else if (st.st_nlink != 1)
+    why = "has " + std::to_string(st.st_nlink) + " hard links";
+  else if (!shared && st.st_uid != ::geteuid())
+    why = "is owned by uid " + std::to_string(st.st_uid) + ", not by this user";
+  else if (!shared && (st.st_mode & (S_IWGRP | S_IWOTH)))
+    why = "is writable by group or others (mode " + octal_mode(st.st_mode) + ")";
+  if (!why.empty()) {
+    err = "'" + shown + "' " + why + ": refused";
+    ::close(fd);
+    return -1;
+  }
+  return fd;
 }
 
 bool fill_addr(sockaddr_un& a, const std::string& path) {
@@ -46,10 +133,10 @@ bool fill_addr(sockaddr_un& a, const std::string& path) {
   return true;
 }
 
-uint32_t random_u32() {
-  uint32_t v = 0;
+uint64_t random_u64() {
+  uint64_t v = 0;
   if (::getrandom(&v, sizeof v, GRND_NONBLOCK) != static_cast<ssize_t>(sizeof v))
-    v = static_cast<uint32_t>(detail::monotonic_ns()) ^ static_cast<uint32_t>(::getpid());
+    v = static_cast<uint64_t>(detail::monotonic_ns()) * 0x9E3779B97F4A7C15ull ^ static_cast<uint64_t>(::getpid());
   return v;
 }
 
@@ -57,13 +144,25 @@ bool ends_with(std::string_view s, std::string_view suf) {
   return s.size() >= suf.size() && s.substr(s.size() - suf.size()) == suf;
 }
 
+bool usable_runtime_dir(const char* x) {
+  if (!x || x[0] != '/') return false;
+  struct stat st {};
+  return ::stat(x, &st) == 0 && S_ISDIR(st.st_mode) && st.st_uid == ::geteuid() &&
+         (st.st_mode & (S_IWGRP | S_IWOTH)) == 0 && ::access(x, W_OK | X_OK) == 0;
+}
+
 }  // namespace
 
-std::string unix_bus_default_directory() {
+std::string unix_bus_directory(bool shared) {
   const char* env = std::getenv("TETHER_BUS_DIR");
   if (env && *env) return env;
-  return "/tmp/tether-bus";
+  if (shared) return kSharedDefault;
+  const char* xdg = std::getenv("XDG_RUNTIME_DIR");
+  if (usable_runtime_dir(xdg)) return std::string(xdg) + "/tether-bus";
+  return "/tmp/tether-bus-" + std::to_string(::geteuid());
 }
+
+std::string unix_bus_default_directory() { return unix_bus_directory(false); }
 
 OpenResult open_unix_bus(std::string_view name, const UnixBusOptions& opt) {
   OpenResult r;
@@ -72,58 +171,58 @@ OpenResult open_unix_bus(std::string_view name, const UnixBusOptions& opt) {
       r.error = "bad unix bus name '" + std::string(name) + "': use 1-64 characters of A-Z a-z 0-9 _ . -";
       return r;
     }
-    const std::string parent = opt.directory.empty() ? unix_bus_default_directory() : opt.directory;
+    std::string parent = opt.directory.empty() ? unix_bus_directory(opt.shared) : opt.directory;
+    while (parent.size() > 1 && parent.back() == '/') parent.pop_back();  // "dir/" would follow a link
     std::unique_ptr<UnixBus> b(new UnixBus());
-    b->spec_ = "unix:" + std::string(name);
-    b->dir_ = parent + "/" + std::string(name);
+    b->spec_ = "unix:" + std::string(name) + (opt.shared ? "?shared" : "");
+    b->dir_ = (parent == "/" ? "" : parent) + "/" + std::string(name);
+    b->any_uid_ = opt.shared && opt.allowed_uids.empty();
+    b->allowed_uids_ = {::getuid(), ::geteuid()};
+    b->allowed_uids_.insert(b->allowed_uids_.end(), opt.allowed_uids.begin(), opt.allowed_uids.end());
+    auto fail = [&](const std::string& why) {
+      r.error = "unix bus " + b->spec_ + ": " + why;
+      return std::move(r);
+    };
     std::string err;
-    if (!make_dir(parent, err) || !make_dir(b->dir_, err)) {
-      r.error = "unix bus " + b->spec_ + ": " + err;
-      return r;
-    }
+    const int parent_fd = open_folder(AT_FDCWD, parent, parent, opt.shared, err);
+    if (parent_fd < 0) return fail(err);
+    b->dir_fd_ = open_folder(parent_fd, std::string(name), b->dir_, opt.shared, err);
+    ::close(parent_fd);
+    if (b->dir_fd_ < 0) return fail(err);
     static std::atomic<unsigned> counter{0};
     char file[64];
-    std::snprintf(file, sizeof file, "%d-%u-%08x.sock", static_cast<int>(::getpid()), counter++, random_u32());
+    std::snprintf(file, sizeof file, "%d-%u-%08x.sock", static_cast<int>(::getpid()), counter++,
+                  static_cast<uint32_t>(random_u64()));
     b->own_file_ = file;
     b->own_path_ = b->dir_ + "/" + b->own_file_;
     sockaddr_un addr;
-    if (!fill_addr(addr, b->own_path_)) {
-      r.error = "unix bus " + b->spec_ + ": socket path too long (" + std::to_string(b->own_path_.size()) +
-                " bytes, max " + std::to_string(sizeof addr.sun_path - 1) + "): set TETHER_BUS_DIR to a shorter folder";
-      return r;
-    }
+    if (!fill_addr(addr, b->own_path_))
+      return fail("socket path too long (" + std::to_string(b->own_path_.size()) + " bytes, max " +
+                  std::to_string(sizeof addr.sun_path - 1) + "): set TETHER_BUS_DIR to a shorter folder");
     b->rx_fd_ = ::socket(AF_UNIX, SOCK_DGRAM | SOCK_CLOEXEC, 0);  // blocking: see TimedReceiver
     b->rx_.reset(b->rx_fd_);
-    if (b->rx_fd_ < 0) {
-      r.error = "unix bus " + b->spec_ + ": socket(AF_UNIX) failed: " + errno_text(errno);
-      return r;
-    }
+    if (b->rx_fd_ < 0) return fail("socket(AF_UNIX) failed: " + errno_text(errno));
     const int one = 1;
-    if (::setsockopt(b->rx_fd_, SOL_SOCKET, SO_TIMESTAMPNS, &one, sizeof one) != 0) {
-      r.error = "unix bus " + b->spec_ + ": SO_TIMESTAMPNS failed: " + errno_text(errno);
-      return r;
-    }
-    {
-      const std::string gpath = b->dir_ + "/" + kGenerationFile;
-      const int gfd = ::open(gpath.c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0666);
-      if (gfd < 0 || ::ftruncate(gfd, 64) != 0) {
-        r.error = "unix bus " + b->spec_ + ": cannot create '" + gpath + "': " + errno_text(errno);
-        if (gfd >= 0) ::close(gfd);
-        return r;
-      }
-      void* m = ::mmap(nullptr, 64, PROT_READ | PROT_WRITE, MAP_SHARED, gfd, 0);
-      ::close(gfd);
-      if (m == MAP_FAILED) {
-        r.error = "unix bus " + b->spec_ + ": cannot map '" + gpath + "': " + errno_text(errno);
-        return r;
-      }
-      b->generation_ = static_cast<uint64_t*>(m);
-    }
-    if (::bind(b->rx_fd_, reinterpret_cast<const sockaddr*>(&addr), sizeof addr) != 0) {
-      r.error = "unix bus " + b->spec_ + ": bind '" + b->own_path_ + "' failed: " + errno_text(errno);
-      b->own_path_.clear();  // not ours: do not unlink in the destructor
-      return r;
-    }
+    if (::setsockopt(b->rx_fd_, SOL_SOCKET, SO_TIMESTAMPNS, &one, sizeof one) != 0)
+      return fail("SO_TIMESTAMPNS failed: " + errno_text(errno));
+    if (::setsockopt(b->rx_fd_, SOL_SOCKET, SO_PASSCRED, &one, sizeof one) != 0)
+      return fail("SO_PASSCRED failed: " + errno_text(errno));
+    b->gen_fd_ = open_members(b->dir_fd_, b->dir_ + "/" + kGenerationFile, opt.shared, err);
+    if (b->gen_fd_ < 0) return fail(err);
+    uint64_t g = 0;
+    if (!b->read_generation(g)) b->bump_generation();  // empty (new) or truncated: (re)written
+    b->refresh_peers();                                // before bind: count the members
+    if (b->peers_.size() >= kUnixBusMaxMembers)
+      return fail("bus is full: " + std::to_string(b->peers_.size()) + " members, the limit is " +
+                  std::to_string(kUnixBusMaxMembers));
+    if (::bind(b->rx_fd_, reinterpret_cast<const sockaddr*>(&addr), sizeof addr) != 0)
+      return fail("bind '" + b->own_path_ + "' failed: " + errno_text(errno));
+    b->bound_ = true;
+    struct stat st {};
+    if (::fstatat(b->dir_fd_, b->own_file_.c_str(), &st, AT_SYMLINK_NOFOLLOW) != 0 || !S_ISSOCK(st.st_mode))
+      return fail("'" + b->own_path_ + "' is not in the checked folder after bind: refused");
+    if (opt.shared && ::fchmodat(b->dir_fd_, b->own_file_.c_str(), 0666, AT_SYMLINK_NOFOLLOW) != 0)
+      return fail("cannot make '" + b->own_path_ + "' reachable by other users: " + errno_text(errno));
     b->bump_generation();  // tell the members we joined
     b->refresh_peers();
     r.bus = std::move(b);
@@ -137,16 +236,20 @@ OpenResult open_unix_bus(std::string_view name, const UnixBusOptions& opt) {
 UnixBus::~UnixBus() {
   for (auto& [file, fd] : peers_) ::close(fd);
   if (rx_fd_ >= 0) ::close(rx_fd_);
-  if (!own_path_.empty() && ::unlink(own_path_.c_str()) == 0) bump_generation();
-  if (generation_) ::munmap(generation_, 64);
+  if (bound_ && ::unlinkat(dir_fd_, own_file_.c_str(), 0) == 0) bump_generation();
+  if (gen_fd_ >= 0) ::close(gen_fd_);
+  if (dir_fd_ >= 0) ::close(dir_fd_);
 }
 
 void UnixBus::refresh_peers() {
   try {
     last_rescan_ns_ = detail::monotonic_ns();
-    DIR* d = ::opendir(dir_.c_str());
+    // A fresh open file description of the checked folder (a dup would share the offset).
+    const int lfd = ::openat(dir_fd_, ".", O_RDONLY | O_DIRECTORY | O_CLOEXEC);
+    DIR* d = lfd >= 0 ? ::fdopendir(lfd) : nullptr;
     if (!d) {
       last_error_ = "unix bus " + spec_ + ": cannot list '" + dir_ + "': " + errno_text(errno);
+      if (lfd >= 0) ::close(lfd);
       return;
     }
     std::set<std::string> present;
@@ -164,8 +267,16 @@ void UnixBus::refresh_peers() {
         it = peers_.erase(it);
       }
     }
+    for (auto it = over_limit_.begin(); it != over_limit_.end();)
+      it = present.count(*it) ? std::next(it) : over_limit_.erase(it);
+    // Before bind this node is not yet a member: it may see kUnixBusMaxMembers others.
+    const std::size_t limit = bound_ ? kUnixBusMaxMembers - 1 : kUnixBusMaxMembers;
     for (const auto& n : present) {
       if (peers_.count(n)) continue;
+      if (peers_.size() >= limit) {
+        if (over_limit_.insert(n).second) ++counters_.peers_over_limit;
+        continue;
+      }
       const std::string path = dir_ + "/" + n;
       sockaddr_un a;
       if (!fill_addr(a, path)) continue;
@@ -178,11 +289,12 @@ void UnixBus::refresh_peers() {
         const int e = errno;
         ::close(fd);
         if (e == ECONNREFUSED) {  // stale file of a node that died
-          if (::unlink(path.c_str()) == 0) bump_generation();
+          if (::unlinkat(dir_fd_, n.c_str(), 0) == 0) bump_generation();
           ++counters_.peers_pruned;
         }
         continue;
       }
+      over_limit_.erase(n);
       peers_.emplace(n, fd);
     }
   } catch (...) {
@@ -190,15 +302,38 @@ void UnixBus::refresh_peers() {
   }
 }
 
+bool UnixBus::read_generation(uint64_t& g) {
+  if (gen_fd_ < 0) return false;
+  ssize_t n;
+  do {
+    n = ::pread(gen_fd_, &g, sizeof g, 0);
+  } while (n < 0 && errno == EINTR);
+  return n == static_cast<ssize_t>(sizeof g);
+}
+
 void UnixBus::bump_generation() {
-  if (generation_) __atomic_add_fetch(generation_, 1, __ATOMIC_ACQ_REL);
+  if (gen_fd_ < 0) return;
+  const uint64_t v = random_u64();  // a fresh token: concurrent bumps cannot cancel out
+  ssize_t n;
+  do {
+    n = ::pwrite(gen_fd_, &v, sizeof v, 0);
+  } while (n < 0 && errno == EINTR);
+  if (n != static_cast<ssize_t>(sizeof v))
+    last_error_ = "unix bus " + spec_ + ": cannot write '" + dir_ + "/" + kGenerationFile + "'";
 }
 
 void UnixBus::check_membership() {
-  // One shared-memory load per send; a directory scan only when a member joined or left.
-  const uint64_t g = generation_ ? __atomic_load_n(generation_, __ATOMIC_ACQUIRE) : 0;
-  if (g != seen_generation_ || detail::monotonic_ns() - last_rescan_ns_ > kSafetyRescanNs) {
+  // One pread per send; a directory scan only when a member joined or left.
+  uint64_t g = 0;
+  if (!read_generation(g)) {  // truncated or unreadable: rewrite it and rescan
+    bump_generation();
+    seen_valid_ = false;
+    refresh_peers();
+    return;
+  }
+  if (!seen_valid_ || g != seen_generation_ || detail::monotonic_ns() - last_rescan_ns_ > kSafetyRescanNs) {
     seen_generation_ = g;
+    seen_valid_ = true;
     refresh_peers();
   }
 }
@@ -206,10 +341,17 @@ void UnixBus::check_membership() {
 void UnixBus::drop_peer(std::map<std::string, int>::iterator it, bool dead) {
   ::close(it->second);
   if (dead) {
-    if (::unlink((dir_ + "/" + it->first).c_str()) == 0) bump_generation();
+    if (::unlinkat(dir_fd_, it->first.c_str(), 0) == 0) bump_generation();
     ++counters_.peers_pruned;
   }
   peers_.erase(it);
+}
+
+bool UnixBus::sender_allowed(uid_t uid) const {
+  if (any_uid_) return true;
+  for (uid_t u : allowed_uids_)
+    if (u == uid) return true;
+  return false;
 }
 
 std::size_t UnixBus::peer_count() {
@@ -276,7 +418,7 @@ BusStatus UnixBus::receive_impl(RxFrame& out, int64_t timeout_ns) {
   if (rx_fd_ < 0) return BusStatus::Closed;
   const int64_t deadline = timeout_ns > 0 ? detail::monotonic_ns() + timeout_ns : 0;
   for (;;) {
-    detail::RecvBuffer<sizeof(::can_frame) + 16, CMSG_SPACE(sizeof(timespec)) + 64> b;
+    detail::RecvBuffer<sizeof(::can_frame) + 16, CMSG_SPACE(sizeof(timespec)) + CMSG_SPACE(sizeof(ucred)) + 64> b;
     const detail::RecvResult r = detail::recv_one(rx_, b, timeout_ns, deadline);
     if (r.status == detail::RecvStatus::Timeout) return BusStatus::Timeout;
     if (r.status == detail::RecvStatus::Failed) {
@@ -284,6 +426,24 @@ BusStatus UnixBus::receive_impl(RxFrame& out, int64_t timeout_ns) {
       return BusStatus::Error;
     }
     msghdr& m = b.msg;
+    bool have_creds = false;
+    ucred creds{};
+    out.timestamp_ns = 0;
+    for (cmsghdr* c = CMSG_FIRSTHDR(&m); c; c = CMSG_NXTHDR(&m, c)) {
+      if (c->cmsg_level != SOL_SOCKET) continue;
+      if (c->cmsg_type == SO_TIMESTAMPNS && c->cmsg_len >= CMSG_LEN(sizeof(timespec))) {
+        timespec t;
+        std::memcpy(&t, CMSG_DATA(c), sizeof t);
+        out.timestamp_ns = detail::to_ns(t);
+      } else if (c->cmsg_type == SCM_CREDENTIALS && c->cmsg_len >= CMSG_LEN(sizeof(ucred))) {
+        std::memcpy(&creds, CMSG_DATA(c), sizeof creds);
+        have_creds = true;
+      }
+    }
+    if (!have_creds || !sender_allowed(creds.uid)) {  // checked before the bytes are looked at
+      ++counters_.rx_foreign_uid;
+      continue;
+    }
     if (r.bytes != sizeof(::can_frame) || (m.msg_flags & MSG_TRUNC)) {
       ++counters_.rx_malformed;
       continue;
@@ -292,14 +452,6 @@ BusStatus UnixBus::receive_impl(RxFrame& out, int64_t timeout_ns) {
     if (out.frame.can_dlc > CAN_MAX_DLEN) {
       ++counters_.rx_malformed;
       continue;
-    }
-    out.timestamp_ns = 0;
-    for (cmsghdr* c = CMSG_FIRSTHDR(&m); c; c = CMSG_NXTHDR(&m, c)) {
-      if (c->cmsg_level == SOL_SOCKET && c->cmsg_type == SO_TIMESTAMPNS) {
-        timespec t;
-        std::memcpy(&t, CMSG_DATA(c), sizeof t);
-        out.timestamp_ns = detail::to_ns(t);
-      }
     }
     if (out.timestamp_ns == 0) out.timestamp_ns = detail::realtime_ns();
     if (out.frame.can_id & CAN_ERR_FLAG) {

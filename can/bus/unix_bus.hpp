@@ -2,17 +2,22 @@
 // Multi-process bus "unix:NAME" over AF_UNIX SOCK_DGRAM sockets (no IP, no broker).
 //
 // Design (vcan semantics without kernel CAN):
-//  * Each node binds one datagram socket  <dir>/<NAME>/<pid>-<n>-<random>.sock , where <dir> is
-//    $TETHER_BUS_DIR or /tmp/tether-bus. The directory listing is the member registry.
+//  * Each node binds one datagram socket  <dir>/<NAME>/<pid>-<n>-<random>.sock . The directory
+//    listing is the member registry. <dir> (unix_bus_directory()):
+//      $TETHER_BUS_DIR if set, else $XDG_RUNTIME_DIR/tether-bus if XDG_RUNTIME_DIR is usable (an
+//      absolute path to a directory owned by this user, not writable by group or others), else
+//      /tmp/tether-bus-<uid>. A shared bus (below) uses $TETHER_BUS_DIR or /tmp/tether-bus-shared.
 //  * send() writes the 16 bytes of struct can_frame (exactly, classic CAN) to every other
 //    member through one connected, non-blocking socket per peer (MSG_DONTWAIT). A peer whose
 //    queue is full (stopped, slow) gets EAGAIN: counted in tx_peer_dropped, never waited on.
 //    A peer that died (ECONNREFUSED / ENOENT) is pruned: its socket file is removed and
 //    peers_pruned counts it. A node never sends to itself, so it never sees its own frames.
-//  * Membership: <dir>/<NAME>/.members is a shared 64-bit generation counter (mmap), bumped
-//    by every join, clean leave and prune. send() compares it with one memory load (no system
-//    call) and rescans the directory only when it changed (and at least once a second), so a
-//    node whose open_bus() has returned receives the next frame any member sends.
+//  * Membership: <dir>/<NAME>/.members holds a 64-bit generation token, rewritten with a fresh
+//    random value by every join, clean leave and prune. send() reads it with one pread() (no
+//    mmap: a truncated or replaced file can never raise SIGBUS; a short or unreadable file is
+//    rewritten and counts as a change) and rescans the directory only when it changed (and at
+//    least once a second), so a node whose open_bus() has returned receives the next frame any
+//    member sends.
 //  * receive() reads one datagram; anything that is not exactly 16 bytes with can_dlc <= 8 is
 //    counted in rx_malformed and skipped. Filters are applied on receive (rx_filtered).
 //    Timestamps: the kernel's SO_TIMESTAMPNS of the datagram, i.e. CLOCK_REALTIME at the moment
@@ -20,10 +25,36 @@
 //  * Kernel limit: a receiving socket holds at most net.unix.max_dgram_qlen + 1 datagrams
 //    (default 10 + 1) before senders see EAGAIN. A node that falls more than ~11 frames behind
 //    loses frames (counted at the senders); raise the sysctl for bursty traffic.
+//
+// Trust model. A PRIVATE bus (the default) is one user's:
+//  * <dir> and <dir>/<NAME> are created 0700 and opened without following symbolic links
+//    (O_NOFOLLOW, also for .members); open_unix_bus() refuses (one-line error saying why) a
+//    folder that is a symbolic link, is not owned by this user (effective uid) or is writable by
+//    group or others, and a .members that is not a regular file of this user with one link and
+//    no group/other write permission. Nobody else can then join, sniff, delete members or plant
+//    files. (The folders ABOVE <dir> are trusted: point $TETHER_BUS_DIR only at a path whose
+//    parents other users cannot rename, as /tmp with its sticky bit, or your home.)
+//  * Every datagram carries the sender's credentials (SO_PASSCRED / SCM_CREDENTIALS, filled in
+//    by the kernel): a frame whose sender uid is not this process's real or effective uid, nor
+//    in UnixBusOptions::allowed_uids, is dropped before it is parsed and counted in
+//    rx_foreign_uid. Root can always forge credentials; nothing here protects against root.
+//  * At most kUnixBusMaxMembers sockets per bus, this node included: a join that would exceed it
+//    is refused with an error; socket files beyond it found later are ignored (not connected)
+//    and counted in peers_over_limit. This bounds the descriptors a bus can cost a node.
+// A SHARED bus ("unix:NAME?shared", or UnixBusOptions::shared) is for several local users and is
+// only ever chosen explicitly. RISK: every user who can reach its folder can join it, read every
+// frame, send frames (accepted from any uid unless allowed_uids lists the accepted ones), fill
+// members' queues and truncate or rewrite .members (which costs rescans, never a crash); the
+// owner of a folder can delete members' sockets. Its folders are created 01777 (world-writable,
+// sticky: members cannot delete or rename each other's files), .members 0666, sockets 0666; an
+// existing folder that is writable by group or others must have the sticky bit, and symbolic
+// links are still refused. To limit a shared bus to one group, create its parent folder with
+// that group and mode 1770, and set TETHER_BUS_DIR to it.
 #include <sys/types.h>
 
 #include <cstddef>
 #include <map>
+#include <set>
 #include <string>
 #include <string_view>
 #include <vector>
@@ -33,11 +64,21 @@
 
 namespace tether::can {
 
+// Sockets per bus, this node included (see the trust model above).
+inline constexpr std::size_t kUnixBusMaxMembers = 64;
+
 struct UnixBusOptions {
-  std::string directory;  // parent of the per-bus folders; empty -> $TETHER_BUS_DIR or /tmp/tether-bus
+  std::string directory;  // parent of the per-bus folders; empty -> unix_bus_directory(shared)
+  bool shared = false;    // a multi-user bus: see the RISK above
+  // Sender uids accepted besides this process's own real and effective uid. On a shared bus an
+  // empty list accepts every uid; on a private bus it accepts only the own uid.
+  std::vector<uid_t> allowed_uids{};
 };
 
-// Default parent directory (honours $TETHER_BUS_DIR).
+// The parent directory open_unix_bus() uses when UnixBusOptions::directory is empty (reads
+// $TETHER_BUS_DIR, $XDG_RUNTIME_DIR; does not create or check anything).
+std::string unix_bus_directory(bool shared = false);
+// Same as unix_bus_directory(false).
 std::string unix_bus_default_directory();
 
 OpenResult open_unix_bus(std::string_view name, const UnixBusOptions& opt = {});
@@ -68,14 +109,22 @@ class UnixBus final : public Bus {
   BusStatus receive_impl(RxFrame& out, int64_t timeout_ns);
   void check_membership();
   void drop_peer(std::map<std::string, int>::iterator it, bool dead);
+  void bump_generation();
+  bool read_generation(uint64_t& g);  // false: .members short or unreadable (then rewritten)
+  bool sender_allowed(uid_t uid) const;
 
   std::string spec_, dir_, own_file_, own_path_;
-  void bump_generation();
+  int dir_fd_ = -1;  // the checked bus folder (O_DIRECTORY | O_NOFOLLOW)
+  int gen_fd_ = -1;  // .members, read and written with pread / pwrite
   int rx_fd_ = -1;
+  bool bound_ = false;
   detail::TimedReceiver rx_;
-  uint64_t* generation_ = nullptr;  // shared, see .members
-  uint64_t seen_generation_ = ~uint64_t{0};
+  uint64_t seen_generation_ = 0;
+  bool seen_valid_ = false;
+  bool any_uid_ = false;              // shared bus without allowed_uids
+  std::vector<uid_t> allowed_uids_;   // own real and effective uid + UnixBusOptions::allowed_uids
   std::map<std::string, int> peers_;  // file name -> connected socket
+  std::set<std::string> over_limit_;  // socket files ignored because the bus was full
   std::vector<::can_filter> filters_;
   BusCounters counters_;
   int64_t last_rescan_ns_ = 0;
