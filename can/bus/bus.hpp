@@ -74,7 +74,7 @@ struct BusCounters {
   uint64_t tx_invalid = 0;           // send() of a frame with can_dlc > 8 (rejected)
   uint64_t tx_errors = 0;            // send() failed for another reason (BusStatus::Error)
   uint64_t tx_peer_dropped = 0;      // unix: a frame not delivered to one peer (its queue full)
-  uint64_t peers_pruned = 0;         // unix: dead members removed
+  uint64_t peers_pruned = 0;         // unix: dead members' socket files this node removed
   uint64_t rx_malformed = 0;         // received datagrams that are not a valid 16-byte can_frame
   uint64_t rx_filtered = 0;          // frames discarded by the identifier filters (unix, mem;
                                      // SocketCAN filters in the kernel, uncounted)

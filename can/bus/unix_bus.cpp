@@ -7,6 +7,7 @@
 #include <sys/socket.h>
 #include <sys/stat.h>
 #include <sys/un.h>
+#include <time.h>
 #include <unistd.h>
 
 #include <atomic>
@@ -224,7 +225,12 @@ OpenResult open_unix_bus(std::string_view name, const UnixBusOptions& opt) {
     if (opt.shared && ::fchmodat(b->dir_fd_, b->own_file_.c_str(), 0666, AT_SYMLINK_NOFOLLOW) != 0)
       return fail("cannot make '" + b->own_path_ + "' reachable by other users: " + errno_text(errno));
     b->bump_generation();  // tell the members we joined
+    const int64_t announced_ns = detail::monotonic_ns();
     b->refresh_peers();
+    // Return only when every member's next send() re-reads .members (see check_membership).
+    const timespec until = detail::to_timespec(announced_ns + kUnixBusMembershipCheckNs);
+    while (::clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &until, nullptr) == EINTR) {
+    }
     r.bus = std::move(b);
   } catch (...) {
     r.bus.reset();
@@ -288,8 +294,8 @@ void UnixBus::refresh_peers() {
       if (::connect(fd, reinterpret_cast<const sockaddr*>(&a), sizeof a) != 0) {
         const int e = errno;
         ::close(fd);
-        if (e == ECONNREFUSED) {  // stale file of a node that died
-          if (::unlinkat(dir_fd_, n.c_str(), 0) == 0) bump_generation();
+        if (e == ECONNREFUSED && ::unlinkat(dir_fd_, n.c_str(), 0) == 0) {  // a node that died
+          bump_generation();
           ++counters_.peers_pruned;
         }
         continue;
@@ -322,8 +328,17 @@ void UnixBus::bump_generation() {
     last_error_ = "unix bus " + spec_ + ": cannot write '" + dir_ + "/" + kGenerationFile + "'";
 }
 
-void UnixBus::check_membership() {
-  // One pread per send; a directory scan only when a member joined or left.
+void UnixBus::check_membership(bool force) {
+  // One pread at most every kUnixBusMembershipCheckNs (a clock read otherwise); a directory scan
+  // only when a member joined (or left, or the file was damaged). Correct because a joiner's
+  // open_unix_bus() returns only kUnixBusMembershipCheckNs after its bump: a send() that skips
+  // the read read the file less than that ago, i.e. after the bump of every joiner whose
+  // open_unix_bus() has returned. (A member that left is also found by the failing send.)
+  const int64_t now = detail::monotonic_ns();
+  if (!force && seen_valid_ && now - last_check_ns_ < kUnixBusMembershipCheckNs &&
+      now - last_rescan_ns_ <= kSafetyRescanNs)
+    return;
+  last_check_ns_ = now;
   uint64_t g = 0;
   if (!read_generation(g)) {  // truncated or unreadable: rewrite it and rescan
     bump_generation();
@@ -340,8 +355,8 @@ void UnixBus::check_membership() {
 
 void UnixBus::drop_peer(std::map<std::string, int>::iterator it, bool dead) {
   ::close(it->second);
-  if (dead) {
-    if (::unlinkat(dir_fd_, it->first.c_str(), 0) == 0) bump_generation();
+  if (dead && ::unlinkat(dir_fd_, it->first.c_str(), 0) == 0) {  // gone already: it left cleanly
+    bump_generation();
     ++counters_.peers_pruned;
   }
   peers_.erase(it);
@@ -355,7 +370,7 @@ bool UnixBus::sender_allowed(uid_t uid) const {
 }
 
 std::size_t UnixBus::peer_count() {
-  check_membership();
+  check_membership(true);
   return peers_.size();
 }
 

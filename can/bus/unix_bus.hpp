@@ -13,11 +13,13 @@
 //    A peer that died (ECONNREFUSED / ENOENT) is pruned: its socket file is removed and
 //    peers_pruned counts it. A node never sends to itself, so it never sees its own frames.
 //  * Membership: <dir>/<NAME>/.members holds a 64-bit generation token, rewritten with a fresh
-//    random value by every join, clean leave and prune. send() reads it with one pread() (no
-//    mmap: a truncated or replaced file can never raise SIGBUS; a short or unreadable file is
-//    rewritten and counts as a change) and rescans the directory only when it changed (and at
-//    least once a second), so a node whose open_bus() has returned receives the next frame any
-//    member sends.
+//    random value by every join, clean leave and prune. send() reads it with pread() (no mmap: a
+//    truncated or replaced file can never raise SIGBUS; a short or unreadable file is rewritten
+//    and counts as a change), at most once per kUnixBusMembershipCheckNs, and rescans the
+//    directory only when it changed (and at least once a second). open_unix_bus() returns
+//    kUnixBusMembershipCheckNs after announcing the new member, so a node whose open_bus() has
+//    returned receives the next frame any member sends. A send to a member that left in the
+//    meantime fails and drops that peer (peers_pruned counts only files this node removed).
 //  * receive() reads one datagram; anything that is not exactly 16 bytes with can_dlc <= 8 is
 //    counted in rx_malformed and skipped. Filters are applied on receive (rx_filtered).
 //    Timestamps: the kernel's SO_TIMESTAMPNS of the datagram, i.e. CLOCK_REALTIME at the moment
@@ -53,6 +55,7 @@
 #include <sys/types.h>
 
 #include <cstddef>
+#include <cstdint>
 #include <map>
 #include <set>
 #include <string>
@@ -66,6 +69,8 @@ namespace tether::can {
 
 // Sockets per bus, this node included (see the trust model above).
 inline constexpr std::size_t kUnixBusMaxMembers = 64;
+// send() re-reads .members at most this often; open_unix_bus() waits this long after joining.
+inline constexpr int64_t kUnixBusMembershipCheckNs = 1'000'000;
 
 struct UnixBusOptions {
   std::string directory;  // parent of the per-bus folders; empty -> unix_bus_directory(shared)
@@ -97,7 +102,7 @@ class UnixBus final : public Bus {
   std::string_view name() const override { return spec_; }
 
   // Unix-bus specific (tests, diagnostics).
-  std::size_t peer_count();                       // after picking up membership changes
+  std::size_t peer_count();                       // after re-reading .members (any change seen)
   const std::string& socket_path() const { return own_path_; }
   const std::string& bus_directory() const { return dir_; }
   void refresh_peers();                           // full rescan of the directory
@@ -107,7 +112,7 @@ class UnixBus final : public Bus {
   UnixBus() = default;
   BusStatus send_impl(const ::can_frame& f);
   BusStatus receive_impl(RxFrame& out, int64_t timeout_ns);
-  void check_membership();
+  void check_membership(bool force = false);  // force: ignore kUnixBusMembershipCheckNs
   void drop_peer(std::map<std::string, int>::iterator it, bool dead);
   void bump_generation();
   bool read_generation(uint64_t& g);  // false: .members short or unreadable (then rewritten)
@@ -128,6 +133,7 @@ class UnixBus final : public Bus {
   std::vector<::can_filter> filters_;
   BusCounters counters_;
   int64_t last_rescan_ns_ = 0;
+  int64_t last_check_ns_ = 0;  // last read of .members (CLOCK_MONOTONIC)
 };
 
 }  // namespace tether::can

@@ -445,6 +445,7 @@ TEST(UnixBusTrust, ATruncatedMembersFileNeverCrashesAndIsRewritten) {
     RxFrame rx{};
     ASSERT_EQ(b->receive(rx, 1'000'000'000), BusStatus::Ok);
     EXPECT_EQ(rx.frame.can_id, 0x10u);
+    EXPECT_EQ(a->peer_count(), 1u);                      // re-reads it at once
     EXPECT_GE(std::filesystem::file_size(members), 8u);  // rewritten
     auto c = open_unix(d, "trunc");  // a truncated file is no obstacle to joining either
     ASSERT_TRUE(c);
