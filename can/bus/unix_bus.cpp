@@ -84,9 +84,9 @@ int open_folder(int at, const std::string& name, const std::string& shown, bool 
   }
   const std::string why = folder_problem(st, shared);
   if (!why.empty()) {
-    err = "'" + shown + "' " + why + ": refused (" +
-          (shared ? std::string("a shared bus folder") : std::string("a private bus folder must be this user's")) +
-          "; see can/bus/unix_bus.hpp)";
+    err = "'" + shown + "' " + why +
+          (shared ? ": refused (see the shared bus risk in can/bus/unix_bus.hpp)"
+                  : ": refused (a private bus folder must be this user's alone; see can/bus/unix_bus.hpp)");
     ::close(fd);
     return -1;
   }
