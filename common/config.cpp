@@ -286,18 +286,32 @@ bool validate(const Params& p, ConfigError& err) {
   for (const auto& spec : param_table()) {
     if (!check_param_value(spec, spec.get(p), "parameters", err)) return false;
   }
-  const double perigee_m = p.orbit.radius_m * (1.0 - p.orbit.eccentricity);
-  if (perigee_m < kMinPerigeeRadius_m) {
-    err.message = "parameters: perigee radius orbit.radius_m * (1 - orbit.eccentricity) = " +
-                  fmt_double(perigee_m) + " m is below " + fmt_double(kMinPerigeeRadius_m) +
-                  " m (100 km altitude)";
-    return false;
-  }
-  if (p.tether.length_m > kMaxLengthOverRadius * perigee_m) {
-    err.message = "parameters: tether.length_m = " + fmt_double(p.tether.length_m) +
-                  " m exceeds " + fmt_double(kMaxLengthOverRadius) +
-                  " of the perigee radius; the model (Eq. 8) needs L/r << 1";
-    return false;
+  // The same geometric limits hold for the truth and for the controller's model.
+  struct Geometry {
+    const char* radius_key;
+    const char* eccentricity_key;
+    const char* length_key;
+    const OrbitParams& orbit;
+    const TetherParams& tether;
+  };
+  for (const Geometry& g :
+       {Geometry{"orbit.radius_m", "orbit.eccentricity", "tether.length_m", p.orbit, p.tether},
+        Geometry{"model.orbit_radius_m", "model.orbit_eccentricity", "model.tether_length_m",
+                 p.model.orbit, p.model.tether}}) {
+    const double perigee_m = g.orbit.radius_m * (1.0 - g.orbit.eccentricity);
+    if (perigee_m < kMinPerigeeRadius_m) {
+      err.message = std::string("parameters: perigee radius ") + g.radius_key + " * (1 - " +
+                    g.eccentricity_key + ") = " + fmt_double(perigee_m) + " m is below " +
+                    fmt_double(kMinPerigeeRadius_m) + " m (100 km altitude)";
+      return false;
+    }
+    if (g.tether.length_m > kMaxLengthOverRadius * perigee_m) {
+      err.message = std::string("parameters: ") + g.length_key + " = " +
+                    fmt_double(g.tether.length_m) + " m exceeds " +
+                    fmt_double(kMaxLengthOverRadius) +
+                    " of the perigee radius; the model (Eq. 8) needs L/r << 1";
+      return false;
+    }
   }
   if (!(p.safety.resume_theta_min_deg < p.safety.resume_theta_max_deg)) {
     err.message = "parameters: safety.resume_theta_min_deg = " +

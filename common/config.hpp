@@ -3,7 +3,8 @@
 // Contract:
 //  - The configurable parameters are exactly those of param_table() (common/params.hpp). A TOML
 //    file holds one table per section ([orbit], [tether], [field], [actuator], [sensor],
-//    [controller], [plant]); each key of a section is the parameter's name without the section,
+//    [controller], [safety], [plant], and [model], the controller's
+//    model of the physical parameters); each key of a section is the parameter's name without the section,
 //    e.g.
 //        [orbit]
 //        radius_m = 7.0e6
@@ -49,6 +50,7 @@ bool apply_set(Params& p, std::string_view assignment, ConfigError& err);
 //  - perigee radius a (1 - e) at least kMinPerigeeRadius_m (100 km above a 6371 km Earth);
 //  - tether length at most kMaxLengthOverRadius of the perigee radius, because Eq. 8 drops
 //    terms of order (L/r)^3 and the model assumes L/r << 1;
+//  - both checks above for the truth (orbit.*, tether.*) and for the controller's model (model.*);
 //  - the resume set non-empty: safety.resume_theta_min_deg < safety.resume_theta_max_deg.
 bool validate(const Params& p, ConfigError& err);
 

@@ -17,11 +17,23 @@ ControlOutput control_law(const Physics& ph, double t_s, const TetherState& sens
   const double c = std::cos(sensed.theta_rad);
   const double e = wrap_angle_rad(sensed.theta_rad - target_rad);
   ControlOutput out{};
-  out.term1 = 3.0 * b2 * L / (2.0 * d.mass_kg) * o.r_m * o.theta1_dot_rad_s *
-              (c + L / (2.0 * o.r_m));
+  if (ph.circular()) {  // Eq. 13 exactly as the paper writes it
+    out.term1 = 3.0 * b2 * L / (2.0 * d.mass_kg) * o.r_m * o.theta1_dot_rad_s *
+                (c + L / (2.0 * o.r_m));
+    out.term4 = -3.0 * o.theta1_dot_rad_s * o.theta1_dot_rad_s * s * c;
+  } else {  // the exact feedback-linearizing law for Eq. 9 (see the header)
+    const double k_emf = 3.0 * b2 * L / (2.0 * d.mass_kg);  // 3 B^2 L / (2 m_c)
+    out.term1 = k_emf * (o.r_m * o.theta1_dot_rad_s * (c + L / (2.0 * o.r_m)) - o.r_dot_m_s * s);
+    const double gm = ph.params().orbit.gm_m3_s2;
+    const double inv_r = 1.0 / o.r_m;
+    const double gm_r2 = gm * inv_r * inv_r;
+    out.term4 = 3.0 / (2.0 * L) *
+                    (s * (o.r_ddot_m_s2 - o.r_m * o.theta1_dot_rad_s * o.theta1_dot_rad_s + gm_r2) -
+                     c * (o.r_m * o.theta1_ddot_rad_s2 + 2.0 * o.r_dot_m_s * o.theta1_dot_rad_s)) -
+                o.theta1_ddot_rad_s2 - 3.0 * gm_r2 * inv_r * s * c;
+  }
   out.term2 = 3.0 * b2 * L * L / (4.0 * d.mass_kg) * sensed.rate_rad_s;
   out.term3 = g.k1_per_s * sensed.rate_rad_s + g.k2_per_s2 * e;
-  out.term4 = -3.0 * o.theta1_dot_rad_s * o.theta1_dot_rad_s * s * c;
   const double num = out.term1 + out.term2;
   const double den = out.term3 + out.term4;
   out.res_u_unclamped_ohm = num / den - d.res_i_ohm;

@@ -6,8 +6,22 @@
 //   term3 = K1 theta2dot + K2 e,   e = wrap(theta2 - theta2f) in (-pi, pi]
 //   term4 = -3 theta1dot^2 sin(theta2) cos(theta2)
 // which, inserted into Eq. 9/10, gives the closed loop  e'' + K1 e' + K2 e = 0  (Eqs. 14-15),
-// K1 = 2 zeta wn, K2 = wn^2. Orbit quantities (r, theta1dot, B) come from Physics::orbit(t), so
-// the law is exact on the circular orbit and an approximation on an ellipse.
+// K1 = 2 zeta wn, K2 = wn^2. On a circular orbit (Physics::circular()) this is the law, computed
+// exactly as written above.
+//
+// Elliptic orbit (eccentricity > 0): the exact feedback-linearizing law for Eq. 9. Eq. 9 per unit
+// inertia is  theta2ddot = f(theta2, t) - (3 B^2 L / (2 m_c Res)) [bracket of Eq. 2],  with
+//   f = (3/2L) [ sin(theta2) (rddot - r theta1dot^2 + GM/r^2)
+//                - cos(theta2) (r theta1ddot + 2 rdot theta1dot) ]
+//       - theta1ddot - 3 (GM/r^3) sin(theta2) cos(theta2)
+// (the GM/r^2 term is Eq. 9's (1/2)(L/r) gravity term; on a circle GM/r^2 = r theta1dot^2 and f
+// reduces to term4). Asking theta2ddot = -K1 theta2dot - K2 e gives the same form
+// Res = (term1 + term2) / (term3 + term4) with
+//   term1 = (3 B^2 L / 2 m_c) [ r theta1dot (cos(theta2) + L/(2r)) - rdot sin(theta2) ]
+//   term4 = f
+// and term2, term3 as above; r, rdot, rddot, theta1dot, theta1ddot and B = B(r) from
+// Physics::orbit(t). The closed loop is then e'' + K1 e' + K2 e = 0 on the ellipse as well (up to
+// the sample-and-hold of the caller).
 //
 // Actuator mapping (a passive resistor in [0, actuator.res_u_max_ohm], or open):
 //   unclamped finite and in [0, max]    -> command it,          Saturation::None

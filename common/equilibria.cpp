@@ -55,14 +55,22 @@ Linearization linearize(const Physics& ph, double theta_rad, double res_total_oh
   Linearization lin{};
   lin.jacobian = {0.0, 1.0, a, -kd};
   lin.eigenvalues = {es.eigenvalues()(0), es.eigenvalues()(1)};
-  const double tol = 1e-9 * J.norm();
-  bool any_pos = false;
-  bool all_neg = true;
-  for (const auto& ev : lin.eigenvalues) {
-    if (ev.real() > tol) any_pos = true;
-    if (!(ev.real() < -tol)) all_neg = false;
+  // Analytic criterion for a 2x2 Jacobian: trace tr = -k_d, determinant det = -a. det < 0: a
+  // saddle (unstable); det > 0 and tr < 0: stable (node or focus); det > 0 and tr = 0: a centre
+  // (marginal); det = 0 to rounding (a fold): marginal.
+  const double det = -a;
+  const double trace = -kd;
+  const double det_tol = 1e-12 * (std::abs(3.0 * w * w * std::cos(2.0 * theta_rad)) +
+                                  std::abs(k * r * w * std::sin(theta_rad)));
+  if (det < -det_tol) {
+    lin.stability = Stability::Unstable;
+  } else if (det > det_tol && trace < 0.0) {
+    lin.stability = Stability::Stable;
+  } else if (det > det_tol && trace > 0.0) {
+    lin.stability = Stability::Unstable;
+  } else {
+    lin.stability = Stability::Marginal;
   }
-  lin.stability = any_pos ? Stability::Unstable : (all_neg ? Stability::Stable : Stability::Marginal);
   return lin;
 }
 

@@ -14,10 +14,12 @@
 //
 // Linearization (Eigen): x = (theta, rate), J = [[0, 1], [a, -k_d]] with
 //   a   = -3 w^2 cos(2 th) + (3 B^2 L / (2 m_c Res)) r w sin(th),  k_d = 3 B^2 L^2 / (4 m_c Res),
-// eigenvalues from Eigen::EigenSolver. The damping is weak (k_d ~ 1e-7 1/s), so a stable focus has
-// real parts ~ -1e-7: classification uses a tolerance of 1e-9 * |J| (far below k_d/2 for any
-// realistic resistance): Stable if all Re < -tol, Unstable if any Re > tol, Marginal otherwise
-// (e.g. open circuit: undamped centre). `stable` == (stability == Stable).
+// eigenvalues from Eigen::EigenSolver (reported). Classification by the analytic criterion on the
+// trace tr = -k_d and determinant det = -a (not by the eigenvalues' real parts, which for a
+// stable focus scale as 1/Res and fall below any fixed tolerance at large Res): Unstable if
+// det < 0 (saddle) or tr > 0; Stable if det > 0 and tr < 0; Marginal if det > 0 and tr = 0 (open
+// circuit: undamped centre) or det = 0 to rounding (|det| <= 1e-12 times the magnitude of a's
+// two terms: a fold). `stable` == (stability == Stable).
 //
 // Eq. 12 approximations (Res compared with Res_crit):
 //   cos(th) ~ -L/(2r)                           (two roots near +-90 deg, any Res)
@@ -38,7 +40,7 @@ const char* to_string(Stability s);
 
 struct Equilibrium {
   double theta_rad;  // in (-pi, pi]
-  bool stable;       // all eigenvalues strictly in the left half plane (beyond tolerance)
+  bool stable;       // stability == Stable (trace < 0 < determinant of the Jacobian)
   std::array<std::complex<double>, 2> eigenvalues;  // 1/s
   Stability stability = Stability::Marginal;
   bool double_root = false;  // root at an extremum of g (fold): multiplicity 2

@@ -2,6 +2,7 @@
 
 #include <array>
 #include <cmath>
+#include <string>
 #include <type_traits>
 
 namespace tether {
@@ -51,6 +52,14 @@ constexpr bool fits_kind(ParamKind kind) {
   }
 #define TETHER_PARAM(section, name, unit, lo, hi, desc) \
   TETHER_PARAM_OF_KIND(ParamKind::Real, section, name, unit, lo, hi, desc)
+// The controller's model of a physical parameter: key "model.<section>_<name>", field
+// p.model.<section>.<name>.
+#define TETHER_MODEL_PARAM(section, name, unit, lo, hi, desc)                               \
+  ParamSpec {                                                                             \
+    "model." #section "_" #name, unit, ParamKind::Real, lo, hi, desc,                     \
+        [](const Params& p) { return p.model.section.name; },                              \
+        [](Params& p, double v) { p.model.section.name = v; }                             \
+  }
 #define TETHER_INT_PARAM(section, name, unit, lo, hi, desc) \
   TETHER_PARAM_OF_KIND(ParamKind::Integer, section, name, unit, lo, hi, desc)
 
@@ -66,6 +75,15 @@ const std::array kTable{
     TETHER_PARAM(tether, lc_fraction, "-", 0.5, 0.5, "l_c / L, fixed: uniform tether (Eq. 9)"),
     TETHER_PARAM(field, dipole_moment_A_m2, "A m^2", 1.0e20, 1.0e24, "Earth dipole moment"),
     TETHER_PARAM(field, mu0_over_4pi_T_m_A, "T m/A", 1.0e-7, 1.0e-7, "mu0 / 4 pi (fixed)"),
+    TETHER_MODEL_PARAM(orbit, radius_m, "m", 6.5e6, 5.0e7, "controller's model: orbit radius"),
+    TETHER_MODEL_PARAM(orbit, eccentricity, "-", 0.0, 0.5, "controller's model: eccentricity"),
+    TETHER_MODEL_PARAM(orbit, gm_m3_s2, "m^3/s^2", 1.0e13, 1.0e15, "controller's model: GM"),
+    TETHER_MODEL_PARAM(tether, length_m, "m", 10.0, 1.0e5, "controller's model: tether length"),
+    TETHER_MODEL_PARAM(tether, area_m2, "m^2", 1.0e-9, 1.0e-3, "controller's model: cross-section"),
+    TETHER_MODEL_PARAM(tether, resistivity_ohm_m, "ohm m", 1.0e-9, 1.0e-5, "controller's model: resistivity"),
+    TETHER_MODEL_PARAM(tether, density_kg_m3, "kg/m^3", 100.0, 2.5e4, "controller's model: density"),
+    TETHER_MODEL_PARAM(tether, lc_fraction, "-", 0.5, 0.5, "controller's model: l_c / L (fixed)"),
+    TETHER_MODEL_PARAM(field, dipole_moment_A_m2, "A m^2", 1.0e20, 1.0e24, "controller's model: dipole moment"),
     TETHER_PARAM(actuator, res_u_max_ohm, "ohm", 1.0, 1.0e5, "variable resistor maximum"),
     TETHER_PARAM(actuator, quantization_ohm, "ohm", 0.0, 1.0e3, "resistor step, 0 = none"),
     TETHER_PARAM(actuator, slew_ohm_per_s, "ohm/s", 0.0, 1.0e6, "slew limit, 0 = none"),
@@ -103,6 +121,7 @@ const std::array kTable{
 }  // namespace
 
 #undef TETHER_INT_PARAM
+#undef TETHER_MODEL_PARAM
 #undef TETHER_PARAM
 #undef TETHER_PARAM_OF_KIND
 
@@ -113,6 +132,54 @@ const ParamSpec* find_param(std::string_view key) {
     if (spec.key == key) return &spec;
   }
   return nullptr;
+}
+
+Params model_params(const Params& p) {
+  Params m = p;
+  m.orbit = p.model.orbit;
+  m.tether = p.model.tether;
+  m.field = p.model.field;
+  m.field.mu0_over_4pi_T_m_A = p.field.mu0_over_4pi_T_m_A;  // a constant, not modelled
+  return m;
+}
+
+namespace {
+// Each model key with the truth key it mirrors: "model.tether_length_m" -> "tether.length_m"
+// (the section is the name up to its first '_'). Built once from the table.
+struct KeyPair {
+  const ParamSpec* model;
+  const ParamSpec* truth;
+};
+const std::vector<KeyPair>& model_key_pairs() {
+  static const std::vector<KeyPair> pairs = [] {
+    std::vector<KeyPair> out;
+    constexpr std::string_view kPrefix = "model.";
+    for (const auto& spec : kTable) {
+      if (spec.key.substr(0, kPrefix.size()) != kPrefix) continue;
+      std::string t(spec.key.substr(kPrefix.size()));
+      t[t.find('_')] = '.';
+      out.push_back(KeyPair{&spec, find_param(t)});
+    }
+    return out;
+  }();
+  return pairs;
+}
+}  // namespace
+
+std::vector<ModelMismatch> model_pairs(const Params& p) {
+  std::vector<ModelMismatch> out;
+  for (const KeyPair& k : model_key_pairs()) {
+    out.push_back(ModelMismatch{k.truth->key, k.model->key, k.model->get(p), k.truth->get(p)});
+  }
+  return out;
+}
+
+std::vector<ModelMismatch> model_mismatch(const Params& p) {
+  std::vector<ModelMismatch> out;
+  for (const ModelMismatch& m : model_pairs(p)) {
+    if (m.model != m.truth) out.push_back(m);
+  }
+  return out;
 }
 
 }  // namespace tether

@@ -13,12 +13,21 @@
 //    Integer parameters are held in integer fields (uint32_t); the table still reads and writes
 //    every value as a double, which holds each admissible integer exactly (all ranges < 2^32).
 //  - derive() computes the constants that follow from the parameters (m_c, Res_i, B, omega).
+//  - Truth and model: orbit.*, tether.* and field.* are the plant's truth, the physics the plant
+//    (tether-plant, the simulated plant of tether-sim) integrates. model.* is the controller's
+//    own copy of the same physical parameters, the values its control law (Eq. 13) and target
+//    checks are computed from, keyed model.<section>_<name> ("model.tether_length_m" mirrors
+//    "tether.length_m"), with the same unit, range and the paper's defaults. Changing one side
+//    leaves the other alone, so a truth that differs from the model is one --set away.
+//    model_params() is the Params the controller's Physics is built from (common/physics.hpp:
+//    model_physics, truth_physics); model_mismatch() lists every mirrored pair that differs.
 #pragma once
 
 #include <cstdint>
 #include <numbers>
 #include <span>
 #include <string_view>
+#include <vector>
 
 namespace tether {
 
@@ -100,10 +109,19 @@ struct PlantParams {
   double step_s = 1.0;  // fixed RK4 step of the plant emulator, simulation seconds
 };
 
+// The controller's model of the physical parameters (see the contract above). field's
+// mu0_over_4pi is a constant of nature and not mirrored (it stays at its fixed value).
+struct ModelParams {
+  OrbitParams orbit;
+  TetherParams tether;
+  FieldParams field;
+};
+
 struct Params {
   OrbitParams orbit;
   TetherParams tether;
   FieldParams field;
+  ModelParams model;
   ActuatorParams actuator;
   SensorParams sensor;
   ControllerParams controller;
@@ -148,5 +166,22 @@ std::span<const ParamSpec> param_table();
 
 // The spec for `key`, or nullptr when no such parameter exists.
 const ParamSpec* find_param(std::string_view key);
+
+// `p` with its truth (orbit, tether, field) replaced by the controller's model (p.model): the
+// parameters the controller's Physics is built from. Every other section is p's own.
+Params model_params(const Params& p);
+
+// One mirrored parameter: the model's key ("model.tether_length_m") and the truth's key
+// ("tether.length_m") it mirrors, with both values.
+struct ModelMismatch {
+  std::string_view truth_key;
+  std::string_view model_key;
+  double model;
+  double truth;
+};
+// Every model.* parameter paired with its truth parameter, in table order.
+std::vector<ModelMismatch> model_pairs(const Params& p);
+// The pairs whose values differ (empty when the model is the truth).
+std::vector<ModelMismatch> model_mismatch(const Params& p);
 
 }  // namespace tether

@@ -35,6 +35,10 @@ Physics::Physics(const Params& p) : p_(p), d_(derive(p)) {
   circ_inv_r_ = 1.0 / a;
 }
 
+Physics model_physics(const Params& p) { return Physics(model_params(p)); }
+
+Physics truth_physics(const Params& p) { return Physics(p); }
+
 OrbitState Physics::orbit(double t_s) const {
   const double a = p_.orbit.radius_m;
   if (circular_) {

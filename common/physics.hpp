@@ -121,6 +121,13 @@ class Physics {
                               double);
 };
 
+// The controller's Physics: built from the model (model_params(p), common/params.hpp), the
+// physics its control law and target checks use.
+Physics model_physics(const Params& p);
+// The plant's Physics: built from the truth (p's orbit, tether, field), the physics the plant
+// integrates. Identical to model_physics(p) when model_mismatch(p) is empty.
+Physics truth_physics(const Params& p);
+
 // One fixed RK4 step (Boost.Odeint runge_kutta4), input held constant over the step.
 // Implementation note: the four stage angles differ by h*rate; sin/cos of a stage angle within
 // 0.01 rad of the first stage's are formed by the addition theorem with Taylor series of the

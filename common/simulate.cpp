@@ -12,6 +12,7 @@
 #include <boost/numeric/odeint/stepper/runge_kutta_fehlberg78.hpp>
 #include <boost/numeric/odeint/stepper/generation.hpp>
 #include <boost/numeric/odeint/stepper/runge_kutta_dopri5.hpp>
+#include <boost/numeric/odeint/stepper/bulirsch_stoer_dense_out.hpp>
 #include <cmath>
 #include <limits>
 #include <stdexcept>
@@ -96,17 +97,14 @@ AdaptiveRun integrate_adaptive(const Physics& ph, const TetherState& x0, const R
   return AdaptiveRun{TetherState{y[0], y[1] * w}, accepted};
 }
 
-NaturalResult simulate_natural(const Physics& ph, double from_rad, double res_u_ohm,
-                               double duration_s, double rtol,
-                               const std::function<void(const Sample&)>& on_sample,
-                               double sample_every_s) {
-  require(duration_s > 0.0 && std::isfinite(duration_s), "simulate_natural: duration must be > 0");
-  require(rtol >= 1e-14 && rtol <= 1e-2, "simulate_natural: rtol must be in [1e-14, 1e-2]");
-  require(sample_every_s > 0.0, "simulate_natural: sample_every_s must be > 0");
-  require(std::isfinite(from_rad), "simulate_natural: start angle must be finite");
-  require(!std::isnan(res_u_ohm) && res_u_ohm + ph.derived().res_i_ohm > 0.0,
-          "simulate_natural: Res_u + Res_i must be > 0");
+namespace {
 
+// The body of simulate_natural for one dense-output stepper type.
+template <class DenseStepper>
+NaturalResult run_natural(DenseStepper stepper, const Physics& ph, double from_rad,
+                          double res_u_ohm, double duration_s,
+                          const std::function<void(const Sample&)>& on_sample,
+                          double sample_every_s) {
   const ResistorInput u{std::isinf(res_u_ohm), std::isinf(res_u_ohm) ? 0.0 : res_u_ohm};
   ControlOutput held{};
   held.command = u;
@@ -133,8 +131,6 @@ NaturalResult simulate_natural(const Physics& ph, double from_rad, double res_u_
     dydt[0] = d.theta_rad;
     dydt[1] = d.rate_rad_s / w;
   };
-  namespace odeint = boost::numeric::odeint;
-  auto stepper = odeint::make_dense_output(rtol, rtol, odeint::runge_kutta_dopri5<State>());
   stepper.initialize(State{from_rad, 0.0}, 0.0, 1.0);
 
   NaturalResult res{};
@@ -230,9 +226,48 @@ NaturalResult simulate_natural(const Physics& ph, double from_rad, double res_u_
   return res;
 }
 
+}  // namespace
+
+const char* to_string(NaturalMethod m) {
+  switch (m) {
+    case NaturalMethod::BulirschStoer: return "bulirsch_stoer";
+    case NaturalMethod::Dopri5: return "dopri5";
+  }
+  return "?";
+}
+
+NaturalResult simulate_natural(const Physics& ph, double from_rad, double res_u_ohm,
+                               double duration_s, double rtol,
+                               const std::function<void(const Sample&)>& on_sample,
+                               double sample_every_s, NaturalMethod method) {
+  require(duration_s > 0.0 && std::isfinite(duration_s), "simulate_natural: duration must be > 0");
+  require(rtol >= 1e-14 && rtol <= 1e-2, "simulate_natural: rtol must be in [1e-14, 1e-2]");
+  require(sample_every_s > 0.0, "simulate_natural: sample_every_s must be > 0");
+  require(std::isfinite(from_rad), "simulate_natural: start angle must be finite");
+  require(!std::isnan(res_u_ohm) && res_u_ohm + ph.derived().res_i_ohm > 0.0,
+          "simulate_natural: Res_u + Res_i must be > 0");
+
+  using State = std::array<double, 2>;
+  namespace odeint = boost::numeric::odeint;
+  if (method == NaturalMethod::Dopri5) {
+    return run_natural(odeint::make_dense_output(rtol, rtol, odeint::runge_kutta_dopri5<State>()),
+                       ph, from_rad, res_u_ohm, duration_s, on_sample, sample_every_s);
+  }
+  return run_natural(odeint::bulirsch_stoer_dense_out<State>(rtol, rtol), ph, from_rad, res_u_ohm,
+                     duration_s, on_sample, sample_every_s);
+}
+
 ManeuverResult simulate_maneuver(const Physics& ph, double from_rad, double to_rad,
                                  const ControlGains& g, double duration_s, double dt_s,
                                  const std::function<void(const Sample&)>& on_sample,
+                                 double sample_every_s) {
+  return simulate_maneuver(ph, ph, from_rad, to_rad, g, duration_s, dt_s, on_sample,
+                           sample_every_s);
+}
+
+ManeuverResult simulate_maneuver(const Physics& ph, const Physics& model, double from_rad,
+                                 double to_rad, const ControlGains& g, double duration_s,
+                                 double dt_s, const std::function<void(const Sample&)>& on_sample,
                                  double sample_every_s) {
   require(duration_s > 0.0 && std::isfinite(duration_s), "simulate_maneuver: duration must be > 0");
   require(dt_s > 0.0 && std::isfinite(dt_s), "simulate_maneuver: dt must be > 0");
@@ -245,7 +280,7 @@ ManeuverResult simulate_maneuver(const Physics& ph, double from_rad, double to_r
   res.max_res_u_ohm = -std::numeric_limits<double>::infinity();
   res.min_res_u_unclamped_ohm = std::numeric_limits<double>::infinity();
   res.max_res_u_unclamped_ohm = -std::numeric_limits<double>::infinity();
-  const double max = ph.params().actuator.res_u_max_ohm;
+  const double max = model.params().actuator.res_u_max_ohm;
   SettleTracker settle;  // 0.1 deg
 
   TetherState x{from_rad, 0.0};
@@ -255,7 +290,7 @@ ManeuverResult simulate_maneuver(const Physics& ph, double from_rad, double to_r
   for (long i = 0; i < n; ++i) {
     const double h = std::min(dt_s, duration_s - t);
     settle.add(t, x.theta_rad, to_rad);
-    const ControlOutput u = control_law(ph, t, x, to_rad, g);
+    const ControlOutput u = control_law(model, t, x, to_rad, g);
     const double cmd = u.command.open_circuit ? max : u.command.res_u_ohm;
     res.min_res_u_ohm = std::min(res.min_res_u_ohm, cmd);
     res.max_res_u_ohm = std::max(res.max_res_u_ohm, cmd);
@@ -279,7 +314,7 @@ ManeuverResult simulate_maneuver(const Physics& ph, double from_rad, double to_r
   res.settle_time_s = settle.settle_time_s();
   res.settled = !settle.outside(x.theta_rad, to_rad);
   res.final_theta_rad = x.theta_rad;
-  if (on_sample) on_sample(make_sample(ph, t, x, control_law(ph, t, x, to_rad, g)));
+  if (on_sample) on_sample(make_sample(ph, t, x, control_law(model, t, x, to_rad, g)));
   return res;
 }
 

@@ -1,9 +1,11 @@
 // Offline runs used by tether-sim and the tests.
 //
 // simulate_natural (Fig. 4): the tether starts at rest at from_rad and the control resistance is
-//   stepped to res_u_ohm (held constant). Integrated with Boost.Odeint's controlled, dense-output
-//   Dormand-Prince 5(4) stepper (runge_kutta_dopri5) at relative tolerance rtol, on the scaled
-//   state y = (theta, rate/omega) with absolute tolerance = rtol (both components O(1)).
+//   stepped to res_u_ohm (held constant). Integrated with a Boost.Odeint dense-output stepper
+//   (NaturalMethod: Bulirsch-Stoer by default, or Dormand-Prince 5(4)) at relative tolerance
+//   rtol, on the scaled state y = (theta, rate/omega) with absolute tolerance = rtol (both
+//   components O(1)). On an ellipse the swings are chaotic and a loose low-order solution
+//   diverges from the true one within a day; the convergence in rtol is tested.
 //   The error |theta - theta_eq| is checked on the dense output every check_every_s = 60 s (and
 //   at every step end); the last crossing of each threshold is refined by bisection on the
 //   dense output to ~1e-3 s. target_theta_rad = the stable equilibrium of Eq. 11 at res_u_ohm
@@ -12,8 +14,9 @@
 //   on_sample (may be empty) receives a row every sample_every_s (> 0), starting at t = 0;
 //   its ControlOutput holds the constant command (terms 0, saturation None).
 //
-// simulate_maneuver (Figs. 5-7): fixed-step RK4 at dt_s, the control law Eq. 13 sampled from the
-//   true state at the start of every step and held (zero-order hold) over it -- exactly what the
+// simulate_maneuver (Figs. 5-7): fixed-step RK4 at dt_s of the truth plant, the control law Eq. 13
+//   (computed with the controller's model Physics) sampled from the true state at the start of
+//   every step and held (zero-order hold) over it -- exactly what the
 //   rig does in lockstep. settle_time_s = the last step time at which |wrap(theta - to)| > 0.1 deg
 //   (0 if never; the end of the run counts as a step): SettleTracker (common/settle.hpp). min/max_res_u_ohm as commanded (after clamping; open circuit counts as max),
 //   min/max_res_u_unclamped_ohm over finite unclamped values, saturated_s = total time with
@@ -64,10 +67,17 @@ AdaptiveRun integrate_adaptive(const Physics& ph, const TetherState& x0, const R
                                const std::function<void(double, const TetherState&)>& observer,
                                double observe_every_s);
 
+// The dense-output integrator of simulate_natural: Bulirsch-Stoer (Boost.Odeint
+// bulirsch_stoer_dense_out, extrapolation of variable order; the default, for long and chaotic
+// runs) or Dormand-Prince 5(4) (runge_kutta_dopri5, the method SciPy's RK45 uses).
+enum class NaturalMethod : unsigned char { BulirschStoer, Dopri5 };
+const char* to_string(NaturalMethod m);  // "bulirsch_stoer", "dopri5"
+
 NaturalResult simulate_natural(const Physics& ph, double from_rad, double res_u_ohm,
                                double duration_s, double rtol,
                                const std::function<void(const Sample&)>& on_sample,
-                               double sample_every_s);
+                               double sample_every_s,
+                               NaturalMethod method = NaturalMethod::BulirschStoer);
 
 struct ManeuverResult {
   double settle_time_s, final_theta_rad, min_res_u_ohm, max_res_u_ohm, min_res_u_unclamped_ohm,
@@ -78,9 +88,19 @@ struct ManeuverResult {
   long steps = 0;
 };
 
+// The plant and the controller share one Physics (the model is the truth).
 ManeuverResult simulate_maneuver(const Physics& ph, double from_rad, double to_rad,
                                  const ControlGains& g, double duration_s, double dt_s,
                                  const std::function<void(const Sample&)>& on_sample,
+                                 double sample_every_s = 0.0);
+
+// Truth and model apart: `truth` is integrated (and gives each Sample's electrical values); the
+// control law is evaluated with `model` (the controller's Physics, model_physics()), which also
+// supplies the actuator range it clamps to. With truth and model built from equal parameters the
+// result is bit-identical to the one-Physics form.
+ManeuverResult simulate_maneuver(const Physics& truth, const Physics& model, double from_rad,
+                                 double to_rad, const ControlGains& g, double duration_s,
+                                 double dt_s, const std::function<void(const Sample&)>& on_sample,
                                  double sample_every_s = 0.0);
 
 }  // namespace tether

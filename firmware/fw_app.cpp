@@ -562,7 +562,7 @@ ParseResult parse_fw_args(int argc, const char* const* argv, FwOptions& out) {
     }
   }
   if (!validate(o.params, ce)) return fail(ce.message);
-  const Physics ph(o.params);
+  const Physics ph = model_physics(o.params);  // the controller's model (model.*), not the truth
   const TargetCheck tc = check_target(ph, deg_to_rad(o.params.controller.target_deg));
   if (!tc.ok) {
     char buf[64];
@@ -634,7 +634,7 @@ int run_fw(const FwOptions& o, const std::atomic<bool>& stop) {
       log->warn("--rt: {}", w);
     }
   }
-  const Physics ph(o.params);
+  const Physics ph = model_physics(o.params);  // the controller's model (model.*), not the truth
   Controller ctl(ph, o.limits, o.mode);
   NodeConfig nc;
   nc.heartbeat_timeout_ns = static_cast<int64_t>(o.heartbeat_timeout_s * 1e9);
@@ -644,6 +644,8 @@ int run_fw(const FwOptions& o, const std::atomic<bool>& stop) {
   log->info("bus {} target {:.4f} deg (Res_u* {:.2f} Ohm) wn {} zeta {} initial mode {}", o.bus,
             o.params.controller.target_deg, ctl.target_res_u_ohm(), ctl.wn_rad_s(), ctl.zeta(),
             to_string(o.mode));
+  log->info("physics: model (the controller's model.* parameters; {} differ from the truth)",
+            model_mismatch(o.params).size());
   log->info("faults: stale after {} cycles, recover after {}, actuator mismatch after {}",
             o.limits.stale_cycles, o.limits.recover_cycles, o.limits.actuator_mismatch_cycles);
   Runner r{o, ctl, *node, *tel, *log, stop, start_ns};

@@ -245,6 +245,7 @@ int main(int argc, char** argv) {
   plant::PlantNode node(params, nc);
   plant::RunStats stats;
 
+  spdlog::info("physics: truth (orbit.*, tether.*, field.*; the controller's model.* is not used)");
   spdlog::info("bus {} mode {} time scale {} from {} deg step {} s sensor period {} s duration {} s",
                bus.name(), lockstep ? "lockstep" : "real time", time_scale, from_deg,
                params.plant.step_s, params.sensor.period_s, duration_s);

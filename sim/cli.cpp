@@ -246,6 +246,28 @@ void require_circular(const Params& p, const char* what) {
   }
 }
 
+// The parameters where the controller's model differs from the plant's truth, as JSON:
+// {"tether.length_m": {"model": 5000, "truth": 5500}, ...}; {} when the model is the truth.
+Json mismatch_json(const Params& p) {
+  Json j = Json::object();
+  for (const ModelMismatch& m : model_mismatch(p)) {
+    j[std::string(m.truth_key)] = Json{{"model", jnum(m.model)}, {"truth", jnum(m.truth)}};
+  }
+  return j;
+}
+
+// One text line naming every differing parameter, or "" when the model is the truth.
+std::string mismatch_text(const Params& p) {
+  const auto mm = model_mismatch(p);
+  if (mm.empty()) return "";
+  std::string s = "  the controller's model differs from the truth plant:";
+  for (std::size_t i = 0; i < mm.size(); ++i) {
+    s += (i == 0 ? " " : "; ") + std::string(mm[i].truth_key) + " truth " + num(mm[i].truth) +
+         ", model (" + std::string(mm[i].model_key) + ") " + num(mm[i].model);
+  }
+  return s + "\n";
+}
+
 // ----- CSV -------------------------------------------------------------------------------
 
 class CsvFile {
@@ -399,6 +421,7 @@ int run_resistance(const ResistanceCmd& cmd, std::ostream& out) {
 
 struct NaturalCmd : NumCmd {
   NumOpt *from = nullptr, *res_u = nullptr, *days = nullptr, *rtol = nullptr, *every = nullptr;
+  std::string integrator = "bulirsch_stoer";
   std::string csv;
   CLI::Option* csv_opt = nullptr;
 };
@@ -414,8 +437,13 @@ void add_natural(CLI::App& app, NaturalCmd& cmd) {
   cmd.res_u = &add_num(sub, cmd.nums, "--res-u", "OHM", "control resistance after the step (default 545.8)");
   cmd.days = &add_num(sub, cmd.nums, "--days", "N", "duration in days, (0, 3650] (default 400)");
   cmd.rtol = &add_num(sub, cmd.nums, "--rtol", "TOL",
-                      "relative tolerance of the Dormand-Prince integrator, [1e-14, 1e-2] "
-                      "(default 1e-10)");
+                      "relative (= absolute, on theta and rate/omega) tolerance of the "
+                      "integrator, [1e-14, 1e-2] (default 1e-10)");
+  sub->add_option("--integrator", cmd.integrator,
+                  "bulirsch_stoer (default: high order, for long and chaotic runs) or dopri5 "
+                  "(Dormand-Prince 5(4), SciPy's RK45)")
+      ->type_name("NAME")
+      ->check(CLI::IsMember({"bulirsch_stoer", "dopri5"}));
   cmd.every = &add_num(sub, cmd.nums, "--sample-every", "S",
                        "CSV row interval in seconds (default 300)");
   cmd.csv_opt = sub->add_option("--csv", cmd.csv, "write the trajectory as CSV")->type_name("FILE");
@@ -459,8 +487,10 @@ int run_natural(const NaturalCmd& cmd, std::ostream& out) {
                 num(s.e.power_W), num(ph.libration_energy(s.x))});
     };
   }
-  const NaturalResult r =
-      simulate_natural(ph, deg_to_rad(from_deg), res_u, duration_s, rtol, on_sample, every_s);
+  const NaturalMethod method =
+      cmd.integrator == "dopri5" ? NaturalMethod::Dopri5 : NaturalMethod::BulirschStoer;
+  const NaturalResult r = simulate_natural(ph, deg_to_rad(from_deg), res_u, duration_s, rtol,
+                                           on_sample, every_s, method);
   if (csv) csv->close();
   // "Settled to 1 deg" = no excursion beyond 1 deg during the last day of the run.
   const bool within_1deg_last_day = r.last_above_1deg_s <= duration_s - std::min(kDay_s, duration_s / 2);
@@ -479,6 +509,7 @@ int run_natural(const NaturalCmd& cmd, std::ostream& out) {
     j["min_theta_deg"] = jnum(rad_to_deg(r.min_theta_rad));
     j["final_theta_deg"] = jnum(rad_to_deg(r.final_theta_rad));
     j["rtol"] = jnum(rtol);
+    j["integrator"] = to_string(method);
     j["steps"] = r.steps;
     if (csv) {
       j["csv"] = cmd.csv;
@@ -503,7 +534,8 @@ int run_natural(const NaturalCmd& cmd, std::ostream& out) {
     out << "  NOT settled: still swinging more than 1 deg from the target in the last day\n";
   }
   out << "  final angle " << fixed(rad_to_deg(r.final_theta_rad), 3) << " deg ("
-      << r.steps << " adaptive steps, rtol " << num(rtol) << ")\n";
+      << r.steps << " adaptive steps of " << to_string(method) << ", rtol " << num(rtol)
+      << ")\n";
   if (csv) out << "  wrote " << csv->rows() << " rows to " << cmd.csv << '\n';
   return kExitOk;
 }
@@ -564,14 +596,15 @@ ManeuverSetup check_maneuver(const Physics& ph, const Params& p, const NumOpt& f
 
 int run_maneuver(const ManeuverCmd& cmd, std::ostream& out) {
   const Params p = load_params(cmd.c);
-  const Physics ph(p);
+  const Physics ph = truth_physics(p);     // the plant integrated
+  const Physics model = model_physics(p);  // the controller's law and target check
   const ManeuverSetup s =
-      check_maneuver(ph, p, *cmd.from, *cmd.to, *cmd.wn, *cmd.zeta, *cmd.hours, *cmd.dt);
+      check_maneuver(model, p, *cmd.from, *cmd.to, *cmd.wn, *cmd.zeta, *cmd.hours, *cmd.dt);
   const double duration_s = s.hours * kHour_s;
   const double every_s = in_range(*cmd.every, cmd.every->value_or(10.0), 0.0, duration_s, false, "s");
   auto csv = open_csv(cmd.csv_opt, cmd.csv);
   std::function<void(const Sample&)> on_sample;
-  const double res_i = ph.derived().res_i_ohm;
+  const double res_i = model.derived().res_i_ohm;
   if (csv) {
     csv->row({"t_s", "t_h", "theta_deg", "rate_rad_s", "res_u_ohm", "res_u_unclamped_ohm",
               "approx_res_u_ohm", "saturation", "open_circuit", "current_A", "emf_V", "power_W",
@@ -586,8 +619,9 @@ int run_maneuver(const ManeuverCmd& cmd, std::ostream& out) {
     };
   }
   const ControlGains g = ControlGains::from(s.zeta, s.wn);
-  const ManeuverResult r = simulate_maneuver(ph, deg_to_rad(s.from_deg), deg_to_rad(s.to_deg), g,
-                                             duration_s, s.dt, on_sample, every_s);
+  const ManeuverResult r = simulate_maneuver(ph, model, deg_to_rad(s.from_deg),
+                                             deg_to_rad(s.to_deg), g, duration_s, s.dt, on_sample,
+                                             every_s);
   if (csv) csv->close();
   if (cmd.c.json) {
     Json j;
@@ -609,6 +643,7 @@ int run_maneuver(const ManeuverCmd& cmd, std::ostream& out) {
     j["res_u_in_range"] = r.res_u_in_range;
     j["saturated_s"] = jnum(r.saturated_s);
     j["steps"] = r.steps;
+    j["model_mismatch"] = mismatch_json(p);
     if (csv) {
       j["csv"] = cmd.csv;
       j["csv_rows"] = csv->rows();
@@ -622,9 +657,17 @@ int run_maneuver(const ManeuverCmd& cmd, std::ostream& out) {
       << fixed(s.target_res_u_ohm, 3) << " Ohm)\n";
   if (p.orbit.eccentricity > 0.0) {
     out << "  elliptic orbit (e = " << num(p.orbit.eccentricity)
-        << "): the target is the circular-orbit equilibrium at the semi-major axis, and Eq. 13 "
-           "uses r(t), theta1-dot(t), B(t) -- an approximation there\n";
+        << "): the target is the circular-orbit equilibrium at the semi-major axis\n";
   }
+  if (p.model.orbit.eccentricity > 0.0) {
+    out << "  the controller's model orbit is elliptic (e = " << num(p.model.orbit.eccentricity)
+        << "): its law is the exact feedback linearization of Eq. 9 along r(t), theta1(t), "
+           "B(t)\n";
+  } else if (p.orbit.eccentricity > 0.0) {
+    out << "  the controller's model orbit is circular (model.orbit_eccentricity = 0): Eq. 13 "
+           "as on a circle, against an elliptic truth\n";
+  }
+  out << mismatch_text(p);
   if (r.settled) {
     out << "  within 0.1 deg of the target after " << fixed(r.settle_time_s / kHour_s, 2)
         << " h; final angle " << fixed(rad_to_deg(r.final_theta_rad), 3) << " deg\n";
@@ -768,7 +811,13 @@ void add_gains(CLI::App& app, GainsCmd& cmd) {
 int run_gains(const GainsCmd& cmd, std::ostream& out) {
   const Params p = load_params(cmd.c);
   require_circular(p, "the end equilibria of Eqs. 16-17");
-  const Physics ph(p);
+  if (p.model.orbit.eccentricity != 0.0) {
+    infeasible("the end equilibria of Eqs. 16-17 exist only on a circular orbit (Sec. III), but "
+               "the controller's model.orbit_eccentricity = " +
+               num(p.model.orbit.eccentricity) + "; set it to 0");
+  }
+  const Physics ph = model_physics(p);        // the gains are sized on the controller's model
+  const Physics truth = truth_physics(p);     // and checked against the truth plant
   // The criterion is for a critically damped loop; the check runs exactly that.
   const double from_deg = angle_deg(*cmd.from);
   const double to_deg = angle_deg(*cmd.to);
@@ -786,7 +835,7 @@ int run_gains(const GainsCmd& cmd, std::ostream& out) {
                num(to_deg) + " deg");
   }
   const ManeuverResult m =
-      simulate_maneuver(ph, deg_to_rad(from_deg), deg_to_rad(to_deg),
+      simulate_maneuver(truth, ph, deg_to_rad(from_deg), deg_to_rad(to_deg),
                         ControlGains::from(1.0, g.wn_max_rad_s), hours * kHour_s, dt, {}, 0.0);
   if (cmd.c.json) {
     Json check;
@@ -810,6 +859,7 @@ int run_gains(const GainsCmd& cmd, std::ostream& out) {
     j["term4_ref"] = jnum(g.term4_ref);
     j["path_crosses_singular"] = g.path_crosses_singular;
     j["check"] = check;
+    j["model_mismatch"] = mismatch_json(p);
     print_json(out, j);
     return kExitOk;
   }
@@ -827,6 +877,7 @@ int run_gains(const GainsCmd& cmd, std::ostream& out) {
       << fixed(m.max_res_u_unclamped_ohm, 1) << "] Ohm: "
       << (m.res_u_in_range ? "within the actuator range" : "OUT of the actuator range (clamped)")
       << '\n';
+  out << mismatch_text(p);
   return kExitOk;
 }
 

@@ -76,7 +76,7 @@ TEST(ParseFiniteDouble, RejectsJunkNanInfHexAndOverflow) {
 
 TEST(ParamSections, ListsEverySectionOnceInTableOrder) {
   const auto secs = param_sections();
-  const std::vector<std::string_view> want{"orbit",  "tether",     "field",  "actuator",
+  const std::vector<std::string_view> want{"orbit",  "tether",     "field",  "model", "actuator",
                                            "sensor", "controller", "safety", "plant"};
   EXPECT_EQ(secs, want);
 }
