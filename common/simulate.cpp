@@ -253,8 +253,10 @@ NaturalResult simulate_natural(const Physics& ph, double from_rad, double res_u_
     return run_natural(odeint::make_dense_output(rtol, rtol, odeint::runge_kutta_dopri5<State>()),
                        ph, from_rad, res_u_ohm, duration_s, on_sample, sample_every_s);
   }
-  return run_natural(odeint::bulirsch_stoer_dense_out<State>(rtol, rtol), ph, from_rad, res_u_ohm,
-                     duration_s, on_sample, sample_every_s);
+  // control_interpolation: the dense output (checks, samples, the end point) is held to the
+  // tolerance too, not only the step ends.
+  return run_natural(odeint::bulirsch_stoer_dense_out<State>(rtol, rtol, 1.0, 1.0, 0.0, true), ph,
+                     from_rad, res_u_ohm, duration_s, on_sample, sample_every_s);
 }
 
 ManeuverResult simulate_maneuver(const Physics& ph, double from_rad, double to_rad,
