@@ -39,6 +39,86 @@ TEST(ControlLaw, FeedbackLinearizesEq10WhenNotSaturated) {
   EXPECT_GT(checked, 30);
 }
 
+// Eq. 13 exactly as the paper writes it (the circular-orbit law), term by term.
+TEST(ControlLaw, OnACircleIsEq13BitForBit) {
+  const Physics ph(Params{});
+  const Derived& d = ph.derived();
+  const double L = 5000.0;
+  const double r = 7671.0e3;
+  const double w = d.omega_rad_s;
+  const double b2 = d.field_T * d.field_T;
+  const ControlGains g = ControlGains::from(1.0, 1.7e-4);
+  const double target = deg_to_rad(-14.08);
+  for (double deg : {-165.93, -82.82, -45.0, -14.08, 10.0}) {
+    for (double rate : {0.0, 3e-5, -7e-5}) {
+      const TetherState x{deg_to_rad(deg), rate};
+      const double s = std::sin(x.theta_rad);
+      const double c = std::cos(x.theta_rad);
+      const double t1 = 3.0 * b2 * L / (2.0 * d.mass_kg) * r * w * (c + L / (2.0 * r));
+      const double t2 = 3.0 * b2 * L * L / (4.0 * d.mass_kg) * rate;
+      const double t3 = g.k1_per_s * rate + g.k2_per_s2 * wrap_angle_rad(x.theta_rad - target);
+      const double t4 = -3.0 * w * w * s * c;
+      const ControlOutput out = control_law(ph, 1234.0, x, target, g);
+      EXPECT_EQ(out.term1, t1) << deg;
+      EXPECT_EQ(out.term2, t2) << deg;
+      EXPECT_EQ(out.term3, t3) << deg;
+      EXPECT_EQ(out.term4, t4) << deg;
+      EXPECT_EQ(out.res_u_unclamped_ohm, (t1 + t2) / (t3 + t4) - d.res_i_ohm) << deg;
+    }
+  }
+}
+
+// On an ellipse the law inserted into Eq. 9 (Physics::derivatives, written independently) gives
+// the linear closed loop exactly, at every point of the orbit.
+TEST(ControlLaw, FeedbackLinearizesEq9ExactlyOnAnEllipse) {
+  for (double e : {0.01, 0.05, 0.2}) {
+    Params p;
+    p.orbit.eccentricity = e;
+    const Physics ph(p);
+    const ControlGains g = ControlGains::from(1.0, 1.7e-4);
+    const double target = deg_to_rad(-14.08);
+    int checked = 0;
+    for (double t : {0.0, 1000.0, 2500.0, 4000.0, 5500.0}) {
+      for (double deg = -80.0; deg <= -20.0; deg += 10.0) {
+        for (double rate : {0.0, 1e-5, -4e-5}) {
+          const TetherState x{deg_to_rad(deg), rate};
+          const ControlOutput out = control_law(ph, t, x, target, g);
+          if (out.saturation != Saturation::None) continue;
+          const double want = -g.k1_per_s * rate - g.k2_per_s2 * (x.theta_rad - target);
+          const double got = ph.derivatives(t, x, out.command).rate_rad_s;
+          EXPECT_NEAR(got, want, 1e-9 * std::abs(want) + 1e-17) << e << " " << t << " " << deg;
+          ++checked;
+        }
+      }
+    }
+    EXPECT_GT(checked, 60) << e;
+  }
+}
+
+// The circle's law applied on an ellipse leaves the orbit's forcing in the loop.
+TEST(ControlLaw, TheCircularLawIsNotLinearizingOnAnEllipse) {
+  Params pe;
+  pe.orbit.eccentricity = 0.05;
+  const Physics ellipse(pe);
+  const ControlGains g = ControlGains::from(1.0, 1.7e-4);
+  const TetherState x{deg_to_rad(-40.0), 0.0};
+  const double t = 1000.0;  // rdot != 0
+  const ControlOutput exact = control_law(ellipse, t, x, deg_to_rad(-14.08), g);
+  const double want = -g.k2_per_s2 * (x.theta_rad - deg_to_rad(-14.08));
+  EXPECT_NEAR(ellipse.derivatives(t, x, exact.command).rate_rad_s, want, 1e-9 * std::abs(want));
+  // The circular-orbit formula evaluated with the ellipse's r(t), theta1dot(t), B(t):
+  const OrbitState o = ellipse.orbit(t);
+  const Derived& d = ellipse.derived();
+  const double L = 5000.0;
+  const double s = std::sin(x.theta_rad), c = std::cos(x.theta_rad);
+  const double t1 = 3.0 * o.field_T * o.field_T * L / (2.0 * d.mass_kg) * o.r_m *
+                    o.theta1_dot_rad_s * (c + L / (2.0 * o.r_m));
+  const double t4 = -3.0 * o.theta1_dot_rad_s * o.theta1_dot_rad_s * s * c;
+  const double approx_res_u = t1 / (want + t4) - d.res_i_ohm;
+  const double got = ellipse.derivatives(t, x, ResistorInput{false, approx_res_u}).rate_rad_s;
+  EXPECT_GT(std::abs(got - want), 0.05 * std::abs(want));
+}
+
 TEST(ControlLaw, AtTheTargetEquilibriumCommandsItsInverseResistance) {
   const Physics ph(Params{});
   const double target = deg_to_rad(-14.08);

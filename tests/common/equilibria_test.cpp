@@ -116,6 +116,38 @@ int grid_root_count(const Physics& ph, double res_u) {
   return count;
 }
 
+// A stable focus's real part is -k_d/2 ~ 1/Res: at large Res it is below any fixed tolerance,
+// but trace < 0 < determinant still holds.
+TEST(EquilibriaStability, TheRootNearZeroStaysStableAtLargeResistance) {
+  const Physics ph(Params{});
+  for (double res_u : {65000.0, 67000.0, 1e5}) {
+    const auto eq = equilibria(ph, res_u);
+    ASSERT_EQ(eq.size(), 4u) << res_u;
+    EXPECT_NEAR(rad_to_deg(eq[2].theta_rad), -0.12 * 67043.6 / (res_u + 43.6), 0.01) << res_u;
+    EXPECT_EQ(eq[2].stability, Stability::Stable) << res_u;
+    EXPECT_TRUE(eq[2].stable) << res_u;
+    EXPECT_EQ(eq[0].stability, Stability::Stable) << res_u;
+    EXPECT_EQ(eq[1].stability, Stability::Unstable) << res_u;
+    EXPECT_EQ(eq[3].stability, Stability::Unstable) << res_u;
+  }
+  const ResistanceResult r = equilibrium_resistance(ph, deg_to_rad(-0.11));
+  EXPECT_TRUE(r.feasible) << r.reason;
+  EXPECT_TRUE(r.stable);
+}
+
+TEST(EquilibriaStability, TraceAndDeterminantDecide) {
+  const Physics ph(Params{});
+  const Linearization focus = linearize(ph, deg_to_rad(-14.07), 545.8 + 43.6085);
+  EXPECT_LT(focus.jacobian[3], 0.0);  // trace
+  EXPECT_LT(focus.jacobian[2], 0.0);  // det = -a > 0
+  EXPECT_EQ(focus.stability, Stability::Stable);
+  const Linearization saddle = linearize(ph, deg_to_rad(-90.0), 545.8 + 43.6085);
+  EXPECT_EQ(saddle.stability, Stability::Unstable);
+  const Linearization centre =
+      linearize(ph, 0.0, std::numeric_limits<double>::infinity());
+  EXPECT_EQ(centre.stability, Stability::Marginal);
+}
+
 TEST(EquilibriaRoots, AgreeWithFineGridSignChangesAcrossResistances) {
   const Physics ph(Params{});
   for (double res_u : {0.0, 10.0, 50.0, 90.0, 99.0, 102.0, 110.0, 143.0, 300.0, 3000.0, 1e5}) {

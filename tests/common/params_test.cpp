@@ -79,5 +79,81 @@ TEST(ParamTable, IntegerParametersAreHeldAsIntegersAndReadBackExactly) {
   EXPECT_EQ(seed->get(p), 4.0e9);
 }
 
+TEST(ModelParams, EveryModelKeyMirrorsATruthKeyWithItsUnitRangeAndDefault) {
+  const Params p;
+  const auto pairs = model_pairs(p);
+  ASSERT_EQ(pairs.size(), 9u);  // orbit 3, tether 5, field: the dipole moment
+  for (const ModelMismatch& m : pairs) {
+    const ParamSpec* model = find_param(m.model_key);
+    const ParamSpec* truth = find_param(m.truth_key);
+    ASSERT_NE(model, nullptr) << m.model_key;
+    ASSERT_NE(truth, nullptr) << m.truth_key;
+    EXPECT_EQ(model->unit, truth->unit) << m.model_key;
+    EXPECT_EQ(model->min, truth->min) << m.model_key;
+    EXPECT_EQ(model->max, truth->max) << m.model_key;
+    EXPECT_EQ(model->kind, truth->kind) << m.model_key;
+    EXPECT_EQ(m.model, m.truth) << m.model_key << ": the paper's value on both sides";
+  }
+  EXPECT_EQ(pairs[3].model_key, "model.tether_length_m");
+  EXPECT_EQ(pairs[3].truth_key, "tether.length_m");
+  EXPECT_TRUE(model_mismatch(p).empty());
+}
+
+TEST(ModelParams, ChangingTheTruthLeavesTheModelAndViceVersa) {
+  Params p;
+  find_param("tether.length_m")->set(p, 5500.0);
+  EXPECT_EQ(p.model.tether.length_m, 5000.0);
+  auto mm = model_mismatch(p);
+  ASSERT_EQ(mm.size(), 1u);
+  EXPECT_EQ(mm[0].truth_key, "tether.length_m");
+  EXPECT_EQ(mm[0].model, 5000.0);
+  EXPECT_EQ(mm[0].truth, 5500.0);
+
+  Params q;
+  find_param("model.tether_resistivity_ohm_m")->set(q, 1.2 * 27.4e-9);
+  EXPECT_EQ(q.tether.resistivity_ohm_m, 27.4e-9);
+  mm = model_mismatch(q);
+  ASSERT_EQ(mm.size(), 1u);
+  EXPECT_EQ(mm[0].truth_key, "tether.resistivity_ohm_m");
+  EXPECT_EQ(mm[0].model_key, "model.tether_resistivity_ohm_m");
+}
+
+TEST(ModelParams, ModelParamsSwapsOnlyThePhysicalSections) {
+  Params p;
+  p.tether.length_m = 5500.0;
+  p.model.orbit.eccentricity = 0.01;
+  p.controller.wn_rad_s = 3e-4;
+  p.actuator.res_u_max_ohm = 5e4;
+  const Params m = model_params(p);
+  EXPECT_EQ(m.tether.length_m, 5000.0);
+  EXPECT_EQ(m.orbit.eccentricity, 0.01);
+  EXPECT_EQ(m.controller.wn_rad_s, 3e-4) << "the controller's own sections stay";
+  EXPECT_EQ(m.actuator.res_u_max_ohm, 5e4);
+  EXPECT_NEAR(derive(m).res_i_ohm, derive(Params{}).res_i_ohm, 0.0);
+}
+
+TEST(ModelParams, ModelAndTruthPhysicsAreTheSameByDefault) {
+  const Params p;
+  const Physics model = model_physics(p);
+  const Physics truth = truth_physics(p);
+  for (double deg : {-165.93, -82.82, -14.08, 30.0}) {
+    const TetherState x{deg_to_rad(deg), 2e-5};
+    const ResistorInput u{false, 545.8};
+    EXPECT_EQ(model.derivatives(100.0, x, u).rate_rad_s, truth.derivatives(100.0, x, u).rate_rad_s);
+    EXPECT_EQ(model.derivatives(100.0, x, u).rate_rad_s,
+              Physics(p).derivatives(100.0, x, u).rate_rad_s);
+  }
+}
+
+TEST(ModelParams, ModelPhysicsFollowsTheModelAndTruthPhysicsTheTruth) {
+  Params p;
+  p.tether.length_m = 5500.0;
+  p.model.tether.resistivity_ohm_m = 1.2 * 27.4e-9;
+  EXPECT_EQ(truth_physics(p).params().tether.length_m, 5500.0);
+  EXPECT_EQ(model_physics(p).params().tether.length_m, 5000.0);
+  EXPECT_NEAR(model_physics(p).derived().res_i_ohm, 1.2 * 43.6085, 1e-3);
+  EXPECT_NEAR(truth_physics(p).derived().res_i_ohm, 1.1 * 43.6085, 1e-3);
+}
+
 }  // namespace
 }  // namespace tether

@@ -4,6 +4,7 @@
 
 #include <cmath>
 #include <stdexcept>
+#include <vector>
 
 #include "common/equilibria.hpp"
 #include "common/settle.hpp"
@@ -49,6 +50,38 @@ TEST(NaturalDamping, SmallOscillationDecaysAtTheEigenvalueRate) {
   EXPECT_EQ(r.last_above_5deg_s, 0.0);
   const double expected = std::log(amp / deg_to_rad(0.1)) / -eq[2].eigenvalues[0].real();
   EXPECT_NEAR(r.last_above_0p1deg_s / kDay, expected / kDay, 1.0);  // ~124 days
+}
+
+// Halving the tolerance moves the Fig. 4 result by less than 1e-4 deg / 1e-4 day (measured:
+// 5e-6 deg, 1e-8 day), and Dormand-Prince agrees with it to the paper's resolution.
+TEST(NaturalDamping, Fig4ConvergesWhenTheToleranceIsHalved) {
+  const Physics ph(Params{});
+  const double from = equilibria(ph, 101.2)[2].theta_rad;
+  const NaturalResult a = simulate_natural(ph, from, 545.8, 400 * kDay, 1e-10, {}, kDay);
+  const NaturalResult b = simulate_natural(ph, from, 545.8, 400 * kDay, 5e-11, {}, kDay);
+  EXPECT_LT(std::abs(rad_to_deg(a.final_theta_rad - b.final_theta_rad)), 1e-4);
+  EXPECT_LT(std::abs(a.last_above_5deg_s - b.last_above_5deg_s) / kDay, 1e-4);
+  const NaturalResult d =
+      simulate_natural(ph, from, 545.8, 400 * kDay, 1e-10, {}, kDay, NaturalMethod::Dopri5);
+  EXPECT_LT(std::abs(rad_to_deg(a.final_theta_rad - d.final_theta_rad)), 0.01);
+  EXPECT_LT(std::abs(a.last_above_5deg_s - d.last_above_5deg_s) / kDay, 0.01);
+  EXPECT_LT(a.steps * 10, d.steps) << "the high-order method takes far fewer steps";
+}
+
+// On an ellipse the free swings are chaotic: Dormand-Prince 5(4) at rtol 1e-10 is half a degree
+// off after 5 days; the Bulirsch-Stoer run moves by less than 1e-3 deg when rtol is halved
+// (measured: 1.5e-4 deg at 1e-12).
+TEST(NaturalDamping, ChaoticEllipticRunConvergesWhenTheToleranceIsHalved) {
+  Params p;
+  p.orbit.eccentricity = 0.01;
+  const Physics ph(p);
+  const double from = equilibria(Physics(Params{}), 101.2)[2].theta_rad;
+  const NaturalResult a = simulate_natural(ph, from, 545.8, 5 * kDay, 1e-12, {}, kDay);
+  const NaturalResult b = simulate_natural(ph, from, 545.8, 5 * kDay, 5e-13, {}, kDay);
+  EXPECT_LT(std::abs(rad_to_deg(a.final_theta_rad - b.final_theta_rad)), 1e-3);
+  const NaturalResult d =
+      simulate_natural(ph, from, 545.8, 5 * kDay, 1e-10, {}, kDay, NaturalMethod::Dopri5);
+  EXPECT_GT(std::abs(rad_to_deg(a.final_theta_rad - d.final_theta_rad)), 0.1);
 }
 
 TEST(NaturalDamping, RejectsBadArguments) {
@@ -170,6 +203,72 @@ TEST(Maneuver, SamplesEverySampleIntervalPlusTheLastRow) {
   EXPECT_EQ(rows, 11);
   EXPECT_DOUBLE_EQ(last_t, 1000.0);
   EXPECT_EQ(m.steps, 1000);
+}
+
+// The exact law on an ellipse: the paper's -82.82 -> -14.08 maneuver settles within 0.1 deg in
+// about 14.5 h (measured: 14.52 h at e = 0.01, 14.23 h at e = 0.05; 14.54 h on the circle).
+TEST(Maneuver, ExactLawSettlesThePapersManeuverOnAnEllipse) {
+  for (double e : {0.01, 0.05}) {
+    Params p;
+    p.orbit.eccentricity = e;
+    p.model.orbit.eccentricity = e;
+    const ManeuverResult m =
+        simulate_maneuver(truth_physics(p), model_physics(p), deg_to_rad(-82.82),
+                          deg_to_rad(-14.08), ControlGains::from(1.0, 1.7e-4), 25 * kHour, 1.0, {});
+    EXPECT_TRUE(m.settled) << e;
+    EXPECT_NEAR(m.settle_time_s / kHour, 14.5, 0.4) << e;
+    EXPECT_TRUE(m.res_u_in_range) << e;
+    EXPECT_EQ(m.saturated_s, 0.0) << e;
+  }
+}
+
+// A controller that believes the orbit circular does not settle the elliptic truth.
+TEST(Maneuver, CircularModelOnAnEllipticTruthDoesNotSettle) {
+  Params p;
+  p.orbit.eccentricity = 0.01;
+  const ManeuverResult m =
+      simulate_maneuver(truth_physics(p), model_physics(p), deg_to_rad(-82.82),
+                        deg_to_rad(-14.08), ControlGains::from(1.0, 1.7e-4), 25 * kHour, 1.0, {});
+  EXPECT_FALSE(m.settled);
+}
+
+// Truth = model: the two-Physics form is the one-Physics form, bit for bit.
+TEST(Maneuver, TruthAndModelFromEqualParametersGiveTheOnePhysicsResult) {
+  const Params p;
+  const ControlGains g = ControlGains::from(1.0, 1.7e-4);
+  std::vector<Sample> one, two;
+  const ManeuverResult a = simulate_maneuver(Physics(p), deg_to_rad(-82.82), deg_to_rad(-14.08), g,
+                                             3 * kHour, 1.0, [&](const Sample& s) { one.push_back(s); },
+                                             60.0);
+  const ManeuverResult b = simulate_maneuver(
+      truth_physics(p), model_physics(p), deg_to_rad(-82.82), deg_to_rad(-14.08), g, 3 * kHour,
+      1.0, [&](const Sample& s) { two.push_back(s); }, 60.0);
+  EXPECT_EQ(a.final_theta_rad, b.final_theta_rad);
+  EXPECT_EQ(a.settle_time_s, b.settle_time_s);
+  EXPECT_EQ(a.min_res_u_ohm, b.min_res_u_ohm);
+  ASSERT_EQ(one.size(), two.size());
+  for (std::size_t i = 0; i < one.size(); ++i) {
+    EXPECT_EQ(one[i].x.theta_rad, two[i].x.theta_rad);
+    EXPECT_EQ(one[i].u.command.res_u_ohm, two[i].u.command.res_u_ohm);
+  }
+}
+
+// The plant integrates the truth, the law uses the model: a 10 % longer true tether changes the
+// trajectory although the commands start from the same model.
+TEST(Maneuver, TheTruthIsIntegratedAndTheModelControls) {
+  Params p;
+  p.tether.length_m = 5500.0;
+  const ControlGains g = ControlGains::from(1.0, 1.7e-4);
+  Sample first_mismatch{}, first_model{};
+  const ManeuverResult m = simulate_maneuver(
+      truth_physics(p), model_physics(p), deg_to_rad(-82.82), deg_to_rad(-14.08), g, 25 * kHour,
+      1.0, [&](const Sample& s) { if (s.t_s == 0.0) first_mismatch = s; }, 60.0);
+  const ManeuverResult same = simulate_maneuver(
+      Physics(Params{}), deg_to_rad(-82.82), deg_to_rad(-14.08), g, 25 * kHour, 1.0,
+      [&](const Sample& s) { if (s.t_s == 0.0) first_model = s; }, 60.0);
+  EXPECT_EQ(first_mismatch.u.command.res_u_ohm, first_model.u.command.res_u_ohm)
+      << "the first command comes from the (unchanged) model";
+  EXPECT_NE(m.final_theta_rad, same.final_theta_rad);
 }
 
 TEST(Maneuver, RejectsBadArguments) {

@@ -296,6 +296,19 @@ TEST(CliEquilibria, At101OhmNearTheFold) {
   EXPECT_NE(find_equilibrium(j, -99.200, 0.3), nullptr);
 }
 
+TEST(CliEquilibria, TheRootNearZeroIsStableAtLargeResistance) {
+  for (const char* res : {"65000", "67000"}) {
+    const Value j = run_json({"equilibria", "--res-u", res, "--json"});
+    const Value* e = find_equilibrium(j, -0.12, 0.01);
+    ASSERT_NE(e, nullptr) << res;
+    EXPECT_EQ(e->at("stability").get<std::string>(), "stable") << res;
+    EXPECT_TRUE(e->at("stable").get<bool>()) << res;
+  }
+  const Value r = run_json({"resistance", "--theta", "-0.11", "--json"});
+  EXPECT_TRUE(r.at("feasible").get<bool>());
+  EXPECT_TRUE(r.at("stable").get<bool>());
+}
+
 TEST(CliResistance, InverseOfEq11MatchesReference) {
   for (const auto& [theta, res] : {std::pair{"-14.08", 545.38}, std::pair{"-165.93", 545.39},
                                    std::pair{"-82.82", 101.14}, std::pair{"-100", 101.57},
@@ -388,6 +401,70 @@ TEST(CliManeuver, RunsOnAnEllipticOrbitAndSaysSo) {
   const SimRun t = run_sim({"maneuver", "--from", "-82.82", "--hours", "2", "--set",
                             "orbit.eccentricity=0.01"});
   EXPECT_NE(t.out.find("elliptic orbit"), std::string::npos) << t.out;
+}
+
+TEST(CliManeuver, ReportsNoModelMismatchWhenTheModelIsTheTruth) {
+  const Value j = run_json({"maneuver", "--from", "-82.82", "--hours", "1", "--json"});
+  ASSERT_TRUE(j.at("model_mismatch").is_object());
+  EXPECT_TRUE(j.at("model_mismatch").empty());
+  const SimRun t = run_sim({"maneuver", "--from", "-82.82", "--hours", "1"});
+  EXPECT_EQ(t.out.find("differs from the truth"), std::string::npos) << t.out;
+}
+
+TEST(CliManeuver, ALongerTrueTetherIsOneSetAwayAndReported) {
+  const Value base = run_json({"maneuver", "--from", "-82.82", "--json"});
+  const Value j = run_json(
+      {"maneuver", "--from", "-82.82", "--set", "tether.length_m=5500", "--json"});
+  const Value& mm = j.at("model_mismatch");
+  ASSERT_EQ(mm.size(), 1U) << mm.dump();
+  EXPECT_DOUBLE_EQ(mm.at("tether.length_m").at("model").get<double>(), 5000.0);
+  EXPECT_DOUBLE_EQ(mm.at("tether.length_m").at("truth").get<double>(), 5500.0);
+  EXPECT_DOUBLE_EQ(j.at("target_res_u_ohm").get<double>(), base.at("target_res_u_ohm").get<double>())
+      << "the controller's target resistance comes from its (unchanged) model";
+  EXPECT_NE(j.at("final_theta_deg").get<double>(), base.at("final_theta_deg").get<double>())
+      << "the truth reaches the plant";
+  const SimRun t = run_sim({"maneuver", "--from", "-82.82", "--hours", "1", "--set",
+                            "tether.length_m=5500"});
+  EXPECT_NE(t.out.find("differs from the truth plant: tether.length_m truth 5500, model "
+                       "(model.tether_length_m) 5000"),
+            std::string::npos)
+      << t.out;
+}
+
+TEST(CliManeuver, AModelOnlyChangeReachesOnlyTheController) {
+  const Value base = run_json({"maneuver", "--from", "-82.82", "--json"});
+  const Value j = run_json({"maneuver", "--from", "-82.82", "--set",
+                            "model.tether_resistivity_ohm_m=3.288e-8", "--json"});
+  const Value& mm = j.at("model_mismatch");
+  ASSERT_EQ(mm.size(), 1U) << mm.dump();
+  EXPECT_DOUBLE_EQ(mm.at("tether.resistivity_ohm_m").at("model").get<double>(), 3.288e-8);
+  EXPECT_DOUBLE_EQ(mm.at("tether.resistivity_ohm_m").at("truth").get<double>(), 27.4e-9);
+  EXPECT_NE(j.at("target_res_u_ohm").get<double>(), base.at("target_res_u_ohm").get<double>());
+  // Both sides changed alike: no mismatch, the paper's tether everywhere but longer.
+  const Value both = run_json({"maneuver", "--from", "-82.82", "--hours", "1", "--set",
+                               "tether.length_m=5500", "--set", "model.tether_length_m=5500",
+                               "--json"});
+  EXPECT_TRUE(both.at("model_mismatch").empty());
+}
+
+TEST(CliManeuver, ExactLawSettlesOnAnEllipseWhenTheModelKnowsIt) {
+  for (const char* e : {"0.01", "0.05"}) {
+    const Value j = run_json({"maneuver", "--from", "-82.82", "--set",
+                              std::string("orbit.eccentricity=") + e, "--set",
+                              std::string("model.orbit_eccentricity=") + e, "--json"});
+    EXPECT_TRUE(j.at("settled").get<bool>()) << e;
+    EXPECT_NEAR(j.at("settle_time_h").get<double>(), 14.5, 0.4) << e;
+    EXPECT_TRUE(j.at("model_mismatch").empty()) << e;
+  }
+}
+
+TEST(CliNatural, SaysWhichIntegratorItUsed) {
+  const Value j = run_json({"natural", "--days", "2", "--json"});
+  EXPECT_EQ(j.at("integrator").get<std::string>(), "bulirsch_stoer");
+  const Value d = run_json({"natural", "--days", "2", "--integrator", "dopri5", "--json"});
+  EXPECT_EQ(d.at("integrator").get<std::string>(), "dopri5");
+  EXPECT_NEAR(d.at("final_theta_deg").get<double>(), j.at("final_theta_deg").get<double>(), 1e-3);
+  EXPECT_EQ(run_sim({"natural", "--integrator", "euler"}).rc, 2);
 }
 
 TEST(CliNatural, Fig4StillMoreThanOneDegreeOffAfter400Days) {

@@ -336,6 +336,34 @@ TEST(Validate, RejectsTetherTooLongForTheExpansion) {
   EXPECT_NE(err.message.find("L/r << 1"), std::string::npos) << err.message;
 }
 
+TEST(Validate, AppliesTheGeometricLimitsToTheControllersModelToo) {
+  Params p;
+  ConfigError err;
+  ASSERT_TRUE(apply_set(p, "model.orbit_eccentricity=0.2", err));
+  EXPECT_FALSE(validate(p, err));
+  expect_one_line(err);
+  EXPECT_NE(err.message.find("model.orbit_radius_m * (1 - model.orbit_eccentricity)"),
+            std::string::npos)
+      << err.message;
+  p = Params{};
+  p.model.tether.length_m = 1.0e5;
+  EXPECT_FALSE(validate(p, err));
+  EXPECT_NE(err.message.find("model.tether_length_m"), std::string::npos) << err.message;
+}
+
+TEST(ModelSection, ATomlModelSectionAndSetReachOnlyTheModel) {
+  Params p;
+  ConfigError err;
+  ASSERT_TRUE(apply_config_text(p, "[model]\ntether_length_m = 5500\n", "m.toml", err))
+      << err.message;
+  EXPECT_EQ(p.model.tether.length_m, 5500.0);
+  EXPECT_EQ(p.tether.length_m, 5000.0);
+  ASSERT_TRUE(apply_set(p, "tether.resistivity_ohm_m=3.288e-8", err)) << err.message;
+  EXPECT_EQ(p.tether.resistivity_ohm_m, 3.288e-8);
+  EXPECT_EQ(p.model.tether.resistivity_ohm_m, 27.4e-9);
+  EXPECT_TRUE(validate(p, err)) << err.message;
+}
+
 TEST(Validate, RejectsValuesSetInCodeOutsideTheTable) {
   Params p;
   p.tether.area_m2 = std::nan("");
