@@ -8,6 +8,11 @@
 //   phase [--res-u OHM] --csv FILE               Fig. 3 phase-portrait data
 //   gains --from DEG --to DEG                    Eqs. 16-17 wn_max and a simulated check
 //   params                                       the parameter table with effective values
+// Truth and model (common/params.hpp): maneuver and gains integrate the truth plant (orbit.*,
+// tether.*, field.*) under the control law computed from the controller's model (model.*), and
+// report "model_mismatch": {truth_key: {"model": v, "truth": v}} for every differing pair ({}
+// when none) plus one text line naming them; equilibria, resistance, natural and phase analyse the
+// truth. natural takes --rtol and --integrator (bulirsch_stoer, the default, or dopri5).
 // The JSON keys are a contract for scripts; see run_cli's help text for all options. --json
 // prints one object on one line (common/json.hpp); integer counts (steps, csv_rows,
 // trajectories) are JSON integers, non-finite numbers null.

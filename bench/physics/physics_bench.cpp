@@ -60,14 +60,16 @@ void BM_Equilibria(benchmark::State& state) {
 }
 BENCHMARK(BM_Equilibria);
 
-// Fig. 4: 400 days, Dormand-Prince 5(4), rtol = atol = 1e-10 (arg: -log10 rtol).
-void BM_Natural400Days(benchmark::State& state) {
+// Fig. 4: 400 days, rtol = atol = 1e-10 (arg: -log10 rtol). BM_Natural400Days is
+// Dormand-Prince 5(4), the method SciPy's RK45 uses (scripts/bench-physics.sh compares the two);
+// BM_Natural400DaysBulirschStoer is the default integrator of simulate_natural.
+void natural_400_days(benchmark::State& state, NaturalMethod method) {
   const Physics ph(Params{});
   const double from = equilibria(ph, 101.2)[2].theta_rad;
   const double rtol = std::pow(10.0, -static_cast<double>(state.range(0)));
   NaturalResult r{};
   for (auto _ : state) {
-    r = simulate_natural(ph, from, 545.8, 400 * 86400.0, rtol, {}, 86400.0);
+    r = simulate_natural(ph, from, 545.8, 400 * 86400.0, rtol, {}, 86400.0, method);
     benchmark::DoNotOptimize(r);
   }
   state.counters["steps"] = static_cast<double>(r.steps);
@@ -75,7 +77,12 @@ void BM_Natural400Days(benchmark::State& state) {
   state.counters["last_above_1deg_days"] = r.last_above_1deg_s / 86400.0;
   state.counters["max_theta_deg"] = rad_to_deg(r.max_theta_rad);
 }
+void BM_Natural400Days(benchmark::State& state) { natural_400_days(state, NaturalMethod::Dopri5); }
 BENCHMARK(BM_Natural400Days)->Arg(10)->Unit(benchmark::kMillisecond);
+void BM_Natural400DaysBulirschStoer(benchmark::State& state) {
+  natural_400_days(state, NaturalMethod::BulirschStoer);
+}
+BENCHMARK(BM_Natural400DaysBulirschStoer)->Arg(10)->Unit(benchmark::kMillisecond);
 
 // Fig. 6: 25 h at the rig's 1 s step, Eq. 13 sampled and held every step.
 void BM_Maneuver25Hours(benchmark::State& state) {
