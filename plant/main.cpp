@@ -317,6 +317,7 @@ int run(const Options& o) {
   }
   plant::RunStats stats;
 
+  spdlog::info("physics: truth (orbit.*, tether.*, field.*; the controller's model.* is not used)");
   spdlog::info("bus {} mode {} time scale {} from {} deg step {} s sensor period {} s duration {} s", bus.name(),
                o.lockstep ? "lockstep" : "real time", o.time_scale, o.from_deg, o.params.plant.step_s,
                o.params.sensor.period_s, o.duration_s);
