@@ -143,6 +143,10 @@ Controller::Controller(const Physics& ph, const SafetyParams& safety)
     : Controller(ph, safety, ModeRequest::None) {}
 
 Controller::Controller(const Physics& ph, const SafetyParams& safety, ModeRequest initial_mode)
+    : Controller(ph, safety, initial_mode, false) {}
+
+Controller::Controller(const Physics& ph, const SafetyParams& safety, ModeRequest initial_mode,
+                       bool start_in_auto_safe)
     : ph_(ph),
       lim_(safety),
       resume_lo_rad_(deg_to_rad(safety.resume_theta_min_deg)),
@@ -159,18 +163,35 @@ Controller::Controller(const Physics& ph, const SafetyParams& safety, ModeReques
   if (initial_mode == ModeRequest::Safe) {
     enter(Mode::Safe);
     manual_safe_ = true;
+  } else if (start_in_auto_safe) {
+    // A restart during auto SAFE: SAFE again, returning to the operator's mode only after
+    // recover_cycles healthy samples and (for MANEUVER) through the gate.
+    resume_mode_ = initial_mode == ModeRequest::Hold       ? Mode::Hold
+                   : initial_mode == ModeRequest::Maneuver ? Mode::Maneuver
+                                                           : Mode::Standby;
+    enter(Mode::Safe);
+    ++c_.safe_entries;
   } else {
     pending_ = initial_mode;
   }
 }
 
 void Controller::enter(Mode m) {
-  if (m == Mode::Maneuver && mode_ == Mode::Safe) plan_pending_ = true;
+  // Only enter_maneuver_through_gate() may enter MANEUVER from another mode.
+  if (m == Mode::Maneuver && mode_ != Mode::Maneuver) plan_pending_ = true;
   if (m != Mode::Maneuver) {
     plan_pending_ = false;
     have_plan_ = false;
   }
   mode_ = m;
+}
+
+bool Controller::enter_maneuver_through_gate() {
+  if (mode_ == Mode::Maneuver) return true;
+  if (!resume_allowed()) return false;
+  enter(Mode::Maneuver);
+  ++c_.maneuver_entries;
+  return true;
 }
 
 bool Controller::resume_allowed() const {
@@ -198,7 +219,9 @@ ModeRequest Controller::operator_mode() const {
   if (manual_safe_) return ModeRequest::Safe;
   if (mode_ == Mode::Boot) return pending_ == ModeRequest::None ? ModeRequest::Standby : pending_;
   if (mode_ == Mode::Safe) return as_request(resume_mode_);
-  if (mode_ == Mode::Standby && pending_ != ModeRequest::None) return pending_;
+  if ((mode_ == Mode::Standby || mode_ == Mode::Hold) && pending_ != ModeRequest::None) {
+    return pending_;
+  }
   return as_request(mode_);
 }
 
@@ -206,6 +229,13 @@ ResistorInput Controller::hold_command() const { return ResistorInput{false, tar
 
 uint16_t Controller::check_sample(const SensedInput& in) {
   const TetherState& x = in.x;
+  // The sample's time, whatever its reading: the plant clock unless it is not a time or jumps
+  // ahead of the controller's own elapsed time (a restart going back is plausible).
+  sample_time_plausible_ =
+      std::isfinite(in.sample_time_s) && in.sample_time_s >= 0.0 &&
+      (!have_ref_ || in.sample_time_s - ref_time_s_ <=
+                         t_s_ - ref_ctrl_time_s_ + lim_.time_jump_cycles * period_s_ +
+                             1e-9 * period_s_);
   if (!std::isfinite(x.theta_rad) || !std::isfinite(x.rate_rad_s) ||
       !std::isfinite(in.sample_time_s) || in.sample_time_s < 0.0 ||
       std::fabs(x.theta_rad) > std::numbers::pi + 1e-12 ||
@@ -341,6 +371,7 @@ uint16_t Controller::actuator_faults(const SensedInput& in) {
 uint16_t Controller::sample_faults(const SensedInput& in, bool& used) {
   uint16_t f = 0;
   used = false;
+  sample_time_plausible_ = false;
   if (in.has_sample) {
     const uint16_t sf = check_sample(in);
     if (sf == 0) {
@@ -373,14 +404,23 @@ void Controller::transition(const CycleHealth& h) {
     case Mode::Hold:
     case Mode::Maneuver:
       if (serious) {
-        resume_mode_ = mode_;
+        // A MANEUVER the gate deferred is still what the operator asked for.
+        resume_mode_ = pending_ == ModeRequest::Maneuver ? Mode::Maneuver : mode_;
+        if (pending_ == ModeRequest::Maneuver) pending_ = ModeRequest::None;
         enter(Mode::Safe);
         ++c_.safe_entries;
-      } else if (mode_ == Mode::Standby && pending_ != ModeRequest::None) {
-        const ModeRequest p = pending_;
+      } else if (pending_ == ModeRequest::Maneuver &&
+                 (mode_ == Mode::Standby || mode_ == Mode::Hold)) {
+        if (enter_maneuver_through_gate()) {
+          pending_ = ModeRequest::None;
+        } else {
+          ++c_.resume_deferred_cycles;  // retried next cycle
+        }
+      } else if (mode_ == Mode::Standby && pending_ == ModeRequest::Hold) {
         pending_ = ModeRequest::None;
-        if (p == ModeRequest::Hold) enter(Mode::Hold);
-        if (p == ModeRequest::Maneuver) enter(Mode::Maneuver);
+        enter(Mode::Hold);
+      } else if (mode_ == Mode::Standby && pending_ != ModeRequest::None) {
+        pending_ = ModeRequest::None;
       }
       break;
     case Mode::Safe:
@@ -390,8 +430,12 @@ void Controller::transition(const CycleHealth& h) {
 }
 
 void Controller::recover_from_safe() {
-  if (resume_mode_ == Mode::Maneuver && !resume_allowed()) {
-    ++c_.resume_deferred_cycles;
+  if (resume_mode_ == Mode::Maneuver) {
+    if (enter_maneuver_through_gate()) {
+      ++c_.recoveries;
+    } else {
+      ++c_.resume_deferred_cycles;
+    }
   } else {
     enter(resume_mode_);
     ++c_.recoveries;
@@ -506,6 +550,7 @@ void Controller::record(ControllerOutput& out, const CycleHealth& h, Mode mode_a
   out.target_rad = target_rad_;
   out.time_s = t_s_;
   out.sample_used = h.used;
+  out.sample_time_plausible = sample_time_plausible_;
   out.healthy_streak = healthy_streak_;
 }
 
@@ -546,6 +591,7 @@ RequestResult Controller::request(const OperatorRequest& r) {
     if (r.mode == ModeRequest::Maneuver) wanted = Mode::Maneuver;
     if (r.mode == ModeRequest::Safe) {
       if (mode_ != Mode::Safe) resume_mode_ = (mode_ == Mode::Boot) ? Mode::Standby : mode_;
+      pending_ = ModeRequest::None;
       enter(Mode::Safe);
       manual_safe_ = true;
     } else if (mode_ == Mode::Boot) {
@@ -553,10 +599,17 @@ RequestResult Controller::request(const OperatorRequest& r) {
     } else if (mode_ == Mode::Safe) {
       manual_safe_ = false;
       resume_mode_ = wanted;
-      if ((prev_faults_ & kSafeFaults) == 0 && healthy_streak_ >= lim_.recover_cycles &&
-          (wanted != Mode::Maneuver || resume_allowed())) {
-        enter(wanted);
+      if ((prev_faults_ & kSafeFaults) == 0 && healthy_streak_ >= lim_.recover_cycles) {
+        if (wanted != Mode::Maneuver) {
+          enter(wanted);
+        } else {
+          enter_maneuver_through_gate();  // else SAFE stays and recovers through the gate
+        }
       }
+    } else if (wanted == Mode::Maneuver) {
+      // From STANDBY or HOLD (or MANEUVER: no change): through the gate, else remembered and
+      // retried every cycle in the current mode.
+      pending_ = enter_maneuver_through_gate() ? ModeRequest::None : ModeRequest::Maneuver;
     } else {
       pending_ = ModeRequest::None;
       enter(wanted);

@@ -86,12 +86,17 @@
 // Undetectable by design: a sensor bias or a value stuck at a plausible equilibrium, whose
 // samples are self-consistent (documented in the fault campaign with its cost in angle error).
 //
-// Resume (SAFE -> MANEUVER, automatic or by the operator): after a long SAFE the tether
-// swings around the target; Eq. 13 towards the fixed target from that state can overshoot past
-// 0 deg, where the law is singular. The controller therefore resumes only when the last healthy
-// sample is inside the resume set and plan_resume (below) finds a reference that stays inside
-// it (otherwise SAFE is kept; counted in resume_deferred_cycles), then tracks that reference.
-// A target outside the resume set (allowed by check_target) resumes with plain Eq. 13.
+// The MANEUVER gate (every entry into MANEUVER, from any mode: SAFE -> MANEUVER automatic or by
+// the operator, STANDBY or HOLD -> MANEUVER by request or the initial --mode, and so after a
+// restart): a tether swinging after a SAFE, or left swinging in HOLD, can be far from rest;
+// Eq. 13 towards the fixed target from that state can overshoot past 0 deg, where the law is
+// singular. The controller therefore enters MANEUVER only when the last healthy sample's rate is
+// below resume_rate_max_rad_s, the sample is inside the resume set and plan_resume (below) finds
+// a reference that stays inside it, then tracks that reference (from rest with zeta = 1 it is
+// the nominal Eq. 13 trajectory). Otherwise the current mode is kept (SAFE, or STANDBY/HOLD with
+// the MANEUVER request remembered) and the gate is tried again every cycle (counted in
+// resume_deferred_cycles). A target outside the resume set (allowed by check_target) is entered
+// after the rate check with plain Eq. 13.
 // Not covered: a tether that tumbles (e.g. after an undetected open-circuit actuator) is only
 // resumed while it passes through the set, and Eq. 13 cannot brake it from there.
 // A new target or new gains drop the reference (plain Eq. 13 towards the new target).
@@ -225,6 +230,10 @@ struct ControllerOutput {
   double target_rad = 0.0;
   double time_s = 0.0;               // controller's simulation clock after this step
   bool sample_used = false;          // this cycle's sample passed the checks
+  bool sample_time_plausible = false;  // this cycle's sample time is finite, >= 0 and not ahead
+                                       // of the controller's clock beyond the time-jump limit
+                                       // (it may go back: a restarted plant); its reading may
+                                       // still have been rejected
   uint32_t healthy_streak = 0;       // consecutive healthy samples
   bool tracking_reference = false;   // MANEUVER tracks a resume reference
   double reference_rad = 0.0;        // r(t) when tracking_reference, else the target
@@ -248,8 +257,9 @@ struct ControllerCounters {
   uint64_t stalls = 0;
   uint64_t requests_accepted = 0;
   uint64_t requests_rejected = 0;
-  uint64_t resume_plans = 0;            // SAFE -> MANEUVER with a re-planned reference
-  uint64_t resume_deferred_cycles = 0;  // cycles SAFE was kept because no safe resume existed
+  uint64_t resume_plans = 0;            // MANEUVER entries with a re-planned reference
+  uint64_t resume_deferred_cycles = 0;  // cycles MANEUVER was not entered: the gate refused
+  uint64_t maneuver_entries = 0;        // entries into MANEUVER (each through the gate)
   uint64_t safe_damping_cycles = 0;     // SAFE cycles that commanded the damping law
   std::array<uint64_t, kFaultBitCount> fault_events{};  // rising edges per FaultBit
   std::array<uint64_t, kFaultBitCount> fault_cycles{};  // cycles with the bit set
@@ -293,6 +303,11 @@ class Controller {
   // table) must pass validate() (common/config.hpp); the controller keeps a copy.
   Controller(const Physics& ph, const SafetyParams& safety);
   Controller(const Physics& ph, const SafetyParams& safety, ModeRequest initial_mode);
+  // start_in_auto_safe (a restart during auto SAFE, firmware/state_file.hpp): starts in auto
+  // SAFE returning to initial_mode (not Safe) after recover_cycles healthy samples, MANEUVER
+  // through the gate.
+  Controller(const Physics& ph, const SafetyParams& safety, ModeRequest initial_mode,
+             bool start_in_auto_safe);
 
   // One control cycle, in four sections (the private members below, in this order):
   //   fault evaluation  the input's frames, the actuator report and the sample -> FaultBits,
@@ -315,8 +330,10 @@ class Controller {
   const Physics& physics() const { return ph_; }
   const SafetyParams& limits() const { return lim_; }
   bool manual_safe() const { return manual_safe_; }
+  bool auto_safe() const { return mode_ == Mode::Safe && !manual_safe_; }
   // The mode the operator asked for: Safe when in manual SAFE; in auto SAFE the mode it will
-  // return to; in BOOT the pending request (Standby if none).
+  // return to; in BOOT the pending request (Standby if none); in STANDBY/HOLD a request not yet
+  // applied (a MANEUVER the gate defers).
   ModeRequest operator_mode() const;
 
  private:
@@ -342,7 +359,10 @@ class Controller {
   bool actuator_disagrees(const SensedInput& in) const;
   ResistorInput safe_damping_command(const ResistorInput& hold) const;
   void enter(Mode m);
-  bool resume_allowed() const;  // a safe SAFE -> MANEUVER resume exists from good_x_
+  // The one way into MANEUVER: enters it (re-planned reference) when resume_allowed(); true
+  // when in MANEUVER afterwards.
+  bool enter_maneuver_through_gate();
+  bool resume_allowed() const;  // the MANEUVER gate passes from good_x_
   ResistorInput hold_command() const;
 
   Physics ph_;
@@ -372,6 +392,7 @@ class Controller {
   double good_sample_time_s_ = 0.0;
   TetherState good_x_{};
   uint32_t healthy_streak_ = 0;
+  bool sample_time_plausible_ = false;
   uint16_t prev_faults_ = 0;
   static constexpr size_t kRecentCommands = 3;
   std::array<ResistorInput, kRecentCommands> recent_cmd_{};  // commands sent, newest first

@@ -263,7 +263,9 @@ TEST(ResumeGate, NoResumeWhileTheTetherMovesFasterThanTheLimit) {
   Rig r;
   r.x = TetherState{deg_to_rad(-120.0), 2 * r.lim.resume_rate_max_rad_s};
   r.lim.safe_damping_per_s = 0.0;  // (the Rig's controller was built with the defaults)
-  r.to_maneuver();
+  // The initial MANEUVER is gated as well: too fast, the controller stays in STANDBY.
+  for (int i = 0; i < 3; ++i) ASSERT_EQ(r.step_following().mode, Mode::Standby) << i;
+  EXPECT_GT(r.ctl.counters().resume_deferred_cycles, 0u);
   SensedInput bad = r.sample();
   bad.plant_alive = false;
   ASSERT_EQ(r.step(bad).mode, Mode::Safe);

@@ -180,7 +180,7 @@ TEST(ControllerResume, StaysInSafeWhileNoSafeResumeExistsThenResumesWithAReferen
   ASSERT_EQ(o.mode, Mode::Maneuver);
   EXPECT_TRUE(o.tracking_reference);
   EXPECT_NEAR(o.reference_rad, th, 1e-9) << "the reference starts at the measured state";
-  EXPECT_EQ(ctl.counters().resume_plans, 1u);
+  EXPECT_EQ(ctl.counters().resume_plans, 2u) << "the initial entry and the resume";
   EXPECT_TRUE(setpoint_in_range(o.command, p.actuator.res_u_max_ohm));
 }
 
@@ -238,7 +238,7 @@ TEST(ControllerResumeClosedLoop, LongSafeThenResumeReachesTheTargetWithoutPassin
   const ResumeRun run = closed_loop_with_safe(p, 3 * 3600.0, 3 * 3600.0 + 26600.0, 40 * 3600.0);
   ASSERT_TRUE(run.resumed);
   EXPECT_TRUE(run.all_valid);
-  EXPECT_EQ(run.resume_plans, 1u);
+  EXPECT_EQ(run.resume_plans, 2u) << "the initial entry and the resume";
   EXPECT_EQ(run.safe_entries, 1u);
   EXPECT_EQ(run.final_mode, Mode::Maneuver);
   EXPECT_LT(run.max_theta_after_resume_rad, deg_to_rad(-5.0 + 0.5))
