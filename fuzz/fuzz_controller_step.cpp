@@ -7,7 +7,10 @@
 // Oracles (firmware/controller.hpp): the mode is a valid Mode; a setpoint, when valid, is open
 // circuit or finite in [0, res_u_max]; fault_flags use only the defined bits; a cycle with a
 // SAFE fault in STANDBY/HOLD/MANEUVER ends in SAFE; controller time never decreases and stays
-// finite; counters never decrease.
+// finite; counters never decrease; MANEUVER is only ever entered through the gate (in a step or
+// by a request, from any mode): the last used sample's rate is within resume_rate_max_rad_s
+// and, for a target inside the resume set, plan_resume finds a reference from that sample, which
+// the entering step tracks.
 // fuzz-link: tether_fw
 #include <cmath>
 
@@ -44,6 +47,20 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   double last_time = 0.0;
   uint64_t last_cycles = 0, last_used = 0;
   double sample_t = 0.0;
+  const SafetyParams lim{};
+  const double lo = deg_to_rad(lim.resume_theta_min_deg), hi = deg_to_rad(lim.resume_theta_max_deg);
+  bool have_good = false;
+  TetherState good{};  // the last sample the controller used
+  // The gate, computed here from the outside: may MANEUVER be entered now?
+  auto gate_passes = [&] {
+    if (!have_good || !(std::fabs(good.rate_rad_s) <= lim.resume_rate_max_rad_s)) return false;
+    const double target = ctl.target_rad();
+    if (!(target >= lo && target <= hi)) return true;
+    return plan_resume(good, target, ctl.wn_rad_s(), lim.resume_wn_max_factor * ctl.wn_rad_s(),
+                       lo, hi)
+        .ok;
+  };
+  auto target_in_set = [&] { return ctl.target_rad() >= lo && ctl.target_rad() <= hi; };
   for (int guard = 0; guard < 4096; ++guard) {
     uint8_t op = 0;
     if (!in.get(op)) break;
@@ -55,7 +72,11 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
       r.mode = static_cast<ModeRequest>(mode % 6);
       r.set_target = (flags & 1) != 0;
       r.target_rad = odd_value(flags >> 1, raw, -3.2, 3.2);
+      const Mode before_request = ctl.mode();
       ctl.request(r);
+      if (before_request != Mode::Maneuver && ctl.mode() == Mode::Maneuver) {
+        can::fuzz::require(gate_passes());
+      }
       continue;
     }
     uint32_t a = 0, b = 0, c = 0;
@@ -80,6 +101,14 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
     const double dt = (op & 0x08) ? odd_value(sel, c, -10.0, 1000.0) : 10.0;
     const Mode before = ctl.mode();
     const ControllerOutput o = ctl.step(s, dt);
+    if (o.sample_used) {
+      have_good = true;
+      good = s.x;
+    }
+    if (before != Mode::Maneuver && o.mode == Mode::Maneuver) {
+      can::fuzz::require(gate_passes());
+      if (target_in_set()) can::fuzz::require(o.tracking_reference);
+    }
     can::fuzz::require(static_cast<uint8_t>(o.mode) <= static_cast<uint8_t>(Mode::Safe));
     if (o.setpoint_valid) can::fuzz::require(setpoint_in_range(o.command, res_max));
     can::fuzz::require((o.fault_flags & ~kDefined) == 0);
