@@ -2,6 +2,8 @@
 
 #include <array>
 #include <cmath>
+#include <iomanip>
+#include <sstream>
 #include <type_traits>
 
 namespace tether {
@@ -107,6 +109,17 @@ const std::array kTable{
 #undef TETHER_PARAM_OF_KIND
 
 std::span<const ParamSpec> param_table() { return kTable; }
+
+bool check_lockstep_period(double period_s, std::string& err) {
+  const double ms = period_s * 1e3;
+  if (std::isfinite(ms) && ms >= 1.0 && std::fabs(ms - std::round(ms)) <= 1e-6) return true;
+  std::ostringstream os;
+  os << std::setprecision(12) << "controller.period_s " << period_s
+     << " s is not a whole number of milliseconds (SimStep carries dt in 1 ms steps; the "
+        "controller's and the plant's step counts would drift apart)";
+  err = os.str();
+  return false;
+}
 
 const ParamSpec* find_param(std::string_view key) {
   for (const auto& spec : kTable) {

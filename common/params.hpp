@@ -18,6 +18,7 @@
 #include <cstdint>
 #include <numbers>
 #include <span>
+#include <string>
 #include <string_view>
 
 namespace tether {
@@ -143,6 +144,12 @@ struct ParamSpec {
   double (*get)(const Params&);
   void (*set)(Params&, double);
 };
+
+// Lockstep periods: the SimStep frame carries dt_s in whole milliseconds, so a lockstep run
+// needs a controller.period_s that is a whole number of them (else the controller's step index,
+// from the exact period, and the plant's, from the wire's, drift apart and the run hangs).
+// true when it is; else false and a one-line reason naming the value. Both programs check it.
+bool check_lockstep_period(double period_s, std::string& err);
 
 std::span<const ParamSpec> param_table();
 

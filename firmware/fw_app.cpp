@@ -77,6 +77,9 @@ struct Runner {
   std::unique_ptr<RateLoop> loop{};
   std::unique_ptr<LockstepDriver> lockstep{};
   StateSaver* saver = nullptr;
+  PersistentState posted{};           // the state last handed to the saver
+  bool have_accepted = false;         // a sample the controller used
+  double accepted_time_s = 0.0;       // its time: what the duration is measured on
   int64_t next_hb_ns = 0;
   bool hb_boot_sent = false;
   int64_t worst_exec_ns = 0;  // lockstep (real time: the RateLoop's)
@@ -118,27 +121,42 @@ struct Runner {
     while (node.pop_operator(cmd)) {
       const OperatorRequest r = to_request(cmd);
       const RequestResult res = ctl.request(r);
-      if (res == RequestResult::Accepted && saver != nullptr) saver->post(snapshot(ctl));
+      if (res == RequestResult::Accepted) save_state();
       rep.operator_request(r, res, ctl.mode(), ctl.target_rad(), ctl.counters().requests_rejected,
                            now);
     }
   }
 
+  // Hands the controller's state to the saver when it changed (operator commands, auto SAFE).
+  void save_state() {
+    if (saver == nullptr) return;
+    const PersistentState s = snapshot(ctl);
+    if (s == posted) return;
+    saver->post(s);
+    posted = s;
+  }
+
   // Update: one control cycle on `in` with dt_s, then its setpoint and (paced) status.
-  void cycle(const SensedInput& in_node, double dt_s, int64_t now, int64_t exec_ns) {
+  ControllerOutput cycle(const SensedInput& in_node, double dt_s, int64_t now, int64_t exec_ns) {
     SensedInput in = in_node;
     in.stalled = stall.take_pending();
     const ControllerOutput out = ctl.step(in, dt_s);
+    if (out.sample_used) {
+      have_accepted = true;
+      accepted_time_s = in.sample_time_s;
+    }
+    save_state();
     const TelemetryRow row = rep.cycle(in, out, ctl.counters(), slips(), exec_ns, now);
     node.send_setpoint(out, rep.setpoint_counter());
     if (pacer.due(now, out.mode, out.fault_flags)) node.send_status(out, slips(), worst_exec());
     flush();
     if (tel.is_open()) tel.push(row);
+    return out;
   }
 
+  // Only samples the controller accepted count: a forged far-future sample time ends nothing.
   bool duration_reached() const {
-    return o.duration_s > 0 && rep.have_sample() &&
-           rep.last_sample().sample_time_s >= o.duration_s - 1e-9;
+    return o.duration_s > 0 && have_accepted && accepted_time_s >= o.duration_s - 1e-9;
   }
 
   void run_realtime() {
@@ -202,12 +220,17 @@ struct Runner {
       receive(0, t_begin);
       operator_commands(t_begin);
       const SensedInput in = node.take_input(t_begin);
-      cycle(in, dt_s, t_begin, monotonic_now_ns() - t_begin);
+      const ControllerOutput out = cycle(in, dt_s, t_begin, monotonic_now_ns() - t_begin);
       const int64_t t_end = monotonic_now_ns();
       worst_exec_ns = std::max(worst_exec_ns, t_end - t_begin);
       heartbeat(t_end);
-      if (d.cycle_done(t_end, in.has_sample, in.sample_time_s) ==
-          LockstepDriver::AfterCycle::Stop) {
+      // The step follows the sample's time only when that time is plausible (a restarted plant
+      // going back is; a forged jump ahead is not), the duration only accepted samples.
+      LockstepSample ls;
+      ls.has_sample = in.has_sample && out.sample_time_plausible;
+      ls.accepted = in.has_sample && out.sample_used;
+      ls.sample_time_s = in.sample_time_s;
+      if (d.cycle_done(t_end, ls) == LockstepDriver::AfterCycle::Stop) {
         stop_reason = "duration";
         return;
       }
@@ -279,6 +302,8 @@ Json summary_json(const Runner& r, const FwOptions& o, const can::Bus& bus,
   j["heartbeat_losses"] = nc.heartbeat_losses;
   j["csv_rows"] = tel.rows_written();
   j["csv_rows_dropped"] = tel.rows_dropped();
+  j["telemetry_write_errors"] = tel.write_errors();
+  j["state_file_write_failures"] = r.saver != nullptr ? r.saver->failures() : 0;
   j["bus_rx_dropped"] = bc.rx_dropped;
   j["bus_tx_queue_full"] = bc.tx_queue_full;
   j["bus_tx_errors"] = bc.tx_errors;
@@ -414,17 +439,23 @@ ParseResult parse_fw_args(int argc, const char* const* argv, FwOptions& out) {
   if (!o.state_file.empty()) {
     PersistentState ps;
     bool exists = false;
-    if (!read_state_file(o.state_file, ps, exists, err)) return fail(err);
-    if (exists) {
-      if (!(ps.target_rad > -std::numbers::pi && ps.target_rad <= std::numbers::pi) ||
-          !check_gains(ps.wn_rad_s, ps.zeta)) {
-        return fail("state file '" + o.state_file + "': target or gains out of range");
-      }
+    std::string why;
+    if (!read_state_file(o.state_file, ps, exists, why)) {
+      // Unreadable or corrupt: not a reason to refuse a restart, but nothing of it is trusted.
+    } else if (exists && (!(ps.target_rad > -std::numbers::pi && ps.target_rad <= std::numbers::pi) ||
+                          !check_gains(ps.wn_rad_s, ps.zeta))) {
+      why = "state file '" + o.state_file + "': target or gains out of range";
+    } else if (exists) {
       o.params.controller.target_deg = rad_to_deg(ps.target_rad);
       o.params.controller.wn_rad_s = ps.wn_rad_s;
       o.params.controller.zeta = ps.zeta;
       o.mode = ps.mode;
+      o.state_auto_safe = ps.auto_safe && ps.mode != ModeRequest::Safe;
       o.state_restored = true;
+    }
+    if (!why.empty()) {
+      o.mode = ModeRequest::Standby;
+      o.state_warning = cli::one_line(why + " (not used: starting in STANDBY)");
     }
   }
   if (!validate(o.params, ce)) return fail(ce.message);
@@ -441,6 +472,9 @@ ParseResult parse_fw_args(int argc, const char* const* argv, FwOptions& out) {
   }
   if (o.lockstep && o.params.controller.period_s > 1048.0) {
     return fail("--lockstep: controller.period_s above the SimStep frame's 1048 s");
+  }
+  if (o.lockstep && !check_lockstep_period(o.params.controller.period_s, err)) {
+    return fail("--lockstep: " + err);
   }
   o.limits = o.params.safety;
   if (!o.lockstep && o.params.safety.stale_cycles == SafetyParams{}.stale_cycles) {
@@ -500,7 +534,8 @@ int run_fw(const FwOptions& o, const std::atomic<bool>& stop) {
     }
   }
   const Physics ph(o.params);
-  Controller ctl(ph, o.limits, o.mode);
+  Controller ctl(ph, o.limits, o.mode, o.state_auto_safe);
+  if (!o.state_warning.empty()) log->warn("{}", o.state_warning);
   NodeConfig nc;
   nc.heartbeat_timeout_ns = static_cast<int64_t>(o.heartbeat_timeout_s * 1e9);
   nc.e2e_timeout_cycles = o.limits.stale_cycles;
@@ -519,11 +554,13 @@ int run_fw(const FwOptions& o, const std::atomic<bool>& stop) {
   StateSaver saver;
   if (!o.state_file.empty()) {
     saver.start(o.state_file);
-    saver.post(snapshot(ctl));
+    r->posted = snapshot(ctl);
+    saver.post(r->posted);
     r->saver = &saver;
     if (o.state_restored) {
-      log->info("state file {}: resumed target {:.4f} deg, wn {}, zeta {}, mode {}", o.state_file,
-                rad_to_deg(ctl.target_rad()), ctl.wn_rad_s(), ctl.zeta(), can::to_string(to_wire(o.mode)));
+      log->info("state file {}: resumed target {:.4f} deg, wn {}, zeta {}, mode {}{}", o.state_file,
+                rad_to_deg(ctl.target_rad()), ctl.wn_rad_s(), ctl.zeta(),
+                can::to_string(to_wire(o.mode)), o.state_auto_safe ? " (in auto SAFE)" : "");
     }
   }
   r->heartbeat(start_ns);
@@ -533,14 +570,23 @@ int run_fw(const FwOptions& o, const std::atomic<bool>& stop) {
     r->run_realtime();
   }
   const double wall_s = static_cast<double>(monotonic_now_ns() - start_ns) / 1e9;
-  tel->close();
+  tel->close();  // the telemetry's write errors are final once its writer has stopped
   saver.stop();
-  if (saver.failures() > 0) log->error("state file {}: {} writes failed", o.state_file, saver.failures());
+  if (saver.failures() > 0) {
+    log->error("state file {}: {} write attempts failed{} (last: {})", o.state_file,
+               saver.failures(), saver.unsaved() ? ", the last state is not saved" : "",
+               saver.last_error());
+  }
   print_summary_line(*r, *tel, wall_s);
   int rc = cli::kExitOk;
   if (!o.json_summary.empty() &&
       !write_json_file(o.json_summary, summary_json(*r, o, *ob.bus, *tel, wall_s), err)) {
     cli::print_error(kProgram, err);
+    rc = cli::kExitIo;
+  }
+  if (tel->write_errors() > 0) {
+    cli::print_error(kProgram, fmt::format("--csv '{}': {} write errors ({}); the telemetry is incomplete",
+                                           o.csv, tel->write_errors(), tel->first_error()));
     rc = cli::kExitIo;
   }
   log->info("stopped ({})", r->stop_reason);

@@ -14,12 +14,21 @@
 //   sample, zero-length cycles while waiting so that heartbeat loss still drives it to SAFE);
 //   status frames at most every 10 ms wall or on a change (StatusPacer).
 // --state-file FILE (firmware/state_file.hpp): when FILE exists its target, gains and mode
-// replace --target/--wn/--zeta/--mode (a restarted controller resumes the operator's maneuver);
-// it is rewritten (atomically, off the loop thread) after every accepted operator command.
-// Both stop on SIGINT/SIGTERM or when the sample time reaches --duration-s, then drain the
+// replace --target/--wn/--zeta/--mode (a restarted controller resumes the operator's maneuver,
+// MANEUVER only through the controller's gate; one restarted in auto SAFE starts in auto SAFE);
+// it is rewritten (atomically, off the loop thread, retried with backoff when a write fails:
+// summary key state_file_write_failures) after every accepted operator command and every auto
+// SAFE entry or exit. A FILE that cannot be read or is corrupt (truncated, bad values) is not
+// used: the controller starts in STANDBY with the command line's target and gains, and says
+// why in one warning line; the file is then rewritten.
+// Both stop on SIGINT/SIGTERM or when the time of an ACCEPTED sample (one the controller used;
+// a forged or implausible sample time advances nothing) reaches --duration-s, then drain the
 // telemetry ring, print one summary line on stdout and write the --json-summary object (one
 // JSON line, common/json.hpp). Errors are one line "tether-fw: error: ..." (exit 2 for the
-// command line, 1 at run time).
+// command line, 1 at run time; write errors of the --csv telemetry, counted in the summary key
+// telemetry_write_errors, also end with exit 1 and one error line). --lockstep refuses a
+// controller.period_s that is not a whole number of milliseconds (the SimStep frame carries
+// dt in 1 ms steps: the plant would step by another dt and the two would never agree).
 #pragma once
 
 #include <atomic>
@@ -42,6 +51,8 @@ struct FwOptions {
   std::string json_summary;
   std::string state_file;       // --state-file: restored at start when present, kept up to date
   bool state_restored = false;
+  bool state_auto_safe = false;  // restored: the controller was in auto SAFE (starts in it again)
+  std::string state_warning;     // the file was unreadable or corrupt: why STANDBY (one line)
   bool rt = false;
   int rt_priority = 80;
   double step_timeout_s = 0.1;       // lockstep: wall wait before re-sending SimStep

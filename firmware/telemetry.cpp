@@ -33,7 +33,10 @@ bool TelemetryWriter::open(const std::string& path, bool blocking, std::string& 
     return false;
   }
   std::setvbuf(file_, nullptr, _IOFBF, 1 << 20);
-  std::fprintf(file_, "%s\n", telemetry_csv_header());
+  write_errors_ = 0;
+  first_error_.clear();
+  errno = 0;
+  if (std::fprintf(file_, "%s\n", telemetry_csv_header()) < 0) count_error(errno);
   blocking_ = blocking;
   stop_ = false;
   thread_ = std::thread([this] { run(); });
@@ -62,7 +65,11 @@ void TelemetryWriter::run() {
         const size_t len = static_cast<size_t>(n) < sizeof line - 1 ? static_cast<size_t>(n)
                                                                      : sizeof line - 2;
         line[len] = '\n';
-        std::fwrite(line, 1, len + 1, file_);
+        errno = 0;
+        if (std::fwrite(line, 1, len + 1, file_) != len + 1) {
+          count_error(errno);
+          continue;
+        }
       }
       written_.fetch_add(1, std::memory_order_relaxed);
     }
@@ -71,14 +78,22 @@ void TelemetryWriter::run() {
       std::this_thread::sleep_for(std::chrono::milliseconds(5));
     }
   }
-  std::fflush(file_);
+  errno = 0;
+  if (std::fflush(file_) != 0) count_error(errno);
+}
+
+void TelemetryWriter::count_error(int errno_value) {
+  if (write_errors_.fetch_add(1) == 0) {
+    first_error_ = errno_value != 0 ? std::strerror(errno_value) : "write error";
+  }
 }
 
 void TelemetryWriter::close() {
   if (file_ == nullptr) return;
   stop_.store(true, std::memory_order_release);
   if (thread_.joinable()) thread_.join();
-  std::fclose(file_);
+  errno = 0;
+  if (std::fclose(file_) != 0) count_error(errno);
   file_ = nullptr;
 }
 

@@ -8,7 +8,11 @@
 //  - TelemetryWriter::push(): real time -> a full ring drops the row (counted in rows_dropped);
 //    blocking mode (lockstep, where no deadline exists) -> waits for room, so no row is lost.
 //  - close(): drains every queued row, flushes and closes the file; called on every exit path
-//    (also by the destructor). rows_written + rows_dropped == rows pushed.
+//    (also by the destructor). Without write errors, rows_written + rows_dropped == rows pushed.
+//  - Every failed fprintf/fwrite/fflush/fclose is counted in write_errors() (final after
+//    close()); a row whose fwrite failed is not counted as written. stdio buffers, so a full
+//    disk usually shows at a flush or the close: rows_written then counts rows that were
+//    buffered but lost, and write_errors() > 0 says the file is incomplete.
 #pragma once
 
 #include <array>
@@ -93,13 +97,19 @@ class TelemetryWriter {
   void close();
   uint64_t rows_written() const { return written_.load(); }
   uint64_t rows_dropped() const { return dropped_; }
+  uint64_t write_errors() const { return write_errors_.load(); }
+  // strerror of the first write error ("" if none); read after close().
+  const std::string& first_error() const { return first_error_; }
 
  private:
   void run();
+  void count_error(int errno_value);  // writer thread, or open()/close() (thread not running)
   std::FILE* file_ = nullptr;
   bool blocking_ = false;
   std::atomic<bool> stop_{false};
   std::atomic<uint64_t> written_{0};
+  std::atomic<uint64_t> write_errors_{0};
+  std::string first_error_;  // set by the first count_error() only
   uint64_t dropped_ = 0;
   std::thread thread_;
   SpscRing<TelemetryRow, 16384> ring_;

@@ -180,6 +180,11 @@ int parse(int argc, char** argv, Options& o) {
     if (!apply_set(o.params, s, cerr)) return cli::usage_error(kProgram, cerr.message);
   }
   if (!validate(o.params, cerr)) return cli::usage_error(kProgram, cerr.message);
+  // Lockstep steps by the SimStep frame's dt (whole ms); the controller refuses other periods
+  // too, so the two never run with step counts that drift apart.
+  if (std::string why; o.lockstep && !check_lockstep_period(o.params.controller.period_s, why)) {
+    return cli::usage_error(kProgram, "--lockstep: " + why);
+  }
 
   // Output files are checked before anything runs: a bad path fails at start, not at the end.
   for (const auto& [opt_name, path] : {std::pair<const char*, const std::string*>{"--csv", &o.csv_path},
@@ -197,7 +202,7 @@ double or_nan(bool have, double v) { return have ? v : std::nan(""); }
 
 Json summary_json(const Options& o, const char* reason, const plant::PlantNode& node, const plant::RunStats& stats,
                   const can::Bus& bus, double wall_s, uint64_t tx_errors, uint64_t rx_errors,
-                  unsigned long long csv_write_errors) {
+                  unsigned long long csv_write_errors, unsigned long long bus_log_write_errors) {
   const auto& c = node.counters();
   const auto& x = node.plant().state().x;
   const auto& ctl = node.controller();
@@ -250,6 +255,7 @@ Json summary_json(const Options& o, const char* reason, const plant::PlantNode& 
   j["tx_errors"] = tx_errors;
   j["rx_errors"] = rx_errors;
   j["csv_write_errors"] = csv_write_errors;
+  j["bus_log_write_errors"] = bus_log_write_errors;
   return j;
 }
 
@@ -365,7 +371,8 @@ int run(const Options& o) {
                        : g_stop_signal == SIGTERM ? "SIGTERM"
                        : bus_closed               ? "bus closed"
                                                   : "duration reached";
-  const Json js = summary_json(o, reason, node, stats, bus, wall_s, tx_errors, rx_errors, csv.write_errors());
+  const Json js = summary_json(o, reason, node, stats, bus, wall_s, tx_errors, rx_errors, csv.write_errors(),
+                               buslog.write_errors());
 
   const auto& c = node.counters();
   const auto& x = node.plant().state().x;

@@ -17,3 +17,12 @@ add_executable(tether_fw_tests
 )
 target_link_libraries(tether_fw_tests PRIVATE tether_fw tether_plant GTest::gtest_main)
 gtest_discover_tests(tether_fw_tests DISCOVERY_TIMEOUT 60)
+
+# A lockstep period that is not a whole millisecond is refused by both programs, never a hang.
+if(TARGET tether-plant AND TARGET tether-fw)
+  find_program(TETHER_PYTHON3 NAMES python3 REQUIRED)
+  add_test(NAME firmware.lockstep_period_refused_or_runs_never_hangs
+           COMMAND ${TETHER_PYTHON3} ${CMAKE_CURRENT_SOURCE_DIR}/lockstep_period_test.py
+                   $<TARGET_FILE:tether-fw> $<TARGET_FILE:tether-plant>)
+  set_tests_properties(firmware.lockstep_period_refused_or_runs_never_hangs PROPERTIES TIMEOUT 300)
+endif()

@@ -182,7 +182,8 @@ TEST(FwApp, LockstepRunMatchesSimulateManeuverAndRecordsEveryCycle) {
       "recoveries", "guard_trips", "actuator_reports", "actuator_mismatches", "foreign_frames",
       "stalls", "longest_stall_s", "safe_damping_cycles", "samples_used", "samples_rejected",
       "requests_accepted", "requests_rejected", "step_resends", "steps_without_sample",
-      "plant_restarts", "heartbeat_losses", "csv_rows", "csv_rows_dropped", "bus_rx_dropped",
+      "plant_restarts", "heartbeat_losses", "csv_rows", "csv_rows_dropped", "telemetry_write_errors",
+      "state_file_write_failures", "bus_rx_dropped",
       "bus_tx_queue_full", "bus_tx_errors", "wall_s"};
   EXPECT_EQ(keys, expected);
   EXPECT_EQ(j["e2e_rejected"].size(), 5u);

@@ -20,7 +20,8 @@ KEYS = ["node", "stop_reason", "bus", "lockstep", "time_scale", "sim_time_s", "w
         "final_rate_rad_s", "target_deg", "final_error_deg", "settle_time_s", "min_res_u_ohm", "max_res_u_ohm",
         "cycle_slips", "controller_mode", "controller_restarts_seen", "setpoints", "setpoints_rejected",
         "setpoints_clamped", "setpoint_loss_events", "faults_applied", "faults_cleared", "faults_rejected",
-        "frames_rejected", "rejected", "tx_frames", "rx_frames", "tx_errors", "rx_errors", "csv_write_errors"]
+        "frames_rejected", "rejected", "tx_frames", "rx_frames", "tx_errors", "rx_errors", "csv_write_errors",
+        "bus_log_write_errors"]
 
 failures = []
 
@@ -74,6 +75,26 @@ def main():
                                                                   "bus log"], r.stderr)
             check("a CSV on a full disk: the summary counts the errors of the closed writer",
                   j["csv_write_errors"] > 0, j["csv_write_errors"])
+            r = subprocess.run([plant, "--bus", "mem:full", "--time-scale", "1000", "--duration-s", "5",
+                                "--bus-log", "/dev/full", "--json-summary", js, "--log-level", "warn"],
+                               capture_output=True, text=True, timeout=60)
+            with open(js) as f:
+                j = json.load(f)
+            err = [l for l in r.stderr.splitlines() if l.startswith("tether-plant: error:")]
+            check("a bus log on a full disk: exit 1 and one error line",
+                  r.returncode == 1 and len(err) == 1, (r.returncode, r.stderr))
+            check("a bus log on a full disk: the summary counts its errors",
+                  j["bus_log_write_errors"] > 0 and j["csv_write_errors"] == 0, j)
+
+        # Lockstep steps in whole milliseconds (SimStep's dt): another period is refused at once,
+        # never a run that hangs.
+        r = subprocess.run([plant, "--bus", "mem:ms", "--lockstep", "--duration-s", "4000", "--set",
+                            "controller.period_s=1.0005", "--set", "sensor.period_s=1.0005"],
+                           capture_output=True, text=True, timeout=30)
+        lines = r.stderr.splitlines()
+        check("lockstep with a period of 1.0005 s: exit 2, one line naming milliseconds",
+              r.returncode == 2 and len(lines) == 1 and lines[0].startswith("tether-plant: error: ")
+              and "milliseconds" in lines[0], (r.returncode, r.stderr))
 
         for args in (["--time-scale", "nan"], ["--no-such-option"], ["--set", "tether.length_m=-5"]):
             r = subprocess.run([plant, "--bus", "mem:bad"] + args, capture_output=True, text=True, timeout=30)
