@@ -100,6 +100,8 @@ TEST(FwCli, MalformedInputGivesOneLineAndExitTwo) {
       {"--unknown-flag"},
       {"positional"},
       {"--lockstep", "--set", "controller.period_s=2000"},
+      // SimStep carries dt in whole ms: another lockstep period would hang the run.
+      {"--lockstep", "--set", "controller.period_s=1.0005", "--set", "sensor.period_s=1.0005"},
   };
   for (const auto& args : bad) {
     FwOptions o;

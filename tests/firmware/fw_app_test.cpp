@@ -35,14 +35,16 @@ struct MiniPlant {
   bool lockstep;
   double time_scale;
   uint32_t dropout_from, dropout_to;  // samples in [from, to) publish telemetry only
+  uint32_t forge_at = UINT32_MAX;      // this sample's SensorTime carries forged_time_s
+  double forged_time_s = 0.0;          //   (CRC-valid, in sequence: an attacker's frame)
   std::atomic<bool> stop{false};
   std::atomic<uint64_t> steps{0};
   std::thread th;
 
   MiniPlant(std::string b, double from, bool ls, double scale = 1.0, uint32_t drop_from = 0,
-            uint32_t drop_to = 0)
+            uint32_t drop_to = 0, uint32_t forge = UINT32_MAX, double forged_s = 0.0)
       : bus_name(std::move(b)), from_rad(from), lockstep(ls), time_scale(scale),
-        dropout_from(drop_from), dropout_to(drop_to) {
+        dropout_from(drop_from), dropout_to(drop_to), forge_at(forge), forged_time_s(forged_s) {
     th = std::thread([this] { run(); });
   }
   ~MiniPlant() {
@@ -73,7 +75,7 @@ struct MiniPlant {
       can::SensorRate r{static_cast<uint16_t>(k), x.rate_rad_s};
       can::encode(r, tr, f);
       bus.send(f);
-      can::SensorTime t{static_cast<uint16_t>(k), k * 1.0};
+      can::SensorTime t{static_cast<uint16_t>(k), k == forge_at ? forged_time_s : k * 1.0};
       can::encode(t, tt, f);
       bus.send(f);
     };
@@ -239,6 +241,91 @@ TEST(FwApp, LockstepKeepsSteppingThroughASensorDropoutAndRecovers) {
   EXPECT_EQ(json_number(j, "safe_entries"), 1.0) << j;
   EXPECT_EQ(json_number(j, "recoveries"), 1.0) << j;
   EXPECT_EQ(j["final_mode"], "maneuver") << j;
+  ::unlink(json.c_str());
+}
+
+// One CRC-valid SensorTime far beyond --duration-s (sample 40, 1e6 s): the controller rejects
+// it (time fault), and a rejected sample advances nothing: the run goes on to the real duration.
+TEST(FwApp, AForgedFarFutureSampleTimeDoesNotEndARealTimeRun) {
+  const std::string bus = "mem:fwapp-forged-rt";
+  const std::string json = "/tmp/tether_fw_app_forged_rt_" + std::to_string(::getpid()) + ".json";
+  MiniPlant plant(bus, deg_to_rad(-82.82), false, 100.0, 0, 0, 40, 1e6);
+  FwOptions o;
+  o.bus = bus;
+  o.time_scale = 100.0;
+  o.mode = ModeRequest::Hold;
+  o.duration_s = 150.0;
+  o.json_summary = json;
+  o.log_level = "warn";
+  std::atomic<bool> stop{false};
+  std::thread stopper([&stop] {  // a safety net: the test fails on the reason, never hangs
+    for (int i = 0; i < 100 && !stop; ++i) std::this_thread::sleep_for(std::chrono::milliseconds(100));
+    stop = true;
+  });
+  const int rc = run_fw(o, stop);
+  stop = true;
+  stopper.join();
+  EXPECT_EQ(rc, 0);
+  const Json j = summary(json);
+  EXPECT_EQ(j["reason"], "duration") << j;
+  EXPECT_NEAR(json_number(j, "final_time_s"), 150.0, 2.0) << j;
+  EXPECT_GE(json_number(j, "cycles"), 140.0) << j;
+  EXPECT_GE(j["faults"]["time"]["events"].get<double>(), 1.0) << j;
+  ::unlink(json.c_str());
+}
+
+TEST(FwApp, AForgedFarFutureSampleTimeDoesNotEndOrJumpALockstepRun) {
+  const std::string bus = "mem:fwapp-forged-ls";
+  const std::string json = "/tmp/tether_fw_app_forged_ls_" + std::to_string(::getpid()) + ".json";
+  MiniPlant plant(bus, deg_to_rad(-82.82), true, 1.0, 0, 0, 100, 1e6);
+  FwOptions o;
+  o.bus = bus;
+  o.lockstep = true;
+  o.mode = ModeRequest::Hold;
+  o.duration_s = 300.0;
+  o.json_summary = json;
+  o.log_level = "warn";
+  std::atomic<bool> stop{false};
+  std::thread stopper([&stop] {
+    for (int i = 0; i < 300 && !stop; ++i) std::this_thread::sleep_for(std::chrono::milliseconds(100));
+    stop = true;
+  });
+  const int rc = run_fw(o, stop);
+  stop = true;
+  stopper.join();
+  EXPECT_EQ(rc, 0);
+  const Json j = summary(json);
+  EXPECT_EQ(j["reason"], "duration") << j;
+  EXPECT_EQ(plant.steps.load(), 300u) << "every step, none skipped or jumped";
+  EXPECT_EQ(json_number(j, "final_time_s"), 300.0) << j;
+  ::unlink(json.c_str());
+}
+
+// --csv on a full disk: every write error is counted (summary key telemetry_write_errors), the
+// run ends with exit 1 and one error line.
+TEST(FwApp, TelemetryWriteErrorsAreCountedAndGiveExitOne) {
+  if (::access("/dev/full", W_OK) != 0) GTEST_SKIP() << "no /dev/full";
+  const std::string bus = "mem:fwapp-full";
+  const std::string json = "/tmp/tether_fw_app_full_" + std::to_string(::getpid()) + ".json";
+  MiniPlant plant(bus, deg_to_rad(-82.82), true);
+  FwOptions o;
+  o.bus = bus;
+  o.lockstep = true;
+  o.mode = ModeRequest::Hold;
+  o.duration_s = 100.0;
+  o.csv = "/dev/full";
+  o.json_summary = json;
+  o.log_level = "warn";
+  std::atomic<bool> stop{false};
+  testing::internal::CaptureStderr();
+  const int rc = run_fw(o, stop);
+  const std::string err = testing::internal::GetCapturedStderr();
+  EXPECT_EQ(rc, 1);
+  const Json j = summary(json);
+  EXPECT_EQ(j["reason"], "duration") << j;
+  EXPECT_GT(json_number(j, "telemetry_write_errors"), 0.0) << j;
+  EXPECT_EQ(json_number(j, "csv_rows_dropped"), 0.0) << j;
+  EXPECT_NE(err.find("tether-fw: error: --csv '/dev/full': "), std::string::npos) << err;
   ::unlink(json.c_str());
 }
 

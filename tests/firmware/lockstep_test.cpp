@@ -193,6 +193,33 @@ TEST(LockstepDriver, StopsWhenTheSampleTimeOrTheStepReachesTheDuration) {
   EXPECT_EQ(forever.cycle_done(0, true, 1e9), D::AfterCycle::SendStep) << "duration 0: no stop";
 }
 
+// A sample time the controller judged implausible (a forged jump far ahead) moves neither the
+// step nor the duration; a plausible but rejected one moves the step only.
+TEST(LockstepDriver, OnlyPlausibleSampleTimesMoveTheStepAndOnlyAcceptedOnesTheDuration) {
+  D d(config(100.0), 0);
+  ASSERT_TRUE(d.poll(0, pending()).run_cycle);
+  ASSERT_EQ(d.cycle_done(0, LockstepSample{true, true, 10.0}), D::AfterCycle::SendStep);
+  ASSERT_TRUE(d.poll(kMs, pending()).run_cycle);
+  EXPECT_EQ(d.cycle_done(kMs, LockstepSample{false, false, 1e6}), D::AfterCycle::SendStep)
+      << "a forged time ends the run";
+  EXPECT_EQ(d.step_index(), 10u) << "a forged time moves the plant's step";
+  ASSERT_TRUE(d.poll(2 * kMs, pending()).run_cycle);
+  EXPECT_EQ(d.cycle_done(2 * kMs, LockstepSample{true, false, 11.0}), D::AfterCycle::SendStep);
+  EXPECT_EQ(d.step_index(), 11u) << "a rejected reading at a plausible time still steps";
+  ASSERT_TRUE(d.poll(3 * kMs, pending()).run_cycle);
+  EXPECT_EQ(d.cycle_done(3 * kMs, LockstepSample{true, true, 100.0}), D::AfterCycle::Stop);
+}
+
+TEST(LockstepPeriod, WholeMillisecondsOnly) {
+  std::string err;
+  for (double p : {0.001, 0.1, 1.0, 1.001, 10.0, 1048.0}) EXPECT_TRUE(check_lockstep_period(p, err)) << p;
+  for (double p : {1.0005, 0.0005, 0.0, -1.0, 2.0000001}) {
+    err.clear();
+    EXPECT_FALSE(check_lockstep_period(p, err)) << p;
+    EXPECT_NE(err.find("milliseconds"), std::string::npos) << err;
+  }
+}
+
 TEST(StatusPacer, RealTimeSendsEveryCycleLockstepEvery10msOrOnAChange) {
   StatusPacer rt(false);
   for (int i = 0; i < 5; ++i) EXPECT_TRUE(rt.due(0, Mode::Hold, 0));

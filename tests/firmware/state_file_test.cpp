@@ -1,10 +1,15 @@
-// --state-file: atomic round trip, strict parsing, the background saver, restoring in the CLI,
-// and "no jump across a restart": a fresh controller restored from the state commands what the
-// old one did for the same state.
+// --state-file: atomic round trip, strict parsing, the background saver (retried with backoff),
+// a temporary file that is new, private and never a symlink, restoring in the CLI (a corrupt
+// file: STANDBY with a warning), "no jump across a restart": a fresh controller restored from
+// the state commands what the old one did for the same state, and a restart during auto SAFE
+// starts in auto SAFE (MANEUVER again only through the gate).
 #include <gtest/gtest.h>
 
+#include <dirent.h>
+#include <sys/stat.h>
 #include <unistd.h>
 
+#include <chrono>
 #include <cstdio>
 #include <fstream>
 #include <string>
@@ -26,9 +31,33 @@ void write_text(const std::string& path, const std::string& text) {
   std::ofstream(path) << text;
 }
 
+std::string read_text(const std::string& path) {
+  std::ifstream in(path);
+  return std::string(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
+}
+
+// Files in /tmp whose name starts with the base name of `prefix`.
+int files_starting_with(const std::string& prefix) {
+  const std::string base = prefix.substr(prefix.find_last_of('/') + 1);
+  int n = 0;
+  if (DIR* d = ::opendir("/tmp")) {
+    while (const dirent* e = ::readdir(d)) {
+      if (std::string(e->d_name).rfind(base, 0) == 0) ++n;
+    }
+    ::closedir(d);
+  }
+  return n;
+}
+
+ParseResult parse(const std::vector<std::string>& args, FwOptions& o) {
+  std::vector<const char*> argv;
+  for (const auto& a : args) argv.push_back(a.c_str());
+  return parse_fw_args(static_cast<int>(argv.size()), argv.data(), o);
+}
+
 TEST(StateFile, RoundTripIsExactAndLeavesNoTemporary) {
   const std::string p = temp_path("rt");
-  PersistentState s{deg_to_rad(-14.08), 1.7e-4, 1.0, ModeRequest::Maneuver};
+  PersistentState s{deg_to_rad(-14.08), 1.7e-4, 1.0, ModeRequest::Maneuver, true};
   std::string err;
   ASSERT_TRUE(write_state_file(p, s, err)) << err;
   PersistentState back;
@@ -39,8 +68,42 @@ TEST(StateFile, RoundTripIsExactAndLeavesNoTemporary) {
   EXPECT_EQ(back.wn_rad_s, s.wn_rad_s);
   EXPECT_EQ(back.zeta, s.zeta);
   EXPECT_EQ(back.mode, s.mode);
-  EXPECT_NE(::access((p + ".tmp").c_str(), F_OK), 0);
+  EXPECT_EQ(back.auto_safe, s.auto_safe);
+  EXPECT_EQ(files_starting_with(p + ".tmp"), 0) << "no temporary left";
   ::unlink(p.c_str());
+}
+
+TEST(StateFile, FilesWithoutAutoSafeReadAsNotInAutoSafe) {
+  const std::string p = temp_path("noauto");
+  write_text(p, "target_rad=-0.2\nwn_rad_s=1.7e-4\nzeta=1\nmode=maneuver\n");
+  PersistentState s;
+  s.auto_safe = true;
+  bool exists = false;
+  std::string err;
+  ASSERT_TRUE(read_state_file(p, s, exists, err)) << err;
+  EXPECT_FALSE(s.auto_safe);
+  write_text(p, "target_rad=-0.2\nwn_rad_s=1.7e-4\nzeta=1\nmode=maneuver\nauto_safe=yes\n");
+  EXPECT_FALSE(read_state_file(p, s, exists, err));
+  ::unlink(p.c_str());
+}
+
+TEST(StateFile, TheTemporaryIsNewPrivateAndNeverFollowsAPlantedSymlink) {
+  const std::string p = temp_path("symlink");
+  const std::string victim = temp_path("victim");
+  write_text(victim, "precious\n");
+  ::unlink((p + ".tmp").c_str());
+  ASSERT_EQ(::symlink(victim.c_str(), (p + ".tmp").c_str()), 0);  // the old fixed name
+  std::string err;
+  ASSERT_TRUE(write_state_file(p, PersistentState{-0.25, 2e-4, 1.5, ModeRequest::Hold}, err)) << err;
+  EXPECT_EQ(read_text(victim), "precious\n") << "the symlink's target was overwritten";
+  struct stat st {};
+  ASSERT_EQ(::lstat(p.c_str(), &st), 0);
+  EXPECT_TRUE(S_ISREG(st.st_mode));
+  EXPECT_EQ(st.st_mode & 0777, 0600u) << "the state file is private";
+  ::unlink((p + ".tmp").c_str());
+  EXPECT_EQ(files_starting_with(p + ".tmp"), 0);
+  ::unlink(p.c_str());
+  ::unlink(victim.c_str());
 }
 
 TEST(StateFile, MissingFileIsNotAnError) {
@@ -105,7 +168,66 @@ TEST(StateFile, SaverReportsAnUnwritablePath) {
   saver.post(PersistentState{-0.25, 2e-4, 1.5, ModeRequest::Hold});
   saver.stop();
   EXPECT_EQ(saver.writes(), 0u);
-  EXPECT_EQ(saver.failures(), 1u);
+  EXPECT_GE(saver.failures(), 1u) << "every failed attempt is counted (stop() tries once more)";
+  EXPECT_LE(saver.failures(), 2u);
+  EXPECT_TRUE(saver.unsaved());
+  EXPECT_NE(saver.last_error().find("/nonexistent-dir/state"), std::string::npos) << saver.last_error();
+  EXPECT_EQ(saver.last_error().find('\n'), std::string::npos);
+}
+
+// A write that fails (its directory is missing) is not marked done: it is retried, with a
+// growing backoff, until the directory appears, and then written.
+TEST(StateFile, SaverRetriesAFailedWriteWithBackoffUntilItSucceeds) {
+  const std::string dir = temp_path("retrydir");
+  const std::string p = dir + "/state";
+  ::rmdir(dir.c_str());
+  StateSaver saver;
+  saver.start(p);
+  saver.post(PersistentState{-0.25, 2e-4, 1.5, ModeRequest::Hold});
+  std::this_thread::sleep_for(std::chrono::milliseconds(400));
+  const uint64_t failed = saver.failures();
+  EXPECT_GE(failed, 2u) << "retried";
+  EXPECT_LE(failed, 7u) << "backoff: a fixed 20 ms retry would have tried about 20 times";
+  EXPECT_TRUE(saver.unsaved());
+  EXPECT_EQ(saver.writes(), 0u);
+  ASSERT_EQ(::mkdir(dir.c_str(), 0700), 0);
+  for (int i = 0; i < 100 && saver.writes() == 0; ++i) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(50));
+  }
+  EXPECT_EQ(saver.writes(), 1u);
+  EXPECT_FALSE(saver.unsaved());
+  saver.stop();
+  PersistentState s;
+  bool exists = false;
+  std::string err;
+  ASSERT_TRUE(read_state_file(p, s, exists, err)) << err;
+  EXPECT_EQ(s.target_rad, -0.25);
+  EXPECT_EQ(s.mode, ModeRequest::Hold);
+  ::unlink(p.c_str());
+  ::rmdir(dir.c_str());
+}
+
+// A truncated or corrupt file does not stop a restart: tether-fw starts in STANDBY (whatever
+// --mode says), with the command line's target and gains, and one warning line saying why.
+TEST(StateFile, ACorruptOrTruncatedFileStartsInStandbyWithAWarning) {
+  const std::string p = temp_path("corrupt");
+  for (const std::string& text : {std::string("target_rad=-0.3\nwn_rad_s=1.7e-4\nze"),  // truncated
+                                 std::string("\x01\x02garbage"), std::string(""),
+                                 std::string("target_rad=7\nwn_rad_s=1.7e-4\nzeta=1\nmode=maneuver\n")}) {
+    write_text(p, text);
+    FwOptions o;
+    const ParseResult r =
+        parse({"tether-fw", "--state-file", p, "--target", "-20", "--mode", "maneuver"}, o);
+    ASSERT_TRUE(r.run) << "refused to start: " << r.message;
+    EXPECT_EQ(o.mode, ModeRequest::Standby) << text;
+    EXPECT_FALSE(o.state_restored);
+    EXPECT_FALSE(o.state_auto_safe);
+    EXPECT_NEAR(o.params.controller.target_deg, -20.0, 1e-12);
+    EXPECT_NE(o.state_warning.find(p), std::string::npos) << o.state_warning;
+    EXPECT_NE(o.state_warning.find("STANDBY"), std::string::npos) << o.state_warning;
+    EXPECT_EQ(o.state_warning.find('\n'), std::string::npos) << o.state_warning;
+  }
+  ::unlink(p.c_str());
 }
 
 TEST(StateFile, CliRestoresTheStateOverTheCommandLine) {
@@ -190,6 +312,29 @@ TEST(StateFile, OperatorModeIsWhatARestartShouldResume) {
   in.e2e_rejected = 1;
   ASSERT_EQ(c.step(in, 1.0).mode, Mode::Safe);
   EXPECT_EQ(c.operator_mode(), ModeRequest::Maneuver) << "auto SAFE returns to MANEUVER";
+  // ... but a restart must not go BOOT, STANDBY, MANEUVER unchecked: the state says auto SAFE,
+  // and a controller restored from it starts in auto SAFE.
+  const PersistentState saved = snapshot(c);
+  EXPECT_EQ(saved.mode, ModeRequest::Maneuver);
+  EXPECT_TRUE(saved.auto_safe);
+  const std::string p = temp_path("autosafe");
+  std::string err;
+  ASSERT_TRUE(write_state_file(p, saved, err)) << err;
+  FwOptions o;
+  ASSERT_TRUE(parse({"tether-fw", "--state-file", p}, o).run);
+  EXPECT_EQ(o.mode, ModeRequest::Maneuver);
+  EXPECT_TRUE(o.state_auto_safe);
+  ::unlink(p.c_str());
+  Controller restarted(ph, SafetyParams{}, o.mode, o.state_auto_safe);
+  EXPECT_EQ(restarted.mode(), Mode::Safe);
+  for (uint32_t k = 0; k < 3; ++k) {  // healthy, but fewer than recover_cycles
+    SensedInput h;
+    h.has_sample = true;
+    h.sample_time_s = 10 + k;
+    h.x = TetherState{deg_to_rad(-82.82), 0.0};
+    EXPECT_EQ(restarted.step(h, 1.0).mode, Mode::Safe) << k;
+  }
+  EXPECT_TRUE(snapshot(restarted).auto_safe);
   OperatorRequest q;
   q.mode = ModeRequest::Safe;
   ASSERT_EQ(c.request(q), RequestResult::Accepted);
