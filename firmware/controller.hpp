@@ -5,7 +5,8 @@
 //   BOOT      no sensor sample accepted yet. No setpoint is sent (the plant holds its initial
 //             resistance). Leaves to STANDBY on the first healthy sample.
 //   STANDBY   outputs frozen: re-sends the last command if there was one, else sends nothing.
-//             Goes to the requested mode (operator, or the initial --mode) on the next cycle.
+//             Goes to the requested mode (operator, or the initial --mode) on the next cycle
+//             (MANEUVER only through the gate below; until then it stays in STANDBY).
 //   HOLD      commands Res_u* = equilibrium resistance of the target (inverse of Eq. 11):
 //             the target is a stable equilibrium, reached by natural damping (months).
 //   MANEUVER  Eq. 13 (feedback linearisation, closed loop e'' + 2 zeta wn e' + wn^2 e = 0,
