@@ -203,8 +203,15 @@ bool Controller::resume_allowed() const {
     return true;
   }
   return plan_resume(good_x_, target_rad_, wn_rad_s_, lim_.resume_wn_max_factor * wn_rad_s_,
-                     resume_lo_rad_, resume_hi_rad_)
+                     resume_lo_for(good_x_), resume_hi_for(good_x_))
       .ok;
+}
+
+double Controller::resume_lo_for(const TetherState& x) const {
+  return std::isfinite(x.theta_rad) ? std::min(resume_lo_rad_, x.theta_rad) : resume_lo_rad_;
+}
+double Controller::resume_hi_for(const TetherState& x) const {
+  return std::isfinite(x.theta_rad) ? std::max(resume_hi_rad_, x.theta_rad) : resume_hi_rad_;
 }
 
 ModeRequest Controller::operator_mode() const {
@@ -486,7 +493,7 @@ void Controller::plan_if_pending() {
   if (!plan_pending_) return;
   plan_pending_ = false;
   plan_ = plan_resume(good_x_, target_rad_, wn_rad_s_, lim_.resume_wn_max_factor * wn_rad_s_,
-                      resume_lo_rad_, resume_hi_rad_);
+                      resume_lo_for(good_x_), resume_hi_for(good_x_));
   have_plan_ = plan_.ok;
   plan_t0_s_ = good_ctrl_time_s_;
   if (have_plan_) ++c_.resume_plans;

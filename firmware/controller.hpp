@@ -92,9 +92,11 @@
 // restart): a tether swinging after a SAFE, or left swinging in HOLD, can be far from rest;
 // Eq. 13 towards the fixed target from that state can overshoot past 0 deg, where the law is
 // singular. The controller therefore enters MANEUVER only when the last healthy sample's rate is
-// below resume_rate_max_rad_s, the sample is inside the resume set and plan_resume (below) finds
-// a reference that stays inside it, then tracks that reference (from rest with zeta = 1 it is
-// the nominal Eq. 13 trajectory). Otherwise the current mode is kept (SAFE, or STANDBY/HOLD with
+// below resume_rate_max_rad_s and plan_resume (below) finds a reference that stays inside the
+// resume set, widened to the sample when the sample lies outside it (the reference never goes
+// nearer a singular angle than the set's edge or the tether already is: Fig. 7 starts at rest at
+// -176 deg), then tracks that reference (from rest with zeta = 1 it is the nominal Eq. 13
+// trajectory). Otherwise the current mode is kept (SAFE, or STANDBY/HOLD with
 // the MANEUVER request remembered) and the gate is tried again every cycle (counted in
 // resume_deferred_cycles). A target outside the resume set (allowed by check_target) is entered
 // after the rate check with plain Eq. 13.
@@ -364,6 +366,9 @@ class Controller {
   // when in MANEUVER afterwards.
   bool enter_maneuver_through_gate();
   bool resume_allowed() const;  // the MANEUVER gate passes from good_x_
+  // The resume set widened to x (see the gate above).
+  double resume_lo_for(const TetherState& x) const;
+  double resume_hi_for(const TetherState& x) const;
   ResistorInput hold_command() const;
 
   Physics ph_;

@@ -78,8 +78,8 @@ struct Runner {
   std::unique_ptr<LockstepDriver> lockstep{};
   StateSaver* saver = nullptr;
   PersistentState posted{};           // the state last handed to the saver
-  bool have_accepted = false;         // a sample the controller used
-  double accepted_time_s = 0.0;       // its time: what the duration is measured on
+  bool have_accepted = false;         // a sample whose time the controller accepted
+  double accepted_time_s = 0.0;       // that time: what the duration is measured on
   int64_t next_hb_ns = 0;
   bool hb_boot_sent = false;
   int64_t worst_exec_ns = 0;  // lockstep (real time: the RateLoop's)
@@ -141,7 +141,7 @@ struct Runner {
     SensedInput in = in_node;
     in.stalled = stall.take_pending();
     const ControllerOutput out = ctl.step(in, dt_s);
-    if (out.sample_used) {
+    if (in.has_sample && out.sample_time_plausible) {
       have_accepted = true;
       accepted_time_s = in.sample_time_s;
     }
@@ -154,7 +154,8 @@ struct Runner {
     return out;
   }
 
-  // Only samples the controller accepted count: a forged far-future sample time ends nothing.
+  // Only sample times the controller accepted count (ControllerOutput::sample_time_plausible:
+  // the plant's clock, even when the reading was rejected): a forged far-future time ends nothing.
   bool duration_reached() const {
     return o.duration_s > 0 && have_accepted && accepted_time_s >= o.duration_s - 1e-9;
   }
@@ -224,13 +225,10 @@ struct Runner {
       const int64_t t_end = monotonic_now_ns();
       worst_exec_ns = std::max(worst_exec_ns, t_end - t_begin);
       heartbeat(t_end);
-      // The step follows the sample's time only when that time is plausible (a restarted plant
-      // going back is; a forged jump ahead is not), the duration only accepted samples.
-      LockstepSample ls;
-      ls.has_sample = in.has_sample && out.sample_time_plausible;
-      ls.accepted = in.has_sample && out.sample_used;
-      ls.sample_time_s = in.sample_time_s;
-      if (d.cycle_done(t_end, ls) == LockstepDriver::AfterCycle::Stop) {
+      // The step and the duration follow the sample's time only when the controller accepted
+      // that time (a restarted plant going back: yes; a forged jump ahead: no).
+      if (d.cycle_done(t_end, in.has_sample && out.sample_time_plausible, in.sample_time_s) ==
+          LockstepDriver::AfterCycle::Stop) {
         stop_reason = "duration";
         return;
       }

@@ -21,8 +21,10 @@
 // SAFE entry or exit. A FILE that cannot be read or is corrupt (truncated, bad values) is not
 // used: the controller starts in STANDBY with the command line's target and gains, and says
 // why in one warning line; the file is then rewritten.
-// Both stop on SIGINT/SIGTERM or when the time of an ACCEPTED sample (one the controller used;
-// a forged or implausible sample time advances nothing) reaches --duration-s, then drain the
+// Both stop on SIGINT/SIGTERM or when a sample time the controller ACCEPTED reaches
+// --duration-s (finite, and not ahead of the controller's own clock beyond the time-jump limit:
+// the plant's clock even when the reading was rejected; a forged far-future time, rejected as a
+// time fault, advances nothing: neither the duration nor the lockstep step), then drain the
 // telemetry ring, print one summary line on stdout and write the --json-summary object (one
 // JSON line, common/json.hpp). Errors are one line "tether-fw: error: ..." (exit 2 for the
 // command line, 1 at run time; write errors of the --csv telemetry, counted in the summary key

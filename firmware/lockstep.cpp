@@ -47,15 +47,14 @@ LockstepActions LockstepDriver::poll(int64_t now_ns, const LockstepEvidence& ev)
   return a;
 }
 
-LockstepDriver::AfterCycle LockstepDriver::cycle_done(int64_t now_ns, const LockstepSample& sample) {
+LockstepDriver::AfterCycle LockstepDriver::cycle_done(int64_t now_ns, bool has_sample,
+                                                      double sample_time_s) {
   assert(phase_ == Phase::Cycle && "cycle_done() without a run_cycle from poll()");
-  const double k = sample.sample_time_s / cfg_.dt_s;
-  if (sample.has_sample && std::isfinite(k) && k >= 0.0 && k < 4294967295.0) {
+  const double k = sample_time_s / cfg_.dt_s;
+  if (has_sample && std::isfinite(k) && k >= 0.0 && k < 4294967295.0) {
     k_ = static_cast<uint32_t>(std::llround(k));
-  }
-  if (sample.accepted) {
     have_sample_ = true;
-    last_sample_time_s_ = sample.sample_time_s;
+    last_sample_time_s_ = sample_time_s;
   }
   const bool duration = cfg_.duration_s > 0 &&
                         ((have_sample_ && last_sample_time_s_ >= cfg_.duration_s - 1e-9) ||

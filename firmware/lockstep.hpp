@@ -20,24 +20,25 @@
 //        SimStep or the sample was lost);
 //      - while waiting, once per kIdleCyclePeriodNs of wall time, a zero-length control cycle
 //        (dt = 0), so that heartbeat loss or a plant restart still drives the mode logic.
-//   4. Stop when the last ACCEPTED sample's time (one the controller used), or the step index
-//      times dt, reaches duration_s (duration_s 0: never; a stop signal is the caller's). The
-//      step index follows a sample only when its time is plausible (LockstepSample): a forged
-//      sample time far ahead neither ends the run nor moves the plant's step.
+//   4. Stop when the last sample's time, or the step index times dt, reaches duration_s
+//      (duration_s 0: never; a stop signal is the caller's). Only samples whose time the
+//      controller accepted count (cycle_done's has_sample): a forged sample time far ahead
+//      neither ends the run nor moves the plant's step.
 //
 // Calling contract, one iteration of the caller's loop:
 //   receive frames for at most kPollWaitNs; now = clock; a = driver.poll(now, evidence);
 //   if (a.send_step) send SimStep(driver.step_index(), dt) (step_index() is the step to send);
 //   if (a.idle_cycle) run a dt = 0 control cycle;
 //   if (a.run_cycle) { take the input, run the cycle with dt,
-//                      if (driver.cycle_done(now2, sample) == Stop) stop;
+//                      if (driver.cycle_done(now2, time accepted, in.sample_time_s) == Stop)
+//                        stop;
 //                      else send SimStep(driver.step_index(), dt); }
 // evidence.reached_next is node.plant_reached(driver.awaited_sample()).
 #pragma once
 
 #include <cstdint>
 
-#include "common/params.hpp"  // check_lockstep_period: the period both programs accept
+#include "common/params.hpp"  // check_lockstep_period: the periods both programs accept
 #include "firmware/controller.hpp"
 
 namespace tether::fw {
@@ -53,14 +54,6 @@ struct LockstepEvidence {
   bool sample_pending = false;   // a new complete sample waits to be taken
   bool reached_next = false;     // plant_reached(awaited_sample())
   int64_t reached_since_ns = 0;  // wall time of that first evidence
-};
-
-// The sample of the cycle that ran, as the controller judged it.
-struct LockstepSample {
-  bool has_sample = false;   // a sample with a plausible time (ControllerOutput::
-                             // sample_time_plausible): the step index follows it
-  bool accepted = false;     // the controller used it: its time counts for the duration
-  double sample_time_s = 0.0;
 };
 
 struct LockstepActions {
@@ -84,11 +77,9 @@ class LockstepDriver {
   LockstepActions poll(int64_t now_ns, const LockstepEvidence& ev);
   // The caller ran the control cycle poll() asked for; has_sample / sample_time_s describe its
   // input. Stop when the duration is reached, else send SimStep(step_index()).
-  AfterCycle cycle_done(int64_t now_ns, const LockstepSample& sample);
-  // The same for a sample that is plausible and accepted whenever present.
-  AfterCycle cycle_done(int64_t now_ns, bool has_sample, double sample_time_s) {
-    return cycle_done(now_ns, LockstepSample{has_sample, has_sample, sample_time_s});
-  }
+  // has_sample: the cycle had a sample whose TIME the controller accepted
+  // (ControllerOutput::sample_time_plausible; its reading may have been rejected).
+  AfterCycle cycle_done(int64_t now_ns, bool has_sample, double sample_time_s);
 
   Phase phase() const { return phase_; }
   uint32_t step_index() const { return k_; }            // the SimStep to send / last sent

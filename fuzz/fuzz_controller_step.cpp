@@ -9,8 +9,8 @@
 // SAFE fault in STANDBY/HOLD/MANEUVER ends in SAFE; controller time never decreases and stays
 // finite; counters never decrease; MANEUVER is only ever entered through the gate (in a step or
 // by a request, from any mode): the last used sample's rate is within resume_rate_max_rad_s
-// and, for a target inside the resume set, plan_resume finds a reference from that sample, which
-// the entering step tracks.
+// and, for a target inside the resume set, plan_resume finds a reference from that sample
+// (inside the set widened to the sample), which the entering step tracks.
 // fuzz-link: tether_fw
 #include <cmath>
 
@@ -56,8 +56,9 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
     if (!have_good || !(std::fabs(good.rate_rad_s) <= lim.resume_rate_max_rad_s)) return false;
     const double target = ctl.target_rad();
     if (!(target >= lo && target <= hi)) return true;
+    // The set, widened to the sample when it lies outside (firmware/controller.hpp).
     return plan_resume(good, target, ctl.wn_rad_s(), lim.resume_wn_max_factor * ctl.wn_rad_s(),
-                       lo, hi)
+                       std::fmin(lo, good.theta_rad), std::fmax(hi, good.theta_rad))
         .ok;
   };
   auto target_in_set = [&] { return ctl.target_rad() >= lo && ctl.target_rad() <= hi; };

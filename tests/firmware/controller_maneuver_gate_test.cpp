@@ -137,5 +137,26 @@ TEST(ManeuverGate, AtRestTheInitialManeuverTracksTheNominalTrajectory) {
   EXPECT_EQ(ctl.counters().resume_plans, 1u);
 }
 
+// Fig. 7 starts at rest at -176 deg, outside the resume set [-175, -5] deg: the set is widened
+// to the start (the reference never goes nearer -180 deg than the tether already is), so the
+// maneuver starts; the same state swinging towards -180 deg does not.
+TEST(ManeuverGate, AStartOutsideTheResumeSetAtRestEntersWithTheSetWidenedToIt) {
+  Params p;
+  p.controller.target_deg = -100.0;
+  p.controller.wn_rad_s = 1e-3;
+  const Physics ph(p);
+  Controller ctl(ph, SafetyParams{}, ModeRequest::Maneuver);
+  Feed f{ctl, TetherState{deg_to_rad(-176.0), 0.0}};
+  f.step();
+  const ControllerOutput o = f.step();
+  ASSERT_EQ(o.mode, Mode::Maneuver);
+  EXPECT_TRUE(o.tracking_reference);
+  EXPECT_NEAR(o.reference_rad, deg_to_rad(-176.0), 1e-12);
+
+  Controller away(ph, SafetyParams{}, ModeRequest::Maneuver);
+  Feed g{away, TetherState{deg_to_rad(-176.0), -1e-4}};  // towards -180 deg
+  EXPECT_TRUE(g.never_maneuver(20));
+}
+
 }  // namespace
 }  // namespace tether::fw

@@ -4,6 +4,8 @@
 // plant is silent, a restarted plant resynchronising the step index, and the stop conditions.
 #include <gtest/gtest.h>
 
+#include <cmath>
+
 #include "firmware/lockstep.hpp"
 
 namespace tether::fw {
@@ -193,21 +195,22 @@ TEST(LockstepDriver, StopsWhenTheSampleTimeOrTheStepReachesTheDuration) {
   EXPECT_EQ(forever.cycle_done(0, true, 1e9), D::AfterCycle::SendStep) << "duration 0: no stop";
 }
 
-// A sample time the controller judged implausible (a forged jump far ahead) moves neither the
-// step nor the duration; a plausible but rejected one moves the step only.
-TEST(LockstepDriver, OnlyPlausibleSampleTimesMoveTheStepAndOnlyAcceptedOnesTheDuration) {
+// A sample time the controller did not accept (cycle_done's has_sample false) moves neither the
+// step nor the duration; a non-finite or negative time never moves the step.
+TEST(LockstepDriver, OnlyAcceptedSampleTimesMoveTheStepAndTheDuration) {
   D d(config(100.0), 0);
   ASSERT_TRUE(d.poll(0, pending()).run_cycle);
-  ASSERT_EQ(d.cycle_done(0, LockstepSample{true, true, 10.0}), D::AfterCycle::SendStep);
+  ASSERT_EQ(d.cycle_done(0, true, 10.0), D::AfterCycle::SendStep);
   ASSERT_TRUE(d.poll(kMs, pending()).run_cycle);
-  EXPECT_EQ(d.cycle_done(kMs, LockstepSample{false, false, 1e6}), D::AfterCycle::SendStep)
-      << "a forged time ends the run";
+  EXPECT_EQ(d.cycle_done(kMs, false, 1e6), D::AfterCycle::SendStep) << "a forged time ends the run";
   EXPECT_EQ(d.step_index(), 10u) << "a forged time moves the plant's step";
-  ASSERT_TRUE(d.poll(2 * kMs, pending()).run_cycle);
-  EXPECT_EQ(d.cycle_done(2 * kMs, LockstepSample{true, false, 11.0}), D::AfterCycle::SendStep);
-  EXPECT_EQ(d.step_index(), 11u) << "a rejected reading at a plausible time still steps";
+  for (double bad : {std::nan(""), -5.0, 1e300}) {
+    ASSERT_TRUE(d.poll(2 * kMs, pending()).run_cycle);
+    d.cycle_done(2 * kMs, true, bad);
+    EXPECT_EQ(d.step_index(), 10u) << bad;
+  }
   ASSERT_TRUE(d.poll(3 * kMs, pending()).run_cycle);
-  EXPECT_EQ(d.cycle_done(3 * kMs, LockstepSample{true, true, 100.0}), D::AfterCycle::Stop);
+  EXPECT_EQ(d.cycle_done(3 * kMs, true, 100.0), D::AfterCycle::Stop);
 }
 
 TEST(LockstepPeriod, WholeMillisecondsOnly) {
