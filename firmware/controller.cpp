@@ -606,17 +606,16 @@ RequestResult Controller::request(const OperatorRequest& r) {
     } else if (mode_ == Mode::Safe) {
       manual_safe_ = false;
       resume_mode_ = wanted;
-      if ((prev_faults_ & kSafeFaults) == 0 && healthy_streak_ >= lim_.recover_cycles) {
-        if (wanted != Mode::Maneuver) {
-          enter(wanted);
-        } else {
-          enter_maneuver_through_gate();  // else SAFE stays and recovers through the gate
-        }
+      // MANEUVER: the next cycle's recovery, through the gate, with that cycle's sample.
+      if ((prev_faults_ & kSafeFaults) == 0 && healthy_streak_ >= lim_.recover_cycles &&
+          wanted != Mode::Maneuver) {
+        enter(wanted);
       }
     } else if (wanted == Mode::Maneuver) {
-      // From STANDBY or HOLD (or MANEUVER: no change): through the gate, else remembered and
-      // retried every cycle in the current mode.
-      pending_ = enter_maneuver_through_gate() ? ModeRequest::None : ModeRequest::Maneuver;
+      // From STANDBY or HOLD: the next cycle enters it through the gate with that cycle's
+      // sample (the reference is planned from the very sample the gate checked), else the
+      // request stays remembered and is retried every cycle. In MANEUVER: no change.
+      pending_ = mode_ == Mode::Maneuver ? ModeRequest::None : ModeRequest::Maneuver;
     } else {
       pending_ = ModeRequest::None;
       enter(wanted);

@@ -98,7 +98,9 @@
 // -176 deg), then tracks that reference (from rest with zeta = 1 it is the nominal Eq. 13
 // trajectory). Otherwise the current mode is kept (SAFE, or STANDBY/HOLD with
 // the MANEUVER request remembered) and the gate is tried again every cycle (counted in
-// resume_deferred_cycles). A target outside the resume set (allowed by check_target) is entered
+// resume_deferred_cycles). The gate is only ever evaluated inside step(), on that cycle's
+// sample, which the reference is planned from: an operator's MANEUVER request (request()) takes
+// effect in the next step(). A target outside the resume set (allowed by check_target) is entered
 // after the rate check with plain Eq. 13.
 // Not covered: a tether that tumbles (e.g. after an undetected open-circuit actuator) is only
 // resumed while it passes through the set, and Eq. 13 cannot brake it from there.
@@ -320,7 +322,8 @@ class Controller {
   //   guard and record  the output guard, the command history, counters, the output's fields.
   ControllerOutput step(const SensedInput& in, double dt_s);
   // Operator command (tether-cmd or the CLI's --mode). Validated; a rejected request changes
-  // nothing. A mode request in BOOT or auto SAFE is remembered and applied when possible.
+  // nothing. A mode request in BOOT or auto SAFE is remembered and applied when possible;
+  // MANEUVER always by a later step(), through the gate.
   RequestResult request(const OperatorRequest& r);
 
   Mode mode() const { return mode_; }

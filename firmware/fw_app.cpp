@@ -1,6 +1,7 @@
 #include "firmware/fw_app.hpp"
 
 #include <signal.h>
+#include <sys/stat.h>
 
 #include <CLI/CLI.hpp>
 #include <algorithm>
@@ -438,6 +439,10 @@ ParseResult parse_fw_args(int argc, const char* const* argv, FwOptions& out) {
     PersistentState ps;
     bool exists = false;
     std::string why;
+    struct stat st {};
+    if (::stat(o.state_file.c_str(), &st) == 0 && !S_ISREG(st.st_mode)) {
+      return fail("state file '" + o.state_file + "': not a regular file");  // never writable
+    }
     if (!read_state_file(o.state_file, ps, exists, why)) {
       // Unreadable or corrupt: not a reason to refuse a restart, but nothing of it is trusted.
     } else if (exists && (!(ps.target_rad > -std::numbers::pi && ps.target_rad <= std::numbers::pi) ||

@@ -20,7 +20,8 @@
 // summary key state_file_write_failures) after every accepted operator command and every auto
 // SAFE entry or exit. A FILE that cannot be read or is corrupt (truncated, bad values) is not
 // used: the controller starts in STANDBY with the command line's target and gains, and says
-// why in one warning line; the file is then rewritten.
+// why in one warning line; the file is then rewritten. A FILE that exists but is not a regular
+// file (a directory) is a command-line error: it could never be written.
 // Both stop on SIGINT/SIGTERM or when a sample time the controller ACCEPTED reaches
 // --duration-s (finite, and not ahead of the controller's own clock beyond the time-jump limit:
 // the plant's clock even when the reading was rejected; a forged far-future time, rejected as a

@@ -7,10 +7,10 @@
 // Oracles (firmware/controller.hpp): the mode is a valid Mode; a setpoint, when valid, is open
 // circuit or finite in [0, res_u_max]; fault_flags use only the defined bits; a cycle with a
 // SAFE fault in STANDBY/HOLD/MANEUVER ends in SAFE; controller time never decreases and stays
-// finite; counters never decrease; MANEUVER is only ever entered through the gate (in a step or
-// by a request, from any mode): the last used sample's rate is within resume_rate_max_rad_s
-// and, for a target inside the resume set, plan_resume finds a reference from that sample
-// (inside the set widened to the sample), which the entering step tracks.
+// finite; counters never decrease; MANEUVER is only ever entered through the gate (in a step,
+// from any mode; a request never enters it): the last used sample's rate is within
+// resume_rate_max_rad_s and, for a target inside the resume set, plan_resume finds a reference
+// from that sample (inside the set widened to the sample), which the entering step tracks.
 // fuzz-link: tether_fw
 #include <cmath>
 
@@ -75,9 +75,8 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
       r.target_rad = odd_value(flags >> 1, raw, -3.2, 3.2);
       const Mode before_request = ctl.mode();
       ctl.request(r);
-      if (before_request != Mode::Maneuver && ctl.mode() == Mode::Maneuver) {
-        can::fuzz::require(gate_passes());
-      }
+      // A request never enters MANEUVER itself: the next step does, through the gate.
+      can::fuzz::require(before_request == Mode::Maneuver || ctl.mode() != Mode::Maneuver);
       continue;
     }
     uint32_t a = 0, b = 0, c = 0;

@@ -164,7 +164,8 @@ def build_cases(d):
     c.append(("bad --log-level", F, base + ["--log-level", "loud"]))
     c.append(("--csv into a directory", F, base + ["--csv", os.path.join(d, "a_directory")]))
     c.append(("--state-file is a directory", F, base + ["--state-file", os.path.join(d, "a_directory")]))
-    c.append(("--state-file binary junk", F, base + ["--state-file", os.path.join(d, "junk.toml")]))
+    # A state file with junk in it is not refused: tether-fw starts in STANDBY with one warning
+    # (tests/firmware/state_file_test.cpp).
 
     C = "tether-cmd"
     c.append(("no subcommand", C, ["--bus", BUS]))

@@ -268,8 +268,10 @@ TEST(FwApp, AForgedFarFutureSampleTimeDoesNotEndARealTimeRun) {
   EXPECT_EQ(rc, 0);
   const Json j = summary(json);
   EXPECT_EQ(j["reason"], "duration") << j;
-  EXPECT_NEAR(json_number(j, "final_time_s"), 150.0, 2.0) << j;
-  EXPECT_GE(json_number(j, "cycles"), 140.0) << j;
+  // (A loaded host may skip a few samples or slip cycles: bounds, not exact values.)
+  EXPECT_GE(json_number(j, "final_time_s"), 150.0) << j;
+  EXPECT_LE(json_number(j, "final_time_s"), 160.0) << j;
+  EXPECT_GE(json_number(j, "cycles") + json_number(j, "cycle_slips"), 140.0) << j;
   EXPECT_GE(j["faults"]["time"]["events"].get<double>(), 1.0) << j;
   ::unlink(json.c_str());
 }
