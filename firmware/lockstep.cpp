@@ -50,8 +50,9 @@ LockstepActions LockstepDriver::poll(int64_t now_ns, const LockstepEvidence& ev)
 LockstepDriver::AfterCycle LockstepDriver::cycle_done(int64_t now_ns, bool has_sample,
                                                       double sample_time_s) {
   assert(phase_ == Phase::Cycle && "cycle_done() without a run_cycle from poll()");
-  if (has_sample) {
-    k_ = static_cast<uint32_t>(std::llround(sample_time_s / cfg_.dt_s));
+  const double k = sample_time_s / cfg_.dt_s;
+  if (has_sample && std::isfinite(k) && k >= 0.0 && k < 4294967295.0) {
+    k_ = static_cast<uint32_t>(std::llround(k));
     have_sample_ = true;
     last_sample_time_s_ = sample_time_s;
   }

@@ -21,20 +21,24 @@
 //      - while waiting, once per kIdleCyclePeriodNs of wall time, a zero-length control cycle
 //        (dt = 0), so that heartbeat loss or a plant restart still drives the mode logic.
 //   4. Stop when the last sample's time, or the step index times dt, reaches duration_s
-//      (duration_s 0: never; a stop signal is the caller's).
+//      (duration_s 0: never; a stop signal is the caller's). Only samples whose time the
+//      controller accepted count (cycle_done's has_sample): a forged sample time far ahead
+//      neither ends the run nor moves the plant's step.
 //
 // Calling contract, one iteration of the caller's loop:
 //   receive frames for at most kPollWaitNs; now = clock; a = driver.poll(now, evidence);
 //   if (a.send_step) send SimStep(driver.step_index(), dt) (step_index() is the step to send);
 //   if (a.idle_cycle) run a dt = 0 control cycle;
 //   if (a.run_cycle) { take the input, run the cycle with dt,
-//                      if (driver.cycle_done(now2, in.has_sample, in.sample_time_s) == Stop) stop;
+//                      if (driver.cycle_done(now2, time accepted, in.sample_time_s) == Stop)
+//                        stop;
 //                      else send SimStep(driver.step_index(), dt); }
 // evidence.reached_next is node.plant_reached(driver.awaited_sample()).
 #pragma once
 
 #include <cstdint>
 
+#include "common/params.hpp"  // check_lockstep_period: the periods both programs accept
 #include "firmware/controller.hpp"
 
 namespace tether::fw {
@@ -73,6 +77,8 @@ class LockstepDriver {
   LockstepActions poll(int64_t now_ns, const LockstepEvidence& ev);
   // The caller ran the control cycle poll() asked for; has_sample / sample_time_s describe its
   // input. Stop when the duration is reached, else send SimStep(step_index()).
+  // has_sample: the cycle had a sample whose TIME the controller accepted
+  // (ControllerOutput::sample_time_plausible; its reading may have been rejected).
   AfterCycle cycle_done(int64_t now_ns, bool has_sample, double sample_time_s);
 
   Phase phase() const { return phase_; }

@@ -185,6 +185,11 @@ int parse(int argc, char** argv, Options& o) {
   if (!validate(o.params, cerr)) return cli::usage_error(kProgram, cerr.message);
   if (std::string kerr; !o.key_file.empty() && !can::secoc::load_key_file(o.key_file, o.keys, kerr))
     return cli::usage_error(kProgram, "--key-file: " + kerr);
+  // Lockstep steps by the SimStep frame's dt (whole ms); the controller refuses other periods
+  // too, so the two never run with step counts that drift apart.
+  if (std::string why; o.lockstep && !check_lockstep_period(o.params.controller.period_s, why)) {
+    return cli::usage_error(kProgram, "--lockstep: " + why);
+  }
 
   // Output files are checked before anything runs: a bad path fails at start, not at the end.
   for (const auto& [opt_name, path] : {std::pair<const char*, const std::string*>{"--csv", &o.csv_path},
@@ -202,7 +207,7 @@ double or_nan(bool have, double v) { return have ? v : std::nan(""); }
 
 Json summary_json(const Options& o, const char* reason, const plant::PlantNode& node, const plant::RunStats& stats,
                   const can::Bus& bus, double wall_s, uint64_t tx_errors, uint64_t rx_errors,
-                  unsigned long long csv_write_errors) {
+                  unsigned long long csv_write_errors, unsigned long long bus_log_write_errors) {
   const auto& c = node.counters();
   const auto& x = node.plant().state().x;
   const auto& ctl = node.controller();
@@ -262,6 +267,7 @@ Json summary_json(const Options& o, const char* reason, const plant::PlantNode& 
       rej[std::string(can::secoc::to_string(static_cast<can::secoc::Reject>(i)))] = ac.rejected[i];
     j["auth"] = {{"verified", ac.verified_total()}, {"rejected", std::move(rej)}};
   }
+  j["bus_log_write_errors"] = bus_log_write_errors;
   return j;
 }
 
@@ -388,7 +394,8 @@ int run(const Options& o) {
                        : g_stop_signal == SIGTERM ? "SIGTERM"
                        : bus_closed               ? "bus closed"
                                                   : "duration reached";
-  const Json js = summary_json(o, reason, node, stats, bus, wall_s, tx_errors, rx_errors, csv.write_errors());
+  const Json js = summary_json(o, reason, node, stats, bus, wall_s, tx_errors, rx_errors, csv.write_errors(),
+                               buslog.write_errors());
 
   const auto& c = node.counters();
   const auto& x = node.plant().state().x;

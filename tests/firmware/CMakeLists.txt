@@ -5,6 +5,7 @@ add_executable(tether_fw_tests
   controller_checks_test.cpp
   controller_closed_loop_test.cpp
   controller_resume_test.cpp
+  controller_maneuver_gate_test.cpp
   fw_restart_seen_by_plant_test.cpp
   rate_loop_test.cpp
   fw_node_test.cpp
@@ -22,3 +23,12 @@ gtest_discover_tests(tether_fw_tests DISCOVERY_TIMEOUT 60)
 add_executable(tether_fw_thread_tests telemetry_threads_test.cpp)
 target_link_libraries(tether_fw_thread_tests PRIVATE tether_fw GTest::gtest_main Threads::Threads)
 gtest_discover_tests(tether_fw_thread_tests DISCOVERY_TIMEOUT 60)
+
+# A lockstep period that is not a whole millisecond is refused by both programs, never a hang.
+if(TARGET tether-plant AND TARGET tether-fw)
+  find_program(TETHER_PYTHON3 NAMES python3 REQUIRED)
+  add_test(NAME firmware.lockstep_period_refused_or_runs_never_hangs
+           COMMAND ${TETHER_PYTHON3} ${CMAKE_CURRENT_SOURCE_DIR}/lockstep_period_test.py
+                   $<TARGET_FILE:tether-fw> $<TARGET_FILE:tether-plant>)
+  set_tests_properties(firmware.lockstep_period_refused_or_runs_never_hangs PROPERTIES TIMEOUT 300)
+endif()

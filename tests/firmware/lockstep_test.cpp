@@ -4,6 +4,8 @@
 // plant is silent, a restarted plant resynchronising the step index, and the stop conditions.
 #include <gtest/gtest.h>
 
+#include <cmath>
+
 #include "firmware/lockstep.hpp"
 
 namespace tether::fw {
@@ -191,6 +193,34 @@ TEST(LockstepDriver, StopsWhenTheSampleTimeOrTheStepReachesTheDuration) {
   D forever(config(0.0), 0);
   ASSERT_TRUE(forever.poll(0, pending()).run_cycle);
   EXPECT_EQ(forever.cycle_done(0, true, 1e9), D::AfterCycle::SendStep) << "duration 0: no stop";
+}
+
+// A sample time the controller did not accept (cycle_done's has_sample false) moves neither the
+// step nor the duration; a non-finite or negative time never moves the step.
+TEST(LockstepDriver, OnlyAcceptedSampleTimesMoveTheStepAndTheDuration) {
+  D d(config(100.0), 0);
+  ASSERT_TRUE(d.poll(0, pending()).run_cycle);
+  ASSERT_EQ(d.cycle_done(0, true, 10.0), D::AfterCycle::SendStep);
+  ASSERT_TRUE(d.poll(kMs, pending()).run_cycle);
+  EXPECT_EQ(d.cycle_done(kMs, false, 1e6), D::AfterCycle::SendStep) << "a forged time ends the run";
+  EXPECT_EQ(d.step_index(), 10u) << "a forged time moves the plant's step";
+  for (double bad : {std::nan(""), -5.0, 1e300}) {
+    ASSERT_TRUE(d.poll(2 * kMs, pending()).run_cycle);
+    d.cycle_done(2 * kMs, true, bad);
+    EXPECT_EQ(d.step_index(), 10u) << bad;
+  }
+  ASSERT_TRUE(d.poll(3 * kMs, pending()).run_cycle);
+  EXPECT_EQ(d.cycle_done(3 * kMs, true, 100.0), D::AfterCycle::Stop);
+}
+
+TEST(LockstepPeriod, WholeMillisecondsOnly) {
+  std::string err;
+  for (double p : {0.001, 0.1, 1.0, 1.001, 10.0, 1048.0}) EXPECT_TRUE(check_lockstep_period(p, err)) << p;
+  for (double p : {1.0005, 0.0005, 0.0, -1.0, 2.0000001}) {
+    err.clear();
+    EXPECT_FALSE(check_lockstep_period(p, err)) << p;
+    EXPECT_NE(err.find("milliseconds"), std::string::npos) << err;
+  }
 }
 
 TEST(StatusPacer, RealTimeSendsEveryCycleLockstepEvery10msOrOnAChange) {
