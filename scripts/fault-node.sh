@@ -5,10 +5,13 @@
 #        SIGKILL; undo: runs --restart-cmd in the background (writes the new pid to the pid file)
 #   scripts/fault-node.sh restart --pid-file run/fw.pid --restart-cmd 'CMD'   SIGTERM, then CMD at once
 # --gw SOCKET (a running tether-gw --control SOCKET): its simulation time goes into the JSON line.
+# --expect NAME: signal only a process whose command line holds NAME (e.g. tether-plant). A pid
+# file is trusted only for a process that started before the file was written (else the pid
+# was reused by an unrelated process): refused, exit 1, nothing signalled.
 set -euo pipefail
 source "$(dirname "$0")/lib/fault-common.sh"
 action=${1:-}; shift || true
-pid="" pidfile="" cmd="" dur=0
+pid="" pidfile="" cmd="" dur=0 expect=""
 while (($#)); do
   fault_need_value "$@"
   case $1 in
@@ -16,8 +19,9 @@ while (($#)); do
     --pid-file) pidfile=$2; shift 2 ;;
     --restart-cmd) cmd=$2; shift 2 ;;
     --gw) FAULT_GW_SOCK=$2; shift 2 ;;
+    --expect) expect=$2; shift 2 ;;
     --duration-s) dur=$2; shift 2 ;;
-    -h|--help) sed -n '2,8p' "$0"; exit 0 ;;
+    -h|--help) fault_help; exit 0 ;;
     *) fault_usage_die "unknown argument '$1'" ;;
   esac
 done
@@ -31,14 +35,14 @@ restart() {
 }
 case $action in
   freeze)
-    p=$(fault_pid "$pid" "$pidfile")
+    p=$(fault_pid "$pid" "$pidfile" "$expect")
     kill -STOP "$p"
     fault_on_undo "kill -CONT $p"
     fault_say "process $p frozen (SIGSTOP)"
     fault_report freeze "" "$p"
     fault_hold "$dur" ;;
   kill)
-    p=$(fault_pid "$pid" "$pidfile")
+    p=$(fault_pid "$pid" "$pidfile" "$expect")
     kill -KILL "$p"
     fault_say "process $p killed (SIGKILL)"
     if [[ -n $cmd ]]; then
@@ -51,7 +55,7 @@ case $action in
     fi ;;
   restart)
     [[ -n $cmd ]] || fault_usage_die "restart needs --restart-cmd"
-    p=$(fault_pid "$pid" "$pidfile")
+    p=$(fault_pid "$pid" "$pidfile" "$expect")
     kill -TERM "$p"
     for _ in $(seq 50); do kill -0 "$p" 2>/dev/null || break; sleep 0.1; done
     fault_say "process $p stopped (SIGTERM)"

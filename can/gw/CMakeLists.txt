@@ -5,9 +5,13 @@
 add_library(tether_can_gw STATIC impair.cpp gateway.cpp spoof.cpp sim_clock.cpp)
 target_link_libraries(tether_can_gw PUBLIC tether_warnings tether_can_bus tether_can_codec)
 
+# tether_can_gw_control: the gateway's control socket (AF_UNIX datagrams, peer-checked).
+add_library(tether_can_gw_control STATIC control_socket.cpp)
+target_link_libraries(tether_can_gw_control PUBLIC tether_warnings)
+
 # tether-gw: the gateway process (bus A <-> bus B, impairments, control socket).
-add_executable(tether-gw gw_main.cpp control_socket.cpp)
-target_link_libraries(tether-gw PRIVATE tether_can_gw tether_common CLI11::CLI11)
+add_executable(tether-gw gw_main.cpp)
+target_link_libraries(tether-gw PRIVATE tether_can_gw tether_can_gw_control tether_common CLI11::CLI11)
 
 # tether-canutil: send / dump / replay / flood / spoof on any bus spec (the unix bus too).
 add_executable(tether-canutil canutil_main.cpp)

@@ -19,12 +19,9 @@ void Gateway::drain(Bus& from, Dir d, int64_t now_ns) {
       continue;
     }
     imp_.submit(rx.frame, d, now_ns);
-    if ((rx.frame.can_id & CAN_EFF_MASK) == frame_spec(FrameId::SensorTime).can_id) {
-      // Fresh E2E state: any frame with a valid CRC and in-range fields moves the clock.
-      E2EReceiverState fresh;
-      SensorTime st;
-      if (accepted(decode(rx.frame, fresh, st))) imp_.observe_sim_time(st.sim_time_s, now_ns);
-    }
+    const SimClock::Seen seen = clock_.observe(rx.frame);
+    if (seen != SimClock::Seen::Other && seen != SimClock::Seen::Rejected && clock_.sim_time_s())
+      imp_.observe_sim_time(*clock_.sim_time_s(), now_ns);
   }
 }
 

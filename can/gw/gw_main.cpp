@@ -139,13 +139,15 @@ int configure(const GatewayOptions& o, tether::can::gw::Impairer& imp) {
     gw::Rule r;
     std::string err;
     if (!gw::parse_rule(t, r, err)) return cli::usage_error(kProgram, "--rule '" + t + "': " + err);
-    imp.add_rule(r);
+    if (imp.add_rule(r) == 0)
+      return cli::usage_error(kProgram, "more than " + std::to_string(gw::Impairer::kMaxRules) + " --rule options");
   }
   for (const auto& t : o.at_texts) {
     gw::Scheduled sch;
     std::string err;
     if (!gw::parse_scheduled(t, sch, err)) return cli::usage_error(kProgram, "--at '" + t + "': " + err);
-    imp.schedule(sch);
+    if (!imp.schedule(sch))
+      return cli::usage_error(kProgram, "more than " + std::to_string(gw::Impairer::kMaxScheduled) + " --at options");
   }
   return -1;
 }

@@ -1,6 +1,7 @@
 #include "can/gw/impair.hpp"
 
 #include <algorithm>
+#include <charconv>
 #include <cctype>
 #include <cerrno>
 #include <cmath>
@@ -56,13 +57,17 @@ std::vector<std::string_view> split_ws(std::string_view s) {
   return out;
 }
 
+// Decimal, or hexadecimal after 0x/0X; a leading 0 is decimal (never octal: "010" is ten).
 bool to_u64(std::string_view s, uint64_t& v) {
-  if (s.empty() || s.size() > 24 || s[0] == '-' || s[0] == '+') return false;
-  std::string tmp(s);
-  errno = 0;
-  char* end = nullptr;
-  unsigned long long x = std::strtoull(tmp.c_str(), &end, 0);
-  if (errno != 0 || end == tmp.c_str() || *end != '\0') return false;
+  int base = 10;
+  if (s.size() > 2 && s[0] == '0' && (s[1] == 'x' || s[1] == 'X')) {
+    base = 16;
+    s.remove_prefix(2);
+  }
+  if (s.empty() || s.size() > 20) return false;
+  uint64_t x = 0;
+  const auto [end, ec] = std::from_chars(s.data(), s.data() + s.size(), x, base);
+  if (ec != std::errc() || end != s.data() + s.size()) return false;
   v = x;
   return true;
 }
@@ -274,6 +279,7 @@ uint64_t Rng::below(uint64_t n) { return n <= 1 ? 0 : next() % n; }
 Impairer::Impairer(uint64_t seed, size_t max_queue) : rng_(seed), max_queue_(max_queue) {}
 
 int Impairer::add_rule(const Rule& r) {
+  if (rules_.size() >= kMaxRules) return 0;
   int h = next_handle_++;
   rules_.push_back(RuleEntry{h, r, 0, 0});
   return h;
@@ -540,7 +546,10 @@ std::string handle_command(Impairer& imp, std::string_view line, int64_t now_ns)
     Rule r;
     std::string err;
     if (!parse_rule(line.substr(pos + 3), r, err)) return "err " + err;
-    return "ok handle=" + std::to_string(imp.add_rule(r));
+    const int h = imp.add_rule(r);
+    if (h == 0)
+      return "err rule table full (" + std::to_string(Impairer::kMaxRules) + " rules): del or clear first";
+    return "ok handle=" + std::to_string(h);
   }
   if (cmd == "del") {
     uint64_t h = 0;
@@ -570,7 +579,8 @@ std::string handle_command(Impairer& imp, std::string_view line, int64_t now_ns)
     Scheduled sch;
     std::string err;
     if (!parse_scheduled(line.substr(line.find("at") + 2), sch, err)) return "err " + err;
-    imp.schedule(sch);
+    if (!imp.schedule(sch))
+      return "err schedule full (" + std::to_string(Impairer::kMaxScheduled) + " frames pending)";
     return "ok";
   }
   if (cmd == "rules") {

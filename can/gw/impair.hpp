@@ -71,6 +71,8 @@ struct Scheduled {
 // Parses "AT_S ab|ba FRAME" with FRAME in cansend syntax (123#DEADBEEF).
 bool parse_scheduled(std::string_view text, Scheduled& out, std::string& err);
 
+// Numbers (identifiers, masks, handles, counts) are decimal, or hexadecimal after 0x; a leading
+// 0 is decimal, never octal ("del 010" is rule 10).
 // Parses "KIND key=value ..." (see docs/faults.md), e.g. "drop id=0x101 p=0.25 dir=ab",
 // "delay id=0x101 ms=20 jitter_ms=5", "dup id=0x101 copies=2", "reorder id=0x101 p=0.5",
 // "flip id=0x101 byte=3 mask=0x01". Returns false with a one-line message in err on any
@@ -119,7 +121,9 @@ class Impairer {
  public:
   explicit Impairer(uint64_t seed, size_t max_queue = 4096);
 
-  int add_rule(const Rule& r);        // returns a handle > 0
+  static constexpr size_t kMaxRules = 256;      // add_rule beyond: refused
+  static constexpr size_t kMaxScheduled = 1024; // schedule beyond: refused
+  int add_rule(const Rule& r);        // a handle > 0; 0 (nothing added) when kMaxRules are held
   bool remove_rule(int handle);
   void clear_rules();
   const std::vector<RuleEntry>& rules() const { return rules_; }
@@ -132,7 +136,12 @@ class Impairer {
   // from_s/to_s window follow it; scheduled frames whose at_s <= t are queued at now_ns.
   void observe_sim_time(double t_s, int64_t now_ns);
   double sim_time_s() const { return sim_t_; }
-  void schedule(const Scheduled& s) { scheduled_.push_back(s); }
+  // False (nothing added) when kMaxScheduled frames are pending.
+  bool schedule(const Scheduled& s) {
+    if (scheduled_.size() >= kMaxScheduled) return false;
+    scheduled_.push_back(s);
+    return true;
+  }
   size_t scheduled_pending() const { return scheduled_.size(); }
   // Appends the frames due at now_ns to out, earliest first (submission order for ties).
   size_t pop_due(int64_t now_ns, std::vector<OutFrame>& out);
@@ -170,7 +179,7 @@ class Impairer {
 };
 
 // The control interface: one text command in, one text reply out (first word "ok" or "err").
-//   add RULE           -> "ok handle=N"
+//   add RULE           -> "ok handle=N"   (refused beyond Impairer::kMaxRules rules)
 //   del N | clear      -> "ok"
 //   cut [ab|ba|both]   -> "ok"     (default both)
 //   restore [ab|ba|both]

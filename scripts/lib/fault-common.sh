@@ -146,15 +146,45 @@ fault_gw_rule() {
   fault_on_undo "'$(fault_bin tether-gw)' ctl '$FAULT_GW_SOCK' del $handle >/dev/null"
 }
 
-# fault_pid (--pid P | --pid-file F) -> the pid, checked alive.
+# fault_pid_start_s PID -> the process's start time, seconds since the epoch (to the clock tick;
+# the kernel's boot time is whole seconds), or nothing when it is gone.
+fault_pid_start_s() {
+  local stat rest ticks btime hz
+  stat=$(cat "/proc/$1/stat" 2>/dev/null) || return 1
+  rest=${stat##*) }   # after the command name, which may hold spaces and parentheses
+  ticks=$(awk '{ print $20 }' <<<"$rest")
+  btime=$(awk '$1 == "btime" { print $2 }' /proc/stat)
+  hz=$(getconf CLK_TCK)
+  awk -v b="$btime" -v t="$ticks" -v h="$hz" 'BEGIN { printf "%.3f\n", b + t / h }'
+}
+
+# fault_pid (--pid P | --pid-file F) [EXPECT] -> the pid, checked alive. From a pid file it must
+# also be the process the file was written for: a process that started after the file was
+# last written (more than the 1 s the start time can be off) is an unrelated process that
+# reused a stale pid, and is refused (exit 1). EXPECT (e.g. tether-plant), when given, must
+# occur in the process's command line (/proc/PID/cmdline).
 fault_pid() {
-  local pid=$1 file=$2
+  local pid=$1 file=$2 expect=${3:-}
   if [[ -z $pid && -n $file ]]; then
     [[ -r $file ]] || fault_die "cannot read pid file $file" 1
     pid=$(tr -dc 0-9 <"$file")
   fi
   [[ -n $pid ]] || fault_usage_die "give --pid PID or --pid-file FILE"
   kill -0 "$pid" 2>/dev/null || fault_die "process $pid is not running" 1
+  if [[ -n $file ]]; then
+    local started written
+    started=$(fault_pid_start_s "$pid") || fault_die "process $pid is not running" 1
+    written=$(date -r "$file" +%s.%N)
+    if awk -v s="$started" -v w="$written" 'BEGIN { exit !(s > w + 1) }'; then
+      fault_die "pid file $file is stale: process $pid started after the file was written (a reused pid): not signalling it" 1
+    fi
+  fi
+  if [[ -n $expect ]]; then
+    local cmdline
+    cmdline=$(tr '\0' ' ' <"/proc/$pid/cmdline" 2>/dev/null) || fault_die "process $pid is not running" 1
+    [[ $cmdline == *"$expect"* ]] ||
+      fault_die "process $pid is not $expect (its command line: ${cmdline:0:80}): not signalling it" 1
+  fi
   printf '%s\n' "$pid"
 }
 

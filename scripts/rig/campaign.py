@@ -237,13 +237,13 @@ def fault_command(s, ctl_bus, plant_bus, sock, d, plant_cmd, fw_cmd):
                "--byte", "3", "--mask", "01", "--gw", sock, *s.args]
     elif kind == "freeze":
         cmd = [os.path.join(SCRIPTS, "fault-node.sh"), "freeze", "--pid-file", os.path.join(d, s.who + ".pid"),
-               "--gw", sock, *s.args]
+               "--expect", "tether-" + s.who, "--gw", sock, *s.args]
     elif kind == "kill":
         base = plant_cmd if s.who == "plant" else fw_cmd
         extra = ["--csv", os.path.join(d, s.who + "2.csv"), "--json-summary", os.path.join(d, s.who + "2.json")]
         rc = shlex.join(base + extra) + f" >{shlex.quote(os.path.join(d, s.who + '2.log'))} 2>&1"
         cmd = [os.path.join(SCRIPTS, "fault-node.sh"), "kill", "--pid-file", os.path.join(d, s.who + ".pid"),
-               "--gw", sock, "--restart-cmd", "exec " + rc, *s.args]
+               "--expect", "tether-" + s.who, "--gw", sock, "--restart-cmd", "exec " + rc, *s.args]
     else:
         raise ValueError(f"unknown action {kind}")
     return cmd

@@ -75,3 +75,9 @@ foreach(t ${TETHER_RIG_TESTS})
   set_tests_properties(scripts.rig.${m} PROPERTIES WORKING_DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR}/rig
     ENVIRONMENT "PYTHONDONTWRITEBYTECODE=1")
 endforeach()
+
+# scripts/fault-node.sh refuses a stale pid file (a reused pid) and a process that is not the
+# expected program (no VM, no binaries).
+tether_script_test(scripts.fault_node.stale_pid_file_refused "" 60
+  ${TETHER_BASH} ${TETHER_SCRIPT_TESTS_DIR}/fault_node_stale_pid_file.sh ${TETHER_REPO_ROOT}
+  ${TETHER_SCRIPT_WORK_DIR}/fault-node-stale)

@@ -52,11 +52,13 @@ start_sender() {
 }
 # line_of FILE TEXT: the number of the first line holding TEXT (empty if none).
 line_of() { grep -nF -- "$2" "$1" | head -1 | cut -d: -f1; }
-# json_line_says LOG FAULT TIME: the log has exactly one JSON line, for FAULT at sim_time_s TIME
-# (a number, or null).
+# json_line_says LOG FAULT TIME: the log (stdout and stderr) has exactly one JSON line of the
+# script (scripts/lib/fault-common.sh: it starts with "fault"; the tool's own JSON line, which
+# the script passes to stderr, starts with "injector"), for FAULT at sim_time_s TIME (a number,
+# or null).
 json_line_says() {
-  [[ $(grep -c '^{' "$1") == 1 ]] || return 1
-  grep '^{' "$1" | /usr/bin/python3 -c '
+  [[ $(grep -c '^{"fault"' "$1") == 1 ]] || return 1
+  grep '^{"fault"' "$1" | /usr/bin/python3 -c '
 import json, sys
 rec = json.loads(sys.stdin.read())
 want = None if sys.argv[2] == "null" else float(sys.argv[2])

@@ -134,5 +134,29 @@ TEST(Gateway, SensorTimeFramesDriveTheSimulationClock) {
   EXPECT_DOUBLE_EQ(r.imp.sim_time_s(), 11.0);
 }
 
+TEST(Gateway, OneForgedFarFutureSensorTimeDoesNotMoveTheClockForGood) {
+  Rig r("forged");
+  Scheduled sch;
+  std::string err;
+  ASSERT_TRUE(parse_scheduled("3600 ab 210#0102", sch, err)) << err;
+  r.imp.schedule(sch);
+  E2ESenderState tx;
+  auto time_frame = [&](uint16_t k, double t) {
+    ::can_frame f{};
+    EXPECT_EQ(encode(SensorTime{k, t}, tx, f), EncodeStatus::Ok);
+    EXPECT_EQ(r.plant->send(f), BusStatus::Ok);
+    r.gw.pump(0);
+  };
+  for (uint16_t k = 1; k <= 5; ++k) time_frame(k, 10.0 * k);
+  EXPECT_DOUBLE_EQ(r.imp.sim_time_s(), 50.0);
+  time_frame(6, 60000.0);  // CRC-valid, the next counter, 16 h ahead: a forgery
+  EXPECT_DOUBLE_EQ(r.imp.sim_time_s(), 50.0);
+  time_frame(6, 60.0);     // the genuine sample goes on
+  time_frame(7, 70.0);
+  EXPECT_DOUBLE_EQ(r.imp.sim_time_s(), 70.0);
+  EXPECT_EQ(r.imp.counters().scheduled_sent, 0u);  // the frame for t = 3600 s is still pending
+  EXPECT_EQ(r.imp.scheduled_pending(), 1u);
+}
+
 }  // namespace
 }  // namespace tether::can::gw

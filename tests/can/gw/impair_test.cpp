@@ -336,5 +336,32 @@ TEST(SimTimeWindow, ScheduledFrameIsQueuedWhenItsTimeIsReached) {
   EXPECT_EQ(imp.counters().scheduled_sent, 1u);
 }
 
+TEST(Impairer, LeadingZeroNumbersAreDecimalNeverOctal) {
+  Impairer imp(1);
+  for (int i = 1; i <= 10; ++i) ASSERT_EQ(handle_command(imp, "add drop id=0x101", 0), "ok handle=" + std::to_string(i));
+  EXPECT_EQ(handle_command(imp, "del 010", 0), "ok");  // rule 10, not rule 8
+  ASSERT_EQ(imp.rules().size(), 9u);
+  for (const auto& e : imp.rules()) EXPECT_NE(e.handle, 10);
+  EXPECT_EQ(handle_command(imp, "del 08", 0), "ok");  // decimal: valid, rule 8
+  EXPECT_EQ(handle_command(imp, "del 0x1", 0), "ok");
+  EXPECT_EQ(imp.rules().size(), 7u);
+  Rule r;
+  std::string err;
+  ASSERT_TRUE(parse_rule("drop id=0101", r, err)) << err;
+  EXPECT_EQ(r.match.id, 101u);  // not 0x41
+  EXPECT_FALSE(parse_rule("drop id=0x0x10", r, err));
+  EXPECT_FALSE(parse_rule("drop id=0x-1", r, err));
+  EXPECT_FALSE(parse_rule("drop id= 12", r, err));
+}
+
+TEST(Impairer, RuleTableIsBoundedAndRefusesBeyond256) {
+  Impairer imp(1);
+  for (int i = 1; i <= 256; ++i) ASSERT_EQ(handle_command(imp, "add drop id=0x101", 0), "ok handle=" + std::to_string(i));
+  EXPECT_EQ(handle_command(imp, "add drop id=0x101", 0).rfind("err", 0), 0u);
+  EXPECT_EQ(imp.rules().size(), 256u);
+  EXPECT_EQ(handle_command(imp, "del 1", 0), "ok");
+  EXPECT_EQ(handle_command(imp, "add drop id=0x101", 0), "ok handle=257");
+}
+
 }  // namespace
 }  // namespace tether::can::gw

@@ -96,5 +96,51 @@ TEST(SimClock, ThreeDecimals) {
   EXPECT_EQ(format_sim_time(68719476.735), "68719476.735");
 }
 
+TEST(SimClock, FarFutureForgeryAmongGenuineSamplesIsIgnored) {
+  SimClock c;
+  E2ESenderState tx;
+  for (uint16_t k = 100; k < 105; ++k) ASSERT_EQ(c.observe(sensor_time(k * 1.0, tx, k)), SimClock::Seen::Newer);
+  EXPECT_EQ(format_sim_time(c.sim_time_s()), "104.000");
+  c.observe(sensor_time(5.0e7, tx, 105));  // the next counter, a time 580 days on
+  EXPECT_EQ(format_sim_time(c.sim_time_s()), "104.000");
+  EXPECT_EQ(c.observe(sensor_time(105.0, tx, 105)), SimClock::Seen::Newer);
+  EXPECT_EQ(c.observe(sensor_time(106.0, tx, 106)), SimClock::Seen::Newer);
+  EXPECT_EQ(format_sim_time(c.sim_time_s()), "106.000");
+}
+
+TEST(SimClock, JumpWithinThirtyPeriodsIsTakenAtOnce) {
+  SimClock c;
+  E2ESenderState tx;
+  c.observe(sensor_time(10.0, tx, 10));
+  c.observe(sensor_time(11.0, tx, 11));  // period 1 s learned
+  EXPECT_EQ(c.observe(sensor_time(41.0, tx, 41)), SimClock::Seen::Newer);  // 30 samples lost
+  EXPECT_EQ(format_sim_time(c.sim_time_s()), "41.000");
+}
+
+TEST(SimClock, GenuineJumpIsTakenOnceTheNextSampleConfirmsIt) {
+  // E.g. a receive queue that overflowed for minutes: the stream goes on from the new time.
+  SimClock c;
+  E2ESenderState tx;
+  c.observe(sensor_time(10.0, tx, 10));
+  c.observe(sensor_time(11.0, tx, 11));
+  EXPECT_EQ(c.observe(sensor_time(500.0, tx, 500)), SimClock::Seen::Suspect);
+  EXPECT_EQ(format_sim_time(c.sim_time_s()), "11.000");
+  EXPECT_EQ(c.observe(sensor_time(501.0, tx, 501)), SimClock::Seen::Newer);
+  EXPECT_EQ(format_sim_time(c.sim_time_s()), "501.000");
+  EXPECT_EQ(c.suspect(), 1u);
+}
+
+TEST(SimClock, RepeatedForgeriesWithoutConsistentSuccessorNeverMoveIt) {
+  SimClock c;
+  E2ESenderState tx;
+  c.observe(sensor_time(1.0, tx, 1));
+  c.observe(sensor_time(2.0, tx, 2));
+  for (uint16_t k = 3; k < 40; ++k) {
+    c.observe(sensor_time(1.0e6 * k, tx, k));  // each forgery far beyond the last one
+    c.observe(sensor_time(k * 1.0, tx, k));    // the genuine sample
+  }
+  EXPECT_EQ(format_sim_time(c.sim_time_s()), "39.000");
+}
+
 }  // namespace
 }  // namespace tether::can::gw
