@@ -2,7 +2,10 @@
 
 #include <array>
 #include <cmath>
+#include <string_view>
 #include <type_traits>
+
+#include "can/codec/catalogue.hpp"
 
 namespace tether {
 
@@ -38,6 +41,18 @@ constexpr bool fits_kind(ParamKind kind) {
                                  : std::is_integral_v<Field> || std::is_same_v<Field, double>;
 }
 
+// The largest value a signal of the frame catalogue carries: parameters that travel on the wire
+// take their upper limit from there (one source), so no accepted value is clamped on the way.
+constexpr double wire_max(can::FrameId id, std::string_view signal) {
+  for (const auto& s : can::frame_spec(id).signals)
+    if (s.name == signal) return s.max;
+  throw "signal name not in the catalogue";
+}
+constexpr double kWireWnMax = wire_max(can::FrameId::OperatorCommand, "wn_rad_s");
+constexpr double kWireZetaMax = wire_max(can::FrameId::OperatorCommand, "zeta");
+constexpr double kWireResUMax = wire_max(can::FrameId::ResistorSetpoint, "res_u_ohm");
+constexpr double kWireStepMax = wire_max(can::FrameId::SimStep, "dt_s");
+
 }  // namespace
 
 #define TETHER_PARAM_OF_KIND(kind, section, name, unit, lo, hi, desc)                     \
@@ -66,7 +81,7 @@ const std::array kTable{
     TETHER_PARAM(tether, lc_fraction, "-", 0.5, 0.5, "l_c / L, fixed: uniform tether (Eq. 9)"),
     TETHER_PARAM(field, dipole_moment_A_m2, "A m^2", 1.0e20, 1.0e24, "Earth dipole moment"),
     TETHER_PARAM(field, mu0_over_4pi_T_m_A, "T m/A", 1.0e-7, 1.0e-7, "mu0 / 4 pi (fixed)"),
-    TETHER_PARAM(actuator, res_u_max_ohm, "ohm", 1.0, 1.0e5, "variable resistor maximum"),
+    TETHER_PARAM(actuator, res_u_max_ohm, "ohm", 1.0, kWireResUMax, "variable resistor maximum"),
     TETHER_PARAM(actuator, quantization_ohm, "ohm", 0.0, 1.0e3, "resistor step, 0 = none"),
     TETHER_PARAM(actuator, slew_ohm_per_s, "ohm/s", 0.0, 1.0e6, "slew limit, 0 = none"),
     TETHER_PARAM(actuator, setpoint_timeout_s, "s", 0.1, 1.0e5, "setpoint loss timeout"),
@@ -78,10 +93,10 @@ const std::array kTable{
     TETHER_PARAM(sensor, rate_quantization_rad_s, "rad/s", 0.0, 1.0e-3, "rate quantization"),
     TETHER_PARAM(sensor, period_s, "s", 0.01, 3600.0, "sensor publication period"),
     TETHER_INT_PARAM(sensor, seed, "-", 0.0, 4.0e9, "sensor noise seed"),
-    TETHER_PARAM(controller, wn_rad_s, "rad/s", 1.0e-6, 1.0e-1, "closed-loop natural frequency"),
-    TETHER_PARAM(controller, zeta, "-", 0.05, 20.0, "closed-loop damping ratio"),
+    TETHER_PARAM(controller, wn_rad_s, "rad/s", 1.0e-6, kWireWnMax, "closed-loop natural frequency"),
+    TETHER_PARAM(controller, zeta, "-", 0.05, kWireZetaMax, "closed-loop damping ratio"),
     TETHER_PARAM(controller, target_deg, "deg", -180.0, 180.0, "target angle theta2f"),
-    TETHER_PARAM(controller, period_s, "s", 0.001, 3600.0, "control period"),
+    TETHER_PARAM(controller, period_s, "s", 0.001, kWireStepMax, "control period (the lockstep step)"),
     TETHER_PARAM(safety, rate_limit_rad_s, "rad/s", 1.0e-4, 1.0, "rate above: invalid reading"),
     TETHER_PARAM(safety, jump_tol_rad, "rad", 1.0e-4, 3.2, "angle jump tolerance"),
     TETHER_INT_PARAM(safety, stale_cycles, "cycles", 1.0, 1.0e5, "no healthy sample: stale"),

@@ -16,6 +16,7 @@
 
 #include "can/bus/bus.hpp"
 #include "can/bus/pump.hpp"
+#include "can/codec/catalogue.hpp"
 #include "common/cli_error.hpp"
 #include "common/cli_number.hpp"
 #include "common/config.hpp"
@@ -34,6 +35,9 @@ namespace tether::fw {
 namespace {
 
 constexpr const char* kProgram = "tether-fw";
+// The latest simulation time a SensorTime frame carries (catalogue.hpp): a longer run cannot end.
+constexpr double kWireSimTimeMax_s =
+    can::frame_spec(can::FrameId::SensorTime).signals[can::signal_index(can::FrameId::SensorTime, "sim_time_s")].max;
 constexpr int64_t kHeartbeatPeriodNs = kNsPerS;
 constexpr int64_t kStaleWallFloorNs = 50'000'000;  // real time: stale needs >= 50 ms wall too
 
@@ -383,7 +387,8 @@ ParseResult parse_fw_args(int argc, const char* const* argv, FwOptions& out) {
   std::string err;
   if (o.bus.empty()) return fail("--bus: empty bus spec");
   if (!(o.time_scale > 0.0) || o.time_scale > 1e9) return fail("--time-scale must be in (0, 1e9]");
-  if (o.duration_s < 0.0) return fail("--duration-s must be >= 0");
+  if (o.duration_s < 0.0 || o.duration_s > kWireSimTimeMax_s)
+    return fail("--duration-s must be in [0, " + std::to_string(kWireSimTimeMax_s) + "] (the longest SensorTime the wire carries)");
   if (!(o.step_timeout_s >= 0.001 && o.step_timeout_s <= 60.0)) {
     return fail("--step-timeout-s must be in [0.001, 60]");
   }

@@ -31,6 +31,7 @@
 #include "can/bus/bus.hpp"
 #include "can/bus/candump_log.hpp"
 #include "can/bus/pump.hpp"
+#include "can/codec/catalogue.hpp"
 #include "common/cli_error.hpp"
 #include "common/cli_number.hpp"
 #include "common/config.hpp"
@@ -43,6 +44,9 @@ namespace {
 using namespace tether;
 
 constexpr const char* kProgram = "tether-plant";
+// The latest simulation time a SensorTime frame carries (catalogue.hpp): --duration-s stays below.
+constexpr double kWireSimTimeMax_s =
+    can::frame_spec(can::FrameId::SensorTime).signals[can::signal_index(can::FrameId::SensorTime, "sim_time_s")].max;
 
 volatile std::sig_atomic_t g_stop_signal = 0;
 extern "C" void on_signal(int sig) { g_stop_signal = sig; }
@@ -159,7 +163,7 @@ int parse(int argc, char** argv, Options& o) {
       ->check(CLI::Range(-180.0, 180.0));
   app.add_option("--duration-s", o.duration_s, "stop after this much simulation time (0: never)")
       ->check(cli::FiniteDecimal())
-      ->check(CLI::Range(0.0, 1e9));
+      ->check(CLI::Range(0.0, kWireSimTimeMax_s));
   app.add_option("--csv", o.csv_path, "telemetry CSV (the plant's truth)");
   app.add_option("--bus-log", o.bus_log_path, "candump -l log of every frame sent and received");
   app.add_option("--json-summary", o.json_path, "write the final summary as a JSON object");
@@ -330,6 +334,7 @@ int run(const Options& o) {
   flush_out();
   bool bus_closed = false;
   uint64_t rx_errors = 0;
+  unsigned error_streak = 0;  // receive errors in a row
   constexpr std::size_t kMaxBurst = 256;
   while (g_stop_signal == 0 && !node.finished()) {
     const int64_t timeout = std::clamp<int64_t>(node.next_deadline_ns() - mono_ns(), 0, 50'000'000);
@@ -345,7 +350,18 @@ int run(const Options& o) {
       bus_closed = true;
       break;
     }
-    if (st == can::BusStatus::Error) ++rx_errors;
+    if (st == can::BusStatus::Error) {
+      // Transient (e.g. the interface went down): ride it out, saying so once per streak, and
+      // back off (1 ms doubling to 100 ms) while errors come back to back.
+      ++rx_errors;
+      if (error_streak++ == 0) spdlog::warn("bus receive error, riding it out: {}", bus.last_error());
+      const auto backoff_ns = static_cast<long>(std::min<int64_t>(int64_t{1'000'000} << std::min(error_streak - 1, 7u), 100'000'000));
+      const timespec ts{0, backoff_ns};
+      if (error_streak > 1) nanosleep(&ts, nullptr);
+    } else if (error_streak > 0) {
+      spdlog::info("bus receive errors over ({} in a row)", error_streak);
+      error_streak = 0;
+    }
     const int64_t t = mono_ns();
     node.tick(t);
     flush_out();

@@ -99,7 +99,13 @@ class SocketCanBus final : public Bus {
       if (r.status == detail::RecvStatus::Failed) {
         const int e = r.error;
         last_error_ = ifname_ + ": recvmsg: " + std::strerror(e);
-        return (e == ENETDOWN || e == ENODEV) ? BusStatus::Closed : BusStatus::Error;
+        if (e == ENETDOWN) {
+          // The interface went down: the kernel reports it once on the socket, which stays
+          // bound and receives again once the interface is up. Transient, not an end.
+          last_error_ += " (interface is down; frames resume when it is up again)";
+          return BusStatus::Error;
+        }
+        return e == ENODEV ? BusStatus::Closed : BusStatus::Error;  // ENODEV: the interface is gone
       }
       msghdr& m = b.msg;
       out.timestamp_ns = 0;

@@ -11,6 +11,9 @@
 //  * A full transmit queue (ENOBUFS / EAGAIN) is BusStatus::TxQueueFull, counted.
 //  * CAN_RAW_RECV_OWN_MSGS is off: our own frames never come back to us (vcan and real
 //    controllers still deliver them to the other sockets on the interface).
+//  * An interface that goes down (ENETDOWN, e.g. `ip link set vcan0 down`) is BusStatus::Error,
+//    transient: receive() reports it once and the socket receives again when the interface is
+//    up; sends fail (Error) while it is down. An interface that disappears (ENODEV) is Closed.
 //  * A kernel without CAN, or a missing interface, gives a one-line error naming
 //    scripts/setup-vcan.sh and the unix:NAME fallback.
 #include <string_view>

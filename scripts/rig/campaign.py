@@ -64,7 +64,8 @@ class Scenario:
     inject: tether-fault arguments (kind, values...) of a FaultInject pair at T_INJ / T_CLR.
     rules: tether-gw --rule texts.
     action: the fault script run at T_INJ (one of ACTIONS), with args; who: the node that
-      freeze and kill act on (plant or fw).
+      freeze and kill act on (plant or fw), and whose side busdown takes down (default fw: the
+      controller's bus).
     detector: who must notice: the controller (a fault flag or a mode change in its CSV), the
       plant (frames it rejected), or restart (the plant saw the controller restart)."""
     name: str
@@ -125,6 +126,7 @@ SCENARIOS = (
     # vcan only (inside scripts/vcan-vm.sh, or natively where vcan0 exists)
     Scenario("vcan-baseline", VC, expect="none"),
     Scenario("vcan-busdown-5s", VC, action="busdown", args=("--duration-s", "5")),
+    Scenario("vcan-busdown-plant-5s", VC, action="busdown", who="plant", args=("--duration-s", "5")),
     Scenario("vcan-cangw-flip", VC, action="cangw", args=("--duration-s", "3")),
 )
 QUICK = ("baseline", "sensor-stuck", "flip-sensor")
@@ -156,8 +158,10 @@ def validate(scenarios):
             problems.append(f"{s.name}: action {s.action!r} not one of {ACTIONS}")
         if s.action in ("freeze", "kill") and s.who not in WHO:
             problems.append(f"{s.name}: {s.action} needs who in {WHO}")
-        if s.action not in ("freeze", "kill") and s.who:
-            problems.append(f"{s.name}: who is only for freeze and kill")
+        if s.action == "busdown" and s.who and s.who not in WHO:
+            problems.append(f"{s.name}: busdown's who must be one of {WHO}")
+        if s.action not in ("freeze", "kill", "busdown") and s.who:
+            problems.append(f"{s.name}: who is only for freeze, kill and busdown")
         if s.args and not s.action:
             problems.append(f"{s.name}: args are only for actions")
         if not all(isinstance(a, str) for a in s.inject + s.rules + s.args):
@@ -231,7 +235,8 @@ def fault_command(s, ctl_bus, plant_bus, sock, d, plant_cmd, fw_cmd):
     elif kind == "partition":
         cmd = [os.path.join(SCRIPTS, "fault-partition.sh"), "--gw", sock, *s.args]
     elif kind == "busdown":
-        cmd = [os.path.join(SCRIPTS, "fault-busdown.sh"), "--bus", ctl_bus, "--gw", sock, *s.args]
+        bus = plant_bus if s.who == "plant" else ctl_bus
+        cmd = [os.path.join(SCRIPTS, "fault-busdown.sh"), "--bus", bus, "--gw", sock, *s.args]
     elif kind == "cangw":   # kernel gateway: a second, bit-flipping route of 0x110 to the controller
         cmd = [os.path.join(SCRIPTS, "fault-flip.sh"), "--cangw", plant_bus, ctl_bus, "--id", "110",
                "--byte", "3", "--mask", "01", "--gw", sock, *s.args]

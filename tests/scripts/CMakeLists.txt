@@ -81,3 +81,10 @@ endforeach()
 tether_script_test(scripts.fault_node.stale_pid_file_refused "" 60
   ${TETHER_BASH} ${TETHER_SCRIPT_TESTS_DIR}/fault_node_stale_pid_file.sh ${TETHER_REPO_ROOT}
   ${TETHER_SCRIPT_WORK_DIR}/fault-node-stale)
+
+# Wire ranges: parameters and options beyond what the frames carry are refused.
+if(TARGET tether-fw AND TARGET tether-plant)
+  tether_script_test(scripts.wire_ranges.beyond_the_wire_refused "" 60
+    ${TETHER_BASH} ${TETHER_SCRIPT_TESTS_DIR}/wire_ranges_refused.sh $<TARGET_FILE:tether-fw>
+    $<TARGET_FILE:tether-plant> ${TETHER_SCRIPT_WORK_DIR}/wire-ranges)
+endif()
