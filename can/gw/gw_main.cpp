@@ -119,7 +119,9 @@ void add_gateway_options(CLI::App& app, GatewayOptions& o) {
   app.add_option("--seed", o.seed, "RNG seed for probabilistic rules (decimal, 0..2^64-1)")
       ->check(cli::DecimalUnsigned());
   app.add_option("--max-queue", o.max_queue, "bounded delay queue, frames")->check(CLI::Range(1, 1 << 20));
-  app.add_option("--control", o.control_path, "AF_UNIX datagram control socket path");
+  app.add_option("--control", o.control_path,
+                 "AF_UNIX datagram control socket path (mode 0600, this user only; an existing file "
+                 "is replaced only if it is a stale socket of this user)");
   app.add_option("--stats-every-s", o.stats_every_s, "print counters every S wall seconds (0: never)")
       ->check(cli::FiniteDecimal())
       ->check(CLI::Range(0.0, 86400.0));

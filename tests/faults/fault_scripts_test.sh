@@ -25,7 +25,7 @@ for _ in $(seq 50); do [[ $(stat) == *"sim_t=1234.567"* ]] && break; sleep 0.05;
 # partition held until SIGTERM, then restored
 setsid "$S/fault-partition.sh" --gw "$work/gw.sock" >"$work/p.log" 2>&1 &
 p=$!
-for _ in $(seq 50); do grep -q "link cut" "$work/p.log" && break; sleep 0.05; done
+for _ in $(seq 100); do grep -q "^{" "$work/p.log" && break; sleep 0.05; done  # its JSON line: the fault is in effect
 check "partition cuts both directions" '[[ $(stat) == *"cut_ab=1 cut_ba=1"* ]]'
 kill -TERM $p; wait $p
 check "partition restored after SIGTERM" '[[ $(stat) == *"cut_ab=0 cut_ba=0"* ]]'
