@@ -5,7 +5,10 @@
 #include <string>
 #include <iomanip>
 #include <sstream>
+#include <string_view>
 #include <type_traits>
+
+#include "can/codec/catalogue.hpp"
 
 namespace tether {
 
@@ -40,6 +43,18 @@ constexpr bool fits_kind(ParamKind kind) {
   return kind == ParamKind::Real ? std::is_floating_point_v<Field>
                                  : std::is_integral_v<Field> || std::is_same_v<Field, double>;
 }
+
+// The largest value a signal of the frame catalogue carries: parameters that travel on the wire
+// take their upper limit from there (one source), so no accepted value is clamped on the way.
+constexpr double wire_max(can::FrameId id, std::string_view signal) {
+  for (const auto& s : can::frame_spec(id).signals)
+    if (s.name == signal) return s.max;
+  throw "signal name not in the catalogue";
+}
+constexpr double kWireWnMax = wire_max(can::FrameId::OperatorCommand, "wn_rad_s");
+constexpr double kWireZetaMax = wire_max(can::FrameId::OperatorCommand, "zeta");
+constexpr double kWireResUMax = wire_max(can::FrameId::ResistorSetpoint, "res_u_ohm");
+constexpr double kWireStepMax = wire_max(can::FrameId::SimStep, "dt_s");
 
 }  // namespace
 
@@ -86,7 +101,7 @@ const std::array kTable{
     TETHER_MODEL_PARAM(tether, density_kg_m3, "kg/m^3", 100.0, 2.5e4, "controller's model: density"),
     TETHER_MODEL_PARAM(tether, lc_fraction, "-", 0.5, 0.5, "controller's model: l_c / L (fixed)"),
     TETHER_MODEL_PARAM(field, dipole_moment_A_m2, "A m^2", 1.0e20, 1.0e24, "controller's model: dipole moment"),
-    TETHER_PARAM(actuator, res_u_max_ohm, "ohm", 1.0, 1.0e5, "variable resistor maximum"),
+    TETHER_PARAM(actuator, res_u_max_ohm, "ohm", 1.0, kWireResUMax, "variable resistor maximum"),
     TETHER_PARAM(actuator, quantization_ohm, "ohm", 0.0, 1.0e3, "resistor step, 0 = none"),
     TETHER_PARAM(actuator, slew_ohm_per_s, "ohm/s", 0.0, 1.0e6, "slew limit, 0 = none"),
     TETHER_PARAM(actuator, setpoint_timeout_s, "s", 0.1, 1.0e5, "setpoint loss timeout"),
@@ -98,10 +113,10 @@ const std::array kTable{
     TETHER_PARAM(sensor, rate_quantization_rad_s, "rad/s", 0.0, 1.0e-3, "rate quantization"),
     TETHER_PARAM(sensor, period_s, "s", 0.01, 3600.0, "sensor publication period"),
     TETHER_INT_PARAM(sensor, seed, "-", 0.0, 4.0e9, "sensor noise seed"),
-    TETHER_PARAM(controller, wn_rad_s, "rad/s", 1.0e-6, 1.0e-1, "closed-loop natural frequency"),
-    TETHER_PARAM(controller, zeta, "-", 0.05, 20.0, "closed-loop damping ratio"),
+    TETHER_PARAM(controller, wn_rad_s, "rad/s", 1.0e-6, kWireWnMax, "closed-loop natural frequency"),
+    TETHER_PARAM(controller, zeta, "-", 0.05, kWireZetaMax, "closed-loop damping ratio"),
     TETHER_PARAM(controller, target_deg, "deg", -180.0, 180.0, "target angle theta2f"),
-    TETHER_PARAM(controller, period_s, "s", 0.001, 3600.0, "control period"),
+    TETHER_PARAM(controller, period_s, "s", 0.001, kWireStepMax, "control period (the lockstep step)"),
     TETHER_PARAM(safety, rate_limit_rad_s, "rad/s", 1.0e-4, 1.0, "rate above: invalid reading"),
     TETHER_PARAM(safety, jump_tol_rad, "rad", 1.0e-4, 3.2, "angle jump tolerance"),
     TETHER_INT_PARAM(safety, stale_cycles, "cycles", 1.0, 1.0e5, "no healthy sample: stale"),
