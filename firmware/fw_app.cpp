@@ -21,6 +21,7 @@
 #include "common/cli_error.hpp"
 #include "common/cli_number.hpp"
 #include "common/config.hpp"
+#include "common/config_digest.hpp"
 #include "common/json.hpp"
 #include "common/physics.hpp"
 #include "firmware/fw_node.hpp"
@@ -40,6 +41,7 @@ constexpr const char* kProgram = "tether-fw";
 constexpr double kWireSimTimeMax_s =
     can::frame_spec(can::FrameId::SensorTime).signals[can::signal_index(can::FrameId::SensorTime, "sim_time_s")].max;
 constexpr int64_t kHeartbeatPeriodNs = kNsPerS;
+constexpr int64_t kDigestWaitNs = 3 * kNsPerS;  // the plant sends its digest with every 1 s heartbeat
 constexpr int64_t kStaleWallFloorNs = 50'000'000;  // real time: stale needs >= 50 ms wall too
 
 bool set_param(Params& p, const char* key, const char* opt, double v, std::string& err) {
@@ -89,6 +91,44 @@ struct Runner {
   bool hb_boot_sent = false;
   int64_t worst_exec_ns = 0;  // lockstep (real time: the RateLoop's)
   const char* stop_reason = "signal";
+  // Configuration digest (common/config_digest.hpp): this controller's hashes, what differs.
+  std::array<uint32_t, kSharedValues.size()> my_digest = own_digest(o);
+  std::string config_mismatch{};
+  bool config_agreed = false;
+  bool config_warned = false;
+
+  static std::array<uint32_t, kSharedValues.size()> own_digest(const FwOptions& opt) {
+    std::array<uint32_t, kSharedValues.size()> h{};
+    for (std::size_t i = 0; i < h.size(); ++i) h[i] = shared_value_hash(i, SharedConfig{opt.params, opt.lockstep});
+    return h;
+  }
+
+  // After every receive: true when the plant's complete digest differs from ours (the run
+  // stops at once: no further setpoint). A plant that sends no digest within
+  // kDigestWaitNs of wall time (an older tether-plant) is warned about once and not checked.
+  bool config_differs(int64_t now) {
+    const PlantDigest& d = node.plant_digest();
+    if (!d.complete()) {
+      if (!config_warned && d.frames == 0 && now - start_ns > kDigestWaitNs) {
+        log.warn("the plant sent no configuration digest within {} s (an older tether-plant?): "
+                 "shared values not checked", kDigestWaitNs / kNsPerS);
+        config_warned = true;
+      }
+      return false;
+    }
+    bool same = d.count == my_digest.size();
+    for (std::size_t i = 0; same && i < my_digest.size(); ++i) same = d.hash[i] == my_digest[i];
+    if (same) {
+      if (!config_agreed) log.info("configuration: the plant's digest agrees ({} shared values)", d.count);
+      config_agreed = true;
+      return false;
+    }
+    const std::size_t n = std::min<std::size_t>(d.count, PlantDigest::kMaxItems);
+    config_mismatch = describe_digest_mismatch(d.count, std::span<const uint32_t>(d.hash.data(), n),
+                                               SharedConfig{o.params, o.lockstep}, "the plant");
+    stop_reason = "config";
+    return true;
+  }
 
   uint64_t slips() const { return loop ? loop->stats().slips : 0; }
   int64_t worst_exec() const { return loop ? loop->stats().worst_exec_ns : worst_exec_ns; }
@@ -179,6 +219,7 @@ struct Runner {
       const int64_t now = monotonic_now_ns();
       stall.tick(now);
       receive(0, now);
+      if (config_differs(now)) break;
       operator_commands(now);
       cycle(node.take_input(now), static_cast<double>(periods) * period_s, now,
             rl.stats().last_exec_ns);
@@ -209,6 +250,7 @@ struct Runner {
       stall.tick(now);
       receive(LockstepDriver::kPollWaitNs, now);
       const int64_t after = monotonic_now_ns();
+      if (config_differs(after)) return;
       heartbeat(after);
       LockstepEvidence ev;
       ev.sample_pending = node.sample_pending();
@@ -224,6 +266,7 @@ struct Runner {
       const int64_t t_begin = monotonic_now_ns();
       stall.tick(t_begin);
       receive(0, t_begin);
+      if (config_differs(t_begin)) return;
       operator_commands(t_begin);
       const SensedInput in = node.take_input(t_begin);
       const ControllerOutput out = cycle(in, dt_s, t_begin, monotonic_now_ns() - t_begin);
@@ -624,6 +667,10 @@ int run_fw(const FwOptions& o, const std::atomic<bool>& stop) {
     cli::print_error(kProgram, fmt::format("--csv '{}': {} write errors ({}); the telemetry is incomplete",
                                            o.csv, tel->write_errors(), tel->first_error()));
     rc = cli::kExitIo;
+  }
+  if (!r->config_mismatch.empty()) {
+    cli::print_error(kProgram, "configuration differs from the plant's: " + r->config_mismatch);
+    rc = cli::kExitUsage;
   }
   log->info("stopped ({})", r->stop_reason);
   log->flush();

@@ -19,7 +19,7 @@ constexpr canid_t kForeignFilterMask = CAN_SFF_MASK & ~static_cast<canid_t>(kFor
 constexpr std::array kConsumed{FrameId::SensorAngle,    FrameId::SensorRate,
                                FrameId::SensorTime,     FrameId::HeartbeatPlant,
                                FrameId::OperatorCommand, FrameId::PlantElectrical,
-                               FrameId::PlantActuator};
+                               FrameId::PlantActuator,   FrameId::ConfigDigest};
 
 constexpr bool consumed_frames_are_for_the_controller() {
   for (FrameId id : kConsumed) {
@@ -189,6 +189,18 @@ void FwNode::operator_command(const can::OperatorCommand& m) {
   ++op_count_;
 }
 
+void FwNode::config_digest(const can::ConfigDigest& m) {
+  ++digest_.frames;
+  if (m.item_count != digest_.count) {
+    digest_.count = m.item_count;
+    digest_.seen_mask = 0;
+    digest_.hash.fill(0);
+  }
+  if (m.item_index >= m.item_count || m.item_index >= PlantDigest::kMaxItems) return;
+  digest_.hash[m.item_index] = m.item_hash;
+  digest_.seen_mask |= 1u << m.item_index;
+}
+
 void FwNode::on_frame(const ::can_frame& in, int64_t now_ns) {
   now_ns_ = now_ns;
   const ::can_frame* authentic = verifier_.on_frame(in, fv_clock_us());
@@ -233,6 +245,8 @@ void FwNode::on_frame(const ::can_frame& in, int64_t now_ns) {
           heartbeat(m, now_ns);
         } else if constexpr (std::is_same_v<M, can::OperatorCommand>) {
           operator_command(m);
+        } else if constexpr (std::is_same_v<M, can::ConfigDigest>) {
+          config_digest(m);
         }
       },
       msg);

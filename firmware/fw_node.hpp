@@ -48,6 +48,12 @@
 // OperatorCommand, for tether-cmd) put into the outbox is followed by its authenticator. The
 // freshness clock is now_ns + NodeConfig::freshness_offset_ns (the newest now_ns the node was
 // given). Without keys: no authenticator is sent and frames are used as before.
+// Configuration digest (plant, ConfigDigest 0x500, one frame per shared value; see
+// common/config_digest.hpp): each accepted frame stores its hash under its index in
+// plant_digest(); a frame with another item_count than the ones before starts the digest
+// afresh. The node only collects: the comparison with the controller's own values is the
+// caller's (fw_app: a complete digest that differs stops tether-fw before it commands anything
+// further).
 // Operator commands (0x200) go into a fixed queue of 8 (overflow counted). They are sporadic and
 // every tether-cmd run starts its alive counter afresh, so the operator E2E state times out at
 // every cycle: the first operator frame of a cycle is Initial (CRC still checked), further
@@ -110,6 +116,23 @@ inline constexpr double kTargetUnchanged = -3.14159265358979323846;
 OperatorRequest to_request(const can::OperatorCommand& c);
 can::OperatorCommand to_command(const OperatorRequest& r);
 
+// The plant's configuration digest as received so far.
+struct PlantDigest {
+  static constexpr std::size_t kMaxItems = 32;
+  uint8_t count = 0;                       // item_count of the frames received (0: none yet)
+  uint32_t seen_mask = 0;                  // bit i: hash of item i received
+  std::array<uint32_t, kMaxItems> hash{};  // by item index
+  uint64_t frames = 0;                     // ConfigDigest frames accepted
+  // Every item of the announced count received (a count above kMaxItems is complete at once:
+  // it cannot match, and the comparison says so).
+  bool complete() const {
+    if (count == 0) return false;
+    if (count > kMaxItems) return true;
+    const uint32_t all = count == 32 ? ~0u : ((1u << count) - 1u);
+    return (seen_mask & all) == all;
+  }
+};
+
 struct SampleInfo {
   bool valid = false;
   uint16_t counter = 0;
@@ -157,6 +180,7 @@ class FwNode {
   void count_send_failures(std::size_t n) { c_.tx_failed += n; }
   void count_receive_error() { ++c_.rx_errors; }
 
+  const PlantDigest& plant_digest() const { return digest_; }
   bool plant_alive(int64_t now_ns) const;
   // Lockstep progress evidence: the plant published sample k (any accepted sensor part with
   // counter k mod 2^16, or plant telemetry with counter k mod 2^8), even if no complete valid
@@ -179,6 +203,7 @@ class FwNode {
   template <class M> void telemetry_part(const M& m, int64_t now_ns);
   void heartbeat(const can::Heartbeat& m, int64_t now_ns);
   void operator_command(const can::OperatorCommand& m);
+  void config_digest(const can::ConfigDigest& m);
   void saw_counter16(uint16_t c, int64_t now_ns);
   void saw_counter8(uint8_t c, int64_t now_ns);
 
@@ -218,6 +243,7 @@ class FwNode {
   bool restart_cycle_ = false;
   bool was_alive_ = true;
 
+  PlantDigest digest_{};
   std::array<can::OperatorCommand, 8> op_queue_{};
   size_t op_head_ = 0, op_count_ = 0;
   uint8_t status_cycle_ = 0;

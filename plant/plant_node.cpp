@@ -7,6 +7,7 @@
 #include <variant>
 
 #include "can/codec/signal_codec.hpp"
+#include "common/config_digest.hpp"
 
 namespace tether::plant {
 
@@ -73,6 +74,19 @@ void PlantNode::send_heartbeat(int64_t wall_ns, cc::NodeState state) {
   hb.uptime_s = static_cast<uint32_t>(std::max<int64_t>(0, wall_ns - wall0_ns_) / 1'000'000'000);
   emit(hb);
   ++c_.heartbeats;
+  send_config_digest();
+}
+
+void PlantNode::send_config_digest() {
+  const SharedConfig mine{params_, cfg_.lockstep};
+  for (std::size_t i = 0; i < kSharedValues.size(); ++i) {
+    cc::ConfigDigest d;
+    d.item_index = static_cast<uint8_t>(i);
+    d.item_count = static_cast<uint8_t>(kSharedValues.size());
+    d.item_hash = shared_value_hash(i, mine);
+    emit(d);
+  }
+  ++c_.config_digests;
 }
 
 void PlantNode::start(int64_t wall_ns) {

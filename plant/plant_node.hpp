@@ -17,7 +17,9 @@
 // Frames out (encoded by the codec's can::Sender, one alive counter per frame): per sensor
 // sample SensorAngle, SensorRate, SensorTime (16-bit sample counter) and PlantElectrical,
 // PlantActuator (8-bit counter); HeartbeatPlant every heartbeat_period_ns of WALL time (BootUp
-// once at the first tick, then Operational).
+// once at the first tick, then Operational), each followed by the configuration digest: one
+// ConfigDigest 0x500 per entry of kSharedValues (common/config_digest.hpp), hashed from the
+// plant's parameters and NodeConfig::lockstep, so the controller can refuse a mismatch.
 // receive_filters() are the bus filters of kConsumedFrames (the program installs them).
 // Authentication (can/codec/secoc.hpp), when NodeConfig::keys holds keys: ResistorSetpoint,
 // SimStep and FaultInject are verified before the codec sees them (each held until its
@@ -257,6 +259,7 @@ struct NodeCounters {
   uint64_t encode_clamped = 0;     // a value outside its signal range was clamped on encode
   uint64_t encode_refused = 0;     // encode refused (NaN)
   uint64_t heartbeats = 0;
+  uint64_t config_digests = 0;     // full digests sent (one ConfigDigest per shared value each)
 };
 
 class PlantNode {
@@ -295,7 +298,8 @@ class PlantNode {
   void publish_current();
   void publish_sensor(const SensorReading& r, bool have);
   void publish_telemetry();
-  void send_heartbeat(int64_t wall_ns, can::NodeState state);
+  void send_heartbeat(int64_t wall_ns, can::NodeState state);  // then the configuration digest
+  void send_config_digest();
   template <class M> void emit(const M& msg);
   void on_report(const can::ControllerReport& r);
   void on_heartbeat(const can::Heartbeat& m);

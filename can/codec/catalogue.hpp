@@ -19,7 +19,7 @@
 //    bits 0..11 of an E2E frame (checked at compile time).
 //  - Identifiers follow criticality (lower id wins arbitration): resistor setpoint and sensor
 //    state lowest, then lockstep step and operator/fault commands, then controller status, then
-//    plant telemetry; heartbeats CANopen-style at 0x700 + node id.
+//    plant telemetry, then the plant's configuration digest; heartbeats CANopen-style at 0x700 + node id.
 //  - A physical quantity that does not fit one frame is split into several frames that share a
 //    sample/cycle counter signal, so the receiver can pair them (see assembler.hpp).
 #pragma once
@@ -77,6 +77,7 @@ enum class FrameId : uint8_t {
   ControllerLoop,
   PlantElectrical,
   PlantActuator,
+  ConfigDigest,
   HeartbeatController,
   HeartbeatPlant,
   HeartbeatOperator,
@@ -170,6 +171,11 @@ inline constexpr SignalSpec kPlantActuator[] = {
     {"res_applied_ohm", 20, 24, Unsigned, 0.01, 0, 0, 100000, "Ohm", "control resistance actually applied"},
     {"power_W", 44, 20, Unsigned, 0.05, 0, 0, 50000, "W", "dissipated power I^2 (Res_i + Res_u)"},
 };
+inline constexpr SignalSpec kConfigDigest[] = {
+    {"item_index", 12, 8, Unsigned, 1, 0, 0, 255, "", "index of the shared value in the sender's list (common/config_digest.hpp)"},
+    {"item_count", 20, 8, Unsigned, 1, 0, 0, 255, "", "number of shared values in the sender's list"},
+    {"item_hash", 28, 32, Unsigned, 1, 0, 0, 4294967295.0, "", "32-bit hash of the value's name and value"},
+};
 inline constexpr SignalSpec kHeartbeat[] = {
     {"state", 16, 8, Unsigned, 1, 0, 0, 127, "", "CANopen NMT state: 0 boot-up, 4 stopped, 5 operational, 127 pre-operational"},
     {"uptime_s", 24, 32, Unsigned, 1, 0, 0, 4294967295.0, "s", "seconds since the node started (a restart shows as a drop)"},
@@ -193,6 +199,7 @@ inline constexpr std::array<FrameSpec, kFrameCount> kCatalogue{{
   {FrameId::ControllerLoop,       "ControllerLoop",       0x302, 8, Node::Controller, detail::kAllRx,                           1000, true, 0xE302, detail::kControllerLoop,       "controller status part 3: loop statistics"},
   {FrameId::PlantElectrical,      "PlantElectrical",      0x400, 8, Node::Plant,      detail::kAllRx,                           1000, true, 0xE400, detail::kPlantElectrical,      "plant telemetry part 1: current, emf, flags"},
   {FrameId::PlantActuator,        "PlantActuator",        0x401, 8, Node::Plant,      detail::kAllRx,                           1000, true, 0xE401, detail::kPlantActuator,        "plant telemetry part 2: applied resistance, power"},
+  {FrameId::ConfigDigest,         "ConfigDigest",         0x500, 8, Node::Plant,      detail::rx(Node::Controller),             1000, true, 0xE500, detail::kConfigDigest,         "configuration digest: one frame per shared value, at start and with every heartbeat"},
   {FrameId::HeartbeatController,  "HeartbeatController",  0x710, 8, Node::Controller, detail::kAllRx,                           1000, true, 0xE710, detail::kHeartbeat,            "heartbeat of node 0x10"},
   {FrameId::HeartbeatPlant,       "HeartbeatPlant",       0x720, 8, Node::Plant,      detail::kAllRx,                           1000, true, 0xE720, detail::kHeartbeat,            "heartbeat of node 0x20"},
   {FrameId::HeartbeatOperator,    "HeartbeatOperator",    0x730, 8, Node::Operator,   detail::kAllRx,                           1000, true, 0xE730, detail::kHeartbeat,            "heartbeat of node 0x30"},

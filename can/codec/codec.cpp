@@ -177,6 +177,19 @@ template <> struct Map<PlantActuator> {
     m.power_W = v[SIG("power_W")];
   }
 };
+template <> struct Map<ConfigDigest> {
+  static constexpr FrameId F = FrameId::ConfigDigest;
+  static void to(const ConfigDigest& m, SignalValues& v) {
+    v[SIG("item_index")] = m.item_index;
+    v[SIG("item_count")] = m.item_count;
+    v[SIG("item_hash")] = m.item_hash;
+  }
+  static void from(const SignalValues& v, ConfigDigest& m) {
+    m.item_index = static_cast<uint8_t>(v[SIG("item_index")]);
+    m.item_count = static_cast<uint8_t>(v[SIG("item_count")]);
+    m.item_hash = static_cast<uint32_t>(v[SIG("item_hash")]);
+  }
+};
 template <> struct Map<Heartbeat> {
   static constexpr FrameId F = FrameId::HeartbeatController;  // all heartbeats share one layout
   static void to(const Heartbeat& m, SignalValues& v) {
@@ -242,6 +255,7 @@ TETHER_CAN_DEFINE_CODEC(ControllerResistance)
 TETHER_CAN_DEFINE_CODEC(ControllerLoop)
 TETHER_CAN_DEFINE_CODEC(PlantElectrical)
 TETHER_CAN_DEFINE_CODEC(PlantActuator)
+TETHER_CAN_DEFINE_CODEC(ConfigDigest)
 #undef TETHER_CAN_DEFINE_CODEC
 
 FrameId heartbeat_frame(Node n) {
@@ -284,6 +298,7 @@ std::size_t unmapped_signal_count(FrameId id) {
     case FrameId::ControllerLoop: return unmapped_of<ControllerLoop>();
     case FrameId::PlantElectrical: return unmapped_of<PlantElectrical>();
     case FrameId::PlantActuator: return unmapped_of<PlantActuator>();
+    case FrameId::ConfigDigest: return unmapped_of<ConfigDigest>();
     case FrameId::HeartbeatController:
     case FrameId::HeartbeatPlant:
     case FrameId::HeartbeatOperator: return unmapped_of<Heartbeat>();

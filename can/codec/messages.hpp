@@ -182,6 +182,11 @@ struct PlantActuator {             // 0x401
   double res_applied_ohm = 0;      // [0, 100000], 0.01 Ohm
   double power_W = 0;              // [0, 50000], 0.05 W
 };
+struct ConfigDigest {              // 0x500 plant -> controller, one frame per shared value
+  uint8_t item_index = 0;          // index in the sender's shared-value list
+  uint8_t item_count = 0;          // length of that list
+  uint32_t item_hash = 0;          // hash of the value's name and value (common/config_digest.hpp)
+};
 struct Heartbeat {                 // 0x700 + node_id, every node
   Node node = Node::Controller;    // selects the frame (0x710, 0x720, 0x730)
   NodeState state = NodeState::BootUp;  // decode accepts 0..127; unknown values pass through
@@ -268,6 +273,7 @@ TETHER_CAN_DECLARE_CODEC(ControllerResistance)
 TETHER_CAN_DECLARE_CODEC(ControllerLoop)
 TETHER_CAN_DECLARE_CODEC(PlantElectrical)
 TETHER_CAN_DECLARE_CODEC(PlantActuator)
+TETHER_CAN_DECLARE_CODEC(ConfigDigest)
 TETHER_CAN_DECLARE_CODEC(Heartbeat)
 #undef TETHER_CAN_DECLARE_CODEC
 
@@ -285,6 +291,7 @@ template <> struct FrameOf<ControllerResistance> { static constexpr FrameId id =
 template <> struct FrameOf<ControllerLoop> { static constexpr FrameId id = FrameId::ControllerLoop; };
 template <> struct FrameOf<PlantElectrical> { static constexpr FrameId id = FrameId::PlantElectrical; };
 template <> struct FrameOf<PlantActuator> { static constexpr FrameId id = FrameId::PlantActuator; };
+template <> struct FrameOf<ConfigDigest> { static constexpr FrameId id = FrameId::ConfigDigest; };
 
 FrameId heartbeat_frame(Node n);
 

@@ -14,6 +14,7 @@
 #include "can/bus/bus.hpp"
 #include "can/bus/pump.hpp"
 #include "can/codec/messages.hpp"
+#include "common/config_digest.hpp"
 #include "firmware/cmd_app.hpp"
 #include "firmware/fw_node.hpp"
 
@@ -362,7 +363,7 @@ TEST(FwNode, FiltersLetOnlyTheControllersInputsThrough) {
   r.plant.send(foreign);
   foreign.can_id = 0x0FF;
   r.plant.send(foreign);
-  foreign.can_id = 0x500;  // undefined, low priority: filtered out
+  foreign.can_id = 0x5FF;  // undefined, low priority: filtered out
   r.plant.send(foreign);
   EXPECT_EQ(deliver(*r.fw_bus, *r.node, 0), 8)
       << "3 sensor frames, heartbeat, PlantElectrical, PlantActuator, 2 foreign";
@@ -374,7 +375,7 @@ TEST(FwNode, FiltersLetOnlyTheControllersInputsThrough) {
 
 TEST(FwNode, ReceiveFiltersAreTheCatalogueFramesAddressedToTheControllerPlusTheForeignRange) {
   const auto filters = FwNode::rx_filters();
-  ASSERT_EQ(filters.size(), 8u);
+  ASSERT_EQ(filters.size(), 9u);
   for (size_t i = 0; i + 1 < filters.size(); ++i) {
     const can::FrameSpec* spec = can::find_frame(filters[i].can_id);
     ASSERT_NE(spec, nullptr) << std::hex << filters[i].can_id;
@@ -384,7 +385,7 @@ TEST(FwNode, ReceiveFiltersAreTheCatalogueFramesAddressedToTheControllerPlusTheF
   }
   const ::can_filter foreign = filters.back();
   for (uint32_t id : {0x000u, 0x07Fu, 0x0FFu}) EXPECT_EQ(id & foreign.can_mask, foreign.can_id) << id;
-  for (uint32_t id : {0x100u, 0x110u, 0x500u}) EXPECT_NE(id & foreign.can_mask, foreign.can_id) << id;
+  for (uint32_t id : {0x100u, 0x110u, 0x500u, 0x5FFu}) EXPECT_NE(id & foreign.can_mask, foreign.can_id) << id;
 }
 
 TEST(FwNode, OutboxKeepsFramesInOrderUntilClearedAndRefusesWhenFull) {
@@ -508,4 +509,69 @@ TEST(FwNode, PlantTelemetryPairIsHandedOverOnceAsAnActuatorReport) {
 }
 
 }  // namespace
+}  // namespace tether::fw
+
+// ---- configuration digest (socket-free: on_frame only) ---------------------------------------
+
+namespace tether::fw {
+namespace {
+::can_frame digest_frame(can::E2ESenderState& tx, uint8_t index, uint8_t count, uint32_t hash) {
+  ::can_frame f{};
+  EXPECT_EQ(can::encode(can::ConfigDigest{index, count, hash}, tx, f), can::EncodeStatus::Ok);
+  return f;
+}
+}  // namespace
+
+TEST(FwNode, ConfigDigestIsCompleteOnlyOnceEveryAnnouncedItemArrived) {
+  FwNode node(NodeConfig{}, 0);
+  can::E2ESenderState tx;
+  EXPECT_FALSE(node.plant_digest().complete()) << "nothing received";
+  node.on_frame(digest_frame(tx, 0, 3, 0xA0), 0);
+  node.on_frame(digest_frame(tx, 2, 3, 0xA2), 0);
+  EXPECT_FALSE(node.plant_digest().complete()) << "item 1 missing";
+  node.on_frame(digest_frame(tx, 1, 3, 0xA1), 0);
+  ASSERT_TRUE(node.plant_digest().complete());
+  EXPECT_EQ(node.plant_digest().count, 3);
+  EXPECT_EQ(node.plant_digest().hash[0], 0xA0u);
+  EXPECT_EQ(node.plant_digest().hash[1], 0xA1u);
+  EXPECT_EQ(node.plant_digest().hash[2], 0xA2u);
+  EXPECT_EQ(node.plant_digest().frames, 3u);
+  node.on_frame(digest_frame(tx, 0, 4, 0xB0), 0);
+  EXPECT_FALSE(node.plant_digest().complete()) << "another count starts the digest afresh";
+  EXPECT_EQ(node.plant_digest().count, 4);
+}
+
+TEST(FwNode, ConfigDigestWithABadCrcIsNotStored) {
+  FwNode node(NodeConfig{}, 0);
+  can::E2ESenderState tx;
+  ::can_frame f = digest_frame(tx, 0, 1, 0x1234);
+  f.data[0] ^= 0xFF;
+  node.on_frame(f, 0);
+  EXPECT_FALSE(node.plant_digest().complete());
+  EXPECT_EQ(node.plant_digest().frames, 0u);
+}
+
+TEST(FwNode, PlantDigestOfTheSameParametersAgreesAndOfAnotherResUMaxNamesIt) {
+  Params plant_params;
+  plant_params.actuator.res_u_max_ohm = 5000.0;
+  FwNode node(NodeConfig{}, 0);
+  can::E2ESenderState tx;
+  const SharedConfig theirs{plant_params, true};
+  for (std::size_t i = 0; i < kSharedValues.size(); ++i) {
+    node.on_frame(digest_frame(tx, static_cast<uint8_t>(i), static_cast<uint8_t>(kSharedValues.size()),
+                               shared_value_hash(i, theirs)),
+                  0);
+  }
+  const PlantDigest& d = node.plant_digest();
+  ASSERT_TRUE(d.complete());
+  const std::span<const uint32_t> got(d.hash.data(), d.count);
+  EXPECT_EQ(describe_digest_mismatch(d.count, got, SharedConfig{plant_params, true}, "the plant"), "");
+  EXPECT_EQ(describe_digest_mismatch(d.count, got, SharedConfig{Params{}, true}, "the plant"),
+            "actuator.res_u_max_ohm (here 100000, the plant's differs)");
+  EXPECT_EQ(describe_digest_mismatch(d.count, got, SharedConfig{plant_params, false}, "the plant"),
+            "mode.lockstep (here 0, the plant's differs)");
+  EXPECT_EQ(describe_digest_mismatch(2, got, SharedConfig{plant_params, true}, "the plant"),
+            "the number of shared values (here 5, the plant's 2)");
+}
+
 }  // namespace tether::fw

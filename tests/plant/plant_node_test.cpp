@@ -7,6 +7,7 @@
 #include <vector>
 
 #include "can/bus/bus.hpp"
+#include "common/config_digest.hpp"
 #include "common/control.hpp"
 
 namespace tether::plant {
@@ -18,13 +19,14 @@ constexpr int64_t kS = 1'000'000'000;
 
 // The controller's side of the wire: decodes what the plant sends with the codec.
 struct Listener {
-  cc::E2EReceiverState angle, rate, time, el, act, hb;
+  cc::E2EReceiverState angle, rate, time, el, act, hb, digest;
   std::vector<cc::SensorAngle> angles;
   std::vector<cc::SensorRate> rates;
   std::vector<cc::SensorTime> times;
   std::vector<cc::PlantElectrical> electrical;
   std::vector<cc::PlantActuator> actuator;
   std::vector<cc::Heartbeat> heartbeats;
+  std::vector<cc::ConfigDigest> digests;
   std::vector<cc::DecodeStatus> angle_rejections;
   void take(std::vector<::can_frame>& box) {
     for (const auto& f : box) feed(f);
@@ -43,6 +45,7 @@ struct Listener {
       case 0x400: { cc::PlantElectrical m; if (cc::accepted(cc::decode(f, el, m))) electrical.push_back(m); break; }
       case 0x401: { cc::PlantActuator m; if (cc::accepted(cc::decode(f, act, m))) actuator.push_back(m); break; }
       case 0x720: { cc::Heartbeat m; if (cc::accepted(cc::decode(f, hb, m))) heartbeats.push_back(m); break; }
+      case 0x500: { cc::ConfigDigest m; if (cc::accepted(cc::decode(f, digest, m))) digests.push_back(m); break; }
       default: ADD_FAILURE() << "unexpected frame id " << std::hex << f.can_id;
     }
   }
@@ -101,6 +104,29 @@ TEST(PlantNode, StartPublishesBootHeartbeatAndSampleZero) {
   // initial resistor: the equilibrium resistance of --from (~101 Ohm at -82.82 deg)
   EXPECT_NEAR(l.actuator[0].res_applied_ohm, 101.1, 1.0);
   EXPECT_EQ(n.rows().size(), 1u);
+}
+
+TEST(PlantNode, EveryHeartbeatIsFollowedByTheFullConfigurationDigestOfItsOwnValues) {
+  Params p;
+  p.actuator.res_u_max_ohm = 5000.0;
+  PlantNode n(p, lockstep_cfg());
+  Listener l;
+  n.tick(0);
+  l.take(n.outbox());
+  ASSERT_EQ(l.digests.size(), kSharedValues.size()) << "one frame per shared value at start";
+  const SharedConfig mine{p, true};
+  for (std::size_t i = 0; i < kSharedValues.size(); ++i) {
+    EXPECT_EQ(l.digests[i].item_index, i);
+    EXPECT_EQ(l.digests[i].item_count, kSharedValues.size());
+    EXPECT_EQ(l.digests[i].item_hash, shared_value_hash(i, mine)) << kSharedValues[i].name;
+  }
+  EXPECT_NE(l.digests[0].item_hash, shared_value_hash(0, SharedConfig{Params{}, true}))
+      << "res_u_max_ohm differs from the default";
+  n.tick(1 * kS);
+  l.take(n.outbox());
+  EXPECT_EQ(l.heartbeats.size(), 2u);
+  EXPECT_EQ(l.digests.size(), 2 * kSharedValues.size()) << "again with the next heartbeat";
+  EXPECT_EQ(n.counters().config_digests, 2u);
 }
 
 TEST(PlantNode, LockstepStepMatchesThePlantSteppedDirectly) {

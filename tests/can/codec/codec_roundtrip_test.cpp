@@ -223,6 +223,21 @@ TEST(TypedCodec, PlantTelemetryCarriesEveryFieldAndFlag) {
   EXPECT_EQ(a.sample_counter, 255);
 }
 
+TEST(TypedCodec, ConfigDigestCarriesIndexCountAndTheFullHash) {
+  const auto d = round_trip(ConfigDigest{3, 5, 0xFFFFFFFFu});
+  EXPECT_EQ(d.item_index, 3);
+  EXPECT_EQ(d.item_count, 5);
+  EXPECT_EQ(d.item_hash, 0xFFFFFFFFu);
+  const auto z = round_trip(ConfigDigest{255, 255, 0x80000001u});
+  EXPECT_EQ(z.item_index, 255);
+  EXPECT_EQ(z.item_count, 255);
+  EXPECT_EQ(z.item_hash, 0x80000001u);
+  E2ESenderState tx;
+  ::can_frame f{};
+  ASSERT_EQ(encode(ConfigDigest{0, 1, 0}, tx, f), EncodeStatus::Ok);
+  EXPECT_EQ(f.can_id, 0x500u);
+}
+
 TEST(TypedCodec, SimStepFaultInjectAndHeartbeat) {
   const auto s = round_trip(SimStep{4294967295u, 1.0});
   EXPECT_EQ(s.step_index, 4294967295u);

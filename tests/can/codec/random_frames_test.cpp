@@ -36,7 +36,7 @@ template <class M> DecodeStatus typed(const ::can_frame& f, E2EReceiverState& rx
 TEST(RandomFrames, HundredThousandRandomFramesYieldOnlyStatuses) {
   std::mt19937_64 rng(20260101);
   Receiver rx;
-  std::array<E2EReceiverState, 13> typed_rx{};
+  std::array<E2EReceiverState, 14> typed_rx{};
   constexpr int kFrames = 100000;
   std::array<uint64_t, kDecodeStatusCount> typed_counts{};
   for (int i = 0; i < kFrames; ++i) {
@@ -54,7 +54,7 @@ TEST(RandomFrames, HundredThousandRandomFramesYieldOnlyStatuses) {
         typed<FaultInject>(f, typed_rx[6]),        typed<ControllerStatus>(f, typed_rx[7]),
         typed<ControllerResistance>(f, typed_rx[8]), typed<ControllerLoop>(f, typed_rx[9]),
         typed<PlantElectrical>(f, typed_rx[10]),   typed<PlantActuator>(f, typed_rx[11]),
-        typed<Heartbeat>(f, typed_rx[12])};
+        typed<Heartbeat>(f, typed_rx[12]),         typed<ConfigDigest>(f, typed_rx[13])};
     for (DecodeStatus t : ts) {
       ASSERT_LT(static_cast<std::size_t>(t), kDecodeStatusCount);
       ++typed_counts[static_cast<std::size_t>(t)];
