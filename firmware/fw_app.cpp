@@ -103,6 +103,9 @@ struct Runner {
     return h;
   }
 
+  // The plant's digest agreed, or none came within kDigestWaitNs (an older plant: not checked).
+  bool config_settled() const { return config_agreed || config_warned; }
+
   // After every receive: true when the plant's complete digest differs from ours (the run
   // stops at once: no further setpoint). A plant that sends no digest within
   // kDigestWaitNs of wall time (an older tether-plant) is warned about once and not checked.
@@ -251,6 +254,7 @@ struct Runner {
       receive(LockstepDriver::kPollWaitNs, now);
       const int64_t after = monotonic_now_ns();
       if (config_differs(after)) return;
+      if (!config_settled()) continue;  // no step, no cycle before the digest is checked
       heartbeat(after);
       LockstepEvidence ev;
       ev.sample_pending = node.sample_pending();

@@ -32,6 +32,14 @@
 // telemetry_write_errors, also end with exit 1 and one error line). --lockstep refuses a
 // controller.period_s that is not a whole number of milliseconds (the SimStep frame carries
 // dt in 1 ms steps: the plant would step by another dt and the two would never agree).
+// Configuration digest (common/config_digest.hpp): the plant sends a hash of each shared value
+// (actuator.res_u_max_ohm, controller.period_s, sensor.period_s, plant.step_s, the timing mode)
+// with every heartbeat. Once a complete digest differs from the controller's own values the
+// run stops at once (summary reason "config") and tether-fw exits 2 with one line
+// "tether-fw: error: configuration differs from the plant's: NAME (here VALUE, the plant's
+// differs)". In lockstep no SimStep and no control cycle happen before the digest agreed (or
+// 3 s of wall time passed without one: an older plant, warned about once and not checked); in
+// real time the loop runs meanwhile and stops within one plant heartbeat of a mismatch.
 #pragma once
 
 #include <atomic>

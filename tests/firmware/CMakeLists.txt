@@ -32,3 +32,11 @@ if(TARGET tether-plant AND TARGET tether-fw)
                    $<TARGET_FILE:tether-fw> $<TARGET_FILE:tether-plant>)
   set_tests_properties(firmware.lockstep_period_refused_or_runs_never_hangs PROPERTIES TIMEOUT 300)
 endif()
+
+# Controller and plant with different shared values: tether-fw refuses (exit 2, naming the value).
+if(TARGET tether-plant AND TARGET tether-fw)
+  add_test(NAME firmware.config_digest_mismatch_refused_equal_runs
+           COMMAND ${TETHER_PYTHON3} ${CMAKE_CURRENT_SOURCE_DIR}/config_digest_test.py
+                   $<TARGET_FILE:tether-fw> $<TARGET_FILE:tether-plant>)
+  set_tests_properties(firmware.config_digest_mismatch_refused_equal_runs PROPERTIES TIMEOUT 300)
+endif()
