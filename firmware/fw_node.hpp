@@ -150,7 +150,7 @@ class FwNode {
 
   // Receive filters for what the controller reads: the catalogue frames it consumes (sensor
   // frames, plant heartbeat, operator commands, plant telemetry: actuator check and lockstep
-  // progress) and identifiers 0x000-0x0FF (foreign high-priority frames, counted).
+  // progress, the plant's configuration digest) and identifiers 0x000-0x0FF (foreign high-priority frames, counted).
   static std::span<const ::can_filter> rx_filters();
   // rx_filters() plus the authenticator of OperatorCommand (for a node with keys).
   static std::span<const ::can_filter> rx_filters_with_auth();
