@@ -339,6 +339,11 @@ void PlantNode::on_report(const cc::ControllerReport& r) {
 }
 
 void PlantNode::on_heartbeat(const cc::Heartbeat& m) {
+  // A controller that has just booted gets the digest at once rather than with the next
+  // heartbeat (it checks it before its first step); once per boot-up, not per repeat.
+  if (m.state == cc::NodeState::BootUp &&
+      (!ctl_.have_heartbeat || ctl_.heartbeat_state != cc::NodeState::BootUp))
+    send_config_digest();
   if (ctl_.have_heartbeat &&
       (m.uptime_s < ctl_.uptime_s ||
        (m.state == cc::NodeState::BootUp && ctl_.heartbeat_state != cc::NodeState::BootUp)))

@@ -12,14 +12,16 @@
 //   FaultInject 0x210 -> fault hooks (kinds below);
 //   ControllerStatus/Resistance/Loop 0x300-0x302 -> joined by their cycle counter
 //     (can::ReportAssembler); each complete report is remembered for progress and summary;
-//   HeartbeatController 0x710 -> remembered (uptime, restarts counted);
+//   HeartbeatController 0x710 -> remembered (uptime, restarts counted); a BootUp one is
+//     answered with the configuration digest;
 //   anything else -> counted as not_for_us.
 // Frames out (encoded by the codec's can::Sender, one alive counter per frame): per sensor
 // sample SensorAngle, SensorRate, SensorTime (16-bit sample counter) and PlantElectrical,
 // PlantActuator (8-bit counter); HeartbeatPlant every heartbeat_period_ns of WALL time (BootUp
 // once at the first tick, then Operational), each followed by the configuration digest: one
 // ConfigDigest 0x500 per entry of kSharedValues (common/config_digest.hpp), hashed from the
-// plant's parameters and NodeConfig::lockstep, so the controller can refuse a mismatch.
+// plant's parameters and NodeConfig::lockstep, so the controller can refuse a mismatch; the
+// digest also answers a controller's BootUp heartbeat at once (once per boot-up).
 // receive_filters() are the bus filters of kConsumedFrames (the program installs them).
 // Authentication (can/codec/secoc.hpp), when NodeConfig::keys holds keys: ResistorSetpoint,
 // SimStep and FaultInject are verified before the codec sees them (each held until its

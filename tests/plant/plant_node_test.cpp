@@ -129,6 +129,30 @@ TEST(PlantNode, EveryHeartbeatIsFollowedByTheFullConfigurationDigestOfItsOwnValu
   EXPECT_EQ(n.counters().config_digests, 2u);
 }
 
+TEST(PlantNode, AControllerBootUpHeartbeatIsAnsweredWithTheDigestOncePerBootUp) {
+  PlantNode n(Params{}, lockstep_cfg());
+  Listener l;
+  n.tick(0);
+  l.take(n.outbox());
+  const std::size_t at_start = l.digests.size();
+  cc::E2ESenderState hb_tx;
+  auto hb = [&](cc::NodeState st, uint32_t up) {
+    ::can_frame f{};
+    EXPECT_EQ(cc::encode(cc::Heartbeat{cc::Node::Controller, st, up}, hb_tx, f), cc::EncodeStatus::Ok);
+    return f;
+  };
+  n.on_frame(hb(cc::NodeState::BootUp, 0), 10 * kMs);
+  l.take(n.outbox());
+  EXPECT_EQ(l.digests.size(), at_start + kSharedValues.size()) << "answered at once";
+  n.on_frame(hb(cc::NodeState::BootUp, 0), 20 * kMs);
+  l.take(n.outbox());
+  EXPECT_EQ(l.digests.size(), at_start + kSharedValues.size()) << "a repeated BootUp: not again";
+  n.on_frame(hb(cc::NodeState::Operational, 0), 30 * kMs);
+  n.on_frame(hb(cc::NodeState::BootUp, 0), 40 * kMs);  // restarted
+  l.take(n.outbox());
+  EXPECT_EQ(l.digests.size(), at_start + 2 * kSharedValues.size()) << "a restarted controller";
+}
+
 TEST(PlantNode, LockstepStepMatchesThePlantSteppedDirectly) {
   const Params p;
   PlantNode n(p, lockstep_cfg());
