@@ -254,8 +254,8 @@ struct Runner {
       receive(LockstepDriver::kPollWaitNs, now);
       const int64_t after = monotonic_now_ns();
       if (config_differs(after)) return;
-      if (!config_settled()) continue;  // no step, no cycle before the digest is checked
       heartbeat(after);
+      if (!config_settled()) continue;  // no step, no cycle before the digest is checked
       LockstepEvidence ev;
       ev.sample_pending = node.sample_pending();
       ev.reached_next = node.plant_reached(d.awaited_sample());
