@@ -5,7 +5,11 @@
 //   replay SPEC FILE                send the frames of a candump -l log (canplayer-like)
 //   flood  SPEC --id ID             a babbling node: the same id as fast as allowed
 //   spoof  SPEC --id ID             capture the next frame of ID, forge its E2E counter / data ID,
-//                                   send it (spurious frame with a wrong counter or data ID)
+//                                   send it (spurious frame with a wrong counter or data ID);
+//                                   with --count N it follows each of the next N genuine frames
+//                                   at once (counter+1 takeover: the genuine next one then looks
+//                                   like a repeat); --setpoint-ohm V / --open-circuit (0x100)
+//                                   and --sim-time-s T (0x112) forge the payload as well
 // Every command prints one summary line; SIGINT/SIGTERM stop it (summary still printed).
 // Errors: one line "tether-canutil: error: ..."; exit 0 ok, 1 I/O or bus failure (send: a frame
 // not sent; spoof: fewer frames forged than asked), 2 usage.
@@ -27,7 +31,9 @@
 //                           when unknown
 //   sent                    true (the line is printed at the first frame); a command that ends
 //                           without sending any frame prints the line at its end with false
-//   spoof also: counter_delta, data_id ("0xE110"), own_data_id (bool), count (asked for)
+//   spoof also: counter_delta, data_id ("0xE110"), own_data_id (bool), count (asked for),
+//               payload ("copy", "setpoint", "open_circuit" or "sim_time"), value (the forged
+//               setpoint in Ohm or simulation time in s; null for copy and open_circuit)
 //   replay also: file, loops, timed
 //   flood also: rate_hz, len
 // and their summary line ends in "; first frame at sim_t=10000.000 s" (or "; no frame sent").
@@ -458,6 +464,8 @@ struct SpoofCmd {
   int count = 1;
   double timeout_s = 5;
   double sim_sync_s = 0;
+  std::optional<double> setpoint_ohm, sim_time_s;
+  bool open_circuit = false;
 };
 
 void add_spoof(CLI::App& app, SpoofCmd& c) {
@@ -476,6 +484,16 @@ void add_spoof(CLI::App& app, SpoofCmd& c) {
                 "wait)")
       ->check(cli::FiniteDecimal())
       ->check(CLI::Range(0.0, 3600.0));
+  auto* sp = s->add_option("--setpoint-ohm", c.setpoint_ohm, "0x100 only: the forged ResistorSetpoint commands this")
+                 ->check(cli::FiniteDecimal())
+                 ->check(CLI::Range(0.0, 100000.0));
+  auto* oc = s->add_flag("--open-circuit", c.open_circuit, "0x100 only: the forged ResistorSetpoint commands an open circuit");
+  auto* st = s->add_option("--sim-time-s", c.sim_time_s, "0x112 only: the forged SensorTime says this simulation time")
+                 ->check(cli::FiniteDecimal())
+                 ->check(CLI::Range(0.0, 6.87e7));
+  sp->excludes(oc);
+  sp->excludes(st);
+  oc->excludes(st);
 }
 
 int run_spoof(const SpoofCmd& c) {
@@ -486,6 +504,12 @@ int run_spoof(const SpoofCmd& c) {
   uint16_t own_id = 0;
   if (!gw::catalogue_data_id(id, own_id))
     return fail(cli::kExitUsage, "spoof", hex(id) + " is not an E2E-protected catalogue frame");
+  constexpr uint32_t kSetpointId = frame_spec(FrameId::ResistorSetpoint).can_id;
+  if ((c.setpoint_ohm || c.open_circuit) && id != kSetpointId)
+    return fail(cli::kExitUsage, "spoof", "--setpoint-ohm/--open-circuit need --id " + hex(kSetpointId));
+  if (c.sim_time_s && id != kSensorTimeId)
+    return fail(cli::kExitUsage, "spoof", "--sim-time-s needs --id " + hex(kSensorTimeId));
+  const char* payload = c.open_circuit ? "open_circuit" : c.setpoint_ohm ? "setpoint" : c.sim_time_s ? "sim_time" : "copy";
   uint16_t data_id = own_id;
   if (!c.data_id_text.empty()) {
     IdFilter d;
@@ -507,6 +531,8 @@ int run_spoof(const SpoofCmd& c) {
   what["data_id"] = hex(data_id, 4);
   what["own_data_id"] = data_id == own_id;
   what["count"] = c.count;
+  what["payload"] = payload;
+  what["value"] = c.setpoint_ohm ? Json(*c.setpoint_ohm) : c.sim_time_s ? Json(*c.sim_time_s) : Json(nullptr);
   InjectionClock ic{"spoof", std::move(what)};
   std::deque<::can_frame> captured;  // frames of the id received, not yet forged
   auto route = [&](const ::can_frame& f) {
@@ -533,6 +559,9 @@ int run_spoof(const SpoofCmd& c) {
     }
     ::can_frame f = captured.front();
     captured.pop_front();
+    if ((c.setpoint_ohm || c.open_circuit) && !gw::forge_setpoint(f, c.open_circuit, c.setpoint_ohm.value_or(0.0)))
+      continue;  // a frame that does not decode (corrupted on the way): not a template
+    if (c.sim_time_s && !gw::forge_sensor_time(f, *c.sim_time_s)) continue;
     gw::rewrite_e2e(f, c.counter_delta, data_id);
     if (bus->send(f) == BusStatus::Ok) {
       ++forged;

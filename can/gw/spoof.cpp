@@ -4,6 +4,7 @@
 
 #include "can/codec/catalogue.hpp"
 #include "can/codec/e2e.hpp"
+#include "can/codec/messages.hpp"
 
 namespace tether::can::gw {
 
@@ -21,6 +22,35 @@ bool catalogue_data_id(uint32_t can_id, uint16_t& data_id) {
   if (s == nullptr || !s->e2e || (can_id & (CAN_EFF_FLAG | CAN_RTR_FLAG | CAN_ERR_FLAG))) return false;
   data_id = s->data_id;
   return true;
+}
+
+namespace {
+// Decodes f as M (a fresh receiver: any counter is a first frame), lets edit change it and
+// encodes it again with f's own alive counter.
+template <class M, class Edit>
+bool forge(::can_frame& f, Edit&& edit) {
+  E2EReceiverState rx;
+  M m{};
+  if (!accepted(decode(f, rx, m))) return false;
+  edit(m);
+  E2ESenderState tx;
+  tx.counter = static_cast<uint8_t>(f.data[1] & 0x0F);
+  ::can_frame out{};
+  if (encode(m, tx, out) != EncodeStatus::Ok) return false;
+  f = out;
+  return true;
+}
+}  // namespace
+
+bool forge_setpoint(::can_frame& f, bool open_circuit, double res_u_ohm) {
+  return forge<ResistorSetpoint>(f, [&](ResistorSetpoint& m) {
+    m.open_circuit = open_circuit;
+    m.res_u_ohm = open_circuit ? 0.0 : res_u_ohm;
+  });
+}
+
+bool forge_sensor_time(::can_frame& f, double sim_time_s) {
+  return forge<SensorTime>(f, [&](SensorTime& m) { m.sim_time_s = sim_time_s; });
 }
 
 }  // namespace tether::can::gw

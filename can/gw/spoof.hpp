@@ -19,4 +19,15 @@ bool rewrite_e2e(::can_frame& f, int counter_delta, uint16_t data_id);
 // The catalogue's data ID of an identifier; false when the id is not an E2E frame.
 bool catalogue_data_id(uint32_t can_id, uint16_t& data_id);
 
+// Payload forgeries, as a masquerading node commanding values of its own: the frame is decoded,
+// one field replaced and the frame encoded again with its own alive counter and a CRC over its
+// own data ID (combine with rewrite_e2e for the counter, e.g. +1 after each genuine frame).
+//   forge_setpoint     a ResistorSetpoint (0x100) commanding res_u_ohm, or an open circuit;
+//                      its sample counter is kept
+//   forge_sensor_time  a SensorTime (0x112) saying sim_time_s; its sample counter is kept
+// False, f unchanged, when f is not that frame, does not decode, or the value is out of the
+// signal's range.
+bool forge_setpoint(::can_frame& f, bool open_circuit, double res_u_ohm);
+bool forge_sensor_time(::can_frame& f, double sim_time_s);
+
 }  // namespace tether::can::gw

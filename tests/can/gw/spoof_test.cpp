@@ -1,6 +1,7 @@
 #include "can/gw/spoof.hpp"
 
 #include <gtest/gtest.h>
+#include <cstring>
 
 #include "can/codec/messages.hpp"
 
@@ -80,6 +81,66 @@ TEST(Spoof, NonE2eOrUnknownIdsAreRefused) {
   ::can_frame f{};
   f.len = 1;
   EXPECT_FALSE(rewrite_e2e(f, 1, 0xE110));
+}
+
+}  // namespace
+}  // namespace tether::can::gw
+
+namespace tether::can::gw {
+namespace {
+
+TEST(SpoofPayload, ForgedSetpointPlusOneWinsAndTheGenuineNextLooksRepeated) {
+  E2ESenderState tx;
+  E2EReceiverState rx;
+  ::can_frame genuine{};
+  ASSERT_EQ(encode(ResistorSetpoint{false, 150.0, 7}, tx, genuine), EncodeStatus::Ok);
+  ResistorSetpoint got{};
+  ASSERT_TRUE(accepted(decode(genuine, rx, got)));
+  ::can_frame forged = genuine;
+  ASSERT_TRUE(forge_setpoint(forged, false, 0.0));
+  ASSERT_TRUE(rewrite_e2e(forged, 1, 0xE100));
+  ASSERT_EQ(decode(forged, rx, got), DecodeStatus::Ok);
+  EXPECT_EQ(got.res_u_ohm, 0.0);
+  EXPECT_FALSE(got.open_circuit);
+  EXPECT_EQ(got.sample_counter, 7);
+  ::can_frame next{};
+  ASSERT_EQ(encode(ResistorSetpoint{false, 150.0, 8}, tx, next), EncodeStatus::Ok);
+  EXPECT_EQ(decode(next, rx, got), DecodeStatus::Repeated);
+}
+
+TEST(SpoofPayload, ForgedOpenCircuitDecodesAsOpen) {
+  E2ESenderState tx;
+  ::can_frame f{};
+  ASSERT_EQ(encode(ResistorSetpoint{false, 150.0, 3}, tx, f), EncodeStatus::Ok);
+  ASSERT_TRUE(forge_setpoint(f, true, 0.0));
+  E2EReceiverState rx;
+  ResistorSetpoint got{};
+  ASSERT_TRUE(accepted(decode(f, rx, got)));
+  EXPECT_TRUE(got.open_circuit);
+}
+
+TEST(SpoofPayload, ForgedSensorTimeKeepsTheCounterAndSaysTheNewTime) {
+  E2ESenderState tx;
+  ::can_frame f{};
+  ASSERT_EQ(encode(SensorTime{42, 10000.0}, tx, f), EncodeStatus::Ok);
+  const int counter = f.data[1] & 0x0F;
+  ASSERT_TRUE(forge_sensor_time(f, 6.0e7));
+  EXPECT_EQ(f.data[1] & 0x0F, counter);
+  E2EReceiverState rx;
+  SensorTime got{};
+  ASSERT_TRUE(accepted(decode(f, rx, got)));
+  EXPECT_EQ(got.sample_counter, 42);
+  EXPECT_DOUBLE_EQ(got.sim_time_s, 6.0e7);
+}
+
+TEST(SpoofPayload, WrongFrameOrOutOfRangeValueLeavesTheFrameUnchanged) {
+  E2ESenderState tx;
+  ::can_frame f{};
+  ASSERT_EQ(encode(SensorTime{1, 5.0}, tx, f), EncodeStatus::Ok);
+  const ::can_frame before = f;
+  EXPECT_FALSE(forge_setpoint(f, false, 10.0));
+  EXPECT_FALSE(forge_sensor_time(f, 1e9));  // beyond the signal's range: encode clamps, refused
+  EXPECT_EQ(0, std::memcmp(&f, &before, sizeof f));
 }
 
 }  // namespace
