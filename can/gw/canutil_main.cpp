@@ -6,10 +6,16 @@
 //   flood  SPEC --id ID             a babbling node: the same id as fast as allowed
 //   spoof  SPEC --id ID             capture the next frame of ID, forge its E2E counter / data ID,
 //                                   send it (spurious frame with a wrong counter or data ID);
-//                                   with --count N it follows each of the next N genuine frames
-//                                   at once (counter+1 takeover: the genuine next one then looks
-//                                   like a repeat); --setpoint-ohm V / --open-circuit (0x100)
-//                                   and --sim-time-s T (0x112) forge the payload as well
+//                                   with --follow --count N it follows each of the next N genuine
+//                                   frames at once, forging the newest one received (counter+1
+//                                   takeover: the genuine next one then looks like a repeat);
+//                                   --setpoint-ohm V / --open-circuit (0x100) and --sim-time-s T
+//                                   (0x112, the next sample's time) forge the payload as well;
+//                                   --trigger TID sends each forgery when a frame of TID passes
+//                                   (built from the newest frame of ID seen before it);
+//                                   --burst N sends N forgeries per genuine frame, the j-th with
+//                                   counter + delta + j-1 (and the sample j ahead): one of them
+//                                   still fits when the forger lags the stream by a few frames
 // Every command prints one summary line; SIGINT/SIGTERM stop it (summary still printed).
 // Errors: one line "tether-canutil: error: ..."; exit 0 ok, 1 I/O or bus failure (send: a frame
 // not sent; spoof: fewer frames forged than asked), 2 usage.
@@ -33,7 +39,9 @@
 //                           without sending any frame prints the line at its end with false
 //   spoof also: counter_delta, data_id ("0xE110"), own_data_id (bool), count (asked for),
 //               payload ("copy", "setpoint", "open_circuit" or "sim_time"), value (the forged
-//               setpoint in Ohm or simulation time in s; null for copy and open_circuit)
+//               setpoint in Ohm or simulation time in s; null for copy and open_circuit),
+//               follow (bool), skipped (follow: older captures not forged; in the summary line),
+//               trigger ("0x120", or null), burst
 //   replay also: file, loops, timed
 //   flood also: rate_hz, len
 // and their summary line ends in "; first frame at sim_t=10000.000 s" (or "; no frame sent").
@@ -459,13 +467,15 @@ int run_flood(const FloodCmd& c) {
 
 // ---- spoof -------------------------------------------------------------------------------------
 struct SpoofCmd {
-  std::string bus, id_text, data_id_text;
+  std::string bus, id_text, data_id_text, trigger_text;
   int counter_delta = 8;
   int count = 1;
   double timeout_s = 5;
   double sim_sync_s = 0;
   std::optional<double> setpoint_ohm, sim_time_s;
   bool open_circuit = false;
+  bool follow = false;
+  int burst = 1;
 };
 
 void add_spoof(CLI::App& app, SpoofCmd& c) {
@@ -491,6 +501,17 @@ void add_spoof(CLI::App& app, SpoofCmd& c) {
   auto* st = s->add_option("--sim-time-s", c.sim_time_s, "0x112 only: the forged SensorTime says this simulation time")
                  ->check(cli::FiniteDecimal())
                  ->check(CLI::Range(0.0, 6.87e7));
+  s->add_flag("--follow", c.follow,
+              "forge only the newest captured frame, right after it (older captures are skipped): each forgery "
+              "follows the genuine frame the receivers saw last");
+  s->add_option("--trigger", c.trigger_text,
+                "send each forgery when a frame of this identifier (hex) passes, built from the newest frame of --id "
+                "seen before it (e.g. --id 112 --trigger 120: a sample's time forged as the step that makes it is "
+                "on the bus, ahead of the genuine one)");
+  s->add_option("--burst", c.burst,
+                 "forgeries per captured frame: the j-th (1..N) with alive counter + delta + j-1 and, with --sim-time-s, "
+                 "for the sample j ahead")
+      ->check(CLI::Range(1, 12));
   sp->excludes(oc);
   sp->excludes(st);
   oc->excludes(st);
@@ -517,11 +538,16 @@ int run_spoof(const SpoofCmd& c) {
       return fail(cli::kExitUsage, "spoof", "bad --data-id '" + c.data_id_text + "' (hex, 16 bits)");
     data_id = static_cast<uint16_t>(d.id);
   }
+  IdFilter trig;
+  if (!c.trigger_text.empty() && (!parse_id(c.trigger_text, trig, err) || trig.mask != CAN_EFF_MASK))
+    return fail(cli::kExitUsage, "spoof", "bad --trigger '" + c.trigger_text + "' (one hex identifier)");
+  const bool triggered = !c.trigger_text.empty();
   auto bus = open_or_report("spoof", c.bus);
   if (!bus) return cli::kExitIo;
-  // The frames of the id to forge, and SensorTime for the simulation time of the injection.
-  const ::can_filter flt[2] = {{id, kExactMatch}, {kSensorTimeId, kExactMatch}};
-  bus->set_filters(std::span<const ::can_filter>(flt, 2));
+  // The frames of the id to forge, SensorTime for the simulation time of the injection, and the
+  // trigger's frames.
+  const ::can_filter flt[3] = {{id, kExactMatch}, {kSensorTimeId, kExactMatch}, {trig.id, kExactMatch}};
+  bus->set_filters(std::span<const ::can_filter>(flt, triggered ? 3 : 2));
   Json what;
   what["injector"] = "canutil-spoof";
   what["fault"] = data_id == own_id ? "spoof-counter" : "spoof-data-id";
@@ -532,15 +558,28 @@ int run_spoof(const SpoofCmd& c) {
   what["own_data_id"] = data_id == own_id;
   what["count"] = c.count;
   what["payload"] = payload;
+  what["follow"] = c.follow;
+  what["burst"] = c.burst;
+  what["trigger"] = triggered ? Json(hex(trig.id)) : Json(nullptr);
   what["value"] = c.setpoint_ohm ? Json(*c.setpoint_ohm) : c.sim_time_s ? Json(*c.sim_time_s) : Json(nullptr);
   InjectionClock ic{"spoof", std::move(what)};
   std::deque<::can_frame> captured;  // frames of the id received, not yet forged
+  std::optional<::can_frame> latest;  // --trigger: the newest frame of the id, not yet used
   auto route = [&](const ::can_frame& f) {
+    if (triggered && filter_matches(flt[2], f.can_id)) {
+      if (latest) captured.push_back(*latest);  // the trigger passed: forge from the newest
+      latest.reset();
+    }
     if (!filter_matches(flt[0], f.can_id)) return;
+    if (triggered) {
+      latest = f;
+      return;
+    }
     if (captured.size() >= 1024) captured.pop_front();
     captured.push_back(f);
   };
   int forged = 0;
+  std::size_t skipped = 0;
   const int64_t t_open = mono_ns();
   const int64_t deadline = t_open + static_cast<int64_t>(c.timeout_s * 1e9);
   const int64_t sync_end = t_open + static_cast<int64_t>(c.sim_sync_s * 1e9);
@@ -557,19 +596,29 @@ int run_spoof(const SpoofCmd& c) {
       captured.clear();  // --sim-sync-s: not yet synchronised, wait for the next frame of the id
       continue;
     }
+    if (c.follow && captured.size() > 1) {  // only the newest is the one the receivers saw last
+      skipped += captured.size() - 1;
+      captured.erase(captured.begin(), captured.end() - 1);
+    }
     ::can_frame f = captured.front();
     captured.pop_front();
     if ((c.setpoint_ohm || c.open_circuit) && !gw::forge_setpoint(f, c.open_circuit, c.setpoint_ohm.value_or(0.0)))
       continue;  // a frame that does not decode (corrupted on the way): not a template
-    if (c.sim_time_s && !gw::forge_sensor_time(f, *c.sim_time_s)) continue;
-    gw::rewrite_e2e(f, c.counter_delta, data_id);
-    if (bus->send(f) == BusStatus::Ok) {
-      ++forged;
-      ic.sent();
+    bool any = false;
+    for (int j = 1; j <= c.burst; ++j) {
+      ::can_frame g = f;
+      if (c.sim_time_s && !gw::forge_sensor_time(g, *c.sim_time_s, j)) break;
+      gw::rewrite_e2e(g, c.counter_delta + j - 1, data_id);
+      if (bus->send(g) == BusStatus::Ok) {
+        any = true;
+        ic.sent();
+      }
     }
+    if (any) ++forged;
   }
-  std::printf("tether-canutil spoof: %s: %d forged frame(s) of 0x%X (counter %+d, CRC over data ID 0x%04X%s)%s\n",
+  std::printf("tether-canutil spoof: %s: %d forged frame(s) of 0x%X (counter %+d, CRC over data ID 0x%04X%s)%s%s\n",
               c.bus.c_str(), forged, id, c.counter_delta, data_id, data_id == own_id ? ", the frame's own" : ", wrong",
+              c.follow ? ("; " + std::to_string(skipped) + " older capture(s) skipped").c_str() : "",
               ic.summary().c_str());
   ic.finish();
   if (forged != c.count)

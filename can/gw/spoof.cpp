@@ -49,8 +49,11 @@ bool forge_setpoint(::can_frame& f, bool open_circuit, double res_u_ohm) {
   });
 }
 
-bool forge_sensor_time(::can_frame& f, double sim_time_s) {
-  return forge<SensorTime>(f, [&](SensorTime& m) { m.sim_time_s = sim_time_s; });
+bool forge_sensor_time(::can_frame& f, double sim_time_s, int samples_ahead) {
+  return forge<SensorTime>(f, [&](SensorTime& m) {
+    m.sim_time_s = sim_time_s;
+    m.sample_counter = static_cast<uint16_t>(m.sample_counter + samples_ahead);
+  });
 }
 
 }  // namespace tether::can::gw

@@ -24,10 +24,12 @@ bool catalogue_data_id(uint32_t can_id, uint16_t& data_id);
 // own data ID (combine with rewrite_e2e for the counter, e.g. +1 after each genuine frame).
 //   forge_setpoint     a ResistorSetpoint (0x100) commanding res_u_ohm, or an open circuit;
 //                      its sample counter is kept
-//   forge_sensor_time  a SensorTime (0x112) saying sim_time_s; its sample counter is kept
+//   forge_sensor_time  a SensorTime (0x112) saying sim_time_s, for the sample samples_ahead
+//                      after it (sample counter + samples_ahead): sent before the genuine one,
+//                      it completes that sample
 // False, f unchanged, when f is not that frame, does not decode, or the value is out of the
 // signal's range.
 bool forge_setpoint(::can_frame& f, bool open_circuit, double res_u_ohm);
-bool forge_sensor_time(::can_frame& f, double sim_time_s);
+bool forge_sensor_time(::can_frame& f, double sim_time_s, int samples_ahead);
 
 }  // namespace tether::can::gw

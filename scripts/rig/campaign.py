@@ -48,10 +48,15 @@ SETS = ["--set", f"controller.period_s={PERIOD}", "--set", f"sensor.period_s={PE
         "--set", f"plant.step_s={PERIOD}"]
 
 MODES = ("lockstep", "realtime", "vcan")
-EXPECTS = ("none", "detect", "undetectable")
-DETECTORS = ("controller", "plant", "restart")
-ACTIONS = ("spoof", "replay", "flood", "partition", "busdown", "cangw", "freeze", "kill")
+EXPECTS = ("none", "detect", "undetectable", "attack")
+DETECTORS = ("controller", "plant", "restart", "flags")
+ACTIONS = ("spoof", "replay", "flood", "partition", "busdown", "cangw", "freeze", "kill", "cmdreplay",
+           "forge", "forge-fault")
 WHO = ("plant", "fw")
+AUTH_NODES = ("plant", "fw")
+AUTH_REASONS = ("bad_mac", "stale_freshness", "missing_auth", "no_key", "unpaired_auth")
+CAPTURE_AGE_S = 6.0     # cmdreplay: the capture is this much older (wall) than the rig's start,
+                        # beyond the receivers' 5 s freshness age (can/codec/secoc.hpp max_age_us)
 
 
 @dataclass(frozen=True)
@@ -66,7 +71,18 @@ class Scenario:
     action: the fault script run at T_INJ (one of ACTIONS), with args; who: the node that
       freeze and kill act on (plant or fw).
     detector: who must notice: the controller (a fault flag or a mode change in its CSV), the
-      plant (frames it rejected), or restart (the plant saw the controller restart)."""
+      plant (frames it rejected), restart (the plant saw the controller restart), or flags (a
+      fault flag in the controller's CSV: a mode change an attacker commands is its effect,
+      not a detection).
+    keys: every rig node (tether-fw, tether-plant, and the genuine operator's tether-cmd) gets
+      --key-file, a 0600 key file the campaign writes (SecOC, can/codec/secoc.hpp); the
+      attacker's tools never do.
+    expect "attack" (the attack rows, run once with keys off and once with keys on): the row
+      states the measured, documented outcome and passes when the run shows it:
+      detected (bool: a fault flag after the injection), effect (bool: max error beyond TOL_DEG
+      of the fault-free run), recovers (bool), rejects ((node, reason) pairs: that node's JSON
+      summary counts auth rejections of that reason, "auth.rejected.<reason>" > 0) and outcome
+      (the documented outcome in words, for the table in docs/faults.md)."""
     name: str
     modes: tuple
     expect: str = "detect"
@@ -76,6 +92,20 @@ class Scenario:
     detector: str = "controller"
     who: str = ""
     args: tuple = ()
+    keys: bool = False
+    detected: object = None
+    effect: object = None
+    recovers: bool = True
+    rejects: tuple = ()
+    outcome: str = ""
+
+
+def attack(name, action, args, off, on):
+    """An attack row pair, lockstep: name (keys off: today's behaviour) and name-keys (every
+    rig node authenticates). off / on: the documented outcome fields (detected, effect,
+    recovers, rejects, outcome) of each."""
+    return (Scenario(name, LS, expect="attack", action=action, args=args, detector="flags", **off),
+            Scenario(name + "-keys", LS, expect="attack", action=action, args=args, detector="flags", keys=True, **on))
 
 
 LS, RT, BOTH, VC, NOWHERE = ("lockstep",), ("realtime",), ("lockstep", "realtime"), ("vcan",), ()
@@ -126,9 +156,49 @@ SCENARIOS = (
     Scenario("vcan-baseline", VC, expect="none"),
     Scenario("vcan-busdown-5s", VC, action="busdown", args=("--duration-s", "5")),
     Scenario("vcan-cangw-flip", VC, action="cangw", args=("--duration-s", "3")),
+    # attacks (see docs/faults.md, "Attacks and authentication"): the attacker sits on the
+    # controller's bus (unix:ctl) without the key; each runs with keys off and with keys on
+    Scenario("baseline-keys", LS, expect="none", keys=True),
+) + attack(
+    # counter+1 takeover: a forged 0 Ohm setpoint right after each of 300 genuine ones
+    "takeover-setpoint", "forge",
+    ("--id", "100", "--counter-delta", "1", "--setpoint-ohm", "0", "--count", "300", "--timeout-s", "20"),
+    off=dict(detected=True, effect=True, recovers=True, outcome=(
+        "not prevented: the forged setpoints win (each genuine one is then a repeat); "
+        "the actuator check flags it and enters SAFE, whose setpoints lose too, until "
+        "the attacker stops; then it recovers")),
+    on=dict(detected=False, effect=False, rejects=(("plant", "missing_auth"),), outcome=(
+        "no effect: each forged setpoint waits for an authenticator that never comes "
+        "and is dropped (missing_auth); the genuine one is released")),
+) + attack(
+    # a "mode safe" captured CAPTURE_AGE_S earlier (private bus), replayed onto the controller's bus
+    "replay-command", "cmdreplay", ("mode", "safe"),
+    off=dict(detected=False, effect=True, recovers=False, outcome=(
+        "not detected: the replayed 'mode safe' is accepted; SAFE until the operator "
+        "resumes (no recovery)")),
+    on=dict(detected=False, effect=False, rejects=(("fw", "stale_freshness"),), outcome=(
+        "no effect: its freshness value is older than the receiver's 5 s "
+        "(stale_freshness)")),
+) + attack(
+    # FaultInject "actuator stuck open" from a node on the controller's bus, never cleared
+    "forged-faultinject", "forge-fault", ("res-open",),
+    off=dict(detected=True, effect=True, recovers=False, outcome=(
+        "accepted: the plant opens the resistor; the actuator check flags it and enters "
+        "SAFE; no recovery while the attacker leaves it")),
+    on=dict(detected=False, effect=False, rejects=(("plant", "missing_auth"),), outcome=(
+        "no effect: primer and command dropped without authenticator (missing_auth)")),
+) + attack(
+    # a CRC-valid SensorTime far in the future (counter+1) into the controller
+    "forged-sensortime", "forge", ("--id", "112", "--counter-delta", "1", "--sim-time-s", "60000000", "--burst", "12"),
+    off=dict(detected=True, effect=True, recovers=False, outcome=(
+        "detected (time) and SAFE, but the controller's clock has jumped past the run's "
+        "duration: tether-fw ends the run, the maneuver is aborted")),
+    on=dict(detected=True, effect=True, recovers=False, outcome=(
+        "the same: sensor frames are not authenticated (only the frames that command "
+        "the tether are)")),
 )
 QUICK = ("baseline", "sensor-stuck", "flip-sensor")
-BASELINES = ("baseline", "vcan-baseline")
+BASELINES = ("baseline", "vcan-baseline")   # the fault-free runs the others are measured against
 
 
 def validate(scenarios):
@@ -166,6 +236,22 @@ def validate(scenarios):
             problems.append(f"{s.name}: vcan scenarios run only in vcan mode")
         if s.action == "cangw" and s.modes != VC:
             problems.append(f"{s.name}: cangw needs the vcan mode")
+        attack_fields = s.detected is not None or s.effect is not None or s.rejects or s.outcome
+        if s.expect == "attack":
+            if not isinstance(s.detected, bool) or not isinstance(s.effect, bool) or not isinstance(s.recovers, bool):
+                problems.append(f"{s.name}: an attack row states detected, effect and recovers (bools)")
+            if not s.outcome:
+                problems.append(f"{s.name}: an attack row states its outcome")
+            if s.keys and not s.effect and not s.rejects:
+                problems.append(f"{s.name}: keys on without effect must name the rejections that show it")
+        elif attack_fields:
+            problems.append(f"{s.name}: detected, effect, rejects and outcome are only for attack rows")
+        for pair in s.rejects:
+            if (not isinstance(pair, tuple) or len(pair) != 2 or pair[0] not in AUTH_NODES
+                    or pair[1] not in AUTH_REASONS):
+                problems.append(f"{s.name}: rejects {pair!r} not a (node in {AUTH_NODES}, reason in {AUTH_REASONS})")
+        if s.rejects and not s.keys:
+            problems.append(f"{s.name}: rejections are counted only with keys")
     for q in QUICK:
         if q not in seen:
             problems.append(f"quick scenario {q} is not in the table")
@@ -221,13 +307,18 @@ class Rig:
         return None
 
 
-def fault_command(s, ctl_bus, plant_bus, sock, d, plant_cmd, fw_cmd):
-    """The fault script's command line for an action scenario."""
+def fault_command(s, ctl_bus, plant_bus, sock, d, plant_cmd, fw_cmd, rig_bin=None):
+    """The fault script's command line for an action scenario (rig_bin(name): a binary's path)."""
     kind = s.action
-    if kind in ("spoof", "replay", "flood"):
+    if kind in ("spoof", "replay", "flood", "forge"):
         cmd = [os.path.join(SCRIPTS, f"fault-{kind}.sh"), "--bus", ctl_bus, *s.args]
         if kind == "replay":
             cmd += ["--record-s", "0.3", "--wait-s", "0.2", "--id", "110"]
+    elif kind == "cmdreplay":   # the capture run() made before the rig started
+        cmd = [os.path.join(SCRIPTS, "fault-replay.sh"), "--bus", ctl_bus, "--log", os.path.join(d, "captured.log"),
+               "--wait-s", "0", "--gap-ms", "0"]
+    elif kind == "forge-fault":   # tether-fault from a node on the controller's bus, without the key,
+        cmd = [rig_bin("tether-fault"), "--bus", ctl_bus, *s.args]   # never cleared (its JSON line: no sim time)
     elif kind == "partition":
         cmd = [os.path.join(SCRIPTS, "fault-partition.sh"), "--gw", sock, *s.args]
     elif kind == "busdown":
@@ -285,6 +376,25 @@ def run_fault_script(rig, cmd, sock, env, log_path, t_inj):
     return t_inj, fp.returncode
 
 
+def write_key_file(path):
+    """A fresh AES-128 key for every protected frame, mode 0600 (the nodes refuse any other)."""
+    fd = os.open(path, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o600)
+    with os.fdopen(fd, "w") as f:
+        f.write(f"# written by {PROGRAM} for one scenario\n* {os.urandom(16).hex()}\n")
+
+
+def capture_command(s, d, env, key):
+    """cmdreplay: the operator's command (s.args), signed when key, captured on a private bus into
+    d/captured.log; then waits until it is CAPTURE_AGE_S old."""
+    t0 = time.monotonic()
+    cmd = [os.path.join(SCRIPTS, "fault-cmdcapture.sh"), "--log", os.path.join(d, "captured.log")]
+    if key:
+        cmd += ["--key-file", key]
+    with open(os.path.join(d, "capture.log"), "w") as flog:
+        subprocess.run(cmd + list(s.args), stdout=flog, stderr=STDOUT, env=env, check=True, timeout=30)
+    time.sleep(max(0.0, CAPTURE_AGE_S - (time.monotonic() - t0)))
+
+
 def run(rig, s, mode, base):
     ctl_bus, plant_bus = ("vcan0", "vcan1") if mode == "vcan" else ("unix:ctl", "unix:plant")
     d = os.path.join(rig.out, mode, s.name)
@@ -295,6 +405,13 @@ def run(rig, s, mode, base):
     timing = ["--lockstep"] if mode in ("lockstep", "vcan") else ["--time-scale", f"{SCALE:g}"]
     # the control socket lives in /tmp: AF_UNIX sockets cannot be bound on the VM's 9p mounts
     sock = f"/tmp/fault-campaign-{os.getpid()}-{mode}-{s.name}.sock"
+    key = None
+    if s.keys:
+        key = os.path.join(d, "keys.txt")
+        write_key_file(key)
+    keyed = ["--key-file", key] if key else []
+    if s.action == "cmdreplay":
+        capture_command(s, d, env, key)
     at = []
     if s.inject:
         at = rig.at(T_INJ, *s.inject) + rig.at(T_CLR, s.inject[0], "--clear")
@@ -311,11 +428,11 @@ def run(rig, s, mode, base):
         start("gw", gw_cmd)
         time.sleep(0.15)
         plant_cmd = [rig.bin["tether-plant"], "--bus", plant_bus, *timing, "--from", str(FROM),
-                     "--duration-s", f"{DURATION:g}", *SETS]
+                     "--duration-s", f"{DURATION:g}", *SETS, *keyed]
         start("plant", plant_cmd + ["--csv", os.path.join(d, "plant.csv"), "--json-summary", os.path.join(d, "plant.json")])
         time.sleep(0.15)
         fw_cmd = [rig.bin["tether-fw"], "--bus", ctl_bus, *timing, "--target", str(TARGET), "--wn", str(WN),
-                  "--zeta", str(ZETA), "--mode", "maneuver", "--duration-s", f"{DURATION:g}", *SETS]
+                  "--zeta", str(ZETA), "--mode", "maneuver", "--duration-s", f"{DURATION:g}", *SETS, *keyed]
         start("fw", fw_cmd + ["--csv", os.path.join(d, "fw.csv"), "--json-summary", os.path.join(d, "fw.json")])
         wall0 = time.monotonic()
         limit = wall0 + (120 if mode == "lockstep" else 400 if mode == "vcan" else DURATION / SCALE + 60)
@@ -327,7 +444,7 @@ def run(rig, s, mode, base):
             if got is None:
                 notes.append("never reached the injection time")
             else:
-                cmd = fault_command(s, ctl_bus, plant_bus, sock, d, plant_cmd, fw_cmd)
+                cmd = fault_command(s, ctl_bus, plant_bus, sock, d, plant_cmd, fw_cmd, rig.bin.get)
                 t_inj, rc = run_fault_script(rig, cmd, sock, env, os.path.join(d, "fault.log"), got)
                 if rc != 0:
                     notes.append(f"fault script exit {rc}")
@@ -410,7 +527,7 @@ def analyse(s, mode, d, t_inj, stalled, notes, wall, base):
         t = row_time(r)
         if t + 1e-6 < t_inj:
             continue
-        if int(r["fault_flags"]) != 0 or r["mode"] not in ("maneuver",):
+        if int(r["fault_flags"]) != 0 or (s.detector != "flags" and r["mode"] not in ("maneuver",)):
             det, det_t = r, t
             break
     if s.detector == "plant":   # a corrupted setpoint is the plant's to reject
@@ -437,6 +554,9 @@ def analyse(s, mode, d, t_inj, stalled, notes, wall, base):
         res["latency_cycles"] = max(1, int(round((det_t - t_inj) / PERIOD))) if det else None
         res["latency_s"] = res["latency_cycles"] * PERIOD if det else None
         res["mode_entered"] = det["mode"] if det else "maneuver"
+        if s.detector == "flags":   # the mode an attacker commands shows even when nothing is flagged
+            res["mode_entered"] = next((r["mode"] for r in fw if row_time(r) + 1e-6 >= t_inj
+                                        and r["mode"] != "maneuver"), "maneuver")
         res["fault_flags"] = int(det["fault_flags"]) if det else 0
     # angle errors from the plant's truth against the fault-free run of the same mode
     truth = [(float(r["t_s"]), float(r["theta_deg"])) for r in plant + plant2]
@@ -473,8 +593,59 @@ def analyse(s, mode, d, t_inj, stalled, notes, wall, base):
                             and (res.get("final_dev_deg") or 0) <= TOL_DEG)
     res["bad_setpoints"] = bad_cmd
     res["wall_s"] = round(wall, 1)
+    res["keys"] = s.keys
+    if s.keys or s.expect == "attack":
+        res.update(auth_summary(d))
     res["ok"], res["problems"] = judge(s.expect, res, notes, bool(truth and fw), bad_cmd, lost)
+    if s.expect == "attack":
+        res["problems"] = judge_attack(s, res)
+        res["ok"] = not res["problems"]
     return res
+
+
+def auth_summary(d):
+    """What the nodes' JSON summaries say about authentication and bus load: auth_rejected
+    {node: {reason: n}} (nodes without keys: absent), auth_verified {node: n}, and
+    frames_per_cycle, the frames on the rig's buses per control cycle (what the controller and
+    the plant sent, from the gateway's receive counters of its two ports, over the controller's
+    cycles)."""
+    out = {"auth_rejected": {}, "auth_verified": {}}
+    for node, name in (("plant", "plant.json"), ("fw", "fw.json")):
+        j = load_json(os.path.join(d, name)) or {}
+        a = j.get("auth")
+        if isinstance(a, dict):
+            out["auth_rejected"][node] = {k: int(v) for k, v in (a.get("rejected") or {}).items()}
+            out["auth_verified"][node] = int(a.get("verified", 0))
+    fj = load_json(os.path.join(d, "fw.json")) or {}
+    gj = load_json(os.path.join(d, "gw.json")) or {}
+    cycles = int(fj.get("cycles", 0) or 0)
+    rx = sum(int(v) for k, v in gj.items() if k in GW_RX_KEYS and isinstance(v, (int, float)))
+    out["frames_per_cycle"] = round(rx / cycles, 3) if cycles and rx else None
+    return out
+
+
+GW_RX_KEYS = ("rx_ab", "rx_ba")   # tether-gw's --json-summary: frames received on each port
+
+
+def judge_attack(s, res):
+    """The problems of an attack row: where the run differs from the row's documented outcome."""
+    # the general rules' crash, telemetry and setpoint checks stay; detection and recovery are
+    # judged against the documented outcome instead
+    short = [p for p in res["problems"] if p not in ("not detected", "not recovered")]
+    if res["detected"] != s.detected:
+        short.append(f"detected {res['detected']}, documented {s.detected}")
+    err = res.get("max_error_deg")
+    ended_early = res.get("final_t_s", 0.0) < DURATION - PERIOD - 1e-6   # e.g. the controller's run ended
+    effect = err is None or err > TOL_DEG or ended_early
+    if effect != s.effect:
+        short.append(f"max error {err} deg: effect {effect}, documented {s.effect}")
+    if res["recovered"] != s.recovers:
+        short.append(f"recovered {res['recovered']}, documented {s.recovers}")
+    for node, reason in s.rejects:
+        n = res.get("auth_rejected", {}).get(node, {}).get(reason, 0)
+        if n <= 0:
+            short.append(f"{node} counted no {reason} rejection")
+    return short
 
 
 def judge(expect, res, notes, have_telemetry, bad_cmd, lost):
@@ -508,12 +679,23 @@ def verdict(r):
     return "ok" if r["ok"] else "SHORT: " + "; ".join(r["problems"])
 
 
+def auth_note(r):
+    """The table's note on a row with keys: the rejections counted and the bus load."""
+    if not r.get("keys"):
+        return ""
+    rej = [f"{node} {k}={v}" for node, reasons in sorted(r.get("auth_rejected", {}).items())
+           for k, v in reasons.items() if v]
+    fpc = r.get("frames_per_cycle")
+    return (f"  [keys: rejected {', '.join(rej) or 'none'}; "
+            f"{'-' if fpc is None else format(fpc, '.2f')} frames/cycle]")
+
+
 def table_row(r):
     """One table line of a result row run here."""
     return (f"{r['fault']:24} {r['mode']:8} {'yes' if r['detected'] else 'no':4} {_cell(r['latency_cycles'], '7d')} "
             f"{_cell(r['latency_s'], '7.0f')} {r['mode_entered']:12} {_cell(r['max_error_deg'], '8.3f')} "
             f"{_cell(r['final_error_deg'], '9.3f')} {'yes' if r['recovered'] else 'no':4} {r['rows_lost']:4d}  "
-            f"{verdict(r)}")
+            f"{verdict(r)}{auth_note(r)}")
 
 
 def vm_table_row(r):

@@ -119,17 +119,17 @@ TEST(SpoofPayload, ForgedOpenCircuitDecodesAsOpen) {
   EXPECT_TRUE(got.open_circuit);
 }
 
-TEST(SpoofPayload, ForgedSensorTimeKeepsTheCounterAndSaysTheNewTime) {
+TEST(SpoofPayload, ForgedSensorTimeKeepsTheAliveCounterAndIsTheNextSamplesTime) {
   E2ESenderState tx;
   ::can_frame f{};
   ASSERT_EQ(encode(SensorTime{42, 10000.0}, tx, f), EncodeStatus::Ok);
   const int counter = f.data[1] & 0x0F;
-  ASSERT_TRUE(forge_sensor_time(f, 6.0e7));
+  ASSERT_TRUE(forge_sensor_time(f, 6.0e7, 1));
   EXPECT_EQ(f.data[1] & 0x0F, counter);
   E2EReceiverState rx;
   SensorTime got{};
   ASSERT_TRUE(accepted(decode(f, rx, got)));
-  EXPECT_EQ(got.sample_counter, 42);
+  EXPECT_EQ(got.sample_counter, 43);
   EXPECT_DOUBLE_EQ(got.sim_time_s, 6.0e7);
 }
 
@@ -139,7 +139,7 @@ TEST(SpoofPayload, WrongFrameOrOutOfRangeValueLeavesTheFrameUnchanged) {
   ASSERT_EQ(encode(SensorTime{1, 5.0}, tx, f), EncodeStatus::Ok);
   const ::can_frame before = f;
   EXPECT_FALSE(forge_setpoint(f, false, 10.0));
-  EXPECT_FALSE(forge_sensor_time(f, 1e9));  // beyond the signal's range: encode clamps, refused
+  EXPECT_FALSE(forge_sensor_time(f, 1e9, 1));  // beyond the signal's range: encode clamps, refused
   EXPECT_EQ(0, std::memcmp(&f, &before, sizeof f));
 }
 
