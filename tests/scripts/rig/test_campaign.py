@@ -9,6 +9,9 @@ import pytest
 from rig import campaign as c
 
 
+ATTACKS = ("takeover-setpoint", "replay-command", "forged-faultinject", "forged-sensortime")
+
+
 def test_the_scenario_table_is_valid():
     assert c.validate(c.SCENARIOS) == []
 
@@ -16,7 +19,7 @@ def test_the_scenario_table_is_valid():
 def test_the_table_runs_the_documented_scenario_counts():
     lockstep = [s.name for s in c.SCENARIOS if "lockstep" in s.modes]
     realtime = [s.name for s in c.SCENARIOS if "realtime" in s.modes]
-    assert len(lockstep) == 29 and lockstep[0] == "baseline"
+    assert len(lockstep) == 29 + 1 + 2 * len(ATTACKS) and lockstep[0] == "baseline"
     assert sorted(realtime) == sorted(["baseline", "sensor-dropout", "drop-sensor-30pct", "delay-sensor-20ms",
                                        "flood-id0", "partition-5s", "freeze-plant-5s", "restart-fw"])
 
@@ -142,3 +145,129 @@ def test_fault_frames_are_the_tools_frames_without_its_json_line(tmp_path):
     rig = c.Rig({"tether-fault": tool[0]}, str(tmp_path))
     assert rig.fault_frames("stuck") == ["210#440FFF0000000000", "210#2210"]
     assert rig.at(10000.0, "stuck") == ["10000 ab 210#440FFF0000000000", "10000 ab 210#2210"]
+
+
+# ---- attack rows ------------------------------------------------------------------------------
+def rows(name):
+    return {s.name: s for s in c.SCENARIOS}[name]
+
+
+@pytest.mark.parametrize("name", ATTACKS)
+def test_every_attack_runs_in_lockstep_with_keys_off_and_on(name):
+    off, on = rows(name), rows(name + "-keys")
+    assert off.expect == on.expect == "attack" and off.modes == on.modes == c.LS
+    assert not off.keys and on.keys
+    assert (off.action, off.args) == (on.action, on.args)   # the same attack, only the keys differ
+    assert off.detector == on.detector == "flags"
+    assert off.outcome and on.outcome and not off.rejects
+
+
+@pytest.mark.parametrize("name", ["takeover-setpoint", "replay-command", "forged-faultinject"])
+def test_with_keys_the_commanding_attacks_have_no_effect_and_are_counted(name):
+    on = rows(name + "-keys")
+    assert on.effect is False and on.recovers is True and on.rejects
+    assert rows(name).effect is True   # keys off: the attack does what it is for
+
+
+def test_the_sensor_time_forgery_is_documented_as_unprotected_by_keys():
+    off, on = rows("forged-sensortime"), rows("forged-sensortime-keys")
+    assert (off.detected, off.effect, off.recovers) == (on.detected, on.effect, on.recovers) == (True, True, False)
+    assert not on.rejects and "not authenticated" in on.outcome
+
+
+def test_the_keys_baseline_is_a_clean_run_with_keys():
+    b = rows("baseline-keys")
+    assert b.expect == "none" and b.keys and "lockstep" in b.modes and b.name not in c.BASELINES
+
+
+def attack_row(**kw):
+    base = dict(expect="attack", action="forge", args=("--id", "100"), detector="flags", detected=False,
+                effect=False, recovers=True, keys=True, rejects=(("plant", "missing_auth"),), outcome="x")
+    base.update(kw)
+    return c.Scenario("atk", c.LS, **base)
+
+
+@pytest.mark.parametrize("change, problem", [
+    (dict(detected=None), "states detected, effect and recovers"),
+    (dict(effect="a bit"), "states detected, effect and recovers"),
+    (dict(outcome=""), "states its outcome"),
+    (dict(rejects=()), "must name the rejections"),
+    (dict(rejects=(("gw", "missing_auth"),)), "rejects"),
+    (dict(rejects=(("plant", "bad_luck"),)), "rejects"),
+    (dict(keys=False), "only with keys"),
+    (dict(expect="detect"), "only for attack rows"),
+    (dict(action="hack"), "action"),
+])
+def test_validate_names_what_is_wrong_in_an_attack_row(change, problem):
+    problems = c.validate(list(c.SCENARIOS) + [attack_row(**change)])
+    assert any(problem in p for p in problems if p.startswith("atk")), problems
+
+
+def test_a_well_formed_attack_row_validates():
+    assert c.validate(list(c.SCENARIOS) + [attack_row()]) == []
+
+
+def attack_result(**kw):
+    r = {"detected": False, "recovered": True, "max_error_deg": 0.0, "final_t_s": c.DURATION, "problems": [],
+         "auth_rejected": {"plant": {"missing_auth": 300, "bad_mac": 0}}}
+    r.update(kw)
+    return r
+
+
+@pytest.mark.parametrize("res, problems", [
+    (attack_result(), []),
+    (attack_result(problems=["not recovered", "fault script exit 1"]), ["fault script exit 1"]),
+    (attack_result(detected=True), ["detected True, documented False"]),
+    (attack_result(max_error_deg=0.2), ["max error 0.2 deg: effect True, documented False"]),
+    (attack_result(final_t_s=11160.0), ["max error 0.0 deg: effect True, documented False"]),
+    (attack_result(recovered=False), ["recovered False, documented True"]),
+    (attack_result(auth_rejected={"plant": {"missing_auth": 0}}), ["plant counted no missing_auth rejection"]),
+    (attack_result(auth_rejected={}), ["plant counted no missing_auth rejection"]),
+])
+def test_an_attack_row_is_judged_on_its_documented_outcome(res, problems):
+    assert c.judge_attack(attack_row(), res) == problems
+
+
+def test_auth_summary_reads_the_nodes_and_the_gateways_json(tmp_path):
+    import json
+    (tmp_path / "plant.json").write_text(json.dumps({"auth": {"verified": 16000, "rejected": {"missing_auth": 3}}}))
+    (tmp_path / "fw.json").write_text(json.dumps({"cycles": 100, "auth": {"verified": 1, "rejected": {}}}))
+    (tmp_path / "gw.json").write_text(json.dumps({"rx_ab": 600, "rx_ba": 300, "fwd_ab": 600}))
+    a = c.auth_summary(str(tmp_path))
+    assert a == {"auth_rejected": {"plant": {"missing_auth": 3}, "fw": {}},
+                 "auth_verified": {"plant": 16000, "fw": 1}, "frames_per_cycle": 9.0}
+
+
+def test_auth_summary_without_keys_is_empty(tmp_path):
+    assert c.auth_summary(str(tmp_path)) == {"auth_rejected": {}, "auth_verified": {}, "frames_per_cycle": None}
+
+
+def test_the_campaign_key_file_is_private_and_fresh(tmp_path):
+    p = tmp_path / "k.txt"
+    c.write_key_file(str(p))
+    assert stat.S_IMODE(p.stat().st_mode) == 0o600
+    lines = [l for l in p.read_text().splitlines() if not l.startswith("#")]
+    assert len(lines) == 1 and lines[0].startswith("* ") and len(lines[0].split()[1]) == 32
+    q = tmp_path / "k2.txt"
+    c.write_key_file(str(q))
+    assert q.read_text().splitlines()[1] != p.read_text().splitlines()[1]
+    with pytest.raises(FileExistsError):
+        c.write_key_file(str(p))
+
+
+def test_a_keys_row_shows_its_rejections_and_bus_load_in_the_table():
+    r = {"fault": "takeover-setpoint-keys", "mode": "lockstep", "detected": False, "latency_cycles": None,
+         "latency_s": None, "mode_entered": "maneuver", "max_error_deg": 0.0, "final_error_deg": 0.005,
+         "recovered": True, "rows_lost": 0, "ok": True, "problems": [], "keys": True,
+         "auth_rejected": {"plant": {"missing_auth": 300, "bad_mac": 0}, "fw": {}}, "frames_per_cycle": 9.08}
+    assert c.table_row(r).endswith("  ok  [keys: rejected plant missing_auth=300; 9.08 frames/cycle]")
+
+
+def test_attack_commands_use_the_attack_scripts_and_the_tools_without_keys(tmp_path):
+    bins = {"tether-fault": "/b/tether-fault"}.get
+    forge = c.fault_command(rows("takeover-setpoint-keys"), "unix:ctl", "unix:plant", "s", str(tmp_path), [], [], bins)
+    assert forge[0].endswith("fault-forge.sh") and forge[1:3] == ["--bus", "unix:ctl"] and "--key-file" not in forge
+    fi = c.fault_command(rows("forged-faultinject-keys"), "unix:ctl", "unix:plant", "s", str(tmp_path), [], [], bins)
+    assert fi == ["/b/tether-fault", "--bus", "unix:ctl", "res-open"]
+    rp = c.fault_command(rows("replay-command"), "unix:ctl", "unix:plant", "s", str(tmp_path), [], [], bins)
+    assert rp[0].endswith("fault-replay.sh") and rp[rp.index("--log") + 1] == str(tmp_path / "captured.log")
