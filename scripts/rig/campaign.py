@@ -55,6 +55,14 @@ ACTIONS = ("spoof", "replay", "flood", "partition", "busdown", "cangw", "freeze"
 WHO = ("plant", "fw")
 AUTH_NODES = ("plant", "fw")
 AUTH_REASONS = ("bad_mac", "stale_freshness", "missing_auth", "no_key", "unpaired_auth")
+# Attack rows in lockstep: the gateway holds each SimStep (and its authenticator) PACE_MS of wall
+# time from PACE_FROM_S to PACE_TO_S of simulation time, so that the attacker, a wall-clock
+# process that reacts to the frames it sees, meets the rig at about real time x2000 instead of
+# full lockstep speed (~10000 cycles/s, where its reaction would lag by tens of cycles and the
+# result would be a race). Lockstep results do not depend on wall time: pacing alone changes no
+# number (baseline-keys is paced too).
+PACE_MS = 5.0
+PACE_FROM_S, PACE_TO_S = T_INJ - 1000.0, T_INJ + 6000.0
 CAPTURE_AGE_S = 6.0     # cmdreplay: the capture is this much older (wall) than the rig's start,
                         # beyond the receivers' 5 s freshness age (can/codec/secoc.hpp max_age_us)
 
@@ -82,7 +90,8 @@ class Scenario:
       detected (bool: a fault flag after the injection), effect (bool: max error beyond TOL_DEG
       of the fault-free run), recovers (bool), rejects ((node, reason) pairs: that node's JSON
       summary counts auth rejections of that reason, "auth.rejected.<reason>" > 0) and outcome
-      (the documented outcome in words, for the table in docs/faults.md)."""
+      (the documented outcome in words, for the table in docs/faults.md).
+    pace_ms: lockstep pacing around the injection (PACE_MS, see there), for attack rows."""
     name: str
     modes: tuple
     expect: str = "detect"
@@ -93,6 +102,7 @@ class Scenario:
     who: str = ""
     args: tuple = ()
     keys: bool = False
+    pace_ms: float = 0.0
     detected: object = None
     effect: object = None
     recovers: bool = True
@@ -104,8 +114,9 @@ def attack(name, action, args, off, on):
     """An attack row pair, lockstep: name (keys off: today's behaviour) and name-keys (every
     rig node authenticates). off / on: the documented outcome fields (detected, effect,
     recovers, rejects, outcome) of each."""
-    return (Scenario(name, LS, expect="attack", action=action, args=args, detector="flags", **off),
-            Scenario(name + "-keys", LS, expect="attack", action=action, args=args, detector="flags", keys=True, **on))
+    return (Scenario(name, LS, expect="attack", action=action, args=args, detector="flags", pace_ms=PACE_MS, **off),
+            Scenario(name + "-keys", LS, expect="attack", action=action, args=args, detector="flags", keys=True,
+                     pace_ms=PACE_MS, **on))
 
 
 LS, RT, BOTH, VC, NOWHERE = ("lockstep",), ("realtime",), ("lockstep", "realtime"), ("vcan",), ()
@@ -158,7 +169,7 @@ SCENARIOS = (
     Scenario("vcan-cangw-flip", VC, action="cangw", args=("--duration-s", "3")),
     # attacks (see docs/faults.md, "Attacks and authentication"): the attacker sits on the
     # controller's bus (unix:ctl) without the key; each runs with keys off and with keys on
-    Scenario("baseline-keys", LS, expect="none", keys=True),
+    Scenario("baseline-keys", LS, expect="none", keys=True, pace_ms=PACE_MS),
 ) + attack(
     # counter+1 takeover: a forged 0 Ohm setpoint right after each of 300 genuine ones
     "takeover-setpoint", "forge",
@@ -189,7 +200,7 @@ SCENARIOS = (
         "no effect: primer and command dropped without authenticator (missing_auth)")),
 ) + attack(
     # a CRC-valid SensorTime far in the future (counter+1) into the controller
-    "forged-sensortime", "forge", ("--id", "112", "--counter-delta", "1", "--sim-time-s", "60000000", "--burst", "12"),
+    "forged-sensortime", "forge", ("--id", "112", "--counter-delta", "1", "--sim-time-s", "60000000", "--burst", "3"),
     off=dict(detected=True, effect=True, recovers=False, outcome=(
         "detected (time) and SAFE, but the controller's clock has jumped past the run's "
         "duration: tether-fw ends the run, the maneuver is aborted")),
@@ -250,6 +261,8 @@ def validate(scenarios):
             if (not isinstance(pair, tuple) or len(pair) != 2 or pair[0] not in AUTH_NODES
                     or pair[1] not in AUTH_REASONS):
                 problems.append(f"{s.name}: rejects {pair!r} not a (node in {AUTH_NODES}, reason in {AUTH_REASONS})")
+        if s.pace_ms and (s.expect not in ("attack", "none") or s.modes != LS or s.rules):
+            problems.append(f"{s.name}: pace_ms is for lockstep attack rows (and their baseline) without rules")
         if s.rejects and not s.keys:
             problems.append(f"{s.name}: rejections are counted only with keys")
     for q in QUICK:
@@ -376,6 +389,14 @@ def run_fault_script(rig, cmd, sock, env, log_path, t_inj):
     return t_inj, fp.returncode
 
 
+def pace_rules(s):
+    """The gateway rule that paces lockstep for s (none without pace_ms): SimStep and its
+    authenticator (0x120/0x121) held pace_ms of wall time each."""
+    if not s.pace_ms:
+        return ()
+    return (f"delay id=0x120/0x7FE ms={s.pace_ms:g} from_s={PACE_FROM_S:g} to_s={PACE_TO_S:g}",)
+
+
 def write_key_file(path):
     """A fresh AES-128 key for every protected frame, mode 0600 (the nodes refuse any other)."""
     fd = os.open(path, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o600)
@@ -421,7 +442,7 @@ def run(rig, s, mode, base):
                            pid_file=os.path.join(d, name + ".pid"))
         gw_cmd = [rig.bin["tether-gw"], "--a", ctl_bus, "--b", plant_bus, "--control", sock,
                   "--json-summary", os.path.join(d, "gw.json")]
-        for r in s.rules:
+        for r in s.rules + pace_rules(s):
             gw_cmd += ["--rule", r]
         for a in at:
             gw_cmd += ["--at", a]

@@ -160,6 +160,7 @@ def test_every_attack_runs_in_lockstep_with_keys_off_and_on(name):
     assert (off.action, off.args) == (on.action, on.args)   # the same attack, only the keys differ
     assert off.detector == on.detector == "flags"
     assert off.outcome and on.outcome and not off.rejects
+    assert off.pace_ms == on.pace_ms == c.PACE_MS > 0
 
 
 @pytest.mark.parametrize("name", ["takeover-setpoint", "replay-command", "forged-faultinject"])
@@ -197,6 +198,7 @@ def attack_row(**kw):
     (dict(keys=False), "only with keys"),
     (dict(expect="detect"), "only for attack rows"),
     (dict(action="hack"), "action"),
+    (dict(pace_ms=5.0, rules=("drop id=0x110",), action=""), "pace_ms"),
 ])
 def test_validate_names_what_is_wrong_in_an_attack_row(change, problem):
     problems = c.validate(list(c.SCENARIOS) + [attack_row(**change)])
@@ -271,3 +273,11 @@ def test_attack_commands_use_the_attack_scripts_and_the_tools_without_keys(tmp_p
     assert fi == ["/b/tether-fault", "--bus", "unix:ctl", "res-open"]
     rp = c.fault_command(rows("replay-command"), "unix:ctl", "unix:plant", "s", str(tmp_path), [], [], bins)
     assert rp[0].endswith("fault-replay.sh") and rp[rp.index("--log") + 1] == str(tmp_path / "captured.log")
+
+
+def test_pacing_holds_simstep_and_its_authenticator_around_the_injection_only():
+    (rule,) = c.pace_rules(rows("takeover-setpoint"))
+    assert rule.startswith("delay id=0x120/0x7FE ms=5 ")
+    assert c.PACE_FROM_S < c.T_INJ < c.PACE_TO_S and f"from_s={c.PACE_FROM_S:g}" in rule and f"to_s={c.PACE_TO_S:g}" in rule
+    assert c.pace_rules(rows("sensor-stuck")) == ()
+    assert rows("baseline-keys").pace_ms == c.PACE_MS   # the keys baseline shows pacing changes nothing
