@@ -136,6 +136,30 @@ def test_canutil(a, d):
           and js[0]["counter_delta"] == 1 and js[0]["count"] == 2 and js[0]["first_frame_sim_time_s"] == 1234.567,
           r.stdout)
 
+    s = Sender(a.canutil, "unix:sf", T1234)
+    dump = subprocess.Popen([a.canutil, "dump", "unix:sf", "--id", "112", "--duration-s", "8"],
+                            stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True)
+    try:
+        wait_member(os.environ["TETHER_BUS_DIR"], "sf")
+        time.sleep(0.3)   # the dump has joined too
+        r = run([a.canutil, "spoof", "unix:sf", "--id", "112", "--follow", "--counter-delta", "1", "--sim-time-s",
+                 "60000000", "--burst", "2", "--count", "1", "--sim-sync-s", "5"])
+    finally:
+        s.stop()
+        dump.send_signal(signal.SIGINT)
+        dumped = dump.communicate(timeout=10)[0]
+    js = json_lines(r.stdout)
+    check("spoof --follow --sim-time-s --burst exits 0", r.returncode == 0, r.stderr)
+    check("spoof payload JSON", len(js) == 1 and js[0]["payload"] == "sim_time" and js[0]["value"] == 6e7
+          and js[0]["follow"] is True and js[0]["burst"] == 2 and js[0]["trigger"] is None, r.stdout)
+    forged = {l.split()[-1] for l in dumped.splitlines() if "112#" in l} - {T1234}
+    check("spoof --burst 2 sends two forgeries, different from the genuine frame", len(forged) == 2, dumped[-400:])
+    for bad in (["--id", "110", "--setpoint-ohm", "0"], ["--id", "100", "--sim-time-s", "5"],
+                ["--id", "100", "--setpoint-ohm", "0", "--open-circuit"], ["--id", "112", "--burst", "13"]):
+        r = run([a.canutil, "spoof", "unix:none", *bad, "--timeout-s", "0.1"])
+        check(f"spoof {' '.join(bad)}: exit 2, one error line", r.returncode == 2 and len(r.stderr.splitlines()) == 1
+              and r.stderr.startswith("tether-canutil: error: "), r.stderr)
+
     r = run([a.canutil, "spoof", "unix:none", "--id", "110", "--timeout-s", "0.1"])
     js = json_lines(r.stdout)
     check("spoof without traffic: exit 1, one error line", r.returncode == 1 and len(r.stderr.splitlines()) == 1
