@@ -88,7 +88,7 @@ class Scenario:
     expect "attack" (the attack rows, run once with keys off and once with keys on): the row
       states the measured, documented outcome and passes when the run shows it:
       detected (bool: a fault flag after the injection), effect (bool: max error beyond TOL_DEG
-      of the fault-free run), recovers (bool), rejects ((node, reason) pairs: that node's JSON
+      of the fault-free run, or the run ended early), recovers (bool), rejects ((node, reason) pairs: that node's JSON
       summary counts auth rejections of that reason, "auth.rejected.<reason>" > 0) and outcome
       (the documented outcome in words, for the table in docs/faults.md).
     pace_ms: lockstep pacing around the injection (PACE_MS, see there), for attack rows."""
@@ -199,7 +199,7 @@ SCENARIOS = (
     on=dict(detected=False, effect=False, rejects=(("plant", "missing_auth"),), outcome=(
         "no effect: primer and command dropped without authenticator (missing_auth)")),
 ) + attack(
-    # a CRC-valid SensorTime far in the future (counter+1) into the controller
+    # CRC-valid SensorTime frames far in the future (counters +1..+3) into the controller
     "forged-sensortime", "forge", ("--id", "112", "--counter-delta", "1", "--sim-time-s", "60000000", "--burst", "3"),
     off=dict(detected=True, effect=True, recovers=False, outcome=(
         "detected (time) and SAFE, but the controller's clock has jumped past the run's "
