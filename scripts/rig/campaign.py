@@ -17,6 +17,7 @@ at T_INJ and cleared at T_CLR), `rules` (gateway impairment rules), or `action` 
 script run once simulation time reaches T_INJ; the injection time is the sim_time_s of the
 JSON line the script prints, see rig.faultline).
 """
+import atexit
 import json
 import math
 import os
@@ -25,6 +26,7 @@ import shutil
 import signal
 import subprocess
 import sys
+import tempfile
 import time
 from dataclasses import dataclass
 
@@ -421,12 +423,32 @@ def capture_command(s, d, env, key):
     time.sleep(max(0.0, CAPTURE_AGE_S - (time.monotonic() - t0)))
 
 
+_BUS_DIRS = []
+
+
+def _remove_bus_dirs():
+    for b in _BUS_DIRS:
+        shutil.rmtree(b, ignore_errors=True)
+
+
+atexit.register(_remove_bus_dirs)
+
+
+def short_bus_dir():
+    """A fresh private (0700) bus folder with a short path. AF_UNIX socket paths are limited to
+    107 bytes: under the scenario's output folder (a deep clone, build-asan/, a long scenario
+    name and a 6-digit pid) they did not fit, and the plant refused to start."""
+    b = tempfile.mkdtemp(prefix="tcamp-", dir="/tmp")
+    _BUS_DIRS.append(b)
+    return b
+
+
 def run(rig, s, mode, base):
     ctl_bus, plant_bus = ("vcan0", "vcan1") if mode == "vcan" else ("unix:ctl", "unix:plant")
     d = os.path.join(rig.out, mode, s.name)
     shutil.rmtree(d, ignore_errors=True)
     os.makedirs(d)
-    env = dict(os.environ, TETHER_BUS_DIR=os.path.join(d, "bus"),
+    env = dict(os.environ, TETHER_BUS_DIR=short_bus_dir(),
                TETHER_BIN_DIR=os.path.dirname(os.path.dirname(os.path.dirname(rig.bin["tether-gw"]))))
     timing = ["--lockstep"] if mode in ("lockstep", "vcan") else ["--time-scale", f"{SCALE:g}"]
     # the control socket lives in /tmp: AF_UNIX sockets cannot be bound on the VM's 9p mounts
