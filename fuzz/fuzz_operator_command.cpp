@@ -149,6 +149,12 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, std::size_t size) {
     }
   }
   const NodeCounters& k = node.counters();
-  can::fuzz::require(k.sensor.total() + k.heartbeat.total() + k.op.total() + k.other.total() == handled);
+  // Without keys the authentication layer passes every frame through except authenticator frames
+  // (ids 0x101, 0x121, 0x201, 0x211), which it drops and counts: every handled frame is counted
+  // exactly once, by the decoder or as an ignored authenticator, and nothing is rejected.
+  const auto& auth = node.auth_counters();
+  can::fuzz::require(auth.rejected_total() == 0);
+  can::fuzz::require(k.sensor.total() + k.heartbeat.total() + k.op.total() + k.other.total() +
+                         auth.auth_ignored == handled);
   return 0;
 }
