@@ -306,7 +306,7 @@ TEST(FwApp, AForgedFarFutureSampleTimeDoesNotEndOrJumpALockstepRun) {
 // --csv on a full disk: every write error is counted (summary key telemetry_write_errors), the
 // run ends with exit 1 and one error line.
 TEST(FwApp, TelemetryWriteErrorsAreCountedAndGiveExitOne) {
-  if (::access("/dev/full", W_OK) != 0) GTEST_SKIP() << "no /dev/full";
+  if (::access("/dev/full", W_OK) != 0) GTEST_FAIL() << "cannot run: no writable /dev/full";
   const std::string bus = "mem:fwapp-full";
   const std::string json = "/tmp/tether_fw_app_full_" + std::to_string(::getpid()) + ".json";
   MiniPlant plant(bus, deg_to_rad(-82.82), true);

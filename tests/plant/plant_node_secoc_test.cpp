@@ -11,6 +11,7 @@
 #include "can/bus/pump.hpp"
 #include "can/codec/endpoint.hpp"
 #include "can/codec/secoc.hpp"
+#include "tests/can/codec/secoc_test_keys.hpp"
 #include "plant/plant_node.hpp"
 
 namespace tether::plant {
@@ -18,17 +19,10 @@ namespace {
 
 namespace cc = tether::can;
 namespace sc = tether::can::secoc;
-constexpr int64_t kMs = 1'000'000;
-constexpr int64_t kWallOffsetNs = 1'781'000'000'000'000'000;  // the nodes' "CLOCK_REALTIME - CLOCK_MONOTONIC"
-
-sc::KeySet keys_of(uint8_t seed) {
-  sc::KeySet ks;
-  sc::Key k{};
-  for (std::size_t i = 0; i < k.size(); ++i) k[i] = static_cast<uint8_t>(seed + i);
-  for (auto& slot : ks.keys) slot = k;
-  return ks;
-}
-uint64_t fv_at(int64_t wall_ns) { return sc::freshness_clock_us(wall_ns, kWallOffsetNs); }
+using sc::testing::fv_at;
+using sc::testing::keys_of;
+using sc::testing::kMs;
+using sc::testing::kWallOffsetNs;
 
 // Another node on the bus: its own E2E counters, and a signer when it has keys.
 struct Peer {

@@ -396,7 +396,7 @@ TEST(UnixBusTrust, GroupOrWorldWritableFoldersAreRefused) {
 
 TEST(UnixBusTrust, FoldersOwnedByAnotherUserAreRefused) {
   const auto nobody = nobody_uid();
-  if (::geteuid() != 0 || !nobody) GTEST_SKIP() << "needs root (chown to nobody)";
+  if (::geteuid() != 0 || !nobody) GTEST_FAIL() << "cannot run: needs root (chown to nobody)";
   test::TempBusDir d;
   const std::string other = d.path + "/other";
   ASSERT_EQ(::mkdir(other.c_str(), 0700), 0);
@@ -464,7 +464,7 @@ TEST(UnixBusTrust, ATruncatedMembersFileNeverCrashesAndIsRewritten) {
 
 TEST(UnixBusTrust, FramesFromAnotherUidAreDroppedAndCounted) {
   const auto nobody = nobody_uid();
-  if (::geteuid() != 0 || !nobody) GTEST_SKIP() << "needs root (a sender running as nobody)";
+  if (::geteuid() != 0 || !nobody) GTEST_FAIL() << "cannot run: needs root (a sender running as nobody)";
   test::TempBusDir d;
   auto a = open_unix(d, "uid");
   // Let nobody reach the socket of this private bus (as a mistaken chmod would).
@@ -487,7 +487,7 @@ TEST(UnixBusTrust, FramesFromAnotherUidAreDroppedAndCounted) {
 
 TEST(UnixBusTrust, ASharedBusIsExplicitAndItsReceiversChooseWhichUidsTheyAccept) {
   const auto nobody = nobody_uid();
-  if (::geteuid() != 0 || !nobody) GTEST_SKIP() << "needs root (a member running as nobody)";
+  if (::geteuid() != 0 || !nobody) GTEST_FAIL() << "cannot run: needs root (a member running as nobody)";
   test::TempBusDir d;
   ASSERT_EQ(::chmod(d.path.c_str(), 0711), 0);
   const std::string dir = d.path + "/shared";

@@ -108,7 +108,7 @@ TEST(ControlSocket, OverlongRequestIsRefusedNotTruncatedAndRun) {
 }
 
 TEST(ControlSocket, RequestFromAnotherUserIsDroppedUnanswered) {
-  if (::geteuid() != 0) GTEST_SKIP() << "needs root to send as another uid";
+  if (::geteuid() != 0) GTEST_FAIL() << "cannot run: needs root to send as another uid";
   const std::string d = temp_dir();
   ::chmod(d.c_str(), 0777);
   const std::string p = d + "/gw.sock";
