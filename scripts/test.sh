@@ -90,6 +90,9 @@ for x in "$RESULTS"/*.xml; do
   f=$(grep -o 'failures="[0-9]*"' "$x" | head -1 | tr -dc 0-9)
   passed=$((passed + ${t:-0} - ${f:-0})); failed=$((failed + ${f:-0}))
 done
+# every failed case by name, so that the tail of the log says what failed
+(cd "$ROOT/scripts" && python3 -m rig.junit "$RESULTS"/*.xml) || true
+((campaign_rc == 0)) || echo "test.sh: the fault campaign exited with status $campaign_rc"
 echo "total wall time: $(( $(date +%s) - started )) s"
 echo "test.sh: $passed passed, $failed failed"
 [[ $failed -eq 0 && $campaign_rc -eq 0 ]]
