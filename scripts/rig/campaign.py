@@ -317,8 +317,12 @@ class Rig:
             d[k] = v
         return d
 
-    def wait_sim(self, sock, t, deadline):
+    def wait_sim(self, sock, t, deadline, dead=lambda: None):
+        """Waits until the gateway's clock reaches t: that time, or None at the deadline or as
+        soon as dead() names a rig process that exited (a run that never started)."""
         while time.monotonic() < deadline:
+            if dead():
+                return None
             s = self.gw_stats(sock)
             if s and float(s.get("sim_t", "-1")) >= t:
                 return float(s["sim_t"])
@@ -487,10 +491,14 @@ def run(rig, s, mode, base):
         t_inj = T_INJ
         notes, notes_info = [], []
         restarted = {s.who} if s.action == "kill" else set()
+        def dead():
+            return next((n for n in ("gw", "plant", "fw") if not L.alive(n)), None)
         if s.action:
-            got = rig.wait_sim(sock, T_INJ, limit)
+            got = rig.wait_sim(sock, T_INJ, limit, dead)
             if got is None:
-                notes.append("never reached the injection time")
+                gone = dead()
+                notes.append(f"tether-{gone} exited before the injection time (see {gone}.log)" if gone
+                             else "never reached the injection time")
             else:
                 cmd = fault_command(s, ctl_bus, plant_bus, sock, d, plant_cmd, fw_cmd, rig.bin.get)
                 t_inj, rc = run_fault_script(rig, cmd, sock, env, os.path.join(d, "fault.log"), got)
