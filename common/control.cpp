@@ -39,7 +39,7 @@ ControlOutput control_law(const Physics& ph, double t_s, const TetherState& sens
   out.res_u_unclamped_ohm = num / den - d.res_i_ohm;
   const double max = ph.params().actuator.res_u_max_ohm;
   const double u = out.res_u_unclamped_ohm;
-  if (!std::isfinite(u)) {
+  if (!std::isfinite(u) || num / den < 0.0) {
     out.command = ResistorInput{true, max};
     out.saturation = Saturation::OpenCircuit;
   } else if (u < 0.0) {

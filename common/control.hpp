@@ -25,7 +25,13 @@
 //
 // Actuator mapping (a passive resistor in [0, actuator.res_u_max_ohm], or open):
 //   unclamped finite and in [0, max]    -> command it,          Saturation::None
-//   unclamped finite and < 0            -> command 0,           Saturation::Low
+//   unclamped in [-Res_i, 0)            -> command 0,           Saturation::Low
+//     (the law asks for more conductance than a short circuit gives: 0 is the nearest)
+//   unclamped < -Res_i, i.e. Res_u + Res_i < 0: the law asks for a NEGATIVE conductance (a torque
+//     of the sign no current can make); the nearest a passive resistor gets is no current:
+//                                        open circuit,          Saturation::OpenCircuit
+//     (commanding 0 here, as a plain clamp to [0, max] would, gives the largest current and so the
+//     largest torque of the WRONG sign: a tether resumed while swinging was driven over -90 deg)
 //   unclamped finite and > max          -> command max,         Saturation::High
 //   unclamped not finite (denominator 0 -> +-inf, or 0/0 -> NaN): the law asks for Res = inf,
 //                                        i.e. zero current -> open circuit, Saturation::OpenCircuit

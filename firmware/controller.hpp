@@ -10,7 +10,7 @@
 //   HOLD      commands Res_u* = equilibrium resistance of the target (inverse of Eq. 11):
 //             the target is a stable equilibrium, reached by natural damping (months).
 //   MANEUVER  Eq. 13 (feedback linearisation, closed loop e'' + 2 zeta wn e' + wn^2 e = 0,
-//             K1 = 2 zeta wn, K2 = wn^2), clamped to [0, actuator.res_u_max_ohm]; the unclamped
+//             K1 = 2 zeta wn, K2 = wn^2), saturated as common/control.hpp says; the unclamped
 //             value and the saturation kind are reported; saturated time is counted.
 //   SAFE      commands Res_u* of the current target (no sensor data needed), so the target
 //             stays a stable equilibrium. In a cycle whose sample passed every check (no

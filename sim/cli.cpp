@@ -554,7 +554,7 @@ void add_maneuver(CLI::App& app, ManeuverCmd& cmd) {
       app, cmd.c, "maneuver",
       "equilibrium-to-equilibrium maneuver under the Eq. 13 law (Figs. 5-7): fixed-step RK4 of "
       "the truth plant, the law computed from the controller's model (model.*) sampled and held "
-      "every step, command clamped to [0, actuator.res_u_max_ohm]");
+      "every step, command saturated to [0, actuator.res_u_max_ohm] or the open circuit");
   cmd.from = &add_num(sub, cmd.nums, "--from", "DEG", "start angle theta20, at rest");
   cmd.from->opt->required();
   cmd.to = &add_num(sub, cmd.nums, "--to", "DEG", "target angle theta2f (default controller.target_deg)");

@@ -142,15 +142,30 @@ TEST(ControlLaw, TermsHaveThePapersOrdersOfMagnitude) {
   EXPECT_LT(out.term4, 1e-5);
 }
 
-TEST(ControlLaw, NegativeRequestClampsToZeroAndSaysLow) {
+TEST(ControlLaw, RequestBetweenMinusResIAndZeroClampsToZeroAndSaysLow) {
+  // At rest on -14.08 deg, aimed at -82.82 with a stiff gain: the law asks for more conductance
+  // than a short circuit gives (0 < Res_u + Res_i < Res_i); a short circuit is the nearest.
   const Physics ph(Params{});
-  // Just past -90 deg the numerator (cos + L/2r) is negative while the denominator is positive.
-  const ControlOutput out = control_law(ph, 0.0, {deg_to_rad(-90.1), 0.0}, deg_to_rad(-165.93),
-                                        ControlGains::from(1.0, 1.7e-4));
+  const ControlOutput out = control_law(ph, 0.0, {deg_to_rad(-14.08), 0.0}, deg_to_rad(-82.82),
+                                        ControlGains::from(1.0, 1e-2));
   EXPECT_LT(out.res_u_unclamped_ohm, 0.0);
+  EXPECT_GT(out.res_u_unclamped_ohm, -ph.derived().res_i_ohm);
   EXPECT_EQ(out.saturation, Saturation::Low);
   EXPECT_FALSE(out.command.open_circuit);
   EXPECT_EQ(out.command.res_u_ohm, 0.0);
+}
+
+TEST(ControlLaw, NegativeConductanceRequestOpensTheCircuit) {
+  // Just past -90 deg the numerator (cos + L/2r) is negative while the denominator is positive:
+  // Res_u + Res_i < 0, a torque of the sign no current makes. No current is the nearest; a short
+  // circuit (a plain clamp to 0) would give the largest torque of the wrong sign.
+  const Physics ph(Params{});
+  const ControlOutput out = control_law(ph, 0.0, {deg_to_rad(-90.1), 0.0}, deg_to_rad(-165.93),
+                                        ControlGains::from(1.0, 1.7e-4));
+  EXPECT_LT(out.res_u_unclamped_ohm, -ph.derived().res_i_ohm);
+  EXPECT_EQ(out.saturation, Saturation::OpenCircuit);
+  EXPECT_TRUE(out.command.open_circuit);
+  EXPECT_EQ(ph.electrical(0.0, {deg_to_rad(-90.1), 0.0}, out.command).current_A, 0.0);
 }
 
 TEST(ControlLaw, RequestAboveMaximumClampsToMaximumAndSaysHigh) {

@@ -157,8 +157,12 @@ TEST(Maneuver, Fig5FromMinus165p93ClampsNegativeResistanceAndStillSettles) {
 }
 
 TEST(Maneuver, Fig5SaturationIsReportedSampleBySample) {
+  // Crossing -90 deg the law first asks for more current than a short gives (Low: Res_u = 0),
+  // then, between the sign changes of Eq. 13's denominator and numerator, for a negative
+  // conductance (OpenCircuit: no current).
   const Physics ph(Params{});
-  long low = 0;
+  const double res_i = ph.derived().res_i_ohm;
+  long low = 0, open = 0;
   long rows = 0;
   const ManeuverResult m = simulate_maneuver(
       ph, deg_to_rad(-165.93), deg_to_rad(-14.08), ControlGains::from(1.0, 1.7e-4), 6 * kHour,
@@ -167,13 +171,37 @@ TEST(Maneuver, Fig5SaturationIsReportedSampleBySample) {
         if (s.u.saturation == Saturation::Low) {
           ++low;
           EXPECT_EQ(s.u.command.res_u_ohm, 0.0);
+          EXPECT_FALSE(s.u.command.open_circuit);
           EXPECT_LT(s.u.res_u_unclamped_ohm, 0.0);
+          EXPECT_GE(s.u.res_u_unclamped_ohm, -res_i);
+          EXPECT_NEAR(s.x.theta_rad, deg_to_rad(-90.0), deg_to_rad(1.0));
+        } else if (s.u.saturation == Saturation::OpenCircuit) {
+          ++open;
+          EXPECT_TRUE(s.u.command.open_circuit);
+          EXPECT_FALSE(s.u.res_u_unclamped_ohm >= -res_i);  // below -Res_i, or not finite
           EXPECT_NEAR(s.x.theta_rad, deg_to_rad(-90.0), deg_to_rad(1.0));
         }
       });
   EXPECT_EQ(rows, m.steps + 1);
   EXPECT_GT(low, 0);
-  EXPECT_NEAR(static_cast<double>(low), m.saturated_s, 1.0);
+  EXPECT_GT(open, 0);
+  EXPECT_NEAR(static_cast<double>(low + open), m.saturated_s, 1.0);
+}
+
+// From above the target (a tether that swung past it, or a maneuver to a lower angle) Eq. 13 asks
+// for a NEGATIVE conductance for hours: the ED torque always pushes theta2 down near 0 deg, so it
+// cannot brake a tether falling towards the target. Clamped to Res_u = 0 (the largest current)
+// that torque went the wrong way and every one of these tumbled (final angles of 1e5 deg); mapped
+// to the open circuit (no current), gravity gradient brakes it and they settle.
+TEST(Maneuver, FromAboveTheTargetTheNegativeConductanceRequestOpensTheCircuitAndSettles) {
+  for (const double from_deg : {1.5, 10.0, 20.0, 30.0}) {
+    const ManeuverResult m = run({from_deg, -14.08, 1.7e-4}, 1.0);
+    EXPECT_TRUE(m.settled) << from_deg;
+    EXPECT_NEAR(rad_to_deg(m.final_theta_rad), -14.08, 0.01) << from_deg;
+    EXPECT_LT(m.min_res_u_unclamped_ohm, -Physics(Params{}).derived().res_i_ohm) << from_deg;
+    EXPECT_GT(m.saturated_s, 0.0) << from_deg;
+    EXPECT_LT(m.settle_time_s, 20 * kHour) << from_deg;
+  }
 }
 
 // Fig. 7: independent 2.5 h, Res_u 101.6 .. 375.7 Ohm; paper "less time (3 h)".

@@ -148,7 +148,8 @@ TEST(ControllerClosedLoop, HoldFromFarAwayIsNaturalDampingNotAManeuver) {
 
 TEST(ControllerClosedLoop, Fig5CaseIsClampedNeverNegativeAndStillArrives) {
   // -165.93 -> -14.08: Eq. 13 asks for Res_u < 0 near -90 deg (reference: down to -1169 Ohm);
-  // the controller clamps at 0, flags saturation Low, and still reaches -14.09 by 20 h.
+  // the controller clamps at 0 (Low) where it asks for more current than a short gives, opens
+  // the circuit where it asks for a negative conductance, and still reaches -14.09 by 20 h.
   Params p = fig6();
   const Physics ph(p);
   const double from = deg_to_rad(-165.93);
@@ -156,7 +157,7 @@ TEST(ControllerClosedLoop, Fig5CaseIsClampedNeverNegativeAndStillArrives) {
   TetherState x{from, 0.0};
   ResistorInput u{false, equilibrium_resistance_for_test(ph, from)};
   double min_unclamped = kInf, min_cmd = kInf;
-  uint64_t low = 0;
+  uint64_t low = 0, open = 0;
   for (long k = 0; k <= 20 * 3600; ++k) {
     SensedInput in;
     in.has_sample = true;
@@ -172,14 +173,18 @@ TEST(ControllerClosedLoop, Fig5CaseIsClampedNeverNegativeAndStillArrives) {
     if (o.saturation == Saturation::Low) {
       ++low;
       EXPECT_EQ(o.command.res_u_ohm, 0.0);
+    } else if (o.saturation == Saturation::OpenCircuit && o.mode == Mode::Maneuver) {
+      ++open;  // a negative conductance asked for: no current
+      EXPECT_TRUE(o.command.open_circuit);
     }
     x = rk4_step(ph, static_cast<double>(k), x, u, 1.0);
   }
   EXPECT_LT(min_unclamped, -500.0);
   EXPECT_GE(min_cmd, 0.0);
   EXPECT_GT(low, 0u);
+  EXPECT_GT(open, 0u);
   EXPECT_GT(ctl.counters().saturated_s, 0.0);
-  EXPECT_EQ(ctl.counters().saturated_cycles, low);
+  EXPECT_EQ(ctl.counters().saturated_cycles, low + open);
   EXPECT_NEAR(rad_to_deg(x.theta_rad), -14.09, 0.05);
 }
 
