@@ -16,6 +16,10 @@ Derived derive(const Params& p) {
   Derived d{};
   d.mass_kg = p.tether.density_kg_m3 * p.tether.area_m2 * p.tether.length_m;
   d.lc_m = p.tether.lc_fraction * p.tether.length_m;
+  if (p.tether.tip_mass_kg > 0.0) {  // centre of mass of tether + tip mass
+    d.lc_m = (d.mass_kg * d.lc_m + p.tether.tip_mass_kg * p.tether.length_m) /
+             (d.mass_kg + p.tether.tip_mass_kg);
+  }
   d.res_i_ohm = p.tether.resistivity_ohm_m * p.tether.length_m / p.tether.area_m2;
   const double r = p.orbit.radius_m;
   d.field_T = p.field.mu0_over_4pi_T_m_A * p.field.dipole_moment_A_m2 / (r * r * r);
@@ -134,6 +138,9 @@ const std::array kTable{
     TETHER_PARAM(safety, resume_rate_max_rad_s, "rad/s", 1.0e-7, 1.0, "no resume while faster"),
     TETHER_PARAM(safety, safe_damping_per_s, "1/s", 0.0, 1.0, "SAFE damping gain, 0 = none"),
     TETHER_PARAM(plant, step_s, "s", 1.0e-3, 600.0, "plant RK4 step"),
+    TETHER_INT_PARAM(field, corotating_plasma, "-", 0.0, 1.0, "truth: emf relative to the corotating plasma, 1 = on"),
+    TETHER_PARAM(field, earth_rotation_rad_s, "rad/s", 0.0, 1.0e-4, "truth: Earth's rotation rate omega_E"),
+    TETHER_PARAM(tether, tip_mass_kg, "kg", 0.0, 1.0e4, "truth: point mass at the tether's free end"),
 };
 }  // namespace
 

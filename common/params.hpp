@@ -44,11 +44,18 @@ struct TetherParams {
   double resistivity_ohm_m = 27.4e-9;          // aluminium
   double density_kg_m3 = 2700.0;               // aluminium
   double lc_fraction = 0.5;                    // l_c / L; fixed at 0.5 (uniform tether, Eq. 9)
+  // Truth-plant effect 7 (common/physics.hpp): a point mass at the tether's free end. 0 = the
+  // paper's uniform tether. The satellite end sits on the prescribed orbit and needs no mass.
+  double tip_mass_kg = 0.0;
 };
 
 struct FieldParams {
   double dipole_moment_A_m2 = 7.788e22;  // IGRF-2000, non-tilted centred dipole
   double mu0_over_4pi_T_m_A = 1.0e-7;
+  // Truth-plant effect 2 (common/physics.hpp): the emf from the velocity relative to the plasma
+  // corotating with the Earth, v - omega_E x r (kind Integer: 0 off, 1 on).
+  uint32_t corotating_plasma = 0;
+  double earth_rotation_rad_s = 7.2921150e-5;  // omega_E, sidereal (IERS Conventions 2010)
 };
 
 struct ActuatorParams {
@@ -135,7 +142,7 @@ struct Params {
 // critical resistance B^2 L r / (2 m_c omega) = 143.238 Ohm.
 struct Derived {
   double mass_kg;              // m_c = density * area * L
-  double lc_m;                 // l_c
+  double lc_m;                 // l_c: centre of mass of tether (+ tip mass) from the pin
   double res_i_ohm;            // inherent resistance, resistivity * L / area
   double field_T;              // B at r = radius_m: mu0/4pi * M / r^3
   double omega_rad_s;          // mean motion sqrt(GM / a^3)

@@ -21,6 +21,9 @@ double wrap_angle_rad(double a) {
 Physics::Physics(const Params& p) : p_(p), d_(derive(p)) {
   circular_ = !(p_.orbit.eccentricity > 0.0);
   inertia_ = d_.mass_kg * p_.tether.length_m * p_.tether.length_m / 3.0;
+  const double tip = p_.tether.tip_mass_kg;
+  if (tip > 0.0) inertia_ += tip * p_.tether.length_m * p_.tether.length_m;
+  plasma_rad_s_ = p_.field.corotating_plasma != 0 ? p_.field.earth_rotation_rad_s : 0.0;
   const double a = p_.orbit.radius_m;
   const double e = circular_ ? 0.0 : p_.orbit.eccentricity;
   mean_motion_ = std::sqrt(p_.orbit.gm_m3_s2 / (a * a * a));
@@ -28,8 +31,10 @@ Physics::Physics(const Params& p) : p_(p), d_(derive(p)) {
   h_ = std::sqrt(p_.orbit.gm_m3_s2 * p_semi_);
   field_k_ = p_.field.mu0_over_4pi_T_m_A * p_.field.dipole_moment_A_m2;
   const double L = p_.tether.length_m;
-  k_arm_ = d_.mass_kg * 0.5 * L / inertia_;
+  k_arm_ = (d_.mass_kg * 0.5 * L + tip * L) / inertia_;
   k_grav_ = p_.orbit.gm_m3_s2 * d_.mass_kg / inertia_;
+  g1_ = tip > 0.0 ? 0.5 + tip / d_.mass_kg : 0.5;
+  g2_ = tip > 0.0 ? 1.0 + 3.0 * tip / d_.mass_kg : 1.0;
   k_force_ = L * L * L / (2.0 * inertia_);
   circ_ = OrbitState{a, 0.0, 0.0, 0.0, mean_motion_, 0.0, d_.field_T};
   circ_inv_r_ = 1.0 / a;
@@ -38,6 +43,14 @@ Physics::Physics(const Params& p) : p_(p), d_(derive(p)) {
 Physics model_physics(const Params& p) { return Physics(model_params(p)); }
 
 Physics truth_physics(const Params& p) { return Physics(p); }
+
+std::vector<std::string> truth_effects(const Params& p) {
+  std::vector<std::string> out;
+  if (p.orbit.eccentricity > 0.0) out.emplace_back("elliptic_orbit");
+  if (p.field.corotating_plasma != 0) out.emplace_back("corotating_plasma");
+  if (p.tether.tip_mass_kg > 0.0) out.emplace_back("tip_mass");
+  return out;
+}
 
 OrbitState Physics::orbit(double t_s) const {
   const double a = p_.orbit.radius_m;
@@ -69,10 +82,12 @@ OrbitState Physics::orbit(double t_s) const {
 }
 
 namespace {
-// Bracket of Eq. 2/3: -rdot sin + r theta1dot cos + L/2 (theta1dot + theta2dot).
-inline double emf_bracket(const OrbitState& o, double s, double c, double L, double rate) {
-  return -o.r_dot_m_s * s + o.r_m * o.theta1_dot_rad_s * c +
-         0.5 * L * (o.theta1_dot_rad_s + rate);
+// Bracket of Eq. 2/3: -rdot sin + r (theta1dot - w_p) cos + L/2 (theta1dot - w_p + theta2dot),
+// w_p = omega_E with the corotating plasma, else 0 (the paper's bracket, bit for bit).
+inline double emf_bracket(const OrbitState& o, double s, double c, double L, double rate,
+                          double w_p) {
+  const double w_rel = o.theta1_dot_rad_s - w_p;
+  return -o.r_dot_m_s * s + o.r_m * w_rel * c + 0.5 * L * (w_rel + rate);
 }
 }  // namespace
 
@@ -80,7 +95,7 @@ Electrical Physics::electrical(double t_s, const TetherState& x, const ResistorI
   const OrbitState o = orbit(t_s);
   const double L = p_.tether.length_m;
   const double emf = o.field_T * L * emf_bracket(o, std::sin(x.theta_rad), std::cos(x.theta_rad), L,
-                                                 x.rate_rad_s);
+                                                 x.rate_rad_s, plasma_rad_s_);
   if (u.open_circuit) {
     return Electrical{emf, 0.0, 0.0, std::numeric_limits<double>::infinity()};
   }
@@ -94,7 +109,7 @@ double Physics::force_N(double t_s, const TetherState& x, const ResistorInput& u
   const OrbitState o = orbit(t_s);
   const double L = p_.tether.length_m;
   const double bracket = emf_bracket(o, std::sin(x.theta_rad), std::cos(x.theta_rad), L,
-                                     x.rate_rad_s);
+                                     x.rate_rad_s, plasma_rad_s_);
   return o.field_T * o.field_T * L * L / (u.res_u_ohm + d_.res_i_ohm) * bracket;
 }
 
@@ -111,9 +126,9 @@ double Physics::generalized_force_N_m(double t_s, const TetherState& x,
   // Eq. 9 divided by the inertia m_c L^2/3: k_arm = m_c (L/2) / I, k_grav = GM m_c / I.
   double acc = k_arm_ * (s * (o.r_ddot_m_s2 - o.r_m * o.theta1_dot_rad_s * o.theta1_dot_rad_s) -
                          c * (o.r_m * o.theta1_ddot_rad_s2 + 2.0 * o.r_dot_m_s * o.theta1_dot_rad_s)) -
-               o.theta1_ddot_rad_s2 + k_grav_ * s * inv_r * (0.5 * lr - lr * lr * c);
+               o.theta1_ddot_rad_s2 + k_grav_ * s * inv_r * (g1_ * lr - g2_ * lr * lr * c);
   // F_theta2 / I = -(B^2 L^3 / (2 Res I)) [bracket]  (Eqs. 3, 5)
-  acc -= o.field_T * o.field_T * k_force_ * inv_res * emf_bracket(o, s, c, L, rate);
+  acc -= o.field_T * o.field_T * k_force_ * inv_res * emf_bracket(o, s, c, L, rate, plasma_rad_s_);
   return TetherState{rate, acc};
 }
 

@@ -26,6 +26,35 @@
 // Model assumption: uniform tether (l_c = L/2, inertia about the pin m_c L^2/3), as in Eq. 9;
 // params tether.lc_fraction is fixed at 0.5 for that reason.
 //
+// Truth-plant effects (the ladder; each off by default, and then the code path is the paper's
+// bit for bit; model_physics() never has them: the controller's law is Eq. 13 on Eq. 9):
+//
+// Effect 2, corotating plasma (field.corotating_plasma = 1). The ionosphere rotates with the
+//   Earth at omega_E (field.earth_rotation_rad_s, sidereal 7.2921150e-5 rad/s, IERS Conventions
+//   2010, Table 1.2). The emf is the integral of (v - omega_E z x R) x B along the tether (the
+//   motional emf in the plasma's frame; e.g. Sanmartin, Martinez-Sanchez & Ahedo, J. Propulsion
+//   Power 9(3) 1993, and Bombardelli, Pelaez & Sanjurjo, "Analytical modeling of the
+//   electrodynamic tether", 2005, use v_rel = v - omega_E x r). For a prograde orbit in the
+//   equatorial plane of a non-tilted dipole, z x e_r = e_theta and z x b = b_perp, so
+//   (omega_E z x R) . b_perp = omega_E (r cos theta2 + s): the bracket of Eq. 2 becomes
+//       -rdot sin theta2 + r (theta1dot - omega_E) cos theta2 + L/2 (theta1dot - omega_E + theta2dot).
+//   The Lorentz force I L x B does not depend on the plasma's motion; only the current does.
+//   On a circle at rest the ED terms scale by (1 - omega_E/omega) = 0.9224 for the paper's orbit
+//   (-7.8 %), so an equilibrium at Res holds without it at (Res_u + Res_i)/(1 - omega_E/omega).
+//
+// Effect 7, tip mass (tether.tip_mass_kg = m_t > 0): a point mass at the free end. With
+//   S1 = int s dm = m_c L/2 + m_t L (= m l_c, l_c = S1 / (m_c + m_t) != L/2) and
+//   S2 = I = int s^2 dm = m_c L^2/3 + m_t L^2, Eq. 9 generalizes to (second-order gravity
+//   expansion of -GM int dm/|R| about the pin, as in the paper)
+//       I theta2ddot = S1 sin(theta2) (rddot - r theta1dot^2) - S1 cos(theta2) (r theta1ddot
+//                      + 2 rdot theta1dot) - I theta1ddot + GM sin(theta2) [S1/r^2 - 3 I cos(theta2)/r^3]
+//                      + F_theta2,
+//   F_theta2 = -F L/2 (the conducting tether carries the current, the tip mass does not).
+//   Checks: on a circle in open circuit the S1 terms cancel and theta2ddot = -3 omega^2 sin cos
+//   for any mass distribution (libration at sqrt(3) omega; libration_energy() still conserved);
+//   with current, the ED term is divided by I/I_0, I_0 = m_c L^2/3, so an equilibrium of the
+//   uniform tether at total resistance Res holds with the tip mass at Res I_0 / I.
+//
 // Contracts:
 //  - Physics is immutable after construction and cheap to copy; every method is a pure function
 //    of its arguments (time is an argument; nothing reads a clock).
@@ -37,6 +66,9 @@
 //  - Angles are not wrapped by the dynamics (theta2 is continuous); wrap_angle_rad() maps any
 //    angle to (-pi, pi].
 #pragma once
+
+#include <string>
+#include <vector>
 
 #include "common/params.hpp"
 
@@ -98,7 +130,7 @@ class Physics {
   // 1/2 thetadot^2 + 3/2 omega^2 sin^2 theta (energy per unit inertia m_c L^2/3, J/(kg m^2)),
   // conserved by Eq. 10 in open circuit; with current, d/dt = theta2dot F_theta2 / (m_c L^2/3).
   double libration_energy(const TetherState& x) const;
-  // m_c L^2 / 3, kg m^2.
+  // m_c L^2 / 3 (+ m_t L^2 with a tip mass), kg m^2.
   double inertia_kg_m2() const { return inertia_; }
 
  private:
@@ -113,6 +145,9 @@ class Physics {
   double k_arm_;        // m_c (L/2) / I
   double k_grav_;       // GM m_c / I
   double k_force_;      // L^3 / (2 I)
+  double plasma_rad_s_; // omega_E with the corotating plasma (effect 2), else 0
+  double g1_;           // S1 / (m_c L): 0.5 for the uniform tether (effect 7)
+  double g2_;           // 3 S2 / (m_c L^2): 1 for the uniform tether (effect 7)
   OrbitState circ_;     // the circular orbit (theta1 left at 0: Eq. 9 does not use it)
   double circ_inv_r_;   // 1 / r of the circular orbit
   TetherState eq9(const OrbitState& o, double inv_r, double s, double c, double rate,
@@ -127,6 +162,11 @@ Physics model_physics(const Params& p);
 // The plant's Physics: built from the truth (p's orbit, tether, field), the physics the plant
 // integrates. Identical to model_physics(p) when model_mismatch(p) is empty.
 Physics truth_physics(const Params& p);
+
+// The truth-plant effects switched on in p's truth (orbit, tether, field), in ladder order:
+// "elliptic_orbit" (orbit.eccentricity > 0), "corotating_plasma", "tip_mass". Empty: the paper's
+// Eq. 10 physics. The "physics" key of the programs' startup JSON and logs.
+std::vector<std::string> truth_effects(const Params& p);
 
 // One fixed RK4 step (Boost.Odeint runge_kutta4), input held constant over the step.
 // Implementation note: the four stage angles differ by h*rate; sin/cos of a stage angle within
