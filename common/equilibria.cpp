@@ -27,7 +27,7 @@ constexpr double kPi = std::numbers::pi;
 // c = Res_crit / Res (0 in open circuit).
 double crit_ratio(const Physics& ph, double res_total_ohm) {
   if (std::isinf(res_total_ohm)) return 0.0;
-  return ph.derived().critical_res_ohm / res_total_ohm;
+  return ph.derived().critical_res_ohm * ph.ed_rest_scale() / res_total_ohm;
 }
 
 double res_total_checked(const Physics& ph, double res_u_ohm) {
@@ -47,8 +47,9 @@ Linearization linearize(const Physics& ph, double theta_rad, double res_total_oh
   const double k = std::isinf(res_total_ohm)
                        ? 0.0
                        : 3.0 * d.field_T * d.field_T * L / (2.0 * d.mass_kg * res_total_ohm);
-  const double a = -3.0 * w * w * std::cos(2.0 * theta_rad) + k * r * w * std::sin(theta_rad);
-  const double kd = k * 0.5 * L;
+  const double a = -3.0 * w * w * std::cos(2.0 * theta_rad) +
+                   k * ph.ed_rest_scale() * r * w * std::sin(theta_rad);
+  const double kd = k * ph.ed_rate_scale() * 0.5 * L;
   Eigen::Matrix2d J;
   J << 0.0, 1.0, a, -kd;
   Eigen::EigenSolver<Eigen::Matrix2d> es(J, /*computeEigenvectors=*/false);
@@ -156,7 +157,7 @@ ResistanceResult equilibrium_resistance(const Physics& ph, double theta_rad) {
   const double l2r = ph.params().tether.length_m / (2.0 * ph.params().orbit.radius_m);
   const double s = std::sin(th);
   const double c = std::cos(th);
-  const double res = -ph.derived().critical_res_ohm * (c + l2r) / (s * c);
+  const double res = -ph.derived().critical_res_ohm * ph.ed_rest_scale() * (c + l2r) / (s * c);
   out.res_u_ohm = res - ph.derived().res_i_ohm;
   if (!(res > 0.0)) {
     std::snprintf(buf, sizeof buf,
@@ -187,7 +188,7 @@ ResistanceResult equilibrium_resistance(const Physics& ph, double theta_rad) {
 
 Eq12Approx eq12_approx(const Physics& ph, double res_u_ohm) {
   const double res = res_total_checked(ph, res_u_ohm);
-  const double crit = ph.derived().critical_res_ohm;
+  const double crit = ph.derived().critical_res_ohm * ph.ed_rest_scale();
   const double l2r = ph.params().tether.length_m / (2.0 * ph.params().orbit.radius_m);
   Eq12Approx a{};
   a.res_total_ohm = res;

@@ -21,6 +21,11 @@
 // circuit: undamped centre) or det = 0 to rounding (|det| <= 1e-12 times the magnitude of a's
 // two terms: a fold). `stable` == (stability == Stable).
 //
+// Truth effects (common/physics.hpp): with the corotating plasma or a tip mass the ED terms
+// scale (Physics::ed_rest_scale, ed_rate_scale; 1 when off): Res_crit above becomes
+// Res_crit * ed_rest_scale, the k r w sin(th) term of a likewise, and k_d becomes
+// k_d * ed_rate_scale. Everything here then holds for that truth as written.
+//
 // Eq. 12 approximations (Res compared with Res_crit):
 //   cos(th) ~ -L/(2r)                           (two roots near +-90 deg, any Res)
 //   sin(th) ~ -Res_crit / Res, if Res > Res_crit (two more roots in (-180, 0))

@@ -35,6 +35,9 @@ Physics::Physics(const Params& p) : p_(p), d_(derive(p)) {
   k_grav_ = p_.orbit.gm_m3_s2 * d_.mass_kg / inertia_;
   g1_ = tip > 0.0 ? 0.5 + tip / d_.mass_kg : 0.5;
   g2_ = tip > 0.0 ? 1.0 + 3.0 * tip / d_.mass_kg : 1.0;
+  if (tip > 0.0) ed_rate_scale_ = d_.mass_kg * L * L / 3.0 / inertia_;
+  ed_rest_scale_ = ed_rate_scale_;
+  if (plasma_rad_s_ != 0.0) ed_rest_scale_ *= 1.0 - plasma_rad_s_ / d_.omega_rad_s;
   k_force_ = L * L * L / (2.0 * inertia_);
   circ_ = OrbitState{a, 0.0, 0.0, 0.0, mean_motion_, 0.0, d_.field_T};
   circ_inv_r_ = 1.0 / a;

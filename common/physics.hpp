@@ -130,6 +130,13 @@ class Physics {
   // 1/2 thetadot^2 + 3/2 omega^2 sin^2 theta (energy per unit inertia m_c L^2/3, J/(kg m^2)),
   // conserved by Eq. 10 in open circuit; with current, d/dt = theta2dot F_theta2 / (m_c L^2/3).
   double libration_energy(const TetherState& x) const;
+  // How the truth effects scale the ED terms of Eq. 10 on the circle (1.0 exactly when off):
+  // theta2ddot = -3 w^2 sin cos - (3 B^2 L / (2 m_c Res)) [ ed_rest_scale() w (r cos + L/2)
+  //              + ed_rate_scale() L/2 theta2dot ],
+  // ed_rate_scale = I_0 / I (tip mass), ed_rest_scale = (1 - w_p / w) I_0 / I (w_p = omega_E with
+  // the corotating plasma). Eq. 11 and its linearization (common/equilibria.hpp) use them.
+  double ed_rest_scale() const { return ed_rest_scale_; }
+  double ed_rate_scale() const { return ed_rate_scale_; }
   // m_c L^2 / 3 (+ m_t L^2 with a tip mass), kg m^2.
   double inertia_kg_m2() const { return inertia_; }
 
@@ -148,6 +155,8 @@ class Physics {
   double plasma_rad_s_; // omega_E with the corotating plasma (effect 2), else 0
   double g1_;           // S1 / (m_c L): 0.5 for the uniform tether (effect 7)
   double g2_;           // 3 S2 / (m_c L^2): 1 for the uniform tether (effect 7)
+  double ed_rest_scale_ = 1.0;
+  double ed_rate_scale_ = 1.0;
   OrbitState circ_;     // the circular orbit (theta1 left at 0: Eq. 9 does not use it)
   double circ_inv_r_;   // 1 / r of the circular orbit
   TetherState eq9(const OrbitState& o, double inv_r, double s, double c, double rate,

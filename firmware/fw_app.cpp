@@ -358,6 +358,7 @@ Json summary_json(const Runner& r, const FwOptions& o, const can::Bus& bus,
   j["bus_tx_queue_full"] = bc.tx_queue_full;
   j["bus_tx_errors"] = bc.tx_errors;
   j["wall_s"] = fixed(wall_s, 3);
+  j["physics"] = truth_effects(model_params(o.params));  // the model's effects; [] = the paper's
   if (o.keys.any()) {  // only with --key-file: the summary without keys is as before
     const can::secoc::VerifierCounters& ac = r.node.auth_counters();
     Json rej = Json::object();
@@ -620,8 +621,13 @@ int run_fw(const FwOptions& o, const std::atomic<bool>& stop) {
   log->info("bus {} target {:.4f} deg (Res_u* {:.2f} Ohm) wn {} zeta {} initial mode {}", o.bus,
             o.params.controller.target_deg, ctl.target_res_u_ohm(), ctl.wn_rad_s(), ctl.zeta(),
             can::to_string(to_wire(o.mode)));
-  log->info("physics: model (the controller's model.* parameters; {} differ from the truth)",
-            model_mismatch(o.params).size());
+  {
+    std::string effects;
+    for (const std::string& e : truth_effects(ph.params())) effects += (effects.empty() ? "" : ", ") + e;
+    log->info("physics: model (the controller's model.* parameters; {} differ from the truth); "
+              "effects in the model: {}", model_mismatch(o.params).size(),
+              effects.empty() ? "none (Eq. 13 on the paper's Eq. 9/10)" : effects);
+  }
   log->info("faults: stale after {} cycles, recover after {}, actuator mismatch after {}",
             o.limits.stale_cycles, o.limits.recover_cycles, o.limits.actuator_mismatch_cycles);
   Runner run{o, ctl, *node, pump, *tel, *log, stop, start_ns};

@@ -206,6 +206,14 @@ int parse(int argc, char** argv, Options& o) {
   return -1;
 }
 
+// "a, b" or "none (the paper's Eq. 9/10 physics)".
+std::string effects_text(const std::vector<std::string>& e) {
+  if (e.empty()) return "none (the paper's Eq. 9/10 physics)";
+  std::string s;
+  for (const std::string& x : e) s += (s.empty() ? "" : ", ") + x;
+  return s;
+}
+
 // A number for the summary; NaN (no value) is written as null.
 double or_nan(bool have, double v) { return have ? v : std::nan(""); }
 
@@ -272,6 +280,7 @@ Json summary_json(const Options& o, const char* reason, const plant::PlantNode& 
     j["auth"] = {{"verified", ac.verified_total()}, {"rejected", std::move(rej)}};
   }
   j["bus_log_write_errors"] = bus_log_write_errors;
+  j["physics"] = truth_effects(o.params);  // the truth effects switched on; [] = the paper's
   return j;
 }
 
@@ -327,7 +336,8 @@ int run(const Options& o) {
   }
   plant::RunStats stats;
 
-  spdlog::info("physics: truth (orbit.*, tether.*, field.*; the controller's model.* is not used)");
+  spdlog::info("physics: truth (orbit.*, tether.*, field.*; the controller's model.* is not used); "
+               "effects on: {}", effects_text(truth_effects(o.params)));
   spdlog::info("bus {} mode {} time scale {} from {} deg step {} s sensor period {} s duration {} s", bus.name(),
                o.lockstep ? "lockstep" : "real time", o.time_scale, o.from_deg, o.params.plant.step_s,
                o.params.sensor.period_s, o.duration_s);

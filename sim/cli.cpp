@@ -268,6 +268,15 @@ std::string mismatch_text(const Params& p) {
   return s + "\n";
 }
 
+// One text line naming the truth effects switched on (common/physics.hpp), or "".
+std::string effects_text(const Params& p) {
+  const auto e = truth_effects(p);
+  if (e.empty()) return "";
+  std::string s = "  truth plant effects on (the controller's model has none):";
+  for (std::size_t i = 0; i < e.size(); ++i) s += (i == 0 ? " " : ", ") + e[i];
+  return s + "\n";
+}
+
 // ----- CSV -------------------------------------------------------------------------------
 
 class CsvFile {
@@ -511,6 +520,7 @@ int run_natural(const NaturalCmd& cmd, std::ostream& out) {
     j["rtol"] = jnum(rtol);
     j["integrator"] = to_string(method);
     j["steps"] = r.steps;
+    j["physics"] = truth_effects(p);
     if (csv) {
       j["csv"] = cmd.csv;
       j["csv_rows"] = csv->rows();
@@ -525,6 +535,7 @@ int run_natural(const NaturalCmd& cmd, std::ostream& out) {
   };
   out << "natural damping: at rest at " << fixed(from_deg, 3) << " deg, Res_u stepped to "
       << num(res_u) << " Ohm, " << num(days) << " days\n";
+  out << effects_text(p);
   out << "  heads for the equilibrium at " << fixed(rad_to_deg(r.target_theta_rad), 3)
       << " deg; swings between " << fixed(rad_to_deg(r.min_theta_rad), 2) << " and "
       << fixed(rad_to_deg(r.max_theta_rad), 2) << " deg\n";
@@ -645,6 +656,7 @@ int run_maneuver(const ManeuverCmd& cmd, std::ostream& out) {
     j["saturated_s"] = jnum(r.saturated_s);
     j["steps"] = r.steps;
     j["model_mismatch"] = mismatch_json(p);
+    j["physics"] = truth_effects(p);
     if (csv) {
       j["csv"] = cmd.csv;
       j["csv_rows"] = csv->rows();
@@ -668,7 +680,7 @@ int run_maneuver(const ManeuverCmd& cmd, std::ostream& out) {
     out << "  the controller's model orbit is circular (model.orbit_eccentricity = 0): Eq. 13 "
            "as on a circle, against an elliptic truth\n";
   }
-  out << mismatch_text(p);
+  out << mismatch_text(p) << effects_text(p);
   if (r.settled) {
     out << "  within 0.1 deg of the target after " << fixed(r.settle_time_s / kHour_s, 2)
         << " h; final angle " << fixed(rad_to_deg(r.final_theta_rad), 3) << " deg\n";
@@ -690,6 +702,120 @@ int run_maneuver(const ManeuverCmd& cmd, std::ostream& out) {
     out << "; the command was clamped (saturated) for " << fixed(r.saturated_s, 0) << " s\n";
   }
   if (csv) out << "  wrote " << csv->rows() << " rows to " << cmd.csv << '\n';
+  return kExitOk;
+}
+
+// ----- ladder ----------------------------------------------------------------------------
+
+struct LadderCmd : NumCmd {
+  NumOpt *hours = nullptr, *dt = nullptr, *tip = nullptr;
+};
+
+void add_ladder(CLI::App& app, LadderCmd& cmd) {
+  auto* sub = add_command(
+      app, cmd.c, "ladder",
+      "the paper's three maneuvers (-82.82 -> -14.08 and -165.93 -> -14.08 at wn 1.7e-4, -176 -> "
+      "-100 at wn 1e-3, zeta 1) under the Eq. 13 law of the controller's model, against the truth "
+      "plant on every rung of the effect ladder (none, each effect alone, all together): settle "
+      "time, final error, Res_u range and saturation as a Markdown table (the README's)");
+  cmd.hours = &add_num(sub, cmd.nums, "--hours", "H", "duration of each maneuver (default 25)");
+  cmd.dt = &add_num(sub, cmd.nums, "--dt", "S", "RK4 step and control period (default plant.step_s = 1)");
+  cmd.tip = &add_num(sub, cmd.nums, "--tip-mass-kg", "KG",
+                     "tip mass of the tip_mass rung (default 1; the range of tether.tip_mass_kg)");
+}
+
+struct Rung {
+  std::string name;
+  std::vector<std::string> sets;  // --set assignments applied on top of the loaded parameters
+};
+
+int run_ladder(const LadderCmd& cmd, std::ostream& out) {
+  const Params base = load_params(cmd.c);
+  require_circular(base, "the paper's three maneuvers (equilibria of Eq. 11)");
+  const double hours = in_range(*cmd.hours, cmd.hours->value_or(25.0), 0.0, kMaxHours, true, "h");
+  const double dt = as_param(*cmd.dt, base.plant.step_s, "plant.step_s");
+  if (hours * kHour_s / dt * 12.0 > kMaxSteps) {
+    usage_error("--hours " + num(hours) + " with --dt " + num(dt) + " is more than " +
+                num(kMaxSteps) + " steps over the ladder's 12 maneuvers");
+  }
+  const double tip = as_param(*cmd.tip, 1.0, "tether.tip_mass_kg");
+  if (!(tip > 0.0)) usage_error("--tip-mass-kg " + num(tip) + ": the tip_mass rung needs a mass > 0");
+  const std::string tip_set = "tether.tip_mass_kg=" + num(tip, 17);
+  const std::vector<Rung> rungs{{"none (the paper's physics)", {}},
+                                {"corotating_plasma", {"field.corotating_plasma=1"}},
+                                {"tip_mass " + num(tip) + " kg", {tip_set}},
+                                {"all of them", {"field.corotating_plasma=1", tip_set}}};
+  struct Case {
+    double from_deg, to_deg, wn;
+  };
+  const Case cases[] = {{-82.82, -14.08, 1.7e-4}, {-165.93, -14.08, 1.7e-4}, {-176.0, -100.0, 1e-3}};
+  Json rows = Json::array();
+  std::string table =
+      "| truth effects | maneuver | wn (rad/s) | settled (0.1 deg) | settle time (h) | final error "
+      "(deg) | Res_u commanded (Ohm) | Eq. 13 unclamped (Ohm) | saturated (s) | truth Res_u at "
+      "target (Ohm) |\n|---|---|---|---|---|---|---|---|---|---|\n";
+  for (const Rung& rung : rungs) {
+    Params p = base;
+    for (const std::string& a : rung.sets) {
+      ConfigError e;
+      if (!apply_set(p, a, e) || !validate(p, e)) usage_error(e.message);
+    }
+    const Physics truth = truth_physics(p);
+    const Physics model = model_physics(p);
+    for (const Case& c : cases) {
+      const ResistanceResult want = equilibrium_resistance(model, deg_to_rad(c.to_deg));
+      if (!want.feasible) {
+        infeasible("target " + num(c.to_deg) + " deg cannot be held by the model: " + want.reason);
+      }
+      const ResistanceResult truth_need = equilibrium_resistance(truth, deg_to_rad(c.to_deg));
+      const ControlGains g = ControlGains::from(1.0, c.wn);
+      const ManeuverResult r = simulate_maneuver(truth, model, deg_to_rad(c.from_deg),
+                                                 deg_to_rad(c.to_deg), g, hours * kHour_s, dt,
+                                                 {}, 0.0);
+      const double err_deg = rad_to_deg(wrap_angle_rad(r.final_theta_rad - deg_to_rad(c.to_deg)));
+      Json j;
+      j["rung"] = rung.name;
+      j["physics"] = truth_effects(p);
+      j["from_deg"] = jnum(c.from_deg);
+      j["to_deg"] = jnum(c.to_deg);
+      j["wn_rad_s"] = jnum(c.wn);
+      j["settled"] = r.settled;
+      j["settle_time_h"] = jnum(r.settle_time_s / kHour_s);
+      j["final_error_deg"] = jnum(err_deg);
+      j["min_res_u_ohm"] = jnum(r.min_res_u_ohm);
+      j["max_res_u_ohm"] = jnum(r.max_res_u_ohm);
+      j["min_res_u_unclamped_ohm"] = jnum(r.min_res_u_unclamped_ohm);
+      j["max_res_u_unclamped_ohm"] = jnum(r.max_res_u_unclamped_ohm);
+      j["saturated_s"] = jnum(r.saturated_s);
+      j["model_target_res_u_ohm"] = jnum(want.res_u_ohm);
+      j["truth_target_res_u_ohm"] = jnum(truth_need.res_u_ohm);
+      rows.push_back(j);
+      table += "| " + rung.name + " | " + fixed(c.from_deg, 2) + " -> " + fixed(c.to_deg, 2) +
+               " | " + num(c.wn) + " | " + (r.settled ? "yes" : "**NO**") + " | " +
+               (r.settled ? fixed(r.settle_time_s / kHour_s, 2)
+                          : "never (> 0.1 deg at " + fixed(r.settle_time_s / kHour_s, 1) + " h)") +
+               " | " + fixed(err_deg, 3) + " | " + fixed(r.min_res_u_ohm, 1) + " .. " +
+               fixed(r.max_res_u_ohm, 1) + " | " + fixed(r.min_res_u_unclamped_ohm, 1) + " .. " +
+               fixed(r.max_res_u_unclamped_ohm, 1) + " | " + fixed(r.saturated_s, 0) + " | " +
+               fixed(truth_need.res_u_ohm, 1) + " |\n";
+    }
+  }
+  if (cmd.c.json) {
+    Json j;
+    j["hours"] = jnum(hours);
+    j["dt_s"] = jnum(dt);
+    j["zeta"] = 1.0;
+    j["model_mismatch"] = mismatch_json(base);
+    j["rows"] = std::move(rows);
+    print_json(out, j);
+    return kExitOk;
+  }
+  out << "Eq. 13 (zeta = 1) on the controller's model (model.*, no effects) against the truth "
+         "plant, "
+      << num(hours) << " h at dt = " << num(dt) << " s; model Res_u* for -14.08 deg = "
+      << fixed(equilibrium_resistance(model_physics(base), deg_to_rad(-14.08)).res_u_ohm, 1)
+      << " Ohm\n"
+      << mismatch_text(base) << table;
   return kExitOk;
 }
 
@@ -861,6 +987,7 @@ int run_gains(const GainsCmd& cmd, std::ostream& out) {
     j["path_crosses_singular"] = g.path_crosses_singular;
     j["check"] = check;
     j["model_mismatch"] = mismatch_json(p);
+    j["physics"] = truth_effects(p);
     print_json(out, j);
     return kExitOk;
   }
@@ -989,6 +1116,7 @@ int run_cli(int argc, const char* const* argv) {
     PhaseCmd ph;
     GainsCmd ga;
     ParamsCmd pa;
+    LadderCmd la;
     add_equilibria(app, eq);
     add_resistance(app, rs);
     add_natural(app, na);
@@ -996,6 +1124,7 @@ int run_cli(int argc, const char* const* argv) {
     add_phase(app, ph);
     add_gains(app, ga);
     add_params(app, pa);
+    add_ladder(app, la);
     if (argc > 1 && argv[1][0] != '-') {
       std::string names;
       bool known = false;
@@ -1009,7 +1138,7 @@ int run_cli(int argc, const char* const* argv) {
       }
     }
     if (const int rc = cli::parse_or_exit_code(app, argc, argv, kProgram); rc >= 0) return rc;
-    for (Common* c : {&eq.c, &rs.c, &na.c, &ma.c, &ph.c, &ga.c}) c->note = &std::cerr;
+    for (Common* c : {&eq.c, &rs.c, &na.c, &ma.c, &ph.c, &ga.c, &la.c}) c->note = &std::cerr;
     int rc = kExitIo;
     if (app.got_subcommand("equilibria")) rc = run_equilibria(eq, out);
     else if (app.got_subcommand("resistance")) rc = run_resistance(rs, out);
@@ -1018,6 +1147,7 @@ int run_cli(int argc, const char* const* argv) {
     else if (app.got_subcommand("phase")) rc = run_phase(ph, out);
     else if (app.got_subcommand("gains")) rc = run_gains(ga, out);
     else if (app.got_subcommand("params")) rc = run_params(pa, out);
+    else if (app.got_subcommand("ladder")) rc = run_ladder(la, out);
     out.flush();
     if (!out) {
       cli::print_error(kProgram, "writing standard output failed");

@@ -260,5 +260,45 @@ TEST(TipMass, MatchesNewtonianTorqueOfExactGravityOnAnEllipse) {
   }
 }
 
+// ---------------------------------------------------------------- equilibria of the truth
+
+// Eq. 11 and its linearization for a truth with effects (ed_rest_scale, ed_rate_scale) agree
+// with the full Eq. 9 dynamics: every root is a rest point of Physics::derivatives and the
+// Jacobian equals a central finite difference of it.
+TEST(TruthEquilibria, RootsAndJacobianMatchTheTruthDynamics) {
+  for (const Params& p : {with_plasma(), with_tip(25.0), [] {
+         Params q = with_plasma();
+         q.tether.tip_mass_kg = 10.0;
+         return q;
+       }()}) {
+    const Physics ph(p);
+    EXPECT_NE(ph.ed_rest_scale(), 1.0);
+    const double w2 = ph.derived().omega_rad_s * ph.derived().omega_rad_s;
+    for (double res_u : {545.8, 200.0, 1000.0}) {
+      const ResistorInput u{false, res_u};
+      const auto eqs = equilibria(ph, res_u);
+      ASSERT_EQ(eqs.size(), 4u);
+      for (const Equilibrium& eq : eqs) {
+        EXPECT_NEAR(ph.derivatives(0.0, TetherState{eq.theta_rad, 0.0}, u).rate_rad_s, 0.0,
+                    1e-12 * w2);
+        const Linearization lin = linearize(ph, eq.theta_rad, res_u + ph.derived().res_i_ohm);
+        const double h = 1e-6;
+        const double da =
+            (ph.derivatives(0.0, TetherState{eq.theta_rad + h, 0.0}, u).rate_rad_s -
+             ph.derivatives(0.0, TetherState{eq.theta_rad - h, 0.0}, u).rate_rad_s) / (2 * h);
+        const double hr = 1e-7;
+        const double dr = (ph.derivatives(0.0, TetherState{eq.theta_rad, hr}, u).rate_rad_s -
+                           ph.derivatives(0.0, TetherState{eq.theta_rad, -hr}, u).rate_rad_s) /
+                          (2 * hr);
+        EXPECT_NEAR(lin.jacobian[2], da, 1e-6 * w2);
+        EXPECT_NEAR(lin.jacobian[3], dr, 1e-6 * std::abs(dr));
+      }
+      // The inverse gives back the resistance at the stable root near -14 deg (or its branch).
+      const ResistanceResult rr = equilibrium_resistance(ph, eqs[2].theta_rad);
+      EXPECT_NEAR(rr.res_u_ohm, res_u, 1e-6 * res_u);
+    }
+  }
+}
+
 }  // namespace
 }  // namespace tether

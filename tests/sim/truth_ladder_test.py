@@ -1,0 +1,102 @@
+#!/usr/bin/python3
+"""tether-sim and the truth plant's effects (real binary):
+  * `ladder --json`: the paper's three maneuvers on every rung; the paper's rung reproduces the
+    paper-case numbers, each rung names its effects in "physics", and the truth's resistance at
+    the target follows the effect's scaling law (hand derivation, not the program's);
+  * the text table has one Markdown row per rung and maneuver;
+  * `maneuver`/`natural`/`gains --json` carry the "physics" key;
+  * bad requests are one "tether-sim: error:" line with the documented exit code.
+Usage: truth_ladder_test.py PATH_TO_TETHER_SIM
+"""
+import json
+import math
+import subprocess
+import sys
+
+failures = []
+
+
+def check(what, ok, detail=""):
+    print(("ok: " if ok else "FAIL: ") + what + ("" if ok else f" ({detail})"))
+    if not ok:
+        failures.append(what)
+
+
+def run(sim, *args):
+    return subprocess.run([sim, *args], capture_output=True, text=True, timeout=120)
+
+
+def main():
+    sim = sys.argv[1]
+    r = run(sim, "ladder", "--json")
+    check("ladder --json exits 0", r.returncode == 0, r.stderr)
+    j = json.loads(r.stdout)
+    rows = j["rows"]
+    check("12 rows: 4 rungs x 3 maneuvers", len(rows) == 12, len(rows))
+    paper = [x for x in rows if x["physics"] == []]
+    check("the paper's rung has 3 rows", len(paper) == 3, len(paper))
+    # Paper cases at dt = 1 s (README): 14.54 h, 15.98 h, 2.48 h; all settle.
+    for row, settle_h in zip(paper, (14.54, 15.98, 2.48)):
+        check(f"paper rung {row['from_deg']} -> {row['to_deg']} settles in {settle_h} h",
+              row["settled"] and abs(row["settle_time_h"] - settle_h) < 0.02, row)
+        check("paper rung: truth and model need the same Res_u",
+              row["truth_target_res_u_ohm"] == row["model_target_res_u_ohm"], row)
+    # Hand derivation: corotation scales the ED terms at rest by k = 1 - w_E/w, so the truth
+    # holds the target at k (Res_u* + Res_i) - Res_i.
+    w = math.sqrt(3.986004418e14 / 7671.0e3 ** 3)
+    k = 1.0 - 7.2921150e-5 / w
+    res_i = 27.4e-9 * 5000.0 / (math.pi * 1e-6)
+    rot = [x for x in rows if x["physics"] == ["corotating_plasma"]]
+    check("the corotating rung has 3 rows", len(rot) == 3, len(rot))
+    for row in rot:
+        want = k * (row["model_target_res_u_ohm"] + res_i) - res_i
+        check(f"corotating truth Res_u at {row['to_deg']} deg = k (Res_u* + Res_i) - Res_i",
+              abs(row["truth_target_res_u_ohm"] - want) < 1e-6 * want, (row, want))
+    # Tip mass m_t: the ED terms divided by I/I_0 = 1 + 3 m_t/m_c.
+    m_c = 2700.0 * math.pi * 1e-6 * 5000.0
+    tip = [x for x in rows if x["physics"] == ["tip_mass"]]
+    check("the tip-mass rung has 3 rows", len(tip) == 3, len(tip))
+    for row in tip:
+        want = (row["model_target_res_u_ohm"] + res_i) / (1.0 + 3.0 * 1.0 / m_c) - res_i
+        check(f"tip-mass truth Res_u at {row['to_deg']} deg = (Res_u* + Res_i) I_0/I - Res_i",
+              abs(row["truth_target_res_u_ohm"] - want) < 1e-6 * want, (row, want))
+    both = [x for x in rows if x["physics"] == ["corotating_plasma", "tip_mass"]]
+    check("the all-effects rung has 3 rows", len(both) == 3, len(both))
+
+    r = run(sim, "ladder", "--hours", "3")
+    lines = [x for x in r.stdout.splitlines() if x.startswith("| ") and "->" in x]
+    check("text table: 12 Markdown rows", r.returncode == 0 and len(lines) == 12, r.stdout)
+
+    for args, want in (
+            (("maneuver", "--from", "-82.82", "--hours", "1", "--json"), []),
+            (("maneuver", "--from", "-82.82", "--hours", "1", "--json", "--set", "field.corotating_plasma=1"),
+             ["corotating_plasma"]),
+            (("natural", "--days", "0.1", "--json", "--set", "tether.tip_mass_kg=2"), ["tip_mass"]),
+            (("gains", "--from", "-82.82", "--to", "-14.08", "--json"), [])):
+        r = run(sim, *args)
+        ok = r.returncode == 0
+        got = json.loads(r.stdout).get("physics") if ok else None
+        check(f"{' '.join(args)}: physics = {want}", ok and got == want, (r.returncode, got, r.stderr))
+    r = run(sim, "maneuver", "--from", "-82.82", "--hours", "1", "--set", "field.corotating_plasma=1")
+    check("maneuver text names the effect", "truth plant effects on" in r.stdout and
+          "corotating_plasma" in r.stdout, r.stdout)
+
+    for args, code in ((("ladder", "--tip-mass-kg", "0"), 2), (("ladder", "--tip-mass-kg", "-1"), 2),
+                       (("ladder", "--set", "orbit.eccentricity=0.01"), 3), (("ladder", "--hours", "nan"), 2),
+                       (("maneuver", "--from", "-82.82", "--set", "field.corotating_plasma=2"), 2),
+                       (("maneuver", "--from", "-82.82", "--set", "field.corotating_plasma=0.5"), 2),
+                       (("maneuver", "--from", "-82.82", "--set", "tether.tip_mass_kg=-1"), 2)):
+        r = run(sim, *args)
+        err = r.stderr.splitlines()
+        check(f"{' '.join(args)}: exit {code}, one error line",
+              r.returncode == code and len(err) == 1 and err[0].startswith("tether-sim: error: "),
+              (r.returncode, r.stderr))
+
+    if failures:
+        print(f"{len(failures)} check(s) failed")
+        return 1
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
