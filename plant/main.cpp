@@ -281,6 +281,11 @@ Json summary_json(const Options& o, const char* reason, const plant::PlantNode& 
   }
   j["bus_log_write_errors"] = bus_log_write_errors;
   j["physics"] = truth_effects(o.params);  // the truth effects switched on; [] = the paper's
+  Json mm = Json::object();  // {"tether.length_m": {"model": 5000, "truth": 5500}}; {} = none
+  for (const ModelMismatch& m : model_mismatch(o.params)) {
+    mm[std::string(m.truth_key)] = Json{{"model", m.model}, {"truth", m.truth}};
+  }
+  j["model_mismatch"] = std::move(mm);
   return j;
 }
 

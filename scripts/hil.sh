@@ -5,7 +5,7 @@
 #
 #   scripts/hil.sh [--from DEG] [--to DEG] [--wn RAD_S] [--zeta Z] [--hours H]
 #                  [--lockstep | --time-scale S] [--period-s P] [--bus SPEC] [--json]
-#                  [--build-dir DIR] [--no-setup] [--no-plot]
+#                  [--build-dir DIR] [--no-setup] [--no-plot] [--set SECTION.KEY=VALUE]...
 #
 # Steps: scripts/setup.sh (apt packages, idempotent); builds tether-plant tether-fw tether-cmd
 # tether-sim in build/ when one is missing; picks the bus (vcan0 if present or creatable with
@@ -19,6 +19,9 @@
 # on a loaded 2-core host misses samples. --lockstep runs as fast as the two processes can
 # exchange frames (period 1 s unless --period-s), deterministically. With --json the last line
 # of output is one JSON object. Both processes are stopped on every exit path (trap).
+# --set (repeatable) goes to both processes: truth keys (orbit.*, tether.*, field.*) move the
+# plant, model.* keys the controller; the summary names the model/truth mismatch and the truth
+# plant's effects.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 ROOT=$PWD
@@ -26,8 +29,9 @@ ROOT=$PWD
 FROM=-82.82 TO=-14.08 WN=1.7e-4 ZETA=1 HOURS=25
 LOCKSTEP=0 TIME_SCALE=1800 TIME_SCALE_GIVEN=0 BUS="" JSON=0 SETUP=1 PLOT=1 PERIOD=""
 BUILD_DIR=${TETHER_BUILD_DIR:-build}
+EXTRA_SET=()
 
-usage() { sed -n '2,19p' "$0" | sed 's/^# \{0,1\}//'; }
+usage() { sed -n '2,24p' "$0" | sed 's/^# \{0,1\}//'; }
 die() { echo "hil: error: $*" >&2; exit 2; }
 is_number() { [[ $1 =~ ^[+-]?([0-9]+\.?[0-9]*|\.[0-9]+)([eE][+-]?[0-9]+)?$ ]]; }
 need_value() { [[ $# -ge 2 && -n $2 ]] || die "$1 needs a value"; }
@@ -47,6 +51,7 @@ while [[ $# -gt 0 ]]; do
     --build-dir) need_value "$@"; BUILD_DIR=$2; shift 2 ;;
     --no-setup) SETUP=0; shift ;;
     --no-plot) PLOT=0; shift ;;
+    --set) need_value "$@"; [[ $2 == *=* ]] || die "--set '$2' is not SECTION.KEY=VALUE"; EXTRA_SET+=(--set "$2"); shift 2 ;;
     -h|--help) usage; exit 0 ;;
     *) die "unknown option '$1' (see --help)" ;;
   esac
@@ -109,7 +114,7 @@ fi
 # ---- run --------------------------------------------------------------------------------
 OUT=$ROOT/out/hil-$(date +%Y%m%d-%H%M%S)-$$
 mkdir -p "$OUT"
-PERIOD_SET=(--set "controller.period_s=$PERIOD" --set "sensor.period_s=$PERIOD")
+PERIOD_SET=(--set "controller.period_s=$PERIOD" --set "sensor.period_s=$PERIOD" ${EXTRA_SET[@]+"${EXTRA_SET[@]}"})
 DURATION=$(awk -v h="$HOURS" 'BEGIN{printf "%.3f", h * 3600}')
 if [[ $LOCKSTEP == 1 ]]; then
   TIMING=(--lockstep)

@@ -49,6 +49,7 @@ def summarize(out, bus, frm, to, wn, zeta, wall_s, lockstep, time_scale):
         "out_dir": out, "plant_csv": os.path.join(out, "plant.csv"),
         "controller_csv": os.path.join(out, "controller.csv"),
         "bus_log": os.path.join(out, "bus.log"), "plot": None,
+        "physics": pj.get("physics"), "model_mismatch": pj.get("model_mismatch"),
     }
 
 
@@ -96,6 +97,13 @@ def summary_lines(s):
         f"  final theta2 {f(s['final_theta_deg'], '.4f')} deg, error {f(s['final_error_deg'], '+.4f')} deg after {s['sim_time_h']:.2f} h",
         f"  Res_u range {f(s['min_res_u_ohm'], '.1f')} .. {f(s['max_res_u_ohm'], '.1f')} Ohm",
         f"  cycle slips {s['cycle_slips']}, frames rejected by the plant {s['frames_rejected_by_plant']}, wall time {s['wall_s']:.1f} s",
+        "  truth plant effects: " + (", ".join(s["physics"]) if s["physics"] else
+                                     "none (the paper's physics)" if s["physics"] is not None else "n/a"),
+        "  model/truth mismatch: " + ("; ".join(f"{k} truth {v['truth']:g}, model {v['model']:g}"
+                                                for k, v in s["model_mismatch"].items())
+                                      if s["model_mismatch"] else
+                                      "none (the controller's model is the truth)"
+                                      if s["model_mismatch"] is not None else "n/a"),
         f"  plant CSV      {s['plant_csv']}",
         f"  controller CSV {s['controller_csv']}",
         f"  bus log        {s['bus_log']}",

@@ -21,7 +21,7 @@ KEYS = ["node", "stop_reason", "bus", "lockstep", "time_scale", "sim_time_s", "w
         "cycle_slips", "controller_mode", "controller_restarts_seen", "setpoints", "setpoints_rejected",
         "setpoints_clamped", "setpoint_loss_events", "faults_applied", "faults_cleared", "faults_rejected",
         "frames_rejected", "rejected", "tx_frames", "rx_frames", "tx_errors", "rx_errors", "csv_write_errors",
-        "bus_log_write_errors", "physics"]
+        "bus_log_write_errors", "physics", "model_mismatch"]
 
 failures = []
 

@@ -44,7 +44,25 @@ def test_the_summary_keys_stay_those_of_hil_json(tmp_path):
         "settle_time_h", "settled", "final_theta_deg", "final_error_deg", "min_res_u_ohm", "max_res_u_ohm",
         "cycle_slips", "bus", "wall_s", "mode", "time_scale", "from_deg", "to_deg", "wn_rad_s", "zeta",
         "sim_time_h", "plant_rows", "controller_rows", "frames_rejected_by_plant", "samples_skipped",
-        "controller_final_mode", "out_dir", "plant_csv", "controller_csv", "bus_log", "plot"]
+        "controller_final_mode", "out_dir", "plant_csv", "controller_csv", "bus_log", "plot",
+        "physics", "model_mismatch"]
+
+
+def test_the_summary_names_the_truth_effects_and_the_model_truth_mismatch(tmp_path):
+    write_run(tmp_path, {"settle_time_s": 10, "physics": ["corotating_plasma"],
+                         "model_mismatch": {"tether.length_m": {"model": 5000.0, "truth": 5500.0}}})
+    s = summary(tmp_path)
+    assert s["physics"] == ["corotating_plasma"]
+    lines = hil.summary_lines(s)
+    assert "  truth plant effects: corotating_plasma" in lines
+    assert "  model/truth mismatch: tether.length_m truth 5500, model 5000" in lines
+    write_run(tmp_path, {"settle_time_s": 10, "physics": [], "model_mismatch": {}})
+    lines = hil.summary_lines(summary(tmp_path))
+    assert "  truth plant effects: none (the paper's physics)" in lines
+    assert "  model/truth mismatch: none (the controller's model is the truth)" in lines
+    write_run(tmp_path, {"settle_time_s": 10})  # an older plant without the keys
+    lines = hil.summary_lines(summary(tmp_path))
+    assert "  truth plant effects: n/a" in lines and "  model/truth mismatch: n/a" in lines
 
 
 def test_hil_command_line_errors_are_one_line_and_exit_2(capsys):
