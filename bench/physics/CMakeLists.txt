@@ -2,3 +2,7 @@
 # scripts/bench-physics.sh runs this and bench/physics/scipy_natural.py in the same run.
 add_executable(tether_bench_physics physics_bench.cpp)
 target_link_libraries(tether_bench_physics PRIVATE tether_common benchmark::benchmark)
+
+# Cost of each truth-plant effect per RK4 step (effect 0 = the paper's physics, same run).
+add_executable(tether_bench_effects effects_bench.cpp)
+target_link_libraries(tether_bench_effects PRIVATE tether_common benchmark::benchmark)

@@ -1,0 +1,36 @@
+// Cost of each truth-plant effect (common/physics.hpp) per fixed-step RK4 plant step, against
+// the paper's physics measured in the same run (Arg 0). Report medians and ratios:
+//   tether_bench_effects --benchmark_repetitions=10 --benchmark_report_aggregates_only=true
+#include <benchmark/benchmark.h>
+
+#include "common/physics.hpp"
+
+namespace tether {
+namespace {
+
+// 0: none (the paper's), 1: corotating plasma, 2: tip mass, 3: both.
+Params rung(int64_t k) {
+  Params p;
+  if (k == 1 || k == 3) p.field.corotating_plasma = 1;
+  if (k == 2 || k == 3) p.tether.tip_mass_kg = 1.0;
+  return p;
+}
+
+void BM_Rk4StepEffect(benchmark::State& state) {
+  const Physics ph(rung(state.range(0)));
+  const ResistorInput u{false, 545.8};
+  TetherState x{deg_to_rad(-82.6), 0.0};
+  double t = 0.0;
+  for (auto _ : state) {
+    x = rk4_step(ph, t, x, u, 1.0);
+    t += 1.0;
+    benchmark::DoNotOptimize(x);
+  }
+  state.SetItemsProcessed(state.iterations());
+}
+BENCHMARK(BM_Rk4StepEffect)->ArgName("effect")->DenseRange(0, 3);
+
+}  // namespace
+}  // namespace tether
+
+BENCHMARK_MAIN();
