@@ -269,12 +269,16 @@ std::string mismatch_text(const Params& p) {
 }
 
 // One text line naming the truth effects switched on (common/physics.hpp), or "".
-std::string effects_text(const Params& p) {
+std::string effects_text(const Params& p, bool controlled) {
   const auto e = truth_effects(p);
   if (e.empty()) return "";
-  std::string s = "  truth plant effects on (the controller's model has none):";
+  std::string s = "  truth plant effects on:";
   for (std::size_t i = 0; i < e.size(); ++i) s += (i == 0 ? " " : ", ") + e[i];
-  return s + "\n";
+  if (!controlled) return s + "\n";
+  const auto m = truth_effects(model_params(p));
+  std::string ms;
+  for (const std::string& x : m) ms += (ms.empty() ? "" : ", ") + x;
+  return s + " (the controller's model: " + (ms.empty() ? std::string("none") : ms) + ")\n";
 }
 
 // ----- CSV -------------------------------------------------------------------------------
@@ -535,7 +539,7 @@ int run_natural(const NaturalCmd& cmd, std::ostream& out) {
   };
   out << "natural damping: at rest at " << fixed(from_deg, 3) << " deg, Res_u stepped to "
       << num(res_u) << " Ohm, " << num(days) << " days\n";
-  out << effects_text(p);
+  out << effects_text(p, false);
   out << "  heads for the equilibrium at " << fixed(rad_to_deg(r.target_theta_rad), 3)
       << " deg; swings between " << fixed(rad_to_deg(r.min_theta_rad), 2) << " and "
       << fixed(rad_to_deg(r.max_theta_rad), 2) << " deg\n";
@@ -680,7 +684,7 @@ int run_maneuver(const ManeuverCmd& cmd, std::ostream& out) {
     out << "  the controller's model orbit is circular (model.orbit_eccentricity = 0): Eq. 13 "
            "as on a circle, against an elliptic truth\n";
   }
-  out << mismatch_text(p) << effects_text(p);
+  out << mismatch_text(p) << effects_text(p, true);
   if (r.settled) {
     out << "  within 0.1 deg of the target after " << fixed(r.settle_time_s / kHour_s, 2)
         << " h; final angle " << fixed(rad_to_deg(r.final_theta_rad), 3) << " deg\n";
