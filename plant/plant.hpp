@@ -4,7 +4,9 @@
 //
 // Contracts
 //  - Plant::derivatives(t, x, u) is exactly Physics::derivatives (Eq. 9; circular orbit, or a
-//    Keplerian ellipse when orbit.eccentricity > 0, decided by Physics::orbit()).
+//    Keplerian ellipse when orbit.eccentricity > 0, decided by Physics::orbit()) of the truth
+//    (orbit.*, tether.*, field.*) with the effects it switches on (common/physics.hpp: the
+//    corotating plasma, a tip mass), never of the controller's model.
 //  - Plant::step(dt_s) advances simulation time by dt_s in fixed RK4 substeps of plant.step_s
 //    (the last substep shortened when dt_s is not a multiple). The resistor input is held
 //    constant over each substep (zero-order hold); the slew limit is applied per substep.
