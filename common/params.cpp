@@ -94,8 +94,11 @@ const std::array kTable{
     TETHER_PARAM(tether, resistivity_ohm_m, "ohm m", 1.0e-9, 1.0e-5, "conductor resistivity"),
     TETHER_PARAM(tether, density_kg_m3, "kg/m^3", 100.0, 2.5e4, "tether density"),
     TETHER_PARAM(tether, lc_fraction, "-", 0.5, 0.5, "l_c / L, fixed: uniform tether (Eq. 9)"),
+    TETHER_PARAM(tether, tip_mass_kg, "kg", 0.0, 1.0e4, "truth: point mass at the tether's free end"),
     TETHER_PARAM(field, dipole_moment_A_m2, "A m^2", 1.0e20, 1.0e24, "Earth dipole moment"),
     TETHER_PARAM(field, mu0_over_4pi_T_m_A, "T m/A", 1.0e-7, 1.0e-7, "mu0 / 4 pi (fixed)"),
+    TETHER_INT_PARAM(field, corotating_plasma, "-", 0.0, 1.0, "truth: emf relative to the corotating plasma, 1 = on"),
+    TETHER_PARAM(field, earth_rotation_rad_s, "rad/s", 0.0, 1.0e-4, "truth: Earth's rotation rate omega_E"),
     TETHER_MODEL_PARAM(orbit, radius_m, "m", 6.5e6, 5.0e7, "controller's model: orbit radius"),
     TETHER_MODEL_PARAM(orbit, eccentricity, "-", 0.0, 0.5, "controller's model: eccentricity"),
     TETHER_MODEL_PARAM(orbit, gm_m3_s2, "m^3/s^2", 1.0e13, 1.0e15, "controller's model: GM"),
@@ -138,9 +141,6 @@ const std::array kTable{
     TETHER_PARAM(safety, resume_rate_max_rad_s, "rad/s", 1.0e-7, 1.0, "no resume while faster"),
     TETHER_PARAM(safety, safe_damping_per_s, "1/s", 0.0, 1.0, "SAFE damping gain, 0 = none"),
     TETHER_PARAM(plant, step_s, "s", 1.0e-3, 600.0, "plant RK4 step"),
-    TETHER_INT_PARAM(field, corotating_plasma, "-", 0.0, 1.0, "truth: emf relative to the corotating plasma, 1 = on"),
-    TETHER_PARAM(field, earth_rotation_rad_s, "rad/s", 0.0, 1.0e-4, "truth: Earth's rotation rate omega_E"),
-    TETHER_PARAM(tether, tip_mass_kg, "kg", 0.0, 1.0e4, "truth: point mass at the tether's free end"),
 };
 }  // namespace
 
