@@ -31,11 +31,11 @@
 //
 // Effect 2, corotating plasma (field.corotating_plasma = 1). The ionosphere rotates with the
 //   Earth at omega_E (field.earth_rotation_rad_s, sidereal 7.2921150e-5 rad/s, IERS Conventions
-//   2010, Table 1.2). The emf is the integral of (v - omega_E z x R) x B along the tether (the
-//   motional emf in the plasma's frame; e.g. Sanmartin, Martinez-Sanchez & Ahedo, J. Propulsion
-//   Power 9(3) 1993, and Bombardelli, Pelaez & Sanjurjo, "Analytical modeling of the
-//   electrodynamic tether", 2005, use v_rel = v - omega_E x r). For a prograde orbit in the
-//   equatorial plane of a non-tilted dipole, z x e_r = e_theta and z x b = b_perp, so
+//   (2010), IERS Technical Note 36, ch. 1). The emf is the integral of (v - omega_E z x R) x B
+//   along the tether (the motional emf in the frame of the plasma, e.g. Sanmartin,
+//   Martinez-Sanchez & Ahedo, J. Propulsion Power 9(3), 1993; Cosmo & Lorenzini, Tethers in
+//   Space Handbook, 3rd ed., NASA MSFC, 1997). Assumed: a prograde orbit in the
+//   equatorial plane of a non-tilted dipole; then z x e_r = e_theta, z x b = b_perp and
 //   (omega_E z x R) . b_perp = omega_E (r cos theta2 + s): the bracket of Eq. 2 becomes
 //       -rdot sin theta2 + r (theta1dot - omega_E) cos theta2 + L/2 (theta1dot - omega_E + theta2dot).
 //   The Lorentz force I L x B does not depend on the plasma's motion; only the current does.
