@@ -16,6 +16,10 @@ Derived derive(const Params& p) {
   Derived d{};
   d.mass_kg = p.tether.density_kg_m3 * p.tether.area_m2 * p.tether.length_m;
   d.lc_m = p.tether.lc_fraction * p.tether.length_m;
+  if (p.tether.tip_mass_kg > 0.0) {  // centre of mass of tether + tip mass
+    d.lc_m = (d.mass_kg * d.lc_m + p.tether.tip_mass_kg * p.tether.length_m) /
+             (d.mass_kg + p.tether.tip_mass_kg);
+  }
   d.res_i_ohm = p.tether.resistivity_ohm_m * p.tether.length_m / p.tether.area_m2;
   const double r = p.orbit.radius_m;
   d.field_T = p.field.mu0_over_4pi_T_m_A * p.field.dipole_moment_A_m2 / (r * r * r);
@@ -90,8 +94,11 @@ const std::array kTable{
     TETHER_PARAM(tether, resistivity_ohm_m, "ohm m", 1.0e-9, 1.0e-5, "conductor resistivity"),
     TETHER_PARAM(tether, density_kg_m3, "kg/m^3", 100.0, 2.5e4, "tether density"),
     TETHER_PARAM(tether, lc_fraction, "-", 0.5, 0.5, "l_c / L, fixed: uniform tether (Eq. 9)"),
+    TETHER_PARAM(tether, tip_mass_kg, "kg", 0.0, 1.0e4, "truth: point mass at the tether's free end"),
     TETHER_PARAM(field, dipole_moment_A_m2, "A m^2", 1.0e20, 1.0e24, "Earth dipole moment"),
     TETHER_PARAM(field, mu0_over_4pi_T_m_A, "T m/A", 1.0e-7, 1.0e-7, "mu0 / 4 pi (fixed)"),
+    TETHER_INT_PARAM(field, corotating_plasma, "-", 0.0, 1.0, "truth: emf relative to the corotating plasma, 1 = on"),
+    TETHER_PARAM(field, earth_rotation_rad_s, "rad/s", 0.0, 1.0e-4, "truth: Earth's rotation rate omega_E"),
     TETHER_MODEL_PARAM(orbit, radius_m, "m", 6.5e6, 5.0e7, "controller's model: orbit radius"),
     TETHER_MODEL_PARAM(orbit, eccentricity, "-", 0.0, 0.5, "controller's model: eccentricity"),
     TETHER_MODEL_PARAM(orbit, gm_m3_s2, "m^3/s^2", 1.0e13, 1.0e15, "controller's model: GM"),
