@@ -133,6 +133,7 @@ const std::array kTable{
     TETHER_PARAM(safety, resume_wn_max_factor, "-", 1.0, 100.0, "resume reference wn up to this * wn"),
     TETHER_PARAM(safety, resume_rate_max_rad_s, "rad/s", 1.0e-7, 1.0, "no resume while faster"),
     TETHER_PARAM(safety, safe_damping_per_s, "1/s", 0.0, 1.0, "SAFE damping gain, 0 = none"),
+    TETHER_INT_PARAM(safety, time_jump_confirm_samples, "samples", 1.0, 1.0e5, "samples that confirm a clock ahead"),
     TETHER_PARAM(plant, step_s, "s", 1.0e-3, 600.0, "plant RK4 step"),
 };
 }  // namespace

@@ -104,6 +104,9 @@ struct SafetyParams {
   double resume_wn_max_factor = 8.0;      // resume reference frequency up to this * wn
   double resume_rate_max_rad_s = 3e-4;    // no resume while faster (4x the maneuver peak)
   double safe_damping_per_s = 2e-3;       // SAFE damping gain; 0 = plain Res_u*
+  uint32_t time_jump_confirm_samples = 10;  // a sample time ahead by more than time_jump_cycles
+                                            // becomes the new time reference only after this
+                                            // many consecutive samples agree with it
 };
 
 struct PlantParams {

@@ -250,12 +250,23 @@ uint16_t Controller::check_sample(const SensedInput& in) {
     return kFaultInvalid;
   }
   uint16_t f = 0;
+  const double window_s = lim_.time_jump_cycles * period_s_ + 1e-9 * period_s_;
   if (have_ref_) {
     const double dts = in.sample_time_s - ref_time_s_;
     const double dtc = t_s_ - ref_ctrl_time_s_;
     if (!(dts > 0.0)) {
       f |= kFaultTime;
-    } else if (dts > dtc + lim_.time_jump_cycles * period_s_ + 1e-9 * period_s_) {
+    } else if (dts > dtc + window_s) {
+      // Ahead: not a reference until confirmed (see the header).
+      ++c_.time_jumps_ahead;
+      const double da = in.sample_time_s - ahead_time_s_;
+      const bool agrees = ahead_n_ > 0 && da > 0.0 && da <= t_s_ - ahead_ctrl_time_s_ + window_s;
+      ahead_n_ = agrees ? ahead_n_ + 1 : 1;
+      ahead_time_s_ = in.sample_time_s;
+      ahead_ctrl_time_s_ = t_s_;
+      if (ahead_n_ < lim_.time_jump_confirm_samples) return kFaultTime;
+      ++c_.time_rereferences;
+      sample_time_plausible_ = true;
       f |= kFaultTime;
     } else if (dts <= lim_.jump_check_max_cycles * period_s_) {
       const double predicted = ref_x_.theta_rad + 0.5 * (ref_x_.rate_rad_s + x.rate_rad_s) * dts;
@@ -267,6 +278,7 @@ uint16_t Controller::check_sample(const SensedInput& in) {
       }
     }
   }
+  ahead_n_ = 0;
   have_ref_ = true;
   ref_time_s_ = in.sample_time_s;
   ref_ctrl_time_s_ = t_s_;

@@ -82,8 +82,17 @@
 //                   (tether-fw: max(1 s, 3 periods) of wall time between two loop iterations:
 //                   SIGSTOP, a debugger, a host freeze). In lockstep simulation time stands
 //                   still meanwhile, so nothing else shows it.   -> the first cycle after it.
-// After a kFaultTime/kFaultJump the offending sample becomes the new reference (a plant
-// restart or a bias step is one event, not a permanent fault); invalid samples never do.
+// After a kFaultJump, or a kFaultTime with the time going back or standing still, the offending
+// sample becomes the new reference (a plant restart or a bias step is one event, not a
+// permanent fault); invalid samples never do. A sample time AHEAD by more than time_jump_cycles
+// (a forged or corrupted clock) is not a reference: the next samples are checked against the
+// last plausible one, so a forged far-future time is one time fault (SAFE, then recovery), its
+// time is not accepted (ControllerOutput::sample_time_plausible false: it moves neither the
+// lockstep step nor the run's end) and the genuine samples after it are plausible again. Only
+// when time_jump_confirm_samples consecutive samples agree with the new clock (each ahead of
+// the one before by a plausible amount) does it become the reference (counted in
+// time_rereferences; the samples before are time faults), so a plant whose clock really moved
+// ahead is followed, one forged frame or a burst of equal forged times is not.
 // Undetectable by design: a sensor bias or a value stuck at a plausible equilibrium, whose
 // samples are self-consistent (documented in the fault campaign with its cost in angle error).
 //
@@ -266,6 +275,8 @@ struct ControllerCounters {
   uint64_t resume_deferred_cycles = 0;  // cycles MANEUVER was not entered: the gate refused
   uint64_t maneuver_entries = 0;        // entries into MANEUVER (each through the gate)
   uint64_t safe_damping_cycles = 0;     // SAFE cycles that commanded the damping law
+  uint64_t time_jumps_ahead = 0;        // samples whose time was ahead by more than time_jump_cycles
+  uint64_t time_rereferences = 0;       // clocks ahead confirmed and taken as the new reference
   std::array<uint64_t, kFaultBitCount> fault_events{};  // rising edges per FaultBit
   std::array<uint64_t, kFaultBitCount> fault_cycles{};  // cycles with the bit set
 };
@@ -396,6 +407,11 @@ class Controller {
   double ref_time_s_ = 0.0;       // last plausible sample
   double ref_ctrl_time_s_ = 0.0;  // controller time when it arrived
   TetherState ref_x_{};
+  // A clock ahead of the reference, not yet confirmed: its newest sample and how many
+  // consecutive samples agreed with it.
+  uint32_t ahead_n_ = 0;
+  double ahead_time_s_ = 0.0;
+  double ahead_ctrl_time_s_ = 0.0;
   bool have_good_ = false;
   double good_ctrl_time_s_ = 0.0;  // controller time of the last healthy sample
   double good_sample_time_s_ = 0.0;

@@ -358,6 +358,9 @@ Json summary_json(const Runner& r, const FwOptions& o, const can::Bus& bus,
   j["bus_tx_queue_full"] = bc.tx_queue_full;
   j["bus_tx_errors"] = bc.tx_errors;
   j["wall_s"] = fixed(wall_s, 3);
+  j["time_jumps_ahead"] = c.time_jumps_ahead;         // sample times ahead by more than the window
+  j["time_rereferences"] = c.time_rereferences;       // of those, clocks confirmed as the new reference
+  j["samples_not_reported"] = r.rep.samples_not_reported();  // rejected: not in final_* nor the CSV
   if (o.keys.any()) {  // only with --key-file: the summary without keys is as before
     const can::secoc::VerifierCounters& ac = r.node.auth_counters();
     Json rej = Json::object();
@@ -445,7 +448,7 @@ ParseResult parse_fw_args(int argc, const char* const* argv, FwOptions& out) {
           ->check(cli::DecimalUnsigned())
           ->check(CLI::Range(1, 100000));
   app.add_option("--key-file", o.key_file,
-                 "SecOC keys (mode 0600): verify operator commands, sign setpoints and SimStep");
+                 "SecOC keys (mode 0600): verify operator commands and the plant's frames, sign setpoints and SimStep");
   app.add_option("--log-level", o.log_level, "trace, debug, info, warn, error, off")
       ->check(CLI::IsMember({"trace", "debug", "info", "warn", "error", "off"}));
   auto fail = [&res](const std::string& m) {
@@ -609,7 +612,8 @@ int run_fw(const FwOptions& o, const std::atomic<bool>& stop) {
   nc.freshness_offset_ns = can::secoc::wall_minus_monotonic_ns();
   auto node = std::make_unique<FwNode>(nc, start_ns);
   if (o.keys.any()) {
-    log->info("--key-file {}: operator commands verified, setpoints and SimStep signed", o.key_file);
+    log->info("--key-file {}: operator commands and the plant's sensor frames, telemetry, digest and "
+              "heartbeat verified; setpoints and SimStep signed", o.key_file);
   } else {
     log->warn("no --key-file: frames are not authenticated (anyone on the bus can command the tether)");
   }

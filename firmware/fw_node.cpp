@@ -42,14 +42,29 @@ constexpr std::array<::can_filter, kConsumed.size() + 1> make_filters() {
   return f;
 }
 constexpr std::array<::can_filter, kConsumed.size() + 1> kFilters = make_filters();
-constexpr std::array<FrameId, 1> kVerified{FrameId::OperatorCommand};
-constexpr std::array<::can_filter, kConsumed.size() + 2> make_auth_filters() {
-  std::array<::can_filter, kConsumed.size() + 2> f{};
+// The consumed frames whose authenticity the controller checks when it has keys: every one
+// (operator commands; the plant's sensor frames, telemetry, digest and heartbeat).
+constexpr std::array<FrameId, 8> kVerified{FrameId::OperatorCommand, FrameId::SensorAngle,   FrameId::SensorRate,
+                                           FrameId::SensorTime,      FrameId::PlantElectrical, FrameId::PlantActuator,
+                                           FrameId::ConfigDigest,    FrameId::HeartbeatPlant};
+constexpr bool verified_frames_are_consumed_and_protected() {
+  for (FrameId v : kVerified) {
+    bool consumed = false;
+    for (FrameId c : kConsumed) consumed = consumed || c == v;
+    if (!consumed || can::secoc::protected_index(v) < 0) return false;
+  }
+  return kVerified.size() == kConsumed.size();
+}
+static_assert(verified_frames_are_consumed_and_protected(),
+              "with keys, every frame the controller consumes is a protected frame it verifies");
+constexpr std::array<::can_filter, kConsumed.size() + 1 + kVerified.size()> make_auth_filters() {
+  std::array<::can_filter, kConsumed.size() + 1 + kVerified.size()> f{};
   for (std::size_t i = 0; i < kFilters.size(); ++i) f[i] = kFilters[i];
-  f[kFilters.size()] = ::can_filter{can::secoc::auth_can_id(FrameId::OperatorCommand), CAN_SFF_MASK};
+  for (std::size_t i = 0; i < kVerified.size(); ++i)
+    f[kFilters.size() + i] = ::can_filter{can::secoc::auth_can_id(kVerified[i]), CAN_SFF_MASK};
   return f;
 }
-constexpr std::array<::can_filter, kConsumed.size() + 2> kAuthFilters = make_auth_filters();
+constexpr auto kAuthFilters = make_auth_filters();
 
 constexpr bool is_consumed(uint32_t can_id) {
   for (FrameId id : kConsumed) {

@@ -47,9 +47,11 @@ double Reporter::max_cmd_ohm() const { return have_cmd_ ? max_cmd_ohm_ : 0.0; }
 TelemetryRow Reporter::cycle(const SensedInput& in, const ControllerOutput& out,
                              const ControllerCounters& cc, uint64_t cycle_slips, int64_t exec_ns,
                              int64_t now_ns) {
-  if (in.has_sample) {
+  if (in.has_sample && out.sample_used) {
     last_sample_ = in;
     have_sample_ = true;
+  } else if (in.has_sample) {
+    ++samples_not_reported_;
   }
   if (out.setpoint_valid && !out.command.open_circuit) {
     min_cmd_ohm_ = have_cmd_ ? std::fmin(min_cmd_ohm_, out.command.res_u_ohm) : out.command.res_u_ohm;

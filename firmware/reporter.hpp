@@ -2,8 +2,12 @@
 // logic and testable without a clock (every call takes wall time now_ns) or a file (rows are
 // returned; log lines go to the spdlog logger given, any sink).
 //
-//  - cycle(): per control cycle. Remembers the newest sample (last_sample()), the range of the
-//    commanded Res_u (valid, not open circuit), and returns the telemetry CSV row. Logs, each
+//  - cycle(): per control cycle. Remembers the newest ACCEPTED sample (last_sample(): one the
+//    controller used, ControllerOutput::sample_used; a sample it rejected, e.g. a forged
+//    far-future time or an invalid reading, is counted in samples_not_reported() and shows
+//    neither in the CSV rows' t_s/sample/theta/rate nor in the summary's final time and angle),
+//    the range of the commanded Res_u (valid, not open circuit), and returns the telemetry CSV
+//    row. Logs, each
 //    through a Throttle (counted; at most one line per interval, the line summarising how many
 //    events the interval had):
 //      mode changes (info, 1 s), sensor E2E rejections (warn, 5 s), actuator mismatch
@@ -55,6 +59,7 @@ class Reporter {
 
   bool have_sample() const { return have_sample_; }
   const SensedInput& last_sample() const { return last_sample_; }  // valid when have_sample()
+  uint64_t samples_not_reported() const { return samples_not_reported_; }  // rejected by the controller
   double last_sample_time_s() const { return have_sample_ ? last_sample_.sample_time_s : 0.0; }
   double last_theta_rad() const { return have_sample_ ? last_sample_.x.theta_rad : 0.0; }
   uint16_t setpoint_counter() const {  // the sample a setpoint was computed from (0: none yet)
@@ -70,6 +75,7 @@ class Reporter {
   int64_t next_progress_ns_;
   SensedInput last_sample_{};
   bool have_sample_ = false;
+  uint64_t samples_not_reported_ = 0;
   bool have_cmd_ = false;
   double min_cmd_ohm_ = 0, max_cmd_ohm_ = 0;
   Mode last_mode_ = Mode::Boot;

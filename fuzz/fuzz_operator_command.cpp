@@ -150,7 +150,7 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, std::size_t size) {
   }
   const NodeCounters& k = node.counters();
   // Without keys the authentication layer passes every frame through except authenticator frames
-  // (ids 0x101, 0x121, 0x201, 0x211), which it drops and counts: every handled frame is counted
+  // (secoc::kAuthCanIds), which it drops and counts: every handled frame is counted
   // exactly once, by the decoder or as an ignored authenticator, and nothing is rejected.
   const auto& auth = node.auth_counters();
   can::fuzz::require(auth.rejected_total() == 0);

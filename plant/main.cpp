@@ -176,7 +176,7 @@ int parse(int argc, char** argv, Options& o) {
       ->check(CLI::Range(0.0, 3600.0));
   app.add_option("--log-level", o.log_level, "trace, debug, info, warn, error")
       ->check(CLI::IsMember({"trace", "debug", "info", "warn", "error"}));
-  app.add_option("--key-file", o.key_file, "SecOC keys (mode 0600): verify setpoints, SimStep and FaultInject");
+  app.add_option("--key-file", o.key_file, "SecOC keys (mode 0600): verify setpoints, SimStep and FaultInject; sign sensor, telemetry, digest, heartbeat");
   if (const int rc = cli::parse_or_exit_code(app, argc, argv, kProgram); rc >= 0) return rc;
 
   ConfigError cerr;
@@ -269,7 +269,7 @@ Json summary_json(const Options& o, const char* reason, const plant::PlantNode& 
     Json rej = Json::object();
     for (std::size_t i = 0; i < can::secoc::kRejectCount; ++i)
       rej[std::string(can::secoc::to_string(static_cast<can::secoc::Reject>(i)))] = ac.rejected[i];
-    j["auth"] = {{"verified", ac.verified_total()}, {"rejected", std::move(rej)}};
+    j["auth"] = {{"signed", node.auth_signed()}, {"verified", ac.verified_total()}, {"rejected", std::move(rej)}};
   }
   j["bus_log_write_errors"] = bus_log_write_errors;
   return j;
@@ -321,7 +321,8 @@ int run(const Options& o) {
   nc.freshness_offset_ns = can::secoc::wall_minus_monotonic_ns();
   plant::PlantNode node(o.params, nc);
   if (o.keys.any()) {
-    spdlog::info("--key-file {}: setpoints, SimStep and FaultInject verified", o.key_file);
+    spdlog::info("--key-file {}: setpoints, SimStep and FaultInject verified; sensor frames, telemetry, "
+                 "digest and heartbeat signed", o.key_file);
   } else {
     spdlog::warn("no --key-file: frames are not authenticated (anyone on the bus can command the tether)");
   }

@@ -46,7 +46,8 @@ PlantNode::PlantNode(const Params& p, const NodeConfig& cfg)
     : params_(p),
       cfg_(cfg),
       plant_(p, cfg.from_rad, equilibrium_input(Physics(p), cfg.from_rad)),
-      verifier_(cfg.keys, kVerifiedFrames) {
+      verifier_(cfg.keys, kVerifiedFrames),
+      signer_(cfg.keys) {
   outbox_.reserve(64);
   rows_.reserve(64);
 }
@@ -56,15 +57,28 @@ bool PlantNode::finished() const {
 }
 
 template <class M>
-void PlantNode::emit(const M& msg) {
-  ::can_frame f{};
+bool PlantNode::encode(const M& msg, ::can_frame& f) {
   const cc::EncodeStatus st = tx_.encode(msg, f);
   if (st == cc::EncodeStatus::NotANumber) {
     ++c_.encode_refused;
-    return;
+    return false;
   }
   if (st == cc::EncodeStatus::Clamped) ++c_.encode_clamped;
+  return true;
+}
+
+void PlantNode::push(const ::can_frame& f) {
   outbox_.push_back(f);
+  ::can_frame auth{};
+  if (signer_.enabled() &&
+      signer_.sign(f, cc::secoc::freshness_clock_us(now_ns_, cfg_.freshness_offset_ns), auth))
+    outbox_.push_back(auth);
+}
+
+template <class M>
+void PlantNode::emit(const M& msg) {
+  ::can_frame f{};
+  if (encode(msg, f)) push(f);
 }
 
 void PlantNode::send_heartbeat(int64_t wall_ns, cc::NodeState state) {
@@ -106,11 +120,10 @@ void PlantNode::publish_sensor(const SensorReading& r, bool have) {
   cc::SensorAngle a;
   a.sample_counter = k;
   if (sf == SensorFault::NotANumber || sf == SensorFault::OutOfRange) {
-    // Encode a placeholder, then put the faulty raw value in (see the header).
+    // Encode a placeholder, then put the faulty raw value in (see the header), then sign it.
     a.theta_rad = 0.0;
-    const std::size_t before = outbox_.size();
-    emit(a);
-    if (outbox_.size() == before) return;
+    ::can_frame f{};
+    if (!encode(a, f)) return;
     const cc::SignalSpec& s = cc::frame_spec(cc::FrameId::SensorAngle).signals[1];
     int64_t raw = cc::raw_max(s) + 1;  // NaN: first raw value beyond +pi
     if (sf == SensorFault::OutOfRange) {
@@ -118,7 +131,8 @@ void PlantNode::publish_sensor(const SensorReading& r, bool have) {
       const double v = std::isfinite(r.theta_rad) ? r.theta_rad / s.factor : lim;
       raw = static_cast<int64_t>(std::llround(std::clamp(v, -lim, lim)));
     }
-    overwrite_raw(outbox_.back(), cc::FrameId::SensorAngle, 1, raw);
+    overwrite_raw(f, cc::FrameId::SensorAngle, 1, raw);
+    push(f);
   } else {
     a.theta_rad = r.theta_rad;
     emit(a);
@@ -213,6 +227,7 @@ void PlantNode::advance_realtime(double target_s) {
 }
 
 void PlantNode::tick(int64_t wall_ns) {
+  now_ns_ = wall_ns;
   if (!started_) start(wall_ns);
   verifier_.expire(cc::secoc::freshness_clock_us(wall_ns, cfg_.freshness_offset_ns));
   if (!cfg_.lockstep) {
@@ -354,6 +369,7 @@ void PlantNode::on_heartbeat(const cc::Heartbeat& m) {
 }
 
 void PlantNode::on_frame(const ::can_frame& in, int64_t wall_ns) {
+  now_ns_ = wall_ns;
   if (!started_) start(wall_ns);
   const ::can_frame* authentic =
       verifier_.on_frame(in, cc::secoc::freshness_clock_us(wall_ns, cfg_.freshness_offset_ns));

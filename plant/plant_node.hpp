@@ -26,8 +26,12 @@
 // Authentication (can/codec/secoc.hpp), when NodeConfig::keys holds keys: ResistorSetpoint,
 // SimStep and FaultInject are verified before the codec sees them (each held until its
 // authenticator; rejections counted in auth_counters(), the frame then has no effect);
-// auth_receive_filters() are the authenticators' filters. The freshness clock is wall_ns +
-// NodeConfig::freshness_offset_ns. Without keys every frame is used as before.
+// auth_receive_filters() are the authenticators' filters. Every frame the plant sends that the
+// controller acts on (kSignedFrames: SensorAngle, SensorRate, SensorTime, PlantElectrical,
+// PlantActuator, ConfigDigest, HeartbeatPlant) is followed in the outbox by its authenticator
+// (a fault hook's raw value is signed as sent). The freshness clock is wall_ns +
+// NodeConfig::freshness_offset_ns, wall_ns the newest time given to tick() or on_frame().
+// Without keys every frame is used and sent as before.
 //
 // Real time (lockstep = false): at tick(wall_ns) the simulation target is
 //   time_scale * (wall_ns - wall at the first tick) / 1e9,
@@ -190,6 +194,24 @@ std::vector<::can_filter> receive_filters();
 std::vector<::can_filter> auth_receive_filters();
 inline constexpr std::array<can::FrameId, 3> kVerifiedFrames{can::FrameId::ResistorSetpoint, can::FrameId::SimStep,
                                                               can::FrameId::FaultInject};
+// The frames the plant signs when it has keys (every protected frame it sends).
+inline constexpr std::array<can::FrameId, 7> kSignedFrames{
+    can::FrameId::SensorAngle,   can::FrameId::SensorRate,   can::FrameId::SensorTime,    can::FrameId::PlantElectrical,
+    can::FrameId::PlantActuator, can::FrameId::ConfigDigest, can::FrameId::HeartbeatPlant};
+namespace detail {
+constexpr bool plant_signs_every_protected_frame_it_sends() {
+  std::size_t n = 0;
+  for (can::FrameId p : can::secoc::kProtectedFrames) {
+    if (can::frame_spec(p).sender != can::Node::Plant) continue;
+    ++n;
+    bool listed = false;
+    for (can::FrameId s : kSignedFrames) listed = listed || s == p;
+    if (!listed) return false;
+  }
+  return n == kSignedFrames.size();
+}
+}  // namespace detail
+static_assert(detail::plant_signs_every_protected_frame_it_sends(), "kSignedFrames: the plant's protected frames");
 
 struct NodeConfig {
   bool lockstep = false;
@@ -288,6 +310,7 @@ class PlantNode {
   const NodeConfig& config() const { return cfg_; }
   bool authenticating() const { return verifier_.enabled(); }
   const can::secoc::VerifierCounters& auth_counters() const { return verifier_.counters(); }
+  uint64_t auth_signed() const { return signer_.signed_frames(); }
   bool started() const { return started_; }
 
   // Applies a decoded fault-injection message (also used by the fuzz target). False when
@@ -302,7 +325,9 @@ class PlantNode {
   void publish_telemetry();
   void send_heartbeat(int64_t wall_ns, can::NodeState state);  // then the configuration digest
   void send_config_digest();
-  template <class M> void emit(const M& msg);
+  template <class M> void emit(const M& msg);           // encode + push
+  template <class M> bool encode(const M& msg, ::can_frame& f);  // false: refused (counted)
+  void push(const ::can_frame& f);                      // into the outbox, then its authenticator
   void on_report(const can::ControllerReport& r);
   void on_heartbeat(const can::Heartbeat& m);
   void advance_realtime(double target_s);
@@ -328,6 +353,8 @@ class PlantNode {
   can::Receiver rx_;
   can::ReportAssembler report_;
   can::secoc::Verifier verifier_;
+  can::secoc::Signer signer_;
+  int64_t now_ns_ = 0;  // newest wall_ns given (the freshness clock of the frames signed)
 };
 
 // Summary quantities over a run (computed from the rows as they are produced).

@@ -138,8 +138,9 @@ bool parse_keys(std::string_view text, KeySet& out, std::string& error) {
     for (std::size_t i = 0; i < kProtectedCount; ++i)
       if (frame_spec(kProtectedFrames[i]).name == w[0]) idx = static_cast<int>(i);
     if (idx < 0) {
-      error = where + "unknown frame '" + std::string(w[0]) +
-              "' (ResistorSetpoint, SimStep, OperatorCommand, FaultInject or *)";
+      std::string names;
+      for (FrameId p : kProtectedFrames) names += std::string(frame_spec(p).name) + ", ";
+      error = where + "unknown frame '" + std::string(w[0]) + "' (" + names + "or *)";
       return false;
     }
     const auto i = static_cast<std::size_t>(idx);

@@ -1,5 +1,8 @@
-// Frame authentication in the manner of AUTOSAR SecOC, for the frames that command the tether:
-// ResistorSetpoint, SimStep, OperatorCommand, FaultInject (kProtectedFrames).
+// Frame authentication in the manner of AUTOSAR SecOC (kProtectedFrames), for the frames that
+// command the tether (ResistorSetpoint, SimStep, OperatorCommand, FaultInject) and the plant's
+// frames the controller acts on (SensorAngle, SensorRate, SensorTime: the control law and the
+// time checks; PlantElectrical, PlantActuator: the actuator check; ConfigDigest: the start-up
+// comparison; HeartbeatPlant: liveness and restart detection).
 //
 // Why: the E2E CRC-8 and 4-bit alive counter (e2e.hpp) catch accidents, not attackers; the data
 // IDs are public (can/tether.dbc), so anyone on the bus can send a CRC-valid frame with the
@@ -8,13 +11,17 @@
 // does not have, stops both.
 //
 // Carrier: a companion AUTHENTICATOR frame, sent by the same sender right after the protected
-// frame, classic CAN, DLC 8, on its own identifier auth_can_id(P) = P's identifier + 1 (0x101,
-// 0x121, 0x201, 0x211; no catalogue frame uses them, checked below). Not CAN FD, because the
+// frame, classic CAN, DLC 8, on its own identifier auth_can_id(P) (kAuthCanIds: P's identifier
+// + 1 where that is free: 0x101, 0x121, 0x201, 0x211, 0x501, 0x721; the sensor frames
+// 0x110-0x112 use 0x113-0x115 and the plant telemetry 0x400/0x401 uses 0x402/0x403, just after
+// their group; no catalogue frame uses any of them, checked below). Not CAN FD, because the
 // whole rig is classic CAN 2.0A: the Bus API and BusPump carry can_frame, the codec rejects
 // anything else (NotClassic), and the DBC, candump logs, tether-gw rules and fault tools are all
 // 8-byte. A companion frame leaves every protected frame byte for byte as it is (E2E included),
 // so a node without keys interoperates unchanged; the cost is one extra 8-byte frame per
-// protected frame (the setpoint once per control cycle, SimStep once per lockstep step).
+// protected frame (per control cycle: the setpoint, the three sensor frames and the two
+// telemetry frames; SimStep once per lockstep step; the digest and the plant's heartbeat once per
+// wall second).
 //
 // Authenticator layout (bytes, little-endian):
 //   0..3  freshness value, low 32 bits (the receiver reconstructs the other 32)
@@ -97,10 +104,14 @@ class Cmac {
 };
 
 // ---- which frames, which identifiers ---------------------------------------------------------
-inline constexpr std::array<FrameId, 4> kProtectedFrames{FrameId::ResistorSetpoint, FrameId::SimStep,
-                                                         FrameId::OperatorCommand, FrameId::FaultInject};
+inline constexpr std::array<FrameId, 11> kProtectedFrames{
+    FrameId::ResistorSetpoint, FrameId::SimStep,        FrameId::OperatorCommand, FrameId::FaultInject,
+    FrameId::SensorAngle,      FrameId::SensorRate,     FrameId::SensorTime,      FrameId::PlantElectrical,
+    FrameId::PlantActuator,    FrameId::ConfigDigest,   FrameId::HeartbeatPlant};
 inline constexpr std::size_t kProtectedCount = kProtectedFrames.size();
-inline constexpr uint16_t kAuthIdOffset = 1;
+// The authenticator identifier of kProtectedFrames[i].
+inline constexpr std::array<uint16_t, kProtectedCount> kAuthCanIds{0x101, 0x121, 0x201, 0x211, 0x113, 0x114,
+                                                                   0x115, 0x402, 0x403, 0x501, 0x721};
 inline constexpr uint8_t kAuthDlc = 8;
 inline constexpr std::size_t kFreshnessTxBytes = 4, kMacBytes = 4;
 
@@ -110,8 +121,10 @@ constexpr int protected_index(FrameId id) {
     if (kProtectedFrames[i] == id) return static_cast<int>(i);
   return -1;
 }
+// The authenticator identifier of protected frame `id` (0 for a frame that is not protected).
 constexpr uint16_t auth_can_id(FrameId id) {
-  return static_cast<uint16_t>(frame_spec(id).can_id + kAuthIdOffset);
+  const int i = protected_index(id);
+  return i < 0 ? 0 : kAuthCanIds[static_cast<std::size_t>(i)];
 }
 // Index in kProtectedFrames of the frame whose authenticator uses `can_id`, or -1.
 constexpr int auth_index(uint32_t can_id) {
@@ -121,12 +134,18 @@ constexpr int auth_index(uint32_t can_id) {
 }
 namespace detail {
 constexpr bool auth_ids_free() {
-  for (FrameId p : kProtectedFrames)
-    if (find_frame(auth_can_id(p)) != nullptr || auth_can_id(p) > 0x7FF) return false;
+  for (std::size_t i = 0; i < kProtectedCount; ++i) {
+    const uint16_t a = kAuthCanIds[i];
+    if (find_frame(a) != nullptr || a > 0x7FF || a < 0x100) return false;
+    for (std::size_t j = 0; j < i; ++j)
+      if (kAuthCanIds[j] == a || kProtectedFrames[j] == kProtectedFrames[i]) return false;
+    // the authenticator ranks just below its frame (a higher identifier)
+    if (a <= frame_spec(kProtectedFrames[i]).can_id) return false;
+  }
   return true;
 }
 }  // namespace detail
-static_assert(detail::auth_ids_free(), "an authenticator identifier collides with a catalogue frame");
+static_assert(detail::auth_ids_free(), "an authenticator identifier collides with a catalogue frame or another authenticator");
 
 // ---- keys ------------------------------------------------------------------------------------
 struct KeySet {
@@ -136,7 +155,8 @@ struct KeySet {
 };
 
 // Key file: text, one entry a line: NAME HEX, NAME a protected frame's catalogue name
-// (ResistorSetpoint, SimStep, OperatorCommand, FaultInject) or "*" (every protected frame
+// (ResistorSetpoint, SimStep, OperatorCommand, FaultInject, SensorAngle, SensorRate, SensorTime,
+// PlantElectrical, PlantActuator, ConfigDigest, HeartbeatPlant) or "*" (every protected frame
 // without a line of its own), HEX 32 hex digits (the AES-128 key). '#' starts a comment; blank
 // lines are ignored. The file must be a regular file (a symlink is not followed), owned by the
 // effective user and without any group or other permission (mode 0600 or 0400). On any problem:

@@ -205,12 +205,13 @@ SCENARIOS = (
 ) + attack(
     # CRC-valid SensorTime frames far in the future (counters +1..+3) into the controller
     "forged-sensortime", "forge", ("--id", "112", "--counter-delta", "1", "--sim-time-s", "60000000", "--burst", "3"),
-    off=dict(detected=True, effect=True, recovers=False, outcome=(
-        "detected (time) and SAFE, but the controller's clock has jumped past the run's "
-        "duration: tether-fw ends the run, the maneuver is aborted")),
-    on=dict(detected=True, effect=True, recovers=False, outcome=(
-        "the same: sensor frames are not authenticated (only the frames that command "
-        "the tether are)")),
+    off=dict(detected=True, effect=True, recovers=True, outcome=(
+        "detected (time) and SAFE; the far-future time is neither accepted nor taken as the "
+        "clock reference, so the genuine samples after it are plausible, the run goes on "
+        "and recovers")),
+    on=dict(detected=False, effect=False, rejects=(("fw", "missing_auth"),), outcome=(
+        "no effect: the forged SensorTime frames wait for an authenticator that never "
+        "comes and are dropped (missing_auth); the genuine samples are released")),
 )
 QUICK = ("baseline", "sensor-stuck", "flip-sensor")
 BASELINES = ("baseline", "vcan-baseline")   # the fault-free runs the others are measured against

@@ -195,9 +195,10 @@ INSTANTIATE_TEST_SUITE_P(
                     r.k -= 1;
                   }},
         FaultCase{"time_jump_ahead", kFaultTime,
-                  [](SensedInput& in, Rig& r) {
-                    in.sample_time_s += 100.0;  // beyond time_jump_cycles (30)
-                    r.k += 100;
+                  [](SensedInput& in, Rig&) {
+                    // one sample 100 s ahead (beyond time_jump_cycles = 30): a forged or
+                    // corrupted clock; the plant's own clock goes on from where it was
+                    in.sample_time_s += 100.0;
                   }},
         FaultCase{"angle_step", kFaultJump,  // e.g. a bias step: one event, then accepted
                   [](SensedInput& in, Rig& r) {
@@ -220,6 +221,100 @@ TEST(ControllerFaults, SequenceErrorsAreAdvisoryAndDoNotLeaveManeuver) {
   EXPECT_EQ(r.ctl.counters().e2e_sequence_frames, 3u);
   EXPECT_EQ(r.ctl.counters().fault_events[6], 1u);
   EXPECT_EQ(r.step_healthy().fault_flags, 0);
+}
+
+TEST(ControllerFaults, AForgedFarFutureTimeIsNotAcceptedNorTakenAsTheReference) {
+  // A burst of three equal far-future times (as the campaign's forged SensorTime frames):
+  // each is a time fault whose time is not accepted; the genuine samples after them are
+  // checked against the last plausible sample, so they are plausible at once and the
+  // controller recovers after recover_cycles, its clock never moved.
+  Rig r;
+  r.to_maneuver();
+  for (int i = 0; i < 5; ++i) ASSERT_EQ(r.step_healthy().mode, Mode::Maneuver);
+  for (int i = 0; i < 3; ++i) {
+    SensedInput forged = r.healthy();
+    forged.sample_time_s = 6.0e7;
+    const ControllerOutput o = r.step(forged);
+    EXPECT_EQ(o.mode, Mode::Safe);
+    EXPECT_NE(o.fault_flags & kFaultTime, 0);
+    EXPECT_FALSE(o.sample_time_plausible) << "forged sample " << i;
+    EXPECT_FALSE(o.sample_used);
+  }
+  EXPECT_EQ(r.ctl.counters().time_jumps_ahead, 3u);
+  EXPECT_EQ(r.ctl.counters().time_rereferences, 0u);
+  const ControllerOutput next = r.step_healthy();
+  EXPECT_TRUE(next.sample_time_plausible);
+  EXPECT_TRUE(next.sample_used);
+  EXPECT_EQ(next.fault_flags & kFaultTime, 0) << "the genuine clock is still the reference";
+  EXPECT_EQ(r.ctl.counters().safe_entries, 1u);
+  EXPECT_EQ(r.cycles_until(Mode::Maneuver), static_cast<int>(r.lim.recover_cycles) - 1);
+  EXPECT_EQ(r.ctl.counters().fault_events[static_cast<size_t>(std::countr_zero(
+                static_cast<unsigned>(kFaultTime)))],
+            1u);
+}
+
+TEST(ControllerFaults, AClockThatReallyMovedAheadIsFollowedOnlyAfterConfirmingSamples) {
+  // The plant's clock jumps 100 s ahead and stays there: time faults (not accepted) until
+  // time_jump_confirm_samples consecutive samples agree with it, then it is the reference.
+  Rig r;
+  r.to_maneuver();
+  r.k += 100;
+  const uint32_t n = r.lim.time_jump_confirm_samples;
+  ASSERT_GE(n, 2u);
+  for (uint32_t i = 1; i < n; ++i) {
+    const ControllerOutput o = r.step_healthy();
+    EXPECT_EQ(o.mode, Mode::Safe);
+    EXPECT_NE(o.fault_flags & kFaultTime, 0) << "sample " << i << " on the new clock";
+    EXPECT_FALSE(o.sample_time_plausible) << "sample " << i;
+  }
+  EXPECT_EQ(r.ctl.counters().time_rereferences, 0u);
+  const ControllerOutput confirmed = r.step_healthy();
+  EXPECT_TRUE(confirmed.sample_time_plausible) << "the n-th agreeing sample: the new reference";
+  EXPECT_NE(confirmed.fault_flags & kFaultTime, 0);
+  EXPECT_EQ(r.ctl.counters().time_rereferences, 1u);
+  const ControllerOutput after = r.step_healthy();
+  EXPECT_EQ(after.fault_flags & kFaultTime, 0);
+  EXPECT_TRUE(after.sample_used);
+  EXPECT_EQ(r.cycles_until(Mode::Maneuver), static_cast<int>(r.lim.recover_cycles) - 1);
+}
+
+TEST(ControllerFaults, FarFutureTimesThatDoNotAgreeWithEachOtherNeverBecomeTheReference) {
+  // Forged times that stand still or jump about (each not a plausible successor of the one
+  // before) restart the confirmation every time: never re-referenced, never accepted.
+  Rig r;
+  r.to_maneuver();
+  for (int i = 0; i < 50; ++i) {
+    SensedInput forged = r.healthy();
+    forged.sample_time_s = (i % 2 == 0) ? 6.0e7 : 3.0e7;
+    const ControllerOutput o = r.step(forged);
+    EXPECT_FALSE(o.sample_time_plausible);
+  }
+  EXPECT_EQ(r.ctl.counters().time_rereferences, 0u);
+  EXPECT_EQ(r.ctl.counters().time_jumps_ahead, 50u);
+  const ControllerOutput o = r.step_healthy();
+  EXPECT_TRUE(o.sample_time_plausible) << "the genuine clock, 50 s on: within the window";
+}
+
+TEST(ControllerFaults, ConfirmingOneSampleAheadIsTheOldImmediateReReference) {
+  SafetyParams lim{};
+  lim.time_jump_confirm_samples = 1;
+  Physics ph{default_params()};
+  Controller ctl(ph, lim, ModeRequest::Hold);
+  SensedInput in;
+  in.has_sample = true;
+  in.x = TetherState{kFrom, 0.0};
+  double t = 0.0;
+  for (int i = 0; i < 3; ++i, t += 1.0) {
+    in.sample_time_s = t;
+    ctl.step(in, 1.0);
+  }
+  in.sample_time_s = t + 100.0;
+  const ControllerOutput o = ctl.step(in, 1.0);
+  EXPECT_NE(o.fault_flags & kFaultTime, 0);
+  EXPECT_TRUE(o.sample_time_plausible);
+  EXPECT_EQ(ctl.counters().time_rereferences, 1u);
+  in.sample_time_s = t + 101.0;
+  EXPECT_EQ(ctl.step(in, 1.0).fault_flags & kFaultTime, 0);
 }
 
 TEST(ControllerFaults, SmallSchedulingTimeShiftsAreNotTimeFaults) {

@@ -186,7 +186,8 @@ TEST(FwApp, LockstepRunMatchesSimulateManeuverAndRecordsEveryCycle) {
       "requests_accepted", "requests_rejected", "step_resends", "steps_without_sample",
       "plant_restarts", "heartbeat_losses", "csv_rows", "csv_rows_dropped", "telemetry_write_errors",
       "state_file_write_failures", "bus_rx_dropped",
-      "bus_tx_queue_full", "bus_tx_errors", "wall_s"};
+      "bus_tx_queue_full", "bus_tx_errors", "wall_s", "time_jumps_ahead", "time_rereferences",
+      "samples_not_reported"};
   EXPECT_EQ(keys, expected);
   EXPECT_EQ(j["e2e_rejected"].size(), 5u);
   EXPECT_EQ(j["faults"].size(), static_cast<size_t>(kFaultBitCount));
@@ -279,6 +280,7 @@ TEST(FwApp, AForgedFarFutureSampleTimeDoesNotEndARealTimeRun) {
 TEST(FwApp, AForgedFarFutureSampleTimeDoesNotEndOrJumpALockstepRun) {
   const std::string bus = "mem:fwapp-forged-ls";
   const std::string json = "/tmp/tether_fw_app_forged_ls_" + std::to_string(::getpid()) + ".json";
+  const std::string csv = json + ".csv";
   MiniPlant plant(bus, deg_to_rad(-82.82), true, 1.0, 0, 0, 100, 1e6);
   FwOptions o;
   o.bus = bus;
@@ -286,6 +288,7 @@ TEST(FwApp, AForgedFarFutureSampleTimeDoesNotEndOrJumpALockstepRun) {
   o.mode = ModeRequest::Hold;
   o.duration_s = 300.0;
   o.json_summary = json;
+  o.csv = csv;
   o.log_level = "warn";
   std::atomic<bool> stop{false};
   std::thread stopper([&stop] {
@@ -300,6 +303,26 @@ TEST(FwApp, AForgedFarFutureSampleTimeDoesNotEndOrJumpALockstepRun) {
   EXPECT_EQ(j["reason"], "duration") << j;
   EXPECT_EQ(plant.steps.load(), 300u) << "every step, none skipped or jumped";
   EXPECT_EQ(json_number(j, "final_time_s"), 300.0) << j;
+  // One time fault only: the forged time is not the reference, so the genuine sample after it
+  // is plausible (it used to be a second time fault, "backwards"); never re-referenced.
+  EXPECT_EQ(j["faults"]["time"]["cycles"].get<double>(), 1.0) << j;
+  EXPECT_EQ(json_number(j, "time_jumps_ahead"), 1.0) << j;
+  EXPECT_EQ(json_number(j, "time_rereferences"), 0.0) << j;
+  EXPECT_GE(json_number(j, "samples_not_reported"), 1.0) << j;
+  // The CSV reports accepted samples only: the forged 1e6 s is in no row.
+  std::ifstream in(csv);
+  std::string line;
+  std::getline(in, line);  // header: t_s first
+  ASSERT_EQ(line.rfind("t_s,", 0), 0u) << line;
+  int rows = 0;
+  double max_t = 0.0;
+  while (std::getline(in, line)) {
+    ++rows;
+    max_t = std::max(max_t, std::strtod(line.c_str(), nullptr));
+  }
+  EXPECT_GT(rows, 300);
+  EXPECT_EQ(max_t, 300.0) << "no row shows the forged time";
+  ::unlink(csv.c_str());
   ::unlink(json.c_str());
 }
 

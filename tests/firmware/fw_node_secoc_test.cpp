@@ -5,6 +5,7 @@
 #include <gtest/gtest.h>
 
 #include <atomic>
+#include <iterator>
 #include <memory>
 #include <string>
 #include <vector>
@@ -143,13 +144,135 @@ TEST(FwNodeSecOc, WithoutKeysNoAuthenticatorIsSentAndAuthenticatorsReceivedAreIg
   EXPECT_EQ(r.node->counters().other.total(), 0u) << "the authenticator is not a foreign frame";
 }
 
-TEST(FwNodeSecOc, FiltersWithAuthAddTheOperatorCommandsAuthenticator) {
+TEST(FwNodeSecOc, FiltersWithAuthAddTheAuthenticatorsOfEveryConsumedFrame) {
   const auto plain = FwNode::rx_filters();
   const auto with = FwNode::rx_filters_with_auth();
-  ASSERT_EQ(with.size(), plain.size() + 1);
+  const can::FrameId verified[] = {can::FrameId::OperatorCommand, can::FrameId::SensorAngle,
+                                   can::FrameId::SensorRate,      can::FrameId::SensorTime,
+                                   can::FrameId::PlantElectrical, can::FrameId::PlantActuator,
+                                   can::FrameId::ConfigDigest,    can::FrameId::HeartbeatPlant};
+  ASSERT_EQ(with.size(), plain.size() + std::size(verified));
   for (std::size_t i = 0; i < plain.size(); ++i) EXPECT_EQ(with[i].can_id, plain[i].can_id);
-  EXPECT_EQ(with.back().can_id, sc::auth_can_id(can::FrameId::OperatorCommand));
-  EXPECT_EQ(with.back().can_mask, CAN_SFF_MASK);
+  for (std::size_t i = 0; i < std::size(verified); ++i) {
+    EXPECT_EQ(with[plain.size() + i].can_id, sc::auth_can_id(verified[i]));
+    EXPECT_EQ(with[plain.size() + i].can_mask, CAN_SFF_MASK);
+  }
+}
+
+// The plant's side of the wire: its E2E counters and, with keys, its signer.
+struct PlantSide {
+  can::Sender enc;
+  sc::Signer signer;
+  explicit PlantSide(const sc::KeySet& keys) : signer(keys) {}
+  template <class M> void put(FwNode& node, const M& m, int64_t now_ns, bool sign = true) {
+    ::can_frame f{};
+    ASSERT_EQ(enc.encode(m, f), can::EncodeStatus::Ok);
+    node.on_frame(f, now_ns);
+    ::can_frame a{};
+    if (sign && signer.sign(f, fv_at(now_ns), a)) node.on_frame(a, now_ns);
+  }
+  void sample(FwNode& node, uint16_t k, double t_s, int64_t now_ns) {
+    put(node, can::SensorAngle{k, -1.4}, now_ns);
+    put(node, can::SensorRate{k, 0.0}, now_ns);
+    put(node, can::SensorTime{k, t_s}, now_ns);
+  }
+};
+
+TEST(FwNodeSecOc, WithKeysSignedSensorSamplesAreDelivered) {
+  Rig r(keys_of(7));
+  PlantSide plant(keys_of(7));
+  plant.sample(*r.node, 1, 10.0, 10 * kMs);
+  const SensedInput in = r.node->take_input(10 * kMs);
+  ASSERT_TRUE(in.has_sample);
+  EXPECT_EQ(in.sample_time_s, 10.0);
+  EXPECT_EQ(r.node->auth_counters().verified_total(), 3u);
+  EXPECT_EQ(r.node->auth_counters().rejected_total(), 0u);
+}
+
+TEST(FwNodeSecOc, WithKeysAForgedFarFutureSensorTimeHasNoEffectAndIsCounted) {
+  // The campaign's attack: CRC-valid SensorTime frames for the next samples (counter +1), sent
+  // without an authenticator right after a genuine sample; the genuine frames still arrive.
+  Rig r(keys_of(7));
+  PlantSide plant(keys_of(7));
+  plant.sample(*r.node, 1, 10.0, 10 * kMs);
+  ASSERT_TRUE(r.node->take_input(10 * kMs).has_sample);
+  can::Sender attacker = plant.enc;  // it has seen the genuine counters: it forges counter + 1
+  ::can_frame forged{};
+  for (int i = 0; i < 3; ++i) {
+    ASSERT_EQ(attacker.encode(can::SensorTime{static_cast<uint16_t>(2 + i), 6.0e7}, forged), can::EncodeStatus::Ok);
+    r.node->on_frame(forged, 11 * kMs);
+  }
+  plant.sample(*r.node, 2, 20.0, 20 * kMs);
+  const SensedInput in = r.node->take_input(20 * kMs);
+  ASSERT_TRUE(in.has_sample);
+  EXPECT_EQ(in.sample_counter, 2u);
+  EXPECT_EQ(in.sample_time_s, 20.0) << "the genuine time, not the forged one";
+  EXPECT_EQ(r.node->newest_sample().time_s, 20.0);
+  r.node->take_input(600 * kMs);  // the forged frames' hold time has passed
+  EXPECT_EQ(r.node->auth_counters().count(sc::Reject::MissingAuth), 3u);
+  EXPECT_EQ(r.node->auth_counters().rejected_by_frame[static_cast<std::size_t>(
+                sc::protected_index(can::FrameId::SensorTime))][static_cast<std::size_t>(sc::Reject::MissingAuth)],
+            3u);
+}
+
+TEST(FwNodeSecOc, WithoutKeysAForgedSensorTimeReachesTheController) {
+  // Today's behaviour without keys (what the keys above prevent): the forged time is delivered.
+  Rig r(sc::KeySet{});
+  PlantSide plant(sc::KeySet{});
+  plant.sample(*r.node, 1, 10.0, 10 * kMs);
+  ASSERT_TRUE(r.node->take_input(10 * kMs).has_sample);
+  can::Sender attacker = plant.enc;  // counter + 1: the genuine SensorTime is then a repeat
+  ::can_frame forged{};
+  ASSERT_EQ(attacker.encode(can::SensorTime{2, 6.0e7}, forged), can::EncodeStatus::Ok);
+  r.node->on_frame(forged, 11 * kMs);
+  plant.sample(*r.node, 2, 20.0, 20 * kMs);
+  const SensedInput in = r.node->take_input(20 * kMs);
+  ASSERT_TRUE(in.has_sample);
+  EXPECT_EQ(in.sample_time_s, 6.0e7);
+}
+
+TEST(FwNodeSecOc, WithKeysForgedTelemetryDigestAndHeartbeatHaveNoEffect) {
+  Rig r(keys_of(7));
+  PlantSide plant(keys_of(7));
+  PlantSide attacker(sc::KeySet{});
+  can::Heartbeat hb;
+  hb.node = can::Node::Plant;
+  hb.state = can::NodeState::Operational;
+  hb.uptime_s = 100;
+  plant.put(*r.node, hb, 10 * kMs);
+  plant.put(*r.node, can::ConfigDigest{0, 1, 0x1234u}, 10 * kMs);
+  EXPECT_TRUE(r.node->plant_digest().complete());
+  EXPECT_EQ(r.node->plant_digest().hash[0], 0x1234u);
+  // forged: a digest that differs (a DoS: the controller would refuse to run), a BootUp
+  // heartbeat (a "restart": SAFE), a telemetry report of an open circuit (the actuator check)
+  attacker.put(*r.node, can::ConfigDigest{0, 1, 0xBADu}, 20 * kMs);
+  hb.state = can::NodeState::BootUp;
+  hb.uptime_s = 0;
+  attacker.put(*r.node, hb, 20 * kMs);
+  can::PlantElectrical e;
+  e.sample_counter = 5;
+  e.open_circuit = true;
+  can::PlantActuator pa;
+  pa.sample_counter = 5;
+  attacker.put(*r.node, e, 20 * kMs);
+  attacker.put(*r.node, pa, 20 * kMs);
+  const SensedInput in = r.node->take_input(600 * kMs);
+  EXPECT_EQ(r.node->plant_digest().hash[0], 0x1234u) << "the forged digest was not taken";
+  EXPECT_EQ(r.node->plant_digest().frames, 1u);
+  EXPECT_FALSE(in.plant_restarted);
+  EXPECT_EQ(r.node->counters().plant_restarts, 0u);
+  EXPECT_FALSE(in.has_actuator);
+  EXPECT_EQ(r.node->auth_counters().count(sc::Reject::MissingAuth), 4u);
+  EXPECT_EQ(r.node->auth_counters().verified_total(), 2u);
+}
+
+TEST(FwNodeSecOc, WithoutKeysAForgedConfigDigestIsTaken) {
+  // Today's behaviour without keys: any node can make the controller see a differing digest.
+  Rig r(sc::KeySet{});
+  PlantSide attacker(sc::KeySet{});
+  attacker.put(*r.node, can::ConfigDigest{0, 1, 0xBADu}, 20 * kMs);
+  EXPECT_TRUE(r.node->plant_digest().complete());
+  EXPECT_EQ(r.node->plant_digest().hash[0], 0xBADu);
 }
 
 }  // namespace

@@ -7,6 +7,7 @@
 #include <spdlog/spdlog.h>
 
 #include <algorithm>
+#include <cmath>
 #include <memory>
 #include <sstream>
 #include <string>
@@ -47,11 +48,14 @@ SensedInput sample(uint16_t k, double t_s, double theta_rad) {
   return in;
 }
 
-ControllerOutput output(Mode m, double res_u_ohm, bool valid = true) {
+// The controller's output of a cycle whose sample (if any) it accepted (used) or not.
+ControllerOutput output(Mode m, double res_u_ohm, bool valid = true, bool sample_used = true) {
   ControllerOutput o;
   o.mode = m;
   o.setpoint_valid = valid;
   o.command = ResistorInput{false, res_u_ohm};
+  o.sample_used = sample_used;
+  o.sample_time_plausible = sample_used;
   return o;
 }
 
@@ -70,6 +74,43 @@ TEST(Reporter, RowsKeepTheNewestSampleWhenACycleHasNone) {
   EXPECT_EQ(row.sample, 4u) << "the last sample";
   EXPECT_EQ(r.setpoint_counter(), 4u);
   EXPECT_DOUBLE_EQ(r.last_sample_time_s(), 4.0);
+}
+
+TEST(Reporter, RejectedSamplesAreNeitherInTheRowsNorInTheFinalTime) {
+  // A forged far-future SensorTime (the controller rejects it: time fault, not used) and an
+  // invalid reading must not show as the run's time, sample or angle.
+  Captured c;
+  Reporter r(*c.log, 0);
+  const ControllerCounters cc;
+  r.cycle(sample(7, 70.0, deg_to_rad(-60.0)), output(Mode::Maneuver, 500.0), cc, 0, 0, 0);
+  ControllerOutput rejected = output(Mode::Safe, 545.0, true, false);
+  TelemetryRow row = r.cycle(sample(8, 6.0e7, deg_to_rad(-60.1)), rejected, cc, 0, 0, 1);
+  EXPECT_DOUBLE_EQ(row.t_s, 70.0) << "the forged time is not reported";
+  EXPECT_EQ(row.sample, 7u);
+  EXPECT_NEAR(row.theta_deg, -60.0, 1e-12);
+  rejected.sample_time_plausible = true;  // a plausible time with a rejected reading: not reported either
+  row = r.cycle(sample(9, 90.0, std::nan("")), rejected, cc, 0, 0, 2);
+  EXPECT_DOUBLE_EQ(row.t_s, 70.0);
+  EXPECT_NEAR(row.theta_deg, -60.0, 1e-12);
+  EXPECT_DOUBLE_EQ(r.last_sample_time_s(), 70.0);
+  EXPECT_NEAR(r.last_theta_rad(), deg_to_rad(-60.0), 1e-15);
+  EXPECT_EQ(r.setpoint_counter(), 7u);
+  EXPECT_EQ(r.samples_not_reported(), 2u);
+  row = r.cycle(sample(10, 100.0, deg_to_rad(-60.2)), output(Mode::Safe, 545.0), cc, 0, 0, 3);
+  EXPECT_DOUBLE_EQ(row.t_s, 100.0) << "the next accepted sample is reported";
+  EXPECT_EQ(row.sample, 10u);
+  EXPECT_DOUBLE_EQ(r.last_sample_time_s(), 100.0);
+}
+
+TEST(Reporter, RowsShowNoSampleBeforeTheFirstAcceptedOne) {
+  Captured c;
+  Reporter r(*c.log, 0);
+  const ControllerCounters cc;
+  const TelemetryRow row = r.cycle(sample(3, 6.0e7, 0.1), output(Mode::Boot, 0.0, false, false), cc, 0, 0, 0);
+  EXPECT_FALSE(r.have_sample());
+  EXPECT_EQ(row.t_s, 0.0);
+  EXPECT_EQ(row.sample, 0u);
+  EXPECT_EQ(r.last_sample_time_s(), 0.0);
 }
 
 TEST(Reporter, CommandedRangeCountsOnlyValidClosedCircuitSetpoints) {

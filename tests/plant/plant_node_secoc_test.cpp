@@ -3,9 +3,12 @@
 // effect and are counted; without keys the plant behaves as before (the same attacks work).
 #include <gtest/gtest.h>
 
+#include <array>
 #include <atomic>
+#include <cstring>
 #include <memory>
 #include <string>
+#include <vector>
 
 #include "can/bus/bus.hpp"
 #include "can/bus/pump.hpp"
@@ -186,6 +189,75 @@ TEST(PlantNodeSecOc, AuthReceiveFiltersAreTheAuthenticatorsOfTheVerifiedFrames) 
   EXPECT_EQ(f[1].can_id, 0x121u);
   EXPECT_EQ(f[2].can_id, 0x211u);
   for (cc::FrameId id : kVerifiedFrames) EXPECT_TRUE(consumes(id));
+}
+
+// With keys every frame the plant sends that the controller acts on is followed by its
+// authenticator, and a verifier with the controller's keys releases each of them unchanged.
+TEST(PlantNodeSecOc, WithKeysEverySensorTelemetryDigestAndHeartbeatFrameIsSigned) {
+  NodeConfig cfg;
+  cfg.keys = keys_of(3);
+  cfg.freshness_offset_ns = kWallOffsetNs;
+  PlantNode node(Params{}, cfg);
+  node.tick(0);  // BootUp heartbeat, digest, sample 0
+  node.tick(1'000'000'000);  // real time: more samples, the next heartbeat and digest
+  std::vector<::can_frame> out = node.outbox();
+  sc::Verifier fw(keys_of(3));
+  std::size_t released = 0, protected_frames = 0;
+  std::array<std::size_t, cc::kFrameCount> by_frame{};
+  for (std::size_t i = 0; i < out.size(); ++i) {
+    const cc::FrameSpec* spec = cc::find_frame(out[i].can_id);
+    if (spec == nullptr) continue;  // an authenticator: checked with its frame
+    ASSERT_GE(sc::protected_index(spec->key), 0) << spec->name << ": the plant sends only protected frames";
+    ++protected_frames;
+    ++by_frame[static_cast<std::size_t>(spec->key)];
+    ASSERT_LT(i + 1, out.size());
+    EXPECT_EQ(out[i + 1].can_id, sc::auth_can_id(spec->key)) << spec->name << " is followed by its authenticator";
+    EXPECT_EQ(fw.on_frame(out[i], fv_at(1'000'000'000)), nullptr);
+    const ::can_frame* r = fw.on_frame(out[i + 1], fv_at(1'000'000'000));
+    ASSERT_NE(r, nullptr) << spec->name;
+    EXPECT_EQ(std::memcmp(r->data, out[i].data, 8), 0);
+    ++released;
+  }
+  EXPECT_EQ(out.size(), 2 * protected_frames);
+  EXPECT_EQ(released, protected_frames);
+  EXPECT_EQ(node.auth_signed(), protected_frames);
+  for (cc::FrameId id : kSignedFrames) EXPECT_GT(by_frame[static_cast<std::size_t>(id)], 0u) << cc::frame_spec(id).name;
+  EXPECT_EQ(fw.counters().rejected_total(), 0u);
+}
+
+TEST(PlantNodeSecOc, AFaultHooksOutOfRangeReadingIsSignedAsSent) {
+  // The NaN hook writes a raw value the encoder refuses into SensorAngle: the authenticator is
+  // over those bytes, so the controller verifies it and its decoder rejects it as OUT_OF_RANGE.
+  NodeConfig cfg;
+  cfg.keys = keys_of(3);
+  cfg.freshness_offset_ns = kWallOffsetNs;
+  PlantNode node(Params{}, cfg);
+  node.tick(0);
+  cc::FaultInject nan_fault;
+  nan_fault.enable = true;
+  nan_fault.fault_kind = static_cast<uint8_t>(FaultKind::SensorNaN);
+  ASSERT_TRUE(node.apply_fault(nan_fault));
+  node.outbox().clear();
+  node.tick(1'000'000'000);
+  sc::Verifier fw(keys_of(3));
+  cc::Receiver rx;
+  bool saw = false;
+  for (const ::can_frame& f : node.outbox()) {
+    const ::can_frame* r = fw.on_frame(f, fv_at(1'000'000'000));
+    if (r == nullptr || (r->can_id & CAN_SFF_MASK) != cc::frame_spec(cc::FrameId::SensorAngle).can_id) continue;
+    cc::AnyMessage m;
+    EXPECT_EQ(rx.receive(*r, m), cc::DecodeStatus::OutOfRange);
+    saw = true;
+  }
+  EXPECT_TRUE(saw);
+  EXPECT_EQ(fw.counters().rejected_total(), 0u);
+}
+
+TEST(PlantNodeSecOc, WithoutKeysNothingIsSigned) {
+  PlantNode node(Params{}, NodeConfig{});
+  node.tick(0);
+  for (const ::can_frame& f : node.outbox()) EXPECT_NE(cc::find_frame(f.can_id), nullptr);
+  EXPECT_EQ(node.auth_signed(), 0u);
 }
 
 }  // namespace

@@ -62,9 +62,38 @@ TEST(SecOc, AuthenticatorIdsFollowTheirFramesAndAreFree) {
   EXPECT_EQ(auth_can_id(FrameId::SimStep), 0x121);
   EXPECT_EQ(auth_can_id(FrameId::OperatorCommand), 0x201);
   EXPECT_EQ(auth_can_id(FrameId::FaultInject), 0x211);
-  for (FrameId p : kProtectedFrames) EXPECT_EQ(find_frame(auth_can_id(p)), nullptr);
+  // the sensor group 0x110-0x112 and the telemetry pair 0x400/0x401: just after the group
+  EXPECT_EQ(auth_can_id(FrameId::SensorAngle), 0x113);
+  EXPECT_EQ(auth_can_id(FrameId::SensorRate), 0x114);
+  EXPECT_EQ(auth_can_id(FrameId::SensorTime), 0x115);
+  EXPECT_EQ(auth_can_id(FrameId::PlantElectrical), 0x402);
+  EXPECT_EQ(auth_can_id(FrameId::PlantActuator), 0x403);
+  EXPECT_EQ(auth_can_id(FrameId::ConfigDigest), 0x501);
+  EXPECT_EQ(auth_can_id(FrameId::HeartbeatPlant), 0x721);
+  EXPECT_EQ(auth_can_id(FrameId::ControllerStatus), 0);  // not protected
+  for (FrameId p : kProtectedFrames) {
+    EXPECT_EQ(find_frame(auth_can_id(p)), nullptr);
+    EXPECT_GT(auth_can_id(p), frame_spec(p).can_id);
+    EXPECT_EQ(auth_index(auth_can_id(p)), protected_index(p));
+  }
   EXPECT_EQ(auth_index(0x201), protected_index(FrameId::OperatorCommand));
   EXPECT_EQ(auth_index(0x111), -1);
+}
+
+TEST(KeyText, EveryProtectedFrameCanHaveItsOwnKey) {
+  std::string text;
+  for (std::size_t i = 0; i < kProtectedCount; ++i) {
+    char hex[40];
+    std::snprintf(hex, sizeof hex, "%02zx0102030405060708090a0b0c0d0e0f", i);
+    text += std::string(frame_spec(kProtectedFrames[i]).name) + " " + hex + "\n";
+  }
+  KeySet ks;
+  std::string err;
+  ASSERT_TRUE(parse_keys(text, ks, err)) << err;
+  for (std::size_t i = 0; i < kProtectedCount; ++i) {
+    ASSERT_TRUE(ks.keys[i].has_value());
+    EXPECT_EQ((*ks.keys[i])[0], i);
+  }
 }
 
 TEST(SecOc, MacInputIsDataIdThenFrameBytesThenFullFreshnessLowFirst) {
@@ -280,8 +309,8 @@ TEST(SecOc, FrameWithoutAuthenticatorIsNeverDeliveredAndCountedMissing) {
   Wire w;
   const ::can_frame f = w.setpoint(1.0, 1);
   EXPECT_EQ(w.ver.on_frame(f, kT0), nullptr);
-  ::can_frame other{};  // any later frame (here a sensor frame) passes and expires the held one
-  w.enc.encode(SensorAngle{1, 0.1}, other);
+  ::can_frame other{};  // any later frame (here an unprotected status frame) passes and expires the held one
+  w.enc.encode(ControllerLoop{1, 0, 0}, other);
   EXPECT_EQ(w.ver.on_frame(other, kT0 + 100), &other);
   EXPECT_EQ(w.ver.counters().count(Reject::MissingAuth), 0u);
   EXPECT_EQ(w.ver.on_frame(other, kT0 + 500'001), &other);
@@ -407,7 +436,8 @@ TEST(KeyText, PerFrameEntriesOverrideTheDefault) {
       << err;
   EXPECT_EQ(ks.key(FrameId::OperatorCommand), key_of("2b7e151628aed2a6abf7158809cf4f3c"));
   EXPECT_EQ(ks.key(FrameId::SimStep), kKey);
-  EXPECT_FALSE(ks.key(FrameId::SensorAngle).has_value());
+  EXPECT_EQ(ks.key(FrameId::SensorAngle), kKey);
+  EXPECT_FALSE(ks.key(FrameId::ControllerStatus).has_value());  // not a protected frame
   KeySet one;
   ASSERT_TRUE(parse_keys("FaultInject 000102030405060708090a0b0c0d0e0f\n", one, err));
   EXPECT_TRUE(one.key(FrameId::FaultInject).has_value());
@@ -422,8 +452,8 @@ TEST(KeyText, MalformedEntriesAreRefusedNamingTheLine) {
   EXPECT_FALSE(parse_keys("\n* 0001\n", ks, err));
   EXPECT_NE(err.find("line 2"), std::string::npos) << err;
   EXPECT_FALSE(parse_keys("* 000102030405060708090a0b0c0d0e0g\n", ks, err));
-  EXPECT_FALSE(parse_keys("SensorAngle 000102030405060708090a0b0c0d0e0f\n", ks, err));
-  EXPECT_NE(err.find("unknown frame 'SensorAngle'"), std::string::npos) << err;
+  EXPECT_FALSE(parse_keys("ControllerStatus 000102030405060708090a0b0c0d0e0f\n", ks, err));
+  EXPECT_NE(err.find("unknown frame 'ControllerStatus'"), std::string::npos) << err;
   EXPECT_FALSE(parse_keys("* 000102030405060708090a0b0c0d0e0f extra\n", ks, err));
   EXPECT_FALSE(parse_keys("SimStep 000102030405060708090a0b0c0d0e0f\nSimStep 000102030405060708090a0b0c0d0e0f\n", ks, err));
   EXPECT_FALSE(ks.any());

@@ -163,17 +163,18 @@ def test_every_attack_runs_in_lockstep_with_keys_off_and_on(name):
     assert off.pace_ms == on.pace_ms == c.PACE_MS > 0
 
 
-@pytest.mark.parametrize("name", ["takeover-setpoint", "replay-command", "forged-faultinject"])
-def test_with_keys_the_commanding_attacks_have_no_effect_and_are_counted(name):
+@pytest.mark.parametrize("name", ATTACKS)
+def test_with_keys_every_attack_has_no_effect_and_is_counted(name):
     on = rows(name + "-keys")
-    assert on.effect is False and on.recovers is True and on.rejects
+    assert on.effect is False and on.recovers is True and on.detected is False and on.rejects
     assert rows(name).effect is True   # keys off: the attack does what it is for
 
 
-def test_the_sensor_time_forgery_is_documented_as_unprotected_by_keys():
+def test_the_sensor_time_forgery_is_rejected_by_the_controller_with_keys():
     off, on = rows("forged-sensortime"), rows("forged-sensortime-keys")
-    assert (off.detected, off.effect, off.recovers) == (on.detected, on.effect, on.recovers) == (True, True, False)
-    assert not on.rejects and "not authenticated" in on.outcome
+    assert ("fw", "missing_auth") in on.rejects   # the SensorTime frames are verified by tether-fw
+    # keys off: a time fault and SAFE, but the forged clock no longer ends or jumps the run
+    assert (off.detected, off.effect, off.recovers) == (True, True, True)
 
 
 def test_the_keys_baseline_is_a_clean_run_with_keys():
