@@ -53,7 +53,7 @@ MODES = ("lockstep", "realtime", "vcan")
 EXPECTS = ("none", "detect", "undetectable", "attack")
 DETECTORS = ("controller", "plant", "restart", "flags")
 ACTIONS = ("spoof", "replay", "flood", "partition", "busdown", "cangw", "freeze", "kill", "cmdreplay",
-           "forge", "forge-fault")
+           "forge", "forge-fault", "forge-digest")
 WHO = ("plant", "fw")
 AUTH_NODES = ("plant", "fw")
 AUTH_REASONS = ("bad_mac", "stale_freshness", "missing_auth", "no_key", "unpaired_auth")
@@ -94,7 +94,9 @@ class Scenario:
       of the fault-free run, or the run ended early), recovers (bool), rejects ((node, reason) pairs: that node's JSON
       summary counts auth rejections of that reason, "auth.rejected.<reason>" > 0) and outcome
       (the documented outcome in words, for the table in docs/faults.md).
-    pace_ms: lockstep pacing around the injection (PACE_MS, see there), for attack rows."""
+    pace_ms: lockstep pacing around the injection (PACE_MS, see there), for attack rows.
+    fw_exit: tether-fw's exit status the row documents (an attack row whose outcome is that
+      tether-fw stops, e.g. 2 for a configuration mismatch); any other status is a problem."""
     name: str
     modes: tuple
     expect: str = "detect"
@@ -111,6 +113,7 @@ class Scenario:
     recovers: bool = True
     rejects: tuple = ()
     outcome: str = ""
+    fw_exit: int = 0
 
 
 def attack(name, action, args, off, on):
@@ -212,6 +215,15 @@ SCENARIOS = (
     on=dict(detected=False, effect=False, rejects=(("fw", "missing_auth"),), outcome=(
         "no effect: the forged SensorTime frames wait for an authenticator that never "
         "comes and are dropped (missing_auth); the genuine samples are released")),
+) + attack(
+    # ConfigDigest frames saying the plant has 1 shared value (hash 0xBAD), from the controller's bus
+    "forged-digest", "forge-digest", ("1", "0xBAD"),
+    off=dict(detected=False, effect=True, recovers=False, fw_exit=2, outcome=(
+        "denial of service: tether-fw takes the forged digest as the plant's, finds it differs "
+        "and stops (exit 2, reason config); the maneuver is aborted")),
+    on=dict(detected=False, effect=False, rejects=(("fw", "missing_auth"),), outcome=(
+        "no effect: the forged digest frames wait for an authenticator that never comes and "
+        "are dropped (missing_auth)")),
 )
 QUICK = ("baseline", "sensor-stuck", "flip-sensor")
 BASELINES = ("baseline", "vcan-baseline")   # the fault-free runs the others are measured against
@@ -272,6 +284,8 @@ def validate(scenarios):
             problems.append(f"{s.name}: pace_ms is for lockstep attack rows (and their baseline) without rules")
         if s.rejects and not s.keys:
             problems.append(f"{s.name}: rejections are counted only with keys")
+        if s.fw_exit and s.expect != "attack":
+            problems.append(f"{s.name}: fw_exit is only for attack rows")
     for q in QUICK:
         if q not in seen:
             problems.append(f"quick scenario {q} is not in the table")
@@ -337,6 +351,8 @@ def fault_command(s, ctl_bus, plant_bus, sock, d, plant_cmd, fw_cmd, rig_bin=Non
     elif kind == "cmdreplay":   # the capture run() made before the rig started
         cmd = [os.path.join(SCRIPTS, "fault-replay.sh"), "--bus", ctl_bus, "--log", os.path.join(d, "captured.log"),
                "--wait-s", "0", "--gap-ms", "0"]
+    elif kind == "forge-digest":   # CRC-valid ConfigDigest frames sent from the controller's bus, no key
+        cmd = [rig_bin("tether-canutil"), "send", ctl_bus, *forged_digest_frames(*(int(a, 0) for a in s.args))]
     elif kind == "forge-fault":   # tether-fault from a node on the controller's bus, without the key,
         cmd = [rig_bin("tether-fault"), "--bus", ctl_bus, *s.args]   # never cleared (its JSON line: no sim time)
     elif kind == "partition":
@@ -359,6 +375,33 @@ def fault_command(s, ctl_bus, plant_bus, sock, d, plant_cmd, fw_cmd, rig_bin=Non
     else:
         raise ValueError(f"unknown action {kind}")
     return cmd
+
+
+def _crc8_j1850(data):
+    crc = 0xFF
+    for b in data:
+        crc ^= b
+        for _ in range(8):
+            crc = ((crc << 1) ^ 0x1D) & 0xFF if crc & 0x80 else (crc << 1) & 0xFF
+    return crc ^ 0xFF
+
+
+CONFIG_DIGEST_ID, CONFIG_DIGEST_DATA_ID = 0x500, 0xE500   # can/codec/catalogue.hpp
+
+
+def forged_digest_frames(count, item_hash):
+    """An attacker's ConfigDigest 0x500 frames (cansend syntax) saying the plant's configuration
+    has `count` shared values, value 0 hashing to `item_hash`: one frame per alive counter 0..15
+    (the attacker does not know the receiver's counter: some of them are in sequence), each
+    with a valid E2E CRC over the frame's data ID (catalogue layout: counter bits 8..11,
+    item_index 12..19, item_count 20..27, item_hash 28..59)."""
+    frames = []
+    for counter in range(16):
+        v = (counter << 8) | (0 << 12) | ((count & 0xFF) << 20) | ((item_hash & 0xFFFFFFFF) << 28)
+        data = bytearray(v.to_bytes(8, "little"))
+        data[0] = _crc8_j1850(bytes([CONFIG_DIGEST_DATA_ID & 0xFF, CONFIG_DIGEST_DATA_ID >> 8]) + bytes(data[1:]))
+        frames.append(f"{CONFIG_DIGEST_ID:03X}#{data.hex().upper()}")
+    return frames
 
 
 def run_fault_script(rig, cmd, sock, env, log_path, t_inj):
@@ -530,8 +573,8 @@ def run(rig, s, mode, base):
         # stop everyone else (SIGINT: clean stop, files flushed)
         for name in L.stop(["fw", "plant", "gw"], sig=signal.SIGINT, timeout_s=10):
             notes.append(f"{name} needed SIGKILL")
-        if "fw" not in restarted and fw_rc not in (0, None):
-            notes.append(f"tether-fw exit {fw_rc}")
+        if "fw" not in restarted and fw_rc is not None and fw_rc != s.fw_exit:
+            notes.append(f"tether-fw exit {fw_rc}" + (f", documented {s.fw_exit}" if s.fw_exit else ""))
         if "plant" not in restarted and L.returncode("plant") not in (0, -2, 130):
             notes.append(f"tether-plant exit {L.returncode('plant')}")
     wall = time.monotonic() - wall0

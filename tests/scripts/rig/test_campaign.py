@@ -9,7 +9,7 @@ import pytest
 from rig import campaign as c
 
 
-ATTACKS = ("takeover-setpoint", "replay-command", "forged-faultinject", "forged-sensortime")
+ATTACKS = ("takeover-setpoint", "replay-command", "forged-faultinject", "forged-sensortime", "forged-digest")
 
 
 def test_the_scenario_table_is_valid():
@@ -175,6 +175,31 @@ def test_the_sensor_time_forgery_is_rejected_by_the_controller_with_keys():
     assert ("fw", "missing_auth") in on.rejects   # the SensorTime frames are verified by tether-fw
     # keys off: a time fault and SAFE, but the forged clock no longer ends or jumps the run
     assert (off.detected, off.effect, off.recovers) == (True, True, True)
+
+
+def test_the_forged_digest_stops_tether_fw_without_keys_and_does_nothing_with_them():
+    off, on = rows("forged-digest"), rows("forged-digest-keys")
+    assert off.fw_exit == 2 and on.fw_exit == 0   # keys off: the mismatch stop is the attack's effect
+    assert ("fw", "missing_auth") in on.rejects
+
+
+def test_forged_digest_frames_are_crc_valid_config_digests_for_every_counter():
+    assert c._crc8_j1850(b"123456789") == 0x4B   # CRC-8 SAE J1850 check value
+    frames = c.forged_digest_frames(1, 0xBAD)
+    assert len(frames) == 16
+    for counter, text in enumerate(frames):
+        ident, hexdata = text.split("#")
+        data = bytes.fromhex(hexdata)
+        assert int(ident, 16) == 0x500 and len(data) == 8
+        assert data[0] == c._crc8_j1850(bytes([0x00, 0xE5]) + data[1:])
+        v = int.from_bytes(data, "little")
+        assert (v >> 8) & 0xF == counter
+        assert (v >> 12) & 0xFF == 0 and (v >> 20) & 0xFF == 1 and (v >> 28) & 0xFFFFFFFF == 0xBAD
+
+
+def test_fw_exit_is_only_for_attack_rows():
+    s = c.Scenario("x", c.LS, expect="detect", action="forge", args=("--id", "100"), fw_exit=2)
+    assert any("fw_exit is only for attack rows" in p for p in c.validate([s]))
 
 
 def test_the_keys_baseline_is_a_clean_run_with_keys():
