@@ -42,9 +42,12 @@
 // heartbeat is ~1000 cycles apart, so after a plant freeze the first new sample proves the
 // plant alive ~1 s of wall time before its next heartbeat does); a restart is
 // a heartbeat with state BootUp after a non-BootUp one, or uptime going back.
-// Authentication (can/codec/secoc.hpp), when NodeConfig::keys holds keys: OperatorCommand is
-// verified before the codec sees it (held until its authenticator 0x201; rejections counted in
-// auth_counters(), the frame then has no effect); every ResistorSetpoint and SimStep (and
+// Authentication (can/codec/secoc.hpp), when NodeConfig::keys holds keys: every consumed frame
+// (OperatorCommand, and the plant's SensorAngle, SensorRate, SensorTime, PlantElectrical,
+// PlantActuator, ConfigDigest, HeartbeatPlant) is verified before the codec sees it (held until
+// its authenticator; rejections counted in auth_counters(), the frame then has no effect: a
+// forged sensor frame never reaches the joiner, a forged digest never the comparison, a forged
+// heartbeat never the liveness or restart logic); every ResistorSetpoint and SimStep (and
 // OperatorCommand, for tether-cmd) put into the outbox is followed by its authenticator. The
 // freshness clock is now_ns + NodeConfig::freshness_offset_ns (the newest now_ns the node was
 // given). Without keys: no authenticator is sent and frames are used as before.
@@ -152,7 +155,7 @@ class FwNode {
   // frames, plant heartbeat, operator commands, plant telemetry: actuator check and lockstep
   // progress, the plant's configuration digest) and identifiers 0x000-0x0FF (foreign high-priority frames, counted).
   static std::span<const ::can_filter> rx_filters();
-  // rx_filters() plus the authenticator of OperatorCommand (for a node with keys).
+  // rx_filters() plus the authenticators of every consumed frame (for a node with keys).
   static std::span<const ::can_filter> rx_filters_with_auth();
 
   // Handles one received frame (receive time now_ns).
