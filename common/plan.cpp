@@ -1,0 +1,480 @@
+#include "common/plan.hpp"
+
+#include <algorithm>
+#include <boost/math/tools/minima.hpp>
+#include <boost/math/tools/roots.hpp>
+#include <cmath>
+#include <cstdint>
+#include <limits>
+#include <memory>
+#include <stdexcept>
+
+#include "common/equilibria.hpp"
+#include "common/settle.hpp"
+
+namespace tether {
+
+namespace {
+
+constexpr double kMissTolRad = 1e-6;
+constexpr int kSwitchGrid = 48;
+constexpr int kFirstSwitchGrid = 24;
+constexpr double kBig = 1e30;
+
+TetherState step_g(const Physics& ph, double t, const TetherState& x, double g, double h) {
+  return rk4_step(ph, t, x, ResistorInput{false, res_u_of_conductance(ph, g)}, h);
+}
+
+double accel(const Physics& ph, double t, const TetherState& x, double g) {
+  return ph.derivatives_conductance(t, x, g).rate_rad_s;
+}
+
+// x after tau seconds of conductance g: ceil(tau / kPlanArcStepS) equal RK4 steps.
+TetherState integrate_arc(const Physics& ph, double t, TetherState x, double g, double tau) {
+  if (!(tau > 0.0)) return x;
+  const int n = std::max(1, static_cast<int>(std::ceil(tau / kPlanArcStepS)));
+  const double h = tau / n;
+  for (int i = 0; i < n; ++i) x = step_g(ph, t + i * h, x, g, h);
+  return x;
+}
+
+struct Turn {
+  bool ok = false;
+  double tau_s = 0.0;
+  TetherState x{};
+};
+
+// Runs conductance g from x until the rate first returns to zero (the tether at rest).
+Turn turn_arc(const Physics& ph, double t, const TetherState& x0, double g, double horizon_s) {
+  Turn r;
+  double d = x0.rate_rad_s > 0.0 ? 1.0 : x0.rate_rad_s < 0.0 ? -1.0 : 0.0;
+  const bool from_rest = d == 0.0;
+  if (from_rest) {
+    const double a = accel(ph, t, x0, g);
+    if (!(std::fabs(a) > 0.0)) return r;
+    d = a > 0.0 ? 1.0 : -1.0;
+  }
+  const double h = kPlanArcStepS;
+  TetherState x = x0;
+  double tau = 0.0;
+  for (int k = 0; tau < horizon_s; ++k) {
+    const TetherState next = step_g(ph, t + tau, x, g, h);
+    if (!std::isfinite(next.theta_rad) || std::fabs(next.theta_rad - x0.theta_rad) > 2.0 * M_PI) {
+      return r;
+    }
+    const bool can_turn = !(from_rest && k == 0);
+    if (can_turn && next.rate_rad_s * d <= 0.0) {
+      const auto f = [&](double s) { return step_g(ph, t + tau, x, g, s).rate_rad_s * d; };
+      double s = h;
+      const double f0 = x.rate_rad_s * d;
+      if (f0 > 0.0 && next.rate_rad_s * d < 0.0) {
+        std::uintmax_t it = 60;
+        const auto br = boost::math::tools::toms748_solve(
+            f, 0.0, h, f0, next.rate_rad_s * d, boost::math::tools::eps_tolerance<double>(50), it);
+        s = 0.5 * (br.first + br.second);
+      }
+      r.ok = true;
+      r.tau_s = tau + s;
+      r.x = step_g(ph, t + tau, x, g, s);
+      r.x.rate_rad_s = 0.0;
+      return r;
+    }
+    x = next;
+    tau += h;
+  }
+  return r;
+}
+
+struct Candidate {
+  bool ok = false;
+  int n = 0;
+  std::array<PlanArc, kMaxPlanArcs> arcs{};
+  double total_s = kBig;
+};
+
+// Two arcs ga then gb, the second ending at rest on the target; the fastest root.
+Candidate two_arc(const Physics& ph, double t, const TetherState& x0, double ga, double gb,
+                  double target, double horizon_s) {
+  Candidate best;
+  if (!(horizon_s > 0.0)) return best;
+  const Turn first = turn_arc(ph, t, x0, ga, horizon_s);
+  const double s_max = first.ok ? first.tau_s : horizon_s;
+  const auto miss = [&](double s, double* tau2) {
+    const TetherState xs = integrate_arc(ph, t, x0, ga, s);
+    const Turn tr = turn_arc(ph, t + s, xs, gb, horizon_s - s);
+    if (!tr.ok) return std::numeric_limits<double>::quiet_NaN();
+    if (tau2 != nullptr) *tau2 = tr.tau_s;
+    return tr.x.theta_rad - target;
+  };
+  double s_prev = 0.0;
+  double m_prev = miss(0.0, nullptr);
+  for (int k = 1; k <= kSwitchGrid; ++k) {
+    const double s = s_max * k / kSwitchGrid;
+    const double m = miss(s, nullptr);
+    if (std::isfinite(m_prev) && std::isfinite(m) && (m_prev == 0.0 || m_prev * m < 0.0)) {
+      double root = s_prev;
+      if (m_prev != 0.0) {
+        std::uintmax_t it = 80;
+        const auto f = [&](double v) {
+          const double r = miss(v, nullptr);
+          return std::isfinite(r) ? r : (m_prev > 0 ? 1.0 : -1.0);
+        };
+        const auto br = boost::math::tools::toms748_solve(
+            f, s_prev, s, m_prev, m, boost::math::tools::eps_tolerance<double>(45), it);
+        root = 0.5 * (br.first + br.second);
+      }
+      double tau2 = 0.0;
+      const double r = miss(root, &tau2);
+      if (std::isfinite(r) && std::fabs(r) < kMissTolRad && root + tau2 < best.total_s) {
+        best.ok = true;
+        best.n = 2;
+        best.arcs[0] = PlanArc{ga, root};
+        best.arcs[1] = PlanArc{gb, tau2};
+        best.total_s = root + tau2;
+      }
+    }
+    s_prev = s;
+    m_prev = m;
+  }
+  if (best.ok && best.arcs[0].duration_s <= 0.0) {  // one arc
+    best.n = 1;
+    best.arcs[0] = best.arcs[1];
+  }
+  return best;
+}
+
+// Three arcs ga, gb, ga: the first switch by grid search and Brent's method.
+Candidate three_arc(const Physics& ph, double t, const TetherState& x0, double ga, double gb,
+                    double target, double horizon_s) {
+  Candidate best;
+  const Turn first = turn_arc(ph, t, x0, ga, horizon_s);
+  const double s_max = first.ok ? first.tau_s : horizon_s / 2.0;
+  const auto total = [&](double s1) {
+    if (!(s1 > 0.0)) return kBig;
+    const TetherState xs = integrate_arc(ph, t, x0, ga, s1);
+    const Candidate c = two_arc(ph, t + s1, xs, gb, ga, target, horizon_s - s1);
+    return c.ok ? s1 + c.total_s : kBig;
+  };
+  int k_best = -1;
+  double f_best = kBig;
+  for (int k = 1; k <= kFirstSwitchGrid; ++k) {
+    const double f = total(s_max * k / kFirstSwitchGrid);
+    if (f < f_best) {
+      f_best = f;
+      k_best = k;
+    }
+  }
+  if (k_best < 0) return best;
+  const double lo = s_max * (k_best - 1) / kFirstSwitchGrid;
+  const double hi = s_max * std::min(k_best + 1, kFirstSwitchGrid) / kFirstSwitchGrid;
+  std::uintmax_t it = 40;
+  const auto m = boost::math::tools::brent_find_minima(total, lo, hi, 24, it);
+  const double s1 = m.second < f_best ? m.first : s_max * k_best / kFirstSwitchGrid;
+  const TetherState xs = integrate_arc(ph, t, x0, ga, s1);
+  const Candidate c = two_arc(ph, t + s1, xs, gb, ga, target, horizon_s - s1);
+  if (!c.ok) return best;
+  best.ok = true;
+  best.arcs[0] = PlanArc{ga, s1};
+  for (int i = 0; i < c.n; ++i) best.arcs[static_cast<size_t>(i + 1)] = c.arcs[static_cast<size_t>(i)];
+  best.n = 1 + c.n;
+  best.total_s = s1 + c.total_s;
+  return best;
+}
+
+Plan fail(Plan p, const char* why) {
+  p.ok = false;
+  p.reason = why;
+  return p;
+}
+
+// Validates the request and fills the fixed part of the plan.
+Plan prepare(const Physics& ph, double t0_s, const TetherState& start, double target_rad,
+             double authority) {
+  Plan p;
+  p.t0_s = t0_s;
+  p.start = start;
+  p.target_rad = target_rad;
+  p.authority = authority;
+  p.bounds = plan_bounds(ph, authority);
+  if (!std::isfinite(start.theta_rad) || !std::isfinite(start.rate_rad_s) ||
+      !std::isfinite(target_rad) || !std::isfinite(t0_s)) {
+    return fail(p, "start or target is not a finite number");
+  }
+  if (target_rad <= -M_PI || target_rad > M_PI) return fail(p, "target outside (-180, 180] deg");
+  const ResistanceResult eq = equilibrium_resistance(ph, target_rad);
+  if (!eq.feasible || !(eq.res_u_ohm >= 0.0) ||
+      !(eq.res_u_ohm <= ph.params().actuator.res_u_max_ohm)) {
+    return fail(p, "target is not an equilibrium for any resistance in the actuator range");
+  }
+  if (!eq.stable) return fail(p, "target is an unstable equilibrium");
+  p.res_u_final_ohm = eq.res_u_ohm;
+  p.g_final_S = 1.0 / (eq.res_u_ohm + ph.derived().res_i_ohm);
+  p.reason = "";
+  return p;
+}
+
+// Samples, end state and energy of the chosen arcs.
+Plan finish(const Physics& ph, Plan p, const Candidate& c) {
+  p.n_arcs = c.n;
+  p.arcs = c.arcs;
+  p.duration_s = 0.0;
+  for (int i = 0; i < c.n; ++i) p.duration_s += c.arcs[static_cast<size_t>(i)].duration_s;
+  p.sample_dt_s = p.duration_s / kPlanSamples;
+  std::array<double, kMaxPlanArcs + 1> edge{};
+  for (int i = 0; i < c.n; ++i) {
+    edge[static_cast<size_t>(i + 1)] = edge[static_cast<size_t>(i)] + c.arcs[static_cast<size_t>(i)].duration_s;
+  }
+  TetherState x = p.start;
+  p.samples[0] = x;
+  double energy = 0.0;
+  const auto power = [&](double tau, const TetherState& s, double g) {
+    return ph.electrical(p.t0_s + tau, s, ResistorInput{false, res_u_of_conductance(ph, g)}).power_W;
+  };
+  int arc = 0;
+  for (int k = 0; k < kPlanSamples; ++k) {
+    double a = k * p.sample_dt_s;
+    const double b = (k + 1) * p.sample_dt_s;
+    while (a < b - 1e-12) {
+      while (arc + 1 < c.n && a >= edge[static_cast<size_t>(arc + 1)] - 1e-12) ++arc;
+      const double g = c.arcs[static_cast<size_t>(arc)].conductance_S;
+      const double e = arc + 1 < c.n ? std::min(b, edge[static_cast<size_t>(arc + 1)]) : b;
+      const double seg = e - a;
+      const int n = std::max(1, static_cast<int>(std::ceil(seg / kPlanArcStepS)));
+      const double h = seg / n;
+      for (int i = 0; i < n; ++i) {
+        const double p0 = power(a + i * h, x, g);
+        x = step_g(ph, p.t0_s + a + i * h, x, g, h);
+        energy += 0.5 * h * (p0 + power(a + (i + 1) * h, x, g));
+      }
+      a = e;
+    }
+    p.samples[static_cast<size_t>(k + 1)] = x;
+  }
+  p.end = x;
+  p.energy_J = energy;
+  p.ok = true;
+  p.reason = "";
+  return p;
+}
+
+Plan solve(const Physics& ph, double t0_s, const TetherState& start, double target_rad,
+           double authority, bool three) {
+  Plan p = prepare(ph, t0_s, start, target_rad, authority);
+  if (*p.reason != '\0') return p;
+  if (std::fabs(start.theta_rad - target_rad) < kMissTolRad &&
+      std::fabs(start.rate_rad_s) < 1e-12) {
+    return fail(p, "start and target are the same state: there is no maneuver");
+  }
+  const double lo = p.bounds.g_lo_S, hi = p.bounds.g_hi_S;
+  Candidate best;
+  for (const auto& c : {two_arc(ph, t0_s, start, lo, hi, target_rad, kPlanHorizonS),
+                        two_arc(ph, t0_s, start, hi, lo, target_rad, kPlanHorizonS)}) {
+    if (c.ok && c.total_s < best.total_s) best = c;
+  }
+  if (three) {
+    for (const auto& c : {three_arc(ph, t0_s, start, lo, hi, target_rad, kPlanHorizonS),
+                          three_arc(ph, t0_s, start, hi, lo, target_rad, kPlanHorizonS)}) {
+      if (c.ok && c.total_s < best.total_s - 1e-9) best = c;
+    }
+  }
+  if (!best.ok) return fail(p, "no bang-bang plan reaches the target at rest within 6 h");
+  return finish(ph, p, best);
+}
+
+}  // namespace
+
+PlanBounds plan_bounds(const Physics& ph, double authority) {
+  if (!(authority > 0.0 && authority <= 1.0)) {
+    throw std::invalid_argument("plan authority must be in (0, 1]");
+  }
+  PlanBounds b;
+  const double res_i = ph.derived().res_i_ohm;
+  b.g_act_hi_S = 1.0 / res_i;
+  b.g_act_lo_S = 1.0 / (ph.params().actuator.res_u_max_ohm + res_i);
+  const double c = 0.5 * (b.g_act_hi_S + b.g_act_lo_S);
+  const double half = 0.5 * authority * (b.g_act_hi_S - b.g_act_lo_S);
+  b.g_lo_S = c - half;
+  b.g_hi_S = c + half;
+  return b;
+}
+
+Plan plan_min_time(const Physics& ph, double t0_s, const TetherState& start, double target_rad,
+                   double authority) {
+  return solve(ph, t0_s, start, target_rad, authority, true);
+}
+
+Plan plan_coast_brake(const Physics& ph, double t0_s, const TetherState& start, double target_rad,
+                      double authority) {
+  return solve(ph, t0_s, start, target_rad, authority, false);
+}
+
+const char* plan_structure(const Plan& plan) {
+  if (!plan.ok || plan.n_arcs == 0) return "none";
+  const bool first_low = plan.arcs[0].conductance_S < plan.arcs[plan.n_arcs > 1 ? 1 : 0].conductance_S ||
+                         (plan.n_arcs == 1 && plan.arcs[0].conductance_S <= plan.bounds.g_lo_S);
+  switch (plan.n_arcs) {
+    case 1: return first_low ? "low" : "high";
+    case 2: return first_low ? "low-high" : "high-low";
+    default: return first_low ? "low-high-low" : "high-low-high";
+  }
+}
+
+PlanPoint plan_point(const Physics& ph, const Plan& plan, double tau_s) {
+  PlanPoint p{};
+  if (!plan.ok || !(tau_s < plan.duration_s)) {
+    p.theta_rad = plan.target_rad;
+    p.rate_rad_s = 0.0;
+    p.accel_rad_s2 = 0.0;
+    p.conductance_S = plan.g_final_S;
+    return p;
+  }
+  const double tau = std::max(tau_s, 0.0);
+  const double u = tau / plan.sample_dt_s;
+  const int k = std::min(static_cast<int>(u), kPlanSamples - 1);
+  const double w = u - k;
+  const TetherState& a = plan.samples[static_cast<size_t>(k)];
+  const TetherState& b = plan.samples[static_cast<size_t>(k + 1)];
+  p.theta_rad = a.theta_rad + w * (b.theta_rad - a.theta_rad);
+  p.rate_rad_s = a.rate_rad_s + w * (b.rate_rad_s - a.rate_rad_s);
+  double edge = 0.0;
+  p.conductance_S = plan.arcs[static_cast<size_t>(plan.n_arcs - 1)].conductance_S;
+  for (int i = 0; i < plan.n_arcs; ++i) {
+    edge += plan.arcs[static_cast<size_t>(i)].duration_s;
+    if (tau < edge) {
+      p.conductance_S = plan.arcs[static_cast<size_t>(i)].conductance_S;
+      break;
+    }
+  }
+  p.accel_rad_s2 = accel(ph, plan.t0_s + tau, TetherState{p.theta_rad, p.rate_rad_s}, p.conductance_S);
+  return p;
+}
+
+ControlOutput tracking_law(const Physics& ph, double t_s, const TetherState& sensed,
+                           const PlanPoint& ref, const PlanBounds& bounds,
+                           const TrackingGains& g) {
+  ControlOutput out{};
+  const double g_scale = bounds.g_act_hi_S;
+  const double f = accel(ph, t_s, sensed, 0.0);
+  const double b = (accel(ph, t_s, sensed, g_scale) - f) / g_scale;
+  const double f_ref = accel(ph, t_s, TetherState{0.0, 0.0}, 0.0);
+  const double b_ref = (accel(ph, t_s, TetherState{0.0, 0.0}, g_scale) - f_ref) / g_scale;
+  const double beta = kRegularization * std::fabs(b_ref);
+  const double e = wrap_angle_rad(sensed.theta_rad - ref.theta_rad);
+  const double ed = sensed.rate_rad_s - ref.rate_rad_s;
+  const double a_des = ref.accel_rad_s2 - 2.0 * g.zeta * g.wn_rad_s * ed - g.wn_rad_s * g.wn_rad_s * e;
+  double gc = ref.conductance_S + b * (a_des - f - b * ref.conductance_S) / (b * b + beta * beta);
+  if (!std::isfinite(gc)) gc = ref.conductance_S;
+  const double res_max = ph.params().actuator.res_u_max_ohm;
+  out.saturation = Saturation::None;
+  if (gc >= bounds.g_act_hi_S) {
+    out.saturation = gc > bounds.g_act_hi_S * (1.0 + 1e-12) ? Saturation::Low : Saturation::None;
+    gc = bounds.g_act_hi_S;
+  } else if (gc <= bounds.g_act_lo_S) {
+    out.saturation = gc < bounds.g_act_lo_S * (1.0 - 1e-12) ? Saturation::High : Saturation::None;
+    gc = bounds.g_act_lo_S;
+  }
+  const double unclamped = 1.0 / (ref.conductance_S + b * (a_des - f - b * ref.conductance_S) /
+                                                          (b * b + beta * beta)) -
+                           ph.derived().res_i_ohm;
+  out.res_u_unclamped_ohm = std::isfinite(unclamped) ? unclamped : res_max;
+  out.command = ResistorInput{false, std::clamp(res_u_of_conductance(ph, gc), 0.0, res_max)};
+  out.term1 = ref.conductance_S;
+  out.term2 = gc - ref.conductance_S;
+  out.term3 = e;
+  out.term4 = ed;
+  return out;
+}
+
+}  // namespace tether
+
+namespace tether {
+
+bool MinTimeTracker::start(const Physics& model, double t_s, const TetherState& x,
+                           double target_rad, const MinTimeConfig& cfg) {
+  cfg_ = cfg;
+  plan_ = plan_min_time(model, t_s, x, target_rad, cfg.authority);
+  have_plan_ = plan_.ok;
+  retry_after_s_ = t_s;
+  if (have_plan_) ++plans_;
+  return have_plan_;
+}
+
+ControlOutput MinTimeTracker::step(const Physics& model, double t_s, const TetherState& x) {
+  ref_ = plan_point(model, plan_, t_s - plan_.t0_s);
+  if (std::fabs(wrap_angle_rad(x.theta_rad - ref_.theta_rad)) > cfg_.replan_rad &&
+      t_s >= retry_after_s_) {
+    const Plan p = plan_min_time(model, t_s, x, plan_.target_rad, cfg_.authority);
+    if (p.ok) {
+      plan_ = p;
+      ++plans_;
+      ++replans_;
+      ref_ = plan_point(model, plan_, 0.0);
+    } else {
+      retry_after_s_ = t_s + kReplanRetryS;
+    }
+  }
+  return tracking_law(model, t_s, x, ref_, plan_.bounds, cfg_.gains);
+}
+
+MinTimeManeuver simulate_mintime_maneuver(const Physics& ph, const Physics& model,
+                                          double from_rad, double to_rad,
+                                          const MinTimeConfig& cfg, double duration_s,
+                                          double dt_s,
+                                          const std::function<void(const Sample&)>& on_sample,
+                                          double sample_every_s) {
+  if (!(duration_s > 0.0) || !(dt_s > 0.0) || !(sample_every_s >= 0.0) ||
+      !std::isfinite(from_rad) || !std::isfinite(to_rad)) {
+    throw std::invalid_argument("simulate_mintime_maneuver: bad duration, step or angle");
+  }
+  MinTimeManeuver m;
+  // The tracker is large (its plan holds the sampled trajectory): on the heap, once.
+  auto tracker = std::make_unique<MinTimeTracker>();
+  TetherState x{from_rad, 0.0};
+  m.plan_ok = tracker->start(model, 0.0, x, to_rad, cfg);
+  m.plan = tracker->plan();
+  if (!m.plan_ok) return m;
+  ManeuverResult& res = m.result;
+  res.min_res_u_ohm = std::numeric_limits<double>::infinity();
+  res.max_res_u_ohm = -std::numeric_limits<double>::infinity();
+  res.min_res_u_unclamped_ohm = std::numeric_limits<double>::infinity();
+  res.max_res_u_unclamped_ohm = -std::numeric_limits<double>::infinity();
+  SettleTracker settle;
+  const auto sample = [&](double t, const TetherState& s, const ControlOutput& u) {
+    return Sample{t, s, u, ph.electrical(t, s, u.command)};
+  };
+  double t = 0.0;
+  double next_sample = 0.0;
+  const long n = static_cast<long>(std::ceil(duration_s / dt_s - 1e-9));
+  ControlOutput u{};
+  for (long i = 0; i < n; ++i) {
+    const double h = std::min(dt_s, duration_s - t);
+    settle.add(t, x.theta_rad, to_rad);
+    u = tracker->step(model, t, x);
+    res.min_res_u_ohm = std::min(res.min_res_u_ohm, u.command.res_u_ohm);
+    res.max_res_u_ohm = std::max(res.max_res_u_ohm, u.command.res_u_ohm);
+    if (std::isfinite(u.res_u_unclamped_ohm)) {
+      res.min_res_u_unclamped_ohm = std::min(res.min_res_u_unclamped_ohm, u.res_u_unclamped_ohm);
+      res.max_res_u_unclamped_ohm = std::max(res.max_res_u_unclamped_ohm, u.res_u_unclamped_ohm);
+    }
+    if (u.saturation != Saturation::None) {
+      res.saturated_s += h;
+      res.res_u_in_range = false;
+    }
+    if (on_sample && (sample_every_s == 0.0 || t >= next_sample)) {
+      on_sample(sample(t, x, u));
+      next_sample += sample_every_s;
+    }
+    x = rk4_step(ph, t, x, u.command, h);
+    t = (i + 1 == n) ? duration_s : t + h;
+    ++res.steps;
+  }
+  settle.add(t, x.theta_rad, to_rad);
+  res.settle_time_s = settle.settle_time_s();
+  res.settled = !settle.outside(x.theta_rad, to_rad);
+  res.final_theta_rad = x.theta_rad;
+  if (on_sample) on_sample(sample(t, x, u));
+  m.replans = tracker->replans();
+  return m;
+}
+
+}  // namespace tether

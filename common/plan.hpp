@@ -1,0 +1,173 @@
+// Minimum-time rest-to-rest maneuvers between equilibria, and the law that tracks them.
+//
+// Problem. Eq. 9 per unit inertia is affine in the total conductance G = 1/(Res_u + Res_i):
+//   theta2ddot = f(theta2, t) + b(theta2, theta2dot, t) G,
+//   b = -(3 B^2 L / 2 m_c) [ r theta1dot cos(theta2) - rdot sin(theta2) + L/2 (theta1dot + theta2dot) ]
+// (on a circle f = -3 omega^2 sin cos; Eq. 10). The only control is G in the actuator's range
+// [G_act_lo, G_act_hi] = [1/(res_u_max + Res_i), 1/Res_i]; the plan may use the band
+//   [G_lo, G_hi] = centre -/+ authority * (G_act_hi - G_act_lo) / 2,   authority in (0, 1],
+// so that the tracking feedback keeps (1 - authority)/2 of the range on each side.
+// Minimize T subject to x(0) = start, x(T) = (target, 0), target a stable equilibrium of
+// Eq. 11 (it stays at rest afterwards with the equilibrium conductance G_f).
+//
+// Method (Pontryagin: H linear in G, so the optimum is bang-bang between G_lo and G_hi away from
+// singular arcs; cf. Bryson & Ho, "Applied Optimal Control", 1975, Sec. 3.9). Switching-time
+// parametrization solved by shooting with Boost's root finders:
+//  - an arc is integrated with fixed-step RK4 (rk4_step, common/physics.hpp), ceil(tau/5 s)
+//    equal steps, so every end state is a smooth function of the arc durations;
+//  - the LAST arc runs to its first turning point (theta2dot = 0, refined with TOMS 748), where
+//    the tether is at rest; it must be at the target;
+//  - two arcs (Ga then Gb): the switch time s is scanned on a grid and every sign change of
+//    theta_turn(s) - target is refined with TOMS 748 (boost::math::tools::toms748_solve); the
+//    fastest root wins. With Ga = G_lo, Gb = G_hi this is "coast and brake";
+//  - three arcs (Ga, Gb, Ga): T3(s1) = s1 + T2(x(s1)) minimized over the first switch s1 (grid,
+//    then boost::math::tools::brent_find_minima around the best grid point);
+//  - the plan is the fastest of the structures {lo,hi}, {hi,lo}, {lo,hi,lo}, {hi,lo,hi} (a single
+//    arc is the s = 0 end of a two-arc scan), with the terminal miss below 1e-6 rad.
+// plan_coast_brake() solves only the two-arc structures: the reference the minimum is compared with.
+//
+// Contracts: pure functions of their arguments (time t0_s is an argument; no clock, no I/O).
+// A plan that cannot exist (start or target not finite, target not a stable equilibrium with a
+// resistance in [0, res_u_max], no structure reaching the target within kPlanHorizonS) has
+// ok = false and a one-line reason. A Plan has fixed size (no heap): the controller holds one.
+#pragma once
+
+#include <array>
+#include <cstdint>
+
+#include "common/control.hpp"
+#include "common/physics.hpp"
+#include "common/simulate.hpp"
+
+namespace tether {
+
+inline constexpr int kMaxPlanArcs = 3;
+inline constexpr int kPlanSamples = 1024;      // trajectory samples over the plan (plus the end)
+inline constexpr double kPlanHorizonS = 6.0 * 3600.0;  // longest maneuver searched
+inline constexpr double kPlanArcStepS = 5.0;   // RK4 step of the planner
+
+struct PlanBounds {
+  double g_act_lo_S, g_act_hi_S;  // actuator: Res_u = res_u_max and Res_u = 0
+  double g_lo_S, g_hi_S;          // the band the plan uses
+};
+// authority outside (0, 1] is a programmer error (std::invalid_argument).
+PlanBounds plan_bounds(const Physics& ph, double authority);
+inline double res_u_of_conductance(const Physics& ph, double g_S) {
+  return 1.0 / g_S - ph.derived().res_i_ohm;
+}
+
+struct PlanArc {
+  double conductance_S = 0.0;
+  double duration_s = 0.0;
+};
+
+struct Plan {
+  bool ok = false;
+  const char* reason = "";
+  double t0_s = 0.0;            // plan time origin (orbit time of the start)
+  TetherState start{};
+  double target_rad = 0.0;
+  double g_final_S = 0.0;       // equilibrium conductance of the target
+  double res_u_final_ohm = 0.0;
+  PlanBounds bounds{};
+  double authority = 1.0;
+  int n_arcs = 0;
+  std::array<PlanArc, kMaxPlanArcs> arcs{};
+  double duration_s = 0.0;      // sum of the arc durations
+  TetherState end{};            // integrated end state (rate 0 by construction)
+  double energy_J = 0.0;        // I^2 Res dissipated along the plan
+  double sample_dt_s = 0.0;
+  std::array<TetherState, kPlanSamples + 1> samples{};  // x(k * sample_dt_s), k = 0..kPlanSamples
+};
+
+Plan plan_min_time(const Physics& ph, double t0_s, const TetherState& start, double target_rad,
+                   double authority);
+Plan plan_coast_brake(const Physics& ph, double t0_s, const TetherState& start, double target_rad,
+                      double authority);
+
+// "low-high", "high-low-high", ...: the switching structure (low = G_lo, high = G_hi).
+const char* plan_structure(const Plan& plan);
+
+// The plan at tau = t - t0 (>= 0): state (linear interpolation of the samples), planned
+// conductance (exact arc boundaries) and acceleration f + b G at the planned state. Beyond the
+// end: the target at rest with G_f. Constant time, no heap.
+struct PlanPoint {
+  double theta_rad, rate_rad_s, accel_rad_s2, conductance_S;
+};
+PlanPoint plan_point(const Physics& ph, const Plan& plan, double tau_s);
+
+// ----- the tracking law ----------------------------------------------------------------------
+//
+// Feedforward of the planned conductance plus feedback on the state error
+// e = wrap(theta - theta_p), e' = rate - rate_p, a regularized feedback linearization:
+//   a_des = accel_p - 2 zeta_t wn_t e' - wn_t^2 e
+//   G = G_p + b (a_des - f - b G_p) / (b^2 + beta^2),  beta = kRegularization * |b_ref|
+// (f, b at the sensed state; b_ref = b at rest at 0 deg). Where |b| >> beta this is the exact
+// linearization (closed loop e'' + 2 zeta_t wn_t e' + wn_t^2 e = 0); where b -> 0 (theta2 near
+// -90 deg, where the torque cannot act) the feedback fades to the feedforward: G is bounded,
+// no pole. G is limited to the actuator range [G_act_lo, G_act_hi], so Res_u stays in
+// [0, res_u_max]; hitting a limit is reported as saturation (Low: G at G_act_hi, Res_u = 0;
+// High: G at G_act_lo, Res_u = res_u_max). terms: term1 = G_p, term2 = G - G_p, term3 = e,
+// term4 = e'.
+inline constexpr double kRegularization = 0.1;
+struct TrackingGains {
+  double wn_rad_s = 3.0e-3;
+  double zeta = 1.0;
+};
+ControlOutput tracking_law(const Physics& ph, double t_s, const TetherState& sensed,
+                           const PlanPoint& ref, const PlanBounds& bounds,
+                           const TrackingGains& g);
+
+// The minimum-time law as a small stateful object: plan at start(), then per cycle the tracking
+// law about the plan. Re-plans from the sensed state (not necessarily at rest) when the angle
+// error exceeds replan_rad; a failed re-plan keeps the old plan and is retried after
+// kReplanRetryS. step() is constant time and allocation-free when it does not re-plan; a
+// re-plan costs one planner run (bounded: fixed grids, fixed horizon).
+struct MinTimeConfig {
+  double authority = 0.9;
+  TrackingGains gains{};
+  double replan_rad = 2.0 * 3.14159265358979323846 / 180.0;
+};
+inline constexpr double kReplanRetryS = 60.0;
+
+class MinTimeTracker {
+ public:
+  // Plans from x at t_s towards target_rad; false (and no plan) when no plan exists.
+  bool start(const Physics& model, double t_s, const TetherState& x, double target_rad,
+             const MinTimeConfig& cfg);
+  void reset() { have_plan_ = false; }
+  bool has_plan() const { return have_plan_; }
+  const Plan& plan() const { return plan_; }
+  // Requires has_plan(). ref() is the plan point of the last step.
+  ControlOutput step(const Physics& model, double t_s, const TetherState& x);
+  const PlanPoint& ref() const { return ref_; }
+  uint64_t plans() const { return plans_; }
+  uint64_t replans() const { return replans_; }
+
+ private:
+  Plan plan_{};
+  bool have_plan_ = false;
+  MinTimeConfig cfg_{};
+  PlanPoint ref_{};
+  double retry_after_s_ = 0.0;
+  uint64_t plans_ = 0;
+  uint64_t replans_ = 0;
+};
+
+// tether-sim maneuver --law mintime: simulate_maneuver (common/simulate.hpp) with the tracker
+// instead of Eq. 13 (same fixed-step RK4 truth plant, zero-order hold, settle definition and
+// result fields). plan_ok = false when no plan exists (nothing is simulated).
+struct MinTimeManeuver {
+  bool plan_ok = false;
+  Plan plan{};
+  ManeuverResult result{};
+  uint64_t replans = 0;
+};
+MinTimeManeuver simulate_mintime_maneuver(const Physics& truth, const Physics& model,
+                                          double from_rad, double to_rad,
+                                          const MinTimeConfig& cfg, double duration_s,
+                                          double dt_s,
+                                          const std::function<void(const Sample&)>& on_sample,
+                                          double sample_every_s = 0.0);
+
+}  // namespace tether
