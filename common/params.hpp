@@ -76,6 +76,13 @@ struct ControllerParams {
   double zeta = 1.0;           // damping ratio (Eq. 15)
   double target_deg = -14.08;  // theta2f
   double period_s = 1.0;       // control period, simulation seconds
+  // Law in MANEUVER, kind Integer: 0 = Eq. 13 (the paper's), 1 = minimum-time plan tracking
+  // (common/plan.hpp). The minimum-time law's plan authority (fraction of the conductance range
+  // the plan may use), its tracking natural frequency and its re-plan threshold.
+  uint32_t law = 0;
+  double plan_authority = 0.9;
+  double track_wn_rad_s = 3.0e-3;
+  double replan_deg = 2.0;
 };
 
 // The controller's fault detection and recovery limits, used by the controller as they are

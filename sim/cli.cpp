@@ -24,6 +24,7 @@
 #include "common/json.hpp"
 #include "common/params.hpp"
 #include "common/physics.hpp"
+#include "common/plan.hpp"
 #include "common/simulate.hpp"
 
 namespace tether::sim {
@@ -547,7 +548,25 @@ struct ManeuverCmd : NumCmd {
          *dt = nullptr, *every = nullptr;
   std::string csv;
   CLI::Option* csv_opt = nullptr;
+  std::string law;
+  CLI::Option* law_opt = nullptr;
 };
+
+// --law eq13|mintime, default controller.law.
+bool mintime_law(const CLI::Option* opt, const std::string& law, const Params& p) {
+  if (opt == nullptr || opt->count() == 0) return p.controller.law == 1;
+  if (law == "eq13") return false;
+  if (law == "mintime") return true;
+  usage_error("--law '" + law.substr(0, 40) + "': one of eq13, mintime");
+}
+
+MinTimeConfig mintime_config(const Params& p) {
+  MinTimeConfig c;
+  c.authority = p.controller.plan_authority;
+  c.gains.wn_rad_s = p.controller.track_wn_rad_s;
+  c.replan_rad = deg_to_rad(p.controller.replan_deg);
+  return c;
+}
 
 void add_maneuver(CLI::App& app, ManeuverCmd& cmd) {
   auto* sub = add_command(
@@ -565,6 +584,10 @@ void add_maneuver(CLI::App& app, ManeuverCmd& cmd) {
   cmd.every = &add_num(sub, cmd.nums, "--sample-every", "S",
                        "CSV row interval in seconds, 0 = every step (default 10)");
   cmd.csv_opt = sub->add_option("--csv", cmd.csv, "write the trajectory as CSV")->type_name("FILE");
+  cmd.law_opt = sub->add_option("--law", cmd.law,
+                                "eq13 (the paper's Eq. 13, default controller.law = 0) or mintime "
+                                "(track the minimum-time plan of 'tether-sim plan')")
+                    ->type_name("eq13|mintime");
 }
 
 struct ManeuverSetup {
@@ -620,12 +643,30 @@ int run_maneuver(const ManeuverCmd& cmd, std::ostream& out) {
     };
   }
   const ControlGains g = ControlGains::from(s.zeta, s.wn);
-  const ManeuverResult r = simulate_maneuver(ph, model, deg_to_rad(s.from_deg),
-                                             deg_to_rad(s.to_deg), g, duration_s, s.dt, on_sample,
-                                             every_s);
+  const bool mintime = mintime_law(cmd.law_opt, cmd.law, p);
+  ManeuverResult r;
+  MinTimeManeuver mt;
+  if (mintime) {
+    mt = simulate_mintime_maneuver(ph, model, deg_to_rad(s.from_deg), deg_to_rad(s.to_deg),
+                                   mintime_config(p), duration_s, s.dt, on_sample, every_s);
+    if (!mt.plan_ok) {
+      infeasible("no minimum-time plan from " + num(s.from_deg) + " to " + num(s.to_deg) +
+                 " deg: " + mt.plan.reason);
+    }
+    r = mt.result;
+  } else {
+    r = simulate_maneuver(ph, model, deg_to_rad(s.from_deg), deg_to_rad(s.to_deg), g, duration_s,
+                          s.dt, on_sample, every_s);
+  }
   if (csv) csv->close();
   if (cmd.c.json) {
     Json j;
+    j["law"] = mintime ? "mintime" : "eq13";
+    if (mintime) {
+      j["plan_time_h"] = jnum(mt.plan.duration_s / kHour_s);
+      j["plan_structure"] = plan_structure(mt.plan);
+      j["replans"] = mt.replans;
+    }
     j["from_deg"] = jnum(s.from_deg);
     j["to_deg"] = jnum(s.to_deg);
     j["wn_rad_s"] = jnum(s.wn);
@@ -669,6 +710,11 @@ int run_maneuver(const ManeuverCmd& cmd, std::ostream& out) {
            "as on a circle, against an elliptic truth\n";
   }
   out << mismatch_text(p);
+  if (mintime) {
+    out << "  law: minimum-time plan tracking (" << plan_structure(mt.plan) << ", planned "
+        << fixed(mt.plan.duration_s / kHour_s, 3) << " h, authority "
+        << num(p.controller.plan_authority) << ", " << mt.replans << " re-plans)\n";
+  }
   if (r.settled) {
     out << "  within 0.1 deg of the target after " << fixed(r.settle_time_s / kHour_s, 2)
         << " h; final angle " << fixed(rad_to_deg(r.final_theta_rad), 3) << " deg\n";
@@ -688,6 +734,121 @@ int run_maneuver(const ManeuverCmd& cmd, std::ostream& out) {
           << fixed(r.min_res_u_unclamped_ohm, 1) << " Ohm, which a passive resistor cannot be)";
     }
     out << "; the command was clamped (saturated) for " << fixed(r.saturated_s, 0) << " s\n";
+  }
+  if (csv) out << "  wrote " << csv->rows() << " rows to " << cmd.csv << '\n';
+  return kExitOk;
+}
+
+// ----- plan ------------------------------------------------------------------------------
+
+struct PlanCmd : NumCmd {
+  NumOpt *from = nullptr, *to = nullptr, *authority = nullptr;
+  std::string csv;
+  CLI::Option* csv_opt = nullptr;
+};
+
+void add_plan(CLI::App& app, PlanCmd& cmd) {
+  auto* sub = add_command(
+      app, cmd.c, "plan",
+      "minimum-time rest-to-rest maneuver for the controller's model (model.*): bang-bang "
+      "conductance 1/(Res_u + Res_i) inside the authority band of the actuator range, found by "
+      "shooting (common/plan.hpp); exit 3 when no plan exists");
+  cmd.from = &add_num(sub, cmd.nums, "--from", "DEG", "start angle, at rest");
+  cmd.from->opt->required();
+  cmd.to = &add_num(sub, cmd.nums, "--to", "DEG", "target equilibrium (default controller.target_deg)");
+  cmd.authority = &add_num(sub, cmd.nums, "--authority", "F",
+                           "fraction of the conductance range the plan may use (default "
+                           "controller.plan_authority = 0.9)");
+  cmd.csv_opt = sub->add_option("--csv", cmd.csv, "write the planned trajectory as CSV")
+                    ->type_name("FILE");
+}
+
+int run_plan(const PlanCmd& cmd, std::ostream& out) {
+  const Params p = load_params(cmd.c);
+  const Physics model = model_physics(p);
+  const double from_deg = angle_deg(*cmd.from);
+  const double to_deg = cmd.to->given() ? angle_deg(*cmd.to) : p.controller.target_deg;
+  const double authority =
+      as_param(*cmd.authority, p.controller.plan_authority, "controller.plan_authority");
+  const TetherState start{deg_to_rad(from_deg), 0.0};
+  auto plan = std::make_unique<Plan>(plan_min_time(model, 0.0, start, deg_to_rad(to_deg), authority));
+  if (!plan->ok) {
+    infeasible("no plan from " + num(from_deg) + " to " + num(to_deg) + " deg: " + plan->reason);
+  }
+  auto cb = std::make_unique<Plan>(plan_coast_brake(model, 0.0, start, deg_to_rad(to_deg), authority));
+  const double res_u_min = res_u_of_conductance(model, plan->bounds.g_hi_S);
+  const double res_u_max = res_u_of_conductance(model, plan->bounds.g_lo_S);
+  const auto res_of = [&](double g) { return res_u_of_conductance(model, g); };
+  auto csv = open_csv(cmd.csv_opt, cmd.csv);
+  if (csv) {
+    csv->row({"t_s", "t_h", "theta_deg", "rate_rad_s", "conductance_S", "res_u_ohm"});
+    for (int k = 0; k <= kPlanSamples; ++k) {
+      const double t = k * plan->sample_dt_s;
+      const PlanPoint pt = plan_point(model, *plan, k == kPlanSamples ? plan->duration_s : t);
+      const TetherState& x = plan->samples[static_cast<size_t>(k)];
+      csv->row({num(t), num(t / kHour_s), num(rad_to_deg(x.theta_rad)), num(x.rate_rad_s),
+                num(pt.conductance_S), num(res_of(pt.conductance_S))});
+    }
+    csv->close();
+  }
+  if (cmd.c.json) {
+    Json j;
+    j["from_deg"] = jnum(from_deg);
+    j["to_deg"] = jnum(to_deg);
+    j["authority"] = jnum(authority);
+    j["min_time_h"] = jnum(plan->duration_s / kHour_s);
+    j["min_time_s"] = jnum(plan->duration_s);
+    j["structure"] = plan_structure(*plan);
+    Json arcs = Json::array();
+    double t0 = 0.0;
+    for (int i = 0; i < plan->n_arcs; ++i) {
+      const PlanArc& a = plan->arcs[static_cast<size_t>(i)];
+      Json arc;
+      arc["start_s"] = jnum(t0);
+      arc["duration_s"] = jnum(a.duration_s);
+      arc["conductance_S"] = jnum(a.conductance_S);
+      arc["res_u_ohm"] = jnum(res_of(a.conductance_S));
+      arc["bound"] = a.conductance_S >= plan->bounds.g_hi_S ? "high" : "low";
+      arcs.push_back(arc);
+      t0 += a.duration_s;
+    }
+    j["arcs"] = arcs;
+    j["res_u_min_ohm"] = jnum(res_u_min);
+    j["res_u_max_ohm"] = jnum(res_u_max);
+    j["target_res_u_ohm"] = jnum(plan->res_u_final_ohm);
+    j["end_theta_deg"] = jnum(rad_to_deg(plan->end.theta_rad));
+    j["end_rate_rad_s"] = jnum(plan->end.rate_rad_s);
+    j["energy_J"] = jnum(plan->energy_J);
+    if (cb->ok) {
+      j["coast_brake_time_h"] = jnum(cb->duration_s / kHour_s);
+    } else {
+      j["coast_brake_time_h"] = nullptr;
+    }
+    if (csv) {
+      j["csv"] = cmd.csv;
+      j["csv_rows"] = csv->rows();
+    }
+    print_json(out, j);
+    return kExitOk;
+  }
+  out << "plan " << fixed(from_deg, 3) << " -> " << fixed(to_deg, 3) << " deg (authority "
+      << num(authority) << ", Res_u in [" << fixed(res_u_min, 2) << ", " << fixed(res_u_max, 2)
+      << "] Ohm): minimum time " << fixed(plan->duration_s / kHour_s, 4) << " h, "
+      << plan_structure(*plan) << '\n';
+  double t0 = 0.0;
+  for (int i = 0; i < plan->n_arcs; ++i) {
+    const PlanArc& a = plan->arcs[static_cast<size_t>(i)];
+    out << "  " << fixed(t0, 1) << " s: Res_u = " << fixed(res_of(a.conductance_S), 2)
+        << " Ohm for " << fixed(a.duration_s, 1) << " s\n";
+    t0 += a.duration_s;
+  }
+  out << "  then hold Res_u = " << fixed(plan->res_u_final_ohm, 3) << " Ohm; end state "
+      << fixed(rad_to_deg(plan->end.theta_rad), 5) << " deg at " << num(plan->end.rate_rad_s)
+      << " rad/s\n";
+  if (cb->ok) {
+    out << "  two-arc (coast and brake) solution: " << fixed(cb->duration_s / kHour_s, 4) << " h\n";
+  } else {
+    out << "  no two-arc (coast and brake) solution\n";
   }
   if (csv) out << "  wrote " << csv->rows() << " rows to " << cmd.csv << '\n';
   return kExitOk;
@@ -989,6 +1150,7 @@ int run_cli(int argc, const char* const* argv) {
     PhaseCmd ph;
     GainsCmd ga;
     ParamsCmd pa;
+    PlanCmd pl;
     add_equilibria(app, eq);
     add_resistance(app, rs);
     add_natural(app, na);
@@ -996,6 +1158,7 @@ int run_cli(int argc, const char* const* argv) {
     add_phase(app, ph);
     add_gains(app, ga);
     add_params(app, pa);
+    add_plan(app, pl);
     if (argc > 1 && argv[1][0] != '-') {
       std::string names;
       bool known = false;
@@ -1009,7 +1172,7 @@ int run_cli(int argc, const char* const* argv) {
       }
     }
     if (const int rc = cli::parse_or_exit_code(app, argc, argv, kProgram); rc >= 0) return rc;
-    for (Common* c : {&eq.c, &rs.c, &na.c, &ma.c, &ph.c, &ga.c}) c->note = &std::cerr;
+    for (Common* c : {&eq.c, &rs.c, &na.c, &ma.c, &ph.c, &ga.c, &pl.c}) c->note = &std::cerr;
     int rc = kExitIo;
     if (app.got_subcommand("equilibria")) rc = run_equilibria(eq, out);
     else if (app.got_subcommand("resistance")) rc = run_resistance(rs, out);
@@ -1018,6 +1181,7 @@ int run_cli(int argc, const char* const* argv) {
     else if (app.got_subcommand("phase")) rc = run_phase(ph, out);
     else if (app.got_subcommand("gains")) rc = run_gains(ga, out);
     else if (app.got_subcommand("params")) rc = run_params(pa, out);
+    else if (app.got_subcommand("plan")) rc = run_plan(pl, out);
     out.flush();
     if (!out) {
       cli::print_error(kProgram, "writing standard output failed");
