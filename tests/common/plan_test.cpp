@@ -1,0 +1,221 @@
+// Minimum-time planner and tracking law (common/plan.hpp).
+#include "common/plan.hpp"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <memory>
+
+namespace tether {
+namespace {
+
+struct Case {
+  double from_deg, to_deg;
+};
+constexpr Case kCases[] = {{-82.82, -14.08}, {-176.0, -100.0}, {-165.93, -14.08}};
+
+Physics paper() { return model_physics(Params{}); }
+
+std::unique_ptr<Plan> plan(const Physics& ph, Case c, double authority, bool coast_brake = false) {
+  const TetherState s{deg_to_rad(c.from_deg), 0.0};
+  return std::make_unique<Plan>(coast_brake
+                                    ? plan_coast_brake(ph, 0.0, s, deg_to_rad(c.to_deg), authority)
+                                    : plan_min_time(ph, 0.0, s, deg_to_rad(c.to_deg), authority));
+}
+
+TEST(Plan, EndStateIsTheTargetAtRest) {
+  const Physics ph = paper();
+  for (const Case c : kCases) {
+    const auto p = plan(ph, c, 0.9);
+    ASSERT_TRUE(p->ok) << c.from_deg << " -> " << c.to_deg << ": " << p->reason;
+    // The sampled re-integration of the arcs, not the shooting's own end point.
+    EXPECT_NEAR(p->samples.back().theta_rad, deg_to_rad(c.to_deg), 1e-5) << c.from_deg;
+    EXPECT_NEAR(p->samples.back().rate_rad_s, 0.0, 1e-7) << c.from_deg;
+    EXPECT_NEAR(p->samples.front().theta_rad, deg_to_rad(c.from_deg), 0.0);
+    // At rest on an equilibrium of G_f: the plan ends where holding G_f keeps it.
+    const PlanPoint after = plan_point(ph, *p, p->duration_s + 100.0);
+    const double acc = ph.derivatives_conductance(0.0, TetherState{after.theta_rad, 0.0},
+                                                  after.conductance_S).rate_rad_s;
+    EXPECT_NEAR(acc, 0.0, 1e-12);
+  }
+}
+
+TEST(Plan, BoundsHoldAlongThePlan) {
+  const Physics ph = paper();
+  const double res_max = ph.params().actuator.res_u_max_ohm;
+  for (const double authority : {0.7, 0.9, 1.0}) {
+    for (const Case c : kCases) {
+      const auto p = plan(ph, c, authority);
+      ASSERT_TRUE(p->ok) << p->reason;
+      EXPECT_GE(p->bounds.g_lo_S, p->bounds.g_act_lo_S * (1.0 - 1e-12));
+      EXPECT_LE(p->bounds.g_hi_S, p->bounds.g_act_hi_S * (1.0 + 1e-12));
+      for (int k = 0; k < 2000; ++k) {
+        const PlanPoint q = plan_point(ph, *p, p->duration_s * k / 2000.0);
+        ASSERT_GE(q.conductance_S, p->bounds.g_lo_S * (1.0 - 1e-12));
+        ASSERT_LE(q.conductance_S, p->bounds.g_hi_S * (1.0 + 1e-12));
+        const double r = res_u_of_conductance(ph, q.conductance_S);
+        ASSERT_GE(r, -1e-9);
+        ASSERT_LE(r, res_max * (1.0 + 1e-9));
+      }
+    }
+  }
+}
+
+TEST(Plan, NoSlowerThanCoastAndBrakeForTheSameMargin) {
+  const Physics ph = paper();
+  int compared = 0;
+  for (const double authority : {0.7, 0.9, 1.0}) {
+    for (const Case c : kCases) {
+      const auto m = plan(ph, c, authority);
+      const auto cb = plan(ph, c, authority, true);
+      ASSERT_TRUE(m->ok);
+      if (!cb->ok) continue;  // -165.93 -> -14.08 crosses -90 deg: no two-arc solution
+      EXPECT_LE(m->duration_s, cb->duration_s + 1e-6) << c.from_deg << " at " << authority;
+      ++compared;
+    }
+  }
+  EXPECT_GE(compared, 6);
+}
+
+TEST(Plan, AgreesWithTheIndependentShootingResults) {
+  // Full authority: coast-and-brake about 0.6 h (-82.82 -> -14.08), short-then-open about
+  // 0.55 h (-176 -> -100); -165.93 -> -14.08 quoted at about 1.4 h, which the three-arc
+  // solution beats.
+  const Physics ph = paper();
+  const auto a = plan(ph, kCases[0], 1.0);
+  const auto b = plan(ph, kCases[1], 1.0);
+  const auto c = plan(ph, kCases[2], 1.0);
+  ASSERT_TRUE(a->ok && b->ok && c->ok);
+  EXPECT_NEAR(a->duration_s / 3600.0, 0.6, 0.05);
+  EXPECT_STREQ(plan_structure(*a), "low-high");
+  EXPECT_NEAR(b->duration_s / 3600.0, 0.55, 0.03);
+  EXPECT_STREQ(plan_structure(*b), "high-low");
+  EXPECT_LE(c->duration_s / 3600.0, 1.4);
+  EXPECT_STREQ(plan_structure(*c), "high-low-high");
+}
+
+TEST(Plan, MinimumTimeFallsAsTheMarginGrows) {
+  const Physics ph = paper();
+  for (const Case c : kCases) {
+    double prev = 1e30;
+    for (const double authority : {0.7, 0.8, 0.9, 1.0}) {
+      const auto p = plan(ph, c, authority);
+      ASSERT_TRUE(p->ok) << authority;
+      EXPECT_LT(p->duration_s, prev) << c.from_deg << " at authority " << authority;
+      prev = p->duration_s;
+    }
+  }
+}
+
+TEST(Plan, TrajectoryObeysTheDynamics) {
+  // Central differences of the sampled rate equal the planned acceleration f + b G (away from
+  // the switches); the libration energy is not conserved except on open-circuit arcs.
+  const Physics ph = paper();
+  const auto p = plan(ph, kCases[0], 1.0);
+  ASSERT_TRUE(p->ok);
+  const double h = p->sample_dt_s;
+  int checked = 0;
+  for (int k = 1; k < kPlanSamples; ++k) {
+    const double t = k * h;
+    if (std::fabs(t - p->arcs[0].duration_s) < 2.0 * h) continue;
+    const double fd = (p->samples[static_cast<size_t>(k + 1)].rate_rad_s -
+                       p->samples[static_cast<size_t>(k - 1)].rate_rad_s) / (2.0 * h);
+    const PlanPoint q = plan_point(ph, *p, t);
+    ASSERT_NEAR(fd, q.accel_rad_s2, 1e-3 * std::fabs(q.accel_rad_s2) + 1e-11) << t;
+    ++checked;
+  }
+  EXPECT_GT(checked, kPlanSamples - 10);
+  EXPECT_GT(p->energy_J, 0.0);
+}
+
+TEST(Plan, NoPlanForATargetThatIsNotAStableEquilibrium) {
+  const Physics ph = paper();
+  for (const double to_deg : {0.0, -90.0, 90.0, 180.0}) {
+    const auto p = plan(ph, Case{-82.82, to_deg}, 0.9);
+    EXPECT_FALSE(p->ok) << to_deg;
+    EXPECT_STRNE(p->reason, "") << to_deg;
+  }
+  // Out of reach: with half the range the coast conductance holds the tether near -82 deg.
+  const auto reach = plan(ph, Case{-82.82, -14.08}, 0.5);
+  EXPECT_FALSE(reach->ok);
+  EXPECT_STRNE(reach->reason, "");
+  const auto same = plan(ph, Case{-14.08, -14.08}, 0.9);
+  EXPECT_FALSE(same->ok);
+  EXPECT_THROW(plan_bounds(ph, 0.0), std::invalid_argument);
+  EXPECT_THROW(plan_bounds(ph, 1.5), std::invalid_argument);
+}
+
+TEST(TrackingLaw, OnThePlanItCommandsThePlannedConductance) {
+  const Physics ph = paper();
+  const auto p = plan(ph, kCases[2], 0.9);
+  ASSERT_TRUE(p->ok);
+  for (int k = 0; k < 200; ++k) {
+    const PlanPoint q = plan_point(ph, *p, p->duration_s * k / 200.0);
+    const ControlOutput u = tracking_law(ph, 0.0, TetherState{q.theta_rad, q.rate_rad_s}, q,
+                                         p->bounds, TrackingGains{});
+    EXPECT_EQ(u.saturation, Saturation::None);
+    EXPECT_NEAR(u.command.res_u_ohm, res_u_of_conductance(ph, q.conductance_S),
+                1e-6 * (1.0 + res_u_of_conductance(ph, q.conductance_S)));
+  }
+}
+
+TEST(TrackingLaw, NoPoleNearMinus90Degrees) {
+  // Where the electrodynamic torque vanishes (cos theta = -L/2r, about -90 deg) the feedback
+  // fades to the feedforward; the command stays finite and in range for any error.
+  const Physics ph = paper();
+  const PlanBounds b = plan_bounds(ph, 0.9);
+  const double res_max = ph.params().actuator.res_u_max_ohm;
+  for (double th = -92.0; th <= -88.0; th += 0.01) {
+    for (const double e_deg : {-1.0, -0.1, 0.1, 1.0}) {
+      const PlanPoint ref{deg_to_rad(th), 1e-4, 0.0, 0.5 * (b.g_lo_S + b.g_hi_S)};
+      const TetherState x{deg_to_rad(th + e_deg), 1e-4};
+      const ControlOutput u = tracking_law(ph, 0.0, x, ref, b, TrackingGains{});
+      ASSERT_TRUE(std::isfinite(u.command.res_u_ohm));
+      ASSERT_GE(u.command.res_u_ohm, 0.0);
+      ASSERT_LE(u.command.res_u_ohm, res_max);
+      ASSERT_FALSE(u.command.open_circuit);
+    }
+  }
+}
+
+TEST(MinTimeTracker, ClosedLoopMeetsTheIssueTimesWithoutSaturation) {
+  const Physics ph = paper();
+  const double limits_h[] = {1.0, 1.0, 2.0};
+  for (size_t i = 0; i < 3; ++i) {
+    const Case c = kCases[i];
+    const MinTimeManeuver m = simulate_mintime_maneuver(
+        ph, ph, deg_to_rad(c.from_deg), deg_to_rad(c.to_deg), MinTimeConfig{}, 3.0 * 3600.0, 1.0,
+        nullptr);
+    ASSERT_TRUE(m.plan_ok);
+    EXPECT_TRUE(m.result.settled) << c.from_deg;
+    EXPECT_LE(m.result.settle_time_s / 3600.0, limits_h[i]) << c.from_deg;
+    EXPECT_NEAR(m.result.final_theta_rad, deg_to_rad(c.to_deg), deg_to_rad(0.01));
+    EXPECT_EQ(m.result.saturated_s, 0.0);
+    EXPECT_TRUE(m.result.res_u_in_range);
+    EXPECT_GE(m.result.min_res_u_ohm, 0.0);
+    EXPECT_LE(m.result.max_res_u_ohm, ph.params().actuator.res_u_max_ohm);
+    EXPECT_EQ(m.replans, 0u);
+  }
+}
+
+TEST(MinTimeTracker, RePlansFromTheMeasuredStateWhenItDrifts) {
+  const Physics ph = paper();
+  auto tr = std::make_unique<MinTimeTracker>();
+  MinTimeConfig cfg;
+  ASSERT_TRUE(tr->start(ph, 0.0, TetherState{deg_to_rad(-82.82), 0.0}, deg_to_rad(-14.08), cfg));
+  const PlanPoint q = plan_point(ph, tr->plan(), 600.0);
+  const TetherState off{q.theta_rad + deg_to_rad(5.0), q.rate_rad_s};
+  const ControlOutput u = tr->step(ph, 600.0, off);
+  EXPECT_EQ(tr->replans(), 1u);
+  EXPECT_DOUBLE_EQ(tr->plan().start.theta_rad, off.theta_rad);
+  EXPECT_DOUBLE_EQ(tr->plan().start.rate_rad_s, off.rate_rad_s);
+  EXPECT_DOUBLE_EQ(tr->plan().t0_s, 600.0);
+  EXPECT_EQ(u.saturation, Saturation::None);
+  // Within the threshold: no re-plan.
+  const PlanPoint q2 = plan_point(ph, tr->plan(), 60.0);
+  tr->step(ph, 660.0, TetherState{q2.theta_rad + deg_to_rad(1.0), q2.rate_rad_s});
+  EXPECT_EQ(tr->replans(), 1u);
+}
+
+}  // namespace
+}  // namespace tether
