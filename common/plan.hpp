@@ -13,7 +13,7 @@
 // Method (Pontryagin: H linear in G, so the optimum is bang-bang between G_lo and G_hi away from
 // singular arcs; cf. Bryson & Ho, "Applied Optimal Control", 1975, Sec. 3.9). Switching-time
 // parametrization solved by shooting with Boost's root finders:
-//  - an arc is integrated with fixed-step RK4 (rk4_step, common/physics.hpp), ceil(tau/5 s)
+//  - an arc is integrated with fixed-step RK4 (rk4_step, common/physics.hpp), ceil(tau/10 s)
 //    equal steps, so every end state is a smooth function of the arc durations;
 //  - the LAST arc runs to its first turning point (theta2dot = 0, refined with TOMS 748), where
 //    the tether is at rest; it must be at the target;
@@ -44,7 +44,7 @@ namespace tether {
 inline constexpr int kMaxPlanArcs = 3;
 inline constexpr int kPlanSamples = 1024;      // trajectory samples over the plan (plus the end)
 inline constexpr double kPlanHorizonS = 6.0 * 3600.0;  // longest maneuver searched
-inline constexpr double kPlanArcStepS = 5.0;   // RK4 step of the planner
+inline constexpr double kPlanArcStepS = 10.0;  // RK4 step of the planner
 
 struct PlanBounds {
   double g_act_lo_S, g_act_hi_S;  // actuator: Res_u = res_u_max and Res_u = 0
