@@ -43,6 +43,21 @@ bool parse_mode_request(const char* s, ModeRequest& out) {
   return false;
 }
 
+const char* to_string(Law l) { return l == Law::MinTime ? "mintime" : "eq13"; }
+
+bool parse_law(const char* s, Law& out) {
+  if (s == nullptr) return false;
+  if (std::strcmp(s, "eq13") == 0) {
+    out = Law::Eq13;
+    return true;
+  }
+  if (std::strcmp(s, "mintime") == 0) {
+    out = Law::MinTime;
+    return true;
+  }
+  return false;
+}
+
 const char* fault_bit_name(int bit) {
   static constexpr const char* kNames[kFaultBitCount] = {
       "stale", "invalid", "time", "jump", "e2e", "heartbeat", "sequence", "guard", "actuator",
@@ -160,6 +175,10 @@ Controller::Controller(const Physics& ph, const SafetyParams& safety, ModeReques
   wn_rad_s_ = p.controller.wn_rad_s;
   zeta_ = p.controller.zeta;
   gains_ = ControlGains::from(zeta_, wn_rad_s_);
+  law_ = p.controller.law == 1 ? Law::MinTime : Law::Eq13;
+  mt_cfg_.authority = p.controller.plan_authority;
+  mt_cfg_.gains.wn_rad_s = p.controller.track_wn_rad_s;
+  mt_cfg_.replan_rad = deg_to_rad(p.controller.replan_deg);
   if (initial_mode == ModeRequest::Safe) {
     enter(Mode::Safe);
     manual_safe_ = true;
@@ -178,7 +197,10 @@ Controller::Controller(const Physics& ph, const SafetyParams& safety, ModeReques
 
 void Controller::enter(Mode m) {
   // Only enter_maneuver_through_gate() may enter MANEUVER from another mode.
-  if (m == Mode::Maneuver && mode_ != Mode::Maneuver) plan_pending_ = true;
+  if (m == Mode::Maneuver && mode_ != Mode::Maneuver) {
+    plan_pending_ = true;
+    mt_plan_pending_ = true;
+  }
   if (m != Mode::Maneuver) {
     plan_pending_ = false;
     have_plan_ = false;
@@ -499,7 +521,40 @@ void Controller::plan_if_pending() {
   if (have_plan_) ++c_.resume_plans;
 }
 
+void Controller::mintime_command(double dt_s, ControllerOutput& out) {
+  const double t = good_sample_time_s_;
+  if (mt_plan_pending_ || !tracker_.has_plan()) {
+    mt_plan_pending_ = false;
+    if (tracker_.start(ph_, t, good_x_, target_rad_, mt_cfg_)) {
+      ++c_.mintime_plans;
+    } else {
+      ++c_.mintime_plan_failures;
+    }
+  }
+  if (!tracker_.has_plan()) return;
+  const uint64_t replans = tracker_.replans();
+  const ControlOutput law = tracker_.step(ph_, t, good_x_);
+  if (tracker_.replans() != replans) {
+    ++c_.mintime_plans;
+    ++c_.mintime_replans;
+  }
+  out.setpoint_valid = true;
+  out.command = law.command;
+  out.res_u_unclamped_ohm = law.res_u_unclamped_ohm;
+  out.saturation = law.saturation;
+  out.tracking_reference = true;
+  out.reference_rad = tracker_.ref().theta_rad;
+  if (law.saturation != Saturation::None) {
+    ++c_.saturated_cycles;
+    c_.saturated_s += dt_s;
+  }
+}
+
 void Controller::maneuver_command(double dt_s, ControllerOutput& out) {
+  if (law_ == Law::MinTime) {
+    mintime_command(dt_s, out);
+    if (out.setpoint_valid) return;
+  }
   plan_if_pending();
   ControlOutput law;
   out.reference_rad = target_rad_;
@@ -553,6 +608,7 @@ void Controller::record(ControllerOutput& out, const CycleHealth& h, Mode mode_a
   }
   prev_faults_ = h.faults;
   out.mode = mode_;
+  out.law = law_;
   out.fault_flags = h.faults;
   out.target_rad = target_rad_;
   out.time_s = t_s_;
@@ -566,11 +622,14 @@ RequestResult Controller::request(const OperatorRequest& r) {
     ++c_.requests_rejected;
     return why;
   };
-  if (r.mode == ModeRequest::None && !r.set_target && !r.set_gains) {
+  if (r.mode == ModeRequest::None && !r.set_target && !r.set_gains && !r.set_law) {
     return reject(RequestResult::Empty);
   }
   const auto mode_value = static_cast<uint8_t>(r.mode);
   if (mode_value > static_cast<uint8_t>(ModeRequest::Safe)) return reject(RequestResult::BadMode);
+  if (r.set_law && static_cast<uint8_t>(r.law) > static_cast<uint8_t>(Law::MinTime)) {
+    return reject(RequestResult::BadMode);
+  }
   TargetCheck tc;
   if (r.set_target) {
     tc = check_target(ph_, r.target_rad);
@@ -587,6 +646,11 @@ RequestResult Controller::request(const OperatorRequest& r) {
     have_plan_ = false;
     plan_pending_ = false;
   }
+  if (r.set_target || (r.set_law && r.law != law_)) {
+    tracker_.reset();
+    mt_plan_pending_ = true;
+  }
+  if (r.set_law) law_ = r.law;
   if (r.set_gains) {
     wn_rad_s_ = r.wn_rad_s;
     zeta_ = r.zeta;

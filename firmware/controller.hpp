@@ -105,6 +105,15 @@
 // Not covered: a tether that tumbles (e.g. after an undetected open-circuit actuator) is only
 // resumed while it passes through the set, and Eq. 13 cannot brake it from there.
 // A new target or new gains drop the reference (plain Eq. 13 towards the new target).
+// The law in MANEUVER (Law, from controller.law, changed by request()): Eq13 as above, or
+// MinTime: the minimum-time plan of common/plan.hpp, computed from the last healthy sample on
+// every entry into MANEUVER (so after every SAFE), on a new target or law, and when the angle
+// drifts more than controller.replan_deg from the plan (MinTimeTracker); tracked by feedforward
+// of the planned conductance plus regularized feedback on the state error (tracking_law), never
+// outside [0, res_u_max]. A plan is computed inside step() only at those events (bounded by the
+// planner's fixed grids and horizon; the cycle's execution time shows it); the cycle without a
+// re-plan is constant time with no heap. When no plan exists the cycle falls back to Eq. 13
+// (counted in mintime_plan_failures).
 // Output contract (checked by the guard on every cycle, whatever the input): when
 // setpoint_valid, the command is open circuit or a finite res_u_ohm in [0, res_u_max_ohm].
 // All timeouts are simulation time: step(in, dt_s) advances the controller's clock by dt_s,
@@ -119,10 +128,15 @@
 #include "common/control.hpp"
 #include "common/params.hpp"
 #include "common/physics.hpp"
+#include "common/plan.hpp"
 
 namespace tether::fw {
 
 enum class Mode : uint8_t { Boot = 0, Standby = 1, Hold = 2, Maneuver = 3, Safe = 4 };
+// The law in MANEUVER; values are controller.law's.
+enum class Law : uint8_t { Eq13 = 0, MinTime = 1 };
+const char* to_string(Law l);                     // "eq13", "mintime"
+bool parse_law(const char* s, Law& out);
 // Operator mode requests; values are the wire values of OperatorCommand's mode field.
 enum class ModeRequest : uint8_t { None = 0, Standby = 1, Hold = 2, Maneuver = 3, Safe = 4 };
 const char* to_string(Mode m);  // the wire's names (can::to_string): "boot", "standby", ...
@@ -240,7 +254,8 @@ struct ControllerOutput {
                                        // (it may go back: a restarted plant); its reading may
                                        // still have been rejected
   uint32_t healthy_streak = 0;       // consecutive healthy samples
-  bool tracking_reference = false;   // MANEUVER tracks a resume reference
+  Law law = Law::Eq13;               // the active law
+  bool tracking_reference = false;   // MANEUVER tracks a resume reference or a minimum-time plan
   double reference_rad = 0.0;        // r(t) when tracking_reference, else the target
 };
 
@@ -266,6 +281,9 @@ struct ControllerCounters {
   uint64_t resume_deferred_cycles = 0;  // cycles MANEUVER was not entered: the gate refused
   uint64_t maneuver_entries = 0;        // entries into MANEUVER (each through the gate)
   uint64_t safe_damping_cycles = 0;     // SAFE cycles that commanded the damping law
+  uint64_t mintime_plans = 0;           // minimum-time plans computed (first plans and re-plans)
+  uint64_t mintime_replans = 0;         // of which re-plans after a drift
+  uint64_t mintime_plan_failures = 0;   // plans that did not exist (Eq. 13 used instead)
   std::array<uint64_t, kFaultBitCount> fault_events{};  // rising edges per FaultBit
   std::array<uint64_t, kFaultBitCount> fault_cycles{};  // cycles with the bit set
 };
@@ -277,6 +295,8 @@ struct OperatorRequest {
   bool set_gains = false;
   double wn_rad_s = 0.0;
   double zeta = 0.0;
+  bool set_law = false;
+  Law law = Law::Eq13;
 };
 
 enum class RequestResult : uint8_t { Accepted, Empty, BadMode, BadTarget, BadGains };
@@ -332,6 +352,8 @@ class Controller {
   const ControlGains& gains() const { return gains_; }
   double wn_rad_s() const { return wn_rad_s_; }
   double zeta() const { return zeta_; }
+  Law law() const { return law_; }
+  const MinTimeTracker& mintime() const { return tracker_; }
   const ControllerCounters& counters() const { return c_; }
   const Physics& physics() const { return ph_; }
   const SafetyParams& limits() const { return lim_; }
@@ -385,6 +407,11 @@ class Controller {
   double wn_rad_s_;
   double zeta_;
   ControlGains gains_;
+  Law law_ = Law::Eq13;
+  MinTimeConfig mt_cfg_{};
+  MinTimeTracker tracker_{};
+  bool mt_plan_pending_ = true;
+  void mintime_command(double dt_s, ControllerOutput& out);
 
   Mode mode_ = Mode::Boot;
   Mode resume_mode_ = Mode::Standby;  // where auto SAFE returns to

@@ -314,6 +314,10 @@ Json summary_json(const Runner& r, const FwOptions& o, const can::Bus& bus,
         {"max", fixed(static_cast<double>(ls.wake_latency.max_ns()) / 1e3, 1)}};
   }
   j["saturated_s"] = fixed(c.saturated_s, 3);
+  j["law"] = to_string(r.ctl.law());
+  j["mintime_plans"] = c.mintime_plans;
+  j["mintime_replans"] = c.mintime_replans;
+  j["mintime_plan_failures"] = c.mintime_plan_failures;
   j["safe_s"] = fixed(c.safe_s, 3);
   j["final_mode"] = mode_name(r.ctl.mode());
   j["final_time_s"] = fixed(r.rep.last_sample_time_s(), 3);
@@ -415,6 +419,11 @@ ParseResult parse_fw_args(int argc, const char* const* argv, FwOptions& out) {
                      ->check(cli::FiniteDecimal());
   auto* opt_zeta = app.add_option("--zeta", zeta, "closed-loop damping ratio")
                        ->check(cli::FiniteDecimal());
+  std::string law;
+  auto* opt_law = app.add_option("--law", law,
+                                 "law in MANEUVER: eq13 (the paper's, default controller.law = 0) "
+                                 "or mintime (track a minimum-time plan)")
+                      ->check(CLI::IsMember({"eq13", "mintime"}));
   app.add_option("--mode", mode, "initial mode after BOOT/STANDBY")
       ->check(CLI::IsMember({"hold", "maneuver", "standby"}));
   app.add_option("--duration-s", o.duration_s, "stop when the sample time reaches this (0: never)")
@@ -496,6 +505,7 @@ ParseResult parse_fw_args(int argc, const char* const* argv, FwOptions& out) {
   if (opt_zeta->count() > 0 && !set_param(o.params, "controller.zeta", "--zeta", zeta, err)) {
     return fail(err);
   }
+  if (opt_law->count() > 0) o.params.controller.law = law == "mintime" ? 1u : 0u;
   if (opt_stale->count() > 0) o.params.safety.stale_cycles = stale_cycles;
   if (opt_recover->count() > 0) o.params.safety.recover_cycles = recover_cycles;
   if (!o.state_file.empty()) {
@@ -620,6 +630,10 @@ int run_fw(const FwOptions& o, const std::atomic<bool>& stop) {
   log->info("bus {} target {:.4f} deg (Res_u* {:.2f} Ohm) wn {} zeta {} initial mode {}", o.bus,
             o.params.controller.target_deg, ctl.target_res_u_ohm(), ctl.wn_rad_s(), ctl.zeta(),
             can::to_string(to_wire(o.mode)));
+  log->info("law {} (controller.law {}; mintime: plan authority {}, tracking wn {} rad/s, "
+            "re-plan beyond {} deg)",
+            to_string(ctl.law()), o.params.controller.law, o.params.controller.plan_authority,
+            o.params.controller.track_wn_rad_s, o.params.controller.replan_deg);
   log->info("physics: model (the controller's model.* parameters; {} differ from the truth)",
             model_mismatch(o.params).size());
   log->info("faults: stale after {} cycles, recover after {}, actuator mismatch after {}",

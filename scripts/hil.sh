@@ -5,7 +5,7 @@
 #
 #   scripts/hil.sh [--from DEG] [--to DEG] [--wn RAD_S] [--zeta Z] [--hours H]
 #                  [--lockstep | --time-scale S] [--period-s P] [--bus SPEC] [--json]
-#                  [--build-dir DIR] [--no-setup] [--no-plot]
+#                  [--build-dir DIR] [--no-setup] [--no-plot] [--law eq13|mintime]
 #
 # Steps: scripts/setup.sh (apt packages, idempotent); builds tether-plant tether-fw tether-cmd
 # tether-sim in build/ when one is missing; picks the bus (vcan0 if present or creatable with
@@ -19,15 +19,16 @@
 # on a loaded 2-core host misses samples. --lockstep runs as fast as the two processes can
 # exchange frames (period 1 s unless --period-s), deterministically. With --json the last line
 # of output is one JSON object. Both processes are stopped on every exit path (trap).
+# --law mintime: the controller tracks a minimum-time plan (common/plan.hpp) instead of Eq. 13.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 ROOT=$PWD
 
 FROM=-82.82 TO=-14.08 WN=1.7e-4 ZETA=1 HOURS=25
-LOCKSTEP=0 TIME_SCALE=1800 TIME_SCALE_GIVEN=0 BUS="" JSON=0 SETUP=1 PLOT=1 PERIOD=""
+LAW=eq13 LOCKSTEP=0 TIME_SCALE=1800 TIME_SCALE_GIVEN=0 BUS="" JSON=0 SETUP=1 PLOT=1 PERIOD=""
 BUILD_DIR=${TETHER_BUILD_DIR:-build}
 
-usage() { sed -n '2,19p' "$0" | sed 's/^# \{0,1\}//'; }
+usage() { sed -n '2,20p' "$0" | sed 's/^# \{0,1\}//'; }
 die() { echo "hil: error: $*" >&2; exit 2; }
 is_number() { [[ $1 =~ ^[+-]?([0-9]+\.?[0-9]*|\.[0-9]+)([eE][+-]?[0-9]+)?$ ]]; }
 need_value() { [[ $# -ge 2 && -n $2 ]] || die "$1 needs a value"; }
@@ -38,6 +39,7 @@ while [[ $# -gt 0 ]]; do
     --to) need_value "$@"; TO=$2; shift 2 ;;
     --wn) need_value "$@"; WN=$2; shift 2 ;;
     --zeta) need_value "$@"; ZETA=$2; shift 2 ;;
+    --law) need_value "$@"; LAW=$2; shift 2 ;;
     --hours) need_value "$@"; HOURS=$2; shift 2 ;;
     --time-scale) need_value "$@"; TIME_SCALE=$2; TIME_SCALE_GIVEN=1; shift 2 ;;
     --lockstep) LOCKSTEP=1; shift ;;
@@ -58,6 +60,7 @@ for v in FROM TO WN ZETA HOURS TIME_SCALE PERIOD; do
   is_number "${!v}" || die "--$(echo "$v" | tr 'A-Z_' 'a-z-') '${!v}' is not a number"
 done
 awk -v h="$HOURS" 'BEGIN{exit !(h > 0 && h <= 1000)}' || die "--hours must be in (0, 1000]"
+[[ $LAW == eq13 || $LAW == mintime ]] || die "--law '$LAW': one of eq13, mintime"
 awk -v s="$TIME_SCALE" 'BEGIN{exit !(s > 0 && s <= 1e7)}' || die "--time-scale must be in (0, 1e7]"
 awk -v p="$PERIOD" 'BEGIN{exit !(p >= 0.01 && p <= 600)}' || die "--period-s must be in [0.01, 600]"
 [[ $LOCKSTEP == 1 && $TIME_SCALE_GIVEN == 1 ]] && die "--lockstep and --time-scale exclude each other"
@@ -136,7 +139,7 @@ stop_all() {
 trap 'stop_all' EXIT
 trap 'say "hil: interrupted"; stop_all; exit 130' INT TERM
 
-say "hil: maneuver $FROM -> $TO deg, zeta $ZETA, wn $WN rad/s, $HOURS h simulated, $TIMING_TEXT, period $PERIOD s"
+say "hil: maneuver $FROM -> $TO deg, law $LAW, zeta $ZETA, wn $WN rad/s, $HOURS h simulated, $TIMING_TEXT, period $PERIOD s"
 say "hil: output in $OUT"
 started=$(date +%s.%N)
 # fd 3: where progress lines go (stdout, or stderr with --json so that stdout stays JSON)
@@ -145,7 +148,7 @@ if [[ $JSON == 1 ]]; then exec 3>&2; else exec 3>&1; fi
   --csv "$OUT/plant.csv" --bus-log "$OUT/bus.log" --json-summary "$OUT/plant.json" \
   "${PERIOD_SET[@]}" --progress-s 2 --log-level warn >"$OUT/plant.out" 2> >(tee "$OUT/plant.err" | grep --line-buffered '^\[plant\] t=' | sed -u 's/^\[plant\] /  /' >&3) &
 PLANT_PID=$!
-"$FW" --bus "$BUS" "${TIMING[@]}" --target "$TO" --wn "$WN" --zeta "$ZETA" --mode maneuver \
+"$FW" --bus "$BUS" "${TIMING[@]}" --target "$TO" --wn "$WN" --zeta "$ZETA" --law "$LAW" --mode maneuver \
   "${PERIOD_SET[@]}" --duration-s "$DURATION" --csv "$OUT/controller.csv" --json-summary "$OUT/controller.json" \
   --log-level warn >"$OUT/controller.out" 2>"$OUT/controller.err" &
 FW_PID=$!
@@ -181,7 +184,7 @@ if [[ $rc_plant != 0 || $rc_fw != 0 ]]; then
 fi
 
 # ---- summary and plot (scripts/rig/hil.py: settle time and Res_u range from the plant's JSON) --
-summary_args=(--out "$OUT" --bus "$BUS" --from "$FROM" --to "$TO" --wn "$WN" --zeta "$ZETA" --wall-s "$wall_s")
+summary_args=(--out "$OUT" --bus "$BUS" --from "$FROM" --to "$TO" --wn "$WN" --zeta "$ZETA" --law "$LAW" --wall-s "$wall_s")
 if [[ $LOCKSTEP == 1 ]]; then summary_args+=(--lockstep); else summary_args+=(--time-scale "$TIME_SCALE"); fi
 [[ $PLOT == 1 ]] && summary_args+=(--plot)
 [[ $JSON == 1 ]] && summary_args+=(--json)

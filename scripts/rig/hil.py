@@ -20,7 +20,7 @@ from .cli import Parser
 from .results import load_json, num, read_csv
 
 
-def summarize(out, bus, frm, to, wn, zeta, wall_s, lockstep, time_scale):
+def summarize(out, bus, frm, to, wn, zeta, wall_s, lockstep, time_scale, law="eq13"):
     """The summary dict of the run in folder out (the keys of scripts/hil.sh --json)."""
     plant = read_csv(os.path.join(out, "plant.csv"), complete_only=False)
     ctl_rows = read_csv(os.path.join(out, "controller.csv"), complete_only=False)
@@ -41,7 +41,9 @@ def summarize(out, bus, frm, to, wn, zeta, wall_s, lockstep, time_scale):
         "cycle_slips": slips, "bus": bus, "wall_s": wall_s,
         "mode": "lockstep" if lockstep else "realtime",
         "time_scale": None if lockstep else time_scale,
-        "from_deg": frm, "to_deg": to, "wn_rad_s": wn, "zeta": zeta,
+        "from_deg": frm, "to_deg": to, "wn_rad_s": wn, "zeta": zeta, "law": law,
+        "saturated_s": cj.get("saturated_s"), "mintime_plans": cj.get("mintime_plans"),
+        "worst_exec_us": cj.get("worst_exec_us"),
         "sim_time_h": t[-1] / 3600.0 if t else 0.0, "plant_rows": len(plant), "controller_rows": len(ctl_rows),
         "frames_rejected_by_plant": pj.get("frames_rejected"),
         "samples_skipped": pj.get("samples_skipped"),
@@ -112,13 +114,14 @@ def main(argv=None):
     ap.add_argument("--wn", type=float, required=True)
     ap.add_argument("--zeta", type=float, required=True)
     ap.add_argument("--wall-s", type=float, required=True)
+    ap.add_argument("--law", choices=["eq13", "mintime"], default="eq13")
     g = ap.add_mutually_exclusive_group(required=True)
     g.add_argument("--lockstep", action="store_true")
     g.add_argument("--time-scale", type=float)
     ap.add_argument("--plot", action="store_true")
     ap.add_argument("--json", action="store_true")
     a = ap.parse_args(argv)
-    s = summarize(a.out, a.bus, a.frm, a.to, a.wn, a.zeta, a.wall_s, a.lockstep, a.time_scale)
+    s = summarize(a.out, a.bus, a.frm, a.to, a.wn, a.zeta, a.wall_s, a.lockstep, a.time_scale, a.law)
     if a.plot:
         s["plot"] = plot(s)
     print("\n".join(summary_lines(s)), file=sys.stderr if a.json else sys.stdout)
