@@ -78,6 +78,7 @@ bool StatusListener::handle(const ::can_frame& f, StatusView& out) {
   out.res_u_unclamped_ohm = r.res_u_unclamped_ohm;
   out.cycle_slips = r.cycle_slips;
   out.worst_exec_us = r.worst_exec_us;
+  out.law = r.law;
   return true;
 }
 
@@ -98,6 +99,7 @@ Json status_json(const StatusView& s) {
   j["res_u_cmd_ohm"] = s.res_u_cmd_ohm;
   j["res_u_unclamped_ohm"] = s.res_u_unclamped_ohm;
   j["saturation"] = printed(can::to_string(to_wire(s.saturation)));
+  j["law"] = s.law == 1 ? "mintime" : s.law == 0 ? "eq13" : "unknown";
   j["fault_flags"] = s.fault_flags;
   j["faults"] = fault_names(s.fault_flags);
   j["cycle_slips"] = s.cycle_slips;

@@ -45,6 +45,7 @@ struct StatusView {
   double res_u_unclamped_ohm = 0;
   uint32_t cycle_slips = 0;
   uint32_t worst_exec_us = 0;
+  uint8_t law = 0;  // 0 eq13, 1 mintime
   bool heartbeat_seen = false;
   uint32_t uptime_s = 0;
   can::NodeState state = can::NodeState::BootUp;

@@ -356,6 +356,7 @@ bool FwNode::send_status(const ControllerOutput& o, uint64_t cycle_slips, int64_
   st.saturation = to_wire(o.saturation);
   st.cycle_counter = status_cycle_;
   st.fault_flags = o.fault_flags;
+  st.law = static_cast<uint8_t>(o.law);
   can::ControllerResistance r;
   r.cycle_counter = status_cycle_;
   r.res_u_cmd_ohm = o.setpoint_valid && !o.command.open_circuit ? o.command.res_u_ohm : 0.0;

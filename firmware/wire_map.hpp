@@ -53,7 +53,7 @@ constexpr can::ControllerMode to_wire(Mode m) {
   return can::ControllerMode::Boot;
 }
 
-// A wire mode outside the enumeration (decode passes 0..15 through): nullopt.
+// A wire mode outside the enumeration (decode passes 0..7 through): nullopt.
 constexpr std::optional<Mode> mode_from_wire(can::ControllerMode m) {
   switch (m) {
     case can::ControllerMode::Boot: return Mode::Boot;

@@ -12,7 +12,7 @@ TelemetryFrames split(const PlantTelemetry& t) {
           PlantActuator{t.sample_counter, t.res_applied_ohm, t.power_W}};
 }
 ReportFrames split(const ControllerReport& r) {
-  return {ControllerStatus{r.mode, r.target_rad, r.saturation, r.cycle_counter, r.fault_flags},
+  return {ControllerStatus{r.mode, r.target_rad, r.saturation, r.cycle_counter, r.fault_flags, r.law},
           ControllerResistance{r.cycle_counter, r.res_u_cmd_ohm, r.res_u_unclamped_ohm},
           ControllerLoop{r.cycle_counter, r.cycle_slips, r.worst_exec_us}};
 }
@@ -66,6 +66,7 @@ bool ReportAssembler::add(const ControllerStatus& m) {
   part_.target_rad = m.target_rad;
   part_.saturation = m.saturation;
   part_.fault_flags = m.fault_flags;
+  part_.law = m.law;
   return finish(t_, 0, m.cycle_counter, part_, done_);
 }
 bool ReportAssembler::add(const ControllerResistance& m) {

@@ -141,7 +141,8 @@ inline constexpr SignalSpec kFaultInject[] = {
     {"fault_param", 24, 32, Float32, 1, 0, -3.0e38, 3.0e38, "", "fault parameter, unit per kind"},
 };
 inline constexpr SignalSpec kControllerStatus[] = {
-    {"mode", 12, 4, Unsigned, 1, 0, 0, 15, "", "ControllerMode"},
+    {"mode", 12, 3, Unsigned, 1, 0, 0, 7, "", "ControllerMode"},
+    {"law", 15, 1, Unsigned, 1, 0, 0, 1, "", "law in MANEUVER: 0 Eq. 13, 1 minimum-time plan"},
     {"target_rad", 16, 26, Signed, 1e-7, 0, -kPi, kPi, "rad", "active target angle theta2f"},
     {"saturation", 42, 2, Unsigned, 1, 0, 0, 3, "", "0 none, 1 low, 2 high, 3 open circuit"},
     {"cycle_counter", 44, 8, Unsigned, 1, 0, 0, 255, "", "pairs the three controller status frames"},

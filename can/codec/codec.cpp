@@ -108,6 +108,7 @@ template <> struct Map<ControllerStatus> {
     v[SIG("saturation")] = static_cast<uint8_t>(m.saturation);
     v[SIG("cycle_counter")] = m.cycle_counter;
     v[SIG("fault_flags")] = m.fault_flags;
+    v[SIG("law")] = m.law;
   }
   static void from(const SignalValues& v, ControllerStatus& m) {
     m.mode = static_cast<ControllerMode>(static_cast<uint8_t>(v[SIG("mode")]));
@@ -115,6 +116,7 @@ template <> struct Map<ControllerStatus> {
     m.saturation = static_cast<SaturationCode>(static_cast<uint8_t>(v[SIG("saturation")]));
     m.cycle_counter = static_cast<uint8_t>(v[SIG("cycle_counter")]);
     m.fault_flags = static_cast<uint16_t>(v[SIG("fault_flags")]);
+    m.law = static_cast<uint8_t>(v[SIG("law")]);
   }
 };
 template <> struct Map<ControllerResistance> {

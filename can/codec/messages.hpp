@@ -152,11 +152,12 @@ struct FaultInject {               // 0x210 operator -> plant
   double value = 0;                // sent as float32 (about 7 significant digits)
 };
 struct ControllerStatus {          // 0x300 controller -> all
-  ControllerMode mode = ControllerMode::Boot;  // decode accepts 0..15; unknown values pass through
+  ControllerMode mode = ControllerMode::Boot;  // decode accepts 0..7; unknown values pass through
   double target_rad = 0;           // [-pi, pi], 1e-7 rad
   SaturationCode saturation = SaturationCode::None;
   uint8_t cycle_counter = 0;       // pairs ControllerStatus/Resistance/Loop
   uint16_t fault_flags = 0;        // ControllerFault bits
+  uint8_t law = 0;                 // 0 Eq. 13, 1 minimum-time plan (controller.law)
 };
 struct ControllerResistance {      // 0x301
   uint8_t cycle_counter = 0;
@@ -213,6 +214,7 @@ struct ControllerReport {  // ControllerStatus + ControllerResistance + Controll
   uint16_t fault_flags = 0;
   double res_u_cmd_ohm = 0, res_u_unclamped_ohm = 0;
   uint32_t cycle_slips = 0, worst_exec_us = 0;
+  uint8_t law = 0;
 };
 
 struct SensorFrames { SensorAngle angle; SensorRate rate; SensorTime time; };

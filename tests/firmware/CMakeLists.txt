@@ -4,6 +4,7 @@ add_executable(tether_fw_tests
   controller_modes_test.cpp
   controller_checks_test.cpp
   controller_closed_loop_test.cpp
+  controller_mintime_test.cpp
   controller_resume_test.cpp
   controller_maneuver_gate_test.cpp
   fw_restart_seen_by_plant_test.cpp

@@ -194,6 +194,10 @@ TEST(TypedCodec, ControllerFramesCarryEveryField) {
   EXPECT_EQ(s.saturation, SaturationCode::OpenCircuit);
   EXPECT_EQ(s.cycle_counter, 200);
   EXPECT_EQ(s.fault_flags, 0x1F);
+  EXPECT_EQ(s.law, 0);
+  const auto sl = round_trip(ControllerStatus{ControllerMode::Maneuver, -0.2, SaturationCode::None, 7, 0, 1});
+  EXPECT_EQ(sl.law, 1);
+  EXPECT_EQ(sl.mode, ControllerMode::Maneuver);
   const auto r = round_trip(ControllerResistance{9, 545.38, -1169.4});
   EXPECT_NEAR(r.res_u_cmd_ohm, 545.38, 0.005);
   EXPECT_NEAR(r.res_u_unclamped_ohm, -1169.4, 0.5);

@@ -28,7 +28,7 @@ template <class E> std::set<std::string> distinct_names(unsigned limit, unsigned
 }
 
 TEST(WireNames, EveryControllerModeHasADistinctName) {
-  const auto names = distinct_names<ControllerMode>(16, 5);  // the signal carries 4 bits
+  const auto names = distinct_names<ControllerMode>(16, 5);  // more values than the 3-bit signal carries
   EXPECT_EQ(names, (std::set<std::string>{"boot", "standby", "hold", "maneuver", "safe"}));
   EXPECT_STREQ(to_string(ControllerMode::Boot), "boot");
   EXPECT_STREQ(to_string(ControllerMode::Safe), "safe");
