@@ -12,7 +12,7 @@
 namespace tether::fw {
 namespace {
 
-struct Run {
+struct LoopRun {
   double settle_s = 0.0;
   double final_theta_rad = 0.0;
   double min_cmd = 1e30, max_cmd = -1e30;
@@ -32,14 +32,14 @@ Params params_for(double to_deg, Law law) {
 
 // Plant at rest at from_deg holding the start equilibrium's resistance until the first setpoint.
 // drop_from_s..drop_to_s: no sensor samples (stale -> SAFE).
-Run close_loop(Controller& ctl, const Params& p, double from_deg, double duration_s,
+LoopRun close_loop(Controller& ctl, const Params& p, double from_deg, double duration_s,
                double drop_from_s = -1.0, double drop_to_s = -1.0) {
   const Physics ph = model_physics(p);
   const ResistanceResult r0 = equilibrium_resistance(ph, deg_to_rad(from_deg));
   TetherState x{deg_to_rad(from_deg), 0.0};
   ResistorInput u{false, r0.feasible ? r0.res_u_ohm : 545.0};
   const double target = deg_to_rad(p.controller.target_deg);
-  Run run;
+  LoopRun run;
   const auto n = static_cast<long>(duration_s);
   for (long k = 0; k <= n; ++k) {
     const double t = static_cast<double>(k);
@@ -76,7 +76,7 @@ TEST(ControllerMinTime, MeetsTheIssueTimesWithinTheResistorRange) {
     const Params p = params_for(c.to_deg, Law::MinTime);
     auto ctl = std::make_unique<Controller>(model_physics(p), SafetyParams{}, ModeRequest::Maneuver);
     ASSERT_EQ(ctl->law(), Law::MinTime);
-    const Run r = close_loop(*ctl, p, c.from_deg, 3.0 * 3600.0);
+    const LoopRun r = close_loop(*ctl, p, c.from_deg, 3.0 * 3600.0);
     EXPECT_LE(r.settle_s / 3600.0, c.limit_h) << c.from_deg;
     EXPECT_NEAR(r.final_theta_rad, deg_to_rad(c.to_deg), deg_to_rad(0.01)) << c.from_deg;
     EXPECT_EQ(r.saturated_s, 0.0) << c.from_deg;
@@ -95,7 +95,7 @@ TEST(ControllerMinTime, Eq13StaysTheDefault) {
   EXPECT_EQ(p.controller.law, 0u);
   Controller ctl(model_physics(p), SafetyParams{}, ModeRequest::Maneuver);
   EXPECT_EQ(ctl.law(), Law::Eq13);
-  const Run r = close_loop(ctl, p, -82.82, 3600.0);
+  const LoopRun r = close_loop(ctl, p, -82.82, 3600.0);
   EXPECT_TRUE(r.law_reported);
   EXPECT_EQ(ctl.counters().mintime_plans, 0u);
   // Eq. 13 with wn = 1.7e-4 is far from the target after an hour (it takes 14.5 h).
@@ -107,7 +107,7 @@ TEST(ControllerMinTime, RePlansFromTheMeasuredStateAfterSafe) {
   auto ctl = std::make_unique<Controller>(model_physics(p), SafetyParams{}, ModeRequest::Maneuver);
   // Sensor lost from 900 s to 960 s of the 0.63 h coast: stale -> SAFE; back in MANEUVER through
   // the gate, with a new plan from wherever the tether is then.
-  const Run r = close_loop(*ctl, p, -82.82, 4.0 * 3600.0, 900.0, 960.0);
+  const LoopRun r = close_loop(*ctl, p, -82.82, 4.0 * 3600.0, 900.0, 960.0);
   EXPECT_GE(ctl->counters().safe_entries, 1u);
   EXPECT_GE(ctl->counters().recoveries, 1u);
   EXPECT_GE(ctl->counters().mintime_plans, 2u);
