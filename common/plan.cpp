@@ -47,14 +47,16 @@ struct Turn {
 // Runs conductance g from x until the rate first returns to zero (the tether at rest).
 Turn turn_arc(const Physics& ph, double t, const TetherState& x0, double g, double horizon_s) {
   Turn r;
-  double d = x0.rate_rad_s > 0.0 ? 1.0 : x0.rate_rad_s < 0.0 ? -1.0 : 0.0;
-  const bool from_rest = d == 0.0;
+  const double h = kPlanArcStepS;
+  // A rate that the first step's acceleration outweighs a thousandfold counts as rest (a
+  // sampled tether "at rest" carries rounding in its rate).
+  const double a = accel(ph, t, x0, g);
+  const bool from_rest = std::fabs(x0.rate_rad_s) <= 1e-3 * std::fabs(a) * h;
+  double d = x0.rate_rad_s > 0.0 ? 1.0 : -1.0;
   if (from_rest) {
-    const double a = accel(ph, t, x0, g);
     if (!(std::fabs(a) > 0.0)) return r;
     d = a > 0.0 ? 1.0 : -1.0;
   }
-  const double h = kPlanArcStepS;
   TetherState x = x0;
   double tau = 0.0;
   for (int k = 0; tau < horizon_s; ++k) {

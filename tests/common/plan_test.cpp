@@ -40,6 +40,19 @@ TEST(Plan, EndStateIsTheTargetAtRest) {
   }
 }
 
+TEST(Plan, ASampledRestWithRoundingInTheRateIsRest) {
+  // One RK4 step at an equilibrium leaves a rate of order 1e-18 rad/s: the same plan.
+  const Physics ph = paper();
+  const auto exact = plan(ph, kCases[1], 0.9);
+  ASSERT_TRUE(exact->ok);
+  for (const double rate : {1e-18, -1e-18, 1e-14, -1e-14}) {
+    const Plan p = plan_min_time(ph, 0.0, TetherState{deg_to_rad(-176.0), rate},
+                                 deg_to_rad(-100.0), 0.9);
+    ASSERT_TRUE(p.ok) << rate << ": " << p.reason;
+    EXPECT_NEAR(p.duration_s, exact->duration_s, 1e-3) << rate;
+  }
+}
+
 TEST(Plan, BoundsHoldAlongThePlan) {
   const Physics ph = paper();
   const double res_max = ph.params().actuator.res_u_max_ohm;

@@ -10,6 +10,7 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <cstring>
@@ -714,6 +715,61 @@ TEST(CliText, HumanReadableOutputWithoutJson) {
   const SimRun m = run_sim({"maneuver", "--from", "-165.93", "--to", "-14.08"});
   EXPECT_EQ(m.rc, 0);
   EXPECT_NE(m.out.find("clamped"), std::string::npos) << "says that it clamped: " << m.out;
+}
+
+// ----- plan and maneuver --law mintime ---------------------------------------------------
+
+TEST(CliPlan, JsonCarriesTheMinimumTimeAndTheSwitchingStructure) {
+  const Value j = run_json({"plan", "--from", "-82.82", "--to", "-14.08", "--json"});
+  EXPECT_NEAR(j.at("min_time_h").get<double>(), 0.634, 0.01);
+  EXPECT_EQ(j.at("structure").get<std::string>(), "low-high");
+  ASSERT_EQ(j.at("arcs").size(), 2u);
+  EXPECT_EQ(j.at("arcs")[0].at("bound").get<std::string>(), "low");
+  EXPECT_NEAR(j.at("end_theta_deg").get<double>(), -14.08, 1e-4);
+  const double lo = j.at("res_u_min_ohm").get<double>(), hi = j.at("res_u_max_ohm").get<double>();
+  EXPECT_GE(lo, 0.0);
+  EXPECT_LT(lo, hi);
+  EXPECT_LE(hi, 1.0e5);
+  for (const auto& a : j.at("arcs")) {
+    EXPECT_GE(a.at("res_u_ohm").get<double>(), lo - 1e-6);
+    EXPECT_LE(a.at("res_u_ohm").get<double>(), hi + 1e-6);
+  }
+  EXPECT_LE(j.at("min_time_h").get<double>(), j.at("coast_brake_time_h").get<double>() + 1e-9);
+  const Value full = run_json({"plan", "--from", "-82.82", "--to", "-14.08", "--authority", "1", "--json"});
+  EXPECT_LT(full.at("min_time_h").get<double>(), j.at("min_time_h").get<double>());
+}
+
+TEST(CliPlan, NoPlanIsExit3WithOneLine) {
+  for (const auto& args : std::vector<std::vector<std::string>>{
+           {"plan", "--from", "-82.82", "--to", "0"},
+           {"plan", "--from", "-82.82", "--to", "-90"},
+           {"plan", "--from", "-82.82", "--to", "-14.08", "--authority", "0.5"},
+           {"plan", "--from", "-14.08", "--to", "-14.08"}}) {
+    const SimRun r = run_sim(args);
+    EXPECT_EQ(r.rc, 3) << join(args);
+    EXPECT_EQ(r.err.rfind("tether-sim: error: no plan", 0), 0u) << r.err;
+    EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << r.err;
+  }
+  const SimRun bad = run_sim({"plan", "--from", "-82.82", "--authority", "2"});
+  EXPECT_EQ(bad.rc, 2);
+  EXPECT_NE(bad.err.find("controller.plan_authority"), std::string::npos) << bad.err;
+}
+
+TEST(CliManeuver, MinTimeLawKeepsTheContractKeysAndSettlesInUnderAnHour) {
+  const Value j = run_json({"maneuver", "--from", "-82.82", "--law", "mintime", "--hours", "2", "--json"});
+  EXPECT_EQ(j.at("law").get<std::string>(), "mintime");
+  EXPECT_TRUE(j.at("settled").get<bool>());
+  EXPECT_LE(j.at("settle_time_h").get<double>(), 1.0);
+  EXPECT_EQ(j.at("saturated_s").get<double>(), 0.0);
+  EXPECT_TRUE(j.at("res_u_in_range").get<bool>());
+  for (const char* k : {"final_theta_deg", "min_res_u_ohm", "max_res_u_ohm", "plan_time_h", "replans"}) {
+    EXPECT_TRUE(j.contains(k)) << k;
+  }
+  const Value e = run_json({"maneuver", "--from", "-82.82", "--hours", "1", "--json"});
+  EXPECT_EQ(e.at("law").get<std::string>(), "eq13");
+  const SimRun bad = run_sim({"maneuver", "--from", "-82.82", "--law", "pid"});
+  EXPECT_EQ(bad.rc, 2);
+  EXPECT_NE(bad.err.find("one of eq13, mintime"), std::string::npos) << bad.err;
 }
 
 }  // namespace
