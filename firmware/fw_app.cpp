@@ -314,10 +314,6 @@ Json summary_json(const Runner& r, const FwOptions& o, const can::Bus& bus,
         {"max", fixed(static_cast<double>(ls.wake_latency.max_ns()) / 1e3, 1)}};
   }
   j["saturated_s"] = fixed(c.saturated_s, 3);
-  j["law"] = to_string(r.ctl.law());
-  j["mintime_plans"] = c.mintime_plans;
-  j["mintime_replans"] = c.mintime_replans;
-  j["mintime_plan_failures"] = c.mintime_plan_failures;
   j["safe_s"] = fixed(c.safe_s, 3);
   j["final_mode"] = mode_name(r.ctl.mode());
   j["final_time_s"] = fixed(r.rep.last_sample_time_s(), 3);
@@ -362,6 +358,10 @@ Json summary_json(const Runner& r, const FwOptions& o, const can::Bus& bus,
   j["bus_tx_queue_full"] = bc.tx_queue_full;
   j["bus_tx_errors"] = bc.tx_errors;
   j["wall_s"] = fixed(wall_s, 3);
+  j["law"] = to_string(r.ctl.law());
+  j["mintime_plans"] = c.mintime_plans;
+  j["mintime_replans"] = c.mintime_replans;
+  j["mintime_plan_failures"] = c.mintime_plan_failures;
   if (o.keys.any()) {  // only with --key-file: the summary without keys is as before
     const can::secoc::VerifierCounters& ac = r.node.auth_counters();
     Json rej = Json::object();

@@ -41,9 +41,7 @@ def summarize(out, bus, frm, to, wn, zeta, wall_s, lockstep, time_scale, law="eq
         "cycle_slips": slips, "bus": bus, "wall_s": wall_s,
         "mode": "lockstep" if lockstep else "realtime",
         "time_scale": None if lockstep else time_scale,
-        "from_deg": frm, "to_deg": to, "wn_rad_s": wn, "zeta": zeta, "law": law,
-        "saturated_s": cj.get("saturated_s"), "mintime_plans": cj.get("mintime_plans"),
-        "worst_exec_us": cj.get("worst_exec_us"),
+        "from_deg": frm, "to_deg": to, "wn_rad_s": wn, "zeta": zeta,
         "sim_time_h": t[-1] / 3600.0 if t else 0.0, "plant_rows": len(plant), "controller_rows": len(ctl_rows),
         "frames_rejected_by_plant": pj.get("frames_rejected"),
         "samples_skipped": pj.get("samples_skipped"),
@@ -51,6 +49,8 @@ def summarize(out, bus, frm, to, wn, zeta, wall_s, lockstep, time_scale, law="eq
         "out_dir": out, "plant_csv": os.path.join(out, "plant.csv"),
         "controller_csv": os.path.join(out, "controller.csv"),
         "bus_log": os.path.join(out, "bus.log"), "plot": None,
+        "law": law, "saturated_s": cj.get("saturated_s"), "mintime_plans": cj.get("mintime_plans"),
+        "worst_exec_us": cj.get("worst_exec_us"),
     }
 
 

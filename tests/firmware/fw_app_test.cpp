@@ -186,7 +186,8 @@ TEST(FwApp, LockstepRunMatchesSimulateManeuverAndRecordsEveryCycle) {
       "requests_accepted", "requests_rejected", "step_resends", "steps_without_sample",
       "plant_restarts", "heartbeat_losses", "csv_rows", "csv_rows_dropped", "telemetry_write_errors",
       "state_file_write_failures", "bus_rx_dropped",
-      "bus_tx_queue_full", "bus_tx_errors", "wall_s"};
+      "bus_tx_queue_full", "bus_tx_errors", "wall_s", "law", "mintime_plans", "mintime_replans",
+      "mintime_plan_failures"};
   EXPECT_EQ(keys, expected);
   EXPECT_EQ(j["e2e_rejected"].size(), 5u);
   EXPECT_EQ(j["faults"].size(), static_cast<size_t>(kFaultBitCount));

@@ -543,7 +543,7 @@ TEST(CliParams, ListsEachParametersKindAndCycleCountsAsIntegers) {
       EXPECT_EQ(kind, "real");
     }
   }
-  EXPECT_EQ(integers, 6) << "sensor.seed and the five safety.*_cycles";
+  EXPECT_EQ(integers, 7) << "sensor.seed, the five safety.*_cycles and controller.law";
   const SimRun text = run_sim({"params"});
   ASSERT_EQ(text.rc, 0) << text.err;
   EXPECT_NE(text.out.find("integer"), std::string::npos) << "the text listing names the kind";

@@ -44,7 +44,8 @@ def test_the_summary_keys_stay_those_of_hil_json(tmp_path):
         "settle_time_h", "settled", "final_theta_deg", "final_error_deg", "min_res_u_ohm", "max_res_u_ohm",
         "cycle_slips", "bus", "wall_s", "mode", "time_scale", "from_deg", "to_deg", "wn_rad_s", "zeta",
         "sim_time_h", "plant_rows", "controller_rows", "frames_rejected_by_plant", "samples_skipped",
-        "controller_final_mode", "out_dir", "plant_csv", "controller_csv", "bus_log", "plot"]
+        "controller_final_mode", "out_dir", "plant_csv", "controller_csv", "bus_log", "plot",
+            "law", "saturated_s", "mintime_plans", "worst_exec_us"]
 
 
 def test_hil_command_line_errors_are_one_line_and_exit_2(capsys):
