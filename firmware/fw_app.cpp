@@ -362,6 +362,10 @@ Json summary_json(const Runner& r, const FwOptions& o, const can::Bus& bus,
   j["time_jumps_ahead"] = c.time_jumps_ahead;         // sample times ahead by more than the window
   j["time_rereferences"] = c.time_rereferences;       // of those, clocks confirmed as the new reference
   j["samples_not_reported"] = r.rep.samples_not_reported();  // rejected: not in final_* nor the CSV
+  j["law"] = to_string(r.ctl.law());
+  j["mintime_plans"] = c.mintime_plans;
+  j["mintime_replans"] = c.mintime_replans;
+  j["mintime_plan_failures"] = c.mintime_plan_failures;
   if (o.keys.any()) {  // only with --key-file: the summary without keys is as before
     const can::secoc::VerifierCounters& ac = r.node.auth_counters();
     Json rej = Json::object();
@@ -419,6 +423,11 @@ ParseResult parse_fw_args(int argc, const char* const* argv, FwOptions& out) {
                      ->check(cli::FiniteDecimal());
   auto* opt_zeta = app.add_option("--zeta", zeta, "closed-loop damping ratio")
                        ->check(cli::FiniteDecimal());
+  std::string law;
+  auto* opt_law = app.add_option("--law", law,
+                                 "law in MANEUVER: eq13 (the paper's, default controller.law = 0) "
+                                 "or mintime (track a minimum-time plan)")
+                      ->check(CLI::IsMember({"eq13", "mintime"}));
   app.add_option("--mode", mode, "initial mode after BOOT/STANDBY")
       ->check(CLI::IsMember({"hold", "maneuver", "standby"}));
   app.add_option("--duration-s", o.duration_s, "stop when the sample time reaches this (0: never)")
@@ -500,6 +509,7 @@ ParseResult parse_fw_args(int argc, const char* const* argv, FwOptions& out) {
   if (opt_zeta->count() > 0 && !set_param(o.params, "controller.zeta", "--zeta", zeta, err)) {
     return fail(err);
   }
+  if (opt_law->count() > 0) o.params.controller.law = law == "mintime" ? 1u : 0u;
   if (opt_stale->count() > 0) o.params.safety.stale_cycles = stale_cycles;
   if (opt_recover->count() > 0) o.params.safety.recover_cycles = recover_cycles;
   if (!o.state_file.empty()) {
@@ -625,6 +635,10 @@ int run_fw(const FwOptions& o, const std::atomic<bool>& stop) {
   log->info("bus {} target {:.4f} deg (Res_u* {:.2f} Ohm) wn {} zeta {} initial mode {}", o.bus,
             o.params.controller.target_deg, ctl.target_res_u_ohm(), ctl.wn_rad_s(), ctl.zeta(),
             can::to_string(to_wire(o.mode)));
+  log->info("law {} (controller.law {}; mintime: plan authority {}, tracking wn {} rad/s, "
+            "re-plan beyond {} deg)",
+            to_string(ctl.law()), o.params.controller.law, o.params.controller.plan_authority,
+            o.params.controller.track_wn_rad_s, o.params.controller.replan_deg);
   {
     std::string effects;
     for (const std::string& e : truth_effects(ph.params())) effects += (effects.empty() ? "" : ", ") + e;

@@ -20,7 +20,7 @@ from .cli import Parser
 from .results import load_json, num, read_csv
 
 
-def summarize(out, bus, frm, to, wn, zeta, wall_s, lockstep, time_scale):
+def summarize(out, bus, frm, to, wn, zeta, wall_s, lockstep, time_scale, law="eq13"):
     """The summary dict of the run in folder out (the keys of scripts/hil.sh --json)."""
     plant = read_csv(os.path.join(out, "plant.csv"), complete_only=False)
     ctl_rows = read_csv(os.path.join(out, "controller.csv"), complete_only=False)
@@ -50,6 +50,8 @@ def summarize(out, bus, frm, to, wn, zeta, wall_s, lockstep, time_scale):
         "controller_csv": os.path.join(out, "controller.csv"),
         "bus_log": os.path.join(out, "bus.log"), "plot": None,
         "physics": pj.get("physics"), "model_mismatch": pj.get("model_mismatch"),
+        "law": law, "saturated_s": cj.get("saturated_s"), "mintime_plans": cj.get("mintime_plans"),
+        "worst_exec_us": cj.get("worst_exec_us"),
     }
 
 
@@ -120,13 +122,14 @@ def main(argv=None):
     ap.add_argument("--wn", type=float, required=True)
     ap.add_argument("--zeta", type=float, required=True)
     ap.add_argument("--wall-s", type=float, required=True)
+    ap.add_argument("--law", choices=["eq13", "mintime"], default="eq13")
     g = ap.add_mutually_exclusive_group(required=True)
     g.add_argument("--lockstep", action="store_true")
     g.add_argument("--time-scale", type=float)
     ap.add_argument("--plot", action="store_true")
     ap.add_argument("--json", action="store_true")
     a = ap.parse_args(argv)
-    s = summarize(a.out, a.bus, a.frm, a.to, a.wn, a.zeta, a.wall_s, a.lockstep, a.time_scale)
+    s = summarize(a.out, a.bus, a.frm, a.to, a.wn, a.zeta, a.wall_s, a.lockstep, a.time_scale, a.law)
     if a.plot:
         s["plot"] = plot(s)
     print("\n".join(summary_lines(s)), file=sys.stderr if a.json else sys.stdout)

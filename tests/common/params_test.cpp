@@ -54,7 +54,7 @@ TEST(ParamTable, CycleCountsAndTheSeedAreIntegersAndEverythingElseIsReal) {
       "sensor.seed",           "safety.stale_cycles",          "safety.time_jump_cycles",
       "safety.recover_cycles", "safety.jump_check_max_cycles", "safety.actuator_mismatch_cycles",
       "field.corotating_plasma",  // and the truth effects' on/off switches
-      "safety.time_jump_confirm_samples"};
+      "safety.time_jump_confirm_samples", "controller.law"};
   for (const ParamSpec& s : param_table()) {
     const bool want_integer = integers.count(std::string(s.key)) > 0;
     EXPECT_EQ(s.kind, want_integer ? ParamKind::Integer : ParamKind::Real) << s.key;

@@ -187,7 +187,8 @@ TEST(FwApp, LockstepRunMatchesSimulateManeuverAndRecordsEveryCycle) {
       "plant_restarts", "heartbeat_losses", "csv_rows", "csv_rows_dropped", "telemetry_write_errors",
       "state_file_write_failures", "bus_rx_dropped",
       "bus_tx_queue_full", "bus_tx_errors", "wall_s", "physics", "time_jumps_ahead",
-      "time_rereferences", "samples_not_reported"};
+      "time_rereferences", "samples_not_reported", "law", "mintime_plans", "mintime_replans",
+      "mintime_plan_failures"};
   EXPECT_EQ(keys, expected);
   EXPECT_TRUE(j["physics"].is_array() && j["physics"].empty()) << j["physics"];
   EXPECT_EQ(j["e2e_rejected"].size(), 5u);

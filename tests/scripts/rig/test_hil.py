@@ -45,7 +45,7 @@ def test_the_summary_keys_stay_those_of_hil_json(tmp_path):
         "cycle_slips", "bus", "wall_s", "mode", "time_scale", "from_deg", "to_deg", "wn_rad_s", "zeta",
         "sim_time_h", "plant_rows", "controller_rows", "frames_rejected_by_plant", "samples_skipped",
         "controller_final_mode", "out_dir", "plant_csv", "controller_csv", "bus_log", "plot",
-        "physics", "model_mismatch"]
+        "physics", "model_mismatch", "law", "saturated_s", "mintime_plans", "worst_exec_us"]
 
 
 def test_the_summary_names_the_truth_effects_and_the_model_truth_mismatch(tmp_path):
