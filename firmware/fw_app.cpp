@@ -23,6 +23,7 @@
 #include "common/config.hpp"
 #include "common/config_digest.hpp"
 #include "common/json.hpp"
+#include "common/realtime.hpp"
 #include "common/physics.hpp"
 #include "firmware/fw_node.hpp"
 #include "firmware/lockstep.hpp"
@@ -144,9 +145,10 @@ struct Runner {
         pump.receive(wait_ns, [&](const can::RxFrame& rx) { node.on_frame(rx.frame, now_ns); });
     if (s == can::BusStatus::Error || s == can::BusStatus::Closed) node.count_receive_error();
   }
-  // Write: the node's outbox.
+  // Write: the node's outbox (held while hold_tx: a cycle's frames then leave as one batch).
+  bool hold_tx = false;
   void flush() {
-    if (node.outbox().empty()) return;
+    if (hold_tx || node.outbox().empty()) return;
     node.count_send_failures(pump.send(node.outbox(), 0));
     node.clear_outbox();
   }
@@ -224,9 +226,14 @@ struct Runner {
       receive(0, now);
       if (config_differs(now)) break;
       operator_commands(now);
+      hold_tx = true;
       cycle(node.take_input(now), static_cast<double>(periods) * period_s, now,
             rl.stats().last_exec_ns);
       heartbeat(now);
+      hold_tx = false;
+      const int64_t t_send = monotonic_now_ns();
+      flush();
+      rl.record_send(monotonic_now_ns() - t_send);
       if (duration_reached()) {
         stop_reason = "duration";
         break;
@@ -273,14 +280,19 @@ struct Runner {
       if (config_differs(t_begin)) return;
       operator_commands(t_begin);
       const SensedInput in = node.take_input(t_begin);
+      // The setpoint, status, heartbeat and SimStep leave together (in this order), so that the
+      // plant wakes once per step.
+      hold_tx = true;
       const ControllerOutput out = cycle(in, dt_s, t_begin, monotonic_now_ns() - t_begin);
       const int64_t t_end = monotonic_now_ns();
       worst_exec_ns = std::max(worst_exec_ns, t_end - t_begin);
       heartbeat(t_end);
+      hold_tx = false;
       // The step and the duration follow the sample's time only when the controller accepted
       // that time (a restarted plant going back: yes; a forged jump ahead: no).
       if (d.cycle_done(t_end, in.has_sample && out.sample_time_plausible, in.sample_time_s) ==
           LockstepDriver::AfterCycle::Stop) {
+        flush();
         stop_reason = "duration";
         return;
       }
@@ -312,6 +324,13 @@ Json summary_json(const Runner& r, const FwOptions& o, const can::Bus& bus,
         {"p50", fixed(static_cast<double>(ls.wake_latency.quantile_ns(0.5)) / 1e3, 1)},
         {"p99", fixed(static_cast<double>(ls.wake_latency.quantile_ns(0.99)) / 1e3, 1)},
         {"max", fixed(static_cast<double>(ls.wake_latency.max_ns()) / 1e3, 1)}};
+    auto hist = [](const LatencyHistogram& h) {
+      return Json{{"p50", fixed(static_cast<double>(h.quantile_ns(0.5)) / 1e3, 1)},
+                  {"p99", fixed(static_cast<double>(h.quantile_ns(0.99)) / 1e3, 1)},
+                  {"max", fixed(static_cast<double>(h.max_ns()) / 1e3, 1)}};
+    };
+    j["exec_us"] = hist(ls.exec_time);
+    j["send_us"] = hist(ls.send_time);
   }
   j["saturated_s"] = fixed(c.saturated_s, 3);
   j["safe_s"] = fixed(c.safe_s, 3);
@@ -424,8 +443,10 @@ ParseResult parse_fw_args(int argc, const char* const* argv, FwOptions& out) {
   app.add_option("--state-file", o.state_file,
                  "operator state (target, gains, mode): restored at start, saved on change");
   app.add_flag("--rt", o.rt, "SCHED_FIFO + mlockall (warns when not permitted)");
-  app.add_option("--rt-priority", o.rt_priority, "SCHED_FIFO priority with --rt")
+  app.add_option("--rt-priority", o.rt_priority, "SCHED_FIFO priority with --rt (above the plant's 70)")
       ->check(CLI::Range(1, 99));
+  auto* opt_cpu = app.add_option("--cpu", o.cpu, "pin the control loop thread to this CPU")
+                      ->check(cli::DecimalUnsigned());
   auto* opt_config = app.add_option("--config", config, "TOML parameter file");
   app.add_option("--set", sets, "section.key=value override (repeatable)");
   app.add_option("--step-timeout-s", o.step_timeout_s, "lockstep: wall wait before re-sending SimStep")
@@ -477,6 +498,7 @@ ParseResult parse_fw_args(int argc, const char* const* argv, FwOptions& out) {
     return fail("--heartbeat-timeout-s must be in [1, 3600]");
   }
   if (!parse_mode_request(mode.c_str(), o.mode)) return fail("--mode: " + mode);
+  if (opt_cpu->count() > 0 && !check_cpu(o.cpu, err)) return fail("--cpu " + std::to_string(o.cpu) + ": " + err);
   if (!o.key_file.empty() && !can::secoc::load_key_file(o.key_file, o.keys, err)) return fail("--key-file: " + err);
 
   ConfigError ce;
@@ -591,14 +613,6 @@ int run_fw(const FwOptions& o, const std::atomic<bool>& stop) {
     }
     std::fclose(probe);
   }
-  if (o.rt) {
-    std::string w;
-    if (apply_realtime(o.rt_priority, w)) {
-      log->info("--rt: SCHED_FIFO priority {} and mlockall active", o.rt_priority);
-    } else {
-      log->warn("--rt: {}", w);
-    }
-  }
   const Physics ph = model_physics(o.params);  // the controller's model (model.*), not the truth
   Controller ctl(ph, o.limits, o.mode, o.state_auto_safe);
   if (!o.state_warning.empty()) log->warn("{}", o.state_warning);
@@ -637,6 +651,21 @@ int run_fw(const FwOptions& o, const std::atomic<bool>& stop) {
                 rad_to_deg(ctl.target_rad()), ctl.wn_rad_s(), ctl.zeta(),
                 can::to_string(to_wire(o.mode)), o.state_auto_safe ? " (in auto SAFE)" : "");
     }
+  }
+  // The loop thread last: the writer, saver and logging threads started above keep
+  // SCHED_OTHER and every CPU (below the loop threads of both processes).
+  if (o.rt) {
+    std::string w;
+    if (apply_realtime(o.rt_priority, w, o.cpu)) {
+      log->info("--rt: SCHED_FIFO priority {}, mlockall, stack and heap pre-faulted{}", o.rt_priority,
+                o.cpu >= 0 ? fmt::format(", pinned to CPU {}", o.cpu) : std::string());
+    } else {
+      log->warn("--rt: {}", w);
+    }
+  } else if (o.cpu >= 0) {
+    RealtimeRequest pin;
+    pin.cpu = o.cpu;
+    if (const RealtimeResult pr = tether::apply_realtime(pin); !pr.warning.empty()) log->warn("--cpu: {}", pr.warning);
   }
   r->heartbeat(start_ns);
   if (o.lockstep) {

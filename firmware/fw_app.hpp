@@ -67,6 +67,7 @@ struct FwOptions {
   std::string state_warning;     // the file was unreadable or corrupt: why STANDBY (one line)
   bool rt = false;
   int rt_priority = 80;
+  int cpu = -1;                      // --cpu N: the control loop thread pinned to CPU N
   double step_timeout_s = 0.1;       // lockstep: wall wait before re-sending SimStep
   double heartbeat_timeout_s = 3.5;  // wall
   std::string log_level = "info";

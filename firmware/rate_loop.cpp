@@ -1,7 +1,7 @@
 #include "firmware/rate_loop.hpp"
 
-#include <sched.h>
-#include <sys/mman.h>
+#include "common/realtime.hpp"
+
 #include <time.h>
 
 #include <cerrno>
@@ -72,6 +72,7 @@ uint64_t RateLoop::wait_next(const std::atomic<bool>* stop) {
     const int64_t now = monotonic_now_ns();
     const int64_t exec = now - wake_ns_;
     stats_.last_exec_ns = exec;
+    stats_.exec_time.add(exec);
     if (exec > stats_.worst_exec_ns) stats_.worst_exec_ns = exec;
     const DeadlineAdvance a = advance_deadline(deadline_ns_, period_ns_, now);
     stats_.slips += a.missed;
@@ -96,23 +97,14 @@ uint64_t RateLoop::wait_next(const std::atomic<bool>* stop) {
   return periods;
 }
 
-bool apply_realtime(int priority, std::string& warning) {
-  warning.clear();
-  bool ok = true;
-  if (mlockall(MCL_CURRENT | MCL_FUTURE) != 0) {
-    warning += std::string("mlockall failed (") + std::strerror(errno) +
-               "): memory may be paged; ";
-    ok = false;
-  }
-  sched_param sp{};
-  sp.sched_priority = priority;
-  if (sched_setscheduler(0, SCHED_FIFO, &sp) != 0) {
-    warning += std::string("SCHED_FIFO priority ") + std::to_string(priority) + " not permitted (" +
-               std::strerror(errno) +
-               "): running with the default scheduler (needs root or CAP_SYS_NICE / rtprio limit)";
-    ok = false;
-  }
-  return ok;
+bool apply_realtime(int priority, std::string& warning, int cpu) {
+  RealtimeRequest r;
+  r.cpu = cpu;
+  r.lock_memory = true;
+  r.fifo_priority = priority;
+  const RealtimeResult res = tether::apply_realtime(r);
+  warning = res.warning;
+  return res.warning.empty();
 }
 
 }  // namespace tether::fw

@@ -12,7 +12,9 @@
 //
 // Execution time of a cycle = time from the wake-up to the next wait call; wake-up latency =
 // wake-up time - deadline (jitter), both kept as worst values and in a fixed histogram of 1 us
-// bins (no allocation after construction) from which p50/p99 are read.
+// bins (no allocation after construction) from which p50/p99 are read; the time the caller
+// spent sending the cycle's frames (record_send) has its own histogram. Where a cycle's time
+// goes: wake-up latency + execution (of which send) <= period, else a slip.
 #pragma once
 
 #include <array>
@@ -57,6 +59,8 @@ struct LoopStats {
   int64_t last_exec_ns = 0;
   int64_t worst_wake_latency_ns = 0;
   LatencyHistogram wake_latency;  // jitter
+  LatencyHistogram exec_time;     // wake-up to the next wait call, per cycle
+  LatencyHistogram send_time;     // the cycle's frames handed to the bus (record_send)
 };
 
 // The clock: CLOCK_MONOTONIC in ns.
@@ -71,6 +75,8 @@ class RateLoop {
   // deadline. Returns the number of periods since the previous deadline (1 + slips), or 0 if
   // *stop became true while sleeping (EINTR from a signal is retried otherwise).
   uint64_t wait_next(const std::atomic<bool>* stop);
+  // The caller's time to send this cycle's frames (a part of the execution time).
+  void record_send(int64_t ns) { stats_.send_time.add(ns); }
   const LoopStats& stats() const { return stats_; }
   int64_t period_ns() const { return period_ns_; }
 
@@ -82,8 +88,10 @@ class RateLoop {
   LoopStats stats_;
 };
 
-// --rt: mlockall(MCL_CURRENT | MCL_FUTURE) and SCHED_FIFO at `priority`. Returns true when both
-// took effect; otherwise false and `warning` says what was not permitted (the loop still runs).
-bool apply_realtime(int priority, std::string& warning);
+// --rt: mlockall(MCL_CURRENT | MCL_FUTURE) with pre-faulted stack and heap, and SCHED_FIFO at
+// `priority` for the calling thread (common/realtime.hpp); cpu >= 0 also pins it there. Returns
+// true when all took effect; otherwise false and `warning` says what was not permitted (the
+// loop still runs).
+bool apply_realtime(int priority, std::string& warning, int cpu = -1);
 
 }  // namespace tether::fw

@@ -36,6 +36,7 @@
 #include "common/cli_number.hpp"
 #include "common/config.hpp"
 #include "common/json.hpp"
+#include "common/realtime.hpp"
 #include "plant/line_writer.hpp"
 #include "plant/plant_node.hpp"
 
@@ -143,6 +144,9 @@ struct Options {
   bool lockstep = false;
   double time_scale = 1.0, from_deg = -82.82, duration_s = 0.0, progress_s = 0.0;
   std::string csv_path, bus_log_path, json_path, log_level = "info";
+  bool rt = false;           // --rt: SCHED_FIFO at rt_priority + locked, pre-faulted memory
+  int rt_priority = 70;      // below tether-fw's default 80: the controller preempts the plant
+  int cpu = -1;              // --cpu N: the loop thread pinned to CPU N
   std::string key_file;      // --key-file: SecOC keys (can/codec/secoc.hpp)
   can::secoc::KeySet keys;
   Params params;
@@ -177,7 +181,14 @@ int parse(int argc, char** argv, Options& o) {
   app.add_option("--log-level", o.log_level, "trace, debug, info, warn, error")
       ->check(CLI::IsMember({"trace", "debug", "info", "warn", "error"}));
   app.add_option("--key-file", o.key_file, "SecOC keys (mode 0600): verify setpoints, SimStep and FaultInject");
+  app.add_flag("--rt", o.rt, "SCHED_FIFO + mlockall for the loop thread (warns when not permitted)");
+  app.add_option("--rt-priority", o.rt_priority, "SCHED_FIFO priority with --rt (default 70, below tether-fw's 80)")
+      ->check(CLI::Range(1, 99));
+  CLI::Option* cpu_opt =
+      app.add_option("--cpu", o.cpu, "pin the loop thread to this CPU")->check(cli::DecimalUnsigned());
   if (const int rc = cli::parse_or_exit_code(app, argc, argv, kProgram); rc >= 0) return rc;
+  if (std::string why; cpu_opt->count() > 0 && !check_cpu(o.cpu, why))
+    return cli::usage_error(kProgram, "--cpu " + std::to_string(o.cpu) + ": " + why);
 
   ConfigError cerr;
   if (config_opt->count() > 0 && config_path.empty()) return cli::usage_error(kProgram, "--config: empty file name");
@@ -359,6 +370,21 @@ int run(const Options& o) {
                  c.cycle_slips);
   };
 
+  // The loop thread last: the CSV, bus-log and logging threads started above keep SCHED_OTHER
+  // and every CPU (below the loop threads of both processes).
+  if (o.rt || o.cpu >= 0) {
+    RealtimeRequest rq;
+    rq.cpu = o.cpu;
+    rq.lock_memory = o.rt;
+    rq.fifo_priority = o.rt ? o.rt_priority : 0;
+    const RealtimeResult rr = apply_realtime(rq);
+    if (!rr.warning.empty()) {
+      spdlog::warn("{}: {}", o.rt ? "--rt" : "--cpu", rr.warning);
+    } else if (o.rt) {
+      spdlog::info("--rt: SCHED_FIFO priority {}, mlockall, stack and heap pre-faulted{}", o.rt_priority,
+                   o.cpu >= 0 ? ", pinned to CPU " + std::to_string(o.cpu) : std::string());
+    }
+  }
   node.tick(mono_ns());
   flush_out();
   bool bus_closed = false;

@@ -32,6 +32,27 @@ const char* to_string(ControllerState s) {
   return "?";
 }
 
+std::size_t Bus::send_batch(std::span<const ::can_frame> frames, std::span<BusStatus> status) {
+  std::size_t failed = 0;
+  for (std::size_t i = 0; i < frames.size(); ++i) {
+    status[i] = send(frames[i]);
+    if (status[i] != BusStatus::Ok) ++failed;
+  }
+  return failed;
+}
+
+BusStatus Bus::receive_batch(std::span<RxFrame> out, std::size_t& n, int64_t timeout_ns) {
+  n = 0;
+  int64_t timeout = timeout_ns;
+  while (n < out.size()) {
+    const BusStatus s = receive(out[n], timeout);
+    if (s != BusStatus::Ok) return s;
+    ++n;
+    timeout = 0;
+  }
+  return BusStatus::Ok;
+}
+
 void Bus::account_error_frame(const ::can_frame& f, BusCounters& c) {
   ++c.error_frames;
   const canid_t cls = f.can_id & CAN_ERR_MASK;

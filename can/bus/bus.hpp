@@ -21,6 +21,15 @@
 //    without limit. Returns Ok, Timeout, Closed or Error. Frames not passing the filters are
 //    discarded (rx_filtered, not rx_frames) and do not end the wait. A datagram that is not a
 //    valid classic can_frame (wrong length, can_dlc > 8) is counted in rx_malformed, skipped.
+//  * Batches: send_batch(frames, status) sends frames in order, as send() would one by one, with
+//    status[i] the result for frames[i] (status.size() >= frames.size()), and returns how many
+//    were not Ok. receive_batch(out, n, timeout_ns) waits for the first frame as receive() does,
+//    then takes the frames already pending without waiting, at most out.size(); n is the number
+//    stored (out[0..n)). It returns Timeout when the queue was found empty (n may be > 0), Ok
+//    when out is full (more may be pending), Closed or Error (the n frames before it are valid).
+//    The defaults loop over send() / receive(); the unix bus moves a whole batch with one
+//    sendmmsg() per peer and one recvmmsg() (a lockstep step then costs about one wake-up per
+//    direction, not one per frame). Neither allocates.
 //  * poll_fd() is readable when a frame MAY be ready: a frame that is then filtered out makes
 //    receive(out, 0) return Timeout. Use it with poll/epoll, then call receive(out, 0).
 //  * RxFrame::timestamp_ns is CLOCK_REALTIME in ns (the clock candump logs use):
@@ -37,6 +46,7 @@
 //    also several on the same "mem:NAME", may be used from different threads.
 #include <linux/can.h>
 
+#include <cstddef>
 #include <cstdint>
 #include <memory>
 #include <span>
@@ -91,6 +101,8 @@ class Bus {
   virtual int poll_fd() const = 0;                                     // POLLIN when a frame may be ready
   virtual const BusCounters& counters() const = 0;
   virtual std::string_view name() const = 0;                           // the spec it was opened with
+  virtual std::size_t send_batch(std::span<const ::can_frame> frames, std::span<BusStatus> status);
+  virtual BusStatus receive_batch(std::span<RxFrame> out, std::size_t& n, int64_t timeout_ns);
 
   // Additions.
   // Deliver error frames (can_id has CAN_ERR_FLAG) from receive(). Default false: they are

@@ -39,6 +39,7 @@ inline timespec to_timespec(int64_t ns) {
 //                  that keeps asking for similar timeouts pays no setsockopt();
 //   short waits -> ppoll() + recvmsg(MSG_DONTWAIT).
 // Returns recvmsg's result; -1 with errno EAGAIN on timeout, EINTR passed through.
+// recv_many() is the same with recvmmsg() for a batch of datagrams.
 class TimedReceiver {
  public:
   explicit TimedReceiver(int fd = -1) : fd_(fd) {}
@@ -74,6 +75,37 @@ class TimedReceiver {
       return -1;
     }
     return ::recvmsg(fd_, &m, MSG_DONTWAIT);
+  }
+  // The same for up to vlen datagrams with recvmmsg(): waits (as recv() does) for the first,
+  // then takes those already queued (MSG_WAITFORONE / MSG_DONTWAIT). Returns how many, or -1.
+  int recv_many(mmsghdr* v, unsigned vlen, int64_t timeout_ns, int64_t deadline_ns) {
+    if (timeout_ns == 0) return ::recvmmsg(fd_, v, vlen, MSG_DONTWAIT, nullptr);
+    if (timeout_ns < 0) {
+      if (!set_timeo(0)) return -1;
+      return ::recvmmsg(fd_, v, vlen, MSG_WAITFORONE, nullptr);
+    }
+    int64_t left = deadline_ns - monotonic_ns();
+    if (left <= 0) return ::recvmmsg(fd_, v, vlen, MSG_DONTWAIT, nullptr);
+    if (left >= kSlack + kQuantum) {
+      const int64_t q = ((left - kSlack) / kQuantum) * kQuantum;
+      if (!set_timeo(q)) return -1;
+      const int n = ::recvmmsg(fd_, v, vlen, MSG_WAITFORONE, nullptr);
+      if (n >= 0 || (errno != EAGAIN && errno != EWOULDBLOCK)) return n;
+      left = deadline_ns - monotonic_ns();
+      if (left <= 0) {
+        errno = EAGAIN;
+        return -1;
+      }
+    }
+    pollfd p{fd_, POLLIN, 0};
+    const timespec ts = to_timespec(left);
+    const int rc = ::ppoll(&p, 1, &ts, nullptr);
+    if (rc < 0) return -1;
+    if (rc == 0) {
+      errno = EAGAIN;
+      return -1;
+    }
+    return ::recvmmsg(fd_, v, vlen, MSG_DONTWAIT, nullptr);
   }
 
  private:

@@ -13,10 +13,11 @@
 //    before on_frame(rx) is called. Returns the status of the last Bus::receive(): Timeout when
 //    the queue is empty, Ok when the burst limit stopped it, Closed or Error (counted in
 //    rx_errors; Bus::last_error() says why).
-//  * send(frames, realtime_ns): sends every frame in order (a failed send does not stop the
+//  * send(frames, realtime_ns): sends every frame in order (in batches: Bus::send_batch) (a failed send does not stop the
 //    rest), logs each one with realtime_ns, counts failures in tx_failed and returns how many
 //    were not sent. last_tx_status() is the status of the last failed send (Ok if none failed).
 //  * No clock, no allocation, no exception: the caller passes time and owns the buffers.
+#include <algorithm>
 #include <cstddef>
 #include <cstdint>
 #include <limits>
@@ -44,20 +45,30 @@ class BusPump {
  public:
   explicit BusPump(Bus& bus, FrameLog* log = nullptr) : bus_(bus), log_(log) {}
 
+  // Frames move in batches of up to kBatch (Bus::receive_batch / send_batch: one recvmmsg and
+  // one sendmmsg per peer on the unix bus); frames are handed over and logged in order.
+  static constexpr std::size_t kBatch = 32;
+
   template <class OnFrame>
   BusStatus receive(int64_t wait_ns, OnFrame&& on_frame,
                     std::size_t max_burst = std::numeric_limits<std::size_t>::max()) {
-    RxFrame rx{};
+    RxFrame buf[kBatch];
     int64_t timeout = wait_ns;
-    for (std::size_t n = 0; n < max_burst; ++n) {
-      const BusStatus s = bus_.receive(rx, timeout);
+    std::size_t taken = 0;
+    while (taken < max_burst) {
+      const std::size_t want = std::min(kBatch, max_burst - taken);
+      std::size_t n = 0;
+      const BusStatus s = bus_.receive_batch(std::span<RxFrame>(buf, want), n, timeout);
+      for (std::size_t i = 0; i < n; ++i) {
+        ++c_.rx_frames;
+        if (log_ != nullptr) log_->log(buf[i].timestamp_ns, buf[i].frame);
+        on_frame(static_cast<const RxFrame&>(buf[i]));
+      }
+      taken += n;
       if (s != BusStatus::Ok) {
         if (s == BusStatus::Closed || s == BusStatus::Error) ++c_.rx_errors;
         return s;
       }
-      ++c_.rx_frames;
-      if (log_ != nullptr) log_->log(rx.timestamp_ns, rx.frame);
-      on_frame(static_cast<const RxFrame&>(rx));
       timeout = 0;
     }
     return BusStatus::Ok;

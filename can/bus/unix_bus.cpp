@@ -15,6 +15,7 @@
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
+#include <algorithm>
 #include <set>
 
 #include "can/bus/detail.hpp"
@@ -421,12 +422,124 @@ BusStatus UnixBus::send_impl(const ::can_frame& f) {
   return BusStatus::Ok;
 }
 
+std::size_t UnixBus::send_batch(std::span<const ::can_frame> frames, std::span<BusStatus> status) {
+  try {
+    return send_batch_impl(frames, status);
+  } catch (...) {
+    ++counters_.tx_errors;
+    for (std::size_t i = 0; i < frames.size(); ++i) status[i] = BusStatus::Error;
+    return frames.size();
+  }
+}
+
+std::size_t UnixBus::send_batch_impl(std::span<const ::can_frame> frames, std::span<BusStatus> status) {
+  if (rx_fd_ < 0) {
+    for (std::size_t i = 0; i < frames.size(); ++i) status[i] = BusStatus::Closed;
+    return frames.size();
+  }
+  std::size_t failed = 0;
+  ::can_frame wire[kUnixBusTxBatch];
+  iovec io[kUnixBusTxBatch];
+  mmsghdr mm[kUnixBusTxBatch];
+  std::size_t i = 0;
+  while (i < frames.size()) {
+    std::size_t m = 0;
+    for (; i < frames.size() && m < kUnixBusTxBatch; ++i) {
+      if (frames[i].can_dlc > CAN_MAX_DLEN) {
+        ++counters_.tx_invalid;
+        last_error_ = "send: can_dlc > 8 rejected";
+        status[i] = BusStatus::Error;
+        ++failed;
+        continue;
+      }
+      wire[m] = frames[i];  // the 16 wire bytes, reserved bytes zeroed
+      wire[m].__pad = 0;
+      wire[m].__res0 = 0;
+      io[m] = iovec{&wire[m], sizeof wire[m]};
+      mm[m] = mmsghdr{};
+      mm[m].msg_hdr.msg_iov = &io[m];
+      mm[m].msg_hdr.msg_iovlen = 1;
+      status[i] = BusStatus::Ok;
+      ++m;
+    }
+    if (m == 0) continue;
+    check_membership();
+    for (auto it = peers_.begin(); it != peers_.end();) {
+      std::size_t off = 0;
+      bool dropped = false;
+      while (off < m) {
+        const int n = ::sendmmsg(it->second, mm + off, static_cast<unsigned>(m - off), MSG_DONTWAIT | MSG_NOSIGNAL);
+        if (n > 0) {
+          off += static_cast<std::size_t>(n);
+          continue;
+        }
+        const int e = n < 0 ? errno : EMSGSIZE;
+        if (e == EINTR) continue;
+        if (e == ECONNREFUSED || e == ENOTCONN || e == ECONNRESET || e == EPIPE || e == ENOENT) {
+          auto next = std::next(it);
+          drop_peer(it, true);
+          it = next;
+          dropped = true;
+          break;
+        }
+        ++counters_.tx_peer_dropped;  // this frame, this peer: its loss, never waited on
+        if (e != EAGAIN && e != EWOULDBLOCK && e != ENOBUFS)
+          last_error_ = "unix bus " + std::string(spec_) + ": send to " + it->first + ": " + errno_text(e);
+        ++off;
+      }
+      if (!dropped) ++it;
+    }
+    counters_.tx_frames += m;
+  }
+  return failed;
+}
+
 BusStatus UnixBus::receive(RxFrame& out, int64_t timeout_ns) {
   try {
     return receive_impl(out, timeout_ns);
   } catch (...) {
     return BusStatus::Error;
   }
+}
+
+bool UnixBus::accept_datagram(msghdr& m, std::size_t bytes, const unsigned char* data, RxFrame& out) {
+  bool have_creds = false;
+  ucred creds{};
+  out.timestamp_ns = 0;
+  for (cmsghdr* c = CMSG_FIRSTHDR(&m); c; c = CMSG_NXTHDR(&m, c)) {
+    if (c->cmsg_level != SOL_SOCKET) continue;
+    if (c->cmsg_type == SO_TIMESTAMPNS && c->cmsg_len >= CMSG_LEN(sizeof(timespec))) {
+      timespec t;
+      std::memcpy(&t, CMSG_DATA(c), sizeof t);
+      out.timestamp_ns = detail::to_ns(t);
+    } else if (c->cmsg_type == SCM_CREDENTIALS && c->cmsg_len >= CMSG_LEN(sizeof(ucred))) {
+      std::memcpy(&creds, CMSG_DATA(c), sizeof creds);
+      have_creds = true;
+    }
+  }
+  if (!have_creds || !sender_allowed(creds.uid)) {  // checked before the bytes are looked at
+    ++counters_.rx_foreign_uid;
+    return false;
+  }
+  if (bytes != sizeof(::can_frame) || (m.msg_flags & MSG_TRUNC)) {
+    ++counters_.rx_malformed;
+    return false;
+  }
+  std::memcpy(&out.frame, data, sizeof out.frame);
+  if (out.frame.can_dlc > CAN_MAX_DLEN) {
+    ++counters_.rx_malformed;
+    return false;
+  }
+  if (out.timestamp_ns == 0) out.timestamp_ns = detail::realtime_ns();
+  if (out.frame.can_id & CAN_ERR_FLAG) {
+    account_error_frame(out.frame, counters_);
+    if (!receive_error_frames_) return false;
+  } else if (!filters_match(filters_, out.frame.can_id)) {
+    ++counters_.rx_filtered;
+    return false;
+  }
+  ++counters_.rx_frames;
+  return true;
 }
 
 BusStatus UnixBus::receive_impl(RxFrame& out, int64_t timeout_ns) {
@@ -440,44 +553,59 @@ BusStatus UnixBus::receive_impl(RxFrame& out, int64_t timeout_ns) {
       last_error_ = "unix bus " + std::string(spec_) + ": recvmsg: " + errno_text(r.error);
       return BusStatus::Error;
     }
-    msghdr& m = b.msg;
-    bool have_creds = false;
-    ucred creds{};
-    out.timestamp_ns = 0;
-    for (cmsghdr* c = CMSG_FIRSTHDR(&m); c; c = CMSG_NXTHDR(&m, c)) {
-      if (c->cmsg_level != SOL_SOCKET) continue;
-      if (c->cmsg_type == SO_TIMESTAMPNS && c->cmsg_len >= CMSG_LEN(sizeof(timespec))) {
-        timespec t;
-        std::memcpy(&t, CMSG_DATA(c), sizeof t);
-        out.timestamp_ns = detail::to_ns(t);
-      } else if (c->cmsg_type == SCM_CREDENTIALS && c->cmsg_len >= CMSG_LEN(sizeof(ucred))) {
-        std::memcpy(&creds, CMSG_DATA(c), sizeof creds);
-        have_creds = true;
-      }
+    if (accept_datagram(b.msg, r.bytes, b.data, out)) return BusStatus::Ok;
+  }
+}
+
+BusStatus UnixBus::receive_batch(std::span<RxFrame> out, std::size_t& n, int64_t timeout_ns) {
+  n = 0;
+  try {
+    return receive_batch_impl(out, n, timeout_ns);
+  } catch (...) {
+    return BusStatus::Error;
+  }
+}
+
+BusStatus UnixBus::receive_batch_impl(std::span<RxFrame> out, std::size_t& n, int64_t timeout_ns) {
+  if (rx_fd_ < 0) return BusStatus::Closed;
+  if (out.empty()) return BusStatus::Ok;
+  constexpr std::size_t kData = sizeof(::can_frame) + 16;
+  constexpr std::size_t kControl = CMSG_SPACE(sizeof(timespec)) + CMSG_SPACE(sizeof(ucred)) + 64;
+  struct Slot {
+    alignas(::can_frame) unsigned char data[kData];
+    alignas(cmsghdr) char control[kControl];
+    iovec io;
+  };
+  Slot slots[kUnixBusRxBatch];
+  mmsghdr mm[kUnixBusRxBatch];
+  const int64_t deadline = timeout_ns > 0 ? detail::monotonic_ns() + timeout_ns : 0;
+  int64_t timeout = timeout_ns;
+  for (;;) {
+    const std::size_t want = std::min(kUnixBusRxBatch, out.size() - n);
+    for (std::size_t j = 0; j < want; ++j) {  // afresh for every call: recvmmsg shrinks them
+      slots[j].io = iovec{slots[j].data, kData};
+      mm[j] = mmsghdr{};
+      mm[j].msg_hdr.msg_iov = &slots[j].io;
+      mm[j].msg_hdr.msg_iovlen = 1;
+      mm[j].msg_hdr.msg_control = slots[j].control;
+      mm[j].msg_hdr.msg_controllen = kControl;
     }
-    if (!have_creds || !sender_allowed(creds.uid)) {  // checked before the bytes are looked at
-      ++counters_.rx_foreign_uid;
-      continue;
+    const int got = rx_.recv_many(mm, static_cast<unsigned>(want), timeout, deadline);
+    if (got < 0) {
+      const int e = errno;
+      if (e == EINTR) continue;
+      if (e == EAGAIN || e == EWOULDBLOCK) return BusStatus::Timeout;
+      last_error_ = "unix bus " + std::string(spec_) + ": recvmmsg: " + errno_text(e);
+      return BusStatus::Error;
     }
-    if (r.bytes != sizeof(::can_frame) || (m.msg_flags & MSG_TRUNC)) {
-      ++counters_.rx_malformed;
-      continue;
+    for (int j = 0; j < got; ++j)
+      if (accept_datagram(mm[j].msg_hdr, mm[j].msg_len, slots[j].data, out[n])) ++n;
+    if (n == out.size()) return BusStatus::Ok;
+    if (static_cast<std::size_t>(got) < want) {  // the queue was drained
+      if (n > 0 || timeout == 0) return BusStatus::Timeout;
+      continue;  // only filtered datagrams: they do not end the wait
     }
-    std::memcpy(&out.frame, b.data, sizeof out.frame);
-    if (out.frame.can_dlc > CAN_MAX_DLEN) {
-      ++counters_.rx_malformed;
-      continue;
-    }
-    if (out.timestamp_ns == 0) out.timestamp_ns = detail::realtime_ns();
-    if (out.frame.can_id & CAN_ERR_FLAG) {
-      account_error_frame(out.frame, counters_);
-      if (!receive_error_frames_) continue;
-    } else if (!filters_match(filters_, out.frame.can_id)) {
-      ++counters_.rx_filtered;
-      continue;
-    }
-    ++counters_.rx_frames;
-    return BusStatus::Ok;
+    if (n > 0) timeout = 0;  // take what is pending, wait no longer
   }
 }
 

@@ -20,6 +20,9 @@
 //    kUnixBusMembershipCheckNs after announcing the new member, so a node whose open_bus() has
 //    returned receives the next frame any member sends. A send to a member that left in the
 //    meantime fails and drops that peer (peers_pruned counts only files this node removed).
+//  * send_batch() sends the whole batch to each peer with one sendmmsg() (a short count is
+//    resumed; a full queue drops that frame for that peer as above); receive_batch() takes up to
+//    kUnixBusRxBatch datagrams per recvmmsg(). Each datagram is still one 16-byte frame.
 //  * receive() reads one datagram; anything that is not exactly 16 bytes with can_dlc <= 8 is
 //    counted in rx_malformed and skipped. Filters are applied on receive (rx_filtered).
 //    Timestamps: the kernel's SO_TIMESTAMPNS of the datagram, i.e. CLOCK_REALTIME at the moment
@@ -71,6 +74,9 @@ namespace tether::can {
 inline constexpr std::size_t kUnixBusMaxMembers = 64;
 // send() re-reads .members at most this often; open_unix_bus() waits this long after joining.
 inline constexpr int64_t kUnixBusMembershipCheckNs = 1'000'000;
+// Datagrams per recvmmsg() / sendmmsg() call.
+inline constexpr std::size_t kUnixBusRxBatch = 32;
+inline constexpr std::size_t kUnixBusTxBatch = 32;
 
 struct UnixBusOptions {
   std::string directory;  // parent of the per-bus folders; empty -> unix_bus_directory(shared)
@@ -96,6 +102,8 @@ class UnixBus final : public Bus {
 
   BusStatus send(const ::can_frame& f) override;
   BusStatus receive(RxFrame& out, int64_t timeout_ns) override;
+  std::size_t send_batch(std::span<const ::can_frame> frames, std::span<BusStatus> status) override;
+  BusStatus receive_batch(std::span<RxFrame> out, std::size_t& n, int64_t timeout_ns) override;
   bool set_filters(std::span<const ::can_filter> filters) override;
   int poll_fd() const override { return rx_fd_; }
   const BusCounters& counters() const override { return counters_; }
@@ -112,6 +120,11 @@ class UnixBus final : public Bus {
   UnixBus() = default;
   BusStatus send_impl(const ::can_frame& f);
   BusStatus receive_impl(RxFrame& out, int64_t timeout_ns);
+  std::size_t send_batch_impl(std::span<const ::can_frame> frames, std::span<BusStatus> status);
+  BusStatus receive_batch_impl(std::span<RxFrame> out, std::size_t& n, int64_t timeout_ns);
+  // One received datagram: true when it is a frame for the caller (stored in out); otherwise
+  // it was counted (foreign uid, malformed, filtered, undelivered error frame).
+  bool accept_datagram(msghdr& m, std::size_t bytes, const unsigned char* data, RxFrame& out);
   void check_membership(bool force = false);  // force: ignore kUnixBusMembershipCheckNs
   void drop_peer(std::map<std::string, int>::iterator it, bool dead);
   void bump_generation();

@@ -1,0 +1,96 @@
+#include "common/realtime.hpp"
+
+#include <malloc.h>
+#include <pthread.h>
+#include <sched.h>
+#include <sys/mman.h>
+
+#include <cerrno>
+#include <cstdlib>
+#include <cstring>
+
+namespace tether {
+namespace {
+
+[[gnu::noinline]] void touch_stack(std::size_t bytes) {
+  constexpr std::size_t kChunk = 16 * 1024;
+  volatile unsigned char buf[kChunk];
+  for (std::size_t i = 0; i < kChunk; i += 4096) buf[i] = 0;
+  if (bytes > kChunk) touch_stack(bytes - kChunk);
+  buf[kChunk - 1] = buf[0];  // live after the call: no tail call, every frame is touched
+}
+
+std::string allowed_list(const cpu_set_t& set) {
+  std::string s;
+  for (int c = 0; c < CPU_SETSIZE; ++c) {
+    if (!CPU_ISSET(c, &set)) continue;
+    if (!s.empty()) s += ' ';
+    s += std::to_string(c);
+  }
+  return s.empty() ? "none" : s;
+}
+
+}  // namespace
+
+bool check_cpu(long cpu, std::string& why) {
+  cpu_set_t set;
+  CPU_ZERO(&set);
+  if (sched_getaffinity(0, sizeof set, &set) != 0) {
+    why = std::string("cannot read this process's CPUs: ") + std::strerror(errno);
+    return false;
+  }
+  if (cpu < 0 || cpu >= CPU_SETSIZE || !CPU_ISSET(static_cast<int>(cpu), &set)) {
+    why = "not one of the CPUs this process may use (" + allowed_list(set) + ")";
+    return false;
+  }
+  return true;
+}
+
+int current_cpu() { return sched_getcpu(); }
+
+RealtimeResult apply_realtime(const RealtimeRequest& r) {
+  RealtimeResult res;
+  auto warn = [&res](const std::string& w) { res.warning += (res.warning.empty() ? "" : "; ") + w; };
+  if (r.cpu >= 0) {
+    cpu_set_t set;
+    CPU_ZERO(&set);
+    CPU_SET(r.cpu, &set);
+    const int rc = pthread_setaffinity_np(pthread_self(), sizeof set, &set);
+    if (rc == 0) {
+      res.pinned = true;
+    } else {
+      warn("pinning to CPU " + std::to_string(r.cpu) + " failed (" + std::strerror(rc) + ")");
+    }
+  }
+  if (r.lock_memory) {
+    if (mlockall(MCL_CURRENT | MCL_FUTURE) == 0) {
+      res.locked = true;
+    } else {
+      warn(std::string("mlockall failed (") + std::strerror(errno) + "): memory may be paged");
+    }
+    mallopt(M_TRIM_THRESHOLD, -1);
+    mallopt(M_MMAP_MAX, 0);
+    touch_stack(r.prefault_stack_bytes);
+    if (r.prefault_heap_bytes > 0) {
+      auto* p = static_cast<volatile unsigned char*>(std::malloc(r.prefault_heap_bytes));
+      if (p != nullptr) {
+        for (std::size_t i = 0; i < r.prefault_heap_bytes; i += 4096) p[i] = 0;
+        std::free(const_cast<unsigned char*>(p));
+      }
+    }
+  }
+  if (r.fifo_priority > 0) {
+    sched_param sp{};
+    sp.sched_priority = r.fifo_priority;
+    const int rc = pthread_setschedparam(pthread_self(), SCHED_FIFO, &sp);
+    if (rc == 0) {
+      res.fifo = true;
+    } else {
+      warn("SCHED_FIFO priority " + std::to_string(r.fifo_priority) + " not permitted (" + std::strerror(rc) +
+           "): running with the default scheduler (needs root or CAP_SYS_NICE / rtprio limit)");
+    }
+  }
+  return res;
+}
+
+}  // namespace tether

@@ -1,0 +1,41 @@
+// Real-time setup of a process's loop thread, the usual recipe of real-time rigs (the Linux
+// real-time wiki's "HOWTO build a simple RT application"; cyclictest does the same):
+//   1. pin the calling thread to one CPU (--cpu N): sched_setaffinity of this thread only;
+//   2. mlockall(MCL_CURRENT | MCL_FUTURE); malloc keeps freed memory (M_TRIM_THRESHOLD -1) and
+//      never uses mmap (M_MMAP_MAX 0); then prefault_stack_bytes of stack and
+//      prefault_heap_bytes of heap are touched once, so the loop takes no page fault;
+//   3. SCHED_FIFO at `priority` for the calling thread only.
+// Call it from the loop thread AFTER the helper threads (writers, loggers, savers) exist: they
+// keep SCHED_OTHER and all CPUs, i.e. they run below every SCHED_FIFO loop thread of the rig
+// (tether-fw's control loop at --rt-priority 80 above tether-plant's at 70).
+// No step is fatal: what was not permitted is said in `warning` (one line) and the loop runs.
+#pragma once
+
+#include <cstddef>
+#include <string>
+
+namespace tether {
+
+struct RealtimeRequest {
+  int cpu = -1;          // >= 0: pin the calling thread to this CPU
+  bool lock_memory = false;  // step 2
+  int fifo_priority = 0;     // 1..99: step 3; 0: keep the scheduler
+  std::size_t prefault_stack_bytes = 512 * 1024;
+  std::size_t prefault_heap_bytes = 8 * 1024 * 1024;
+};
+
+struct RealtimeResult {
+  bool pinned = false, locked = false, fifo = false;
+  std::string warning;  // empty when everything requested took effect
+};
+
+RealtimeResult apply_realtime(const RealtimeRequest& r);
+
+// Checks a --cpu value: true when `cpu` is one of the CPUs this process may run on; otherwise
+// false and `why` says which ones it may use (for "PROGRAM: error: --cpu N: why").
+bool check_cpu(long cpu, std::string& why);
+
+// The CPU the calling thread is running on now (-1 if unknown).
+int current_cpu();
+
+}  // namespace tether
