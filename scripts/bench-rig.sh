@@ -1,55 +1,64 @@
 #!/usr/bin/env bash
-# Rig speed, each number beside a baseline measured in the same run:
+# Rig speed, each number beside a baseline measured in the same run, then the comparison table:
 #  1. lockstep steps per second over the unix bus for the paper's 25-hour maneuver at 1 s steps
-#     (90,000 steps; target >= 20,000 steps/s), without and with the CSV + bus-log recording,
-#     beside the raw ping-pong round-trip rate of the same transport (rig_bus_pingpong);
-#  2. tether-fw loop wake-up latency (jitter: p50, p99, max) in real time at 100 Hz and 1 kHz
-#     (controller.period_s 1 s at --time-scale 100 / 1000, the plant running beside it), beside
-#     cyclictest (Debian rt-tests) at the same period, SCHED_OTHER and with --rt / -p 80
-#     (target: p99 within 1.5x of cyclictest's).
+#     (90,000 steps), without and with the CSV + bus-log recording, beside the raw ping-pong
+#     round-trip rate of the same transport (rig_bus_pingpong) with the same CPU placement
+#     (tether-fw --cpu A, tether-plant --cpu B; ping-pong sender on A, echo on B).
+#     Goal: >= 0.65x the ping-pong rate (a step costs about one round trip).
+#  2. tether-fw loop wake-up latency (jitter: p50, p99, max), execution and send time, slips, in
+#     real time at 100 Hz and 1 kHz (controller.period_s 1 s at --time-scale 100 / 1000, the
+#     plant running beside it), beside cyclictest (Debian rt-tests) at the same period on the
+#     same CPU, SCHED_OTHER and with --rt / -p 80 (the plant then --rt at 70, below the
+#     controller). Goal: p99 within 1.5x of cyclictest's, 0 slips (medians over the rounds).
 # Blocks are interleaved (baseline, rig, baseline, rig) so that both see the same machine load.
 #
-#   scripts/bench-rig.sh [--build-dir DIR] [--rounds N] [--jitter-s S] [--json]
+#   scripts/bench-rig.sh [--build-dir DIR] [--rounds N] [--jitter-s S] [--cpus A,B] [--json]
+#     --rounds N   rounds (default 3; medians need >= 3)    --jitter-s S  seconds per jitter block (5)
+#     --cpus A,B   CPU of tether-fw (and cyclictest) and of tether-plant (default 0,1; 0,0 on 1 CPU)
 set -euo pipefail
 cd "$(dirname "$0")/.."
-BUILD_DIR=build ROUNDS=2 JITTER_S=5 JSON=0
+BUILD_DIR=build ROUNDS=3 JITTER_S=5 JSON=0 CPUS=""
 while [[ $# -gt 0 ]]; do
   case $1 in
     --build-dir) BUILD_DIR=$2; shift 2 ;;
     --rounds) ROUNDS=$2; shift 2 ;;
     --jitter-s) JITTER_S=$2; shift 2 ;;
+    --cpus) CPUS=$2; shift 2 ;;
     --json) JSON=1; shift ;;
-    -h|--help) sed -n '2,13p' "$0" | sed 's/^# \{0,1\}//'; exit 0 ;;
+    -h|--help) sed -n '2,18p' "$0" | sed 's/^# \{0,1\}//'; exit 0 ;;
     *) echo "bench-rig: error: unknown option '$1'" >&2; exit 2 ;;
   esac
 done
 [[ $ROUNDS =~ ^[1-9][0-9]*$ ]] || { echo "bench-rig: error: --rounds must be a positive integer" >&2; exit 2; }
 [[ $JITTER_S =~ ^[1-9][0-9]*$ ]] || { echo "bench-rig: error: --jitter-s must be a positive integer" >&2; exit 2; }
+if [[ -z $CPUS ]]; then
+  if [[ $(nproc) -ge 2 ]]; then CPUS=0,1; else CPUS=0,0; fi
+fi
+[[ $CPUS =~ ^([0-9]+),([0-9]+)$ ]] || { echo "bench-rig: error: --cpus must be A,B (two CPU numbers)" >&2; exit 2; }
+CPU_FW=${BASH_REMATCH[1]} CPU_PLANT=${BASH_REMATCH[2]}
 find_bin() { find "$BUILD_DIR" -maxdepth 3 -type f -name "$1" -perm -u+x 2>/dev/null | head -1; }
 PLANT=$(find_bin tether-plant) FW=$(find_bin tether-fw) PP=$(find_bin rig_bus_pingpong)
 for b in PLANT FW PP; do
-  [[ -n ${!b} ]] || { echo "bench-rig: error: build tether-plant tether-fw rig_bus_pingpong in $BUILD_DIR first" >&2; exit 1; }
+  [[ -n ${!b} ]] || { echo "bench-rig: error: build tether-plant tether-fw rig_bus_pingpong in $BUILD_DIR first (-DTETHER_BENCH=ON)" >&2; exit 1; }
 done
 CYCLICTEST=$(command -v cyclictest || true)
 [[ -n $CYCLICTEST ]] || { echo "bench-rig: error: cyclictest not found (apt-get install rt-tests; scripts/setup.sh does)" >&2; exit 1; }
 TMP=$(mktemp -d /tmp/bench-rig.XXXXXX)
 PIDS=()
-cleanup() { for p in "${PIDS[@]}"; do kill -TERM "$p" 2>/dev/null || true; done; }
+cleanup() { for p in "${PIDS[@]}"; do kill -TERM "$p" 2>/dev/null || true; done; rm -rf "$TMP"; }
 trap cleanup EXIT
-jget() { python3 -c "import json,sys; d=json.load(open(sys.argv[1])); print(eval('d' + sys.argv[2]))" "$@"; }
+LOAD_START=$(cut -d' ' -f1-3 /proc/loadavg)
 
 # ---- 1. lockstep throughput ------------------------------------------------------------
-lockstep_run() {  # $1 = tag, $2 = record (0/1); prints steps/s
-  local bus=unix:bench-$$-$1 rec=()
-  [[ $2 == 1 ]] && rec=(--csv "$TMP/$1-plant.csv" --bus-log "$TMP/$1-bus.log")
+lockstep_run() {  # $1 = tag, $2 = record (0/1); prints "steps/s steps wall final"
+  local bus=unix:bench-$$-$1 rec=() frec=()
+  [[ $2 == 1 ]] && rec=(--csv "$TMP/$1-plant.csv" --bus-log "$TMP/$1-bus.log") && frec=(--csv "$TMP/$1-fw.csv")
   "$PLANT" --bus "$bus" --lockstep --from -82.82 --duration-s 90000 --json-summary "$TMP/$1-plant.json" \
-    --log-level warn "${rec[@]}" >/dev/null 2>"$TMP/$1-plant.err" &
+    --cpu "$CPU_PLANT" --log-level warn "${rec[@]}" >/dev/null 2>"$TMP/$1-plant.err" &
   local pp=$!; PIDS+=("$pp")
   sleep 0.1
-  local frec=()
-  [[ $2 == 1 ]] && frec=(--csv "$TMP/$1-fw.csv")
   "$FW" --bus "$bus" --lockstep --target -14.08 --wn 1.7e-4 --zeta 1 --mode maneuver --duration-s 90000 \
-    --json-summary "$TMP/$1-fw.json" --log-level warn "${frec[@]}" >/dev/null 2>"$TMP/$1-fw.err"
+    --cpu "$CPU_FW" --json-summary "$TMP/$1-fw.json" --log-level warn "${frec[@]}" >/dev/null 2>"$TMP/$1-fw.err"
   wait "$pp"
   python3 -c '
 import json, sys
@@ -58,17 +67,18 @@ print("%.0f %d %.3f %.4f" % (d["steps"] / d["wall_s"], d["steps"], d["wall_s"], 
 }
 pp_rates=() ls_rates=() lsrec_rates=()
 for r in $(seq "$ROUNDS"); do
-  pp_rates+=("$("$PP" "unix:pp-$$-$r" 50000 | python3 -c 'import json,sys; print(round(json.load(sys.stdin)["round_trips_per_s"]))')")
+  pp_rates+=("$("$PP" "unix:pp-$$-$r" 50000 "$CPU_FW" "$CPU_PLANT" | python3 -c 'import json,sys; print(round(json.load(sys.stdin)["round_trips_per_s"]))')")
   read -r rate steps wall final < <(lockstep_run "ls$r" 0)
   [[ $steps == 90000 ]] || { echo "bench-rig: error: lockstep run made $steps steps, not 90000" >&2; exit 1; }
   ls_rates+=("$rate")
   read -r rate steps wall final < <(lockstep_run "lsrec$r" 1)
+  [[ $steps == 90000 ]] || { echo "bench-rig: error: recording lockstep run made $steps steps, not 90000" >&2; exit 1; }
   lsrec_rates+=("$rate")
 done
 
 # ---- 2. wake-up jitter -----------------------------------------------------------------
 cyclic() {  # $1 = interval us, $2 = loops, $3.. extra; prints "p50 p99 max" in us
-  "$CYCLICTEST" -m -q -i "$1" -l "$2" -h 20000 "${@:3}" 2>/dev/null | python3 -c '
+  "$CYCLICTEST" -m -q -i "$1" -l "$2" -h 20000 -a "$CPU_FW" "${@:3}" 2>/dev/null | python3 -c '
 import sys
 hist = []; mx = None
 for line in sys.stdin:
@@ -86,52 +96,75 @@ def q(p):
     return None
 print(q(0.5), q(0.99), mx)'
 }
-fw_jitter() {  # $1 = time scale (period 1 s), $2 = tag, $3.. extra fw args; prints "p50 p99 max slips"
-  local bus=unix:jit-$$-$2
-  "$PLANT" --bus "$bus" --time-scale "$1" --from -82.82 --log-level warn >/dev/null 2>&1 &
+fw_jitter() {  # $1 = time scale (period 1 s), $2 = tag, $3 = rt (0/1); prints "p50 p99 max slips exec_p99 send_p99"
+  local bus=unix:jit-$$-$2 prt=() frt=()
+  [[ $3 == 1 ]] && prt=(--rt --rt-priority 70) && frt=(--rt --rt-priority 80)
+  "$PLANT" --bus "$bus" --time-scale "$1" --from -82.82 --log-level warn --cpu "$CPU_PLANT" "${prt[@]}" >/dev/null 2>&1 &
   local pp=$!; PIDS+=("$pp")
   sleep 0.1
   timeout -s TERM "$JITTER_S" "$FW" --bus "$bus" --time-scale "$1" --target -14.08 --mode maneuver \
-    --json-summary "$TMP/$2-fw.json" --log-level warn "${@:3}" >/dev/null 2>"$TMP/$2-fw.err" || true
+    --cpu "$CPU_FW" "${frt[@]}" --json-summary "$TMP/$2-fw.json" --log-level warn >/dev/null 2>"$TMP/$2-fw.err" || true
   kill -TERM "$pp" 2>/dev/null || true; wait "$pp" 2>/dev/null || true
   python3 -c '
 import json, sys
 d = json.load(open(sys.argv[1]))
 w = d["wake_latency_us"]
-print(w["p50"], w["p99"], w["max"], d.get("cycle_slips"))' "$TMP/$2-fw.json"
+print(w["p50"], w["p99"], w["max"], d.get("cycle_slips"), d["exec_us"]["p99"], d["send_us"]["p99"])' "$TMP/$2-fw.json"
 }
 declare -A J
 for hz in 100 1000; do
   iv=$((1000000 / hz)) loops=$((JITTER_S * hz))
   for r in $(seq "$ROUNDS"); do
     J[cyc-$hz-$r]=$(cyclic "$iv" "$loops")
-    J[fw-$hz-$r]=$(fw_jitter "$hz" "j$hz-$r")
+    J[fw-$hz-$r]=$(fw_jitter "$hz" "j$hz-$r" 0)
     J[cycrt-$hz-$r]=$(cyclic "$iv" "$loops" -p 80)
-    J[fwrt-$hz-$r]=$(fw_jitter "$hz" "jrt$hz-$r" --rt --rt-priority 80)
+    J[fwrt-$hz-$r]=$(fw_jitter "$hz" "jrt$hz-$r" 1)
   done
 done
 
 # ---- report ----------------------------------------------------------------------------
-median() { printf '%s\n' "$@" | sort -n | awk '{a[NR]=$1} END{print (NR%2 ? a[(NR+1)/2] : (a[NR/2]+a[NR/2+1])/2)}'; }
+median() { printf '%s\n' "$@" | sort -g | awk '{a[NR]=$1} END{print (NR%2 ? a[(NR+1)/2] : (a[NR/2]+a[NR/2+1])/2)}'; }
+minmax() { printf '%s\n' "$@" | sort -g | awk 'NR==1{lo=$1} {hi=$1} END{print (lo==hi) ? lo : lo "–" hi}'; }
+ratio() { awk -v a="$1" -v b="$2" 'BEGIN{printf "%.2f", (b>0)?a/b:0}'; }
 PPM=$(median "${pp_rates[@]}") LSM=$(median "${ls_rates[@]}") LSRM=$(median "${lsrec_rates[@]}")
-echo "bench-rig: $(nproc) CPUs, load average $(cut -d' ' -f1-3 /proc/loadavg), $ROUNDS rounds (medians)"
+LSR=$(ratio "$LSM" "$PPM") LSRR=$(ratio "$LSRM" "$PPM")
+echo "bench-rig: $(nproc) CPUs, load average at start $LOAD_START, at end $(cut -d' ' -f1-3 /proc/loadavg);" \
+  "$ROUNDS rounds (medians); tether-fw / cyclictest on CPU $CPU_FW, tether-plant on CPU $CPU_PLANT"
 echo "lockstep, unix bus, 90000 steps (25 h at 1 s):"
 echo "  raw ping-pong (rig_bus_pingpong)   ${PPM} round trips/s   [${pp_rates[*]}]"
-echo "  lockstep, no recording             ${LSM} steps/s  = $(awk -v a="$LSM" -v b="$PPM" 'BEGIN{printf "%.2f", a/b}') x ping-pong   [${ls_rates[*]}]"
-echo "  lockstep, CSV + bus log            ${LSRM} steps/s  = $(awk -v a="$LSRM" -v b="$PPM" 'BEGIN{printf "%.2f", a/b}') x ping-pong   [${lsrec_rates[*]}]"
-echo "  target >= 20000 steps/s: $(awk -v a="$LSM" 'BEGIN{print (a >= 20000) ? "met" : "NOT met"}')"
-echo "wake-up latency, us (p50 / p99 / max), per round:"
+echo "  lockstep, no recording             ${LSM} steps/s  = ${LSR} x ping-pong   [${ls_rates[*]}]"
+echo "  lockstep, CSV + bus log            ${LSRM} steps/s  = ${LSRR} x ping-pong   [${lsrec_rates[*]}]"
+echo "wake-up latency, us (p50 / p99 / max), per round; tether-fw also exec p99 and send p99, us:"
+declare -A RAT SLIP C99 F99
 for hz in 100 1000; do
   for r in $(seq "$ROUNDS"); do
-    read -r c50 c99 cmx <<<"${J[cyc-$hz-$r]}"; read -r f50 f99 fmx fsl <<<"${J[fw-$hz-$r]}"
-    read -r cr50 cr99 crmx <<<"${J[cycrt-$hz-$r]}"; read -r fr50 fr99 frmx frsl <<<"${J[fwrt-$hz-$r]}"
-    printf '  %4d Hz r%d  SCHED_OTHER: cyclictest %s / %s / %s   tether-fw %s / %s / %s (slips %s)   p99 ratio %s\n' \
-      "$hz" "$r" "$c50" "$c99" "$cmx" "$f50" "$f99" "$fmx" "$fsl" "$(awk -v a="$f99" -v b="$c99" 'BEGIN{printf "%.2f", (b>0)?a/b:0}')"
-    printf '  %4d Hz r%d  FIFO 80:     cyclictest %s / %s / %s   tether-fw %s / %s / %s (slips %s)   p99 ratio %s\n' \
-      "$hz" "$r" "$cr50" "$cr99" "$crmx" "$fr50" "$fr99" "$frmx" "$frsl" "$(awk -v a="$fr99" -v b="$cr99" 'BEGIN{printf "%.2f", (b>0)?a/b:0}')"
+    read -r c50 c99 cmx <<<"${J[cyc-$hz-$r]}"; read -r f50 f99 fmx fsl fex fse <<<"${J[fw-$hz-$r]}"
+    read -r cr50 cr99 crmx <<<"${J[cycrt-$hz-$r]}"; read -r fr50 fr99 frmx frsl frex frse <<<"${J[fwrt-$hz-$r]}"
+    RAT[o-$hz]+="$(ratio "$f99" "$c99") "; SLIP[o-$hz]+="$fsl "; C99[o-$hz]+="$c99 "; F99[o-$hz]+="$f99 "
+    RAT[f-$hz]+="$(ratio "$fr99" "$cr99") "; SLIP[f-$hz]+="$frsl "; C99[f-$hz]+="$cr99 "; F99[f-$hz]+="$fr99 "
+    printf '  %4d Hz r%d  SCHED_OTHER: cyclictest %s / %s / %s   tether-fw %s / %s / %s (slips %s, exec %s, send %s)   p99 ratio %s\n' \
+      "$hz" "$r" "$c50" "$c99" "$cmx" "$f50" "$f99" "$fmx" "$fsl" "$fex" "$fse" "$(ratio "$f99" "$c99")"
+    printf '  %4d Hz r%d  FIFO 80:     cyclictest %s / %s / %s   tether-fw %s / %s / %s (slips %s, exec %s, send %s)   p99 ratio %s\n' \
+      "$hz" "$r" "$cr50" "$cr99" "$crmx" "$fr50" "$fr99" "$frmx" "$frsl" "$frex" "$frse" "$(ratio "$fr99" "$cr99")"
   done
 done
+verdict() {  # $1 = median ratio, $2 = goal ratio (<=), $3 = median slips (or "-")
+  awk -v r="$1" -v g="$2" -v s="$3" 'BEGIN{ok = (r <= g) && (s == "-" || s == 0); print ok ? "met" : "NOT met"}'
+}
+echo
+echo "| figure | baseline (same run) | tether-fw now | goal | result |"
+echo "| --- | --- | --- | --- | --- |"
+echo "| lockstep, unix bus, 90,000 steps | raw ping-pong ${PPM} round trips/s | ${LSM} steps/s = ${LSR}× (with CSV + bus log ${LSRR}×) | ≥ 0.65× | $(awk -v r="$LSR" 'BEGIN{print (r >= 0.65) ? "met" : "NOT met"}') |"
+row() {  # $1 = key, $2 = label
+  local k=$1 mr ms
+  mr=$(median ${RAT[$k]}) ms=$(median ${SLIP[$k]})
+  echo "| $2 | cyclictest $(minmax ${C99[$k]}) µs | $(minmax ${F99[$k]}) µs ($(minmax ${RAT[$k]})×, median ${mr}×), $(minmax ${SLIP[$k]}) slips in ${JITTER_S} s | ≤ 1.5×, 0 slips | $(verdict "$mr" 1.5 "$ms") |"
+}
+row f-1000 "wake-up p99, 1 kHz, SCHED_FIFO 80"
+row o-1000 "wake-up p99, 1 kHz, SCHED_OTHER"
+row f-100 "wake-up p99, 100 Hz, SCHED_FIFO 80"
+row o-100 "wake-up p99, 100 Hz, SCHED_OTHER"
 if [[ $JSON == 1 ]]; then
-  printf '{"pingpong_round_trips_per_s":%s,"lockstep_steps_per_s":%s,"lockstep_recording_steps_per_s":%s}\n' "$PPM" "$LSM" "$LSRM"
+  printf '{"pingpong_round_trips_per_s":%s,"lockstep_steps_per_s":%s,"lockstep_recording_steps_per_s":%s,"lockstep_ratio":%s,"lockstep_recording_ratio":%s}\n' \
+    "$PPM" "$LSM" "$LSRM" "$LSR" "$LSRR"
 fi
-rm -rf "$TMP"

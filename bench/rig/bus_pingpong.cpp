@@ -3,8 +3,11 @@
 // The baseline for the rig's lockstep steps per second (a lockstep step needs at least one
 // such round trip, plus the frames and work of both processes).
 //
-// usage: rig_bus_pingpong SPEC ROUNDS      e.g. rig_bus_pingpong unix:pp-123 20000
+// usage: rig_bus_pingpong SPEC ROUNDS [CPU_A CPU_B]   e.g. rig_bus_pingpong unix:pp-123 20000 0 1
+//   CPU_A CPU_B: pin the sender (parent) to CPU_A and the echo (child) to CPU_B, as
+//   scripts/bench-rig.sh pins tether-fw and tether-plant, so the baseline has the same placement.
 // prints: {"bus":"unix:pp-123","rounds":20000,"wall_s":...,"round_trips_per_s":...}
+#include <sched.h>
 #include <signal.h>
 #include <sys/wait.h>
 #include <time.h>
@@ -17,6 +20,14 @@
 #include "can/bus/bus.hpp"
 
 namespace {
+bool pin(long cpu) {
+  if (cpu < 0) return true;
+  cpu_set_t set;
+  CPU_ZERO(&set);
+  CPU_SET(static_cast<int>(cpu), &set);
+  return sched_setaffinity(0, sizeof set, &set) == 0;
+}
+
 int64_t now_ns() {
   timespec t{};
   clock_gettime(CLOCK_MONOTONIC, &t);
@@ -25,9 +36,21 @@ int64_t now_ns() {
 }  // namespace
 
 int main(int argc, char** argv) {
-  if (argc != 3) {
-    std::fprintf(stderr, "usage: rig_bus_pingpong SPEC ROUNDS\n");
+  if (argc != 3 && argc != 5) {
+    std::fprintf(stderr, "usage: rig_bus_pingpong SPEC ROUNDS [CPU_A CPU_B]\n");
     return 2;
+  }
+  long cpu_a = -1, cpu_b = -1;
+  if (argc == 5) {
+    char* end = nullptr;
+    cpu_a = std::strtol(argv[3], &end, 10);
+    const bool a_ok = *argv[3] != '\0' && *end == '\0';
+    cpu_b = std::strtol(argv[4], &end, 10);
+    if (!a_ok || *argv[4] == '\0' || *end != '\0' || cpu_a < 0 || cpu_b < 0 || cpu_a >= CPU_SETSIZE ||
+        cpu_b >= CPU_SETSIZE) {
+      std::fprintf(stderr, "rig_bus_pingpong: error: CPU_A and CPU_B must be CPU numbers\n");
+      return 2;
+    }
   }
   const std::string spec = argv[1];
   const long rounds = std::strtol(argv[2], nullptr, 10);
@@ -40,6 +63,10 @@ int main(int argc, char** argv) {
   const pid_t child = fork();
   if (child < 0) return 1;
   if (child == 0) {  // echo
+    if (!pin(cpu_b)) {
+      std::fprintf(stderr, "rig_bus_pingpong: error: cannot pin the echo to CPU %ld\n", cpu_b);
+      _exit(2);
+    }
     auto o = tether::can::open_bus(spec);
     if (!o.bus) {
       std::fprintf(stderr, "rig_bus_pingpong: %s\n", o.error.c_str());
@@ -54,6 +81,11 @@ int main(int argc, char** argv) {
       if (o.bus->send(rx.frame) != tether::can::BusStatus::Ok) _exit(4);
     }
     _exit(0);
+  }
+  if (!pin(cpu_a)) {
+    std::fprintf(stderr, "rig_bus_pingpong: error: cannot pin the sender to CPU %ld\n", cpu_a);
+    kill(child, SIGKILL);
+    return 2;
   }
   auto o = tether::can::open_bus(spec);
   if (!o.bus) {

@@ -6,6 +6,7 @@ add_executable(tether_common_tests
   control_test.cpp
   simulate_test.cpp
   json_test.cpp
-  cli_error_test.cpp)
+  cli_error_test.cpp
+  realtime_test.cpp)
 target_link_libraries(tether_common_tests PRIVATE tether_common GTest::gtest_main)
 gtest_discover_tests(tether_common_tests DISCOVERY_TIMEOUT 60)

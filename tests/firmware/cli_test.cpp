@@ -2,6 +2,7 @@
 // never a crash; valid input parses; tether-cmd against an in-process controller over mem:.
 #include <gtest/gtest.h>
 
+#include <sched.h>
 #include <unistd.h>
 
 #include <algorithm>
@@ -56,6 +57,24 @@ TEST(FwCli, DefaultsAndAFullValidCommandLine) {
   EXPECT_EQ(o.limits.recover_cycles, 4u);
 }
 
+TEST(FwCli, CpuTakesOneOfTheProcesssCpus) {
+  cpu_set_t set;
+  CPU_ZERO(&set);
+  ASSERT_EQ(sched_getaffinity(0, sizeof set, &set), 0);
+  int cpu = 0;
+  while (!CPU_ISSET(cpu, &set)) ++cpu;
+  FwOptions o;
+  const ParseResult r = parse({"--cpu", std::to_string(cpu), "--rt", "--rt-priority", "70"}, o);
+  ASSERT_TRUE(r.run) << r.message;
+  EXPECT_EQ(o.cpu, cpu);
+  EXPECT_TRUE(o.rt);
+  EXPECT_EQ(o.rt_priority, 70);
+  FwOptions d;
+  ASSERT_TRUE(parse({}, d).run);
+  EXPECT_EQ(d.cpu, -1);  // not pinned unless asked
+  EXPECT_EQ(d.rt_priority, 80);
+}
+
 TEST(FwCli, HelpExitsZeroWithTheUsage) {
   FwOptions o;
   const ParseResult r = parse({"--help"}, o);
@@ -89,6 +108,10 @@ TEST(FwCli, MalformedInputGivesOneLineAndExitTwo) {
       {"--step-timeout-s", "0"},
       {"--heartbeat-timeout-s", "0.1"},
       {"--rt-priority", "0"},
+      {"--cpu", "-1"},
+      {"--cpu", "4096"},  // beyond CPU_SETSIZE
+      {"--cpu", "x"},
+      {"--cpu", ""},
       {"--stale-cycles", "0"},
       {"--recover-cycles", "-3"},
       {"--log-level", "loud"},

@@ -121,6 +121,24 @@ TEST(RateLoop, WakesNeverBeforeItsDeadlineAndCountsCyclesAndSlips) {
   EXPECT_GE(loop.stats().worst_wake_latency_ns, 0);
 }
 
+TEST(RateLoop, ExecutionAndSendTimesGoIntoTheirOwnHistograms) {
+  RateLoop loop(2 * kP);
+  loop.start();
+  for (int i = 0; i < 6; ++i) {
+    ASSERT_GE(loop.wait_next(nullptr), 1u);
+    if (i == 3) std::this_thread::sleep_for(std::chrono::milliseconds(1));  // one long cycle
+    loop.record_send(1500);
+  }
+  const LoopStats& s = loop.stats();
+  EXPECT_EQ(s.exec_time.count(), 5u);  // every cycle that ended in a wait
+  EXPECT_EQ(s.exec_time.max_ns(), s.worst_exec_ns);
+  EXPECT_GE(s.exec_time.max_ns(), kP);
+  EXPECT_LE(s.exec_time.quantile_ns(0.5), s.exec_time.max_ns());
+  EXPECT_EQ(s.send_time.count(), 6u);
+  EXPECT_EQ(s.send_time.max_ns(), 1500);
+  EXPECT_EQ(s.send_time.quantile_ns(0.99), 2000);  // the 1 us bin holding 1.5 us
+}
+
 TEST(RateLoop, StopFlagIsHonouredOnlyAfterASignalInterruption) {
   // Without a signal the sleep completes normally even with stop set (the caller checks it).
   std::atomic<bool> stop{true};

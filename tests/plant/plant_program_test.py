@@ -96,11 +96,27 @@ def main():
               r.returncode == 2 and len(lines) == 1 and lines[0].startswith("tether-plant: error: ")
               and "milliseconds" in lines[0], (r.returncode, r.stderr))
 
-        for args in (["--time-scale", "nan"], ["--no-such-option"], ["--set", "tether.length_m=-5"]):
+        for args in (["--time-scale", "nan"], ["--no-such-option"], ["--set", "tether.length_m=-5"],
+                     ["--cpu", "-1"], ["--cpu", "4096"], ["--cpu", "x"], ["--rt-priority", "0"],
+                     ["--rt-priority", "100"]):
             r = subprocess.run([plant, "--bus", "mem:bad"] + args, capture_output=True, text=True, timeout=30)
             lines = r.stderr.splitlines()
             check(f"usage error {args}: exit 2, one line", r.returncode == 2 and len(lines) == 1
                   and lines[0].startswith("tether-plant: error: "), r.stderr)
+        # --cpu N and --rt run the loop thread pinned (and SCHED_FIFO where permitted: else one
+        # warning line, never a failure); the results are those of an unpinned run.
+        cpu = sorted(os.sched_getaffinity(0))[-1]
+        outs = []
+        for extra in ([], ["--cpu", str(cpu), "--rt"]):
+            r = subprocess.run([plant, "--bus", "mem:pin", "--time-scale", "1000", "--duration-s", "3",
+                                "--json-summary", js, "--log-level", "warn"] + extra,
+                               capture_output=True, text=True, timeout=60)
+            with open(js) as f:
+                j = json.load(f)
+            outs.append(j)
+            check(f"run with {extra or 'no pinning'}: exit 0", r.returncode == 0, (r.returncode, r.stderr))
+        check("--cpu --rt: the same samples as an unpinned run", outs[0]["samples"] == outs[1]["samples"],
+              (outs[0]["samples"], outs[1]["samples"]))
     if failures:
         print(f"{len(failures)} check(s) failed", file=sys.stderr)
         return 1

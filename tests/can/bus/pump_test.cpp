@@ -79,5 +79,24 @@ TEST(BusPump, WaitsForTheFirstFrameAtMostTheTimeout) {
   EXPECT_EQ(n, 0);
 }
 
+TEST(BusPump, BurstsLongerThanOneBatchArriveWholeInOrderAndTheLimitCutsAcrossBatches) {
+  auto a = open_ok("mem:pump5"), b = open_ok("mem:pump5");
+  constexpr uint32_t kFrames = 3 * BusPump::kBatch + 5;
+  std::vector<::can_frame> out;
+  for (uint32_t i = 0; i < kFrames; ++i) out.push_back(frame(0x400, static_cast<uint8_t>(i)));
+  BusPump tx(*a);
+  EXPECT_EQ(tx.send(out, 1), 0u);
+  EXPECT_EQ(tx.counters().tx_frames, kFrames);
+  BusPump rx(*b);
+  std::vector<uint8_t> seen;
+  const std::size_t limit = BusPump::kBatch + 3;
+  EXPECT_EQ(rx.receive(0, [&](const RxFrame& f) { seen.push_back(f.frame.data[0]); }, limit), BusStatus::Ok);
+  EXPECT_EQ(seen.size(), limit);
+  EXPECT_EQ(rx.receive(0, [&](const RxFrame& f) { seen.push_back(f.frame.data[0]); }), BusStatus::Timeout);
+  ASSERT_EQ(seen.size(), kFrames);
+  for (uint32_t i = 0; i < kFrames; ++i) EXPECT_EQ(seen[i], static_cast<uint8_t>(i));
+  EXPECT_EQ(rx.counters().rx_frames, kFrames);
+}
+
 }  // namespace
 }  // namespace tether::can

@@ -1,0 +1,114 @@
+// common/realtime: --cpu validation, pinning of the calling thread only, memory locking and
+// SCHED_FIFO (each either takes effect or is reported in the warning, never silently).
+#include "common/realtime.hpp"
+
+#include <pthread.h>
+#include <sched.h>
+#include <sys/mman.h>
+
+#include <gtest/gtest.h>
+
+#include <fstream>
+#include <string>
+#include <thread>
+
+namespace tether {
+namespace {
+
+cpu_set_t own_cpus() {
+  cpu_set_t set;
+  CPU_ZERO(&set);
+  EXPECT_EQ(sched_getaffinity(0, sizeof set, &set), 0);
+  return set;
+}
+
+int first_cpu(const cpu_set_t& set) {
+  for (int c = 0; c < CPU_SETSIZE; ++c)
+    if (CPU_ISSET(c, &set)) return c;
+  return -1;
+}
+
+TEST(Realtime, CheckCpuAcceptsTheProcesssCpusAndNamesThemOtherwise) {
+  const cpu_set_t set = own_cpus();
+  std::string why;
+  EXPECT_TRUE(check_cpu(first_cpu(set), why)) << why;
+  for (long bad : {-1L, static_cast<long>(CPU_SETSIZE), 100000L}) {
+    EXPECT_FALSE(check_cpu(bad, why)) << bad;
+    EXPECT_NE(why.find(std::to_string(first_cpu(set))), std::string::npos) << why;
+    EXPECT_EQ(why.find('\n'), std::string::npos);
+  }
+}
+
+TEST(Realtime, PinningAppliesToTheCallingThreadOnly) {
+  const cpu_set_t before = own_cpus();
+  int cpu = -1;
+  for (int c = CPU_SETSIZE - 1; c >= 0; --c)
+    if (CPU_ISSET(c, &before)) {
+      cpu = c;  // the last allowed CPU: a change is visible on any multi-CPU machine
+      break;
+    }
+  ASSERT_GE(cpu, 0);
+  RealtimeResult res;
+  cpu_set_t inside;
+  int ran_on = -2;
+  std::thread t([&] {
+    RealtimeRequest r;
+    r.cpu = cpu;
+    res = apply_realtime(r);
+    CPU_ZERO(&inside);
+    pthread_getaffinity_np(pthread_self(), sizeof inside, &inside);
+    ran_on = current_cpu();
+  });
+  t.join();
+  EXPECT_TRUE(res.pinned) << res.warning;
+  EXPECT_TRUE(res.warning.empty()) << res.warning;
+  EXPECT_FALSE(res.locked);  // not asked for
+  EXPECT_FALSE(res.fifo);
+  EXPECT_EQ(CPU_COUNT(&inside), 1);
+  EXPECT_TRUE(CPU_ISSET(cpu, &inside));
+  EXPECT_EQ(ran_on, cpu);
+  const cpu_set_t after = own_cpus();  // this thread: untouched
+  EXPECT_TRUE(CPU_EQUAL(&before, &after));
+}
+
+// Root (or CAP_SYS_NICE / CAP_IPC_LOCK with limits) gets FIFO and locked memory; anyone else a
+// warning naming what was refused. Either way the result says exactly what took effect.
+TEST(Realtime, FifoAndMemoryLockEitherTakeEffectOrAreReported) {
+  RealtimeResult res;
+  int policy = -1;
+  sched_param sp{};
+  std::thread t([&] {
+    RealtimeRequest r;
+    r.lock_memory = true;
+    r.fifo_priority = 10;
+    r.prefault_heap_bytes = 1 << 20;
+    res = apply_realtime(r);
+    pthread_getschedparam(pthread_self(), &policy, &sp);
+  });
+  t.join();
+  if (res.fifo) {
+    EXPECT_EQ(policy, SCHED_FIFO);
+    EXPECT_EQ(sp.sched_priority, 10);
+  } else {
+    EXPECT_EQ(policy, SCHED_OTHER);
+    EXPECT_NE(res.warning.find("SCHED_FIFO"), std::string::npos) << res.warning;
+  }
+  if (res.locked) {
+    std::ifstream st("/proc/self/status");
+    std::string line, locked;
+    while (std::getline(st, line))
+      if (line.rfind("VmLck:", 0) == 0) locked = line;
+    EXPECT_NE(locked, "") << "no VmLck line";
+    EXPECT_EQ(locked.find(" 0 kB"), std::string::npos) << locked;
+    munlockall();  // the rest of the test process need not stay locked
+  } else {
+    EXPECT_NE(res.warning.find("mlockall"), std::string::npos) << res.warning;
+  }
+  int other = -1;
+  sched_param osp{};
+  pthread_getschedparam(pthread_self(), &other, &osp);
+  EXPECT_EQ(other, SCHED_OTHER);  // the test's own thread kept its scheduler
+}
+
+}  // namespace
+}  // namespace tether
