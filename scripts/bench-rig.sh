@@ -1,9 +1,10 @@
 #!/usr/bin/env bash
 # Rig speed, each number beside a baseline measured in the same run, then the comparison table:
 #  1. lockstep steps per second over the unix bus for the paper's 25-hour maneuver at 1 s steps
-#     (90,000 steps), without and with the CSV + bus-log recording, beside the raw ping-pong
-#     round-trip rate of the same transport (rig_bus_pingpong) with the same CPU placement
-#     (tether-fw --cpu A, tether-plant --cpu B; ping-pong sender on A, echo on B).
+#     (90,000 steps), without and with the CSV + bus-log recording, with --rt and pinned
+#     (tether-fw --cpu A, tether-plant --cpu B), beside the raw ping-pong round-trip rate of the
+#     same transport (rig_bus_pingpong) placed and scheduled the same way (sender on A, echo on
+#     B, SCHED_FIFO); and unpinned SCHED_OTHER beside the unpinned ping-pong.
 #     Goal: >= 0.65x the ping-pong rate (a step costs about one round trip).
 #  2. tether-fw loop wake-up latency (jitter: p50, p99, max), execution and send time, slips, in
 #     real time at 100 Hz and 1 kHz (controller.period_s 1 s at --time-scale 100 / 1000, the
@@ -50,30 +51,45 @@ trap cleanup EXIT
 LOAD_START=$(cut -d' ' -f1-3 /proc/loadavg)
 
 # ---- 1. lockstep throughput ------------------------------------------------------------
-lockstep_run() {  # $1 = tag, $2 = record (0/1); prints "steps/s steps wall final"
-  local bus=unix:bench-$$-$1 rec=() frec=()
+# The rig as a real-time rig runs it: --rt (tether-fw SCHED_FIFO 80, tether-plant 70), tether-fw
+# pinned to CPU A and tether-plant to CPU B; its baseline the ping-pong pinned the same way under
+# SCHED_FIFO (chrt -f 75). Also, as before, both unpinned under SCHED_OTHER beside the unpinned
+# ping-pong (under load a pinned SCHED_OTHER process cannot flee a busy CPU: not a rig setting).
+lockstep_run() {  # $1 = tag, $2 = record (0/1), $3 = rt+pinned (0/1); prints "steps/s steps wall final"
+  local bus=unix:bench-$$-$1 rec=() frec=() prt=() frt=()
   [[ $2 == 1 ]] && rec=(--csv "$TMP/$1-plant.csv" --bus-log "$TMP/$1-bus.log") && frec=(--csv "$TMP/$1-fw.csv")
+  [[ $3 == 1 ]] && prt=(--rt --rt-priority 70 --cpu "$CPU_PLANT") && frt=(--rt --rt-priority 80 --cpu "$CPU_FW")
   "$PLANT" --bus "$bus" --lockstep --from -82.82 --duration-s 90000 --json-summary "$TMP/$1-plant.json" \
-    --cpu "$CPU_PLANT" --log-level warn "${rec[@]}" >/dev/null 2>"$TMP/$1-plant.err" &
+    --log-level warn "${prt[@]}" "${rec[@]}" >/dev/null 2>"$TMP/$1-plant.err" &
   local pp=$!; PIDS+=("$pp")
   sleep 0.1
   "$FW" --bus "$bus" --lockstep --target -14.08 --wn 1.7e-4 --zeta 1 --mode maneuver --duration-s 90000 \
-    --cpu "$CPU_FW" --json-summary "$TMP/$1-fw.json" --log-level warn "${frec[@]}" >/dev/null 2>"$TMP/$1-fw.err"
+    --json-summary "$TMP/$1-fw.json" --log-level warn "${frt[@]}" "${frec[@]}" >/dev/null 2>"$TMP/$1-fw.err"
   wait "$pp"
+  if [[ $3 == 1 ]] && grep -q -- '--rt:' "$TMP/$1-fw.err" "$TMP/$1-plant.err"; then
+    echo "bench-rig: warning: --rt not fully permitted: $(grep -h -- '--rt:' "$TMP/$1-fw.err" | head -1)" >&2
+  fi
   python3 -c '
 import json, sys
 d = json.load(open(sys.argv[1]))
 print("%.0f %d %.3f %.4f" % (d["steps"] / d["wall_s"], d["steps"], d["wall_s"], d["final_theta_deg"]))' "$TMP/$1-plant.json"
 }
-pp_rates=() ls_rates=() lsrec_rates=()
+pp_rate() { python3 -c 'import json,sys; print(round(json.load(sys.stdin)["round_trips_per_s"]))'; }
+PP_FIFO=(chrt -f 75)
+chrt -f 75 true 2>/dev/null || { PP_FIFO=(); echo "bench-rig: warning: chrt -f not permitted: the pinned ping-pong runs SCHED_OTHER" >&2; }
+pp_rates=() ls_rates=() lsrec_rates=() ppu_rates=() lsu_rates=()
 for r in $(seq "$ROUNDS"); do
-  pp_rates+=("$("$PP" "unix:pp-$$-$r" 50000 "$CPU_FW" "$CPU_PLANT" | python3 -c 'import json,sys; print(round(json.load(sys.stdin)["round_trips_per_s"]))')")
-  read -r rate steps wall final < <(lockstep_run "ls$r" 0)
+  pp_rates+=("$("${PP_FIFO[@]}" "$PP" "unix:pp-$$-$r" 50000 "$CPU_FW" "$CPU_PLANT" | pp_rate)")
+  read -r rate steps wall final < <(lockstep_run "ls$r" 0 1)
   [[ $steps == 90000 ]] || { echo "bench-rig: error: lockstep run made $steps steps, not 90000" >&2; exit 1; }
   ls_rates+=("$rate")
-  read -r rate steps wall final < <(lockstep_run "lsrec$r" 1)
+  read -r rate steps wall final < <(lockstep_run "lsrec$r" 1 1)
   [[ $steps == 90000 ]] || { echo "bench-rig: error: recording lockstep run made $steps steps, not 90000" >&2; exit 1; }
   lsrec_rates+=("$rate")
+  ppu_rates+=("$("$PP" "unix:ppu-$$-$r" 50000 | pp_rate)")
+  read -r rate steps wall final < <(lockstep_run "lsu$r" 0 0)
+  [[ $steps == 90000 ]] || { echo "bench-rig: error: unpinned lockstep run made $steps steps, not 90000" >&2; exit 1; }
+  lsu_rates+=("$rate")
 done
 
 # ---- 2. wake-up jitter -----------------------------------------------------------------
@@ -127,13 +143,17 @@ median() { printf '%s\n' "$@" | sort -g | awk '{a[NR]=$1} END{print (NR%2 ? a[(N
 minmax() { printf '%s\n' "$@" | sort -g | awk 'NR==1{lo=$1} {hi=$1} END{print (lo==hi) ? lo : lo "–" hi}'; }
 ratio() { awk -v a="$1" -v b="$2" 'BEGIN{printf "%.2f", (b>0)?a/b:0}'; }
 PPM=$(median "${pp_rates[@]}") LSM=$(median "${ls_rates[@]}") LSRM=$(median "${lsrec_rates[@]}")
-LSR=$(ratio "$LSM" "$PPM") LSRR=$(ratio "$LSRM" "$PPM")
+PPUM=$(median "${ppu_rates[@]}") LSUM=$(median "${lsu_rates[@]}")
+LSR=$(ratio "$LSM" "$PPM") LSRR=$(ratio "$LSRM" "$PPM") LSUR=$(ratio "$LSUM" "$PPUM")
 echo "bench-rig: $(nproc) CPUs, load average at start $LOAD_START, at end $(cut -d' ' -f1-3 /proc/loadavg);" \
   "$ROUNDS rounds (medians); tether-fw / cyclictest on CPU $CPU_FW, tether-plant on CPU $CPU_PLANT"
-echo "lockstep, unix bus, 90000 steps (25 h at 1 s):"
-echo "  raw ping-pong (rig_bus_pingpong)   ${PPM} round trips/s   [${pp_rates[*]}]"
+echo "lockstep, unix bus, 90000 steps (25 h at 1 s); --rt, pinned:"
+echo "  raw ping-pong, pinned, FIFO         ${PPM} round trips/s   [${pp_rates[*]}]"
 echo "  lockstep, no recording             ${LSM} steps/s  = ${LSR} x ping-pong   [${ls_rates[*]}]"
 echo "  lockstep, CSV + bus log            ${LSRM} steps/s  = ${LSRR} x ping-pong   [${lsrec_rates[*]}]"
+echo "lockstep, unpinned, SCHED_OTHER:"
+echo "  raw ping-pong, unpinned            ${PPUM} round trips/s   [${ppu_rates[*]}]"
+echo "  lockstep, no recording             ${LSUM} steps/s  = ${LSUR} x ping-pong   [${lsu_rates[*]}]"
 echo "wake-up latency, us (p50 / p99 / max), per round; tether-fw also exec p99 and send p99, us:"
 declare -A RAT SLIP C99 F99
 for hz in 100 1000; do
@@ -154,7 +174,8 @@ verdict() {  # $1 = median ratio, $2 = goal ratio (<=), $3 = median slips (or "-
 echo
 echo "| figure | baseline (same run) | tether-fw now | goal | result |"
 echo "| --- | --- | --- | --- | --- |"
-echo "| lockstep, unix bus, 90,000 steps | raw ping-pong ${PPM} round trips/s | ${LSM} steps/s = ${LSR}× (with CSV + bus log ${LSRR}×) | ≥ 0.65× | $(awk -v r="$LSR" 'BEGIN{print (r >= 0.65) ? "met" : "NOT met"}') |"
+echo "| lockstep, unix bus, 90,000 steps, --rt pinned | raw ping-pong ${PPM} round trips/s (pinned, FIFO) | ${LSM} steps/s = ${LSR}× (with CSV + bus log ${LSRR}×) | ≥ 0.65× | $(awk -v r="$LSR" 'BEGIN{print (r >= 0.65) ? "met" : "NOT met"}') |"
+echo "| lockstep, unix bus, 90,000 steps, unpinned SCHED_OTHER | raw ping-pong ${PPUM} round trips/s (unpinned) | ${LSUM} steps/s = ${LSUR}× | ≥ 0.65× | $(awk -v r="$LSUR" 'BEGIN{print (r >= 0.65) ? "met" : "NOT met"}') |"
 row() {  # $1 = key, $2 = label
   local k=$1 mr ms
   mr=$(median ${RAT[$k]}) ms=$(median ${SLIP[$k]})
@@ -165,6 +186,6 @@ row o-1000 "wake-up p99, 1 kHz, SCHED_OTHER"
 row f-100 "wake-up p99, 100 Hz, SCHED_FIFO 80"
 row o-100 "wake-up p99, 100 Hz, SCHED_OTHER"
 if [[ $JSON == 1 ]]; then
-  printf '{"pingpong_round_trips_per_s":%s,"lockstep_steps_per_s":%s,"lockstep_recording_steps_per_s":%s,"lockstep_ratio":%s,"lockstep_recording_ratio":%s}\n' \
-    "$PPM" "$LSM" "$LSRM" "$LSR" "$LSRR"
+  printf '{"pingpong_round_trips_per_s":%s,"lockstep_steps_per_s":%s,"lockstep_recording_steps_per_s":%s,"lockstep_ratio":%s,"lockstep_recording_ratio":%s,"pingpong_unpinned_round_trips_per_s":%s,"lockstep_unpinned_steps_per_s":%s}\n' \
+    "$PPM" "$LSM" "$LSRM" "$LSR" "$LSRR" "$PPUM" "$LSUM"
 fi
