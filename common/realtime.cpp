@@ -4,6 +4,7 @@
 #include <pthread.h>
 #include <sched.h>
 #include <sys/mman.h>
+#include <sys/prctl.h>
 
 #include <cerrno>
 #include <cstdlib>
@@ -80,6 +81,7 @@ RealtimeResult apply_realtime(const RealtimeRequest& r) {
     }
   }
   if (r.fifo_priority > 0) {
+    prctl(PR_SET_TIMERSLACK, 1UL, 0UL, 0UL, 0UL);  // this thread's timers expire on time
     sched_param sp{};
     sp.sched_priority = r.fifo_priority;
     const int rc = pthread_setschedparam(pthread_self(), SCHED_FIFO, &sp);

@@ -4,7 +4,8 @@
 //   2. mlockall(MCL_CURRENT | MCL_FUTURE); malloc keeps freed memory (M_TRIM_THRESHOLD -1) and
 //      never uses mmap (M_MMAP_MAX 0); then prefault_stack_bytes of stack and
 //      prefault_heap_bytes of heap are touched once, so the loop takes no page fault;
-//   3. SCHED_FIFO at `priority` for the calling thread only.
+//   3. SCHED_FIFO at `priority` for the calling thread only, and its timer slack 1 ns
+//      (PR_SET_TIMERSLACK; the SCHED_OTHER default lets a sleep end up to 50 us late).
 // Call it from the loop thread AFTER the helper threads (writers, loggers, savers) exist: they
 // keep SCHED_OTHER and all CPUs, i.e. they run below every SCHED_FIFO loop thread of the rig
 // (tether-fw's control loop at --rt-priority 80 above tether-plant's at 70).

@@ -140,10 +140,12 @@ struct Runner {
   uint64_t steps_without_sample() const { return lockstep ? lockstep->steps_without_sample() : 0; }
 
   // Read: every frame pending (after waiting at most wait_ns for the first), received at now_ns.
-  void receive(int64_t wait_ns, int64_t now_ns) {
+  // Returns true when it ended on an empty queue.
+  bool receive(int64_t wait_ns, int64_t now_ns) {
     const can::BusStatus s =
         pump.receive(wait_ns, [&](const can::RxFrame& rx) { node.on_frame(rx.frame, now_ns); });
     if (s == can::BusStatus::Error || s == can::BusStatus::Closed) node.count_receive_error();
+    return s == can::BusStatus::Timeout;
   }
   // Write: the node's outbox (held while hold_tx: a cycle's frames then leave as one batch).
   bool hold_tx = false;
@@ -258,7 +260,7 @@ struct Runner {
     while (!stop.load()) {
       const int64_t now = monotonic_now_ns();
       stall.tick(now);
-      receive(LockstepDriver::kPollWaitNs, now);
+      const bool drained = receive(LockstepDriver::kPollWaitNs, now);
       const int64_t after = monotonic_now_ns();
       if (config_differs(after)) return;
       heartbeat(after);
@@ -276,7 +278,7 @@ struct Runner {
       if (!a.run_cycle) continue;
       const int64_t t_begin = monotonic_now_ns();
       stall.tick(t_begin);
-      receive(0, t_begin);
+      if (!drained) receive(0, t_begin);  // the queue was empty microseconds ago: no second look
       if (config_differs(t_begin)) return;
       operator_commands(t_begin);
       const SensedInput in = node.take_input(t_begin);

@@ -8,9 +8,10 @@
 #     Goal: >= 0.65x the ping-pong rate (a step costs about one round trip).
 #  2. tether-fw loop wake-up latency (jitter: p50, p99, max), execution and send time, slips, in
 #     real time at 100 Hz and 1 kHz (controller.period_s 1 s at --time-scale 100 / 1000, the
-#     plant running beside it), beside cyclictest (Debian rt-tests) at the same period on the
-#     same CPU, SCHED_OTHER and with --rt / -p 80 (the plant then --rt at 70, below the
-#     controller). Goal: p99 within 1.5x of cyclictest's, 0 slips (medians over the rounds).
+#     plant running beside it), beside cyclictest (Debian rt-tests) at the same period,
+#     SCHED_OTHER unpinned, and with --rt / -p 80 pinned to the same CPU (the plant then --rt at
+#     70 on CPU B, below the controller). Goal: p99 within 1.5x of cyclictest's, 0 slips
+#     (medians over the rounds).
 # Blocks are interleaved (baseline, rig, baseline, rig) so that both see the same machine load.
 #
 #   scripts/bench-rig.sh [--build-dir DIR] [--rounds N] [--jitter-s S] [--cpus A,B] [--json]
@@ -26,7 +27,7 @@ while [[ $# -gt 0 ]]; do
     --jitter-s) JITTER_S=$2; shift 2 ;;
     --cpus) CPUS=$2; shift 2 ;;
     --json) JSON=1; shift ;;
-    -h|--help) sed -n '2,18p' "$0" | sed 's/^# \{0,1\}//'; exit 0 ;;
+    -h|--help) sed -n '2,19p' "$0" | sed 's/^# \{0,1\}//'; exit 0 ;;
     *) echo "bench-rig: error: unknown option '$1'" >&2; exit 2 ;;
   esac
 done
@@ -93,8 +94,11 @@ for r in $(seq "$ROUNDS"); do
 done
 
 # ---- 2. wake-up jitter -----------------------------------------------------------------
+# SCHED_OTHER blocks unpinned (tether-fw, tether-plant and cyclictest alike: a pinned SCHED_OTHER
+# thread cannot flee a busy CPU); FIFO blocks pinned: cyclictest -a A, tether-fw --cpu A,
+# tether-plant --cpu B (--rt 70).
 cyclic() {  # $1 = interval us, $2 = loops, $3.. extra; prints "p50 p99 max" in us
-  "$CYCLICTEST" -m -q -i "$1" -l "$2" -h 20000 -a "$CPU_FW" "${@:3}" 2>/dev/null | python3 -c '
+  "$CYCLICTEST" -m -q -i "$1" -l "$2" -h 20000 "${@:3}" 2>/dev/null | python3 -c '
 import sys
 hist = []; mx = None
 for line in sys.stdin:
@@ -114,12 +118,12 @@ print(q(0.5), q(0.99), mx)'
 }
 fw_jitter() {  # $1 = time scale (period 1 s), $2 = tag, $3 = rt (0/1); prints "p50 p99 max slips exec_p99 send_p99"
   local bus=unix:jit-$$-$2 prt=() frt=()
-  [[ $3 == 1 ]] && prt=(--rt --rt-priority 70) && frt=(--rt --rt-priority 80)
-  "$PLANT" --bus "$bus" --time-scale "$1" --from -82.82 --log-level warn --cpu "$CPU_PLANT" "${prt[@]}" >/dev/null 2>&1 &
+  [[ $3 == 1 ]] && prt=(--rt --rt-priority 70 --cpu "$CPU_PLANT") && frt=(--rt --rt-priority 80 --cpu "$CPU_FW")
+  "$PLANT" --bus "$bus" --time-scale "$1" --from -82.82 --log-level warn "${prt[@]}" >/dev/null 2>&1 &
   local pp=$!; PIDS+=("$pp")
   sleep 0.1
   timeout -s TERM "$JITTER_S" "$FW" --bus "$bus" --time-scale "$1" --target -14.08 --mode maneuver \
-    --cpu "$CPU_FW" "${frt[@]}" --json-summary "$TMP/$2-fw.json" --log-level warn >/dev/null 2>"$TMP/$2-fw.err" || true
+    "${frt[@]}" --json-summary "$TMP/$2-fw.json" --log-level warn >/dev/null 2>"$TMP/$2-fw.err" || true
   kill -TERM "$pp" 2>/dev/null || true; wait "$pp" 2>/dev/null || true
   python3 -c '
 import json, sys
@@ -133,7 +137,7 @@ for hz in 100 1000; do
   for r in $(seq "$ROUNDS"); do
     J[cyc-$hz-$r]=$(cyclic "$iv" "$loops")
     J[fw-$hz-$r]=$(fw_jitter "$hz" "j$hz-$r" 0)
-    J[cycrt-$hz-$r]=$(cyclic "$iv" "$loops" -p 80)
+    J[cycrt-$hz-$r]=$(cyclic "$iv" "$loops" -p 80 -a "$CPU_FW")
     J[fwrt-$hz-$r]=$(fw_jitter "$hz" "jrt$hz-$r" 1)
   done
 done
@@ -146,7 +150,7 @@ PPM=$(median "${pp_rates[@]}") LSM=$(median "${ls_rates[@]}") LSRM=$(median "${l
 PPUM=$(median "${ppu_rates[@]}") LSUM=$(median "${lsu_rates[@]}")
 LSR=$(ratio "$LSM" "$PPM") LSRR=$(ratio "$LSRM" "$PPM") LSUR=$(ratio "$LSUM" "$PPUM")
 echo "bench-rig: $(nproc) CPUs, load average at start $LOAD_START, at end $(cut -d' ' -f1-3 /proc/loadavg);" \
-  "$ROUNDS rounds (medians); tether-fw / cyclictest on CPU $CPU_FW, tether-plant on CPU $CPU_PLANT"
+  "$ROUNDS rounds (medians); pinned runs: tether-fw / cyclictest on CPU $CPU_FW, tether-plant on CPU $CPU_PLANT"
 echo "lockstep, unix bus, 90000 steps (25 h at 1 s); --rt, pinned:"
 echo "  raw ping-pong, pinned, FIFO         ${PPM} round trips/s   [${pp_rates[*]}]"
 echo "  lockstep, no recording             ${LSM} steps/s  = ${LSR} x ping-pong   [${ls_rates[*]}]"

@@ -5,6 +5,7 @@
 #include <pthread.h>
 #include <sched.h>
 #include <sys/mman.h>
+#include <sys/prctl.h>
 
 #include <gtest/gtest.h>
 
@@ -77,6 +78,7 @@ TEST(Realtime, FifoAndMemoryLockEitherTakeEffectOrAreReported) {
   RealtimeResult res;
   int policy = -1;
   sched_param sp{};
+  int slack = -1;
   std::thread t([&] {
     RealtimeRequest r;
     r.lock_memory = true;
@@ -84,6 +86,7 @@ TEST(Realtime, FifoAndMemoryLockEitherTakeEffectOrAreReported) {
     r.prefault_heap_bytes = 1 << 20;
     res = apply_realtime(r);
     pthread_getschedparam(pthread_self(), &policy, &sp);
+    slack = prctl(PR_GET_TIMERSLACK, 0, 0, 0, 0);
   });
   t.join();
   if (res.fifo) {
@@ -104,6 +107,10 @@ TEST(Realtime, FifoAndMemoryLockEitherTakeEffectOrAreReported) {
   } else {
     EXPECT_NE(res.warning.find("mlockall"), std::string::npos) << res.warning;
   }
+  // Always permitted: 1 ns (a SCHED_FIFO thread reads 0 on kernels that ignore slack for RT).
+  EXPECT_GE(slack, 0);
+  EXPECT_LE(slack, 1);
+  EXPECT_NE(prctl(PR_GET_TIMERSLACK, 0, 0, 0, 0), 1);  // the test's own thread: default slack
   int other = -1;
   sched_param osp{};
   pthread_getschedparam(pthread_self(), &other, &osp);
