@@ -1,12 +1,15 @@
 #include "common/realtime.hpp"
 
+#include <fcntl.h>
 #include <malloc.h>
 #include <pthread.h>
 #include <sched.h>
 #include <sys/mman.h>
 #include <sys/prctl.h>
+#include <unistd.h>
 
 #include <cerrno>
+#include <cstdint>
 #include <cstdlib>
 #include <cstring>
 
@@ -69,6 +72,18 @@ RealtimeResult apply_realtime(const RealtimeRequest& r) {
     } else {
       warn(std::string("mlockall failed (") + std::strerror(errno) + "): memory may be paged");
     }
+    static int qos_fd = -1;  // open until the process exits: closing it ends the request
+    if (qos_fd < 0) {
+      const int fd = ::open("/dev/cpu_dma_latency", O_WRONLY | O_CLOEXEC);
+      const int32_t zero = 0;
+      if (fd >= 0 && ::write(fd, &zero, sizeof zero) == static_cast<ssize_t>(sizeof zero)) {
+        qos_fd = fd;
+      } else {
+        if (fd >= 0) ::close(fd);
+        warn(std::string("/dev/cpu_dma_latency not set (") + std::strerror(errno) + "): deep idle states stay allowed");
+      }
+    }
+    res.dma_latency = qos_fd >= 0;
     mallopt(M_TRIM_THRESHOLD, -1);
     mallopt(M_MMAP_MAX, 0);
     touch_stack(r.prefault_stack_bytes);

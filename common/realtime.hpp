@@ -5,7 +5,10 @@
 //      never uses mmap (M_MMAP_MAX 0); then prefault_stack_bytes of stack and
 //      prefault_heap_bytes of heap are touched once, so the loop takes no page fault;
 //   3. SCHED_FIFO at `priority` for the calling thread only, and its timer slack 1 ns
-//      (PR_SET_TIMERSLACK; the SCHED_OTHER default lets a sleep end up to 50 us late).
+//      (PR_SET_TIMERSLACK; the SCHED_OTHER default lets a sleep end up to 50 us late);
+//   4. with step 2, /dev/cpu_dma_latency held at 0 for the life of the process (PM QoS: the
+//      CPUs stay out of deep idle states, whose exit adds to every wake-up; cyclictest does it).
+// A thread that sleeps to deadlines on an idle CPU otherwise pays the idle exit each wake-up.
 // Call it from the loop thread AFTER the helper threads (writers, loggers, savers) exist: they
 // keep SCHED_OTHER and all CPUs, i.e. they run below every SCHED_FIFO loop thread of the rig
 // (tether-fw's control loop at --rt-priority 80 above tether-plant's at 70).
@@ -26,7 +29,7 @@ struct RealtimeRequest {
 };
 
 struct RealtimeResult {
-  bool pinned = false, locked = false, fifo = false;
+  bool pinned = false, locked = false, fifo = false, dma_latency = false;
   std::string warning;  // empty when everything requested took effect
 };
 

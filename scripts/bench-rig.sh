@@ -97,13 +97,14 @@ done
 # SCHED_OTHER blocks unpinned (tether-fw, tether-plant and cyclictest alike: a pinned SCHED_OTHER
 # thread cannot flee a busy CPU); FIFO blocks pinned: cyclictest -a A, tether-fw --cpu A,
 # tether-plant --cpu B (--rt 70).
-cyclic() {  # $1 = interval us, $2 = loops, $3.. extra; prints "p50 p99 max" in us
-  "$CYCLICTEST" -m -q -i "$1" -l "$2" -h 20000 "${@:3}" 2>/dev/null | python3 -c '
+cyclic() {  # $1 = interval us, $2 = loops, $3.. extra; prints "p50 p99 max late" in us (late: wake-ups >= 1 period late)
+  "$CYCLICTEST" -m -q -i "$1" -l "$2" -h 20000 "${@:3}" 2>/dev/null | IV=$1 python3 -c '
 import sys
-hist = []; mx = None
+hist = []; mx = None; over = 0
 for line in sys.stdin:
     if line.startswith("#"):
         if "Max Latencies" in line: mx = int(line.split(":")[1].split()[0])
+        if "Histogram Overflows" in line: over = int(line.split(":")[1].split()[0])
         continue
     parts = line.split()
     if len(parts) >= 2 and parts[0].isdigit(): hist.append((int(parts[0]), int(parts[1])))
@@ -114,7 +115,10 @@ def q(p):
         acc += c
         if acc >= p * n: return us
     return None
-print(q(0.5), q(0.99), mx)'
+import os
+iv = int(os.environ["IV"])
+late = sum(c for us, c in hist if us >= iv) + over
+print(q(0.5), q(0.99), mx, late)'
 }
 fw_jitter() {  # $1 = time scale (period 1 s), $2 = tag, $3 = rt (0/1); prints "p50 p99 max slips exec_p99 send_p99"
   local bus=unix:jit-$$-$2 prt=() frt=()
@@ -158,18 +162,18 @@ echo "  lockstep, CSV + bus log            ${LSRM} steps/s  = ${LSRR} x ping-pon
 echo "lockstep, unpinned, SCHED_OTHER:"
 echo "  raw ping-pong, unpinned            ${PPUM} round trips/s   [${ppu_rates[*]}]"
 echo "  lockstep, no recording             ${LSUM} steps/s  = ${LSUR} x ping-pong   [${lsu_rates[*]}]"
-echo "wake-up latency, us (p50 / p99 / max), per round; tether-fw also exec p99 and send p99, us:"
-declare -A RAT SLIP C99 F99
+echo "wake-up latency, us (p50 / p99 / max), per round; cyclictest's wake-ups >= 1 period late; tether-fw's slips, exec p99 and send p99, us:"
+declare -A RAT SLIP CLATE C99 F99
 for hz in 100 1000; do
   for r in $(seq "$ROUNDS"); do
-    read -r c50 c99 cmx <<<"${J[cyc-$hz-$r]}"; read -r f50 f99 fmx fsl fex fse <<<"${J[fw-$hz-$r]}"
-    read -r cr50 cr99 crmx <<<"${J[cycrt-$hz-$r]}"; read -r fr50 fr99 frmx frsl frex frse <<<"${J[fwrt-$hz-$r]}"
-    RAT[o-$hz]+="$(ratio "$f99" "$c99") "; SLIP[o-$hz]+="$fsl "; C99[o-$hz]+="$c99 "; F99[o-$hz]+="$f99 "
-    RAT[f-$hz]+="$(ratio "$fr99" "$cr99") "; SLIP[f-$hz]+="$frsl "; C99[f-$hz]+="$cr99 "; F99[f-$hz]+="$fr99 "
-    printf '  %4d Hz r%d  SCHED_OTHER: cyclictest %s / %s / %s   tether-fw %s / %s / %s (slips %s, exec %s, send %s)   p99 ratio %s\n' \
-      "$hz" "$r" "$c50" "$c99" "$cmx" "$f50" "$f99" "$fmx" "$fsl" "$fex" "$fse" "$(ratio "$f99" "$c99")"
-    printf '  %4d Hz r%d  FIFO 80:     cyclictest %s / %s / %s   tether-fw %s / %s / %s (slips %s, exec %s, send %s)   p99 ratio %s\n' \
-      "$hz" "$r" "$cr50" "$cr99" "$crmx" "$fr50" "$fr99" "$frmx" "$frsl" "$frex" "$frse" "$(ratio "$fr99" "$cr99")"
+    read -r c50 c99 cmx clate <<<"${J[cyc-$hz-$r]}"; read -r f50 f99 fmx fsl fex fse <<<"${J[fw-$hz-$r]}"
+    read -r cr50 cr99 crmx crlate <<<"${J[cycrt-$hz-$r]}"; read -r fr50 fr99 frmx frsl frex frse <<<"${J[fwrt-$hz-$r]}"
+    RAT[o-$hz]+="$(ratio "$f99" "$c99") "; SLIP[o-$hz]+="$fsl "; CLATE[o-$hz]+="$clate "; C99[o-$hz]+="$c99 "; F99[o-$hz]+="$f99 "
+    RAT[f-$hz]+="$(ratio "$fr99" "$cr99") "; SLIP[f-$hz]+="$frsl "; CLATE[f-$hz]+="$crlate "; C99[f-$hz]+="$cr99 "; F99[f-$hz]+="$fr99 "
+    printf '  %4d Hz r%d  SCHED_OTHER: cyclictest %s / %s / %s (late %s)   tether-fw %s / %s / %s (slips %s, exec %s, send %s)   p99 ratio %s\n' \
+      "$hz" "$r" "$c50" "$c99" "$cmx" "$clate" "$f50" "$f99" "$fmx" "$fsl" "$fex" "$fse" "$(ratio "$f99" "$c99")"
+    printf '  %4d Hz r%d  FIFO 80:     cyclictest %s / %s / %s (late %s)   tether-fw %s / %s / %s (slips %s, exec %s, send %s)   p99 ratio %s\n' \
+      "$hz" "$r" "$cr50" "$cr99" "$crmx" "$crlate" "$fr50" "$fr99" "$frmx" "$frsl" "$frex" "$frse" "$(ratio "$fr99" "$cr99")"
   done
 done
 verdict() {  # $1 = median ratio, $2 = goal ratio (<=), $3 = median slips (or "-")
@@ -183,7 +187,7 @@ echo "| lockstep, unix bus, 90,000 steps, unpinned SCHED_OTHER | raw ping-pong $
 row() {  # $1 = key, $2 = label
   local k=$1 mr ms
   mr=$(median ${RAT[$k]}) ms=$(median ${SLIP[$k]})
-  echo "| $2 | cyclictest $(minmax ${C99[$k]}) µs | $(minmax ${F99[$k]}) µs ($(minmax ${RAT[$k]})×, median ${mr}×), $(minmax ${SLIP[$k]}) slips in ${JITTER_S} s | ≤ 1.5×, 0 slips | $(verdict "$mr" 1.5 "$ms") |"
+  echo "| $2 | cyclictest $(minmax ${C99[$k]}) µs, $(minmax ${CLATE[$k]}) wake-ups ≥ 1 period late | $(minmax ${F99[$k]}) µs ($(minmax ${RAT[$k]})×, median ${mr}×), $(minmax ${SLIP[$k]}) slips in ${JITTER_S} s | ≤ 1.5×, 0 slips | $(verdict "$mr" 1.5 "$ms") |"
 }
 row f-1000 "wake-up p99, 1 kHz, SCHED_FIFO 80"
 row o-1000 "wake-up p99, 1 kHz, SCHED_OTHER"

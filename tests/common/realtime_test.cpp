@@ -111,6 +111,15 @@ TEST(Realtime, FifoAndMemoryLockEitherTakeEffectOrAreReported) {
   EXPECT_GE(slack, 0);
   EXPECT_LE(slack, 1);
   EXPECT_NE(prctl(PR_GET_TIMERSLACK, 0, 0, 0, 0), 1);  // the test's own thread: default slack
+  if (res.dma_latency) {  // the PM QoS request is held: the aggregated value reads 0
+    std::ifstream q("/dev/cpu_dma_latency", std::ios::binary);
+    int32_t v = -1;
+    q.read(reinterpret_cast<char*>(&v), sizeof v);
+    EXPECT_TRUE(q.good());
+    EXPECT_EQ(v, 0);
+  } else {
+    EXPECT_NE(res.warning.find("cpu_dma_latency"), std::string::npos) << res.warning;
+  }
   int other = -1;
   sched_param osp{};
   pthread_getschedparam(pthread_self(), &other, &osp);
