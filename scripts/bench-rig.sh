@@ -14,30 +14,37 @@
 #     (medians over the rounds).
 # Blocks are interleaved (baseline, rig, baseline, rig) so that both see the same machine load.
 #
-#   scripts/bench-rig.sh [--build-dir DIR] [--rounds N] [--jitter-s S] [--cpus A,B] [--json]
+#   scripts/bench-rig.sh [--build-dir DIR] [--rounds N] [--jitter-s S] [--cpus A,B]
+#                        [--lockstep-cpus A,B] [--json]
 #     --rounds N   rounds (default 3; medians need >= 3)    --jitter-s S  seconds per jitter block (5)
-#     --cpus A,B   CPU of tether-fw (and cyclictest) and of tether-plant (default 0,1; 0,0 on 1 CPU)
+#     --cpus A,B   FIFO jitter blocks: CPU of tether-fw (and cyclictest), of tether-plant (0,0: one
+#                  CPU, the controller at 80 above the plant at 70; measured better in a VM, where
+#                  waking a task on another vCPU costs an IPI exit and now and then milliseconds)
+#     --lockstep-cpus A,B  lockstep: CPU of tether-fw, of tether-plant (default 0,1; 0,0 on 1 CPU)
 set -euo pipefail
 cd "$(dirname "$0")/.."
-BUILD_DIR=build ROUNDS=3 JITTER_S=5 JSON=0 CPUS=""
+BUILD_DIR=build ROUNDS=3 JITTER_S=5 JSON=0 CPUS=0,0 LCPUS=""
 while [[ $# -gt 0 ]]; do
   case $1 in
     --build-dir) BUILD_DIR=$2; shift 2 ;;
     --rounds) ROUNDS=$2; shift 2 ;;
     --jitter-s) JITTER_S=$2; shift 2 ;;
     --cpus) CPUS=$2; shift 2 ;;
+    --lockstep-cpus) LCPUS=$2; shift 2 ;;
     --json) JSON=1; shift ;;
-    -h|--help) sed -n '2,19p' "$0" | sed 's/^# \{0,1\}//'; exit 0 ;;
+    -h|--help) sed -n '2,23p' "$0" | sed 's/^# \{0,1\}//'; exit 0 ;;
     *) echo "bench-rig: error: unknown option '$1'" >&2; exit 2 ;;
   esac
 done
 [[ $ROUNDS =~ ^[1-9][0-9]*$ ]] || { echo "bench-rig: error: --rounds must be a positive integer" >&2; exit 2; }
 [[ $JITTER_S =~ ^[1-9][0-9]*$ ]] || { echo "bench-rig: error: --jitter-s must be a positive integer" >&2; exit 2; }
-if [[ -z $CPUS ]]; then
-  if [[ $(nproc) -ge 2 ]]; then CPUS=0,1; else CPUS=0,0; fi
+if [[ -z $LCPUS ]]; then
+  if [[ $(nproc) -ge 2 ]]; then LCPUS=0,1; else LCPUS=0,0; fi
 fi
 [[ $CPUS =~ ^([0-9]+),([0-9]+)$ ]] || { echo "bench-rig: error: --cpus must be A,B (two CPU numbers)" >&2; exit 2; }
 CPU_FW=${BASH_REMATCH[1]} CPU_PLANT=${BASH_REMATCH[2]}
+[[ $LCPUS =~ ^([0-9]+),([0-9]+)$ ]] || { echo "bench-rig: error: --lockstep-cpus must be A,B (two CPU numbers)" >&2; exit 2; }
+LCPU_FW=${BASH_REMATCH[1]} LCPU_PLANT=${BASH_REMATCH[2]}
 find_bin() { find "$BUILD_DIR" -maxdepth 3 -type f -name "$1" -perm -u+x 2>/dev/null | head -1; }
 PLANT=$(find_bin tether-plant) FW=$(find_bin tether-fw) PP=$(find_bin rig_bus_pingpong)
 for b in PLANT FW PP; do
@@ -53,13 +60,13 @@ LOAD_START=$(cut -d' ' -f1-3 /proc/loadavg)
 
 # ---- 1. lockstep throughput ------------------------------------------------------------
 # The rig as a real-time rig runs it: --rt (tether-fw SCHED_FIFO 80, tether-plant 70), tether-fw
-# pinned to CPU A and tether-plant to CPU B; its baseline the ping-pong pinned the same way under
+# pinned to --lockstep-cpus A and tether-plant to B; its baseline the ping-pong pinned the same way under
 # SCHED_FIFO (chrt -f 75). Also, as before, both unpinned under SCHED_OTHER beside the unpinned
 # ping-pong (under load a pinned SCHED_OTHER process cannot flee a busy CPU: not a rig setting).
 lockstep_run() {  # $1 = tag, $2 = record (0/1), $3 = rt+pinned (0/1); prints "steps/s steps wall final"
   local bus=unix:bench-$$-$1 rec=() frec=() prt=() frt=()
   [[ $2 == 1 ]] && rec=(--csv "$TMP/$1-plant.csv" --bus-log "$TMP/$1-bus.log") && frec=(--csv "$TMP/$1-fw.csv")
-  [[ $3 == 1 ]] && prt=(--rt --rt-priority 70 --cpu "$CPU_PLANT") && frt=(--rt --rt-priority 80 --cpu "$CPU_FW")
+  [[ $3 == 1 ]] && prt=(--rt --rt-priority 70 --cpu "$LCPU_PLANT") && frt=(--rt --rt-priority 80 --cpu "$LCPU_FW")
   "$PLANT" --bus "$bus" --lockstep --from -82.82 --duration-s 90000 --json-summary "$TMP/$1-plant.json" \
     --log-level warn "${prt[@]}" "${rec[@]}" >/dev/null 2>"$TMP/$1-plant.err" &
   local pp=$!; PIDS+=("$pp")
@@ -80,7 +87,7 @@ PP_FIFO=(chrt -f 75)
 chrt -f 75 true 2>/dev/null || { PP_FIFO=(); echo "bench-rig: warning: chrt -f not permitted: the pinned ping-pong runs SCHED_OTHER" >&2; }
 pp_rates=() ls_rates=() lsrec_rates=() ppu_rates=() lsu_rates=()
 for r in $(seq "$ROUNDS"); do
-  pp_rates+=("$("${PP_FIFO[@]}" "$PP" "unix:pp-$$-$r" 50000 "$CPU_FW" "$CPU_PLANT" | pp_rate)")
+  pp_rates+=("$("${PP_FIFO[@]}" "$PP" "unix:pp-$$-$r" 50000 "$LCPU_FW" "$LCPU_PLANT" | pp_rate)")
   read -r rate steps wall final < <(lockstep_run "ls$r" 0 1)
   [[ $steps == 90000 ]] || { echo "bench-rig: error: lockstep run made $steps steps, not 90000" >&2; exit 1; }
   ls_rates+=("$rate")
@@ -154,7 +161,8 @@ PPM=$(median "${pp_rates[@]}") LSM=$(median "${ls_rates[@]}") LSRM=$(median "${l
 PPUM=$(median "${ppu_rates[@]}") LSUM=$(median "${lsu_rates[@]}")
 LSR=$(ratio "$LSM" "$PPM") LSRR=$(ratio "$LSRM" "$PPM") LSUR=$(ratio "$LSUM" "$PPUM")
 echo "bench-rig: $(nproc) CPUs, load average at start $LOAD_START, at end $(cut -d' ' -f1-3 /proc/loadavg);" \
-  "$ROUNDS rounds (medians); pinned runs: tether-fw / cyclictest on CPU $CPU_FW, tether-plant on CPU $CPU_PLANT"
+  "$ROUNDS rounds (medians); lockstep: tether-fw on CPU $LCPU_FW, tether-plant on CPU $LCPU_PLANT;" \
+  "FIFO jitter: tether-fw / cyclictest on CPU $CPU_FW, tether-plant on CPU $CPU_PLANT"
 echo "lockstep, unix bus, 90000 steps (25 h at 1 s); --rt, pinned:"
 echo "  raw ping-pong, pinned, FIFO         ${PPM} round trips/s   [${pp_rates[*]}]"
 echo "  lockstep, no recording             ${LSM} steps/s  = ${LSR} x ping-pong   [${ls_rates[*]}]"
