@@ -134,6 +134,20 @@ const std::array kTable{
     TETHER_PARAM(safety, resume_rate_max_rad_s, "rad/s", 1.0e-7, 1.0, "no resume while faster"),
     TETHER_PARAM(safety, safe_damping_per_s, "1/s", 0.0, 1.0, "SAFE damping gain, 0 = none"),
     TETHER_PARAM(plant, step_s, "s", 1.0e-3, 600.0, "plant RK4 step"),
+    TETHER_PARAM(estimator, theta_walk_rad_sqrt_s, "rad/sqrt(s)", 0.0, 1.0e-2, "estimator: theta2 process noise"),
+    TETHER_PARAM(estimator, rate_walk_rad_s_sqrt_s, "rad/s/sqrt(s)", 0.0, 1.0e-4, "estimator: theta2-dot process noise"),
+    TETHER_PARAM(estimator, bias_walk_rad_sqrt_s, "rad/sqrt(s)", 0.0, 1.0e-2, "estimator: angle bias drift"),
+    TETHER_PARAM(estimator, res_i_walk_ohm_sqrt_s, "ohm/sqrt(s)", 0.0, 10.0, "estimator: Res_i drift"),
+    TETHER_PARAM(estimator, theta_noise_rad, "rad", 1.0e-8, 0.5, "estimator: sensed angle 1-sigma"),
+    TETHER_PARAM(estimator, rate_noise_rad_s, "rad/s", 1.0e-11, 1.0e-2, "estimator: sensed rate 1-sigma"),
+    TETHER_PARAM(estimator, init_theta_sigma_rad, "rad", 1.0e-8, 3.2, "estimator: initial theta2 1-sigma"),
+    TETHER_PARAM(estimator, init_rate_sigma_rad_s, "rad/s", 1.0e-11, 1.0e-2, "estimator: initial rate 1-sigma"),
+    TETHER_PARAM(estimator, init_bias_sigma_rad, "rad", 1.0e-8, 0.5, "estimator: initial bias 1-sigma"),
+    TETHER_PARAM(estimator, init_res_i_sigma_ohm, "ohm", 1.0e-6, 1.0e3, "estimator: initial Res_i 1-sigma"),
+    TETHER_PARAM(estimator, gate_false_alarm, "-", 1.0e-12, 0.1, "estimator: gate probability for a good sample"),
+    TETHER_INT_PARAM(estimator, fdi_persist_samples, "samples", 1.0, 1.0e5, "FDI: gated or missing samples: isolated"),
+    TETHER_INT_PARAM(estimator, fdi_recover_samples, "samples", 1.0, 1.0e5, "FDI: consistent samples: trusted again"),
+    TETHER_PARAM(estimator, fdi_coast_sigma_theta_rad, "rad", 1.0e-6, 3.2, "FDI: coast while sigma(theta2) below, then SAFE"),
 };
 }  // namespace
 

@@ -110,6 +110,28 @@ struct PlantParams {
   double step_s = 1.0;  // fixed RK4 step of the plant emulator, simulation seconds
 };
 
+// The controller's state estimator and its fault detection (firmware/estimator.hpp,
+// firmware/fdi.hpp document the filter and each check). Process noise is given as the 1-sigma
+// random walk each state receives per square root of a second (the discrete filter adds
+// walk^2 * h to the state's variance over a step of h seconds); measurement noise as the 1-sigma
+// of one sample. Sample counts are kind Integer.
+struct EstimatorParams {
+  double theta_walk_rad_sqrt_s = 1e-6;       // theta2 process noise
+  double rate_walk_rad_s_sqrt_s = 1e-8;      // theta2-dot process noise (unmodelled acceleration)
+  double bias_walk_rad_sqrt_s = 1e-7;        // sensor angle bias drift
+  double res_i_walk_ohm_sqrt_s = 1e-4;       // tether resistance drift (temperature)
+  double theta_noise_rad = 1e-4;             // sensed angle 1-sigma
+  double rate_noise_rad_s = 1e-7;            // sensed rate 1-sigma
+  double init_theta_sigma_rad = 0.01;        // initial 1-sigma of the estimate
+  double init_rate_sigma_rad_s = 1e-5;
+  double init_bias_sigma_rad = 0.05;
+  double init_res_i_sigma_ohm = 10.0;
+  double gate_false_alarm = 1e-4;            // per-sample probability that a good sample is gated
+  uint32_t fdi_persist_samples = 3;          // consecutive gated or missing samples: isolated
+  uint32_t fdi_recover_samples = 30;         // consecutive consistent samples: trusted again
+  double fdi_coast_sigma_theta_rad = 0.0175; // coast while sigma(theta2) stays below (1 deg)
+};
+
 // The controller's model of the physical parameters (see the contract above). field's
 // mu0_over_4pi is a constant of nature and not mirrored (it stays at its fixed value).
 struct ModelParams {
@@ -128,6 +150,7 @@ struct Params {
   ControllerParams controller;
   SafetyParams safety;
   PlantParams plant;
+  EstimatorParams estimator;
 };
 
 // Constants that follow from Params. On a circular orbit the paper's defaults give

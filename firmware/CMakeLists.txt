@@ -8,6 +8,8 @@ add_library(tether_fw STATIC
   reporter.cpp
   telemetry.cpp
   state_file.cpp
+  estimator.cpp
+  fdi.cpp
   fw_app.cpp
   cmd_app.cpp
 )

@@ -146,7 +146,7 @@ Params load_params(const Common& c) {
   // ideal sensor and resistor and controls every step. Say so instead of ignoring them silently.
   static constexpr std::string_view kRigOnly[] = {
       "actuator.quantization_ohm", "actuator.slew_ohm_per_s", "actuator.setpoint_timeout_s",
-      "sensor.",                   "controller.period_s"};
+      "sensor.",                   "controller.period_s", "estimator."};
   std::string ignored;
   const Params defaults;
   for (const auto& spec : param_table()) {

@@ -52,7 +52,8 @@ TEST(ParamTable, EveryDefaultLiesInItsRange) {
 TEST(ParamTable, CycleCountsAndTheSeedAreIntegersAndEverythingElseIsReal) {
   const std::set<std::string> integers{
       "sensor.seed",           "safety.stale_cycles",          "safety.time_jump_cycles",
-      "safety.recover_cycles", "safety.jump_check_max_cycles", "safety.actuator_mismatch_cycles"};
+      "safety.recover_cycles", "safety.jump_check_max_cycles", "safety.actuator_mismatch_cycles",
+      "estimator.fdi_persist_samples", "estimator.fdi_recover_samples"};
   for (const ParamSpec& s : param_table()) {
     const bool want_integer = integers.count(std::string(s.key)) > 0;
     EXPECT_EQ(s.kind, want_integer ? ParamKind::Integer : ParamKind::Real) << s.key;

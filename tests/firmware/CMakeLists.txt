@@ -24,6 +24,11 @@ add_executable(tether_fw_thread_tests telemetry_threads_test.cpp)
 target_link_libraries(tether_fw_thread_tests PRIVATE tether_fw GTest::gtest_main Threads::Threads)
 gtest_discover_tests(tether_fw_thread_tests DISCOVERY_TIMEOUT 60)
 
+# The state estimator and its fault detection, closed around the truth plant.
+add_executable(tether_fw_estimator_tests estimator_test.cpp fdi_test.cpp)
+target_link_libraries(tether_fw_estimator_tests PRIVATE tether_fw tether_plant GTest::gtest_main)
+gtest_discover_tests(tether_fw_estimator_tests DISCOVERY_TIMEOUT 60)
+
 # A lockstep period that is not a whole millisecond is refused by both programs, never a hang.
 if(TARGET tether-plant AND TARGET tether-fw)
   find_program(TETHER_PYTHON3 NAMES python3 REQUIRED)

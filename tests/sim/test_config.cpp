@@ -77,7 +77,8 @@ TEST(ParseFiniteDouble, RejectsJunkNanInfHexAndOverflow) {
 TEST(ParamSections, ListsEverySectionOnceInTableOrder) {
   const auto secs = param_sections();
   const std::vector<std::string_view> want{"orbit",  "tether",     "field",  "model", "actuator",
-                                           "sensor", "controller", "safety", "plant"};
+                                           "sensor", "controller", "safety", "plant",
+                                           "estimator"};
   EXPECT_EQ(secs, want);
 }
 

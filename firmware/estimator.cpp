@@ -1,0 +1,248 @@
+#include "firmware/estimator.hpp"
+
+#include <algorithm>
+#include <boost/math/special_functions/erf.hpp>
+#include <cmath>
+#include <numbers>
+
+namespace tether::fw {
+
+namespace {
+constexpr double kRateMax = 0.13;   // rad/s, the SensorRate signal's range
+constexpr double kBiasMax = 0.5;    // rad, sensor.theta_bias_rad's range
+constexpr double kThetaStep = 1e-6;  // rad, Jacobian differences
+constexpr double kRateStep = 1e-7;   // rad/s
+
+bool valid_input(const ResistorInput& u) {
+  return u.open_circuit || (std::isfinite(u.res_u_ohm) && u.res_u_ohm >= 0.0);
+}
+}  // namespace
+
+const char* to_string(UpdateStatus s) {
+  switch (s) {
+    case UpdateStatus::NoData: return "no_data";
+    case UpdateStatus::Accepted: return "accepted";
+    case UpdateStatus::Gated: return "gated";
+  }
+  return "?";
+}
+
+Estimator::Estimator(const Physics& model, const EstimatorParams& tuning, double t0_s,
+                     const EstimatorState& x0)
+    : ph_(model), tune_(tuning), res_i_model_ohm_(model.derived().res_i_ohm), t_s_(t0_s) {
+  x_ << wrap_angle_rad(x0.theta_rad), x0.rate_rad_s, x0.bias_rad, x0.res_i_ohm;
+  P_.setZero();
+  P_(0, 0) = tune_.init_theta_sigma_rad * tune_.init_theta_sigma_rad;
+  P_(1, 1) = tune_.init_rate_sigma_rad_s * tune_.init_rate_sigma_rad_s;
+  P_(2, 2) = tune_.init_bias_sigma_rad * tune_.init_bias_sigma_rad;
+  P_(3, 3) = tune_.init_res_i_sigma_ohm * tune_.init_res_i_sigma_ohm;
+  q_ << tune_.theta_walk_rad_sqrt_s * tune_.theta_walk_rad_sqrt_s,
+      tune_.rate_walk_rad_s_sqrt_s * tune_.rate_walk_rad_s_sqrt_s,
+      tune_.bias_walk_rad_sqrt_s * tune_.bias_walk_rad_sqrt_s,
+      tune_.res_i_walk_ohm_sqrt_s * tune_.res_i_walk_ohm_sqrt_s;
+  const double rmax = 10.0 * res_i_model_ohm_;
+  pmax_ << std::numbers::pi * std::numbers::pi, 1e-4, kBiasMax * kBiasMax, rmax * rmax;
+  r_theta_ = tune_.theta_noise_rad * tune_.theta_noise_rad;
+  r_rate_ = tune_.rate_noise_rad_s * tune_.rate_noise_rad_s;
+  // Upper-tail chi-square quantiles: 2 dof in closed form, 1 dof = (sqrt(2) erfc^-1(p))^2.
+  const double p = tune_.gate_false_alarm;
+  gate2_ = -2.0 * std::log(p);
+  const double z = boost::math::erfc_inv(p);
+  gate1_ = 2.0 * z * z;
+  condition();
+}
+
+EstimatorState Estimator::initial_state(const Physics& model, const Measurement& first) {
+  EstimatorState s;
+  s.theta_rad = wrap_angle_rad(first.theta_rad);
+  s.rate_rad_s = std::isfinite(first.rate_rad_s) ? first.rate_rad_s : 0.0;
+  s.bias_rad = 0.0;
+  s.res_i_ohm = model.derived().res_i_ohm;
+  return s;
+}
+
+double Estimator::sigma_theta_rad() const { return std::sqrt(P_(0, 0)); }
+double Estimator::sigma_rate_rad_s() const { return std::sqrt(P_(1, 1)); }
+double Estimator::sigma_bias_rad() const { return std::sqrt(P_(2, 2)); }
+double Estimator::sigma_res_i_ohm() const { return std::sqrt(P_(3, 3)); }
+
+bool Estimator::finite() const { return x_.allFinite() && P_.allFinite(); }
+
+void Estimator::condition() {
+  P_ = 0.5 * (P_ + P_.transpose()).eval();
+  Vec4 d;
+  for (int i = 0; i < 4; ++i) {
+    const double v = P_(i, i);
+    d(i) = v > pmax_(i) ? std::sqrt(pmax_(i) / v) : 1.0;
+    if (!(v >= 0.0)) P_(i, i) = 0.0;  // rounding below zero on a degenerate axis
+  }
+  if ((d.array() < 1.0).any()) P_ = d.asDiagonal() * P_ * d.asDiagonal();
+  x_(0) = wrap_angle_rad(x_(0));
+  x_(1) = std::clamp(x_(1), -kRateMax, kRateMax);
+  x_(2) = std::clamp(x_(2), -kBiasMax, kBiasMax);
+  x_(3) = std::clamp(x_(3), 0.1 * res_i_model_ohm_, 10.0 * res_i_model_ohm_);
+}
+
+void Estimator::substep(double h, const ResistorInput& applied) {
+  const double res_i = x_(3);
+  const bool open = applied.open_circuit;
+  const double g = open ? 0.0 : 1.0 / (applied.res_u_ohm + res_i);
+  const TetherState xs{x_(0), x_(1)};
+  // Jacobian of the continuous dynamics at the start of the substep.
+  auto acc = [&](double th, double rate, double gg) {
+    return ph_.derivatives_conductance(t_s_, TetherState{th, rate}, gg).rate_rad_s;
+  };
+  Mat4 A = Mat4::Zero();
+  A(0, 1) = 1.0;
+  A(1, 0) = (acc(xs.theta_rad + kThetaStep, xs.rate_rad_s, g) -
+             acc(xs.theta_rad - kThetaStep, xs.rate_rad_s, g)) / (2.0 * kThetaStep);
+  A(1, 1) = (acc(xs.theta_rad, xs.rate_rad_s + kRateStep, g) -
+             acc(xs.theta_rad, xs.rate_rad_s - kRateStep, g)) / (2.0 * kRateStep);
+  if (!open) {
+    const double f_g = acc(xs.theta_rad, xs.rate_rad_s, 1.0) - acc(xs.theta_rad, xs.rate_rad_s, 0.0);
+    A(1, 3) = -g * g * f_g;
+  }
+  const Mat4 Ah = A * h;
+  const Mat4 Ah2 = Ah * Ah;
+  const Mat4 F = Mat4::Identity() + Ah + 0.5 * Ah2 + (1.0 / 6.0) * Ah2 * Ah;
+  // The state: RK4 with conductance 1/(Res_u + Res_i) (Res_u shifted for rk4_step's model Res_i).
+  ResistorInput u = applied;
+  if (!open) u.res_u_ohm = applied.res_u_ohm + (res_i - res_i_model_ohm_);
+  const TetherState xn = rk4_step(ph_, t_s_, xs, u, h);
+  x_(0) = xn.theta_rad;
+  x_(1) = xn.rate_rad_s;
+  P_ = F * P_ * F.transpose() + (q_ * h).asDiagonal().toDenseMatrix();
+  t_s_ += h;
+  condition();
+}
+
+bool Estimator::predict(double dt_s, const ResistorInput& applied) {
+  if (!(dt_s >= 0.0 && dt_s <= kMaxPredictS) || !valid_input(applied)) {
+    ++c_.predicts_rejected;
+    return false;
+  }
+  ++c_.predicts;
+  if (dt_s == 0.0) return true;
+  const Vec4 x0 = x_;
+  const Mat4 P0 = P_;
+  const double t0 = t_s_;
+  const int n = std::max(1, static_cast<int>(std::ceil(dt_s / kSubstepS - 1e-9)));
+  const double h = dt_s / n;
+  for (int i = 0; i < n; ++i) substep(h, applied);
+  t_s_ = t0 + dt_s;
+  if (!finite()) {
+    x_ = x0;
+    P_ = P0;
+    t_s_ = t0;
+    ++c_.numeric_faults;
+    diverged_ = true;
+    return false;
+  }
+  return true;
+}
+
+InnovationTest Estimator::test(const Measurement& z) const {
+  InnovationTest r;
+  const bool has_th = std::isfinite(z.theta_rad);
+  const bool has_rt = std::isfinite(z.rate_rad_s);
+  if (has_th) r.innovation_theta_rad = wrap_angle_rad(z.theta_rad - x_(0) - x_(2));
+  if (has_rt) r.innovation_rate_rad_s = z.rate_rad_s - x_(1);
+  // S = H P H^T + R for H = [[1,0,1,0],[0,1,0,0]].
+  const double s_tt = P_(0, 0) + 2.0 * P_(0, 2) + P_(2, 2) + r_theta_;
+  const double s_rr = P_(1, 1) + r_rate_;
+  const double s_tr = P_(0, 1) + P_(2, 1);
+  if (has_th && has_rt) {
+    r.dof = 2;
+    const double det = s_tt * s_rr - s_tr * s_tr;
+    const double a = r.innovation_theta_rad, b = r.innovation_rate_rad_s;
+    r.nis = (s_rr * a * a - 2.0 * s_tr * a * b + s_tt * b * b) / det;
+  } else if (has_th) {
+    r.dof = 1;
+    r.nis = r.innovation_theta_rad * r.innovation_theta_rad / s_tt;
+  } else if (has_rt) {
+    r.dof = 1;
+    r.nis = r.innovation_rate_rad_s * r.innovation_rate_rad_s / s_rr;
+  }
+  r.bound = gate_bound(r.dof);
+  r.consistent = r.dof > 0 && r.nis <= r.bound;  // NaN fails
+  return r;
+}
+
+double Estimator::reacquire(const Measurement& z) {
+  InnovationTest t = test(z);
+  if (t.dof == 0 || t.nis <= 0.5 * t.bound) return 1.0;
+  const Mat4 P0 = P_;
+  double s = 1.0;
+  for (int j = 0; j < 200 && !(t.nis <= 0.5 * t.bound); ++j) {
+    s *= 2.0;
+    P_ = P0 * s;
+    condition();
+    t = test(z);
+  }
+  if (!finite()) {
+    P_ = P0;
+    ++c_.numeric_faults;
+    diverged_ = true;
+    return 1.0;
+  }
+  ++c_.reacquisitions;
+  return s;
+}
+
+UpdateResult Estimator::update(const Measurement& z) {
+  UpdateResult out;
+  out.test = test(z);
+  if (out.test.dof == 0) {
+    ++c_.no_data;
+    return out;
+  }
+  if (!out.test.consistent) {
+    ++c_.gated;
+    out.status = UpdateStatus::Gated;
+    return out;
+  }
+  const Vec4 x0 = x_;
+  const Mat4 P0 = P_;
+  auto apply = [&](const auto& H, const auto& R, const auto& nu) {
+    const auto S = (H * P_ * H.transpose() + R).eval();
+    const auto K = (P_ * H.transpose() * S.inverse()).eval();
+    x_ += K * nu;
+    const Mat4 IKH = Mat4::Identity() - K * H;
+    P_ = IKH * P_ * IKH.transpose() + K * R * K.transpose();
+  };
+  if (out.test.dof == 2) {
+    Eigen::Matrix<double, 2, 4> H;
+    H << 1, 0, 1, 0, 0, 1, 0, 0;
+    Eigen::Matrix2d R;
+    R << r_theta_, 0, 0, r_rate_;
+    const Eigen::Vector2d nu(out.test.innovation_theta_rad, out.test.innovation_rate_rad_s);
+    apply(H, R, nu);
+  } else {
+    Eigen::Matrix<double, 1, 4> H;
+    Eigen::Matrix<double, 1, 1> R, nu;
+    if (std::isfinite(out.test.innovation_theta_rad)) {
+      H << 1, 0, 1, 0;
+      R(0, 0) = r_theta_;
+      nu(0, 0) = out.test.innovation_theta_rad;
+    } else {
+      H << 0, 1, 0, 0;
+      R(0, 0) = r_rate_;
+      nu(0, 0) = out.test.innovation_rate_rad_s;
+    }
+    apply(H, R, nu);
+  }
+  condition();
+  if (!finite()) {
+    x_ = x0;
+    P_ = P0;
+    ++c_.numeric_faults;
+    diverged_ = true;
+    out.status = UpdateStatus::Gated;
+    return out;
+  }
+  ++c_.updates;
+  out.status = UpdateStatus::Accepted;
+  return out;
+}
+
+}  // namespace tether::fw

@@ -1,0 +1,164 @@
+// State estimator of the controller: an extended Kalman filter on the tether's libration, the
+// angle sensor's bias and the tether's own resistance, propagated with the controller's model
+// (Eq. 9 via common/physics.hpp) and the applied resistance as input. Pure: no clock, no I/O, no
+// heap; the filter's time advances only by predict(dt_s, ...).
+//
+// State x = [theta2 (rad), theta2dot (rad/s), b (rad), Res_i (ohm)]:
+//   theta2, theta2dot  the tether's libration (theta2 wrapped to (-pi, pi] after every step;
+//                      wrapping changes nothing physical: the dynamics use sin/cos only);
+//   b                  bias of the angle sensor (the rate channel is taken as unbiased);
+//   Res_i              the tether's inherent resistance, which the model's Res_i = resistivity
+//                      L / A approximates (it changes with temperature).
+// Process model over one substep of h seconds (predict splits dt_s into n = ceil(dt_s / 1 s)
+// equal substeps, the plant's step), input held constant (zero-order hold):
+//   [theta2, theta2dot]_{k+1} = RK4 of Eq. 9 (model Physics) with the total conductance
+//       G = 1 / (Res_u + Res_i)   (0 in open circuit),
+//   b_{k+1} = b_k,  Res_i_{k+1} = Res_i_k,   plus white noise w_k ~ N(0, Q h),
+//   Q = diag(theta_walk^2, rate_walk^2, bias_walk^2, res_i_walk^2) (estimator.* parameters).
+// (The RK4 step is common/physics.hpp rk4_step with Res_u shifted by Res_i - model Res_i, so the
+// conductance is 1 / (Res_u + Res_i); with Res_i = the model's it is the plant's own step.)
+// Covariance: P <- F P F^T + Q h with F = I + A h + (A h)^2 / 2 + (A h)^3 / 6, A the Jacobian of the
+// continuous dynamics at the start of the substep:
+//   d theta2ddot / d theta2     central difference of Eq. 9 (step 1e-6 rad),
+//   d theta2ddot / d theta2dot  central difference (Eq. 9 is affine in the rate),
+//   d theta2ddot / d Res_i      = -G^2 (f(G = 1 S) - f(G = 0)) (Eq. 9 is affine in G; 0 when open).
+// Measurement z = [theta_m, rate_m] = [wrap(theta2 + b) + v_theta, theta2dot + v_rate],
+//   v ~ N(0, diag(theta_noise^2, rate_noise^2)), H = [[1, 0, 1, 0], [0, 1, 0, 0]].
+//   Innovation nu = [wrap(theta_m - theta2 - b), rate_m - theta2dot], S = H P H^T + R,
+//   NIS = nu^T S^-1 nu (chi-square with dof = the number of components present).
+//   A component that is NaN or infinite is missing; a sample with none is predict only.
+//   Gate: the update is applied only when NIS <= the chi-square bound for its dof at the
+//   upper-tail probability estimator.gate_false_alarm (1e-4: 18.42 for 2 dof, 15.14 for 1);
+//   a gated sample changes nothing.
+//   Update (Joseph form, keeps P symmetric positive semi-definite):
+//     K = P H^T S^-1, x += K nu, P = (I - K H) P (I - K H)^T + K R K^T.
+// Guards (contracts):
+//   - predict: dt_s NaN, infinite, < 0 or > kMaxPredictS, or an input that is neither open
+//     circuit nor a finite Res_u >= 0: rejected (returns false, counted), nothing changes.
+//     dt_s == 0 is accepted and changes nothing.
+//   - After every predict/update: P symmetric; each state's variance capped (P <- D P D with a
+//     diagonal D <= 1, which keeps P positive semi-definite) at (pi rad)^2, (0.01 rad/s)^2,
+//     (0.5 rad)^2, (10 model Res_i)^2; the state clamped to |theta2dot| <= 0.13 rad/s (the wire's
+//     range), |b| <= 0.5 rad (sensor.theta_bias_rad's range) and Res_i in [0.1, 10] x model Res_i.
+//   - Should a step still produce a non-finite state or covariance (it cannot with the guards
+//     above; the fuzz target fuzz/fuzz_estimator_step.cpp checks it), the step is undone,
+//     counted in numeric_faults and diverged() turns true.
+// Cost: one RK4 step and six evaluations of Eq. 9 per substep, a 2x2 solve per update
+// (bench/firmware/estimator_bench.cpp).
+#pragma once
+
+#include <Eigen/Dense>
+#include <cstdint>
+#include <limits>
+
+#include "common/params.hpp"
+#include "common/physics.hpp"
+
+namespace tether::fw {
+
+// One sensor sample at the filter's current time. NaN (or inf) marks a missing component.
+struct Measurement {
+  double theta_rad = std::numeric_limits<double>::quiet_NaN();   // sensed theta2, with bias
+  double rate_rad_s = std::numeric_limits<double>::quiet_NaN();  // sensed theta2-dot
+};
+
+// The innovation test of a sample against the current prediction (nothing is changed).
+struct InnovationTest {
+  int dof = 0;                 // components present: 0 (no data), 1 or 2
+  double nis = 0.0;            // normalised innovation squared (0 when dof = 0)
+  double bound = 0.0;          // chi-square gate for dof (0 when dof = 0)
+  bool consistent = false;     // dof > 0 and nis <= bound
+  double innovation_theta_rad = std::numeric_limits<double>::quiet_NaN();   // NaN if missing
+  double innovation_rate_rad_s = std::numeric_limits<double>::quiet_NaN();
+};
+
+enum class UpdateStatus : uint8_t { NoData, Accepted, Gated };
+const char* to_string(UpdateStatus s);  // "no_data", "accepted", "gated"
+
+struct UpdateResult {
+  UpdateStatus status = UpdateStatus::NoData;
+  InnovationTest test{};
+};
+
+struct EstimatorState {
+  double theta_rad = 0.0;
+  double rate_rad_s = 0.0;
+  double bias_rad = 0.0;
+  double res_i_ohm = 0.0;
+};
+
+struct EstimatorCounters {
+  uint64_t predicts = 0;
+  uint64_t predicts_rejected = 0;  // bad dt or input
+  uint64_t updates = 0;            // samples applied
+  uint64_t gated = 0;              // samples refused by the gate
+  uint64_t no_data = 0;            // update() calls without any component
+  uint64_t numeric_faults = 0;     // steps undone because they produced a non-finite value
+  uint64_t reacquisitions = 0;     // reacquire() calls that widened P
+};
+
+class Estimator {
+ public:
+  using Vec4 = Eigen::Matrix<double, 4, 1>;
+  using Mat4 = Eigen::Matrix<double, 4, 4>;
+  static constexpr double kMaxPredictS = 3600.0;  // longest accepted predict
+  static constexpr double kSubstepS = 1.0;        // longest integration substep
+
+  // Starts at time t0_s (simulation seconds) at x0 with the initial sigmas of `tuning`.
+  // `model` is the controller's Physics (model_physics(p)); the estimator keeps a copy.
+  // `tuning` must pass validate() (common/config.hpp: inside the table's ranges).
+  Estimator(const Physics& model, const EstimatorParams& tuning, double t0_s,
+            const EstimatorState& x0);
+  // x0 from a first sample: theta2 = theta_m (bias 0), theta2dot = rate_m (0 when missing),
+  // Res_i = the model's; theta_m must be finite.
+  static EstimatorState initial_state(const Physics& model, const Measurement& first);
+
+  // Propagates by dt_s with `applied` held (see the guards above). true when done.
+  bool predict(double dt_s, const ResistorInput& applied);
+  // The innovation test of z against the current prediction, without applying it.
+  InnovationTest test(const Measurement& z) const;
+  // Applies z when it passes the gate.
+  UpdateResult update(const Measurement& z);
+  // Re-acquisition (the fault monitor asks for it when samples return after an outage and
+  // disagree with the prediction: the prediction, not the sensor, is then in doubt): P is
+  // scaled by the smallest factor s = 2^j >= 1 (j <= 200) for which z's NIS falls to half its
+  // gate; the state is not touched (the next updates correct it through the gain). Returns s
+  // (1 when z was consistent or has no component).
+  double reacquire(const Measurement& z);
+
+  // The libration estimate (theta2 wrapped, theta2dot): what the control law acts on.
+  TetherState estimate() const { return TetherState{x_(0), x_(1)}; }
+  EstimatorState state() const { return EstimatorState{x_(0), x_(1), x_(2), x_(3)}; }
+  double sigma_theta_rad() const;
+  double sigma_rate_rad_s() const;
+  double sigma_bias_rad() const;
+  double sigma_res_i_ohm() const;
+  double bias_rad() const { return x_(2); }
+  double res_i_ohm() const { return x_(3); }
+  const Mat4& covariance() const { return P_; }
+  double time_s() const { return t_s_; }
+  bool diverged() const { return diverged_; }
+  const EstimatorCounters& counters() const { return c_; }
+  // The chi-square gate for 1 and 2 components.
+  double gate_bound(int dof) const { return dof == 1 ? gate1_ : dof == 2 ? gate2_ : 0.0; }
+
+ private:
+  void substep(double h, const ResistorInput& applied);
+  void condition();  // symmetrize, cap variances, clamp the state
+  bool finite() const;
+
+  Physics ph_;
+  EstimatorParams tune_;
+  double res_i_model_ohm_;
+  double t_s_;
+  Vec4 x_;
+  Mat4 P_;
+  Vec4 q_;     // process noise intensities per second (walk^2)
+  Vec4 pmax_;  // variance caps
+  double r_theta_, r_rate_;
+  double gate1_, gate2_;
+  bool diverged_ = false;
+  EstimatorCounters c_{};
+};
+
+}  // namespace tether::fw

@@ -1,0 +1,119 @@
+// Model-based fault detection and isolation on the estimator's innovations
+// (firmware/estimator.hpp). Pure: no clock, no I/O, no heap; one step() per sample period.
+//
+// Per sample the caller hands in the innovation test of that period's sample against the
+// prediction (Estimator::test: NIS against the chi-square gate for its dof; dof = 0 when no sample
+// or only NaN components arrived) and the predicted 1-sigma of theta2. The monitor says whether
+// the sample may be used (Estimator::update) and what the controller is to do:
+//
+//   health     Trusted   samples are used (each still passes the estimator's gate);
+//              Suspect   the last samples were gated or missing, fewer than
+//                        fdi_persist_samples in a row: this one is not used, the estimator
+//                        predicts only; still "estimating";
+//              Isolated  fdi_persist_samples consecutive samples were gated (cause
+//                        Inconsistent) or missing (cause Missing): no sample is used.
+//   decision   Estimate  health is Trusted or Suspect: the law acts on the estimate;
+//              Coast     Isolated while sigma(theta2) <= fdi_coast_sigma_theta_rad: keep flying
+//                        the maneuver on the prediction (open loop on the estimate);
+//              Safe      Isolated and sigma(theta2) rose above the bound: fall back to SAFE.
+//                        Latched until the sensor is trusted again (the covariance can shrink
+//                        again in predict only near a stable equilibrium; that is no reason to
+//                        leave SAFE).
+//   Recovery   while Isolated every sample is still tested against the prediction (not used);
+//              after fdi_recover_samples consecutive consistent samples the sensor is Trusted
+//              again, and the next samples are used through the normal Kalman update: the
+//              estimate is corrected by K nu, never reset to the sample (each correction is
+//              bounded by the gate: |nu| <= sqrt(bound) sigma_nu). A gated sample resets the
+//              count; a missing one neither counts nor resets it.
+//   Re-acquisition  after an isolation for Missing samples (dropout, frozen plant: the sensor
+//              was never found inconsistent), the first returning sample that is gated makes
+//              the monitor ask for Estimator::reacquire (reacquire = true; once per isolation):
+//              the prediction is what went stale (a stopped plant did not apply the commands the
+//              estimator propagated), so its covariance is widened until that sample is
+//              consistent, and the recovery count proceeds as above. Not covered: a sensor that
+//              returns from an outage already faulty (say biased) is then accepted.
+//
+// Detection latencies, at the defaults (persist 3, recover 30, gate probability 1e-4: NIS bound
+// 18.42 for 2 components, sensor noise 1e-4 rad / 1e-7 rad/s, period 1 s), N = persist:
+//   bias step b           gated from its first sample when |b| > sqrt(18.42) sigma_nu(theta)
+//                         (~4.3e-4 rad = 0.025 deg at steady state): isolated after N samples
+//                         (3 s). Smaller steps pass the gate and are absorbed by the bias
+//                         state (bias_walk) instead: a small slow error, not a fault.
+//   stuck at a value, rate 0   gated at once when the true rate exceeds sqrt(18.42) sigma_nu(rate)
+//                         (~4.5e-7 rad/s; the Fig. 6 maneuver moves at up to 7.6e-5 rad/s) or
+//                         the value is off the prediction: N samples. A tether at rest at that
+//                         value cannot show it (undetectable, and harmless).
+//   hold (frozen at the last reading)  the rate innovation stays ~0; the angle innovation grows
+//                         by |rate| dt per sample: gated after about 4.3 sigma_nu(theta) /
+//                         (|rate| dt) samples, isolated N later (at 7e-5 rad/s: ~6 + 3 s).
+//   noise burst sigma_b   a sample passes the gate with probability ~ 2 * 4.3 sigma_nu / (sqrt(2 pi)
+//                         sigma_b) (0.002 for 0.2 rad): isolated after N samples (3 s),
+//                         and no recovery during the burst (30 consistent in a row).
+//   dropout, NaN, frozen plant (no new samples)  missing: Suspect at once, Isolated after N
+//                         samples (3 s); coasting until sigma(theta2) exceeds the bound.
+//   coast -> SAFE         when sigma(theta2) passes fdi_coast_sigma_theta_rad (1 deg): with the
+//                         default process noise, hours on the Fig. 6 path (measured in
+//                         tests/firmware/fdi_test.cpp).
+//   recovery              fdi_recover_samples consistent samples after the fault clears (30 s).
+#pragma once
+
+#include <cstdint>
+
+#include "common/params.hpp"
+#include "firmware/estimator.hpp"
+
+namespace tether::fw {
+
+enum class SensorHealth : uint8_t { Trusted, Suspect, Isolated };
+enum class FdiDecision : uint8_t { Estimate, Coast, Safe };
+enum class FdiCause : uint8_t { None, Inconsistent, Missing };
+const char* to_string(SensorHealth h);  // "trusted", "suspect", "isolated"
+const char* to_string(FdiDecision d);   // "estimate", "coast", "safe"
+const char* to_string(FdiCause c);      // "none", "inconsistent", "missing"
+
+struct FdiOutput {
+  bool use_sample = false;  // apply this sample (Estimator::update)
+  SensorHealth health = SensorHealth::Trusted;
+  FdiDecision decision = FdiDecision::Estimate;
+  FdiCause cause = FdiCause::None;  // why isolated (None unless Isolated)
+  bool isolated_now = false;        // this step isolated the sensor
+  bool recovered_now = false;       // this step trusted it again
+  bool reacquire = false;           // call Estimator::reacquire(z) before anything else
+  uint32_t bad_streak = 0;          // consecutive gated samples
+  uint32_t missing_streak = 0;      // consecutive periods without a sample
+  uint32_t good_streak = 0;         // consecutive consistent samples while Isolated
+};
+
+struct FdiCounters {
+  uint64_t steps = 0;
+  uint64_t isolations = 0;      // Isolated entries
+  uint64_t recoveries = 0;      // Isolated -> Trusted
+  uint64_t safe_entries = 0;    // Coast -> Safe
+  uint64_t coast_steps = 0;
+  uint64_t safe_steps = 0;
+  uint64_t reacquisitions = 0;
+};
+
+class FaultMonitor {
+ public:
+  // `tuning` must pass validate() (persist and recover >= 1).
+  explicit FaultMonitor(const EstimatorParams& tuning);
+  FdiOutput step(const InnovationTest& test, double sigma_theta_rad);
+
+  SensorHealth health() const { return health_; }
+  FdiDecision decision() const { return decision_; }
+  const FdiCounters& counters() const { return c_; }
+
+ private:
+  uint32_t persist_;
+  uint32_t recover_;
+  double coast_sigma_;
+  SensorHealth health_ = SensorHealth::Trusted;
+  FdiDecision decision_ = FdiDecision::Estimate;
+  FdiCause cause_ = FdiCause::None;
+  uint32_t bad_ = 0, missing_ = 0, good_ = 0;
+  bool reacquired_ = false;  // this isolation has asked for a re-acquisition
+  FdiCounters c_{};
+};
+
+}  // namespace tether::fw

@@ -1,0 +1,397 @@
+// The estimator (firmware/estimator.hpp): consistency (NEES and NIS within their chi-square
+// bounds over seeded runs whose truth has exactly the process and measurement noise the filter
+// assumes), convergence from a wrong initial state, observability of a sensor bias and of a
+// wrong Res_i, NaN and missing samples, the guards; and the paper's law fed the estimate on the
+// truth plant: the Fig. 6 maneuver still settles, and rides through a 50-minute dropout.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdio>
+#include <limits>
+#include <random>
+
+#include <boost/math/distributions/chi_squared.hpp>
+
+#include "common/control.hpp"
+#include "common/equilibria.hpp"
+#include "tests/firmware/estimator_loop.hpp"
+
+namespace tether::fw {
+namespace {
+
+using testing::fig6_params;
+using testing::LoopConfig;
+using testing::LoopRecord;
+using testing::run_loop;
+constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+constexpr double kInf = std::numeric_limits<double>::infinity();
+
+// Time (s) after which |series| stays below tol until the end; the end if it never does.
+double settled_after(const LoopRecord& r, const std::vector<double>& err, double tol) {
+  double last = 0.0;
+  for (size_t i = 0; i < err.size(); ++i) {
+    if (!(std::fabs(err[i]) <= tol)) last = r.t_s[i];
+  }
+  return last;
+}
+
+// ---------------------------------------------------------------- consistency (NEES / NIS)
+
+struct Truth4 {
+  double theta, rate, bias, res_i;
+};
+
+TEST(EstimatorConsistency, MeanNeesAndNisStayInsideTheirChiSquareBoundsOverSeededRuns) {
+  // The truth is the filter's own process model with its noise: Eq. 9 (RK4, 1 s) under the
+  // Fig. 6 law on the true state, plus w ~ N(0, Q h) on all four states each step, the sensor
+  // with v ~ N(0, R); the initial error drawn from P0. 40 runs of 3 h.
+  Params p = fig6_params();
+  // Process noise large enough to matter against the dynamics over the run.
+  p.estimator.rate_walk_rad_s_sqrt_s = 1e-7;
+  p.estimator.bias_walk_rad_sqrt_s = 1e-6;
+  p.estimator.res_i_walk_ohm_sqrt_s = 1e-2;
+  p.estimator.init_bias_sigma_rad = 0.01;
+  p.estimator.init_res_i_sigma_ohm = 2.0;
+  const EstimatorParams& e = p.estimator;
+  const Physics ph = model_physics(p);
+  const double res_i0 = ph.derived().res_i_ohm;
+  const double target = deg_to_rad(-14.08);
+  const ControlGains g = ControlGains::from(1.0, 1.7e-4);
+  constexpr int kRuns = 40;
+  constexpr int kSteps = 3 * 3600;
+  std::vector<double> nees_sum(kSteps, 0.0), nis_sum(kSteps, 0.0);
+  std::vector<int> nis_n(kSteps, 0);
+  int gated = 0;
+  for (int run = 0; run < kRuns; ++run) {
+    std::mt19937_64 rng(1000 + run);
+    std::normal_distribution<double> n01(0.0, 1.0);
+    const double from = deg_to_rad(-82.82);
+    const double q[4] = {e.theta_walk_rad_sqrt_s, e.rate_walk_rad_s_sqrt_s,
+                         e.bias_walk_rad_sqrt_s, e.res_i_walk_ohm_sqrt_s};
+    const EstimatorState x0{from, 0.0, 0.0, res_i0};
+    Truth4 tr{from + e.init_theta_sigma_rad * n01(rng), e.init_rate_sigma_rad_s * n01(rng),
+              e.init_bias_sigma_rad * n01(rng), res_i0 + e.init_res_i_sigma_ohm * n01(rng)};
+    Estimator est(ph, e, 0.0, x0);
+    ResistorInput u = plant::equilibrium_input(ph, from);
+    for (int k = 0; k < kSteps; ++k) {
+      const double t = k;
+      const Measurement z{wrap_angle_rad(tr.theta + tr.bias) + e.theta_noise_rad * n01(rng),
+                          tr.rate + e.rate_noise_rad_s * n01(rng)};
+      const UpdateResult ur = est.update(z);
+      if (ur.status == UpdateStatus::Gated) ++gated;
+      nis_sum[k] += ur.test.nis;
+      ++nis_n[k];
+      const EstimatorState s = est.state();
+      Estimator::Vec4 err(wrap_angle_rad(s.theta_rad - tr.theta), s.rate_rad_s - tr.rate,
+                          s.bias_rad - tr.bias, s.res_i_ohm - tr.res_i);
+      nees_sum[k] += err.dot(est.covariance().ldlt().solve(err));
+      u = control_law(ph, t, TetherState{tr.theta, tr.rate}, target, g).command;
+      // Truth step: the filter's process model (conductance 1/(Res_u + Res_i_true)) + noise.
+      ResistorInput ut = u;
+      if (!ut.open_circuit) ut.res_u_ohm += tr.res_i - res_i0;
+      const TetherState xn = rk4_step(ph, t, TetherState{tr.theta, tr.rate}, ut, 1.0);
+      tr.theta = xn.theta_rad + q[0] * n01(rng);
+      tr.rate = xn.rate_rad_s + q[1] * n01(rng);
+      tr.bias += q[2] * n01(rng);
+      tr.res_i += q[3] * n01(rng);
+      ASSERT_TRUE(est.predict(1.0, u));
+    }
+    ASSERT_FALSE(est.diverged());
+  }
+  // Per time step, the run-averaged NEES ~ chi2(4 R)/R: count the steps outside its 99 %
+  // interval (expected 1 %), and the grand mean against 4.
+  const boost::math::chi_squared nees_dist(4.0 * kRuns), nis_dist(2.0 * kRuns);
+  const double lo4 = boost::math::quantile(nees_dist, 0.005) / kRuns;
+  const double hi4 = boost::math::quantile(nees_dist, 0.995) / kRuns;
+  const double lo2 = boost::math::quantile(nis_dist, 0.005) / kRuns;
+  const double hi2 = boost::math::quantile(nis_dist, 0.995) / kRuns;
+  int nees_out = 0, nis_out = 0;
+  double nees_mean = 0.0, nis_mean = 0.0;
+  for (int k = 0; k < kSteps; ++k) {
+    const double a = nees_sum[k] / kRuns, b = nis_sum[k] / nis_n[k];
+    nees_out += (a < lo4 || a > hi4);
+    nis_out += (b < lo2 || b > hi2);
+    nees_mean += a / kSteps;
+    nis_mean += b / kSteps;
+  }
+  std::printf("NEES: mean %.3f (4 dof), %d of %d steps outside [%.2f, %.2f]; NIS: mean %.3f (2 dof), "
+              "%d outside [%.2f, %.2f]; gated %d of %d samples\n",
+              nees_mean, nees_out, kSteps, lo4, hi4, nis_mean, nis_out, lo2, hi2, gated,
+              kRuns * kSteps);
+  EXPECT_NEAR(nees_mean, 4.0, 0.4);
+  EXPECT_NEAR(nis_mean, 2.0, 0.2);
+  EXPECT_LT(nees_out, kSteps * 5 / 100) << "expected ~1 % of the steps outside the 99 % interval";
+  EXPECT_LT(nis_out, kSteps * 5 / 100);
+  EXPECT_LT(gated, kRuns * kSteps / 1000);
+}
+
+// ---------------------------------------------------------------- the truth plant runs
+
+TEST(EstimatorConvergence, FromAWrongInitialStateTheEstimateConvergesDuringTheManeuver) {
+  LoopConfig cfg;
+  cfg.p = fig6_params();
+  cfg.duration_s = 6 * 3600.0;
+  cfg.law_on_estimate = false;
+  cfg.have_x0 = true;
+  // 1 deg and 2e-5 rad/s off, Res_i 5 ohm off (the truth is the model).
+  cfg.x0 = EstimatorState{deg_to_rad(-82.82 + 1.0), 2e-5, 0.0,
+                          model_physics(cfg.p).derived().res_i_ohm + 5.0};
+  const LoopRecord r = run_loop(cfg);
+  ASSERT_FALSE(r.diverged);
+  const double t_theta1 = settled_after(r, r.theta_err, deg_to_rad(0.1));
+  const double t_theta = settled_after(r, r.theta_err, deg_to_rad(0.01));
+  std::vector<double> rate_err(r.t_s.size()), res_err(r.t_s.size());
+  for (size_t i = 0; i < r.t_s.size(); ++i) {
+    rate_err[i] = r.rate_hat[i] - r.rate_true[i];
+    res_err[i] = r.res_i_hat[i] - model_physics(cfg.p).derived().res_i_ohm;
+  }
+  const double t_rate = settled_after(r, rate_err, 1e-7);
+  const double t_res = settled_after(r, res_err, 0.5);
+  int outside_3sigma = 0;
+  for (size_t i = 0; i < r.t_s.size(); ++i) {
+    outside_3sigma += std::fabs(r.theta_err[i]) > 3.0 * r.sigma_theta[i];
+  }
+  std::printf("wrong start: theta within 0.1 deg after %.0f s, within 0.01 deg after %.0f s, rate "
+              "within 1e-7 rad/s after %.0f s, Res_i within 0.5 ohm after %.0f s; final Res_i "
+              "error %.3f ohm; |theta error| > 3 sigma in %d of %zu samples\n",
+              t_theta1, t_theta, t_rate, t_res, res_err.back(), outside_3sigma, r.t_s.size());
+  EXPECT_LT(t_theta1, 3600.0);
+  EXPECT_LT(t_theta, 5 * 3600.0);
+  EXPECT_LT(outside_3sigma, static_cast<int>(r.t_s.size() / 100)) << "the sigma it reports holds";
+  EXPECT_LT(t_rate, 3600.0);
+  EXPECT_LT(t_res, 6 * 3600.0 - 600.0);
+  EXPECT_LT(r.sigma_theta.back(), deg_to_rad(0.01));
+}
+
+TEST(EstimatorObservability, ATwoDegreeBiasPresentFromTheStartIsEstimated) {
+  LoopConfig cfg;
+  cfg.p = fig6_params();
+  cfg.p.sensor.theta_bias_rad = deg_to_rad(2.0);
+  cfg.duration_s = 25 * 3600.0;
+  cfg.law_on_estimate = true;  // the estimator starts from the biased first sample
+  const LoopRecord r = run_loop(cfg);
+  ASSERT_FALSE(r.diverged);
+  std::vector<double> bias_err(r.t_s.size());
+  for (size_t i = 0; i < r.t_s.size(); ++i) bias_err[i] = r.bias_hat[i] - deg_to_rad(2.0);
+  const double t01 = settled_after(r, bias_err, deg_to_rad(0.1));
+  const double t001 = settled_after(r, bias_err, deg_to_rad(0.01));
+  std::printf("2 deg bias: within 0.1 deg after %.0f s, within 0.01 deg after %.0f s, final error "
+              "%.5f deg; maneuver settles at %.2f h, final %.4f deg\n",
+              t01, t001, rad_to_deg(bias_err.back()), r.settle_s / 3600.0,
+              rad_to_deg(r.theta_true.back()));
+  EXPECT_LT(t01, 3 * 3600.0);
+  EXPECT_LT(t001, 8 * 3600.0);
+  EXPECT_LT(std::fabs(rad_to_deg(bias_err.back())), 0.002);
+  // The law on the estimate is not fooled by the bias (the raw-sample law ends 2 deg off):
+  // the tether ends near the target. Near -14 deg Eq. 13 turns an estimate error d into a
+  // steady offset of about 3 omega^2 cos(2 theta) / wn^2 = 80 d, so the residual 0.0005 deg
+  // of the bias estimate shows as a few hundredths of a degree.
+  EXPECT_NEAR(rad_to_deg(r.theta_true.back()), -14.08, 0.1);
+  LoopConfig clean = cfg;
+  clean.p.sensor.theta_bias_rad = 0.0;
+  const double dev = testing::max_deviation_deg(r, run_loop(clean));
+  std::printf("2 deg bias: largest deviation from the fault-free path %.4f deg\n", dev);
+  EXPECT_LT(dev, 2.0) << "goal: <= 2 deg (the raw-sample law: 19.7 deg)";
+  EXPECT_EQ(r.fdi.isolations, 0u);
+}
+
+TEST(EstimatorObservability, ResIIsEstimatedWhenTheTruthResistivityIs20PercentOff) {
+  LoopConfig cfg;
+  cfg.p = fig6_params();
+  cfg.p.tether.resistivity_ohm_m *= 1.2;  // truth Res_i 52.33 ohm, the model's 43.61
+  cfg.duration_s = 25 * 3600.0;
+  cfg.law_on_estimate = true;
+  cfg.correct_res_i = true;  // Eq. 13 with the estimated Res_i
+  const LoopRecord r = run_loop(cfg);
+  ASSERT_FALSE(r.diverged);
+  const double truth = truth_physics(cfg.p).derived().res_i_ohm;
+  std::vector<double> err(r.t_s.size());
+  for (size_t i = 0; i < r.t_s.size(); ++i) err[i] = r.res_i_hat[i] - truth;
+  const double t1 = settled_after(r, err, 1.0);
+  const double t01 = settled_after(r, err, 0.1);
+  std::printf("Res_i 20 %% off (truth %.3f ohm): within 1 ohm after %.0f s, within 0.1 ohm after "
+              "%.0f s, final error %.4f ohm; maneuver settles at %.2f h, final %.4f deg\n",
+              truth, t1, t01, err.back(), r.settle_s / 3600.0, rad_to_deg(r.theta_true.back()));
+  EXPECT_LT(t1, 6 * 3600.0);
+  EXPECT_LT(std::fabs(err.back()), 0.1);
+  EXPECT_NEAR(rad_to_deg(r.theta_true.back()), -14.08, 0.01);
+  EXPECT_EQ(r.fdi.isolations, 0u);
+}
+
+// ---------------------------------------------------------------- NaN, missing, guards
+
+Estimator make_estimator() {
+  const Params p = fig6_params();
+  const Physics ph = model_physics(p);
+  return Estimator(ph, p.estimator, 0.0,
+                   EstimatorState{deg_to_rad(-82.82), 0.0, 0.0, ph.derived().res_i_ohm});
+}
+
+TEST(EstimatorSamples, ASampleWithoutAnyComponentIsPredictOnlyAndChangesNothing) {
+  Estimator est = make_estimator();
+  const EstimatorState before = est.state();
+  const Estimator::Mat4 P = est.covariance();
+  for (const Measurement z : {Measurement{}, Measurement{kNaN, kNaN}, Measurement{kInf, -kInf},
+                              Measurement{kNaN, kInf}}) {
+    const UpdateResult r = est.update(z);
+    EXPECT_EQ(r.status, UpdateStatus::NoData);
+    EXPECT_EQ(r.test.dof, 0);
+  }
+  EXPECT_EQ(est.state().theta_rad, before.theta_rad);
+  EXPECT_EQ(est.state().bias_rad, before.bias_rad);
+  EXPECT_EQ(est.covariance(), P);
+  EXPECT_EQ(est.counters().no_data, 4u);
+  EXPECT_EQ(est.counters().updates, 0u);
+}
+
+TEST(EstimatorSamples, AMissingComponentGivesAOneDofUpdateWithTheOtherChannel) {
+  Estimator est = make_estimator();
+  const double s_rate = est.sigma_rate_rad_s();
+  const double s_theta = est.sigma_theta_rad();
+  UpdateResult r = est.update(Measurement{kNaN, 1e-6});  // rate only
+  EXPECT_EQ(r.status, UpdateStatus::Accepted);
+  EXPECT_EQ(r.test.dof, 1);
+  EXPECT_NEAR(r.test.bound, 15.137, 1e-3) << "chi-square 1 dof at 1e-4";
+  EXPECT_LT(est.sigma_rate_rad_s(), 0.1 * s_rate);
+  EXPECT_EQ(est.sigma_theta_rad(), s_theta) << "a rate sample alone says nothing about theta yet";
+  r = est.update(Measurement{deg_to_rad(-82.8), kNaN});  // angle only
+  EXPECT_EQ(r.status, UpdateStatus::Accepted);
+  EXPECT_EQ(r.test.dof, 1);
+  EXPECT_LT(est.sigma_theta_rad(), s_theta);
+  r = est.update(Measurement{deg_to_rad(-82.8), 1e-6});
+  EXPECT_EQ(r.test.dof, 2);
+  EXPECT_NEAR(r.test.bound, 18.421, 1e-3) << "chi-square 2 dof at 1e-4";
+}
+
+TEST(EstimatorSamples, AnAngleNearPlusMinusPiIsComparedWrapped) {
+  const Params p = fig6_params();
+  const Physics ph = model_physics(p);
+  Estimator est(ph, p.estimator, 0.0, EstimatorState{3.14159, 0.0, 0.0, ph.derived().res_i_ohm});
+  const InnovationTest t = est.test(Measurement{-3.14159, 0.0});
+  EXPECT_NEAR(t.innovation_theta_rad, 2.0 * 3.14159265358979 - 2.0 * 3.14159, 1e-9);
+  EXPECT_TRUE(t.consistent);
+}
+
+TEST(EstimatorSamples, AnOutrageousSampleIsGatedAndChangesNothing) {
+  Estimator est = make_estimator();
+  for (int k = 0; k < 100; ++k) {  // settle the covariance on good samples at rest
+    est.update(Measurement{deg_to_rad(-82.82), 0.0});
+    est.predict(1.0, plant::equilibrium_input(model_physics(fig6_params()), deg_to_rad(-82.82)));
+  }
+  const EstimatorState before = est.state();
+  for (const Measurement z : {Measurement{deg_to_rad(-70.0), 0.0}, Measurement{10.0, 0.0},
+                              Measurement{deg_to_rad(-82.82), 1e300}}) {
+    const UpdateResult r = est.update(z);
+    EXPECT_EQ(r.status, UpdateStatus::Gated);
+    EXPECT_FALSE(r.test.consistent);
+  }
+  EXPECT_EQ(est.state().theta_rad, before.theta_rad);
+  EXPECT_EQ(est.counters().gated, 3u);
+}
+
+TEST(EstimatorPredict, RejectsNonFiniteNegativeAndTooLongStepsAndInvalidInputs) {
+  Estimator est = make_estimator();
+  const EstimatorState before = est.state();
+  const ResistorInput ok{false, 101.0};
+  EXPECT_FALSE(est.predict(kNaN, ok));
+  EXPECT_FALSE(est.predict(kInf, ok));
+  EXPECT_FALSE(est.predict(-1.0, ok));
+  EXPECT_FALSE(est.predict(Estimator::kMaxPredictS * 1.001, ok));
+  EXPECT_FALSE(est.predict(1.0, ResistorInput{false, kNaN}));
+  EXPECT_FALSE(est.predict(1.0, ResistorInput{false, -1.0}));
+  EXPECT_FALSE(est.predict(1.0, ResistorInput{false, kInf}));
+  EXPECT_EQ(est.counters().predicts_rejected, 7u);
+  EXPECT_EQ(est.time_s(), 0.0);
+  EXPECT_EQ(est.state().theta_rad, before.theta_rad);
+  EXPECT_TRUE(est.predict(0.0, ok));
+  EXPECT_EQ(est.time_s(), 0.0);
+  EXPECT_TRUE(est.predict(1.0, ResistorInput{true, 0.0}));  // open circuit
+  EXPECT_TRUE(est.predict(Estimator::kMaxPredictS, ok));    // one hour in 1 s substeps
+  EXPECT_EQ(est.time_s(), 1.0 + Estimator::kMaxPredictS);
+  EXPECT_FALSE(est.diverged());
+}
+
+TEST(EstimatorPredict, WithoutNoiseThePredictionIsThePlantsOwnStep) {
+  // Res_i estimate = the model's: the state follows rk4_step exactly, so a coasting estimator on
+  // a perfect model does not drift from the plant at all.
+  const Params p = fig6_params();
+  const Physics ph = model_physics(p);
+  Estimator est(ph, p.estimator, 0.0,
+                EstimatorState{deg_to_rad(-60.0), 3e-5, 0.0, ph.derived().res_i_ohm});
+  TetherState x{deg_to_rad(-60.0), 3e-5};
+  const ResistorInput u{false, 300.0};
+  for (int k = 0; k < 3000; ++k) {
+    x = rk4_step(ph, k, x, u, 1.0);
+    ASSERT_TRUE(est.predict(1.0, u));
+  }
+  EXPECT_NEAR(est.estimate().theta_rad, wrap_angle_rad(x.theta_rad), 1e-12);
+  EXPECT_NEAR(est.estimate().rate_rad_s, x.rate_rad_s, 1e-15);
+}
+
+TEST(EstimatorPredict, TheCovarianceGrowsInPredictAndStaysSymmetric) {
+  Estimator est = make_estimator();
+  const ResistorInput u{false, 101.138};
+  double last = est.sigma_theta_rad();
+  for (int k = 0; k < 50; ++k) {
+    ASSERT_TRUE(est.predict(600.0, u));
+    const Estimator::Mat4& P = est.covariance();
+    EXPECT_EQ(P, P.transpose());
+    EXPECT_GE(Eigen::SelfAdjointEigenSolver<Estimator::Mat4>(P).eigenvalues().minCoeff(),
+              -1e-12 * P.norm());
+    last = est.sigma_theta_rad();
+  }
+  EXPECT_GT(last, 0.01);
+  EXPECT_LE(est.sigma_theta_rad(), 3.1415927) << "capped at pi";
+}
+
+// ---------------------------------------------------------------- the law on the estimate
+
+TEST(EstimatorClosedLoop, Fig6SettlesWithTheLawActingOnTheEstimate) {
+  LoopConfig cfg;
+  cfg.p = fig6_params();
+  const LoopRecord r = run_loop(cfg);
+  ASSERT_FALSE(r.diverged);
+  double worst_err = 0.0;
+  for (double e : r.theta_err) worst_err = std::fmax(worst_err, std::fabs(e));
+  std::printf("Fig. 6 on the estimate: settles (0.1 deg) at %.3f h, final %.4f deg, Res_u %.1f .. "
+              "%.1f ohm, largest |theta_hat - theta| %.5f deg, %llu gated\n",
+              r.settle_s / 3600.0, rad_to_deg(r.theta_true.back()), r.min_cmd, r.max_cmd,
+              rad_to_deg(worst_err), static_cast<unsigned long long>(r.est.gated));
+  EXPECT_NEAR(r.settle_s / 3600.0, 14.4, 0.5) << "reference: within 0.1 deg after 14.4 h";
+  EXPECT_NEAR(rad_to_deg(r.theta_true.back()), -14.08, 0.01);
+  EXPECT_GT(r.min_cmd, 100.0) << "reference 106.5 .. 545.4 ohm";
+  EXPECT_LT(r.max_cmd, 546.0);
+  EXPECT_EQ(r.saturated_s, 0.0);
+  EXPECT_EQ(r.fdi.isolations, 0u);
+}
+
+TEST(EstimatorClosedLoop, RidesThroughAFiftyMinuteDropoutOnItsPrediction) {
+  LoopConfig clean;
+  clean.p = fig6_params();
+  LoopConfig faulty = clean;
+  faulty.inject = [](plant::Plant& pl, double t) {
+    if (t == 10000.0) pl.set_sensor_fault(plant::SensorFault::Dropout, 0.0, 3000.0);
+  };
+  const LoopRecord a = run_loop(clean);
+  const LoopRecord b = run_loop(faulty);
+  ASSERT_FALSE(b.diverged);
+  const double dev = testing::max_deviation_deg(a, b);
+  double sigma_end = 0.0;
+  for (size_t i = 0; i < b.t_s.size(); ++i) {
+    if (b.t_s[i] < 13000.0) sigma_end = b.sigma_theta[i];
+  }
+  std::printf("50-min dropout: largest deviation from the fault-free path %.5f deg; sigma(theta) "
+              "at its end %.5f deg; coasted %llu s, SAFE %llu s; settles at %.3f h, final %.4f deg\n",
+              dev, rad_to_deg(sigma_end), static_cast<unsigned long long>(b.fdi.coast_steps),
+              static_cast<unsigned long long>(b.fdi.safe_steps), b.settle_s / 3600.0,
+              rad_to_deg(b.theta_true.back()));
+  EXPECT_LT(dev, 1.0) << "goal: <= 1 deg";
+  EXPECT_EQ(b.fdi.safe_entries, 0u);
+  EXPECT_GE(b.fdi.coast_steps, 2990u);
+  EXPECT_EQ(b.fdi.recoveries, 1u);
+  EXPECT_NEAR(b.settle_s / 3600.0, 14.4, 0.5);
+  EXPECT_NEAR(rad_to_deg(b.theta_true.back()), -14.08, 0.01);
+}
+
+}  // namespace
+}  // namespace tether::fw
