@@ -69,14 +69,17 @@ double Estimator::sigma_res_i_ohm() const { return std::sqrt(P_(3, 3)); }
 bool Estimator::finite() const { return x_.allFinite() && P_.allFinite(); }
 
 void Estimator::condition() {
-  P_ = 0.5 * (P_ + P_.transpose()).eval();
   Vec4 d;
   for (int i = 0; i < 4; ++i) {
     const double v = P_(i, i);
     d(i) = v > pmax_(i) ? std::sqrt(pmax_(i) / v) : 1.0;
-    if (!(v >= 0.0)) P_(i, i) = 0.0;  // rounding below zero on a degenerate axis
+    if (v < 0.0) {  // rounding below zero on a degenerate axis: that axis is known exactly
+      P_.row(i).setZero();
+      P_.col(i).setZero();
+    }
   }
-  if ((d.array() < 1.0).any()) P_ = d.asDiagonal() * P_ * d.asDiagonal();
+  if ((d.array() < 1.0).any()) P_ = (d.asDiagonal() * P_ * d.asDiagonal()).eval();
+  P_ = (0.5 * (P_ + P_.transpose())).eval();
   x_(0) = wrap_angle_rad(x_(0));
   x_(1) = std::clamp(x_(1), -kRateMax, kRateMax);
   x_(2) = std::clamp(x_(2), -kBiasMax, kBiasMax);

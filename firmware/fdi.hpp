@@ -34,7 +34,11 @@
 //              returns from an outage already faulty (say biased) is then accepted.
 //
 // Detection latencies, at the defaults (persist 3, recover 30, gate probability 1e-4: NIS bound
-// 18.42 for 2 components, sensor noise 1e-4 rad / 1e-7 rad/s, period 1 s), N = persist:
+// 18.42 for 2 components, sensor noise 1e-4 rad / 1e-7 rad/s, period 1 s), N = persist; "N
+// samples" = isolated on the N-th faulty sample, N - 1 periods after the first. Measured on the
+// Fig. 6 maneuver with the fault at 10000 s (tests/firmware/fdi_test.cpp): bias step 10 deg,
+// stuck at a value, noise burst 0.2 rad, out of range, dropout: isolated 2 s after the onset;
+// hold: 7 s; frozen plant: 2 s; trusted again 29 s after the first clean sample.
 //   bias step b           gated from its first sample when |b| > sqrt(18.42) sigma_nu(theta)
 //                         (~4.3e-4 rad = 0.025 deg at steady state): isolated after N samples
 //                         (3 s). Smaller steps pass the gate and are absorbed by the bias

@@ -1,0 +1,94 @@
+// Cost of the state estimator's step (firmware/estimator.hpp): ns per predict (1 s, one RK4
+// substep with its Jacobian and covariance propagation), per update (2-component Kalman update)
+// and per control cycle (test + fault monitor + update + predict), beside the RK4 plant step
+// and the Eq. 13 law measured in the same run as baselines.
+#include <benchmark/benchmark.h>
+
+#include <cstdint>
+
+#include "common/control.hpp"
+#include "common/physics.hpp"
+#include "firmware/estimator.hpp"
+#include "firmware/fdi.hpp"
+
+namespace tether::fw {
+namespace {
+
+Estimator make(const Physics& ph) {
+  return Estimator(ph, EstimatorParams{}, 0.0,
+                   EstimatorState{deg_to_rad(-60.0), 3e-5, 0.0, ph.derived().res_i_ohm});
+}
+
+void BM_Rk4PlantStepBaseline(benchmark::State& state) {
+  const Physics ph(Params{});
+  const ResistorInput u{false, 300.0};
+  TetherState x{deg_to_rad(-60.0), 3e-5};
+  double t = 0.0;
+  for (auto _ : state) {
+    x = rk4_step(ph, t, x, u, 1.0);
+    t += 1.0;
+    benchmark::DoNotOptimize(x);
+  }
+}
+BENCHMARK(BM_Rk4PlantStepBaseline);
+
+void BM_EstimatorPredict(benchmark::State& state) {
+  const Physics ph(Params{});
+  Estimator est = make(ph);
+  const ResistorInput u{false, 300.0};
+  for (auto _ : state) {
+    benchmark::DoNotOptimize(est.predict(1.0, u));
+    benchmark::ClobberMemory();
+  }
+}
+BENCHMARK(BM_EstimatorPredict);
+
+void BM_EstimatorUpdate(benchmark::State& state) {
+  const Physics ph(Params{});
+  Estimator est = make(ph);
+  const Measurement z{deg_to_rad(-60.0), 3e-5};
+  for (auto _ : state) {
+    benchmark::DoNotOptimize(est.update(z));
+    benchmark::ClobberMemory();
+  }
+}
+BENCHMARK(BM_EstimatorUpdate);
+
+// One control cycle of the estimator: innovation test, fault monitor, update, predict.
+void BM_EstimatorPredictUpdateCycle(benchmark::State& state) {
+  const Physics ph(Params{});
+  Estimator est = make(ph);
+  FaultMonitor fdi{EstimatorParams{}};
+  const ResistorInput u{false, 300.0};
+  uint64_t used = 0;
+  for (auto _ : state) {
+    // The sample: the prediction itself plus a small offset (always consistent, always used).
+    const EstimatorState s = est.state();
+    const Measurement z{s.theta_rad + s.bias_rad + 1e-5, s.rate_rad_s + 1e-8};
+    const FdiOutput o = fdi.step(est.test(z), est.sigma_theta_rad());
+    if (o.use_sample) {
+      benchmark::DoNotOptimize(est.update(z));
+      ++used;
+    }
+    benchmark::DoNotOptimize(est.predict(1.0, u));
+  }
+  state.counters["used_fraction"] =
+      static_cast<double>(used) / static_cast<double>(state.iterations());
+}
+BENCHMARK(BM_EstimatorPredictUpdateCycle);
+
+void BM_ControlLawBaseline(benchmark::State& state) {
+  const Physics ph(Params{});
+  const ControlGains g = ControlGains::from(1.0, 1.7e-4);
+  TetherState x{deg_to_rad(-60.0), 1e-5};
+  for (auto _ : state) {
+    benchmark::DoNotOptimize(control_law(ph, 0.0, x, deg_to_rad(-14.08), g));
+    benchmark::ClobberMemory();
+  }
+}
+BENCHMARK(BM_ControlLawBaseline);
+
+}  // namespace
+}  // namespace tether::fw
+
+BENCHMARK_MAIN();

@@ -1,0 +1,145 @@
+// libFuzzer target: the state estimator (firmware/estimator.hpp) and its fault monitor
+// (firmware/fdi.hpp) driven by odd inputs: samples with NaN, inf, huge and out-of-range
+// components, predicts with NaN, inf, negative, zero and huge dt and odd resistances, open
+// circuit, re-acquisitions; the tuning itself drawn from the parameter table's ranges.
+// Input: a tuning header (see below), then records of 1 op byte + payload
+// (fuzz_input.hpp Cursor; ends when the input does):
+//   op % 4 == 0: predict(dt, input)     dt and Res_u odd or plausible by the op's high bits
+//   op % 4 == 1: update(sample)
+//   op % 4 == 2: one control cycle: test -> FaultMonitor::step -> reacquire/update -> predict
+//   op % 4 == 3: reacquire(sample)
+// Oracles (the header's contracts): the state and the covariance stay finite; the covariance
+// stays symmetric (exactly: it is symmetrized) and positive semi-definite (smallest eigenvalue
+// >= -1e-9 of the largest); each variance stays within its cap; the estimator never reports
+// itself diverged (no numeric fault); a rejected predict changes nothing; the filter's time
+// never decreases; the monitor never uses an inconsistent sample.
+// fuzz-link: tether_fw
+#include <Eigen/Eigenvalues>
+#include <cmath>
+#include <numbers>
+
+#include "common/params.hpp"
+#include "common/physics.hpp"
+#include "firmware/estimator.hpp"
+#include "firmware/fdi.hpp"
+#include "fuzz/codec_fuzz.hpp"
+#include "fuzz/fuzz_input.hpp"
+
+using namespace tether;
+using namespace tether::fw;
+using tether::fuzz::Cursor;
+using tether::fuzz::odd_value;
+using tether::fuzz::scaled;
+
+namespace {
+
+// A tuning value inside [lo, hi] (log-uniform for positive ranges spanning decades).
+double tuned(uint16_t raw, double lo, double hi) {
+  const double f = static_cast<double>(raw) / 65535.0;
+  if (lo > 0.0 && hi / lo > 100.0) return lo * std::pow(hi / lo, f);
+  return lo + (hi - lo) * f;
+}
+
+void check(const Estimator& est, double res_i_model) {
+  const Estimator::Mat4& P = est.covariance();
+  can::fuzz::require(!est.diverged());
+  can::fuzz::require(est.counters().numeric_faults == 0);
+  const EstimatorState s = est.state();
+  can::fuzz::require(std::isfinite(s.theta_rad) && std::isfinite(s.rate_rad_s) &&
+                     std::isfinite(s.bias_rad) && std::isfinite(s.res_i_ohm));
+  can::fuzz::require(P.allFinite());
+  can::fuzz::require(P == P.transpose());
+  const double caps[4] = {std::numbers::pi * std::numbers::pi, 1e-4, 0.25,
+                          100.0 * res_i_model * res_i_model};
+  for (int i = 0; i < 4; ++i) {
+    can::fuzz::require(P(i, i) >= 0.0 && P(i, i) <= caps[i] * (1.0 + 1e-12));
+  }
+  const Eigen::SelfAdjointEigenSolver<Estimator::Mat4> eig(P, Eigen::EigenvaluesOnly);
+  const double big = eig.eigenvalues().cwiseAbs().maxCoeff();
+  can::fuzz::require(eig.eigenvalues().minCoeff() >= -1e-9 * big);
+  can::fuzz::require(s.theta_rad > -std::numbers::pi - 1e-12 && s.theta_rad <= std::numbers::pi);
+}
+
+}  // namespace
+
+extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
+  static const Params params{};
+  static const Physics ph = model_physics(params);
+  const double res_i_model = ph.derived().res_i_ohm;
+  Cursor in{data, size};
+  // Tuning header: 11 x uint16 (one per real parameter), 2 x uint8 (counts).
+  EstimatorParams e;
+  uint16_t t[11] = {};
+  uint8_t persist = 3, recover = 30;
+  if (in.take(t, sizeof t) && in.get(persist) && in.get(recover)) {
+    e.theta_walk_rad_sqrt_s = tuned(t[0], 0.0, 1e-2);
+    e.rate_walk_rad_s_sqrt_s = tuned(t[1], 0.0, 1e-4);
+    e.bias_walk_rad_sqrt_s = tuned(t[2], 0.0, 1e-2);
+    e.res_i_walk_ohm_sqrt_s = tuned(t[3], 0.0, 10.0);
+    e.theta_noise_rad = tuned(t[4], 1e-8, 0.5);
+    e.rate_noise_rad_s = tuned(t[5], 1e-11, 1e-2);
+    e.init_theta_sigma_rad = tuned(t[6], 1e-8, 3.2);
+    e.init_rate_sigma_rad_s = tuned(t[7], 1e-11, 1e-2);
+    e.init_bias_sigma_rad = tuned(t[8], 1e-8, 0.5);
+    e.init_res_i_sigma_ohm = tuned(t[9], 1e-6, 1e3);
+    e.gate_false_alarm = tuned(t[10], 1e-12, 0.1);
+    e.fdi_persist_samples = 1u + persist % 20u;
+    e.fdi_recover_samples = 1u + recover % 60u;
+  }
+  uint32_t a0 = 0, b0 = 0;
+  in.get(a0);
+  in.get(b0);
+  Estimator est(ph, e, 0.0,
+                EstimatorState{scaled(a0, -3.1, 3.1), scaled(b0, -3e-4, 3e-4), 0.0, res_i_model});
+  FaultMonitor fdi(e);
+  check(est, res_i_model);
+  auto sample = [&](uint8_t sel, uint32_t a, uint32_t b) {
+    Measurement z;
+    z.theta_rad = (sel & 0x08) ? odd_value(sel, a, -20.0, 20.0) : scaled(a, -3.2, 3.2);
+    z.rate_rad_s = (sel & 0x10) ? odd_value(sel >> 2, b, -1e300, 1e300) : scaled(b, -1e-3, 1e-3);
+    return z;
+  };
+  for (int guard = 0; guard < 256; ++guard) {
+    uint8_t op = 0, sel = 0;
+    uint32_t a = 0, b = 0;
+    if (!in.get(op) || !in.get(sel) || !in.get(a) || !in.get(b)) break;
+    const double t_before = est.time_s();
+    switch (op % 4) {
+      case 0:
+      case 2: {
+        if (op % 4 == 2) {
+          const Measurement z = sample(sel, a, b);
+          const InnovationTest it = est.test(z);
+          const FdiOutput o = fdi.step(it, est.sigma_theta_rad());
+          if (o.reacquire) est.reacquire(z);
+          if (o.use_sample) {
+            can::fuzz::require(it.consistent);
+            est.update(z);
+          }
+        }
+        const double dt = (op & 0x10) ? odd_value(op >> 5, a, -10.0, 2.0 * Estimator::kMaxPredictS)
+                                      : scaled(a, 0.0, 10.0);
+        ResistorInput u;
+        u.open_circuit = (op & 0x40) != 0 && (sel & 1) != 0;
+        u.res_u_ohm = (op & 0x20) ? odd_value(sel >> 1, b, -1e3, 2e5) : scaled(b, 0.0, 1e5);
+        const EstimatorState before = est.state();
+        const Estimator::Mat4 P_before = est.covariance();
+        const bool ok = est.predict(dt, u);
+        if (!ok) {
+          can::fuzz::require(est.state().theta_rad == before.theta_rad &&
+                             est.covariance() == P_before && est.time_s() == t_before);
+        }
+        break;
+      }
+      case 1:
+        est.update(sample(sel, a, b));
+        break;
+      case 3:
+        can::fuzz::require(est.reacquire(sample(sel, a, b)) >= 1.0);
+        break;
+    }
+    can::fuzz::require(est.time_s() >= t_before);
+    check(est, res_i_model);
+  }
+  return 0;
+}
