@@ -542,7 +542,8 @@ TEST(CliParams, ListsEachParametersKindAndCycleCountsAsIntegers) {
       EXPECT_EQ(kind, "real");
     }
   }
-  EXPECT_EQ(integers, 6) << "sensor.seed and the five safety.*_cycles";
+  EXPECT_EQ(integers, 8)
+      << "sensor.seed, the five safety.*_cycles and estimator.fdi_{persist,recover}_samples";
   const SimRun text = run_sim({"params"});
   ASSERT_EQ(text.rc, 0) << text.err;
   EXPECT_NE(text.out.find("integer"), std::string::npos) << "the text listing names the kind";
