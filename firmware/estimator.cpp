@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <boost/math/special_functions/erf.hpp>
 #include <cmath>
+#include <limits>
 #include <numbers>
 
 namespace tether::fw {
@@ -158,7 +159,9 @@ InnovationTest Estimator::test(const Measurement& z) const {
     r.dof = 2;
     const double det = s_tt * s_rr - s_tr * s_tr;
     const double a = r.innovation_theta_rad, b = r.innovation_rate_rad_s;
-    r.nis = (s_rr * a * a - 2.0 * s_tr * a * b + s_tt * b * b) / det;
+    // S is positive definite (R > 0); a determinant lost to rounding makes the test fail.
+    r.nis = det > 0.0 ? (s_rr * a * a - 2.0 * s_tr * a * b + s_tt * b * b) / det
+                      : std::numeric_limits<double>::infinity();
   } else if (has_th) {
     r.dof = 1;
     r.nis = r.innovation_theta_rad * r.innovation_theta_rad / s_tt;

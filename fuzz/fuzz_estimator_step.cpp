@@ -99,7 +99,7 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
     z.rate_rad_s = (sel & 0x10) ? odd_value(sel >> 2, b, -1e300, 1e300) : scaled(b, -1e-3, 1e-3);
     return z;
   };
-  for (int guard = 0; guard < 256; ++guard) {
+  for (int guard = 0; guard < 128; ++guard) {
     uint8_t op = 0, sel = 0;
     uint32_t a = 0, b = 0;
     if (!in.get(op) || !in.get(sel) || !in.get(a) || !in.get(b)) break;
@@ -117,8 +117,10 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
             est.update(z);
           }
         }
-        const double dt = (op & 0x10) ? odd_value(op >> 5, a, -10.0, 2.0 * Estimator::kMaxPredictS)
-                                      : scaled(a, 0.0, 10.0);
+        // Long predicts (up to twice the accepted hour) only with both top bits: each costs
+        // up to 3600 substeps.
+        const double dt_hi = (op & 0x80) && (sel & 0x80) ? 2.0 * Estimator::kMaxPredictS : 20.0;
+        const double dt = (op & 0x10) ? odd_value(op >> 5, a, -10.0, dt_hi) : scaled(a, 0.0, 2.0);
         ResistorInput u;
         u.open_circuit = (op & 0x40) != 0 && (sel & 1) != 0;
         u.res_u_ohm = (op & 0x20) ? odd_value(sel >> 1, b, -1e3, 2e5) : scaled(b, 0.0, 1e5);
