@@ -866,6 +866,9 @@ int run_ladder(const LadderCmd& cmd, std::ostream& out) {
       << fixed(equilibrium_resistance(model_physics(base), deg_to_rad(-14.08)).res_u_ohm, 1)
       << " Ohm\n"
       << mismatch_text(base) << table;
+  return kExitOk;
+}
+
 // ----- plan ------------------------------------------------------------------------------
 
 struct PlanCmd : NumCmd {
