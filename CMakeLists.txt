@@ -59,3 +59,5 @@ foreach(area common can plant firmware sim tests bench fuzz)
     add_subdirectory(${area})
   endif()
 endforeach()
+# Monte Carlo campaigns (tether-mc); its tests (tests/mc) link the target defined here.
+add_subdirectory(mc)

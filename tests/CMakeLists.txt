@@ -5,3 +5,7 @@ foreach(area common can plant firmware sim scripts integration faults cli)
     add_subdirectory(${area})
   endif()
 endforeach()
+# tests/mc: Monte Carlo campaigns (tether-mc) and the Slurm test.
+if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/mc/CMakeLists.txt)
+  add_subdirectory(mc)
+endif()

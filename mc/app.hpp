@@ -1,0 +1,34 @@
+// tether-mc: Monte Carlo campaigns of the rig's maneuvers (library side of the program).
+//
+//   tether-mc run CAMPAIGN.toml --out DIR [--runs N] [--shard I/N] [--only K] [--threads T]
+//                 [--rig N] [--quiet]
+//   tether-mc merge DIR... [--out DIR]
+//
+// run: the runs of this invocation are the campaign's indices 0..runs-1, or those with
+//   index % N == I (--shard I/N, 0 <= I < N), or only K (--only K). Each is run offline
+//   (mc/run.hpp) on a pool of T threads (default: the hardware's); results are written in
+//   index order, so the output never depends on T. DIR gets runs.jsonl (one line per run),
+//   meta.json (campaign file, digest, runs, shard, indices), summary.json and, when every
+//   index is present, junit.xml from the criteria. --rig N: the first N runs of the selection
+//   are run again as real tether-plant and tether-fw processes in lockstep over a private unix
+//   bus (programs next to this one: ../plant/tether-plant, ../firmware/tether-fw, or
+//   $TETHER_PLANT / $TETHER_FW) and their final angle compared to the offline one
+//   (|difference| <= 1e-9 deg, else the run fails with the reason).
+// merge: reads DIR/meta.json and DIR/runs.jsonl of each shard; every shard must name the same
+//   campaign (file digest and runs), and every index must be present exactly once; then
+//   writes (with --out) and prints the summary a single run would, bit for bit.
+// Both print the summary JSON as their last stdout line. A progress line (runs done, rate, ETA,
+// failures) is redrawn on stderr when it is a terminal; otherwise one line per 10 % of runs.
+// Exit: 0 ok; 4 a criterion failed; 2 bad input (one line "tether-mc: error: ..."); 1 I/O or a
+// rig run that could not complete.
+#pragma once
+
+#include <iosfwd>
+
+namespace tether::mc {
+
+inline constexpr int kExitCriterionFailed = 4;
+
+int mc_main(int argc, const char* const* argv, std::ostream& out);
+
+}  // namespace tether::mc

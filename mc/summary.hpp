@@ -1,0 +1,44 @@
+// Per-run JSON lines, the campaign summary, pass criteria and JUnit.
+//
+// run_json: one object per run: index, seed, from_deg, the dispersed values by key, faults
+//   ([{kind, t_s}]), settle_time_h, final_theta_deg, final_error_deg, min_res_u_ohm,
+//   max_res_u_ohm, saturated_s, safe_s, ok, reason. run_from_json reads it back exactly
+//   (doubles round-trip through nlohmann's shortest representation), so a merge of shards
+//   summarizes the very numbers a single run would.
+// summarize (runs sorted by index, each index once): campaign, campaign_digest, runs, ok,
+//   ok_fraction and its 95 % Wilson score interval
+//     p = k/n, z = 1.959964: (p + z^2/2n -+ z sqrt(p(1-p)/n + z^2/4n^2)) / (1 + z^2/n),
+//   min/p50/p90/p99/max of each metric (nearest rank: the ceil(q n)-th smallest), the worst
+//   runs (failed first, then by final error; at most 10) with seed and the command that re-runs
+//   each alone, and, when `complete` (every index of the campaign present), each criterion with
+//   its value and pass, and pass = all passed. Nothing in it depends on wall time, threads or
+//   shards.
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include "common/json.hpp"
+#include "mc/campaign.hpp"
+#include "mc/run.hpp"
+
+namespace tether::mc {
+
+Json run_json(const Campaign& c, const RunResult& r);
+bool run_from_json(const Campaign& c, const Json& j, RunResult& r, std::string& err);
+
+double percentile_nearest_rank(std::vector<double> v, double q);  // q in (0, 1]; v non-empty
+struct Interval {
+  double lo, hi;
+};
+Interval wilson95(uint64_t ok, uint64_t n);
+
+std::string rerun_command(const Campaign& c, uint64_t index, bool rig);
+
+Json summarize(const Campaign& c, const std::vector<RunResult>& runs, bool complete);
+// true when every criterion of the summary passed (or none was evaluated).
+bool summary_passed(const Json& summary);
+// JUnit XML: one testcase per criterion (failure with the value when it fails).
+std::string junit_xml(const Campaign& c, const Json& summary);
+
+}  // namespace tether::mc
