@@ -7,3 +7,7 @@ foreach(part physics can rig)
     add_subdirectory(${part})
   endif()
 endforeach()
+# Monte Carlo campaigns (tether-mc): bench/mc.
+if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/mc/CMakeLists.txt)
+  add_subdirectory(mc)
+endif()

@@ -102,8 +102,10 @@ class Progress {
   uint64_t last_decile_ = 0;
 };
 
-std::vector<RunResult> run_pool(const Campaign& c, const std::vector<uint64_t>& idx,
-                                unsigned threads, bool quiet) {
+}  // namespace
+
+std::vector<RunResult> run_all(const Campaign& c, const std::vector<uint64_t>& idx,
+                               unsigned threads, bool quiet) {
   std::vector<RunResult> res(idx.size());
   std::atomic<size_t> next{0}, done{0}, failed{0};
   auto work = [&] {
@@ -127,6 +129,8 @@ std::vector<RunResult> run_pool(const Campaign& c, const std::vector<uint64_t>& 
   pr.show(done.load(), failed.load(), true);
   return res;
 }
+
+namespace {
 
 // ----- rig runs: tether-plant + tether-fw in lockstep over a private unix bus -----------
 std::string params_toml(const Params& p) {
@@ -326,7 +330,7 @@ int cmd_run(const RunOpts& o, std::ostream& out) {
   else
     for (uint64_t i = si; i < c.runs; i += sn) idx.push_back(i);
   const unsigned threads = o.threads > 0 ? o.threads : std::max(1u, std::thread::hardware_concurrency());
-  std::vector<RunResult> runs = run_pool(c, idx, threads, o.quiet);
+  std::vector<RunResult> runs = run_all(c, idx, threads, o.quiet);
   const fs::path outdir(o.out);
   Json rig = Json::array();
   bool rig_failed = false;
@@ -363,11 +367,12 @@ int cmd_run(const RunOpts& o, std::ostream& out) {
     cli::print_error(kProg, err);
     return cli::kExitIo;
   }
-  for (const RunResult& r : runs) {
-    if (!r.ok && (idx.size() <= 20))
-      std::fprintf(stderr, "tether-mc: run %llu failed (%s); re-run: %s\n",
-                   static_cast<unsigned long long>(r.index), r.reason.c_str(),
-                   rerun_command(c, r.index, false).c_str());
+  size_t shown = 0;
+  for (const Json& w : summary["worst"]) {
+    if (w["ok"].get<bool>() || shown++ == 5) break;
+    std::fprintf(stderr, "tether-mc: run %llu failed (%s); re-run: %s\n",
+                 static_cast<unsigned long long>(w["index"].get<uint64_t>()),
+                 w["reason"].get<std::string>().c_str(), w["rerun"].get<std::string>().c_str());
   }
   const int rc = finish(summary, out);
   if (rig_failed) return cli::kExitIo;

@@ -23,9 +23,19 @@
 // rig run that could not complete.
 #pragma once
 
+#include <cstdint>
 #include <iosfwd>
+#include <vector>
+
+#include "mc/campaign.hpp"
+#include "mc/run.hpp"
 
 namespace tether::mc {
+
+// The runs `indices` of c on `threads` worker threads (each takes the next index; results in
+// the order of `indices`, whatever the threads did). quiet: no progress lines on stderr.
+std::vector<RunResult> run_all(const Campaign& c, const std::vector<uint64_t>& indices,
+                               unsigned threads, bool quiet);
 
 inline constexpr int kExitCriterionFailed = 4;
 

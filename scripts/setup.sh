@@ -10,6 +10,7 @@ PACKAGES=(
   can-utils iproute2 rt-tests
   python3 python3-numpy python3-scipy python3-matplotlib
   qemu-system-x86 busybox-static cpio xz-utils util-linux
+  slurm-wlm munge
 )
 
 missing=()

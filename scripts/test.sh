@@ -12,6 +12,9 @@
 #   3b. the threaded parts (telemetry ring and writer thread, the plant's line writer, the state-file
 #      writer, asynchronous logging inside tether-fw's run) under ThreadSanitizer (build-tsan/);
 #   4. libFuzzer targets, built with clang, each run for a bounded time (scripts/fuzz.sh).
+#   The Slurm test (label slurm: a single-node cluster started by the test, a 4-task tether-mc
+#   job array and its merge; tests/mc/slurm_array_test.sh) runs in stage 1 and again in stage 3
+#   with the sanitized tether-mc; stages never overlap, so its fixed ports are free.
 # Ends with one line "test.sh: N passed, M failed".
 #
 #   scripts/test.sh            the whole run above (under 40 minutes on a 2-core host)

@@ -3,6 +3,7 @@
 find_package(Python3 COMPONENTS Interpreter REQUIRED)
 set(TETHER_CLI_PROGRAMS tether-sim tether-plant tether-fw tether-cmd tether-gw tether-canutil
     tether-fault tether_dbc_gen)
+list(APPEND TETHER_CLI_PROGRAMS tether-mc)
 set(TETHER_CLI_ARGS "")
 foreach(p IN LISTS TETHER_CLI_PROGRAMS)
   if(TARGET ${p})

@@ -261,6 +261,86 @@ def build_cases(d):
     c.append(("--output in a missing directory", D, ["--output", os.path.join(d, "no/such/x.dbc")]))
     c.append(("empty argument", D, [""]))
     c.append(("huge argument", D, [HUGE]))
+    c += mc_cases(d)
+    return c
+
+
+MC_GOOD = """[campaign]
+name = "cli"
+runs = 4
+seed = 1
+from_deg = -82.82
+to_deg = -14.08
+hours = 0.01
+"""
+
+
+def mc_cases(d):
+    """tether-mc: malformed campaigns, shard specs and options (each must be one line, exit 2;
+    tests/mc/mc_cli_test.cpp checks the exit status 2 itself)."""
+    files = {
+        "good": "",
+        "unknown_param": '[[dispersion]]\nkey = "tether.bogus_m"\ndist = "normal"\nrel_sigma = 0.1\n',
+        "outside_range": '[[dispersion]]\nkey = "tether.length_m"\ndist = "uniform"\nlo = -10\nhi = 6000\n',
+        "normal_leaves_range": '[[dispersion]]\nkey = "tether.lc_fraction"\ndist = "normal"\nsigma = 0.2\n',
+        "bad_dist": '[[dispersion]]\nkey = "tether.length_m"\ndist = "cauchy"\nrel_sigma = 0.1\n',
+        "neg_sigma": '[[dispersion]]\nkey = "tether.length_m"\ndist = "normal"\nsigma = -1\n',
+        "seed_dispersed": '[[dispersion]]\nkey = "sensor.seed"\ndist = "uniform"\nlo = 1\nhi = 9\n',
+        "bad_fault": '[[fault]]\nkind = "sensor.melted"\n',
+        "fault_prob": '[[fault]]\nkind = "sensor.dropout"\nprobability = 2\n',
+        "toplevel_key": 'stray = 1\n',
+        "params_unknown": '[params.tether]\nbogus_m = 1\n',
+        "params_range": '[params.tether]\nlength_m = -5\n',
+        "dispersion_not_table": 'dispersion = 3\n',
+        "unknown_section": '[nosuch]\nx = 1\n',
+    }
+    paths = {}
+    for name, extra in files.items():
+        paths[name] = os.path.join(d, f"mc_{name}.toml")
+        with open(paths[name], "w") as f:
+            # a table header goes after [campaign]; a bare key before it (top level)
+            f.write(MC_GOOD + extra if extra.startswith("[") else extra + MC_GOOD)
+    crit = os.path.join(d, "mc_criterion.toml")
+    with open(crit, "w") as f:
+        f.write(MC_GOOD.replace('hours = 0.01', 'hours = 0.01\ncriteria = ["ok_fraction >> 2"]'))
+    nocamp = os.path.join(d, "mc_nocampaign.toml")
+    with open(nocamp, "w") as f:
+        f.write("[params.tether]\nlength_m = 5000\n")
+    unk = os.path.join(d, "mc_unknown_key.toml")
+    with open(unk, "w") as f:
+        f.write(MC_GOOD + "bogus = 1\n")
+    out = os.path.join(d, "mc_out")
+    M = "tether-mc"
+    G = paths["good"]
+    c = [
+        ("no subcommand", M, []),
+        ("unknown subcommand", M, ["fly"]),
+        ("run without --out", M, ["run", G]),
+        ("run without campaign", M, ["run", "--out", out]),
+        ("run missing file", M, ["run", os.path.join(d, "no_such.toml"), "--out", out]),
+        ("run a directory", M, ["run", os.path.join(d, "a_directory"), "--out", out]),
+        ("run bad TOML", M, ["run", os.path.join(d, "syntax.toml"), "--out", out]),
+        ("run binary junk", M, ["run", os.path.join(d, "junk.toml"), "--out", out]),
+        ("run huge value", M, ["run", os.path.join(d, "huge.toml"), "--out", out]),
+        ("run no [campaign]", M, ["run", nocamp, "--out", out]),
+        ("run unknown campaign key", M, ["run", unk, "--out", out]),
+        ("run malformed criterion", M, ["run", crit, "--out", out]),
+    ]
+    for name in files:
+        if name != "good":
+            c.append((f"run campaign {name}", M, ["run", paths[name], "--out", out]))
+    for spec in ("5/4", "4/4", "1/0", "a/b", "1", "-1/4", "", "1/4/2", "99999999999999999999/4"):
+        c.append((f"run --shard {spec!r}", M, ["run", G, "--shard", spec, "--out", out]))
+    c.append(("run more shards than runs", M, ["run", G, "--shard", "0/5", "--out", out]))
+    for opt, vals in (("--only", ("4", "-1", "x", "nan", "1e3", HUGE)), ("--runs", ("0", "-3", "1.5", "inf")),
+                      ("--threads", ("0", "-1", "two", "2000")), ("--rig", ("-1", "x", "1001"))):
+        for v in vals:
+            c.append((f"run {opt} {v[:12]!r}", M, ["run", G, opt, v, "--out", out]))
+    c.append(("run --only with --shard", M, ["run", G, "--only", "1", "--shard", "0/2", "--out", out]))
+    c.append(("run unknown option", M, ["run", G, "--out", out, "--no-such-option"]))
+    c.append(("merge nothing", M, ["merge"]))
+    c.append(("merge missing folder", M, ["merge", os.path.join(d, "no_such_dir")]))
+    c.append(("merge not an output folder", M, ["merge", os.path.join(d, "a_directory")]))
     return c
 
 
@@ -270,6 +350,7 @@ GOOD = [
     ("tether-cmd", ["target", "--help"]), ("tether-gw", ["--help"]), ("tether-canutil", ["--help"]),
     ("tether-canutil", ["send", "--help"]), ("tether-fault", ["--help"]),
     ("tether_dbc_gen", ["--help"]), ("tether_dbc_gen", ["--markdown"]),
+    ("tether-mc", ["--help"]), ("tether-mc", ["run", "--help"]), ("tether-mc", ["merge", "--help"]),
 ]
 
 

@@ -1,0 +1,93 @@
+// Monte Carlo throughput: one offline run of the Fig. 6 maneuver (25 h, 1 s period, the paper's
+// law; the rig's Plant and Controller stepped in process, mc/run.hpp) against the baseline of a
+// lone tether-sim maneuver integration (simulate_maneuver, as `tether-sim maneuver` runs it),
+// and a campaign of dispersed runs on 1 and 2 threads (runs/s, wall time) for the parallel
+// efficiency. scripts/bench-mc.sh runs it with repetitions and prints medians and ratios.
+#include <benchmark/benchmark.h>
+
+#include <numeric>
+#include <string>
+
+#include "common/physics.hpp"
+#include "common/simulate.hpp"
+#include "mc/app.hpp"
+#include "mc/campaign.hpp"
+#include "mc/run.hpp"
+
+namespace tether::mc {
+namespace {
+
+const char* kFig6 = R"([campaign]
+name = "bench-fig6"
+runs = 10000
+seed = 1
+from_deg = -82.82
+to_deg = -14.08
+wn_rad_s = 1.7e-4
+zeta = 1
+hours = 25
+[[dispersion]]
+key = "tether.length_m"
+dist = "truncated_normal"
+rel_sigma = 0.02
+rel_lo = -0.06
+rel_hi = 0.06
+[[dispersion]]
+key = "tether.resistivity_ohm_m"
+dist = "truncated_normal"
+rel_sigma = 0.02
+rel_lo = -0.06
+rel_hi = 0.06
+)";
+
+Campaign campaign() {
+  Campaign c;
+  std::string err;
+  if (!parse_campaign(kFig6, "bench", c, err)) std::abort();
+  return c;
+}
+
+void BM_TetherSimManeuver(benchmark::State& state) {
+  const Params p{};
+  const Physics truth = truth_physics(p), model = model_physics(p);
+  for (auto _ : state) {
+    const ManeuverResult m =
+        simulate_maneuver(truth, model, deg_to_rad(-82.82), deg_to_rad(-14.08),
+                          ControlGains::from(1.0, 1.7e-4), 25 * 3600.0, 1.0, {});
+    benchmark::DoNotOptimize(m);
+  }
+  state.counters["runs/s"] = benchmark::Counter(static_cast<double>(state.iterations()),
+                                                benchmark::Counter::kIsRate);
+}
+BENCHMARK(BM_TetherSimManeuver)->Unit(benchmark::kMillisecond);
+
+void BM_McOfflineRun(benchmark::State& state) {
+  const Campaign c = campaign();
+  uint64_t i = 0;
+  for (auto _ : state) {
+    const RunResult r = run_offline(c, draw_run(c, i++));
+    benchmark::DoNotOptimize(r);
+  }
+  state.counters["runs/s"] = benchmark::Counter(static_cast<double>(state.iterations()),
+                                                benchmark::Counter::kIsRate);
+}
+BENCHMARK(BM_McOfflineRun)->Unit(benchmark::kMillisecond);
+
+// A campaign of 40 dispersed runs on state.range(0) threads (wall time).
+void BM_McCampaign40(benchmark::State& state) {
+  const Campaign c = campaign();
+  std::vector<uint64_t> idx(40);
+  std::iota(idx.begin(), idx.end(), uint64_t{0});
+  for (auto _ : state) {
+    const auto r = run_all(c, idx, static_cast<unsigned>(state.range(0)), true);
+    benchmark::DoNotOptimize(r);
+  }
+  state.counters["runs/s"] = benchmark::Counter(static_cast<double>(state.iterations() * 40),
+                                                benchmark::Counter::kIsRate);
+}
+BENCHMARK(BM_McCampaign40)->Arg(1)->Arg(2)->UseRealTime()->Unit(benchmark::kMillisecond);
+
+}  // namespace
+}  // namespace tether::mc
+
+BENCHMARK_MAIN();

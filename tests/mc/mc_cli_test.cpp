@@ -1,0 +1,195 @@
+// tether-mc end to end (mc_main in process, real files): results never depend on threads,
+// shards or order; --only re-runs one case; merge equals the single run bit for bit and
+// refuses missing, duplicate and foreign shards; a failed criterion exits 4; bad input exits 2;
+// a rig run (real tether-plant + tether-fw in lockstep) ends on the offline run's final angle.
+#include <gtest/gtest.h>
+#include <unistd.h>
+
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include "common/json.hpp"
+#include "mc/app.hpp"
+
+namespace tether::mc {
+namespace {
+
+namespace fs = std::filesystem;
+
+class McCli : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    dir_ = fs::temp_directory_path() /
+           ("tether-mc-test-" + std::to_string(::getpid()) + "-" +
+            ::testing::UnitTest::GetInstance()->current_test_info()->name());
+    fs::remove_all(dir_);
+    fs::create_directories(dir_);
+    campaign_ = (dir_ / "c.toml").string();
+    write(campaign_, kCampaign);
+  }
+  void TearDown() override { fs::remove_all(dir_); }
+
+  static void write(const std::string& p, const std::string& text) {
+    std::ofstream f(p);
+    f << text;
+  }
+  static std::string read(const fs::path& p) {
+    std::ifstream f(p);
+    std::stringstream ss;
+    ss << f.rdbuf();
+    return ss.str();
+  }
+  int mc(std::vector<std::string> args, std::string* last_line = nullptr) {
+    std::vector<const char*> argv{"tether-mc"};
+    for (const auto& a : args) argv.push_back(a.c_str());
+    std::ostringstream out;
+    const int rc = mc_main(static_cast<int>(argv.size()), argv.data(), out);
+    if (last_line != nullptr) {
+      std::string s = out.str(), line;
+      std::istringstream in(s);
+      while (std::getline(in, line))
+        if (!line.empty()) *last_line = line;
+    }
+    return rc;
+  }
+  std::string out(const std::string& name) const { return (dir_ / name).string(); }
+
+  static constexpr const char* kCampaign = R"([campaign]
+name = "small"
+runs = 12
+seed = 99
+from_deg = -176
+to_deg = -100
+wn_rad_s = 1e-3
+hours = 3
+max_settle_h = 3
+criteria = ["ok_fraction >= 0"]
+[params.sensor]
+theta_noise_rad = 2e-6
+rate_noise_rad_s = 1e-9
+[[dispersion]]
+key = "tether.length_m"
+dist = "truncated_normal"
+rel_sigma = 0.05
+rel_lo = -0.15
+rel_hi = 0.15
+[[dispersion]]
+key = "model.field_dipole_moment_A_m2"
+dist = "uniform"
+rel_lo = -0.05
+rel_hi = 0.05
+)";
+  fs::path dir_;
+  std::string campaign_;
+};
+
+TEST_F(McCli, ResultsDoNotDependOnThreadsShardsOrOrder) {
+  std::string s1, s2;
+  ASSERT_EQ(mc({"run", campaign_, "--threads", "1", "--quiet", "--out", out("t1")}, &s1), 0);
+  ASSERT_EQ(mc({"run", campaign_, "--threads", "2", "--quiet", "--out", out("t2")}, &s2), 0);
+  EXPECT_EQ(read(out("t1") + "/runs.jsonl"), read(out("t2") + "/runs.jsonl"));
+  EXPECT_EQ(read(out("t1") + "/summary.json"), read(out("t2") + "/summary.json"));
+  EXPECT_EQ(s1, s2);
+  EXPECT_EQ(s1 + "\n", read(out("t1") + "/summary.json"));  // the last stdout line
+  // the runs differ from each other (dispersed, noisy)
+  const Json sj = Json::parse(s1);
+  EXPECT_LT(sj["metrics"]["final_error_deg"]["min"].get<double>(),
+            sj["metrics"]["final_error_deg"]["max"].get<double>());
+  EXPECT_EQ(sj["runs"], 12);
+  EXPECT_TRUE(fs::exists(out("t1") + "/junit.xml"));
+}
+
+TEST_F(McCli, MergedShardsEqualTheSingleRunBitForBit) {
+  std::string single, merged;
+  ASSERT_EQ(mc({"run", campaign_, "--quiet", "--out", out("all")}, &single), 0);
+  std::vector<std::string> margs{"merge"};
+  for (int i = 3; i >= 0; --i) {  // shards merged in any order
+    std::string name = "s", spec = std::to_string(i);
+    name += spec;
+    spec += "/4";
+    const std::string d = out(name);
+    std::string shard_summary;
+    ASSERT_EQ(mc({"run", campaign_, "--shard", spec, "--quiet", "--out", d},
+                 &shard_summary),
+              0);
+    EXPECT_EQ(Json::parse(shard_summary)["runs"], 3);
+    EXPECT_TRUE(Json::parse(shard_summary)["pass"].is_null());
+    EXPECT_FALSE(fs::exists(d + "/junit.xml"));
+    margs.push_back(d);
+  }
+  margs.push_back("--out");
+  margs.push_back(out("merged"));
+  ASSERT_EQ(mc(margs, &merged), 0);
+  EXPECT_EQ(merged, single);
+  EXPECT_EQ(read(out("merged") + "/summary.json"), read(out("all") + "/summary.json"));
+  EXPECT_EQ(read(out("merged") + "/runs.jsonl"), read(out("all") + "/runs.jsonl"));
+  EXPECT_EQ(read(out("merged") + "/junit.xml"), read(out("all") + "/junit.xml"));
+}
+
+TEST_F(McCli, OnlyReRunsOneCaseAndGetsTheSameResult) {
+  ASSERT_EQ(mc({"run", campaign_, "--quiet", "--out", out("all")}), 0);
+  ASSERT_EQ(mc({"run", campaign_, "--only", "7", "--quiet", "--out", out("one")}), 0);
+  std::istringstream all(read(out("all") + "/runs.jsonl"));
+  std::string line;
+  for (int i = 0; i <= 7; ++i) std::getline(all, line);
+  EXPECT_EQ(line + "\n", read(out("one") + "/runs.jsonl"));
+}
+
+TEST_F(McCli, MergeRefusesMissingDuplicateAndForeignShards) {
+  ASSERT_EQ(mc({"run", campaign_, "--shard", "0/2", "--quiet", "--out", out("a")}), 0);
+  ASSERT_EQ(mc({"run", campaign_, "--shard", "1/2", "--quiet", "--out", out("b")}), 0);
+  EXPECT_EQ(mc({"merge", out("a")}), 2);                    // missing
+  EXPECT_EQ(mc({"merge", out("a"), out("a"), out("b")}), 2);  // duplicate
+  ASSERT_EQ(mc({"run", campaign_, "--runs", "13", "--shard", "1/2", "--quiet", "--out", out("c")}), 0);
+  EXPECT_EQ(mc({"merge", out("a"), out("c")}), 2);  // another campaign (runs differ)
+  const std::string other = out("other.toml");
+  write(other, std::string(kCampaign) + "\n# changed\n");
+  ASSERT_EQ(mc({"run", other, "--shard", "1/2", "--quiet", "--out", out("d")}), 0);
+  EXPECT_EQ(mc({"merge", out("a"), out("d")}), 2);  // another campaign file (digest)
+  EXPECT_EQ(mc({"merge", out("a"), out("b")}), 0);
+}
+
+TEST_F(McCli, AFailedCriterionExitsFourAndItsJUnitHasTheFailure) {
+  write(campaign_, std::string(kCampaign).replace(std::string(kCampaign).find("ok_fraction >= 0"),
+                                                   16, "ok_fraction >= 2"));
+  std::string s;
+  EXPECT_EQ(mc({"run", campaign_, "--quiet", "--out", out("f")}, &s), kExitCriterionFailed);
+  EXPECT_EQ(Json::parse(s)["pass"], false);
+  EXPECT_NE(read(out("f") + "/junit.xml").find("<failure"), std::string::npos);
+}
+
+TEST_F(McCli, BadInputExitsTwo) {
+  EXPECT_EQ(mc({"run", campaign_, "--shard", "5/4", "--out", out("x")}), 2);
+  EXPECT_EQ(mc({"run", campaign_, "--shard", "4/4", "--out", out("x")}), 2);
+  EXPECT_EQ(mc({"run", campaign_, "--only", "12", "--out", out("x")}), 2);
+  EXPECT_EQ(mc({"run", out("nosuch.toml"), "--out", out("x")}), 2);
+  write(out("bad.toml"), std::string(kCampaign) + "[[dispersion]]\nkey = \"tether.nosuch\"\ndist = \"normal\"\nsigma = 1\n");
+  EXPECT_EQ(mc({"run", out("bad.toml"), "--out", out("x")}), 2);
+  write(out("range.toml"), std::string(kCampaign) + "[[dispersion]]\nkey = \"tether.lc_fraction\"\ndist = \"uniform\"\nlo = 0\nhi = 2\n");
+  EXPECT_EQ(mc({"run", out("range.toml"), "--out", out("x")}), 2);
+  write(out("syntax.toml"), "[campaign\n");
+  EXPECT_EQ(mc({"run", out("syntax.toml"), "--out", out("x")}), 2);
+  EXPECT_EQ(mc({"merge", out("nosuch")}), 2);
+}
+
+TEST_F(McCli, ARigRunEndsOnTheOfflineRunsFinalAngle) {
+  ASSERT_EQ(::setenv("TETHER_PLANT", TETHER_PLANT_PATH, 1), 0);
+  ASSERT_EQ(::setenv("TETHER_FW", TETHER_FW_PATH, 1), 0);
+  ::setenv("TETHER_BUS_DIR", dir_.c_str(), 1);
+  std::string s;
+  const int rc = mc({"run", campaign_, "--only", "5", "--rig", "1", "--quiet", "--out", out("rig")}, &s);
+  ASSERT_EQ(rc, 0) << s;
+  const Json j = Json::parse(s);
+  ASSERT_EQ(j["rig"].size(), 1u) << s;
+  EXPECT_EQ(j["rig"][0]["index"], 5);
+  EXPECT_TRUE(j["rig"][0]["match"].get<bool>()) << s;
+  EXPECT_LE(j["rig"][0]["difference_deg"].get<double>(), 1e-9);
+  ::unsetenv("TETHER_BUS_DIR");
+}
+
+}  // namespace
+}  // namespace tether::mc
