@@ -299,6 +299,7 @@ struct RunOpts {
   unsigned threads = 0;
   uint64_t rig = 0;
   bool quiet = false;
+  bool shard_given = false;
 };
 
 int cmd_run(const RunOpts& o, std::ostream& out) {
@@ -310,7 +311,7 @@ int cmd_run(const RunOpts& o, std::ostream& out) {
     c.runs = *o.runs;
   }
   uint64_t si = 0, sn = 1;
-  if (!o.shard.empty()) {
+  if (o.shard_given) {
     const auto slash = o.shard.find('/');
     if (slash == std::string::npos || !parse_u64(o.shard.substr(0, slash), si) ||
         !parse_u64(o.shard.substr(slash + 1), sn) || sn == 0 || si >= sn)
@@ -322,7 +323,7 @@ int cmd_run(const RunOpts& o, std::ostream& out) {
   if (o.only && *o.only >= c.runs)
     return cli::usage_error(kProg, "--only " + std::to_string(*o.only) + ": the campaign has runs 0.." +
                                        std::to_string(c.runs - 1));
-  if (o.only && !o.shard.empty()) return cli::usage_error(kProg, "--only and --shard exclude each other");
+  if (o.only && o.shard_given) return cli::usage_error(kProg, "--only and --shard exclude each other");
   if (o.rig > 0 && !c.faults.empty())
     return cli::usage_error(kProg, "--rig: faults are injected only offline; this campaign has [[fault]] entries");
   std::vector<uint64_t> idx;
@@ -359,7 +360,7 @@ int cmd_run(const RunOpts& o, std::ostream& out) {
   }
   const bool complete = idx.size() == c.runs;
   Json meta{{"campaign_file", c.path},  {"campaign_digest", hex64(c.digest)}, {"runs", c.runs},
-            {"shard", o.shard.empty() ? Json(nullptr) : Json(o.shard)},
+            {"shard", o.shard_given ? Json(o.shard) : Json(nullptr)},
             {"only", o.only ? Json(*o.only) : Json(nullptr)}, {"indices", idx.size()}};
   Json summary = summarize(c, runs, complete);
   if (!rig.empty()) summary["rig"] = rig;
@@ -461,11 +462,11 @@ int mc_main(int argc, const char* const* argv, std::ostream& out) {
   run->add_option("campaign", ro.campaign, "campaign TOML file")->required();
   run->add_option("--out", ro.out, "output folder")->required();
   std::string runs_s, only_s, threads_s, rig_s;
-  run->add_option("--runs", runs_s, "number of runs (overrides the campaign's)");
-  run->add_option("--shard", ro.shard, "I/N: only the runs with index % N == I");
-  run->add_option("--only", only_s, "only run K (re-run one case)");
-  run->add_option("--threads", threads_s, "worker threads (default: every core)");
-  run->add_option("--rig", rig_s, "run the first N runs again on the real rig (lockstep, unix bus)");
+  CLI::Option* o_runs = run->add_option("--runs", runs_s, "number of runs (overrides the campaign's)");
+  CLI::Option* o_shard = run->add_option("--shard", ro.shard, "I/N: only the runs with index % N == I");
+  CLI::Option* o_only = run->add_option("--only", only_s, "only run K (re-run one case)");
+  CLI::Option* o_threads = run->add_option("--threads", threads_s, "worker threads (default: every core)");
+  CLI::Option* o_rig = run->add_option("--rig", rig_s, "run the first N runs again on the real rig (lockstep, unix bus)");
   run->add_flag("--quiet", ro.quiet, "no progress lines");
   std::vector<std::string> dirs;
   std::string merge_out;
@@ -482,19 +483,20 @@ int mc_main(int argc, const char* const* argv, std::ostream& out) {
                                            std::to_string(lo) + ", " + std::to_string(hi) + "]");
       return std::nullopt;
     };
-    if (!runs_s.empty()) {
+    if (o_shard->count() > 0) ro.shard_given = true;
+    if (o_runs->count() > 0) {
       if (auto e = num(runs_s, "--runs", 1, 100'000'000)) return *e;
       ro.runs = v;
     }
-    if (!only_s.empty()) {
+    if (o_only->count() > 0) {
       if (auto e = num(only_s, "--only", 0, 100'000'000)) return *e;
       ro.only = v;
     }
-    if (!threads_s.empty()) {
+    if (o_threads->count() > 0) {
       if (auto e = num(threads_s, "--threads", 1, 1024)) return *e;
       ro.threads = static_cast<unsigned>(v);
     }
-    if (!rig_s.empty()) {
+    if (o_rig->count() > 0) {
       if (auto e = num(rig_s, "--rig", 0, 1000)) return *e;
       ro.rig = v;
     }

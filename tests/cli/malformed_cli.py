@@ -332,8 +332,8 @@ def mc_cases(d):
     for spec in ("5/4", "4/4", "1/0", "a/b", "1", "-1/4", "", "1/4/2", "99999999999999999999/4"):
         c.append((f"run --shard {spec!r}", M, ["run", G, "--shard", spec, "--out", out]))
     c.append(("run more shards than runs", M, ["run", G, "--shard", "0/5", "--out", out]))
-    for opt, vals in (("--only", ("4", "-1", "x", "nan", "1e3", HUGE)), ("--runs", ("0", "-3", "1.5", "inf")),
-                      ("--threads", ("0", "-1", "two", "2000")), ("--rig", ("-1", "x", "1001"))):
+    for opt, vals in (("--only", ("4", "-1", "x", "nan", "1e3", HUGE, "")), ("--runs", ("0", "-3", "1.5", "inf", "")),
+                      ("--threads", ("0", "-1", "two", "2000", "")), ("--rig", ("-1", "x", "1001", ""))):
         for v in vals:
             c.append((f"run {opt} {v[:12]!r}", M, ["run", G, opt, v, "--out", out]))
     c.append(("run --only with --shard", M, ["run", G, "--only", "1", "--shard", "0/2", "--out", out]))
