@@ -1,0 +1,37 @@
+#!/usr/bin/env bash
+# Monte Carlo throughput (build-bench/bench/mc/tether_bench_mc, Google Benchmark): per-run cost
+# of the Fig. 6 maneuver (25 h, 1 s period) through tether-mc's offline path against a lone
+# tether-sim maneuver integration measured in the same run, and a 40-run campaign on 1 and 2
+# threads (parallel efficiency = runs/s on 2 threads / (2 x runs/s on 1)). Medians of
+# --repetitions (default 5). Builds build-bench/ (TETHER_BENCH=ON) when needed.
+#   scripts/bench-mc.sh [--repetitions N]
+set -euo pipefail
+cd "$(dirname "$0")/.."
+reps=5
+case ${1:-} in
+  "") ;;
+  --repetitions) reps=${2:?--repetitions needs a value}; [[ $reps =~ ^[1-9][0-9]*$ ]] || { echo "bench-mc.sh: error: --repetitions must be a whole number >= 1" >&2; exit 2; } ;;
+  *) echo "bench-mc.sh: error: unknown argument $1" >&2; exit 2 ;;
+esac
+export CCACHE_BASEDIR=${CCACHE_BASEDIR:-$PWD}
+cmake -S . -B build-bench -G Ninja -DCMAKE_BUILD_TYPE=Release -DTETHER_BENCH=ON >/dev/null
+cmake --build build-bench -j2 --target tether_bench_mc >/dev/null
+out=$(mktemp)
+trap 'rm -f "$out"' EXIT
+build-bench/bench/mc/tether_bench_mc --benchmark_repetitions="$reps" \
+  --benchmark_report_aggregates_only=true --benchmark_format=json >"$out"
+python3 - "$out" <<'PY'
+import json, sys
+b = {x["name"]: x for x in json.load(open(sys.argv[1]))["benchmarks"] if x.get("aggregate_name") == "median"}
+def get(prefix):
+    return next(v for k, v in b.items() if k.startswith(prefix))
+sim, mc = get("BM_TetherSimManeuver"), get("BM_McOfflineRun")
+one, two = get("BM_McCampaign40/1"), get("BM_McCampaign40/2")
+print(f"lone tether-sim maneuver (25 h, 1 s): {sim['cpu_time']:.2f} ms CPU ({sim['runs/s']:.1f} runs/s)")
+print(f"tether-mc offline run (Plant + Controller): {mc['cpu_time']:.2f} ms CPU ({mc['runs/s']:.1f} runs/s)")
+print(f"per-run cost ratio: {mc['cpu_time'] / sim['cpu_time']:.2f}x (goal <= 1.2x)")
+r1, r2 = one["runs/s"], two["runs/s"]
+print(f"campaign of 40 runs, wall: 1 thread {r1:.1f} runs/s, 2 threads {r2:.1f} runs/s; "
+      f"parallel efficiency {r2 / (2 * r1) * 100:.0f} % (goal >= 90 %)")
+print(f"10,000 runs on 2 threads: {10000 / r2:.0f} s (goal <= 30 s, 330 runs/s)")
+PY
