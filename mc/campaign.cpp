@@ -188,6 +188,9 @@ bool parse_dispersion(Ctx& x, const toml::table& t, size_t i, const Params& nomi
   }
   if (d.dist == Dist::TruncatedNormal && (d.mean < d.lo || d.mean > d.hi))
     return x.fail(sec + " (" + d.key + "): mean outside [lo, hi]");
+  // keeps the rejection sampler's acceptance above ~4 % (draw_run)
+  if (d.dist == Dist::TruncatedNormal && d.hi - d.lo < 0.1 * d.sigma)
+    return x.fail(sec + " (" + d.key + "): [lo, hi] narrower than sigma / 10 (use uniform)");
   return true;
 }
 
@@ -309,6 +312,8 @@ bool parse_campaign(std::string_view text, std::string_view source, Campaign& ou
     for (size_t i = 0; i < arr->size(); ++i) {
       Dispersion d;
       if (!parse_dispersion(x, *arr->get(i)->as_table(), i, c.nominal, d)) return false;
+      for (const Dispersion& e : c.dispersions)
+        if (e.key == d.key) return x.fail("dispersion[" + std::to_string(i) + "]: " + d.key + " is dispersed twice");
       c.dispersions.push_back(d);
     }
   }

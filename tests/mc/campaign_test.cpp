@@ -65,6 +65,9 @@ TEST(Campaign, RejectsUnknownParametersAndDistributionsOutsideTheRange) {
   parse_err(kBase + "[[dispersion]]\nkey = \"tether.length_m\"\ndist = \"normal\"\nsigma = 0\n");  // sigma 0
   parse_err(kBase + "[[dispersion]]\nkey = \"sensor.seed\"\ndist = \"uniform\"\nlo = 1\nhi = 2\n");
   parse_err(kBase + "[[dispersion]]\nkey = \"tether.length_m\"\ndist = \"normal\"\nrel_sigma = 0.1\nextra = 1\n");
+  parse_err(kBase + "[[dispersion]]\nkey = \"tether.length_m\"\ndist = \"truncated_normal\"\nsigma = 100\nlo = 4999\nhi = 5001\n");
+  const std::string twice = "[[dispersion]]\nkey = \"tether.length_m\"\ndist = \"normal\"\nrel_sigma = 0.1\n";
+  EXPECT_NE(parse_err(kBase + twice + twice).find("dispersed twice"), std::string::npos);
 }
 
 TEST(Campaign, RejectsMalformedFilesKeysFaultsAndCriteria) {
