@@ -371,9 +371,11 @@ int cmd_run(const RunOpts& o, std::ostream& out) {
   size_t shown = 0;
   for (const Json& w : summary["worst"]) {
     if (w["ok"].get<bool>() || shown++ == 5) break;
-    std::fprintf(stderr, "tether-mc: run %llu failed (%s); re-run: %s\n",
+    const std::string on_rig = w["rerun_rig"].is_string() ? "; on the rig: " + w["rerun_rig"].get<std::string>() : "";
+    std::fprintf(stderr, "tether-mc: run %llu failed (%s); re-run: %s%s\n",
                  static_cast<unsigned long long>(w["index"].get<uint64_t>()),
-                 w["reason"].get<std::string>().c_str(), w["rerun"].get<std::string>().c_str());
+                 w["reason"].get<std::string>().c_str(), w["rerun"].get<std::string>().c_str(),
+                 on_rig.c_str());
   }
   const int rc = finish(summary, out);
   if (rig_failed) return cli::kExitIo;

@@ -159,7 +159,8 @@ Json summarize(const Campaign& c, const std::vector<RunResult>& runs, bool compl
                          {"final_error_deg", r.final_error_deg},
                          {"settle_time_h", r.settle_time_h},
                          {"rerun", rerun_command(c, r.index, false)},
-                         {"rerun_rig", rerun_command(c, r.index, true)}});
+                         {"rerun_rig", c.faults.empty() ? Json(rerun_command(c, r.index, true))
+                                                        : Json(nullptr)}});
   }
   s["worst"] = worst;
   if (!complete) {

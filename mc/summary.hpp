@@ -9,8 +9,9 @@
 //   ok_fraction and its 95 % Wilson score interval
 //     p = k/n, z = 1.959964: (p + z^2/2n -+ z sqrt(p(1-p)/n + z^2/4n^2)) / (1 + z^2/n),
 //   min/p50/p90/p99/max of each metric (nearest rank: the ceil(q n)-th smallest), the worst
-//   runs (failed first, then by final error; at most 10) with seed and the command that re-runs
-//   each alone, and, when `complete` (every index of the campaign present), each criterion with
+//   runs (failed first, then by final error; at most 10) with seed and the commands that re-run
+//   each alone offline and on the rig (null for a campaign with faults: --rig refuses those),
+//   and, when `complete` (every index of the campaign present), each criterion with
 //   its value and pass, and pass = all passed. Nothing in it depends on wall time, threads or
 //   shards.
 #pragma once
