@@ -22,14 +22,19 @@ done
 
 W="$PARENT/slurm-test-$$"
 rm -rf "$W"
-mkdir -p "$W"/{state,spool,log,run,munge,out}
-chown munge:munge "$W/munge"
-chmod 0755 "$W/munge"  # munged: the socket folder must be searchable by all
+mkdir -p "$W"/{state,log,run,out}
+# The sockets (munged's, slurmd's step sockets in the spool) live in a short /tmp folder: a deep
+# build folder would push their paths past the 108 bytes AF_UNIX allows.
+S=$(mktemp -d /tmp/tmc-slurm-XXXXXX) || fail "cannot create a folder in /tmp"
+mkdir -p "$S"/{munge,spool}
+chmod 0755 "$S"
+chown munge:munge "$S/munge"
+chmod 0755 "$S/munge"  # munged: the socket folder must be searchable by all
 
 cleanup() {
   local rc=$?
   [[ -n ${SLURM_CONF:-} ]] && timeout 10 scancel --quiet --full -u root >/dev/null 2>&1
-  for f in "$W/run/slurmd.pid" "$W/run/slurmctld.pid" "$W/munge/munged.pid"; do
+  for f in "$W/run/slurmd.pid" "$W/run/slurmctld.pid" "$S/munge/munged.pid"; do
     if [[ -s $f ]]; then
       p=$(cat "$f")
       kill "$p" 2>/dev/null
@@ -38,21 +43,22 @@ cleanup() {
     fi
   done
   if ((rc != 0)); then
-    for l in "$W"/log/*.log "$W"/munge/munged.log "$W"/out/*.out; do
+    for l in "$W"/log/*.log "$S"/munge/munged.log "$W"/out/*.out; do
       [[ -f $l ]] && { echo "--- $l (tail)"; tail -n 15 "$l"; }
     done
   else
     rm -rf "$W"
   fi
+  rm -rf "$S"
   exit $rc
 }
 trap cleanup EXIT
 trap 'exit 1' INT TERM
 
-SOCK="$W/munge/munge.socket"
-runuser -u munge -- /usr/sbin/munged --socket="$SOCK" --pid-file="$W/munge/munged.pid" \
-  --log-file="$W/munge/munged.log" --seed-file="$W/munge/munged.seed" \
-  || fail "munged did not start (see $W/munge/munged.log)"
+SOCK="$S/munge/munge.socket"
+runuser -u munge -- /usr/sbin/munged --socket="$SOCK" --pid-file="$S/munge/munged.pid" \
+  --log-file="$S/munge/munged.log" --seed-file="$S/munge/munged.seed" \
+  || fail "munged did not start: $(tail -n 1 "$S/munge/munged.log" 2>/dev/null)"
 munge --socket="$SOCK" -n | unmunge --socket="$SOCK" | grep -q 'STATUS: *Success' \
   || fail "munge credential round trip failed on $SOCK"
 
@@ -66,7 +72,7 @@ AuthType=auth/munge
 AuthInfo=socket=$SOCK
 CredType=cred/munge
 StateSaveLocation=$W/state
-SlurmdSpoolDir=$W/spool
+SlurmdSpoolDir=$S/spool
 SlurmctldPidFile=$W/run/slurmctld.pid
 SlurmdPidFile=$W/run/slurmd.pid
 SlurmctldLogFile=$W/log/slurmctld.log
