@@ -10,3 +10,7 @@ endforeach()
 if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/firmware/CMakeLists.txt)
   add_subdirectory(firmware)
 endif()
+# Monte Carlo campaigns (tether-mc): bench/mc.
+if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/mc/CMakeLists.txt)
+  add_subdirectory(mc)
+endif()
