@@ -13,6 +13,21 @@
 #include <cstdlib>
 #include <cstring>
 
+// AddressSanitizer intercepts mlockall() as a no-op that returns 0 (locking its shadow memory
+// would take terabytes): under it, memory is never locked, and apply_realtime says so.
+#if defined(__SANITIZE_ADDRESS__)
+#define TETHER_MLOCK_IS_NOOP 1
+#elif defined(__has_feature)
+#if __has_feature(address_sanitizer)
+#define TETHER_MLOCK_IS_NOOP 1
+#endif
+#endif
+#ifdef TETHER_MLOCK_IS_NOOP
+constexpr bool kMlockIsNoop = true;
+#else
+constexpr bool kMlockIsNoop = false;
+#endif
+
 namespace tether {
 namespace {
 
@@ -67,7 +82,9 @@ RealtimeResult apply_realtime(const RealtimeRequest& r) {
     }
   }
   if (r.lock_memory) {
-    if (mlockall(MCL_CURRENT | MCL_FUTURE) == 0) {
+    if (kMlockIsNoop) {
+      warn("mlockall is a no-op under AddressSanitizer: memory may be paged");
+    } else if (mlockall(MCL_CURRENT | MCL_FUTURE) == 0) {
       res.locked = true;
     } else {
       warn(std::string("mlockall failed (") + std::strerror(errno) + "): memory may be paged");
