@@ -313,6 +313,12 @@ bool validate(const Params& p, ConfigError& err) {
       return false;
     }
   }
+  if (!(p.actuator.bank_derate_start_K < p.actuator.bank_max_K)) {
+    err.message = "parameters: actuator.bank_derate_start_K = " +
+                  fmt_double(p.actuator.bank_derate_start_K) +
+                  " must be below actuator.bank_max_K = " + fmt_double(p.actuator.bank_max_K);
+    return false;
+  }
   if (!(p.safety.resume_theta_min_deg < p.safety.resume_theta_max_deg)) {
     err.message = "parameters: safety.resume_theta_min_deg = " +
                   fmt_double(p.safety.resume_theta_min_deg) + " must be below safety.resume_theta_max_deg = " +

@@ -36,6 +36,15 @@ struct OrbitParams {
   double radius_m = 7671.0e3;        // semi-major axis; the radius of a circular orbit
   double eccentricity = 0.0;         // 0: circular (Eq. 10); > 0: Keplerian ellipse (Eq. 9)
   double gm_m3_s2 = 3.986004418e14;  // Earth's gravitational parameter
+  // Thermal environment of truth-plant effect 4 (common/thermal.hpp cites each value): the
+  // Earth's shadow cylinder, the sun direction (fixed in inertial space over a run), the solar
+  // constant, the Earth's albedo and infrared emission.
+  double earth_radius_m = 6378137.0;
+  double sun_longitude_deg = 0.0;    // sun direction in the orbit plane, from theta1 = 0
+  double sun_declination_deg = 0.0;  // sun direction out of the orbit plane
+  double solar_constant_W_m2 = 1361.0;
+  double albedo = 0.3;
+  double earth_ir_W_m2 = 237.0;
 };
 
 struct TetherParams {
@@ -47,6 +56,15 @@ struct TetherParams {
   // Truth-plant effect 7 (common/physics.hpp): a point mass at the tether's free end. 0 = the
   // paper's uniform tether. The satellite end sits on the prescribed orbit and needs no mass.
   double tip_mass_kg = 0.0;
+  // Truth-plant effect 4 (common/thermal.hpp): a lumped tether temperature, Res_i(T) =
+  // resistivity (1 + alpha_T (T - T0)) L / A (kind Integer: 0 off, 1 on).
+  uint32_t thermal = 0;
+  double absorptivity = 0.15;                     // solar, bare aluminium
+  double emissivity = 0.05;                       // infrared, bare aluminium
+  double specific_heat_J_kg_K = 897.0;            // aluminium
+  double resistivity_temp_coeff_per_K = 0.0039;   // alpha_T, aluminium at 20 C
+  double resistivity_ref_K = 293.15;              // T0: resistivity_ohm_m holds at T0
+  double initial_temp_K = 293.15;
 };
 
 struct FieldParams {
@@ -63,6 +81,16 @@ struct ActuatorParams {
   double quantization_ohm = 0.0;      // 0: continuous
   double slew_ohm_per_s = 0.0;        // 0: no slew limit
   double setpoint_timeout_s = 30.0;   // simulation seconds without a setpoint -> flagged
+  // Truth-plant effect 6 (common/thermal.hpp): the resistor bank's heat, a lumped bank
+  // temperature and the linear power-derating curve (kind Integer: 0 off, 1 on).
+  uint32_t bank_thermal = 0;
+  double bank_heat_capacity_J_K = 5000.0;
+  double bank_conductance_W_K = 4.0;     // to the sink (radiator)
+  double bank_sink_K = 293.15;
+  double bank_initial_K = 293.15;
+  double bank_rated_power_W = 1000.0;
+  double bank_derate_start_K = 343.15;   // 70 C: full rated power up to here
+  double bank_max_K = 473.15;            // 200 C: allowed power falls linearly to 0 here
 };
 
 struct SensorParams {

@@ -52,6 +52,8 @@ std::vector<std::string> truth_effects(const Params& p) {
   if (p.orbit.eccentricity > 0.0) out.emplace_back("elliptic_orbit");
   if (p.field.corotating_plasma != 0) out.emplace_back("corotating_plasma");
   if (p.tether.tip_mass_kg > 0.0) out.emplace_back("tip_mass");
+  if (p.tether.thermal != 0) out.emplace_back("tether_temperature");
+  if (p.actuator.bank_thermal != 0) out.emplace_back("bank_heat");
   return out;
 }
 

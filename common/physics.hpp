@@ -173,7 +173,9 @@ Physics model_physics(const Params& p);
 Physics truth_physics(const Params& p);
 
 // The truth-plant effects switched on in p's truth (orbit, tether, field), in ladder order:
-// "elliptic_orbit" (orbit.eccentricity > 0), "corotating_plasma", "tip_mass". Empty: the paper's
+// "elliptic_orbit" (orbit.eccentricity > 0), "corotating_plasma", "tip_mass",
+// "tether_temperature" (tether.thermal), "bank_heat" (actuator.bank_thermal; both in
+// common/thermal.hpp). Empty: the paper's
 // Eq. 10 physics. The "physics" key of the programs' startup JSON and logs.
 std::vector<std::string> truth_effects(const Params& p);
 

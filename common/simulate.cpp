@@ -286,6 +286,25 @@ ManeuverResult simulate_maneuver(const Physics& ph, const Physics& model, double
   SettleTracker settle;  // 0.1 deg
 
   TetherState x{from_rad, 0.0};
+  const Thermal thermal(ph.params());
+  ThermalState th = thermal.initial();
+  res.min_tether_K = res.max_tether_K = th.tether_K;
+  res.min_res_i_ohm = res.max_res_i_ohm = thermal.res_i_ohm(th.tether_K);
+  res.max_bank_K = th.bank_K;
+  auto track_thermal = [&](const ThermalState& s) {
+    res.min_tether_K = std::min(res.min_tether_K, s.tether_K);
+    res.max_tether_K = std::max(res.max_tether_K, s.tether_K);
+    const double ri = thermal.res_i_ohm(s.tether_K);
+    res.min_res_i_ohm = std::min(res.min_res_i_ohm, ri);
+    res.max_res_i_ohm = std::max(res.max_res_i_ohm, ri);
+    res.max_bank_K = std::max(res.max_bank_K, s.bank_K);
+  };
+  auto sample = [&](double ts, const TetherState& xs, const ControlOutput& us) {
+    if (!thermal.any_on()) return make_sample(ph, ts, xs, us);
+    const TruthState s{xs, th};
+    const BankInput b = bank_input(ph, thermal, ts, s, us.command);
+    return Sample{ts, xs, us, truth_electrical(ph, thermal, ts, s, b.applied), th};
+  };
   double t = 0.0;
   double next_sample = 0.0;
   const long n = static_cast<long>(std::ceil(duration_s / dt_s - 1e-9));
@@ -305,10 +324,22 @@ ManeuverResult simulate_maneuver(const Physics& ph, const Physics& model, double
       res.res_u_in_range = false;
     }
     if (on_sample && (sample_every_s == 0.0 || t >= next_sample)) {
-      on_sample(make_sample(ph, t, x, u));
+      on_sample(sample(t, x, u));
       next_sample += sample_every_s;
     }
-    x = rk4_step(ph, t, x, u.command, h);
+    if (thermal.any_on()) {
+      TruthState s{x, th};
+      const BankInput b = bank_input(ph, thermal, t, s, u.command);
+      if (b.derated) res.derated_s += h;
+      res.max_bank_power_W = std::max(res.max_bank_power_W, b.power_W);
+      s = truth_rk4_step(ph, thermal, t, s, b.applied, h);
+      if (thermal.bank_on()) s.th.bank_K = thermal.bank_after(s.th.bank_K, b.power_W, h);
+      x = s.x;
+      th = s.th;
+      track_thermal(th);
+    } else {
+      x = rk4_step(ph, t, x, u.command, h);
+    }
     t = (i + 1 == n) ? duration_s : t + h;
     ++res.steps;
   }
@@ -316,7 +347,7 @@ ManeuverResult simulate_maneuver(const Physics& ph, const Physics& model, double
   res.settle_time_s = settle.settle_time_s();
   res.settled = !settle.outside(x.theta_rad, to_rad);
   res.final_theta_rad = x.theta_rad;
-  if (on_sample) on_sample(make_sample(ph, t, x, control_law(model, t, x, to_rad, g)));
+  if (on_sample) on_sample(sample(t, x, control_law(model, t, x, to_rad, g)));
   return res;
 }
 

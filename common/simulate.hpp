@@ -14,7 +14,9 @@
 //   on_sample (may be empty) receives a row every sample_every_s (> 0), starting at t = 0;
 //   its ControlOutput holds the constant command (terms 0, saturation None).
 //
-// simulate_maneuver (Figs. 5-7): fixed-step RK4 at dt_s of the truth plant, the control law Eq. 13
+// simulate_maneuver (Figs. 5-7): fixed-step RK4 at dt_s of the truth plant (with its thermal
+//   states when effect 4 or 6 is on, exactly as Plant::step does: truth_rk4_step, bank_input,
+//   Thermal::bank_after; rk4_step bit for bit while both are off), the control law Eq. 13
 //   (computed with the controller's model Physics) sampled from the true state at the start of
 //   every step and held (zero-order hold) over it -- exactly what the
 //   rig does in lockstep. settle_time_s = the last step time at which |wrap(theta - to)| > 0.1 deg
@@ -33,6 +35,7 @@
 
 #include "common/control.hpp"
 #include "common/physics.hpp"
+#include "common/thermal.hpp"
 
 namespace tether {
 
@@ -41,6 +44,7 @@ struct Sample {
   TetherState x;
   ControlOutput u;
   Electrical e;
+  ThermalState th{};  // the truth's thermal state (effects 4, 6; initial values while off)
 };
 
 struct NaturalResult {
@@ -86,6 +90,12 @@ struct ManeuverResult {
   bool settled = false;        // |final error| <= 0.1 deg
   bool res_u_in_range = true;  // unclamped Res_u stayed within [0, res_u_max] at every step
   long steps = 0;
+  // Effects 4 and 6 (common/thermal.hpp), over the step starts and the end: the truth's tether
+  // temperature and Res_i(T) range (Res_i fixed while effect 4 is off), the bank's temperature
+  // and power I^2 Res_u peaks, and the time its derating changed the commanded input (bank
+  // power 0 while both effects are off: it is not computed then).
+  double min_tether_K = 0, max_tether_K = 0, min_res_i_ohm = 0, max_res_i_ohm = 0;
+  double max_bank_K = 0, max_bank_power_W = 0, derated_s = 0;
 };
 
 // The plant and the controller share one Physics (the model is the truth).

@@ -175,8 +175,9 @@ ResistorInput equilibrium_input(const Physics& ph, double theta_rad) {
 }
 
 Plant::Plant(const Params& p, double theta0_rad, const ResistorInput& initial)
-    : params_(p), physics_(p), actuator_(p.actuator, initial), sensor_(p.sensor) {
+    : params_(p), physics_(p), thermal_(p), actuator_(p.actuator, initial), sensor_(p.sensor) {
   st_.x = TetherState{theta0_rad, 0.0};
+  st_.th = thermal_.initial();
 }
 
 void Plant::step(double dt_s) {
@@ -186,7 +187,19 @@ void Plant::step(double dt_s) {
   while (remaining > 1e-12 * dt_s) {
     const double sub = remaining > h * (1.0 + 1e-9) ? h : remaining;
     const ResistorInput u = actuator_.advance(st_.t_s, sub);
-    st_.x = rk4_step(physics_, st_.t_s, st_.x, u, sub);
+    if (thermal_.any_on()) {
+      TruthState s{st_.x, st_.th};
+      const BankInput b = bank_input(physics_, thermal_, st_.t_s, s, u);
+      st_.bank_derated = b.derated;
+      st_.bank_applied = b.applied;
+      if (b.derated) ++st_.derated_substeps;
+      s = truth_rk4_step(physics_, thermal_, st_.t_s, s, b.applied, sub);
+      if (thermal_.bank_on()) s.th.bank_K = thermal_.bank_after(s.th.bank_K, b.power_W, sub);
+      st_.x = s.x;
+      st_.th = s.th;
+    } else {
+      st_.x = rk4_step(physics_, st_.t_s, st_.x, u, sub);
+    }
     st_.t_s += sub;
     remaining -= sub;
     ++st_.substeps;

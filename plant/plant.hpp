@@ -7,6 +7,11 @@
 //    Keplerian ellipse when orbit.eccentricity > 0, decided by Physics::orbit()) of the truth
 //    (orbit.*, tether.*, field.*) with the effects it switches on (common/physics.hpp: the
 //    corotating plasma, a tip mass), never of the controller's model.
+//  - Effects 4 and 6 (tether.thermal, actuator.bank_thermal; common/thermal.hpp): with either
+//    on, each substep holds the bank's protected input (bank_input, at the substep's start),
+//    integrates (theta2, theta2dot, T_tether) by truth_rk4_step and advances the bank
+//    temperature exactly at the held power. With both off the substep is rk4_step on x, as
+//    before, bit for bit.
 //  - Plant::step(dt_s) advances simulation time by dt_s in fixed RK4 substeps of plant.step_s
 //    (the last substep shortened when dt_s is not a multiple). The resistor input is held
 //    constant over each substep (zero-order hold); the slew limit is applied per substep.
@@ -43,6 +48,7 @@
 
 #include "common/params.hpp"
 #include "common/physics.hpp"
+#include "common/thermal.hpp"
 
 namespace tether::plant {
 
@@ -132,6 +138,12 @@ struct PlantState {
   double t_s = 0.0;
   TetherState x{};
   uint64_t substeps = 0;
+  // Effects 4 and 6 (common/thermal.hpp): the thermal states (at their initial values while
+  // the effects are off), the bank's derating at the last substep and the input it applied.
+  ThermalState th{};
+  bool bank_derated = false;
+  ResistorInput bank_applied{};
+  uint64_t derated_substeps = 0;
 };
 
 class Plant {
@@ -142,13 +154,33 @@ class Plant {
   TetherState derivatives(double t_s, const TetherState& x, const ResistorInput& u) const {
     return physics_.derivatives(t_s, x, u);
   }
+  // With the thermal state (effect 4): Eq. 9 at Res_i(T) and the tether's dT/dt
+  // (common/thermal.hpp truth_derivatives); equals derivatives() on x when effect 4 is off.
+  TruthState derivatives(double t_s, const TruthState& s, const ResistorInput& u) const {
+    return truth_derivatives(physics_, thermal_, t_s, s, u);
+  }
   void step(double dt_s);
 
   bool command(const ResistorInput& sp) { return actuator_.command(sp, st_.t_s); }
   std::optional<SensorReading> sense() { return sensor_.read(st_.t_s, st_.x); }
   Electrical electrical() const {
-    return physics_.electrical(st_.t_s, st_.x, actuator_.status().applied);
+    return truth_electrical(physics_, thermal_, st_.t_s, TruthState{st_.x, st_.th},
+                            tether_input());
   }
+  // The input the tether sees: the actuator's applied value, or the derated bank's (effect 6).
+  ResistorInput tether_input() const {
+    return st_.bank_derated ? st_.bank_applied : actuator_.status().applied;
+  }
+  // The tether's resistance Res_i(T) now (the fixed Derived::res_i_ohm with effect 4 off).
+  double res_i_ohm() const { return thermal_.res_i_ohm(st_.th.tether_K); }
+  // Power dissipated in the control resistor, I^2 Res_u, W (0 in open circuit).
+  double bank_power_W() const {
+    const ResistorInput u = tether_input();
+    if (u.open_circuit) return 0.0;
+    const double i = electrical().current_A;
+    return i * i * u.res_u_ohm;
+  }
+  const Thermal& thermal() const { return thermal_; }
 
   void set_sensor_fault(SensorFault kind, double value, double duration_s);
   void set_actuator_fault(ActuatorFault kind, double value_ohm, double duration_s);
@@ -163,6 +195,7 @@ class Plant {
  private:
   Params params_;
   Physics physics_;
+  Thermal thermal_;
   ActuatorModel actuator_;
   SensorModel sensor_;
   PlantState st_{};
