@@ -215,6 +215,7 @@ Params model_params(const Params& p) {
   m.tether = p.model.tether;
   m.field = p.model.field;
   m.field.mu0_over_4pi_T_m_A = p.field.mu0_over_4pi_T_m_A;  // a constant, not modelled
+  m.actuator.bank_thermal = 0;  // the bank's heat is a truth effect (common/thermal.hpp)
   return m;
 }
 

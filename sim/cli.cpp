@@ -26,6 +26,7 @@
 #include "common/physics.hpp"
 #include "common/plan.hpp"
 #include "common/simulate.hpp"
+#include "common/thermal.hpp"
 
 namespace tether::sim {
 namespace {
@@ -482,6 +483,10 @@ double natural_default_from_deg(const Physics& ph) {
 
 int run_natural(const NaturalCmd& cmd, std::ostream& out) {
   const Params p = load_params(cmd.c);
+  if (Thermal(p).any_on()) {
+    usage_error("natural: the adaptive natural run does not integrate the thermal truth effects "
+                "(tether.thermal, actuator.bank_thermal); use maneuver or ladder");
+  }
   const Physics ph(p);
   const double from_deg = cmd.from->given() ? angle_deg(*cmd.from) : natural_default_from_deg(ph);
   const double res_u = res_u_value(*cmd.res_u, kNaturalToResU_ohm, p);
@@ -659,6 +664,10 @@ int run_maneuver(const ManeuverCmd& cmd, std::ostream& out) {
   }
   const ControlGains g = ControlGains::from(s.zeta, s.wn);
   const bool mintime = mintime_law(cmd.law_opt, cmd.law, p);
+  if (mintime && Thermal(p).any_on()) {
+    usage_error("the minimum-time law's simulation does not integrate the thermal truth effects "
+                "(tether.thermal, actuator.bank_thermal); use the Eq. 13 law");
+  }
   ManeuverResult r;
   MinTimeManeuver mt;
   if (mintime) {
@@ -702,6 +711,13 @@ int run_maneuver(const ManeuverCmd& cmd, std::ostream& out) {
     j["steps"] = r.steps;
     j["model_mismatch"] = mismatch_json(p);
     j["physics"] = truth_effects(p);
+    j["min_tether_temp_K"] = jnum(r.min_tether_K);
+    j["max_tether_temp_K"] = jnum(r.max_tether_K);
+    j["min_res_i_ohm"] = jnum(r.min_res_i_ohm);
+    j["max_res_i_ohm"] = jnum(r.max_res_i_ohm);
+    j["max_bank_temp_K"] = jnum(r.max_bank_K);
+    j["max_bank_power_W"] = jnum(r.max_bank_power_W);
+    j["derated_s"] = jnum(r.derated_s);
     if (csv) {
       j["csv"] = cmd.csv;
       j["csv_rows"] = csv->rows();
@@ -751,6 +767,15 @@ int run_maneuver(const ManeuverCmd& cmd, std::ostream& out) {
     }
     out << "; the command was clamped (saturated) for " << fixed(r.saturated_s, 0) << " s\n";
   }
+  if (p.tether.thermal != 0) {
+    out << "  tether " << fixed(r.min_tether_K, 1) << " .. " << fixed(r.max_tether_K, 1)
+        << " K, Res_i " << fixed(r.min_res_i_ohm, 2) << " .. " << fixed(r.max_res_i_ohm, 2)
+        << " Ohm (the model's fixed Res_i " << fixed(model.derived().res_i_ohm, 2) << " Ohm)\n";
+  }
+  if (p.actuator.bank_thermal != 0) {
+    out << "  resistor bank up to " << fixed(r.max_bank_K, 1) << " K, up to "
+        << fixed(r.max_bank_power_W, 1) << " W; derated for " << fixed(r.derated_s, 0) << " s\n";
+  }
   if (csv) out << "  wrote " << csv->rows() << " rows to " << cmd.csv << '\n';
   return kExitOk;
 }
@@ -784,9 +809,9 @@ int run_ladder(const LadderCmd& cmd, std::ostream& out) {
   require_circular(base, "the paper's three maneuvers (equilibria of Eq. 11)");
   const double hours = in_range(*cmd.hours, cmd.hours->value_or(25.0), 0.0, kMaxHours, true, "h");
   const double dt = as_param(*cmd.dt, base.plant.step_s, "plant.step_s");
-  if (hours * kHour_s / dt * 12.0 > kMaxSteps) {
+  if (hours * kHour_s / dt * 18.0 > kMaxSteps) {
     usage_error("--hours " + num(hours) + " with --dt " + num(dt) + " is more than " +
-                num(kMaxSteps) + " steps over the ladder's 12 maneuvers");
+                num(kMaxSteps) + " steps over the ladder's 18 maneuvers");
   }
   const double tip = as_param(*cmd.tip, 1.0, "tether.tip_mass_kg");
   if (!(tip > 0.0)) usage_error("--tip-mass-kg " + num(tip) + ": the tip_mass rung needs a mass > 0");
@@ -794,7 +819,10 @@ int run_ladder(const LadderCmd& cmd, std::ostream& out) {
   const std::vector<Rung> rungs{{"none (the paper's physics)", {}},
                                 {"corotating_plasma", {"field.corotating_plasma=1"}},
                                 {"tip_mass " + num(tip) + " kg", {tip_set}},
-                                {"all of them", {"field.corotating_plasma=1", tip_set}}};
+                                {"tether_temperature", {"tether.thermal=1"}},
+                                {"bank_heat", {"actuator.bank_thermal=1"}},
+                                {"all of them", {"field.corotating_plasma=1", tip_set,
+                                                 "tether.thermal=1", "actuator.bank_thermal=1"}}};
   struct Case {
     double from_deg, to_deg, wn;
   };
@@ -803,7 +831,7 @@ int run_ladder(const LadderCmd& cmd, std::ostream& out) {
   std::string table =
       "| truth effects | maneuver | wn (rad/s) | settled (0.1 deg) | settle time (h) | final error "
       "(deg) | Res_u commanded (Ohm) | Eq. 13 unclamped (Ohm) | saturated (s) | truth Res_u at "
-      "target (Ohm) |\n|---|---|---|---|---|---|---|---|---|---|\n";
+      "target (Ohm) | truth Res_i (Ohm) |\n|---|---|---|---|---|---|---|---|---|---|---|\n";
   for (const Rung& rung : rungs) {
     Params p = base;
     for (const std::string& a : rung.sets) {
@@ -839,6 +867,11 @@ int run_ladder(const LadderCmd& cmd, std::ostream& out) {
       j["saturated_s"] = jnum(r.saturated_s);
       j["model_target_res_u_ohm"] = jnum(want.res_u_ohm);
       j["truth_target_res_u_ohm"] = jnum(truth_need.res_u_ohm);
+      j["min_res_i_ohm"] = jnum(r.min_res_i_ohm);
+      j["max_res_i_ohm"] = jnum(r.max_res_i_ohm);
+      j["max_tether_temp_K"] = jnum(r.max_tether_K);
+      j["max_bank_temp_K"] = jnum(r.max_bank_K);
+      j["derated_s"] = jnum(r.derated_s);
       rows.push_back(j);
       table += "| " + rung.name + " | " + fixed(c.from_deg, 2) + " -> " + fixed(c.to_deg, 2) +
                " | " + num(c.wn) + " | " + (r.settled ? "yes" : "**NO**") + " | " +
@@ -847,7 +880,11 @@ int run_ladder(const LadderCmd& cmd, std::ostream& out) {
                " | " + fixed(err_deg, 3) + " | " + fixed(r.min_res_u_ohm, 1) + " .. " +
                fixed(r.max_res_u_ohm, 1) + " | " + fixed(r.min_res_u_unclamped_ohm, 1) + " .. " +
                fixed(r.max_res_u_unclamped_ohm, 1) + " | " + fixed(r.saturated_s, 0) + " | " +
-               fixed(truth_need.res_u_ohm, 1) + " |\n";
+               fixed(truth_need.res_u_ohm, 1) + " | " +
+               (r.min_res_i_ohm == r.max_res_i_ohm
+                    ? fixed(r.min_res_i_ohm, 1)
+                    : fixed(r.min_res_i_ohm, 1) + " .. " + fixed(r.max_res_i_ohm, 1)) +
+               " |\n";
     }
   }
   if (cmd.c.json) {

@@ -32,7 +32,7 @@ def main():
     check("ladder --json exits 0", r.returncode == 0, r.stderr)
     j = json.loads(r.stdout)
     rows = j["rows"]
-    check("12 rows: 4 rungs x 3 maneuvers", len(rows) == 12, len(rows))
+    check("18 rows: 6 rungs x 3 maneuvers", len(rows) == 18, len(rows))
     paper = [x for x in rows if x["physics"] == []]
     check("the paper's rung has 3 rows", len(paper) == 3, len(paper))
     # Paper cases at dt = 1 s (README): 14.54 h, 15.98 h, 2.48 h; all settle.
@@ -60,12 +60,29 @@ def main():
         want = (row["model_target_res_u_ohm"] + res_i) / (1.0 + 3.0 * 1.0 / m_c) - res_i
         check(f"tip-mass truth Res_u at {row['to_deg']} deg = (Res_u* + Res_i) I_0/I - Res_i",
               abs(row["truth_target_res_u_ohm"] - want) < 1e-6 * want, (row, want))
-    both = [x for x in rows if x["physics"] == ["corotating_plasma", "tip_mass"]]
+    # Tether temperature: Res_i(T) = Res_i0 (1 + 0.0039 (T - 293.15)) over the run, away from the
+    # model's fixed Res_i; the range follows the temperature range by that law.
+    hot = [x for x in rows if x["physics"] == ["tether_temperature"]]
+    check("the tether-temperature rung has 3 rows", len(hot) == 3, len(hot))
+    for row in hot:
+        want = res_i * (1.0 + 0.0039 * (row["max_tether_temp_K"] - 293.15))
+        check(f"tether-temperature rung {row['from_deg']}: max Res_i follows max T",
+              abs(row["max_res_i_ohm"] - want) < 1e-9 * want, (row, want))
+        check(f"tether-temperature rung {row['from_deg']}: Res_i rises above the model's by > 10 %",
+              row["max_res_i_ohm"] > 1.1 * res_i, row)
+    bank = [x for x in rows if x["physics"] == ["bank_heat"]]
+    check("the bank-heat rung has 3 rows", len(bank) == 3, len(bank))
+    for row in bank:
+        check(f"bank-heat rung {row['from_deg']}: the bank stays below its 473.15 K limit",
+              293.15 <= row["max_bank_temp_K"] < 473.15, row)
+        check(f"bank-heat rung {row['from_deg']}: Res_i fixed", row["min_res_i_ohm"] == row["max_res_i_ohm"], row)
+    both = [x for x in rows if x["physics"] == ["corotating_plasma", "tip_mass",
+                                                 "tether_temperature", "bank_heat"]]
     check("the all-effects rung has 3 rows", len(both) == 3, len(both))
 
     r = run(sim, "ladder", "--hours", "3")
     lines = [x for x in r.stdout.splitlines() if x.startswith("| ") and "->" in x]
-    check("text table: 12 Markdown rows", r.returncode == 0 and len(lines) == 12, r.stdout)
+    check("text table: 18 Markdown rows", r.returncode == 0 and len(lines) == 18, r.stdout)
 
     for args, want in (
             (("maneuver", "--from", "-82.82", "--hours", "1", "--json"), []),
