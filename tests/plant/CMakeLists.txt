@@ -30,3 +30,8 @@ if(TARGET tether_plant_io)
   target_link_libraries(plant_line_writer_test PRIVATE tether_plant_io GTest::gtest_main Threads::Threads)
   gtest_discover_tests(plant_line_writer_test DISCOVERY_TIMEOUT 30)
 endif()
+
+# The thermal truth effects in the plant (tether temperature, resistor-bank heat).
+add_executable(plant_thermal_test plant_thermal_test.cpp)
+target_link_libraries(plant_thermal_test PRIVATE tether_plant GTest::gtest_main)
+gtest_discover_tests(plant_thermal_test DISCOVERY_TIMEOUT 30)
