@@ -88,15 +88,17 @@ const char* mode_name(can::ControllerMode m) {
 constexpr const char* kCsvHeader =
     "t_s,sample,theta_deg,rate_rad_s,sensed_theta_deg,sensed_rate_rad_s,res_applied_ohm,"
     "open_circuit,res_commanded_ohm,setpoint_lost,current_A,emf_V,power_W,sensor_fault,"
-    "actuator_fault,published,ctl_mode,ctl_target_deg\n";
+    "actuator_fault,published,ctl_mode,ctl_target_deg,tether_K,res_i_ohm,bank_K,bank_power_W,"
+    "bank_derated\n";
 
 void append_csv_row(std::string& out, const plant::TelemetryRow& r, const plant::ControllerView& c) {
-  append_format(out, "%.3f,%llu,%.9f,%.9e,%.9f,%.9e,%.4f,%d,%.4f,%d,%.6e,%.6e,%.6e,%s,%s,%d,%s,%.6f\n", r.t_s,
+  append_format(out, "%.3f,%llu,%.9f,%.9e,%.9f,%.9e,%.4f,%d,%.4f,%d,%.6e,%.6e,%.6e,%s,%s,%d,%s,%.6f,%.4f,%.6f,%.4f,%.4f,%d\n", r.t_s,
                 static_cast<unsigned long long>(r.sample), r.theta_rad * kRadToDeg, r.rate_rad_s,
                 r.sensed_theta_rad * kRadToDeg, r.sensed_rate_rad_s, r.res_applied_ohm, r.open_circuit ? 1 : 0,
                 r.res_commanded_ohm, r.setpoint_lost ? 1 : 0, r.current_A, r.emf_V, r.power_W,
                 plant::to_string(r.sensor_fault), plant::to_string(r.actuator_fault), r.published ? 1 : 0,
-                c.have_status ? mode_name(c.mode) : "none", c.have_status ? c.target_rad * kRadToDeg : std::nan(""));
+                c.have_status ? mode_name(c.mode) : "none", c.have_status ? c.target_rad * kRadToDeg : std::nan(""),
+                r.tether_K, r.res_i_ohm, r.bank_K, r.bank_power_W, r.bank_derated ? 1 : 0);
 }
 
 // True when `path` names a file this process can create or overwrite: not empty, not a
@@ -297,6 +299,14 @@ Json summary_json(const Options& o, const char* reason, const plant::PlantNode& 
     mm[std::string(m.truth_key)] = Json{{"model", m.model}, {"truth", m.truth}};
   }
   j["model_mismatch"] = std::move(mm);
+  const plant::ThermalExtremes& te = node.thermal_extremes();  // thermal truth (effects 4, 6)
+  j["min_tether_temp_K"] = or_nan(te.have, te.min_tether_K);
+  j["max_tether_temp_K"] = or_nan(te.have, te.max_tether_K);
+  j["min_res_i_ohm"] = or_nan(te.have, te.min_res_i_ohm);
+  j["max_res_i_ohm"] = or_nan(te.have, te.max_res_i_ohm);
+  j["max_bank_temp_K"] = or_nan(te.have, te.max_bank_K);
+  j["max_bank_power_W"] = or_nan(te.have, te.max_bank_power_W);
+  j["bank_derated_samples"] = te.derated_samples;
   return j;
 }
 

@@ -173,6 +173,23 @@ void PlantNode::publish_current() {
   ++c_.samples_published;
 }
 
+void ThermalExtremes::add(const TelemetryRow& r) {
+  if (!have) {
+    have = true;
+    min_tether_K = max_tether_K = r.tether_K;
+    min_res_i_ohm = max_res_i_ohm = r.res_i_ohm;
+    max_bank_K = r.bank_K;
+    max_bank_power_W = r.bank_power_W;
+  }
+  min_tether_K = std::min(min_tether_K, r.tether_K);
+  max_tether_K = std::max(max_tether_K, r.tether_K);
+  min_res_i_ohm = std::min(min_res_i_ohm, r.res_i_ohm);
+  max_res_i_ohm = std::max(max_res_i_ohm, r.res_i_ohm);
+  max_bank_K = std::max(max_bank_K, r.bank_K);
+  max_bank_power_W = std::max(max_bank_power_W, r.bank_power_W);
+  if (r.bank_derated) ++derated_samples;
+}
+
 void PlantNode::reach_sample(bool publish) {
   const PlantState& st = plant_.state();
   last_reading_ = plant_.sense();
@@ -195,6 +212,12 @@ void PlantNode::reach_sample(bool publish) {
   r.sensor_fault = plant_.sensor_fault().kind;
   r.actuator_fault = plant_.actuator_fault().kind;
   r.published = publish;
+  r.tether_K = st.th.tether_K;
+  r.res_i_ohm = plant_.res_i_ohm();
+  r.bank_K = st.th.bank_K;
+  r.bank_power_W = plant_.bank_power_W();
+  r.bank_derated = st.bank_derated;
+  thermal_.add(r);
   last_row_ = r;
   rows_.push_back(r);
   ++c_.samples;

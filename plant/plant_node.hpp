@@ -238,6 +238,19 @@ struct TelemetryRow {
   SensorFault sensor_fault;
   ActuatorFault actuator_fault;
   bool published;                        // put on the bus (false: skipped in a catch-up)
+  // Thermal truth (common/thermal.hpp; initial temperatures and the fixed Res_i while off):
+  // tether temperature, Res_i(T), bank temperature, bank power I^2 Res_u, bank derating.
+  double tether_K = 0, res_i_ohm = 0, bank_K = 0, bank_power_W = 0;
+  bool bank_derated = false;
+};
+
+// Extremes of the thermal telemetry over the samples reached so far.
+struct ThermalExtremes {
+  bool have = false;
+  double min_tether_K = 0, max_tether_K = 0, min_res_i_ohm = 0, max_res_i_ohm = 0;
+  double max_bank_K = 0, max_bank_power_W = 0;
+  uint64_t derated_samples = 0;
+  void add(const TelemetryRow& r);
 };
 
 // What the plant last heard from the controller (for progress lines and the summary). The
@@ -307,6 +320,7 @@ class PlantNode {
   const Plant& plant() const { return plant_; }
   const NodeCounters& counters() const { return c_; }
   const ControllerView& controller() const { return ctl_; }
+  const ThermalExtremes& thermal_extremes() const { return thermal_; }
   const NodeConfig& config() const { return cfg_; }
   bool authenticating() const { return verifier_.enabled(); }
   const can::secoc::VerifierCounters& auth_counters() const { return verifier_.counters(); }
@@ -348,6 +362,7 @@ class PlantNode {
   NodeCounters c_{};
   std::vector<::can_frame> outbox_;
   std::vector<TelemetryRow> rows_;
+  ThermalExtremes thermal_{};
 
   can::Sender tx_;
   can::Receiver rx_;

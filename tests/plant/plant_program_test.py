@@ -21,7 +21,8 @@ KEYS = ["node", "stop_reason", "bus", "lockstep", "time_scale", "sim_time_s", "w
         "cycle_slips", "controller_mode", "controller_restarts_seen", "setpoints", "setpoints_rejected",
         "setpoints_clamped", "setpoint_loss_events", "faults_applied", "faults_cleared", "faults_rejected",
         "frames_rejected", "rejected", "tx_frames", "rx_frames", "tx_errors", "rx_errors", "csv_write_errors",
-        "bus_log_write_errors", "physics", "model_mismatch"]
+        "bus_log_write_errors", "physics", "model_mismatch", "min_tether_temp_K", "max_tether_temp_K",
+        "min_res_i_ohm", "max_res_i_ohm", "max_bank_temp_K", "max_bank_power_W", "bank_derated_samples"]
 
 failures = []
 
@@ -58,6 +59,21 @@ def main():
         check("one CSV row per sample", len(rows) == 21, len(rows))
         check("ctl_mode is none before a controller status", all(row["ctl_mode"] == "none" for row in rows),
               rows[0] if rows else None)
+        res_i = 27.4e-9 * 5000.0 / (3.141592653589793 * 1e-6)
+        check("thermal effects off: CSV Res_i is the fixed 43.6085 Ohm, temperatures the initial 293.15 K",
+              all(abs(float(row["res_i_ohm"]) - res_i) < 1e-5 and row["tether_K"] == "293.1500"
+                  and row["bank_K"] == "293.1500" and row["bank_derated"] == "0" for row in rows),
+              rows[0] if rows else None)
+        check("thermal effects off: JSON Res_i range is the fixed value",
+              abs(j["min_res_i_ohm"] - res_i) < 1e-9 and j["max_res_i_ohm"] == j["min_res_i_ohm"], j)
+        r = subprocess.run([plant, "--bus", "mem:prog2", "--time-scale", "1000", "--duration-s", "600",
+                            "--json-summary", js, "--log-level", "warn", "--set", "tether.thermal=1",
+                            "--set", "actuator.bank_thermal=1"], capture_output=True, text=True, timeout=60)
+        with open(js) as f:
+            jt = json.load(f)
+        check("thermal effects on: exit 0, physics names them, the tether warms in the sun",
+              r.returncode == 0 and jt["physics"] == ["tether_temperature", "bank_heat"]
+              and jt["max_tether_temp_K"] > 293.2 and jt["max_res_i_ohm"] > res_i, (r.stderr, jt))
         with open(log) as f:
             lines = f.read().splitlines()
         check("bus log: candump -l lines of the frames sent", len(lines) == j["tx_frames"]
