@@ -6,3 +6,5 @@ target_link_libraries(tether_bench_physics PRIVATE tether_common benchmark::benc
 # Cost of each truth-plant effect per RK4 step (effect 0 = the paper's physics, same run).
 add_executable(tether_bench_effects effects_bench.cpp)
 target_link_libraries(tether_bench_effects PRIVATE tether_common benchmark::benchmark)
+# The thermal truth effects per plant substep (thermal 0 = the paper's substep, same run).
+target_sources(tether_bench_effects PRIVATE thermal_bench.cpp)
