@@ -94,6 +94,12 @@ def main():
         ok = r.returncode == 0
         got = json.loads(r.stdout).get("physics") if ok else None
         check(f"{' '.join(args)}: physics = {want}", ok and got == want, (r.returncode, got, r.stderr))
+    r = run(sim, "maneuver", "--from", "-82.82", "--hours", "2", "--json", "--set", "tether.thermal=1")
+    jt = json.loads(r.stdout) if r.returncode == 0 else {}
+    check("maneuver --json with the tether temperature: T range from 293.15 K, Res_i by the 0.39 %/K law",
+          r.returncode == 0 and jt["min_tether_temp_K"] <= 293.15 < jt["max_tether_temp_K"]
+          and abs(jt["max_res_i_ohm"] - res_i * (1 + 0.0039 * (jt["max_tether_temp_K"] - 293.15))) < 1e-9 * res_i
+          and jt["max_bank_power_W"] > 0 and jt["derated_s"] == 0 and jt["max_bank_temp_K"] == 293.15, (r.stderr, jt))
     r = run(sim, "maneuver", "--from", "-82.82", "--hours", "1", "--set", "field.corotating_plasma=1")
     check("maneuver text names the effect", "truth plant effects on" in r.stdout and
           "corotating_plasma" in r.stdout, r.stdout)
@@ -102,7 +108,10 @@ def main():
                        (("ladder", "--set", "orbit.eccentricity=0.01"), 3), (("ladder", "--hours", "nan"), 2),
                        (("maneuver", "--from", "-82.82", "--set", "field.corotating_plasma=2"), 2),
                        (("maneuver", "--from", "-82.82", "--set", "field.corotating_plasma=0.5"), 2),
-                       (("maneuver", "--from", "-82.82", "--set", "tether.tip_mass_kg=-1"), 2)):
+                       (("maneuver", "--from", "-82.82", "--set", "tether.tip_mass_kg=-1"), 2),
+                       (("natural", "--days", "0.1", "--set", "tether.thermal=1"), 2),
+                       (("maneuver", "--from", "-82.82", "--set", "tether.thermal=2"), 2),
+                       (("maneuver", "--from", "-82.82", "--set", "actuator.bank_max_K=300"), 2)):
         r = run(sim, *args)
         err = r.stderr.splitlines()
         check(f"{' '.join(args)}: exit {code}, one error line",
