@@ -165,6 +165,14 @@ void PlantNode::publish_telemetry() {
   pa.res_applied_ohm = as.applied.open_circuit ? 0.0 : as.applied.res_u_ohm;
   pa.power_W = last_row_.power_W;
   emit(pa);
+  cc::PlantThermal pt;
+  pt.sample_counter = k;
+  pt.tether_K = last_row_.tether_K;
+  pt.res_i_ohm = last_row_.res_i_ohm;
+  pt.bank_K = last_row_.bank_K;
+  pt.bank_power_W = last_row_.bank_power_W;
+  pt.bank_derated = last_row_.bank_derated;
+  emit(pt);
 }
 
 void PlantNode::publish_current() {

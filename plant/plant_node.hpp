@@ -17,7 +17,7 @@
 //   anything else -> counted as not_for_us.
 // Frames out (encoded by the codec's can::Sender, one alive counter per frame): per sensor
 // sample SensorAngle, SensorRate, SensorTime (16-bit sample counter) and PlantElectrical,
-// PlantActuator (8-bit counter); HeartbeatPlant every heartbeat_period_ns of WALL time (BootUp
+// PlantActuator, PlantThermal (8-bit counter); HeartbeatPlant every heartbeat_period_ns of WALL time (BootUp
 // once at the first tick, then Operational), each followed by the configuration digest: one
 // ConfigDigest 0x500 per entry of kSharedValues (common/config_digest.hpp), hashed from the
 // plant's parameters and NodeConfig::lockstep, so the controller can refuse a mismatch; the

@@ -77,6 +77,7 @@ enum class FrameId : uint8_t {
   ControllerLoop,
   PlantElectrical,
   PlantActuator,
+  PlantThermal,
   ConfigDigest,
   HeartbeatController,
   HeartbeatPlant,
@@ -172,6 +173,16 @@ inline constexpr SignalSpec kPlantActuator[] = {
     {"res_applied_ohm", 20, 24, Unsigned, 0.01, 0, 0, 100000, "Ohm", "control resistance actually applied"},
     {"power_W", 44, 20, Unsigned, 0.05, 0, 0, 50000, "W", "dissipated power I^2 (Res_i + Res_u)"},
 };
+// Truth-plant effects 4 and 6 (common/thermal.hpp); the fixed Res_i and the initial
+// temperatures while they are off.
+inline constexpr SignalSpec kPlantThermal[] = {
+    {"sample_counter", 12, 8, Unsigned, 1, 0, 0, 255, "", "pairs PlantElectrical, PlantActuator and PlantThermal"},
+    {"tether_K", 20, 10, Unsigned, 1, 0, 0, 1023, "K", "lumped tether temperature"},
+    {"res_i_ohm", 30, 12, Unsigned, 0.05, 0, 0, 204.75, "Ohm", "tether resistance Res_i(T)"},
+    {"bank_K", 42, 9, Unsigned, 2, 0, 0, 1022, "K", "lumped resistor-bank temperature"},
+    {"bank_power_W", 51, 12, Unsigned, 1, 0, 0, 4095, "W", "power in the control resistor I^2 Res_u"},
+    {"bank_derated", 63, 1, Unsigned, 1, 0, 0, 1, "", "the hot bank raised the applied resistance (power derating)"},
+};
 inline constexpr SignalSpec kConfigDigest[] = {
     {"item_index", 12, 8, Unsigned, 1, 0, 0, 255, "", "index of the shared value in the sender's list (common/config_digest.hpp)"},
     {"item_count", 20, 8, Unsigned, 1, 0, 0, 255, "", "number of shared values in the sender's list"},
@@ -200,6 +211,7 @@ inline constexpr std::array<FrameSpec, kFrameCount> kCatalogue{{
   {FrameId::ControllerLoop,       "ControllerLoop",       0x302, 8, Node::Controller, detail::kAllRx,                           1000, true, 0xE302, detail::kControllerLoop,       "controller status part 3: loop statistics"},
   {FrameId::PlantElectrical,      "PlantElectrical",      0x400, 8, Node::Plant,      detail::kAllRx,                           1000, true, 0xE400, detail::kPlantElectrical,      "plant telemetry part 1: current, emf, flags"},
   {FrameId::PlantActuator,        "PlantActuator",        0x401, 8, Node::Plant,      detail::kAllRx,                           1000, true, 0xE401, detail::kPlantActuator,        "plant telemetry part 2: applied resistance, power"},
+  {FrameId::PlantThermal,         "PlantThermal",         0x404, 8, Node::Plant,      detail::kAllRx,                           1000, true, 0xE404, detail::kPlantThermal,         "plant telemetry part 3: thermal truth (tether and bank temperature, Res_i, bank power)"},
   {FrameId::ConfigDigest,         "ConfigDigest",         0x500, 8, Node::Plant,      detail::rx(Node::Controller),             1000, true, 0xE500, detail::kConfigDigest,         "configuration digest: one frame per shared value, at start and with every heartbeat"},
   {FrameId::HeartbeatController,  "HeartbeatController",  0x710, 8, Node::Controller, detail::kAllRx,                           1000, true, 0xE710, detail::kHeartbeat,            "heartbeat of node 0x10"},
   {FrameId::HeartbeatPlant,       "HeartbeatPlant",       0x720, 8, Node::Plant,      detail::kAllRx,                           1000, true, 0xE720, detail::kHeartbeat,            "heartbeat of node 0x20"},

@@ -179,6 +179,25 @@ template <> struct Map<PlantActuator> {
     m.power_W = v[SIG("power_W")];
   }
 };
+template <> struct Map<PlantThermal> {
+  static constexpr FrameId F = FrameId::PlantThermal;
+  static void to(const PlantThermal& m, SignalValues& v) {
+    v[SIG("sample_counter")] = m.sample_counter;
+    v[SIG("tether_K")] = m.tether_K;
+    v[SIG("res_i_ohm")] = m.res_i_ohm;
+    v[SIG("bank_K")] = m.bank_K;
+    v[SIG("bank_power_W")] = m.bank_power_W;
+    v[SIG("bank_derated")] = m.bank_derated ? 1 : 0;
+  }
+  static void from(const SignalValues& v, PlantThermal& m) {
+    m.sample_counter = static_cast<uint8_t>(v[SIG("sample_counter")]);
+    m.tether_K = v[SIG("tether_K")];
+    m.res_i_ohm = v[SIG("res_i_ohm")];
+    m.bank_K = v[SIG("bank_K")];
+    m.bank_power_W = v[SIG("bank_power_W")];
+    m.bank_derated = v[SIG("bank_derated")] != 0;
+  }
+};
 template <> struct Map<ConfigDigest> {
   static constexpr FrameId F = FrameId::ConfigDigest;
   static void to(const ConfigDigest& m, SignalValues& v) {
@@ -257,6 +276,7 @@ TETHER_CAN_DEFINE_CODEC(ControllerResistance)
 TETHER_CAN_DEFINE_CODEC(ControllerLoop)
 TETHER_CAN_DEFINE_CODEC(PlantElectrical)
 TETHER_CAN_DEFINE_CODEC(PlantActuator)
+TETHER_CAN_DEFINE_CODEC(PlantThermal)
 TETHER_CAN_DEFINE_CODEC(ConfigDigest)
 #undef TETHER_CAN_DEFINE_CODEC
 
@@ -300,6 +320,7 @@ std::size_t unmapped_signal_count(FrameId id) {
     case FrameId::ControllerLoop: return unmapped_of<ControllerLoop>();
     case FrameId::PlantElectrical: return unmapped_of<PlantElectrical>();
     case FrameId::PlantActuator: return unmapped_of<PlantActuator>();
+    case FrameId::PlantThermal: return unmapped_of<PlantThermal>();
     case FrameId::ConfigDigest: return unmapped_of<ConfigDigest>();
     case FrameId::HeartbeatController:
     case FrameId::HeartbeatPlant:

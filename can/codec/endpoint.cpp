@@ -47,6 +47,7 @@ DecodeStatus Receiver::receive(const ::can_frame& f, AnyMessage& out, FrameId* w
       case FrameId::ControllerLoop: st = decode_into<ControllerLoop>(f, rx, out); break;
       case FrameId::PlantElectrical: st = decode_into<PlantElectrical>(f, rx, out); break;
       case FrameId::PlantActuator: st = decode_into<PlantActuator>(f, rx, out); break;
+      case FrameId::PlantThermal: st = decode_into<PlantThermal>(f, rx, out); break;
       case FrameId::ConfigDigest: st = decode_into<ConfigDigest>(f, rx, out); break;
       case FrameId::HeartbeatController:
       case FrameId::HeartbeatPlant:

@@ -15,7 +15,8 @@ namespace tether::can {
 
 using AnyMessage = std::variant<std::monostate, ResistorSetpoint, SensorAngle, SensorRate, SensorTime, SimStep,
                                 OperatorCommand, FaultInject, ControllerStatus, ControllerResistance,
-                                ControllerLoop, PlantElectrical, PlantActuator, ConfigDigest, Heartbeat>;
+                                ControllerLoop, PlantElectrical, PlantActuator, ConfigDigest, Heartbeat,
+                                PlantThermal>;
 
 struct RxCounters {
   std::array<uint64_t, kDecodeStatusCount> by_status{};  // every receive(), by its result

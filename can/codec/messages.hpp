@@ -183,6 +183,14 @@ struct PlantActuator {             // 0x401
   double res_applied_ohm = 0;      // [0, 100000], 0.01 Ohm
   double power_W = 0;              // [0, 50000], 0.05 W
 };
+struct PlantThermal {              // 0x404 plant -> all (thermal truth, common/thermal.hpp)
+  uint8_t sample_counter = 0;      // the sample of PlantElectrical/PlantActuator
+  double tether_K = 0;             // [0, 1023], 1 K
+  double res_i_ohm = 0;            // [0, 204.75], 0.05 Ohm
+  double bank_K = 0;               // [0, 1022], 2 K
+  double bank_power_W = 0;         // [0, 4095], 1 W
+  bool bank_derated = false;
+};
 struct ConfigDigest {              // 0x500 plant -> controller, one frame per shared value
   uint8_t item_index = 0;          // index in the sender's shared-value list
   uint8_t item_count = 0;          // length of that list
@@ -275,6 +283,7 @@ TETHER_CAN_DECLARE_CODEC(ControllerResistance)
 TETHER_CAN_DECLARE_CODEC(ControllerLoop)
 TETHER_CAN_DECLARE_CODEC(PlantElectrical)
 TETHER_CAN_DECLARE_CODEC(PlantActuator)
+TETHER_CAN_DECLARE_CODEC(PlantThermal)
 TETHER_CAN_DECLARE_CODEC(ConfigDigest)
 TETHER_CAN_DECLARE_CODEC(Heartbeat)
 #undef TETHER_CAN_DECLARE_CODEC
@@ -293,6 +302,7 @@ template <> struct FrameOf<ControllerResistance> { static constexpr FrameId id =
 template <> struct FrameOf<ControllerLoop> { static constexpr FrameId id = FrameId::ControllerLoop; };
 template <> struct FrameOf<PlantElectrical> { static constexpr FrameId id = FrameId::PlantElectrical; };
 template <> struct FrameOf<PlantActuator> { static constexpr FrameId id = FrameId::PlantActuator; };
+template <> struct FrameOf<PlantThermal> { static constexpr FrameId id = FrameId::PlantThermal; };
 template <> struct FrameOf<ConfigDigest> { static constexpr FrameId id = FrameId::ConfigDigest; };
 
 FrameId heartbeat_frame(Node n);

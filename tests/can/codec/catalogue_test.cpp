@@ -68,6 +68,9 @@ TEST(Catalogue, IdentifiersAreClassicUniqueAndOrderedByCriticality) {
     EXPECT_LT(id(cmd), id(FrameId::ControllerStatus));
   EXPECT_LT(id(FrameId::ControllerLoop), id(FrameId::PlantElectrical));
   EXPECT_LT(id(FrameId::PlantActuator), 0x700u);
+  EXPECT_LT(id(FrameId::PlantActuator), id(FrameId::PlantThermal));
+  EXPECT_EQ(id(FrameId::PlantThermal), 0x404u);
+  EXPECT_LT(id(FrameId::PlantThermal), id(FrameId::ConfigDigest));
 }
 
 TEST(Catalogue, HeartbeatOfEveryNodeIsAt0x700PlusNodeIdAndSentByIt) {

@@ -227,6 +227,31 @@ TEST(TypedCodec, PlantTelemetryCarriesEveryFieldAndFlag) {
   EXPECT_EQ(a.sample_counter, 255);
 }
 
+TEST(TypedCodec, PlantThermalCarriesTemperaturesResistanceAndBankPower) {
+  const auto t = round_trip(PlantThermal{17, 396.4, 61.27, 411.0, 571.3, true});
+  EXPECT_EQ(t.sample_counter, 17);
+  EXPECT_NEAR(t.tether_K, 396.4, 0.5);       // 1 K LSB
+  EXPECT_NEAR(t.res_i_ohm, 61.27, 0.025);    // 0.05 Ohm LSB
+  EXPECT_NEAR(t.bank_K, 411.0, 1.0);         // 2 K LSB
+  EXPECT_NEAR(t.bank_power_W, 571.3, 0.5);   // 1 W LSB
+  EXPECT_TRUE(t.bank_derated);
+  const auto z = round_trip(PlantThermal{255, 1023.0, 204.75, 1022.0, 4095.0, false});
+  EXPECT_EQ(z.tether_K, 1023.0);
+  EXPECT_NEAR(z.res_i_ohm, 204.75, 1e-9);
+  EXPECT_EQ(z.bank_K, 1022.0);
+  EXPECT_EQ(z.bank_power_W, 4095.0);
+  EXPECT_FALSE(z.bank_derated);
+  // Above the signal range: clamped to it and reported, not wrapped.
+  E2ESenderState tx;
+  E2EReceiverState rx;
+  ::can_frame f{};
+  EXPECT_EQ(encode(PlantThermal{0, 2000.0, 43.6, 300.0, 9000.0, false}, tx, f), EncodeStatus::Clamped);
+  PlantThermal back;
+  ASSERT_TRUE(accepted(decode(f, rx, back)));
+  EXPECT_EQ(back.tether_K, 1023.0);
+  EXPECT_EQ(back.bank_power_W, 4095.0);
+}
+
 TEST(TypedCodec, ConfigDigestCarriesIndexCountAndTheFullHash) {
   const auto d = round_trip(ConfigDigest{3, 5, 0xFFFFFFFFu});
   EXPECT_EQ(d.item_index, 3);
