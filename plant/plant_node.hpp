@@ -195,9 +195,10 @@ std::vector<::can_filter> auth_receive_filters();
 inline constexpr std::array<can::FrameId, 3> kVerifiedFrames{can::FrameId::ResistorSetpoint, can::FrameId::SimStep,
                                                               can::FrameId::FaultInject};
 // The frames the plant signs when it has keys (every protected frame it sends).
-inline constexpr std::array<can::FrameId, 7> kSignedFrames{
+inline constexpr std::array<can::FrameId, 8> kSignedFrames{
     can::FrameId::SensorAngle,   can::FrameId::SensorRate,   can::FrameId::SensorTime,    can::FrameId::PlantElectrical,
-    can::FrameId::PlantActuator, can::FrameId::ConfigDigest, can::FrameId::HeartbeatPlant};
+    can::FrameId::PlantActuator, can::FrameId::ConfigDigest, can::FrameId::HeartbeatPlant,
+    can::FrameId::PlantThermal};
 namespace detail {
 constexpr bool plant_signs_every_protected_frame_it_sends() {
   std::size_t n = 0;

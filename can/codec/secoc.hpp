@@ -104,14 +104,15 @@ class Cmac {
 };
 
 // ---- which frames, which identifiers ---------------------------------------------------------
-inline constexpr std::array<FrameId, 11> kProtectedFrames{
+inline constexpr std::array<FrameId, 12> kProtectedFrames{
     FrameId::ResistorSetpoint, FrameId::SimStep,        FrameId::OperatorCommand, FrameId::FaultInject,
     FrameId::SensorAngle,      FrameId::SensorRate,     FrameId::SensorTime,      FrameId::PlantElectrical,
-    FrameId::PlantActuator,    FrameId::ConfigDigest,   FrameId::HeartbeatPlant};
+    FrameId::PlantActuator,    FrameId::ConfigDigest,   FrameId::HeartbeatPlant,  FrameId::PlantThermal};
 inline constexpr std::size_t kProtectedCount = kProtectedFrames.size();
 // The authenticator identifier of kProtectedFrames[i].
 inline constexpr std::array<uint16_t, kProtectedCount> kAuthCanIds{0x101, 0x121, 0x201, 0x211, 0x113, 0x114,
-                                                                   0x115, 0x402, 0x403, 0x501, 0x721};
+                                                                   0x115, 0x402, 0x403, 0x501, 0x721,
+                                                                   0x405};
 inline constexpr uint8_t kAuthDlc = 8;
 inline constexpr std::size_t kFreshnessTxBytes = 4, kMacBytes = 4;
 
@@ -156,7 +157,7 @@ struct KeySet {
 
 // Key file: text, one entry a line: NAME HEX, NAME a protected frame's catalogue name
 // (ResistorSetpoint, SimStep, OperatorCommand, FaultInject, SensorAngle, SensorRate, SensorTime,
-// PlantElectrical, PlantActuator, ConfigDigest, HeartbeatPlant) or "*" (every protected frame
+// PlantElectrical, PlantActuator, ConfigDigest, HeartbeatPlant, PlantThermal) or "*" (every protected frame
 // without a line of its own), HEX 32 hex digits (the AES-128 key). '#' starts a comment; blank
 // lines are ignored. The file must be a regular file (a symlink is not followed), owned by the
 // effective user and without any group or other permission (mode 0600 or 0400). On any problem:

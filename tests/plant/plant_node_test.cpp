@@ -19,12 +19,13 @@ constexpr int64_t kS = 1'000'000'000;
 
 // The controller's side of the wire: decodes what the plant sends with the codec.
 struct Listener {
-  cc::E2EReceiverState angle, rate, time, el, act, hb, digest;
+  cc::E2EReceiverState angle, rate, time, el, act, thermal, hb, digest;
   std::vector<cc::SensorAngle> angles;
   std::vector<cc::SensorRate> rates;
   std::vector<cc::SensorTime> times;
   std::vector<cc::PlantElectrical> electrical;
   std::vector<cc::PlantActuator> actuator;
+  std::vector<cc::PlantThermal> thermals;
   std::vector<cc::Heartbeat> heartbeats;
   std::vector<cc::ConfigDigest> digests;
   std::vector<cc::DecodeStatus> angle_rejections;
@@ -44,6 +45,7 @@ struct Listener {
       case 0x112: { cc::SensorTime m; if (cc::accepted(cc::decode(f, time, m))) times.push_back(m); break; }
       case 0x400: { cc::PlantElectrical m; if (cc::accepted(cc::decode(f, el, m))) electrical.push_back(m); break; }
       case 0x401: { cc::PlantActuator m; if (cc::accepted(cc::decode(f, act, m))) actuator.push_back(m); break; }
+      case 0x404: { cc::PlantThermal m; if (cc::accepted(cc::decode(f, thermal, m))) thermals.push_back(m); break; }
       case 0x720: { cc::Heartbeat m; if (cc::accepted(cc::decode(f, hb, m))) heartbeats.push_back(m); break; }
       case 0x500: { cc::ConfigDigest m; if (cc::accepted(cc::decode(f, digest, m))) digests.push_back(m); break; }
       default: ADD_FAILURE() << "unexpected frame id " << std::hex << f.can_id;
@@ -104,6 +106,13 @@ TEST(PlantNode, StartPublishesBootHeartbeatAndSampleZero) {
   // initial resistor: the equilibrium resistance of --from (~101 Ohm at -82.82 deg)
   EXPECT_NEAR(l.actuator[0].res_applied_ohm, 101.1, 1.0);
   EXPECT_EQ(n.rows().size(), 1u);
+  // PlantThermal with the effects off: the initial temperatures and the fixed Res_i.
+  ASSERT_EQ(l.thermals.size(), 1u);
+  EXPECT_EQ(l.thermals[0].sample_counter, 0u);
+  EXPECT_EQ(l.thermals[0].tether_K, 293.0);
+  EXPECT_NEAR(l.thermals[0].res_i_ohm, 43.6085, 0.025);
+  EXPECT_EQ(l.thermals[0].bank_K, 294.0);
+  EXPECT_FALSE(l.thermals[0].bank_derated);
 }
 
 TEST(PlantNode, EveryHeartbeatIsFollowedByTheFullConfigurationDigestOfItsOwnValues) {
