@@ -89,12 +89,25 @@ const std::array kTable{
     TETHER_PARAM(orbit, radius_m, "m", 6.5e6, 5.0e7, "orbit radius (semi-major axis)"),
     TETHER_PARAM(orbit, eccentricity, "-", 0.0, 0.5, "orbit eccentricity, 0 = circular"),
     TETHER_PARAM(orbit, gm_m3_s2, "m^3/s^2", 1.0e13, 1.0e15, "gravitational parameter"),
+    TETHER_PARAM(orbit, earth_radius_m, "m", 1.0e6, 6.5e6, "truth thermal: Earth radius (shadow cylinder, view factor)"),
+    TETHER_PARAM(orbit, sun_longitude_deg, "deg", -180.0, 180.0, "truth thermal: sun direction in the orbit plane from theta1 = 0"),
+    TETHER_PARAM(orbit, sun_declination_deg, "deg", -90.0, 90.0, "truth thermal: sun direction out of the orbit plane"),
+    TETHER_PARAM(orbit, solar_constant_W_m2, "W/m^2", 0.0, 1.0e4, "truth thermal: solar constant"),
+    TETHER_PARAM(orbit, albedo, "-", 0.0, 1.0, "truth thermal: Earth albedo"),
+    TETHER_PARAM(orbit, earth_ir_W_m2, "W/m^2", 0.0, 1.0e3, "truth thermal: Earth infrared emission"),
     TETHER_PARAM(tether, length_m, "m", 10.0, 1.0e5, "tether length L"),
     TETHER_PARAM(tether, area_m2, "m^2", 1.0e-9, 1.0e-3, "conductor cross-section A"),
     TETHER_PARAM(tether, resistivity_ohm_m, "ohm m", 1.0e-9, 1.0e-5, "conductor resistivity"),
     TETHER_PARAM(tether, density_kg_m3, "kg/m^3", 100.0, 2.5e4, "tether density"),
     TETHER_PARAM(tether, lc_fraction, "-", 0.5, 0.5, "l_c / L, fixed: uniform tether (Eq. 9)"),
     TETHER_PARAM(tether, tip_mass_kg, "kg", 0.0, 1.0e4, "truth: point mass at the tether's free end"),
+    TETHER_INT_PARAM(tether, thermal, "-", 0.0, 1.0, "truth: lumped tether temperature, Res_i(T), 1 = on"),
+    TETHER_PARAM(tether, absorptivity, "-", 0.0, 1.0, "truth thermal: solar absorptivity"),
+    TETHER_PARAM(tether, emissivity, "-", 0.01, 1.0, "truth thermal: infrared emissivity"),
+    TETHER_PARAM(tether, specific_heat_J_kg_K, "J/(kg K)", 10.0, 1.0e4, "truth thermal: specific heat"),
+    TETHER_PARAM(tether, resistivity_temp_coeff_per_K, "1/K", 0.0, 0.01, "truth thermal: resistivity temperature coefficient alpha_T"),
+    TETHER_PARAM(tether, resistivity_ref_K, "K", 1.0, 1000.0, "truth thermal: T0, where resistivity_ohm_m holds"),
+    TETHER_PARAM(tether, initial_temp_K, "K", 3.0, 1000.0, "truth thermal: tether temperature at t = 0"),
     TETHER_PARAM(field, dipole_moment_A_m2, "A m^2", 1.0e20, 1.0e24, "Earth dipole moment"),
     TETHER_PARAM(field, mu0_over_4pi_T_m_A, "T m/A", 1.0e-7, 1.0e-7, "mu0 / 4 pi (fixed)"),
     TETHER_INT_PARAM(field, corotating_plasma, "-", 0.0, 1.0, "truth: emf relative to the corotating plasma, 1 = on"),
@@ -112,6 +125,14 @@ const std::array kTable{
     TETHER_PARAM(actuator, quantization_ohm, "ohm", 0.0, 1.0e3, "resistor step, 0 = none"),
     TETHER_PARAM(actuator, slew_ohm_per_s, "ohm/s", 0.0, 1.0e6, "slew limit, 0 = none"),
     TETHER_PARAM(actuator, setpoint_timeout_s, "s", 0.1, 1.0e5, "setpoint loss timeout"),
+    TETHER_INT_PARAM(actuator, bank_thermal, "-", 0.0, 1.0, "truth: resistor-bank heat and derating, 1 = on"),
+    TETHER_PARAM(actuator, bank_heat_capacity_J_K, "J/K", 1.0, 1.0e8, "bank heat: heat capacity"),
+    TETHER_PARAM(actuator, bank_conductance_W_K, "W/K", 1.0e-3, 1.0e5, "bank heat: conductance to the sink"),
+    TETHER_PARAM(actuator, bank_sink_K, "K", 3.0, 1000.0, "bank heat: sink temperature"),
+    TETHER_PARAM(actuator, bank_initial_K, "K", 3.0, 1000.0, "bank heat: bank temperature at t = 0"),
+    TETHER_PARAM(actuator, bank_rated_power_W, "W", 0.0, 1.0e6, "bank heat: rated power below the derating knee"),
+    TETHER_PARAM(actuator, bank_derate_start_K, "K", 3.0, 1500.0, "bank heat: derating knee (full power below)"),
+    TETHER_PARAM(actuator, bank_max_K, "K", 4.0, 2000.0, "bank heat: no power allowed above"),
     TETHER_PARAM(sensor, theta_noise_rad, "rad", 0.0, 0.1, "theta2 noise 1-sigma"),
     TETHER_PARAM(sensor, rate_noise_rad_s, "rad/s", 0.0, 1.0e-3, "theta2-dot noise 1-sigma"),
     TETHER_PARAM(sensor, theta_bias_rad, "rad", -0.5, 0.5, "theta2 bias"),
@@ -194,6 +215,7 @@ Params model_params(const Params& p) {
   m.tether = p.model.tether;
   m.field = p.model.field;
   m.field.mu0_over_4pi_T_m_A = p.field.mu0_over_4pi_T_m_A;  // a constant, not modelled
+  m.actuator.bank_thermal = 0;  // the bank's heat is a truth effect (common/thermal.hpp)
   return m;
 }
 

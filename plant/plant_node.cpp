@@ -165,12 +165,37 @@ void PlantNode::publish_telemetry() {
   pa.res_applied_ohm = as.applied.open_circuit ? 0.0 : as.applied.res_u_ohm;
   pa.power_W = last_row_.power_W;
   emit(pa);
+  cc::PlantThermal pt;
+  pt.sample_counter = k;
+  pt.tether_K = last_row_.tether_K;
+  pt.res_i_ohm = last_row_.res_i_ohm;
+  pt.bank_K = last_row_.bank_K;
+  pt.bank_power_W = last_row_.bank_power_W;
+  pt.bank_derated = last_row_.bank_derated;
+  emit(pt);
 }
 
 void PlantNode::publish_current() {
   publish_sensor(last_reading_.value_or(SensorReading{}), last_reading_.has_value());
   publish_telemetry();
   ++c_.samples_published;
+}
+
+void ThermalExtremes::add(const TelemetryRow& r) {
+  if (!have) {
+    have = true;
+    min_tether_K = max_tether_K = r.tether_K;
+    min_res_i_ohm = max_res_i_ohm = r.res_i_ohm;
+    max_bank_K = r.bank_K;
+    max_bank_power_W = r.bank_power_W;
+  }
+  min_tether_K = std::min(min_tether_K, r.tether_K);
+  max_tether_K = std::max(max_tether_K, r.tether_K);
+  min_res_i_ohm = std::min(min_res_i_ohm, r.res_i_ohm);
+  max_res_i_ohm = std::max(max_res_i_ohm, r.res_i_ohm);
+  max_bank_K = std::max(max_bank_K, r.bank_K);
+  max_bank_power_W = std::max(max_bank_power_W, r.bank_power_W);
+  if (r.bank_derated) ++derated_samples;
 }
 
 void PlantNode::reach_sample(bool publish) {
@@ -195,6 +220,12 @@ void PlantNode::reach_sample(bool publish) {
   r.sensor_fault = plant_.sensor_fault().kind;
   r.actuator_fault = plant_.actuator_fault().kind;
   r.published = publish;
+  r.tether_K = st.th.tether_K;
+  r.res_i_ohm = plant_.res_i_ohm();
+  r.bank_K = st.th.bank_K;
+  r.bank_power_W = plant_.bank_power_W();
+  r.bank_derated = st.bank_derated;
+  thermal_.add(r);
   last_row_ = r;
   rows_.push_back(r);
   ++c_.samples;

@@ -17,7 +17,7 @@
 //   anything else -> counted as not_for_us.
 // Frames out (encoded by the codec's can::Sender, one alive counter per frame): per sensor
 // sample SensorAngle, SensorRate, SensorTime (16-bit sample counter) and PlantElectrical,
-// PlantActuator (8-bit counter); HeartbeatPlant every heartbeat_period_ns of WALL time (BootUp
+// PlantActuator, PlantThermal (8-bit counter); HeartbeatPlant every heartbeat_period_ns of WALL time (BootUp
 // once at the first tick, then Operational), each followed by the configuration digest: one
 // ConfigDigest 0x500 per entry of kSharedValues (common/config_digest.hpp), hashed from the
 // plant's parameters and NodeConfig::lockstep, so the controller can refuse a mismatch; the
@@ -195,9 +195,10 @@ std::vector<::can_filter> auth_receive_filters();
 inline constexpr std::array<can::FrameId, 3> kVerifiedFrames{can::FrameId::ResistorSetpoint, can::FrameId::SimStep,
                                                               can::FrameId::FaultInject};
 // The frames the plant signs when it has keys (every protected frame it sends).
-inline constexpr std::array<can::FrameId, 7> kSignedFrames{
+inline constexpr std::array<can::FrameId, 8> kSignedFrames{
     can::FrameId::SensorAngle,   can::FrameId::SensorRate,   can::FrameId::SensorTime,    can::FrameId::PlantElectrical,
-    can::FrameId::PlantActuator, can::FrameId::ConfigDigest, can::FrameId::HeartbeatPlant};
+    can::FrameId::PlantActuator, can::FrameId::ConfigDigest, can::FrameId::HeartbeatPlant,
+    can::FrameId::PlantThermal};
 namespace detail {
 constexpr bool plant_signs_every_protected_frame_it_sends() {
   std::size_t n = 0;
@@ -238,6 +239,19 @@ struct TelemetryRow {
   SensorFault sensor_fault;
   ActuatorFault actuator_fault;
   bool published;                        // put on the bus (false: skipped in a catch-up)
+  // Thermal truth (common/thermal.hpp; initial temperatures and the fixed Res_i while off):
+  // tether temperature, Res_i(T), bank temperature, bank power I^2 Res_u, bank derating.
+  double tether_K = 0, res_i_ohm = 0, bank_K = 0, bank_power_W = 0;
+  bool bank_derated = false;
+};
+
+// Extremes of the thermal telemetry over the samples reached so far.
+struct ThermalExtremes {
+  bool have = false;
+  double min_tether_K = 0, max_tether_K = 0, min_res_i_ohm = 0, max_res_i_ohm = 0;
+  double max_bank_K = 0, max_bank_power_W = 0;
+  uint64_t derated_samples = 0;
+  void add(const TelemetryRow& r);
 };
 
 // What the plant last heard from the controller (for progress lines and the summary). The
@@ -307,6 +321,7 @@ class PlantNode {
   const Plant& plant() const { return plant_; }
   const NodeCounters& counters() const { return c_; }
   const ControllerView& controller() const { return ctl_; }
+  const ThermalExtremes& thermal_extremes() const { return thermal_; }
   const NodeConfig& config() const { return cfg_; }
   bool authenticating() const { return verifier_.enabled(); }
   const can::secoc::VerifierCounters& auth_counters() const { return verifier_.counters(); }
@@ -348,6 +363,7 @@ class PlantNode {
   NodeCounters c_{};
   std::vector<::can_frame> outbox_;
   std::vector<TelemetryRow> rows_;
+  ThermalExtremes thermal_{};
 
   can::Sender tx_;
   can::Receiver rx_;
