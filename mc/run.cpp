@@ -20,9 +20,10 @@ namespace cc = tether::can;
 // The value the receiver decodes for x sent in signal `sig` of frame `id` (clamped to range).
 double on_wire(cc::FrameId id, size_t sig, double x) {
   const cc::SignalSpec& s = cc::frame_spec(id).signals[sig];
+  const cc::SignalLimits& l = cc::signal_limits(id, sig);
   bool clamped = false;
   double v = 0.0;
-  cc::from_raw(s, cc::to_raw(s, x, clamped), v);
+  cc::from_raw(s, l, cc::to_raw(s, l, x, clamped), v);
   return v;
 }
 

@@ -45,8 +45,14 @@ void SensorModel::expire_faults(double t_s) {
 
 std::optional<SensorReading> SensorModel::read(double t_s, const TetherState& x) {
   expire_faults(t_s);
-  const double n_theta = normal_(rng_);
-  const double n_rate = normal_(rng_);
+  double n_theta = 0.0, n_rate = 0.0;
+  if (p_.theta_noise_rad == 0.0 && p_.rate_noise_rad_s == 0.0 && fault_.kind != SensorFault::NoiseBurst) {
+    skipped_draws_ += 2;  // unused here; drawn before the next reading that uses its draws
+  } else {
+    for (; skipped_draws_ > 0; --skipped_draws_) normal_(rng_);
+    n_theta = normal_(rng_);
+    n_rate = normal_(rng_);
+  }
   SensorReading r;
   r.t_s = t_s;
   double theta = x.theta_rad + p_.theta_bias_rad + p_.theta_noise_rad * n_theta;

@@ -24,7 +24,9 @@
 //  - Sensor: reading = quantize(theta + bias + n), n ~ N(0, sigma) from std::mt19937_64 seeded
 //    with sensor.seed; every reading draws exactly two normal numbers (theta, then rate), so a
 //    given seed gives the same sequence whatever the noise levels. theta is wrapped to (-pi, pi]
-//    after bias and noise.
+//    after bias and noise. While both sigmas are 0 (and no NoiseBurst is active) the draws
+//    would be multiplied by 0: they are counted instead and drawn (discarded) before the next
+//    reading that uses them, so the stream is the same as with every draw made.
 //  - Faults (set_sensor_fault / set_actuator_fault) stay active until cleared or until their
 //    duration (simulation seconds, 0 = until cleared) has elapsed:
 //      sensor StuckAt: readings frozen at `value_rad` (theta; rate 0);
@@ -87,6 +89,7 @@ class SensorModel {
   SensorParams p_;
   std::mt19937_64 rng_;
   std::normal_distribution<double> normal_{0.0, 1.0};
+  uint64_t skipped_draws_ = 0;
   SensorFaultState fault_{};
   SensorReading last_healthy_{};
 };

@@ -20,34 +20,30 @@ void set_bits(std::span<uint8_t, 8> data, unsigned start_bit, unsigned bit_lengt
   for (unsigned i = 0; i < 8; ++i) data[i] = static_cast<uint8_t>(word >> (8 * i));
 }
 
-uint64_t to_raw(const SignalSpec& s, double x, bool& clamped) {
-  // Float32: the limits as binary32, the same values decode accepts
-  const bool is_float = s.kind == SignalKind::Float32;
-  const double lo_x = is_float ? static_cast<double>(static_cast<float>(s.min)) : s.min;
-  const double hi_x = is_float ? static_cast<double>(static_cast<float>(s.max)) : s.max;
-  if (x < lo_x) {
-    x = lo_x;
+uint64_t to_raw(const SignalSpec& s, const SignalLimits& l, double x, bool& clamped) {
+  if (x < l.lo_x) {
+    x = l.lo_x;
     clamped = true;
-  } else if (x > hi_x) {
-    x = hi_x;
+  } else if (x > l.hi_x) {
+    x = l.hi_x;
     clamped = true;
   }
-  if (is_float) return std::bit_cast<uint32_t>(static_cast<float>(x));
+  if (s.kind == SignalKind::Float32) return std::bit_cast<uint32_t>(static_cast<float>(x));
   int64_t r = std::llround((x - s.offset) / s.factor);
-  const int64_t lo = raw_min(s), hi = raw_max(s);
-  r = r < lo ? lo : (r > hi ? hi : r);
-  const uint64_t mask = s.bit_length >= 64 ? ~uint64_t{0} : ((uint64_t{1} << s.bit_length) - 1);
-  return static_cast<uint64_t>(r) & mask;
+  r = r < l.raw_lo ? l.raw_lo : (r > l.raw_hi ? l.raw_hi : r);
+  return static_cast<uint64_t>(r) & l.mask;
 }
 
-bool from_raw(const SignalSpec& s, uint64_t raw_bits, double& x) {
+uint64_t to_raw(const SignalSpec& s, double x, bool& clamped) {
+  return to_raw(s, signal_limits(s), x, clamped);
+}
+
+bool from_raw(const SignalSpec& s, const SignalLimits& l, uint64_t raw_bits, double& x) {
   if (s.kind == SignalKind::Float32) {
     const float f = std::bit_cast<float>(static_cast<uint32_t>(raw_bits));
     const double v = static_cast<double>(f);
     // the limits as binary32 (what encode clamps to)
-    if (!std::isfinite(v) || v < static_cast<double>(static_cast<float>(s.min)) ||
-        v > static_cast<double>(static_cast<float>(s.max)))
-      return false;
+    if (!std::isfinite(v) || v < l.lo_x || v > l.hi_x) return false;
     x = v;
     return true;
   }
@@ -57,10 +53,23 @@ bool from_raw(const SignalSpec& s, uint64_t raw_bits, double& x) {
   } else {
     r = static_cast<int64_t>(raw_bits);
   }
-  if (r < raw_min(s) || r > raw_max(s)) return false;
+  if (r < l.raw_lo || r > l.raw_hi) return false;
   x = static_cast<double>(r) * s.factor + s.offset;
   return true;
 }
+
+bool from_raw(const SignalSpec& s, uint64_t raw_bits, double& x) {
+  return from_raw(s, signal_limits(s), raw_bits, x);
+}
+
+namespace {
+// The catalogue's precomputed limits when f is a catalogue entry, else computed.
+SignalLimits limits_of(const FrameSpec& f, std::size_t i) {
+  const auto k = static_cast<std::size_t>(f.key);
+  if (k < kFrameCount && &kCatalogue[k] == &f) return signal_limits(f.key, i);
+  return signal_limits(f.signals[i]);
+}
+}  // namespace
 
 EncodeStatus pack_frame(const FrameSpec& f, std::span<const double> values, E2ESenderState& tx,
                         ::can_frame& out) {
@@ -70,7 +79,7 @@ EncodeStatus pack_frame(const FrameSpec& f, std::span<const double> values, E2ES
   bool clamped = false;
   for (std::size_t i = 0; i < f.signals.size(); ++i) {
     const SignalSpec& s = f.signals[i];
-    set_bits(data, s.start_bit, s.bit_length, to_raw(s, values[i], clamped));
+    set_bits(data, s.start_bit, s.bit_length, to_raw(s, limits_of(f, i), values[i], clamped));
   }
   if (f.e2e) e2e_protect(E2EConfig{f.data_id, kDefaultMaxDeltaCounter}, tx, std::span(data).first(f.dlc));
   out = ::can_frame{};
@@ -112,7 +121,8 @@ DecodeStatus unpack_frame(const FrameSpec& f, const ::can_frame& in, E2EReceiver
   SignalValues tmp{};
   for (std::size_t i = 0; i < f.signals.size(); ++i) {
     const SignalSpec& s = f.signals[i];
-    if (!from_raw(s, get_bits(data, s.start_bit, s.bit_length), tmp[i])) return DecodeStatus::OutOfRange;
+    if (!from_raw(s, limits_of(f, i), get_bits(data, s.start_bit, s.bit_length), tmp[i]))
+      return DecodeStatus::OutOfRange;
   }
   for (std::size_t i = 0; i < f.signals.size(); ++i) values[i] = tmp[i];
   return st;

@@ -56,6 +56,45 @@ constexpr int64_t raw_max(const SignalSpec& s) {
   return r > detail::bits_max(s) ? detail::bits_max(s) : r;
 }
 
+// Encode/decode limits of one signal, as to_raw/from_raw use them: the physical clamp range
+// (Float32: min/max as binary32), the raw limits above and the bit mask. Computed once per
+// catalogue signal at compile time (signal_limits(FrameId, i)); for any other SignalSpec
+// signal_limits(s) computes them (the same arithmetic, so the results are bit for bit equal).
+struct SignalLimits {
+  double lo_x = 0.0, hi_x = 0.0;
+  int64_t raw_lo = 0, raw_hi = 0;
+  uint64_t mask = 0;
+};
+constexpr SignalLimits signal_limits(const SignalSpec& s) {
+  SignalLimits l;
+  const bool is_float = s.kind == SignalKind::Float32;
+  l.lo_x = is_float ? static_cast<double>(static_cast<float>(s.min)) : s.min;
+  l.hi_x = is_float ? static_cast<double>(static_cast<float>(s.max)) : s.max;
+  if (!is_float) {
+    l.raw_lo = raw_min(s);
+    l.raw_hi = raw_max(s);
+  }
+  l.mask = s.bit_length >= 64 ? ~uint64_t{0} : ((uint64_t{1} << s.bit_length) - 1);
+  return l;
+}
+
+namespace detail {
+using FrameLimits = std::array<SignalLimits, kMaxSignals>;
+constexpr std::array<FrameLimits, kFrameCount> make_catalogue_limits() {
+  std::array<FrameLimits, kFrameCount> t{};
+  for (std::size_t i = 0; i < kFrameCount; ++i)
+    for (std::size_t j = 0; j < kCatalogue[i].signals.size(); ++j)
+      t[i][j] = signal_limits(kCatalogue[i].signals[j]);
+  return t;
+}
+inline constexpr std::array<FrameLimits, kFrameCount> kCatalogueLimits = make_catalogue_limits();
+}  // namespace detail
+
+// The limits of signal i of catalogue frame id (precomputed). Precondition: i < its signal count.
+constexpr const SignalLimits& signal_limits(FrameId id, std::size_t i) {
+  return detail::kCatalogueLimits[static_cast<std::size_t>(id)][i];
+}
+
 // Bits of the payload that carry something (E2E fields and every signal).
 constexpr uint64_t used_bits(const FrameSpec& f) {
   uint64_t m = f.e2e ? 0xFFFull : 0;
@@ -72,6 +111,9 @@ void set_bits(std::span<uint8_t, 8> data, unsigned start_bit, unsigned bit_lengt
 uint64_t to_raw(const SignalSpec& s, double x, bool& clamped);
 // Raw bit pattern -> physical value; false when out of range.
 bool from_raw(const SignalSpec& s, uint64_t raw_bits, double& x);
+// The same with the limits given (l must be signal_limits(s), e.g. the catalogue's table).
+uint64_t to_raw(const SignalSpec& s, const SignalLimits& l, double x, bool& clamped);
+bool from_raw(const SignalSpec& s, const SignalLimits& l, uint64_t raw_bits, double& x);
 
 // Whole frame: values[i] belongs to f.signals[i]. Writes id, len, payload, E2E.
 EncodeStatus pack_frame(const FrameSpec& f, std::span<const double> values, E2ESenderState& tx,

@@ -258,6 +258,39 @@ TEST(Sensor, NoiseIsSeededReproducibleAndHasTheConfiguredMoments) {
   EXPECT_NEAR(s2.sd, 1e-6, 0.03e-6);
 }
 
+// The stream is two normals per reading whatever the noise: zero-noise readings skip their
+// draws, and a later NoiseBurst (or noisy reading) uses the same numbers as with every draw made.
+TEST(Sensor, ZeroNoiseReadingsKeepTheStreamOfTwoDrawsPerReading) {
+  SensorParams sp;
+  sp.seed = 99;
+  std::mt19937_64 ref_rng(99);
+  std::normal_distribution<double> ref_normal(0.0, 1.0);
+  std::vector<double> ref(2 * 400);
+  for (double& v : ref) v = ref_normal(ref_rng);
+  const TetherState x{-0.5, 1e-5};
+  SensorModel quiet(sp);
+  for (int i = 0; i < 300; ++i) {
+    const auto r = quiet.read(i, x);
+    ASSERT_TRUE(r);
+    EXPECT_EQ(r->theta_rad, x.theta_rad);
+  }
+  quiet.set_fault({SensorFault::NoiseBurst, 0.05, 0, false});
+  for (int i = 300; i < 400; ++i) {
+    const auto r = quiet.read(i, x);
+    ASSERT_TRUE(r);
+    EXPECT_EQ(r->theta_rad, wrap_angle_rad(x.theta_rad + 0.0 + 0.0 * ref[2 * i] + 0.05 * ref[2 * i]))
+        << i;
+    EXPECT_EQ(r->rate_rad_s, x.rate_rad_s + 0.0 + 0.0 * ref[2 * i + 1] + 0.05e-3 * ref[2 * i + 1]) << i;
+  }
+  sp.theta_noise_rad = 1e-3;
+  SensorModel noisy(sp);
+  for (int i = 0; i < 400; ++i) {
+    const auto r = noisy.read(i, x);
+    ASSERT_TRUE(r);
+    EXPECT_EQ(r->theta_rad, wrap_angle_rad(x.theta_rad + 0.0 + 1e-3 * ref[2 * i])) << i;
+  }
+}
+
 TEST(Sensor, NoiseFreeReadingIsTheWrappedTruthAndQuantizationRounds) {
   SensorParams sp;
   SensorModel a(sp);

@@ -295,5 +295,52 @@ TEST(TypedCodec, SenderAdvancesTheAliveCounterPerFrame) {
   EXPECT_EQ(tx.counters().ok, 19u);
 }
 
+// The precomputed per-signal limits encode and decode exactly like limits computed at run time
+// from a copy of the signal (outside the catalogue), over the range, beyond it and at its edges.
+TEST(Codec, PrecomputedCatalogueLimitsEncodeAndDecodeBitForBitLikeComputedOnes) {
+  std::mt19937_64 rng(7);
+  std::size_t checked = 0;
+  for (std::size_t fi = 0; fi < kFrameCount; ++fi) {
+    const FrameId id = static_cast<FrameId>(fi);
+    const FrameSpec& f = frame_spec(id);
+    for (std::size_t i = 0; i < f.signals.size(); ++i) {
+      const SignalSpec& s = f.signals[i];
+      volatile double vmin = s.min;  // a run-time copy: its limits are computed per call
+      SignalSpec copy = s;
+      copy.min = vmin;
+      const SignalLimits& l = signal_limits(id, i);
+      const SignalLimits c = signal_limits(copy);
+      EXPECT_EQ(l.lo_x, c.lo_x) << s.name;
+      EXPECT_EQ(l.hi_x, c.hi_x) << s.name;
+      EXPECT_EQ(l.raw_lo, c.raw_lo) << s.name;
+      EXPECT_EQ(l.raw_hi, c.raw_hi) << s.name;
+      EXPECT_EQ(l.mask, c.mask) << s.name;
+      if (s.kind != SignalKind::Float32) {
+        EXPECT_EQ(l.raw_lo, raw_min(copy)) << s.name;
+        EXPECT_EQ(l.raw_hi, raw_max(copy)) << s.name;
+      }
+      std::vector<double> xs = probe_values(s, rng);
+      const double span = s.max - s.min;
+      for (double x : {s.min - 0.1 * span - 1.0, s.max + 0.1 * span + 1.0, 0.0}) xs.push_back(x);
+      for (const double x : xs) {
+        bool c1 = false, c2 = false;
+        const uint64_t r1 = to_raw(s, l, x, c1), r2 = to_raw(copy, x, c2);
+        EXPECT_EQ(r1, r2) << s.name << " x=" << x;
+        EXPECT_EQ(c1, c2) << s.name << " x=" << x;
+        double y1 = -1.0, y2 = -1.0;
+        EXPECT_EQ(from_raw(s, l, r1, y1), from_raw(copy, r2, y2)) << s.name;
+        EXPECT_EQ(y1, y2) << s.name << " x=" << x;
+        ++checked;
+      }
+      for (const uint64_t raw : {uint64_t{0}, l.mask, l.mask >> 1, (l.mask >> 1) + 1}) {
+        double y1 = -1.0, y2 = -1.0;
+        EXPECT_EQ(from_raw(s, raw, y1), from_raw(copy, raw, y2)) << s.name << " raw=" << raw;
+        EXPECT_EQ(y1, y2) << s.name << " raw=" << raw;
+      }
+    }
+  }
+  EXPECT_GT(checked, 100u);
+}
+
 }  // namespace
 }  // namespace tether::can
