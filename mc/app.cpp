@@ -14,6 +14,7 @@
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <functional>
 #include <map>
 #include <optional>
 #include <ostream>
@@ -106,14 +107,24 @@ class Progress {
 
 std::vector<RunResult> run_all(const Campaign& c, const std::vector<uint64_t>& idx,
                                unsigned threads, bool quiet) {
+  return run_all(c, idx, threads, quiet, nullptr, {});
+}
+
+std::vector<RunResult> run_all(const Campaign& c, const std::vector<uint64_t>& idx,
+                               unsigned threads, bool quiet, const std::atomic<int>* stop,
+                               const std::function<void(const RunResult&)>& on_done) {
   std::vector<RunResult> res(idx.size());
+  std::vector<std::atomic<bool>> finished(idx.size());
   std::atomic<size_t> next{0}, done{0}, failed{0};
+  auto stopped = [&] { return stop != nullptr && stop->load() != 0; };
   auto work = [&] {
     for (;;) {
+      if (stopped()) return;
       const size_t i = next.fetch_add(1);
       if (i >= idx.size()) return;
       res[i] = run_offline(c, draw_run(c, idx[i]));
       if (!res[i].ok) failed.fetch_add(1);
+      finished[i].store(true, std::memory_order_release);
       done.fetch_add(1);
     }
   };
@@ -121,13 +132,31 @@ std::vector<RunResult> run_all(const Campaign& c, const std::vector<uint64_t>& i
   const unsigned n = std::max(1u, std::min<unsigned>(threads, static_cast<unsigned>(idx.size())));
   for (unsigned t = 0; t < n; ++t) pool.emplace_back(work);
   Progress pr(idx.size(), quiet);
-  for (int tick = 1; done.load() < idx.size(); ++tick) {
+  size_t emitted = 0;
+  auto emit_prefix = [&] {
+    while (emitted < idx.size() && finished[emitted].load(std::memory_order_acquire)) {
+      if (on_done) on_done(res[emitted]);
+      ++emitted;
+    }
+  };
+  for (int tick = 1; done.load() < idx.size() && !stopped(); ++tick) {
     std::this_thread::sleep_for(std::chrono::milliseconds(5));
+    emit_prefix();
     if (tick % 40 == 0) pr.show(done.load(), failed.load(), false);
   }
   for (auto& t : pool) t.join();
-  pr.show(done.load(), failed.load(), true);
-  return res;
+  emit_prefix();
+  if (done.load() == idx.size()) {
+    pr.show(done.load(), failed.load(), true);
+    return res;
+  }
+  std::vector<RunResult> part;
+  for (size_t i = 0; i < idx.size(); ++i) {
+    if (!finished[i].load()) continue;
+    if (i > emitted && on_done) on_done(res[i]);
+    part.push_back(std::move(res[i]));
+  }
+  return part;
 }
 
 namespace {
@@ -256,6 +285,36 @@ RigOutcome run_on_rig(const Campaign& c, const RunSetup& s, const fs::path& dir)
   return o;
 }
 
+// ----- SIGINT / SIGTERM during a run ---------------------------------------------------------
+std::atomic<int> g_stop_signal{0};
+static_assert(std::atomic<int>::is_always_lock_free);
+
+extern "C" void on_stop_signal(int sig) { g_stop_signal.store(sig); }
+
+// Installs the stop handler (one-shot: a second signal takes the default action) for its
+// lifetime and restores the previous handlers after.
+class StopSignals {
+ public:
+  StopSignals() {
+    g_stop_signal.store(0);
+    struct sigaction sa {};
+    sa.sa_handler = on_stop_signal;
+    sigemptyset(&sa.sa_mask);
+    sa.sa_flags = SA_RESETHAND;
+    ::sigaction(SIGINT, &sa, &old_int_);
+    ::sigaction(SIGTERM, &sa, &old_term_);
+  }
+  ~StopSignals() {
+    ::sigaction(SIGINT, &old_int_, nullptr);
+    ::sigaction(SIGTERM, &old_term_, nullptr);
+  }
+  StopSignals(const StopSignals&) = delete;
+  StopSignals& operator=(const StopSignals&) = delete;
+
+ private:
+  struct sigaction old_int_ {}, old_term_ {};
+};
+
 // ----- output ------------------------------------------------------------------------------
 bool write_outputs(const Campaign& c, const std::vector<RunResult>& runs, const Json& meta,
                    const fs::path& out, const Json& summary, bool complete, std::string& err) {
@@ -326,13 +385,53 @@ int cmd_run(const RunOpts& o, std::ostream& out) {
   if (o.only && o.shard_given) return cli::usage_error(kProg, "--only and --shard exclude each other");
   if (o.rig > 0 && !c.faults.empty())
     return cli::usage_error(kProg, "--rig: faults are injected only offline; this campaign has [[fault]] entries");
+  if (o.rig > 0 && !rig_capable(c))
+    return cli::usage_error(kProg, "--rig: tether-plant starts at rest; this campaign sets an initial rate ([initial] rate_*)");
   std::vector<uint64_t> idx;
   if (o.only) idx.push_back(*o.only);
   else
     for (uint64_t i = si; i < c.runs; i += sn) idx.push_back(i);
   const unsigned threads = o.threads > 0 ? o.threads : std::max(1u, std::thread::hardware_concurrency());
-  std::vector<RunResult> runs = run_all(c, idx, threads, o.quiet);
   const fs::path outdir(o.out);
+  {
+    std::error_code ec;
+    fs::create_directories(outdir, ec);
+    if (ec) {
+      cli::print_error(kProg, outdir.string() + ": cannot create the output folder: " + ec.message());
+      return cli::kExitIo;
+    }
+  }
+  std::FILE* lines = std::fopen((outdir / "runs.jsonl").c_str(), "w");
+  if (lines == nullptr) {
+    cli::print_error(kProg, (outdir / "runs.jsonl").string() + ": cannot write");
+    return cli::kExitIo;
+  }
+  std::vector<RunResult> runs;
+  {
+    const StopSignals guard;
+    runs = run_all(c, idx, threads, o.quiet, &g_stop_signal, [&](const RunResult& r) {
+      const std::string l = json_line(run_json(c, r)) + "\n";
+      std::fwrite(l.data(), 1, l.size(), lines);
+      std::fflush(lines);
+    });
+  }
+  std::fclose(lines);
+  if (const int sig = g_stop_signal.load(); sig != 0) {
+    Json meta{{"campaign_file", c.path},  {"campaign_digest", hex64(c.digest)}, {"runs", c.runs},
+              {"shard", o.shard_given ? Json(o.shard) : Json(nullptr)},
+              {"only", o.only ? Json(*o.only) : Json(nullptr)}, {"indices", idx.size()},
+              {"interrupted", true}};
+    Json summary = summarize(c, runs, false);
+    summary["interrupted"] = true;
+    if (!write_outputs(c, runs, meta, outdir, summary, false, err)) {
+      cli::print_error(kProg, err);
+      return cli::kExitIo;
+    }
+    std::fprintf(stderr, "tether-mc: interrupted by signal %d after %zu of %zu runs; partial results in %s\n",
+                 sig, runs.size(), idx.size(), outdir.c_str());
+    out << json_line(summary) << std::endl;
+    return 128 + sig;
+  }
   Json rig = Json::array();
   bool rig_failed = false;
   for (uint64_t i = 0; i < o.rig && i < runs.size(); ++i) {

@@ -19,11 +19,17 @@
 //   writes (with --out) and prints the summary a single run would, bit for bit.
 // Both print the summary JSON as their last stdout line. A progress line (runs done, rate, ETA,
 // failures) is redrawn on stderr when it is a terminal; otherwise one line per 10 % of runs.
+// SIGINT/SIGTERM during run: no new runs start, the runs under way finish, and runs.jsonl
+//   (written line by line as runs complete, in index order), meta.json and summary.json (with
+//   "interrupted": true, the completed runs only, no criteria, no junit.xml) are written; exit
+//   128 + the signal number. A second signal ends the process at once.
 // Exit: 0 ok; 4 a criterion failed; 2 bad input (one line "tether-mc: error: ..."); 1 I/O or a
 // rig run that could not complete.
 #pragma once
 
+#include <atomic>
 #include <cstdint>
+#include <functional>
 #include <iosfwd>
 #include <vector>
 
@@ -36,6 +42,13 @@ namespace tether::mc {
 // the order of `indices`, whatever the threads did). quiet: no progress lines on stderr.
 std::vector<RunResult> run_all(const Campaign& c, const std::vector<uint64_t>& indices,
                                unsigned threads, bool quiet);
+// The same, stoppable and streamed: when *stop becomes non-zero the workers take no new index
+// (runs under way finish) and only the completed runs are returned (in the order of indices);
+// on_done is called on the calling thread for each completed run in the order of indices, as
+// soon as every run before it is done (after a stop: the completed runs past a gap as well).
+std::vector<RunResult> run_all(const Campaign& c, const std::vector<uint64_t>& indices,
+                               unsigned threads, bool quiet, const std::atomic<int>* stop,
+                               const std::function<void(const RunResult&)>& on_done);
 
 inline constexpr int kExitCriterionFailed = 4;
 

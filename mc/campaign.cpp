@@ -211,7 +211,8 @@ bool parse_campaign(std::string_view text, std::string_view source, Campaign& ou
   c.digest = fnv1a64(text);
   for (const auto& [k, v] : root) {
     const std::string_view s = k.str();
-    if (s != "campaign" && s != "params" && s != "initial" && s != "dispersion" && s != "fault")
+    if (s != "campaign" && s != "params" && s != "initial" && s != "dispersion" && s != "fault" &&
+        s != "correlation")
       return x.fail("unknown section [" + std::string(s) + "]");
   }
   const toml::table* cam = root["campaign"].as_table();
@@ -299,11 +300,20 @@ bool parse_campaign(std::string_view text, std::string_view source, Campaign& ou
   if (const toml::node* in = root.get("initial")) {
     const toml::table* it = in->as_table();
     if (it == nullptr) return x.fail("[initial] must be a table");
-    if (!only_keys(x, *it, "initial", {"theta_sigma_deg"})) return false;
-    double s = 0;
-    if (!get_number(x, *it, "initial", "theta_sigma_deg", s, false)) return false;
+    if (!only_keys(x, *it, "initial", {"theta_sigma_deg", "rate_deg_s", "rate_sigma_deg_s"}))
+      return false;
+    double s = 0, rate = 0, rate_sigma = 0;
+    if (!get_number(x, *it, "initial", "theta_sigma_deg", s, false) ||
+        !get_number(x, *it, "initial", "rate_deg_s", rate, false) ||
+        !get_number(x, *it, "initial", "rate_sigma_deg_s", rate_sigma, false))
+      return false;
     if (!(s >= 0.0 && s <= 10.0)) return x.fail("initial.theta_sigma_deg must be in [0, 10]");
+    if (!(std::abs(rate) <= 0.1)) return x.fail("initial.rate_deg_s must be in [-0.1, 0.1]");
+    if (!(rate_sigma >= 0.0 && rate_sigma <= 0.1))
+      return x.fail("initial.rate_sigma_deg_s must be in [0, 0.1]");
     c.theta_sigma_rad = deg_to_rad(s);
+    c.rate_mean_rad_s = deg_to_rad(rate);
+    c.rate_sigma_rad_s = deg_to_rad(rate_sigma);
   }
   if (const toml::node* dn = root.get("dispersion")) {
     const toml::array* arr = dn->as_array();
@@ -315,6 +325,40 @@ bool parse_campaign(std::string_view text, std::string_view source, Campaign& ou
       for (const Dispersion& e : c.dispersions)
         if (e.key == d.key) return x.fail("dispersion[" + std::to_string(i) + "]: " + d.key + " is dispersed twice");
       c.dispersions.push_back(d);
+    }
+  }
+  if (const toml::node* kn = root.get("correlation")) {
+    const toml::array* arr = kn->as_array();
+    if (arr == nullptr || !arr->is_array_of_tables())
+      return x.fail("correlation must be an array of tables ([[correlation]])");
+    std::vector<bool> paired(c.dispersions.size(), false);
+    for (size_t i = 0; i < arr->size(); ++i) {
+      const toml::table& t = *arr->get(i)->as_table();
+      const std::string sec = "correlation[" + std::to_string(i) + "]";
+      if (!only_keys(x, t, sec, {"keys", "rho"})) return false;
+      const toml::array* keys = t["keys"].as_array();
+      if (keys == nullptr || keys->size() != 2 || !keys->get(0)->is_string() ||
+          !keys->get(1)->is_string())
+        return x.fail(sec + ".keys must be an array of two parameter keys");
+      size_t ab[2];
+      for (int k = 0; k < 2; ++k) {
+        const std::string key = *keys->get(static_cast<size_t>(k))->value<std::string>();
+        const auto it = std::find_if(c.dispersions.begin(), c.dispersions.end(),
+                                     [&](const Dispersion& d) { return d.key == key; });
+        if (it == c.dispersions.end()) return x.fail(sec + ": " + key + " is not dispersed");
+        if (it->dist != Dist::Normal)
+          return x.fail(sec + ": " + key + " is " + to_string(it->dist) +
+                        "; correlated pairs take normal dispersions");
+        ab[k] = static_cast<size_t>(it - c.dispersions.begin());
+      }
+      if (ab[0] == ab[1]) return x.fail(sec + ": the two keys must differ");
+      if (paired[ab[0]] || paired[ab[1]])
+        return x.fail(sec + ": a dispersion may be in one correlated pair only");
+      double rho = NAN;
+      if (!get_number(x, t, sec, "rho", rho, true)) return false;
+      if (!(rho > -1.0 && rho < 1.0)) return x.fail(sec + ".rho must be in (-1, 1)");
+      paired[ab[0]] = paired[ab[1]] = true;
+      c.correlations.push_back({ab[0], ab[1], rho});
     }
   }
   if (const toml::node* fn = root.get("fault")) {
@@ -387,13 +431,24 @@ RunSetup draw_run(const Campaign& c, uint64_t index) {
     from_deg += rad_to_deg(c.theta_sigma_rad) * Stream(c.seed, index, kInitialSlot).normal();
   r.from_deg = from_deg;
   r.from_rad = deg_to_rad(from_deg);
+  double rate_deg_s = rad_to_deg(c.rate_mean_rad_s);
+  if (c.rate_sigma_rad_s > 0.0)
+    rate_deg_s += rad_to_deg(c.rate_sigma_rad_s) * Stream(c.seed, index, kInitialRateSlot).normal();
+  r.from_rate_deg_s = rate_deg_s;
+  r.from_rate_rad_s = deg_to_rad(rate_deg_s);
+  // Standard normals of the normal dispersions, then the correlated pairs' Cholesky factor.
+  std::vector<double> z(c.dispersions.size(), 0.0);
+  for (size_t i = 0; i < c.dispersions.size(); ++i)
+    if (c.dispersions[i].dist == Dist::Normal) z[i] = Stream(c.seed, index, static_cast<uint32_t>(i)).normal();
+  for (const Correlation& k : c.correlations)
+    z[k.b] = k.rho * z[k.a] + std::sqrt(1.0 - k.rho * k.rho) * z[k.b];
   r.values.reserve(c.dispersions.size());
   for (size_t i = 0; i < c.dispersions.size(); ++i) {
     const Dispersion& d = c.dispersions[i];
     Stream s(c.seed, index, static_cast<uint32_t>(i));
     double v = 0.0;
     switch (d.dist) {
-      case Dist::Normal: v = d.mean + d.sigma * s.normal(); break;
+      case Dist::Normal: v = d.mean + d.sigma * z[i]; break;
       case Dist::Uniform: v = d.lo + (d.hi - d.lo) * s.uniform(); break;
       case Dist::TruncatedNormal:
         // Rejection; the bounds hold the mean, so the acceptance is >= 1/2 per bound side.

@@ -14,6 +14,8 @@
 //   criteria = ["ok_fraction >= 0.99", "settle_time_h.p99 <= 20"]
 //   [params.<section>]                 # fixed parameters, as in a config file (common/config.hpp)
 //   [initial]  theta_sigma_deg = 0.5   # initial angle dispersion (normal, 1-sigma)
+//              rate_deg_s = 0.0        # initial rate (mean, deg/s, |.| <= 0.1; default 0: at rest)
+//              rate_sigma_deg_s = 1e-3 # initial rate dispersion (normal, 1-sigma, <= 0.1 deg/s)
 //   [[dispersion]]                     # any parameter of the table, truth (orbit/tether/field,
 //   key = "tether.length_m"            #   sensor, actuator, ...) or the controller's model.*
 //   dist = "normal"                    # normal | uniform | truncated_normal
@@ -21,6 +23,12 @@
 //   mean = 5000                        # optional, default the nominal (after [params])
 //   lo = 4000  hi = 6000               # uniform / truncated_normal bounds (rel_lo/rel_hi:
 //                                      #   fractions of the nominal, e.g. rel_lo = -0.1)
+//   [[correlation]]                    # a correlated pair of two normal dispersions:
+//   keys = ["tether.length_m", "tether.resistivity_ohm_m"]   # each key in one pair at most
+//   rho = 0.6                          #   correlation in (-1, 1); 2x2 Cholesky factor
+//                                      #   z_b' = rho z_a + sqrt(1 - rho^2) z_b of the two keys'
+//                                      #   own standard normals (so z_a and every other
+//                                      #   dispersion keep their values)
 //   [[fault]]                          # each run gets this fault with `probability`, at a time
 //   kind = "sensor.stuck_hold"         #   uniform in [t_min_h, t_max_h] (whole control steps)
 //   value = 0.0                        # sensor.<plant SensorFault name> (stuck_at, stuck_hold,
@@ -60,6 +68,11 @@ struct Dispersion {
   double lo = 0.0, hi = 0.0;       // uniform, truncated normal
 };
 
+struct Correlation {
+  size_t a = 0, b = 0;  // indices into Campaign::dispersions (both Dist::Normal)
+  double rho = 0.0;
+};
+
 struct FaultSpec {
   std::string kind;  // "sensor.stuck_hold", "actuator.stuck_open", ...
   bool sensor = true;
@@ -87,10 +100,12 @@ struct Campaign {
   double settle_tol_rad = 0.0;
   double max_settle_s = 0.0;
   double theta_sigma_rad = 0.0;
+  double rate_mean_rad_s = 0.0, rate_sigma_rad_s = 0.0;
   Params nominal{};  // defaults, [params], target and gains
   std::vector<Dispersion> dispersions;
   std::vector<FaultSpec> faults;
   std::vector<Criterion> criteria;
+  std::vector<Correlation> correlations;
 };
 
 // The metrics a criterion may name (besides ok_fraction, ok_fraction_lo, ok_fraction_hi, ok, runs)
@@ -106,6 +121,7 @@ bool load_campaign(const std::string& path, Campaign& c, std::string& err);
 inline constexpr uint32_t kSeedSlot = 0xFFFF0000u;
 inline constexpr uint32_t kInitialSlot = 0xFFFF0001u;
 inline constexpr uint32_t kFaultSlotBase = 0xFFFE0000u;
+inline constexpr uint32_t kInitialRateSlot = 0xFFFF0002u;
 
 struct InjectedFault {
   const FaultSpec* spec = nullptr;
@@ -118,6 +134,8 @@ struct RunSetup {
   Params p{};
   double from_deg = 0.0;
   double from_rad = 0.0;  // deg_to_rad(from_deg)
+  double from_rate_deg_s = 0.0;
+  double from_rate_rad_s = 0.0;  // deg_to_rad(from_rate_deg_s)
   std::vector<double> values;  // dispersed value per Campaign::dispersions entry
   std::vector<InjectedFault> faults;
 };

@@ -40,6 +40,7 @@ RunResult run_offline(const Campaign& c, const RunSetup& s) {
   r.seed = s.seed;
   r.values = s.values;
   r.from_deg = s.from_deg;
+  r.from_rate_deg_s = s.from_rate_deg_s;
   for (const InjectedFault& f : s.faults) r.faults.emplace_back(f.spec->kind, f.t_s);
   const Params& p = s.p;
   const double target = deg_to_rad(p.controller.target_deg);
@@ -55,6 +56,7 @@ RunResult run_offline(const Campaign& c, const RunSetup& s) {
   const Physics truth(p);
   const Physics model = model_physics(p);
   plant::Plant pl(p, s.from_rad, plant::equilibrium_input(truth, s.from_rad));
+  if (s.from_rate_rad_s != 0.0) pl.set_initial_rate(s.from_rate_rad_s);
   fw::Controller ctl(model, p.safety, fw::ModeRequest::Maneuver);
   const double dt = p.controller.period_s;
   SettleTracker settle(c.settle_tol_rad);

@@ -8,8 +8,8 @@
 //   with dt = controller.period_s; its setpoint (rounded as ResistorSetpoint carries it) is
 //   commanded to the plant; stop after the cycle at t_k >= duration (the lockstep driver's rule);
 //   else Plant::step(dt) (RK4 substeps of plant.step_s).
-// The tether starts at rest at from_rad holding the equilibrium input of the truth (as
-// tether-plant does); the controller starts in MANEUVER (through its BOOT/STANDBY lead-in).
+// The tether starts at from_rad moving at from_rate_rad_s (at rest unless [initial] disperses
+// or sets the rate) holding the equilibrium input of the truth at from_rad (as tether-plant does); the controller starts in MANEUVER (through its BOOT/STANDBY lead-in).
 // Faults are applied through the Plant's hooks at the start of the step whose time reaches them.
 //
 // Figures: settle_time_s (common/settle.hpp, every sample of the true angle, tolerance
@@ -31,6 +31,7 @@ struct RunResult {
   std::vector<double> values;
   std::vector<std::pair<std::string, double>> faults;  // kind, time (s)
   double from_deg = 0.0;
+  double from_rate_deg_s = 0.0;
   double settle_time_h = 0.0;
   double final_theta_deg = 0.0;
   double final_error_deg = 0.0;

@@ -61,6 +61,7 @@ Json run_json(const Campaign& c, const RunResult& r) {
   j["safe_s"] = r.safe_s;
   j["ok"] = r.ok;
   j["reason"] = r.reason;
+  j["from_rate_deg_s"] = r.from_rate_deg_s;
   return j;
 }
 
@@ -84,6 +85,7 @@ bool run_from_json(const Campaign& c, const Json& j, RunResult& r, std::string& 
     r.safe_s = j.at("safe_s").get<double>();
     r.ok = j.at("ok").get<bool>();
     r.reason = j.at("reason").get<std::string>();
+    r.from_rate_deg_s = j.at("from_rate_deg_s").get<double>();
   } catch (const std::exception& e) {
     err = std::string("malformed run record: ") + e.what();
     return false;
@@ -107,6 +109,10 @@ Interval wilson95(uint64_t ok, uint64_t n) {
   const double centre = (p + z * z / (2.0 * nn)) / den;
   const double half = z * std::sqrt(p * (1.0 - p) / nn + z * z / (4.0 * nn * nn)) / den;
   return {std::max(0.0, centre - half), std::min(1.0, centre + half)};
+}
+
+bool rig_capable(const Campaign& c) {
+  return c.faults.empty() && c.rate_mean_rad_s == 0.0 && c.rate_sigma_rad_s == 0.0;
 }
 
 std::string rerun_command(const Campaign& c, uint64_t index, bool rig) {
@@ -159,7 +165,7 @@ Json summarize(const Campaign& c, const std::vector<RunResult>& runs, bool compl
                          {"final_error_deg", r.final_error_deg},
                          {"settle_time_h", r.settle_time_h},
                          {"rerun", rerun_command(c, r.index, false)},
-                         {"rerun_rig", c.faults.empty() ? Json(rerun_command(c, r.index, true))
+                         {"rerun_rig", rig_capable(c) ? Json(rerun_command(c, r.index, true))
                                                         : Json(nullptr)}});
   }
   s["worst"] = worst;

@@ -2,7 +2,7 @@
 //
 // run_json: one object per run: index, seed, from_deg, the dispersed values by key, faults
 //   ([{kind, t_s}]), settle_time_h, final_theta_deg, final_error_deg, min_res_u_ohm,
-//   max_res_u_ohm, saturated_s, safe_s, ok, reason. run_from_json reads it back exactly
+//   max_res_u_ohm, saturated_s, safe_s, ok, reason, from_rate_deg_s. run_from_json reads it back exactly
 //   (doubles round-trip through nlohmann's shortest representation), so a merge of shards
 //   summarizes the very numbers a single run would.
 // summarize (runs sorted by index, each index once): campaign, campaign_digest, runs, ok,
@@ -10,7 +10,7 @@
 //     p = k/n, z = 1.959964: (p + z^2/2n -+ z sqrt(p(1-p)/n + z^2/4n^2)) / (1 + z^2/n),
 //   min/p50/p90/p99/max of each metric (nearest rank: the ceil(q n)-th smallest), the worst
 //   runs (failed first, then by final error; at most 10) with seed and the commands that re-run
-//   each alone offline and on the rig (null for a campaign with faults: --rig refuses those),
+//   each alone offline and on the rig (null unless rig_capable: --rig refuses those),
 //   and, when `complete` (every index of the campaign present), each criterion with
 //   its value and pass, and pass = all passed. Nothing in it depends on wall time, threads or
 //   shards.
@@ -34,6 +34,9 @@ struct Interval {
 };
 Interval wilson95(uint64_t ok, uint64_t n);
 
+// false when the campaign needs what tether-plant cannot do (faults, an initial rate): --rig
+// refuses it and the summary's rerun_rig is null.
+bool rig_capable(const Campaign& c);
 std::string rerun_command(const Campaign& c, uint64_t index, bool rig);
 
 Json summarize(const Campaign& c, const std::vector<RunResult>& runs, bool complete);

@@ -4,6 +4,7 @@
 
 #include <cmath>
 #include <string>
+#include <vector>
 
 #include "common/physics.hpp"
 #include "mc/campaign.hpp"
@@ -160,6 +161,123 @@ TEST(Draw, DispersionsHaveTheirMomentsAndStayInsideTheirBounds) {
   EXPECT_LE(hi1, r0 * 1.1);
   EXPECT_NEAR(std::sqrt(init / n), 0.5, 5 * 0.5 / std::sqrt(2.0 * n));
   EXPECT_NEAR(faults / n, 0.25, 5 * std::sqrt(0.25 * 0.75 / n));
+}
+
+const std::string kCorrelated = kBase + R"(
+[initial]
+rate_deg_s = 2e-3
+rate_sigma_deg_s = 1e-3
+[[dispersion]]
+key = "tether.length_m"
+dist = "normal"
+rel_sigma = 0.1
+[[dispersion]]
+key = "tether.density_kg_m3"
+dist = "uniform"
+lo = 2000
+hi = 3000
+[[dispersion]]
+key = "tether.resistivity_ohm_m"
+dist = "normal"
+rel_sigma = 0.05
+[[correlation]]
+keys = ["tether.length_m", "tether.resistivity_ohm_m"]
+rho = -0.7
+)";
+
+// Sample mean, standard deviation and correlation of (x, y).
+struct Moments {
+  double mx, my, sx, sy, rho;
+};
+Moments moments(const std::vector<double>& x, const std::vector<double>& y) {
+  const auto n = static_cast<double>(x.size());
+  double mx = 0, my = 0;
+  for (size_t i = 0; i < x.size(); ++i) mx += x[i], my += y[i];
+  mx /= n;
+  my /= n;
+  double sxx = 0, syy = 0, sxy = 0;
+  for (size_t i = 0; i < x.size(); ++i) {
+    sxx += (x[i] - mx) * (x[i] - mx);
+    syy += (y[i] - my) * (y[i] - my);
+    sxy += (x[i] - mx) * (y[i] - my);
+  }
+  return {mx, my, std::sqrt(sxx / n), std::sqrt(syy / n), sxy / std::sqrt(sxx * syy)};
+}
+
+TEST(Draw, ACorrelatedPairHasItsCorrelationAndKeepsItsMarginals) {
+  const Campaign c = parse_ok(kCorrelated);
+  ASSERT_EQ(c.correlations.size(), 1u);
+  const int n = 20000;
+  std::vector<double> len, res, inc, rate;
+  for (int i = 0; i < n; ++i) {
+    const RunSetup r = draw_run(c, static_cast<uint64_t>(i));
+    len.push_back(r.values[0]);
+    inc.push_back(r.values[1]);
+    res.push_back(r.values[2]);
+    rate.push_back(r.from_rate_deg_s);
+    ASSERT_EQ(r.from_rate_rad_s, deg_to_rad(r.from_rate_deg_s));
+  }
+  const Moments m = moments(len, res);
+  // sample correlation: standard error (1 - rho^2) / sqrt(n)
+  EXPECT_NEAR(m.rho, -0.7, 5 * (1 - 0.49) / std::sqrt(n));
+  EXPECT_NEAR(m.mx, 5000.0, 5 * 500 / std::sqrt(n));
+  EXPECT_NEAR(m.sx, 500.0, 5 * 500 / std::sqrt(2.0 * n));
+  const double r0 = 27.4e-9;
+  EXPECT_NEAR(m.my, r0, 5 * 0.05 * r0 / std::sqrt(n));
+  EXPECT_NEAR(m.sy, 0.05 * r0, 5 * 0.05 * r0 / std::sqrt(2.0 * n));
+  // the uniform in between is untouched by the pair and uncorrelated with it
+  EXPECT_NEAR(moments(len, inc).rho, 0.0, 5 / std::sqrt(n));
+  EXPECT_NEAR(moments(res, inc).rho, 0.0, 5 / std::sqrt(n));
+  // the initial rate: normal(2e-3, 1e-3) deg/s, independent of the parameters
+  const Moments mr = moments(rate, len);
+  EXPECT_NEAR(mr.mx, 2e-3, 5 * 1e-3 / std::sqrt(n));
+  EXPECT_NEAR(mr.sx, 1e-3, 5 * 1e-3 / std::sqrt(2.0 * n));
+  EXPECT_NEAR(mr.rho, 0.0, 5 / std::sqrt(n));
+}
+
+TEST(Draw, TheCorrelationLeavesTheFirstKeyOfThePairAsItWas) {
+  std::string uncorrelated = kCorrelated.substr(0, kCorrelated.find("[[correlation]]"));
+  const Campaign a = parse_ok(kCorrelated), b = parse_ok(uncorrelated);
+  for (uint64_t i = 0; i < 50; ++i) {
+    const RunSetup ra = draw_run(a, i), rb = draw_run(b, i);
+    EXPECT_EQ(ra.values[0], rb.values[0]);
+    EXPECT_EQ(ra.values[1], rb.values[1]);
+    EXPECT_NE(ra.values[2], rb.values[2]);
+    EXPECT_EQ(ra.from_rate_deg_s, rb.from_rate_deg_s);
+  }
+}
+
+TEST(Campaign, RejectsBadCorrelationsAndInitialRates) {
+  const std::string d = kBase + R"(
+[[dispersion]]
+key = "tether.length_m"
+dist = "normal"
+rel_sigma = 0.1
+[[dispersion]]
+key = "tether.resistivity_ohm_m"
+dist = "uniform"
+rel_lo = -0.1
+rel_hi = 0.1
+[[dispersion]]
+key = "tether.density_kg_m3"
+dist = "normal"
+sigma = 10
+)";
+  EXPECT_NE(parse_err(d + "[[correlation]]\nkeys = [\"tether.length_m\", \"tether.density_kg_m3\"]\nrho = 1\n")
+                .find("rho"), std::string::npos);
+  EXPECT_NE(parse_err(d + "[[correlation]]\nkeys = [\"tether.length_m\", \"tether.resistivity_ohm_m\"]\nrho = 0.5\n")
+                .find("normal"), std::string::npos);
+  EXPECT_NE(parse_err(d + "[[correlation]]\nkeys = [\"tether.length_m\", \"field.nosuch\"]\nrho = 0.5\n")
+                .find("not dispersed"), std::string::npos);
+  parse_err(d + "[[correlation]]\nkeys = [\"tether.length_m\"]\nrho = 0.5\n");
+  parse_err(d + "[[correlation]]\nkeys = [\"tether.length_m\", \"tether.length_m\"]\nrho = 0.5\n");
+  parse_err(d + "[[correlation]]\nkeys = [\"tether.length_m\", \"tether.density_kg_m3\"]\n");
+  parse_err(d + "[[correlation]]\nkeys = [\"tether.length_m\", \"tether.density_kg_m3\"]\nrho = 0.5\n"
+                "[[correlation]]\nkeys = [\"tether.density_kg_m3\", \"tether.length_m\"]\nrho = 0.1\n");
+  parse_err(d + "[[correlation]]\nkeys = [\"tether.length_m\", \"tether.density_kg_m3\"]\nrho = 0.5\nextra = 1\n");
+  parse_err(kBase + "[initial]\nrate_sigma_deg_s = -1e-3\n");
+  parse_err(kBase + "[initial]\nrate_deg_s = 5\n");
+  parse_err(kBase + "[initial]\nrate_deg_s = \"fast\"\n");
 }
 
 }  // namespace

@@ -3,13 +3,16 @@
 // refuses missing, duplicate and foreign shards; a failed criterion exits 4; bad input exits 2;
 // a rig run (real tether-plant + tether-fw in lockstep) ends on the offline run's final angle.
 #include <gtest/gtest.h>
+#include <signal.h>
 #include <unistd.h>
 
+#include <chrono>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <sstream>
 #include <string>
+#include <thread>
 #include <vector>
 
 #include "common/json.hpp"
@@ -86,6 +89,49 @@ rel_hi = 0.05
   fs::path dir_;
   std::string campaign_;
 };
+
+// SIGINT while a long campaign runs: the lines written so far stay, every one a complete run
+// record, and the summary says interrupted and counts just those runs; exit 128 + SIGINT.
+TEST_F(McCli, SigintKeepsTheRunsWrittenSoFarAndTheSummarySaysInterrupted) {
+  std::string text = kCampaign;
+  text.replace(text.find("runs = 12"), 9, "runs = 100000");
+  write(campaign_, text);
+  const fs::path lines = dir_ / "int" / "runs.jsonl";
+  std::thread killer([&] {
+    for (int i = 0; i < 6000; ++i) {  // up to 60 s for the first lines
+      std::this_thread::sleep_for(std::chrono::milliseconds(10));
+      if (fs::exists(lines) && read(lines).find('\n') != std::string::npos) break;
+    }
+    ::kill(::getpid(), SIGINT);
+  });
+  std::string last;
+  const int rc = mc({"run", campaign_, "--out", out("int"), "--threads", "2", "--quiet"}, &last);
+  killer.join();
+  EXPECT_EQ(rc, 128 + SIGINT);
+  const Json summary = Json::parse(last);
+  EXPECT_TRUE(summary.at("interrupted").get<bool>());
+  const Json on_disk = Json::parse(read(dir_ / "int" / "summary.json"));
+  EXPECT_EQ(on_disk, summary);
+  std::istringstream in(read(lines));
+  std::string line;
+  uint64_t n = 0, prev = 0;
+  while (std::getline(in, line)) {
+    const Json j = Json::parse(line);
+    EXPECT_TRUE(j.contains("ok") && j.contains("final_error_deg")) << line;
+    const uint64_t idx = j.at("index").get<uint64_t>();
+    if (n > 0) {
+      EXPECT_GT(idx, prev);
+    }
+    prev = idx;
+    ++n;
+  }
+  EXPECT_GT(n, 0u);
+  EXPECT_LT(n, 100000u);
+  EXPECT_EQ(summary.at("runs").get<uint64_t>(), n);
+  EXPECT_FALSE(fs::exists(dir_ / "int" / "junit.xml"));
+  // a merge of the partial folder names the missing runs
+  EXPECT_EQ(mc({"merge", out("int")}), 2);
+}
 
 TEST_F(McCli, ResultsDoNotDependOnThreadsShardsOrOrder) {
   std::string s1, s2;

@@ -72,6 +72,19 @@ TEST(RunOffline, ASensorDropoutSendsTheControllerToSafeAndItRecovers) {
   EXPECT_TRUE(r.ok) << r.reason << " final error " << r.final_error_deg;
 }
 
+TEST(RunOffline, AnInitialRateChangesTheTransientAndTheLawStillSettles) {
+  const Campaign rest = fig6();
+  const Campaign moving = fig6("[initial]\nrate_deg_s = 2e-3\n");
+  const RunSetup s = draw_run(moving, 0);
+  EXPECT_EQ(s.from_rate_deg_s, 2e-3);
+  const RunResult a = run_offline(rest, draw_run(rest, 0)), b = run_offline(moving, s);
+  EXPECT_EQ(b.from_rate_deg_s, 2e-3);
+  EXPECT_TRUE(b.ok) << b.reason;
+  EXPECT_NE(a.settle_time_h, b.settle_time_h);
+  // a rate towards the target (from -82.82 up to -14.08 deg) arrives earlier
+  EXPECT_LT(b.settle_time_h, a.settle_time_h);
+}
+
 TEST(Summary, WilsonIntervalMatchesTheClosedForm) {
   const Interval a = wilson95(0, 10);
   EXPECT_NEAR(a.lo, 0.0, 1e-12);

@@ -258,6 +258,23 @@ TEST(Sensor, NoiseIsSeededReproducibleAndHasTheConfiguredMoments) {
   EXPECT_NEAR(s2.sd, 1e-6, 0.03e-6);
 }
 
+// An initial rate: at the equilibrium the tether drifts at that rate (the acceleration is
+// second order in the small displacement), and the rest start is unchanged.
+TEST(Plant, StartsWithTheGivenInitialRate) {
+  const Params p = defaults();
+  const double th0 = -0.5, w0 = 1e-5;
+  const Physics ph(p);
+  Plant still(p, th0, equilibrium_input(ph, th0));
+  Plant moving(p, th0, equilibrium_input(ph, th0));
+  moving.set_initial_rate(w0);
+  EXPECT_EQ(moving.state().x.rate_rad_s, w0);
+  EXPECT_EQ(still.state().x.rate_rad_s, 0.0);
+  still.step(10.0);
+  moving.step(10.0);
+  EXPECT_NEAR(still.state().x.theta_rad, th0, 1e-12);
+  EXPECT_NEAR(moving.state().x.theta_rad - th0, w0 * 10.0, 1e-3 * w0 * 10.0);
+}
+
 // The stream is two normals per reading whatever the noise: zero-noise readings skip their
 // draws, and a later NoiseBurst (or noisy reading) uses the same numbers as with every draw made.
 TEST(Sensor, ZeroNoiseReadingsKeepTheStreamOfTwoDrawsPerReading) {
