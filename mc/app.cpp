@@ -27,6 +27,8 @@
 #include "common/json.hpp"
 #include "common/physics.hpp"
 #include "mc/campaign.hpp"
+#include "mc/plot.hpp"
+#include "mc/plot_script.hpp"
 #include "mc/run.hpp"
 #include "mc/summary.hpp"
 
@@ -553,6 +555,93 @@ int cmd_merge(const std::vector<std::string>& dirs, const std::string& outdir, s
   return finish(summary, out);
 }
 
+// ----- plot ---------------------------------------------------------------------------------
+int cmd_plot(const std::string& dir_s, const std::string& out_s, uint64_t sample_n, std::ostream& out) {
+  const fs::path dir(dir_s);
+  Campaign c;
+  std::string err;
+  std::vector<RunResult> runs;
+  try {
+    std::ifstream f(dir / "meta.json");
+    if (!f) return cli::usage_error(kProg, dir_s + ": no meta.json (not a tether-mc output folder)");
+    const Json meta = Json::parse(f);
+    const std::string path = meta.at("campaign_file").get<std::string>();
+    if (!load_campaign(path, c, err)) return cli::usage_error(kProg, err);
+    if (hex64(c.digest) != meta.at("campaign_digest").get<std::string>())
+      return cli::usage_error(kProg, path + ": the campaign file changed since " + dir_s + " was run");
+    c.runs = meta.at("runs").get<uint64_t>();
+  } catch (const std::exception& e) {
+    return cli::usage_error(kProg, dir_s + "/meta.json: " + e.what());
+  }
+  std::ifstream f(dir / "runs.jsonl");
+  if (!f) return cli::usage_error(kProg, dir_s + ": no runs.jsonl");
+  std::string line;
+  for (size_t ln = 1; std::getline(f, line); ++ln) {
+    RunResult r;
+    Json j;
+    try {
+      j = Json::parse(line);
+    } catch (const std::exception&) {
+      return cli::usage_error(kProg, dir_s + "/runs.jsonl line " + std::to_string(ln) + ": not JSON");
+    }
+    if (!run_from_json(c, j, r, err))
+      return cli::usage_error(kProg, dir_s + "/runs.jsonl line " + std::to_string(ln) + ": " + err);
+    runs.push_back(std::move(r));
+  }
+  if (runs.empty()) return cli::usage_error(kProg, dir_s + "/runs.jsonl has no runs");
+  const fs::path outdir = out_s.empty() ? dir / "plots" : fs::path(out_s);
+  std::error_code ec;
+  fs::create_directories(outdir, ec);
+  if (ec) {
+    cli::print_error(kProg, outdir.string() + ": cannot create the folder: " + ec.message());
+    return cli::kExitIo;
+  }
+  std::string csv;
+  if (!trace_csv(c, plot_selection(runs, 5, sample_n), runs, csv, err)) {
+    cli::print_error(kProg, err);
+    return cli::kExitIo;
+  }
+  if (!write_text(outdir / "traces.csv", csv, err)) {
+    cli::print_error(kProg, err);
+    return cli::kExitIo;
+  }
+  const char* py_env = std::getenv("PYTHON");
+  const std::string py = py_env != nullptr && *py_env != '\0' ? py_env : "/usr/bin/python3";
+  char target[64];
+  std::snprintf(target, sizeof target, "%.17g", c.nominal.controller.target_deg);
+  const fs::path log = outdir / "plot.log";
+  const pid_t pid = spawn({py, "-c", kPlotScript, dir.string(), outdir.string(), target}, log.string());
+  if (pid < 0) {
+    cli::print_error(kProg, py + ": cannot start (install python3-matplotlib: scripts/setup.sh)");
+    return cli::kExitIo;
+  }
+  int st = 0;
+  ::waitpid(pid, &st, 0);
+  std::ifstream lf(log);
+  std::stringstream ls;
+  ls << lf.rdbuf();
+  if (!WIFEXITED(st) || WEXITSTATUS(st) != 0) {
+    std::string tail = ls.str();
+    while (!tail.empty() && tail.back() == '\n') tail.pop_back();
+    const auto nl = tail.rfind('\n');
+    cli::print_error(kProg, py + " failed making the plots (needs python3-matplotlib): " +
+                                (nl == std::string::npos ? tail : tail.substr(nl + 1)) + " (" +
+                                log.string() + ")");
+    return cli::kExitIo;
+  }
+  for (const char* png : {"mc_settle_hist.png", "mc_theta_envelope.png"}) {
+    if (!fs::exists(outdir / png) || fs::file_size(outdir / png, ec) == 0) {
+      cli::print_error(kProg, (outdir / png).string() + ": not written");
+      return cli::kExitIo;
+    }
+  }
+  out << Json{{"plots", Json::array({(outdir / "mc_settle_hist.png").string(),
+                                     (outdir / "mc_theta_envelope.png").string()})},
+              {"traces", (outdir / "traces.csv").string()}}.dump()
+      << std::endl;
+  return cli::kExitOk;
+}
+
 }  // namespace
 
 int mc_main(int argc, const char* const* argv, std::ostream& out) {
@@ -574,6 +663,11 @@ int mc_main(int argc, const char* const* argv, std::ostream& out) {
   CLI::App* merge = app.add_subcommand("merge", "merge shard folders into the campaign's summary");
   merge->add_option("dirs", dirs, "shard output folders")->required();
   merge->add_option("--out", merge_out, "write the merged runs, summary and JUnit here");
+  std::string plot_dir, plot_out, plot_sample_s;
+  CLI::App* plot = app.add_subcommand("plot", "settle-time histogram and theta2 envelope (PNG) of a run folder");
+  plot->add_option("dir", plot_dir, "tether-mc run (or merge --out) folder")->required();
+  plot->add_option("--out", plot_out, "folder for the PNGs and traces.csv (default DIR/plots)");
+  CLI::Option* o_sample = plot->add_option("--sample", plot_sample_s, "runs re-run for the envelope (default 40)");
   const int rc = cli::parse_or_exit_code(app, argc, argv, kProg);
   if (rc >= 0) return rc;
   if (run->parsed()) {
@@ -602,6 +696,12 @@ int mc_main(int argc, const char* const* argv, std::ostream& out) {
       ro.rig = v;
     }
     return cmd_run(ro, out);
+  }
+  if (plot->parsed()) {
+    uint64_t n = 40;
+    if (o_sample->count() > 0 && (!parse_u64(plot_sample_s, n) || n < 2 || n > 10000))
+      return cli::usage_error(kProg, "--sample " + plot_sample_s + ": expected a whole number in [2, 10000]");
+    return cmd_plot(plot_dir, plot_out, n, out);
   }
   return cmd_merge(dirs, merge_out, out);
 }

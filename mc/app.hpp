@@ -3,6 +3,7 @@
 //   tether-mc run CAMPAIGN.toml --out DIR [--runs N] [--shard I/N] [--only K] [--threads T]
 //                 [--rig N] [--quiet]
 //   tether-mc merge DIR... [--out DIR]
+//   tether-mc plot DIR [--out FIGDIR] [--sample N]   (mc/plot.hpp; PNGs by python3-matplotlib)
 //
 // run: the runs of this invocation are the campaign's indices 0..runs-1, or those with
 //   index % N == I (--shard I/N, 0 <= I < N), or only K (--only K). Each is run offline

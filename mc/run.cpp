@@ -34,7 +34,7 @@ bool angle_in_range(double theta) {
 
 }  // namespace
 
-RunResult run_offline(const Campaign& c, const RunSetup& s) {
+RunResult run_offline(const Campaign& c, const RunSetup& s, Trajectory* trace) {
   RunResult r;
   r.index = s.index;
   r.seed = s.seed;
@@ -72,6 +72,10 @@ RunResult run_offline(const Campaign& c, const RunSetup& s) {
       applied[i] = true;
     }
     settle.add(t, pl.state().x.theta_rad, target);
+    if (trace != nullptr && (trace->t_s.empty() || t >= trace->t_s.back() + trace->every_s - 1e-9)) {
+      trace->t_s.push_back(t);
+      trace->theta_rad.push_back(pl.state().x.theta_rad);
+    }
     fw::SensedInput in;
     if (const auto rd = pl.sense()) {
       if (angle_in_range(rd->theta_rad) && pl.sensor_fault().kind != plant::SensorFault::NotANumber) {

@@ -43,6 +43,13 @@ struct RunResult {
   std::string reason;
 };
 
-RunResult run_offline(const Campaign& c, const RunSetup& s);
+// The true angle of a run every every_s seconds of simulation time (t = 0 included), for plots.
+struct Trajectory {
+  double every_s = 60.0;
+  std::vector<double> t_s, theta_rad;
+};
+
+// trace (optional): filled with the run's trajectory; the results are the same with or without.
+RunResult run_offline(const Campaign& c, const RunSetup& s, Trajectory* trace = nullptr);
 
 }  // namespace tether::mc

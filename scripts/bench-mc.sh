@@ -22,13 +22,16 @@ build-bench/bench/mc/tether_bench_mc --benchmark_repetitions="$reps" \
   --benchmark_report_aggregates_only=true --benchmark_format=json >"$out"
 python3 - "$out" <<'PY'
 import json, sys
-b = {x["name"]: x for x in json.load(open(sys.argv[1]))["benchmarks"] if x.get("aggregate_name") == "median"}
+b = {x["run_name"]: x for x in json.load(open(sys.argv[1]))["benchmarks"] if x.get("aggregate_name") == "median"}
 def get(prefix):
-    return next(v for k, v in b.items() if k.startswith(prefix))
+    return next(v for k, v in b.items() if k == prefix or k.startswith(prefix + "/"))
 sim, mc = get("BM_TetherSimManeuver"), get("BM_McOfflineRun")
+eff = get("BM_McOfflineRunAllTruthEffects")
 one, two = get("BM_McCampaign40/1"), get("BM_McCampaign40/2")
 print(f"lone tether-sim maneuver (25 h, 1 s): {sim['cpu_time']:.2f} ms CPU ({sim['runs/s']:.1f} runs/s)")
 print(f"tether-mc offline run (Plant + Controller): {mc['cpu_time']:.2f} ms CPU ({mc['runs/s']:.1f} runs/s)")
+print(f"tether-mc offline run, every truth effect on (corotating plasma, tip mass, e = 0.01): "
+      f"{eff['cpu_time']:.2f} ms CPU ({eff['runs/s']:.1f} runs/s)")
 print(f"per-run cost ratio: {mc['cpu_time'] / sim['cpu_time']:.2f}x (goal <= 1.2x)")
 r1, r2 = one["runs/s"], two["runs/s"]
 print(f"campaign of 40 runs, wall: 1 thread {r1:.1f} runs/s, 2 threads {r2:.1f} runs/s; "

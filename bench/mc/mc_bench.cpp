@@ -17,7 +17,7 @@
 namespace tether::mc {
 namespace {
 
-const char* kFig6 = R"([campaign]
+const std::string kFig6 = R"([campaign]
 name = "bench-fig6"
 runs = 10000
 seed = 1
@@ -40,12 +40,23 @@ rel_lo = -0.06
 rel_hi = 0.06
 )";
 
-Campaign campaign() {
+Campaign campaign(const std::string& extra = "") {
   Campaign c;
   std::string err;
-  if (!parse_campaign(kFig6, "bench", c, err)) std::abort();
+  if (!parse_campaign(kFig6 + extra, "bench", c, err)) std::abort();
   return c;
 }
+
+// Every truth-plant effect on main switched on (common/physics.hpp): corotating plasma, a tip
+// mass, an elliptic orbit.
+const std::string kAllTruthEffects = R"(
+[params.field]
+corotating_plasma = 1
+[params.tether]
+tip_mass_kg = 1.0
+[params.orbit]
+eccentricity = 0.01
+)";
 
 void BM_TetherSimManeuver(benchmark::State& state) {
   const Params p{};
@@ -72,6 +83,18 @@ void BM_McOfflineRun(benchmark::State& state) {
                                                 benchmark::Counter::kIsRate);
 }
 BENCHMARK(BM_McOfflineRun)->Unit(benchmark::kMillisecond);
+
+void BM_McOfflineRunAllTruthEffects(benchmark::State& state) {
+  const Campaign c = campaign(kAllTruthEffects);
+  uint64_t i = 0;
+  for (auto _ : state) {
+    const RunResult r = run_offline(c, draw_run(c, i++));
+    benchmark::DoNotOptimize(r);
+  }
+  state.counters["runs/s"] = benchmark::Counter(static_cast<double>(state.iterations()),
+                                                benchmark::Counter::kIsRate);
+}
+BENCHMARK(BM_McOfflineRunAllTruthEffects)->Unit(benchmark::kMillisecond);
 
 // A campaign of 40 dispersed runs on state.range(0) threads (wall time).
 void BM_McCampaign40(benchmark::State& state) {

@@ -10,6 +10,7 @@
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <set>
 #include <sstream>
 #include <string>
 #include <thread>
@@ -131,6 +132,37 @@ TEST_F(McCli, SigintKeepsTheRunsWrittenSoFarAndTheSummarySaysInterrupted) {
   EXPECT_FALSE(fs::exists(dir_ / "int" / "junit.xml"));
   // a merge of the partial folder names the missing runs
   EXPECT_EQ(mc({"merge", out("int")}), 2);
+}
+
+// tether-mc plot: re-runs the worst, percentile and sampled runs (each ending on its recorded
+// final angle) and writes two PNGs; python3-matplotlib missing is a failure, not a skip.
+TEST_F(McCli, PlotMakesNonEmptyPngsOfASmallCampaign) {
+  ASSERT_EQ(mc({"run", campaign_, "--out", out("p"), "--threads", "2", "--quiet"}), 0);
+  std::string last;
+  ASSERT_EQ(mc({"plot", out("p"), "--sample", "6"}, &last), 0) << last;
+  const Json j = Json::parse(last);
+  ASSERT_EQ(j.at("plots").size(), 2u);
+  for (const Json& p : j.at("plots")) {
+    const std::string png = read(p.get<std::string>());
+    EXPECT_GT(png.size(), 5000u) << p;
+    EXPECT_EQ(png.substr(0, 8), std::string("\x89PNG\r\n\x1a\n", 8)) << p;
+  }
+  // one trajectory per plotted run, each from t = 0 to the end of the campaign (3 h)
+  std::istringstream csv(read(j.at("traces").get<std::string>()));
+  std::string line;
+  std::getline(csv, line);
+  EXPECT_EQ(line, "index,role,t_h,theta_deg");
+  std::set<std::string> runs;
+  double t_max = 0;
+  while (std::getline(csv, line)) {
+    runs.insert(line.substr(0, line.find(',')));
+    const auto a = line.find(',', line.find(',') + 1);
+    t_max = std::max(t_max, std::stod(line.substr(a + 1)));
+  }
+  EXPECT_GE(runs.size(), 6u);
+  EXPECT_NEAR(t_max, 3.0, 0.02);
+  // a folder without runs is a clear error
+  EXPECT_EQ(mc({"plot", out("nosuch")}), 2);
 }
 
 TEST_F(McCli, ResultsDoNotDependOnThreadsShardsOrOrder) {
