@@ -35,7 +35,7 @@ m = summ.get("metrics", {}).get("settle_time_h", {})
 for q, ls in (("p50", "-"), ("p90", "--"), ("p99", ":")):
     if q in m:
         ax.axvline(m[q], color="k", ls=ls, lw=0.9, label="%s %.2f h" % (q, m[q]))
-ax.set_xlabel("settle time (h), within the settle tolerance of the target")
+ax.set_xlabel("settle time (h), within the settle tolerance of the target (never: the run's length)")
 ax.set_ylabel("runs")
 ax.set_title("%s: settle time of %d runs, ok %.4g %%" % (name, len(runs), 100.0 * len(ok) / len(runs)))
 ax.legend(fontsize=8); ax.grid(alpha=0.3)
