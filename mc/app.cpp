@@ -14,6 +14,7 @@
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <functional>
 #include <map>
 #include <optional>
 #include <ostream>
@@ -26,6 +27,8 @@
 #include "common/json.hpp"
 #include "common/physics.hpp"
 #include "mc/campaign.hpp"
+#include "mc/plot.hpp"
+#include "mc/plot_script.hpp"
 #include "mc/run.hpp"
 #include "mc/summary.hpp"
 
@@ -106,14 +109,24 @@ class Progress {
 
 std::vector<RunResult> run_all(const Campaign& c, const std::vector<uint64_t>& idx,
                                unsigned threads, bool quiet) {
+  return run_all(c, idx, threads, quiet, nullptr, {});
+}
+
+std::vector<RunResult> run_all(const Campaign& c, const std::vector<uint64_t>& idx,
+                               unsigned threads, bool quiet, const std::atomic<int>* stop,
+                               const std::function<void(const RunResult&)>& on_done) {
   std::vector<RunResult> res(idx.size());
+  std::vector<std::atomic<bool>> finished(idx.size());
   std::atomic<size_t> next{0}, done{0}, failed{0};
+  auto stopped = [&] { return stop != nullptr && stop->load() != 0; };
   auto work = [&] {
     for (;;) {
+      if (stopped()) return;
       const size_t i = next.fetch_add(1);
       if (i >= idx.size()) return;
       res[i] = run_offline(c, draw_run(c, idx[i]));
       if (!res[i].ok) failed.fetch_add(1);
+      finished[i].store(true, std::memory_order_release);
       done.fetch_add(1);
     }
   };
@@ -121,13 +134,31 @@ std::vector<RunResult> run_all(const Campaign& c, const std::vector<uint64_t>& i
   const unsigned n = std::max(1u, std::min<unsigned>(threads, static_cast<unsigned>(idx.size())));
   for (unsigned t = 0; t < n; ++t) pool.emplace_back(work);
   Progress pr(idx.size(), quiet);
-  for (int tick = 1; done.load() < idx.size(); ++tick) {
+  size_t emitted = 0;
+  auto emit_prefix = [&] {
+    while (emitted < idx.size() && finished[emitted].load(std::memory_order_acquire)) {
+      if (on_done) on_done(res[emitted]);
+      ++emitted;
+    }
+  };
+  for (int tick = 1; done.load() < idx.size() && !stopped(); ++tick) {
     std::this_thread::sleep_for(std::chrono::milliseconds(5));
+    emit_prefix();
     if (tick % 40 == 0) pr.show(done.load(), failed.load(), false);
   }
   for (auto& t : pool) t.join();
-  pr.show(done.load(), failed.load(), true);
-  return res;
+  emit_prefix();
+  if (done.load() == idx.size()) {
+    pr.show(done.load(), failed.load(), true);
+    return res;
+  }
+  std::vector<RunResult> part;
+  for (size_t i = 0; i < idx.size(); ++i) {
+    if (!finished[i].load()) continue;
+    if (i > emitted && on_done) on_done(res[i]);
+    part.push_back(std::move(res[i]));
+  }
+  return part;
 }
 
 namespace {
@@ -256,6 +287,36 @@ RigOutcome run_on_rig(const Campaign& c, const RunSetup& s, const fs::path& dir)
   return o;
 }
 
+// ----- SIGINT / SIGTERM during a run ---------------------------------------------------------
+std::atomic<int> g_stop_signal{0};
+static_assert(std::atomic<int>::is_always_lock_free);
+
+extern "C" void on_stop_signal(int sig) { g_stop_signal.store(sig); }
+
+// Installs the stop handler (one-shot: a second signal takes the default action) for its
+// lifetime and restores the previous handlers after.
+class StopSignals {
+ public:
+  StopSignals() {
+    g_stop_signal.store(0);
+    struct sigaction sa {};
+    sa.sa_handler = on_stop_signal;
+    sigemptyset(&sa.sa_mask);
+    sa.sa_flags = SA_RESETHAND;
+    ::sigaction(SIGINT, &sa, &old_int_);
+    ::sigaction(SIGTERM, &sa, &old_term_);
+  }
+  ~StopSignals() {
+    ::sigaction(SIGINT, &old_int_, nullptr);
+    ::sigaction(SIGTERM, &old_term_, nullptr);
+  }
+  StopSignals(const StopSignals&) = delete;
+  StopSignals& operator=(const StopSignals&) = delete;
+
+ private:
+  struct sigaction old_int_ {}, old_term_ {};
+};
+
 // ----- output ------------------------------------------------------------------------------
 bool write_outputs(const Campaign& c, const std::vector<RunResult>& runs, const Json& meta,
                    const fs::path& out, const Json& summary, bool complete, std::string& err) {
@@ -326,13 +387,53 @@ int cmd_run(const RunOpts& o, std::ostream& out) {
   if (o.only && o.shard_given) return cli::usage_error(kProg, "--only and --shard exclude each other");
   if (o.rig > 0 && !c.faults.empty())
     return cli::usage_error(kProg, "--rig: faults are injected only offline; this campaign has [[fault]] entries");
+  if (o.rig > 0 && !rig_capable(c))
+    return cli::usage_error(kProg, "--rig: tether-plant starts at rest; this campaign sets an initial rate ([initial] rate_*)");
   std::vector<uint64_t> idx;
   if (o.only) idx.push_back(*o.only);
   else
     for (uint64_t i = si; i < c.runs; i += sn) idx.push_back(i);
   const unsigned threads = o.threads > 0 ? o.threads : std::max(1u, std::thread::hardware_concurrency());
-  std::vector<RunResult> runs = run_all(c, idx, threads, o.quiet);
   const fs::path outdir(o.out);
+  {
+    std::error_code ec;
+    fs::create_directories(outdir, ec);
+    if (ec) {
+      cli::print_error(kProg, outdir.string() + ": cannot create the output folder: " + ec.message());
+      return cli::kExitIo;
+    }
+  }
+  std::FILE* lines = std::fopen((outdir / "runs.jsonl").c_str(), "w");
+  if (lines == nullptr) {
+    cli::print_error(kProg, (outdir / "runs.jsonl").string() + ": cannot write");
+    return cli::kExitIo;
+  }
+  std::vector<RunResult> runs;
+  {
+    const StopSignals guard;
+    runs = run_all(c, idx, threads, o.quiet, &g_stop_signal, [&](const RunResult& r) {
+      const std::string l = json_line(run_json(c, r)) + "\n";
+      std::fwrite(l.data(), 1, l.size(), lines);
+      std::fflush(lines);
+    });
+  }
+  std::fclose(lines);
+  if (const int sig = g_stop_signal.load(); sig != 0) {
+    Json meta{{"campaign_file", c.path},  {"campaign_digest", hex64(c.digest)}, {"runs", c.runs},
+              {"shard", o.shard_given ? Json(o.shard) : Json(nullptr)},
+              {"only", o.only ? Json(*o.only) : Json(nullptr)}, {"indices", idx.size()},
+              {"interrupted", true}};
+    Json summary = summarize(c, runs, false);
+    summary["interrupted"] = true;
+    if (!write_outputs(c, runs, meta, outdir, summary, false, err)) {
+      cli::print_error(kProg, err);
+      return cli::kExitIo;
+    }
+    std::fprintf(stderr, "tether-mc: interrupted by signal %d after %zu of %zu runs; partial results in %s\n",
+                 sig, runs.size(), idx.size(), outdir.c_str());
+    out << json_line(summary) << std::endl;
+    return 128 + sig;
+  }
   Json rig = Json::array();
   bool rig_failed = false;
   for (uint64_t i = 0; i < o.rig && i < runs.size(); ++i) {
@@ -454,6 +555,93 @@ int cmd_merge(const std::vector<std::string>& dirs, const std::string& outdir, s
   return finish(summary, out);
 }
 
+// ----- plot ---------------------------------------------------------------------------------
+int cmd_plot(const std::string& dir_s, const std::string& out_s, uint64_t sample_n, std::ostream& out) {
+  const fs::path dir(dir_s);
+  Campaign c;
+  std::string err;
+  std::vector<RunResult> runs;
+  try {
+    std::ifstream f(dir / "meta.json");
+    if (!f) return cli::usage_error(kProg, dir_s + ": no meta.json (not a tether-mc output folder)");
+    const Json meta = Json::parse(f);
+    const std::string path = meta.at("campaign_file").get<std::string>();
+    if (!load_campaign(path, c, err)) return cli::usage_error(kProg, err);
+    if (hex64(c.digest) != meta.at("campaign_digest").get<std::string>())
+      return cli::usage_error(kProg, path + ": the campaign file changed since " + dir_s + " was run");
+    c.runs = meta.at("runs").get<uint64_t>();
+  } catch (const std::exception& e) {
+    return cli::usage_error(kProg, dir_s + "/meta.json: " + e.what());
+  }
+  std::ifstream f(dir / "runs.jsonl");
+  if (!f) return cli::usage_error(kProg, dir_s + ": no runs.jsonl");
+  std::string line;
+  for (size_t ln = 1; std::getline(f, line); ++ln) {
+    RunResult r;
+    Json j;
+    try {
+      j = Json::parse(line);
+    } catch (const std::exception&) {
+      return cli::usage_error(kProg, dir_s + "/runs.jsonl line " + std::to_string(ln) + ": not JSON");
+    }
+    if (!run_from_json(c, j, r, err))
+      return cli::usage_error(kProg, dir_s + "/runs.jsonl line " + std::to_string(ln) + ": " + err);
+    runs.push_back(std::move(r));
+  }
+  if (runs.empty()) return cli::usage_error(kProg, dir_s + "/runs.jsonl has no runs");
+  const fs::path outdir = out_s.empty() ? dir / "plots" : fs::path(out_s);
+  std::error_code ec;
+  fs::create_directories(outdir, ec);
+  if (ec) {
+    cli::print_error(kProg, outdir.string() + ": cannot create the folder: " + ec.message());
+    return cli::kExitIo;
+  }
+  std::string csv;
+  if (!trace_csv(c, plot_selection(runs, 5, sample_n), runs, csv, err)) {
+    cli::print_error(kProg, err);
+    return cli::kExitIo;
+  }
+  if (!write_text(outdir / "traces.csv", csv, err)) {
+    cli::print_error(kProg, err);
+    return cli::kExitIo;
+  }
+  const char* py_env = std::getenv("PYTHON");
+  const std::string py = py_env != nullptr && *py_env != '\0' ? py_env : "/usr/bin/python3";
+  char target[64];
+  std::snprintf(target, sizeof target, "%.17g", c.nominal.controller.target_deg);
+  const fs::path log = outdir / "plot.log";
+  const pid_t pid = spawn({py, "-c", kPlotScript, dir.string(), outdir.string(), target}, log.string());
+  if (pid < 0) {
+    cli::print_error(kProg, py + ": cannot start (install python3-matplotlib: scripts/setup.sh)");
+    return cli::kExitIo;
+  }
+  int st = 0;
+  ::waitpid(pid, &st, 0);
+  std::ifstream lf(log);
+  std::stringstream ls;
+  ls << lf.rdbuf();
+  if (!WIFEXITED(st) || WEXITSTATUS(st) != 0) {
+    std::string tail = ls.str();
+    while (!tail.empty() && tail.back() == '\n') tail.pop_back();
+    const auto nl = tail.rfind('\n');
+    cli::print_error(kProg, py + " failed making the plots (needs python3-matplotlib): " +
+                                (nl == std::string::npos ? tail : tail.substr(nl + 1)) + " (" +
+                                log.string() + ")");
+    return cli::kExitIo;
+  }
+  for (const char* png : {"mc_settle_hist.png", "mc_theta_envelope.png"}) {
+    if (!fs::exists(outdir / png) || fs::file_size(outdir / png, ec) == 0) {
+      cli::print_error(kProg, (outdir / png).string() + ": not written");
+      return cli::kExitIo;
+    }
+  }
+  out << Json{{"plots", Json::array({(outdir / "mc_settle_hist.png").string(),
+                                     (outdir / "mc_theta_envelope.png").string()})},
+              {"traces", (outdir / "traces.csv").string()}}.dump()
+      << std::endl;
+  return cli::kExitOk;
+}
+
 }  // namespace
 
 int mc_main(int argc, const char* const* argv, std::ostream& out) {
@@ -475,6 +663,11 @@ int mc_main(int argc, const char* const* argv, std::ostream& out) {
   CLI::App* merge = app.add_subcommand("merge", "merge shard folders into the campaign's summary");
   merge->add_option("dirs", dirs, "shard output folders")->required();
   merge->add_option("--out", merge_out, "write the merged runs, summary and JUnit here");
+  std::string plot_dir, plot_out, plot_sample_s;
+  CLI::App* plot = app.add_subcommand("plot", "settle-time histogram and theta2 envelope (PNG) of a run folder");
+  plot->add_option("dir", plot_dir, "tether-mc run (or merge --out) folder")->required();
+  plot->add_option("--out", plot_out, "folder for the PNGs and traces.csv (default DIR/plots)");
+  CLI::Option* o_sample = plot->add_option("--sample", plot_sample_s, "runs re-run for the envelope (default 40)");
   const int rc = cli::parse_or_exit_code(app, argc, argv, kProg);
   if (rc >= 0) return rc;
   if (run->parsed()) {
@@ -503,6 +696,12 @@ int mc_main(int argc, const char* const* argv, std::ostream& out) {
       ro.rig = v;
     }
     return cmd_run(ro, out);
+  }
+  if (plot->parsed()) {
+    uint64_t n = 40;
+    if (o_sample->count() > 0 && (!parse_u64(plot_sample_s, n) || n < 2 || n > 10000))
+      return cli::usage_error(kProg, "--sample " + plot_sample_s + ": expected a whole number in [2, 10000]");
+    return cmd_plot(plot_dir, plot_out, n, out);
   }
   return cmd_merge(dirs, merge_out, out);
 }

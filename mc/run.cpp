@@ -20,9 +20,10 @@ namespace cc = tether::can;
 // The value the receiver decodes for x sent in signal `sig` of frame `id` (clamped to range).
 double on_wire(cc::FrameId id, size_t sig, double x) {
   const cc::SignalSpec& s = cc::frame_spec(id).signals[sig];
+  const cc::SignalLimits& l = cc::signal_limits(id, sig);
   bool clamped = false;
   double v = 0.0;
-  cc::from_raw(s, cc::to_raw(s, x, clamped), v);
+  cc::from_raw(s, l, cc::to_raw(s, l, x, clamped), v);
   return v;
 }
 
@@ -33,12 +34,13 @@ bool angle_in_range(double theta) {
 
 }  // namespace
 
-RunResult run_offline(const Campaign& c, const RunSetup& s) {
+RunResult run_offline(const Campaign& c, const RunSetup& s, Trajectory* trace) {
   RunResult r;
   r.index = s.index;
   r.seed = s.seed;
   r.values = s.values;
   r.from_deg = s.from_deg;
+  r.from_rate_deg_s = s.from_rate_deg_s;
   for (const InjectedFault& f : s.faults) r.faults.emplace_back(f.spec->kind, f.t_s);
   const Params& p = s.p;
   const double target = deg_to_rad(p.controller.target_deg);
@@ -54,6 +56,7 @@ RunResult run_offline(const Campaign& c, const RunSetup& s) {
   const Physics truth(p);
   const Physics model = model_physics(p);
   plant::Plant pl(p, s.from_rad, plant::equilibrium_input(truth, s.from_rad));
+  if (s.from_rate_rad_s != 0.0) pl.set_initial_rate(s.from_rate_rad_s);
   fw::Controller ctl(model, p.safety, fw::ModeRequest::Maneuver);
   const double dt = p.controller.period_s;
   SettleTracker settle(c.settle_tol_rad);
@@ -69,6 +72,10 @@ RunResult run_offline(const Campaign& c, const RunSetup& s) {
       applied[i] = true;
     }
     settle.add(t, pl.state().x.theta_rad, target);
+    if (trace != nullptr && (trace->t_s.empty() || t >= trace->t_s.back() + trace->every_s - 1e-9)) {
+      trace->t_s.push_back(t);
+      trace->theta_rad.push_back(pl.state().x.theta_rad);
+    }
     fw::SensedInput in;
     if (const auto rd = pl.sense()) {
       if (angle_in_range(rd->theta_rad) && pl.sensor_fault().kind != plant::SensorFault::NotANumber) {

@@ -3,13 +3,17 @@
 // refuses missing, duplicate and foreign shards; a failed criterion exits 4; bad input exits 2;
 // a rig run (real tether-plant + tether-fw in lockstep) ends on the offline run's final angle.
 #include <gtest/gtest.h>
+#include <signal.h>
 #include <unistd.h>
 
+#include <chrono>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <set>
 #include <sstream>
 #include <string>
+#include <thread>
 #include <vector>
 
 #include "common/json.hpp"
@@ -86,6 +90,80 @@ rel_hi = 0.05
   fs::path dir_;
   std::string campaign_;
 };
+
+// SIGINT while a long campaign runs: the lines written so far stay, every one a complete run
+// record, and the summary says interrupted and counts just those runs; exit 128 + SIGINT.
+TEST_F(McCli, SigintKeepsTheRunsWrittenSoFarAndTheSummarySaysInterrupted) {
+  std::string text = kCampaign;
+  text.replace(text.find("runs = 12"), 9, "runs = 100000");
+  write(campaign_, text);
+  const fs::path lines = dir_ / "int" / "runs.jsonl";
+  std::thread killer([&] {
+    for (int i = 0; i < 6000; ++i) {  // up to 60 s for the first lines
+      std::this_thread::sleep_for(std::chrono::milliseconds(10));
+      if (fs::exists(lines) && read(lines).find('\n') != std::string::npos) break;
+    }
+    ::kill(::getpid(), SIGINT);
+  });
+  std::string last;
+  const int rc = mc({"run", campaign_, "--out", out("int"), "--threads", "2", "--quiet"}, &last);
+  killer.join();
+  EXPECT_EQ(rc, 128 + SIGINT);
+  const Json summary = Json::parse(last);
+  EXPECT_TRUE(summary.at("interrupted").get<bool>());
+  const Json on_disk = Json::parse(read(dir_ / "int" / "summary.json"));
+  EXPECT_EQ(on_disk, summary);
+  std::istringstream in(read(lines));
+  std::string line;
+  uint64_t n = 0, prev = 0;
+  while (std::getline(in, line)) {
+    const Json j = Json::parse(line);
+    EXPECT_TRUE(j.contains("ok") && j.contains("final_error_deg")) << line;
+    const uint64_t idx = j.at("index").get<uint64_t>();
+    if (n > 0) {
+      EXPECT_GT(idx, prev);
+    }
+    prev = idx;
+    ++n;
+  }
+  EXPECT_GT(n, 0u);
+  EXPECT_LT(n, 100000u);
+  EXPECT_EQ(summary.at("runs").get<uint64_t>(), n);
+  EXPECT_FALSE(fs::exists(dir_ / "int" / "junit.xml"));
+  // a merge of the partial folder names the missing runs
+  EXPECT_EQ(mc({"merge", out("int")}), 2);
+}
+
+// tether-mc plot: re-runs the worst, percentile and sampled runs (each ending on its recorded
+// final angle) and writes two PNGs; python3-matplotlib missing is a failure, not a skip.
+TEST_F(McCli, PlotMakesNonEmptyPngsOfASmallCampaign) {
+  ASSERT_EQ(mc({"run", campaign_, "--out", out("p"), "--threads", "2", "--quiet"}), 0);
+  std::string last;
+  ASSERT_EQ(mc({"plot", out("p"), "--sample", "6"}, &last), 0) << last;
+  const Json j = Json::parse(last);
+  ASSERT_EQ(j.at("plots").size(), 2u);
+  for (const Json& p : j.at("plots")) {
+    const std::string png = read(p.get<std::string>());
+    EXPECT_GT(png.size(), 5000u) << p;
+    EXPECT_EQ(png.substr(0, 8), std::string("\x89PNG\r\n\x1a\n", 8)) << p;
+  }
+  // one trajectory per plotted run, each from t = 0 to the end of the campaign (3 h)
+  std::istringstream csv(read(j.at("traces").get<std::string>()));
+  std::string line;
+  std::getline(csv, line);
+  EXPECT_EQ(line, "index,role,t_h,theta_deg");
+  std::set<std::string> runs;
+  double t_max = 0;
+  while (std::getline(csv, line)) {
+    runs.insert(line.substr(0, line.find(',')));
+    const auto a = line.find(',', line.find(',') + 1);
+    t_max = std::max(t_max, std::stod(line.substr(a + 1)));
+  }
+  EXPECT_GE(runs.size(), 6u);
+  EXPECT_NEAR(t_max, 3.0, 0.02);
+  // a folder without runs is a clear error
+  EXPECT_EQ(mc({"plot", out("nosuch")}), 2);
+}
 
 TEST_F(McCli, ResultsDoNotDependOnThreadsShardsOrOrder) {
   std::string s1, s2;
