@@ -20,16 +20,17 @@
 //  * receive(out, timeout_ns): timeout_ns == 0 polls, > 0 waits at most that long, < 0 waits
 //    without limit. Returns Ok, Timeout, Closed or Error. Frames not passing the filters are
 //    discarded (rx_filtered, not rx_frames) and do not end the wait. A datagram that is not a
-//    valid classic can_frame (wrong length, can_dlc > 8) is counted in rx_malformed, skipped.
+//    valid classic can_frame (wrong length, can_dlc > 8) is counted in rx_malformed, skipped
+//    (the unix bus also carries several frames in one datagram: see unix_bus.hpp).
 //  * Batches: send_batch(frames, status) sends frames in order, as send() would one by one, with
 //    status[i] the result for frames[i] (status.size() >= frames.size()), and returns how many
 //    were not Ok. receive_batch(out, n, timeout_ns) waits for the first frame as receive() does,
 //    then takes the frames already pending without waiting, at most out.size(); n is the number
 //    stored (out[0..n)). It returns Timeout when the queue was found empty (n may be > 0), Ok
 //    when out is full (more may be pending), Closed or Error (the n frames before it are valid).
-//    The defaults loop over send() / receive(); the unix bus moves a whole batch with one
-//    sendmmsg() per peer and one recvmmsg() (a lockstep step then costs about one wake-up per
-//    direction, not one per frame). Neither allocates.
+//    The defaults loop over send() / receive(); the unix bus sends a whole batch as one
+//    datagram per peer and takes many datagrams with one recvmmsg() (a lockstep step then costs
+//    one wake-up per direction, not one per frame). Neither allocates.
 //  * poll_fd() is readable when a frame MAY be ready: a frame that is then filtered out makes
 //    receive(out, 0) return Timeout. Use it with poll/epoll, then call receive(out, 0).
 //  * RxFrame::timestamp_ns is CLOCK_REALTIME in ns (the clock candump logs use):

@@ -30,16 +30,19 @@ inline timespec to_timespec(int64_t ns) {
   return t;
 }
 
-// recvmsg() on a BLOCKING socket with a timeout, in as few system calls as possible:
-//   timeout 0   -> recvmsg(MSG_DONTWAIT);
-//   timeout < 0 -> blocking recvmsg (SO_RCVTIMEO 0 = no limit);
-//   long waits  -> blocking recvmsg under SO_RCVTIMEO set a safety margin below the time left
+// A receive system call on a BLOCKING socket with a timeout, in as few system calls as possible
+// (one helper, wait(), for both recvmsg() and recvmmsg(): the call is passed in and gets the
+// flags to use):
+//   timeout 0   -> call(MSG_DONTWAIT);
+//   timeout < 0 -> call(block) under SO_RCVTIMEO 0 (= no limit);
+//   long waits  -> call(block) under SO_RCVTIMEO set a safety margin below the time left
 //                  (the kernel rounds it UP to whole jiffies, <= 10 ms), then ppoll() for the
 //                  exact remainder; the SO_RCVTIMEO value is quantised and cached so a loop
 //                  that keeps asking for similar timeouts pays no setsockopt();
-//   short waits -> ppoll() + recvmsg(MSG_DONTWAIT).
-// Returns recvmsg's result; -1 with errno EAGAIN on timeout, EINTR passed through.
-// recv_many() is the same with recvmmsg() for a batch of datagrams.
+//   short waits -> ppoll() + call(MSG_DONTWAIT).
+// `block` is the flag of a waiting call: 0 for recvmsg(), MSG_WAITFORONE for recvmmsg() (wait
+// for the first datagram, then take those already queued).
+// Returns the call's result; -1 with errno EAGAIN on timeout, EINTR passed through.
 class TimedReceiver {
  public:
   explicit TimedReceiver(int fd = -1) : fd_(fd) {}
@@ -47,18 +50,19 @@ class TimedReceiver {
     fd_ = fd;
     timeo_ns_ = -1;
   }
-  ssize_t recv(msghdr& m, int64_t timeout_ns, int64_t deadline_ns) {
-    if (timeout_ns == 0) return ::recvmsg(fd_, &m, MSG_DONTWAIT);
+  template <class Call>
+  auto wait(int64_t timeout_ns, int64_t deadline_ns, int block, Call&& call) -> decltype(call(0)) {
+    if (timeout_ns == 0) return call(MSG_DONTWAIT);
     if (timeout_ns < 0) {
       if (!set_timeo(0)) return -1;
-      return ::recvmsg(fd_, &m, 0);
+      return call(block);
     }
     int64_t left = deadline_ns - monotonic_ns();
-    if (left <= 0) return ::recvmsg(fd_, &m, MSG_DONTWAIT);
+    if (left <= 0) return call(MSG_DONTWAIT);
     if (left >= kSlack + kQuantum) {
       const int64_t q = ((left - kSlack) / kQuantum) * kQuantum;
       if (!set_timeo(q)) return -1;
-      const ssize_t n = ::recvmsg(fd_, &m, 0);
+      const auto n = call(block);
       if (n >= 0 || (errno != EAGAIN && errno != EWOULDBLOCK)) return n;
       left = deadline_ns - monotonic_ns();
       if (left <= 0) {
@@ -74,38 +78,17 @@ class TimedReceiver {
       errno = EAGAIN;
       return -1;
     }
-    return ::recvmsg(fd_, &m, MSG_DONTWAIT);
+    return call(MSG_DONTWAIT);
   }
-  // The same for up to vlen datagrams with recvmmsg(): waits (as recv() does) for the first,
-  // then takes those already queued (MSG_WAITFORONE / MSG_DONTWAIT). Returns how many, or -1.
+  // One datagram.
+  ssize_t recv(msghdr& m, int64_t timeout_ns, int64_t deadline_ns) {
+    return wait(timeout_ns, deadline_ns, 0, [&](int flags) { return ::recvmsg(fd_, &m, flags); });
+  }
+  // Up to vlen datagrams: waits (as recv() does) for the first, then takes those already queued.
+  // Returns how many, or -1.
   int recv_many(mmsghdr* v, unsigned vlen, int64_t timeout_ns, int64_t deadline_ns) {
-    if (timeout_ns == 0) return ::recvmmsg(fd_, v, vlen, MSG_DONTWAIT, nullptr);
-    if (timeout_ns < 0) {
-      if (!set_timeo(0)) return -1;
-      return ::recvmmsg(fd_, v, vlen, MSG_WAITFORONE, nullptr);
-    }
-    int64_t left = deadline_ns - monotonic_ns();
-    if (left <= 0) return ::recvmmsg(fd_, v, vlen, MSG_DONTWAIT, nullptr);
-    if (left >= kSlack + kQuantum) {
-      const int64_t q = ((left - kSlack) / kQuantum) * kQuantum;
-      if (!set_timeo(q)) return -1;
-      const int n = ::recvmmsg(fd_, v, vlen, MSG_WAITFORONE, nullptr);
-      if (n >= 0 || (errno != EAGAIN && errno != EWOULDBLOCK)) return n;
-      left = deadline_ns - monotonic_ns();
-      if (left <= 0) {
-        errno = EAGAIN;
-        return -1;
-      }
-    }
-    pollfd p{fd_, POLLIN, 0};
-    const timespec ts = to_timespec(left);
-    const int rc = ::ppoll(&p, 1, &ts, nullptr);
-    if (rc < 0) return -1;
-    if (rc == 0) {
-      errno = EAGAIN;
-      return -1;
-    }
-    return ::recvmmsg(fd_, v, vlen, MSG_DONTWAIT, nullptr);
+    return wait(timeout_ns, deadline_ns, MSG_WAITFORONE,
+                [&](int flags) { return ::recvmmsg(fd_, v, vlen, flags, nullptr); });
   }
 
  private:

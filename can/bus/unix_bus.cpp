@@ -3,6 +3,8 @@
 #include <dirent.h>
 #include <poll.h>
 #include <fcntl.h>
+#include <sys/epoll.h>
+#include <sys/eventfd.h>
 #include <sys/random.h>
 #include <sys/socket.h>
 #include <sys/stat.h>
@@ -155,6 +157,23 @@ bool usable_runtime_dir(const char* x) {
 
 }  // namespace
 
+std::size_t pack_unix_batch(std::span<const ::can_frame> frames, unsigned char* out) {
+  if (frames.size() < 2 || frames.size() > kUnixBusMaxFramesPerDatagram) return 0;
+  const uint32_t magic = kUnixBusBatchMagic;
+  const auto count = static_cast<uint16_t>(frames.size());
+  const uint16_t reserved = 0;
+  std::memcpy(out, &magic, 4);
+  std::memcpy(out + 4, &count, 2);
+  std::memcpy(out + 6, &reserved, 2);
+  for (std::size_t i = 0; i < frames.size(); ++i) {
+    ::can_frame w = frames[i];
+    w.__pad = 0;
+    w.__res0 = 0;
+    std::memcpy(out + kUnixBusBatchHeaderBytes + kUnixBusFrameBytes * i, &w, sizeof w);
+  }
+  return kUnixBusBatchHeaderBytes + kUnixBusFrameBytes * frames.size();
+}
+
 std::string unix_bus_directory(bool shared) {
   const char* env = std::getenv("TETHER_BUS_DIR");
   if (env && *env) return env;
@@ -209,6 +228,17 @@ OpenResult open_unix_bus(std::string_view name, const UnixBusOptions& opt) {
       return fail("SO_TIMESTAMPNS failed: " + errno_text(errno));
     if (::setsockopt(b->rx_fd_, SOL_SOCKET, SO_PASSCRED, &one, sizeof one) != 0)
       return fail("SO_PASSCRED failed: " + errno_text(errno));
+    b->pending_.resize(kUnixBusRxBatch * kUnixBusMaxFramesPerDatagram);
+    b->pending_fd_ = ::eventfd(0, EFD_NONBLOCK | EFD_CLOEXEC);
+    b->epoll_fd_ = ::epoll_create1(EPOLL_CLOEXEC);
+    if (b->pending_fd_ < 0 || b->epoll_fd_ < 0) return fail("eventfd/epoll_create1 failed: " + errno_text(errno));
+    for (const int fd : {b->rx_fd_, b->pending_fd_}) {
+      epoll_event ev{};
+      ev.events = EPOLLIN;
+      ev.data.fd = fd;
+      if (::epoll_ctl(b->epoll_fd_, EPOLL_CTL_ADD, fd, &ev) != 0)
+        return fail("epoll_ctl failed: " + errno_text(errno));
+    }
     b->gen_fd_ = open_members(b->dir_fd_, b->dir_ + "/" + kGenerationFile, opt.shared, err);
     if (b->gen_fd_ < 0) return fail(err);
     uint64_t g = 0;
@@ -243,6 +273,8 @@ OpenResult open_unix_bus(std::string_view name, const UnixBusOptions& opt) {
 UnixBus::~UnixBus() {
   for (auto& [file, fd] : peers_) ::close(fd);
   if (rx_fd_ >= 0) ::close(rx_fd_);
+  if (epoll_fd_ >= 0) ::close(epoll_fd_);
+  if (pending_fd_ >= 0) ::close(pending_fd_);
   if (bound_ && ::unlinkat(dir_fd_, own_file_.c_str(), 0) == 0) bump_generation();
   if (gen_fd_ >= 0) ::close(gen_fd_);
   if (dir_fd_ >= 0) ::close(dir_fd_);
@@ -438,13 +470,12 @@ std::size_t UnixBus::send_batch_impl(std::span<const ::can_frame> frames, std::s
     return frames.size();
   }
   std::size_t failed = 0;
-  ::can_frame wire[kUnixBusTxBatch];
-  iovec io[kUnixBusTxBatch];
-  mmsghdr mm[kUnixBusTxBatch];
+  ::can_frame valid[kUnixBusMaxFramesPerDatagram];
+  alignas(::can_frame) unsigned char wire[kUnixBusMaxDatagramBytes];
   std::size_t i = 0;
   while (i < frames.size()) {
     std::size_t m = 0;
-    for (; i < frames.size() && m < kUnixBusTxBatch; ++i) {
+    for (; i < frames.size() && m < kUnixBusMaxFramesPerDatagram; ++i) {
       if (frames[i].can_dlc > CAN_MAX_DLEN) {
         ++counters_.tx_invalid;
         last_error_ = "send: can_dlc > 8 rejected";
@@ -452,42 +483,36 @@ std::size_t UnixBus::send_batch_impl(std::span<const ::can_frame> frames, std::s
         ++failed;
         continue;
       }
-      wire[m] = frames[i];  // the 16 wire bytes, reserved bytes zeroed
-      wire[m].__pad = 0;
-      wire[m].__res0 = 0;
-      io[m] = iovec{&wire[m], sizeof wire[m]};
-      mm[m] = mmsghdr{};
-      mm[m].msg_hdr.msg_iov = &io[m];
-      mm[m].msg_hdr.msg_iovlen = 1;
+      valid[m++] = frames[i];
       status[i] = BusStatus::Ok;
-      ++m;
     }
     if (m == 0) continue;
+    if (m == 1) {  // a single-frame datagram, as send() writes it
+      send_impl(valid[0]);
+      continue;
+    }
+    const std::size_t len = pack_unix_batch(std::span<const ::can_frame>(valid, m), wire);
     check_membership();
     for (auto it = peers_.begin(); it != peers_.end();) {
-      std::size_t off = 0;
-      bool dropped = false;
-      while (off < m) {
-        const int n = ::sendmmsg(it->second, mm + off, static_cast<unsigned>(m - off), MSG_DONTWAIT | MSG_NOSIGNAL);
-        if (n > 0) {
-          off += static_cast<std::size_t>(n);
-          continue;
-        }
-        const int e = n < 0 ? errno : EMSGSIZE;
-        if (e == EINTR) continue;
-        if (e == ECONNREFUSED || e == ENOTCONN || e == ECONNRESET || e == EPIPE || e == ENOENT) {
-          auto next = std::next(it);
-          drop_peer(it, true);
-          it = next;
-          dropped = true;
-          break;
-        }
-        ++counters_.tx_peer_dropped;  // this frame, this peer: its loss, never waited on
-        if (e != EAGAIN && e != EWOULDBLOCK && e != ENOBUFS)
-          last_error_ = "unix bus " + std::string(spec_) + ": send to " + it->first + ": " + errno_text(e);
-        ++off;
+      ssize_t n;
+      do {
+        n = ::send(it->second, wire, len, MSG_DONTWAIT | MSG_NOSIGNAL);
+      } while (n < 0 && errno == EINTR);
+      if (n == static_cast<ssize_t>(len)) {
+        ++it;
+        continue;
       }
-      if (!dropped) ++it;
+      const int e = n < 0 ? errno : EMSGSIZE;
+      if (e == ECONNREFUSED || e == ENOTCONN || e == ECONNRESET || e == EPIPE || e == ENOENT) {
+        auto next = std::next(it);
+        drop_peer(it, true);
+        it = next;
+        continue;
+      }
+      counters_.tx_peer_dropped += m;  // the burst, this peer: its loss, never waited on
+      if (e != EAGAIN && e != EWOULDBLOCK && e != ENOBUFS)
+        last_error_ = "unix bus " + std::string(spec_) + ": send to " + it->first + ": " + errno_text(e);
+      ++it;
     }
     counters_.tx_frames += m;
   }
@@ -495,23 +520,50 @@ std::size_t UnixBus::send_batch_impl(std::span<const ::can_frame> frames, std::s
 }
 
 BusStatus UnixBus::receive(RxFrame& out, int64_t timeout_ns) {
+  std::size_t n = 0;
   try {
-    return receive_impl(out, timeout_ns);
+    const BusStatus st = receive_batch_impl(std::span<RxFrame>(&out, 1), n, timeout_ns);
+    return n == 1 ? BusStatus::Ok : st;
   } catch (...) {
     return BusStatus::Error;
   }
 }
 
-bool UnixBus::accept_datagram(msghdr& m, std::size_t bytes, const unsigned char* data, RxFrame& out) {
+void UnixBus::set_pending_signal(bool on) {
+  if (on == pending_signalled_) return;
+  uint64_t v = 1;
+  ssize_t r;
+  do {
+    r = on ? ::write(pending_fd_, &v, sizeof v) : ::read(pending_fd_, &v, sizeof v);
+  } while (r < 0 && errno == EINTR);
+  pending_signalled_ = on;
+}
+
+std::size_t UnixBus::take_pending(std::span<RxFrame> out, std::size_t n) {
+  while (pending_count_ > 0 && n < out.size()) {
+    out[n++] = pending_[pending_head_];
+    pending_head_ = (pending_head_ + 1) % pending_.size();
+    --pending_count_;
+    ++counters_.rx_frames;
+  }
+  if (pending_count_ == 0) {
+    pending_head_ = 0;
+    set_pending_signal(false);
+  }
+  return n;
+}
+
+void UnixBus::accept_datagram(msghdr& m, std::size_t bytes, const unsigned char* data, std::span<RxFrame> out,
+                              std::size_t& n) {
   bool have_creds = false;
   ucred creds{};
-  out.timestamp_ns = 0;
+  int64_t timestamp_ns = 0;
   for (cmsghdr* c = CMSG_FIRSTHDR(&m); c; c = CMSG_NXTHDR(&m, c)) {
     if (c->cmsg_level != SOL_SOCKET) continue;
     if (c->cmsg_type == SO_TIMESTAMPNS && c->cmsg_len >= CMSG_LEN(sizeof(timespec))) {
       timespec t;
       std::memcpy(&t, CMSG_DATA(c), sizeof t);
-      out.timestamp_ns = detail::to_ns(t);
+      timestamp_ns = detail::to_ns(t);
     } else if (c->cmsg_type == SCM_CREDENTIALS && c->cmsg_len >= CMSG_LEN(sizeof(ucred))) {
       std::memcpy(&creds, CMSG_DATA(c), sizeof creds);
       have_creds = true;
@@ -519,42 +571,30 @@ bool UnixBus::accept_datagram(msghdr& m, std::size_t bytes, const unsigned char*
   }
   if (!have_creds || !sender_allowed(creds.uid)) {  // checked before the bytes are looked at
     ++counters_.rx_foreign_uid;
-    return false;
+    return;
   }
-  if (bytes != sizeof(::can_frame) || (m.msg_flags & MSG_TRUNC)) {
-    ++counters_.rx_malformed;
-    return false;
-  }
-  std::memcpy(&out.frame, data, sizeof out.frame);
-  if (out.frame.can_dlc > CAN_MAX_DLEN) {
-    ++counters_.rx_malformed;
-    return false;
-  }
-  if (out.timestamp_ns == 0) out.timestamp_ns = detail::realtime_ns();
-  if (out.frame.can_id & CAN_ERR_FLAG) {
-    account_error_frame(out.frame, counters_);
-    if (!receive_error_frames_) return false;
-  } else if (!filters_match(filters_, out.frame.can_id)) {
-    ++counters_.rx_filtered;
-    return false;
-  }
-  ++counters_.rx_frames;
-  return true;
-}
-
-BusStatus UnixBus::receive_impl(RxFrame& out, int64_t timeout_ns) {
-  if (rx_fd_ < 0) return BusStatus::Closed;
-  const int64_t deadline = timeout_ns > 0 ? detail::monotonic_ns() + timeout_ns : 0;
-  for (;;) {
-    detail::RecvBuffer<sizeof(::can_frame) + 16, CMSG_SPACE(sizeof(timespec)) + CMSG_SPACE(sizeof(ucred)) + 64> b;
-    const detail::RecvResult r = detail::recv_one(rx_, b, timeout_ns, deadline);
-    if (r.status == detail::RecvStatus::Timeout) return BusStatus::Timeout;
-    if (r.status == detail::RecvStatus::Failed) {
-      last_error_ = "unix bus " + std::string(spec_) + ": recvmsg: " + errno_text(r.error);
-      return BusStatus::Error;
-    }
-    if (accept_datagram(b.msg, r.bytes, b.data, out)) return BusStatus::Ok;
-  }
+  if (timestamp_ns == 0) timestamp_ns = detail::realtime_ns();
+  const UnixDatagramCheck chk =
+      parse_unix_datagram(data, bytes, (m.msg_flags & MSG_TRUNC) != 0, [&](const ::can_frame& f) {
+        if (f.can_id & CAN_ERR_FLAG) {
+          account_error_frame(f, counters_);
+          if (!receive_error_frames_) return;
+        } else if (!filters_match(filters_, f.can_id)) {
+          ++counters_.rx_filtered;
+          return;
+        }
+        if (n < out.size()) {
+          out[n++] = RxFrame{f, timestamp_ns};
+          ++counters_.rx_frames;
+        } else if (pending_count_ < pending_.size()) {
+          pending_[(pending_head_ + pending_count_) % pending_.size()] = RxFrame{f, timestamp_ns};
+          ++pending_count_;
+        } else {
+          ++counters_.rx_dropped;  // cannot happen: receive_batch_impl bounds what it reads
+        }
+      });
+  counters_.rx_malformed += chk.malformed;
+  if (pending_count_ > 0) set_pending_signal(true);
 }
 
 BusStatus UnixBus::receive_batch(std::span<RxFrame> out, std::size_t& n, int64_t timeout_ns) {
@@ -569,7 +609,9 @@ BusStatus UnixBus::receive_batch(std::span<RxFrame> out, std::size_t& n, int64_t
 BusStatus UnixBus::receive_batch_impl(std::span<RxFrame> out, std::size_t& n, int64_t timeout_ns) {
   if (rx_fd_ < 0) return BusStatus::Closed;
   if (out.empty()) return BusStatus::Ok;
-  constexpr std::size_t kData = sizeof(::can_frame) + 16;
+  n = take_pending(out, n);
+  if (n == out.size()) return BusStatus::Ok;
+  constexpr std::size_t kData = kUnixBusMaxDatagramBytes + 16;  // longer ones are malformed
   constexpr std::size_t kControl = CMSG_SPACE(sizeof(timespec)) + CMSG_SPACE(sizeof(ucred)) + 64;
   struct Slot {
     alignas(::can_frame) unsigned char data[kData];
@@ -579,8 +621,9 @@ BusStatus UnixBus::receive_batch_impl(std::span<RxFrame> out, std::size_t& n, in
   Slot slots[kUnixBusRxBatch];
   mmsghdr mm[kUnixBusRxBatch];
   const int64_t deadline = timeout_ns > 0 ? detail::monotonic_ns() + timeout_ns : 0;
-  int64_t timeout = timeout_ns;
+  int64_t timeout = n > 0 ? 0 : timeout_ns;  // frames handed over already: wait no longer
   for (;;) {
+    // The pending queue is empty here: it holds at most this call's kUnixBusRxBatch datagrams.
     const std::size_t want = std::min(kUnixBusRxBatch, out.size() - n);
     for (std::size_t j = 0; j < want; ++j) {  // afresh for every call: recvmmsg shrinks them
       slots[j].io = iovec{slots[j].data, kData};
@@ -598,8 +641,7 @@ BusStatus UnixBus::receive_batch_impl(std::span<RxFrame> out, std::size_t& n, in
       last_error_ = "unix bus " + std::string(spec_) + ": recvmmsg: " + errno_text(e);
       return BusStatus::Error;
     }
-    for (int j = 0; j < got; ++j)
-      if (accept_datagram(mm[j].msg_hdr, mm[j].msg_len, slots[j].data, out[n])) ++n;
+    for (int j = 0; j < got; ++j) accept_datagram(mm[j].msg_hdr, mm[j].msg_len, slots[j].data, out, n);
     if (n == out.size()) return BusStatus::Ok;
     if (static_cast<std::size_t>(got) < want) {  // the queue was drained
       if (n > 0 || timeout == 0) return BusStatus::Timeout;

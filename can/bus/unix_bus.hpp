@@ -20,11 +20,27 @@
 //    kUnixBusMembershipCheckNs after announcing the new member, so a node whose open_bus() has
 //    returned receives the next frame any member sends. A send to a member that left in the
 //    meantime fails and drops that peer (peers_pruned counts only files this node removed).
-//  * send_batch() sends the whole batch to each peer with one sendmmsg() (a short count is
-//    resumed; a full queue drops that frame for that peer as above); receive_batch() takes up to
-//    kUnixBusRxBatch datagrams per recvmmsg(). Each datagram is still one 16-byte frame.
-//  * receive() reads one datagram; anything that is not exactly 16 bytes with can_dlc <= 8 is
-//    counted in rx_malformed and skipped. Filters are applied on receive (rx_filtered).
+//  * send_batch() sends the whole batch to each peer as ONE datagram (a batch datagram, below;
+//    up to kUnixBusMaxFramesPerDatagram frames, more are split): one send() per peer, one
+//    wake-up of each receiver per burst; a full queue drops the whole datagram for that peer
+//    (every frame in it counted in tx_peer_dropped). A batch of one valid frame is sent as a
+//    single-frame datagram. receive_batch() takes up to kUnixBusRxBatch datagrams per recvmmsg().
+//  * Datagrams on the wire (host byte order: they never leave the host):
+//      single frame: exactly 16 bytes, struct can_frame (can_id u32, can_dlc u8, __pad u8,
+//                    __res0 u8, len8_dlc u8, data[8]), reserved bytes zeroed by the sender;
+//      batch:        8-byte header  magic u32 = kUnixBusBatchMagic, count u16 in
+//                    [2, kUnixBusMaxFramesPerDatagram], reserved u16 = 0;
+//                    then `count` entries of 16 bytes, each a struct can_frame as above.
+//                    Its length must be exactly 8 + 16 * count (>= 40: never 16).
+//    A receiver accepts both. A datagram of another length, a batch whose header or length is
+//    wrong, or a truncated datagram is counted ONCE in rx_malformed and skipped whole; in a valid
+//    batch every entry is checked on its own: can_dlc > 8 or a non-zero __pad / __res0 is
+//    counted in rx_malformed and skipped, the other entries are delivered in order, each with
+//    the datagram's timestamp. parse_unix_datagram() is that check, pure (tests, fuzzing).
+//  * receive() hands over one frame: the rest of a batch datagram waits in the node (at most
+//    kUnixBusRxBatch * kUnixBusMaxFramesPerDatagram frames, allocated once when the bus is
+//    opened) and is handed over first by the next receive() / receive_batch(). poll_fd() is an
+//    epoll descriptor that is readable while such frames wait, or the socket is readable.
 //    Timestamps: the kernel's SO_TIMESTAMPNS of the datagram, i.e. CLOCK_REALTIME at the moment
 //    it was queued to this node (like a SocketCAN receive timestamp).
 //  * Kernel limit: a receiving socket holds at most net.unix.max_dgram_qlen + 1 datagrams
@@ -59,7 +75,9 @@
 
 #include <cstddef>
 #include <cstdint>
+#include <cstring>
 #include <map>
+#include <span>
 #include <set>
 #include <string>
 #include <string_view>
@@ -77,6 +95,29 @@ inline constexpr int64_t kUnixBusMembershipCheckNs = 1'000'000;
 // Datagrams per recvmmsg() / sendmmsg() call.
 inline constexpr std::size_t kUnixBusRxBatch = 32;
 inline constexpr std::size_t kUnixBusTxBatch = 32;
+// Batch datagrams (see the layout above).
+inline constexpr uint32_t kUnixBusBatchMagic = 0x31424354;  // the bytes "TCB1" (little endian)
+inline constexpr std::size_t kUnixBusBatchHeaderBytes = 8;
+inline constexpr std::size_t kUnixBusFrameBytes = 16;
+inline constexpr std::size_t kUnixBusMaxFramesPerDatagram = kUnixBusTxBatch;
+inline constexpr std::size_t kUnixBusMaxDatagramBytes =
+    kUnixBusBatchHeaderBytes + kUnixBusFrameBytes * kUnixBusMaxFramesPerDatagram;
+
+// Writes frames[0..n) (2 <= n <= kUnixBusMaxFramesPerDatagram, every can_dlc <= 8) as one batch
+// datagram into out (at least kUnixBusMaxDatagramBytes); returns its length. The reserved bytes
+// of each entry are written as 0. Programmer errors (n out of range) return 0.
+std::size_t pack_unix_batch(std::span<const ::can_frame> frames, unsigned char* out);
+
+struct UnixDatagramCheck {
+  bool datagram_ok = false;  // a single frame or a batch with a valid header and length
+  std::size_t frames = 0;    // entries handed to on_frame (valid ones)
+  std::size_t malformed = 0; // the datagram (1) or its invalid entries
+};
+// Checks and unpacks one received datagram (bytes, truncated: MSG_TRUNC was set). Calls
+// on_frame(const can_frame&) for every valid frame in order. Pure: no I/O, no allocation.
+template <class OnFrame>
+UnixDatagramCheck parse_unix_datagram(const unsigned char* data, std::size_t bytes, bool truncated,
+                                      OnFrame&& on_frame);
 
 struct UnixBusOptions {
   std::string directory;  // parent of the per-bus folders; empty -> unix_bus_directory(shared)
@@ -105,7 +146,7 @@ class UnixBus final : public Bus {
   std::size_t send_batch(std::span<const ::can_frame> frames, std::span<BusStatus> status) override;
   BusStatus receive_batch(std::span<RxFrame> out, std::size_t& n, int64_t timeout_ns) override;
   bool set_filters(std::span<const ::can_filter> filters) override;
-  int poll_fd() const override { return rx_fd_; }
+  int poll_fd() const override { return epoll_fd_; }
   const BusCounters& counters() const override { return counters_; }
   std::string_view name() const override { return spec_; }
 
@@ -119,12 +160,15 @@ class UnixBus final : public Bus {
   friend OpenResult open_unix_bus(std::string_view, const UnixBusOptions&);
   UnixBus() = default;
   BusStatus send_impl(const ::can_frame& f);
-  BusStatus receive_impl(RxFrame& out, int64_t timeout_ns);
   std::size_t send_batch_impl(std::span<const ::can_frame> frames, std::span<BusStatus> status);
   BusStatus receive_batch_impl(std::span<RxFrame> out, std::size_t& n, int64_t timeout_ns);
-  // One received datagram: true when it is a frame for the caller (stored in out); otherwise
-  // it was counted (foreign uid, malformed, filtered, undelivered error frame).
-  bool accept_datagram(msghdr& m, std::size_t bytes, const unsigned char* data, RxFrame& out);
+  // One received datagram: its frames for the caller go to out[n++] while n < out.size(), the
+  // rest to the pending queue; everything else is counted (foreign uid, malformed, filtered,
+  // undelivered error frame).
+  void accept_datagram(msghdr& m, std::size_t bytes, const unsigned char* data, std::span<RxFrame> out,
+                       std::size_t& n);
+  std::size_t take_pending(std::span<RxFrame> out, std::size_t n);  // returns the new n
+  void set_pending_signal(bool on);
   void check_membership(bool force = false);  // force: ignore kUnixBusMembershipCheckNs
   void drop_peer(std::map<std::string, int>::iterator it, bool dead);
   void bump_generation();
@@ -135,6 +179,11 @@ class UnixBus final : public Bus {
   int dir_fd_ = -1;  // the checked bus folder (O_DIRECTORY | O_NOFOLLOW)
   int gen_fd_ = -1;  // .members, read and written with pread / pwrite
   int rx_fd_ = -1;
+  int epoll_fd_ = -1;    // poll_fd(): rx_fd_ and pending_fd_
+  int pending_fd_ = -1;  // eventfd, readable while pending_ holds frames
+  bool pending_signalled_ = false;
+  std::vector<RxFrame> pending_;  // frames of received batches not yet handed over (a ring)
+  std::size_t pending_head_ = 0, pending_count_ = 0;
   bool bound_ = false;
   detail::TimedReceiver rx_;
   uint64_t seen_generation_ = 0;
@@ -148,5 +197,49 @@ class UnixBus final : public Bus {
   int64_t last_rescan_ns_ = 0;
   int64_t last_check_ns_ = 0;  // last read of .members (CLOCK_MONOTONIC)
 };
+
+template <class OnFrame>
+UnixDatagramCheck parse_unix_datagram(const unsigned char* data, std::size_t bytes, bool truncated,
+                                      OnFrame&& on_frame) {
+  static_assert(sizeof(::can_frame) == kUnixBusFrameBytes);
+  UnixDatagramCheck r;
+  ::can_frame f;
+  if (!truncated && bytes == kUnixBusFrameBytes) {
+    std::memcpy(&f, data, sizeof f);
+    if (f.can_dlc > CAN_MAX_DLEN) {
+      r.malformed = 1;
+      return r;
+    }
+    r.datagram_ok = true;
+    r.frames = 1;
+    on_frame(static_cast<const ::can_frame&>(f));
+    return r;
+  }
+  uint32_t magic = 0;
+  uint16_t count = 0, reserved = 0;
+  if (truncated || bytes < kUnixBusBatchHeaderBytes) {
+    r.malformed = 1;
+    return r;
+  }
+  std::memcpy(&magic, data, 4);
+  std::memcpy(&count, data + 4, 2);
+  std::memcpy(&reserved, data + 6, 2);
+  if (magic != kUnixBusBatchMagic || reserved != 0 || count < 2 || count > kUnixBusMaxFramesPerDatagram ||
+      bytes != kUnixBusBatchHeaderBytes + kUnixBusFrameBytes * count) {
+    r.malformed = 1;
+    return r;
+  }
+  r.datagram_ok = true;
+  for (std::size_t i = 0; i < count; ++i) {
+    std::memcpy(&f, data + kUnixBusBatchHeaderBytes + kUnixBusFrameBytes * i, sizeof f);
+    if (f.can_dlc > CAN_MAX_DLEN || f.__pad != 0 || f.__res0 != 0) {
+      ++r.malformed;
+      continue;
+    }
+    ++r.frames;
+    on_frame(static_cast<const ::can_frame&>(f));
+  }
+  return r;
+}
 
 }  // namespace tether::can

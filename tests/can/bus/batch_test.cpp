@@ -1,5 +1,7 @@
-// Bus::send_batch / receive_batch: the unix bus (sendmmsg per peer, recvmmsg) against the
-// one-frame calls it must behave like, and the default loops of the other backends (mem:).
+// Bus::send_batch / receive_batch: the unix bus (one batch datagram per peer and burst, recvmmsg)
+// against the one-frame calls it must behave like, the batch datagram's layout and its checks,
+// and the default loops of the other backends (mem:).
+#include <poll.h>
 #include <sys/socket.h>
 #include <sys/un.h>
 #include <unistd.h>
@@ -13,40 +15,15 @@
 
 #include "can/bus/mem_bus.hpp"
 #include "can/bus/unix_bus.hpp"
-#include "tests/can/bus/test_util.hpp"
+#include "tests/can/bus/unix_test_util.hpp"
 
 namespace tether::can {
 namespace {
 
 using test::make_frame;
-
-std::unique_ptr<UnixBus> open_unix(const test::TempBusDir& d, std::string_view name) {
-  auto r = open_unix_bus(name, UnixBusOptions{d.path});
-  EXPECT_TRUE(r.bus) << r.error;
-  return std::unique_ptr<UnixBus>(static_cast<UnixBus*>(r.bus.release()));
-}
-
-int raw_socket_at(const std::string& path) {
-  const int fd = ::socket(AF_UNIX, SOCK_DGRAM | SOCK_CLOEXEC, 0);
-  sockaddr_un a{};
-  a.sun_family = AF_UNIX;
-  std::strncpy(a.sun_path, path.c_str(), sizeof a.sun_path - 1);
-  if (fd >= 0 && ::bind(fd, reinterpret_cast<sockaddr*>(&a), sizeof a) != 0) {
-    ::close(fd);
-    return -1;
-  }
-  return fd;
-}
-
-bool raw_send_to(const std::string& path, const void* p, std::size_t n) {
-  const int fd = ::socket(AF_UNIX, SOCK_DGRAM | SOCK_CLOEXEC, 0);
-  sockaddr_un a{};
-  a.sun_family = AF_UNIX;
-  std::strncpy(a.sun_path, path.c_str(), sizeof a.sun_path - 1);
-  const bool ok = ::sendto(fd, p, n, 0, reinterpret_cast<sockaddr*>(&a), sizeof a) == static_cast<ssize_t>(n);
-  ::close(fd);
-  return ok;
-}
+using test::open_unix;
+using test::raw_send_to;
+using test::raw_socket_at;
 
 std::vector<::can_frame> seq_frames(canid_t id, uint32_t n) {
   std::vector<::can_frame> v;
@@ -75,21 +52,55 @@ TEST(BusBatch, UnixSendBatchDeliversEveryFrameInOrderToEveryPeer) {
   }
 }
 
-TEST(BusBatch, UnixBatchDatagramsAreStillTheSixteenCanFrameBytesEach) {
+TEST(BusBatch, AUnixBatchIsOneDatagramWithTheDocumentedLayout) {
   test::TempBusDir d;
   auto a = open_unix(d, "b2");
   const int raw = raw_socket_at(a->bus_directory() + "/listener.sock");
   ASSERT_GE(raw, 0);
   a->refresh_peers();
-  const std::array<::can_frame, 3> frames{make_frame(0x1, {1}), make_frame(0x2, {2, 2}), make_frame(0x3, {})};
+  std::array<::can_frame, 3> frames{make_frame(0x1, {1}), make_frame(0x2, {2, 2}),
+                                    make_frame(0x1ABCDEF | CAN_EFF_FLAG, {})};
+  frames[0].__pad = 0x55;  // reserved bytes are zeroed on the wire
   std::array<BusStatus, 3> st{};
   ASSERT_EQ(a->send_batch(frames, st), 0u);
-  for (const auto& f : frames) {
-    unsigned char buf[64];
-    ASSERT_EQ(::recv(raw, buf, sizeof buf, 0), 16);
-    EXPECT_EQ(std::memcmp(buf, &f, 16), 0);
-  }
+  unsigned char buf[1024];
+  ASSERT_EQ(::recv(raw, buf, sizeof buf, MSG_DONTWAIT), static_cast<ssize_t>(8 + 3 * 16));
+  EXPECT_EQ(::recv(raw, buf + 512, 16, MSG_DONTWAIT), -1);  // one datagram for the burst
+  uint32_t magic = 0;
+  uint16_t count = 0, reserved = 1;
+  std::memcpy(&magic, buf, 4);
+  std::memcpy(&count, buf + 4, 2);
+  std::memcpy(&reserved, buf + 6, 2);
+  EXPECT_EQ(std::memcmp(buf, "TCB1", 4), 0);
+  EXPECT_EQ(magic, kUnixBusBatchMagic);
+  EXPECT_EQ(count, 3u);
+  EXPECT_EQ(reserved, 0u);
+  frames[0].__pad = 0;
+  for (std::size_t i = 0; i < 3; ++i) EXPECT_EQ(std::memcmp(buf + 8 + 16 * i, &frames[i], 16), 0) << i;
+  // A batch with one valid frame is an ordinary 16-byte datagram.
+  auto bad = make_frame(0x9, {});
+  bad.can_dlc = 9;
+  const std::array<::can_frame, 2> one_valid{bad, make_frame(0x7, {7})};
+  std::array<BusStatus, 2> st2{};
+  EXPECT_EQ(a->send_batch(one_valid, st2), 1u);
+  ASSERT_EQ(::recv(raw, buf, sizeof buf, MSG_DONTWAIT), 16);
+  EXPECT_EQ(std::memcmp(buf, &one_valid[1], 16), 0);
   ::close(raw);
+}
+
+TEST(BusBatch, MoreFramesThanOneDatagramHoldsAreSplitInOrder) {
+  test::TempBusDir d;
+  auto a = open_unix(d, "b2s"), b = open_unix(d, "b2s");
+  const uint32_t n = 2 * kUnixBusMaxFramesPerDatagram + 1;
+  const auto frames = seq_frames(0x40, n);
+  std::vector<BusStatus> st(n);
+  EXPECT_EQ(a->send_batch(frames, st), 0u);
+  std::vector<RxFrame> out(n + 5);
+  std::size_t got = 0;
+  EXPECT_EQ(b->receive_batch(out, got, 1'000'000'000), BusStatus::Timeout);
+  ASSERT_EQ(got, n);
+  for (uint32_t i = 0; i < n; ++i) EXPECT_EQ(test::seq_of(out[i].frame), i);
+  EXPECT_EQ(b->counters().rx_frames, n);
 }
 
 TEST(BusBatch, AnInvalidFrameInABatchIsRejectedAndTheRestAreSent) {
@@ -172,11 +183,11 @@ TEST(BusBatch, ReceiveBatchWaitsAtMostItsTimeoutAndFilteredOrMalformedFramesDoNo
   th2.join();
 }
 
-TEST(BusBatch, ABatchToAFullPeerDropsFrameByFrameForThatPeerOnlyAndNeverBlocks) {
+TEST(BusBatch, ABatchToAFullPeerIsDroppedWholeForThatPeerOnlyAndNeverBlocks) {
   test::TempBusDir d;
   auto a = open_unix(d, "b6"), slow = open_unix(d, "b6"), fast = open_unix(d, "b6");
-  const auto cap = static_cast<uint32_t>(test::unix_dgram_queue_capacity());
-  const uint32_t per_batch = 5, batches = cap / per_batch + 3;
+  const auto cap = static_cast<uint32_t>(test::unix_dgram_queue_capacity());  // datagrams
+  const uint32_t per_batch = 5, batches = cap + 3;
   RxFrame rx{};
   uint32_t seq = 0;
   for (uint32_t k = 0; k < batches; ++k) {
@@ -189,12 +200,14 @@ TEST(BusBatch, ABatchToAFullPeerDropsFrameByFrameForThatPeerOnlyAndNeverBlocks) 
       EXPECT_EQ(test::seq_of(rx.frame), seq - per_batch + i);
     }
   }
-  // More than the queue holds (max_dgram_qlen + 1, or fewer when its memory limit comes
-  // first): the slow peer keeps the first ones, in order, and every other frame is a counted drop.
+  // More datagrams than the queue holds (max_dgram_qlen + 1, or fewer when its memory limit
+  // comes first): the slow peer keeps the first whole bursts, in order, every other frame is a
+  // counted drop.
   uint32_t got = 0;
   while (slow->receive(rx, 0) == BusStatus::Ok) EXPECT_EQ(test::seq_of(rx.frame), got++);
   EXPECT_GT(got, 0u);
-  EXPECT_LE(got, cap);
+  EXPECT_EQ(got % per_batch, 0u);
+  EXPECT_LE(got, cap * per_batch);
   EXPECT_LT(got, seq);
   EXPECT_EQ(a->counters().tx_peer_dropped, seq - got);
   EXPECT_EQ(a->counters().tx_frames, seq);
@@ -237,6 +250,153 @@ TEST(BusBatch, TheDefaultLoopsOfOtherBackendsKeepTheSameContract) {
   EXPECT_EQ(rb.bus->receive_batch(out, n, 0), BusStatus::Timeout);
   ASSERT_EQ(n, 1u);
   EXPECT_EQ(out[0].frame.can_id, 0x3u);
+}
+
+
+// ---- the batch datagram's checks ----------------------------------------------------------
+
+std::vector<unsigned char> packed(std::span<const ::can_frame> frames) {
+  std::vector<unsigned char> v(kUnixBusMaxDatagramBytes);
+  v.resize(pack_unix_batch(frames, v.data()));
+  return v;
+}
+
+TEST(UnixDatagram, PackThenParseGivesTheFramesBackInOrder) {
+  const auto frames = seq_frames(0x77, 5);
+  const auto w = packed(frames);
+  ASSERT_EQ(w.size(), 8u + 5 * 16);
+  std::vector<::can_frame> back;
+  const UnixDatagramCheck c =
+      parse_unix_datagram(w.data(), w.size(), false, [&](const ::can_frame& f) { back.push_back(f); });
+  EXPECT_TRUE(c.datagram_ok);
+  EXPECT_EQ(c.frames, 5u);
+  EXPECT_EQ(c.malformed, 0u);
+  ASSERT_EQ(back.size(), 5u);
+  for (uint32_t i = 0; i < 5; ++i) EXPECT_TRUE(test::same_frame(back[i], frames[i]));
+  // Out of range counts are programmer errors: nothing written.
+  unsigned char buf[kUnixBusMaxDatagramBytes + 64];
+  EXPECT_EQ(pack_unix_batch(std::span<const ::can_frame>(frames.data(), 1), buf), 0u);
+  const auto many = seq_frames(0x77, kUnixBusMaxFramesPerDatagram + 1);
+  EXPECT_EQ(pack_unix_batch(many, buf), 0u);
+}
+
+TEST(UnixDatagram, ABadHeaderOrLengthRejectsTheWholeDatagramOnce) {
+  const auto frames = seq_frames(0x10, 3);
+  const auto good = packed(frames);
+  auto count_of = [](const std::vector<unsigned char>& w, bool trunc = false) {
+    std::size_t delivered = 0;
+    const UnixDatagramCheck c = parse_unix_datagram(w.data(), w.size(), trunc, [&](const ::can_frame&) { ++delivered; });
+    EXPECT_EQ(delivered, c.frames);
+    return c;
+  };
+  std::vector<std::vector<unsigned char>> bad;
+  auto magic = good; magic[0] ^= 1; bad.push_back(magic);
+  auto reserved = good; reserved[7] = 1; bad.push_back(reserved);
+  auto one = good; one[4] = 1; one[5] = 0; bad.push_back(one);       // count 1: never packed
+  auto zero = good; zero[4] = 0; zero[5] = 0; bad.push_back(zero);
+  auto more = good; more[4] = 4; bad.push_back(more);                // count says 4, 3 are there
+  auto huge = good; huge[4] = 0xFF; huge[5] = 0xFF; bad.push_back(huge);
+  auto shorter = good; shorter.pop_back(); bad.push_back(shorter);
+  auto longer = good; longer.push_back(0); bad.push_back(longer);
+  bad.push_back(std::vector<unsigned char>(good.begin(), good.begin() + 7));  // shorter than a header
+  bad.push_back({});
+  for (std::size_t i = 0; i < bad.size(); ++i) {
+    const UnixDatagramCheck c = count_of(bad[i]);
+    EXPECT_FALSE(c.datagram_ok) << i;
+    EXPECT_EQ(c.frames, 0u) << i;
+    EXPECT_EQ(c.malformed, 1u) << i;
+  }
+  const UnixDatagramCheck t = count_of(good, true);  // truncated by the receiver
+  EXPECT_FALSE(t.datagram_ok);
+  EXPECT_EQ(t.malformed, 1u);
+  EXPECT_TRUE(count_of(good).datagram_ok);
+}
+
+TEST(UnixDatagram, EveryEntryIsCheckedAndOnlyTheBadOnesAreSkipped) {
+  const auto frames = seq_frames(0x10, 4);
+  auto w = packed(frames);
+  w[8 + 16 * 1 + 4] = 9;     // entry 1: can_dlc 9
+  w[8 + 16 * 3 + 5] = 0x80;  // entry 3: __pad set
+  std::vector<uint32_t> seqs;
+  const UnixDatagramCheck c =
+      parse_unix_datagram(w.data(), w.size(), false, [&](const ::can_frame& f) { seqs.push_back(test::seq_of(f)); });
+  EXPECT_TRUE(c.datagram_ok);
+  EXPECT_EQ(c.malformed, 2u);
+  EXPECT_EQ(c.frames, 2u);
+  EXPECT_EQ(seqs, (std::vector<uint32_t>{0, 2}));
+  // A single-frame datagram (16 bytes) keeps its old check: can_dlc <= 8, nothing else.
+  ::can_frame f = make_frame(0x5, {1});
+  f.__res0 = 3;
+  std::size_t n = 0;
+  EXPECT_EQ(parse_unix_datagram(reinterpret_cast<const unsigned char*>(&f), 16, false, [&](const ::can_frame&) { ++n; }).frames, 1u);
+  f.can_dlc = 9;
+  EXPECT_EQ(parse_unix_datagram(reinterpret_cast<const unsigned char*>(&f), 16, false, [&](const ::can_frame&) { ++n; }).malformed, 1u);
+  EXPECT_EQ(n, 1u);
+}
+
+TEST(UnixDatagram, AReceiverCountsBadBatchesAndEntriesAndDeliversTheRest) {
+  test::TempBusDir d;
+  auto a = open_unix(d, "pk");
+  const auto frames = seq_frames(0x30, 3);
+  auto w = packed(frames);
+  auto bad_header = w;
+  bad_header[6] = 1;
+  ASSERT_TRUE(raw_send_to(a->socket_path(), bad_header.data(), bad_header.size()));
+  w[8 + 16 * 0 + 4] = 15;  // entry 0 invalid
+  ASSERT_TRUE(raw_send_to(a->socket_path(), w.data(), w.size()));
+  std::vector<unsigned char> oversize(kUnixBusMaxDatagramBytes + 100, 0);
+  ASSERT_TRUE(raw_send_to(a->socket_path(), oversize.data(), oversize.size()));
+  const auto single = make_frame(0x31, {9});  // an old-style single-frame sender
+  ASSERT_TRUE(raw_send_to(a->socket_path(), &single, sizeof single));
+  std::array<RxFrame, 8> out{};
+  std::size_t n = 0;
+  EXPECT_EQ(a->receive_batch(out, n, 1'000'000'000), BusStatus::Timeout);
+  ASSERT_EQ(n, 3u);
+  EXPECT_EQ(test::seq_of(out[0].frame), 1u);
+  EXPECT_EQ(test::seq_of(out[1].frame), 2u);
+  EXPECT_TRUE(test::same_frame(out[2].frame, single));
+  EXPECT_EQ(out[0].timestamp_ns, out[1].timestamp_ns);  // the datagram's
+  EXPECT_EQ(a->counters().rx_malformed, 3u);  // the bad header, entry 0, the oversize datagram
+  EXPECT_EQ(a->counters().rx_frames, 3u);
+}
+
+TEST(UnixDatagram, FramesLeftOfABatchWaitInTheNodeAndKeepPollFdReadable) {
+  test::TempBusDir d;
+  auto a = open_unix(d, "pend"), b = open_unix(d, "pend");
+  const can_filter only_30[] = {{0x30, CAN_SFF_MASK}};
+  b->set_filters(only_30);
+  std::vector<::can_frame> frames = seq_frames(0x30, 6);
+  frames[2].can_id = 0x31;  // filtered at b
+  std::vector<BusStatus> st(frames.size());
+  ASSERT_EQ(a->send_batch(frames, st), 0u);
+  auto readable = [&] {
+    pollfd p{b->poll_fd(), POLLIN, 0};
+    return ::poll(&p, 1, 0) == 1 && (p.revents & POLLIN);
+  };
+  pollfd p{b->poll_fd(), POLLIN, 0};
+  ASSERT_EQ(::poll(&p, 1, 1000), 1);
+  RxFrame rx{};
+  ASSERT_EQ(b->receive(rx, 0), BusStatus::Ok);  // one frame of the datagram; 4 wait
+  EXPECT_EQ(test::seq_of(rx.frame), 0u);
+  EXPECT_TRUE(readable());
+  std::array<RxFrame, 2> two{};
+  std::size_t n = 0;
+  EXPECT_EQ(b->receive_batch(two, n, 0), BusStatus::Ok);  // full: more may be pending
+  ASSERT_EQ(n, 2u);
+  EXPECT_EQ(test::seq_of(two[0].frame), 1u);
+  EXPECT_EQ(test::seq_of(two[1].frame), 3u);
+  EXPECT_TRUE(readable());
+  a->send(make_frame(0x30, {0xAA}));  // queued behind the waiting frames
+  std::array<RxFrame, 8> rest{};
+  EXPECT_EQ(b->receive_batch(rest, n, 1'000'000'000), BusStatus::Timeout);
+  ASSERT_EQ(n, 3u);
+  EXPECT_EQ(test::seq_of(rest[0].frame), 4u);
+  EXPECT_EQ(test::seq_of(rest[1].frame), 5u);
+  EXPECT_EQ(rest[2].frame.data[0], 0xAA);
+  EXPECT_FALSE(readable());
+  EXPECT_EQ(b->receive(rx, 0), BusStatus::Timeout);
+  EXPECT_EQ(b->counters().rx_frames, 6u);
+  EXPECT_EQ(b->counters().rx_filtered, 1u);
 }
 
 }  // namespace

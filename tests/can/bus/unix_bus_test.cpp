@@ -19,40 +19,16 @@
 #include <thread>
 #include <vector>
 
-#include "tests/can/bus/test_util.hpp"
+#include "tests/can/bus/unix_test_util.hpp"
 
 namespace tether::can {
 namespace {
 
 using test::make_frame;
 
-std::unique_ptr<UnixBus> open_unix(const test::TempBusDir& d, std::string_view name) {
-  auto r = open_unix_bus(name, UnixBusOptions{d.path});
-  EXPECT_TRUE(r.bus) << r.error;
-  return std::unique_ptr<UnixBus>(static_cast<UnixBus*>(r.bus.release()));
-}
-
-int raw_socket_at(const std::string& path) {
-  const int fd = ::socket(AF_UNIX, SOCK_DGRAM | SOCK_CLOEXEC, 0);
-  sockaddr_un a{};
-  a.sun_family = AF_UNIX;
-  std::strncpy(a.sun_path, path.c_str(), sizeof a.sun_path - 1);
-  if (fd >= 0 && ::bind(fd, reinterpret_cast<sockaddr*>(&a), sizeof a) != 0) {
-    ::close(fd);
-    return -1;
-  }
-  return fd;
-}
-
-bool raw_send_to(const std::string& path, const void* p, std::size_t n) {
-  const int fd = ::socket(AF_UNIX, SOCK_DGRAM | SOCK_CLOEXEC, 0);
-  sockaddr_un a{};
-  a.sun_family = AF_UNIX;
-  std::strncpy(a.sun_path, path.c_str(), sizeof a.sun_path - 1);
-  const bool ok = ::sendto(fd, p, n, 0, reinterpret_cast<sockaddr*>(&a), sizeof a) == static_cast<ssize_t>(n);
-  ::close(fd);
-  return ok;
-}
+using test::open_unix;
+using test::raw_send_to;
+using test::raw_socket_at;
 
 TEST(UnixBus, NodesReceiveEachOthersFramesNotTheirOwn) {
   test::TempBusDir d;
