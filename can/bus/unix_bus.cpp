@@ -5,6 +5,7 @@
 #include <fcntl.h>
 #include <sys/epoll.h>
 #include <sys/eventfd.h>
+#include <sys/inotify.h>
 #include <sys/random.h>
 #include <sys/socket.h>
 #include <sys/stat.h>
@@ -26,7 +27,7 @@ namespace tether::can {
 namespace {
 
 constexpr std::string_view kSuffix = ".sock";
-constexpr int64_t kSafetyRescanNs = 1'000'000'000;    // rescan at least this often
+constexpr int64_t kSafetyRescanNs = 1'000'000'000;    // without inotify: rescan at least this often
 constexpr const char* kGenerationFile = ".members";  // shared membership generation token
 constexpr const char* kSharedDefault = "/tmp/tether-bus-shared";
 
@@ -239,6 +240,8 @@ OpenResult open_unix_bus(std::string_view name, const UnixBusOptions& opt) {
       if (::epoll_ctl(b->epoll_fd_, EPOLL_CTL_ADD, fd, &ev) != 0)
         return fail("epoll_ctl failed: " + errno_text(errno));
     }
+    // Before the first scan: every member created or removed after it is an event.
+    b->watch_folder();
     b->gen_fd_ = open_members(b->dir_fd_, b->dir_ + "/" + kGenerationFile, opt.shared, err);
     if (b->gen_fd_ < 0) return fail(err);
     uint64_t g = 0;
@@ -277,12 +280,41 @@ UnixBus::~UnixBus() {
   if (pending_fd_ >= 0) ::close(pending_fd_);
   if (bound_ && ::unlinkat(dir_fd_, own_file_.c_str(), 0) == 0) bump_generation();
   if (gen_fd_ >= 0) ::close(gen_fd_);
+  if (notify_fd_ >= 0) ::close(notify_fd_);
   if (dir_fd_ >= 0) ::close(dir_fd_);
+}
+
+void UnixBus::watch_folder() {
+  notify_fd_ = ::inotify_init1(IN_NONBLOCK | IN_CLOEXEC);
+  if (notify_fd_ < 0) return;  // e.g. fs.inotify.max_user_instances reached: the timed rescan
+  char path[64];
+  std::snprintf(path, sizeof path, "/proc/self/fd/%d", dir_fd_);  // the checked folder itself
+  constexpr uint32_t kMask = IN_CREATE | IN_DELETE | IN_MOVED_FROM | IN_MOVED_TO | IN_MODIFY |
+                             IN_DELETE_SELF | IN_MOVE_SELF | IN_ONLYDIR;
+  if (::inotify_add_watch(notify_fd_, path, kMask) < 0) {
+    ::close(notify_fd_);
+    notify_fd_ = -1;
+  }
+}
+
+bool UnixBus::folder_changed() {
+  alignas(inotify_event) char buf[4096];
+  bool changed = false;
+  for (;;) {
+    const ssize_t n = ::read(notify_fd_, buf, sizeof buf);
+    if (n > 0) {
+      changed = true;
+      continue;
+    }
+    if (n < 0 && errno == EINTR) continue;
+    return changed;  // EAGAIN: drained
+  }
 }
 
 void UnixBus::refresh_peers() {
   try {
     last_rescan_ns_ = detail::monotonic_ns();
+    ++rescans_;
     // A fresh open file description of the checked folder (a dup would share the offset).
     const int lfd = ::openat(dir_fd_, ".", O_RDONLY | O_DIRECTORY | O_CLOEXEC);
     DIR* d = lfd >= 0 ? ::fdopendir(lfd) : nullptr;
@@ -362,16 +394,21 @@ void UnixBus::bump_generation() {
 }
 
 void UnixBus::check_membership(bool force) {
-  // One pread at most every kUnixBusMembershipCheckNs (a clock read otherwise); a directory scan
-  // only when a member joined (or left, or the file was damaged). Correct because a joiner's
-  // open_unix_bus() returns only kUnixBusMembershipCheckNs after its bump: a send() that skips
-  // the read read the file less than that ago, i.e. after the bump of every joiner whose
-  // open_unix_bus() has returned. (A member that left is also found by the failing send.)
+  // At most every kUnixBusMembershipCheckNs (a clock read otherwise): one read() of the folder's
+  // inotify descriptor that finds it empty, or, without inotify, one pread of .members plus a
+  // full rescan once a second. A directory scan only when the folder changed (a member joined
+  // or left, .members was written or damaged). Correct because a joiner's open_unix_bus()
+  // returns only kUnixBusMembershipCheckNs after its bind and bump: a send() that skips the
+  // check checked less than that ago, i.e. after the join of every member whose open_unix_bus()
+  // has returned. (A member that left is also found by the failing send.)
   const int64_t now = detail::monotonic_ns();
+  const bool watched = notify_fd_ >= 0;
   if (!force && seen_valid_ && now - last_check_ns_ < kUnixBusMembershipCheckNs &&
-      now - last_rescan_ns_ <= kSafetyRescanNs)
+      (watched || now - last_rescan_ns_ <= kSafetyRescanNs))
     return;
   last_check_ns_ = now;
+  const bool changed = watched && folder_changed();
+  if (watched && !force && seen_valid_ && !changed) return;
   uint64_t g = 0;
   if (!read_generation(g)) {  // truncated or unreadable: rewrite it and rescan
     bump_generation();
@@ -379,7 +416,8 @@ void UnixBus::check_membership(bool force) {
     refresh_peers();
     return;
   }
-  if (!seen_valid_ || g != seen_generation_ || detail::monotonic_ns() - last_rescan_ns_ > kSafetyRescanNs) {
+  if (!seen_valid_ || g != seen_generation_ || changed ||
+      (!watched && detail::monotonic_ns() - last_rescan_ns_ > kSafetyRescanNs)) {
     seen_generation_ = g;
     seen_valid_ = true;
     refresh_peers();

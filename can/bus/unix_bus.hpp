@@ -13,10 +13,14 @@
 //    A peer that died (ECONNREFUSED / ENOENT) is pruned: its socket file is removed and
 //    peers_pruned counts it. A node never sends to itself, so it never sees its own frames.
 //  * Membership: <dir>/<NAME>/.members holds a 64-bit generation token, rewritten with a fresh
-//    random value by every join, clean leave and prune. send() reads it with pread() (no mmap: a
-//    truncated or replaced file can never raise SIGBUS; a short or unreadable file is rewritten
-//    and counts as a change), at most once per kUnixBusMembershipCheckNs, and rescans the
-//    directory only when it changed (and at least once a second). open_unix_bus() returns
+//    random value by every join, clean leave and prune. send() looks for changes at most once
+//    per kUnixBusMembershipCheckNs: it drains an inotify descriptor on the bus folder (sockets
+//    created or removed, .members written) with one non-blocking read(), and only when the
+//    folder changed reads .members with pread() (no mmap: a truncated or replaced file can
+//    never raise SIGBUS; a short or unreadable file is rewritten and counts as a change) and
+//    rescans the directory. The send path does no periodic scan. Without inotify (e.g.
+//    fs.inotify.max_user_instances reached) it preads .members at that rate instead and rescans
+//    when the token changed and at least once a second, as before. open_unix_bus() returns
 //    kUnixBusMembershipCheckNs after announcing the new member, so a node whose open_bus() has
 //    returned receives the next frame any member sends. A send to a member that left in the
 //    meantime fails and drops that peer (peers_pruned counts only files this node removed).
@@ -155,6 +159,8 @@ class UnixBus final : public Bus {
   const std::string& socket_path() const { return own_path_; }
   const std::string& bus_directory() const { return dir_; }
   void refresh_peers();                           // full rescan of the directory
+  uint64_t rescans() const { return rescans_; }   // full rescans so far
+  bool watches_folder() const { return notify_fd_ >= 0; }  // inotify in use
 
  private:
   friend OpenResult open_unix_bus(std::string_view, const UnixBusOptions&);
@@ -170,6 +176,8 @@ class UnixBus final : public Bus {
   std::size_t take_pending(std::span<RxFrame> out, std::size_t n);  // returns the new n
   void set_pending_signal(bool on);
   void check_membership(bool force = false);  // force: ignore kUnixBusMembershipCheckNs
+  void watch_folder();                        // notify_fd_ on the bus folder (or -1)
+  bool folder_changed();                      // drains notify_fd_: any event since the last call
   void drop_peer(std::map<std::string, int>::iterator it, bool dead);
   void bump_generation();
   bool read_generation(uint64_t& g);  // false: .members short or unreadable (then rewritten)
@@ -178,6 +186,7 @@ class UnixBus final : public Bus {
   std::string spec_, dir_, own_file_, own_path_;
   int dir_fd_ = -1;  // the checked bus folder (O_DIRECTORY | O_NOFOLLOW)
   int gen_fd_ = -1;  // .members, read and written with pread / pwrite
+  int notify_fd_ = -1;  // inotify on the bus folder (-1: not available, the timed rescan instead)
   int rx_fd_ = -1;
   int epoll_fd_ = -1;    // poll_fd(): rx_fd_ and pending_fd_
   int pending_fd_ = -1;  // eventfd, readable while pending_ holds frames
@@ -195,6 +204,7 @@ class UnixBus final : public Bus {
   std::vector<::can_filter> filters_;
   BusCounters counters_;
   int64_t last_rescan_ns_ = 0;
+  uint64_t rescans_ = 0;
   int64_t last_check_ns_ = 0;  // last read of .members (CLOCK_MONOTONIC)
 };
 

@@ -131,6 +131,33 @@ TEST(UnixBus, ANodeThatJoinsLaterGetsTheNextFrame) {
   EXPECT_EQ(a->peer_count(), 1u);
 }
 
+TEST(UnixBus, TheSendPathRescansTheFolderOnlyWhenItChanged) {
+  test::TempBusDir d;
+  auto a = open_unix(d, "quiet"), b = open_unix(d, "quiet");
+  ASSERT_TRUE(a->watches_folder()) << "inotify not available (fs.inotify.max_user_instances?)";
+  ASSERT_EQ(a->send(make_frame(0x1, {})), BusStatus::Ok);
+  const uint64_t before = a->rescans();
+  RxFrame rx{};
+  const int64_t t0 = test::monotonic_ns();
+  while (test::monotonic_ns() - t0 < 1'200'000'000) {  // longer than the old once-a-second rescan
+    ASSERT_EQ(a->send(make_frame(0x2, {})), BusStatus::Ok);
+    while (b->receive(rx, 0) == BusStatus::Ok) {
+    }
+    ::usleep(2000);
+  }
+  EXPECT_EQ(a->rescans(), before);
+  // A socket that appears without touching .members is seen at the next check all the same.
+  const int raw = raw_socket_at(a->bus_directory() + "/4242-0-00000000.sock");
+  ASSERT_GE(raw, 0);
+  ::usleep(2 * kUnixBusMembershipCheckNs / 1000);
+  const auto f = make_frame(0x3, {3});
+  ASSERT_EQ(a->send(f), BusStatus::Ok);
+  EXPECT_GT(a->rescans(), before);
+  unsigned char buf[64];
+  EXPECT_EQ(::recv(raw, buf, sizeof buf, MSG_DONTWAIT), 16);
+  ::close(raw);
+}
+
 TEST(UnixBus, ANodeThatLeavesIsRemovedAndItsSocketFileDeleted) {
   test::TempBusDir d;
   auto a = open_unix(d, "leave");
