@@ -62,7 +62,8 @@ void LineWriter::close() {
 }
 
 void CandumpLineLog::log(int64_t realtime_ns, const ::can_frame& f) {
-  line_ = can::format_candump_line(realtime_ns, channel_, f);
+  line_.clear();
+  can::append_candump_line(line_, realtime_ns, channel_, f);
   line_.push_back('\n');
   out_.append(line_);
 }

@@ -32,6 +32,11 @@ void put_hex(std::string& s, uint32_t v, int digits) {
 std::string format_candump_line(int64_t timestamp_ns, std::string_view channel, const ::can_frame& f) {
   std::string s;
   s.reserve(64);
+  append_candump_line(s, timestamp_ns, channel, f);
+  return s;
+}
+
+void append_candump_line(std::string& s, int64_t timestamp_ns, std::string_view channel, const ::can_frame& f) {
   const int64_t ts = timestamp_ns < 0 ? 0 : timestamp_ns;
   char tbuf[40];
   std::snprintf(tbuf, sizeof tbuf, "(%010lld.%06lld) ", static_cast<long long>(ts / 1'000'000'000),
@@ -51,14 +56,13 @@ std::string format_candump_line(int64_t timestamp_ns, std::string_view channel, 
   if ((f.can_id & CAN_RTR_FLAG) && !(f.can_id & CAN_ERR_FLAG)) {
     s.push_back('R');
     if (dlc > 0) s.push_back(kHex[dlc]);
-    return s;
+    return;
   }
   for (unsigned i = 0; i < dlc; ++i) put_hex(s, f.data[i], 2);
   if (dlc == CAN_MAX_DLEN && f.len8_dlc > CAN_MAX_DLEN && f.len8_dlc <= CAN_MAX_RAW_DLC) {
     s.push_back('_');
     s.push_back(kHex[f.len8_dlc]);
   }
-  return s;
 }
 
 bool parse_candump_line(std::string_view line, CandumpEntry& out, std::string& error) {
@@ -329,7 +333,7 @@ void CandumpWriter::write(int64_t timestamp_ns, std::string_view channel, const 
     return;
   }
   try {
-    buf_ += format_candump_line(timestamp_ns, channel, f);
+    append_candump_line(buf_, timestamp_ns, channel, f);
     buf_.push_back('\n');
     ++lines_;
   } catch (...) {

@@ -38,6 +38,9 @@ struct CandumpParseError {
 
 // One log line (no newline) for a frame. Negative timestamps are written as 0.
 std::string format_candump_line(int64_t timestamp_ns, std::string_view channel, const ::can_frame& f);
+// The same line appended to out (no allocation while out has room for it: about 40 bytes plus
+// the channel name).
+void append_candump_line(std::string& out, int64_t timestamp_ns, std::string_view channel, const ::can_frame& f);
 // Parses one line (trailing "\r\n" allowed). false + reason on any malformed input.
 bool parse_candump_line(std::string_view line, CandumpEntry& out, std::string& error);
 

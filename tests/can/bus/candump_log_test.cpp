@@ -47,6 +47,20 @@ TEST(CandumpFormat, SmallAndNegativeTimestampsArePadded) {
   EXPECT_EQ(format_candump_line(-5, "vcan0", make_frame(0x1, {1})), "(0000000000.000000) vcan0 001#01");
 }
 
+TEST(CandumpFormat, AppendingAddsTheSameLineAndReusesTheBuffer) {
+  std::string out = "x";
+  const auto f = make_frame(0x123, {0xDE, 0xAD, 0xBE, 0xEF});
+  append_candump_line(out, kTs, "vcan0", f);
+  EXPECT_EQ(out, "x" + format_candump_line(kTs, "vcan0", f));
+  out.reserve(256);
+  const char* buffer = out.data();
+  out.clear();
+  for (int i = 0; i < 3; ++i) append_candump_line(out, kTs, "vcan0", f);
+  EXPECT_EQ(out.data(), buffer);  // no new buffer while it has room
+  EXPECT_EQ(out, format_candump_line(kTs, "vcan0", f) + format_candump_line(kTs, "vcan0", f) +
+                     format_candump_line(kTs, "vcan0", f));
+}
+
 TEST(CandumpParse, ReadsWhatCandumpWrites) {
   CandumpEntry e;
   std::string err;
