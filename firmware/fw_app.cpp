@@ -1,6 +1,7 @@
 #include "firmware/fw_app.hpp"
 
 #include <signal.h>
+#include <sys/prctl.h>
 #include <sys/stat.h>
 
 #include <CLI/CLI.hpp>
@@ -693,6 +694,9 @@ int run_fw(const FwOptions& o, const std::atomic<bool>& stop) {
     pin.cpu = o.cpu;
     if (const RealtimeResult pr = tether::apply_realtime(pin); !pr.warning.empty()) log->warn("--cpu: {}", pr.warning);
   }
+  // Real time, also without --rt: the loop thread's sleeps end on time, not up to the default
+  // 50 us timer slack late (unprivileged, this thread only; --rt sets it too).
+  if (!o.lockstep) prctl(PR_SET_TIMERSLACK, 1UL, 0UL, 0UL, 0UL);
   r->heartbeat(start_ns);
   if (o.lockstep) {
     r->run_lockstep();
