@@ -12,7 +12,10 @@
 #     SCHED_OTHER unpinned, and with --rt / -p 80 pinned to the same CPU (the plant then --rt at
 #     70 on CPU B, below the controller). Goal: p99 within 1.5x of cyclictest's, 0 slips
 #     (medians over the rounds).
-# Blocks are interleaved (baseline, rig, baseline, rig) so that both see the same machine load.
+# Blocks are interleaved (baseline, rig, baseline, rig) so that both see the same machine load;
+# the 1-minute load average is sampled before every block and printed beside every figure (a
+# shared machine's numbers mean little without it). Ends with the README's table in one go and
+# the script's run time (about 4 minutes with the defaults).
 #
 #   scripts/bench-rig.sh [--build-dir DIR] [--rounds N] [--jitter-s S] [--cpus A,B]
 #                        [--lockstep-cpus A,B] [--json]
@@ -32,11 +35,12 @@ while [[ $# -gt 0 ]]; do
     --cpus) CPUS=$2; shift 2 ;;
     --lockstep-cpus) LCPUS=$2; shift 2 ;;
     --json) JSON=1; shift ;;
-    -h|--help) sed -n '2,23p' "$0" | sed 's/^# \{0,1\}//'; exit 0 ;;
+    -h|--help) sed -n '2,26p' "$0" | sed 's/^# \{0,1\}//'; exit 0 ;;
     *) echo "bench-rig: error: unknown option '$1'" >&2; exit 2 ;;
   esac
 done
 [[ $ROUNDS =~ ^[1-9][0-9]*$ ]] || { echo "bench-rig: error: --rounds must be a positive integer" >&2; exit 2; }
+(( ROUNDS >= 3 )) || { echo "bench-rig: error: --rounds must be >= 3 (the table gives medians)" >&2; exit 2; }
 [[ $JITTER_S =~ ^[1-9][0-9]*$ ]] || { echo "bench-rig: error: --jitter-s must be a positive integer" >&2; exit 2; }
 if [[ -z $LCPUS ]]; then
   if [[ $(nproc) -ge 2 ]]; then LCPUS=0,1; else LCPUS=0,0; fi
@@ -57,6 +61,8 @@ PIDS=()
 cleanup() { for p in "${PIDS[@]}"; do kill -TERM "$p" 2>/dev/null || true; done; rm -rf "$TMP"; }
 trap cleanup EXIT
 LOAD_START=$(cut -d' ' -f1-3 /proc/loadavg)
+load1() { cut -d' ' -f1 /proc/loadavg; }
+declare -A LOADS  # figure -> the 1-minute load averages sampled before its blocks
 
 # ---- 1. lockstep throughput ------------------------------------------------------------
 # The rig as a real-time rig runs it: --rt (tether-fw SCHED_FIFO 80, tether-plant 70), tether-fw
@@ -87,6 +93,7 @@ PP_FIFO=(chrt -f 75)
 chrt -f 75 true 2>/dev/null || { PP_FIFO=(); echo "bench-rig: warning: chrt -f not permitted: the pinned ping-pong runs SCHED_OTHER" >&2; }
 pp_rates=() ls_rates=() lsrec_rates=() ppu_rates=() lsu_rates=()
 for r in $(seq "$ROUNDS"); do
+  LOADS[ls]+="$(load1) "
   pp_rates+=("$("${PP_FIFO[@]}" "$PP" "unix:pp-$$-$r" 50000 "$LCPU_FW" "$LCPU_PLANT" | pp_rate)")
   read -r rate steps wall final < <(lockstep_run "ls$r" 0 1)
   [[ $steps == 90000 ]] || { echo "bench-rig: error: lockstep run made $steps steps, not 90000" >&2; exit 1; }
@@ -94,6 +101,7 @@ for r in $(seq "$ROUNDS"); do
   read -r rate steps wall final < <(lockstep_run "lsrec$r" 1 1)
   [[ $steps == 90000 ]] || { echo "bench-rig: error: recording lockstep run made $steps steps, not 90000" >&2; exit 1; }
   lsrec_rates+=("$rate")
+  LOADS[lsu]+="$(load1) "
   ppu_rates+=("$("$PP" "unix:ppu-$$-$r" 50000 | pp_rate)")
   read -r rate steps wall final < <(lockstep_run "lsu$r" 0 0)
   [[ $steps == 90000 ]] || { echo "bench-rig: error: unpinned lockstep run made $steps steps, not 90000" >&2; exit 1; }
@@ -146,8 +154,10 @@ declare -A J
 for hz in 100 1000; do
   iv=$((1000000 / hz)) loops=$((JITTER_S * hz))
   for r in $(seq "$ROUNDS"); do
+    LOADS[o-$hz]+="$(load1) "
     J[cyc-$hz-$r]=$(cyclic "$iv" "$loops")
     J[fw-$hz-$r]=$(fw_jitter "$hz" "j$hz-$r" 0)
+    LOADS[f-$hz]+="$(load1) "
     J[cycrt-$hz-$r]=$(cyclic "$iv" "$loops" -p 80 -a "$CPU_FW")
     J[fwrt-$hz-$r]=$(fw_jitter "$hz" "jrt$hz-$r" 1)
   done
@@ -188,19 +198,21 @@ verdict() {  # $1 = median ratio, $2 = goal ratio (<=), $3 = median slips (or "-
   awk -v r="$1" -v g="$2" -v s="$3" 'BEGIN{ok = (r <= g) && (s == "-" || s == 0); print ok ? "met" : "NOT met"}'
 }
 echo
-echo "| figure | baseline (same run) | tether-fw now | goal | result |"
-echo "| --- | --- | --- | --- | --- |"
-echo "| lockstep, unix bus, 90,000 steps, --rt pinned | raw ping-pong ${PPM} round trips/s (pinned, FIFO) | ${LSM} steps/s = ${LSR}× (with CSV + bus log ${LSRR}×) | ≥ 0.65× | $(awk -v r="$LSR" 'BEGIN{print (r >= 0.65) ? "met" : "NOT met"}') |"
-echo "| lockstep, unix bus, 90,000 steps, unpinned SCHED_OTHER | raw ping-pong ${PPUM} round trips/s (unpinned) | ${LSUM} steps/s = ${LSUR}× | ≥ 0.65× | $(awk -v r="$LSUR" 'BEGIN{print (r >= 0.65) ? "met" : "NOT met"}') |"
+echo "| figure | load (1 min) | baseline (same run) | tether-fw now | goal | result |"
+echo "| --- | --- | --- | --- | --- | --- |"
+echo "| lockstep, unix bus, 90,000 steps, --rt, fw on CPU $LCPU_FW, plant on CPU $LCPU_PLANT | $(minmax ${LOADS[ls]}) | raw ping-pong ${PPM} round trips/s (same pinning, FIFO) | ${LSM} steps/s = ${LSR}× (with CSV + bus log ${LSRR}×) | ≥ 0.65× | $(awk -v r="$LSR" 'BEGIN{print (r >= 0.65) ? "met" : "NOT met"}') |"
+echo "| lockstep, unix bus, 90,000 steps, unpinned SCHED_OTHER | $(minmax ${LOADS[lsu]}) | raw ping-pong ${PPUM} round trips/s (unpinned) | ${LSUM} steps/s = ${LSUR}× | ≥ 0.65× | $(awk -v r="$LSUR" 'BEGIN{print (r >= 0.65) ? "met" : "NOT met"}') |"
 row() {  # $1 = key, $2 = label
   local k=$1 mr ms
   mr=$(median ${RAT[$k]}) ms=$(median ${SLIP[$k]})
-  echo "| $2 | cyclictest $(minmax ${C99[$k]}) µs, $(minmax ${CLATE[$k]}) wake-ups ≥ 1 period late | $(minmax ${F99[$k]}) µs ($(minmax ${RAT[$k]})×, median ${mr}×), $(minmax ${SLIP[$k]}) slips in ${JITTER_S} s | ≤ 1.5×, 0 slips | $(verdict "$mr" 1.5 "$ms") |"
+  echo "| $2 | $(minmax ${LOADS[$k]}) | cyclictest $(minmax ${C99[$k]}) µs, $(minmax ${CLATE[$k]}) wake-ups ≥ 1 period late | $(minmax ${F99[$k]}) µs ($(minmax ${RAT[$k]})×, median ${mr}×), $(minmax ${SLIP[$k]}) slips in ${JITTER_S} s | ≤ 1.5×, 0 slips | $(verdict "$mr" 1.5 "$ms") |"
 }
-row f-1000 "wake-up p99, 1 kHz, SCHED_FIFO 80"
+row f-1000 "wake-up p99, 1 kHz, SCHED_FIFO 80 (fw on CPU $CPU_FW above the plant at 70 on CPU $CPU_PLANT)"
 row o-1000 "wake-up p99, 1 kHz, SCHED_OTHER"
-row f-100 "wake-up p99, 100 Hz, SCHED_FIFO 80"
+row f-100 "wake-up p99, 100 Hz, SCHED_FIFO 80 (same placement)"
 row o-100 "wake-up p99, 100 Hz, SCHED_OTHER"
+echo
+echo "bench-rig: $ROUNDS rounds in ${SECONDS} s; re-run: scripts/bench-rig.sh --build-dir $BUILD_DIR --rounds $ROUNDS --jitter-s $JITTER_S --cpus $CPUS --lockstep-cpus $LCPUS"
 if [[ $JSON == 1 ]]; then
   printf '{"pingpong_round_trips_per_s":%s,"lockstep_steps_per_s":%s,"lockstep_recording_steps_per_s":%s,"lockstep_ratio":%s,"lockstep_recording_ratio":%s,"pingpong_unpinned_round_trips_per_s":%s,"lockstep_unpinned_steps_per_s":%s}\n' \
     "$PPM" "$LSM" "$LSRM" "$LSR" "$LSRR" "$PPUM" "$LSUM"
