@@ -87,6 +87,7 @@ struct BusCounters {
   uint64_t tx_peer_dropped = 0;      // unix: a frame not delivered to one peer (its queue full)
   uint64_t peers_pruned = 0;         // unix: dead members' socket files this node removed
   uint64_t rx_malformed = 0;         // received datagrams that are not a valid 16-byte can_frame
+                                     // or batch datagram, and invalid entries of a batch (unix)
   uint64_t rx_filtered = 0;          // frames discarded by the identifier filters (unix, mem;
                                      // SocketCAN filters in the kernel, uncounted)
   uint64_t rx_foreign_uid = 0;       // unix: datagrams dropped, sender uid not allowed (or unknown)
