@@ -19,40 +19,16 @@
 #include <thread>
 #include <vector>
 
-#include "tests/can/bus/test_util.hpp"
+#include "tests/can/bus/unix_test_util.hpp"
 
 namespace tether::can {
 namespace {
 
 using test::make_frame;
 
-std::unique_ptr<UnixBus> open_unix(const test::TempBusDir& d, std::string_view name) {
-  auto r = open_unix_bus(name, UnixBusOptions{d.path});
-  EXPECT_TRUE(r.bus) << r.error;
-  return std::unique_ptr<UnixBus>(static_cast<UnixBus*>(r.bus.release()));
-}
-
-int raw_socket_at(const std::string& path) {
-  const int fd = ::socket(AF_UNIX, SOCK_DGRAM | SOCK_CLOEXEC, 0);
-  sockaddr_un a{};
-  a.sun_family = AF_UNIX;
-  std::strncpy(a.sun_path, path.c_str(), sizeof a.sun_path - 1);
-  if (fd >= 0 && ::bind(fd, reinterpret_cast<sockaddr*>(&a), sizeof a) != 0) {
-    ::close(fd);
-    return -1;
-  }
-  return fd;
-}
-
-bool raw_send_to(const std::string& path, const void* p, std::size_t n) {
-  const int fd = ::socket(AF_UNIX, SOCK_DGRAM | SOCK_CLOEXEC, 0);
-  sockaddr_un a{};
-  a.sun_family = AF_UNIX;
-  std::strncpy(a.sun_path, path.c_str(), sizeof a.sun_path - 1);
-  const bool ok = ::sendto(fd, p, n, 0, reinterpret_cast<sockaddr*>(&a), sizeof a) == static_cast<ssize_t>(n);
-  ::close(fd);
-  return ok;
-}
+using test::open_unix;
+using test::raw_send_to;
+using test::raw_socket_at;
 
 TEST(UnixBus, NodesReceiveEachOthersFramesNotTheirOwn) {
   test::TempBusDir d;
@@ -153,6 +129,33 @@ TEST(UnixBus, ANodeThatJoinsLaterGetsTheNextFrame) {
   ASSERT_EQ(b->receive(rx, 1'000'000'000), BusStatus::Ok);
   EXPECT_EQ(rx.frame.can_id, 0x2u);
   EXPECT_EQ(a->peer_count(), 1u);
+}
+
+TEST(UnixBus, TheSendPathRescansTheFolderOnlyWhenItChanged) {
+  test::TempBusDir d;
+  auto a = open_unix(d, "quiet"), b = open_unix(d, "quiet");
+  ASSERT_TRUE(a->watches_folder()) << "inotify not available (fs.inotify.max_user_instances?)";
+  ASSERT_EQ(a->send(make_frame(0x1, {})), BusStatus::Ok);
+  const uint64_t before = a->rescans();
+  RxFrame rx{};
+  const int64_t t0 = test::monotonic_ns();
+  while (test::monotonic_ns() - t0 < 1'200'000'000) {  // longer than the old once-a-second rescan
+    ASSERT_EQ(a->send(make_frame(0x2, {})), BusStatus::Ok);
+    while (b->receive(rx, 0) == BusStatus::Ok) {
+    }
+    ::usleep(2000);
+  }
+  EXPECT_EQ(a->rescans(), before);
+  // A socket that appears without touching .members is seen at the next check all the same.
+  const int raw = raw_socket_at(a->bus_directory() + "/4242-0-00000000.sock");
+  ASSERT_GE(raw, 0);
+  ::usleep(2 * kUnixBusMembershipCheckNs / 1000);
+  const auto f = make_frame(0x3, {3});
+  ASSERT_EQ(a->send(f), BusStatus::Ok);
+  EXPECT_GT(a->rescans(), before);
+  unsigned char buf[64];
+  EXPECT_EQ(::recv(raw, buf, sizeof buf, MSG_DONTWAIT), 16);
+  ::close(raw);
 }
 
 TEST(UnixBus, ANodeThatLeavesIsRemovedAndItsSocketFileDeleted) {
