@@ -1,8 +1,11 @@
 #!/usr/bin/env bash
 # Builds every libFuzzer target (fuzz/fuzz_*.cpp) with clang and runs each for a bounded time.
-#   scripts/fuzz.sh [--seconds N] [--build-dir DIR] [--jobs J]
+#   scripts/fuzz.sh [--seconds N] [--build-dir DIR] [--jobs J] [--reuse]
 # Defaults: 10 s per target, build-fuzz/ in the repository, -j2. Configures the whole project with
 # CC=clang CXX=clang++ -DTETHER_FUZZ=ON -DTETHER_BENCH=OFF but builds only the fuzz targets.
+# --reuse: DIR is already configured with clang and -DTETHER_FUZZ=ON (scripts/test.sh's build-asan/,
+# which is also the ASan/UBSan suite's build): no reconfiguration, only the fuzz targets are brought
+# up to date in it.
 # Corpora: fuzz/corpus/<target>/ (committed seeds, read only) + DIR/fuzz-corpus/<target>/ (grows).
 # Prints one line per target (execs, coverage); exits 1 on any crash, leak, timeout or build error,
 # naming the reproducer in DIR/fuzz-artifacts/.
@@ -12,21 +15,30 @@ seconds=10
 jobs=2
 repo="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 build="$repo/build-fuzz"
+reuse=0
 while [[ $# -gt 0 ]]; do
   case "$1" in
     --seconds) seconds="${2:?--seconds needs a value}"; shift 2 ;;
     --build-dir) build="$(realpath -m "${2:?--build-dir needs a value}")"; shift 2 ;;
     --jobs) jobs="${2:?--jobs needs a value}"; shift 2 ;;
-    -h|--help) sed -n '2,9p' "$0"; exit 0 ;;
+    --reuse) reuse=1; shift ;;
+    -h|--help) sed -n '2,12p' "$0"; exit 0 ;;
     *) echo "fuzz.sh: unknown argument '$1' (see --help)" >&2; exit 2 ;;
   esac
 done
 [[ "$seconds" =~ ^[0-9]+$ && "$seconds" -gt 0 ]] || { echo "fuzz.sh: --seconds must be a positive integer" >&2; exit 2; }
 command -v clang++ >/dev/null || { echo "fuzz.sh: clang++ not found (scripts/setup.sh installs clang)" >&2; exit 1; }
 
-CC=clang CXX=clang++ cmake -S "$repo" -B "$build" -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo \
-  -DTETHER_FUZZ=ON -DTETHER_BENCH=OFF -DTETHER_SANITIZE=OFF >"$build.configure.log" 2>&1 || {
-  echo "fuzz.sh: configure failed, see $build.configure.log" >&2; tail -20 "$build.configure.log" >&2; exit 1; }
+if ((reuse)); then
+  grep -q '^TETHER_FUZZ:BOOL=ON$' "$build/CMakeCache.txt" 2>/dev/null || {
+    echo "fuzz.sh: --reuse: $build is not a build configured with -DTETHER_FUZZ=ON" >&2; exit 1; }
+  grep -q '^CMAKE_CXX_COMPILER:.*clang' "$build/CMakeCache.txt" || {
+    echo "fuzz.sh: --reuse: $build is not a clang build" >&2; exit 1; }
+else
+  CC=clang CXX=clang++ cmake -S "$repo" -B "$build" -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo \
+    -DTETHER_FUZZ=ON -DTETHER_BENCH=OFF -DTETHER_SANITIZE=OFF >"$build.configure.log" 2>&1 || {
+    echo "fuzz.sh: configure failed, see $build.configure.log" >&2; tail -20 "$build.configure.log" >&2; exit 1; }
+fi
 
 mapfile -t targets < <(grep -v '^$' "$build/fuzz_targets.txt" 2>/dev/null || true)
 if [[ ${#targets[@]} -eq 0 ]]; then

@@ -6,12 +6,13 @@
 #   2b. the full fault campaign on the unix bus (scripts/fault-campaign.sh --mode both: every
 #      fault in lockstep, the wall-clock ones once in real time at x1800), alone on the machine;
 #      its vcan-only scenarios are a vcan-labelled test (fault_campaign_vcan) of stage 2;
-#   3. the whole suite again under AddressSanitizer + UndefinedBehaviorSanitizer (build-asan/),
+#   3. the whole suite again under AddressSanitizer + UndefinedBehaviorSanitizer (build-asan/, clang),
 #      except the VM-booting script tests (label vm) and the wall-clock rig scenarios (label
 #      realtime), which check timing and run in stage 1; the lockstep scenarios cover the same code;
+#      the same build also holds the libFuzzer targets of stage 4 (one clang build serves both);
 #   3b. the threaded parts (telemetry ring and writer thread, the plant's line writer, the state-file
 #      writer, asynchronous logging inside tether-fw's run) under ThreadSanitizer (build-tsan/);
-#   4. libFuzzer targets, built with clang, each run for a bounded time (scripts/fuzz.sh).
+#   4. libFuzzer targets, built in stage 3's build-asan/, each run for a bounded time (scripts/fuzz.sh --reuse).
 #   The Slurm test (label slurm: a single-node cluster started by the test, a 4-task tether-mc
 #   job array and its merge; tests/mc/slurm_array_test.sh) runs in stage 1 and again in stage 3
 #   with the sanitized tether-mc; stages never overlap, so its fixed ports are free.
@@ -67,9 +68,9 @@ else
     --out "$ROOT/build/fault-campaign" || campaign_rc=$?
   [[ -s $RESULTS/fault-campaign.xml ]] || { echo "test.sh: the fault campaign wrote no results (exit $campaign_rc)"; exit 1; }
 
-  section "sanitizer build (ASan + UBSan)"
-  cmake -S . -B build-asan -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo -DTETHER_SANITIZE=ON \
-    -DTETHER_BENCH=OFF >/dev/null
+  section "sanitizer build (ASan + UBSan, clang; also the fuzz targets)"
+  CC=clang CXX=clang++ cmake -S . -B build-asan -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo \
+    -DTETHER_SANITIZE=ON -DTETHER_FUZZ=ON -DTETHER_BENCH=OFF >/dev/null
   cmake --build build-asan -j"$JOBS"
   ASAN_OPTIONS=detect_leaks=1:abort_on_error=1 UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 \
     ctest --test-dir build-asan -LE 'vcan|vm|realtime' -j"$JOBS" --output-on-failure --output-junit "$RESULTS/asan.xml"
@@ -83,7 +84,7 @@ else
     --output-on-failure --output-junit "$RESULTS/tsan.xml"
 
   section "fuzzing (${FUZZ_SECONDS}s per target)"
-  scripts/fuzz.sh --seconds "$FUZZ_SECONDS"
+  scripts/fuzz.sh --seconds "$FUZZ_SECONDS" --build-dir build-asan --reuse --jobs "$JOBS"
 fi
 
 section "summary"

@@ -364,6 +364,7 @@ int run_equilibria(const EquilibriaCmd& cmd, std::ostream& out) {
     j["res_total_ohm"] = jnum(res_total);
     j["res_i_ohm"] = jnum(ph.derived().res_i_ohm);
     j["equilibria"] = list;
+    j["physics"] = truth_effects(p);
     j["eq12"] = Json{{"critical_res_ohm", jnum(ap.critical_res_ohm)},
                      {"above_critical", ap.above_critical},
                      {"cos_branch_deg", cos_branch},
@@ -373,7 +374,15 @@ int run_equilibria(const EquilibriaCmd& cmd, std::ostream& out) {
   }
   out << "Res_u = " << num(res_u) << " Ohm, Res = Res_u + Res_i = " << fixed(res_total, 3)
       << " Ohm (critical resistance " << fixed(ap.critical_res_ohm, 3) << " Ohm)\n";
-  out << "equilibria of Eq. 11 (circular orbit):\n";
+  const auto effects = truth_effects(p);
+  if (effects.empty()) {
+    out << "equilibria of Eq. 11 (circular orbit):\n";
+  } else {
+    std::string names;
+    for (const std::string& e : effects) names += (names.empty() ? "" : ", ") + e;
+    out << "equilibria of Eq. 11 (circular orbit) for the truth plant, whose electrodynamic terms the "
+           "effects on scale (" << names << "); the critical resistance above is that of the scaled terms:\n";
+  }
   for (const auto& e : eqs) {
     out << format("  theta2 = %9.3f deg  %-8s  eigenvalues %+.3e %+.3ei, %+.3e %+.3ei%s\n",
                   rad_to_deg(e.theta_rad), stability_name(e.stability),

@@ -4,9 +4,11 @@ detected, detection latency (cycles, sim s), mode entered, max and final angle e
 telemetry rows lost.
 
     scripts/fault-campaign.sh [--mode lockstep|realtime|both] [--json] [--only a,b,...] [--quick]
-                              [--out DIR] [--vcan] [--junit FILE]
+                              [--out DIR] [--vcan] [--junit FILE] [--jobs N]
 
-Exit status: 0 when every scenario meets its expectation, 1 otherwise, 2 on bad arguments.
+--jobs N runs up to N scenarios of a mode at once (each its own gateway, plant, controller, bus
+folder and control socket), after that mode's fault-free baseline, which the others are measured
+against; the table keeps the scenario order. Exit status: 0 when every scenario meets its expectation, 1 otherwise, 2 on bad arguments.
 The maneuver is the paper's Fig. 6 (-82.82 -> -14.08 deg, zeta 1, wn 1.7e-4) at 10 s control
 steps; faults start at t = 10000 s and are cleared at 13000 s (see docs/faults.md). Missing
 binaries are built in build/ first (rig.bins).
@@ -17,6 +19,7 @@ at T_INJ and cleared at T_CLR), `rules` (gateway impairment rules), or `action` 
 script run once simulation time reaches T_INJ; the injection time is the sim_time_s of the
 JSON line the script prints, see rig.faultline).
 """
+import argparse
 import atexit
 import json
 import math
@@ -27,7 +30,9 @@ import signal
 import subprocess
 import sys
 import tempfile
+import threading
 import time
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 
 from . import bins, faultline, junit
@@ -335,7 +340,7 @@ class Rig:
     def wait_sim(self, sock, t, deadline, dead=lambda: None):
         """Waits until the gateway's clock reaches t: that time, or None at the deadline or as
         soon as dead() names a rig process that exited (a run that never started)."""
-        while time.monotonic() < deadline:
+        while time.monotonic() < deadline and not _STOP.is_set():
             if dead():
                 return None
             s = self.gw_stats(sock)
@@ -472,6 +477,7 @@ def capture_command(s, d, env, key):
 
 
 _BUS_DIRS = []
+_STOP = threading.Event()   # set on Ctrl-C/SIGTERM: scenarios running in worker threads wind down
 
 
 def _remove_bus_dirs():
@@ -554,7 +560,7 @@ def run(rig, s, mode, base):
         # the clearing frames itself (straight onto the plant's bus) and says so.
         clear_frames = [a.split()[2] for a in at if float(a.split()[0]) >= T_CLR]
         last_t, since, cleared_at = None, time.monotonic(), None
-        while L.alive("fw") and time.monotonic() < limit:
+        while L.alive("fw") and time.monotonic() < limit and not _STOP.is_set():
             time.sleep(0.05)
             if not clear_frames and not cleared_at:
                 continue
@@ -837,7 +843,19 @@ def parse_args(argv):
                     help="also run the vcan-only scenarios (ip link down/up, cangw bit flips) inside "
                          "scripts/vcan-vm.sh (or natively where vcan0 exists)")
     ap.add_argument("--junit", metavar="FILE", help="also write JUnit XML to FILE (one test case per scenario)")
+    ap.add_argument("--jobs", type=_positive_int, default=1, metavar="N",
+                    help="run up to N scenarios of a mode at once, after its baseline (default 1)")
     return ap.parse_args(argv)
+
+
+def _positive_int(v):
+    try:
+        n = int(v)
+    except ValueError:
+        n = 0
+    if not 1 <= n <= 16:
+        raise argparse.ArgumentTypeError(f"must be an integer from 1 to 16, got '{v}'")
+    return n
 
 
 def main(argv=None):
@@ -874,22 +892,44 @@ def main(argv=None):
     terminate_on_sigterm()
     results = []
     base = {}
-    for mode in modes:
-        for s in sc:
-            if mode not in s.modes:
-                continue
-            try:
-                r = run(rig, s, mode, base.get(mode))
-            except KeyboardInterrupt:
-                print(f"{PROGRAM}: interrupted; every rig process stopped", file=sys.stderr)
-                return 130
-            except Exception as e:   # a campaign bug or a missing binary: the scenario fails, the rest runs
-                r = error_row(s.name, mode, e)
-            if s.name in BASELINES:
+
+    def one(s, mode):
+        try:
+            return run(rig, s, mode, base.get(mode))
+        except KeyboardInterrupt:
+            raise
+        except Exception as e:   # a campaign bug or a missing binary: the scenario fails, the rest runs
+            return error_row(s.name, mode, e)
+
+    def emit(r):
+        results.append(r)
+        print(json.dumps(r) if opt.json else table_row(r), flush=True)
+
+    try:
+        for mode in modes:
+            todo = [s for s in sc if mode in s.modes]
+            for s in [s for s in todo if s.name in BASELINES]:   # first: the others need its path
+                emit(one(s, mode))
                 d = os.path.join(out, mode, s.name)
                 base[mode] = {float(x["t_s"]): float(x["theta_deg"]) for x in read_csv(os.path.join(d, "plant.csv"))}
-            results.append(r)
-            print(json.dumps(r) if opt.json else table_row(r), flush=True)
+            rest = [s for s in todo if s.name not in BASELINES]
+            if opt.jobs == 1:
+                for s in rest:
+                    emit(one(s, mode))
+                continue
+            with ThreadPoolExecutor(max_workers=opt.jobs) as ex:
+                futures = [ex.submit(one, s, mode) for s in rest]
+                try:
+                    for f in futures:
+                        emit(f.result())
+                except KeyboardInterrupt:
+                    _STOP.set()
+                    ex.shutdown(wait=True, cancel_futures=True)
+                    raise
+    except KeyboardInterrupt:
+        _STOP.set()
+        print(f"{PROGRAM}: interrupted; every rig process stopped", file=sys.stderr)
+        return 130
     if vm_cmd:
         os.makedirs(out, exist_ok=True)
         vm = subprocess.run(vm_cmd, capture_output=True, text=True)

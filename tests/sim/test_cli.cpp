@@ -289,6 +289,24 @@ TEST(CliEquilibria, At545OhmHasThePapersTwoStableRoots) {
   }
 }
 
+TEST(CliEquilibria, WithATruthEffectOnSaysSoAndMovesTheRoots) {
+  const Value paper = run_json({"equilibria", "--res-u", "545.8", "--json"});
+  EXPECT_TRUE(paper.at("physics").empty());
+  const Value j = run_json({"equilibria", "--res-u", "545.8", "--json", "--set", "field.corotating_plasma=1"});
+  ASSERT_EQ(j.at("physics").size(), 1U);
+  EXPECT_EQ(j.at("physics")[0].get<std::string>(), "corotating_plasma");
+  // weaker electrodynamic terms: the stable root near -14 deg moves towards the vertical
+  const Value* e = find_equilibrium(j, -14.07, 2.0);
+  ASSERT_NE(e, nullptr);
+  EXPECT_GT(e->at("theta_deg").get<double>(), -14.07 + 0.1);
+  const SimRun t = run_sim({"equilibria", "--res-u", "545.8", "--set", "field.corotating_plasma=1"});
+  EXPECT_EQ(t.rc, 0) << t.err;
+  EXPECT_NE(t.out.find("for the truth plant"), std::string::npos) << t.out;
+  EXPECT_NE(t.out.find("corotating_plasma"), std::string::npos) << t.out;
+  const SimRun q = run_sim({"equilibria", "--res-u", "545.8"});
+  EXPECT_NE(q.out.find("equilibria of Eq. 11 (circular orbit):"), std::string::npos) << q.out;
+}
+
 TEST(CliEquilibria, At101OhmNearTheFold) {
   const Value j = run_json({"equilibria", "--res-u", "101.2", "--json"});
   const Value* e = find_equilibrium(j, -82.82, 0.3);  // paper -82.82, independent -82.592

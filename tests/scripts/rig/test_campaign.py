@@ -307,3 +307,41 @@ def test_pacing_holds_simstep_and_its_authenticator_around_the_injection_only():
     assert c.PACE_FROM_S < c.T_INJ < c.PACE_TO_S and f"from_s={c.PACE_FROM_S:g}" in rule and f"to_s={c.PACE_TO_S:g}" in rule
     assert c.pace_rules(rows("sensor-stuck")) == ()
     assert rows("baseline-keys").pace_ms == c.PACE_MS   # the keys baseline shows pacing changes nothing
+
+
+@pytest.mark.parametrize("value", ["0", "17", "two", "-1"])
+def test_jobs_out_of_range_is_a_one_line_error(capsys, value):
+    with pytest.raises(SystemExit) as e:
+        c.parse_args(["--jobs", value])
+    assert e.value.code == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "--jobs" in err[0] and value in err[0]
+
+
+def test_parallel_scenarios_run_after_the_baseline_and_print_in_table_order(tmp_path, monkeypatch, capsys):
+    import threading
+    import time
+    started, lock = [], threading.Lock()
+    names = ["baseline", "sensor-stuck", "flip-sensor"]
+
+    def fake_run(rig, s, mode, base):
+        with lock:
+            started.append((s.name, base is not None))
+        if s.name == "baseline":
+            d = os.path.join(rig.out, mode, s.name)
+            os.makedirs(d)
+            with open(os.path.join(d, "plant.csv"), "w") as f:
+                f.write("t_s,theta_deg\n0,-82.82\n")
+        time.sleep(0.2 if s.name == "sensor-stuck" else 0.0)   # the first one finishes last
+        return {"fault": s.name, "mode": mode, "ok": True}
+
+    monkeypatch.setattr(c, "run", fake_run)
+    monkeypatch.setattr(c.bins, "find_or_build", lambda b, p: {k: "/bin/true" for k in b})
+    monkeypatch.setattr(c, "table_row", lambda r: r["fault"])
+    monkeypatch.setattr(c, "terminate_on_sigterm", lambda: None)
+    rc = c.main(["--mode", "lockstep", "--quick", "--jobs", "2", "--out", str(tmp_path)])
+    assert rc == 0
+    assert started[0] == ("baseline", False)
+    assert sorted(started[1:]) == [("flip-sensor", True), ("sensor-stuck", True)]
+    rows = [line for line in capsys.readouterr().out.splitlines() if line in names]
+    assert rows == names
