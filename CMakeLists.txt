@@ -31,6 +31,11 @@ endif()
 add_library(tether_warnings INTERFACE)
 target_compile_options(tether_warnings INTERFACE
   -Wall -Wextra -Wpedantic -Wconversion -Wshadow -Werror)
+# gcc's -Wconversion leaves sign conversions out in C++, clang's takes them in: the same warning set
+# on both compilers (the sanitizer and fuzz builds are clang, the release build gcc).
+if(CMAKE_CXX_COMPILER_ID MATCHES "Clang")
+  target_compile_options(tether_warnings INTERFACE -Wno-sign-conversion)
+endif()
 # Sources include headers by their path from the repository root: "common/params.hpp".
 target_include_directories(tether_warnings INTERFACE ${PROJECT_SOURCE_DIR})
 

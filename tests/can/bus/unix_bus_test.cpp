@@ -381,7 +381,7 @@ TEST(UnixBusTrust, FoldersAreCreatedPrivate) {
 
 TEST(UnixBusTrust, GroupOrWorldWritableFoldersAreRefused) {
   test::TempBusDir d;
-  for (mode_t m : {0770, 0777, 01777, 0720, 0702}) {
+  for (const mode_t m : {mode_t{0770}, mode_t{0777}, mode_t{01777}, mode_t{0720}, mode_t{0702}}) {
     ASSERT_EQ(::chmod(d.path.c_str(), m), 0);
     expect_refused(open_unix_bus("gw", UnixBusOptions{d.path}), "writable by group or others");
   }
