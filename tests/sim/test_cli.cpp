@@ -621,7 +621,7 @@ TEST(CliConfig, RigOnlyParametersAreReportedAsIgnoredNotSilently) {
   EXPECT_EQ(r.err.find('\n'), r.err.size() - 1) << "one line";
   EXPECT_NE(r.err.find("sensor.theta_noise_rad=0.01"), std::string::npos) << r.err;
   EXPECT_NE(r.err.find("controller.period_s=5"), std::string::npos) << r.err;
-  EXPECT_NO_THROW(static_cast<void>(Value::parse(r.out))) << "stdout keeps its JSON";
+  EXPECT_NO_THROW({ EXPECT_TRUE(Value::parse(r.out).is_object()); }) << "stdout keeps its JSON";
   const SimRun m = run_sim({"maneuver", "--from", "-82.82", "--hours", "1", "--set", "controller.zeta=2"});
   EXPECT_TRUE(m.err.empty()) << "modelled parameters give no note: " << m.err;
 }
