@@ -56,6 +56,16 @@ struct FieldParams {
   // corotating with the Earth, v - omega_E x r (kind Integer: 0 off, 1 on).
   uint32_t corotating_plasma = 0;
   double earth_rotation_rad_s = 7.2921150e-5;  // omega_E, sidereal (IERS Conventions 2010)
+  // Truth-plant effect 3 (common/field.hpp): a tilted, optionally offset dipole turning with the
+  // Earth beneath the equatorial orbit (kind Integer: 0 off, 1 on). Tilt and pole longitude
+  // default to IGRF-14's centred dipole at epoch 2025.0; the offset (Earth-fixed) to 0.
+  uint32_t tilted_dipole = 0;
+  double dipole_tilt_deg = 9.210639266265757;        // colatitude of the north geomagnetic pole
+  double dipole_longitude_deg = -72.76282255384733;  // its east longitude, Earth-fixed
+  double greenwich_angle_deg = 0.0;  // Greenwich's inertial longitude at t = 0 (from theta1 = 0)
+  double dipole_offset_x_m = 0.0;    // dipole centre, Earth-fixed: x to Greenwich
+  double dipole_offset_y_m = 0.0;    // y to 90 deg E
+  double dipole_offset_z_m = 0.0;    // z north
 };
 
 struct ActuatorParams {

@@ -18,8 +18,10 @@ double wrap_angle_rad(double a) {
   return w;
 }
 
-Physics::Physics(const Params& p) : p_(p), d_(derive(p)) {
+Physics::Physics(const Params& p) : p_(p), d_(derive(p)), dip_(p.field) {
   circular_ = !(p_.orbit.eccentricity > 0.0);
+  tilt_ = p_.field.tilted_dipole != 0;
+  fast_circle_ = circular_ && !(tilt_ && dip_.offset());
   inertia_ = d_.mass_kg * p_.tether.length_m * p_.tether.length_m / 3.0;
   const double tip = p_.tether.tip_mass_kg;
   if (tip > 0.0) inertia_ += tip * p_.tether.length_m * p_.tether.length_m;
@@ -41,6 +43,12 @@ Physics::Physics(const Params& p) : p_(p), d_(derive(p)) {
   k_force_ = L * L * L / (2.0 * inertia_);
   circ_ = OrbitState{a, 0.0, 0.0, 0.0, mean_motion_, 0.0, d_.field_T};
   circ_inv_r_ = 1.0 / a;
+  if (tilt_) {  // effect 3: B_n = B cos(tilt) for the centred dipole (common/field.hpp)
+    circ_.field_T = dip_.normal_T(0.0, 0.0, a);
+    const double c2 = dip_.cos_tilt() * dip_.cos_tilt();
+    ed_rate_scale_ *= c2;
+    ed_rest_scale_ *= c2;
+  }
 }
 
 Physics model_physics(const Params& p) { return Physics(model_params(p)); }
@@ -51,6 +59,13 @@ std::vector<std::string> truth_effects(const Params& p) {
   std::vector<std::string> out;
   if (p.orbit.eccentricity > 0.0) out.emplace_back("elliptic_orbit");
   if (p.field.corotating_plasma != 0) out.emplace_back("corotating_plasma");
+  if (p.field.tilted_dipole != 0) {
+    out.emplace_back("tilted_dipole");
+    if (p.field.dipole_offset_x_m != 0.0 || p.field.dipole_offset_y_m != 0.0 ||
+        p.field.dipole_offset_z_m != 0.0) {
+      out.emplace_back("dipole_offset");
+    }
+  }
   if (p.tether.tip_mass_kg > 0.0) out.emplace_back("tip_mass");
   return out;
 }
@@ -58,7 +73,9 @@ std::vector<std::string> truth_effects(const Params& p) {
 OrbitState Physics::orbit(double t_s) const {
   const double a = p_.orbit.radius_m;
   if (circular_) {
-    return OrbitState{a, 0.0, 0.0, mean_motion_ * t_s, mean_motion_, 0.0, d_.field_T};
+    const double th1 = mean_motion_ * t_s;
+    return OrbitState{a,  0.0, 0.0, th1, mean_motion_, 0.0,
+                      tilt_ ? dip_.normal_T(t_s, th1, a) : d_.field_T};
   }
   const double e = p_.orbit.eccentricity;
   const double gm = p_.orbit.gm_m3_s2;
@@ -80,8 +97,9 @@ OrbitState Physics::orbit(double t_s) const {
   const double rdot = gm / h_ * e * std::sin(nu);
   const double rddot = h_ * h_ / (r * r * r) - gm / (r * r);
   const double th1ddot = -2.0 * rdot * th1dot / r;
-  return OrbitState{r,  rdot, rddot, nu + kTwoPi * revolutions, th1dot, th1ddot,
-                    field_k_ / (r * r * r)};
+  const double th1 = nu + kTwoPi * revolutions;
+  return OrbitState{r,  rdot, rddot, th1, th1dot, th1ddot,
+                    tilt_ ? dip_.normal_T(t_s, th1, r) : field_k_ / (r * r * r)};
 }
 
 namespace {
@@ -139,7 +157,7 @@ TetherState Physics::derivatives_conductance(double t_s, const TetherState& x,
                                              double conductance_S) const {
   const double s = std::sin(x.theta_rad);
   const double c = std::cos(x.theta_rad);
-  if (circular_) {  // orbit(t) without theta1, which Eq. 9 does not use
+  if (fast_circle_) {  // orbit(t) without theta1, which Eq. 9 does not use
     return eq9(circ_, circ_inv_r_, s, c, x.rate_rad_s, conductance_S);
   }
   const OrbitState o = orbit(t_s);
@@ -204,7 +222,7 @@ TetherState rk4_step(const Physics& ph, double t_s, const TetherState& x, const 
       c = c_ref = std::cos(th_ref);
     }
     TetherState k;
-    if (ph.circular_) {
+    if (ph.fast_circle_) {
       k = ph.eq9(ph.circ_, ph.circ_inv_r_, s, c, st[1], g);  // Eq. 9
     } else {
       if (t != t_orbit) {  // stages 2 and 3 share t + h/2: one Kepler solve for both

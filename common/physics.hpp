@@ -42,6 +42,17 @@
 //   On a circle at rest the ED terms scale by (1 - omega_E/omega) = 0.9224 for the paper's orbit
 //   (-7.8 %), so an equilibrium at Res holds without it at (Res_u + Res_i)/(1 - omega_E/omega).
 //
+// Effect 3, tilted and offset dipole turning with the Earth (field.tilted_dipole = 1; geometry,
+//   IGRF-14 defaults, sources and what is neglected in common/field.hpp). The in-plane tether's
+//   emf and in-plane torque see only the field's component B_n normal to the orbit plane, so
+//   Eqs. 2-10 hold with B -> B_n(t) = TiltedDipole::normal_T(t, theta1(t), r(t)) (OrbitState::
+//   field_T). Centred dipole: B_n = B cos(tilt), a constant; then ed_rest_scale and
+//   ed_rate_scale carry the factor cos^2(tilt) and Eq. 11 is exact. With an offset B_n varies
+//   around the orbit and over the day; Eq. 11 (equilibria, the plant's initial hold) then uses
+//   the centred dipole's cos^2(tilt), which misses the orbit average of (r/|R - d|)^6 - 1
+//   (second order in |d|/r: about +5 % for IGRF-14's 605 km offset). Tilt 0 and no offset: the
+//   paper's physics bit for bit.
+//
 // Effect 7, tip mass (tether.tip_mass_kg = m_t > 0): a point mass at the free end. With
 //   S1 = int s dm = m_c L/2 + m_t L (= m l_c, l_c = S1 / (m_c + m_t) != L/2) and
 //   S2 = I = int s^2 dm = m_c L^2/3 + m_t L^2, Eq. 9 generalizes to (second-order gravity
@@ -70,6 +81,7 @@
 #include <string>
 #include <vector>
 
+#include "common/field.hpp"
 #include "common/params.hpp"
 
 namespace tether {
@@ -88,7 +100,7 @@ struct ResistorInput {
 struct OrbitState {
   double r_m, r_dot_m_s, r_ddot_m_s2;
   double theta1_rad, theta1_dot_rad_s, theta1_ddot_rad_s2;
-  double field_T;  // B = mu0/4pi M / r^3 at r(t)
+  double field_T;  // B = mu0/4pi M / r^3 at r(t); with effect 3, B_n (common/field.hpp)
 };
 
 struct Electrical {
@@ -133,8 +145,9 @@ class Physics {
   // How the truth effects scale the ED terms of Eq. 10 on the circle (1.0 exactly when off):
   // theta2ddot = -3 w^2 sin cos - (3 B^2 L / (2 m_c Res)) [ ed_rest_scale() w (r cos + L/2)
   //              + ed_rate_scale() L/2 theta2dot ],
-  // ed_rate_scale = I_0 / I (tip mass), ed_rest_scale = (1 - w_p / w) I_0 / I (w_p = omega_E with
-  // the corotating plasma). Eq. 11 and its linearization (common/equilibria.hpp) use them.
+  // ed_rate_scale = c_t^2 I_0 / I (tip mass), ed_rest_scale = c_t^2 (1 - w_p / w) I_0 / I (w_p =
+  // omega_E with the corotating plasma; c_t = cos(tilt) with the tilted dipole, else 1).
+  // Eq. 11 and its linearization (common/equilibria.hpp) use them.
   double ed_rest_scale() const { return ed_rest_scale_; }
   double ed_rate_scale() const { return ed_rate_scale_; }
   // m_c L^2 / 3 (+ m_t L^2 with a tip mass), kg m^2.
@@ -157,6 +170,9 @@ class Physics {
   double g2_;           // 3 S2 / (m_c L^2): 1 for the uniform tether (effect 7)
   double ed_rest_scale_ = 1.0;
   double ed_rate_scale_ = 1.0;
+  TiltedDipole dip_;    // effect 3's field (used when tilt_)
+  bool tilt_ = false;   // field.tilted_dipole: OrbitState::field_T is B_n (common/field.hpp)
+  bool fast_circle_;    // circular and B constant: derivatives skip orbit(t)
   OrbitState circ_;     // the circular orbit (theta1 left at 0: Eq. 9 does not use it)
   double circ_inv_r_;   // 1 / r of the circular orbit
   TetherState eq9(const OrbitState& o, double inv_r, double s, double c, double rate,
@@ -173,7 +189,8 @@ Physics model_physics(const Params& p);
 Physics truth_physics(const Params& p);
 
 // The truth-plant effects switched on in p's truth (orbit, tether, field), in ladder order:
-// "elliptic_orbit" (orbit.eccentricity > 0), "corotating_plasma", "tip_mass". Empty: the paper's
+// "elliptic_orbit" (orbit.eccentricity > 0), "corotating_plasma", "tilted_dipole" (and
+// "dipole_offset" when it has an offset), "tip_mass". Empty: the paper's
 // Eq. 10 physics. The "physics" key of the programs' startup JSON and logs.
 std::vector<std::string> truth_effects(const Params& p);
 

@@ -21,6 +21,7 @@
 #include "common/config.hpp"
 #include "common/control.hpp"
 #include "common/equilibria.hpp"
+#include "common/field.hpp"
 #include "common/json.hpp"
 #include "common/params.hpp"
 #include "common/physics.hpp"
@@ -784,17 +785,33 @@ int run_ladder(const LadderCmd& cmd, std::ostream& out) {
   require_circular(base, "the paper's three maneuvers (equilibria of Eq. 11)");
   const double hours = in_range(*cmd.hours, cmd.hours->value_or(25.0), 0.0, kMaxHours, true, "h");
   const double dt = as_param(*cmd.dt, base.plant.step_s, "plant.step_s");
-  if (hours * kHour_s / dt * 12.0 > kMaxSteps) {
-    usage_error("--hours " + num(hours) + " with --dt " + num(dt) + " is more than " +
-                num(kMaxSteps) + " steps over the ladder's 12 maneuvers");
-  }
   const double tip = as_param(*cmd.tip, 1.0, "tether.tip_mass_kg");
   if (!(tip > 0.0)) usage_error("--tip-mass-kg " + num(tip) + ": the tip_mass rung needs a mass > 0");
   const std::string tip_set = "tether.tip_mass_kg=" + num(tip, 17);
-  const std::vector<Rung> rungs{{"none (the paper's physics)", {}},
-                                {"corotating_plasma", {"field.corotating_plasma=1"}},
-                                {"tip_mass " + num(tip) + " kg", {tip_set}},
-                                {"all of them", {"field.corotating_plasma=1", tip_set}}};
+  // Effect 3: IGRF-14's centred dipole, then with Fraser-Smith's eccentric offset.
+  const Vec3 off = igrf14_eccentric_offset_m();
+  const std::vector<std::string> offset_sets{"field.dipole_offset_x_m=" + num(off[0], 17),
+                                             "field.dipole_offset_y_m=" + num(off[1], 17),
+                                             "field.dipole_offset_z_m=" + num(off[2], 17)};
+  auto with = [](std::vector<std::string> a, const std::vector<std::string>& b) {
+    a.insert(a.end(), b.begin(), b.end());
+    return a;
+  };
+  const std::vector<std::string> tilt_sets{"field.tilted_dipole=1"};
+  const std::vector<Rung> rungs{
+      {"none (the paper's physics)", {}},
+      {"corotating_plasma", {"field.corotating_plasma=1"}},
+      {"tilted_dipole (IGRF-14 2025)", tilt_sets},
+      {"tilted_dipole + offset " + fixed(std::sqrt(off[0] * off[0] + off[1] * off[1] +
+                                                   off[2] * off[2]) / 1e3, 0) + " km",
+       with(tilt_sets, offset_sets)},
+      {"tip_mass " + num(tip) + " kg", {tip_set}},
+      {"all of them", with(with({"field.corotating_plasma=1", tip_set}, tilt_sets), offset_sets)}};
+  const double maneuvers = 3.0 * static_cast<double>(rungs.size());
+  if (hours * kHour_s / dt * maneuvers > kMaxSteps) {
+    usage_error("--hours " + num(hours) + " with --dt " + num(dt) + " is more than " +
+                num(kMaxSteps) + " steps over the ladder's " + num(maneuvers) + " maneuvers");
+  }
   struct Case {
     double from_deg, to_deg, wn;
   };

@@ -32,7 +32,7 @@ def main():
     check("ladder --json exits 0", r.returncode == 0, r.stderr)
     j = json.loads(r.stdout)
     rows = j["rows"]
-    check("12 rows: 4 rungs x 3 maneuvers", len(rows) == 12, len(rows))
+    check("18 rows: 6 rungs x 3 maneuvers", len(rows) == 18, len(rows))
     paper = [x for x in rows if x["physics"] == []]
     check("the paper's rung has 3 rows", len(paper) == 3, len(paper))
     # Paper cases at dt = 1 s (README): 14.54 h, 15.98 h, 2.48 h; all settle.
@@ -60,12 +60,24 @@ def main():
         want = (row["model_target_res_u_ohm"] + res_i) / (1.0 + 3.0 * 1.0 / m_c) - res_i
         check(f"tip-mass truth Res_u at {row['to_deg']} deg = (Res_u* + Res_i) I_0/I - Res_i",
               abs(row["truth_target_res_u_ohm"] - want) < 1e-6 * want, (row, want))
-    both = [x for x in rows if x["physics"] == ["corotating_plasma", "tip_mass"]]
+    # Centred tilted dipole: B_n = B cos(tilt), the ED terms scale by cos^2(tilt); tilt from
+    # IGRF-14 2025's g10, g11, h11.
+    c2 = 29350.0 ** 2 / (29350.0 ** 2 + 1410.3 ** 2 + 4545.5 ** 2)
+    tilt = [x for x in rows if x["physics"] == ["tilted_dipole"]]
+    check("the tilted-dipole rung has 3 rows", len(tilt) == 3, len(tilt))
+    for row in tilt:
+        want = c2 * (row["model_target_res_u_ohm"] + res_i) - res_i
+        check(f"tilted-dipole truth Res_u at {row['to_deg']} deg = cos^2(tilt) (Res_u* + Res_i) - Res_i",
+              abs(row["truth_target_res_u_ohm"] - want) < 1e-6 * want, (row, want))
+    off = [x for x in rows if x["physics"] == ["tilted_dipole", "dipole_offset"]]
+    check("the offset-dipole rung has 3 rows", len(off) == 3, len(off))
+    both = [x for x in rows if x["physics"] == ["corotating_plasma", "tilted_dipole", "dipole_offset",
+                                                  "tip_mass"]]
     check("the all-effects rung has 3 rows", len(both) == 3, len(both))
 
     r = run(sim, "ladder", "--hours", "3")
     lines = [x for x in r.stdout.splitlines() if x.startswith("| ") and "->" in x]
-    check("text table: 12 Markdown rows", r.returncode == 0 and len(lines) == 12, r.stdout)
+    check("text table: 18 Markdown rows", r.returncode == 0 and len(lines) == 18, r.stdout)
 
     for args, want in (
             (("maneuver", "--from", "-82.82", "--hours", "1", "--json"), []),
