@@ -66,6 +66,13 @@ struct FieldParams {
   double dipole_offset_x_m = 0.0;    // dipole centre, Earth-fixed: x to Greenwich
   double dipole_offset_y_m = 0.0;    // y to 90 deg E
   double dipole_offset_z_m = 0.0;    // z north
+  // Truth-plant effect 5 (common/oml.hpp): the current collected by the bare tether at the OML
+  // rate from an electron density with a day/night variation (kind Integer: 0 off, 1 on).
+  uint32_t oml = 0;
+  double ne_day_m3 = 1.0e11;          // dayside electron density at the orbit
+  double ne_night_m3 = 1.0e10;        // nightside
+  double terminator_width = 0.1;      // tanh width in cos(solar zenith angle)
+  double sun_longitude_deg = 0.0;     // the Sun's inertial longitude from theta1 = 0 (fixed)
 };
 
 struct ActuatorParams {

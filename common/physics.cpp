@@ -6,6 +6,8 @@
 #include <limits>
 #include <numbers>
 
+#include "common/oml.hpp"
+
 namespace tether {
 
 namespace {
@@ -21,7 +23,10 @@ double wrap_angle_rad(double a) {
 Physics::Physics(const Params& p) : p_(p), d_(derive(p)), dip_(p.field) {
   circular_ = !(p_.orbit.eccentricity > 0.0);
   tilt_ = p_.field.tilted_dipole != 0;
-  fast_circle_ = circular_ && !(tilt_ && dip_.offset());
+  oml_ = p_.field.oml != 0;
+  fast_circle_ = circular_ && !(tilt_ && dip_.offset()) && !oml_;
+  oml_k_per_ne_ = oml_k_A_per_m_sqrtV(1.0, 2.0 * std::sqrt(std::numbers::pi * p_.tether.area_m2));
+  sun_rad_ = p_.field.sun_longitude_deg * std::numbers::pi / 180.0;
   inertia_ = d_.mass_kg * p_.tether.length_m * p_.tether.length_m / 3.0;
   const double tip = p_.tether.tip_mass_kg;
   if (tip > 0.0) inertia_ += tip * p_.tether.length_m * p_.tether.length_m;
@@ -66,6 +71,7 @@ std::vector<std::string> truth_effects(const Params& p) {
       out.emplace_back("dipole_offset");
     }
   }
+  if (p.field.oml != 0) out.emplace_back("oml_current");
   if (p.tether.tip_mass_kg > 0.0) out.emplace_back("tip_mass");
   return out;
 }
@@ -112,6 +118,13 @@ inline double emf_bracket(const OrbitState& o, double s, double c, double L, dou
 }
 }  // namespace
 
+OmlProfile Physics::oml(const OrbitState& o, double emf_V, double res_u_ohm) const {
+  const double n_e = electron_density_m3(o.theta1_rad, sun_rad_, p_.field.ne_day_m3,
+                                         p_.field.ne_night_m3, p_.field.terminator_width);
+  return oml_profile(emf_V, p_.tether.length_m, d_.res_i_ohm, res_u_ohm > 0.0 ? res_u_ohm : 0.0,
+                     oml_k_per_ne_ * n_e);
+}
+
 Electrical Physics::electrical(double t_s, const TetherState& x, const ResistorInput& u) const {
   const OrbitState o = orbit(t_s);
   const double L = p_.tether.length_m;
@@ -121,6 +134,10 @@ Electrical Physics::electrical(double t_s, const TetherState& x, const ResistorI
     return Electrical{emf, 0.0, 0.0, std::numeric_limits<double>::infinity()};
   }
   const double res = u.res_u_ohm + d_.res_i_ohm;
+  if (oml_) {
+    const OmlProfile pr = oml(o, emf, u.res_u_ohm);
+    return Electrical{emf, pr.load_current_A, pr.power_W, res};
+  }
   const double current = emf / res;
   return Electrical{emf, current, current * current * res, res};
 }
@@ -131,11 +148,20 @@ double Physics::force_N(double t_s, const TetherState& x, const ResistorInput& u
   const double L = p_.tether.length_m;
   const double bracket = emf_bracket(o, std::sin(x.theta_rad), std::cos(x.theta_rad), L,
                                      x.rate_rad_s, plasma_rad_s_);
+  if (oml_) return o.field_T * oml(o, o.field_T * L * bracket, u.res_u_ohm).integral_A_m;
   return o.field_T * o.field_T * L * L / (u.res_u_ohm + d_.res_i_ohm) * bracket;
 }
 
 double Physics::generalized_force_N_m(double t_s, const TetherState& x,
                                       const ResistorInput& u) const {
+  if (oml_ && !u.open_circuit) {
+    const OrbitState o = orbit(t_s);
+    const double L = p_.tether.length_m;
+    const double emf = o.field_T * L * emf_bracket(o, std::sin(x.theta_rad),
+                                                   std::cos(x.theta_rad), L, x.rate_rad_s,
+                                                   plasma_rad_s_);
+    return -o.field_T * oml(o, emf, u.res_u_ohm).moment_A_m2;
+  }
   return -force_N(t_s, x, u) * p_.tether.length_m / 2.0;
 }
 
@@ -148,6 +174,13 @@ double Physics::generalized_force_N_m(double t_s, const TetherState& x,
   double acc = k_arm_ * (s * (o.r_ddot_m_s2 - o.r_m * o.theta1_dot_rad_s * o.theta1_dot_rad_s) -
                          c * (o.r_m * o.theta1_ddot_rad_s2 + 2.0 * o.r_dot_m_s * o.theta1_dot_rad_s)) -
                o.theta1_ddot_rad_s2 + k_grav_ * s * inv_r * (g1_ * lr - g2_ * lr * lr * c);
+  if (oml_) {  // effect 5: F_theta2 = -B int s I(s) ds (common/oml.hpp)
+    if (inv_res > 0.0) {
+      const double emf = o.field_T * L * emf_bracket(o, s, c, L, rate, plasma_rad_s_);
+      acc -= o.field_T * oml(o, emf, 1.0 / inv_res - d_.res_i_ohm).moment_A_m2 / inertia_;
+    }
+    return TetherState{rate, acc};
+  }
   // F_theta2 / I = -(B^2 L^3 / (2 Res I)) [bracket]  (Eqs. 3, 5)
   acc -= o.field_T * o.field_T * k_force_ * inv_res * emf_bracket(o, s, c, L, rate, plasma_rad_s_);
   return TetherState{rate, acc};

@@ -53,6 +53,16 @@
 //   (second order in |d|/r: about +5 % for IGRF-14's 605 km offset). Tilt 0 and no offset: the
 //   paper's physics bit for bit.
 //
+// Effect 5, ionosphere-limited current (field.oml = 1; model, sources, limits in common/oml.hpp):
+//   the bare tether collects electrons at the OML rate on its anodic segment from an electron
+//   density n_e(theta1) with a day/night terminator; the current I(s) grows from 0 at the anode
+//   to I_L at the load (the paper's I = emf/(Res_u + Res_i) is its ceiling), and
+//       F_theta2 = -B int_0^L s I(s) ds,  F = B int_0^L I(s) ds,  P = I_L^2 Res_u + int I^2 dRes_i
+//   replace Eqs. 3-5 (electrical() reports I_L and P). The emf (Eq. 2, with effects 2 and 3) is
+//   unchanged. The current is not linear in the emf, so ed_rest_scale/ed_rate_scale (Eq. 11)
+//   do not describe this truth: its equilibria are not those of equilibria.hpp. Off: the
+//   paper's physics bit for bit.
+//
 // Effect 7, tip mass (tether.tip_mass_kg = m_t > 0): a point mass at the free end. With
 //   S1 = int s dm = m_c L/2 + m_t L (= m l_c, l_c = S1 / (m_c + m_t) != L/2) and
 //   S2 = I = int s^2 dm = m_c L^2/3 + m_t L^2, Eq. 9 generalizes to (second-order gravity
@@ -82,6 +92,7 @@
 #include <vector>
 
 #include "common/field.hpp"
+#include "common/oml.hpp"
 #include "common/params.hpp"
 
 namespace tether {
@@ -172,11 +183,15 @@ class Physics {
   double ed_rate_scale_ = 1.0;
   TiltedDipole dip_;    // effect 3's field (used when tilt_)
   bool tilt_ = false;   // field.tilted_dipole: OrbitState::field_T is B_n (common/field.hpp)
-  bool fast_circle_;    // circular and B constant: derivatives skip orbit(t)
+  bool oml_ = false;    // field.oml: the OML current profile (effect 5, common/oml.hpp)
+  double oml_k_per_ne_; // k_oml / n_e for the round wire's perimeter
+  double sun_rad_;      // the Sun's inertial longitude
+  bool fast_circle_;    // circular, B constant and no OML: derivatives skip orbit(t)
   OrbitState circ_;     // the circular orbit (theta1 left at 0: Eq. 9 does not use it)
   double circ_inv_r_;   // 1 / r of the circular orbit
   TetherState eq9(const OrbitState& o, double inv_r, double s, double c, double rate,
                   double inv_res) const;
+  OmlProfile oml(const OrbitState& o, double emf_V, double res_u_ohm) const;
   friend TetherState rk4_step(const Physics&, double, const TetherState&, const ResistorInput&,
                               double);
 };
@@ -190,7 +205,7 @@ Physics truth_physics(const Params& p);
 
 // The truth-plant effects switched on in p's truth (orbit, tether, field), in ladder order:
 // "elliptic_orbit" (orbit.eccentricity > 0), "corotating_plasma", "tilted_dipole" (and
-// "dipole_offset" when it has an offset), "tip_mass". Empty: the paper's
+// "dipole_offset" when it has an offset), "oml_current", "tip_mass". Empty: the paper's
 // Eq. 10 physics. The "physics" key of the programs' startup JSON and logs.
 std::vector<std::string> truth_effects(const Params& p);
 

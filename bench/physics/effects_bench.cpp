@@ -3,16 +3,26 @@
 //   tether_bench_effects --benchmark_repetitions=10 --benchmark_report_aggregates_only=true
 #include <benchmark/benchmark.h>
 
+#include "common/field.hpp"
 #include "common/physics.hpp"
 
 namespace tether {
 namespace {
 
-// 0: none (the paper's), 1: corotating plasma, 2: tip mass, 3: both.
+// 0: none (the paper's), 1: corotating plasma, 2: tip mass, 3: both; 4: tilted centred dipole
+// (IGRF-14), 5: tilted dipole with IGRF-14's eccentric offset (B_n from the vector field at every
+// stage).
 Params rung(int64_t k) {
   Params p;
   if (k == 1 || k == 3) p.field.corotating_plasma = 1;
   if (k == 2 || k == 3) p.tether.tip_mass_kg = 1.0;
+  if (k == 4 || k == 5) p.field.tilted_dipole = 1;
+  if (k == 5) {
+    const Vec3 d = igrf14_eccentric_offset_m();
+    p.field.dipole_offset_x_m = d[0];
+    p.field.dipole_offset_y_m = d[1];
+    p.field.dipole_offset_z_m = d[2];
+  }
   return p;
 }
 
@@ -28,7 +38,7 @@ void BM_Rk4StepEffect(benchmark::State& state) {
   }
   state.SetItemsProcessed(state.iterations());
 }
-BENCHMARK(BM_Rk4StepEffect)->ArgName("effect")->DenseRange(0, 3);
+BENCHMARK(BM_Rk4StepEffect)->ArgName("effect")->DenseRange(0, 5);
 
 }  // namespace
 }  // namespace tether

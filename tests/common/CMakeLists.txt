@@ -9,6 +9,7 @@ add_executable(tether_common_tests
   cli_error_test.cpp
   truth_effects_test.cpp
   field_test.cpp
+  oml_test.cpp
   plan_test.cpp
   realtime_test.cpp)
 target_link_libraries(tether_common_tests PRIVATE tether_common GTest::gtest_main)

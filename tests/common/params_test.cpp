@@ -54,6 +54,7 @@ TEST(ParamTable, CycleCountsAndTheSeedAreIntegersAndEverythingElseIsReal) {
       "sensor.seed",           "safety.stale_cycles",          "safety.time_jump_cycles",
       "safety.recover_cycles", "safety.jump_check_max_cycles", "safety.actuator_mismatch_cycles",
       "field.corotating_plasma",  // and the truth effects' on/off switches
+      "field.tilted_dipole", "field.oml",
       "safety.time_jump_confirm_samples", "controller.law",
       "estimator.fdi_persist_samples", "estimator.fdi_recover_samples"};
   for (const ParamSpec& s : param_table()) {
