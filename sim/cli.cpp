@@ -805,8 +805,11 @@ int run_ladder(const LadderCmd& cmd, std::ostream& out) {
       {"tilted_dipole + offset " + fixed(std::sqrt(off[0] * off[0] + off[1] * off[1] +
                                                    off[2] * off[2]) / 1e3, 0) + " km",
        with(tilt_sets, offset_sets)},
+      {"oml_current (day 1e11, night 1e10 m^-3)", {"field.oml=1"}},
       {"tip_mass " + num(tip) + " kg", {tip_set}},
-      {"all of them", with(with({"field.corotating_plasma=1", tip_set}, tilt_sets), offset_sets)}};
+      {"all of them",
+       with(with(with({"field.corotating_plasma=1", tip_set}, tilt_sets), offset_sets),
+            {"field.oml=1"})}};
   const double maneuvers = 3.0 * static_cast<double>(rungs.size());
   if (hours * kHour_s / dt * maneuvers > kMaxSteps) {
     usage_error("--hours " + num(hours) + " with --dt " + num(dt) + " is more than " +
@@ -834,6 +837,8 @@ int run_ladder(const LadderCmd& cmd, std::ostream& out) {
       if (!want.feasible) {
         infeasible("target " + num(c.to_deg) + " deg cannot be held by the model: " + want.reason);
       }
+      // With the OML current the truth's equilibria are not Eq. 11's (common/physics.hpp).
+      const bool oml = p.field.oml != 0;
       const ResistanceResult truth_need = equilibrium_resistance(truth, deg_to_rad(c.to_deg));
       const ControlGains g = ControlGains::from(1.0, c.wn);
       const ManeuverResult r = simulate_maneuver(truth, model, deg_to_rad(c.from_deg),
@@ -855,7 +860,7 @@ int run_ladder(const LadderCmd& cmd, std::ostream& out) {
       j["max_res_u_unclamped_ohm"] = jnum(r.max_res_u_unclamped_ohm);
       j["saturated_s"] = jnum(r.saturated_s);
       j["model_target_res_u_ohm"] = jnum(want.res_u_ohm);
-      j["truth_target_res_u_ohm"] = jnum(truth_need.res_u_ohm);
+      j["truth_target_res_u_ohm"] = oml ? Json(nullptr) : jnum(truth_need.res_u_ohm);
       rows.push_back(j);
       table += "| " + rung.name + " | " + fixed(c.from_deg, 2) + " -> " + fixed(c.to_deg, 2) +
                " | " + num(c.wn) + " | " + (r.settled ? "yes" : "**NO**") + " | " +
@@ -864,7 +869,7 @@ int run_ladder(const LadderCmd& cmd, std::ostream& out) {
                " | " + fixed(err_deg, 3) + " | " + fixed(r.min_res_u_ohm, 1) + " .. " +
                fixed(r.max_res_u_ohm, 1) + " | " + fixed(r.min_res_u_unclamped_ohm, 1) + " .. " +
                fixed(r.max_res_u_unclamped_ohm, 1) + " | " + fixed(r.saturated_s, 0) + " | " +
-               fixed(truth_need.res_u_ohm, 1) + " |\n";
+               (oml ? std::string("n/a (not Eq. 11)") : fixed(truth_need.res_u_ohm, 1)) + " |\n";
     }
   }
   if (cmd.c.json) {

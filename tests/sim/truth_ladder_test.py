@@ -32,7 +32,7 @@ def main():
     check("ladder --json exits 0", r.returncode == 0, r.stderr)
     j = json.loads(r.stdout)
     rows = j["rows"]
-    check("18 rows: 6 rungs x 3 maneuvers", len(rows) == 18, len(rows))
+    check("21 rows: 7 rungs x 3 maneuvers", len(rows) == 21, len(rows))
     paper = [x for x in rows if x["physics"] == []]
     check("the paper's rung has 3 rows", len(paper) == 3, len(paper))
     # Paper cases at dt = 1 s (README): 14.54 h, 15.98 h, 2.48 h; all settle.
@@ -71,13 +71,16 @@ def main():
               abs(row["truth_target_res_u_ohm"] - want) < 1e-6 * want, (row, want))
     off = [x for x in rows if x["physics"] == ["tilted_dipole", "dipole_offset"]]
     check("the offset-dipole rung has 3 rows", len(off) == 3, len(off))
+    oml = [x for x in rows if x["physics"] == ["oml_current"]]
+    check("the OML rung has 3 rows, no Eq. 11 truth resistance",
+          len(oml) == 3 and all(x["truth_target_res_u_ohm"] is None for x in oml), oml)
     both = [x for x in rows if x["physics"] == ["corotating_plasma", "tilted_dipole", "dipole_offset",
-                                                  "tip_mass"]]
+                                                  "oml_current", "tip_mass"]]
     check("the all-effects rung has 3 rows", len(both) == 3, len(both))
 
     r = run(sim, "ladder", "--hours", "3")
     lines = [x for x in r.stdout.splitlines() if x.startswith("| ") and "->" in x]
-    check("text table: 18 Markdown rows", r.returncode == 0 and len(lines) == 18, r.stdout)
+    check("text table: 21 Markdown rows", r.returncode == 0 and len(lines) == 21, r.stdout)
 
     for args, want in (
             (("maneuver", "--from", "-82.82", "--hours", "1", "--json"), []),
