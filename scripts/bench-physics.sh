@@ -2,10 +2,11 @@
 # Physics speed, measured in one run:
 #   - Google Benchmark tether_bench_physics (RK4 plant step, 400-day natural damping, 25-h
 #     maneuver), REPS repetitions, medians of CPU time;
-#   - the same 400-day natural-damping run with SciPy's solve_ivp (RK45 = Dormand-Prince 5(4),
-#     rtol = atol = 1e-10, scaled state, 60 s check grid) via Debian's /usr/bin/python3;
+#   - the same 400-day natural-damping run with SciPy's solve_ivp (DOP853 = Dormand-Prince 8(5,3),
+#     the high-order comparison of the speed goal; rtol = atol = 1e-10, scaled state, 60 s check
+#     grid) via Debian's /usr/bin/python3;
 #   - the ratio SciPy / C++ (CPU time; wall time beside it).
-# Targets: <= 100 ns per RK4 step, ratio >= 50. Prints "MET"/"MISSED" per target;
+# Targets: <= 100 ns per RK4 step, ratio >= 200 against DOP853. Prints "MET"/"MISSED" per target;
 # exits non-zero only if something failed to run, or with --strict when a target is missed.
 # Usage: scripts/bench-physics.sh [--build DIR] [--reps N] [--scipy-reps N] [--strict]
 set -euo pipefail
@@ -41,7 +42,7 @@ echo "== C++ (Boost.Odeint), $REPS repetitions"
   --benchmark_out_format=json >/dev/null
 echo "== SciPy solve_ivp, $SCIPY_REPS run(s) of 400 days"
 for ((i = 0; i < SCIPY_REPS; i++)); do
-  $PY bench/physics/scipy_natural.py --days 400 --rtol 1e-10 >>"$OUT/scipy.jsonl"
+  $PY bench/physics/scipy_natural.py --days 400 --rtol 1e-10 --method DOP853 >>"$OUT/scipy.jsonl"
 done
 
 $PY - "$OUT/cpp.json" "$OUT/scipy.jsonl" "$STRICT" <<'PYEOF'
@@ -72,7 +73,7 @@ nat = med["BM_Natural400Days/10"]
 sp_cpu = statistics.median(r["cpu_s"] for r in runs)
 sp_wall = statistics.median(r["wall_s"] for r in runs)
 r0 = runs[0]
-print(f"{'SciPy solve_ivp RK45, same run':38s} median cpu {sp_cpu*1e3:10.2f} ms   (wall {sp_wall*1e3:10.2f} ms)")
+print(f"{'SciPy solve_ivp DOP853, same run':38s} median cpu {sp_cpu*1e3:10.2f} ms   (wall {sp_wall*1e3:10.2f} ms)")
 print(f"  C++ : {nat['steps']:.0f} steps, last >5 deg {nat['last_above_5deg_days']:.2f} d, "
       f"last >1 deg {nat['last_above_1deg_days']:.2f} d, max {nat['max_theta_deg']:.2f} deg")
 print(f"  SciPy: ~{r0['steps_est']} steps ({r0['nfev']} evaluations), last >5 deg {r0['last_above_5deg_days']:.2f} d, "
@@ -83,11 +84,11 @@ rk4_ns = med["BM_Rk4PlantStep"]["cpu_s"] * 1e9
 agree = abs(nat["last_above_5deg_days"] - r0["last_above_5deg_days"]) < 1.0 and \
         abs(nat["max_theta_deg"] - r0["max_theta_deg"]) < 0.1
 print()
-print(f"ratio SciPy/C++ (cpu): {ratio:.0f}x   (wall: {ratio_wall:.0f}x)   target >= 50x: {'MET' if ratio >= 50 else 'MISSED'}")
+print(f"ratio SciPy/C++ (cpu): {ratio:.0f}x   (wall: {ratio_wall:.0f}x)   target >= 200x: {'MET' if ratio >= 200 else 'MISSED'}")
 print(f"RK4 step: {rk4_ns:.1f} ns   target <= 100 ns: {'MET' if rk4_ns <= 100 else 'MISSED'}")
 print(f"results agree (last >5 deg within 1 day, max within 0.1 deg): {'yes' if agree else 'NO'}")
 if not agree:
     sys.exit(1)
-if strict and (ratio < 50 or rk4_ns > 100):
+if strict and (ratio < 200 or rk4_ns > 100):
     sys.exit(3)
 PYEOF

@@ -11,7 +11,7 @@ namespace {
 
 // 0: none (the paper's), 1: corotating plasma, 2: tip mass, 3: both; 4: tilted centred dipole
 // (IGRF-14), 5: tilted dipole with IGRF-14's eccentric offset (B_n from the vector field at every
-// stage).
+// stage), 6: OML current (an OML profile solve at every stage).
 Params rung(int64_t k) {
   Params p;
   if (k == 1 || k == 3) p.field.corotating_plasma = 1;
@@ -23,6 +23,7 @@ Params rung(int64_t k) {
     p.field.dipole_offset_y_m = d[1];
     p.field.dipole_offset_z_m = d[2];
   }
+  if (k == 6) p.field.oml = 1;
   return p;
 }
 
@@ -38,7 +39,7 @@ void BM_Rk4StepEffect(benchmark::State& state) {
   }
   state.SetItemsProcessed(state.iterations());
 }
-BENCHMARK(BM_Rk4StepEffect)->ArgName("effect")->DenseRange(0, 5);
+BENCHMARK(BM_Rk4StepEffect)->ArgName("effect")->DenseRange(0, 6);
 
 }  // namespace
 }  // namespace tether

@@ -73,7 +73,7 @@ def main():
     cpu = time.process_time() - c0
     print(json.dumps({
         "solver": "scipy.solve_ivp " + a.method, "scipy_ok": bool(sol.success), "days": a.days,
-        "rtol": a.rtol, "wall_s": wall, "cpu_s": cpu, "nfev": int(sol.nfev), "steps_est": int(sol.nfev // 6),
+        "rtol": a.rtol, "wall_s": wall, "cpu_s": cpu, "nfev": int(sol.nfev), "steps_est": int(sol.nfev // (12 if a.method == "DOP853" else 6)),
         "start_deg": math.degrees(th0), "target_deg": math.degrees(target),
         "max_theta_deg": float(np.degrees(sol.y[0].max())), **res}))
 
