@@ -6,6 +6,8 @@
 #include <limits>
 #include <numbers>
 
+#include "common/oml.hpp"
+
 namespace tether {
 
 namespace {
@@ -18,8 +20,13 @@ double wrap_angle_rad(double a) {
   return w;
 }
 
-Physics::Physics(const Params& p) : p_(p), d_(derive(p)) {
+Physics::Physics(const Params& p) : p_(p), d_(derive(p)), dip_(p.field) {
   circular_ = !(p_.orbit.eccentricity > 0.0);
+  tilt_ = p_.field.tilted_dipole != 0;
+  oml_ = p_.field.oml != 0;
+  fast_circle_ = circular_ && !(tilt_ && dip_.offset()) && !oml_;
+  oml_k_per_ne_ = oml_k_A_per_m_sqrtV(1.0, 2.0 * std::sqrt(std::numbers::pi * p_.tether.area_m2));
+  sun_rad_ = p_.field.sun_longitude_deg * std::numbers::pi / 180.0;
   inertia_ = d_.mass_kg * p_.tether.length_m * p_.tether.length_m / 3.0;
   const double tip = p_.tether.tip_mass_kg;
   if (tip > 0.0) inertia_ += tip * p_.tether.length_m * p_.tether.length_m;
@@ -41,6 +48,12 @@ Physics::Physics(const Params& p) : p_(p), d_(derive(p)) {
   k_force_ = L * L * L / (2.0 * inertia_);
   circ_ = OrbitState{a, 0.0, 0.0, 0.0, mean_motion_, 0.0, d_.field_T};
   circ_inv_r_ = 1.0 / a;
+  if (tilt_) {  // effect 3: B_n = B cos(tilt) for the centred dipole (common/field.hpp)
+    circ_.field_T = dip_.normal_T(0.0, 0.0, a);
+    const double c2 = dip_.cos_tilt() * dip_.cos_tilt();
+    ed_rate_scale_ *= c2;
+    ed_rest_scale_ *= c2;
+  }
 }
 
 Physics model_physics(const Params& p) { return Physics(model_params(p)); }
@@ -51,6 +64,14 @@ std::vector<std::string> truth_effects(const Params& p) {
   std::vector<std::string> out;
   if (p.orbit.eccentricity > 0.0) out.emplace_back("elliptic_orbit");
   if (p.field.corotating_plasma != 0) out.emplace_back("corotating_plasma");
+  if (p.field.tilted_dipole != 0) {
+    out.emplace_back("tilted_dipole");
+    if (p.field.dipole_offset_x_m != 0.0 || p.field.dipole_offset_y_m != 0.0 ||
+        p.field.dipole_offset_z_m != 0.0) {
+      out.emplace_back("dipole_offset");
+    }
+  }
+  if (p.field.oml != 0) out.emplace_back("oml_current");
   if (p.tether.tip_mass_kg > 0.0) out.emplace_back("tip_mass");
   if (p.tether.thermal != 0) out.emplace_back("tether_temperature");
   if (p.actuator.bank_thermal != 0) out.emplace_back("bank_heat");
@@ -60,7 +81,9 @@ std::vector<std::string> truth_effects(const Params& p) {
 OrbitState Physics::orbit(double t_s) const {
   const double a = p_.orbit.radius_m;
   if (circular_) {
-    return OrbitState{a, 0.0, 0.0, mean_motion_ * t_s, mean_motion_, 0.0, d_.field_T};
+    const double th1 = mean_motion_ * t_s;
+    return OrbitState{a,  0.0, 0.0, th1, mean_motion_, 0.0,
+                      tilt_ ? dip_.normal_T(t_s, th1, a) : d_.field_T};
   }
   const double e = p_.orbit.eccentricity;
   const double gm = p_.orbit.gm_m3_s2;
@@ -82,8 +105,9 @@ OrbitState Physics::orbit(double t_s) const {
   const double rdot = gm / h_ * e * std::sin(nu);
   const double rddot = h_ * h_ / (r * r * r) - gm / (r * r);
   const double th1ddot = -2.0 * rdot * th1dot / r;
-  return OrbitState{r,  rdot, rddot, nu + kTwoPi * revolutions, th1dot, th1ddot,
-                    field_k_ / (r * r * r)};
+  const double th1 = nu + kTwoPi * revolutions;
+  return OrbitState{r,  rdot, rddot, th1, th1dot, th1ddot,
+                    tilt_ ? dip_.normal_T(t_s, th1, r) : field_k_ / (r * r * r)};
 }
 
 namespace {
@@ -96,6 +120,13 @@ inline double emf_bracket(const OrbitState& o, double s, double c, double L, dou
 }
 }  // namespace
 
+OmlProfile Physics::oml(const OrbitState& o, double emf_V, double res_u_ohm) const {
+  const double n_e = electron_density_m3(o.theta1_rad, sun_rad_, p_.field.ne_day_m3,
+                                         p_.field.ne_night_m3, p_.field.terminator_width);
+  return oml_profile(emf_V, p_.tether.length_m, d_.res_i_ohm, res_u_ohm > 0.0 ? res_u_ohm : 0.0,
+                     oml_k_per_ne_ * n_e);
+}
+
 Electrical Physics::electrical(double t_s, const TetherState& x, const ResistorInput& u) const {
   const OrbitState o = orbit(t_s);
   const double L = p_.tether.length_m;
@@ -105,6 +136,10 @@ Electrical Physics::electrical(double t_s, const TetherState& x, const ResistorI
     return Electrical{emf, 0.0, 0.0, std::numeric_limits<double>::infinity()};
   }
   const double res = u.res_u_ohm + d_.res_i_ohm;
+  if (oml_) {
+    const OmlProfile pr = oml(o, emf, u.res_u_ohm);
+    return Electrical{emf, pr.load_current_A, pr.power_W, res};
+  }
   const double current = emf / res;
   return Electrical{emf, current, current * current * res, res};
 }
@@ -115,11 +150,20 @@ double Physics::force_N(double t_s, const TetherState& x, const ResistorInput& u
   const double L = p_.tether.length_m;
   const double bracket = emf_bracket(o, std::sin(x.theta_rad), std::cos(x.theta_rad), L,
                                      x.rate_rad_s, plasma_rad_s_);
+  if (oml_) return o.field_T * oml(o, o.field_T * L * bracket, u.res_u_ohm).integral_A_m;
   return o.field_T * o.field_T * L * L / (u.res_u_ohm + d_.res_i_ohm) * bracket;
 }
 
 double Physics::generalized_force_N_m(double t_s, const TetherState& x,
                                       const ResistorInput& u) const {
+  if (oml_ && !u.open_circuit) {
+    const OrbitState o = orbit(t_s);
+    const double L = p_.tether.length_m;
+    const double emf = o.field_T * L * emf_bracket(o, std::sin(x.theta_rad),
+                                                   std::cos(x.theta_rad), L, x.rate_rad_s,
+                                                   plasma_rad_s_);
+    return -o.field_T * oml(o, emf, u.res_u_ohm).moment_A_m2;
+  }
   return -force_N(t_s, x, u) * p_.tether.length_m / 2.0;
 }
 
@@ -132,6 +176,13 @@ double Physics::generalized_force_N_m(double t_s, const TetherState& x,
   double acc = k_arm_ * (s * (o.r_ddot_m_s2 - o.r_m * o.theta1_dot_rad_s * o.theta1_dot_rad_s) -
                          c * (o.r_m * o.theta1_ddot_rad_s2 + 2.0 * o.r_dot_m_s * o.theta1_dot_rad_s)) -
                o.theta1_ddot_rad_s2 + k_grav_ * s * inv_r * (g1_ * lr - g2_ * lr * lr * c);
+  if (oml_) {  // effect 5: F_theta2 = -B int s I(s) ds (common/oml.hpp)
+    if (inv_res > 0.0) {
+      const double emf = o.field_T * L * emf_bracket(o, s, c, L, rate, plasma_rad_s_);
+      acc -= o.field_T * oml(o, emf, 1.0 / inv_res - d_.res_i_ohm).moment_A_m2 / inertia_;
+    }
+    return TetherState{rate, acc};
+  }
   // F_theta2 / I = -(B^2 L^3 / (2 Res I)) [bracket]  (Eqs. 3, 5)
   acc -= o.field_T * o.field_T * k_force_ * inv_res * emf_bracket(o, s, c, L, rate, plasma_rad_s_);
   return TetherState{rate, acc};
@@ -141,7 +192,7 @@ TetherState Physics::derivatives_conductance(double t_s, const TetherState& x,
                                              double conductance_S) const {
   const double s = std::sin(x.theta_rad);
   const double c = std::cos(x.theta_rad);
-  if (circular_) {  // orbit(t) without theta1, which Eq. 9 does not use
+  if (fast_circle_) {  // orbit(t) without theta1, which Eq. 9 does not use
     return eq9(circ_, circ_inv_r_, s, c, x.rate_rad_s, conductance_S);
   }
   const OrbitState o = orbit(t_s);
@@ -206,7 +257,7 @@ TetherState rk4_step(const Physics& ph, double t_s, const TetherState& x, const 
       c = c_ref = std::cos(th_ref);
     }
     TetherState k;
-    if (ph.circular_) {
+    if (ph.fast_circle_) {
       k = ph.eq9(ph.circ_, ph.circ_inv_r_, s, c, st[1], g);  // Eq. 9
     } else {
       if (t != t_orbit) {  // stages 2 and 3 share t + h/2: one Kepler solve for both
