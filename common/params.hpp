@@ -147,6 +147,8 @@ struct EstimatorParams {
   uint32_t fdi_persist_samples = 3;          // consecutive gated or missing samples: isolated
   uint32_t fdi_recover_samples = 30;         // consecutive consistent samples: trusted again
   double fdi_coast_sigma_theta_rad = 0.0175; // coast while sigma(theta2) stays below (1 deg)
+  uint32_t enabled = 0;                      // 1: the controller's law, SAFE damping and FDI act on
+                                             // the estimate (firmware/controller.hpp); 0: on the raw sample
 };
 
 // The controller's model of the physical parameters (see the contract above). field's

@@ -162,7 +162,9 @@ Controller::Controller(const Physics& ph, const SafetyParams& safety, ModeReques
 
 Controller::Controller(const Physics& ph, const SafetyParams& safety, ModeRequest initial_mode,
                        bool start_in_auto_safe)
-    : ph_(ph),
+    : est_enabled_(ph.params().estimator.enabled != 0),
+      fdi_(ph.params().estimator),
+      ph_(ph),
       lim_(safety),
       resume_lo_rad_(deg_to_rad(safety.resume_theta_min_deg)),
       resume_hi_rad_(deg_to_rad(safety.resume_theta_max_deg)) {
@@ -349,10 +351,12 @@ ControllerOutput Controller::step(const SensedInput& in, double dt_s) {
   t_s_ += dt_s;
   ++c_.cycles;
   CycleHealth h = evaluate_faults(in);
+  estimator_cycle(in, dt_s, h);
   transition(h);
   ControllerOutput out = command_for_mode(h, dt_s);
   guard(out, h);
   record(out, h, mode_at_start, dt_s);
+  estimator_record(out, h, dt_s);
   return out;
 }
 
@@ -363,6 +367,8 @@ Controller::CycleHealth Controller::evaluate_faults(const SensedInput& in) {
   h.faults = frame_faults(in);
   h.faults |= actuator_faults(in);
   h.faults |= sample_faults(in, h.used);
+  h.checks_passed = h.used;
+  if (est_enabled_) return h;  // the healthy streak follows the FDI (estimator_cycle)
   if ((h.faults & kSafeFaults) != 0) {
     healthy_streak_ = 0;
   } else if (h.used) {
@@ -436,7 +442,7 @@ uint16_t Controller::sample_faults(const SensedInput& in, bool& used) {
 // ----- mode transition -----------------------------------------------------------------------
 
 void Controller::transition(const CycleHealth& h) {
-  const bool serious = (h.faults & kSafeFaults) != 0;
+  const bool serious = safe_fault(h);
   switch (mode_) {
     case Mode::Boot:
       if (h.used && !serious) enter(Mode::Standby);
@@ -515,8 +521,9 @@ void Controller::safe_command(const CycleHealth& h, ControllerOutput& out) {
   out.setpoint_valid = true;
   out.command = hold_command();
   out.res_u_unclamped_ohm = out.command.res_u_ohm;
-  if (h.used && (h.faults & kSensorFaults) == 0 && lim_.safe_damping_per_s > 0.0 &&
-      good_x_.rate_rad_s != 0.0) {
+  const bool have_state = estimator_active() ? !est_->diverged()
+                                             : h.used && (h.faults & kSensorFaults) == 0;
+  if (have_state && lim_.safe_damping_per_s > 0.0 && good_x_.rate_rad_s != 0.0) {
     out.command = safe_damping_command(out.command);
     out.res_u_unclamped_ohm = out.command.res_u_ohm;
     ++c_.safe_damping_cycles;
@@ -627,6 +634,111 @@ void Controller::record(ControllerOutput& out, const CycleHealth& h, Mode mode_a
   out.sample_used = h.used;
   out.sample_time_plausible = sample_time_plausible_;
   out.healthy_streak = healthy_streak_;
+}
+
+// ----- estimator and FDI ---------------------------------------------------------------------
+
+bool Controller::safe_fault(const CycleHealth& h) const {
+  if (!estimator_active()) return (h.faults & kSafeFaults) != 0;
+  constexpr uint16_t kWithEstimator = kSafeFaults & ~kSensorFaults & ~kFaultHeartbeat;
+  return (h.faults & kWithEstimator) != 0 || h.plant_restarted || h.fdi == FdiDecision::Safe;
+}
+
+void Controller::estimator_cycle(const SensedInput& in, double dt_s, CycleHealth& h) {
+  if (!est_enabled_) return;
+  h.plant_restarted = in.plant_restarted;
+  if (in.plant_restarted && est_) {
+    est_.reset();  // the truth itself jumped: start again from the next good sample
+    fdi_ = FaultMonitor(ph_.params().estimator);
+    ++c_.estimator_restarts;
+  }
+  const bool reading = in.has_sample && sample_time_plausible_ &&
+                       (h.faults & (kFaultInvalid | kFaultTime)) == 0 &&
+                       std::isfinite(in.x.theta_rad) && std::isfinite(in.x.rate_rad_s);
+  Measurement z;
+  if (reading) z = Measurement{in.x.theta_rad, in.x.rate_rad_s};
+  consistent_checks_ = h.checks_passed ? consistent_checks_ + 1 : 0;
+  const EstimatorParams& tune = ph_.params().estimator;
+  bool used = false;
+  FdiDecision decision = last_fdi_.decision;
+  if (!est_) {
+    if (h.checks_passed && reading) {
+      est_.emplace(ph_, tune, in.sample_time_s, Estimator::initial_state(ph_, z));
+      est_sample_time_s_ = in.sample_time_s;
+      est_coasted_s_ = 0.0;
+      last_fdi_ = FdiOutput{};
+      decision = FdiDecision::Estimate;
+      used = true;
+    }
+  } else if (reading || dt_s > 0.0) {  // an idle cycle (no time, no sample) changes nothing
+    double dt_pred = dt_s;
+    if (reading) {
+      dt_pred = std::max(0.0, in.sample_time_s - est_sample_time_s_ - est_coasted_s_);
+      est_sample_time_s_ = in.sample_time_s;
+      est_coasted_s_ = 0.0;
+    } else {
+      est_coasted_s_ += dt_s;
+    }
+    ResistorInput applied = recent_count_ > 0 ? recent_cmd_[0] : ResistorInput{};
+    bool known = recent_count_ > 0;
+    if (in.has_actuator && std::isfinite(in.res_applied_ohm) && in.res_applied_ohm >= 0.0) {
+      applied = ResistorInput{in.open_circuit, in.open_circuit ? res_max_ohm_ : in.res_applied_ohm};
+      known = true;
+    }
+    if (known) {
+      while (dt_pred > 0.0) {
+        const double d = std::min(dt_pred, Estimator::kMaxPredictS);
+        est_->predict(d, applied);
+        dt_pred -= d;
+      }
+    }
+    FdiOutput o = fdi_.step(est_->test(z), est_->sigma_theta_rad());
+    if (o.reacquire) est_->reacquire(z);
+    if (o.use_sample) used = est_->update(z).status == UpdateStatus::Accepted;
+    if (o.decision == FdiDecision::Safe && reading &&
+        consistent_checks_ >= std::max<uint32_t>(1, tune.fdi_recover_samples)) {
+      // Last resort (see the header): restart from the sample, trust the sensor again.
+      est_.emplace(ph_, tune, est_->time_s(), Estimator::initial_state(ph_, z));
+      fdi_ = FaultMonitor(tune);
+      o = FdiOutput{};
+      used = true;
+      ++c_.estimator_restarts;
+    }
+    if (o.decision == FdiDecision::Safe && last_fdi_.decision != FdiDecision::Safe) {
+      ++c_.fdi_safe_entries;
+    }
+    last_fdi_ = o;
+    decision = o.decision;
+  }
+  h.used = used;
+  h.fdi = est_ ? decision : FdiDecision::Estimate;
+  if (safe_fault(h)) {
+    healthy_streak_ = 0;
+  } else if (used) {
+    ++healthy_streak_;
+  }
+  if (!est_) return;
+  have_good_ = true;
+  good_x_ = est_->estimate();
+  good_sample_time_s_ = est_->time_s();
+}
+
+void Controller::estimator_record(ControllerOutput& out, const CycleHealth& h, double dt_s) {
+  if (!estimator_active()) return;
+  out.estimator_running = true;
+  out.estimating = h.fdi == FdiDecision::Estimate;
+  out.coasting = h.fdi == FdiDecision::Coast;
+  out.sensor_health = last_fdi_.health;
+  const EstimatorState x = est_->state();
+  out.theta_hat_rad = x.theta_rad;
+  out.rate_hat_rad_s = x.rate_rad_s;
+  out.sigma_theta_rad = est_->sigma_theta_rad();
+  out.bias_hat_rad = x.bias_rad;
+  out.res_i_hat_ohm = x.res_i_ohm;
+  if (out.coasting) {
+    ++c_.coast_cycles;
+    c_.coast_s += dt_s;
+  }
 }
 
 RequestResult Controller::request(const OperatorRequest& r) {

@@ -127,10 +127,52 @@
 // setpoint_valid, the command is open circuit or a finite res_u_ohm in [0, res_u_max_ohm].
 // All timeouts are simulation time: step(in, dt_s) advances the controller's clock by dt_s,
 // the simulation time that elapsed since the previous step (period_s times 1 + missed cycles).
+//
+// The estimator (estimator.enabled = 1; the default 0 = everything above acts on the raw sample,
+// as before: with 1 the sensor checks above no longer lead to SAFE, which the fault campaign's
+// expected outcomes and the mode tests encode). Each cycle, after fault evaluation and before the mode transition:
+//   start     the Estimator (firmware/estimator.hpp) starts at the first sample that passed
+//             the checks, from that sample (bias 0, the model's Res_i).
+//   predict   by the sample-time step since the last sample (the controller's dt_s while no
+//             sample arrives; a plant clock that stood still is never predicted backwards), with
+//             the resistance applied over it: the plant's actuator report of this cycle when one
+//             arrived (so a stuck or open resistor is what the filter propagates), else the last
+//             command sent.
+//   test      the sample is handed to the FaultMonitor (firmware/fdi.hpp) unless it is invalid
+//             (kFaultInvalid), its time is implausible (kFaultTime) or none arrived: then it is
+//             a missing sample. The monitor's use_sample decides Estimator::update; its
+//             reacquire Estimator::reacquire.
+//   act       every law (Eq. 13, the resume reference, the minimum-time tracker, the MANEUVER
+//             gate) and SAFE's damping act on the estimate (theta2 with the bias removed,
+//             theta2dot) instead of the sample: the estimate replaces the last healthy sample.
+// Modes with the estimator: the sensor faults (kSensorFaults) and a lost plant heartbeat are
+// still detected and reported, but they no longer send the controller to SAFE: the FDI decides.
+//   Estimate  (sensor Trusted or Suspect) the law acts on the estimate;
+//   Coast     (sensor Isolated, sigma(theta2) <= estimator.fdi_coast_sigma_theta_rad) the mode
+//             stays (MANEUVER keeps flying the maneuver on the prediction, open loop);
+//   Safe      (sigma passed the bound) auto SAFE, with the damping on the estimate; latched
+//             until the sensor is trusted again, then recover_cycles trusted samples and the gate.
+// A plant restart (heartbeat restart; the filter restarts from the next good sample) and
+// actuator faults stay SAFE faults; a time fault is a missing sample. A healthy sample (for recover_cycles, the gate) is one the FDI used.
+// Last resort (a sensor whose samples stay self-consistent but never agree with the prediction:
+// a plant restarted to another state, a bias that does not clear): in FDI Safe, once
+// estimator.fdi_recover_samples consecutive samples passed every threshold check, the filter
+// restarts from the sample (counted in estimator_restarts) and the sensor is trusted again; this
+// is the only jump of the estimate, and only after SAFE.
+// Check latencies with the estimator (cycles of period_s; defaults persist 3, recover 30):
+//   bias step, stuck at a value, noise burst, jump, hold (frozen)  gated from the first faulty
+//             sample whose innovation passes the chi-square gate; isolated (Coast) on the 3rd:
+//             latency 3 cycles (hold: ~4.3 sigma_nu / (|rate| dt) + 3, see firmware/fdi.hpp);
+//   NaN / out of range, dropout, stale, plant heartbeat lost  missing: Coast after 3 cycles;
+//   coast -> SAFE  when sigma(theta2) passes the bound (measured in
+//             tests/firmware/controller_estimator_test.cpp);
+//   recovery  30 consistent samples after the fault clears, then the law uses them again.
+// Cost: one Estimator predict + test + update per cycle (bench/firmware/estimator_bench.cpp).
 #pragma once
 
 #include <array>
 #include <cstdint>
+#include <optional>
 #include <string_view>
 
 #include "can/codec/messages.hpp"
@@ -138,6 +180,8 @@
 #include "common/params.hpp"
 #include "common/physics.hpp"
 #include "common/plan.hpp"
+#include "firmware/estimator.hpp"
+#include "firmware/fdi.hpp"
 
 namespace tether::fw {
 
@@ -266,6 +310,16 @@ struct ControllerOutput {
   Law law = Law::Eq13;               // the active law
   bool tracking_reference = false;   // MANEUVER tracks a resume reference or a minimum-time plan
   double reference_rad = 0.0;        // r(t) when tracking_reference, else the target
+  // The estimator (all 0 / false while it is off or not started).
+  bool estimator_running = false;    // estimator.enabled and started
+  bool estimating = false;           // FDI Estimate: the law acts on the (updated) estimate
+  bool coasting = false;             // FDI Coast: sensor isolated, flying on the prediction
+  double theta_hat_rad = 0.0;        // theta2 estimate (bias removed)
+  double rate_hat_rad_s = 0.0;
+  double sigma_theta_rad = 0.0;      // its 1-sigma
+  double bias_hat_rad = 0.0;         // angle sensor bias estimate
+  double res_i_hat_ohm = 0.0;        // Res_i estimate
+  SensorHealth sensor_health = SensorHealth::Trusted;
 };
 
 struct ControllerCounters {
@@ -295,6 +349,10 @@ struct ControllerCounters {
   uint64_t mintime_plans = 0;           // minimum-time plans computed (first plans and re-plans)
   uint64_t mintime_replans = 0;         // of which re-plans after a drift
   uint64_t mintime_plan_failures = 0;   // plans that did not exist (Eq. 13 used instead)
+  uint64_t coast_cycles = 0;            // cycles with the sensor isolated, on the prediction
+  double coast_s = 0.0;
+  uint64_t fdi_safe_entries = 0;        // auto SAFE entries because coasting ran out
+  uint64_t estimator_restarts = 0;      // last-resort restarts from the sample (see above)
   std::array<uint64_t, kFaultBitCount> fault_events{};  // rising edges per FaultBit
   std::array<uint64_t, kFaultBitCount> fault_cycles{};  // cycles with the bit set
 };
@@ -366,6 +424,10 @@ class Controller {
   Law law() const { return law_; }
   const MinTimeTracker& mintime() const { return tracker_; }
   const ControllerCounters& counters() const { return c_; }
+  // The estimator (nullptr while estimator.enabled = 0 or before its first sample) and the FDI.
+  const Estimator* estimator() const { return est_ ? &*est_ : nullptr; }
+  const FaultMonitor& fdi() const { return fdi_; }
+  bool estimator_enabled() const { return est_enabled_; }
   const Physics& physics() const { return ph_; }
   const SafetyParams& limits() const { return lim_; }
   bool manual_safe() const { return manual_safe_; }
@@ -380,6 +442,10 @@ class Controller {
   struct CycleHealth {
     uint16_t faults = 0;  // FaultBits of this cycle (the guard may add kFaultGuard)
     bool used = false;    // this cycle's sample passed the checks
+    bool checks_passed = false;  // the threshold checks passed (with the estimator: `used`
+                                 // is whether the FDI used the sample)
+    FdiDecision fdi = FdiDecision::Estimate;  // the FDI's decision (estimator running)
+    bool plant_restarted = false;
   };
   CycleHealth evaluate_faults(const SensedInput& in);
   uint16_t frame_faults(const SensedInput& in);      // frames and node reports
@@ -406,6 +472,22 @@ class Controller {
   double resume_lo_for(const TetherState& x) const;
   double resume_hi_for(const TetherState& x) const;
   ResistorInput hold_command() const;
+
+  // The estimator block (see the header's "The estimator"): runs the filter and the FDI on this
+  // cycle's input, replaces good_x_ by the estimate; serious_faults() is the mask that sends to
+  // SAFE (kSafeFaults without the estimator).
+  void estimator_cycle(const SensedInput& in, double dt_s, CycleHealth& h);
+  bool estimator_active() const { return est_enabled_ && est_.has_value(); }
+  bool safe_fault(const CycleHealth& h) const;
+  void estimator_record(ControllerOutput& out, const CycleHealth& h, double dt_s);
+  bool est_enabled_ = false;
+  std::optional<Estimator> est_;
+  FaultMonitor fdi_;
+  FdiOutput last_fdi_{};
+  bool have_est_sample_time_ = false;
+  double est_sample_time_s_ = 0.0;   // last sample time the filter was advanced to
+  double est_coasted_s_ = 0.0;       // predicted since that sample without one
+  uint32_t consistent_checks_ = 0;   // consecutive samples that passed the threshold checks
 
   Physics ph_;
   SafetyParams lim_;

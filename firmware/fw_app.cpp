@@ -387,6 +387,24 @@ Json summary_json(const Runner& r, const FwOptions& o, const can::Bus& bus,
   j["mintime_plans"] = c.mintime_plans;
   j["mintime_replans"] = c.mintime_replans;
   j["mintime_plan_failures"] = c.mintime_plan_failures;
+  if (r.ctl.estimator_enabled()) {  // only with estimator.enabled = 1: otherwise as before
+    Json e = {{"coast_s", fixed(c.coast_s, 3)},
+              {"coast_cycles", c.coast_cycles},
+              {"fdi_safe_entries", c.fdi_safe_entries},
+              {"estimator_restarts", c.estimator_restarts},
+              {"isolations", r.ctl.fdi().counters().isolations},
+              {"fdi_recoveries", r.ctl.fdi().counters().recoveries}};
+    if (const Estimator* est = r.ctl.estimator()) {
+      const EstimatorState x = est->state();
+      e["theta_deg"] = fixed(rad_to_deg(x.theta_rad), 6);
+      e["sigma_theta_deg"] = fixed(rad_to_deg(est->sigma_theta_rad()), 6);
+      e["bias_deg"] = fixed(rad_to_deg(x.bias_rad), 6);
+      e["res_i_ohm"] = fixed(x.res_i_ohm, 4);
+      e["updates"] = est->counters().updates;
+      e["gated"] = est->counters().gated;
+    }
+    j["estimator"] = std::move(e);
+  }
   if (o.keys.any()) {  // only with --key-file: the summary without keys is as before
     const can::secoc::VerifierCounters& ac = r.node.auth_counters();
     Json rej = Json::object();
