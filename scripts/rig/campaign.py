@@ -837,11 +837,19 @@ def parse_args(argv):
                     help="also run the vcan-only scenarios (ip link down/up, cangw bit flips) inside "
                          "scripts/vcan-vm.sh (or natively where vcan0 exists)")
     ap.add_argument("--junit", metavar="FILE", help="also write JUnit XML to FILE (one test case per scenario)")
+    ap.add_argument("--set", action="append", default=[], metavar="SECTION.KEY=VALUE",
+                    help="passed to tether-fw and tether-plant in every scenario, e.g. estimator.enabled=1 "
+                         "(the expected outcomes stay today's: rows whose detection or mode it changes fall short)")
     return ap.parse_args(argv)
 
 
 def main(argv=None):
     opt = parse_args(sys.argv[1:] if argv is None else argv)
+    for kv in opt.set:
+        if "=" not in kv or kv.startswith("="):
+            print(f"{PROGRAM}: error: --set '{kv}' is not SECTION.KEY=VALUE", file=sys.stderr)
+            return 2
+        SETS.extend(["--set", kv])
     problems = validate(SCENARIOS)
     if problems:
         print(f"{PROGRAM}: scenario table: " + "; ".join(problems), file=sys.stderr)

@@ -55,7 +55,7 @@ TEST(ParamTable, CycleCountsAndTheSeedAreIntegersAndEverythingElseIsReal) {
       "safety.recover_cycles", "safety.jump_check_max_cycles", "safety.actuator_mismatch_cycles",
       "field.corotating_plasma",  // and the truth effects' on/off switches
       "safety.time_jump_confirm_samples", "controller.law",
-      "estimator.fdi_persist_samples", "estimator.fdi_recover_samples"};
+      "estimator.fdi_persist_samples", "estimator.fdi_recover_samples", "estimator.enabled"};
   for (const ParamSpec& s : param_table()) {
     const bool want_integer = integers.count(std::string(s.key)) > 0;
     EXPECT_EQ(s.kind, want_integer ? ParamKind::Integer : ParamKind::Real) << s.key;

@@ -543,8 +543,9 @@ TEST(CliParams, ListsEachParametersKindAndCycleCountsAsIntegers) {
       EXPECT_EQ(kind, "real");
     }
   }
-  EXPECT_EQ(integers, 11) << "sensor.seed, the five safety.*_cycles, safety.time_jump_confirm_samples, "
-                              "field.corotating_plasma, controller.law and estimator.fdi_{persist,recover}_samples";
+  EXPECT_EQ(integers, 12) << "sensor.seed, the five safety.*_cycles, safety.time_jump_confirm_samples, "
+                              "field.corotating_plasma, controller.law, estimator.fdi_{persist,recover}_samples "
+                              "and estimator.enabled";
   const SimRun text = run_sim({"params"});
   ASSERT_EQ(text.rc, 0) << text.err;
   EXPECT_NE(text.out.find("integer"), std::string::npos) << "the text listing names the kind";
