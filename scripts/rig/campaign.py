@@ -845,6 +845,9 @@ def parse_args(argv):
     ap.add_argument("--junit", metavar="FILE", help="also write JUnit XML to FILE (one test case per scenario)")
     ap.add_argument("--jobs", type=_positive_int, default=1, metavar="N",
                     help="run up to N scenarios of a mode at once, after its baseline (default 1)")
+    ap.add_argument("--set", action="append", default=[], metavar="SECTION.KEY=VALUE",
+                    help="passed to tether-fw and tether-plant in every scenario, e.g. estimator.enabled=1 "
+                         "(the expected outcomes stay today's: rows whose detection or mode it changes fall short)")
     return ap.parse_args(argv)
 
 
@@ -860,6 +863,11 @@ def _positive_int(v):
 
 def main(argv=None):
     opt = parse_args(sys.argv[1:] if argv is None else argv)
+    for kv in opt.set:
+        if "=" not in kv or kv.startswith("="):
+            print(f"{PROGRAM}: error: --set '{kv}' is not SECTION.KEY=VALUE", file=sys.stderr)
+            return 2
+        SETS.extend(["--set", kv])
     problems = validate(SCENARIOS)
     if problems:
         print(f"{PROGRAM}: scenario table: " + "; ".join(problems), file=sys.stderr)
