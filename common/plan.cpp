@@ -87,6 +87,105 @@ Turn turn_arc(const Physics& ph, double t, const TetherState& x0, double g, doub
   return r;
 }
 
+// ----- phase-plane tracks (autonomous model: a circular orbit) -------------------------------
+// On a circular orbit Eq. 9 does not depend on t, so an arc is a curve in the (theta, rate)
+// plane that does not depend on when it is flown. An arc that ends at rest on the target is the
+// backward integration from (target, 0); a switch from arc A to arc B is where A's forward curve
+// crosses B's backward curve. Both curves are monotone in theta (each stops at its first turning
+// point), so their crossings are found in one pass; the shooting then only polishes each
+// crossing in a bracket of a few steps instead of scanning the whole switch interval.
+
+constexpr int kTrackMax = static_cast<int>(kPlanHorizonS / kPlanArcStepS) + 2;
+constexpr int kMaxCrossings = 8;
+
+struct Track {
+  int n = 0;
+  double h = 0.0;  // signed step: point k is at time k * h from the first
+  std::array<TetherState, kTrackMax> x{};
+};
+
+// Integrates g from x0 with step h (h < 0: backward) until the rate first returns to zero
+// (that point included), the angle moves by 2 pi, or horizon_s.
+void build_track(const Physics& ph, double t, const TetherState& x0, double g, double h,
+                 double horizon_s, Track& tr) {
+  tr.h = h;
+  tr.n = 1;
+  tr.x[0] = x0;
+  const double a = accel(ph, t, x0, g);
+  const bool from_rest = std::fabs(x0.rate_rad_s) <= 1e-3 * std::fabs(a) * std::fabs(h);
+  double d = x0.rate_rad_s > 0.0 ? 1.0 : -1.0;
+  if (from_rest) {
+    if (!(std::fabs(a) > 0.0)) return;
+    d = (a > 0.0) == (h > 0.0) ? 1.0 : -1.0;
+  }
+  const int n_max = std::min(kTrackMax, static_cast<int>(horizon_s / std::fabs(h)) + 1);
+  TetherState x = x0;
+  for (int k = 0; tr.n < n_max; ++k) {
+    const TetherState next = step_g(ph, t + k * h, x, g, h);
+    if (!std::isfinite(next.theta_rad) || std::fabs(next.theta_rad - x0.theta_rad) > 2.0 * M_PI) {
+      return;
+    }
+    tr.x[static_cast<size_t>(tr.n++)] = next;
+    if (!(from_rest && k == 0) && next.rate_rad_s * d <= 0.0) return;
+    x = next;
+  }
+}
+
+struct Crossing {
+  double tau_p_s;  // time along p (forward) to the crossing
+  double tau_q_s;  // time along q (backward) from its start back to the crossing
+};
+
+// Rate of q at angle th by linear interpolation in theta (q monotone in theta); false outside.
+bool rate_at(const Track& q, double th, double& rate, double& pos) {
+  if (q.n < 2) return false;
+  const double th0 = q.x[0].theta_rad;
+  const double th1 = q.x[static_cast<size_t>(q.n - 1)].theta_rad;
+  const double sgn = th1 >= th0 ? 1.0 : -1.0;
+  if ((th - th0) * sgn < 0.0 || (th - th1) * sgn > 0.0) return false;
+  int lo = 0, hi = q.n - 1;
+  while (hi - lo > 1) {
+    const int mid = (lo + hi) / 2;
+    if ((q.x[static_cast<size_t>(mid)].theta_rad - th) * sgn <= 0.0) {
+      lo = mid;
+    } else {
+      hi = mid;
+    }
+  }
+  const TetherState& a = q.x[static_cast<size_t>(lo)];
+  const TetherState& b = q.x[static_cast<size_t>(hi)];
+  const double span = b.theta_rad - a.theta_rad;
+  const double w = span != 0.0 ? (th - a.theta_rad) / span : 0.0;
+  rate = a.rate_rad_s + w * (b.rate_rad_s - a.rate_rad_s);
+  pos = lo + w;
+  return true;
+}
+
+// Crossings of forward track p with backward track q, in order along p.
+int crossings(const Track& p, const Track& q, std::array<Crossing, kMaxCrossings>& out) {
+  int n = 0;
+  bool have_prev = false;
+  double d_prev = 0.0, pos_prev = 0.0;
+  for (int k = 0; k < p.n && n < kMaxCrossings; ++k) {
+    const TetherState& x = p.x[static_cast<size_t>(k)];
+    double rq = 0.0, pos = 0.0;
+    if (!rate_at(q, x.theta_rad, rq, pos)) {
+      have_prev = false;
+      continue;
+    }
+    const double d = x.rate_rad_s - rq;
+    if (have_prev && (d == 0.0 || d_prev * d < 0.0)) {
+      const double w = d == 0.0 ? 1.0 : d_prev / (d_prev - d);
+      out[static_cast<size_t>(n++)] =
+          Crossing{(k - 1 + w) * p.h, (pos_prev + w * (pos - pos_prev)) * std::fabs(q.h)};
+    }
+    have_prev = true;
+    d_prev = d;
+    pos_prev = pos;
+  }
+  return n;
+}
+
 struct Candidate {
   bool ok = false;
   int n = 0;
@@ -108,11 +207,45 @@ Candidate two_arc(const Physics& ph, double t, const TetherState& x0, double ga,
     if (tau2 != nullptr) *tau2 = tr.tau_s;
     return tr.x.theta_rad - target;
   };
-  double s_prev = 0.0;
-  double m_prev = miss(0.0, nullptr);
-  for (int k = 1; k <= kSwitchGrid; ++k) {
-    const double s = s_max * k / kSwitchGrid;
+  // Brackets [s_lo, s_hi] in which miss changes sign: around the phase-plane crossings
+  // (circular orbit), else the grid over [0, s_max].
+  std::array<std::array<double, 2>, kSwitchGrid> brackets{};
+  int n_brackets = 0;
+  if (ph.circular()) {
+    Track fwd, bwd;  // on the stack (no heap in the planner)
+    build_track(ph, t, x0, ga, kPlanArcStepS, std::min(s_max, horizon_s) + kPlanArcStepS, fwd);
+    build_track(ph, t, TetherState{target, 0.0}, gb, -kPlanArcStepS, horizon_s, bwd);
+    std::array<Crossing, kMaxCrossings> cr{};
+    const int nc = crossings(fwd, bwd, cr);
+    // The bracket: +-2 steps about the crossing, narrowed while an end has no turning point
+    // (the second arc tumbles) or no sign change.
+    for (int i = 0; i < nc; ++i) {
+      const double c = cr[static_cast<size_t>(i)].tau_p_s;
+      for (double w = 2.0 * kPlanArcStepS; w > 0.1 * kPlanArcStepS; w *= 0.5) {
+        const double a = std::max(0.0, c - w), b = std::min(s_max, c + w);
+        const double ma = miss(a, nullptr), mb = miss(b, nullptr);
+        if (std::isfinite(ma) && std::isfinite(mb) && (ma == 0.0 || ma * mb < 0.0)) {
+          brackets[static_cast<size_t>(n_brackets++)] = {a, b};
+          break;
+        }
+      }
+    }
+  } else {
+    for (int k = 1; k <= kSwitchGrid; ++k) {
+      brackets[static_cast<size_t>(n_brackets++)] = {s_max * (k - 1) / kSwitchGrid,
+                                                     s_max * k / kSwitchGrid};
+    }
+  }
+  double m_next = std::numeric_limits<double>::quiet_NaN();
+  for (int k = 0; k < n_brackets; ++k) {
+    const double s_prev = brackets[static_cast<size_t>(k)][0];
+    const double s = brackets[static_cast<size_t>(k)][1];
+    // Adjacent grid brackets share an end: its miss is computed once.
+    const double m_prev = k > 0 && s_prev == brackets[static_cast<size_t>(k - 1)][1]
+                              ? m_next
+                              : miss(s_prev, nullptr);
     const double m = miss(s, nullptr);
+    m_next = m;
     if (std::isfinite(m_prev) && std::isfinite(m) && (m_prev == 0.0 || m_prev * m < 0.0)) {
       double root = s_prev;
       if (m_prev != 0.0) {
@@ -135,8 +268,6 @@ Candidate two_arc(const Physics& ph, double t, const TetherState& x0, double ga,
         best.total_s = root + tau2;
       }
     }
-    s_prev = s;
-    m_prev = m;
   }
   if (best.ok && best.arcs[0].duration_s <= 0.0) {  // one arc
     best.n = 1;
@@ -151,9 +282,26 @@ Candidate three_arc(const Physics& ph, double t, const TetherState& x0, double g
   Candidate best;
   const Turn first = turn_arc(ph, t, x0, ga, horizon_s);
   const double s_max = first.ok ? first.tau_s : horizon_s / 2.0;
+  // Circular orbit: the total time of a first switch s1 from the phase plane (the middle arc
+  // flown forward to the last arc's backward curve from the target); the chosen s1 is then
+  // solved exactly by two_arc. Otherwise two_arc for every s1.
+  Track last;
+  if (ph.circular()) build_track(ph, t, TetherState{target, 0.0}, ga, -kPlanArcStepS, horizon_s, last);
   const auto total = [&](double s1) {
     if (!(s1 > 0.0)) return kBig;
     const TetherState xs = integrate_arc(ph, t, x0, ga, s1);
+    if (ph.circular()) {
+      Track mid;
+      build_track(ph, t + s1, xs, gb, kPlanArcStepS, horizon_s - s1, mid);
+      std::array<Crossing, kMaxCrossings> cr{};
+      const int nc = crossings(mid, last, cr);
+      double best_s = kBig;
+      for (int i = 0; i < nc; ++i) {
+        const Crossing& c = cr[static_cast<size_t>(i)];
+        best_s = std::min(best_s, s1 + c.tau_p_s + c.tau_q_s);
+      }
+      return best_s;
+    }
     const Candidate c = two_arc(ph, t + s1, xs, gb, ga, target, horizon_s - s1);
     return c.ok ? s1 + c.total_s : kBig;
   };

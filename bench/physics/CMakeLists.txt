@@ -6,3 +6,7 @@ target_link_libraries(tether_bench_physics PRIVATE tether_common benchmark::benc
 # Cost of each truth-plant effect per RK4 step (effect 0 = the paper's physics, same run).
 add_executable(tether_bench_effects effects_bench.cpp)
 target_link_libraries(tether_bench_effects PRIVATE tether_common benchmark::benchmark)
+
+# One minimum-time plan: phase-plane brackets against the grid scan (same run).
+add_executable(tether_bench_plan plan_bench.cpp)
+target_link_libraries(tether_bench_plan PRIVATE tether_common benchmark::benchmark)

@@ -107,6 +107,23 @@ TEST(Plan, AgreesWithTheIndependentShootingResults) {
   EXPECT_STREQ(plan_structure(*c), "high-low-high");
 }
 
+TEST(Plan, PhasePlaneBracketsFindTheSamePlanAsTheGridScan) {
+  // A circular orbit brackets the switch from the phase-plane crossings; any other orbit scans
+  // the switch interval. An orbit with eccentricity 1e-12 is the same physics to rounding.
+  Params pe;
+  pe.orbit.eccentricity = 1e-12;
+  const Physics circ{Params{}};
+  const Physics ecc{pe};
+  ASSERT_TRUE(circ.circular());
+  ASSERT_FALSE(ecc.circular());
+  const auto a = plan(circ, kCases[0], 0.9);
+  const auto b = plan(ecc, kCases[0], 0.9);
+  ASSERT_TRUE(a->ok && b->ok);
+  EXPECT_STREQ(plan_structure(*a), plan_structure(*b));
+  EXPECT_NEAR(a->duration_s, b->duration_s, 1e-3);
+  EXPECT_NEAR(a->arcs[0].duration_s, b->arcs[0].duration_s, 1e-3);
+}
+
 TEST(Plan, MinimumTimeFallsAsTheMarginGrows) {
   const Physics ph = paper();
   for (const Case c : {kCases[0], kCases[2]}) {
