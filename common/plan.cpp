@@ -407,28 +407,74 @@ Plan finish(const Physics& ph, Plan p, const Candidate& c) {
   return p;
 }
 
-Plan solve(const Physics& ph, double t0_s, const TetherState& start, double target_rad,
-           double authority, bool three) {
-  Plan p = prepare(ph, t0_s, start, target_rad, authority);
-  if (*p.reason != '\0') return p;
-  if (std::fabs(start.theta_rad - target_rad) < kMissTolRad &&
+}  // namespace
+
+// The structures in a fixed order, one per slice: {lo,hi}, {hi,lo}, then (three) {lo,hi,lo},
+// {hi,lo,hi}; the last slice samples the best.
+void PlanJob::begin(const Physics& ph, double t0_s, const TetherState& start, double target_rad,
+                    double authority, bool three) {
+  plan_ = prepare(ph, t0_s, start, target_rad, authority);
+  three_ = three;
+  best_n_ = 0;
+  best_total_s_ = kBig;
+  stage_ = 0;
+  if (*plan_.reason == '\0' && std::fabs(start.theta_rad - target_rad) < kMissTolRad &&
       std::fabs(start.rate_rad_s) < 1e-12) {
-    return fail(p, "start and target are the same state: there is no maneuver");
+    plan_ = fail(plan_, "start and target are the same state: there is no maneuver");
   }
-  const double lo = p.bounds.g_lo_S, hi = p.bounds.g_hi_S;
-  Candidate best;
-  for (const auto& c : {two_arc(ph, t0_s, start, lo, hi, target_rad, kPlanHorizonS),
-                        two_arc(ph, t0_s, start, hi, lo, target_rad, kPlanHorizonS)}) {
-    if (c.ok && c.total_s < best.total_s) best = c;
-  }
-  if (three) {
-    for (const auto& c : {three_arc(ph, t0_s, start, lo, hi, target_rad, kPlanHorizonS),
-                          three_arc(ph, t0_s, start, hi, lo, target_rad, kPlanHorizonS)}) {
-      if (c.ok && c.total_s < best.total_s - 1e-9) best = c;
+  if (*plan_.reason != '\0') stage_ = kDoneStage;
+}
+
+bool PlanJob::step(const Physics& ph) {
+  if (stage_ >= kDoneStage) return true;
+  const double lo = plan_.bounds.g_lo_S, hi = plan_.bounds.g_hi_S;
+  const double t0 = plan_.t0_s, target = plan_.target_rad;
+  Candidate c;
+  double margin = 0.0;
+  switch (stage_) {
+    case 0: c = two_arc(ph, t0, plan_.start, lo, hi, target, kPlanHorizonS); break;
+    case 1: c = two_arc(ph, t0, plan_.start, hi, lo, target, kPlanHorizonS); break;
+    case 2:
+      if (three_) c = three_arc(ph, t0, plan_.start, lo, hi, target, kPlanHorizonS);
+      margin = 1e-9;
+      break;
+    case 3:
+      if (three_) c = three_arc(ph, t0, plan_.start, hi, lo, target, kPlanHorizonS);
+      margin = 1e-9;
+      break;
+    default: {
+      if (best_n_ == 0) {
+        plan_ = fail(plan_, "no bang-bang plan reaches the target at rest within 6 h");
+      } else {
+        Candidate b;
+        b.ok = true;
+        b.n = best_n_;
+        b.arcs = best_arcs_;
+        b.total_s = best_total_s_;
+        plan_ = finish(ph, plan_, b);
+      }
+      stage_ = kDoneStage;
+      return true;
     }
   }
-  if (!best.ok) return fail(p, "no bang-bang plan reaches the target at rest within 6 h");
-  return finish(ph, p, best);
+  if (c.ok && c.total_s < best_total_s_ - margin) {
+    best_n_ = c.n;
+    best_arcs_ = c.arcs;
+    best_total_s_ = c.total_s;
+  }
+  ++stage_;
+  return false;
+}
+
+namespace {
+
+Plan solve(const Physics& ph, double t0_s, const TetherState& start, double target_rad,
+           double authority, bool three) {
+  auto job = std::make_unique<PlanJob>();
+  job->begin(ph, t0_s, start, target_rad, authority, three);
+  while (!job->step(ph)) {
+  }
+  return job->plan();
 }
 
 }  // namespace
@@ -542,26 +588,77 @@ namespace tether {
 bool MinTimeTracker::start(const Physics& model, double t_s, const TetherState& x,
                            double target_rad, const MinTimeConfig& cfg) {
   cfg_ = cfg;
-  plan_ = plan_min_time(model, t_s, x, target_rad, cfg.authority);
-  have_plan_ = plan_.ok;
+  have_plan_ = false;
+  planning_ = false;
   retry_after_s_ = t_s;
-  if (have_plan_) ++plans_;
-  return have_plan_;
+  job_is_replan_ = false;
+  job_.begin(model, t_s, x, target_rad, cfg.authority);
+  if (job_.done()) {  // the request failed its validation
+    plan_ = job_.plan();
+    ++failures_;
+    return false;
+  }
+  const ResistanceResult eq = equilibrium_resistance(model, x.theta_rad);
+  const bool at_rest = std::fabs(x.rate_rad_s) < 1e-6;
+  const bool hold_start = at_rest && eq.feasible && eq.res_u_ohm >= 0.0 &&
+                          eq.res_u_ohm <= model.params().actuator.res_u_max_ohm;
+  hold_res_u_ohm_ = hold_start ? eq.res_u_ohm : job_.plan().res_u_final_ohm;
+  job_rebase_ = hold_start && model.circular();
+  planning_ = true;
+  if (!cfg.sliced) {
+    while (!job_.step(model)) {
+    }
+    job_rebase_ = false;
+    adopt(model, t_s);
+    return have_plan_;
+  }
+  return true;
+}
+
+void MinTimeTracker::adopt(const Physics& model, double t_s) {
+  (void)model;
+  planning_ = false;
+  if (!job_.plan().ok) {
+    ++failures_;
+    retry_after_s_ = t_s + kReplanRetryS;
+    if (!have_plan_) plan_ = job_.plan();
+    return;
+  }
+  plan_ = job_.plan();
+  if (job_rebase_) plan_.t0_s = t_s;
+  have_plan_ = true;
+  ++plans_;
+  if (job_is_replan_) ++replans_;
 }
 
 ControlOutput MinTimeTracker::step(const Physics& model, double t_s, const TetherState& x) {
+  if (planning_) {
+    ++slices_;
+    if (job_.step(model)) adopt(model, t_s);
+  }
+  if (!have_plan_) {  // the first plan is being computed (or failed): hold
+    ControlOutput out{};
+    out.command = ResistorInput{false, hold_res_u_ohm_};
+    out.res_u_unclamped_ohm = hold_res_u_ohm_;
+    out.saturation = Saturation::None;
+    ref_ = PlanPoint{x.theta_rad, 0.0, 0.0, 1.0 / (hold_res_u_ohm_ + model.derived().res_i_ohm)};
+    return out;
+  }
   ref_ = plan_point(model, plan_, t_s - plan_.t0_s);
   if (std::fabs(wrap_angle_rad(x.theta_rad - ref_.theta_rad)) > cfg_.replan_rad &&
-      t_s >= retry_after_s_) {
-    const Plan p = plan_min_time(model, t_s, x, plan_.target_rad, cfg_.authority);
-    if (p.ok) {
-      plan_ = p;
-      ++plans_;
-      ++replans_;
-      ref_ = plan_point(model, plan_, 0.0);
-    } else {
-      retry_after_s_ = t_s + kReplanRetryS;
+      t_s >= retry_after_s_ && !planning_) {
+    job_.begin(model, t_s, x, plan_.target_rad, cfg_.authority);
+    job_is_replan_ = true;
+    job_rebase_ = false;
+    planning_ = true;
+    if (job_.done()) {
+      adopt(model, t_s);
+    } else if (!cfg_.sliced) {
+      while (!job_.step(model)) {
+      }
+      adopt(model, t_s);
     }
+    if (have_plan_) ref_ = plan_point(model, plan_, t_s - plan_.t0_s);
   }
   return tracking_law(model, t_s, x, ref_, plan_.bounds, cfg_.gains);
 }
@@ -580,7 +677,9 @@ MinTimeManeuver simulate_mintime_maneuver(const Physics& ph, const Physics& mode
   // The tracker is large (its plan holds the sampled trajectory): on the heap, once.
   auto tracker = std::make_unique<MinTimeTracker>();
   TetherState x{from_rad, 0.0};
-  m.plan_ok = tracker->start(model, 0.0, x, to_rad, cfg);
+  MinTimeConfig c = cfg;
+  c.sliced = false;  // offline: every plan at once
+  m.plan_ok = tracker->start(model, 0.0, x, to_rad, c);
   m.plan = tracker->plan();
   if (!m.plan_ok) return m;
   ManeuverResult& res = m.result;

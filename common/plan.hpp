@@ -80,6 +80,30 @@ struct Plan {
   std::array<TetherState, kPlanSamples + 1> samples{};  // x(k * sample_dt_s), k = 0..kPlanSamples
 };
 
+// The same plan computed in slices, for a control loop that must bound its work per cycle:
+// begin() validates the request (no integration); each step() does one slice (one switching
+// structure, then the sampling of the best: kPlanSlices slices at most, each one structure's
+// shooting) and returns true when plan() is final (ok or not). Deterministic: the result equals
+// plan_min_time / plan_coast_brake with the same arguments. No heap.
+inline constexpr int kPlanSlices = 5;
+class PlanJob {
+ public:
+  void begin(const Physics& ph, double t0_s, const TetherState& start, double target_rad,
+             double authority, bool three_arcs = true);
+  bool step(const Physics& ph);
+  bool done() const { return stage_ >= kDoneStage; }
+  const Plan& plan() const { return plan_; }
+
+ private:
+  static constexpr int kDoneStage = kPlanSlices;
+  Plan plan_{};
+  bool three_ = true;
+  int stage_ = kDoneStage;
+  int best_n_ = 0;
+  std::array<PlanArc, kMaxPlanArcs> best_arcs_{};
+  double best_total_s_ = 0.0;
+};
+
 Plan plan_min_time(const Physics& ph, double t0_s, const TetherState& start, double target_rad,
                    double authority);
 Plan plan_coast_brake(const Physics& ph, double t0_s, const TetherState& start, double target_rad,
@@ -121,42 +145,73 @@ ControlOutput tracking_law(const Physics& ph, double t_s, const TetherState& sen
 // The minimum-time law as a small stateful object: plan at start(), then per cycle the tracking
 // law about the plan. Re-plans from the sensed state (not necessarily at rest) when the angle
 // error exceeds replan_rad; a failed re-plan keeps the old plan and is retried after
-// kReplanRetryS. step() is constant time and allocation-free when it does not re-plan; a
-// re-plan costs one planner run (bounded: fixed grids, fixed horizon).
+// kReplanRetryS. A failed first plan is retried by the caller (start() again).
+//
+// Planning (cfg.sliced = false): start() and a re-plan compute the whole plan at once (one
+// planner run, a few ms). Sliced (cfg.sliced = true, the controller's mode): start() and a
+// re-plan only begin a PlanJob; each step() runs one slice (kPlanSlices cycles per plan), so
+// the work per cycle is bounded by one switching structure's shooting. While the first plan is
+// computed the tracker holds: the equilibrium resistance of the start angle when the start is at
+// rest and that equilibrium is in the actuator range (the tether stays at rest), else the
+// target's equilibrium resistance. A first plan from rest on a circular orbit (Eq. 9 does not
+// depend on t) starts when it is ready (its t0 is moved to that step: the held tether is still
+// at its start state); otherwise a plan keeps the time of its request and the feedback takes
+// up the cycles it took. During a re-plan the old plan is flown. Deterministic: same inputs,
+// same outputs, however long a slice takes.
 struct MinTimeConfig {
   double authority = 0.9;
   TrackingGains gains{};
   double replan_rad = 2.0 * 3.14159265358979323846 / 180.0;
+  bool sliced = false;
 };
 inline constexpr double kReplanRetryS = 60.0;
 
 class MinTimeTracker {
  public:
-  // Plans from x at t_s towards target_rad; false (and no plan) when no plan exists.
+  // Plans (or, sliced, begins planning) from x at t_s towards target_rad; false when no plan
+  // exists (known at once unsliced; sliced: only for a request that fails its validation).
   bool start(const Physics& model, double t_s, const TetherState& x, double target_rad,
              const MinTimeConfig& cfg);
-  void reset() { have_plan_ = false; }
+  void reset() {
+    have_plan_ = false;
+    planning_ = false;
+  }
   bool has_plan() const { return have_plan_; }
+  bool planning() const { return planning_ && !have_plan_; }  // first plan not ready yet
+  bool replanning() const { return planning_ && have_plan_; }
+  // has_plan() or planning(): step() may be called.
+  bool active() const { return have_plan_ || planning_; }
   const Plan& plan() const { return plan_; }
-  // Requires has_plan(). ref() is the plan point of the last step.
+  // Requires active(). ref() is the plan point of the last step.
   ControlOutput step(const Physics& model, double t_s, const TetherState& x);
   const PlanPoint& ref() const { return ref_; }
   uint64_t plans() const { return plans_; }
   uint64_t replans() const { return replans_; }
+  uint64_t failures() const { return failures_; }  // plans that did not exist
+  uint64_t slices() const { return slices_; }      // planner slices run inside step()
 
  private:
+  void adopt(const Physics& model, double t_s);
   Plan plan_{};
+  PlanJob job_{};
   bool have_plan_ = false;
+  bool planning_ = false;
+  bool job_is_replan_ = false;
+  bool job_rebase_ = false;
+  double hold_res_u_ohm_ = 0.0;
   MinTimeConfig cfg_{};
   PlanPoint ref_{};
   double retry_after_s_ = 0.0;
   uint64_t plans_ = 0;
   uint64_t replans_ = 0;
+  uint64_t failures_ = 0;
+  uint64_t slices_ = 0;
 };
 
 // tether-sim maneuver --law mintime: simulate_maneuver (common/simulate.hpp) with the tracker
 // instead of Eq. 13 (same fixed-step RK4 truth plant, zero-order hold, settle definition and
-// result fields). plan_ok = false when no plan exists (nothing is simulated).
+// result fields); plans are computed at once (cfg.sliced is ignored). plan_ok = false when no
+// plan exists (nothing is simulated).
 struct MinTimeManeuver {
   bool plan_ok = false;
   Plan plan{};

@@ -179,6 +179,7 @@ Controller::Controller(const Physics& ph, const SafetyParams& safety, ModeReques
   mt_cfg_.authority = p.controller.plan_authority;
   mt_cfg_.gains.wn_rad_s = p.controller.track_wn_rad_s;
   mt_cfg_.replan_rad = deg_to_rad(p.controller.replan_deg);
+  mt_cfg_.sliced = true;
   if (initial_mode == ModeRequest::Safe) {
     enter(Mode::Safe);
     manual_safe_ = true;
@@ -535,20 +536,20 @@ void Controller::plan_if_pending() {
 
 void Controller::mintime_command(double dt_s, ControllerOutput& out) {
   const double t = good_sample_time_s_;
-  if (mt_plan_pending_ || !tracker_.has_plan()) {
+  const uint64_t plans = tracker_.plans(), replans = tracker_.replans();
+  const uint64_t failures = tracker_.failures();
+  if (mt_plan_pending_ || (!tracker_.active() && t >= mt_retry_after_s_)) {
     mt_plan_pending_ = false;
-    if (tracker_.start(ph_, t, good_x_, target_rad_, mt_cfg_)) {
-      ++c_.mintime_plans;
-    } else {
-      ++c_.mintime_plan_failures;
-    }
+    tracker_.start(ph_, t, good_x_, target_rad_, mt_cfg_);
   }
-  if (!tracker_.has_plan()) return;
-  const uint64_t replans = tracker_.replans();
-  const ControlOutput law = tracker_.step(ph_, t, good_x_);
-  if (tracker_.replans() != replans) {
-    ++c_.mintime_plans;
-    ++c_.mintime_replans;
+  ControlOutput law{};
+  if (tracker_.active()) law = tracker_.step(ph_, t, good_x_);
+  c_.mintime_plans += tracker_.plans() - plans;
+  c_.mintime_replans += tracker_.replans() - replans;
+  c_.mintime_plan_failures += tracker_.failures() - failures;
+  if (!tracker_.has_plan() && !tracker_.planning()) {
+    if (tracker_.failures() != failures) mt_retry_after_s_ = t + kReplanRetryS;
+    return;  // no plan: Eq. 13 this cycle
   }
   out.setpoint_valid = true;
   out.command = law.command;

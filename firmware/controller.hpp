@@ -119,10 +119,15 @@
 // every entry into MANEUVER (so after every SAFE), on a new target or law, and when the angle
 // drifts more than controller.replan_deg from the plan (MinTimeTracker); tracked by feedforward
 // of the planned conductance plus regularized feedback on the state error (tracking_law), never
-// outside [0, res_u_max]. A plan is computed inside step() only at those events (bounded by the
-// planner's fixed grids and horizon; the cycle's execution time shows it); the cycle without a
-// re-plan is constant time with no heap. When no plan exists the cycle falls back to Eq. 13
-// (counted in mintime_plan_failures).
+// outside [0, res_u_max]. Planning is sliced (MinTimeConfig::sliced, common/plan.hpp): an event
+// begins a PlanJob and each following step() runs one slice of it (one switching structure's
+// shooting, a few hundred microseconds to about a millisecond of CPU; kPlanSlices cycles per
+// plan), so no cycle carries a whole plan. Until the first plan is ready the controller holds
+// the start's equilibrium resistance (the tether stays at rest; the plan then starts when it is
+// ready), during a re-plan it flies the old plan. Deterministic: lockstep and real time give the
+// same commands for the same samples. The worst execution time per cycle stays in the status
+// frame (ControllerLoop). When no plan exists the cycle falls back to Eq. 13 (counted in
+// mintime_plan_failures; the first plan is retried after kReplanRetryS of sample time).
 // Output contract (checked by the guard on every cycle, whatever the input): when
 // setpoint_valid, the command is open circuit or a finite res_u_ohm in [0, res_u_max_ohm].
 // All timeouts are simulation time: step(in, dt_s) advances the controller's clock by dt_s,
@@ -422,6 +427,7 @@ class Controller {
   MinTimeConfig mt_cfg_{};
   MinTimeTracker tracker_{};
   bool mt_plan_pending_ = true;
+  double mt_retry_after_s_ = 0.0;  // sample time before which a failed first plan is not retried
   void mintime_command(double dt_s, ControllerOutput& out);
 
   Mode mode_ = Mode::Boot;

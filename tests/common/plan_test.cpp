@@ -1,6 +1,8 @@
 // Minimum-time planner and tracking law (common/plan.hpp).
 #include "common/plan.hpp"
 
+#include "common/equilibria.hpp"
+
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -124,6 +126,28 @@ TEST(Plan, PhasePlaneBracketsFindTheSamePlanAsTheGridScan) {
   EXPECT_NEAR(a->arcs[0].duration_s, b->arcs[0].duration_s, 1e-3);
 }
 
+TEST(PlanJob, SlicedPlanEqualsTheWholePlan) {
+  const Physics ph = paper();
+  for (const Case c : kCases) {
+    const auto whole = plan(ph, c, 0.9);
+    auto job = std::make_unique<PlanJob>();
+    job->begin(ph, 0.0, TetherState{deg_to_rad(c.from_deg), 0.0}, deg_to_rad(c.to_deg), 0.9);
+    int slices = 0;
+    while (!job->step(ph)) ++slices;
+    ++slices;
+    EXPECT_EQ(slices, kPlanSlices) << c.from_deg;
+    ASSERT_TRUE(job->plan().ok);
+    EXPECT_EQ(job->plan().duration_s, whole->duration_s) << c.from_deg;
+    EXPECT_EQ(job->plan().n_arcs, whole->n_arcs);
+    EXPECT_EQ(job->plan().samples.back().theta_rad, whole->samples.back().theta_rad);
+  }
+  // An invalid request is final at begin(): no slice runs.
+  auto bad = std::make_unique<PlanJob>();
+  bad->begin(ph, 0.0, TetherState{deg_to_rad(-82.82), 0.0}, deg_to_rad(60.0), 0.9);
+  EXPECT_TRUE(bad->done());
+  EXPECT_FALSE(bad->plan().ok);
+}
+
 TEST(Plan, MinimumTimeFallsAsTheMarginGrows) {
   const Physics ph = paper();
   for (const Case c : {kCases[0], kCases[2]}) {
@@ -245,6 +269,47 @@ TEST(MinTimeTracker, RePlansFromTheMeasuredStateWhenItDrifts) {
   const PlanPoint q2 = plan_point(ph, tr->plan(), 60.0);
   tr->step(ph, 660.0, TetherState{q2.theta_rad + deg_to_rad(1.0), q2.rate_rad_s});
   EXPECT_EQ(tr->replans(), 1u);
+}
+
+TEST(MinTimeTracker, SlicedPlanningHoldsTheStartAtRestThenFliesThePlan) {
+  // Sliced: the first kPlanSlices - 1 steps hold the start's equilibrium resistance (the tether
+  // stays at rest), the plan is adopted at the kPlanSlices-th step and starts there.
+  const Physics ph = paper();
+  auto tr = std::make_unique<MinTimeTracker>();
+  MinTimeConfig cfg;
+  cfg.sliced = true;
+  const TetherState x0{deg_to_rad(-82.82), 0.0};
+  ASSERT_TRUE(tr->start(ph, 100.0, x0, deg_to_rad(-14.08), cfg));
+  EXPECT_TRUE(tr->planning());
+  const ResistanceResult eq = equilibrium_resistance(ph, x0.theta_rad);
+  TetherState x = x0;
+  double t = 100.0;
+  for (int k = 0; k + 1 < kPlanSlices; ++k) {
+    const ControlOutput u = tr->step(ph, t, x);
+    EXPECT_FALSE(tr->has_plan());
+    EXPECT_NEAR(u.command.res_u_ohm, eq.res_u_ohm, 1e-9);
+    x = rk4_step(ph, t, x, u.command, 1.0);
+    t += 1.0;
+  }
+  EXPECT_NEAR(x.theta_rad, x0.theta_rad, 1e-9);  // still at rest
+  tr->step(ph, t, x);
+  ASSERT_TRUE(tr->has_plan());
+  EXPECT_EQ(tr->plan().t0_s, t);
+  EXPECT_EQ(tr->slices(), static_cast<uint64_t>(kPlanSlices));
+  const Plan whole = plan_min_time(ph, 0.0, x0, deg_to_rad(-14.08), 0.9);
+  EXPECT_NEAR(tr->plan().duration_s, whole.duration_s, 1e-6);
+  // A drift begins a sliced re-plan: the old plan is flown until it is ready.
+  const PlanPoint q = plan_point(ph, tr->plan(), 600.0);
+  const TetherState off{q.theta_rad + deg_to_rad(5.0), q.rate_rad_s};
+  tr->step(ph, t + 600.0, off);
+  EXPECT_TRUE(tr->replanning());
+  EXPECT_EQ(tr->replans(), 0u);
+  for (int k = 1; k < kPlanSlices; ++k) tr->step(ph, t + 600.0 + k, off);
+  EXPECT_EQ(tr->replans(), 0u);
+  tr->step(ph, t + 600.0 + kPlanSlices, off);
+  EXPECT_EQ(tr->replans(), 1u);
+  EXPECT_EQ(tr->plan().t0_s, t + 600.0);  // the time of the request: the state it planned from
+  EXPECT_EQ(tr->plan().start.theta_rad, off.theta_rad);
 }
 
 }  // namespace

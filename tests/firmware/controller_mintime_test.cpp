@@ -90,6 +90,36 @@ TEST(ControllerMinTime, MeetsTheIssueTimesWithinTheResistorRange) {
   }
 }
 
+TEST(ControllerMinTime, PlanningIsSlicedOverCyclesHoldingTheStart) {
+  // No cycle computes a whole plan: the first plan takes kPlanSlices cycles, one slice each,
+  // during which the start's equilibrium resistance holds the tether at rest.
+  const Params p = params_for(-14.08, Law::MinTime);
+  const Physics ph = model_physics(p);
+  auto ctl = std::make_unique<Controller>(ph, SafetyParams{}, ModeRequest::Maneuver);
+  const ResistanceResult r0 = equilibrium_resistance(ph, deg_to_rad(-82.82));
+  const TetherState x{deg_to_rad(-82.82), 0.0};
+  int maneuver_cycles = 0;
+  for (int k = 0; k < 20 && !ctl->mintime().has_plan(); ++k) {
+    SensedInput in;
+    in.has_sample = true;
+    in.sample_counter = static_cast<uint32_t>(k);
+    in.sample_time_s = k;
+    in.x = x;
+    const uint64_t slices = ctl->mintime().slices();
+    const ControllerOutput o = ctl->step(in, 1.0);
+    if (o.mode != Mode::Maneuver) continue;
+    ++maneuver_cycles;
+    EXPECT_LE(ctl->mintime().slices() - slices, 1u);
+    if (!ctl->mintime().has_plan()) {
+      ASSERT_TRUE(o.setpoint_valid);
+      EXPECT_NEAR(o.command.res_u_ohm, r0.res_u_ohm, 1e-9);
+    }
+  }
+  EXPECT_TRUE(ctl->mintime().has_plan());
+  EXPECT_EQ(maneuver_cycles, kPlanSlices);
+  EXPECT_EQ(ctl->counters().mintime_plans, 1u);
+}
+
 TEST(ControllerMinTime, Eq13StaysTheDefault) {
   const Params p;
   EXPECT_EQ(p.controller.law, 0u);
