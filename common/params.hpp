@@ -88,8 +88,11 @@ struct ControllerParams {
   // the plan may use), its tracking natural frequency and its re-plan threshold.
   uint32_t law = 0;
   double plan_authority = 0.9;
-  double track_wn_rad_s = 3.0e-3;
+  double track_wn_rad_s = 5.0e-3;
   double replan_deg = 2.0;
+  // The minimum-time tracking law's integral pole (rad/s; 0 = no integral action), against a
+  // truth that differs from the model (common/plan.hpp, tracking_law).
+  double track_wi_rad_s = 5.0e-3;
 };
 
 // The controller's fault detection and recovery limits, used by the controller as they are

@@ -545,9 +545,34 @@ PlanPoint plan_point(const Physics& ph, const Plan& plan, double tau_s) {
   return p;
 }
 
+namespace {
+struct Affine {
+  double f, b, beta;
+};
+Affine affine_at(const Physics& ph, double t_s, const TetherState& x, const PlanBounds& bounds) {
+  const double g_scale = bounds.g_act_hi_S;
+  const double f = accel(ph, t_s, x, 0.0);
+  const double b = (accel(ph, t_s, x, g_scale) - f) / g_scale;
+  const double f_ref = accel(ph, t_s, TetherState{0.0, 0.0}, 0.0);
+  const double b_ref = (accel(ph, t_s, TetherState{0.0, 0.0}, g_scale) - f_ref) / g_scale;
+  return Affine{f, b, kRegularization * std::fabs(b_ref)};
+}
+}  // namespace
+
+double tracking_feedback_weight(const Physics& ph, double t_s, const TetherState& sensed,
+                                const PlanBounds& bounds) {
+  const Affine a = affine_at(ph, t_s, sensed, bounds);
+  return a.b * a.b / (a.b * a.b + a.beta * a.beta);
+}
+
+double tracking_integral_limit(const Physics& ph, double t_s, const PlanBounds& bounds) {
+  const Affine a = affine_at(ph, t_s, TetherState{0.0, 0.0}, bounds);
+  return kIntegralShare * (a.beta / kRegularization) * (bounds.g_act_hi_S - bounds.g_act_lo_S);
+}
+
 ControlOutput tracking_law(const Physics& ph, double t_s, const TetherState& sensed,
                            const PlanPoint& ref, const PlanBounds& bounds,
-                           const TrackingGains& g) {
+                           const TrackingGains& g, double e_int_rad_s) {
   ControlOutput out{};
   const double g_scale = bounds.g_act_hi_S;
   const double f = accel(ph, t_s, sensed, 0.0);
@@ -557,7 +582,11 @@ ControlOutput tracking_law(const Physics& ph, double t_s, const TetherState& sen
   const double beta = kRegularization * std::fabs(b_ref);
   const double e = wrap_angle_rad(sensed.theta_rad - ref.theta_rad);
   const double ed = sensed.rate_rad_s - ref.rate_rad_s;
-  const double a_des = ref.accel_rad_s2 - 2.0 * g.zeta * g.wn_rad_s * ed - g.wn_rad_s * g.wn_rad_s * e;
+  const double wn2 = g.wn_rad_s * g.wn_rad_s;
+  const double i_lim = g.wi_rad_s > 0.0 ? tracking_integral_limit(ph, t_s, bounds) : 0.0;
+  const double a_int = std::clamp(wn2 * g.wi_rad_s * e_int_rad_s, -i_lim, i_lim);
+  const double a_des = ref.accel_rad_s2 - (2.0 * g.zeta * g.wn_rad_s + g.wi_rad_s) * ed -
+                       (wn2 + 2.0 * g.zeta * g.wn_rad_s * g.wi_rad_s) * e - a_int;
   double gc = ref.conductance_S + b * (a_des - f - b * ref.conductance_S) / (b * b + beta * beta);
   if (!std::isfinite(gc)) gc = ref.conductance_S;
   const double res_max = ph.params().actuator.res_u_max_ohm;
@@ -590,6 +619,8 @@ bool MinTimeTracker::start(const Physics& model, double t_s, const TetherState& 
   cfg_ = cfg;
   have_plan_ = false;
   planning_ = false;
+  e_int_rad_s_ = 0.0;
+  have_last_t_ = false;
   retry_after_s_ = t_s;
   job_is_replan_ = false;
   job_.begin(model, t_s, x, target_rad, cfg.authority);
@@ -660,7 +691,17 @@ ControlOutput MinTimeTracker::step(const Physics& model, double t_s, const Tethe
     }
     if (have_plan_) ref_ = plan_point(model, plan_, t_s - plan_.t0_s);
   }
-  return tracking_law(model, t_s, x, ref_, plan_.bounds, cfg_.gains);
+  const double dt = have_last_t_ ? t_s - last_t_s_ : 0.0;
+  last_t_s_ = t_s;
+  have_last_t_ = true;
+  const ControlOutput out = tracking_law(model, t_s, x, ref_, plan_.bounds, cfg_.gains, e_int_rad_s_);
+  if (cfg_.gains.wi_rad_s > 0.0 && dt > 0.0 && out.saturation == Saturation::None &&
+      tracking_feedback_weight(model, t_s, x, plan_.bounds) >= 0.5) {
+    const double wn2wi = cfg_.gains.wn_rad_s * cfg_.gains.wn_rad_s * cfg_.gains.wi_rad_s;
+    const double z_max = tracking_integral_limit(model, t_s, plan_.bounds) / wn2wi;
+    e_int_rad_s_ = std::clamp(e_int_rad_s_ + out.term3 * dt, -z_max, z_max);
+  }
+  return out;
 }
 
 MinTimeManeuver simulate_mintime_maneuver(const Physics& ph, const Physics& model,

@@ -133,14 +133,31 @@ PlanPoint plan_point(const Physics& ph, const Plan& plan, double tau_s);
 // [0, res_u_max]; hitting a limit is reported as saturation (Low: G at G_act_hi, Res_u = 0;
 // High: G at G_act_lo, Res_u = res_u_max). terms: term1 = G_p, term2 = G - G_p, term3 = e,
 // term4 = e'.
+//
+// Integral action (wi_rad_s > 0, against a truth that differs from the model: without it the
+// model's equilibrium conductance leaves a steady error): with the integral of the angle error
+// z = int e dt (kept by the caller: MinTimeTracker),
+//   a_des = accel_p - (2 zeta_t wn_t + wi) e' - (wn_t^2 + 2 zeta_t wn_t wi) e - wn_t^2 wi z,
+// the exact linearization's closed loop is (s^2 + 2 zeta_t wn_t s + wn_t^2)(s + wi) e = 0 plus
+// the mismatch, which the integral cancels at rest. Anti-windup (conditional integration) is the
+// caller's: integrate only while the command is not saturated and the feedback is not faded
+// (b^2 / (b^2 + beta^2) >= 1/2), and the term wn_t^2 wi z is limited to kIntegralShare of the
+// acceleration the band [G_act_lo, G_act_hi] can give at b_ref. wi_rad_s = 0: the PD law above.
 inline constexpr double kRegularization = 0.1;
-struct TrackingGains {
-  double wn_rad_s = 3.0e-3;
+inline constexpr double kIntegralShare = 0.2;
+struct TrackingGains {  // defaults: controller.track_wn_rad_s, track_wi_rad_s
+  double wn_rad_s = 5.0e-3;
   double zeta = 1.0;
+  double wi_rad_s = 5.0e-3;
 };
 ControlOutput tracking_law(const Physics& ph, double t_s, const TetherState& sensed,
                            const PlanPoint& ref, const PlanBounds& bounds,
-                           const TrackingGains& g);
+                           const TrackingGains& g, double e_int_rad_s = 0.0);
+// The feedback's weight b^2 / (b^2 + beta^2) at the sensed state (1: exact linearization,
+// 0: faded to the feedforward), and the limit of |wn^2 wi z| (rad/s^2).
+double tracking_feedback_weight(const Physics& ph, double t_s, const TetherState& sensed,
+                                const PlanBounds& bounds);
+double tracking_integral_limit(const Physics& ph, double t_s, const PlanBounds& bounds);
 
 // The minimum-time law as a small stateful object: plan at start(), then per cycle the tracking
 // law about the plan. Re-plans from the sensed state (not necessarily at rest) when the angle
@@ -189,6 +206,7 @@ class MinTimeTracker {
   uint64_t replans() const { return replans_; }
   uint64_t failures() const { return failures_; }  // plans that did not exist
   uint64_t slices() const { return slices_; }      // planner slices run inside step()
+  double error_integral_rad_s() const { return e_int_rad_s_; }  // z (integral action)
 
  private:
   void adopt(const Physics& model, double t_s);
@@ -206,6 +224,9 @@ class MinTimeTracker {
   uint64_t replans_ = 0;
   uint64_t failures_ = 0;
   uint64_t slices_ = 0;
+  double e_int_rad_s_ = 0.0;
+  double last_t_s_ = 0.0;
+  bool have_last_t_ = false;
 };
 
 // tether-sim maneuver --law mintime: simulate_maneuver (common/simulate.hpp) with the tracker

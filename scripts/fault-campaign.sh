@@ -4,7 +4,7 @@
 #   fault, detected, detection latency (cycles, sim s), mode entered, max and final angle error,
 #   recovered, telemetry rows lost.
 #   scripts/fault-campaign.sh [--mode lockstep|realtime|both] [--json] [--only a,b,...] [--quick]
-#                             [--out DIR] [--vcan] [--junit FILE]
+#                             [--out DIR] [--vcan] [--junit FILE] [--law eq13|mintime]
 #   --mode      lockstep (deterministic), realtime (time scale x1800), both (default)
 #   --json      one JSON object per scenario (fault, detected, latency_cycles, recovered,
 #               final_error_deg, rows_lost, ...) instead of the table

@@ -580,6 +580,7 @@ MinTimeConfig mintime_config(const Params& p) {
   c.authority = p.controller.plan_authority;
   c.gains.wn_rad_s = p.controller.track_wn_rad_s;
   c.replan_rad = deg_to_rad(p.controller.replan_deg);
+  c.gains.wi_rad_s = p.controller.track_wi_rad_s;
   return c;
 }
 

@@ -4,7 +4,7 @@ detected, detection latency (cycles, sim s), mode entered, max and final angle e
 telemetry rows lost.
 
     scripts/fault-campaign.sh [--mode lockstep|realtime|both] [--json] [--only a,b,...] [--quick]
-                              [--out DIR] [--vcan] [--junit FILE]
+                              [--out DIR] [--vcan] [--junit FILE] [--law eq13|mintime]
 
 Exit status: 0 when every scenario meets its expectation, 1 otherwise, 2 on bad arguments.
 The maneuver is the paper's Fig. 6 (-82.82 -> -14.08 deg, zeta 1, wn 1.7e-4) at 10 s control
@@ -43,6 +43,7 @@ PERIOD = 10.0
 DURATION = 80000.0
 T_INJ, T_CLR = 10000.0, 13000.0
 TARGET, FROM, WN, ZETA = -14.08, -82.82, 1.7e-4, 1.0
+LAW = "eq13"  # tether-fw --law (--law on the command line)
 SCALE = 1800.0
 STALL_S = 3.0
 TOL_DEG = 0.1           # recovered: back in MANEUVER and within this of the fault-free run
@@ -528,7 +529,7 @@ def run(rig, s, mode, base):
         start("plant", plant_cmd + ["--csv", os.path.join(d, "plant.csv"), "--json-summary", os.path.join(d, "plant.json")])
         time.sleep(0.15)
         fw_cmd = [rig.bin["tether-fw"], "--bus", ctl_bus, *timing, "--target", str(TARGET), "--wn", str(WN),
-                  "--zeta", str(ZETA), "--mode", "maneuver", "--duration-s", f"{DURATION:g}", *SETS, *keyed]
+                  "--zeta", str(ZETA), "--mode", "maneuver", "--law", LAW, "--duration-s", f"{DURATION:g}", *SETS, *keyed]
         start("fw", fw_cmd + ["--csv", os.path.join(d, "fw.csv"), "--json-summary", os.path.join(d, "fw.json")])
         wall0 = time.monotonic()
         limit = wall0 + (120 if mode == "lockstep" else 400 if mode == "vcan" else DURATION / SCALE + 60)
@@ -837,11 +838,15 @@ def parse_args(argv):
                     help="also run the vcan-only scenarios (ip link down/up, cangw bit flips) inside "
                          "scripts/vcan-vm.sh (or natively where vcan0 exists)")
     ap.add_argument("--junit", metavar="FILE", help="also write JUnit XML to FILE (one test case per scenario)")
+    ap.add_argument("--law", default="eq13", choices=("eq13", "mintime"),
+                    help="the controller's law in MANEUVER (tether-fw --law; default eq13)")
     return ap.parse_args(argv)
 
 
 def main(argv=None):
     opt = parse_args(sys.argv[1:] if argv is None else argv)
+    global LAW
+    LAW = opt.law
     problems = validate(SCENARIOS)
     if problems:
         print(f"{PROGRAM}: scenario table: " + "; ".join(problems), file=sys.stderr)
