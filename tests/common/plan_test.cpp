@@ -312,5 +312,50 @@ TEST(MinTimeTracker, SlicedPlanningHoldsTheStartAtRestThenFliesThePlan) {
   EXPECT_EQ(tr->plan().start.theta_rad, off.theta_rad);
 }
 
+TEST(MinTimeTracker, IntegralActionRemovesTheSteadyErrorOfAWrongModel) {
+  // Truth tether 10 % longer than the model: without integral action the model's equilibrium
+  // conductance leaves the tether 0.01 deg off; with it the error goes to zero, within twice
+  // the nominal time, Res_u inside [0, res_u_max].
+  const Physics model = paper();
+  Params pt;
+  pt.tether.length_m = 5500.0;
+  const Physics truth{pt};
+  const double from = deg_to_rad(-82.82), to = deg_to_rad(-14.08);
+  MinTimeConfig pd;
+  pd.gains.wi_rad_s = 0.0;
+  const MinTimeConfig pid;
+  ASSERT_GT(pid.gains.wi_rad_s, 0.0);
+  const MinTimeManeuver nominal = simulate_mintime_maneuver(model, model, from, to, pid, 6.0 * 3600.0, 1.0, nullptr);
+  const MinTimeManeuver a = simulate_mintime_maneuver(truth, model, from, to, pd, 6.0 * 3600.0, 1.0, nullptr);
+  const MinTimeManeuver b = simulate_mintime_maneuver(truth, model, from, to, pid, 6.0 * 3600.0, 1.0, nullptr);
+  ASSERT_TRUE(nominal.plan_ok && a.plan_ok && b.plan_ok);
+  EXPECT_GT(std::fabs(a.result.final_theta_rad - to), deg_to_rad(0.005));
+  EXPECT_LT(std::fabs(b.result.final_theta_rad - to), deg_to_rad(1e-4));
+  EXPECT_TRUE(b.result.settled);
+  EXPECT_LE(b.result.settle_time_s, 2.0 * nominal.result.settle_time_s);
+  EXPECT_GE(b.result.min_res_u_ohm, 0.0);
+  EXPECT_LE(b.result.max_res_u_ohm, model.params().actuator.res_u_max_ohm);
+}
+
+TEST(TrackingLaw, TheIntegralTermIsLimited) {
+  // However large the error integral, its acceleration is at most kIntegralShare of what the
+  // actuator band gives, and the command stays inside [0, res_u_max].
+  const Physics ph = paper();
+  const PlanBounds b = plan_bounds(ph, 0.9);
+  const PlanPoint ref{deg_to_rad(-14.08), 0.0, 0.0, 0.5 * (b.g_lo_S + b.g_hi_S)};
+  const TetherState x{deg_to_rad(-14.08), 0.0};
+  TrackingGains g;
+  const ControlOutput lo = tracking_law(ph, 0.0, x, ref, b, g, 1e3);
+  const ControlOutput hi = tracking_law(ph, 0.0, x, ref, b, g, 1e9);
+  EXPECT_EQ(lo.command.res_u_ohm, hi.command.res_u_ohm);  // both at the limit
+  const ControlOutput zero = tracking_law(ph, 0.0, x, ref, b, g, 0.0);
+  EXPECT_NE(zero.command.res_u_ohm, hi.command.res_u_ohm);
+  for (const ControlOutput& u : {lo, hi, zero}) {
+    EXPECT_GE(u.command.res_u_ohm, 0.0);
+    EXPECT_LE(u.command.res_u_ohm, ph.params().actuator.res_u_max_ohm);
+  }
+  EXPECT_GT(tracking_integral_limit(ph, 0.0, b), 0.0);
+}
+
 }  // namespace
 }  // namespace tether
