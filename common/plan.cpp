@@ -87,6 +87,105 @@ Turn turn_arc(const Physics& ph, double t, const TetherState& x0, double g, doub
   return r;
 }
 
+// ----- phase-plane tracks (autonomous model: a circular orbit) -------------------------------
+// On a circular orbit Eq. 9 does not depend on t, so an arc is a curve in the (theta, rate)
+// plane that does not depend on when it is flown. An arc that ends at rest on the target is the
+// backward integration from (target, 0); a switch from arc A to arc B is where A's forward curve
+// crosses B's backward curve. Both curves are monotone in theta (each stops at its first turning
+// point), so their crossings are found in one pass; the shooting then only polishes each
+// crossing in a bracket of a few steps instead of scanning the whole switch interval.
+
+constexpr int kTrackMax = static_cast<int>(kPlanHorizonS / kPlanArcStepS) + 2;
+constexpr int kMaxCrossings = 8;
+
+struct Track {
+  int n = 0;
+  double h = 0.0;  // signed step: point k is at time k * h from the first
+  std::array<TetherState, kTrackMax> x{};
+};
+
+// Integrates g from x0 with step h (h < 0: backward) until the rate first returns to zero
+// (that point included), the angle moves by 2 pi, or horizon_s.
+void build_track(const Physics& ph, double t, const TetherState& x0, double g, double h,
+                 double horizon_s, Track& tr) {
+  tr.h = h;
+  tr.n = 1;
+  tr.x[0] = x0;
+  const double a = accel(ph, t, x0, g);
+  const bool from_rest = std::fabs(x0.rate_rad_s) <= 1e-3 * std::fabs(a) * std::fabs(h);
+  double d = x0.rate_rad_s > 0.0 ? 1.0 : -1.0;
+  if (from_rest) {
+    if (!(std::fabs(a) > 0.0)) return;
+    d = (a > 0.0) == (h > 0.0) ? 1.0 : -1.0;
+  }
+  const int n_max = std::min(kTrackMax, static_cast<int>(horizon_s / std::fabs(h)) + 1);
+  TetherState x = x0;
+  for (int k = 0; tr.n < n_max; ++k) {
+    const TetherState next = step_g(ph, t + k * h, x, g, h);
+    if (!std::isfinite(next.theta_rad) || std::fabs(next.theta_rad - x0.theta_rad) > 2.0 * M_PI) {
+      return;
+    }
+    tr.x[static_cast<size_t>(tr.n++)] = next;
+    if (!(from_rest && k == 0) && next.rate_rad_s * d <= 0.0) return;
+    x = next;
+  }
+}
+
+struct Crossing {
+  double tau_p_s;  // time along p (forward) to the crossing
+  double tau_q_s;  // time along q (backward) from its start back to the crossing
+};
+
+// Rate of q at angle th by linear interpolation in theta (q monotone in theta); false outside.
+bool rate_at(const Track& q, double th, double& rate, double& pos) {
+  if (q.n < 2) return false;
+  const double th0 = q.x[0].theta_rad;
+  const double th1 = q.x[static_cast<size_t>(q.n - 1)].theta_rad;
+  const double sgn = th1 >= th0 ? 1.0 : -1.0;
+  if ((th - th0) * sgn < 0.0 || (th - th1) * sgn > 0.0) return false;
+  int lo = 0, hi = q.n - 1;
+  while (hi - lo > 1) {
+    const int mid = (lo + hi) / 2;
+    if ((q.x[static_cast<size_t>(mid)].theta_rad - th) * sgn <= 0.0) {
+      lo = mid;
+    } else {
+      hi = mid;
+    }
+  }
+  const TetherState& a = q.x[static_cast<size_t>(lo)];
+  const TetherState& b = q.x[static_cast<size_t>(hi)];
+  const double span = b.theta_rad - a.theta_rad;
+  const double w = span != 0.0 ? (th - a.theta_rad) / span : 0.0;
+  rate = a.rate_rad_s + w * (b.rate_rad_s - a.rate_rad_s);
+  pos = lo + w;
+  return true;
+}
+
+// Crossings of forward track p with backward track q, in order along p.
+int crossings(const Track& p, const Track& q, std::array<Crossing, kMaxCrossings>& out) {
+  int n = 0;
+  bool have_prev = false;
+  double d_prev = 0.0, pos_prev = 0.0;
+  for (int k = 0; k < p.n && n < kMaxCrossings; ++k) {
+    const TetherState& x = p.x[static_cast<size_t>(k)];
+    double rq = 0.0, pos = 0.0;
+    if (!rate_at(q, x.theta_rad, rq, pos)) {
+      have_prev = false;
+      continue;
+    }
+    const double d = x.rate_rad_s - rq;
+    if (have_prev && (d == 0.0 || d_prev * d < 0.0)) {
+      const double w = d == 0.0 ? 1.0 : d_prev / (d_prev - d);
+      out[static_cast<size_t>(n++)] =
+          Crossing{(k - 1 + w) * p.h, (pos_prev + w * (pos - pos_prev)) * std::fabs(q.h)};
+    }
+    have_prev = true;
+    d_prev = d;
+    pos_prev = pos;
+  }
+  return n;
+}
+
 struct Candidate {
   bool ok = false;
   int n = 0;
@@ -108,11 +207,45 @@ Candidate two_arc(const Physics& ph, double t, const TetherState& x0, double ga,
     if (tau2 != nullptr) *tau2 = tr.tau_s;
     return tr.x.theta_rad - target;
   };
-  double s_prev = 0.0;
-  double m_prev = miss(0.0, nullptr);
-  for (int k = 1; k <= kSwitchGrid; ++k) {
-    const double s = s_max * k / kSwitchGrid;
+  // Brackets [s_lo, s_hi] in which miss changes sign: around the phase-plane crossings
+  // (circular orbit), else the grid over [0, s_max].
+  std::array<std::array<double, 2>, kSwitchGrid> brackets{};
+  int n_brackets = 0;
+  if (ph.circular()) {
+    Track fwd, bwd;  // on the stack (no heap in the planner)
+    build_track(ph, t, x0, ga, kPlanArcStepS, std::min(s_max, horizon_s) + kPlanArcStepS, fwd);
+    build_track(ph, t, TetherState{target, 0.0}, gb, -kPlanArcStepS, horizon_s, bwd);
+    std::array<Crossing, kMaxCrossings> cr{};
+    const int nc = crossings(fwd, bwd, cr);
+    // The bracket: +-2 steps about the crossing, narrowed while an end has no turning point
+    // (the second arc tumbles) or no sign change.
+    for (int i = 0; i < nc; ++i) {
+      const double c = cr[static_cast<size_t>(i)].tau_p_s;
+      for (double w = 2.0 * kPlanArcStepS; w > 0.1 * kPlanArcStepS; w *= 0.5) {
+        const double a = std::max(0.0, c - w), b = std::min(s_max, c + w);
+        const double ma = miss(a, nullptr), mb = miss(b, nullptr);
+        if (std::isfinite(ma) && std::isfinite(mb) && (ma == 0.0 || ma * mb < 0.0)) {
+          brackets[static_cast<size_t>(n_brackets++)] = {a, b};
+          break;
+        }
+      }
+    }
+  } else {
+    for (int k = 1; k <= kSwitchGrid; ++k) {
+      brackets[static_cast<size_t>(n_brackets++)] = {s_max * (k - 1) / kSwitchGrid,
+                                                     s_max * k / kSwitchGrid};
+    }
+  }
+  double m_next = std::numeric_limits<double>::quiet_NaN();
+  for (int k = 0; k < n_brackets; ++k) {
+    const double s_prev = brackets[static_cast<size_t>(k)][0];
+    const double s = brackets[static_cast<size_t>(k)][1];
+    // Adjacent grid brackets share an end: its miss is computed once.
+    const double m_prev = k > 0 && s_prev == brackets[static_cast<size_t>(k - 1)][1]
+                              ? m_next
+                              : miss(s_prev, nullptr);
     const double m = miss(s, nullptr);
+    m_next = m;
     if (std::isfinite(m_prev) && std::isfinite(m) && (m_prev == 0.0 || m_prev * m < 0.0)) {
       double root = s_prev;
       if (m_prev != 0.0) {
@@ -135,8 +268,6 @@ Candidate two_arc(const Physics& ph, double t, const TetherState& x0, double ga,
         best.total_s = root + tau2;
       }
     }
-    s_prev = s;
-    m_prev = m;
   }
   if (best.ok && best.arcs[0].duration_s <= 0.0) {  // one arc
     best.n = 1;
@@ -151,9 +282,26 @@ Candidate three_arc(const Physics& ph, double t, const TetherState& x0, double g
   Candidate best;
   const Turn first = turn_arc(ph, t, x0, ga, horizon_s);
   const double s_max = first.ok ? first.tau_s : horizon_s / 2.0;
+  // Circular orbit: the total time of a first switch s1 from the phase plane (the middle arc
+  // flown forward to the last arc's backward curve from the target); the chosen s1 is then
+  // solved exactly by two_arc. Otherwise two_arc for every s1.
+  Track last;
+  if (ph.circular()) build_track(ph, t, TetherState{target, 0.0}, ga, -kPlanArcStepS, horizon_s, last);
   const auto total = [&](double s1) {
     if (!(s1 > 0.0)) return kBig;
     const TetherState xs = integrate_arc(ph, t, x0, ga, s1);
+    if (ph.circular()) {
+      Track mid;
+      build_track(ph, t + s1, xs, gb, kPlanArcStepS, horizon_s - s1, mid);
+      std::array<Crossing, kMaxCrossings> cr{};
+      const int nc = crossings(mid, last, cr);
+      double best_s = kBig;
+      for (int i = 0; i < nc; ++i) {
+        const Crossing& c = cr[static_cast<size_t>(i)];
+        best_s = std::min(best_s, s1 + c.tau_p_s + c.tau_q_s);
+      }
+      return best_s;
+    }
     const Candidate c = two_arc(ph, t + s1, xs, gb, ga, target, horizon_s - s1);
     return c.ok ? s1 + c.total_s : kBig;
   };
@@ -259,28 +407,74 @@ Plan finish(const Physics& ph, Plan p, const Candidate& c) {
   return p;
 }
 
-Plan solve(const Physics& ph, double t0_s, const TetherState& start, double target_rad,
-           double authority, bool three) {
-  Plan p = prepare(ph, t0_s, start, target_rad, authority);
-  if (*p.reason != '\0') return p;
-  if (std::fabs(start.theta_rad - target_rad) < kMissTolRad &&
+}  // namespace
+
+// The structures in a fixed order, one per slice: {lo,hi}, {hi,lo}, then (three) {lo,hi,lo},
+// {hi,lo,hi}; the last slice samples the best.
+void PlanJob::begin(const Physics& ph, double t0_s, const TetherState& start, double target_rad,
+                    double authority, bool three) {
+  plan_ = prepare(ph, t0_s, start, target_rad, authority);
+  three_ = three;
+  best_n_ = 0;
+  best_total_s_ = kBig;
+  stage_ = 0;
+  if (*plan_.reason == '\0' && std::fabs(start.theta_rad - target_rad) < kMissTolRad &&
       std::fabs(start.rate_rad_s) < 1e-12) {
-    return fail(p, "start and target are the same state: there is no maneuver");
+    plan_ = fail(plan_, "start and target are the same state: there is no maneuver");
   }
-  const double lo = p.bounds.g_lo_S, hi = p.bounds.g_hi_S;
-  Candidate best;
-  for (const auto& c : {two_arc(ph, t0_s, start, lo, hi, target_rad, kPlanHorizonS),
-                        two_arc(ph, t0_s, start, hi, lo, target_rad, kPlanHorizonS)}) {
-    if (c.ok && c.total_s < best.total_s) best = c;
-  }
-  if (three) {
-    for (const auto& c : {three_arc(ph, t0_s, start, lo, hi, target_rad, kPlanHorizonS),
-                          three_arc(ph, t0_s, start, hi, lo, target_rad, kPlanHorizonS)}) {
-      if (c.ok && c.total_s < best.total_s - 1e-9) best = c;
+  if (*plan_.reason != '\0') stage_ = kDoneStage;
+}
+
+bool PlanJob::step(const Physics& ph) {
+  if (stage_ >= kDoneStage) return true;
+  const double lo = plan_.bounds.g_lo_S, hi = plan_.bounds.g_hi_S;
+  const double t0 = plan_.t0_s, target = plan_.target_rad;
+  Candidate c;
+  double margin = 0.0;
+  switch (stage_) {
+    case 0: c = two_arc(ph, t0, plan_.start, lo, hi, target, kPlanHorizonS); break;
+    case 1: c = two_arc(ph, t0, plan_.start, hi, lo, target, kPlanHorizonS); break;
+    case 2:
+      if (three_) c = three_arc(ph, t0, plan_.start, lo, hi, target, kPlanHorizonS);
+      margin = 1e-9;
+      break;
+    case 3:
+      if (three_) c = three_arc(ph, t0, plan_.start, hi, lo, target, kPlanHorizonS);
+      margin = 1e-9;
+      break;
+    default: {
+      if (best_n_ == 0) {
+        plan_ = fail(plan_, "no bang-bang plan reaches the target at rest within 6 h");
+      } else {
+        Candidate b;
+        b.ok = true;
+        b.n = best_n_;
+        b.arcs = best_arcs_;
+        b.total_s = best_total_s_;
+        plan_ = finish(ph, plan_, b);
+      }
+      stage_ = kDoneStage;
+      return true;
     }
   }
-  if (!best.ok) return fail(p, "no bang-bang plan reaches the target at rest within 6 h");
-  return finish(ph, p, best);
+  if (c.ok && c.total_s < best_total_s_ - margin) {
+    best_n_ = c.n;
+    best_arcs_ = c.arcs;
+    best_total_s_ = c.total_s;
+  }
+  ++stage_;
+  return false;
+}
+
+namespace {
+
+Plan solve(const Physics& ph, double t0_s, const TetherState& start, double target_rad,
+           double authority, bool three) {
+  auto job = std::make_unique<PlanJob>();
+  job->begin(ph, t0_s, start, target_rad, authority, three);
+  while (!job->step(ph)) {
+  }
+  return job->plan();
 }
 
 }  // namespace
@@ -351,9 +545,34 @@ PlanPoint plan_point(const Physics& ph, const Plan& plan, double tau_s) {
   return p;
 }
 
+namespace {
+struct Affine {
+  double f, b, beta;
+};
+Affine affine_at(const Physics& ph, double t_s, const TetherState& x, const PlanBounds& bounds) {
+  const double g_scale = bounds.g_act_hi_S;
+  const double f = accel(ph, t_s, x, 0.0);
+  const double b = (accel(ph, t_s, x, g_scale) - f) / g_scale;
+  const double f_ref = accel(ph, t_s, TetherState{0.0, 0.0}, 0.0);
+  const double b_ref = (accel(ph, t_s, TetherState{0.0, 0.0}, g_scale) - f_ref) / g_scale;
+  return Affine{f, b, kRegularization * std::fabs(b_ref)};
+}
+}  // namespace
+
+double tracking_feedback_weight(const Physics& ph, double t_s, const TetherState& sensed,
+                                const PlanBounds& bounds) {
+  const Affine a = affine_at(ph, t_s, sensed, bounds);
+  return a.b * a.b / (a.b * a.b + a.beta * a.beta);
+}
+
+double tracking_integral_limit(const Physics& ph, double t_s, const PlanBounds& bounds) {
+  const Affine a = affine_at(ph, t_s, TetherState{0.0, 0.0}, bounds);
+  return kIntegralShare * (a.beta / kRegularization) * (bounds.g_act_hi_S - bounds.g_act_lo_S);
+}
+
 ControlOutput tracking_law(const Physics& ph, double t_s, const TetherState& sensed,
                            const PlanPoint& ref, const PlanBounds& bounds,
-                           const TrackingGains& g) {
+                           const TrackingGains& g, double e_int_rad_s) {
   ControlOutput out{};
   const double g_scale = bounds.g_act_hi_S;
   const double f = accel(ph, t_s, sensed, 0.0);
@@ -363,7 +582,11 @@ ControlOutput tracking_law(const Physics& ph, double t_s, const TetherState& sen
   const double beta = kRegularization * std::fabs(b_ref);
   const double e = wrap_angle_rad(sensed.theta_rad - ref.theta_rad);
   const double ed = sensed.rate_rad_s - ref.rate_rad_s;
-  const double a_des = ref.accel_rad_s2 - 2.0 * g.zeta * g.wn_rad_s * ed - g.wn_rad_s * g.wn_rad_s * e;
+  const double wn2 = g.wn_rad_s * g.wn_rad_s;
+  const double i_lim = g.wi_rad_s > 0.0 ? tracking_integral_limit(ph, t_s, bounds) : 0.0;
+  const double a_int = std::clamp(wn2 * g.wi_rad_s * e_int_rad_s, -i_lim, i_lim);
+  const double a_des = ref.accel_rad_s2 - (2.0 * g.zeta * g.wn_rad_s + g.wi_rad_s) * ed -
+                       (wn2 + 2.0 * g.zeta * g.wn_rad_s * g.wi_rad_s) * e - a_int;
   double gc = ref.conductance_S + b * (a_des - f - b * ref.conductance_S) / (b * b + beta * beta);
   if (!std::isfinite(gc)) gc = ref.conductance_S;
   const double res_max = ph.params().actuator.res_u_max_ohm;
@@ -394,28 +617,91 @@ namespace tether {
 bool MinTimeTracker::start(const Physics& model, double t_s, const TetherState& x,
                            double target_rad, const MinTimeConfig& cfg) {
   cfg_ = cfg;
-  plan_ = plan_min_time(model, t_s, x, target_rad, cfg.authority);
-  have_plan_ = plan_.ok;
+  have_plan_ = false;
+  planning_ = false;
+  e_int_rad_s_ = 0.0;
+  have_last_t_ = false;
   retry_after_s_ = t_s;
-  if (have_plan_) ++plans_;
-  return have_plan_;
+  job_is_replan_ = false;
+  job_.begin(model, t_s, x, target_rad, cfg.authority);
+  if (job_.done()) {  // the request failed its validation
+    plan_ = job_.plan();
+    ++failures_;
+    return false;
+  }
+  const ResistanceResult eq = equilibrium_resistance(model, x.theta_rad);
+  const bool at_rest = std::fabs(x.rate_rad_s) < 1e-6;
+  const bool hold_start = at_rest && eq.feasible && eq.res_u_ohm >= 0.0 &&
+                          eq.res_u_ohm <= model.params().actuator.res_u_max_ohm;
+  hold_res_u_ohm_ = hold_start ? eq.res_u_ohm : job_.plan().res_u_final_ohm;
+  job_rebase_ = hold_start && model.circular();
+  planning_ = true;
+  if (!cfg.sliced) {
+    while (!job_.step(model)) {
+    }
+    job_rebase_ = false;
+    adopt(model, t_s);
+    return have_plan_;
+  }
+  return true;
+}
+
+void MinTimeTracker::adopt(const Physics& model, double t_s) {
+  (void)model;
+  planning_ = false;
+  if (!job_.plan().ok) {
+    ++failures_;
+    retry_after_s_ = t_s + kReplanRetryS;
+    if (!have_plan_) plan_ = job_.plan();
+    return;
+  }
+  plan_ = job_.plan();
+  if (job_rebase_) plan_.t0_s = t_s;
+  have_plan_ = true;
+  ++plans_;
+  if (job_is_replan_) ++replans_;
 }
 
 ControlOutput MinTimeTracker::step(const Physics& model, double t_s, const TetherState& x) {
+  if (planning_) {
+    ++slices_;
+    if (job_.step(model)) adopt(model, t_s);
+  }
+  if (!have_plan_) {  // the first plan is being computed (or failed): hold
+    ControlOutput out{};
+    out.command = ResistorInput{false, hold_res_u_ohm_};
+    out.res_u_unclamped_ohm = hold_res_u_ohm_;
+    out.saturation = Saturation::None;
+    ref_ = PlanPoint{x.theta_rad, 0.0, 0.0, 1.0 / (hold_res_u_ohm_ + model.derived().res_i_ohm)};
+    return out;
+  }
   ref_ = plan_point(model, plan_, t_s - plan_.t0_s);
   if (std::fabs(wrap_angle_rad(x.theta_rad - ref_.theta_rad)) > cfg_.replan_rad &&
-      t_s >= retry_after_s_) {
-    const Plan p = plan_min_time(model, t_s, x, plan_.target_rad, cfg_.authority);
-    if (p.ok) {
-      plan_ = p;
-      ++plans_;
-      ++replans_;
-      ref_ = plan_point(model, plan_, 0.0);
-    } else {
-      retry_after_s_ = t_s + kReplanRetryS;
+      t_s >= retry_after_s_ && !planning_) {
+    job_.begin(model, t_s, x, plan_.target_rad, cfg_.authority);
+    job_is_replan_ = true;
+    job_rebase_ = false;
+    planning_ = true;
+    if (job_.done()) {
+      adopt(model, t_s);
+    } else if (!cfg_.sliced) {
+      while (!job_.step(model)) {
+      }
+      adopt(model, t_s);
     }
+    if (have_plan_) ref_ = plan_point(model, plan_, t_s - plan_.t0_s);
   }
-  return tracking_law(model, t_s, x, ref_, plan_.bounds, cfg_.gains);
+  const double dt = have_last_t_ ? t_s - last_t_s_ : 0.0;
+  last_t_s_ = t_s;
+  have_last_t_ = true;
+  const ControlOutput out = tracking_law(model, t_s, x, ref_, plan_.bounds, cfg_.gains, e_int_rad_s_);
+  if (cfg_.gains.wi_rad_s > 0.0 && dt > 0.0 && out.saturation == Saturation::None &&
+      tracking_feedback_weight(model, t_s, x, plan_.bounds) >= 0.5) {
+    const double wn2wi = cfg_.gains.wn_rad_s * cfg_.gains.wn_rad_s * cfg_.gains.wi_rad_s;
+    const double z_max = tracking_integral_limit(model, t_s, plan_.bounds) / wn2wi;
+    e_int_rad_s_ = std::clamp(e_int_rad_s_ + out.term3 * dt, -z_max, z_max);
+  }
+  return out;
 }
 
 MinTimeManeuver simulate_mintime_maneuver(const Physics& ph, const Physics& model,
@@ -432,7 +718,9 @@ MinTimeManeuver simulate_mintime_maneuver(const Physics& ph, const Physics& mode
   // The tracker is large (its plan holds the sampled trajectory): on the heap, once.
   auto tracker = std::make_unique<MinTimeTracker>();
   TetherState x{from_rad, 0.0};
-  m.plan_ok = tracker->start(model, 0.0, x, to_rad, cfg);
+  MinTimeConfig c = cfg;
+  c.sliced = false;  // offline: every plan at once
+  m.plan_ok = tracker->start(model, 0.0, x, to_rad, c);
   m.plan = tracker->plan();
   if (!m.plan_ok) return m;
   ManeuverResult& res = m.result;

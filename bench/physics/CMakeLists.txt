@@ -8,3 +8,7 @@ add_executable(tether_bench_effects effects_bench.cpp)
 target_link_libraries(tether_bench_effects PRIVATE tether_common benchmark::benchmark)
 # The thermal truth effects per plant substep (thermal 0 = the paper's substep, same run).
 target_sources(tether_bench_effects PRIVATE thermal_bench.cpp)
+
+# One minimum-time plan: phase-plane brackets against the grid scan (same run).
+add_executable(tether_bench_plan plan_bench.cpp)
+target_link_libraries(tether_bench_plan PRIVATE tether_common benchmark::benchmark)

@@ -4,7 +4,7 @@ detected, detection latency (cycles, sim s), mode entered, max and final angle e
 telemetry rows lost.
 
     scripts/fault-campaign.sh [--mode lockstep|realtime|both] [--json] [--only a,b,...] [--quick]
-                              [--out DIR] [--vcan] [--junit FILE] [--jobs N]
+                              [--out DIR] [--vcan] [--junit FILE] [--jobs N] [--law eq13|mintime]
 
 --jobs N runs up to N scenarios of a mode at once (each its own gateway, plant, controller, bus
 folder and control socket), after that mode's fault-free baseline, which the others are measured
@@ -48,6 +48,7 @@ PERIOD = 10.0
 DURATION = 80000.0
 T_INJ, T_CLR = 10000.0, 13000.0
 TARGET, FROM, WN, ZETA = -14.08, -82.82, 1.7e-4, 1.0
+LAW = "eq13"  # tether-fw --law (--law on the command line)
 SCALE = 1800.0
 STALL_S = 3.0
 TOL_DEG = 0.1           # recovered: back in MANEUVER and within this of the fault-free run
@@ -534,7 +535,7 @@ def run(rig, s, mode, base):
         start("plant", plant_cmd + ["--csv", os.path.join(d, "plant.csv"), "--json-summary", os.path.join(d, "plant.json")])
         time.sleep(0.15)
         fw_cmd = [rig.bin["tether-fw"], "--bus", ctl_bus, *timing, "--target", str(TARGET), "--wn", str(WN),
-                  "--zeta", str(ZETA), "--mode", "maneuver", "--duration-s", f"{DURATION:g}", *SETS, *keyed]
+                  "--zeta", str(ZETA), "--mode", "maneuver", "--law", LAW, "--duration-s", f"{DURATION:g}", *SETS, *keyed]
         start("fw", fw_cmd + ["--csv", os.path.join(d, "fw.csv"), "--json-summary", os.path.join(d, "fw.json")])
         wall0 = time.monotonic()
         limit = wall0 + (120 if mode == "lockstep" else 400 if mode == "vcan" else DURATION / SCALE + 60)
@@ -848,6 +849,8 @@ def parse_args(argv):
     ap.add_argument("--set", action="append", default=[], metavar="SECTION.KEY=VALUE",
                     help="passed to tether-fw and tether-plant in every scenario, e.g. estimator.enabled=1 "
                          "(the expected outcomes stay today's: rows whose detection or mode it changes fall short)")
+    ap.add_argument("--law", default="eq13", choices=("eq13", "mintime"),
+                    help="the controller's law in MANEUVER (tether-fw --law; default eq13)")
     return ap.parse_args(argv)
 
 
@@ -868,6 +871,8 @@ def main(argv=None):
             print(f"{PROGRAM}: error: --set '{kv}' is not SECTION.KEY=VALUE", file=sys.stderr)
             return 2
         SETS.extend(["--set", kv])
+    global LAW
+    LAW = opt.law
     problems = validate(SCENARIOS)
     if problems:
         print(f"{PROGRAM}: scenario table: " + "; ".join(problems), file=sys.stderr)
