@@ -6,9 +6,10 @@ telemetry rows lost.
     scripts/fault-campaign.sh [--mode lockstep|realtime|both] [--json] [--only a,b,...] [--quick]
                               [--out DIR] [--vcan] [--junit FILE] [--jobs N] [--law eq13|mintime]
 
---jobs N runs up to N scenarios of a mode at once (each its own gateway, plant, controller, bus
-folder and control socket), after that mode's fault-free baseline, which the others are measured
-against; the table keeps the scenario order. Exit status: 0 when every scenario meets its expectation, 1 otherwise, 2 on bad arguments.
+--jobs N runs up to N lockstep scenarios at once (each its own gateway, plant, controller, bus
+folder and control socket), after the fault-free baseline, which the others are measured
+against; the table keeps the scenario order. Real-time scenarios always run one at a time: they
+measure wall-clock behaviour and must not share the machine with another rig. Exit status: 0 when every scenario meets its expectation, 1 otherwise, 2 on bad arguments.
 The maneuver is the paper's Fig. 6 (-82.82 -> -14.08 deg, zeta 1, wn 1.7e-4) at 10 s control
 steps; faults start at t = 10000 s and are cleared at 13000 s (see docs/faults.md). Missing
 binaries are built in build/ first (rig.bins).
@@ -845,7 +846,8 @@ def parse_args(argv):
                          "scripts/vcan-vm.sh (or natively where vcan0 exists)")
     ap.add_argument("--junit", metavar="FILE", help="also write JUnit XML to FILE (one test case per scenario)")
     ap.add_argument("--jobs", type=_positive_int, default=1, metavar="N",
-                    help="run up to N scenarios of a mode at once, after its baseline (default 1)")
+                    help="run up to N lockstep scenarios at once, after the baseline (default 1; real-time "
+                         "scenarios always one at a time)")
     ap.add_argument("--set", action="append", default=[], metavar="SECTION.KEY=VALUE",
                     help="passed to tether-fw and tether-plant in every scenario, e.g. estimator.enabled=1 "
                          "(the expected outcomes stay today's: rows whose detection or mode it changes fall short)")
@@ -926,11 +928,12 @@ def main(argv=None):
                 d = os.path.join(out, mode, s.name)
                 base[mode] = {float(x["t_s"]): float(x["theta_deg"]) for x in read_csv(os.path.join(d, "plant.csv"))}
             rest = [s for s in todo if s.name not in BASELINES]
-            if opt.jobs == 1:
+            jobs = 1 if mode == "realtime" else opt.jobs
+            if jobs == 1:
                 for s in rest:
                     emit(one(s, mode))
                 continue
-            with ThreadPoolExecutor(max_workers=opt.jobs) as ex:
+            with ThreadPoolExecutor(max_workers=jobs) as ex:
                 futures = [ex.submit(one, s, mode) for s in rest]
                 try:
                     for f in futures:
