@@ -489,7 +489,6 @@ class Controller {
   std::optional<Estimator> est_;
   FaultMonitor fdi_;
   FdiOutput last_fdi_{};
-  bool have_est_sample_time_ = false;
   double est_sample_time_s_ = 0.0;   // last sample time the filter was advanced to
   double est_coasted_s_ = 0.0;       // predicted since that sample without one
   uint32_t consistent_checks_ = 0;   // consecutive samples that passed the threshold checks
