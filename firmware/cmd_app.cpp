@@ -26,7 +26,8 @@ constexpr uint32_t id_of(can::FrameId f) { return can::frame_spec(f).can_id; }
 bool is_status_frame(uint32_t id) {
   return id == id_of(can::FrameId::HeartbeatController) ||
          id == id_of(can::FrameId::ControllerStatus) ||
-         id == id_of(can::FrameId::ControllerResistance) || id == id_of(can::FrameId::ControllerLoop);
+         id == id_of(can::FrameId::ControllerResistance) || id == id_of(can::FrameId::ControllerLoop) ||
+         id == id_of(can::FrameId::ControllerEstimate);
 }
 
 std::string fault_names(uint16_t flags) {
@@ -40,6 +41,10 @@ std::string fault_names(uint16_t flags) {
 }
 
 const char* printed(const char* name) { return name != nullptr ? name : "unknown"; }
+const char* law_name(uint8_t law) { return law == 1 ? "mintime" : law == 0 ? "eq13" : "unknown"; }
+const char* estimator_name(const StatusView& s) {
+  return s.estimate_seen ? printed(can::to_string(s.estimate.state)) : "none";
+}
 }  // namespace
 
 bool StatusListener::handle(const ::can_frame& f, StatusView& out) {
@@ -59,6 +64,9 @@ bool StatusListener::handle(const ::can_frame& f, StatusView& out) {
           hb_.heartbeat_seen = true;
           hb_.uptime_s = m.uptime_s;
           hb_.state = m.state;
+        } else if constexpr (std::is_same_v<M, can::ControllerEstimate>) {
+          hb_.estimate_seen = true;
+          hb_.estimate = m;
         } else if constexpr (std::is_same_v<M, can::ControllerStatus> ||
                              std::is_same_v<M, can::ControllerResistance> ||
                              std::is_same_v<M, can::ControllerLoop>) {
@@ -86,10 +94,13 @@ std::string format_status_text(const StatusView& s) {
   const std::string faults = fault_names(s.fault_flags);
   return fmt::format(
       "mode={} target_deg={:.4f} res_u_cmd_ohm={:.2f} res_u_unclamped_ohm={:.0f} saturation={} "
-      "faults={} slips={} worst_exec_us={} uptime_s={}",
+      "faults={} slips={} worst_exec_us={} uptime_s={} law={} estimator={} theta_hat_deg={:.4f} "
+      "sigma_theta_deg={:.4f} bias_hat_deg={:.3f} res_i_hat_ohm={:.1f}",
       printed(can::to_string(to_wire(s.mode))), rad_to_deg(s.target_rad), s.res_u_cmd_ohm,
       s.res_u_unclamped_ohm, printed(can::to_string(to_wire(s.saturation))),
-      faults.empty() ? "none" : faults, s.cycle_slips, s.worst_exec_us, s.uptime_s);
+      faults.empty() ? "none" : faults, s.cycle_slips, s.worst_exec_us, s.uptime_s, law_name(s.law),
+      estimator_name(s), rad_to_deg(s.estimate.theta_hat_rad), rad_to_deg(s.estimate.sigma_theta_rad),
+      rad_to_deg(s.estimate.bias_hat_rad), s.estimate.res_i_hat_ohm);
 }
 
 Json status_json(const StatusView& s) {
@@ -99,13 +110,18 @@ Json status_json(const StatusView& s) {
   j["res_u_cmd_ohm"] = s.res_u_cmd_ohm;
   j["res_u_unclamped_ohm"] = s.res_u_unclamped_ohm;
   j["saturation"] = printed(can::to_string(to_wire(s.saturation)));
-  j["law"] = s.law == 1 ? "mintime" : s.law == 0 ? "eq13" : "unknown";
+  j["law"] = law_name(s.law);
   j["fault_flags"] = s.fault_flags;
   j["faults"] = fault_names(s.fault_flags);
   j["cycle_slips"] = s.cycle_slips;
   j["worst_exec_us"] = s.worst_exec_us;
   j["uptime_s"] = s.uptime_s;
   j["heartbeat_seen"] = s.heartbeat_seen;
+  j["estimator_state"] = estimator_name(s);
+  j["theta_hat_deg"] = rad_to_deg(s.estimate.theta_hat_rad);
+  j["sigma_theta_deg"] = rad_to_deg(s.estimate.sigma_theta_rad);
+  j["bias_hat_deg"] = rad_to_deg(s.estimate.bias_hat_rad);
+  j["res_i_hat_ohm"] = s.estimate.res_i_hat_ohm;
   return j;
 }
 
@@ -146,7 +162,7 @@ struct Cmd {
     }
   }
 
-  bool send(const can::OperatorCommand& c) {
+  template <class M> bool send(const M& c) {
     ::can_frame f{};
     if (tx.encode(c, f) == can::EncodeStatus::NotANumber) return false;
     std::array<::can_frame, 2> frames{f, {}};
@@ -175,7 +191,8 @@ void print_line(std::FILE* out, const std::string& s) {
 int run_cmd(int argc, const char* const* argv, const std::atomic<bool>& stop, std::FILE* out,
             std::FILE* err) {
   CLI::App app{"tether-cmd: operator tool for tether-fw", kProgram};
-  std::string bus_spec = "vcan0", mode, key_file;
+  std::string bus_spec = "vcan0", mode, key_file, law_arg;
+  double law_target_deg = 0.0;
   double timeout_s = 3.0, interval_s = 1.0, target_deg = 0.0;
   OperatorRequest req;
   bool follow = false, json = false;
@@ -200,8 +217,16 @@ int run_cmd(int argc, const char* const* argv, const std::atomic<bool>& stop, st
   auto* gn = app.add_subcommand("gains", "set the Eq. 15 gains");
   gn->add_option("--wn", req.wn_rad_s, "natural frequency, rad/s")->required()->check(cli::FiniteDecimal());
   gn->add_option("--zeta", req.zeta, "damping ratio")->required()->check(cli::FiniteDecimal());
+  auto* lw = app.add_subcommand("law", "choose the law of the next maneuvers");
+  lw->add_option("LAW", law_arg, "eq13 (the paper's Eq. 13) or mintime (the minimum-time plan)")
+      ->required()
+      ->check(CLI::IsMember({"eq13", "mintime"}));
+  auto* lw_target = lw->add_option("--target", law_target_deg,
+                                   "with the law, a new target theta2f in degrees, (-180, 180]: accepted "
+                                   "during a maneuver too")
+                        ->check(cli::FiniteDecimal());
   // Subcommand options after the subcommand, global ones anywhere.
-  for (auto* s : {status, tgt, md, gn}) s->fallthrough();
+  for (auto* s : {status, tgt, md, gn, lw}) s->fallthrough();
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
@@ -226,6 +251,20 @@ int run_cmd(int argc, const char* const* argv, const std::atomic<bool>& stop, st
     }
     req.set_target = true;
     req.target_rad = deg_to_rad(target_deg);
+  }
+  if (lw->parsed()) {
+    if (!parse_law(law_arg.c_str(), req.law)) {
+      return fail(err, cli::kExitUsage, "law '" + law_arg + "': expected eq13 or mintime");
+    }
+    req.set_law = true;
+    if (lw_target->count() > 0) {
+      if (!(law_target_deg > -180.0 && law_target_deg <= 180.0)) {
+        return fail(err, cli::kExitUsage,
+                    fmt::format("law --target {}: must be a number of degrees in (-180, 180]", law_target_deg));
+      }
+      req.set_target = true;
+      req.target_rad = deg_to_rad(law_target_deg);
+    }
   }
   if (md->parsed() && !parse_mode_request(mode.c_str(), req.mode)) {
     return fail(err, cli::kExitUsage, "mode '" + mode + "': expected hold, maneuver, standby or safe");
@@ -307,12 +346,17 @@ int run_cmd(int argc, const char* const* argv, const std::atomic<bool>& stop, st
     if (!c.have) return false;
     if (req.set_target && std::fabs(c.last.target_rad - req.target_rad) > 2e-6) return false;
     if (req.mode != ModeRequest::None && to_wire(c.last.mode) != to_wire(req.mode)) return false;
+    if (req.set_law && c.last.law != static_cast<uint8_t>(to_wire(req.law))) return false;
     return true;
   };
   int64_t next_send = start;
   while (monotonic_now_ns() - start < timeout_ns && !stop.load()) {
     if (monotonic_now_ns() >= next_send) {
-      c.send(cmd);
+      if (lw->parsed()) {
+        c.send(to_law_command(req.law, req.set_target, req.target_rad));
+      } else {
+        c.send(cmd);
+      }
       next_send = monotonic_now_ns() + 500'000'000;
     }
     c.have = false;
@@ -327,9 +371,13 @@ int run_cmd(int argc, const char* const* argv, const std::atomic<bool>& stop, st
                 fmt::format("no controller status on {} within {} s", bus_spec, timeout_s));
   }
   return fail(err, cli::kExitIo,
-              fmt::format("not confirmed within {} s (rejected by the controller, or pending in "
+              fmt::format("not confirmed within {} s (rejected by the controller{}, or pending in "
                           "boot/safe): {}",
-                          timeout_s, format_status_text(c.last)));
+                          timeout_s,
+                          lw->parsed() && !req.set_target && c.last.mode == Mode::Maneuver
+                              ? ": a law change alone is refused during a maneuver (give --target, or wait for hold)"
+                              : "",
+                          format_status_text(c.last)));
 }
 
 }  // namespace tether::fw

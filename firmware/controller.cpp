@@ -72,6 +72,7 @@ const char* to_string(RequestResult r) {
     case RequestResult::BadMode: return "bad mode";
     case RequestResult::BadTarget: return "bad target";
     case RequestResult::BadGains: return "bad gains";
+    case RequestResult::LawInManeuver: return "law change during a maneuver (send it with a new target, or in hold)";
   }
   return "unknown";
 }
@@ -762,6 +763,10 @@ RequestResult Controller::request(const OperatorRequest& r) {
     if (!tc.ok) return reject(RequestResult::BadTarget);
   }
   if (r.set_gains && !check_gains(r.wn_rad_s, r.zeta)) return reject(RequestResult::BadGains);
+  if (r.set_law && r.law != law_ && mode_ == Mode::Maneuver && !r.set_target) {
+    ++c_.law_requests_refused;
+    return reject(RequestResult::LawInManeuver);
+  }
 
   // All parts valid: apply atomically.
   if (r.set_target) {

@@ -345,6 +345,7 @@ struct ControllerCounters {
   uint64_t stalls = 0;
   uint64_t requests_accepted = 0;
   uint64_t requests_rejected = 0;
+  uint64_t law_requests_refused = 0;    // law changes alone during a maneuver (RequestResult::LawInManeuver)
   uint64_t resume_plans = 0;            // MANEUVER entries with a re-planned reference
   uint64_t resume_deferred_cycles = 0;  // cycles MANEUVER was not entered: the gate refused
   uint64_t maneuver_entries = 0;        // entries into MANEUVER (each through the gate)
@@ -373,7 +374,14 @@ struct OperatorRequest {
   Law law = Law::Eq13;
 };
 
-enum class RequestResult : uint8_t { Accepted, Empty, BadMode, BadTarget, BadGains };
+// The law per maneuver (OperatorRequest::set_law; tether-cmd law, frame OperatorLaw): a law
+// request is accepted in BOOT, STANDBY, HOLD and SAFE (it takes effect at the next entry into
+// MANEUVER, which plans afresh), and in MANEUVER only together with a new target (the request
+// is then a new maneuver: the law and the target change atomically, the minimum-time plan or
+// Eq. 13 starts from the current state). A law change alone during a maneuver is refused
+// (LawInManeuver, counted in requests_rejected and law_requests_refused): switching laws
+// half-way would drop the plan being flown. Asking for the active law is always accepted.
+enum class RequestResult : uint8_t { Accepted, Empty, BadMode, BadTarget, BadGains, LawInManeuver };
 const char* to_string(RequestResult r);
 
 // Target validation: theta must be finite, in (-pi, pi], with a feasible equilibrium

@@ -87,6 +87,7 @@ struct Runner {
   std::unique_ptr<LockstepDriver> lockstep{};
   StateSaver* saver = nullptr;
   PersistentState posted{};           // the state last handed to the saver
+  ControllerOutput last_out{};        // the newest cycle's output (the summary's estimator_state)
   bool have_accepted = false;         // a sample whose time the controller accepted
   double accepted_time_s = 0.0;       // that time: what the duration is measured on
   int64_t next_hb_ns = 0;
@@ -178,6 +179,14 @@ struct Runner {
       rep.operator_request(r, res, ctl.mode(), ctl.target_rad(), ctl.counters().requests_rejected,
                            now);
     }
+    can::OperatorLaw law;
+    while (node.pop_law(law)) {
+      const OperatorRequest r = to_request(law);
+      const RequestResult res = ctl.request(r);
+      if (res == RequestResult::Accepted) save_state();
+      rep.operator_request(r, res, ctl.mode(), ctl.target_rad(), ctl.counters().requests_rejected,
+                           now);
+    }
   }
 
   // Hands the controller's state to the saver when it changed (operator commands, auto SAFE).
@@ -194,6 +203,7 @@ struct Runner {
     SensedInput in = in_node;
     in.stalled = stall.take_pending();
     const ControllerOutput out = ctl.step(in, dt_s);
+    last_out = out;
     if (in.has_sample && out.sample_time_plausible) {
       have_accepted = true;
       accepted_time_s = in.sample_time_s;
@@ -388,6 +398,8 @@ Json summary_json(const Runner& r, const FwOptions& o, const can::Bus& bus,
   j["mintime_plans"] = c.mintime_plans;
   j["mintime_replans"] = c.mintime_replans;
   j["mintime_plan_failures"] = c.mintime_plan_failures;
+  j["law_requests_refused"] = c.law_requests_refused;  // law changes alone during a maneuver
+  j["estimator_state"] = can::to_string(estimator_mode(r.last_out));
   if (r.ctl.estimator_enabled()) {  // only with estimator.enabled = 1: otherwise as before
     Json e = {{"coast_s", fixed(c.coast_s, 3)},
               {"coast_cycles", c.coast_cycles},

@@ -19,7 +19,8 @@ constexpr canid_t kForeignFilterMask = CAN_SFF_MASK & ~static_cast<canid_t>(kFor
 constexpr std::array kConsumed{FrameId::SensorAngle,    FrameId::SensorRate,
                                FrameId::SensorTime,     FrameId::HeartbeatPlant,
                                FrameId::OperatorCommand, FrameId::PlantElectrical,
-                               FrameId::PlantActuator,   FrameId::ConfigDigest};
+                               FrameId::PlantActuator,   FrameId::ConfigDigest,
+                               FrameId::OperatorLaw};
 
 constexpr bool consumed_frames_are_for_the_controller() {
   for (FrameId id : kConsumed) {
@@ -44,9 +45,9 @@ constexpr std::array<::can_filter, kConsumed.size() + 1> make_filters() {
 constexpr std::array<::can_filter, kConsumed.size() + 1> kFilters = make_filters();
 // The consumed frames whose authenticity the controller checks when it has keys: every one
 // (operator commands; the plant's sensor frames, telemetry, digest and heartbeat).
-constexpr std::array<FrameId, 8> kVerified{FrameId::OperatorCommand, FrameId::SensorAngle,   FrameId::SensorRate,
+constexpr std::array<FrameId, 9> kVerified{FrameId::OperatorCommand, FrameId::SensorAngle,   FrameId::SensorRate,
                                            FrameId::SensorTime,      FrameId::PlantElectrical, FrameId::PlantActuator,
-                                           FrameId::ConfigDigest,    FrameId::HeartbeatPlant};
+                                           FrameId::ConfigDigest,    FrameId::HeartbeatPlant,  FrameId::OperatorLaw};
 constexpr bool verified_frames_are_consumed_and_protected() {
   for (FrameId v : kVerified) {
     bool consumed = false;
@@ -111,6 +112,24 @@ OperatorRequest to_request(const can::OperatorCommand& c) {
     r.zeta = c.zeta;
   }
   return r;
+}
+
+OperatorRequest to_request(const can::OperatorLaw& c) {
+  OperatorRequest r;
+  r.set_law = true;
+  r.law = static_cast<Law>(static_cast<uint8_t>(c.law));
+  if (!(c.target_rad <= kTargetUnchanged + 1e-6)) {
+    r.set_target = true;
+    r.target_rad = c.target_rad;
+  }
+  return r;
+}
+
+can::OperatorLaw to_law_command(Law law, bool set_target, double target_rad) {
+  can::OperatorLaw c;
+  c.law = to_wire(law);
+  c.target_rad = set_target ? target_rad : kTargetUnchanged;
+  return c;
 }
 
 can::OperatorCommand to_command(const OperatorRequest& r) {
@@ -204,6 +223,15 @@ void FwNode::operator_command(const can::OperatorCommand& m) {
   ++op_count_;
 }
 
+void FwNode::operator_law(const can::OperatorLaw& m) {
+  if (law_count_ == law_queue_.size()) {
+    ++c_.op_queue_overflow;
+    return;
+  }
+  law_queue_[(law_head_ + law_count_) % law_queue_.size()] = m;
+  ++law_count_;
+}
+
 void FwNode::config_digest(const can::ConfigDigest& m) {
   ++digest_.frames;
   if (m.item_count != digest_.count) {
@@ -243,7 +271,8 @@ void FwNode::on_frame(const ::can_frame& in, int64_t now_ns) {
     case FrameId::SensorRate:
     case FrameId::SensorTime: count(c_.sensor, s, true); break;
     case FrameId::HeartbeatPlant: count(c_.heartbeat, s, false); break;
-    case FrameId::OperatorCommand: count(c_.op, s, false); break;
+    case FrameId::OperatorCommand:
+    case FrameId::OperatorLaw: count(c_.op, s, false); break;
     default: count(c_.other, s, false); break;
   }
   if (!can::accepted(s)) return;
@@ -262,6 +291,8 @@ void FwNode::on_frame(const ::can_frame& in, int64_t now_ns) {
           operator_command(m);
         } else if constexpr (std::is_same_v<M, can::ConfigDigest>) {
           config_digest(m);
+        } else if constexpr (std::is_same_v<M, can::OperatorLaw>) {
+          operator_law(m);
         }
       },
       msg);
@@ -307,6 +338,7 @@ SensedInput FwNode::take_input(int64_t now_ns) {
   foreign_cycle_ = 0;
 
   rx_.timeout(FrameId::OperatorCommand);
+  rx_.timeout(FrameId::OperatorLaw);
   for (size_t i = 0; i < kSensorParts.size(); ++i) {
     if (++cycles_since_part_[i] == cfg_.e2e_timeout_cycles + 1) rx_.timeout(kSensorParts[i]);
   }
@@ -318,6 +350,14 @@ bool FwNode::pop_operator(can::OperatorCommand& out) {
   out = op_queue_[op_head_];
   op_head_ = (op_head_ + 1) % op_queue_.size();
   --op_count_;
+  return true;
+}
+
+bool FwNode::pop_law(can::OperatorLaw& out) {
+  if (law_count_ == 0) return false;
+  out = law_queue_[law_head_];
+  law_head_ = (law_head_ + 1) % law_queue_.size();
+  --law_count_;
   return true;
 }
 
@@ -383,10 +423,11 @@ bool FwNode::send_status(const ControllerOutput& o, uint64_t cycle_slips, int64_
   l.cycle_slips = static_cast<uint32_t>(cycle_slips > 1048575u ? 1048575u : cycle_slips);
   const int64_t us = worst_exec_ns / 1000;
   l.worst_exec_us = static_cast<uint32_t>(us > 16777215 ? 16777215 : (us < 0 ? 0 : us));
-  // Three separate frames: a NaN target (never expected) refuses only its own frame.
+  // Four separate frames: a NaN target (never expected) refuses only its own frame.
   bool ok = encode_push(st);
   ok = encode_push(r) && ok;
   ok = encode_push(l) && ok;
+  ok = encode_push(to_estimate(o)) && ok;
   return ok;
 }
 

@@ -43,7 +43,7 @@
 // plant alive ~1 s of wall time before its next heartbeat does); a restart is
 // a heartbeat with state BootUp after a non-BootUp one, or uptime going back.
 // Authentication (can/codec/secoc.hpp), when NodeConfig::keys holds keys: every consumed frame
-// (OperatorCommand, and the plant's SensorAngle, SensorRate, SensorTime, PlantElectrical,
+// (OperatorCommand, OperatorLaw, and the plant's SensorAngle, SensorRate, SensorTime, PlantElectrical,
 // PlantActuator, ConfigDigest, HeartbeatPlant) is verified before the codec sees it (held until
 // its authenticator; rejections counted in auth_counters(), the frame then has no effect: a
 // forged sensor frame never reaches the joiner, a forged digest never the comparison, a forged
@@ -60,7 +60,15 @@
 // Operator commands (0x200) go into a fixed queue of 8 (overflow counted). They are sporadic and
 // every tether-cmd run starts its alive counter afresh, so the operator E2E state times out at
 // every cycle: the first operator frame of a cycle is Initial (CRC still checked), further
-// frames within the same cycle are sequence-checked.
+// frames within the same cycle are sequence-checked. Operator law commands (OperatorLaw 0x202,
+// the law of the next maneuvers) are handled the same way, in a queue of their own (pop_law();
+// overflow counted in op_queue_overflow); whether the controller takes them is
+// Controller::request()'s rule (firmware/controller.hpp).
+// Status (send_status): ControllerStatus, ControllerResistance, ControllerLoop and
+// ControllerEstimate (0x303: the estimate of ControllerOutput, EstimatorMode from its
+// estimator_running / estimating / coasting flags, all 0 with state Off while the estimator is
+// off) go out together; a value outside the estimate frame's signal range is clamped (the
+// frame's comment says the display ranges).
 #pragma once
 
 #include <linux/can.h>
@@ -118,6 +126,10 @@ struct NodeCounters {
 inline constexpr double kTargetUnchanged = -3.14159265358979323846;
 OperatorRequest to_request(const can::OperatorCommand& c);
 can::OperatorCommand to_command(const OperatorRequest& r);
+// OperatorLaw: always a law request; target_rad == kTargetUnchanged = target unchanged.
+OperatorRequest to_request(const can::OperatorLaw& c);
+can::OperatorLaw to_law_command(Law law, bool set_target, double target_rad);
+
 
 // The plant's configuration digest as received so far.
 struct PlantDigest {
@@ -144,7 +156,7 @@ struct SampleInfo {
 
 class FwNode {
  public:
-  // Frames one control cycle can produce before the caller flushes: setpoint, three status
+  // Frames one control cycle can produce before the caller flushes: setpoint, four status
   // frames, heartbeat, SimStep and its re-sends, with room to spare. A full outbox refuses a
   // frame (counted in tx_failed).
   static constexpr std::size_t kOutboxCapacity = 32;
@@ -166,6 +178,7 @@ class FwNode {
   bool sample_pending() const { return join_.pending(); }
   const SampleInfo& newest_sample() const { return newest_; }  // newest complete (taken or not)
   bool pop_operator(can::OperatorCommand& out);
+  bool pop_law(can::OperatorLaw& out);
 
   // Transmit side: encode into the outbox. Return false when no frame was produced (NaN,
   // no valid setpoint, outbox full; counted).
@@ -206,6 +219,7 @@ class FwNode {
   template <class M> void telemetry_part(const M& m, int64_t now_ns);
   void heartbeat(const can::Heartbeat& m, int64_t now_ns);
   void operator_command(const can::OperatorCommand& m);
+  void operator_law(const can::OperatorLaw& m);
   void config_digest(const can::ConfigDigest& m);
   void saw_counter16(uint16_t c, int64_t now_ns);
   void saw_counter8(uint8_t c, int64_t now_ns);
@@ -249,6 +263,8 @@ class FwNode {
   PlantDigest digest_{};
   std::array<can::OperatorCommand, 8> op_queue_{};
   size_t op_head_ = 0, op_count_ = 0;
+  std::array<can::OperatorLaw, 8> law_queue_{};
+  size_t law_head_ = 0, law_count_ = 0;
   uint8_t status_cycle_ = 0;
   NodeCounters c_{};
 };

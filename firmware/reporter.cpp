@@ -77,6 +77,13 @@ TelemetryRow Reporter::cycle(const SensedInput& in, const ControllerOutput& out,
   row.e2e_rejected_total = cc.e2e_rejected_frames;
   row.cycle_slips = cycle_slips;
   row.exec_ns = exec_ns;
+  const can::ControllerEstimate est = to_estimate(out);
+  row.est_state = est.state;
+  row.theta_hat_deg = rad_to_deg(est.theta_hat_rad);
+  row.sigma_theta_deg = rad_to_deg(est.sigma_theta_rad);
+  row.bias_hat_deg = rad_to_deg(est.bias_hat_rad);
+  row.res_i_hat_ohm = est.res_i_hat_ohm;
+  row.law = out.law;
 
   if (out.mode != last_mode_ && mode_log_.hit(now_ns)) {
     const uint64_t n = mode_log_.take_since();

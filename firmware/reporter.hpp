@@ -80,7 +80,7 @@ class Reporter {
   double min_cmd_ohm_ = 0, max_cmd_ohm_ = 0;
   Mode last_mode_ = Mode::Boot;
   Throttle mode_log_, e2e_log_, op_log_, act_log_, foreign_log_;
-  std::array<uint64_t, 5> op_by_result_{};
+  std::array<uint64_t, static_cast<size_t>(RequestResult::LawInManeuver) + 1> op_by_result_{};  // by RequestResult
 };
 
 // The loop never blocks longer than one period (real time) or a few ms (lockstep), so a longer

@@ -11,18 +11,21 @@ namespace tether::fw {
 const char* telemetry_csv_header() {
   return "t_s,ctrl_time_s,sample,theta_deg,rate_rad_s,mode,setpoint_valid,open_circuit,"
          "res_u_cmd_ohm,res_u_unclamped_ohm,saturation,fault_flags,sample_used,e2e_rejected,e2e_sequence,"
-         "e2e_rejected_total,cycle_slips,exec_us";
+         "e2e_rejected_total,cycle_slips,exec_us,est_state,theta_hat_deg,sigma_theta_deg,bias_hat_deg,res_i_hat_ohm,law";
 }
 
 int format_telemetry_row(const TelemetryRow& r, char* buf, size_t size) {
-  return std::snprintf(buf, size, "%.3f,%.3f,%u,%.9f,%.12g,%s,%d,%d,%.6f,%.6g,%s,%u,%d,%u,%u,%llu,%llu,%.3f",
+  const char* est = can::to_string(r.est_state);
+  return std::snprintf(buf, size,
+                       "%.3f,%.3f,%u,%.9f,%.12g,%s,%d,%d,%.6f,%.6g,%s,%u,%d,%u,%u,%llu,%llu,%.3f,%s,%.9f,%.9f,%.9f,%.6f,%s",
                        r.t_s, r.ctrl_time_s, r.sample, r.theta_deg, r.rate_rad_s, mode_name(r.mode),
                        r.setpoint_valid ? 1 : 0, r.open_circuit ? 1 : 0, r.res_u_cmd_ohm,
                        r.res_u_unclamped_ohm, saturation_name(r.saturation),
                        static_cast<unsigned>(r.fault_flags), r.sample_used ? 1 : 0, r.e2e_rejected, r.e2e_sequence,
                        static_cast<unsigned long long>(r.e2e_rejected_total),
                        static_cast<unsigned long long>(r.cycle_slips),
-                       static_cast<double>(r.exec_ns) / 1e3);
+                       static_cast<double>(r.exec_ns) / 1e3, est != nullptr ? est : "unknown", r.theta_hat_deg,
+                       r.sigma_theta_deg, r.bias_hat_deg, r.res_i_hat_ohm, to_string(r.law));
 }
 
 bool TelemetryWriter::open(const std::string& path, bool blocking, std::string& err) {

@@ -76,9 +76,18 @@ struct TelemetryRow {
   uint64_t e2e_rejected_total;
   uint64_t cycle_slips;
   int64_t exec_ns;            // execution time of the previous cycle
+  // The estimator (ControllerOutput; 0 and state off while it is off) and the active law.
+  can::EstimatorMode est_state;
+  double theta_hat_deg;       // theta2 estimate, sensor bias removed
+  double sigma_theta_deg;     // its 1-sigma
+  double bias_hat_deg;        // estimated angle sensor bias
+  double res_i_hat_ohm;       // estimated Res_i
+  Law law;
 };
 
-// Header line of the CSV (column names, units in names).
+// Header line of the CSV (column names, units in names). The estimator's columns (est_state:
+// off / estimating / coasting / failed_safe, theta_hat_deg, sigma_theta_deg, bias_hat_deg,
+// res_i_hat_ohm) and law (eq13 / mintime) follow the original ones.
 const char* telemetry_csv_header();
 // Formats one row (no newline) into buf; returns the length (snprintf semantics).
 int format_telemetry_row(const TelemetryRow& r, char* buf, size_t size);

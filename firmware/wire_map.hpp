@@ -7,6 +7,8 @@
 //   fw::ModeRequest    <-> can::ControllerMode  (OperatorCommand::mode_request; None travels
 //                                                as Boot, "mode unchanged")
 //   tether::Saturation <-> can::SaturationCode  (ControllerStatus::saturation)
+//   fw::Law            <-> can::LawCode         (ControllerStatus::law, OperatorLaw::law_request)
+//   ControllerOutput    -> can::EstimatorMode, can::ControllerEstimate (the estimate frame)
 //
 // Printed names are can::to_string() of the wire value (one set of names for every program):
 // mode_name(), saturation_name().
@@ -106,6 +108,30 @@ constexpr Saturation saturation_from_wire(can::SaturationCode s) {
 // Printed names (never nullptr: a domain value always has a wire name).
 constexpr const char* mode_name(Mode m) { return can::to_string(to_wire(m)); }
 constexpr const char* saturation_name(Saturation s) { return can::to_string(to_wire(s)); }
+
+constexpr can::LawCode to_wire(Law l) { return l == Law::MinTime ? can::LawCode::MinTime : can::LawCode::Eq13; }
+static_assert(wire_detail::same_value(Law::Eq13, can::LawCode::Eq13) &&
+              wire_detail::same_value(Law::MinTime, can::LawCode::MinTime));
+
+// What the estimator is doing: Off (estimator.enabled = 0 or not started), Estimating (FDI
+// Estimate), Coasting (FDI Coast), FailedSafe (running, FDI Safe: coasting ran out).
+constexpr can::EstimatorMode estimator_mode(const ControllerOutput& o) {
+  if (!o.estimator_running) return can::EstimatorMode::Off;
+  if (o.coasting) return can::EstimatorMode::Coasting;
+  if (o.estimating) return can::EstimatorMode::Estimating;
+  return can::EstimatorMode::FailedSafe;
+}
+// The estimate of one cycle at full precision (the frame's encoder quantises); all 0 when Off.
+constexpr can::ControllerEstimate to_estimate(const ControllerOutput& o) {
+  can::ControllerEstimate e;
+  e.state = estimator_mode(o);
+  if (e.state == can::EstimatorMode::Off) return e;
+  e.theta_hat_rad = o.theta_hat_rad;
+  e.sigma_theta_rad = o.sigma_theta_rad;
+  e.bias_hat_rad = o.bias_hat_rad;
+  e.res_i_hat_ohm = o.res_i_hat_ohm;
+  return e;
+}
 
 static_assert(mode_from_wire(to_wire(Mode::Maneuver)) == Mode::Maneuver);
 static_assert(request_from_wire(to_wire(ModeRequest::Hold)) == ModeRequest::Hold);

@@ -71,10 +71,12 @@ enum class FrameId : uint8_t {
   SensorTime,
   SimStep,
   OperatorCommand,
+  OperatorLaw,
   FaultInject,
   ControllerStatus,
   ControllerResistance,
   ControllerLoop,
+  ControllerEstimate,
   PlantElectrical,
   PlantActuator,
   PlantThermal,
@@ -136,6 +138,12 @@ inline constexpr SignalSpec kOperatorCommand[] = {
     {"wn_rad_s", 38, 16, Unsigned, 1e-7, 0, 0, 0.0065535, "rad/s", "closed-loop natural frequency (Eq. 15)"},
     {"zeta", 54, 10, Unsigned, 0.01, 0, 0, 10.23, "", "closed-loop damping ratio (Eq. 15)"},
 };
+// The law of the next maneuvers (OperatorCommand has no free bits); target_rad = -pi (never a
+// valid target) leaves the target unchanged, any other value sets it with the law, atomically.
+inline constexpr SignalSpec kOperatorLaw[] = {
+    {"law_request", 12, 4, Unsigned, 1, 0, 0, 1, "", "law in MANEUVER: 0 Eq. 13, 1 minimum-time plan (2..15 refused)"},
+    {"target_rad", 16, 23, Signed, 1e-6, 0, -kPi, kPi, "rad", "target theta2f with the law; -pi: target unchanged"},
+};
 inline constexpr SignalSpec kFaultInject[] = {
     {"fault_enable", 12, 1, Unsigned, 1, 0, 0, 1, "", "1: activate fault_kind, 0: clear it"},
     {"fault_kind", 16, 8, Unsigned, 1, 0, 0, 255, "", "fault kind (0: all faults)"},
@@ -158,6 +166,15 @@ inline constexpr SignalSpec kControllerLoop[] = {
     {"cycle_counter", 12, 8, Unsigned, 1, 0, 0, 255, "", "pairs the three controller status frames"},
     {"cycle_slips", 20, 20, Unsigned, 1, 0, 0, 1048575, "", "control cycles that missed their deadline"},
     {"worst_exec_us", 40, 24, Unsigned, 1, 0, 0, 16777215, "us", "worst execution time of one cycle"},
+};
+// The controller's state estimate (firmware/estimator.hpp); all 0 while the estimator is off.
+// Operator display resolution: the summaries and the CSV carry full precision.
+inline constexpr SignalSpec kControllerEstimate[] = {
+    {"estimator_state", 12, 2, Unsigned, 1, 0, 0, 3, "", "0 off, 1 estimating, 2 coasting on the prediction, 3 coasting ran out: SAFE"},
+    {"theta_hat_rad", 14, 20, Signed, 1e-5, 0, -kPi, kPi, "rad", "theta2 estimate (sensor bias removed), wrapped to [-pi, pi]"},
+    {"sigma_theta_rad", 34, 9, Unsigned, 2e-4, 0, 0, 0.1022, "rad", "1-sigma of the theta2 estimate (larger: clamped to the range)"},
+    {"bias_hat_rad", 43, 11, Signed, 5e-4, 0, -0.5, 0.5, "rad", "estimated angle sensor bias"},
+    {"res_i_hat_ohm", 54, 10, Unsigned, 0.5, 0, 0, 500, "Ohm", "estimated tether resistance Res_i"},
 };
 inline constexpr SignalSpec kPlantElectrical[] = {
     {"sample_counter", 12, 8, Unsigned, 1, 0, 0, 255, "", "pairs PlantElectrical and PlantActuator"},
@@ -205,10 +222,12 @@ inline constexpr std::array<FrameSpec, kFrameCount> kCatalogue{{
   {FrameId::SensorTime,           "SensorTime",           0x112, 8, Node::Plant,      detail::rx(Node::Controller),             1000, true, 0xE112, detail::kSensorTime,           "sensor sample part 3: simulation time"},
   {FrameId::SimStep,              "SimStep",              0x120, 8, Node::Operator,   detail::rx(Node::Controller, Node::Plant), 0,   true, 0xE120, detail::kSimStep,              "lockstep: execute one simulation step"},
   {FrameId::OperatorCommand,      "OperatorCommand",      0x200, 8, Node::Operator,   detail::rx(Node::Controller),             0,    true, 0xE200, detail::kOperatorCommand,      "operator command: mode, target, gains"},
+  {FrameId::OperatorLaw,          "OperatorLaw",          0x202, 8, Node::Operator,   detail::rx(Node::Controller),             0,    true, 0xE202, detail::kOperatorLaw,          "operator command: law of the next maneuvers (with an optional new target)"},
   {FrameId::FaultInject,          "FaultInject",          0x210, 8, Node::Operator,   detail::rx(Node::Plant),                  0,    true, 0xE210, detail::kFaultInject,          "fault-injection command to the plant"},
   {FrameId::ControllerStatus,     "ControllerStatus",     0x300, 8, Node::Controller, detail::kAllRx,                           1000, true, 0xE300, detail::kControllerStatus,     "controller status part 1: mode, target, saturation, faults"},
   {FrameId::ControllerResistance, "ControllerResistance", 0x301, 8, Node::Controller, detail::kAllRx,                           1000, true, 0xE301, detail::kControllerResistance, "controller status part 2: commanded and unclamped Res_u"},
   {FrameId::ControllerLoop,       "ControllerLoop",       0x302, 8, Node::Controller, detail::kAllRx,                           1000, true, 0xE302, detail::kControllerLoop,       "controller status part 3: loop statistics"},
+  {FrameId::ControllerEstimate,   "ControllerEstimate",   0x303, 8, Node::Controller, detail::kAllRx,                           1000, true, 0xE303, detail::kControllerEstimate,   "controller status part 4: state estimate, its 1-sigma, sensor bias, Res_i, estimator state"},
   {FrameId::PlantElectrical,      "PlantElectrical",      0x400, 8, Node::Plant,      detail::kAllRx,                           1000, true, 0xE400, detail::kPlantElectrical,      "plant telemetry part 1: current, emf, flags"},
   {FrameId::PlantActuator,        "PlantActuator",        0x401, 8, Node::Plant,      detail::kAllRx,                           1000, true, 0xE401, detail::kPlantActuator,        "plant telemetry part 2: applied resistance, power"},
   {FrameId::PlantThermal,         "PlantThermal",         0x404, 8, Node::Plant,      detail::kAllRx,                           1000, true, 0xE404, detail::kPlantThermal,         "plant telemetry part 3: thermal truth (tether and bank temperature, Res_i, bank power)"},

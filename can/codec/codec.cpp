@@ -87,6 +87,17 @@ template <> struct Map<OperatorCommand> {
     m.zeta = v[SIG("zeta")];
   }
 };
+template <> struct Map<OperatorLaw> {
+  static constexpr FrameId F = FrameId::OperatorLaw;
+  static void to(const OperatorLaw& m, SignalValues& v) {
+    v[SIG("law_request")] = static_cast<uint8_t>(m.law);
+    v[SIG("target_rad")] = m.target_rad;
+  }
+  static void from(const SignalValues& v, OperatorLaw& m) {
+    m.law = static_cast<LawCode>(static_cast<uint8_t>(v[SIG("law_request")]));
+    m.target_rad = v[SIG("target_rad")];
+  }
+};
 template <> struct Map<FaultInject> {
   static constexpr FrameId F = FrameId::FaultInject;
   static void to(const FaultInject& m, SignalValues& v) {
@@ -143,6 +154,25 @@ template <> struct Map<ControllerLoop> {
     m.cycle_counter = static_cast<uint8_t>(v[SIG("cycle_counter")]);
     m.cycle_slips = static_cast<uint32_t>(v[SIG("cycle_slips")]);
     m.worst_exec_us = static_cast<uint32_t>(v[SIG("worst_exec_us")]);
+  }
+};
+template <> struct Map<ControllerEstimate> {
+  static constexpr FrameId F = FrameId::ControllerEstimate;
+  static void to(const ControllerEstimate& m, SignalValues& v) {
+    v[SIG("estimator_state")] = static_cast<uint8_t>(m.state);
+    // An angle is wrapped, never clamped; NaN stays NaN (refused by the packer).
+    v[SIG("theta_hat_rad")] =
+        std::isfinite(m.theta_hat_rad) ? std::remainder(m.theta_hat_rad, 2 * std::numbers::pi) : m.theta_hat_rad;
+    v[SIG("sigma_theta_rad")] = m.sigma_theta_rad;
+    v[SIG("bias_hat_rad")] = m.bias_hat_rad;
+    v[SIG("res_i_hat_ohm")] = m.res_i_hat_ohm;
+  }
+  static void from(const SignalValues& v, ControllerEstimate& m) {
+    m.state = static_cast<EstimatorMode>(static_cast<uint8_t>(v[SIG("estimator_state")]));
+    m.theta_hat_rad = v[SIG("theta_hat_rad")];
+    m.sigma_theta_rad = v[SIG("sigma_theta_rad")];
+    m.bias_hat_rad = v[SIG("bias_hat_rad")];
+    m.res_i_hat_ohm = v[SIG("res_i_hat_ohm")];
   }
 };
 template <> struct Map<PlantElectrical> {
@@ -278,6 +308,8 @@ TETHER_CAN_DEFINE_CODEC(PlantElectrical)
 TETHER_CAN_DEFINE_CODEC(PlantActuator)
 TETHER_CAN_DEFINE_CODEC(PlantThermal)
 TETHER_CAN_DEFINE_CODEC(ConfigDigest)
+TETHER_CAN_DEFINE_CODEC(OperatorLaw)
+TETHER_CAN_DEFINE_CODEC(ControllerEstimate)
 #undef TETHER_CAN_DEFINE_CODEC
 
 FrameId heartbeat_frame(Node n) {
@@ -314,10 +346,12 @@ std::size_t unmapped_signal_count(FrameId id) {
     case FrameId::SensorTime: return unmapped_of<SensorTime>();
     case FrameId::SimStep: return unmapped_of<SimStep>();
     case FrameId::OperatorCommand: return unmapped_of<OperatorCommand>();
+    case FrameId::OperatorLaw: return unmapped_of<OperatorLaw>();
     case FrameId::FaultInject: return unmapped_of<FaultInject>();
     case FrameId::ControllerStatus: return unmapped_of<ControllerStatus>();
     case FrameId::ControllerResistance: return unmapped_of<ControllerResistance>();
     case FrameId::ControllerLoop: return unmapped_of<ControllerLoop>();
+    case FrameId::ControllerEstimate: return unmapped_of<ControllerEstimate>();
     case FrameId::PlantElectrical: return unmapped_of<PlantElectrical>();
     case FrameId::PlantActuator: return unmapped_of<PlantActuator>();
     case FrameId::PlantThermal: return unmapped_of<PlantThermal>();

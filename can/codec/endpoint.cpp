@@ -49,6 +49,8 @@ DecodeStatus Receiver::receive(const ::can_frame& f, AnyMessage& out, FrameId* w
       case FrameId::PlantActuator: st = decode_into<PlantActuator>(f, rx, out); break;
       case FrameId::PlantThermal: st = decode_into<PlantThermal>(f, rx, out); break;
       case FrameId::ConfigDigest: st = decode_into<ConfigDigest>(f, rx, out); break;
+      case FrameId::OperatorLaw: st = decode_into<OperatorLaw>(f, rx, out); break;
+      case FrameId::ControllerEstimate: st = decode_into<ControllerEstimate>(f, rx, out); break;
       case FrameId::HeartbeatController:
       case FrameId::HeartbeatPlant:
       case FrameId::HeartbeatOperator: st = decode_into<Heartbeat>(f, rx, out); break;

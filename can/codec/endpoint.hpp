@@ -16,7 +16,7 @@ namespace tether::can {
 using AnyMessage = std::variant<std::monostate, ResistorSetpoint, SensorAngle, SensorRate, SensorTime, SimStep,
                                 OperatorCommand, FaultInject, ControllerStatus, ControllerResistance,
                                 ControllerLoop, PlantElectrical, PlantActuator, ConfigDigest, Heartbeat,
-                                PlantThermal>;
+                                PlantThermal, OperatorLaw, ControllerEstimate>;
 
 struct RxCounters {
   std::array<uint64_t, kDecodeStatusCount> by_status{};  // every receive(), by its result

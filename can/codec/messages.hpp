@@ -56,6 +56,21 @@ constexpr const char* to_string(SaturationCode s) {
   }
   return nullptr;
 }
+// ControllerEstimate::state: what the controller's estimator is doing (firmware/controller.hpp,
+// "The estimator"). FailedSafe: the sensor is isolated and the predicted uncertainty passed the
+// coast bound, so the controller fell back to SAFE.
+enum class EstimatorMode : uint8_t { Off = 0, Estimating = 1, Coasting = 2, FailedSafe = 3 };
+constexpr const char* to_string(EstimatorMode m) {
+  switch (m) {
+    case EstimatorMode::Off: return "off";
+    case EstimatorMode::Estimating: return "estimating";
+    case EstimatorMode::Coasting: return "coasting";
+    case EstimatorMode::FailedSafe: return "failed_safe";
+  }
+  return nullptr;
+}
+// OperatorLaw::law_request / ControllerStatus::law values.
+enum class LawCode : uint8_t { Eq13 = 0, MinTime = 1 };
 // FaultInject::fault_kind: the plant's fault-injection kinds (plant/plant_node.hpp says what each
 // does). Kind All with enable = 0 clears every fault. Names as tether-fault takes them.
 enum class FaultKind : uint8_t {
@@ -146,6 +161,10 @@ struct OperatorCommand {           // 0x200 operator -> controller
   double wn_rad_s = 0;             // [0, 6.5535e-3], 1e-7 rad/s steps
   double zeta = 0;                 // [0, 10.23], 0.01 steps
 };
+struct OperatorLaw {               // 0x202 operator -> controller
+  LawCode law = LawCode::Eq13;     // decode accepts 0..1 only (2..15: OUT_OF_RANGE)
+  double target_rad = -3.14159265358979323846;  // [-pi, pi], 1e-6 rad; -pi: target unchanged
+};
 struct FaultInject {               // 0x210 operator -> plant
   bool enable = false;
   uint8_t fault_kind = 0;          // 0 = all kinds
@@ -168,6 +187,13 @@ struct ControllerLoop {            // 0x302
   uint8_t cycle_counter = 0;
   uint32_t cycle_slips = 0;        // [0, 1048575]
   uint32_t worst_exec_us = 0;      // [0, 16777215]
+};
+struct ControllerEstimate {        // 0x303 controller -> all, with the status frames
+  EstimatorMode state = EstimatorMode::Off;
+  double theta_hat_rad = 0;        // wrapped to [-pi, pi], 1e-5 rad
+  double sigma_theta_rad = 0;      // [0, 0.1022], 2e-4 rad (larger: clamped)
+  double bias_hat_rad = 0;         // [-0.5, 0.5], 5e-4 rad
+  double res_i_hat_ohm = 0;        // [0, 500], 0.5 Ohm
 };
 struct PlantElectrical {           // 0x400 plant -> all
   uint8_t sample_counter = 0;      // pairs PlantElectrical/PlantActuator
@@ -277,10 +303,12 @@ TETHER_CAN_DECLARE_CODEC(SensorRate)
 TETHER_CAN_DECLARE_CODEC(SensorTime)
 TETHER_CAN_DECLARE_CODEC(SimStep)
 TETHER_CAN_DECLARE_CODEC(OperatorCommand)
+TETHER_CAN_DECLARE_CODEC(OperatorLaw)
 TETHER_CAN_DECLARE_CODEC(FaultInject)
 TETHER_CAN_DECLARE_CODEC(ControllerStatus)
 TETHER_CAN_DECLARE_CODEC(ControllerResistance)
 TETHER_CAN_DECLARE_CODEC(ControllerLoop)
+TETHER_CAN_DECLARE_CODEC(ControllerEstimate)
 TETHER_CAN_DECLARE_CODEC(PlantElectrical)
 TETHER_CAN_DECLARE_CODEC(PlantActuator)
 TETHER_CAN_DECLARE_CODEC(PlantThermal)
@@ -304,6 +332,8 @@ template <> struct FrameOf<PlantElectrical> { static constexpr FrameId id = Fram
 template <> struct FrameOf<PlantActuator> { static constexpr FrameId id = FrameId::PlantActuator; };
 template <> struct FrameOf<PlantThermal> { static constexpr FrameId id = FrameId::PlantThermal; };
 template <> struct FrameOf<ConfigDigest> { static constexpr FrameId id = FrameId::ConfigDigest; };
+template <> struct FrameOf<OperatorLaw> { static constexpr FrameId id = FrameId::OperatorLaw; };
+template <> struct FrameOf<ControllerEstimate> { static constexpr FrameId id = FrameId::ControllerEstimate; };
 
 FrameId heartbeat_frame(Node n);
 

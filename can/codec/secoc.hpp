@@ -1,5 +1,5 @@
 // Frame authentication in the manner of AUTOSAR SecOC (kProtectedFrames), for the frames that
-// command the tether (ResistorSetpoint, SimStep, OperatorCommand, FaultInject) and the plant's
+// command the tether (ResistorSetpoint, SimStep, OperatorCommand, OperatorLaw, FaultInject) and the plant's
 // frames the controller acts on (SensorAngle, SensorRate, SensorTime: the control law and the
 // time checks; PlantElectrical, PlantActuator: the actuator check; ConfigDigest: the start-up
 // comparison; HeartbeatPlant: liveness and restart detection).
@@ -12,7 +12,7 @@
 //
 // Carrier: a companion AUTHENTICATOR frame, sent by the same sender right after the protected
 // frame, classic CAN, DLC 8, on its own identifier auth_can_id(P) (kAuthCanIds: P's identifier
-// + 1 where that is free: 0x101, 0x121, 0x201, 0x211, 0x501, 0x721; the sensor frames
+// + 1 where that is free: 0x101, 0x121, 0x201, 0x203, 0x211, 0x501, 0x721; the sensor frames
 // 0x110-0x112 use 0x113-0x115 and the plant telemetry 0x400/0x401 uses 0x402/0x403, just after
 // their group; no catalogue frame uses any of them, checked below). Not CAN FD, because the
 // whole rig is classic CAN 2.0A: the Bus API and BusPump carry can_frame, the codec rejects
@@ -61,6 +61,10 @@
 // frame: whoever has a frame's key can send it. The trust model: give a frame's key only to its
 // sender and receivers.
 //
+// Not protected: the controller's status frames (ControllerStatus, ControllerResistance,
+// ControllerLoop, ControllerEstimate 0x300-0x303) and heartbeat, which other nodes only display
+// and count (no node acts on them, so a MAC nobody verifies would protect nothing).
+//
 // Pure: no clock, no I/O, except load_key_file(), which reads the key file, and
 // wall_minus_monotonic_ns(), which reads the clocks (both for main()).
 #pragma once
@@ -104,15 +108,16 @@ class Cmac {
 };
 
 // ---- which frames, which identifiers ---------------------------------------------------------
-inline constexpr std::array<FrameId, 12> kProtectedFrames{
+inline constexpr std::array<FrameId, 13> kProtectedFrames{
     FrameId::ResistorSetpoint, FrameId::SimStep,        FrameId::OperatorCommand, FrameId::FaultInject,
     FrameId::SensorAngle,      FrameId::SensorRate,     FrameId::SensorTime,      FrameId::PlantElectrical,
-    FrameId::PlantActuator,    FrameId::ConfigDigest,   FrameId::HeartbeatPlant,  FrameId::PlantThermal};
+    FrameId::PlantActuator,    FrameId::ConfigDigest,   FrameId::HeartbeatPlant,  FrameId::PlantThermal,
+    FrameId::OperatorLaw};
 inline constexpr std::size_t kProtectedCount = kProtectedFrames.size();
 // The authenticator identifier of kProtectedFrames[i].
 inline constexpr std::array<uint16_t, kProtectedCount> kAuthCanIds{0x101, 0x121, 0x201, 0x211, 0x113, 0x114,
                                                                    0x115, 0x402, 0x403, 0x501, 0x721,
-                                                                   0x405};
+                                                                   0x405, 0x203};
 inline constexpr uint8_t kAuthDlc = 8;
 inline constexpr std::size_t kFreshnessTxBytes = 4, kMacBytes = 4;
 
@@ -157,7 +162,7 @@ struct KeySet {
 
 // Key file: text, one entry a line: NAME HEX, NAME a protected frame's catalogue name
 // (ResistorSetpoint, SimStep, OperatorCommand, FaultInject, SensorAngle, SensorRate, SensorTime,
-// PlantElectrical, PlantActuator, ConfigDigest, HeartbeatPlant, PlantThermal) or "*" (every protected frame
+// PlantElectrical, PlantActuator, ConfigDigest, HeartbeatPlant, PlantThermal, OperatorLaw) or "*" (every protected frame
 // without a line of its own), HEX 32 hex digits (the AES-128 key). '#' starts a comment; blank
 // lines are ignored. The file must be a regular file (a symlink is not followed), owned by the
 // effective user and without any group or other permission (mode 0600 or 0400). On any problem:
