@@ -56,7 +56,7 @@ bool StatusListener::handle(const ::can_frame& f, StatusView& out) {
     ++rejected_;
     return false;
   }
-  bool complete = false;
+  bool complete = false, estimate_after_status = false;
   std::visit(
       [&](const auto& m) {
         using M = std::decay_t<decltype(m)>;
@@ -67,6 +67,15 @@ bool StatusListener::handle(const ::can_frame& f, StatusView& out) {
         } else if constexpr (std::is_same_v<M, can::ControllerEstimate>) {
           hb_.estimate_seen = true;
           hb_.estimate = m;
+          if (have_last_) {
+            last_.estimate_seen = true;
+            last_.estimate = m;
+            last_.heartbeat_seen = hb_.heartbeat_seen;
+            last_.uptime_s = hb_.uptime_s;
+            last_.state = hb_.state;
+            out = last_;
+            estimate_after_status = true;
+          }
         } else if constexpr (std::is_same_v<M, can::ControllerStatus> ||
                              std::is_same_v<M, can::ControllerResistance> ||
                              std::is_same_v<M, can::ControllerLoop>) {
@@ -74,6 +83,7 @@ bool StatusListener::handle(const ::can_frame& f, StatusView& out) {
         }
       },
       msg);
+  if (estimate_after_status) return true;
   if (!complete) return false;
   const can::ControllerReport& r = join_.sample();
   out = hb_;
@@ -87,6 +97,8 @@ bool StatusListener::handle(const ::can_frame& f, StatusView& out) {
   out.cycle_slips = r.cycle_slips;
   out.worst_exec_us = r.worst_exec_us;
   out.law = r.law;
+  last_ = out;
+  have_last_ = true;
   return true;
 }
 

@@ -64,8 +64,10 @@ struct StatusView {
 
 // Joins the three controller status frames by cycle counter (can::ReportAssembler) and keeps
 // the controller heartbeat (0x710) and estimate (0x303). handle() returns true when the frame
-// completed a status (then `out` holds it, with the newest heartbeat's and estimate's fields).
-// Other frames are ignored.
+// completed a status (then `out` holds it, with the newest heartbeat's and estimate's fields),
+// or when it is an estimate that follows a completed status (then `out` is that status with
+// this estimate: the estimate frame is not paired by a counter, and arbitration sends 0x303
+// after 0x300-0x302). Other frames are ignored.
 class StatusListener {
  public:
   bool handle(const ::can_frame& f, StatusView& out);
@@ -75,6 +77,8 @@ class StatusListener {
   can::Receiver rx_;
   can::ReportAssembler join_;
   StatusView hb_{};
+  StatusView last_{};
+  bool have_last_ = false;
   uint64_t rejected_ = 0;
 };
 

@@ -6,7 +6,8 @@
 //   0: raw frame (11-byte record of codec_fuzz.hpp, optionally resealed with a valid CRC)
 //   1: well-formed OperatorCommand (mode byte 0..15, raw target / wn / zeta from the input)
 //   2: well-formed sensor sample (angle, rate, time from the input; counter from the input)
-//   3: control cycle: take_input, every queued command to Controller::request, step(dt)
+//   3: control cycle: take_input, every queued command (and OperatorLaw, from raw frames on
+//      0x202) to Controller::request, step(dt)
 //   4: plant heartbeat (state byte, uptime)
 // Oracles (controller.hpp, fw_node.hpp): the mode is always a valid Mode; a sent setpoint is
 // open circuit or finite in [0, res_u_max]; the target always passes check_target and the
@@ -109,12 +110,30 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, std::size_t size) {
           const double wn_before = ctl.wn_rad_s(), zeta_before = ctl.zeta();
           const Mode mode_before = ctl.mode();
           const RequestResult res = ctl.request(req);
-          can::fuzz::require(static_cast<uint8_t>(res) <= static_cast<uint8_t>(RequestResult::BadGains));
+          can::fuzz::require(static_cast<uint8_t>(res) <= static_cast<uint8_t>(RequestResult::LawInManeuver));
           if (res != RequestResult::Accepted) {
             can::fuzz::require(ctl.target_rad() == target_before && ctl.wn_rad_s() == wn_before &&
                                ctl.zeta() == zeta_before && ctl.mode() == mode_before);
           } else if (req.set_target) {
             can::fuzz::require(ctl.target_rad() == req.target_rad);
+          }
+          check_state(ctl);
+        }
+        can::OperatorLaw law;
+        while (node.pop_law(law)) {
+          const OperatorRequest req = to_request(law);
+          const Law law_before = ctl.law();
+          const Mode mode_before = ctl.mode();
+          const double target_before = ctl.target_rad();
+          const RequestResult res = ctl.request(req);
+          can::fuzz::require(static_cast<uint8_t>(res) <= static_cast<uint8_t>(RequestResult::LawInManeuver));
+          if (res == RequestResult::Accepted) {
+            can::fuzz::require(ctl.law() == req.law);
+          } else {
+            can::fuzz::require(ctl.law() == law_before && ctl.target_rad() == target_before);
+          }
+          if (res == RequestResult::LawInManeuver) {
+            can::fuzz::require(mode_before == Mode::Maneuver && !req.set_target && req.law != law_before);
           }
           check_state(ctl);
         }

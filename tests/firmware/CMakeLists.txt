@@ -11,6 +11,7 @@ add_executable(tether_fw_tests
   rate_loop_test.cpp
   fw_node_test.cpp
   fw_node_secoc_test.cpp
+  fw_node_law_test.cpp
   lockstep_test.cpp
   reporter_test.cpp
   cli_test.cpp

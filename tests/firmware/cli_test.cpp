@@ -196,6 +196,13 @@ TEST(CmdCli, MalformedInputGivesOneLineAndExitTwo) {
       {"--timeout-s", "x", "status"},
       {"status", "--interval-s", "-1"},
       {"status", "extra"},
+      {"law"},
+      {"law", "foo"},
+      {"law", "pid"},
+      {"law", "mintime", "--target", "abc"},
+      {"law", "mintime", "--target", "-180"},
+      {"law", "eq13", "--target", "nan"},
+      {"law", "mintime", "eq13"},
   };
   for (const auto& args : bad) {
     const CmdResult r = cmd(args);
@@ -258,6 +265,8 @@ struct ControllerThread {
       pump.receive(0, [&](const can::RxFrame& rx) { node.on_frame(rx.frame, now); });
       can::OperatorCommand c;
       while (node.pop_operator(c)) ctl.request(to_request(c));
+      can::OperatorLaw l;
+      while (node.pop_law(l)) ctl.request(to_request(l));
       SensedInput in = node.take_input(now);
       in.plant_alive = true;
       const ControllerOutput o = ctl.step(in, 1.0);
@@ -313,6 +322,39 @@ TEST(CmdCli, StatusTargetModeAgainstARunningController) {
   r = cmd({"--bus", bus, "mode", "safe"});
   EXPECT_EQ(r.code, 0) << r.err;
   EXPECT_NE(r.out.find("mode=safe"), std::string::npos) << r.out;
+}
+
+TEST(CmdCli, LawAndTheEstimateAgainstARunningController) {
+  const std::string bus = "mem:cmdcli-law";
+  ControllerThread ctl(bus);
+  std::this_thread::sleep_for(std::chrono::milliseconds(100));  // past BOOT -> STANDBY -> HOLD
+  CmdResult r = cmd({"--bus", bus, "status", "--json"});
+  ASSERT_EQ(r.code, 0) << r.err;
+  const Json st = Json::parse(r.out);
+  EXPECT_EQ(st["law"], "eq13") << r.out;
+  for (const char* key : {"estimator_state", "theta_hat_deg", "sigma_theta_deg", "bias_hat_deg", "res_i_hat_ohm"}) {
+    EXPECT_TRUE(st.contains(key)) << key << " in " << r.out;
+  }
+  const std::string es = st["estimator_state"].get<std::string>();
+  EXPECT_TRUE(es == "off" || es == "estimating") << "the estimate frame arrived: " << r.out;
+
+  r = cmd({"--bus", bus, "law", "mintime"});
+  EXPECT_EQ(r.code, 0) << r.err;
+  EXPECT_NE(r.out.find("confirmed"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("law=mintime"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("mode=hold"), std::string::npos) << r.out;
+
+  r = cmd({"--bus", bus, "mode", "maneuver"});
+  ASSERT_EQ(r.code, 0) << r.err;
+  r = cmd({"--bus", bus, "--timeout-s", "0.6", "law", "eq13"});
+  EXPECT_EQ(r.code, 1) << "a law change alone during a maneuver is refused";
+  EXPECT_NE(r.err.find("refused during a maneuver"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("tether-cmd: error: not confirmed"), std::string::npos) << r.err;
+
+  r = cmd({"--bus", bus, "law", "eq13", "--target", "-20"});
+  EXPECT_EQ(r.code, 0) << r.err;
+  EXPECT_NE(r.out.find("law=eq13"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("target_deg=-20.0000"), std::string::npos) << r.out;
 }
 
 TEST(CmdCli, NoControllerMeansExitOneAfterTheTimeout) {

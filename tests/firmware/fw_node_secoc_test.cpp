@@ -44,7 +44,7 @@ struct Rig {
     node = std::make_unique<FwNode>(cfg, 0);
   }
   // What the bus carried for one operator command: the command, and its authenticator if signed.
-  std::vector<::can_frame> command(const can::OperatorCommand& c, const sc::KeySet& keys, int64_t now_ns) {
+  template <class M> std::vector<::can_frame> command(const M& c, const sc::KeySet& keys, int64_t now_ns) {
     std::vector<::can_frame> out(1);
     EXPECT_EQ(op_enc.encode(c, out[0]), can::EncodeStatus::Ok);
     sc::Signer s(keys);
@@ -62,6 +62,8 @@ struct Rig {
     int n = 0;
     can::OperatorCommand c;
     while (node->pop_operator(c)) ++n;
+    can::OperatorLaw l;
+    while (node->pop_law(l)) ++n;
     return n;
   }
 };
@@ -117,7 +119,8 @@ TEST(FwNodeSecOc, WithKeysSetpointAndSimStepAreFollowedByTheirAuthenticators) {
   const auto box = r.node->outbox();
   std::vector<uint32_t> ids;
   for (const auto& f : box) ids.push_back(f.can_id);
-  EXPECT_EQ(ids, (std::vector<uint32_t>{0x100, 0x101, 0x300, 0x301, 0x302, 0x120, 0x121}));
+  EXPECT_EQ(ids, (std::vector<uint32_t>{0x100, 0x101, 0x300, 0x301, 0x302, 0x303, 0x120, 0x121}))
+      << "the status frames (0x303 the estimate among them) are not signed";
   EXPECT_EQ(r.node->auth_signed(), 2u);
   sc::Verifier plant_side(keys_of(7));  // what a plant with the key makes of them
   int released = 0;
@@ -150,7 +153,8 @@ TEST(FwNodeSecOc, FiltersWithAuthAddTheAuthenticatorsOfEveryConsumedFrame) {
   const can::FrameId verified[] = {can::FrameId::OperatorCommand, can::FrameId::SensorAngle,
                                    can::FrameId::SensorRate,      can::FrameId::SensorTime,
                                    can::FrameId::PlantElectrical, can::FrameId::PlantActuator,
-                                   can::FrameId::ConfigDigest,    can::FrameId::HeartbeatPlant};
+                                   can::FrameId::ConfigDigest,    can::FrameId::HeartbeatPlant,
+                                   can::FrameId::OperatorLaw};
   ASSERT_EQ(with.size(), plain.size() + std::size(verified));
   for (std::size_t i = 0; i < plain.size(); ++i) EXPECT_EQ(with[i].can_id, plain[i].can_id);
   for (std::size_t i = 0; i < std::size(verified); ++i) {
@@ -273,6 +277,27 @@ TEST(FwNodeSecOc, WithoutKeysAForgedConfigDigestIsTaken) {
   attacker.put(*r.node, can::ConfigDigest{0, 1, 0xBADu}, 20 * kMs);
   EXPECT_TRUE(r.node->plant_digest().complete());
   EXPECT_EQ(r.node->plant_digest().hash[0], 0xBADu);
+}
+
+TEST(FwNodeSecOc, WithKeysOperatorLawIsVerifiedAForgedOrReplayedOneHasNoEffectAndIsCounted) {
+  Rig r(keys_of(7));
+  const can::OperatorLaw mintime{can::LawCode::MinTime, kTargetUnchanged};
+  const auto genuine = r.command(mintime, keys_of(7), 10 * kMs);
+  ASSERT_EQ(genuine.size(), 2u);
+  EXPECT_EQ(genuine[1].can_id, 0x203u) << "OperatorLaw's authenticator";
+  r.send(genuine);
+  EXPECT_EQ(r.commands_taken(10 * kMs), 1);
+  r.send(genuine);  // replayed
+  EXPECT_EQ(r.commands_taken(1'010 * kMs), 0);
+  r.send(r.command(mintime, sc::KeySet{}, 1'500 * kMs));  // no authenticator
+  r.send(r.command(mintime, keys_of(8), 1'500 * kMs));    // the wrong key
+  EXPECT_EQ(r.commands_taken(1'500 * kMs), 0);
+  EXPECT_EQ(r.commands_taken(2'100 * kMs), 0);
+  const sc::VerifierCounters& ac = r.node->auth_counters();
+  EXPECT_EQ(ac.count(sc::Reject::StaleFreshness), 1u);
+  EXPECT_EQ(ac.count(sc::Reject::BadMac), 1u);
+  EXPECT_GE(ac.count(sc::Reject::MissingAuth), 1u);
+  EXPECT_EQ(ac.verified_total(), 1u);
 }
 
 }  // namespace

@@ -375,7 +375,7 @@ TEST(FwNode, FiltersLetOnlyTheControllersInputsThrough) {
 
 TEST(FwNode, ReceiveFiltersAreTheCatalogueFramesAddressedToTheControllerPlusTheForeignRange) {
   const auto filters = FwNode::rx_filters();
-  ASSERT_EQ(filters.size(), 9u);
+  ASSERT_EQ(filters.size(), 10u);
   for (size_t i = 0; i + 1 < filters.size(); ++i) {
     const can::FrameSpec* spec = can::find_frame(filters[i].can_id);
     ASSERT_NE(spec, nullptr) << std::hex << filters[i].can_id;
@@ -443,7 +443,7 @@ TEST(FwNode, SetpointAndStatusFramesDecodeOnTheOtherSide) {
   o.target_rad = deg_to_rad(-14.08);
   ASSERT_TRUE(r.node->send_setpoint(o, 42));
   ASSERT_TRUE(r.node->send_status(o, 17, 123'456));
-  EXPECT_EQ(r.node->outbox().size(), 4u) << "setpoint and three status frames";
+  EXPECT_EQ(r.node->outbox().size(), 5u) << "setpoint and four status frames";
   r.flush_node();
   StatusListener listener;
   StatusView v;
@@ -470,6 +470,8 @@ TEST(FwNode, SetpointAndStatusFramesDecodeOnTheOtherSide) {
   EXPECT_NEAR(v.res_u_unclamped_ohm, -1234.0, 1.0);
   EXPECT_EQ(v.cycle_slips, 17u);
   EXPECT_EQ(v.worst_exec_us, 123u);
+  EXPECT_TRUE(v.estimate_seen) << "the estimate frame follows the status";
+  EXPECT_EQ(v.estimate.state, can::EstimatorMode::Off);
 
   o.setpoint_valid = false;
   EXPECT_FALSE(r.node->send_setpoint(o, 43)) << "no setpoint in BOOT";

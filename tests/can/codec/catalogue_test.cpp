@@ -71,6 +71,29 @@ TEST(Catalogue, IdentifiersAreClassicUniqueAndOrderedByCriticality) {
   EXPECT_LT(id(FrameId::PlantActuator), id(FrameId::PlantThermal));
   EXPECT_EQ(id(FrameId::PlantThermal), 0x404u);
   EXPECT_LT(id(FrameId::PlantThermal), id(FrameId::ConfigDigest));
+  // The operator's law command ranks with its commands, the estimate with the status frames.
+  EXPECT_EQ(id(FrameId::OperatorLaw), 0x202u);
+  EXPECT_LT(id(FrameId::OperatorCommand), id(FrameId::OperatorLaw));
+  EXPECT_LT(id(FrameId::OperatorLaw), id(FrameId::ControllerStatus));
+  EXPECT_EQ(id(FrameId::ControllerEstimate), 0x303u);
+  EXPECT_LT(id(FrameId::ControllerLoop), id(FrameId::ControllerEstimate));
+  EXPECT_LT(id(FrameId::ControllerEstimate), id(FrameId::PlantElectrical));
+}
+
+TEST(Catalogue, ControllerEstimateCoversTheEstimatorsRangesAndTheCoastBound) {
+  EXPECT_EQ(frame_spec(FrameId::ControllerEstimate).sender, Node::Controller);
+  EXPECT_EQ(frame_spec(FrameId::ControllerEstimate).cycle_ms, frame_spec(FrameId::ControllerStatus).cycle_ms);
+  EXPECT_TRUE(frame_spec(FrameId::ControllerEstimate).e2e);
+  // The estimator keeps |bias| <= 0.5 rad and Res_i within 10x the model's 43.6 Ohm (but the
+  // frame shows up to 500 Ohm); 1-sigma well past the default coast bound (0.0175 rad).
+  EXPECT_GE(span_max(sig(FrameId::ControllerEstimate, "bias_hat_rad")), 0.5);
+  EXPECT_LE(sig(FrameId::ControllerEstimate, "bias_hat_rad").min, -0.5);
+  EXPECT_GE(span_max(sig(FrameId::ControllerEstimate, "res_i_hat_ohm")), 436.0);
+  EXPECT_GE(span_max(sig(FrameId::ControllerEstimate, "sigma_theta_rad")), 5 * 0.0175);
+  EXPECT_LE(sig(FrameId::ControllerEstimate, "theta_hat_rad").factor, 1e-5);
+  EXPECT_EQ(sig(FrameId::ControllerEstimate, "estimator_state").max, 3.0);
+  EXPECT_EQ(frame_spec(FrameId::OperatorLaw).receivers, node_bit(Node::Controller));
+  EXPECT_EQ(sig(FrameId::OperatorLaw, "law_request").max, 1.0) << "an undefined law is OUT_OF_RANGE";
 }
 
 TEST(Catalogue, HeartbeatOfEveryNodeIsAt0x700PlusNodeIdAndSentByIt) {

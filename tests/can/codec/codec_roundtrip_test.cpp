@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstring>
 #include <limits>
 #include <numbers>
 #include <random>
@@ -365,6 +366,67 @@ TEST(Codec, PrecomputedCatalogueLimitsEncodeAndDecodeBitForBitLikeComputedOnes) 
     }
   }
   EXPECT_GT(checked, 100u);
+}
+
+}  // namespace
+}  // namespace tether::can
+
+namespace tether::can {
+namespace {
+
+TEST(TypedCodec, OperatorLawCarriesTheLawAndAnOptionalTarget) {
+  const auto m = round_trip(OperatorLaw{LawCode::MinTime, -0.2457});
+  EXPECT_EQ(m.law, LawCode::MinTime);
+  EXPECT_NEAR(m.target_rad, -0.2457, 5e-7);
+  const auto e = round_trip(OperatorLaw{LawCode::Eq13, -std::numbers::pi});
+  EXPECT_EQ(e.law, LawCode::Eq13);
+  EXPECT_NEAR(e.target_rad, -std::numbers::pi, 1e-6) << "the 'target unchanged' marker survives";
+}
+
+TEST(TypedCodec, ControllerEstimateCarriesEveryFieldAtItsDisplayResolution) {
+  const double pi = std::numbers::pi;
+  const auto m = round_trip(ControllerEstimate{EstimatorMode::Coasting, -14.08 * pi / 180, 0.0175, 0.0349, 47.3});
+  EXPECT_EQ(m.state, EstimatorMode::Coasting);
+  EXPECT_NEAR(m.theta_hat_rad, -14.08 * pi / 180, 5e-6);  // 1e-5 rad LSB
+  EXPECT_NEAR(m.sigma_theta_rad, 0.0175, 1e-4);           // 2e-4 rad LSB
+  EXPECT_NEAR(m.bias_hat_rad, 0.0349, 2.5e-4);            // 5e-4 rad LSB
+  EXPECT_NEAR(m.res_i_hat_ohm, 47.3, 0.25);               // 0.5 Ohm LSB
+  for (EstimatorMode s : {EstimatorMode::Off, EstimatorMode::Estimating, EstimatorMode::FailedSafe}) {
+    EXPECT_EQ(round_trip(ControllerEstimate{s, 0, 0, 0, 0}).state, s);
+  }
+  const auto lim = round_trip(ControllerEstimate{EstimatorMode::Estimating, -pi + 1e-5, 0.1022, -0.5, 500.0});
+  EXPECT_NEAR(lim.theta_hat_rad, -pi + 1e-5, 5e-6);
+  EXPECT_NEAR(lim.sigma_theta_rad, 0.1022, 1e-9);
+  EXPECT_NEAR(lim.bias_hat_rad, -0.5, 1e-9);
+  EXPECT_NEAR(lim.res_i_hat_ohm, 500.0, 1e-9);
+  // The angle is wrapped, never clamped.
+  EXPECT_NEAR(round_trip(ControllerEstimate{EstimatorMode::Estimating, 2 * pi + 0.25, 0, 0, 43.6}).theta_hat_rad,
+              0.25, 5e-6);
+}
+
+TEST(TypedCodec, ControllerEstimateOutsideItsRangesIsClampedAndReportedNaNRefused) {
+  E2ESenderState tx;
+  E2EReceiverState rx;
+  ::can_frame f{};
+  EXPECT_EQ(encode(ControllerEstimate{EstimatorMode::FailedSafe, 0.1, 0.9, -2.0, 4000.0}, tx, f), EncodeStatus::Clamped);
+  ControllerEstimate back;
+  ASSERT_TRUE(accepted(decode(f, rx, back)));
+  EXPECT_EQ(back.state, EstimatorMode::FailedSafe);
+  EXPECT_NEAR(back.sigma_theta_rad, 0.1022, 1e-9) << "a large 1-sigma saturates at the top of the range";
+  EXPECT_NEAR(back.bias_hat_rad, -0.5, 1e-9);
+  EXPECT_NEAR(back.res_i_hat_ohm, 500.0, 1e-9);
+  ::can_frame g = f;
+  EXPECT_EQ(encode(ControllerEstimate{EstimatorMode::Estimating, 0.1, std::nan(""), 0, 43.6}, tx, g),
+            EncodeStatus::NotANumber);
+  EXPECT_EQ(std::memcmp(g.data, f.data, 8), 0) << "a NaN leaves the frame untouched";
+}
+
+TEST(TypedCodec, NewFrameEnumerationsHaveTheirNames) {
+  EXPECT_STREQ(to_string(EstimatorMode::Off), "off");
+  EXPECT_STREQ(to_string(EstimatorMode::Estimating), "estimating");
+  EXPECT_STREQ(to_string(EstimatorMode::Coasting), "coasting");
+  EXPECT_STREQ(to_string(EstimatorMode::FailedSafe), "failed_safe");
+  EXPECT_EQ(to_string(static_cast<EstimatorMode>(7)), nullptr);
 }
 
 }  // namespace

@@ -184,3 +184,68 @@ TEST(DecodeRejection, StatusesHaveNames) {
 
 }  // namespace
 }  // namespace tether::can
+
+namespace tether::can {
+namespace {
+
+// OperatorLaw: a law value the controller does not have is refused by the codec (counted), so it
+// never reaches Controller::request.
+TEST(DecodeRejection, OperatorLawWithAnUndefinedLawIsOutOfRangeAndCounted) {
+  Receiver rx;
+  for (uint64_t law = 2; law < 16; ++law) {
+    E2ESenderState tx;
+    ::can_frame fr = valid_frame(FrameId::OperatorLaw, tx);
+    std::span<uint8_t, 8> d(fr.data, 8);
+    set_bits(d, 12, 4, law);
+    reseal(FrameId::OperatorLaw, fr);
+    rx.timeout(FrameId::OperatorLaw);  // each frame from a fresh sender
+    AnyMessage m;
+    EXPECT_EQ(rx.receive(fr, m), DecodeStatus::OutOfRange) << "law " << law;
+    EXPECT_TRUE(std::holds_alternative<std::monostate>(m));
+  }
+  EXPECT_EQ(rx.counters().rejected_by_frame[static_cast<std::size_t>(FrameId::OperatorLaw)], 14u);
+  E2ESenderState tx;
+  ::can_frame ok = valid_frame(FrameId::OperatorLaw, tx);
+  OperatorLaw l;
+  E2EReceiverState st;
+  EXPECT_TRUE(accepted(decode(ok, st, l)));
+}
+
+TEST(DecodeRejection, OperatorLawAndControllerEstimateOfAWrongLengthOrCrcAreRejected) {
+  for (FrameId id : {FrameId::OperatorLaw, FrameId::ControllerEstimate}) {
+    for (uint8_t len : {uint8_t{0}, uint8_t{1}, uint8_t{7}}) {
+      E2ESenderState tx;
+      ::can_frame fr = valid_frame(id, tx);
+      fr.len = len;
+      Receiver rx;
+      AnyMessage m;
+      EXPECT_EQ(rx.receive(fr, m), DecodeStatus::WrongLength) << frame_spec(id).name << " len " << int(len);
+    }
+    E2ESenderState tx;
+    ::can_frame fr = valid_frame(id, tx);
+    fr.data[5] ^= 0x10;
+    Receiver rx;
+    AnyMessage m;
+    EXPECT_EQ(rx.receive(fr, m), DecodeStatus::WrongCrc) << frame_spec(id).name;
+  }
+}
+
+TEST(DecodeRejection, ControllerEstimateRawValuesOutsideTheirRangesAreOutOfRange) {
+  struct Case { unsigned start, bits; uint64_t raw; const char* what; };
+  for (const Case c : {Case{14, 20, 320000, "theta_hat 3.2 rad > pi"}, Case{43, 11, 1024, "bias -0.512 rad"},
+                       Case{54, 10, 1001, "res_i 500.5 Ohm"}}) {
+    E2ESenderState tx;
+    ::can_frame fr = valid_frame(FrameId::ControllerEstimate, tx);
+    std::span<uint8_t, 8> d(fr.data, 8);
+    set_bits(d, c.start, c.bits, c.raw);
+    reseal(FrameId::ControllerEstimate, fr);
+    E2EReceiverState rx;
+    ControllerEstimate e{EstimatorMode::Coasting, 1.0, 0.01, 0.0, 40.0};
+    EXPECT_EQ(decode(fr, rx, e), DecodeStatus::OutOfRange) << c.what;
+    EXPECT_EQ(e.state, EstimatorMode::Coasting) << "untouched on reject";
+    EXPECT_EQ(e.theta_hat_rad, 1.0);
+  }
+}
+
+}  // namespace
+}  // namespace tether::can

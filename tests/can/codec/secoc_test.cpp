@@ -71,6 +71,8 @@ TEST(SecOc, AuthenticatorIdsFollowTheirFramesAndAreFree) {
   EXPECT_EQ(auth_can_id(FrameId::ConfigDigest), 0x501);
   EXPECT_EQ(auth_can_id(FrameId::HeartbeatPlant), 0x721);
   EXPECT_EQ(auth_can_id(FrameId::ControllerStatus), 0);  // not protected
+  EXPECT_EQ(auth_can_id(FrameId::OperatorLaw), 0x203);  // commands the controller: protected
+  EXPECT_EQ(auth_can_id(FrameId::ControllerEstimate), 0);  // a status frame: displayed only
   for (FrameId p : kProtectedFrames) {
     EXPECT_EQ(find_frame(auth_can_id(p)), nullptr);
     EXPECT_GT(auth_can_id(p), frame_spec(p).can_id);
