@@ -9,7 +9,7 @@ set(RIG_TEST ${CMAKE_CURRENT_SOURCE_DIR}/rig_test.py)
 set(RIG_BINS --plant $<TARGET_FILE:tether-plant> --fw $<TARGET_FILE:tether-fw>
              --cmd $<TARGET_FILE:tether-cmd> --sim $<TARGET_FILE:tether-sim>)
 foreach(s lockstep_matches_sim lockstep_sigstop realtime_x1800 realtime_x720 realtime_sigstop
-          target_change clean_shutdown controller_restart)
+          target_change clean_shutdown controller_restart law_switch_lockstep)
   add_test(NAME integration.${s} COMMAND ${Python3_EXECUTABLE} ${RIG_TEST} ${s} ${RIG_BINS} --bus unix)
   set(labels integration)
   if(s MATCHES "^realtime_")

@@ -387,6 +387,53 @@ def vcan_lockstep(a):
     check(pj["bus"] == "vcan0", f"ran on vcan0 ({pj['bus']})")
 
 
+def law_switch_lockstep(a):
+    """The operator picks the law per maneuver over the bus (OperatorLaw 0x202, tether-cmd law):
+    a law change alone is refused during a maneuver (counted), with a new target it is applied,
+    and the status frame's law bit reports it (tether-cmd confirms from it)."""
+    # 12 h = 43,200 lockstep steps (a few seconds of wall time): the commands below take well
+    # under one second, the minimum-time maneuver to -20 deg about an hour of simulation time.
+    rig = Rig(a, "law", lockstep=True, hours=12.0)
+    rig.start()
+    time.sleep(0.2)
+
+    def cmd(*args, timeout_s="2"):
+        r = subprocess.run([a.cmd, "--bus", rig.bus, "--timeout-s", timeout_s, *args], capture_output=True,
+                           text=True, timeout=20)
+        print(f"  tether-cmd {' '.join(args)}: exit {r.returncode}: {r.stdout.strip()} {r.stderr.strip()}")
+        return r
+
+    r = cmd("status", "--json")
+    before = json.loads(r.stdout) if r.returncode == 0 else {}
+    check(before.get("law") == "eq13" and before.get("mode") == "maneuver",
+          f"the status shows the maneuver on eq13 ({before.get('mode')}, {before.get('law')})")
+    check(before.get("estimator_state") in ("off", "estimating"),
+          f"the status carries the estimate frame (estimator_state {before.get('estimator_state')})")
+    r = cmd("law", "mintime", timeout_s="0.4")
+    check(r.returncode == 1 and "refused during a maneuver" in r.stderr,
+          "a law change alone during the maneuver is refused (exit 1, says why)")
+    r = cmd("law", "mintime", "--target", "-20")
+    check(r.returncode == 0 and "law=mintime" in r.stdout and "target_deg=-20.0000" in r.stdout,
+          "law and new target together are confirmed by the status frame's law bit")
+    r = cmd("status", "--json")
+    after = json.loads(r.stdout) if r.returncode == 0 else {}
+    check(after.get("law") == "mintime", f"the status frame's law bit now says mintime ({after.get('law')})")
+    rcs = rig.wait(60)
+    print(rig.tail())
+    common_checks(rig, rcs)
+    rows = load_csv(rig.path("controller1.csv"))
+    laws = [r["law"] for r in rows]
+    switch = laws.index("mintime") if "mintime" in laws else -1
+    check(switch > 0 and all(l == "eq13" for l in laws[:switch]) and all(l == "mintime" for l in laws[switch:]),
+          f"the controller's CSV switches from eq13 to mintime once (at row {switch})")
+    with open(rig.path("controller1.json")) as f:
+        cj = json.load(f)
+    check(cj.get("law") == "mintime" and cj.get("law_requests_refused") == 1,
+          f"the controller's summary: law {cj.get('law')}, {cj.get('law_requests_refused')} law request refused")
+    final = float(rows[-1]["theta_deg"])
+    check(abs(wrap(final + 20.0)) < 0.1, f"the minimum-time law took the tether to the new target -20 deg ({final:.3f})")
+
+
 SCENARIOS = {
     "lockstep_matches_sim": lambda a: lockstep_matches_sim(a),
     "lockstep_sigstop": lockstep_sigstop,
@@ -397,6 +444,7 @@ SCENARIOS = {
     "clean_shutdown": clean_shutdown,
     "controller_restart": controller_restart,
     "vcan_lockstep": vcan_lockstep,
+    "law_switch_lockstep": law_switch_lockstep,
 }
 
 
