@@ -188,8 +188,11 @@ TEST(FwApp, LockstepRunMatchesSimulateManeuverAndRecordsEveryCycle) {
       "state_file_write_failures", "bus_rx_dropped",
       "bus_tx_queue_full", "bus_tx_errors", "wall_s", "physics", "time_jumps_ahead",
       "time_rereferences", "samples_not_reported", "law", "mintime_plans", "mintime_replans",
-      "mintime_plan_failures"};
+      "mintime_plan_failures", "law_requests_refused", "estimator_state"};
   EXPECT_EQ(keys, expected);
+  EXPECT_EQ(j["law_requests_refused"], 0) << j;
+  // A clean run ends estimating with the estimator on, and says off without it.
+  EXPECT_EQ(j["estimator_state"], j.contains("estimator") ? "estimating" : "off") << j;
   EXPECT_TRUE(j["physics"].is_array() && j["physics"].empty()) << j["physics"];
   EXPECT_EQ(j["e2e_rejected"].size(), 5u);
   EXPECT_EQ(j["faults"].size(), static_cast<size_t>(kFaultBitCount));
