@@ -202,6 +202,56 @@ TEST(Reporter, OperatorOutcomesAreLoggedAndCounted) {
   EXPECT_EQ(r.requests(RequestResult::BadTarget), 1u);
 }
 
+TEST(Reporter, RowsCarryTheEstimateAndTheLawInColumnsAfterTheOriginalOnes) {
+  Captured c;
+  Reporter r(*c.log, 0);
+  const ControllerCounters cc;
+  ControllerOutput o = output(Mode::Maneuver, 300.0);
+  o.law = Law::MinTime;
+  TelemetryRow row = r.cycle(sample(1, 1.0, deg_to_rad(-50.0)), o, cc, 0, 0, 0);
+  EXPECT_EQ(row.est_state, can::EstimatorMode::Off);
+  EXPECT_EQ(row.theta_hat_deg, 0.0) << "estimator off: 0";
+  EXPECT_EQ(row.law, Law::MinTime);
+  o.estimator_running = true;
+  o.coasting = true;
+  o.theta_hat_rad = deg_to_rad(-49.5);
+  o.sigma_theta_rad = deg_to_rad(0.25);
+  o.bias_hat_rad = deg_to_rad(2.0);
+  o.res_i_hat_ohm = 45.25;
+  row = r.cycle(sample(2, 2.0, deg_to_rad(-50.0)), o, cc, 0, 0, 1);
+  EXPECT_EQ(row.est_state, can::EstimatorMode::Coasting);
+  EXPECT_NEAR(row.theta_hat_deg, -49.5, 1e-12) << "full precision, not the frame's";
+  EXPECT_NEAR(row.sigma_theta_deg, 0.25, 1e-12);
+  EXPECT_NEAR(row.bias_hat_deg, 2.0, 1e-12);
+  EXPECT_EQ(row.res_i_hat_ohm, 45.25);
+
+  const std::string header = telemetry_csv_header();
+  EXPECT_EQ(header.rfind("t_s,ctrl_time_s,sample,theta_deg,", 0), 0u) << "the original columns first";
+  const std::string tail = ",exec_us,est_state,theta_hat_deg,sigma_theta_deg,bias_hat_deg,res_i_hat_ohm,law";
+  ASSERT_GE(header.size(), tail.size());
+  EXPECT_EQ(header.substr(header.size() - tail.size()), tail);
+  char buf[512];
+  const int n = format_telemetry_row(row, buf, sizeof buf);
+  ASSERT_GT(n, 0);
+  const std::string line(buf, static_cast<size_t>(n));
+  EXPECT_EQ(std::count(line.begin(), line.end(), ','), std::count(header.begin(), header.end(), ',')) << line;
+  EXPECT_NE(line.find(",coasting,-49.500000000,0.250000000,2.000000000,45.250000,mintime"), std::string::npos)
+      << line;
+}
+
+TEST(Reporter, RefusedLawRequestsAreCountedByTheirReason) {
+  Captured c;
+  Reporter r(*c.log, 0);
+  OperatorRequest q;
+  q.set_law = true;
+  q.law = Law::MinTime;
+  r.operator_request(q, RequestResult::LawInManeuver, Mode::Maneuver, 0.0, 1, 0);
+  const std::string s = c.take();
+  EXPECT_NE(s.find("warning operator command rejected: law change during a maneuver"), std::string::npos) << s;
+  EXPECT_EQ(r.requests(RequestResult::LawInManeuver), 1u);
+  EXPECT_EQ(r.requests(RequestResult::Accepted), 0u);
+}
+
 TEST(StallWatch, AGapLongerThanTheLimitIsAStallReportedOnce) {
   Captured c;
   StallWatch w(*c.log, kS);
