@@ -125,10 +125,11 @@ void Reporter::operator_request(const OperatorRequest& r, RequestResult res, Mod
   const uint64_t n = op_log_.take_since();
   if (res == RequestResult::Accepted) {
     const char* requested = r.mode == ModeRequest::None ? "none" : can::to_string(to_wire(r.mode));
-    log_.info("operator: mode {} target {} gains {} -> {} (mode {}, target {:.3f} deg){}",
+    log_.info("operator: mode {} target {} gains {} -> {} (mode {}, target {:.3f} deg){}{}",
               requested != nullptr ? requested : "unknown", r.set_target ? "set" : "kept",
               r.set_gains ? "set" : "kept", to_string(res), mode_name(mode_after),
-              rad_to_deg(target_rad_after), in_the_last(n, "commands", "second"));
+              rad_to_deg(target_rad_after), r.set_law ? fmt::format(", law {}", to_string(r.law)) : "",
+              in_the_last(n, "commands", "second"));
   } else {
     log_.warn("operator command rejected: {} (rejected so far: {})", to_string(res), rejected_so_far);
   }

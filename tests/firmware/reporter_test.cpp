@@ -250,6 +250,9 @@ TEST(Reporter, RefusedLawRequestsAreCountedByTheirReason) {
   EXPECT_NE(s.find("warning operator command rejected: law change during a maneuver"), std::string::npos) << s;
   EXPECT_EQ(r.requests(RequestResult::LawInManeuver), 1u);
   EXPECT_EQ(r.requests(RequestResult::Accepted), 0u);
+  r.operator_request(q, RequestResult::Accepted, Mode::Hold, deg_to_rad(-14.08), 1, 2 * kS);
+  const std::string a = c.take();
+  EXPECT_NE(a.find("-> accepted (mode hold, target -14.080 deg), law mintime"), std::string::npos) << a;
 }
 
 TEST(StallWatch, AGapLongerThanTheLimitIsAStallReportedOnce) {
