@@ -26,6 +26,8 @@ template <> ControllerLoop sample() { return {7, 0, 850}; }
 template <> PlantElectrical sample() { return {7, -1.0512, 572.9, false, false, false, false}; }
 template <> PlantActuator sample() { return {7, 545.38, 623.4}; }
 template <> Heartbeat sample() { return {Node::Plant, NodeState::Operational, 3600}; }
+template <> OperatorLaw sample() { return {LawCode::MinTime, -0.2457}; }
+template <> ControllerEstimate sample() { return {EstimatorMode::Estimating, -0.2457, 0.0012, 0.0349, 43.6}; }
 
 template <class M> void BM_EncodeDecode(benchmark::State& state) {
   const M msg = sample<M>();
@@ -110,6 +112,8 @@ TETHER_BENCH_MSG(ControllerLoop)
 TETHER_BENCH_MSG(PlantElectrical)
 TETHER_BENCH_MSG(PlantActuator)
 TETHER_BENCH_MSG(Heartbeat)
+TETHER_BENCH_MSG(OperatorLaw)
+TETHER_BENCH_MSG(ControllerEstimate)
 BENCHMARK(BM_ReceiverDispatch)->Name("ReceiverDispatch/Sensor3+Setpoint");
 
 }  // namespace
