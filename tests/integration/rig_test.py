@@ -403,8 +403,13 @@ def law_switch_lockstep(a):
         print(f"  tether-cmd {' '.join(args)}: exit {r.returncode}: {r.stdout.strip()} {r.stderr.strip()}")
         return r
 
-    r = cmd("status", "--json")
-    before = json.loads(r.stdout) if r.returncode == 0 else {}
+    before = {}
+    for _ in range(20):  # past BOOT (a law request there would be taken for the next maneuver)
+        r = cmd("status", "--json")
+        before = json.loads(r.stdout) if r.returncode == 0 else {}
+        if before.get("mode") == "maneuver":
+            break
+        time.sleep(0.05)
     check(before.get("law") == "eq13" and before.get("mode") == "maneuver",
           f"the status shows the maneuver on eq13 ({before.get('mode')}, {before.get('law')})")
     check(before.get("estimator_state") in ("off", "estimating"),
