@@ -6,6 +6,7 @@
 
 #include <cmath>
 #include <optional>
+#include <vector>
 
 #include "can/codec/messages.hpp"
 #include "can/codec/signal_codec.hpp"
