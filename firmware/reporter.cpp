@@ -77,6 +77,13 @@ TelemetryRow Reporter::cycle(const SensedInput& in, const ControllerOutput& out,
   row.e2e_rejected_total = cc.e2e_rejected_frames;
   row.cycle_slips = cycle_slips;
   row.exec_ns = exec_ns;
+  const can::ControllerEstimate est = to_estimate(out);
+  row.est_state = est.state;
+  row.theta_hat_deg = rad_to_deg(est.theta_hat_rad);
+  row.sigma_theta_deg = rad_to_deg(est.sigma_theta_rad);
+  row.bias_hat_deg = rad_to_deg(est.bias_hat_rad);
+  row.res_i_hat_ohm = est.res_i_hat_ohm;
+  row.law = out.law;
 
   if (out.mode != last_mode_ && mode_log_.hit(now_ns)) {
     const uint64_t n = mode_log_.take_since();
@@ -118,10 +125,11 @@ void Reporter::operator_request(const OperatorRequest& r, RequestResult res, Mod
   const uint64_t n = op_log_.take_since();
   if (res == RequestResult::Accepted) {
     const char* requested = r.mode == ModeRequest::None ? "none" : can::to_string(to_wire(r.mode));
-    log_.info("operator: mode {} target {} gains {} -> {} (mode {}, target {:.3f} deg){}",
+    log_.info("operator: mode {} target {} gains {} -> {} (mode {}, target {:.3f} deg){}{}",
               requested != nullptr ? requested : "unknown", r.set_target ? "set" : "kept",
               r.set_gains ? "set" : "kept", to_string(res), mode_name(mode_after),
-              rad_to_deg(target_rad_after), in_the_last(n, "commands", "second"));
+              rad_to_deg(target_rad_after), r.set_law ? fmt::format(", law {}", to_string(r.law)) : "",
+              in_the_last(n, "commands", "second"));
   } else {
     log_.warn("operator command rejected: {} (rejected so far: {})", to_string(res), rejected_so_far);
   }
