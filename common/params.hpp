@@ -138,6 +138,10 @@ struct ControllerParams {
   // The minimum-time tracking law's integral pole (rad/s; 0 = no integral action), against a
   // truth that differs from the model (common/plan.hpp, tracking_law).
   double track_wi_rad_s = 5.0e-3;
+  // The minimum-time law's model correction: re-plan with the electrodynamic scale the truth
+  // shows when it differs from the one in use by more than this fraction (0 = never;
+  // common/plan.hpp, MinTimeConfig).
+  double track_scale_tol = 0.03;
 };
 
 // The controller's fault detection and recovery limits, used by the controller as they are

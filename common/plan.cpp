@@ -623,6 +623,11 @@ bool MinTimeTracker::start(const Physics& model, double t_s, const TetherState& 
   have_last_t_ = false;
   retry_after_s_ = t_s;
   job_is_replan_ = false;
+  corr_.reset();
+  job_corr_.reset();
+  k_use_ = k_job_ = k_hat_ = 1.0;
+  s_uy_ = s_uu_ = est_s_ = 0.0;
+  prev_n_ = 0;
   job_.begin(model, t_s, x, target_rad, cfg.authority);
   if (job_.done()) {  // the request failed its validation
     plan_ = job_.plan();
@@ -657,15 +662,38 @@ void MinTimeTracker::adopt(const Physics& model, double t_s) {
   }
   plan_ = job_.plan();
   if (job_rebase_) plan_.t0_s = t_s;
+  if (job_corr_ && k_job_ != k_use_) ++corrections_;
+  corr_ = job_corr_;
+  k_use_ = k_job_;
   have_plan_ = true;
   ++plans_;
   if (job_is_replan_) ++replans_;
 }
 
+void MinTimeTracker::estimate_scale(const Physics& model, double t_s, const TetherState& x) {
+  const double dt = t_s - prev_t_s_;
+  if (prev_n_ < 2 || !(dt > 0.0)) return;
+  if (std::fabs(prev_g_S_ - prev2_g_S_) > kScaleSteadyFrac * std::fabs(prev_g_S_)) return;
+  const double tm = prev_t_s_ + 0.5 * dt;
+  const TetherState xm{prev_x_.theta_rad + 0.5 * wrap_angle_rad(x.theta_rad - prev_x_.theta_rad),
+                       0.5 * (prev_x_.rate_rad_s + x.rate_rad_s)};
+  const Affine a = affine_at(model, tm, xm, plan_.bounds);
+  const double u = a.b * prev_g_S_;
+  const double u_min = kScaleMinShare * (a.beta / kRegularization) * plan_.bounds.g_act_hi_S;
+  if (!(std::fabs(u) >= u_min)) return;
+  const double y = (x.rate_rad_s - prev_x_.rate_rad_s) / dt - a.f;
+  if (!std::isfinite(y)) return;
+  const double w = std::min(1.0, dt / kScaleWindowS);
+  s_uy_ = (1.0 - w) * s_uy_ + w * u * y;
+  s_uu_ = (1.0 - w) * s_uu_ + w * u * u;
+  est_s_ += dt;
+  if (est_s_ >= kScaleWindowS && s_uu_ > 0.0) k_hat_ = s_uy_ / s_uu_;
+}
+
 ControlOutput MinTimeTracker::step(const Physics& model, double t_s, const TetherState& x) {
   if (planning_) {
     ++slices_;
-    if (job_.step(model)) adopt(model, t_s);
+    if (job_.step(job_physics(model))) adopt(model, t_s);
   }
   if (!have_plan_) {  // the first plan is being computed (or failed): hold
     ControlOutput out{};
@@ -675,31 +703,53 @@ ControlOutput MinTimeTracker::step(const Physics& model, double t_s, const Tethe
     ref_ = PlanPoint{x.theta_rad, 0.0, 0.0, 1.0 / (hold_res_u_ohm_ + model.derived().res_i_ohm)};
     return out;
   }
-  ref_ = plan_point(model, plan_, t_s - plan_.t0_s);
-  if (std::fabs(wrap_angle_rad(x.theta_rad - ref_.theta_rad)) > cfg_.replan_rad &&
-      t_s >= retry_after_s_ && !planning_) {
-    job_.begin(model, t_s, x, plan_.target_rad, cfg_.authority);
+  if (cfg_.scale_tol > 0.0) estimate_scale(model, t_s, x);
+  const bool drift = std::fabs(wrap_angle_rad(
+                         x.theta_rad - plan_point(law_physics(model), plan_, t_s - plan_.t0_s)
+                                           .theta_rad)) > cfg_.replan_rad;
+  const bool rescale = cfg_.scale_tol > 0.0 && est_s_ >= kScaleWindowS &&
+                       k_hat_ >= kScaleMin && k_hat_ <= kScaleMax &&
+                       std::fabs(k_hat_ - k_use_) > cfg_.scale_tol * k_use_;
+  if ((drift || rescale) && t_s >= retry_after_s_ && !planning_) {
+    job_corr_ = corr_;
+    k_job_ = k_use_;
+    if (rescale) {
+      Params q = model.params();
+      q.field.dipole_moment_A_m2 *= std::sqrt(k_hat_);
+      job_corr_.emplace(q);
+      k_job_ = k_hat_;
+      est_s_ = 0.0;  // the next correction needs a window of its own
+    }
+    job_.begin(job_physics(model), t_s, x, plan_.target_rad, cfg_.authority);
     job_is_replan_ = true;
     job_rebase_ = false;
     planning_ = true;
     if (job_.done()) {
       adopt(model, t_s);
     } else if (!cfg_.sliced) {
-      while (!job_.step(model)) {
+      while (!job_.step(job_physics(model))) {
       }
       adopt(model, t_s);
     }
-    if (have_plan_) ref_ = plan_point(model, plan_, t_s - plan_.t0_s);
   }
+  const Physics& ph = law_physics(model);
+  ref_ = plan_point(ph, plan_, t_s - plan_.t0_s);
   const double dt = have_last_t_ ? t_s - last_t_s_ : 0.0;
   last_t_s_ = t_s;
   have_last_t_ = true;
-  const ControlOutput out = tracking_law(model, t_s, x, ref_, plan_.bounds, cfg_.gains, e_int_rad_s_);
+  const ControlOutput out = tracking_law(ph, t_s, x, ref_, plan_.bounds, cfg_.gains, e_int_rad_s_);
   if (cfg_.gains.wi_rad_s > 0.0 && dt > 0.0 && out.saturation == Saturation::None &&
-      tracking_feedback_weight(model, t_s, x, plan_.bounds) >= 0.5) {
+      tracking_feedback_weight(ph, t_s, x, plan_.bounds) >= 0.5) {
     const double wn2wi = cfg_.gains.wn_rad_s * cfg_.gains.wn_rad_s * cfg_.gains.wi_rad_s;
-    const double z_max = tracking_integral_limit(model, t_s, plan_.bounds) / wn2wi;
+    const double z_max = tracking_integral_limit(ph, t_s, plan_.bounds) / wn2wi;
     e_int_rad_s_ = std::clamp(e_int_rad_s_ + out.term3 * dt, -z_max, z_max);
+  }
+  if (dt > 0.0 || prev_n_ == 0) {
+    prev2_g_S_ = prev_g_S_;
+    prev_g_S_ = 1.0 / (out.command.res_u_ohm + model.derived().res_i_ohm);
+    prev_x_ = x;
+    prev_t_s_ = t_s;
+    prev_n_ = std::min(prev_n_ + 1, 2);
   }
   return out;
 }
@@ -764,6 +814,8 @@ MinTimeManeuver simulate_mintime_maneuver(const Physics& ph, const Physics& mode
   res.final_theta_rad = x.theta_rad;
   if (on_sample) on_sample(sample(t, x, u));
   m.replans = tracker->replans();
+  m.corrections = tracker->corrections();
+  m.ed_scale = tracker->ed_scale();
   return m;
 }
 

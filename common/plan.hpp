@@ -34,6 +34,7 @@
 
 #include <array>
 #include <cstdint>
+#include <optional>
 
 #include "common/control.hpp"
 #include "common/physics.hpp"
@@ -175,13 +176,39 @@ double tracking_integral_limit(const Physics& ph, double t_s, const PlanBounds& 
 // at its start state); otherwise a plan keeps the time of its request and the feedback takes
 // up the cycles it took. During a re-plan the old plan is flown. Deterministic: same inputs,
 // same outputs, however long a slice takes.
+//
+// Model correction (scale_tol > 0): a truth whose electrodynamic torque differs from the model's
+// (a longer or more resistive tether, a weaker field, the corotating plasma, a tip mass) makes
+// a plan that uses 95 % of the conductance range untrackable: on the high arcs the feedback
+// saturates, and where the plan crosses -90 deg it cannot act at all, so the error grows on the
+// way and the brake comes too late. The tracker therefore estimates the scale k of the ED term
+// the truth shows, theta2ddot = f + k b G (f, b of the model), by exponentially weighted least
+// squares over consecutive samples:
+//   y = (rate_k - rate_{k-1}) / dt - f(x_mid),  u = b(x_mid) G_{k-1},
+//   S_uy <- (1 - w) S_uy + w u y,  S_uu <- (1 - w) S_uu + w u^2,  w = dt / kScaleWindowS,
+//   k_hat = S_uy / S_uu,
+// using only intervals whose command was steady (|G_{k-1} - G_{k-2}| <= kScaleSteadyFrac G_{k-1}:
+// a command delayed on the bus then changes nothing) and whose ED term is large (|u| >=
+// kScaleMinShare |b_ref| G_act_hi: not near -90 deg, not on a low arc). Once kScaleWindowS of
+// such samples are in and |k_hat - k| > scale_tol k (k the scale in use, 1 at start()), it
+// re-plans from the sensed state for the corrected model (the model's dipole moment times
+// sqrt(k_hat): the ED terms scale with B^2, f does not change), and the law uses that model
+// from then on (f, b, the feedforward and the target's equilibrium conductance). A corrected
+// plan that does not exist keeps the old plan and model. With model = truth k_hat stays within
+// a fraction of a percent of 1, so the nominal maneuvers never correct (bit-identical results).
+// start() forgets the estimate.
 struct MinTimeConfig {
   double authority = 0.9;
   TrackingGains gains{};
   double replan_rad = 2.0 * 3.14159265358979323846 / 180.0;
   bool sliced = false;
+  double scale_tol = 0.03;  // controller.track_scale_tol; 0 = no model correction
 };
 inline constexpr double kReplanRetryS = 60.0;
+inline constexpr double kScaleWindowS = 60.0;
+inline constexpr double kScaleSteadyFrac = 0.02;
+inline constexpr double kScaleMinShare = 0.01;
+inline constexpr double kScaleMin = 0.25, kScaleMax = 4.0;  // estimates outside: ignored
 
 class MinTimeTracker {
  public:
@@ -207,9 +234,23 @@ class MinTimeTracker {
   uint64_t failures() const { return failures_; }  // plans that did not exist
   uint64_t slices() const { return slices_; }      // planner slices run inside step()
   double error_integral_rad_s() const { return e_int_rad_s_; }  // z (integral action)
+  double ed_scale() const { return k_use_; }          // the ED scale the law uses (1: model)
+  double ed_scale_estimate() const { return k_hat_; }  // the last estimate (1 before one)
+  uint64_t corrections() const { return corrections_; }  // corrected models adopted
 
  private:
   void adopt(const Physics& model, double t_s);
+  const Physics& law_physics(const Physics& model) const { return corr_ ? *corr_ : model; }
+  const Physics& job_physics(const Physics& model) const { return job_corr_ ? *job_corr_ : model; }
+  void estimate_scale(const Physics& model, double t_s, const TetherState& x);
+  std::optional<Physics> corr_{};      // the corrected model in use (none: the model)
+  std::optional<Physics> job_corr_{};  // the model the running PlanJob plans for
+  double k_use_ = 1.0, k_job_ = 1.0, k_hat_ = 1.0;
+  double s_uy_ = 0.0, s_uu_ = 0.0, est_s_ = 0.0;
+  TetherState prev_x_{};
+  double prev_g_S_ = 0.0, prev2_g_S_ = 0.0, prev_t_s_ = 0.0;
+  int prev_n_ = 0;  // commands recorded since start() (0, 1, 2 = both prev_g and prev2_g)
+  uint64_t corrections_ = 0;
   Plan plan_{};
   PlanJob job_{};
   bool have_plan_ = false;
@@ -238,6 +279,8 @@ struct MinTimeManeuver {
   Plan plan{};
   ManeuverResult result{};
   uint64_t replans = 0;
+  uint64_t corrections = 0;  // MinTimeTracker::corrections()
+  double ed_scale = 1.0;     // MinTimeTracker::ed_scale() at the end
 };
 MinTimeManeuver simulate_mintime_maneuver(const Physics& truth, const Physics& model,
                                           double from_rad, double to_rad,

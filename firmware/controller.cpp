@@ -183,6 +183,7 @@ Controller::Controller(const Physics& ph, const SafetyParams& safety, ModeReques
   mt_cfg_.replan_rad = deg_to_rad(p.controller.replan_deg);
   mt_cfg_.sliced = true;
   mt_cfg_.gains.wi_rad_s = p.controller.track_wi_rad_s;
+  mt_cfg_.scale_tol = p.controller.track_scale_tol;
   if (initial_mode == ModeRequest::Safe) {
     enter(Mode::Safe);
     manual_safe_ = true;

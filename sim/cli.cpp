@@ -596,6 +596,7 @@ MinTimeConfig mintime_config(const Params& p) {
   c.gains.wn_rad_s = p.controller.track_wn_rad_s;
   c.replan_rad = deg_to_rad(p.controller.replan_deg);
   c.gains.wi_rad_s = p.controller.track_wi_rad_s;
+  c.scale_tol = p.controller.track_scale_tol;
   return c;
 }
 
@@ -701,6 +702,8 @@ int run_maneuver(const ManeuverCmd& cmd, std::ostream& out) {
       j["plan_time_h"] = jnum(mt.plan.duration_s / kHour_s);
       j["plan_structure"] = plan_structure(mt.plan);
       j["replans"] = mt.replans;
+      j["ed_scale_corrections"] = mt.corrections;
+      j["ed_scale"] = jnum(mt.ed_scale);
     }
     j["from_deg"] = jnum(s.from_deg);
     j["to_deg"] = jnum(s.to_deg);
