@@ -117,7 +117,9 @@
 // The law in MANEUVER (Law, from controller.law, changed by request()): Eq13 as above, or
 // MinTime: the minimum-time plan of common/plan.hpp, computed from the last healthy sample on
 // every entry into MANEUVER (so after every SAFE), on a new target or law, and when the angle
-// drifts more than controller.replan_deg from the plan (MinTimeTracker); tracked by feedforward
+// drifts more than controller.replan_deg from the plan, or for a corrected model when the
+// electrodynamic scale the samples show is off by more than controller.track_scale_tol
+// (MinTimeTracker, MinTimeConfig::scale_tol); tracked by feedforward
 // of the planned conductance plus regularized feedback on the state error (tracking_law), never
 // outside [0, res_u_max]. Planning is sliced (MinTimeConfig::sliced, common/plan.hpp): an event
 // begins a PlanJob and each following step() runs one slice of it (one switching structure's

@@ -9,7 +9,8 @@
 #   scripts/mintime-robustness.sh [--build-dir DIR] [--hours H] [--set SECTION.KEY=VALUE]...
 #
 # Extra --set options apply to every run (e.g. controller.track_wi_rad_s=0 for the law without
-# integral action). A few seconds: 21 runs of 6 h at 1 s steps.
+# integral action, controller.track_scale_tol=0 for the law without the model correction).
+# A few seconds: 27 runs of 6 h at 1 s steps.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 BUILD_DIR=${TETHER_BUILD_DIR:-build}
@@ -21,7 +22,7 @@ while [[ $# -gt 0 ]]; do
     --build-dir) [[ $# -ge 2 ]] || die "--build-dir needs a value"; BUILD_DIR=$2; shift 2 ;;
     --hours) [[ $# -ge 2 ]] || die "--hours needs a value"; HOURS=$2; shift 2 ;;
     --set) [[ $# -ge 2 && $2 == *=* ]] || die "--set needs SECTION.KEY=VALUE"; EXTRA+=(--set "$2"); shift 2 ;;
-    -h|--help) sed -n '2,13p' "$0" | sed 's/^# \{0,1\}//'; exit 0 ;;
+    -h|--help) sed -n '2,14p' "$0" | sed 's/^# \{0,1\}//'; exit 0 ;;
     *) die "unknown option '$1'" ;;
   esac
 done

@@ -249,6 +249,8 @@ TEST(MinTimeTracker, ClosedLoopMeetsTheIssueTimesWithoutSaturation) {
     EXPECT_GE(m.result.min_res_u_ohm, 0.0);
     EXPECT_LE(m.result.max_res_u_ohm, ph.params().actuator.res_u_max_ohm);
     EXPECT_EQ(m.replans, 0u);
+    EXPECT_EQ(m.corrections, 0u);  // model = truth: the ED scale seen is the model's
+    EXPECT_EQ(m.ed_scale, 1.0);
   }
 }
 
@@ -335,6 +337,63 @@ TEST(MinTimeTracker, IntegralActionRemovesTheSteadyErrorOfAWrongModel) {
   EXPECT_LE(b.result.settle_time_s, 2.0 * nominal.result.settle_time_s);
   EXPECT_GE(b.result.min_res_u_ohm, 0.0);
   EXPECT_LE(b.result.max_res_u_ohm, model.params().actuator.res_u_max_ohm);
+}
+
+TEST(MinTimeTracker, EstimatesTheElectrodynamicScaleOfTheTruth) {
+  // A 10 % weaker true dipole: the ED terms are k = 0.9^2 = 0.81 of the model's (B^2), f is
+  // unchanged. From the plant's samples alone the tracker finds k, and it stays at 1 when the
+  // truth is the model.
+  const Physics model = paper();
+  Params pt;
+  pt.field.dipole_moment_A_m2 *= 0.9;
+  const Physics truth{pt};
+  for (const Physics* ph : {&model, &truth}) {
+    auto tr = std::make_unique<MinTimeTracker>();
+    MinTimeConfig cfg;
+    cfg.scale_tol = 0.5;  // estimate, do not act
+    TetherState x{deg_to_rad(-165.93), 0.0};
+    ASSERT_TRUE(tr->start(model, 0.0, x, deg_to_rad(-14.08), cfg));
+    for (int k = 0; k < 300; ++k) {
+      const ControlOutput u = tr->step(model, k, x);
+      x = rk4_step(*ph, k, x, u.command, 1.0);
+    }
+    const double k_true = ph == &model ? 1.0 : 0.81;
+    EXPECT_NEAR(tr->ed_scale_estimate(), k_true, 1e-3 * k_true);
+    EXPECT_EQ(tr->corrections(), 0u);
+    EXPECT_EQ(tr->ed_scale(), 1.0);
+  }
+}
+
+TEST(MinTimeTracker, ModelCorrectionKeepsTheCrossingManeuverWithinTwiceNominal) {
+  // -165.93 -> -14.08 crosses -90 deg, where the feedback cannot act; with a truth whose ED
+  // torque is weaker (a weaker field, a longer tether) the plan's high arcs cannot be followed
+  // and the brake comes late. Re-planned for the ED scale it sees, it settles within twice the
+  // nominal time; without the correction it does not (the law before the correction).
+  const Physics model = paper();
+  const double from = deg_to_rad(-165.93), to = deg_to_rad(-14.08);
+  const MinTimeConfig on;
+  MinTimeConfig off;
+  off.scale_tol = 0.0;
+  const auto nominal = simulate_mintime_maneuver(model, model, from, to, on, 6.0 * 3600.0, 1.0, nullptr);
+  ASSERT_TRUE(nominal.plan_ok && nominal.result.settled);
+  Params weak_field, long_tether;
+  weak_field.field.dipole_moment_A_m2 *= 0.9;
+  long_tether.tether.length_m = 5500.0;
+  for (const Params& pt : {weak_field, long_tether}) {
+    const Physics truth{pt};
+    const auto a = simulate_mintime_maneuver(truth, model, from, to, on, 6.0 * 3600.0, 1.0, nullptr);
+    const auto b = simulate_mintime_maneuver(truth, model, from, to, off, 6.0 * 3600.0, 1.0, nullptr);
+    ASSERT_TRUE(a.plan_ok && b.plan_ok);
+    EXPECT_TRUE(a.result.settled);
+    EXPECT_LE(a.result.settle_time_s, 2.0 * nominal.result.settle_time_s);
+    EXPECT_GE(a.corrections, 1u);
+    EXPECT_LT(a.ed_scale, 0.97);
+    EXPECT_NEAR(a.result.final_theta_rad, to, deg_to_rad(1e-3));
+    EXPECT_GE(a.result.min_res_u_ohm, 0.0);
+    EXPECT_LE(a.result.max_res_u_ohm, model.params().actuator.res_u_max_ohm);
+    EXPECT_GT(b.result.settle_time_s, 2.0 * nominal.result.settle_time_s);
+    EXPECT_EQ(b.corrections, 0u);
+  }
 }
 
 TEST(TrackingLaw, TheIntegralTermIsLimited) {

@@ -88,3 +88,9 @@ if(TARGET tether-fw AND TARGET tether-plant)
     ${TETHER_BASH} ${TETHER_SCRIPT_TESTS_DIR}/wire_ranges_refused.sh $<TARGET_FILE:tether-fw>
     $<TARGET_FILE:tether-plant> ${TETHER_SCRIPT_WORK_DIR}/wire-ranges)
 endif()
+
+# The minimum-time law against a truth that differs from its model: every row of
+# scripts/mintime-robustness.sh settles within 0.1 deg in at most twice the nominal time
+# (27 offline runs of 6 h, about 6 s of CPU).
+tether_script_test(scripts.mintime_robustness.every_row_settles_within_twice_nominal "" 300
+  ${TETHER_BASH} ${TETHER_REPO_ROOT}/scripts/mintime-robustness.sh --build-dir ${CMAKE_BINARY_DIR})
