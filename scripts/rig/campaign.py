@@ -11,7 +11,8 @@ folder and control socket), after the fault-free baseline, which the others are 
 against; the table keeps the scenario order. Real-time scenarios always run one at a time: they
 measure wall-clock behaviour and must not share the machine with another rig. Exit status: 0 when every scenario meets its expectation, 1 otherwise, 2 on bad arguments.
 The maneuver is the paper's Fig. 6 (-82.82 -> -14.08 deg, zeta 1, wn 1.7e-4) at 10 s control
-steps; faults start at t = 10000 s and are cleared at 13000 s (see docs/faults.md). Missing
+steps; faults start at t = 10000 s and are cleared at 13000 s (see docs/faults.md; with --law
+mintime at 1000 s and 4000 s, during the shorter maneuver, see MINTIME_SHIFT_S). Missing
 binaries are built in build/ first (rig.bins).
 
 The scenarios are the table SCENARIOS below (data: validate() checks it). A scenario injects
@@ -22,6 +23,7 @@ JSON line the script prints, see rig.faultline).
 """
 import argparse
 import atexit
+import dataclasses
 import json
 import math
 import os
@@ -232,6 +234,42 @@ SCENARIOS = (
         "no effect: the forged digest frames wait for an authenticator that never comes and "
         "are dropped (missing_auth)")),
 )
+# --law mintime: the minimum-time maneuver from -82.82 deg is over in about 0.64 h (coast to
+# about 2100 s, brake to about 2300 s), long before T_INJ, so every fault would meet a tether at
+# rest on the target. With that law every time of the campaign (injection, clearing, the rules'
+# from_s/to_s, the pacing window) moves by MINTIME_SHIFT_S, so the faults start at 1000 s, in
+# the middle of the coast arc, and are cleared at 4000 s. The run keeps its length (DURATION: the
+# wall-clock faults, e.g. replay-old-sensor's 2 s recording, need the rig still running after
+# them). The expectations stay the same: each row then tests them on a moving tether.
+MINTIME_SHIFT_S = -9000.0
+_EQ13_TIMES = (T_INJ, T_CLR, DURATION, PACE_FROM_S, PACE_TO_S)
+
+
+def retime_rule(rule, shift_s):
+    """A gateway rule with its from_s / to_s moved by shift_s (other fields unchanged)."""
+    out = []
+    for tok in rule.split():
+        key, eq, val = tok.partition("=")
+        if eq and key in ("from_s", "to_s"):
+            tok = f"{key}={float(val) + shift_s:g}"
+        out.append(tok)
+    return " ".join(out)
+
+
+def use_law(law):
+    """Sets the campaign's law and its times (see MINTIME_SHIFT_S); returns the scenario table
+    for it."""
+    global LAW, T_INJ, T_CLR, DURATION, PACE_FROM_S, PACE_TO_S
+    LAW = law
+    T_INJ, T_CLR, DURATION, PACE_FROM_S, PACE_TO_S = _EQ13_TIMES
+    if law != "mintime":
+        return SCENARIOS
+    T_INJ, T_CLR = T_INJ + MINTIME_SHIFT_S, T_CLR + MINTIME_SHIFT_S
+    PACE_FROM_S, PACE_TO_S = PACE_FROM_S + MINTIME_SHIFT_S, PACE_TO_S + MINTIME_SHIFT_S
+    return tuple(dataclasses.replace(s, rules=tuple(retime_rule(r, MINTIME_SHIFT_S) for r in s.rules))
+                 for s in SCENARIOS)
+
+
 QUICK = ("baseline", "sensor-stuck", "flip-sensor")
 BASELINES = ("baseline", "vcan-baseline")   # the fault-free runs the others are measured against
 
@@ -873,9 +911,8 @@ def main(argv=None):
             print(f"{PROGRAM}: error: --set '{kv}' is not SECTION.KEY=VALUE", file=sys.stderr)
             return 2
         SETS.extend(["--set", kv])
-    global LAW
-    LAW = opt.law
-    problems = validate(SCENARIOS)
+    scenarios = use_law(opt.law)
+    problems = validate(scenarios)
     if problems:
         print(f"{PROGRAM}: scenario table: " + "; ".join(problems), file=sys.stderr)
         return 2
@@ -890,7 +927,7 @@ def main(argv=None):
     rig = Rig(binaries, out)
     mode_opt = "lockstep" if opt.quick else opt.mode
     try:
-        sc = select(SCENARIOS, quick=opt.quick, only=opt.only)
+        sc = select(scenarios, quick=opt.quick, only=opt.only)
     except ValueError as e:
         print(f"{PROGRAM}: {e}", file=sys.stderr)
         return 2
@@ -901,7 +938,7 @@ def main(argv=None):
         inner = [os.path.join(SCRIPTS, "fault-campaign.sh"), "--mode", "vcan", "--json", "--out", os.path.join(out, "vcan-vm")]
         vm_cmd = inner if native else [os.path.join(SCRIPTS, "vcan-vm.sh"), "--timeout", "900", "--results", out, "--", *inner]
     if not opt.json:
-        print(f"{PROGRAM}: Fig. 6 maneuver, {PERIOD:g} s steps, {DURATION:g} s, faults at {T_INJ:g} s cleared at "
+        print(f"{PROGRAM}: Fig. 6 maneuver ({LAW}), {PERIOD:g} s steps, {DURATION:g} s, faults at {T_INJ:g} s cleared at "
               f"{T_CLR:g} s; output in {out}")
         print(HEADER)
     terminate_on_sigterm()

@@ -15,6 +15,20 @@ else()
   add_test(NAME fault_campaign_quick_lockstep
            COMMAND sh -c "echo 'fault campaign needs the tether-plant, tether-fw and tether-gw targets'; exit 1")
 endif()
+# The minimum-time law under the three faults whose rows need a moving tether (a held reading,
+# a replayed "mode safe", a forged far-future SensorTime), in lockstep with the faults during
+# the maneuver (scripts/rig/campaign.py, MINTIME_SHIFT_S): about 6 s per row plus the baseline.
+if(TARGET tether-plant AND TARGET tether-fw AND TARGET tether-gw)
+  add_test(NAME fault_campaign_mintime_lockstep
+           COMMAND ${PROJECT_SOURCE_DIR}/scripts/fault-campaign.sh --mode lockstep --law mintime
+                   --only sensor-hold,replay-command,forged-sensortime
+                   --out ${CMAKE_CURRENT_BINARY_DIR}/campaign-mintime)
+  set_tests_properties(fault_campaign_mintime_lockstep PROPERTIES
+    ENVIRONMENT "${_fault_env}" TIMEOUT 240 LABELS "faults")
+else()
+  add_test(NAME fault_campaign_mintime_lockstep
+           COMMAND sh -c "echo 'fault campaign needs the tether-plant, tether-fw and tether-gw targets'; exit 1")
+endif()
 # The campaign's vcan-only scenarios (ip link down/up, a kernel cangw rule) need a real vcan0 and
 # vcan1: label vcan, so scripts/vcan-tests.sh runs them natively or inside the qemu VM.
 if(TARGET tether-plant AND TARGET tether-fw AND TARGET tether-gw)

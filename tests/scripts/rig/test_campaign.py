@@ -345,3 +345,33 @@ def test_parallel_scenarios_run_after_the_baseline_and_print_in_table_order(tmp_
     assert sorted(started[1:]) == [("flip-sensor", True), ("sensor-stuck", True)]
     rows = [line for line in capsys.readouterr().out.splitlines() if line in names]
     assert rows == names
+
+
+def test_with_the_mintime_law_every_fault_time_moves_into_the_maneuver():
+    # The minimum-time maneuver from -82.82 deg ends at about 2300 s: with --law mintime the
+    # injection, clearing, every rule's from_s/to_s and the pacing window move by the same
+    # shift, the faults start during its coast arc, and nothing else in the table changes.
+    try:
+        table = c.use_law("mintime")
+        assert c.LAW == "mintime"
+        assert c.T_INJ == 1000.0 and c.T_CLR == 4000.0
+        assert c.T_INJ < 2000.0 and c.T_CLR - c.T_INJ == 3000.0
+        assert c.pace_rules(next(s for s in table if s.pace_ms)) == (
+            f"delay id=0x120/0x7FE ms={c.PACE_MS:g} from_s=0 to_s=7000",)
+        assert c.validate(table) == []
+        assert [s.name for s in table] == [s.name for s in c.SCENARIOS]
+        for s, base in zip(table, c.SCENARIOS):
+            assert dataclasses.replace(s, rules=base.rules) == base
+            for r, r0 in zip(s.rules, base.rules):
+                assert r == c.retime_rule(r0, -9000.0)
+        drop = next(s for s in table if s.name == "drop-setpoint")
+        assert drop.rules == ("drop id=0x100 from_s=1000 to_s=4000",)
+    finally:
+        assert c.use_law("eq13") is c.SCENARIOS
+    assert c.LAW == "eq13" and c.T_INJ == 10000.0 and c.T_CLR == 13000.0
+
+
+def test_retime_rule_moves_only_the_times():
+    assert c.retime_rule("delay id=0x110/0x7FC ms=20 jitter_ms=5 from_s=10000 to_s=10600", -9000.0) == \
+        "delay id=0x110/0x7FC ms=20 jitter_ms=5 from_s=1000 to_s=1600"
+    assert c.retime_rule("flip id=0x110 bits=1 n=5", -9000.0) == "flip id=0x110 bits=1 n=5"
