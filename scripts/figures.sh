@@ -11,6 +11,12 @@
 # Also writes each run's --json summary (figN.json) next to the PNGs.
 #
 # Usage: scripts/figures.sh            (BUILD_DIR=build by default; (re)builds tether-sim there)
+#        scripts/figures.sh laws       only laws_overlay.png: both laws (Eq. 13 and the
+#                                      minimum-time law, tether-sim maneuver --law) for the paper's
+#                                      three maneuvers, theta2 and Res_u against time (log time
+#                                      axis), and prints the side-by-side Markdown table (the
+#                                      paper's and the independent reference's numbers beside);
+#                                      laws.json holds both runs' summaries
 #        BUILD_DIR=build-sim FIG_DIR=/tmp/figs scripts/figures.sh
 # Needs Debian's python3-matplotlib (scripts/setup.sh installs it); uses /usr/bin/python3 so
 # that a pyenv python3 on PATH without matplotlib is not picked up.
@@ -47,6 +53,78 @@ run() {  # name, tether-sim args...
   "$PY" -c 'import json,sys; d=json.load(open(sys.argv[1])); d.pop("csv",None); print(json.dumps(d))' \
     "$DATA/$name.json" > "$FIG_DIR/$name.json"
 }
+
+if [[ ${1:-} == laws ]]; then
+  # maneuver: from to wn hours (Eq. 13's gains as in Figs. 5-7; the minimum-time law ignores wn)
+  LAWS_CASES=("fig5 -165.93 -14.08 1.7e-4" "fig6 -82.82 -14.08 1.7e-4" "fig7 -176 -100 1e-3")
+  for c in "${LAWS_CASES[@]}"; do
+    set -- $c
+    run "laws_$1_eq13" maneuver --from "$2" --to "$3" --wn "$4" --zeta 1 --hours 25 --sample-every 10
+    run "laws_$1_mintime" maneuver --from "$2" --to "$3" --law mintime --hours 3 --sample-every 1
+  done
+  MPLBACKEND=Agg "$PY" - "$DATA" "$FIG_DIR" <<'PYEOF'
+import csv, json, os, sys
+import matplotlib
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt
+
+data, out = sys.argv[1], sys.argv[2]
+cases = [("fig6", "-82.82 → -14.08 (Fig. 6)", "within 25 h", "14.4 h"),
+         ("fig7", "-176 → -100 (Fig. 7)", "less than 3 h", "2.5 h"),
+         ("fig5", "-165.93 → -14.08 (Fig. 5)", "not given", "15.8 h")]
+
+def load(name):
+    with open(os.path.join(data, name + ".csv")) as f:
+        rows = list(csv.DictReader(f))
+    t = [float(r["t_h"]) for r in rows]
+    th = [float(r["theta_deg"]) for r in rows]
+    ru = [float(r["res_u_ohm"]) for r in rows]
+    return t, th, ru
+
+def summ(name):
+    with open(os.path.join(data, name + ".json")) as f:
+        return json.load(f)
+
+fig, ax = plt.subplots(2, 3, figsize=(15, 7.5), sharex="col")
+summaries = {}
+print("| maneuver | paper | independent reference (Eq. 13) | eq13: within 0.1 deg | eq13: Res_u | "
+      "mintime: within 0.1 deg | mintime: Res_u | speed-up |")
+print("| --- | --- | --- | --- | --- | --- | --- | --- |")
+for col, (key, title, paper, ref) in enumerate(cases):
+    s = {law: summ(f"laws_{key}_{law}") for law in ("eq13", "mintime")}
+    summaries[key] = s
+    for law, style in (("eq13", dict(color="tab:blue", lw=1.2)), ("mintime", dict(color="tab:red", lw=1.2))):
+        t, th, ru = load(f"laws_{key}_{law}")
+        pts = [(a, b, c) for a, b, c in zip(t, th, ru) if a > 0]
+        label = f"{law}: {s[law]['settle_time_h']:.3f} h"
+        ax[0][col].plot([p[0] for p in pts], [p[1] for p in pts], label=label, **style)
+        ax[1][col].plot([p[0] for p in pts], [p[2] for p in pts], label=law, **style)
+    ax[0][col].axhline(s["eq13"]["to_deg"], color="0.5", ls=":", lw=0.8)
+    ax[0][col].set_title(title)
+    ax[0][col].legend(loc="best", fontsize=8)
+    ax[1][col].set_yscale("symlog", linthresh=1.0)
+    ax[1][col].set_ylim(bottom=0.0)
+    ax[1][col].set_xscale("log")
+    ax[1][col].set_xlabel("t (h, log scale)")
+    ax[1][col].legend(loc="best", fontsize=8)
+    e, m = s["eq13"], s["mintime"]
+    print(f"| {title} | {paper} | {ref} | {e['settle_time_h']:.3f} h | {e['min_res_u_ohm']:.1f} … "
+          f"{e['max_res_u_ohm']:.1f} Ω | **{m['settle_time_h']:.3f} h** | {m['min_res_u_ohm']:.2f} … "
+          f"{m['max_res_u_ohm']:.1f} Ω | ×{e['settle_time_h'] / m['settle_time_h']:.1f} |")
+ax[0][0].set_ylabel("theta2 (deg)")
+ax[1][0].set_ylabel("Res_u commanded (Ω, symlog)")
+fig.suptitle("Eq. 13 (paper's gains) and the minimum-time law (authority 0.9), tether-sim maneuver, dt 1 s")
+fig.tight_layout()
+fig.savefig(os.path.join(out, "laws_overlay.png"), dpi=110)
+with open(os.path.join(out, "laws.json"), "w") as f:
+    json.dump(summaries, f)
+    f.write("\n")
+PYEOF
+  for f in "$FIG_DIR"/laws_fig*_*.json; do rm -f "$f"; done
+  echo "figures.sh: wrote $FIG_DIR/laws_overlay.png and $FIG_DIR/laws.json" >&2
+  exit 0
+fi
+[[ $# -eq 0 ]] || die "unknown argument '$1' (no argument: every figure; laws: the two laws)"
 
 run fig3 phase --res-u 545.8 --hours 3 --dt 10 --sample-every 30
 run fig4 natural --res-u 545.8 --days 400 --sample-every 120

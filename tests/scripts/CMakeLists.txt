@@ -94,3 +94,9 @@ endif()
 # (27 offline runs of 6 h, about 6 s of CPU).
 tether_script_test(scripts.mintime_robustness.every_row_settles_within_twice_nominal "" 300
   ${TETHER_BASH} ${TETHER_REPO_ROOT}/scripts/mintime-robustness.sh --build-dir ${CMAKE_BINARY_DIR})
+
+# scripts/figures.sh laws: a non-empty PNG of both laws for the paper's three maneuvers and the
+# side-by-side table (six offline runs and one matplotlib figure, a few seconds).
+tether_script_test(scripts.figures.laws_overlay_is_a_non_empty_png "" 180
+  ${TETHER_BASH} ${TETHER_SCRIPT_TESTS_DIR}/figures_laws_png.sh ${TETHER_REPO_ROOT} ${CMAKE_BINARY_DIR}
+  ${TETHER_SCRIPT_WORK_DIR}/figures-laws)
