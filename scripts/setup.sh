@@ -11,6 +11,7 @@ PACKAGES=(
   python3 python3-numpy python3-scipy python3-matplotlib
   qemu-system-x86 busybox-static cpio xz-utils util-linux
   slurm-wlm munge
+  libnlopt-dev
 )
 
 missing=()

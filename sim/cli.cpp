@@ -26,6 +26,7 @@
 #include "common/params.hpp"
 #include "common/physics.hpp"
 #include "common/plan.hpp"
+#include "common/plan_opt.hpp"
 #include "common/simulate.hpp"
 #include "common/thermal.hpp"
 
@@ -944,8 +945,11 @@ int run_ladder(const LadderCmd& cmd, std::ostream& out) {
 
 struct PlanCmd : NumCmd {
   NumOpt *from = nullptr, *to = nullptr, *authority = nullptr;
+  NumOpt *weight = nullptr, *power_limit = nullptr;
   std::string csv;
   CLI::Option* csv_opt = nullptr;
+  std::string objective = "time";
+  CLI::Option* objective_opt = nullptr;
 };
 
 void add_plan(CLI::App& app, PlanCmd& cmd) {
@@ -962,6 +966,50 @@ void add_plan(CLI::App& app, PlanCmd& cmd) {
                            "controller.plan_authority = 0.9)");
   cmd.csv_opt = sub->add_option("--csv", cmd.csv, "write the planned trajectory as CSV")
                     ->type_name("FILE");
+  cmd.objective_opt =
+      sub->add_option("--objective", cmd.objective,
+                      "time (default: the bang-bang minimum-time plan), energy (least energy "
+                      "within twice the minimum time) or weighted (time + W * energy); the "
+                      "latter two, and a power limit, are solved with NLopt (common/plan_opt.hpp)")
+          ->type_name("time|energy|weighted");
+  cmd.weight = &add_num(sub, cmd.nums, "--weight", "S_PER_J",
+                        "W of --objective weighted: seconds one joule is worth (>= 0)");
+  cmd.power_limit = &add_num(sub, cmd.nums, "--power-limit-w", "W",
+                             "the resistor's power limit: I^2 Res_u at most this along the plan");
+}
+
+// The optional objectives (--objective energy|weighted, --power-limit-w): the optimised plan, or
+// none for the plain minimum-time request.
+std::unique_ptr<OptPlan> plan_objective(const PlanCmd& cmd, const Physics& model, const TetherState& start,
+                                        double to_deg, double authority, OptRequest& req) {
+  if (cmd.objective == "time") {
+    req.objective = PlanObjective::Time;
+  } else if (cmd.objective == "energy") {
+    req.objective = PlanObjective::Energy;
+  } else if (cmd.objective == "weighted") {
+    req.objective = PlanObjective::Weighted;
+  } else {
+    usage_error("--objective '" + cmd.objective.substr(0, 40) + "': one of time, energy, weighted");
+  }
+  if (cmd.weight->given() != (req.objective == PlanObjective::Weighted)) {
+    usage_error("--weight goes with --objective weighted (and it needs one)");
+  }
+  if (cmd.weight->given()) {
+    req.weight_s_per_J = cmd.weight->value();
+    if (!(req.weight_s_per_J >= 0.0)) usage_error("--weight must be >= 0");
+  }
+  if (cmd.power_limit->given()) {
+    req.power_limit_W = cmd.power_limit->value();
+    if (!(req.power_limit_W > 0.0)) usage_error("--power-limit-w must be > 0");
+  }
+  if (req.objective == PlanObjective::Time && !cmd.power_limit->given()) return nullptr;
+  req.authority = authority;
+  auto o = std::make_unique<OptPlan>(plan_optimal(model, start, deg_to_rad(to_deg), req));
+  if (!o->ok) {
+    infeasible("no " + std::string(to_string(req.objective)) + " plan to " + num(to_deg) +
+               " deg: " + o->reason);
+  }
+  return o;
 }
 
 int run_plan(const PlanCmd& cmd, std::ostream& out) {
@@ -976,12 +1024,21 @@ int run_plan(const PlanCmd& cmd, std::ostream& out) {
   if (!plan->ok) {
     infeasible("no plan from " + num(from_deg) + " to " + num(to_deg) + " deg: " + plan->reason);
   }
+  OptRequest req;
+  const std::unique_ptr<OptPlan> opt = plan_objective(cmd, model, start, to_deg, authority, req);
   auto cb = std::make_unique<Plan>(plan_coast_brake(model, 0.0, start, deg_to_rad(to_deg), authority));
   const double res_u_min = res_u_of_conductance(model, plan->bounds.g_hi_S);
   const double res_u_max = res_u_of_conductance(model, plan->bounds.g_lo_S);
   const auto res_of = [&](double g) { return res_u_of_conductance(model, g); };
   auto csv = open_csv(cmd.csv_opt, cmd.csv);
-  if (csv) {
+  if (csv && opt) {
+    csv->row({"t_s", "t_h", "theta_deg", "rate_rad_s", "conductance_S", "res_u_ohm", "res_power_W"});
+    plan_opt_nodes(model, *opt, start, [&](const OptSample& n) {
+      csv->row({num(n.t_s), num(n.t_s / kHour_s), num(rad_to_deg(n.x.theta_rad)), num(n.x.rate_rad_s),
+                num(n.conductance_S), num(res_of(n.conductance_S)), num(n.res_power_W)});
+    });
+    csv->close();
+  } else if (csv) {
     csv->row({"t_s", "t_h", "theta_deg", "rate_rad_s", "conductance_S", "res_u_ohm"});
     for (int k = 0; k <= kPlanSamples; ++k) {
       const double t = k * plan->sample_dt_s;
@@ -1025,6 +1082,25 @@ int run_plan(const PlanCmd& cmd, std::ostream& out) {
     } else {
       j["coast_brake_time_h"] = nullptr;
     }
+    j["objective"] = to_string(req.objective);
+    if (opt) {
+      j["weight_s_per_J"] = jnum(req.weight_s_per_J);
+      j["power_limit_w"] = req.power_limit_W > 0.0 ? Json(jnum(req.power_limit_W)) : Json(nullptr);
+      Json o;
+      o["time_h"] = jnum(opt->duration_s / kHour_s);
+      o["energy_J"] = jnum(opt->energy_J);
+      o["max_res_power_w"] = jnum(opt->max_res_power_W);
+      o["objective_value"] = jnum(opt->objective);
+      o["end_theta_deg"] = jnum(rad_to_deg(opt->end.theta_rad));
+      o["end_rate_rad_s"] = jnum(opt->end.rate_rad_s);
+      Json segs = Json::array();
+      for (double g : opt->conductance_S) segs.push_back(jnum(res_of(g)));
+      o["segment_res_u_ohm"] = segs;
+      o["segment_s"] = jnum(opt->duration_s / kOptSegments);
+      o["solver"] = "nlopt_slsqp";
+      o["evaluations"] = opt->evaluations;
+      j["objective_plan"] = o;
+    }
     if (csv) {
       j["csv"] = cmd.csv;
       j["csv_rows"] = csv->rows();
@@ -1050,6 +1126,12 @@ int run_plan(const PlanCmd& cmd, std::ostream& out) {
     out << "  two-arc (coast and brake) solution: " << fixed(cb->duration_s / kHour_s, 4) << " h\n";
   } else {
     out << "  no two-arc (coast and brake) solution\n";
+  }
+  if (opt) {
+    out << "  " << to_string(req.objective) << " plan (NLopt SLSQP, " << kOptSegments
+        << " segments): " << fixed(opt->duration_s / kHour_s, 4) << " h, " << fixed(opt->energy_J, 0)
+        << " J (minimum-time plan: " << fixed(plan->energy_J, 0) << " J), largest I^2 Res_u "
+        << fixed(opt->max_res_power_W, 1) << " W\n";
   }
   if (csv) out << "  wrote " << csv->rows() << " rows to " << cmd.csv << '\n';
   return kExitOk;

@@ -760,6 +760,38 @@ TEST(CliPlan, JsonCarriesTheMinimumTimeAndTheSwitchingStructure) {
   EXPECT_LT(full.at("min_time_h").get<double>(), j.at("min_time_h").get<double>());
 }
 
+TEST(CliPlan, EnergyObjectiveAndPowerLimitCarryTheirKeys) {
+  const Value t = run_json({"plan", "--from", "-165.93", "--to", "-14.08", "--json"});
+  EXPECT_EQ(t.at("objective").get<std::string>(), "time");
+  EXPECT_FALSE(t.contains("objective_plan"));
+  const Value e = run_json({"plan", "--from", "-165.93", "--to", "-14.08", "--objective", "energy", "--json"});
+  EXPECT_EQ(e.at("objective").get<std::string>(), "energy");
+  const auto& o = e.at("objective_plan");
+  EXPECT_LT(o.at("energy_J").get<double>(), e.at("energy_J").get<double>());
+  EXPECT_GE(o.at("time_h").get<double>(), e.at("min_time_h").get<double>());
+  EXPECT_NEAR(o.at("end_theta_deg").get<double>(), -14.08, 1e-3);
+  EXPECT_EQ(o.at("segment_res_u_ohm").size(), 32u);  // kOptSegments
+  EXPECT_TRUE(e.at("power_limit_w").is_null());
+  const Value p = run_json({"plan", "--from", "-176", "--to", "-100", "--power-limit-w", "1000", "--json"});
+  EXPECT_EQ(p.at("power_limit_w").get<double>(), 1000.0);
+  EXPECT_LE(p.at("objective_plan").at("max_res_power_w").get<double>(), 1000.0 * (1.0 + 1e-4));
+}
+
+TEST(CliPlan, BadObjectiveOptionsAreUsageErrors) {
+  for (const auto& args : std::vector<std::vector<std::string>>{
+           {"plan", "--from", "-82.82", "--objective", "cheapest"},
+           {"plan", "--from", "-82.82", "--objective", "weighted"},
+           {"plan", "--from", "-82.82", "--weight", "1e-3"},
+           {"plan", "--from", "-82.82", "--objective", "weighted", "--weight", "-1"},
+           {"plan", "--from", "-82.82", "--power-limit-w", "0"},
+           {"plan", "--from", "-82.82", "--power-limit-w", "nan"}}) {
+    const SimRun r = run_sim(args);
+    EXPECT_EQ(r.rc, 2) << join(args);
+    EXPECT_EQ(r.err.rfind("tether-sim: error: ", 0), 0u) << r.err;
+    EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << r.err;
+  }
+}
+
 TEST(CliPlan, NoPlanIsExit3WithOneLine) {
   for (const auto& args : std::vector<std::vector<std::string>>{
            {"plan", "--from", "-82.82", "--to", "0"},
