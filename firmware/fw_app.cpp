@@ -139,6 +139,7 @@ struct Runner {
   int64_t worst_exec() const { return loop ? loop->stats().worst_exec_ns : worst_exec_ns; }
   uint64_t step_resends() const { return lockstep ? lockstep->step_resends() : 0; }
   uint64_t steps_without_sample() const { return lockstep ? lockstep->steps_without_sample() : 0; }
+  uint64_t step_resyncs() const { return lockstep ? lockstep->step_resyncs() : 0; }
 
   // Read: every frame pending (after waiting at most wait_ns for the first), received at now_ns.
   // Returns true when it ended on an empty queue.
@@ -270,6 +271,8 @@ struct Runner {
       ev.sample_pending = node.sample_pending();
       ev.reached_next = node.plant_reached(d.awaited_sample());
       ev.reached_since_ns = node.reached_since_ns();
+      ev.newest_valid = node.newest_sample().valid;
+      ev.newest_time_s = node.newest_sample().time_s;
       const LockstepActions a = d.poll(after, ev);
       if (a.send_step) send_step();
       if (a.idle_cycle) {  // dt = 0: keeps the mode logic alive while the plant is silent
@@ -388,6 +391,7 @@ Json summary_json(const Runner& r, const FwOptions& o, const can::Bus& bus,
   j["mintime_plans"] = c.mintime_plans;
   j["mintime_replans"] = c.mintime_replans;
   j["mintime_plan_failures"] = c.mintime_plan_failures;
+  j["step_resyncs"] = r.step_resyncs();
   if (r.ctl.estimator_enabled()) {  // only with estimator.enabled = 1: otherwise as before
     Json e = {{"coast_s", fixed(c.coast_s, 3)},
               {"coast_cycles", c.coast_cycles},

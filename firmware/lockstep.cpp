@@ -5,6 +5,13 @@
 
 namespace tether::fw {
 
+bool LockstepDriver::step_of(double sample_time_s, uint32_t& k) const {
+  const double x = sample_time_s / cfg_.dt_s;
+  if (!(std::isfinite(x) && x >= 0.0 && x < 4294967295.0)) return false;
+  k = static_cast<uint32_t>(std::llround(x));
+  return true;
+}
+
 LockstepDriver::LockstepDriver(const LockstepConfig& cfg, int64_t now_ns)
     : cfg_(cfg), t0_ns_(now_ns), last_idle_ns_(now_ns) {}
 
@@ -34,9 +41,18 @@ LockstepActions LockstepDriver::poll(int64_t now_ns, const LockstepEvidence& ev)
       return a;
     }
     if (now_ns - t0_ns_ >= cfg_.resend_after_ns) {
-      ++step_resends_;
       t0_ns_ = now_ns;
       a.send_step = true;
+      uint32_t j = 0;
+      if (++timeouts_ > kResyncAfterTimeouts && ev.newest_valid && step_of(ev.newest_time_s, j) &&
+          j != k_ && j != k_ + 1u) {
+        k_ = j;  // the plant's step, from its own sample
+        timeouts_ = 0;
+        republish_requests_ = 0;
+        ++step_resyncs_;
+      } else {
+        ++step_resends_;
+      }
     }
   }
   if (now_ns - last_idle_ns_ >= kIdleCyclePeriodNs) {  // keep the mode logic alive
@@ -50,9 +66,9 @@ LockstepActions LockstepDriver::poll(int64_t now_ns, const LockstepEvidence& ev)
 LockstepDriver::AfterCycle LockstepDriver::cycle_done(int64_t now_ns, bool has_sample,
                                                       double sample_time_s) {
   assert(phase_ == Phase::Cycle && "cycle_done() without a run_cycle from poll()");
-  const double k = sample_time_s / cfg_.dt_s;
-  if (has_sample && std::isfinite(k) && k >= 0.0 && k < 4294967295.0) {
-    k_ = static_cast<uint32_t>(std::llround(k));
+  uint32_t k = 0;
+  if (has_sample && step_of(sample_time_s, k)) {
+    k_ = k;
     have_sample_ = true;
     last_sample_time_s_ = sample_time_s;
   }
@@ -67,6 +83,7 @@ LockstepDriver::AfterCycle LockstepDriver::cycle_done(int64_t now_ns, bool has_s
   t0_ns_ = now_ns;
   last_idle_ns_ = now_ns;
   republish_requests_ = 0;
+  timeouts_ = 0;
   return AfterCycle::SendStep;
 }
 

@@ -18,6 +18,19 @@
 //        stale/invalid) and the next SimStep is k+1;
 //      - otherwise, resend_after_ns without the sample: re-send SimStep(k) (step_resends; the
 //        SimStep or the sample was lost);
+//      - re-synchronisation: when that timeout has passed more than kResyncAfterTimeouts times in
+//        a row and the newest complete sample the node holds (evidence.newest_*, taken or not,
+//        whatever the controller made of it) has an index j other than k and k+1, the plant is
+//        not where SimStep(k) expects it (the plant ignores any index but its current one and the
+//        one before), so the step index becomes j and SimStep(j) is sent (step_resyncs). This
+//        ends the desync the step index alone cannot: a sample delivered hundreds of steps late
+//        (a delayed re-publication) moves k back (sample times going back are accepted: a
+//        restarted plant), the plant ignores SimStep(k), and the sample it re-publishes every
+//        republish period is ahead of the controller's clock by more than its time-jump limit,
+//        so the controller does not accept its time and k would never move again. The plant's
+//        periodic re-publication (plant/plant_node.hpp) is the answer this relies on; a forged
+//        far-ahead sample can at worst cost one resync, after which the plant's own sample is
+//        again the newest. Clean runs never time out, so they never resync.
 //      - while waiting, once per kIdleCyclePeriodNs of wall time, a zero-length control cycle
 //        (dt = 0), so that heartbeat loss or a plant restart still drives the mode logic.
 //   4. Stop when the last sample's time, or the step index times dt, reaches duration_s
@@ -33,7 +46,8 @@
 //                      if (driver.cycle_done(now2, time accepted, in.sample_time_s) == Stop)
 //                        stop;
 //                      else send SimStep(driver.step_index(), dt); }
-// evidence.reached_next is node.plant_reached(driver.awaited_sample()).
+// evidence.reached_next is node.plant_reached(driver.awaited_sample()); evidence.newest_* is
+// node.newest_sample().
 #pragma once
 
 #include <cstdint>
@@ -54,6 +68,8 @@ struct LockstepEvidence {
   bool sample_pending = false;   // a new complete sample waits to be taken
   bool reached_next = false;     // plant_reached(awaited_sample())
   int64_t reached_since_ns = 0;  // wall time of that first evidence
+  bool newest_valid = false;     // the node holds a complete sample (FwNode::newest_sample())
+  double newest_time_s = 0.0;    // that sample's simulation time
 };
 
 struct LockstepActions {
@@ -68,6 +84,7 @@ class LockstepDriver {
   static constexpr int64_t kNoSampleGraceNs = 10'000'000;    // reached k+1, no sample: wait
   static constexpr int kRepublishTries = 2;                  // re-publication requests per step
   static constexpr int64_t kIdleCyclePeriodNs = 1'000'000'000;
+  static constexpr int kResyncAfterTimeouts = 2;              // step timeouts before a resync
 
   enum class AfterCycle : uint8_t { SendStep, Stop };
   enum class Phase : uint8_t { AwaitFirst, AwaitNext, Cycle, Stopped };
@@ -87,17 +104,22 @@ class LockstepDriver {
   uint64_t step_resends() const { return step_resends_; }
   uint64_t steps_without_sample() const { return steps_without_sample_; }
   uint64_t idle_cycles() const { return idle_cycles_; }
+  uint64_t step_resyncs() const { return step_resyncs_; }
 
  private:
+  // The step index of a sample time (time / dt, rounded); false when not a step.
+  bool step_of(double sample_time_s, uint32_t& k) const;
+
   LockstepConfig cfg_;
   Phase phase_ = Phase::AwaitFirst;
   uint32_t k_ = 0;
   int64_t t0_ns_;          // SimStep(k) last sent (or the wait began)
   int64_t last_idle_ns_;   // last idle cycle (or the wait began)
   int republish_requests_ = 0;
+  int timeouts_ = 0;       // step timeouts in a row for the step in flight
   bool have_sample_ = false;
   double last_sample_time_s_ = 0.0;
-  uint64_t step_resends_ = 0, steps_without_sample_ = 0, idle_cycles_ = 0;
+  uint64_t step_resends_ = 0, steps_without_sample_ = 0, idle_cycles_ = 0, step_resyncs_ = 0;
 };
 
 // When to send the controller status frames. Real time: every cycle. Lockstep runs thousands

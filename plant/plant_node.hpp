@@ -45,8 +45,13 @@
 // constant step). SimStep(k) with k == current index (modulo 2^32) applies nothing new (setpoints
 // are applied on receipt), integrates dt_s (must be > 0, else counted in steps_bad_dt) and
 // publishes sample k+1; SimStep(current - 1) re-publishes the current sample
-// (steps_republished); any other index is counted (steps_ignored). While no step arrives the
-// current sample is re-published every republish_period_ns of wall time.
+// (steps_republished); any other index is counted (steps_ignored) and changes nothing: the
+// plant never steps back, nor several steps at once. While no accepted step arrives (ignored
+// ones included) the current sample is re-published every republish_period_ns of wall time;
+// that re-publication is how a controller whose step index drifted (a sample delivered long
+// after it was sent moved it back) finds the plant again: it takes its step index from the
+// newest sample it holds after a few unanswered SimSteps (firmware/lockstep.hpp,
+// re-synchronisation) and sends SimStep(current), which the plant accepts.
 // Both modes: once simulation time reaches duration_s (> 0), finished() is true and no more
 // steps are taken (real time) or accepted (lockstep: counted in steps_after_end).
 //

@@ -12,6 +12,7 @@ add_executable(tether_fw_tests
   fw_node_test.cpp
   fw_node_secoc_test.cpp
   lockstep_test.cpp
+  lockstep_rig_test.cpp
   reporter_test.cpp
   cli_test.cpp
   state_file_test.cpp

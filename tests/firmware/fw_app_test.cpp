@@ -188,7 +188,7 @@ TEST(FwApp, LockstepRunMatchesSimulateManeuverAndRecordsEveryCycle) {
       "state_file_write_failures", "bus_rx_dropped",
       "bus_tx_queue_full", "bus_tx_errors", "wall_s", "physics", "time_jumps_ahead",
       "time_rereferences", "samples_not_reported", "law", "mintime_plans", "mintime_replans",
-      "mintime_plan_failures"};
+      "mintime_plan_failures", "step_resyncs"};
   EXPECT_EQ(keys, expected);
   EXPECT_TRUE(j["physics"].is_array() && j["physics"].empty()) << j["physics"];
   EXPECT_EQ(j["e2e_rejected"].size(), 5u);

@@ -167,6 +167,59 @@ TEST(LockstepDriver, ARestartedPlantResynchronisesTheStepFromItsSample) {
   EXPECT_EQ(d.step_index(), 1u);
 }
 
+LockstepEvidence newest(double time_s) {
+  LockstepEvidence e;
+  e.newest_valid = true;
+  e.newest_time_s = time_s;
+  return e;
+}
+
+// The plant ignores SimStep(k) (a stale sample moved k back): after kResyncAfterTimeouts plain
+// re-sends, the step index is taken from the newest sample the node holds, counted as a resync.
+TEST(LockstepDriver, ResynchronisesTheStepFromTheNewestSampleWhenThePlantDoesNotAnswer) {
+  D d(config(), 0);
+  ASSERT_TRUE(d.poll(0, pending()).run_cycle);
+  ASSERT_EQ(d.cycle_done(0, true, 60.0), D::AfterCycle::SendStep);  // a stale sample: k = 60
+  int64_t t = 0;
+  for (int i = 1; i <= D::kResyncAfterTimeouts; ++i) {
+    t += 100 * kMs;
+    ASSERT_TRUE(d.poll(t, newest(171.0)).send_step) << i;
+    EXPECT_EQ(d.step_index(), 60u) << "a plain re-send first";
+  }
+  EXPECT_EQ(d.step_resyncs(), 0u);
+  EXPECT_TRUE(none(d.poll(t + 50 * kMs, newest(171.0))));
+  t += 100 * kMs;
+  ASSERT_TRUE(d.poll(t, newest(171.0)).send_step);
+  EXPECT_EQ(d.step_index(), 171u) << "SimStep(171): the plant's own step";
+  EXPECT_EQ(d.step_resyncs(), 1u);
+  EXPECT_EQ(d.step_resends(), static_cast<uint64_t>(D::kResyncAfterTimeouts));
+  // The plant answers with 172: normal again.
+  ASSERT_TRUE(d.poll(t + kMs, pending()).run_cycle);
+  ASSERT_EQ(d.cycle_done(t + kMs, true, 172.0), D::AfterCycle::SendStep);
+  EXPECT_EQ(d.step_index(), 172u);
+}
+
+// No resync while the newest sample is the step in flight or the awaited one (a lost SimStep or
+// a sample whose time the controller refused), nor without a usable newest sample.
+TEST(LockstepDriver, NoResyncWhileTheNewestSampleIsTheCurrentOrAwaitedStep) {
+  for (double newest_s : {7.0, 8.0, std::nan(""), -3.0}) {
+    D d(config(), 0);
+    ASSERT_TRUE(d.poll(0, pending()).run_cycle);
+    ASSERT_EQ(d.cycle_done(0, true, 7.0), D::AfterCycle::SendStep);
+    for (int i = 1; i <= 10; ++i) ASSERT_TRUE(d.poll(i * 100 * kMs, newest(newest_s)).send_step);
+    EXPECT_EQ(d.step_index(), 7u) << newest_s;
+    EXPECT_EQ(d.step_resyncs(), 0u) << newest_s;
+    EXPECT_EQ(d.step_resends(), 10u) << newest_s;
+  }
+  D d(config(), 0);
+  ASSERT_TRUE(d.poll(0, pending()).run_cycle);
+  ASSERT_EQ(d.cycle_done(0, true, 7.0), D::AfterCycle::SendStep);
+  LockstepEvidence none_held = newest(50.0);
+  none_held.newest_valid = false;
+  for (int i = 1; i <= 10; ++i) ASSERT_TRUE(d.poll(i * 100 * kMs, none_held).send_step);
+  EXPECT_EQ(d.step_resyncs(), 0u) << "no sample held";
+}
+
 TEST(LockstepDriver, StopsWhenTheSampleTimeOrTheStepReachesTheDuration) {
   D d(config(3.0), 0);
   for (double t : {0.0, 1.0, 2.0}) {
