@@ -2,12 +2,13 @@
 
 #include <fcntl.h>
 #include <signal.h>
-#include <spawn.h>
+#include <sys/prctl.h>
 #include <sys/stat.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
 #include <atomic>
+#include <cerrno>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -161,6 +162,46 @@ std::vector<RunResult> run_all(const Campaign& c, const std::vector<uint64_t>& i
   return part;
 }
 
+int spawn_child(const std::vector<std::string>& argv, const std::string& log_path) {
+  if (argv.empty()) return -1;
+  std::vector<char*> a;
+  for (const auto& s : argv) a.push_back(const_cast<char*>(s.c_str()));
+  a.push_back(nullptr);
+  int status_pipe[2];  // closed by a successful exec; an error number otherwise
+  if (::pipe2(status_pipe, O_CLOEXEC) != 0) return -1;
+  const pid_t parent = ::getpid();
+  const pid_t pid = ::fork();
+  if (pid == 0) {
+    // The child: async-signal-safe calls only (the parent may have threads).
+    if (::prctl(PR_SET_PDEATHSIG, SIGTERM) != 0 || ::getppid() != parent) ::_exit(127);
+    const int out = ::open(log_path.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
+    const int in = ::open("/dev/null", O_RDONLY | O_CLOEXEC);
+    if (out >= 0 && in >= 0 && ::dup2(out, STDOUT_FILENO) >= 0 && ::dup2(out, STDERR_FILENO) >= 0 &&
+        ::dup2(in, STDIN_FILENO) >= 0)
+      ::execve(a[0], a.data(), environ);
+    const int err = errno;
+    [[maybe_unused]] const ssize_t w = ::write(status_pipe[1], &err, sizeof err);
+    ::_exit(127);
+  }
+  ::close(status_pipe[1]);
+  if (pid < 0) {
+    ::close(status_pipe[0]);
+    return -1;
+  }
+  int err = 0;
+  ssize_t n;
+  do {
+    n = ::read(status_pipe[0], &err, sizeof err);
+  } while (n < 0 && errno == EINTR);
+  ::close(status_pipe[0]);
+  if (n > 0) {  // the exec failed: the child is gone
+    int st = 0;
+    ::waitpid(pid, &st, 0);
+    return -1;
+  }
+  return static_cast<int>(pid);
+}
+
 namespace {
 
 // ----- rig runs: tether-plant + tether-fw in lockstep over a private unix bus -----------
@@ -196,20 +237,7 @@ std::string program_path(const char* env, const char* rel) {
   return (self.parent_path() / ".." / rel).lexically_normal().string();
 }
 
-pid_t spawn(const std::vector<std::string>& argv, const std::string& log) {
-  posix_spawn_file_actions_t fa;
-  posix_spawn_file_actions_init(&fa);
-  posix_spawn_file_actions_addopen(&fa, STDOUT_FILENO, log.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
-  posix_spawn_file_actions_adddup2(&fa, STDOUT_FILENO, STDERR_FILENO);
-  posix_spawn_file_actions_addopen(&fa, STDIN_FILENO, "/dev/null", O_RDONLY, 0);
-  std::vector<char*> a;
-  for (const auto& s : argv) a.push_back(const_cast<char*>(s.c_str()));
-  a.push_back(nullptr);
-  pid_t pid = -1;
-  if (posix_spawn(&pid, a[0], &fa, nullptr, a.data(), environ) != 0) pid = -1;
-  posix_spawn_file_actions_destroy(&fa);
-  return pid;
-}
+pid_t spawn(const std::vector<std::string>& argv, const std::string& log) { return spawn_child(argv, log); }
 
 // Waits for pid up to deadline; kills it (SIGKILL) after. Returns the exit status or -1.
 int wait_until(pid_t pid, std::chrono::steady_clock::time_point deadline) {

@@ -32,6 +32,7 @@
 #include <cstdint>
 #include <functional>
 #include <iosfwd>
+#include <string>
 #include <vector>
 
 #include "mc/campaign.hpp"
@@ -52,6 +53,13 @@ std::vector<RunResult> run_all(const Campaign& c, const std::vector<uint64_t>& i
                                const std::function<void(const RunResult&)>& on_done);
 
 inline constexpr int kExitCriterionFailed = 4;
+
+// Starts argv[0] (a path) with argv, stdout and stderr to log_path (created or truncated),
+// stdin from /dev/null; returns its pid, or -1 when it could not be started. The child gets
+// SIGTERM when the thread that called this ends, whatever ended it (PR_SET_PDEATHSIG; a child
+// whose parent is already gone at its start exits at once), so a killed tether-mc, or a killed
+// test running it, leaves no rig process behind. The caller waits for the child as before.
+int spawn_child(const std::vector<std::string>& argv, const std::string& log_path);
 
 int mc_main(int argc, const char* const* argv, std::ostream& out);
 

@@ -1,6 +1,7 @@
 # tether-mc: the library's unit tests, the program end to end (with one rig run), and the
 # Slurm job-array test on a single-node cluster started by the test (label slurm).
-add_executable(test_mc rng_test.cpp campaign_test.cpp run_test.cpp mc_cli_test.cpp)
+add_executable(test_mc rng_test.cpp campaign_test.cpp run_test.cpp mc_cli_test.cpp spawn_test.cpp
+                       die_with_parent.cpp)
 target_link_libraries(test_mc PRIVATE tether_mc GTest::gtest_main)
 target_compile_definitions(test_mc PRIVATE TETHER_PLANT_PATH="$<TARGET_FILE:tether-plant>"
                                            TETHER_FW_PATH="$<TARGET_FILE:tether-fw>")
