@@ -3,7 +3,8 @@
 # slurmd) from a slurm.conf generated in the build folder, a small campaign submitted by
 # scripts/mc-slurm.sh as a 4-task job array plus its afterok merge job, and the merged summary
 # compared byte for byte with a local run of the same campaign. The daemons this test started
-# are stopped by their pid files on every exit path (trap). When Slurm cannot start, the test
+# are stopped by their pid files on every exit path (trap), and by a detached watchdog when the
+# test or its parent is killed past the trap (SIGKILL). When Slurm cannot start, the test
 # FAILS with the reason; it never skips.
 #   slurm_array_test.sh TETHER_MC CAMPAIGN.toml WORK_PARENT
 set -uo pipefail
@@ -31,17 +32,23 @@ chmod 0755 "$S"
 chown munge:munge "$S/munge"
 chmod 0755 "$S/munge"  # munged: the socket folder must be searchable by all
 
+PIDFILES=("$W/run/slurmd.pid" "$W/run/slurmctld.pid" "$S/munge/munged.pid")
+# Stops the daemon of each pid file, if that pid is still one of this test's daemons.
+stop_by_pidfiles() {
+  local f p
+  for f in "$@"; do
+    [[ -s $f ]] || continue
+    p=$(cat "$f")
+    [[ $p =~ ^[0-9]+$ ]] && grep -qxE 'munged|slurmctld|slurmd' "/proc/$p/comm" 2>/dev/null || continue
+    kill "$p" 2>/dev/null
+    for _ in $(seq 50); do kill -0 "$p" 2>/dev/null || break; sleep 0.1; done
+    kill -9 "$p" 2>/dev/null
+  done
+}
 cleanup() {
   local rc=$?
   [[ -n ${SLURM_CONF:-} ]] && timeout 10 scancel --quiet --full -u root >/dev/null 2>&1
-  for f in "$W/run/slurmd.pid" "$W/run/slurmctld.pid" "$S/munge/munged.pid"; do
-    if [[ -s $f ]]; then
-      p=$(cat "$f")
-      kill "$p" 2>/dev/null
-      for _ in $(seq 50); do kill -0 "$p" 2>/dev/null || break; sleep 0.1; done
-      kill -9 "$p" 2>/dev/null
-    fi
-  done
+  stop_by_pidfiles "${PIDFILES[@]}"
   if ((rc != 0)); then
     for l in "$W"/log/*.log "$S"/munge/munged.log "$W"/out/*.out; do
       [[ -f $l ]] && { echo "--- $l (tail)"; tail -n 15 "$l"; }
@@ -54,6 +61,22 @@ cleanup() {
 }
 trap cleanup EXIT
 trap 'exit 1' INT TERM
+# A test killed past its traps (SIGKILL, a killed ctest) must not leave its daemons running:
+# a watchdog outside this shell's process tree (so a tree kill spares it) waits for this shell
+# or its parent to end, then stops this shell (its trap cleans up) and, when that cleanup did
+# not run to its end ($S, removed last, still there), stops the daemons itself.
+( setsid bash -c "$(declare -f stop_by_pidfiles)"'
+    main=$1 parent=$2 s=$3 conf=$4; shift 4
+    while kill -0 "$main" 2>/dev/null && kill -0 "$parent" 2>/dev/null; do sleep 1; done
+    if kill -0 "$main" 2>/dev/null; then
+      kill -TERM "$main"
+      for _ in $(seq 300); do kill -0 "$main" 2>/dev/null || break; sleep 0.1; done
+    fi
+    [[ -d $s ]] || exit 0
+    [[ -f $conf ]] && SLURM_CONF=$conf timeout 10 scancel --quiet --full -u root
+    stop_by_pidfiles "$@"
+    rm -rf "$s"' slurm-test-watchdog "$$" "$PPID" "$S" "$W/slurm.conf" "${PIDFILES[@]}" \
+    </dev/null >/dev/null 2>&1 & )
 
 SOCK="$S/munge/munge.socket"
 runuser -u munge -- /usr/sbin/munged --socket="$SOCK" --pid-file="$S/munge/munged.pid" \
