@@ -259,15 +259,19 @@ struct Runner {
       node.send_sim_step(d.step_index(), dt_s);
       flush();
     };
+    LockstepEvidence ev;
     while (!stop.load()) {
       const int64_t now = monotonic_now_ns();
       stall.tick(now);
-      const bool drained = receive(LockstepDriver::kPollWaitNs, now);
+      ev.reached_next = node.plant_reached(d.awaited_sample());
+      ev.reached_since_ns = node.reached_since_ns();
+      int64_t wait = config_settled() ? d.wait_ns(now, ev) : LockstepDriver::kPollWaitNs;
+      wait = std::min(wait, std::max<int64_t>(0, next_hb_ns - now));
+      const bool drained = receive(wait, now);
       const int64_t after = monotonic_now_ns();
       if (config_differs(after)) return;
       heartbeat(after);
       if (!config_settled()) continue;  // no step, no cycle before the digest is checked
-      LockstepEvidence ev;
       ev.sample_pending = node.sample_pending();
       ev.reached_next = node.plant_reached(d.awaited_sample());
       ev.reached_since_ns = node.reached_since_ns();

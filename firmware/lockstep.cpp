@@ -1,5 +1,6 @@
 #include "firmware/lockstep.hpp"
 
+#include <algorithm>
 #include <cassert>
 #include <cmath>
 
@@ -61,6 +62,14 @@ LockstepActions LockstepDriver::poll(int64_t now_ns, const LockstepEvidence& ev)
     a.idle_cycle = true;
   }
   return a;
+}
+
+int64_t LockstepDriver::wait_ns(int64_t now_ns, const LockstepEvidence& ev) const {
+  if (phase_ == Phase::Cycle) return 0;
+  if (phase_ != Phase::AwaitNext) return kPollWaitNs;
+  int64_t at = std::min(t0_ns_ + cfg_.resend_after_ns, last_idle_ns_ + kIdleCyclePeriodNs);
+  if (ev.reached_next) at = std::min(at, std::max(ev.reached_since_ns, t0_ns_) + kNoSampleGraceNs);
+  return std::clamp<int64_t>(at - now_ns, 0, kMaxWaitNs);
 }
 
 LockstepDriver::AfterCycle LockstepDriver::cycle_done(int64_t now_ns, bool has_sample,

@@ -39,7 +39,9 @@
 //      neither ends the run nor moves the plant's step.
 //
 // Calling contract, one iteration of the caller's loop:
-//   receive frames for at most kPollWaitNs; now = clock; a = driver.poll(now, evidence);
+//   receive frames until the first arrives, for at most wait_ns(now, evidence) (the time until
+//   poll() has something to do on its own, at most kMaxWaitNs; the caller may wait less for
+//   its own duties); now = clock; a = driver.poll(now, evidence);
 //   if (a.send_step) send SimStep(driver.step_index(), dt) (step_index() is the step to send);
 //   if (a.idle_cycle) run a dt = 0 control cycle;
 //   if (a.run_cycle) { take the input, run the cycle with dt,
@@ -80,7 +82,8 @@ struct LockstepActions {
 
 class LockstepDriver {
  public:
-  static constexpr int64_t kPollWaitNs = 2'000'000;          // receive wait per iteration
+  static constexpr int64_t kPollWaitNs = 2'000'000;          // receive wait before the first sample
+  static constexpr int64_t kMaxWaitNs = 100'000'000;         // longest receive wait
   static constexpr int64_t kNoSampleGraceNs = 10'000'000;    // reached k+1, no sample: wait
   static constexpr int kRepublishTries = 2;                  // re-publication requests per step
   static constexpr int64_t kIdleCyclePeriodNs = 1'000'000'000;
@@ -92,6 +95,11 @@ class LockstepDriver {
   LockstepDriver(const LockstepConfig& cfg, int64_t now_ns);
 
   LockstepActions poll(int64_t now_ns, const LockstepEvidence& ev);
+  // How long the caller may wait for frames before poll() has something to do without new
+  // evidence (a re-send, the end of a no-sample grace, an idle cycle): 0 .. kMaxWaitNs, and
+  // kPollWaitNs before the first sample. Waiting longer than the old fixed kPollWaitNs lets the
+  // bus block in one receive call instead of a poll and a receive.
+  int64_t wait_ns(int64_t now_ns, const LockstepEvidence& ev) const;
   // The caller ran the control cycle poll() asked for; has_sample / sample_time_s describe its
   // input. Stop when the duration is reached, else send SimStep(step_index()).
   // has_sample: the cycle had a sample whose TIME the controller accepted

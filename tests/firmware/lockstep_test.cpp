@@ -220,6 +220,35 @@ TEST(LockstepDriver, NoResyncWhileTheNewestSampleIsTheCurrentOrAwaitedStep) {
   EXPECT_EQ(d.step_resyncs(), 0u) << "no sample held";
 }
 
+// The receive wait ends when poll() next has something to do on its own: the re-send, the end
+// of the no-sample grace once the plant shows progress, the idle cycle; kPollWaitNs before the
+// first sample, never more than kMaxWaitNs, never negative.
+TEST(LockstepDriver, TheReceiveWaitEndsAtTheNextThingPollHasToDo) {
+  LockstepConfig c = config();
+  c.resend_after_ns = 250 * kMs;
+  D d(c, 0);
+  EXPECT_EQ(d.wait_ns(0, nothing()), D::kPollWaitNs) << "before the first sample";
+  ASSERT_TRUE(d.poll(0, pending()).run_cycle);
+  ASSERT_EQ(d.cycle_done(10 * kMs, true, 3.0), D::AfterCycle::SendStep);
+  EXPECT_EQ(d.wait_ns(10 * kMs, nothing()), D::kMaxWaitNs) << "re-send at 260 ms: capped";
+  EXPECT_EQ(d.wait_ns(200 * kMs, nothing()), 60 * kMs) << "until the re-send";
+  EXPECT_EQ(d.wait_ns(300 * kMs, nothing()), 0) << "overdue: no wait";
+  EXPECT_EQ(d.wait_ns(12 * kMs, reached(11 * kMs)), 9 * kMs) << "grace from the first evidence";
+  EXPECT_EQ(d.wait_ns(12 * kMs, reached(5 * kMs)), 8 * kMs) << "grace from the SimStep at 10 ms";
+  // Polling at the time wait_ns() gives does what it announced.
+  const int64_t t = 200 * kMs + d.wait_ns(200 * kMs, nothing());
+  EXPECT_FALSE(d.poll(t - 1, nothing()).send_step);
+  EXPECT_TRUE(d.poll(t, nothing()).send_step);
+  // While the plant is silent long enough, the idle cycle is the next thing.
+  LockstepConfig slow = config();
+  slow.resend_after_ns = 10'000 * kMs;
+  D e(slow, 0);
+  ASSERT_TRUE(e.poll(0, pending()).run_cycle);
+  ASSERT_EQ(e.cycle_done(0, true, 1.0), D::AfterCycle::SendStep);
+  EXPECT_EQ(e.wait_ns(950 * kMs, nothing()), 50 * kMs);
+  EXPECT_TRUE(e.poll(1000 * kMs, nothing()).idle_cycle);
+}
+
 TEST(LockstepDriver, StopsWhenTheSampleTimeOrTheStepReachesTheDuration) {
   D d(config(3.0), 0);
   for (double t : {0.0, 1.0, 2.0}) {
