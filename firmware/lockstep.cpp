@@ -45,8 +45,10 @@ LockstepActions LockstepDriver::poll(int64_t now_ns, const LockstepEvidence& ev)
       t0_ns_ = now_ns;
       a.send_step = true;
       uint32_t j = 0;
+      // Forward only (serial arithmetic): a newest sample behind k is an old one (the last
+      // valid sample before invalid readings), not where the plant is.
       if (++timeouts_ > kResyncAfterTimeouts && ev.newest_valid && step_of(ev.newest_time_s, j) &&
-          j != k_ && j != k_ + 1u) {
+          j - k_ - 2u < 0x80000000u) {
         k_ = j;  // the plant's step, from its own sample
         timeouts_ = 0;
         republish_requests_ = 0;

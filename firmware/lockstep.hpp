@@ -20,9 +20,12 @@
 //        SimStep or the sample was lost);
 //      - re-synchronisation: when that timeout has passed more than kResyncAfterTimeouts times in
 //        a row and the newest complete sample the node holds (evidence.newest_*, taken or not,
-//        whatever the controller made of it) has an index j other than k and k+1, the plant is
-//        not where SimStep(k) expects it (the plant ignores any index but its current one and the
-//        one before), so the step index becomes j and SimStep(j) is sent (step_resyncs). This
+//        whatever the controller made of it) has an index j beyond k+1 (j - k in 2 .. 2^31,
+//        modulo 2^32), the plant is ahead of where SimStep(k) expects it (the plant ignores any
+//        index but its current one and the one before), so the step index becomes j and
+//        SimStep(j) is sent (step_resyncs). Never backwards: a newest sample behind k is an old
+//        one (the last valid sample before a stretch of invalid readings the rig stepped on
+//        through), and stepping back to it would make the plant ignore every SimStep. This
 //        ends the desync the step index alone cannot: a sample delivered hundreds of steps late
 //        (a delayed re-publication) moves k back (sample times going back are accepted: a
 //        restarted plant), the plant ignores SimStep(k), and the sample it re-publishes every

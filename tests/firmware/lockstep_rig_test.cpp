@@ -94,10 +94,12 @@ struct RigResult {
 
 // One lockstep run of duration_s simulation seconds; gives up after wall_limit_ns of simulated
 // wall time (a hang). exec_ns: the controller's time per iteration (what the loop costs).
-// Sensor frames sent while the plant is in [dup_from_s, dup_to_s] are sent twice.
+// Sensor frames sent while the plant is in [dup_from_s, dup_to_s] are sent twice; from
+// nan_from_s to nan_to_s the plant's sensor reads NaN (fault kind 5: no valid sample).
 RigResult run_rig(double duration_s, Link::Rule to_fw, Link::Rule to_plant = {},
                   int64_t wall_limit_ns = 120'000 * kMs, int64_t exec_ns = 20 * kUs,
-                  double dup_from_s = -1.0, double dup_to_s = -2.0) {
+                  double dup_from_s = -1.0, double dup_to_s = -2.0, double nan_from_s = -1.0,
+                  double nan_to_s = -2.0) {
   const Params p = rig_params();
   plant::NodeConfig pc;
   pc.lockstep = true;
@@ -133,6 +135,9 @@ RigResult run_rig(double duration_s, Link::Rule to_fw, Link::Rule to_plant = {},
   };
   auto plant_side = [&] {
     down.deliver(now, [&](const ::can_frame& f) { plant.on_frame(f, now); });
+    const bool nan = plant.sim_time_s() >= nan_from_s && plant.sim_time_s() < nan_to_s;
+    if (nan != (plant.plant().sensor_fault().kind == plant::SensorFault::NotANumber))
+      plant.apply_fault(can::FaultInject{nan, static_cast<uint8_t>(can::FaultKind::SensorNaN), 0.0});
     plant.tick(now);
     plant_out();
   };
@@ -312,6 +317,27 @@ TEST(LockstepRig, RepeatedSensorFramesAreRejectedAndTheRigGoesOn) {
   EXPECT_GE(r.fw_sequence_rejected, 30u) << "the second copies were rejected";
   EXPECT_EQ(r.step_resyncs, 0u);
   EXPECT_EQ(r.plant.steps_ignored, 0u);
+}
+
+// Invalid readings (sensor NaN) for 600 s: the rig steps on without samples, so the newest
+// valid sample the controller holds falls behind its step index; every plant frame is then
+// lost for 350 ms (three step timeouts). The rig must not resynchronise back to that old
+// sample (the plant would ignore every SimStep): it carries on and finishes.
+TEST(LockstepRig, AfterInvalidReadingsAndATimeoutTheStepNeverGoesBackToAnOldSample) {
+  int64_t cut_from = -1;
+  Link::Rule rule = [&cut_from](const ::can_frame&, int64_t now, double sim_s) -> std::optional<int64_t> {
+    if (cut_from < 0 && sim_s >= kFrom + 300.0) cut_from = now;
+    if (cut_from >= 0 && now >= cut_from && now < cut_from + 350 * kMs) return std::nullopt;
+    return 0;
+  };
+  const RigResult r = run_rig(kDuration, rule, {}, 60'000 * kMs, 20 * kUs, -1.0, -2.0, kFrom, kTo);
+  ASSERT_TRUE(r.finished) << "hung: steps_ignored " << r.plant.steps_ignored << ", resends " << r.step_resends
+                          << ", resyncs " << r.step_resyncs;
+  EXPECT_EQ(r.plant.steps, 2000u);
+  EXPECT_GE(r.steps_without_sample, 50u) << "stepped on through the invalid readings";
+  EXPECT_GE(r.step_resends, 3u) << "the cut cost step timeouts";
+  EXPECT_EQ(r.plant.steps_ignored, 0u);
+  EXPECT_EQ(r.step_resyncs, 0u);
 }
 
 }  // namespace

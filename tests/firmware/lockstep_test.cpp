@@ -200,9 +200,11 @@ TEST(LockstepDriver, ResynchronisesTheStepFromTheNewestSampleWhenThePlantDoesNot
 }
 
 // No resync while the newest sample is the step in flight or the awaited one (a lost SimStep or
-// a sample whose time the controller refused), nor without a usable newest sample.
+// a sample whose time the controller refused), or behind them, nor without a usable sample.
 TEST(LockstepDriver, NoResyncWhileTheNewestSampleIsTheCurrentOrAwaitedStep) {
-  for (double newest_s : {7.0, 8.0, std::nan(""), -3.0}) {
+  // 7, 8: the step in flight and the awaited one; 2, 6: older samples (the last valid one
+  // before invalid readings the rig stepped on through): never a step back.
+  for (double newest_s : {7.0, 8.0, 2.0, 6.0, std::nan(""), -3.0}) {
     D d(config(), 0);
     ASSERT_TRUE(d.poll(0, pending()).run_cycle);
     ASSERT_EQ(d.cycle_done(0, true, 7.0), D::AfterCycle::SendStep);
