@@ -4,8 +4,8 @@
 #   2. the vcan tests: natively where vcan0 exists or can be created, otherwise inside a small
 #      qemu VM with a real vcan0 (scripts/vcan-vm.sh); if neither works this FAILS;
 #   2b. the full fault campaign on the unix bus (scripts/fault-campaign.sh --mode both: every
-#      fault in lockstep, the wall-clock ones once in real time at x1800), one scenario at a time
-#      (not --jobs: see the README's CI paragraph), alone on the machine;
+#      fault in lockstep, two at a time (--jobs 2), the wall-clock ones once in real time at
+#      x1800, one at a time), alone on the machine;
 #      its vcan-only scenarios are a vcan-labelled test (fault_campaign_vcan) of stage 2;
 #   3. the whole suite again under AddressSanitizer + UndefinedBehaviorSanitizer (build-asan/, clang),
 #      except the VM-booting script tests (label vm) and the wall-clock rig scenarios (label
@@ -65,7 +65,7 @@ else
   scripts/vcan-tests.sh build "$RESULTS/vcan.xml"
 
   section "fault campaign (unix bus: lockstep and real time)"
-  scripts/fault-campaign.sh --mode both --junit "$RESULTS/fault-campaign.xml" \
+  scripts/fault-campaign.sh --mode both --jobs 2 --junit "$RESULTS/fault-campaign.xml" \
     --out "$ROOT/build/fault-campaign" || campaign_rc=$?
   [[ -s $RESULTS/fault-campaign.xml ]] || { echo "test.sh: the fault campaign wrote no results (exit $campaign_rc)"; exit 1; }
 

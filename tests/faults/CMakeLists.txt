@@ -6,7 +6,7 @@ set_tests_properties(fault_scripts_undo_and_reject_bad_input PROPERTIES
   ENVIRONMENT "${_fault_env}" TIMEOUT 60 LABELS "faults")
 if(TARGET tether-plant AND TARGET tether-fw AND TARGET tether-gw)
   add_test(NAME fault_campaign_quick_lockstep
-           COMMAND ${PROJECT_SOURCE_DIR}/scripts/fault-campaign.sh --quick --json
+           COMMAND ${PROJECT_SOURCE_DIR}/scripts/fault-campaign.sh --quick --json --jobs 2
                    --out ${CMAKE_CURRENT_BINARY_DIR}/campaign)
   set_tests_properties(fault_campaign_quick_lockstep PROPERTIES
     ENVIRONMENT "${_fault_env}" TIMEOUT 180 LABELS "faults")
