@@ -101,7 +101,8 @@ class Scenario:
       of the fault-free run, or the run ended early), recovers (bool), rejects ((node, reason) pairs: that node's JSON
       summary counts auth rejections of that reason, "auth.rejected.<reason>" > 0) and outcome
       (the documented outcome in words, for the table in docs/faults.md).
-    pace_ms: lockstep pacing around the injection (PACE_MS, see there), for attack rows.
+    pace_ms: lockstep pacing around the injection (PACE_MS, see there), for attack rows (and the
+             replay row, whose wall-clock recording would otherwise race the run).
     fw_exit: tether-fw's exit status the row documents (an attack row whose outcome is that
       tether-fw stops, e.g. 2 for a configuration mismatch); any other status is a problem."""
     name: str
@@ -166,7 +167,9 @@ SCENARIOS = (
     Scenario("spoof-counter", LS, action="spoof", args=("--id", "110", "--counter-delta", "8", "--count", "3")),
     Scenario("spoof-data-id", LS, action="spoof",
              args=("--id", "110", "--counter-delta", "1", "--data-id", "E111", "--count", "3")),
-    Scenario("replay-old-sensor", LS, action="replay"),
+    # paced like the attack rows: it records 0.3 s of wall time and replays 0.2 s later, which at
+    # full lockstep speed can come after the run's end (then nothing is replayed into the rig)
+    Scenario("replay-old-sensor", LS, action="replay", pace_ms=PACE_MS),
     Scenario("flood-id0", BOTH, action="flood", args=("--duration-s", "2")),
     Scenario("partition-5s", BOTH, action="partition", args=("--duration-s", "5")),
     Scenario("busdown-2s", LS, action="busdown", args=("--duration-s", "2")),
@@ -287,8 +290,10 @@ def validate(scenarios):
             if (not isinstance(pair, tuple) or len(pair) != 2 or pair[0] not in AUTH_NODES
                     or pair[1] not in AUTH_REASONS):
                 problems.append(f"{s.name}: rejects {pair!r} not a (node in {AUTH_NODES}, reason in {AUTH_REASONS})")
-        if s.pace_ms and (s.expect not in ("attack", "none") or s.modes != LS or s.rules):
-            problems.append(f"{s.name}: pace_ms is for lockstep attack rows (and their baseline) without rules")
+        if s.pace_ms and ((s.expect not in ("attack", "none") and s.action != "replay") or s.modes != LS
+                          or s.rules):
+            problems.append(f"{s.name}: pace_ms is for lockstep attack rows (and their baseline) and the "
+                            "replay row, without rules")
         if s.rejects and not s.keys:
             problems.append(f"{s.name}: rejections are counted only with keys")
         if s.fw_exit and s.expect != "attack":
