@@ -140,6 +140,7 @@ struct Runner {
   int64_t worst_exec() const { return loop ? loop->stats().worst_exec_ns : worst_exec_ns; }
   uint64_t step_resends() const { return lockstep ? lockstep->step_resends() : 0; }
   uint64_t steps_without_sample() const { return lockstep ? lockstep->steps_without_sample() : 0; }
+  uint64_t step_resyncs() const { return lockstep ? lockstep->step_resyncs() : 0; }
 
   // Read: every frame pending (after waiting at most wait_ns for the first), received at now_ns.
   // Returns true when it ended on an empty queue.
@@ -268,18 +269,24 @@ struct Runner {
       node.send_sim_step(d.step_index(), dt_s);
       flush();
     };
+    LockstepEvidence ev;
     while (!stop.load()) {
       const int64_t now = monotonic_now_ns();
       stall.tick(now);
-      const bool drained = receive(LockstepDriver::kPollWaitNs, now);
+      ev.reached_next = node.plant_reached(d.awaited_sample());
+      ev.reached_since_ns = node.reached_since_ns();
+      int64_t wait = config_settled() ? d.wait_ns(now, ev) : LockstepDriver::kPollWaitNs;
+      wait = std::min(wait, std::max<int64_t>(0, next_hb_ns - now));
+      const bool drained = receive(wait, now);
       const int64_t after = monotonic_now_ns();
       if (config_differs(after)) return;
       heartbeat(after);
       if (!config_settled()) continue;  // no step, no cycle before the digest is checked
-      LockstepEvidence ev;
       ev.sample_pending = node.sample_pending();
       ev.reached_next = node.plant_reached(d.awaited_sample());
       ev.reached_since_ns = node.reached_since_ns();
+      ev.newest_valid = node.newest_sample().valid;
+      ev.newest_time_s = node.newest_sample().time_s;
       const LockstepActions a = d.poll(after, ev);
       if (a.send_step) send_step();
       if (a.idle_cycle) {  // dt = 0: keeps the mode logic alive while the plant is silent
@@ -400,6 +407,7 @@ Json summary_json(const Runner& r, const FwOptions& o, const can::Bus& bus,
   j["mintime_plan_failures"] = c.mintime_plan_failures;
   j["law_requests_refused"] = c.law_requests_refused;  // law changes alone during a maneuver
   j["estimator_state"] = can::to_string(estimator_mode(r.last_out));
+  j["step_resyncs"] = r.step_resyncs();
   if (r.ctl.estimator_enabled()) {  // only with estimator.enabled = 1: otherwise as before
     Json e = {{"coast_s", fixed(c.coast_s, 3)},
               {"coast_cycles", c.coast_cycles},

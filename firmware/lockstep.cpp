@@ -1,9 +1,17 @@
 #include "firmware/lockstep.hpp"
 
+#include <algorithm>
 #include <cassert>
 #include <cmath>
 
 namespace tether::fw {
+
+bool LockstepDriver::step_of(double sample_time_s, uint32_t& k) const {
+  const double x = sample_time_s / cfg_.dt_s;
+  if (!(std::isfinite(x) && x >= 0.0 && x < 4294967295.0)) return false;
+  k = static_cast<uint32_t>(std::llround(x));
+  return true;
+}
 
 LockstepDriver::LockstepDriver(const LockstepConfig& cfg, int64_t now_ns)
     : cfg_(cfg), t0_ns_(now_ns), last_idle_ns_(now_ns) {}
@@ -34,9 +42,20 @@ LockstepActions LockstepDriver::poll(int64_t now_ns, const LockstepEvidence& ev)
       return a;
     }
     if (now_ns - t0_ns_ >= cfg_.resend_after_ns) {
-      ++step_resends_;
       t0_ns_ = now_ns;
       a.send_step = true;
+      uint32_t j = 0;
+      // Forward only (serial arithmetic): a newest sample behind k is an old one (the last
+      // valid sample before invalid readings), not where the plant is.
+      if (++timeouts_ > kResyncAfterTimeouts && ev.newest_valid && step_of(ev.newest_time_s, j) &&
+          j - k_ - 2u < 0x80000000u) {
+        k_ = j;  // the plant's step, from its own sample
+        timeouts_ = 0;
+        republish_requests_ = 0;
+        ++step_resyncs_;
+      } else {
+        ++step_resends_;
+      }
     }
   }
   if (now_ns - last_idle_ns_ >= kIdleCyclePeriodNs) {  // keep the mode logic alive
@@ -47,12 +66,20 @@ LockstepActions LockstepDriver::poll(int64_t now_ns, const LockstepEvidence& ev)
   return a;
 }
 
+int64_t LockstepDriver::wait_ns(int64_t now_ns, const LockstepEvidence& ev) const {
+  if (phase_ == Phase::Cycle) return 0;
+  if (phase_ != Phase::AwaitNext) return kPollWaitNs;
+  int64_t at = std::min(t0_ns_ + cfg_.resend_after_ns, last_idle_ns_ + kIdleCyclePeriodNs);
+  if (ev.reached_next) at = std::min(at, std::max(ev.reached_since_ns, t0_ns_) + kNoSampleGraceNs);
+  return std::clamp<int64_t>(at - now_ns, 0, kMaxWaitNs);
+}
+
 LockstepDriver::AfterCycle LockstepDriver::cycle_done(int64_t now_ns, bool has_sample,
                                                       double sample_time_s) {
   assert(phase_ == Phase::Cycle && "cycle_done() without a run_cycle from poll()");
-  const double k = sample_time_s / cfg_.dt_s;
-  if (has_sample && std::isfinite(k) && k >= 0.0 && k < 4294967295.0) {
-    k_ = static_cast<uint32_t>(std::llround(k));
+  uint32_t k = 0;
+  if (has_sample && step_of(sample_time_s, k)) {
+    k_ = k;
     have_sample_ = true;
     last_sample_time_s_ = sample_time_s;
   }
@@ -67,6 +94,7 @@ LockstepDriver::AfterCycle LockstepDriver::cycle_done(int64_t now_ns, bool has_s
   t0_ns_ = now_ns;
   last_idle_ns_ = now_ns;
   republish_requests_ = 0;
+  timeouts_ = 0;
   return AfterCycle::SendStep;
 }
 

@@ -18,6 +18,22 @@
 //        stale/invalid) and the next SimStep is k+1;
 //      - otherwise, resend_after_ns without the sample: re-send SimStep(k) (step_resends; the
 //        SimStep or the sample was lost);
+//      - re-synchronisation: when that timeout has passed more than kResyncAfterTimeouts times in
+//        a row and the newest complete sample the node holds (evidence.newest_*, taken or not,
+//        whatever the controller made of it) has an index j beyond k+1 (j - k in 2 .. 2^31,
+//        modulo 2^32), the plant is ahead of where SimStep(k) expects it (the plant ignores any
+//        index but its current one and the one before), so the step index becomes j and
+//        SimStep(j) is sent (step_resyncs). Never backwards: a newest sample behind k is an old
+//        one (the last valid sample before a stretch of invalid readings the rig stepped on
+//        through), and stepping back to it would make the plant ignore every SimStep. This
+//        ends the desync the step index alone cannot: a sample delivered hundreds of steps late
+//        (a delayed re-publication) moves k back (sample times going back are accepted: a
+//        restarted plant), the plant ignores SimStep(k), and the sample it re-publishes every
+//        republish period is ahead of the controller's clock by more than its time-jump limit,
+//        so the controller does not accept its time and k would never move again. The plant's
+//        periodic re-publication (plant/plant_node.hpp) is the answer this relies on; a forged
+//        far-ahead sample can at worst cost one resync, after which the plant's own sample is
+//        again the newest. Clean runs never time out, so they never resync.
 //      - while waiting, once per kIdleCyclePeriodNs of wall time, a zero-length control cycle
 //        (dt = 0), so that heartbeat loss or a plant restart still drives the mode logic.
 //   4. Stop when the last sample's time, or the step index times dt, reaches duration_s
@@ -26,14 +42,17 @@
 //      neither ends the run nor moves the plant's step.
 //
 // Calling contract, one iteration of the caller's loop:
-//   receive frames for at most kPollWaitNs; now = clock; a = driver.poll(now, evidence);
+//   receive frames until the first arrives, for at most wait_ns(now, evidence) (the time until
+//   poll() has something to do on its own, at most kMaxWaitNs; the caller may wait less for
+//   its own duties); now = clock; a = driver.poll(now, evidence);
 //   if (a.send_step) send SimStep(driver.step_index(), dt) (step_index() is the step to send);
 //   if (a.idle_cycle) run a dt = 0 control cycle;
 //   if (a.run_cycle) { take the input, run the cycle with dt,
 //                      if (driver.cycle_done(now2, time accepted, in.sample_time_s) == Stop)
 //                        stop;
 //                      else send SimStep(driver.step_index(), dt); }
-// evidence.reached_next is node.plant_reached(driver.awaited_sample()).
+// evidence.reached_next is node.plant_reached(driver.awaited_sample()); evidence.newest_* is
+// node.newest_sample().
 #pragma once
 
 #include <cstdint>
@@ -54,6 +73,8 @@ struct LockstepEvidence {
   bool sample_pending = false;   // a new complete sample waits to be taken
   bool reached_next = false;     // plant_reached(awaited_sample())
   int64_t reached_since_ns = 0;  // wall time of that first evidence
+  bool newest_valid = false;     // the node holds a complete sample (FwNode::newest_sample())
+  double newest_time_s = 0.0;    // that sample's simulation time
 };
 
 struct LockstepActions {
@@ -64,10 +85,12 @@ struct LockstepActions {
 
 class LockstepDriver {
  public:
-  static constexpr int64_t kPollWaitNs = 2'000'000;          // receive wait per iteration
+  static constexpr int64_t kPollWaitNs = 2'000'000;          // receive wait before the first sample
+  static constexpr int64_t kMaxWaitNs = 100'000'000;         // longest receive wait
   static constexpr int64_t kNoSampleGraceNs = 10'000'000;    // reached k+1, no sample: wait
   static constexpr int kRepublishTries = 2;                  // re-publication requests per step
   static constexpr int64_t kIdleCyclePeriodNs = 1'000'000'000;
+  static constexpr int kResyncAfterTimeouts = 2;              // step timeouts before a resync
 
   enum class AfterCycle : uint8_t { SendStep, Stop };
   enum class Phase : uint8_t { AwaitFirst, AwaitNext, Cycle, Stopped };
@@ -75,6 +98,11 @@ class LockstepDriver {
   LockstepDriver(const LockstepConfig& cfg, int64_t now_ns);
 
   LockstepActions poll(int64_t now_ns, const LockstepEvidence& ev);
+  // How long the caller may wait for frames before poll() has something to do without new
+  // evidence (a re-send, the end of a no-sample grace, an idle cycle): 0 .. kMaxWaitNs, and
+  // kPollWaitNs before the first sample. Waiting longer than the old fixed kPollWaitNs lets the
+  // bus block in one receive call instead of a poll and a receive.
+  int64_t wait_ns(int64_t now_ns, const LockstepEvidence& ev) const;
   // The caller ran the control cycle poll() asked for; has_sample / sample_time_s describe its
   // input. Stop when the duration is reached, else send SimStep(step_index()).
   // has_sample: the cycle had a sample whose TIME the controller accepted
@@ -87,17 +115,22 @@ class LockstepDriver {
   uint64_t step_resends() const { return step_resends_; }
   uint64_t steps_without_sample() const { return steps_without_sample_; }
   uint64_t idle_cycles() const { return idle_cycles_; }
+  uint64_t step_resyncs() const { return step_resyncs_; }
 
  private:
+  // The step index of a sample time (time / dt, rounded); false when not a step.
+  bool step_of(double sample_time_s, uint32_t& k) const;
+
   LockstepConfig cfg_;
   Phase phase_ = Phase::AwaitFirst;
   uint32_t k_ = 0;
   int64_t t0_ns_;          // SimStep(k) last sent (or the wait began)
   int64_t last_idle_ns_;   // last idle cycle (or the wait began)
   int republish_requests_ = 0;
+  int timeouts_ = 0;       // step timeouts in a row for the step in flight
   bool have_sample_ = false;
   double last_sample_time_s_ = 0.0;
-  uint64_t step_resends_ = 0, steps_without_sample_ = 0, idle_cycles_ = 0;
+  uint64_t step_resends_ = 0, steps_without_sample_ = 0, idle_cycles_ = 0, step_resyncs_ = 0;
 };
 
 // When to send the controller status frames. Real time: every cycle. Lockstep runs thousands

@@ -188,7 +188,8 @@ TEST(FwApp, LockstepRunMatchesSimulateManeuverAndRecordsEveryCycle) {
       "state_file_write_failures", "bus_rx_dropped",
       "bus_tx_queue_full", "bus_tx_errors", "wall_s", "physics", "time_jumps_ahead",
       "time_rereferences", "samples_not_reported", "law", "mintime_plans", "mintime_replans",
-      "mintime_plan_failures", "law_requests_refused", "estimator_state"};
+      "mintime_plan_failures", "law_requests_refused", "estimator_state",
+      "step_resyncs"};
   EXPECT_EQ(keys, expected);
   EXPECT_EQ(j["law_requests_refused"], 0) << j;
   // A clean run ends estimating with the estimator on, and says off without it.

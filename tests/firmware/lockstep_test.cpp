@@ -167,6 +167,90 @@ TEST(LockstepDriver, ARestartedPlantResynchronisesTheStepFromItsSample) {
   EXPECT_EQ(d.step_index(), 1u);
 }
 
+LockstepEvidence newest(double time_s) {
+  LockstepEvidence e;
+  e.newest_valid = true;
+  e.newest_time_s = time_s;
+  return e;
+}
+
+// The plant ignores SimStep(k) (a stale sample moved k back): after kResyncAfterTimeouts plain
+// re-sends, the step index is taken from the newest sample the node holds, counted as a resync.
+TEST(LockstepDriver, ResynchronisesTheStepFromTheNewestSampleWhenThePlantDoesNotAnswer) {
+  D d(config(), 0);
+  ASSERT_TRUE(d.poll(0, pending()).run_cycle);
+  ASSERT_EQ(d.cycle_done(0, true, 60.0), D::AfterCycle::SendStep);  // a stale sample: k = 60
+  int64_t t = 0;
+  for (int i = 1; i <= D::kResyncAfterTimeouts; ++i) {
+    t += 100 * kMs;
+    ASSERT_TRUE(d.poll(t, newest(171.0)).send_step) << i;
+    EXPECT_EQ(d.step_index(), 60u) << "a plain re-send first";
+  }
+  EXPECT_EQ(d.step_resyncs(), 0u);
+  EXPECT_TRUE(none(d.poll(t + 50 * kMs, newest(171.0))));
+  t += 100 * kMs;
+  ASSERT_TRUE(d.poll(t, newest(171.0)).send_step);
+  EXPECT_EQ(d.step_index(), 171u) << "SimStep(171): the plant's own step";
+  EXPECT_EQ(d.step_resyncs(), 1u);
+  EXPECT_EQ(d.step_resends(), static_cast<uint64_t>(D::kResyncAfterTimeouts));
+  // The plant answers with 172: normal again.
+  ASSERT_TRUE(d.poll(t + kMs, pending()).run_cycle);
+  ASSERT_EQ(d.cycle_done(t + kMs, true, 172.0), D::AfterCycle::SendStep);
+  EXPECT_EQ(d.step_index(), 172u);
+}
+
+// No resync while the newest sample is the step in flight or the awaited one (a lost SimStep or
+// a sample whose time the controller refused), or behind them, nor without a usable sample.
+TEST(LockstepDriver, NoResyncWhileTheNewestSampleIsTheCurrentOrAwaitedStep) {
+  // 7, 8: the step in flight and the awaited one; 2, 6: older samples (the last valid one
+  // before invalid readings the rig stepped on through): never a step back.
+  for (double newest_s : {7.0, 8.0, 2.0, 6.0, std::nan(""), -3.0}) {
+    D d(config(), 0);
+    ASSERT_TRUE(d.poll(0, pending()).run_cycle);
+    ASSERT_EQ(d.cycle_done(0, true, 7.0), D::AfterCycle::SendStep);
+    for (int i = 1; i <= 10; ++i) ASSERT_TRUE(d.poll(i * 100 * kMs, newest(newest_s)).send_step);
+    EXPECT_EQ(d.step_index(), 7u) << newest_s;
+    EXPECT_EQ(d.step_resyncs(), 0u) << newest_s;
+    EXPECT_EQ(d.step_resends(), 10u) << newest_s;
+  }
+  D d(config(), 0);
+  ASSERT_TRUE(d.poll(0, pending()).run_cycle);
+  ASSERT_EQ(d.cycle_done(0, true, 7.0), D::AfterCycle::SendStep);
+  LockstepEvidence none_held = newest(50.0);
+  none_held.newest_valid = false;
+  for (int i = 1; i <= 10; ++i) ASSERT_TRUE(d.poll(i * 100 * kMs, none_held).send_step);
+  EXPECT_EQ(d.step_resyncs(), 0u) << "no sample held";
+}
+
+// The receive wait ends when poll() next has something to do on its own: the re-send, the end
+// of the no-sample grace once the plant shows progress, the idle cycle; kPollWaitNs before the
+// first sample, never more than kMaxWaitNs, never negative.
+TEST(LockstepDriver, TheReceiveWaitEndsAtTheNextThingPollHasToDo) {
+  LockstepConfig c = config();
+  c.resend_after_ns = 250 * kMs;
+  D d(c, 0);
+  EXPECT_EQ(d.wait_ns(0, nothing()), D::kPollWaitNs) << "before the first sample";
+  ASSERT_TRUE(d.poll(0, pending()).run_cycle);
+  ASSERT_EQ(d.cycle_done(10 * kMs, true, 3.0), D::AfterCycle::SendStep);
+  EXPECT_EQ(d.wait_ns(10 * kMs, nothing()), D::kMaxWaitNs) << "re-send at 260 ms: capped";
+  EXPECT_EQ(d.wait_ns(200 * kMs, nothing()), 60 * kMs) << "until the re-send";
+  EXPECT_EQ(d.wait_ns(300 * kMs, nothing()), 0) << "overdue: no wait";
+  EXPECT_EQ(d.wait_ns(12 * kMs, reached(11 * kMs)), 9 * kMs) << "grace from the first evidence";
+  EXPECT_EQ(d.wait_ns(12 * kMs, reached(5 * kMs)), 8 * kMs) << "grace from the SimStep at 10 ms";
+  // Polling at the time wait_ns() gives does what it announced.
+  const int64_t t = 200 * kMs + d.wait_ns(200 * kMs, nothing());
+  EXPECT_FALSE(d.poll(t - 1, nothing()).send_step);
+  EXPECT_TRUE(d.poll(t, nothing()).send_step);
+  // While the plant is silent long enough, the idle cycle is the next thing.
+  LockstepConfig slow = config();
+  slow.resend_after_ns = 10'000 * kMs;
+  D e(slow, 0);
+  ASSERT_TRUE(e.poll(0, pending()).run_cycle);
+  ASSERT_EQ(e.cycle_done(0, true, 1.0), D::AfterCycle::SendStep);
+  EXPECT_EQ(e.wait_ns(950 * kMs, nothing()), 50 * kMs);
+  EXPECT_TRUE(e.poll(1000 * kMs, nothing()).idle_cycle);
+}
+
 TEST(LockstepDriver, StopsWhenTheSampleTimeOrTheStepReachesTheDuration) {
   D d(config(3.0), 0);
   for (double t : {0.0, 1.0, 2.0}) {
