@@ -14,7 +14,7 @@ namespace {
 constexpr double kTwoPi = 2.0 * std::numbers::pi;
 }
 
-double wrap_angle_rad(double a) {
+double wrap_angle_remainder_rad(double a) {
   double w = std::remainder(a, kTwoPi);  // [-pi, pi]
   if (w <= -std::numbers::pi) w += kTwoPi;
   return w;

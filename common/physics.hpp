@@ -218,8 +218,19 @@ std::vector<std::string> truth_effects(const Params& p);
 TetherState rk4_step(const Physics& ph, double t_s, const TetherState& x, const ResistorInput& u,
                      double dt_s);
 
-// Angle to (-pi, pi].
-double wrap_angle_rad(double a);
+// Angle to (-pi, pi]: remainder(a, 2 pi), -pi mapped to pi (wrap_angle_remainder_rad). The
+// near range is inline and bit for bit the same: a itself on (-pi, pi], a -/+ 2 pi on (pi, 9)
+// and (-9, -pi] (the nearest multiple of 2 pi is 1 there, and the difference is exact by
+// Sterbenz's lemma); beyond, and for NaN, remainder().
+double wrap_angle_remainder_rad(double a);
+inline double wrap_angle_rad(double a) {
+  constexpr double kPi = 3.14159265358979323846;
+  constexpr double kTwoPi = 2.0 * kPi;
+  if (a > -kPi && a <= kPi) return a;
+  if (a > kPi && a < 9.0) return a - kTwoPi;
+  if (a <= -kPi && a > -9.0) return -(-a - kTwoPi);  // -0.0 at -2 pi, as remainder() gives
+  return wrap_angle_remainder_rad(a);
+}
 
 constexpr double deg_to_rad(double d) { return d * 3.14159265358979323846 / 180.0; }
 constexpr double rad_to_deg(double r) { return r * 180.0 / 3.14159265358979323846; }

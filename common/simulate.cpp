@@ -13,6 +13,7 @@
 #include <boost/numeric/odeint/stepper/generation.hpp>
 #include <boost/numeric/odeint/stepper/runge_kutta_dopri5.hpp>
 #include <boost/numeric/odeint/stepper/bulirsch_stoer_dense_out.hpp>
+#include <boost/numeric/odeint/stepper/controlled_runge_kutta.hpp>
 #include <cmath>
 #include <limits>
 #include <stdexcept>
@@ -99,6 +100,84 @@ AdaptiveRun integrate_adaptive(const Physics& ph, const TetherState& x0, const R
 
 namespace {
 
+using NaturalState = std::array<double, 2>;  // (theta, rate / omega)
+
+// Dense output for Runge-Kutta-Fehlberg 7(8) in Boost.Odeint's controlled stepper, which has
+// none of its own: quintic Hermite interpolation of theta between the step ends from theta,
+// theta' = f[0] and theta'' = omega f[1] at both ends (exact there), and the rate from that
+// polynomial's derivative. The last step is shortened to end exactly at t_max.
+class Fehlberg78Dense {
+ public:
+  using Controlled = boost::numeric::odeint::controlled_runge_kutta<
+      boost::numeric::odeint::runge_kutta_fehlberg78<NaturalState>>;
+
+  Fehlberg78Dense(double rtol, double omega_rad_s, double t_max_s)
+      : ctrl_(Controlled::error_checker_type(rtol, rtol)), w_(omega_rad_s), t_max_(t_max_s) {}
+
+  void initialize(const NaturalState& x0, double t0, double dt0) {
+    x_ = x0;
+    t_ = t0;
+    dt_ = dt0;
+    have_f_ = false;
+  }
+  double current_time() const { return t_; }
+
+  template <class System>
+  std::pair<double, double> do_step(System sys) {
+    namespace odeint = boost::numeric::odeint;
+    if (!have_f_) {
+      sys(x_, f_, t_);
+      have_f_ = true;
+    }
+    x0_ = x_;
+    f0_ = f_;
+    t0_ = t_;
+    for (int fails = 0;; ++fails) {
+      if (fails > 500) throw std::runtime_error("simulate_natural: step size underflow");
+      const bool last = t_ + dt_ >= t_max_;
+      double dt = last ? t_max_ - t_ : dt_;
+      double t = t_;
+      const bool ok = ctrl_.try_step(sys, x0_, f0_, t, x_, dt) == odeint::success;
+      dt_ = dt;  // the controller's next step size (after a failure: the retry's)
+      if (ok) {
+        t_ = last ? t_max_ : t;
+        break;
+      }
+    }
+    sys(x_, f_, t_);
+    h_ = t_ - t0_;
+    return {t0_, t_};
+  }
+
+  void calc_state(double t, NaturalState& y) const {
+    const double s = (t - t0_) / h_;
+    const double s2 = s * s, s3 = s2 * s;
+    const double p0 = x0_[0], m0 = f0_[0] * h_, a0 = w_ * f0_[1] * h_ * h_;
+    const double p1 = x_[0], m1 = f_[0] * h_, a1 = w_ * f_[1] * h_ * h_;
+    // Hermite basis of degree 5 on [0, 1] (values, first and second derivatives at 0 and 1).
+    const double h3 = s3 * (10.0 + s * (-15.0 + 6.0 * s));
+    const double h0 = 1.0 - h3;
+    const double h1 = s + s3 * (-6.0 + s * (8.0 - 3.0 * s));
+    const double h2 = 0.5 * s2 * (1.0 + s * (-3.0 + s * (3.0 - s)));
+    const double h4 = s3 * (-4.0 + s * (7.0 - 3.0 * s));
+    const double h5 = 0.5 * s3 * (1.0 + s * (-2.0 + s));
+    y[0] = p0 * h0 + m0 * h1 + a0 * h2 + p1 * h3 + m1 * h4 + a1 * h5;
+    const double d3 = s2 * (30.0 + s * (-60.0 + 30.0 * s));
+    const double d1 = 1.0 + s2 * (-18.0 + s * (32.0 - 15.0 * s));
+    const double d2 = 0.5 * s * (2.0 + s * (-9.0 + s * (12.0 - 5.0 * s)));
+    const double d4 = s2 * (-12.0 + s * (28.0 - 15.0 * s));
+    const double d5 = 0.5 * s2 * (3.0 + s * (-8.0 + 5.0 * s));
+    y[1] = ((p1 - p0) * d3 + m0 * d1 + a0 * d2 + m1 * d4 + a1 * d5) / (h_ * w_);
+  }
+
+ private:
+  Controlled ctrl_;
+  double w_, t_max_;
+  NaturalState x_{}, f_{}, x0_{}, f0_{};
+  double t_ = 0, dt_ = 1, t0_ = 0, h_ = 1;
+  bool have_f_ = false;
+};
+
 // The body of simulate_natural for one dense-output stepper type.
 template <class DenseStepper>
 NaturalResult run_natural(DenseStepper stepper, const Physics& ph, double from_rad,
@@ -124,10 +203,12 @@ NaturalResult run_natural(DenseStepper stepper, const Physics& ph, double from_r
   std::vector<std::array<double, 3>> last_above(cand.size(), {0.0, 0.0, 0.0});
   std::vector<std::array<bool, 3>> above(cand.size(), {false, false, false});
 
-  using State = std::array<double, 2>;  // (theta, rate / omega)
+  using State = NaturalState;
   const double w = ph.derived().omega_rad_s;
-  auto sys = [&ph, &u, w](const State& y, State& dydt, double t) {
-    const TetherState d = ph.derivatives(t, TetherState{y[0], y[1] * w}, u);
+  // derivatives() with its conductance 1/(Res_u + Res_i) formed once (the same value).
+  const double g = u.open_circuit ? 0.0 : 1.0 / (u.res_u_ohm + ph.derived().res_i_ohm);
+  auto sys = [&ph, g, w](const State& y, State& dydt, double t) {
+    const TetherState d = ph.derivatives_conductance(t, TetherState{y[0], y[1] * w}, g);
     dydt[0] = d.theta_rad;
     dydt[1] = d.rate_rad_s / w;
   };
@@ -176,16 +257,18 @@ NaturalResult run_natural(DenseStepper stepper, const Physics& ph, double from_r
     auto visit = [&](double t) {
       stepper.calc_state(t, y);
       // crossings: previously above, now below
+      bool refined = false;
       for (std::size_t c = 0; c < cand.size(); ++c) {
         const double err = std::abs(wrap_angle_rad(y[0] - cand[c]));
         for (std::size_t k = 0; k < kThresholdsRad.size(); ++k) {
           if (above[c][k] && !(err > kThresholdsRad[k])) {
             last_above[c][k] = refine(t_prev_check, t, cand[c], kThresholdsRad[k]);
+            refined = true;
           }
         }
       }
       // refine() moved the dense output's evaluation point; recompute y at t
-      stepper.calc_state(t, y);
+      if (refined) stepper.calc_state(t, y);
       check(t, y);
       t_prev_check = t;
     };
@@ -232,6 +315,7 @@ const char* to_string(NaturalMethod m) {
   switch (m) {
     case NaturalMethod::BulirschStoer: return "bulirsch_stoer";
     case NaturalMethod::Dopri5: return "dopri5";
+    case NaturalMethod::Fehlberg78: return "rkf78";
   }
   return "?";
 }
@@ -249,6 +333,10 @@ NaturalResult simulate_natural(const Physics& ph, double from_rad, double res_u_
 
   using State = std::array<double, 2>;
   namespace odeint = boost::numeric::odeint;
+  if (method == NaturalMethod::Fehlberg78) {
+    return run_natural(Fehlberg78Dense(rtol, ph.derived().omega_rad_s, duration_s), ph, from_rad,
+                       res_u_ohm, duration_s, on_sample, sample_every_s);
+  }
   if (method == NaturalMethod::Dopri5) {
     return run_natural(odeint::make_dense_output(rtol, rtol, odeint::runge_kutta_dopri5<State>()),
                        ph, from_rad, res_u_ohm, duration_s, on_sample, sample_every_s);

@@ -73,9 +73,18 @@ AdaptiveRun integrate_adaptive(const Physics& ph, const TetherState& x0, const R
 
 // The dense-output integrator of simulate_natural: Bulirsch-Stoer (Boost.Odeint
 // bulirsch_stoer_dense_out, extrapolation of variable order; the default, for long and chaotic
-// runs) or Dormand-Prince 5(4) (runge_kutta_dopri5, the method SciPy's RK45 uses).
-enum class NaturalMethod : unsigned char { BulirschStoer, Dopri5 };
-const char* to_string(NaturalMethod m);  // "bulirsch_stoer", "dopri5"
+// runs), Dormand-Prince 5(4) (runge_kutta_dopri5, the method SciPy's RK45 uses), or
+// Runge-Kutta-Fehlberg 7(8) (runge_kutta_fehlberg78 in odeint's controlled_runge_kutta, the
+// fastest at rtol <= 1e-8). Fehlberg 7(8) has no continuous extension of its own: between step
+// ends (t0, t1 = t0 + h) theta is the quintic Hermite polynomial through theta, theta' and
+// theta'' at both ends (exact values from the right-hand side: theta' = rate, theta'' = Eq. 9's
+// acceleration) and the rate is that polynomial's derivative; its error is about
+// h^6 |theta^(6)| / 46080 (theta), one order lower for the rate: for Fig. 4 at rtol 1e-10
+// (h ~ 200 s, libration 1.6e-3 rad/s) ~1e-8 of the swing, measured against step ends of a
+// tighter run in the tests. The last step ends exactly at duration_s, so final_theta_rad is a
+// step end.
+enum class NaturalMethod : unsigned char { BulirschStoer, Dopri5, Fehlberg78 };
+const char* to_string(NaturalMethod m);  // "bulirsch_stoer", "dopri5", "rkf78"
 
 NaturalResult simulate_natural(const Physics& ph, double from_rad, double res_u_ohm,
                                double duration_s, double rtol,

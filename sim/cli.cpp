@@ -465,10 +465,11 @@ void add_natural(CLI::App& app, NaturalCmd& cmd) {
                       "relative (= absolute, on theta and rate/omega) tolerance of the "
                       "integrator, [1e-14, 1e-2] (default 1e-10)");
   sub->add_option("--integrator", cmd.integrator,
-                  "bulirsch_stoer (default: high order, for long and chaotic runs) or dopri5 "
-                  "(Dormand-Prince 5(4), SciPy's RK45)")
+                  "bulirsch_stoer (default: high order, for long and chaotic runs), dopri5 "
+                  "(Dormand-Prince 5(4), SciPy's RK45) or rkf78 (Runge-Kutta-Fehlberg 7(8), "
+                  "the fastest at tight tolerances)")
       ->type_name("NAME")
-      ->check(CLI::IsMember({"bulirsch_stoer", "dopri5"}));
+      ->check(CLI::IsMember({"bulirsch_stoer", "dopri5", "rkf78"}));
   cmd.every = &add_num(sub, cmd.nums, "--sample-every", "S",
                        "CSV row interval in seconds (default 300)");
   cmd.csv_opt = sub->add_option("--csv", cmd.csv, "write the trajectory as CSV")->type_name("FILE");
@@ -516,8 +517,9 @@ int run_natural(const NaturalCmd& cmd, std::ostream& out) {
                 num(s.e.power_W), num(ph.libration_energy(s.x))});
     };
   }
-  const NaturalMethod method =
-      cmd.integrator == "dopri5" ? NaturalMethod::Dopri5 : NaturalMethod::BulirschStoer;
+  const NaturalMethod method = cmd.integrator == "dopri5"  ? NaturalMethod::Dopri5
+                               : cmd.integrator == "rkf78" ? NaturalMethod::Fehlberg78
+                                                           : NaturalMethod::BulirschStoer;
   const NaturalResult r = simulate_natural(ph, deg_to_rad(from_deg), res_u, duration_s, rtol,
                                            on_sample, every_s, method);
   if (csv) csv->close();

@@ -12,7 +12,7 @@
 // tether.*, field.*) under the control law computed from the controller's model (model.*), and
 // report "model_mismatch": {truth_key: {"model": v, "truth": v}} for every differing pair ({}
 // when none) plus one text line naming them; equilibria, resistance, natural and phase analyse the
-// truth. natural takes --rtol and --integrator (bulirsch_stoer, the default, or dopri5).
+// truth. natural takes --rtol and --integrator (bulirsch_stoer, the default, dopri5 or rkf78).
 // The JSON keys are a contract for scripts; see run_cli's help text for all options. --json
 // prints one object on one line (common/json.hpp); integer counts (steps, csv_rows,
 // trajectories) are JSON integers, non-finite numbers null.

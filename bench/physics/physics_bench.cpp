@@ -76,6 +76,7 @@ void natural_400_days(benchmark::State& state, NaturalMethod method) {
   state.counters["last_above_5deg_days"] = r.last_above_5deg_s / 86400.0;
   state.counters["last_above_1deg_days"] = r.last_above_1deg_s / 86400.0;
   state.counters["max_theta_deg"] = rad_to_deg(r.max_theta_rad);
+  state.counters["final_theta_deg"] = rad_to_deg(r.final_theta_rad);
 }
 void BM_Natural400Days(benchmark::State& state) { natural_400_days(state, NaturalMethod::Dopri5); }
 BENCHMARK(BM_Natural400Days)->Arg(10)->Unit(benchmark::kMillisecond);
@@ -83,6 +84,10 @@ void BM_Natural400DaysBulirschStoer(benchmark::State& state) {
   natural_400_days(state, NaturalMethod::BulirschStoer);
 }
 BENCHMARK(BM_Natural400DaysBulirschStoer)->Arg(10)->Unit(benchmark::kMillisecond);
+void BM_Natural400DaysFehlberg78(benchmark::State& state) {
+  natural_400_days(state, NaturalMethod::Fehlberg78);
+}
+BENCHMARK(BM_Natural400DaysFehlberg78)->Arg(10)->Unit(benchmark::kMillisecond);
 
 // Fig. 6: 25 h at the rig's 1 s step, Eq. 13 sampled and held every step.
 void BM_Maneuver25Hours(benchmark::State& state) {

@@ -3,9 +3,10 @@
 
 Same problem as tether::simulate_natural: Eq. 10 (circular orbit), tether at rest at the
 Res_u = 101.2 Ohm equilibrium near -82.6 deg, Res_u stepped to 545.8 Ohm, scaled state
-(theta, rate/omega), rtol = atol, Dormand-Prince 5(4) (solve_ivp "RK45", the same method as
-Boost.Odeint's runge_kutta_dopri5), error checked on a 60 s grid (dense output). Prints one JSON
-line: wall time, steps, results. Run with Debian's /usr/bin/python3 (python3-scipy).
+(theta, rate/omega), rtol = atol, --method: "RK45" (Dormand-Prince 5(4), the same method as
+Boost.Odeint's runge_kutta_dopri5) or "DOP853" (Dormand-Prince 8(5,3), the speed goal's
+baseline), error checked on a 60 s grid (dense output). Prints one JSON line: wall time, steps,
+results, the final angle at the last grid point (= the end of the run). Run with Debian's /usr/bin/python3 (python3-scipy).
 """
 import argparse
 import json
@@ -75,7 +76,8 @@ def main():
         "solver": "scipy.solve_ivp " + a.method, "scipy_ok": bool(sol.success), "days": a.days,
         "rtol": a.rtol, "wall_s": wall, "cpu_s": cpu, "nfev": int(sol.nfev), "steps_est": int(sol.nfev // (12 if a.method == "DOP853" else 6)),
         "start_deg": math.degrees(th0), "target_deg": math.degrees(target),
-        "max_theta_deg": float(np.degrees(sol.y[0].max())), **res}))
+        "max_theta_deg": float(np.degrees(sol.y[0].max())),
+        "final_theta_deg": float(np.degrees(sol.y[0][-1])), "final_t_s": float(sol.t[-1]), **res}))
 
 
 if __name__ == "__main__":

@@ -2,8 +2,10 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstring>
 #include <limits>
 #include <numbers>
+#include <vector>
 
 #include "common/physics.hpp"
 
@@ -24,6 +26,31 @@ TEST(WrapAngle, MapsIntoHalfOpenIntervalMinusPiToPi) {
     EXPECT_LE(w, kPi);
     EXPECT_NEAR(std::remainder(w - a, 2.0 * kPi), 0.0, 1e-12);
   }
+}
+
+// The inline near-range path returns exactly what remainder() gives, at the boundaries, next
+// to them and over a dense sweep of both branches and beyond.
+TEST(WrapAngle, NearRangeIsBitIdenticalToRemainder) {
+  std::vector<double> a = {0.0, -0.0, kPi, -kPi, 2.0 * kPi, -2.0 * kPi, 3.0 * kPi, -3.0 * kPi,
+                           9.0, -9.0, 1e-300, -1e-300, 1e6, -1e6,
+                           std::numeric_limits<double>::infinity(),
+                           -std::numeric_limits<double>::infinity()};
+  for (const double b : {kPi, -kPi, 2.0 * kPi, -2.0 * kPi, 3.0 * kPi, -3.0 * kPi, 9.0, -9.0}) {
+    double up = b, down = b;
+    for (int i = 0; i < 4; ++i) {
+      up = std::nextafter(up, 100.0);
+      down = std::nextafter(down, -100.0);
+      a.push_back(up);
+      a.push_back(down);
+    }
+  }
+  for (double x = -12.0; x < 12.0; x += 1.0 / 4099.0) a.push_back(x);
+  for (const double x : a) {
+    const double fast = wrap_angle_rad(x);
+    const double ref = wrap_angle_remainder_rad(x);
+    ASSERT_EQ(std::memcmp(&fast, &ref, sizeof fast), 0) << "a = " << x;
+  }
+  EXPECT_TRUE(std::isnan(wrap_angle_rad(std::numeric_limits<double>::quiet_NaN())));
 }
 
 TEST(Electrical, EmfMatchesEq2OnCircularOrbit) {

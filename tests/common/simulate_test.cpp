@@ -2,6 +2,7 @@
 // the reference values (the paper and an independent re-implementation).
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <stdexcept>
 #include <vector>
@@ -82,6 +83,59 @@ TEST(NaturalDamping, ChaoticEllipticRunConvergesWhenTheToleranceIsHalved) {
   const NaturalResult d =
       simulate_natural(ph, from, 545.8, 5 * kDay, 1e-10, {}, kDay, NaturalMethod::Dopri5);
   EXPECT_GT(std::abs(rad_to_deg(a.final_theta_rad - d.final_theta_rad)), 0.1);
+}
+
+// Runge-Kutta-Fehlberg 7(8): the Fig. 4 run converges when the tolerance is halved (measured:
+// 1.5e-4 deg, Bulirsch-Stoer 5e-6), agrees with Bulirsch-Stoer (2.8e-4 deg at the end of the
+// 400 days; Dormand-Prince 5(4) at the same tolerance: 1e-3 deg), and takes far fewer steps
+// than Dormand-Prince 5(4) (153,035 against 905,439).
+TEST(NaturalDamping, Fehlberg78Fig4ConvergesAndAgreesWithBulirschStoer) {
+  const Physics ph(Params{});
+  const double from = equilibria(ph, 101.2)[2].theta_rad;
+  const auto f = NaturalMethod::Fehlberg78;
+  const NaturalResult a = simulate_natural(ph, from, 545.8, 400 * kDay, 1e-10, {}, kDay, f);
+  const NaturalResult b = simulate_natural(ph, from, 545.8, 400 * kDay, 5e-11, {}, kDay, f);
+  EXPECT_LT(std::abs(rad_to_deg(a.final_theta_rad - b.final_theta_rad)), 1e-3);  // 1.5e-4
+  EXPECT_LT(std::abs(a.last_above_5deg_s - b.last_above_5deg_s) / kDay, 1e-4);
+  const NaturalResult bs = simulate_natural(ph, from, 545.8, 400 * kDay, 1e-11, {}, kDay);
+  EXPECT_LT(std::abs(rad_to_deg(a.final_theta_rad - bs.final_theta_rad)), 1e-3);  // 2.8e-4
+  EXPECT_LT(std::abs(a.last_above_5deg_s - bs.last_above_5deg_s) / kDay, 1e-4);
+  EXPECT_NEAR(rad_to_deg(a.target_theta_rad), -14.070, 0.02);
+  EXPECT_GT(a.last_above_1deg_s, 399 * kDay);
+  EXPECT_NEAR(a.last_above_5deg_s / kDay, 235.0, 3.0);
+  EXPECT_NEAR(rad_to_deg(a.max_theta_rad), 30.0, 1.0);
+  EXPECT_GT(a.steps, 10000);
+  EXPECT_LT(a.steps * 4, 905439) << "far fewer steps than Dormand-Prince 5(4)";
+}
+
+// The Fehlberg 7(8) dense output (quintic Hermite between step ends) against a step end at the
+// same instant: a run that stops at a sample time takes the same steps up to the one that
+// contains it and then one shortened step ending there, so its final state is what the
+// interpolation approximates (measured at rtol 1e-10: 5.8e-8 rad for theta, 1e-6 of omega for
+// the rate, over 2 days of swings of 1.2 rad).
+TEST(NaturalDamping, Fehlberg78DenseOutputMatchesAStepEndingAtTheSameInstant) {
+  const Physics ph(Params{});
+  const double from = equilibria(ph, 101.2)[2].theta_rad;
+  const double w = ph.derived().omega_rad_s;
+  const double every = 997.0;  // not a multiple of any step
+  const auto f = NaturalMethod::Fehlberg78;
+  std::vector<Sample> rows;
+  simulate_natural(ph, from, 545.8, 2 * kDay, 1e-10, [&](const Sample& s) { rows.push_back(s); },
+                   every, f);
+  ASSERT_GT(rows.size(), 170u);
+  double max_theta = 0, max_rate = 0;
+  for (std::size_t k = 1; k < rows.size(); ++k) {
+    Sample last{};
+    const NaturalResult r = simulate_natural(
+        ph, from, 545.8, rows[k].t_s, 1e-10, [&](const Sample& s) { last = s; }, every, f);
+    ASSERT_EQ(last.t_s, rows[k].t_s);
+    EXPECT_EQ(last.x.theta_rad, r.final_theta_rad);
+    max_theta = std::max(max_theta, std::abs(rows[k].x.theta_rad - r.final_theta_rad));
+    max_rate = std::max(max_rate, std::abs(rows[k].x.rate_rad_s - last.x.rate_rad_s) / w);
+  }
+  EXPECT_LT(max_theta, 2e-7);
+  EXPECT_LT(max_rate, 4e-6);
+  EXPECT_GT(max_theta, 0.0);  // interpolated, not step ends
 }
 
 TEST(NaturalDamping, RejectsBadArguments) {

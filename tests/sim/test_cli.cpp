@@ -486,6 +486,14 @@ TEST(CliNatural, SaysWhichIntegratorItUsed) {
   EXPECT_EQ(run_sim({"natural", "--integrator", "euler"}).rc, 2);
 }
 
+TEST(CliNatural, Fehlberg78IsSelectableAndAgrees) {
+  const Value j = run_json({"natural", "--days", "2", "--json"});
+  const Value f = run_json({"natural", "--days", "2", "--integrator", "rkf78", "--json"});
+  EXPECT_EQ(f.at("integrator").get<std::string>(), "rkf78");
+  EXPECT_NEAR(f.at("final_theta_deg").get<double>(), j.at("final_theta_deg").get<double>(), 1e-3);
+  EXPECT_GT(f.at("steps").get<long>(), 0);
+}
+
 TEST(CliNatural, Fig4StillMoreThanOneDegreeOffAfter400Days) {
   const Value j = run_json({"natural", "--json"});  // defaults: 101.2-Ohm start, 545.8, 400 d
   EXPECT_NEAR(j.at("from_deg").get<double>(), -82.592, 0.01);
