@@ -12,6 +12,7 @@ namespace tether {
 
 namespace {
 constexpr double kTwoPi = 2.0 * std::numbers::pi;
+using physics_detail::emf_bracket;
 }
 
 double wrap_angle_remainder_rad(double a) {
@@ -110,16 +111,6 @@ OrbitState Physics::orbit(double t_s) const {
                     tilt_ ? dip_.normal_T(t_s, th1, r) : field_k_ / (r * r * r)};
 }
 
-namespace {
-// Bracket of Eq. 2/3: -rdot sin + r (theta1dot - w_p) cos + L/2 (theta1dot - w_p + theta2dot),
-// w_p = omega_E with the corotating plasma, else 0 (the paper's bracket, bit for bit).
-inline double emf_bracket(const OrbitState& o, double s, double c, double L, double rate,
-                          double w_p) {
-  const double w_rel = o.theta1_dot_rad_s - w_p;
-  return -o.r_dot_m_s * s + o.r_m * w_rel * c + 0.5 * L * (w_rel + rate);
-}
-}  // namespace
-
 OmlProfile Physics::oml(const OrbitState& o, double emf_V, double res_u_ohm) const {
   const double n_e = electron_density_m3(o.theta1_rad, sun_rad_, p_.field.ne_day_m3,
                                          p_.field.ne_night_m3, p_.field.terminator_width);
@@ -167,36 +158,14 @@ double Physics::generalized_force_N_m(double t_s, const TetherState& x,
   return -force_N(t_s, x, u) * p_.tether.length_m / 2.0;
 }
 
-[[gnu::always_inline]] inline TetherState Physics::eq9(const OrbitState& o, double inv_r,
-                                                     double s, double c, double rate,
-                                                     double inv_res) const {
-  const double L = p_.tether.length_m;
-  const double lr = L * inv_r;
-  // Eq. 9 divided by the inertia m_c L^2/3: k_arm = m_c (L/2) / I, k_grav = GM m_c / I.
-  double acc = k_arm_ * (s * (o.r_ddot_m_s2 - o.r_m * o.theta1_dot_rad_s * o.theta1_dot_rad_s) -
-                         c * (o.r_m * o.theta1_ddot_rad_s2 + 2.0 * o.r_dot_m_s * o.theta1_dot_rad_s)) -
-               o.theta1_ddot_rad_s2 + k_grav_ * s * inv_r * (g1_ * lr - g2_ * lr * lr * c);
-  if (oml_) {  // effect 5: F_theta2 = -B int s I(s) ds (common/oml.hpp)
-    if (inv_res > 0.0) {
-      const double emf = o.field_T * L * emf_bracket(o, s, c, L, rate, plasma_rad_s_);
-      acc -= o.field_T * oml(o, emf, 1.0 / inv_res - d_.res_i_ohm).moment_A_m2 / inertia_;
-    }
-    return TetherState{rate, acc};
-  }
-  // F_theta2 / I = -(B^2 L^3 / (2 Res I)) [bracket]  (Eqs. 3, 5)
-  acc -= o.field_T * o.field_T * k_force_ * inv_res * emf_bracket(o, s, c, L, rate, plasma_rad_s_);
-  return TetherState{rate, acc};
-}
-
-TetherState Physics::derivatives_conductance(double t_s, const TetherState& x,
-                                             double conductance_S) const {
+Physics::DerivativesEmf Physics::derivatives_and_emf(const OrbitState& o, const TetherState& x,
+                                                     double conductance_S) const {
   const double s = std::sin(x.theta_rad);
   const double c = std::cos(x.theta_rad);
-  if (fast_circle_) {  // orbit(t) without theta1, which Eq. 9 does not use
-    return eq9(circ_, circ_inv_r_, s, c, x.rate_rad_s, conductance_S);
-  }
-  const OrbitState o = orbit(t_s);
-  return eq9(o, 1.0 / o.r_m, s, c, x.rate_rad_s, conductance_S);
+  const double L = p_.tether.length_m;
+  const double emf = o.field_T * L * emf_bracket(o, s, c, L, x.rate_rad_s, plasma_rad_s_);
+  if (fast_circle_) return {eq9(circ_, circ_inv_r_, s, c, x.rate_rad_s, conductance_S), emf};
+  return {eq9(o, 1.0 / o.r_m, s, c, x.rate_rad_s, conductance_S), emf};
 }
 
 TetherState Physics::derivatives(double t_s, const TetherState& x, const ResistorInput& u) const {

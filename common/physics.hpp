@@ -88,6 +88,7 @@
 //    angle to (-pi, pi].
 #pragma once
 
+#include <cmath>
 #include <string>
 #include <vector>
 
@@ -146,6 +147,15 @@ class Physics {
   // Same as derivatives() with the resistor given as the total conductance 1/(Res_u + Res_i) in
   // siemens (0 = open circuit): the form the fixed-step integrator uses (one division per step).
   TetherState derivatives_conductance(double t_s, const TetherState& x, double conductance_S) const;
+  // Eq. 9 and the emf of Eq. 2 at an orbit state the caller evaluated once (o = orbit(t_s)),
+  // with one sin/cos of theta2 for both: bit for bit derivatives_conductance(t_s, x, g) and
+  // electrical(t_s, x, open circuit).emf_V.
+  struct DerivativesEmf {
+    TetherState d;
+    double emf_V;
+  };
+  DerivativesEmf derivatives_and_emf(const OrbitState& o, const TetherState& x,
+                                     double conductance_S) const;
   // Eq. 10 written out independently (circular orbit of radius orbit.radius_m, omega from
   // derived()); valid for any params but only the circular case is physical.
   TetherState derivatives_circular(const TetherState& x, const ResistorInput& u) const;
@@ -195,6 +205,51 @@ class Physics {
   friend TetherState rk4_step(const Physics&, double, const TetherState&, const ResistorInput&,
                               double);
 };
+
+namespace physics_detail {
+// Bracket of Eq. 2/3: -rdot sin + r (theta1dot - w_p) cos + L/2 (theta1dot - w_p + theta2dot),
+// w_p = omega_E with the corotating plasma, else 0 (the paper's bracket, bit for bit).
+inline double emf_bracket(const OrbitState& o, double s, double c, double L, double rate,
+                          double w_p) {
+  const double w_rel = o.theta1_dot_rad_s - w_p;
+  return -o.r_dot_m_s * s + o.r_m * w_rel * c + 0.5 * L * (w_rel + rate);
+}
+}  // namespace physics_detail
+
+// Inline so that integrators in other files (simulate_natural's adaptive runs) avoid a call per
+// stage; the same expressions as before, so the same results.
+[[gnu::always_inline]] inline TetherState Physics::eq9(const OrbitState& o, double inv_r,
+                                                     double s, double c, double rate,
+                                                     double inv_res) const {
+  using physics_detail::emf_bracket;
+  const double L = p_.tether.length_m;
+  const double lr = L * inv_r;
+  // Eq. 9 divided by the inertia m_c L^2/3: k_arm = m_c (L/2) / I, k_grav = GM m_c / I.
+  double acc = k_arm_ * (s * (o.r_ddot_m_s2 - o.r_m * o.theta1_dot_rad_s * o.theta1_dot_rad_s) -
+                         c * (o.r_m * o.theta1_ddot_rad_s2 + 2.0 * o.r_dot_m_s * o.theta1_dot_rad_s)) -
+               o.theta1_ddot_rad_s2 + k_grav_ * s * inv_r * (g1_ * lr - g2_ * lr * lr * c);
+  if (oml_) {  // effect 5: F_theta2 = -B int s I(s) ds (common/oml.hpp)
+    if (inv_res > 0.0) {
+      const double emf = o.field_T * L * emf_bracket(o, s, c, L, rate, plasma_rad_s_);
+      acc -= o.field_T * oml(o, emf, 1.0 / inv_res - d_.res_i_ohm).moment_A_m2 / inertia_;
+    }
+    return TetherState{rate, acc};
+  }
+  // F_theta2 / I = -(B^2 L^3 / (2 Res I)) [bracket]  (Eqs. 3, 5)
+  acc -= o.field_T * o.field_T * k_force_ * inv_res * emf_bracket(o, s, c, L, rate, plasma_rad_s_);
+  return TetherState{rate, acc};
+}
+
+inline TetherState Physics::derivatives_conductance(double t_s, const TetherState& x,
+                                                    double conductance_S) const {
+  const double s = std::sin(x.theta_rad);
+  const double c = std::cos(x.theta_rad);
+  if (fast_circle_) {  // orbit(t) without theta1, which Eq. 9 does not use
+    return eq9(circ_, circ_inv_r_, s, c, x.rate_rad_s, conductance_S);
+  }
+  const OrbitState o = orbit(t_s);
+  return eq9(o, 1.0 / o.r_m, s, c, x.rate_rad_s, conductance_S);
+}
 
 // The controller's Physics: built from the model (model_params(p), common/params.hpp), the
 // physics its control law and target checks use.

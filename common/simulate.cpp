@@ -145,36 +145,36 @@ class Fehlberg78Dense {
       }
     }
     sys(x_, f_, t_);
-    h_ = t_ - t0_;
+    // theta(t0 + s h) = sum c_k s^k: the quintic Hermite polynomial through theta, h theta' and
+    // h^2 theta'' at s = 0 and s = 1, in monomial form.
+    const double h = t_ - t0_;
+    const double dp = x_[0] - x0_[0];
+    const double m0 = f0_[0] * h, m1 = f_[0] * h;
+    const double a0 = w_ * f0_[1] * h * h, a1 = w_ * f_[1] * h * h;
+    c_[0] = x0_[0];
+    c_[1] = m0;
+    c_[2] = 0.5 * a0;
+    c_[3] = 10.0 * dp - 6.0 * m0 - 4.0 * m1 - 1.5 * a0 + 0.5 * a1;
+    c_[4] = -15.0 * dp + 8.0 * m0 + 7.0 * m1 + 1.5 * a0 - a1;
+    c_[5] = 6.0 * dp - 3.0 * m0 - 3.0 * m1 - 0.5 * a0 + 0.5 * a1;
+    inv_h_ = 1.0 / h;
+    rate_scale_ = 1.0 / (h * w_);  // y[1] = (dtheta/ds) / (h omega)
     return {t0_, t_};
   }
 
   void calc_state(double t, NaturalState& y) const {
-    const double s = (t - t0_) / h_;
-    const double s2 = s * s, s3 = s2 * s;
-    const double p0 = x0_[0], m0 = f0_[0] * h_, a0 = w_ * f0_[1] * h_ * h_;
-    const double p1 = x_[0], m1 = f_[0] * h_, a1 = w_ * f_[1] * h_ * h_;
-    // Hermite basis of degree 5 on [0, 1] (values, first and second derivatives at 0 and 1).
-    const double h3 = s3 * (10.0 + s * (-15.0 + 6.0 * s));
-    const double h0 = 1.0 - h3;
-    const double h1 = s + s3 * (-6.0 + s * (8.0 - 3.0 * s));
-    const double h2 = 0.5 * s2 * (1.0 + s * (-3.0 + s * (3.0 - s)));
-    const double h4 = s3 * (-4.0 + s * (7.0 - 3.0 * s));
-    const double h5 = 0.5 * s3 * (1.0 + s * (-2.0 + s));
-    y[0] = p0 * h0 + m0 * h1 + a0 * h2 + p1 * h3 + m1 * h4 + a1 * h5;
-    const double d3 = s2 * (30.0 + s * (-60.0 + 30.0 * s));
-    const double d1 = 1.0 + s2 * (-18.0 + s * (32.0 - 15.0 * s));
-    const double d2 = 0.5 * s * (2.0 + s * (-9.0 + s * (12.0 - 5.0 * s)));
-    const double d4 = s2 * (-12.0 + s * (28.0 - 15.0 * s));
-    const double d5 = 0.5 * s2 * (3.0 + s * (-8.0 + 5.0 * s));
-    y[1] = ((p1 - p0) * d3 + m0 * d1 + a0 * d2 + m1 * d4 + a1 * d5) / (h_ * w_);
+    const double s = (t - t0_) * inv_h_;
+    y[0] = c_[0] + s * (c_[1] + s * (c_[2] + s * (c_[3] + s * (c_[4] + s * c_[5]))));
+    y[1] = (c_[1] + s * (2.0 * c_[2] + s * (3.0 * c_[3] + s * (4.0 * c_[4] + s * 5.0 * c_[5])))) *
+           rate_scale_;
   }
 
  private:
   Controlled ctrl_;
   double w_, t_max_;
   NaturalState x_{}, f_{}, x0_{}, f0_{};
-  double t_ = 0, dt_ = 1, t0_ = 0, h_ = 1;
+  double t_ = 0, dt_ = 1, t0_ = 0, inv_h_ = 1, rate_scale_ = 1;
+  std::array<double, 6> c_{};
   bool have_f_ = false;
 };
 
@@ -416,14 +416,11 @@ ManeuverResult simulate_maneuver(const Physics& ph, const Physics& model, double
       next_sample += sample_every_s;
     }
     if (thermal.any_on()) {
-      TruthState s{x, th};
-      const BankInput b = bank_input(ph, thermal, t, s, u.command);
-      if (b.derated) res.derated_s += h;
-      res.max_bank_power_W = std::max(res.max_bank_power_W, b.power_W);
-      s = truth_rk4_step(ph, thermal, t, s, b.applied, h);
-      if (thermal.bank_on()) s.th.bank_K = thermal.bank_after(s.th.bank_K, b.power_W, h);
-      x = s.x;
-      th = s.th;
+      const TruthStep st = truth_step(ph, thermal, t, TruthState{x, th}, u.command, h);
+      if (st.bank.derated) res.derated_s += h;
+      res.max_bank_power_W = std::max(res.max_bank_power_W, st.bank.power_W);
+      x = st.s.x;
+      th = st.s.th;
       track_thermal(th);
     } else {
       x = rk4_step(ph, t, x, u.command, h);

@@ -15,8 +15,8 @@
 //   its ControlOutput holds the constant command (terms 0, saturation None).
 //
 // simulate_maneuver (Figs. 5-7): fixed-step RK4 at dt_s of the truth plant (with its thermal
-//   states when effect 4 or 6 is on, exactly as Plant::step does: truth_rk4_step, bank_input,
-//   Thermal::bank_after; rk4_step bit for bit while both are off), the control law Eq. 13
+//   states when effect 4 or 6 is on, exactly as Plant::step does: truth_step (common/thermal.hpp);
+//   rk4_step bit for bit while both are off), the control law Eq. 13
 //   (computed with the controller's model Physics) sampled from the true state at the start of
 //   every step and held (zero-order hold) over it -- exactly what the
 //   rig does in lockstep. settle_time_s = the last step time at which |wrap(theta - to)| > 0.1 deg

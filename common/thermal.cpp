@@ -134,12 +134,13 @@ TruthState truth_derivatives(const Physics& ph, const Thermal& th, double t_s, c
   if (!th.tether_on()) return TruthState{ph.derivatives(t_s, s.x, u), ThermalState{0.0, 0.0}};
   const double res_i = th.res_i_ohm(s.th.tether_K);
   const double g = u.open_circuit ? 0.0 : 1.0 / (u.res_u_ohm + res_i);
-  const TetherState d = ph.derivatives_conductance(t_s, s.x, g);
-  const double emf = ph.electrical(t_s, s.x, ResistorInput{true, 0.0}).emf_V;
-  const double current = emf * g;
-  const SunView v = th.sun_view(ph.orbit(t_s));
+  // One orbit evaluation and one sin/cos for Eq. 9, the emf and the sun view.
+  const OrbitState o = ph.orbit(t_s);
+  const Physics::DerivativesEmf de = ph.derivatives_and_emf(o, s.x, g);
+  const double current = de.emf_V * g;
+  const SunView v = th.sun_view(o);
   const double dT = th.tether_dT_dt(v, s.th.tether_K, current * current * res_i);
-  return TruthState{d, ThermalState{dT, 0.0}};
+  return TruthState{de.d, ThermalState{dT, 0.0}};
 }
 
 TruthState truth_rk4_step(const Physics& ph, const Thermal& th, double t_s, const TruthState& s,
@@ -158,6 +159,18 @@ TruthState truth_rk4_step(const Physics& ph, const Thermal& th, double t_s, cons
   };
   stepper.do_step(rhs, y, t_s, dt_s);
   return TruthState{TetherState{y[0], y[1]}, ThermalState{y[2], bank_K}};
+}
+
+}  // namespace tether
+
+namespace tether {
+
+TruthStep truth_step(const Physics& ph, const Thermal& th, double t_s, const TruthState& s,
+                     const ResistorInput& u, double dt_s) {
+  TruthStep r{s, bank_input(ph, th, t_s, s, u)};
+  r.s = truth_rk4_step(ph, th, t_s, s, r.bank.applied, dt_s);
+  if (th.bank_on()) r.s.th.bank_K = th.bank_after(r.s.th.bank_K, r.bank.power_W, dt_s);
+  return r;
 }
 
 }  // namespace tether

@@ -164,4 +164,16 @@ TruthState truth_derivatives(const Physics& ph, const Thermal& th, double t_s,
 TruthState truth_rk4_step(const Physics& ph, const Thermal& th, double t_s, const TruthState& s,
                           const ResistorInput& u, double dt_s);
 
+// One substep of the truth with its thermal states, the one sequence Plant::step and
+// simulate_maneuver both run: the bank's protection applied to the held input at the start
+// (bank_input), truth_rk4_step of (theta2, theta2dot, T_tether) with the applied input, then the
+// bank's exact update at the bank's power (Thermal::bank_after; effect 6 only). `bank` is the
+// bank_input of the substep. With both effects off it is rk4_step() on x bit for bit.
+struct TruthStep {
+  TruthState s;
+  BankInput bank;
+};
+TruthStep truth_step(const Physics& ph, const Thermal& th, double t_s, const TruthState& s,
+                     const ResistorInput& u, double dt_s);
+
 }  // namespace tether

@@ -194,15 +194,12 @@ void Plant::step(double dt_s) {
     const double sub = remaining > h * (1.0 + 1e-9) ? h : remaining;
     const ResistorInput u = actuator_.advance(st_.t_s, sub);
     if (thermal_.any_on()) {
-      TruthState s{st_.x, st_.th};
-      const BankInput b = bank_input(physics_, thermal_, st_.t_s, s, u);
-      st_.bank_derated = b.derated;
-      st_.bank_applied = b.applied;
-      if (b.derated) ++st_.derated_substeps;
-      s = truth_rk4_step(physics_, thermal_, st_.t_s, s, b.applied, sub);
-      if (thermal_.bank_on()) s.th.bank_K = thermal_.bank_after(s.th.bank_K, b.power_W, sub);
-      st_.x = s.x;
-      st_.th = s.th;
+      const TruthStep s = truth_step(physics_, thermal_, st_.t_s, TruthState{st_.x, st_.th}, u, sub);
+      st_.bank_derated = s.bank.derated;
+      st_.bank_applied = s.bank.applied;
+      if (s.bank.derated) ++st_.derated_substeps;
+      st_.x = s.s.x;
+      st_.th = s.s.th;
     } else {
       st_.x = rk4_step(physics_, st_.t_s, st_.x, u, sub);
     }

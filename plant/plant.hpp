@@ -10,7 +10,7 @@
 //  - Effects 4 and 6 (tether.thermal, actuator.bank_thermal; common/thermal.hpp): with either
 //    on, each substep holds the bank's protected input (bank_input, at the substep's start),
 //    integrates (theta2, theta2dot, T_tether) by truth_rk4_step and advances the bank
-//    temperature exactly at the held power. With both off the substep is rk4_step on x, as
+//    temperature exactly at the held power (truth_step). With both off the substep is rk4_step on x, as
 //    before, bit for bit.
 //  - Plant::step(dt_s) advances simulation time by dt_s in fixed RK4 substeps of plant.step_s
 //    (the last substep shortened when dt_s is not a multiple). The resistor input is held

@@ -14,7 +14,7 @@ import math
 import time
 
 import numpy as np
-from scipy.integrate import solve_ivp
+from scipy.integrate import DOP853, RK45, solve_ivp
 from scipy.optimize import brentq
 
 GM = 3.986004418e14
@@ -45,6 +45,23 @@ def eq10(res_u):
     return f
 
 
+class Counting:
+    """Counts accepted steps: solve_ivp calls _step_impl once per accepted step."""
+    steps = 0
+
+
+class CountingRK45(RK45):
+    def _step_impl(self):
+        Counting.steps += 1
+        return super()._step_impl()
+
+
+class CountingDOP853(DOP853):
+    def _step_impl(self):
+        Counting.steps += 1
+        return super()._step_impl()
+
+
 def g(th, res_u):
     c = CRIT / (res_u + RES_I)
     return math.sin(th) * math.cos(th) + c * (math.cos(th) + L / (2 * R))
@@ -60,10 +77,12 @@ def main():
     th0 = brentq(g, math.radians(-85), math.radians(-80), args=(101.2,), xtol=1e-15)
     target = brentq(g, math.radians(-20), math.radians(-10), args=(545.8,), xtol=1e-15)
     t_end = a.days * 86400.0
-    grid = np.arange(0.0, t_end + 1e-9, 60.0)
+    # the 60 s check grid, end point included
+    grid = np.linspace(0.0, t_end, int(round(t_end / 60.0)) + 1)
+    method = {"RK45": CountingRK45, "DOP853": CountingDOP853}.get(a.method, a.method)
     t0 = time.perf_counter()
     c0 = time.process_time()
-    sol = solve_ivp(eq10(545.8), (0.0, t_end), [th0, 0.0], method=a.method, rtol=a.rtol,
+    sol = solve_ivp(eq10(545.8), (0.0, t_end), [th0, 0.0], method=method, rtol=a.rtol,
                     atol=a.rtol, t_eval=grid)
     err = np.abs(np.remainder(sol.y[0] - target + math.pi, 2 * math.pi) - math.pi)
     res = {}
@@ -74,7 +93,8 @@ def main():
     cpu = time.process_time() - c0
     print(json.dumps({
         "solver": "scipy.solve_ivp " + a.method, "scipy_ok": bool(sol.success), "days": a.days,
-        "rtol": a.rtol, "wall_s": wall, "cpu_s": cpu, "nfev": int(sol.nfev), "steps_est": int(sol.nfev // (12 if a.method == "DOP853" else 6)),
+        "rtol": a.rtol, "wall_s": wall, "cpu_s": cpu, "nfev": int(sol.nfev), "steps": Counting.steps,
+        "steps_est": int(sol.nfev // (12 if a.method == "DOP853" else 6)),
         "start_deg": math.degrees(th0), "target_deg": math.degrees(target),
         "max_theta_deg": float(np.degrees(sol.y[0].max())),
         "final_theta_deg": float(np.degrees(sol.y[0][-1])), "final_t_s": float(sol.t[-1]), **res}))

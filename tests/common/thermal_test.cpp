@@ -216,6 +216,76 @@ TEST(Thermal, CoupledDerivativeIsEq9AtTheHotResistancePlusTheHeatBalance) {
   EXPECT_EQ(d.th.bank_K, 0.0);
 }
 
+// truth_derivatives evaluates the orbit and sin/cos once per call; the result is bit for bit
+// the three separate evaluations (Eq. 9, the open-circuit emf, the sun view at orbit(t)), on
+// the circle, the ellipse, the offset dipole and with the OML current.
+TEST(Thermal, CoupledDerivativeIsBitForBitTheSeparateEvaluations) {
+  for (int variant = 0; variant < 4; ++variant) {
+    Params p = thermal_on();
+    if (variant == 1) p.orbit.eccentricity = 0.01;
+    if (variant == 2) {
+      p.field.tilted_dipole = 1;
+      p.field.dipole_offset_x_m = 3e5;
+      p.field.dipole_offset_y_m = -4e5;
+    }
+    if (variant == 3) p.field.oml = 1;
+    const Physics ph(p);
+    const Thermal th(p);
+    for (const double t : {0.0, 1234.5, 40000.0}) {
+      const TruthState s{TetherState{-0.3, 1e-4}, ThermalState{350.0, 300.0}};
+      const ResistorInput u{false, 545.8};
+      const TruthState d = truth_derivatives(ph, th, t, s, u);
+      const double res_i = th.res_i_ohm(350.0);
+      const double g = 1.0 / (545.8 + res_i);
+      const TetherState want = ph.derivatives_conductance(t, s.x, g);
+      const double emf = ph.electrical(t, s.x, ResistorInput{true, 0.0}).emf_V;
+      const double i = emf * g;
+      const double dT = th.tether_dT_dt(th.sun_view(ph.orbit(t)), 350.0, i * i * res_i);
+      EXPECT_EQ(d.x.theta_rad, want.theta_rad) << variant << " " << t;
+      EXPECT_EQ(d.x.rate_rad_s, want.rate_rad_s) << variant << " " << t;
+      EXPECT_EQ(d.th.tether_K, dT) << variant << " " << t;
+    }
+  }
+}
+
+// truth_step is the plant's substep sequence: bank_input, truth_rk4_step, bank_after.
+TEST(Thermal, TruthStepIsTheBankInputRk4AndBankUpdateSequence) {
+  Params p = thermal_on();
+  p.actuator.bank_thermal = 1;
+  p.actuator.bank_initial_K = 400.0;  // derated: the bank raises the resistance
+  const Physics ph(p);
+  const Thermal th(p);
+  TruthState s{TetherState{deg_to_rad(-14.08), 0.0}, th.initial()};
+  bool derated = false;
+  for (int i = 0; i < 200; ++i) {
+    const double t = 10.0 * i;
+    const ResistorInput u{false, i % 3 == 0 ? 100.0 : 545.8};
+    const TruthStep got = truth_step(ph, th, t, s, u, 10.0);
+    const BankInput b = bank_input(ph, th, t, s, u);
+    TruthState want = truth_rk4_step(ph, th, t, s, b.applied, 10.0);
+    want.th.bank_K = th.bank_after(want.th.bank_K, b.power_W, 10.0);
+    ASSERT_EQ(got.s.x.theta_rad, want.x.theta_rad);
+    ASSERT_EQ(got.s.x.rate_rad_s, want.x.rate_rad_s);
+    ASSERT_EQ(got.s.th.tether_K, want.th.tether_K);
+    ASSERT_EQ(got.s.th.bank_K, want.th.bank_K);
+    ASSERT_EQ(got.bank.derated, b.derated);
+    ASSERT_EQ(got.bank.power_W, b.power_W);
+    derated = derated || b.derated;
+    s = got.s;
+  }
+  EXPECT_TRUE(derated);
+  // Both effects off: rk4_step on x, bit for bit.
+  const Params q;
+  const Physics pq(q);
+  const Thermal tq(q);
+  const TruthState s0{TetherState{-0.3, 1e-4}, tq.initial()};
+  const TruthStep r = truth_step(pq, tq, 5.0, s0, ResistorInput{false, 545.8}, 1.0);
+  const TetherState x = rk4_step(pq, 5.0, s0.x, ResistorInput{false, 545.8}, 1.0);
+  EXPECT_EQ(r.s.x.theta_rad, x.theta_rad);
+  EXPECT_EQ(r.s.x.rate_rad_s, x.rate_rad_s);
+  EXPECT_EQ(r.s.th.tether_K, s0.th.tether_K);
+}
+
 TEST(BankHeat, PaperHoldDissipatesAboutSixHundredWatts) {
   // The paper's hold at Res_u = 545.8 Ohm: I = emf / (Res_u + Res_i), emf = B L (r w cos + L/2 w).
   const Params p;
