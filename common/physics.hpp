@@ -147,6 +147,10 @@ class Physics {
   // Same as derivatives() with the resistor given as the total conductance 1/(Res_u + Res_i) in
   // siemens (0 = open circuit): the form the fixed-step integrator uses (one division per step).
   TetherState derivatives_conductance(double t_s, const TetherState& x, double conductance_S) const;
+  // derivatives_conductance() with sin and cos of x.theta_rad given by the caller (an
+  // integrator that forms them more cheaply); the same expressions otherwise.
+  TetherState derivatives_conductance_sc(double t_s, const TetherState& x, double sin_theta,
+                                         double cos_theta, double conductance_S) const;
   // Eq. 9 and the emf of Eq. 2 at an orbit state the caller evaluated once (o = orbit(t_s)),
   // with one sin/cos of theta2 for both: bit for bit derivatives_conductance(t_s, x, g) and
   // electrical(t_s, x, open circuit).emf_V.
@@ -249,6 +253,14 @@ inline TetherState Physics::derivatives_conductance(double t_s, const TetherStat
   }
   const OrbitState o = orbit(t_s);
   return eq9(o, 1.0 / o.r_m, s, c, x.rate_rad_s, conductance_S);
+}
+
+inline TetherState Physics::derivatives_conductance_sc(double t_s, const TetherState& x,
+                                                       double sin_theta, double cos_theta,
+                                                       double conductance_S) const {
+  if (fast_circle_) return eq9(circ_, circ_inv_r_, sin_theta, cos_theta, x.rate_rad_s, conductance_S);
+  const OrbitState o = orbit(t_s);
+  return eq9(o, 1.0 / o.r_m, sin_theta, cos_theta, x.rate_rad_s, conductance_S);
 }
 
 // The controller's Physics: built from the model (model_params(p), common/params.hpp), the

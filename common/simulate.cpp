@@ -183,7 +183,7 @@ template <class DenseStepper>
 NaturalResult run_natural(DenseStepper stepper, const Physics& ph, double from_rad,
                           double res_u_ohm, double duration_s,
                           const std::function<void(const Sample&)>& on_sample,
-                          double sample_every_s) {
+                          double sample_every_s, bool series_trig = false) {
   const ResistorInput u{std::isinf(res_u_ohm), std::isinf(res_u_ohm) ? 0.0 : res_u_ohm};
   ControlOutput held{};
   held.command = u;
@@ -207,8 +207,38 @@ NaturalResult run_natural(DenseStepper stepper, const Physics& ph, double from_r
   const double w = ph.derived().omega_rad_s;
   // derivatives() with its conductance 1/(Res_u + Res_i) formed once (the same value).
   const double g = u.open_circuit ? 0.0 : 1.0 / (u.res_u_ohm + ph.derived().res_i_ohm);
-  auto sys = [&ph, g, w](const State& y, State& dydt, double t) {
-    const TetherState d = ph.derivatives_conductance(t, TetherState{y[0], y[1] * w}, g);
+  // series_trig (the Fehlberg 7(8) run): sin/cos of a stage angle within 0.25 rad of the last
+  // exactly evaluated one by the addition theorem and the Taylor series of the difference
+  // (terms to d^13 / d^14: truncation below 1e-21), a libm sincos only beyond.
+  double th_ref = std::numeric_limits<double>::quiet_NaN(), s_ref = 0.0, c_ref = 1.0;
+  auto sys = [&ph, g, w, series_trig, &th_ref, &s_ref, &c_ref](const State& y, State& dydt,
+                                                                double t) {
+    TetherState d;
+    if (series_trig) {
+      const double dt = y[0] - th_ref;
+      double s;
+      double c;
+      if (std::abs(dt) < 0.25) {
+        const double d2 = dt * dt;
+        // sin d = d (1 - d^2/6 (1 - d^2/20 (1 - d^2/42 (1 - d^2/72 (1 - d^2/110 (1 - d^2/156))))))
+        const double sd =
+            dt * (1.0 - d2 * (1.0 / 6.0) * (1.0 - d2 * (1.0 / 20.0) * (1.0 - d2 * (1.0 / 42.0) *
+                 (1.0 - d2 * (1.0 / 72.0) * (1.0 - d2 * (1.0 / 110.0) * (1.0 - d2 * (1.0 / 156.0)))))));
+        // cos d = 1 - d^2/2 (1 - d^2/12 (1 - d^2/30 (1 - d^2/56 (1 - d^2/90 (1 - d^2/132 (1 - d^2/182))))))
+        const double cd =
+            1.0 - d2 * 0.5 * (1.0 - d2 * (1.0 / 12.0) * (1.0 - d2 * (1.0 / 30.0) * (1.0 - d2 * (1.0 / 56.0) *
+                  (1.0 - d2 * (1.0 / 90.0) * (1.0 - d2 * (1.0 / 132.0) * (1.0 - d2 * (1.0 / 182.0)))))));
+        s = s_ref * cd + c_ref * sd;
+        c = c_ref * cd - s_ref * sd;
+      } else {
+        th_ref = y[0];
+        s = s_ref = std::sin(th_ref);
+        c = c_ref = std::cos(th_ref);
+      }
+      d = ph.derivatives_conductance_sc(t, TetherState{y[0], y[1] * w}, s, c, g);
+    } else {
+      d = ph.derivatives_conductance(t, TetherState{y[0], y[1] * w}, g);
+    }
     dydt[0] = d.theta_rad;
     dydt[1] = d.rate_rad_s / w;
   };
@@ -335,7 +365,7 @@ NaturalResult simulate_natural(const Physics& ph, double from_rad, double res_u_
   namespace odeint = boost::numeric::odeint;
   if (method == NaturalMethod::Fehlberg78) {
     return run_natural(Fehlberg78Dense(rtol, ph.derived().omega_rad_s, duration_s), ph, from_rad,
-                       res_u_ohm, duration_s, on_sample, sample_every_s);
+                       res_u_ohm, duration_s, on_sample, sample_every_s, true);
   }
   if (method == NaturalMethod::Dopri5) {
     return run_natural(odeint::make_dense_output(rtol, rtol, odeint::runge_kutta_dopri5<State>()),

@@ -80,9 +80,11 @@ AdaptiveRun integrate_adaptive(const Physics& ph, const TetherState& x0, const R
 // theta'' at both ends (exact values from the right-hand side: theta' = rate, theta'' = Eq. 9's
 // acceleration) and the rate is that polynomial's derivative; its error is about
 // h^6 |theta^(6)| / 46080 (theta), one order lower for the rate: for Fig. 4 at rtol 1e-10
-// (h ~ 200 s, libration 1.6e-3 rad/s) ~1e-8 of the swing, measured against step ends of a
-// tighter run in the tests. The last step ends exactly at duration_s, so final_theta_rad is a
-// step end.
+// (h ~ 200 s) measured 5.8e-8 rad for theta and 1e-6 of omega for the rate against a step ending
+// at the same instant (tested). The last step ends exactly at duration_s, so final_theta_rad is a
+// step end. Its right-hand side forms sin/cos of a stage angle within 0.25 rad of the last
+// exactly evaluated one by the addition theorem and the Taylor series of the difference (to
+// d^13 / d^14, truncation below 1e-21; rounding a few 1e-16), libm's sincos beyond.
 enum class NaturalMethod : unsigned char { BulirschStoer, Dopri5, Fehlberg78 };
 const char* to_string(NaturalMethod m);  // "bulirsch_stoer", "dopri5", "rkf78"
 

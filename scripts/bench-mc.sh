@@ -4,37 +4,52 @@
 # tether-sim maneuver integration measured in the same run, and a 40-run campaign on 1 and 2
 # threads (parallel efficiency = runs/s on 2 threads / (2 x runs/s on 1)). Medians of
 # --repetitions (default 5). Builds build-bench/ (TETHER_BENCH=ON) when needed.
-#   scripts/bench-mc.sh [--repetitions N]
+# Also one run with every truth effect of the ladder on (OML, offset dipole, thermal, ...), and
+# the load average before and after (the figures are CPU-time medians; on a loaded machine the
+# wall-clock campaign rates, and so the parallel efficiency, say more about the load).
+#   scripts/bench-mc.sh [--repetitions N] [--build DIR]
 set -euo pipefail
 cd "$(dirname "$0")/.."
 reps=5
-case ${1:-} in
-  "") ;;
-  --repetitions) reps=${2:?--repetitions needs a value}; [[ $reps =~ ^[1-9][0-9]*$ ]] || { echo "bench-mc.sh: error: --repetitions must be a whole number >= 1" >&2; exit 2; } ;;
-  *) echo "bench-mc.sh: error: unknown argument $1" >&2; exit 2 ;;
-esac
+build=build-bench
+while [[ $# -gt 0 ]]; do
+  case $1 in
+    --repetitions) reps=${2:?--repetitions needs a value}; [[ $reps =~ ^[1-9][0-9]*$ ]] || { echo "bench-mc.sh: error: --repetitions must be a whole number >= 1" >&2; exit 2; }; shift 2 ;;
+    --build) build=${2:?--build needs a directory}; shift 2 ;;
+    *) echo "bench-mc.sh: error: unknown argument $1" >&2; exit 2 ;;
+  esac
+done
 export CCACHE_BASEDIR=${CCACHE_BASEDIR:-$PWD}
-cmake -S . -B build-bench -G Ninja -DCMAKE_BUILD_TYPE=Release -DTETHER_BENCH=ON >/dev/null
-cmake --build build-bench -j2 --target tether_bench_mc >/dev/null
+if [[ ! -f $build/CMakeCache.txt ]]; then
+  cmake -S . -B "$build" -G Ninja -DCMAKE_BUILD_TYPE=Release -DTETHER_BENCH=ON >/dev/null
+fi
+cmake --build "$build" -j2 --target tether_bench_mc >/dev/null
 out=$(mktemp)
 trap 'rm -f "$out"' EXIT
-build-bench/bench/mc/tether_bench_mc --benchmark_repetitions="$reps" \
+load_before=$(cut -d' ' -f1-3 /proc/loadavg)
+"$build"/bench/mc/tether_bench_mc --benchmark_repetitions="$reps" \
   --benchmark_report_aggregates_only=true --benchmark_format=json >"$out"
-python3 - "$out" <<'PY'
+load_after=$(cut -d' ' -f1-3 /proc/loadavg)
+python3 - "$out" "$load_before" "$load_after" <<'PY'
 import json, sys
 b = {x["run_name"]: x for x in json.load(open(sys.argv[1]))["benchmarks"] if x.get("aggregate_name") == "median"}
+print(f"load average (1, 5, 15 min): before {sys.argv[2]}, after {sys.argv[3]} (2 CPUs)")
 def get(prefix):
     return next(v for k, v in b.items() if k == prefix or k.startswith(prefix + "/"))
 sim, mc = get("BM_TetherSimManeuver"), get("BM_McOfflineRun")
 eff = get("BM_McOfflineRunAllTruthEffects")
+every = get("BM_McOfflineRunEveryTruthEffect")
 one, two = get("BM_McCampaign40/1"), get("BM_McCampaign40/2")
 print(f"lone tether-sim maneuver (25 h, 1 s): {sim['cpu_time']:.2f} ms CPU ({sim['runs/s']:.1f} runs/s)")
 print(f"tether-mc offline run (Plant + Controller): {mc['cpu_time']:.2f} ms CPU ({mc['runs/s']:.1f} runs/s)")
 print(f"tether-mc offline run, every truth effect on (corotating plasma, tip mass, e = 0.01): "
       f"{eff['cpu_time']:.2f} ms CPU ({eff['runs/s']:.1f} runs/s)")
+print(f"tether-mc offline run, every truth effect of the ladder on (+ offset dipole, OML, tether "
+      f"temperature, bank heat): {every['cpu_time']:.2f} ms CPU ({every['runs/s']:.2f} runs/s)")
 print(f"per-run cost ratio: {mc['cpu_time'] / sim['cpu_time']:.2f}x (goal <= 1.2x)")
 r1, r2 = one["runs/s"], two["runs/s"]
 print(f"campaign of 40 runs, wall: 1 thread {r1:.1f} runs/s, 2 threads {r2:.1f} runs/s; "
       f"parallel efficiency {r2 / (2 * r1) * 100:.0f} % (goal >= 90 %)")
-print(f"10,000 runs on 2 threads: {10000 / r2:.0f} s (goal <= 30 s, 330 runs/s)")
+print(f"10,000 runs on 2 threads: {10000 / r2:.0f} s here (goal <= 30 s, 330 runs/s); "
+      f"from the CPU time per run on 2 idle cores: {10000 * mc['cpu_time'] / 1e3 / 2:.0f} s")
 PY

@@ -58,6 +58,25 @@ tip_mass_kg = 1.0
 eccentricity = 0.01
 )";
 
+// Every truth-plant effect of the ladder at once (common/physics.hpp, common/thermal.hpp): the
+// three above plus the tilted dipole with an offset, the OML current, the tether temperature and
+// the resistor bank's heat.
+const std::string kEveryTruthEffect = R"(
+[params.field]
+corotating_plasma = 1
+tilted_dipole = 1
+dipole_offset_x_m = 3.0e5
+dipole_offset_y_m = -4.0e5
+oml = 1
+[params.tether]
+tip_mass_kg = 1.0
+thermal = 1
+[params.orbit]
+eccentricity = 0.01
+[params.actuator]
+bank_thermal = 1
+)";
+
 void BM_TetherSimManeuver(benchmark::State& state) {
   const Params p{};
   const Physics truth = truth_physics(p), model = model_physics(p);
@@ -95,6 +114,18 @@ void BM_McOfflineRunAllTruthEffects(benchmark::State& state) {
                                                 benchmark::Counter::kIsRate);
 }
 BENCHMARK(BM_McOfflineRunAllTruthEffects)->Unit(benchmark::kMillisecond);
+
+void BM_McOfflineRunEveryTruthEffect(benchmark::State& state) {
+  const Campaign c = campaign(kEveryTruthEffect);
+  uint64_t i = 0;
+  for (auto _ : state) {
+    const RunResult r = run_offline(c, draw_run(c, i++));
+    benchmark::DoNotOptimize(r);
+  }
+  state.counters["runs/s"] = benchmark::Counter(static_cast<double>(state.iterations()),
+                                                benchmark::Counter::kIsRate);
+}
+BENCHMARK(BM_McOfflineRunEveryTruthEffect)->Unit(benchmark::kMillisecond);
 
 // A campaign of 40 dispersed runs on state.range(0) threads (wall time).
 void BM_McCampaign40(benchmark::State& state) {

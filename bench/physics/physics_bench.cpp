@@ -1,6 +1,8 @@
 // Speed of the physics core. Goals: <= 100 ns per fixed-step RK4 plant step; the
-// 400-day natural-damping run >= 50x faster than SciPy's solve_ivp at the same tolerance
-// (scripts/bench-physics.sh computes that ratio in the same run).
+// 400-day natural-damping run (BM_Natural400DaysFehlberg78, Runge-Kutta-Fehlberg 7(8)) >= 200x
+// faster than SciPy's solve_ivp DOP853 at the same tolerance (scripts/bench-physics.sh runs both
+// and computes that ratio in the same run; the Dormand-Prince 5(4) and Bulirsch-Stoer runs
+// beside it).
 #include <benchmark/benchmark.h>
 
 #include <cmath>
@@ -61,8 +63,9 @@ void BM_Equilibria(benchmark::State& state) {
 BENCHMARK(BM_Equilibria);
 
 // Fig. 4: 400 days, rtol = atol = 1e-10 (arg: -log10 rtol). BM_Natural400Days is
-// Dormand-Prince 5(4), the method SciPy's RK45 uses (scripts/bench-physics.sh compares the two);
-// BM_Natural400DaysBulirschStoer is the default integrator of simulate_natural.
+// Dormand-Prince 5(4), the method SciPy's RK45 uses; BM_Natural400DaysBulirschStoer is the
+// default integrator of simulate_natural; BM_Natural400DaysFehlberg78 (`tether-sim natural
+// --integrator rkf78`) is the speed goal's run against SciPy's DOP853.
 void natural_400_days(benchmark::State& state, NaturalMethod method) {
   const Physics ph(Params{});
   const double from = equilibria(ph, 101.2)[2].theta_rad;
