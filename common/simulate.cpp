@@ -13,6 +13,7 @@
 #include <boost/numeric/odeint/stepper/generation.hpp>
 #include <boost/numeric/odeint/stepper/runge_kutta_dopri5.hpp>
 #include <boost/numeric/odeint/stepper/bulirsch_stoer_dense_out.hpp>
+#include <boost/numeric/odeint/stepper/controlled_runge_kutta.hpp>
 #include <cmath>
 #include <limits>
 #include <stdexcept>
@@ -99,12 +100,90 @@ AdaptiveRun integrate_adaptive(const Physics& ph, const TetherState& x0, const R
 
 namespace {
 
+using NaturalState = std::array<double, 2>;  // (theta, rate / omega)
+
+// Dense output for Runge-Kutta-Fehlberg 7(8) in Boost.Odeint's controlled stepper, which has
+// none of its own: quintic Hermite interpolation of theta between the step ends from theta,
+// theta' = f[0] and theta'' = omega f[1] at both ends (exact there), and the rate from that
+// polynomial's derivative. The last step is shortened to end exactly at t_max.
+class Fehlberg78Dense {
+ public:
+  using Controlled = boost::numeric::odeint::controlled_runge_kutta<
+      boost::numeric::odeint::runge_kutta_fehlberg78<NaturalState>>;
+
+  Fehlberg78Dense(double rtol, double omega_rad_s, double t_max_s)
+      : ctrl_(Controlled::error_checker_type(rtol, rtol)), w_(omega_rad_s), t_max_(t_max_s) {}
+
+  void initialize(const NaturalState& x0, double t0, double dt0) {
+    x_ = x0;
+    t_ = t0;
+    dt_ = dt0;
+    have_f_ = false;
+  }
+  double current_time() const { return t_; }
+
+  template <class System>
+  std::pair<double, double> do_step(System sys) {
+    namespace odeint = boost::numeric::odeint;
+    if (!have_f_) {
+      sys(x_, f_, t_);
+      have_f_ = true;
+    }
+    x0_ = x_;
+    f0_ = f_;
+    t0_ = t_;
+    for (int fails = 0;; ++fails) {
+      if (fails > 500) throw std::runtime_error("simulate_natural: step size underflow");
+      const bool last = t_ + dt_ >= t_max_;
+      double dt = last ? t_max_ - t_ : dt_;
+      double t = t_;
+      const bool ok = ctrl_.try_step(sys, x0_, f0_, t, x_, dt) == odeint::success;
+      dt_ = dt;  // the controller's next step size (after a failure: the retry's)
+      if (ok) {
+        t_ = last ? t_max_ : t;
+        break;
+      }
+    }
+    sys(x_, f_, t_);
+    // theta(t0 + s h) = sum c_k s^k: the quintic Hermite polynomial through theta, h theta' and
+    // h^2 theta'' at s = 0 and s = 1, in monomial form.
+    const double h = t_ - t0_;
+    const double dp = x_[0] - x0_[0];
+    const double m0 = f0_[0] * h, m1 = f_[0] * h;
+    const double a0 = w_ * f0_[1] * h * h, a1 = w_ * f_[1] * h * h;
+    c_[0] = x0_[0];
+    c_[1] = m0;
+    c_[2] = 0.5 * a0;
+    c_[3] = 10.0 * dp - 6.0 * m0 - 4.0 * m1 - 1.5 * a0 + 0.5 * a1;
+    c_[4] = -15.0 * dp + 8.0 * m0 + 7.0 * m1 + 1.5 * a0 - a1;
+    c_[5] = 6.0 * dp - 3.0 * m0 - 3.0 * m1 - 0.5 * a0 + 0.5 * a1;
+    inv_h_ = 1.0 / h;
+    rate_scale_ = 1.0 / (h * w_);  // y[1] = (dtheta/ds) / (h omega)
+    return {t0_, t_};
+  }
+
+  void calc_state(double t, NaturalState& y) const {
+    const double s = (t - t0_) * inv_h_;
+    y[0] = c_[0] + s * (c_[1] + s * (c_[2] + s * (c_[3] + s * (c_[4] + s * c_[5]))));
+    y[1] = (c_[1] + s * (2.0 * c_[2] + s * (3.0 * c_[3] + s * (4.0 * c_[4] + s * 5.0 * c_[5])))) *
+           rate_scale_;
+  }
+
+ private:
+  Controlled ctrl_;
+  double w_, t_max_;
+  NaturalState x_{}, f_{}, x0_{}, f0_{};
+  double t_ = 0, dt_ = 1, t0_ = 0, inv_h_ = 1, rate_scale_ = 1;
+  std::array<double, 6> c_{};
+  bool have_f_ = false;
+};
+
 // The body of simulate_natural for one dense-output stepper type.
 template <class DenseStepper>
 NaturalResult run_natural(DenseStepper stepper, const Physics& ph, double from_rad,
                           double res_u_ohm, double duration_s,
                           const std::function<void(const Sample&)>& on_sample,
-                          double sample_every_s) {
+                          double sample_every_s, bool series_trig = false) {
   const ResistorInput u{std::isinf(res_u_ohm), std::isinf(res_u_ohm) ? 0.0 : res_u_ohm};
   ControlOutput held{};
   held.command = u;
@@ -124,10 +203,42 @@ NaturalResult run_natural(DenseStepper stepper, const Physics& ph, double from_r
   std::vector<std::array<double, 3>> last_above(cand.size(), {0.0, 0.0, 0.0});
   std::vector<std::array<bool, 3>> above(cand.size(), {false, false, false});
 
-  using State = std::array<double, 2>;  // (theta, rate / omega)
+  using State = NaturalState;
   const double w = ph.derived().omega_rad_s;
-  auto sys = [&ph, &u, w](const State& y, State& dydt, double t) {
-    const TetherState d = ph.derivatives(t, TetherState{y[0], y[1] * w}, u);
+  // derivatives() with its conductance 1/(Res_u + Res_i) formed once (the same value).
+  const double g = u.open_circuit ? 0.0 : 1.0 / (u.res_u_ohm + ph.derived().res_i_ohm);
+  // series_trig (the Fehlberg 7(8) run): sin/cos of a stage angle within 0.25 rad of the last
+  // exactly evaluated one by the addition theorem and the Taylor series of the difference
+  // (terms to d^13 / d^14: truncation below 1e-21), a libm sincos only beyond.
+  double th_ref = std::numeric_limits<double>::quiet_NaN(), s_ref = 0.0, c_ref = 1.0;
+  auto sys = [&ph, g, w, series_trig, &th_ref, &s_ref, &c_ref](const State& y, State& dydt,
+                                                                double t) {
+    TetherState d;
+    if (series_trig) {
+      const double dt = y[0] - th_ref;
+      double s;
+      double c;
+      if (std::abs(dt) < 0.25) {
+        const double d2 = dt * dt;
+        // sin d = d (1 - d^2/6 (1 - d^2/20 (1 - d^2/42 (1 - d^2/72 (1 - d^2/110 (1 - d^2/156))))))
+        const double sd =
+            dt * (1.0 - d2 * (1.0 / 6.0) * (1.0 - d2 * (1.0 / 20.0) * (1.0 - d2 * (1.0 / 42.0) *
+                 (1.0 - d2 * (1.0 / 72.0) * (1.0 - d2 * (1.0 / 110.0) * (1.0 - d2 * (1.0 / 156.0)))))));
+        // cos d = 1 - d^2/2 (1 - d^2/12 (1 - d^2/30 (1 - d^2/56 (1 - d^2/90 (1 - d^2/132 (1 - d^2/182))))))
+        const double cd =
+            1.0 - d2 * 0.5 * (1.0 - d2 * (1.0 / 12.0) * (1.0 - d2 * (1.0 / 30.0) * (1.0 - d2 * (1.0 / 56.0) *
+                  (1.0 - d2 * (1.0 / 90.0) * (1.0 - d2 * (1.0 / 132.0) * (1.0 - d2 * (1.0 / 182.0)))))));
+        s = s_ref * cd + c_ref * sd;
+        c = c_ref * cd - s_ref * sd;
+      } else {
+        th_ref = y[0];
+        s = s_ref = std::sin(th_ref);
+        c = c_ref = std::cos(th_ref);
+      }
+      d = ph.derivatives_conductance_sc(t, TetherState{y[0], y[1] * w}, s, c, g);
+    } else {
+      d = ph.derivatives_conductance(t, TetherState{y[0], y[1] * w}, g);
+    }
     dydt[0] = d.theta_rad;
     dydt[1] = d.rate_rad_s / w;
   };
@@ -176,16 +287,18 @@ NaturalResult run_natural(DenseStepper stepper, const Physics& ph, double from_r
     auto visit = [&](double t) {
       stepper.calc_state(t, y);
       // crossings: previously above, now below
+      bool refined = false;
       for (std::size_t c = 0; c < cand.size(); ++c) {
         const double err = std::abs(wrap_angle_rad(y[0] - cand[c]));
         for (std::size_t k = 0; k < kThresholdsRad.size(); ++k) {
           if (above[c][k] && !(err > kThresholdsRad[k])) {
             last_above[c][k] = refine(t_prev_check, t, cand[c], kThresholdsRad[k]);
+            refined = true;
           }
         }
       }
       // refine() moved the dense output's evaluation point; recompute y at t
-      stepper.calc_state(t, y);
+      if (refined) stepper.calc_state(t, y);
       check(t, y);
       t_prev_check = t;
     };
@@ -232,6 +345,7 @@ const char* to_string(NaturalMethod m) {
   switch (m) {
     case NaturalMethod::BulirschStoer: return "bulirsch_stoer";
     case NaturalMethod::Dopri5: return "dopri5";
+    case NaturalMethod::Fehlberg78: return "rkf78";
   }
   return "?";
 }
@@ -249,6 +363,10 @@ NaturalResult simulate_natural(const Physics& ph, double from_rad, double res_u_
 
   using State = std::array<double, 2>;
   namespace odeint = boost::numeric::odeint;
+  if (method == NaturalMethod::Fehlberg78) {
+    return run_natural(Fehlberg78Dense(rtol, ph.derived().omega_rad_s, duration_s), ph, from_rad,
+                       res_u_ohm, duration_s, on_sample, sample_every_s, true);
+  }
   if (method == NaturalMethod::Dopri5) {
     return run_natural(odeint::make_dense_output(rtol, rtol, odeint::runge_kutta_dopri5<State>()),
                        ph, from_rad, res_u_ohm, duration_s, on_sample, sample_every_s);
@@ -328,14 +446,11 @@ ManeuverResult simulate_maneuver(const Physics& ph, const Physics& model, double
       next_sample += sample_every_s;
     }
     if (thermal.any_on()) {
-      TruthState s{x, th};
-      const BankInput b = bank_input(ph, thermal, t, s, u.command);
-      if (b.derated) res.derated_s += h;
-      res.max_bank_power_W = std::max(res.max_bank_power_W, b.power_W);
-      s = truth_rk4_step(ph, thermal, t, s, b.applied, h);
-      if (thermal.bank_on()) s.th.bank_K = thermal.bank_after(s.th.bank_K, b.power_W, h);
-      x = s.x;
-      th = s.th;
+      const TruthStep st = truth_step(ph, thermal, t, TruthState{x, th}, u.command, h);
+      if (st.bank.derated) res.derated_s += h;
+      res.max_bank_power_W = std::max(res.max_bank_power_W, st.bank.power_W);
+      x = st.s.x;
+      th = st.s.th;
       track_thermal(th);
     } else {
       x = rk4_step(ph, t, x, u.command, h);

@@ -15,8 +15,8 @@
 //   its ControlOutput holds the constant command (terms 0, saturation None).
 //
 // simulate_maneuver (Figs. 5-7): fixed-step RK4 at dt_s of the truth plant (with its thermal
-//   states when effect 4 or 6 is on, exactly as Plant::step does: truth_rk4_step, bank_input,
-//   Thermal::bank_after; rk4_step bit for bit while both are off), the control law Eq. 13
+//   states when effect 4 or 6 is on, exactly as Plant::step does: truth_step (common/thermal.hpp);
+//   rk4_step bit for bit while both are off), the control law Eq. 13
 //   (computed with the controller's model Physics) sampled from the true state at the start of
 //   every step and held (zero-order hold) over it -- exactly what the
 //   rig does in lockstep. settle_time_s = the last step time at which |wrap(theta - to)| > 0.1 deg
@@ -73,9 +73,20 @@ AdaptiveRun integrate_adaptive(const Physics& ph, const TetherState& x0, const R
 
 // The dense-output integrator of simulate_natural: Bulirsch-Stoer (Boost.Odeint
 // bulirsch_stoer_dense_out, extrapolation of variable order; the default, for long and chaotic
-// runs) or Dormand-Prince 5(4) (runge_kutta_dopri5, the method SciPy's RK45 uses).
-enum class NaturalMethod : unsigned char { BulirschStoer, Dopri5 };
-const char* to_string(NaturalMethod m);  // "bulirsch_stoer", "dopri5"
+// runs), Dormand-Prince 5(4) (runge_kutta_dopri5, the method SciPy's RK45 uses), or
+// Runge-Kutta-Fehlberg 7(8) (runge_kutta_fehlberg78 in odeint's controlled_runge_kutta, the
+// fastest at rtol <= 1e-8). Fehlberg 7(8) has no continuous extension of its own: between step
+// ends (t0, t1 = t0 + h) theta is the quintic Hermite polynomial through theta, theta' and
+// theta'' at both ends (exact values from the right-hand side: theta' = rate, theta'' = Eq. 9's
+// acceleration) and the rate is that polynomial's derivative; its error is about
+// h^6 |theta^(6)| / 46080 (theta), one order lower for the rate: for Fig. 4 at rtol 1e-10
+// (h ~ 200 s) measured 5.8e-8 rad for theta and 1e-6 of omega for the rate against a step ending
+// at the same instant (tested). The last step ends exactly at duration_s, so final_theta_rad is a
+// step end. Its right-hand side forms sin/cos of a stage angle within 0.25 rad of the last
+// exactly evaluated one by the addition theorem and the Taylor series of the difference (to
+// d^13 / d^14, truncation below 1e-21; rounding a few 1e-16), libm's sincos beyond.
+enum class NaturalMethod : unsigned char { BulirschStoer, Dopri5, Fehlberg78 };
+const char* to_string(NaturalMethod m);  // "bulirsch_stoer", "dopri5", "rkf78"
 
 NaturalResult simulate_natural(const Physics& ph, double from_rad, double res_u_ohm,
                                double duration_s, double rtol,
