@@ -56,10 +56,12 @@ struct Link {
     for (const InFlight& i : q) t = std::min(t, i.at_ns);
     return t;
   }
-  // Delivers every frame due at now_ns, earliest first (ties in sending order).
+  // Delivers every frame due at now_ns, earliest first (ties in sending order: seq makes the order
+  // total, so std::sort suffices; std::stable_sort's temporary buffer trips a clang + libstdc++ 12
+  // ASan alloc-dealloc-mismatch report).
   template <class F>
   bool deliver(int64_t now_ns, F&& on) {
-    std::stable_sort(q.begin(), q.end(), [](const InFlight& a, const InFlight& b) {
+    std::sort(q.begin(), q.end(), [](const InFlight& a, const InFlight& b) {
       return a.at_ns != b.at_ns ? a.at_ns < b.at_ns : a.seq < b.seq;
     });
     std::size_t n = 0;
