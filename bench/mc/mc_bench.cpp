@@ -91,8 +91,8 @@ void BM_TetherSimManeuver(benchmark::State& state) {
 }
 BENCHMARK(BM_TetherSimManeuver)->Unit(benchmark::kMillisecond);
 
-void BM_McOfflineRun(benchmark::State& state) {
-  const Campaign c = campaign();
+// Offline runs of campaign c, one draw after the other (runs/s counter).
+void offline_runs(benchmark::State& state, const Campaign& c) {
   uint64_t i = 0;
   for (auto _ : state) {
     const RunResult r = run_offline(c, draw_run(c, i++));
@@ -101,30 +101,14 @@ void BM_McOfflineRun(benchmark::State& state) {
   state.counters["runs/s"] = benchmark::Counter(static_cast<double>(state.iterations()),
                                                 benchmark::Counter::kIsRate);
 }
+
+void BM_McOfflineRun(benchmark::State& state) { offline_runs(state, campaign()); }
 BENCHMARK(BM_McOfflineRun)->Unit(benchmark::kMillisecond);
 
-void BM_McOfflineRunAllTruthEffects(benchmark::State& state) {
-  const Campaign c = campaign(kAllTruthEffects);
-  uint64_t i = 0;
-  for (auto _ : state) {
-    const RunResult r = run_offline(c, draw_run(c, i++));
-    benchmark::DoNotOptimize(r);
-  }
-  state.counters["runs/s"] = benchmark::Counter(static_cast<double>(state.iterations()),
-                                                benchmark::Counter::kIsRate);
-}
+void BM_McOfflineRunAllTruthEffects(benchmark::State& state) { offline_runs(state, campaign(kAllTruthEffects)); }
 BENCHMARK(BM_McOfflineRunAllTruthEffects)->Unit(benchmark::kMillisecond);
 
-void BM_McOfflineRunEveryTruthEffect(benchmark::State& state) {
-  const Campaign c = campaign(kEveryTruthEffect);
-  uint64_t i = 0;
-  for (auto _ : state) {
-    const RunResult r = run_offline(c, draw_run(c, i++));
-    benchmark::DoNotOptimize(r);
-  }
-  state.counters["runs/s"] = benchmark::Counter(static_cast<double>(state.iterations()),
-                                                benchmark::Counter::kIsRate);
-}
+void BM_McOfflineRunEveryTruthEffect(benchmark::State& state) { offline_runs(state, campaign(kEveryTruthEffect)); }
 BENCHMARK(BM_McOfflineRunEveryTruthEffect)->Unit(benchmark::kMillisecond);
 
 // A campaign of 40 dispersed runs on state.range(0) threads (wall time).
