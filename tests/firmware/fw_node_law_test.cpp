@@ -28,6 +28,18 @@ const double kFrom = deg_to_rad(-82.82);
 }
 
 // A controller behind its node, fed a healthy sample at rest at -82.82 deg every cycle.
+// Sample k (angle theta_rad at rest, time k s) into the node, one frame of each part.
+void feed_sample(FwNode& node, uint16_t k, double theta_rad, can::E2ESenderState& angle,
+                 can::E2ESenderState& rate, can::E2ESenderState& time) {
+  ::can_frame f{};
+  can::encode(can::SensorAngle{k, theta_rad}, angle, f);
+  node.on_frame(f, 0);
+  can::encode(can::SensorRate{k, 0.0}, rate, f);
+  node.on_frame(f, 0);
+  can::encode(can::SensorTime{k, static_cast<double>(k)}, time, f);
+  node.on_frame(f, 0);
+}
+
 struct LawRig {
   FwNode node{NodeConfig{}, 0};
   Physics ph{Params{}};
@@ -42,13 +54,7 @@ struct LawRig {
   explicit LawRig(ModeRequest initial) : ctl(ph, SafetyParams{}, initial) {}
 
   void sample() {
-    ::can_frame f{};
-    can::encode(can::SensorAngle{k, kFrom}, angle, f);
-    node.on_frame(f, 0);
-    can::encode(can::SensorRate{k, 0.0}, rate, f);
-    node.on_frame(f, 0);
-    can::encode(can::SensorTime{k, static_cast<double>(k)}, time, f);
-    node.on_frame(f, 0);
+    feed_sample(node, k, kFrom, angle, rate, time);
     ++k;
   }
   // One cycle as tether-fw runs it: sample, input, operator law commands, step, status out.
@@ -233,13 +239,7 @@ TEST(FwNodeLaw, ControllerWithTheEstimatorOnReportsItsRunningEstimate) {
   ControllerOutput o;
   const double rest = deg_to_rad(-14.08);  // HOLD's target: at rest there, a consistent stream
   for (uint16_t k = 0; k < 20; ++k) {
-    ::can_frame f{};
-    can::encode(can::SensorAngle{k, rest}, a, f);
-    node.on_frame(f, 0);
-    can::encode(can::SensorRate{k, 0.0}, rt, f);
-    node.on_frame(f, 0);
-    can::encode(can::SensorTime{k, static_cast<double>(k)}, t, f);
-    node.on_frame(f, 0);
+    feed_sample(node, k, rest, a, rt, t);
     o = ctl.step(node.take_input(0), 1.0);
   }
   ASSERT_TRUE(ctl.estimator() != nullptr) << "the estimator started from the first sample";
