@@ -13,6 +13,7 @@ constexpr double kRateMax = 0.13;   // rad/s, the SensorRate signal's range
 constexpr double kBiasMax = 0.5;    // rad, sensor.theta_bias_rad's range
 constexpr double kThetaStep = 1e-6;  // rad, Jacobian differences
 constexpr double kRateStep = 1e-7;   // rad/s
+constexpr double kPsdTol = 1e-12;    // LDLT pivots of the correlation matrix accepted as >= 0
 
 bool valid_input(const ResistorInput& u) {
   return u.open_circuit || (std::isfinite(u.res_u_ohm) && u.res_u_ohm >= 0.0);
@@ -68,6 +69,25 @@ double Estimator::sigma_bias_rad() const { return std::sqrt(P_(2, 2)); }
 double Estimator::sigma_res_i_ohm() const { return std::sqrt(P_(3, 3)); }
 
 bool Estimator::finite() const { return x_.allFinite() && P_.allFinite(); }
+
+void Estimator::repair_psd() {
+  Vec4 sd, inv;
+  for (int i = 0; i < 4; ++i) {
+    sd(i) = std::sqrt(std::max(P_(i, i), 0.0));
+    inv(i) = sd(i) > 0.0 ? 1.0 / sd(i) : 0.0;
+  }
+  Mat4 C = inv.asDiagonal() * P_ * inv.asDiagonal();
+  const Eigen::LDLT<Mat4> ldlt(C);
+  if (ldlt.info() == Eigen::Success && (ldlt.vectorD().array() >= -kPsdTol).all()) return;
+  const Eigen::SelfAdjointEigenSolver<Mat4> es(C);
+  C = es.eigenvectors() * es.eigenvalues().cwiseMax(0.0).asDiagonal() *
+      es.eigenvectors().transpose();
+  Vec4 e;
+  for (int i = 0; i < 4; ++i) e(i) = C(i, i) > 0.0 ? 1.0 / std::sqrt(C(i, i)) : 0.0;
+  P_ = sd.asDiagonal() * (e.asDiagonal() * C * e.asDiagonal()) * sd.asDiagonal();
+  P_ = (0.5 * (P_ + P_.transpose())).eval();
+  ++c_.psd_repairs;
+}
 
 void Estimator::condition() {
   Vec4 d;
@@ -134,6 +154,7 @@ bool Estimator::predict(double dt_s, const ResistorInput& applied) {
   const double h = dt_s / n;
   for (int i = 0; i < n; ++i) substep(h, applied);
   t_s_ = t0 + dt_s;
+  if (finite()) repair_psd();
   if (!finite()) {
     x_ = x0;
     P_ = P0;
@@ -183,6 +204,10 @@ double Estimator::reacquire(const Measurement& z) {
     s *= 2.0;
     P_ = P0 * s;
     condition();
+    t = test(z);
+  }
+  if (finite()) {
+    repair_psd();
     t = test(z);
   }
   if (!finite()) {
@@ -238,6 +263,7 @@ UpdateResult Estimator::update(const Measurement& z) {
     apply(H, R, nu);
   }
   condition();
+  if (finite()) repair_psd();
   if (!finite()) {
     x_ = x0;
     P_ = P0;

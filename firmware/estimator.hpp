@@ -40,6 +40,14 @@
 //     diagonal D <= 1, which keeps P positive semi-definite) at (pi rad)^2, (0.01 rad/s)^2,
 //     (0.5 rad)^2, (10 model Res_i)^2; the state clamped to |theta2dot| <= 0.13 rad/s (the wire's
 //     range), |b| <= 0.5 rad (sensor.theta_bias_rad's range) and Res_i in [0.1, 10] x model Res_i.
+//   - PSD repair, after every predict, update and reacquire: the Joseph form keeps P positive
+//     semi-definite only in exact arithmetic; with variances 20 decades apart (theta noise 1e-8
+//     rad beside Res_i variances of 1e5 ohm^2) rounding can leave a 2x2 block with |corr| > 1
+//     at the 1e-16 scale, which reacquire()'s scaling would then lift to a visibly
+//     indefinite P. The check is scale-free: C = S^-1 P S^-1 (S = diag sqrt P_ii, the unit-
+//     diagonal correlation matrix) is LDLT-factored; a pivot below -1e-12 makes C's negative
+//     eigenvalues 0, C is rescaled to a unit diagonal and P = S C S (variances unchanged),
+//     counted in psd_repairs.
 //   - Should a step still produce a non-finite state or covariance (it cannot with the guards
 //     above; the fuzz target fuzz/fuzz_estimator_step.cpp checks it), the step is undone,
 //     counted in numeric_faults and diverged() turns true.
@@ -95,6 +103,7 @@ struct EstimatorCounters {
   uint64_t no_data = 0;            // update() calls without any component
   uint64_t numeric_faults = 0;     // steps undone because they produced a non-finite value
   uint64_t reacquisitions = 0;     // reacquire() calls that widened P
+  uint64_t psd_repairs = 0;        // covariances projected back to positive semi-definite
 };
 
 class Estimator {
@@ -145,6 +154,7 @@ class Estimator {
  private:
   void substep(double h, const ResistorInput& applied);
   void condition();  // symmetrize, cap variances, clamp the state
+  void repair_psd();  // see "PSD repair" above
   bool finite() const;
 
   Physics ph_;
