@@ -592,6 +592,7 @@ ParseResult parse_fw_args(int argc, const char* const* argv, FwOptions& out) {
       o.params.controller.target_deg = rad_to_deg(ps.target_rad);
       o.params.controller.wn_rad_s = ps.wn_rad_s;
       o.params.controller.zeta = ps.zeta;
+      o.params.controller.law = static_cast<uint32_t>(ps.law);
       o.mode = ps.mode;
       o.state_auto_safe = ps.auto_safe && ps.mode != ModeRequest::Safe;
       o.state_restored = true;
@@ -712,8 +713,9 @@ int run_fw(const FwOptions& o, const std::atomic<bool>& stop) {
     saver.post(r->posted);
     r->saver = &saver;
     if (o.state_restored) {
-      log->info("state file {}: resumed target {:.4f} deg, wn {}, zeta {}, mode {}{}", o.state_file,
-                rad_to_deg(ctl.target_rad()), ctl.wn_rad_s(), ctl.zeta(),
+      log->info("state file {}: resumed target {:.4f} deg, wn {}, zeta {}, law {}, mode {}{}",
+                o.state_file, rad_to_deg(ctl.target_rad()), ctl.wn_rad_s(), ctl.zeta(),
+                to_string(ctl.law()),
                 can::to_string(to_wire(o.mode)), o.state_auto_safe ? " (in auto SAFE)" : "");
     }
   }

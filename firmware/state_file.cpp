@@ -49,6 +49,13 @@ bool read_state_file(const std::string& path, PersistentState& out, bool& exists
       s.auto_safe = value == "1";
       continue;
     }
+    if (key == "law") {
+      if (!parse_law(value.c_str(), s.law)) {
+        err = where + ": law must be eq13 or mintime, not '" + value + "'";
+        return false;
+      }
+      continue;
+    }
     if (key == "mode") {
       if (!parse_mode_request(value.c_str(), s.mode)) {
         err = where + ": bad mode '" + value + "'";
@@ -109,9 +116,9 @@ std::atomic<uint64_t> g_temp_serial{0};
 }  // namespace
 
 bool write_state_file(const std::string& path, const PersistentState& s, std::string& err) {
-  const std::string text = fmt::format("target_rad={:.17g}\nwn_rad_s={:.17g}\nzeta={:.17g}\nmode={}\nauto_safe={}\n",
+  const std::string text = fmt::format("target_rad={:.17g}\nwn_rad_s={:.17g}\nzeta={:.17g}\nmode={}\nauto_safe={}\nlaw={}\n",
                                        s.target_rad, s.wn_rad_s, s.zeta, to_string(s.mode),
-                                       s.auto_safe ? 1 : 0);
+                                       s.auto_safe ? 1 : 0, to_string(s.law));
   // A new file of our own: never an existing file or a symlink someone planted.
   std::string tmp;
   int fd = -1;
@@ -156,6 +163,7 @@ PersistentState snapshot(const Controller& c) {
   s.zeta = c.zeta();
   s.mode = c.operator_mode();
   s.auto_safe = c.auto_safe();
+  s.law = c.law();
   return s;
 }
 
@@ -175,6 +183,7 @@ void StateSaver::post(const PersistentState& s) {
   zeta_.store(s.zeta, std::memory_order_relaxed);
   mode_.store(static_cast<uint8_t>(s.mode), std::memory_order_relaxed);
   auto_safe_.store(s.auto_safe, std::memory_order_relaxed);
+  law_.store(static_cast<uint8_t>(s.law), std::memory_order_relaxed);
   seq_.store(q + 2, std::memory_order_release);
 }
 
@@ -187,6 +196,7 @@ bool StateSaver::take(PersistentState& out, uint64_t& seq) {
     out.zeta = zeta_.load(std::memory_order_relaxed);
     out.mode = static_cast<ModeRequest>(mode_.load(std::memory_order_relaxed));
     out.auto_safe = auto_safe_.load(std::memory_order_relaxed);
+    out.law = static_cast<Law>(law_.load(std::memory_order_relaxed));
     std::atomic_thread_fence(std::memory_order_acquire);
     if (seq_.load(std::memory_order_relaxed) == a) {
       seq = a;

@@ -1,17 +1,19 @@
-// Persistent operator state of tether-fw (--state-file): target, gains and the operator's mode,
-// so that a restarted controller resumes the same maneuver. Eq. 13 is a state-feedback law, so
+// Persistent operator state of tether-fw (--state-file): target, gains, law and the operator's
+// mode, so that a restarted controller resumes the same maneuver with the same law. Eq. 13 is a state-feedback law, so
 // resuming MANEUVER on the same target gives the same command for the same state: no jump in
 // the commanded resistance across a restart (the plant holds the last setpoint meanwhile). A
 // restart enters MANEUVER only through the controller's gate (firmware/controller.hpp), and a
 // controller restarted during auto SAFE starts in auto SAFE again (auto_safe=1).
 //
-// File format (text, one key per line, nothing else allowed; every key but auto_safe required,
-// auto_safe absent = 0, as files written before it existed):
+// File format (text, one key per line, nothing else allowed; every key but auto_safe and law
+// required; auto_safe absent = 0 and law absent = eq13, as files written before they existed):
 //   target_rad=<finite>
 //   wn_rad_s=<finite>
 //   zeta=<finite>
 //   mode=hold|maneuver|standby|safe   (in auto SAFE: the mode it returns to)
 //   auto_safe=0|1                     (1: the controller was in auto SAFE)
+//   law=eq13|mintime                  (the law in MANEUVER; a restored mintime maneuver re-plans
+//                                      from the state measured after the restart)
 // Writes are atomic and durable: a new temporary file (unique name in the same directory,
 // O_CREAT|O_EXCL|O_NOFOLLOW, mode 0600: never an existing file or a planted symlink) is written,
 // fsync'ed and renamed over the old one, then the directory is fsync'ed; a reader sees the old
@@ -38,6 +40,7 @@ struct PersistentState {
   double zeta = 0;
   ModeRequest mode = ModeRequest::Standby;
   bool auto_safe = false;
+  Law law = Law::Eq13;
 
   bool operator==(const PersistentState&) const = default;
 };
@@ -48,7 +51,7 @@ bool read_state_file(const std::string& path, PersistentState& out, bool& exists
                      std::string& err);
 bool write_state_file(const std::string& path, const PersistentState& s, std::string& err);
 // What the controller would resume: operator mode (manual SAFE, else the mode it is in or
-// will return to), whether it is in auto SAFE, target and gains.
+// will return to), whether it is in auto SAFE, target, gains and law.
 PersistentState snapshot(const Controller& c);
 
 class StateSaver {
@@ -82,6 +85,7 @@ class StateSaver {
   std::atomic<double> target_{0}, wn_{0}, zeta_{0};
   std::atomic<uint8_t> mode_{0};
   std::atomic<bool> auto_safe_{false};
+  std::atomic<uint8_t> law_{0};
   std::atomic<uint64_t> writes_{0}, failures_{0};
   std::atomic<bool> unsaved_{false};
   mutable std::mutex err_mu_;  // guards last_error_ (the writer thread sets it)

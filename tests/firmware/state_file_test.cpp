@@ -2,7 +2,7 @@
 // a temporary file that is new, private and never a symlink, restoring in the CLI (a corrupt
 // file: STANDBY with a warning), "no jump across a restart": a fresh controller restored from
 // the state commands what the old one did for the same state, and a restart during auto SAFE
-// starts in auto SAFE (MANEUVER again only through the gate).
+// starts in auto SAFE (MANEUVER again only through the gate); the law is kept across a restart.
 #include <gtest/gtest.h>
 
 #include <dirent.h>
@@ -69,7 +69,30 @@ TEST(StateFile, RoundTripIsExactAndLeavesNoTemporary) {
   EXPECT_EQ(back.zeta, s.zeta);
   EXPECT_EQ(back.mode, s.mode);
   EXPECT_EQ(back.auto_safe, s.auto_safe);
+  EXPECT_EQ(back.law, Law::Eq13);
   EXPECT_EQ(files_starting_with(p + ".tmp"), 0) << "no temporary left";
+  s.law = Law::MinTime;
+  ASSERT_TRUE(write_state_file(p, s, err)) << err;
+  ASSERT_TRUE(read_state_file(p, back, exists, err)) << err;
+  EXPECT_EQ(back, s);
+  EXPECT_NE(read_text(p).find("law=mintime\n"), std::string::npos) << read_text(p);
+  ::unlink(p.c_str());
+}
+
+TEST(StateFile, FilesWithoutALawReadAsEq13AndABadLawIsRefused) {
+  const std::string p = temp_path("nolaw");
+  write_text(p, "target_rad=-0.2\nwn_rad_s=1.7e-4\nzeta=1\nmode=maneuver\nauto_safe=0\n");
+  PersistentState s;
+  s.law = Law::MinTime;
+  bool exists = false;
+  std::string err;
+  ASSERT_TRUE(read_state_file(p, s, exists, err)) << err;
+  EXPECT_EQ(s.law, Law::Eq13);
+  write_text(p, "target_rad=-0.2\nwn_rad_s=1.7e-4\nzeta=1\nmode=maneuver\nlaw=fastest\n");
+  err.clear();
+  EXPECT_FALSE(read_state_file(p, s, exists, err));
+  EXPECT_NE(err.find("law must be eq13 or mintime"), std::string::npos) << err;
+  EXPECT_EQ(err.find('\n'), std::string::npos) << err;
   ::unlink(p.c_str());
 }
 
@@ -247,6 +270,19 @@ TEST(StateFile, CliRestoresTheStateOverTheCommandLine) {
   EXPECT_EQ(o.params.controller.wn_rad_s, 2e-4);
   EXPECT_EQ(o.params.controller.zeta, 1.5);
   EXPECT_EQ(o.mode, ModeRequest::Hold);
+  EXPECT_EQ(o.params.controller.law, 0u);
+
+  // The law is restored over --law as the target is over --target: a resumed maneuver keeps it.
+  PersistentState fast{deg_to_rad(-20.0), 2e-4, 1.5, ModeRequest::Maneuver};
+  fast.law = Law::MinTime;
+  ASSERT_TRUE(write_state_file(p, fast, err)) << err;
+  std::vector<std::string> args_law = args;
+  args_law.insert(args_law.end(), {"--law", "eq13"});
+  FwOptions ol;
+  const ParseResult rl = parse(args_law, ol);
+  ASSERT_TRUE(rl.run) << rl.message;
+  EXPECT_EQ(ol.params.controller.law, 1u);
+  EXPECT_EQ(ol.mode, ModeRequest::Maneuver);
 
   write_text(p, "target_rad=-1.5707963\nwn_rad_s=1.7e-4\nzeta=1\nmode=hold\n");  // -90 deg
   FwOptions o2;
@@ -295,6 +331,19 @@ TEST(StateFile, RestartedControllerResumesWithoutAJumpInTheCommand) {
   }
   ASSERT_EQ(o.mode, Mode::Maneuver);
   EXPECT_NEAR(o.command.res_u_ohm, last.command.res_u_ohm, 1e-9 * last.command.res_u_ohm);
+}
+
+TEST(StateFile, TheSnapshotCarriesTheLawInForceAndALawRequestChangesIt) {
+  Params p;
+  p.controller.target_deg = -14.08;
+  p.controller.law = 1;
+  Controller c(Physics(p), SafetyParams{}, ModeRequest::Standby);
+  EXPECT_EQ(snapshot(c).law, Law::MinTime);
+  OperatorRequest q;
+  q.set_law = true;
+  q.law = Law::Eq13;
+  ASSERT_EQ(c.request(q), RequestResult::Accepted);
+  EXPECT_EQ(snapshot(c).law, Law::Eq13);
 }
 
 TEST(StateFile, OperatorModeIsWhatARestartShouldResume) {
