@@ -270,8 +270,10 @@ struct Runner {
       flush();
     };
     LockstepEvidence ev;
+    int64_t now_hint = -1;  // after a step: the cycle's end time serves as the next "now"
     while (!stop.load()) {
-      const int64_t now = monotonic_now_ns();
+      const int64_t now = now_hint >= 0 ? now_hint : monotonic_now_ns();
+      now_hint = -1;
       stall.tick(now);
       ev.reached_next = node.plant_reached(d.awaited_sample());
       ev.reached_since_ns = node.reached_since_ns();
@@ -317,6 +319,7 @@ struct Runner {
         return;
       }
       send_step();
+      now_hint = t_end;  // microseconds ago: the wait below starts from it (one clock read less)
     }
   }
 };

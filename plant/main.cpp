@@ -371,9 +371,13 @@ int run(const Options& o) {
 
   std::string rows_text;
   // The node's frames go out (and into the bus log), its rows into the summary and the CSV.
+  // Called after every frame: nothing to do (no clock read) unless the node produced something.
   auto flush_out = [&] {
-    pump.send(node.outbox(), real_ns());
-    node.outbox().clear();
+    if (!node.outbox().empty()) {
+      pump.send(node.outbox(), real_ns());
+      node.outbox().clear();
+    }
+    if (node.rows().empty()) return;
     rows_text.clear();
     for (const plant::TelemetryRow& r : node.rows()) {
       stats.add(r, node.plant().actuator().have_setpoint, node.controller());
@@ -419,10 +423,19 @@ int run(const Options& o) {
   constexpr std::size_t kMaxBurst = 256;
   while (g_stop_signal == 0 && !node.finished()) {
     const int64_t timeout = std::clamp<int64_t>(node.next_deadline_ns() - mono_ns(), 0, 50'000'000);
+    // One clock read per datagram, not per frame: the frames of one batch datagram share its
+    // receive timestamp (they were queued together), and so their wall time here.
+    bool have_rx_ns = false;
+    int64_t rx_stamp_ns = 0, rx_wall_ns = 0;
     const can::BusStatus st = pump.receive(
         timeout,
         [&](const can::RxFrame& rx) {
-          node.on_frame(rx.frame, mono_ns());
+          if (!have_rx_ns || rx.timestamp_ns != rx_stamp_ns) {
+            have_rx_ns = true;
+            rx_stamp_ns = rx.timestamp_ns;
+            rx_wall_ns = mono_ns();
+          }
+          node.on_frame(rx.frame, rx_wall_ns);
           flush_out();
         },
         kMaxBurst);

@@ -42,6 +42,8 @@ inline timespec to_timespec(int64_t ns) {
 //   short waits -> ppoll() + call(MSG_DONTWAIT).
 // `block` is the flag of a waiting call: 0 for recvmsg(), MSG_WAITFORONE for recvmmsg() (wait
 // for the first datagram, then take those already queued).
+// now_ns: the caller's CLOCK_MONOTONIC reading from which it computed deadline_ns just before
+// (saves a clock read per wait), or -1 to read the clock here.
 // Returns the call's result; -1 with errno EAGAIN on timeout, EINTR passed through.
 class TimedReceiver {
  public:
@@ -51,13 +53,14 @@ class TimedReceiver {
     timeo_ns_ = -1;
   }
   template <class Call>
-  auto wait(int64_t timeout_ns, int64_t deadline_ns, int block, Call&& call) -> decltype(call(0)) {
+  auto wait(int64_t timeout_ns, int64_t deadline_ns, int block, Call&& call, int64_t now_ns = -1)
+      -> decltype(call(0)) {
     if (timeout_ns == 0) return call(MSG_DONTWAIT);
     if (timeout_ns < 0) {
       if (!set_timeo(0)) return -1;
       return call(block);
     }
-    int64_t left = deadline_ns - monotonic_ns();
+    int64_t left = deadline_ns - (now_ns >= 0 ? now_ns : monotonic_ns());
     if (left <= 0) return call(MSG_DONTWAIT);
     if (left >= kSlack + kQuantum) {
       const int64_t q = ((left - kSlack) / kQuantum) * kQuantum;
@@ -86,9 +89,9 @@ class TimedReceiver {
   }
   // Up to vlen datagrams: waits (as recv() does) for the first, then takes those already queued.
   // Returns how many, or -1.
-  int recv_many(mmsghdr* v, unsigned vlen, int64_t timeout_ns, int64_t deadline_ns) {
+  int recv_many(mmsghdr* v, unsigned vlen, int64_t timeout_ns, int64_t deadline_ns, int64_t now_ns = -1) {
     return wait(timeout_ns, deadline_ns, MSG_WAITFORONE,
-                [&](int flags) { return ::recvmmsg(fd_, v, vlen, flags, nullptr); });
+                [&](int flags) { return ::recvmmsg(fd_, v, vlen, flags, nullptr); }, now_ns);
   }
 
  private:

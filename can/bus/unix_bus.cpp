@@ -658,7 +658,8 @@ BusStatus UnixBus::receive_batch_impl(std::span<RxFrame> out, std::size_t& n, in
   };
   Slot slots[kUnixBusRxBatch];
   mmsghdr mm[kUnixBusRxBatch];
-  const int64_t deadline = timeout_ns > 0 ? detail::monotonic_ns() + timeout_ns : 0;
+  int64_t start_ns = timeout_ns > 0 ? detail::monotonic_ns() : -1;  // the first wait's "now"
+  const int64_t deadline = timeout_ns > 0 ? start_ns + timeout_ns : 0;
   int64_t timeout = n > 0 ? 0 : timeout_ns;  // frames handed over already: wait no longer
   for (;;) {
     // The pending queue is empty here: it holds at most this call's kUnixBusRxBatch datagrams.
@@ -671,7 +672,8 @@ BusStatus UnixBus::receive_batch_impl(std::span<RxFrame> out, std::size_t& n, in
       mm[j].msg_hdr.msg_control = slots[j].control;
       mm[j].msg_hdr.msg_controllen = kControl;
     }
-    const int got = rx_.recv_many(mm, static_cast<unsigned>(want), timeout, deadline);
+    const int got = rx_.recv_many(mm, static_cast<unsigned>(want), timeout, deadline, start_ns);
+    start_ns = -1;  // a later wait (after filtered datagrams) reads the clock
     if (got < 0) {
       const int e = errno;
       if (e == EINTR) continue;
