@@ -156,7 +156,41 @@ bool usable_runtime_dir(const char* x) {
          (st.st_mode & (S_IWGRP | S_IWOTH)) == 0 && ::access(x, W_OK | X_OK) == 0;
 }
 
+constexpr std::size_t kRxData = kUnixBusMaxDatagramBytes + 16;  // longer ones are malformed
+constexpr std::size_t kRxControl = CMSG_SPACE(sizeof(timespec)) + CMSG_SPACE(sizeof(ucred)) + 64;
+
 }  // namespace
+
+struct UnixBus::RxSlots {
+  struct Slot {
+    alignas(::can_frame) unsigned char data[kRxData];
+    alignas(cmsghdr) char control[kRxControl];
+    iovec io;
+  };
+  Slot slot[kUnixBusRxBatch];
+  mmsghdr mm[kUnixBusRxBatch];
+  RxSlots() {
+    for (std::size_t j = 0; j < kUnixBusRxBatch; ++j) {
+      slot[j].io = iovec{slot[j].data, kRxData};
+      mm[j] = mmsghdr{};
+      mm[j].msg_hdr.msg_iov = &slot[j].io;
+      mm[j].msg_hdr.msg_iovlen = 1;
+      mm[j].msg_hdr.msg_control = slot[j].control;
+      mm[j].msg_hdr.msg_controllen = kRxControl;
+    }
+  }
+  // Before a call: what recvmmsg() wrote back into the first `used` headers (it shrinks
+  // msg_controllen and sets msg_flags and msg_len; the iovecs it leaves alone).
+  void rearm(std::size_t used) {
+    for (std::size_t j = 0; j < used; ++j) {
+      mm[j].msg_hdr.msg_controllen = kRxControl;
+      mm[j].msg_hdr.msg_flags = 0;
+      mm[j].msg_len = 0;
+    }
+  }
+};
+
+void UnixBus::RxSlotsDeleter::operator()(RxSlots* p) const { delete p; }
 
 std::size_t pack_unix_batch(std::span<const ::can_frame> frames, unsigned char* out) {
   if (frames.size() < 2 || frames.size() > kUnixBusMaxFramesPerDatagram) return 0;
@@ -230,6 +264,7 @@ OpenResult open_unix_bus(std::string_view name, const UnixBusOptions& opt) {
     if (::setsockopt(b->rx_fd_, SOL_SOCKET, SO_PASSCRED, &one, sizeof one) != 0)
       return fail("SO_PASSCRED failed: " + errno_text(errno));
     b->pending_.resize(kUnixBusRxBatch * kUnixBusMaxFramesPerDatagram);
+    b->slots_.reset(new UnixBus::RxSlots());
     b->pending_fd_ = ::eventfd(0, EFD_NONBLOCK | EFD_CLOEXEC);
     b->epoll_fd_ = ::epoll_create1(EPOLL_CLOEXEC);
     if (b->pending_fd_ < 0 || b->epoll_fd_ < 0) return fail("eventfd/epoll_create1 failed: " + errno_text(errno));
@@ -649,39 +684,25 @@ BusStatus UnixBus::receive_batch_impl(std::span<RxFrame> out, std::size_t& n, in
   if (out.empty()) return BusStatus::Ok;
   n = take_pending(out, n);
   if (n == out.size()) return BusStatus::Ok;
-  constexpr std::size_t kData = kUnixBusMaxDatagramBytes + 16;  // longer ones are malformed
-  constexpr std::size_t kControl = CMSG_SPACE(sizeof(timespec)) + CMSG_SPACE(sizeof(ucred)) + 64;
-  struct Slot {
-    alignas(::can_frame) unsigned char data[kData];
-    alignas(cmsghdr) char control[kControl];
-    iovec io;
-  };
-  Slot slots[kUnixBusRxBatch];
-  mmsghdr mm[kUnixBusRxBatch];
+  RxSlots& rs = *slots_;
   int64_t start_ns = timeout_ns > 0 ? detail::monotonic_ns() : -1;  // the first wait's "now"
   const int64_t deadline = timeout_ns > 0 ? start_ns + timeout_ns : 0;
   int64_t timeout = n > 0 ? 0 : timeout_ns;  // frames handed over already: wait no longer
   for (;;) {
     // The pending queue is empty here: it holds at most this call's kUnixBusRxBatch datagrams.
     const std::size_t want = std::min(kUnixBusRxBatch, out.size() - n);
-    for (std::size_t j = 0; j < want; ++j) {  // afresh for every call: recvmmsg shrinks them
-      slots[j].io = iovec{slots[j].data, kData};
-      mm[j] = mmsghdr{};
-      mm[j].msg_hdr.msg_iov = &slots[j].io;
-      mm[j].msg_hdr.msg_iovlen = 1;
-      mm[j].msg_hdr.msg_control = slots[j].control;
-      mm[j].msg_hdr.msg_controllen = kControl;
-    }
-    const int got = rx_.recv_many(mm, static_cast<unsigned>(want), timeout, deadline, start_ns);
+    const int got = rx_.recv_many(rs.mm, static_cast<unsigned>(want), timeout, deadline, start_ns);
     start_ns = -1;  // a later wait (after filtered datagrams) reads the clock
     if (got < 0) {
       const int e = errno;
+      rs.rearm(want);  // nothing received; whatever the kernel touched is reset
       if (e == EINTR) continue;
       if (e == EAGAIN || e == EWOULDBLOCK) return BusStatus::Timeout;
       last_error_ = "unix bus " + std::string(spec_) + ": recvmmsg: " + errno_text(e);
       return BusStatus::Error;
     }
-    for (int j = 0; j < got; ++j) accept_datagram(mm[j].msg_hdr, mm[j].msg_len, slots[j].data, out, n);
+    for (int j = 0; j < got; ++j) accept_datagram(rs.mm[j].msg_hdr, rs.mm[j].msg_len, rs.slot[j].data, out, n);
+    rs.rearm(static_cast<std::size_t>(got));
     if (n == out.size()) return BusStatus::Ok;
     if (static_cast<std::size_t>(got) < want) {  // the queue was drained
       if (n > 0 || timeout == 0) return BusStatus::Timeout;

@@ -81,6 +81,7 @@
 #include <cstdint>
 #include <cstring>
 #include <map>
+#include <memory>
 #include <span>
 #include <set>
 #include <string>
@@ -192,6 +193,13 @@ class UnixBus final : public Bus {
   int pending_fd_ = -1;  // eventfd, readable while pending_ holds frames
   bool pending_signalled_ = false;
   std::vector<RxFrame> pending_;  // frames of received batches not yet handed over (a ring)
+  // recvmmsg() buffers, allocated and described once when the bus is opened (RxSlots in
+  // unix_bus.cpp); before a call only the fields the kernel wrote back are reset.
+  struct RxSlots;
+  struct RxSlotsDeleter {
+    void operator()(RxSlots* p) const;
+  };
+  std::unique_ptr<RxSlots, RxSlotsDeleter> slots_;
   std::size_t pending_head_ = 0, pending_count_ = 0;
   bool bound_ = false;
   detail::TimedReceiver rx_;
