@@ -354,6 +354,9 @@ Json summary_json(const Runner& r, const FwOptions& o, const can::Bus& bus,
     };
     j["exec_us"] = hist(ls.exec_time);
     j["send_us"] = hist(ls.send_time);
+    // cycle_slips split by where the cycle was late (rate_loop.hpp, SlipSplit).
+    j["cycle_slips_late_wake"] = ls.slips_late_wake;
+    j["cycle_slips_overrun"] = ls.slips_overrun;
   }
   j["saturated_s"] = fixed(c.saturated_s, 3);
   j["safe_s"] = fixed(c.safe_s, 3);

@@ -4,6 +4,7 @@
 
 #include <time.h>
 
+#include <algorithm>
 #include <cerrno>
 #include <cmath>
 #include <cstring>
@@ -19,6 +20,12 @@ DeadlineAdvance advance_deadline(int64_t deadline_ns, int64_t period_ns, int64_t
   r.missed = static_cast<uint64_t>(periods - 1);
   r.next_deadline_ns = deadline_ns + periods * period_ns;
   return r;
+}
+
+SlipSplit split_slips(int64_t deadline_ns, int64_t period_ns, int64_t wake_ns, int64_t end_ns) {
+  const uint64_t total = advance_deadline(deadline_ns, period_ns, end_ns).missed;
+  const uint64_t woke = advance_deadline(deadline_ns, period_ns, std::min(wake_ns, end_ns)).missed;
+  return SlipSplit{woke, total - woke};
 }
 
 int64_t loop_period_ns(double control_period_s, double time_scale) {
@@ -76,6 +83,9 @@ uint64_t RateLoop::wait_next(const std::atomic<bool>* stop) {
     if (exec > stats_.worst_exec_ns) stats_.worst_exec_ns = exec;
     const DeadlineAdvance a = advance_deadline(deadline_ns_, period_ns_, now);
     stats_.slips += a.missed;
+    const SlipSplit split = split_slips(deadline_ns_, period_ns_, wake_ns_, now);
+    stats_.slips_late_wake += split.by_wake;
+    stats_.slips_overrun += split.by_exec;
     periods = 1 + a.missed;
     deadline_ns_ = a.next_deadline_ns;
   }

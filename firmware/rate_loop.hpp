@@ -32,6 +32,19 @@ struct DeadlineAdvance {
 };
 DeadlineAdvance advance_deadline(int64_t deadline_ns, int64_t period_ns, int64_t now_ns);
 
+// Which part of a cycle missed the deadlines it missed. The cycle was due at deadline_ns, woke
+// at wake_ns and ended (called wait_next) at end_ns; of the advance_deadline(deadline_ns,
+// period_ns, end_ns).missed deadlines
+//   by_wake = advance_deadline(deadline_ns, period_ns, wake_ns).missed   had passed at the wake-up
+//             (the thread was woken or scheduled late: the machine, or higher-priority work),
+//   by_exec = the rest                                                   passed while it executed
+//             (the cycle's own work: receive, control step, send).
+struct SlipSplit {
+  uint64_t by_wake;
+  uint64_t by_exec;
+};
+SlipSplit split_slips(int64_t deadline_ns, int64_t period_ns, int64_t wake_ns, int64_t end_ns);
+
 // Wall period of one control cycle: controller.period_s / time_scale (sim s per wall s).
 // Returns 0 when the result is not a positive, finite number of nanoseconds >= 1 us.
 int64_t loop_period_ns(double control_period_s, double time_scale);
@@ -55,6 +68,8 @@ class LatencyHistogram {
 struct LoopStats {
   uint64_t cycles = 0;
   uint64_t slips = 0;            // missed deadlines
+  uint64_t slips_late_wake = 0;  // of those, passed before the cycle woke (SlipSplit::by_wake)
+  uint64_t slips_overrun = 0;    // passed while it executed (SlipSplit::by_exec)
   int64_t worst_exec_ns = 0;
   int64_t last_exec_ns = 0;
   int64_t worst_wake_latency_ns = 0;

@@ -135,7 +135,7 @@ iv = int(os.environ["IV"])
 late = sum(c for us, c in hist if us >= iv) + over
 print(q(0.5), q(0.99), mx, late)'
 }
-fw_jitter() {  # $1 = time scale (period 1 s), $2 = tag, $3 = rt (0/1); prints "p50 p99 max slips exec_p99 send_p99"
+fw_jitter() {  # $1 = time scale (period 1 s), $2 = tag, $3 = rt (0/1); prints "p50 p99 max slips exec_p99 send_p99 slips_late_wake slips_overrun"
   local bus=unix:jit-$$-$2 prt=() frt=()
   [[ $3 == 1 ]] && prt=(--rt --rt-priority 70 --cpu "$CPU_PLANT") && frt=(--rt --rt-priority 80 --cpu "$CPU_FW")
   "$PLANT" --bus "$bus" --time-scale "$1" --from -82.82 --log-level warn "${prt[@]}" >/dev/null 2>&1 &
@@ -148,7 +148,8 @@ fw_jitter() {  # $1 = time scale (period 1 s), $2 = tag, $3 = rt (0/1); prints "
 import json, sys
 d = json.load(open(sys.argv[1]))
 w = d["wake_latency_us"]
-print(w["p50"], w["p99"], w["max"], d.get("cycle_slips"), d["exec_us"]["p99"], d["send_us"]["p99"])' "$TMP/$2-fw.json"
+print(w["p50"], w["p99"], w["max"], d.get("cycle_slips"), d["exec_us"]["p99"], d["send_us"]["p99"],
+      d.get("cycle_slips_late_wake", "-"), d.get("cycle_slips_overrun", "-"))' "$TMP/$2-fw.json"
 }
 declare -A J
 for hz in 100 1000; do
@@ -180,18 +181,20 @@ echo "  lockstep, CSV + bus log            ${LSRM} steps/s  = ${LSRR} x ping-pon
 echo "lockstep, unpinned, SCHED_OTHER:"
 echo "  raw ping-pong, unpinned            ${PPUM} round trips/s   [${ppu_rates[*]}]"
 echo "  lockstep, no recording             ${LSUM} steps/s  = ${LSUR} x ping-pong   [${lsu_rates[*]}]"
-echo "wake-up latency, us (p50 / p99 / max), per round; cyclictest's wake-ups >= 1 period late; tether-fw's slips, exec p99 and send p99, us:"
-declare -A RAT SLIP CLATE C99 F99
+echo "wake-up latency, us (p50 / p99 / max), per round; cyclictest's wake-ups >= 1 period late; tether-fw's slips (of them: passed before the"
+echo "  wake-up / while the cycle ran, rate_loop.hpp SlipSplit), exec p99 and send p99, us:"
+declare -A RAT SLIP CLATE C99 F99 SLW SLO
 for hz in 100 1000; do
   for r in $(seq "$ROUNDS"); do
-    read -r c50 c99 cmx clate <<<"${J[cyc-$hz-$r]}"; read -r f50 f99 fmx fsl fex fse <<<"${J[fw-$hz-$r]}"
-    read -r cr50 cr99 crmx crlate <<<"${J[cycrt-$hz-$r]}"; read -r fr50 fr99 frmx frsl frex frse <<<"${J[fwrt-$hz-$r]}"
+    read -r c50 c99 cmx clate <<<"${J[cyc-$hz-$r]}"; read -r f50 f99 fmx fsl fex fse fsw fso <<<"${J[fw-$hz-$r]}"
+    read -r cr50 cr99 crmx crlate <<<"${J[cycrt-$hz-$r]}"; read -r fr50 fr99 frmx frsl frex frse frsw frso <<<"${J[fwrt-$hz-$r]}"
+    SLW[o-$hz]+="$fsw "; SLO[o-$hz]+="$fso "; SLW[f-$hz]+="$frsw "; SLO[f-$hz]+="$frso "
     RAT[o-$hz]+="$(ratio "$f99" "$c99") "; SLIP[o-$hz]+="$fsl "; CLATE[o-$hz]+="$clate "; C99[o-$hz]+="$c99 "; F99[o-$hz]+="$f99 "
     RAT[f-$hz]+="$(ratio "$fr99" "$cr99") "; SLIP[f-$hz]+="$frsl "; CLATE[f-$hz]+="$crlate "; C99[f-$hz]+="$cr99 "; F99[f-$hz]+="$fr99 "
-    printf '  %4d Hz r%d  SCHED_OTHER: cyclictest %s / %s / %s (late %s)   tether-fw %s / %s / %s (slips %s, exec %s, send %s)   p99 ratio %s\n' \
-      "$hz" "$r" "$c50" "$c99" "$cmx" "$clate" "$f50" "$f99" "$fmx" "$fsl" "$fex" "$fse" "$(ratio "$f99" "$c99")"
-    printf '  %4d Hz r%d  FIFO 80:     cyclictest %s / %s / %s (late %s)   tether-fw %s / %s / %s (slips %s, exec %s, send %s)   p99 ratio %s\n' \
-      "$hz" "$r" "$cr50" "$cr99" "$crmx" "$crlate" "$fr50" "$fr99" "$frmx" "$frsl" "$frex" "$frse" "$(ratio "$fr99" "$cr99")"
+    printf '  %4d Hz r%d  SCHED_OTHER: cyclictest %s / %s / %s (late %s)   tether-fw %s / %s / %s (slips %s = %s late wake + %s overrun, exec %s, send %s)   p99 ratio %s\n' \
+      "$hz" "$r" "$c50" "$c99" "$cmx" "$clate" "$f50" "$f99" "$fmx" "$fsl" "$fsw" "$fso" "$fex" "$fse" "$(ratio "$f99" "$c99")"
+    printf '  %4d Hz r%d  FIFO 80:     cyclictest %s / %s / %s (late %s)   tether-fw %s / %s / %s (slips %s = %s late wake + %s overrun, exec %s, send %s)   p99 ratio %s\n' \
+      "$hz" "$r" "$cr50" "$cr99" "$crmx" "$crlate" "$fr50" "$fr99" "$frmx" "$frsl" "$frsw" "$frso" "$frex" "$frse" "$(ratio "$fr99" "$cr99")"
   done
 done
 verdict() {  # $1 = median ratio, $2 = goal ratio (<=), $3 = median slips (or "-")
@@ -205,7 +208,7 @@ echo "| lockstep, unix bus, 90,000 steps, unpinned SCHED_OTHER | $(minmax ${LOAD
 row() {  # $1 = key, $2 = label
   local k=$1 mr ms
   mr=$(median ${RAT[$k]}) ms=$(median ${SLIP[$k]})
-  echo "| $2 | $(minmax ${LOADS[$k]}) | cyclictest $(minmax ${C99[$k]}) µs, $(minmax ${CLATE[$k]}) wake-ups ≥ 1 period late | $(minmax ${F99[$k]}) µs ($(minmax ${RAT[$k]})×, median ${mr}×), $(minmax ${SLIP[$k]}) slips in ${JITTER_S} s | ≤ 1.5×, 0 slips | $(verdict "$mr" 1.5 "$ms") |"
+  echo "| $2 | $(minmax ${LOADS[$k]}) | cyclictest $(minmax ${C99[$k]}) µs, $(minmax ${CLATE[$k]}) wake-ups ≥ 1 period late | $(minmax ${F99[$k]}) µs ($(minmax ${RAT[$k]})×, median ${mr}×), $(minmax ${SLIP[$k]}) slips in ${JITTER_S} s (late wake-ups $(minmax ${SLW[$k]}), overruns $(minmax ${SLO[$k]})) | ≤ 1.5×, 0 slips | $(verdict "$mr" 1.5 "$ms") |"
 }
 row f-1000 "wake-up p99, 1 kHz, SCHED_FIFO 80 (fw on CPU $CPU_FW above the plant at 70 on CPU $CPU_PLANT)"
 row o-1000 "wake-up p99, 1 kHz, SCHED_OTHER"

@@ -70,6 +70,37 @@ TEST(DeadlineArithmetic, SimulatedScheduleCountsEverySlipAndKeepsThePhase) {
   EXPECT_EQ(static_cast<int64_t>(elapsed_periods) * kP, deadline);
 }
 
+TEST(SlipSplit, OnTimeWakeUpAndShortCycleMissesNothing) {
+  const SlipSplit s = split_slips(0, kP, kP / 10, kP / 2);
+  EXPECT_EQ(s.by_wake, 0u);
+  EXPECT_EQ(s.by_exec, 0u);
+}
+
+TEST(SlipSplit, LongCycleAfterAnOnTimeWakeUpIsAnOverrun) {
+  const SlipSplit s = split_slips(0, kP, kP / 10, 3 * kP + kP / 2);  // woke on time, ran 3.4 periods
+  EXPECT_EQ(s.by_wake, 0u);
+  EXPECT_EQ(s.by_exec, 3u);
+}
+
+TEST(SlipSplit, LateWakeUpWithAShortCycleIsALateWake) {
+  const SlipSplit s = split_slips(0, kP, 2 * kP + kP / 2, 2 * kP + kP / 2 + 1000);  // woke 2.5 late
+  EXPECT_EQ(s.by_wake, 2u);
+  EXPECT_EQ(s.by_exec, 0u);
+}
+
+TEST(SlipSplit, BothPartsAddUpToTheDeadlinesMissed) {
+  // Every combination of wake-up latency and execution time on a grid of 0.3 periods: the two
+  // parts are never negative and always sum to advance_deadline's count.
+  for (int w = 0; w <= 20; ++w) {
+    for (int e = 0; e <= 20; ++e) {
+      const int64_t wake = w * kP * 3 / 10, end = wake + e * kP * 3 / 10;
+      const SlipSplit s = split_slips(0, kP, wake, end);
+      EXPECT_EQ(s.by_wake + s.by_exec, advance_deadline(0, kP, end).missed) << w << " " << e;
+      EXPECT_EQ(s.by_wake, advance_deadline(0, kP, wake).missed) << w << " " << e;
+    }
+  }
+}
+
 TEST(LoopPeriod, SimulationPeriodOverTimeScale) {
   EXPECT_EQ(loop_period_ns(1.0, 1.0), kNsPerS);
   EXPECT_EQ(loop_period_ns(1.0, 1000.0), kP);
@@ -111,6 +142,8 @@ TEST(RateLoop, WakesNeverBeforeItsDeadlineAndCountsCyclesAndSlips) {
   const int64_t end = monotonic_now_ns();
   EXPECT_EQ(loop.stats().cycles, 20u);
   EXPECT_GE(loop.stats().slips, 3u) << "a 9 ms stall at 2 ms misses at least 3 deadlines";
+  EXPECT_EQ(loop.stats().slips_late_wake + loop.stats().slips_overrun, loop.stats().slips);
+  EXPECT_GE(loop.stats().slips_overrun, 3u) << "the stall was in the cycle, after its wake-up";
   EXPECT_EQ(periods, 20u + loop.stats().slips);
   // Absolute deadlines: 19 + slips periods separate the first and the last wake-up.
   // (Wake-ups lag their deadlines by the wake latency, which differs per wake-up.)
