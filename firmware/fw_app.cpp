@@ -269,57 +269,52 @@ struct Runner {
       node.send_sim_step(d.step_index(), dt_s);
       flush();
     };
-    LockstepEvidence ev;
     int64_t now_hint = -1;  // after a step: the cycle's end time serves as the next "now"
     while (!stop.load()) {
       const int64_t now = now_hint >= 0 ? now_hint : monotonic_now_ns();
       now_hint = -1;
       stall.tick(now);
-      ev.reached_next = node.plant_reached(d.awaited_sample());
-      ev.reached_since_ns = node.reached_since_ns();
-      int64_t wait = config_settled() ? d.wait_ns(now, ev) : LockstepDriver::kPollWaitNs;
+      int64_t wait = config_settled() ? d.wait_ns(now, lockstep_evidence(node, d)) : LockstepDriver::kPollWaitNs;
       wait = std::min(wait, std::max<int64_t>(0, next_hb_ns - now));
       const bool drained = receive(wait, now);
       const int64_t after = monotonic_now_ns();
       if (config_differs(after)) return;
       heartbeat(after);
       if (!config_settled()) continue;  // no step, no cycle before the digest is checked
-      ev.sample_pending = node.sample_pending();
-      ev.reached_next = node.plant_reached(d.awaited_sample());
-      ev.reached_since_ns = node.reached_since_ns();
-      ev.newest_valid = node.newest_sample().valid;
-      ev.newest_time_s = node.newest_sample().time_s;
-      const LockstepActions a = d.poll(after, ev);
-      if (a.send_step) send_step();
-      if (a.idle_cycle) {  // dt = 0: keeps the mode logic alive while the plant is silent
-        operator_commands(after);
-        cycle(node.take_input(after), 0.0, after, 0);
-      }
-      if (!a.run_cycle) continue;
-      const int64_t t_begin = monotonic_now_ns();
-      stall.tick(t_begin);
-      if (!drained) receive(0, t_begin);  // the queue was empty microseconds ago: no second look
-      if (config_differs(t_begin)) return;
-      operator_commands(t_begin);
-      const SensedInput in = node.take_input(t_begin);
-      // The setpoint, status, heartbeat and SimStep leave together (in this order), so that the
-      // plant wakes once per step.
-      hold_tx = true;
-      const ControllerOutput out = cycle(in, dt_s, t_begin, monotonic_now_ns() - t_begin);
-      const int64_t t_end = monotonic_now_ns();
-      worst_exec_ns = std::max(worst_exec_ns, t_end - t_begin);
-      heartbeat(t_end);
-      hold_tx = false;
-      // The step and the duration follow the sample's time only when the controller accepted
-      // that time (a restarted plant going back: yes; a forged jump ahead: no).
-      if (d.cycle_done(t_end, in.has_sample && out.sample_time_plausible, in.sample_time_s) ==
-          LockstepDriver::AfterCycle::Stop) {
+      int64_t t_end = 0;
+      const LockstepIteration it = lockstep_iteration(
+          d, after, lockstep_evidence(node, d), send_step,
+          [&] {  // dt = 0: keeps the mode logic alive while the plant is silent
+            operator_commands(after);
+            cycle(node.take_input(after), 0.0, after, 0);
+          },
+          [&](LockstepCycle& c) {
+            const int64_t t_begin = monotonic_now_ns();
+            stall.tick(t_begin);
+            if (!drained) receive(0, t_begin);  // the queue was empty microseconds ago: no second look
+            if (config_differs(t_begin)) return false;
+            operator_commands(t_begin);
+            const SensedInput in = node.take_input(t_begin);
+            // The setpoint, status, heartbeat and SimStep leave together (in this order), so that
+            // the plant wakes once per step.
+            hold_tx = true;
+            const ControllerOutput out = cycle(in, dt_s, t_begin, monotonic_now_ns() - t_begin);
+            t_end = monotonic_now_ns();
+            worst_exec_ns = std::max(worst_exec_ns, t_end - t_begin);
+            heartbeat(t_end);
+            hold_tx = false;
+            // The step and the duration follow the sample's time only when the controller
+            // accepted that time (a restarted plant going back: yes; a forged jump ahead: no).
+            c = LockstepCycle{t_end, in.has_sample && out.sample_time_plausible, in.sample_time_s};
+            return true;
+          });
+      if (it == LockstepIteration::Aborted) return;
+      if (it == LockstepIteration::Stopped) {
         flush();
         stop_reason = "duration";
         return;
       }
-      send_step();
-      now_hint = t_end;  // microseconds ago: the wait below starts from it (one clock read less)
+      if (it == LockstepIteration::Stepped) now_hint = t_end;  // microseconds ago: one clock read less
     }
   }
 };

@@ -133,6 +133,55 @@ class LockstepDriver {
   uint64_t step_resends_ = 0, steps_without_sample_ = 0, idle_cycles_ = 0, step_resyncs_ = 0;
 };
 
+// The evidence of the calling contract, read from the controller's node (FwNode, or any type
+// with the same plant_reached(k), reached_since_ns(), sample_pending() and newest_sample()).
+template <class Node>
+LockstepEvidence lockstep_evidence(const Node& node, const LockstepDriver& d) {
+  LockstepEvidence ev;
+  ev.sample_pending = node.sample_pending();
+  ev.reached_next = node.plant_reached(d.awaited_sample());
+  ev.reached_since_ns = node.reached_since_ns();
+  ev.newest_valid = node.newest_sample().valid;
+  ev.newest_time_s = node.newest_sample().time_s;
+  return ev;
+}
+
+// What the caller's control cycle tells the driver (cycle_done's arguments).
+struct LockstepCycle {
+  int64_t end_ns = 0;          // wall time at the end of the cycle (the SimStep's send time)
+  bool sample_accepted = false;  // the cycle had a sample whose time the controller accepted
+  double sample_time_s = 0.0;    // that sample's time
+};
+
+enum class LockstepIteration : uint8_t {
+  Waited,   // no control cycle this time (perhaps a re-sent SimStep or an idle cycle)
+  Stepped,  // a control cycle ran and SimStep(step_index()) was sent after it
+  Stopped,  // a control cycle ran and the duration is reached: no SimStep (the caller stops)
+  Aborted,  // run_cycle returned false (the caller stops, e.g. the configuration differs)
+};
+
+// One iteration of the calling contract above, after the receive, at now_ns (the ONE place
+// that sequence is written; tether-fw and the socket-free rig tests call it):
+//   a = d.poll(now_ns, ev); a.send_step -> send_step(); a.idle_cycle -> idle_cycle();
+//   a.run_cycle -> run_cycle(LockstepCycle&) (false: Aborted), then d.cycle_done(...):
+//   Stop -> Stopped, else send_step() -> Stepped.
+// send_step() sends SimStep(d.step_index(), dt); idle_cycle() runs a dt = 0 control cycle;
+// run_cycle(c) takes the input, runs the control cycle with dt and fills c.
+template <class SendStep, class IdleCycle, class RunCycle>
+LockstepIteration lockstep_iteration(LockstepDriver& d, int64_t now_ns, const LockstepEvidence& ev,
+                                     SendStep&& send_step, IdleCycle&& idle_cycle, RunCycle&& run_cycle) {
+  const LockstepActions a = d.poll(now_ns, ev);
+  if (a.send_step) send_step();
+  if (a.idle_cycle) idle_cycle();
+  if (!a.run_cycle) return LockstepIteration::Waited;
+  LockstepCycle c;
+  if (!run_cycle(c)) return LockstepIteration::Aborted;
+  if (d.cycle_done(c.end_ns, c.sample_accepted, c.sample_time_s) == LockstepDriver::AfterCycle::Stop)
+    return LockstepIteration::Stopped;
+  send_step();
+  return LockstepIteration::Stepped;
+}
+
 // When to send the controller status frames. Real time: every cycle. Lockstep runs thousands
 // of cycles per wall second: at most every kLockstepPeriodNs of wall time there, and always when
 // the mode or the fault flags changed since the previous cycle.

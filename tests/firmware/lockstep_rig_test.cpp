@@ -148,10 +148,7 @@ RigResult run_rig(double duration_s, Link::Rule to_fw, Link::Rule to_plant = {},
   while (!stopped && now < wall_limit_ns) {
     // Receive: wait for the first frame at most what the driver allows (the plant answers
     // meanwhile), as tether-fw does.
-    LockstepEvidence wait_ev;
-    wait_ev.reached_next = node.plant_reached(d.awaited_sample());
-    wait_ev.reached_since_ns = node.reached_since_ns();
-    const int64_t until = now + d.wait_ns(now, wait_ev);
+    const int64_t until = now + d.wait_ns(now, lockstep_evidence(node, d));
     bool got = false;
     while (!got && now < until) {
       plant_side();
@@ -161,36 +158,33 @@ RigResult run_rig(double duration_s, Link::Rule to_fw, Link::Rule to_plant = {},
       now = std::max(now + 1, next);
     }
     now += exec_ns;
-    LockstepEvidence ev;
-    ev.sample_pending = node.sample_pending();
-    ev.reached_next = node.plant_reached(d.awaited_sample());
-    ev.reached_since_ns = node.reached_since_ns();
-    ev.newest_valid = node.newest_sample().valid;
-    ev.newest_time_s = node.newest_sample().time_s;
-    const LockstepActions a = d.poll(now, ev);
-    if (a.send_step) {
-      node.send_sim_step(d.step_index(), kPeriodS);
-      fw_out();
-    }
-    if (a.idle_cycle) {
-      const ControllerOutput out = ctl.step(node.take_input(now), 0.0);
-      node.send_setpoint(out, 0);
-      fw_out();
-    }
-    if (!a.run_cycle) continue;
-    const SensedInput in = node.take_input(now);
-    const ControllerOutput out = ctl.step(in, kPeriodS);
-    node.send_setpoint(out, static_cast<uint16_t>(in.sample_counter));
-    now += exec_ns;
-    if (d.cycle_done(now, in.has_sample && out.sample_time_plausible, in.sample_time_s) ==
-        LockstepDriver::AfterCycle::Stop) {
+    Mode cycle_mode = Mode::Boot;
+    const LockstepIteration it = lockstep_iteration(
+        d, now, lockstep_evidence(node, d),
+        [&] {
+          node.send_sim_step(d.step_index(), kPeriodS);
+          fw_out();
+        },
+        [&] {
+          const ControllerOutput out = ctl.step(node.take_input(now), 0.0);
+          node.send_setpoint(out, 0);
+          fw_out();
+        },
+        [&](LockstepCycle& c) {
+          const SensedInput in = node.take_input(now);
+          const ControllerOutput out = ctl.step(in, kPeriodS);
+          node.send_setpoint(out, static_cast<uint16_t>(in.sample_counter));
+          now += exec_ns;
+          c = LockstepCycle{now, in.has_sample && out.sample_time_plausible, in.sample_time_s};
+          cycle_mode = out.mode;
+          return true;
+        });
+    if (it == LockstepIteration::Stopped) {
       fw_out();
       stopped = true;
       break;
     }
-    node.send_sim_step(d.step_index(), kPeriodS);
-    fw_out();
-    res.final_mode = out.mode;
+    if (it == LockstepIteration::Stepped) res.final_mode = cycle_mode;
   }
   // Let the last frames arrive.
   for (int i = 0; i < 100; ++i) {

@@ -5,6 +5,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <string>
 
 #include "firmware/lockstep.hpp"
 
@@ -295,6 +296,107 @@ TEST(LockstepDriver, OnlyAcceptedSampleTimesMoveTheStepAndTheDuration) {
   }
   ASSERT_TRUE(d.poll(3 * kMs, pending()).run_cycle);
   EXPECT_EQ(d.cycle_done(3 * kMs, true, 100.0), D::AfterCycle::Stop);
+}
+
+// lockstep_iteration: the calling contract's order, written once for tether-fw and the rig tests.
+struct Calls {
+  std::string log;  // s = send_step, i = idle_cycle, c = run_cycle
+  double sample_time_s = 0.0;
+  bool accept = true, run = true;
+  auto step() {
+    return [this] { log += 's'; };
+  }
+  auto idle() {
+    return [this] { log += 'i'; };
+  }
+  auto cycle() {
+    return [this](LockstepCycle& c) {
+      log += 'c';
+      c = LockstepCycle{0, accept, sample_time_s};
+      return run;
+    };
+  }
+};
+
+TEST(LockstepIteration, ACycleIsFollowedByItsSimStepAndStepsFromTheSample) {
+  D d(config(), 0);
+  Calls k;
+  k.sample_time_s = 4.0;
+  EXPECT_EQ(lockstep_iteration(d, 0, pending(), k.step(), k.idle(), k.cycle()), LockstepIteration::Stepped);
+  EXPECT_EQ(k.log, "cs") << "the cycle, then SimStep(k)";
+  EXPECT_EQ(d.step_index(), 4u);
+  EXPECT_EQ(lockstep_iteration(d, kMs, nothing(), k.step(), k.idle(), k.cycle()), LockstepIteration::Waited);
+  EXPECT_EQ(k.log, "cs") << "nothing to do";
+  EXPECT_EQ(lockstep_iteration(d, 100 * kMs, nothing(), k.step(), k.idle(), k.cycle()),
+            LockstepIteration::Waited);
+  EXPECT_EQ(k.log, "css") << "the step timeout re-sends SimStep(k) without a cycle";
+  EXPECT_EQ(d.step_resends(), 1u);
+}
+
+TEST(LockstepIteration, IdleCyclesRunWithoutASimStepWhileThePlantIsSilent) {
+  D d(config(), 0);
+  Calls k;
+  ASSERT_EQ(lockstep_iteration(d, 0, pending(), k.step(), k.idle(), k.cycle()), LockstepIteration::Stepped);
+  const int64_t long_after = D::kIdleCyclePeriodNs + D::kMaxWaitNs;
+  lockstep_iteration(d, long_after, nothing(), k.step(), k.idle(), k.cycle());
+  EXPECT_NE(k.log.find('i'), std::string::npos) << k.log;
+  EXPECT_EQ(k.log.find('c', 1), std::string::npos) << "no control cycle with dt: " << k.log;
+}
+
+TEST(LockstepIteration, TheLastCycleSendsNoSimStepAndAnAbortedCycleNothing) {
+  D d(config(3.0), 0);
+  Calls k;
+  k.sample_time_s = 3.0;
+  EXPECT_EQ(lockstep_iteration(d, 0, pending(), k.step(), k.idle(), k.cycle()), LockstepIteration::Stopped);
+  EXPECT_EQ(k.log, "c") << "the duration is reached: no SimStep after the cycle";
+  EXPECT_EQ(d.phase(), D::Phase::Stopped);
+
+  D e(config(), 0);
+  Calls a;
+  a.run = false;
+  EXPECT_EQ(lockstep_iteration(e, 0, pending(), a.step(), a.idle(), a.cycle()), LockstepIteration::Aborted);
+  EXPECT_EQ(a.log, "c");
+  EXPECT_EQ(e.phase(), D::Phase::Cycle) << "cycle_done is not called for an aborted cycle";
+}
+
+TEST(LockstepIteration, AnUnacceptedSampleTimeDoesNotMoveTheStep) {
+  D d(config(), 0);
+  Calls k;
+  k.sample_time_s = 5.0;
+  ASSERT_EQ(lockstep_iteration(d, 0, pending(), k.step(), k.idle(), k.cycle()), LockstepIteration::Stepped);
+  k.accept = false;
+  k.sample_time_s = 1e6;
+  EXPECT_EQ(lockstep_iteration(d, kMs, pending(), k.step(), k.idle(), k.cycle()), LockstepIteration::Stepped);
+  EXPECT_EQ(d.step_index(), 5u);
+}
+
+struct FakeNode {
+  bool pending = false;
+  uint32_t reached_k = 0;
+  int64_t since_ns = 0;
+  struct Newest {
+    bool valid;
+    double time_s;
+  } newest{false, 0.0};
+  bool sample_pending() const { return pending; }
+  bool plant_reached(uint32_t k) const { return k == reached_k; }
+  int64_t reached_since_ns() const { return since_ns; }
+  const Newest& newest_sample() const { return newest; }
+};
+
+TEST(LockstepEvidence, IsReadFromTheNodeForTheAwaitedSample) {
+  D d(config(), 0);
+  ASSERT_TRUE(d.poll(0, pending()).run_cycle);
+  ASSERT_EQ(d.cycle_done(0, true, 7.0), D::AfterCycle::SendStep);
+  FakeNode n{true, 8, 42, {true, 7.0}};
+  LockstepEvidence ev = lockstep_evidence(n, d);
+  EXPECT_TRUE(ev.sample_pending);
+  EXPECT_TRUE(ev.reached_next) << "the plant reached k + 1 = 8";
+  EXPECT_EQ(ev.reached_since_ns, 42);
+  EXPECT_TRUE(ev.newest_valid);
+  EXPECT_EQ(ev.newest_time_s, 7.0);
+  n.reached_k = 7;
+  EXPECT_FALSE(lockstep_evidence(n, d).reached_next) << "k itself is not the awaited sample";
 }
 
 TEST(LockstepPeriod, WholeMillisecondsOnly) {
