@@ -24,9 +24,13 @@
 #                  CPU, the controller at 80 above the plant at 70; measured better in a VM, where
 #                  waking a task on another vCPU costs an IPI exit and now and then milliseconds)
 #     --lockstep-cpus A,B  lockstep: CPU of tether-fw, of tether-plant (default 0,1; 0,0 on 1 CPU)
+#     --same-as DIR  no benchmark: the recorded 90,000-step lockstep run (CSV + bus log) with the
+#                  binaries of build folder DIR (e.g. main's) and with this build's; the plant CSVs
+#                  must be byte-identical and the controller CSVs identical but for their wall-clock
+#                  exec_us column (exit 0, else 1 with the first difference; a few seconds)
 set -euo pipefail
 cd "$(dirname "$0")/.."
-BUILD_DIR=build ROUNDS=3 JITTER_S=5 JSON=0 CPUS=0,0 LCPUS=""
+BUILD_DIR=build ROUNDS=3 JITTER_S=5 JSON=0 CPUS=0,0 LCPUS="" SAME_AS=""
 while [[ $# -gt 0 ]]; do
   case $1 in
     --build-dir) BUILD_DIR=$2; shift 2 ;;
@@ -35,7 +39,8 @@ while [[ $# -gt 0 ]]; do
     --cpus) CPUS=$2; shift 2 ;;
     --lockstep-cpus) LCPUS=$2; shift 2 ;;
     --json) JSON=1; shift ;;
-    -h|--help) sed -n '2,26p' "$0" | sed 's/^# \{0,1\}//'; exit 0 ;;
+    --same-as) SAME_AS=$2; shift 2 ;;
+    -h|--help) sed -n '2,30p' "$0" | sed 's/^# \{0,1\}//'; exit 0 ;;
     *) echo "bench-rig: error: unknown option '$1'" >&2; exit 2 ;;
   esac
 done
@@ -54,6 +59,47 @@ PLANT=$(find_bin tether-plant) FW=$(find_bin tether-fw) PP=$(find_bin rig_bus_pi
 for b in PLANT FW PP; do
   [[ -n ${!b} ]] || { echo "bench-rig: error: build tether-plant tether-fw rig_bus_pingpong in $BUILD_DIR first (-DTETHER_BENCH=ON)" >&2; exit 1; }
 done
+if [[ -n $SAME_AS ]]; then
+  [[ -d $SAME_AS ]] || { echo "bench-rig: error: --same-as $SAME_AS: not a folder" >&2; exit 2; }
+  OPLANT=$(BUILD_DIR=$SAME_AS find_bin tether-plant || true) OFW=$(BUILD_DIR=$SAME_AS find_bin tether-fw || true)
+  [[ -n $OPLANT && -n $OFW ]] || { echo "bench-rig: error: --same-as $SAME_AS: no tether-plant / tether-fw there" >&2; exit 2; }
+  TMP=$(mktemp -d /tmp/bench-rig.XXXXXX)
+  trap 'rm -rf "$TMP"' EXIT
+  same_run() {  # $1 = tag, $2 = plant, $3 = fw
+    local bus=unix:same-$$-$1
+    "$2" --bus "$bus" --lockstep --from -82.82 --duration-s 90000 --csv "$TMP/$1-plant.csv" \
+      --bus-log "$TMP/$1-bus.log" --log-level warn >/dev/null 2>"$TMP/$1-plant.err" &
+    local pp=$!
+    sleep 0.1
+    "$3" --bus "$bus" --lockstep --target -14.08 --wn 1.7e-4 --zeta 1 --mode maneuver --duration-s 90000 \
+      --csv "$TMP/$1-fw.csv" --log-level warn >/dev/null 2>"$TMP/$1-fw.err" || { echo "bench-rig: error: $3 failed: $(tail -1 "$TMP/$1-fw.err")" >&2; exit 1; }
+    wait "$pp" || { echo "bench-rig: error: $2 failed: $(tail -1 "$TMP/$1-plant.err")" >&2; exit 1; }
+  }
+  same_run other "$OPLANT" "$OFW"
+  same_run this "$PLANT" "$FW"
+  python3 - "$TMP" <<'PY'
+import csv, sys
+t = sys.argv[1]
+a, b = open(f"{t}/other-plant.csv", "rb").read(), open(f"{t}/this-plant.csv", "rb").read()
+rows = a.count(b"\n") - 1
+if a != b:
+    la, lb = a.split(b"\n"), b.split(b"\n")
+    i = next((k for k in range(min(len(la), len(lb))) if la[k] != lb[k]), min(len(la), len(lb)))
+    print(f"bench-rig: plant CSV differs at line {i + 1}"); sys.exit(1)
+def fw(p):
+    r = list(csv.reader(open(p)))
+    drop = r[0].index("exec_us") if "exec_us" in r[0] else -1
+    return [[c for k, c in enumerate(x) if k != drop] for x in r]
+fa, fb = fw(f"{t}/other-fw.csv"), fw(f"{t}/this-fw.csv")
+if fa != fb:
+    i = next((k for k in range(min(len(fa), len(fb))) if fa[k] != fb[k]), min(len(fa), len(fb)))
+    print(f"bench-rig: controller CSV differs at line {i + 1} (exec_us ignored)"); sys.exit(1)
+if rows != 90001:
+    print(f"bench-rig: the plant CSV has {rows} rows, not 90001"); sys.exit(1)
+print(f"bench-rig: same results: plant CSV byte-identical ({rows} rows), controller CSV identical but for exec_us ({len(fa) - 1} rows)")
+PY
+  exit $?
+fi
 CYCLICTEST=$(command -v cyclictest || true)
 [[ -n $CYCLICTEST ]] || { echo "bench-rig: error: cyclictest not found (apt-get install rt-tests; scripts/setup.sh does)" >&2; exit 1; }
 TMP=$(mktemp -d /tmp/bench-rig.XXXXXX)
