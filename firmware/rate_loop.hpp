@@ -38,7 +38,8 @@ DeadlineAdvance advance_deadline(int64_t deadline_ns, int64_t period_ns, int64_t
 //   by_wake = advance_deadline(deadline_ns, period_ns, wake_ns).missed   had passed at the wake-up
 //             (the thread was woken or scheduled late: the machine, or higher-priority work),
 //   by_exec = the rest                                                   passed while it executed
-//             (the cycle's own work: receive, control step, send).
+//             (the cycle's own work: receive, control step, send; or the thread preempted
+//             while it ran, which a SCHED_OTHER thread on a busy machine also counts here).
 struct SlipSplit {
   uint64_t by_wake;
   uint64_t by_exec;
