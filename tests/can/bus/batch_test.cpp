@@ -360,6 +360,47 @@ TEST(UnixDatagram, AReceiverCountsBadBatchesAndEntriesAndDeliversTheRest) {
   EXPECT_EQ(a->counters().rx_frames, 3u);
 }
 
+// The receive buffers live in the bus and are reused by every call: a truncated datagram, full
+// and partly used calls in a row must not leak into the next call's datagrams.
+TEST(UnixDatagram, ReceiveCallsInARowReuseTheirBuffersWithoutCarryingAnythingOver) {
+  test::TempBusDir d;
+  auto a = open_unix(d, "reuse");
+  std::vector<unsigned char> oversize(kUnixBusMaxDatagramBytes + 100, 0);
+  uint32_t sent = 0, delivered = 0;
+  int64_t last_ts = 0;
+  for (int round = 0; round < 4; ++round) {
+    // round r: r + 1 good batch datagrams of two frames, the oversize one in the middle
+    const int good = round + 1;
+    for (int g = 0; g < good; ++g) {
+      if (g == good / 2) {
+        ASSERT_TRUE(raw_send_to(a->socket_path(), oversize.data(), oversize.size()));
+      }
+      const std::array<::can_frame, 2> pair{test::seq_frame(0x40, sent), test::seq_frame(0x40, sent + 1)};
+      const auto w = packed(pair);
+      ASSERT_TRUE(raw_send_to(a->socket_path(), w.data(), w.size()));
+      sent += 2;
+    }
+    std::array<RxFrame, 64> out{};
+    std::size_t n = 0;
+    EXPECT_EQ(a->receive_batch(out, n, 1'000'000'000), BusStatus::Timeout) << round;
+    ASSERT_EQ(n, static_cast<std::size_t>(2 * good)) << round;
+    for (std::size_t i = 0; i < n; ++i) {
+      EXPECT_EQ(test::seq_of(out[i].frame), delivered++) << round;
+      EXPECT_GE(out[i].timestamp_ns, last_ts) << "a kernel timestamp per datagram";
+      last_ts = out[i].timestamp_ns;
+    }
+  }
+  EXPECT_EQ(a->counters().rx_malformed, 4u) << "one oversize datagram per round, nothing else";
+  EXPECT_EQ(a->counters().rx_foreign_uid, 0u) << "every datagram kept its credentials";
+  EXPECT_EQ(a->counters().rx_frames, sent);
+  // A single frame afterwards, alone in the first slot.
+  const auto single = make_frame(0x41, {7});
+  ASSERT_TRUE(raw_send_to(a->socket_path(), &single, sizeof single));
+  RxFrame one{};
+  ASSERT_EQ(a->receive(one, 1'000'000'000), BusStatus::Ok);
+  EXPECT_TRUE(test::same_frame(one.frame, single));
+}
+
 TEST(UnixDatagram, FramesLeftOfABatchWaitInTheNodeAndKeepPollFdReadable) {
   test::TempBusDir d;
   auto a = open_unix(d, "pend"), b = open_unix(d, "pend");
