@@ -1,7 +1,6 @@
 #include "common/physics.hpp"
 
 #include <array>
-#include <boost/numeric/odeint/stepper/runge_kutta4.hpp>
 #include <cmath>
 #include <limits>
 #include <numbers>
@@ -197,9 +196,6 @@ double Physics::libration_energy(const TetherState& x) const {
 
 TetherState rk4_step(const Physics& ph, double t_s, const TetherState& x, const ResistorInput& u,
                      double dt_s) {
-  using State = std::array<double, 2>;
-  boost::numeric::odeint::runge_kutta4<State> stepper;
-  State y{x.theta_rad, x.rate_rad_s};
   const double g = u.open_circuit ? 0.0 : 1.0 / (u.res_u_ohm + ph.derived().res_i_ohm);
   // sin/cos at a reference angle; nearby stage angles by the addition theorem.
   double th_ref = x.theta_rad;
@@ -207,8 +203,9 @@ TetherState rk4_step(const Physics& ph, double t_s, const TetherState& x, const 
   double c_ref = std::cos(th_ref);
   double t_orbit = std::numeric_limits<double>::quiet_NaN();
   OrbitState orb{};
-  auto rhs = [&](const State& st, State& dsdt, double t) {
-    const double d = st[0] - th_ref;
+  // One stage: Eq. 9 at (theta, rate, t); returns theta2ddot (theta2dot is the rate itself).
+  auto acc = [&](double theta, double rate, double t) {
+    const double d = theta - th_ref;
     double s;
     double c;
     if (std::abs(d) < 1e-2) {
@@ -221,25 +218,38 @@ TetherState rk4_step(const Physics& ph, double t_s, const TetherState& x, const 
       s = s_ref * cd + c_ref * sd;
       c = c_ref * cd - s_ref * sd;
     } else {
-      th_ref = st[0];
+      th_ref = theta;
       s = s_ref = std::sin(th_ref);
       c = c_ref = std::cos(th_ref);
     }
-    TetherState k;
-    if (ph.fast_circle_) {
-      k = ph.eq9(ph.circ_, ph.circ_inv_r_, s, c, st[1], g);  // Eq. 9
-    } else {
-      if (t != t_orbit) {  // stages 2 and 3 share t + h/2: one Kepler solve for both
-        t_orbit = t;
-        orb = ph.orbit(t);
-      }
-      k = ph.eq9(orb, 1.0 / orb.r_m, s, c, st[1], g);
+    if (ph.fast_circle_) return ph.eq9(ph.circ_, ph.circ_inv_r_, s, c, rate, g).rate_rad_s;
+    if (t != t_orbit) {  // stages 2 and 3 share t + h/2: one Kepler solve for both
+      t_orbit = t;
+      orb = ph.orbit(t);
     }
-    dsdt[0] = k.theta_rad;
-    dsdt[1] = k.rate_rad_s;
+    return ph.eq9(orb, 1.0 / orb.r_m, s, c, rate, g).rate_rad_s;
   };
-  stepper.do_step(rhs, y, t_s, dt_s);
-  return TetherState{y[0], y[1]};
+  // Boost.Odeint's runge_kutta4 (explicit_generic_rk, array_algebra, default_operations)
+  // written out with the same operations in the same order, zero coefficients included, so the
+  // result is bit for bit that of runge_kutta4<std::array<double, 2>>::do_step: stage states
+  // 1.0 x + (a_i dt) k_1 + ..., stage times t + c_i dt, x_out = 1.0 x + (b_1 dt) k_1 + ... .
+  constexpr double a1 = 1.0 / 2.0, b16 = 1.0 / 6.0, b13 = 1.0 / 3.0, c12 = 1.0 / 2.0;
+  const double x0 = x.theta_rad, v0 = x.rate_rad_s;
+  const double k1x = v0, k1v = acc(x0, v0, t_s);
+  const double h1 = a1 * dt_s;
+  const double x2 = 1.0 * x0 + h1 * k1x, v2 = 1.0 * v0 + h1 * k1v;
+  const double tm = t_s + c12 * dt_s;
+  const double k2x = v2, k2v = acc(x2, v2, tm);
+  const double z = 0.0 * dt_s;
+  const double x3 = 1.0 * x0 + z * k1x + h1 * k2x, v3 = 1.0 * v0 + z * k1v + h1 * k2v;
+  const double k3x = v3, k3v = acc(x3, v3, tm);
+  const double h3 = 1.0 * dt_s;
+  const double x4 = 1.0 * x0 + z * k1x + z * k2x + h3 * k3x;
+  const double v4 = 1.0 * v0 + z * k1v + z * k2v + h3 * k3v;
+  const double k4x = v4, k4v = acc(x4, v4, t_s + 1.0 * dt_s);
+  const double w1 = b16 * dt_s, w2 = b13 * dt_s;
+  return TetherState{1.0 * x0 + w1 * k1x + w2 * k2x + w2 * k3x + w1 * k4x,
+                     1.0 * v0 + w1 * k1v + w2 * k2v + w2 * k3v + w1 * k4v};
 }
 
 }  // namespace tether

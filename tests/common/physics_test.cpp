@@ -293,3 +293,78 @@ TEST(Rk4Step, EqualsPlainRk4OnDerivatives) {
 
 }  // namespace
 }  // namespace tether
+
+#include <array>
+#include <boost/numeric/odeint/stepper/runge_kutta4.hpp>
+
+namespace tether {
+namespace {
+
+// rk4_step is Boost.Odeint's runge_kutta4 written out: bit for bit the same as runge_kutta4 on
+// the same right-hand side (stage sin/cos by the addition theorem within 0.01 rad of the last
+// exact evaluation, derivatives_conductance_sc), on the circle, on an ellipse, in open circuit.
+TetherState odeint_rk4_reference(const Physics& ph, double t_s, const TetherState& x,
+                                 const ResistorInput& u, double dt_s) {
+  using State = std::array<double, 2>;
+  boost::numeric::odeint::runge_kutta4<State> stepper;
+  State y{x.theta_rad, x.rate_rad_s};
+  const double g = u.open_circuit ? 0.0 : 1.0 / (u.res_u_ohm + ph.derived().res_i_ohm);
+  double th_ref = x.theta_rad, s_ref = std::sin(th_ref), c_ref = std::cos(th_ref);
+  auto rhs = [&](const State& st, State& dsdt, double t) {
+    const double d = st[0] - th_ref;
+    double s, c;
+    if (std::abs(d) < 1e-2) {
+      constexpr double k6 = 1.0 / 6.0, k20 = 1.0 / 20.0, k12 = 1.0 / 12.0, k30 = 1.0 / 30.0;
+      const double d2 = d * d;
+      const double sd = d - d * d2 * k6 * (1.0 - d2 * k20);
+      const double cd = 1.0 - 0.5 * d2 * (1.0 - d2 * k12 * (1.0 - d2 * k30));
+      s = s_ref * cd + c_ref * sd;
+      c = c_ref * cd - s_ref * sd;
+    } else {
+      th_ref = st[0];
+      s = s_ref = std::sin(th_ref);
+      c = c_ref = std::cos(th_ref);
+    }
+    const TetherState k = ph.derivatives_conductance_sc(t, TetherState{st[0], st[1]}, s, c, g);
+    dsdt[0] = k.theta_rad;
+    dsdt[1] = k.rate_rad_s;
+  };
+  stepper.do_step(rhs, y, t_s, dt_s);
+  return TetherState{y[0], y[1]};
+}
+
+bool same_bits(double a, double b) { return std::memcmp(&a, &b, sizeof a) == 0; }
+
+TEST(Rk4Step, IsOdeintRungeKutta4BitForBit) {
+  long compared = 0;
+  for (double e : {0.0, 0.01, 0.1}) {
+    for (int tip : {0, 1}) {
+      Params p;
+      p.orbit.eccentricity = e;
+      p.field.corotating_plasma = tip;
+      p.tether.tip_mass_kg = tip * 2.0;
+      const Physics ph(p);
+      for (const ResistorInput u : {ResistorInput{false, 545.8}, ResistorInput{false, 0.0},
+                                    ResistorInput{true, 0.0}}) {
+        for (double dt : {0.25, 1.0, 30.0, 400.0}) {
+          TetherState a{deg_to_rad(-82.6), 3e-4};
+          for (int i = 0; i < 400; ++i) {
+            const double t = 17.0 + dt * i;
+            const TetherState want = odeint_rk4_reference(ph, t, a, u, dt);
+            const TetherState got = rk4_step(ph, t, a, u, dt);
+            ASSERT_TRUE(same_bits(got.theta_rad, want.theta_rad) &&
+                        same_bits(got.rate_rad_s, want.rate_rad_s))
+                << "e=" << e << " tip=" << tip << " dt=" << dt << " i=" << i << " theta "
+                << got.theta_rad << " vs " << want.theta_rad;
+            a = got;
+            ++compared;
+          }
+        }
+      }
+    }
+  }
+  EXPECT_EQ(compared, 3 * 2 * 3 * 4 * 400);
+}
+
+}  // namespace
+}  // namespace tether
