@@ -255,7 +255,7 @@ inline TetherState Physics::derivatives_conductance(double t_s, const TetherStat
   return eq9(o, 1.0 / o.r_m, s, c, x.rate_rad_s, conductance_S);
 }
 
-inline TetherState Physics::derivatives_conductance_sc(double t_s, const TetherState& x,
+[[gnu::always_inline]] inline TetherState Physics::derivatives_conductance_sc(double t_s, const TetherState& x,
                                                        double sin_theta, double cos_theta,
                                                        double conductance_S) const {
   if (fast_circle_) return eq9(circ_, circ_inv_r_, sin_theta, cos_theta, x.rate_rad_s, conductance_S);

@@ -6,6 +6,7 @@
 #pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
 #endif
 
+#include <algorithm>
 #include <array>
 #include <boost/numeric/odeint/integrate/integrate_adaptive.hpp>
 #include <boost/numeric/odeint/integrate/integrate_const.hpp>
@@ -162,6 +163,24 @@ class Fehlberg78Dense {
     return {t0_, t_};
   }
 
+  // theta alone: bit for bit calc_state's y[0].
+  double calc_theta(double t) const {
+    const double s = (t - t0_) * inv_h_;
+    return c_[0] + s * (c_[1] + s * (c_[2] + s * (c_[3] + s * (c_[4] + s * c_[5]))));
+  }
+  // Bounds of theta over the last step: the quintic on s in [0, 1] lies in the convex hull of
+  // its Bernstein coefficients b_j = sum_{k <= j} C(j, k) / C(5, k) c_k.
+  void theta_hull(double& lo, double& hi) const {
+    const double b0 = c_[0];
+    const double b1 = c_[0] + c_[1] * 0.2;
+    const double b2 = c_[0] + c_[1] * 0.4 + c_[2] * 0.1;
+    const double b3 = c_[0] + c_[1] * 0.6 + c_[2] * 0.3 + c_[3] * 0.1;
+    const double b4 = c_[0] + c_[1] * 0.8 + c_[2] * 0.6 + c_[3] * 0.4 + c_[4] * 0.2;
+    const double b5 = c_[0] + c_[1] + c_[2] + c_[3] + c_[4] + c_[5];
+    lo = std::min({b0, b1, b2, b3, b4, b5});
+    hi = std::max({b0, b1, b2, b3, b4, b5});
+  }
+
   void calc_state(double t, NaturalState& y) const {
     const double s = (t - t0_) * inv_h_;
     y[0] = c_[0] + s * (c_[1] + s * (c_[2] + s * (c_[3] + s * (c_[4] + s * c_[5]))));
@@ -183,7 +202,8 @@ template <class DenseStepper>
 NaturalResult run_natural(DenseStepper stepper, const Physics& ph, double from_rad,
                           double res_u_ohm, double duration_s,
                           const std::function<void(const Sample&)>& on_sample,
-                          double sample_every_s, bool series_trig = false) {
+                          double sample_every_s, bool series_trig = false,
+                          bool skip_unchanged_steps = true) {
   const ResistorInput u{std::isinf(res_u_ohm), std::isinf(res_u_ohm) ? 0.0 : res_u_ohm};
   ControlOutput held{};
   held.command = u;
@@ -211,23 +231,28 @@ NaturalResult run_natural(DenseStepper stepper, const Physics& ph, double from_r
   // exactly evaluated one by the addition theorem and the Taylor series of the difference
   // (terms to d^13 / d^14: truncation below 1e-21), a libm sincos only beyond.
   double th_ref = std::numeric_limits<double>::quiet_NaN(), s_ref = 0.0, c_ref = 1.0;
-  auto sys = [&ph, g, w, series_trig, &th_ref, &s_ref, &c_ref](const State& y, State& dydt,
-                                                                double t) {
+  const double inv_w = 1.0 / w;
+  auto sys = [&ph, g, w, inv_w, series_trig, &th_ref, &s_ref, &c_ref](
+                 const State& y, State& dydt, double t) __attribute__((always_inline)) {
     TetherState d;
     if (series_trig) {
       const double dt = y[0] - th_ref;
       double s;
       double c;
       if (std::abs(dt) < 0.25) {
-        const double d2 = dt * dt;
-        // sin d = d (1 - d^2/6 (1 - d^2/20 (1 - d^2/42 (1 - d^2/72 (1 - d^2/110 (1 - d^2/156))))))
-        const double sd =
-            dt * (1.0 - d2 * (1.0 / 6.0) * (1.0 - d2 * (1.0 / 20.0) * (1.0 - d2 * (1.0 / 42.0) *
-                 (1.0 - d2 * (1.0 / 72.0) * (1.0 - d2 * (1.0 / 110.0) * (1.0 - d2 * (1.0 / 156.0)))))));
-        // cos d = 1 - d^2/2 (1 - d^2/12 (1 - d^2/30 (1 - d^2/56 (1 - d^2/90 (1 - d^2/132 (1 - d^2/182))))))
+        // sin d = d P_s(q), cos d = P_c(q), q = d^2: the Taylor polynomials to d^13 and d^14
+        // (truncation below 1e-21 for |d| < 0.25) in Estrin's form (a short dependency chain).
+        constexpr double s1 = -1.0 / 6.0, s2 = 1.0 / 120.0, s3 = -1.0 / 5040.0,
+                         s4 = 1.0 / 362880.0, s5 = -1.0 / 39916800.0, s6 = 1.0 / 6227020800.0;
+        constexpr double c1 = -1.0 / 2.0, c2 = 1.0 / 24.0, c3 = -1.0 / 720.0, c4 = 1.0 / 40320.0,
+                         c5 = -1.0 / 3628800.0, c6 = 1.0 / 479001600.0,
+                         c7 = -1.0 / 87178291200.0;
+        const double q = dt * dt;
+        const double q2 = q * q;
+        const double q4 = q2 * q2;
+        const double sd = dt * ((1.0 + s1 * q) + q2 * (s2 + s3 * q) + q4 * ((s4 + s5 * q) + q2 * s6));
         const double cd =
-            1.0 - d2 * 0.5 * (1.0 - d2 * (1.0 / 12.0) * (1.0 - d2 * (1.0 / 30.0) * (1.0 - d2 * (1.0 / 56.0) *
-                  (1.0 - d2 * (1.0 / 90.0) * (1.0 - d2 * (1.0 / 132.0) * (1.0 - d2 * (1.0 / 182.0)))))));
+            (1.0 + c1 * q) + q2 * (c2 + c3 * q) + q4 * ((c4 + c5 * q) + q2 * (c6 + c7 * q));
         s = s_ref * cd + c_ref * sd;
         c = c_ref * cd - s_ref * sd;
       } else {
@@ -240,7 +265,7 @@ NaturalResult run_natural(DenseStepper stepper, const Physics& ph, double from_r
       d = ph.derivatives_conductance(t, TetherState{y[0], y[1] * w}, g);
     }
     dydt[0] = d.theta_rad;
-    dydt[1] = d.rate_rad_s / w;
+    dydt[1] = series_trig ? d.rate_rad_s * inv_w : d.rate_rad_s / w;
   };
   stepper.initialize(State{from_rad, 0.0}, 0.0, 1.0);
 
@@ -259,13 +284,21 @@ NaturalResult run_natural(DenseStepper stepper, const Physics& ph, double from_r
     res.max_theta_rad = std::max(res.max_theta_rad, y[0]);
     res.min_theta_rad = std::min(res.min_theta_rad, y[0]);
   };
+  // theta on the dense output (the rate is not needed by the checks).
+  auto theta_at = [&stepper](double t) {
+    if constexpr (requires(const DenseStepper& st) { st.calc_theta(0.0); }) {
+      return stepper.calc_theta(t);
+    } else {
+      State ys{};
+      stepper.calc_state(t, ys);
+      return ys[0];
+    }
+  };
   // Refine a crossing above -> below inside the current step by bisection on the dense output.
   auto refine = [&](double ta, double tb, double target, double thr) {
-    State y{};
     for (int i = 0; i < 60 && tb - ta > 1e-3; ++i) {
       const double tm = 0.5 * (ta + tb);
-      stepper.calc_state(tm, y);
-      if (std::abs(wrap_angle_rad(y[0] - target)) > thr) ta = tm; else tb = tm;
+      if (std::abs(wrap_angle_rad(theta_at(tm) - target)) > thr) ta = tm; else tb = tm;
     }
     return ta;
   };
@@ -279,34 +312,75 @@ NaturalResult run_natural(DenseStepper stepper, const Physics& ph, double from_r
   }
   double t_prev_check = 0.0;
   double next_check = kCheckEverySeconds;
+  // Steppers with theta_hull() (Fehlberg 7(8)): when theta's bounds over the step show that
+  // no check point in it can change a threshold's state or the running max/min (a margin of
+  // kHullMarginRad covers the rounding of the bounds and of the polynomial's evaluation), the
+  // visits would change nothing but last_above (= the step end where above): that is done
+  // without evaluating the dense output. The results are the same bit for bit.
+  constexpr bool kHasHull = requires(const DenseStepper& st, double& a, double& b) {
+    st.theta_hull(a, b);
+  };
+  constexpr double kHullMarginRad = 1e-9;
+  auto unchanged_over_step = [&]() {
+    if constexpr (kHasHull) {
+      if (!skip_unchanged_steps) return false;
+      double lo = 0.0;
+      double hi = 0.0;
+      stepper.theta_hull(lo, hi);
+      if (!(lo - kHullMarginRad >= res.min_theta_rad && hi + kHullMarginRad <= res.max_theta_rad)) {
+        return false;
+      }
+      const double mid = 0.5 * (lo + hi);
+      const double half = 0.5 * (hi - lo) + kHullMarginRad;
+      for (std::size_t c = 0; c < cand.size(); ++c) {
+        // |wrap(.)| is the distance to the nearest multiple of 2 pi: 1-Lipschitz.
+        const double em = std::abs(wrap_angle_rad(mid - cand[c]));
+        for (std::size_t k = 0; k < kThresholdsRad.size(); ++k) {
+          const bool all_above = em - half > kThresholdsRad[k];
+          const bool all_below = em + half < kThresholdsRad[k];
+          if (above[c][k] ? !all_above : !all_below) return false;
+        }
+      }
+      return true;
+    } else {
+      return false;
+    }
+  };
+  State y{};
+  auto visit = [&](double t) {
+    y[0] = theta_at(t);
+    // crossings: previously above, now below
+    for (std::size_t c = 0; c < cand.size(); ++c) {
+      const double err = std::abs(wrap_angle_rad(y[0] - cand[c]));
+      for (std::size_t k = 0; k < kThresholdsRad.size(); ++k) {
+        if (above[c][k] && !(err > kThresholdsRad[k])) {
+          last_above[c][k] = refine(t_prev_check, t, cand[c], kThresholdsRad[k]);
+        }
+      }
+    }
+    check(t, y);
+    t_prev_check = t;
+  };
   while (stepper.current_time() < duration_s) {
     const auto span = stepper.do_step(sys);
     ++res.steps;
     const double t_end = std::min(span.second, duration_s);
-    State y{};
-    auto visit = [&](double t) {
-      stepper.calc_state(t, y);
-      // crossings: previously above, now below
-      bool refined = false;
+    if (unchanged_over_step()) {
+      while (next_check < t_end) next_check += kCheckEverySeconds;
       for (std::size_t c = 0; c < cand.size(); ++c) {
-        const double err = std::abs(wrap_angle_rad(y[0] - cand[c]));
         for (std::size_t k = 0; k < kThresholdsRad.size(); ++k) {
-          if (above[c][k] && !(err > kThresholdsRad[k])) {
-            last_above[c][k] = refine(t_prev_check, t, cand[c], kThresholdsRad[k]);
-            refined = true;
-          }
+          if (above[c][k]) last_above[c][k] = t_end;
         }
       }
-      // refine() moved the dense output's evaluation point; recompute y at t
-      if (refined) stepper.calc_state(t, y);
-      check(t, y);
-      t_prev_check = t;
-    };
-    while (next_check < t_end) {
-      visit(next_check);
-      next_check += kCheckEverySeconds;
+      t_prev_check = t_end;
+      if (span.second >= duration_s) y[0] = theta_at(t_end);
+    } else {
+      while (next_check < t_end) {
+        visit(next_check);
+        next_check += kCheckEverySeconds;
+      }
+      visit(t_end);
     }
-    visit(t_end);
     if (on_sample) {
       while (next_sample <= t_end) {
         State ys{};
@@ -376,6 +450,16 @@ NaturalResult simulate_natural(const Physics& ph, double from_rad, double res_u_
   return run_natural(odeint::bulirsch_stoer_dense_out<State>(rtol, rtol, 1.0, 1.0, 0.0, true), ph,
                      from_rad, res_u_ohm, duration_s, on_sample, sample_every_s);
 }
+
+namespace simulate_detail {
+NaturalResult simulate_natural_rkf78_every_check(const Physics& ph, double from_rad,
+                                                 double res_u_ohm, double duration_s, double rtol) {
+  require(duration_s > 0.0 && std::isfinite(duration_s), "simulate_natural: duration must be > 0");
+  require(rtol >= 1e-14 && rtol <= 1e-2, "simulate_natural: rtol must be in [1e-14, 1e-2]");
+  return run_natural(Fehlberg78Dense(rtol, ph.derived().omega_rad_s, duration_s), ph, from_rad,
+                     res_u_ohm, duration_s, {}, 1.0, true, false);
+}
+}  // namespace simulate_detail
 
 ManeuverResult simulate_maneuver(const Physics& ph, double from_rad, double to_rad,
                                  const ControlGains& g, double duration_s, double dt_s,

@@ -94,6 +94,14 @@ NaturalResult simulate_natural(const Physics& ph, double from_rad, double res_u_
                                double sample_every_s,
                                NaturalMethod method = NaturalMethod::BulirschStoer);
 
+namespace simulate_detail {
+// The Fehlberg 7(8) run of simulate_natural (no samples) visiting every check point: the
+// reference for the test that simulate_natural's shortcut (steps whose theta bounds show that
+// no check in them changes a figure are not visited) gives the same result bit for bit.
+NaturalResult simulate_natural_rkf78_every_check(const Physics& ph, double from_rad,
+                                                 double res_u_ohm, double duration_s, double rtol);
+}  // namespace simulate_detail
+
 struct ManeuverResult {
   double settle_time_s, final_theta_rad, min_res_u_ohm, max_res_u_ohm, min_res_u_unclamped_ohm,
       saturated_s;

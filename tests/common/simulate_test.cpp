@@ -138,6 +138,55 @@ TEST(NaturalDamping, Fehlberg78DenseOutputMatchesAStepEndingAtTheSameInstant) {
   EXPECT_GT(max_theta, 0.0);  // interpolated, not step ends
 }
 
+// The Fehlberg 7(8) run decides most steps from bounds of the dense output instead of visiting
+// its 60 s check points (and step ends); the result must be that of visiting every one, bit for
+// bit: the Fig. 4 run, a decaying swing from 6 deg off, a start at rest beside the target, a
+// run that never leaves 0.1 deg, and one towards the -165.94 deg equilibrium. Also against the
+// check grid itself: the last time above 5 deg is at or after the last 60 s sample above it.
+TEST(NaturalDamping, Fehlberg78ShortcutGivesTheResultOfVisitingEveryCheck) {
+  const Physics ph(Params{});
+  struct Run {
+    double from_rad, res_u_ohm, duration_s, rtol;
+  };
+  const auto eq = equilibria(ph, 545.8);
+  ASSERT_EQ(eq.size(), 4u);
+  long skipped_somewhere = 0;
+  for (const Run run : {Run{equilibria(ph, 101.2)[2].theta_rad, 545.8, 400 * kDay, 1e-10},
+                        Run{eq[2].theta_rad - deg_to_rad(6.0), 545.8, 200 * kDay, 1e-9},
+                        Run{eq[2].theta_rad + deg_to_rad(0.5), 545.8, 30 * kDay, 1e-11},
+                        Run{eq[2].theta_rad + deg_to_rad(0.05), 545.8, 10 * kDay, 1e-10},
+                        Run{eq[0].theta_rad + deg_to_rad(3.0), 545.8, 50 * kDay, 1e-10},
+                        Run{deg_to_rad(-60.0), 200.0, 20 * kDay, 1e-8}}) {
+    const NaturalResult a = simulate_natural(ph, run.from_rad, run.res_u_ohm, run.duration_s,
+                                             run.rtol, {}, kDay, NaturalMethod::Fehlberg78);
+    const NaturalResult b = simulate_detail::simulate_natural_rkf78_every_check(
+        ph, run.from_rad, run.res_u_ohm, run.duration_s, run.rtol);
+    EXPECT_EQ(a.target_theta_rad, b.target_theta_rad);
+    EXPECT_EQ(a.last_above_5deg_s, b.last_above_5deg_s);
+    EXPECT_EQ(a.last_above_1deg_s, b.last_above_1deg_s);
+    EXPECT_EQ(a.last_above_0p1deg_s, b.last_above_0p1deg_s);
+    EXPECT_EQ(a.max_theta_rad, b.max_theta_rad);
+    EXPECT_EQ(a.min_theta_rad, b.min_theta_rad);
+    EXPECT_EQ(a.final_theta_rad, b.final_theta_rad);
+    EXPECT_EQ(a.steps, b.steps);
+    if (a.last_above_0p1deg_s > 0.0 && a.last_above_0p1deg_s < run.duration_s) ++skipped_somewhere;
+  }
+  EXPECT_GT(skipped_somewhere, 0) << "some run must settle inside its duration";
+  // against the 60 s samples (the same instants and dense output as the checks)
+  std::vector<Sample> rows;
+  const NaturalResult r =
+      simulate_natural(ph, equilibria(ph, 101.2)[2].theta_rad, 545.8, 400 * kDay, 1e-10,
+                       [&](const Sample& s) { rows.push_back(s); }, 60.0, NaturalMethod::Fehlberg78);
+  double last5 = 0.0, max_theta = -1e9;
+  for (const Sample& s : rows) {
+    if (std::abs(wrap_angle_rad(s.x.theta_rad - r.target_theta_rad)) > deg_to_rad(5.0)) last5 = s.t_s;
+    max_theta = std::max(max_theta, s.x.theta_rad);
+  }
+  EXPECT_GE(r.last_above_5deg_s, last5);
+  EXPECT_GE(r.max_theta_rad, max_theta);
+  EXPECT_EQ(r.final_theta_rad, rows.back().x.theta_rad);
+}
+
 TEST(NaturalDamping, RejectsBadArguments) {
   const Physics ph(Params{});
   EXPECT_THROW(simulate_natural(ph, 0.1, 545.8, -1.0, 1e-9, {}, 60.0), std::invalid_argument);
