@@ -277,7 +277,10 @@ Physics truth_physics(const Params& p);
 // Eq. 10 physics. The "physics" key of the programs' startup JSON and logs.
 std::vector<std::string> truth_effects(const Params& p);
 
-// One fixed RK4 step (Boost.Odeint runge_kutta4), input held constant over the step.
+// One fixed RK4 step, input held constant over the step: Boost.Odeint's runge_kutta4 written
+// out with the same operations in the same order (zero coefficients included), so bit for bit
+// runge_kutta4<std::array<double, 2>>::do_step on this right-hand side (tested), with the
+// stage right-hand side inlined (about 0.6x the time of the generic stepper).
 // Implementation note: the four stage angles differ by h*rate; sin/cos of a stage angle within
 // 0.01 rad of the first stage's are formed by the addition theorem with Taylor series of the
 // small difference (truncation < 3e-18), saving three sincos calls per step; results equal

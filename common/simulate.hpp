@@ -84,7 +84,11 @@ AdaptiveRun integrate_adaptive(const Physics& ph, const TetherState& x0, const R
 // at the same instant (tested). The last step ends exactly at duration_s, so final_theta_rad is a
 // step end. Its right-hand side forms sin/cos of a stage angle within 0.25 rad of the last
 // exactly evaluated one by the addition theorem and the Taylor series of the difference (to
-// d^13 / d^14, truncation below 1e-21; rounding a few 1e-16), libm's sincos beyond.
+// d^13 / d^14 in Estrin's form, truncation below 1e-21; rounding a few 1e-16), libm's sincos
+// beyond. Its checks: a step is not visited at all when the Bernstein hull of its quintic
+// (bounds of theta over the step, widened by 1e-9 rad for rounding) shows that no check point
+// in it can change a threshold's state or the running max/min; the result is bit for bit that
+// of visiting every check point (tested), and about two thirds of the Fig. 4 steps are skipped.
 enum class NaturalMethod : unsigned char { BulirschStoer, Dopri5, Fehlberg78 };
 const char* to_string(NaturalMethod m);  // "bulirsch_stoer", "dopri5", "rkf78"
 
