@@ -338,11 +338,11 @@ bool same_bits(double a, double b) { return std::memcmp(&a, &b, sizeof a) == 0; 
 TEST(Rk4Step, IsOdeintRungeKutta4BitForBit) {
   long compared = 0;
   for (double e : {0.0, 0.01, 0.1}) {
-    for (int tip : {0, 1}) {
+    for (uint32_t tip : {0u, 1u}) {
       Params p;
       p.orbit.eccentricity = e;
       p.field.corotating_plasma = tip;
-      p.tether.tip_mass_kg = tip * 2.0;
+      p.tether.tip_mass_kg = 2.0 * tip;
       const Physics ph(p);
       for (const ResistorInput u : {ResistorInput{false, 545.8}, ResistorInput{false, 0.0},
                                     ResistorInput{true, 0.0}}) {
