@@ -84,7 +84,11 @@ AdaptiveRun integrate_adaptive(const Physics& ph, const TetherState& x0, const R
 // at the same instant (tested). The last step ends exactly at duration_s, so final_theta_rad is a
 // step end. Its right-hand side forms sin/cos of a stage angle within 0.25 rad of the last
 // exactly evaluated one by the addition theorem and the Taylor series of the difference (to
-// d^13 / d^14, truncation below 1e-21; rounding a few 1e-16), libm's sincos beyond.
+// d^13 / d^14 in Estrin's form, truncation below 1e-21; rounding a few 1e-16), libm's sincos
+// beyond. Its checks: a step is not visited at all when the Bernstein hull of its quintic
+// (bounds of theta over the step, widened by 1e-9 rad for rounding) shows that no check point
+// in it can change a threshold's state or the running max/min; the result is bit for bit that
+// of visiting every check point (tested), and about two thirds of the Fig. 4 steps are skipped.
 enum class NaturalMethod : unsigned char { BulirschStoer, Dopri5, Fehlberg78 };
 const char* to_string(NaturalMethod m);  // "bulirsch_stoer", "dopri5", "rkf78"
 
@@ -93,6 +97,14 @@ NaturalResult simulate_natural(const Physics& ph, double from_rad, double res_u_
                                const std::function<void(const Sample&)>& on_sample,
                                double sample_every_s,
                                NaturalMethod method = NaturalMethod::BulirschStoer);
+
+namespace simulate_detail {
+// The Fehlberg 7(8) run of simulate_natural (no samples) visiting every check point: the
+// reference for the test that simulate_natural's shortcut (steps whose theta bounds show that
+// no check in them changes a figure are not visited) gives the same result bit for bit.
+NaturalResult simulate_natural_rkf78_every_check(const Physics& ph, double from_rad,
+                                                 double res_u_ohm, double duration_s, double rtol);
+}  // namespace simulate_detail
 
 struct ManeuverResult {
   double settle_time_s, final_theta_rad, min_res_u_ohm, max_res_u_ohm, min_res_u_unclamped_ohm,
