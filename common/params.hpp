@@ -142,6 +142,10 @@ struct ControllerParams {
   // shows when it differs from the one in use by more than this fraction (0 = never;
   // common/plan.hpp, MinTimeConfig).
   double track_scale_tol = 0.03;
+  // The minimum-time law's sampled-data compensation, kind Integer: 1 = predict the state to
+  // where the command applies (the sample's age) and track over the hold of one control period;
+  // 0 = the law of the sample instant (common/plan.hpp, MinTimeConfig::hold_s).
+  uint32_t track_hold_comp = 1;
 };
 
 // The controller's fault detection and recovery limits, used by the controller as they are

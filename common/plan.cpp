@@ -8,6 +8,8 @@
 #include <limits>
 #include <memory>
 #include <stdexcept>
+#include <utility>
+#include <vector>
 
 #include "common/equilibria.hpp"
 #include "common/settle.hpp"
@@ -23,6 +25,12 @@ constexpr double kBig = 1e30;
 
 TetherState step_g(const Physics& ph, double t, const TetherState& x, double g, double h) {
   return rk4_step(ph, t, x, ResistorInput{false, res_u_of_conductance(ph, g)}, h);
+}
+
+// step_g, with a conductance of 0 as the open circuit.
+TetherState step_held(const Physics& ph, double t, const TetherState& x, double g, double h) {
+  if (!(g > 0.0)) return rk4_step(ph, t, x, ResistorInput{true, 0.0}, h);
+  return step_g(ph, t, x, g, h);
 }
 
 double accel(const Physics& ph, double t, const TetherState& x, double g) {
@@ -545,6 +553,32 @@ PlanPoint plan_point(const Physics& ph, const Plan& plan, double tau_s) {
   return p;
 }
 
+double plan_mean_conductance(const Plan& plan, double tau0_s, double tau1_s) {
+  if (!plan.ok || plan.n_arcs == 0) return plan.g_final_S;
+  if (!(tau1_s > tau0_s)) {
+    if (!(tau0_s < plan.duration_s)) return plan.g_final_S;
+    double edge = 0.0;
+    for (int i = 0; i < plan.n_arcs; ++i) {
+      edge += plan.arcs[static_cast<size_t>(i)].duration_s;
+      if (tau0_s < edge) return plan.arcs[static_cast<size_t>(i)].conductance_S;
+    }
+    return plan.g_final_S;
+  }
+  const auto overlap = [&](double a, double b) {
+    return std::max(0.0, std::min(b, tau1_s) - std::max(a, tau0_s));
+  };
+  const double inf = std::numeric_limits<double>::infinity();
+  double sum = plan.arcs[0].conductance_S * overlap(-inf, 0.0);
+  double edge = 0.0;
+  for (int i = 0; i < plan.n_arcs; ++i) {
+    const double next = edge + plan.arcs[static_cast<size_t>(i)].duration_s;
+    sum += plan.arcs[static_cast<size_t>(i)].conductance_S * overlap(edge, next);
+    edge = next;
+  }
+  sum += plan.g_final_S * overlap(edge, inf);
+  return sum / (tau1_s - tau0_s);
+}
+
 namespace {
 struct Affine {
   double f, b, beta;
@@ -628,6 +662,10 @@ bool MinTimeTracker::start(const Physics& model, double t_s, const TetherState& 
   k_use_ = k_job_ = k_hat_ = 1.0;
   s_uy_ = s_uu_ = est_s_ = 0.0;
   prev_n_ = 0;
+  sent_n_ = 0;
+  first_rebase_ = false;
+  t_apply_s_ = t_s;
+  x_apply_ = x;
   job_.begin(model, t_s, x, target_rad, cfg.authority);
   if (job_.done()) {  // the request failed its validation
     plan_ = job_.plan();
@@ -644,6 +682,9 @@ bool MinTimeTracker::start(const Physics& model, double t_s, const TetherState& 
   if (!cfg.sliced) {
     while (!job_.step(model)) {
     }
+    // With the hold compensation the first step moves the plan to where its first command
+    // applies (the tether still at rest there); without it the plan starts at t_s.
+    first_rebase_ = job_rebase_ && cfg.hold_s > 0.0;
     job_rebase_ = false;
     adopt(model, t_s);
     return have_plan_;
@@ -690,10 +731,54 @@ void MinTimeTracker::estimate_scale(const Physics& model, double t_s, const Teth
   if (est_s_ >= kScaleWindowS && s_uu_ > 0.0) k_hat_ = s_uy_ / s_uu_;
 }
 
-ControlOutput MinTimeTracker::step(const Physics& model, double t_s, const TetherState& x) {
+void MinTimeTracker::remember(const Physics& model, double t_apply_s, const ResistorInput& u) {
+  const double g = u.open_circuit ? 0.0 : 1.0 / (u.res_u_ohm + model.derived().res_i_ohm);
+  // A command never applies before the one sent ahead of it (the plant takes them in order).
+  if (sent_n_ > 0) t_apply_s = std::max(t_apply_s, sent_[static_cast<size_t>(sent_n_ - 1)].t_s);
+  if (sent_n_ == kCommandHistory) {
+    std::copy(sent_.begin() + 1, sent_.end(), sent_.begin());
+    --sent_n_;
+  }
+  sent_[static_cast<size_t>(sent_n_++)] = Sent{t_apply_s, g};
+}
+
+TetherState MinTimeTracker::predict(const Physics& ph, double t0_s, TetherState x,
+                                    double t1_s) const {
+  if (!(t1_s > t0_s)) return x;
+  double g = 1.0 / (hold_res_u_ohm_ + ph.derived().res_i_ohm);
+  int i = 0;
+  while (i < sent_n_ && sent_[static_cast<size_t>(i)].t_s <= t0_s) g = sent_[static_cast<size_t>(i++)].g_S;
+  double t = t0_s;
+  const auto run = [&](double until) {
+    const double span = until - t;
+    if (!(span > 0.0)) return;
+    const int n = std::max(1, static_cast<int>(std::ceil(span / kPlanArcStepS)));
+    const double h = span / n;
+    for (int k = 0; k < n; ++k) x = step_held(ph, t + k * h, x, g, h);
+    t = until;
+  };
+  for (; i < sent_n_ && sent_[static_cast<size_t>(i)].t_s < t1_s; ++i) {
+    run(sent_[static_cast<size_t>(i)].t_s);
+    g = sent_[static_cast<size_t>(i)].g_S;
+  }
+  run(t1_s);
+  return x;
+}
+
+ControlOutput MinTimeTracker::step(const Physics& model, double t_s, const TetherState& x,
+                                   double latency_s) {
+  const bool held = cfg_.hold_s > 0.0;
+  const double lat = held && latency_s > 0.0 ? std::min(latency_s, kMaxLatencyHolds * cfg_.hold_s) : 0.0;
+  const double t_a = t_s + lat;
+  t_apply_s_ = t_a;
+  x_apply_ = held ? predict(law_physics(model), t_s, x, t_a) : x;
+  if (first_rebase_) {
+    first_rebase_ = false;
+    if (have_plan_ && t_a > plan_.t0_s) plan_.t0_s = t_a;
+  }
   if (planning_) {
     ++slices_;
-    if (job_.step(job_physics(model))) adopt(model, t_s);
+    if (job_.step(job_physics(model))) adopt(model, t_a);
   }
   if (!have_plan_) {  // the first plan is being computed (or failed): hold
     ControlOutput out{};
@@ -701,12 +786,14 @@ ControlOutput MinTimeTracker::step(const Physics& model, double t_s, const Tethe
     out.res_u_unclamped_ohm = hold_res_u_ohm_;
     out.saturation = Saturation::None;
     ref_ = PlanPoint{x.theta_rad, 0.0, 0.0, 1.0 / (hold_res_u_ohm_ + model.derived().res_i_ohm)};
+    if (held) remember(model, t_a, out.command);
     return out;
   }
   if (cfg_.scale_tol > 0.0) estimate_scale(model, t_s, x);
+  const TetherState& xa = x_apply_;
   const bool drift = std::fabs(wrap_angle_rad(
-                         x.theta_rad - plan_point(law_physics(model), plan_, t_s - plan_.t0_s)
-                                           .theta_rad)) > cfg_.replan_rad;
+                         xa.theta_rad - plan_point(law_physics(model), plan_, t_a - plan_.t0_s)
+                                            .theta_rad)) > cfg_.replan_rad;
   const bool rescale = cfg_.scale_tol > 0.0 && est_s_ >= kScaleWindowS &&
                        k_hat_ >= kScaleMin && k_hat_ <= kScaleMax &&
                        std::fabs(k_hat_ - k_use_) > cfg_.scale_tol * k_use_;
@@ -720,16 +807,16 @@ ControlOutput MinTimeTracker::step(const Physics& model, double t_s, const Tethe
       k_job_ = k_hat_;
       est_s_ = 0.0;  // the next correction needs a window of its own
     }
-    job_.begin(job_physics(model), t_s, x, plan_.target_rad, cfg_.authority);
+    job_.begin(job_physics(model), t_a, xa, plan_.target_rad, cfg_.authority);
     job_is_replan_ = true;
     job_rebase_ = false;
     planning_ = true;
     if (job_.done()) {
-      adopt(model, t_s);
+      adopt(model, t_a);
     } else if (!cfg_.sliced) {
       while (!job_.step(job_physics(model))) {
       }
-      adopt(model, t_s);
+      adopt(model, t_a);
     }
   }
   const Physics& ph = law_physics(model);
@@ -737,13 +824,28 @@ ControlOutput MinTimeTracker::step(const Physics& model, double t_s, const Tethe
   const double dt = have_last_t_ ? t_s - last_t_s_ : 0.0;
   last_t_s_ = t_s;
   have_last_t_ = true;
-  const ControlOutput out = tracking_law(ph, t_s, x, ref_, plan_.bounds, cfg_.gains, e_int_rad_s_);
+  // The law's evaluation point: the sample (hold_s = 0), or the middle of the hold.
+  double t_law = t_s;
+  TetherState x_law = x;
+  PlanPoint r_law = ref_;
+  if (held) {
+    const double tau_a = t_a - plan_.t0_s;
+    const double g_mean = plan_mean_conductance(plan_, tau_a, tau_a + cfg_.hold_s);
+    t_law = t_a + 0.5 * cfg_.hold_s;
+    x_law = step_held(ph, t_a, xa, g_mean, 0.5 * cfg_.hold_s);
+    r_law = plan_point(ph, plan_, t_law - plan_.t0_s);
+    r_law.conductance_S = g_mean;
+    r_law.accel_rad_s2 = accel(ph, t_law, TetherState{r_law.theta_rad, r_law.rate_rad_s}, g_mean);
+  }
+  const ControlOutput out =
+      tracking_law(ph, t_law, x_law, r_law, plan_.bounds, cfg_.gains, e_int_rad_s_);
   if (cfg_.gains.wi_rad_s > 0.0 && dt > 0.0 && out.saturation == Saturation::None &&
-      tracking_feedback_weight(ph, t_s, x, plan_.bounds) >= 0.5) {
+      tracking_feedback_weight(ph, t_law, x_law, plan_.bounds) >= 0.5) {
     const double wn2wi = cfg_.gains.wn_rad_s * cfg_.gains.wn_rad_s * cfg_.gains.wi_rad_s;
-    const double z_max = tracking_integral_limit(ph, t_s, plan_.bounds) / wn2wi;
+    const double z_max = tracking_integral_limit(ph, t_law, plan_.bounds) / wn2wi;
     e_int_rad_s_ = std::clamp(e_int_rad_s_ + out.term3 * dt, -z_max, z_max);
   }
+  if (held) remember(model, t_a, out.command);
   if (dt > 0.0 || prev_n_ == 0) {
     prev2_g_S_ = prev_g_S_;
     prev_g_S_ = 1.0 / (out.command.res_u_ohm + model.derived().res_i_ohm);
@@ -759,11 +861,21 @@ MinTimeManeuver simulate_mintime_maneuver(const Physics& ph, const Physics& mode
                                           const MinTimeConfig& cfg, double duration_s,
                                           double dt_s,
                                           const std::function<void(const Sample&)>& on_sample,
-                                          double sample_every_s) {
+                                          double sample_every_s, const LoopTiming& timing) {
   if (!(duration_s > 0.0) || !(dt_s > 0.0) || !(sample_every_s >= 0.0) ||
       !std::isfinite(from_rad) || !std::isfinite(to_rad)) {
     throw std::invalid_argument("simulate_mintime_maneuver: bad duration, step or angle");
   }
+  const double every = timing.period_s > 0.0 ? timing.period_s / dt_s : 1.0;
+  const long every_steps = std::lround(every);
+  if (!(timing.period_s >= 0.0) || every_steps < 1 || std::fabs(every - static_cast<double>(every_steps)) > 1e-9 ||
+      !(timing.latency_s >= 0.0) || !std::isfinite(timing.latency_s)) {
+    throw std::invalid_argument(
+        "simulate_mintime_maneuver: the control period must be a whole number of steps and the "
+        "latency finite and >= 0");
+  }
+  // Steps from a sample to the step boundary where its command applies.
+  const long delay_steps = static_cast<long>(std::ceil(timing.latency_s / dt_s - 1e-9));
   MinTimeManeuver m;
   // The tracker is large (its plan holds the sampled trajectory): on the heap, once.
   auto tracker = std::make_unique<MinTimeTracker>();
@@ -786,10 +898,32 @@ MinTimeManeuver simulate_mintime_maneuver(const Physics& ph, const Physics& mode
   double next_sample = 0.0;
   const long n = static_cast<long>(std::ceil(duration_s / dt_s - 1e-9));
   ControlOutput u{};
+  // Commands on their way to the plant (step index where each applies), and the one applied.
+  std::vector<std::pair<long, ResistorInput>> pending;
+  ResistorInput applied{};
+  bool have_applied = false;
+  if (delay_steps > 0) {
+    const ResistanceResult eq = equilibrium_resistance(model, from_rad);
+    if (eq.feasible && eq.res_u_ohm >= 0.0 && eq.res_u_ohm <= ph.params().actuator.res_u_max_ohm) {
+      applied = ResistorInput{false, eq.res_u_ohm};
+      have_applied = true;
+    }
+  }
   for (long i = 0; i < n; ++i) {
     const double h = std::min(dt_s, duration_s - t);
     settle.add(t, x.theta_rad, to_rad);
-    u = tracker->step(model, t, x);
+    if (i % every_steps == 0) {
+      u = tracker->step(model, t, x, timing.latency_s);
+      pending.emplace_back(i + delay_steps, u.command);
+      if (!have_applied) {
+        applied = u.command;
+        have_applied = true;
+      }
+    }
+    while (!pending.empty() && pending.front().first <= i) {
+      applied = pending.front().second;
+      pending.erase(pending.begin());
+    }
     res.min_res_u_ohm = std::min(res.min_res_u_ohm, u.command.res_u_ohm);
     res.max_res_u_ohm = std::max(res.max_res_u_ohm, u.command.res_u_ohm);
     if (std::isfinite(u.res_u_unclamped_ohm)) {
@@ -804,7 +938,7 @@ MinTimeManeuver simulate_mintime_maneuver(const Physics& ph, const Physics& mode
       on_sample(sample(t, x, u));
       next_sample += sample_every_s;
     }
-    x = rk4_step(ph, t, x, u.command, h);
+    x = rk4_step(ph, t, x, applied, h);
     t = (i + 1 == n) ? duration_s : t + h;
     ++res.steps;
   }

@@ -121,6 +121,11 @@ struct PlanPoint {
 };
 PlanPoint plan_point(const Physics& ph, const Plan& plan, double tau_s);
 
+// The mean planned conductance over [tau0_s, tau1_s] (plan time, tau1_s > tau0_s; before 0 the
+// first arc, beyond the end G_f), exact at the arc boundaries: the one value a command held over
+// that interval must take to give the plan's impulse (the dynamics are affine in G).
+double plan_mean_conductance(const Plan& plan, double tau0_s, double tau1_s);
+
 // ----- the tracking law ----------------------------------------------------------------------
 //
 // Feedforward of the planned conductance plus feedback on the state error
@@ -197,13 +202,42 @@ double tracking_integral_limit(const Physics& ph, double t_s, const PlanBounds& 
 // plan that does not exist keeps the old plan and model. With model = truth k_hat stays within
 // a fraction of a percent of 1, so the nominal maneuvers never correct (bit-identical results).
 // start() forgets the estimate.
+//
+// Sampled-data compensation (hold_s > 0, the control period: what tether-fw, tether-sim and the
+// rig use). The command computed from the sample of time t_s does not act at t_s: it reaches
+// the resistor latency_s later (step()'s argument: the sample's age when the command goes out;
+// 0 in lockstep and offline, where the plant applies it at the sample's instant; in real time
+// at x1800 and a 10 s period anything up to a period, depending on the phase of the two
+// processes' loops, and more when one of them stalls), and is then held for hold_s (zero-order
+// hold) until the next one. The law of the sample instant (hold_s = 0) applies the plan's
+// switch up to latency_s + hold_s late and corrects errors that have grown meanwhile, so it
+// saturates around the switches and ends off the target. With hold_s > 0, step()
+//   1. predicts the state at the application time t_a = t_s + latency_s with the law's model
+//      (RK4, steps <= kPlanArcStepS), through the commands already sent, each from the time
+//      it was applied (a command not yet applied at t_s included; before the first one the
+//      tracker's hold resistance);
+//   2. takes as feedforward the mean planned conductance over the hold [t_a, t_a + hold_s]
+//      (plan_mean_conductance: a switch inside the hold becomes the mix that gives the same
+//      impulse, not a switch a period late);
+//   3. evaluates tracking_law at the hold's midpoint t_m = t_a + hold_s / 2: the state
+//      predicted there under that feedforward against the plan's state at t_m, whose
+//      acceleration is f + b G_mean (the achieved acceleration over the hold is the midpoint's
+//      to second order in hold_s);
+//   4. checks the drift, and re-plans, from the predicted state at t_a; a first plan that
+//      starts when it is ready starts at t_a.
+// latency_s is limited to [0, kMaxLatencyHolds * hold_s] (NaN: 0); hold_s = 0 ignores it.
+// The scale estimator is unchanged (its steady-command test already skips the intervals in
+// which a delayed command changed).
 struct MinTimeConfig {
   double authority = 0.9;
   TrackingGains gains{};
   double replan_rad = 2.0 * 3.14159265358979323846 / 180.0;
   bool sliced = false;
   double scale_tol = 0.03;  // controller.track_scale_tol; 0 = no model correction
+  double hold_s = 0.0;      // control period (controller.track_hold_comp = 1); 0 = the law of the sample instant
 };
+inline constexpr double kMaxLatencyHolds = 10.0;
+inline constexpr int kCommandHistory = 16;  // commands remembered for the prediction
 inline constexpr double kReplanRetryS = 60.0;
 inline constexpr double kScaleWindowS = 60.0;
 inline constexpr double kScaleSteadyFrac = 0.02;
@@ -226,9 +260,15 @@ class MinTimeTracker {
   // has_plan() or planning(): step() may be called.
   bool active() const { return have_plan_ || planning_; }
   const Plan& plan() const { return plan_; }
-  // Requires active(). ref() is the plan point of the last step.
-  ControlOutput step(const Physics& model, double t_s, const TetherState& x);
+  // Requires active(). ref() is the plan point of the last step (at t_s). latency_s: see the
+  // sampled-data compensation above (ignored when cfg.hold_s = 0).
+  ControlOutput step(const Physics& model, double t_s, const TetherState& x,
+                     double latency_s = 0.0);
   const PlanPoint& ref() const { return ref_; }
+  // The last step's application time t_a and the state predicted there (t_s and x when
+  // hold_s = 0).
+  double applied_at_s() const { return t_apply_s_; }
+  const TetherState& predicted() const { return x_apply_; }
   uint64_t plans() const { return plans_; }
   uint64_t replans() const { return replans_; }
   uint64_t failures() const { return failures_; }  // plans that did not exist
@@ -243,6 +283,17 @@ class MinTimeTracker {
   const Physics& law_physics(const Physics& model) const { return corr_ ? *corr_ : model; }
   const Physics& job_physics(const Physics& model) const { return job_corr_ ? *job_corr_ : model; }
   void estimate_scale(const Physics& model, double t_s, const TetherState& x);
+  // The state at t1_s from x at t0_s under the commands sent (hold_s > 0).
+  TetherState predict(const Physics& ph, double t0_s, TetherState x, double t1_s) const;
+  void remember(const Physics& model, double t_apply_s, const ResistorInput& u);
+  struct Sent {
+    double t_s;  // when it applies
+    double g_S;
+  };
+  std::array<Sent, kCommandHistory> sent_{};
+  int sent_n_ = 0;
+  double t_apply_s_ = 0.0;
+  TetherState x_apply_{};
   std::optional<Physics> corr_{};      // the corrected model in use (none: the model)
   std::optional<Physics> job_corr_{};  // the model the running PlanJob plans for
   double k_use_ = 1.0, k_job_ = 1.0, k_hat_ = 1.0;
@@ -257,6 +308,7 @@ class MinTimeTracker {
   bool planning_ = false;
   bool job_is_replan_ = false;
   bool job_rebase_ = false;
+  bool first_rebase_ = false;  // unsliced first plan from rest: starts at the first step's t_a
   double hold_res_u_ohm_ = 0.0;
   MinTimeConfig cfg_{};
   PlanPoint ref_{};
@@ -274,6 +326,20 @@ class MinTimeTracker {
 // instead of Eq. 13 (same fixed-step RK4 truth plant, zero-order hold, settle definition and
 // result fields); plans are computed at once (cfg.sliced is ignored). plan_ok = false when no
 // plan exists (nothing is simulated).
+//
+// timing: the rig's real-time loop offline. The controller samples every period_s (a whole
+// number of dt_s; 0 = every step) and its command reaches the plant latency_s after the sample
+// (applied from the first step boundary at or after that time, held until the next command
+// applies), as over the bus with a fixed phase between the two processes' loops; the tracker is
+// told latency_s. Before the first command applies the plant holds the start's equilibrium
+// resistance when there is one in range (else the first command). The defaults are the
+// lockstep rig: a command every step, applied at the sample's instant. Counted per step as
+// before (saturated_s: the steps whose latest command saturated). period_s not a whole number
+// of steps, or latency_s < 0 or not finite: std::invalid_argument.
+struct LoopTiming {
+  double period_s = 0.0;
+  double latency_s = 0.0;
+};
 struct MinTimeManeuver {
   bool plan_ok = false;
   Plan plan{};
@@ -287,6 +353,7 @@ MinTimeManeuver simulate_mintime_maneuver(const Physics& truth, const Physics& m
                                           const MinTimeConfig& cfg, double duration_s,
                                           double dt_s,
                                           const std::function<void(const Sample&)>& on_sample,
-                                          double sample_every_s = 0.0);
+                                          double sample_every_s = 0.0,
+                                          const LoopTiming& timing = {});
 
 }  // namespace tether

@@ -185,6 +185,7 @@ Controller::Controller(const Physics& ph, const SafetyParams& safety, ModeReques
   mt_cfg_.sliced = true;
   mt_cfg_.gains.wi_rad_s = p.controller.track_wi_rad_s;
   mt_cfg_.scale_tol = p.controller.track_scale_tol;
+  mt_cfg_.hold_s = p.controller.track_hold_comp != 0 ? p.controller.period_s : 0.0;
   if (initial_mode == ModeRequest::Safe) {
     enter(Mode::Safe);
     manual_safe_ = true;
@@ -354,6 +355,8 @@ ControllerOutput Controller::step(const SensedInput& in, double dt_s) {
   const Mode mode_at_start = mode_;
   t_s_ += dt_s;
   ++c_.cycles;
+  have_plant_time_ = in.has_plant_time && std::isfinite(in.plant_time_s);
+  plant_time_s_ = in.plant_time_s;
   CycleHealth h = evaluate_faults(in);
   estimator_cycle(in, dt_s, h);
   transition(h);
@@ -553,7 +556,9 @@ void Controller::mintime_command(double dt_s, ControllerOutput& out) {
     tracker_.start(ph_, t, good_x_, target_rad_, mt_cfg_);
   }
   ControlOutput law{};
-  if (tracker_.active()) law = tracker_.step(ph_, t, good_x_);
+  // Where the command will apply, after the sample the law acts on (0: at its instant).
+  const double latency_s = have_plant_time_ ? std::max(0.0, plant_time_s_ - t) : 0.0;
+  if (tracker_.active()) law = tracker_.step(ph_, t, good_x_, latency_s);
   c_.mintime_plans += tracker_.plans() - plans;
   c_.mintime_replans += tracker_.replans() - replans;
   c_.mintime_plan_failures += tracker_.failures() - failures;

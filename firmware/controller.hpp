@@ -297,6 +297,13 @@ struct SensedInput {
   bool stalled = false;           // the caller saw its own process stalled since last cycle
   bool plant_alive = true;        // plant heartbeat within its timeout (node's wall clock)
   bool plant_restarted = false;   // restart seen in the plant heartbeat since last cycle
+  // Real time: the plant's simulation time as this cycle's setpoint goes out, i.e. where the
+  // plant will apply it (the node's estimate: the newest sample's time plus the wall-clock age
+  // of its receive timestamp times the time scale). The minimum-time law predicts the state to
+  // it (common/plan.hpp, sampled-data compensation). false in lockstep, where the plant
+  // applies a setpoint at the instant of the sample it answers.
+  bool has_plant_time = false;
+  double plant_time_s = 0.0;
 };
 
 struct ControllerOutput {
@@ -520,6 +527,8 @@ class Controller {
   bool mt_plan_pending_ = true;
   double mt_retry_after_s_ = 0.0;  // sample time before which a failed first plan is not retried
   void mintime_command(double dt_s, ControllerOutput& out);
+  bool have_plant_time_ = false;  // this cycle's SensedInput::plant_time_s
+  double plant_time_s_ = 0.0;
 
   Mode mode_ = Mode::Boot;
   Mode resume_mode_ = Mode::Standby;  // where auto SAFE returns to

@@ -9,6 +9,7 @@
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
+#include <ctime>
 #include <memory>
 #include <numbers>
 #include <spdlog/async.h>
@@ -145,10 +146,33 @@ struct Runner {
   // Read: every frame pending (after waiting at most wait_ns for the first), received at now_ns.
   // Returns true when it ended on an empty queue.
   bool receive(int64_t wait_ns, int64_t now_ns) {
-    const can::BusStatus s =
-        pump.receive(wait_ns, [&](const can::RxFrame& rx) { node.on_frame(rx.frame, now_ns); });
+    const can::BusStatus s = pump.receive(wait_ns, [&](const can::RxFrame& rx) {
+      node.on_frame(rx.frame, now_ns);
+      note_newest_sample(rx.timestamp_ns);
+    });
     if (s == can::BusStatus::Error || s == can::BusStatus::Closed) node.count_receive_error();
     return s == can::BusStatus::Timeout;
+  }
+  // Real time: the kernel receive timestamp (CLOCK_REALTIME) of the frame that completed the
+  // node's newest sample; the plant's clock now is that sample's time plus the timestamp's age
+  // times the time scale (SensedInput::plant_time_s, for the minimum-time law's latency).
+  SampleInfo newest_seen{};
+  int64_t newest_rx_ns = 0;
+  void note_newest_sample(int64_t rx_realtime_ns) {
+    const SampleInfo& n = node.newest_sample();
+    if (!n.valid || (newest_seen.valid && n.counter == newest_seen.counter && n.time_s == newest_seen.time_s)) return;
+    newest_seen = n;
+    newest_rx_ns = rx_realtime_ns;
+  }
+  SensedInput with_plant_time(SensedInput in) const {
+    if (!newest_seen.valid || newest_rx_ns <= 0) return in;
+    timespec ts{};
+    clock_gettime(CLOCK_REALTIME, &ts);
+    const int64_t now = static_cast<int64_t>(ts.tv_sec) * kNsPerS + ts.tv_nsec;
+    const double age_s = static_cast<double>(std::max<int64_t>(0, now - newest_rx_ns)) * 1e-9 * o.time_scale;
+    in.has_plant_time = true;
+    in.plant_time_s = newest_seen.time_s + age_s;
+    return in;
   }
   // Write: the node's outbox (held while hold_tx: a cycle's frames then leave as one batch).
   bool hold_tx = false;
@@ -241,7 +265,7 @@ struct Runner {
       if (config_differs(now)) break;
       operator_commands(now);
       hold_tx = true;
-      cycle(node.take_input(now), static_cast<double>(periods) * period_s, now,
+      cycle(with_plant_time(node.take_input(now)), static_cast<double>(periods) * period_s, now,
             rl.stats().last_exec_ns);
       heartbeat(now);
       hold_tx = false;

@@ -578,7 +578,7 @@ int run_natural(const NaturalCmd& cmd, std::ostream& out) {
 
 struct ManeuverCmd : NumCmd {
   NumOpt *from = nullptr, *to = nullptr, *wn = nullptr, *zeta = nullptr, *hours = nullptr,
-         *dt = nullptr, *every = nullptr;
+         *dt = nullptr, *every = nullptr, *period = nullptr, *latency = nullptr;
   std::string csv;
   CLI::Option* csv_opt = nullptr;
   std::string law;
@@ -623,6 +623,12 @@ void add_maneuver(CLI::App& app, ManeuverCmd& cmd) {
                                 "eq13 (the paper's Eq. 13, default controller.law = 0) or mintime "
                                 "(track the minimum-time plan of 'tether-sim plan')")
                     ->type_name("eq13|mintime");
+  cmd.period = &add_num(sub, cmd.nums, "--control-period-s", "S",
+                        "--law mintime: the controller samples and commands every S s, a whole "
+                        "number of --dt steps (default --dt; the rig in real time: 10)");
+  cmd.latency = &add_num(sub, cmd.nums, "--latency-s", "S",
+                         "--law mintime: each command reaches the plant S s after its sample "
+                         "(default 0, as in lockstep; in real time up to a control period)");
 }
 
 struct ManeuverSetup {
@@ -685,9 +691,22 @@ int run_maneuver(const ManeuverCmd& cmd, std::ostream& out) {
   }
   ManeuverResult r;
   MinTimeManeuver mt;
+  LoopTiming timing;
+  if (!mintime && (cmd.period->given() || cmd.latency->given())) {
+    usage_error("--control-period-s and --latency-s are options of --law mintime");
+  }
   if (mintime) {
+    timing.period_s = in_range(*cmd.period, cmd.period->value_or(s.dt), 0.0, 3600.0, true, "s");
+    const double steps = timing.period_s / s.dt;
+    if (std::fabs(steps - std::round(steps)) > 1e-9 || std::round(steps) < 1.0) {
+      usage_error("--control-period-s " + num(timing.period_s) + " is not a whole number of --dt " +
+                  num(s.dt) + " s steps");
+    }
+    timing.latency_s = in_range(*cmd.latency, cmd.latency->value_or(0.0), 0.0, 3600.0, false, "s");
+    MinTimeConfig cfg = mintime_config(p);
+    if (p.controller.track_hold_comp != 0) cfg.hold_s = timing.period_s;
     mt = simulate_mintime_maneuver(ph, model, deg_to_rad(s.from_deg), deg_to_rad(s.to_deg),
-                                   mintime_config(p), duration_s, s.dt, on_sample, every_s);
+                                   cfg, duration_s, s.dt, on_sample, every_s, timing);
     if (!mt.plan_ok) {
       infeasible("no minimum-time plan from " + num(s.from_deg) + " to " + num(s.to_deg) +
                  " deg: " + mt.plan.reason);
@@ -707,6 +726,9 @@ int run_maneuver(const ManeuverCmd& cmd, std::ostream& out) {
       j["replans"] = mt.replans;
       j["ed_scale_corrections"] = mt.corrections;
       j["ed_scale"] = jnum(mt.ed_scale);
+      j["control_period_s"] = jnum(timing.period_s);
+      j["latency_s"] = jnum(timing.latency_s);
+      j["hold_compensation"] = p.controller.track_hold_comp != 0;
     }
     j["from_deg"] = jnum(s.from_deg);
     j["to_deg"] = jnum(s.to_deg);

@@ -5,8 +5,10 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <memory>
+#include <stdexcept>
 
 namespace tether {
 namespace {
@@ -414,6 +416,121 @@ TEST(TrackingLaw, TheIntegralTermIsLimited) {
     EXPECT_LE(u.command.res_u_ohm, ph.params().actuator.res_u_max_ohm);
   }
   EXPECT_GT(tracking_integral_limit(ph, 0.0, b), 0.0);
+}
+
+TEST(PlanMeanConductance, IsThePlannedConductanceAveragedOverTheInterval) {
+  const Physics ph = paper();
+  const auto p = plan(ph, kCases[0], 0.9);
+  ASSERT_TRUE(p->ok);
+  ASSERT_GE(p->n_arcs, 2);
+  const double g0 = p->arcs[0].conductance_S, g1 = p->arcs[1].conductance_S;
+  const double s = p->arcs[0].duration_s;
+  // Inside an arc: its conductance; across the switch: the time-weighted mix.
+  EXPECT_DOUBLE_EQ(plan_mean_conductance(*p, 10.0, 20.0), g0);
+  EXPECT_NEAR(plan_mean_conductance(*p, s - 3.0, s + 7.0), 0.3 * g0 + 0.7 * g1, 1e-12 * g1);
+  // Before the start the first arc, after the end the target's equilibrium conductance.
+  EXPECT_DOUBLE_EQ(plan_mean_conductance(*p, -10.0, 0.0), g0);
+  EXPECT_DOUBLE_EQ(plan_mean_conductance(*p, p->duration_s, p->duration_s + 10.0), p->g_final_S);
+  // An empty interval: the conductance at its instant (plan_point's).
+  EXPECT_DOUBLE_EQ(plan_mean_conductance(*p, s + 1.0, s + 1.0), plan_point(ph, *p, s + 1.0).conductance_S);
+  // The integral over the whole plan is the sum of the arcs' G tau.
+  double sum = 0.0;
+  for (int i = 0; i < p->n_arcs; ++i) sum += p->arcs[static_cast<size_t>(i)].conductance_S * p->arcs[static_cast<size_t>(i)].duration_s;
+  EXPECT_NEAR(plan_mean_conductance(*p, 0.0, p->duration_s) * p->duration_s, sum, 1e-9 * sum);
+}
+
+TEST(MinTimeTracker, PredictsTheStateWhereItsCommandApplies) {
+  // With a latency, the law acts on the state at the application time, integrated from the
+  // sample through the commands already sent (the previous one is still in force there).
+  const Physics ph = paper();
+  auto tr = std::make_unique<MinTimeTracker>();
+  MinTimeConfig cfg;
+  cfg.hold_s = 10.0;
+  TetherState x{deg_to_rad(-82.82), 0.0};
+  ASSERT_TRUE(tr->start(ph, 0.0, x, deg_to_rad(-14.08), cfg));
+  const double lat = 6.0;
+  ResistorInput in_force{false, equilibrium_resistance(ph, x.theta_rad).res_u_ohm};
+  for (int k = 0; k < 60; ++k) {
+    const double t = 10.0 * k;
+    const ControlOutput u = tr->step(ph, t, x, lat);
+    EXPECT_DOUBLE_EQ(tr->applied_at_s(), t + lat);
+    // The plant: the old command until t + lat, then the new one.
+    TetherState xa = x;
+    for (int i = 0; i < 6; ++i) xa = rk4_step(ph, t + i, xa, in_force, 1.0);
+    EXPECT_NEAR(tr->predicted().theta_rad, xa.theta_rad, 1e-9) << k;
+    EXPECT_NEAR(tr->predicted().rate_rad_s, xa.rate_rad_s, 1e-11) << k;
+    for (int i = 0; i < 6; ++i) x = rk4_step(ph, t + i, x, in_force, 1.0);
+    in_force = u.command;
+    for (int i = 6; i < 10; ++i) x = rk4_step(ph, t + i, x, in_force, 1.0);
+  }
+  EXPECT_GT(std::fabs(x.theta_rad - deg_to_rad(-82.82)), deg_to_rad(1.0));  // it moved
+}
+
+TEST(MinTimeTracker, CompensatesTheCommandLatencyAndTheTenSecondHold) {
+  // The rig in real time at x1800: a 10 s control period and each command reaching the plant
+  // up to a period after its sample (the phase of the two loops). The law of the sample
+  // instant applies the plan's switches up to 20 s late and saturates correcting the error;
+  // predicting to the application time and tracking the hold's mean stays within 10 % of the
+  // 1 s lockstep time, without saturation, at every latency of the period.
+  const Physics ph = paper();
+  MinTimeConfig held;
+  held.hold_s = 10.0;
+  const MinTimeConfig instant;  // hold_s = 0
+  for (const Case c : kCases) {
+    const double from = deg_to_rad(c.from_deg), to = deg_to_rad(c.to_deg);
+    MinTimeConfig lock = held;
+    lock.hold_s = 1.0;
+    const MinTimeManeuver ref = simulate_mintime_maneuver(ph, ph, from, to, lock, 3.0 * 3600.0, 1.0, nullptr);
+    ASSERT_TRUE(ref.plan_ok && ref.result.settled);
+    double worst_instant = 0.0;
+    for (const double lat : {0.0, 3.0, 5.0, 7.0, 9.5}) {
+      const LoopTiming rt{10.0, lat};
+      const MinTimeManeuver a =
+          simulate_mintime_maneuver(ph, ph, from, to, held, 3.0 * 3600.0, 1.0, nullptr, 0.0, rt);
+      ASSERT_TRUE(a.plan_ok);
+      EXPECT_TRUE(a.result.settled) << c.from_deg << " latency " << lat;
+      EXPECT_LE(a.result.settle_time_s, 1.1 * ref.result.settle_time_s) << c.from_deg << " latency " << lat;
+      EXPECT_EQ(a.result.saturated_s, 0.0) << c.from_deg << " latency " << lat;
+      EXPECT_NEAR(a.result.final_theta_rad, to, deg_to_rad(1e-3));
+      EXPECT_EQ(a.replans, 0u);
+      const MinTimeManeuver b =
+          simulate_mintime_maneuver(ph, ph, from, to, instant, 3.0 * 3600.0, 1.0, nullptr, 0.0, rt);
+      worst_instant = std::max(worst_instant, b.result.settle_time_s / ref.result.settle_time_s);
+      if (lat >= 7.0) {
+        EXPECT_GT(b.result.saturated_s, 0.0) << c.from_deg;
+      }
+    }
+    // Without the compensation the maneuvers that switch mid-way are more than 10 % slower.
+    if (c.from_deg != -176.0) {
+      EXPECT_GT(worst_instant, 1.1) << c.from_deg;
+    }
+  }
+}
+
+TEST(MinTimeTracker, HoldCompensationKeepsTheLockstepTimes) {
+  // At a 1 s period without latency (lockstep, tether-sim) the compensated law flies the
+  // same maneuvers as the law of the sample instant to within one step of settle time.
+  const Physics ph = paper();
+  MinTimeConfig held;
+  held.hold_s = 1.0;
+  for (const Case c : kCases) {
+    const double from = deg_to_rad(c.from_deg), to = deg_to_rad(c.to_deg);
+    const auto a = simulate_mintime_maneuver(ph, ph, from, to, held, 3.0 * 3600.0, 1.0, nullptr);
+    const auto b = simulate_mintime_maneuver(ph, ph, from, to, MinTimeConfig{}, 3.0 * 3600.0, 1.0, nullptr);
+    ASSERT_TRUE(a.plan_ok && b.plan_ok);
+    EXPECT_LE(std::fabs(a.result.settle_time_s - b.result.settle_time_s), 5.0) << c.from_deg;
+    EXPECT_EQ(a.result.saturated_s, 0.0);
+  }
+}
+
+TEST(LoopTiming, BadPeriodOrLatencyIsRejected) {
+  const Physics ph = paper();
+  const double from = deg_to_rad(-82.82), to = deg_to_rad(-14.08);
+  for (const LoopTiming t : {LoopTiming{2.5, 0.0}, LoopTiming{-1.0, 0.0}, LoopTiming{10.0, -1.0},
+                             LoopTiming{10.0, std::nan("")}}) {
+    EXPECT_THROW(simulate_mintime_maneuver(ph, ph, from, to, MinTimeConfig{}, 3600.0, 1.0, nullptr, 0.0, t),
+                 std::invalid_argument);
+  }
 }
 
 }  // namespace

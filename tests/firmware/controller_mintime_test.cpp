@@ -4,7 +4,9 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <deque>
 #include <memory>
+#include <utility>
 
 #include "common/equilibria.hpp"
 #include "firmware/controller.hpp"
@@ -118,6 +120,89 @@ TEST(ControllerMinTime, PlanningIsSlicedOverCyclesHoldingTheStart) {
   EXPECT_TRUE(ctl->mintime().has_plan());
   EXPECT_EQ(maneuver_cycles, kPlanSlices);
   EXPECT_EQ(ctl->counters().mintime_plans, 1u);
+}
+
+// The rig in real time, in-process: a sample every period_s, each setpoint reaching the plant
+// latency_s after its sample (applied from the next 1 s plant step, held until the next one),
+// and the node telling the controller the plant's clock at the send (SensedInput::plant_time_s).
+LoopRun close_loop_rt(Controller& ctl, const Params& p, double from_deg, double duration_s,
+                      double period_s, double latency_s) {
+  const Physics ph = model_physics(p);
+  const ResistanceResult r0 = equilibrium_resistance(ph, deg_to_rad(from_deg));
+  TetherState x{deg_to_rad(from_deg), 0.0};
+  ResistorInput applied{false, r0.res_u_ohm};
+  std::deque<std::pair<long, ResistorInput>> pending;  // (step where it applies, setpoint)
+  const double target = deg_to_rad(p.controller.target_deg);
+  const auto every = static_cast<long>(period_s);
+  const auto delay = static_cast<long>(std::ceil(latency_s));
+  LoopRun run;
+  const auto n = static_cast<long>(duration_s);
+  for (long k = 0; k <= n; ++k) {
+    const double t = static_cast<double>(k);
+    if (k % every == 0) {
+      SensedInput in;
+      in.has_sample = true;
+      in.sample_counter = static_cast<uint32_t>(k / every);
+      in.sample_time_s = t;
+      in.x = x;
+      in.has_plant_time = true;
+      in.plant_time_s = t + latency_s;
+      const ControllerOutput o = ctl.step(in, period_s);
+      if (o.setpoint_valid) {
+        if (!setpoint_in_range(o.command, p.actuator.res_u_max_ohm)) run.all_valid = false;
+        pending.emplace_back(k + delay, o.command);
+      }
+      if (o.saturation != Saturation::None) run.saturated_s += period_s;
+      run.final_mode = o.mode;
+    }
+    while (!pending.empty() && k >= pending.front().first) {
+      applied = pending.front().second;
+      pending.pop_front();
+    }
+    if (std::fabs(wrap_angle_rad(x.theta_rad - target)) > deg_to_rad(0.1)) run.settle_s = t;
+    if (k < n) x = rk4_step(ph, t, x, applied, 1.0);
+  }
+  run.final_theta_rad = x.theta_rad;
+  return run;
+}
+
+TEST(ControllerMinTime, RealTimeLatencyAndHoldStayWithinTenPercentOfLockstep) {
+  // At x1800 the rig runs a 10 s period and a setpoint reaches the plant a fraction of a
+  // period after its sample. Compensated (controller.track_hold_comp = 1, the default) every
+  // maneuver settles within 10 % of the 1 s lockstep loop and never saturates; the law of the
+  // sample instant (0) saturates and, on the maneuvers that switch mid-way, is more than 10 %
+  // slower at a latency of 7 s (as the rig measured before the compensation).
+  struct Case {
+    double from_deg, to_deg;
+    bool uncompensated_slow;
+  };
+  for (const Case c : {Case{-82.82, -14.08, true}, Case{-176.0, -100.0, false},
+                       Case{-165.93, -14.08, true}}) {
+    Params lock = params_for(c.to_deg, Law::MinTime);
+    auto ref_ctl = std::make_unique<Controller>(model_physics(lock), SafetyParams{}, ModeRequest::Maneuver);
+    const LoopRun ref = close_loop(*ref_ctl, lock, c.from_deg, 3.0 * 3600.0);
+    for (const double lat : {2.0, 7.0, 9.5}) {
+      Params rt = lock;
+      rt.controller.period_s = 10.0;
+      auto ctl = std::make_unique<Controller>(model_physics(rt), SafetyParams{}, ModeRequest::Maneuver);
+      const LoopRun r = close_loop_rt(*ctl, rt, c.from_deg, 3.0 * 3600.0, 10.0, lat);
+      EXPECT_LE(r.settle_s, 1.1 * ref.settle_s) << c.from_deg << " latency " << lat;
+      EXPECT_EQ(r.saturated_s, 0.0) << c.from_deg << " latency " << lat;
+      EXPECT_NEAR(r.final_theta_rad, deg_to_rad(c.to_deg), deg_to_rad(0.01)) << c.from_deg;
+      EXPECT_TRUE(r.all_valid);
+      EXPECT_EQ(ctl->counters().mintime_plans, 1u) << c.from_deg;
+      EXPECT_EQ(r.final_mode, Mode::Maneuver);
+    }
+    Params off = lock;
+    off.controller.period_s = 10.0;
+    off.controller.track_hold_comp = 0;
+    auto ctl = std::make_unique<Controller>(model_physics(off), SafetyParams{}, ModeRequest::Maneuver);
+    const LoopRun r = close_loop_rt(*ctl, off, c.from_deg, 3.0 * 3600.0, 10.0, 7.0);
+    EXPECT_GT(r.saturated_s, 0.0) << c.from_deg;
+    if (c.uncompensated_slow) {
+      EXPECT_GT(r.settle_s, 1.1 * ref.settle_s) << c.from_deg;
+    }
+  }
 }
 
 TEST(ControllerMinTime, Eq13StaysTheDefault) {
