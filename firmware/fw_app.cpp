@@ -164,12 +164,15 @@ struct Runner {
     newest_seen = n;
     newest_rx_ns = rx_realtime_ns;
   }
-  SensedInput with_plant_time(SensedInput in) const {
+  LatencyHistogram sample_age{};  // wall ns, per real-time cycle
+  SensedInput with_plant_time(SensedInput in) {
     if (!newest_seen.valid || newest_rx_ns <= 0) return in;
     timespec ts{};
     clock_gettime(CLOCK_REALTIME, &ts);
     const int64_t now = static_cast<int64_t>(ts.tv_sec) * kNsPerS + ts.tv_nsec;
-    const double age_s = static_cast<double>(std::max<int64_t>(0, now - newest_rx_ns)) * 1e-9 * o.time_scale;
+    const int64_t age_ns = std::max<int64_t>(0, now - newest_rx_ns);
+    sample_age.add(age_ns);
+    const double age_s = static_cast<double>(age_ns) * 1e-9 * o.time_scale;
     in.has_plant_time = true;
     in.plant_time_s = newest_seen.time_s + age_s;
     return in;
@@ -432,6 +435,17 @@ Json summary_json(const Runner& r, const FwOptions& o, const can::Bus& bus,
   j["law_requests_refused"] = c.law_requests_refused;  // law changes alone during a maneuver
   j["estimator_state"] = can::to_string(estimator_mode(r.last_out));
   j["step_resyncs"] = r.step_resyncs();
+  j["ed_scale_corrections"] = r.ctl.mintime().corrections();  // the minimum-time law's model corrections
+  j["ed_scale"] = r.ctl.mintime().ed_scale();                 // the ED scale k its law uses (1: the model)
+  j["ed_scale_estimate"] = r.ctl.mintime().ed_scale_estimate();  // the last estimate of k
+  if (!o.lockstep && r.sample_age.count() > 0) {
+    // Real time: the newest sample's age as each setpoint went out, in simulation seconds (the
+    // latency the minimum-time law predicts over).
+    const auto sim_s = [&](int64_t ns) { return fixed(static_cast<double>(ns) * 1e-9 * o.time_scale, 3); };
+    j["sample_age_s"] = Json{{"p50", sim_s(r.sample_age.quantile_ns(0.5))},
+                             {"p99", sim_s(r.sample_age.quantile_ns(0.99))},
+                             {"max", sim_s(r.sample_age.max_ns())}};
+  }
   if (r.ctl.estimator_enabled()) {  // only with estimator.enabled = 1: otherwise as before
     Json e = {{"coast_s", fixed(c.coast_s, 3)},
               {"coast_cycles", c.coast_cycles},
