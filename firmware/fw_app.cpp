@@ -6,6 +6,7 @@
 
 #include <CLI/CLI.hpp>
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
@@ -153,28 +154,37 @@ struct Runner {
     if (s == can::BusStatus::Error || s == can::BusStatus::Closed) node.count_receive_error();
     return s == can::BusStatus::Timeout;
   }
-  // Real time: the kernel receive timestamp (CLOCK_REALTIME) of the frame that completed the
-  // node's newest sample; the plant's clock now is that sample's time plus the timestamp's age
-  // times the time scale (SensedInput::plant_time_s, for the minimum-time law's latency).
+  // Real time: the plant's clock runs with the wall clock, plant_time = S (wall - wall0), and
+  // publishes sample k (time t_k) no earlier than wall0 + t_k / S: every sample's kernel receive
+  // timestamp (CLOCK_REALTIME) minus t_k / S bounds wall0 from above, a late (delayed) sample
+  // only loosely. The least of those offsets over the last kOffsetWindow samples is the estimate
+  // (the window forgets a restarted plant's clock); the plant's clock now is S (now - offset),
+  // never before the newest sample (SensedInput::plant_time_s, the minimum-time law's latency).
+  static constexpr int kOffsetWindow = 64;
   SampleInfo newest_seen{};
-  int64_t newest_rx_ns = 0;
+  std::array<double, kOffsetWindow> offsets_s{};
+  int n_offsets = 0, next_offset = 0;
   void note_newest_sample(int64_t rx_realtime_ns) {
     const SampleInfo& n = node.newest_sample();
     if (!n.valid || (newest_seen.valid && n.counter == newest_seen.counter && n.time_s == newest_seen.time_s)) return;
+    if (newest_seen.valid && n.time_s < newest_seen.time_s) n_offsets = 0;  // the plant's clock went back
     newest_seen = n;
-    newest_rx_ns = rx_realtime_ns;
+    if (rx_realtime_ns <= 0 || !(o.time_scale > 0.0)) return;
+    offsets_s[static_cast<size_t>(next_offset)] = static_cast<double>(rx_realtime_ns) * 1e-9 - n.time_s / o.time_scale;
+    next_offset = (next_offset + 1) % kOffsetWindow;
+    n_offsets = std::min(n_offsets + 1, kOffsetWindow);
   }
   LatencyHistogram sample_age{};  // wall ns, per real-time cycle
   SensedInput with_plant_time(SensedInput in) {
-    if (!newest_seen.valid || newest_rx_ns <= 0) return in;
+    if (!newest_seen.valid || n_offsets == 0) return in;
     timespec ts{};
     clock_gettime(CLOCK_REALTIME, &ts);
-    const int64_t now = static_cast<int64_t>(ts.tv_sec) * kNsPerS + ts.tv_nsec;
-    const int64_t age_ns = std::max<int64_t>(0, now - newest_rx_ns);
-    sample_age.add(age_ns);
-    const double age_s = static_cast<double>(age_ns) * 1e-9 * o.time_scale;
+    const double now_s = static_cast<double>(ts.tv_sec) + static_cast<double>(ts.tv_nsec) * 1e-9;
+    const double off = *std::min_element(offsets_s.begin(), offsets_s.begin() + n_offsets);
+    const double plant_s = std::max(newest_seen.time_s, o.time_scale * (now_s - off));
+    sample_age.add(static_cast<int64_t>((plant_s - newest_seen.time_s) / o.time_scale * 1e9));
     in.has_plant_time = true;
-    in.plant_time_s = newest_seen.time_s + age_s;
+    in.plant_time_s = plant_s;
     return in;
   }
   // Write: the node's outbox (held while hold_tx: a cycle's frames then leave as one batch).
@@ -439,8 +449,8 @@ Json summary_json(const Runner& r, const FwOptions& o, const can::Bus& bus,
   j["ed_scale"] = r.ctl.mintime().ed_scale();                 // the ED scale k its law uses (1: the model)
   j["ed_scale_estimate"] = r.ctl.mintime().ed_scale_estimate();  // the last estimate of k
   if (!o.lockstep && r.sample_age.count() > 0) {
-    // Real time: the newest sample's age as each setpoint went out, in simulation seconds (the
-    // latency the minimum-time law predicts over).
+    // Real time: the newest sample's age in the plant's clock as each setpoint went out, in
+    // simulation seconds (the latency the minimum-time law predicts over).
     const auto sim_s = [&](int64_t ns) { return fixed(static_cast<double>(ns) * 1e-9 * o.time_scale, 3); };
     j["sample_age_s"] = Json{{"p50", sim_s(r.sample_age.quantile_ns(0.5))},
                              {"p99", sim_s(r.sample_age.quantile_ns(0.99))},
