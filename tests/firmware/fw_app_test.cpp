@@ -189,7 +189,7 @@ TEST(FwApp, LockstepRunMatchesSimulateManeuverAndRecordsEveryCycle) {
       "bus_tx_queue_full", "bus_tx_errors", "wall_s", "physics", "time_jumps_ahead",
       "time_rereferences", "samples_not_reported", "law", "mintime_plans", "mintime_replans",
       "mintime_plan_failures", "law_requests_refused", "estimator_state",
-      "step_resyncs"};
+      "step_resyncs", "ed_scale_corrections", "ed_scale", "ed_scale_estimate"};
   EXPECT_EQ(keys, expected);
   EXPECT_EQ(j["law_requests_refused"], 0) << j;
   // A clean run ends estimating with the estimator on, and says off without it.
