@@ -38,6 +38,22 @@
 
 namespace tether::fw {
 
+void PlantClock::sample(double time_s, double rx_wall_s) {
+  if (!std::isfinite(time_s) || !std::isfinite(rx_wall_s) || !(scale_ > 0.0)) return;
+  if (have_newest_ && time_s < newest_s_) n_ = next_ = 0;  // the plant's clock went back: a new plant
+  newest_s_ = time_s;
+  have_newest_ = true;
+  offsets_s_[next_] = rx_wall_s - time_s / scale_;
+  next_ = (next_ + 1) % kWindow;
+  n_ = std::min(n_ + 1, kWindow);
+}
+
+double PlantClock::now_s(double wall_s) const {
+  double off = offsets_s_[0];
+  for (int i = 1; i < n_; ++i) off = std::min(off, offsets_s_[i]);
+  return std::max(newest_s_, scale_ * (wall_s - off));
+}
+
 namespace {
 
 constexpr const char* kProgram = "tether-fw";
@@ -154,35 +170,24 @@ struct Runner {
     if (s == can::BusStatus::Error || s == can::BusStatus::Closed) node.count_receive_error();
     return s == can::BusStatus::Timeout;
   }
-  // Real time: the plant's clock runs with the wall clock, plant_time = S (wall - wall0), and
-  // publishes sample k (time t_k) no earlier than wall0 + t_k / S: every sample's kernel receive
-  // timestamp (CLOCK_REALTIME) minus t_k / S bounds wall0 from above, a late (delayed) sample
-  // only loosely. The least of those offsets over the last kOffsetWindow samples is the estimate
-  // (the window forgets a restarted plant's clock); the plant's clock now is S (now - offset),
-  // never before the newest sample (SensedInput::plant_time_s, the minimum-time law's latency).
-  static constexpr int kOffsetWindow = 64;
+  // Real time: the plant's clock (PlantClock) from the kernel receive timestamp (CLOCK_REALTIME)
+  // of the frame that completed each new sample; SensedInput::plant_time_s for the minimum-time
+  // law's latency.
   SampleInfo newest_seen{};
-  std::array<double, kOffsetWindow> offsets_s{};
-  int n_offsets = 0, next_offset = 0;
+  PlantClock plant_clock{o.time_scale};
   void note_newest_sample(int64_t rx_realtime_ns) {
     const SampleInfo& n = node.newest_sample();
     if (!n.valid || (newest_seen.valid && n.counter == newest_seen.counter && n.time_s == newest_seen.time_s)) return;
-    if (newest_seen.valid && n.time_s < newest_seen.time_s) n_offsets = 0;  // the plant's clock went back
     newest_seen = n;
-    if (rx_realtime_ns <= 0 || !(o.time_scale > 0.0)) return;
-    offsets_s[static_cast<size_t>(next_offset)] = static_cast<double>(rx_realtime_ns) * 1e-9 - n.time_s / o.time_scale;
-    next_offset = (next_offset + 1) % kOffsetWindow;
-    n_offsets = std::min(n_offsets + 1, kOffsetWindow);
+    if (rx_realtime_ns > 0) plant_clock.sample(n.time_s, static_cast<double>(rx_realtime_ns) * 1e-9);
   }
   LatencyHistogram sample_age{};  // wall ns, per real-time cycle
   SensedInput with_plant_time(SensedInput in) {
-    if (!newest_seen.valid || n_offsets == 0) return in;
+    if (!plant_clock.known() || !(o.time_scale > 0.0)) return in;
     timespec ts{};
     clock_gettime(CLOCK_REALTIME, &ts);
-    const double now_s = static_cast<double>(ts.tv_sec) + static_cast<double>(ts.tv_nsec) * 1e-9;
-    const double off = *std::min_element(offsets_s.begin(), offsets_s.begin() + n_offsets);
-    const double plant_s = std::max(newest_seen.time_s, o.time_scale * (now_s - off));
-    sample_age.add(static_cast<int64_t>((plant_s - newest_seen.time_s) / o.time_scale * 1e9));
+    const double plant_s = plant_clock.now_s(static_cast<double>(ts.tv_sec) + static_cast<double>(ts.tv_nsec) * 1e-9);
+    sample_age.add(static_cast<int64_t>((plant_s - plant_clock.newest_time_s()) / o.time_scale * 1e9));
     in.has_plant_time = true;
     in.plant_time_s = plant_s;
     return in;

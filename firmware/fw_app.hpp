@@ -93,4 +93,28 @@ void install_stop_signals(std::atomic<bool>* flag);
 // Runs until stop, duration or a fatal error. Returns the process exit code (0 ok, 1 error).
 int run_fw(const FwOptions& o, const std::atomic<bool>& stop);
 
+// Real time: the plant's simulation clock, estimated from its samples. The plant's clock runs
+// with the wall clock, plant_time = S (wall - wall0), and it publishes the sample of time t_k no
+// earlier than wall0 + t_k / S, so every sample's receive time minus t_k / S bounds wall0 from
+// above (a sample published late only loosely). The estimate is the least of those offsets over
+// the last kWindow samples (the window forgets a restarted plant's clock; a sample time that
+// goes back starts afresh); now_s() is S (wall - offset), never before the newest sample. Pure:
+// the caller passes the wall times (CLOCK_REALTIME seconds, as the kernel's receive timestamps).
+class PlantClock {
+ public:
+  static constexpr int kWindow = 64;
+  explicit PlantClock(double time_scale) : scale_(time_scale) {}
+  void sample(double time_s, double rx_wall_s);
+  bool known() const { return n_ > 0; }
+  double newest_time_s() const { return newest_s_; }
+  double now_s(double wall_s) const;  // requires known()
+
+ private:
+  double scale_;
+  double offsets_s_[kWindow] = {};
+  int n_ = 0, next_ = 0;
+  double newest_s_ = 0.0;
+  bool have_newest_ = false;
+};
+
 }  // namespace tether::fw

@@ -386,6 +386,33 @@ TEST(FwApp, StopRequestEndsARealTimeRunWithItsSummary) {
   ::unlink(json.c_str());
 }
 
+TEST(PlantClock, TheLeastDelayedSampleFixesThePlantsClock) {
+  // x1800, the plant's wall0 at 1000 s: sample k (10 s apart) published at wall0 + t_k / 1800
+  // plus a delay; one sample published 8 s (simulation) late does not move the clock back.
+  const double s = 1800.0, wall0 = 1000.0;
+  PlantClock c(s);
+  EXPECT_FALSE(c.known());
+  const double delays_s[] = {0.3, 0.1, 8.0, 0.2, 0.5};  // simulation seconds late
+  for (int k = 0; k < 5; ++k) c.sample(10.0 * k, wall0 + (10.0 * k + delays_s[k]) / s);
+  ASSERT_TRUE(c.known());
+  EXPECT_DOUBLE_EQ(c.newest_time_s(), 40.0);
+  // 8.2 s of simulation after sample 4's instant the plant is at 48.2 s (to the least delay, 0.1 s).
+  EXPECT_NEAR(c.now_s(wall0 + 48.2 / s), 48.2 - 0.1, 1e-6);
+  // A clock that went back is a new plant: its own samples only.
+  c.sample(0.0, wall0 + 100.0 + 0.4 / s);
+  EXPECT_NEAR(c.now_s(wall0 + 100.0 + 5.0 / s), 5.0 - 0.4, 1e-6);
+  // Never before the newest sample; bad input is ignored.
+  EXPECT_DOUBLE_EQ(c.now_s(0.0), 0.0);
+  c.sample(std::nan(""), wall0);
+  EXPECT_DOUBLE_EQ(c.newest_time_s(), 0.0);
+  // The window forgets: after kWindow later samples the early least offset is gone.
+  PlantClock w(s);
+  w.sample(0.0, wall0);  // no delay
+  for (int k = 1; k <= PlantClock::kWindow; ++k) w.sample(10.0 * k, wall0 + (10.0 * k + 2.0) / s);
+  const double t_new = 10.0 * PlantClock::kWindow;
+  EXPECT_NEAR(w.now_s(wall0 + (t_new + 5.0) / s), t_new + 3.0, 1e-6);
+}
+
 TEST(FwApp, UnopenableBusOrFilesAreOneLineErrorsWithExitOne) {
   std::atomic<bool> stop{false};
   FwOptions o;
