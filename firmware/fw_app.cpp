@@ -6,9 +6,11 @@
 
 #include <CLI/CLI.hpp>
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
+#include <ctime>
 #include <memory>
 #include <numbers>
 #include <spdlog/async.h>
@@ -35,6 +37,22 @@
 #include "firmware/wire_map.hpp"
 
 namespace tether::fw {
+
+void PlantClock::sample(double time_s, double rx_wall_s) {
+  if (!std::isfinite(time_s) || !std::isfinite(rx_wall_s) || !(scale_ > 0.0)) return;
+  if (have_newest_ && time_s < newest_s_) n_ = next_ = 0;  // the plant's clock went back: a new plant
+  newest_s_ = time_s;
+  have_newest_ = true;
+  offsets_s_[next_] = rx_wall_s - time_s / scale_;
+  next_ = (next_ + 1) % kWindow;
+  n_ = std::min(n_ + 1, kWindow);
+}
+
+double PlantClock::now_s(double wall_s) const {
+  double off = offsets_s_[0];
+  for (int i = 1; i < n_; ++i) off = std::min(off, offsets_s_[i]);
+  return std::max(newest_s_, scale_ * (wall_s - off));
+}
 
 namespace {
 
@@ -145,10 +163,34 @@ struct Runner {
   // Read: every frame pending (after waiting at most wait_ns for the first), received at now_ns.
   // Returns true when it ended on an empty queue.
   bool receive(int64_t wait_ns, int64_t now_ns) {
-    const can::BusStatus s =
-        pump.receive(wait_ns, [&](const can::RxFrame& rx) { node.on_frame(rx.frame, now_ns); });
+    const can::BusStatus s = pump.receive(wait_ns, [&](const can::RxFrame& rx) {
+      node.on_frame(rx.frame, now_ns);
+      note_newest_sample(rx.timestamp_ns);
+    });
     if (s == can::BusStatus::Error || s == can::BusStatus::Closed) node.count_receive_error();
     return s == can::BusStatus::Timeout;
+  }
+  // Real time: the plant's clock (PlantClock) from the kernel receive timestamp (CLOCK_REALTIME)
+  // of the frame that completed each new sample; SensedInput::plant_time_s for the minimum-time
+  // law's latency.
+  SampleInfo newest_seen{};
+  PlantClock plant_clock{o.time_scale};
+  void note_newest_sample(int64_t rx_realtime_ns) {
+    const SampleInfo& n = node.newest_sample();
+    if (!n.valid || (newest_seen.valid && n.counter == newest_seen.counter && n.time_s == newest_seen.time_s)) return;
+    newest_seen = n;
+    if (rx_realtime_ns > 0) plant_clock.sample(n.time_s, static_cast<double>(rx_realtime_ns) * 1e-9);
+  }
+  LatencyHistogram sample_age{};  // wall ns, per real-time cycle
+  SensedInput with_plant_time(SensedInput in) {
+    if (!plant_clock.known() || !(o.time_scale > 0.0)) return in;
+    timespec ts{};
+    clock_gettime(CLOCK_REALTIME, &ts);
+    const double plant_s = plant_clock.now_s(static_cast<double>(ts.tv_sec) + static_cast<double>(ts.tv_nsec) * 1e-9);
+    sample_age.add(static_cast<int64_t>((plant_s - plant_clock.newest_time_s()) / o.time_scale * 1e9));
+    in.has_plant_time = true;
+    in.plant_time_s = plant_s;
+    return in;
   }
   // Write: the node's outbox (held while hold_tx: a cycle's frames then leave as one batch).
   bool hold_tx = false;
@@ -241,7 +283,7 @@ struct Runner {
       if (config_differs(now)) break;
       operator_commands(now);
       hold_tx = true;
-      cycle(node.take_input(now), static_cast<double>(periods) * period_s, now,
+      cycle(with_plant_time(node.take_input(now)), static_cast<double>(periods) * period_s, now,
             rl.stats().last_exec_ns);
       heartbeat(now);
       hold_tx = false;
@@ -409,6 +451,17 @@ Json summary_json(const Runner& r, const FwOptions& o, const can::Bus& bus,
   j["law_requests_refused"] = c.law_requests_refused;  // law changes alone during a maneuver
   j["estimator_state"] = can::to_string(estimator_mode(r.last_out));
   j["step_resyncs"] = r.step_resyncs();
+  j["ed_scale_corrections"] = r.ctl.mintime().corrections();  // the minimum-time law's model corrections
+  j["ed_scale"] = r.ctl.mintime().ed_scale();                 // the ED scale k its law uses (1: the model)
+  j["ed_scale_estimate"] = r.ctl.mintime().ed_scale_estimate();  // the last estimate of k
+  if (!o.lockstep && r.sample_age.count() > 0) {
+    // Real time: the newest sample's age in the plant's clock as each setpoint went out, in
+    // simulation seconds (the latency the minimum-time law predicts over).
+    const auto sim_s = [&](int64_t ns) { return fixed(static_cast<double>(ns) * 1e-9 * o.time_scale, 3); };
+    j["sample_age_s"] = Json{{"p50", sim_s(r.sample_age.quantile_ns(0.5))},
+                             {"p99", sim_s(r.sample_age.quantile_ns(0.99))},
+                             {"max", sim_s(r.sample_age.max_ns())}};
+  }
   if (r.ctl.estimator_enabled()) {  // only with estimator.enabled = 1: otherwise as before
     Json e = {{"coast_s", fixed(c.coast_s, 3)},
               {"coast_cycles", c.coast_cycles},
