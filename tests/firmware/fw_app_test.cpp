@@ -35,16 +35,19 @@ struct MiniPlant {
   bool lockstep;
   double time_scale;
   uint32_t dropout_from, dropout_to;  // samples in [from, to) publish telemetry only
-  uint32_t forge_at = UINT32_MAX;      // this sample's SensorTime carries forged_time_s
+  uint32_t forge_at = UINT32_MAX;      // from this sample on SensorTime carries forged_time_s
   double forged_time_s = 0.0;          //   (CRC-valid, in sequence: an attacker's frame)
+  uint32_t forge_count = 1;            // consecutive samples forged from forge_at
   std::atomic<bool> stop{false};
   std::atomic<uint64_t> steps{0};
   std::thread th;
 
   MiniPlant(std::string b, double from, bool ls, double scale = 1.0, uint32_t drop_from = 0,
-            uint32_t drop_to = 0, uint32_t forge = UINT32_MAX, double forged_s = 0.0)
+            uint32_t drop_to = 0, uint32_t forge = UINT32_MAX, double forged_s = 0.0,
+            uint32_t forge_n = 1)
       : bus_name(std::move(b)), from_rad(from), lockstep(ls), time_scale(scale),
-        dropout_from(drop_from), dropout_to(drop_to), forge_at(forge), forged_time_s(forged_s) {
+        dropout_from(drop_from), dropout_to(drop_to), forge_at(forge), forged_time_s(forged_s),
+        forge_count(forge_n) {
     th = std::thread([this] { run(); });
   }
   ~MiniPlant() {
@@ -75,7 +78,8 @@ struct MiniPlant {
       can::SensorRate r{static_cast<uint16_t>(k), x.rate_rad_s};
       can::encode(r, tr, f);
       bus.send(f);
-      can::SensorTime t{static_cast<uint16_t>(k), k == forge_at ? forged_time_s : k * 1.0};
+      can::SensorTime t{static_cast<uint16_t>(k), 
+                        k >= forge_at && k - forge_at < forge_count ? forged_time_s : k * 1.0};
       can::encode(t, tt, f);
       bus.send(f);
     };
@@ -256,7 +260,9 @@ TEST(FwApp, LockstepKeepsSteppingThroughASensorDropoutAndRecovers) {
 TEST(FwApp, AForgedFarFutureSampleTimeDoesNotEndARealTimeRun) {
   const std::string bus = "mem:fwapp-forged-rt";
   const std::string json = "/tmp/tether_fw_app_forged_rt_" + std::to_string(::getpid()) + ".json";
-  MiniPlant plant(bus, deg_to_rad(-82.82), false, 100.0, 0, 0, 40, 1e6);
+  // Real time: a cycle takes the newest sample, so a single forged one can be replaced by the
+  // next before any cycle sees it on a loaded host; the attacker forges five in a row.
+  MiniPlant plant(bus, deg_to_rad(-82.82), false, 100.0, 0, 0, 40, 1e6, 5);
   FwOptions o;
   o.bus = bus;
   o.time_scale = 100.0;
