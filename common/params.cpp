@@ -195,6 +195,7 @@ const std::array kTable{
     TETHER_INT_PARAM(estimator, fdi_recover_samples, "samples", 1.0, 1.0e5, "FDI: consistent samples: trusted again"),
     TETHER_PARAM(estimator, fdi_coast_sigma_theta_rad, "rad", 1.0e-6, 3.2, "FDI: coast while sigma(theta2) below, then SAFE"),
     TETHER_INT_PARAM(estimator, enabled, "-", 0.0, 1.0, "1: the controller acts on the estimate, 0: on the raw sample"),
+    TETHER_INT_PARAM(estimator, law_res_i, "-", 0.0, 1.0, "1: the law subtracts the estimated Res_i, 0: the model's"),
 };
 }  // namespace
 

@@ -194,9 +194,21 @@ struct EstimatorParams {
   double gate_false_alarm = 1e-4;            // per-sample probability that a good sample is gated
   uint32_t fdi_persist_samples = 3;          // consecutive gated or missing samples: isolated
   uint32_t fdi_recover_samples = 30;         // consecutive consistent samples: trusted again
-  double fdi_coast_sigma_theta_rad = 0.0175; // coast while sigma(theta2) stays below (1 deg)
-  uint32_t enabled = 0;                      // 1: the controller's law, SAFE damping and FDI act on
-                                             // the estimate (firmware/controller.hpp); 0: on the raw sample
+  // Coast while sigma(theta2) stays below 8.7e-4 rad (0.05 deg). Why: while coasting the law
+  // steers the prediction, and near -14 deg Eq. 13 turns a persistent estimate error d into about
+  // 80 d of offset of the truth (tests/firmware/estimator_test.cpp), so the bound must be small.
+  // 0.05 deg coasts the campaign's 50-minute outage (sigma(theta2) reaches ~0.02 deg there,
+  // tests/firmware/fdi_test.cpp) and an endless dropout for 9.2 h on the Fig. 6 path at 10 s
+  // cycles before SAFE (tests/firmware/controller_estimator_test.cpp); 1 deg (the first default)
+  // never ends a coast within a 22-h run; <= 0.02 deg is below the filter's own sigma on that
+  // path and sends to SAFE at the first isolation.
+  double fdi_coast_sigma_theta_rad = 8.7e-4;
+  uint32_t enabled = 1;                      // 1 (default): the controller's law, SAFE damping and FDI act
+                                             // on the estimate (firmware/controller.hpp); 0: on the raw
+                                             // sample, the threshold checks send to SAFE
+  uint32_t law_res_i = 1;                    // 1 (default): with the estimator, Eq. 13, the resume
+                                             // reference and SAFE subtract the estimated Res_i;
+                                             // 0: the model's (resistivity L / A), as the paper
 };
 
 // The controller's model of the physical parameters (see the contract above). field's

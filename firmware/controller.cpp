@@ -9,6 +9,32 @@
 
 namespace tether::fw {
 
+namespace {
+// Eq. 13's actuator mapping (common/control.hpp) redone with another Res_i: the law's total
+// resistance Res_u + Res_i = num / den is kept, the estimated Res_i is subtracted instead of the
+// model's.
+ControlOutput with_res_i(ControlOutput law, double res_i_model_ohm, double res_i_ohm, double max_ohm) {
+  if (!std::isfinite(law.res_u_unclamped_ohm)) return law;  // open circuit either way
+  const double total = law.res_u_unclamped_ohm + res_i_model_ohm;
+  const double u = total - res_i_ohm;
+  law.res_u_unclamped_ohm = u;
+  if (!std::isfinite(u) || total < 0.0) {
+    law.command = ResistorInput{true, max_ohm};
+    law.saturation = Saturation::OpenCircuit;
+  } else if (u < 0.0) {
+    law.command = ResistorInput{false, 0.0};
+    law.saturation = Saturation::Low;
+  } else if (u > max_ohm) {
+    law.command = ResistorInput{false, max_ohm};
+    law.saturation = Saturation::High;
+  } else {
+    law.command = ResistorInput{false, u};
+    law.saturation = Saturation::None;
+  }
+  return law;
+}
+}  // namespace
+
 const char* to_string(Mode m) {
   const char* name = can::to_string(static_cast<can::ControllerMode>(m));  // same values
   return name != nullptr ? name : "unknown";
@@ -592,6 +618,9 @@ void Controller::maneuver_command(double dt_s, ControllerOutput& out) {
   } else {
     law = control_law(ph_, good_sample_time_s_, good_x_, target_rad_, gains_);
   }
+  if (estimator_active() && ph_.params().estimator.law_res_i != 0) {
+    law = with_res_i(law, ph_.derived().res_i_ohm, est_->res_i_ohm(), res_max_ohm_);
+  }
   out.setpoint_valid = true;
   out.command = law.command;
   out.res_u_unclamped_ohm = law.res_u_unclamped_ohm;
@@ -687,13 +716,11 @@ void Controller::estimator_cycle(const SensedInput& in, double dt_s, CycleHealth
       applied = ResistorInput{in.open_circuit, in.open_circuit ? res_max_ohm_ : in.res_applied_ohm};
       known = true;
     }
-    if (known) {
-      while (dt_pred > 0.0) {
-        const double d = std::min(dt_pred, Estimator::kMaxPredictS);
-        est_->predict(d, applied);
-        dt_pred -= d;
-      }
+    if (dt_pred > Estimator::kMaxPredictS) {  // see the header: one cycle predicts at most this
+      ++c_.estimator_long_gaps;
+      dt_pred = Estimator::kMaxPredictS;
     }
+    if (known && dt_pred > 0.0) est_->predict(dt_pred, applied);
     FdiOutput o = fdi_.step(est_->test(z), est_->sigma_theta_rad());
     if (o.reacquire) est_->reacquire(z);
     if (o.use_sample) used = est_->update(z).status == UpdateStatus::Accepted;

@@ -133,13 +133,18 @@
 // All timeouts are simulation time: step(in, dt_s) advances the controller's clock by dt_s,
 // the simulation time that elapsed since the previous step (period_s times 1 + missed cycles).
 //
-// The estimator (estimator.enabled = 1; the default 0 = everything above acts on the raw sample,
-// as before: with 1 the sensor checks above no longer lead to SAFE, which the fault campaign's
-// expected outcomes and the mode tests encode). Each cycle, after fault evaluation and before the mode transition:
+// The estimator (estimator.enabled = 1, the default; 0 = everything above acts on the raw
+// sample and the sensor checks above send to SAFE, as before). With it the sensor checks above
+// are still evaluated and reported with the same latencies, but they no longer lead to SAFE.
+// Each cycle, after fault evaluation and before the mode transition:
 //   start     the Estimator (firmware/estimator.hpp) starts at the first sample that passed
 //             the checks, from that sample (bias 0, the model's Res_i).
 //   predict   by the sample-time step since the last sample (the controller's dt_s while no
-//             sample arrives; a plant clock that stood still is never predicted backwards), with
+//             sample arrives; a plant clock that stood still is never predicted backwards; one
+//             cycle predicts at most Estimator::kMaxPredictS = 1 h, a longer gap, a clock far
+//             ahead or an absurd dt_s, is cut there and counted in estimator_long_gaps: the
+//             filter's time then lags the plant's, which the time-invariant circular model does
+//             not mind and the innovation test of the next sample judges), with
 //             the resistance applied over it: the plant's actuator report of this cycle when one
 //             arrived (so a stuck or open resistor is what the filter propagates), else the last
 //             command sent.
@@ -150,6 +155,11 @@
 //   act       every law (Eq. 13, the resume reference, the minimum-time tracker, the MANEUVER
 //             gate) and SAFE's damping act on the estimate (theta2 with the bias removed,
 //             theta2dot) instead of the sample: the estimate replaces the last healthy sample.
+//             With estimator.law_res_i = 1 (default) Eq. 13 and the resume reference subtract the
+//             estimated Res_i instead of the model's: the law's total resistance
+//             Res_u + Res_i = (term1 + term2) / (term3 + term4) is kept and the actuator mapping
+//             of common/control.hpp is redone with Res_u = total - Res_i_hat (so a truth tether
+//             hotter or longer than the model gets the current the law asks for).
 // Modes with the estimator: the sensor faults (kSensorFaults) and a lost plant heartbeat are
 // still detected and reported, but they no longer send the controller to SAFE: the FDI decides.
 //   Estimate  (sensor Trusted or Suspect) the law acts on the estimate;
@@ -358,6 +368,7 @@ struct ControllerCounters {
   double coast_s = 0.0;
   uint64_t fdi_safe_entries = 0;        // auto SAFE entries because coasting ran out
   uint64_t estimator_restarts = 0;      // last-resort restarts from the sample (see above)
+  uint64_t estimator_long_gaps = 0;     // cycles whose prediction was cut to Estimator::kMaxPredictS
   std::array<uint64_t, kFaultBitCount> fault_events{};  // rising edges per FaultBit
   std::array<uint64_t, kFaultBitCount> fault_cycles{};  // cycles with the bit set
 };

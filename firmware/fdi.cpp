@@ -83,7 +83,7 @@ FdiOutput FaultMonitor::step(const InnovationTest& test, double sigma_theta_rad)
   out.use_sample = !isolated_before && health_ != SensorHealth::Isolated && test.consistent;
   if (health_ != SensorHealth::Isolated) {
     decision_ = FdiDecision::Estimate;
-  } else if (decision_ == FdiDecision::Safe || !(sigma_theta_rad <= coast_sigma_)) {
+  } else if (decision_ == FdiDecision::Safe || (good_ == 0 && !(sigma_theta_rad <= coast_sigma_))) {
     if (decision_ != FdiDecision::Safe) ++c_.safe_entries;
     decision_ = FdiDecision::Safe;
   } else {

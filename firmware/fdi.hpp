@@ -15,7 +15,11 @@
 //   decision   Estimate  health is Trusted or Suspect: the law acts on the estimate;
 //              Coast     Isolated while sigma(theta2) <= fdi_coast_sigma_theta_rad: keep flying
 //                        the maneuver on the prediction (open loop on the estimate);
-//              Safe      Isolated and sigma(theta2) rose above the bound: fall back to SAFE.
+//              Safe      Isolated, no consistent sample in the recovery count (good_streak 0:
+//                        coasting blind) and sigma(theta2) rose above the bound: fall back to
+//                        SAFE. While returning samples agree with the prediction (the recovery
+//                        count runs, e.g. after a re-acquisition widened P past the bound) the
+//                        decision stays Coast.
 //                        Latched until the sensor is trusted again (the covariance can shrink
 //                        again in predict only near a stable equilibrium; that is no reason to
 //                        leave SAFE).

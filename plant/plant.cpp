@@ -18,6 +18,7 @@ const char* to_string(SensorFault f) {
     case SensorFault::NotANumber: return "nan";
     case SensorFault::OutOfRange: return "out_of_range";
     case SensorFault::Dropout: return "dropout";
+    case SensorFault::Drift: return "drift";
   }
   return "?";
 }
@@ -65,6 +66,7 @@ std::optional<SensorReading> SensorModel::read(double t_s, const TetherState& x)
     case SensorFault::OutOfRange:
     case SensorFault::Dropout: break;
     case SensorFault::BiasStep: theta += fault_.value; break;
+    case SensorFault::Drift: theta += fault_.value * std::max(0.0, t_s - fault_.since_s); break;
     case SensorFault::NoiseBurst:
       theta += fault_.value * n_theta;
       rate += fault_.value * 1e-3 * n_rate;
@@ -75,6 +77,7 @@ std::optional<SensorReading> SensorModel::read(double t_s, const TetherState& x)
   switch (fault_.kind) {
     case SensorFault::None: last_healthy_ = r; return r;
     case SensorFault::BiasStep:
+    case SensorFault::Drift:
     case SensorFault::NoiseBurst: r.faulted = true; return r;
     case SensorFault::StuckAt:
       r.theta_rad = fault_.value;
@@ -218,6 +221,7 @@ void Plant::set_sensor_fault(SensorFault kind, double value, double duration_s) 
   SensorFaultState f;
   f.kind = kind;
   f.value = value;
+  f.since_s = st_.t_s;
   f.timed = duration_s > 0.0;
   f.until_s = st_.t_s + duration_s;
   sensor_.set_fault(f);

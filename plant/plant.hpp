@@ -40,6 +40,8 @@
 //      sensor NoiseBurst: extra white noise of sigma `value_rad` on theta (and value/1000 on rate);
 //      sensor NotANumber: theta reads NaN;  sensor OutOfRange: theta reads `value_rad` unwrapped
 //      (callers pass e.g. 10 rad); sensor Dropout: no readings (SensorModel returns nullopt);
+//      sensor Drift: a ramp, `value_rad` per second (rad/s) times the time since the fault was
+//      set added to theta (a slowly drifting sensor zero; the rate channel is not affected);
 //      actuator StuckAt: the resistor stays at `value_ohm` whatever is commanded;
 //      actuator StuckOpen: the circuit is open whatever is commanded.
 #pragma once
@@ -54,7 +56,7 @@
 
 namespace tether::plant {
 
-enum class SensorFault : uint8_t { None, StuckAt, StuckHold, BiasStep, NoiseBurst, NotANumber, OutOfRange, Dropout };
+enum class SensorFault : uint8_t { None, StuckAt, StuckHold, BiasStep, NoiseBurst, NotANumber, OutOfRange, Dropout, Drift };
 enum class ActuatorFault : uint8_t { None, StuckAt, StuckOpen };
 
 const char* to_string(SensorFault f);
@@ -62,7 +64,8 @@ const char* to_string(ActuatorFault f);
 
 struct SensorFaultState {
   SensorFault kind = SensorFault::None;
-  double value = 0.0;          // meaning per kind (rad)
+  double value = 0.0;          // meaning per kind (rad; Drift: rad/s)
+  double since_s = 0.0;        // simulation time when it was set (Drift's ramp starts there)
   double until_s = 0.0;        // simulation time when it ends; <= start: until cleared
   bool timed = false;
 };

@@ -354,6 +354,7 @@ bool PlantNode::apply_fault(const cc::FaultInject& m) {
     case FaultKind::SensorBiasStep: valid = finite && std::abs(v) <= std::numbers::pi; break;
     case FaultKind::SensorNoiseBurst: valid = finite && v >= 0.0 && v <= 1.0; break;
     case FaultKind::SensorOutOfRange: valid = finite; break;
+    case FaultKind::SensorDrift: valid = finite && std::abs(v) <= 1e-2; break;  // rad/s
     case FaultKind::ActuatorStuckAt: valid = finite && v >= 0.0 && v <= params_.actuator.res_u_max_ohm; break;
     case FaultKind::SensorStuckHold:
     case FaultKind::SensorNaN:
@@ -365,7 +366,7 @@ bool PlantNode::apply_fault(const cc::FaultInject& m) {
     return false;
   }
   const bool takes_value = *kind == FaultKind::SensorStuckAt || *kind == FaultKind::SensorBiasStep ||
-                           *kind == FaultKind::SensorNoiseBurst || *kind == FaultKind::SensorOutOfRange ||
+                           *kind == FaultKind::SensorNoiseBurst || *kind == FaultKind::SensorOutOfRange || *kind == FaultKind::SensorDrift ||
                            *kind == FaultKind::ActuatorStuckAt;
   const double value = takes_value ? v : 0.0;
   if (sf != SensorFault::None) plant_.set_sensor_fault(sf, value, 0.0);

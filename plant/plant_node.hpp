@@ -102,6 +102,7 @@ constexpr SensorFault sensor_fault_of(FaultKind k) {
     case FaultKind::SensorNaN: return SensorFault::NotANumber;
     case FaultKind::SensorOutOfRange: return SensorFault::OutOfRange;
     case FaultKind::SensorDropout: return SensorFault::Dropout;
+    case FaultKind::SensorDrift: return SensorFault::Drift;
     case FaultKind::All:
     case FaultKind::ActuatorStuckAt:
     case FaultKind::ActuatorStuckOpen: break;
@@ -128,6 +129,7 @@ constexpr FaultKind fault_kind_of(SensorFault f) {
     case SensorFault::NotANumber: return FaultKind::SensorNaN;
     case SensorFault::OutOfRange: return FaultKind::SensorOutOfRange;
     case SensorFault::Dropout: return FaultKind::SensorDropout;
+    case SensorFault::Drift: return FaultKind::SensorDrift;
   }
   return FaultKind::All;
 }
@@ -152,7 +154,8 @@ constexpr bool fault_mappings_consistent() {
     if (fault_kind_from_wire(static_cast<uint8_t>(i.kind)) != i.kind) return false;
   }
   for (SensorFault s : {SensorFault::StuckAt, SensorFault::StuckHold, SensorFault::BiasStep, SensorFault::NoiseBurst,
-                        SensorFault::NotANumber, SensorFault::OutOfRange, SensorFault::Dropout}) {
+                        SensorFault::NotANumber, SensorFault::OutOfRange, SensorFault::Dropout,
+                        SensorFault::Drift}) {
     if (sensor_fault_of(fault_kind_of(s)) != s) return false;
   }
   for (ActuatorFault a : {ActuatorFault::StuckAt, ActuatorFault::StuckOpen}) {

@@ -69,8 +69,9 @@ enum class FaultKind : uint8_t {
   SensorDropout = 7,
   ActuatorStuckAt = 8,
   ActuatorStuckOpen = 9,
+  SensorDrift = 10,
 };
-inline constexpr uint8_t kFaultKindMax = 9;
+inline constexpr uint8_t kFaultKindMax = 10;
 struct FaultKindInfo {
   FaultKind kind;
   const char* name;  // tether-fault's argument
@@ -88,6 +89,7 @@ inline constexpr FaultKindInfo kFaultKinds[] = {
     {FaultKind::SensorDropout, "dropout", "", "sensor dropout: no sensor frames"},
     {FaultKind::ActuatorStuckAt, "res-stuck", "ohm", "resistor stuck at value"},
     {FaultKind::ActuatorStuckOpen, "res-open", "", "resistor stuck open circuit"},
+    {FaultKind::SensorDrift, "drift", "rad/s", "sensor drift: theta reads + value * (time since onset)"},
 };
 static_assert(sizeof(kFaultKinds) / sizeof(kFaultKinds[0]) == kFaultKindMax + 1u);
 constexpr const char* to_string(FaultKind k) {

@@ -57,6 +57,7 @@ SETS = ["--set", f"controller.period_s={PERIOD}", "--set", f"sensor.period_s={PE
         "--set", f"plant.step_s={PERIOD}"]
 
 MODES = ("lockstep", "realtime", "vcan")
+RIDES = ("", "coast", "estimate")
 EXPECTS = ("none", "detect", "undetectable", "attack")
 DETECTORS = ("controller", "plant", "restart", "flags")
 ACTIONS = ("spoof", "replay", "flood", "partition", "busdown", "cangw", "freeze", "kill", "cmdreplay",
@@ -103,7 +104,15 @@ class Scenario:
       (the documented outcome in words, for the table in docs/faults.md).
     pace_ms: lockstep pacing around the injection (PACE_MS, see there), for attack rows.
     fw_exit: tether-fw's exit status the row documents (an attack row whose outcome is that
-      tether-fw stops, e.g. 2 for a configuration mismatch); any other status is a problem."""
+      tether-fw stops, e.g. 2 for a configuration mismatch); any other status is a problem.
+    sets: SECTION.KEY=VALUE parameters for both processes of this row only, a fault present
+      from the start (e.g. sensor.theta_bias_rad): the row's deviation is measured from t = 0.
+    rides: the estimator's expected outcome (firmware/controller.hpp, "With the estimator"):
+      "coast" (the sensor is isolated and the maneuver coasts on the prediction: the summary
+      counts coasting time and the controller never enters SAFE after the injection),
+      "estimate" (never SAFE after the injection; coasting not required), "" (no expectation).
+    bound_deg / bound_rt_deg: the largest deviation from the fault-free run of the same mode
+      (max_error_deg) the row allows in lockstep / real time (None: no bound); the issue's goals."""
     name: str
     modes: tuple
     expect: str = "detect"
@@ -121,6 +130,10 @@ class Scenario:
     rejects: tuple = ()
     outcome: str = ""
     fw_exit: int = 0
+    sets: tuple = ()
+    rides: str = ""
+    bound_deg: object = None
+    bound_rt_deg: object = None
 
 
 def attack(name, action, args, off, on):
@@ -133,6 +146,11 @@ def attack(name, action, args, off, on):
 
 
 LS, RT, BOTH, VC, NOWHERE = ("lockstep",), ("realtime",), ("lockstep", "realtime"), ("vcan",), ()
+# The fault-free path's angle at T_INJ: the critically damped error e0 (1 + wn t) exp(-wn t) gives
+# -47.99 deg at 10000 s (the lockstep baseline's plant.csv: see docs/faults.md); a sensor stuck
+# there shows no jump at its start, only the rate that reads 0 while the tether moves.
+STUCK_PLAUSIBLE_DEG = -48.0
+DRIFT_RAD_S = 1e-6   # sensor drift: 0.17 deg over the 3000 s fault window
 _ti, _tc = f"{T_INJ:g}", f"{T_CLR:g}"
 
 # Real time runs take DURATION / SCALE = 44 s of wall time each: the faults whose behaviour
@@ -140,16 +158,32 @@ _ti, _tc = f"{T_INJ:g}", f"{T_CLR:g}"
 SCENARIOS = (
     Scenario("baseline", BOTH, expect="none"),
     # sensor and actuator faults: FaultInject through the gateway at T_INJ, cleared at T_CLR
-    Scenario("sensor-stuck", LS, inject=("stuck", "--value-deg", "-60")),
-    Scenario("sensor-hold", LS, inject=("hold",)),
-    Scenario("sensor-bias-10deg", LS, inject=("bias", "--value-deg", "10")),
-    Scenario("sensor-bias-2deg", LS, expect="undetectable", inject=("bias", "--value-deg", "2")),
-    Scenario("sensor-bias-0.01deg", LS, expect="undetectable", inject=("bias", "--value-deg", "0.01")),
-    Scenario("sensor-noise-0.01rad", LS, expect="undetectable", inject=("noise", "--value", "0.01")),
-    Scenario("sensor-noise-0.2rad", LS, inject=("noise", "--value", "0.2")),
-    Scenario("sensor-nan", LS, inject=("nan",)),
-    Scenario("sensor-range", LS, inject=("range", "--value", "10")),
-    Scenario("sensor-dropout", BOTH, inject=("dropout",)),
+    # The sensor rows' outcome with the estimator (the default): the fault is flagged, the
+    # sensor isolated and the maneuver coasted on the prediction, never SAFE; bound_deg is the
+    # issue's goal for the deviation from the fault-free path (docs/faults.md, "With the estimator")
+    Scenario("sensor-stuck", LS, inject=("stuck", "--value-deg", "-60"), rides="coast", bound_deg=2.0),
+    Scenario("sensor-hold", LS, inject=("hold",), rides="coast", bound_deg=1.0),
+    Scenario("sensor-bias-10deg", LS, inject=("bias", "--value-deg", "10"), rides="coast", bound_deg=2.0),
+    Scenario("sensor-bias-2deg", LS, expect="undetectable", inject=("bias", "--value-deg", "2"), rides="coast",
+             bound_deg=2.0),
+    Scenario("sensor-bias-0.01deg", LS, expect="undetectable", inject=("bias", "--value-deg", "0.01"),
+             rides="estimate", bound_deg=1.0),
+    Scenario("sensor-noise-0.01rad", LS, expect="undetectable", inject=("noise", "--value", "0.01"),
+             rides="estimate", bound_deg=1.0),
+    Scenario("sensor-noise-0.2rad", LS, inject=("noise", "--value", "0.2"), rides="coast", bound_deg=1.0),
+    Scenario("sensor-nan", LS, inject=("nan",), rides="estimate", bound_deg=1.0),
+    Scenario("sensor-range", LS, inject=("range", "--value", "10"), rides="estimate", bound_deg=1.0),
+    Scenario("sensor-dropout", BOTH, inject=("dropout",), rides="coast", bound_deg=1.0, bound_rt_deg=2.0),
+    # new sensor rows (lockstep, short): stuck at the angle the fault-free run has at T_INJ
+    # (STUCK_PLAUSIBLE_DEG: no jump at its start) with zero rate; a slow drift (ramp) of
+    # DRIFT_RAD_S; a 2 deg bias present from the start (never a step: undetectable by design,
+    # estimated by the bias state)
+    Scenario("sensor-stuck-plausible", LS, inject=("stuck", "--value-deg", f"{STUCK_PLAUSIBLE_DEG:g}"),
+             rides="coast", bound_deg=2.0),
+    Scenario("sensor-drift", LS, inject=("drift", "--value", f"{DRIFT_RAD_S:g}"), rides="estimate",
+             bound_deg=2.0),
+    Scenario("sensor-bias-2deg-start", LS, expect="undetectable", sets=("sensor.theta_bias_rad=0.0349066",),
+             rides="estimate", bound_deg=2.0),
     Scenario("actuator-stuck-150ohm", LS, inject=("res-stuck", "--value", "150")),
     Scenario("actuator-open", LS, inject=("res-open",)),
     # bus faults: gateway rules
@@ -170,7 +204,8 @@ SCENARIOS = (
     Scenario("flood-id0", BOTH, action="flood", args=("--duration-s", "2")),
     Scenario("partition-5s", BOTH, action="partition", args=("--duration-s", "5")),
     Scenario("busdown-2s", LS, action="busdown", args=("--duration-s", "2")),
-    Scenario("freeze-plant-5s", BOTH, action="freeze", who="plant", args=("--duration-s", "5")),
+    Scenario("freeze-plant-5s", BOTH, action="freeze", who="plant", args=("--duration-s", "5"), rides="estimate",
+             bound_rt_deg=4.0),
     Scenario("freeze-fw-5s", LS, action="freeze", who="fw", args=("--duration-s", "5")),
     # listed for --only's sake; runs in no mode (a plant restart is a real time scenario, and
     # real time runs only the wall-clock-dependent faults)
@@ -250,7 +285,7 @@ def validate(scenarios):
             problems.append(f"{s.name}: expect {s.expect!r} not one of {EXPECTS}")
         if s.detector not in DETECTORS:
             problems.append(f"{s.name}: detector {s.detector!r} not one of {DETECTORS}")
-        ways = [w for w in ("inject", "rules", "action") if getattr(s, w)]
+        ways = [w for w in ("inject", "rules", "action", "sets") if getattr(s, w)]
         if len(ways) > 1:
             problems.append(f"{s.name}: more than one way of injecting ({', '.join(ways)})")
         if s.expect == "none" and ways:
@@ -293,6 +328,18 @@ def validate(scenarios):
             problems.append(f"{s.name}: rejections are counted only with keys")
         if s.fw_exit and s.expect != "attack":
             problems.append(f"{s.name}: fw_exit is only for attack rows")
+        if s.rides not in RIDES:
+            problems.append(f"{s.name}: rides {s.rides!r} not one of {RIDES}")
+        for f in ("bound_deg", "bound_rt_deg"):
+            v = getattr(s, f)
+            if v is not None and not (isinstance(v, (int, float)) and v > 0):
+                problems.append(f"{s.name}: {f} must be a positive number of degrees")
+        if s.bound_deg is not None and "lockstep" not in s.modes:
+            problems.append(f"{s.name}: bound_deg is the lockstep bound, the row does not run there")
+        if s.bound_rt_deg is not None and "realtime" not in s.modes:
+            problems.append(f"{s.name}: bound_rt_deg is the real time bound, the row does not run there")
+        if not all(isinstance(a, str) and "=" in a for a in s.sets):
+            problems.append(f"{s.name}: sets are SECTION.KEY=VALUE texts")
     for q in QUICK:
         if q not in seen:
             problems.append(f"quick scenario {q} is not in the table")
@@ -499,9 +546,12 @@ def short_bus_dir():
     return b
 
 
-def run(rig, s, mode, base):
+def run(rig, s, mode, base, variant=None):
+    """One scenario in one mode. variant: (name, sets) of a before/after comparison run
+    (--before-after): its own output folder and extra parameters for both processes."""
     ctl_bus, plant_bus = ("vcan0", "vcan1") if mode == "vcan" else ("unix:ctl", "unix:plant")
-    d = os.path.join(rig.out, mode, s.name)
+    row_sets = [a for kv in (*s.sets, *(variant[1] if variant else ())) for a in ("--set", kv)]
+    d = os.path.join(rig.out, mode if not variant else f"{mode}-{variant[0]}", s.name)
     shutil.rmtree(d, ignore_errors=True)
     os.makedirs(d)
     env = dict(os.environ, TETHER_BUS_DIR=short_bus_dir(),
@@ -532,15 +582,15 @@ def run(rig, s, mode, base):
         start("gw", gw_cmd)
         time.sleep(0.15)
         plant_cmd = [rig.bin["tether-plant"], "--bus", plant_bus, *timing, "--from", str(FROM),
-                     "--duration-s", f"{DURATION:g}", *SETS, *keyed]
+                     "--duration-s", f"{DURATION:g}", *SETS, *row_sets, *keyed]
         start("plant", plant_cmd + ["--csv", os.path.join(d, "plant.csv"), "--json-summary", os.path.join(d, "plant.json")])
         time.sleep(0.15)
         fw_cmd = [rig.bin["tether-fw"], "--bus", ctl_bus, *timing, "--target", str(TARGET), "--wn", str(WN),
-                  "--zeta", str(ZETA), "--mode", "maneuver", "--law", LAW, "--duration-s", f"{DURATION:g}", *SETS, *keyed]
+                  "--zeta", str(ZETA), "--mode", "maneuver", "--law", LAW, "--duration-s", f"{DURATION:g}", *SETS, *row_sets, *keyed]
         start("fw", fw_cmd + ["--csv", os.path.join(d, "fw.csv"), "--json-summary", os.path.join(d, "fw.json")])
         wall0 = time.monotonic()
         limit = wall0 + (120 if mode == "lockstep" else 400 if mode == "vcan" else DURATION / SCALE + 60)
-        t_inj = T_INJ
+        t_inj = 0.0 if s.sets else T_INJ   # a configured fault is there from the start
         notes, notes_info = [], []
         restarted = {s.who} if s.action == "kill" else set()
         def dead():
@@ -701,10 +751,18 @@ def analyse(s, mode, d, t_inj, stalled, notes, wall, base):
                             and (res.get("final_dev_deg") or 0) <= TOL_DEG)
     res["bad_setpoints"] = bad_cmd
     res["wall_s"] = round(wall, 1)
+    # the estimator's outcome: SAFE after the injection, coasting time (tether-fw's summary)
+    res["safe_after_fault"] = any(r["mode"] == "safe" for r in fw if row_time(r) + 1e-6 >= t_inj)
+    fj = load_json(os.path.join(d, "fw.json")) or {}
+    est = fj.get("estimator") if isinstance(fj.get("estimator"), dict) else None
+    res["coast_s"] = float(est.get("coast_s", 0.0)) if est else None
+    res["bound_deg"] = s.bound_rt_deg if mode == "realtime" else s.bound_deg
     res["keys"] = s.keys
     if s.keys or s.expect == "attack":
         res.update(auth_summary(d))
     res["ok"], res["problems"] = judge(s.expect, res, notes, bool(truth and fw), bad_cmd, lost)
+    res["problems"] += judge_ride(s.rides, res)
+    res["ok"] = not res["problems"]
     if s.expect == "attack":
         res["problems"] = judge_attack(s, res)
         res["ok"] = not res["problems"]
@@ -772,6 +830,23 @@ def judge(expect, res, notes, have_telemetry, bad_cmd, lost):
     if lost:
         short.append(f"{lost} rows lost")
     return not short, short
+
+
+def judge_ride(rides, res):
+    """The problems of a row against the estimator's expected outcome (Scenario.rides) and its
+    deviation bound (res["bound_deg"], the mode's)."""
+    short = []
+    if rides and res.get("coast_s") is None:
+        short.append("no estimator in tether-fw's summary (estimator.enabled=0?)")
+    elif rides:
+        if res.get("safe_after_fault"):
+            short.append("entered SAFE (expected: ridden through on the estimate)")
+        if rides == "coast" and not res["coast_s"] > 0:
+            short.append("never coasted (expected: isolated, coasting)")
+    bound, err = res.get("bound_deg"), res.get("max_error_deg")
+    if bound is not None and (err is None or err > bound):
+        short.append(f"max error {err} deg above the bound {bound:g} deg")
+    return short
 
 
 # ---- output -------------------------------------------------------------------------------
@@ -851,6 +926,10 @@ def parse_args(argv):
     ap.add_argument("--set", action="append", default=[], metavar="SECTION.KEY=VALUE",
                     help="passed to tether-fw and tether-plant in every scenario, e.g. estimator.enabled=1 "
                          "(the expected outcomes stay today's: rows whose detection or mode it changes fall short)")
+    ap.add_argument("--before-after", action="store_true",
+                    help="lockstep only: run the selected rows twice, with estimator.enabled=0 (before) and "
+                         "with the defaults (after), and print the max deviation of each from its own "
+                         "fault-free run side by side (a markdown table, docs/faults.md)")
     ap.add_argument("--law", default="eq13", choices=("eq13", "mintime"),
                     help="the controller's law in MANEUVER (tether-fw --law; default eq13)")
     return ap.parse_args(argv)
@@ -895,6 +974,9 @@ def main(argv=None):
         print(f"{PROGRAM}: {e}", file=sys.stderr)
         return 2
     modes = ["lockstep", "realtime"] if mode_opt == "both" else [mode_opt]
+    if opt.before_after:
+        terminate_on_sigterm()
+        return before_after(rig, [s for s in sc if "lockstep" in s.modes and s.expect != "attack"], opt.jobs)
     vm_cmd = None
     if opt.vcan and mode_opt != "vcan":
         native = subprocess.run(["ip", "link", "show", "vcan0"], capture_output=True).returncode == 0
@@ -968,6 +1050,55 @@ def main(argv=None):
     if not opt.json:
         print(f"{PROGRAM}: {len(results)} scenarios, {len(results) - n_short} ok, {n_short} fell short")
     return 1 if n_short else 0
+
+
+BEFORE_AFTER = (("before", ("estimator.enabled=0",)), ("after", ()))
+
+
+def before_after_table(rows):
+    """The markdown table of --before-after: rows are (scenario, {variant: result})."""
+    def cell(r):
+        if r is None or r.get("max_error_deg") is None:
+            return "-"
+        return f"{r['max_error_deg']:.3f}"
+    out = ["| fault | max deviation before (deg) | after (deg) | bound (deg) | after: mode entered, coast (s) | after |",
+           "| --- | --- | --- | --- | --- | --- |"]
+    for s, by in rows:
+        a = by.get("after") or {}
+        coast = a.get("coast_s")
+        out.append(f"| {s.name} | {cell(by.get('before'))} | {cell(a)} | "
+                   f"{'-' if s.bound_deg is None else format(s.bound_deg, 'g')} | "
+                   f"{a.get('mode_entered', '-')}, {'-' if coast is None else format(coast, '.0f')} | "
+                   f"{verdict(a) if a else '-'} |")
+    return out
+
+
+def before_after(rig, scenarios, jobs):
+    """--before-after: each lockstep row with the estimator off and on, each against the
+    fault-free run of its own variant. Exit status: 0 when every "after" row is ok."""
+    rows = {s.name: {} for s in scenarios}
+    try:
+        for name, sets in BEFORE_AFTER:
+            variant = (name, sets)
+            todo = [s for s in scenarios if s.name not in BASELINES]
+            base_s = next(s for s in SCENARIOS if s.name == "baseline")
+            b = run(rig, base_s, "lockstep", None, variant)
+            rows.setdefault("baseline", {})[name] = b
+            d = os.path.join(rig.out, f"lockstep-{name}", "baseline")
+            base = {float(x["t_s"]): float(x["theta_deg"]) for x in read_csv(os.path.join(d, "plant.csv"))}
+            print(f"{PROGRAM}: {name}: baseline {verdict(b)}", file=sys.stderr, flush=True)
+            with ThreadPoolExecutor(max_workers=jobs) as ex:
+                for s, r in zip(todo, ex.map(lambda s: run(rig, s, "lockstep", base, variant), todo)):
+                    rows[s.name][name] = r
+                    print(f"{PROGRAM}: {name}: {table_row(r)}", file=sys.stderr, flush=True)
+    except KeyboardInterrupt:
+        _STOP.set()
+        print(f"{PROGRAM}: interrupted; every rig process stopped", file=sys.stderr)
+        return 130
+    order = [s for s in scenarios if s.name not in BASELINES]
+    for line in before_after_table([(s, rows[s.name]) for s in order]):
+        print(line)
+    return 0 if all((rows[s.name].get("after") or {}).get("ok") for s in order) else 1
 
 
 if __name__ == "__main__":

@@ -56,7 +56,8 @@ TEST(ParamTable, CycleCountsAndTheSeedAreIntegersAndEverythingElseIsReal) {
       "field.corotating_plasma",  // and the truth effects' on/off switches
       "tether.thermal", "actuator.bank_thermal", "field.tilted_dipole", "field.oml",
       "safety.time_jump_confirm_samples", "controller.law",
-      "estimator.fdi_persist_samples", "estimator.fdi_recover_samples", "estimator.enabled"};
+      "estimator.fdi_persist_samples", "estimator.fdi_recover_samples", "estimator.enabled",
+      "estimator.law_res_i"};
   for (const ParamSpec& s : param_table()) {
     const bool want_integer = integers.count(std::string(s.key)) > 0;
     EXPECT_EQ(s.kind, want_integer ? ParamKind::Integer : ParamKind::Real) << s.key;

@@ -232,7 +232,9 @@ struct ControllerThread {
     ASSERT_TRUE(b.bus && plant_side.bus);
     FwNode node(NodeConfig{}, monotonic_now_ns());
     can::BusPump pump(*b.bus);
-    const Physics ph{Params{}};
+    Params p;
+    p.estimator.enabled = 0;  // the samples below stay at rest whatever is commanded
+    const Physics ph{p};
     Controller ctl(ph, SafetyParams{}, ModeRequest::Hold);
     can::E2ESenderState ta, tr, tt;
     uint16_t k = 0;

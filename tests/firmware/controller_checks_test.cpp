@@ -17,6 +17,7 @@ namespace {
 Params ten_second_params() {
   Params p{};
   p.controller.period_s = 10.0;
+  p.estimator.enabled = 0;  // the raw-sample path, whose threshold checks send to SAFE
   return p;
 }
 

@@ -208,8 +208,13 @@ TEST(ControllerOutputGuard, RandomisedInputsNeverGiveAnInvalidSetpoint) {
     if (uni(rng) < 0.15) return specials[static_cast<size_t>(uni(rng) * 12) % 12];
     return lo + (hi - lo) * uni(rng);
   };
+  // Both paths: the raw-sample law (estimator.enabled = 0) sees every wild sample, so each
+  // saturation kind shows; with the estimator (the default) they are gated and the estimate
+  // stays smooth, and the same guard holds.
+  for (const uint32_t estimator : {0u, 1u})
   for (double res_max : {100.0e3, 200.0}) {  // a small range makes High saturation frequent
     Params p = fig6();
+    p.estimator.enabled = estimator;
     p.actuator.res_u_max_ohm = res_max;
     p.controller.target_deg = -82.82;  // feasible for both ranges
     const Physics ph(p);
@@ -247,6 +252,10 @@ TEST(ControllerOutputGuard, RandomisedInputsNeverGiveAnInvalidSetpoint) {
       ASSERT_LE(o.command.res_u_ohm, res_max);
     }
     EXPECT_GT(valid, 100000u);
+    if (estimator != 0) {
+      EXPECT_EQ(ctl.counters().guard_trips, 0u);
+      continue;
+    }
     EXPECT_GT(sat[static_cast<size_t>(Saturation::Low)], 0u) << res_max;
     if (res_max < 1000.0) {
       EXPECT_GT(sat[static_cast<size_t>(Saturation::High)], 0u) << res_max;

@@ -6,14 +6,17 @@
 // sigma(theta2) passes the bound; the estimate never jumps on recovery.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <functional>
 #include <limits>
+#include <optional>
 #include <vector>
 
 #include "common/equilibria.hpp"
 #include "firmware/controller.hpp"
+#include "plant/plant.hpp"
 
 namespace tether::fw {
 namespace {
@@ -92,10 +95,11 @@ LoopRun close_loop(const Params& p, double from_deg, double duration_s, const Se
   return r;
 }
 
-// The coast bound these runs use (the table's default is 1 deg): 0.05 deg, because Eq. 13 turns
-// an estimate error d into ~80 d of steady offset near -14 deg; measured below, on the Fig. 6
-// path at 10 s cycles it coasts 9.2 h of a dropout, then SAFE.
+// The coast bound these runs use, the table's default (common/params.hpp says why): 0.05 deg,
+// because Eq. 13 turns an estimate error d into ~80 d of steady offset near -14 deg; measured
+// below, on the Fig. 6 path at 10 s cycles it coasts 9.2 h of a dropout, then SAFE.
 constexpr double kCoastBoundRad = 8.7e-4;
+static_assert(kCoastBoundRad == EstimatorParams{}.fdi_coast_sigma_theta_rad);
 
 Params maneuver(double target_deg, double wn, double period_s, bool estimator) {
   Params p;
@@ -113,6 +117,88 @@ double max_dev_deg(const LoopRun& a, const LoopRun& b, double from_s) {
   for (size_t i = 0; i < std::min(a.t_s.size(), b.t_s.size()); ++i) {
     if (a.t_s[i] < from_s) continue;
     worst = std::fmax(worst, std::fabs(wrap_angle_rad(a.theta_rad[i] - b.theta_rad[i])));
+  }
+  return rad_to_deg(worst);
+}
+
+// Real-time timing, in-process: the rig's real-time run differs from lockstep in (a) the command
+// reaching the plant a fraction of a period late (the plant applies it on receipt) and (b) cycles
+// that slip: the controller misses a period, the truth moves on, and the loop hands the missed
+// periods to the next step() (dt = (1 + missed) periods). slip_late: the slip is only noticed one
+// cycle later (RateLoop counts missed periods after the cycle that ran late), so the cycle that
+// sees the late sample is given the nominal dt and the next one the missed periods.
+struct Timing {
+  double cmd_delay_frac = 0.0;
+  int slip_every = 0;     // 0: never
+  bool slip_late = false;
+};
+
+LoopRun close_loop_rt(const Params& p, double from_deg, double duration_s, const Sensor& sensor,
+                      const Timing& tm) {
+  const Physics ph = truth_physics(p);
+  Controller ctl(model_physics(p), SafetyParams{}, ModeRequest::Maneuver);
+  const double dt = p.controller.period_s;
+  TetherState x{deg_to_rad(from_deg), 0.0};
+  ResistorInput u{false, equilibrium_resistance(ph, x.theta_rad).res_u_ohm};
+  LoopRun r;
+  double t = 0.0;
+  double owed = 0.0;  // missed time not yet handed to the controller (slip_late)
+  double last_t = 0.0;
+  long k = 0;
+  auto advance = [&](double from, double span, const ResistorInput& a, const ResistorInput& b) {
+    const double t_switch = from + tm.cmd_delay_frac * dt;
+    double tt = from;
+    while (tt < from + span - 1e-9) {
+      const double h = std::min(p.plant.step_s, from + span - tt);
+      x = rk4_step(ph, tt, x, tt < t_switch ? a : b, h);
+      tt += h;
+    }
+  };
+  while (t <= duration_s) {
+    SensedInput in;
+    TetherState sensed = x;
+    in.has_sample = sensor ? sensor(t, x, sensed) : true;
+    in.sample_counter = static_cast<uint32_t>(k);
+    in.sample_time_s = t;
+    in.x = sensed;
+    in.has_actuator = true;
+    in.res_applied_ohm = u.open_circuit ? 0.0 : u.res_u_ohm;
+    in.open_circuit = u.open_circuit;
+    double dt_ctl = k == 0 ? 0.0 : t - last_t;
+    if (tm.slip_late && k > 0) {
+      const double real = dt_ctl;
+      dt_ctl = std::min(real, dt) + owed;
+      owed = real - std::min(real, dt);
+    }
+    last_t = t;
+    const ControllerOutput o = ctl.step(in, dt_ctl);
+    const ResistorInput before = u;
+    if (o.setpoint_valid) u = o.command;
+    r.t_s.push_back(t);
+    r.theta_rad.push_back(x.theta_rad);
+    r.theta_hat_rad.push_back(o.theta_hat_rad);
+    r.mode.push_back(o.mode);
+    r.coasting.push_back(o.coasting);
+    r.last = o;
+    ++k;
+    const bool slip = tm.slip_every > 0 && k % tm.slip_every == 0;
+    const double span = slip ? 2.0 * dt : dt;
+    advance(t, span, before, u);
+    t += span;
+  }
+  r.counters = ctl.counters();
+  return r;
+}
+
+double max_dev_time_deg(const LoopRun& a, const LoopRun& b, double from_s) {
+  // b sampled at a's times (nearest earlier sample of b: both start at 0 on a 10 s grid)
+  double worst = 0.0;
+  size_t j = 0;
+  for (size_t i = 0; i < a.t_s.size(); ++i) {
+    if (a.t_s[i] < from_s) continue;
+    while (j + 1 < b.t_s.size() && b.t_s[j + 1] <= a.t_s[i] + 1e-9) ++j;
+    if (std::fabs(b.t_s[j] - a.t_s[i]) > 1e-6) continue;
+    worst = std::fmax(worst, std::fabs(wrap_angle_rad(a.theta_rad[i] - b.theta_rad[j])));
   }
   return rad_to_deg(worst);
 }
@@ -135,7 +221,7 @@ TEST_P(EstimatorPaperManeuvers, OnTheEstimateTheyMatchTheRawSampleControllerAndT
               est.min_cmd, est.max_cmd, max_dev_deg(raw, est, 0.0),
               rad_to_deg(wrap_angle_rad(est.theta_rad.back() - deg_to_rad(c.to_deg))));
   EXPECT_FALSE(raw.last.estimator_running);
-  EXPECT_EQ(Params{}.estimator.enabled, 0u) << "the default (firmware/controller.hpp says why)";
+  EXPECT_EQ(Params{}.estimator.enabled, 1u) << "the default: the law acts on the estimate";
   EXPECT_TRUE(est.last.estimator_running);
   EXPECT_TRUE(est.last.estimating);
   EXPECT_TRUE(est.all_valid);
@@ -304,6 +390,154 @@ TEST(ControllerEstimator, ATrueTetherTenPercentLongerThanTheModelIsNotTakenForAS
   EXPECT_EQ(est.counters.safe_entries, 0u);
   EXPECT_EQ(est.last.mode, Mode::Maneuver);
   EXPECT_TRUE(est.all_valid);
+}
+
+TEST(ControllerEstimatorRealTime, ADropoutIsCoastedWithLateCommandsAndSlippedCycles) {
+  const auto dropout = [](double t, const TetherState&, TetherState&) { return !(t >= 10000.0 && t < 13000.0); };
+  const Params p = maneuver(-14.08, 1.7e-4, 10.0, true);
+  for (const Timing tm : {Timing{0.0, 0, false}, Timing{0.3, 0, false}, Timing{0.0, 7, false},
+                          Timing{0.0, 7, true}, Timing{0.3, 7, true}}) {
+    const LoopRun clean = close_loop_rt(p, -82.82, 40000.0, {}, tm);
+    const LoopRun drop = close_loop_rt(p, -82.82, 40000.0, dropout, tm);
+    const double dev = max_dev_time_deg(drop, clean, 10000.0);
+    std::printf("dropout 10000-13000 s, command %.1f period late, a slip every %d cycles%s: max "
+                "deviation %.3f deg, coasted %.0f s\n",
+                tm.cmd_delay_frac, tm.slip_every, tm.slip_late ? " (handed on one cycle late)" : "", dev,
+                drop.counters.coast_s);
+    EXPECT_LT(dev, 0.1);
+    EXPECT_GT(drop.counters.coast_s, 3000.0);
+    EXPECT_EQ(drop.counters.safe_entries, 0u);
+    EXPECT_EQ(drop.last.mode, Mode::Maneuver);
+  }
+}
+
+// The controller closed around the truth plant (plant::Plant: its effects, its sensor model, its
+// actuator), 10 s cycles as the campaign, the plant's telemetry (applied resistance) every cycle.
+struct TruthRun {
+  std::vector<double> t_s, theta_rad, res_i_true, res_i_hat, bias_hat;
+  ControllerOutput last{};
+  ControllerCounters counters{};
+  double settle_s = 0.0;
+};
+
+TruthRun fly_truth(const Params& p, double from_deg, double duration_s) {
+  Controller ctl(model_physics(p), SafetyParams{}, ModeRequest::Maneuver);
+  const Physics truth = truth_physics(p);
+  plant::Plant pl(p, deg_to_rad(from_deg), plant::equilibrium_input(truth, deg_to_rad(from_deg)));
+  const double dt = p.controller.period_s;
+  const double target = deg_to_rad(p.controller.target_deg);
+  TruthRun r;
+  const auto n = static_cast<long>(std::llround(duration_s / dt));
+  for (long k = 0; k <= n; ++k) {
+    SensedInput in;
+    const std::optional<plant::SensorReading> z = pl.sense();
+    in.has_sample = z.has_value();
+    if (z) {
+      in.sample_time_s = z->t_s;
+      in.x = TetherState{z->theta_rad, z->rate_rad_s};
+    }
+    in.sample_counter = static_cast<uint32_t>(k);
+    const ResistorInput applied = pl.actuator().applied;
+    in.has_actuator = true;
+    in.open_circuit = applied.open_circuit;
+    in.res_applied_ohm = applied.open_circuit ? 0.0 : applied.res_u_ohm;
+    const ControllerOutput o = ctl.step(in, k == 0 ? 0.0 : dt);
+    if (o.setpoint_valid) pl.command(o.command);
+    const double th = pl.state().x.theta_rad;
+    r.t_s.push_back(pl.state().t_s);
+    r.theta_rad.push_back(th);
+    r.res_i_true.push_back(pl.res_i_ohm());
+    r.res_i_hat.push_back(o.res_i_hat_ohm);
+    r.bias_hat.push_back(o.bias_hat_rad);
+    if (std::fabs(wrap_angle_rad(th - target)) > deg_to_rad(0.1)) r.settle_s = pl.state().t_s;
+    r.last = o;
+    if (k < n) pl.step(dt);
+  }
+  r.counters = ctl.counters();
+  return r;
+}
+
+// The first time after which |a - b| stays within tol until the end (-1: never).
+double converged_after(const std::vector<double>& t, const std::vector<double>& a,
+                       const std::vector<double>& b, double tol) {
+  double last_out = -1.0;
+  for (size_t i = 0; i < t.size(); ++i) {
+    if (!(std::fabs(a[i] - b[i]) <= tol)) last_out = t[i];
+  }
+  return last_out < t.back() ? last_out : -1.0;
+}
+
+Params fig6_truth(bool law_res_i) {
+  Params p = maneuver(-14.08, 1.7e-4, 10.0, true);
+  p.plant.step_s = 10.0;
+  p.sensor.period_s = 10.0;
+  p.estimator.law_res_i = law_res_i ? 1 : 0;
+  return p;
+}
+
+TEST(ControllerEstimatorTruth, WithATetherTenPercentLongerTheLawOnTheEstimatedResIEndsNearerTheTarget) {
+  const auto fly = [](bool law_res_i) {
+    Params p = fig6_truth(law_res_i);
+    p.tether.length_m = 5500.0;  // truth; the model keeps 5000 m
+    return fly_truth(p, -82.82, 90000.0);
+  };
+  const TruthRun model_res_i = fly(false);
+  const TruthRun est_res_i = fly(true);
+  const double t05 = converged_after(est_res_i.t_s, est_res_i.res_i_hat, est_res_i.res_i_true, 0.5);
+  const double t01 = converged_after(est_res_i.t_s, est_res_i.res_i_hat, est_res_i.res_i_true, 0.1);
+  std::printf("truth 10%% longer: Res_i estimate within 0.5 Ohm after %.0f s, within 0.1 Ohm after %.0f s; "
+              "bias estimate %.4f deg\n", t05, t01, rad_to_deg(est_res_i.last.bias_hat_rad));
+  const double end_model = rad_to_deg(model_res_i.theta_rad.back());
+  const double end_est = rad_to_deg(est_res_i.theta_rad.back());
+  std::printf("truth 10%% longer, 25 h: final angle %.3f deg with the model's Res_i in Eq. 13, %.3f deg "
+              "with the estimate (Res_i estimate %.3f Ohm, truth %.3f; settled %.2f h)\n",
+              end_model, end_est, est_res_i.last.res_i_hat_ohm, est_res_i.res_i_true.back(),
+              est_res_i.settle_s / 3600.0);
+  EXPECT_NEAR(end_model, -9.65, 0.1) << "README: the paper's law ends at -9.65 deg";
+  EXPECT_LT(std::fabs(end_est + 14.08), std::fabs(end_model + 14.08)) << "the estimate helps";
+  EXPECT_NEAR(est_res_i.last.res_i_hat_ohm, est_res_i.res_i_true.back(), 0.05 * est_res_i.res_i_true.back());
+  EXPECT_EQ(est_res_i.counters.safe_entries, 0u);
+  EXPECT_EQ(est_res_i.counters.coast_cycles, 0u);
+}
+
+TEST(ControllerEstimatorTruth, WithTheThermalTetherResIIsTrackedAndTheManeuverSettles) {
+  const auto fly = [](bool law_res_i) {
+    Params p = fig6_truth(law_res_i);
+    p.tether.thermal = 1;
+    return fly_truth(p, -82.82, 90000.0);
+  };
+  const TruthRun model_res_i = fly(false);
+  const TruthRun r = fly(true);
+  double worst_late = 0.0, sum2 = 0.0;
+  int n = 0;
+  for (size_t i = 0; i < r.t_s.size(); ++i) {
+    if (r.t_s[i] < 20.0 * 3600.0) continue;
+    const double e = r.res_i_hat[i] - r.res_i_true[i];
+    worst_late = std::fmax(worst_late, std::fabs(e));
+    sum2 += e * e;
+    ++n;
+  }
+  const double rms = std::sqrt(sum2 / n);
+  std::printf("thermal truth: Res_i %.1f..%.1f Ohm; estimate 20-25 h error rms %.3f max %.3f Ohm, "
+              "bias estimate %.4f deg; final angle %.3f deg with the estimate, %.3f deg with the model's "
+              "Res_i; settled %.2f h / %.2f h; SAFE %llu, coast cycles %llu\n",
+              *std::min_element(r.res_i_true.begin(), r.res_i_true.end()),
+              *std::max_element(r.res_i_true.begin(), r.res_i_true.end()), rms, worst_late,
+              rad_to_deg(r.last.bias_hat_rad),
+              rad_to_deg(r.theta_rad.back()), rad_to_deg(model_res_i.theta_rad.back()), r.settle_s / 3600.0,
+              model_res_i.settle_s / 3600.0, static_cast<unsigned long long>(r.counters.safe_entries),
+              static_cast<unsigned long long>(r.counters.coast_cycles));
+  // Measured: the estimate follows the orbit's heating only roughly (rms 3.9 Ohm of a 19 Ohm
+  // swing): near rest a Res_i error and an angle bias shift the sample alike, so the two states
+  // share the signal; a larger res_i_walk makes it worse (3e-3 Ohm/sqrt(s): rms 11.7 Ohm, 1e-2:
+  // 39.8). Still the law on it ends 0.08 deg off the target where the model's Res_i ends 7 deg off.
+  EXPECT_LT(rms, 0.5 * (*std::max_element(r.res_i_true.begin(), r.res_i_true.end()) -
+                        *std::min_element(r.res_i_true.begin(), r.res_i_true.end())))
+      << "the estimate follows the heating better than a constant in the middle of the swing would";
+  EXPECT_LT(std::fabs(rad_to_deg(r.theta_rad.back()) + 14.08), 0.5);
+  EXPECT_LE(std::fabs(rad_to_deg(r.theta_rad.back()) + 14.08),
+            std::fabs(rad_to_deg(model_res_i.theta_rad.back()) + 14.08));
+  EXPECT_EQ(r.counters.safe_entries, 0u);
 }
 
 }  // namespace

@@ -13,6 +13,14 @@
 namespace tether::fw {
 namespace {
 
+// The raw-sample controller (estimator.enabled = 0): the gate is fed the samples below as they
+// are, and a sensor fault sends to SAFE.
+Params raw_params() {
+  Params p;
+  p.estimator.enabled = 0;
+  return p;
+}
+
 // Self-consistent samples (theta advances by rate * dt) at a 1 s period.
 struct Feed {
   Controller& ctl;
@@ -51,7 +59,7 @@ OperatorRequest mode_request(ModeRequest m) {
 constexpr double kSwingRadS = 3e-3;  // a tether left swinging by an open circuit
 
 TEST(ManeuverGate, HoldThenManeuverAfterAnAutoSafeWithASwingingTetherWaitsForTheGate) {
-  const Physics ph{Params{}};
+  const Physics ph{raw_params()};
   Controller ctl(ph, SafetyParams{}, ModeRequest::Maneuver);
   Feed f{ctl, TetherState{deg_to_rad(-82.82), 0.0}};
   f.step();
@@ -84,7 +92,7 @@ TEST(ManeuverGate, HoldThenManeuverAfterAnAutoSafeWithASwingingTetherWaitsForThe
 }
 
 TEST(ManeuverGate, StandbyToManeuverOnASwingingTetherWaitsForTheGate) {
-  const Physics ph{Params{}};
+  const Physics ph{raw_params()};
   Controller ctl(ph, SafetyParams{}, ModeRequest::Standby);
   Feed f{ctl, TetherState{deg_to_rad(-60.0), kSwingRadS}};
   for (int i = 0; i < 3; ++i) ASSERT_EQ(f.step().mode, Mode::Standby);
@@ -100,7 +108,7 @@ TEST(ManeuverGate, StandbyToManeuverOnASwingingTetherWaitsForTheGate) {
 }
 
 TEST(ManeuverGate, ARestartWithTheSavedModeManeuverOnASwingingTetherStaysInStandby) {
-  const Physics ph{Params{}};
+  const Physics ph{raw_params()};
   Controller ctl(ph, SafetyParams{}, ModeRequest::Maneuver);  // the state file said maneuver
   Feed f{ctl, TetherState{deg_to_rad(-60.0), kSwingRadS}};
   ASSERT_EQ(f.step().mode, Mode::Standby);
@@ -109,7 +117,7 @@ TEST(ManeuverGate, ARestartWithTheSavedModeManeuverOnASwingingTetherStaysInStand
 }
 
 TEST(ManeuverGate, ARestartDuringAutoSafeStartsInAutoSafeAndResumesThroughTheGate) {
-  const Physics ph{Params{}};
+  const Physics ph{raw_params()};
   Controller ctl(ph, SafetyParams{}, ModeRequest::Maneuver, /*start_in_auto_safe=*/true);
   EXPECT_EQ(ctl.mode(), Mode::Safe);
   EXPECT_TRUE(ctl.auto_safe());
@@ -126,7 +134,7 @@ TEST(ManeuverGate, ARestartDuringAutoSafeStartsInAutoSafeAndResumesThroughTheGat
 }
 
 TEST(ManeuverGate, AtRestTheInitialManeuverTracksTheNominalTrajectory) {
-  const Physics ph{Params{}};
+  const Physics ph{raw_params()};
   Controller ctl(ph, SafetyParams{}, ModeRequest::Maneuver);
   Feed f{ctl, TetherState{deg_to_rad(-82.82), 0.0}};
   f.step();

@@ -133,7 +133,8 @@ TEST(ControllerMinTime, Eq13StaysTheDefault) {
 }
 
 TEST(ControllerMinTime, RePlansFromTheMeasuredStateAfterSafe) {
-  const Params p = params_for(-14.08, Law::MinTime);
+  Params p = params_for(-14.08, Law::MinTime);
+  p.estimator.enabled = 0;  // the raw-sample path: the lost sensor sends to SAFE
   auto ctl = std::make_unique<Controller>(model_physics(p), SafetyParams{}, ModeRequest::Maneuver);
   // Sensor lost from 900 s to 960 s of the 0.63 h coast: stale -> SAFE; back in MANEUVER through
   // the gate, with a new plan from wherever the tether is then.

@@ -1,14 +1,22 @@
 // Mode logic of the pure controller: every transition, every fault trigger with its detection
 // latency in cycles, recovery, operator request validation, and the no-heap contract of step().
+// Most tests run the raw-sample path (estimator.enabled = 0, set explicitly): the threshold
+// checks and their SAFE logic, which are also what the estimator path reports. The tests at the
+// end (EstRig) run the default, the estimator on: the same sensor faults are flagged in the same
+// cycle but ridden through on the estimate (coast), SAFE only when sigma(theta2) passes the
+// bound, recovery after the documented sample counts, and the estimate never jumps.
 #include <gtest/gtest.h>
 
 #include <atomic>
 #include <bit>
 #include <cmath>
+#include <cstdio>
 #include <cstdlib>
+#include <functional>
 #include <limits>
 #include <new>
 
+#include "common/equilibria.hpp"
 #include "common/physics.hpp"
 #include "firmware/controller.hpp"
 
@@ -34,10 +42,16 @@ constexpr double kInf = std::numeric_limits<double>::infinity();
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 const double kFrom = deg_to_rad(-82.82);
 
-Params default_params() { return Params{}; }
+// The raw-sample controller: estimator.enabled = 0 (the default is 1), so that a sensor fault
+// sends to SAFE by the threshold checks (the logic these tests pin down).
+Params default_params() {
+  Params p;
+  p.estimator.enabled = 0;
+  return p;
+}
 
-// Drives a controller with a steady, plausible sensor stream (rest at kFrom) and lets each
-// test corrupt single cycles.
+// Drives a raw-sample controller with a steady, plausible sensor stream (rest at kFrom) and lets
+// each test corrupt single cycles.
 struct Rig {
   Physics ph{default_params()};
   SafetyParams lim{};
@@ -536,6 +550,312 @@ TEST(ControllerOutputGuard, NoStepAllocates) {
   EXPECT_EQ(g_allocs.load() - before, 0u) << "Controller::step allocated";
   EXPECT_GT(r.ctl.counters().safe_entries, 5u);
   EXPECT_GT(r.ctl.counters().recoveries, 5u);
+}
+
+// ----- the default: the estimator on -------------------------------------------------------
+
+// A controller with the default parameters (estimator.enabled = 1) closed around a truth that
+// moves: the tether integrated (RK4, 1 s) under the commands the controller sends, sampled
+// exactly, with the plant's actuator report of the applied resistance every cycle (as the rig
+// does). A tether at rest that does not follow the commands would be a sensor fault for the
+// estimator, so the raw-sample Rig above cannot serve here.
+struct EstRig {
+  Params p;
+  Physics ph;
+  SafetyParams lim{};
+  Controller ctl;
+  TetherState x{kFrom, 0.0};
+  ResistorInput u;
+  double t = 0.0;
+  double dt = 10.0;  // the campaign's cycle
+
+  static Params with(const std::function<void(Params&)>& f) {
+    Params q;
+    if (f) f(q);
+    return q;
+  }
+  explicit EstRig(ModeRequest initial = ModeRequest::Maneuver, const std::function<void(Params&)>& tune = {})
+      : p(with([&tune](Params& q) {
+          q.controller.period_s = 10.0;
+          if (tune) tune(q);
+        })),
+        ph(p),
+        ctl(ph, lim, initial) {
+    u = ResistorInput{false, equilibrium_resistance(ph, kFrom).res_u_ohm};
+  }
+  SensedInput healthy() const {
+    SensedInput in;
+    in.has_sample = true;
+    in.sample_counter = static_cast<uint32_t>(std::llround(t));
+    in.sample_time_s = t;
+    in.x = x;
+    in.has_actuator = true;
+    in.res_applied_ohm = u.open_circuit ? 0.0 : u.res_u_ohm;
+    in.open_circuit = u.open_circuit;
+    return in;
+  }
+  SensedInput empty() const {
+    SensedInput in = healthy();
+    in.has_sample = false;
+    return in;
+  }
+  // One cycle on `in`; then the truth moves by dt under the command.
+  ControllerOutput step(const SensedInput& in) {
+    const ControllerOutput o = ctl.step(in, t == 0.0 ? 0.0 : dt);
+    if (o.setpoint_valid) u = o.command;
+    x = rk4_step(ph, t, x, u, dt);
+    t += dt;
+    return o;
+  }
+  ControllerOutput step_healthy() { return step(healthy()); }
+  ControllerOutput step_empty() { return step(empty()); }
+  // Into MANEUVER, then 10000 s of it (the campaign's injection time): early on only
+  // theta2 + bias is known (sigma(theta2) starts at 0.57 deg and is still 0.058 deg after
+  // 5000 s, above the coast bound, so an isolation then goes to SAFE at once); the maneuver's
+  // motion separates the two.
+  void to_maneuver() {
+    ASSERT_TRUE(ctl.estimator_enabled()) << "the default is the estimator";
+    ASSERT_EQ(step_healthy().mode, Mode::Standby);
+    ASSERT_EQ(step_healthy().mode, Mode::Maneuver);
+    for (int i = 0; i < 1000; ++i) ASSERT_EQ(step_healthy().mode, Mode::Maneuver);
+    ASSERT_LT(ctl.estimator()->sigma_theta_rad(), p.estimator.fdi_coast_sigma_theta_rad);
+  }
+  // |estimate - truth| of the output of the cycle just run (truth before it moved on).
+  static double est_error(const ControllerOutput& o, const TetherState& truth) {
+    return std::fabs(wrap_angle_rad(o.theta_hat_rad - truth.theta_rad));
+  }
+};
+
+TEST(ControllerEstimatorDefault, TheEstimatorIsTheDefaultAndBootsOnTheFirstGoodSample) {
+  EXPECT_EQ(Params{}.estimator.enabled, 1u);
+  EstRig r;
+  EXPECT_EQ(r.ctl.estimator(), nullptr) << "no estimate before a sample";
+  const ControllerOutput o = r.step_healthy();
+  EXPECT_EQ(o.mode, Mode::Standby);
+  ASSERT_NE(r.ctl.estimator(), nullptr);
+  EXPECT_TRUE(o.estimator_running);
+  EXPECT_TRUE(o.estimating);
+  EXPECT_DOUBLE_EQ(o.theta_hat_rad, kFrom) << "started from that sample";
+}
+
+struct EstFaultCase {
+  const char* name;
+  uint16_t bit;
+  bool sample_used;  // the FDI still uses this cycle's sample (a frame fault beside a good sample)
+  void (*corrupt)(SensedInput&);
+};
+
+class SingleCycleFaultWithEstimator : public ::testing::TestWithParam<EstFaultCase> {};
+
+TEST_P(SingleCycleFaultWithEstimator, FlaggedInOneCycleRiddenThroughInManeuverWithoutAJump) {
+  const EstFaultCase& fc = GetParam();
+  EstRig r;
+  r.to_maneuver();
+  SensedInput in = r.healthy();
+  fc.corrupt(in);
+  const TetherState truth = r.x;
+  const ControllerOutput o = r.step(in);
+  EXPECT_NE(o.fault_flags & fc.bit, 0) << fc.name << ": detected in the cycle it arrives (latency 1)";
+  EXPECT_EQ(o.mode, Mode::Maneuver) << fc.name << ": no SAFE, the FDI decides";
+  EXPECT_EQ(o.sample_used, fc.sample_used) << fc.name;
+  EXPECT_EQ(o.sensor_health, fc.sample_used ? SensorHealth::Trusted : SensorHealth::Suspect) << fc.name;
+  EXPECT_TRUE(o.estimating) << fc.name << ": one bad sample is not an isolation (persist 3)";
+  EXPECT_LT(EstRig::est_error(o, truth), 1e-5) << fc.name << ": the estimate did not follow the bad sample";
+  for (int i = 0; i < 50; ++i) {
+    const TetherState tr = r.x;
+    const ControllerOutput n = r.step_healthy();
+    ASSERT_EQ(n.mode, Mode::Maneuver) << fc.name << " cycle " << i;
+    ASSERT_EQ(n.sensor_health, SensorHealth::Trusted) << fc.name << " cycle " << i;
+    ASSERT_LT(EstRig::est_error(n, tr), 1e-5) << fc.name << " cycle " << i;
+  }
+  EXPECT_EQ(r.ctl.counters().safe_entries, 0u) << fc.name;
+  EXPECT_EQ(r.ctl.counters().coast_cycles, 0u) << fc.name;
+  EXPECT_EQ(r.ctl.fdi().counters().isolations, 0u) << fc.name;
+}
+
+INSTANTIATE_TEST_SUITE_P(
+    Faults, SingleCycleFaultWithEstimator,
+    ::testing::Values(
+        EstFaultCase{"nan_theta", kFaultInvalid, false, [](SensedInput& in) { in.x.theta_rad = kNaN; }},
+        EstFaultCase{"nan_rate", kFaultInvalid, false, [](SensedInput& in) { in.x.rate_rad_s = kNaN; }},
+        EstFaultCase{"inf_time", kFaultInvalid, false, [](SensedInput& in) { in.sample_time_s = kInf; }},
+        EstFaultCase{"theta_out_of_range", kFaultInvalid, false, [](SensedInput& in) { in.x.theta_rad = 4.0; }},
+        EstFaultCase{"rate_beyond_bound", kFaultInvalid, false, [](SensedInput& in) { in.x.rate_rad_s = 0.02; }},
+        EstFaultCase{"time_not_advancing", kFaultTime, false, [](SensedInput& in) { in.sample_time_s -= 10.0; }},
+        EstFaultCase{"time_jump_ahead", kFaultTime, false,  // 100 periods: beyond time_jump_cycles
+                     [](SensedInput& in) { in.sample_time_s += 1000.0; }},
+        EstFaultCase{"angle_spike", kFaultJump, false,
+                     [](SensedInput& in) { in.x.theta_rad += deg_to_rad(10.0); }},
+        EstFaultCase{"e2e_rejected_frame", kFaultE2e, true, [](SensedInput& in) { in.e2e_rejected = 1; }}),
+    [](const ::testing::TestParamInfo<EstFaultCase>& i) { return std::string(i.param.name); });
+
+TEST(ControllerEstimatorDefault, APlantRestartStillGoesToSafeAndRestartsTheFilter) {
+  EstRig r;
+  r.to_maneuver();
+  SensedInput in = r.healthy();
+  in.plant_restarted = true;
+  const ControllerOutput o = r.step(in);
+  EXPECT_EQ(o.mode, Mode::Safe);
+  EXPECT_NE(o.fault_flags & kFaultHeartbeat, 0);
+  EXPECT_EQ(r.ctl.counters().estimator_restarts, 1u);
+  int n = 0;
+  while (r.step_healthy().mode != Mode::Maneuver && n < 100) ++n;
+  EXPECT_EQ(n + 1, static_cast<int>(r.lim.recover_cycles))
+      << "recover_cycles samples used by the restarted filter, then the gate";
+}
+
+TEST(ControllerEstimatorDefault, ADropoutCoastsAfterThePersistenceCountAndRecoversAfterTheRecoverCount) {
+  EstRig r;
+  r.to_maneuver();
+  const uint32_t persist = r.p.estimator.fdi_persist_samples;
+  const uint32_t recover = r.p.estimator.fdi_recover_samples;
+  for (uint32_t i = 1; i <= 400; ++i) {
+    const ControllerOutput o = r.step_empty();
+    ASSERT_EQ(o.mode, Mode::Maneuver) << "missing sample " << i;
+    if (i < persist) {
+      EXPECT_TRUE(o.estimating) << "missing sample " << i;
+      EXPECT_EQ(o.sensor_health, SensorHealth::Suspect);
+    } else {
+      ASSERT_TRUE(o.coasting) << "isolated on missing sample " << persist << ", at " << i;
+      EXPECT_EQ(o.sensor_health, SensorHealth::Isolated);
+    }
+    if (i >= r.lim.stale_cycles) {
+      EXPECT_NE(o.fault_flags & kFaultStale, 0) << "still reported";
+    }
+    EXPECT_LE(o.sigma_theta_rad, r.p.estimator.fdi_coast_sigma_theta_rad);
+  }
+  uint32_t back = 0;
+  ControllerOutput o;
+  const double sigma_coasted = r.ctl.estimator()->sigma_theta_rad();
+  do {
+    const TetherState tr = r.x;
+    o = r.step_healthy();
+    ++back;
+    ASSERT_EQ(o.mode, Mode::Maneuver);
+    ASSERT_LT(EstRig::est_error(o, tr), 3.0 * sigma_coasted) << "no jump while it is tested";
+  } while (o.coasting && back < 1000);
+  EXPECT_EQ(back, recover) << "trusted again after fdi_recover_samples consistent samples";
+  EXPECT_TRUE(o.estimating);
+  EXPECT_EQ(r.ctl.counters().safe_entries, 0u);
+  EXPECT_GE(r.ctl.counters().coast_cycles, 400u - persist + 1u);
+  EXPECT_EQ(r.ctl.fdi().counters().recoveries, 1u);
+}
+
+TEST(ControllerEstimatorDefault, AnEndlessDropoutCoastsUntilSigmaPassesTheBoundThenSafeLatched) {
+  // The default tuning: sigma(theta2) passes the 0.05 deg bound after about 9 h of coasting.
+  EstRig r;
+  r.to_maneuver();
+  const double bound = r.p.estimator.fdi_coast_sigma_theta_rad;
+  double prev_sigma = 0.0;
+  int safe_at = -1;
+  for (int i = 1; i <= 20000 && safe_at < 0; ++i) {
+    const ControllerOutput o = r.step_empty();
+    if (o.mode == Mode::Safe) {
+      safe_at = i;
+      EXPECT_GT(o.sigma_theta_rad, bound) << "SAFE only once sigma passed the bound";
+      EXPECT_LE(prev_sigma, bound) << "and not later than that";
+    } else {
+      ASSERT_EQ(o.mode, Mode::Maneuver);
+      if (i >= static_cast<int>(r.p.estimator.fdi_persist_samples)) {
+        ASSERT_TRUE(o.coasting) << i;
+      }
+    }
+    prev_sigma = o.sigma_theta_rad;
+  }
+  ASSERT_GT(safe_at, 0) << "sigma never passed the bound";
+  std::printf("endless dropout from 10000 s: coasted %d cycles of 10 s, then SAFE\n", safe_at);
+  EXPECT_EQ(r.ctl.counters().fdi_safe_entries, 1u);
+  for (int i = 0; i < 100; ++i) ASSERT_EQ(r.step_empty().mode, Mode::Safe) << "latched";
+  // Samples back: the sensor is trusted again after fdi_recover_samples consistent samples
+  // (or, should the prediction have drifted beyond the gate, the filter restarts from the
+  // sample after as many threshold-checked ones: the last resort), then recover_cycles used
+  // samples and the gate lead back to MANEUVER.
+  int n = 0;
+  ControllerOutput o;
+  do {
+    o = r.step_healthy();
+    ++n;
+  } while (o.mode != Mode::Maneuver && n < 1000);
+  EXPECT_EQ(o.mode, Mode::Maneuver);
+  std::printf("samples back after SAFE: MANEUVER after %d (gate deferred %llu cycles, restarts %llu)\n", n,
+              static_cast<unsigned long long>(r.ctl.counters().resume_deferred_cycles),
+              static_cast<unsigned long long>(r.ctl.counters().estimator_restarts));
+  EXPECT_EQ(n, static_cast<int>(r.p.estimator.fdi_recover_samples + r.lim.recover_cycles +
+                                r.ctl.counters().resume_deferred_cycles));
+  EXPECT_EQ(r.ctl.counters().recoveries, 1u);
+}
+
+TEST(ControllerEstimatorDefault, AHeartbeatLossWithGoodSamplesKeepsManeuver) {
+  EstRig r;
+  r.to_maneuver();
+  for (int i = 0; i < 30; ++i) {
+    SensedInput in = r.healthy();
+    in.plant_alive = false;
+    const ControllerOutput o = r.step(in);
+    EXPECT_NE(o.fault_flags & kFaultHeartbeat, 0) << "reported";
+    EXPECT_EQ(o.mode, Mode::Maneuver) << "the samples still agree with the estimate";
+    EXPECT_TRUE(o.estimating);
+  }
+  EXPECT_EQ(r.ctl.counters().safe_entries, 0u);
+}
+
+TEST(ControllerEstimatorDefault, ASensorFaultInHoldOrStandbyKeepsThatMode) {
+  for (ModeRequest m : {ModeRequest::Hold, ModeRequest::Standby}) {
+    EstRig r(m);
+    r.step_healthy();
+    const Mode before = r.step_healthy().mode;
+    for (int i = 0; i < 5; ++i) r.step_healthy();
+    SensedInput in = r.healthy();
+    in.e2e_rejected = 2;
+    EXPECT_EQ(r.step(in).mode, before);
+    in = r.healthy();
+    in.x.theta_rad = kNaN;
+    EXPECT_EQ(r.step(in).mode, before);
+    for (int i = 0; i < 20; ++i) EXPECT_EQ(r.step_healthy().mode, before);
+    EXPECT_EQ(r.ctl.counters().safe_entries, 0u);
+    EXPECT_EQ(r.ctl.counters().e2e_rejected_frames, 2u);
+  }
+}
+
+TEST(ControllerEstimatorDefault, ForgedFarFutureTimesAreMissingSamplesCoastedThroughAndRecovered) {
+  EstRig r;
+  r.to_maneuver();
+  for (uint32_t i = 1; i <= 3; ++i) {
+    SensedInput forged = r.healthy();
+    forged.sample_time_s = 6.0e7;
+    const ControllerOutput o = r.step(forged);
+    EXPECT_NE(o.fault_flags & kFaultTime, 0);
+    EXPECT_FALSE(o.sample_time_plausible);
+    EXPECT_EQ(o.mode, Mode::Maneuver);
+    EXPECT_EQ(o.coasting, i >= r.p.estimator.fdi_persist_samples) << "forged sample " << i;
+  }
+  uint32_t back = 0;
+  ControllerOutput o;
+  do {
+    o = r.step_healthy();
+    ++back;
+    ASSERT_EQ(o.mode, Mode::Maneuver);
+  } while (o.coasting && back < 1000);
+  EXPECT_EQ(back, r.p.estimator.fdi_recover_samples);
+  EXPECT_EQ(r.ctl.counters().time_rereferences, 0u);
+  EXPECT_EQ(r.ctl.counters().safe_entries, 0u);
+}
+
+TEST(ControllerEstimatorDefault, NoStepAllocates) {
+  EstRig r;
+  r.to_maneuver();
+  const uint64_t before = g_allocs.load();
+  for (int i = 0; i < 2000; ++i) {
+    SensedInput in = r.healthy();
+    if (i % 97 == 0) in.e2e_rejected = 1;
+    if (i % 131 == 0) in.x.rate_rad_s = kNaN;
+    if (i % 173 == 0) in.has_sample = false;
+    if (i >= 1500 && i < 1600) in.has_sample = false;  // a coast
+    r.step(in);
+  }
+  EXPECT_EQ(g_allocs.load() - before, 0u) << "Controller::step allocated with the estimator";
+  EXPECT_GT(r.ctl.counters().coast_cycles, 90u);
+  EXPECT_GT(r.ctl.estimator()->counters().updates, 1500u + 500u);
 }
 
 }  // namespace

@@ -21,6 +21,7 @@ Params fig6(double period_s) {
   p.controller.wn_rad_s = 1.7e-4;
   p.controller.zeta = 1.0;
   p.controller.period_s = period_s;
+  p.estimator.enabled = 0;  // the raw-sample path: a sensor fault sends to SAFE, then the resume
   return p;
 }
 

@@ -243,11 +243,10 @@ TEST(FdiOnThePlant, AFrozenPlantIsCoastedThroughAndRecovered) {
 
 TEST(FdiOnThePlant, ADropoutThatDoesNotEndCoastsUntilSigmaPassesTheBoundThenSafe) {
   // With the default tuning the coasting filter's sigma(theta2) grows slowly on this path
-  // (0.02 deg after 50 minutes, 0.08 deg after 19 h: it would coast for days): shown with 100
-  // times the default unmodelled acceleration, which takes it past the bound within hours.
+  // (0.02 deg after 50 minutes, 0.08 deg after 19 h): the default bound (0.05 deg) is passed
+  // within the 30 h run.
   LoopConfig c;
   c.p = fig6_params();
-  c.p.estimator.rate_walk_rad_s_sqrt_s = 1e-6;
   c.duration_s = 30 * 3600.0;
   c.inject = [](plant::Plant& pl, double t) {
     if (t == kOnset) pl.set_sensor_fault(plant::SensorFault::Dropout, 0.0, 0.0);

@@ -168,6 +168,9 @@ TEST(FwApp, LockstepRunMatchesSimulateManeuverAndRecordsEveryCycle) {
   o.csv = csv;
   o.json_summary = json;
   o.log_level = "warn";
+  // The raw-sample controller: simulate_maneuver's law on the samples (the estimator's path
+  // differs from it by the filter's own error; the summary's keys without "estimator").
+  o.params.estimator.enabled = 0;
   std::atomic<bool> stop{false};
   ASSERT_EQ(run_fw(o, stop), 0);
 

@@ -259,6 +259,7 @@ TEST(StateFile, CliRestoresTheStateOverTheCommandLine) {
 TEST(StateFile, RestartedControllerResumesWithoutAJumpInTheCommand) {
   Params p;
   p.controller.target_deg = -14.08;
+  p.estimator.enabled = 0;  // the raw-sample path: its sensor faults send to SAFE
   const Physics ph(p);
   Controller before(ph, SafetyParams{}, ModeRequest::Maneuver);
   OperatorRequest q;
@@ -298,7 +299,9 @@ TEST(StateFile, RestartedControllerResumesWithoutAJumpInTheCommand) {
 }
 
 TEST(StateFile, OperatorModeIsWhatARestartShouldResume) {
-  const Physics ph{Params{}};
+  Params raw;
+  raw.estimator.enabled = 0;  // the raw-sample path: its sensor faults send to SAFE
+  const Physics ph{raw};
   Controller c(ph, SafetyParams{}, ModeRequest::Maneuver);
   EXPECT_EQ(c.operator_mode(), ModeRequest::Maneuver) << "pending in BOOT";
   SensedInput in;

@@ -471,7 +471,7 @@ TEST(PlantNode, EveryWireFaultKindMapsToOnePlantFaultAndBack) {
     EXPECT_NE(s == SensorFault::None, a == ActuatorFault::None) << i.name;
     EXPECT_EQ(s != SensorFault::None ? fault_kind_of(s) : fault_kind_of(a), i.kind) << i.name;
   }
-  EXPECT_FALSE(fault_kind_from_wire(10).has_value());
+  EXPECT_FALSE(fault_kind_from_wire(11).has_value());
   EXPECT_FALSE(fault_kind_from_wire(255).has_value());
 }
 

@@ -561,10 +561,10 @@ TEST(CliParams, ListsEachParametersKindAndCycleCountsAsIntegers) {
       EXPECT_EQ(kind, "real");
     }
   }
-  EXPECT_EQ(integers, 16) << "sensor.seed, the five safety.*_cycles, safety.time_jump_confirm_samples, "
+  EXPECT_EQ(integers, 17) << "sensor.seed, the five safety.*_cycles, safety.time_jump_confirm_samples, "
                               "field.corotating_plasma, field.tilted_dipole, field.oml, tether.thermal, "
-                              "actuator.bank_thermal, controller.law, estimator.fdi_{persist,recover}_samples "
-                              "and estimator.enabled";
+                              "actuator.bank_thermal, controller.law, estimator.fdi_{persist,recover}_samples, "
+                              "estimator.enabled and estimator.law_res_i";
   const SimRun text = run_sim({"params"});
   ASSERT_EQ(text.rc, 0) << text.err;
   EXPECT_NE(text.out.find("integer"), std::string::npos) << "the text listing names the kind";

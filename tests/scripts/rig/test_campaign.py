@@ -19,7 +19,9 @@ def test_the_scenario_table_is_valid():
 def test_the_table_runs_the_documented_scenario_counts():
     lockstep = [s.name for s in c.SCENARIOS if "lockstep" in s.modes]
     realtime = [s.name for s in c.SCENARIOS if "realtime" in s.modes]
-    assert len(lockstep) == 29 + 1 + 2 * len(ATTACKS) and lockstep[0] == "baseline"
+    assert len(lockstep) == 32 + 1 + 2 * len(ATTACKS) and lockstep[0] == "baseline"
+    for new in ("sensor-stuck-plausible", "sensor-drift", "sensor-bias-2deg-start"):
+        assert new in lockstep and new not in realtime
     assert sorted(realtime) == sorted(["baseline", "sensor-dropout", "drop-sensor-30pct", "delay-sensor-20ms",
                                        "flood-id0", "partition-5s", "freeze-plant-5s", "restart-fw"])
 
@@ -34,6 +36,11 @@ def test_the_table_runs_the_documented_scenario_counts():
     (dict(inject=()), "injects nothing"),
     (dict(args=("--x",)), "only for actions"),
     (dict(modes=("vcan", "lockstep")), "vcan scenarios"),
+    (dict(rides="somehow"), "rides"),
+    (dict(bound_deg=-1.0), "positive number"),
+    (dict(bound_rt_deg=2.0), "real time bound"),
+    (dict(inject=(), sets=("sensor.theta_bias_rad",)), "SECTION.KEY=VALUE"),
+    (dict(sets=("sensor.theta_bias_rad=0.1",)), "more than one way"),
 ])
 def test_validate_names_what_is_wrong(change, problem):
     bad = dataclasses.replace(c.Scenario("sensor-stuck", c.LS, inject=("stuck",)), **change)
@@ -77,6 +84,38 @@ def result(**kw):
 def test_judge_applies_the_pass_rules(expect, res, notes, telemetry, bad, lost, problems):
     ok, short = c.judge(expect, res, notes, telemetry, bad, lost)
     assert short == problems and ok == (not problems)
+
+
+@pytest.mark.parametrize("rides, res, problems", [
+    ("coast", dict(coast_s=300.0, safe_after_fault=False, bound_deg=1.0, max_error_deg=0.2), []),
+    ("coast", dict(coast_s=0.0, safe_after_fault=False, bound_deg=1.0, max_error_deg=0.2),
+     ["never coasted (expected: isolated, coasting)"]),
+    ("coast", dict(coast_s=300.0, safe_after_fault=True, bound_deg=None, max_error_deg=30.0),
+     ["entered SAFE (expected: ridden through on the estimate)"]),
+    ("estimate", dict(coast_s=0.0, safe_after_fault=False, bound_deg=1.0, max_error_deg=1.5),
+     ["max error 1.5 deg above the bound 1 deg"]),
+    ("estimate", dict(coast_s=None, safe_after_fault=True, bound_deg=None, max_error_deg=1.5),
+     ["no estimator in tether-fw's summary (estimator.enabled=0?)"]),
+    ("", dict(coast_s=None, safe_after_fault=True, bound_deg=2.0, max_error_deg=None),
+     ["max error None deg above the bound 2 deg"]),
+    ("", dict(coast_s=None, safe_after_fault=True, bound_deg=None, max_error_deg=50.0), []),
+])
+def test_judge_ride_checks_the_estimators_outcome_and_the_bound(rides, res, problems):
+    assert c.judge_ride(rides, res) == problems
+
+
+def test_every_sensor_row_has_the_estimators_outcome_and_a_bound():
+    for s in c.SCENARIOS:
+        if s.name.startswith("sensor-"):
+            assert s.rides in ("coast", "estimate") and s.bound_deg is not None, s.name
+
+
+def test_before_after_table_puts_both_deviations_side_by_side():
+    s = c.Scenario("sensor-dropout", c.LS, inject=("dropout",), rides="coast", bound_deg=1.0)
+    after = {"max_error_deg": 0.212, "mode_entered": "maneuver", "coast_s": 3010.0, "ok": True, "problems": []}
+    lines = c.before_after_table([(s, {"before": {"max_error_deg": 36.1}, "after": after})])
+    assert lines[0].startswith("| fault | max deviation before (deg) | after (deg) | bound (deg)")
+    assert lines[2] == "| sensor-dropout | 36.100 | 0.212 | 1 | maneuver, 3010 | ok |"
 
 
 def test_table_row_keeps_the_column_format():
