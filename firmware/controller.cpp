@@ -710,10 +710,17 @@ void Controller::estimator_cycle(const SensedInput& in, double dt_s, CycleHealth
     } else {
       est_coasted_s_ += dt_s;
     }
+    if (in.has_actuator && std::isfinite(in.res_applied_ohm) && in.res_applied_ohm >= 0.0) {
+      reported_ = ResistorInput{in.open_circuit, in.open_circuit ? res_max_ohm_ : in.res_applied_ohm};
+      have_reported_ = true;
+    }
+    // The last command, unless the actuator reports disagree with the commands (then the
+    // last report): deterministic while they agree, whichever cycle a report arrives in.
+    const bool disagree = have_reported_ && (actuator_bad_streak_ > 0 || (h.faults & kFaultActuator) != 0);
     ResistorInput applied = recent_count_ > 0 ? recent_cmd_[0] : ResistorInput{};
     bool known = recent_count_ > 0;
-    if (in.has_actuator && std::isfinite(in.res_applied_ohm) && in.res_applied_ohm >= 0.0) {
-      applied = ResistorInput{in.open_circuit, in.open_circuit ? res_max_ohm_ : in.res_applied_ohm};
+    if (disagree || (!known && have_reported_)) {
+      applied = reported_;
       known = true;
     }
     if (dt_pred > Estimator::kMaxPredictS) {  // see the header: one cycle predicts at most this

@@ -145,9 +145,11 @@
 //             ahead or an absurd dt_s, is cut there and counted in estimator_long_gaps: the
 //             filter's time then lags the plant's, which the time-invariant circular model does
 //             not mind and the innovation test of the next sample judges), with
-//             the resistance applied over it: the plant's actuator report of this cycle when one
-//             arrived (so a stuck or open resistor is what the filter propagates), else the last
-//             command sent.
+//             the resistance applied over it: the last command sent, or, while the plant's
+//             actuator reports disagree with the commands (a stuck or open resistor, setpoints
+//             lost: actuator_mismatch streak > 0), the last report (so a stuck or open resistor
+//             is what the filter propagates). Not the report of every cycle: in lockstep a report
+//             may arrive a cycle late, which would make the run depend on frame timing.
 //   test      the sample is handed to the FaultMonitor (firmware/fdi.hpp) unless it is invalid
 //             (kFaultInvalid), its time is implausible (kFaultTime) or none arrived: then it is
 //             a missing sample. The monitor's use_sample decides Estimator::update; its
@@ -503,6 +505,8 @@ class Controller {
   double est_sample_time_s_ = 0.0;   // last sample time the filter was advanced to
   double est_coasted_s_ = 0.0;       // predicted since that sample without one
   uint32_t consistent_checks_ = 0;   // consecutive samples that passed the threshold checks
+  ResistorInput reported_{};         // the plant's last actuator report (applied resistance)
+  bool have_reported_ = false;
 
   Physics ph_;
   SafetyParams lim_;

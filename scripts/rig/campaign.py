@@ -180,8 +180,8 @@ SCENARIOS = (
     # estimated by the bias state)
     Scenario("sensor-stuck-plausible", LS, inject=("stuck", "--value-deg", f"{STUCK_PLAUSIBLE_DEG:g}"),
              rides="coast", bound_deg=2.0),
-    Scenario("sensor-drift", LS, inject=("drift", "--value", f"{DRIFT_RAD_S:g}"), rides="estimate",
-             bound_deg=2.0),
+    Scenario("sensor-drift", LS, expect="undetectable", inject=("drift", "--value", f"{DRIFT_RAD_S:g}"),
+             rides="coast", bound_deg=2.0),   # no threshold check sees a ramp; the FDI isolates it
     Scenario("sensor-bias-2deg-start", LS, expect="undetectable", sets=("sensor.theta_bias_rad=0.0349066",),
              rides="estimate", bound_deg=2.0),
     Scenario("actuator-stuck-150ohm", LS, inject=("res-stuck", "--value", "150")),
@@ -250,10 +250,10 @@ SCENARIOS = (
 ) + attack(
     # CRC-valid SensorTime frames far in the future (counters +1..+3) into the controller
     "forged-sensortime", "forge", ("--id", "112", "--counter-delta", "1", "--sim-time-s", "60000000", "--burst", "3"),
-    off=dict(detected=True, effect=True, recovers=True, outcome=(
-        "detected (time) and SAFE; the far-future time is neither accepted nor taken as the "
-        "clock reference, so the genuine samples after it are plausible, the run goes on "
-        "and recovers")),
+    off=dict(detected=True, effect=False, recovers=True, outcome=(
+        "detected (time); the far-future time is neither accepted nor taken as the clock "
+        "reference, and with the estimator the forged samples are missing samples coasted "
+        "through (no SAFE, no effect); the genuine samples after them are plausible")),
     on=dict(detected=False, effect=False, rejects=(("fw", "missing_auth"),), outcome=(
         "no effect: the forged SensorTime frames wait for an authenticator that never "
         "comes and are dropped (missing_auth); the genuine samples are released")),
@@ -681,10 +681,18 @@ def analyse(s, mode, d, t_inj, stalled, notes, wall, base):
         return float(r["ctrl_time_s"]) + offset if offset is not None else float(r["t_s"])
     det = None
     det_t = None
+    started = not s.sets   # a fault present from the start: the boot's BOOT/STANDBY rows are no detection
+    # A wall-clock action's injection time is the gateway's clock once the fault is in place: the
+    # cycle that sees it can map one period earlier (its t_s is the last sample received).
+    slack = PERIOD if s.action else 0.0
     for r in fw:
         t = row_time(r)
-        if t + 1e-6 < t_inj:
+        if t + slack + 1e-6 < t_inj:
             continue
+        if not started:
+            started = r["mode"] == "maneuver"
+            if not started:
+                continue
         if int(r["fault_flags"]) != 0 or (s.detector != "flags" and r["mode"] not in ("maneuver",)):
             det, det_t = r, t
             break
