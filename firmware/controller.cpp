@@ -728,7 +728,20 @@ void Controller::estimator_cycle(const SensedInput& in, double dt_s, CycleHealth
       dt_pred = Estimator::kMaxPredictS;
     }
     if (known && dt_pred > 0.0) est_->predict(dt_pred, applied);
+    // An actuator that did not do what was commanded makes the prediction, not the sensor,
+    // doubtful: once per isolation the first disagreeing sample after such a doubt widens P
+    // (Estimator::reacquire) as after an outage, and the recovery count proceeds.
+    if (disagree) actuator_doubt_ = true;
+    if (last_fdi_.health == SensorHealth::Isolated && actuator_doubt_ && !doubt_reacquired_ && reading &&
+        !disagree && !est_->test(z).consistent) {
+      est_->reacquire(z);
+      doubt_reacquired_ = true;
+    }
     FdiOutput o = fdi_.step(est_->test(z), est_->sigma_theta_rad());
+    if (o.recovered_now || (o.health != SensorHealth::Isolated && !disagree)) {
+      actuator_doubt_ = false;
+      doubt_reacquired_ = false;
+    }
     if (o.reacquire) est_->reacquire(z);
     if (o.use_sample) used = est_->update(z).status == UpdateStatus::Accepted;
     if (o.decision == FdiDecision::Safe && reading &&

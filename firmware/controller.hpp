@@ -169,6 +169,10 @@
 //             stays (MANEUVER keeps flying the maneuver on the prediction, open loop);
 //   Safe      (sigma passed the bound) auto SAFE, with the damping on the estimate; latched
 //             until the sensor is trusted again, then recover_cycles trusted samples and the gate.
+// Actuator doubt: when the actuator reports disagreed with the commands (a stuck resistor) the
+// prediction itself was off; once the actuator follows again, the first sample that the
+// isolated sensor gives and that disagrees with the prediction widens P (Estimator::reacquire,
+// once per isolation, as after an outage), so the recovery count can run (30 samples).
 // A plant restart (heartbeat restart; the filter restarts from the next good sample) and
 // actuator faults stay SAFE faults; a time fault is a missing sample. A healthy sample (for recover_cycles, the gate) is one the FDI used.
 // Last resort (a sensor whose samples stay self-consistent but never agree with the prediction:
@@ -507,6 +511,8 @@ class Controller {
   uint32_t consistent_checks_ = 0;   // consecutive samples that passed the threshold checks
   ResistorInput reported_{};         // the plant's last actuator report (applied resistance)
   bool have_reported_ = false;
+  bool actuator_doubt_ = false;      // the actuator disagreed since the sensor was last trusted
+  bool doubt_reacquired_ = false;    // ... and the prediction was widened for it
 
   Physics ph_;
   SafetyParams lim_;
