@@ -204,8 +204,9 @@ SCENARIOS = (
     Scenario("flood-id0", BOTH, action="flood", args=("--duration-s", "2")),
     Scenario("partition-5s", BOTH, action="partition", args=("--duration-s", "5")),
     Scenario("busdown-2s", LS, action="busdown", args=("--duration-s", "2")),
-    Scenario("freeze-plant-5s", BOTH, action="freeze", who="plant", args=("--duration-s", "5"), rides="estimate",
-             bound_rt_deg=4.0),
+    # real time: the stopped plant then integrates the 9000 s it missed in one go with the last
+    # setpoint it had (docs/faults.md): that hold, not the estimator, sets the deviation; no bound
+    Scenario("freeze-plant-5s", BOTH, action="freeze", who="plant", args=("--duration-s", "5"), rides="estimate"),
     Scenario("freeze-fw-5s", LS, action="freeze", who="fw", args=("--duration-s", "5")),
     # listed for --only's sake; runs in no mode (a plant restart is a real time scenario, and
     # real time runs only the wall-clock-dependent faults)
