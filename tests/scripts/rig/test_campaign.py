@@ -206,14 +206,17 @@ def test_every_attack_runs_in_lockstep_with_keys_off_and_on(name):
 def test_with_keys_every_attack_has_no_effect_and_is_counted(name):
     on = rows(name + "-keys")
     assert on.effect is False and on.recovers is True and on.detected is False and on.rejects
-    assert rows(name).effect is True   # keys off: the attack does what it is for
+    # keys off: the attack does what it is for, except the forged SensorTime frames, which the
+    # estimator (the default) coasts through as missing samples
+    assert rows(name).effect is (name != "forged-sensortime")
 
 
 def test_the_sensor_time_forgery_is_rejected_by_the_controller_with_keys():
     off, on = rows("forged-sensortime"), rows("forged-sensortime-keys")
     assert ("fw", "missing_auth") in on.rejects   # the SensorTime frames are verified by tether-fw
-    # keys off: a time fault and SAFE, but the forged clock no longer ends or jumps the run
-    assert (off.detected, off.effect, off.recovers) == (True, True, True)
+    # keys off: a time fault, coasted through (no SAFE with the estimator); the forged clock
+    # neither ends nor jumps the run
+    assert (off.detected, off.effect, off.recovers) == (True, False, True)
 
 
 def test_the_forged_digest_stops_tether_fw_without_keys_and_does_nothing_with_them():
