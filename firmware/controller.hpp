@@ -185,8 +185,14 @@
 //             sample whose innovation passes the chi-square gate; isolated (Coast) on the 3rd:
 //             latency 3 cycles (hold: ~4.3 sigma_nu / (|rate| dt) + 3, see firmware/fdi.hpp);
 //   NaN / out of range, dropout, stale, plant heartbeat lost  missing: Coast after 3 cycles;
-//   coast -> SAFE  when sigma(theta2) passes the bound (measured in
-//             tests/firmware/controller_estimator_test.cpp);
+//   stuck at a plausible value with zero rate, slow drift  no threshold check sees them (the
+//             plausible stuck value only by the jump when it clears); the rate innovation
+//             (stuck) or the growing angle innovation (drift r: ~4.3 sigma_nu / (r dt) + 3) is
+//             gated: Coast (campaign: isolated, coasting 3270 s and 2080 s);
+//   coast -> SAFE  when sigma(theta2) passes the bound with no consistent sample coming in:
+//             0.05 deg, 3330 cycles of 10 s (9.25 h) of an endless dropout from 10000 s on the
+//             Fig. 6 path (tests/firmware/controller_modes_test.cpp); early in a maneuver
+//             (sigma(theta2) still above the bound: 0.058 deg at 5000 s) at once;
 //   recovery  30 consistent samples after the fault clears, then the law uses them again.
 // Cost: one Estimator predict + test + update per cycle (bench/firmware/estimator_bench.cpp).
 #pragma once
