@@ -65,9 +65,9 @@ const char* to_string(ActuatorFault f);
 struct SensorFaultState {
   SensorFault kind = SensorFault::None;
   double value = 0.0;          // meaning per kind (rad; Drift: rad/s)
-  double since_s = 0.0;        // simulation time when it was set (Drift's ramp starts there)
   double until_s = 0.0;        // simulation time when it ends; <= start: until cleared
   bool timed = false;
+  double since_s = 0.0;        // simulation time when it was set (Drift's ramp starts there)
 };
 
 struct ActuatorFaultState {

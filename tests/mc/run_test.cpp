@@ -53,11 +53,20 @@ TEST(RunOffline, WithoutDispersionsEveryRunIsTheSame) {
 
 TEST(RunOffline, ALongerTrueTetherThanTheModelMissesTheTarget) {
   // README (Model errors): a 10 % longer true tether ends at -9.65 deg under the paper's law
-  const Campaign c = fig6("[params.tether]\nlength_m = 5500\n");
+  // (Eq. 13 subtracting the model's Res_i: estimator.law_res_i = 0)
+  const Campaign c = fig6("[params.tether]\nlength_m = 5500\n[params.estimator]\nlaw_res_i = 0\n");
   const RunResult r = run_offline(c, draw_run(c, 0));
   EXPECT_FALSE(r.ok);
   EXPECT_NEAR(r.final_theta_deg, -9.65, 0.05);
   EXPECT_EQ(r.reason, "final error above the settle tolerance");
+}
+
+TEST(RunOffline, ALongerTrueTetherSettlesWithTheLawOnTheEstimatedResI) {
+  // The default: Eq. 13 subtracts the estimator's Res_i (firmware/controller.hpp).
+  const Campaign c = fig6("[params.tether]\nlength_m = 5500\n");
+  const RunResult r = run_offline(c, draw_run(c, 0));
+  EXPECT_TRUE(r.ok) << r.reason << " final " << r.final_theta_deg;
+  EXPECT_NEAR(r.final_theta_deg, -14.08, 0.1);
 }
 
 TEST(RunOffline, ASensorDropoutSendsTheControllerToSafeAndItRecovers) {

@@ -48,7 +48,7 @@ TEST(WireNames, FaultKindTableIsInKindOrderWithDistinctNames) {
     EXPECT_STREQ(to_string(k.kind), k.name);
     EXPECT_TRUE(names.insert(k.name).second) << "fault kind name '" << k.name << "' given twice";
     const std::string_view unit = k.unit;
-    EXPECT_TRUE(unit == "rad" || unit == "ohm" || unit.empty()) << k.name << ": " << unit;
+    EXPECT_TRUE(unit == "rad" || unit == "rad/s" || unit == "ohm" || unit.empty()) << k.name << ": " << unit;
     EXPECT_FALSE(std::string_view(k.what).empty()) << k.name;
     ++i;
   }
