@@ -577,6 +577,7 @@ struct EstRig {
   explicit EstRig(ModeRequest initial = ModeRequest::Maneuver, const std::function<void(Params&)>& tune = {})
       : p(with([&tune](Params& q) {
           q.controller.period_s = 10.0;
+          q.estimator.enabled = 1;  // not the default yet (params.hpp: the real-time start-up limit)
           if (tune) tune(q);
         })),
         ph(p),
@@ -614,7 +615,7 @@ struct EstRig {
   // 5000 s, above the coast bound, so an isolation then goes to SAFE at once); the maneuver's
   // motion separates the two.
   void to_maneuver() {
-    ASSERT_TRUE(ctl.estimator_enabled()) << "the default is the estimator";
+    ASSERT_TRUE(ctl.estimator_enabled());
     ASSERT_EQ(step_healthy().mode, Mode::Standby);
     ASSERT_EQ(step_healthy().mode, Mode::Maneuver);
     for (int i = 0; i < 1000; ++i) ASSERT_EQ(step_healthy().mode, Mode::Maneuver);
@@ -626,8 +627,9 @@ struct EstRig {
   }
 };
 
-TEST(ControllerEstimatorDefault, TheEstimatorIsTheDefaultAndBootsOnTheFirstGoodSample) {
-  EXPECT_EQ(Params{}.estimator.enabled, 1u);
+TEST(ControllerEstimatorOn, TheRawSamplePathIsStillTheDefaultAndTheEstimatorBootsOnTheFirstGoodSample) {
+  EXPECT_EQ(Params{}.estimator.enabled, 0u)
+      << "the estimator is not the default while its real-time start-up limit stands (params.hpp)";
   EstRig r;
   EXPECT_EQ(r.ctl.estimator(), nullptr) << "no estimate before a sample";
   const ControllerOutput o = r.step_healthy();
@@ -689,7 +691,7 @@ INSTANTIATE_TEST_SUITE_P(
         EstFaultCase{"e2e_rejected_frame", kFaultE2e, true, [](SensedInput& in) { in.e2e_rejected = 1; }}),
     [](const ::testing::TestParamInfo<EstFaultCase>& i) { return std::string(i.param.name); });
 
-TEST(ControllerEstimatorDefault, APlantRestartStillGoesToSafeAndRestartsTheFilter) {
+TEST(ControllerEstimatorOn, APlantRestartStillGoesToSafeAndRestartsTheFilter) {
   EstRig r;
   r.to_maneuver();
   SensedInput in = r.healthy();
@@ -704,7 +706,7 @@ TEST(ControllerEstimatorDefault, APlantRestartStillGoesToSafeAndRestartsTheFilte
       << "recover_cycles samples used by the restarted filter, then the gate";
 }
 
-TEST(ControllerEstimatorDefault, ADropoutCoastsAfterThePersistenceCountAndRecoversAfterTheRecoverCount) {
+TEST(ControllerEstimatorOn, ADropoutCoastsAfterThePersistenceCountAndRecoversAfterTheRecoverCount) {
   EstRig r;
   r.to_maneuver();
   const uint32_t persist = r.p.estimator.fdi_persist_samples;
@@ -741,7 +743,7 @@ TEST(ControllerEstimatorDefault, ADropoutCoastsAfterThePersistenceCountAndRecove
   EXPECT_EQ(r.ctl.fdi().counters().recoveries, 1u);
 }
 
-TEST(ControllerEstimatorDefault, AnEndlessDropoutCoastsUntilSigmaPassesTheBoundThenSafeLatched) {
+TEST(ControllerEstimatorOn, AnEndlessDropoutCoastsUntilSigmaPassesTheBoundThenSafeLatched) {
   // The default tuning: sigma(theta2) passes the 0.05 deg bound after about 9 h of coasting.
   EstRig r;
   r.to_maneuver();
@@ -785,7 +787,7 @@ TEST(ControllerEstimatorDefault, AnEndlessDropoutCoastsUntilSigmaPassesTheBoundT
   EXPECT_EQ(r.ctl.counters().recoveries, 1u);
 }
 
-TEST(ControllerEstimatorDefault, AHeartbeatLossWithGoodSamplesKeepsManeuver) {
+TEST(ControllerEstimatorOn, AHeartbeatLossWithGoodSamplesKeepsManeuver) {
   EstRig r;
   r.to_maneuver();
   for (int i = 0; i < 30; ++i) {
@@ -799,7 +801,7 @@ TEST(ControllerEstimatorDefault, AHeartbeatLossWithGoodSamplesKeepsManeuver) {
   EXPECT_EQ(r.ctl.counters().safe_entries, 0u);
 }
 
-TEST(ControllerEstimatorDefault, ASensorFaultInHoldOrStandbyKeepsThatMode) {
+TEST(ControllerEstimatorOn, ASensorFaultInHoldOrStandbyKeepsThatMode) {
   for (ModeRequest m : {ModeRequest::Hold, ModeRequest::Standby}) {
     EstRig r(m);
     r.step_healthy();
@@ -817,7 +819,7 @@ TEST(ControllerEstimatorDefault, ASensorFaultInHoldOrStandbyKeepsThatMode) {
   }
 }
 
-TEST(ControllerEstimatorDefault, ForgedFarFutureTimesAreMissingSamplesCoastedThroughAndRecovered) {
+TEST(ControllerEstimatorOn, ForgedFarFutureTimesAreMissingSamplesCoastedThroughAndRecovered) {
   EstRig r;
   r.to_maneuver();
   for (uint32_t i = 1; i <= 3; ++i) {
@@ -841,7 +843,7 @@ TEST(ControllerEstimatorDefault, ForgedFarFutureTimesAreMissingSamplesCoastedThr
   EXPECT_EQ(r.ctl.counters().safe_entries, 0u);
 }
 
-TEST(ControllerEstimatorDefault, NoStepAllocates) {
+TEST(ControllerEstimatorOn, NoStepAllocates) {
   EstRig r;
   r.to_maneuver();
   const uint64_t before = g_allocs.load();

@@ -62,8 +62,8 @@ TEST(RunOffline, ALongerTrueTetherThanTheModelMissesTheTarget) {
 }
 
 TEST(RunOffline, ALongerTrueTetherSettlesWithTheLawOnTheEstimatedResI) {
-  // The default: Eq. 13 subtracts the estimator's Res_i (firmware/controller.hpp).
-  const Campaign c = fig6("[params.tether]\nlength_m = 5500\n");
+  // With the estimator on, Eq. 13 subtracts its Res_i by default (firmware/controller.hpp).
+  const Campaign c = fig6("[params.tether]\nlength_m = 5500\n[params.estimator]\nenabled = 1\n");
   const RunResult r = run_offline(c, draw_run(c, 0));
   EXPECT_TRUE(r.ok) << r.reason << " final " << r.final_theta_deg;
   EXPECT_NEAR(r.final_theta_deg, -14.08, 0.1);
