@@ -683,6 +683,8 @@ void Controller::estimator_cycle(const SensedInput& in, double dt_s, CycleHealth
   if (in.plant_restarted && est_) {
     est_.reset();  // the truth itself jumped: start again from the next good sample
     fdi_ = FaultMonitor(ph_.params().estimator);
+    reports_ = {};  // the plant's counters start again too
+    have_est_input_end_ = false;
     ++c_.estimator_restarts;
   }
   const bool reading = in.has_sample && sample_time_plausible_ &&
@@ -690,6 +692,13 @@ void Controller::estimator_cycle(const SensedInput& in, double dt_s, CycleHealth
                        std::isfinite(in.x.theta_rad) && std::isfinite(in.x.rate_rad_s);
   Measurement z;
   if (reading) z = Measurement{in.x.theta_rad, in.x.rate_rad_s};
+  if (in.has_actuator && std::isfinite(in.res_applied_ohm) && in.res_applied_ohm >= 0.0) {
+    reports_[reports_next_] = ActuatorReport{
+        true, in.actuator_sample_counter, t_s_,
+        ResistorInput{in.open_circuit, in.open_circuit ? res_max_ohm_ : in.res_applied_ohm}};
+    reports_next_ = (reports_next_ + 1) % kActuatorReports;
+  }
+  const auto sample_mod = static_cast<uint8_t>(in.sample_counter & 0xFFu);
   consistent_checks_ = h.checks_passed ? consistent_checks_ + 1 : 0;
   const EstimatorParams& tune = ph_.params().estimator;
   bool used = false;
@@ -699,6 +708,9 @@ void Controller::estimator_cycle(const SensedInput& in, double dt_s, CycleHealth
       est_.emplace(ph_, tune, in.sample_time_s, Estimator::initial_state(ph_, z));
       est_sample_time_s_ = in.sample_time_s;
       est_coasted_s_ = 0.0;
+      est_at_sample_ = true;
+      est_sample_counter_ = sample_mod;
+      have_est_input_end_ = false;
       last_fdi_ = FdiOutput{};
       decision = FdiDecision::Estimate;
       used = true;
@@ -729,7 +741,24 @@ void Controller::estimator_cycle(const SensedInput& in, double dt_s, CycleHealth
       ++c_.estimator_long_gaps;
       dt_pred = Estimator::kMaxPredictS;
     }
-    if (known && dt_pred > 0.0) est_->predict(dt_pred, applied);
+    const bool timed = in.command_timing_unknown && reading && known;
+    if (timed) {  // see the header's "predict": real time, the reports at both ends
+      ResistorInput after = recent_count_ > 0 ? recent_cmd_[0] : applied;
+      if (const ActuatorReport* r = report_for(sample_mod)) after = r->applied;
+      ResistorInput before = have_est_input_end_ ? est_input_end_ : have_reported_ ? reported_ : after;
+      if (const ActuatorReport* r = est_at_sample_ ? report_for(est_sample_counter_) : nullptr) {
+        before = r->applied;
+      }
+      if (dt_pred > 0.0) est_->predict_switch(dt_pred, before, after);
+      est_input_end_ = after;
+      have_est_input_end_ = true;
+    } else if (known && dt_pred > 0.0) {
+      est_->predict(dt_pred, applied);
+      est_input_end_ = applied;
+      have_est_input_end_ = true;
+    }
+    est_at_sample_ = reading;
+    if (reading) est_sample_counter_ = sample_mod;
     // An actuator that did not do what was commanded makes the prediction, not the sensor,
     // doubtful: once per isolation the first disagreeing sample after such a doubt widens P
     // (Estimator::reacquire) as after an outage, and the recovery count proceeds.
@@ -772,6 +801,15 @@ void Controller::estimator_cycle(const SensedInput& in, double dt_s, CycleHealth
   have_good_ = true;
   good_x_ = est_->estimate();
   good_sample_time_s_ = est_->time_s();
+}
+
+const Controller::ActuatorReport* Controller::report_for(uint8_t sample) const {
+  // Only a recent report: the counter wraps every 256 samples.
+  const double max_age_s = 2.0 * static_cast<double>(kActuatorReports) * period_s_;
+  for (const ActuatorReport& r : reports_) {
+    if (r.valid && r.sample == sample && t_s_ - r.ctrl_time_s <= max_age_s) return &r;
+  }
+  return nullptr;
 }
 
 void Controller::estimator_record(ControllerOutput& out, const CycleHealth& h, double dt_s) {

@@ -152,6 +152,21 @@
 //             lost: actuator_mismatch streak > 0), the last report (so a stuck or open resistor
 //             is what the filter propagates). Not the report of every cycle: in lockstep a report
 //             may arrive a cycle late, which would make the run depend on frame timing.
+//             Real time (SensedInput::command_timing_unknown, set by tether-fw without
+//             --lockstep): a command reaches the plant when the bus delivers it, so over the
+//             interval from the filter's last sample k to this sample k' the plant applied
+//             what it reported at sample k (before) and, from an unknown instant on, what it
+//             reports at k' (after). The reports are tied to their samples by the counter they
+//             carry (actuator_sample_counter = sensor counter mod 256; the last
+//             kActuatorReports are kept, so a report that arrives a cycle after its sample still
+//             counts). before: the report of sample k, else the input the previous interval
+//             ended with; after: the report of sample k', else the last command sent (or the
+//             last report when none was sent). The interval is predicted with
+//             Estimator::predict_switch (switch at mid-interval, the switching time's
+//             uncertainty as input noise), a single predict when before = after. Without the
+//             sample (coasting) and while the actuator disagrees: as in lockstep. This covers
+//             the first setpoint that reaches the plant cycles after MANEUVER began (the plant
+//             reports its old resistance until then) and commands applied a cycle late.
 //   test      the sample is handed to the FaultMonitor (firmware/fdi.hpp) unless it is invalid
 //             (kFaultInvalid), its time is implausible (kFaultTime) or none arrived: then it is
 //             a missing sample. The monitor's use_sample decides Estimator::update; its
@@ -312,6 +327,8 @@ struct SensedInput {
   uint32_t invalid_frames = 0;    // sensor frames with a raw value outside the signal range
                                   // (the codec's OUT_OF_RANGE: how a NaN sensor reaches us)
   bool has_actuator = false;      // a new complete plant telemetry report since last cycle
+  uint8_t actuator_sample_counter = 0;  // its sample_counter: the sample (the sensor counter's
+                                  //   low 8 bits) at whose instant it was taken
   double res_applied_ohm = 0.0;   //   PlantActuator: resistance the plant applies (0 when open)
   bool open_circuit = false;      //   PlantElectrical flags
   bool setpoint_lost = false;
@@ -319,6 +336,10 @@ struct SensedInput {
   bool stalled = false;           // the caller saw its own process stalled since last cycle
   bool plant_alive = true;        // plant heartbeat within its timeout (node's wall clock)
   bool plant_restarted = false;   // restart seen in the plant heartbeat since last cycle
+  bool command_timing_unknown = false;  // real time: the plant applies each command when the
+                                  // bus delivers it, at an instant the controller does not
+                                  // know (up to a cycle or more after the sample it answers);
+                                  // false (lockstep): from that sample's instant on
 };
 
 struct ControllerOutput {
@@ -527,6 +548,21 @@ class Controller {
   uint32_t consistent_checks_ = 0;   // consecutive samples that passed the threshold checks
   ResistorInput reported_{};         // the plant's last actuator report (applied resistance)
   bool have_reported_ = false;
+  // Real time: the actuator reports by sample (see "predict" above).
+  struct ActuatorReport {
+    bool valid = false;
+    uint8_t sample = 0;
+    double ctrl_time_s = 0.0;  // the controller's clock when it arrived
+    ResistorInput applied{};
+  };
+  static constexpr size_t kActuatorReports = 4;
+  std::array<ActuatorReport, kActuatorReports> reports_{};
+  size_t reports_next_ = 0;
+  bool est_at_sample_ = false;       // the filter's time is its last sample's (no coast since)
+  uint8_t est_sample_counter_ = 0;   // that sample's counter mod 256
+  ResistorInput est_input_end_{};    // the input the last predicted interval ended with
+  bool have_est_input_end_ = false;
+  const ActuatorReport* report_for(uint8_t sample) const;
   bool actuator_doubt_ = false;      // the actuator disagreed since the sensor was last trusted
   bool doubt_reacquired_ = false;    // ... and the prediction was widened for it
 

@@ -166,6 +166,43 @@ bool Estimator::predict(double dt_s, const ResistorInput& applied) {
   return true;
 }
 
+bool Estimator::predict_switch(double dt_s, const ResistorInput& before, const ResistorInput& after) {
+  if (!(dt_s >= 0.0 && dt_s <= kMaxPredictS) || !valid_input(before) || !valid_input(after)) {
+    ++c_.predicts_rejected;
+    return false;
+  }
+  if (dt_s == 0.0 || (before.open_circuit == after.open_circuit &&
+                      (before.open_circuit || before.res_u_ohm == after.res_u_ohm))) {
+    return predict(dt_s, after);
+  }
+  const Vec4 x0 = x_;
+  const Mat4 P0 = P_;
+  const double t0 = t_s_;
+  const double half = 0.5 * dt_s;
+  bool ok = predict(half, before);
+  if (ok) {
+    const auto acc = [&](const ResistorInput& u) {
+      const double g = u.open_circuit ? 0.0 : 1.0 / (u.res_u_ohm + x_(3));
+      return ph_.derivatives_conductance(t_s_, TetherState{x_(0), x_(1)}, g).rate_rad_s;
+    };
+    Vec4 d = Vec4::Zero();
+    d(1) = acc(before) - acc(after);
+    const Mat4 P_mid = P_;
+    P_ += (dt_s * dt_s / 12.0) * d * d.transpose();
+    if (!finite()) P_ = P_mid;
+    ok = predict(dt_s - half, after);
+  }
+  if (!ok) {  // predict() counted why; the whole interval is undone
+    x_ = x0;
+    P_ = P0;
+    t_s_ = t0;
+    return false;
+  }
+  --c_.predicts;  // one predict, not two
+  ++c_.switch_predicts;
+  return true;
+}
+
 InnovationTest Estimator::test(const Measurement& z) const {
   InnovationTest r;
   const bool has_th = std::isfinite(z.theta_rad);

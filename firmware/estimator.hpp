@@ -104,6 +104,7 @@ struct EstimatorCounters {
   uint64_t numeric_faults = 0;     // steps undone because they produced a non-finite value
   uint64_t reacquisitions = 0;     // reacquire() calls that widened P
   uint64_t psd_repairs = 0;        // covariances projected back to positive semi-definite
+  uint64_t switch_predicts = 0;    // predict_switch() intervals with two different inputs
 };
 
 class Estimator {
@@ -124,6 +125,18 @@ class Estimator {
 
   // Propagates by dt_s with `applied` held (see the guards above). true when done.
   bool predict(double dt_s, const ResistorInput& applied);
+  // Propagates by dt_s over which the applied resistance switched from `before` to `after` at
+  // an instant not known (real time: a command reaches the plant whenever the bus delivers it):
+  // the switch is taken at mid-interval, and its time's uncertainty, uniform over the
+  // interval (variance dt_s^2 / 12), enters as input noise at the switch:
+  //   predict(dt_s / 2, before);  P += (dt_s^2 / 12) d d^T,  d = f(x, before) - f(x, after)
+  //   (f the continuous dynamics at the mid-interval estimate: d = [0, delta theta2ddot, 0, 0]);
+  //   predict(dt_s / 2, after).
+  // The first-order effect of a switch tau seconds off the middle is tau d at mid-interval,
+  // which the second half's F propagates. Equal inputs: predict(dt_s, after). The guards are
+  // predict()'s (either input invalid: rejected); a failed half undoes the whole interval.
+  // Counted once in predicts, and in switch_predicts.
+  bool predict_switch(double dt_s, const ResistorInput& before, const ResistorInput& after);
   // The innovation test of z against the current prediction, without applying it.
   InnovationTest test(const Measurement& z) const;
   // Applies z when it passes the gate.

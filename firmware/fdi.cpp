@@ -36,9 +36,14 @@ FaultMonitor::FaultMonitor(const EstimatorParams& tuning)
       recover_(std::max<uint32_t>(1, tuning.fdi_recover_samples)),
       coast_sigma_(tuning.fdi_coast_sigma_theta_rad) {}
 
+double FaultMonitor::safe_sigma() const {
+  return converged_ ? coast_sigma_ : sigma_at_isolation_ + coast_sigma_;
+}
+
 FdiOutput FaultMonitor::step(const InnovationTest& test, double sigma_theta_rad) {
   ++c_.steps;
   FdiOutput out;
+  if (sigma_theta_rad <= coast_sigma_) converged_ = true;
   const bool isolated_before = health_ == SensorHealth::Isolated;
   bool consistent = test.consistent;
   if (isolated_before && cause_ == FdiCause::Missing && !reacquired_ && test.dof > 0 &&
@@ -73,6 +78,7 @@ FdiOutput FaultMonitor::step(const InnovationTest& test, double sigma_theta_rad)
     cause_ = bad_ >= persist_ ? FdiCause::Inconsistent : FdiCause::Missing;
     good_ = 0;
     reacquired_ = false;
+    sigma_at_isolation_ = sigma_theta_rad;
     out.isolated_now = true;
     ++c_.isolations;
   } else {
@@ -83,12 +89,13 @@ FdiOutput FaultMonitor::step(const InnovationTest& test, double sigma_theta_rad)
   out.use_sample = !isolated_before && health_ != SensorHealth::Isolated && test.consistent;
   if (health_ != SensorHealth::Isolated) {
     decision_ = FdiDecision::Estimate;
-  } else if (decision_ == FdiDecision::Safe || (good_ == 0 && !(sigma_theta_rad <= coast_sigma_))) {
+  } else if (decision_ == FdiDecision::Safe || (good_ == 0 && !(sigma_theta_rad <= safe_sigma()))) {
     if (decision_ != FdiDecision::Safe) ++c_.safe_entries;
     decision_ = FdiDecision::Safe;
   } else {
     decision_ = FdiDecision::Coast;
   }
+  if (decision_ == FdiDecision::Coast && !converged_) ++c_.startup_coast_steps;
   if (decision_ == FdiDecision::Coast) ++c_.coast_steps;
   if (decision_ == FdiDecision::Safe) ++c_.safe_steps;
   out.health = health_;

@@ -20,6 +20,13 @@
 //                        SAFE. While returning samples agree with the prediction (the recovery
 //                        count runs, e.g. after a re-acquisition widened P past the bound) the
 //                        decision stays Coast.
+//                        Start-up rule: until sigma(theta2) has first been <= the bound
+//                        (converged(); after the filter starts, theta2 and the bias are
+//                        told apart only by the motion, which takes thousands of seconds:
+//                        0.058 deg at 5000 s on the Fig. 6 path) sigma is no reason for
+//                        SAFE by itself: an isolation then coasts until sigma(theta2) has
+//                        grown by the bound above its value at the isolation (safe_sigma()
+//                        = sigma at isolation + bound; after convergence: the bound).
 //                        Latched until the sensor is trusted again (the covariance can shrink
 //                        again in predict only near a stable equilibrium; that is no reason to
 //                        leave SAFE).
@@ -100,6 +107,7 @@ struct FdiCounters {
   uint64_t coast_steps = 0;
   uint64_t safe_steps = 0;
   uint64_t reacquisitions = 0;
+  uint64_t startup_coast_steps = 0;  // Coast steps before sigma(theta2) first met the bound
 };
 
 class FaultMonitor {
@@ -111,6 +119,10 @@ class FaultMonitor {
   SensorHealth health() const { return health_; }
   FdiDecision decision() const { return decision_; }
   const FdiCounters& counters() const { return c_; }
+  // sigma(theta2) has been <= fdi_coast_sigma_theta_rad at some step (see the start-up rule).
+  bool converged() const { return converged_; }
+  // The sigma(theta2) above which a blind coast ends in SAFE (the start-up rule above).
+  double safe_sigma() const;
 
  private:
   uint32_t persist_;
@@ -121,6 +133,8 @@ class FaultMonitor {
   FdiCause cause_ = FdiCause::None;
   uint32_t bad_ = 0, missing_ = 0, good_ = 0;
   bool reacquired_ = false;  // this isolation has asked for a re-acquisition
+  bool converged_ = false;
+  double sigma_at_isolation_ = 0.0;
   FdiCounters c_{};
 };
 

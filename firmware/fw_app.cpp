@@ -241,8 +241,9 @@ struct Runner {
       if (config_differs(now)) break;
       operator_commands(now);
       hold_tx = true;
-      cycle(node.take_input(now), static_cast<double>(periods) * period_s, now,
-            rl.stats().last_exec_ns);
+      SensedInput in = node.take_input(now);
+      in.command_timing_unknown = true;  // real time (firmware/controller.hpp, "predict")
+      cycle(in, static_cast<double>(periods) * period_s, now, rl.stats().last_exec_ns);
       heartbeat(now);
       hold_tx = false;
       const int64_t t_send = monotonic_now_ns();

@@ -329,6 +329,7 @@ SensedInput FwNode::take_input(int64_t now_ns) {
   if (actuator_pending_) {
     const can::PlantTelemetry& t = telemetry_.sample();
     in.has_actuator = true;
+    in.actuator_sample_counter = t.sample_counter;
     in.res_applied_ohm = t.res_applied_ohm;
     in.open_circuit = t.open_circuit;
     in.setpoint_lost = t.setpoint_lost;

@@ -344,6 +344,68 @@ TEST(EstimatorPredict, TheCovarianceGrowsInPredictAndStaysSymmetric) {
   EXPECT_LE(est.sigma_theta_rad(), 3.1415927) << "capped at pi";
 }
 
+TEST(EstimatorPredictSwitch, EqualInputsAreOnePredictAndAnInvalidInputChangesNothing) {
+  Estimator a = make_estimator();
+  Estimator b = make_estimator();
+  const ResistorInput u{false, 206.0};
+  ASSERT_TRUE(a.predict(10.0, u));
+  ASSERT_TRUE(b.predict_switch(10.0, u, u));
+  EXPECT_EQ(a.state().theta_rad, b.state().theta_rad);
+  EXPECT_EQ(a.covariance(), b.covariance());
+  EXPECT_EQ(b.counters().switch_predicts, 0u);
+  const EstimatorState before = b.state();
+  EXPECT_FALSE(b.predict_switch(10.0, u, ResistorInput{false, kNaN}));
+  EXPECT_FALSE(b.predict_switch(10.0, ResistorInput{false, -1.0}, u));
+  EXPECT_FALSE(b.predict_switch(kNaN, u, ResistorInput{false, 2009.0}));
+  EXPECT_EQ(b.state().theta_rad, before.theta_rad);
+  EXPECT_EQ(b.time_s(), 10.0);
+}
+
+TEST(EstimatorPredictSwitch, ASwitchIsPredictedAtMidIntervalWithTheSwitchTimeAsInputNoise) {
+  // The state: half the interval on each input. The covariance: the two halves' propagation
+  // plus (dt^2 / 12) d d^T at mid-interval, d the rate derivative's change; the rate variance
+  // grows by about dt^2 / 12 * d^2 over the constant-input prediction, and the truth of a switch
+  // anywhere in the interval stays within a few of the predicted sigmas.
+  Params p = fig6_params();
+  p.estimator.init_theta_sigma_rad = 1e-8;  // a known start: the switch's noise dominates
+  p.estimator.init_rate_sigma_rad_s = 1e-11;
+  p.estimator.init_res_i_sigma_ohm = 1e-3;
+  const Physics ph = model_physics(p);
+  const EstimatorState x0{deg_to_rad(-82.82), 0.0, 0.0, ph.derived().res_i_ohm};
+  const ResistorInput hi{false, 2009.0}, lo{false, 206.0};
+  constexpr double dt = 10.0;
+  Estimator sw(ph, p.estimator, 0.0, x0);
+  ASSERT_TRUE(sw.predict_switch(dt, hi, lo));
+  EXPECT_EQ(sw.counters().switch_predicts, 1u);
+  EXPECT_EQ(sw.counters().predicts, 1u);
+  EXPECT_DOUBLE_EQ(sw.time_s(), dt);
+  Estimator halves(ph, p.estimator, 0.0, x0);
+  ASSERT_TRUE(halves.predict(dt / 2, hi));
+  ASSERT_TRUE(halves.predict(dt / 2, lo));
+  EXPECT_EQ(sw.state().theta_rad, halves.state().theta_rad);
+  EXPECT_EQ(sw.state().rate_rad_s, halves.state().rate_rad_s);
+  const auto acc = [&](const ResistorInput& u) {
+    return ph.derivatives_conductance(0.0, TetherState{x0.theta_rad, 0.0},
+                                      1.0 / (u.res_u_ohm + ph.derived().res_i_ohm)).rate_rad_s;
+  };
+  const double d = acc(hi) - acc(lo);
+  const double added = sw.covariance()(1, 1) - halves.covariance()(1, 1);
+  EXPECT_NEAR(added, dt * dt / 12.0 * d * d, 0.05 * dt * dt / 12.0 * d * d);
+  const Estimator::Mat4& P = sw.covariance();
+  EXPECT_EQ(P, P.transpose());
+  EXPECT_GE(Eigen::SelfAdjointEigenSolver<Estimator::Mat4>(P).eigenvalues().minCoeff(), -1e-12 * P.norm());
+  for (const double t_switch : {0.0, 2.5, 5.0, 7.5, 10.0}) {
+    TetherState x{x0.theta_rad, 0.0};
+    if (t_switch > 0.0) x = rk4_step(ph, 0.0, x, hi, t_switch);
+    if (t_switch < dt) x = rk4_step(ph, t_switch, x, lo, dt - t_switch);
+    const double err = x.rate_rad_s - sw.state().rate_rad_s;
+    EXPECT_LT(std::fabs(err), 2.0 * sw.sigma_rate_rad_s()) << "switch at " << t_switch << " s";
+    if (t_switch == 0.0 || t_switch == dt) {
+      EXPECT_GT(std::fabs(err), 1.0 * sw.sigma_rate_rad_s()) << "an end of the interval is off the middle";
+    }
+  }
+}
+
 // ---------------------------------------------------------------- the law on the estimate
 
 TEST(EstimatorClosedLoop, Fig6SettlesWithTheLawActingOnTheEstimate) {

@@ -78,6 +78,37 @@ TEST(FaultMonitor, MissingSamplesIsolateAndCoastThenSafeWhenSigmaPassesTheBound)
   EXPECT_EQ(m.counters().safe_entries, 1u);
 }
 
+TEST(FaultMonitor, BeforeSigmaFirstMeetsTheBoundAnIsolationCoastsUntilSigmaGrewByTheBound) {
+  // The start-up rule (fdi.hpp): an unconverged filter (sigma above the bound since it started)
+  // is no reason for SAFE by itself; the coast ends once sigma grew by the bound.
+  EstimatorParams e;
+  const double b = e.fdi_coast_sigma_theta_rad;
+  FaultMonitor m(e);
+  EXPECT_TRUE(m.step(good(), 10.0 * b).use_sample);
+  EXPECT_FALSE(m.converged());
+  for (uint32_t i = 0; i < e.fdi_persist_samples; ++i) m.step(none(), 10.0 * b);
+  ASSERT_EQ(m.health(), SensorHealth::Isolated);
+  EXPECT_EQ(m.decision(), FdiDecision::Coast);
+  EXPECT_DOUBLE_EQ(m.safe_sigma(), 11.0 * b);
+  EXPECT_EQ(m.step(none(), 10.99 * b).decision, FdiDecision::Coast);
+  EXPECT_EQ(m.step(none(), 11.01 * b).decision, FdiDecision::Safe);
+  EXPECT_EQ(m.counters().startup_coast_steps, 2u);
+  EXPECT_EQ(m.counters().safe_entries, 1u);
+
+  // Once sigma has met the bound, the bound itself ends a coast (no start-up allowance).
+  FaultMonitor c(e);
+  c.step(good(), 10.0 * b);
+  c.step(good(), 0.9 * b);
+  EXPECT_TRUE(c.converged());
+  c.step(good(), 2.0 * b);  // sigma may rise again (a reacquisition): still converged
+  EXPECT_TRUE(c.converged());
+  for (uint32_t i = 0; i < e.fdi_persist_samples; ++i) c.step(none(), 0.9 * b);
+  EXPECT_EQ(c.decision(), FdiDecision::Coast);
+  EXPECT_DOUBLE_EQ(c.safe_sigma(), b);
+  EXPECT_EQ(c.step(none(), 1.01 * b).decision, FdiDecision::Safe);
+  EXPECT_EQ(c.counters().startup_coast_steps, 0u);
+}
+
 TEST(FaultMonitor, RecoversAfterExactlyTheRecoverCountOfConsistentSamples) {
   EstimatorParams e;
   FaultMonitor m(e);

@@ -1,0 +1,193 @@
+// The estimator's real-time start-up, in-process (no sockets): the plant of the real-time rig
+// applies each command when the bus delivers it, not at the sample the command answers. Here the
+// truth (the model's physics, RK4 at the plant's step) applies a command cmd_delay_periods after
+// its sample, the first setpoints of the run may never reach it (it keeps its initial, equilibrium
+// resistance until then, as the rig's plant does until the first setpoint arrives), and the
+// plant's actuator report of sample k (the resistance applied at that instant, tied to the sample
+// by its counter) may arrive one cycle late. The Fig. 6 maneuver at the campaign's 10 s cycles.
+// With SensedInput::command_timing_unknown (what tether-fw sets in real time) the filter
+// predicts each interval with the reported resistances (Estimator::predict_switch) and never
+// isolates the healthy sensor; with the lockstep prediction (the last command) the same runs
+// gate healthy samples and go to SAFE (the rig's real-time integration tests saw exactly this).
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdio>
+#include <deque>
+#include <utility>
+
+#include "common/equilibria.hpp"
+#include "firmware/controller.hpp"
+
+namespace tether::fw {
+namespace {
+
+struct RtTiming {
+  double cmd_delay_periods = 0.0;  // a command reaches the plant this long after its sample
+  int lost_first_setpoints = 0;    // the first setpoints never reach the plant
+  bool report_late = false;        // the report of sample k arrives with sample k + 1
+  bool timing_unknown = true;      // SensedInput::command_timing_unknown
+};
+
+struct RtRun {
+  ControllerCounters counters{};
+  FdiCounters fdi{};
+  Mode last_mode = Mode::Boot;
+  uint64_t safe_cycles = 0;
+  uint64_t switch_predicts = 0;
+  double final_theta_rad = 0.0;
+  double max_dev_rad = 0.0;  // from the reference run's path (when given)
+  std::vector<double> theta_rad;
+};
+
+constexpr double kFromDeg = -82.82;
+constexpr double kToDeg = -14.08;
+
+Params fig6() {
+  Params p;
+  p.controller.target_deg = kToDeg;
+  p.controller.wn_rad_s = 1.7e-4;
+  p.controller.zeta = 1.0;
+  p.controller.period_s = 10.0;
+  p.estimator.enabled = 1;
+  return p;
+}
+
+RtRun fly(const Params& p, const RtTiming& tm, double duration_s, const RtRun* reference = nullptr) {
+  const Physics ph(p);
+  Controller ctl(model_physics(p), SafetyParams{}, ModeRequest::Maneuver);
+  const double dt = p.controller.period_s;
+  const double h_plant = p.plant.step_s;
+  TetherState x{deg_to_rad(kFromDeg), 0.0};
+  ResistorInput u{false, equilibrium_resistance(ph, x.theta_rad).res_u_ohm};
+  ResistorInput u_prev_sample = u;  // applied at the previous sample (the late report)
+  std::deque<std::pair<double, ResistorInput>> pending;  // (apply time, command), in order
+  int sent = 0;
+  RtRun r;
+  const auto n = static_cast<long>(std::llround(duration_s / dt));
+  for (long k = 0; k <= n; ++k) {
+    const double t = static_cast<double>(k) * dt;
+    SensedInput in;
+    in.has_sample = true;
+    in.sample_counter = static_cast<uint32_t>(k);
+    in.sample_time_s = t;
+    in.x = x;
+    in.command_timing_unknown = tm.timing_unknown;
+    const ResistorInput reported = tm.report_late ? u_prev_sample : u;
+    if (!tm.report_late || k > 0) {
+      in.has_actuator = true;
+      in.actuator_sample_counter = static_cast<uint8_t>((tm.report_late ? k - 1 : k) & 0xFF);
+      in.open_circuit = reported.open_circuit;
+      in.res_applied_ohm = reported.open_circuit ? 0.0 : reported.res_u_ohm;
+    }
+    u_prev_sample = u;
+    const ControllerOutput o = ctl.step(in, k == 0 ? 0.0 : dt);
+    r.theta_rad.push_back(x.theta_rad);
+    if (reference && static_cast<size_t>(k) < reference->theta_rad.size()) {
+      r.max_dev_rad = std::fmax(r.max_dev_rad, std::fabs(wrap_angle_rad(x.theta_rad - reference->theta_rad[k])));
+    }
+    if (o.mode == Mode::Safe) ++r.safe_cycles;
+    r.last_mode = o.mode;
+    if (o.setpoint_valid && ++sent > tm.lost_first_setpoints) {
+      pending.emplace_back(t + tm.cmd_delay_periods * dt, o.command);
+    }
+    // The truth over [t, t + dt]: RK4 at the plant's step, each command from its instant on.
+    double tt = t;
+    const double t_end = t + dt;
+    while (tt < t_end - 1e-9) {
+      while (!pending.empty() && pending.front().first <= tt + 1e-9) {
+        u = pending.front().second;
+        pending.pop_front();
+      }
+      double next = std::min(t_end, (std::floor(tt / h_plant + 1e-9) + 1.0) * h_plant);
+      if (!pending.empty()) next = std::min(next, pending.front().first);
+      x = rk4_step(ph, tt, x, u, next - tt);
+      tt = next;
+    }
+    while (!pending.empty() && pending.front().first <= t_end + 1e-9) {
+      u = pending.front().second;
+      pending.pop_front();
+    }
+  }
+  r.counters = ctl.counters();
+  r.fdi = ctl.fdi().counters();
+  if (ctl.estimator()) r.switch_predicts = ctl.estimator()->counters().switch_predicts;
+  r.final_theta_rad = x.theta_rad;
+  return r;
+}
+
+void print(const char* what, const RtTiming& tm, const RtRun& r) {
+  std::printf("%s: delay %.1f periods, first %d setpoints lost%s, %s prediction: isolations %llu, "
+              "SAFE cycles %llu, coasted %.0f s, switch predicts %llu, final %.3f deg, max dev %.4f deg\n",
+              what, tm.cmd_delay_periods, tm.lost_first_setpoints, tm.report_late ? ", report a cycle late" : "",
+              tm.timing_unknown ? "reported-switch" : "last-command",
+              static_cast<unsigned long long>(r.fdi.isolations),
+              static_cast<unsigned long long>(r.safe_cycles), r.counters.coast_s,
+              static_cast<unsigned long long>(r.switch_predicts), rad_to_deg(r.final_theta_rad),
+              rad_to_deg(r.max_dev_rad));
+}
+
+// Some of these make the plant's actuator report disagree with the last commands for two
+// cycles (the first setpoints lost, a report a cycle late): the controller's actuator check
+// then sends to SAFE for a few cycles on any path (kFaultActuator), the raw-sample one too.
+const RtTiming kLateTimings[] = {
+    {0.3, 0, false, true},   // the command a third of a period late
+    {1.0, 0, false, true},   // a full period late: applied at the next sample
+    {1.1, 0, true, true},    // after the next sample, and the report a cycle late
+    {0.5, 1, true, true},    // the first setpoint never arrives, the report a cycle late
+    {0.8, 2, false, true},   // the first two setpoints never arrive
+    {0.95, 1, true, true},   // all of it
+    {1.3, 1, false, true},
+};
+
+TEST(ControllerEstimatorRealTimeStartUp, LateCommandsAndALateFirstSetpointDoNotIsolateTheHealthySensor) {
+  for (const RtTiming& tm : kLateTimings) {
+    Params raw_p = fig6();
+    raw_p.estimator.enabled = 0;
+    const RtRun raw = fly(raw_p, tm, 60000.0);
+    print("raw sample", tm, raw);
+    const RtRun r = fly(fig6(), tm, 60000.0, &raw);
+    print("estimator", tm, r);
+    EXPECT_EQ(r.fdi.isolations, 0u) << "a healthy sensor is never isolated";
+    EXPECT_EQ(r.counters.coast_cycles, 0u);
+    EXPECT_EQ(r.counters.estimator_restarts, 0u);
+    EXPECT_EQ(r.counters.fdi_safe_entries, 0u);
+    EXPECT_EQ(r.safe_cycles, raw.safe_cycles) << "SAFE only as long as the actuator check asks";
+    EXPECT_EQ(r.last_mode, Mode::Maneuver);
+    EXPECT_GT(r.switch_predicts, 0u) << "the reported switches were predicted";
+    // At 60000 s the lockstep run is 0.06 deg from the target, the raw-sample controller with
+    // these timings 0.09-0.18 deg: late commands slow the settling on any path.
+    EXPECT_LT(std::fabs(rad_to_deg(r.final_theta_rad) - kToDeg), 0.35) << "the maneuver settles";
+    EXPECT_LT(rad_to_deg(r.max_dev_rad), 1.0) << "near the raw-sample controller's path";
+  }
+}
+
+TEST(ControllerEstimatorRealTimeStartUp, TheLockstepPredictionWithTheseTimingsGatesHealthySamples) {
+  // What the fix is for: the same runs predicted with the last command (the lockstep rule)
+  // isolate the healthy sensor and stay in SAFE far longer than the actuator check asks.
+  uint64_t failed_runs = 0;
+  for (RtTiming tm : kLateTimings) {
+    Params raw_p = fig6();
+    raw_p.estimator.enabled = 0;
+    const RtRun raw = fly(raw_p, tm, 60000.0);
+    tm.timing_unknown = false;
+    const RtRun r = fly(fig6(), tm, 60000.0);
+    print("estimator", tm, r);
+    EXPECT_EQ(r.switch_predicts, 0u);
+    if (r.counters.coast_cycles > 0 || r.safe_cycles > raw.safe_cycles) ++failed_runs;
+  }
+  EXPECT_GE(failed_runs, 4u) << "the late timings must reproduce the real-time start-up failure";
+}
+
+TEST(ControllerEstimatorRealTimeStartUp, InLockstepTheRealTimeRuleIsNotUsed) {
+  // Lockstep timing (commands from their sample on, reports with their sample): the flag off
+  // predicts with the last command, as before; no interval is predicted as a switch.
+  const Params p = fig6();
+  const RtRun r = fly(p, RtTiming{0.0, 0, false, false}, 20000.0);
+  EXPECT_EQ(r.switch_predicts, 0u);
+  EXPECT_EQ(r.fdi.isolations, 0u);
+  EXPECT_EQ(r.counters.coast_cycles, 0u);
+}
+
+}  // namespace
+}  // namespace tether::fw
