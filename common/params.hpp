@@ -207,12 +207,9 @@ struct EstimatorParams {
   // never ends a coast within a 22-h run; <= 0.02 deg is below the filter's own sigma on that
   // path and sends to SAFE at the first isolation.
   double fdi_coast_sigma_theta_rad = 8.7e-4;
-  uint32_t enabled = 0;                      // 1: the controller's law, SAFE damping and FDI act
-                                             // on the estimate (firmware/controller.hpp); 0 (default): on the raw
-                                             // sample, the threshold checks send to SAFE. Not yet the
-                                             // default: in real time at 10 s cycles the FDI gates healthy
-                                             // samples after MANEUVER starts (command timing, docs/faults.md
-                                             // "Known limit: real-time start-up"); the fault campaign sets 1
+  uint32_t enabled = 1;                      // 1 (default): the controller's law, SAFE damping and FDI act
+                                             // on the estimate (firmware/controller.hpp); 0: on the raw
+                                             // sample, the threshold checks send to SAFE
   uint32_t law_res_i = 1;                    // 1 (default): with the estimator, Eq. 13, the resume
                                              // reference and SAFE subtract the estimated Res_i;
                                              // 0: the model's (resistivity L / A), as the paper

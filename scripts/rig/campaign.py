@@ -56,10 +56,7 @@ SCALE = 1800.0
 STALL_S = 3.0
 TOL_DEG = 0.1           # recovered: back in MANEUVER and within this of the fault-free run
 SETS = ["--set", f"controller.period_s={PERIOD}", "--set", f"sensor.period_s={PERIOD}",
-        "--set", f"plant.step_s={PERIOD}",
-        # The campaign flies with the estimator (its rows expect coasting): tether-fw's default
-        # is still the raw-sample path (params.hpp: the real-time start-up limit). --set after it wins.
-        "--set", "estimator.enabled=1"]
+        "--set", f"plant.step_s={PERIOD}"]
 
 MODES = ("lockstep", "realtime", "vcan")
 RIDES = ("", "coast", "estimate")

@@ -221,7 +221,7 @@ TEST_P(EstimatorPaperManeuvers, OnTheEstimateTheyMatchTheRawSampleControllerAndT
               est.min_cmd, est.max_cmd, max_dev_deg(raw, est, 0.0),
               rad_to_deg(wrap_angle_rad(est.theta_rad.back() - deg_to_rad(c.to_deg))));
   EXPECT_FALSE(raw.last.estimator_running);
-  EXPECT_EQ(Params{}.estimator.enabled, 0u) << "not the default yet (params.hpp: the real-time start-up limit)";
+  EXPECT_EQ(Params{}.estimator.enabled, 1u) << "the default: the law acts on the estimate";
   EXPECT_TRUE(est.last.estimator_running);
   EXPECT_TRUE(est.last.estimating);
   EXPECT_TRUE(est.all_valid);

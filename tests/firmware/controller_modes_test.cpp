@@ -577,7 +577,6 @@ struct EstRig {
   explicit EstRig(ModeRequest initial = ModeRequest::Maneuver, const std::function<void(Params&)>& tune = {})
       : p(with([&tune](Params& q) {
           q.controller.period_s = 10.0;
-          q.estimator.enabled = 1;  // not the default yet (params.hpp: the real-time start-up limit)
           if (tune) tune(q);
         })),
         ph(p),
@@ -612,10 +611,10 @@ struct EstRig {
   ControllerOutput step_empty() { return step(empty()); }
   // Into MANEUVER, then 10000 s of it (the campaign's injection time): early on only
   // theta2 + bias is known (sigma(theta2) starts at 0.57 deg and is still 0.058 deg after
-  // 5000 s, above the coast bound, so an isolation then goes to SAFE at once); the maneuver's
-  // motion separates the two.
+  // 5000 s, above the coast bound: an isolation then coasts under the start-up rule of
+  // firmware/fdi.hpp); the maneuver's motion separates the two.
   void to_maneuver() {
-    ASSERT_TRUE(ctl.estimator_enabled());
+    ASSERT_TRUE(ctl.estimator_enabled()) << "the default is the estimator";
     ASSERT_EQ(step_healthy().mode, Mode::Standby);
     ASSERT_EQ(step_healthy().mode, Mode::Maneuver);
     for (int i = 0; i < 1000; ++i) ASSERT_EQ(step_healthy().mode, Mode::Maneuver);
@@ -627,9 +626,8 @@ struct EstRig {
   }
 };
 
-TEST(ControllerEstimatorOn, TheRawSamplePathIsStillTheDefaultAndTheEstimatorBootsOnTheFirstGoodSample) {
-  EXPECT_EQ(Params{}.estimator.enabled, 0u)
-      << "the estimator is not the default while its real-time start-up limit stands (params.hpp)";
+TEST(ControllerEstimatorOn, TheEstimatorIsTheDefaultAndBootsOnTheFirstGoodSample) {
+  EXPECT_EQ(Params{}.estimator.enabled, 1u);
   EstRig r;
   EXPECT_EQ(r.ctl.estimator(), nullptr) << "no estimate before a sample";
   const ControllerOutput o = r.step_healthy();

@@ -232,26 +232,40 @@ TEST(FwApp, LockstepRunMatchesSimulateManeuverAndRecordsEveryCycle) {
 }
 
 TEST(FwApp, LockstepKeepsSteppingThroughASensorDropoutAndRecovers) {
-  const std::string bus = "mem:fwapp-dropout";
-  const std::string json = "/tmp/tether_fw_app_drop_" + std::to_string(::getpid()) + ".json";
-  MiniPlant plant(bus, deg_to_rad(-82.82), true, 1.0, 100, 150);
-  FwOptions o;
-  o.bus = bus;
-  o.lockstep = true;
-  o.mode = ModeRequest::Maneuver;
-  o.duration_s = 400.0;
-  o.json_summary = json;
-  o.log_level = "warn";
-  std::atomic<bool> stop{false};
-  ASSERT_EQ(run_fw(o, stop), 0);
-  const Json j = summary(json);
-  EXPECT_EQ(j["reason"], "duration") << j;
-  EXPECT_EQ(plant.steps.load(), 400u) << "no lockstep deadlock";
-  EXPECT_EQ(json_number(j, "steps_without_sample"), 50.0) << j;
-  EXPECT_EQ(json_number(j, "safe_entries"), 1.0) << j;
-  EXPECT_EQ(json_number(j, "recoveries"), 1.0) << j;
-  EXPECT_EQ(j["final_mode"], "maneuver") << j;
-  ::unlink(json.c_str());
+  // Both paths. The raw-sample controller: stale, SAFE, recovered. The estimator (the default):
+  // the dropout (samples 100-150, the filter still unconverged: sigma(theta2) ~0.54 deg) is
+  // coasted through under the FDI's start-up rule (firmware/fdi.hpp) and the sensor trusted again.
+  for (const uint32_t estimator : {0u, 1u}) {
+    const std::string bus = "mem:fwapp-dropout-" + std::to_string(estimator);
+    const std::string json = "/tmp/tether_fw_app_drop_" + std::to_string(::getpid()) + ".json";
+    MiniPlant plant(bus, deg_to_rad(-82.82), true, 1.0, 100, 150);
+    FwOptions o;
+    o.bus = bus;
+    o.lockstep = true;
+    o.mode = ModeRequest::Maneuver;
+    o.duration_s = 400.0;
+    o.json_summary = json;
+    o.log_level = "warn";
+    o.params.estimator.enabled = estimator;
+    std::atomic<bool> stop{false};
+    ASSERT_EQ(run_fw(o, stop), 0);
+    const Json j = summary(json);
+    EXPECT_EQ(j["reason"], "duration") << j;
+    EXPECT_EQ(plant.steps.load(), 400u) << "no lockstep deadlock";
+    EXPECT_EQ(json_number(j, "steps_without_sample"), 50.0) << j;
+    EXPECT_EQ(j["final_mode"], "maneuver") << j;
+    if (estimator == 0) {
+      EXPECT_EQ(json_number(j, "safe_entries"), 1.0) << j;
+      EXPECT_EQ(json_number(j, "recoveries"), 1.0) << j;
+    } else {
+      EXPECT_EQ(json_number(j, "safe_entries"), 0.0) << j;
+      EXPECT_EQ(json_number(j["estimator"], "isolations"), 1.0) << j;
+      EXPECT_EQ(json_number(j["estimator"], "fdi_recoveries"), 1.0) << j;
+      EXPECT_GE(json_number(j["estimator"], "coast_cycles"), 47.0) << j;
+      EXPECT_EQ(j["estimator_state"], "estimating") << j;
+    }
+    ::unlink(json.c_str());
+  }
 }
 
 // One CRC-valid SensorTime far beyond --duration-s (sample 40, 1e6 s): the controller rejects

@@ -70,8 +70,9 @@ TEST(RunOffline, ALongerTrueTetherSettlesWithTheLawOnTheEstimatedResI) {
 }
 
 TEST(RunOffline, ASensorDropoutSendsTheControllerToSafeAndItRecovers) {
+  // The raw-sample controller (with the estimator, the default, the dropout is coasted through).
   const Campaign c = fig6("[[fault]]\nkind = \"sensor.dropout\"\nduration_s = 60\nprobability = 1\n"
-                          "t_min_h = 1\nt_max_h = 1\n");
+                          "t_min_h = 1\nt_max_h = 1\n[params.estimator]\nenabled = 0\n");
   const RunSetup s = draw_run(c, 0);
   ASSERT_EQ(s.faults.size(), 1u);
   EXPECT_EQ(s.faults[0].t_s, 3600.0);
