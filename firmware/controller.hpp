@@ -208,8 +208,9 @@
 //             gated: Coast (campaign: isolated, coasting 3270 s and 2080 s);
 //   coast -> SAFE  when sigma(theta2) passes the bound with no consistent sample coming in:
 //             0.05 deg, 3330 cycles of 10 s (9.25 h) of an endless dropout from 10000 s on the
-//             Fig. 6 path (tests/firmware/controller_modes_test.cpp); early in a maneuver
-//             (sigma(theta2) still above the bound: 0.058 deg at 5000 s) at once;
+//             Fig. 6 path (tests/firmware/controller_modes_test.cpp); early in a maneuver,
+//             before sigma(theta2) first met the bound (0.058 deg at 5000 s), once it grew by
+//             the bound above its value at the isolation (the start-up rule, firmware/fdi.hpp);
 //   recovery  30 consistent samples after the fault clears, then the law uses them again.
 // Cost: one Estimator predict + test + update per cycle (bench/firmware/estimator_bench.cpp).
 #pragma once

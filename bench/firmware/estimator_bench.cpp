@@ -1,7 +1,8 @@
 // Cost of the state estimator's step (firmware/estimator.hpp): ns per predict (1 s, one RK4
 // substep with its Jacobian and covariance propagation), per update (2-component Kalman update)
 // and per control cycle (test + fault monitor + update + predict), beside the RK4 plant step
-// and the Eq. 13 law measured in the same run as baselines.
+// and the Eq. 13 law measured in the same run as baselines; a 10 s predict with one input and
+// with a switch between two (Estimator::predict_switch, real time).
 #include <benchmark/benchmark.h>
 
 #include <cstdint>
@@ -42,6 +43,30 @@ void BM_EstimatorPredict(benchmark::State& state) {
   }
 }
 BENCHMARK(BM_EstimatorPredict);
+
+// A 10 s cycle (the campaign's): one input held (lockstep), and the real-time interval whose
+// input switched at an unknown instant (predict_switch: two halves plus the input noise).
+void BM_EstimatorPredict10s(benchmark::State& state) {
+  const Physics ph(Params{});
+  Estimator est = make(ph);
+  const ResistorInput u{false, 300.0};
+  for (auto _ : state) {
+    benchmark::DoNotOptimize(est.predict(10.0, u));
+    benchmark::ClobberMemory();
+  }
+}
+BENCHMARK(BM_EstimatorPredict10s);
+
+void BM_EstimatorPredictSwitch10s(benchmark::State& state) {
+  const Physics ph(Params{});
+  Estimator est = make(ph);
+  const ResistorInput a{false, 300.0}, b{false, 310.0};
+  for (auto _ : state) {
+    benchmark::DoNotOptimize(est.predict_switch(10.0, a, b));
+    benchmark::ClobberMemory();
+  }
+}
+BENCHMARK(BM_EstimatorPredictSwitch10s);
 
 void BM_EstimatorUpdate(benchmark::State& state) {
   const Physics ph(Params{});

@@ -17,9 +17,10 @@ else()
 endif()
 # The minimum-time law under a replayed "mode safe" (a row that needs a moving tether), in
 # lockstep with the faults during the maneuver (scripts/rig/campaign.py, MINTIME_SHIFT_S): about
-# 6 s plus the baseline. sensor-hold and forged-sensortime fall short with --law mintime: their
-# faults (at 1000 s) meet an unconverged filter (sigma above the coast bound: SAFE at once), and
-# on the raw-sample path they are not ridden through; see docs/faults.md.
+# 6 s plus the baseline. sensor-hold and forged-sensortime fall short with --law mintime: the
+# filter has converged by their faults (1000 s), but on the fast minimum-time arc sigma(theta2)
+# passes the coast bound after 1210 s of coasting (SAFE, 11.3 deg), and forged-sensortime ends
+# 1.5 deg off; on the raw-sample path they are not ridden through; see docs/faults.md.
 if(TARGET tether-plant AND TARGET tether-fw AND TARGET tether-gw)
   add_test(NAME fault_campaign_mintime_lockstep
            COMMAND ${PROJECT_SOURCE_DIR}/scripts/fault-campaign.sh --mode lockstep --law mintime
