@@ -163,8 +163,9 @@
 //             ended with; after: the report of sample k', else the last command sent (or the
 //             last report when none was sent). The interval is predicted with
 //             Estimator::predict_switch (switch at mid-interval, the switching time's
-//             uncertainty as input noise), a single predict when before = after. Without the
-//             sample (coasting) and while the actuator disagrees: as in lockstep. This covers
+//             uncertainty as input noise), a single predict when before = after; also while
+//             the actuator disagrees (the reports are then the truth at both ends). Without
+//             the sample (coasting): as in lockstep. This covers
 //             the first setpoint that reaches the plant cycles after MANEUVER began (the plant
 //             reports its old resistance until then) and commands applied a cycle late.
 //   test      the sample is handed to the FaultMonitor (firmware/fdi.hpp) unless it is invalid
