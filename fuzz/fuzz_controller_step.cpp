@@ -6,11 +6,15 @@
 //   op % 4 == 3:    an operator request (mode byte, target raw, flags)
 // Oracles (firmware/controller.hpp): the mode is a valid Mode; a setpoint, when valid, is open
 // circuit or finite in [0, res_u_max]; fault_flags use only the defined bits; a cycle with a
-// SAFE fault in STANDBY/HOLD/MANEUVER ends in SAFE; controller time never decreases and stays
+// SAFE fault in STANDBY/HOLD/MANEUVER ends in SAFE (with the estimator running, the default,
+// the sensor faults and a lost heartbeat are no longer SAFE faults: the FDI decides); controller time never decreases and stays
 // finite; counters never decrease; MANEUVER is only ever entered through the gate (in a step,
-// from any mode; a request never enters it): the last used sample's rate is within
+// from any mode; a request never enters it): the last used sample's (with the estimator: the
+// estimate's) rate is within
 // resume_rate_max_rad_s and, for a target inside the resume set, plan_resume finds a reference
 // from that sample (inside the set widened to the sample), which the entering step tracks.
+// The real-time prediction's inputs (command_timing_unknown, the actuator report's sample
+// counter, matching or not) are drawn too.
 // fuzz-link: tether_fw
 #include <cmath>
 
@@ -47,6 +51,7 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   double last_time = 0.0;
   uint64_t last_cycles = 0, last_used = 0;
   double sample_t = 0.0;
+  uint32_t sample_counter = 0;
   const SafetyParams lim{};
   const double lo = deg_to_rad(lim.resume_theta_min_deg), hi = deg_to_rad(lim.resume_theta_max_deg);
   bool have_good = false;
@@ -84,6 +89,10 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
     if (!in.get(a) || !in.get(b) || !in.get(c) || !in.get(sel) || !in.get(misc)) break;
     SensedInput s;
     s.has_sample = (misc & 1) != 0;
+    if (s.has_sample) ++sample_counter;
+    s.sample_counter = sample_counter;
+    s.command_timing_unknown = (sel & 0x08) != 0;
+    s.actuator_sample_counter = static_cast<uint8_t>((sel & 0x10) ? b : sample_counter);
     sample_t += (misc & 2) ? 10.0 : 0.0;
     s.sample_time_s = (op & 0x10) ? odd_value(sel, c, -10.0, 1e6) : sample_t;
     s.x.theta_rad = (op & 0x20) ? odd_value(sel >> 3, a, -3.2, 3.2) : scaled(a, -3.1, 3.1);
@@ -101,7 +110,10 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
     const double dt = (op & 0x08) ? odd_value(sel, c, -10.0, 1000.0) : 10.0;
     const Mode before = ctl.mode();
     const ControllerOutput o = ctl.step(s, dt);
-    if (o.sample_used) {
+    if (o.estimator_running) {  // the gate acts on the estimate (firmware/controller.hpp)
+      have_good = true;
+      good = TetherState{o.theta_hat_rad, o.rate_hat_rad_s};
+    } else if (o.sample_used) {
       have_good = true;
       good = s.x;
     }
@@ -112,7 +124,10 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
     can::fuzz::require(static_cast<uint8_t>(o.mode) <= static_cast<uint8_t>(Mode::Safe));
     if (o.setpoint_valid) can::fuzz::require(setpoint_in_range(o.command, res_max));
     can::fuzz::require((o.fault_flags & ~kDefined) == 0);
-    if ((o.fault_flags & kSafeFaults) != 0 &&
+    const uint16_t safe_mask = ctl.estimator() != nullptr
+                                   ? static_cast<uint16_t>(kSafeFaults & ~kSensorFaults & ~kFaultHeartbeat)
+                                   : kSafeFaults;
+    if ((o.fault_flags & safe_mask) != 0 &&
         (before == Mode::Standby || before == Mode::Hold || before == Mode::Maneuver)) {
       can::fuzz::require(o.mode == Mode::Safe);
     }
