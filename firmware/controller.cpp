@@ -9,6 +9,32 @@
 
 namespace tether::fw {
 
+namespace {
+// Eq. 13's actuator mapping (common/control.hpp) redone with another Res_i: the law's total
+// resistance Res_u + Res_i = num / den is kept, the estimated Res_i is subtracted instead of the
+// model's.
+ControlOutput with_res_i(ControlOutput law, double res_i_model_ohm, double res_i_ohm, double max_ohm) {
+  if (!std::isfinite(law.res_u_unclamped_ohm)) return law;  // open circuit either way
+  const double total = law.res_u_unclamped_ohm + res_i_model_ohm;
+  const double u = total - res_i_ohm;
+  law.res_u_unclamped_ohm = u;
+  if (!std::isfinite(u) || total < 0.0) {
+    law.command = ResistorInput{true, max_ohm};
+    law.saturation = Saturation::OpenCircuit;
+  } else if (u < 0.0) {
+    law.command = ResistorInput{false, 0.0};
+    law.saturation = Saturation::Low;
+  } else if (u > max_ohm) {
+    law.command = ResistorInput{false, max_ohm};
+    law.saturation = Saturation::High;
+  } else {
+    law.command = ResistorInput{false, u};
+    law.saturation = Saturation::None;
+  }
+  return law;
+}
+}  // namespace
+
 const char* to_string(Mode m) {
   const char* name = can::to_string(static_cast<can::ControllerMode>(m));  // same values
   return name != nullptr ? name : "unknown";
@@ -599,6 +625,9 @@ void Controller::maneuver_command(double dt_s, ControllerOutput& out) {
   } else {
     law = control_law(ph_, good_sample_time_s_, good_x_, target_rad_, gains_);
   }
+  if (estimator_active() && ph_.params().estimator.law_res_i != 0) {
+    law = with_res_i(law, ph_.derived().res_i_ohm, est_->res_i_ohm(), res_max_ohm_);
+  }
   out.setpoint_valid = true;
   out.command = law.command;
   out.res_u_unclamped_ohm = law.res_u_unclamped_ohm;
@@ -659,6 +688,8 @@ void Controller::estimator_cycle(const SensedInput& in, double dt_s, CycleHealth
   if (in.plant_restarted && est_) {
     est_.reset();  // the truth itself jumped: start again from the next good sample
     fdi_ = FaultMonitor(ph_.params().estimator);
+    reports_ = {};  // the plant's counters start again too
+    have_est_input_end_ = false;
     ++c_.estimator_restarts;
   }
   const bool reading = in.has_sample && sample_time_plausible_ &&
@@ -666,6 +697,13 @@ void Controller::estimator_cycle(const SensedInput& in, double dt_s, CycleHealth
                        std::isfinite(in.x.theta_rad) && std::isfinite(in.x.rate_rad_s);
   Measurement z;
   if (reading) z = Measurement{in.x.theta_rad, in.x.rate_rad_s};
+  if (in.has_actuator && std::isfinite(in.res_applied_ohm) && in.res_applied_ohm >= 0.0) {
+    reports_[reports_next_] = ActuatorReport{
+        true, in.actuator_sample_counter, t_s_,
+        ResistorInput{in.open_circuit, in.open_circuit ? res_max_ohm_ : in.res_applied_ohm}};
+    reports_next_ = (reports_next_ + 1) % kActuatorReports;
+  }
+  const auto sample_mod = static_cast<uint8_t>(in.sample_counter & 0xFFu);
   consistent_checks_ = h.checks_passed ? consistent_checks_ + 1 : 0;
   const EstimatorParams& tune = ph_.params().estimator;
   bool used = false;
@@ -675,6 +713,9 @@ void Controller::estimator_cycle(const SensedInput& in, double dt_s, CycleHealth
       est_.emplace(ph_, tune, in.sample_time_s, Estimator::initial_state(ph_, z));
       est_sample_time_s_ = in.sample_time_s;
       est_coasted_s_ = 0.0;
+      est_at_sample_ = true;
+      est_sample_counter_ = sample_mod;
+      have_est_input_end_ = false;
       last_fdi_ = FdiOutput{};
       decision = FdiDecision::Estimate;
       used = true;
@@ -688,20 +729,55 @@ void Controller::estimator_cycle(const SensedInput& in, double dt_s, CycleHealth
     } else {
       est_coasted_s_ += dt_s;
     }
+    if (in.has_actuator && std::isfinite(in.res_applied_ohm) && in.res_applied_ohm >= 0.0) {
+      reported_ = ResistorInput{in.open_circuit, in.open_circuit ? res_max_ohm_ : in.res_applied_ohm};
+      have_reported_ = true;
+    }
+    // The last command, unless the actuator reports disagree with the commands (then the
+    // last report): deterministic while they agree, whichever cycle a report arrives in.
+    const bool disagree = have_reported_ && (actuator_bad_streak_ > 0 || (h.faults & kFaultActuator) != 0);
     ResistorInput applied = recent_count_ > 0 ? recent_cmd_[0] : ResistorInput{};
     bool known = recent_count_ > 0;
-    if (in.has_actuator && std::isfinite(in.res_applied_ohm) && in.res_applied_ohm >= 0.0) {
-      applied = ResistorInput{in.open_circuit, in.open_circuit ? res_max_ohm_ : in.res_applied_ohm};
+    if (disagree || (!known && have_reported_)) {
+      applied = reported_;
       known = true;
     }
-    if (known) {
-      while (dt_pred > 0.0) {
-        const double d = std::min(dt_pred, Estimator::kMaxPredictS);
-        est_->predict(d, applied);
-        dt_pred -= d;
+    if (dt_pred > Estimator::kMaxPredictS) {  // see the header: one cycle predicts at most this
+      ++c_.estimator_long_gaps;
+      dt_pred = Estimator::kMaxPredictS;
+    }
+    const bool timed = in.command_timing_unknown && reading && known;
+    if (timed) {  // see the header's "predict": real time, the reports at both ends
+      ResistorInput after = recent_count_ > 0 ? recent_cmd_[0] : applied;
+      if (const ActuatorReport* r = report_for(sample_mod)) after = r->applied;
+      ResistorInput before = have_est_input_end_ ? est_input_end_ : have_reported_ ? reported_ : after;
+      if (const ActuatorReport* r = est_at_sample_ ? report_for(est_sample_counter_) : nullptr) {
+        before = r->applied;
       }
+      if (dt_pred > 0.0) est_->predict_switch(dt_pred, before, after);
+      est_input_end_ = after;
+      have_est_input_end_ = true;
+    } else if (known && dt_pred > 0.0) {
+      est_->predict(dt_pred, applied);
+      est_input_end_ = applied;
+      have_est_input_end_ = true;
+    }
+    est_at_sample_ = reading;
+    if (reading) est_sample_counter_ = sample_mod;
+    // An actuator that did not do what was commanded makes the prediction, not the sensor,
+    // doubtful: once per isolation the first disagreeing sample after such a doubt widens P
+    // (Estimator::reacquire) as after an outage, and the recovery count proceeds.
+    if (disagree) actuator_doubt_ = true;
+    if (last_fdi_.health == SensorHealth::Isolated && actuator_doubt_ && !doubt_reacquired_ && reading &&
+        !disagree && !est_->test(z).consistent) {
+      est_->reacquire(z);
+      doubt_reacquired_ = true;
     }
     FdiOutput o = fdi_.step(est_->test(z), est_->sigma_theta_rad());
+    if (o.recovered_now || (o.health != SensorHealth::Isolated && !disagree)) {
+      actuator_doubt_ = false;
+      doubt_reacquired_ = false;
+    }
     if (o.reacquire) est_->reacquire(z);
     if (o.use_sample) used = est_->update(z).status == UpdateStatus::Accepted;
     if (o.decision == FdiDecision::Safe && reading &&
@@ -730,6 +806,15 @@ void Controller::estimator_cycle(const SensedInput& in, double dt_s, CycleHealth
   have_good_ = true;
   good_x_ = est_->estimate();
   good_sample_time_s_ = est_->time_s();
+}
+
+const Controller::ActuatorReport* Controller::report_for(uint8_t sample) const {
+  // Only a recent report: the counter wraps every 256 samples.
+  const double max_age_s = 2.0 * static_cast<double>(kActuatorReports) * period_s_;
+  for (const ActuatorReport& r : reports_) {
+    if (r.valid && r.sample == sample && t_s_ - r.ctrl_time_s <= max_age_s) return &r;
+  }
+  return nullptr;
 }
 
 void Controller::estimator_record(ControllerOutput& out, const CycleHealth& h, double dt_s) {

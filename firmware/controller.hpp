@@ -135,16 +135,39 @@
 // All timeouts are simulation time: step(in, dt_s) advances the controller's clock by dt_s,
 // the simulation time that elapsed since the previous step (period_s times 1 + missed cycles).
 //
-// The estimator (estimator.enabled = 1; the default 0 = everything above acts on the raw sample,
-// as before: with 1 the sensor checks above no longer lead to SAFE, which the fault campaign's
-// expected outcomes and the mode tests encode). Each cycle, after fault evaluation and before the mode transition:
+// The estimator (estimator.enabled = 1, the default; 0 = everything above acts on the raw
+// sample and the sensor checks above send to SAFE, as before). With it the sensor checks above
+// are still evaluated and reported with the same latencies, but they no longer lead to SAFE.
+// Each cycle, after fault evaluation and before the mode transition:
 //   start     the Estimator (firmware/estimator.hpp) starts at the first sample that passed
 //             the checks, from that sample (bias 0, the model's Res_i).
 //   predict   by the sample-time step since the last sample (the controller's dt_s while no
-//             sample arrives; a plant clock that stood still is never predicted backwards), with
-//             the resistance applied over it: the plant's actuator report of this cycle when one
-//             arrived (so a stuck or open resistor is what the filter propagates), else the last
-//             command sent.
+//             sample arrives; a plant clock that stood still is never predicted backwards; one
+//             cycle predicts at most Estimator::kMaxPredictS = 1 h, a longer gap, a clock far
+//             ahead or an absurd dt_s, is cut there and counted in estimator_long_gaps: the
+//             filter's time then lags the plant's, which the time-invariant circular model does
+//             not mind and the innovation test of the next sample judges), with
+//             the resistance applied over it: the last command sent, or, while the plant's
+//             actuator reports disagree with the commands (a stuck or open resistor, setpoints
+//             lost: actuator_mismatch streak > 0), the last report (so a stuck or open resistor
+//             is what the filter propagates). Not the report of every cycle: in lockstep a report
+//             may arrive a cycle late, which would make the run depend on frame timing.
+//             Real time (SensedInput::command_timing_unknown, set by tether-fw without
+//             --lockstep): a command reaches the plant when the bus delivers it, so over the
+//             interval from the filter's last sample k to this sample k' the plant applied
+//             what it reported at sample k (before) and, from an unknown instant on, what it
+//             reports at k' (after). The reports are tied to their samples by the counter they
+//             carry (actuator_sample_counter = sensor counter mod 256; the last
+//             kActuatorReports are kept, so a report that arrives a cycle after its sample still
+//             counts). before: the report of sample k, else the input the previous interval
+//             ended with; after: the report of sample k', else the last command sent (or the
+//             last report when none was sent). The interval is predicted with
+//             Estimator::predict_switch (switch at mid-interval, the switching time's
+//             uncertainty as input noise), a single predict when before = after; also while
+//             the actuator disagrees (the reports are then the truth at both ends). Without
+//             the sample (coasting): as in lockstep. This covers
+//             the first setpoint that reaches the plant cycles after MANEUVER began (the plant
+//             reports its old resistance until then) and commands applied a cycle late.
 //   test      the sample is handed to the FaultMonitor (firmware/fdi.hpp) unless it is invalid
 //             (kFaultInvalid), its time is implausible (kFaultTime) or none arrived: then it is
 //             a missing sample. The monitor's use_sample decides Estimator::update; its
@@ -152,6 +175,11 @@
 //   act       every law (Eq. 13, the resume reference, the minimum-time tracker, the MANEUVER
 //             gate) and SAFE's damping act on the estimate (theta2 with the bias removed,
 //             theta2dot) instead of the sample: the estimate replaces the last healthy sample.
+//             With estimator.law_res_i = 1 (default) Eq. 13 and the resume reference subtract the
+//             estimated Res_i instead of the model's: the law's total resistance
+//             Res_u + Res_i = (term1 + term2) / (term3 + term4) is kept and the actuator mapping
+//             of common/control.hpp is redone with Res_u = total - Res_i_hat (so a truth tether
+//             hotter or longer than the model gets the current the law asks for).
 // Modes with the estimator: the sensor faults (kSensorFaults) and a lost plant heartbeat are
 // still detected and reported, but they no longer send the controller to SAFE: the FDI decides.
 //   Estimate  (sensor Trusted or Suspect) the law acts on the estimate;
@@ -159,6 +187,10 @@
 //             stays (MANEUVER keeps flying the maneuver on the prediction, open loop);
 //   Safe      (sigma passed the bound) auto SAFE, with the damping on the estimate; latched
 //             until the sensor is trusted again, then recover_cycles trusted samples and the gate.
+// Actuator doubt: when the actuator reports disagreed with the commands (a stuck resistor) the
+// prediction itself was off; once the actuator follows again, the first sample that the
+// isolated sensor gives and that disagrees with the prediction widens P (Estimator::reacquire,
+// once per isolation, as after an outage), so the recovery count can run (30 samples).
 // A plant restart (heartbeat restart; the filter restarts from the next good sample) and
 // actuator faults stay SAFE faults; a time fault is a missing sample. A healthy sample (for recover_cycles, the gate) is one the FDI used.
 // Last resort (a sensor whose samples stay self-consistent but never agree with the prediction:
@@ -171,8 +203,15 @@
 //             sample whose innovation passes the chi-square gate; isolated (Coast) on the 3rd:
 //             latency 3 cycles (hold: ~4.3 sigma_nu / (|rate| dt) + 3, see firmware/fdi.hpp);
 //   NaN / out of range, dropout, stale, plant heartbeat lost  missing: Coast after 3 cycles;
-//   coast -> SAFE  when sigma(theta2) passes the bound (measured in
-//             tests/firmware/controller_estimator_test.cpp);
+//   stuck at a plausible value with zero rate, slow drift  no threshold check sees them (the
+//             plausible stuck value only by the jump when it clears); the rate innovation
+//             (stuck) or the growing angle innovation (drift r: ~4.3 sigma_nu / (r dt) + 3) is
+//             gated: Coast (campaign: isolated, coasting 3270 s and 2080 s);
+//   coast -> SAFE  when sigma(theta2) passes the bound with no consistent sample coming in:
+//             0.05 deg, 3330 cycles of 10 s (9.25 h) of an endless dropout from 10000 s on the
+//             Fig. 6 path (tests/firmware/controller_modes_test.cpp); early in a maneuver,
+//             before sigma(theta2) first met the bound (0.058 deg at 5000 s), once it grew by
+//             the bound above its value at the isolation (the start-up rule, firmware/fdi.hpp);
 //   recovery  30 consistent samples after the fault clears, then the law uses them again.
 // Cost: one Estimator predict + test + update per cycle (bench/firmware/estimator_bench.cpp).
 #pragma once
@@ -290,6 +329,8 @@ struct SensedInput {
   uint32_t invalid_frames = 0;    // sensor frames with a raw value outside the signal range
                                   // (the codec's OUT_OF_RANGE: how a NaN sensor reaches us)
   bool has_actuator = false;      // a new complete plant telemetry report since last cycle
+  uint8_t actuator_sample_counter = 0;  // its sample_counter: the sample (the sensor counter's
+                                  //   low 8 bits) at whose instant it was taken
   double res_applied_ohm = 0.0;   //   PlantActuator: resistance the plant applies (0 when open)
   bool open_circuit = false;      //   PlantElectrical flags
   bool setpoint_lost = false;
@@ -304,6 +345,10 @@ struct SensedInput {
   // applies a setpoint at the instant of the sample it answers.
   bool has_plant_time = false;
   double plant_time_s = 0.0;
+  bool command_timing_unknown = false;  // real time: the plant applies each command when the
+                                  // bus delivers it, at an instant the controller does not
+                                  // know (up to a cycle or more after the sample it answers);
+                                  // false (lockstep): from that sample's instant on
 };
 
 struct ControllerOutput {
@@ -368,6 +413,7 @@ struct ControllerCounters {
   double coast_s = 0.0;
   uint64_t fdi_safe_entries = 0;        // auto SAFE entries because coasting ran out
   uint64_t estimator_restarts = 0;      // last-resort restarts from the sample (see above)
+  uint64_t estimator_long_gaps = 0;     // cycles whose prediction was cut to Estimator::kMaxPredictS
   std::array<uint64_t, kFaultBitCount> fault_events{};  // rising edges per FaultBit
   std::array<uint64_t, kFaultBitCount> fault_cycles{};  // cycles with the bit set
 };
@@ -509,6 +555,25 @@ class Controller {
   double est_sample_time_s_ = 0.0;   // last sample time the filter was advanced to
   double est_coasted_s_ = 0.0;       // predicted since that sample without one
   uint32_t consistent_checks_ = 0;   // consecutive samples that passed the threshold checks
+  ResistorInput reported_{};         // the plant's last actuator report (applied resistance)
+  bool have_reported_ = false;
+  // Real time: the actuator reports by sample (see "predict" above).
+  struct ActuatorReport {
+    bool valid = false;
+    uint8_t sample = 0;
+    double ctrl_time_s = 0.0;  // the controller's clock when it arrived
+    ResistorInput applied{};
+  };
+  static constexpr size_t kActuatorReports = 4;
+  std::array<ActuatorReport, kActuatorReports> reports_{};
+  size_t reports_next_ = 0;
+  bool est_at_sample_ = false;       // the filter's time is its last sample's (no coast since)
+  uint8_t est_sample_counter_ = 0;   // that sample's counter mod 256
+  ResistorInput est_input_end_{};    // the input the last predicted interval ended with
+  bool have_est_input_end_ = false;
+  const ActuatorReport* report_for(uint8_t sample) const;
+  bool actuator_doubt_ = false;      // the actuator disagreed since the sensor was last trusted
+  bool doubt_reacquired_ = false;    // ... and the prediction was widened for it
 
   Physics ph_;
   SafetyParams lim_;

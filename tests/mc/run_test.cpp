@@ -53,16 +53,26 @@ TEST(RunOffline, WithoutDispersionsEveryRunIsTheSame) {
 
 TEST(RunOffline, ALongerTrueTetherThanTheModelMissesTheTarget) {
   // README (Model errors): a 10 % longer true tether ends at -9.65 deg under the paper's law
-  const Campaign c = fig6("[params.tether]\nlength_m = 5500\n");
+  // (Eq. 13 subtracting the model's Res_i: estimator.law_res_i = 0)
+  const Campaign c = fig6("[params.tether]\nlength_m = 5500\n[params.estimator]\nlaw_res_i = 0\n");
   const RunResult r = run_offline(c, draw_run(c, 0));
   EXPECT_FALSE(r.ok);
   EXPECT_NEAR(r.final_theta_deg, -9.65, 0.05);
   EXPECT_EQ(r.reason, "final error above the settle tolerance");
 }
 
+TEST(RunOffline, ALongerTrueTetherSettlesWithTheLawOnTheEstimatedResI) {
+  // With the estimator on, Eq. 13 subtracts its Res_i by default (firmware/controller.hpp).
+  const Campaign c = fig6("[params.tether]\nlength_m = 5500\n[params.estimator]\nenabled = 1\n");
+  const RunResult r = run_offline(c, draw_run(c, 0));
+  EXPECT_TRUE(r.ok) << r.reason << " final " << r.final_theta_deg;
+  EXPECT_NEAR(r.final_theta_deg, -14.08, 0.1);
+}
+
 TEST(RunOffline, ASensorDropoutSendsTheControllerToSafeAndItRecovers) {
+  // The raw-sample controller (with the estimator, the default, the dropout is coasted through).
   const Campaign c = fig6("[[fault]]\nkind = \"sensor.dropout\"\nduration_s = 60\nprobability = 1\n"
-                          "t_min_h = 1\nt_max_h = 1\n");
+                          "t_min_h = 1\nt_max_h = 1\n[params.estimator]\nenabled = 0\n");
   const RunSetup s = draw_run(c, 0);
   ASSERT_EQ(s.faults.size(), 1u);
   EXPECT_EQ(s.faults[0].t_s, 3600.0);
