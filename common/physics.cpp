@@ -205,23 +205,9 @@ TetherState rk4_step(const Physics& ph, double t_s, const TetherState& x, const 
   OrbitState orb{};
   // One stage: Eq. 9 at (theta, rate, t); returns theta2ddot (theta2dot is the rate itself).
   auto acc = [&](double theta, double rate, double t) {
-    const double d = theta - th_ref;
     double s;
     double c;
-    if (std::abs(d) < 1e-2) {
-      // Taylor series; truncation below 3e-18 (sin) and 3e-21 (cos) for |d| < 0.01.
-      // Multiplications by constant reciprocals: divisions would dominate the step time.
-      constexpr double k6 = 1.0 / 6.0, k20 = 1.0 / 20.0, k12 = 1.0 / 12.0, k30 = 1.0 / 30.0;
-      const double d2 = d * d;
-      const double sd = d - d * d2 * k6 * (1.0 - d2 * k20);
-      const double cd = 1.0 - 0.5 * d2 * (1.0 - d2 * k12 * (1.0 - d2 * k30));
-      s = s_ref * cd + c_ref * sd;
-      c = c_ref * cd - s_ref * sd;
-    } else {
-      th_ref = theta;
-      s = s_ref = std::sin(th_ref);
-      c = c_ref = std::cos(th_ref);
-    }
+    sincos_from_reference(theta, th_ref, s_ref, c_ref, s, c);
     if (ph.fast_circle_) return ph.eq9(ph.circ_, ph.circ_inv_r_, s, c, rate, g).rate_rad_s;
     if (t != t_orbit) {  // stages 2 and 3 share t + h/2: one Kepler solve for both
       t_orbit = t;

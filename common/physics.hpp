@@ -288,6 +288,27 @@ std::vector<std::string> truth_effects(const Params& p);
 TetherState rk4_step(const Physics& ph, double t_s, const TetherState& x, const ResistorInput& u,
                      double dt_s);
 
+// sin and cos of theta from those of a reference angle (rk4_step's stages): within 0.01 rad of
+// th_ref by the addition theorem with Taylor series of d = theta - th_ref (truncation below
+// 3e-18 for sin, 3e-21 for cos; multiplications by constant reciprocals, not divisions);
+// farther, theta becomes the reference (s_ref, c_ref by std::sin/std::cos).
+inline void sincos_from_reference(double theta, double& th_ref, double& s_ref, double& c_ref,
+                                  double& s, double& c) {
+  const double d = theta - th_ref;
+  if (std::abs(d) < 1e-2) {
+    constexpr double k6 = 1.0 / 6.0, k20 = 1.0 / 20.0, k12 = 1.0 / 12.0, k30 = 1.0 / 30.0;
+    const double d2 = d * d;
+    const double sd = d - d * d2 * k6 * (1.0 - d2 * k20);
+    const double cd = 1.0 - 0.5 * d2 * (1.0 - d2 * k12 * (1.0 - d2 * k30));
+    s = s_ref * cd + c_ref * sd;
+    c = c_ref * cd - s_ref * sd;
+  } else {
+    th_ref = theta;
+    s = s_ref = std::sin(th_ref);
+    c = c_ref = std::cos(th_ref);
+  }
+}
+
 // Angle to (-pi, pi]: remainder(a, 2 pi), -pi mapped to pi (wrap_angle_remainder_rad). The
 // near range is inline and bit for bit the same: a itself on (-pi, pi], a -/+ 2 pi on (pi, 9)
 // and (-9, -pi] (the nearest multiple of 2 pi is 1 there, and the difference is exact by

@@ -311,20 +311,8 @@ TetherState odeint_rk4_reference(const Physics& ph, double t_s, const TetherStat
   const double g = u.open_circuit ? 0.0 : 1.0 / (u.res_u_ohm + ph.derived().res_i_ohm);
   double th_ref = x.theta_rad, s_ref = std::sin(th_ref), c_ref = std::cos(th_ref);
   auto rhs = [&](const State& st, State& dsdt, double t) {
-    const double d = st[0] - th_ref;
     double s, c;
-    if (std::abs(d) < 1e-2) {
-      constexpr double k6 = 1.0 / 6.0, k20 = 1.0 / 20.0, k12 = 1.0 / 12.0, k30 = 1.0 / 30.0;
-      const double d2 = d * d;
-      const double sd = d - d * d2 * k6 * (1.0 - d2 * k20);
-      const double cd = 1.0 - 0.5 * d2 * (1.0 - d2 * k12 * (1.0 - d2 * k30));
-      s = s_ref * cd + c_ref * sd;
-      c = c_ref * cd - s_ref * sd;
-    } else {
-      th_ref = st[0];
-      s = s_ref = std::sin(th_ref);
-      c = c_ref = std::cos(th_ref);
-    }
+    sincos_from_reference(st[0], th_ref, s_ref, c_ref, s, c);
     const TetherState k = ph.derivatives_conductance_sc(t, TetherState{st[0], st[1]}, s, c, g);
     dsdt[0] = k.theta_rad;
     dsdt[1] = k.rate_rad_s;
