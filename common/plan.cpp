@@ -523,6 +523,18 @@ const char* plan_structure(const Plan& plan) {
   }
 }
 
+namespace {
+// The arc flown at plan time tau_s (the first whose end lies beyond it); n_arcs past the last.
+int arc_at(const Plan& plan, double tau_s) {
+  double edge = 0.0;
+  for (int i = 0; i < plan.n_arcs; ++i) {
+    edge += plan.arcs[static_cast<size_t>(i)].duration_s;
+    if (tau_s < edge) return i;
+  }
+  return plan.n_arcs;
+}
+}  // namespace
+
 PlanPoint plan_point(const Physics& ph, const Plan& plan, double tau_s) {
   PlanPoint p{};
   if (!plan.ok || !(tau_s < plan.duration_s)) {
@@ -540,15 +552,8 @@ PlanPoint plan_point(const Physics& ph, const Plan& plan, double tau_s) {
   const TetherState& b = plan.samples[static_cast<size_t>(k + 1)];
   p.theta_rad = a.theta_rad + w * (b.theta_rad - a.theta_rad);
   p.rate_rad_s = a.rate_rad_s + w * (b.rate_rad_s - a.rate_rad_s);
-  double edge = 0.0;
-  p.conductance_S = plan.arcs[static_cast<size_t>(plan.n_arcs - 1)].conductance_S;
-  for (int i = 0; i < plan.n_arcs; ++i) {
-    edge += plan.arcs[static_cast<size_t>(i)].duration_s;
-    if (tau < edge) {
-      p.conductance_S = plan.arcs[static_cast<size_t>(i)].conductance_S;
-      break;
-    }
-  }
+  const int arc = arc_at(plan, tau);
+  p.conductance_S = plan.arcs[static_cast<size_t>(arc < plan.n_arcs ? arc : plan.n_arcs - 1)].conductance_S;
   p.accel_rad_s2 = accel(ph, plan.t0_s + tau, TetherState{p.theta_rad, p.rate_rad_s}, p.conductance_S);
   return p;
 }
@@ -557,12 +562,8 @@ double plan_mean_conductance(const Plan& plan, double tau0_s, double tau1_s) {
   if (!plan.ok || plan.n_arcs == 0) return plan.g_final_S;
   if (!(tau1_s > tau0_s)) {
     if (!(tau0_s < plan.duration_s)) return plan.g_final_S;
-    double edge = 0.0;
-    for (int i = 0; i < plan.n_arcs; ++i) {
-      edge += plan.arcs[static_cast<size_t>(i)].duration_s;
-      if (tau0_s < edge) return plan.arcs[static_cast<size_t>(i)].conductance_S;
-    }
-    return plan.g_final_S;
+    const int arc = arc_at(plan, tau0_s);
+    return arc < plan.n_arcs ? plan.arcs[static_cast<size_t>(arc)].conductance_S : plan.g_final_S;
   }
   const auto overlap = [&](double a, double b) {
     return std::max(0.0, std::min(b, tau1_s) - std::max(a, tau0_s));
