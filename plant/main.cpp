@@ -415,7 +415,8 @@ int run(const Options& o) {
                    o.cpu >= 0 ? ", pinned to CPU " + std::to_string(o.cpu) : std::string());
     }
   }
-  node.tick(mono_ns());
+  int64_t last_tick_ns = mono_ns();
+  node.tick(last_tick_ns);
   flush_out();
   bool bus_closed = false;
   uint64_t rx_errors = 0;
@@ -424,9 +425,12 @@ int run(const Options& o) {
   while (g_stop_signal == 0 && !node.finished()) {
     const int64_t timeout = std::clamp<int64_t>(node.next_deadline_ns() - mono_ns(), 0, 50'000'000);
     // One clock read per datagram, not per frame: the frames of one batch datagram share its
-    // receive timestamp (they were queued together), and so their wall time here.
+    // receive timestamp (they were queued together), and so their wall time here. Real time:
+    // the node also gets each frame's arrival time, the kernel receive timestamp (CLOCK_REALTIME)
+    // moved onto the monotonic clock, so that frames queued while the process was stopped act
+    // at the times they arrived (plant/plant_node.hpp, "Arrival times").
     bool have_rx_ns = false;
-    int64_t rx_stamp_ns = 0, rx_wall_ns = 0;
+    int64_t rx_stamp_ns = 0, rx_wall_ns = 0, rx_arrival_ns = 0;
     const can::BusStatus st = pump.receive(
         timeout,
         [&](const can::RxFrame& rx) {
@@ -434,8 +438,16 @@ int run(const Options& o) {
             have_rx_ns = true;
             rx_stamp_ns = rx.timestamp_ns;
             rx_wall_ns = mono_ns();
+            if (!o.lockstep) {
+              const int64_t real_minus_mono_ns = real_ns() - rx_wall_ns;
+              rx_arrival_ns = std::min(rx_wall_ns, rx.timestamp_ns - real_minus_mono_ns);
+            }
           }
-          node.on_frame(rx.frame, rx_wall_ns);
+          if (o.lockstep) {
+            node.on_frame(rx.frame, rx_wall_ns);
+          } else {
+            node.on_frame(rx.frame, rx_wall_ns, rx_arrival_ns);
+          }
           flush_out();
         },
         kMaxBurst);
@@ -457,7 +469,11 @@ int run(const Options& o) {
       error_streak = 0;
     }
     const int64_t t = mono_ns();
-    node.tick(t);
+    // Real time, the burst cut by kMaxBurst with frames still queued: the clock duties run only
+    // up to the last frame's arrival, so that the frames behind it still act at their times.
+    const bool more_queued = st == can::BusStatus::Ok && have_rx_ns && !o.lockstep;
+    last_tick_ns = std::max(last_tick_ns, more_queued ? std::min(t, rx_arrival_ns) : t);
+    node.tick(last_tick_ns);
     flush_out();
     if (o.progress_s > 0 && t >= next_progress) {
       progress();

@@ -227,16 +227,34 @@ void PlantNode::reach_sample(bool publish) {
   r.bank_derated = st.bank_derated;
   thermal_.add(r);
   last_row_ = r;
-  rows_.push_back(r);
   ++c_.samples;
-  if (publish) publish_current();
+  if (publish) {
+    rows_.push_back(r);
+    publish_current();
+    return;
+  }
+  if (held_) {
+    rows_.push_back(*held_);
+    ++c_.samples_skipped;
+  }
+  held_ = r;
 }
 
-void PlantNode::advance_realtime(double target_s) {
+void PlantNode::publish_held() {
+  held_->published = true;
+  rows_.push_back(*held_);
+  held_.reset();
+  publish_current();
+}
+
+double PlantNode::realtime_target_s(int64_t wall_ns) const {
+  return cfg_.time_scale * static_cast<double>(wall_ns - wall0_ns_) * 1e-9;
+}
+
+void PlantNode::advance_realtime(double target_s, bool publish) {
   if (cfg_.duration_s > 0.0) target_s = std::min(target_s, cfg_.duration_s);
   const double h = params_.plant.step_s;
   const double period = params_.sensor.period_s;
-  bool pending = false;  // a sample instant was reached but not yet published
   for (;;) {
     const double t = plant_.state().t_s;
     const double next_sample = static_cast<double>(sample_ + 1) * period;
@@ -245,16 +263,11 @@ void PlantNode::advance_realtime(double target_s) {
     if (t_next > target_s + kEps) break;
     plant_.step(t_next - t);
     if (std::abs(t_next - next_sample) <= kEps * std::max(1.0, next_sample)) {
-      if (pending) ++c_.samples_skipped;
       ++sample_;
       reach_sample(false);
-      pending = true;
     }
   }
-  if (pending) {
-    rows_.back().published = true;
-    publish_current();
-  }
+  if (publish && held_) publish_held();
 }
 
 void PlantNode::tick(int64_t wall_ns) {
@@ -262,9 +275,7 @@ void PlantNode::tick(int64_t wall_ns) {
   if (!started_) start(wall_ns);
   verifier_.expire(cc::secoc::freshness_clock_us(wall_ns, cfg_.freshness_offset_ns));
   if (!cfg_.lockstep) {
-    const double target_s =
-        cfg_.time_scale * static_cast<double>(wall_ns - wall0_ns_) * 1e-9;
-    advance_realtime(target_s);
+    advance_realtime(realtime_target_s(wall_ns), true);
   } else if (wall_ns >= next_republish_ns_) {
     publish_current();
     ++c_.republished;
@@ -398,6 +409,11 @@ void PlantNode::on_heartbeat(const cc::Heartbeat& m) {
   ctl_.have_heartbeat = true;
   ctl_.uptime_s = m.uptime_s;
   ctl_.heartbeat_state = m.state;
+}
+
+void PlantNode::on_frame(const ::can_frame& in, int64_t wall_ns, int64_t rx_wall_ns) {
+  if (!cfg_.lockstep && started_) advance_realtime(realtime_target_s(std::min(rx_wall_ns, wall_ns)), false);
+  on_frame(in, wall_ns);
 }
 
 void PlantNode::on_frame(const ::can_frame& in, int64_t wall_ns) {

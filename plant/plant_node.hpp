@@ -41,6 +41,21 @@
 // through all of them, each gets a telemetry row (published = false), but only the newest is put
 // on the bus (samples_skipped counts the others): a frozen plant process therefore behaves like
 // a plant whose sensor output froze, and its state stays physically continuous.
+// Arrival times (real time): on_frame(f, wall_ns, rx_wall_ns) is given the frame's arrival time
+// (the kernel receive timestamp, on the caller's wall clock, <= wall_ns). Before the frame acts,
+// the simulation is advanced as tick() would have done at that instant: to
+//   t_rx = time_scale * (rx_wall_ns - wall at the first tick) / 1e9
+// in whole plant.step_s steps (stopping at sensor instants), so a frame acts from the start of
+// the plant step in which it arrived, as one received on time does. A frame that arrived before
+// the plant's current time acts at the current time (the plant never steps back). Sample
+// instants passed this way are not published (their rows say published = false, samples_skipped
+// counts every one a newer instant superseded); the next tick() publishes the newest. So a
+// plant process stopped while setpoints queued in its socket, on resume, integrates the missed
+// interval piecewise, each queued setpoint from its arrival time, not the whole interval on the
+// one setpoint it held. The queue is the kernel's: frames it dropped while the process was
+// stopped (a full socket, counted at the sender) are gone, and the interval after the last
+// queued frame is integrated on that frame's setpoint. on_frame(f, wall_ns) (no arrival time)
+// acts at the plant's current time, as before; lockstep ignores arrival times.
 // Lockstep: sample k is the state at t_k = sum of the dt_s of the executed steps (k * dt for a
 // constant step). SimStep(k) with k == current index (modulo 2^32) applies nothing new (setpoints
 // are applied on receipt), integrates dt_s (must be > 0, else counted in steps_bad_dt) and
@@ -314,6 +329,9 @@ class PlantNode {
 
   // One received frame. wall_ns: caller's monotonic clock.
   void on_frame(const ::can_frame& f, int64_t wall_ns);
+  // One received frame that arrived at rx_wall_ns (same clock, <= wall_ns): in real time the
+  // simulation first catches up to the arrival time (see the header), then the frame acts.
+  void on_frame(const ::can_frame& f, int64_t wall_ns, int64_t rx_wall_ns);
   // Time-driven duties: real-time integration and publication, heartbeat, lockstep
   // re-publication. Call at least every plant step (real time) or republish period.
   void tick(int64_t wall_ns);
@@ -353,7 +371,9 @@ class PlantNode {
   void push(const ::can_frame& f);                      // into the outbox, then its authenticator
   void on_report(const can::ControllerReport& r);
   void on_heartbeat(const can::Heartbeat& m);
-  void advance_realtime(double target_s);
+  void advance_realtime(double target_s, bool publish);  // publish: the newest instant reached
+  double realtime_target_s(int64_t wall_ns) const;
+  void publish_held();  // the newest unpublished instant: its row (published) and its frames
   void on_step(const can::SimStep& m, int64_t wall_ns);
 
   Params params_;
@@ -367,6 +387,7 @@ class PlantNode {
   int64_t next_republish_ns_ = 0;
   std::optional<SensorReading> last_reading_;
   TelemetryRow last_row_{};
+  std::optional<TelemetryRow> held_;  // real time: the newest instant reached, not yet published
   ControllerView ctl_{};
   NodeCounters c_{};
   std::vector<::can_frame> outbox_;

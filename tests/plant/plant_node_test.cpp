@@ -650,5 +650,122 @@ TEST(PlantNode, LockstepOverMemBusMatchesTheDirectLoopWithinFrameQuantization) {
   EXPECT_NEAR(n.plant().state().x.theta_rad, direct.state().x.theta_rad, 1e-5);
 }
 
+
+// A real-time plant stopped (SIGSTOP) for `frozen` wall time while the controller's setpoints
+// queued in its socket: the burst handed over on resume with each frame's arrival time is
+// integrated piecewise, each setpoint from the plant step it arrived in, exactly as the plant
+// that got them on time. Without arrival times (the old path) the whole gap runs on one setpoint.
+struct FreezeRun {
+  std::vector<TelemetryRow> rows;
+  double theta_rad = 0, rate_rad_s = 0;
+  uint64_t skipped = 0, samples_published = 0;
+};
+enum class Delivery { OnTime, QueuedWithArrivalTimes, QueuedWithoutArrivalTimes };
+FreezeRun run_with_freeze(Delivery how, std::vector<double>& schedule) {
+  const Params p;  // plant step and sensor period 1 s
+  const Physics ph(p);
+  NodeConfig c;
+  c.time_scale = 1000.0;  // 1 simulation s per wall ms
+  c.from_rad = deg_to_rad(-82.82);
+  PlantNode n(p, c);
+  Sender s;
+  const auto gains = ControlGains::from(1.0, 1.7e-4);
+  const double target = deg_to_rad(-14.08);
+  const int64_t step_ns = kMs;                      // wall time of one plant step
+  const int64_t freeze_from = 2000 * kMs, freeze_to = 5000 * kMs;  // 3000 simulation s stopped
+  // The controller's setpoints: Eq. 13 every 10 s on the reference (on-time) trajectory,
+  // arriving 0.3 s (simulation) after their sample; the same values in every delivery (the
+  // on-time run records them).
+  struct Queued { ::can_frame f; int64_t rx_ns; };
+  std::vector<Queued> queue;
+  FreezeRun out;
+  n.tick(0);
+  for (int64_t w = step_ns; w <= 8000 * kMs; w += step_ns) {
+    const bool frozen = how != Delivery::OnTime && w > freeze_from && w <= freeze_to;
+    if (!frozen) {
+      if (!queue.empty()) {  // resume: the queued burst, handed over at once, then the clock
+        for (const Queued& q : queue) {
+          if (how == Delivery::QueuedWithArrivalTimes) n.on_frame(q.f, w, q.rx_ns);
+          else n.on_frame(q.f, w);
+        }
+        queue.clear();
+        EXPECT_EQ(n.outbox().size(), 0u) << "samples reached in the catch-up wait for the tick";
+      }
+      n.tick(w);
+    }
+    if (w % (10 * kMs) == 0) {  // sample instant of a control cycle: the setpoint 0.3 ms later
+      const std::size_t i = static_cast<std::size_t>(w / (10 * kMs));
+      if (how == Delivery::OnTime) {
+        if (schedule.size() < i) schedule.resize(i);
+        schedule[i - 1] = control_law(ph, n.sim_time_s(), n.plant().state().x, target, gains).command.res_u_ohm;
+      }
+      const ::can_frame f = s.setpoint(schedule.at(i - 1));
+      const int64_t rx = w + 300'000;
+      if (frozen) {
+        queue.push_back({f, rx});
+      } else {
+        n.on_frame(f, rx, rx);
+      }
+    }
+    n.outbox().clear();
+  }
+  out.rows = n.rows();
+  out.theta_rad = n.plant().state().x.theta_rad;
+  out.rate_rad_s = n.plant().state().x.rate_rad_s;
+  out.skipped = n.counters().samples_skipped;
+  out.samples_published = n.counters().samples_published;
+  return out;
+}
+
+TEST(PlantNode, QueuedSetpointsWithArrivalTimesAreIntegratedPiecewiseAsIfOnTime) {
+  std::vector<double> schedule;
+  const FreezeRun on_time = run_with_freeze(Delivery::OnTime, schedule);
+  const FreezeRun piecewise = run_with_freeze(Delivery::QueuedWithArrivalTimes, schedule);
+  const FreezeRun held = run_with_freeze(Delivery::QueuedWithoutArrivalTimes, schedule);
+  ASSERT_EQ(on_time.rows.size(), 8001u);
+  ASSERT_EQ(piecewise.rows.size(), on_time.rows.size());
+  ASSERT_EQ(held.rows.size(), on_time.rows.size());
+  // the catch-up reaches every instant but publishes only the newest (3000 s stopped)
+  EXPECT_EQ(on_time.skipped, 0u);
+  EXPECT_EQ(piecewise.skipped, 3000u);  // 2001..5000; resumed at 5001
+  EXPECT_EQ(piecewise.samples_published, on_time.samples_published - 3000u);
+  double worst_piecewise = 0, worst_held = 0;
+  for (std::size_t k = 0; k < on_time.rows.size(); ++k) {
+    ASSERT_EQ(piecewise.rows[k].sample, k);
+    ASSERT_EQ(piecewise.rows[k].t_s, on_time.rows[k].t_s);
+    worst_piecewise = std::max(worst_piecewise, std::abs(piecewise.rows[k].theta_rad - on_time.rows[k].theta_rad));
+    worst_held = std::max(worst_held, std::abs(held.rows[k].theta_rad - on_time.rows[k].theta_rad));
+    if (piecewise.rows[k].published != (k <= 2000 || k > 5000)) ADD_FAILURE() << "published flag of row " << k;
+  }
+  // the same steps with the same setpoints: the same trajectory, to the last bit
+  EXPECT_EQ(worst_piecewise, 0.0);
+  EXPECT_EQ(piecewise.theta_rad, on_time.theta_rad);
+  EXPECT_EQ(piecewise.rate_rad_s, on_time.rate_rad_s);
+  // holding one setpoint over the gap (no arrival times) leaves the path by degrees
+  EXPECT_GT(worst_held, deg_to_rad(1.0)) << rad_to_deg(worst_held);
+  RecordProperty("held_max_deviation_deg", std::to_string(rad_to_deg(worst_held)));
+}
+
+TEST(PlantNode, AFrameThatArrivedBeforeThePlantsTimeActsAtTheCurrentTime) {
+  NodeConfig c;
+  c.time_scale = 1000.0;
+  c.from_rad = -1.0;
+  PlantNode n(Params{}, c);
+  Sender s;
+  for (int64_t w = 0; w <= 100 * kMs; w += kMs) n.tick(w);  // to 100 s, every sample published
+  ASSERT_EQ(n.counters().samples_skipped, 0u);
+  n.on_frame(s.setpoint(250.0), 100 * kMs, 40 * kMs);  // arrived at 40 s: never stepped back
+  EXPECT_DOUBLE_EQ(n.sim_time_s(), 100.0);
+  EXPECT_DOUBLE_EQ(n.plant().actuator().commanded.res_u_ohm, 250.0);
+  n.on_frame(s.setpoint(300.0), 200 * kMs, 150 * kMs);  // arrived at 150 s: catch up to it first
+  EXPECT_DOUBLE_EQ(n.sim_time_s(), 150.0);
+  EXPECT_EQ(n.counters().samples_skipped, 49u);  // 101..149 superseded; 150 held for the tick
+  n.tick(200 * kMs);
+  EXPECT_DOUBLE_EQ(n.sim_time_s(), 200.0);
+  EXPECT_EQ(n.counters().samples_skipped, 99u);
+  EXPECT_EQ(n.rows().back().sample, 200u);
+  EXPECT_TRUE(n.rows().back().published);
+}
+
 }  // namespace
 }  // namespace tether::plant
