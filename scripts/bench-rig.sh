@@ -56,7 +56,9 @@ CPU_FW=${BASH_REMATCH[1]} CPU_PLANT=${BASH_REMATCH[2]}
 LCPU_FW=${BASH_REMATCH[1]} LCPU_PLANT=${BASH_REMATCH[2]}
 find_bin() { find "$BUILD_DIR" -maxdepth 3 -type f -name "$1" -perm -u+x 2>/dev/null | head -1; }
 PLANT=$(find_bin tether-plant) FW=$(find_bin tether-fw) PP=$(find_bin rig_bus_pingpong)
-for b in PLANT FW PP; do
+NEED="PLANT FW PP"
+[[ -n $SAME_AS ]] && NEED="PLANT FW"  # --same-as runs no ping-pong
+for b in $NEED; do
   [[ -n ${!b} ]] || { echo "bench-rig: error: build tether-plant tether-fw rig_bus_pingpong in $BUILD_DIR first (-DTETHER_BENCH=ON)" >&2; exit 1; }
 done
 if [[ -n $SAME_AS ]]; then

@@ -361,6 +361,7 @@ void Verifier::drop_held(Stream& s, std::size_t stream, std::size_t n) {
 }
 
 void Verifier::expire(uint64_t fv_clock_us) {
+  if (!enabled_) return;  // nothing is ever held without keys
   for (std::size_t i = 0; i < kProtectedCount; ++i) {
     Stream& s = s_[i];
     std::size_t n = 0;
@@ -370,6 +371,14 @@ void Verifier::expire(uint64_t fv_clock_us) {
 }
 
 const ::can_frame* Verifier::on_frame(const ::can_frame& f, uint64_t fv_clock_us) {
+  if (!enabled_) {  // no keys: the same outcome as below without the hold bookkeeping
+    if (classic(f) && auth_index(f.can_id & CAN_SFF_MASK) >= 0) {
+      ++c_.auth_ignored;
+      return nullptr;
+    }
+    ++c_.passed;
+    return &f;
+  }
   expire(fv_clock_us);
   const int ai = classic(f) ? auth_index(f.can_id & CAN_SFF_MASK) : -1;
   if (ai >= 0) {
