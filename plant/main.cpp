@@ -258,6 +258,7 @@ Json summary_json(const Options& o, const char* reason, const plant::PlantNode& 
   j["samples"] = c.samples;
   j["samples_published"] = c.samples_published;
   j["samples_skipped"] = c.samples_skipped;
+  j["frames_caught_up"] = c.frames_caught_up;
   j["steps"] = c.steps;
   j["steps_republished"] = c.steps_republished;
   j["steps_ignored"] = c.steps_ignored;

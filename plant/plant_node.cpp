@@ -412,7 +412,11 @@ void PlantNode::on_heartbeat(const cc::Heartbeat& m) {
 }
 
 void PlantNode::on_frame(const ::can_frame& in, int64_t wall_ns, int64_t rx_wall_ns) {
-  if (!cfg_.lockstep && started_) advance_realtime(realtime_target_s(std::min(rx_wall_ns, wall_ns)), false);
+  if (!cfg_.lockstep && started_) {
+    const double before_s = plant_.state().t_s;
+    advance_realtime(realtime_target_s(std::min(rx_wall_ns, wall_ns)), false);
+    if (plant_.state().t_s > before_s) ++c_.frames_caught_up;
+  }
   on_frame(in, wall_ns);
 }
 

@@ -316,6 +316,8 @@ struct NodeCounters {
   uint64_t samples = 0;            // sample instants reached (rows)
   uint64_t samples_published = 0;
   uint64_t samples_skipped = 0;    // real-time catch-up: instants not put on the bus
+  uint64_t frames_caught_up = 0;   // real time: frames before which the simulation first caught
+                                   // up to their arrival time (queued while the plant was behind)
   uint64_t republished = 0;        // lockstep re-publications (timer or SimStep(k-1))
   uint64_t encode_clamped = 0;     // a value outside its signal range was clamped on encode
   uint64_t encode_refused = 0;     // encode refused (NaN)

@@ -658,7 +658,7 @@ TEST(PlantNode, LockstepOverMemBusMatchesTheDirectLoopWithinFrameQuantization) {
 struct FreezeRun {
   std::vector<TelemetryRow> rows;
   double theta_rad = 0, rate_rad_s = 0;
-  uint64_t skipped = 0, samples_published = 0;
+  uint64_t skipped = 0, samples_published = 0, caught_up = 0;
 };
 enum class Delivery { OnTime, QueuedWithArrivalTimes, QueuedWithoutArrivalTimes };
 FreezeRun run_with_freeze(Delivery how, std::vector<double>& schedule) {
@@ -714,6 +714,7 @@ FreezeRun run_with_freeze(Delivery how, std::vector<double>& schedule) {
   out.rate_rad_s = n.plant().state().x.rate_rad_s;
   out.skipped = n.counters().samples_skipped;
   out.samples_published = n.counters().samples_published;
+  out.caught_up = n.counters().frames_caught_up;
   return out;
 }
 
@@ -729,6 +730,10 @@ TEST(PlantNode, QueuedSetpointsWithArrivalTimesAreIntegratedPiecewiseAsIfOnTime)
   EXPECT_EQ(on_time.skipped, 0u);
   EXPECT_EQ(piecewise.skipped, 3000u);  // 2001..5000; resumed at 5001
   EXPECT_EQ(piecewise.samples_published, on_time.samples_published - 3000u);
+  // each of the 300 setpoints queued in the gap moved the simulation to its arrival first; the
+  // first frame on time after the gap found the plant caught up by the tick before it
+  EXPECT_EQ(piecewise.caught_up, 300u);
+  EXPECT_EQ(on_time.caught_up, 0u);
   double worst_piecewise = 0, worst_held = 0;
   for (std::size_t k = 0; k < on_time.rows.size(); ++k) {
     ASSERT_EQ(piecewise.rows[k].sample, k);

@@ -16,7 +16,7 @@ import sys
 import tempfile
 
 KEYS = ["node", "stop_reason", "bus", "lockstep", "time_scale", "sim_time_s", "wall_s", "samples",
-        "samples_published", "samples_skipped", "steps", "steps_republished", "steps_ignored", "final_theta_deg",
+        "samples_published", "samples_skipped", "frames_caught_up", "steps", "steps_republished", "steps_ignored", "final_theta_deg",
         "final_rate_rad_s", "target_deg", "final_error_deg", "settle_time_s", "min_res_u_ohm", "max_res_u_ohm",
         "cycle_slips", "controller_mode", "controller_restarts_seen", "setpoints", "setpoints_rejected",
         "setpoints_clamped", "setpoint_loss_events", "faults_applied", "faults_cleared", "faults_rejected",
