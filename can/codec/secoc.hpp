@@ -133,11 +133,23 @@ constexpr uint16_t auth_can_id(FrameId id) {
   return i < 0 ? 0 : kAuthCanIds[static_cast<std::size_t>(i)];
 }
 // Index in kProtectedFrames of the frame whose authenticator uses `can_id`, or -1.
+// (kAuthCanIds is indexed like kProtectedFrames: one pass over it, on every received frame.)
 constexpr int auth_index(uint32_t can_id) {
   for (std::size_t i = 0; i < kProtectedCount; ++i)
-    if (auth_can_id(kProtectedFrames[i]) == can_id) return static_cast<int>(i);
+    if (kAuthCanIds[i] == can_id) return static_cast<int>(i);
   return -1;
 }
+namespace detail {
+// auth_index is the inverse of auth_can_id over the protected frames (distinct, each its own id).
+constexpr bool auth_index_inverts_auth_can_id() {
+  for (std::size_t i = 0; i < kProtectedCount; ++i) {
+    if (protected_index(kProtectedFrames[i]) != static_cast<int>(i)) return false;
+    if (auth_index(auth_can_id(kProtectedFrames[i])) != static_cast<int>(i)) return false;
+  }
+  return true;
+}
+}  // namespace detail
+static_assert(detail::auth_index_inverts_auth_can_id(), "kProtectedFrames / kAuthCanIds: one distinct id each");
 namespace detail {
 constexpr bool auth_ids_free() {
   for (std::size_t i = 0; i < kProtectedCount; ++i) {

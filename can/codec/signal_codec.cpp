@@ -63,6 +63,16 @@ bool from_raw(const SignalSpec& s, uint64_t raw_bits, double& x) {
 }
 
 namespace {
+// The frame's 8 data bytes as one little-endian word (bit i of the word = bit i of the frame, as
+// get_bits / set_bits number them): pack and unpack load and store it once per frame.
+uint64_t load_word(std::span<const uint8_t, 8> data) {
+  uint64_t word = 0;
+  for (unsigned i = 0; i < 8; ++i) word |= uint64_t{data[i]} << (8 * i);
+  return word;
+}
+uint64_t field_mask(unsigned bit_length) {
+  return bit_length >= 64 ? ~uint64_t{0} : ((uint64_t{1} << bit_length) - 1);
+}
 // The catalogue's precomputed limits when f is a catalogue entry, else computed.
 SignalLimits limits_of(const FrameSpec& f, std::size_t i) {
   const auto k = static_cast<std::size_t>(f.key);
@@ -75,12 +85,15 @@ EncodeStatus pack_frame(const FrameSpec& f, std::span<const double> values, E2ES
                         ::can_frame& out) {
   for (std::size_t i = 0; i < f.signals.size(); ++i)
     if (std::isnan(values[i])) return EncodeStatus::NotANumber;
-  std::array<uint8_t, 8> data{};
   bool clamped = false;
+  uint64_t word = 0;  // set_bits over the signals in order, on the word
   for (std::size_t i = 0; i < f.signals.size(); ++i) {
     const SignalSpec& s = f.signals[i];
-    set_bits(data, s.start_bit, s.bit_length, to_raw(s, limits_of(f, i), values[i], clamped));
+    const uint64_t mask = field_mask(s.bit_length) << s.start_bit;
+    word = (word & ~mask) | ((to_raw(s, limits_of(f, i), values[i], clamped) << s.start_bit) & mask);
   }
+  std::array<uint8_t, 8> data{};
+  for (unsigned i = 0; i < 8; ++i) data[i] = static_cast<uint8_t>(word >> (8 * i));
   if (f.e2e) e2e_protect(E2EConfig{f.data_id, kDefaultMaxDeltaCounter}, tx, std::span(data).first(f.dlc));
   out = ::can_frame{};
   out.can_id = f.can_id;
@@ -119,9 +132,10 @@ DecodeStatus unpack_frame(const FrameSpec& f, const ::can_frame& in, E2EReceiver
     if (!accepted(st)) return st;
   }
   SignalValues tmp{};
+  const uint64_t word = load_word(data);
   for (std::size_t i = 0; i < f.signals.size(); ++i) {
     const SignalSpec& s = f.signals[i];
-    if (!from_raw(s, limits_of(f, i), get_bits(data, s.start_bit, s.bit_length), tmp[i]))
+    if (!from_raw(s, limits_of(f, i), (word >> s.start_bit) & field_mask(s.bit_length), tmp[i]))
       return DecodeStatus::OutOfRange;
   }
   for (std::size_t i = 0; i < f.signals.size(); ++i) values[i] = tmp[i];
