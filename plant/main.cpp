@@ -375,7 +375,7 @@ int run(const Options& o) {
   // Called after every frame: nothing to do (no clock read) unless the node produced something.
   auto flush_out = [&] {
     if (!node.outbox().empty()) {
-      pump.send(node.outbox(), real_ns());
+      pump.send(node.outbox(), buslog.is_open() ? real_ns() : 0);  // the time is only logged
       node.outbox().clear();
     }
     if (node.rows().empty()) return;
@@ -423,8 +423,12 @@ int run(const Options& o) {
   uint64_t rx_errors = 0;
   unsigned error_streak = 0;  // receive errors in a row
   constexpr std::size_t kMaxBurst = 256;
+  // Lockstep reads the clock once per step: the datagram's wall time serves the tick after it,
+  // and the tick's time the next wait (a few microseconds old; only wall-time duties use it).
+  int64_t lockstep_now_ns = last_tick_ns;
   while (g_stop_signal == 0 && !node.finished()) {
-    const int64_t timeout = std::clamp<int64_t>(node.next_deadline_ns() - mono_ns(), 0, 50'000'000);
+    const int64_t now_ns = o.lockstep ? lockstep_now_ns : mono_ns();
+    const int64_t timeout = std::clamp<int64_t>(node.next_deadline_ns() - now_ns, 0, 50'000'000);
     // One clock read per datagram, not per frame: the frames of one batch datagram share its
     // receive timestamp (they were queued together), and so their wall time here. Real time:
     // the node also gets each frame's arrival time, the kernel receive timestamp (CLOCK_REALTIME)
@@ -469,7 +473,8 @@ int run(const Options& o) {
       spdlog::info("bus receive errors over ({} in a row)", error_streak);
       error_streak = 0;
     }
-    const int64_t t = mono_ns();
+    const int64_t t = o.lockstep && have_rx_ns ? rx_wall_ns : mono_ns();
+    lockstep_now_ns = t;
     // Real time, the burst cut by kMaxBurst with frames still queued: the clock duties run only
     // up to the last frame's arrival, so that the frames behind it still act at their times.
     const bool more_queued = st == can::BusStatus::Ok && have_rx_ns && !o.lockstep;
