@@ -209,8 +209,12 @@ SCENARIOS = (
     Scenario("flood-id0", BOTH, action="flood", args=("--duration-s", "2")),
     Scenario("partition-5s", BOTH, action="partition", args=("--duration-s", "5")),
     Scenario("busdown-2s", LS, action="busdown", args=("--duration-s", "2")),
-    # real time: the stopped plant then integrates the 9000 s it missed in one go with the last
-    # setpoint it had (docs/faults.md): that hold, not the estimator, sets the deviation; no bound
+    # real time: the resumed plant integrates the 9000 s it missed piecewise, each setpoint
+    # queued in its socket from its arrival time (plant/plant_node.hpp, "Arrival times"), but
+    # the socket holds only the first ~50 cycles' frames (~550 s; the gateway drops the other
+    # ~4200 frames, tx_peer_dropped): the last queued setpoint is held ~8600 s, and that hold,
+    # not the estimator, sets the deviation (21.9-22.5 deg, median 22.07 of 4; docs/faults.md);
+    # no bound
     Scenario("freeze-plant-5s", BOTH, action="freeze", who="plant", args=("--duration-s", "5"), rides="estimate"),
     Scenario("freeze-fw-5s", LS, action="freeze", who="fw", args=("--duration-s", "5")),
     # listed for --only's sake; runs in no mode (a plant restart is a real time scenario, and
