@@ -1,6 +1,9 @@
 // libFuzzer target: PlantNode (plant/plant_node.hpp) driven by arbitrary frame sequences and
 // wall-clock ticks, in lockstep or real time (input byte 0, bit 0).
 // Ops (first byte of each; low nibble mod 6 = op, high nibble = flags): 0 raw frame (codec_fuzz.hpp record, optionally resealed);
+//   ops 0-3 with flag 0x10: the frame arrived at the current wall time but is handed over
+//   50-200 ms later (flags 0x20/0x40) without a tick between, with its arrival time (the
+//   real-time catch-up of a stopped process);
 //   1 well-formed ResistorSetpoint (open flag, resistance spanning beyond [0, max], or a NaN /
 //     inf / negative raw); 2 well-formed SimStep (index near the current one, dt); 3 well-formed
 //   FaultInject frame (enable, kind 0..15, float value incl. NaN/inf); 4 apply_fault directly;
@@ -9,7 +12,8 @@
 // the true state (theta, rate, t) is always finite (NaN sensor faults only change what goes on
 // the wire); every telemetry row has finite truth, a finite applied resistance in range, and
 // sensed values that are finite unless the row is a dropout or NaN sensor fault; every frame
-// the node emits is a valid classic frame; counters add up (each frame is counted once).
+// the node emits is a valid classic frame; counters add up (each frame is counted once); the
+// telemetry rows come in strictly increasing sample order (held catch-up rows included).
 // fuzz-link: tether_plant
 #include <cmath>
 
@@ -46,16 +50,28 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, std::size_t size) {
   uint64_t frames = 0;
   Cursor c{data + 1, size - 1};
 
+  uint8_t op = 0;
   auto deliver = [&](const ::can_frame& f) {
-    node.on_frame(f, wall_ns);
+    if (op & 0x10u) {
+      const int64_t arrived_ns = wall_ns;
+      wall_ns += static_cast<int64_t>(((op >> 5) & 0x3u) + 1u) * 50'000'000;
+      node.on_frame(f, wall_ns, arrived_ns);
+    } else {
+      node.on_frame(f, wall_ns);
+    }
     ++frames;
   };
+  bool have_row = false;
+  uint64_t last_row_sample = 0;
   auto check = [&] {
     const PlantState& s = node.plant().state();
     can::fuzz::require(std::isfinite(s.t_s) && std::isfinite(s.x.theta_rad) && std::isfinite(s.x.rate_rad_s));
     check_input(node.plant().actuator().applied, max_ohm);
     check_input(node.plant().actuator().commanded, max_ohm);
     for (const TelemetryRow& r : node.rows()) {
+      can::fuzz::require(!have_row || r.sample > last_row_sample);
+      have_row = true;
+      last_row_sample = r.sample;
       can::fuzz::require(std::isfinite(r.t_s) && std::isfinite(r.theta_rad) && std::isfinite(r.rate_rad_s));
       can::fuzz::require(r.open_circuit || (std::isfinite(r.res_applied_ohm) && r.res_applied_ohm >= 0.0 &&
                                             r.res_applied_ohm <= max_ohm));
@@ -68,7 +84,6 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, std::size_t size) {
     node.outbox().clear();
   };
 
-  uint8_t op = 0;
   while (c.get(op)) {
     switch ((op & 0x0Fu) % 6u) {  // low nibble: op; high nibble: flags
       case 0: {
