@@ -266,10 +266,19 @@ void FwNode::on_frame(const ::can_frame& in, int64_t now_ns) {
   can::AnyMessage msg;
   FrameId which = FrameId::Count;
   const DecodeStatus s = rx_.receive(f, msg, &which);
+  const bool answered = can::accepted(s) || s == DecodeStatus::Repeated;
   switch (which) {
     case FrameId::SensorAngle:
     case FrameId::SensorRate:
-    case FrameId::SensorTime: count(c_.sensor, s, true); break;
+    case FrameId::SensorTime:
+      if (answered) last_part_ns_ = now_ns;
+      count(c_.sensor, s, true);
+      break;
+    case FrameId::PlantElectrical:
+    case FrameId::PlantActuator:
+      if (answered) last_part_ns_ = now_ns;
+      count(c_.other, s, false);
+      break;
     case FrameId::HeartbeatPlant: count(c_.heartbeat, s, false); break;
     case FrameId::OperatorCommand:
     case FrameId::OperatorLaw: count(c_.op, s, false); break;

@@ -203,6 +203,10 @@ class FwNode {
   // sample came (sensor dropout, NaN/out-of-range readings). Wall time of the first evidence.
   bool plant_reached(uint32_t k) const;
   int64_t reached_since_ns() const { return reached_ns_; }
+  // Wall time of the newest sensor or telemetry frame the plant sent that passed the E2E CRC,
+  // repeats (a re-publication of frames already taken) included: the plant answering a
+  // re-publication request, whether or not the sample it re-sends is complete.
+  int64_t last_part_ns() const { return last_part_ns_; }
   const NodeCounters& counters() const { return c_; }
   const can::RxCounters& rx_counters() const { return rx_.counters(); }
   bool authenticating() const { return signer_.enabled(); }
@@ -250,6 +254,7 @@ class FwNode {
   uint16_t seen_counter16_ = 0;
   uint8_t seen_counter8_ = 0;
   int64_t reached_ns_ = 0;
+  int64_t last_part_ns_ = 0;
 
   bool hb_seen_ = false;
   int64_t hb_last_ns_ = 0;

@@ -13,6 +13,15 @@ bool LockstepDriver::step_of(double sample_time_s, uint32_t& k) const {
   return true;
 }
 
+bool LockstepDriver::grace_running(const LockstepEvidence& ev) const {
+  // After a re-publication request, only the plant's answer restarts the grace.
+  return ev.reached_next && (republish_requests_ == 0 || ev.last_part_ns >= t0_ns_);
+}
+
+int64_t LockstepDriver::grace_end_ns(const LockstepEvidence& ev) const {
+  return std::max({ev.reached_since_ns, ev.last_part_ns, t0_ns_}) + kNoSampleGraceNs;
+}
+
 LockstepDriver::LockstepDriver(const LockstepConfig& cfg, int64_t now_ns)
     : cfg_(cfg), t0_ns_(now_ns), last_idle_ns_(now_ns) {}
 
@@ -25,8 +34,7 @@ LockstepActions LockstepDriver::poll(int64_t now_ns, const LockstepEvidence& ev)
     return a;
   }
   if (phase_ == Phase::AwaitNext) {
-    if (ev.reached_next && now_ns - ev.reached_since_ns >= kNoSampleGraceNs &&
-        now_ns - t0_ns_ >= kNoSampleGraceNs) {
+    if (grace_running(ev) && now_ns >= grace_end_ns(ev)) {
       // The plant stepped but the sample is incomplete: ask for its re-publication (recovers
       // lost frames) a few times before stepping on without it.
       if (++republish_requests_ <= kRepublishTries) {
@@ -70,7 +78,7 @@ int64_t LockstepDriver::wait_ns(int64_t now_ns, const LockstepEvidence& ev) cons
   if (phase_ == Phase::Cycle) return 0;
   if (phase_ != Phase::AwaitNext) return kPollWaitNs;
   int64_t at = std::min(t0_ns_ + cfg_.resend_after_ns, last_idle_ns_ + kIdleCyclePeriodNs);
-  if (ev.reached_next) at = std::min(at, std::max(ev.reached_since_ns, t0_ns_) + kNoSampleGraceNs);
+  if (grace_running(ev)) at = std::min(at, grace_end_ns(ev));
   return std::clamp<int64_t>(at - now_ns, 0, kMaxWaitNs);
 }
 

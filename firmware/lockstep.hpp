@@ -11,11 +11,18 @@
 //   3. Wait for sample k+1:
 //      - a new complete sample is pending                -> run the cycle (back to 2);
 //      - the plant shows it reached k+1 (a sensor part or its telemetry counter, reached_next)
-//        but no complete valid sample followed for kNoSampleGraceNs, and SimStep(k) was sent at
-//        least kNoSampleGraceNs ago: re-send SimStep(k) (the plant re-publishes k+1: lost
-//        frames recovered), at most kRepublishTries times; then step on without a sample
+//        but no complete valid sample followed for kNoSampleGraceNs after the newest of: that
+//        evidence, the plant's newest sensor or telemetry frame (evidence.last_part_ns), and
+//        SimStep(k)'s send: re-send SimStep(k) (the plant re-publishes k+1: lost frames
+//        recovered), at most kRepublishTries times; then step on without a sample
 //        (steps_without_sample: sensor dropout or invalid readings; the controller detects
-//        stale/invalid) and the next SimStep is k+1;
+//        stale/invalid) and the next SimStep is k+1. A re-publication request counts as tried
+//        only when the plant answered it (a frame of its arrived after the request): a rig
+//        that is merely descheduled (a loaded host, a process that stalls for tens of
+//        milliseconds) never makes the controller step over a sample the plant did publish in
+//        full; an unanswered request is followed by the step timeout's re-send below. So only
+//        what the plant sent decides whether a step runs without its sample, never how fast
+//        the host ran, and lockstep results do not depend on wall time;
 //      - otherwise, resend_after_ns without the sample: re-send SimStep(k) (step_resends; the
 //        SimStep or the sample was lost);
 //      - re-synchronisation: when that timeout has passed more than kResyncAfterTimeouts times in
@@ -73,6 +80,8 @@ struct LockstepEvidence {
   bool sample_pending = false;   // a new complete sample waits to be taken
   bool reached_next = false;     // plant_reached(awaited_sample())
   int64_t reached_since_ns = 0;  // wall time of that first evidence
+  int64_t last_part_ns = 0;      // wall time of the plant's newest sensor/telemetry frame
+                                 // (repeats included: FwNode::last_part_ns())
   bool newest_valid = false;     // the node holds a complete sample (FwNode::newest_sample())
   double newest_time_s = 0.0;    // that sample's simulation time
 };
@@ -120,6 +129,10 @@ class LockstepDriver {
  private:
   // The step index of a sample time (time / dt, rounded); false when not a step.
   bool step_of(double sample_time_s, uint32_t& k) const;
+  // The no-sample grace: running (the plant reached k+1 and, after a re-publication request,
+  // answered it) and its end (kNoSampleGraceNs after the newest evidence or send).
+  bool grace_running(const LockstepEvidence& ev) const;
+  int64_t grace_end_ns(const LockstepEvidence& ev) const;
 
   LockstepConfig cfg_;
   Phase phase_ = Phase::AwaitFirst;
@@ -134,13 +147,15 @@ class LockstepDriver {
 };
 
 // The evidence of the calling contract, read from the controller's node (FwNode, or any type
-// with the same plant_reached(k), reached_since_ns(), sample_pending() and newest_sample()).
+// with the same plant_reached(k), reached_since_ns(), last_part_ns(), sample_pending() and
+// newest_sample()).
 template <class Node>
 LockstepEvidence lockstep_evidence(const Node& node, const LockstepDriver& d) {
   LockstepEvidence ev;
   ev.sample_pending = node.sample_pending();
   ev.reached_next = node.plant_reached(d.awaited_sample());
   ev.reached_since_ns = node.reached_since_ns();
+  ev.last_part_ns = node.last_part_ns();
   ev.newest_valid = node.newest_sample().valid;
   ev.newest_time_s = node.newest_sample().time_s;
   return ev;

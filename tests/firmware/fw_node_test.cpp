@@ -431,6 +431,33 @@ TEST(FwNode, LockstepProgressIsSeenWithoutAValidSample) {
   EXPECT_TRUE(r.node->plant_reached(258)) << "telemetry counter is 8 bits";
 }
 
+// The lockstep driver's evidence that the plant answered a re-publication request: the time of
+// the plant's newest sensor or telemetry frame, a re-publication of a sample already taken
+// included; a frame that fails its CRC is no answer.
+TEST(FwNode, LastPartTimeFollowsThePlantsNewestFrameIncludingARepublication) {
+  NodeRig r;
+  EXPECT_EQ(r.node->last_part_ns(), 0);
+  r.plant.sample(5, 5.0, 0.5, 0.0);
+  ASSERT_TRUE(r.cycle(10).has_sample);
+  EXPECT_EQ(r.node->last_part_ns(), 10);
+  r.plant.sample(5, 5.0, 0.5, 0.0);  // re-published: no new sample, but an answer
+  EXPECT_FALSE(r.cycle(20).has_sample);
+  EXPECT_EQ(r.node->last_part_ns(), 20);
+  ::can_frame bad = r.plant.rate_frame(6, 0.0);
+  bad.data[1] ^= 0x40;  // CRC no longer matches
+  r.plant.send(bad);
+  r.cycle(30);
+  EXPECT_EQ(r.node->last_part_ns(), 20) << "a corrupt frame is not the plant's answer";
+  can::PlantElectrical pe;
+  pe.sample_counter = 6;
+  ::can_frame f{};
+  can::E2ESenderState tx;
+  can::encode(pe, tx, f);
+  r.plant.send(f);
+  r.cycle(40);
+  EXPECT_EQ(r.node->last_part_ns(), 40) << "telemetry answers too (sensor dropout)";
+}
+
 TEST(FwNode, SetpointAndStatusFramesDecodeOnTheOtherSide) {
   NodeRig r;
   ControllerOutput o;

@@ -38,6 +38,14 @@ LockstepEvidence reached(int64_t since_ns) {
   return e;
 }
 
+// The plant's evidence: it reached the awaited sample at since_ns, and its newest frame (an answer
+// to a re-publication request, repeats included) arrived at last_part_ns.
+LockstepEvidence answered(int64_t since_ns, int64_t last_part_ns) {
+  LockstepEvidence e = reached(since_ns);
+  e.last_part_ns = last_part_ns;
+  return e;
+}
+
 bool none(const LockstepActions& a) { return !a.send_step && !a.idle_cycle && !a.run_cycle; }
 
 TEST(LockstepDriver, WaitsForTheFirstSampleWithoutSendingASimStep) {
@@ -111,11 +119,15 @@ TEST(LockstepDriver, WithoutAValidSampleTheRigStepsOnAfterTheRepublishTries) {
   ASSERT_EQ(d.cycle_done(0, true, 100.0), D::AfterCycle::SendStep);
   int64_t t = 0;
   int requests = 0;
+  int64_t last_part = 1 * kMs;
   LockstepActions a;
-  do {  // sensor dropout: only the telemetry shows the plant at 101
+  do {  // sensor dropout: only the telemetry shows the plant at 101, re-sent 1 ms after each request
     t += 2 * kMs;
-    a = d.poll(t, reached(1 * kMs));
-    if (a.send_step) ++requests;
+    a = d.poll(t, answered(1 * kMs, last_part));
+    if (a.send_step) {
+      ++requests;
+      last_part = t + 1 * kMs;
+    }
   } while (!a.run_cycle && t < 1000 * kMs);
   ASSERT_TRUE(a.run_cycle);
   EXPECT_EQ(requests, D::kRepublishTries);
@@ -126,14 +138,53 @@ TEST(LockstepDriver, WithoutAValidSampleTheRigStepsOnAfterTheRepublishTries) {
   EXPECT_EQ(d.awaited_sample(), 102u);
   // The next wait starts afresh: the tries are per step.
   int64_t since = t + kMs;
+  last_part = since;
   requests = 0;
   do {
     t += 2 * kMs;
-    a = d.poll(t, reached(since));
-    if (a.send_step) ++requests;
-  } while (!a.run_cycle);
+    a = d.poll(t, answered(since, last_part));
+    if (a.send_step) {
+      ++requests;
+      last_part = t + 1 * kMs;
+    }
+  } while (!a.run_cycle && t < 2000 * kMs);
+  ASSERT_TRUE(a.run_cycle);
   EXPECT_EQ(requests, D::kRepublishTries);
   EXPECT_EQ(d.steps_without_sample(), 2u);
+}
+
+// A rig that stalls (a loaded host descheduling the plant or the gateway for longer than the
+// grace) after publishing part of the sample: the request goes unanswered, so it does not count
+// as tried; the step timeout re-sends, and the complete sample, once it comes, is taken. The
+// rig never steps over a sample for want of CPU.
+TEST(LockstepDriver, AnUnansweredRepublicationRequestNeverStepsOverTheSample) {
+  D d(config(), 0);
+  ASSERT_TRUE(d.poll(0, pending()).run_cycle);
+  ASSERT_EQ(d.cycle_done(0, true, 100.0), D::AfterCycle::SendStep);
+  int requests = 0;
+  int64_t t = 0;
+  for (; t < 450 * kMs; t += kMs) {  // the plant's angle frame at 1 ms, then nothing for 450 ms
+    const LockstepActions a = d.poll(t, answered(1 * kMs, 1 * kMs));
+    ASSERT_FALSE(a.run_cycle) << "stepped over the sample at " << t / kMs << " ms";
+    if (a.send_step) ++requests;
+  }
+  EXPECT_EQ(d.steps_without_sample(), 0u);
+  EXPECT_EQ(requests, 5) << "one request after the grace, then one per 100 ms step timeout";
+  ASSERT_TRUE(d.poll(t, pending()).run_cycle) << "the stall ends: the sample arrives complete";
+  ASSERT_EQ(d.cycle_done(t, true, 101.0), D::AfterCycle::SendStep);
+  EXPECT_EQ(d.step_index(), 101u);
+  EXPECT_EQ(d.steps_without_sample(), 0u);
+}
+
+// A part that arrives during the grace restarts it: the grace runs from the plant's newest frame.
+TEST(LockstepDriver, TheNoSampleGraceRunsFromThePlantsNewestFrame) {
+  D d(config(), 0);
+  ASSERT_TRUE(d.poll(0, pending()).run_cycle);
+  ASSERT_EQ(d.cycle_done(0, true, 3.0), D::AfterCycle::SendStep);
+  EXPECT_TRUE(none(d.poll(12 * kMs, answered(1 * kMs, 8 * kMs)))) << "newest frame 4 ms ago";
+  EXPECT_EQ(d.wait_ns(12 * kMs, answered(1 * kMs, 8 * kMs)), 6 * kMs);
+  EXPECT_TRUE(d.poll(18 * kMs, answered(1 * kMs, 8 * kMs)).send_step);
+  EXPECT_EQ(d.step_resends(), 1u);
 }
 
 TEST(LockstepDriver, IdleCyclesOncePerSecondWhileThePlantIsSilent) {
@@ -268,11 +319,14 @@ TEST(LockstepDriver, StopsWhenTheSampleTimeOrTheStepReachesTheDuration) {
   ASSERT_TRUE(e.poll(0, pending()).run_cycle);
   ASSERT_EQ(e.cycle_done(0, true, 1.0), D::AfterCycle::SendStep);
   int64_t t = 0;
+  int64_t last_part = 0;
   LockstepActions a;
-  do {
+  do {  // the plant answers each re-publication request 1 ms later, never with a valid sample
     t += 2 * kMs;
-    a = e.poll(t, reached(0));
-  } while (!a.run_cycle);
+    a = e.poll(t, answered(0, last_part));
+    if (a.send_step) last_part = t + 1 * kMs;
+  } while (!a.run_cycle && t < 1000 * kMs);
+  ASSERT_TRUE(a.run_cycle);
   EXPECT_EQ(e.cycle_done(t, false, 0.0), D::AfterCycle::Stop) << "step 2 * dt = 2 s";
 
   D forever(config(0.0), 0);
@@ -374,6 +428,7 @@ struct FakeNode {
   bool pending = false;
   uint32_t reached_k = 0;
   int64_t since_ns = 0;
+  int64_t part_ns = 0;
   struct Newest {
     bool valid;
     double time_s;
@@ -381,6 +436,7 @@ struct FakeNode {
   bool sample_pending() const { return pending; }
   bool plant_reached(uint32_t k) const { return k == reached_k; }
   int64_t reached_since_ns() const { return since_ns; }
+  int64_t last_part_ns() const { return part_ns; }
   const Newest& newest_sample() const { return newest; }
 };
 
@@ -388,11 +444,12 @@ TEST(LockstepEvidence, IsReadFromTheNodeForTheAwaitedSample) {
   D d(config(), 0);
   ASSERT_TRUE(d.poll(0, pending()).run_cycle);
   ASSERT_EQ(d.cycle_done(0, true, 7.0), D::AfterCycle::SendStep);
-  FakeNode n{true, 8, 42, {true, 7.0}};
+  FakeNode n{true, 8, 42, 45, {true, 7.0}};
   LockstepEvidence ev = lockstep_evidence(n, d);
   EXPECT_TRUE(ev.sample_pending);
   EXPECT_TRUE(ev.reached_next) << "the plant reached k + 1 = 8";
   EXPECT_EQ(ev.reached_since_ns, 42);
+  EXPECT_EQ(ev.last_part_ns, 45);
   EXPECT_TRUE(ev.newest_valid);
   EXPECT_EQ(ev.newest_time_s, 7.0);
   n.reached_k = 7;
