@@ -176,8 +176,8 @@ void PlantNode::publish_telemetry() {
 }
 
 void PlantNode::publish_current() {
+  publish_telemetry();  // first: a receiver that has the whole sensor sample has its telemetry too
   publish_sensor(last_reading_.value_or(SensorReading{}), last_reading_.has_value());
-  publish_telemetry();
   ++c_.samples_published;
 }
 

@@ -33,6 +33,11 @@
 // NodeConfig::freshness_offset_ns, wall_ns the newest time given to tick() or on_frame().
 // Without keys every frame is used and sent as before.
 //
+// A published sample is its telemetry (PlantElectrical, PlantActuator, PlantThermal) FOLLOWED by
+// its three sensor frames: on an ordered bus a controller that holds the complete sensor sample
+// also holds that sample's actuator report, however the frames were grouped on the way (a
+// gateway or a descheduled process delivers them in other bursts), so which cycle sees the
+// report never depends on timing, and lockstep results do not either.
 // Real time (lockstep = false): at tick(wall_ns) the simulation target is
 //   time_scale * (wall_ns - wall at the first tick) / 1e9,
 // the plant integrates in whole plant.step_s steps up to it (stopping exactly at sensor

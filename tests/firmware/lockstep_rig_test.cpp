@@ -91,6 +91,7 @@ struct RigResult {
   plant::NodeCounters plant{};
   uint64_t step_resends = 0, steps_without_sample = 0, step_resyncs = 0;
   uint64_t fw_sequence_rejected = 0;
+  uint64_t reports_checked = 0, report_mismatches = 0;  // the controller's actuator check
   Mode final_mode = Mode::Boot;
 };
 
@@ -197,6 +198,8 @@ RigResult run_rig(double duration_s, Link::Rule to_fw, Link::Rule to_plant = {},
   res.step_resends = d.step_resends();
   res.steps_without_sample = d.steps_without_sample();
   res.step_resyncs = d.step_resyncs();
+  res.reports_checked = ctl.counters().actuator_reports;
+  res.report_mismatches = ctl.counters().actuator_mismatches;
   const NodeCounters& nc = node.counters();
   res.fw_sequence_rejected = nc.sensor.by_status[static_cast<std::size_t>(can::DecodeStatus::Repeated)] +
                              nc.sensor.by_status[static_cast<std::size_t>(can::DecodeStatus::WrongSequence)];
@@ -334,6 +337,52 @@ TEST(LockstepRig, AfterInvalidReadingsAndATimeoutTheStepNeverGoesBackToAnOldSamp
   EXPECT_GE(r.step_resends, 3u) << "the cut cost step timeouts";
   EXPECT_EQ(r.plant.steps_ignored, 0u);
   EXPECT_EQ(r.step_resyncs, 0u);
+}
+
+// A stalled link (a gateway or the plant descheduled on a loaded host): the first `split` frames
+// of the sample at sample_s arrive at once, everything the plant sends after them for stall_ns
+// (the rest of the sample, its answers to re-publication requests) arrives when the stall ends.
+Link::Rule stall_after(double sample_s, int split, int64_t stall_ns) {
+  struct State {
+    int seen = 0;
+    int64_t from_ns = -1;
+  };
+  auto st = std::make_shared<State>();
+  return [=](const ::can_frame&, int64_t now, double sim_s) -> std::optional<int64_t> {
+    if (st->from_ns < 0) {
+      if (std::abs(sim_s - sample_s) > 1e-6) return 0;
+      if (st->seen++ < split) return 0;
+      st->from_ns = now;
+    }
+    if (now < st->from_ns + stall_ns) return st->from_ns + stall_ns - now;
+    return 0;
+  };
+}
+
+// However long the stall and wherever it splits the sample (between telemetry and sensor
+// frames, between sensor frames), the controller never steps over the sample the plant did
+// publish and takes the sample's actuator report in the same cycle: the plant rows are the
+// clean run's bit for bit; only the wall time and the re-sends differ.
+TEST(LockstepRig, AStalledLinkChangesTheWallTimeNeverTheRows) {
+  const RigResult clean = run_rig(kDuration, {});
+  ASSERT_TRUE(clean.finished);
+  EXPECT_GE(clean.reports_checked, 1990u) << "about one report per sample (2,000 steps)";
+  for (double at_s : {0.0, kPeriodS, 2 * kPeriodS, kFrom}) {  // the start-up's first cycles too
+    for (int split = 1; split <= 5; ++split) {
+      for (int64_t stall_ms : {15, 40, 120, 450}) {
+        const RigResult r = run_rig(kDuration, stall_after(at_s, split, stall_ms * kMs));
+        SCOPED_TRACE(::testing::Message() << "sample at " << at_s << " s, split after " << split
+                                          << " frames, stall " << stall_ms << " ms");
+        ASSERT_TRUE(r.finished);
+        EXPECT_EQ(r.steps_without_sample, 0u);
+        EXPECT_EQ(r.reports_checked, clean.reports_checked) << "each sample's report in its own cycle";
+        EXPECT_EQ(r.report_mismatches, 0u);
+        EXPECT_GT(r.wall_ns, clean.wall_ns);
+        expect_same_rows(clean.rows, r.rows);
+        if (::testing::Test::HasFailure()) return;
+      }
+    }
+  }
 }
 
 }  // namespace
