@@ -814,6 +814,10 @@ def analyse(s, mode, d, t_inj, stalled, notes, wall, base):
         res.update(auth_summary(d))
     res["ok"], res["problems"] = judge(s.expect, res, notes, bool(truth and fw), bad_cmd, lost)
     res["problems"] += judge_ride(s.rides, res)
+    # lockstep results do not depend on wall time, keys or pacing: a fault-free lockstep row
+    # (baseline-keys) is the baseline's run to the printed digit
+    if s.expect == "none" and base is not None and mode == "lockstep" and res.get("max_error_deg") != 0.0:
+        res["problems"].append(f"fault-free but {res.get('max_error_deg')} deg from the baseline")
     res["ok"] = not res["problems"]
     if s.expect == "attack":
         res["problems"] = judge_attack(s, res)
