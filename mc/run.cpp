@@ -4,7 +4,7 @@
 #include <limits>
 
 #include "can/codec/catalogue.hpp"
-#include "can/codec/signal_codec.hpp"
+#include "can/codec/wire_value.hpp"
 #include "common/config.hpp"
 #include "common/physics.hpp"
 #include "common/settle.hpp"
@@ -16,16 +16,8 @@ namespace tether::mc {
 namespace {
 
 namespace cc = tether::can;
-
-// The value the receiver decodes for x sent in signal `sig` of frame `id` (clamped to range).
-double on_wire(cc::FrameId id, size_t sig, double x) {
-  const cc::SignalSpec& s = cc::frame_spec(id).signals[sig];
-  const cc::SignalLimits& l = cc::signal_limits(id, sig);
-  bool clamped = false;
-  double v = 0.0;
-  cc::from_raw(s, l, cc::to_raw(s, l, x, clamped), v);
-  return v;
-}
+using cc::FrameId;
+using cc::wire_value;  // bit for bit the codec's to_raw then from_raw (can/codec/wire_value.hpp)
 
 bool angle_in_range(double theta) {
   const cc::SignalSpec& s = cc::frame_spec(cc::FrameId::SensorAngle).signals[1];
@@ -81,9 +73,9 @@ RunResult run_offline(const Campaign& c, const RunSetup& s, Trajectory* trace) {
       if (angle_in_range(rd->theta_rad) && pl.sensor_fault().kind != plant::SensorFault::NotANumber) {
         in.has_sample = true;
         in.sample_counter = k & 0xFFFFu;
-        in.sample_time_s = on_wire(cc::FrameId::SensorTime, 1, rd->t_s);
-        in.x = TetherState{on_wire(cc::FrameId::SensorAngle, 1, rd->theta_rad),
-                           on_wire(cc::FrameId::SensorRate, 1, rd->rate_rad_s)};
+        in.sample_time_s = wire_value<FrameId::SensorTime, 1>(rd->t_s);
+        in.x = TetherState{wire_value<FrameId::SensorAngle, 1>(rd->theta_rad),
+                           wire_value<FrameId::SensorRate, 1>(rd->rate_rad_s)};
       } else {
         in.invalid_frames = 1;
       }
@@ -92,14 +84,14 @@ RunResult run_offline(const Campaign& c, const RunSetup& s, Trajectory* trace) {
     in.has_actuator = true;
     in.open_circuit = as.applied.open_circuit;
     in.res_applied_ohm =
-        on_wire(cc::FrameId::PlantActuator, 1, as.applied.open_circuit ? 0.0 : as.applied.res_u_ohm);
+        wire_value<FrameId::PlantActuator, 1>(as.applied.open_circuit ? 0.0 : as.applied.res_u_ohm);
     in.setpoint_lost = as.setpoint_lost;
     const fw::ControllerOutput out = ctl.step(in, dt);
     if (out.saturation != Saturation::None) r.saturated_s += dt;
     if (out.mode == fw::Mode::Safe) r.safe_s += dt;
     if (out.setpoint_valid) {
       ResistorInput u = out.command;
-      if (!u.open_circuit) u.res_u_ohm = on_wire(cc::FrameId::ResistorSetpoint, 1, u.res_u_ohm);
+      if (!u.open_circuit) u.res_u_ohm = wire_value<FrameId::ResistorSetpoint, 1>(u.res_u_ohm);
       const double v = u.open_circuit ? p.actuator.res_u_max_ohm : u.res_u_ohm;
       min_cmd = std::fmin(min_cmd, v);
       max_cmd = std::fmax(max_cmd, v);

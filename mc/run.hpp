@@ -3,7 +3,7 @@
 // them, without a bus:
 //   for k = 0, 1, ...: the plant's sample k at t_k (Plant::sense) and its telemetry go to the
 //   controller as the CAN frames carry them (each value rounded to its catalogue signal's step
-//   through the codec's to_raw/from_raw; a NaN or out-of-range angle is an OUT_OF_RANGE frame,
+//   by can::wire_value, bit for bit the codec's to_raw/from_raw; a NaN or out-of-range angle is an OUT_OF_RANGE frame,
 //   i.e. SensedInput::invalid_frames and no sample; a dropout sends nothing); Controller::step
 //   with dt = controller.period_s; its setpoint (rounded as ResistorSetpoint carries it) is
 //   commanded to the plant; stop after the cycle at t_k >= duration (the lockstep driver's rule);

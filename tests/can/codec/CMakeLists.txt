@@ -7,7 +7,8 @@ add_executable(test_can_codec
   decode_rejection_test.cpp
   random_frames_test.cpp
   assembler_test.cpp
-  names_test.cpp)
+  names_test.cpp
+  wire_value_test.cpp)
 target_link_libraries(test_can_codec PRIVATE tether_can_codec GTest::gtest_main)
 gtest_discover_tests(test_can_codec TEST_PREFIX "can_codec." DISCOVERY_TIMEOUT 30)
 
