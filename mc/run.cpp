@@ -93,8 +93,10 @@ RunResult run_offline(const Campaign& c, const RunSetup& s, Trajectory* trace) {
       ResistorInput u = out.command;
       if (!u.open_circuit) u.res_u_ohm = wire_value<FrameId::ResistorSetpoint, 1>(u.res_u_ohm);
       const double v = u.open_circuit ? p.actuator.res_u_max_ohm : u.res_u_ohm;
-      min_cmd = std::fmin(min_cmd, v);
-      max_cmd = std::fmax(max_cmd, v);
+      // v is finite (the guard's range, then the wire's) and never -0: fmin/fmax's NaN and
+      // signed-zero rules cannot apply, and the comparisons spare two libm calls per cycle.
+      min_cmd = v < min_cmd ? v : min_cmd;
+      max_cmd = v > max_cmd ? v : max_cmd;
       pl.command(u);
     }
     if (t >= c.duration_s - 1e-9) break;

@@ -37,11 +37,15 @@ print(f"load average (1, 5, 15 min): before {sys.argv[2]}, after {sys.argv[3]} (
 def get(prefix):
     return next(v for k, v in b.items() if k == prefix or k.startswith(prefix + "/"))
 sim, mc = get("BM_TetherSimManeuver"), get("BM_McOfflineRun")
+noest = get("BM_McOfflineRunNoEstimator")
 eff = get("BM_McOfflineRunAllTruthEffects")
 every = get("BM_McOfflineRunEveryTruthEffect")
 one, two = get("BM_McCampaign40/1"), get("BM_McCampaign40/2")
 print(f"lone tether-sim maneuver (25 h, 1 s): {sim['cpu_time']:.2f} ms CPU ({sim['runs/s']:.1f} runs/s)")
 print(f"tether-mc offline run (Plant + Controller): {mc['cpu_time']:.2f} ms CPU ({mc['runs/s']:.1f} runs/s)")
+print(f"tether-mc offline run without the estimator (estimator.enabled = 0, like for like with the lone run): "
+      f"{noest['cpu_time']:.2f} ms CPU ({noest['runs/s']:.1f} runs/s), ratio to lone {noest['cpu_time'] / sim['cpu_time']:.2f}x; "
+      f"the estimator's share of the default run: {mc['cpu_time'] - noest['cpu_time']:.2f} ms")
 print(f"tether-mc offline run, every truth effect on (corotating plasma, tip mass, e = 0.01): "
       f"{eff['cpu_time']:.2f} ms CPU ({eff['runs/s']:.1f} runs/s)")
 print(f"tether-mc offline run, every truth effect of the ladder on (+ offset dipole, OML, tether "

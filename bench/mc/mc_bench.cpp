@@ -3,6 +3,21 @@
 // lone tether-sim maneuver integration (simulate_maneuver, as `tether-sim maneuver` runs it),
 // and a campaign of dispersed runs on 1 and 2 threads (runs/s, wall time) for the parallel
 // efficiency. scripts/bench-mc.sh runs it with repetitions and prints medians and ratios.
+//
+// What each includes, per 1-s control period of the 25-h run (90,000 periods):
+//   BM_TetherSimManeuver             one RK4 step of the truth (common/physics.hpp rk4_step), the
+//                                    law Eq. 13 (common/control.hpp control_law, model Physics) on
+//                                    the TRUE state, the settle tracker. No sensor, no wire
+//                                    rounding, no controller modes or checks, no estimator.
+//   BM_McOfflineRun                  the rig's libraries: plant::Plant (sensor reading, actuator,
+//                                    the same RK4 step), five values rounded as the frames carry
+//                                    them (can/codec/wire_value.hpp), fw::Controller::step (fault
+//                                    checks, mode machine, the estimator's predict and update and
+//                                    the FDI -- estimator.enabled = 1, the default -- and Eq. 13
+//                                    with the estimated Res_i), the settle tracker.
+//   BM_McOfflineRunNoEstimator       the same with estimator.enabled = 0: the controller's law on
+//                                    the sensed (rounded) sample, the like-for-like comparison
+//                                    with the lone integration (which has no estimator).
 #include <benchmark/benchmark.h>
 
 #include <numeric>
@@ -104,6 +119,14 @@ void offline_runs(benchmark::State& state, const Campaign& c) {
 
 void BM_McOfflineRun(benchmark::State& state) { offline_runs(state, campaign()); }
 BENCHMARK(BM_McOfflineRun)->Unit(benchmark::kMillisecond);
+
+const std::string kNoEstimator = R"(
+[params.estimator]
+enabled = 0
+)";
+
+void BM_McOfflineRunNoEstimator(benchmark::State& state) { offline_runs(state, campaign(kNoEstimator)); }
+BENCHMARK(BM_McOfflineRunNoEstimator)->Unit(benchmark::kMillisecond);
 
 void BM_McOfflineRunAllTruthEffects(benchmark::State& state) { offline_runs(state, campaign(kAllTruthEffects)); }
 BENCHMARK(BM_McOfflineRunAllTruthEffects)->Unit(benchmark::kMillisecond);

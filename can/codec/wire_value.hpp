@@ -15,7 +15,9 @@
 //   integer signals: v = (x - offset) / factor; r = llround(v), i.e. round half away from zero,
 //     formed exactly as t = trunc(v) (an int64 conversion; |v| < 2^62 for every catalogue
 //     signal, checked at compile time) plus sign(v) when |v - t| >= 0.5 (v - t is exact: the
-//     fraction of a double is representable); r clamped to [l.raw_lo, l.raw_hi];
+//     fraction of a double is representable), with v taken as (x - offset) * (1 / factor)
+//     except within 8 u |v| of a half-integer, where the division decides (round_quotient
+//     below: the same integer); r clamped to [l.raw_lo, l.raw_hi];
 //     result = double(r) * factor + offset (from_raw's expression).
 //   The bit mask of to_raw and the sign extension of from_raw are the identity on
 //   [raw_lo, raw_hi] (those limits fit the signal's bits), and from_raw's range check passes
@@ -43,6 +45,25 @@ namespace detail {
   const double f = v - static_cast<double>(t);
   return t + static_cast<int64_t>(f >= 0.5) - static_cast<int64_t>(f <= -0.5);
 }
+// llround(xo / factor) (xo / factor correctly rounded, as the codec divides), with a product by
+// the reciprocal instead of the division (a third of its latency). q = xo * RN(1 / factor) is
+// within 3.01 u |q| of the quotient v (u = 2^-53: two roundings in q, one in v), so round half
+// away from zero gives the same integer for q and v unless a half-integer lies within that
+// distance of q (integer points do not matter: just below n rounds to n like just above). Where
+// q is within 8 u |q| of a half-integer the division is done (about 1 value in 10^7 at the
+// catalogue's scales).
+template <double Factor>
+[[gnu::always_inline]] inline int64_t round_quotient(double xo) {
+  constexpr double kInv = 1.0 / Factor;
+  constexpr double kGuard = 8.0 * 0x1p-53;
+  const double q = xo * kInv;
+  const auto t = static_cast<int64_t>(q);
+  const double f = q - static_cast<double>(t);  // exact
+  if (std::abs(std::abs(f) - 0.5) <= kGuard * std::abs(q)) [[unlikely]] {
+    return round_half_away(xo / Factor);
+  }
+  return t + static_cast<int64_t>(f >= 0.5) - static_cast<int64_t>(f <= -0.5);
+}
 constexpr double abs_max_raw(const SignalSpec& s, const SignalLimits& l) {
   const double a = (l.lo_x - s.offset) / s.factor;
   const double b = (l.hi_x - s.offset) / s.factor;
@@ -65,7 +86,8 @@ template <FrameId Id, std::size_t I>
     return static_cast<double>(static_cast<float>(x));
   } else {
     static_assert(detail::abs_max_raw(s, l) < 4.0e18, "raw value outside the int64 rounding range");
-    int64_t r = detail::round_half_away((x - s.offset) / s.factor);
+    const double xo = x - s.offset;
+    int64_t r = detail::round_quotient<s.factor>(xo);
     r = r < l.raw_lo ? l.raw_lo : (r > l.raw_hi ? l.raw_hi : r);
     return static_cast<double>(r) * s.factor + s.offset;
   }
