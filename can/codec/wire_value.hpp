@@ -52,15 +52,15 @@ namespace detail {
 // distance of q (integer points do not matter: just below n rounds to n like just above). Where
 // q is within 8 u |q| of a half-integer the division is done (about 1 value in 10^7 at the
 // catalogue's scales).
-template <double Factor>
-[[gnu::always_inline]] inline int64_t round_quotient(double xo) {
-  constexpr double kInv = 1.0 / Factor;
+// inv_factor must be 1.0 / factor (both compile-time constants in wire_value, folded after
+// inlining).
+[[gnu::always_inline]] inline int64_t round_quotient(double xo, double factor, double inv_factor) {
   constexpr double kGuard = 8.0 * 0x1p-53;
-  const double q = xo * kInv;
+  const double q = xo * inv_factor;
   const auto t = static_cast<int64_t>(q);
   const double f = q - static_cast<double>(t);  // exact
   if (std::abs(std::abs(f) - 0.5) <= kGuard * std::abs(q)) [[unlikely]] {
-    return round_half_away(xo / Factor);
+    return round_half_away(xo / factor);
   }
   return t + static_cast<int64_t>(f >= 0.5) - static_cast<int64_t>(f <= -0.5);
 }
@@ -87,7 +87,8 @@ template <FrameId Id, std::size_t I>
   } else {
     static_assert(detail::abs_max_raw(s, l) < 4.0e18, "raw value outside the int64 rounding range");
     const double xo = x - s.offset;
-    int64_t r = detail::round_quotient<s.factor>(xo);
+    constexpr double kInv = 1.0 / s.factor;
+    int64_t r = detail::round_quotient(xo, s.factor, kInv);
     r = r < l.raw_lo ? l.raw_lo : (r > l.raw_hi ? l.raw_hi : r);
     return static_cast<double>(r) * s.factor + s.offset;
   }

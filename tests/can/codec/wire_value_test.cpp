@@ -132,21 +132,20 @@ TEST(WireValue, RoundsHalfAwayFromZeroAsLlround) {
   for (const double x : xs) EXPECT_EQ(detail::round_half_away(x), std::llround(x)) << x;
 }
 
-// round_quotient<F>(xo) == llround(xo / F): random quotients over the catalogue's raw ranges, and
+// round_quotient(xo, F, 1 / F) == llround(xo / F): random quotients over the catalogue's raw ranges, and
 // walks of 64 doubles either side of half-integer quotients (where the product and the division
 // can round differently), for the scale factors of the catalogue.
-template <double F>
-void check_round_quotient(std::mt19937_64& rng, double max_raw) {
+void check_round_quotient(double F, std::mt19937_64& rng, double max_raw) {
   std::uniform_real_distribution<double> u(-max_raw, max_raw);
   std::size_t fallback_region = 0;
   for (int k = 0; k < 20000; ++k) {
     const double xo = u(rng) * F;
-    ASSERT_EQ(detail::round_quotient<F>(xo), std::llround(xo / F)) << "F=" << F << " xo=" << xo;
+    ASSERT_EQ(detail::round_quotient(xo, F, 1.0 / F), std::llround(xo / F)) << "F=" << F << " xo=" << xo;
     double up = (std::floor(u(rng)) + 0.5) * F;
     double down = up;
     for (int n = 0; n < 64; ++n) {
-      ASSERT_EQ(detail::round_quotient<F>(up), std::llround(up / F)) << "F=" << F << " xo=" << up;
-      ASSERT_EQ(detail::round_quotient<F>(down), std::llround(down / F)) << "F=" << F << " xo=" << down;
+      ASSERT_EQ(detail::round_quotient(up, F, 1.0 / F), std::llround(up / F)) << "F=" << F << " xo=" << up;
+      ASSERT_EQ(detail::round_quotient(down, F, 1.0 / F), std::llround(down / F)) << "F=" << F << " xo=" << down;
       if (std::llround(up * (1.0 / F)) != std::llround(up / F)) ++fallback_region;
       up = std::nextafter(up, std::numeric_limits<double>::infinity());
       down = std::nextafter(down, -std::numeric_limits<double>::infinity());
@@ -160,18 +159,18 @@ void check_round_quotient(std::mt19937_64& rng, double max_raw) {
 
 TEST(WireValue, ProductByTheReciprocalRoundsAsTheDivisionForEveryCatalogueScale) {
   std::mt19937_64 rng(11);
-  check_round_quotient<1e-7>(rng, 3.2e7);
-  check_round_quotient<1e-9>(rng, 1.3e8);
-  check_round_quotient<0.001>(rng, 6.9e10);
-  check_round_quotient<0.01>(rng, 1e7);
-  check_round_quotient<1e-6>(rng, 3.2e6);
-  check_round_quotient<1e-5>(rng, 3.2e5);
-  check_round_quotient<2e-4>(rng, 600.0);
-  check_round_quotient<5e-4>(rng, 1000.0);
-  check_round_quotient<0.05>(rng, 1e6);
-  check_round_quotient<0.5>(rng, 1000.0);
-  check_round_quotient<1.0>(rng, 5e6);
-  check_round_quotient<2.0>(rng, 600.0);
+  check_round_quotient(1e-7, rng, 3.2e7);
+  check_round_quotient(1e-9, rng, 1.3e8);
+  check_round_quotient(0.001, rng, 6.9e10);
+  check_round_quotient(0.01, rng, 1e7);
+  check_round_quotient(1e-6, rng, 3.2e6);
+  check_round_quotient(1e-5, rng, 3.2e5);
+  check_round_quotient(2e-4, rng, 600.0);
+  check_round_quotient(5e-4, rng, 1000.0);
+  check_round_quotient(0.05, rng, 1e6);
+  check_round_quotient(0.5, rng, 1000.0);
+  check_round_quotient(1.0, rng, 5e6);
+  check_round_quotient(2.0, rng, 600.0);
 }
 
 TEST(WireValue, NotANumberStaysNotANumber) {
