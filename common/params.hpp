@@ -146,6 +146,10 @@ struct ControllerParams {
   // where the command applies (the sample's age) and track over the hold of one control period;
   // 0 = the law of the sample instant (common/plan.hpp, MinTimeConfig::hold_s).
   uint32_t track_hold_comp = 1;
+  // The minimum-time law's angle-error filter: the law acts on the angle error about the plan
+  // low-pass filtered with this time constant (s; 0 = unfiltered; common/plan.hpp,
+  // MinTimeConfig::error_filter_s).
+  double track_error_filter_s = 20.0;
 };
 
 // The controller's fault detection and recovery limits, used by the controller as they are

@@ -656,12 +656,15 @@ bool MinTimeTracker::start(const Physics& model, double t_s, const TetherState& 
   planning_ = false;
   e_int_rad_s_ = 0.0;
   have_last_t_ = false;
+  have_e_filt_ = false;
   retry_after_s_ = t_s;
   job_is_replan_ = false;
   corr_.reset();
   job_corr_.reset();
   k_use_ = k_job_ = k_hat_ = 1.0;
   s_uy_ = s_uu_ = est_s_ = 0.0;
+  s_uv_ = s_vv_ = s_vy_ = q_uu_ = q_uy_ = 0.0;
+  d_use_ = d_job_ = d_hat_ = 0.0;
   prev_n_ = 0;
   sent_n_ = 0;
   first_rebase_ = false;
@@ -704,9 +707,10 @@ void MinTimeTracker::adopt(const Physics& model, double t_s) {
   }
   plan_ = job_.plan();
   if (job_rebase_) plan_.t0_s = t_s;
-  if (job_corr_ && k_job_ != k_use_) ++corrections_;
+  if (job_corr_ && (k_job_ != k_use_ || d_job_ != d_use_)) ++corrections_;
   corr_ = job_corr_;
   k_use_ = k_job_;
+  d_use_ = d_job_;
   have_plan_ = true;
   ++plans_;
   if (job_is_replan_) ++replans_;
@@ -726,10 +730,34 @@ void MinTimeTracker::estimate_scale(const Physics& model, double t_s, const Teth
   const double y = (x.rate_rad_s - prev_x_.rate_rad_s) / dt - a.f;
   if (!std::isfinite(y)) return;
   const double w = std::min(1.0, dt / kScaleWindowS);
+  const double v = u * prev_g_S_;
+  const double uq = u / (1.0 + d_use_ * prev_g_S_);
   s_uy_ = (1.0 - w) * s_uy_ + w * u * y;
   s_uu_ = (1.0 - w) * s_uu_ + w * u * u;
+  s_uv_ = (1.0 - w) * s_uv_ + w * u * v;
+  s_vv_ = (1.0 - w) * s_vv_ + w * v * v;
+  s_vy_ = (1.0 - w) * s_vy_ + w * v * y;
+  q_uu_ = (1.0 - w) * q_uu_ + w * uq * uq;
+  q_uy_ = (1.0 - w) * q_uy_ + w * uq * y;
   est_s_ += dt;
-  if (est_s_ >= kScaleWindowS && s_uu_ > 0.0) k_hat_ = s_uy_ / s_uu_;
+  if (!(est_s_ >= kScaleWindowS)) return;
+  const double det = s_uu_ * s_vv_ - s_uv_ * s_uv_;
+  const double ri = model.derived().res_i_ohm;
+  if (det >= kScaleCond * s_uu_ * s_vv_ && det > 0.0) {
+    const double a1 = (s_uy_ * s_vv_ - s_vy_ * s_uv_) / det;
+    const double a2 = (s_uu_ * s_vy_ - s_uv_ * s_uy_) / det;
+    const double d = -a2 / a1;
+    const double f = (ri + d) / ri;
+    if (std::isfinite(a1) && std::isfinite(d) && f >= kScaleMin && f <= kScaleMax) {
+      k_hat_ = a1;
+      d_hat_ = d;
+      return;
+    }
+  }
+  if (q_uu_ > 0.0) {
+    k_hat_ = q_uy_ / q_uu_;
+    d_hat_ = d_use_;
+  }
 }
 
 void MinTimeTracker::remember(const Physics& model, double t_apply_s, const ResistorInput& u) {
@@ -795,17 +823,30 @@ ControlOutput MinTimeTracker::step(const Physics& model, double t_s, const Tethe
   const bool drift = std::fabs(wrap_angle_rad(
                          xa.theta_rad - plan_point(law_physics(model), plan_, t_a - plan_.t0_s)
                                             .theta_rad)) > cfg_.replan_rad;
+  // The ED factor k / (1 + d G) estimated against the one in use, at both edges of the band (G
+  // the model's conductance of the band's resistances).
+  double mismatch = 0.0;
+  if (cfg_.scale_tol > 0.0 && est_s_ >= kScaleWindowS) {
+    const double ri = model.derived().res_i_ohm;
+    for (const double g_band : {plan_.bounds.g_lo_S, plan_.bounds.g_hi_S}) {
+      const double g = 1.0 / (res_u_of_conductance(law_physics(model), g_band) + ri);
+      const double k_new = k_hat_ / (1.0 + d_hat_ * g), k_old = k_use_ / (1.0 + d_use_ * g);
+      mismatch = std::max(mismatch, std::fabs(k_new - k_old) / std::fabs(k_old));
+    }
+  }
   const bool rescale = cfg_.scale_tol > 0.0 && est_s_ >= kScaleWindowS &&
-                       k_hat_ >= kScaleMin && k_hat_ <= kScaleMax &&
-                       std::fabs(k_hat_ - k_use_) > cfg_.scale_tol * k_use_;
+                       k_hat_ >= kScaleMin && k_hat_ <= kScaleMax && mismatch > cfg_.scale_tol;
   if ((drift || rescale) && t_s >= retry_after_s_ && !planning_) {
     job_corr_ = corr_;
     k_job_ = k_use_;
+    d_job_ = d_use_;
     if (rescale) {
       Params q = model.params();
       q.field.dipole_moment_A_m2 *= std::sqrt(k_hat_);
+      q.tether.resistivity_ohm_m *= (model.derived().res_i_ohm + d_hat_) / model.derived().res_i_ohm;
       job_corr_.emplace(q);
       k_job_ = k_hat_;
+      d_job_ = d_hat_;
       est_s_ = 0.0;  // the next correction needs a window of its own
     }
     job_.begin(job_physics(model), t_a, xa, plan_.target_rad, cfg_.authority);
@@ -825,15 +866,29 @@ ControlOutput MinTimeTracker::step(const Physics& model, double t_s, const Tethe
   const double dt = have_last_t_ ? t_s - last_t_s_ : 0.0;
   last_t_s_ = t_s;
   have_last_t_ = true;
+  // The angle error the law acts on: low-pass filtered about the plan (reset on a new plan).
+  TetherState x_in = x;
+  if (cfg_.error_filter_s > 0.0) {
+    const double e_raw = wrap_angle_rad(x.theta_rad - ref_.theta_rad);
+    if (!have_e_filt_ || e_filt_plan_ != plans_ || !(dt > 0.0)) {
+      e_filt_rad_ = e_raw;
+    } else {
+      e_filt_rad_ += dt / (cfg_.error_filter_s + dt) * (e_raw - e_filt_rad_);
+    }
+    have_e_filt_ = true;
+    e_filt_plan_ = plans_;
+    x_in.theta_rad = ref_.theta_rad + e_filt_rad_;
+  }
   // The law's evaluation point: the sample (hold_s = 0), or the middle of the hold.
   double t_law = t_s;
-  TetherState x_law = x;
+  TetherState x_law = x_in;
   PlanPoint r_law = ref_;
   if (held) {
     const double tau_a = t_a - plan_.t0_s;
     const double g_mean = plan_mean_conductance(plan_, tau_a, tau_a + cfg_.hold_s);
     t_law = t_a + 0.5 * cfg_.hold_s;
-    x_law = step_held(ph, t_a, xa, g_mean, 0.5 * cfg_.hold_s);
+    const TetherState xa_in = cfg_.error_filter_s > 0.0 ? predict(ph, t_s, x_in, t_a) : xa;
+    x_law = step_held(ph, t_a, xa_in, g_mean, 0.5 * cfg_.hold_s);
     r_law = plan_point(ph, plan_, t_law - plan_.t0_s);
     r_law.conductance_S = g_mean;
     r_law.accel_rad_s2 = accel(ph, t_law, TetherState{r_law.theta_rad, r_law.rate_rad_s}, g_mean);
@@ -951,6 +1006,7 @@ MinTimeManeuver simulate_mintime_maneuver(const Physics& ph, const Physics& mode
   m.replans = tracker->replans();
   m.corrections = tracker->corrections();
   m.ed_scale = tracker->ed_scale();
+  m.ed_res_offset_ohm = tracker->ed_res_offset_ohm();
   return m;
 }
 

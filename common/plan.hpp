@@ -203,6 +203,20 @@ double tracking_integral_limit(const Physics& ph, double t_s, const PlanBounds& 
 // a fraction of a percent of 1, so the nominal maneuvers never correct (bit-identical results).
 // start() forgets the estimate.
 //
+// A longer or more resistive tether is not a pure scale: its internal resistance is Res_i + d,
+// so the truth's ED term is k b G / (1 + d G) (G the model's conductance; the short circuit
+// loses 9 % of its current with a 10 % longer tether, 545 Ohm only 0.7 %), and the one-parameter
+// k_hat swung between the two regimes near the target (about 0.92 on a brake, 0.99 on the
+// equilibrium hold: 6 corrections, each re-planning a small maneuver). The tracker therefore also
+// fits, over the same samples and window, the two-regressor model y = a1 u + a2 u G (the first
+// order of k u / (1 + d G) in d G), k_hat = a1, d_hat = -a2 / a1, whenever the window's commands
+// span enough conductances for it (1 - rho^2 >= kScaleCond, rho the correlation of u and u G);
+// otherwise d_hat stays at the d in use and k_hat is the one-parameter fit of y = k u / (1 + d G).
+// It corrects when k/(1 + d G) differs from the one in use by more than scale_tol at either edge
+// of the plan's band, with the corrected model's dipole moment times sqrt(k_hat) and its tether
+// resistivity times (Res_i + d_hat) / Res_i (estimates outside kScaleMin..kScaleMax: ignored).
+// With d = 0 throughout this is the one-parameter correction above.
+//
 // Sampled-data compensation (hold_s > 0, the control period: what tether-fw, tether-sim and the
 // rig use). The command computed from the sample of time t_s does not act at t_s: it reaches
 // the resistor latency_s later (step()'s argument: the sample's age when the command goes out;
@@ -226,8 +240,20 @@ double tracking_integral_limit(const Physics& ph, double t_s, const PlanBounds& 
 //   4. checks the drift, and re-plans, from the predicted state at t_a; a first plan that
 //      starts when it is ready starts at t_a.
 // latency_s is limited to [0, kMaxLatencyHolds * hold_s] (NaN: 0); hold_s = 0 ignores it.
+//
+// Angle-error filter (error_filter_s = tau > 0). The law acts on the angle error about the plan
+// at the sample, e = wrap(theta - theta_p(t_s)), through a first-order low-pass,
+//   e_f <- e_f + dt / (tau + dt) (e - e_f),   e_f = e at the first step on each plan,
+// (the rate error is not filtered) and predicts from (theta_p + e_f, rate). Why: the state
+// estimate's angle (firmware/estimator.hpp) swings from sample to sample after a switch whose
+// instant it does not know (real time), by up to 0.16 deg on -82.82 -> -14.08 at a 10 s period
+// (its bias state takes it up); near -90 deg the band's margin corrects only about 0.06 deg, so
+// the unfiltered law asked for a conductance below 0 (saturated). tau = 20 s = 0.1 / wn_t: a
+// phase lag of atan(0.1) = 5.7 deg at the tracking natural frequency, a gain of 0.2 at the
+// Nyquist frequency of a 10 s loop (0.05 at 1 s: lockstep and tether-sim change by < 0.1 %).
 // The scale estimator is unchanged (its steady-command test already skips the intervals in
 // which a delayed command changed).
+inline constexpr double kErrorFilterS = 20.0;
 struct MinTimeConfig {
   double authority = 0.9;
   TrackingGains gains{};
@@ -235,6 +261,7 @@ struct MinTimeConfig {
   bool sliced = false;
   double scale_tol = 0.03;  // controller.track_scale_tol; 0 = no model correction
   double hold_s = 0.0;      // control period (controller.track_hold_comp = 1); 0 = the law of the sample instant
+  double error_filter_s = kErrorFilterS;  // controller.track_error_filter_s; 0 = unfiltered
 };
 inline constexpr double kMaxLatencyHolds = 10.0;
 inline constexpr int kCommandHistory = 16;  // commands remembered for the prediction
@@ -243,6 +270,7 @@ inline constexpr double kScaleWindowS = 60.0;
 inline constexpr double kScaleSteadyFrac = 0.02;
 inline constexpr double kScaleMinShare = 0.01;
 inline constexpr double kScaleMin = 0.25, kScaleMax = 4.0;  // estimates outside: ignored
+inline constexpr double kScaleCond = 0.05;  // 1 - rho^2 at least: the two-parameter fit
 
 class MinTimeTracker {
  public:
@@ -276,6 +304,7 @@ class MinTimeTracker {
   double error_integral_rad_s() const { return e_int_rad_s_; }  // z (integral action)
   double ed_scale() const { return k_use_; }          // the ED scale the law uses (1: model)
   double ed_scale_estimate() const { return k_hat_; }  // the last estimate (1 before one)
+  double ed_res_offset_ohm() const { return d_use_; }     // the Res_i offset d the law uses
   uint64_t corrections() const { return corrections_; }  // corrected models adopted
 
  private:
@@ -298,6 +327,9 @@ class MinTimeTracker {
   std::optional<Physics> job_corr_{};  // the model the running PlanJob plans for
   double k_use_ = 1.0, k_job_ = 1.0, k_hat_ = 1.0;
   double s_uy_ = 0.0, s_uu_ = 0.0, est_s_ = 0.0;
+  double s_uv_ = 0.0, s_vv_ = 0.0, s_vy_ = 0.0;  // v = u G (the two-parameter fit)
+  double q_uu_ = 0.0, q_uy_ = 0.0;               // u / (1 + d_use G) (the fit with d held)
+  double d_use_ = 0.0, d_job_ = 0.0, d_hat_ = 0.0;
   TetherState prev_x_{};
   double prev_g_S_ = 0.0, prev2_g_S_ = 0.0, prev_t_s_ = 0.0;
   int prev_n_ = 0;  // commands recorded since start() (0, 1, 2 = both prev_g and prev2_g)
@@ -320,6 +352,9 @@ class MinTimeTracker {
   double e_int_rad_s_ = 0.0;
   double last_t_s_ = 0.0;
   bool have_last_t_ = false;
+  double e_filt_rad_ = 0.0;  // the filtered angle error about the plan (error_filter_s > 0)
+  bool have_e_filt_ = false;
+  uint64_t e_filt_plan_ = 0;  // plans_ when e_filt_ was last set
 };
 
 // tether-sim maneuver --law mintime: simulate_maneuver (common/simulate.hpp) with the tracker
@@ -347,6 +382,7 @@ struct MinTimeManeuver {
   uint64_t replans = 0;
   uint64_t corrections = 0;  // MinTimeTracker::corrections()
   double ed_scale = 1.0;     // MinTimeTracker::ed_scale() at the end
+  double ed_res_offset_ohm = 0.0;  // MinTimeTracker::ed_res_offset_ohm() at the end
 };
 MinTimeManeuver simulate_mintime_maneuver(const Physics& truth, const Physics& model,
                                           double from_rad, double to_rad,

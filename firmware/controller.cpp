@@ -212,6 +212,7 @@ Controller::Controller(const Physics& ph, const SafetyParams& safety, ModeReques
   mt_cfg_.gains.wi_rad_s = p.controller.track_wi_rad_s;
   mt_cfg_.scale_tol = p.controller.track_scale_tol;
   mt_cfg_.hold_s = p.controller.track_hold_comp != 0 ? p.controller.period_s : 0.0;
+  mt_cfg_.error_filter_s = p.controller.track_error_filter_s;
   if (initial_mode == ModeRequest::Safe) {
     enter(Mode::Safe);
     manual_safe_ = true;

@@ -600,6 +600,7 @@ MinTimeConfig mintime_config(const Params& p) {
   c.replan_rad = deg_to_rad(p.controller.replan_deg);
   c.gains.wi_rad_s = p.controller.track_wi_rad_s;
   c.scale_tol = p.controller.track_scale_tol;
+  c.error_filter_s = p.controller.track_error_filter_s;
   return c;
 }
 
@@ -729,6 +730,7 @@ int run_maneuver(const ManeuverCmd& cmd, std::ostream& out) {
       j["control_period_s"] = jnum(timing.period_s);
       j["latency_s"] = jnum(timing.latency_s);
       j["hold_compensation"] = p.controller.track_hold_comp != 0;
+      j["ed_res_offset_ohm"] = jnum(mt.ed_res_offset_ohm);  // the corrected model's Res_i - the model's
     }
     j["from_deg"] = jnum(s.from_deg);
     j["to_deg"] = jnum(s.to_deg);

@@ -52,6 +52,10 @@ def summarize(out, bus, frm, to, wn, zeta, wall_s, lockstep, time_scale, law="eq
         "physics": pj.get("physics"), "model_mismatch": pj.get("model_mismatch"),
         "law": law, "saturated_s": cj.get("saturated_s"), "mintime_plans": cj.get("mintime_plans"),
         "worst_exec_us": cj.get("worst_exec_us"),
+        # tether-fw's minimum-time model correction and, in real time, the sample's age (None
+        # when tether-fw did not write them)
+        "ed_scale_corrections": cj.get("ed_scale_corrections"), "ed_scale": cj.get("ed_scale"),
+        "ed_scale_estimate": cj.get("ed_scale_estimate"), "sample_age_s": cj.get("sample_age_s"),
     }
 
 

@@ -319,7 +319,8 @@ TEST(MinTimeTracker, SlicedPlanningHoldsTheStartAtRestThenFliesThePlan) {
 TEST(MinTimeTracker, IntegralActionRemovesTheSteadyErrorOfAWrongModel) {
   // Truth tether 10 % longer than the model: without integral action the model's equilibrium
   // conductance leaves the tether 0.01 deg off; with it the error goes to zero, within twice
-  // the nominal time, Res_u inside [0, res_u_max].
+  // the nominal time, Res_u inside [0, res_u_max]. Without the model correction (which finds
+  // the tether's resistance, and with it the equilibrium conductance, by itself).
   const Physics model = paper();
   Params pt;
   pt.tether.length_m = 5500.0;
@@ -327,7 +328,9 @@ TEST(MinTimeTracker, IntegralActionRemovesTheSteadyErrorOfAWrongModel) {
   const double from = deg_to_rad(-82.82), to = deg_to_rad(-14.08);
   MinTimeConfig pd;
   pd.gains.wi_rad_s = 0.0;
-  const MinTimeConfig pid;
+  pd.scale_tol = 0.0;
+  MinTimeConfig pid;
+  pid.scale_tol = 0.0;
   ASSERT_GT(pid.gains.wi_rad_s, 0.0);
   const MinTimeManeuver nominal = simulate_mintime_maneuver(model, model, from, to, pid, 6.0 * 3600.0, 1.0, nullptr);
   const MinTimeManeuver a = simulate_mintime_maneuver(truth, model, from, to, pd, 6.0 * 3600.0, 1.0, nullptr);
@@ -376,6 +379,7 @@ TEST(MinTimeTracker, ModelCorrectionKeepsTheCrossingManeuverWithinTwiceNominal) 
   const MinTimeConfig on;
   MinTimeConfig off;
   off.scale_tol = 0.0;
+  off.error_filter_s = 0.0;  // the law before the correction had no angle-error filter either
   const auto nominal = simulate_mintime_maneuver(model, model, from, to, on, 6.0 * 3600.0, 1.0, nullptr);
   ASSERT_TRUE(nominal.plan_ok && nominal.result.settled);
   Params weak_field, long_tether;
@@ -389,13 +393,43 @@ TEST(MinTimeTracker, ModelCorrectionKeepsTheCrossingManeuverWithinTwiceNominal) 
     EXPECT_TRUE(a.result.settled);
     EXPECT_LE(a.result.settle_time_s, 2.0 * nominal.result.settle_time_s);
     EXPECT_GE(a.corrections, 1u);
-    EXPECT_LT(a.ed_scale, 0.97);
+    // The corrected model's ED term at the short circuit (G = 1/Res_i) is weaker: by the scale
+    // (the field) or by a larger internal resistance (the tether).
+    EXPECT_LT(a.ed_scale / (1.0 + a.ed_res_offset_ohm / model.derived().res_i_ohm), 0.97);
     EXPECT_NEAR(a.result.final_theta_rad, to, deg_to_rad(1e-3));
     EXPECT_GE(a.result.min_res_u_ohm, 0.0);
     EXPECT_LE(a.result.max_res_u_ohm, model.params().actuator.res_u_max_ohm);
     EXPECT_GT(b.result.settle_time_s, 2.0 * nominal.result.settle_time_s);
     EXPECT_EQ(b.corrections, 0u);
   }
+}
+
+TEST(MinTimeTracker, ALongerTetherIsCorrectedForItsResistanceOnceNotSwungBetweenRegimes) {
+  // A 10 % longer tether: Res_i is 10 % larger, so the short circuit's ED term is 9 % weaker
+  // than the model's and 545 Ohm's only 0.7 %. A pure scale swung between the two near the
+  // target (6 corrections, 0.80 h); the two-parameter fit finds the resistance offset and
+  // corrects once. As tether-sim runs it (1 s period, hold compensation).
+  const Physics model = paper();
+  Params pt;
+  pt.tether.length_m = 5500.0;
+  const Physics truth{pt};
+  MinTimeConfig cfg;
+  cfg.hold_s = 1.0;
+  const double from = deg_to_rad(-82.82), to = deg_to_rad(-14.08);
+  const auto m = simulate_mintime_maneuver(truth, model, from, to, cfg, 3.0 * 3600.0, 1.0, nullptr);
+  ASSERT_TRUE(m.plan_ok);
+  EXPECT_TRUE(m.result.settled);
+  EXPECT_LE(m.corrections, 2u);
+  EXPECT_GE(m.corrections, 1u);
+  const double d_true = truth.derived().res_i_ohm - model.derived().res_i_ohm;  // 4.36 Ohm
+  EXPECT_NEAR(m.ed_res_offset_ohm, d_true, 0.15 * d_true);
+  EXPECT_NEAR(m.ed_scale, 1.0, 0.02);
+  EXPECT_LE(m.result.settle_time_s, 0.75 * 3600.0);
+  EXPECT_NEAR(m.result.final_theta_rad, to, deg_to_rad(1e-3));
+  // The model itself: no correction at all.
+  const auto n = simulate_mintime_maneuver(model, model, from, to, cfg, 3.0 * 3600.0, 1.0, nullptr);
+  EXPECT_EQ(n.corrections, 0u);
+  EXPECT_EQ(n.ed_res_offset_ohm, 0.0);
 }
 
 TEST(TrackingLaw, TheIntegralTermIsLimited) {

@@ -189,9 +189,8 @@ TEST(ControllerMinTime, RealTimeLatencyAndHoldStayWithinTenPercentOfLockstep) {
     Params lock = params_for(c.to_deg, Law::MinTime);
     auto ref_ctl = std::make_unique<Controller>(model_physics(lock), SafetyParams{}, ModeRequest::Maneuver);
     const LoopRun ref = close_loop(*ref_ctl, lock, c.from_deg, 3.0 * 3600.0);
-    // The law on the raw samples (estimator.enabled = 0) never saturates; on the estimate (the
-    // default) the estimate of the first cycles after the plan's adoption can ask for a
-    // conductance below 0 for at most two 10 s cycles (measured: -82.82 deg, 20 s).
+    // Neither the law on the raw samples (estimator.enabled = 0) nor the law on the estimate
+    // (the default) saturates.
     for (const uint32_t est : {0u, 1u}) for (const double lat : {2.0, 7.0, 9.5}) {
       Params rt = lock;
       rt.controller.period_s = 10.0;
@@ -199,11 +198,22 @@ TEST(ControllerMinTime, RealTimeLatencyAndHoldStayWithinTenPercentOfLockstep) {
       auto ctl = std::make_unique<Controller>(model_physics(rt), SafetyParams{}, ModeRequest::Maneuver);
       const LoopRun r = close_loop_rt(*ctl, rt, c.from_deg, 3.0 * 3600.0, 10.0, lat);
       EXPECT_LE(r.settle_s, 1.1 * ref.settle_s) << c.from_deg << " latency " << lat << " est " << est;
-      EXPECT_LE(r.saturated_s, est ? 20.0 : 0.0) << c.from_deg << " latency " << lat << " est " << est;
+      EXPECT_EQ(r.saturated_s, 0.0) << c.from_deg << " latency " << lat << " est " << est;
       EXPECT_NEAR(r.final_theta_rad, deg_to_rad(c.to_deg), deg_to_rad(0.01)) << c.from_deg;
       EXPECT_TRUE(r.all_valid);
       EXPECT_EQ(ctl->counters().mintime_plans, 1u) << c.from_deg;
       EXPECT_EQ(r.final_mode, Mode::Maneuver);
+    }
+    // Without the angle-error filter the law on the estimate saturates on -82.82 deg: after the
+    // first switch the estimate's angle swings by up to 0.16 deg from cycle to cycle (its bias
+    // state takes up the unknown switch instant) and the 5 % margin near -90 deg corrects only
+    // about 0.06 deg.
+    if (c.from_deg == -82.82) {
+      Params raw_err = lock;
+      raw_err.controller.period_s = 10.0;
+      raw_err.controller.track_error_filter_s = 0.0;
+      auto uf = std::make_unique<Controller>(model_physics(raw_err), SafetyParams{}, ModeRequest::Maneuver);
+      EXPECT_GT(close_loop_rt(*uf, raw_err, c.from_deg, 3.0 * 3600.0, 10.0, 2.0).saturated_s, 0.0);
     }
     Params off = lock;
     off.controller.period_s = 10.0;

@@ -45,7 +45,22 @@ def test_the_summary_keys_stay_those_of_hil_json(tmp_path):
         "cycle_slips", "bus", "wall_s", "mode", "time_scale", "from_deg", "to_deg", "wn_rad_s", "zeta",
         "sim_time_h", "plant_rows", "controller_rows", "frames_rejected_by_plant", "samples_skipped",
         "controller_final_mode", "out_dir", "plant_csv", "controller_csv", "bus_log", "plot",
-        "physics", "model_mismatch", "law", "saturated_s", "mintime_plans", "worst_exec_us"]
+        "physics", "model_mismatch", "law", "saturated_s", "mintime_plans", "worst_exec_us",
+        "ed_scale_corrections", "ed_scale", "ed_scale_estimate", "sample_age_s"]
+
+
+def test_the_controllers_ed_scale_and_sample_age_are_passed_on(tmp_path):
+    write_run(tmp_path, {"settle_time_s": 10})
+    age = {"p50": 4.5, "p99": 9.0, "max": 9.5}
+    (tmp_path / "controller.json").write_text(json.dumps(
+        {"cycle_slips": 0, "ed_scale_corrections": 2, "ed_scale": 0.81, "ed_scale_estimate": 0.812,
+         "sample_age_s": age}))
+    s = summary(tmp_path)
+    assert (s["ed_scale_corrections"], s["ed_scale"], s["ed_scale_estimate"]) == (2, 0.81, 0.812)
+    assert s["sample_age_s"] == age
+    (tmp_path / "controller.json").write_text(json.dumps({"cycle_slips": 0}))  # lockstep: no age
+    s = summary(tmp_path)
+    assert s["sample_age_s"] is None and s["ed_scale"] is None
 
 
 def test_the_summary_names_the_truth_effects_and_the_model_truth_mismatch(tmp_path):
