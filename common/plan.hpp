@@ -250,7 +250,7 @@ double tracking_integral_limit(const Physics& ph, double t_s, const PlanBounds& 
 // (its bias state takes it up); near -90 deg the band's margin corrects only about 0.06 deg, so
 // the unfiltered law asked for a conductance below 0 (saturated). tau = 20 s = 0.1 / wn_t: a
 // phase lag of atan(0.1) = 5.7 deg at the tracking natural frequency, a gain of 0.2 at the
-// Nyquist frequency of a 10 s loop (0.05 at 1 s: lockstep and tether-sim change by < 0.1 %).
+// Nyquist frequency of a 10 s loop (0.024 at 1 s: lockstep and tether-sim change by < 0.1 %).
 // The scale estimator is unchanged (its steady-command test already skips the intervals in
 // which a delayed command changed).
 inline constexpr double kErrorFilterS = 20.0;
