@@ -1,5 +1,7 @@
 #include "firmware/estimator.hpp"
 
+#include "firmware/psd_check.hpp"
+
 #include <algorithm>
 #include <boost/math/special_functions/erf.hpp>
 #include <cmath>
@@ -77,8 +79,7 @@ void Estimator::repair_psd() {
     inv(i) = sd(i) > 0.0 ? 1.0 / sd(i) : 0.0;
   }
   Mat4 C = inv.asDiagonal() * P_ * inv.asDiagonal();
-  const Eigen::LDLT<Mat4> ldlt(C);
-  if (ldlt.info() == Eigen::Success && (ldlt.vectorD().array() >= -kPsdTol).all()) return;
+  if (correlation_surely_pd(C) || correlation_pivots_ok(C, kPsdTol)) return;
   const Eigen::SelfAdjointEigenSolver<Mat4> es(C);
   C = es.eigenvectors() * es.eigenvalues().cwiseMax(0.0).asDiagonal() *
       es.eigenvectors().transpose();

@@ -49,3 +49,8 @@ if(TARGET tether-plant AND TARGET tether-fw)
                    $<TARGET_FILE:tether-fw> $<TARGET_FILE:tether-plant>)
   set_tests_properties(firmware.config_digest_mismatch_refused_equal_runs PROPERTIES TIMEOUT 300)
 endif()
+
+# The estimator's fast positive-definiteness check against Eigen's pivoting LDLT.
+add_executable(tether_fw_psd_check_tests psd_check_test.cpp)
+target_link_libraries(tether_fw_psd_check_tests PRIVATE tether_fw GTest::gtest_main)
+gtest_discover_tests(tether_fw_psd_check_tests DISCOVERY_TIMEOUT 60)
