@@ -117,14 +117,22 @@ void Estimator::substep(double h, const ResistorInput& applied) {
   auto acc = [&](double th, double rate, double gg) {
     return ph_.derivatives_conductance(t_s_, TetherState{th, rate}, gg).rate_rad_s;
   };
+  // The four evaluations at theta2 itself share one sin/cos (derivatives_conductance_sc: the
+  // same Eq. 9 with sin/cos given, so the same bits).
+  const double s0 = std::sin(xs.theta_rad);
+  const double c0 = std::cos(xs.theta_rad);
+  auto acc0 = [&](double rate, double gg) {
+    return ph_.derivatives_conductance_sc(t_s_, TetherState{xs.theta_rad, rate}, s0, c0, gg)
+        .rate_rad_s;
+  };
   Mat4 A = Mat4::Zero();
   A(0, 1) = 1.0;
   A(1, 0) = (acc(xs.theta_rad + kThetaStep, xs.rate_rad_s, g) -
              acc(xs.theta_rad - kThetaStep, xs.rate_rad_s, g)) / (2.0 * kThetaStep);
-  A(1, 1) = (acc(xs.theta_rad, xs.rate_rad_s + kRateStep, g) -
-             acc(xs.theta_rad, xs.rate_rad_s - kRateStep, g)) / (2.0 * kRateStep);
+  A(1, 1) = (acc0(xs.rate_rad_s + kRateStep, g) - acc0(xs.rate_rad_s - kRateStep, g)) /
+            (2.0 * kRateStep);
   if (!open) {
-    const double f_g = acc(xs.theta_rad, xs.rate_rad_s, 1.0) - acc(xs.theta_rad, xs.rate_rad_s, 0.0);
+    const double f_g = acc0(xs.rate_rad_s, 1.0) - acc0(xs.rate_rad_s, 0.0);
     A(1, 3) = -g * g * f_g;
   }
   const Mat4 Ah = A * h;
