@@ -773,16 +773,16 @@ void Controller::estimator_cycle(const SensedInput& in, double dt_s, CycleHealth
       est_->reacquire(z);
       doubt_reacquired_ = true;
     }
-    FdiOutput o = fdi_.step(est_->test(z), est_->sigma_theta_rad());
+    FdiOutput o = fdi_.step(est_->test(z), est_->sigma_theta_rad(), coast_bound_rad());
     if (o.recovered_now || (o.health != SensorHealth::Isolated && !disagree)) {
       actuator_doubt_ = false;
       doubt_reacquired_ = false;
     }
     if (o.reacquire) est_->reacquire(z);
     if (o.use_sample) used = est_->update(z).status == UpdateStatus::Accepted;
-    if (o.decision == FdiDecision::Safe && reading &&
+    if (o.decision == FdiDecision::Safe && reading && est_->diverged() &&
         consistent_checks_ >= std::max<uint32_t>(1, tune.fdi_recover_samples)) {
-      // Last resort (see the header): restart from the sample, trust the sensor again.
+      // Last resort (see the header): no prediction is left to test the sample against.
       est_.emplace(ph_, tune, est_->time_s(), Estimator::initial_state(ph_, z));
       fdi_ = FaultMonitor(tune);
       o = FdiOutput{};
@@ -806,6 +806,23 @@ void Controller::estimator_cycle(const SensedInput& in, double dt_s, CycleHealth
   have_good_ = true;
   good_x_ = est_->estimate();
   good_sample_time_s_ = est_->time_s();
+}
+
+double Controller::law_amplification(double wn_rad_s) const {
+  // |d theta2ddot / d theta2| at rest at the target with its equilibrium resistance.
+  const ResistorInput u = hold_command();
+  const double h = 1e-6;
+  const double fp = ph_.derivatives(0.0, TetherState{target_rad_ + h, 0.0}, u).rate_rad_s;
+  const double fm = ph_.derivatives(0.0, TetherState{target_rad_ - h, 0.0}, u).rate_rad_s;
+  const double stiffness = std::fabs(fp - fm) / (2.0 * h);
+  const double a = stiffness / (wn_rad_s * wn_rad_s);
+  return std::isfinite(a) ? std::max(1.0, a) : 1.0;
+}
+
+double Controller::coast_bound_rad() const {
+  const double bound = ph_.params().estimator.fdi_coast_sigma_theta_rad;
+  if (law_ != Law::MinTime || mode_ != Mode::Maneuver || !tracker_.has_plan()) return bound;
+  return bound * law_amplification(wn_rad_s_) / law_amplification(mt_cfg_.gains.wn_rad_s);
 }
 
 const Controller::ActuatorReport* Controller::report_for(uint8_t sample) const {

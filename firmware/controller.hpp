@@ -547,6 +547,10 @@ class Controller {
   void estimator_cycle(const SensedInput& in, double dt_s, CycleHealth& h);
   bool estimator_active() const { return est_enabled_ && est_.has_value(); }
   bool safe_fault(const CycleHealth& h) const;
+  // The coast bound of this cycle ("Coast bound per law" above) and the law's amplification
+  // A(wn) = max(1, |d theta2ddot / d theta2| / wn^2) at the target.
+  double coast_bound_rad() const;
+  double law_amplification(double wn_rad_s) const;
   void estimator_record(ControllerOutput& out, const CycleHealth& h, double dt_s);
   bool est_enabled_ = false;
   std::optional<Estimator> est_;

@@ -1,6 +1,7 @@
 #include "firmware/fdi.hpp"
 
 #include <algorithm>
+#include <cmath>
 
 namespace tether::fw {
 
@@ -34,16 +35,24 @@ const char* to_string(FdiCause c) {
 FaultMonitor::FaultMonitor(const EstimatorParams& tuning)
     : persist_(std::max<uint32_t>(1, tuning.fdi_persist_samples)),
       recover_(std::max<uint32_t>(1, tuning.fdi_recover_samples)),
-      coast_sigma_(tuning.fdi_coast_sigma_theta_rad) {}
+      coast_sigma_(tuning.fdi_coast_sigma_theta_rad),
+      step_coast_sigma_(tuning.fdi_coast_sigma_theta_rad) {}
 
 double FaultMonitor::safe_sigma() const {
-  return converged_ ? coast_sigma_ : sigma_at_isolation_ + coast_sigma_;
+  return converged_ ? step_coast_sigma_ : sigma_at_isolation_ + step_coast_sigma_;
 }
 
 FdiOutput FaultMonitor::step(const InnovationTest& test, double sigma_theta_rad) {
+  return step(test, sigma_theta_rad, coast_sigma_);
+}
+
+FdiOutput FaultMonitor::step(const InnovationTest& test, double sigma_theta_rad,
+                             double coast_sigma_rad) {
   ++c_.steps;
   FdiOutput out;
-  if (sigma_theta_rad <= coast_sigma_) converged_ = true;
+  step_coast_sigma_ =
+      std::isfinite(coast_sigma_rad) && coast_sigma_rad > 0.0 ? coast_sigma_rad : coast_sigma_;
+  if (sigma_theta_rad <= step_coast_sigma_) converged_ = true;
   const bool isolated_before = health_ == SensorHealth::Isolated;
   bool consistent = test.consistent;
   if (isolated_before && cause_ == FdiCause::Missing && !reacquired_ && test.dof > 0 &&

@@ -115,6 +115,9 @@ class FaultMonitor {
   // `tuning` must pass validate() (persist and recover >= 1).
   explicit FaultMonitor(const EstimatorParams& tuning);
   FdiOutput step(const InnovationTest& test, double sigma_theta_rad);
+  // The same with this step's coast bound (the controller's law-dependent bound,
+  // firmware/controller.hpp "Coast bound per law"); finite and > 0, else the tuning's is used.
+  FdiOutput step(const InnovationTest& test, double sigma_theta_rad, double coast_sigma_rad);
 
   SensorHealth health() const { return health_; }
   FdiDecision decision() const { return decision_; }
@@ -127,7 +130,8 @@ class FaultMonitor {
  private:
   uint32_t persist_;
   uint32_t recover_;
-  double coast_sigma_;
+  double coast_sigma_;        // the tuning's bound
+  double step_coast_sigma_;   // this step's bound
   SensorHealth health_ = SensorHealth::Trusted;
   FdiDecision decision_ = FdiDecision::Estimate;
   FdiCause cause_ = FdiCause::None;
