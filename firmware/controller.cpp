@@ -687,6 +687,7 @@ void Controller::estimator_cycle(const SensedInput& in, double dt_s, CycleHealth
   h.plant_restarted = in.plant_restarted;
   if (in.plant_restarted && est_) {
     est_.reset();  // the truth itself jumped: start again from the next good sample
+    est_snap_.reset();
     fdi_ = FaultMonitor(ph_.params().estimator);
     reports_ = {};  // the plant's counters start again too
     have_est_input_end_ = false;
@@ -711,6 +712,7 @@ void Controller::estimator_cycle(const SensedInput& in, double dt_s, CycleHealth
   if (!est_) {
     if (h.checks_passed && reading) {
       est_.emplace(ph_, tune, in.sample_time_s, Estimator::initial_state(ph_, z));
+      est_snap_ = *est_;
       est_sample_time_s_ = in.sample_time_s;
       est_coasted_s_ = 0.0;
       est_at_sample_ = true;
@@ -723,7 +725,15 @@ void Controller::estimator_cycle(const SensedInput& in, double dt_s, CycleHealth
   } else if (reading || dt_s > 0.0) {  // an idle cycle (no time, no sample) changes nothing
     double dt_pred = dt_s;
     if (reading) {
-      dt_pred = std::max(0.0, in.sample_time_s - est_sample_time_s_ - est_coasted_s_);
+      const double elapsed_s = in.sample_time_s - est_sample_time_s_;
+      if (est_coasted_s_ > 0.0 && elapsed_s >= 0.0 && elapsed_s < est_coasted_s_ - 1e-9 * period_s_ &&
+          est_snap_) {
+        // The coast ran ahead of the plant (see the header's "rewind").
+        est_ = *est_snap_;
+        est_coasted_s_ = 0.0;
+        ++c_.estimator_rewinds;
+      }
+      dt_pred = std::max(0.0, elapsed_s - est_coasted_s_);
       est_sample_time_s_ = in.sample_time_s;
       est_coasted_s_ = 0.0;
     } else {
@@ -792,6 +802,7 @@ void Controller::estimator_cycle(const SensedInput& in, double dt_s, CycleHealth
     if (o.decision == FdiDecision::Safe && last_fdi_.decision != FdiDecision::Safe) {
       ++c_.fdi_safe_entries;
     }
+    if (reading) est_snap_ = *est_;
     last_fdi_ = o;
     decision = o.decision;
   }

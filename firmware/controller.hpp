@@ -414,6 +414,7 @@ struct ControllerCounters {
   uint64_t fdi_safe_entries = 0;        // auto SAFE entries because coasting ran out
   uint64_t estimator_restarts = 0;      // last-resort restarts from the sample (see above)
   uint64_t estimator_long_gaps = 0;     // cycles whose prediction was cut to Estimator::kMaxPredictS
+  uint64_t estimator_rewinds = 0;       // coasts that ran ahead of the plant, redone from the last reading
   std::array<uint64_t, kFaultBitCount> fault_events{};  // rising edges per FaultBit
   std::array<uint64_t, kFaultBitCount> fault_cycles{};  // cycles with the bit set
 };
@@ -554,6 +555,7 @@ class Controller {
   void estimator_record(ControllerOutput& out, const CycleHealth& h, double dt_s);
   bool est_enabled_ = false;
   std::optional<Estimator> est_;
+  std::optional<Estimator> est_snap_;  // the filter as it was after the last reading (rewind)
   FaultMonitor fdi_;
   FdiOutput last_fdi_{};
   double est_sample_time_s_ = 0.0;   // last sample time the filter was advanced to
