@@ -209,7 +209,9 @@ struct EstimatorParams {
   // tests/firmware/fdi_test.cpp) and an endless dropout for 9.2 h on the Fig. 6 path at 10 s
   // cycles before SAFE (tests/firmware/controller_estimator_test.cpp); 1 deg (the first default)
   // never ends a coast within a 22-h run; <= 0.02 deg is below the filter's own sigma on that
-  // path and sends to SAFE at the first isolation.
+  // path and sends to SAFE at the first isolation. This is the bound for Eq. 13; the minimum-time
+  // tracker, whose loop is stiffer, gets it scaled by the laws' amplifications
+  // (firmware/controller.hpp, "Coast bound per law": 4.3 deg at the defaults).
   double fdi_coast_sigma_theta_rad = 8.7e-4;
   uint32_t enabled = 1;                      // 1 (default): the controller's law, SAFE damping and FDI act
                                              // on the estimate (firmware/controller.hpp); 0: on the raw

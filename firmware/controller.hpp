@@ -193,11 +193,50 @@
 // once per isolation, as after an outage), so the recovery count can run (30 samples).
 // A plant restart (heartbeat restart; the filter restarts from the next good sample) and
 // actuator faults stay SAFE faults; a time fault is a missing sample. A healthy sample (for recover_cycles, the gate) is one the FDI used.
-// Last resort (a sensor whose samples stay self-consistent but never agree with the prediction:
-// a plant restarted to another state, a bias that does not clear): in FDI Safe, once
-// estimator.fdi_recover_samples consecutive samples passed every threshold check, the filter
-// restarts from the sample (counted in estimator_restarts) and the sensor is trusted again; this
-// is the only jump of the estimate, and only after SAFE.
+// Last resort: only when the filter has diverged (Estimator::diverged(): a step produced a
+// non-finite value, which the guards exclude; no prediction is left to test a sample against),
+// in FDI Safe, once estimator.fdi_recover_samples consecutive samples passed every threshold
+// check, the filter restarts from the sample (counted in estimator_restarts). A sample the
+// innovation gate rejects is never trusted otherwise: a stuck sensor, a value stuck at a
+// plausible angle or a bias that does not clear passes the threshold checks (the old rule
+// restarted from such a sample after FDI SAFE: the min-time campaign's sensor-stuck flew 45 deg
+// off on the stuck -60 deg), so the controller stays in SAFE (damping on the estimate) until the
+// samples agree with the prediction again and the normal recovery count trusts them
+// (fdi_recover_samples consistent samples). A plant restarted to another state is the
+// heartbeat's restart (the filter restarts from the next good sample); a prediction gone stale
+// by a dropout, a stopped plant or an actuator that did not follow is widened once per
+// isolation (Estimator::reacquire, see "Actuator doubt" and firmware/fdi.hpp).
+// Coast bound per law: fdi_coast_sigma_theta_rad is set for Eq. 13 (common/params.hpp): near
+// the target a persistent estimate error d becomes a steady offset of A d, the law's
+// amplification
+//   A(wn) = max(1, k / wn^2),  k = |d theta2ddot / d theta2| at rest at the target with its
+//   equilibrium resistance (2.49e-6 s^-2 at -14.08 deg: the gravity gradient's 3 omega^2 cos(2 theta)
+//   = 2.34e-6 and the electrodynamic term), A = 86.2 for Eq. 13's wn = 1.7e-4 rad/s (the
+//   bound 0.05 deg then allows A d = 4.3 deg; tests/firmware/estimator_test.cpp: ~80 d). The
+// minimum-time tracker closes its loop at controller.track_wn_rad_s (5e-3 rad/s: k / wn^2 =
+// 0.10, A = 1: the offset is the error itself), so while it flies a plan (MANEUVER, law MinTime,
+// a plan exists) the bound that allows the same offset is
+//   bound = fdi_coast_sigma_theta_rad A(controller.wn_rad_s) / A(track_wn_rad_s)
+// (4.3 deg at the defaults; Eq. 13 and every other case: the parameter itself, unchanged).
+// Why the min-time arc needs it (measured, 10 s cycles, fault from 1000 s): sigma(theta2) is
+// 0.010 deg at the isolation and 0.022 deg at the end of the plan's coast (2150 s); the brake
+// runs at Res_u = 2.2 Ohm, where the filter's Res_i uncertainty (1.28 Ohm: Res_i is observable
+// only at high current, i.e. in the first ~150 s of the plan) is 2.8 % of the circuit's 45.8 Ohm,
+// so sigma(theta2) passed 0.05 deg 80 s into the brake (SAFE: 10.8 deg off the fault-free path)
+// and then, at rest on the target, the libration carries the rate uncertainty the brake left
+// (~3e-5 rad/s) into sigma(theta2) ~ 1.3 deg. The growth is the covariance's F (the Res_i
+// coupling d theta2ddot / d Res_i = -G^2 f_G, largest at the brake's current), not the process
+// noise Q (theta and rate walks add 0.003 deg and ~0.05 deg over 3000 s), so scaling Q with the
+// input would only shorten the coast.
+// Rewind: while no sample arrives the filter predicts the controller's dt_s per cycle (coast);
+// when the next reading's time is behind the coasted prediction (elapsed sample time < time
+// coasted: the controller ran cycles in which the plant's clock did not advance, e.g. lockstep
+// cycles answered to forged SensorTime frames), the filter is put back to where it was after
+// the last reading (kept each reading; no update happens while coasting, so nothing learnt is
+// lost; a widening done on the run-ahead prediction is dropped) and predicted by the elapsed
+// sample time with the last command (counted in estimator_rewinds). The min-time campaign's
+// forged-sensortime ran 20-30 s ahead on a 7e-4 rad/s arc: re-acquired, the Res_i estimate
+// pulled to 145 Ohm, 0.54 deg off (1.80 deg with the old last resort); with the rewind 0.000.
 // Check latencies with the estimator (cycles of period_s; defaults persist 3, recover 30):
 //   bias step, stuck at a value, noise burst, jump, hold (frozen)  gated from the first faulty
 //             sample whose innovation passes the chi-square gate; isolated (Coast) on the 3rd:
@@ -207,7 +246,8 @@
 //             plausible stuck value only by the jump when it clears); the rate innovation
 //             (stuck) or the growing angle innovation (drift r: ~4.3 sigma_nu / (r dt) + 3) is
 //             gated: Coast (campaign: isolated, coasting 3270 s and 2080 s);
-//   coast -> SAFE  when sigma(theta2) passes the bound with no consistent sample coming in:
+//   coast -> SAFE  when sigma(theta2) passes the bound (the law's: see "Coast bound per law")
+//             with no consistent sample coming in:
 //             0.05 deg, 3330 cycles of 10 s (9.25 h) of an endless dropout from 10000 s on the
 //             Fig. 6 path (tests/firmware/controller_modes_test.cpp); early in a maneuver,
 //             before sigma(theta2) first met the bound (0.058 deg at 5000 s), once it grew by

@@ -13,7 +13,9 @@
 //              Isolated  fdi_persist_samples consecutive samples were gated (cause
 //                        Inconsistent) or missing (cause Missing): no sample is used.
 //   decision   Estimate  health is Trusted or Suspect: the law acts on the estimate;
-//              Coast     Isolated while sigma(theta2) <= fdi_coast_sigma_theta_rad: keep flying
+//              Coast     Isolated while sigma(theta2) <= the coast bound (fdi_coast_sigma_theta_rad,
+//                        or the step's bound the caller hands in: the controller's bound per
+//                        law, firmware/controller.hpp): keep flying
 //                        the maneuver on the prediction (open loop on the estimate);
 //              Safe      Isolated, no consistent sample in the recovery count (good_streak 0:
 //                        coasting blind) and sigma(theta2) rose above the bound: fall back to

@@ -96,7 +96,7 @@ double max_dev_deg(const LoopRun& a, const LoopRun& b) {
 size_t index_of(double t_s) { return static_cast<size_t>(std::llround(t_s / kPeriodS)); }
 
 // A coast bound small enough that the minimum-time coast runs out inside the fault window
-// (the law's bound is then 1e-4 rad x 80.8 = 0.46 deg, passed during the plan's brake), so that
+// (the law's bound is then 1e-4 rad x 86.2 = 0.49 deg, passed during the plan's brake), so that
 // the rule for FDI SAFE is what the run tests.
 Params short_coast() {
   Params p = mintime_params();
@@ -156,7 +156,7 @@ TEST(ControllerEstimatorMinTime, AHealthySensorAfterADropoutIntoSafeIsTrustedAga
 }
 
 TEST(ControllerEstimatorMinTime, AThreeThousandSecondOutageAcrossTheBrakeIsCoastedNotSafe) {
-  // Default tuning: Eq. 13's bound 0.05 deg x A(Eq. 13) / A(tracker) = 0.05 x 80.8 / 1 = 4 deg.
+  // Default tuning: Eq. 13's bound 0.05 deg x A(Eq. 13) / A(tracker) = 0.05 x 86.2 / 1 = 4.3 deg.
   // With Eq. 13's bound the coast ran out 80 s into the brake (sigma 0.058 deg; SAFE, 10.8 deg).
   const Params p = mintime_params();
   const LoopRun clean = fly(p, 8000.0, {});
