@@ -15,16 +15,17 @@ else()
   add_test(NAME fault_campaign_quick_lockstep
            COMMAND sh -c "echo 'fault campaign needs the tether-plant, tether-fw and tether-gw targets'; exit 1")
 endif()
-# The minimum-time law under a replayed "mode safe" (a row that needs a moving tether), in
-# lockstep with the faults during the maneuver (scripts/rig/campaign.py, MINTIME_SHIFT_S): about
-# 6 s plus the baseline. sensor-hold and forged-sensortime fall short with --law mintime: the
-# filter has converged by their faults (1000 s), but on the fast minimum-time arc sigma(theta2)
-# passes the coast bound after 1210 s of coasting (SAFE, 11.3 deg), and forged-sensortime ends
-# 1.5 deg off; on the raw-sample path they are not ridden through; see docs/faults.md.
+# The minimum-time law with the estimator, in lockstep with the faults during the maneuver
+# (scripts/rig/campaign.py, MINTIME_SHIFT_S: 1000 s to 4000 s, across the plan's coast and
+# brake): the rows that fell short before the coast bound per law, the last-resort rule and the
+# rewind (firmware/controller.hpp; docs/faults.md), and the replayed "mode safe" (a row that
+# needs a moving tether). A representative subset of the 43 rows (the whole set: 105 s):
+# 25 s of wall time for the baseline and six rows with --jobs 2 on a loaded host, against 16.5 s
+# for replay-command alone before.
 if(TARGET tether-plant AND TARGET tether-fw AND TARGET tether-gw)
   add_test(NAME fault_campaign_mintime_lockstep
            COMMAND ${PROJECT_SOURCE_DIR}/scripts/fault-campaign.sh --mode lockstep --law mintime
-                   --only replay-command
+                   --jobs 2 --only sensor-stuck,sensor-stuck-plausible,sensor-bias-10deg,sensor-hold,forged-sensortime,replay-command
                    --out ${CMAKE_CURRENT_BINARY_DIR}/campaign-mintime)
   set_tests_properties(fault_campaign_mintime_lockstep PROPERTIES
     ENVIRONMENT "${_fault_env}" TIMEOUT 240 LABELS "faults")
