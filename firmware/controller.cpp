@@ -790,9 +790,14 @@ void Controller::estimator_cycle(const SensedInput& in, double dt_s, CycleHealth
     }
     if (o.reacquire) est_->reacquire(z);
     if (o.use_sample) used = est_->update(z).status == UpdateStatus::Accepted;
-    if (o.decision == FdiDecision::Safe && reading && est_->diverged() &&
-        consistent_checks_ >= std::max<uint32_t>(1, tune.fdi_recover_samples)) {
-      // Last resort (see the header): no prediction is left to test the sample against.
+    // Last resort (see the header): samples within a jump's tolerance of the prediction.
+    const InnovationTest lr_test = est_->test(z);
+    const bool near_prediction = h.checks_passed && reading && lr_test.dof > 0 &&
+                                 std::fabs(lr_test.innovation_theta_rad) <= lim_.jump_tol_rad;
+    lr_streak_ = near_prediction ? lr_streak_ + 1 : 0;
+    const uint32_t lr_need = std::max<uint32_t>(1, tune.fdi_recover_samples);
+    if (o.decision == FdiDecision::Safe && reading &&
+        (est_->diverged() ? consistent_checks_ >= lr_need : lr_streak_ >= lr_need)) {
       est_.emplace(ph_, tune, est_->time_s(), Estimator::initial_state(ph_, z));
       fdi_ = FaultMonitor(tune);
       o = FdiOutput{};

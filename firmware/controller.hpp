@@ -193,19 +193,24 @@
 // once per isolation, as after an outage), so the recovery count can run (30 samples).
 // A plant restart (heartbeat restart; the filter restarts from the next good sample) and
 // actuator faults stay SAFE faults; a time fault is a missing sample. A healthy sample (for recover_cycles, the gate) is one the FDI used.
-// Last resort: only when the filter has diverged (Estimator::diverged(): a step produced a
-// non-finite value, which the guards exclude; no prediction is left to test a sample against),
-// in FDI Safe, once estimator.fdi_recover_samples consecutive samples passed every threshold
-// check, the filter restarts from the sample (counted in estimator_restarts). A sample the
-// innovation gate rejects is never trusted otherwise: a stuck sensor, a value stuck at a
-// plausible angle or a bias that does not clear passes the threshold checks (the old rule
-// restarted from such a sample after FDI SAFE: the min-time campaign's sensor-stuck flew 45 deg
-// off on the stuck -60 deg), so the controller stays in SAFE (damping on the estimate) until the
-// samples agree with the prediction again and the normal recovery count trusts them
-// (fdi_recover_samples consistent samples). A plant restarted to another state is the
-// heartbeat's restart (the filter restarts from the next good sample); a prediction gone stale
-// by a dropout, a stopped plant or an actuator that did not follow is widened once per
-// isolation (Estimator::reacquire, see "Actuator doubt" and firmware/fdi.hpp).
+// Last resort (a healthy sensor against a prediction gone wrong by an unmodelled effect, e.g.
+// the thermal truth tether's Res_i heating faster than res_i_walk: the sensor isolated as
+// Inconsistent, the coast run out): in FDI Safe, once estimator.fdi_recover_samples consecutive
+// samples passed every threshold check AND each one's angle innovation was within
+// safety.jump_tol_rad (5 deg: what the threshold checks themselves call continuous motion, not a
+// jump) of the prediction, the filter restarts from the sample (counted in estimator_restarts)
+// and the sensor is trusted again; the only jump of the estimate, and only after SAFE. With a
+// diverged filter (a non-finite step, which the guards exclude) the threshold checks alone.
+// A sample farther from the prediction is never trusted by it: a stuck sensor, a value stuck at
+// a plausible angle away from the tether or a bias that does not clear passes the threshold
+// checks (the old rule restarted from such a sample: the min-time campaign's sensor-stuck flew
+// 45 deg off on the stuck -60 deg), so the controller stays in SAFE (damping on the estimate)
+// until the samples agree with the prediction again and the normal recovery count trusts them.
+// Not covered: a stuck or biased reading within 5 deg of the prediction is still re-acquired.
+// A plant restarted to another state is the heartbeat's restart (the filter restarts from the
+// next good sample); a prediction gone stale by a dropout, a stopped plant or an actuator that
+// did not follow is widened once per isolation (Estimator::reacquire, "Actuator doubt",
+// firmware/fdi.hpp).
 // Coast bound per law: fdi_coast_sigma_theta_rad is set for Eq. 13 (common/params.hpp): near
 // the target a persistent estimate error d becomes a steady offset of A d, the law's
 // amplification
@@ -596,6 +601,7 @@ class Controller {
   bool est_enabled_ = false;
   std::optional<Estimator> est_;
   std::optional<Estimator> est_snap_;  // the filter as it was after the last reading (rewind)
+  uint32_t lr_streak_ = 0;  // consecutive checked readings within jump_tol_rad of the prediction
   FaultMonitor fdi_;
   FdiOutput last_fdi_{};
   double est_sample_time_s_ = 0.0;   // last sample time the filter was advanced to
