@@ -688,6 +688,7 @@ void Controller::estimator_cycle(const SensedInput& in, double dt_s, CycleHealth
   h.plant_restarted = in.plant_restarted;
   if (in.plant_restarted && est_) {
     est_.reset();  // the truth itself jumped: start again from the next good sample
+    est_snap_.reset();
     fdi_ = FaultMonitor(ph_.params().estimator);
     reports_ = {};  // the plant's counters start again too
     have_est_input_end_ = false;
@@ -712,6 +713,7 @@ void Controller::estimator_cycle(const SensedInput& in, double dt_s, CycleHealth
   if (!est_) {
     if (h.checks_passed && reading) {
       est_.emplace(ph_, tune, in.sample_time_s, Estimator::initial_state(ph_, z));
+      est_snap_ = *est_;
       est_sample_time_s_ = in.sample_time_s;
       est_coasted_s_ = 0.0;
       est_at_sample_ = true;
@@ -724,7 +726,15 @@ void Controller::estimator_cycle(const SensedInput& in, double dt_s, CycleHealth
   } else if (reading || dt_s > 0.0) {  // an idle cycle (no time, no sample) changes nothing
     double dt_pred = dt_s;
     if (reading) {
-      dt_pred = std::max(0.0, in.sample_time_s - est_sample_time_s_ - est_coasted_s_);
+      const double elapsed_s = in.sample_time_s - est_sample_time_s_;
+      if (est_coasted_s_ > 0.0 && elapsed_s >= 0.0 && elapsed_s < est_coasted_s_ - 1e-9 * period_s_ &&
+          est_snap_) {
+        // The coast ran ahead of the plant (see the header's "rewind").
+        est_ = *est_snap_;
+        est_coasted_s_ = 0.0;
+        ++c_.estimator_rewinds;
+      }
+      dt_pred = std::max(0.0, elapsed_s - est_coasted_s_);
       est_sample_time_s_ = in.sample_time_s;
       est_coasted_s_ = 0.0;
     } else {
@@ -774,16 +784,21 @@ void Controller::estimator_cycle(const SensedInput& in, double dt_s, CycleHealth
       est_->reacquire(z);
       doubt_reacquired_ = true;
     }
-    FdiOutput o = fdi_.step(est_->test(z), est_->sigma_theta_rad());
+    FdiOutput o = fdi_.step(est_->test(z), est_->sigma_theta_rad(), coast_bound_rad());
     if (o.recovered_now || (o.health != SensorHealth::Isolated && !disagree)) {
       actuator_doubt_ = false;
       doubt_reacquired_ = false;
     }
     if (o.reacquire) est_->reacquire(z);
     if (o.use_sample) used = est_->update(z).status == UpdateStatus::Accepted;
+    // Last resort (see the header): samples within a jump's tolerance of the prediction.
+    const InnovationTest lr_test = est_->test(z);
+    const bool near_prediction = h.checks_passed && reading && lr_test.dof > 0 &&
+                                 std::fabs(lr_test.innovation_theta_rad) <= lim_.jump_tol_rad;
+    lr_streak_ = near_prediction ? lr_streak_ + 1 : 0;
+    const uint32_t lr_need = std::max<uint32_t>(1, tune.fdi_recover_samples);
     if (o.decision == FdiDecision::Safe && reading &&
-        consistent_checks_ >= std::max<uint32_t>(1, tune.fdi_recover_samples)) {
-      // Last resort (see the header): restart from the sample, trust the sensor again.
+        (est_->diverged() ? consistent_checks_ >= lr_need : lr_streak_ >= lr_need)) {
       est_.emplace(ph_, tune, est_->time_s(), Estimator::initial_state(ph_, z));
       fdi_ = FaultMonitor(tune);
       o = FdiOutput{};
@@ -793,6 +808,7 @@ void Controller::estimator_cycle(const SensedInput& in, double dt_s, CycleHealth
     if (o.decision == FdiDecision::Safe && last_fdi_.decision != FdiDecision::Safe) {
       ++c_.fdi_safe_entries;
     }
+    if (reading) est_snap_ = *est_;
     last_fdi_ = o;
     decision = o.decision;
   }
@@ -807,6 +823,23 @@ void Controller::estimator_cycle(const SensedInput& in, double dt_s, CycleHealth
   have_good_ = true;
   good_x_ = est_->estimate();
   good_sample_time_s_ = est_->time_s();
+}
+
+double Controller::law_amplification(double wn_rad_s) const {
+  // |d theta2ddot / d theta2| at rest at the target with its equilibrium resistance.
+  const ResistorInput u = hold_command();
+  const double h = 1e-6;
+  const double fp = ph_.derivatives(0.0, TetherState{target_rad_ + h, 0.0}, u).rate_rad_s;
+  const double fm = ph_.derivatives(0.0, TetherState{target_rad_ - h, 0.0}, u).rate_rad_s;
+  const double stiffness = std::fabs(fp - fm) / (2.0 * h);
+  const double a = stiffness / (wn_rad_s * wn_rad_s);
+  return std::isfinite(a) ? std::max(1.0, a) : 1.0;
+}
+
+double Controller::coast_bound_rad() const {
+  const double bound = ph_.params().estimator.fdi_coast_sigma_theta_rad;
+  if (law_ != Law::MinTime || mode_ != Mode::Maneuver || !tracker_.has_plan()) return bound;
+  return bound * law_amplification(wn_rad_s_) / law_amplification(mt_cfg_.gains.wn_rad_s);
 }
 
 const Controller::ActuatorReport* Controller::report_for(uint8_t sample) const {

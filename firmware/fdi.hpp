@@ -13,7 +13,9 @@
 //              Isolated  fdi_persist_samples consecutive samples were gated (cause
 //                        Inconsistent) or missing (cause Missing): no sample is used.
 //   decision   Estimate  health is Trusted or Suspect: the law acts on the estimate;
-//              Coast     Isolated while sigma(theta2) <= fdi_coast_sigma_theta_rad: keep flying
+//              Coast     Isolated while sigma(theta2) <= the coast bound (fdi_coast_sigma_theta_rad,
+//                        or the step's bound the caller hands in: the controller's bound per
+//                        law, firmware/controller.hpp): keep flying
 //                        the maneuver on the prediction (open loop on the estimate);
 //              Safe      Isolated, no consistent sample in the recovery count (good_streak 0:
 //                        coasting blind) and sigma(theta2) rose above the bound: fall back to
@@ -115,6 +117,9 @@ class FaultMonitor {
   // `tuning` must pass validate() (persist and recover >= 1).
   explicit FaultMonitor(const EstimatorParams& tuning);
   FdiOutput step(const InnovationTest& test, double sigma_theta_rad);
+  // The same with this step's coast bound (the controller's law-dependent bound,
+  // firmware/controller.hpp "Coast bound per law"); finite and > 0, else the tuning's is used.
+  FdiOutput step(const InnovationTest& test, double sigma_theta_rad, double coast_sigma_rad);
 
   SensorHealth health() const { return health_; }
   FdiDecision decision() const { return decision_; }
@@ -127,7 +132,8 @@ class FaultMonitor {
  private:
   uint32_t persist_;
   uint32_t recover_;
-  double coast_sigma_;
+  double coast_sigma_;        // the tuning's bound
+  double step_coast_sigma_;   // this step's bound
   SensorHealth health_ = SensorHealth::Trusted;
   FdiDecision decision_ = FdiDecision::Estimate;
   FdiCause cause_ = FdiCause::None;
