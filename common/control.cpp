@@ -36,23 +36,26 @@ ControlOutput control_law(const Physics& ph, double t_s, const TetherState& sens
   out.term3 = g.k1_per_s * sensed.rate_rad_s + g.k2_per_s2 * e;
   const double num = out.term1 + out.term2;
   const double den = out.term3 + out.term4;
-  out.res_u_unclamped_ohm = num / den - d.res_i_ohm;
-  const double max = ph.params().actuator.res_u_max_ohm;
-  const double u = out.res_u_unclamped_ohm;
-  if (!std::isfinite(u) || num / den < 0.0) {
-    out.command = ResistorInput{true, max};
+  map_total_resistance(num / den, d.res_i_ohm, ph.params().actuator.res_u_max_ohm, out);
+  return out;
+}
+
+void map_total_resistance(double total_ohm, double res_i_ohm, double max_ohm, ControlOutput& out) {
+  const double u = total_ohm - res_i_ohm;
+  out.res_u_unclamped_ohm = u;
+  if (!std::isfinite(u) || total_ohm < 0.0) {
+    out.command = ResistorInput{true, max_ohm};
     out.saturation = Saturation::OpenCircuit;
   } else if (u < 0.0) {
     out.command = ResistorInput{false, 0.0};
     out.saturation = Saturation::Low;
-  } else if (u > max) {
-    out.command = ResistorInput{false, max};
+  } else if (u > max_ohm) {
+    out.command = ResistorInput{false, max_ohm};
     out.saturation = Saturation::High;
   } else {
     out.command = ResistorInput{false, u};
     out.saturation = Saturation::None;
   }
-  return out;
 }
 
 namespace {

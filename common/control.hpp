@@ -85,6 +85,12 @@ struct ControlOutput {
   double term1, term2, term3, term4;  // Eq. 13 numerator/denominator terms
 };
 
+// The actuator mapping of a law that asks for the circuit's total resistance total_ohm =
+// Res_u + Res_i: res_u_unclamped_ohm = total_ohm - res_i_ohm, and the command clamped to
+// [0, max_ohm]: open circuit when the total is negative or Res_u not finite, Low below 0, High
+// above max_ohm. Sets command, res_u_unclamped_ohm and saturation of out.
+void map_total_resistance(double total_ohm, double res_i_ohm, double max_ohm, ControlOutput& out);
+
 // Eq. 13 as a pure function of time (orbit state), the sensed state and the target.
 ControlOutput control_law(const Physics& ph, double t_s, const TetherState& sensed,
                           double target_rad, const ControlGains& g);

@@ -15,22 +15,7 @@ namespace {
 // model's.
 ControlOutput with_res_i(ControlOutput law, double res_i_model_ohm, double res_i_ohm, double max_ohm) {
   if (!std::isfinite(law.res_u_unclamped_ohm)) return law;  // open circuit either way
-  const double total = law.res_u_unclamped_ohm + res_i_model_ohm;
-  const double u = total - res_i_ohm;
-  law.res_u_unclamped_ohm = u;
-  if (!std::isfinite(u) || total < 0.0) {
-    law.command = ResistorInput{true, max_ohm};
-    law.saturation = Saturation::OpenCircuit;
-  } else if (u < 0.0) {
-    law.command = ResistorInput{false, 0.0};
-    law.saturation = Saturation::Low;
-  } else if (u > max_ohm) {
-    law.command = ResistorInput{false, max_ohm};
-    law.saturation = Saturation::High;
-  } else {
-    law.command = ResistorInput{false, u};
-    law.saturation = Saturation::None;
-  }
+  map_total_resistance(law.res_u_unclamped_ohm + res_i_model_ohm, res_i_ohm, max_ohm, law);
   return law;
 }
 }  // namespace
@@ -699,10 +684,10 @@ void Controller::estimator_cycle(const SensedInput& in, double dt_s, CycleHealth
                        std::isfinite(in.x.theta_rad) && std::isfinite(in.x.rate_rad_s);
   Measurement z;
   if (reading) z = Measurement{in.x.theta_rad, in.x.rate_rad_s};
-  if (in.has_actuator && std::isfinite(in.res_applied_ohm) && in.res_applied_ohm >= 0.0) {
-    reports_[reports_next_] = ActuatorReport{
-        true, in.actuator_sample_counter, t_s_,
-        ResistorInput{in.open_circuit, in.open_circuit ? res_max_ohm_ : in.res_applied_ohm}};
+  const bool report = in.has_actuator && std::isfinite(in.res_applied_ohm) && in.res_applied_ohm >= 0.0;
+  const ResistorInput report_applied{in.open_circuit, in.open_circuit ? res_max_ohm_ : in.res_applied_ohm};
+  if (report) {
+    reports_[reports_next_] = ActuatorReport{true, in.actuator_sample_counter, t_s_, report_applied};
     reports_next_ = (reports_next_ + 1) % kActuatorReports;
   }
   const auto sample_mod = static_cast<uint8_t>(in.sample_counter & 0xFFu);
@@ -740,8 +725,8 @@ void Controller::estimator_cycle(const SensedInput& in, double dt_s, CycleHealth
     } else {
       est_coasted_s_ += dt_s;
     }
-    if (in.has_actuator && std::isfinite(in.res_applied_ohm) && in.res_applied_ohm >= 0.0) {
-      reported_ = ResistorInput{in.open_circuit, in.open_circuit ? res_max_ohm_ : in.res_applied_ohm};
+    if (report) {
+      reported_ = report_applied;
       have_reported_ = true;
     }
     // The last command, unless the actuator reports disagree with the commands (then the
