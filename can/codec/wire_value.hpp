@@ -13,12 +13,13 @@
 //   Float32 signals: double(float(x)) (from_raw's range check always passes: float(x) of a
 //     clamped x stays within the binary32 limits, rounding being monotone);
 //   integer signals: v = (x - offset) / factor; r = llround(v), i.e. round half away from zero,
-//     formed exactly as t = trunc(v) (an int64 conversion; |v| < 2^62 for every catalogue
-//     signal, checked at compile time) plus sign(v) when |v - t| >= 0.5 (v - t is exact: the
-//     fraction of a double is representable), with v taken as (x - offset) * (1 / factor)
-//     except within 8 u |v| of a half-integer, where the division decides (round_quotient
-//     below: the same integer); r clamped to [l.raw_lo, l.raw_hi];
-//     result = double(r) * factor + offset (from_raw's expression).
+//     with v taken as q = (x - offset) * (1 / factor) except within 8 u |q| of a half-integer,
+//     where the division decides (round_quotient below: the same integer). Away from a half
+//     the nearest integer to q is formed in double arithmetic, n = (q + 1.5 * 2^52) - 1.5 * 2^52
+//     (exact for |q| < 2^51, checked at compile time for every catalogue signal; no tie can
+//     occur there, so round-to-nearest-even and half away from zero agree), with no int64
+//     conversion; r = n clamped to [l.raw_lo, l.raw_hi] (integers, exact as doubles);
+//     result = r * factor + offset (from_raw's expression: double(int64 r) is the same double).
 //   The bit mask of to_raw and the sign extension of from_raw are the identity on
 //   [raw_lo, raw_hi] (those limits fit the signal's bits), and from_raw's range check passes
 //   there, so neither is needed.
@@ -53,16 +54,19 @@ namespace detail {
 // q is within 8 u |q| of a half-integer the division is done (about 1 value in 10^7 at the
 // catalogue's scales).
 // inv_factor must be 1.0 / factor (both compile-time constants in wire_value, folded after
-// inlining).
-[[gnu::always_inline]] inline int64_t round_quotient(double xo, double factor, double inv_factor) {
+// inlining). The result is an integer held in a double; |xo / factor| < 2^51.
+// d = q - n is exact (n is the integer nearest to q, |d| <= 0.5), so |d| is q's distance to its
+// nearest integer and 0.5 - |d| its distance to the nearest half-integer.
+[[gnu::always_inline]] inline double round_quotient(double xo, double factor, double inv_factor) {
   constexpr double kGuard = 8.0 * 0x1p-53;
+  constexpr double kShift = 0x1.8p52;  // 1.5 * 2^52: q + kShift rounds q to an integer
   const double q = xo * inv_factor;
-  const auto t = static_cast<int64_t>(q);
-  const double f = q - static_cast<double>(t);  // exact
-  if (std::abs(std::abs(f) - 0.5) <= kGuard * std::abs(q)) [[unlikely]] {
-    return round_half_away(xo / factor);
+  const double n = (q + kShift) - kShift;
+  const double d = q - n;  // exact
+  if (std::abs(0.5 - std::abs(d)) <= kGuard * std::abs(q)) [[unlikely]] {
+    return static_cast<double>(round_half_away(xo / factor));
   }
-  return t + static_cast<int64_t>(f >= 0.5) - static_cast<int64_t>(f <= -0.5);
+  return n;
 }
 constexpr double abs_max_raw(const SignalSpec& s, const SignalLimits& l) {
   const double a = (l.lo_x - s.offset) / s.factor;
@@ -85,12 +89,15 @@ template <FrameId Id, std::size_t I>
   if constexpr (s.kind == SignalKind::Float32) {
     return static_cast<double>(static_cast<float>(x));
   } else {
-    static_assert(detail::abs_max_raw(s, l) < 4.0e18, "raw value outside the int64 rounding range");
+    static_assert(detail::abs_max_raw(s, l) < 0x1p50, "raw value outside the double rounding range");
+    constexpr double kRawLo = static_cast<double>(l.raw_lo), kRawHi = static_cast<double>(l.raw_hi);
+    static_assert(static_cast<int64_t>(kRawLo) == l.raw_lo && static_cast<int64_t>(kRawHi) == l.raw_hi,
+                  "raw limits not exact as doubles");
     const double xo = x - s.offset;
     constexpr double kInv = 1.0 / s.factor;
-    int64_t r = detail::round_quotient(xo, s.factor, kInv);
-    r = r < l.raw_lo ? l.raw_lo : (r > l.raw_hi ? l.raw_hi : r);
-    return static_cast<double>(r) * s.factor + s.offset;
+    double r = detail::round_quotient(xo, s.factor, kInv);
+    r = r < kRawLo ? kRawLo : (r > kRawHi ? kRawHi : r);
+    return r * s.factor + s.offset;
   }
 }
 
