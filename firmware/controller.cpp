@@ -381,7 +381,7 @@ ControllerOutput Controller::step(const SensedInput& in, double dt_s) {
 
 // ----- fault evaluation ----------------------------------------------------------------------
 
-Controller::CycleHealth Controller::evaluate_faults(const SensedInput& in) {
+[[gnu::always_inline]] inline Controller::CycleHealth Controller::evaluate_faults(const SensedInput& in) {
   CycleHealth h;
   h.faults = frame_faults(in);
   h.faults |= actuator_faults(in);
@@ -596,32 +596,38 @@ void Controller::maneuver_command(double dt_s, ControllerOutput& out) {
     if (out.setpoint_valid) return;
   }
   plan_if_pending();
-  ControlOutput law;
   out.reference_rad = target_rad_;
-  if (have_plan_) {
-    // Eq. 13 asks for theta2ddot = -term3 (at e = 0 and K1 = 0, term3 = K2 e); with
-    // K1 = 0, K2 = 1 and target theta2 + a the law commands theta2ddot = a.
-    const ReferencePoint r = resume_reference(plan_, target_rad_, t_s_ - plan_t0_s_);
-    const double a = r.r_ddot_rad_s2 - gains_.k1_per_s * (good_x_.rate_rad_s - r.r_dot_rad_s) -
-                     gains_.k2_per_s2 * (good_x_.theta_rad - r.r_rad);
-    law = control_law(ph_, good_sample_time_s_, good_x_, good_x_.theta_rad + a,
-                      ControlGains{0.0, 1.0});
-    out.tracking_reference = true;
-    out.reference_rad = r.r_rad;
-  } else {
-    law = control_law(ph_, good_sample_time_s_, good_x_, target_rad_, gains_);
-  }
-  if (estimator_active() && ph_.params().estimator.law_res_i != 0) {
-    law = with_res_i(law, ph_.derived().res_i_ohm, est_->res_i_ohm(), res_max_ohm_);
-  }
+  // The law's output is built in place and read field by field (a whole-struct copy of
+  // ResistorInput reads 16 bytes written as two stores: a store-forwarding stall every cycle).
+  const auto eq13 = [&]() -> ControlOutput {
+    if (have_plan_) {
+      // Eq. 13 asks for theta2ddot = -term3 (at e = 0 and K1 = 0, term3 = K2 e); with
+      // K1 = 0, K2 = 1 and target theta2 + a the law commands theta2ddot = a.
+      const ReferencePoint r = resume_reference(plan_, target_rad_, t_s_ - plan_t0_s_);
+      const double a = r.r_ddot_rad_s2 - gains_.k1_per_s * (good_x_.rate_rad_s - r.r_dot_rad_s) -
+                       gains_.k2_per_s2 * (good_x_.theta_rad - r.r_rad);
+      out.tracking_reference = true;
+      out.reference_rad = r.r_rad;
+      return control_law(ph_, good_sample_time_s_, good_x_, good_x_.theta_rad + a,
+                         ControlGains{0.0, 1.0});
+    }
+    return control_law(ph_, good_sample_time_s_, good_x_, target_rad_, gains_);
+  };
+  const ControlOutput eq13_out = eq13();
+  ControlOutput res_i_out{};
+  const bool est_law = estimator_active() && ph_.params().estimator.law_res_i != 0;
+  if (est_law) res_i_out = with_res_i(eq13_out, ph_.derived().res_i_ohm, est_->res_i_ohm(), res_max_ohm_);
+  const ControlOutput& law = est_law ? res_i_out : eq13_out;
   out.setpoint_valid = true;
-  out.command = law.command;
-  out.res_u_unclamped_ohm = law.res_u_unclamped_ohm;
+  out.command.open_circuit = law.command.open_circuit;
+  out.command.res_u_ohm = law.command.res_u_ohm;
   out.saturation = law.saturation;
   if (law.saturation != Saturation::None) {
     ++c_.saturated_cycles;
     c_.saturated_s += dt_s;
   }
+  // After the branch: not merged with res_u_ohm into one 16-byte copy (two stores in the law).
+  out.res_u_unclamped_ohm = law.res_u_unclamped_ohm;
 }
 
 // ----- guard and record ----------------------------------------------------------------------
@@ -638,7 +644,8 @@ void Controller::record(ControllerOutput& out, const CycleHealth& h, Mode mode_a
                         double dt_s) {
   if (out.setpoint_valid) {
     for (size_t i = kRecentCommands - 1; i > 0; --i) recent_cmd_[i] = recent_cmd_[i - 1];
-    recent_cmd_[0] = out.command;
+    recent_cmd_[0].open_circuit = out.command.open_circuit;  // field by field: see maneuver_command
+    recent_cmd_[0].res_u_ohm = out.command.res_u_ohm;
     if (recent_count_ < kRecentCommands) ++recent_count_;
   }
   if (mode_at_start == Mode::Safe) c_.safe_s += dt_s;

@@ -54,6 +54,9 @@ RunResult run_offline(const Campaign& c, const RunSetup& s, Trajectory* trace) {
   SettleTracker settle(c.settle_tol_rad);
   double min_cmd = std::numeric_limits<double>::infinity(), max_cmd = -min_cmd;
   std::vector<bool> applied(s.faults.size(), false);
+  // One input reused (every field the loop sets is set each cycle, the others keep their
+  // defaults): no zero fill of the whole struct per cycle.
+  fw::SensedInput in;
   for (uint32_t k = 0;; ++k) {
     const double t = pl.state().t_s;
     for (size_t i = 0; i < s.faults.size(); ++i) {
@@ -68,14 +71,18 @@ RunResult run_offline(const Campaign& c, const RunSetup& s, Trajectory* trace) {
       trace->t_s.push_back(t);
       trace->theta_rad.push_back(pl.state().x.theta_rad);
     }
-    fw::SensedInput in;
+    in.has_sample = false;
+    in.sample_counter = 0;
+    in.sample_time_s = 0.0;
+    in.x = TetherState{};
+    in.invalid_frames = 0;
     if (const auto rd = pl.sense()) {
       if (angle_in_range(rd->theta_rad) && pl.sensor_fault().kind != plant::SensorFault::NotANumber) {
         in.has_sample = true;
         in.sample_counter = k & 0xFFFFu;
         in.sample_time_s = wire_value<FrameId::SensorTime, 1>(rd->t_s);
-        in.x = TetherState{wire_value<FrameId::SensorAngle, 1>(rd->theta_rad),
-                           wire_value<FrameId::SensorRate, 1>(rd->rate_rad_s)};
+        in.x.theta_rad = wire_value<FrameId::SensorAngle, 1>(rd->theta_rad);
+        in.x.rate_rad_s = wire_value<FrameId::SensorRate, 1>(rd->rate_rad_s);
       } else {
         in.invalid_frames = 1;
       }
@@ -90,8 +97,10 @@ RunResult run_offline(const Campaign& c, const RunSetup& s, Trajectory* trace) {
     if (out.saturation != Saturation::None) r.saturated_s += dt;
     if (out.mode == fw::Mode::Safe) r.safe_s += dt;
     if (out.setpoint_valid) {
-      ResistorInput u = out.command;
-      if (!u.open_circuit) u.res_u_ohm = wire_value<FrameId::ResistorSetpoint, 1>(u.res_u_ohm);
+      ResistorInput u;  // field by field (out.command was just written field by field)
+      u.open_circuit = out.command.open_circuit;
+      u.res_u_ohm = u.open_circuit ? out.command.res_u_ohm
+                                   : wire_value<FrameId::ResistorSetpoint, 1>(out.command.res_u_ohm);
       const double v = u.open_circuit ? p.actuator.res_u_max_ohm : u.res_u_ohm;
       // v is finite (the guard's range, then the wire's) and never -0: fmin/fmax's NaN and
       // signed-zero rules cannot apply, and the comparisons spare two libm calls per cycle.

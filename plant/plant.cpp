@@ -121,7 +121,9 @@ bool ActuatorModel::command(const ResistorInput& sp, double t_s) {
     return false;
   }
   ++s_.accepted;
-  s_.commanded = sp;
+  // Field by field: sp was just written as two stores (a 16-byte copy would stall on them).
+  s_.commanded.open_circuit = sp.open_circuit;
+  s_.commanded.res_u_ohm = sp.res_u_ohm;
   s_.res_clamped = !sp.open_circuit && sp.res_u_ohm > p_.res_u_max_ohm;
   if (s_.res_clamped) {
     ++s_.clamped;
