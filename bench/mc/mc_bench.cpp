@@ -20,6 +20,7 @@
 //                                    with the lone integration (which has no estimator).
 #include <benchmark/benchmark.h>
 
+#include <ctime>
 #include <numeric>
 #include <string>
 
@@ -134,17 +135,31 @@ BENCHMARK(BM_McOfflineRunAllTruthEffects)->Unit(benchmark::kMillisecond);
 void BM_McOfflineRunEveryTruthEffect(benchmark::State& state) { offline_runs(state, campaign(kEveryTruthEffect)); }
 BENCHMARK(BM_McOfflineRunEveryTruthEffect)->Unit(benchmark::kMillisecond);
 
-// A campaign of 40 dispersed runs on state.range(0) threads (wall time).
+// CPU time of the whole process (every thread), s.
+double process_cpu_s() {
+  timespec ts{};
+  clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &ts);
+  return static_cast<double>(ts.tv_sec) + 1e-9 * static_cast<double>(ts.tv_nsec);
+}
+
+// A campaign of 40 dispersed runs on state.range(0) threads (wall time), through run_all (the
+// thread pool, result slots, progress polling). cpu_ms/run: the process's CPU time (all threads)
+// per run, the pool's overhead whatever the host's load (on an idle host wall-clock efficiency
+// follows it; on a loaded one the wall-clock rates say more about the load).
 void BM_McCampaign40(benchmark::State& state) {
   const Campaign c = campaign();
   std::vector<uint64_t> idx(40);
   std::iota(idx.begin(), idx.end(), uint64_t{0});
+  double cpu_s = 0.0;
   for (auto _ : state) {
+    const double t0 = process_cpu_s();
     const auto r = run_all(c, idx, static_cast<unsigned>(state.range(0)), true);
+    cpu_s += process_cpu_s() - t0;
     benchmark::DoNotOptimize(r);
   }
-  state.counters["runs/s"] = benchmark::Counter(static_cast<double>(state.iterations() * 40),
-                                                benchmark::Counter::kIsRate);
+  const auto runs = static_cast<double>(state.iterations() * 40);
+  state.counters["runs/s"] = benchmark::Counter(runs, benchmark::Counter::kIsRate);
+  state.counters["cpu_ms/run"] = benchmark::Counter(1e3 * cpu_s / runs);
 }
 BENCHMARK(BM_McCampaign40)->Arg(1)->Arg(2)->UseRealTime()->Unit(benchmark::kMillisecond);
 
