@@ -426,6 +426,7 @@ void PlanJob::begin(const Physics& ph, double t0_s, const TetherState& start, do
   best_n_ = 0;
   best_total_s_ = kBig;
   stage_ = 0;
+  unreachable_ = false;
   if (*plan_.reason == '\0' && std::fabs(start.theta_rad - target_rad) < kMissTolRad &&
       std::fabs(start.rate_rad_s) < 1e-12) {
     plan_ = fail(plan_, "start and target are the same state: there is no maneuver");
@@ -453,6 +454,7 @@ bool PlanJob::step(const Physics& ph) {
     default: {
       if (best_n_ == 0) {
         plan_ = fail(plan_, "no bang-bang plan reaches the target at rest within 6 h");
+        unreachable_ = true;
       } else {
         Candidate b;
         b.ok = true;
@@ -645,6 +647,46 @@ ControlOutput tracking_law(const Physics& ph, double t_s, const TetherState& sen
   return out;
 }
 
+double detumble_energy(const Physics& ph, double t_s, const TetherState& x, double target_rad,
+                       double g_final_S) {
+  // V_f(theta) = -int_target^theta (f + b0 G_f) ds at rest, Simpson's rule on the wrapped span.
+  constexpr int kN = 16;
+  const double span = wrap_angle_rad(x.theta_rad - target_rad);
+  const double h = span / kN;
+  double sum = 0.0;
+  for (int i = 0; i <= kN; ++i) {
+    const double w = (i == 0 || i == kN) ? 1.0 : (i % 2 == 1 ? 4.0 : 2.0);
+    sum += w * accel(ph, t_s, TetherState{target_rad + i * h, 0.0}, g_final_S);
+  }
+  return 0.5 * x.rate_rad_s * x.rate_rad_s - sum * h / 3.0;
+}
+
+ControlOutput detumble_law(const Physics& ph, double t_s, const TetherState& x,
+                           const PlanBounds& bounds, double target_rad, double g_final_S,
+                           double hold_s) {
+  const double h = hold_s > 0.0 ? hold_s : kPlanArcStepS;
+  double g = bounds.g_act_lo_S;
+  double e_best = 0.0;
+  for (const double gc : {bounds.g_act_lo_S, bounds.g_act_hi_S}) {
+    const TetherState y = integrate_arc(ph, t_s, x, gc, h);
+    const double e = detumble_energy(ph, t_s + h, y, target_rad, g_final_S);
+    if (gc == bounds.g_act_lo_S || e < e_best) {
+      g = gc;
+      e_best = e;
+    }
+  }
+  const double res_max = ph.params().actuator.res_u_max_ohm;
+  ControlOutput out{};
+  out.command = ResistorInput{false, std::clamp(res_u_of_conductance(ph, g), 0.0, res_max)};
+  out.res_u_unclamped_ohm = out.command.res_u_ohm;
+  out.saturation = Saturation::None;
+  out.term1 = g;
+  out.term2 = e_best;
+  out.term3 = x.rate_rad_s;
+  out.term4 = detumble_energy(ph, t_s, x, target_rad, g_final_S);
+  return out;
+}
+
 }  // namespace tether
 
 namespace tether {
@@ -654,6 +696,8 @@ bool MinTimeTracker::start(const Physics& model, double t_s, const TetherState& 
   cfg_ = cfg;
   have_plan_ = false;
   planning_ = false;
+  detumble_ = false;
+  job_far_ = false;
   e_int_rad_s_ = 0.0;
   have_last_t_ = false;
   have_e_filt_ = false;
@@ -702,8 +746,21 @@ void MinTimeTracker::adopt(const Physics& model, double t_s) {
   if (!job_.plan().ok) {
     ++failures_;
     retry_after_s_ = t_s + kReplanRetryS;
+    // No plan from here: a first plan, a re-plan from far off the plan, or one tried while
+    // detumbling. Detumble (the old plan, if any, is dropped).
+    if (job_.unreachable() && (!have_plan_ || job_far_ || detumble_) &&
+        detumble_energy(job_physics(model), job_.plan().t0_s, job_.plan().start,
+                        job_.plan().target_rad, job_.plan().g_final_S) >= kDetumbleEnergy) {
+      if (!detumble_) ++detumbles_;
+      detumble_ = true;
+      have_plan_ = false;
+    }
     if (!have_plan_) plan_ = job_.plan();
     return;
+  }
+  if (detumble_) {
+    detumble_ = false;
+    e_int_rad_s_ = 0.0;
   }
   plan_ = job_.plan();
   if (job_rebase_) plan_.t0_s = t_s;
@@ -809,6 +866,39 @@ ControlOutput MinTimeTracker::step(const Physics& model, double t_s, const Tethe
     ++slices_;
     if (job_.step(job_physics(model))) adopt(model, t_a);
   }
+  if (detumble_ && !have_plan_ && !planning_ &&
+      detumble_energy(law_physics(model), t_a, x_apply_, plan_.target_rad, plan_.g_final_S) <
+          0.5 * kDetumbleEnergy) {
+    detumble_ = false;  // at rest and still no plan: the caller's fallback takes over
+  }
+  if (detumble_ && !have_plan_ && !planning_ && t_s >= retry_after_s_) {
+    job_corr_ = corr_;
+    k_job_ = k_use_;
+    d_job_ = d_use_;
+    const TetherState from{wrap_angle_rad(x_apply_.theta_rad), x_apply_.rate_rad_s};
+    job_.begin(job_physics(model), t_a, from, plan_.target_rad, cfg_.authority);
+    job_is_replan_ = false;
+    job_far_ = false;
+    job_rebase_ = false;
+    planning_ = true;
+    if (job_.done()) {
+      adopt(model, t_a);
+    } else if (!cfg_.sliced) {
+      while (!job_.step(job_physics(model))) {
+      }
+      adopt(model, t_a);
+    }
+  }
+  if (detumble_ && !have_plan_) {  // no plan exists from here (yet): take energy out
+    const Physics& ph = law_physics(model);
+    const ControlOutput out = detumble_law(ph, t_a, x_apply_, plan_bounds(ph, cfg_.authority),
+                                           plan_.target_rad, plan_.g_final_S, cfg_.hold_s);
+    ref_ = PlanPoint{x.theta_rad, x.rate_rad_s, 0.0, out.term1};
+    if (held) remember(model, t_a, out.command);
+    have_last_t_ = false;
+    prev_n_ = 0;
+    return out;
+  }
   if (!have_plan_) {  // the first plan is being computed (or failed): hold
     ControlOutput out{};
     out.command = ResistorInput{false, hold_res_u_ohm_};
@@ -820,9 +910,10 @@ ControlOutput MinTimeTracker::step(const Physics& model, double t_s, const Tethe
   }
   if (cfg_.scale_tol > 0.0) estimate_scale(model, t_s, x);
   const TetherState& xa = x_apply_;
-  const bool drift = std::fabs(wrap_angle_rad(
-                         xa.theta_rad - plan_point(law_physics(model), plan_, t_a - plan_.t0_s)
-                                            .theta_rad)) > cfg_.replan_rad;
+  const double drift_rad = std::fabs(wrap_angle_rad(
+      xa.theta_rad - plan_point(law_physics(model), plan_, t_a - plan_.t0_s).theta_rad));
+  const bool drift = drift_rad > cfg_.replan_rad;
+  const bool drift_far = drift_rad > kDetumbleDriftRad;
   // The ED factor k / (1 + d G) estimated against the one in use, at both edges of the band (G
   // the model's conductance of the band's resistances).
   double mismatch = 0.0;
@@ -851,6 +942,7 @@ ControlOutput MinTimeTracker::step(const Physics& model, double t_s, const Tethe
     }
     job_.begin(job_physics(model), t_a, xa, plan_.target_rad, cfg_.authority);
     job_is_replan_ = true;
+    job_far_ = drift_far;
     job_rebase_ = false;
     planning_ = true;
     if (job_.done()) {

@@ -94,10 +94,13 @@ class PlanJob {
   bool step(const Physics& ph);
   bool done() const { return stage_ >= kDoneStage; }
   const Plan& plan() const { return plan_; }
+  // done(), not ok, and the request was valid: no structure reaches the target from the start.
+  bool unreachable() const { return unreachable_; }
 
  private:
   static constexpr int kDoneStage = kPlanSlices;
   Plan plan_{};
+  bool unreachable_ = false;
   bool three_ = true;
   int stage_ = kDoneStage;
   int best_n_ = 0;
@@ -165,6 +168,27 @@ double tracking_feedback_weight(const Physics& ph, double t_s, const TetherState
                                 const PlanBounds& bounds);
 double tracking_integral_limit(const Physics& ph, double t_s, const PlanBounds& bounds);
 
+// Detumble (a state no plan reaches: a tether left swinging or tumbling, e.g. by a setpoint held
+// through an outage longer than the maneuver). With the target's equilibrium conductance G_f,
+// the energy about the target
+//   E_f = theta2dot^2 / 2 + V_f(theta2),   V_f(theta2) = -int_target^theta2 (f + b0 G_f) ds
+// (b0 = b at rest; the integral over the wrapped angle, Simpson's rule, 16 intervals) is zero at
+// rest on the target and, on a circular orbit (f and b0 depend on theta2 only), along Eq. 9
+//   dE_f/dt = theta2dot (b G - b0 G_f) = theta2dot b (G - G_f) + b1 theta2dot^2 G_f,
+// b1 = db/dtheta2dot < 0 (natural damping). Bang-bang on the sign of theta2dot b (G_act_hi, the
+// brake, where theta2dot b < 0, else G_act_lo) therefore takes energy out as fast as the
+// actuator allows, never outside [0, res_u_max] (no clamp, no pole; where b = 0, theta2 near
+// -90 deg, nothing can be taken out). For a command held hold_s (0: kPlanArcStepS) the law
+// picks, of G_act_lo and G_act_hi, the one whose RK4 hold ends with the lower E_f (the sign
+// rule evaluated over the hold, not at its start: a swing that turns inside the hold is not
+// pushed back). terms: term1 = G, term2 = E_f at the end of the hold, term3 = theta2dot,
+// term4 = E_f now ((rad/s)^2).
+double detumble_energy(const Physics& ph, double t_s, const TetherState& x, double target_rad,
+                       double g_final_S);
+ControlOutput detumble_law(const Physics& ph, double t_s, const TetherState& x,
+                           const PlanBounds& bounds, double target_rad, double g_final_S,
+                           double hold_s);
+
 // The minimum-time law as a small stateful object: plan at start(), then per cycle the tracking
 // law about the plan. Re-plans from the sensed state (not necessarily at rest) when the angle
 // error exceeds replan_rad; a failed re-plan keeps the old plan and is retried after
@@ -181,6 +205,16 @@ double tracking_integral_limit(const Physics& ph, double t_s, const PlanBounds& 
 // at its start state); otherwise a plan keeps the time of its request and the feedback takes
 // up the cycles it took. During a re-plan the old plan is flown. Deterministic: same inputs,
 // same outputs, however long a slice takes.
+//
+// Detumble phase: when a plan from the (predicted) state does not exist (a first plan, or a
+// re-plan after a drift of more than kDetumbleDriftRad: the old plan is then dropped, flying it
+// from so far off only saturates), the tracker flies detumble_law (above) and plans again from
+// the state of that time every kReplanRetryS until a plan exists (detumbling() meanwhile; during
+// the planner's slices it keeps detumbling), then tracks that plan. A request that fails its
+// validation (target not a stable equilibrium) never detumbles: start() returns false. Only a
+// state whose energy about the target E_f (detumble_energy) is at least kDetumbleEnergy
+// detumbles: a state nearer the target that no plan reaches (a tiny maneuver) keeps the
+// caller's fallback, and a detumble that has brought E_f below half of it without a plan ends.
 //
 // Model correction (scale_tol > 0): a truth whose electrodynamic torque differs from the model's
 // (a longer or more resistive tether, a weaker field, the corotating plasma, a tip mass) makes
@@ -266,6 +300,10 @@ struct MinTimeConfig {
 inline constexpr double kMaxLatencyHolds = 10.0;
 inline constexpr int kCommandHistory = 16;  // commands remembered for the prediction
 inline constexpr double kReplanRetryS = 60.0;
+inline constexpr double kDetumbleDriftRad = 10.0 * 3.14159265358979323846 / 180.0;
+// Detumble only above this E_f: the energy of 1e-4 rad/s on the target (0.1 of the plans' peak
+// rates), or of a swing of about 3.6 deg about it (stiffness 2.49e-6 s^-2 at -14.08 deg).
+inline constexpr double kDetumbleEnergy = 0.5 * 1.0e-4 * 1.0e-4;
 inline constexpr double kScaleWindowS = 60.0;
 inline constexpr double kScaleSteadyFrac = 0.02;
 inline constexpr double kScaleMinShare = 0.01;
@@ -281,12 +319,15 @@ class MinTimeTracker {
   void reset() {
     have_plan_ = false;
     planning_ = false;
+    detumble_ = false;
   }
   bool has_plan() const { return have_plan_; }
-  bool planning() const { return planning_ && !have_plan_; }  // first plan not ready yet
+  // first plan not ready yet (not detumbling)
+  bool planning() const { return planning_ && !have_plan_ && !detumble_; }
   bool replanning() const { return planning_ && have_plan_; }
-  // has_plan() or planning(): step() may be called.
-  bool active() const { return have_plan_ || planning_; }
+  bool detumbling() const { return detumble_ && !have_plan_; }  // no plan exists: detumble_law
+  // has_plan(), planning() or detumbling(): step() may be called.
+  bool active() const { return have_plan_ || planning_ || detumble_; }
   const Plan& plan() const { return plan_; }
   // Requires active(). ref() is the plan point of the last step (at t_s). latency_s: see the
   // sampled-data compensation above (ignored when cfg.hold_s = 0).
@@ -300,6 +341,7 @@ class MinTimeTracker {
   uint64_t plans() const { return plans_; }
   uint64_t replans() const { return replans_; }
   uint64_t failures() const { return failures_; }  // plans that did not exist
+  uint64_t detumbles() const { return detumbles_; }  // detumble phases begun
   uint64_t slices() const { return slices_; }      // planner slices run inside step()
   double error_integral_rad_s() const { return e_int_rad_s_; }  // z (integral action)
   double ed_scale() const { return k_use_; }          // the ED scale the law uses (1: model)
@@ -338,7 +380,10 @@ class MinTimeTracker {
   PlanJob job_{};
   bool have_plan_ = false;
   bool planning_ = false;
+  bool detumble_ = false;
+  uint64_t detumbles_ = 0;
   bool job_is_replan_ = false;
+  bool job_far_ = false;  // the running job re-plans a drift beyond kDetumbleDriftRad
   bool job_rebase_ = false;
   bool first_rebase_ = false;  // unsliced first plan from rest: starts at the first step's t_a
   double hold_res_u_ohm_ = 0.0;

@@ -369,6 +369,10 @@ ControllerOutput Controller::step(const SensedInput& in, double dt_s) {
   ++c_.cycles;
   have_plant_time_ = in.has_plant_time && std::isfinite(in.plant_time_s);
   plant_time_s_ = in.plant_time_s;
+  if (in.has_actuator) {
+    mt_have_report_ = true;
+    mt_report_s_ = t_s_;
+  }
   CycleHealth h = evaluate_faults(in);
   estimator_cycle(in, dt_s, h);
   transition(h);
@@ -542,6 +546,12 @@ void Controller::safe_command(const CycleHealth& h, ControllerOutput& out) {
   out.res_u_unclamped_ohm = out.command.res_u_ohm;
   const bool have_state = estimator_active() ? !est_->diverged()
                                              : h.used && (h.faults & kSensorFaults) == 0;
+  if (mintime_blind()) {
+    out.command = recent_cmd_[0];
+    out.res_u_unclamped_ohm = out.command.res_u_ohm;
+    mt_was_blind_ = true;
+    return;
+  }
   if (have_state && lim_.safe_damping_per_s > 0.0 && good_x_.rate_rad_s != 0.0) {
     out.command = safe_damping_command(out.command);
     out.res_u_unclamped_ohm = out.command.res_u_ohm;
@@ -559,7 +569,26 @@ void Controller::plan_if_pending() {
   if (have_plan_) ++c_.resume_plans;
 }
 
+bool Controller::mintime_blind() const {
+  return law_ == Law::MinTime && mt_have_report_ && recent_count_ > 0 &&
+         t_s_ - mt_report_s_ >= (kMinTimeBlindCycles - 1e-9) * period_s_;
+}
+
 void Controller::mintime_command(double dt_s, ControllerOutput& out) {
+  if (mintime_blind()) {
+    mt_was_blind_ = true;
+    out.setpoint_valid = true;
+    out.command = recent_cmd_[0];
+    out.res_u_unclamped_ohm = out.command.res_u_ohm;
+    out.tracking_reference = tracker_.has_plan();
+    out.reference_rad = tracker_.ref().theta_rad;
+    return;
+  }
+  if (mt_was_blind_) {  // reports are back: plan afresh from the estimated state
+    mt_was_blind_ = false;
+    tracker_.reset();
+    mt_plan_pending_ = true;
+  }
   const double t = good_sample_time_s_;
   const uint64_t plans = tracker_.plans(), replans = tracker_.replans();
   const uint64_t failures = tracker_.failures();
@@ -574,7 +603,7 @@ void Controller::mintime_command(double dt_s, ControllerOutput& out) {
   c_.mintime_plans += tracker_.plans() - plans;
   c_.mintime_replans += tracker_.replans() - replans;
   c_.mintime_plan_failures += tracker_.failures() - failures;
-  if (!tracker_.has_plan() && !tracker_.planning()) {
+  if (!tracker_.has_plan() && !tracker_.planning() && !tracker_.detumbling()) {
     if (tracker_.failures() != failures) mt_retry_after_s_ = t + kReplanRetryS;
     return;  // no plan: Eq. 13 this cycle
   }

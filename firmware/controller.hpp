@@ -129,7 +129,19 @@
 // ready), during a re-plan it flies the old plan. Deterministic: lockstep and real time give the
 // same commands for the same samples. The worst execution time per cycle stays in the status
 // frame (ControllerLoop). When no plan exists the cycle falls back to Eq. 13 (counted in
-// mintime_plan_failures; the first plan is retried after kReplanRetryS of sample time).
+// mintime_plan_failures; the first plan is retried after kReplanRetryS of sample time), except
+// where the request was valid but no plan reaches the target from the state (a tether left
+// swinging or tumbling): then the tracker detumbles (detumble_law, common/plan.hpp: the
+// conductance that takes libration energy out fastest) and plans again every kReplanRetryS.
+// Blind hold (min-time law only, MANEUVER and SAFE): while no actuator report has arrived for
+// kMinTimeBlindCycles periods (a partition, a frozen plant in real time), the controller cannot
+// know which of its commands the plant applies, and the plant holds the last one it received;
+// the law then repeats its last command instead of flying the plan (or SAFE's damping) blind,
+// so that the estimator's prediction, which propagates the commands sent, follows what the
+// plant really does (flying a brake the plant never got predicted the tether at rest on the
+// target while it tumbled, and its returning samples were never trusted again). When reports
+// return the tracker plans afresh from the estimated state (a detumble first where no plan
+// reaches the target from it).
 // Output contract (checked by the guard on every cycle, whatever the input): when
 // setpoint_valid, the command is open circuit or a finite res_u_ohm in [0, res_u_max_ohm].
 // All timeouts are simulation time: step(in, dt_s) advances the controller's clock by dt_s,
@@ -364,6 +376,8 @@ struct ReferencePoint {
 ReferencePoint resume_reference(const ResumePlan& plan, double target_rad, double tau_s);
 
 // What the node hands to the controller each cycle.
+inline constexpr double kMinTimeBlindCycles = 30.0;  // see "Blind hold" (300 s at 10 s periods)
+
 struct SensedInput {
   bool has_sample = false;        // a new, E2E-accepted, complete sensor sample since last cycle
   uint32_t sample_counter = 0;    // the plant's sample counter (for the record)
@@ -644,6 +658,10 @@ class Controller {
   bool mt_plan_pending_ = true;
   double mt_retry_after_s_ = 0.0;  // sample time before which a failed first plan is not retried
   void mintime_command(double dt_s, ControllerOutput& out);
+  bool mintime_blind() const;       // blind hold (see "Blind hold" above)
+  bool mt_have_report_ = false;     // an actuator report has arrived ...
+  double mt_report_s_ = 0.0;        // ... last at this controller time
+  bool mt_was_blind_ = false;
   bool have_plant_time_ = false;  // this cycle's SensedInput::plant_time_s
   double plant_time_s_ = 0.0;
 

@@ -7,6 +7,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <memory>
 #include <stdexcept>
 
@@ -565,6 +566,108 @@ TEST(LoopTiming, BadPeriodOrLatencyIsRejected) {
     EXPECT_THROW(simulate_mintime_maneuver(ph, ph, from, to, MinTimeConfig{}, 3600.0, 1.0, nullptr, 0.0, t),
                  std::invalid_argument);
   }
+}
+
+}  // namespace
+}  // namespace tether
+
+namespace tether {
+namespace {
+
+// A tether tumbling through every angle at the given rate (start at -14.08 deg): the closed loop
+// of the tracker at 10 s holds on the model. Returns the tracker's last state of interest.
+struct TumbleRun {
+  bool started = false;
+  uint64_t detumbles = 0, plans = 0;
+  double min_res_u_ohm = 1e300, max_res_u_ohm = -1e300;
+  bool saturated = false;
+  bool energy_rose_while_detumbling = false;
+  double detumble_end_s = -1.0;
+  TetherState end{};
+};
+TumbleRun fly_tumble(double rate_rad_s, double duration_s) {
+  const Physics ph = paper();
+  auto tr = std::make_unique<MinTimeTracker>();
+  MinTimeConfig cfg;
+  cfg.hold_s = 10.0;
+  TumbleRun r;
+  TetherState x{deg_to_rad(-14.08), rate_rad_s};
+  r.started = tr->start(ph, 0.0, x, deg_to_rad(-14.08), cfg) || tr->detumbling();
+  const double target = deg_to_rad(-14.08);
+  const double g_f = tr->plan().g_final_S;
+  double prev_e = detumble_energy(ph, 0.0, x, target, g_f);
+  for (double t = 0.0; t < duration_s; t += 10.0) {
+    const bool was = tr->detumbling();
+    const ControlOutput u = tr->step(ph, t, x);
+    r.min_res_u_ohm = std::min(r.min_res_u_ohm, u.command.res_u_ohm);
+    r.max_res_u_ohm = std::max(r.max_res_u_ohm, u.command.res_u_ohm);
+    r.saturated = r.saturated || u.saturation != Saturation::None;
+    x = rk4_step(ph, t, x, u.command, 10.0);
+    const double e = detumble_energy(ph, t + 10.0, x, target, g_f);
+    if (was && tr->detumbling() && e > prev_e + 1e-9 * std::fabs(prev_e) + 1e-15) {
+      r.energy_rose_while_detumbling = true;
+    }
+    if (was && !tr->detumbling() && r.detumble_end_s < 0.0) r.detumble_end_s = t;
+    prev_e = e;
+  }
+  r.detumbles = tr->detumbles();
+  r.plans = tr->plans();
+  r.end = x;
+  return r;
+}
+
+TEST(MinTimeTracker, ATumbleNoPlanReachesIsDetumbledWithinTheBoundsThenPlannedToTheTarget) {
+  const Physics ph = paper();
+  // 5e-3 rad/s is 3.5 times the fastest rate of the three maneuvers' plans.
+  const double rate = 5.0e-3;
+  const Plan p = plan_min_time(ph, 0.0, TetherState{deg_to_rad(-14.08), rate}, deg_to_rad(-14.08), 0.9);
+  ASSERT_FALSE(p.ok) << "the test needs a state no plan reaches";
+  const TumbleRun r = fly_tumble(rate, 30000.0);
+  std::printf("tumble at %.1e rad/s: detumbles %llu, detumbled by %.0f s, plans %llu, Res_u %.2f..%.1f "
+              "Ohm, end %.4f deg, rate %.2e rad/s\n",
+              rate, static_cast<unsigned long long>(r.detumbles), r.detumble_end_s,
+              static_cast<unsigned long long>(r.plans), r.min_res_u_ohm, r.max_res_u_ohm,
+              rad_to_deg(r.end.theta_rad), r.end.rate_rad_s);
+  EXPECT_TRUE(r.started);
+  EXPECT_EQ(r.detumbles, 1u);
+  EXPECT_FALSE(r.energy_rose_while_detumbling) << "every detumble hold takes energy out";
+  EXPECT_GT(r.detumble_end_s, 0.0) << "a plan was found after the detumble";
+  EXPECT_GE(r.plans, 1u);
+  EXPECT_GE(r.min_res_u_ohm, 0.0);
+  EXPECT_LE(r.max_res_u_ohm, ph.params().actuator.res_u_max_ohm);
+  EXPECT_FALSE(r.saturated);
+  EXPECT_NEAR(rad_to_deg(wrap_angle_rad(r.end.theta_rad)), -14.08, 0.1);
+  EXPECT_LT(std::fabs(r.end.rate_rad_s), 1e-6);
+}
+
+TEST(DetumbleLaw, TakesEnergyOutOverTheHoldAndStaysInTheActuatorRange) {
+  const Physics ph = paper();
+  const PlanBounds b = plan_bounds(ph, 0.9);
+  const double rmax = ph.params().actuator.res_u_max_ohm;
+  const double target = deg_to_rad(-14.08);
+  const double g_f = 1.0 / (equilibrium_resistance(ph, target).res_u_ohm + ph.derived().res_i_ohm);
+  EXPECT_NEAR(detumble_energy(ph, 0.0, TetherState{target, 0.0}, target, g_f), 0.0, 1e-18);
+  int lower = 0, n = 0;
+  for (double th_deg = -179.0; th_deg <= 179.0; th_deg += 7.0) {
+    for (const double rate : {-3e-3, -2e-4, 2e-4, 3e-3}) {
+      const TetherState x{deg_to_rad(th_deg), rate};
+      const ControlOutput u = detumble_law(ph, 0.0, x, b, target, g_f, 10.0);
+      ASSERT_GE(u.command.res_u_ohm, 0.0);
+      ASSERT_LE(u.command.res_u_ohm, rmax);
+      ASSERT_FALSE(u.command.open_circuit);
+      // The chosen hold ends with no more energy than either edge of the actuator range.
+      const auto after = [&](double res_u) {
+        const TetherState y = rk4_step(ph, 0.0, x, ResistorInput{false, res_u}, 10.0);
+        return detumble_energy(ph, 10.0, y, target, g_f);
+      };
+      const double e = after(u.command.res_u_ohm);
+      EXPECT_LE(e, after(0.0) + 1e-15);
+      EXPECT_LE(e, after(rmax) + 1e-15);
+      lower += e < detumble_energy(ph, 0.0, x, target, g_f) ? 1 : 0;
+      ++n;
+    }
+  }
+  EXPECT_GE(lower, n * 9 / 10) << "energy falls over the hold almost everywhere (not where b = 0)";
 }
 
 }  // namespace

@@ -54,3 +54,8 @@ endif()
 add_executable(tether_fw_psd_check_tests psd_check_test.cpp)
 target_link_libraries(tether_fw_psd_check_tests PRIVATE tether_fw GTest::gtest_main)
 gtest_discover_tests(tether_fw_psd_check_tests DISCOVERY_TIMEOUT 60)
+
+# The minimum-time law after an outage longer than its maneuver (detumble, re-plan), in-process.
+add_executable(tether_fw_mintime_outage_tests controller_mintime_outage_test.cpp)
+target_link_libraries(tether_fw_mintime_outage_tests PRIVATE tether_fw tether_plant GTest::gtest_main)
+gtest_discover_tests(tether_fw_mintime_outage_tests DISCOVERY_TIMEOUT 60)
