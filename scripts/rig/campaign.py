@@ -283,7 +283,11 @@ SCENARIOS = (
 # from_s/to_s, the pacing window) moves by MINTIME_SHIFT_S, so the faults start at 1000 s, in
 # the middle of the coast arc, and are cleared at 4000 s. The run keeps its length (DURATION: the
 # wall-clock faults, e.g. replay-old-sensor's 2 s recording, need the rig still running after
-# them). The expectations stay the same: each row then tests them on a moving tether.
+# them). The expectations stay the same: each row then tests them on a moving tether. In real
+# time a 5 s outage (partition, frozen plant, restart) is 9000 s of simulation, longer than the
+# maneuver: the tether leaves any plan (it librates through +-180 deg on the held coast setpoint)
+# and the law recovers it (blind hold, then a plan from the estimated state or a detumble first;
+# firmware/controller.hpp, common/plan.hpp), so these rows keep their expectations too.
 MINTIME_SHIFT_S = -9000.0
 _EQ13_TIMES = (T_INJ, T_CLR, DURATION, PACE_FROM_S, PACE_TO_S)
 
