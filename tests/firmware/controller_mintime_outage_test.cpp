@@ -35,6 +35,7 @@ struct OutageRun {
   double final_theta_deg = 0.0;
   double settled_at_s = -1.0;      // last time |theta - target| > 0.1 deg after the outage (+10 s)
   Mode final_mode = Mode::Boot;
+  double min_res_u_ohm = 1e300, max_res_u_ohm = -1e300;  // commands sent
   ControllerCounters counters{};
 };
 
@@ -63,6 +64,10 @@ OutageRun fly(const Params& p, double duration_s, double from_s, double to_s) {
     in.open_circuit = u.open_circuit;
     in.plant_alive = !(out && t >= from_s + 3.5 * 1800.0);
     const ControllerOutput o = ctl.step(in, k == 0 ? 0.0 : kPeriodS);
+    if (o.setpoint_valid && !o.command.open_circuit) {
+      r.min_res_u_ohm = std::fmin(r.min_res_u_ohm, o.command.res_u_ohm);
+      r.max_res_u_ohm = std::fmax(r.max_res_u_ohm, o.command.res_u_ohm);
+    }
     if (!out && o.setpoint_valid) u = o.command;
     if (t >= from_s) {
       const double e = std::fabs(rad_to_deg(wrap_angle_rad(x.theta_rad - target)));
@@ -97,9 +102,15 @@ TEST(ControllerMinTimeOutage, ANineThousandSecondOutageInTheCoastIsRecoveredOnTh
               static_cast<unsigned long long>(r.counters.recoveries),
               static_cast<unsigned long long>(r.counters.mintime_plans),
               static_cast<unsigned long long>(r.counters.mintime_replans), to_string(r.final_mode));
-  EXPECT_GT(r.max_excursion_deg, 90.0) << "the outage must leave the tether far from any plan";
+  ASSERT_GT(r.max_excursion_deg, 90.0) << "the outage must leave the tether far from any plan";
   EXPECT_EQ(r.final_mode, Mode::Maneuver);
-  EXPECT_NEAR(r.final_theta_deg, -14.08, 0.1);
+  EXPECT_EQ(r.counters.safe_entries, 0u) << "the prediction followed the plant through the outage";
+  EXPECT_GE(r.counters.mintime_plans, 2u) << "planned afresh from the estimated state";
+  EXPECT_LT(r.settled_at_s - to_s, 8000.0) << "back within 0.1 deg well inside the run";
+  EXPECT_NEAR(rad_to_deg(wrap_angle_rad(deg_to_rad(r.final_theta_deg))), -14.08, 0.1);
+  EXPECT_GE(r.min_res_u_ohm, 0.0);
+  EXPECT_LE(r.max_res_u_ohm, p.actuator.res_u_max_ohm);
+  EXPECT_EQ(r.counters.guard_trips, 0u);
 }
 
 }  // namespace
