@@ -616,6 +616,29 @@ TumbleRun fly_tumble(double rate_rad_s, double duration_s) {
   return r;
 }
 
+TEST(Plan, FromAMovingStartEndsAtRestOnTheTargetWithinTheBand) {
+  // The starts a re-plan or a detumble hands the planner: moving, some of them fast, some
+  // crossing -90 deg on the way.
+  const Physics ph = paper();
+  const double target = deg_to_rad(-14.08);
+  struct Start {
+    double theta_deg, rate_rad_s;
+  };
+  for (const Start s : {Start{-63.0, 1e-4}, Start{-40.0, 1e-5}, Start{-120.0, 2e-3}, Start{10.0, -1e-3},
+                        Start{-176.8, 2e-3}}) {
+    const Plan p = plan_min_time(ph, 0.0, TetherState{deg_to_rad(s.theta_deg), s.rate_rad_s}, target, 0.9);
+    ASSERT_TRUE(p.ok) << s.theta_deg << " deg, " << s.rate_rad_s << " rad/s: " << p.reason;
+    EXPECT_DOUBLE_EQ(p.samples.front().rate_rad_s, s.rate_rad_s);
+    EXPECT_NEAR(wrap_angle_rad(p.samples.back().theta_rad - target), 0.0, 1e-5) << s.theta_deg;
+    EXPECT_NEAR(p.samples.back().rate_rad_s, 0.0, 1e-7) << s.theta_deg;
+    for (int i = 0; i < p.n_arcs; ++i) {
+      const double g = p.arcs[static_cast<size_t>(i)].conductance_S;
+      EXPECT_GE(g, p.bounds.g_lo_S * (1.0 - 1e-12));
+      EXPECT_LE(g, p.bounds.g_hi_S * (1.0 + 1e-12));
+    }
+  }
+}
+
 TEST(MinTimeTracker, ATumbleNoPlanReachesIsDetumbledWithinTheBoundsThenPlannedToTheTarget) {
   const Physics ph = paper();
   // 5e-3 rad/s is 3.5 times the fastest rate of the three maneuvers' plans.
