@@ -199,6 +199,9 @@ const std::array kTable{
     TETHER_PARAM(estimator, fdi_coast_sigma_theta_rad, "rad", 1.0e-6, 3.2, "FDI: coast while sigma(theta2) below, then SAFE"),
     TETHER_INT_PARAM(estimator, enabled, "-", 0.0, 1.0, "1: the controller acts on the estimate, 0: on the raw sample"),
     TETHER_INT_PARAM(estimator, law_res_i, "-", 0.0, 1.0, "1: the law subtracts the estimated Res_i, 0: the model's"),
+    TETHER_INT_PARAM(estimator, torque_scale, "-", 0.0, 1.0, "1: estimate the ED torque scale k_ed (law uses it), 0: k_ed = 1"),
+    TETHER_PARAM(estimator, torque_scale_walk_per_sqrt_s, "1/sqrt(s)", 0.0, 1.0e-2, "estimator: k_ed drift"),
+    TETHER_PARAM(estimator, init_torque_scale_sigma, "-", 1.0e-6, 2.0, "estimator: initial k_ed 1-sigma"),
 };
 }  // namespace
 

@@ -223,6 +223,13 @@ struct EstimatorParams {
   uint32_t law_res_i = 1;                    // 1 (default): with the estimator, Eq. 13, the resume
                                              // reference and SAFE subtract the estimated Res_i;
                                              // 0: the model's (resistivity L / A), as the paper
+  // The electrodynamic torque scale k_ed (firmware/estimator.hpp, "Torque scale"): a fifth state
+  // that multiplies the ED terms of the model's Eq. 9 (a truth whose dipole moment, tether
+  // density or area differs from the model's scales them by (M/M0)^2 / ((rho/rho0)(A/A0))), and
+  // Eq. 13's total resistance with it. 0 (default): not estimated (k_ed = 1, the four-state filter).
+  uint32_t torque_scale = 0;
+  double torque_scale_walk_per_sqrt_s = 1e-6;  // k_ed random walk (dimensionless per sqrt(s))
+  double init_torque_scale_sigma = 0.3;        // initial 1-sigma of k_ed (dimensionless)
 };
 
 // The controller's model of the physical parameters (see the contract above). field's

@@ -10,12 +10,14 @@
 namespace tether::fw {
 
 namespace {
-// Eq. 13's actuator mapping (common/control.hpp) redone with another Res_i: the law's total
-// resistance Res_u + Res_i = num / den is kept, the estimated Res_i is subtracted instead of the
+// Eq. 13's actuator mapping (common/control.hpp) redone with another Res_i and the ED torque
+// scale: the law's total resistance Res_u + Res_i = k_ed num / den (num, Eq. 13's ED terms, times
+// k_ed; k_ed = 1 exactly leaves it bit for bit), the estimated Res_i subtracted instead of the
 // model's.
-ControlOutput with_res_i(ControlOutput law, double res_i_model_ohm, double res_i_ohm, double max_ohm) {
+ControlOutput with_res_i(ControlOutput law, double res_i_model_ohm, double res_i_ohm, double k_ed,
+                         double max_ohm) {
   if (!std::isfinite(law.res_u_unclamped_ohm)) return law;  // open circuit either way
-  map_total_resistance(law.res_u_unclamped_ohm + res_i_model_ohm, res_i_ohm, max_ohm, law);
+  map_total_resistance(k_ed * (law.res_u_unclamped_ohm + res_i_model_ohm), res_i_ohm, max_ohm, law);
   return law;
 }
 }  // namespace
@@ -611,8 +613,11 @@ void Controller::maneuver_command(double dt_s, ControllerOutput& out) {
   } else {
     law = control_law(ph_, good_sample_time_s_, good_x_, target_rad_, gains_);
   }
-  if (estimator_active() && ph_.params().estimator.law_res_i != 0) {
-    law = with_res_i(law, ph_.derived().res_i_ohm, est_->res_i_ohm(), res_max_ohm_);
+  if (estimator_active() &&
+      (ph_.params().estimator.law_res_i != 0 || est_->torque_scale_estimated())) {
+    const double res_i = ph_.params().estimator.law_res_i != 0 ? est_->res_i_ohm()
+                                                                : ph_.derived().res_i_ohm;
+    law = with_res_i(law, ph_.derived().res_i_ohm, res_i, est_->torque_scale(), res_max_ohm_);
   }
   out.setpoint_valid = true;
   out.command = law.command;
@@ -848,6 +853,7 @@ void Controller::estimator_record(ControllerOutput& out, const CycleHealth& h, d
   out.sigma_theta_rad = est_->sigma_theta_rad();
   out.bias_hat_rad = x.bias_rad;
   out.res_i_hat_ohm = x.res_i_ohm;
+  out.torque_scale_hat = x.torque_scale;
   if (out.coasting) {
     ++c_.coast_cycles;
     c_.coast_s += dt_s;

@@ -180,6 +180,11 @@
 //             Res_u + Res_i = (term1 + term2) / (term3 + term4) is kept and the actuator mapping
 //             of common/control.hpp is redone with Res_u = total - Res_i_hat (so a truth tether
 //             hotter or longer than the model gets the current the law asks for).
+//             With estimator.torque_scale = 1 (default 0) the ED terms of Eq. 13 (term1 and
+//             term2, the model's B^2 L / m_c coefficient) are multiplied by the estimated k_ed
+//             (firmware/estimator.hpp, "Torque scale"): total = k_ed (term1 + term2) /
+//             (term3 + term4), Res_u = total - Res_i_hat (Res_i_hat the model's when law_res_i
+//             = 0). The minimum-time tracker and SAFE's equilibrium resistance keep the model's.
 // Modes with the estimator: the sensor faults (kSensorFaults) and a lost plant heartbeat are
 // still detected and reported, but they no longer send the controller to SAFE: the FDI decides.
 //   Estimate  (sensor Trusted or Suspect) the law acts on the estimate;
@@ -423,6 +428,7 @@ struct ControllerOutput {
   double sigma_theta_rad = 0.0;      // its 1-sigma
   double bias_hat_rad = 0.0;         // angle sensor bias estimate
   double res_i_hat_ohm = 0.0;        // Res_i estimate
+  double torque_scale_hat = 0.0;     // k_ed estimate (1 when estimator.torque_scale = 0)
   SensorHealth sensor_health = SensorHealth::Trusted;
 };
 

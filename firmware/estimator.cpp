@@ -33,7 +33,8 @@ const char* to_string(UpdateStatus s) {
 
 Estimator::Estimator(const Physics& model, const EstimatorParams& tuning, double t0_s,
                      const EstimatorState& x0)
-    : ph_(model), tune_(tuning), res_i_model_ohm_(model.derived().res_i_ohm), t_s_(t0_s) {
+    : ph_(model), tune_(tuning), res_i_model_ohm_(model.derived().res_i_ohm), t_s_(t0_s),
+      ks_(tuning.torque_scale != 0) {
   x_ << wrap_angle_rad(x0.theta_rad), x0.rate_rad_s, x0.bias_rad, x0.res_i_ohm;
   P_.setZero();
   P_(0, 0) = tune_.init_theta_sigma_rad * tune_.init_theta_sigma_rad;
@@ -46,6 +47,7 @@ Estimator::Estimator(const Physics& model, const EstimatorParams& tuning, double
       tune_.res_i_walk_ohm_sqrt_s * tune_.res_i_walk_ohm_sqrt_s;
   const double rmax = 10.0 * res_i_model_ohm_;
   pmax_ << std::numbers::pi * std::numbers::pi, 1e-4, kBiasMax * kBiasMax, rmax * rmax;
+  q_k_ = tune_.torque_scale_walk_per_sqrt_s * tune_.torque_scale_walk_per_sqrt_s;
   r_theta_ = tune_.theta_noise_rad * tune_.theta_noise_rad;
   r_rate_ = tune_.rate_noise_rad_s * tune_.rate_noise_rad_s;
   // Upper-tail chi-square quantiles: 2 dof in closed form, 1 dof = (sqrt(2) erfc^-1(p))^2.
@@ -53,7 +55,20 @@ Estimator::Estimator(const Physics& model, const EstimatorParams& tuning, double
   gate2_ = -2.0 * std::log(p);
   const double z = boost::math::erfc_inv(p);
   gate1_ = 2.0 * z * z;
-  condition();
+  if (ks_) {
+    x5_.head<4>() = x_;
+    x5_(4) = x0.torque_scale;
+    P5_.setZero();
+    P5_.topLeftCorner<4, 4>() = P_;
+    P5_(4, 4) = tune_.init_torque_scale_sigma * tune_.init_torque_scale_sigma;
+    x_.setZero();
+    P_.setZero();
+    condition<5>(x5_, P5_);
+  } else {
+    x5_.setZero();
+    P5_.setZero();
+    condition<4>(x_, P_);
+  }
 }
 
 EstimatorState Estimator::initial_state(const Physics& model, const Measurement& first) {
@@ -62,57 +77,106 @@ EstimatorState Estimator::initial_state(const Physics& model, const Measurement&
   s.rate_rad_s = std::isfinite(first.rate_rad_s) ? first.rate_rad_s : 0.0;
   s.bias_rad = 0.0;
   s.res_i_ohm = model.derived().res_i_ohm;
+  s.torque_scale = 1.0;
   return s;
 }
 
-double Estimator::sigma_theta_rad() const { return std::sqrt(P_(0, 0)); }
-double Estimator::sigma_rate_rad_s() const { return std::sqrt(P_(1, 1)); }
-double Estimator::sigma_bias_rad() const { return std::sqrt(P_(2, 2)); }
-double Estimator::sigma_res_i_ohm() const { return std::sqrt(P_(3, 3)); }
+EstimatorState Estimator::state() const {
+  if (ks_) return EstimatorState{x5_(0), x5_(1), x5_(2), x5_(3), x5_(4)};
+  return EstimatorState{x_(0), x_(1), x_(2), x_(3), 1.0};
+}
 
-bool Estimator::finite() const { return x_.allFinite() && P_.allFinite(); }
+double Estimator::sigma_theta_rad() const { return std::sqrt(var(0)); }
+double Estimator::sigma_rate_rad_s() const { return std::sqrt(var(1)); }
+double Estimator::sigma_bias_rad() const { return std::sqrt(var(2)); }
+double Estimator::sigma_res_i_ohm() const { return std::sqrt(var(3)); }
+double Estimator::sigma_torque_scale() const { return ks_ ? std::sqrt(P5_(4, 4)) : 0.0; }
 
-void Estimator::repair_psd() {
-  Vec4 sd, inv;
-  for (int i = 0; i < 4; ++i) {
-    sd(i) = std::sqrt(std::max(P_(i, i), 0.0));
+Estimator::Mat5 Estimator::covariance5() const {
+  if (ks_) return P5_;
+  Mat5 P = Mat5::Zero();
+  P.topLeftCorner<4, 4>() = P_;
+  return P;
+}
+
+bool Estimator::finite() const {
+  return ks_ ? (x5_.allFinite() && P5_.allFinite()) : (x_.allFinite() && P_.allFinite());
+}
+
+template <int N>
+Estimator::Vec<N> Estimator::q_n() const {
+  if constexpr (N == 4) {
+    return q_;
+  } else {
+    Vec<N> q;
+    q << q_, q_k_;
+    return q;
+  }
+}
+
+template <int N>
+Estimator::Vec<N> Estimator::pmax_n() const {
+  if constexpr (N == 4) {
+    return pmax_;
+  } else {
+    Vec<N> m;
+    m << pmax_, pmax_k_;
+    return m;
+  }
+}
+
+template <int N>
+void Estimator::repair_psd(Mat<N>& P) {
+  Vec<N> sd, inv;
+  for (int i = 0; i < N; ++i) {
+    sd(i) = std::sqrt(std::max(P(i, i), 0.0));
     inv(i) = sd(i) > 0.0 ? 1.0 / sd(i) : 0.0;
   }
-  Mat4 C = inv.asDiagonal() * P_ * inv.asDiagonal();
+  Mat<N> C = inv.asDiagonal() * P * inv.asDiagonal();
   if (correlation_surely_pd(C) || correlation_pivots_ok(C, kPsdTol)) return;
-  const Eigen::SelfAdjointEigenSolver<Mat4> es(C);
+  const Eigen::SelfAdjointEigenSolver<Mat<N>> es(C);
   C = es.eigenvectors() * es.eigenvalues().cwiseMax(0.0).asDiagonal() *
       es.eigenvectors().transpose();
-  Vec4 e;
-  for (int i = 0; i < 4; ++i) e(i) = C(i, i) > 0.0 ? 1.0 / std::sqrt(C(i, i)) : 0.0;
-  P_ = sd.asDiagonal() * (e.asDiagonal() * C * e.asDiagonal()) * sd.asDiagonal();
-  P_ = (0.5 * (P_ + P_.transpose())).eval();
+  Vec<N> e;
+  for (int i = 0; i < N; ++i) e(i) = C(i, i) > 0.0 ? 1.0 / std::sqrt(C(i, i)) : 0.0;
+  P = sd.asDiagonal() * (e.asDiagonal() * C * e.asDiagonal()) * sd.asDiagonal();
+  P = (0.5 * (P + P.transpose())).eval();
   ++c_.psd_repairs;
 }
 
-void Estimator::condition() {
-  Vec4 d;
-  for (int i = 0; i < 4; ++i) {
-    const double v = P_(i, i);
-    d(i) = v > pmax_(i) ? std::sqrt(pmax_(i) / v) : 1.0;
+template <int N>
+void Estimator::condition(Vec<N>& x, Mat<N>& P) const {
+  const Vec<N> pmax = pmax_n<N>();
+  Vec<N> d;
+  for (int i = 0; i < N; ++i) {
+    const double v = P(i, i);
+    d(i) = v > pmax(i) ? std::sqrt(pmax(i) / v) : 1.0;
     if (v < 0.0) {  // rounding below zero on a degenerate axis: that axis is known exactly
-      P_.row(i).setZero();
-      P_.col(i).setZero();
+      P.row(i).setZero();
+      P.col(i).setZero();
     }
   }
-  if ((d.array() < 1.0).any()) P_ = (d.asDiagonal() * P_ * d.asDiagonal()).eval();
-  P_ = (0.5 * (P_ + P_.transpose())).eval();
-  x_(0) = wrap_angle_rad(x_(0));
-  x_(1) = std::clamp(x_(1), -kRateMax, kRateMax);
-  x_(2) = std::clamp(x_(2), -kBiasMax, kBiasMax);
-  x_(3) = std::clamp(x_(3), 0.1 * res_i_model_ohm_, 10.0 * res_i_model_ohm_);
+  if ((d.array() < 1.0).any()) P = (d.asDiagonal() * P * d.asDiagonal()).eval();
+  P = (0.5 * (P + P.transpose())).eval();
+  x(0) = wrap_angle_rad(x(0));
+  x(1) = std::clamp(x(1), -kRateMax, kRateMax);
+  x(2) = std::clamp(x(2), -kBiasMax, kBiasMax);
+  x(3) = std::clamp(x(3), 0.1 * res_i_model_ohm_, 10.0 * res_i_model_ohm_);
+  if constexpr (N == 5) x(4) = std::clamp(x(4), kTorqueScaleMin, kTorqueScaleMax);
 }
 
-void Estimator::substep(double h, const ResistorInput& applied) {
-  const double res_i = x_(3);
+template <int N>
+void Estimator::substep(Vec<N>& x, Mat<N>& P, double h, const ResistorInput& applied) {
+  const double res_i = x(3);
   const bool open = applied.open_circuit;
   const double g = open ? 0.0 : 1.0 / (applied.res_u_ohm + res_i);
-  const TetherState xs{x_(0), x_(1)};
+  double k_ed = 1.0;
+  double g_eff = g;  // the conductance the ED terms see: k_ed G
+  if constexpr (N == 5) {
+    k_ed = x(4);
+    g_eff = k_ed * g;
+  }
+  const TetherState xs{x(0), x(1)};
   // Jacobian of the continuous dynamics at the start of the substep.
   auto acc = [&](double th, double rate, double gg) {
     return ph_.derivatives_conductance(t_s_, TetherState{th, rate}, gg).rate_rad_s;
@@ -125,48 +189,65 @@ void Estimator::substep(double h, const ResistorInput& applied) {
     return ph_.derivatives_conductance_sc(t_s_, TetherState{xs.theta_rad, rate}, s0, c0, gg)
         .rate_rad_s;
   };
-  Mat4 A = Mat4::Zero();
+  Mat<N> A = Mat<N>::Zero();
   A(0, 1) = 1.0;
-  A(1, 0) = (acc(xs.theta_rad + kThetaStep, xs.rate_rad_s, g) -
-             acc(xs.theta_rad - kThetaStep, xs.rate_rad_s, g)) / (2.0 * kThetaStep);
-  A(1, 1) = (acc0(xs.rate_rad_s + kRateStep, g) - acc0(xs.rate_rad_s - kRateStep, g)) /
+  A(1, 0) = (acc(xs.theta_rad + kThetaStep, xs.rate_rad_s, g_eff) -
+             acc(xs.theta_rad - kThetaStep, xs.rate_rad_s, g_eff)) / (2.0 * kThetaStep);
+  A(1, 1) = (acc0(xs.rate_rad_s + kRateStep, g_eff) - acc0(xs.rate_rad_s - kRateStep, g_eff)) /
             (2.0 * kRateStep);
   if (!open) {
     const double f_g = acc0(xs.rate_rad_s, 1.0) - acc0(xs.rate_rad_s, 0.0);
-    A(1, 3) = -g * g * f_g;
+    if constexpr (N == 4) {
+      A(1, 3) = -g * g * f_g;
+    } else {
+      A(1, 3) = -k_ed * g * g * f_g;
+      A(1, 4) = g * f_g;
+    }
   }
-  const Mat4 Ah = A * h;
-  const Mat4 Ah2 = Ah * Ah;
-  const Mat4 F = Mat4::Identity() + Ah + 0.5 * Ah2 + (1.0 / 6.0) * Ah2 * Ah;
-  // The state: RK4 with conductance 1/(Res_u + Res_i) (Res_u shifted for rk4_step's model Res_i).
+  const Mat<N> Ah = A * h;
+  const Mat<N> Ah2 = Ah * Ah;
+  const Mat<N> F = Mat<N>::Identity() + Ah + 0.5 * Ah2 + (1.0 / 6.0) * Ah2 * Ah;
+  // The state: RK4 with conductance k_ed / (Res_u + Res_i) (Res_u shifted for rk4_step's model
+  // Res_i).
   ResistorInput u = applied;
-  if (!open) u.res_u_ohm = applied.res_u_ohm + (res_i - res_i_model_ohm_);
+  if (!open) {
+    if constexpr (N == 4) {
+      u.res_u_ohm = applied.res_u_ohm + (res_i - res_i_model_ohm_);
+    } else {
+      u.res_u_ohm = (applied.res_u_ohm + res_i) / k_ed - res_i_model_ohm_;
+    }
+  }
   const TetherState xn = rk4_step(ph_, t_s_, xs, u, h);
-  x_(0) = xn.theta_rad;
-  x_(1) = xn.rate_rad_s;
-  P_ = F * P_ * F.transpose() + (q_ * h).asDiagonal().toDenseMatrix();
+  x(0) = xn.theta_rad;
+  x(1) = xn.rate_rad_s;
+  P = F * P * F.transpose() + (q_n<N>() * h).asDiagonal().toDenseMatrix();
   t_s_ += h;
-  condition();
+  condition<N>(x, P);
 }
 
 bool Estimator::predict(double dt_s, const ResistorInput& applied) {
+  return ks_ ? predict_n<5>(x5_, P5_, dt_s, applied) : predict_n<4>(x_, P_, dt_s, applied);
+}
+
+template <int N>
+bool Estimator::predict_n(Vec<N>& x, Mat<N>& P, double dt_s, const ResistorInput& applied) {
   if (!(dt_s >= 0.0 && dt_s <= kMaxPredictS) || !valid_input(applied)) {
     ++c_.predicts_rejected;
     return false;
   }
   ++c_.predicts;
   if (dt_s == 0.0) return true;
-  const Vec4 x0 = x_;
-  const Mat4 P0 = P_;
+  const Vec<N> x0 = x;
+  const Mat<N> P0 = P;
   const double t0 = t_s_;
   const int n = std::max(1, static_cast<int>(std::ceil(dt_s / kSubstepS - 1e-9)));
   const double h = dt_s / n;
-  for (int i = 0; i < n; ++i) substep(h, applied);
+  for (int i = 0; i < n; ++i) substep<N>(x, P, h, applied);
   t_s_ = t0 + dt_s;
-  if (finite()) repair_psd();
+  if (finite()) repair_psd<N>(P);
   if (!finite()) {
-    x_ = x0;
-    P_ = P0;
+    x = x0;
+    P = P0;
     t_s_ = t0;
     ++c_.numeric_faults;
     diverged_ = true;
@@ -176,34 +257,42 @@ bool Estimator::predict(double dt_s, const ResistorInput& applied) {
 }
 
 bool Estimator::predict_switch(double dt_s, const ResistorInput& before, const ResistorInput& after) {
+  return ks_ ? predict_switch_n<5>(x5_, P5_, dt_s, before, after)
+             : predict_switch_n<4>(x_, P_, dt_s, before, after);
+}
+
+template <int N>
+bool Estimator::predict_switch_n(Vec<N>& x, Mat<N>& P, double dt_s, const ResistorInput& before,
+                                 const ResistorInput& after) {
   if (!(dt_s >= 0.0 && dt_s <= kMaxPredictS) || !valid_input(before) || !valid_input(after)) {
     ++c_.predicts_rejected;
     return false;
   }
   if (dt_s == 0.0 || (before.open_circuit == after.open_circuit &&
                       (before.open_circuit || before.res_u_ohm == after.res_u_ohm))) {
-    return predict(dt_s, after);
+    return predict_n<N>(x, P, dt_s, after);
   }
-  const Vec4 x0 = x_;
-  const Mat4 P0 = P_;
+  const Vec<N> x0 = x;
+  const Mat<N> P0 = P;
   const double t0 = t_s_;
   const double half = 0.5 * dt_s;
-  bool ok = predict(half, before);
+  bool ok = predict_n<N>(x, P, half, before);
   if (ok) {
     const auto acc = [&](const ResistorInput& u) {
-      const double g = u.open_circuit ? 0.0 : 1.0 / (u.res_u_ohm + x_(3));
-      return ph_.derivatives_conductance(t_s_, TetherState{x_(0), x_(1)}, g).rate_rad_s;
+      double g = u.open_circuit ? 0.0 : 1.0 / (u.res_u_ohm + x(3));
+      if constexpr (N == 5) g *= x(4);
+      return ph_.derivatives_conductance(t_s_, TetherState{x(0), x(1)}, g).rate_rad_s;
     };
-    Vec4 d = Vec4::Zero();
+    Vec<N> d = Vec<N>::Zero();
     d(1) = acc(before) - acc(after);
-    const Mat4 P_mid = P_;
-    P_ += (dt_s * dt_s / 12.0) * d * d.transpose();
-    if (!finite()) P_ = P_mid;
-    ok = predict(dt_s - half, after);
+    const Mat<N> P_mid = P;
+    P += (dt_s * dt_s / 12.0) * d * d.transpose();
+    if (!finite()) P = P_mid;
+    ok = predict_n<N>(x, P, dt_s - half, after);
   }
   if (!ok) {  // predict() counted why; the whole interval is undone
-    x_ = x0;
-    P_ = P0;
+    x = x0;
+    P = P0;
     t_s_ = t0;
     return false;
   }
@@ -213,15 +302,20 @@ bool Estimator::predict_switch(double dt_s, const ResistorInput& before, const R
 }
 
 InnovationTest Estimator::test(const Measurement& z) const {
+  return ks_ ? test_n<5>(x5_, P5_, z) : test_n<4>(x_, P_, z);
+}
+
+template <int N>
+InnovationTest Estimator::test_n(const Vec<N>& x, const Mat<N>& P, const Measurement& z) const {
   InnovationTest r;
   const bool has_th = std::isfinite(z.theta_rad);
   const bool has_rt = std::isfinite(z.rate_rad_s);
-  if (has_th) r.innovation_theta_rad = wrap_angle_rad(z.theta_rad - x_(0) - x_(2));
-  if (has_rt) r.innovation_rate_rad_s = z.rate_rad_s - x_(1);
-  // S = H P H^T + R for H = [[1,0,1,0],[0,1,0,0]].
-  const double s_tt = P_(0, 0) + 2.0 * P_(0, 2) + P_(2, 2) + r_theta_;
-  const double s_rr = P_(1, 1) + r_rate_;
-  const double s_tr = P_(0, 1) + P_(2, 1);
+  if (has_th) r.innovation_theta_rad = wrap_angle_rad(z.theta_rad - x(0) - x(2));
+  if (has_rt) r.innovation_rate_rad_s = z.rate_rad_s - x(1);
+  // S = H P H^T + R for H = [[1,0,1,0(,0)],[0,1,0,0(,0)]].
+  const double s_tt = P(0, 0) + 2.0 * P(0, 2) + P(2, 2) + r_theta_;
+  const double s_rr = P(1, 1) + r_rate_;
+  const double s_tr = P(0, 1) + P(2, 1);
   if (has_th && has_rt) {
     r.dof = 2;
     const double det = s_tt * s_rr - s_tr * s_tr;
@@ -242,22 +336,27 @@ InnovationTest Estimator::test(const Measurement& z) const {
 }
 
 double Estimator::reacquire(const Measurement& z) {
-  InnovationTest t = test(z);
+  return ks_ ? reacquire_n<5>(x5_, P5_, z) : reacquire_n<4>(x_, P_, z);
+}
+
+template <int N>
+double Estimator::reacquire_n(Vec<N>& x, Mat<N>& P, const Measurement& z) {
+  InnovationTest t = test_n<N>(x, P, z);
   if (t.dof == 0 || t.nis <= 0.5 * t.bound) return 1.0;
-  const Mat4 P0 = P_;
+  const Mat<N> P0 = P;
   double s = 1.0;
   for (int j = 0; j < 200 && !(t.nis <= 0.5 * t.bound); ++j) {
     s *= 2.0;
-    P_ = P0 * s;
-    condition();
-    t = test(z);
+    P = P0 * s;
+    condition<N>(x, P);
+    t = test_n<N>(x, P, z);
   }
   if (finite()) {
-    repair_psd();
-    t = test(z);
+    repair_psd<N>(P);
+    t = test_n<N>(x, P, z);
   }
   if (!finite()) {
-    P_ = P0;
+    P = P0;
     ++c_.numeric_faults;
     diverged_ = true;
     return 1.0;
@@ -267,8 +366,13 @@ double Estimator::reacquire(const Measurement& z) {
 }
 
 UpdateResult Estimator::update(const Measurement& z) {
+  return ks_ ? update_n<5>(x5_, P5_, z) : update_n<4>(x_, P_, z);
+}
+
+template <int N>
+UpdateResult Estimator::update_n(Vec<N>& x, Mat<N>& P, const Measurement& z) {
   UpdateResult out;
-  out.test = test(z);
+  out.test = test_n<N>(x, P, z);
   if (out.test.dof == 0) {
     ++c_.no_data;
     return out;
@@ -278,41 +382,44 @@ UpdateResult Estimator::update(const Measurement& z) {
     out.status = UpdateStatus::Gated;
     return out;
   }
-  const Vec4 x0 = x_;
-  const Mat4 P0 = P_;
+  const Vec<N> x0 = x;
+  const Mat<N> P0 = P;
   auto apply = [&](const auto& H, const auto& R, const auto& nu) {
-    const auto S = (H * P_ * H.transpose() + R).eval();
-    const auto K = (P_ * H.transpose() * S.inverse()).eval();
-    x_ += K * nu;
-    const Mat4 IKH = Mat4::Identity() - K * H;
-    P_ = IKH * P_ * IKH.transpose() + K * R * K.transpose();
+    const auto S = (H * P * H.transpose() + R).eval();
+    const auto K = (P * H.transpose() * S.inverse()).eval();
+    x += K * nu;
+    const Mat<N> IKH = Mat<N>::Identity() - K * H;
+    P = IKH * P * IKH.transpose() + K * R * K.transpose();
   };
   if (out.test.dof == 2) {
-    Eigen::Matrix<double, 2, 4> H;
-    H << 1, 0, 1, 0, 0, 1, 0, 0;
+    Eigen::Matrix<double, 2, N> H = Eigen::Matrix<double, 2, N>::Zero();
+    H(0, 0) = 1;
+    H(0, 2) = 1;
+    H(1, 1) = 1;
     Eigen::Matrix2d R;
     R << r_theta_, 0, 0, r_rate_;
     const Eigen::Vector2d nu(out.test.innovation_theta_rad, out.test.innovation_rate_rad_s);
     apply(H, R, nu);
   } else {
-    Eigen::Matrix<double, 1, 4> H;
+    Eigen::Matrix<double, 1, N> H = Eigen::Matrix<double, 1, N>::Zero();
     Eigen::Matrix<double, 1, 1> R, nu;
     if (std::isfinite(out.test.innovation_theta_rad)) {
-      H << 1, 0, 1, 0;
+      H(0, 0) = 1;
+      H(0, 2) = 1;
       R(0, 0) = r_theta_;
       nu(0, 0) = out.test.innovation_theta_rad;
     } else {
-      H << 0, 1, 0, 0;
+      H(0, 1) = 1;
       R(0, 0) = r_rate_;
       nu(0, 0) = out.test.innovation_rate_rad_s;
     }
     apply(H, R, nu);
   }
-  condition();
-  if (finite()) repair_psd();
+  condition<N>(x, P);
+  if (finite()) repair_psd<N>(P);
   if (!finite()) {
-    x_ = x0;
-    P_ = P0;
+    x = x0;
+    P = P0;
     ++c_.numeric_faults;
     diverged_ = true;
     out.status = UpdateStatus::Gated;

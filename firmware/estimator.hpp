@@ -51,8 +51,31 @@
 //   - Should a step still produce a non-finite state or covariance (it cannot with the guards
 //     above; the fuzz target fuzz/fuzz_estimator_step.cpp checks it), the step is undone,
 //     counted in numeric_faults and diverged() turns true.
+// Torque scale (estimator.torque_scale = 1; default 0): a fifth state k_ed (dimensionless,
+// random walk torque_scale_walk_per_sqrt_s, initial 1-sigma init_torque_scale_sigma, starting at
+// 1) multiplies the electrodynamic terms of the model's Eq. 9. Per unit inertia on the circle
+//   theta2ddot = -3 w^2 sin cos - k_ed (3 B^2 L / (2 m_c)) [w (r cos + L/2) + L/2 theta2dot] G,
+//   G = 1 / (Res_u + Res_i),
+// which is the truth's Eq. 9 exactly when only B^2 / (rho A) differs (dipole moment M, density
+// rho, area A: k_ed = (M/M0)^2 / ((rho/rho0)(A/A0)); the area's Res_i part is Res_i's). The ED
+// terms are linear in G, so the filter integrates with the effective conductance k_ed G (the RK4
+// step with Res_u replaced by (Res_u + Res_i) / k_ed - model Res_i; an OML model, whose current is
+// not linear in G, gets the same equivalent resistance: an approximation there), and
+//   d theta2ddot / d Res_i = -k_ed G^2 f_G,   d theta2ddot / d k_ed = G f_G,
+//   f_G = f(G = 1 S) - f(G = 0) at the substep's start. State clamp k_ed in [0.25, 4], variance cap 4.
+// Observability (from the two partials): at one Res_u the measurement sees only the product
+// k_ed G, whose gradient in (k_ed, Res_i) is G (1, -k_ed G); directions with
+//   delta k_ed / k_ed = delta Res_i / (Res_u + Res_i)
+// leave k_ed G unchanged and are unobservable. The direction of the gradient turns with Res_u
+// (the law moves Res_u over a decade during a maneuver), so k_ed and Res_i are told apart where
+// the current varies; at a hold only k_ed G is measured, the filter's update acts along the
+// gradient only (K is P H^T S^-1 and H's sensitivity to the pair is through A's column pair),
+// and the unobservable combination keeps its (walk-grown) prior variance: P stays consistent,
+// it does not collapse. The law needs only k_ed G at the hold (Eq. 13's total resistance
+// times k_ed, firmware/controller.hpp), so an unobservable split costs nothing there.
+// With torque_scale = 0 the filter is the four-state one above, operation for operation.
 // Cost: one RK4 step and six evaluations of Eq. 9 per substep, a 2x2 solve per update
-// (bench/firmware/estimator_bench.cpp).
+// (bench/firmware/estimator_bench.cpp; the five-state filter: BM_Estimator*TorqueScale).
 #pragma once
 
 #include <Eigen/Dense>
@@ -93,6 +116,7 @@ struct EstimatorState {
   double rate_rad_s = 0.0;
   double bias_rad = 0.0;
   double res_i_ohm = 0.0;
+  double torque_scale = 1.0;  // k_ed (1 when the torque scale is not estimated)
 };
 
 struct EstimatorCounters {
@@ -111,16 +135,21 @@ class Estimator {
  public:
   using Vec4 = Eigen::Matrix<double, 4, 1>;
   using Mat4 = Eigen::Matrix<double, 4, 4>;
+  using Vec5 = Eigen::Matrix<double, 5, 1>;
+  using Mat5 = Eigen::Matrix<double, 5, 5>;
+  static constexpr double kTorqueScaleMin = 0.25;  // k_ed clamp
+  static constexpr double kTorqueScaleMax = 4.0;
   static constexpr double kMaxPredictS = 3600.0;  // longest accepted predict
   static constexpr double kSubstepS = 1.0;        // longest integration substep
 
   // Starts at time t0_s (simulation seconds) at x0 with the initial sigmas of `tuning`.
   // `model` is the controller's Physics (model_physics(p)); the estimator keeps a copy.
   // `tuning` must pass validate() (common/config.hpp: inside the table's ranges).
+  // tuning.torque_scale != 0: the five-state filter with k_ed = x0.torque_scale.
   Estimator(const Physics& model, const EstimatorParams& tuning, double t0_s,
             const EstimatorState& x0);
   // x0 from a first sample: theta2 = theta_m (bias 0), theta2dot = rate_m (0 when missing),
-  // Res_i = the model's; theta_m must be finite.
+  // Res_i = the model's, k_ed = 1; theta_m must be finite.
   static EstimatorState initial_state(const Physics& model, const Measurement& first);
 
   // Propagates by dt_s with `applied` held (see the guards above). true when done.
@@ -149,15 +178,24 @@ class Estimator {
   double reacquire(const Measurement& z);
 
   // The libration estimate (theta2 wrapped, theta2dot): what the control law acts on.
-  TetherState estimate() const { return TetherState{x_(0), x_(1)}; }
-  EstimatorState state() const { return EstimatorState{x_(0), x_(1), x_(2), x_(3)}; }
+  TetherState estimate() const {
+    return ks_ ? TetherState{x5_(0), x5_(1)} : TetherState{x_(0), x_(1)};
+  }
+  EstimatorState state() const;
   double sigma_theta_rad() const;
   double sigma_rate_rad_s() const;
   double sigma_bias_rad() const;
   double sigma_res_i_ohm() const;
-  double bias_rad() const { return x_(2); }
-  double res_i_ohm() const { return x_(3); }
-  const Mat4& covariance() const { return P_; }
+  double bias_rad() const { return ks_ ? x5_(2) : x_(2); }
+  double res_i_ohm() const { return ks_ ? x5_(3) : x_(3); }
+  // k_ed and its 1-sigma (1 and 0 when the torque scale is not estimated).
+  bool torque_scale_estimated() const { return ks_; }
+  double torque_scale() const { return ks_ ? x5_(4) : 1.0; }
+  double sigma_torque_scale() const;
+  // The covariance of [theta2, theta2dot, b, Res_i] (the upper-left block with k_ed).
+  Mat4 covariance() const { return ks_ ? Mat4(P5_.topLeftCorner<4, 4>()) : P_; }
+  // The five-state covariance (k_ed's row and column 0 when it is not estimated).
+  Mat5 covariance5() const;
   double time_s() const { return t_s_; }
   bool diverged() const { return diverged_; }
   const EstimatorCounters& counters() const { return c_; }
@@ -165,19 +203,36 @@ class Estimator {
   double gate_bound(int dof) const { return dof == 1 ? gate1_ : dof == 2 ? gate2_ : 0.0; }
 
  private:
-  void substep(double h, const ResistorInput& applied);
-  void condition();  // symmetrize, cap variances, clamp the state
-  void repair_psd();  // see "PSD repair" above
+  // The filter's steps for N = 4 (x_, P_) and N = 5 (x5_, P5_, with k_ed).
+  template <int N> using Vec = Eigen::Matrix<double, N, 1>;
+  template <int N> using Mat = Eigen::Matrix<double, N, N>;
+  template <int N> void substep(Vec<N>& x, Mat<N>& P, double h, const ResistorInput& applied);
+  template <int N> void condition(Vec<N>& x, Mat<N>& P) const;  // symmetrize, cap, clamp
+  template <int N> void repair_psd(Mat<N>& P);  // see "PSD repair" above
+  template <int N> bool predict_n(Vec<N>& x, Mat<N>& P, double dt_s, const ResistorInput& applied);
+  template <int N> bool predict_switch_n(Vec<N>& x, Mat<N>& P, double dt_s,
+                                         const ResistorInput& before, const ResistorInput& after);
+  template <int N> InnovationTest test_n(const Vec<N>& x, const Mat<N>& P,
+                                         const Measurement& z) const;
+  template <int N> double reacquire_n(Vec<N>& x, Mat<N>& P, const Measurement& z);
+  template <int N> UpdateResult update_n(Vec<N>& x, Mat<N>& P, const Measurement& z);
+  template <int N> Vec<N> q_n() const;
+  template <int N> Vec<N> pmax_n() const;
   bool finite() const;
+  double var(int i) const { return ks_ ? P5_(i, i) : P_(i, i); }
 
   Physics ph_;
   EstimatorParams tune_;
   double res_i_model_ohm_;
   double t_s_;
+  bool ks_ = false;  // the torque scale is estimated: x5_, P5_ (else x_, P_)
   Vec4 x_;
   Mat4 P_;
+  Vec5 x5_;
+  Mat5 P5_;
   Vec4 q_;     // process noise intensities per second (walk^2)
   Vec4 pmax_;  // variance caps
+  double q_k_ = 0.0, pmax_k_ = 4.0;  // the same for k_ed
   double r_theta_, r_rate_;
   double gate1_, gate2_;
   bool diverged_ = false;

@@ -1,4 +1,5 @@
-// Positive semi-definiteness checks of the estimator's 4x4 correlation matrix C = S^-1 P S^-1
+// Positive semi-definiteness checks of the estimator's 4x4 (5x5 with the torque scale)
+// correlation matrix C = S^-1 P S^-1
 // (S = diag sqrt P_ii; firmware/estimator.hpp, "PSD repair"). Pure, header-only, no heap.
 //
 // correlation_pivots_ok(C, tol): the reference check. Eigen's pivoting LDLT of C succeeds
@@ -10,24 +11,24 @@
 // decision (repair or not) and the repaired matrix are exactly the reference's.
 //   Both read only C's lower triangle (C computed as S^-1 P S^-1 need not be bitwise symmetric;
 //   Eigen's LDLT takes the symmetric matrix of the lower triangle, and so does this check).
-//   Conditions: every C_ij (i >= j) finite, 0 < C_ii <= 1 + 1e-12 (so tr C <= 4 (1 + 1e-12)), and the
+//   Conditions: every C_ij (i >= j) finite, 0 < C_ii <= 1 + 1e-12 (so tr C <= n (1 + 1e-12)), and the
 //   unpivoted floating-point Cholesky of fl(C - s I), s = kShift = 1e-12, runs to completion
 //   (every pivot > 0, no NaN).
 //   Why it never accepts what the reference rejects (u = 2^-53, gamma_k = k u / (1 - k u),
-//   n = 4; N. J. Higham, Accuracy and Stability of Numerical Algorithms, 2nd ed., SIAM 2002,
+//   n = 4 or 5; N. J. Higham, Accuracy and Stability of Numerical Algorithms, 2nd ed., SIAM 2002,
 //   Thm. 10.3 and 10.7; S. M. Rump, "Verification of positive definiteness", BIT 46 (2006) 433):
 //   1. Rump's Cholesky test: the computed factor R of fl(C - s I) satisfies
 //      R^T R = C - s I + E with ||E||_2 <= gamma_{n+1} (tr C + n s) / (1 - 2 gamma_{n+1})
 //      + O(underflow) (the subtraction's rounding included), so
-//      lambda_min(C) >= s - ||E||_2 >= 1e-12 - 2.3e-15 > 9.9e-13.
+//      lambda_min(C) >= s - ||E||_2 >= 1e-12 - 3.4e-15 (n = 5; 2.3e-15 for 4) > 9.9e-13.
 //   2. Demmel's condition (Higham Thm. 10.7): floating-point Cholesky, and so LDLT (the same
 //      recurrences without the square roots; the backward error bound
 //      L D L^T = A + E, |E| <= gamma_{n+1} |L| |D| |L^T| is the same), of any symmetric A runs
 //      to completion with positive pivots when lambda_min(H) > n gamma_{n+1} / (1 - n gamma_{n+1})
-//      (~2.2e-15), H = diag(A)^-1/2 A diag(A)^-1/2. Eigen's pivoting LDLT of C is, arithmetic for
+//      (~3.3e-15 for n = 5), H = diag(A)^-1/2 A diag(A)^-1/2. Eigen's pivoting LDLT of C is, arithmetic for
 //      arithmetic, the unpivoted LDLT of Pi C Pi^T for the permutation Pi it ends up choosing;
 //      Pi C Pi^T has C's eigenvalues and its H has lambda_min(H) >= lambda_min(C) / max C_ii
-//      >= 9.9e-13 / (1 + 1e-12), far above 2.2e-15. So every Eigen pivot is > 0 (never a zero
+//      >= 9.9e-13 / (1 + 1e-12), far above 3.3e-15. So every Eigen pivot is > 0 (never a zero
 //      pivot, so info() == Success) and >= -tol.
 //   Entries of C are O(1) and the accepted pivots >= ~1e-12, so underflow adds at most a few
 //   multiples of 2^-1074 to E. tests/firmware/psd_check_test.cpp compares both checks on random,
@@ -39,16 +40,18 @@
 
 namespace tether::fw {
 
-inline bool correlation_pivots_ok(const Eigen::Matrix4d& C, double tol) {
-  const Eigen::LDLT<Eigen::Matrix4d> ldlt(C);
+template <int N>
+inline bool correlation_pivots_ok(const Eigen::Matrix<double, N, N>& C, double tol) {
+  const Eigen::LDLT<Eigen::Matrix<double, N, N>> ldlt(C);
   return ldlt.info() == Eigen::Success && (ldlt.vectorD().array() >= -tol).all();
 }
 
-inline bool correlation_surely_pd(const Eigen::Matrix4d& C) {
+template <int N>
+inline bool correlation_surely_pd(const Eigen::Matrix<double, N, N>& C) {
   constexpr double kShift = 1e-12;
   constexpr double kDiagMax = 1.0 + 1e-12;
-  double r[4][4];
-  for (int j = 0; j < 4; ++j) {
+  double r[N][N];
+  for (int j = 0; j < N; ++j) {
     const double cjj = C(j, j);
     if (!(cjj > 0.0 && cjj <= kDiagMax)) return false;  // NaN fails too
     double d = cjj - kShift;
@@ -56,7 +59,7 @@ inline bool correlation_surely_pd(const Eigen::Matrix4d& C) {
     if (!(d > 0.0)) return false;
     const double rjj = std::sqrt(d);
     r[j][j] = rjj;
-    for (int i = j + 1; i < 4; ++i) {
+    for (int i = j + 1; i < N; ++i) {
       double a = C(i, j);  // the lower triangle, the part Eigen's LDLT reads
       if (!std::isfinite(a)) return false;
       for (int k = 0; k < j; ++k) a -= r[k][j] * r[k][i];
@@ -65,5 +68,11 @@ inline bool correlation_surely_pd(const Eigen::Matrix4d& C) {
   }
   return true;
 }
+
+// The 4x4 forms (any 4x4 expression converts).
+inline bool correlation_pivots_ok(const Eigen::Matrix4d& C, double tol) {
+  return correlation_pivots_ok<4>(C, tol);
+}
+inline bool correlation_surely_pd(const Eigen::Matrix4d& C) { return correlation_surely_pd<4>(C); }
 
 }  // namespace tether::fw

@@ -28,7 +28,7 @@ target_link_libraries(tether_fw_thread_tests PRIVATE tether_fw GTest::gtest_main
 gtest_discover_tests(tether_fw_thread_tests DISCOVERY_TIMEOUT 60)
 
 # The state estimator and its fault detection, closed around the truth plant.
-add_executable(tether_fw_estimator_tests estimator_test.cpp fdi_test.cpp controller_estimator_test.cpp
+add_executable(tether_fw_estimator_tests estimator_test.cpp estimator_torque_scale_test.cpp fdi_test.cpp controller_estimator_test.cpp
                controller_estimator_realtime_test.cpp controller_estimator_mintime_test.cpp)
 target_link_libraries(tether_fw_estimator_tests PRIVATE tether_fw tether_plant GTest::gtest_main)
 gtest_discover_tests(tether_fw_estimator_tests DISCOVERY_TIMEOUT 60)

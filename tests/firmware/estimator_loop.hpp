@@ -27,6 +27,8 @@ struct LoopConfig {
   bool law_on_estimate = true;    // false: the law acts on the true state (a fixed trajectory)
   bool use_fdi = true;            // false: every sample goes to update() (still gated)
   bool correct_res_i = false;     // the law subtracts the estimated Res_i instead of the model's
+  // With p.estimator.torque_scale = 1: Eq. 13's total resistance times the estimated k_ed
+  // (firmware/controller.hpp), Res_i the estimate's when correct_res_i, else the model's.
   bool have_x0 = false;           // else the estimator starts from the first sample
   EstimatorState x0{};
   // Called at the start of every cycle (fault injection).
@@ -36,7 +38,7 @@ struct LoopConfig {
 
 struct LoopRecord {
   std::vector<double> t_s, theta_true, rate_true, theta_hat, rate_hat, sigma_theta, bias_hat,
-      res_i_hat, cmd_ohm;
+      res_i_hat, cmd_ohm, k_hat, sigma_k;
   std::vector<FdiDecision> decision;
   std::vector<SensorHealth> health;
   std::vector<double> theta_err;   // wrap(theta_hat - theta_true)
@@ -113,10 +115,16 @@ inline LoopRecord run_loop(const LoopConfig& cfg) {
     if (decision == FdiDecision::Safe) {
       cmd = safe_cmd;
     } else {
-      const ControlOutput u =
-          cfg.correct_res_i
+      ControlOutput u =
+          cfg.correct_res_i && !est.torque_scale_estimated()
               ? control_law(model_with_res_i(p, est.res_i_ohm()), t, x_law, target, gains)
               : control_law(model, t, x_law, target, gains);
+      if (est.torque_scale_estimated() && std::isfinite(u.res_u_unclamped_ohm)) {
+        const double ri_model = model.derived().res_i_ohm;
+        map_total_resistance(est.torque_scale() * (u.res_u_unclamped_ohm + ri_model),
+                             cfg.correct_res_i ? est.res_i_ohm() : ri_model,
+                             p.actuator.res_u_max_ohm, u);
+      }
       cmd = u.command;
       if (u.saturation != Saturation::None) rec.saturated_s += 1.0;
     }
@@ -130,6 +138,8 @@ inline LoopRecord run_loop(const LoopConfig& cfg) {
     rec.sigma_theta.push_back(est.sigma_theta_rad());
     rec.bias_hat.push_back(est.bias_rad());
     rec.res_i_hat.push_back(est.res_i_ohm());
+    rec.k_hat.push_back(est.torque_scale());
+    rec.sigma_k.push_back(est.sigma_torque_scale());
     rec.decision.push_back(decision);
     rec.cmd_ohm.push_back(cmd.open_circuit ? std::numeric_limits<double>::infinity()
                                            : cmd.res_u_ohm);
