@@ -200,6 +200,7 @@ Controller::Controller(const Physics& ph, const SafetyParams& safety, ModeReques
   mt_cfg_.scale_tol = p.controller.track_scale_tol;
   mt_cfg_.hold_s = p.controller.track_hold_comp != 0 ? p.controller.period_s : 0.0;
   mt_cfg_.error_filter_s = p.controller.track_error_filter_s;
+  update_law_amplifications();
   if (initial_mode == ModeRequest::Safe) {
     enter(Mode::Safe);
     manual_safe_ = true;
@@ -826,10 +827,15 @@ double Controller::law_amplification(double wn_rad_s) const {
   return std::isfinite(a) ? std::max(1.0, a) : 1.0;
 }
 
+void Controller::update_law_amplifications() {
+  amp_law_ = law_amplification(wn_rad_s_);
+  amp_track_ = law_amplification(mt_cfg_.gains.wn_rad_s);
+}
+
 double Controller::coast_bound_rad() const {
   const double bound = ph_.params().estimator.fdi_coast_sigma_theta_rad;
   if (law_ != Law::MinTime || mode_ != Mode::Maneuver || !tracker_.has_plan()) return bound;
-  return bound * law_amplification(wn_rad_s_) / law_amplification(mt_cfg_.gains.wn_rad_s);
+  return bound * amp_law_ / amp_track_;
 }
 
 const Controller::ActuatorReport* Controller::report_for(uint8_t sample) const {
@@ -903,6 +909,7 @@ RequestResult Controller::request(const OperatorRequest& r) {
     zeta_ = r.zeta;
     gains_ = ControlGains::from(zeta_, wn_rad_s_);
   }
+  if (r.set_target || r.set_gains) update_law_amplifications();
   if (r.mode != ModeRequest::None) {
     Mode wanted = Mode::Standby;
     if (r.mode == ModeRequest::Hold) wanted = Mode::Hold;

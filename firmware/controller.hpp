@@ -548,6 +548,9 @@ class Controller {
   const Estimator* estimator() const { return est_ ? &*est_ : nullptr; }
   const FaultMonitor& fdi() const { return fdi_; }
   bool estimator_enabled() const { return est_enabled_; }
+  // The FDI's coast bound of this cycle ("Coast bound per law" above): fdi_coast_sigma_theta_rad,
+  // times A(wn) / A(track_wn) while the minimum-time tracker flies a plan in MANEUVER.
+  double coast_bound_rad() const;
   const Physics& physics() const { return ph_; }
   const SafetyParams& limits() const { return lim_; }
   bool manual_safe() const { return manual_safe_; }
@@ -599,10 +602,12 @@ class Controller {
   void estimator_cycle(const SensedInput& in, double dt_s, CycleHealth& h);
   bool estimator_active() const { return est_enabled_ && est_.has_value(); }
   bool safe_fault(const CycleHealth& h) const;
-  // The coast bound of this cycle ("Coast bound per law" above) and the law's amplification
-  // A(wn) = max(1, |d theta2ddot / d theta2| / wn^2) at the target.
-  double coast_bound_rad() const;
+  // The law's amplification A(wn) = max(1, |d theta2ddot / d theta2| / wn^2) at the target;
+  // A(wn) and A(track_wn) are computed when the target or the gains change (construction and
+  // request()), not per cycle.
   double law_amplification(double wn_rad_s) const;
+  void update_law_amplifications();
+  double amp_law_ = 1.0, amp_track_ = 1.0;
   void estimator_record(ControllerOutput& out, const CycleHealth& h, double dt_s);
   bool est_enabled_ = false;
   std::optional<Estimator> est_;

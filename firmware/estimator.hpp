@@ -68,10 +68,13 @@
 //   delta k_ed / k_ed = delta Res_i / (Res_u + Res_i)
 // leave k_ed G unchanged and are unobservable. The direction of the gradient turns with Res_u
 // (the law moves Res_u over a decade during a maneuver), so k_ed and Res_i are told apart where
-// the current varies; at a hold only k_ed G is measured, the filter's update acts along the
-// gradient only (K is P H^T S^-1 and H's sensitivity to the pair is through A's column pair),
-// and the unobservable combination keeps its (walk-grown) prior variance: P stays consistent,
-// it does not collapse. The law needs only k_ed G at the hold (Eq. 13's total resistance
+// the current varies; at a hold only k_ed G is measured: the information the updates add about
+// the pair enters through F's column pair (A(1,3), A(1,4)), proportional to that gradient, so
+// the combination along it is learned and the other keeps its prior variance (plus the walk)
+// up to what the small Res_u changes of the hold law tell: P stays consistent, the
+// split's variance does not collapse (tests/firmware/estimator_torque_scale_test.cpp: NEES of
+// the five states 4.85 at a hold, 5.06 on the maneuver; sigma of the split 0.028 at a hold,
+// 0.020 on the maneuver after 3 h, from 0.051; of ln(k_ed G) 0.005). The law needs only k_ed G at the hold (Eq. 13's total resistance
 // times k_ed, firmware/controller.hpp), so an unobservable split costs nothing there.
 // With torque_scale = 0 the filter is the four-state one above, operation for operation.
 // Cost: one RK4 step and six evaluations of Eq. 9 per substep, a 2x2 solve per update

@@ -469,7 +469,8 @@ Json summary_json(const Runner& r, const FwOptions& o, const can::Bus& bus,
               {"fdi_safe_entries", c.fdi_safe_entries},
               {"estimator_restarts", c.estimator_restarts},
               {"isolations", r.ctl.fdi().counters().isolations},
-              {"fdi_recoveries", r.ctl.fdi().counters().recoveries}};
+              {"fdi_recoveries", r.ctl.fdi().counters().recoveries},
+              {"estimator_rewinds", c.estimator_rewinds}};
     if (const Estimator* est = r.ctl.estimator()) {
       const EstimatorState x = est->state();
       e["theta_deg"] = fixed(rad_to_deg(x.theta_rad), 6);
@@ -478,6 +479,10 @@ Json summary_json(const Runner& r, const FwOptions& o, const can::Bus& bus,
       e["res_i_ohm"] = fixed(x.res_i_ohm, 4);
       e["updates"] = est->counters().updates;
       e["gated"] = est->counters().gated;
+      if (est->torque_scale_estimated()) {  // only with estimator.torque_scale = 1
+        e["torque_scale"] = fixed(x.torque_scale, 6);
+        e["sigma_torque_scale"] = fixed(est->sigma_torque_scale(), 6);
+      }
     }
     j["estimator"] = std::move(e);
   }

@@ -41,20 +41,23 @@ double tuned(uint16_t raw, double lo, double hi) {
 }
 
 void check(const Estimator& est, double res_i_model) {
-  const Estimator::Mat4& P = est.covariance();
+  const Estimator::Mat5 P = est.covariance5();  // k_ed's row and column 0 without the torque scale
   can::fuzz::require(!est.diverged());
   can::fuzz::require(est.counters().numeric_faults == 0);
   const EstimatorState s = est.state();
   can::fuzz::require(std::isfinite(s.theta_rad) && std::isfinite(s.rate_rad_s) &&
                      std::isfinite(s.bias_rad) && std::isfinite(s.res_i_ohm));
+  can::fuzz::require(s.torque_scale >= Estimator::kTorqueScaleMin &&
+                     s.torque_scale <= Estimator::kTorqueScaleMax);
   can::fuzz::require(P.allFinite());
   can::fuzz::require(P == P.transpose());
-  const double caps[4] = {std::numbers::pi * std::numbers::pi, 1e-4, 0.25,
-                          100.0 * res_i_model * res_i_model};
-  for (int i = 0; i < 4; ++i) {
+  const double caps[5] = {std::numbers::pi * std::numbers::pi, 1e-4, 0.25,
+                          100.0 * res_i_model * res_i_model, 4.0};
+  for (int i = 0; i < 5; ++i) {
     can::fuzz::require(P(i, i) >= 0.0 && P(i, i) <= caps[i] * (1.0 + 1e-12));
   }
-  const Eigen::SelfAdjointEigenSolver<Estimator::Mat4> eig(P, Eigen::EigenvaluesOnly);
+  can::fuzz::require(est.torque_scale_estimated() || (P.row(4).isZero(0.0) && s.torque_scale == 1.0));
+  const Eigen::SelfAdjointEigenSolver<Estimator::Mat5> eig(P, Eigen::EigenvaluesOnly);
   const double big = eig.eigenvalues().cwiseAbs().maxCoeff();
   can::fuzz::require(eig.eigenvalues().minCoeff() >= -1e-9 * big);
   can::fuzz::require(s.theta_rad > -std::numbers::pi - 1e-12 && s.theta_rad <= std::numbers::pi);
@@ -85,6 +88,9 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
     e.gate_false_alarm = tuned(t[10], 1e-12, 0.1);
     e.fdi_persist_samples = 1u + persist % 20u;
     e.fdi_recover_samples = 1u + recover % 60u;
+    e.torque_scale = (persist & 0x80u) ? 1u : 0u;  // the five-state filter (k_ed) on half the inputs
+    e.torque_scale_walk_per_sqrt_s = tuned(t[3] ^ t[0], 0.0, 1e-2);
+    e.init_torque_scale_sigma = tuned(t[9] ^ t[1], 1e-6, 2.0);
   }
   uint32_t a0 = 0, b0 = 0;
   in.get(a0);
@@ -125,11 +131,11 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
         u.open_circuit = (op & 0x40) != 0 && (sel & 1) != 0;
         u.res_u_ohm = (op & 0x20) ? odd_value(sel >> 1, b, -1e3, 2e5) : scaled(b, 0.0, 1e5);
         const EstimatorState before = est.state();
-        const Estimator::Mat4 P_before = est.covariance();
+        const Estimator::Mat5 P_before = est.covariance5();
         const bool ok = est.predict(dt, u);
         if (!ok) {
           can::fuzz::require(est.state().theta_rad == before.theta_rad &&
-                             est.covariance() == P_before && est.time_s() == t_before);
+                             est.covariance5() == P_before && est.time_s() == t_before);
         }
         break;
       }

@@ -2,7 +2,8 @@
 // substep with its Jacobian and covariance propagation), per update (2-component Kalman update)
 // and per control cycle (test + fault monitor + update + predict), beside the RK4 plant step
 // and the Eq. 13 law measured in the same run as baselines; a 10 s predict with one input and
-// with a switch between two (Estimator::predict_switch, real time).
+// with a switch between two (Estimator::predict_switch, real time). The *TorqueScale variants:
+// the same with estimator.torque_scale = 1 (the five-state filter with k_ed).
 #include <benchmark/benchmark.h>
 
 #include <cstdint>
@@ -15,8 +16,10 @@
 namespace tether::fw {
 namespace {
 
-Estimator make(const Physics& ph) {
-  return Estimator(ph, EstimatorParams{}, 0.0,
+Estimator make(const Physics& ph, bool torque_scale = false) {
+  EstimatorParams e;
+  e.torque_scale = torque_scale ? 1 : 0;
+  return Estimator(ph, e, 0.0,
                    EstimatorState{deg_to_rad(-60.0), 3e-5, 0.0, ph.derived().res_i_ohm});
 }
 
@@ -101,6 +104,49 @@ void BM_EstimatorPredictUpdateCycle(benchmark::State& state) {
       static_cast<double>(used) / static_cast<double>(state.iterations());
 }
 BENCHMARK(BM_EstimatorPredictUpdateCycle);
+
+void BM_EstimatorPredictTorqueScale(benchmark::State& state) {
+  const Physics ph(Params{});
+  Estimator est = make(ph, true);
+  const ResistorInput u{false, 300.0};
+  for (auto _ : state) {
+    benchmark::DoNotOptimize(est.predict(1.0, u));
+    benchmark::ClobberMemory();
+  }
+}
+BENCHMARK(BM_EstimatorPredictTorqueScale);
+
+void BM_EstimatorUpdateTorqueScale(benchmark::State& state) {
+  const Physics ph(Params{});
+  Estimator est = make(ph, true);
+  const Measurement z{deg_to_rad(-60.0), 3e-5};
+  for (auto _ : state) {
+    benchmark::DoNotOptimize(est.update(z));
+    benchmark::ClobberMemory();
+  }
+}
+BENCHMARK(BM_EstimatorUpdateTorqueScale);
+
+void BM_EstimatorPredictUpdateCycleTorqueScale(benchmark::State& state) {
+  const Physics ph(Params{});
+  Estimator est = make(ph, true);
+  FaultMonitor fdi{EstimatorParams{}};
+  const ResistorInput u{false, 300.0};
+  uint64_t used = 0;
+  for (auto _ : state) {
+    const EstimatorState s = est.state();
+    const Measurement z{s.theta_rad + s.bias_rad + 1e-5, s.rate_rad_s + 1e-8};
+    const FdiOutput o = fdi.step(est.test(z), est.sigma_theta_rad());
+    if (o.use_sample) {
+      benchmark::DoNotOptimize(est.update(z));
+      ++used;
+    }
+    benchmark::DoNotOptimize(est.predict(1.0, u));
+  }
+  state.counters["used_fraction"] =
+      static_cast<double>(used) / static_cast<double>(state.iterations());
+}
+BENCHMARK(BM_EstimatorPredictUpdateCycleTorqueScale);
 
 void BM_ControlLawBaseline(benchmark::State& state) {
   const Physics ph(Params{});

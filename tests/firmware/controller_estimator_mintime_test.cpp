@@ -199,5 +199,75 @@ TEST(ControllerEstimatorMinTime, ACoastThatRanAheadOfThePlantIsRedoneFromTheLast
   EXPECT_EQ(r.counters.safe_entries, 0u);
 }
 
+// The coast bound while a plan flies is fdi_coast_sigma_theta_rad x A(wn) / A(track_wn), with
+// A(wn) = max(1, |d theta2ddot / d theta2| / wn^2) at rest at the target with its equilibrium
+// resistance; the amplifications are computed when the target or gains change, so a new target
+// in MANEUVER gives the new target's bound (computed here independently) from its first cycle.
+double amplification(const Physics& ph, double target_rad, double wn_rad_s) {
+  const ResistorInput u{false, equilibrium_resistance(ph, target_rad).res_u_ohm};
+  const double h = 1e-6;
+  const double k = std::fabs(ph.derivatives(0.0, TetherState{target_rad + h, 0.0}, u).rate_rad_s -
+                             ph.derivatives(0.0, TetherState{target_rad - h, 0.0}, u).rate_rad_s) /
+                   (2.0 * h);
+  return std::max(1.0, k / (wn_rad_s * wn_rad_s));
+}
+
+TEST(ControllerEstimatorMintime, TheCoastBoundFollowsANewTargetAndGainsFromTheirFirstCycle) {
+  const Params p = mintime_params();
+  const Physics model = model_physics(p);
+  Controller ctl(model, SafetyParams{}, ModeRequest::Maneuver);
+  const double bound = p.estimator.fdi_coast_sigma_theta_rad;
+  EXPECT_EQ(ctl.coast_bound_rad(), bound) << "no plan yet";
+  TetherState x{deg_to_rad(-82.82), 0.0};
+  ResistorInput u{false, equilibrium_resistance(model, x.theta_rad).res_u_ohm};
+  uint32_t counter = 0;
+  auto cycle = [&](double dt) {
+    SensedInput in;
+    in.has_sample = true;
+    in.sample_counter = counter;
+    in.sample_time_s = counter * kPeriodS;
+    in.x = x;
+    in.has_actuator = true;
+    in.actuator_sample_counter = static_cast<uint8_t>(counter & 0xFFu);
+    in.res_applied_ohm = u.open_circuit ? 0.0 : u.res_u_ohm;
+    in.open_circuit = u.open_circuit;
+    const ControllerOutput o = ctl.step(in, dt);
+    if (o.setpoint_valid) u = o.command;
+    x = rk4_step(model, in.sample_time_s, x, u, kPeriodS);
+    ++counter;
+  };
+  // The plan is computed in slices over a few cycles.
+  cycle(0.0);
+  for (int k = 0; k < 50 && !ctl.mintime().has_plan(); ++k) cycle(kPeriodS);
+  ASSERT_EQ(ctl.mode(), Mode::Maneuver);
+  ASSERT_TRUE(ctl.mintime().has_plan());
+  const auto expected = [&](double target_rad, double wn) {
+    return bound * amplification(model, target_rad, wn) /
+           amplification(model, target_rad, p.controller.track_wn_rad_s);
+  };
+  const double b1 = ctl.coast_bound_rad();
+  EXPECT_NEAR(b1, expected(deg_to_rad(-14.08), p.controller.wn_rad_s), 1e-9 * b1);
+  OperatorRequest r;
+  r.set_target = true;
+  r.target_rad = deg_to_rad(-30.0);
+  ASSERT_EQ(ctl.request(r), RequestResult::Accepted);
+  cycle(kPeriodS);
+  for (int k = 0; k < 50 && !ctl.mintime().has_plan(); ++k) cycle(kPeriodS);
+  ASSERT_TRUE(ctl.mintime().has_plan());
+  const double b2 = ctl.coast_bound_rad();
+  EXPECT_NEAR(b2, expected(deg_to_rad(-30.0), p.controller.wn_rad_s), 1e-9 * b2);
+  EXPECT_GT(std::fabs(b2 - b1), 0.01 * b1) << "the bound changed with the target";
+  OperatorRequest g;
+  g.set_gains = true;
+  g.wn_rad_s = 1.0e-4;
+  g.zeta = 1.0;
+  ASSERT_EQ(ctl.request(g), RequestResult::Accepted);
+  cycle(kPeriodS);
+  ASSERT_TRUE(ctl.mintime().has_plan()) << "new gains keep the tracker's plan";
+  const double b3 = ctl.coast_bound_rad();
+  EXPECT_NEAR(b3, expected(deg_to_rad(-30.0), 1.0e-4), 1e-9 * b3);
+  EXPECT_GT(b3, 2.0 * b2) << "A(wn) ~ 1 / wn^2";
+}
+
 }  // namespace
 }  // namespace tether::fw

@@ -1,11 +1,17 @@
 // The estimator's electrodynamic torque scale k_ed (firmware/estimator.hpp, "Torque scale"):
-// convergence, consistency where only k_ed G is observable, and the Fig. 6 maneuver on a truth
-// whose ED torque is 15 % stronger than the model's.
+// consistency over seeded runs (NEES of five states) on a maneuver, where the current varies and
+// k_ed and Res_i are told apart, and at a hold, where only k_ed G is observable; convergence from
+// a wrong k_ed; the Fig. 6 maneuver on a truth whose ED torque is 15 % stronger than the model's.
 #include <gtest/gtest.h>
 
 #include <cmath>
 #include <cstdio>
+#include <random>
+#include <vector>
 
+#include <boost/math/distributions/chi_squared.hpp>
+
+#include "common/control.hpp"
 #include "firmware/estimator.hpp"
 #include "tests/firmware/estimator_loop.hpp"
 
@@ -25,16 +31,186 @@ Params fig6_with_torque_scale(double k_ed, bool estimate) {
   return p;
 }
 
-TEST(EstimatorTorqueScaleDebug, Trace) {
-  LoopConfig cfg;
-  cfg.p = fig6_with_torque_scale(1.15, true);
-  cfg.correct_res_i = true;
-  const LoopRecord r = run_loop(cfg);
-  for (size_t i = 0; i < r.t_s.size(); i += 1800) {
-    std::printf("t %6.2f h theta %9.4f hat %9.4f k %.4f +- %.4f Ri %.3f cmd %.2f\n", r.t_s[i] / 3600,
-                rad_to_deg(r.theta_true[i]), rad_to_deg(r.theta_hat[i]), r.k_hat[i], r.sigma_k[i],
-                r.res_i_hat[i], r.cmd_ohm[i]);
+struct NeesResult {
+  double nees_mean = 0.0;
+  int nees_out = 0;
+  double nis_mean = 0.0;
+  int steps = 0;
+  int gated = 0;
+  double lo = 0.0, hi = 0.0;
+  // Run means at the end: 1-sigma of k_ed, of ln(k_ed G) (dk/k - dRes_i/(Res_u + Res_i), what a
+  // hold measures) and of the split dk/k + dRes_i/(Res_u + Res_i) (what it does not).
+  double sigma_k_end = 0.0, sigma_kg_end = 0.0, sigma_split_end = 0.0;
+};
+
+// Seeded runs of the filter's own process model with the torque scale (conductance k_ed / (Res_u
+// + Res_i), noise w ~ N(0, Q h) on all five states, the sensor v ~ N(0, R), the initial error from
+// P0): the run-averaged NEES per step against chi2(5 R)/R. hold = true: the target is the start
+// (constant Res_u); false: the Fig. 6 maneuver under the law on the true state.
+NeesResult seeded_nees(bool hold, int runs, int steps) {
+  Params p = fig6_params();
+  p.estimator.torque_scale = 1;
+  p.estimator.rate_walk_rad_s_sqrt_s = 1e-7;
+  p.estimator.bias_walk_rad_sqrt_s = 1e-6;
+  p.estimator.res_i_walk_ohm_sqrt_s = 1e-2;
+  p.estimator.torque_scale_walk_per_sqrt_s = 1e-5;
+  p.estimator.init_bias_sigma_rad = 0.01;
+  p.estimator.init_res_i_sigma_ohm = 2.0;
+  p.estimator.init_torque_scale_sigma = 0.05;
+  const EstimatorParams& e = p.estimator;
+  const Physics ph = model_physics(p);
+  const double res_i0 = ph.derived().res_i_ohm;
+  const double from = deg_to_rad(-82.82);
+  const double target = hold ? from : deg_to_rad(-14.08);
+  const ControlGains g = ControlGains::from(1.0, 1.7e-4);
+  std::vector<double> nees_sum(steps, 0.0), nis_sum(steps, 0.0);
+  std::vector<int> nis_n(steps, 0);
+  NeesResult out;
+  for (int run = 0; run < runs; ++run) {
+    std::mt19937_64 rng(5000 + run + (hold ? 100000 : 0));
+    std::normal_distribution<double> n01(0.0, 1.0);
+    const double q[5] = {e.theta_walk_rad_sqrt_s, e.rate_walk_rad_s_sqrt_s, e.bias_walk_rad_sqrt_s,
+                         e.res_i_walk_ohm_sqrt_s, e.torque_scale_walk_per_sqrt_s};
+    const EstimatorState x0{from, 0.0, 0.0, res_i0, 1.0};
+    double th = from + e.init_theta_sigma_rad * n01(rng);
+    double rate = e.init_rate_sigma_rad_s * n01(rng);
+    double bias = e.init_bias_sigma_rad * n01(rng);
+    double res_i = res_i0 + e.init_res_i_sigma_ohm * n01(rng);
+    double k_ed = 1.0 + e.init_torque_scale_sigma * n01(rng);
+    Estimator est(ph, e, 0.0, x0);
+    ResistorInput u = plant::equilibrium_input(ph, from);
+    for (int k = 0; k < steps; ++k) {
+      const double t = k;
+      const Measurement z{wrap_angle_rad(th + bias) + e.theta_noise_rad * n01(rng),
+                          rate + e.rate_noise_rad_s * n01(rng)};
+      const UpdateResult ur = est.update(z);
+      if (ur.status == UpdateStatus::Gated) ++out.gated;
+      nis_sum[k] += ur.test.nis;
+      ++nis_n[k];
+      const EstimatorState s = est.state();
+      Estimator::Vec5 err;
+      err << wrap_angle_rad(s.theta_rad - th), s.rate_rad_s - rate, s.bias_rad - bias,
+          s.res_i_ohm - res_i, s.torque_scale - k_ed;
+      const Estimator::Mat5 P = est.covariance5();
+      nees_sum[k] += err.dot(P.ldlt().solve(err));
+      if (!hold || k == 0) u = control_law(ph, t, TetherState{th, rate}, target, g).command;
+      if (k == steps - 1) {
+        const double r_tot = u.res_u_ohm + s.res_i_ohm;
+        Estimator::Vec5 a_obs = Estimator::Vec5::Zero(), a_split = Estimator::Vec5::Zero();
+        a_obs(4) = 1.0 / s.torque_scale;  // d ln(k G) = dk/k - dRes_i/(Res_u + Res_i)
+        a_obs(3) = -1.0 / r_tot;
+        a_split(4) = 1.0 / s.torque_scale;  // the orthogonal-ish split dk/k + dRes_i/(...)
+        a_split(3) = 1.0 / r_tot;
+        out.sigma_k_end += est.sigma_torque_scale() / runs;
+        out.sigma_kg_end += std::sqrt(a_obs.dot(P * a_obs)) / runs;
+        out.sigma_split_end += std::sqrt(a_split.dot(P * a_split)) / runs;
+      }
+      ResistorInput ut = u;
+      if (!ut.open_circuit) ut.res_u_ohm = (u.res_u_ohm + res_i) / k_ed - res_i0;
+      const TetherState xn = rk4_step(ph, t, TetherState{th, rate}, ut, 1.0);
+      th = xn.theta_rad + q[0] * n01(rng);
+      rate = xn.rate_rad_s + q[1] * n01(rng);
+      bias += q[2] * n01(rng);
+      res_i += q[3] * n01(rng);
+      k_ed += q[4] * n01(rng);
+      EXPECT_TRUE(est.predict(1.0, u));
+    }
+    EXPECT_FALSE(est.diverged());
   }
+  const boost::math::chi_squared nees_dist(5.0 * runs);
+  out.lo = boost::math::quantile(nees_dist, 0.005) / runs;
+  out.hi = boost::math::quantile(nees_dist, 0.995) / runs;
+  out.steps = steps;
+  for (int k = 0; k < steps; ++k) {
+    const double a = nees_sum[k] / runs;
+    out.nees_out += (a < out.lo || a > out.hi);
+    out.nees_mean += a / steps;
+    out.nis_mean += nis_sum[k] / nis_n[k] / steps;
+  }
+  return out;
+}
+
+TEST(EstimatorTorqueScaleConsistency, FiveStateNeesStaysInsideItsChiSquareBoundsOnTheManeuver) {
+  const NeesResult r = seeded_nees(false, 40, 3 * 3600);
+  std::printf("maneuver: NEES mean %.3f (5 dof), %d of %d steps outside [%.2f, %.2f]; NIS mean %.3f; "
+              "gated %d; end sigma(k_ed) %.2e, sigma(ln k_ed G) %.2e, sigma(split) %.2e\n",
+              r.nees_mean, r.nees_out, r.steps, r.lo, r.hi, r.nis_mean, r.gated, r.sigma_k_end,
+              r.sigma_kg_end, r.sigma_split_end);
+  EXPECT_NEAR(r.nees_mean, 5.0, 0.5);
+  EXPECT_NEAR(r.nis_mean, 2.0, 0.2);
+  EXPECT_LT(r.nees_out, r.steps * 5 / 100);
+  EXPECT_LT(r.gated, 40 * r.steps / 1000);
+  // k_ed learned: its 1-sigma well below the 0.05 it started with.
+  EXPECT_LT(r.sigma_k_end, 0.3 * 0.05);
+}
+
+TEST(EstimatorTorqueScaleConsistency, AtAHoldOnlyKTimesGIsLearnedAndTheSplitKeepsItsPrior) {
+  const NeesResult r = seeded_nees(true, 40, 3 * 3600);
+  const NeesResult m = seeded_nees(false, 40, 3 * 3600);
+  std::printf("hold: NEES mean %.3f (5 dof), %d of %d steps outside [%.2f, %.2f]; NIS mean %.3f; "
+              "gated %d; end sigma(k_ed) %.2e, sigma(ln k_ed G) %.2e, sigma(split) %.2e "
+              "(maneuver: %.2e)\n",
+              r.nees_mean, r.nees_out, r.steps, r.lo, r.hi, r.nis_mean, r.gated, r.sigma_k_end,
+              r.sigma_kg_end, r.sigma_split_end, m.sigma_split_end);
+  EXPECT_NEAR(r.nees_mean, 5.0, 0.5) << "consistent where only the product is observable";
+  EXPECT_LT(r.nees_out, r.steps * 5 / 100);
+  // The product is measured, the split is not: its 1-sigma keeps about half of the prior's
+  // (0.05 and 2 ohm / 162 ohm: 0.051; the hold law on the noisy truth still moves Res_u a
+  // little), far above the product's, and above the maneuver's, where the current varies.
+  EXPECT_LT(r.sigma_kg_end, 0.2 * r.sigma_split_end);
+  EXPECT_GT(r.sigma_split_end, 0.02);
+  EXPECT_LT(m.sigma_split_end, 0.85 * r.sigma_split_end);
+}
+
+TEST(EstimatorTorqueScaleConvergence, FromAWrongKEdTheEstimateConvergesDuringTheManeuver) {
+  // The truth is the model (k = 1); the filter starts at k_ed = 0.8.
+  LoopConfig cfg;
+  cfg.p = fig6_with_torque_scale(1.0, true);
+  cfg.duration_s = 8 * 3600.0;
+  cfg.law_on_estimate = false;
+  cfg.have_x0 = true;
+  cfg.x0 = EstimatorState{deg_to_rad(-82.82), 0.0, 0.0, model_physics(cfg.p).derived().res_i_ohm, 0.8};
+  const LoopRecord r = run_loop(cfg);
+  ASSERT_FALSE(r.diverged);
+  double t1 = 0.0;
+  int outside = 0;
+  for (size_t i = 0; i < r.t_s.size(); ++i) {
+    if (!(std::fabs(r.k_hat[i] - 1.0) <= 0.01)) t1 = r.t_s[i];
+    outside += std::fabs(r.k_hat[i] - 1.0) > 3.0 * r.sigma_k[i] + 1e-9;
+  }
+  std::printf("k_ed from 0.8: within 1 %% of the truth after %.0f s, final %.5f +- %.5f; outside "
+              "3 sigma in %d of %zu samples\n",
+              t1, r.k_hat.back(), r.sigma_k.back(), outside, r.t_s.size());
+  EXPECT_LT(t1, 6 * 3600.0);
+  EXPECT_NEAR(r.k_hat.back(), 1.0, 0.003);
+  EXPECT_LT(outside, static_cast<int>(r.t_s.size() / 100)) << "the sigma it reports holds";
+}
+
+TEST(EstimatorTorqueScaleClosedLoop, ATruthWithK115SettlesWithinATenthOfADegreeAndFailedBefore) {
+  const double target = -14.08;
+  LoopConfig on;
+  on.p = fig6_with_torque_scale(1.15, true);
+  on.correct_res_i = true;  // the controller's default (estimator.law_res_i = 1)
+  LoopConfig off = on;
+  off.p.estimator.torque_scale = 0;
+  const LoopRecord a = run_loop(on);
+  const LoopRecord b = run_loop(off);
+  ASSERT_FALSE(a.diverged);
+  double t1 = 0.0;
+  for (size_t i = 0; i < a.t_s.size(); ++i) {
+    if (!(std::fabs(a.k_hat[i] - 1.15) <= 0.0115)) t1 = a.t_s[i];
+  }
+  const double err_on = std::fabs(rad_to_deg(a.theta_true.back()) - target);
+  const double err_off = std::fabs(rad_to_deg(b.theta_true.back()) - target);
+  std::printf("k = 1.15: with k_ed final error %.5f deg, settled %.2f h, k_ed within 1 %% after "
+              "%.0f s, final %.5f +- %.5f, Res_i %.3f ohm; without: final error %.3f deg\n",
+              err_on, a.settle_s / 3600.0, t1, a.k_hat.back(), a.sigma_k.back(),
+              a.res_i_hat.back(), err_off);
+  EXPECT_LT(err_on, 0.1);
+  EXPECT_LT(a.settle_s, 25 * 3600.0 - 3600.0);
+  EXPECT_NEAR(a.k_hat.back(), 1.15, 0.005);
+  EXPECT_GT(err_off, 0.1) << "the four-state filter cannot absorb k = 1.15 (Res_i would go < 0)";
+  EXPECT_EQ(a.fdi.isolations, 0u);
 }
 
 }  // namespace

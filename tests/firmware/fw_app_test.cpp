@@ -267,6 +267,10 @@ TEST(FwApp, LockstepKeepsSteppingThroughASensorDropoutAndRecovers) {
       EXPECT_EQ(json_number(j["estimator"], "fdi_recoveries"), 1.0) << j;
       EXPECT_GE(json_number(j["estimator"], "coast_cycles"), 47.0) << j;
       EXPECT_EQ(j["estimator_state"], "estimating") << j;
+      // A lockstep dropout never runs ahead of the plant: no rewind (the key is always there).
+      ASSERT_TRUE(j["estimator"].contains("estimator_rewinds")) << j;
+      EXPECT_EQ(json_number(j["estimator"], "estimator_rewinds"), 0.0) << j;
+      EXPECT_FALSE(j["estimator"].contains("torque_scale")) << "only with estimator.torque_scale = 1";
     }
     ::unlink(json.c_str());
   }
