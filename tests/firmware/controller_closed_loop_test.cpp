@@ -13,6 +13,7 @@
 #include "common/equilibria.hpp"
 #include "common/simulate.hpp"
 #include "firmware/controller.hpp"
+#include "tests/firmware/sensed_input.hpp"
 
 namespace tether::fw {
 namespace {
@@ -47,11 +48,7 @@ Trajectory close_loop(const Params& p, double from_rad, ModeRequest mode, double
   const auto n = static_cast<long>(std::llround(duration_s / dt));
   for (long k = 0; k <= n; ++k) {
     const double t = static_cast<double>(k) * dt;
-    SensedInput in;
-    in.has_sample = true;
-    in.sample_counter = static_cast<uint32_t>(k);
-    in.sample_time_s = t;
-    in.x = x;
+    const SensedInput in = testing::sample_at(static_cast<uint32_t>(k), t, x);
     const ControllerOutput o = ctl.step(in, dt);
     if (o.setpoint_valid) {
       if (!setpoint_in_range(o.command, p.actuator.res_u_max_ohm)) tr.all_valid = false;
@@ -159,11 +156,7 @@ TEST(ControllerClosedLoop, Fig5CaseIsClampedNeverNegativeAndStillArrives) {
   double min_unclamped = kInf, min_cmd = kInf;
   uint64_t low = 0, open = 0;
   for (long k = 0; k <= 20 * 3600; ++k) {
-    SensedInput in;
-    in.has_sample = true;
-    in.sample_counter = static_cast<uint32_t>(k);
-    in.sample_time_s = static_cast<double>(k);
-    in.x = x;
+    const SensedInput in = testing::sample_at(static_cast<uint32_t>(k), static_cast<double>(k), x);
     const ControllerOutput o = ctl.step(in, 1.0);
     if (o.setpoint_valid) {
       u = o.command;

@@ -18,6 +18,7 @@
 
 #include "common/equilibria.hpp"
 #include "firmware/controller.hpp"
+#include "tests/firmware/sensed_input.hpp"
 
 namespace tether::fw {
 namespace {
@@ -67,18 +68,12 @@ RtRun fly(const Params& p, const RtTiming& tm, double duration_s, const RtRun* r
   const auto n = static_cast<long>(std::llround(duration_s / dt));
   for (long k = 0; k <= n; ++k) {
     const double t = static_cast<double>(k) * dt;
-    SensedInput in;
-    in.has_sample = true;
-    in.sample_counter = static_cast<uint32_t>(k);
-    in.sample_time_s = t;
-    in.x = x;
+    SensedInput in = testing::sample_at(static_cast<uint32_t>(k), t, x);
     in.command_timing_unknown = tm.timing_unknown;
     const ResistorInput reported = tm.report_late ? u_prev_sample : u;
     if (!tm.report_late || k > 0) {
-      in.has_actuator = true;
+      testing::report_applied(in, reported);
       in.actuator_sample_counter = static_cast<uint8_t>((tm.report_late ? k - 1 : k) & 0xFF);
-      in.open_circuit = reported.open_circuit;
-      in.res_applied_ohm = reported.open_circuit ? 0.0 : reported.res_u_ohm;
     }
     u_prev_sample = u;
     const ControllerOutput o = ctl.step(in, k == 0 ? 0.0 : dt);

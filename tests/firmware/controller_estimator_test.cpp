@@ -16,6 +16,7 @@
 
 #include "common/equilibria.hpp"
 #include "firmware/controller.hpp"
+#include "tests/firmware/sensed_input.hpp"
 #include "plant/plant.hpp"
 
 namespace tether::fw {
@@ -51,15 +52,10 @@ LoopRun close_loop(const Params& p, double from_deg, double duration_s, const Se
   const auto n = static_cast<long>(std::llround(duration_s / dt));
   for (long k = 0; k <= n; ++k) {
     const double t = static_cast<double>(k) * dt;
-    SensedInput in;
     TetherState sensed = x;
-    in.has_sample = sensor ? sensor(t, x, sensed) : true;
-    in.sample_counter = static_cast<uint32_t>(k);
-    in.sample_time_s = t;
-    in.x = sensed;
-    in.has_actuator = true;
-    in.res_applied_ohm = u.open_circuit ? 0.0 : u.res_u_ohm;
-    in.open_circuit = u.open_circuit;
+    const bool has = sensor ? sensor(t, x, sensed) : true;
+    SensedInput in = testing::sample_at(static_cast<uint32_t>(k), t, sensed, has);
+    testing::report_applied(in, u);
     const ControllerOutput o = ctl.step(in, k == 0 ? 0.0 : dt);
     if (o.setpoint_valid) {
       if (!setpoint_in_range(o.command, p.actuator.res_u_max_ohm)) r.all_valid = false;
@@ -155,15 +151,10 @@ LoopRun close_loop_rt(const Params& p, double from_deg, double duration_s, const
     }
   };
   while (t <= duration_s) {
-    SensedInput in;
     TetherState sensed = x;
-    in.has_sample = sensor ? sensor(t, x, sensed) : true;
-    in.sample_counter = static_cast<uint32_t>(k);
-    in.sample_time_s = t;
-    in.x = sensed;
-    in.has_actuator = true;
-    in.res_applied_ohm = u.open_circuit ? 0.0 : u.res_u_ohm;
-    in.open_circuit = u.open_circuit;
+    const bool has = sensor ? sensor(t, x, sensed) : true;
+    SensedInput in = testing::sample_at(static_cast<uint32_t>(k), t, sensed, has);
+    testing::report_applied(in, u);
     double dt_ctl = k == 0 ? 0.0 : t - last_t;
     if (tm.slip_late && k > 0) {
       const double real = dt_ctl;

@@ -11,6 +11,7 @@
 #include "common/control.hpp"
 #include "common/equilibria.hpp"
 #include "firmware/controller.hpp"
+#include "tests/firmware/sensed_input.hpp"
 
 namespace tether::fw {
 namespace {
@@ -58,11 +59,7 @@ ResumeRun closed_loop_with_safe(const Params& p, double fault_from_s, double fau
   const auto n = static_cast<long>(std::llround(end_s / dt));
   for (long k = 0; k <= n; ++k) {
     const double t = static_cast<double>(k) * dt;
-    SensedInput in;
-    in.has_sample = true;
-    in.sample_counter = static_cast<uint32_t>(k);
-    in.sample_time_s = t;
-    in.x = x;
+    SensedInput in = testing::sample_at(static_cast<uint32_t>(k), t, x);
     in.plant_alive = !(t >= fault_from_s && t < fault_to_s);
     const ControllerOutput o = ctl.step(in, dt);
     if (o.mode == Mode::Safe) was_safe = true;
