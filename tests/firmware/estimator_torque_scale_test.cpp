@@ -213,5 +213,56 @@ TEST(EstimatorTorqueScaleClosedLoop, ATruthWithK115SettlesWithinATenthOfADegreeA
   EXPECT_EQ(a.fdi.isolations, 0u);
 }
 
+// Five dispersed truths of examples/mc/fig6_truth_10pct.toml (runs 78, 926, 676, 558, 681 of
+// its 1,000: the two smallest and two largest k = (M/M0)^2 / ((rho/rho0)(A/A0)) and the median),
+// each with its length, resistivity, density, area and dipole moment: the controller's law with
+// k_ed ends within 0.1 deg; k_ed and Res_i are reported against the truth's k and Res_i (the
+// length also moves the L/2 part of the emf, so k_ed need not equal k exactly).
+TEST(EstimatorTorqueScaleClosedLoop, DispersedTruthsOfTheTenPercentCampaignSettleAndKEdIsLearned) {
+  struct Truth {
+    int run;
+    double length_m, resistivity_ohm_m, density_kg_m3, area_m2, dipole_A_m2;
+  };
+  const Truth truths[] = {
+      {78, 5518.685421897768, 3.270928950937537e-08, 2960.1423079843003, 3.56052267659996e-06, 5.912388863339869e+22},
+      {926, 5433.971449624806, 2.9695420583869694e-08, 2832.5728449414496, 3.3816630618383e-06, 5.680109058703389e+22},
+      {676, 4635.7040488753355, 2.535929136148081e-08, 2741.3715839932997, 2.917967089348045e-06, 7.614657837100671e+22},
+      {558, 5492.738603799805, 3.018453343936729e-08, 2438.6210357408213, 2.570274054680517e-06, 9.447642711545607e+22},
+      {681, 4680.3234891958755, 3.101192775497188e-08, 2419.96225019157, 2.5195877861510115e-06, 1.0046488850627843e+23},
+  };
+  for (const Truth& tr : truths) {
+    LoopConfig cfg;
+    cfg.p = fig6_params();
+    cfg.p.estimator.torque_scale = 1;
+    cfg.correct_res_i = true;
+    const Params nominal = cfg.p;
+    cfg.p.tether.length_m = tr.length_m;
+    cfg.p.tether.resistivity_ohm_m = tr.resistivity_ohm_m;
+    cfg.p.tether.density_kg_m3 = tr.density_kg_m3;
+    cfg.p.tether.area_m2 = tr.area_m2;
+    cfg.p.field.dipole_moment_A_m2 = tr.dipole_A_m2;
+    const double m = tr.dipole_A_m2 / nominal.field.dipole_moment_A_m2;
+    const double k = m * m / ((tr.density_kg_m3 / nominal.tether.density_kg_m3) *
+                              (tr.area_m2 / nominal.tether.area_m2));
+    const double res_i = truth_physics(cfg.p).derived().res_i_ohm;
+    const LoopRecord r = run_loop(cfg);
+    ASSERT_FALSE(r.diverged) << tr.run;
+    double t_k = 0.0;  // last time k_ed was more than 1 % from its final value
+    for (size_t i = 0; i < r.t_s.size(); ++i) {
+      if (!(std::fabs(r.k_hat[i] / r.k_hat.back() - 1.0) <= 0.01)) t_k = r.t_s[i];
+    }
+    const double err = std::fabs(rad_to_deg(r.theta_true.back()) + 14.08);
+    std::printf("run %d: k %.4f, k_ed %.4f +- %.4f (%.2f %% off), within 1 %% of its final value "
+                "after %.2f h; Res_i %.3f ohm, estimate %.3f; settled %.2f h, final error %.5f deg\n",
+                tr.run, k, r.k_hat.back(), r.sigma_k.back(), 100.0 * (r.k_hat.back() / k - 1.0),
+                t_k / 3600.0, res_i, r.res_i_hat.back(), r.settle_s / 3600.0, err);
+    EXPECT_LT(err, 0.1) << tr.run;
+    EXPECT_LT(r.settle_s, 20 * 3600.0) << tr.run;
+    EXPECT_NEAR(r.k_hat.back() / k, 1.0, 0.01) << tr.run;
+    EXPECT_NEAR(r.res_i_hat.back(), res_i, 0.5) << tr.run;
+    EXPECT_LT(t_k, 6 * 3600.0) << tr.run;
+  }
+}
+
 }  // namespace
 }  // namespace tether::fw
