@@ -392,10 +392,12 @@ UpdateResult Estimator::update_n(Vec<N>& x, Mat<N>& P, const Measurement& z) {
     P = IKH * P * IKH.transpose() + K * R * K.transpose();
   };
   if (out.test.dof == 2) {
-    Eigen::Matrix<double, 2, N> H = Eigen::Matrix<double, 2, N>::Zero();
-    H(0, 0) = 1;
-    H(0, 2) = 1;
-    H(1, 1) = 1;
+    Eigen::Matrix<double, 2, N> H;
+    if constexpr (N == 4) {
+      H << 1, 0, 1, 0, 0, 1, 0, 0;
+    } else {
+      H << 1, 0, 1, 0, 0, 0, 1, 0, 0, 0;
+    }
     Eigen::Matrix2d R;
     R << r_theta_, 0, 0, r_rate_;
     const Eigen::Vector2d nu(out.test.innovation_theta_rad, out.test.innovation_rate_rad_s);
