@@ -1,7 +1,9 @@
 // libFuzzer target: the state estimator (firmware/estimator.hpp) and its fault monitor
 // (firmware/fdi.hpp) driven by odd inputs: samples with NaN, inf, huge and out-of-range
 // components, predicts with NaN, inf, negative, zero and huge dt and odd resistances, open
-// circuit, re-acquisitions; the tuning itself drawn from the parameter table's ranges.
+// circuit, re-acquisitions; the tuning itself drawn from the parameter table's ranges, the
+// five-state filter (estimator.torque_scale = 1, k_ed) when the header's persist byte has its
+// high bit set (k_ed stays in its clamp; without it k_ed's row of covariance5() stays 0).
 // Input: a tuning header (see below), then records of 1 op byte + payload
 // (fuzz_input.hpp Cursor; ends when the input does):
 //   op % 4 == 0: predict(dt, input)     dt and Res_u odd or plausible by the op's high bits
