@@ -265,5 +265,39 @@ TEST(EstimatorTorqueScaleClosedLoop, DispersedTruthsOfTheTenPercentCampaignSettl
   }
 }
 
+// Why the torque scale is not the default (docs/faults.md): in a blind prediction (no samples,
+// the plant frozen with its last setpoint, 10000-13000 s of the Fig. 6 maneuver on the nominal
+// truth) sigma(theta2) starts higher with k_ed and grows, and passes the FDI's coast bound
+// (estimator.fdi_coast_sigma_theta_rad, 0.05 deg) after ~1000 s; without it never does (measured,
+// 1 s cycles: 0.047 -> 0.065 deg against 0.021 -> 0.019 deg).
+TEST(EstimatorTorqueScaleCoast, SigmaThetaGrowsFasterInABlindPredictionWithKEd) {
+  const auto run = [](bool ks) {
+    LoopConfig cfg;
+    cfg.p = fig6_with_torque_scale(1.0, ks);
+    cfg.correct_res_i = true;
+    cfg.use_fdi = false;
+    cfg.duration_s = 13000.0;
+    cfg.freeze_from_s = 10000.0;
+    cfg.freeze_to_s = 13000.0;
+    return run_loop(cfg);
+  };
+  const LoopRecord a = run(false), b = run(true);
+  const double bound = fig6_params().estimator.fdi_coast_sigma_theta_rad;
+  const auto first_above = [&](const LoopRecord& r) {
+    for (size_t i = 10000; i < r.t_s.size(); ++i) {
+      if (r.sigma_theta[i] > bound) return r.t_s[i] - 10000.0;
+    }
+    return -1.0;
+  };
+  std::printf("blind 3000 s from 10000 s: sigma(theta2) at start %.4f / %.4f deg, after 1000 s "
+              "%.4f / %.4f, after 3000 s %.4f / %.4f (4 / 5 states); coast bound passed after "
+              "%.0f / %.0f s (-1: never)\n",
+              rad_to_deg(a.sigma_theta[10000]), rad_to_deg(b.sigma_theta[10000]),
+              rad_to_deg(a.sigma_theta[11000]), rad_to_deg(b.sigma_theta[11000]),
+              rad_to_deg(a.sigma_theta.back()), rad_to_deg(b.sigma_theta.back()), first_above(a),
+              first_above(b));
+  EXPECT_GT(b.sigma_theta.back(), 1.5 * a.sigma_theta.back());
+}
+
 }  // namespace
 }  // namespace tether::fw
