@@ -10,12 +10,14 @@
 namespace tether::fw {
 
 namespace {
-// Eq. 13's actuator mapping (common/control.hpp) redone with another Res_i: the law's total
-// resistance Res_u + Res_i = num / den is kept, the estimated Res_i is subtracted instead of the
+// Eq. 13's actuator mapping (common/control.hpp) redone with another Res_i and the ED torque
+// scale: the law's total resistance Res_u + Res_i = k_ed num / den (num, Eq. 13's ED terms, times
+// k_ed; k_ed = 1 exactly leaves it bit for bit), the estimated Res_i subtracted instead of the
 // model's.
-ControlOutput with_res_i(ControlOutput law, double res_i_model_ohm, double res_i_ohm, double max_ohm) {
+ControlOutput with_res_i(ControlOutput law, double res_i_model_ohm, double res_i_ohm, double k_ed,
+                         double max_ohm) {
   if (!std::isfinite(law.res_u_unclamped_ohm)) return law;  // open circuit either way
-  map_total_resistance(law.res_u_unclamped_ohm + res_i_model_ohm, res_i_ohm, max_ohm, law);
+  map_total_resistance(k_ed * (law.res_u_unclamped_ohm + res_i_model_ohm), res_i_ohm, max_ohm, law);
   return law;
 }
 }  // namespace
@@ -198,6 +200,7 @@ Controller::Controller(const Physics& ph, const SafetyParams& safety, ModeReques
   mt_cfg_.scale_tol = p.controller.track_scale_tol;
   mt_cfg_.hold_s = p.controller.track_hold_comp != 0 ? p.controller.period_s : 0.0;
   mt_cfg_.error_filter_s = p.controller.track_error_filter_s;
+  update_law_amplifications();
   if (initial_mode == ModeRequest::Safe) {
     enter(Mode::Safe);
     manual_safe_ = true;
@@ -644,8 +647,14 @@ void Controller::maneuver_command(double dt_s, ControllerOutput& out) {
   };
   const ControlOutput eq13_out = eq13();
   ControlOutput res_i_out{};
-  const bool est_law = estimator_active() && ph_.params().estimator.law_res_i != 0;
-  if (est_law) res_i_out = with_res_i(eq13_out, ph_.derived().res_i_ohm, est_->res_i_ohm(), res_max_ohm_);
+  const bool est_law = estimator_active() && (ph_.params().estimator.law_res_i != 0 ||
+                                              est_->torque_scale_estimated());
+  if (est_law) {
+    const double res_i = ph_.params().estimator.law_res_i != 0 ? est_->res_i_ohm()
+                                                                : ph_.derived().res_i_ohm;
+    res_i_out = with_res_i(eq13_out, ph_.derived().res_i_ohm, res_i, est_->torque_scale(),
+                           res_max_ohm_);
+  }
   const ControlOutput& law = est_law ? res_i_out : eq13_out;
   out.setpoint_valid = true;
   out.command.open_circuit = law.command.open_circuit;
@@ -857,10 +866,15 @@ double Controller::law_amplification(double wn_rad_s) const {
   return std::isfinite(a) ? std::max(1.0, a) : 1.0;
 }
 
+void Controller::update_law_amplifications() {
+  amp_law_ = law_amplification(wn_rad_s_);
+  amp_track_ = law_amplification(mt_cfg_.gains.wn_rad_s);
+}
+
 double Controller::coast_bound_rad() const {
   const double bound = ph_.params().estimator.fdi_coast_sigma_theta_rad;
   if (law_ != Law::MinTime || mode_ != Mode::Maneuver || !tracker_.has_plan()) return bound;
-  return bound * law_amplification(wn_rad_s_) / law_amplification(mt_cfg_.gains.wn_rad_s);
+  return bound * amp_law_ / amp_track_;
 }
 
 const Controller::ActuatorReport* Controller::report_for(uint8_t sample) const {
@@ -884,6 +898,7 @@ void Controller::estimator_record(ControllerOutput& out, const CycleHealth& h, d
   out.sigma_theta_rad = est_->sigma_theta_rad();
   out.bias_hat_rad = x.bias_rad;
   out.res_i_hat_ohm = x.res_i_ohm;
+  out.torque_scale_hat = x.torque_scale;
   if (out.coasting) {
     ++c_.coast_cycles;
     c_.coast_s += dt_s;
@@ -933,6 +948,7 @@ RequestResult Controller::request(const OperatorRequest& r) {
     zeta_ = r.zeta;
     gains_ = ControlGains::from(zeta_, wn_rad_s_);
   }
+  if (r.set_target || r.set_gains) update_law_amplifications();
   if (r.mode != ModeRequest::None) {
     Mode wanted = Mode::Standby;
     if (r.mode == ModeRequest::Hold) wanted = Mode::Hold;

@@ -192,6 +192,11 @@
 //             Res_u + Res_i = (term1 + term2) / (term3 + term4) is kept and the actuator mapping
 //             of common/control.hpp is redone with Res_u = total - Res_i_hat (so a truth tether
 //             hotter or longer than the model gets the current the law asks for).
+//             With estimator.torque_scale = 1 (default 0) the ED terms of Eq. 13 (term1 and
+//             term2, the model's B^2 L / m_c coefficient) are multiplied by the estimated k_ed
+//             (firmware/estimator.hpp, "Torque scale"): total = k_ed (term1 + term2) /
+//             (term3 + term4), Res_u = total - Res_i_hat (Res_i_hat the model's when law_res_i
+//             = 0). The minimum-time tracker and SAFE's equilibrium resistance keep the model's.
 // Modes with the estimator: the sensor faults (kSensorFaults) and a lost plant heartbeat are
 // still detected and reported, but they no longer send the controller to SAFE: the FDI decides.
 //   Estimate  (sensor Trusted or Suspect) the law acts on the estimate;
@@ -437,6 +442,7 @@ struct ControllerOutput {
   double sigma_theta_rad = 0.0;      // its 1-sigma
   double bias_hat_rad = 0.0;         // angle sensor bias estimate
   double res_i_hat_ohm = 0.0;        // Res_i estimate
+  double torque_scale_hat = 0.0;     // k_ed estimate (1 when estimator.torque_scale = 0)
   SensorHealth sensor_health = SensorHealth::Trusted;
 };
 
@@ -556,6 +562,9 @@ class Controller {
   const Estimator* estimator() const { return est_ ? &*est_ : nullptr; }
   const FaultMonitor& fdi() const { return fdi_; }
   bool estimator_enabled() const { return est_enabled_; }
+  // The FDI's coast bound of this cycle ("Coast bound per law" above): fdi_coast_sigma_theta_rad,
+  // times A(wn) / A(track_wn) while the minimum-time tracker flies a plan in MANEUVER.
+  double coast_bound_rad() const;
   const Physics& physics() const { return ph_; }
   const SafetyParams& limits() const { return lim_; }
   bool manual_safe() const { return manual_safe_; }
@@ -607,10 +616,12 @@ class Controller {
   void estimator_cycle(const SensedInput& in, double dt_s, CycleHealth& h);
   bool estimator_active() const { return est_enabled_ && est_.has_value(); }
   bool safe_fault(const CycleHealth& h) const;
-  // The coast bound of this cycle ("Coast bound per law" above) and the law's amplification
-  // A(wn) = max(1, |d theta2ddot / d theta2| / wn^2) at the target.
-  double coast_bound_rad() const;
+  // The law's amplification A(wn) = max(1, |d theta2ddot / d theta2| / wn^2) at the target;
+  // A(wn) and A(track_wn) are computed when the target or the gains change (construction and
+  // request()), not per cycle.
   double law_amplification(double wn_rad_s) const;
+  void update_law_amplifications();
+  double amp_law_ = 1.0, amp_track_ = 1.0;
   void estimator_record(ControllerOutput& out, const CycleHealth& h, double dt_s);
   bool est_enabled_ = false;
   std::optional<Estimator> est_;
