@@ -15,8 +15,9 @@
 //  * A node never receives its own frames (CAN_RAW_RECV_OWN_MSGS off); every other node on the
 //    same bus receives every frame it sends, as on vcan.
 //  * send() never blocks. A full local transmit queue is BusStatus::TxQueueFull (counted);
-//    on the unix bus a full queue of ONE receiving peer is a drop for that peer
-//    (tx_peer_dropped), never waited on, and the send still returns Ok.
+//    on the unix bus a full queue of ONE receiving peer is never waited on and the send still
+//    returns Ok: the frames are kept for that peer (bounded) and re-sent later with their
+//    original times (unix_bus.hpp, "Retention"); what overflows is a drop (tx_peer_dropped).
 //  * receive(out, timeout_ns): timeout_ns == 0 polls, > 0 waits at most that long, < 0 waits
 //    without limit. Returns Ok, Timeout, Closed or Error. Frames not passing the filters are
 //    discarded (rx_filtered, not rx_frames) and do not end the wait. A datagram that is not a
@@ -35,7 +36,8 @@
 //    receive(out, 0) return Timeout. Use it with poll/epoll, then call receive(out, 0).
 //  * RxFrame::timestamp_ns is CLOCK_REALTIME in ns (the clock candump logs use):
 //      SocketCAN: kernel receive timestamp (SO_TIMESTAMPNS);
-//      unix:      kernel enqueue timestamp of the datagram at the receiver (SO_TIMESTAMPNS);
+//      unix:      kernel enqueue timestamp of the datagram at the receiver (SO_TIMESTAMPNS),
+//                 or for a frame a full receiver refused first, the time of that first send;
 //      mem:       clock_gettime(CLOCK_REALTIME) when the frame was queued to the receiver.
 //  * Filters have struct can_filter semantics (as CAN_RAW_FILTER): a frame passes if ANY filter
 //    matches, where filter {id, mask} matches  (frame.can_id & mask) == (id & mask), and with
@@ -92,6 +94,8 @@ struct BusCounters {
                                      // SocketCAN filters in the kernel, uncounted)
   uint64_t rx_foreign_uid = 0;       // unix: datagrams dropped, sender uid not allowed (or unknown)
   uint64_t peers_over_limit = 0;     // unix: member sockets ignored, bus full (each file once)
+  uint64_t tx_retained = 0;          // unix: frames a full peer refused, kept for it (Retention)
+  uint64_t tx_resent = 0;            // unix: retained frames delivered later, with their times
 };
 
 class Bus {

@@ -209,6 +209,25 @@ std::size_t pack_unix_batch(std::span<const ::can_frame> frames, unsigned char* 
   return kUnixBusBatchHeaderBytes + kUnixBusFrameBytes * frames.size();
 }
 
+std::size_t pack_unix_timed_batch(std::span<const TimedFrame> frames, unsigned char* out) {
+  if (frames.empty() || frames.size() > kUnixBusMaxFramesPerDatagram) return 0;
+  const uint32_t magic = kUnixBusTimedBatchMagic;
+  const auto count = static_cast<uint16_t>(frames.size());
+  const uint16_t reserved = 0;
+  std::memcpy(out, &magic, 4);
+  std::memcpy(out + 4, &count, 2);
+  std::memcpy(out + 6, &reserved, 2);
+  for (std::size_t i = 0; i < frames.size(); ++i) {
+    unsigned char* e = out + kUnixBusBatchHeaderBytes + kUnixBusTimedEntryBytes * i;
+    ::can_frame w = frames[i].frame;
+    w.__pad = 0;
+    w.__res0 = 0;
+    std::memcpy(e, &frames[i].time_ns, sizeof(int64_t));
+    std::memcpy(e + sizeof(int64_t), &w, sizeof w);
+  }
+  return kUnixBusBatchHeaderBytes + kUnixBusTimedEntryBytes * frames.size();
+}
+
 std::string unix_bus_directory(bool shared) {
   const char* env = std::getenv("TETHER_BUS_DIR");
   if (env && *env) return env;
@@ -309,7 +328,7 @@ OpenResult open_unix_bus(std::string_view name, const UnixBusOptions& opt) {
 }
 
 UnixBus::~UnixBus() {
-  for (auto& [file, fd] : peers_) ::close(fd);
+  for (auto& [file, p] : peers_) ::close(p.fd);
   if (rx_fd_ >= 0) ::close(rx_fd_);
   if (epoll_fd_ >= 0) ::close(epoll_fd_);
   if (pending_fd_ >= 0) ::close(pending_fd_);
@@ -369,7 +388,9 @@ void UnixBus::refresh_peers() {
       if (present.count(it->first)) {
         ++it;
       } else {
-        ::close(it->second);  // left cleanly (file removed)
+        ::close(it->second.fd);  // left cleanly (file removed)
+        counters_.tx_peer_dropped += it->second.held.size();
+        retained_total_ -= it->second.held.size();
         it = peers_.erase(it);
       }
     }
@@ -401,7 +422,7 @@ void UnixBus::refresh_peers() {
         continue;
       }
       over_limit_.erase(n);
-      peers_.emplace(n, fd);
+      peers_[n].fd = fd;
     }
   } catch (...) {
     last_error_ = "unix bus: out of memory while refreshing peers";
@@ -459,8 +480,10 @@ void UnixBus::check_membership(bool force) {
   }
 }
 
-void UnixBus::drop_peer(std::map<std::string, int>::iterator it, bool dead) {
-  ::close(it->second);
+void UnixBus::drop_peer(PeerMap::iterator it, bool dead) {
+  ::close(it->second.fd);
+  counters_.tx_peer_dropped += it->second.held.size();
+  retained_total_ -= it->second.held.size();
   if (dead && ::unlinkat(dir_fd_, it->first.c_str(), 0) == 0) {  // gone already: it left cleanly
     bump_generation();
     ++counters_.peers_pruned;
@@ -489,6 +512,97 @@ BusStatus UnixBus::send(const ::can_frame& f) {
   }
 }
 
+UnixBus::Tx UnixBus::send_datagram(PeerMap::iterator it, const unsigned char* wire, std::size_t len) {
+  ssize_t n;
+  do {
+    n = ::send(it->second.fd, wire, len, MSG_DONTWAIT | MSG_NOSIGNAL);
+  } while (n < 0 && errno == EINTR);
+  if (n == static_cast<ssize_t>(len)) return Tx::Sent;
+  const int e = n < 0 ? errno : EMSGSIZE;
+  if (e == EAGAIN || e == EWOULDBLOCK || e == ENOBUFS) return Tx::Full;
+  if (e == ECONNREFUSED || e == ENOTCONN || e == ECONNRESET || e == EPIPE || e == ENOENT) return Tx::Dead;
+  last_error_ = "unix bus " + std::string(spec_) + ": send to " + it->first + ": " + errno_text(e);
+  return Tx::Failed;
+}
+
+void UnixBus::retain(Peer& p, const ::can_frame* frames, std::size_t m, int64_t& time_ns) {
+  if (time_ns == 0) time_ns = detail::realtime_ns();  // once per send call
+  for (std::size_t i = 0; i < m; ++i) {
+    if (p.held.push(frames[i], time_ns)) {
+      ++counters_.tx_retained;
+      ++retained_total_;
+    } else {
+      ++counters_.tx_peer_dropped;  // that peer's retention is full: its loss, never waited on
+    }
+  }
+}
+
+bool UnixBus::flush_peer(PeerMap::iterator it) {
+  Peer& p = it->second;
+  TimedFrame chunk[kUnixBusMaxFramesPerDatagram];
+  alignas(int64_t) unsigned char wire[kUnixBusMaxDatagramBytes];
+  while (!p.held.empty()) {
+    const std::size_t k = std::min(p.held.size(), kUnixBusMaxFramesPerDatagram);
+    for (std::size_t i = 0; i < k; ++i) chunk[i] = p.held.at(i);
+    const std::size_t len = pack_unix_timed_batch(std::span<const TimedFrame>(chunk, k), wire);
+    const Tx r = send_datagram(it, wire, len);
+    if (r == Tx::Full) return true;  // still refused: the rest waits for the next call
+    if (r == Tx::Dead) {
+      drop_peer(it, true);
+      return false;
+    }
+    if (r == Tx::Sent) {
+      counters_.tx_resent += k;
+    } else {
+      counters_.tx_peer_dropped += k;
+    }
+    p.held.pop(k);
+    retained_total_ -= k;
+  }
+  return true;
+}
+
+std::size_t UnixBus::flush_retained() {
+  if (retained_total_ == 0) return 0;
+  try {
+    for (auto it = peers_.begin(); it != peers_.end();) {
+      auto next = std::next(it);
+      flush_peer(it);
+      it = next;
+    }
+  } catch (...) {
+    ++counters_.tx_errors;
+  }
+  return retained_total_;
+}
+
+void UnixBus::deliver(const ::can_frame* frames, std::size_t m, const unsigned char* wire, std::size_t len) {
+  check_membership();
+  int64_t time_ns = 0;  // the realtime of this send, read only when a frame is retained
+  for (auto it = peers_.begin(); it != peers_.end();) {
+    auto next = std::next(it);
+    if (!it->second.held.empty() && !flush_peer(it)) {
+      it = next;
+      continue;
+    }
+    if (!it->second.held.empty()) {  // older frames still wait: these go behind them
+      retain(it->second, frames, m, time_ns);
+      it = next;
+      continue;
+    }
+    const Tx r = send_datagram(it, wire, len);
+    if (r == Tx::Full) {
+      retain(it->second, frames, m, time_ns);
+    } else if (r == Tx::Dead) {
+      drop_peer(it, true);
+    } else if (r == Tx::Failed) {
+      counters_.tx_peer_dropped += m;
+    }
+    it = next;
+  }
+  counters_.tx_frames += m;
+}
+
 BusStatus UnixBus::send_impl(const ::can_frame& f) {
   if (rx_fd_ < 0) return BusStatus::Closed;
   if (f.can_dlc > CAN_MAX_DLEN) {
@@ -499,31 +613,7 @@ BusStatus UnixBus::send_impl(const ::can_frame& f) {
   ::can_frame w = f;  // the 16 wire bytes: struct can_frame with its reserved bytes zeroed
   w.__pad = 0;
   w.__res0 = 0;
-  check_membership();
-  for (auto it = peers_.begin(); it != peers_.end();) {
-    ssize_t n;
-    do {
-      n = ::send(it->second, &w, sizeof w, MSG_DONTWAIT | MSG_NOSIGNAL);
-    } while (n < 0 && errno == EINTR);
-    if (n == static_cast<ssize_t>(sizeof w)) {
-      ++it;
-      continue;
-    }
-    const int e = n < 0 ? errno : EMSGSIZE;
-    if (e == EAGAIN || e == EWOULDBLOCK || e == ENOBUFS) {
-      ++counters_.tx_peer_dropped;  // that peer is slow or stopped: its loss, never waited on
-      ++it;
-    } else if (e == ECONNREFUSED || e == ENOTCONN || e == ECONNRESET || e == EPIPE || e == ENOENT) {
-      auto next = std::next(it);
-      drop_peer(it, true);
-      it = next;
-    } else {
-      ++counters_.tx_peer_dropped;
-      last_error_ = "unix bus " + std::string(spec_) + ": send to " + it->first + ": " + errno_text(e);
-      ++it;
-    }
-  }
-  ++counters_.tx_frames;
+  deliver(&w, 1, reinterpret_cast<const unsigned char*>(&w), sizeof w);
   return BusStatus::Ok;
 }
 
@@ -556,7 +646,10 @@ std::size_t UnixBus::send_batch_impl(std::span<const ::can_frame> frames, std::s
         ++failed;
         continue;
       }
-      valid[m++] = frames[i];
+      valid[m] = frames[i];
+      valid[m].__pad = 0;
+      valid[m].__res0 = 0;
+      ++m;
       status[i] = BusStatus::Ok;
     }
     if (m == 0) continue;
@@ -565,29 +658,7 @@ std::size_t UnixBus::send_batch_impl(std::span<const ::can_frame> frames, std::s
       continue;
     }
     const std::size_t len = pack_unix_batch(std::span<const ::can_frame>(valid, m), wire);
-    check_membership();
-    for (auto it = peers_.begin(); it != peers_.end();) {
-      ssize_t n;
-      do {
-        n = ::send(it->second, wire, len, MSG_DONTWAIT | MSG_NOSIGNAL);
-      } while (n < 0 && errno == EINTR);
-      if (n == static_cast<ssize_t>(len)) {
-        ++it;
-        continue;
-      }
-      const int e = n < 0 ? errno : EMSGSIZE;
-      if (e == ECONNREFUSED || e == ENOTCONN || e == ECONNRESET || e == EPIPE || e == ENOENT) {
-        auto next = std::next(it);
-        drop_peer(it, true);
-        it = next;
-        continue;
-      }
-      counters_.tx_peer_dropped += m;  // the burst, this peer: its loss, never waited on
-      if (e != EAGAIN && e != EWOULDBLOCK && e != ENOBUFS)
-        last_error_ = "unix bus " + std::string(spec_) + ": send to " + it->first + ": " + errno_text(e);
-      ++it;
-    }
-    counters_.tx_frames += m;
+    deliver(valid, m, wire, len);
   }
   return failed;
 }
@@ -647,8 +718,9 @@ void UnixBus::accept_datagram(msghdr& m, std::size_t bytes, const unsigned char*
     return;
   }
   if (timestamp_ns == 0) timestamp_ns = detail::realtime_ns();
-  const UnixDatagramCheck chk =
-      parse_unix_datagram(data, bytes, (m.msg_flags & MSG_TRUNC) != 0, [&](const ::can_frame& f) {
+  const UnixDatagramCheck chk = parse_unix_datagram(
+      data, bytes, (m.msg_flags & MSG_TRUNC) != 0, [&](const ::can_frame& f, int64_t sent_ns) {
+        const int64_t ts = sent_ns > 0 && sent_ns < timestamp_ns ? sent_ns : timestamp_ns;
         if (f.can_id & CAN_ERR_FLAG) {
           account_error_frame(f, counters_);
           if (!receive_error_frames_) return;
@@ -657,10 +729,10 @@ void UnixBus::accept_datagram(msghdr& m, std::size_t bytes, const unsigned char*
           return;
         }
         if (n < out.size()) {
-          out[n++] = RxFrame{f, timestamp_ns};
+          out[n++] = RxFrame{f, ts};
           ++counters_.rx_frames;
         } else if (pending_count_ < pending_.size()) {
-          pending_[(pending_head_ + pending_count_) % pending_.size()] = RxFrame{f, timestamp_ns};
+          pending_[(pending_head_ + pending_count_) % pending_.size()] = RxFrame{f, ts};
           ++pending_count_;
         } else {
           ++counters_.rx_dropped;  // cannot happen: receive_batch_impl bounds what it reads
@@ -681,6 +753,13 @@ BusStatus UnixBus::receive_batch(std::span<RxFrame> out, std::size_t& n, int64_t
 
 BusStatus UnixBus::receive_batch_impl(std::span<RxFrame> out, std::size_t& n, int64_t timeout_ns) {
   if (rx_fd_ < 0) return BusStatus::Closed;
+  if (retained_total_ > 0) {
+    const int64_t now = detail::monotonic_ns();
+    if (now - last_retry_ns_ >= kUnixBusRetryNs) {
+      last_retry_ns_ = now;
+      flush_retained();
+    }
+  }
   if (out.empty()) return BusStatus::Ok;
   n = take_pending(out, n);
   if (n == out.size()) return BusStatus::Ok;

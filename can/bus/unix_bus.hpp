@@ -26,9 +26,23 @@
 //    meantime fails and drops that peer (peers_pruned counts only files this node removed).
 //  * send_batch() sends the whole batch to each peer as ONE datagram (a batch datagram, below;
 //    up to kUnixBusMaxFramesPerDatagram frames, more are split): one send() per peer, one
-//    wake-up of each receiver per burst; a full queue drops the whole datagram for that peer
-//    (every frame in it counted in tx_peer_dropped). A batch of one valid frame is sent as a
-//    single-frame datagram. receive_batch() takes up to kUnixBusRxBatch datagrams per recvmmsg().
+//    wake-up of each receiver per burst. A batch of one valid frame is sent as a single-frame
+//    datagram. receive_batch() takes up to kUnixBusRxBatch datagrams per recvmmsg().
+//  * Retention (what a full peer refused). When a peer's queue is full (EAGAIN: the peer is
+//    stopped or slow), the frames of the refused datagram are kept for THAT peer in its
+//    RetainQueue (can/bus/retain_queue.hpp; kUnixBusRetainFrames frames per peer, allocated
+//    when the peer is connected), each with its original time: CLOCK_REALTIME read at the
+//    refused send, i.e. when the kernel would have stamped it at the receiver (for a forwarding
+//    gateway: when it forwarded the frame, microseconds after its own receive timestamp, or
+//    at the due time its delay rule gave the frame). Counted in tx_retained. While a peer has
+//    retained frames, every newer frame for it is appended behind them (FIFO per sender and
+//    peer). The queue is re-sent, oldest first, as timed batch datagrams (below; each entry
+//    carries its original time) on the next send(), send_batch() or flush_retained() call,
+//    and by receive() / receive_batch() at most once per kUnixBusRetryNs: until the peer
+//    refuses again (the rest waits; no busy loop, never blocking). Delivered retained frames
+//    are counted in tx_resent. A frame that finds the peer's RetainQueue full is dropped and
+//    counted in tx_peer_dropped as before (the oldest are kept); so are the retained frames of
+//    a peer that died or left.
 //  * Datagrams on the wire (host byte order: they never leave the host):
 //      single frame: exactly 16 bytes, struct can_frame (can_id u32, can_dlc u8, __pad u8,
 //                    __res0 u8, len8_dlc u8, data[8]), reserved bytes zeroed by the sender;
@@ -36,20 +50,30 @@
 //                    [2, kUnixBusMaxFramesPerDatagram], reserved u16 = 0;
 //                    then `count` entries of 16 bytes, each a struct can_frame as above.
 //                    Its length must be exactly 8 + 16 * count (>= 40: never 16).
-//    A receiver accepts both. A datagram of another length, a batch whose header or length is
-//    wrong, or a truncated datagram is counted ONCE in rx_malformed and skipped whole; in a valid
-//    batch every entry is checked on its own: can_dlc > 8 or a non-zero __pad / __res0 is
-//    counted in rx_malformed and skipped, the other entries are delivered in order, each with
-//    the datagram's timestamp. parse_unix_datagram() is that check, pure (tests, fuzzing).
+//      timed batch:  8-byte header  magic u32 = kUnixBusTimedBatchMagic, count u16 in
+//                    [1, kUnixBusMaxFramesPerDatagram], reserved u16 = 0;
+//                    then `count` entries of 24 bytes: time_ns i64 (CLOCK_REALTIME when the
+//                    frame was first sent, > 0), then a struct can_frame as above.
+//                    Its length must be exactly 8 + 24 * count (retained frames, see Retention).
+//    A receiver accepts all three. A datagram of another length, a batch whose header or length
+//    is wrong, or a truncated datagram is counted ONCE in rx_malformed and skipped whole; in a
+//    valid batch every entry is checked on its own: can_dlc > 8, a non-zero __pad / __res0 or
+//    (timed) a time_ns <= 0 is counted in rx_malformed and skipped, the other entries are
+//    delivered in order, each with the datagram's timestamp, or for a timed entry its time_ns
+//    (at most the datagram's timestamp: a later one, e.g. after a clock step, is delivered
+//    with the datagram's). parse_unix_datagram() is that check, pure (tests, fuzzing).
 //  * receive() hands over one frame: the rest of a batch datagram waits in the node (at most
 //    kUnixBusRxBatch * kUnixBusMaxFramesPerDatagram frames, allocated once when the bus is
 //    opened) and is handed over first by the next receive() / receive_batch(). poll_fd() is an
 //    epoll descriptor that is readable while such frames wait, or the socket is readable.
 //    Timestamps: the kernel's SO_TIMESTAMPNS of the datagram, i.e. CLOCK_REALTIME at the moment
 //    it was queued to this node (like a SocketCAN receive timestamp).
-//  * Kernel limit: a receiving socket holds at most net.unix.max_dgram_qlen + 1 datagrams
-//    (default 10 + 1) before senders see EAGAIN. A node that falls more than ~11 frames behind
-//    loses frames (counted at the senders); raise the sysctl for bursty traffic.
+//  * Kernel limits (measured on the rig host, Linux, net.unix.max_dgram_qlen = 512,
+//    net.core.wmem_default = 212,992 B): a receiver that stops reading makes its senders see
+//    EAGAIN after KERNEL_LIMIT_MEASURED. The sender's socket buffer (each queued datagram
+//    charges its skb truesize, about 1 KiB whatever its length, to the sender until it is
+//    read) runs out before the receiver's max_dgram_qlen + 1 queue. Beyond that, Retention
+//    (above) keeps kUnixBusRetainFrames frames per peer.
 //
 // Trust model. A PRIVATE bus (the default) is one user's:
 //  * <dir> and <dir>/<NAME> are created 0700 and opened without following symbolic links
@@ -86,10 +110,12 @@
 #include <set>
 #include <string>
 #include <string_view>
+#include <type_traits>
 #include <vector>
 
 #include "can/bus/bus.hpp"
 #include "can/bus/detail.hpp"
+#include "can/bus/retain_queue.hpp"
 
 namespace tether::can {
 
@@ -105,13 +131,25 @@ inline constexpr uint32_t kUnixBusBatchMagic = 0x31424354;  // the bytes "TCB1" 
 inline constexpr std::size_t kUnixBusBatchHeaderBytes = 8;
 inline constexpr std::size_t kUnixBusFrameBytes = 16;
 inline constexpr std::size_t kUnixBusMaxFramesPerDatagram = kUnixBusTxBatch;
+// Timed batch datagrams (retained frames, each with its original time).
+inline constexpr uint32_t kUnixBusTimedBatchMagic = 0x32424354;  // the bytes "TCB2" (little endian)
+inline constexpr std::size_t kUnixBusTimedEntryBytes = 8 + kUnixBusFrameBytes;
 inline constexpr std::size_t kUnixBusMaxDatagramBytes =
-    kUnixBusBatchHeaderBytes + kUnixBusFrameBytes * kUnixBusMaxFramesPerDatagram;
+    kUnixBusBatchHeaderBytes + kUnixBusTimedEntryBytes * kUnixBusMaxFramesPerDatagram;
+// Retention: frames kept per peer whose queue is full (about 5 s of a x1800 controller's
+// traffic, ~900 frames/s), and how often receive() retries sending them.
+inline constexpr std::size_t kUnixBusRetainFrames = 8192;
+inline constexpr int64_t kUnixBusRetryNs = 1'000'000;
 
 // Writes frames[0..n) (2 <= n <= kUnixBusMaxFramesPerDatagram, every can_dlc <= 8) as one batch
 // datagram into out (at least kUnixBusMaxDatagramBytes); returns its length. The reserved bytes
 // of each entry are written as 0. Programmer errors (n out of range) return 0.
 std::size_t pack_unix_batch(std::span<const ::can_frame> frames, unsigned char* out);
+
+// Writes frames[0..n) (1 <= n <= kUnixBusMaxFramesPerDatagram, every can_dlc <= 8) as one timed
+// batch datagram into out (at least kUnixBusMaxDatagramBytes); returns its length (0: n out of
+// range). Reserved bytes are written as 0.
+std::size_t pack_unix_timed_batch(std::span<const TimedFrame> frames, unsigned char* out);
 
 struct UnixDatagramCheck {
   bool datagram_ok = false;  // a single frame or a batch with a valid header and length
@@ -119,7 +157,9 @@ struct UnixDatagramCheck {
   std::size_t malformed = 0; // the datagram (1) or its invalid entries
 };
 // Checks and unpacks one received datagram (bytes, truncated: MSG_TRUNC was set). Calls
-// on_frame(const can_frame&) for every valid frame in order. Pure: no I/O, no allocation.
+// on_frame(const can_frame&, int64_t time_ns) for every valid frame in order, time_ns the entry's
+// time for a timed batch and 0 otherwise (the datagram's timestamp applies); on_frame may also
+// take the frame alone. Pure: no I/O, no allocation.
 template <class OnFrame>
 UnixDatagramCheck parse_unix_datagram(const unsigned char* data, std::size_t bytes, bool truncated,
                                       OnFrame&& on_frame);
@@ -162,6 +202,9 @@ class UnixBus final : public Bus {
   void refresh_peers();                           // full rescan of the directory
   uint64_t rescans() const { return rescans_; }   // full rescans so far
   bool watches_folder() const { return notify_fd_ >= 0; }  // inotify in use
+  // Re-sends what full peers refused (see Retention); returns the frames still retained.
+  std::size_t flush_retained();
+  std::size_t retained() const { return retained_total_; }  // frames held, all peers
 
  private:
   friend OpenResult open_unix_bus(std::string_view, const UnixBusOptions&);
@@ -179,7 +222,18 @@ class UnixBus final : public Bus {
   void check_membership(bool force = false);  // force: ignore kUnixBusMembershipCheckNs
   void watch_folder();                        // notify_fd_ on the bus folder (or -1)
   bool folder_changed();                      // drains notify_fd_: any event since the last call
-  void drop_peer(std::map<std::string, int>::iterator it, bool dead);
+  struct Peer {
+    int fd = -1;
+    RetainQueue held{kUnixBusRetainFrames};
+  };
+  using PeerMap = std::map<std::string, Peer>;
+  enum class Tx : uint8_t { Sent, Full, Dead, Failed };
+  Tx send_datagram(PeerMap::iterator it, const unsigned char* wire, std::size_t len);
+  // frames[0..m) to every peer: wire/len is their datagram (single or batch) when it is sent now.
+  void deliver(const ::can_frame* frames, std::size_t m, const unsigned char* wire, std::size_t len);
+  bool flush_peer(PeerMap::iterator it);  // false: the peer died (dropped, it is invalid)
+  void retain(Peer& p, const ::can_frame* frames, std::size_t m, int64_t& time_ns);
+  void drop_peer(PeerMap::iterator it, bool dead);
   void bump_generation();
   bool read_generation(uint64_t& g);  // false: .members short or unreadable (then rewritten)
   bool sender_allowed(uid_t uid) const;
@@ -207,7 +261,9 @@ class UnixBus final : public Bus {
   bool seen_valid_ = false;
   bool any_uid_ = false;              // shared bus without allowed_uids
   std::vector<uid_t> allowed_uids_;   // own real and effective uid + UnixBusOptions::allowed_uids
-  std::map<std::string, int> peers_;  // file name -> connected socket
+  PeerMap peers_;                     // file name -> connected socket and retained frames
+  std::size_t retained_total_ = 0;    // frames held in all peers' RetainQueues
+  int64_t last_retry_ns_ = 0;         // receive()'s last flush_retained() (CLOCK_MONOTONIC)
   std::set<std::string> over_limit_;  // socket files ignored because the bus was full
   std::vector<::can_filter> filters_;
   BusCounters counters_;
@@ -220,6 +276,14 @@ template <class OnFrame>
 UnixDatagramCheck parse_unix_datagram(const unsigned char* data, std::size_t bytes, bool truncated,
                                       OnFrame&& on_frame) {
   static_assert(sizeof(::can_frame) == kUnixBusFrameBytes);
+  auto deliver = [&](const ::can_frame& fr, int64_t time_ns) {
+    if constexpr (std::is_invocable_v<OnFrame&, const ::can_frame&, int64_t>) {
+      on_frame(fr, time_ns);
+    } else {
+      (void)time_ns;
+      on_frame(fr);
+    }
+  };
   UnixDatagramCheck r;
   ::can_frame f;
   if (!truncated && bytes == kUnixBusFrameBytes) {
@@ -230,7 +294,7 @@ UnixDatagramCheck parse_unix_datagram(const unsigned char* data, std::size_t byt
     }
     r.datagram_ok = true;
     r.frames = 1;
-    on_frame(static_cast<const ::can_frame&>(f));
+    deliver(f, 0);
     return r;
   }
   uint32_t magic = 0;
@@ -242,6 +306,27 @@ UnixDatagramCheck parse_unix_datagram(const unsigned char* data, std::size_t byt
   std::memcpy(&magic, data, 4);
   std::memcpy(&count, data + 4, 2);
   std::memcpy(&reserved, data + 6, 2);
+  if (magic == kUnixBusTimedBatchMagic) {
+    if (reserved != 0 || count < 1 || count > kUnixBusMaxFramesPerDatagram ||
+        bytes != kUnixBusBatchHeaderBytes + kUnixBusTimedEntryBytes * count) {
+      r.malformed = 1;
+      return r;
+    }
+    r.datagram_ok = true;
+    for (std::size_t i = 0; i < count; ++i) {
+      const unsigned char* e = data + kUnixBusBatchHeaderBytes + kUnixBusTimedEntryBytes * i;
+      int64_t time_ns = 0;
+      std::memcpy(&time_ns, e, sizeof time_ns);
+      std::memcpy(&f, e + sizeof time_ns, sizeof f);
+      if (time_ns <= 0 || f.can_dlc > CAN_MAX_DLEN || f.__pad != 0 || f.__res0 != 0) {
+        ++r.malformed;
+        continue;
+      }
+      ++r.frames;
+      deliver(f, time_ns);
+    }
+    return r;
+  }
   if (magic != kUnixBusBatchMagic || reserved != 0 || count < 2 || count > kUnixBusMaxFramesPerDatagram ||
       bytes != kUnixBusBatchHeaderBytes + kUnixBusFrameBytes * count) {
     r.malformed = 1;
@@ -255,7 +340,7 @@ UnixDatagramCheck parse_unix_datagram(const unsigned char* data, std::size_t byt
       continue;
     }
     ++r.frames;
-    on_frame(static_cast<const ::can_frame&>(f));
+    deliver(f, 0);
   }
   return r;
 }

@@ -9,6 +9,7 @@ add_executable(test_can_bus
   open_bus_test.cpp
   pump_test.cpp
   batch_test.cpp
+  retention_test.cpp
 )
 target_link_libraries(test_can_bus PRIVATE tether_can_bus tether_warnings GTest::gtest_main Threads::Threads)
 find_program(LOG2ASC_EXECUTABLE log2asc)

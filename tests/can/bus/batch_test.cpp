@@ -183,7 +183,7 @@ TEST(BusBatch, ReceiveBatchWaitsAtMostItsTimeoutAndFilteredOrMalformedFramesDoNo
   th2.join();
 }
 
-TEST(BusBatch, ABatchToAFullPeerIsDroppedWholeForThatPeerOnlyAndNeverBlocks) {
+TEST(BusBatch, ABatchToAFullPeerIsKeptForThatPeerOnlyAndNeverBlocks) {
   test::TempBusDir d;
   auto a = open_unix(d, "b6"), slow = open_unix(d, "b6"), fast = open_unix(d, "b6");
   const auto cap = static_cast<uint32_t>(test::unix_dgram_queue_capacity());  // datagrams
@@ -200,17 +200,34 @@ TEST(BusBatch, ABatchToAFullPeerIsDroppedWholeForThatPeerOnlyAndNeverBlocks) {
       EXPECT_EQ(test::seq_of(rx.frame), seq - per_batch + i);
     }
   }
-  // More datagrams than the queue holds (max_dgram_qlen + 1, or fewer when its memory limit
-  // comes first): the slow peer keeps the first whole bursts, in order, every other frame is a
-  // counted drop.
+  // More datagrams than the queue holds (max_dgram_qlen + 1, or fewer when a memory limit comes
+  // first): the slow peer has the first whole bursts, in order; the rest is kept for it alone.
   uint32_t got = 0;
   while (slow->receive(rx, 0) == BusStatus::Ok) EXPECT_EQ(test::seq_of(rx.frame), got++);
   EXPECT_GT(got, 0u);
   EXPECT_EQ(got % per_batch, 0u);
   EXPECT_LE(got, cap * per_batch);
   EXPECT_LT(got, seq);
-  EXPECT_EQ(a->counters().tx_peer_dropped, seq - got);
+  EXPECT_EQ(a->counters().tx_peer_dropped, 0u);
+  EXPECT_EQ(a->counters().tx_retained, seq - got);
+  EXPECT_EQ(a->retained(), seq - got);
   EXPECT_EQ(a->counters().tx_frames, seq);
+  // The slow peer reads again: the next call re-sends what it refused, in order, before newer
+  // frames; the fast peer gets only the newer frame (it refused nothing).
+  const auto newer = test::seq_frame(0x10, seq);
+  EXPECT_EQ(a->send(newer), BusStatus::Ok);
+  while (got < seq + 1) {
+    a->flush_retained();  // a no-op once everything went
+    if (slow->receive(rx, 200'000'000) != BusStatus::Ok) break;
+    EXPECT_EQ(test::seq_of(rx.frame), got++);
+  }
+  EXPECT_EQ(got, seq + 1);
+  ASSERT_EQ(fast->receive(rx, 1'000'000'000), BusStatus::Ok);
+  EXPECT_EQ(test::seq_of(rx.frame), seq);
+  EXPECT_EQ(fast->receive(rx, 0), BusStatus::Timeout);
+  EXPECT_EQ(a->retained(), 0u);
+  EXPECT_EQ(a->counters().tx_resent, a->counters().tx_retained);
+  EXPECT_EQ(a->counters().tx_peer_dropped, 0u);
 }
 
 TEST(BusBatch, ADeadPeerInABatchIsPrunedAndTheOthersStillGetEveryFrame) {

@@ -177,7 +177,9 @@ TEST(UnixBusProcesses, StoppedMemberDoesNotBlockOthersAndAKilledOneIsPruned) {
       io.report("ready");
       if (io.wait_command() != 'g') return 3;
       std::string err = lockstep(*bus, self, active, kRounds, 0);  // sleeper is SIGSTOPped
-      io.report(err.empty() ? "dropped=" + std::to_string(bus->counters().tx_peer_dropped) : "FAIL " + err);
+      io.report(err.empty() ? "dropped=" + std::to_string(bus->counters().tx_peer_dropped) + " retained=" +
+                                  std::to_string(bus->retained())
+                            : "FAIL " + err);
       if (!err.empty()) return 1;
       if (io.wait_command() != 'h') return 3;
       err = lockstep(*bus, self, active, 100, kRounds);  // sleeper is dead now
@@ -210,15 +212,19 @@ TEST(UnixBusProcesses, StoppedMemberDoesNotBlockOthersAndAKilledOneIsPruned) {
   ASSERT_EQ(ra.rfind("dropped=", 0), 0u) << ra;
   ASSERT_EQ(rb.rfind("dropped=", 0), 0u) << rb;
   const uint64_t dropped = std::stoull(ra.substr(8)) + std::stoull(rb.substr(8));
-  // Resume the sleeper: what it received plus what the others counted as dropped for it is
-  // every frame they sent.
+  const uint64_t retained = std::stoull(ra.substr(ra.find("retained=") + 9)) +
+                            std::stoull(rb.substr(rb.find("retained=") + 9));
+  // Resume the sleeper: what it received plus what the others kept for it (they send it only on
+  // their next bus call, which comes after its death) and counted as dropped is every frame
+  // they sent.
   ASSERT_EQ(::kill(sleeper.pid, SIGCONT), 0);
   sleeper.command('d');
   const std::string rs = sleeper.line();
   ASSERT_EQ(rs.rfind("received=", 0), 0u) << rs;
   const uint64_t received = std::stoull(rs.substr(9));
-  EXPECT_GT(dropped, 0u);
-  EXPECT_EQ(received + dropped, 2 * kRounds);
+  EXPECT_GT(retained, 0u);
+  EXPECT_EQ(dropped, 0u);  // 2 * kRounds frames are far fewer than the senders can retain
+  EXPECT_EQ(received + retained + dropped, 2 * kRounds);
   EXPECT_LE(received, static_cast<uint64_t>(test::unix_dgram_queue_capacity()));
   // Kill it: the file stays behind until a sender notices.
   ::kill(sleeper.pid, SIGKILL);
