@@ -118,6 +118,12 @@ class Bus {
   virtual ControllerState controller_state() const { return state_; }
   // One line describing the last Error/Closed status (empty if none yet).
   std::string_view last_error() const { return last_error_; }
+  // Frames kept for peers whose queue was full, not yet delivered (unix bus, "Retention" in
+  // unix_bus.hpp; 0 elsewhere), and one attempt to deliver them now (never blocks; returns
+  // what is still kept). A node whose loop may sleep while frames are kept (a gateway) calls
+  // flush_tx() on every pass and wakes at least every millisecond while tx_kept() > 0.
+  virtual std::size_t tx_kept() const { return 0; }
+  virtual std::size_t flush_tx() { return 0; }
 
  protected:
   // Update counters/state from an error frame. Shared by all backends.

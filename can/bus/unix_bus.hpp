@@ -68,12 +68,14 @@
 //    epoll descriptor that is readable while such frames wait, or the socket is readable.
 //    Timestamps: the kernel's SO_TIMESTAMPNS of the datagram, i.e. CLOCK_REALTIME at the moment
 //    it was queued to this node (like a SocketCAN receive timestamp).
-//  * Kernel limits (measured on the rig host, Linux, net.unix.max_dgram_qlen = 512,
-//    net.core.wmem_default = 212,992 B): a receiver that stops reading makes its senders see
-//    EAGAIN after KERNEL_LIMIT_MEASURED. The sender's socket buffer (each queued datagram
-//    charges its skb truesize, about 1 KiB whatever its length, to the sender until it is
-//    read) runs out before the receiver's max_dgram_qlen + 1 queue. Beyond that, Retention
-//    (above) keeps kUnixBusRetainFrames frames per peer.
+//  * Kernel limits (measured on the rig host, Linux 6.x, net.unix.max_dgram_qlen = 512,
+//    SO_SNDBUF = net.core.wmem_default = 212,992 B): a receiver that stops reading makes ONE
+//    sender see EAGAIN after 278 datagrams of 16 or 40 bytes, 167 of 520 bytes, 93 of 776
+//    bytes: each datagram queued at the receiver is charged (its skb truesize, ~766 B for a
+//    single frame) to the SENDER's buffer until it is read, so one sender's buffer runs out
+//    before the receiver's queue; two senders together fill the queue's max_dgram_qlen + 1 =
+//    513 datagrams (278 + 235). Beyond that Retention (above) keeps kUnixBusRetainFrames
+//    frames per peer.
 //
 // Trust model. A PRIVATE bus (the default) is one user's:
 //  * <dir> and <dir>/<NAME> are created 0700 and opened without following symbolic links
@@ -193,6 +195,8 @@ class UnixBus final : public Bus {
   bool set_filters(std::span<const ::can_filter> filters) override;
   int poll_fd() const override { return epoll_fd_; }
   const BusCounters& counters() const override { return counters_; }
+  std::size_t tx_kept() const override { return retained_total_; }
+  std::size_t flush_tx() override { return flush_retained(); }
   std::string_view name() const override { return spec_; }
 
   // Unix-bus specific (tests, diagnostics).

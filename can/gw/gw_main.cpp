@@ -52,7 +52,8 @@ std::string bus_line(const tether::can::Bus& b) {
   const auto& c = b.counters();
   return std::string(b.name()) + ": rx=" + std::to_string(c.rx_frames) + " tx=" + std::to_string(c.tx_frames) +
          " tx_queue_full=" + std::to_string(c.tx_queue_full) + " tx_peer_dropped=" + std::to_string(c.tx_peer_dropped) +
-         " rx_dropped=" + std::to_string(c.rx_dropped);
+         " rx_dropped=" + std::to_string(c.rx_dropped) + " tx_retained=" + std::to_string(c.tx_retained) +
+         " tx_resent=" + std::to_string(c.tx_resent);
 }
 
 tether::Json summary_json(const tether::can::gw::GwCounters& c, const tether::can::gw::GatewayCounters& gc) {
@@ -221,7 +222,7 @@ int run_gateway(const GatewayOptions& o) {
       std::printf("tether-gw: %s\n", imp.counters_line().c_str());
       std::fflush(stdout);
     }
-    int64_t wait_ns = 50'000'000;
+    int64_t wait_ns = gateway.retained() > 0 ? 1'000'000 : 50'000'000;  // retry what a full receiver refused
     if (auto due = imp.next_due_ns()) wait_ns = std::min(wait_ns, std::max<int64_t>(*due - mono_ns(), 0));
     pollfd fds[3] = {{a.bus->poll_fd(), POLLIN, 0}, {b.bus->poll_fd(), POLLIN, 0}, {server.fd(), POLLIN, 0}};
     timespec ts{static_cast<time_t>(wait_ns / 1'000'000'000), static_cast<long>(wait_ns % 1'000'000'000)};

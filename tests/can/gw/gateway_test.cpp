@@ -2,10 +2,13 @@
 
 #include <gtest/gtest.h>
 
+#include <array>
 #include <atomic>
 #include <string>
 
 #include "can/bus/bus.hpp"
+#include "can/bus/unix_bus.hpp"
+#include "tests/can/bus/unix_test_util.hpp"
 
 namespace tether::can::gw {
 namespace {
@@ -69,6 +72,68 @@ TEST(Gateway, DelayedFrameArrivesOnlyWhenDue) {
   EXPECT_EQ(r.gw.pump(119 * kMs), 0u);
   EXPECT_EQ(r.gw.pump(120 * kMs), 1u);
   EXPECT_EQ(all(*r.plant).size(), 1u);
+}
+
+TEST(Gateway, ABurstLeavesAsOneBatchPerDirectionInOrderAndADelayedFrameWithItsOwnDueTime) {
+  Rig r("burst");
+  r.imp.add_rule([] { Rule x; std::string e; EXPECT_TRUE(parse_rule("delay id=0x13 ms=5", x, e)); return x; }());
+  for (uint8_t k = 0; k < 6; ++k) ASSERT_EQ(r.ctl->send(frame(0x10 + k, k)), BusStatus::Ok);
+  ASSERT_EQ(r.plant->send(frame(0x30, 9)), BusStatus::Ok);
+  EXPECT_EQ(r.gw.pump(0), 6u);  // 5 towards the plant (0x13 held back), 1 back
+  EXPECT_EQ(r.gw.counters().tx_batches[0], 1u);
+  EXPECT_EQ(r.gw.counters().tx_batches[1], 1u);
+  const auto at_plant = all(*r.plant);
+  ASSERT_EQ(at_plant.size(), 5u);
+  const uint32_t order[] = {0x10, 0x11, 0x12, 0x14, 0x15};
+  for (std::size_t i = 0; i < 5; ++i) EXPECT_EQ(at_plant[i].can_id, order[i]);
+  EXPECT_EQ(all(*r.ctl).size(), 1u);
+  EXPECT_EQ(r.gw.pump(5 * kMs), 1u);
+  const auto later = all(*r.plant);
+  ASSERT_EQ(later.size(), 1u);
+  EXPECT_EQ(later[0].can_id, 0x13u);
+  EXPECT_EQ(r.gw.counters().tx_batches[0], 2u);
+}
+
+// On the unix bus a burst is one datagram (one receive timestamp for all its frames), and the
+// frames a stopped receiver refused reach it later, in order, with the times they were forwarded.
+TEST(Gateway, OnTheUnixBusABurstIsOneDatagramAndAStoppedReceiverGetsEveryFrameLater) {
+  test::TempBusDir d;
+  auto ctl = test::open_unix(d, "gw-ctl"), port_a = test::open_unix(d, "gw-ctl");
+  auto port_b = test::open_unix(d, "gw-plant"), plant = test::open_unix(d, "gw-plant");
+  Impairer imp(3);
+  Gateway gw(*port_a, *port_b, imp);
+  const std::array<::can_frame, 3> burst{frame(0x21, 0), frame(0x22, 1), frame(0x23, 2)};
+  std::array<BusStatus, 3> st{};
+  ASSERT_EQ(ctl->send_batch(burst, st), 0u);
+  ASSERT_EQ(gw.pump(0), 3u);
+  std::array<RxFrame, 8> out{};
+  std::size_t n = 0;
+  plant->receive_batch(out, n, 1'000'000'000);
+  ASSERT_EQ(n, 3u);
+  EXPECT_EQ(out[0].timestamp_ns, out[2].timestamp_ns);
+  EXPECT_EQ(out[2].frame.can_id, 0x23u);
+  // The plant stops reading: more bursts than its queue and the gateway's buffer hold.
+  const auto cap = static_cast<uint32_t>(test::unix_dgram_queue_capacity());
+  uint32_t sent = 0;
+  for (uint32_t k = 0; k < cap + 20; ++k) {
+    std::array<::can_frame, 2> two{test::seq_frame(0x40, sent), test::seq_frame(0x40, sent + 1)};
+    ASSERT_EQ(ctl->send_batch(two, std::span<BusStatus>(st.data(), 2)), 0u);
+    sent += 2;
+    gw.pump(0);
+  }
+  EXPECT_GT(port_b->retained(), 0u);
+  EXPECT_EQ(port_b->counters().tx_peer_dropped, 0u);
+  uint32_t got = 0;
+  RxFrame rx{};
+  while (got < sent) {
+    gw.pump(0);  // the gateway's next call re-sends what the plant refused
+    if (plant->receive(rx, 200'000'000) != BusStatus::Ok) break;
+    ASSERT_EQ(test::seq_of(rx.frame), got);
+    ++got;
+  }
+  EXPECT_EQ(got, sent);
+  EXPECT_EQ(gw.counters().send_failed[0], 0u);
+  EXPECT_EQ(port_b->retained(), 0u);
 }
 
 TEST(Gateway, PartitionStopsBothDirectionsAndRestoreResumes) {
