@@ -423,6 +423,11 @@ int run(const Options& o) {
   uint64_t rx_errors = 0;
   unsigned error_streak = 0;  // receive errors in a row
   constexpr std::size_t kMaxBurst = 256;
+  constexpr double kCatchUpLagSamples = 3.0;
+  const int64_t catch_up_lag_ns =
+      o.time_scale > 0.0 ? static_cast<int64_t>(kCatchUpLagSamples * o.params.sensor.period_s / o.time_scale * 1e9)
+                         : INT64_MAX;
+  uint64_t bursts_caught_up = 0;  // loop passes without a tick: a backlog from the past
   // Lockstep reads the clock once per step: the datagram's wall time serves the tick after it,
   // and the tick's time the next wait (a few microseconds old; only wall-time duties use it).
   int64_t lockstep_now_ns = last_tick_ns;
@@ -477,9 +482,19 @@ int run(const Options& o) {
     lockstep_now_ns = t;
     // Real time, the burst cut by kMaxBurst with frames still queued: the clock duties run only
     // up to the last frame's arrival, so that the frames behind it still act at their times.
+    // While those frames are older than kCatchUpLagSamples sensor periods (wall) the plant is
+    // catching up on an interval it missed (the process was stopped): the frames themselves
+    // advance it (PlantNode::on_frame), and no tick runs, so no sample of that past interval
+    // is put on the bus (a sensor never reports from the past); the first tick after the
+    // backlog publishes the current sample.
     const bool more_queued = st == can::BusStatus::Ok && have_rx_ns && !o.lockstep;
-    last_tick_ns = std::max(last_tick_ns, more_queued ? std::min(t, rx_arrival_ns) : t);
-    node.tick(last_tick_ns);
+    const bool catching_up = more_queued && t - rx_arrival_ns > catch_up_lag_ns;
+    if (!catching_up) {
+      last_tick_ns = std::max(last_tick_ns, more_queued ? std::min(t, rx_arrival_ns) : t);
+      node.tick(last_tick_ns);
+    } else {
+      ++bursts_caught_up;
+    }
     flush_out();
     if (o.progress_s > 0 && t >= next_progress) {
       progress();
@@ -497,8 +512,9 @@ int run(const Options& o) {
                        : g_stop_signal == SIGTERM ? "SIGTERM"
                        : bus_closed               ? "bus closed"
                                                   : "duration reached";
-  const Json js = summary_json(o, reason, node, stats, bus, wall_s, tx_errors, rx_errors, csv.write_errors(),
-                               buslog.write_errors());
+  Json js = summary_json(o, reason, node, stats, bus, wall_s, tx_errors, rx_errors, csv.write_errors(),
+                         buslog.write_errors());
+  js["bursts_caught_up"] = bursts_caught_up;
 
   const auto& c = node.counters();
   const auto& x = node.plant().state().x;

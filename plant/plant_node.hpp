@@ -57,9 +57,13 @@
 // counts every one a newer instant superseded); the next tick() publishes the newest. So a
 // plant process stopped while setpoints queued in its socket, on resume, integrates the missed
 // interval piecewise, each queued setpoint from its arrival time, not the whole interval on the
-// one setpoint it held. The queue is the kernel's: frames it dropped while the process was
-// stopped (a full socket, counted at the sender) are gone, and the interval after the last
-// queued frame is integrated on that frame's setpoint. on_frame(f, wall_ns) (no arrival time)
+// one setpoint it held. The kernel's socket queue holds only a few hundred datagrams; on the
+// unix bus the sender keeps what the stopped plant refused and delivers it on resume, each frame
+// with its original send time as its receive timestamp (can/bus/unix_bus.hpp, "Retention"), so
+// every setpoint acts from its time (frames dropped beyond the sender's retention are gone, and
+// the interval after the last delivered frame is integrated on that frame's setpoint). While
+// tether-plant reads such a backlog from the past it runs no tick (plant/main.cpp): the past
+// interval's samples are integrated but not published. on_frame(f, wall_ns) (no arrival time)
 // acts at the plant's current time, as before; lockstep ignores arrival times.
 // Lockstep: sample k is the state at t_k = sum of the dt_s of the executed steps (k * dt for a
 // constant step). SimStep(k) with k == current index (modulo 2^32) applies nothing new (setpoints
