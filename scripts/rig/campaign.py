@@ -209,13 +209,15 @@ SCENARIOS = (
     Scenario("flood-id0", BOTH, action="flood", args=("--duration-s", "2")),
     Scenario("partition-5s", BOTH, action="partition", args=("--duration-s", "5")),
     Scenario("busdown-2s", LS, action="busdown", args=("--duration-s", "2")),
-    # real time: the resumed plant integrates the 9000 s it missed piecewise, each setpoint
-    # queued in its socket from its arrival time (plant/plant_node.hpp, "Arrival times"), but
-    # the socket holds only the first ~50 cycles' frames (~550 s; the gateway drops the other
-    # ~4200 frames, tx_peer_dropped): the last queued setpoint is held ~8600 s, and that hold,
-    # not the estimator, sets the deviation (21.9-22.5 deg, median 22.07 of 4; docs/faults.md);
-    # no bound
-    Scenario("freeze-plant-5s", BOTH, action="freeze", who="plant", args=("--duration-s", "5"), rides="estimate"),
+    # real time: the resumed plant integrates the 9000 s it missed piecewise, each setpoint from
+    # its original time (plant/plant_node.hpp, "Arrival times"): the kernel queue holds the first
+    # ~280 datagrams, the gateway's unix bus keeps the other ~3200 frames for the stopped plant
+    # and re-sends them with their send times (can/bus/unix_bus.hpp, "Retention"), and the plant
+    # publishes none of the past interval's samples. 0.386 / 0.453 / 0.458 / 5.231 deg (median
+    # 0.456 of 4 runs, loaded host; the 5.2 one a SAFE 6000 s after the resume, setpoints lost
+    # while tether-fw slipped 82 cycles; 22.07 before; docs/faults.md)
+    Scenario("freeze-plant-5s", BOTH, action="freeze", who="plant", args=("--duration-s", "5"), rides="estimate",
+             bound_rt_deg=2.0),
     Scenario("freeze-fw-5s", LS, action="freeze", who="fw", args=("--duration-s", "5")),
     # listed for --only's sake; runs in no mode (a plant restart is a real time scenario, and
     # real time runs only the wall-clock-dependent faults)
