@@ -22,7 +22,8 @@ KEYS = ["node", "stop_reason", "bus", "lockstep", "time_scale", "sim_time_s", "w
         "setpoints_clamped", "setpoint_loss_events", "faults_applied", "faults_cleared", "faults_rejected",
         "frames_rejected", "rejected", "tx_frames", "rx_frames", "tx_errors", "rx_errors", "csv_write_errors",
         "bus_log_write_errors", "physics", "model_mismatch", "min_tether_temp_K", "max_tether_temp_K",
-        "min_res_i_ohm", "max_res_i_ohm", "max_bank_temp_K", "max_bank_power_W", "bank_derated_samples"]
+        "min_res_i_ohm", "max_res_i_ohm", "max_bank_temp_K", "max_bank_power_W", "bank_derated_samples",
+        "bursts_caught_up"]
 
 failures = []
 
