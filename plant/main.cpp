@@ -39,6 +39,7 @@
 #include "common/realtime.hpp"
 #include "plant/line_writer.hpp"
 #include "plant/plant_node.hpp"
+#include "plant/backlog_gate.hpp"
 
 namespace {
 
@@ -423,24 +424,16 @@ int run(const Options& o) {
   uint64_t rx_errors = 0;
   unsigned error_streak = 0;  // receive errors in a row
   constexpr std::size_t kMaxBurst = 256;
-  constexpr double kCatchUpLagSamples = 3.0;
-  const int64_t catch_up_lag_ns =
-      o.time_scale > 0.0 ? static_cast<int64_t>(kCatchUpLagSamples * o.params.sensor.period_s / o.time_scale * 1e9)
-                         : INT64_MAX;
-  // After a backlog from the past the plant waits this long for more of it (a sender re-sends
-  // what it kept while the plant was stopped on its next pass: tether-gw within 1 ms) before its
-  // next tick integrates up to now on the last setpoint: 20 ms, at most the lag above.
-  const int64_t catch_up_grace_ns = std::min<int64_t>(catch_up_lag_ns, 20'000'000);
-  int64_t grace_until_ns = 0;     // while > 0: no tick before then unless a current frame comes
-  uint64_t bursts_caught_up = 0;  // loop passes without a tick: a backlog from the past
+  // Real time: a backlog from the past (the process was stopped) is integrated, not ticked
+  // through (plant/backlog_gate.hpp).
+  plant::BacklogGate backlog(o.params.sensor.period_s, o.lockstep ? 0.0 : o.time_scale);
   // Lockstep reads the clock once per step: the datagram's wall time serves the tick after it,
   // and the tick's time the next wait (a few microseconds old; only wall-time duties use it).
   int64_t lockstep_now_ns = last_tick_ns;
   while (g_stop_signal == 0 && !node.finished()) {
     const int64_t now_ns = o.lockstep ? lockstep_now_ns : mono_ns();
     const int64_t timeout =
-        grace_until_ns > 0 ? std::clamp<int64_t>(grace_until_ns - now_ns, 0, 50'000'000)
-                           : std::clamp<int64_t>(node.next_deadline_ns() - now_ns, 0, 50'000'000);
+        backlog.wait_ns(now_ns, std::clamp<int64_t>(node.next_deadline_ns() - now_ns, 0, 50'000'000));
     // One clock read per datagram, not per frame: the frames of one batch datagram share its
     // receive timestamp (they were queued together), and so their wall time here. Real time:
     // the node also gets each frame's arrival time, the kernel receive timestamp (CLOCK_REALTIME)
@@ -489,21 +482,12 @@ int run(const Options& o) {
     lockstep_now_ns = t;
     // Real time, the burst cut by kMaxBurst with frames still queued: the clock duties run only
     // up to the last frame's arrival, so that the frames behind it still act at their times.
-    // While those frames are older than kCatchUpLagSamples sensor periods (wall) the plant is
-    // catching up on an interval it missed (the process was stopped): the frames themselves
-    // advance it (PlantNode::on_frame), and no tick runs, so no sample of that past interval
-    // is put on the bus (a sensor never reports from the past). When its queue is empty the
-    // plant still waits catch_up_grace_ns for the rest of the backlog; the first tick after it
-    // (the grace ran out, or a frame of the present came) publishes the current sample.
+    // While those frames are older than BacklogGate's lag the plant is catching up on an
+    // interval it missed: the frames themselves advance it (PlantNode::on_frame) and no tick
+    // runs until the backlog is read (plant/backlog_gate.hpp); the first tick after it
+    // publishes the current sample.
     const bool more_queued = st == can::BusStatus::Ok && have_rx_ns && !o.lockstep;
-    const bool from_past = have_rx_ns && !o.lockstep && t - rx_arrival_ns > catch_up_lag_ns;
-    if (from_past) {
-      ++bursts_caught_up;
-      grace_until_ns = t + catch_up_grace_ns;
-    } else if (have_rx_ns || t >= grace_until_ns) {
-      grace_until_ns = 0;
-    }
-    if (!from_past && grace_until_ns == 0) {
+    if (backlog.may_tick(t, have_rx_ns && !o.lockstep, rx_arrival_ns)) {
       last_tick_ns = std::max(last_tick_ns, more_queued ? std::min(t, rx_arrival_ns) : t);
       node.tick(last_tick_ns);
     }
@@ -526,7 +510,7 @@ int run(const Options& o) {
                                                   : "duration reached";
   Json js = summary_json(o, reason, node, stats, bus, wall_s, tx_errors, rx_errors, csv.write_errors(),
                          buslog.write_errors());
-  js["bursts_caught_up"] = bursts_caught_up;
+  js["bursts_caught_up"] = backlog.backlog_passes();
 
   const auto& c = node.counters();
   const auto& x = node.plant().state().x;

@@ -62,7 +62,7 @@
 // with its original send time as its receive timestamp (can/bus/unix_bus.hpp, "Retention"), so
 // every setpoint acts from its time (frames dropped beyond the sender's retention are gone, and
 // the interval after the last delivered frame is integrated on that frame's setpoint). While
-// tether-plant reads such a backlog from the past it runs no tick (plant/main.cpp): the past
+// tether-plant reads such a backlog from the past it runs no tick (plant/backlog_gate.hpp): the past
 // interval's samples are integrated but not published. on_frame(f, wall_ns) (no arrival time)
 // acts at the plant's current time, as before; lockstep ignores arrival times.
 // Lockstep: sample k is the state at t_k = sum of the dt_s of the executed steps (k * dt for a

@@ -213,9 +213,9 @@ SCENARIOS = (
     # its original time (plant/plant_node.hpp, "Arrival times"): the kernel queue holds the first
     # ~280 datagrams, the gateway's unix bus keeps the other ~3200 frames for the stopped plant
     # and re-sends them with their send times (can/bus/unix_bus.hpp, "Retention"), and the plant
-    # publishes none of the past interval's samples. 0.386 / 0.453 / 0.458 / 5.231 deg (median
-    # 0.456 of 4 runs, loaded host; the 5.2 one a SAFE 6000 s after the resume, setpoints lost
-    # while tether-fw slipped 82 cycles; 22.07 before; docs/faults.md)
+    # publishes none of the past interval's samples. 0.458 / 5.231 / 0.386 / 0.453 / 0.453 deg
+    # (median 0.453 of 5 runs, loaded host; the 5.2 one a SAFE 6000 s after the resume, setpoints
+    # lost while tether-fw slipped 82 cycles; 22.07 before; docs/faults.md)
     Scenario("freeze-plant-5s", BOTH, action="freeze", who="plant", args=("--duration-s", "5"), rides="estimate",
              bound_rt_deg=2.0),
     Scenario("freeze-fw-5s", LS, action="freeze", who="fw", args=("--duration-s", "5")),

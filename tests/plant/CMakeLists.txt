@@ -35,3 +35,8 @@ endif()
 add_executable(plant_thermal_test plant_thermal_test.cpp)
 target_link_libraries(plant_thermal_test PRIVATE tether_plant GTest::gtest_main)
 gtest_discover_tests(plant_thermal_test DISCOVERY_TIMEOUT 30)
+
+# BacklogGate: tether-plant's loop reads a backlog from the past without ticking.
+add_executable(plant_backlog_gate_test backlog_gate_test.cpp)
+target_link_libraries(plant_backlog_gate_test PRIVATE tether_plant GTest::gtest_main)
+gtest_discover_tests(plant_backlog_gate_test DISCOVERY_TIMEOUT 30)
