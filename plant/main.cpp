@@ -39,6 +39,7 @@
 #include "common/realtime.hpp"
 #include "plant/line_writer.hpp"
 #include "plant/plant_node.hpp"
+#include "plant/backlog_gate.hpp"
 
 namespace {
 
@@ -423,12 +424,16 @@ int run(const Options& o) {
   uint64_t rx_errors = 0;
   unsigned error_streak = 0;  // receive errors in a row
   constexpr std::size_t kMaxBurst = 256;
+  // Real time: a backlog from the past (the process was stopped) is integrated, not ticked
+  // through (plant/backlog_gate.hpp).
+  plant::BacklogGate backlog(o.params.sensor.period_s, o.lockstep ? 0.0 : o.time_scale);
   // Lockstep reads the clock once per step: the datagram's wall time serves the tick after it,
   // and the tick's time the next wait (a few microseconds old; only wall-time duties use it).
   int64_t lockstep_now_ns = last_tick_ns;
   while (g_stop_signal == 0 && !node.finished()) {
     const int64_t now_ns = o.lockstep ? lockstep_now_ns : mono_ns();
-    const int64_t timeout = std::clamp<int64_t>(node.next_deadline_ns() - now_ns, 0, 50'000'000);
+    const int64_t timeout =
+        backlog.wait_ns(now_ns, std::clamp<int64_t>(node.next_deadline_ns() - now_ns, 0, 50'000'000));
     // One clock read per datagram, not per frame: the frames of one batch datagram share its
     // receive timestamp (they were queued together), and so their wall time here. Real time:
     // the node also gets each frame's arrival time, the kernel receive timestamp (CLOCK_REALTIME)
@@ -477,9 +482,15 @@ int run(const Options& o) {
     lockstep_now_ns = t;
     // Real time, the burst cut by kMaxBurst with frames still queued: the clock duties run only
     // up to the last frame's arrival, so that the frames behind it still act at their times.
+    // While those frames are older than BacklogGate's lag the plant is catching up on an
+    // interval it missed: the frames themselves advance it (PlantNode::on_frame) and no tick
+    // runs until the backlog is read (plant/backlog_gate.hpp); the first tick after it
+    // publishes the current sample.
     const bool more_queued = st == can::BusStatus::Ok && have_rx_ns && !o.lockstep;
-    last_tick_ns = std::max(last_tick_ns, more_queued ? std::min(t, rx_arrival_ns) : t);
-    node.tick(last_tick_ns);
+    if (backlog.may_tick(t, have_rx_ns && !o.lockstep, rx_arrival_ns)) {
+      last_tick_ns = std::max(last_tick_ns, more_queued ? std::min(t, rx_arrival_ns) : t);
+      node.tick(last_tick_ns);
+    }
     flush_out();
     if (o.progress_s > 0 && t >= next_progress) {
       progress();
@@ -497,8 +508,9 @@ int run(const Options& o) {
                        : g_stop_signal == SIGTERM ? "SIGTERM"
                        : bus_closed               ? "bus closed"
                                                   : "duration reached";
-  const Json js = summary_json(o, reason, node, stats, bus, wall_s, tx_errors, rx_errors, csv.write_errors(),
-                               buslog.write_errors());
+  Json js = summary_json(o, reason, node, stats, bus, wall_s, tx_errors, rx_errors, csv.write_errors(),
+                         buslog.write_errors());
+  js["bursts_caught_up"] = backlog.backlog_passes();
 
   const auto& c = node.counters();
   const auto& x = node.plant().state().x;
