@@ -292,6 +292,16 @@ SCENARIOS = (
 # firmware/controller.hpp, common/plan.hpp), so these rows keep their expectations too.
 MINTIME_SHIFT_S = -9000.0
 _EQ13_TIMES = (T_INJ, T_CLR, DURATION, PACE_FROM_S, PACE_TO_S)
+# Real-time bounds that do not apply with --law mintime: a 5 s frozen plant is 9000 s of
+# simulation at x1800, four times the whole min-time maneuver, from 1000 s in its coast arc. The
+# controller cannot tell during the outage whether its commands reach the plant (a partition: they
+# do not; a frozen plant: the bus keeps them and the plant applies them at their times on resume),
+# and the law's blind hold (firmware/controller.hpp) repeats its last command, the choice that is
+# right for both: the tether then librates under the held coast setpoint (~207 deg from the
+# fault-free path) and is detumbled and re-planned after the resume. The row keeps its other
+# expectations (no SAFE, recovered to the target); the 2 deg bound is Eq. 13's, whose Fig. 6
+# maneuver is 14 h long.
+MINTIME_NO_RT_BOUND = ("freeze-plant-5s",)
 
 
 def retime_rule(rule, shift_s):
@@ -315,7 +325,8 @@ def use_law(law):
         return SCENARIOS
     T_INJ, T_CLR = T_INJ + MINTIME_SHIFT_S, T_CLR + MINTIME_SHIFT_S
     PACE_FROM_S, PACE_TO_S = PACE_FROM_S + MINTIME_SHIFT_S, PACE_TO_S + MINTIME_SHIFT_S
-    return tuple(dataclasses.replace(s, rules=tuple(retime_rule(r, MINTIME_SHIFT_S) for r in s.rules))
+    return tuple(dataclasses.replace(s, rules=tuple(retime_rule(r, MINTIME_SHIFT_S) for r in s.rules),
+                                     bound_rt_deg=None if s.name in MINTIME_NO_RT_BOUND else s.bound_rt_deg)
                  for s in SCENARIOS)
 
 

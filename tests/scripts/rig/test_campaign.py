@@ -392,7 +392,8 @@ def test_parallel_scenarios_run_after_the_baseline_and_print_in_table_order(tmp_
 def test_with_the_mintime_law_every_fault_time_moves_into_the_maneuver():
     # The minimum-time maneuver from -82.82 deg ends at about 2300 s: with --law mintime the
     # injection, clearing, every rule's from_s/to_s and the pacing window move by the same
-    # shift, the faults start during its coast arc, and nothing else in the table changes.
+    # shift, the faults start during its coast arc, and nothing else in the table changes but the
+    # real-time bound of the rows in MINTIME_NO_RT_BOUND (a frozen plant longer than the maneuver).
     try:
         table = c.use_law("mintime")
         assert c.LAW == "mintime"
@@ -403,7 +404,8 @@ def test_with_the_mintime_law_every_fault_time_moves_into_the_maneuver():
         assert c.validate(table) == []
         assert [s.name for s in table] == [s.name for s in c.SCENARIOS]
         for s, base in zip(table, c.SCENARIOS):
-            assert dataclasses.replace(s, rules=base.rules) == base
+            assert dataclasses.replace(s, rules=base.rules, bound_rt_deg=base.bound_rt_deg) == base
+            assert s.bound_rt_deg == (None if s.name in c.MINTIME_NO_RT_BOUND else base.bound_rt_deg)
             for r, r0 in zip(s.rules, base.rules):
                 assert r == c.retime_rule(r0, -9000.0)
         drop = next(s for s in table if s.name == "drop-setpoint")
