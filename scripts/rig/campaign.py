@@ -206,7 +206,10 @@ SCENARIOS = (
     # paced like the attack rows: it records 0.3 s of wall time and replays 0.2 s later, which at
     # full lockstep speed can come after the run's end (then nothing is replayed into the rig)
     Scenario("replay-old-sensor", LS, action="replay", pace_ms=PACE_MS),
-    Scenario("flood-id0", BOTH, action="flood", args=("--duration-s", "2")),
+    # paced in lockstep: the flood lasts 2 s of wall time and starts when its tool sees the
+    # injection; at full lockstep speed (the gateway forwards the flood in batches, so it no
+    # longer slows the rig) the run could end before the flood does (then "not recovered")
+    Scenario("flood-id0", BOTH, action="flood", args=("--duration-s", "2"), pace_ms=PACE_MS),
     Scenario("partition-5s", BOTH, action="partition", args=("--duration-s", "5")),
     Scenario("busdown-2s", LS, action="busdown", args=("--duration-s", "2")),
     # real time: the resumed plant integrates the 9000 s it missed piecewise, each setpoint from
@@ -385,10 +388,10 @@ def validate(scenarios):
             if (not isinstance(pair, tuple) or len(pair) != 2 or pair[0] not in AUTH_NODES
                     or pair[1] not in AUTH_REASONS):
                 problems.append(f"{s.name}: rejects {pair!r} not a (node in {AUTH_NODES}, reason in {AUTH_REASONS})")
-        if s.pace_ms and ((s.expect not in ("attack", "none") and s.action != "replay") or s.modes != LS
-                          or s.rules):
-            problems.append(f"{s.name}: pace_ms is for lockstep attack rows (and their baseline) and the "
-                            "replay row, without rules")
+        if s.pace_ms and ((s.expect not in ("attack", "none") and s.action not in ("replay", "flood"))
+                          or "lockstep" not in s.modes or s.rules):
+            problems.append(f"{s.name}: pace_ms is for lockstep attack rows (and their baseline), the "
+                            "replay and flood rows, without rules")
         if s.rejects and not s.keys:
             problems.append(f"{s.name}: rejections are counted only with keys")
         if s.fw_exit and s.expect != "attack":
@@ -565,7 +568,7 @@ def run_fault_script(rig, cmd, sock, env, log_path, t_inj):
 
 def pace_rules(s):
     """The gateway rule that paces lockstep for s (none without pace_ms): SimStep and its
-    authenticator (0x120/0x121) held pace_ms of wall time each."""
+    authenticator (0x120/0x121) held pace_ms of wall time each. Lockstep only (the caller)."""
     if not s.pace_ms:
         return ()
     return (f"delay id=0x120/0x7FE ms={s.pace_ms:g} from_s={PACE_FROM_S:g} to_s={PACE_TO_S:g}",)
@@ -640,7 +643,7 @@ def run(rig, s, mode, base, variant=None):
                            pid_file=os.path.join(d, name + ".pid"))
         gw_cmd = [rig.bin["tether-gw"], "--a", ctl_bus, "--b", plant_bus, "--control", sock,
                   "--json-summary", os.path.join(d, "gw.json")]
-        for r in s.rules + pace_rules(s):
+        for r in s.rules + (pace_rules(s) if mode == "lockstep" else ()):
             gw_cmd += ["--rule", r]
         for a in at:
             gw_cmd += ["--at", a]

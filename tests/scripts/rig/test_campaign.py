@@ -349,6 +349,13 @@ def test_pacing_holds_simstep_and_its_authenticator_around_the_injection_only():
     assert c.PACE_FROM_S < c.T_INJ < c.PACE_TO_S and f"from_s={c.PACE_FROM_S:g}" in rule and f"to_s={c.PACE_TO_S:g}" in rule
     assert c.pace_rules(rows("sensor-stuck")) == ()
     assert rows("baseline-keys").pace_ms == c.PACE_MS   # the keys baseline shows pacing changes nothing
+    # the flood lasts 2 s of wall time: paced, its lockstep run cannot end before the flood does
+    assert rows("flood-id0").pace_ms == c.PACE_MS and "realtime" in rows("flood-id0").modes
+
+
+def test_pacing_on_a_row_that_never_runs_in_lockstep_is_a_problem():
+    rt_only = dataclasses.replace(rows("flood-id0"), name="flood-rt", modes=("realtime",))
+    assert any("flood-rt: pace_ms" in p for p in c.validate(list(c.SCENARIOS) + [rt_only]))
 
 
 @pytest.mark.parametrize("value", ["0", "17", "two", "-1"])
