@@ -83,9 +83,9 @@ void BM_EstimatorUpdate(benchmark::State& state) {
 BENCHMARK(BM_EstimatorUpdate);
 
 // One control cycle of the estimator: innovation test, fault monitor, update, predict.
-void BM_EstimatorPredictUpdateCycle(benchmark::State& state) {
+void run_cycle(benchmark::State& state, bool torque_scale) {
   const Physics ph(Params{});
-  Estimator est = make(ph);
+  Estimator est = make(ph, torque_scale);
   FaultMonitor fdi{EstimatorParams{}};
   const ResistorInput u{false, 300.0};
   uint64_t used = 0;
@@ -103,6 +103,8 @@ void BM_EstimatorPredictUpdateCycle(benchmark::State& state) {
   state.counters["used_fraction"] =
       static_cast<double>(used) / static_cast<double>(state.iterations());
 }
+
+void BM_EstimatorPredictUpdateCycle(benchmark::State& state) { run_cycle(state, false); }
 BENCHMARK(BM_EstimatorPredictUpdateCycle);
 
 void BM_EstimatorPredictTorqueScale(benchmark::State& state) {
@@ -127,25 +129,7 @@ void BM_EstimatorUpdateTorqueScale(benchmark::State& state) {
 }
 BENCHMARK(BM_EstimatorUpdateTorqueScale);
 
-void BM_EstimatorPredictUpdateCycleTorqueScale(benchmark::State& state) {
-  const Physics ph(Params{});
-  Estimator est = make(ph, true);
-  FaultMonitor fdi{EstimatorParams{}};
-  const ResistorInput u{false, 300.0};
-  uint64_t used = 0;
-  for (auto _ : state) {
-    const EstimatorState s = est.state();
-    const Measurement z{s.theta_rad + s.bias_rad + 1e-5, s.rate_rad_s + 1e-8};
-    const FdiOutput o = fdi.step(est.test(z), est.sigma_theta_rad());
-    if (o.use_sample) {
-      benchmark::DoNotOptimize(est.update(z));
-      ++used;
-    }
-    benchmark::DoNotOptimize(est.predict(1.0, u));
-  }
-  state.counters["used_fraction"] =
-      static_cast<double>(used) / static_cast<double>(state.iterations());
-}
+void BM_EstimatorPredictUpdateCycleTorqueScale(benchmark::State& state) { run_cycle(state, true); }
 BENCHMARK(BM_EstimatorPredictUpdateCycleTorqueScale);
 
 void BM_ControlLawBaseline(benchmark::State& state) {
