@@ -165,6 +165,7 @@ const std::array kTable{
     TETHER_PARAM(controller, track_scale_tol, "-", 0.0, 0.5, "minimum-time: re-plan when the ED scale seen differs by more (0 = never)"),
     TETHER_INT_PARAM(controller, track_hold_comp, "-", 0.0, 1.0, "minimum-time: 1 = compensate the command latency and hold, 0 = law at the sample"),
     TETHER_PARAM(controller, track_error_filter_s, "s", 0.0, 600.0, "minimum-time: angle-error filter time constant (0 = none)"),
+    TETHER_INT_PARAM(controller, track_blind_cycles, "cycles", 1.0, 1.0e5, "minimum-time: periods without an actuator report before the law repeats its last command"),
     TETHER_PARAM(safety, rate_limit_rad_s, "rad/s", 1.0e-4, 1.0, "rate above: invalid reading"),
     TETHER_PARAM(safety, jump_tol_rad, "rad", 1.0e-4, 3.2, "angle jump tolerance"),
     TETHER_INT_PARAM(safety, stale_cycles, "cycles", 1.0, 1.0e5, "no healthy sample: stale"),

@@ -150,6 +150,9 @@ struct ControllerParams {
   // low-pass filtered with this time constant (s; 0 = unfiltered; common/plan.hpp,
   // MinTimeConfig::error_filter_s).
   double track_error_filter_s = 20.0;
+  // The minimum-time law's blind hold, kind Integer: after this many control periods without an
+  // actuator report the law repeats its last command (firmware/controller.hpp, "Blind hold").
+  uint32_t track_blind_cycles = 30;
 };
 
 // The controller's fault detection and recovery limits, used by the controller as they are

@@ -740,6 +740,22 @@ bool MinTimeTracker::start(const Physics& model, double t_s, const TetherState& 
   return true;
 }
 
+void MinTimeTracker::start_job(const Physics& model, double t_a, const TetherState& from,
+                               bool is_replan, bool far) {
+  job_.begin(job_physics(model), t_a, from, plan_.target_rad, cfg_.authority);
+  job_is_replan_ = is_replan;
+  job_far_ = far;
+  job_rebase_ = false;
+  planning_ = true;
+  if (job_.done()) {
+    adopt(model, t_a);
+  } else if (!cfg_.sliced) {
+    while (!job_.step(job_physics(model))) {
+    }
+    adopt(model, t_a);
+  }
+}
+
 void MinTimeTracker::adopt(const Physics& model, double t_s) {
   (void)model;
   planning_ = false;
@@ -876,18 +892,7 @@ ControlOutput MinTimeTracker::step(const Physics& model, double t_s, const Tethe
     k_job_ = k_use_;
     d_job_ = d_use_;
     const TetherState from{wrap_angle_rad(x_apply_.theta_rad), x_apply_.rate_rad_s};
-    job_.begin(job_physics(model), t_a, from, plan_.target_rad, cfg_.authority);
-    job_is_replan_ = false;
-    job_far_ = false;
-    job_rebase_ = false;
-    planning_ = true;
-    if (job_.done()) {
-      adopt(model, t_a);
-    } else if (!cfg_.sliced) {
-      while (!job_.step(job_physics(model))) {
-      }
-      adopt(model, t_a);
-    }
+    start_job(model, t_a, from, false, false);
   }
   if (detumble_ && !have_plan_) {  // no plan exists from here (yet): take energy out
     const Physics& ph = law_physics(model);
@@ -940,18 +945,7 @@ ControlOutput MinTimeTracker::step(const Physics& model, double t_s, const Tethe
       d_job_ = d_hat_;
       est_s_ = 0.0;  // the next correction needs a window of its own
     }
-    job_.begin(job_physics(model), t_a, xa, plan_.target_rad, cfg_.authority);
-    job_is_replan_ = true;
-    job_far_ = drift_far;
-    job_rebase_ = false;
-    planning_ = true;
-    if (job_.done()) {
-      adopt(model, t_a);
-    } else if (!cfg_.sliced) {
-      while (!job_.step(job_physics(model))) {
-      }
-      adopt(model, t_a);
-    }
+    start_job(model, t_a, xa, true, drift_far);
   }
   const Physics& ph = law_physics(model);
   ref_ = plan_point(ph, plan_, t_s - plan_.t0_s);

@@ -351,6 +351,10 @@ class MinTimeTracker {
 
  private:
   void adopt(const Physics& model, double t_s);
+  // Starts the plan job from `from` at t_a toward the plan's target on the job's model
+  // (job_corr_ when set): adopted at once when the request fails its validation, stepped to
+  // completion and adopted when unsliced, otherwise sliced over the following steps.
+  void start_job(const Physics& model, double t_a, const TetherState& from, bool is_replan, bool far);
   const Physics& law_physics(const Physics& model) const { return corr_ ? *corr_ : model; }
   const Physics& job_physics(const Physics& model) const { return job_corr_ ? *job_corr_ : model; }
   void estimate_scale(const Physics& model, double t_s, const TetherState& x);

@@ -20,3 +20,13 @@ add_executable(tether-fw main_fw.cpp)
 target_link_libraries(tether-fw PRIVATE tether_fw)
 add_executable(tether-cmd main_cmd.cpp)
 target_link_libraries(tether-cmd PRIVATE tether_fw)
+
+# Speed (bench/mc, scripts/bench-mc.sh): every Controller::step default-initialises its
+# 136-byte ControllerOutput, which GCC's generic tuning emits as `rep stos` (a start-up cost of
+# tens of cycles, about half of step's own time in perf); unrolled stores for block sets up to
+# 256 bytes in this file instead. Code generation only: the results are the same bit for bit.
+# GCC's x86 option only (the fuzz build is clang).
+if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU" AND CMAKE_SYSTEM_PROCESSOR MATCHES "x86_64|AMD64|i[3-6]86")
+  set_source_files_properties(controller.cpp PROPERTIES COMPILE_OPTIONS
+    "-mmemset-strategy=unrolled_loop:256:noalign,libcall:-1:noalign")
+endif()

@@ -1,6 +1,7 @@
 #include "firmware/controller.hpp"
 
 #include <algorithm>
+#include <bit>
 #include <cmath>
 #include <cstring>
 #include <numbers>
@@ -184,6 +185,13 @@ Controller::Controller(const Physics& ph, const SafetyParams& safety, ModeReques
       resume_hi_rad_(deg_to_rad(safety.resume_theta_max_deg)) {
   const Params& p = ph_.params();
   period_s_ = p.controller.period_s;
+  jump_window_s_ = lim_.time_jump_cycles * period_s_;
+  jump_window_eps_s_ = 1e-9 * period_s_;
+  jump_window_all_s_ = jump_window_s_ + jump_window_eps_s_;
+  jump_check_max_s_ = lim_.jump_check_max_cycles * period_s_;
+  stale_after_s_ = (lim_.stale_cycles - 1e-9) * period_s_;
+  actuator_slack_ohm_ = p.actuator.slew_ohm_per_s * period_s_ + 0.5 * p.actuator.quantization_ohm;
+  blind_after_s_ = (static_cast<double>(p.controller.track_blind_cycles) - 1e-9) * period_s_;
   res_max_ohm_ = p.actuator.res_u_max_ohm;
   target_rad_ = deg_to_rad(p.controller.target_deg);
   const TargetCheck tc = check_target(ph_, target_rad_);
@@ -285,8 +293,7 @@ uint16_t Controller::check_sample(const SensedInput& in) {
   sample_time_plausible_ =
       std::isfinite(in.sample_time_s) && in.sample_time_s >= 0.0 &&
       (!have_ref_ || in.sample_time_s - ref_time_s_ <=
-                         t_s_ - ref_ctrl_time_s_ + lim_.time_jump_cycles * period_s_ +
-                             1e-9 * period_s_);
+                         t_s_ - ref_ctrl_time_s_ + jump_window_s_ + jump_window_eps_s_);
   if (!std::isfinite(x.theta_rad) || !std::isfinite(x.rate_rad_s) ||
       !std::isfinite(in.sample_time_s) || in.sample_time_s < 0.0 ||
       std::fabs(x.theta_rad) > std::numbers::pi + 1e-12 ||
@@ -294,7 +301,7 @@ uint16_t Controller::check_sample(const SensedInput& in) {
     return kFaultInvalid;
   }
   uint16_t f = 0;
-  const double window_s = lim_.time_jump_cycles * period_s_ + 1e-9 * period_s_;
+  const double window_s = jump_window_all_s_;
   if (have_ref_) {
     const double dts = in.sample_time_s - ref_time_s_;
     const double dtc = t_s_ - ref_ctrl_time_s_;
@@ -312,7 +319,7 @@ uint16_t Controller::check_sample(const SensedInput& in) {
       ++c_.time_rereferences;
       sample_time_plausible_ = true;
       f |= kFaultTime;
-    } else if (dts <= lim_.jump_check_max_cycles * period_s_) {
+    } else if (dts <= jump_check_max_s_) {
       const double predicted = ref_x_.theta_rad + 0.5 * (ref_x_.rate_rad_s + x.rate_rad_s) * dts;
       if (std::fabs(wrap_angle_rad(x.theta_rad - predicted)) > lim_.jump_tol_rad) f |= kFaultJump;
       const double moved = std::fabs(wrap_angle_rad(x.theta_rad - ref_x_.theta_rad));
@@ -332,8 +339,7 @@ uint16_t Controller::check_sample(const SensedInput& in) {
 
 bool Controller::actuator_disagrees(const SensedInput& in) const {
   if (in.setpoint_lost) return true;
-  const double slack = ph_.params().actuator.slew_ohm_per_s * period_s_ +
-                       0.5 * ph_.params().actuator.quantization_ohm;
+  const double slack = actuator_slack_ohm_;
   bool any_open = false;
   for (size_t i = 0; i < recent_count_; ++i) {
     const ResistorInput& c = recent_cmd_[i];
@@ -459,7 +465,7 @@ uint16_t Controller::sample_faults(const SensedInput& in, bool& used) {
       ++c_.samples_rejected;
     }
   }
-  if (have_good_ && t_s_ - good_ctrl_time_s_ >= (lim_.stale_cycles - 1e-9) * period_s_) {
+  if (have_good_ && t_s_ - good_ctrl_time_s_ >= stale_after_s_) {
     f |= kFaultStale;
   }
   return f;
@@ -574,7 +580,7 @@ void Controller::plan_if_pending() {
 
 bool Controller::mintime_blind() const {
   return law_ == Law::MinTime && mt_have_report_ && recent_count_ > 0 &&
-         t_s_ - mt_report_s_ >= (kMinTimeBlindCycles - 1e-9) * period_s_;
+         t_s_ - mt_report_s_ >= blind_after_s_;
 }
 
 void Controller::mintime_command(double dt_s, ControllerOutput& out) {
@@ -687,12 +693,12 @@ void Controller::record(ControllerOutput& out, const CycleHealth& h, Mode mode_a
     if (recent_count_ < kRecentCommands) ++recent_count_;
   }
   if (mode_at_start == Mode::Safe) c_.safe_s += dt_s;
-  for (int b = 0; b < kFaultBitCount; ++b) {
-    const auto bit = static_cast<uint16_t>(1u << b);
-    if ((h.faults & bit) != 0) {
-      ++c_.fault_cycles[static_cast<size_t>(b)];
-      if ((prev_faults_ & bit) == 0) ++c_.fault_events[static_cast<size_t>(b)];
-    }
+  // Only the bits set (none in a healthy cycle), lowest first.
+  static_assert(kFaultBitCount > 0 && kFaultBitCount <= 16);
+  for (unsigned m = h.faults & ((1u << kFaultBitCount) - 1u); m != 0; m &= m - 1u) {
+    const int b = std::countr_zero(m);
+    ++c_.fault_cycles[static_cast<size_t>(b)];
+    if ((prev_faults_ & (1u << b)) == 0) ++c_.fault_events[static_cast<size_t>(b)];
   }
   prev_faults_ = h.faults;
   out.mode = mode_;

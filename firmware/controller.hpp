@@ -134,7 +134,8 @@
 // swinging or tumbling): then the tracker detumbles (detumble_law, common/plan.hpp: the
 // conductance that takes libration energy out fastest) and plans again every kReplanRetryS.
 // Blind hold (min-time law only, MANEUVER and SAFE): while no actuator report has arrived for
-// kMinTimeBlindCycles periods (a partition, a frozen plant in real time), the controller cannot
+// controller.track_blind_cycles periods (default 30: 300 s at 10 s periods; a partition, a
+// frozen plant in real time), the controller cannot
 // know which of its commands the plant applies, and the plant holds the last one it received;
 // the law then repeats its last command instead of flying the plan (or SAFE's damping) blind,
 // so that the estimator's prediction, which propagates the commands sent, follows what the
@@ -381,7 +382,6 @@ struct ReferencePoint {
 ReferencePoint resume_reference(const ResumePlan& plan, double target_rad, double tau_s);
 
 // What the node hands to the controller each cycle.
-inline constexpr double kMinTimeBlindCycles = 30.0;  // see "Blind hold" (300 s at 10 s periods)
 
 struct SensedInput {
   bool has_sample = false;        // a new, E2E-accepted, complete sensor sample since last cycle
@@ -657,6 +657,15 @@ class Controller {
   double resume_lo_rad_;  // the resume set, lim_.resume_theta_{min,max}_deg in rad
   double resume_hi_rad_;
   double period_s_;
+  // Thresholds of the per-cycle checks: products of parameters that never change after the
+  // constructor (lim_, period_s_, ph_), formed there once, each as the checks wrote it.
+  double jump_window_s_ = 0.0;       // lim_.time_jump_cycles * period_s_
+  double jump_window_eps_s_ = 0.0;   // 1e-9 * period_s_
+  double jump_window_all_s_ = 0.0;   // jump_window_s_ + jump_window_eps_s_
+  double jump_check_max_s_ = 0.0;    // lim_.jump_check_max_cycles * period_s_
+  double stale_after_s_ = 0.0;       // (lim_.stale_cycles - 1e-9) * period_s_
+  double actuator_slack_ohm_ = 0.0;  // slew * period_s_ + quantization / 2
+  double blind_after_s_ = 0.0;       // (controller.track_blind_cycles - 1e-9) * period_s_
   double res_max_ohm_;
   double target_rad_;
   double target_res_u_ohm_;

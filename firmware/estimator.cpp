@@ -35,19 +35,6 @@ Estimator::Estimator(const Physics& model, const EstimatorParams& tuning, double
                      const EstimatorState& x0)
     : ph_(model), tune_(tuning), res_i_model_ohm_(model.derived().res_i_ohm), t_s_(t0_s),
       ks_(tuning.torque_scale != 0) {
-  x_ << wrap_angle_rad(x0.theta_rad), x0.rate_rad_s, x0.bias_rad, x0.res_i_ohm;
-  P_.setZero();
-  P_(0, 0) = tune_.init_theta_sigma_rad * tune_.init_theta_sigma_rad;
-  P_(1, 1) = tune_.init_rate_sigma_rad_s * tune_.init_rate_sigma_rad_s;
-  P_(2, 2) = tune_.init_bias_sigma_rad * tune_.init_bias_sigma_rad;
-  P_(3, 3) = tune_.init_res_i_sigma_ohm * tune_.init_res_i_sigma_ohm;
-  q_ << tune_.theta_walk_rad_sqrt_s * tune_.theta_walk_rad_sqrt_s,
-      tune_.rate_walk_rad_s_sqrt_s * tune_.rate_walk_rad_s_sqrt_s,
-      tune_.bias_walk_rad_sqrt_s * tune_.bias_walk_rad_sqrt_s,
-      tune_.res_i_walk_ohm_sqrt_s * tune_.res_i_walk_ohm_sqrt_s;
-  const double rmax = 10.0 * res_i_model_ohm_;
-  pmax_ << std::numbers::pi * std::numbers::pi, 1e-4, kBiasMax * kBiasMax, rmax * rmax;
-  q_k_ = tune_.torque_scale_walk_per_sqrt_s * tune_.torque_scale_walk_per_sqrt_s;
   r_theta_ = tune_.theta_noise_rad * tune_.theta_noise_rad;
   r_rate_ = tune_.rate_noise_rad_s * tune_.rate_noise_rad_s;
   // Upper-tail chi-square quantiles: 2 dof in closed form, 1 dof = (sqrt(2) erfc^-1(p))^2.
@@ -56,19 +43,38 @@ Estimator::Estimator(const Physics& model, const EstimatorParams& tuning, double
   const double z = boost::math::erfc_inv(p);
   gate1_ = 2.0 * z * z;
   if (ks_) {
-    x5_.head<4>() = x_;
-    x5_(4) = x0.torque_scale;
-    P5_.setZero();
-    P5_.topLeftCorner<4, 4>() = P_;
-    P5_(4, 4) = tune_.init_torque_scale_sigma * tune_.init_torque_scale_sigma;
-    x_.setZero();
-    P_.setZero();
-    condition<5>(x5_, P5_);
+    init<5>(f5_, x0);
   } else {
-    x5_.setZero();
-    P5_.setZero();
-    condition<4>(x_, P_);
+    init<4>(f4_, x0);
   }
+}
+
+template <int N>
+void Estimator::init(Filter<N>& f, const EstimatorState& x0) {
+  f.x(0) = wrap_angle_rad(x0.theta_rad);
+  f.x(1) = x0.rate_rad_s;
+  f.x(2) = x0.bias_rad;
+  f.x(3) = x0.res_i_ohm;
+  f.P(0, 0) = tune_.init_theta_sigma_rad * tune_.init_theta_sigma_rad;
+  f.P(1, 1) = tune_.init_rate_sigma_rad_s * tune_.init_rate_sigma_rad_s;
+  f.P(2, 2) = tune_.init_bias_sigma_rad * tune_.init_bias_sigma_rad;
+  f.P(3, 3) = tune_.init_res_i_sigma_ohm * tune_.init_res_i_sigma_ohm;
+  f.q(0) = tune_.theta_walk_rad_sqrt_s * tune_.theta_walk_rad_sqrt_s;
+  f.q(1) = tune_.rate_walk_rad_s_sqrt_s * tune_.rate_walk_rad_s_sqrt_s;
+  f.q(2) = tune_.bias_walk_rad_sqrt_s * tune_.bias_walk_rad_sqrt_s;
+  f.q(3) = tune_.res_i_walk_ohm_sqrt_s * tune_.res_i_walk_ohm_sqrt_s;
+  const double rmax = 10.0 * res_i_model_ohm_;
+  f.pmax(0) = std::numbers::pi * std::numbers::pi;
+  f.pmax(1) = 1e-4;
+  f.pmax(2) = kBiasMax * kBiasMax;
+  f.pmax(3) = rmax * rmax;
+  if constexpr (N == 5) {
+    f.x(4) = x0.torque_scale;
+    f.P(4, 4) = tune_.init_torque_scale_sigma * tune_.init_torque_scale_sigma;
+    f.q(4) = tune_.torque_scale_walk_per_sqrt_s * tune_.torque_scale_walk_per_sqrt_s;
+    f.pmax(4) = 4.0;
+  }
+  condition<N>(f);
 }
 
 EstimatorState Estimator::initial_state(const Physics& model, const Measurement& first) {
@@ -82,58 +88,26 @@ EstimatorState Estimator::initial_state(const Physics& model, const Measurement&
 }
 
 EstimatorState Estimator::state() const {
-  if (ks_) return EstimatorState{x5_(0), x5_(1), x5_(2), x5_(3), x5_(4)};
-  return EstimatorState{x_(0), x_(1), x_(2), x_(3), 1.0};
+  if (ks_) return EstimatorState{f5_.x(0), f5_.x(1), f5_.x(2), f5_.x(3), f5_.x(4)};
+  return EstimatorState{f4_.x(0), f4_.x(1), f4_.x(2), f4_.x(3), 1.0};
 }
 
-double Estimator::sigma_theta_rad() const { return std::sqrt(var(0)); }
-double Estimator::sigma_rate_rad_s() const { return std::sqrt(var(1)); }
-double Estimator::sigma_bias_rad() const { return std::sqrt(var(2)); }
-double Estimator::sigma_res_i_ohm() const { return std::sqrt(var(3)); }
-double Estimator::sigma_torque_scale() const { return ks_ ? std::sqrt(P5_(4, 4)) : 0.0; }
-
 Estimator::Mat5 Estimator::covariance5() const {
-  if (ks_) return P5_;
+  if (ks_) return f5_.P;
   Mat5 P = Mat5::Zero();
-  P.topLeftCorner<4, 4>() = P_;
+  P.topLeftCorner<4, 4>() = f4_.P;
   return P;
 }
 
-bool Estimator::finite() const {
-  return ks_ ? (x5_.allFinite() && P5_.allFinite()) : (x_.allFinite() && P_.allFinite());
-}
-
 template <int N>
-Estimator::Vec<N> Estimator::q_n() const {
-  if constexpr (N == 4) {
-    return q_;
-  } else {
-    Vec<N> q;
-    q << q_, q_k_;
-    return q;
-  }
-}
-
-template <int N>
-Estimator::Vec<N> Estimator::pmax_n() const {
-  if constexpr (N == 4) {
-    return pmax_;
-  } else {
-    Vec<N> m;
-    m << pmax_, pmax_k_;
-    return m;
-  }
-}
-
-template <int N>
-void Estimator::repair_psd(Mat<N>& P) {
+bool Estimator::repair_psd(Mat<N>& P) {
   Vec<N> sd, inv;
   for (int i = 0; i < N; ++i) {
     sd(i) = std::sqrt(std::max(P(i, i), 0.0));
     inv(i) = sd(i) > 0.0 ? 1.0 / sd(i) : 0.0;
   }
   Mat<N> C = inv.asDiagonal() * P * inv.asDiagonal();
-  if (correlation_surely_pd(C) || correlation_pivots_ok(C, kPsdTol)) return;
+  if (correlation_surely_pd(C) || correlation_pivots_ok(C, kPsdTol)) return false;
   const Eigen::SelfAdjointEigenSolver<Mat<N>> es(C);
   C = es.eigenvectors() * es.eigenvalues().cwiseMax(0.0).asDiagonal() *
       es.eigenvectors().transpose();
@@ -142,15 +116,17 @@ void Estimator::repair_psd(Mat<N>& P) {
   P = sd.asDiagonal() * (e.asDiagonal() * C * e.asDiagonal()) * sd.asDiagonal();
   P = (0.5 * (P + P.transpose())).eval();
   ++c_.psd_repairs;
+  return true;
 }
 
 template <int N>
-void Estimator::condition(Vec<N>& x, Mat<N>& P) const {
-  const Vec<N> pmax = pmax_n<N>();
+void Estimator::condition(Filter<N>& f) const {
+  Mat<N>& P = f.P;
+  Vec<N>& x = f.x;
   Vec<N> d;
   for (int i = 0; i < N; ++i) {
     const double v = P(i, i);
-    d(i) = v > pmax(i) ? std::sqrt(pmax(i) / v) : 1.0;
+    d(i) = v > f.pmax(i) ? std::sqrt(f.pmax(i) / v) : 1.0;
     if (v < 0.0) {  // rounding below zero on a degenerate axis: that axis is known exactly
       P.row(i).setZero();
       P.col(i).setZero();
@@ -166,7 +142,8 @@ void Estimator::condition(Vec<N>& x, Mat<N>& P) const {
 }
 
 template <int N>
-void Estimator::substep(Vec<N>& x, Mat<N>& P, double h, const ResistorInput& applied) {
+void Estimator::substep(Filter<N>& f, double h, const ResistorInput& applied) {
+  Vec<N>& x = f.x;
   const double res_i = x(3);
   const bool open = applied.open_circuit;
   const double g = open ? 0.0 : 1.0 / (applied.res_u_ohm + res_i);
@@ -189,24 +166,20 @@ void Estimator::substep(Vec<N>& x, Mat<N>& P, double h, const ResistorInput& app
     return ph_.derivatives_conductance_sc(t_s_, TetherState{xs.theta_rad, rate}, s0, c0, gg)
         .rate_rad_s;
   };
-  Mat<N> A = Mat<N>::Zero();
-  A(0, 1) = 1.0;
-  A(1, 0) = (acc(xs.theta_rad + kThetaStep, xs.rate_rad_s, g_eff) -
+  double a1[N] = {};  // row 1 of A (row 0 is e_1: d theta2 / dt = theta2dot)
+  a1[0] = (acc(xs.theta_rad + kThetaStep, xs.rate_rad_s, g_eff) -
              acc(xs.theta_rad - kThetaStep, xs.rate_rad_s, g_eff)) / (2.0 * kThetaStep);
-  A(1, 1) = (acc0(xs.rate_rad_s + kRateStep, g_eff) - acc0(xs.rate_rad_s - kRateStep, g_eff)) /
+  a1[1] = (acc0(xs.rate_rad_s + kRateStep, g_eff) - acc0(xs.rate_rad_s - kRateStep, g_eff)) /
             (2.0 * kRateStep);
   if (!open) {
     const double f_g = acc0(xs.rate_rad_s, 1.0) - acc0(xs.rate_rad_s, 0.0);
     if constexpr (N == 4) {
-      A(1, 3) = -g * g * f_g;
+      a1[3] = -g * g * f_g;
     } else {
-      A(1, 3) = -k_ed * g * g * f_g;
-      A(1, 4) = g * f_g;
+      a1[3] = -k_ed * g * g * f_g;
+      a1[4] = g * f_g;
     }
   }
-  const Mat<N> Ah = A * h;
-  const Mat<N> Ah2 = Ah * Ah;
-  const Mat<N> F = Mat<N>::Identity() + Ah + 0.5 * Ah2 + (1.0 / 6.0) * Ah2 * Ah;
   // The state: RK4 with conductance k_ed / (Res_u + Res_i) (Res_u shifted for rk4_step's model
   // Res_i).
   ResistorInput u = applied;
@@ -220,32 +193,34 @@ void Estimator::substep(Vec<N>& x, Mat<N>& P, double h, const ResistorInput& app
   const TetherState xn = rk4_step(ph_, t_s_, xs, u, h);
   x(0) = xn.theta_rad;
   x(1) = xn.rate_rad_s;
-  P = F * P * F.transpose() + (q_n<N>() * h).asDiagonal().toDenseMatrix();
+  propagate_covariance<N>(f.P, a1, h, f.q);
   t_s_ += h;
-  condition<N>(x, P);
+  condition<N>(f);
 }
 
 bool Estimator::predict(double dt_s, const ResistorInput& applied) {
-  return ks_ ? predict_n<5>(x5_, P5_, dt_s, applied) : predict_n<4>(x_, P_, dt_s, applied);
+  return visit([&](auto& f) { return predict_n(f, dt_s, applied); });
 }
 
 template <int N>
-bool Estimator::predict_n(Vec<N>& x, Mat<N>& P, double dt_s, const ResistorInput& applied) {
+bool Estimator::predict_n(Filter<N>& f, double dt_s, const ResistorInput& applied) {
   if (!(dt_s >= 0.0 && dt_s <= kMaxPredictS) || !valid_input(applied)) {
     ++c_.predicts_rejected;
     return false;
   }
   ++c_.predicts;
   if (dt_s == 0.0) return true;
+  Vec<N>& x = f.x;
+  Mat<N>& P = f.P;
   const Vec<N> x0 = x;
   const Mat<N> P0 = P;
   const double t0 = t_s_;
   const int n = std::max(1, static_cast<int>(std::ceil(dt_s / kSubstepS - 1e-9)));
   const double h = dt_s / n;
-  for (int i = 0; i < n; ++i) substep<N>(x, P, h, applied);
+  for (int i = 0; i < n; ++i) substep<N>(f, h, applied);
   t_s_ = t0 + dt_s;
-  if (finite()) repair_psd<N>(P);
-  if (!finite()) {
+  // Finite, and still finite after a repair (P unrepaired is P unchanged).
+  if (!(finite(f) && (!repair_psd<N>(P) || finite(f)))) {
     x = x0;
     P = P0;
     t_s_ = t0;
@@ -257,12 +232,11 @@ bool Estimator::predict_n(Vec<N>& x, Mat<N>& P, double dt_s, const ResistorInput
 }
 
 bool Estimator::predict_switch(double dt_s, const ResistorInput& before, const ResistorInput& after) {
-  return ks_ ? predict_switch_n<5>(x5_, P5_, dt_s, before, after)
-             : predict_switch_n<4>(x_, P_, dt_s, before, after);
+  return visit([&](auto& f) { return predict_switch_n(f, dt_s, before, after); });
 }
 
 template <int N>
-bool Estimator::predict_switch_n(Vec<N>& x, Mat<N>& P, double dt_s, const ResistorInput& before,
+bool Estimator::predict_switch_n(Filter<N>& f, double dt_s, const ResistorInput& before,
                                  const ResistorInput& after) {
   if (!(dt_s >= 0.0 && dt_s <= kMaxPredictS) || !valid_input(before) || !valid_input(after)) {
     ++c_.predicts_rejected;
@@ -270,13 +244,15 @@ bool Estimator::predict_switch_n(Vec<N>& x, Mat<N>& P, double dt_s, const Resist
   }
   if (dt_s == 0.0 || (before.open_circuit == after.open_circuit &&
                       (before.open_circuit || before.res_u_ohm == after.res_u_ohm))) {
-    return predict_n<N>(x, P, dt_s, after);
+    return predict_n<N>(f, dt_s, after);
   }
+  Vec<N>& x = f.x;
+  Mat<N>& P = f.P;
   const Vec<N> x0 = x;
   const Mat<N> P0 = P;
   const double t0 = t_s_;
   const double half = 0.5 * dt_s;
-  bool ok = predict_n<N>(x, P, half, before);
+  bool ok = predict_n<N>(f, half, before);
   if (ok) {
     const auto acc = [&](const ResistorInput& u) {
       double g = u.open_circuit ? 0.0 : 1.0 / (u.res_u_ohm + x(3));
@@ -287,8 +263,8 @@ bool Estimator::predict_switch_n(Vec<N>& x, Mat<N>& P, double dt_s, const Resist
     d(1) = acc(before) - acc(after);
     const Mat<N> P_mid = P;
     P += (dt_s * dt_s / 12.0) * d * d.transpose();
-    if (!finite()) P = P_mid;
-    ok = predict_n<N>(x, P, dt_s - half, after);
+    if (!finite(f)) P = P_mid;
+    ok = predict_n<N>(f, dt_s - half, after);
   }
   if (!ok) {  // predict() counted why; the whole interval is undone
     x = x0;
@@ -302,11 +278,13 @@ bool Estimator::predict_switch_n(Vec<N>& x, Mat<N>& P, double dt_s, const Resist
 }
 
 InnovationTest Estimator::test(const Measurement& z) const {
-  return ks_ ? test_n<5>(x5_, P5_, z) : test_n<4>(x_, P_, z);
+  return visit([&](const auto& f) { return test_n(f, z); });
 }
 
 template <int N>
-InnovationTest Estimator::test_n(const Vec<N>& x, const Mat<N>& P, const Measurement& z) const {
+InnovationTest Estimator::test_n(const Filter<N>& f, const Measurement& z) const {
+  const Vec<N>& x = f.x;
+  const Mat<N>& P = f.P;
   InnovationTest r;
   const bool has_th = std::isfinite(z.theta_rad);
   const bool has_rt = std::isfinite(z.rate_rad_s);
@@ -336,26 +314,27 @@ InnovationTest Estimator::test_n(const Vec<N>& x, const Mat<N>& P, const Measure
 }
 
 double Estimator::reacquire(const Measurement& z) {
-  return ks_ ? reacquire_n<5>(x5_, P5_, z) : reacquire_n<4>(x_, P_, z);
+  return visit([&](auto& f) { return reacquire_n(f, z); });
 }
 
 template <int N>
-double Estimator::reacquire_n(Vec<N>& x, Mat<N>& P, const Measurement& z) {
-  InnovationTest t = test_n<N>(x, P, z);
+double Estimator::reacquire_n(Filter<N>& f, const Measurement& z) {
+  Mat<N>& P = f.P;
+  InnovationTest t = test_n<N>(f, z);
   if (t.dof == 0 || t.nis <= 0.5 * t.bound) return 1.0;
   const Mat<N> P0 = P;
   double s = 1.0;
   for (int j = 0; j < 200 && !(t.nis <= 0.5 * t.bound); ++j) {
     s *= 2.0;
     P = P0 * s;
-    condition<N>(x, P);
-    t = test_n<N>(x, P, z);
+    condition<N>(f);
+    t = test_n<N>(f, z);
   }
-  if (finite()) {
+  if (finite(f)) {
     repair_psd<N>(P);
-    t = test_n<N>(x, P, z);
+    t = test_n<N>(f, z);
   }
-  if (!finite()) {
+  if (!finite(f)) {
     P = P0;
     ++c_.numeric_faults;
     diverged_ = true;
@@ -366,13 +345,15 @@ double Estimator::reacquire_n(Vec<N>& x, Mat<N>& P, const Measurement& z) {
 }
 
 UpdateResult Estimator::update(const Measurement& z) {
-  return ks_ ? update_n<5>(x5_, P5_, z) : update_n<4>(x_, P_, z);
+  return visit([&](auto& f) { return update_n(f, z); });
 }
 
 template <int N>
-UpdateResult Estimator::update_n(Vec<N>& x, Mat<N>& P, const Measurement& z) {
+UpdateResult Estimator::update_n(Filter<N>& f, const Measurement& z) {
+  Vec<N>& x = f.x;
+  Mat<N>& P = f.P;
   UpdateResult out;
-  out.test = test_n<N>(x, P, z);
+  out.test = test_n<N>(f, z);
   if (out.test.dof == 0) {
     ++c_.no_data;
     return out;
@@ -417,9 +398,8 @@ UpdateResult Estimator::update_n(Vec<N>& x, Mat<N>& P, const Measurement& z) {
     }
     apply(H, R, nu);
   }
-  condition<N>(x, P);
-  if (finite()) repair_psd<N>(P);
-  if (!finite()) {
+  condition<N>(f);
+  if (!(finite(f) && (!repair_psd<N>(P) || finite(f)))) {
     x = x0;
     P = P0;
     ++c_.numeric_faults;

@@ -78,10 +78,15 @@
 // times k_ed, firmware/controller.hpp), so an unobservable split costs nothing there.
 // With torque_scale = 0 the filter is the four-state one above, operation for operation.
 // Cost: one RK4 step and six evaluations of Eq. 9 per substep, a 2x2 solve per update
-// (bench/firmware/estimator_bench.cpp; the five-state filter: BM_Estimator*TorqueScale).
+// (bench/firmware/estimator_bench.cpp; the five-state filter: BM_Estimator*TorqueScale). F's
+// rows 2.. are the identity's (A has entries in rows 0 and 1 only), so F P F^T is formed from
+// F's first two rows (propagate_covariance below, the dense product's sums bit for bit); the
+// PSD check (two sqrt/division chains per call, after every predict and update) is now the
+// largest single cost of a cycle.
 #pragma once
 
 #include <Eigen/Dense>
+#include <cmath>
 #include <cstdint>
 #include <limits>
 
@@ -135,6 +140,20 @@ struct EstimatorCounters {
 };
 
 class Estimator {
+  template <int N> using Vec = Eigen::Matrix<double, N, 1>;
+  template <int N> using Mat = Eigen::Matrix<double, N, N>;
+  // One filter's storage: N = 4, or N = 5 with k_ed last. The process noise intensities per
+  // second (walk^2) and the variance caps are built once, in the constructor.
+  template <int N> struct Filter {
+    Vec<N> x = Vec<N>::Zero();
+    Mat<N> P = Mat<N>::Zero();
+    Vec<N> q = Vec<N>::Zero();
+    Vec<N> pmax = Vec<N>::Zero();
+  };
+  // fn(the filter in use): the one place that chooses between the four and five states.
+  template <class Fn> decltype(auto) visit(Fn&& fn) { return ks_ ? fn(f5_) : fn(f4_); }
+  template <class Fn> decltype(auto) visit(Fn&& fn) const { return ks_ ? fn(f5_) : fn(f4_); }
+
  public:
   using Vec4 = Eigen::Matrix<double, 4, 1>;
   using Mat4 = Eigen::Matrix<double, 4, 4>;
@@ -182,21 +201,23 @@ class Estimator {
 
   // The libration estimate (theta2 wrapped, theta2dot): what the control law acts on.
   TetherState estimate() const {
-    return ks_ ? TetherState{x5_(0), x5_(1)} : TetherState{x_(0), x_(1)};
+    return visit([](const auto& f) { return TetherState{f.x(0), f.x(1)}; });
   }
   EstimatorState state() const;
-  double sigma_theta_rad() const;
-  double sigma_rate_rad_s() const;
-  double sigma_bias_rad() const;
-  double sigma_res_i_ohm() const;
-  double bias_rad() const { return ks_ ? x5_(2) : x_(2); }
-  double res_i_ohm() const { return ks_ ? x5_(3) : x_(3); }
+  double sigma_theta_rad() const { return std::sqrt(var(0)); }
+  double sigma_rate_rad_s() const { return std::sqrt(var(1)); }
+  double sigma_bias_rad() const { return std::sqrt(var(2)); }
+  double sigma_res_i_ohm() const { return std::sqrt(var(3)); }
+  double bias_rad() const { return visit([](const auto& f) { return f.x(2); }); }
+  double res_i_ohm() const { return visit([](const auto& f) { return f.x(3); }); }
   // k_ed and its 1-sigma (1 and 0 when the torque scale is not estimated).
   bool torque_scale_estimated() const { return ks_; }
-  double torque_scale() const { return ks_ ? x5_(4) : 1.0; }
-  double sigma_torque_scale() const;
+  double torque_scale() const { return ks_ ? f5_.x(4) : 1.0; }
+  double sigma_torque_scale() const { return ks_ ? std::sqrt(f5_.P(4, 4)) : 0.0; }
   // The covariance of [theta2, theta2dot, b, Res_i] (the upper-left block with k_ed).
-  Mat4 covariance() const { return ks_ ? Mat4(P5_.topLeftCorner<4, 4>()) : P_; }
+  Mat4 covariance() const {
+    return visit([](const auto& f) { return Mat4(f.P.template topLeftCorner<4, 4>()); });
+  }
   // The five-state covariance (k_ed's row and column 0 when it is not estimated).
   Mat5 covariance5() const;
   double time_s() const { return t_s_; }
@@ -206,40 +227,85 @@ class Estimator {
   double gate_bound(int dof) const { return dof == 1 ? gate1_ : dof == 2 ? gate2_ : 0.0; }
 
  private:
-  // The filter's steps for N = 4 (x_, P_) and N = 5 (x5_, P5_, with k_ed).
-  template <int N> using Vec = Eigen::Matrix<double, N, 1>;
-  template <int N> using Mat = Eigen::Matrix<double, N, N>;
-  template <int N> void substep(Vec<N>& x, Mat<N>& P, double h, const ResistorInput& applied);
-  template <int N> void condition(Vec<N>& x, Mat<N>& P) const;  // symmetrize, cap, clamp
-  template <int N> void repair_psd(Mat<N>& P);  // see "PSD repair" above
-  template <int N> bool predict_n(Vec<N>& x, Mat<N>& P, double dt_s, const ResistorInput& applied);
-  template <int N> bool predict_switch_n(Vec<N>& x, Mat<N>& P, double dt_s,
-                                         const ResistorInput& before, const ResistorInput& after);
-  template <int N> InnovationTest test_n(const Vec<N>& x, const Mat<N>& P,
-                                         const Measurement& z) const;
-  template <int N> double reacquire_n(Vec<N>& x, Mat<N>& P, const Measurement& z);
-  template <int N> UpdateResult update_n(Vec<N>& x, Mat<N>& P, const Measurement& z);
-  template <int N> Vec<N> q_n() const;
-  template <int N> Vec<N> pmax_n() const;
-  bool finite() const;
-  double var(int i) const { return ks_ ? P5_(i, i) : P_(i, i); }
+  template <int N> void init(Filter<N>& f, const EstimatorState& x0);
+  template <int N> void substep(Filter<N>& f, double h, const ResistorInput& applied);
+  template <int N> void condition(Filter<N>& f) const;  // symmetrize, cap, clamp
+  template <int N> bool repair_psd(Mat<N>& P);  // see "PSD repair" above; true: repaired
+  template <int N> bool predict_n(Filter<N>& f, double dt_s, const ResistorInput& applied);
+  template <int N> bool predict_switch_n(Filter<N>& f, double dt_s, const ResistorInput& before,
+                                         const ResistorInput& after);
+  template <int N> InnovationTest test_n(const Filter<N>& f, const Measurement& z) const;
+  template <int N> double reacquire_n(Filter<N>& f, const Measurement& z);
+  template <int N> UpdateResult update_n(Filter<N>& f, const Measurement& z);
+  template <int N> static bool finite(const Filter<N>& f) {
+    return f.x.allFinite() && f.P.allFinite();
+  }
+  double var(int i) const { return visit([i](const auto& f) { return f.P(i, i); }); }
 
   Physics ph_;
   EstimatorParams tune_;
   double res_i_model_ohm_;
   double t_s_;
-  bool ks_ = false;  // the torque scale is estimated: x5_, P5_ (else x_, P_)
-  Vec4 x_;
-  Mat4 P_;
-  Vec5 x5_;
-  Mat5 P5_;
-  Vec4 q_;     // process noise intensities per second (walk^2)
-  Vec4 pmax_;  // variance caps
-  double q_k_ = 0.0, pmax_k_ = 4.0;  // the same for k_ed
+  bool ks_ = false;  // the torque scale is estimated: f5_ (else f4_; the other stays zero)
+  Filter<4> f4_;
+  Filter<5> f5_;
   double r_theta_, r_rate_;
   double gate1_, gate2_;
   bool diverged_ = false;
   EstimatorCounters c_{};
 };
+
+// The covariance propagation of one substep, P <- F P F^T + diag(q h), for
+//   F = I + A h + (A h)^2 / 2 + (A h)^3 / 6
+// with A's only entries A(0, 1) = 1 and row 1 = a1 (a1[2] = 0: the bias does not enter Eq. 9).
+// Then (A h)^k for k >= 1 has nonzero entries in rows 0 and 1 only, and F's rows 2.. are the
+// identity's, so only F's first two rows are formed and only the products by them are made:
+// 2 x 3 (2 x 4 for N = 5) products per column instead of N. The sums are those of the dense
+// Eigen expression with the products by F's zeros left out, in the order of this build's dense
+// evaluation (tests/firmware/estimator_test.cpp compares both).
+template <int N>
+inline void propagate_covariance(Eigen::Matrix<double, N, N>& P, const double (&a1)[N], double h,
+                                 const Eigen::Matrix<double, N, 1>& q) {
+  static_assert(N == 4 || N == 5);
+  constexpr int kK = N == 5 ? 4 : 3;              // nonzero columns of F's rows 0 and 1
+  constexpr int kCols[4] = {0, 1, 3, 4};
+  double a[N];                                     // row 1 of A h (row 0 is h e_1)
+  for (int j = 0; j < N; ++j) a[j] = a1[j] * h;
+  double b0[N], b1[N];                             // rows 0 and 1 of (A h)^2
+  for (int j = 0; j < N; ++j) b0[j] = h * a[j];
+  for (int j = 0; j < N; ++j) b1[j] = a[1] * a[j];
+  b1[1] = a[0] * h + a[1] * a[1];
+  double F[2][N];
+  for (int r = 0; r < 2; ++r) {
+    const double* b = r == 0 ? b0 : b1;
+    const double s0 = (1.0 / 6.0) * b[0], s1 = (1.0 / 6.0) * b[1];
+    for (int j = 0; j < N; ++j) {
+      const double ah = r == 0 ? (j == 1 ? h : 0.0) : a[j];
+      const double c = j == 1 ? s0 * h + s1 * a[1] : s1 * a[j];  // (A h)^3 / 6
+      F[r][j] = (((r == j ? 1.0 : 0.0) + ah) + 0.5 * b[j]) + c;
+    }
+  }
+  Eigen::Matrix<double, N, N> FP = P;  // rows 2.. of F P are P's
+  for (int r = 0; r < 2; ++r) {
+    for (int j = 0; j < N; ++j) {
+      double s = F[r][kCols[0]] * P(kCols[0], j) + F[r][kCols[1]] * P(kCols[1], j);
+      for (int k = 2; k < kK; ++k) s += F[r][kCols[k]] * P(kCols[k], j);
+      FP(r, j) = s;
+    }
+  }
+  Eigen::Matrix<double, N, N> M = FP;  // columns 2.. of (F P) F^T are F P's
+  for (int i = 0; i < N; ++i) {
+    for (int r = 0; r < 2; ++r) {
+      double p[kK];
+      for (int k = 0; k < kK; ++k) p[k] = FP(i, kCols[k]) * F[r][kCols[k]];
+      if constexpr (kK == 3) {
+        M(i, r) = (p[0] + p[1]) + p[2];
+      } else {
+        M(i, r) = (p[0] + p[1]) + (p[2] + p[3]);
+      }
+    }
+  }
+  P = M + (q * h).asDiagonal().toDenseMatrix();
+}
 
 }  // namespace tether::fw

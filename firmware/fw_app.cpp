@@ -395,6 +395,13 @@ Json summary_json(const Runner& r, const FwOptions& o, const can::Bus& bus,
     // cycle_slips split by where the cycle was late (rate_loop.hpp, SlipSplit).
     j["cycle_slips_late_wake"] = ls.slips_late_wake;
     j["cycle_slips_overrun"] = ls.slips_overrun;
+    // Wake-ups >= 1 period late (cyclictest's "late"; rate_loop.hpp), the first of them timed.
+    j["late_wakeups"] = ls.late_wakeups;
+    Json late = Json::array();
+    for (std::size_t i = 0; i < std::min<uint64_t>(ls.late_wakeups, LoopStats::kLateLog); ++i)
+      late.push_back({{"t_s", fixed(static_cast<double>(ls.late_log[i].since_start_ns) * 1e-9, 6)},
+                      {"late_us", fixed(static_cast<double>(ls.late_log[i].latency_ns) / 1e3, 1)}});
+    j["late_wakeups_first"] = late;
   }
   j["saturated_s"] = fixed(c.saturated_s, 3);
   j["safe_s"] = fixed(c.safe_s, 3);

@@ -62,6 +62,15 @@ int64_t LatencyHistogram::quantile_ns(double q) const {
   return max_ns_;
 }
 
+void note_wake(LoopStats& s, int64_t start_ns, int64_t deadline_ns, int64_t period_ns, int64_t wake_ns) {
+  const int64_t latency = wake_ns - deadline_ns;
+  s.wake_latency.add(latency);
+  if (latency > s.worst_wake_latency_ns) s.worst_wake_latency_ns = latency;
+  if (period_ns <= 0 || latency < period_ns) return;
+  if (s.late_wakeups < LoopStats::kLateLog) s.late_log[s.late_wakeups] = LateWake{deadline_ns - start_ns, latency};
+  ++s.late_wakeups;
+}
+
 int64_t monotonic_now_ns() {
   timespec ts{};
   clock_gettime(CLOCK_MONOTONIC, &ts);
@@ -69,7 +78,8 @@ int64_t monotonic_now_ns() {
 }
 
 void RateLoop::start() {
-  deadline_ns_ = monotonic_now_ns() + period_ns_;
+  start_ns_ = monotonic_now_ns();
+  deadline_ns_ = start_ns_ + period_ns_;
   in_cycle_ = false;
 }
 
@@ -99,9 +109,7 @@ uint64_t RateLoop::wait_next(const std::atomic<bool>* stop) {
     if (stop != nullptr && stop->load(std::memory_order_relaxed)) return 0;
   }
   wake_ns_ = monotonic_now_ns();
-  const int64_t latency = wake_ns_ - deadline_ns_;
-  stats_.wake_latency.add(latency);
-  if (latency > stats_.worst_wake_latency_ns) stats_.worst_wake_latency_ns = latency;
+  note_wake(stats_, start_ns_, deadline_ns_, period_ns_, wake_ns_);
   ++stats_.cycles;
   in_cycle_ = true;
   return periods;

@@ -15,6 +15,13 @@
 // bins (no allocation after construction) from which p50/p99 are read; the time the caller
 // spent sending the cycle's frames (record_send) has its own histogram. Where a cycle's time
 // goes: wake-up latency + execution (of which send) <= period, else a slip.
+//
+// Late wake-ups (LoopStats::late_wakeups, note_wake): cycles whose wake-up latency was at least
+// one period, i.e. wake_ns - deadline_ns >= period_ns. This is cyclictest's count of late
+// wake-ups (its latency histogram at and above the interval), so the two compare like with like;
+// a slip count is larger: one wake-up 4 periods late is 1 late wake-up but 4 missed deadlines
+// (advance_deadline). The first kLateLog late wake-ups are kept with their time since the
+// loop's start and their latency, to set beside a stall detector's (scripts/bench-rig.sh).
 #pragma once
 
 #include <array>
@@ -66,7 +73,13 @@ class LatencyHistogram {
   int64_t max_ns_ = 0;
 };
 
+struct LateWake {
+  int64_t since_start_ns;  // the deadline, measured from RateLoop::start()
+  int64_t latency_ns;      // wake-up - deadline (>= the period)
+};
+
 struct LoopStats {
+  static constexpr size_t kLateLog = 64;
   uint64_t cycles = 0;
   uint64_t slips = 0;            // missed deadlines
   uint64_t slips_late_wake = 0;  // of those, passed before the cycle woke (SlipSplit::by_wake)
@@ -74,10 +87,17 @@ struct LoopStats {
   int64_t worst_exec_ns = 0;
   int64_t last_exec_ns = 0;
   int64_t worst_wake_latency_ns = 0;
+  uint64_t late_wakeups = 0;                  // wake-ups >= 1 period late (cyclictest's "late")
+  std::array<LateWake, kLateLog> late_log{};  // the first min(late_wakeups, kLateLog) of them
   LatencyHistogram wake_latency;  // jitter
   LatencyHistogram exec_time;     // wake-up to the next wait call, per cycle
   LatencyHistogram send_time;     // the cycle's frames handed to the bus (record_send)
 };
+
+// One wake-up into the stats: its latency (wake_ns - deadline_ns) into wake_latency and
+// worst_wake_latency_ns, and, when it is >= period_ns, into late_wakeups / late_log (deadline
+// time since start_ns). Pure (no clock).
+void note_wake(LoopStats& s, int64_t start_ns, int64_t deadline_ns, int64_t period_ns, int64_t wake_ns);
 
 // The clock: CLOCK_MONOTONIC in ns.
 int64_t monotonic_now_ns();
@@ -98,6 +118,7 @@ class RateLoop {
 
  private:
   int64_t period_ns_;
+  int64_t start_ns_ = 0;
   int64_t deadline_ns_ = 0;
   int64_t wake_ns_ = 0;
   bool in_cycle_ = false;

@@ -5,11 +5,12 @@
 // five-state filter (estimator.torque_scale = 1, k_ed) when the header's persist byte has its
 // high bit set (k_ed stays in its clamp; without it k_ed's row of covariance5() stays 0).
 // Input: a tuning header (see below), then records of 1 op byte + payload
-// (fuzz_input.hpp Cursor; ends when the input does):
-//   op % 4 == 0: predict(dt, input)     dt and Res_u odd or plausible by the op's high bits
+// (fuzz_input.hpp Cursor; ends when the input does, or after 32 records):
+//   op % 4 == 0: predict(dt, input)     dt and Res_u odd or plausible by the op's high bits;
+//                                       the accepted spans of one input add up to <= 60 s
 //   op % 4 == 1: update(sample)
 //   op % 4 == 2: one control cycle: test -> FaultMonitor::step -> reacquire/update -> predict
-//   op % 4 == 3: reacquire(sample)
+//   op % 4 == 3: reacquire(sample)     the first in an input; later ones update(sample)
 // Oracles (the header's contracts): the state and the covariance stay finite; the covariance
 // stays symmetric (exactly: it is symmetrized) and positive semi-definite (smallest eigenvalue
 // >= -1e-9 of the largest); each variance stays within its cap; the estimator never reports
@@ -34,6 +35,14 @@ using tether::fuzz::odd_value;
 using tether::fuzz::scaled;
 
 namespace {
+
+// Predicted seconds (so RK4 substeps) one input may ask for in all; a cycle asks for ~1 s.
+constexpr double kSpanBudgetS = 60.0;
+// Re-acquisitions one input may make (each up to 200 doublings of P, each conditioned and
+// tested); past them a cycle that asks for one goes on without it, and op 3 is an update.
+constexpr int kReacquireBudget = 1;
+// Records one input may hold (the rest is ignored): a few dozen steps reach every branch.
+constexpr int kMaxOps = 32;
 
 // A tuning value inside [lo, hi] (log-uniform for positive ranges spanning decades).
 double tuned(uint16_t raw, double lo, double hi) {
@@ -107,7 +116,9 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
     z.rate_rad_s = (sel & 0x10) ? odd_value(sel >> 2, b, -1e300, 1e300) : scaled(b, -1e-3, 1e-3);
     return z;
   };
-  for (int guard = 0; guard < 128; ++guard) {
+  double span_left_s = kSpanBudgetS;
+  int reacquires_left = kReacquireBudget;
+  for (int guard = 0; guard < kMaxOps; ++guard) {
     uint8_t op = 0, sel = 0;
     uint32_t a = 0, b = 0;
     if (!in.get(op) || !in.get(sel) || !in.get(a) || !in.get(b)) break;
@@ -119,16 +130,25 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
           const Measurement z = sample(sel, a, b);
           const InnovationTest it = est.test(z);
           const FdiOutput o = fdi.step(it, est.sigma_theta_rad());
-          if (o.reacquire) est.reacquire(z);
+          if (o.reacquire && reacquires_left > 0) {
+            --reacquires_left;
+            est.reacquire(z);
+          }
           if (o.use_sample) {
             can::fuzz::require(it.consistent);
             est.update(z);
           }
         }
-        // Long predicts (up to twice the accepted hour) only with both top bits: each costs
-        // up to 3600 substeps.
+        // Long predicts (up to twice the accepted hour) only with both top bits. An accepted
+        // span costs one substep per second, so the spans an input may ask for are bounded:
+        // a dt the filter would accept but which exceeds what is left of kSpanBudgetS is
+        // scaled into it (the rejected ones, NaN, negative or over the hour, cost nothing).
         const double dt_hi = (op & 0x80) && (sel & 0x80) ? 2.0 * Estimator::kMaxPredictS : 20.0;
-        const double dt = (op & 0x10) ? odd_value(op >> 5, a, -10.0, dt_hi) : scaled(a, 0.0, 2.0);
+        double dt = (op & 0x10) ? odd_value(op >> 5, a, -10.0, dt_hi) : scaled(a, 0.0, 2.0);
+        if (dt >= 0.0 && dt <= Estimator::kMaxPredictS && dt > span_left_s) {
+          dt = span_left_s * (dt / Estimator::kMaxPredictS);
+        }
+        if (dt >= 0.0 && dt <= Estimator::kMaxPredictS) span_left_s -= dt;
         ResistorInput u;
         u.open_circuit = (op & 0x40) != 0 && (sel & 1) != 0;
         u.res_u_ohm = (op & 0x20) ? odd_value(sel >> 1, b, -1e3, 2e5) : scaled(b, 0.0, 1e5);
@@ -145,7 +165,12 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
         est.update(sample(sel, a, b));
         break;
       case 3:
-        can::fuzz::require(est.reacquire(sample(sel, a, b)) >= 1.0);
+        if (reacquires_left > 0) {
+          --reacquires_left;
+          can::fuzz::require(est.reacquire(sample(sel, a, b)) >= 1.0);
+        } else {
+          est.update(sample(sel, a, b));
+        }
         break;
     }
     can::fuzz::require(est.time_s() >= t_before);

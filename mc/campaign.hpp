@@ -13,6 +13,8 @@
 //   max_settle_h = 25                  # ... and settle_time_h <= this (default: hours)
 //   criteria = ["ok_fraction >= 0.99", "settle_time_h.p99 <= 20"]
 //   [params.<section>]                 # fixed parameters, as in a config file (common/config.hpp)
+//   [params.controller] law = 1        # the law is a parameter: 1 = minimum-time plan, 0 = Eq. 13
+//                                      #   (default); another value or a name is one line, exit 2
 //   [initial]  theta_sigma_deg = 0.5   # initial angle dispersion (normal, 1-sigma)
 //              rate_deg_s = 0.0        # initial rate (mean, deg/s, |.| <= 0.1; default 0: at rest)
 //              rate_sigma_deg_s = 1e-3 # initial rate dispersion (normal, 1-sigma, <= 0.1 deg/s)

@@ -89,6 +89,9 @@ RunResult run_offline(const Campaign& c, const RunSetup& s, Trajectory* trace) {
     }
     const plant::ActuatorStatus& as = pl.actuator();
     in.has_actuator = true;
+    // As the rig's plant tags its telemetry (PlantActuator, PlantElectrical): the sample index
+    // mod 256, the low byte of the sensor frames' counter (plant/plant_node.cpp).
+    in.actuator_sample_counter = static_cast<uint8_t>(k & 0xFFu);
     in.open_circuit = as.applied.open_circuit;
     in.res_applied_ohm =
         wire_value<FrameId::PlantActuator, 1>(as.applied.open_circuit ? 0.0 : as.applied.res_u_ohm);

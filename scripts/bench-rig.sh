@@ -3,15 +3,28 @@
 #  1. lockstep steps per second over the unix bus for the paper's 25-hour maneuver at 1 s steps
 #     (90,000 steps), without and with the CSV + bus-log recording, with --rt and pinned
 #     (tether-fw --cpu A, tether-plant --cpu B), beside the raw ping-pong round-trip rate of the
-#     same transport (rig_bus_pingpong) placed and scheduled the same way (sender on A, echo on
-#     B, SCHED_FIFO); and unpinned SCHED_OTHER beside the unpinned ping-pong.
+#     same transport (rig_bus_pingpong) placed and set up the same way: sender on A, echo on B,
+#     each with the rig's --rt recipe (SCHED_FIFO 80 / 70, mlockall, /dev/cpu_dma_latency 0:
+#     rig_bus_pingpong RT_A RT_B); and unpinned SCHED_OTHER beside the unpinned ping-pong.
+#     Also printed, not compared: the pinned ping-pong under chrt -f alone (FIFO without the PM
+#     QoS request), the baseline before: its idle CPUs halt, and in a VM every cross-CPU wake-up
+#     of a halted vCPU is an IPI exit, so it ran at a fifth of the rig that holds the request.
 #     Goal: >= 0.65x the ping-pong rate (a step costs about one round trip).
+#     Beside the rates (load-insensitive, to tell the rig's work from the machine's wake-ups):
+#     CPU time per step of each process and per round trip of the ping-pong (/usr/bin/time), and
+#     the machine's rescheduling IPIs (/proc/interrupts RES) per step and per round trip.
 #  2. tether-fw loop wake-up latency (jitter: p50, p99, max), execution and send time, slips, in
 #     real time at 100 Hz and 1 kHz (controller.period_s 1 s at --time-scale 100 / 1000, the
 #     plant running beside it), beside cyclictest (Debian rt-tests) at the same period,
 #     SCHED_OTHER unpinned, and with --rt / -p 80 pinned to the same CPU (the plant then --rt at
 #     70 on CPU B, below the controller). Goal: p99 within 1.5x of cyclictest's, 0 slips
-#     (medians over the rounds).
+#     (medians over the rounds). Late wake-ups are counted alike for both: wake-ups >= 1 period
+#     late (cyclictest's histogram at and above the interval; tether-fw's late_wakeups), while
+#     tether-fw's slips count missed deadlines (one wake-up 4 periods late = 4 slips). A stall
+#     detector runs BESIDE tether-fw in its block: cyclictest at the same period, in FIFO blocks
+#     at priority 79 on tether-fw's CPU (below it, above the plant), in SCHED_OTHER blocks
+#     unpinned with --laptop (no PM QoS request the fw does not make); its late wake-ups in the
+#     same seconds say whether the fw's late wake-ups are the machine's.
 # Blocks are interleaved (baseline, rig, baseline, rig) so that both see the same machine load;
 # the 1-minute load average is sampled before every block and printed beside every figure (a
 # shared machine's numbers mean little without it). Ends with the README's table in one go and
@@ -54,16 +67,19 @@ fi
 CPU_FW=${BASH_REMATCH[1]} CPU_PLANT=${BASH_REMATCH[2]}
 [[ $LCPUS =~ ^([0-9]+),([0-9]+)$ ]] || { echo "bench-rig: error: --lockstep-cpus must be A,B (two CPU numbers)" >&2; exit 2; }
 LCPU_FW=${BASH_REMATCH[1]} LCPU_PLANT=${BASH_REMATCH[2]}
-find_bin() { find "$BUILD_DIR" -maxdepth 3 -type f -name "$1" -perm -u+x 2>/dev/null | head -1; }
+[[ -d $BUILD_DIR ]] || { echo "bench-rig: error: --build-dir $BUILD_DIR: not a folder (configure with -DTETHER_BENCH=ON and build tether-plant tether-fw rig_bus_pingpong there)" >&2; exit 1; }
+# The path of executable $1 under BUILD_DIR (default $BUILD_DIR), or nothing (never fails: the
+# caller says what is missing).
+find_bin() { find "${2:-$BUILD_DIR}" -maxdepth 3 -type f -name "$1" -perm -u+x 2>/dev/null | head -1 || true; }
 PLANT=$(find_bin tether-plant) FW=$(find_bin tether-fw) PP=$(find_bin rig_bus_pingpong)
-NEED="PLANT FW PP"
-[[ -n $SAME_AS ]] && NEED="PLANT FW"  # --same-as runs no ping-pong
-for b in $NEED; do
-  [[ -n ${!b} ]] || { echo "bench-rig: error: build tether-plant tether-fw rig_bus_pingpong in $BUILD_DIR first (-DTETHER_BENCH=ON)" >&2; exit 1; }
-done
+NEED="tether-plant:PLANT tether-fw:FW rig_bus_pingpong:PP"
+[[ -n $SAME_AS ]] && NEED="tether-plant:PLANT tether-fw:FW"  # --same-as runs no ping-pong
+MISSING=""
+for b in $NEED; do v=${b#*:}; [[ -n ${!v} ]] || MISSING+=" ${b%%:*}"; done
+[[ -z $MISSING ]] || { echo "bench-rig: error: not built in $BUILD_DIR:$MISSING (cmake -DTETHER_BENCH=ON, then cmake --build $BUILD_DIR --target tether-plant tether-fw rig_bus_pingpong)" >&2; exit 1; }
 if [[ -n $SAME_AS ]]; then
   [[ -d $SAME_AS ]] || { echo "bench-rig: error: --same-as $SAME_AS: not a folder" >&2; exit 2; }
-  OPLANT=$(BUILD_DIR=$SAME_AS find_bin tether-plant || true) OFW=$(BUILD_DIR=$SAME_AS find_bin tether-fw || true)
+  OPLANT=$(find_bin tether-plant "$SAME_AS") OFW=$(find_bin tether-fw "$SAME_AS")
   [[ -n $OPLANT && -n $OFW ]] || { echo "bench-rig: error: --same-as $SAME_AS: no tether-plant / tether-fw there" >&2; exit 2; }
   TMP=$(mktemp -d /tmp/bench-rig.XXXXXX)
   trap 'rm -rf "$TMP"' EXIT
@@ -106,7 +122,8 @@ CYCLICTEST=$(command -v cyclictest || true)
 [[ -n $CYCLICTEST ]] || { echo "bench-rig: error: cyclictest not found (apt-get install rt-tests; scripts/setup.sh does)" >&2; exit 1; }
 TMP=$(mktemp -d /tmp/bench-rig.XXXXXX)
 PIDS=()
-cleanup() { for p in "${PIDS[@]}"; do kill -TERM "$p" 2>/dev/null || true; done; rm -rf "$TMP"; }
+# A PID may be /usr/bin/time's: its child (the program it measures) is stopped first.
+cleanup() { for p in "${PIDS[@]}"; do pkill -TERM -P "$p" 2>/dev/null || true; kill -TERM "$p" 2>/dev/null || true; done; rm -rf "$TMP"; }
 trap cleanup EXIT
 LOAD_START=$(cut -d' ' -f1-3 /proc/loadavg)
 load1() { cut -d' ' -f1 /proc/loadavg; }
@@ -114,18 +131,36 @@ declare -A LOADS  # figure -> the 1-minute load averages sampled before its bloc
 
 # ---- 1. lockstep throughput ------------------------------------------------------------
 # The rig as a real-time rig runs it: --rt (tether-fw SCHED_FIFO 80, tether-plant 70), tether-fw
-# pinned to --lockstep-cpus A and tether-plant to B; its baseline the ping-pong pinned the same way under
-# SCHED_FIFO (chrt -f 75). Also, as before, both unpinned under SCHED_OTHER beside the unpinned
-# ping-pong (under load a pinned SCHED_OTHER process cannot flee a busy CPU: not a rig setting).
-lockstep_run() {  # $1 = tag, $2 = record (0/1), $3 = rt+pinned (0/1); prints "steps/s steps wall final"
+# pinned to --lockstep-cpus A and tether-plant to B; its baseline the ping-pong pinned the same way
+# with the same --rt recipe (rig_bus_pingpong ... A B 80 70: FIFO, mlockall, cpu_dma_latency 0).
+# Also, as before, both unpinned under SCHED_OTHER beside the unpinned ping-pong (under load a
+# pinned SCHED_OTHER process cannot flee a busy CPU: not a rig setting).
+# CPU time (user + system, /usr/bin/time: 10 ms resolution) per step of each process, and per
+# ping-pong round trip of both: the rig's own work, which the load hardly changes, beside rates
+# that move with the load and with how fast the machine wakes a sleeping CPU.
+TIMECMD=(/usr/bin/time -f '%U %S')
+[[ -x /usr/bin/time ]] || TIMECMD=()
+# Rescheduling IPIs of the whole machine (/proc/interrupts RES, all CPUs): a wake-up of a task on
+# another CPU that is not polling in idle is one. Per step / round trip: the cross-CPU wake-ups
+# (on a loaded machine others' add to it).
+res_ipis() { awk '$1 == "RES:" {s = 0; for (i = 2; i <= NF; i++) if ($i ~ /^[0-9]+$/) s += $i; print s}' /proc/interrupts 2>/dev/null || true; }
+per() { [[ -n $1 && -n $2 ]] && awk -v a="$1" -v b="$2" -v n="$3" 'BEGIN{printf "%.2f", (b - a) / n}' || echo -; }
+cpu_us() {  # $1 = /usr/bin/time output file, $2 = count; prints us per count (or -)
+  [[ -s $1 ]] || { echo -; return; }
+  tail -1 "$1" | awk -v n="$2" '{printf "%.1f", ($1 + $2) * 1e6 / n}'
+}
+lockstep_run() {  # $1 = tag, $2 = record (0/1), $3 = rt+pinned (0/1); prints "steps/s steps wall final fw_cpu_us plant_cpu_us res_ipis_per_step"
   local bus=unix:bench-$$-$1 rec=() frec=() prt=() frt=()
   [[ $2 == 1 ]] && rec=(--csv "$TMP/$1-plant.csv" --bus-log "$TMP/$1-bus.log") && frec=(--csv "$TMP/$1-fw.csv")
   [[ $3 == 1 ]] && prt=(--rt --rt-priority 70 --cpu "$LCPU_PLANT") && frt=(--rt --rt-priority 80 --cpu "$LCPU_FW")
-  "$PLANT" --bus "$bus" --lockstep --from -82.82 --duration-s 90000 --json-summary "$TMP/$1-plant.json" \
+  local tp=() tf=() res0
+  res0=$(res_ipis)
+  [[ ${#TIMECMD[@]} -gt 0 ]] && tp=("${TIMECMD[@]}" -o "$TMP/$1-plant.time") && tf=("${TIMECMD[@]}" -o "$TMP/$1-fw.time")
+  "${tp[@]}" "$PLANT" --bus "$bus" --lockstep --from -82.82 --duration-s 90000 --json-summary "$TMP/$1-plant.json" \
     --log-level warn "${prt[@]}" "${rec[@]}" >/dev/null 2>"$TMP/$1-plant.err" &
   local pp=$!; PIDS+=("$pp")
   sleep 0.1
-  "$FW" --bus "$bus" --lockstep --target -14.08 --wn 1.7e-4 --zeta 1 --mode maneuver --duration-s 90000 \
+  "${tf[@]}" "$FW" --bus "$bus" --lockstep --target -14.08 --wn 1.7e-4 --zeta 1 --mode maneuver --duration-s 90000 \
     --json-summary "$TMP/$1-fw.json" --log-level warn "${frt[@]}" "${frec[@]}" >/dev/null 2>"$TMP/$1-fw.err"
   wait "$pp"
   if [[ $3 == 1 ]] && grep -q -- '--rt:' "$TMP/$1-fw.err" "$TMP/$1-plant.err"; then
@@ -134,26 +169,40 @@ lockstep_run() {  # $1 = tag, $2 = record (0/1), $3 = rt+pinned (0/1); prints "s
   python3 -c '
 import json, sys
 d = json.load(open(sys.argv[1]))
-print("%.0f %d %.3f %.4f" % (d["steps"] / d["wall_s"], d["steps"], d["wall_s"], d["final_theta_deg"]))' "$TMP/$1-plant.json"
+print("%.0f %d %.3f %.4f" % (d["steps"] / d["wall_s"], d["steps"], d["wall_s"], d["final_theta_deg"]), end=" ")' "$TMP/$1-plant.json"
+  echo "$(cpu_us "$TMP/$1-fw.time" 90000) $(cpu_us "$TMP/$1-plant.time" 90000) $(per "$res0" "$(res_ipis)" 90000)"
+}
+pp_run() {  # $1 = tag, $2 = rounds, $3.. = rig_bus_pingpong's CPU arguments; prints "round_trips/s cpu_us_per_round_trip res_ipis_per_round_trip"
+  local t=() res0
+  res0=$(res_ipis)
+  [[ ${#TIMECMD[@]} -gt 0 ]] && t=("${TIMECMD[@]}" -o "$TMP/$1-pp.time")
+  local rate
+  rate=$("${t[@]}" "$PP" "unix:$1-$$" "$2" "${@:3}" 2>"$TMP/$1-pp.err" | pp_rate)
+  if grep -q -- '--rt:' "$TMP/$1-pp.err"; then echo "bench-rig: warning: ping-pong $(grep -h -- '--rt:' "$TMP/$1-pp.err" | head -1)" >&2; fi
+  echo "$rate $(cpu_us "$TMP/$1-pp.time" "$2") $(per "$res0" "$(res_ipis)" "$2")"
 }
 pp_rate() { python3 -c 'import json,sys; print(round(json.load(sys.stdin)["round_trips_per_s"]))'; }
 PP_FIFO=(chrt -f 75)
-chrt -f 75 true 2>/dev/null || { PP_FIFO=(); echo "bench-rig: warning: chrt -f not permitted: the pinned ping-pong runs SCHED_OTHER" >&2; }
-pp_rates=() ls_rates=() lsrec_rates=() ppu_rates=() lsu_rates=()
+chrt -f 75 true 2>/dev/null || { PP_FIFO=(); echo "bench-rig: warning: chrt -f not permitted: the chrt-only ping-pong runs SCHED_OTHER" >&2; }
+pp_rates=() ppc_rates=() ls_rates=() lsrec_rates=() ppu_rates=() lsu_rates=()
+pp_cpu=() ppu_cpu=() ls_fcpu=() ls_pcpu=() lsu_fcpu=() lsu_pcpu=() pp_ipi=() ppu_ipi=() ls_ipi=() lsu_ipi=()
 for r in $(seq "$ROUNDS"); do
   LOADS[ls]+="$(load1) "
-  pp_rates+=("$("${PP_FIFO[@]}" "$PP" "unix:pp-$$-$r" 50000 "$LCPU_FW" "$LCPU_PLANT" | pp_rate)")
-  read -r rate steps wall final < <(lockstep_run "ls$r" 0 1)
+  read -r rate cpu ipi < <(pp_run "pp$r" 50000 "$LCPU_FW" "$LCPU_PLANT" 80 70)
+  pp_rates+=("$rate"); pp_cpu+=("$cpu"); pp_ipi+=("$ipi")
+  ppc_rates+=("$("${PP_FIFO[@]}" "$PP" "unix:ppc-$$-$r" 20000 "$LCPU_FW" "$LCPU_PLANT" | pp_rate)")
+  read -r rate steps wall final fcpu pcpu ipi < <(lockstep_run "ls$r" 0 1)
   [[ $steps == 90000 ]] || { echo "bench-rig: error: lockstep run made $steps steps, not 90000" >&2; exit 1; }
-  ls_rates+=("$rate")
-  read -r rate steps wall final < <(lockstep_run "lsrec$r" 1 1)
+  ls_rates+=("$rate"); ls_fcpu+=("$fcpu"); ls_pcpu+=("$pcpu"); ls_ipi+=("$ipi")
+  read -r rate steps wall final fcpu pcpu ipi < <(lockstep_run "lsrec$r" 1 1)
   [[ $steps == 90000 ]] || { echo "bench-rig: error: recording lockstep run made $steps steps, not 90000" >&2; exit 1; }
   lsrec_rates+=("$rate")
   LOADS[lsu]+="$(load1) "
-  ppu_rates+=("$("$PP" "unix:ppu-$$-$r" 50000 | pp_rate)")
-  read -r rate steps wall final < <(lockstep_run "lsu$r" 0 0)
+  read -r rate cpu ipi < <(pp_run "ppu$r" 50000)
+  ppu_rates+=("$rate"); ppu_cpu+=("$cpu"); ppu_ipi+=("$ipi")
+  read -r rate steps wall final fcpu pcpu ipi < <(lockstep_run "lsu$r" 0 0)
   [[ $steps == 90000 ]] || { echo "bench-rig: error: unpinned lockstep run made $steps steps, not 90000" >&2; exit 1; }
-  lsu_rates+=("$rate")
+  lsu_rates+=("$rate"); lsu_fcpu+=("$fcpu"); lsu_pcpu+=("$pcpu"); lsu_ipi+=("$ipi")
 done
 
 # ---- 2. wake-up jitter -----------------------------------------------------------------
@@ -183,21 +232,27 @@ iv = int(os.environ["IV"])
 late = sum(c for us, c in hist if us >= iv) + over
 print(q(0.5), q(0.99), mx, late)'
 }
-fw_jitter() {  # $1 = time scale (period 1 s), $2 = tag, $3 = rt (0/1); prints "p50 p99 max slips exec_p99 send_p99 slips_late_wake slips_overrun"
-  local bus=unix:jit-$$-$2 prt=() frt=()
-  [[ $3 == 1 ]] && prt=(--rt --rt-priority 70 --cpu "$CPU_PLANT") && frt=(--rt --rt-priority 80 --cpu "$CPU_FW")
+fw_jitter() {  # $1 = time scale (period 1 s), $2 = tag, $3 = rt (0/1); prints "p50 p99 max slips exec_p99 send_p99 slips_late_wake slips_overrun late_wakeups beside_late beside_max"
+  local bus=unix:jit-$$-$2 prt=() frt=() side=(--laptop)
+  [[ $3 == 1 ]] && prt=(--rt --rt-priority 70 --cpu "$CPU_PLANT") && frt=(--rt --rt-priority 80 --cpu "$CPU_FW") && side=(-p 79 -a "$CPU_FW")
   "$PLANT" --bus "$bus" --time-scale "$1" --from -82.82 --log-level warn "${prt[@]}" >/dev/null 2>&1 &
   local pp=$!; PIDS+=("$pp")
   sleep 0.1
+  # The stall detector beside the fw, over the fw's seconds (it starts with it, ends 0.1 s before).
+  cyclic "$((1000000 / $1))" "$(( (JITTER_S * 10 - 1) * $1 / 10 ))" "${side[@]}" >"$TMP/$2-side.txt" &
+  local side_pid=$!; PIDS+=("$side_pid")
   timeout -s TERM "$JITTER_S" "$FW" --bus "$bus" --time-scale "$1" --target -14.08 --mode maneuver \
     "${frt[@]}" --json-summary "$TMP/$2-fw.json" --log-level warn >/dev/null 2>"$TMP/$2-fw.err" || true
   kill -TERM "$pp" 2>/dev/null || true; wait "$pp" 2>/dev/null || true
+  wait "$side_pid" 2>/dev/null || true
   python3 -c '
 import json, sys
 d = json.load(open(sys.argv[1]))
+side = open(sys.argv[2]).read().split() or ["-"] * 4
 w = d["wake_latency_us"]
 print(w["p50"], w["p99"], w["max"], d.get("cycle_slips"), d["exec_us"]["p99"], d["send_us"]["p99"],
-      d.get("cycle_slips_late_wake", "-"), d.get("cycle_slips_overrun", "-"))' "$TMP/$2-fw.json"
+      d.get("cycle_slips_late_wake", "-"), d.get("cycle_slips_overrun", "-"), d.get("late_wakeups", "-"), side[3], side[2])' \
+    "$TMP/$2-fw.json" "$TMP/$2-side.txt"
 }
 declare -A J
 for hz in 100 1000; do
@@ -223,26 +278,33 @@ echo "bench-rig: $(nproc) CPUs, load average at start $LOAD_START, at end $(cut 
   "$ROUNDS rounds (medians); lockstep: tether-fw on CPU $LCPU_FW, tether-plant on CPU $LCPU_PLANT;" \
   "FIFO jitter: tether-fw / cyclictest on CPU $CPU_FW, tether-plant on CPU $CPU_PLANT"
 echo "lockstep, unix bus, 90000 steps (25 h at 1 s); --rt, pinned:"
-echo "  raw ping-pong, pinned, FIFO         ${PPM} round trips/s   [${pp_rates[*]}]"
+echo "  raw ping-pong, pinned, --rt recipe  ${PPM} round trips/s   [${pp_rates[*]}]"
+echo "  (not compared: chrt -f only, no PM QoS request  $(median "${ppc_rates[@]}") round trips/s   [${ppc_rates[*]}])"
 echo "  lockstep, no recording             ${LSM} steps/s  = ${LSR} x ping-pong   [${ls_rates[*]}]"
+echo "    CPU per step (us, medians): tether-fw $(median "${ls_fcpu[@]}"), tether-plant $(median "${ls_pcpu[@]}"); ping-pong per round trip, both sides: $(median "${pp_cpu[@]}")"
+echo "    rescheduling IPIs (machine) per step $(median "${ls_ipi[@]}") [${ls_ipi[*]}], per ping-pong round trip $(median "${pp_ipi[@]}") [${pp_ipi[*]}]"
 echo "  lockstep, CSV + bus log            ${LSRM} steps/s  = ${LSRR} x ping-pong   [${lsrec_rates[*]}]"
 echo "lockstep, unpinned, SCHED_OTHER:"
 echo "  raw ping-pong, unpinned            ${PPUM} round trips/s   [${ppu_rates[*]}]"
 echo "  lockstep, no recording             ${LSUM} steps/s  = ${LSUR} x ping-pong   [${lsu_rates[*]}]"
-echo "wake-up latency, us (p50 / p99 / max), per round; cyclictest's wake-ups >= 1 period late; tether-fw's slips (of them: passed before the"
-echo "  wake-up / while the cycle ran, rate_loop.hpp SlipSplit), exec p99 and send p99, us:"
-declare -A RAT SLIP CLATE C99 F99 SLW SLO
+echo "    CPU per step (us, medians): tether-fw $(median "${lsu_fcpu[@]}"), tether-plant $(median "${lsu_pcpu[@]}"); ping-pong per round trip, both sides: $(median "${ppu_cpu[@]}")"
+echo "    rescheduling IPIs (machine) per step $(median "${lsu_ipi[@]}") [${lsu_ipi[*]}], per ping-pong round trip $(median "${ppu_ipi[@]}") [${ppu_ipi[*]}]"
+echo "wake-up latency, us (p50 / p99 / max), per round; 'late': wake-ups >= 1 period late, the same count for cyclictest and tether-fw;"
+echo "  tether-fw's slips = missed deadlines (of them: passed before the wake-up / while the cycle ran, rate_loop.hpp SlipSplit),"
+echo "  exec p99 and send p99, us; 'beside': the stall detector (cyclictest) in tether-fw's block, its late wake-ups and max:"
+declare -A RAT SLIP CLATE C99 F99 SLW SLO FLATE BLATE
 for hz in 100 1000; do
   for r in $(seq "$ROUNDS"); do
-    read -r c50 c99 cmx clate <<<"${J[cyc-$hz-$r]}"; read -r f50 f99 fmx fsl fex fse fsw fso <<<"${J[fw-$hz-$r]}"
-    read -r cr50 cr99 crmx crlate <<<"${J[cycrt-$hz-$r]}"; read -r fr50 fr99 frmx frsl frex frse frsw frso <<<"${J[fwrt-$hz-$r]}"
+    read -r c50 c99 cmx clate <<<"${J[cyc-$hz-$r]}"; read -r f50 f99 fmx fsl fex fse fsw fso fla bla bmx <<<"${J[fw-$hz-$r]}"
+    read -r cr50 cr99 crmx crlate <<<"${J[cycrt-$hz-$r]}"; read -r fr50 fr99 frmx frsl frex frse frsw frso frla brla brmx <<<"${J[fwrt-$hz-$r]}"
     SLW[o-$hz]+="$fsw "; SLO[o-$hz]+="$fso "; SLW[f-$hz]+="$frsw "; SLO[f-$hz]+="$frso "
+    FLATE[o-$hz]+="$fla "; BLATE[o-$hz]+="$bla "; FLATE[f-$hz]+="$frla "; BLATE[f-$hz]+="$brla "
     RAT[o-$hz]+="$(ratio "$f99" "$c99") "; SLIP[o-$hz]+="$fsl "; CLATE[o-$hz]+="$clate "; C99[o-$hz]+="$c99 "; F99[o-$hz]+="$f99 "
     RAT[f-$hz]+="$(ratio "$fr99" "$cr99") "; SLIP[f-$hz]+="$frsl "; CLATE[f-$hz]+="$crlate "; C99[f-$hz]+="$cr99 "; F99[f-$hz]+="$fr99 "
-    printf '  %4d Hz r%d  SCHED_OTHER: cyclictest %s / %s / %s (late %s)   tether-fw %s / %s / %s (slips %s = %s late wake + %s overrun, exec %s, send %s)   p99 ratio %s\n' \
-      "$hz" "$r" "$c50" "$c99" "$cmx" "$clate" "$f50" "$f99" "$fmx" "$fsl" "$fsw" "$fso" "$fex" "$fse" "$(ratio "$f99" "$c99")"
-    printf '  %4d Hz r%d  FIFO 80:     cyclictest %s / %s / %s (late %s)   tether-fw %s / %s / %s (slips %s = %s late wake + %s overrun, exec %s, send %s)   p99 ratio %s\n' \
-      "$hz" "$r" "$cr50" "$cr99" "$crmx" "$crlate" "$fr50" "$fr99" "$frmx" "$frsl" "$frsw" "$frso" "$frex" "$frse" "$(ratio "$fr99" "$cr99")"
+    printf '  %4d Hz r%d  SCHED_OTHER: cyclictest %s / %s / %s (late %s)   tether-fw %s / %s / %s (late %s; slips %s = %s late wake + %s overrun, exec %s, send %s; beside: late %s, max %s)   p99 ratio %s\n' \
+      "$hz" "$r" "$c50" "$c99" "$cmx" "$clate" "$f50" "$f99" "$fmx" "$fla" "$fsl" "$fsw" "$fso" "$fex" "$fse" "$bla" "$bmx" "$(ratio "$f99" "$c99")"
+    printf '  %4d Hz r%d  FIFO 80:     cyclictest %s / %s / %s (late %s)   tether-fw %s / %s / %s (late %s; slips %s = %s late wake + %s overrun, exec %s, send %s; beside: late %s, max %s)   p99 ratio %s\n' \
+      "$hz" "$r" "$cr50" "$cr99" "$crmx" "$crlate" "$fr50" "$fr99" "$frmx" "$frla" "$frsl" "$frsw" "$frso" "$frex" "$frse" "$brla" "$brmx" "$(ratio "$fr99" "$cr99")"
   done
 done
 verdict() {  # $1 = median ratio, $2 = goal ratio (<=), $3 = median slips (or "-")
@@ -251,12 +313,12 @@ verdict() {  # $1 = median ratio, $2 = goal ratio (<=), $3 = median slips (or "-
 echo
 echo "| figure | load (1 min) | baseline (same run) | tether-fw now | goal | result |"
 echo "| --- | --- | --- | --- | --- | --- |"
-echo "| lockstep, unix bus, 90,000 steps, --rt, fw on CPU $LCPU_FW, plant on CPU $LCPU_PLANT | $(minmax ${LOADS[ls]}) | raw ping-pong ${PPM} round trips/s (same pinning, FIFO) | ${LSM} steps/s = ${LSR}× (with CSV + bus log ${LSRR}×) | ≥ 0.65× | $(awk -v r="$LSR" 'BEGIN{print (r >= 0.65) ? "met" : "NOT met"}') |"
+echo "| lockstep, unix bus, 90,000 steps, --rt, fw on CPU $LCPU_FW, plant on CPU $LCPU_PLANT | $(minmax ${LOADS[ls]}) | raw ping-pong ${PPM} round trips/s (same pinning, same --rt recipe) | ${LSM} steps/s = ${LSR}× (with CSV + bus log ${LSRR}×) | ≥ 0.65× | $(awk -v r="$LSR" 'BEGIN{print (r >= 0.65) ? "met" : "NOT met"}') |"
 echo "| lockstep, unix bus, 90,000 steps, unpinned SCHED_OTHER | $(minmax ${LOADS[lsu]}) | raw ping-pong ${PPUM} round trips/s (unpinned) | ${LSUM} steps/s = ${LSUR}× | ≥ 0.65× | $(awk -v r="$LSUR" 'BEGIN{print (r >= 0.65) ? "met" : "NOT met"}') |"
 row() {  # $1 = key, $2 = label
   local k=$1 mr ms
   mr=$(median ${RAT[$k]}) ms=$(median ${SLIP[$k]})
-  echo "| $2 | $(minmax ${LOADS[$k]}) | cyclictest $(minmax ${C99[$k]}) µs, $(minmax ${CLATE[$k]}) wake-ups ≥ 1 period late | $(minmax ${F99[$k]}) µs ($(minmax ${RAT[$k]})×, median ${mr}×), $(minmax ${SLIP[$k]}) slips in ${JITTER_S} s (late wake-ups $(minmax ${SLW[$k]}), overruns $(minmax ${SLO[$k]})) | ≤ 1.5×, 0 slips | $(verdict "$mr" 1.5 "$ms") |"
+  echo "| $2 | $(minmax ${LOADS[$k]}) | cyclictest $(minmax ${C99[$k]}) µs, $(minmax ${CLATE[$k]}) wake-ups ≥ 1 period late | $(minmax ${F99[$k]}) µs ($(minmax ${RAT[$k]})×, median ${mr}×); $(minmax ${FLATE[$k]}) wake-ups ≥ 1 period late (beside it in the same block cyclictest $(minmax ${BLATE[$k]})); $(minmax ${SLIP[$k]}) slips in ${JITTER_S} s (missed deadlines: $(minmax ${SLW[$k]}) at the wake-up, $(minmax ${SLO[$k]}) overrun) | ≤ 1.5×, 0 slips | $(verdict "$mr" 1.5 "$ms") |"
 }
 row f-1000 "wake-up p99, 1 kHz, SCHED_FIFO 80 (fw on CPU $CPU_FW above the plant at 70 on CPU $CPU_PLANT)"
 row o-1000 "wake-up p99, 1 kHz, SCHED_OTHER"

@@ -3,9 +3,20 @@
 // The baseline for the rig's lockstep steps per second (a lockstep step needs at least one
 // such round trip, plus the frames and work of both processes).
 //
-// usage: rig_bus_pingpong SPEC ROUNDS [CPU_A CPU_B]   e.g. rig_bus_pingpong unix:pp-123 20000 0 1
+// Both sides wait as the rig's processes do: a blocking recvmmsg() under the socket's receive
+// timeout (the bus's TimedReceiver "long wait"; tether-fw's lockstep wait and tether-plant's
+// are long waits too), one send() per message.
+//
+// usage: rig_bus_pingpong SPEC ROUNDS [CPU_A CPU_B [RT_A RT_B]]
+//   e.g. rig_bus_pingpong unix:pp-123 20000 0 1 80 70
 //   CPU_A CPU_B: pin the sender (parent) to CPU_A and the echo (child) to CPU_B, as
 //   scripts/bench-rig.sh pins tether-fw and tether-plant, so the baseline has the same placement.
+//   RT_A RT_B: each side applies the rig's --rt recipe (common/realtime.hpp: SCHED_FIFO at that
+//   priority, mlockall with pre-faulted memory, timer slack 1 ns, /dev/cpu_dma_latency held at 0),
+//   the sender as tether-fw --rt-priority RT_A, the echo as tether-plant --rt-priority RT_B.
+//   The PM QoS request matters most: without it an idle CPU halts (in a VM: a halted vCPU that a
+//   cross-CPU wake-up must kick), with it the idle CPUs poll, and a cross-CPU round trip costs
+//   a fraction (scripts/bench-rig.sh, README "Rig"). chrt -f alone gives FIFO without it.
 // prints: {"bus":"unix:pp-123","rounds":20000,"wall_s":...,"round_trips_per_s":...}
 #include <sched.h>
 #include <signal.h>
@@ -18,6 +29,7 @@
 #include <string>
 
 #include "can/bus/bus.hpp"
+#include "common/realtime.hpp"
 
 namespace {
 bool pin(long cpu) {
@@ -28,6 +40,18 @@ bool pin(long cpu) {
   return sched_setaffinity(0, sizeof set, &set) == 0;
 }
 
+// The rig's --rt recipe on this side (prio 0: none). False with the warning on stderr.
+bool realtime(long cpu, long prio, const char* side) {
+  if (prio <= 0) return pin(cpu);
+  tether::RealtimeRequest r;
+  r.cpu = static_cast<int>(cpu);
+  r.lock_memory = true;
+  r.fifo_priority = static_cast<int>(prio);
+  const tether::RealtimeResult res = tether::apply_realtime(r);
+  if (!res.warning.empty()) std::fprintf(stderr, "rig_bus_pingpong: warning: %s: --rt: %s\n", side, res.warning.c_str());
+  return cpu < 0 || res.pinned;
+}
+
 int64_t now_ns() {
   timespec t{};
   clock_gettime(CLOCK_MONOTONIC, &t);
@@ -36,12 +60,22 @@ int64_t now_ns() {
 }  // namespace
 
 int main(int argc, char** argv) {
-  if (argc != 3 && argc != 5) {
-    std::fprintf(stderr, "usage: rig_bus_pingpong SPEC ROUNDS [CPU_A CPU_B]\n");
+  if (argc != 3 && argc != 5 && argc != 7) {
+    std::fprintf(stderr, "usage: rig_bus_pingpong SPEC ROUNDS [CPU_A CPU_B [RT_A RT_B]]\n");
     return 2;
   }
-  long cpu_a = -1, cpu_b = -1;
-  if (argc == 5) {
+  long cpu_a = -1, cpu_b = -1, rt_a = 0, rt_b = 0;
+  if (argc == 7) {
+    char* end = nullptr;
+    rt_a = std::strtol(argv[5], &end, 10);
+    const bool a_ok = *argv[5] != '\0' && *end == '\0';
+    rt_b = std::strtol(argv[6], &end, 10);
+    if (!a_ok || *argv[6] == '\0' || *end != '\0' || rt_a < 1 || rt_a > 99 || rt_b < 1 || rt_b > 99) {
+      std::fprintf(stderr, "rig_bus_pingpong: error: RT_A and RT_B must be SCHED_FIFO priorities 1..99\n");
+      return 2;
+    }
+  }
+  if (argc >= 5) {
     char* end = nullptr;
     cpu_a = std::strtol(argv[3], &end, 10);
     const bool a_ok = *argv[3] != '\0' && *end == '\0';
@@ -55,7 +89,7 @@ int main(int argc, char** argv) {
   const std::string spec = argv[1];
   const long rounds = std::strtol(argv[2], nullptr, 10);
   if (rounds <= 0 || rounds > 100000000) {
-    std::fprintf(stderr, "rig_bus_pingpong: ROUNDS must be in [1, 1e8]\n");
+    std::fprintf(stderr, "rig_bus_pingpong: error: ROUNDS must be in [1, 1e8]\n");
     return 2;
   }
   int ready[2];
@@ -63,13 +97,13 @@ int main(int argc, char** argv) {
   const pid_t child = fork();
   if (child < 0) return 1;
   if (child == 0) {  // echo
-    if (!pin(cpu_b)) {
+    if (!realtime(cpu_b, rt_b, "echo")) {
       std::fprintf(stderr, "rig_bus_pingpong: error: cannot pin the echo to CPU %ld\n", cpu_b);
       _exit(2);
     }
     auto o = tether::can::open_bus(spec);
     if (!o.bus) {
-      std::fprintf(stderr, "rig_bus_pingpong: %s\n", o.error.c_str());
+      std::fprintf(stderr, "rig_bus_pingpong: error: %s\n", o.error.c_str());
       _exit(1);
     }
     char c = 'r';
@@ -82,14 +116,14 @@ int main(int argc, char** argv) {
     }
     _exit(0);
   }
-  if (!pin(cpu_a)) {
+  if (!realtime(cpu_a, rt_a, "sender")) {
     std::fprintf(stderr, "rig_bus_pingpong: error: cannot pin the sender to CPU %ld\n", cpu_a);
     kill(child, SIGKILL);
     return 2;
   }
   auto o = tether::can::open_bus(spec);
   if (!o.bus) {
-    std::fprintf(stderr, "rig_bus_pingpong: %s\n", o.error.c_str());
+    std::fprintf(stderr, "rig_bus_pingpong: error: %s\n", o.error.c_str());
     kill(child, SIGKILL);
     return 1;
   }

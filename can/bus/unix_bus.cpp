@@ -192,14 +192,20 @@ struct UnixBus::RxSlots {
 
 void UnixBus::RxSlotsDeleter::operator()(RxSlots* p) const { delete p; }
 
-std::size_t pack_unix_batch(std::span<const ::can_frame> frames, unsigned char* out) {
-  if (frames.size() < 2 || frames.size() > kUnixBusMaxFramesPerDatagram) return 0;
-  const uint32_t magic = kUnixBusBatchMagic;
-  const auto count = static_cast<uint16_t>(frames.size());
+namespace {
+// The kUnixBusBatchHeaderBytes header of both batch datagrams: magic, count, reserved (0).
+void write_batch_header(unsigned char* out, uint32_t magic, std::size_t count) {
+  const auto n = static_cast<uint16_t>(count);
   const uint16_t reserved = 0;
   std::memcpy(out, &magic, 4);
-  std::memcpy(out + 4, &count, 2);
+  std::memcpy(out + 4, &n, 2);
   std::memcpy(out + 6, &reserved, 2);
+}
+}  // namespace
+
+std::size_t pack_unix_batch(std::span<const ::can_frame> frames, unsigned char* out) {
+  if (frames.size() < 2 || frames.size() > kUnixBusMaxFramesPerDatagram) return 0;
+  write_batch_header(out, kUnixBusBatchMagic, frames.size());
   for (std::size_t i = 0; i < frames.size(); ++i) {
     ::can_frame w = frames[i];
     w.__pad = 0;
@@ -211,12 +217,7 @@ std::size_t pack_unix_batch(std::span<const ::can_frame> frames, unsigned char* 
 
 std::size_t pack_unix_timed_batch(std::span<const TimedFrame> frames, unsigned char* out) {
   if (frames.empty() || frames.size() > kUnixBusMaxFramesPerDatagram) return 0;
-  const uint32_t magic = kUnixBusTimedBatchMagic;
-  const auto count = static_cast<uint16_t>(frames.size());
-  const uint16_t reserved = 0;
-  std::memcpy(out, &magic, 4);
-  std::memcpy(out + 4, &count, 2);
-  std::memcpy(out + 6, &reserved, 2);
+  write_batch_header(out, kUnixBusTimedBatchMagic, frames.size());
   for (std::size_t i = 0; i < frames.size(); ++i) {
     unsigned char* e = out + kUnixBusBatchHeaderBytes + kUnixBusTimedEntryBytes * i;
     ::can_frame w = frames[i].frame;

@@ -4,16 +4,21 @@
 # (examples/mc/fig6_fault.toml with each fault the plant offers substituted) at RUNS runs each
 # (default 1000), then both Markdown tables on stdout; each campaign's folder (runs.jsonl,
 # summary.json) stays under OUT (default out/mc-findings).
-#   examples/mc/findings.sh [--runs N] [--threads T] [--out DIR] [--tether-mc PATH]
+# --mintime: instead, the minimum-time law's six campaigns
+# (examples/mc/fig{5,6,7}_truth_{5,10}pct_noise_mintime.toml: the estimator told the sensor's
+# noise, torque scale on) and the paper's law with the same configuration (each file with
+# `law = 1` replaced by `law = 0`, written to OUT), then their table on stdout.
+#   examples/mc/findings.sh [--runs N] [--threads T] [--out DIR] [--tether-mc PATH] [--mintime]
 set -euo pipefail
 cd "$(dirname "$0")/../.."
-runs=1000 threads=0 out=out/mc-findings mc=build/mc/tether-mc
+runs=1000 threads=0 out=out/mc-findings mc=build/mc/tether-mc mintime=0
 while [[ $# -gt 0 ]]; do
   case $1 in
     --runs) runs=${2:?}; shift 2 ;;
     --threads) threads=${2:?}; shift 2 ;;
     --out) out=${2:?}; shift 2 ;;
     --tether-mc) mc=${2:?}; shift 2 ;;
+    --mintime) mintime=1; shift ;;
     *) echo "findings.sh: error: unknown argument $1" >&2; exit 2 ;;
   esac
 done
@@ -29,6 +34,21 @@ run() {  # folder campaign
   # 4: a criterion failed, which is a finding, not an error
   [[ $rc == 0 || $rc == 4 ]] || { echo "findings.sh: error: tether-mc run $2 exited $rc" >&2; exit 1; }
 }
+if [[ $mintime == 1 ]]; then
+  for fig in 5 6 7; do
+    for pct in 5 10; do
+      src=examples/mc/fig${fig}_truth_${pct}pct_noise_mintime.toml
+      grep -q '^law = 1 ' "$src" || { echo "findings.sh: error: $src has no 'law = 1' line" >&2; exit 1; }
+      sed -e 's/^law = 1 .*/law = 0/' -e 's/^name = "\(.*\)-mintime"/name = "\1-eq13-best"/' "$src" \
+        > "$out/fig${fig}_${pct}pct_eq13_best.toml"
+      run "fig${fig}_${pct}pct_mintime" "$src"
+      run "fig${fig}_${pct}pct_eq13_best" "$out/fig${fig}_${pct}pct_eq13_best.toml"
+    done
+  done
+  wall=$(( $(date +%s) - t0 ))
+  python3 examples/mc/findings_tables.py mintime "$out" "$runs" "$wall"
+  exit 0
+fi
 for fig in 5 6 7; do
   for pct in 5 10; do run "fig${fig}_${pct}pct" "examples/mc/fig${fig}_truth_${pct}pct_noise.toml"; done
 done
@@ -42,33 +62,4 @@ for f in "${faults[@]}"; do
   run "fault-$kind" "$out/fault-$kind.toml"
 done
 wall=$(( $(date +%s) - t0 ))
-python3 - "$out" "$runs" "$wall" "${faults[@]}" <<'PY'
-import json, os, sys
-out, runs, wall, faults = sys.argv[1], int(sys.argv[2]), int(sys.argv[3]), sys.argv[4:]
-def s(d): return json.load(open(os.path.join(out, d, "summary.json")))
-def f(v, n=2):
-    return ("%d" % round(v)) if abs(v - round(v)) < 1e-9 else ("%.*f" % (n, v))
-print("| maneuver (`*_truth_{5,10}pct_noise.toml`) | runs | ok | ok fraction [95 % Wilson] | settle p50 / p90 / p99 (h) | Res_u range (Ω) | saturated p50 / max (s) | final error p50 / p90 (deg) | SAFE p90 (s) |")
-print("| --- | --- | --- | --- | --- | --- | --- | --- | --- |")
-for fig in (5, 6, 7):
-    for pct in (5, 10):
-        j = s("fig%d_%dpct" % (fig, pct)); m = j["metrics"]; w = j["ok_fraction_wilson95"]
-        st, fe = m["settle_time_h"], m["final_error_deg"]
-        print("| Fig. %d, %d %% | %d | %d | %.3f [%.3f, %.3f] | %s / %s / %s | %s … %s | %s / %s | %.1f / %.1f | %s |" % (
-            fig, pct, j["runs"], j["ok"], j["ok_fraction"], w[0], w[1], f(st["p50"]), f(st["p90"]), f(st["p99"]),
-            f(m["min_res_u_ohm"]["min"], 1), f(m["max_res_u_ohm"]["max"], 1),
-            f(m["saturated_s"]["p50"]), f(m["saturated_s"]["max"]), fe["p50"], fe["p90"], f(m["safe_s"]["p90"])))
-print()
-print("| fault | runs | ok | ok fraction [95 % Wilson] | settle p50 / p90 / p99 (h) | final error p50 / max (deg) | SAFE p50 / max (s) |")
-print("| --- | --- | --- | --- | --- | --- | --- |")
-for fv in faults:
-    kind, value = fv.split()
-    j = s("fault-" + kind); m = j["metrics"]; w = j["ok_fraction_wilson95"]
-    st, fe = m["settle_time_h"], m["final_error_deg"]
-    label = kind + ("" if value == "0" else " " + value)
-    print("| %s | %d | %d | %.3f [%.3f, %.3f] | %s / %s / %s | %.3f / %.2f | %s / %s |" % (
-        label, j["runs"], j["ok"], j["ok_fraction"], w[0], w[1], f(st["p50"]), f(st["p90"]), f(st["p99"]),
-        fe["p50"], fe["max"], f(m["safe_s"]["p50"]), f(m["safe_s"]["max"])))
-print()
-print("findings.sh: %d campaigns of %d runs in %d s wall" % (6 + len(faults), runs, wall))
-PY
+python3 examples/mc/findings_tables.py default "$out" "$runs" "$wall" "${faults[@]}"

@@ -293,6 +293,8 @@ def mc_cases(d):
         "params_range": '[params.tether]\nlength_m = -5\n',
         "dispersion_not_table": 'dispersion = 3\n',
         "unknown_section": '[nosuch]\nx = 1\n',
+        "law_unknown": '[params.controller]\nlaw = 2\n',
+        "law_as_name": '[params.controller]\nlaw = "mintime"\n',
     }
     paths = {}
     for name, extra in files.items():

@@ -177,6 +177,40 @@ CmdResult cmd(std::vector<std::string> args) {
   return r;
 }
 
+// Polls `tether-cmd status --json` until `ready` holds, for at most deadline_s of wall time:
+// the controller thread runs on the wall clock, and a loaded host delays its first cycles and
+// the frames of one status (the estimate frame may follow the others by a scheduler slice).
+// ok false: the deadline expired; last is the newest status (or the error) for the message.
+struct PolledStatus {
+  bool ok = false;
+  Json status;
+  std::string last;
+};
+
+template <class Ready>
+PolledStatus poll_status_until(const std::string& bus, Ready ready, double deadline_s = 20.0) {
+  PolledStatus p;
+  const auto end = std::chrono::steady_clock::now() + std::chrono::duration<double>(deadline_s);
+  while (std::chrono::steady_clock::now() < end) {
+    const CmdResult r = cmd({"--bus", bus, "status", "--json"});
+    p.last = r.code == 0 ? r.out : r.err;
+    if (r.code == 0) {
+      p.status = Json::parse(r.out);
+      if (ready(p.status)) {
+        p.ok = true;
+        return p;
+      }
+    }
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  }
+  return p;
+}
+
+bool in_hold(const Json& st) { return st.value("mode", "") == "hold"; }
+bool in_hold_with_estimate(const Json& st) {
+  return st.value("mode", "") == "hold" && st.value("estimator_state", "none") != "none";
+}
+
 TEST(CmdCli, MalformedInputGivesOneLineAndExitTwo) {
   const std::vector<std::vector<std::string>> bad = {
       {},
@@ -286,7 +320,8 @@ struct ControllerThread {
 TEST(CmdCli, StatusTargetModeAgainstARunningController) {
   const std::string bus = "mem:cmdcli";
   ControllerThread ctl(bus);
-  std::this_thread::sleep_for(std::chrono::milliseconds(100));  // past BOOT -> STANDBY -> HOLD
+  const PolledStatus ready = poll_status_until(bus, in_hold);  // past BOOT -> STANDBY -> HOLD
+  ASSERT_TRUE(ready.ok) << "no status in hold within 20 s: " << ready.last;
   CmdResult r = cmd({"--bus", bus, "status"});
   ASSERT_EQ(r.code, 0) << r.err;
   EXPECT_NE(r.out.find("mode=hold"), std::string::npos) << r.out;
@@ -329,18 +364,19 @@ TEST(CmdCli, StatusTargetModeAgainstARunningController) {
 TEST(CmdCli, LawAndTheEstimateAgainstARunningController) {
   const std::string bus = "mem:cmdcli-law";
   ControllerThread ctl(bus);
-  std::this_thread::sleep_for(std::chrono::milliseconds(100));  // past BOOT -> STANDBY -> HOLD
-  CmdResult r = cmd({"--bus", bus, "status", "--json"});
-  ASSERT_EQ(r.code, 0) << r.err;
-  const Json st = Json::parse(r.out);
-  EXPECT_EQ(st["law"], "eq13") << r.out;
+  // past BOOT -> STANDBY -> HOLD, and a status joined with its estimate frame
+  const PolledStatus ready = poll_status_until(bus, in_hold_with_estimate);
+  ASSERT_TRUE(ready.ok) << "no status in hold with its estimate within 20 s: " << ready.last;
+  const Json& st = ready.status;
+  const std::string& text = ready.last;
+  EXPECT_EQ(st["law"], "eq13") << text;
   for (const char* key : {"estimator_state", "theta_hat_deg", "sigma_theta_deg", "bias_hat_deg", "res_i_hat_ohm"}) {
-    EXPECT_TRUE(st.contains(key)) << key << " in " << r.out;
+    EXPECT_TRUE(st.contains(key)) << key << " in " << text;
   }
   const std::string es = st["estimator_state"].get<std::string>();
-  EXPECT_TRUE(es == "off" || es == "estimating") << "the estimate frame arrived: " << r.out;
+  EXPECT_TRUE(es == "off" || es == "estimating") << "the estimate frame's state: " << text;
 
-  r = cmd({"--bus", bus, "law", "mintime"});
+  CmdResult r = cmd({"--bus", bus, "law", "mintime"});
   EXPECT_EQ(r.code, 0) << r.err;
   EXPECT_NE(r.out.find("confirmed"), std::string::npos) << r.out;
   EXPECT_NE(r.out.find("law=mintime"), std::string::npos) << r.out;

@@ -14,24 +14,14 @@
 
 #include "common/equilibria.hpp"
 #include "firmware/controller.hpp"
+#include "tests/firmware/mintime_params.hpp"
 
 namespace tether::fw {
 namespace {
 
-constexpr double kPeriodS = 10.0;
+using testing::mintime_params;
+constexpr double kPeriodS = testing::kMinTimePeriodS;
 constexpr double kFaultFromS = 1000.0, kFaultToS = 4000.0;
-
-Params mintime_params() {
-  Params p;
-  p.controller.target_deg = -14.08;
-  p.controller.wn_rad_s = 1.7e-4;
-  p.controller.zeta = 1.0;
-  p.controller.period_s = kPeriodS;
-  p.sensor.period_s = kPeriodS;
-  p.plant.step_s = kPeriodS;
-  p.controller.law = static_cast<uint32_t>(Law::MinTime);
-  return p;
-}
 
 struct LoopRun {
   std::vector<double> theta_rad, theta_hat_rad;

@@ -12,23 +12,13 @@
 
 #include "common/equilibria.hpp"
 #include "firmware/controller.hpp"
+#include "tests/firmware/mintime_params.hpp"
 
 namespace tether::fw {
 namespace {
 
-constexpr double kPeriodS = 10.0;
-
-Params mintime_params() {
-  Params p;
-  p.controller.target_deg = -14.08;
-  p.controller.wn_rad_s = 1.7e-4;
-  p.controller.zeta = 1.0;
-  p.controller.period_s = kPeriodS;
-  p.sensor.period_s = kPeriodS;
-  p.plant.step_s = kPeriodS;
-  p.controller.law = static_cast<uint32_t>(Law::MinTime);
-  return p;
-}
+using testing::mintime_params;
+constexpr double kPeriodS = testing::kMinTimePeriodS;
 
 struct OutageRun {
   double max_excursion_deg = 0.0;  // largest |theta - target| after the outage began
@@ -36,6 +26,7 @@ struct OutageRun {
   double settled_at_s = -1.0;      // last time |theta - target| > 0.1 deg after the outage (+10 s)
   Mode final_mode = Mode::Boot;
   double min_res_u_ohm = 1e300, max_res_u_ohm = -1e300;  // commands sent
+  std::vector<double> outage_res_u_ohm;  // the commands sent during the outage, one per period
   ControllerCounters counters{};
 };
 
@@ -68,6 +59,7 @@ OutageRun fly(const Params& p, double duration_s, double from_s, double to_s) {
       r.min_res_u_ohm = std::fmin(r.min_res_u_ohm, o.command.res_u_ohm);
       r.max_res_u_ohm = std::fmax(r.max_res_u_ohm, o.command.res_u_ohm);
     }
+    if (out) r.outage_res_u_ohm.push_back(o.setpoint_valid ? o.command.res_u_ohm : -1.0);
     if (!out && o.setpoint_valid) u = o.command;
     if (t >= from_s) {
       const double e = std::fabs(rad_to_deg(wrap_angle_rad(x.theta_rad - target)));
@@ -111,6 +103,28 @@ TEST(ControllerMinTimeOutage, ANineThousandSecondOutageInTheCoastIsRecoveredOnTh
   EXPECT_GE(r.min_res_u_ohm, 0.0);
   EXPECT_LE(r.max_res_u_ohm, p.actuator.res_u_max_ohm);
   EXPECT_EQ(r.counters.guard_trips, 0u);
+}
+
+// controller.track_blind_cycles sets when the blind hold begins: a 200 s outage (20 periods) in the
+// coast is shorter than the default 30 periods, so the law flies on; with 5 the law repeats its
+// last command from the fifth period on, and plans afresh when the reports return.
+TEST(ControllerMinTimeOutage, TheBlindHoldBeginsAfterTrackBlindCyclesPeriods) {
+  Params p = mintime_params();
+  ASSERT_EQ(p.controller.track_blind_cycles, 30u) << "the default";
+  const double from_s = 1000.0, to_s = 1200.0;
+  const OutageRun flying = fly(p, 6000.0, from_s, to_s);
+  p.controller.track_blind_cycles = 5;
+  const OutageRun held = fly(p, 6000.0, from_s, to_s);
+  ASSERT_EQ(held.outage_res_u_ohm.size(), 20u);
+  ASSERT_EQ(flying.outage_res_u_ohm.size(), 20u);
+  // blind from the sample time 5 periods after the last actuator report (at from_s - period)
+  for (std::size_t i = 4; i < held.outage_res_u_ohm.size(); ++i) {
+    EXPECT_EQ(held.outage_res_u_ohm[i], held.outage_res_u_ohm[3]) << "period " << i << " of the outage";
+  }
+  EXPECT_EQ(held.counters.mintime_plans, flying.counters.mintime_plans + 1)
+      << "one fresh plan when the reports return after a blind hold, none without it";
+  EXPECT_EQ(held.counters.guard_trips, 0u);
+  EXPECT_EQ(flying.counters.guard_trips, 0u);
 }
 
 }  // namespace

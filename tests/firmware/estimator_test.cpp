@@ -15,6 +15,7 @@
 #include "common/control.hpp"
 #include "common/equilibria.hpp"
 #include "tests/firmware/estimator_loop.hpp"
+#include "tests/firmware/seeded_truth.hpp"
 
 namespace tether::fw {
 namespace {
@@ -23,6 +24,9 @@ using testing::fig6_params;
 using testing::LoopConfig;
 using testing::LoopRecord;
 using testing::run_loop;
+using testing::seeded_truth_params;
+using testing::SeededNoise;
+using testing::SeededTruth;
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 constexpr double kInf = std::numeric_limits<double>::infinity();
 
@@ -37,21 +41,12 @@ double settled_after(const LoopRecord& r, const std::vector<double>& err, double
 
 // ---------------------------------------------------------------- consistency (NEES / NIS)
 
-struct Truth4 {
-  double theta, rate, bias, res_i;
-};
-
 TEST(EstimatorConsistency, MeanNeesAndNisStayInsideTheirChiSquareBoundsOverSeededRuns) {
   // The truth is the filter's own process model with its noise: Eq. 9 (RK4, 1 s) under the
   // Fig. 6 law on the true state, plus w ~ N(0, Q h) on all four states each step, the sensor
   // with v ~ N(0, R); the initial error drawn from P0. 40 runs of 3 h.
-  Params p = fig6_params();
   // Process noise large enough to matter against the dynamics over the run.
-  p.estimator.rate_walk_rad_s_sqrt_s = 1e-7;
-  p.estimator.bias_walk_rad_sqrt_s = 1e-6;
-  p.estimator.res_i_walk_ohm_sqrt_s = 1e-2;
-  p.estimator.init_bias_sigma_rad = 0.01;
-  p.estimator.init_res_i_sigma_ohm = 2.0;
+  const Params p = seeded_truth_params(false);
   const EstimatorParams& e = p.estimator;
   const Physics ph = model_physics(p);
   const double res_i0 = ph.derived().res_i_ohm;
@@ -63,21 +58,15 @@ TEST(EstimatorConsistency, MeanNeesAndNisStayInsideTheirChiSquareBoundsOverSeede
   std::vector<int> nis_n(kSteps, 0);
   int gated = 0;
   for (int run = 0; run < kRuns; ++run) {
-    std::mt19937_64 rng(1000 + run);
-    std::normal_distribution<double> n01(0.0, 1.0);
+    SeededNoise n01(1000 + run);
     const double from = deg_to_rad(-82.82);
-    const double q[4] = {e.theta_walk_rad_sqrt_s, e.rate_walk_rad_s_sqrt_s,
-                         e.bias_walk_rad_sqrt_s, e.res_i_walk_ohm_sqrt_s};
     const EstimatorState x0{from, 0.0, 0.0, res_i0};
-    Truth4 tr{from + e.init_theta_sigma_rad * n01(rng), e.init_rate_sigma_rad_s * n01(rng),
-              e.init_bias_sigma_rad * n01(rng), res_i0 + e.init_res_i_sigma_ohm * n01(rng)};
+    SeededTruth tr = SeededTruth::draw(e, from, res_i0, n01);
     Estimator est(ph, e, 0.0, x0);
     ResistorInput u = plant::equilibrium_input(ph, from);
     for (int k = 0; k < kSteps; ++k) {
       const double t = k;
-      const Measurement z{wrap_angle_rad(tr.theta + tr.bias) + e.theta_noise_rad * n01(rng),
-                          tr.rate + e.rate_noise_rad_s * n01(rng)};
-      const UpdateResult ur = est.update(z);
+      const UpdateResult ur = est.update(tr.sample(e, n01));
       if (ur.status == UpdateStatus::Gated) ++gated;
       nis_sum[k] += ur.test.nis;
       ++nis_n[k];
@@ -85,15 +74,9 @@ TEST(EstimatorConsistency, MeanNeesAndNisStayInsideTheirChiSquareBoundsOverSeede
       Estimator::Vec4 err(wrap_angle_rad(s.theta_rad - tr.theta), s.rate_rad_s - tr.rate,
                           s.bias_rad - tr.bias, s.res_i_ohm - tr.res_i);
       nees_sum[k] += err.dot(est.covariance().ldlt().solve(err));
-      u = control_law(ph, t, TetherState{tr.theta, tr.rate}, target, g).command;
+      u = control_law(ph, t, tr.state(), target, g).command;
       // Truth step: the filter's process model (conductance 1/(Res_u + Res_i_true)) + noise.
-      ResistorInput ut = u;
-      if (!ut.open_circuit) ut.res_u_ohm += tr.res_i - res_i0;
-      const TetherState xn = rk4_step(ph, t, TetherState{tr.theta, tr.rate}, ut, 1.0);
-      tr.theta = xn.theta_rad + q[0] * n01(rng);
-      tr.rate = xn.rate_rad_s + q[1] * n01(rng);
-      tr.bias += q[2] * n01(rng);
-      tr.res_i += q[3] * n01(rng);
+      tr.step(ph, e, res_i0, t, u, n01);
       ASSERT_TRUE(est.predict(1.0, u));
     }
     ASSERT_FALSE(est.diverged());
@@ -453,6 +436,60 @@ TEST(EstimatorClosedLoop, RidesThroughAFiftyMinuteDropoutOnItsPrediction) {
   EXPECT_EQ(b.fdi.recoveries, 1u);
   EXPECT_NEAR(b.settle_s / 3600.0, 14.4, 0.5);
   EXPECT_NEAR(rad_to_deg(b.theta_true.back()), -14.08, 0.01);
+}
+
+// ---------------------------------------------------------------- covariance propagation
+
+// propagate_covariance (F's two nonzero rows only) against the dense F P F^T + Q h of the
+// header's equations, for random covariances spanning decades and Jacobians of all signs: the
+// same products and sums, so equal to the rounding of the dense form (the build compared bit for
+// bit; here within 8 ulp of the magnitudes |F| |P| |F|^T + Q h, so another Eigen's order passes).
+template <int N>
+void expect_propagation_equals_dense() {
+  using Mat = Eigen::Matrix<double, N, N>;
+  using Vec = Eigen::Matrix<double, N, 1>;
+  std::mt19937_64 rng(77);
+  std::normal_distribution<double> n01(0.0, 1.0);
+  int exact = 0;
+  constexpr int kTrials = 2000;
+  for (int trial = 0; trial < kTrials; ++trial) {
+    const Mat L = Mat::NullaryExpr([&] { return n01(rng); });
+    Mat P = L * L.transpose();
+    Vec scale;
+    for (int i = 0; i < N; ++i) scale(i) = std::exp(4.0 * n01(rng));
+    P = (scale.asDiagonal() * P * scale.asDiagonal()).eval();
+    const Vec q = Vec::NullaryExpr([&] { return std::fabs(n01(rng)); });
+    const double h = trial % 2 ? 1.0 : std::fabs(n01(rng));
+    double a1[N] = {};
+    const double mag = trial % 3 ? 1e-3 : 1.0;
+    for (int j = 0; j < N; ++j) a1[j] = j == 2 ? 0.0 : mag * n01(rng);
+    Mat A = Mat::Zero();
+    A(0, 1) = 1.0;
+    for (int j = 0; j < N; ++j) A(1, j) = a1[j];
+    const Mat Ah = A * h;
+    const Mat Ah2 = Ah * Ah;
+    const Mat F = Mat::Identity() + Ah + 0.5 * Ah2 + (1.0 / 6.0) * Ah2 * Ah;
+    const Mat dense = F * P * F.transpose() + (q * h).asDiagonal().toDenseMatrix();
+    const Mat mag_fpf = F.cwiseAbs() * P.cwiseAbs() * F.cwiseAbs().transpose() +
+                        (q * h).asDiagonal().toDenseMatrix();
+    Mat S = P;
+    propagate_covariance<N>(S, a1, h, q);
+    bool same = true;
+    for (int i = 0; i < N; ++i) {
+      for (int j = 0; j < N; ++j) {
+        ASSERT_LE(std::fabs(S(i, j) - dense(i, j)), 8.0 * 2.2e-16 * mag_fpf(i, j))
+            << "N " << N << " trial " << trial << " (" << i << ", " << j << ")";
+        same = same && S(i, j) == dense(i, j);
+      }
+    }
+    exact += same;
+  }
+  std::printf("N = %d: %d of %d propagations bit for bit the dense form's\n", N, exact, kTrials);
+}
+
+TEST(EstimatorPropagation, TheTwoRowCovariancePropagationIsTheDenseProductsForFourAndFiveStates) {
+  expect_propagation_equals_dense<4>();
+  expect_propagation_equals_dense<5>();
 }
 
 }  // namespace

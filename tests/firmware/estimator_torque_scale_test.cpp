@@ -14,6 +14,7 @@
 #include "common/control.hpp"
 #include "firmware/estimator.hpp"
 #include "tests/firmware/estimator_loop.hpp"
+#include "tests/firmware/seeded_truth.hpp"
 
 namespace tether::fw {
 namespace {
@@ -22,6 +23,9 @@ using testing::fig6_params;
 using testing::LoopConfig;
 using testing::LoopRecord;
 using testing::run_loop;
+using testing::seeded_truth_params;
+using testing::SeededNoise;
+using testing::SeededTruth;
 
 // The truth's dipole moment scaled so that k = (M/M0)^2 = k_ed.
 Params fig6_with_torque_scale(double k_ed, bool estimate) {
@@ -48,15 +52,7 @@ struct NeesResult {
 // P0): the run-averaged NEES per step against chi2(5 R)/R. hold = true: the target is the start
 // (constant Res_u); false: the Fig. 6 maneuver under the law on the true state.
 NeesResult seeded_nees(bool hold, int runs, int steps) {
-  Params p = fig6_params();
-  p.estimator.torque_scale = 1;
-  p.estimator.rate_walk_rad_s_sqrt_s = 1e-7;
-  p.estimator.bias_walk_rad_sqrt_s = 1e-6;
-  p.estimator.res_i_walk_ohm_sqrt_s = 1e-2;
-  p.estimator.torque_scale_walk_per_sqrt_s = 1e-5;
-  p.estimator.init_bias_sigma_rad = 0.01;
-  p.estimator.init_res_i_sigma_ohm = 2.0;
-  p.estimator.init_torque_scale_sigma = 0.05;
+  const Params p = seeded_truth_params(true);
   const EstimatorParams& e = p.estimator;
   const Physics ph = model_physics(p);
   const double res_i0 = ph.derived().res_i_ohm;
@@ -67,33 +63,24 @@ NeesResult seeded_nees(bool hold, int runs, int steps) {
   std::vector<int> nis_n(steps, 0);
   NeesResult out;
   for (int run = 0; run < runs; ++run) {
-    std::mt19937_64 rng(5000 + run + (hold ? 100000 : 0));
-    std::normal_distribution<double> n01(0.0, 1.0);
-    const double q[5] = {e.theta_walk_rad_sqrt_s, e.rate_walk_rad_s_sqrt_s, e.bias_walk_rad_sqrt_s,
-                         e.res_i_walk_ohm_sqrt_s, e.torque_scale_walk_per_sqrt_s};
+    SeededNoise n01(5000 + run + (hold ? 100000 : 0));
     const EstimatorState x0{from, 0.0, 0.0, res_i0, 1.0};
-    double th = from + e.init_theta_sigma_rad * n01(rng);
-    double rate = e.init_rate_sigma_rad_s * n01(rng);
-    double bias = e.init_bias_sigma_rad * n01(rng);
-    double res_i = res_i0 + e.init_res_i_sigma_ohm * n01(rng);
-    double k_ed = 1.0 + e.init_torque_scale_sigma * n01(rng);
+    SeededTruth tr = SeededTruth::draw(e, from, res_i0, n01);
     Estimator est(ph, e, 0.0, x0);
     ResistorInput u = plant::equilibrium_input(ph, from);
     for (int k = 0; k < steps; ++k) {
       const double t = k;
-      const Measurement z{wrap_angle_rad(th + bias) + e.theta_noise_rad * n01(rng),
-                          rate + e.rate_noise_rad_s * n01(rng)};
-      const UpdateResult ur = est.update(z);
+      const UpdateResult ur = est.update(tr.sample(e, n01));
       if (ur.status == UpdateStatus::Gated) ++out.gated;
       nis_sum[k] += ur.test.nis;
       ++nis_n[k];
       const EstimatorState s = est.state();
       Estimator::Vec5 err;
-      err << wrap_angle_rad(s.theta_rad - th), s.rate_rad_s - rate, s.bias_rad - bias,
-          s.res_i_ohm - res_i, s.torque_scale - k_ed;
+      err << wrap_angle_rad(s.theta_rad - tr.theta), s.rate_rad_s - tr.rate, s.bias_rad - tr.bias,
+          s.res_i_ohm - tr.res_i, s.torque_scale - tr.k_ed;
       const Estimator::Mat5 P = est.covariance5();
       nees_sum[k] += err.dot(P.ldlt().solve(err));
-      if (!hold || k == 0) u = control_law(ph, t, TetherState{th, rate}, target, g).command;
+      if (!hold || k == 0) u = control_law(ph, t, tr.state(), target, g).command;
       if (k == steps - 1) {
         const double r_tot = u.res_u_ohm + s.res_i_ohm;
         Estimator::Vec5 a_obs = Estimator::Vec5::Zero(), a_split = Estimator::Vec5::Zero();
@@ -105,14 +92,7 @@ NeesResult seeded_nees(bool hold, int runs, int steps) {
         out.sigma_kg_end += std::sqrt(a_obs.dot(P * a_obs)) / runs;
         out.sigma_split_end += std::sqrt(a_split.dot(P * a_split)) / runs;
       }
-      ResistorInput ut = u;
-      if (!ut.open_circuit) ut.res_u_ohm = (u.res_u_ohm + res_i) / k_ed - res_i0;
-      const TetherState xn = rk4_step(ph, t, TetherState{th, rate}, ut, 1.0);
-      th = xn.theta_rad + q[0] * n01(rng);
-      rate = xn.rate_rad_s + q[1] * n01(rng);
-      bias += q[2] * n01(rng);
-      res_i += q[3] * n01(rng);
-      k_ed += q[4] * n01(rng);
+      tr.step(ph, e, res_i0, t, u, n01);
       EXPECT_TRUE(est.predict(1.0, u));
     }
     EXPECT_FALSE(est.diverged());

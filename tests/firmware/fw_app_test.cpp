@@ -93,8 +93,11 @@ struct MiniPlant {
     };
     heartbeat(can::NodeState::BootUp);
     publish();
-    const int64_t t0 = monotonic_now_ns();
+    int64_t t0 = monotonic_now_ns();
     int64_t next_pub = t0 + 50'000'000, next_hb = t0 + 1'000'000'000;
+    // Real time: the clock starts at the controller's first frame (sample 0 repeated until
+    // then), so that a controller slow to start on a loaded host misses no sample instants.
+    bool clock_running = false;
     while (!stop) {
       can::RxFrame rx{};
       const can::BusStatus s = bus.receive(rx, 1'000'000);
@@ -103,7 +106,11 @@ struct MiniPlant {
         heartbeat(can::NodeState::Operational);
         next_hb += 1'000'000'000;
       }
-      if (!lockstep) {
+      if (!lockstep && !clock_running && s == can::BusStatus::Ok) {
+        clock_running = true;
+        t0 = now;
+      }
+      if (!lockstep && clock_running) {
         // Real time: publish every sample instant passed.
         const auto target = static_cast<uint32_t>(time_scale * static_cast<double>(now - t0) / 1e9);
         while (k < target) {
@@ -113,7 +120,7 @@ struct MiniPlant {
         }
       }
       if (s != can::BusStatus::Ok) {
-        if (lockstep && now >= next_pub) {
+        if ((lockstep || !clock_running) && now >= next_pub) {
           publish();
           next_pub = now + 50'000'000;
         }
@@ -291,6 +298,11 @@ TEST(FwApp, AForgedFarFutureSampleTimeDoesNotEndARealTimeRun) {
   o.duration_s = 150.0;
   o.json_summary = json;
   o.log_level = "warn";
+  // The raw-sample controller: with the estimator, a host stall near the end (late samples, a
+  // stale fault) isolates the sensors and leaves the last samples unused, so the final time
+  // (the newest USED sample) lagged the duration by a few seconds under load. The time check
+  // under test is the controller's, not the filter's (the lockstep twin runs with the filter).
+  o.params.estimator.enabled = 0;
   std::atomic<bool> stop{false};
   std::thread stopper([&stop] {  // a safety net: the test fails on the reason, never hangs
     for (int i = 0; i < 100 && !stop; ++i) std::this_thread::sleep_for(std::chrono::milliseconds(100));
@@ -410,6 +422,12 @@ TEST(FwApp, StopRequestEndsARealTimeRunWithItsSummary) {
   EXPECT_GT(json_number(j, "cycles"), 20.0);
   EXPECT_EQ(j["final_mode"], "hold") << j;
   EXPECT_TRUE(j.contains("wake_latency_us")) << j;
+  // Late wake-ups (>= 1 period, 10 ms here): counted, the first of them timed, each >= a period.
+  ASSERT_TRUE(j.contains("late_wakeups") && j.contains("late_wakeups_first")) << j;
+  const auto late = j["late_wakeups"].get<uint64_t>();
+  EXPECT_LE(late, j["cycles"].get<uint64_t>()) << j;
+  EXPECT_EQ(j["late_wakeups_first"].size(), std::min<uint64_t>(late, 64)) << j;
+  for (const auto& w : j["late_wakeups_first"]) EXPECT_GE(w["late_us"].get<double>(), 10000.0) << j;
   ::unlink(json.c_str());
 }
 

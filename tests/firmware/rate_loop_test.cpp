@@ -127,6 +127,46 @@ TEST(LatencyHistogram, QuantilesAreBinUpperEdges) {
   EXPECT_EQ(h.count(), 101u);
 }
 
+TEST(LateWakeups, AWakeUpAtLeastOnePeriodLateCountsOnceWhateverItsLength) {
+  // cyclictest's definition: latency >= interval is one late wake-up, however many deadlines
+  // it skipped (the slip count of the same wake-up is larger).
+  LoopStats s;
+  const int64_t p = 1'000'000, t0 = 5'000'000'000;
+  note_wake(s, t0, t0 + p, p, t0 + p + 20'000);          // 20 us: on time
+  note_wake(s, t0, t0 + 2 * p, p, t0 + 2 * p + p - 1);   // 1 ns short of a period: not late
+  note_wake(s, t0, t0 + 3 * p, p, t0 + 3 * p + p);       // exactly one period: late
+  note_wake(s, t0, t0 + 5 * p, p, t0 + 5 * p + 4 * p);   // 4 ms late: still ONE late wake-up
+  EXPECT_EQ(s.late_wakeups, 2u);
+  EXPECT_EQ(s.wake_latency.count(), 4u);
+  EXPECT_EQ(s.worst_wake_latency_ns, 4 * p);
+  EXPECT_EQ(s.late_log[0].since_start_ns, 3 * p);
+  EXPECT_EQ(s.late_log[0].latency_ns, p);
+  EXPECT_EQ(s.late_log[1].since_start_ns, 5 * p);
+  EXPECT_EQ(s.late_log[1].latency_ns, 4 * p);
+  EXPECT_EQ(advance_deadline(t0 + 5 * p, p, t0 + 9 * p).missed, 3u) << "the same wake-up's slips";
+}
+
+TEST(LateWakeups, TheLogKeepsTheFirstOnesAndTheCountGoesOn) {
+  LoopStats s;
+  const int64_t p = 1'000'000;
+  const auto n = LoopStats::kLateLog + 10;
+  for (size_t i = 0; i < n; ++i) {
+    const auto d = static_cast<int64_t>(i + 1) * 3 * p;
+    note_wake(s, 0, d, p, d + p + static_cast<int64_t>(i));
+  }
+  EXPECT_EQ(s.late_wakeups, n);
+  EXPECT_EQ(s.late_log.back().since_start_ns, static_cast<int64_t>(LoopStats::kLateLog) * 3 * p);
+  EXPECT_EQ(s.late_log.back().latency_ns, p + static_cast<int64_t>(LoopStats::kLateLog) - 1);
+}
+
+TEST(LateWakeups, AnEarlyClockOrAZeroPeriodIsNeverLate) {
+  LoopStats s;
+  note_wake(s, 0, 1000, 1'000'000, 900);  // woke "before" the deadline: latency < 0
+  note_wake(s, 0, 1000, 0, 5'000'000);    // no period: nothing is late
+  EXPECT_EQ(s.late_wakeups, 0u);
+  EXPECT_EQ(s.wake_latency.count(), 2u);
+}
+
 TEST(RateLoop, WakesNeverBeforeItsDeadlineAndCountsCyclesAndSlips) {
   RateLoop loop(2 * kP);
   loop.start();

@@ -285,10 +285,49 @@ def realtime_sigstop(a):
     check(pj["samples_skipped"] > 0, f"the frozen plant skipped publications ({pj['samples_skipped']})")
 
 
+def last_plant_row(rig):
+    """The plant CSV's newest complete row (the plant flushes it as it runs), or None."""
+    try:
+        with open(rig.path("plant.csv"), "rb") as f:
+            f.seek(0, os.SEEK_END)
+            f.seek(max(0, f.tell() - 4096))
+            tail = f.read().decode(errors="replace")
+            f.seek(0)
+            header = f.readline().decode(errors="replace").strip().split(",")
+    except OSError:
+        return None
+    lines = tail.split("\n")[:-1]  # the text after the last newline is a partial row
+    if not lines or len(header) < 2:
+        return None
+    row = lines[-1].split(",")
+    return dict(zip(header, row)) if len(row) == len(header) and row[0] != header[0] else None
+
+
+def wait_plant(rig, ready, what, deadline_s=60.0):
+    """Waits (polling the plant CSV) until ready(row) holds for its newest row: the plant's
+    simulation time, not the wall time since the start (a loaded host starts processes late)."""
+    end = time.monotonic() + deadline_s
+    row = None
+    while time.monotonic() < end:
+        row = last_plant_row(rig)
+        if row is not None and ready(row):
+            return row
+        if rig.plant.poll() is not None or rig.fw.poll() is not None:
+            break
+        time.sleep(0.01)
+    check(False, f"{what} within {deadline_s} s of wall time (newest plant row: "
+                 f"{None if row is None else {k: row.get(k) for k in ('t_s', 'ctl_mode')}})")
+    return None
+
+
 def target_change(a):
     rig = Rig(a, "target", lockstep=False, scale=1800.0, frm=-176.0, to=-100.0, wn=1e-3, hours=6.0)
     rig.start()
-    time.sleep(2.0)
+    # mid-maneuver: 3600 s of simulation time with the controller maneuvering
+    if wait_plant(rig, lambda row: float(row["t_s"]) >= 3600.0 and row["ctl_mode"] == "maneuver",
+                  "the plant at 3600 s with the controller in maneuver") is None:
+        rig.kill()
+        return
     r = subprocess.run([a.cmd, "--bus", rig.bus, "target", "-120"], capture_output=True, text=True,
                        timeout=20)
     print(f"  tether-cmd target -120: exit {r.returncode}: {r.stdout.strip()} {r.stderr.strip()}")

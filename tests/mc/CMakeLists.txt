@@ -14,3 +14,10 @@ add_test(NAME mc.slurm_array_merge_equals_local_run
                  ${CMAKE_CURRENT_SOURCE_DIR}/slurm_small.toml ${CMAKE_CURRENT_BINARY_DIR})
 set_tests_properties(mc.slurm_array_merge_equals_local_run PROPERTIES LABELS slurm TIMEOUT 240
                      RUN_SERIAL TRUE)
+
+# The minimum-time law in campaigns (the shipped examples/mc/*_mintime.toml files).
+add_executable(test_mc_mintime mintime_campaign_test.cpp)
+target_link_libraries(test_mc_mintime PRIVATE tether_mc GTest::gtest_main)
+target_compile_definitions(test_mc_mintime PRIVATE
+                           TETHER_EXAMPLES_MC_DIR="${PROJECT_SOURCE_DIR}/examples/mc")
+gtest_discover_tests(test_mc_mintime TEST_PREFIX "mc." DISCOVERY_TIMEOUT 30 PROPERTIES TIMEOUT 120)

@@ -100,3 +100,8 @@ tether_script_test(scripts.mintime_robustness.every_row_settles_within_twice_nom
 tether_script_test(scripts.figures.laws_overlay_is_a_non_empty_png "" 180
   ${TETHER_BASH} ${TETHER_SCRIPT_TESTS_DIR}/figures_laws_png.sh ${TETHER_REPO_ROOT} ${CMAKE_BINARY_DIR}
   ${TETHER_SCRIPT_WORK_DIR}/figures-laws)
+
+# scripts/bench-rig.sh: a missing build folder or binary is one clear line (exit 1), not silence.
+tether_script_test(scripts.bench_rig.missing_build_is_one_line "" 30
+  ${TETHER_BASH} ${TETHER_SCRIPT_TESTS_DIR}/bench_rig_missing_binaries.sh ${TETHER_REPO_ROOT}
+  ${TETHER_SCRIPT_WORK_DIR}/bench_rig)
