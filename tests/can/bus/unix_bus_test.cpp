@@ -198,7 +198,10 @@ TEST(UnixBus, APeerThatDiesAfterJoiningIsPrunedOnSend) {
   EXPECT_NE(::stat(path.c_str(), &st), 0);
 }
 
-TEST(UnixBus, AFullPeerQueueIsADropForThatPeerNeverABlockedSend) {
+// What the slow peer's full queue refused is not waited on: it is retained for that peer (the
+// Retention rule, unix_bus.hpp) or, past the retain queue, dropped; either way counted. How much
+// the queue takes first depends on net.unix.max_dgram_qlen (10 by default, 512 in scripts/test.sh).
+TEST(UnixBus, AFullPeerQueueNeverBlocksASendAndWhatItRefusedIsCounted) {
   test::TempBusDir d;
   auto a = open_unix(d, "full"), slow = open_unix(d, "full"), fast = open_unix(d, "full");
   constexpr uint32_t kFrames = 60;
@@ -212,7 +215,8 @@ TEST(UnixBus, AFullPeerQueueIsADropForThatPeerNeverABlockedSend) {
   while (slow->receive(rx, 0) == BusStatus::Ok) EXPECT_EQ(test::seq_of(rx.frame), got++);
   const auto cap = static_cast<uint32_t>(test::unix_dgram_queue_capacity());
   EXPECT_EQ(got, std::min(cap, kFrames));
-  EXPECT_EQ(a->counters().tx_peer_dropped, kFrames - got);
+  EXPECT_EQ(a->counters().tx_retained + a->counters().tx_peer_dropped, kFrames - got);
+  EXPECT_EQ(a->counters().tx_peer_dropped, 0u);  // 60 frames fit the retain queue
   EXPECT_EQ(a->counters().tx_frames, kFrames);
 }
 
