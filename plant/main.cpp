@@ -146,6 +146,8 @@ struct Options {
   std::string bus_spec = "vcan0";
   bool lockstep = false;
   double time_scale = 1.0, from_deg = -82.82, duration_s = 0.0, progress_s = 0.0;
+  double rate_deg_s = 0.0;   // --rate-deg-s: initial rate (0: at rest)
+  std::vector<plant::ScheduledFault> faults;  // --fault (plant/fault_schedule.hpp)
   std::string csv_path, bus_log_path, json_path, log_level = "info";
   bool rt = false;           // --rt: SCHED_FIFO at rt_priority + locked, pre-faulted memory
   int rt_priority = 70;      // below tether-fw's default 80: the controller preempts the plant
@@ -167,9 +169,16 @@ int parse(int argc, char** argv, Options& o) {
   app.add_option("--time-scale", o.time_scale, "simulation seconds per wall second (real time)")
       ->check(cli::FiniteDecimal())
       ->check(CLI::Range(1e-3, 1e7));
-  app.add_option("--from", o.from_deg, "initial theta2, deg, at rest (default -82.82)")
+  app.add_option("--from", o.from_deg, "initial theta2, deg (default -82.82)")
       ->check(cli::FiniteDecimal())
       ->check(CLI::Range(-180.0, 180.0));
+  app.add_option("--rate-deg-s", o.rate_deg_s, "initial rate of theta2, deg/s (default 0: at rest)")
+      ->check(cli::FiniteDecimal())
+      ->check(CLI::Range(-1.0, 1.0));
+  std::vector<std::string> fault_specs;
+  app.add_option("--fault", fault_specs,
+                 "fault at a simulation time, KIND[:VALUE]@START_S[+DURATION_S] (repeatable; "
+                 "kinds as tether-fault's; plant/fault_schedule.hpp)");
   app.add_option("--duration-s", o.duration_s, "stop after this much simulation time (0: never)")
       ->check(cli::FiniteDecimal())
       ->check(CLI::Range(0.0, kWireSimTimeMax_s));
@@ -201,6 +210,12 @@ int parse(int argc, char** argv, Options& o) {
     if (!apply_set(o.params, s, cerr)) return cli::usage_error(kProgram, cerr.message);
   }
   if (!validate(o.params, cerr)) return cli::usage_error(kProgram, cerr.message);
+  for (const std::string& spec : fault_specs) {
+    plant::ScheduledFault f;
+    if (std::string why; !plant::parse_fault_spec(spec, o.params.actuator.res_u_max_ohm, f, why))
+      return cli::usage_error(kProgram, why);
+    o.faults.push_back(f);
+  }
   if (std::string kerr; !o.key_file.empty() && !can::secoc::load_key_file(o.key_file, o.keys, kerr))
     return cli::usage_error(kProgram, "--key-file: " + kerr);
   // Lockstep steps by the SimStep frame's dt (whole ms); the controller refuses other periods
@@ -280,6 +295,7 @@ Json summary_json(const Options& o, const char* reason, const plant::PlantNode& 
   j["faults_applied"] = c.faults_applied;
   j["faults_cleared"] = c.faults_cleared;
   j["faults_rejected"] = c.faults_rejected;
+  j["faults_scheduled"] = c.faults_scheduled;
   j["frames_rejected"] = c.rejected_total;
   j["rejected"] = std::move(rejected);
   j["tx_frames"] = bc.tx_frames;
@@ -353,6 +369,8 @@ int run(const Options& o) {
   nc.lockstep = o.lockstep;
   nc.time_scale = o.time_scale;
   nc.from_rad = deg_to_rad(o.from_deg);
+  nc.from_rate_rad_s = deg_to_rad(o.rate_deg_s);
+  nc.faults = o.faults;
   nc.duration_s = o.duration_s;
   nc.keys = o.keys;
   nc.freshness_offset_ns = can::secoc::wall_minus_monotonic_ns();
@@ -370,6 +388,8 @@ int run(const Options& o) {
   spdlog::info("bus {} mode {} time scale {} from {} deg step {} s sensor period {} s duration {} s", bus.name(),
                o.lockstep ? "lockstep" : "real time", o.time_scale, o.from_deg, o.params.plant.step_s,
                o.params.sensor.period_s, o.duration_s);
+  if (o.rate_deg_s != 0.0) spdlog::info("initial rate {} deg/s", o.rate_deg_s);
+  for (const plant::ScheduledFault& f : o.faults) spdlog::info("scheduled fault {}", plant::format_fault_spec(f));
 
   std::string rows_text;
   // The node's frames go out (and into the bus log), its rows into the summary and the CSV.

@@ -46,8 +46,10 @@ PlantNode::PlantNode(const Params& p, const NodeConfig& cfg)
     : params_(p),
       cfg_(cfg),
       plant_(p, cfg.from_rad, equilibrium_input(Physics(p), cfg.from_rad)),
+      schedule_(cfg.faults),
       verifier_(cfg.keys, kVerifiedFrames),
       signer_(cfg.keys) {
+  if (cfg.from_rate_rad_s != 0.0) plant_.set_initial_rate(cfg.from_rate_rad_s);
   outbox_.reserve(64);
   rows_.reserve(64);
 }
@@ -199,6 +201,10 @@ void ThermalExtremes::add(const TelemetryRow& r) {
 }
 
 void PlantNode::reach_sample(bool publish) {
+  schedule_.apply_due(plant_.state().t_s, [this](const ScheduledFault& f) {
+    inject(f.kind, f.value, f.duration_s);
+    ++c_.faults_scheduled;
+  });
   const PlantState& st = plant_.state();
   last_reading_ = plant_.sense();
   const Electrical el = plant_.electrical();
@@ -356,34 +362,19 @@ bool PlantNode::apply_fault(const cc::FaultInject& m) {
     return true;
   }
   // Value checks per kind (units as in the header); kinds without a value ignore it.
-  const double v = m.value;
-  const bool finite = std::isfinite(v);
-  bool valid = true;
-  switch (*kind) {
-    case FaultKind::All: valid = false; break;  // "enable all" means nothing
-    case FaultKind::SensorStuckAt:
-    case FaultKind::SensorBiasStep: valid = finite && std::abs(v) <= std::numbers::pi; break;
-    case FaultKind::SensorNoiseBurst: valid = finite && v >= 0.0 && v <= 1.0; break;
-    case FaultKind::SensorOutOfRange: valid = finite; break;
-    case FaultKind::SensorDrift: valid = finite && std::abs(v) <= 1e-2; break;  // rad/s
-    case FaultKind::ActuatorStuckAt: valid = finite && v >= 0.0 && v <= params_.actuator.res_u_max_ohm; break;
-    case FaultKind::SensorStuckHold:
-    case FaultKind::SensorNaN:
-    case FaultKind::SensorDropout:
-    case FaultKind::ActuatorStuckOpen: break;
-  }
-  if (!valid) {
+  if (!fault_value_valid(*kind, m.value, params_.actuator.res_u_max_ohm)) {
     ++c_.faults_rejected;
     return false;
   }
-  const bool takes_value = *kind == FaultKind::SensorStuckAt || *kind == FaultKind::SensorBiasStep ||
-                           *kind == FaultKind::SensorNoiseBurst || *kind == FaultKind::SensorOutOfRange || *kind == FaultKind::SensorDrift ||
-                           *kind == FaultKind::ActuatorStuckAt;
-  const double value = takes_value ? v : 0.0;
-  if (sf != SensorFault::None) plant_.set_sensor_fault(sf, value, 0.0);
-  else plant_.set_actuator_fault(af, value, 0.0);
+  inject(*kind, fault_takes_value(*kind) ? m.value : 0.0, 0.0);
   ++c_.faults_applied;
   return true;
+}
+
+void PlantNode::inject(FaultKind kind, double value, double duration_s) {
+  const SensorFault sf = sensor_fault_of(kind);
+  if (sf != SensorFault::None) plant_.set_sensor_fault(sf, value, duration_s);
+  else plant_.set_actuator_fault(actuator_fault_of(kind), value, duration_s);
 }
 
 void PlantNode::on_report(const cc::ControllerReport& r) {

@@ -90,7 +90,12 @@
 //     OUT_OF_RANGE at the receiver; within [-pi, pi] it is just a wrong angle)
 //   7 sensor dropout: no sensor frames (telemetry continues)
 //   8 actuator stuck at value (Ohm, finite, >= 0)   9 actuator stuck open
-// A FaultInject with an unknown kind or an invalid value is counted in faults_rejected.
+// A FaultInject with an unknown kind or an invalid value (fault_value_valid, the one check) is
+// counted in faults_rejected.
+// Scheduled faults (NodeConfig::faults, plant/fault_schedule.hpp; tether-plant --fault): the
+// same kinds, values and hooks, with a duration, applied when the plant's time reaches their
+// onset (at a sample instant, before its reading; counted in faults_scheduled). The initial
+// rate (NodeConfig::from_rate_rad_s) is set before the first sample. Both default to off.
 #pragma once
 
 #include <linux/can.h>
@@ -106,6 +111,7 @@
 #include "can/codec/secoc.hpp"
 #include "common/settle.hpp"
 #include "common/params.hpp"
+#include "plant/fault_schedule.hpp"
 #include "plant/plant.hpp"
 
 namespace tether::plant {
@@ -249,7 +255,11 @@ static_assert(detail::plant_signs_every_protected_frame_it_sends(), "kSignedFram
 struct NodeConfig {
   bool lockstep = false;
   double time_scale = 1.0;                   // simulation seconds per wall second (real time)
-  double from_rad = 0.0;                     // initial theta2, at rest
+  double from_rad = 0.0;                     // initial theta2
+  double from_rate_rad_s = 0.0;              // initial rate (0: at rest; Plant::set_initial_rate)
+  // Faults applied at plant times (plant/fault_schedule.hpp; empty: none), at each sample
+  // instant before its reading, through the hooks FaultInject uses (with their durations).
+  std::vector<ScheduledFault> faults;
   double duration_s = 0.0;                   // simulation seconds; 0 = unlimited
   int64_t heartbeat_period_ns = 1'000'000'000;
   int64_t republish_period_ns = 200'000'000;  // lockstep, while waiting for steps
@@ -322,6 +332,7 @@ struct NodeCounters {
   uint64_t faults_applied = 0;
   uint64_t faults_cleared = 0;
   uint64_t faults_rejected = 0;
+  uint64_t faults_scheduled = 0;   // schedule entries applied (NodeConfig::faults)
   uint64_t samples = 0;            // sample instants reached (rows)
   uint64_t samples_published = 0;
   uint64_t samples_skipped = 0;    // real-time catch-up: instants not put on the bus
@@ -368,6 +379,7 @@ class PlantNode {
   // Applies a decoded fault-injection message (also used by the fuzz target). False when
   // rejected (counted).
   bool apply_fault(const can::FaultInject& m);
+  const FaultSchedule& fault_schedule() const { return schedule_; }
 
  private:
   void start(int64_t wall_ns);
@@ -386,10 +398,12 @@ class PlantNode {
   double realtime_target_s(int64_t wall_ns) const;
   void publish_held();  // the newest unpublished instant: its row (published) and its frames
   void on_step(const can::SimStep& m, int64_t wall_ns);
+  void inject(can::FaultKind kind, double value, double duration_s);  // an enabled, valid fault
 
   Params params_;
   NodeConfig cfg_;
   Plant plant_;
+  FaultSchedule schedule_;
   uint64_t sample_ = 0;
   double next_sample_s_ = 0.0;
   bool started_ = false;

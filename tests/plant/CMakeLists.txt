@@ -14,6 +14,10 @@ if(TARGET tether-plant AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/plant_node_test.cp
   add_executable(plant_node_secoc_test plant_node_secoc_test.cpp)
   target_link_libraries(plant_node_secoc_test PRIVATE tether_plant GTest::gtest_main)
   gtest_discover_tests(plant_node_secoc_test DISCOVERY_TIMEOUT 30)
+  # The fault schedule (tether-plant --fault) and the initial rate, without sockets.
+  add_executable(plant_fault_schedule_test fault_schedule_test.cpp)
+  target_link_libraries(plant_fault_schedule_test PRIVATE tether_plant GTest::gtest_main)
+  gtest_discover_tests(plant_fault_schedule_test DISCOVERY_TIMEOUT 30)
 endif()
 
 # tether-plant as a program: JSON summary keys, CSV ctl_mode names, write errors after close.

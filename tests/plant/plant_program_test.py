@@ -19,7 +19,7 @@ KEYS = ["node", "stop_reason", "bus", "lockstep", "time_scale", "sim_time_s", "w
         "samples_published", "samples_skipped", "frames_caught_up", "steps", "steps_republished", "steps_ignored", "final_theta_deg",
         "final_rate_rad_s", "target_deg", "final_error_deg", "settle_time_s", "min_res_u_ohm", "max_res_u_ohm",
         "cycle_slips", "controller_mode", "controller_restarts_seen", "setpoints", "setpoints_rejected",
-        "setpoints_clamped", "setpoint_loss_events", "faults_applied", "faults_cleared", "faults_rejected",
+        "setpoints_clamped", "setpoint_loss_events", "faults_applied", "faults_cleared", "faults_rejected", "faults_scheduled",
         "frames_rejected", "rejected", "tx_frames", "rx_frames", "tx_errors", "rx_errors", "csv_write_errors",
         "bus_log_write_errors", "physics", "model_mismatch", "min_tether_temp_K", "max_tether_temp_K",
         "min_res_i_ohm", "max_res_i_ohm", "max_bank_temp_K", "max_bank_power_W", "bank_derated_samples",
