@@ -277,10 +277,11 @@ RigOutcome run_on_rig(const Campaign& c, const RunSetup& s, const fs::path& dir)
   std::snprintf(from, sizeof from, "%.17g", s.from_deg);
   std::snprintf(dur, sizeof dur, "%.17g", c.duration_s);
   const std::string bus = "unix:mc" + std::to_string(::getpid()) + "-" + std::to_string(s.index);
-  const pid_t pp = spawn({plant, "--bus", bus, "--lockstep", "--from", from, "--duration-s", dur,
-                          "--config", cfg.string(), "--json-summary", (dir / "plant.json").string(),
-                          "--log-level", "warn"},
-                         (dir / "plant.log").string());
+  std::vector<std::string> pargs{plant, "--bus", bus, "--lockstep", "--from", from, "--duration-s", dur,
+                                 "--config", cfg.string(), "--json-summary", (dir / "plant.json").string(),
+                                 "--log-level", "warn"};
+  for (std::string& a : rig_plant_args(s)) pargs.push_back(std::move(a));
+  const pid_t pp = spawn(pargs, (dir / "plant.log").string());
   if (pp < 0) {
     o.error = "cannot start " + plant;
     return o;
@@ -413,10 +414,7 @@ int cmd_run(const RunOpts& o, std::ostream& out) {
     return cli::usage_error(kProg, "--only " + std::to_string(*o.only) + ": the campaign has runs 0.." +
                                        std::to_string(c.runs - 1));
   if (o.only && o.shard_given) return cli::usage_error(kProg, "--only and --shard exclude each other");
-  if (o.rig > 0 && !c.faults.empty())
-    return cli::usage_error(kProg, "--rig: faults are injected only offline; this campaign has [[fault]] entries");
-  if (o.rig > 0 && !rig_capable(c))
-    return cli::usage_error(kProg, "--rig: tether-plant starts at rest; this campaign sets an initial rate ([initial] rate_*)");
+  if (std::string why; o.rig > 0 && !rig_capable(c, &why)) return cli::usage_error(kProg, "--rig: " + why);
   std::vector<uint64_t> idx;
   if (o.only) idx.push_back(*o.only);
   else
@@ -500,7 +498,14 @@ int cmd_run(const RunOpts& o, std::ostream& out) {
   size_t shown = 0;
   for (const Json& w : summary["worst"]) {
     if (w["ok"].get<bool>() || shown++ == 5) break;
-    const std::string on_rig = w["rerun_rig"].is_string() ? "; on the rig: " + w["rerun_rig"].get<std::string>() : "";
+    std::string on_rig;
+    if (w["rerun_rig"].is_string()) {
+      on_rig = "; on the rig: " + w["rerun_rig"].get<std::string>();
+      std::string plant_args;
+      for (const std::string& a : rig_plant_args(draw_run(c, w["index"].get<uint64_t>())))
+        plant_args += " " + a;
+      if (!plant_args.empty()) on_rig += " (tether-plant gets" + plant_args + ")";
+    }
     std::fprintf(stderr, "tether-mc: run %llu failed (%s); re-run: %s%s\n",
                  static_cast<unsigned long long>(w["index"].get<uint64_t>()),
                  w["reason"].get<std::string>().c_str(), w["rerun"].get<std::string>().c_str(),

@@ -5,6 +5,9 @@
 #include <cstdio>
 #include <numeric>
 
+#include "plant/fault_schedule.hpp"
+#include "plant/plant_node.hpp"
+
 namespace tether::mc {
 
 namespace {
@@ -111,8 +114,41 @@ Interval wilson95(uint64_t ok, uint64_t n) {
   return {std::max(0.0, centre - half), std::min(1.0, centre + half)};
 }
 
-bool rig_capable(const Campaign& c) {
-  return c.faults.empty() && c.rate_mean_rad_s == 0.0 && c.rate_sigma_rad_s == 0.0;
+bool rig_capable(const Campaign& c, std::string* why) {
+  for (size_t i = 0; i < c.faults.size(); ++i) {
+    const FaultSpec& f = c.faults[i];
+    const can::FaultKind k = f.sensor ? plant::fault_kind_of(f.sensor_kind) : plant::fault_kind_of(f.actuator_kind);
+    if (plant::fault_takes_value(k) && !plant::fault_value_valid(k, f.value, c.nominal.actuator.res_u_max_ohm)) {
+      if (why != nullptr) {
+        char b[48];
+        std::snprintf(b, sizeof b, "%.17g", f.value);
+        *why = "fault[" + std::to_string(i) + "] (" + f.kind + ") value " + b +
+               " is outside what tether-plant accepts (" + plant::fault_value_rule(k) + ")";
+      }
+      return false;
+    }
+  }
+  return true;
+}
+
+std::vector<std::string> rig_plant_args(const RunSetup& s) {
+  std::vector<std::string> a;
+  for (const InjectedFault& f : s.faults) {
+    plant::ScheduledFault e;
+    e.kind = f.spec->sensor ? plant::fault_kind_of(f.spec->sensor_kind) : plant::fault_kind_of(f.spec->actuator_kind);
+    e.value = plant::fault_takes_value(e.kind) ? f.spec->value : 0.0;
+    e.start_s = f.t_s;
+    e.duration_s = f.spec->duration_s;
+    a.push_back("--fault");
+    a.push_back(plant::format_fault_spec(e));
+  }
+  if (s.from_rate_deg_s != 0.0) {
+    char b[48];
+    std::snprintf(b, sizeof b, "%.17g", s.from_rate_deg_s);
+    a.push_back("--rate-deg-s");
+    a.push_back(b);
+  }
+  return a;
 }
 
 std::string rerun_command(const Campaign& c, uint64_t index, bool rig) {

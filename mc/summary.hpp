@@ -10,7 +10,8 @@
 //     p = k/n, z = 1.959964: (p + z^2/2n -+ z sqrt(p(1-p)/n + z^2/4n^2)) / (1 + z^2/n),
 //   min/p50/p90/p99/max of each metric (nearest rank: the ceil(q n)-th smallest), the worst
 //   runs (failed first, then by final error; at most 10) with seed and the commands that re-run
-//   each alone offline and on the rig (null unless rig_capable: --rig refuses those),
+//   each alone offline and on the rig (null unless rig_capable: --rig refuses those; the rig
+//   re-run passes the run's faults and initial rate to tether-plant, rig_plant_args),
 //   and, when `complete` (every index of the campaign present), each criterion with
 //   its value and pass, and pass = all passed. Nothing in it depends on wall time, threads or
 //   shards.
@@ -34,10 +35,16 @@ struct Interval {
 };
 Interval wilson95(uint64_t ok, uint64_t n);
 
-// false when the campaign needs what tether-plant cannot do (faults, an initial rate): --rig
-// refuses it and the summary's rerun_rig is null.
-bool rig_capable(const Campaign& c);
+// false when the campaign needs what tether-plant cannot do: a [[fault]] value outside what
+// the plant accepts (plant::fault_value_valid, e.g. a sensor stuck_at beyond pi rad; `why`
+// says which). --rig refuses it and the summary's rerun_rig is null. Faults and initial
+// rates are passed to tether-plant (rig_plant_args).
+bool rig_capable(const Campaign& c, std::string* why = nullptr);
 std::string rerun_command(const Campaign& c, uint64_t index, bool rig);
+// The tether-plant options that give a rig run the offline run's drawn faults (--fault, at
+// their drawn times, with value and duration, in draw order: plant/fault_schedule.hpp) and
+// initial rate (--rate-deg-s, when not 0); numbers in %.17g (they parse back bit for bit).
+std::vector<std::string> rig_plant_args(const RunSetup& s);
 
 Json summarize(const Campaign& c, const std::vector<RunResult>& runs, bool complete);
 // true when every criterion of the summary passed (or none was evaluated).

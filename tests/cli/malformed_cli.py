@@ -136,6 +136,13 @@ def build_cases(d):
     c += numeric_cases(P, base, "--from", [], ["500"])
     c += numeric_cases(P, base, "--duration-s", [], ["-1"])
     c += numeric_cases(P, base, "--progress-s", [], ["-1"])
+    c += numeric_cases(P, base, "--rate-deg-s", [], ["5", "-1.5"])
+    # --fault KIND[:VALUE]@START_S[+DURATION_S] (plant/fault_schedule.hpp)
+    for spec in ("", "dropout", "dropout@", "dropout@-1", "dropout@5+-1", "dropout@5+x", "nosuch@5",
+                 "all@5", "stuck@5", "stuck:4@5", "stuck:nan@5", "noise:2@5", "drift:1@5",
+                 "res-stuck:1e9@5", "hold:1@5", "dropout@inf", "dropout@0x10", HUGE + "@5"):
+        c.append((f"bad --fault {spec[:14]!r}", P, base + ["--fault", spec]))
+    c.append(("--fault missing value", P, base + ["--fault"]))
     c.append(("bad --log-level", P, base + ["--log-level", "loud"]))
     c.append(("--csv into a directory", P, base + ["--csv", os.path.join(d, "a_directory")]))
     c.append(("--csv in a missing directory", P, base + ["--csv", os.path.join(d, "no/such/x.csv")]))

@@ -269,5 +269,79 @@ TEST_F(McCli, ARigRunEndsOnTheOfflineRunsFinalAngle) {
   ::unsetenv("TETHER_BUS_DIR");
 }
 
+// Faults and initial rates on the rig: tether-mc passes each run's drawn faults (--fault, at
+// their drawn times) and initial rate (--rate-deg-s) to tether-plant, and the rig's final angle
+// is the offline run's. Four runs, each with a share of the faults below and its own rate.
+TEST_F(McCli, RigRunsWithFaultsAndRatesEndOnTheOfflineAngle) {  // a short name: the bus socket path holds it
+  ASSERT_EQ(::setenv("TETHER_PLANT", TETHER_PLANT_PATH, 1), 0);
+  ASSERT_EQ(::setenv("TETHER_FW", TETHER_FW_PATH, 1), 0);
+  ::setenv("TETHER_BUS_DIR", dir_.c_str(), 1);
+  std::string text = kCampaign;
+  text.replace(text.find("runs = 12"), 9, "runs = 4");
+  text += R"([initial]
+rate_sigma_deg_s = 2e-3
+[[fault]]
+kind = "sensor.dropout"
+duration_s = 120
+probability = 0.75
+t_min_h = 0.1
+t_max_h = 1
+[[fault]]
+kind = "sensor.bias_step"
+value = 0.0349
+duration_s = 600
+probability = 0.5
+t_min_h = 0.5
+t_max_h = 1.5
+[[fault]]
+kind = "actuator.stuck_at"
+value = 300
+duration_s = 120
+probability = 0.5
+t_min_h = 0.2
+t_max_h = 2
+[[fault]]
+kind = "sensor.stuck_hold"
+duration_s = 200
+probability = 0.5
+t_min_h = 1
+t_max_h = 2
+)";
+  write(campaign_, text);
+  std::string s;
+  const int rc = mc({"run", campaign_, "--rig", "4", "--quiet", "--out", out("rigf")}, &s);
+  ASSERT_EQ(rc, 0) << s;
+  const Json j = Json::parse(s);
+  ASSERT_EQ(j["rig"].size(), 4u) << s;
+  std::vector<size_t> drawn(4, 0);
+  std::ifstream lines(out("rigf") + "/runs.jsonl");
+  for (std::string l; std::getline(lines, l);) {
+    const Json r = Json::parse(l);
+    drawn.at(r["index"].get<size_t>()) = r["faults"].size();
+  }
+  size_t faults = 0;
+  for (size_t i = 0; i < 4; ++i) {
+    faults += drawn[i];
+    EXPECT_EQ(j["rig"][i]["index"], i);
+    EXPECT_TRUE(j["rig"][i]["match"].get<bool>()) << s;
+    EXPECT_LE(j["rig"][i]["difference_deg"].get<double>(), 1e-9);
+    // the rig's plant applied each of the run's drawn faults
+    const Json pj = Json::parse(read(out("rigf") + "/rig-" + std::to_string(i) + "/plant.json"));
+    EXPECT_EQ(pj["faults_scheduled"].get<size_t>(), drawn[i]) << i;
+  }
+  EXPECT_GE(faults, 4u);  // seed 99 gives the four runs faults: the check is not a silent no-op
+  ::unsetenv("TETHER_BUS_DIR");
+}
+
+// A fault value tether-plant would refuse (a sensor stuck beyond pi rad) still runs offline;
+// --rig refuses it with the reason (one line, exit 2).
+TEST_F(McCli, RigRefusesAFaultValueThePlantCannotTake) {
+  write(campaign_, std::string(kCampaign) + "[[fault]]\nkind = \"sensor.stuck_at\"\nvalue = 5.0\n");
+  EXPECT_EQ(mc({"run", campaign_, "--rig", "1", "--quiet", "--out", out("r")}), 2);
+  std::string s;
+  EXPECT_EQ(mc({"run", campaign_, "--runs", "1", "--quiet", "--out", out("o")}, &s), 0);
+  EXPECT_TRUE(Json::parse(s)["worst"][0]["rerun_rig"].is_null()) << s;
+}
+
 }  // namespace
 }  // namespace tether::mc
