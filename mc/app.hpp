@@ -14,7 +14,9 @@
 //   are run again as real tether-plant and tether-fw processes in lockstep over a private unix
 //   bus (programs next to this one: ../plant/tether-plant, ../firmware/tether-fw, or
 //   $TETHER_PLANT / $TETHER_FW) and their final angle compared to the offline one
-//   (|difference| <= 1e-9 deg, else the run fails with the reason).
+//   (|difference| <= 1e-9 deg, else the run fails with the reason). Each rig plant gets its
+//   run's drawn faults and initial rate (summary.hpp rig_plant_args: tether-plant --fault,
+//   --rate-deg-s); a campaign with a fault value the plant refuses is refused (rig_capable).
 // merge: reads DIR/meta.json and DIR/runs.jsonl of each shard; every shard must name the same
 //   campaign (file digest and runs), and every index must be present exactly once; then
 //   writes (with --out) and prints the summary a single run would, bit for bit.
