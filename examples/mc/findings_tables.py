@@ -20,33 +20,32 @@ def num(v, n=2):
     return ("%d" % round(v)) if abs(v - round(v)) < 1e-9 else ("%.*f" % (n, v))
 
 
-def mintime_table(out, runs, wall):
-    print("| maneuver, law (`*_truth_{5,10}pct_noise_mintime.toml`; eq13: its `law = 0`) | runs | ok | ok fraction [95 % Wilson] | settle p50 / p90 / p99 (h) | Res_u range (Ω) | saturated p50 / max (s) | final error p50 / p90 (deg) | SAFE p90 (s) |")
+def dispersion_table(out, title, rows, settle, error):
+    """One row a campaign, rows (label, folder); settle and error format the settle time (h) and
+    the final error (deg) percentiles."""
+    print("| %s | runs | ok | ok fraction [95 %% Wilson] | settle p50 / p90 / p99 (h) | Res_u range (Ω) | saturated p50 / max (s) | final error p50 / p90 (deg) | SAFE p90 (s) |" % title)
     print("| --- | --- | --- | --- | --- | --- | --- | --- | --- |")
-    for fig in (5, 6, 7):
-        for pct in (5, 10):
-            for law, d in (("mintime", "mintime"), ("eq13", "eq13_best")):
-                j = summary(out, "fig%d_%dpct_%s" % (fig, pct, d)); m = j["metrics"]; w = j["ok_fraction_wilson95"]
-                st, fe = m["settle_time_h"], m["final_error_deg"]
-                print("| Fig. %d, %d %%, %s | %d | %d | %.3f [%.3f, %.3f] | %.3f / %.3f / %.3f | %s … %s | %s / %s | %.4f / %.4f | %s |" % (
-                    fig, pct, law, j["runs"], j["ok"], j["ok_fraction"], w[0], w[1], st["p50"], st["p90"], st["p99"],
-                    num(m["min_res_u_ohm"]["min"], 1), num(m["max_res_u_ohm"]["max"], 1),
-                    num(m["saturated_s"]["p50"]), num(m["saturated_s"]["max"]), fe["p50"], fe["p90"], num(m["safe_s"]["p90"])))
+    for label, folder in rows:
+        j = summary(out, folder); m = j["metrics"]; w = j["ok_fraction_wilson95"]
+        st, fe = m["settle_time_h"], m["final_error_deg"]
+        print("| %s | %d | %d | %.3f [%.3f, %.3f] | %s / %s / %s | %s … %s | %s / %s | %s / %s | %s |" % (
+            label, j["runs"], j["ok"], j["ok_fraction"], w[0], w[1], settle(st["p50"]), settle(st["p90"]), settle(st["p99"]),
+            num(m["min_res_u_ohm"]["min"], 1), num(m["max_res_u_ohm"]["max"], 1),
+            num(m["saturated_s"]["p50"]), num(m["saturated_s"]["max"]), error(fe["p50"]), error(fe["p90"]), num(m["safe_s"]["p90"])))
+
+
+def mintime_table(out, runs, wall):
+    rows = [("Fig. %d, %d %%, %s" % (fig, pct, law), "fig%d_%dpct_%s" % (fig, pct, d))
+            for fig in (5, 6, 7) for pct in (5, 10) for law, d in (("mintime", "mintime"), ("eq13", "eq13_best"))]
+    dispersion_table(out, "maneuver, law (`*_truth_{5,10}pct_noise_mintime.toml`; eq13: its `law = 0`)", rows,
+                     lambda v: "%.3f" % v, lambda v: "%.4f" % v)
     print()
     print("findings.sh: 12 campaigns of %d runs in %d s wall" % (runs, wall))
 
 
 def default_tables(out, runs, wall, faults):
-    print("| maneuver (`*_truth_{5,10}pct_noise.toml`) | runs | ok | ok fraction [95 % Wilson] | settle p50 / p90 / p99 (h) | Res_u range (Ω) | saturated p50 / max (s) | final error p50 / p90 (deg) | SAFE p90 (s) |")
-    print("| --- | --- | --- | --- | --- | --- | --- | --- | --- |")
-    for fig in (5, 6, 7):
-        for pct in (5, 10):
-            j = summary(out, "fig%d_%dpct" % (fig, pct)); m = j["metrics"]; w = j["ok_fraction_wilson95"]
-            st, fe = m["settle_time_h"], m["final_error_deg"]
-            print("| Fig. %d, %d %% | %d | %d | %.3f [%.3f, %.3f] | %s / %s / %s | %s … %s | %s / %s | %.1f / %.1f | %s |" % (
-                fig, pct, j["runs"], j["ok"], j["ok_fraction"], w[0], w[1], num(st["p50"]), num(st["p90"]), num(st["p99"]),
-                num(m["min_res_u_ohm"]["min"], 1), num(m["max_res_u_ohm"]["max"], 1),
-                num(m["saturated_s"]["p50"]), num(m["saturated_s"]["max"]), fe["p50"], fe["p90"], num(m["safe_s"]["p90"])))
+    rows = [("Fig. %d, %d %%" % (fig, pct), "fig%d_%dpct" % (fig, pct)) for fig in (5, 6, 7) for pct in (5, 10)]
+    dispersion_table(out, "maneuver (`*_truth_{5,10}pct_noise.toml`)", rows, num, lambda v: "%.1f" % v)
     print()
     print("| fault | runs | ok | ok fraction [95 % Wilson] | settle p50 / p90 / p99 (h) | final error p50 / max (deg) | SAFE p50 / max (s) |")
     print("| --- | --- | --- | --- | --- | --- | --- |")
