@@ -7,6 +7,7 @@
 #include <cmath>
 #include <limits>
 #include <numbers>
+#include <type_traits>
 
 namespace tether::fw {
 
@@ -42,11 +43,7 @@ Estimator::Estimator(const Physics& model, const EstimatorParams& tuning, double
   gate2_ = -2.0 * std::log(p);
   const double z = boost::math::erfc_inv(p);
   gate1_ = 2.0 * z * z;
-  if (ks_) {
-    init<5>(f5_, x0);
-  } else {
-    init<4>(f4_, x0);
-  }
+  visit([&](auto& f) { init(f, x0); });
 }
 
 template <int N>
@@ -88,15 +85,16 @@ EstimatorState Estimator::initial_state(const Physics& model, const Measurement&
 }
 
 EstimatorState Estimator::state() const {
-  if (ks_) return EstimatorState{f5_.x(0), f5_.x(1), f5_.x(2), f5_.x(3), f5_.x(4)};
-  return EstimatorState{f4_.x(0), f4_.x(1), f4_.x(2), f4_.x(3), 1.0};
+  return visit([](const auto& f) { return EstimatorState{f.x(0), f.x(1), f.x(2), f.x(3), ked(f)}; });
 }
 
 Estimator::Mat5 Estimator::covariance5() const {
-  if (ks_) return f5_.P;
-  Mat5 P = Mat5::Zero();
-  P.topLeftCorner<4, 4>() = f4_.P;
-  return P;
+  return visit([](const auto& f) {
+    constexpr int n = std::decay_t<decltype(f)>::kStates;
+    Mat5 P = Mat5::Zero();
+    P.template topLeftCorner<n, n>() = f.P;
+    return P;
+  });
 }
 
 template <int N>

@@ -145,6 +145,7 @@ class Estimator {
   // One filter's storage: N = 4, or N = 5 with k_ed last. The process noise intensities per
   // second (walk^2) and the variance caps are built once, in the constructor.
   template <int N> struct Filter {
+    static constexpr int kStates = N;
     Vec<N> x = Vec<N>::Zero();
     Mat<N> P = Mat<N>::Zero();
     Vec<N> q = Vec<N>::Zero();
@@ -153,6 +154,13 @@ class Estimator {
   // fn(the filter in use): the one place that chooses between the four and five states.
   template <class Fn> decltype(auto) visit(Fn&& fn) { return ks_ ? fn(f5_) : fn(f4_); }
   template <class Fn> decltype(auto) visit(Fn&& fn) const { return ks_ ? fn(f5_) : fn(f4_); }
+  // k_ed of a filter and its variance (1 and 0 for the four states).
+  template <int N> static double ked(const Filter<N>& f) {
+    if constexpr (N == 5) return f.x(4); else return 1.0;
+  }
+  template <int N> static double ked_var(const Filter<N>& f) {
+    if constexpr (N == 5) return f.P(4, 4); else return 0.0;
+  }
 
  public:
   using Vec4 = Eigen::Matrix<double, 4, 1>;
@@ -212,8 +220,10 @@ class Estimator {
   double res_i_ohm() const { return visit([](const auto& f) { return f.x(3); }); }
   // k_ed and its 1-sigma (1 and 0 when the torque scale is not estimated).
   bool torque_scale_estimated() const { return ks_; }
-  double torque_scale() const { return ks_ ? f5_.x(4) : 1.0; }
-  double sigma_torque_scale() const { return ks_ ? std::sqrt(f5_.P(4, 4)) : 0.0; }
+  double torque_scale() const { return visit([](const auto& f) { return ked(f); }); }
+  double sigma_torque_scale() const {
+    return std::sqrt(visit([](const auto& f) { return ked_var(f); }));
+  }
   // The covariance of [theta2, theta2dot, b, Res_i] (the upper-left block with k_ed).
   Mat4 covariance() const {
     return visit([](const auto& f) { return Mat4(f.P.template topLeftCorner<4, 4>()); });
