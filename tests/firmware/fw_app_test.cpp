@@ -165,6 +165,22 @@ double json_number(const Json& j, const std::string& key) {
   return j.contains(key) && j[key].is_number() ? j[key].get<double>() : std::nan("");
 }
 
+// run_fw with a safety net: stopped after at most limit_s of wall time (the test then fails on
+// the summary's reason, never hangs).
+int run_fw_stopped_after(const FwOptions& o, double limit_s) {
+  std::atomic<bool> stop{false};
+  std::thread stopper([&stop, limit_s] {
+    for (int i = 0; i < static_cast<int>(limit_s * 10.0) && !stop; ++i) {
+      std::this_thread::sleep_for(std::chrono::milliseconds(100));
+    }
+    stop = true;
+  });
+  const int rc = run_fw(o, stop);
+  stop = true;
+  stopper.join();
+  return rc;
+}
+
 TEST(FwApp, LockstepRunMatchesSimulateManeuverAndRecordsEveryCycle) {
   const std::string bus = "mem:fwapp-lockstep";
   const std::string csv = "/tmp/tether_fw_app_" + std::to_string(::getpid()) + ".csv";
@@ -303,15 +319,7 @@ TEST(FwApp, AForgedFarFutureSampleTimeDoesNotEndARealTimeRun) {
   // (the newest USED sample) lagged the duration by a few seconds under load. The time check
   // under test is the controller's, not the filter's (the lockstep twin runs with the filter).
   o.params.estimator.enabled = 0;
-  std::atomic<bool> stop{false};
-  std::thread stopper([&stop] {  // a safety net: the test fails on the reason, never hangs
-    for (int i = 0; i < 100 && !stop; ++i) std::this_thread::sleep_for(std::chrono::milliseconds(100));
-    stop = true;
-  });
-  const int rc = run_fw(o, stop);
-  stop = true;
-  stopper.join();
-  EXPECT_EQ(rc, 0);
+  EXPECT_EQ(run_fw_stopped_after(o, 10.0), 0);
   const Json j = summary(json);
   EXPECT_EQ(j["reason"], "duration") << j;
   // (A loaded host may skip a few samples or slip cycles: bounds, not exact values.)
@@ -335,15 +343,7 @@ TEST(FwApp, AForgedFarFutureSampleTimeDoesNotEndOrJumpALockstepRun) {
   o.json_summary = json;
   o.csv = csv;
   o.log_level = "warn";
-  std::atomic<bool> stop{false};
-  std::thread stopper([&stop] {
-    for (int i = 0; i < 300 && !stop; ++i) std::this_thread::sleep_for(std::chrono::milliseconds(100));
-    stop = true;
-  });
-  const int rc = run_fw(o, stop);
-  stop = true;
-  stopper.join();
-  EXPECT_EQ(rc, 0);
+  EXPECT_EQ(run_fw_stopped_after(o, 30.0), 0);
   const Json j = summary(json);
   EXPECT_EQ(j["reason"], "duration") << j;
   EXPECT_EQ(plant.steps.load(), 300u) << "every step, none skipped or jumped";
