@@ -1066,16 +1066,7 @@ MinTimeManeuver simulate_mintime_maneuver(const Physics& ph, const Physics& mode
       applied = pending.front().second;
       pending.erase(pending.begin());
     }
-    res.min_res_u_ohm = std::min(res.min_res_u_ohm, u.command.res_u_ohm);
-    res.max_res_u_ohm = std::max(res.max_res_u_ohm, u.command.res_u_ohm);
-    if (std::isfinite(u.res_u_unclamped_ohm)) {
-      res.min_res_u_unclamped_ohm = std::min(res.min_res_u_unclamped_ohm, u.res_u_unclamped_ohm);
-      res.max_res_u_unclamped_ohm = std::max(res.max_res_u_unclamped_ohm, u.res_u_unclamped_ohm);
-    }
-    if (u.saturation != Saturation::None) {
-      res.saturated_s += h;
-      res.res_u_in_range = false;
-    }
+    count_command(res, u.command.res_u_ohm, u, h);
     if (on_sample && (sample_every_s == 0.0 || t >= next_sample)) {
       on_sample(sample(t, x, u));
       next_sample += sample_every_s;

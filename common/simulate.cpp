@@ -461,6 +461,19 @@ NaturalResult simulate_natural_rkf78_every_check(const Physics& ph, double from_
 }
 }  // namespace simulate_detail
 
+void count_command(ManeuverResult& res, double cmd_ohm, const ControlOutput& u, double h_s) {
+  res.min_res_u_ohm = std::min(res.min_res_u_ohm, cmd_ohm);
+  res.max_res_u_ohm = std::max(res.max_res_u_ohm, cmd_ohm);
+  if (std::isfinite(u.res_u_unclamped_ohm)) {
+    res.min_res_u_unclamped_ohm = std::min(res.min_res_u_unclamped_ohm, u.res_u_unclamped_ohm);
+    res.max_res_u_unclamped_ohm = std::max(res.max_res_u_unclamped_ohm, u.res_u_unclamped_ohm);
+  }
+  if (u.saturation != Saturation::None) {
+    res.saturated_s += h_s;
+    res.res_u_in_range = false;
+  }
+}
+
 ManeuverResult simulate_maneuver(const Physics& ph, double from_rad, double to_rad,
                                  const ControlGains& g, double duration_s, double dt_s,
                                  const std::function<void(const Sample&)>& on_sample,
@@ -515,16 +528,7 @@ ManeuverResult simulate_maneuver(const Physics& ph, const Physics& model, double
     settle.add(t, x.theta_rad, to_rad);
     const ControlOutput u = control_law(model, t, x, to_rad, g);
     const double cmd = u.command.open_circuit ? max : u.command.res_u_ohm;
-    res.min_res_u_ohm = std::min(res.min_res_u_ohm, cmd);
-    res.max_res_u_ohm = std::max(res.max_res_u_ohm, cmd);
-    if (std::isfinite(u.res_u_unclamped_ohm)) {
-      res.min_res_u_unclamped_ohm = std::min(res.min_res_u_unclamped_ohm, u.res_u_unclamped_ohm);
-      res.max_res_u_unclamped_ohm = std::max(res.max_res_u_unclamped_ohm, u.res_u_unclamped_ohm);
-    }
-    if (u.saturation != Saturation::None) {
-      res.saturated_s += h;
-      res.res_u_in_range = false;
-    }
+    count_command(res, cmd, u, h);
     if (on_sample && (sample_every_s == 0.0 || t >= next_sample)) {
       on_sample(sample(t, x, u));
       next_sample += sample_every_s;

@@ -121,6 +121,11 @@ struct ManeuverResult {
   double max_bank_K = 0, max_bank_power_W = 0, derated_s = 0;
 };
 
+// One step's command into res: the commanded resistance cmd_ohm (what the plant is asked for)
+// into [min_res_u_ohm, max_res_u_ohm], the law's unclamped value (when finite) into its range,
+// and a saturated command's step h_s into saturated_s (res_u_in_range then false).
+void count_command(ManeuverResult& res, double cmd_ohm, const ControlOutput& u, double h_s);
+
 // The plant and the controller share one Physics (the model is the truth).
 ManeuverResult simulate_maneuver(const Physics& ph, double from_rad, double to_rad,
                                  const ControlGains& g, double duration_s, double dt_s,
