@@ -153,6 +153,15 @@ struct ControllerParams {
   // The minimum-time law's blind hold, kind Integer: after this many control periods without an
   // actuator report the law repeats its last command (firmware/controller.hpp, "Blind hold").
   uint32_t track_blind_cycles = 30;
+  // The minimum-time law's detumble (common/plan.hpp, "Detumble phase"): a state no plan reaches
+  // detumbles only when its energy about the target is at least this ((rad/s)^2 per unit
+  // inertia; the default is the energy of 1e-4 rad/s on the target), and a re-plan that finds no
+  // plan drops the old plan (and detumbles) only after a drift of more than this (deg).
+  double track_detumble_energy_rad2_s2 = 0.5 * 1.0e-4 * 1.0e-4;
+  double track_detumble_drift_deg = 10.0;
+  // The minimum-time law's model correction: the window of its least-squares estimate of the
+  // electrodynamic scale (s; common/plan.hpp, "Model correction").
+  double track_scale_window_s = 60.0;
 };
 
 // The controller's fault detection and recovery limits, used by the controller as they are

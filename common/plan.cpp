@@ -694,15 +694,18 @@ namespace tether {
 bool MinTimeTracker::start(const Physics& model, double t_s, const TetherState& x,
                            double target_rad, const MinTimeConfig& cfg) {
   cfg_ = cfg;
+  const ControllerParams& tuning = model.params().controller;
+  detumble_energy_rad2_s2_ = tuning.track_detumble_energy_rad2_s2;
+  detumble_drift_rad_ = deg_to_rad(tuning.track_detumble_drift_deg);
+  scale_window_s_ = tuning.track_scale_window_s;
   have_plan_ = false;
   planning_ = false;
   detumble_ = false;
-  job_far_ = false;
+  job_kind_ = JobKind::Plan;
   e_int_rad_s_ = 0.0;
   have_last_t_ = false;
   have_e_filt_ = false;
   retry_after_s_ = t_s;
-  job_is_replan_ = false;
   corr_.reset();
   job_corr_.reset();
   k_use_ = k_job_ = k_hat_ = 1.0;
@@ -741,10 +744,9 @@ bool MinTimeTracker::start(const Physics& model, double t_s, const TetherState& 
 }
 
 void MinTimeTracker::start_job(const Physics& model, double t_a, const TetherState& from,
-                               bool is_replan, bool far) {
+                               JobKind kind) {
   job_.begin(job_physics(model), t_a, from, plan_.target_rad, cfg_.authority);
-  job_is_replan_ = is_replan;
-  job_far_ = far;
+  job_kind_ = kind;
   job_rebase_ = false;
   planning_ = true;
   if (job_.done()) {
@@ -764,9 +766,10 @@ void MinTimeTracker::adopt(const Physics& model, double t_s) {
     retry_after_s_ = t_s + kReplanRetryS;
     // No plan from here: a first plan, a re-plan from far off the plan, or one tried while
     // detumbling. Detumble (the old plan, if any, is dropped).
-    if (job_.unreachable() && (!have_plan_ || job_far_ || detumble_) &&
+    if (job_.unreachable() && (!have_plan_ || job_kind_ == JobKind::ReplanFar || detumble_) &&
         detumble_energy(job_physics(model), job_.plan().t0_s, job_.plan().start,
-                        job_.plan().target_rad, job_.plan().g_final_S) >= kDetumbleEnergy) {
+                        job_.plan().target_rad, job_.plan().g_final_S) >=
+            detumble_energy_rad2_s2_) {
       if (!detumble_) ++detumbles_;
       detumble_ = true;
       have_plan_ = false;
@@ -786,7 +789,7 @@ void MinTimeTracker::adopt(const Physics& model, double t_s) {
   d_use_ = d_job_;
   have_plan_ = true;
   ++plans_;
-  if (job_is_replan_) ++replans_;
+  if (job_kind_ != JobKind::Plan) ++replans_;
 }
 
 void MinTimeTracker::estimate_scale(const Physics& model, double t_s, const TetherState& x) {
@@ -802,7 +805,7 @@ void MinTimeTracker::estimate_scale(const Physics& model, double t_s, const Teth
   if (!(std::fabs(u) >= u_min)) return;
   const double y = (x.rate_rad_s - prev_x_.rate_rad_s) / dt - a.f;
   if (!std::isfinite(y)) return;
-  const double w = std::min(1.0, dt / kScaleWindowS);
+  const double w = std::min(1.0, dt / scale_window_s_);
   const double v = u * prev_g_S_;
   const double uq = u / (1.0 + d_use_ * prev_g_S_);
   s_uy_ = (1.0 - w) * s_uy_ + w * u * y;
@@ -813,7 +816,7 @@ void MinTimeTracker::estimate_scale(const Physics& model, double t_s, const Teth
   q_uu_ = (1.0 - w) * q_uu_ + w * uq * uq;
   q_uy_ = (1.0 - w) * q_uy_ + w * uq * y;
   est_s_ += dt;
-  if (!(est_s_ >= kScaleWindowS)) return;
+  if (!(est_s_ >= scale_window_s_)) return;
   const double det = s_uu_ * s_vv_ - s_uv_ * s_uv_;
   const double ri = model.derived().res_i_ohm;
   if (det >= kScaleCond * s_uu_ * s_vv_ && det > 0.0) {
@@ -884,7 +887,7 @@ ControlOutput MinTimeTracker::step(const Physics& model, double t_s, const Tethe
   }
   if (detumble_ && !have_plan_ && !planning_ &&
       detumble_energy(law_physics(model), t_a, x_apply_, plan_.target_rad, plan_.g_final_S) <
-          0.5 * kDetumbleEnergy) {
+          0.5 * detumble_energy_rad2_s2_) {
     detumble_ = false;  // at rest and still no plan: the caller's fallback takes over
   }
   if (detumble_ && !have_plan_ && !planning_ && t_s >= retry_after_s_) {
@@ -892,7 +895,7 @@ ControlOutput MinTimeTracker::step(const Physics& model, double t_s, const Tethe
     k_job_ = k_use_;
     d_job_ = d_use_;
     const TetherState from{wrap_angle_rad(x_apply_.theta_rad), x_apply_.rate_rad_s};
-    start_job(model, t_a, from, false, false);
+    start_job(model, t_a, from, JobKind::Plan);
   }
   if (detumble_ && !have_plan_) {  // no plan exists from here (yet): take energy out
     const Physics& ph = law_physics(model);
@@ -918,11 +921,11 @@ ControlOutput MinTimeTracker::step(const Physics& model, double t_s, const Tethe
   const double drift_rad = std::fabs(wrap_angle_rad(
       xa.theta_rad - plan_point(law_physics(model), plan_, t_a - plan_.t0_s).theta_rad));
   const bool drift = drift_rad > cfg_.replan_rad;
-  const bool drift_far = drift_rad > kDetumbleDriftRad;
+  const bool drift_far = drift_rad > detumble_drift_rad_;
   // The ED factor k / (1 + d G) estimated against the one in use, at both edges of the band (G
   // the model's conductance of the band's resistances).
   double mismatch = 0.0;
-  if (cfg_.scale_tol > 0.0 && est_s_ >= kScaleWindowS) {
+  if (cfg_.scale_tol > 0.0 && est_s_ >= scale_window_s_) {
     const double ri = model.derived().res_i_ohm;
     for (const double g_band : {plan_.bounds.g_lo_S, plan_.bounds.g_hi_S}) {
       const double g = 1.0 / (res_u_of_conductance(law_physics(model), g_band) + ri);
@@ -930,7 +933,7 @@ ControlOutput MinTimeTracker::step(const Physics& model, double t_s, const Tethe
       mismatch = std::max(mismatch, std::fabs(k_new - k_old) / std::fabs(k_old));
     }
   }
-  const bool rescale = cfg_.scale_tol > 0.0 && est_s_ >= kScaleWindowS &&
+  const bool rescale = cfg_.scale_tol > 0.0 && est_s_ >= scale_window_s_ &&
                        k_hat_ >= kScaleMin && k_hat_ <= kScaleMax && mismatch > cfg_.scale_tol;
   if ((drift || rescale) && t_s >= retry_after_s_ && !planning_) {
     job_corr_ = corr_;
@@ -945,7 +948,7 @@ ControlOutput MinTimeTracker::step(const Physics& model, double t_s, const Tethe
       d_job_ = d_hat_;
       est_s_ = 0.0;  // the next correction needs a window of its own
     }
-    start_job(model, t_a, xa, true, drift_far);
+    start_job(model, t_a, xa, drift_far ? JobKind::ReplanFar : JobKind::Replan);
   }
   const Physics& ph = law_physics(model);
   ref_ = plan_point(ph, plan_, t_s - plan_.t0_s);

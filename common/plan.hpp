@@ -207,14 +207,19 @@ ControlOutput detumble_law(const Physics& ph, double t_s, const TetherState& x,
 // same outputs, however long a slice takes.
 //
 // Detumble phase: when a plan from the (predicted) state does not exist (a first plan, or a
-// re-plan after a drift of more than kDetumbleDriftRad: the old plan is then dropped, flying it
+// re-plan after a drift of more than the detumble drift: the old plan is then dropped, flying it
 // from so far off only saturates), the tracker flies detumble_law (above) and plans again from
 // the state of that time every kReplanRetryS until a plan exists (detumbling() meanwhile; during
 // the planner's slices it keeps detumbling), then tracks that plan. A request that fails its
 // validation (target not a stable equilibrium) never detumbles: start() returns false. Only a
-// state whose energy about the target E_f (detumble_energy) is at least kDetumbleEnergy
+// state whose energy about the target E_f (detumble_energy) is at least the detumble energy
 // detumbles: a state nearer the target that no plan reaches (a tiny maneuver) keeps the
 // caller's fallback, and a detumble that has brought E_f below half of it without a plan ends.
+// Both are rows of the params table, read from model.params() at start():
+// controller.track_detumble_drift_deg (default 10 deg) and
+// controller.track_detumble_energy_rad2_s2 (default 5e-9 (rad/s)^2: the energy of 1e-4 rad/s on
+// the target, 0.1 of the plans' peak rates, or of a swing of about 3.6 deg about it, stiffness
+// 2.49e-6 s^-2 at -14.08 deg).
 //
 // Model correction (scale_tol > 0): a truth whose electrodynamic torque differs from the model's
 // (a longer or more resistive tether, a weaker field, the corotating plasma, a tip mass) makes
@@ -224,17 +229,18 @@ ControlOutput detumble_law(const Physics& ph, double t_s, const TetherState& x,
 // the truth shows, theta2ddot = f + k b G (f, b of the model), by exponentially weighted least
 // squares over consecutive samples:
 //   y = (rate_k - rate_{k-1}) / dt - f(x_mid),  u = b(x_mid) G_{k-1},
-//   S_uy <- (1 - w) S_uy + w u y,  S_uu <- (1 - w) S_uu + w u^2,  w = dt / kScaleWindowS,
+//   S_uy <- (1 - w) S_uy + w u y,  S_uu <- (1 - w) S_uu + w u^2,  w = dt / window,
 //   k_hat = S_uy / S_uu,
-// using only intervals whose command was steady (|G_{k-1} - G_{k-2}| <= kScaleSteadyFrac G_{k-1}:
-// a command delayed on the bus then changes nothing) and whose ED term is large (|u| >=
-// kScaleMinShare |b_ref| G_act_hi: not near -90 deg, not on a low arc). Once kScaleWindowS of
-// such samples are in and |k_hat - k| > scale_tol k (k the scale in use, 1 at start()), it
-// re-plans from the sensed state for the corrected model (the model's dipole moment times
-// sqrt(k_hat): the ED terms scale with B^2, f does not change), and the law uses that model
-// from then on (f, b, the feedforward and the target's equilibrium conductance). A corrected
-// plan that does not exist keeps the old plan and model. With model = truth k_hat stays within
-// a fraction of a percent of 1, so the nominal maneuvers never correct (bit-identical results).
+// using only intervals whose command was steady (|G_{k-1} - G_{k-2}| <= kScaleSteadyFrac G_{k-1}: a
+// command delayed on the bus then changes nothing) and whose ED term is large (|u| >=
+// kScaleMinShare |b_ref| G_act_hi: not near -90 deg, not on a low arc; window =
+// controller.track_scale_window_s, default 60 s, read from model.params() at start()). Once a
+// window of such samples are in and |k_hat - k| > scale_tol k (k the scale in use, 1 at start()),
+// it re-plans from the sensed state for the corrected model (the model's dipole moment times
+// sqrt(k_hat): the ED terms scale with B^2, f does not change), and the law uses that model from
+// then on (f, b, the feedforward and the target's equilibrium conductance). A corrected plan that
+// does not exist keeps the old plan and model. With model = truth k_hat stays within a fraction of
+// a percent of 1, so the nominal maneuvers never correct (bit-identical results).
 // start() forgets the estimate.
 //
 // A longer or more resistive tether is not a pure scale: its internal resistance is Res_i + d,
@@ -300,11 +306,6 @@ struct MinTimeConfig {
 inline constexpr double kMaxLatencyHolds = 10.0;
 inline constexpr int kCommandHistory = 16;  // commands remembered for the prediction
 inline constexpr double kReplanRetryS = 60.0;
-inline constexpr double kDetumbleDriftRad = 10.0 * 3.14159265358979323846 / 180.0;
-// Detumble only above this E_f: the energy of 1e-4 rad/s on the target (0.1 of the plans' peak
-// rates), or of a swing of about 3.6 deg about it (stiffness 2.49e-6 s^-2 at -14.08 deg).
-inline constexpr double kDetumbleEnergy = 0.5 * 1.0e-4 * 1.0e-4;
-inline constexpr double kScaleWindowS = 60.0;
 inline constexpr double kScaleSteadyFrac = 0.02;
 inline constexpr double kScaleMinShare = 0.01;
 inline constexpr double kScaleMin = 0.25, kScaleMax = 4.0;  // estimates outside: ignored
@@ -351,10 +352,14 @@ class MinTimeTracker {
 
  private:
   void adopt(const Physics& model, double t_s);
+  // What a plan job is for: a plan with no plan flown (the detumble's retries), a re-plan of the
+  // plan flown, or a re-plan after a drift beyond detumble_drift_rad_ (which, when no plan
+  // exists from there, drops the old plan and detumbles).
+  enum class JobKind { Plan, Replan, ReplanFar };
   // Starts the plan job from `from` at t_a toward the plan's target on the job's model
   // (job_corr_ when set): adopted at once when the request fails its validation, stepped to
   // completion and adopted when unsliced, otherwise sliced over the following steps.
-  void start_job(const Physics& model, double t_a, const TetherState& from, bool is_replan, bool far);
+  void start_job(const Physics& model, double t_a, const TetherState& from, JobKind kind);
   const Physics& law_physics(const Physics& model) const { return corr_ ? *corr_ : model; }
   const Physics& job_physics(const Physics& model) const { return job_corr_ ? *job_corr_ : model; }
   void estimate_scale(const Physics& model, double t_s, const TetherState& x);
@@ -386,8 +391,12 @@ class MinTimeTracker {
   bool planning_ = false;
   bool detumble_ = false;
   uint64_t detumbles_ = 0;
-  bool job_is_replan_ = false;
-  bool job_far_ = false;  // the running job re-plans a drift beyond kDetumbleDriftRad
+  JobKind job_kind_ = JobKind::Plan;  // the running job's
+  // controller.track_detumble_energy_rad2_s2, track_detumble_drift_deg (in rad) and
+  // track_scale_window_s of the model's params, read at start()
+  double detumble_energy_rad2_s2_ = ControllerParams{}.track_detumble_energy_rad2_s2;
+  double detumble_drift_rad_ = deg_to_rad(ControllerParams{}.track_detumble_drift_deg);
+  double scale_window_s_ = ControllerParams{}.track_scale_window_s;
   bool job_rebase_ = false;
   bool first_rebase_ = false;  // unsliced first plan from rest: starts at the first step's t_a
   double hold_res_u_ohm_ = 0.0;

@@ -695,3 +695,83 @@ TEST(DetumbleLaw, TakesEnergyOutOverTheHoldAndStaysInTheActuatorRange) {
 
 }  // namespace
 }  // namespace tether
+
+namespace tether {
+namespace {
+
+// The tracker's tuning rows of the params table (controller.track_detumble_energy_rad2_s2,
+// track_detumble_drift_deg, track_scale_window_s): each is read from the model's params at
+// start() and changes what the tracker does.
+Physics paper_with(void (*set)(ControllerParams&)) {
+  Params p;
+  set(p.controller);
+  return model_physics(p);
+}
+
+TEST(MinTimeTrackerParams, DetumbleEnergyDecidesWhichUnreachableStateDetumbles) {
+  EXPECT_DOUBLE_EQ(Params{}.controller.track_detumble_energy_rad2_s2, 5e-9) << "(1e-4 rad/s)^2 / 2";
+  // A tumble at 5e-3 rad/s (no plan reaches the target): E_f is about 1.25e-5 (rad/s)^2.
+  const TetherState x{deg_to_rad(-14.08), 5.0e-3};
+  const double target = deg_to_rad(-14.08);
+  const Physics def = paper();
+  const Physics high = paper_with([](ControllerParams& c) { c.track_detumble_energy_rad2_s2 = 1e-4; });
+  auto a = std::make_unique<MinTimeTracker>();
+  auto b = std::make_unique<MinTimeTracker>();
+  EXPECT_FALSE(a->start(def, 0.0, x, target, MinTimeConfig{}));
+  EXPECT_FALSE(b->start(high, 0.0, x, target, MinTimeConfig{}));
+  EXPECT_TRUE(a->detumbling());
+  EXPECT_EQ(a->detumbles(), 1u);
+  EXPECT_FALSE(b->detumbling()) << "below the energy set: the caller's fallback";
+  EXPECT_EQ(b->detumbles(), 0u);
+}
+
+TEST(MinTimeTrackerParams, DetumbleDriftDecidesWhetherAFailedRePlanDropsThePlan) {
+  EXPECT_EQ(Params{}.controller.track_detumble_drift_deg, 10.0);
+  // 5 deg off the plan at 600 s with a rate no plan brakes: the re-plan fails. Within the
+  // default 10 deg the old plan is kept; with 2 deg it is dropped and the tracker detumbles.
+  const Physics def = paper();
+  const Physics tight = paper_with([](ControllerParams& c) { c.track_detumble_drift_deg = 2.0; });
+  for (const Physics* ph : {&def, &tight}) {
+    auto tr = std::make_unique<MinTimeTracker>();
+    ASSERT_TRUE(tr->start(*ph, 0.0, TetherState{deg_to_rad(-82.82), 0.0}, deg_to_rad(-14.08),
+                          MinTimeConfig{}));
+    const PlanPoint q = plan_point(*ph, tr->plan(), 600.0);
+    tr->step(*ph, 600.0, TetherState{q.theta_rad + deg_to_rad(5.0), 5.0e-3});
+    EXPECT_EQ(tr->failures(), 1u) << "the re-plan from there does not exist";
+    EXPECT_EQ(tr->has_plan(), ph == &def);
+    EXPECT_EQ(tr->detumbles(), ph == &def ? 0u : 1u);
+  }
+}
+
+TEST(MinTimeTrackerParams, ScaleWindowIsTheTimeBeforeTheFirstEstimate) {
+  EXPECT_EQ(Params{}.controller.track_scale_window_s, 60.0);
+  // A 10 % weaker true dipole (k = 0.81): found within 300 s with the default 60-s window, not
+  // yet with a 600-s one (the estimate stays 1 until a window of samples is in), then found.
+  Params pt;
+  pt.field.dipole_moment_A_m2 *= 0.9;
+  const Physics truth{pt};
+  const Physics def = paper();
+  const Physics slow = paper_with([](ControllerParams& c) { c.track_scale_window_s = 600.0; });
+  for (const Physics* model : {&def, &slow}) {
+    auto tr = std::make_unique<MinTimeTracker>();
+    MinTimeConfig cfg;
+    cfg.scale_tol = 0.5;  // estimate, do not act
+    TetherState x{deg_to_rad(-165.93), 0.0};
+    ASSERT_TRUE(tr->start(*model, 0.0, x, deg_to_rad(-14.08), cfg));
+    for (int k = 0; k < 900; ++k) {
+      if (k == 300) {
+        if (model == &def) {
+          EXPECT_NEAR(tr->ed_scale_estimate(), 0.81, 1e-3);
+        } else {
+          EXPECT_EQ(tr->ed_scale_estimate(), 1.0) << "no window of samples yet";
+        }
+      }
+      const ControlOutput u = tr->step(*model, k, x);
+      x = rk4_step(truth, k, x, u.command, 1.0);
+    }
+    EXPECT_NEAR(tr->ed_scale_estimate(), 0.81, 0.01) << "window " << model->params().controller.track_scale_window_s;
+  }
+}
+
+}  // namespace
+}  // namespace tether
