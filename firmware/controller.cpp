@@ -187,7 +187,7 @@ Controller::Controller(const Physics& ph, const SafetyParams& safety, ModeReques
   period_s_ = p.controller.period_s;
   jump_window_s_ = lim_.time_jump_cycles * period_s_;
   jump_window_eps_s_ = 1e-9 * period_s_;
-  jump_window_all_s_ = jump_window_s_ + jump_window_eps_s_;
+  jump_window_with_eps_s_ = jump_window_s_ + jump_window_eps_s_;
   jump_check_max_s_ = lim_.jump_check_max_cycles * period_s_;
   stale_after_s_ = (lim_.stale_cycles - 1e-9) * period_s_;
   actuator_slack_ohm_ = p.actuator.slew_ohm_per_s * period_s_ + 0.5 * p.actuator.quantization_ohm;
@@ -301,17 +301,16 @@ uint16_t Controller::check_sample(const SensedInput& in) {
     return kFaultInvalid;
   }
   uint16_t f = 0;
-  const double window_s = jump_window_all_s_;
   if (have_ref_) {
     const double dts = in.sample_time_s - ref_time_s_;
     const double dtc = t_s_ - ref_ctrl_time_s_;
     if (!(dts > 0.0)) {
       f |= kFaultTime;
-    } else if (dts > dtc + window_s) {
+    } else if (dts > dtc + jump_window_with_eps_s_) {
       // Ahead: not a reference until confirmed (see the header).
       ++c_.time_jumps_ahead;
       const double da = in.sample_time_s - ahead_time_s_;
-      const bool agrees = ahead_n_ > 0 && da > 0.0 && da <= t_s_ - ahead_ctrl_time_s_ + window_s;
+      const bool agrees = ahead_n_ > 0 && da > 0.0 && da <= t_s_ - ahead_ctrl_time_s_ + jump_window_with_eps_s_;
       ahead_n_ = agrees ? ahead_n_ + 1 : 1;
       ahead_time_s_ = in.sample_time_s;
       ahead_ctrl_time_s_ = t_s_;
@@ -339,7 +338,6 @@ uint16_t Controller::check_sample(const SensedInput& in) {
 
 bool Controller::actuator_disagrees(const SensedInput& in) const {
   if (in.setpoint_lost) return true;
-  const double slack = actuator_slack_ohm_;
   bool any_open = false;
   for (size_t i = 0; i < recent_count_; ++i) {
     const ResistorInput& c = recent_cmd_[i];
@@ -348,7 +346,7 @@ bool Controller::actuator_disagrees(const SensedInput& in) const {
       continue;
     }
     if (in.open_circuit) continue;
-    const double tol = std::max(lim_.actuator_tol_ohm, lim_.actuator_tol_frac * c.res_u_ohm) + slack;
+    const double tol = std::max(lim_.actuator_tol_ohm, lim_.actuator_tol_frac * c.res_u_ohm) + actuator_slack_ohm_;
     if (std::fabs(in.res_applied_ohm - c.res_u_ohm) <= tol) return false;  // NaN disagrees
   }
   return !(in.open_circuit && any_open);
@@ -383,12 +381,12 @@ ControllerOutput Controller::step(const SensedInput& in, double dt_s) {
     mt_report_s_ = t_s_;
   }
   CycleHealth h = evaluate_faults(in);
-  estimator_cycle(in, dt_s, h);
+  if (est_enabled_) estimator_cycle(in, dt_s, h);  // (both return at once when off: no call)
   transition(h);
   ControllerOutput out = command_for_mode(h, dt_s);
   guard(out, h);
   record(out, h, mode_at_start, dt_s);
-  estimator_record(out, h, dt_s);
+  if (estimator_active()) estimator_record(out, h, dt_s);
   return out;
 }
 
@@ -749,7 +747,7 @@ void Controller::estimator_cycle(const SensedInput& in, double dt_s, CycleHealth
   if (!est_) {
     if (h.checks_passed && reading) {
       est_.emplace(ph_, tune, in.sample_time_s, Estimator::initial_state(ph_, z));
-      est_snap_ = *est_;
+      est_snap_ = est_->snapshot();
       est_sample_time_s_ = in.sample_time_s;
       est_coasted_s_ = 0.0;
       est_at_sample_ = true;
@@ -766,7 +764,7 @@ void Controller::estimator_cycle(const SensedInput& in, double dt_s, CycleHealth
       if (est_coasted_s_ > 0.0 && elapsed_s >= 0.0 && elapsed_s < est_coasted_s_ - 1e-9 * period_s_ &&
           est_snap_) {
         // The coast ran ahead of the plant (see the header's "rewind").
-        est_ = *est_snap_;
+        est_->restore(*est_snap_);
         est_coasted_s_ = 0.0;
         ++c_.estimator_rewinds;
       }
@@ -844,7 +842,7 @@ void Controller::estimator_cycle(const SensedInput& in, double dt_s, CycleHealth
     if (o.decision == FdiDecision::Safe && last_fdi_.decision != FdiDecision::Safe) {
       ++c_.fdi_safe_entries;
     }
-    if (reading) est_snap_ = *est_;
+    if (reading) est_snap_ = est_->snapshot();
     last_fdi_ = o;
     decision = o.decision;
   }

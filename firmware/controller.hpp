@@ -625,7 +625,9 @@ class Controller {
   void estimator_record(ControllerOutput& out, const CycleHealth& h, double dt_s);
   bool est_enabled_ = false;
   std::optional<Estimator> est_;
-  std::optional<Estimator> est_snap_;  // the filter as it was after the last reading (rewind)
+  // The filter as it was after the last reading (rewind; its changing part only: a whole
+  // Estimator copy per reading cost about 3 % of an offline run).
+  std::optional<Estimator::Snapshot> est_snap_;
   uint32_t lr_streak_ = 0;  // consecutive checked readings within jump_tol_rad of the prediction
   FaultMonitor fdi_;
   FdiOutput last_fdi_{};
@@ -659,9 +661,13 @@ class Controller {
   double period_s_;
   // Thresholds of the per-cycle checks: products of parameters that never change after the
   // constructor (lim_, period_s_, ph_), formed there once, each as the checks wrote it.
-  double jump_window_s_ = 0.0;       // lim_.time_jump_cycles * period_s_
-  double jump_window_eps_s_ = 0.0;   // 1e-9 * period_s_
-  double jump_window_all_s_ = 0.0;   // jump_window_s_ + jump_window_eps_s_
+  // The time-jump window (kFaultTime, a sample time ahead): time_jump_cycles periods plus
+  // 1e-9 of a period for rounding. The plausibility test (sample_time_plausible) adds the two
+  // parts one after the other to the elapsed time, the ahead tests add their sum: two
+  // roundings, kept as the checks were written (results bit for bit).
+  double jump_window_s_ = 0.0;           // lim_.time_jump_cycles * period_s_
+  double jump_window_eps_s_ = 0.0;       // 1e-9 * period_s_
+  double jump_window_with_eps_s_ = 0.0;  // jump_window_s_ + jump_window_eps_s_
   double jump_check_max_s_ = 0.0;    // lim_.jump_check_max_cycles * period_s_
   double stale_after_s_ = 0.0;       // (lim_.stale_cycles - 1e-9) * period_s_
   double actuator_slack_ohm_ = 0.0;  // slew * period_s_ + quantization / 2

@@ -101,6 +101,8 @@ Estimator::Mat5 Estimator::covariance5() const {
 
 template <int N>
 bool Estimator::repair_psd(Mat<N>& P) {
+  // The common case, proven on P before C is formed (firmware/psd_check.hpp).
+  if (covariance_surely_pd<N>(P)) return false;
   Vec<N> sd, inv;
   for (int i = 0; i < N; ++i) {
     sd(i) = std::sqrt(std::max(P(i, i), 0.0));

@@ -47,7 +47,9 @@
 //     indefinite P. The check is scale-free: C = S^-1 P S^-1 (S = diag sqrt P_ii, the unit-
 //     diagonal correlation matrix) is LDLT-factored; a pivot below -1e-12 makes C's negative
 //     eigenvalues 0, C is rescaled to a unit diagonal and P = S C S (variances unchanged),
-//     counted in psd_repairs.
+//     counted in psd_repairs. Two sufficient conditions decide the common case first, so
+//     the decision is always the LDLT's: a shifted Cholesky of P itself, then of C
+//     (firmware/psd_check.hpp, with the proofs).
 //   - Should a step still produce a non-finite state or covariance (it cannot with the guards
 //     above; the fuzz target fuzz/fuzz_estimator_step.cpp checks it), the step is undone,
 //     counted in numeric_faults and diverged() turns true.
@@ -159,6 +161,46 @@ class Estimator {
   using Mat4 = Eigen::Matrix<double, 4, 4>;
   using Vec5 = Eigen::Matrix<double, 5, 1>;
   using Mat5 = Eigen::Matrix<double, 5, 5>;
+  // What changes after construction (time, the active filter's x and P, divergence, counters):
+  // snapshot() and restore() give a rewind (the controller keeps the one after its last
+  // reading) without copying the whole estimator, whose model Physics holds the parameter table.
+  // restore() takes a snapshot of this estimator or of one built with the same model and tuning.
+  struct Snapshot {
+    double t_s = 0.0;
+    bool diverged = false;
+    EstimatorCounters c{};
+    Vec4 x4;
+    Mat4 P4;
+    Vec5 x5;
+    Mat5 P5;
+  };
+  Snapshot snapshot() const {
+    Snapshot s;
+    s.t_s = t_s_;
+    s.diverged = diverged_;
+    s.c = c_;
+    if (ks_) {
+      s.x5 = f5_.x;
+      s.P5 = f5_.P;
+    } else {
+      s.x4 = f4_.x;
+      s.P4 = f4_.P;
+    }
+    return s;
+  }
+  void restore(const Snapshot& s) {
+    t_s_ = s.t_s;
+    diverged_ = s.diverged;
+    c_ = s.c;
+    if (ks_) {
+      f5_.x = s.x5;
+      f5_.P = s.P5;
+    } else {
+      f4_.x = s.x4;
+      f4_.P = s.P4;
+    }
+  }
+
   static constexpr double kTorqueScaleMin = 0.25;  // k_ed clamp
   static constexpr double kTorqueScaleMax = 4.0;
   static constexpr double kMaxPredictS = 3600.0;  // longest accepted predict

@@ -69,6 +69,60 @@ inline bool correlation_surely_pd(const Eigen::Matrix<double, N, N>& C) {
   return true;
 }
 
+// covariance_surely_pd(P): the same kind of sufficient condition read on the covariance P
+// itself, before C is formed (the estimator forms C only when it fails): true only when
+// correlation_pivots_ok(C, tol) is certainly true for any tol >= 0, where C is the correlation
+// matrix the estimator computes from P, C_ij = fl(fl(inv_i P_ij) inv_j),
+// inv_i = fl(1 / fl(sqrt P_ii)) (Estimator::repair_psd). It saves the square roots and the
+// divisions of the scaling on the common path (no repair), which the check on C waits for.
+//   Reads P's lower triangle only. Conditions: every P_ii in [2^-500, 2^500], every P_ij
+//   (i > j) finite, and the unpivoted floating-point Cholesky of A = fl(P - s diag P)
+//   (A_ii = fl(P_ii - fl(s P_ii)), A_ij = P_ij; s = kShift = 1e-12) runs to completion (every
+//   pivot > 0, no NaN or inf).
+//   Why it never accepts what the reference rejects (S = diag(sqrt P_ii) exact, C* = S^-1 P S^-1
+//   the exact correlation matrix of P's lower triangle, unit diagonal):
+//   1. Higham Thm. 10.3 componentwise: R^T R = A + E, |E| <= gamma_{n+1} |R^T| |R|. S^-1 (A + E)
+//      S^-1 = (R S^-1)^T (R S^-1) is positive semi-definite, and
+//      ||S^-1 E S^-1||_2 <= gamma_{n+1} || (|R| S^-1)^T (|R| S^-1) ||_2 <= gamma_{n+1} tr(...)
+//      = gamma_{n+1} sum_i (R^T R)_ii / P_ii <= gamma_{n+1} sum_i A_ii / ((1 - gamma_{n+1}) P_ii)
+//      <= n gamma_{n+1} (1 + 2u) / (1 - gamma_{n+1}) < 3.4e-15 (n = 5; diagonal of |R^T||R| =
+//      that of R^T R, and (R^T R)_ii <= A_ii / (1 - gamma_{n+1}) from the same bound).
+//      S^-1 A S^-1 = C* - s I + D with D diagonal, |D_ii| <= u (1 + s) (the two roundings of
+//      A_ii), so lambda_min(C*) >= s - 3.4e-15 - 1.2e-16 > 9.96e-13.
+//   2. C* is then positive definite with unit diagonal, so |C*_ij| <= 1, and the computed C is
+//      C*_ij (1 + eta_ij), |eta_ij| <= 6.1 u (sqrt, division and two products, each one
+//      rounding): ||C - C*||_2 <= ||C - C*||_F <= n 6.1 u < 3.4e-15, lambda_min(C) > 9.9e-13,
+//      0 < C_ii <= 1 + 7u.
+//   3. Demmel's condition as in correlation_surely_pd's step 2: every pivot of Eigen's LDLT of C
+//      is > 0, so the reference check passes.
+//   P_ii in [2^-500, 2^500] keeps every intermediate of the factorization far from overflow and
+//   puts gradual underflow's absolute errors (a few 2^-1074 per operation, at most 2^-574 after
+//   scaling by S^-1) far below the margins. tests/firmware/psd_check_test.cpp checks it against
+//   the reference on random, badly scaled, near-singular, singular and indefinite covariances.
+template <int N>
+inline bool covariance_surely_pd(const Eigen::Matrix<double, N, N>& P) {
+  constexpr double kShift = 1e-12;
+  constexpr double kDiagMin = 0x1p-500;
+  constexpr double kDiagMax = 0x1p500;
+  double r[N][N];
+  for (int j = 0; j < N; ++j) {
+    const double pjj = P(j, j);
+    if (!(pjj >= kDiagMin && pjj <= kDiagMax)) return false;  // NaN fails too
+    double d = pjj - kShift * pjj;
+    for (int k = 0; k < j; ++k) d -= r[k][j] * r[k][j];
+    if (!(d > 0.0)) return false;  // NaN and -inf fail
+    const double rjj = std::sqrt(d);
+    r[j][j] = rjj;
+    for (int i = j + 1; i < N; ++i) {
+      double a = P(i, j);  // the lower triangle
+      if (!std::isfinite(a)) return false;
+      for (int k = 0; k < j; ++k) a -= r[k][j] * r[k][i];
+      r[j][i] = a / rjj;  // an overflow here ends as d = -inf or NaN in a later column
+    }
+  }
+  return true;
+}
+
 // The 4x4 forms (any 4x4 expression converts).
 inline bool correlation_pivots_ok(const Eigen::Matrix4d& C, double tol) {
   return correlation_pivots_ok<4>(C, tol);

@@ -146,5 +146,84 @@ TEST(PsdCheck, FastCheckNeverAcceptsCorrelationsAtOrPastOne) {
   }
 }
 
+// The check on the covariance itself (before C is formed): never accepts a P whose computed
+// correlation matrix the reference rejects, even at tolerance 0; accepts the ordinary ones.
+struct CovTally {
+  int accepts = 0;
+  int cases = 0;
+};
+
+void check_covariance(const Mat4& P, CovTally& t) {
+  ++t.cases;
+  if (!covariance_surely_pd(P)) return;
+  ++t.accepts;
+  const Mat4 C = correlation_of(P);
+  ASSERT_TRUE(correlation_pivots_ok(C, 0.0)) << P;
+  ASSERT_GT(Eigen::SelfAdjointEigenSolver<Mat4>(C).eigenvalues().minCoeff(), 0.0) << P;
+}
+
+TEST(PsdCheck, CovarianceCheckNeverAcceptsWhatEigenLdltRejectsOnRandomCovariances) {
+  std::mt19937_64 rng(20261218);
+  std::uniform_real_distribution<double> u(0.0, 1.0);
+  CovTally well, near, indef, scaled;
+  for (int n = 0; n < 20000; ++n) {
+    const bool wide = n % 2 == 0;
+    Vec4 l;
+    for (int i = 0; i < 4; ++i) l(i) = std::pow(10.0, -3.0 * u(rng));
+    check_covariance(covariance_with(rng, l, wide), well);
+    for (int i = 0; i < 4; ++i) l(i) = u(rng) + 1e-3;
+    l(n % 4) = n % 7 == 0 ? 0.0 : std::pow(10.0, -6.0 - 12.0 * u(rng)) * l.maxCoeff();
+    check_covariance(covariance_with(rng, l, wide), near);
+    l(n % 4) = -std::pow(10.0, -1.0 - 15.0 * u(rng));
+    check_covariance(covariance_with(rng, l, wide), indef);
+    // Variances 10^-140 .. 10^140 apart, near-singular: the scaling is what the check skips.
+    for (int i = 0; i < 4; ++i) l(i) = u(rng) + 1e-3;
+    l(n % 4) = std::pow(10.0, -9.0 - 6.0 * u(rng)) * l.maxCoeff();
+    const Mat4 Q = random_rotation(rng);
+    Mat4 P = Q * l.asDiagonal() * Q.transpose();
+    Vec4 sc;
+    for (int i = 0; i < 4; ++i) sc(i) = std::pow(10.0, 70.0 * (2.0 * u(rng) - 1.0));
+    P = sc.asDiagonal() * P * sc.asDiagonal();
+    check_covariance(0.5 * (P + P.transpose()), scaled);
+    if (HasFatalFailure()) return;
+  }
+  EXPECT_EQ(well.accepts, well.cases);  // the ordinary case never falls back
+  EXPECT_GT(near.accepts, 0);
+  EXPECT_LT(near.accepts, near.cases);
+  EXPECT_LT(indef.accepts, indef.cases);
+  EXPECT_GT(scaled.accepts, 0);
+  RecordProperty("near_accepts", near.accepts);
+  RecordProperty("scaled_accepts", scaled.accepts);
+}
+
+TEST(PsdCheck, CovarianceCheckRefusesOutOfRangeOrNonFiniteEntries) {
+  const Mat4 I = Mat4::Identity();
+  EXPECT_TRUE(covariance_surely_pd(I));
+  Mat4 P = I;
+  P(2, 2) = 1e-160;  // below 2^-500: not judged here (the check on C decides)
+  EXPECT_FALSE(covariance_surely_pd(P));
+  P = I;
+  P(1, 1) = 1e160;
+  EXPECT_FALSE(covariance_surely_pd(P));
+  P = I;
+  P(3, 3) = 0.0;
+  EXPECT_FALSE(covariance_surely_pd(P));
+  P = I;
+  P(3, 1) = std::nan("");
+  EXPECT_FALSE(covariance_surely_pd(P));
+  P = I;
+  P(3, 1) = 1e300;  // the factorization overflows
+  EXPECT_FALSE(covariance_surely_pd(P));
+  P = I;
+  P(1, 0) = 1.0;  // singular (correlation exactly 1)
+  EXPECT_FALSE(covariance_surely_pd(P));
+  P(1, 0) = 1.0 - 1e-13;  // positive definite, but inside the shift's margin
+  EXPECT_FALSE(covariance_surely_pd(P));
+  P(1, 0) = 1.0 - 1e-9;
+  EXPECT_TRUE(covariance_surely_pd(P));
+  P(0, 1) = 7.0;  // the upper triangle is not read
+  EXPECT_TRUE(covariance_surely_pd(P));
+}
+
 }  // namespace
 }  // namespace tether::fw
