@@ -210,6 +210,49 @@ Estimator make_estimator() {
                    EstimatorState{deg_to_rad(-82.82), 0.0, 0.0, ph.derived().res_i_ohm});
 }
 
+// The rewind (Controller: the snapshot after the last reading) restores exactly what a copy
+// of the whole estimator would, for four and five states.
+TEST(EstimatorSnapshot, RestoringASnapshotEqualsRestoringACopyOfTheWholeEstimator) {
+  for (const int torque_scale : {0, 1}) {
+    Params p = fig6_params();
+    p.estimator.torque_scale = torque_scale;
+    const Physics ph = model_physics(p);
+    Estimator est(ph, p.estimator, 0.0,
+                  EstimatorState{deg_to_rad(-82.82), 0.0, 0.0, ph.derived().res_i_ohm, 1.0});
+    const ResistorInput u{false, 300.0};
+    for (int k = 0; k < 5; ++k) {
+      est.predict(1.0, u);
+      est.update(Measurement{est.state().theta_rad + 1e-4, est.state().rate_rad_s});
+    }
+    const Estimator copy = est;
+    const Estimator::Snapshot snap = est.snapshot();
+    for (int k = 0; k < 20; ++k) {  // moves on: time, x, P and the counters
+      est.predict(1.0, ResistorInput{false, 100.0 + k});
+      est.update(Measurement{est.state().theta_rad - 1e-3, kNaN});
+    }
+    ASSERT_NE(est.time_s(), copy.time_s());
+    est.restore(snap);
+    EXPECT_EQ(est.time_s(), copy.time_s()) << torque_scale;
+    EXPECT_EQ(est.covariance5(), copy.covariance5()) << torque_scale;
+    const EstimatorState a = est.state(), b = copy.state();
+    EXPECT_EQ(a.theta_rad, b.theta_rad);
+    EXPECT_EQ(a.rate_rad_s, b.rate_rad_s);
+    EXPECT_EQ(a.bias_rad, b.bias_rad);
+    EXPECT_EQ(a.res_i_ohm, b.res_i_ohm);
+    EXPECT_EQ(a.torque_scale, b.torque_scale);
+    EXPECT_EQ(est.diverged(), copy.diverged());
+    EXPECT_EQ(est.counters().predicts, copy.counters().predicts);
+    EXPECT_EQ(est.counters().updates, copy.counters().updates);
+    EXPECT_EQ(est.counters().gated, copy.counters().gated);
+    // And both go on alike.
+    Estimator c2 = copy;
+    est.predict(1.0, u);
+    c2.predict(1.0, u);
+    EXPECT_EQ(est.covariance5(), c2.covariance5()) << torque_scale;
+    EXPECT_EQ(est.state().theta_rad, c2.state().theta_rad) << torque_scale;
+  }
+}
+
 TEST(EstimatorSamples, ASampleWithoutAnyComponentIsPredictOnlyAndChangesNothing) {
   Estimator est = make_estimator();
   const EstimatorState before = est.state();
