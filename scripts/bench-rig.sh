@@ -121,9 +121,31 @@ fi
 CYCLICTEST=$(command -v cyclictest || true)
 [[ -n $CYCLICTEST ]] || { echo "bench-rig: error: cyclictest not found (apt-get install rt-tests; scripts/setup.sh does)" >&2; exit 1; }
 TMP=$(mktemp -d /tmp/bench-rig.XXXXXX)
-PIDS=()
-# A PID may be /usr/bin/time's: its child (the program it measures) is stopped first.
-cleanup() { for p in "${PIDS[@]}"; do pkill -TERM -P "$p" 2>/dev/null || true; kill -TERM "$p" 2>/dev/null || true; done; rm -rf "$TMP"; }
+# Background processes still running, one PID a line in $TMP/pids: the blocks run in $(...) and
+# <(...) subshells, whose variables never reach this shell, so the list is a file that every
+# subshell appends to (track) and takes its PIDs off once it has waited for them (untrack); the
+# EXIT trap stops what is left (an error or a signal in the middle of a block). A PID may be
+# /usr/bin/time's: its child (the program it measures) is stopped first.
+: >"$TMP/pids"
+track() { echo "$1" >>"$TMP/pids"; }
+untrack() { local p; for p in "$@"; do sed -i "/^$p\$/d" "$TMP/pids"; done; }
+# Runs "$@" in the background with stdout to file $1 (tracked while it runs); returns its status.
+tracked() {
+  local out=$1 pid rc=0
+  shift
+  "$@" >"$out" &
+  pid=$!; track "$pid"
+  wait "$pid" || rc=$?
+  untrack "$pid"
+  return "$rc"
+}
+cleanup() {
+  local p
+  if [[ -f $TMP/pids ]]; then
+    while read -r p; do pkill -TERM -P "$p" 2>/dev/null || true; kill -TERM "$p" 2>/dev/null || true; done <"$TMP/pids"
+  fi
+  rm -rf "$TMP"
+}
 trap cleanup EXIT
 LOAD_START=$(cut -d' ' -f1-3 /proc/loadavg)
 load1() { cut -d' ' -f1 /proc/loadavg; }
@@ -158,11 +180,18 @@ lockstep_run() {  # $1 = tag, $2 = record (0/1), $3 = rt+pinned (0/1); prints "s
   [[ ${#TIMECMD[@]} -gt 0 ]] && tp=("${TIMECMD[@]}" -o "$TMP/$1-plant.time") && tf=("${TIMECMD[@]}" -o "$TMP/$1-fw.time")
   "${tp[@]}" "$PLANT" --bus "$bus" --lockstep --from -82.82 --duration-s 90000 --json-summary "$TMP/$1-plant.json" \
     --log-level warn "${prt[@]}" "${rec[@]}" >/dev/null 2>"$TMP/$1-plant.err" &
-  local pp=$!; PIDS+=("$pp")
+  local pp=$!; track "$pp"
   sleep 0.1
-  "${tf[@]}" "$FW" --bus "$bus" --lockstep --target -14.08 --wn 1.7e-4 --zeta 1 --mode maneuver --duration-s 90000 \
-    --json-summary "$TMP/$1-fw.json" --log-level warn "${frt[@]}" "${frec[@]}" >/dev/null 2>"$TMP/$1-fw.err"
-  wait "$pp"
+  local frc=0
+  tracked /dev/null "${tf[@]}" "$FW" --bus "$bus" --lockstep --target -14.08 --wn 1.7e-4 --zeta 1 --mode maneuver --duration-s 90000 \
+    --json-summary "$TMP/$1-fw.json" --log-level warn "${frt[@]}" "${frec[@]}" 2>"$TMP/$1-fw.err" || frc=$?
+  if (( frc != 0 )); then  # the caller reports the missing steps
+    echo "bench-rig: error: tether-fw failed (exit $frc): $(tail -1 "$TMP/$1-fw.err")" >&2
+    pkill -TERM -P "$pp" 2>/dev/null || true; kill -TERM "$pp" 2>/dev/null || true
+  fi
+  wait "$pp" || true
+  untrack "$pp"
+  (( frc == 0 )) || return 0
   if [[ $3 == 1 ]] && grep -q -- '--rt:' "$TMP/$1-fw.err" "$TMP/$1-plant.err"; then
     echo "bench-rig: warning: --rt not fully permitted: $(grep -h -- '--rt:' "$TMP/$1-fw.err" | head -1)" >&2
   fi
@@ -177,7 +206,8 @@ pp_run() {  # $1 = tag, $2 = rounds, $3.. = rig_bus_pingpong's CPU arguments; pr
   res0=$(res_ipis)
   [[ ${#TIMECMD[@]} -gt 0 ]] && t=("${TIMECMD[@]}" -o "$TMP/$1-pp.time")
   local rate
-  rate=$("${t[@]}" "$PP" "unix:$1-$$" "$2" "${@:3}" 2>"$TMP/$1-pp.err" | pp_rate)
+  tracked "$TMP/$1-pp.json" "${t[@]}" "$PP" "unix:$1-$$" "$2" "${@:3}" 2>"$TMP/$1-pp.err" || true
+  rate=$(pp_rate <"$TMP/$1-pp.json")
   if grep -q -- '--rt:' "$TMP/$1-pp.err"; then echo "bench-rig: warning: ping-pong $(grep -h -- '--rt:' "$TMP/$1-pp.err" | head -1)" >&2; fi
   echo "$rate $(cpu_us "$TMP/$1-pp.time" "$2") $(per "$res0" "$(res_ipis)" "$2")"
 }
@@ -190,7 +220,8 @@ for r in $(seq "$ROUNDS"); do
   LOADS[ls]+="$(load1) "
   read -r rate cpu ipi < <(pp_run "pp$r" 50000 "$LCPU_FW" "$LCPU_PLANT" 80 70)
   pp_rates+=("$rate"); pp_cpu+=("$cpu"); pp_ipi+=("$ipi")
-  ppc_rates+=("$("${PP_FIFO[@]}" "$PP" "unix:ppc-$$-$r" 20000 "$LCPU_FW" "$LCPU_PLANT" | pp_rate)")
+  tracked "$TMP/ppc$r.json" "${PP_FIFO[@]}" "$PP" "unix:ppc-$$-$r" 20000 "$LCPU_FW" "$LCPU_PLANT" || true
+  ppc_rates+=("$(pp_rate <"$TMP/ppc$r.json")")
   read -r rate steps wall final fcpu pcpu ipi < <(lockstep_run "ls$r" 0 1)
   [[ $steps == 90000 ]] || { echo "bench-rig: error: lockstep run made $steps steps, not 90000" >&2; exit 1; }
   ls_rates+=("$rate"); ls_fcpu+=("$fcpu"); ls_pcpu+=("$pcpu"); ls_ipi+=("$ipi")
@@ -210,10 +241,12 @@ done
 # thread cannot flee a busy CPU); FIFO blocks pinned: cyclictest -a A, tether-fw --cpu A,
 # tether-plant --cpu B (--rt 70).
 cyclic() {  # $1 = interval us, $2 = loops, $3.. extra; prints "p50 p99 max late" in us (late: wake-ups >= 1 period late)
-  "$CYCLICTEST" -m -q -i "$1" -l "$2" -h 20000 "${@:3}" 2>/dev/null | IV=$1 python3 -c '
+  local out=$TMP/cyclic.$BASHPID
+  tracked "$out" "$CYCLICTEST" -m -q -i "$1" -l "$2" -h 20000 "${@:3}" 2>/dev/null || true
+  IV=$1 python3 - "$out" <<'PY'
 import sys
 hist = []; mx = None; over = 0
-for line in sys.stdin:
+for line in open(sys.argv[1]):
     if line.startswith("#"):
         if "Max Latencies" in line: mx = int(line.split(":")[1].split()[0])
         if "Histogram Overflows" in line: over = int(line.split(":")[1].split()[0])
@@ -230,21 +263,23 @@ def q(p):
 import os
 iv = int(os.environ["IV"])
 late = sum(c for us, c in hist if us >= iv) + over
-print(q(0.5), q(0.99), mx, late)'
+print(q(0.5), q(0.99), mx, late)
+PY
 }
 fw_jitter() {  # $1 = time scale (period 1 s), $2 = tag, $3 = rt (0/1); prints "p50 p99 max slips exec_p99 send_p99 slips_late_wake slips_overrun late_wakeups beside_late beside_max"
   local bus=unix:jit-$$-$2 prt=() frt=() side=(--laptop)
   [[ $3 == 1 ]] && prt=(--rt --rt-priority 70 --cpu "$CPU_PLANT") && frt=(--rt --rt-priority 80 --cpu "$CPU_FW") && side=(-p 79 -a "$CPU_FW")
   "$PLANT" --bus "$bus" --time-scale "$1" --from -82.82 --log-level warn "${prt[@]}" >/dev/null 2>&1 &
-  local pp=$!; PIDS+=("$pp")
+  local pp=$!; track "$pp"
   sleep 0.1
   # The stall detector beside the fw, over the fw's seconds (it starts with it, ends 0.1 s before).
   cyclic "$((1000000 / $1))" "$(( (JITTER_S * 10 - 1) * $1 / 10 ))" "${side[@]}" >"$TMP/$2-side.txt" &
-  local side_pid=$!; PIDS+=("$side_pid")
-  timeout -s TERM "$JITTER_S" "$FW" --bus "$bus" --time-scale "$1" --target -14.08 --mode maneuver \
-    "${frt[@]}" --json-summary "$TMP/$2-fw.json" --log-level warn >/dev/null 2>"$TMP/$2-fw.err" || true
+  local side_pid=$!; track "$side_pid"
+  tracked /dev/null timeout -s TERM "$JITTER_S" "$FW" --bus "$bus" --time-scale "$1" --target -14.08 --mode maneuver \
+    "${frt[@]}" --json-summary "$TMP/$2-fw.json" --log-level warn 2>"$TMP/$2-fw.err" || true
   kill -TERM "$pp" 2>/dev/null || true; wait "$pp" 2>/dev/null || true
   wait "$side_pid" 2>/dev/null || true
+  untrack "$pp" "$side_pid"
   python3 -c '
 import json, sys
 d = json.load(open(sys.argv[1]))

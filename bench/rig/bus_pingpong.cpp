@@ -17,6 +17,8 @@
 //   The PM QoS request matters most: without it an idle CPU halts (in a VM: a halted vCPU that a
 //   cross-CPU wake-up must kick), with it the idle CPUs poll, and a cross-CPU round trip costs
 //   a fraction (scripts/bench-rig.sh, README "Rig"). chrt -f alone gives FIFO without it.
+// The numbers are plain decimal integers (common/cli_number.hpp, DecimalUnsigned, then a range);
+// anything else: one line "rig_bus_pingpong: error: ..." and exit 2.
 // prints: {"bus":"unix:pp-123","rounds":20000,"wall_s":...,"round_trips_per_s":...}
 #include <sched.h>
 #include <signal.h>
@@ -24,11 +26,14 @@
 #include <time.h>
 #include <unistd.h>
 
+#include <cstdint>
 #include <cstdio>
 #include <cstdlib>
 #include <string>
 
 #include "can/bus/bus.hpp"
+#include "common/cli_error.hpp"
+#include "common/cli_number.hpp"
 #include "common/realtime.hpp"
 
 namespace {
@@ -60,45 +65,30 @@ int64_t now_ns() {
 }  // namespace
 
 int main(int argc, char** argv) {
-  if (argc != 3 && argc != 5 && argc != 7) {
-    std::fprintf(stderr, "usage: rig_bus_pingpong SPEC ROUNDS [CPU_A CPU_B [RT_A RT_B]]\n");
-    return 2;
+  constexpr const char* kProgram = "rig_bus_pingpong";
+  CLI::App app{"raw ping-pong rate of a project bus between two processes", kProgram};
+  std::string spec;
+  uint64_t rounds = 0, cpu_a = 0, cpu_b = 0, rt_a = 0, rt_b = 0;
+  app.add_option("SPEC", spec, "bus spec (e.g. unix:pp-123)")->required();
+  app.add_option("ROUNDS", rounds, "round trips")->required()->check(tether::cli::DecimalUnsigned())->check(CLI::Range(uint64_t{1}, uint64_t{100000000}));
+  auto* oa = app.add_option("CPU_A", cpu_a, "the sender's CPU")->check(tether::cli::DecimalUnsigned())->check(CLI::Range(uint64_t{0}, uint64_t{CPU_SETSIZE - 1}));
+  auto* ob = app.add_option("CPU_B", cpu_b, "the echo's CPU")->check(tether::cli::DecimalUnsigned())->check(CLI::Range(uint64_t{0}, uint64_t{CPU_SETSIZE - 1}));
+  auto* ra = app.add_option("RT_A", rt_a, "the sender's SCHED_FIFO priority (the --rt recipe)")->check(tether::cli::DecimalUnsigned())->check(CLI::Range(uint64_t{1}, uint64_t{99}));
+  auto* rb = app.add_option("RT_B", rt_b, "the echo's SCHED_FIFO priority")->check(tether::cli::DecimalUnsigned())->check(CLI::Range(uint64_t{1}, uint64_t{99}));
+  if (const int rc = tether::cli::parse_or_exit_code(app, argc, argv, kProgram); rc >= 0) return rc;
+  if (oa->count() != ob->count() || ra->count() != rb->count()) {
+    return tether::cli::usage_error(kProgram, "give CPU_A with CPU_B and RT_A with RT_B (usage: SPEC ROUNDS [CPU_A CPU_B [RT_A RT_B]])");
   }
-  long cpu_a = -1, cpu_b = -1, rt_a = 0, rt_b = 0;
-  if (argc == 7) {
-    char* end = nullptr;
-    rt_a = std::strtol(argv[5], &end, 10);
-    const bool a_ok = *argv[5] != '\0' && *end == '\0';
-    rt_b = std::strtol(argv[6], &end, 10);
-    if (!a_ok || *argv[6] == '\0' || *end != '\0' || rt_a < 1 || rt_a > 99 || rt_b < 1 || rt_b > 99) {
-      std::fprintf(stderr, "rig_bus_pingpong: error: RT_A and RT_B must be SCHED_FIFO priorities 1..99\n");
-      return 2;
-    }
-  }
-  if (argc >= 5) {
-    char* end = nullptr;
-    cpu_a = std::strtol(argv[3], &end, 10);
-    const bool a_ok = *argv[3] != '\0' && *end == '\0';
-    cpu_b = std::strtol(argv[4], &end, 10);
-    if (!a_ok || *argv[4] == '\0' || *end != '\0' || cpu_a < 0 || cpu_b < 0 || cpu_a >= CPU_SETSIZE ||
-        cpu_b >= CPU_SETSIZE) {
-      std::fprintf(stderr, "rig_bus_pingpong: error: CPU_A and CPU_B must be CPU numbers\n");
-      return 2;
-    }
-  }
-  const std::string spec = argv[1];
-  const long rounds = std::strtol(argv[2], nullptr, 10);
-  if (rounds <= 0 || rounds > 100000000) {
-    std::fprintf(stderr, "rig_bus_pingpong: error: ROUNDS must be in [1, 1e8]\n");
-    return 2;
-  }
+  const bool pinned = oa->count() > 0;
+  const long cpu_sender = pinned ? static_cast<long>(cpu_a) : -1, cpu_echo = pinned ? static_cast<long>(cpu_b) : -1;
+  const long prio_sender = static_cast<long>(rt_a), prio_echo = static_cast<long>(rt_b);
   int ready[2];
   if (pipe(ready) != 0) return 1;
   const pid_t child = fork();
   if (child < 0) return 1;
   if (child == 0) {  // echo
-    if (!realtime(cpu_b, rt_b, "echo")) {
-      std::fprintf(stderr, "rig_bus_pingpong: error: cannot pin the echo to CPU %ld\n", cpu_b);
+    if (!realtime(cpu_echo, prio_echo, "echo")) {
+      std::fprintf(stderr, "rig_bus_pingpong: error: cannot pin the echo to CPU %ld\n", cpu_echo);
       _exit(2);
     }
     auto o = tether::can::open_bus(spec);
@@ -109,15 +99,15 @@ int main(int argc, char** argv) {
     char c = 'r';
     if (write(ready[1], &c, 1) != 1) _exit(1);
     tether::can::RxFrame rx{};
-    for (long i = 0; i < rounds; ++i) {
+    for (uint64_t i = 0; i < rounds; ++i) {
       if (o.bus->receive(rx, 5'000'000'000) != tether::can::BusStatus::Ok) _exit(3);
       rx.frame.can_id = 0x201;
       if (o.bus->send(rx.frame) != tether::can::BusStatus::Ok) _exit(4);
     }
     _exit(0);
   }
-  if (!realtime(cpu_a, rt_a, "sender")) {
-    std::fprintf(stderr, "rig_bus_pingpong: error: cannot pin the sender to CPU %ld\n", cpu_a);
+  if (!realtime(cpu_sender, prio_sender, "sender")) {
+    std::fprintf(stderr, "rig_bus_pingpong: error: cannot pin the sender to CPU %ld\n", cpu_sender);
     kill(child, SIGKILL);
     return 2;
   }
@@ -135,11 +125,11 @@ int main(int argc, char** argv) {
   f.len = 8;
   tether::can::RxFrame rx{};
   const int64_t t0 = now_ns();
-  for (long i = 0; i < rounds; ++i) {
+  for (uint64_t i = 0; i < rounds; ++i) {
     f.data[0] = static_cast<uint8_t>(i);
     if (o.bus->send(f) != tether::can::BusStatus::Ok ||
         o.bus->receive(rx, 5'000'000'000) != tether::can::BusStatus::Ok) {
-      std::fprintf(stderr, "rig_bus_pingpong: round %ld failed\n", i);
+      std::fprintf(stderr, "rig_bus_pingpong: error: round %llu failed\n", static_cast<unsigned long long>(i));
       kill(child, SIGKILL);
       waitpid(child, nullptr, 0);
       return 1;
@@ -148,7 +138,7 @@ int main(int argc, char** argv) {
   const double wall_s = static_cast<double>(now_ns() - t0) * 1e-9;
   int status = 0;
   waitpid(child, &status, 0);
-  std::printf("{\"bus\":\"%s\",\"rounds\":%ld,\"wall_s\":%.4f,\"round_trips_per_s\":%.1f}\n",
-              spec.c_str(), rounds, wall_s, static_cast<double>(rounds) / wall_s);
+  std::printf("{\"bus\":\"%s\",\"rounds\":%llu,\"wall_s\":%.4f,\"round_trips_per_s\":%.1f}\n",
+              spec.c_str(), static_cast<unsigned long long>(rounds), wall_s, static_cast<double>(rounds) / wall_s);
   return WIFEXITED(status) && WEXITSTATUS(status) == 0 ? 0 : 1;
 }

@@ -105,3 +105,13 @@ tether_script_test(scripts.figures.laws_overlay_is_a_non_empty_png "" 180
 tether_script_test(scripts.bench_rig.missing_build_is_one_line "" 30
   ${TETHER_BASH} ${TETHER_SCRIPT_TESTS_DIR}/bench_rig_missing_binaries.sh ${TETHER_REPO_ROOT}
   ${TETHER_SCRIPT_WORK_DIR}/bench_rig)
+
+# scripts/bench-rig.sh stopped mid-block stops every process it started (fake sleeping binaries).
+tether_script_test(scripts.bench_rig.stopped_mid_block_leaves_no_process "" 60
+  ${TETHER_BASH} ${TETHER_SCRIPT_TESTS_DIR}/bench_rig_stops_its_processes.sh ${TETHER_REPO_ROOT}
+  ${TETHER_SCRIPT_WORK_DIR}/bench_rig_stop)
+if(TETHER_BENCH)
+  # rig_bus_pingpong: a bad number is one error line and exit 2 (common/cli_number.hpp).
+  tether_script_test(bench.rig.pingpong_bad_number_is_one_line "" 30
+    ${TETHER_BASH} ${TETHER_SCRIPT_TESTS_DIR}/rig_pingpong_bad_numbers.sh $<TARGET_FILE:rig_bus_pingpong>)
+endif()
