@@ -6,8 +6,10 @@
 #include <sched.h>
 #include <sys/mman.h>
 #include <sys/prctl.h>
+#include <sys/syscall.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cerrno>
 #include <cstdint>
 #include <cstdlib>
@@ -30,6 +32,26 @@ constexpr bool kMlockIsNoop = false;
 
 namespace tether {
 namespace {
+
+// struct sched_attr of sched_setattr(2) (glibc 2.36 has no wrapper; the kernel accepts this
+// size, SCHED_ATTR_SIZE_VER1).
+struct SchedAttr {
+  uint32_t size;
+  uint32_t sched_policy;
+  uint64_t sched_flags;
+  int32_t sched_nice;
+  uint32_t sched_priority;
+  uint64_t sched_runtime;
+  uint64_t sched_deadline;
+  uint64_t sched_period;
+  uint32_t sched_util_min;
+  uint32_t sched_util_max;
+};
+
+bool get_attr(SchedAttr& a) {
+  a = SchedAttr{};
+  return syscall(SYS_sched_getattr, 0, &a, sizeof a, 0) == 0;
+}
 
 [[gnu::noinline]] void touch_stack(std::size_t bytes) {
   constexpr std::size_t kChunk = 16 * 1024;
@@ -66,6 +88,12 @@ bool check_cpu(long cpu, std::string& why) {
 }
 
 int current_cpu() { return sched_getcpu(); }
+
+int64_t current_fair_slice_ns() {
+  SchedAttr a{};
+  if (!get_attr(a) || a.sched_policy != SCHED_OTHER) return -1;
+  return static_cast<int64_t>(a.sched_runtime);
+}
 
 RealtimeResult apply_realtime(const RealtimeRequest& r) {
   RealtimeResult res;
@@ -122,6 +150,24 @@ RealtimeResult apply_realtime(const RealtimeRequest& r) {
     } else {
       warn("SCHED_FIFO priority " + std::to_string(r.fifo_priority) + " not permitted (" + std::strerror(rc) +
            "): running with the default scheduler (needs root or CAP_SYS_NICE / rtprio limit)");
+    }
+  }
+  if (r.fifo_priority <= 0 && r.fair_slice_ns > 0) {
+    SchedAttr a{};
+    if (!get_attr(a) || a.sched_policy != SCHED_OTHER) {
+      warn("slice request skipped: the thread is not SCHED_OTHER");
+    } else {
+      const int64_t want = std::clamp(r.fair_slice_ns, kFairSliceMinNs, kFairSliceMaxNs);
+      a.size = sizeof a;
+      a.sched_flags = 0;
+      a.sched_runtime = static_cast<uint64_t>(want);
+      if (syscall(SYS_sched_setattr, 0, &a, 0) != 0) {
+        warn(std::string("slice request of ") + std::to_string(want / 1000) + " us refused (" + std::strerror(errno) + ")");
+      } else if (current_fair_slice_ns() != want) {
+        warn("slice request of " + std::to_string(want / 1000) + " us ignored (a kernel before 6.12)");
+      } else {
+        res.fair_slice = true;
+      }
     }
   }
   return res;

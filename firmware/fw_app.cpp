@@ -111,6 +111,7 @@ struct Runner {
   int64_t next_hb_ns = 0;
   bool hb_boot_sent = false;
   int64_t worst_exec_ns = 0;  // lockstep (real time: the RateLoop's)
+  int64_t loop_slice_ns = -1;  // the loop thread's SCHED_OTHER slice as the kernel reports it (-1: FIFO)
   const char* stop_reason = "signal";
   // Configuration digest (common/config_digest.hpp): this controller's hashes, what differs.
   std::array<uint32_t, kSharedValues.size()> my_digest = own_digest(o);
@@ -402,6 +403,9 @@ Json summary_json(const Runner& r, const FwOptions& o, const can::Bus& bus,
       late.push_back({{"t_s", fixed(static_cast<double>(ls.late_log[i].since_start_ns) * 1e-9, 6)},
                       {"late_us", fixed(static_cast<double>(ls.late_log[i].latency_ns) / 1e3, 1)}});
     j["late_wakeups_first"] = late;
+    // The loop thread's scheduler: SCHED_FIFO (--rt) or SCHED_OTHER with this slice.
+    j["loop_sched"] = r.loop_slice_ns >= 0 ? "other" : "fifo";
+    if (r.loop_slice_ns >= 0) j["loop_slice_us"] = fixed(static_cast<double>(r.loop_slice_ns) / 1e3, 1);
   }
   j["saturated_s"] = fixed(c.saturated_s, 3);
   j["safe_s"] = fixed(c.safe_s, 3);
@@ -568,6 +572,15 @@ ParseResult parse_fw_args(int argc, const char* const* argv, FwOptions& out) {
       ->check(CLI::Range(1, 99));
   auto* opt_cpu = app.add_option("--cpu", o.cpu, "pin the control loop thread to this CPU")
                       ->check(cli::DecimalUnsigned());
+  app.add_option("--slice-us", o.slice_us,
+                 "real time without --rt: the loop thread's SCHED_OTHER (EEVDF) slice request, us "
+                 "(100..100000; 0: the kernel's default)")
+      ->check(cli::DecimalUnsigned())
+      ->check(CLI::Range(int64_t{0}, kFairSliceMaxNs / 1000))
+      ->check([](const std::string& v) {
+        return v != "0" && std::stoll(v) < kFairSliceMinNs / 1000 ? std::string("0 or at least 100 (the kernel's minimum)")
+                                                                  : std::string();
+      });
   auto* opt_config = app.add_option("--config", config, "TOML parameter file");
   app.add_option("--set", sets, "section.key=value override (repeatable)");
   app.add_option("--step-timeout-s", o.step_timeout_s, "lockstep: wall wait before re-sending SimStep")
@@ -804,6 +817,17 @@ int run_fw(const FwOptions& o, const std::atomic<bool>& stop) {
   // Real time, also without --rt: the loop thread's sleeps end on time, not up to the default
   // 50 us timer slack late (unprivileged, this thread only; --rt sets it too).
   if (!o.lockstep) prctl(PR_SET_TIMERSLACK, 1UL, 0UL, 0UL, 0UL);
+  // Real time without --rt: a short slice, so that the wake-up preempts (unprivileged).
+  if (!o.lockstep && !o.rt && o.slice_us > 0) {
+    RealtimeRequest sl;
+    sl.fair_slice_ns = o.slice_us * 1000;
+    if (const RealtimeResult sr = tether::apply_realtime(sl); !sr.warning.empty()) {
+      log->warn("--slice-us: {}", sr.warning);
+    } else {
+      log->info("loop thread: SCHED_OTHER slice {} us", o.slice_us);
+    }
+  }
+  r->loop_slice_ns = current_fair_slice_ns();
   r->heartbeat(start_ns);
   if (o.lockstep) {
     r->run_lockstep();

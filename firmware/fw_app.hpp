@@ -68,6 +68,10 @@ struct FwOptions {
   bool rt = false;
   int rt_priority = 80;
   int cpu = -1;                      // --cpu N: the control loop thread pinned to CPU N
+  // --slice-us: real time without --rt, the loop thread's EEVDF slice request (common/
+  // realtime.hpp, step 5): short, so that its wake-up preempts a CPU-bound SCHED_OTHER task
+  // (the plant keeps the default: the controller wakes above it). 0: the kernel's default.
+  int64_t slice_us = 100;
   double step_timeout_s = 0.1;       // lockstep: wall wait before re-sending SimStep
   double heartbeat_timeout_s = 3.5;  // wall
   std::string log_level = "info";

@@ -74,6 +74,34 @@ TEST(Realtime, PinningAppliesToTheCallingThreadOnly) {
 
 // Root (or CAP_SYS_NICE / CAP_IPC_LOCK with limits) gets FIFO and locked memory; anyone else a
 // warning naming what was refused. Either way the result says exactly what took effect.
+// The SCHED_OTHER slice request (step 5) is the calling thread's only, clamped to the kernel's
+// 100 us minimum; on a kernel that ignores it (before 6.12) the result says so.
+TEST(Realtime, FairSliceRequestAppliesToTheCallingThreadOrIsReported) {
+  const int64_t before = current_fair_slice_ns();
+  RealtimeResult res, low;
+  int64_t got = -2, got_low = -2;
+  std::thread t([&] {
+    RealtimeRequest r;
+    r.fair_slice_ns = 250'000;
+    res = apply_realtime(r);
+    got = current_fair_slice_ns();
+    RealtimeRequest tiny;
+    tiny.fair_slice_ns = 1;  // below the kernel's minimum: asked as 100 us
+    low = apply_realtime(tiny);
+    got_low = current_fair_slice_ns();
+  });
+  t.join();
+  if (res.fair_slice) {
+    EXPECT_TRUE(res.warning.empty()) << res.warning;
+    EXPECT_EQ(got, 250'000);
+    EXPECT_TRUE(low.fair_slice) << low.warning;
+    EXPECT_EQ(got_low, kFairSliceMinNs);
+  } else {
+    EXPECT_NE(res.warning.find("slice request"), std::string::npos) << res.warning;
+  }
+  EXPECT_EQ(current_fair_slice_ns(), before);  // the test's own thread keeps its slice
+}
+
 TEST(Realtime, FifoAndMemoryLockEitherTakeEffectOrAreReported) {
   RealtimeResult res;
   int policy = -1;
