@@ -12,38 +12,49 @@
 #     Goal: >= 0.65x the ping-pong rate (a step costs about one round trip).
 #     Beside the rates (load-insensitive, to tell the rig's work from the machine's wake-ups):
 #     CPU time per step of each process and per round trip of the ping-pong (/usr/bin/time), and
-#     the machine's rescheduling IPIs (/proc/interrupts RES) per step and per round trip.
+#     the machine's wake-up IPIs (/proc/interrupts RES + CAL: rescheduling and function-call
+#     interrupts; a remote wake-up of an idle CPU is queued on it with the latter) per step and
+#     per round trip.
 #  2. tether-fw loop wake-up latency (jitter: p50, p99, max), execution and send time, slips, in
 #     real time at 100 Hz and 1 kHz (controller.period_s 1 s at --time-scale 100 / 1000, the
 #     plant running beside it), beside cyclictest (Debian rt-tests) at the same period,
 #     SCHED_OTHER unpinned, and with --rt / -p 80 pinned to the same CPU (the plant then --rt at
-#     70 on CPU B, below the controller). Goal: p99 within 1.5x of cyclictest's, 0 slips
+#     70 on CPU B, below the controller). SCHED_OTHER blocks: tether-fw's loop thread asks for a
+#     short EEVDF slice (tether-fw --slice-us, default 100 us: its wake-up preempts a CPU-bound
+#     task instead of waiting up to a scheduler tick; common/realtime.hpp step 5), and cyclictest
+#     runs the same way (rig_slice_exec SLICE_US cyclictest ..., the slice inherited by its
+#     threads), the baseline and the stall detector alike; unpinned (a pinned SCHED_OTHER thread
+#     cannot flee a busy CPU: measured worse under load, README). Goal: p99 within 1.5x of cyclictest's, 0 slips
 #     (medians over the rounds). Late wake-ups are counted alike for both: wake-ups >= 1 period
 #     late (cyclictest's histogram at and above the interval; tether-fw's late_wakeups), while
 #     tether-fw's slips count missed deadlines (one wake-up 4 periods late = 4 slips). A stall
 #     detector runs BESIDE tether-fw in its block: cyclictest at the same period, in FIFO blocks
 #     at priority 79 on tether-fw's CPU (below it, above the plant), in SCHED_OTHER blocks
 #     unpinned with --laptop (no PM QoS request the fw does not make); its late wake-ups in the
-#     same seconds say whether the fw's late wake-ups are the machine's.
+#     same seconds say whether the fw's late wake-ups are the machine's. Beside every jitter
+#     block also the machine's steal time in it (/proc/stat, all CPUs, ms: time the hypervisor
+#     ran something else on our vCPUs; a timer cannot fire on a vCPU that is not running).
 # Blocks are interleaved (baseline, rig, baseline, rig) so that both see the same machine load;
 # the 1-minute load average is sampled before every block and printed beside every figure (a
 # shared machine's numbers mean little without it). Ends with the README's table in one go and
 # the script's run time (about 4 minutes with the defaults).
 #
 #   scripts/bench-rig.sh [--build-dir DIR] [--rounds N] [--jitter-s S] [--cpus A,B]
-#                        [--lockstep-cpus A,B] [--json]
+#                        [--lockstep-cpus A,B] [--slice-us US] [--json]
 #     --rounds N   rounds (default 3; medians need >= 3)    --jitter-s S  seconds per jitter block (5)
 #     --cpus A,B   FIFO jitter blocks: CPU of tether-fw (and cyclictest), of tether-plant (0,0: one
 #                  CPU, the controller at 80 above the plant at 70; measured better in a VM, where
 #                  waking a task on another vCPU costs an IPI exit and now and then milliseconds)
 #     --lockstep-cpus A,B  lockstep: CPU of tether-fw, of tether-plant (default 0,1; 0,0 on 1 CPU)
+#     --slice-us US  SCHED_OTHER jitter blocks: the slice of tether-fw's loop thread and of
+#                  cyclictest (default 100; 0: the kernel's default for both, the old blocks)
 #     --same-as DIR  no benchmark: the recorded 90,000-step lockstep run (CSV + bus log) with the
 #                  binaries of build folder DIR (e.g. main's) and with this build's; the plant CSVs
 #                  must be byte-identical and the controller CSVs identical but for their wall-clock
 #                  exec_us column (exit 0, else 1 with the first difference; a few seconds)
 set -euo pipefail
 cd "$(dirname "$0")/.."
-BUILD_DIR=build ROUNDS=3 JITTER_S=5 JSON=0 CPUS=0,0 LCPUS="" SAME_AS=""
+BUILD_DIR=build ROUNDS=3 JITTER_S=5 JSON=0 CPUS=0,0 LCPUS="" SAME_AS="" SLICE_US=100
 while [[ $# -gt 0 ]]; do
   case $1 in
     --build-dir) BUILD_DIR=$2; shift 2 ;;
@@ -51,15 +62,18 @@ while [[ $# -gt 0 ]]; do
     --jitter-s) JITTER_S=$2; shift 2 ;;
     --cpus) CPUS=$2; shift 2 ;;
     --lockstep-cpus) LCPUS=$2; shift 2 ;;
+    --slice-us) SLICE_US=$2; shift 2 ;;
     --json) JSON=1; shift ;;
     --same-as) SAME_AS=$2; shift 2 ;;
-    -h|--help) sed -n '2,30p' "$0" | sed 's/^# \{0,1\}//'; exit 0 ;;
+    -h|--help) sed -n '2,44p' "$0" | sed 's/^# \{0,1\}//'; exit 0 ;;
     *) echo "bench-rig: error: unknown option '$1'" >&2; exit 2 ;;
   esac
 done
 [[ $ROUNDS =~ ^[1-9][0-9]*$ ]] || { echo "bench-rig: error: --rounds must be a positive integer" >&2; exit 2; }
 (( ROUNDS >= 3 )) || { echo "bench-rig: error: --rounds must be >= 3 (the table gives medians)" >&2; exit 2; }
 [[ $JITTER_S =~ ^[1-9][0-9]*$ ]] || { echo "bench-rig: error: --jitter-s must be a positive integer" >&2; exit 2; }
+[[ $SLICE_US =~ ^(0|[1-9][0-9]{0,5})$ ]] && (( SLICE_US == 0 || (SLICE_US >= 100 && SLICE_US <= 100000) )) ||
+  { echo "bench-rig: error: --slice-us must be 0 or 100..100000" >&2; exit 2; }
 if [[ -z $LCPUS ]]; then
   if [[ $(nproc) -ge 2 ]]; then LCPUS=0,1; else LCPUS=0,0; fi
 fi
@@ -71,12 +85,12 @@ LCPU_FW=${BASH_REMATCH[1]} LCPU_PLANT=${BASH_REMATCH[2]}
 # The path of executable $1 under BUILD_DIR (default $BUILD_DIR), or nothing (never fails: the
 # caller says what is missing).
 find_bin() { find "${2:-$BUILD_DIR}" -maxdepth 3 -type f -name "$1" -perm -u+x 2>/dev/null | head -1 || true; }
-PLANT=$(find_bin tether-plant) FW=$(find_bin tether-fw) PP=$(find_bin rig_bus_pingpong)
-NEED="tether-plant:PLANT tether-fw:FW rig_bus_pingpong:PP"
+PLANT=$(find_bin tether-plant) FW=$(find_bin tether-fw) PP=$(find_bin rig_bus_pingpong) SLX=$(find_bin rig_slice_exec)
+NEED="tether-plant:PLANT tether-fw:FW rig_bus_pingpong:PP rig_slice_exec:SLX"
 [[ -n $SAME_AS ]] && NEED="tether-plant:PLANT tether-fw:FW"  # --same-as runs no ping-pong
 MISSING=""
 for b in $NEED; do v=${b#*:}; [[ -n ${!v} ]] || MISSING+=" ${b%%:*}"; done
-[[ -z $MISSING ]] || { echo "bench-rig: error: not built in $BUILD_DIR:$MISSING (cmake -DTETHER_BENCH=ON, then cmake --build $BUILD_DIR --target tether-plant tether-fw rig_bus_pingpong)" >&2; exit 1; }
+[[ -z $MISSING ]] || { echo "bench-rig: error: not built in $BUILD_DIR:$MISSING (cmake -DTETHER_BENCH=ON, then cmake --build $BUILD_DIR --target tether-plant tether-fw rig_bus_pingpong rig_slice_exec)" >&2; exit 1; }
 if [[ -n $SAME_AS ]]; then
   [[ -d $SAME_AS ]] || { echo "bench-rig: error: --same-as $SAME_AS: not a folder" >&2; exit 2; }
   OPLANT=$(find_bin tether-plant "$SAME_AS") OFW=$(find_bin tether-fw "$SAME_AS")
@@ -162,10 +176,12 @@ declare -A LOADS  # figure -> the 1-minute load averages sampled before its bloc
 # that move with the load and with how fast the machine wakes a sleeping CPU.
 TIMECMD=(/usr/bin/time -f '%U %S')
 [[ -x /usr/bin/time ]] || TIMECMD=()
-# Rescheduling IPIs of the whole machine (/proc/interrupts RES, all CPUs): a wake-up of a task on
+# Wake-up IPIs of the whole machine (/proc/interrupts RES + CAL, all CPUs): a wake-up of a task on
 # another CPU that is not polling in idle is one. Per step / round trip: the cross-CPU wake-ups
 # (on a loaded machine others' add to it).
-res_ipis() { awk '$1 == "RES:" {s = 0; for (i = 2; i <= NF; i++) if ($i ~ /^[0-9]+$/) s += $i; print s}' /proc/interrupts 2>/dev/null || true; }
+res_ipis() { awk '$1 == "RES:" || $1 == "CAL:" {for (i = 2; i <= NF; i++) if ($i ~ /^[0-9]+$/) s += $i; n++} END{if (n) print s}' /proc/interrupts 2>/dev/null || true; }
+# The machine's steal time so far, ms (/proc/stat "cpu" line, 8th value, USER_HZ ticks; all CPUs).
+steal_ms() { awk -v hz="$(getconf CLK_TCK)" '$1 == "cpu" {printf "%d", $9 * 1000 / hz}' /proc/stat; }
 per() { [[ -n $1 && -n $2 ]] && awk -v a="$1" -v b="$2" -v n="$3" 'BEGIN{printf "%.2f", (b - a) / n}' || echo -; }
 cpu_us() {  # $1 = /usr/bin/time output file, $2 = count; prints us per count (or -)
   [[ -s $1 ]] || { echo -; return; }
@@ -238,16 +254,20 @@ done
 
 # ---- 2. wake-up jitter -----------------------------------------------------------------
 # SCHED_OTHER blocks unpinned (tether-fw, tether-plant and cyclictest alike: a pinned SCHED_OTHER
-# thread cannot flee a busy CPU); FIFO blocks pinned: cyclictest -a A, tether-fw --cpu A,
-# tether-plant --cpu B (--rt 70).
-cyclic() {  # $1 = interval us, $2 = loops, $3.. extra; prints "p50 p99 max late" in us (late: wake-ups >= 1 period late)
-  local out=$TMP/cyclic.$BASHPID
-  tracked "$out" "$CYCLICTEST" -m -q -i "$1" -l "$2" -h 20000 "${@:3}" 2>/dev/null || true
+# thread cannot flee a busy CPU), tether-fw --slice-us SLICE_US and cyclictest under
+# rig_slice_exec SLICE_US (SLICED=1 cyclic ...); FIFO blocks pinned: cyclictest -a A, tether-fw
+# --cpu A, tether-plant --cpu B (--rt 70).
+cyclic() {  # $1 = interval us, $2 = loops, $3.. extra; prints "p50 p99 max late steal_ms" in us (late: wake-ups >= 1 period late)
+  local out=$TMP/cyclic.$BASHPID pre=() st0
+  [[ ${SLICED:-0} == 1 ]] && pre=("$SLX" "$SLICE_US")
+  st0=$(steal_ms)
+  tracked "$out" "${pre[@]}" "$CYCLICTEST" -m -q -i "$1" -l "$2" -h 20000 "${@:3}" 2>/dev/null || true
+  echo "steal $(( $(steal_ms) - st0 ))" >>"$out"
   IV=$1 python3 - "$out" <<'PY'
 import sys
 hist = []; mx = None; over = 0
 for line in open(sys.argv[1]):
-    if line.startswith("#"):
+    if line.startswith("#") or line.startswith("steal "):
         if "Max Latencies" in line: mx = int(line.split(":")[1].split()[0])
         if "Histogram Overflows" in line: over = int(line.split(":")[1].split()[0])
         continue
@@ -263,30 +283,33 @@ def q(p):
 import os
 iv = int(os.environ["IV"])
 late = sum(c for us, c in hist if us >= iv) + over
-print(q(0.5), q(0.99), mx, late)
+steal = next((l.split()[1] for l in open(sys.argv[1]) if l.startswith("steal ")), "-")
+print(q(0.5), q(0.99), mx, late, steal)
 PY
 }
-fw_jitter() {  # $1 = time scale (period 1 s), $2 = tag, $3 = rt (0/1); prints "p50 p99 max slips exec_p99 send_p99 slips_late_wake slips_overrun late_wakeups beside_late beside_max"
-  local bus=unix:jit-$$-$2 prt=() frt=() side=(--laptop)
-  [[ $3 == 1 ]] && prt=(--rt --rt-priority 70 --cpu "$CPU_PLANT") && frt=(--rt --rt-priority 80 --cpu "$CPU_FW") && side=(-p 79 -a "$CPU_FW")
+fw_jitter() {  # $1 = time scale (period 1 s), $2 = tag, $3 = rt (0/1); prints "p50 p99 max slips exec_p99 send_p99 slips_late_wake slips_overrun late_wakeups beside_late beside_max steal_ms"
+  local bus=unix:jit-$$-$2 prt=() frt=(--slice-us "$SLICE_US") side=(--laptop) sliced=1 st0
+  [[ $3 == 1 ]] && prt=(--rt --rt-priority 70 --cpu "$CPU_PLANT") && frt=(--rt --rt-priority 80 --cpu "$CPU_FW") && side=(-p 79 -a "$CPU_FW") && sliced=0
+  st0=$(steal_ms)
   "$PLANT" --bus "$bus" --time-scale "$1" --from -82.82 --log-level warn "${prt[@]}" >/dev/null 2>&1 &
   local pp=$!; track "$pp"
   sleep 0.1
   # The stall detector beside the fw, over the fw's seconds (it starts with it, ends 0.1 s before).
-  cyclic "$((1000000 / $1))" "$(( (JITTER_S * 10 - 1) * $1 / 10 ))" "${side[@]}" >"$TMP/$2-side.txt" &
+  SLICED=$sliced cyclic "$((1000000 / $1))" "$(( (JITTER_S * 10 - 1) * $1 / 10 ))" "${side[@]}" >"$TMP/$2-side.txt" &
   local side_pid=$!; track "$side_pid"
   tracked /dev/null timeout -s TERM "$JITTER_S" "$FW" --bus "$bus" --time-scale "$1" --target -14.08 --mode maneuver \
     "${frt[@]}" --json-summary "$TMP/$2-fw.json" --log-level warn 2>"$TMP/$2-fw.err" || true
   kill -TERM "$pp" 2>/dev/null || true; wait "$pp" 2>/dev/null || true
   wait "$side_pid" 2>/dev/null || true
   untrack "$pp" "$side_pid"
-  python3 -c '
-import json, sys
+  STEAL=$(( $(steal_ms) - st0 )) python3 -c '
+import json, os, sys
 d = json.load(open(sys.argv[1]))
-side = open(sys.argv[2]).read().split() or ["-"] * 4
+side = open(sys.argv[2]).read().split() or ["-"] * 5
 w = d["wake_latency_us"]
 print(w["p50"], w["p99"], w["max"], d.get("cycle_slips"), d["exec_us"]["p99"], d["send_us"]["p99"],
-      d.get("cycle_slips_late_wake", "-"), d.get("cycle_slips_overrun", "-"), d.get("late_wakeups", "-"), side[3], side[2])' \
+      d.get("cycle_slips_late_wake", "-"), d.get("cycle_slips_overrun", "-"), d.get("late_wakeups", "-"), side[3], side[2],
+      os.environ["STEAL"])' \
     "$TMP/$2-fw.json" "$TMP/$2-side.txt"
 }
 declare -A J
@@ -294,7 +317,7 @@ for hz in 100 1000; do
   iv=$((1000000 / hz)) loops=$((JITTER_S * hz))
   for r in $(seq "$ROUNDS"); do
     LOADS[o-$hz]+="$(load1) "
-    J[cyc-$hz-$r]=$(cyclic "$iv" "$loops")
+    J[cyc-$hz-$r]=$(SLICED=1 cyclic "$iv" "$loops")
     J[fw-$hz-$r]=$(fw_jitter "$hz" "j$hz-$r" 0)
     LOADS[f-$hz]+="$(load1) "
     J[cycrt-$hz-$r]=$(cyclic "$iv" "$loops" -p 80 -a "$CPU_FW")
@@ -317,29 +340,30 @@ echo "  raw ping-pong, pinned, --rt recipe  ${PPM} round trips/s   [${pp_rates[*
 echo "  (not compared: chrt -f only, no PM QoS request  $(median "${ppc_rates[@]}") round trips/s   [${ppc_rates[*]}])"
 echo "  lockstep, no recording             ${LSM} steps/s  = ${LSR} x ping-pong   [${ls_rates[*]}]"
 echo "    CPU per step (us, medians): tether-fw $(median "${ls_fcpu[@]}"), tether-plant $(median "${ls_pcpu[@]}"); ping-pong per round trip, both sides: $(median "${pp_cpu[@]}")"
-echo "    rescheduling IPIs (machine) per step $(median "${ls_ipi[@]}") [${ls_ipi[*]}], per ping-pong round trip $(median "${pp_ipi[@]}") [${pp_ipi[*]}]"
+echo "    wake-up IPIs (machine, RES + CAL) per step $(median "${ls_ipi[@]}") [${ls_ipi[*]}], per ping-pong round trip $(median "${pp_ipi[@]}") [${pp_ipi[*]}]"
 echo "  lockstep, CSV + bus log            ${LSRM} steps/s  = ${LSRR} x ping-pong   [${lsrec_rates[*]}]"
 echo "lockstep, unpinned, SCHED_OTHER:"
 echo "  raw ping-pong, unpinned            ${PPUM} round trips/s   [${ppu_rates[*]}]"
 echo "  lockstep, no recording             ${LSUM} steps/s  = ${LSUR} x ping-pong   [${lsu_rates[*]}]"
 echo "    CPU per step (us, medians): tether-fw $(median "${lsu_fcpu[@]}"), tether-plant $(median "${lsu_pcpu[@]}"); ping-pong per round trip, both sides: $(median "${ppu_cpu[@]}")"
-echo "    rescheduling IPIs (machine) per step $(median "${lsu_ipi[@]}") [${lsu_ipi[*]}], per ping-pong round trip $(median "${ppu_ipi[@]}") [${ppu_ipi[*]}]"
+echo "    wake-up IPIs (machine, RES + CAL) per step $(median "${lsu_ipi[@]}") [${lsu_ipi[*]}], per ping-pong round trip $(median "${ppu_ipi[@]}") [${ppu_ipi[*]}]"
 echo "wake-up latency, us (p50 / p99 / max), per round; 'late': wake-ups >= 1 period late, the same count for cyclictest and tether-fw;"
 echo "  tether-fw's slips = missed deadlines (of them: passed before the wake-up / while the cycle ran, rate_loop.hpp SlipSplit),"
 echo "  exec p99 and send p99, us; 'beside': the stall detector (cyclictest) in tether-fw's block, its late wake-ups and max:"
-declare -A RAT SLIP CLATE C99 F99 SLW SLO FLATE BLATE
+declare -A RAT SLIP CLATE C99 F99 SLW SLO FLATE BLATE STEAL CSTEAL
 for hz in 100 1000; do
   for r in $(seq "$ROUNDS"); do
-    read -r c50 c99 cmx clate <<<"${J[cyc-$hz-$r]}"; read -r f50 f99 fmx fsl fex fse fsw fso fla bla bmx <<<"${J[fw-$hz-$r]}"
-    read -r cr50 cr99 crmx crlate <<<"${J[cycrt-$hz-$r]}"; read -r fr50 fr99 frmx frsl frex frse frsw frso frla brla brmx <<<"${J[fwrt-$hz-$r]}"
+    read -r c50 c99 cmx clate cst <<<"${J[cyc-$hz-$r]}"; read -r f50 f99 fmx fsl fex fse fsw fso fla bla bmx fst <<<"${J[fw-$hz-$r]}"
+    read -r cr50 cr99 crmx crlate crst <<<"${J[cycrt-$hz-$r]}"; read -r fr50 fr99 frmx frsl frex frse frsw frso frla brla brmx frst <<<"${J[fwrt-$hz-$r]}"
+    STEAL[o-$hz]+="$fst "; STEAL[f-$hz]+="$frst "; CSTEAL[o-$hz]+="$cst "; CSTEAL[f-$hz]+="$crst "
     SLW[o-$hz]+="$fsw "; SLO[o-$hz]+="$fso "; SLW[f-$hz]+="$frsw "; SLO[f-$hz]+="$frso "
     FLATE[o-$hz]+="$fla "; BLATE[o-$hz]+="$bla "; FLATE[f-$hz]+="$frla "; BLATE[f-$hz]+="$brla "
     RAT[o-$hz]+="$(ratio "$f99" "$c99") "; SLIP[o-$hz]+="$fsl "; CLATE[o-$hz]+="$clate "; C99[o-$hz]+="$c99 "; F99[o-$hz]+="$f99 "
     RAT[f-$hz]+="$(ratio "$fr99" "$cr99") "; SLIP[f-$hz]+="$frsl "; CLATE[f-$hz]+="$crlate "; C99[f-$hz]+="$cr99 "; F99[f-$hz]+="$fr99 "
-    printf '  %4d Hz r%d  SCHED_OTHER: cyclictest %s / %s / %s (late %s)   tether-fw %s / %s / %s (late %s; slips %s = %s late wake + %s overrun, exec %s, send %s; beside: late %s, max %s)   p99 ratio %s\n' \
-      "$hz" "$r" "$c50" "$c99" "$cmx" "$clate" "$f50" "$f99" "$fmx" "$fla" "$fsl" "$fsw" "$fso" "$fex" "$fse" "$bla" "$bmx" "$(ratio "$f99" "$c99")"
-    printf '  %4d Hz r%d  FIFO 80:     cyclictest %s / %s / %s (late %s)   tether-fw %s / %s / %s (late %s; slips %s = %s late wake + %s overrun, exec %s, send %s; beside: late %s, max %s)   p99 ratio %s\n' \
-      "$hz" "$r" "$cr50" "$cr99" "$crmx" "$crlate" "$fr50" "$fr99" "$frmx" "$frla" "$frsl" "$frsw" "$frso" "$frex" "$frse" "$brla" "$brmx" "$(ratio "$fr99" "$cr99")"
+    printf '  %4d Hz r%d  SCHED_OTHER: cyclictest %s / %s / %s (late %s; steal %s ms)   tether-fw %s / %s / %s (late %s; slips %s = %s late wake + %s overrun, exec %s, send %s; beside: late %s, max %s; steal %s ms)   p99 ratio %s\n' \
+      "$hz" "$r" "$c50" "$c99" "$cmx" "$clate" "$cst" "$f50" "$f99" "$fmx" "$fla" "$fsl" "$fsw" "$fso" "$fex" "$fse" "$bla" "$bmx" "$fst" "$(ratio "$f99" "$c99")"
+    printf '  %4d Hz r%d  FIFO 80:     cyclictest %s / %s / %s (late %s; steal %s ms)   tether-fw %s / %s / %s (late %s; slips %s = %s late wake + %s overrun, exec %s, send %s; beside: late %s, max %s; steal %s ms)   p99 ratio %s\n' \
+      "$hz" "$r" "$cr50" "$cr99" "$crmx" "$crlate" "$crst" "$fr50" "$fr99" "$frmx" "$frla" "$frsl" "$frsw" "$frso" "$frex" "$frse" "$brla" "$brmx" "$frst" "$(ratio "$fr99" "$cr99")"
   done
 done
 verdict() {  # $1 = median ratio, $2 = goal ratio (<=), $3 = median slips (or "-")
@@ -353,14 +377,14 @@ echo "| lockstep, unix bus, 90,000 steps, unpinned SCHED_OTHER | $(minmax ${LOAD
 row() {  # $1 = key, $2 = label
   local k=$1 mr ms
   mr=$(median ${RAT[$k]}) ms=$(median ${SLIP[$k]})
-  echo "| $2 | $(minmax ${LOADS[$k]}) | cyclictest $(minmax ${C99[$k]}) µs, $(minmax ${CLATE[$k]}) wake-ups ≥ 1 period late | $(minmax ${F99[$k]}) µs ($(minmax ${RAT[$k]})×, median ${mr}×); $(minmax ${FLATE[$k]}) wake-ups ≥ 1 period late (beside it in the same block cyclictest $(minmax ${BLATE[$k]})); $(minmax ${SLIP[$k]}) slips in ${JITTER_S} s (missed deadlines: $(minmax ${SLW[$k]}) at the wake-up, $(minmax ${SLO[$k]}) overrun) | ≤ 1.5×, 0 slips | $(verdict "$mr" 1.5 "$ms") |"
+  echo "| $2 | $(minmax ${LOADS[$k]}) | cyclictest $(minmax ${C99[$k]}) µs, $(minmax ${CLATE[$k]}) wake-ups ≥ 1 period late (steal $(minmax ${CSTEAL[$k]}) ms) | $(minmax ${F99[$k]}) µs ($(minmax ${RAT[$k]})×, median ${mr}×); $(minmax ${FLATE[$k]}) wake-ups ≥ 1 period late (beside it in the same block cyclictest $(minmax ${BLATE[$k]}); steal $(minmax ${STEAL[$k]}) ms); $(minmax ${SLIP[$k]}) slips in ${JITTER_S} s (missed deadlines: $(minmax ${SLW[$k]}) at the wake-up, $(minmax ${SLO[$k]}) overrun) | ≤ 1.5×, 0 slips | $(verdict "$mr" 1.5 "$ms") |"
 }
 row f-1000 "wake-up p99, 1 kHz, SCHED_FIFO 80 (fw on CPU $CPU_FW above the plant at 70 on CPU $CPU_PLANT)"
-row o-1000 "wake-up p99, 1 kHz, SCHED_OTHER"
+row o-1000 "wake-up p99, 1 kHz, SCHED_OTHER, slice $SLICE_US µs (fw and cyclictest)"
 row f-100 "wake-up p99, 100 Hz, SCHED_FIFO 80 (same placement)"
-row o-100 "wake-up p99, 100 Hz, SCHED_OTHER"
+row o-100 "wake-up p99, 100 Hz, SCHED_OTHER, slice $SLICE_US µs"
 echo
-echo "bench-rig: $ROUNDS rounds in ${SECONDS} s; re-run: scripts/bench-rig.sh --build-dir $BUILD_DIR --rounds $ROUNDS --jitter-s $JITTER_S --cpus $CPUS --lockstep-cpus $LCPUS"
+echo "bench-rig: $ROUNDS rounds in ${SECONDS} s; re-run: scripts/bench-rig.sh --build-dir $BUILD_DIR --rounds $ROUNDS --jitter-s $JITTER_S --cpus $CPUS --lockstep-cpus $LCPUS --slice-us $SLICE_US"
 if [[ $JSON == 1 ]]; then
   printf '{"pingpong_round_trips_per_s":%s,"lockstep_steps_per_s":%s,"lockstep_recording_steps_per_s":%s,"lockstep_ratio":%s,"lockstep_recording_ratio":%s,"pingpong_unpinned_round_trips_per_s":%s,"lockstep_unpinned_steps_per_s":%s}\n' \
     "$PPM" "$LSM" "$LSRM" "$LSR" "$LSRR" "$PPUM" "$LSUM"
