@@ -577,9 +577,10 @@ ParseResult parse_fw_args(int argc, const char* const* argv, FwOptions& out) {
                  "(100..100000; 0: the kernel's default)")
       ->check(cli::DecimalUnsigned())
       ->check(CLI::Range(int64_t{0}, kFairSliceMaxNs / 1000))
-      ->check([](const std::string& v) {
-        return v != "0" && std::stoll(v) < kFairSliceMinNs / 1000 ? std::string("0 or at least 100 (the kernel's minimum)")
-                                                                  : std::string();
+      ->check([](const std::string& v) {  // after the two checks above: 0..100000 in digits
+        const long long us = std::strtoll(v.c_str(), nullptr, 10);
+        return us != 0 && us < kFairSliceMinNs / 1000 ? std::string("0 or at least 100 (the kernel's minimum)")
+                                                      : std::string();
       });
   auto* opt_config = app.add_option("--config", config, "TOML parameter file");
   app.add_option("--set", sets, "section.key=value override (repeatable)");

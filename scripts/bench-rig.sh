@@ -37,7 +37,7 @@
 # Blocks are interleaved (baseline, rig, baseline, rig) so that both see the same machine load;
 # the 1-minute load average is sampled before every block and printed beside every figure (a
 # shared machine's numbers mean little without it). Ends with the README's table in one go and
-# the script's run time (about 4 minutes with the defaults).
+# the script's run time (4-6 minutes with the defaults).
 #
 #   scripts/bench-rig.sh [--build-dir DIR] [--rounds N] [--jitter-s S] [--cpus A,B]
 #                        [--lockstep-cpus A,B] [--slice-us US] [--json]
@@ -65,7 +65,7 @@ while [[ $# -gt 0 ]]; do
     --slice-us) SLICE_US=$2; shift 2 ;;
     --json) JSON=1; shift ;;
     --same-as) SAME_AS=$2; shift 2 ;;
-    -h|--help) sed -n '2,44p' "$0" | sed 's/^# \{0,1\}//'; exit 0 ;;
+    -h|--help) sed -n '2,54p' "$0" | sed 's/^# \{0,1\}//'; exit 0 ;;
     *) echo "bench-rig: error: unknown option '$1'" >&2; exit 2 ;;
   esac
 done

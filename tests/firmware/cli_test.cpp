@@ -75,6 +75,18 @@ TEST(FwCli, CpuTakesOneOfTheProcesssCpus) {
   EXPECT_EQ(d.rt_priority, 80);
 }
 
+TEST(FwCli, SliceDefaultsTo100UsAndTakesZeroOrTheKernelsRange) {
+  FwOptions d;
+  ASSERT_TRUE(parse({}, d).run);
+  EXPECT_EQ(d.slice_us, 100);
+  for (const char* v : {"0", "100", "100000"}) {
+    FwOptions o;
+    const ParseResult r = parse({"--slice-us", v}, o);
+    ASSERT_TRUE(r.run) << v << ": " << r.message;
+    EXPECT_EQ(o.slice_us, std::stoll(v));
+  }
+}
+
 TEST(FwCli, HelpExitsZeroWithTheUsage) {
   FwOptions o;
   const ParseResult r = parse({"--help"}, o);
@@ -108,6 +120,11 @@ TEST(FwCli, MalformedInputGivesOneLineAndExitTwo) {
       {"--step-timeout-s", "0"},
       {"--heartbeat-timeout-s", "0.1"},
       {"--rt-priority", "0"},
+      {"--slice-us", "50"},      // below the kernel's 100 us minimum
+      {"--slice-us", "100001"},  // above its 100 ms maximum
+      {"--slice-us", "-100"},
+      {"--slice-us", "0x100"},
+      {"--slice-us", "18446744073709551615"},
       {"--cpu", "-1"},
       {"--cpu", "4096"},  // beyond CPU_SETSIZE
       {"--cpu", "x"},

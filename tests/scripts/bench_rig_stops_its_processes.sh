@@ -26,7 +26,9 @@ kill -TERM "$bench"
 wait "$bench" || true
 sleep 0.5
 left=""
-while read -r p; do kill -0 "$p" 2>/dev/null && left+=" $p"; done <"$started"
+# Alive: present and not a zombie (a killed orphan waits for init to reap it).
+alive() { [[ -r /proc/$1/stat ]] && [[ $(awk '{print $3}' "/proc/$1/stat" 2>/dev/null) != Z ]]; }
+while read -r p; do alive "$p" && left+=" $p"; done <"$started"
 if [[ -n $left ]]; then
   echo "FAIL: still running after bench-rig stopped:$left"
   for p in $left; do kill -TERM "$p" 2>/dev/null || true; done
