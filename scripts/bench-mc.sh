@@ -18,6 +18,7 @@ while [[ $# -gt 0 ]]; do
   case $1 in
     --repetitions) reps=${2:?--repetitions needs a value}; [[ $reps =~ ^[1-9][0-9]*$ && $reps -ge 3 ]] || { echo "bench-mc.sh: error: --repetitions must be a whole number >= 3 (medians)" >&2; exit 2; }; shift 2 ;;
     --build) build=${2:?--build needs a directory}; shift 2 ;;
+    -h|--help) sed -n '2,12p' "$0" | sed 's/^# \{0,1\}//'; exit 0 ;;
     *) echo "bench-mc.sh: error: unknown argument $1" >&2; exit 2 ;;
   esac
 done
