@@ -91,6 +91,7 @@
 #include <cmath>
 #include <cstdint>
 #include <limits>
+#include <utility>
 
 #include "common/params.hpp"
 #include "common/physics.hpp"
@@ -181,32 +182,33 @@ class Estimator {
     Mat4 P4;
     Vec5 x5;
     Mat5 P5;
+    // The slots of a filter of that size (visit() picks the filter).
+    std::pair<Vec4&, Mat4&> of(const Filter<4>&) { return {x4, P4}; }
+    std::pair<Vec5&, Mat5&> of(const Filter<5>&) { return {x5, P5}; }
+    std::pair<const Vec4&, const Mat4&> of(const Filter<4>&) const { return {x4, P4}; }
+    std::pair<const Vec5&, const Mat5&> of(const Filter<5>&) const { return {x5, P5}; }
   };
   Snapshot snapshot() const {
     Snapshot s;
     s.t_s = t_s_;
     s.diverged = diverged_;
     s.c = c_;
-    if (ks_) {
-      s.x5 = f5_.x;
-      s.P5 = f5_.P;
-    } else {
-      s.x4 = f4_.x;
-      s.P4 = f4_.P;
-    }
+    visit([&s](const auto& f) {
+      auto [x, P] = s.of(f);
+      x = f.x;
+      P = f.P;
+    });
     return s;
   }
   void restore(const Snapshot& s) {
     t_s_ = s.t_s;
     diverged_ = s.diverged;
     c_ = s.c;
-    if (ks_) {
-      f5_.x = s.x5;
-      f5_.P = s.P5;
-    } else {
-      f4_.x = s.x4;
-      f4_.P = s.P4;
-    }
+    visit([&s](auto& f) {
+      const auto [x, P] = s.of(f);
+      f.x = x;
+      f.P = P;
+    });
   }
 
   static constexpr double kTorqueScaleMin = 0.25;  // k_ed clamp

@@ -4,7 +4,7 @@
 # runs.jsonl, summary.json, junit.xml and meta.json must be byte-identical (exit 0), else exit 1
 # with the differing files and, where runs.jsonl differs, the largest relative difference of
 # settle_time_h and final_error_deg and the runs whose ok or reason changed (for a change that
-# alters rounding on purpose). Not part of CI (a minute or two: 22 campaigns x 2 builds).
+# alters rounding on purpose). Not part of CI (1-6 minutes: 34 campaigns x 2 builds).
 #   scripts/mc-same-as.sh BASE_BUILD_DIR [NEW_BUILD_DIR (default build)] [--runs N]
 # Each build folder is brought up to date first (cmake --build DIR --target tether-mc) when it
 # has a CMakeCache.txt; a folder holding only mc/tether-mc is used as it is.
@@ -15,6 +15,7 @@ pos=()
 while [[ $# -gt 0 ]]; do
   case $1 in
     --runs) runs=${2:?--runs needs a value}; shift 2 ;;
+    -h|--help) sed -n '2,10p' "$0" | sed 's/^# \{0,1\}//'; exit 0 ;;
     -*) echo "mc-same-as: error: unknown option $1" >&2; exit 2 ;;
     *) pos+=("$1"); shift ;;
   esac
