@@ -33,18 +33,6 @@ std::size_t duration_plus(std::string_view s, std::size_t from) {
 
 }  // namespace
 
-const can::FaultKindInfo* fault_kind_info(can::FaultKind k) {
-  for (const can::FaultKindInfo& i : can::kFaultKinds) {
-    if (i.kind == k) return &i;
-  }
-  return nullptr;
-}
-
-bool fault_takes_value(can::FaultKind k) {
-  const can::FaultKindInfo* i = fault_kind_info(k);
-  return i != nullptr && *i->unit != '\0';
-}
-
 std::string fault_value_rule(can::FaultKind k) {
   using can::FaultKind;
   switch (k) {
@@ -71,14 +59,11 @@ bool parse_fault_spec(std::string_view text, double res_u_max_ohm, ScheduledFaul
   const std::string_view head = text.substr(0, at), tail = text.substr(at + 1);
   const std::size_t colon = head.find(':');
   const std::string_view name = head.substr(0, colon);
-  const can::FaultKindInfo* info = nullptr;
-  for (const can::FaultKindInfo& i : can::kFaultKinds) {
-    if (i.kind != can::FaultKind::All && name == i.name) info = &i;
-  }
-  if (info == nullptr) return fail("unknown kind '" + std::string(name.substr(0, 40)) + "' (" + kind_names() + ")");
+  const can::FaultKindInfo* info = can::fault_kind_named(name);
+  if (info == nullptr || info->kind == can::FaultKind::All) return fail("unknown kind '" + std::string(name.substr(0, 40)) + "' (" + kind_names() + ")");
   ScheduledFault r;
   r.kind = info->kind;
-  if (fault_takes_value(r.kind)) {
+  if (info->takes_value()) {
     if (colon == std::string_view::npos) return fail(std::string(info->name) + " needs a value in " + info->unit);
     if (!parse_finite_double(head.substr(colon + 1), r.value)) return fail("the value is not a finite decimal number");
     if (!fault_value_valid(r.kind, r.value, res_u_max_ohm))

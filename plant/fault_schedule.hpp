@@ -53,10 +53,10 @@ struct ScheduledFault {
   double duration_s = 0.0;  // s; 0 = to the end of the run
 };
 
-// The kind's table entry (name, unit); nullptr for a byte outside the enumeration.
-const can::FaultKindInfo* fault_kind_info(can::FaultKind k);
-// Kinds with a unit take a value (FaultInject::value means something for them).
-bool fault_takes_value(can::FaultKind k);
+// The kind's table entry (name, unit; nullptr for a byte outside the enumeration) and whether it
+// takes a value (FaultInject::value means something for it): can/codec/messages.hpp's lookups.
+using can::fault_kind_info;
+using can::fault_takes_value;
 // The plant's value check for an enabled fault of kind k (FaultInject and the schedule alike):
 // false for kind All and for values outside the ranges in the header.
 inline bool fault_value_valid(can::FaultKind k, double v, double res_u_max_ohm) {

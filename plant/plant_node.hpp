@@ -122,10 +122,9 @@ using can::kFaultKindMax;
 // ---- wire fault kinds <-> the plant's fault models ------------------------------------------
 // The wire kind of a FaultInject::fault_kind byte; nullopt for a byte outside the enumeration.
 constexpr std::optional<FaultKind> fault_kind_from_wire(uint8_t wire) {
-  for (const can::FaultKindInfo& i : can::kFaultKinds) {
-    if (static_cast<uint8_t>(i.kind) == wire) return i.kind;
-  }
-  return std::nullopt;
+  const can::FaultKindInfo* i = can::fault_kind_from_wire_byte(wire);
+  if (i == nullptr) return std::nullopt;
+  return i->kind;
 }
 // The sensor fault a wire kind selects (None: the kind is not a sensor fault).
 constexpr SensorFault sensor_fault_of(FaultKind k) {

@@ -92,6 +92,7 @@ struct FaultKindInfo {
   const char* name;  // tether-fault's argument
   const char* unit;  // of FaultInject::value; "" when the kind takes no value
   const char* what;
+  constexpr bool takes_value() const { return unit[0] != '\0'; }  // kinds with a unit take a value
 };
 inline constexpr FaultKindInfo kFaultKinds[] = {
     {FaultKind::All, "all", "", "clear every fault (with --clear)"},
@@ -107,11 +108,35 @@ inline constexpr FaultKindInfo kFaultKinds[] = {
     {FaultKind::SensorDrift, "drift", "rad/s", "sensor drift: theta reads + value * (time since onset)"},
 };
 static_assert(sizeof(kFaultKinds) / sizeof(kFaultKinds[0]) == kFaultKindMax + 1u);
-constexpr const char* to_string(FaultKind k) {
+// The lookups, every one derived from kFaultKinds (the one table: name, kind, unit, whether the
+// kind takes a value); nullptr when nothing in the table matches.
+constexpr const FaultKindInfo* fault_kind_info(FaultKind k) {
   for (const FaultKindInfo& i : kFaultKinds) {
-    if (i.kind == k) return i.name;
+    if (i.kind == k) return &i;
   }
   return nullptr;
+}
+// By tether-fault's name ("all" included; callers that refuse it check the kind).
+constexpr const FaultKindInfo* fault_kind_named(std::string_view name) {
+  for (const FaultKindInfo& i : kFaultKinds) {
+    if (name == i.name) return &i;
+  }
+  return nullptr;
+}
+// By a FaultInject::fault_kind byte (a byte outside the enumeration: nullptr).
+constexpr const FaultKindInfo* fault_kind_from_wire_byte(uint8_t wire) {
+  for (const FaultKindInfo& i : kFaultKinds) {
+    if (static_cast<uint8_t>(i.kind) == wire) return &i;
+  }
+  return nullptr;
+}
+constexpr bool fault_takes_value(FaultKind k) {
+  const FaultKindInfo* i = fault_kind_info(k);
+  return i != nullptr && i->takes_value();
+}
+constexpr const char* to_string(FaultKind k) {
+  const FaultKindInfo* i = fault_kind_info(k);
+  return i != nullptr ? i->name : nullptr;
 }
 // ControllerStatus::fault_flags bits (12-bit signal). The one definition: tether-fw's
 // controller raises them (firmware/controller.hpp documents detection and latency), tether-cmd,

@@ -58,14 +58,6 @@ int64_t clock_ns(clockid_t id) {
   return static_cast<int64_t>(ts.tv_sec) * 1'000'000'000 + ts.tv_nsec;
 }
 
-const FaultKindInfo* find_kind(std::string_view name) {
-  for (const FaultKindInfo& i : kFaultKinds) {
-    if (name == i.name) return &i;
-  }
-  return nullptr;
-}
-bool takes_value(const FaultKindInfo& i) { return *i.unit != '\0'; }
-
 std::string frame_text(const ::can_frame& f) {
   char b[40];
   int n = std::snprintf(b, sizeof b, "%03X#", f.can_id & CAN_SFF_MASK);
@@ -110,7 +102,7 @@ int parse(int argc, char** argv, Options& o, const FaultKindInfo*& info) {
   if (o.print && o.keys.any())
     return cli::usage_error(kProgram, "--print with --key-file: an authenticator is only fresh when sent");
 
-  info = find_kind(o.kind);
+  info = fault_kind_named(o.kind);
   if (info == nullptr) return cli::usage_error(kProgram, "unknown kind '" + o.kind.substr(0, 60) + "' (" + kind_help + ")");
   if (!std::isnan(o.value_deg)) {
     if (!std::isnan(o.value)) return cli::usage_error(kProgram, "give --value or --value-deg, not both");
@@ -119,9 +111,9 @@ int parse(int argc, char** argv, Options& o, const FaultKindInfo*& info) {
   }
   if (!o.clear) {
     if (info->kind == FaultKind::All) return cli::usage_error(kProgram, "kind 'all' only clears (--clear)");
-    if (takes_value(*info) && !std::isfinite(o.value))
+    if (info->takes_value() && !std::isfinite(o.value))
       return cli::usage_error(kProgram, "kind '" + o.kind + "' needs a finite --value (" + info->unit + ")");
-    if (!takes_value(*info) && !std::isnan(o.value))
+    if (!info->takes_value() && !std::isnan(o.value))
       return cli::usage_error(kProgram, "kind '" + o.kind + "' takes no value");
     if (info->kind == FaultKind::ActuatorStuckAt && o.value < 0.0)
       return cli::usage_error(kProgram, "res-stuck --value " + std::to_string(o.value) + ": a resistance must be >= 0 ohm");
@@ -205,15 +197,15 @@ int main(int argc, char** argv) {
     std::printf("tether-fault: cleared '%s' on %s\n", o.kind.c_str(), o.bus_spec.c_str());
   } else {
     std::printf("tether-fault: %s (%s%s%s) on %s; undo: tether-fault --bus %s %s --clear\n", info->what,
-                o.kind.c_str(), takes_value(*info) ? ", value " : "",
-                takes_value(*info) ? (std::to_string(o.value) + " " + info->unit).c_str() : "", o.bus_spec.c_str(),
+                o.kind.c_str(), info->takes_value() ? ", value " : "",
+                info->takes_value() ? (std::to_string(o.value) + " " + info->unit).c_str() : "", o.bus_spec.c_str(),
                 o.bus_spec.c_str(), o.kind.c_str());
   }
   tether::Json j;
   j["injector"] = "tether-fault";
   j["kind"] = info->name;
   j["wire_kind"] = wire_kind;
-  j["value"] = takes_value(*info) && !o.clear ? tether::Json(o.value) : tether::Json(nullptr);
+  j["value"] = info->takes_value() && !o.clear ? tether::Json(o.value) : tether::Json(nullptr);
   j["unit"] = info->unit;
   j["clear"] = o.clear;
   j["bus"] = o.bus_spec;

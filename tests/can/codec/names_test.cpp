@@ -56,6 +56,27 @@ TEST(WireNames, FaultKindTableIsInKindOrderWithDistinctNames) {
   EXPECT_EQ(to_string(static_cast<FaultKind>(kFaultKindMax + 1)), nullptr);
 }
 
+// Every lookup (by kind, by tether-fault's name, by wire byte, whether it takes a value) finds
+// the table's own entry; nothing outside the table is found.
+TEST(WireNames, FaultKindLookupsAllFindTheTablesEntry) {
+  for (const FaultKindInfo& k : kFaultKinds) {
+    EXPECT_EQ(fault_kind_info(k.kind), &k) << k.name;
+    EXPECT_EQ(fault_kind_named(k.name), &k) << k.name;
+    EXPECT_EQ(fault_kind_from_wire_byte(static_cast<uint8_t>(k.kind)), &k) << k.name;
+    EXPECT_EQ(fault_takes_value(k.kind), !std::string_view(k.unit).empty()) << k.name;
+    EXPECT_EQ(k.takes_value(), fault_takes_value(k.kind)) << k.name;
+  }
+  EXPECT_TRUE(fault_takes_value(FaultKind::SensorStuckAt));
+  EXPECT_TRUE(fault_takes_value(FaultKind::ActuatorStuckAt));
+  EXPECT_FALSE(fault_takes_value(FaultKind::SensorDropout));
+  EXPECT_FALSE(fault_takes_value(FaultKind::All));
+  for (const char* bad : {"", "Stuck", "stuck ", "res", "wobble"}) EXPECT_EQ(fault_kind_named(bad), nullptr) << bad;
+  EXPECT_EQ(fault_kind_from_wire_byte(kFaultKindMax + 1), nullptr);
+  EXPECT_EQ(fault_kind_from_wire_byte(255), nullptr);
+  EXPECT_EQ(fault_kind_info(static_cast<FaultKind>(255)), nullptr);
+  EXPECT_FALSE(fault_takes_value(static_cast<FaultKind>(255)));
+}
+
 TEST(WireNames, DbcValueDescriptionsAreThePrintedNames) {
   const std::string dbc = make_dbc();
   EXPECT_NE(dbc.find("VAL_ 768 mode 0 \"boot\" 1 \"standby\" 2 \"hold\" 3 \"maneuver\" 4 \"safe\" ;"), std::string::npos);
