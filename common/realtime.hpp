@@ -44,6 +44,17 @@ struct RealtimeRequest {
 inline constexpr int64_t kFairSliceMinNs = 100'000;
 inline constexpr int64_t kFairSliceMaxNs = 100'000'000;
 
+// The rule for a slice request given in us (tether-fw --slice-us, rig_slice_exec SLICE_US):
+// 0 (the kernel's default: nothing is set) or kFairSliceMinNs/1000 <= us <= kFairSliceMaxNs/1000,
+// i.e. 0 or 100..100000 us. Returns "" for a valid request, else why not (one phrase, for
+// "PROGRAM: error: --slice-us V: why").
+inline std::string fair_slice_us_error(uint64_t us) {
+  if (us == 0) return "";
+  if (us < static_cast<uint64_t>(kFairSliceMinNs / 1000)) return "0 or at least 100 (the kernel's minimum)";
+  if (us > static_cast<uint64_t>(kFairSliceMaxNs / 1000)) return "at most 100000 (the kernel's maximum)";
+  return "";
+}
+
 struct RealtimeResult {
   bool pinned = false, locked = false, fifo = false, dma_latency = false, fair_slice = false;
   std::string warning;  // empty when everything requested took effect

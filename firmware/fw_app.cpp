@@ -576,11 +576,8 @@ ParseResult parse_fw_args(int argc, const char* const* argv, FwOptions& out) {
                  "real time without --rt: the loop thread's SCHED_OTHER (EEVDF) slice request, us "
                  "(100..100000; 0: the kernel's default)")
       ->check(cli::DecimalUnsigned())
-      ->check(CLI::Range(int64_t{0}, kFairSliceMaxNs / 1000))
-      ->check([](const std::string& v) {  // after the two checks above: 0..100000 in digits
-        const long long us = std::strtoll(v.c_str(), nullptr, 10);
-        return us != 0 && us < kFairSliceMinNs / 1000 ? std::string("0 or at least 100 (the kernel's minimum)")
-                                                      : std::string();
+      ->check([](const std::string& v) {  // after the check above: decimal digits only
+        return fair_slice_us_error(std::strtoull(v.c_str(), nullptr, 10));
       });
   auto* opt_config = app.add_option("--config", config, "TOML parameter file");
   app.add_option("--set", sets, "section.key=value override (repeatable)");

@@ -27,12 +27,10 @@ int main(int argc, char** argv) {
   uint64_t slice_us = 0;
   app.add_option("SLICE_US", slice_us, "slice, us (100..100000; 0: the kernel's default)")
       ->required()
-      ->check(tether::cli::DecimalUnsigned())
-      ->check(CLI::Range(uint64_t{0}, static_cast<uint64_t>(tether::kFairSliceMaxNs / 1000)));
+      ->check(tether::cli::DecimalUnsigned());
   if (const int rc = tether::cli::parse_or_exit_code(app, 2, argv, kProgram); rc >= 0) return rc;
-  if (slice_us != 0 && slice_us < static_cast<uint64_t>(tether::kFairSliceMinNs / 1000)) {
-    return tether::cli::usage_error(kProgram, "SLICE_US: 0 or at least 100 (the kernel's minimum)");
-  }
+  if (const std::string why = tether::fair_slice_us_error(slice_us); !why.empty())
+    return tether::cli::usage_error(kProgram, "SLICE_US: " + why);
   if (slice_us > 0) {
     tether::RealtimeRequest r;
     r.fair_slice_ns = static_cast<int64_t>(slice_us) * 1000;

@@ -102,6 +102,20 @@ TEST(Realtime, FairSliceRequestAppliesToTheCallingThreadOrIsReported) {
   EXPECT_EQ(current_fair_slice_ns(), before);  // the test's own thread keeps its slice
 }
 
+// The one rule for a slice given in us (tether-fw --slice-us, rig_slice_exec SLICE_US): 0 or
+// 100..100000, the kernel's range; anything else is refused with a reason naming the bound.
+TEST(Realtime, FairSliceUsRuleIsZeroOrTheKernelsRange) {
+  for (uint64_t ok : {0ull, 100ull, 101ull, 250ull, 99'999ull, 100'000ull}) {
+    EXPECT_EQ(fair_slice_us_error(ok), "") << ok;
+  }
+  for (uint64_t low : {1ull, 50ull, 99ull}) {
+    EXPECT_EQ(fair_slice_us_error(low), "0 or at least 100 (the kernel's minimum)") << low;
+  }
+  for (uint64_t high : {100'001ull, 1'000'000ull, ~0ull}) {
+    EXPECT_EQ(fair_slice_us_error(high), "at most 100000 (the kernel's maximum)") << high;
+  }
+}
+
 TEST(Realtime, FifoAndMemoryLockEitherTakeEffectOrAreReported) {
   RealtimeResult res;
   int policy = -1;
