@@ -27,6 +27,7 @@
 #include "common/config.hpp"
 #include "common/json.hpp"
 #include "common/physics.hpp"
+#include "common/round_trip.hpp"
 #include "mc/campaign.hpp"
 #include "mc/plot.hpp"
 #include "mc/plot_script.hpp"
@@ -216,12 +217,10 @@ std::string params_toml(const Params& p) {
     secs[sec].emplace_back(key.substr(dot + 1), s.get(p));
   }
   std::string t;
-  char b[64];
   for (const std::string& sec : order) {
     t += "[" + sec + "]\n";
     for (const auto& [k, v] : secs[sec]) {
-      std::snprintf(b, sizeof b, "%.17g", v);
-      std::string num = b;
+      std::string num = round_trip_text(v);
       if (num.find_first_of(".eE") == std::string::npos && find_param(sec + "." + k)->kind == ParamKind::Real)
         num += ".0";
       t += k + " = " + num + "\n";
@@ -273,9 +272,7 @@ RigOutcome run_on_rig(const Campaign& c, const RunSetup& s, const fs::path& dir)
   }
   const std::string plant = program_path("TETHER_PLANT", "plant/tether-plant");
   const std::string fwp = program_path("TETHER_FW", "firmware/tether-fw");
-  char from[64], dur[64];
-  std::snprintf(from, sizeof from, "%.17g", s.from_deg);
-  std::snprintf(dur, sizeof dur, "%.17g", c.duration_s);
+  const std::string from = round_trip_text(s.from_deg), dur = round_trip_text(c.duration_s);
   const std::string bus = "unix:mc" + std::to_string(::getpid()) + "-" + std::to_string(s.index);
   std::vector<std::string> pargs{plant, "--bus", bus, "--lockstep", "--from", from, "--duration-s", dur,
                                  "--config", cfg.string(), "--json-summary", (dir / "plant.json").string(),
@@ -640,8 +637,7 @@ int cmd_plot(const std::string& dir_s, const std::string& out_s, uint64_t sample
   }
   const char* py_env = std::getenv("PYTHON");
   const std::string py = py_env != nullptr && *py_env != '\0' ? py_env : "/usr/bin/python3";
-  char target[64];
-  std::snprintf(target, sizeof target, "%.17g", c.nominal.controller.target_deg);
+  const std::string target = round_trip_text(c.nominal.controller.target_deg);
   const fs::path log = outdir / "plot.log";
   const pid_t pid = spawn({py, "-c", kPlotScript, dir.string(), outdir.string(), target}, log.string());
   if (pid < 0) {

@@ -7,6 +7,7 @@
 #include <numeric>
 
 #include "common/physics.hpp"
+#include "common/round_trip.hpp"
 
 namespace tether::mc {
 
@@ -65,10 +66,9 @@ bool trace_csv(const Campaign& c, const std::vector<PlotRun>& sel,
     tr.every_s = trace_every_s(c);
     const RunResult r = run_offline(c, draw_run(c, p.index), &tr);
     if (r.final_theta_deg != it->second->final_theta_deg) {
-      std::snprintf(b, sizeof b, "%.17g deg, recorded %.17g deg", r.final_theta_deg,
-                    it->second->final_theta_deg);
-      err = "run " + std::to_string(p.index) + " re-ran to a different final angle (" + b +
-            "): the campaign file or the programs changed since the run";
+      err = "run " + std::to_string(p.index) + " re-ran to a different final angle (" +
+            round_trip_text(r.final_theta_deg) + " deg, recorded " + round_trip_text(it->second->final_theta_deg) +
+            " deg): the campaign file or the programs changed since the run";
       return false;
     }
     for (size_t i = 0; i < tr.t_s.size(); ++i) {

@@ -5,6 +5,7 @@
 #include <cstdio>
 #include <numeric>
 
+#include "common/round_trip.hpp"
 #include "plant/fault_schedule.hpp"
 #include "plant/plant_node.hpp"
 
@@ -120,9 +121,7 @@ bool rig_capable(const Campaign& c, std::string* why) {
     const can::FaultKind k = f.sensor ? plant::fault_kind_of(f.sensor_kind) : plant::fault_kind_of(f.actuator_kind);
     if (plant::fault_takes_value(k) && !plant::fault_value_valid(k, f.value, c.nominal.actuator.res_u_max_ohm)) {
       if (why != nullptr) {
-        char b[48];
-        std::snprintf(b, sizeof b, "%.17g", f.value);
-        *why = "fault[" + std::to_string(i) + "] (" + f.kind + ") value " + b +
+        *why = "fault[" + std::to_string(i) + "] (" + f.kind + ") value " + round_trip_text(f.value) +
                " is outside what tether-plant accepts (" + plant::fault_value_rule(k) + ")";
       }
       return false;
@@ -143,10 +142,8 @@ std::vector<std::string> rig_plant_args(const RunSetup& s) {
     a.push_back(plant::format_fault_spec(e));
   }
   if (s.from_rate_deg_s != 0.0) {
-    char b[48];
-    std::snprintf(b, sizeof b, "%.17g", s.from_rate_deg_s);
     a.push_back("--rate-deg-s");
-    a.push_back(b);
+    a.push_back(round_trip_text(s.from_rate_deg_s));
   }
   return a;
 }

@@ -43,7 +43,8 @@ bool rig_capable(const Campaign& c, std::string* why = nullptr);
 std::string rerun_command(const Campaign& c, uint64_t index, bool rig);
 // The tether-plant options that give a rig run the offline run's drawn faults (--fault, at
 // their drawn times, with value and duration, in draw order: plant/fault_schedule.hpp) and
-// initial rate (--rate-deg-s, when not 0); numbers in %.17g (they parse back bit for bit).
+// initial rate (--rate-deg-s, when not 0); numbers in %.17g (round_trip_text: they parse back
+// bit for bit).
 std::vector<std::string> rig_plant_args(const RunSetup& s);
 
 Json summarize(const Campaign& c, const std::vector<RunResult>& runs, bool complete);

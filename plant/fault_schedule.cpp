@@ -3,6 +3,7 @@
 #include <cstdio>
 
 #include "common/config.hpp"
+#include "common/round_trip.hpp"
 
 namespace tether::plant {
 
@@ -15,12 +16,6 @@ std::string kind_names() {
     s += (s.empty() ? "" : ", ") + std::string(i.name);
   }
   return s;
-}
-
-std::string num17(double v) {
-  char b[40];
-  std::snprintf(b, sizeof b, "%.17g", v);
-  return b;
 }
 
 // The first '+' at or after `from` that does not follow an exponent's 'e' / 'E'.
@@ -67,7 +62,7 @@ bool parse_fault_spec(std::string_view text, double res_u_max_ohm, ScheduledFaul
     if (colon == std::string_view::npos) return fail(std::string(info->name) + " needs a value in " + info->unit);
     if (!parse_finite_double(head.substr(colon + 1), r.value)) return fail("the value is not a finite decimal number");
     if (!fault_value_valid(r.kind, r.value, res_u_max_ohm))
-      return fail(std::string(info->name) + ": value " + num17(r.value) + " outside " + fault_value_rule(r.kind));
+      return fail(std::string(info->name) + ": value " + round_trip_text(r.value) + " outside " + fault_value_rule(r.kind));
   } else if (colon != std::string_view::npos) {
     return fail(std::string(info->name) + " takes no value");
   }
@@ -84,9 +79,9 @@ bool parse_fault_spec(std::string_view text, double res_u_max_ohm, ScheduledFaul
 std::string format_fault_spec(const ScheduledFault& f) {
   const can::FaultKindInfo* info = fault_kind_info(f.kind);
   std::string s = info != nullptr ? info->name : "?";
-  if (fault_takes_value(f.kind)) s.append(":").append(num17(f.value));
-  s.append("@").append(num17(f.start_s));
-  if (f.duration_s > 0.0) s.append("+").append(num17(f.duration_s));
+  if (fault_takes_value(f.kind)) s.append(":").append(round_trip_text(f.value));
+  s.append("@").append(round_trip_text(f.start_s));
+  if (f.duration_s > 0.0) s.append("+").append(round_trip_text(f.duration_s));
   return s;
 }
 

@@ -27,6 +27,7 @@
 #include "common/physics.hpp"
 #include "common/plan.hpp"
 #include "common/plan_opt.hpp"
+#include "common/round_trip.hpp"
 #include "common/simulate.hpp"
 #include "common/thermal.hpp"
 
@@ -1372,7 +1373,7 @@ void add_params(CLI::App& app, ParamsCmd& cmd) {
 // a float literal where it would not be one ("1e-07" needs a '.' in TOML: "1.0e-07").
 std::string toml_value(const ParamSpec& s, double v) {
   if (s.kind == ParamKind::Integer) return format("%.0f", v);
-  std::string t = format("%.17g", v);
+  std::string t = round_trip_text(v);
   const auto e = t.find('e');
   if (e != std::string::npos && t.substr(0, e).find('.') == std::string::npos) t.insert(e, ".0");
   return t;

@@ -8,6 +8,8 @@
 #include <cstdio>
 #include <cstdlib>
 
+#include "common/round_trip.hpp"
+
 namespace tether::can::gw {
 
 std::string_view kind_name(Kind k) {
@@ -233,14 +235,8 @@ std::string format_rule(const Rule& r) {
     case Kind::Drop: break;
   }
   if (r.limit > 0) s += " n=" + std::to_string(r.limit);
-  if (r.from_s >= 0) {
-    std::snprintf(b, sizeof b, " from_s=%.17g", r.from_s);
-    s += b;
-  }
-  if (r.to_s >= 0) {
-    std::snprintf(b, sizeof b, " to_s=%.17g", r.to_s);
-    s += b;
-  }
+  if (r.from_s >= 0) s += " from_s=" + round_trip_text(r.from_s);
+  if (r.to_s >= 0) s += " to_s=" + round_trip_text(r.to_s);
   return s;
 }
 

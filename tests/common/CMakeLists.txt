@@ -13,6 +13,7 @@ add_executable(tether_common_tests
   oml_test.cpp
   plan_test.cpp
   plan_opt_test.cpp
-  realtime_test.cpp)
+  realtime_test.cpp
+  round_trip_test.cpp)
 target_link_libraries(tether_common_tests PRIVATE tether_common GTest::gtest_main)
 gtest_discover_tests(tether_common_tests DISCOVERY_TIMEOUT 60)
