@@ -381,7 +381,7 @@ ControllerOutput Controller::step(const SensedInput& in, double dt_s) {
     mt_report_s_ = t_s_;
   }
   CycleHealth h = evaluate_faults(in);
-  if (est_enabled_) estimator_cycle(in, dt_s, h);  // (both return at once when off: no call)
+  if (est_enabled_) estimator_cycle(in, dt_s, h);  // step() alone guards both estimator calls
   transition(h);
   ControllerOutput out = command_for_mode(h, dt_s);
   guard(out, h);
@@ -718,7 +718,6 @@ bool Controller::safe_fault(const CycleHealth& h) const {
 }
 
 void Controller::estimator_cycle(const SensedInput& in, double dt_s, CycleHealth& h) {
-  if (!est_enabled_) return;
   h.plant_restarted = in.plant_restarted;
   if (in.plant_restarted && est_) {
     est_.reset();  // the truth itself jumped: start again from the next good sample
@@ -891,7 +890,6 @@ const Controller::ActuatorReport* Controller::report_for(uint8_t sample) const {
 }
 
 void Controller::estimator_record(ControllerOutput& out, const CycleHealth& h, double dt_s) {
-  if (!estimator_active()) return;
   out.estimator_running = true;
   out.estimating = h.fdi == FdiDecision::Estimate;
   out.coasting = h.fdi == FdiDecision::Coast;

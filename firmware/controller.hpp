@@ -612,7 +612,8 @@ class Controller {
 
   // The estimator block (see the header's "The estimator"): runs the filter and the FDI on this
   // cycle's input, replaces good_x_ by the estimate; serious_faults() is the mask that sends to
-  // SAFE (kSafeFaults without the estimator).
+  // SAFE (kSafeFaults without the estimator). Called by step() only when est_enabled_ (the one
+  // guard); estimator_record only when estimator_active().
   void estimator_cycle(const SensedInput& in, double dt_s, CycleHealth& h);
   bool estimator_active() const { return est_enabled_ && est_.has_value(); }
   bool safe_fault(const CycleHealth& h) const;
