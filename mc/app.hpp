@@ -16,7 +16,8 @@
 //   $TETHER_PLANT / $TETHER_FW) and their final angle compared to the offline one
 //   (|difference| <= 1e-9 deg, else the run fails with the reason). Each rig plant gets its
 //   run's drawn faults and initial rate (summary.hpp rig_plant_args: tether-plant --fault,
-//   --rate-deg-s); a campaign with a fault value the plant refuses is refused (rig_capable).
+//   --rate-deg-s); a campaign with a fault value the plant refuses, or whose initial-rate draws
+//   can leave --rate-deg-s's [-1, 1] deg/s, is refused (rig_capable, with the reason).
 // merge: reads DIR/meta.json and DIR/runs.jsonl of each shard; every shard must name the same
 //   campaign (file digest and runs), and every index must be present exactly once; then
 //   writes (with --out) and prints the summary a single run would, bit for bit.

@@ -41,6 +41,9 @@ constexpr Philox4x32 philox4x32_10(Philox4x32 c, std::array<uint32_t, 2> k) {
 
 // The draws of one (seed, run, slot): uniform doubles in (0, 1) from 53-bit words, standard
 // normals by Box-Muller (both values of a pair used, in order).
+// The largest |normal()|: r = sqrt(-2 ln u1) with u1 >= 2^-54 is at most sqrt(108 ln 2) =
+// 8.6521..., and |cos|, |sin| <= 1; rounded up (a bound, not a draw).
+inline constexpr double kNormalAbsMax = 8.66;
 class Stream {
  public:
   Stream(uint64_t seed, uint64_t run, uint32_t slot)

@@ -5,7 +5,9 @@
 #include <cstdio>
 #include <numeric>
 
+#include "common/physics.hpp"
 #include "common/round_trip.hpp"
+#include "mc/rng.hpp"
 #include "plant/fault_schedule.hpp"
 #include "plant/plant_node.hpp"
 
@@ -116,6 +118,20 @@ Interval wilson95(uint64_t ok, uint64_t n) {
 }
 
 bool rig_capable(const Campaign& c, std::string* why) {
+  // The initial rate as draw_run draws it (deg/s): mean + sigma z, |z| <= kNormalAbsMax.
+  const double mean_deg_s = rad_to_deg(c.rate_mean_rad_s), sigma_deg_s = rad_to_deg(c.rate_sigma_rad_s);
+  const double reach_deg_s = sigma_deg_s > 0.0 ? sigma_deg_s * kNormalAbsMax : 0.0;
+  const double lo_deg_s = mean_deg_s - reach_deg_s, hi_deg_s = mean_deg_s + reach_deg_s;
+  constexpr double kMax = plant::Plant::kInitialRateMaxDegS;
+  if (!(lo_deg_s >= -kMax && hi_deg_s <= kMax)) {
+    if (why != nullptr) {
+      *why = "initial rate draws can reach [" + round_trip_text(lo_deg_s) + ", " + round_trip_text(hi_deg_s) +
+             "] deg/s (mean +- " + round_trip_text(kNormalAbsMax) +
+             " sigma, the largest normal draw), outside tether-plant's --rate-deg-s range [" +
+             round_trip_text(-kMax) + ", " + round_trip_text(kMax) + "] deg/s";
+    }
+    return false;
+  }
   for (size_t i = 0; i < c.faults.size(); ++i) {
     const FaultSpec& f = c.faults[i];
     const can::FaultKind k = f.sensor ? plant::fault_kind_of(f.sensor_kind) : plant::fault_kind_of(f.actuator_kind);

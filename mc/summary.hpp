@@ -36,9 +36,11 @@ struct Interval {
 Interval wilson95(uint64_t ok, uint64_t n);
 
 // false when the campaign needs what tether-plant cannot do: a [[fault]] value outside what
-// the plant accepts (plant::fault_value_valid, e.g. a sensor stuck_at beyond pi rad; `why`
-// says which). --rig refuses it and the summary's rerun_rig is null. Faults and initial
-// rates are passed to tether-plant (rig_plant_args).
+// the plant accepts (plant::fault_value_valid, e.g. a sensor stuck_at beyond pi rad), or an
+// initial-rate distribution whose draws can leave --rate-deg-s's range
+// (|rate| <= plant::Plant::kInitialRateMaxDegS = 1 deg/s): mean +- kNormalAbsMax sigma, the
+// largest normal draw (mc/rng.hpp); `why` says which. --rig refuses it and the summary's
+// rerun_rig is null. Faults and initial rates are passed to tether-plant (rig_plant_args).
 bool rig_capable(const Campaign& c, std::string* why = nullptr);
 std::string rerun_command(const Campaign& c, uint64_t index, bool rig);
 // The tether-plant options that give a rig run the offline run's drawn faults (--fault, at

@@ -174,7 +174,7 @@ int parse(int argc, char** argv, Options& o) {
       ->check(CLI::Range(-180.0, 180.0));
   app.add_option("--rate-deg-s", o.rate_deg_s, "initial rate of theta2, deg/s (default 0: at rest)")
       ->check(cli::FiniteDecimal())
-      ->check(CLI::Range(-1.0, 1.0));
+      ->check(CLI::Range(-plant::Plant::kInitialRateMaxDegS, plant::Plant::kInitialRateMaxDegS));
   std::vector<std::string> fault_specs;
   app.add_option("--fault", fault_specs,
                  "fault at a simulation time, KIND[:VALUE]@START_S[+DURATION_S] (repeatable; "

@@ -191,6 +191,9 @@ class Plant {
   void set_sensor_fault(SensorFault kind, double value, double duration_s);
   void set_actuator_fault(ActuatorFault kind, double value_ohm, double duration_s);
   // Initial rate: the tether starts at theta0_rad moving at rate_rad_s (before the first step).
+  // tether-plant's --rate-deg-s accepts |rate| <= kInitialRateMaxDegS (mc's rig_capable checks
+  // a campaign's rate draws against it).
+  static constexpr double kInitialRateMaxDegS = 1.0;
   void set_initial_rate(double rate_rad_s) { st_.x.rate_rad_s = rate_rad_s; }
 
   const PlantState& state() const { return st_; }

@@ -44,6 +44,14 @@ TEST(Stream, UniformsLieInTheOpenIntervalWithMeanOneHalf) {
   EXPECT_NEAR(sum / n, 0.5, 3.3e-3);
 }
 
+// kNormalAbsMax bounds every normal(): the smallest uniform is 2^-54 (0.5 x 2^-53), so Box-Muller's
+// radius is at most sqrt(-2 ln 2^-54); the bound is that rounded up, by less than 0.01.
+TEST(Stream, NormalAbsMaxBoundsTheLargestBoxMullerRadius) {
+  const double r_max = std::sqrt(-2.0 * std::log(0x1p-54));
+  EXPECT_GE(kNormalAbsMax, r_max);
+  EXPECT_LT(kNormalAbsMax - r_max, 0.01);
+}
+
 TEST(Stream, NormalsHaveZeroMeanUnitVarianceAndNoSkew) {
   Stream s(11, 3, 1);
   const int n = 200000;

@@ -155,5 +155,32 @@ TEST(Summary, RunRecordsRoundTripExactly) {
   EXPECT_EQ(back.final_theta_deg, r.final_theta_deg);
 }
 
+// tether-plant takes --rate-deg-s in [-1, 1]: a campaign whose initial-rate draws (mean +
+// sigma z, |z| <= kNormalAbsMax) can leave it is not rig-capable, with the reason, and the
+// summary's rig re-run is null; one whose draws all stay inside is.
+TEST(Summary, RigCapableOnlyWhenTheInitialRateDrawsStayInThePlantsRange) {
+  Campaign c = fig6("[initial]\nrate_deg_s = 0.1\nrate_sigma_deg_s = 0.1\n");  // reach 0.966 deg/s
+  std::string why;
+  EXPECT_TRUE(rig_capable(c, &why)) << why;
+  c.rate_mean_rad_s = deg_to_rad(-1.0);  // exactly the bound, no dispersion
+  c.rate_sigma_rad_s = 0.0;
+  EXPECT_TRUE(rig_capable(c, &why)) << why;
+  c.rate_mean_rad_s = deg_to_rad(1.5);
+  EXPECT_FALSE(rig_capable(c, &why));
+  EXPECT_NE(why.find("[1.5, 1.5] deg/s"), std::string::npos) << why;
+  c.rate_mean_rad_s = deg_to_rad(0.5);
+  c.rate_sigma_rad_s = deg_to_rad(0.1);  // 0.5 + 8.66 x 0.1 > 1
+  why.clear();
+  EXPECT_FALSE(rig_capable(c, &why));
+  EXPECT_NE(why.find("initial rate draws can reach"), std::string::npos) << why;
+  EXPECT_NE(why.find("--rate-deg-s range [-1, 1] deg/s"), std::string::npos) << why;
+  EXPECT_EQ(why.find('\n'), std::string::npos) << why;
+  EXPECT_FALSE(rig_capable(c));  // without a reason asked for
+  const RunResult r = run_offline(fig6("", 0.05), draw_run(fig6("", 0.05), 0));
+  const Json s = summarize(c, {r}, false);
+  ASSERT_FALSE(s["worst"].empty());
+  EXPECT_TRUE(s["worst"][0]["rerun_rig"].is_null()) << s["worst"][0].dump();
+}
+
 }  // namespace
 }  // namespace tether::mc
