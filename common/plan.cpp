@@ -1090,4 +1090,16 @@ MinTimeManeuver simulate_mintime_maneuver(const Physics& ph, const Physics& mode
   return m;
 }
 
+MinTimeConfig mintime_config(const Params& p, double period_s) {
+  MinTimeConfig c;
+  c.authority = p.controller.plan_authority;
+  c.gains.wn_rad_s = p.controller.track_wn_rad_s;
+  c.gains.wi_rad_s = p.controller.track_wi_rad_s;
+  c.replan_rad = deg_to_rad(p.controller.replan_deg);
+  c.scale_tol = p.controller.track_scale_tol;
+  c.hold_s = p.controller.track_hold_comp != 0 ? period_s : 0.0;
+  c.error_filter_s = p.controller.track_error_filter_s;
+  return c;
+}
+
 }  // namespace tether

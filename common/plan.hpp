@@ -303,6 +303,12 @@ struct MinTimeConfig {
   double hold_s = 0.0;      // control period (controller.track_hold_comp = 1); 0 = the law of the sample instant
   double error_filter_s = kErrorFilterS;  // controller.track_error_filter_s; 0 = unfiltered
 };
+// The minimum-time law's configuration from the parameters: authority = plan_authority, gains
+// track_wn_rad_s / track_wi_rad_s, replan_rad = replan_deg, scale_tol = track_scale_tol,
+// error_filter_s = track_error_filter_s (all controller.*), hold_s = period_s when
+// controller.track_hold_comp (else 0); unsliced. The one construction for tether-fw's controller
+// (which sets sliced) and tether-sim maneuver --law mintime.
+MinTimeConfig mintime_config(const Params& p, double period_s);
 inline constexpr double kMaxLatencyHolds = 10.0;
 inline constexpr int kCommandHistory = 16;  // commands remembered for the prediction
 inline constexpr double kReplanRetryS = 60.0;

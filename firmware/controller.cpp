@@ -200,14 +200,8 @@ Controller::Controller(const Physics& ph, const SafetyParams& safety, ModeReques
   zeta_ = p.controller.zeta;
   gains_ = ControlGains::from(zeta_, wn_rad_s_);
   law_ = p.controller.law == 1 ? Law::MinTime : Law::Eq13;
-  mt_cfg_.authority = p.controller.plan_authority;
-  mt_cfg_.gains.wn_rad_s = p.controller.track_wn_rad_s;
-  mt_cfg_.replan_rad = deg_to_rad(p.controller.replan_deg);
-  mt_cfg_.sliced = true;
-  mt_cfg_.gains.wi_rad_s = p.controller.track_wi_rad_s;
-  mt_cfg_.scale_tol = p.controller.track_scale_tol;
-  mt_cfg_.hold_s = p.controller.track_hold_comp != 0 ? p.controller.period_s : 0.0;
-  mt_cfg_.error_filter_s = p.controller.track_error_filter_s;
+  mt_cfg_ = mintime_config(p, p.controller.period_s);
+  mt_cfg_.sliced = true;  // a plan is computed a slice per cycle
   update_law_amplifications();
   if (initial_mode == ModeRequest::Safe) {
     enter(Mode::Safe);

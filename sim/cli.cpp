@@ -594,17 +594,6 @@ bool mintime_law(const CLI::Option* opt, const std::string& law, const Params& p
   usage_error("--law '" + law.substr(0, 40) + "': one of eq13, mintime");
 }
 
-MinTimeConfig mintime_config(const Params& p) {
-  MinTimeConfig c;
-  c.authority = p.controller.plan_authority;
-  c.gains.wn_rad_s = p.controller.track_wn_rad_s;
-  c.replan_rad = deg_to_rad(p.controller.replan_deg);
-  c.gains.wi_rad_s = p.controller.track_wi_rad_s;
-  c.scale_tol = p.controller.track_scale_tol;
-  c.error_filter_s = p.controller.track_error_filter_s;
-  return c;
-}
-
 void add_maneuver(CLI::App& app, ManeuverCmd& cmd) {
   auto* sub = add_command(
       app, cmd.c, "maneuver",
@@ -705,10 +694,8 @@ int run_maneuver(const ManeuverCmd& cmd, std::ostream& out) {
                   num(s.dt) + " s steps");
     }
     timing.latency_s = in_range(*cmd.latency, cmd.latency->value_or(0.0), 0.0, 3600.0, false, "s");
-    MinTimeConfig cfg = mintime_config(p);
-    if (p.controller.track_hold_comp != 0) cfg.hold_s = timing.period_s;
     mt = simulate_mintime_maneuver(ph, model, deg_to_rad(s.from_deg), deg_to_rad(s.to_deg),
-                                   cfg, duration_s, s.dt, on_sample, every_s, timing);
+                                   mintime_config(p, timing.period_s), duration_s, s.dt, on_sample, every_s, timing);
     if (!mt.plan_ok) {
       infeasible("no minimum-time plan from " + num(s.from_deg) + " to " + num(s.to_deg) +
                  " deg: " + mt.plan.reason);
