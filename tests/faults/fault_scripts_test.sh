@@ -7,25 +7,34 @@ ROOT=$(cd "$(dirname "$0")/../.." && pwd)
 S=$ROOT/scripts
 fail=0
 check() { if eval "$2"; then echo "ok: $1"; else echo "FAIL: $1"; fail=1; fi; }
+# wait_for WHAT 'COND': polls COND every 50 ms until it holds; after 30 s of wall time (a loaded
+# host starts processes late; nothing here is a timing check) a FAIL naming WHAT.
+wait_for() {
+  local end=$((SECONDS + 30))
+  until eval "$2"; do
+    ((SECONDS < end)) || { echo "FAIL: $1 (not within 30 s)"; fail=1; return 1; }
+    sleep 0.05
+  done
+}
 work=$(mktemp -d)
 export TETHER_BUS_DIR=$work/bus
 source "$ROOT/scripts/lib/fault-common.sh"; trap - EXIT INT TERM
 GW=$(fault_bin tether-gw)
 "$GW" --a unix:fa --b unix:fb --control "$work/gw.sock" >"$work/gw.log" 2>&1 &
 gwpid=$!
-for _ in $(seq 50); do [[ -S $work/gw.sock ]] && break; sleep 0.05; done
+wait_for "the gateway's control socket" '[[ -S $work/gw.sock ]]'
 stat() { "$GW" ctl "$work/gw.sock" stats; }
 rules() { "$GW" ctl "$work/gw.sock" rules; }
 
 # the gateway's simulation clock: one SensorTime (0x112, sim_time_s 1234.567, encoded with the
 # codec as in tests/scripts/fault_injectors_sim_time.sh) from the plant's side
 "$(fault_bin tether-canutil)" send unix:fb 112#00330070682D0100 >/dev/null
-for _ in $(seq 50); do [[ $(stat) == *"sim_t=1234.567"* ]] && break; sleep 0.05; done
+wait_for "the gateway saw the SensorTime" '[[ $(stat) == *"sim_t=1234.567"* ]]'
 
 # partition held until SIGTERM, then restored
 setsid "$S/fault-partition.sh" --gw "$work/gw.sock" >"$work/p.log" 2>&1 &
 p=$!
-for _ in $(seq 100); do grep -q "^{" "$work/p.log" && break; sleep 0.05; done  # its JSON line: the fault is in effect
+wait_for "the partition's JSON line" 'grep -qs "^{" "$work/p.log"'  # the fault is in effect
 check "partition cuts both directions" '[[ $(stat) == *"cut_ab=1 cut_ba=1"* ]]'
 kill -TERM $p; wait $p
 check "partition restored after SIGTERM" '[[ $(stat) == *"cut_ab=0 cut_ba=0"* ]]'
@@ -40,12 +49,20 @@ check "partition prints one JSON line: fault, target, the gateway's sim time, un
      $(json_line "$work/p.log" sim_time_s) == 1234.567 && $(json_line "$work/p.log" time_source) == "\"gateway\"" &&
      $(json_line "$work/p.log" undo) == *"restore both"* ]]'
 
-# timed drop rule: present while held, removed at the end
-"$S/fault-drop.sh" --gw "$work/gw.sock" --id 0x110 --p 0.5 --duration-s 0.5 >"$work/d.log" 2>&1 &
+# drop rule: present while held (until SIGTERM: a timed hold could end before the listing on a
+# loaded host), removed on SIGTERM
+"$S/fault-drop.sh" --gw "$work/gw.sock" --id 0x111 --p 0.5 >"$work/dh.log" 2>&1 &
 d=$!
-for _ in $(seq 50); do grep -q "holding" "$work/d.log" && break; sleep 0.05; done
-check "drop rule installed" '[[ $(rules) == *"drop id=0x110"* ]]'
-wait $d
+wait_for "the held drop rule's 'holding' line" 'grep -qs "holding" "$work/dh.log"'
+check "drop rule installed" '[[ $(rules) == *"drop id=0x111"* ]]'
+kill -TERM $d; wait $d
+check "drop rule removed after SIGTERM" '[[ $(rules) == "ok 0 rules" ]]'
+# timed drop rule: accepted by the gateway, held for its duration, removed at the end (the
+# script's own exit, no signal)
+"$S/fault-drop.sh" --gw "$work/gw.sock" --id 0x110 --p 0.5 --duration-s 0.5 >"$work/d.log" 2>&1
+rc=$?
+check "timed drop rule accepted by the gateway and held 0.5 s" \
+  '[[ $rc == 0 ]] && grep -q "gateway rule #[0-9]*: drop id=0x110" "$work/d.log" && grep -q "holding the fault for 0.5 s" "$work/d.log"'
 check "drop rule removed after its duration" '[[ $(rules) == "ok 0 rules" ]]'
 check "drop prints one JSON line naming the id and its undo" \
   '[[ $(json_line "$work/d.log" fault) == "\"drop\"" && $(json_line "$work/d.log" target) == "\"0x110\"" &&
