@@ -268,13 +268,21 @@ def realtime_x720(a):
 
 
 def realtime_sigstop(a):
+    # Each freeze starts at a simulation time of the plant (wait_plant polls its CSV), not after
+    # a fixed wall sleep: on a loaded host the processes start and run late, and a freeze timed
+    # from the test's start landed anywhere in the maneuver (so the path and settle checks
+    # depended on the host's load). The times are the old sleeps' at x1800 on an idle host:
+    # the controller at 1.5 s (2700 s), the plant 1.3 s later (5040 s).
     def disturb(rig):
-        time.sleep(1.5)
+        if wait_plant(rig, lambda row: float(row["t_s"]) >= 2700.0 and row["ctl_mode"] == "maneuver",
+                      "the plant at 2700 s with the controller in maneuver") is None:
+            return
         check(rig.fw.poll() is None and rig.plant.poll() is None, "both running when frozen")
         rig.fw.send_signal(signal.SIGSTOP)
-        time.sleep(0.3)
+        time.sleep(0.3)  # the disturbance itself: 540 s of simulation time at x1800
         rig.fw.send_signal(signal.SIGCONT)
-        time.sleep(1.0)
+        if wait_plant(rig, lambda row: float(row["t_s"]) >= 5040.0, "the plant at 5040 s") is None:
+            return
         rig.plant.send_signal(signal.SIGSTOP)
         time.sleep(0.3)
         rig.plant.send_signal(signal.SIGCONT)
