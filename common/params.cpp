@@ -169,6 +169,7 @@ const std::array kTable{
     TETHER_PARAM(controller, track_detumble_energy_rad2_s2, "rad^2/s^2", 1.0e-12, 1.0e-4, "minimum-time: detumble an unreachable state only with at least this energy about the target"),
     TETHER_PARAM(controller, track_detumble_drift_deg, "deg", 0.1, 180.0, "minimum-time: a failed re-plan after a larger drift drops the plan (detumble)"),
     TETHER_PARAM(controller, track_scale_window_s, "s", 1.0, 3600.0, "minimum-time: window of the ED scale estimate (model correction)"),
+    TETHER_INT_PARAM(controller, rt_spin_us, "us", 0.0, 100000.0, "tether-fw --rt: spin (poll the clock) this long before each deadline, wall time, if the period is >= 10x it (0 = off)"),
     TETHER_PARAM(safety, rate_limit_rad_s, "rad/s", 1.0e-4, 1.0, "rate above: invalid reading"),
     TETHER_PARAM(safety, jump_tol_rad, "rad", 1.0e-4, 3.2, "angle jump tolerance"),
     TETHER_INT_PARAM(safety, stale_cycles, "cycles", 1.0, 1.0e5, "no healthy sample: stale"),

@@ -162,6 +162,11 @@ struct ControllerParams {
   // The minimum-time law's model correction: the window of its least-squares estimate of the
   // electrodynamic scale (s; common/plan.hpp, "Model correction").
   double track_scale_window_s = 60.0;
+  // tether-fw in real time with --rt: the hybrid wake-up's spin, wall us (firmware/rate_loop.hpp,
+  // choose_spin_ns): the loop sleeps to deadline - rt_spin_us and polls the clock to the
+  // deadline, used when the wall period is at least 10 x it (500 us: at 100 Hz, not at 1 kHz);
+  // kind Integer, 0 = off. tether-fw --spin-us N overrides it in any real-time run.
+  uint32_t rt_spin_us = 500;
 };
 
 // The controller's fault detection and recovery limits, used by the controller as they are

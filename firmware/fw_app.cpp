@@ -269,10 +269,10 @@ struct Runner {
 
   void run_realtime() {
     const double period_s = o.params.controller.period_s;
-    loop = std::make_unique<RateLoop>(loop_period_ns(period_s, o.time_scale));
+    loop = std::make_unique<RateLoop>(loop_period_ns(period_s, o.time_scale), o.spin_ns);
     RateLoop& rl = *loop;
-    log.info("real time: period {} ns wall ({} s simulation, time scale {})", rl.period_ns(),
-             period_s, o.time_scale);
+    log.info("real time: period {} ns wall ({} s simulation, time scale {}), spin {} us", rl.period_ns(),
+             period_s, o.time_scale, rl.spin_ns() / 1000);
     stall.set_limit(std::max<int64_t>(kNsPerS, 3 * rl.period_ns()));
     rl.start();
     while (!stop.load()) {
@@ -403,6 +403,15 @@ Json summary_json(const Runner& r, const FwOptions& o, const can::Bus& bus,
       late.push_back({{"t_s", fixed(static_cast<double>(ls.late_log[i].since_start_ns) * 1e-9, 6)},
                       {"late_us", fixed(static_cast<double>(ls.late_log[i].latency_ns) / 1e3, 1)}});
     j["late_wakeups_first"] = late;
+    // The hybrid wake-up (rate_loop.hpp, plan_wake): its span, the sleeps that ended before the
+    // deadline (polled the rest) and at or after it, and the polling time in all and per second.
+    j["spin_us"] = fixed(static_cast<double>(r.loop->spin_ns()) / 1e3, 1);
+    j["spins_early"] = ls.spins_early;
+    j["spins_late"] = ls.spins_late;
+    j["sleep_latency_us"] = hist(ls.sleep_latency);  // with a spin: the latency it absorbs
+    j["spin_cpu_ms"] = fixed(static_cast<double>(ls.spin_ns_total) / 1e6, 3);
+    j["spin_cpu_us_per_s"] =
+        fixed(wall_s > 0 ? static_cast<double>(ls.spin_ns_total) / 1e3 / wall_s : 0.0, 1);
     // The loop thread's scheduler: SCHED_FIFO (--rt) or SCHED_OTHER with this slice.
     j["loop_sched"] = r.loop_slice_ns >= 0 ? "other" : "fifo";
     if (r.loop_slice_ns >= 0) j["loop_slice_us"] = fixed(static_cast<double>(r.loop_slice_ns) / 1e3, 1);
@@ -524,6 +533,14 @@ void print_summary_line(const Runner& r, const TelemetryWriter& tel, double wall
       rad_to_deg(r.rep.last_theta_rad()), rad_to_deg(r.ctl.target_rad()), c.safe_entries,
       c.guard_trips, tel.rows_written(), tel.rows_dropped(), wall_s);
   std::fputs(line.c_str(), stdout);
+  if (r.loop && r.loop->spin_ns() > 0) {  // the hybrid wake-up's counters (rate_loop.hpp)
+    const LoopStats& ls = r.loop->stats();
+    std::fputs(fmt::format("tether-fw spin: spin_us={} spins_early={} spins_late={} spin_cpu_ms={:.3f}\n",
+                           r.loop->spin_ns() / 1000, ls.spins_early, ls.spins_late,
+                           static_cast<double>(ls.spin_ns_total) / 1e6)
+                   .c_str(),
+               stdout);
+  }
   std::fflush(stdout);
 }
 
@@ -582,6 +599,11 @@ ParseResult parse_fw_args(int argc, const char* const* argv, FwOptions& out) {
         return us != 0 && us < kFairSliceMinNs / 1000 ? std::string("0 or at least 100 (the kernel's minimum)")
                                                       : std::string();
       });
+  app.add_option("--spin-us", o.spin_us,
+                 "real time: sleep to each deadline minus this many us, then poll the clock to it "
+                 "(0: off; default with --rt controller.rt_spin_us where the period is >= 10x it)")
+      ->check(cli::DecimalUnsigned())
+      ->check(CLI::Range(int64_t{0}, int64_t{100000}));
   auto* opt_config = app.add_option("--config", config, "TOML parameter file");
   app.add_option("--set", sets, "section.key=value override (repeatable)");
   app.add_option("--step-timeout-s", o.step_timeout_s, "lockstep: wall wait before re-sending SimStep")
@@ -694,6 +716,14 @@ ParseResult parse_fw_args(int argc, const char* const* argv, FwOptions& out) {
   }
   if (!o.lockstep && loop_period_ns(o.params.controller.period_s, o.time_scale) == 0) {
     return fail("controller.period_s / --time-scale is not a usable loop period (>= 1 us)");
+  }
+  if (!o.lockstep) {
+    const int64_t period_ns = loop_period_ns(o.params.controller.period_s, o.time_scale);
+    o.spin_ns = choose_spin_ns(period_ns, o.rt, o.spin_us, o.params.controller.rt_spin_us);
+    if (o.spin_ns >= period_ns) {
+      return fail(fmt::format("--spin-us {}: not shorter than the loop period ({} us)", o.spin_ns / 1000,
+                              period_ns / 1000));
+    }
   }
   if (o.lockstep && o.params.controller.period_s > 1048.0) {
     return fail("--lockstep: controller.period_s above the SimStep frame's 1048 s");

@@ -72,6 +72,11 @@ struct FwOptions {
   // realtime.hpp, step 5): short, so that its wake-up preempts a CPU-bound SCHED_OTHER task
   // (the plant keeps the default: the controller wakes above it). 0: the kernel's default.
   int64_t slice_us = 100;
+  // --spin-us N: the loop's hybrid wake-up spin, wall us (firmware/rate_loop.hpp, plan_wake);
+  // -1: not given (with --rt controller.rt_spin_us where the period allows, else 0). spin_ns:
+  // the spin the loop uses (choose_spin_ns), set by parse_fw_args.
+  int64_t spin_us = -1;
+  int64_t spin_ns = 0;
   double step_timeout_s = 0.1;       // lockstep: wall wait before re-sending SimStep
   double heartbeat_timeout_s = 3.5;  // wall
   std::string log_level = "info";

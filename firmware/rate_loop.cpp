@@ -9,6 +9,10 @@
 #include <cmath>
 #include <cstring>
 
+#if defined(__x86_64__) || defined(__i386__)
+#include <immintrin.h>
+#endif
+
 namespace tether::fw {
 
 DeadlineAdvance advance_deadline(int64_t deadline_ns, int64_t period_ns, int64_t now_ns) {
@@ -26,6 +30,27 @@ SlipSplit split_slips(int64_t deadline_ns, int64_t period_ns, int64_t wake_ns, i
   const uint64_t total = advance_deadline(deadline_ns, period_ns, end_ns).missed;
   const uint64_t woke = advance_deadline(deadline_ns, period_ns, std::min(wake_ns, end_ns)).missed;
   return SlipSplit{woke, total - woke};
+}
+
+WakePlan plan_wake(int64_t deadline_ns, int64_t spin_ns, int64_t now_ns) {
+  if (spin_ns <= 0 || now_ns >= deadline_ns) return WakePlan{deadline_ns, true, 0};
+  const int64_t until = deadline_ns - spin_ns;
+  return WakePlan{until, until > now_ns, std::min(spin_ns, deadline_ns - now_ns)};
+}
+
+int64_t choose_spin_ns(int64_t period_ns, bool rt, int64_t spin_flag_us, int64_t rt_spin_us) {
+  if (spin_flag_us >= 0) return spin_flag_us * 1000;
+  if (!rt || rt_spin_us <= 0) return 0;
+  return period_ns >= kSpinPeriodFactor * rt_spin_us * 1000 ? rt_spin_us * 1000 : 0;
+}
+
+void note_spin(LoopStats& s, int64_t deadline_ns, int64_t slept_ns, int64_t end_ns) {
+  if (slept_ns >= deadline_ns) {
+    ++s.spins_late;
+    return;
+  }
+  ++s.spins_early;
+  s.spin_ns_total += std::max<int64_t>(0, end_ns - slept_ns);
 }
 
 int64_t loop_period_ns(double control_period_s, double time_scale) {
@@ -71,6 +96,16 @@ void note_wake(LoopStats& s, int64_t start_ns, int64_t deadline_ns, int64_t peri
   ++s.late_wakeups;
 }
 
+namespace {
+inline void cpu_relax() {
+#if defined(__x86_64__) || defined(__i386__)
+  _mm_pause();
+#elif defined(__aarch64__)
+  asm volatile("yield" ::: "memory");
+#endif
+}
+}  // namespace
+
 int64_t monotonic_now_ns() {
   timespec ts{};
   clock_gettime(CLOCK_MONOTONIC, &ts);
@@ -99,16 +134,29 @@ uint64_t RateLoop::wait_next(const std::atomic<bool>* stop) {
     periods = 1 + a.missed;
     deadline_ns_ = a.next_deadline_ns;
   }
-  timespec ts{};
-  ts.tv_sec = static_cast<time_t>(deadline_ns_ / kNsPerS);
-  ts.tv_nsec = static_cast<long>(deadline_ns_ % kNsPerS);
-  for (;;) {
-    const int rc = clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &ts, nullptr);
-    if (rc == 0) break;
-    if (rc != EINTR) break;
-    if (stop != nullptr && stop->load(std::memory_order_relaxed)) return 0;
+  const WakePlan plan =
+      spin_ns_ > 0 ? plan_wake(deadline_ns_, spin_ns_, monotonic_now_ns()) : WakePlan{deadline_ns_, true, 0};
+  if (plan.sleep) {
+    timespec ts{};
+    ts.tv_sec = static_cast<time_t>(plan.sleep_until_ns / kNsPerS);
+    ts.tv_nsec = static_cast<long>(plan.sleep_until_ns % kNsPerS);
+    for (;;) {
+      const int rc = clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &ts, nullptr);
+      if (rc == 0) break;
+      if (rc != EINTR) break;
+      if (stop != nullptr && stop->load(std::memory_order_relaxed)) return 0;
+    }
   }
   wake_ns_ = monotonic_now_ns();
+  if (spin_ns_ > 0) {
+    const int64_t slept = wake_ns_;
+    if (plan.sleep) stats_.sleep_latency.add(slept - plan.sleep_until_ns);
+    while (wake_ns_ < deadline_ns_) {
+      cpu_relax();
+      wake_ns_ = monotonic_now_ns();
+    }
+    note_spin(stats_, deadline_ns_, slept, wake_ns_);
+  }
   note_wake(stats_, start_ns_, deadline_ns_, period_ns_, wake_ns_);
   ++stats_.cycles;
   in_cycle_ = true;

@@ -22,6 +22,16 @@
 // a slip count is larger: one wake-up 4 periods late is 1 late wake-up but 4 missed deadlines
 // (advance_deadline). The first kLateLog late wake-ups are kept with their time since the
 // loop's start and their latency, to set beside a stall detector's (scripts/bench-rig.sh).
+//
+// Hybrid wake-up (tether-fw --spin-us, plan_wake): with a spin span s > 0 the loop sleeps
+// (clock_nanosleep TIMER_ABSTIME) only to deadline - s, then polls the clock (a pause
+// instruction between reads) until the deadline. On a host whose idle CPU halts and whose
+// wake-up from halt is slow (a VM without a cpuidle driver: the host wakes the vCPU), the sleep's
+// wake-up latency up to s is absorbed by the spin, and the cycle starts at the deadline plus one
+// clock read. Cost: up to s of CPU per period (spin_ns_total). A sleep that ends at or after the
+// deadline (its latency was more than s) spins not at all: spins_late; one that ends before it
+// polls the rest: spins_early. cyclictest does not spin, so with s > 0 the two no longer
+// measure the same wake-up (README, Performance).
 #pragma once
 
 #include <array>
@@ -52,6 +62,32 @@ struct SlipSplit {
   uint64_t by_exec;
 };
 SlipSplit split_slips(int64_t deadline_ns, int64_t period_ns, int64_t wake_ns, int64_t end_ns);
+
+// One wait of the hybrid wake-up, planned at now_ns for a deadline (pure; times in ns):
+//   spin_ns <= 0 or now >= deadline:   sleep_until = deadline, spin = 0 (the plain sleep;
+//                                       a deadline already past returns at once)
+//   otherwise:                          sleep_until = deadline - spin_ns (sleep = it is after
+//                                       now), spin = min(spin_ns, deadline - now) the span that
+//                                       the poll is planned to cover.
+struct WakePlan {
+  int64_t sleep_until_ns;
+  bool sleep;        // false: poll at once (already inside the spin window)
+  int64_t spin_ns;   // planned poll span (0: none)
+};
+WakePlan plan_wake(int64_t deadline_ns, int64_t spin_ns, int64_t now_ns);
+
+// The spin tether-fw's loop uses (ns, 0 = off), from its period, --rt, --spin-us and the params
+// table's controller.rt_spin_us (pure):
+//   --spin-us N given (spin_flag_us >= 0):   N us, with or without --rt;
+//   else with --rt:                          rt_spin_us when the period is at least
+//                                            kSpinPeriodFactor x rt_spin_us (so at most a tenth
+//                                            of each period spins), else 0;
+//   else:                                    0 (the plain sleep).
+// At the default (rt_spin_us 500): 500 us at 100 Hz (up to 5 % of a CPU), 0 at 1 kHz, where the
+// wake-up p99 is already below cyclictest's, the slips are late wake-ups of >= 1 period that no
+// spin absorbs, and a 100 us spin would cost ~8 % of a CPU (README, Performance).
+inline constexpr int64_t kSpinPeriodFactor = 10;
+int64_t choose_spin_ns(int64_t period_ns, bool rt, int64_t spin_flag_us, int64_t rt_spin_us);
 
 // Wall period of one control cycle: controller.period_s / time_scale (sim s per wall s).
 // Returns 0 when the result is not a positive, finite number of nanoseconds >= 1 us.
@@ -92,7 +128,17 @@ struct LoopStats {
   LatencyHistogram wake_latency;  // jitter
   LatencyHistogram exec_time;     // wake-up to the next wait call, per cycle
   LatencyHistogram send_time;     // the cycle's frames handed to the bus (record_send)
+  // Hybrid wake-up (plan_wake; all 0 without a spin):
+  uint64_t spins_early = 0;     // the sleep ended before the deadline: polled the rest
+  uint64_t spins_late = 0;      // the sleep ended at or after it: nothing left to poll
+  int64_t spin_ns_total = 0;    // wall time spent polling (a CPU busy for it)
+  // With a spin: each sleep's wake-up minus its target (deadline - spin), i.e. the wake-up
+  // latency that the spin is there to absorb (a spin longer than its p99 absorbs 99 %).
+  LatencyHistogram sleep_latency;
 };
+
+// Closes one spin into the stats: the sleep ended at slept_ns, the poll at end_ns (pure).
+void note_spin(LoopStats& s, int64_t deadline_ns, int64_t slept_ns, int64_t end_ns);
 
 // One wake-up into the stats: its latency (wake_ns - deadline_ns) into wake_latency and
 // worst_wake_latency_ns, and, when it is >= period_ns, into late_wakeups / late_log (deadline
@@ -104,7 +150,8 @@ int64_t monotonic_now_ns();
 
 class RateLoop {
  public:
-  explicit RateLoop(int64_t period_ns) : period_ns_(period_ns) {}
+  // spin_ns > 0: the hybrid wake-up (plan_wake) with this span; 0: the plain sleep.
+  explicit RateLoop(int64_t period_ns, int64_t spin_ns = 0) : period_ns_(period_ns), spin_ns_(spin_ns) {}
   // Sets the first deadline one period from now.
   void start();
   // Ends the current cycle (records its execution time), then sleeps to the next absolute
@@ -115,9 +162,11 @@ class RateLoop {
   void record_send(int64_t ns) { stats_.send_time.add(ns); }
   const LoopStats& stats() const { return stats_; }
   int64_t period_ns() const { return period_ns_; }
+  int64_t spin_ns() const { return spin_ns_; }
 
  private:
   int64_t period_ns_;
+  int64_t spin_ns_;
   int64_t start_ns_ = 0;
   int64_t deadline_ns_ = 0;
   int64_t wake_ns_ = 0;

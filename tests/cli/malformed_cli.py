@@ -166,6 +166,9 @@ def build_cases(d):
     c += numeric_cases(F, base, "--stale-cycles", [], ["-1"], integer=True)
     c += numeric_cases(F, base, "--recover-cycles", [], ["-1"], integer=True)
     c += numeric_cases(F, base + ["--rt"], "--rt-priority", [], ["-1", "1000"], integer=True)
+    c += numeric_cases(F, base, "--spin-us", [], ["-1", "100001"], integer=True)
+    # A spin not shorter than the loop period (1 ms at --time-scale 1000).
+    c.append(("--spin-us of a whole period", F, base + ["--time-scale", "1000", "--spin-us", "1000"]))
     for m in ("bogus", "", "HOLDX", "\x01"):
         c.append((f"bad --mode {m!r}", F, base + ["--mode", m]))
     c.append(("bad --log-level", F, base + ["--log-level", "loud"]))

@@ -58,7 +58,7 @@ TEST(ParamTable, CycleCountsAndTheSeedAreIntegersAndEverythingElseIsReal) {
       "safety.time_jump_confirm_samples", "controller.law",
       "estimator.fdi_persist_samples", "estimator.fdi_recover_samples", "estimator.enabled",
       "controller.track_hold_comp", "estimator.law_res_i", "estimator.torque_scale",
-      "controller.track_blind_cycles"};
+      "controller.track_blind_cycles", "controller.rt_spin_us"};
   for (const ParamSpec& s : param_table()) {
     const bool want_integer = integers.count(std::string(s.key)) > 0;
     EXPECT_EQ(s.kind, want_integer ? ParamKind::Integer : ParamKind::Real) << s.key;

@@ -87,6 +87,29 @@ TEST(FwCli, SliceDefaultsTo100UsAndTakesZeroOrTheKernelsRange) {
   }
 }
 
+TEST(FwCli, SpinIsOffWithoutRtAndTheParamsDefaultWithRtWhereThePeriodAllows) {
+  FwOptions d;
+  ASSERT_TRUE(parse({"--time-scale", "100"}, d).run);
+  EXPECT_EQ(d.spin_us, -1);
+  EXPECT_EQ(d.spin_ns, 0) << "without --rt the plain sleep";
+  FwOptions rt100;
+  ASSERT_TRUE(parse({"--time-scale", "100", "--rt"}, rt100).run);
+  EXPECT_EQ(rt100.spin_ns, int64_t{rt100.params.controller.rt_spin_us} * 1000);
+  EXPECT_GT(rt100.spin_ns, 0);
+  FwOptions rt1k;
+  ASSERT_TRUE(parse({"--time-scale", "1000", "--rt"}, rt1k).run);
+  EXPECT_EQ(rt1k.spin_ns, 0) << "the default spin is more than a tenth of 1 ms";
+  FwOptions flag;
+  ASSERT_TRUE(parse({"--time-scale", "1000", "--spin-us", "50"}, flag).run);
+  EXPECT_EQ(flag.spin_ns, 50'000);
+  FwOptions set;
+  ASSERT_TRUE(parse({"--time-scale", "100", "--rt", "--set", "controller.rt_spin_us=0"}, set).run);
+  EXPECT_EQ(set.spin_ns, 0);
+  FwOptions lockstep;
+  ASSERT_TRUE(parse({"--lockstep", "--rt"}, lockstep).run);
+  EXPECT_EQ(lockstep.spin_ns, 0) << "lockstep does not sleep to deadlines";
+}
+
 TEST(FwCli, HelpExitsZeroWithTheUsage) {
   FwOptions o;
   const ParseResult r = parse({"--help"}, o);
@@ -125,6 +148,15 @@ TEST(FwCli, MalformedInputGivesOneLineAndExitTwo) {
       {"--slice-us", "-100"},
       {"--slice-us", "0x100"},
       {"--slice-us", "18446744073709551615"},
+      {"--spin-us", "-1"},
+      {"--spin-us", "100001"},  // above the 100 ms maximum
+      {"--spin-us", "0x10"},
+      {"--spin-us", "abc"},
+      {"--spin-us", ""},
+      {"--spin-us", "18446744073709551615"},
+      {"--spin-us", "1000", "--time-scale", "1000"},  // not shorter than the 1 ms period
+      {"--set", "controller.rt_spin_us=100001"},
+      {"--set", "controller.rt_spin_us=1.5"},
       {"--cpu", "-1"},
       {"--cpu", "4096"},  // beyond CPU_SETSIZE
       {"--cpu", "x"},

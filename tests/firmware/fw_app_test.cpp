@@ -431,6 +431,41 @@ TEST(FwApp, StopRequestEndsARealTimeRunWithItsSummary) {
   ::unlink(json.c_str());
 }
 
+TEST(FwApp, ARealTimeRunWithASpinReportsItsSpinsInTheSummary) {
+  const std::string bus = "mem:fwapp-spin";
+  const std::string json = "/tmp/tether_fw_app_spin_" + std::to_string(::getpid()) + ".json";
+  MiniPlant plant(bus, deg_to_rad(-82.82), false, 100.0);
+  FwOptions o;
+  o.bus = bus;
+  o.time_scale = 100.0;  // 10 ms wall per 1 s cycle
+  o.spin_ns = 2'000'000;  // poll the last 2 ms of each period
+  o.mode = ModeRequest::Hold;
+  o.json_summary = json;
+  o.log_level = "warn";
+  std::atomic<bool> stop{false};
+  std::thread stopper([&stop] {
+    std::this_thread::sleep_for(std::chrono::milliseconds(400));
+    stop = true;
+  });
+  const int rc = run_fw(o, stop);
+  stopper.join();
+  EXPECT_EQ(rc, 0);
+  const Json j = summary(json);
+  EXPECT_EQ(json_number(j, "spin_us"), 2000.0) << j;
+  const double early = json_number(j, "spins_early"), late = json_number(j, "spins_late");
+  // One spin (or a sleep that ended too late to spin) per wake-up of the loop.
+  EXPECT_GE(early + late, json_number(j, "cycles")) << j;
+  EXPECT_LE(early + late, json_number(j, "cycles") + 1.0) << j;
+  if (early > 0) {
+    EXPECT_GT(json_number(j, "spin_cpu_ms"), 0.0) << j;
+  }
+  // Per early spin at most its 2 ms span plus that wake-up's latency (the poll's last read).
+  const double wake_max_ms = j["wake_latency_us"]["max"].get<double>() / 1e3;
+  EXPECT_LE(json_number(j, "spin_cpu_ms"), early * (2.0 + wake_max_ms + 1e-4) + 1e-3) << j;  // + rounding
+  ASSERT_TRUE(j.contains("sleep_latency_us")) << j;
+  ::unlink(json.c_str());
+}
+
 TEST(PlantClock, TheLeastDelayedSampleFixesThePlantsClock) {
   // x1800, the plant's wall0 at 1000 s: sample k (10 s apart) published at wall0 + t_k / 1800
   // plus a delay; one sample published 8 s (simulation) late does not move the clock back.

@@ -1,4 +1,5 @@
-// Rate-loop deadline arithmetic (pure, no sleeping), period conversion, the latency histogram,
+// Rate-loop deadline arithmetic (pure, no sleeping), the hybrid wake-up's plan and spin choice,
+// period conversion, the latency histogram,
 // and one short real run of RateLoop checking causality (never wakes before its deadline),
 // cycle and slip accounting -- not speed.
 #include <gtest/gtest.h>
@@ -99,6 +100,88 @@ TEST(SlipSplit, BothPartsAddUpToTheDeadlinesMissed) {
       EXPECT_EQ(s.by_wake, advance_deadline(0, kP, wake).missed) << w << " " << e;
     }
   }
+}
+
+TEST(HybridWake, NoSpinSleepsToTheDeadline) {
+  const WakePlan w = plan_wake(10 * kP, 0, 9 * kP);
+  EXPECT_EQ(w.sleep_until_ns, 10 * kP);
+  EXPECT_TRUE(w.sleep);
+  EXPECT_EQ(w.spin_ns, 0);
+}
+
+TEST(HybridWake, SleepsToTheDeadlineMinusTheSpinThenPollsTheSpan) {
+  const WakePlan w = plan_wake(10 * kP, 300'000, 9 * kP);
+  EXPECT_EQ(w.sleep_until_ns, 10 * kP - 300'000);
+  EXPECT_TRUE(w.sleep);
+  EXPECT_EQ(w.spin_ns, 300'000);
+}
+
+TEST(HybridWake, InsideTheSpinWindowPollsAtOnceOnlyWhatIsLeft) {
+  const WakePlan w = plan_wake(10 * kP, 300'000, 10 * kP - 100'000);
+  EXPECT_FALSE(w.sleep);
+  EXPECT_EQ(w.spin_ns, 100'000);
+}
+
+TEST(HybridWake, APassedDeadlineNeitherSleepsLongNorSpins) {
+  for (int64_t now : {10 * kP, 10 * kP + 1, 13 * kP}) {
+    const WakePlan w = plan_wake(10 * kP, 300'000, now);
+    EXPECT_EQ(w.sleep_until_ns, 10 * kP) << now;  // in the past: clock_nanosleep returns at once
+    EXPECT_EQ(w.spin_ns, 0) << now;
+  }
+}
+
+TEST(HybridWake, ASleepEndingBeforeTheDeadlineIsAnEarlySpinWithItsPollTime) {
+  LoopStats s;
+  note_spin(s, 10 * kP, 10 * kP - 250'000, 10 * kP + 40);
+  EXPECT_EQ(s.spins_early, 1u);
+  EXPECT_EQ(s.spins_late, 0u);
+  EXPECT_EQ(s.spin_ns_total, 250'040);
+}
+
+TEST(HybridWake, ASleepEndingAtOrAfterTheDeadlineIsALateSpinWithoutPollTime) {
+  LoopStats s;
+  note_spin(s, 10 * kP, 10 * kP, 10 * kP);
+  note_spin(s, 10 * kP, 10 * kP + 500'000, 10 * kP + 500'000);
+  EXPECT_EQ(s.spins_early, 0u);
+  EXPECT_EQ(s.spins_late, 2u);
+  EXPECT_EQ(s.spin_ns_total, 0);
+}
+
+TEST(HybridWake, ChosenSpinFlagFirstThenTheRtDefaultWhereThePeriodAllowsIt) {
+  constexpr int64_t k100Hz = 10 * kP, k1kHz = kP;
+  EXPECT_EQ(choose_spin_ns(k100Hz, false, -1, 300), 0) << "without --rt: the plain sleep";
+  EXPECT_EQ(choose_spin_ns(k100Hz, true, -1, 300), 300'000) << "--rt at 100 Hz: the default";
+  EXPECT_EQ(choose_spin_ns(k1kHz, true, -1, 300), 0) << "--rt at 1 kHz: 300 us > a tenth of 1 ms";
+  EXPECT_EQ(choose_spin_ns(3 * kP, true, -1, 300), 300'000) << "exactly 10x";
+  EXPECT_EQ(choose_spin_ns(3 * kP - 1, true, -1, 300), 0);
+  EXPECT_EQ(choose_spin_ns(k100Hz, true, -1, 0), 0) << "controller.rt_spin_us = 0: off";
+  EXPECT_EQ(choose_spin_ns(k1kHz, true, 200, 300), 200'000) << "--spin-us wins at any period";
+  EXPECT_EQ(choose_spin_ns(k100Hz, false, 50, 300), 50'000) << "--spin-us without --rt";
+  EXPECT_EQ(choose_spin_ns(k100Hz, true, 0, 300), 0) << "--spin-us 0: off";
+}
+
+TEST(RateLoop, WithASpinItWakesNeverBeforeItsDeadlineAndCountsEverySpin) {
+  RateLoop loop(2 * kP, 500'000);
+  EXPECT_EQ(loop.spin_ns(), 500'000);
+  loop.start();
+  for (int i = 0; i < 10; ++i) {
+    ASSERT_GE(loop.wait_next(nullptr), 1u);
+    // Into the spin window (or, on a busy machine, past the deadline: a late sleep, a slip).
+    if (i == 4) std::this_thread::sleep_for(std::chrono::microseconds(1700));
+  }
+  const LoopStats& s = loop.stats();
+  EXPECT_EQ(s.cycles, 10u);
+  EXPECT_EQ(s.spins_early + s.spins_late, 10u) << "one spin (or a late sleep) per wake-up";
+  EXPECT_EQ(s.wake_latency.count(), 10u);
+  EXPECT_GE(s.worst_wake_latency_ns, 0) << "the poll never returns before the deadline";
+  // Polling time per early spin: at most the span (the sleep ended at or after deadline - span)
+  // plus that wake-up's latency (the poll's last clock read is the wake-up).
+  EXPECT_GE(s.spin_ns_total, 0);
+  EXPECT_LE(s.spin_ns_total, static_cast<int64_t>(s.spins_early) * (500'000 + s.worst_wake_latency_ns));
+  // Each planned sleep is in the sleep-latency histogram, at most one per wake-up: the first
+  // (planned 1.5 ms ahead) always; one that started inside its spin window polled at once.
+  EXPECT_GE(s.sleep_latency.count(), 1u);
+  EXPECT_LE(s.sleep_latency.count(), 10u);
 }
 
 TEST(LoopPeriod, SimulationPeriodOverTimeScale) {

@@ -569,11 +569,12 @@ TEST(CliParams, ListsEachParametersKindAndCycleCountsAsIntegers) {
       EXPECT_EQ(kind, "real");
     }
   }
-  EXPECT_EQ(integers, 20) << "sensor.seed, the five safety.*_cycles, safety.time_jump_confirm_samples, "
+  EXPECT_EQ(integers, 21) << "sensor.seed, the five safety.*_cycles, safety.time_jump_confirm_samples, "
                               "field.corotating_plasma, field.tilted_dipole, field.oml, tether.thermal, "
                               "actuator.bank_thermal, controller.law, estimator.fdi_{persist,recover}_samples, "
                               "estimator.enabled, controller.track_hold_comp, estimator.law_res_i, "
-                              "estimator.torque_scale and controller.track_blind_cycles";
+                              "estimator.torque_scale, controller.track_blind_cycles and "
+                              "controller.rt_spin_us";
   const SimRun text = run_sim({"params"});
   ASSERT_EQ(text.rc, 0) << text.err;
   EXPECT_NE(text.out.find("integer"), std::string::npos) << "the text listing names the kind";
