@@ -34,6 +34,15 @@
 #     same seconds say whether the fw's late wake-ups are the machine's. Beside every jitter
 #     block also the machine's steal time in it (/proc/stat, all CPUs, ms: time the hypervisor
 #     ran something else on our vCPUs; a timer cannot fire on a vCPU that is not running).
+#     FIFO blocks run the rig's --rt recipe, which includes tether-fw's hybrid wake-up where the
+#     period allows it (tether-fw --spin-us; default controller.rt_spin_us = 500 us when the
+#     period is >= 10x it: at 100 Hz, not at 1 kHz; firmware/rate_loop.hpp): the loop sleeps to
+#     deadline - spin and polls the clock to the deadline, absorbing a halted vCPU's slow
+#     wake-up; cyclictest does not spin. At 100 Hz the old FIFO block (--spin-us 0) runs too,
+#     beside the same cyclictest, so both print; the spin's CPU per second is printed with it.
+#     Slips are attributed per block: the machine's when the stall detector beside tether-fw was
+#     late too in that block, else the rig's (a clean block: the rig could have avoided them).
+#     A row with any slip in any round is NOT met (0 slips is the goal), with that split beside it.
 # Blocks are interleaved (baseline, rig, baseline, rig) so that both see the same machine load;
 # the 1-minute load average is sampled before every block and printed beside every figure (a
 # shared machine's numbers mean little without it). Ends with the README's table in one go and
@@ -65,7 +74,7 @@ while [[ $# -gt 0 ]]; do
     --slice-us) SLICE_US=$2; shift 2 ;;
     --json) JSON=1; shift ;;
     --same-as) SAME_AS=$2; shift 2 ;;
-    -h|--help) sed -n '2,54p' "$0" | sed 's/^# \{0,1\}//'; exit 0 ;;
+    -h|--help) sed -n '2,63p' "$0" | sed 's/^# \{0,1\}//'; exit 0 ;;
     *) echo "bench-rig: error: unknown option '$1'" >&2; exit 2 ;;
   esac
 done
@@ -287,9 +296,10 @@ steal = next((l.split()[1] for l in open(sys.argv[1]) if l.startswith("steal "))
 print(q(0.5), q(0.99), mx, late, steal)
 PY
 }
-fw_jitter() {  # $1 = time scale (period 1 s), $2 = tag, $3 = rt (0/1); prints "p50 p99 max slips exec_p99 send_p99 slips_late_wake slips_overrun late_wakeups beside_late beside_max steal_ms"
+fw_jitter() {  # $1 = time scale (period 1 s), $2 = tag, $3 = rt (0/1), $4.. = more tether-fw options; prints "p50 p99 max slips exec_p99 send_p99 slips_late_wake slips_overrun late_wakeups beside_late beside_max steal_ms spin_us spins_early spins_late spin_cpu_us_per_s sleep_p99 sleep_max"
   local bus=unix:jit-$$-$2 prt=() frt=(--slice-us "$SLICE_US") side=(--laptop) sliced=1 st0
   [[ $3 == 1 ]] && prt=(--rt --rt-priority 70 --cpu "$CPU_PLANT") && frt=(--rt --rt-priority 80 --cpu "$CPU_FW") && side=(-p 79 -a "$CPU_FW") && sliced=0
+  frt+=("${@:4}")
   st0=$(steal_ms)
   "$PLANT" --bus "$bus" --time-scale "$1" --from -82.82 --log-level warn "${prt[@]}" >/dev/null 2>&1 &
   local pp=$!; track "$pp"
@@ -309,7 +319,9 @@ side = open(sys.argv[2]).read().split() or ["-"] * 5
 w = d["wake_latency_us"]
 print(w["p50"], w["p99"], w["max"], d.get("cycle_slips"), d["exec_us"]["p99"], d["send_us"]["p99"],
       d.get("cycle_slips_late_wake", "-"), d.get("cycle_slips_overrun", "-"), d.get("late_wakeups", "-"), side[3], side[2],
-      os.environ["STEAL"])' \
+      os.environ["STEAL"], d.get("spin_us", "-"), d.get("spins_early", "-"), d.get("spins_late", "-"),
+      d.get("spin_cpu_us_per_s", "-"), d.get("sleep_latency_us", {}).get("p99", "-"),
+      d.get("sleep_latency_us", {}).get("max", "-"))' \
     "$TMP/$2-fw.json" "$TMP/$2-side.txt"
 }
 declare -A J
@@ -322,6 +334,12 @@ for hz in 100 1000; do
     LOADS[f-$hz]+="$(load1) "
     J[cycrt-$hz-$r]=$(cyclic "$iv" "$loops" -p 80 -a "$CPU_FW")
     J[fwrt-$hz-$r]=$(fw_jitter "$hz" "jrt$hz-$r" 1)
+    # 100 Hz FIFO: the rig's --rt recipe spins (tether-fw's default there, rate_loop.hpp
+    # choose_spin_ns); the old block without the spin too, beside the same cyclictest.
+    if (( hz == 100 )); then
+      LOADS[f0-$hz]+="$(load1) "
+      J[fwrt0-$hz-$r]=$(fw_jitter "$hz" "jrt0$hz-$r" 1 --spin-us 0)
+    fi
   done
 done
 
@@ -350,11 +368,30 @@ echo "    wake-up IPIs (machine, RES + CAL) per step $(median "${lsu_ipi[@]}") [
 echo "wake-up latency, us (p50 / p99 / max), per round; 'late': wake-ups >= 1 period late, the same count for cyclictest and tether-fw;"
 echo "  tether-fw's slips = missed deadlines (of them: passed before the wake-up / while the cycle ran, rate_loop.hpp SlipSplit),"
 echo "  exec p99 and send p99, us; 'beside': the stall detector (cyclictest) in tether-fw's block, its late wake-ups and max:"
-declare -A RAT SLIP CLATE C99 F99 SLW SLO FLATE BLATE STEAL CSTEAL
+declare -A RAT SLIP CLATE C99 F99 SLW SLO FLATE BLATE STEAL CSTEAL SMACH SRIG SPIN SPC
+# A block's slips are the machine's when the stall detector beside tether-fw in the same block
+# was late too (a wake-up >= 1 period late), else the rig's (a clean block: the rig could have
+# avoided them; a block without a detector figure counts as the rig's).
+attrib() {  # $1 = slips, $2 = detector's late wake-ups; prints "machine rig"
+  awk -v s="$1" -v b="$2" 'BEGIN{s += 0; if (b ~ /^[0-9]+$/ && b > 0) print s, 0; else print 0, s}'
+}
 for hz in 100 1000; do
   for r in $(seq "$ROUNDS"); do
-    read -r c50 c99 cmx clate cst <<<"${J[cyc-$hz-$r]}"; read -r f50 f99 fmx fsl fex fse fsw fso fla bla bmx fst <<<"${J[fw-$hz-$r]}"
-    read -r cr50 cr99 crmx crlate crst <<<"${J[cycrt-$hz-$r]}"; read -r fr50 fr99 frmx frsl frex frse frsw frso frla brla brmx frst <<<"${J[fwrt-$hz-$r]}"
+    if [[ -n ${J[fwrt0-$hz-$r]:-} ]]; then
+      read -r c50 c99 cmx clate cst <<<"${J[cycrt-$hz-$r]}"
+      read -r g50 g99 gmx gsl gex gse gsw gso gla bgla bgmx gst _ <<<"${J[fwrt0-$hz-$r]}"
+      read -r gm gr <<<"$(attrib "$gsl" "$bgla")"
+      SMACH[f0-$hz]+="$gm "; SRIG[f0-$hz]+="$gr "; STEAL[f0-$hz]+="$gst "; CSTEAL[f0-$hz]+="$cst "
+      SLW[f0-$hz]+="$gsw "; SLO[f0-$hz]+="$gso "; FLATE[f0-$hz]+="$gla "; BLATE[f0-$hz]+="$bgla "
+      RAT[f0-$hz]+="$(ratio "$g99" "$c99") "; SLIP[f0-$hz]+="$gsl "; CLATE[f0-$hz]+="$clate "; C99[f0-$hz]+="$c99 "; F99[f0-$hz]+="$g99 "
+      SPIN[f0-$hz]="0"
+    fi
+    read -r c50 c99 cmx clate cst <<<"${J[cyc-$hz-$r]}"
+    read -r cr50 cr99 crmx crlate crst <<<"${J[cycrt-$hz-$r]}"; read -r fr50 fr99 frmx frsl frex frse frsw frso frla brla brmx frst frsp frse_ frsl_ frsc frsq frsm <<<"${J[fwrt-$hz-$r]}"
+    frsp=${frsp%.0}  # "500.0" -> "500"
+    read -r f50 f99 fmx fsl fex fse fsw fso fla bla bmx fst _ <<<"${J[fw-$hz-$r]}"
+    read -r om orr <<<"$(attrib "$fsl" "$bla")"; read -r fm frr <<<"$(attrib "$frsl" "$brla")"
+    SMACH[o-$hz]+="$om "; SRIG[o-$hz]+="$orr "; SMACH[f-$hz]+="$fm "; SRIG[f-$hz]+="$frr "; SPIN[f-$hz]="$frsp"; SPC[f-$hz]+="$frsc "
     STEAL[o-$hz]+="$fst "; STEAL[f-$hz]+="$frst "; CSTEAL[o-$hz]+="$cst "; CSTEAL[f-$hz]+="$crst "
     SLW[o-$hz]+="$fsw "; SLO[o-$hz]+="$fso "; SLW[f-$hz]+="$frsw "; SLO[f-$hz]+="$frso "
     FLATE[o-$hz]+="$fla "; BLATE[o-$hz]+="$bla "; FLATE[f-$hz]+="$frla "; BLATE[f-$hz]+="$brla "
@@ -362,26 +399,33 @@ for hz in 100 1000; do
     RAT[f-$hz]+="$(ratio "$fr99" "$cr99") "; SLIP[f-$hz]+="$frsl "; CLATE[f-$hz]+="$crlate "; C99[f-$hz]+="$cr99 "; F99[f-$hz]+="$fr99 "
     printf '  %4d Hz r%d  SCHED_OTHER: cyclictest %s / %s / %s (late %s; steal %s ms)   tether-fw %s / %s / %s (late %s; slips %s = %s late wake + %s overrun, exec %s, send %s; beside: late %s, max %s; steal %s ms)   p99 ratio %s\n' \
       "$hz" "$r" "$c50" "$c99" "$cmx" "$clate" "$cst" "$f50" "$f99" "$fmx" "$fla" "$fsl" "$fsw" "$fso" "$fex" "$fse" "$bla" "$bmx" "$fst" "$(ratio "$f99" "$c99")"
-    printf '  %4d Hz r%d  FIFO 80:     cyclictest %s / %s / %s (late %s; steal %s ms)   tether-fw %s / %s / %s (late %s; slips %s = %s late wake + %s overrun, exec %s, send %s; beside: late %s, max %s; steal %s ms)   p99 ratio %s\n' \
-      "$hz" "$r" "$cr50" "$cr99" "$crmx" "$crlate" "$crst" "$fr50" "$fr99" "$frmx" "$frla" "$frsl" "$frsw" "$frso" "$frex" "$frse" "$brla" "$brmx" "$frst" "$(ratio "$fr99" "$cr99")"
+    printf '  %4d Hz r%d  FIFO 80:     cyclictest %s / %s / %s (late %s; steal %s ms)   tether-fw %s / %s / %s (late %s; slips %s = %s late wake + %s overrun, exec %s, send %s; beside: late %s, max %s; steal %s ms; spin %s us: %s early / %s late, %s us CPU/s, sleep latency p99 %s, max %s)   p99 ratio %s\n' \
+      "$hz" "$r" "$cr50" "$cr99" "$crmx" "$crlate" "$crst" "$fr50" "$fr99" "$frmx" "$frla" "$frsl" "$frsw" "$frso" "$frex" "$frse" "$brla" "$brmx" "$frst" "$frsp" "$frse_" "$frsl_" "$frsc" "$frsq" "$frsm" "$(ratio "$fr99" "$cr99")"
+    if [[ -n ${J[fwrt0-$hz-$r]:-} ]]; then
+      printf '  %4d Hz r%d  FIFO 80, --spin-us 0 (the old block, same cyclictest):   tether-fw %s / %s / %s (late %s; slips %s = %s late wake + %s overrun, exec %s, send %s; beside: late %s, max %s; steal %s ms)   p99 ratio %s\n' \
+        "$hz" "$r" "$g50" "$g99" "$gmx" "$gla" "$gsl" "$gsw" "$gso" "$gex" "$gse" "$bgla" "$bgmx" "$gst" "$(ratio "$g99" "$cr99")"
+    fi
   done
 done
-verdict() {  # $1 = median ratio, $2 = goal ratio (<=), $3 = median slips (or "-")
+verdict() {  # $1 = median ratio, $2 = goal ratio (<=), $3 = slips of all rounds (0: none in any)
   awk -v r="$1" -v g="$2" -v s="$3" 'BEGIN{ok = (r <= g) && (s == "-" || s == 0); print ok ? "met" : "NOT met"}'
 }
+total() { printf '%s\n' "$@" | awk '$1 ~ /^[0-9]+$/ {s += $1} END{print s + 0}'; }
 echo
 echo "| figure | load (1 min) | baseline (same run) | tether-fw now | goal | result |"
 echo "| --- | --- | --- | --- | --- | --- |"
 echo "| lockstep, unix bus, 90,000 steps, --rt, fw on CPU $LCPU_FW, plant on CPU $LCPU_PLANT | $(minmax ${LOADS[ls]}) | raw ping-pong ${PPM} round trips/s (same pinning, same --rt recipe) | ${LSM} steps/s = ${LSR}× (with CSV + bus log ${LSRR}×) | ≥ 0.65× | $(awk -v r="$LSR" 'BEGIN{print (r >= 0.65) ? "met" : "NOT met"}') |"
 echo "| lockstep, unix bus, 90,000 steps, unpinned SCHED_OTHER | $(minmax ${LOADS[lsu]}) | raw ping-pong ${PPUM} round trips/s (unpinned) | ${LSUM} steps/s = ${LSUR}× | ≥ 0.65× | $(awk -v r="$LSUR" 'BEGIN{print (r >= 0.65) ? "met" : "NOT met"}') |"
 row() {  # $1 = key, $2 = label
-  local k=$1 mr ms
-  mr=$(median ${RAT[$k]}) ms=$(median ${SLIP[$k]})
-  echo "| $2 | $(minmax ${LOADS[$k]}) | cyclictest $(minmax ${C99[$k]}) µs, $(minmax ${CLATE[$k]}) wake-ups ≥ 1 period late (steal $(minmax ${CSTEAL[$k]}) ms) | $(minmax ${F99[$k]}) µs ($(minmax ${RAT[$k]})×, median ${mr}×); $(minmax ${FLATE[$k]}) wake-ups ≥ 1 period late (beside it in the same block cyclictest $(minmax ${BLATE[$k]}); steal $(minmax ${STEAL[$k]}) ms); $(minmax ${SLIP[$k]}) slips in ${JITTER_S} s (missed deadlines: $(minmax ${SLW[$k]}) at the wake-up, $(minmax ${SLO[$k]}) overrun) | ≤ 1.5×, 0 slips | $(verdict "$mr" 1.5 "$ms") |"
+  local k=$1 mr ms spc=""
+  mr=$(median ${RAT[$k]}) ms=$(total ${SLIP[$k]})
+  [[ ${SPIN[$k]:-0} != 0 && ${SPIN[$k]:-0} != 0.0 && ${SPIN[$k]:-} != - ]] && spc="; the spin's CPU $(minmax ${SPC[$k]}) µs per s (cyclictest does not spin)"
+  echo "| $2 | $(minmax ${LOADS[$k]}) | cyclictest $(minmax ${C99[$k]}) µs, $(minmax ${CLATE[$k]}) wake-ups ≥ 1 period late (steal $(minmax ${CSTEAL[$k]}) ms) | $(minmax ${F99[$k]}) µs ($(minmax ${RAT[$k]})×, median ${mr}×); $(minmax ${FLATE[$k]}) wake-ups ≥ 1 period late (beside it in the same block cyclictest $(minmax ${BLATE[$k]}); steal $(minmax ${STEAL[$k]}) ms); $(minmax ${SLIP[$k]}) slips in ${JITTER_S} s (missed deadlines: $(minmax ${SLW[$k]}) at the wake-up, $(minmax ${SLO[$k]}) overrun; of all ${ms} in ${ROUNDS} blocks: $(total ${SMACH[$k]}) the machine's, in blocks where the stall detector was late too, $(total ${SRIG[$k]}) the rig's, in clean blocks)${spc} | ≤ 1.5×, 0 slips | $(verdict "$mr" 1.5 "$ms") |"
 }
 row f-1000 "wake-up p99, 1 kHz, SCHED_FIFO 80 (fw on CPU $CPU_FW above the plant at 70 on CPU $CPU_PLANT)"
 row o-1000 "wake-up p99, 1 kHz, SCHED_OTHER, slice $SLICE_US µs (fw and cyclictest)"
-row f-100 "wake-up p99, 100 Hz, SCHED_FIFO 80 (same placement)"
+row f-100 "wake-up p99, 100 Hz, SCHED_FIFO 80 (same placement${SPIN[f-100]:+, the --rt recipe: spin ${SPIN[f-100]} µs})"
+row f0-100 "wake-up p99, 100 Hz, SCHED_FIFO 80 (same placement), --spin-us 0 (the old block)"
 row o-100 "wake-up p99, 100 Hz, SCHED_OTHER, slice $SLICE_US µs"
 echo
 echo "bench-rig: $ROUNDS rounds in ${SECONDS} s; re-run: scripts/bench-rig.sh --build-dir $BUILD_DIR --rounds $ROUNDS --jitter-s $JITTER_S --cpus $CPUS --lockstep-cpus $LCPUS --slice-us $SLICE_US"
