@@ -52,6 +52,21 @@ if(TETHER_SANITIZE)
   add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
   add_link_options(-fsanitize=address,undefined)
 endif()
+# The sanitizer and fuzz builds (RelWithDebInfo) keep only line tables: clang's -gline-tables-only,
+# gcc's -g1 (the TSan build). ASan/UBSan/TSan/libFuzzer reports still name every frame's function
+# and file:line, inlined frames included, at a fraction of full -g's compile and link time (no type
+# or variable info: use a Debug build for gdb).
+if(TETHER_SANITIZE OR TETHER_FUZZ OR TETHER_TSAN)
+  if(CMAKE_CXX_COMPILER_ID MATCHES "Clang")
+    set(_tether_line_tables -gline-tables-only)
+  else()
+    set(_tether_line_tables -g1)
+  endif()
+  foreach(lang C CXX)
+    string(REGEX REPLACE "(^| )-g( |$)" "\\1${_tether_line_tables}\\2"
+      CMAKE_${lang}_FLAGS_RELWITHDEBINFO "${CMAKE_${lang}_FLAGS_RELWITHDEBINFO}")
+  endforeach()
+endif()
 if(TETHER_FUZZ AND NOT CMAKE_CXX_COMPILER_ID MATCHES "Clang")
   message(FATAL_ERROR "TETHER_FUZZ needs clang (CXX=clang++)")
 endif()
