@@ -79,7 +79,7 @@ else
   section "thread sanitizer (telemetry ring and writer, plant line writer, state-file writer, async logging)"
   cmake -S . -B build-tsan -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo -DTETHER_TSAN=ON \
     -DTETHER_BENCH=OFF >/dev/null
-  cmake --build build-tsan -j"$JOBS" --target tether_fw_thread_tests plant_line_writer_test tether_fw_tests
+  cmake --build build-tsan -j"$JOBS" --target tether_fw_thread_tests plant_line_writer_test tether_fw_app_tests
   TSAN_OPTIONS=halt_on_error=1:second_deadlock_stack=1 \
     ctest --test-dir build-tsan -R '^(TelemetryThreads|LineWriter|StateFile|FwApp)\.' -j"$JOBS" \
     --output-on-failure --output-junit "$RESULTS/tsan.xml"
