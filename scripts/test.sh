@@ -19,7 +19,8 @@
 #   with the sanitized tether-mc; stages never overlap, so its fixed ports are free.
 # Ends with one line "test.sh: N passed, M failed".
 #
-#   scripts/test.sh            the whole run above (under 40 minutes on a 2-core host)
+#   scripts/test.sh            the whole run above (must stay under 40 minutes on a 2-core host;
+#                              97f67e9 idle: 2902 s; stage costs and cuts: README "The two commands")
 #   scripts/test.sh --quick    for iteration: setup, the release build and stage 1 without the
 #                              VM-booting tests (ctest -LE 'vcan|vm'); no vcan stage, no fault
 #                              campaign, no sanitizers, no fuzzing; the same summary line
@@ -79,7 +80,7 @@ else
   section "thread sanitizer (telemetry ring and writer, plant line writer, state-file writer, async logging)"
   cmake -S . -B build-tsan -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo -DTETHER_TSAN=ON \
     -DTETHER_BENCH=OFF >/dev/null
-  cmake --build build-tsan -j"$JOBS" --target tether_fw_thread_tests plant_line_writer_test tether_fw_tests
+  cmake --build build-tsan -j"$JOBS" --target tether_fw_thread_tests plant_line_writer_test tether_fw_app_tests
   TSAN_OPTIONS=halt_on_error=1:second_deadlock_stack=1 \
     ctest --test-dir build-tsan -R '^(TelemetryThreads|LineWriter|StateFile|FwApp)\.' -j"$JOBS" \
     --output-on-failure --output-junit "$RESULTS/tsan.xml"
