@@ -165,6 +165,29 @@ double json_number(const Json& j, const std::string& key) {
   return j.contains(key) && j[key].is_number() ? j[key].get<double>() : std::nan("");
 }
 
+// A real-time hold run at x100 (10 ms of wall per 1 s cycle) against a MiniPlant on `bus`.
+FwOptions real_time_hold(const std::string& bus, const std::string& json) {
+  FwOptions o;
+  o.bus = bus;
+  o.time_scale = 100.0;
+  o.mode = ModeRequest::Hold;
+  o.json_summary = json;
+  o.log_level = "warn";
+  return o;
+}
+
+// run_fw with a stop request after wall_ms of wall time (the signal path: reason "signal").
+int run_fw_stop_requested_after(const FwOptions& o, int wall_ms) {
+  std::atomic<bool> stop{false};
+  std::thread stopper([&stop, wall_ms] {
+    std::this_thread::sleep_for(std::chrono::milliseconds(wall_ms));
+    stop = true;
+  });
+  const int rc = run_fw(o, stop);
+  stopper.join();
+  return rc;
+}
+
 // run_fw with a safety net: stopped after at most limit_s of wall time (the test then fails on
 // the summary's reason, never hangs).
 int run_fw_stopped_after(const FwOptions& o, double limit_s) {
@@ -403,20 +426,8 @@ TEST(FwApp, StopRequestEndsARealTimeRunWithItsSummary) {
   const std::string bus = "mem:fwapp-rt";
   const std::string json = "/tmp/tether_fw_app_rt_" + std::to_string(::getpid()) + ".json";
   MiniPlant plant(bus, deg_to_rad(-82.82), false, 100.0);
-  FwOptions o;
-  o.bus = bus;
-  o.time_scale = 100.0;  // 10 ms wall per 1 s cycle
-  o.mode = ModeRequest::Hold;
-  o.json_summary = json;
-  o.log_level = "warn";
-  std::atomic<bool> stop{false};
-  std::thread stopper([&stop] {
-    std::this_thread::sleep_for(std::chrono::milliseconds(600));
-    stop = true;
-  });
-  const int rc = run_fw(o, stop);
-  stopper.join();
-  EXPECT_EQ(rc, 0);
+  const FwOptions o = real_time_hold(bus, json);
+  EXPECT_EQ(run_fw_stop_requested_after(o, 600), 0);
   const Json j = summary(json);
   EXPECT_EQ(j["reason"], "signal") << j;
   EXPECT_GT(json_number(j, "cycles"), 20.0);
@@ -435,21 +446,9 @@ TEST(FwApp, ARealTimeRunWithASpinReportsItsSpinsInTheSummary) {
   const std::string bus = "mem:fwapp-spin";
   const std::string json = "/tmp/tether_fw_app_spin_" + std::to_string(::getpid()) + ".json";
   MiniPlant plant(bus, deg_to_rad(-82.82), false, 100.0);
-  FwOptions o;
-  o.bus = bus;
-  o.time_scale = 100.0;  // 10 ms wall per 1 s cycle
+  FwOptions o = real_time_hold(bus, json);
   o.spin_ns = 2'000'000;  // poll the last 2 ms of each period
-  o.mode = ModeRequest::Hold;
-  o.json_summary = json;
-  o.log_level = "warn";
-  std::atomic<bool> stop{false};
-  std::thread stopper([&stop] {
-    std::this_thread::sleep_for(std::chrono::milliseconds(400));
-    stop = true;
-  });
-  const int rc = run_fw(o, stop);
-  stopper.join();
-  EXPECT_EQ(rc, 0);
+  EXPECT_EQ(run_fw_stop_requested_after(o, 400), 0);
   const Json j = summary(json);
   EXPECT_EQ(json_number(j, "spin_us"), 2000.0) << j;
   const double early = json_number(j, "spins_early"), late = json_number(j, "spins_late");
