@@ -20,7 +20,7 @@
 # Ends with one line "test.sh: N passed, M failed".
 #
 #   scripts/test.sh            the whole run above (must stay under 40 minutes on a 2-core host;
-#                              97f67e9 idle: 2902 s; stage costs and cuts: README "The two commands")
+#                              7b0e84d idle: 2427 s, 97f67e9 2902 s; stage costs and cuts: README "The two commands")
 #   scripts/test.sh --quick    for iteration: setup, the release build and stage 1 without the
 #                              VM-booting tests (ctest -LE 'vcan|vm'); no vcan stage, no fault
 #                              campaign, no sanitizers, no fuzzing; the same summary line
