@@ -711,11 +711,9 @@ ParseResult parse_fw_args(int argc, const char* const* argv, FwOptions& out) {
   if (!check_gains(o.params.controller.wn_rad_s, o.params.controller.zeta)) {
     return fail("gains out of range");
   }
-  if (!o.lockstep && loop_period_ns(o.params.controller.period_s, o.time_scale) == 0) {
-    return fail("controller.period_s / --time-scale is not a usable loop period (>= 1 us)");
-  }
   if (!o.lockstep) {
     const int64_t period_ns = loop_period_ns(o.params.controller.period_s, o.time_scale);
+    if (period_ns == 0) return fail("controller.period_s / --time-scale is not a usable loop period (>= 1 us)");
     o.spin_ns = choose_spin_ns(period_ns, o.rt, o.spin_us, o.params.controller.rt_spin_us);
     if (o.spin_ns >= period_ns) {
       return fail(fmt::format("--spin-us {}: not shorter than the loop period ({} us)", o.spin_ns / 1000,
