@@ -1,6 +1,6 @@
 # Tests of firmware/ (tether_fw): controller modes and faults, closed loop with the physics,
 # rate-loop arithmetic, FwNode (frames over the mem: bus), lockstep driver, reporter, command-line and operator validation.
-set(TETHER_FW_TEST_SOURCES
+add_executable(tether_fw_tests
   controller_modes_test.cpp
   controller_checks_test.cpp
   controller_closed_loop_test.cpp
@@ -16,21 +16,14 @@ set(TETHER_FW_TEST_SOURCES
   lockstep_rig_test.cpp
   reporter_test.cpp
   cli_test.cpp)
-# StateFile.* (the state-file writer) and FwApp.* (tether-fw's run, asynchronous logging): the
-# threaded ones. In the ThreadSanitizer build (TETHER_TSAN, scripts/test.sh's stage 3b, which runs
-# only these and the other threaded suites) they are their own executable, tether_fw_app_tests, so
-# that stage compiles 2 test sources instead of 17; elsewhere they are part of tether_fw_tests.
-set(TETHER_FW_THREADED_TEST_SOURCES state_file_test.cpp fw_app_test.cpp)
-if(TETHER_TSAN)
-  add_executable(tether_fw_app_tests ${TETHER_FW_THREADED_TEST_SOURCES})
-  target_link_libraries(tether_fw_app_tests PRIVATE tether_fw tether_plant GTest::gtest_main)
-  gtest_discover_tests(tether_fw_app_tests DISCOVERY_TIMEOUT 60)
-  add_executable(tether_fw_tests ${TETHER_FW_TEST_SOURCES})
-else()
-  add_executable(tether_fw_tests ${TETHER_FW_TEST_SOURCES} ${TETHER_FW_THREADED_TEST_SOURCES})
-endif()
 target_link_libraries(tether_fw_tests PRIVATE tether_fw tether_plant GTest::gtest_main)
 gtest_discover_tests(tether_fw_tests DISCOVERY_TIMEOUT 60)
+# StateFile.* (the state-file writer) and FwApp.* (tether-fw's run, asynchronous logging): the
+# threaded ones, their own executable, so that the ThreadSanitizer build (scripts/test.sh's stage
+# 3b, which runs only these and the other threaded suites) compiles 2 test sources, not 17.
+add_executable(tether_fw_app_tests state_file_test.cpp fw_app_test.cpp)
+target_link_libraries(tether_fw_app_tests PRIVATE tether_fw tether_plant GTest::gtest_main)
+gtest_discover_tests(tether_fw_app_tests DISCOVERY_TIMEOUT 60)
 
 # The threaded parts (telemetry ring and writer); scripts/test.sh also runs them under TSan.
 add_executable(tether_fw_thread_tests telemetry_threads_test.cpp)
