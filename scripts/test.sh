@@ -7,6 +7,9 @@
 #      fault in lockstep, two at a time (--jobs 2), the wall-clock ones once in real time at
 #      x1800, one at a time), alone on the machine;
 #      its vcan-only scenarios are a vcan-labelled test (fault_campaign_vcan) of stage 2;
+#   (the sanitizer trees of stages 3 and 3b are built in the background at SCHED_IDLE from the end
+#   of stage 1's build on, by scripts/lib/sanitizer-builds.sh: they take only the CPU that stages
+#   1-2b leave idle, above all the real-time half of the campaign and the VM; stage 3 waits for it)
 #   3. the whole suite again under AddressSanitizer + UndefinedBehaviorSanitizer (build-asan/, clang),
 #      except the VM-booting script tests (label vm) and the wall-clock rig scenarios (label
 #      realtime), which check timing and run in stage 1; the lockstep scenarios cover the same code;
@@ -42,6 +45,42 @@ started=$(date +%s)
 
 section() { printf '\n=== %s (t=%ds)\n' "$*" $(( $(date +%s) - started )); }
 
+# The sanitizer builds in the background (scripts/lib/sanitizer-builds.sh), in their own process
+# group, stopped with it on every exit path of this script.
+BG=$ROOT/build/sanitizer-builds
+bg_pid=
+stop_background() { [[ -z $bg_pid ]] || kill -- "-$bg_pid" 2>/dev/null || true; }
+trap stop_background EXIT
+trap 'echo "test.sh: interrupted"; exit 130' INT TERM
+start_sanitizer_builds() {
+  local prio=(chrt --idle 0) how="SCHED_IDLE (chrt --idle 0)"
+  if ! chrt --idle 0 true 2>/dev/null; then prio=(nice -n 19); how="nice 19 (chrt --idle 0 was refused here)"; fi
+  rm -rf "$BG"; mkdir -p "$BG"
+  setsid "${prio[@]}" bash scripts/lib/sanitizer-builds.sh "$BG" "$JOBS" </dev/null &
+  bg_pid=$!
+  echo "test.sh: building build-asan/ (ASan + UBSan, fuzz targets), then build-tsan/, in the background at $how while the stages below run; logs: $BG/{asan,tsan}.log"
+}
+await_build() {  # NAME: waits for the background build NAME; its log's tail and exit 1 if it failed
+  local name=$1 t0 rc
+  t0=$(date +%s)
+  while [[ ! -e $BG/$name.rc ]]; do
+    if ! kill -0 "$bg_pid" 2>/dev/null && [[ ! -e $BG/$name.rc ]]; then
+      echo "test.sh: the background sanitizer builds ended before the $name build finished (log: $BG/$name.log)"
+      tail -n 40 "$BG/$name.log" 2>/dev/null || true
+      exit 1
+    fi
+    sleep 1
+  done
+  rc=$(cat "$BG/$name.rc")
+  echo "test.sh: $name build: $(cat "$BG/$name.s") s in the background (log $BG/$name.log), $(( $(date +%s) - t0 )) s of it waited for here; exit status $rc"
+  if [[ $rc != 0 ]]; then
+    tail -n 60 "$BG/$name.log"
+    echo "test.sh: the $name build failed (exit $rc)"
+    exit 1
+  fi
+  tail -n 1 "$BG/$name.log"
+}
+
 section "setup"
 scripts/setup.sh
 
@@ -60,6 +99,7 @@ if ((QUICK)); then
     release_rc=$?
   [[ -s $RESULTS/release.xml ]] || { echo "test.sh: ctest wrote no results (exit $release_rc)"; exit 1; }
 else
+  start_sanitizer_builds
   ctest --test-dir build -LE vcan -j"$JOBS" --output-on-failure --output-junit "$RESULTS/release.xml"
 
   section "vcan tests"
@@ -71,16 +111,12 @@ else
   [[ -s $RESULTS/fault-campaign.xml ]] || { echo "test.sh: the fault campaign wrote no results (exit $campaign_rc)"; exit 1; }
 
   section "sanitizer build (ASan + UBSan, clang; also the fuzz targets)"
-  CC=clang CXX=clang++ cmake -S . -B build-asan -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo \
-    -DTETHER_SANITIZE=ON -DTETHER_FUZZ=ON -DTETHER_BENCH=OFF >/dev/null
-  cmake --build build-asan -j"$JOBS"
+  await_build asan
   ASAN_OPTIONS=detect_leaks=1:abort_on_error=1 UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 \
     ctest --test-dir build-asan -LE 'vcan|vm|realtime' -j"$JOBS" --output-on-failure --output-junit "$RESULTS/asan.xml"
 
   section "thread sanitizer (telemetry ring and writer, plant line writer, state-file writer, async logging)"
-  cmake -S . -B build-tsan -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo -DTETHER_TSAN=ON \
-    -DTETHER_BENCH=OFF >/dev/null
-  cmake --build build-tsan -j"$JOBS" --target tether_fw_thread_tests plant_line_writer_test tether_fw_app_tests
+  await_build tsan
   TSAN_OPTIONS=halt_on_error=1:second_deadlock_stack=1 \
     ctest --test-dir build-tsan -R '^(TelemetryThreads|LineWriter|StateFile|FwApp)\.' -j"$JOBS" \
     --output-on-failure --output-junit "$RESULTS/tsan.xml"
