@@ -18,7 +18,6 @@
 namespace tether {
 namespace {
 
-constexpr double kPi = std::numbers::pi;
 double dot3(const Vec3& a, const Vec3& b) { return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]; }
 double norm3(const Vec3& a) { return std::sqrt(dot3(a, a)); }
 
@@ -35,7 +34,7 @@ Params tilted(double tilt_deg = FieldParams{}.dipole_tilt_deg) {
   return p;
 }
 
-void expect_bit_identical(const Physics& a, const Physics& b) {
+void expect_field_bit_identical(const Physics& a, const Physics& b) {
   for (double th = -3.1; th < 3.2; th += 0.37) {
     for (double rate : {-1e-3, 0.0, 2e-4}) {
       const TetherState x{th, rate};
@@ -63,7 +62,7 @@ TEST(Field, DefaultsAreIgrf14CentredDipoleAtEpoch2025) {
   EXPECT_NEAR(f.dipole_longitude_deg, dipole_pole_longitude_deg(kIgrf14Epoch2025), 1e-12);
   // tan(tilt) = sqrt(g11^2 + h11^2) / |g10|, written out: 4759.3 / 29350.
   const double tan_tilt = std::hypot(1410.3, 4545.5) / 29350.0;
-  EXPECT_NEAR(std::tan(f.dipole_tilt_deg * kPi / 180.0), tan_tilt, 1e-12);
+  EXPECT_NEAR(std::tan(f.dipole_tilt_deg * std::numbers::pi / 180.0), tan_tilt, 1e-12);
   EXPECT_GT(f.dipole_tilt_deg, 9.0);
   EXPECT_LT(f.dipole_tilt_deg, 9.5);
   // The pole is in the western hemisphere (Canadian Arctic), g11 < 0 and h11 > 0.
@@ -117,10 +116,10 @@ TEST(Field, TiltedDipoleFieldMatchesTheDirectVectorFormula) {
   p.field.dipole_offset_y_m = 391.9e3;
   p.field.dipole_offset_z_m = 233.8e3;
   const TiltedDipole dip(p.field);
-  const double lat = (90.0 - p.field.dipole_tilt_deg) * kPi / 180.0;
+  const double lat = (90.0 - p.field.dipole_tilt_deg) * std::numbers::pi / 180.0;
   for (double t : {0.0, 3600.0, 43082.0, 86164.0 * 3.3}) {
-    const double g = 33.0 * kPi / 180.0 + 7.2921150e-5 * t;
-    const double lon = g + p.field.dipole_longitude_deg * kPi / 180.0;
+    const double g = 33.0 * std::numbers::pi / 180.0 + 7.2921150e-5 * t;
+    const double lon = g + p.field.dipole_longitude_deg * std::numbers::pi / 180.0;
     const Vec3 pole{std::cos(lat) * std::cos(lon), std::cos(lat) * std::sin(lon), std::sin(lat)};
     const Vec3 m{-7.788e22 * pole[0], -7.788e22 * pole[1], -7.788e22 * pole[2]};
     const Vec3 d{std::cos(g) * -396.5e3 - std::sin(g) * 391.9e3,
@@ -152,7 +151,7 @@ TEST(Field, CentredTiltedDipoleNormalComponentIsCosTiltEverywhereAndAlways) {
     double lo = 1e9, hi = -1e9, in_lo = 1e9, in_hi = -1e9, sum = 0.0;
     int n = 0;
     for (double t = 0.0; t < 86164.0; t += 1111.1) {
-      for (double th1 = -kPi; th1 < kPi; th1 += 0.05) {
+      for (double th1 = -std::numbers::pi; th1 < std::numbers::pi; th1 += 0.05) {
         const Vec3 b = dip.field_T(t, Vec3{r * std::cos(th1), r * std::sin(th1), 0.0});
         lo = std::min(lo, b[2]);
         hi = std::max(hi, b[2]);
@@ -163,8 +162,8 @@ TEST(Field, CentredTiltedDipoleNormalComponentIsCosTiltEverywhereAndAlways) {
         in_hi = std::max(in_hi, in);
       }
     }
-    const double c = std::cos(tilt * kPi / 180.0);
-    const double s = std::sin(tilt * kPi / 180.0);
+    const double c = std::cos(tilt * std::numbers::pi / 180.0);
+    const double s = std::sin(tilt * std::numbers::pi / 180.0);
     EXPECT_NEAR(lo, b0 * c, 1e-12 * b0);
     EXPECT_NEAR(hi, b0 * c, 1e-12 * b0);
     EXPECT_NEAR(sum / n, b0 * c, 1e-12 * b0);
@@ -182,23 +181,23 @@ TEST(Field, InPlaneOffsetModulatesTheNormalComponentAroundTheOrbitAndOverTheDay)
   p.field.dipole_offset_y_m = -400.0e3;  // |d| = 500 km
   const TiltedDipole dip(p.field);
   const double r = 7671.0e3, dm = 500.0e3;
-  const double bc = derive(Params{}).field_T * std::cos(p.field.dipole_tilt_deg * kPi / 180.0);
+  const double bc = derive(Params{}).field_T * std::cos(p.field.dipole_tilt_deg * std::numbers::pi / 180.0);
   double lo = 1e9, hi = -1e9;
-  for (double th1 = -kPi; th1 < kPi; th1 += 1e-4) {
+  for (double th1 = -std::numbers::pi; th1 < std::numbers::pi; th1 += 1e-4) {
     const double bn = dip.normal_T(1000.0, th1, r);
     lo = std::min(lo, bn);
     hi = std::max(hi, bn);
   }
   EXPECT_NEAR(hi, bc * std::pow(r / (r - dm), 3), 1e-6 * bc);
   EXPECT_NEAR(lo, bc * std::pow(r / (r + dm), 3), 1e-6 * bc);
-  const double day = 2.0 * kPi / 7.2921150e-5;
+  const double day = 2.0 * std::numbers::pi / 7.2921150e-5;
   EXPECT_NEAR(dip.normal_T(500.0, 0.3, r), dip.normal_T(500.0 + day, 0.3, r), 1e-9 * bc);
   EXPECT_GT(std::abs(dip.normal_T(500.0, 0.3, r) - dip.normal_T(500.0 + day / 3, 0.3, r)),
             0.05 * bc);
 
   const Physics ph(p);
   const double w = derive(p).omega_rad_s;
-  const double syn = 2.0 * kPi / (w - 7.2921150e-5);
+  const double syn = 2.0 * std::numbers::pi / (w - 7.2921150e-5);
   for (double t : {0.0, 2000.0, 5000.0}) {
     EXPECT_NEAR(ph.orbit(t).field_T, ph.orbit(t + syn).field_T, 1e-9 * bc);
     EXPECT_NEAR(ph.orbit(t).field_T, dip.normal_T(t, w * t, r), 1e-15 * bc);
@@ -236,7 +235,7 @@ TEST(Field, EccentricOffsetInvertsTheShiftOfAnAxialDipole) {
   EXPECT_GT(norm3(e), 500.0e3);
   EXPECT_LT(norm3(e), 700.0e3);
   EXPECT_GT(e[2], 0.0);
-  EXPECT_GT(std::atan2(e[1], e[0]), kPi / 2);
+  EXPECT_GT(std::atan2(e[1], e[0]), std::numbers::pi / 2);
 }
 
 TEST(Field, SwitchOffIsThePapersPhysicsBitForBit) {
@@ -244,30 +243,30 @@ TEST(Field, SwitchOffIsThePapersPhysicsBitForBit) {
   p.field.dipole_tilt_deg = 45.0;
   p.field.dipole_offset_x_m = 600.0e3;
   p.field.greenwich_angle_deg = 10.0;
-  expect_bit_identical(Physics(p), Physics(Params{}));
+  expect_field_bit_identical(Physics(p), Physics(Params{}));
   EXPECT_TRUE(truth_effects(p).empty());
   Params e = p;
   e.orbit.eccentricity = 0.02;
   Params e0;
   e0.orbit.eccentricity = 0.02;
-  expect_bit_identical(Physics(e), Physics(e0));
+  expect_field_bit_identical(Physics(e), Physics(e0));
 }
 
 TEST(Field, TiltZeroWithoutOffsetIsThePapersPhysicsBitForBit) {
   const Params p = tilted(0.0);
   ASSERT_EQ(truth_effects(p), std::vector<std::string>{"tilted_dipole"});
-  expect_bit_identical(Physics(p), Physics(Params{}));
+  expect_field_bit_identical(Physics(p), Physics(Params{}));
   Params e = tilted(0.0);
   e.orbit.eccentricity = 0.03;
   Params e0;
   e0.orbit.eccentricity = 0.03;
-  expect_bit_identical(Physics(e), Physics(e0));
+  expect_field_bit_identical(Physics(e), Physics(e0));
 }
 
 TEST(Field, ModelPhysicsNeverHasTheTilt) {
   Params p = tilted();
   p.field.dipole_offset_y_m = 1e5;
-  expect_bit_identical(model_physics(p), Physics(Params{}));
+  expect_field_bit_identical(model_physics(p), Physics(Params{}));
 }
 
 // The centred tilted dipole is the paper's physics with the dipole moment M cos(tilt): the same
@@ -278,7 +277,7 @@ TEST(Field, CentredTiltIsThePapersPhysicsWithTheMomentScaledByCosTilt) {
     p.orbit.eccentricity = ecc;
     Params q;
     q.orbit.eccentricity = ecc;
-    const double c = std::cos(p.field.dipole_tilt_deg * kPi / 180.0);
+    const double c = std::cos(p.field.dipole_tilt_deg * std::numbers::pi / 180.0);
     q.field.dipole_moment_A_m2 *= c;
     const Physics a(p), b(q);
     for (double th = -3.0; th < 3.1; th += 0.5) {
@@ -295,7 +294,7 @@ TEST(Field, CentredTiltIsThePapersPhysicsWithTheMomentScaledByCosTilt) {
   }
   const Physics truth(tilted());
   const Physics paper{Params{}};
-  const double c = std::cos(FieldParams{}.dipole_tilt_deg * kPi / 180.0);
+  const double c = std::cos(FieldParams{}.dipole_tilt_deg * std::numbers::pi / 180.0);
   const double res_i = paper.derived().res_i_ohm;
   for (double deg : {-14.08, -100.0, -165.93}) {
     const ResistanceResult want = equilibrium_resistance(paper, deg_to_rad(deg));

@@ -9,7 +9,7 @@
 namespace tether {
 namespace {
 
-Physics paper() { return model_physics(Params{}); }
+Physics paper_physics() { return model_physics(Params{}); }
 
 OptPlan solve(const Physics& ph, double from_deg, double to_deg, PlanObjective o, double w = 0.0,
               double p_max = 0.0) {
@@ -34,7 +34,7 @@ void expect_rest_on_target_inside_the_band(const OptPlan& p, double to_deg) {
 TEST(PlanOptimal, EnergyPlanUsesNoMoreEnergyAndTakesNoLessTimeThanTheTimePlan) {
   // The same discretisation, two objectives. -165.93 -> -14.08 trades time for energy; on the
   // other two maneuvers the bang-bang plan is also where the energy optimum stops.
-  const Physics ph = paper();
+  const Physics ph = paper_physics();
   const double cases[][2] = {{-82.82, -14.08}, {-176.0, -100.0}, {-165.93, -14.08}};
   for (const auto& c : cases) {
     const OptPlan t = solve(ph, c[0], c[1], PlanObjective::Time);
@@ -54,7 +54,7 @@ TEST(PlanOptimal, EnergyPlanUsesNoMoreEnergyAndTakesNoLessTimeThanTheTimePlan) {
 }
 
 TEST(PlanOptimal, AWeightedPlanLiesBetweenTheTimeAndTheEnergyPlans) {
-  const Physics ph = paper();
+  const Physics ph = paper_physics();
   const OptPlan t = solve(ph, -165.93, -14.08, PlanObjective::Time);
   const OptPlan e = solve(ph, -165.93, -14.08, PlanObjective::Energy);
   const OptPlan w = solve(ph, -165.93, -14.08, PlanObjective::Weighted, 1e-3);
@@ -72,7 +72,7 @@ TEST(PlanOptimal, AWeightedPlanLiesBetweenTheTimeAndTheEnergyPlans) {
 TEST(PlanOptimal, ThePowerLimitHoldsAlongThePlan) {
   // -176 -> -100: the minimum-time plan puts up to 2.15 kW into the resistor; limited to 1 kW
   // the plan is slower, and every RK4 node of the re-integrated trajectory keeps I^2 Res_u <= 1 kW.
-  const Physics ph = paper();
+  const Physics ph = paper_physics();
   const OptPlan free_plan = solve(ph, -176.0, -100.0, PlanObjective::Time);
   const OptPlan lim = solve(ph, -176.0, -100.0, PlanObjective::Time, 0.0, 1000.0);
   expect_rest_on_target_inside_the_band(free_plan, -100.0);
@@ -94,7 +94,7 @@ TEST(PlanOptimal, ThePowerLimitHoldsAlongThePlan) {
 }
 
 TEST(PlanOptimal, NoPlanForATargetThatIsNotAnEquilibrium) {
-  const OptPlan p = solve(paper(), -82.82, 0.0, PlanObjective::Energy);
+  const OptPlan p = solve(paper_physics(), -82.82, 0.0, PlanObjective::Energy);
   EXPECT_FALSE(p.ok);
   EXPECT_NE(std::string(p.reason), "");
 }

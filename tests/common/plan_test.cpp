@@ -14,14 +14,14 @@
 namespace tether {
 namespace {
 
-struct Case {
+struct PlanCase {
   double from_deg, to_deg;
 };
-constexpr Case kCases[] = {{-82.82, -14.08}, {-176.0, -100.0}, {-165.93, -14.08}};
+constexpr PlanCase kCases[] = {{-82.82, -14.08}, {-176.0, -100.0}, {-165.93, -14.08}};
 
 Physics paper() { return model_physics(Params{}); }
 
-std::unique_ptr<Plan> plan(const Physics& ph, Case c, double authority, bool coast_brake = false) {
+std::unique_ptr<Plan> plan(const Physics& ph, PlanCase c, double authority, bool coast_brake = false) {
   const TetherState s{deg_to_rad(c.from_deg), 0.0};
   return std::make_unique<Plan>(coast_brake
                                     ? plan_coast_brake(ph, 0.0, s, deg_to_rad(c.to_deg), authority)
@@ -30,7 +30,7 @@ std::unique_ptr<Plan> plan(const Physics& ph, Case c, double authority, bool coa
 
 TEST(Plan, EndStateIsTheTargetAtRest) {
   const Physics ph = paper();
-  for (const Case c : kCases) {
+  for (const PlanCase c : kCases) {
     const auto p = plan(ph, c, 0.9);
     ASSERT_TRUE(p->ok) << c.from_deg << " -> " << c.to_deg << ": " << p->reason;
     // The sampled re-integration of the arcs, not the shooting's own end point.
@@ -62,7 +62,7 @@ TEST(Plan, BoundsHoldAlongThePlan) {
   const Physics ph = paper();
   const double res_max = ph.params().actuator.res_u_max_ohm;
   for (const double authority : {0.7, 1.0}) {
-    for (const Case c : kCases) {
+    for (const PlanCase c : kCases) {
       const auto p = plan(ph, c, authority);
       ASSERT_TRUE(p->ok) << p->reason;
       EXPECT_GE(p->bounds.g_lo_S, p->bounds.g_act_lo_S * (1.0 - 1e-12));
@@ -83,7 +83,7 @@ TEST(Plan, NoSlowerThanCoastAndBrakeForTheSameMargin) {
   const Physics ph = paper();
   int compared = 0;
   for (const double authority : {0.8, 1.0}) {
-    for (const Case c : kCases) {
+    for (const PlanCase c : kCases) {
       const auto m = plan(ph, c, authority);
       const auto cb = plan(ph, c, authority, true);
       ASSERT_TRUE(m->ok);
@@ -131,7 +131,7 @@ TEST(Plan, PhasePlaneBracketsFindTheSamePlanAsTheGridScan) {
 
 TEST(PlanJob, SlicedPlanEqualsTheWholePlan) {
   const Physics ph = paper();
-  for (const Case c : kCases) {
+  for (const PlanCase c : kCases) {
     const auto whole = plan(ph, c, 0.9);
     auto job = std::make_unique<PlanJob>();
     job->begin(ph, 0.0, TetherState{deg_to_rad(c.from_deg), 0.0}, deg_to_rad(c.to_deg), 0.9);
@@ -153,7 +153,7 @@ TEST(PlanJob, SlicedPlanEqualsTheWholePlan) {
 
 TEST(Plan, MinimumTimeFallsAsTheMarginGrows) {
   const Physics ph = paper();
-  for (const Case c : {kCases[0], kCases[2]}) {
+  for (const PlanCase c : {kCases[0], kCases[2]}) {
     double prev = 1e30;
     for (const double authority : {0.7, 0.85, 1.0}) {
       const auto p = plan(ph, c, authority);
@@ -188,15 +188,15 @@ TEST(Plan, TrajectoryObeysTheDynamics) {
 TEST(Plan, NoPlanForATargetThatIsNotAStableEquilibrium) {
   const Physics ph = paper();
   for (const double to_deg : {0.0, -90.0, 90.0, 180.0}) {
-    const auto p = plan(ph, Case{-82.82, to_deg}, 0.9);
+    const auto p = plan(ph, PlanCase{-82.82, to_deg}, 0.9);
     EXPECT_FALSE(p->ok) << to_deg;
     EXPECT_STRNE(p->reason, "") << to_deg;
   }
   // Out of reach: with half the range the coast conductance holds the tether near -82 deg.
-  const auto reach = plan(ph, Case{-82.82, -14.08}, 0.5);
+  const auto reach = plan(ph, PlanCase{-82.82, -14.08}, 0.5);
   EXPECT_FALSE(reach->ok);
   EXPECT_STRNE(reach->reason, "");
-  const auto same = plan(ph, Case{-14.08, -14.08}, 0.9);
+  const auto same = plan(ph, PlanCase{-14.08, -14.08}, 0.9);
   EXPECT_FALSE(same->ok);
   EXPECT_THROW(plan_bounds(ph, 0.0), std::invalid_argument);
   EXPECT_THROW(plan_bounds(ph, 1.5), std::invalid_argument);
@@ -239,7 +239,7 @@ TEST(MinTimeTracker, ClosedLoopMeetsTheIssueTimesWithoutSaturation) {
   const Physics ph = paper();
   const double limits_h[] = {1.0, 1.0, 2.0};
   for (size_t i = 0; i < 3; ++i) {
-    const Case c = kCases[i];
+    const PlanCase c = kCases[i];
     const MinTimeManeuver m = simulate_mintime_maneuver(
         ph, ph, deg_to_rad(c.from_deg), deg_to_rad(c.to_deg), MinTimeConfig{}, 3.0 * 3600.0, 1.0,
         nullptr);
@@ -511,7 +511,7 @@ TEST(MinTimeTracker, CompensatesTheCommandLatencyAndTheTenSecondHold) {
   MinTimeConfig held;
   held.hold_s = 10.0;
   const MinTimeConfig instant;  // hold_s = 0
-  for (const Case c : kCases) {
+  for (const PlanCase c : kCases) {
     const double from = deg_to_rad(c.from_deg), to = deg_to_rad(c.to_deg);
     MinTimeConfig lock = held;
     lock.hold_s = 1.0;
@@ -548,7 +548,7 @@ TEST(MinTimeTracker, HoldCompensationKeepsTheLockstepTimes) {
   const Physics ph = paper();
   MinTimeConfig held;
   held.hold_s = 1.0;
-  for (const Case c : kCases) {
+  for (const PlanCase c : kCases) {
     const double from = deg_to_rad(c.from_deg), to = deg_to_rad(c.to_deg);
     const auto a = simulate_mintime_maneuver(ph, ph, from, to, held, 3.0 * 3600.0, 1.0, nullptr);
     const auto b = simulate_mintime_maneuver(ph, ph, from, to, MinTimeConfig{}, 3.0 * 3600.0, 1.0, nullptr);

@@ -21,7 +21,7 @@ Params ten_second_params() {
   return p;
 }
 
-struct Rig {
+struct ChecksRig {
   Params p = ten_second_params();
   Physics ph{p};
   SafetyParams lim{};
@@ -67,7 +67,7 @@ struct Rig {
 };
 
 TEST(ActuatorCheck, AFollowingActuatorNeverRaisesTheFault) {
-  Rig r;
+  ChecksRig r;
   r.to_maneuver();
   for (int i = 0; i < 200; ++i) {
     const ControllerOutput o = r.step_following();
@@ -79,12 +79,12 @@ TEST(ActuatorCheck, AFollowingActuatorNeverRaisesTheFault) {
 }
 
 TEST(ActuatorCheck, AReportLaggingByTwoCommandsStillAgrees) {
-  Rig r;
+  ChecksRig r;
   r.to_maneuver();
   ResistorInput older[3]{r.last_cmd, r.last_cmd, r.last_cmd};
   for (int i = 0; i < 50; ++i) {
     SensedInput in = r.sample();
-    Rig::report(in, older[2].res_u_ohm, false);  // what was commanded three cycles before
+    ChecksRig::report(in, older[2].res_u_ohm, false);  // what was commanded three cycles before
     const ControllerOutput o = r.step(in);
     EXPECT_EQ(o.fault_flags & kFaultActuator, 0) << i;
     older[2] = older[1];
@@ -94,20 +94,20 @@ TEST(ActuatorCheck, AReportLaggingByTwoCommandsStillAgrees) {
 }
 
 TEST(ActuatorCheck, StuckResistorIsDetectedAfterMismatchCyclesAndHoldsSafeUntilItFollows) {
-  Rig r;
+  ChecksRig r;
   r.to_maneuver();
   ControllerOutput o{};
   int cycles = 0;
   for (; cycles < 10 && o.mode != Mode::Safe; ++cycles) {
     SensedInput in = r.sample();
-    Rig::report(in, 400.0, false);  // stuck at 400 Ohm; the commands here are ~148 Ohm
+    ChecksRig::report(in, 400.0, false);  // stuck at 400 Ohm; the commands here are ~148 Ohm
     o = r.step(in);
   }
   EXPECT_EQ(cycles, static_cast<int>(r.lim.actuator_mismatch_cycles));
   EXPECT_NE(o.fault_flags & kFaultActuator, 0);
   for (int i = 0; i < 30; ++i) {  // still stuck: SAFE holds, whatever the healthy samples
     SensedInput in = r.sample();
-    Rig::report(in, 400.0, false);
+    ChecksRig::report(in, 400.0, false);
     o = r.step(in);
     ASSERT_EQ(o.mode, Mode::Safe) << i;
     ASSERT_NE(o.fault_flags & kFaultActuator, 0) << i;
@@ -121,15 +121,15 @@ TEST(ActuatorCheck, StuckResistorIsDetectedAfterMismatchCyclesAndHoldsSafeUntilI
 
 TEST(ActuatorCheck, OpenCircuitAndSetpointLossAreMismatches) {
   for (const bool open : {true, false}) {
-    Rig r;
+    ChecksRig r;
     r.to_maneuver();
     ControllerOutput o{};
     for (uint32_t i = 0; i < r.lim.actuator_mismatch_cycles; ++i) {
       SensedInput in = r.sample();
       if (open) {
-        Rig::report(in, 0.0, true);
+        ChecksRig::report(in, 0.0, true);
       } else {
-        Rig::report(in, r.last_cmd.res_u_ohm, false, /*lost=*/true);  // plant: no setpoint came
+        ChecksRig::report(in, r.last_cmd.res_u_ohm, false, /*lost=*/true);  // plant: no setpoint came
       }
       o = r.step(in);
     }
@@ -139,15 +139,15 @@ TEST(ActuatorCheck, OpenCircuitAndSetpointLossAreMismatches) {
 }
 
 TEST(ActuatorCheck, NoCheckBeforeTheFirstCommand) {
-  Rig r;
+  ChecksRig r;
   SensedInput in = r.sample();
-  Rig::report(in, 0.0, true, true);  // plant's initial state: open, no setpoint yet
+  ChecksRig::report(in, 0.0, true, true);  // plant's initial state: open, no setpoint yet
   EXPECT_EQ(r.step(in).fault_flags & kFaultActuator, 0);
   EXPECT_EQ(r.ctl.counters().actuator_reports, 0u);
 }
 
 TEST(FrozenSensor, AReadingThatDoesNotMoveWhileTheRateSaysItShouldIsAFault) {
-  Rig r;
+  ChecksRig r;
   r.to_maneuver();
   const SensedInput held = r.sample();
   EXPECT_EQ(r.step(held).fault_flags, 0);
@@ -159,7 +159,7 @@ TEST(FrozenSensor, AReadingThatDoesNotMoveWhileTheRateSaysItShouldIsAFault) {
 }
 
 TEST(FrozenSensor, ATetherAtRestIsNotFrozen) {
-  Rig r;
+  ChecksRig r;
   r.x = TetherState{deg_to_rad(-14.08), 0.0};
   r.ctl.request(OperatorRequest{ModeRequest::Hold, false, 0.0, false, 0.0, 0.0});
   for (int i = 0; i < 50; ++i) {
@@ -169,7 +169,7 @@ TEST(FrozenSensor, ATetherAtRestIsNotFrozen) {
 }
 
 TEST(FrozenSensor, SlowMotionBelowTheMinimumIsNotFlagged) {
-  Rig r;
+  ChecksRig r;
   r.x.rate_rad_s = 0.5 * r.lim.frozen_min_motion_rad / r.dt;  // would move half the minimum
   r.to_maneuver();
   SensedInput in = r.sample();
@@ -179,10 +179,10 @@ TEST(FrozenSensor, SlowMotionBelowTheMinimumIsNotFlagged) {
 }
 
 TEST(ForeignFrames, AreAdvisoryAndDoNotLeaveManeuver) {
-  Rig r;
+  ChecksRig r;
   r.to_maneuver();
   SensedInput in = r.sample();
-  Rig::report(in, r.last_cmd.res_u_ohm, false);
+  ChecksRig::report(in, r.last_cmd.res_u_ohm, false);
   in.foreign_frames = 40;
   const ControllerOutput o = r.step(in);
   EXPECT_NE(o.fault_flags & kFaultForeign, 0);
@@ -192,10 +192,10 @@ TEST(ForeignFrames, AreAdvisoryAndDoNotLeaveManeuver) {
 }
 
 TEST(Stall, IsAdvisory) {
-  Rig r;
+  ChecksRig r;
   r.to_maneuver();
   SensedInput in = r.sample();
-  Rig::report(in, r.last_cmd.res_u_ohm, false);
+  ChecksRig::report(in, r.last_cmd.res_u_ohm, false);
   in.stalled = true;
   const ControllerOutput o = r.step(in);
   EXPECT_EQ(o.fault_flags, kFaultStall);
@@ -204,7 +204,7 @@ TEST(Stall, IsAdvisory) {
 }
 
 TEST(SafeDamping, AtRestItIsExactlyTheTargetsEquilibriumResistance) {
-  Rig r;
+  ChecksRig r;
   r.x = TetherState{deg_to_rad(-30.0), 0.0};
   r.ctl.request(OperatorRequest{ModeRequest::Safe, false, 0.0, false, 0.0, 0.0});
   const ControllerOutput o = r.step(r.sample());
@@ -261,9 +261,9 @@ TEST(SafeDamping, BrakesASwingMuchFasterThanTheConstantResistance) {
 }
 
 TEST(ResumeGate, NoResumeWhileTheTetherMovesFasterThanTheLimit) {
-  Rig r;
+  ChecksRig r;
   r.x = TetherState{deg_to_rad(-120.0), 2 * r.lim.resume_rate_max_rad_s};
-  r.lim.safe_damping_per_s = 0.0;  // (the Rig's controller was built with the defaults)
+  r.lim.safe_damping_per_s = 0.0;  // (the ChecksRig's controller was built with the defaults)
   // The initial MANEUVER is gated as well: too fast, the controller stays in STANDBY.
   for (int i = 0; i < 3; ++i) ASSERT_EQ(r.step_following().mode, Mode::Standby) << i;
   EXPECT_GT(r.ctl.counters().resume_deferred_cycles, 0u);

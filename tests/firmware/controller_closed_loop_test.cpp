@@ -18,7 +18,7 @@
 namespace tether::fw {
 namespace {
 
-constexpr double kInf = std::numeric_limits<double>::infinity();
+constexpr double kClosedLoopInf = std::numeric_limits<double>::infinity();
 
 double equilibrium_resistance_for_test(const Physics& ph, double theta_rad) {
   const ResistanceResult r = equilibrium_resistance(ph, theta_rad);
@@ -29,7 +29,7 @@ double equilibrium_resistance_for_test(const Physics& ph, double theta_rad) {
 struct Trajectory {
   std::vector<double> t_s, theta_rad, cmd_ohm;
   double settle_s = 0;  // last time with |error| > 0.1 deg
-  double min_cmd = kInf, max_cmd = -kInf;
+  double min_cmd = kClosedLoopInf, max_cmd = -kClosedLoopInf;
   double saturated_s = 0;
   bool all_valid = true;
 };
@@ -153,14 +153,14 @@ TEST(ControllerClosedLoop, Fig5CaseIsClampedNeverNegativeAndStillArrives) {
   Controller ctl(ph, SafetyParams{}, ModeRequest::Maneuver);
   TetherState x{from, 0.0};
   ResistorInput u{false, equilibrium_resistance_for_test(ph, from)};
-  double min_unclamped = kInf, min_cmd = kInf;
+  double min_unclamped = kClosedLoopInf, min_cmd = kClosedLoopInf;
   uint64_t low = 0, open = 0;
   for (long k = 0; k <= 20 * 3600; ++k) {
     const SensedInput in = testing::sample_at(static_cast<uint32_t>(k), static_cast<double>(k), x);
     const ControllerOutput o = ctl.step(in, 1.0);
     if (o.setpoint_valid) {
       u = o.command;
-      min_cmd = std::fmin(min_cmd, u.open_circuit ? kInf : u.res_u_ohm);
+      min_cmd = std::fmin(min_cmd, u.open_circuit ? kClosedLoopInf : u.res_u_ohm);
     }
     if (o.mode == Mode::Maneuver) min_unclamped = std::fmin(min_unclamped, o.res_u_unclamped_ohm);
     if (o.saturation == Saturation::Low) {
@@ -186,7 +186,7 @@ TEST(ControllerOutputGuard, GuardPredicateRejectsEverythingOutsideTheRange) {
   EXPECT_TRUE(setpoint_in_range(ResistorInput{false, 0.0}, 100.0));
   EXPECT_TRUE(setpoint_in_range(ResistorInput{false, 100.0}, 100.0));
   EXPECT_TRUE(setpoint_in_range(ResistorInput{true, nan}, 100.0)) << "open circuit ignores res";
-  for (double bad : {nan, -nan, -1e-12, 100.0000001, kInf, -kInf}) {
+  for (double bad : {nan, -nan, -1e-12, 100.0000001, kClosedLoopInf, -kClosedLoopInf}) {
     EXPECT_FALSE(setpoint_in_range(ResistorInput{false, bad}, 100.0)) << bad;
   }
 }
@@ -194,7 +194,7 @@ TEST(ControllerOutputGuard, GuardPredicateRejectsEverythingOutsideTheRange) {
 TEST(ControllerOutputGuard, RandomisedInputsNeverGiveAnInvalidSetpoint) {
   std::mt19937_64 rng(12345);
   std::uniform_real_distribution<double> uni(0.0, 1.0);
-  const double specials[] = {std::numeric_limits<double>::quiet_NaN(), kInf, -kInf, 0.0,
+  const double specials[] = {std::numeric_limits<double>::quiet_NaN(), kClosedLoopInf, -kClosedLoopInf, 0.0,
                              -0.0, 1e300, -1e300, 1e-300, 3.14159265358979, -3.14159265358979,
                              -1.5707963267948966, 0.0014};
   auto pick = [&](double lo, double hi) {

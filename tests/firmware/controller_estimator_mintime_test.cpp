@@ -23,7 +23,7 @@ using testing::mintime_params;
 constexpr double kPeriodS = testing::kMinTimePeriodS;
 constexpr double kFaultFromS = 1000.0, kFaultToS = 4000.0;
 
-struct LoopRun {
+struct MintimeRun {
   std::vector<double> theta_rad, theta_hat_rad;
   std::vector<Mode> mode;
   std::vector<SensorHealth> health;
@@ -34,14 +34,14 @@ struct LoopRun {
 // sensor(t, truth, sensed): false = no sample this cycle. stall(t): the controller steps this
 // cycle but the plant does not (no sample, the plant's clock stands still).
 using Sensor = std::function<bool(double t_s, const TetherState& x, TetherState& sensed)>;
-LoopRun fly(const Params& p, double duration_s, const Sensor& sensor,
+MintimeRun fly_mintime(const Params& p, double duration_s, const Sensor& sensor,
         const std::function<bool(double)>& stall = {}) {
   const Physics ph = truth_physics(p);
   Controller ctl(model_physics(p), SafetyParams{}, ModeRequest::Maneuver);
   const double from = deg_to_rad(-82.82);
   TetherState x{from, 0.0};
   ResistorInput u{false, equilibrium_resistance(ph, from).res_u_ohm};
-  LoopRun r;
+  MintimeRun r;
   double t = 0.0;
   uint32_t counter = 0;
   for (long k = 0; t <= duration_s; ++k) {
@@ -75,7 +75,7 @@ LoopRun fly(const Params& p, double duration_s, const Sensor& sensor,
 
 bool in_fault(double t) { return t >= kFaultFromS && t < kFaultToS; }
 
-double max_dev_deg(const LoopRun& a, const LoopRun& b) {
+double max_dev_mintime_deg(const MintimeRun& a, const MintimeRun& b) {
   double worst = 0.0;
   for (size_t i = 0; i < std::min(a.theta_rad.size(), b.theta_rad.size()); ++i) {
     worst = std::fmax(worst, std::fabs(a.theta_rad[i] - b.theta_rad[i]));
@@ -97,7 +97,7 @@ Params short_coast() {
 TEST(ControllerEstimatorMinTime, AStuckSensorIsNotTrustedWhenTheCoastRunsOutItStaysSafe) {
   const Params p = short_coast();
   const double stuck = deg_to_rad(-60.0);
-  const LoopRun r = fly(p, 8000.0, [&](double t, const TetherState&, TetherState& s) {
+  const MintimeRun r = fly_mintime(p, 8000.0, [&](double t, const TetherState&, TetherState& s) {
     if (in_fault(t)) s = TetherState{stuck, 0.0};
     return true;
   });
@@ -127,7 +127,7 @@ TEST(ControllerEstimatorMinTime, AStuckSensorIsNotTrustedWhenTheCoastRunsOutItSt
 
 TEST(ControllerEstimatorMinTime, AHealthySensorAfterADropoutIntoSafeIsTrustedAgain) {
   const Params p = short_coast();
-  const LoopRun r = fly(p, 8000.0, [](double t, const TetherState&, TetherState&) { return !in_fault(t); });
+  const MintimeRun r = fly_mintime(p, 8000.0, [](double t, const TetherState&, TetherState&) { return !in_fault(t); });
   ASSERT_GE(r.counters.fdi_safe_entries, 1u) << "the test needs the coast to run out";
   EXPECT_EQ(r.counters.estimator_restarts, 0u);
   const size_t back = index_of(kFaultToS);
@@ -149,17 +149,17 @@ TEST(ControllerEstimatorMinTime, AThreeThousandSecondOutageAcrossTheBrakeIsCoast
   // Default tuning: Eq. 13's bound 0.05 deg x A(Eq. 13) / A(tracker) = 0.05 x 86.2 / 1 = 4.3 deg.
   // With Eq. 13's bound the coast ran out 80 s into the brake (sigma 0.058 deg; SAFE, 10.8 deg).
   const Params p = mintime_params();
-  const LoopRun clean = fly(p, 8000.0, {});
+  const MintimeRun clean = fly_mintime(p, 8000.0, {});
   for (const char* kind : {"dropout", "stuck", "bias 10 deg"}) {
     const std::string k = kind;
-    const LoopRun r = fly(p, 8000.0, [&](double t, const TetherState& x, TetherState& s) {
+    const MintimeRun r = fly_mintime(p, 8000.0, [&](double t, const TetherState& x, TetherState& s) {
       if (!in_fault(t)) return true;
       if (k == "dropout") return false;
       if (k == "stuck") s = TetherState{deg_to_rad(-60.0), 0.0};
       if (k == "bias 10 deg") s.theta_rad = x.theta_rad + deg_to_rad(10.0);
       return true;
     });
-    const double dev = max_dev_deg(r, clean);
+    const double dev = max_dev_mintime_deg(r, clean);
     std::printf("min-time, %s 1000-4000 s: coasted %.0f s, SAFE entries %llu, max deviation %.4f deg\n",
                 kind, r.counters.coast_s, static_cast<unsigned long long>(r.counters.safe_entries), dev);
     EXPECT_EQ(r.counters.safe_entries, 0u) << kind;
@@ -173,14 +173,14 @@ TEST(ControllerEstimatorMinTime, ACoastThatRanAheadOfThePlantIsRedoneFromTheLast
   // Three controller cycles at 1100-1120 s with no sample while the plant's clock stands still
   // (as a lockstep rig whose plant answered forged frames does): the prediction runs 30 s ahead.
   const Params p = mintime_params();
-  const LoopRun clean = fly(p, 8000.0, {});
-  const LoopRun r = fly(p, 8000.0, {}, [](double t) { return t >= 1100.0 && t < 1130.0; });
+  const MintimeRun clean = fly_mintime(p, 8000.0, {});
+  const MintimeRun r = fly_mintime(p, 8000.0, {}, [](double t) { return t >= 1100.0 && t < 1130.0; });
   EXPECT_GE(r.counters.estimator_rewinds, 1u);
   double worst_hat = 0.0;
   for (size_t i = 0; i < r.theta_rad.size(); ++i) {
     worst_hat = std::fmax(worst_hat, std::fabs(wrap_angle_rad(r.theta_hat_rad[i] - r.theta_rad[i])));
   }
-  const double dev = max_dev_deg(r, clean);
+  const double dev = max_dev_mintime_deg(r, clean);
   std::printf("coast 30 s ahead of the plant: rewinds %llu, estimate within %.5f deg of the truth, "
               "max deviation %.4f deg\n",
               static_cast<unsigned long long>(r.counters.estimator_rewinds), rad_to_deg(worst_hat), dev);

@@ -34,7 +34,7 @@ Params params_for(double to_deg, Law law) {
 
 // Plant at rest at from_deg holding the start equilibrium's resistance until the first setpoint.
 // drop_from_s..drop_to_s: no sensor samples (stale -> SAFE).
-LoopRun close_loop(Controller& ctl, const Params& p, double from_deg, double duration_s,
+LoopRun close_mintime_loop(Controller& ctl, const Params& p, double from_deg, double duration_s,
                double drop_from_s = -1.0, double drop_to_s = -1.0) {
   const Physics ph = model_physics(p);
   const ResistanceResult r0 = equilibrium_resistance(ph, deg_to_rad(from_deg));
@@ -78,7 +78,7 @@ TEST(ControllerMinTime, MeetsTheIssueTimesWithinTheResistorRange) {
     const Params p = params_for(c.to_deg, Law::MinTime);
     auto ctl = std::make_unique<Controller>(model_physics(p), SafetyParams{}, ModeRequest::Maneuver);
     ASSERT_EQ(ctl->law(), Law::MinTime);
-    const LoopRun r = close_loop(*ctl, p, c.from_deg, 3.0 * 3600.0);
+    const LoopRun r = close_mintime_loop(*ctl, p, c.from_deg, 3.0 * 3600.0);
     EXPECT_LE(r.settle_s / 3600.0, c.limit_h) << c.from_deg;
     EXPECT_NEAR(r.final_theta_rad, deg_to_rad(c.to_deg), deg_to_rad(0.01)) << c.from_deg;
     EXPECT_EQ(r.saturated_s, 0.0) << c.from_deg;
@@ -188,7 +188,7 @@ TEST(ControllerMinTime, RealTimeLatencyAndHoldStayWithinTenPercentOfLockstep) {
                        Case{-165.93, -14.08, true}}) {
     Params lock = params_for(c.to_deg, Law::MinTime);
     auto ref_ctl = std::make_unique<Controller>(model_physics(lock), SafetyParams{}, ModeRequest::Maneuver);
-    const LoopRun ref = close_loop(*ref_ctl, lock, c.from_deg, 3.0 * 3600.0);
+    const LoopRun ref = close_mintime_loop(*ref_ctl, lock, c.from_deg, 3.0 * 3600.0);
     // Neither the law on the raw samples (estimator.enabled = 0) nor the law on the estimate
     // (the default) saturates.
     for (const uint32_t est : {0u, 1u}) for (const double lat : {2.0, 7.0, 9.5}) {
@@ -232,7 +232,7 @@ TEST(ControllerMinTime, Eq13StaysTheDefault) {
   EXPECT_EQ(p.controller.law, 0u);
   Controller ctl(model_physics(p), SafetyParams{}, ModeRequest::Maneuver);
   EXPECT_EQ(ctl.law(), Law::Eq13);
-  const LoopRun r = close_loop(ctl, p, -82.82, 3600.0);
+  const LoopRun r = close_mintime_loop(ctl, p, -82.82, 3600.0);
   EXPECT_TRUE(r.law_reported);
   EXPECT_EQ(ctl.counters().mintime_plans, 0u);
   // Eq. 13 with wn = 1.7e-4 is far from the target after an hour (it takes 14.5 h).
@@ -245,7 +245,7 @@ TEST(ControllerMinTime, RePlansFromTheMeasuredStateAfterSafe) {
   auto ctl = std::make_unique<Controller>(model_physics(p), SafetyParams{}, ModeRequest::Maneuver);
   // Sensor lost from 900 s to 960 s of the 0.63 h coast: stale -> SAFE; back in MANEUVER through
   // the gate, with a new plan from wherever the tether is then.
-  const LoopRun r = close_loop(*ctl, p, -82.82, 4.0 * 3600.0, 900.0, 960.0);
+  const LoopRun r = close_mintime_loop(*ctl, p, -82.82, 4.0 * 3600.0, 900.0, 960.0);
   EXPECT_GE(ctl->counters().safe_entries, 1u);
   EXPECT_GE(ctl->counters().recoveries, 1u);
   EXPECT_GE(ctl->counters().mintime_plans, 2u);
@@ -259,7 +259,7 @@ TEST(ControllerMinTime, RePlansFromTheMeasuredStateAfterSafe) {
 TEST(ControllerMinTime, LawChosenByRequestPerManeuver) {
   const Params p = params_for(-14.08, Law::Eq13);
   auto ctl = std::make_unique<Controller>(model_physics(p), SafetyParams{}, ModeRequest::Hold);
-  close_loop(*ctl, p, -82.82, 10.0);
+  close_mintime_loop(*ctl, p, -82.82, 10.0);
   ASSERT_EQ(ctl->mode(), Mode::Hold);
   OperatorRequest rq;
   rq.mode = ModeRequest::Maneuver;

@@ -16,7 +16,7 @@
 namespace tether::fw {
 namespace {
 
-Params fig6(double period_s) {
+Params fig6_with_period(double period_s) {
   Params p;
   p.controller.target_deg = -14.08;
   p.controller.wn_rad_s = 1.7e-4;
@@ -136,7 +136,7 @@ TEST(ResumePlan, RefusesStatesOutsideTheSetOrWithoutASafeReference) {
 }
 
 TEST(ControllerResume, StaysInSafeWhileNoSafeResumeExistsThenResumesWithAReference) {
-  const Params p = fig6(10.0);
+  const Params p = fig6_with_period(10.0);
   const Physics ph(p);
   Controller ctl(ph, SafetyParams{}, ModeRequest::Maneuver);
   SensedInput in;
@@ -183,7 +183,7 @@ TEST(ControllerResume, StaysInSafeWhileNoSafeResumeExistsThenResumesWithAReferen
 }
 
 TEST(ControllerResume, NewTargetDropsTheReference) {
-  const Params p = fig6(10.0);
+  const Params p = fig6_with_period(10.0);
   const Physics ph(p);
   Controller ctl(ph, SafetyParams{}, ModeRequest::Maneuver);
   SensedInput in;
@@ -208,7 +208,7 @@ TEST(ControllerResume, NewTargetDropsTheReference) {
 }
 
 TEST(ControllerResume, TargetOutsideTheResumeSetResumesWithPlainEq13) {
-  const Params p = fig6(10.0);
+  const Params p = fig6_with_period(10.0);
   const Physics ph(p);
   SafetyParams lim;
   lim.resume_theta_max_deg = -20.0;  // the target -14.08 deg is outside
@@ -232,7 +232,7 @@ TEST(ControllerResume, TargetOutsideTheResumeSetResumesWithPlainEq13) {
 // The campaign's gap: Fig. 6 at a 10 s period, SAFE for 7.4 h from t = 3 h (the swing it
 // leaves), then MANEUVER. Before the re-planned reference this ended tumbling.
 TEST(ControllerResumeClosedLoop, LongSafeThenResumeReachesTheTargetWithoutPassingZero) {
-  const Params p = fig6(10.0);
+  const Params p = fig6_with_period(10.0);
   const ResumeRun run = closed_loop_with_safe(p, 3 * 3600.0, 3 * 3600.0 + 26600.0, 40 * 3600.0);
   ASSERT_TRUE(run.resumed);
   EXPECT_TRUE(run.all_valid);
@@ -248,7 +248,7 @@ TEST(ControllerResumeClosedLoop, LongSafeThenResumeReachesTheTargetWithoutPassin
 
 // Several SAFE lengths (the swing phase at the resume differs).
 TEST(ControllerResumeClosedLoop, ResumesSafelyFromEveryPhaseOfTheSafeSwing) {
-  const Params p = fig6(10.0);
+  const Params p = fig6_with_period(10.0);
   for (double safe_s : {3000.0, 9000.0, 15000.0, 21000.0, 26600.0, 33000.0}) {
     const ResumeRun run = closed_loop_with_safe(p, 3 * 3600.0, 3 * 3600.0 + safe_s, 40 * 3600.0);
     ASSERT_TRUE(run.resumed) << safe_s;

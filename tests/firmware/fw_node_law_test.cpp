@@ -17,7 +17,7 @@
 namespace tether::fw {
 namespace {
 
-const double kFrom = deg_to_rad(-82.82);
+const double kLawFromRad = deg_to_rad(-82.82);
 
 ::can_frame law_frame(can::LawCode law, std::optional<double> target_deg, can::E2ESenderState& tx) {
   const can::OperatorLaw m = to_law_command(static_cast<Law>(static_cast<uint8_t>(law)), target_deg.has_value(),
@@ -54,7 +54,7 @@ struct LawRig {
   explicit LawRig(ModeRequest initial) : ctl(ph, SafetyParams{}, initial) {}
 
   void sample() {
-    feed_sample(node, k, kFrom, angle, rate, time);
+    feed_sample(node, k, kLawFromRad, angle, rate, time);
     ++k;
   }
   // One cycle as tether-fw runs it: sample, input, operator law commands, step, status out.

@@ -23,15 +23,15 @@ namespace {
 namespace sc = tether::can::secoc;
 using sc::testing::fv_at;
 using sc::testing::keys_of;
-using sc::testing::kMs;
+constexpr int64_t kSecocMs = sc::testing::kMs;
 using sc::testing::kWallOffsetNs;
 
-struct Rig {
+struct SecocRig {
   std::string name;
   std::unique_ptr<can::Bus> fw_bus, op_bus;
   std::unique_ptr<FwNode> node;
   can::Sender op_enc;  // the operator tool's E2E counters (fresh per tether-cmd run)
-  explicit Rig(const sc::KeySet& fw_keys) {
+  explicit SecocRig(const sc::KeySet& fw_keys) {
     static std::atomic<int> n{0};
     name = "mem:fwsecoc" + std::to_string(n.fetch_add(1));
     auto a = can::open_bus(name), b = can::open_bus(name);
@@ -71,36 +71,36 @@ struct Rig {
 const can::OperatorCommand kHold{can::ControllerMode::Hold, 0.1, 0.0, 0.0};
 
 TEST(FwNodeSecOc, WithoutKeysAReplayedOperatorCommandIsAcceptedAgain) {
-  Rig r(sc::KeySet{});
-  const auto captured = r.command(kHold, sc::KeySet{}, 10 * kMs);
+  SecocRig r(sc::KeySet{});
+  const auto captured = r.command(kHold, sc::KeySet{}, 10 * kSecocMs);
   r.send(captured);
-  EXPECT_EQ(r.commands_taken(10 * kMs), 1);
+  EXPECT_EQ(r.commands_taken(10 * kSecocMs), 1);
   r.send(captured);  // replayed a second later
-  EXPECT_EQ(r.commands_taken(1'010 * kMs), 1) << "today's behaviour: the E2E state times out every cycle";
+  EXPECT_EQ(r.commands_taken(1'010 * kSecocMs), 1) << "today's behaviour: the E2E state times out every cycle";
 }
 
 TEST(FwNodeSecOc, WithKeysAReplayedOperatorCommandHasNoEffectAndIsCounted) {
-  Rig r(keys_of(7));
-  const auto captured = r.command(kHold, keys_of(7), 10 * kMs);
+  SecocRig r(keys_of(7));
+  const auto captured = r.command(kHold, keys_of(7), 10 * kSecocMs);
   ASSERT_EQ(captured.size(), 2u);
   EXPECT_EQ(captured[1].can_id, 0x201u);
   r.send(captured);
-  EXPECT_EQ(r.commands_taken(10 * kMs), 1);
+  EXPECT_EQ(r.commands_taken(10 * kSecocMs), 1);
   r.send(captured);
-  EXPECT_EQ(r.commands_taken(1'010 * kMs), 0);
+  EXPECT_EQ(r.commands_taken(1'010 * kSecocMs), 0);
   EXPECT_EQ(r.node->auth_counters().count(sc::Reject::StaleFreshness), 1u);
   // a new command signed now is taken
-  r.send(r.command(kHold, keys_of(7), 2'000 * kMs));
-  EXPECT_EQ(r.commands_taken(2'000 * kMs), 1);
+  r.send(r.command(kHold, keys_of(7), 2'000 * kSecocMs));
+  EXPECT_EQ(r.commands_taken(2'000 * kSecocMs), 1);
   EXPECT_EQ(r.node->auth_counters().verified_total(), 2u);
 }
 
 TEST(FwNodeSecOc, WithKeysForgedOperatorCommandsHaveNoEffectAndAreCounted) {
-  Rig r(keys_of(7));
-  r.send(r.command(kHold, sc::KeySet{}, 10 * kMs));  // no authenticator
-  r.send(r.command(kHold, keys_of(8), 10 * kMs));    // the wrong key
-  EXPECT_EQ(r.commands_taken(10 * kMs), 0);
-  EXPECT_EQ(r.commands_taken(600 * kMs), 0);
+  SecocRig r(keys_of(7));
+  r.send(r.command(kHold, sc::KeySet{}, 10 * kSecocMs));  // no authenticator
+  r.send(r.command(kHold, keys_of(8), 10 * kSecocMs));    // the wrong key
+  EXPECT_EQ(r.commands_taken(10 * kSecocMs), 0);
+  EXPECT_EQ(r.commands_taken(600 * kSecocMs), 0);
   const sc::VerifierCounters& ac = r.node->auth_counters();
   EXPECT_EQ(ac.count(sc::Reject::BadMac), 1u);
   EXPECT_EQ(ac.count(sc::Reject::MissingAuth), 2u);
@@ -108,8 +108,8 @@ TEST(FwNodeSecOc, WithKeysForgedOperatorCommandsHaveNoEffectAndAreCounted) {
 }
 
 TEST(FwNodeSecOc, WithKeysSetpointAndSimStepAreFollowedByTheirAuthenticators) {
-  Rig r(keys_of(7));
-  r.node->take_input(50 * kMs);  // the node's newest time: the freshness of what it signs
+  SecocRig r(keys_of(7));
+  r.node->take_input(50 * kSecocMs);  // the node's newest time: the freshness of what it signs
   ControllerOutput o;
   o.setpoint_valid = true;
   o.command.res_u_ohm = 545.0;
@@ -125,7 +125,7 @@ TEST(FwNodeSecOc, WithKeysSetpointAndSimStepAreFollowedByTheirAuthenticators) {
   sc::Verifier plant_side(keys_of(7));  // what a plant with the key makes of them
   int released = 0;
   for (const auto& f : box) {
-    const ::can_frame* out = plant_side.on_frame(f, fv_at(60 * kMs));
+    const ::can_frame* out = plant_side.on_frame(f, fv_at(60 * kSecocMs));
     if (out != nullptr && (out->can_id == 0x100 || out->can_id == 0x120)) ++released;
   }
   EXPECT_EQ(released, 2);
@@ -133,7 +133,7 @@ TEST(FwNodeSecOc, WithKeysSetpointAndSimStepAreFollowedByTheirAuthenticators) {
 }
 
 TEST(FwNodeSecOc, WithoutKeysNoAuthenticatorIsSentAndAuthenticatorsReceivedAreIgnored) {
-  Rig r(sc::KeySet{});
+  SecocRig r(sc::KeySet{});
   ControllerOutput o;
   o.setpoint_valid = true;
   o.command.res_u_ohm = 545.0;
@@ -141,8 +141,8 @@ TEST(FwNodeSecOc, WithoutKeysNoAuthenticatorIsSentAndAuthenticatorsReceivedAreIg
   ASSERT_TRUE(r.node->send_sim_step(4, 1.0));
   ASSERT_EQ(r.node->outbox().size(), 2u);
   EXPECT_FALSE(r.node->authenticating());
-  r.send(r.command(kHold, keys_of(7), 10 * kMs));  // a keyed operator, a node without keys
-  EXPECT_EQ(r.commands_taken(10 * kMs), 1);
+  r.send(r.command(kHold, keys_of(7), 10 * kSecocMs));  // a keyed operator, a node without keys
+  EXPECT_EQ(r.commands_taken(10 * kSecocMs), 1);
   EXPECT_EQ(r.node->auth_counters().auth_ignored, 1u);
   EXPECT_EQ(r.node->counters().other.total(), 0u) << "the authenticator is not a foreign frame";
 }
@@ -183,10 +183,10 @@ struct PlantSide {
 };
 
 TEST(FwNodeSecOc, WithKeysSignedSensorSamplesAreDelivered) {
-  Rig r(keys_of(7));
+  SecocRig r(keys_of(7));
   PlantSide plant(keys_of(7));
-  plant.sample(*r.node, 1, 10.0, 10 * kMs);
-  const SensedInput in = r.node->take_input(10 * kMs);
+  plant.sample(*r.node, 1, 10.0, 10 * kSecocMs);
+  const SensedInput in = r.node->take_input(10 * kSecocMs);
   ASSERT_TRUE(in.has_sample);
   EXPECT_EQ(in.sample_time_s, 10.0);
   EXPECT_EQ(r.node->auth_counters().verified_total(), 3u);
@@ -196,23 +196,23 @@ TEST(FwNodeSecOc, WithKeysSignedSensorSamplesAreDelivered) {
 TEST(FwNodeSecOc, WithKeysAForgedFarFutureSensorTimeHasNoEffectAndIsCounted) {
   // The campaign's attack: CRC-valid SensorTime frames for the next samples (counter +1), sent
   // without an authenticator right after a genuine sample; the genuine frames still arrive.
-  Rig r(keys_of(7));
+  SecocRig r(keys_of(7));
   PlantSide plant(keys_of(7));
-  plant.sample(*r.node, 1, 10.0, 10 * kMs);
-  ASSERT_TRUE(r.node->take_input(10 * kMs).has_sample);
+  plant.sample(*r.node, 1, 10.0, 10 * kSecocMs);
+  ASSERT_TRUE(r.node->take_input(10 * kSecocMs).has_sample);
   can::Sender attacker = plant.enc;  // it has seen the genuine counters: it forges counter + 1
   ::can_frame forged{};
   for (int i = 0; i < 3; ++i) {
     ASSERT_EQ(attacker.encode(can::SensorTime{static_cast<uint16_t>(2 + i), 6.0e7}, forged), can::EncodeStatus::Ok);
-    r.node->on_frame(forged, 11 * kMs);
+    r.node->on_frame(forged, 11 * kSecocMs);
   }
-  plant.sample(*r.node, 2, 20.0, 20 * kMs);
-  const SensedInput in = r.node->take_input(20 * kMs);
+  plant.sample(*r.node, 2, 20.0, 20 * kSecocMs);
+  const SensedInput in = r.node->take_input(20 * kSecocMs);
   ASSERT_TRUE(in.has_sample);
   EXPECT_EQ(in.sample_counter, 2u);
   EXPECT_EQ(in.sample_time_s, 20.0) << "the genuine time, not the forged one";
   EXPECT_EQ(r.node->newest_sample().time_s, 20.0);
-  r.node->take_input(600 * kMs);  // the forged frames' hold time has passed
+  r.node->take_input(600 * kSecocMs);  // the forged frames' hold time has passed
   EXPECT_EQ(r.node->auth_counters().count(sc::Reject::MissingAuth), 3u);
   EXPECT_EQ(r.node->auth_counters().rejected_by_frame[static_cast<std::size_t>(
                 sc::protected_index(can::FrameId::SensorTime))][static_cast<std::size_t>(sc::Reject::MissingAuth)],
@@ -221,46 +221,46 @@ TEST(FwNodeSecOc, WithKeysAForgedFarFutureSensorTimeHasNoEffectAndIsCounted) {
 
 TEST(FwNodeSecOc, WithoutKeysAForgedSensorTimeReachesTheController) {
   // Today's behaviour without keys (what the keys above prevent): the forged time is delivered.
-  Rig r(sc::KeySet{});
+  SecocRig r(sc::KeySet{});
   PlantSide plant(sc::KeySet{});
-  plant.sample(*r.node, 1, 10.0, 10 * kMs);
-  ASSERT_TRUE(r.node->take_input(10 * kMs).has_sample);
+  plant.sample(*r.node, 1, 10.0, 10 * kSecocMs);
+  ASSERT_TRUE(r.node->take_input(10 * kSecocMs).has_sample);
   can::Sender attacker = plant.enc;  // counter + 1: the genuine SensorTime is then a repeat
   ::can_frame forged{};
   ASSERT_EQ(attacker.encode(can::SensorTime{2, 6.0e7}, forged), can::EncodeStatus::Ok);
-  r.node->on_frame(forged, 11 * kMs);
-  plant.sample(*r.node, 2, 20.0, 20 * kMs);
-  const SensedInput in = r.node->take_input(20 * kMs);
+  r.node->on_frame(forged, 11 * kSecocMs);
+  plant.sample(*r.node, 2, 20.0, 20 * kSecocMs);
+  const SensedInput in = r.node->take_input(20 * kSecocMs);
   ASSERT_TRUE(in.has_sample);
   EXPECT_EQ(in.sample_time_s, 6.0e7);
 }
 
 TEST(FwNodeSecOc, WithKeysForgedTelemetryDigestAndHeartbeatHaveNoEffect) {
-  Rig r(keys_of(7));
+  SecocRig r(keys_of(7));
   PlantSide plant(keys_of(7));
   PlantSide attacker(sc::KeySet{});
   can::Heartbeat hb;
   hb.node = can::Node::Plant;
   hb.state = can::NodeState::Operational;
   hb.uptime_s = 100;
-  plant.put(*r.node, hb, 10 * kMs);
-  plant.put(*r.node, can::ConfigDigest{0, 1, 0x1234u}, 10 * kMs);
+  plant.put(*r.node, hb, 10 * kSecocMs);
+  plant.put(*r.node, can::ConfigDigest{0, 1, 0x1234u}, 10 * kSecocMs);
   EXPECT_TRUE(r.node->plant_digest().complete());
   EXPECT_EQ(r.node->plant_digest().hash[0], 0x1234u);
   // forged: a digest that differs (a DoS: the controller would refuse to run), a BootUp
   // heartbeat (a "restart": SAFE), a telemetry report of an open circuit (the actuator check)
-  attacker.put(*r.node, can::ConfigDigest{0, 1, 0xBADu}, 20 * kMs);
+  attacker.put(*r.node, can::ConfigDigest{0, 1, 0xBADu}, 20 * kSecocMs);
   hb.state = can::NodeState::BootUp;
   hb.uptime_s = 0;
-  attacker.put(*r.node, hb, 20 * kMs);
+  attacker.put(*r.node, hb, 20 * kSecocMs);
   can::PlantElectrical e;
   e.sample_counter = 5;
   e.open_circuit = true;
   can::PlantActuator pa;
   pa.sample_counter = 5;
-  attacker.put(*r.node, e, 20 * kMs);
-  attacker.put(*r.node, pa, 20 * kMs);
-  const SensedInput in = r.node->take_input(600 * kMs);
+  attacker.put(*r.node, e, 20 * kSecocMs);
+  attacker.put(*r.node, pa, 20 * kSecocMs);
+  const SensedInput in = r.node->take_input(600 * kSecocMs);
   EXPECT_EQ(r.node->plant_digest().hash[0], 0x1234u) << "the forged digest was not taken";
   EXPECT_EQ(r.node->plant_digest().frames, 1u);
   EXPECT_FALSE(in.plant_restarted);
@@ -272,27 +272,27 @@ TEST(FwNodeSecOc, WithKeysForgedTelemetryDigestAndHeartbeatHaveNoEffect) {
 
 TEST(FwNodeSecOc, WithoutKeysAForgedConfigDigestIsTaken) {
   // Today's behaviour without keys: any node can make the controller see a differing digest.
-  Rig r(sc::KeySet{});
+  SecocRig r(sc::KeySet{});
   PlantSide attacker(sc::KeySet{});
-  attacker.put(*r.node, can::ConfigDigest{0, 1, 0xBADu}, 20 * kMs);
+  attacker.put(*r.node, can::ConfigDigest{0, 1, 0xBADu}, 20 * kSecocMs);
   EXPECT_TRUE(r.node->plant_digest().complete());
   EXPECT_EQ(r.node->plant_digest().hash[0], 0xBADu);
 }
 
 TEST(FwNodeSecOc, WithKeysOperatorLawIsVerifiedAForgedOrReplayedOneHasNoEffectAndIsCounted) {
-  Rig r(keys_of(7));
+  SecocRig r(keys_of(7));
   const can::OperatorLaw mintime{can::LawCode::MinTime, kTargetUnchanged};
-  const auto genuine = r.command(mintime, keys_of(7), 10 * kMs);
+  const auto genuine = r.command(mintime, keys_of(7), 10 * kSecocMs);
   ASSERT_EQ(genuine.size(), 2u);
   EXPECT_EQ(genuine[1].can_id, 0x203u) << "OperatorLaw's authenticator";
   r.send(genuine);
-  EXPECT_EQ(r.commands_taken(10 * kMs), 1);
+  EXPECT_EQ(r.commands_taken(10 * kSecocMs), 1);
   r.send(genuine);  // replayed
-  EXPECT_EQ(r.commands_taken(1'010 * kMs), 0);
-  r.send(r.command(mintime, sc::KeySet{}, 1'500 * kMs));  // no authenticator
-  r.send(r.command(mintime, keys_of(8), 1'500 * kMs));    // the wrong key
-  EXPECT_EQ(r.commands_taken(1'500 * kMs), 0);
-  EXPECT_EQ(r.commands_taken(2'100 * kMs), 0);
+  EXPECT_EQ(r.commands_taken(1'010 * kSecocMs), 0);
+  r.send(r.command(mintime, sc::KeySet{}, 1'500 * kSecocMs));  // no authenticator
+  r.send(r.command(mintime, keys_of(8), 1'500 * kSecocMs));    // the wrong key
+  EXPECT_EQ(r.commands_taken(1'500 * kSecocMs), 0);
+  EXPECT_EQ(r.commands_taken(2'100 * kSecocMs), 0);
   const sc::VerifierCounters& ac = r.node->auth_counters();
   EXPECT_EQ(ac.count(sc::Reject::StaleFreshness), 1u);
   EXPECT_EQ(ac.count(sc::Reject::BadMac), 1u);

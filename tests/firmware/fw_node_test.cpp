@@ -21,7 +21,7 @@
 namespace tether::fw {
 namespace {
 
-std::string unique_bus() {
+std::string unique_fw_node_bus() {
   static std::atomic<int> n{0};
   return "mem:fwnode" + std::to_string(n.fetch_add(1));
 }
@@ -40,7 +40,7 @@ int deliver(can::Bus& bus, FwNode& node, int64_t now_ns) {
 }
 
 // Sends the node's outbox on `bus` and clears it.
-void flush(FwNode& node, can::Bus& bus) {
+void flush_outbox(FwNode& node, can::Bus& bus) {
   can::BusPump pump(bus);
   EXPECT_EQ(pump.send(node.outbox(), 0), 0u);
   node.clear_outbox();
@@ -94,7 +94,7 @@ struct FakePlant {
 };
 
 struct NodeRig {
-  std::string name = unique_bus();
+  std::string name = unique_fw_node_bus();
   FakePlant plant;
   std::unique_ptr<can::Bus> fw_bus;
   std::unique_ptr<FwNode> node;
@@ -110,7 +110,7 @@ struct NodeRig {
     deliver(*fw_bus, *node, now);
     return node->take_input(now);
   }
-  void flush_node() { flush(*node, *fw_bus); }
+  void flush_node() { flush_outbox(*node, *fw_bus); }
 };
 
 TEST(FwNode, PairsTheThreeSensorFramesOfOneSampleInAnyOrder) {
@@ -306,7 +306,7 @@ TEST(FwNode, OperatorCommandsAreQueuedAndTranslatedWithUnchangedMarkers) {
   q.set_target = true;
   q.target_rad = deg_to_rad(-20.0);
   ASSERT_TRUE(op.send_operator(to_command(q)));
-  flush(op, *op_bus.bus);
+  flush_outbox(op, *op_bus.bus);
   r.cycle();
   can::OperatorCommand got;
   ASSERT_TRUE(r.node->pop_operator(got));
@@ -325,7 +325,7 @@ TEST(FwNode, OperatorCommandsAreQueuedAndTranslatedWithUnchangedMarkers) {
   g.wn_rad_s = 2e-4;
   g.zeta = 1.5;
   ASSERT_TRUE(op2.send_operator(to_command(g)));
-  flush(op2, *op_bus.bus);
+  flush_outbox(op2, *op_bus.bus);
   r.cycle();
   ASSERT_TRUE(r.node->pop_operator(got));
   const OperatorRequest back2 = to_request(got);
@@ -337,7 +337,7 @@ TEST(FwNode, OperatorCommandsAreQueuedAndTranslatedWithUnchangedMarkers) {
   EXPECT_EQ(r.node->counters().op.rejected(), 0u);
 
   for (int i = 0; i < 10; ++i) op2.send_operator(to_command(g));  // burst: queue of 8
-  flush(op2, *op_bus.bus);
+  flush_outbox(op2, *op_bus.bus);
   r.cycle();
   int n = 0;
   while (r.node->pop_operator(got)) ++n;

@@ -25,7 +25,7 @@
 namespace tether::fw {
 namespace {
 
-constexpr int64_t kMs = 1'000'000;
+constexpr int64_t kRigMs = 1'000'000;
 constexpr int64_t kUs = 1'000;
 constexpr double kPeriodS = 10.0;  // the campaign's lockstep period
 
@@ -100,7 +100,7 @@ struct RigResult {
 // Sensor frames sent while the plant is in [dup_from_s, dup_to_s] are sent twice; from
 // nan_from_s to nan_to_s the plant's sensor reads NaN (fault kind 5: no valid sample).
 RigResult run_rig(double duration_s, Link::Rule to_fw, Link::Rule to_plant = {},
-                  int64_t wall_limit_ns = 120'000 * kMs, int64_t exec_ns = 20 * kUs,
+                  int64_t wall_limit_ns = 120'000 * kRigMs, int64_t exec_ns = 20 * kUs,
                   double dup_from_s = -1.0, double dup_to_s = -2.0, double nan_from_s = -1.0,
                   double nan_to_s = -2.0) {
   const Params p = rig_params();
@@ -113,7 +113,7 @@ RigResult run_rig(double duration_s, Link::Rule to_fw, Link::Rule to_plant = {},
   Controller ctl(model_physics(p), SafetyParams{}, ModeRequest::Maneuver);
   LockstepConfig lc;
   lc.dt_s = kPeriodS;
-  lc.resend_after_ns = 100 * kMs;
+  lc.resend_after_ns = 100 * kRigMs;
   lc.duration_s = duration_s;
   LockstepDriver d(lc, 0);
   Link up, down;  // up: plant -> fw, down: fw -> plant
@@ -189,7 +189,7 @@ RigResult run_rig(double duration_s, Link::Rule to_fw, Link::Rule to_plant = {},
   }
   // Let the last frames arrive.
   for (int i = 0; i < 100; ++i) {
-    now += kMs;
+    now += kRigMs;
     plant_side();
   }
   res.finished = plant.finished();
@@ -219,7 +219,7 @@ void expect_same_rows(const std::vector<plant::TelemetryRow>& a, const std::vect
 }
 
 constexpr double kDuration = 20000.0;    // 2,000 steps
-constexpr double kFrom = 10000.0, kTo = 10600.0;  // the campaign's fault window (sim s)
+constexpr double kFaultFromS = 10000.0, kFaultToS = 10600.0;  // the campaign's fault window (sim s)
 
 TEST(LockstepRig, ACleanRunReachesTheDurationWithoutResendsOrResyncs) {
   const RigResult r = run_rig(kDuration, {});
@@ -235,7 +235,7 @@ TEST(LockstepRig, ACleanRunReachesTheDurationWithoutResendsOrResyncs) {
 TEST(LockstepRig, LateSamplesWithinTheGraceGiveTheCleanRunsRowsBitForBit) {
   const RigResult clean = run_rig(kDuration, {});
   const RigResult late = run_rig(kDuration, [](const ::can_frame& f, int64_t, double) -> std::optional<int64_t> {
-    return is_sensor(f) ? 3 * kMs : 0;
+    return is_sensor(f) ? 3 * kRigMs : 0;
   });
   ASSERT_TRUE(clean.finished && late.finished);
   EXPECT_GT(late.wall_ns, clean.wall_ns);
@@ -249,13 +249,13 @@ TEST(LockstepRig, DelayedAndReorderedSensorFramesNeverHangTheRig) {
   int resynced = 0;
   for (uint32_t seed = 1; seed <= 40; ++seed) {
     std::mt19937 rng(seed);
-    std::uniform_int_distribution<int64_t> jitter(-5 * kMs, 5 * kMs);
+    std::uniform_int_distribution<int64_t> jitter(-5 * kRigMs, 5 * kRigMs);
     auto rule = [&](const ::can_frame& f, int64_t, double sim_s) -> std::optional<int64_t> {
-      if (!is_sensor(f) || sim_s < kFrom || sim_s > kTo) return 0;
-      return 20 * kMs + jitter(rng);
+      if (!is_sensor(f) || sim_s < kFaultFromS || sim_s > kFaultToS) return 0;
+      return 20 * kRigMs + jitter(rng);
     };
     const int64_t exec = (seed % 4 == 0 ? 3000 : seed % 4 == 1 ? 20 : seed % 4 == 2 ? 500 : 1500) * kUs;
-    const RigResult r = run_rig(kDuration, rule, {}, 600'000 * kMs, exec);
+    const RigResult r = run_rig(kDuration, rule, {}, 600'000 * kRigMs, exec);
     ASSERT_TRUE(r.finished) << "seed " << seed << ": hung at plant sample " << r.rows.back().sample
                             << ", steps_ignored " << r.plant.steps_ignored << ", resends " << r.step_resends;
     EXPECT_EQ(r.plant.steps, 2000u) << seed;
@@ -278,7 +278,7 @@ Link::Rule hit_sample(double sample_s, std::optional<int64_t> delay_ns, int copi
 
 TEST(LockstepRig, ALostSampleIsRepublishedAndTheRowsAreTheCleanRunsBitForBit) {
   const RigResult clean = run_rig(kDuration, {});
-  const RigResult r = run_rig(kDuration, hit_sample(kFrom, std::nullopt, 1));
+  const RigResult r = run_rig(kDuration, hit_sample(kFaultFromS, std::nullopt, 1));
   ASSERT_TRUE(r.finished);
   EXPECT_GE(r.step_resends, 1u) << "the re-publication was asked for";
   EXPECT_EQ(r.steps_without_sample, 0u);
@@ -294,11 +294,11 @@ TEST(LockstepRig, ALostSampleIsRepublishedAndTheRowsAreTheCleanRunsBitForBit) {
 TEST(LockstepRig, ASampleLateBeyondTheGraceEndsInACountedResyncNotAHang) {
   int resynced = 0;
   for (int64_t hold_ms = 31; hold_ms <= 60; ++hold_ms) {
-    const RigResult r = run_rig(kDuration, hit_sample(kFrom, hold_ms * kMs), {}, 60'000 * kMs);
+    const RigResult r = run_rig(kDuration, hit_sample(kFaultFromS, hold_ms * kRigMs), {}, 60'000 * kRigMs);
     ASSERT_TRUE(r.finished) << hold_ms << " ms: hung, steps_ignored " << r.plant.steps_ignored;
     EXPECT_EQ(r.plant.steps, 2000u) << hold_ms;
     EXPECT_GE(r.steps_without_sample, 1u) << hold_ms << " ms: stepped on without the held sample";
-    EXPECT_LT(r.wall_ns, 5'000 * kMs) << hold_ms;
+    EXPECT_LT(r.wall_ns, 5'000 * kRigMs) << hold_ms;
     if (r.plant.steps_ignored > 0) {
       EXPECT_GE(r.step_resyncs, 1u) << hold_ms;
       ++resynced;
@@ -310,7 +310,7 @@ TEST(LockstepRig, ASampleLateBeyondTheGraceEndsInACountedResyncNotAHang) {
 // Sensor frames delivered twice for 100 s of simulation (each second copy Repeated to E2E):
 // rejected and counted, the rig goes on in step.
 TEST(LockstepRig, RepeatedSensorFramesAreRejectedAndTheRigGoesOn) {
-  const RigResult r = run_rig(kDuration, {}, {}, 60'000 * kMs, 20 * kUs, kFrom, kFrom + 100.0);
+  const RigResult r = run_rig(kDuration, {}, {}, 60'000 * kRigMs, 20 * kUs, kFaultFromS, kFaultFromS + 100.0);
   ASSERT_TRUE(r.finished);
   EXPECT_EQ(r.plant.steps, 2000u);
   EXPECT_GE(r.fw_sequence_rejected, 30u) << "the second copies were rejected";
@@ -325,11 +325,11 @@ TEST(LockstepRig, RepeatedSensorFramesAreRejectedAndTheRigGoesOn) {
 TEST(LockstepRig, AfterInvalidReadingsAndATimeoutTheStepNeverGoesBackToAnOldSample) {
   int64_t cut_from = -1;
   Link::Rule rule = [&cut_from](const ::can_frame&, int64_t now, double sim_s) -> std::optional<int64_t> {
-    if (cut_from < 0 && sim_s >= kFrom + 300.0) cut_from = now;
-    if (cut_from >= 0 && now >= cut_from && now < cut_from + 350 * kMs) return std::nullopt;
+    if (cut_from < 0 && sim_s >= kFaultFromS + 300.0) cut_from = now;
+    if (cut_from >= 0 && now >= cut_from && now < cut_from + 350 * kRigMs) return std::nullopt;
     return 0;
   };
-  const RigResult r = run_rig(kDuration, rule, {}, 60'000 * kMs, 20 * kUs, -1.0, -2.0, kFrom, kTo);
+  const RigResult r = run_rig(kDuration, rule, {}, 60'000 * kRigMs, 20 * kUs, -1.0, -2.0, kFaultFromS, kFaultToS);
   ASSERT_TRUE(r.finished) << "hung: steps_ignored " << r.plant.steps_ignored << ", resends " << r.step_resends
                           << ", resyncs " << r.step_resyncs;
   EXPECT_EQ(r.plant.steps, 2000u);
@@ -367,10 +367,10 @@ TEST(LockstepRig, AStalledLinkChangesTheWallTimeNeverTheRows) {
   const RigResult clean = run_rig(kDuration, {});
   ASSERT_TRUE(clean.finished);
   EXPECT_GE(clean.reports_checked, 1990u) << "about one report per sample (2,000 steps)";
-  for (double at_s : {0.0, kPeriodS, 2 * kPeriodS, kFrom}) {  // the start-up's first cycles too
+  for (double at_s : {0.0, kPeriodS, 2 * kPeriodS, kFaultFromS}) {  // the start-up's first cycles too
     for (int split = 1; split <= 5; ++split) {
       for (int64_t stall_ms : {15, 40, 120, 450}) {
-        const RigResult r = run_rig(kDuration, stall_after(at_s, split, stall_ms * kMs));
+        const RigResult r = run_rig(kDuration, stall_after(at_s, split, stall_ms * kRigMs));
         SCOPED_TRACE(::testing::Message() << "sample at " << at_s << " s, split after " << split
                                           << " frames, stall " << stall_ms << " ms");
         ASSERT_TRUE(r.finished);

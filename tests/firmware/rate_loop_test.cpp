@@ -15,7 +15,7 @@
 namespace tether::fw {
 namespace {
 
-constexpr double kInf = std::numeric_limits<double>::infinity();
+constexpr double kRateLoopInf = std::numeric_limits<double>::infinity();
 
 constexpr int64_t kP = 1'000'000;  // 1 ms
 
@@ -193,7 +193,7 @@ TEST(LoopPeriod, SimulationPeriodOverTimeScale) {
   EXPECT_EQ(loop_period_ns(1.0, 0.0), 0);
   EXPECT_EQ(loop_period_ns(1.0, -1.0), 0);
   EXPECT_EQ(loop_period_ns(std::numeric_limits<double>::quiet_NaN(), 1.0), 0);
-  EXPECT_EQ(loop_period_ns(1.0, kInf), 0);
+  EXPECT_EQ(loop_period_ns(1.0, kRateLoopInf), 0);
 }
 
 TEST(LatencyHistogram, QuantilesAreBinUpperEdges) {

@@ -18,7 +18,7 @@
 namespace tether::fw {
 namespace {
 
-constexpr int64_t kS = 1'000'000'000;
+constexpr int64_t kReporterS = 1'000'000'000;
 
 struct Captured {
   std::ostringstream text;
@@ -140,11 +140,11 @@ TEST(Reporter, ModeChangesAreThrottledAndTheNextLineSaysHowManyThereWere) {
   EXPECT_EQ(lines(s), 1) << s;
   EXPECT_NE(s.find("mode boot -> standby"), std::string::npos) << s;
   // Three more changes within the second: not logged.
-  r.cycle(SensedInput{}, output(Mode::Hold, 1.0), cc, 0, 0, kS / 4);
-  r.cycle(SensedInput{}, output(Mode::Safe, 1.0), cc, 0, 0, kS / 2);
-  r.cycle(SensedInput{}, output(Mode::Hold, 1.0), cc, 0, 0, 3 * kS / 4);
+  r.cycle(SensedInput{}, output(Mode::Hold, 1.0), cc, 0, 0, kReporterS / 4);
+  r.cycle(SensedInput{}, output(Mode::Safe, 1.0), cc, 0, 0, kReporterS / 2);
+  r.cycle(SensedInput{}, output(Mode::Hold, 1.0), cc, 0, 0, 3 * kReporterS / 4);
   EXPECT_EQ(c.take(), "");
-  r.cycle(SensedInput{}, output(Mode::Maneuver, 1.0), cc, 0, 0, kS);
+  r.cycle(SensedInput{}, output(Mode::Maneuver, 1.0), cc, 0, 0, kReporterS);
   s = c.take();
   EXPECT_NE(s.find("mode hold -> maneuver"), std::string::npos) << s;
   EXPECT_NE(s.find("[4 mode changes in the last second]"), std::string::npos) << s;
@@ -158,7 +158,7 @@ TEST(Reporter, SensorRejectionWarningsAreThrottledTo5s) {
   SensedInput bad;
   bad.e2e_rejected = 1;
   int warned = 0;
-  for (int64_t t = 0; t < 10 * kS; t += kS / 10) {
+  for (int64_t t = 0; t < 10 * kReporterS; t += kReporterS / 10) {
     r.cycle(bad, output(Mode::Hold, 1.0), cc, 0, 0, t);
     const std::string s = c.take();
     if (s.find("warning sensor frames rejected by E2E") != std::string::npos) ++warned;
@@ -171,7 +171,7 @@ TEST(Reporter, ProgressLineEveryTenSecondsOfWallTime) {
   Reporter r(*c.log, 0);
   const ControllerCounters cc;
   int progress = 0;
-  for (int64_t t = 0; t <= 35 * kS; t += kS) {
+  for (int64_t t = 0; t <= 35 * kReporterS; t += kReporterS) {
     r.cycle(sample(1, 3600.0, deg_to_rad(-14.08)), output(Mode::Hold, 545.38), cc, 0, 0, t);
     const std::string s = c.take();
     if (s.find("t = 3600 s (1.00 h) theta = -14.080 deg res_u = 545.38 Ohm mode hold") !=
@@ -193,7 +193,7 @@ TEST(Reporter, OperatorOutcomesAreLoggedAndCounted) {
                    "target -20.000 deg)"),
             std::string::npos)
       << s;
-  r.operator_request(q, RequestResult::BadTarget, Mode::Maneuver, 0.0, 1, 2 * kS);
+  r.operator_request(q, RequestResult::BadTarget, Mode::Maneuver, 0.0, 1, 2 * kReporterS);
   s = c.take();
   EXPECT_NE(s.find("warning operator command rejected: bad target (rejected so far: 1)"),
             std::string::npos)
@@ -250,22 +250,22 @@ TEST(Reporter, RefusedLawRequestsAreCountedByTheirReason) {
   EXPECT_NE(s.find("warning operator command rejected: law change during a maneuver"), std::string::npos) << s;
   EXPECT_EQ(r.requests(RequestResult::LawInManeuver), 1u);
   EXPECT_EQ(r.requests(RequestResult::Accepted), 0u);
-  r.operator_request(q, RequestResult::Accepted, Mode::Hold, deg_to_rad(-14.08), 1, 2 * kS);
+  r.operator_request(q, RequestResult::Accepted, Mode::Hold, deg_to_rad(-14.08), 1, 2 * kReporterS);
   const std::string a = c.take();
   EXPECT_NE(a.find("-> accepted (mode hold, target -14.080 deg), law mintime"), std::string::npos) << a;
 }
 
 TEST(StallWatch, AGapLongerThanTheLimitIsAStallReportedOnce) {
   Captured c;
-  StallWatch w(*c.log, kS);
+  StallWatch w(*c.log, kReporterS);
   w.tick(1);
-  w.tick(kS);
+  w.tick(kReporterS);
   EXPECT_FALSE(w.take_pending());
-  w.tick(kS + 3 * kS / 2);
+  w.tick(kReporterS + 3 * kReporterS / 2);
   EXPECT_TRUE(w.take_pending());
   EXPECT_FALSE(w.take_pending()) << "handed to one cycle";
   EXPECT_EQ(w.stalls(), 1u);
-  EXPECT_EQ(w.longest_ns(), 3 * kS / 2);
+  EXPECT_EQ(w.longest_ns(), 3 * kReporterS / 2);
   EXPECT_NE(c.take().find("stalled for 1.500 s"), std::string::npos);
 }
 

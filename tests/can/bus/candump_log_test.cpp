@@ -51,7 +51,11 @@ TEST(CandumpFormat, AppendingAddsTheSameLineAndReusesTheBuffer) {
   std::string out = "x";
   const auto f = make_frame(0x123, {0xDE, 0xAD, 0xBE, 0xEF});
   append_candump_line(out, kTs, "vcan0", f);
-  EXPECT_EQ(out, "x" + format_candump_line(kTs, "vcan0", f));
+  // Built with +=, not "x" + std::string&&: gcc 12 -O3 warns a false -Wrestrict on that operator+
+  // once inlined into this file's unity batch (gcc bug 105329).
+  std::string want = "x";
+  want += format_candump_line(kTs, "vcan0", f);
+  EXPECT_EQ(out, want);
   out.reserve(256);
   const char* buffer = out.data();
   out.clear();

@@ -8,7 +8,7 @@
 namespace tether::can {
 namespace {
 
-std::unique_ptr<Bus> open_ok(const char* spec) {
+std::unique_ptr<Bus> open_pump_bus(const char* spec) {
   auto r = open_bus(spec);
   EXPECT_TRUE(r.bus) << r.error;
   return std::move(r.bus);
@@ -28,7 +28,7 @@ struct RecordingLog : FrameLog {
 };
 
 TEST(BusPump, ReceiveHandsOverEveryPendingFrameInOrderThenTimesOut) {
-  auto a = open_ok("mem:pump1"), b = open_ok("mem:pump1");
+  auto a = open_pump_bus("mem:pump1"), b = open_pump_bus("mem:pump1");
   for (uint8_t i = 0; i < 5; ++i) ASSERT_EQ(a->send(frame(0x100 + i, i)), BusStatus::Ok);
   RecordingLog log;
   BusPump pump(*b, &log);
@@ -42,7 +42,7 @@ TEST(BusPump, ReceiveHandsOverEveryPendingFrameInOrderThenTimesOut) {
 }
 
 TEST(BusPump, BurstLimitStopsWithOkAndLeavesTheRestQueued) {
-  auto a = open_ok("mem:pump2"), b = open_ok("mem:pump2");
+  auto a = open_pump_bus("mem:pump2"), b = open_pump_bus("mem:pump2");
   for (uint8_t i = 0; i < 4; ++i) ASSERT_EQ(a->send(frame(0x200, i)), BusStatus::Ok);
   BusPump pump(*b);
   int n = 0;
@@ -53,7 +53,7 @@ TEST(BusPump, BurstLimitStopsWithOkAndLeavesTheRestQueued) {
 }
 
 TEST(BusPump, SendSendsAllInOrderLogsThemAndCountsFailures) {
-  auto a = open_ok("mem:pump3"), b = open_ok("mem:pump3");
+  auto a = open_pump_bus("mem:pump3"), b = open_pump_bus("mem:pump3");
   RecordingLog log;
   BusPump pump(*a, &log);
   ::can_frame bad = frame(0x300, 0);
@@ -72,7 +72,7 @@ TEST(BusPump, SendSendsAllInOrderLogsThemAndCountsFailures) {
 }
 
 TEST(BusPump, WaitsForTheFirstFrameAtMostTheTimeout) {
-  auto b = open_ok("mem:pump4");
+  auto b = open_pump_bus("mem:pump4");
   BusPump pump(*b);
   int n = 0;
   EXPECT_EQ(pump.receive(5'000'000, [&](const RxFrame&) { ++n; }), BusStatus::Timeout);
@@ -80,7 +80,7 @@ TEST(BusPump, WaitsForTheFirstFrameAtMostTheTimeout) {
 }
 
 TEST(BusPump, BurstsLongerThanOneBatchArriveWholeInOrderAndTheLimitCutsAcrossBatches) {
-  auto a = open_ok("mem:pump5"), b = open_ok("mem:pump5");
+  auto a = open_pump_bus("mem:pump5"), b = open_pump_bus("mem:pump5");
   constexpr uint32_t kFrames = 3 * BusPump::kBatch + 5;
   std::vector<::can_frame> out;
   for (uint32_t i = 0; i < kFrames; ++i) out.push_back(frame(0x400, static_cast<uint8_t>(i)));

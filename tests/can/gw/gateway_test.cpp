@@ -13,7 +13,7 @@
 namespace tether::can::gw {
 namespace {
 
-constexpr int64_t kMs = 1'000'000;
+constexpr int64_t kGatewayMs = 1'000'000;
 
 // Each test uses its own pair of mem: bus names so that tests never see each other's frames.
 struct Rig {
@@ -31,7 +31,7 @@ struct Rig {
   Gateway gw;
 };
 
-::can_frame frame(uint32_t id, uint8_t tag) {
+::can_frame gateway_frame(uint32_t id, uint8_t tag) {
   ::can_frame f{};
   f.can_id = id;
   f.len = 2;
@@ -49,8 +49,8 @@ std::vector<::can_frame> all(Bus& b) {
 
 TEST(Gateway, ForwardsBothWaysAndNeverBackToTheSender) {
   Rig r("fwd");
-  ASSERT_EQ(r.ctl->send(frame(0x10, 1)), BusStatus::Ok);
-  ASSERT_EQ(r.plant->send(frame(0x20, 2)), BusStatus::Ok);
+  ASSERT_EQ(r.ctl->send(gateway_frame(0x10, 1)), BusStatus::Ok);
+  ASSERT_EQ(r.plant->send(gateway_frame(0x20, 2)), BusStatus::Ok);
   EXPECT_EQ(r.gw.pump(0), 2u);
   auto at_plant = all(*r.plant);
   auto at_ctl = all(*r.ctl);
@@ -66,19 +66,19 @@ TEST(Gateway, ForwardsBothWaysAndNeverBackToTheSender) {
 TEST(Gateway, DelayedFrameArrivesOnlyWhenDue) {
   Rig r("delay");
   r.imp.add_rule([] { Rule x; std::string e; EXPECT_TRUE(parse_rule("delay id=0x10 ms=20", x, e)); return x; }());
-  ASSERT_EQ(r.ctl->send(frame(0x10, 1)), BusStatus::Ok);
-  EXPECT_EQ(r.gw.pump(100 * kMs), 0u);
+  ASSERT_EQ(r.ctl->send(gateway_frame(0x10, 1)), BusStatus::Ok);
+  EXPECT_EQ(r.gw.pump(100 * kGatewayMs), 0u);
   EXPECT_TRUE(all(*r.plant).empty());
-  EXPECT_EQ(r.gw.pump(119 * kMs), 0u);
-  EXPECT_EQ(r.gw.pump(120 * kMs), 1u);
+  EXPECT_EQ(r.gw.pump(119 * kGatewayMs), 0u);
+  EXPECT_EQ(r.gw.pump(120 * kGatewayMs), 1u);
   EXPECT_EQ(all(*r.plant).size(), 1u);
 }
 
 TEST(Gateway, ABurstLeavesAsOneBatchPerDirectionInOrderAndADelayedFrameWithItsOwnDueTime) {
   Rig r("burst");
   r.imp.add_rule([] { Rule x; std::string e; EXPECT_TRUE(parse_rule("delay id=0x13 ms=5", x, e)); return x; }());
-  for (uint8_t k = 0; k < 6; ++k) ASSERT_EQ(r.ctl->send(frame(0x10 + k, k)), BusStatus::Ok);
-  ASSERT_EQ(r.plant->send(frame(0x30, 9)), BusStatus::Ok);
+  for (uint8_t k = 0; k < 6; ++k) ASSERT_EQ(r.ctl->send(gateway_frame(0x10 + k, k)), BusStatus::Ok);
+  ASSERT_EQ(r.plant->send(gateway_frame(0x30, 9)), BusStatus::Ok);
   EXPECT_EQ(r.gw.pump(0), 6u);  // 5 towards the plant (0x13 held back), 1 back
   EXPECT_EQ(r.gw.counters().tx_batches[0], 1u);
   EXPECT_EQ(r.gw.counters().tx_batches[1], 1u);
@@ -87,7 +87,7 @@ TEST(Gateway, ABurstLeavesAsOneBatchPerDirectionInOrderAndADelayedFrameWithItsOw
   const uint32_t order[] = {0x10, 0x11, 0x12, 0x14, 0x15};
   for (std::size_t i = 0; i < 5; ++i) EXPECT_EQ(at_plant[i].can_id, order[i]);
   EXPECT_EQ(all(*r.ctl).size(), 1u);
-  EXPECT_EQ(r.gw.pump(5 * kMs), 1u);
+  EXPECT_EQ(r.gw.pump(5 * kGatewayMs), 1u);
   const auto later = all(*r.plant);
   ASSERT_EQ(later.size(), 1u);
   EXPECT_EQ(later[0].can_id, 0x13u);
@@ -102,7 +102,7 @@ TEST(Gateway, OnTheUnixBusABurstIsOneDatagramAndAStoppedReceiverGetsEveryFrameLa
   auto port_b = test::open_unix(d, "gw-plant"), plant = test::open_unix(d, "gw-plant");
   Impairer imp(3);
   Gateway gw(*port_a, *port_b, imp);
-  const std::array<::can_frame, 3> burst{frame(0x21, 0), frame(0x22, 1), frame(0x23, 2)};
+  const std::array<::can_frame, 3> burst{gateway_frame(0x21, 0), gateway_frame(0x22, 1), gateway_frame(0x23, 2)};
   std::array<BusStatus, 3> st{};
   ASSERT_EQ(ctl->send_batch(burst, st), 0u);
   ASSERT_EQ(gw.pump(0), 3u);
@@ -139,14 +139,14 @@ TEST(Gateway, OnTheUnixBusABurstIsOneDatagramAndAStoppedReceiverGetsEveryFrameLa
 TEST(Gateway, PartitionStopsBothDirectionsAndRestoreResumes) {
   Rig r("cut");
   r.imp.set_cut(DirSel::Both, true, 0);
-  ASSERT_EQ(r.ctl->send(frame(0x10, 1)), BusStatus::Ok);
-  ASSERT_EQ(r.plant->send(frame(0x20, 2)), BusStatus::Ok);
+  ASSERT_EQ(r.ctl->send(gateway_frame(0x10, 1)), BusStatus::Ok);
+  ASSERT_EQ(r.plant->send(gateway_frame(0x20, 2)), BusStatus::Ok);
   EXPECT_EQ(r.gw.pump(0), 0u);
   EXPECT_TRUE(all(*r.plant).empty());
   EXPECT_TRUE(all(*r.ctl).empty());
   EXPECT_EQ(r.imp.counters().dropped_cut, 2u);
   r.imp.set_cut(DirSel::Both, false, 1);
-  ASSERT_EQ(r.ctl->send(frame(0x10, 3)), BusStatus::Ok);
+  ASSERT_EQ(r.ctl->send(gateway_frame(0x10, 3)), BusStatus::Ok);
   EXPECT_EQ(r.gw.pump(2), 1u);
   auto got = all(*r.plant);
   ASSERT_EQ(got.size(), 1u);
