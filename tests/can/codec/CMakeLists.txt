@@ -23,3 +23,8 @@ find_program(TETHER_PYTHON3 NAMES python3 REQUIRED)
 add_test(NAME can_codec_dbc_decodes_encoder_frames
          COMMAND ${TETHER_PYTHON3} ${CMAKE_CURRENT_SOURCE_DIR}/dbc_crosscheck.py
                  ${PROJECT_SOURCE_DIR}/can/tether.dbc $<TARGET_FILE:can_codec_sample_frames>)
+# Outside test_can_codec's unity batch: in it, gcc 12 -O3 fails
+# Codec.PrecomputedCatalogueLimitsEncodeAndDecodeBitForBitLikeComputedOnes (fault_param's
+# binary32 limits, precomputed and computed at run time, compare unequal in EXPECT_EQ while a `!=`
+# beside it says equal); compiled alone it passes, as on main. Not yet understood.
+set_source_files_properties(codec_roundtrip_test.cpp PROPERTIES SKIP_UNITY_BUILD_INCLUSION ON)
