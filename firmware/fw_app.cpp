@@ -7,6 +7,7 @@
 #include <CLI/CLI.hpp>
 #include <algorithm>
 #include <array>
+#include <cassert>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
@@ -73,6 +74,13 @@ bool set_param(Params& p, const char* key, const char* opt, double v, std::strin
   }
   spec->set(p, v);
   return true;
+}
+
+// --spin-us takes the range of the parameter its default comes from (controller.rt_spin_us).
+CLI::Range spin_us_range() {
+  const ParamSpec* spec = find_param("controller.rt_spin_us");
+  assert(spec != nullptr && spec->kind == ParamKind::Integer);
+  return CLI::Range(static_cast<int64_t>(spec->min), static_cast<int64_t>(spec->max));
 }
 
 std::shared_ptr<spdlog::logger> make_logger(const std::string& level) {
@@ -600,7 +608,7 @@ ParseResult parse_fw_args(int argc, const char* const* argv, FwOptions& out) {
                  "real time: sleep to each deadline minus this many us, then poll the clock to it "
                  "(0: off; default with --rt controller.rt_spin_us where the period is >= 10x it)")
       ->check(cli::DecimalUnsigned())
-      ->check(CLI::Range(int64_t{0}, int64_t{100000}));
+      ->check(spin_us_range());
   auto* opt_config = app.add_option("--config", config, "TOML parameter file");
   app.add_option("--set", sets, "section.key=value override (repeatable)");
   app.add_option("--step-timeout-s", o.step_timeout_s, "lockstep: wall wait before re-sending SimStep")
