@@ -46,7 +46,7 @@ started=$(date +%s)
 section() { printf '\n=== %s (t=%ds)\n' "$*" $(( $(date +%s) - started )); }
 
 # The sanitizer builds in the background (scripts/lib/sanitizer-builds.sh), in their own process
-# group, stopped with it on every exit path of this script.
+# group in this session, stopped with it on every exit path of this script.
 BG=$ROOT/build/sanitizer-builds
 bg_pid=
 stop_background() { [[ -z $bg_pid ]] || kill -- "-$bg_pid" 2>/dev/null || true; }
@@ -56,8 +56,14 @@ start_sanitizer_builds() {
   local prio=(chrt --idle 0) how="SCHED_IDLE (chrt --idle 0)"
   if ! chrt --idle 0 true 2>/dev/null; then prio=(nice -n 19); how="nice 19 (chrt --idle 0 was refused here)"; fi
   rm -rf "$BG"; mkdir -p "$BG"
-  setsid "${prio[@]}" bash scripts/lib/sanitizer-builds.sh "$BG" "$JOBS" </dev/null &
+  # Its own process group (job control on for this one start), to be stopped whole; NOT its own
+  # session (setsid): a new session is a new autogroup (kernel.sched_autogroup_enabled), which the
+  # scheduler weighs equal to this one, and SCHED_IDLE would hold only inside it (measured: two
+  # idle-class loops in their own session took 2/3 of both CPUs from two normal ones; 0.3 % here).
+  set -m
+  "${prio[@]}" bash scripts/lib/sanitizer-builds.sh "$BG" "$JOBS" </dev/null &
   bg_pid=$!
+  set +m
   echo "test.sh: building build-asan/ (ASan + UBSan, fuzz targets), then build-tsan/, in the background at $how while the stages below run; logs: $BG/{asan,tsan}.log"
 }
 await_build() {  # NAME: waits for the background build NAME; its log's tail and exit 1 if it failed
