@@ -5,7 +5,7 @@
 #      qemu VM with a real vcan0 (scripts/vcan-vm.sh); if neither works this FAILS;
 #   2b. the full fault campaign on the unix bus (scripts/fault-campaign.sh --mode both: every
 #      fault in lockstep, two at a time (--jobs 2), the wall-clock ones once in real time at
-#      x1800, one at a time), alone on the machine;
+#      x1800, one at a time), with no other test beside it (the background builds take idle CPU only);
 #      its vcan-only scenarios are a vcan-labelled test (fault_campaign_vcan) of stage 2;
 #   (the sanitizer trees of stages 3 and 3b are built in the background at SCHED_IDLE from the end
 #   of stage 1's build on, by scripts/lib/sanitizer-builds.sh: they take only the CPU that stages
@@ -19,11 +19,13 @@
 #   4. libFuzzer targets, built in stage 3's build-asan/, each run for a bounded time (scripts/fuzz.sh --reuse).
 #   The Slurm test (label slurm: a single-node cluster started by the test, a 4-task tether-mc
 #   job array and its merge; tests/mc/slurm_array_test.sh) runs in stage 1 and again in stage 3
-#   with the sanitized tether-mc; stages never overlap, so its fixed ports are free.
+#   with the sanitized tether-mc; stages never overlap (the background builds run no test), so its
+#   fixed ports are free.
 # Ends with one line "test.sh: N passed, M failed".
 #
 #   scripts/test.sh            the whole run above (must stay under 40 minutes on a 2-core host;
-#                              7b0e84d idle: 2427 s, 97f67e9 2902 s; stage costs and cuts: README "The two commands")
+#                              idle: 1623 s with the background sanitizer builds, 7b0e84d 2427 s;
+#                              stage costs and cuts: README "The two commands")
 #   scripts/test.sh --quick    for iteration: setup, the release build and stage 1 without the
 #                              VM-booting tests (ctest -LE 'vcan|vm'); no vcan stage, no fault
 #                              campaign, no sanitizers, no fuzzing; the same summary line
