@@ -23,8 +23,9 @@ find_program(TETHER_PYTHON3 NAMES python3 REQUIRED)
 add_test(NAME can_codec_dbc_decodes_encoder_frames
          COMMAND ${TETHER_PYTHON3} ${CMAKE_CURRENT_SOURCE_DIR}/dbc_crosscheck.py
                  ${PROJECT_SOURCE_DIR}/can/tether.dbc $<TARGET_FILE:can_codec_sample_frames>)
-# Outside test_can_codec's unity batch: in it, gcc 12 -O3 fails
-# Codec.PrecomputedCatalogueLimitsEncodeAndDecodeBitForBitLikeComputedOnes (fault_param's
-# binary32 limits, precomputed and computed at run time, compare unequal in EXPECT_EQ while a `!=`
-# beside it says equal); compiled alone it passes, as on main. Not yet understood.
+# Outside test_can_codec's unity batch: in a batch with wire_value_test.cpp or assembler_test.cpp
+# after it, gcc 12 (at -O0 as well as -O3) fails
+# Codec.PrecomputedCatalogueLimitsEncodeAndDecodeBitForBitLikeComputedOnes: for fault_param's
+# binary32 limits gtest's EqHelper::Compare reports failure while `==` on the same two doubles
+# (the same bits) is true. Compiled alone it passes. Not yet reduced (README, "The two commands").
 set_source_files_properties(codec_roundtrip_test.cpp PROPERTIES SKIP_UNITY_BUILD_INCLUSION ON)
