@@ -363,6 +363,42 @@ ResistorInput Controller::safe_damping_command(const ResistorInput& hold) const 
   return std::isfinite(r) ? ResistorInput{false, r} : hold;
 }
 
+namespace {
+// The last point of the plant's step grid at or before t (see command_switch), and the next
+// one after it. The 1e-9 relative slack keeps a sample instant computed as k * Ts on its grid point.
+void plant_grid(double t, double ts, double h, double& at_or_before, double& next) {
+  const double k = std::floor(t / ts + 1e-9);
+  const double s = k * ts;
+  const double j = std::floor((t - s) / h + 1e-9);
+  at_or_before = std::min(s + j * h, t);
+  next = std::min(s + (j + 1.0) * h, s + ts);
+  if (next <= t) next = s + ts;  // t on the period's last partial step
+}
+}  // namespace
+
+CommandSwitch command_switch(double t0_s, double t1_s, double sent_s, double margin_s, double sensor_period_s,
+                             double step_s) {
+  CommandSwitch r;
+  if (!(std::isfinite(t0_s) && std::isfinite(t1_s) && t1_s > t0_s) || !std::isfinite(sent_s) ||
+      !(sent_s > t0_s && sent_s <= t1_s) || !(std::isfinite(margin_s) && margin_s >= 0.0) ||
+      !(std::isfinite(sensor_period_s) && sensor_period_s > 0.0) || !(std::isfinite(step_s) && step_s > 0.0)) {
+    return r;
+  }
+  double g0 = 0.0, g1 = 0.0;
+  plant_grid(sent_s, sensor_period_s, step_s, g0, g1);
+  const double span = t1_s - t0_s;
+  const auto from_t0 = [&](double g) { return std::clamp(g - t0_s, 0.0, span); };
+  r.known = true;
+  if (!(g1 <= sent_s + margin_s) || g1 >= t1_s) {
+    r.at_s = from_t0(g0);
+    return r;
+  }
+  const double p = (g1 - sent_s) / margin_s;  // margin_s > 0 here: g1 > sent_s
+  r.at_s = std::clamp(p * from_t0(g0) + (1.0 - p) * from_t0(g1), 0.0, span);
+  r.var_s2 = p * (1.0 - p) * (g1 - g0) * (g1 - g0);
+  return r;
+}
+
 ControllerOutput Controller::step(const SensedInput& in, double dt_s) {
   if (!(dt_s >= 0.0) || !std::isfinite(dt_s)) dt_s = 0.0;
   const Mode mode_at_start = mode_;
@@ -370,6 +406,7 @@ ControllerOutput Controller::step(const SensedInput& in, double dt_s) {
   ++c_.cycles;
   have_plant_time_ = in.has_plant_time && std::isfinite(in.plant_time_s);
   plant_time_s_ = in.plant_time_s;
+  plant_time_margin_s_ = in.plant_time_margin_s;
   if (in.has_actuator) {
     mt_have_report_ = true;
     mt_report_s_ = t_s_;
@@ -679,9 +716,13 @@ void Controller::guard(ControllerOutput& out, CycleHealth& h) {
 void Controller::record(ControllerOutput& out, const CycleHealth& h, Mode mode_at_start,
                         double dt_s) {
   if (out.setpoint_valid) {
-    for (size_t i = kRecentCommands - 1; i > 0; --i) recent_cmd_[i] = recent_cmd_[i - 1];
+    for (size_t i = kRecentCommands - 1; i > 0; --i) {
+      recent_cmd_[i] = recent_cmd_[i - 1];
+      recent_sent_s_[i] = recent_sent_s_[i - 1];
+    }
     recent_cmd_[0].open_circuit = out.command.open_circuit;  // field by field: see maneuver_command
     recent_cmd_[0].res_u_ohm = out.command.res_u_ohm;
+    recent_sent_s_[0] = have_plant_time_ ? plant_time_s_ : std::numeric_limits<double>::quiet_NaN();
     if (recent_count_ < kRecentCommands) ++recent_count_;
   }
   if (mode_at_start == Mode::Safe) c_.safe_s += dt_s;
@@ -792,7 +833,20 @@ void Controller::estimator_cycle(const SensedInput& in, double dt_s, CycleHealth
       if (const ActuatorReport* r = est_at_sample_ ? report_for(est_sample_counter_) : nullptr) {
         before = r->applied;
       }
-      if (dt_pred > 0.0) est_->predict_switch(dt_pred, before, after);
+      if (dt_pred > 0.0) {
+        // The newest command is the one the report at this sample can show (see command_switch).
+        const double t1 = in.sample_time_s;
+        const CommandSwitch sw =
+            recent_count_ > 0 ? command_switch(t1 - dt_pred, t1, recent_sent_s_[0], plant_time_margin_s_,
+                                               ph_.params().sensor.period_s, ph_.params().plant.step_s)
+                              : CommandSwitch{};
+        if (sw.known) {
+          est_->predict_switch_at(dt_pred, sw.at_s, sw.var_s2, before, after);
+          ++c_.switch_times_known;
+        } else {
+          est_->predict_switch(dt_pred, before, after);
+        }
+      }
       est_input_end_ = after;
       have_est_input_end_ = true;
     } else if (known && dt_pred > 0.0) {

@@ -409,11 +409,40 @@ struct SensedInput {
   // applies a setpoint at the instant of the sample it answers.
   bool has_plant_time = false;
   double plant_time_s = 0.0;
+  // Real time: how much later than plant_time_s the setpoint can reach the plant (plant
+  // seconds, >= 0): plant_time_s is a lower bound of that instant (it is taken before the cycle
+  // runs, and the node's clock estimate never runs ahead of the plant's: fw_app.hpp PlantClock),
+  // the cycle's execution, the send and the bus's delivery come on top. tether-fw gives
+  // time_scale x kCommandArrivalMarginNs. Used by the estimator's switch model (below).
+  double plant_time_margin_s = 0.0;
   bool command_timing_unknown = false;  // real time: the plant applies each command when the
                                   // bus delivers it, at an instant the controller does not
                                   // know (up to a cycle or more after the sample it answers);
                                   // false (lockstep): from that sample's instant on
 };
+
+// Real time: when, within the filter's interval [t0_s, t1_s] between two samples, the
+// plant switched to a command that left the controller at plant time sent_s (a lower bound of
+// its arrival; the arrival lies in [sent_s, sent_s + margin_s], taken as uniform there).
+// The plant acts on a setpoint from the start of the plant step in which it arrived
+// (plant/plant_node.hpp, "Arrival times"): its steps are plant.step_s long from every sensor
+// instant k * sensor.period_s on, the last one of a sensor period cut at the next instant, so
+// the grid is  g = k Ts + j h  (Ts = sensor_period_s, h = step_s, k Ts <= g < (k + 1) Ts).
+// With G(t) the last grid point <= t and g1 the next one after sent_s:
+//   no grid point in (sent_s, sent_s + margin_s], or g1 >= t1_s (the switch was seen at t1_s,
+//     so the command arrived before t1_s): at = G(sent_s) - t0_s, var = 0;
+//   else p = (g1 - sent_s) / margin_s (the chance it arrived before g1):
+//     at = p (G(sent_s) - t0_s) + (1 - p) (g1 - t0_s),  var = p (1 - p) (g1 - G(sent_s))^2.
+// at is clamped to [0, t1_s - t0_s]. known = false (the caller keeps the mid-interval model,
+// Estimator::predict_switch) when sent_s is not finite or outside (t0_s, t1_s], the interval
+// is empty, or a period, step or margin is not finite and positive (margin 0 is allowed).
+struct CommandSwitch {
+  bool known = false;
+  double at_s = 0.0;    // from t0_s
+  double var_s2 = 0.0;  // variance of the instant
+};
+CommandSwitch command_switch(double t0_s, double t1_s, double sent_s, double margin_s, double sensor_period_s,
+                             double step_s);
 
 struct ControllerOutput {
   Mode mode = Mode::Boot;
@@ -480,6 +509,7 @@ struct ControllerCounters {
   uint64_t estimator_restarts = 0;      // last-resort restarts from the sample (see above)
   uint64_t estimator_long_gaps = 0;     // cycles whose prediction was cut to Estimator::kMaxPredictS
   uint64_t estimator_rewinds = 0;       // coasts that ran ahead of the plant, redone from the last reading
+  uint64_t switch_times_known = 0;      // real time: intervals predicted with command_switch's instant
   std::array<uint64_t, kFaultBitCount> fault_events{};  // rising edges per FaultBit
   std::array<uint64_t, kFaultBitCount> fault_cycles{};  // cycles with the bit set
 };
@@ -716,6 +746,9 @@ class Controller {
   uint16_t prev_faults_ = 0;
   static constexpr size_t kRecentCommands = 3;
   std::array<ResistorInput, kRecentCommands> recent_cmd_{};  // commands sent, newest first
+  // The plant time each of them left at (SensedInput::plant_time_s; NaN when not known).
+  std::array<double, kRecentCommands> recent_sent_s_{};
+  double plant_time_margin_s_ = 0.0;  // this cycle's SensedInput::plant_time_margin_s
   size_t recent_count_ = 0;
   uint32_t actuator_bad_streak_ = 0;
   bool plan_pending_ = false;  // plan a resume reference in the next MANEUVER output

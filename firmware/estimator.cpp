@@ -232,13 +232,19 @@ bool Estimator::predict_n(Filter<N>& f, double dt_s, const ResistorInput& applie
 }
 
 bool Estimator::predict_switch(double dt_s, const ResistorInput& before, const ResistorInput& after) {
-  return visit([&](auto& f) { return predict_switch_n(f, dt_s, before, after); });
+  return visit([&](auto& f) { return predict_switch_n(f, dt_s, 0.5 * dt_s, dt_s * dt_s / 12.0, before, after); });
+}
+
+bool Estimator::predict_switch_at(double dt_s, double switch_s, double switch_var_s2, const ResistorInput& before,
+                                  const ResistorInput& after) {
+  return visit([&](auto& f) { return predict_switch_n(f, dt_s, switch_s, switch_var_s2, before, after); });
 }
 
 template <int N>
-bool Estimator::predict_switch_n(Filter<N>& f, double dt_s, const ResistorInput& before,
-                                 const ResistorInput& after) {
-  if (!(dt_s >= 0.0 && dt_s <= kMaxPredictS) || !valid_input(before) || !valid_input(after)) {
+bool Estimator::predict_switch_n(Filter<N>& f, double dt_s, double switch_s, double switch_var_s2,
+                                 const ResistorInput& before, const ResistorInput& after) {
+  if (!(dt_s >= 0.0 && dt_s <= kMaxPredictS) || !(switch_s >= 0.0 && switch_s <= dt_s) ||
+      !(switch_var_s2 >= 0.0 && std::isfinite(switch_var_s2)) || !valid_input(before) || !valid_input(after)) {
     ++c_.predicts_rejected;
     return false;
   }
@@ -251,8 +257,7 @@ bool Estimator::predict_switch_n(Filter<N>& f, double dt_s, const ResistorInput&
   const Vec<N> x0 = x;
   const Mat<N> P0 = P;
   const double t0 = t_s_;
-  const double half = 0.5 * dt_s;
-  bool ok = predict_n<N>(f, half, before);
+  bool ok = predict_n<N>(f, switch_s, before);
   if (ok) {
     const auto acc = [&](const ResistorInput& u) {
       double g = u.open_circuit ? 0.0 : 1.0 / (u.res_u_ohm + x(3));
@@ -262,9 +267,9 @@ bool Estimator::predict_switch_n(Filter<N>& f, double dt_s, const ResistorInput&
     Vec<N> d = Vec<N>::Zero();
     d(1) = acc(before) - acc(after);
     const Mat<N> P_mid = P;
-    P += (dt_s * dt_s / 12.0) * d * d.transpose();
+    P += switch_var_s2 * d * d.transpose();
     if (!finite(f)) P = P_mid;
-    ok = predict_n<N>(f, dt_s - half, after);
+    ok = predict_n<N>(f, dt_s - switch_s, after);
   }
   if (!ok) {  // predict() counted why; the whole interval is undone
     x = x0;

@@ -240,6 +240,13 @@ class Estimator {
   // predict()'s (either input invalid: rejected); a failed half undoes the whole interval.
   // Counted once in predicts, and in switch_predicts.
   bool predict_switch(double dt_s, const ResistorInput& before, const ResistorInput& after);
+  // The same with the switch's instant estimated: `before` over [0, switch_s], `after` over
+  // [switch_s, dt_s], the switching time's variance switch_var_s2 entering as input noise:
+  //   predict(switch_s, before);  P += switch_var_s2 d d^T;  predict(dt_s - switch_s, after).
+  // predict_switch(dt, b, a) is predict_switch_at(dt, dt / 2, dt^2 / 12, b, a), operation for
+  // operation. switch_s outside [0, dt_s] or switch_var_s2 < 0 or not finite: rejected like a bad dt.
+  bool predict_switch_at(double dt_s, double switch_s, double switch_var_s2, const ResistorInput& before,
+                         const ResistorInput& after);
   // The innovation test of z against the current prediction, without applying it.
   InnovationTest test(const Measurement& z) const;
   // Applies z when it passes the gate.
@@ -286,8 +293,8 @@ class Estimator {
   template <int N> void condition(Filter<N>& f) const;  // symmetrize, cap, clamp
   template <int N> bool repair_psd(Mat<N>& P);  // see "PSD repair" above; true: repaired
   template <int N> bool predict_n(Filter<N>& f, double dt_s, const ResistorInput& applied);
-  template <int N> bool predict_switch_n(Filter<N>& f, double dt_s, const ResistorInput& before,
-                                         const ResistorInput& after);
+  template <int N> bool predict_switch_n(Filter<N>& f, double dt_s, double switch_s, double switch_var_s2,
+                                         const ResistorInput& before, const ResistorInput& after);
   template <int N> InnovationTest test_n(const Filter<N>& f, const Measurement& z) const;
   template <int N> double reacquire_n(Filter<N>& f, const Measurement& z);
   template <int N> UpdateResult update_n(Filter<N>& f, const Measurement& z);

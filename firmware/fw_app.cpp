@@ -199,6 +199,7 @@ struct Runner {
     sample_age.add(static_cast<int64_t>((plant_s - plant_clock.newest_time_s()) / o.time_scale * 1e9));
     in.has_plant_time = true;
     in.plant_time_s = plant_s;
+    in.plant_time_margin_s = static_cast<double>(kCommandArrivalMarginNs) * 1e-9 * o.time_scale;
     return in;
   }
   // Write: the node's outbox (held while hold_tx: a cycle's frames then leave as one batch).
@@ -498,7 +499,8 @@ Json summary_json(const Runner& r, const FwOptions& o, const can::Bus& bus,
               {"estimator_restarts", c.estimator_restarts},
               {"isolations", r.ctl.fdi().counters().isolations},
               {"fdi_recoveries", r.ctl.fdi().counters().recoveries},
-              {"estimator_rewinds", c.estimator_rewinds}};
+              {"estimator_rewinds", c.estimator_rewinds},
+              {"switch_times_known", c.switch_times_known}};
     if (const Estimator* est = r.ctl.estimator()) {
       const EstimatorState x = est->state();
       e["theta_deg"] = fixed(rad_to_deg(x.theta_rad), 6);

@@ -109,6 +109,12 @@ int run_fw(const FwOptions& o, const std::atomic<bool>& stop);
 // the last kWindow samples (the window forgets a restarted plant's clock; a sample time that
 // goes back starts afresh); now_s() is S (wall - offset), never before the newest sample. Pure:
 // the caller passes the wall times (CLOCK_REALTIME seconds, as the kernel's receive timestamps).
+// Real time: how much later (wall time) than the cycle's PlantClock reading a setpoint can reach
+// the plant: the cycle's execution and send (exec + send p99 ~0.2 ms on the rig host,
+// scripts/bench-rig.sh), the bus's delivery, and PlantClock's own lag (the least receive latency
+// of its window). SensedInput::plant_time_margin_s is this times the time scale.
+inline constexpr int64_t kCommandArrivalMarginNs = 500'000;
+
 class PlantClock {
  public:
   static constexpr int kWindow = 64;
