@@ -28,6 +28,15 @@ struct RtTiming {
   int lost_first_setpoints = 0;    // the first setpoints never reach the plant
   bool report_late = false;        // the report of sample k arrives with sample k + 1
   bool timing_unknown = true;      // SensedInput::command_timing_unknown
+  // The rig's plant instead (grid = true): the command leaves phase * dt after its sample (the
+  // controller's loop runs at that phase of the plant's), arrives arrival_s later and acts from
+  // the start of the plant step (plant.step_s, from every sample instant) in which it arrived
+  // (plant/plant_node.hpp, "Arrival times"); cmd_delay_periods is then unused.
+  bool grid = false;
+  double phase = 0.0;
+  double arrival_s = 0.0;
+  bool plant_time = false;  // SensedInput::plant_time_s = the departure, margin margin_s
+  double margin_s = 0.0;
 };
 
 struct RtRun {
@@ -38,6 +47,8 @@ struct RtRun {
   uint64_t switch_predicts = 0;
   double final_theta_rad = 0.0;
   double max_dev_rad = 0.0;  // from the reference run's path (when given)
+  double final_res_i_ohm = 0.0;  // the estimate at the end (0 without the estimator)
+  uint64_t switch_times_known = 0;
   std::vector<double> theta_rad;
 };
 
@@ -70,6 +81,11 @@ RtRun fly(const Params& p, const RtTiming& tm, double duration_s, const RtRun* r
     const double t = static_cast<double>(k) * dt;
     SensedInput in = testing::sample_at(static_cast<uint32_t>(k), t, x);
     in.command_timing_unknown = tm.timing_unknown;
+    if (tm.plant_time) {
+      in.has_plant_time = true;
+      in.plant_time_s = t + tm.phase * dt;
+      in.plant_time_margin_s = tm.margin_s;
+    }
     const ResistorInput reported = tm.report_late ? u_prev_sample : u;
     if (!tm.report_late || k > 0) {
       testing::report_applied(in, reported);
@@ -84,7 +100,13 @@ RtRun fly(const Params& p, const RtTiming& tm, double duration_s, const RtRun* r
     if (o.mode == Mode::Safe) ++r.safe_cycles;
     r.last_mode = o.mode;
     if (o.setpoint_valid && ++sent > tm.lost_first_setpoints) {
-      pending.emplace_back(t + tm.cmd_delay_periods * dt, o.command);
+      double at = t + tm.cmd_delay_periods * dt;
+      if (tm.grid) {  // the start of the plant step the arrival falls in (sample instants k dt)
+        const double arrival = t + tm.phase * dt + tm.arrival_s;
+        const double k0 = std::floor(arrival / dt + 1e-9) * dt;
+        at = k0 + std::floor((arrival - k0) / h_plant + 1e-9) * h_plant;
+      }
+      pending.emplace_back(at, o.command);
     }
     // The truth over [t, t + dt]: RK4 at the plant's step, each command from its instant on.
     double tt = t;
@@ -106,7 +128,11 @@ RtRun fly(const Params& p, const RtTiming& tm, double duration_s, const RtRun* r
   }
   r.counters = ctl.counters();
   r.fdi = ctl.fdi().counters();
-  if (ctl.estimator()) r.switch_predicts = ctl.estimator()->counters().switch_predicts;
+  if (ctl.estimator()) {
+    r.switch_predicts = ctl.estimator()->counters().switch_predicts;
+    r.final_res_i_ohm = ctl.estimator()->res_i_ohm();
+  }
+  r.switch_times_known = r.counters.switch_times_known;
   r.final_theta_rad = x.theta_rad;
   return r;
 }
@@ -172,6 +198,63 @@ TEST(ControllerEstimatorRealTimeStartUp, TheLockstepPredictionWithTheseTimingsGa
     if (r.counters.coast_cycles > 0 || r.safe_cycles > raw.safe_cycles) ++failed_runs;
   }
   EXPECT_GE(failed_runs, 4u) << "the late timings must reproduce the real-time start-up failure";
+}
+
+// The rig's real-time plant: a command acts from the start of the plant step in which it
+// arrived, at a fixed phase of the loops (the campaign's realtime baseline: 10 s cycles, 10 s
+// plant steps, so from the sample instant it answers). Predicting the switch at mid-interval
+// (no plant time) leaks the timing error into the Res_i and bias estimates and Eq. 13 on the
+// estimated Res_i leaves a steady offset (the rig's realtime baseline ended 0.083 deg off, Res_i
+// 43.653 Ohm against 43.608); with the departure's plant time the controller predicts the
+// switch at the plant's step (command_switch) and ends as close as lockstep does.
+TEST(ControllerEstimatorRealTimeStartUp, TheSwitchAtThePlantsStepKeepsResIAndTheFinalAngleTrue) {
+  const double res_i_truth = model_physics(fig6()).derived().res_i_ohm;
+  struct Case {
+    double step_s, phase, margin_s;
+    bool unambiguous;  // no step boundary within [departure, departure + margin]
+  };
+  // 0.9 s: tether-fw's margin at x1800 (kCommandArrivalMarginNs); 0: the arrival known exactly.
+  // The last two are hil.sh's timing (10 s cycles, 1 s plant steps, x1800): the command leaves
+  // 4.5 s after its sample and arrives 0.05 s later, in the 4..5 s step, while 0.9 s of margin
+  // also allows the next one.
+  for (const Case c : {Case{10.0, 0.3, 0.9, true}, Case{10.0, 0.7, 0.9, true}, Case{1.0, 0.45, 0.0, true},
+                       Case{1.0, 0.45, 0.9, false}}) {
+    Params p = fig6();
+    p.sensor.period_s = p.controller.period_s;  // the campaign's: a sample every cycle
+    p.plant.step_s = c.step_s;
+    RtTiming known{};
+    known.grid = true;
+    known.phase = c.phase;
+    known.arrival_s = 0.05;
+    known.plant_time = true;
+    known.margin_s = c.margin_s;
+    RtTiming mid = known;
+    mid.plant_time = false;  // the mid-interval model
+    const RtRun rk = fly(p, known, 80000.0);
+    const RtRun rm = fly(p, mid, 80000.0);
+    const double err_k = std::fabs(rad_to_deg(rk.final_theta_rad) - kToDeg);
+    const double err_m = std::fabs(rad_to_deg(rm.final_theta_rad) - kToDeg);
+    const double res_k = std::fabs(rk.final_res_i_ohm - res_i_truth), res_m = std::fabs(rm.final_res_i_ohm - res_i_truth);
+    std::printf("plant step %.0f s, phase %.2f, margin %.1f s: switch at the plant's step: final error %.4f deg, "
+                "Res_i %.4f Ohm (%llu intervals); mid-interval: %.4f deg, Res_i %.4f Ohm; truth Res_i %.4f Ohm\n",
+                c.step_s, c.phase, c.margin_s, err_k, rk.final_res_i_ohm,
+                static_cast<unsigned long long>(rk.switch_times_known), err_m, rm.final_res_i_ohm, res_i_truth);
+    EXPECT_GT(rk.switch_times_known, 7900u) << "every interval but the first has a known switch";
+    EXPECT_EQ(rm.switch_times_known, 0u);
+    EXPECT_EQ(rk.fdi.isolations, 0u);
+    EXPECT_EQ(rk.last_mode, Mode::Maneuver);
+    EXPECT_GT(res_m, 0.004) << "the mid-interval model's bias, which the known switch removes";
+    if (c.unambiguous) {
+      EXPECT_LT(res_k, 1e-3) << "Res_i estimated without the timing's bias";
+    } else {
+      EXPECT_LT(res_k, 0.5 * res_m) << "an uncertain switch between two steps: still better";
+    }
+    EXPECT_LT(err_k, err_m);
+    // 10 s steps: the command acts from the sample it answers, as in lockstep (0.0046 deg at 80000 s).
+    if (c.step_s == 10.0) {
+      EXPECT_LT(err_k, 0.006) << "as close as lockstep";
+    }
+  }
 }
 
 TEST(ControllerEstimatorRealTimeStartUp, InLockstepTheRealTimeRuleIsNotUsed) {

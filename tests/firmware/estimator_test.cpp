@@ -9,11 +9,13 @@
 #include <cstdio>
 #include <limits>
 #include <random>
+#include <utility>
 
 #include <boost/math/distributions/chi_squared.hpp>
 
 #include "common/control.hpp"
 #include "common/equilibria.hpp"
+#include "firmware/controller.hpp"
 #include "tests/firmware/estimator_loop.hpp"
 #include "tests/firmware/seeded_truth.hpp"
 
@@ -430,6 +432,77 @@ TEST(EstimatorPredictSwitch, ASwitchIsPredictedAtMidIntervalWithTheSwitchTimeAsI
       EXPECT_GT(std::fabs(err), 1.0 * sw.sigma_rate_rad_s()) << "an end of the interval is off the middle";
     }
   }
+}
+
+TEST(EstimatorPredictSwitch, TheMidIntervalSwitchIsTheSwitchAtHalfTheIntervalBitForBit) {
+  const ResistorInput hi{false, 2009.0}, lo{false, 206.0};
+  Estimator mid = make_estimator(), at = make_estimator();
+  ASSERT_TRUE(mid.predict_switch(10.0, hi, lo));
+  ASSERT_TRUE(at.predict_switch_at(10.0, 5.0, 100.0 / 12.0, hi, lo));
+  EXPECT_EQ(mid.state().theta_rad, at.state().theta_rad);
+  EXPECT_EQ(mid.state().rate_rad_s, at.state().rate_rad_s);
+  EXPECT_EQ(mid.state().res_i_ohm, at.state().res_i_ohm);
+  EXPECT_EQ(mid.covariance(), at.covariance());
+  EXPECT_EQ(at.counters().switch_predicts, 1u);
+  EXPECT_EQ(at.counters().predicts, 1u);
+}
+
+TEST(EstimatorPredictSwitch, AKnownSwitchAtAnEndIsThatInputsPredictionAndBadTimesAreRejected) {
+  const ResistorInput hi{false, 2009.0}, lo{false, 206.0};
+  Estimator start = make_estimator(), whole_after = make_estimator();
+  ASSERT_TRUE(start.predict_switch_at(10.0, 0.0, 0.0, hi, lo));  // switched at the interval's start
+  ASSERT_TRUE(whole_after.predict(10.0, lo));
+  EXPECT_EQ(start.state().theta_rad, whole_after.state().theta_rad);
+  EXPECT_EQ(start.state().rate_rad_s, whole_after.state().rate_rad_s);
+  EXPECT_EQ(start.covariance(), whole_after.covariance()) << "no switch-time noise when the instant is known";
+  Estimator end = make_estimator(), whole_before = make_estimator();
+  ASSERT_TRUE(end.predict_switch_at(10.0, 10.0, 0.0, hi, lo));
+  ASSERT_TRUE(whole_before.predict(10.0, hi));
+  EXPECT_EQ(end.state().rate_rad_s, whole_before.state().rate_rad_s);
+  EXPECT_EQ(end.covariance(), whole_before.covariance());
+  Estimator b = make_estimator();
+  const EstimatorState x = b.state();
+  for (const auto& [sw, var] : {std::pair{-0.1, 0.0}, std::pair{10.1, 0.0}, std::pair{kNaN, 0.0},
+                                std::pair{5.0, -1.0}, std::pair{5.0, kInf}, std::pair{5.0, kNaN}}) {
+    EXPECT_FALSE(b.predict_switch_at(10.0, sw, var, hi, lo)) << sw << " " << var;
+  }
+  EXPECT_EQ(b.counters().predicts_rejected, 6u);
+  EXPECT_EQ(b.state().theta_rad, x.theta_rad);
+  EXPECT_EQ(b.time_s(), 0.0);
+}
+
+TEST(CommandSwitch, TheSwitchIsAtThePlantStepTheCommandArrivedIn) {
+  // Sensor instants every 10 s, plant steps of 3 s from each: the grid 0 3 6 9 | 10 13 16 19 | 20 ...
+  const auto cs = [](double t0, double t1, double sent, double margin) {
+    return command_switch(t0, t1, sent, margin, 10.0, 3.0);
+  };
+  CommandSwitch r = cs(10.0, 20.0, 14.0, 0.5);  // arrives in [14, 14.5]: the step from 13
+  EXPECT_TRUE(r.known);
+  EXPECT_DOUBLE_EQ(r.at_s, 3.0);
+  EXPECT_EQ(r.var_s2, 0.0);
+  r = cs(10.0, 20.0, 19.5, 0.5);  // the period's last, partial step 19..20
+  EXPECT_DOUBLE_EQ(r.at_s, 9.0);
+  EXPECT_EQ(r.var_s2, 0.0);
+  r = cs(10.0, 20.0, 15.8, 0.8);  // [15.8, 16.6]: before 16 with p = 0.25, else from 16
+  EXPECT_TRUE(r.known);
+  EXPECT_NEAR(r.at_s, 0.25 * 3.0 + 0.75 * 6.0, 1e-12);
+  EXPECT_NEAR(r.var_s2, 0.25 * 0.75 * 9.0, 1e-12);
+  r = cs(10.0, 20.0, 19.8, 0.5);  // the next grid point is the interval's end: it arrived before
+  EXPECT_DOUBLE_EQ(r.at_s, 9.0);
+  EXPECT_EQ(r.var_s2, 0.0);
+  r = cs(10.0, 20.0, 10.0, 0.0);  // exactly at the start: outside (t0, t1], not known
+  EXPECT_FALSE(r.known);
+  EXPECT_DOUBLE_EQ(cs(0.0, 20.0, 14.0, 0.0).at_s, 13.0) << "an interval over two sample periods";
+  EXPECT_FALSE(cs(10.0, 20.0, 20.5, 0.1).known) << "left after the interval";
+  EXPECT_FALSE(cs(10.0, 20.0, kNaN, 0.1).known) << "no departure time";
+  EXPECT_FALSE(cs(10.0, 20.0, 14.0, -1.0).known);
+  EXPECT_FALSE(cs(20.0, 20.0, 20.0, 0.0).known) << "an empty interval";
+  EXPECT_FALSE(command_switch(10.0, 20.0, 14.0, 0.1, 0.0, 3.0).known);
+  EXPECT_FALSE(command_switch(10.0, 20.0, 14.0, 0.1, 10.0, kNaN).known);
+  // Steps as long as the period (the campaign): from the sample instant before the arrival.
+  r = command_switch(30.0, 40.0, 37.0, 0.9, 10.0, 10.0);
+  EXPECT_EQ(r.at_s, 0.0);
+  EXPECT_EQ(r.var_s2, 0.0);
 }
 
 // ---------------------------------------------------------------- the law on the estimate
