@@ -175,8 +175,17 @@
 //             counts). before: the report of sample k, else the input the previous interval
 //             ended with; after: the report of sample k', else the last command sent (or the
 //             last report when none was sent). The interval is predicted with
+//             Estimator::predict_switch_at at the switch's instant from command_switch (the
+//             plant acts on a setpoint from the start of the plant step in which it arrived;
+//             the arrival is bounded by the newest command's departure, SensedInput::
+//             plant_time_s, and plant_time_margin_s after it; an arrival that may fall in either
+//             of two steps gives the mean instant and its variance as input noise), or, when
+//             the departure is not known (no plant time, or it left outside the interval), with
 //             Estimator::predict_switch (switch at mid-interval, the switching time's
-//             uncertainty as input noise), a single predict when before = after; also while
+//             uncertainty as input noise; before the known instant the timing's error leaked
+//             into Res_i and b: the campaign's real-time baseline ended 0.083 deg off, Res_i
+//             43.653 Ohm against 43.608; now 0.004 deg, as lockstep). A single predict when
+//             before = after; also while
 //             the actuator disagrees (the reports are then the truth at both ends). Without
 //             the sample (coasting): as in lockstep. This covers
 //             the first setpoint that reaches the plant cycles after MANEUVER began (the plant
