@@ -288,7 +288,11 @@ ControlOutput detumble_law(const Physics& ph, double t_s, const TetherState& x,
 // estimate's angle (firmware/estimator.hpp) swings from sample to sample after a switch whose
 // instant it does not know (real time), by up to 0.16 deg on -82.82 -> -14.08 at a 10 s period
 // (its bias state takes it up); near -90 deg the band's margin corrects only about 0.06 deg, so
-// the unfiltered law asked for a conductance below 0 (saturated). tau = 20 s = 0.1 / wn_t: a
+// the unfiltered law asked for a conductance below 0 (saturated). Since the controller predicts
+// the switch at the plant step where the command arrived (firmware/controller.hpp
+// command_switch, where tether-fw knows the command's departure) the swing is gone there and the
+// unfiltered law no longer saturates (tests/firmware/controller_mintime_test.cpp); the filter
+// stays for the switches whose instant is unknown. tau = 20 s = 0.1 / wn_t: a
 // phase lag of atan(0.1) = 5.7 deg at the tracking natural frequency, a gain of 0.2 at the
 // Nyquist frequency of a 10 s loop (0.024 at 1 s: lockstep and tether-sim change by < 0.1 %).
 // The scale estimator is unchanged (its steady-command test already skips the intervals in

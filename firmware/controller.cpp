@@ -834,12 +834,20 @@ void Controller::estimator_cycle(const SensedInput& in, double dt_s, CycleHealth
         before = r->applied;
       }
       if (dt_pred > 0.0) {
-        // The newest command is the one the report at this sample can show (see command_switch).
+        // The switch is to the newest command the report at this sample shows (within the
+        // report's LSB); none of them: the mid-interval model.
+        double sent_s = std::numeric_limits<double>::quiet_NaN();
+        for (size_t i = 0; i < recent_count_; ++i) {
+          const ResistorInput& c = recent_cmd_[i];
+          if (c.open_circuit == after.open_circuit &&
+              (c.open_circuit || std::fabs(c.res_u_ohm - after.res_u_ohm) <= kReportMatchOhm)) {
+            sent_s = recent_sent_s_[i];
+            break;
+          }
+        }
         const double t1 = in.sample_time_s;
-        const CommandSwitch sw =
-            recent_count_ > 0 ? command_switch(t1 - dt_pred, t1, recent_sent_s_[0], plant_time_margin_s_,
-                                               ph_.params().sensor.period_s, ph_.params().plant.step_s)
-                              : CommandSwitch{};
+        const CommandSwitch sw = command_switch(t1 - dt_pred, t1, sent_s, plant_time_margin_s_,
+                                                ph_.params().sensor.period_s, ph_.params().plant.step_s);
         if (sw.known) {
           est_->predict_switch_at(dt_pred, sw.at_s, sw.var_s2, before, after);
           ++c_.switch_times_known;

@@ -177,7 +177,8 @@
 //             last report when none was sent). The interval is predicted with
 //             Estimator::predict_switch_at at the switch's instant from command_switch (the
 //             plant acts on a setpoint from the start of the plant step in which it arrived;
-//             the arrival is bounded by the newest command's departure, SensedInput::
+//             the arrival is bounded by the departure of the newest command that the report at
+//             k' shows (within kReportMatchOhm), SensedInput::
 //             plant_time_s, and plant_time_margin_s after it; an arrival that may fall in either
 //             of two steps gives the mean instant and its variance as input noise), or, when
 //             the departure is not known (no plant time, or it left outside the interval), with
@@ -754,6 +755,9 @@ class Controller {
   bool sample_time_plausible_ = false;
   uint16_t prev_faults_ = 0;
   static constexpr size_t kRecentCommands = 3;
+  // A command is the one an actuator report shows when they agree within the report's LSB
+  // (PlantActuator.res_applied_ohm, 0.01 Ohm: can/codec/catalogue.hpp; the setpoint's is 0.001).
+  static constexpr double kReportMatchOhm = 0.01;
   std::array<ResistorInput, kRecentCommands> recent_cmd_{};  // commands sent, newest first
   // The plant time each of them left at (SensedInput::plant_time_s; NaN when not known).
   std::array<double, kRecentCommands> recent_sent_s_{};

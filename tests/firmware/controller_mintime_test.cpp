@@ -204,16 +204,19 @@ TEST(ControllerMinTime, RealTimeLatencyAndHoldStayWithinTenPercentOfLockstep) {
       EXPECT_EQ(ctl->counters().mintime_plans, 1u) << c.from_deg;
       EXPECT_EQ(r.final_mode, Mode::Maneuver);
     }
-    // Without the angle-error filter the law on the estimate saturates on -82.82 deg: after the
-    // first switch the estimate's angle swings by up to 0.16 deg from cycle to cycle (its bias
-    // state takes up the unknown switch instant) and the 5 % margin near -90 deg corrects only
-    // about 0.06 deg.
+    // The angle-error filter (controller.track_error_filter_s) was added because with the
+    // switch taken at mid-interval the estimate's angle swung by up to 0.16 deg from cycle to
+    // cycle after the first switch (its bias state took up the unknown switch instant) and the
+    // law without the filter saturated on -82.82 deg at a latency of 2 s. With the switch's
+    // instant known (the command's departure in the plant's clock, Controller command_switch)
+    // the estimate no longer swings: the unfiltered law does not saturate either.
     if (c.from_deg == -82.82) {
       Params raw_err = lock;
       raw_err.controller.period_s = 10.0;
       raw_err.controller.track_error_filter_s = 0.0;
       auto uf = std::make_unique<Controller>(model_physics(raw_err), SafetyParams{}, ModeRequest::Maneuver);
-      EXPECT_GT(close_loop_rt(*uf, raw_err, c.from_deg, 3.0 * 3600.0, 10.0, 2.0).saturated_s, 0.0);
+      EXPECT_EQ(close_loop_rt(*uf, raw_err, c.from_deg, 3.0 * 3600.0, 10.0, 2.0).saturated_s, 0.0);
+      EXPECT_GT(uf->counters().switch_times_known, 0u);
     }
     Params off = lock;
     off.controller.period_s = 10.0;
