@@ -412,6 +412,7 @@ Json summary_json(const Runner& r, const FwOptions& o, const can::Bus& bus,
       late.push_back({{"t_s", fixed(static_cast<double>(ls.late_log[i].since_start_ns) * 1e-9, 6)},
                       {"late_us", fixed(static_cast<double>(ls.late_log[i].latency_ns) / 1e3, 1)}});
     j["late_wakeups_first"] = late;
+    j["loop_start_mono_ns"] = r.loop->start_ns();  // CLOCK_MONOTONIC: t_s above is measured from it
     // The hybrid wake-up (rate_loop.hpp, plan_wake): its span, the sleeps that ended before the
     // deadline (polled the rest) and at or after it, and the polling time in all and per second.
     j["spin_us"] = fixed(static_cast<double>(r.loop->spin_ns()) / 1e3, 1);

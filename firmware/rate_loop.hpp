@@ -163,6 +163,8 @@ class RateLoop {
   const LoopStats& stats() const { return stats_; }
   int64_t period_ns() const { return period_ns_; }
   int64_t spin_ns() const { return spin_ns_; }
+  // CLOCK_MONOTONIC at start(): LateWake::since_start_ns is measured from it.
+  int64_t start_ns() const { return start_ns_; }
 
  private:
   int64_t period_ns_;

@@ -28,10 +28,13 @@
 #     (medians over the rounds). Late wake-ups are counted alike for both: wake-ups >= 1 period
 #     late (cyclictest's histogram at and above the interval; tether-fw's late_wakeups), while
 #     tether-fw's slips count missed deadlines (one wake-up 4 periods late = 4 slips). A stall
-#     detector runs BESIDE tether-fw in its block: cyclictest at the same period, in FIFO blocks
-#     at priority 79 on tether-fw's CPU (below it, above the plant), in SCHED_OTHER blocks
-#     unpinned with --laptop (no PM QoS request the fw does not make); its late wake-ups in the
-#     same seconds say whether the fw's late wake-ups are the machine's. Beside every jitter
+#     detector runs BESIDE tether-fw in its block: rig_stall_detector (bench/rig/stall_detector.cpp,
+#     cyclictest's loop that also keeps the CLOCK_MONOTONIC time of each late wake-up) at the
+#     same period, in FIFO blocks at priority 79 on tether-fw's CPU (below it, above the plant),
+#     in SCHED_OTHER blocks unpinned with the fw's slice and no PM QoS request (cyclictest
+#     --laptop); its late wake-ups in the same seconds say whether the fw's late wake-ups are the
+#     machine's, block by block and event by event (a late wake-up of tether-fw, from its deadline
+#     to its wake-up, that overlaps one of the detector's: both were held at once). Beside every jitter
 #     block also the machine's steal time in it (/proc/stat, all CPUs, ms: time the hypervisor
 #     ran something else on our vCPUs; a timer cannot fire on a vCPU that is not running).
 #     FIFO blocks run the rig's --rt recipe, which includes tether-fw's hybrid wake-up where the
@@ -41,7 +44,8 @@
 #     wake-up; cyclictest does not spin. At 100 Hz the old FIFO block (--spin-us 0) runs too,
 #     beside the same cyclictest, so both print; the spin's CPU per second is printed with it.
 #     Slips are attributed per block: the machine's when the stall detector beside tether-fw was
-#     late too in that block, else the rig's (a clean block: the rig could have avoided them).
+#     late too in that block, else the rig's (a clean block: the rig could have avoided them);
+#     and tether-fw's late wake-ups event by event (above; "-": a side logged fewer than it had).
 #     A row with any slip in any round is NOT met (0 slips is the goal), with that split beside it.
 # Blocks are interleaved (baseline, rig, baseline, rig) so that both see the same machine load;
 # the 1-minute load average is sampled before every block and printed beside every figure (a
@@ -74,7 +78,7 @@ while [[ $# -gt 0 ]]; do
     --slice-us) SLICE_US=$2; shift 2 ;;
     --json) JSON=1; shift ;;
     --same-as) SAME_AS=$2; shift 2 ;;
-    -h|--help) sed -n '2,63p' "$0" | sed 's/^# \{0,1\}//'; exit 0 ;;
+    -h|--help) sed -n '2,67p' "$0" | sed 's/^# \{0,1\}//'; exit 0 ;;
     *) echo "bench-rig: error: unknown option '$1'" >&2; exit 2 ;;
   esac
 done
@@ -95,7 +99,8 @@ LCPU_FW=${BASH_REMATCH[1]} LCPU_PLANT=${BASH_REMATCH[2]}
 # caller says what is missing).
 find_bin() { find "${2:-$BUILD_DIR}" -maxdepth 3 -type f -name "$1" -perm -u+x 2>/dev/null | head -1 || true; }
 PLANT=$(find_bin tether-plant) FW=$(find_bin tether-fw) PP=$(find_bin rig_bus_pingpong) SLX=$(find_bin rig_slice_exec)
-NEED="tether-plant:PLANT tether-fw:FW rig_bus_pingpong:PP rig_slice_exec:SLX"
+SD=$(find_bin rig_stall_detector)
+NEED="tether-plant:PLANT tether-fw:FW rig_bus_pingpong:PP rig_slice_exec:SLX rig_stall_detector:SD"
 [[ -n $SAME_AS ]] && NEED="tether-plant:PLANT tether-fw:FW"  # --same-as runs no ping-pong
 MISSING=""
 for b in $NEED; do v=${b#*:}; [[ -n ${!v} ]] || MISSING+=" ${b%%:*}"; done
@@ -296,16 +301,21 @@ steal = next((l.split()[1] for l in open(sys.argv[1]) if l.startswith("steal "))
 print(q(0.5), q(0.99), mx, late, steal)
 PY
 }
-fw_jitter() {  # $1 = time scale (period 1 s), $2 = tag, $3 = rt (0/1), $4.. = more tether-fw options; prints "p50 p99 max slips exec_p99 send_p99 slips_late_wake slips_overrun late_wakeups beside_late beside_max steal_ms spin_us spins_early spins_late spin_cpu_us_per_s sleep_p99 sleep_max"
-  local bus=unix:jit-$$-$2 prt=() frt=(--slice-us "$SLICE_US") side=(--laptop) sliced=1 st0
-  [[ $3 == 1 ]] && prt=(--rt --rt-priority 70 --cpu "$CPU_PLANT") && frt=(--rt --rt-priority 80 --cpu "$CPU_FW") && side=(-p 79 -a "$CPU_FW") && sliced=0
+fw_jitter() {  # $1 = time scale (period 1 s), $2 = tag, $3 = rt (0/1), $4.. = more tether-fw options; prints "p50 p99 max slips exec_p99 send_p99 slips_late_wake slips_overrun late_wakeups beside_late beside_max steal_ms spin_us spins_early spins_late spin_cpu_us_per_s sleep_p99 sleep_max late_in_stalls late_not"
+  local bus=unix:jit-$$-$2 prt=() frt=(--slice-us "$SLICE_US") sliced=1 st0
+  [[ $3 == 1 ]] && prt=(--rt --rt-priority 70 --cpu "$CPU_PLANT") && frt=(--rt --rt-priority 80 --cpu "$CPU_FW") && sliced=0
   frt+=("${@:4}")
   st0=$(steal_ms)
   "$PLANT" --bus "$bus" --time-scale "$1" --from -82.82 --log-level warn "${prt[@]}" >/dev/null 2>&1 &
   local pp=$!; track "$pp"
   sleep 0.1
-  # The stall detector beside the fw, over the fw's seconds (it starts with it, ends 0.1 s before).
-  SLICED=$sliced cyclic "$((1000000 / $1))" "$(( (JITTER_S * 10 - 1) * $1 / 10 ))" "${side[@]}" >"$TMP/$2-side.txt" &
+  # The stall detector beside the fw, over the fw's seconds (it starts with it, ends 0.1 s before):
+  # rig_stall_detector, cyclictest's loop with the times of its late wake-ups (CLOCK_MONOTONIC),
+  # FIFO 79 on the fw's CPU in FIFO blocks, else unpinned SCHED_OTHER with the fw's slice.
+  local det=("$SD" "$((1000000 / $1))" "$(( (JITTER_S * 10 - 1) * $1 / 10 ))")
+  [[ $3 == 1 ]] && det+=("$CPU_FW" 79)
+  [[ $sliced == 1 ]] && det=("$SLX" "$SLICE_US" "${det[@]}")
+  "${det[@]}" >"$TMP/$2-side.json" 2>"$TMP/$2-side.err" &
   local side_pid=$!; track "$side_pid"
   tracked /dev/null timeout -s TERM "$JITTER_S" "$FW" --bus "$bus" --time-scale "$1" --target -14.08 --mode maneuver \
     "${frt[@]}" --json-summary "$TMP/$2-fw.json" --log-level warn 2>"$TMP/$2-fw.err" || true
@@ -315,14 +325,33 @@ fw_jitter() {  # $1 = time scale (period 1 s), $2 = tag, $3 = rt (0/1), $4.. = m
   STEAL=$(( $(steal_ms) - st0 )) python3 -c '
 import json, os, sys
 d = json.load(open(sys.argv[1]))
-side = open(sys.argv[2]).read().split() or ["-"] * 5
+try:
+    det = json.load(open(sys.argv[2]))
+except (OSError, ValueError):
+    det = None
 w = d["wake_latency_us"]
+# Event by event: a late wake-up of tether-fw, [deadline, wake-up] on CLOCK_MONOTONIC, belongs to
+# the machine when it overlaps a late wake-up of the detector (both held at once), else to the
+# rig. "-" when a side has no times (no detector output, or more late wake-ups than were logged).
+matched = unmatched = "-"
+if det is not None and "loop_start_mono_ns" in d:
+    stalls = [(a, a + l) for a, l in det["late_first"]]
+    ev = d.get("late_wakeups_first", [])
+    if len(ev) == d.get("late_wakeups", 0) and len(stalls) == det["late"]:
+        t0 = d["loop_start_mono_ns"]
+        m = 0
+        for e in ev:
+            a = t0 + round(e["t_s"] * 1e9)
+            b = a + round(e["late_us"] * 1e3)
+            m += any(sa < b and sb > a for sa, sb in stalls)
+        matched, unmatched = m, len(ev) - m
 print(w["p50"], w["p99"], w["max"], d.get("cycle_slips"), d["exec_us"]["p99"], d["send_us"]["p99"],
-      d.get("cycle_slips_late_wake", "-"), d.get("cycle_slips_overrun", "-"), d.get("late_wakeups", "-"), side[3], side[2],
+      d.get("cycle_slips_late_wake", "-"), d.get("cycle_slips_overrun", "-"), d.get("late_wakeups", "-"),
+      det["late"] if det else "-", det["max_us"] if det else "-",
       os.environ["STEAL"], d.get("spin_us", "-"), d.get("spins_early", "-"), d.get("spins_late", "-"),
       d.get("spin_cpu_us_per_s", "-"), d.get("sleep_latency_us", {}).get("p99", "-"),
-      d.get("sleep_latency_us", {}).get("max", "-"))' \
-    "$TMP/$2-fw.json" "$TMP/$2-side.txt"
+      d.get("sleep_latency_us", {}).get("max", "-"), matched, unmatched)' \
+    "$TMP/$2-fw.json" "$TMP/$2-side.json"
 }
 declare -A J
 for hz in 100 1000; do
@@ -367,8 +396,9 @@ echo "    CPU per step (us, medians): tether-fw $(median "${lsu_fcpu[@]}"), teth
 echo "    wake-up IPIs (machine, RES + CAL) per step $(median "${lsu_ipi[@]}") [${lsu_ipi[*]}], per ping-pong round trip $(median "${ppu_ipi[@]}") [${ppu_ipi[*]}]"
 echo "wake-up latency, us (p50 / p99 / max), per round; 'late': wake-ups >= 1 period late, the same count for cyclictest and tether-fw;"
 echo "  tether-fw's slips = missed deadlines (of them: passed before the wake-up / while the cycle ran, rate_loop.hpp SlipSplit),"
-echo "  exec p99 and send p99, us; 'beside': the stall detector (cyclictest) in tether-fw's block, its late wake-ups and max:"
-declare -A RAT SLIP CLATE C99 F99 SLW SLO FLATE BLATE STEAL CSTEAL SMACH SRIG SPIN SPC
+echo "  exec p99 and send p99, us; 'beside': the stall detector (rig_stall_detector) in tether-fw's block, its late wake-ups and max;"
+echo "  'during a detector stall': tether-fw's late wake-ups whose [deadline, wake-up] overlaps one of the detector's (CLOCK_MONOTONIC):"
+declare -A RAT SLIP CLATE C99 F99 SLW SLO FLATE BLATE STEAL CSTEAL SMACH SRIG SPIN SPC INS NOTS
 # A block's slips are the machine's when the stall detector beside tether-fw in the same block
 # was late too (a wake-up >= 1 period late), else the rig's (a clean block: the rig could have
 # avoided them; a block without a detector figure counts as the rig's).
@@ -379,7 +409,8 @@ for hz in 100 1000; do
   for r in $(seq "$ROUNDS"); do
     if [[ -n ${J[fwrt0-$hz-$r]:-} ]]; then
       read -r c50 c99 cmx clate cst <<<"${J[cycrt-$hz-$r]}"
-      read -r g50 g99 gmx gsl gex gse gsw gso gla bgla bgmx gst _ <<<"${J[fwrt0-$hz-$r]}"
+      read -r g50 g99 gmx gsl gex gse gsw gso gla bgla bgmx gst _ _ _ _ _ _ gim gin <<<"${J[fwrt0-$hz-$r]}"
+      INS[f0-$hz]+="$gim "; NOTS[f0-$hz]+="$gin "
       read -r gm gr <<<"$(attrib "$gsl" "$bgla")"
       SMACH[f0-$hz]+="$gm "; SRIG[f0-$hz]+="$gr "; STEAL[f0-$hz]+="$gst "; CSTEAL[f0-$hz]+="$cst "
       SLW[f0-$hz]+="$gsw "; SLO[f0-$hz]+="$gso "; FLATE[f0-$hz]+="$gla "; BLATE[f0-$hz]+="$bgla "
@@ -387,9 +418,10 @@ for hz in 100 1000; do
       SPIN[f0-$hz]="0"
     fi
     read -r c50 c99 cmx clate cst <<<"${J[cyc-$hz-$r]}"
-    read -r cr50 cr99 crmx crlate crst <<<"${J[cycrt-$hz-$r]}"; read -r fr50 fr99 frmx frsl frex frse frsw frso frla brla brmx frst frsp frse_ frsl_ frsc frsq frsm <<<"${J[fwrt-$hz-$r]}"
+    read -r cr50 cr99 crmx crlate crst <<<"${J[cycrt-$hz-$r]}"; read -r fr50 fr99 frmx frsl frex frse frsw frso frla brla brmx frst frsp frse_ frsl_ frsc frsq frsm frim frin <<<"${J[fwrt-$hz-$r]}"
     frsp=${frsp%.0}  # "500.0" -> "500"
-    read -r f50 f99 fmx fsl fex fse fsw fso fla bla bmx fst _ <<<"${J[fw-$hz-$r]}"
+    read -r f50 f99 fmx fsl fex fse fsw fso fla bla bmx fst _ _ _ _ _ _ fim fin <<<"${J[fw-$hz-$r]}"
+    INS[o-$hz]+="$fim "; NOTS[o-$hz]+="$fin "; INS[f-$hz]+="$frim "; NOTS[f-$hz]+="$frin "
     read -r om orr <<<"$(attrib "$fsl" "$bla")"; read -r fm frr <<<"$(attrib "$frsl" "$brla")"
     SMACH[o-$hz]+="$om "; SRIG[o-$hz]+="$orr "; SMACH[f-$hz]+="$fm "; SRIG[f-$hz]+="$frr "; SPIN[f-$hz]="$frsp"; SPC[f-$hz]+="$frsc "
     STEAL[o-$hz]+="$fst "; STEAL[f-$hz]+="$frst "; CSTEAL[o-$hz]+="$cst "; CSTEAL[f-$hz]+="$crst "
@@ -397,13 +429,13 @@ for hz in 100 1000; do
     FLATE[o-$hz]+="$fla "; BLATE[o-$hz]+="$bla "; FLATE[f-$hz]+="$frla "; BLATE[f-$hz]+="$brla "
     RAT[o-$hz]+="$(ratio "$f99" "$c99") "; SLIP[o-$hz]+="$fsl "; CLATE[o-$hz]+="$clate "; C99[o-$hz]+="$c99 "; F99[o-$hz]+="$f99 "
     RAT[f-$hz]+="$(ratio "$fr99" "$cr99") "; SLIP[f-$hz]+="$frsl "; CLATE[f-$hz]+="$crlate "; C99[f-$hz]+="$cr99 "; F99[f-$hz]+="$fr99 "
-    printf '  %4d Hz r%d  SCHED_OTHER: cyclictest %s / %s / %s (late %s; steal %s ms)   tether-fw %s / %s / %s (late %s; slips %s = %s late wake + %s overrun, exec %s, send %s; beside: late %s, max %s; steal %s ms)   p99 ratio %s\n' \
-      "$hz" "$r" "$c50" "$c99" "$cmx" "$clate" "$cst" "$f50" "$f99" "$fmx" "$fla" "$fsl" "$fsw" "$fso" "$fex" "$fse" "$bla" "$bmx" "$fst" "$(ratio "$f99" "$c99")"
-    printf '  %4d Hz r%d  FIFO 80:     cyclictest %s / %s / %s (late %s; steal %s ms)   tether-fw %s / %s / %s (late %s; slips %s = %s late wake + %s overrun, exec %s, send %s; beside: late %s, max %s; steal %s ms; spin %s us: %s early / %s late, %s us CPU/s, sleep latency p99 %s, max %s)   p99 ratio %s\n' \
-      "$hz" "$r" "$cr50" "$cr99" "$crmx" "$crlate" "$crst" "$fr50" "$fr99" "$frmx" "$frla" "$frsl" "$frsw" "$frso" "$frex" "$frse" "$brla" "$brmx" "$frst" "$frsp" "$frse_" "$frsl_" "$frsc" "$frsq" "$frsm" "$(ratio "$fr99" "$cr99")"
+    printf '  %4d Hz r%d  SCHED_OTHER: cyclictest %s / %s / %s (late %s; steal %s ms)   tether-fw %s / %s / %s (late %s, of them during a detector stall %s, not %s; slips %s = %s late wake + %s overrun, exec %s, send %s; beside: late %s, max %s; steal %s ms)   p99 ratio %s\n' \
+      "$hz" "$r" "$c50" "$c99" "$cmx" "$clate" "$cst" "$f50" "$f99" "$fmx" "$fla" "$fim" "$fin" "$fsl" "$fsw" "$fso" "$fex" "$fse" "$bla" "$bmx" "$fst" "$(ratio "$f99" "$c99")"
+    printf '  %4d Hz r%d  FIFO 80:     cyclictest %s / %s / %s (late %s; steal %s ms)   tether-fw %s / %s / %s (late %s, of them during a detector stall %s, not %s; slips %s = %s late wake + %s overrun, exec %s, send %s; beside: late %s, max %s; steal %s ms; spin %s us: %s early / %s late, %s us CPU/s, sleep latency p99 %s, max %s)   p99 ratio %s\n' \
+      "$hz" "$r" "$cr50" "$cr99" "$crmx" "$crlate" "$crst" "$fr50" "$fr99" "$frmx" "$frla" "$frim" "$frin" "$frsl" "$frsw" "$frso" "$frex" "$frse" "$brla" "$brmx" "$frst" "$frsp" "$frse_" "$frsl_" "$frsc" "$frsq" "$frsm" "$(ratio "$fr99" "$cr99")"
     if [[ -n ${J[fwrt0-$hz-$r]:-} ]]; then
-      printf '  %4d Hz r%d  FIFO 80, --spin-us 0 (the old block, same cyclictest):   tether-fw %s / %s / %s (late %s; slips %s = %s late wake + %s overrun, exec %s, send %s; beside: late %s, max %s; steal %s ms)   p99 ratio %s\n' \
-        "$hz" "$r" "$g50" "$g99" "$gmx" "$gla" "$gsl" "$gsw" "$gso" "$gex" "$gse" "$bgla" "$bgmx" "$gst" "$(ratio "$g99" "$cr99")"
+      printf '  %4d Hz r%d  FIFO 80, --spin-us 0 (the old block, same cyclictest):   tether-fw %s / %s / %s (late %s, of them during a detector stall %s, not %s; slips %s = %s late wake + %s overrun, exec %s, send %s; beside: late %s, max %s; steal %s ms)   p99 ratio %s\n' \
+        "$hz" "$r" "$g50" "$g99" "$gmx" "$gla" "$gim" "$gin" "$gsl" "$gsw" "$gso" "$gex" "$gse" "$bgla" "$bgmx" "$gst" "$(ratio "$g99" "$cr99")"
     fi
   done
 done
@@ -411,6 +443,7 @@ verdict() {  # $1 = median ratio, $2 = goal ratio (<=), $3 = slips of all rounds
   awk -v r="$1" -v g="$2" -v s="$3" 'BEGIN{ok = (r <= g) && (s == "-" || s == 0); print ok ? "met" : "NOT met"}'
 }
 total() { printf '%s\n' "$@" | awk '$1 ~ /^[0-9]+$/ {s += $1} END{print s + 0}'; }
+untimed() { printf '%s\n' "$@" | awk '$1 !~ /^[0-9]+$/ && NF {n++} END{print n + 0}'; }  # blocks without times
 echo
 echo "| figure | load (1 min) | baseline (same run) | tether-fw now | goal | result |"
 echo "| --- | --- | --- | --- | --- | --- |"
@@ -420,7 +453,7 @@ row() {  # $1 = key, $2 = label
   local k=$1 mr ms spc=""
   mr=$(median ${RAT[$k]}) ms=$(total ${SLIP[$k]})
   [[ ${SPIN[$k]:-0} != 0 && ${SPIN[$k]:-0} != 0.0 && ${SPIN[$k]:-} != - ]] && spc="; the spin's CPU $(minmax ${SPC[$k]}) µs per s (cyclictest does not spin)"
-  echo "| $2 | $(minmax ${LOADS[$k]}) | cyclictest $(minmax ${C99[$k]}) µs, $(minmax ${CLATE[$k]}) wake-ups ≥ 1 period late (steal $(minmax ${CSTEAL[$k]}) ms) | $(minmax ${F99[$k]}) µs ($(minmax ${RAT[$k]})×, median ${mr}×); $(minmax ${FLATE[$k]}) wake-ups ≥ 1 period late (beside it in the same block cyclictest $(minmax ${BLATE[$k]}); steal $(minmax ${STEAL[$k]}) ms); $(minmax ${SLIP[$k]}) slips in ${JITTER_S} s (missed deadlines: $(minmax ${SLW[$k]}) at the wake-up, $(minmax ${SLO[$k]}) overrun; of all ${ms} in ${ROUNDS} blocks: $(total ${SMACH[$k]}) the machine's, in blocks where the stall detector was late too, $(total ${SRIG[$k]}) the rig's, in clean blocks)${spc} | ≤ 1.5×, 0 slips | $(verdict "$mr" 1.5 "$ms") |"
+  echo "| $2 | $(minmax ${LOADS[$k]}) | cyclictest $(minmax ${C99[$k]}) µs, $(minmax ${CLATE[$k]}) wake-ups ≥ 1 period late (steal $(minmax ${CSTEAL[$k]}) ms) | $(minmax ${F99[$k]}) µs ($(minmax ${RAT[$k]})×, median ${mr}×); $(minmax ${FLATE[$k]}) wake-ups ≥ 1 period late (beside it in the same block the stall detector $(minmax ${BLATE[$k]}); steal $(minmax ${STEAL[$k]}) ms); $(minmax ${SLIP[$k]}) slips in ${JITTER_S} s (missed deadlines: $(minmax ${SLW[$k]}) at the wake-up, $(minmax ${SLO[$k]}) overrun; of all ${ms} in ${ROUNDS} blocks: $(total ${SMACH[$k]}) the machine's, in blocks where the stall detector was late too, $(total ${SRIG[$k]}) the rig's, in clean blocks; event by event, of its late wake-ups $(total ${INS[$k]}) fell in a stall of the detector beside it (the machine's), $(total ${NOTS[$k]}) in none (the rig's)$( n=$(untimed ${INS[$k]}); (( n > 0 )) && echo ", $n blocks without times"))${spc} | ≤ 1.5×, 0 slips | $(verdict "$mr" 1.5 "$ms") |"
 }
 row f-1000 "wake-up p99, 1 kHz, SCHED_FIFO 80 (fw on CPU $CPU_FW above the plant at 70 on CPU $CPU_PLANT)"
 row o-1000 "wake-up p99, 1 kHz, SCHED_OTHER, slice $SLICE_US µs (fw and cyclictest)"

@@ -4,6 +4,7 @@
 // the run is the same as simulate_maneuver within the frames' quantization, telemetry rows are
 // all there, and a stop request ends a real-time run cleanly with its summary.
 #include <gtest/gtest.h>
+#include <time.h>
 
 #include <unistd.h>
 
@@ -439,6 +440,14 @@ TEST(FwApp, StopRequestEndsARealTimeRunWithItsSummary) {
   EXPECT_LE(late, j["cycles"].get<uint64_t>()) << j;
   EXPECT_EQ(j["late_wakeups_first"].size(), std::min<uint64_t>(late, 64)) << j;
   for (const auto& w : j["late_wakeups_first"]) EXPECT_GE(w["late_us"].get<double>(), 10000.0) << j;
+  // Their times are from the loop's start on CLOCK_MONOTONIC (set beside a stall detector's):
+  // a start in the run's past.
+  ASSERT_TRUE(j.contains("loop_start_mono_ns")) << j;
+  timespec now{};
+  clock_gettime(CLOCK_MONOTONIC, &now);
+  const auto start_ns = j["loop_start_mono_ns"].get<int64_t>();
+  EXPECT_GT(start_ns, 0) << j;
+  EXPECT_LT(start_ns, int64_t{now.tv_sec} * 1'000'000'000 + now.tv_nsec - 500'000'000) << "the run took 600 ms";
   ::unlink(json.c_str());
 }
 

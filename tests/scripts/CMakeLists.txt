@@ -114,4 +114,7 @@ if(TETHER_BENCH)
   # rig_bus_pingpong: a bad number is one error line and exit 2 (common/cli_number.hpp).
   tether_script_test(bench.rig.pingpong_bad_number_is_one_line "" 30
     ${TETHER_BASH} ${TETHER_SCRIPT_TESTS_DIR}/rig_pingpong_bad_numbers.sh $<TARGET_FILE:rig_bus_pingpong>)
+  # rig_stall_detector: the same for its numbers; a good run times every late wake-up it counts.
+  tether_script_test(bench.rig.stall_detector_bad_number_is_one_line "" 30
+    ${TETHER_BASH} ${TETHER_SCRIPT_TESTS_DIR}/rig_stall_detector_bad_numbers.sh $<TARGET_FILE:rig_stall_detector>)
 endif()

@@ -20,4 +20,4 @@ expect nothing-built '^bench-rig: error: not built in .*/empty: tether-plant tet
 printf '#!/bin/sh\nexit 9\n' >"$work/partial/plant/tether-plant"
 printf '#!/bin/sh\nexit 9\n' >"$work/partial/firmware/tether-fw"
 chmod +x "$work/partial/plant/tether-plant" "$work/partial/firmware/tether-fw"
-expect no-pingpong '^bench-rig: error: not built in .*/partial: rig_bus_pingpong rig_slice_exec \(' --build-dir "$work/partial"
+expect no-pingpong '^bench-rig: error: not built in .*/partial: rig_bus_pingpong rig_slice_exec rig_stall_detector \(' --build-dir "$work/partial"

@@ -13,8 +13,9 @@ for b in plant/tether-plant firmware/tether-fw; do
 done
 printf '%s\n' '#!/bin/sh' "echo '{\"round_trips_per_s\": 1000}'" >"$work/build/bench/rig_bus_pingpong"
 printf '%s\n' '#!/bin/sh' 'shift' 'exec "$@"' >"$work/build/bench/rig_slice_exec"
+printf '%s\n' '#!/bin/sh' "echo '{\"late\": 0, \"max_us\": 0, \"late_first\": []}'" >"$work/build/bench/rig_stall_detector"
 chmod +x "$work/build/plant/tether-plant" "$work/build/firmware/tether-fw" "$work/build/bench/rig_bus_pingpong" \
-  "$work/build/bench/rig_slice_exec"
+  "$work/build/bench/rig_slice_exec" "$work/build/bench/rig_stall_detector"
 "$root/scripts/bench-rig.sh" --build-dir "$work/build" >"$work/out" 2>"$work/err" &
 bench=$!
 for _ in $(seq 100); do  # the first lockstep block: the fake plant and fw both sleeping
