@@ -5,16 +5,8 @@
 #   rig_pingpong_bad_numbers.sh RIG_BUS_PINGPONG
 set -euo pipefail
 pp=$1 fails=0
-bad() {  # $1 = what the line must name, $2.. = arguments
-  local want=$1 rc=0 err
-  shift
-  err=$("$pp" "$@" 2>&1 >/dev/null) || rc=$?
-  if [[ $rc != 2 || $(wc -l <<<"$err") != 1 || $err != "rig_bus_pingpong: error: "*"$want"* ]]; then
-    echo "FAIL '$*': exit $rc, '$err' (want exit 2 and one line naming '$want')"; fails=1
-  else
-    echo "ok '$*': $err"
-  fi
-}
+prog=$pp
+. "$(dirname "$0")/lib/bad_number.sh"
 bad ROUNDS unix:pp-bad-$$ 10x
 bad ROUNDS unix:pp-bad-$$ 0x10
 bad ROUNDS unix:pp-bad-$$ 0

@@ -5,16 +5,8 @@
 #   rig_stall_detector_bad_numbers.sh RIG_STALL_DETECTOR
 set -euo pipefail
 sd=$1 fails=0
-bad() {  # $1 = what the line must name, $2.. = arguments
-  local want=$1 rc=0 err
-  shift
-  err=$("$sd" "$@" 2>&1 >/dev/null) || rc=$?
-  if [[ $rc != 2 || $(wc -l <<<"$err") != 1 || $err != "rig_stall_detector: error: "*"$want"* ]]; then
-    echo "FAIL '$*': exit $rc, '$err' (want exit 2 and one line naming '$want')"; fails=1
-  else
-    echo "ok '$*': $err"
-  fi
-}
+prog=$sd
+. "$(dirname "$0")/lib/bad_number.sh"
 bad PERIOD_US 1000x 10
 bad PERIOD_US 5 10
 bad LOOPS 1000 0
