@@ -31,8 +31,8 @@
 #     detector runs BESIDE tether-fw in its block: rig_stall_detector (bench/rig/stall_detector.cpp,
 #     cyclictest's loop that also keeps the CLOCK_MONOTONIC time of each late wake-up) at the
 #     same period, in FIFO blocks at priority 79 on tether-fw's CPU (below it, above the plant),
-#     in SCHED_OTHER blocks unpinned with the fw's slice and no PM QoS request (cyclictest
-#     --laptop); its late wake-ups in the same seconds say whether the fw's late wake-ups are the
+#     in SCHED_OTHER blocks one pinned on each CPU (tether-fw is unpinned there) with the fw's
+#     slice and no PM QoS request (cyclictest --laptop); its late wake-ups in the same seconds say whether the fw's late wake-ups are the
 #     machine's, block by block and event by event (a late wake-up of tether-fw, from its deadline
 #     to its wake-up, that overlaps one of the detector's: both were held at once). Beside every jitter
 #     block also the machine's steal time in it (/proc/stat, all CPUs, ms: time the hypervisor
@@ -100,6 +100,7 @@ LCPU_FW=${BASH_REMATCH[1]} LCPU_PLANT=${BASH_REMATCH[2]}
 find_bin() { find "${2:-$BUILD_DIR}" -maxdepth 3 -type f -name "$1" -perm -u+x 2>/dev/null | head -1 || true; }
 PLANT=$(find_bin tether-plant) FW=$(find_bin tether-fw) PP=$(find_bin rig_bus_pingpong) SLX=$(find_bin rig_slice_exec)
 SD=$(find_bin rig_stall_detector)
+ALLOWED_CPUS=$(python3 -c 'import os; print(*sorted(os.sched_getaffinity(0)))')  # the SCHED_OTHER detectors' CPUs
 NEED="tether-plant:PLANT tether-fw:FW rig_bus_pingpong:PP rig_slice_exec:SLX rig_stall_detector:SD"
 [[ -n $SAME_AS ]] && NEED="tether-plant:PLANT tether-fw:FW"  # --same-as runs no ping-pong
 MISSING=""
@@ -310,24 +311,34 @@ fw_jitter() {  # $1 = time scale (period 1 s), $2 = tag, $3 = rt (0/1), $4.. = m
   local pp=$!; track "$pp"
   sleep 0.1
   # The stall detector beside the fw, over the fw's seconds (it starts with it, ends 0.1 s before):
-  # rig_stall_detector, cyclictest's loop with the times of its late wake-ups (CLOCK_MONOTONIC),
-  # FIFO 79 on the fw's CPU in FIFO blocks, else unpinned SCHED_OTHER with the fw's slice.
-  local det=("$SD" "$((1000000 / $1))" "$(( (JITTER_S * 10 - 1) * $1 / 10 ))")
-  [[ $3 == 1 ]] && det+=("$CPU_FW" 79)
-  [[ $sliced == 1 ]] && det=("$SLX" "$SLICE_US" "${det[@]}")
-  "${det[@]}" >"$TMP/$2-side.json" 2>"$TMP/$2-side.err" &
-  local side_pid=$!; track "$side_pid"
+  # rig_stall_detector, cyclictest's loop with the times of its late wake-ups (CLOCK_MONOTONIC):
+  # FIFO 79 on the fw's CPU in FIFO blocks; in SCHED_OTHER blocks, where tether-fw is unpinned,
+  # one on each CPU this script may use, pinned there, SCHED_OTHER with the fw's slice (a stall
+  # of whichever CPU tether-fw waited on is seen by that CPU's detector).
+  local dets=() d det i=0 side_pids=()
+  if [[ $3 == 1 ]]; then dets=("$CPU_FW:79"); else for d in $ALLOWED_CPUS; do dets+=("$d:"); done; fi
+  rm -f "$TMP/$2-side".*.json
+  for d in "${dets[@]}"; do
+    det=("$SD" "$((1000000 / $1))" "$(( (JITTER_S * 10 - 1) * $1 / 10 ))" "${d%%:*}")
+    [[ -n ${d#*:} ]] && det+=("${d#*:}")
+    [[ $sliced == 1 ]] && det=("$SLX" "$SLICE_US" "${det[@]}")
+    "${det[@]}" >"$TMP/$2-side.$i.json" 2>"$TMP/$2-side.$i.err" &
+    side_pids+=("$!"); track "$!"; i=$((i + 1))
+  done
   tracked /dev/null timeout -s TERM "$JITTER_S" "$FW" --bus "$bus" --time-scale "$1" --target -14.08 --mode maneuver \
     "${frt[@]}" --json-summary "$TMP/$2-fw.json" --log-level warn 2>"$TMP/$2-fw.err" || true
   kill -TERM "$pp" 2>/dev/null || true; wait "$pp" 2>/dev/null || true
-  wait "$side_pid" 2>/dev/null || true
-  untrack "$pp" "$side_pid"
+  wait "${side_pids[@]}" 2>/dev/null || true
+  untrack "$pp" "${side_pids[@]}"
   STEAL=$(( $(steal_ms) - st0 )) python3 -c '
 import json, os, sys
 d = json.load(open(sys.argv[1]))
-try:
-    det = json.load(open(sys.argv[2]))
-except (OSError, ValueError):
+try:  # one detector per file (SCHED_OTHER: one per CPU): their late wake-ups together
+    sides = [json.load(open(f)) for f in sys.argv[2:]]
+    det = {"late": sum(x["late"] for x in sides), "max_us": max(x["max_us"] for x in sides),
+           "late_first": [e for x in sides for e in x["late_first"]],
+           "complete": all(x["late"] == len(x["late_first"]) for x in sides)} if sides else None
+except (OSError, ValueError, KeyError):
     det = None
 w = d["wake_latency_us"]
 # Event by event: a late wake-up of tether-fw, [deadline, wake-up] on CLOCK_MONOTONIC, belongs to
@@ -337,7 +348,7 @@ matched = unmatched = "-"
 if det is not None and "loop_start_mono_ns" in d:
     stalls = [(a, a + l) for a, l in det["late_first"]]
     ev = d.get("late_wakeups_first", [])
-    if len(ev) == d.get("late_wakeups", 0) and len(stalls) == det["late"]:
+    if len(ev) == d.get("late_wakeups", 0) and det["complete"]:
         t0 = d["loop_start_mono_ns"]
         m = 0
         for e in ev:
@@ -351,7 +362,7 @@ print(w["p50"], w["p99"], w["max"], d.get("cycle_slips"), d["exec_us"]["p99"], d
       os.environ["STEAL"], d.get("spin_us", "-"), d.get("spins_early", "-"), d.get("spins_late", "-"),
       d.get("spin_cpu_us_per_s", "-"), d.get("sleep_latency_us", {}).get("p99", "-"),
       d.get("sleep_latency_us", {}).get("max", "-"), matched, unmatched)' \
-    "$TMP/$2-fw.json" "$TMP/$2-side.json"
+    "$TMP/$2-fw.json" "$TMP/$2-side".*.json
 }
 declare -A J
 for hz in 100 1000; do
