@@ -105,7 +105,7 @@ NEED="tether-plant:PLANT tether-fw:FW rig_bus_pingpong:PP rig_slice_exec:SLX rig
 [[ -n $SAME_AS ]] && NEED="tether-plant:PLANT tether-fw:FW"  # --same-as runs no ping-pong
 MISSING=""
 for b in $NEED; do v=${b#*:}; [[ -n ${!v} ]] || MISSING+=" ${b%%:*}"; done
-[[ -z $MISSING ]] || { echo "bench-rig: error: not built in $BUILD_DIR:$MISSING (cmake -DTETHER_BENCH=ON, then cmake --build $BUILD_DIR --target tether-plant tether-fw rig_bus_pingpong rig_slice_exec)" >&2; exit 1; }
+[[ -z $MISSING ]] || { echo "bench-rig: error: not built in $BUILD_DIR:$MISSING (cmake -DTETHER_BENCH=ON, then cmake --build $BUILD_DIR --target tether-plant tether-fw rig_bus_pingpong rig_slice_exec rig_stall_detector)" >&2; exit 1; }
 if [[ -n $SAME_AS ]]; then
   [[ -d $SAME_AS ]] || { echo "bench-rig: error: --same-as $SAME_AS: not a folder" >&2; exit 2; }
   OPLANT=$(find_bin tether-plant "$SAME_AS") OFW=$(find_bin tether-fw "$SAME_AS")
