@@ -406,7 +406,6 @@ ControllerOutput Controller::step(const SensedInput& in, double dt_s) {
   ++c_.cycles;
   have_plant_time_ = in.has_plant_time && std::isfinite(in.plant_time_s);
   plant_time_s_ = in.plant_time_s;
-  plant_time_margin_s_ = in.plant_time_margin_s;
   if (in.has_actuator) {
     mt_have_report_ = true;
     mt_report_s_ = t_s_;
@@ -846,7 +845,7 @@ void Controller::estimator_cycle(const SensedInput& in, double dt_s, CycleHealth
           }
         }
         const double t1 = in.sample_time_s;
-        const CommandSwitch sw = command_switch(t1 - dt_pred, t1, sent_s, plant_time_margin_s_,
+        const CommandSwitch sw = command_switch(t1 - dt_pred, t1, sent_s, in.plant_time_margin_s,
                                                 ph_.params().sensor.period_s, ph_.params().plant.step_s);
         if (sw.known) {
           est_->predict_switch_at(dt_pred, sw.at_s, sw.var_s2, before, after);

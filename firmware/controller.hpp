@@ -761,7 +761,6 @@ class Controller {
   std::array<ResistorInput, kRecentCommands> recent_cmd_{};  // commands sent, newest first
   // The plant time each of them left at (SensedInput::plant_time_s; NaN when not known).
   std::array<double, kRecentCommands> recent_sent_s_{};
-  double plant_time_margin_s_ = 0.0;  // this cycle's SensedInput::plant_time_margin_s
   size_t recent_count_ = 0;
   uint32_t actuator_bad_streak_ = 0;
   bool plan_pending_ = false;  // plan a resume reference in the next MANEUVER output
