@@ -380,7 +380,7 @@ CommandSwitch command_switch(double t0_s, double t1_s, double sent_s, double mar
                              double step_s) {
   CommandSwitch r;
   if (!(std::isfinite(t0_s) && std::isfinite(t1_s) && t1_s > t0_s) || !std::isfinite(sent_s) ||
-      !(sent_s > t0_s && sent_s <= t1_s) || !(std::isfinite(margin_s) && margin_s >= 0.0) ||
+      !(sent_s <= t1_s) || !(std::isfinite(margin_s) && margin_s >= 0.0) ||
       !(std::isfinite(sensor_period_s) && sensor_period_s > 0.0) || !(std::isfinite(step_s) && step_s > 0.0)) {
     return r;
   }
@@ -394,8 +394,9 @@ CommandSwitch command_switch(double t0_s, double t1_s, double sent_s, double mar
     return r;
   }
   const double p = (g1 - sent_s) / margin_s;  // margin_s > 0 here: g1 > sent_s
-  r.at_s = std::clamp(p * from_t0(g0) + (1.0 - p) * from_t0(g1), 0.0, span);
-  r.var_s2 = p * (1.0 - p) * (g1 - g0) * (g1 - g0);
+  const double a0 = from_t0(g0), a1 = from_t0(g1);
+  r.at_s = std::clamp(p * a0 + (1.0 - p) * a1, 0.0, span);
+  r.var_s2 = p * (1.0 - p) * (a1 - a0) * (a1 - a0);
   return r;
 }
 
@@ -786,6 +787,8 @@ void Controller::estimator_cycle(const SensedInput& in, double dt_s, CycleHealth
       est_at_sample_ = true;
       est_sample_counter_ = sample_mod;
       have_est_input_end_ = false;
+      snap_have_input_end_ = false;
+      coast_points_n_ = 0;
       last_fdi_ = FdiOutput{};
       decision = FdiDecision::Estimate;
       used = true;
@@ -796,9 +799,7 @@ void Controller::estimator_cycle(const SensedInput& in, double dt_s, CycleHealth
       const double elapsed_s = in.sample_time_s - est_sample_time_s_;
       if (est_coasted_s_ > 0.0 && elapsed_s >= 0.0 && elapsed_s < est_coasted_s_ - 1e-9 * period_s_ &&
           est_snap_) {
-        // The coast ran ahead of the plant (see the header's "rewind").
-        est_->restore(*est_snap_);
-        est_coasted_s_ = 0.0;
+        rewind_coast(elapsed_s);  // the coast ran ahead of the plant (see the header's "Rewind")
         ++c_.estimator_rewinds;
       }
       dt_pred = std::max(0.0, elapsed_s - est_coasted_s_);
@@ -896,7 +897,20 @@ void Controller::estimator_cycle(const SensedInput& in, double dt_s, CycleHealth
     if (o.decision == FdiDecision::Safe && last_fdi_.decision != FdiDecision::Safe) {
       ++c_.fdi_safe_entries;
     }
-    if (reading) est_snap_ = est_->snapshot();
+    if (reading) {
+      est_snap_ = est_->snapshot();
+      snap_input_end_ = est_input_end_;
+      snap_have_input_end_ = have_est_input_end_;
+      coast_points_n_ = 0;
+    } else if (dt_s > 0.0) {
+      CoastPoint& p = coast_points_[coast_points_next_];
+      p.coasted_s = est_->time_s() - est_sample_time_s_;
+      p.snap = est_->snapshot();
+      p.input_end = est_input_end_;
+      p.have_input_end = have_est_input_end_;
+      coast_points_next_ = (coast_points_next_ + 1) % kCoastPoints;
+      if (coast_points_n_ < kCoastPoints) ++coast_points_n_;
+    }
     last_fdi_ = o;
     decision = o.decision;
   }
@@ -911,6 +925,24 @@ void Controller::estimator_cycle(const SensedInput& in, double dt_s, CycleHealth
   have_good_ = true;
   good_x_ = est_->estimate();
   good_sample_time_s_ = est_->time_s();
+}
+
+void Controller::rewind_coast(double elapsed_s) {
+  const double eps_s = 1e-9 * period_s_;
+  for (size_t k = 0; k < coast_points_n_; ++k) {  // newest first
+    const CoastPoint& p = coast_points_[(coast_points_next_ + kCoastPoints - 1 - k) % kCoastPoints];
+    if (p.coasted_s <= elapsed_s + eps_s) {
+      est_->restore(p.snap);
+      est_coasted_s_ = p.coasted_s;
+      est_input_end_ = p.input_end;
+      have_est_input_end_ = p.have_input_end;
+      return;
+    }
+  }
+  est_->restore(*est_snap_);
+  est_coasted_s_ = 0.0;
+  est_input_end_ = snap_input_end_;
+  have_est_input_end_ = snap_have_input_end_;
 }
 
 double Controller::law_amplification(double wn_rad_s) const {

@@ -264,12 +264,19 @@
 // Rewind: while no sample arrives the filter predicts the controller's dt_s per cycle (coast);
 // when the next reading's time is behind the coasted prediction (elapsed sample time < time
 // coasted: the controller ran cycles in which the plant's clock did not advance, e.g. lockstep
-// cycles answered to forged SensorTime frames), the filter is put back to where it was after
-// the last reading (kept each reading; no update happens while coasting, so nothing learnt is
-// lost; a widening done on the run-ahead prediction is dropped) and predicted by the elapsed
-// sample time with the last command (counted in estimator_rewinds). The min-time campaign's
-// forged-sensortime ran 20-30 s ahead on a 7e-4 rad/s arc: re-acquired, the Res_i estimate
-// pulled to 145 Ohm, 0.54 deg off (1.80 deg with the old last resort); with the rewind 0.000.
+// cycles answered to forged SensorTime frames; or, in real time, samples that now arrive later
+// than before the coast: a bus delay), the filter is put back to the newest point of the coast
+// not past the reading (the state after each of the coast's last kCoastPoints cycles is kept,
+// with the input it ended on; older than those, or none: the state after the last reading; no
+// update happens while coasting, so nothing learnt is lost; a widening done on the run-ahead
+// prediction is dropped) and predicted from there to the sample time as any interval
+// (counted in estimator_rewinds). The min-time campaign's forged-sensortime ran 20-30 s ahead
+// on a 7e-4 rad/s arc: re-acquired, the Res_i estimate pulled to 145 Ohm, 0.54 deg off (1.80
+// deg with the old last resort); with the rewind 0.000. Rewinding to the last reading alone
+// predicted the whole coast again with one command: the real-time campaign's delay-sensor-20ms
+// (samples 36 s late at x1800, most dropped as out of sequence) coasted 510 s, rewound 490 s
+// at ~150.6 Ohm where the commands had ramped from 145.3, and the 0.02 deg this left went into
+// the bias and Res_i estimates (0.105 deg off the target at the end, once in six runs).
 // Check latencies with the estimator (cycles of period_s; defaults persist 3, recover 30):
 //   bias step, stuck at a value, noise burst, jump, hold (frozen)  gated from the first faulty
 //             sample whose innovation passes the chi-square gate; isolated (Coast) on the 3rd:
@@ -438,14 +445,19 @@ struct SensedInput {
 // (plant/plant_node.hpp, "Arrival times"): its steps are plant.step_s long from every sensor
 // instant k * sensor.period_s on, the last one of a sensor period cut at the next instant, so
 // the grid is  g = k Ts + j h  (Ts = sensor_period_s, h = step_s, k Ts <= g < (k + 1) Ts).
-// With G(t) the last grid point <= t and g1 the next one after sent_s:
+// With G(t) the last grid point <= t, g1 the next one after sent_s and c(g) = g - t0_s clamped
+// to [0, t1_s - t0_s]:
 //   no grid point in (sent_s, sent_s + margin_s], or g1 >= t1_s (the switch was seen at t1_s,
-//     so the command arrived before t1_s): at = G(sent_s) - t0_s, var = 0;
+//     so the command arrived before t1_s): at = c(G(sent_s)), var = 0;
 //   else p = (g1 - sent_s) / margin_s (the chance it arrived before g1):
-//     at = p (G(sent_s) - t0_s) + (1 - p) (g1 - t0_s),  var = p (1 - p) (g1 - G(sent_s))^2.
-// at is clamped to [0, t1_s - t0_s]. known = false (the caller keeps the mid-interval model,
-// Estimator::predict_switch) when sent_s is not finite or outside (t0_s, t1_s], the interval
-// is empty, or a period, step or margin is not finite and positive (margin 0 is allowed).
+//     at = p c(G(sent_s)) + (1 - p) c(g1),  var = p (1 - p) (c(g1) - c(G(sent_s)))^2.
+// A command that left before t0_s (sent_s <= t0_s: one that arrived after the step boundary at
+// the sample t0_s, so the report at t0_s still showed the one before, or one sent again) acts
+// over the whole interval (at = 0, var = 0; t0_s is a sample instant, a grid point), unless its
+// window reaches a grid point after t0_s. One grid point per window: margin_s below one plant
+// step. known = false (the caller keeps the mid-interval model, Estimator::predict_switch) when
+// sent_s is not finite or after t1_s, the interval is empty, or a period, step or margin is not
+// finite and positive (margin 0 is allowed).
 struct CommandSwitch {
   bool known = false;
   double at_s = 0.0;    // from t0_s
@@ -669,6 +681,19 @@ class Controller {
   // The filter as it was after the last reading (rewind; its changing part only: a whole
   // Estimator copy per reading cost about 3 % of an offline run).
   std::optional<Estimator::Snapshot> est_snap_;
+  ResistorInput snap_input_end_{};   // est_input_end_ as it was then
+  bool snap_have_input_end_ = false;
+  // The coast's last kCoastPoints cycles, each as the filter stood after it (see "Rewind").
+  struct CoastPoint {
+    double coasted_s = 0.0;  // the filter's time past est_sample_time_s_
+    Estimator::Snapshot snap;
+    ResistorInput input_end{};
+    bool have_input_end = false;
+  };
+  static constexpr size_t kCoastPoints = 64;
+  std::array<CoastPoint, kCoastPoints> coast_points_{};
+  size_t coast_points_n_ = 0, coast_points_next_ = 0;
+  void rewind_coast(double elapsed_s);
   uint32_t lr_streak_ = 0;  // consecutive checked readings within jump_tol_rad of the prediction
   FaultMonitor fdi_;
   FdiOutput last_fdi_{};

@@ -121,7 +121,10 @@ RtRun fly(const Params& p, const RtTiming& tm, double duration_s, const RtRun* r
       x = rk4_step(ph, tt, x, u, next - tt);
       tt = next;
     }
-    while (!pending.empty() && pending.front().first <= t_end + 1e-9) {
+    // A command due at t_end acts from there; the rig's plant (grid) reports at sample k + 1
+    // what it applied up to it (a command arriving after that sample went out is in the next
+    // report), the delayed-command model the value in effect at t_end.
+    while (!tm.grid && !pending.empty() && pending.front().first <= t_end + 1e-9) {
       u = pending.front().second;
       pending.pop_front();
     }
@@ -210,22 +213,27 @@ TEST(ControllerEstimatorRealTimeStartUp, TheLockstepPredictionWithTheseTimingsGa
 TEST(ControllerEstimatorRealTimeStartUp, TheSwitchAtThePlantsStepKeepsResIAndTheFinalAngleTrue) {
   const double res_i_truth = model_physics(fig6()).derived().res_i_ohm;
   struct Case {
-    double step_s, phase, margin_s;
+    double step_s, phase, arrival_s, margin_s;
     bool unambiguous;  // no step boundary within [departure, departure + margin]
   };
   // 0.9 s: tether-fw's margin at x1800 (kCommandArrivalMarginNs); 0: the arrival known exactly.
+  // The third: the loops in the phase where every command leaves 0.1 s before the next sample
+  // and arrives 0.1 s after it (the campaign's baseline saw sample ages of 9.86 s p50, 10.1 s
+  // max): each acts from the next step, the report at the next sample still shows the one
+  // before, whose departure lies before the interval (left before t0: the whole interval).
   // The last two are hil.sh's timing (10 s cycles, 1 s plant steps, x1800): the command leaves
   // 4.5 s after its sample and arrives 0.05 s later, in the 4..5 s step, while 0.9 s of margin
   // also allows the next one.
-  for (const Case c : {Case{10.0, 0.3, 0.9, true}, Case{10.0, 0.7, 0.9, true}, Case{1.0, 0.45, 0.0, true},
-                       Case{1.0, 0.45, 0.9, false}}) {
+  for (const Case c : {Case{10.0, 0.3, 0.05, 0.9, true}, Case{10.0, 0.7, 0.05, 0.9, true},
+                       Case{10.0, 0.99, 0.2, 0.9, true}, Case{1.0, 0.45, 0.05, 0.0, true},
+                       Case{1.0, 0.45, 0.05, 0.9, false}}) {
     Params p = fig6();
     p.sensor.period_s = p.controller.period_s;  // the campaign's: a sample every cycle
     p.plant.step_s = c.step_s;
     RtTiming known{};
     known.grid = true;
     known.phase = c.phase;
-    known.arrival_s = 0.05;
+    known.arrival_s = c.arrival_s;
     known.plant_time = true;
     known.margin_s = c.margin_s;
     RtTiming mid = known;
@@ -250,8 +258,9 @@ TEST(ControllerEstimatorRealTimeStartUp, TheSwitchAtThePlantsStepKeepsResIAndThe
       EXPECT_LT(res_k, 0.5 * res_m) << "an uncertain switch between two steps: still better";
     }
     EXPECT_LT(err_k, err_m);
-    // 10 s steps: the command acts from the sample it answers, as in lockstep (0.0046 deg at 80000 s).
-    if (c.step_s == 10.0) {
+    // 10 s steps: the command acts from the sample it answers, as in lockstep (0.0046 deg at
+    // 80000 s); in the late phase from the next sample (the loop's delay: 0.018 deg).
+    if (c.step_s == 10.0 && c.phase * p.controller.period_s + c.arrival_s < c.step_s) {
       EXPECT_LT(err_k, 0.006) << "as close as lockstep";
     }
   }

@@ -490,8 +490,25 @@ TEST(CommandSwitch, TheSwitchIsAtThePlantStepTheCommandArrivedIn) {
   r = cs(10.0, 20.0, 19.8, 0.5);  // the next grid point is the interval's end: it arrived before
   EXPECT_DOUBLE_EQ(r.at_s, 9.0);
   EXPECT_EQ(r.var_s2, 0.0);
-  r = cs(10.0, 20.0, 10.0, 0.0);  // exactly at the start: outside (t0, t1], not known
-  EXPECT_FALSE(r.known);
+  r = cs(10.0, 20.0, 10.0, 0.0);  // exactly at the start: from the start
+  EXPECT_TRUE(r.known);
+  EXPECT_EQ(r.at_s, 0.0);
+  EXPECT_EQ(r.var_s2, 0.0);
+  // Left before the interval (it arrived after the sample at t0 or was sent again): the whole
+  // interval, also when its window crossed the sample instant t0.
+  r = cs(10.0, 20.0, 9.5, 0.8);
+  EXPECT_TRUE(r.known);
+  EXPECT_EQ(r.at_s, 0.0);
+  EXPECT_EQ(r.var_s2, 0.0);
+  r = cs(10.0, 20.0, 2.0, 0.5);
+  EXPECT_TRUE(r.known);
+  EXPECT_EQ(r.at_s, 0.0);
+  // ... unless the window reaches a grid point after t0 (an interval that starts between two):
+  // [11.5, 13.2] holds 13, p = 1.5 / 1.7 before it, the switch at 12 or 13.
+  r = cs(12.0, 20.0, 11.5, 1.7);
+  EXPECT_TRUE(r.known);
+  EXPECT_NEAR(r.at_s, (1.0 - 1.5 / 1.7) * 1.0, 1e-12);
+  EXPECT_NEAR(r.var_s2, (1.5 / 1.7) * (0.2 / 1.7), 1e-12);
   EXPECT_DOUBLE_EQ(cs(0.0, 20.0, 14.0, 0.0).at_s, 13.0) << "an interval over two sample periods";
   EXPECT_FALSE(cs(10.0, 20.0, 20.5, 0.1).known) << "left after the interval";
   EXPECT_FALSE(cs(10.0, 20.0, kNaN, 0.1).known) << "no departure time";
