@@ -151,20 +151,22 @@ void PlantNode::publish_sensor(const SensorReading& r, bool have) {
 
 void PlantNode::publish_telemetry() {
   const uint8_t k = static_cast<uint8_t>(sample_ & 0xFFu);
+  // The resistor as it was at the sample instant (the row), not now: a setpoint that arrived
+  // after the instant, before this publication (real-time catch-up), acts from the next step.
   const ActuatorStatus& as = plant_.actuator();
   cc::PlantElectrical e;
   e.sample_counter = k;
   e.current_A = last_row_.current_A;
   e.emf_V = last_row_.emf_V;
-  e.setpoint_lost = as.setpoint_lost;
-  e.open_circuit = as.applied.open_circuit;
+  e.setpoint_lost = last_row_.setpoint_lost;
+  e.open_circuit = last_row_.open_circuit;
   e.fault_active = plant_.sensor_fault().kind != SensorFault::None ||
                    plant_.actuator_fault().kind != ActuatorFault::None;
   e.res_clamped = as.res_clamped;
   emit(e);
   cc::PlantActuator pa;
   pa.sample_counter = k;
-  pa.res_applied_ohm = as.applied.open_circuit ? 0.0 : as.applied.res_u_ohm;
+  pa.res_applied_ohm = last_row_.open_circuit ? 0.0 : last_row_.res_applied_ohm;
   pa.power_W = last_row_.power_W;
   emit(pa);
   cc::PlantThermal pt;

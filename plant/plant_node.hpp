@@ -37,7 +37,10 @@
 // its three sensor frames: on an ordered bus a controller that holds the complete sensor sample
 // also holds that sample's actuator report, however the frames were grouped on the way (a
 // gateway or a descheduled process delivers them in other bursts), so which cycle sees the
-// report never depends on timing, and lockstep results do not either.
+// report never depends on timing, and lockstep results do not either. The telemetry is the
+// sample instant's (its row): the resistor that acted over the step ending there; a setpoint
+// that arrived after the instant but before the publication (real-time catch-up, below) acts
+// from the instant on and is in the next sample's report.
 // Real time (lockstep = false): at tick(wall_ns) the simulation target is
 //   time_scale * (wall_ns - wall at the first tick) / 1e9,
 // the plant integrates in whole plant.step_s steps up to it (stopping exactly at sensor

@@ -772,5 +772,40 @@ TEST(PlantNode, AFrameThatArrivedBeforeThePlantsTimeActsAtTheCurrentTime) {
   EXPECT_TRUE(n.rows().back().published);
 }
 
+TEST(PlantNode, ASampleReportsTheResistanceThatActedUpToItsInstantNotOneThatArrivedAfter) {
+  // Real time, 1 s steps at x1000: a setpoint that arrives 0.2 s (plant) after the sample
+  // instant, before the tick that publishes the sample, acts from that instant on; the
+  // sample's report still shows the resistance of the step that ended there, the next
+  // sample's the new one (the controller's switch model relies on it: firmware/controller.hpp
+  // command_switch).
+  NodeConfig c;
+  c.time_scale = 1000.0;
+  c.from_rad = -1.0;
+  Params p;
+  p.sensor.period_s = 1.0;
+  p.plant.step_s = 1.0;
+  PlantNode n(p, c);
+  Sender s;
+  Listener l;
+  n.tick(0);
+  n.on_frame(s.setpoint(200.0), kMs / 2, kMs / 2);
+  for (int64_t w = kMs; w <= 100 * kMs; w += kMs) n.tick(w);
+  l.take(n.outbox());
+  ASSERT_FALSE(l.actuator.empty());
+  EXPECT_NEAR(l.actuator.back().res_applied_ohm, 200.0, 0.01);
+  const size_t before = l.actuator.size();
+  n.on_frame(s.setpoint(250.0), 101 * kMs + kMs / 4, 101 * kMs + kMs / 5);  // arrived at 101.2 s
+  EXPECT_EQ(n.counters().frames_caught_up, 1u);
+  n.tick(101 * kMs + kMs / 4);
+  n.tick(102 * kMs);
+  l.take(n.outbox());
+  ASSERT_EQ(l.actuator.size(), before + 2);
+  EXPECT_EQ(l.actuator[before].sample_counter, 101u);
+  EXPECT_NEAR(l.actuator[before].res_applied_ohm, 200.0, 0.01) << "the step 100..101 s ran on 200 Ohm";
+  EXPECT_EQ(l.actuator[before + 1].sample_counter, 102u);
+  EXPECT_NEAR(l.actuator[before + 1].res_applied_ohm, 250.0, 0.01);
+  EXPECT_NEAR(n.rows()[n.rows().size() - 2].res_applied_ohm, 200.0, 1e-12);
+}
+
 }  // namespace
 }  // namespace tether::plant
