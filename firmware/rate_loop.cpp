@@ -106,12 +106,6 @@ inline void cpu_relax() {
 }
 }  // namespace
 
-int64_t monotonic_now_ns() {
-  timespec ts{};
-  clock_gettime(CLOCK_MONOTONIC, &ts);
-  return static_cast<int64_t>(ts.tv_sec) * kNsPerS + ts.tv_nsec;
-}
-
 void RateLoop::start() {
   start_ns_ = monotonic_now_ns();
   deadline_ns_ = start_ns_ + period_ns_;
@@ -137,9 +131,7 @@ uint64_t RateLoop::wait_next(const std::atomic<bool>* stop) {
   const WakePlan plan =
       spin_ns_ > 0 ? plan_wake(deadline_ns_, spin_ns_, monotonic_now_ns()) : WakePlan{deadline_ns_, true, 0};
   if (plan.sleep) {
-    timespec ts{};
-    ts.tv_sec = static_cast<time_t>(plan.sleep_until_ns / kNsPerS);
-    ts.tv_nsec = static_cast<long>(plan.sleep_until_ns % kNsPerS);
+    const timespec ts = to_timespec(plan.sleep_until_ns);
     for (;;) {
       const int rc = clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &ts, nullptr);
       if (rc == 0) break;

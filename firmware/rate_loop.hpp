@@ -39,6 +39,8 @@
 #include <cstdint>
 #include <string>
 
+#include "common/clock.hpp"
+
 namespace tether::fw {
 
 constexpr int64_t kNsPerS = 1'000'000'000;
@@ -145,8 +147,8 @@ void note_spin(LoopStats& s, int64_t deadline_ns, int64_t slept_ns, int64_t end_
 // time since start_ns). Pure (no clock).
 void note_wake(LoopStats& s, int64_t start_ns, int64_t deadline_ns, int64_t period_ns, int64_t wake_ns);
 
-// The clock: CLOCK_MONOTONIC in ns.
-int64_t monotonic_now_ns();
+// The clock: CLOCK_MONOTONIC in ns (common/clock.hpp).
+inline int64_t monotonic_now_ns() { return monotonic_ns(); }
 
 class RateLoop {
  public:

@@ -29,16 +29,12 @@
 
 #include "can/bus/bus.hpp"
 #include "can/bus/unix_bus.hpp"
+#include "common/clock.hpp"
 
 namespace {
 
 using namespace tether::can;
 
-int64_t now_ns() {
-  timespec t{};
-  clock_gettime(CLOCK_MONOTONIC, &t);
-  return int64_t{t.tv_sec} * 1'000'000'000 + t.tv_nsec;
-}
 
 // One side of a ping-pong link.
 struct Endpoint {
@@ -151,12 +147,12 @@ bool run_block(Endpoint& ep, std::size_t link, int side, int rounds, std::vector
   for (int i = 0; i < rounds; ++i) {
     std::memcpy(ping.data, &i, sizeof i);
     if (side == 0) {
-      const int64_t t0 = now_ns();
+      const int64_t t0 = tether::monotonic_ns();
       if (!ep.send(ping)) return false;
       do {
         if (!ep.recv(in)) return false;
       } while (in.can_id != want);
-      if (out) out->push_back(static_cast<double>(now_ns() - t0) / 1000.0);
+      if (out) out->push_back(static_cast<double>(tether::monotonic_ns() - t0) / 1000.0);
     } else {
       do {
         if (!ep.recv(in)) return false;

@@ -33,6 +33,7 @@
 
 #include "can/bus/bus.hpp"
 #include "common/cli_error.hpp"
+#include "common/clock.hpp"
 #include "common/cli_number.hpp"
 #include "common/realtime.hpp"
 
@@ -57,11 +58,6 @@ bool realtime(long cpu, long prio, const char* side) {
   return cpu < 0 || res.pinned;
 }
 
-int64_t now_ns() {
-  timespec t{};
-  clock_gettime(CLOCK_MONOTONIC, &t);
-  return int64_t{t.tv_sec} * 1'000'000'000 + t.tv_nsec;
-}
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -124,7 +120,7 @@ int main(int argc, char** argv) {
   f.can_id = 0x200;
   f.len = 8;
   tether::can::RxFrame rx{};
-  const int64_t t0 = now_ns();
+  const int64_t t0 = tether::monotonic_ns();
   for (uint64_t i = 0; i < rounds; ++i) {
     f.data[0] = static_cast<uint8_t>(i);
     if (o.bus->send(f) != tether::can::BusStatus::Ok ||
@@ -135,7 +131,7 @@ int main(int argc, char** argv) {
       return 1;
     }
   }
-  const double wall_s = static_cast<double>(now_ns() - t0) * 1e-9;
+  const double wall_s = static_cast<double>(tether::monotonic_ns() - t0) * 1e-9;
   int status = 0;
   waitpid(child, &status, 0);
   std::printf("{\"bus\":\"%s\",\"rounds\":%llu,\"wall_s\":%.4f,\"round_trips_per_s\":%.1f}\n",

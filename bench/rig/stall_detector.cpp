@@ -26,6 +26,7 @@
 #include <vector>
 
 #include "common/cli_error.hpp"
+#include "common/clock.hpp"
 #include "common/cli_number.hpp"
 #include "common/json.hpp"
 #include "common/realtime.hpp"
@@ -33,18 +34,7 @@
 namespace {
 constexpr std::size_t kLog = 4096;
 
-int64_t now_ns() {
-  timespec t{};
-  clock_gettime(CLOCK_MONOTONIC, &t);
-  return int64_t{t.tv_sec} * 1'000'000'000 + t.tv_nsec;
-}
-
-timespec to_timespec(int64_t ns) {
-  timespec t{};
-  t.tv_sec = static_cast<time_t>(ns / 1'000'000'000);
-  t.tv_nsec = static_cast<long>(ns % 1'000'000'000);
-  return t;
-}
+using tether::to_timespec;
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -73,12 +63,12 @@ int main(int argc, char** argv) {
   late.reserve(kLog);  // before the loop: no allocation in it
   uint64_t n_late = 0;
   int64_t max_ns = 0;
-  int64_t deadline = now_ns() + period_ns;
+  int64_t deadline = tether::monotonic_ns() + period_ns;
   for (uint64_t i = 0; i < loops; ++i) {
     const timespec ts = to_timespec(deadline);
     while (clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &ts, nullptr) == EINTR) {
     }
-    const int64_t lat = now_ns() - deadline;
+    const int64_t lat = tether::monotonic_ns() - deadline;
     max_ns = std::max(max_ns, lat);
     if (lat >= period_ns) {
       if (late.size() < kLog) late.emplace_back(deadline, lat);

@@ -66,6 +66,7 @@
 #include "can/gw/sim_clock.hpp"
 #include "can/gw/spoof.hpp"
 #include "common/cli_error.hpp"
+#include "common/clock.hpp"
 #include "common/cli_number.hpp"
 #include "common/json.hpp"
 
@@ -80,13 +81,8 @@ constexpr const char* kProgram = "tether-canutil";
 volatile sig_atomic_t g_stop = 0;
 void on_signal(int) { g_stop = 1; }
 
-int64_t mono_ns() {
-  timespec ts{};
-  clock_gettime(CLOCK_MONOTONIC, &ts);
-  return static_cast<int64_t>(ts.tv_sec) * 1'000'000'000 + ts.tv_nsec;
-}
 void sleep_until(int64_t t_ns) {
-  timespec ts{static_cast<time_t>(t_ns / 1'000'000'000), static_cast<long>(t_ns % 1'000'000'000)};
+  const timespec ts = tether::to_timespec(t_ns);
   while (clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &ts, nullptr) == EINTR && !g_stop) {
   }
 }
@@ -188,9 +184,9 @@ struct InjectionClock {
   }
   // Waits up to sync_s wall seconds for the first valid SensorTime (returns at once if known).
   void sync(Bus& bus, double sync_s) {
-    const int64_t end = mono_ns() + static_cast<int64_t>(sync_s * 1e9);
+    const int64_t end = tether::monotonic_ns() + static_cast<int64_t>(sync_s * 1e9);
     while (!g_stop && !clock.sim_time_s()) {
-      const int64_t left = end - mono_ns();
+      const int64_t left = end - tether::monotonic_ns();
       if (left <= 0) return;
       RxFrame rx{};
       const BusStatus s = bus.receive(rx, left < 50'000'000 ? left : 50'000'000);
@@ -254,7 +250,7 @@ int run_send(const SendCmd& c) {
   auto bus = open_or_report("send", c.bus);
   if (!bus) return cli::kExitIo;
   long sent = 0, failed = 0;
-  int64_t next = mono_ns();
+  int64_t next = tether::monotonic_ns();
   for (int k = 0; k < c.count && !g_stop; ++k) {
     for (const auto& f : fs) {
       if (g_stop) break;
@@ -296,9 +292,9 @@ int run_dump(const DumpCmd& c) {
   CandumpWriter w;
   if (!c.log_path.empty() && !w.open(c.log_path)) return fail(cli::kExitIo, "dump", w.error());
   const std::string chan = candump_channel_name(c.bus);
-  const int64_t end = c.duration_s > 0 ? mono_ns() + static_cast<int64_t>(c.duration_s * 1e9) : INT64_MAX;
+  const int64_t end = c.duration_s > 0 ? tether::monotonic_ns() + static_cast<int64_t>(c.duration_s * 1e9) : INT64_MAX;
   long n = 0;
-  while (!g_stop && mono_ns() < end && (c.max_frames == 0 || n < c.max_frames)) {
+  while (!g_stop && tether::monotonic_ns() < end && (c.max_frames == 0 || n < c.max_frames)) {
     RxFrame rx{};
     const BusStatus s = bus->receive(rx, 50'000'000);
     if (s == BusStatus::Timeout) continue;
@@ -368,7 +364,7 @@ int run_replay(const ReplayCmd& c) {
   ic.sync(*bus, c.sim_sync_s);
   long sent = 0, failed = 0;
   for (int l = 0; l < c.loops && !g_stop; ++l) {
-    const int64_t start = mono_ns();
+    const int64_t start = tether::monotonic_ns();
     const int64_t t0 = log.entries.empty() ? 0 : log.entries.front().timestamp_ns;
     int64_t next = start;
     for (const auto& e : log.entries) {
@@ -433,12 +429,12 @@ int run_flood(const FloodCmd& c) {
   ::can_frame f{};
   f.can_id = id.id > CAN_SFF_MASK ? (id.id | CAN_EFF_FLAG) : id.id;
   f.len = static_cast<uint8_t>(c.len);
-  const int64_t start = mono_ns();
+  const int64_t start = tether::monotonic_ns();
   const int64_t end = c.duration_s > 0 ? start + static_cast<int64_t>(c.duration_s * 1e9) : INT64_MAX;
   const int64_t period = c.rate_hz > 0 ? static_cast<int64_t>(1e9 / c.rate_hz) : 0;
   int64_t next = start;
   uint64_t sent = 0, full = 0, attempts = 0;
-  while (!g_stop && mono_ns() < end) {
+  while (!g_stop && tether::monotonic_ns() < end) {
     for (int i = 0; i < c.len; ++i) f.data[i] = static_cast<uint8_t>(sent >> (8 * (i % 4)));
     // The newest simulation time before the first frame; after it, every 64 frames only keeps
     // the receive queue short (the first frame's time is all that is reported), so that the
@@ -453,9 +449,9 @@ int run_flood(const FloodCmd& c) {
       ++full;
     }
     if (period > 0) sleep_until(next += period);
-    else if (s != BusStatus::Ok) sleep_until(mono_ns() + 100'000);  // back off on a full queue
+    else if (s != BusStatus::Ok) sleep_until(tether::monotonic_ns() + 100'000);  // back off on a full queue
   }
-  const double secs = static_cast<double>(mono_ns() - start) / 1e9;
+  const double secs = static_cast<double>(tether::monotonic_ns() - start) / 1e9;
   std::printf("tether-canutil flood: %s: id 0x%X, %llu frames in %.2f s (%.0f/s), %llu not sent "
               "(queue full), %llu peer drops%s\n",
               c.bus.c_str(), id.id, static_cast<unsigned long long>(sent), secs, static_cast<double>(sent) / secs,
@@ -580,10 +576,10 @@ int run_spoof(const SpoofCmd& c) {
   };
   int forged = 0;
   std::size_t skipped = 0;
-  const int64_t t_open = mono_ns();
+  const int64_t t_open = tether::monotonic_ns();
   const int64_t deadline = t_open + static_cast<int64_t>(c.timeout_s * 1e9);
   const int64_t sync_end = t_open + static_cast<int64_t>(c.sim_sync_s * 1e9);
-  while (!g_stop && forged < c.count && mono_ns() < deadline) {
+  while (!g_stop && forged < c.count && tether::monotonic_ns() < deadline) {
     if (captured.empty()) {
       RxFrame rx{};
       if (bus->receive(rx, 50'000'000) != BusStatus::Ok) continue;
@@ -592,7 +588,7 @@ int run_spoof(const SpoofCmd& c) {
       continue;
     }
     ic.drain(*bus, route);  // the newest simulation time before the frame goes out
-    if (!ic.clock.sim_time_s() && mono_ns() < sync_end) {
+    if (!ic.clock.sim_time_s() && tether::monotonic_ns() < sync_end) {
       captured.clear();  // --sim-sync-s: not yet synchronised, wait for the next frame of the id
       continue;
     }

@@ -24,6 +24,7 @@
 #include "can/gw/gateway.hpp"
 #include "can/gw/impair.hpp"
 #include "common/cli_error.hpp"
+#include "common/clock.hpp"
 #include "common/cli_number.hpp"
 #include "common/json.hpp"
 
@@ -42,11 +43,6 @@ void on_signal(int sig) {
   else g_stop = 1;
 }
 
-int64_t mono_ns() {
-  timespec ts{};
-  clock_gettime(CLOCK_MONOTONIC, &ts);
-  return static_cast<int64_t>(ts.tv_sec) * 1'000'000'000 + ts.tv_nsec;
-}
 
 std::string bus_line(const tether::can::Bus& b) {
   const auto& c = b.counters();
@@ -181,7 +177,7 @@ int run_gateway(const GatewayOptions& o) {
   sa.sa_handler = on_signal;
   sigemptyset(&sa.sa_mask);
   for (int s : {SIGINT, SIGTERM, SIGUSR1, SIGUSR2}) sigaction(s, &sa, nullptr);
-  if (o.start_cut) imp.set_cut(gw::DirSel::Both, true, mono_ns());
+  if (o.start_cut) imp.set_cut(gw::DirSel::Both, true, tether::monotonic_ns());
 
   gw::Gateway gateway(*a.bus, *b.bus, imp);
   std::printf("tether-gw: %s <-> %s, %zu scheduled frames, %zu rules, seed %llu%s%s (pid %d; stop: kill -INT %d)\n",
@@ -192,10 +188,10 @@ int run_gateway(const GatewayOptions& o) {
   std::fflush(stdout);
 
   const int64_t stats_ns = static_cast<int64_t>(o.stats_every_s * 1e9);
-  int64_t next_stats = mono_ns() + stats_ns;
+  int64_t next_stats = tether::monotonic_ns() + stats_ns;
   std::string request;
   while (!g_stop) {
-    int64_t now = mono_ns();
+    int64_t now = tether::monotonic_ns();
     if (g_cut) {
       g_cut = 0;
       imp.set_cut(gw::DirSel::Both, true, now);
@@ -223,9 +219,9 @@ int run_gateway(const GatewayOptions& o) {
       std::fflush(stdout);
     }
     int64_t wait_ns = gateway.retained() > 0 ? 1'000'000 : 50'000'000;  // retry what a full receiver refused
-    if (auto due = imp.next_due_ns()) wait_ns = std::min(wait_ns, std::max<int64_t>(*due - mono_ns(), 0));
+    if (auto due = imp.next_due_ns()) wait_ns = std::min(wait_ns, std::max<int64_t>(*due - tether::monotonic_ns(), 0));
     pollfd fds[3] = {{a.bus->poll_fd(), POLLIN, 0}, {b.bus->poll_fd(), POLLIN, 0}, {server.fd(), POLLIN, 0}};
-    timespec ts{static_cast<time_t>(wait_ns / 1'000'000'000), static_cast<long>(wait_ns % 1'000'000'000)};
+    const timespec ts = tether::to_timespec(wait_ns);
     if (ppoll(fds, server.fd() >= 0 ? 3 : 2, &ts, nullptr) < 0 && errno != EINTR) {
       cli::print_error(kProgram, std::string("poll: ") + std::strerror(errno));
       break;

@@ -443,11 +443,10 @@ TEST(FwApp, StopRequestEndsARealTimeRunWithItsSummary) {
   // Their times are from the loop's start on CLOCK_MONOTONIC (set beside a stall detector's):
   // a start in the run's past.
   ASSERT_TRUE(j.contains("loop_start_mono_ns")) << j;
-  timespec now{};
-  clock_gettime(CLOCK_MONOTONIC, &now);
+  const int64_t now_ns = monotonic_ns();
   const auto start_ns = j["loop_start_mono_ns"].get<int64_t>();
   EXPECT_GT(start_ns, 0) << j;
-  EXPECT_LT(start_ns, int64_t{now.tv_sec} * 1'000'000'000 + now.tv_nsec - 500'000'000) << "the run took 600 ms";
+  EXPECT_LT(start_ns, now_ns - 500'000'000) << "the run took 600 ms";
   ::unlink(json.c_str());
 }
 

@@ -11,6 +11,7 @@
 
 #include "can/bus/retain_queue.hpp"
 #include "can/bus/unix_bus.hpp"
+#include "common/clock.hpp"
 #include "tests/can/bus/unix_test_util.hpp"
 
 namespace tether::can {
@@ -19,11 +20,7 @@ namespace {
 using test::open_unix;
 using test::raw_send_to;
 
-int64_t realtime_now_ns() {
-  timespec ts{};
-  clock_gettime(CLOCK_REALTIME, &ts);
-  return static_cast<int64_t>(ts.tv_sec) * 1'000'000'000 + ts.tv_nsec;
-}
+using tether::realtime_ns;  // common/clock.hpp
 
 TEST(RetainQueue, KeepsFramesInOrderAcrossTheRingsWrapAndRefusesWhenFull) {
   RetainQueue q(4);
@@ -149,16 +146,16 @@ TEST(UnixTimedBatch, ABadHeaderOrLengthIsOneMalformedDatagramAndBadEntriesAreSki
 TEST(UnixTimedBatch, AReceiverDeliversTimedEntriesWithTheirTimesNeverLaterThanArrival) {
   test::TempBusDir d;
   auto a = open_unix(d, "timed");
-  const int64_t t0 = realtime_now_ns() - 3'000'000'000;  // sent 3 s ago
+  const int64_t t0 = realtime_ns() - 3'000'000'000;  // sent 3 s ago
   std::vector<TimedFrame> frames = timed_frames(2, t0);
-  frames.push_back(TimedFrame{realtime_now_ns() + 60'000'000'000, test::seq_frame(0x42, 2)});  // future
+  frames.push_back(TimedFrame{realtime_ns() + 60'000'000'000, test::seq_frame(0x42, 2)});  // future
   const auto w = packed_timed(frames);
-  const int64_t before = realtime_now_ns();
+  const int64_t before = realtime_ns();
   ASSERT_TRUE(raw_send_to(a->socket_path(), w.data(), w.size()));
   std::array<RxFrame, 4> out{};
   std::size_t n = 0;
   a->receive_batch(out, n, 1'000'000'000);
-  const int64_t after = realtime_now_ns();
+  const int64_t after = realtime_ns();
   ASSERT_EQ(n, 3u);
   EXPECT_EQ(out[0].timestamp_ns, t0);
   EXPECT_EQ(out[1].timestamp_ns, t0 + 1000);
@@ -175,7 +172,7 @@ TEST(UnixBusRetention, APeerThatStopsReadingGetsEveryFrameInOrderWithItsSendTime
   const uint32_t total = 2 * cap + 100;  // well past what the kernel holds
   std::vector<int64_t> sent_before(total), sent_after(total);
   for (uint32_t i = 0; i < total; ++i) {
-    sent_before[i] = realtime_now_ns();
+    sent_before[i] = realtime_ns();
     if (i % 3 == 0 || i + 1 == total) {
       ASSERT_EQ(a->send(test::seq_frame(0x55, i)), BusStatus::Ok);
     } else {  // batches of two, as a controller's cycle sends them
@@ -183,17 +180,17 @@ TEST(UnixBusRetention, APeerThatStopsReadingGetsEveryFrameInOrderWithItsSendTime
       std::array<BusStatus, 2> st{};
       ASSERT_EQ(a->send_batch(two, st), 0u);
       sent_before[i + 1] = sent_before[i];
-      sent_after[i] = sent_after[i + 1] = realtime_now_ns();
+      sent_after[i] = sent_after[i + 1] = realtime_ns();
       ++i;
       continue;
     }
-    sent_after[i] = realtime_now_ns();
+    sent_after[i] = realtime_ns();
   }
   EXPECT_GT(a->retained(), 0u);
   EXPECT_EQ(a->counters().tx_peer_dropped, 0u);
   const timespec pause{0, 100'000'000};
   nanosleep(&pause, nullptr);  // 100 ms: a delivery time would now differ from the send time
-  const int64_t resumed = realtime_now_ns();
+  const int64_t resumed = realtime_ns();
   uint32_t got = 0, late = 0;
   RxFrame rx{};
   while (got < total) {

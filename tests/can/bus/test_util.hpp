@@ -7,6 +7,8 @@
 #include <cstring>
 #include <initializer_list>
 
+#include "common/clock.hpp"
+
 namespace tether::can::test {
 
 inline ::can_frame make_frame(canid_t id, std::initializer_list<uint8_t> data) {
@@ -35,16 +37,8 @@ inline bool same_frame(const ::can_frame& a, const ::can_frame& b) {
   return a.can_id == b.can_id && a.can_dlc == b.can_dlc && std::memcmp(a.data, b.data, a.can_dlc) == 0;
 }
 
-inline int64_t realtime_ns() {
-  timespec t{};
-  clock_gettime(CLOCK_REALTIME, &t);
-  return int64_t{t.tv_sec} * 1'000'000'000 + t.tv_nsec;
-}
-inline int64_t monotonic_ns() {
-  timespec t{};
-  clock_gettime(CLOCK_MONOTONIC, &t);
-  return int64_t{t.tv_sec} * 1'000'000'000 + t.tv_nsec;
-}
+using tether::monotonic_ns;  // common/clock.hpp
+using tether::realtime_ns;
 
 }  // namespace tether::can::test
 
