@@ -266,6 +266,69 @@ TEST(ControllerEstimatorRealTimeStartUp, TheSwitchAtThePlantsStepKeepsResIAndThe
   }
 }
 
+// Rewind (firmware/controller.hpp "Rewind"): Fig. 6 at 10 s cycles, a sample every cycle to
+// 2000 s, then `gap` cycles without one, of which only the first 8 advance the plant (its clock
+// then stands still: the next reading is the sample of 2080 s). With a 10-cycle gap the coast
+// ran 20 s past that reading; it must go back to its own point at 2080 s, so the filter ends
+// bit for bit where the 8-cycle gap (no rewind) leaves it. (Going back to the last reading
+// instead re-predicted the 80 s on one command: the real-time delay-sensor-20ms row.)
+struct GapRun {
+  EstimatorState x{};
+  double sigma_theta_rad = 0.0, time_s = 0.0;
+  uint64_t rewinds = 0;
+};
+GapRun fly_gap(int gap) {
+  const Params p = fig6();
+  const Physics ph(p);
+  Controller ctl(model_physics(p), SafetyParams{}, ModeRequest::Maneuver);
+  const double dt = p.controller.period_s;
+  TetherState x{deg_to_rad(kFromDeg), 0.0};
+  ResistorInput u{false, equilibrium_resistance(ph, x.theta_rad).res_u_ohm};
+  uint32_t k = 0;
+  double t = 0.0;
+  const auto advance = [&](const ControllerOutput& o) {
+    if (o.setpoint_valid) u = o.command;  // lockstep: from the sample's instant on
+    x = rk4_step(ph, t, x, u, dt);
+    t += dt;
+    ++k;
+  };
+  for (; t < 2000.0 - 1e-9;) {
+    SensedInput in = testing::sample_at(k, t, x);
+    testing::report_applied(in, u);
+    advance(ctl.step(in, k == 0 ? 0.0 : dt));
+  }
+  SensedInput last = testing::sample_at(k, t, x);
+  testing::report_applied(last, u);
+  advance(ctl.step(last, dt));  // the sample of 2000 s
+  for (int j = 1; j <= gap; ++j) {
+    const ControllerOutput o = ctl.step(testing::sample_at(k, t, x, false), dt);
+    if (j < 8) advance(o);
+  }
+  SensedInput late = testing::sample_at(k, t, x);  // 2080 s
+  testing::report_applied(late, u);
+  ctl.step(late, dt);
+  GapRun r;
+  r.x = ctl.estimator()->state();
+  r.sigma_theta_rad = ctl.estimator()->sigma_theta_rad();
+  r.time_s = ctl.estimator()->time_s();
+  r.rewinds = ctl.counters().estimator_rewinds;
+  return r;
+}
+
+TEST(ControllerEstimatorRewind, ACoastAheadOfALateReadingGoesBackToItsNewestPointNotPastIt) {
+  const GapRun ref = fly_gap(8);
+  const GapRun ahead = fly_gap(10);
+  EXPECT_EQ(ref.rewinds, 0u);
+  EXPECT_EQ(ahead.rewinds, 1u);
+  EXPECT_DOUBLE_EQ(ref.time_s, 2080.0);
+  EXPECT_EQ(ahead.time_s, ref.time_s);
+  EXPECT_EQ(ahead.x.theta_rad, ref.x.theta_rad);
+  EXPECT_EQ(ahead.x.rate_rad_s, ref.x.rate_rad_s);
+  EXPECT_EQ(ahead.x.bias_rad, ref.x.bias_rad);
+  EXPECT_EQ(ahead.x.res_i_ohm, ref.x.res_i_ohm);
+  EXPECT_EQ(ahead.sigma_theta_rad, ref.sigma_theta_rad);
+}
+
 TEST(ControllerEstimatorRealTimeStartUp, InLockstepTheRealTimeRuleIsNotUsed) {
   // Lockstep timing (commands from their sample on, reports with their sample): the flag off
   // predicts with the last command, as before; no interval is predicted as a switch.
