@@ -835,15 +835,20 @@ void Controller::estimator_cycle(const SensedInput& in, double dt_s, CycleHealth
       }
       if (dt_pred > 0.0) {
         // The switch is to the newest command the report at this sample shows (within the
-        // report's LSB); none of them: the mid-interval model.
+        // report's LSB), or rather to the oldest of the run of consecutive commands that all
+        // show as it (the resistance became the reported one when the first of them arrived;
+        // the law's first commands from rest differ by less than the LSB); none of them: the
+        // mid-interval model.
+        const auto shows = [&after](const ResistorInput& c) {
+          return c.open_circuit == after.open_circuit &&
+                 (c.open_circuit || std::fabs(c.res_u_ohm - after.res_u_ohm) <= kReportMatchOhm);
+        };
         double sent_s = std::numeric_limits<double>::quiet_NaN();
         for (size_t i = 0; i < recent_count_; ++i) {
-          const ResistorInput& c = recent_cmd_[i];
-          if (c.open_circuit == after.open_circuit &&
-              (c.open_circuit || std::fabs(c.res_u_ohm - after.res_u_ohm) <= kReportMatchOhm)) {
-            sent_s = recent_sent_s_[i];
-            break;
-          }
+          if (!shows(recent_cmd_[i])) continue;
+          while (i + 1 < recent_count_ && shows(recent_cmd_[i + 1])) ++i;
+          sent_s = recent_sent_s_[i];
+          break;
         }
         const double t1 = in.sample_time_s;
         const CommandSwitch sw = command_switch(t1 - dt_pred, t1, sent_s, in.plant_time_margin_s,

@@ -221,12 +221,15 @@ TEST(ControllerEstimatorRealTimeStartUp, TheSwitchAtThePlantsStepKeepsResIAndThe
   // and arrives 0.1 s after it (the campaign's baseline saw sample ages of 9.86 s p50, 10.1 s
   // max): each acts from the next step, the report at the next sample still shows the one
   // before, whose departure lies before the interval (left before t0: the whole interval).
-  // The last two are hil.sh's timing (10 s cycles, 1 s plant steps, x1800): the command leaves
+  // The next two are hil.sh's timing (10 s cycles, 1 s plant steps, x1800): the command leaves
   // 4.5 s after its sample and arrives 0.05 s later, in the 4..5 s step, while 0.9 s of margin
-  // also allows the next one.
+  // also allows the next one. The last: 1 s steps in the late phase (the integration tests'
+  // timing, realtime_x720 once): each command acts from the sample after the next one, and the
+  // law's first commands from rest differ by less than the report's LSB, so the report matches
+  // the newer one, sent 9.9 s into the interval, while the older one acted from its start.
   for (const Case c : {Case{10.0, 0.3, 0.05, 0.9, true}, Case{10.0, 0.7, 0.05, 0.9, true},
                        Case{10.0, 0.99, 0.2, 0.9, true}, Case{1.0, 0.45, 0.05, 0.0, true},
-                       Case{1.0, 0.45, 0.05, 0.9, false}}) {
+                       Case{1.0, 0.45, 0.05, 0.9, false}, Case{1.0, 0.99, 0.2, 0.9, true}}) {
     Params p = fig6();
     p.sensor.period_s = p.controller.period_s;  // the campaign's: a sample every cycle
     p.plant.step_s = c.step_s;
@@ -253,7 +256,9 @@ TEST(ControllerEstimatorRealTimeStartUp, TheSwitchAtThePlantsStepKeepsResIAndThe
     EXPECT_EQ(rk.last_mode, Mode::Maneuver);
     EXPECT_GT(res_m, 0.004) << "the mid-interval model's bias, which the known switch removes";
     if (c.unambiguous) {
-      EXPECT_LT(res_k, 1e-3) << "Res_i estimated without the timing's bias";
+      // 2e-4: the newest of two commands within the report's LSB taken as the switch instead of
+      // the older one (the late phase at 1 s steps) left 9e-4.
+      EXPECT_LT(res_k, 2e-4) << "Res_i estimated without the timing's bias";
     } else {
       EXPECT_LT(res_k, 0.5 * res_m) << "an uncertain switch between two steps: still better";
     }
