@@ -297,7 +297,7 @@ GapRun fly_gap(int gap) {
     t += dt;
     ++k;
   };
-  for (; t < 2000.0 - 1e-9;) {
+  while (t < 2000.0 - 1e-9) {
     SensedInput in = testing::sample_at(k, t, x);
     testing::report_applied(in, u);
     advance(ctl.step(in, k == 0 ? 0.0 : dt));
